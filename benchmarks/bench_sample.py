@@ -17,7 +17,7 @@ Prints, in the same run:
 Timings on a machine shared with other jobs are inflated; the script says how many
 CPUs it saw.
 
-Usage: ``python benchmarks/bench_sample.py [--n-variants 4] [--n-throughput 8]``
+Usage: ``python benchmarks/bench_sample.py [--n-variants 4] [--n-throughput 32]``
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--model", type=Path, default=REPO_ROOT / "models" / "tail" / "tail.bdf")
     ap.add_argument("--n-variants", type=int, default=4)
-    ap.add_argument("--n-throughput", type=int, default=8)
+    ap.add_argument("--n-throughput", type=int, default=32)
     ap.add_argument("--blas-threads", type=int, default=1,
                     help="BLAS threads per variant (0: the library's default)")
     args = ap.parse_args(argv)
@@ -107,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     n = args.n_throughput
     res = {}
     for workers in (1, 2):
-        run_batch(ev, range(20_000, 20_000 + 2 * workers), len(ev.feature_names),
+        run_batch(ev, range(20_000, 20_000 + 4 * workers), len(ev.feature_names),
                   workers=workers, progress=False)  # warm the workers
         t = time.perf_counter()
         run_batch(ev, range(30_000, 30_000 + n), len(ev.feature_names), workers=workers,

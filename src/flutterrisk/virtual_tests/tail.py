@@ -86,6 +86,12 @@ class _Chain:
 
 _CHAINS: dict[tuple[str, str], _Chain] = {}
 
+#: Per-process random-field and damage models, keyed by side file (path, SHA-256),
+#: field settings and damage option. A worker unpickles a fresh evaluator with every
+#: task; rebuilding the Karhunen-Loeve bases each time cost 0.12 s a run (a third of a
+#: run's 0.37 s), which is what held 2 workers to 1.4x one worker.
+_MODELS: dict[tuple[str, str, str, str], tuple[dict, RandomFieldModel, DamageModel | None]] = {}
+
 
 def _case_control_sdamp(deck: Any) -> None:
     """Take SDAMP from the case-control options when the reader left it unset.
@@ -184,6 +190,7 @@ class TailEvaluator:
                              f"{blas_threads!r}")
         self.blas_threads = None if blas_threads is None else int(blas_threads)
         self.deck_sha = file_sha256(self.deck_path)
+        self.side_sha = file_sha256(self.side_path)
         self._side: dict | None = None
         self._field: RandomFieldModel | None = None
         self._damage: DamageModel | None = None
@@ -191,18 +198,22 @@ class TailEvaluator:
 
     # ---------------------------------------------------------------- set-up
     def _init_models(self) -> None:
-        panels, side = load_panels(self.side_path)
-        self._side = side
-        unit = float(side.get("units", {}).get("length_unit_m", 1.0))
-        self._field = RandomFieldModel(panels, length_unit_m=unit,
-                                       **self.field_options)  # type: ignore[arg-type]
-        opts = parse_damage_option(self.damage_option, unit)
-        self._damage = None
-        if opts is not None:
-            dz = side.get("damage_zone")
-            if not dz:
-                raise InputError(f"{str(self.side_path)!r} lists no damage zone")
-            self._damage = DamageModel(dz["elements"], dz["width"], **opts)
+        key = (str(self.side_path), self.side_sha,
+               json.dumps(self.field_options, sort_keys=True), self.damage_option)
+        if key not in _MODELS:
+            panels, side = load_panels(self.side_path)
+            unit = float(side.get("units", {}).get("length_unit_m", 1.0))
+            field = RandomFieldModel(panels, length_unit_m=unit,
+                                     **self.field_options)  # type: ignore[arg-type]
+            opts = parse_damage_option(self.damage_option, unit)
+            damage = None
+            if opts is not None:
+                dz = side.get("damage_zone")
+                if not dz:
+                    raise InputError(f"{str(self.side_path)!r} lists no damage zone")
+                damage = DamageModel(dz["elements"], dz["width"], **opts)
+            _MODELS[key] = (side, field, damage)
+        self._side, self._field, self._damage = _MODELS[key]
         self.feature_names = feature_names(self._field.feature_names, self._damage is not None)
 
     def __getstate__(self) -> dict:
@@ -240,7 +251,7 @@ class TailEvaluator:
             "deck_sha256": self.deck_sha,
             "deck": self.deck_path.name,
             "model_generator_version": str(self.side.get("generator_version", "unknown")),
-            "panels_sha256": file_sha256(self.side_path),
+            "panels_sha256": self.side_sha,
             "field_settings": json.dumps(self.field_options, sort_keys=True),
             "flutter_method": self.flutter_method or "deck",
             "retry_refine": self.retry_refine,
