@@ -147,3 +147,16 @@ def test_batch_failure_falls_back_to_solve_pk(coarse_deck, monkeypatch) -> None:
     got = ev.evaluate_variant(0, feats, var)
     assert got.flutter_speed == pytest.approx(ref.flutter_speed, rel=1e-9, nan_ok=True)
     assert got.critical_mode == ref.critical_mode
+
+
+def test_unpickled_evaluator_reuses_the_process_models(coarse_deck) -> None:
+    """Workers unpickle an evaluator per task: the KL bases must not be rebuilt each time
+    (that cost 0.12 s of a 0.49 s run on the full tail and held 2 workers to 1.4x)."""
+    import pickle
+
+    ev = TailEvaluator(coarse_deck, damage="size=100mm", seed=3)
+    clone = pickle.loads(pickle.dumps(ev))
+    assert clone.field_model is ev.field_model
+    assert clone._damage is ev._damage
+    other = TailEvaluator(coarse_deck, damage="none", seed=3, energy=0.9)
+    assert other.field_model is not ev.field_model and other._damage is None
