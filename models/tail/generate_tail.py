@@ -38,60 +38,60 @@ SPLINE1 (infinite plate) per panel on the grids of the +y skin of the part it mo
 with. AERO (no symmetry), MKAERO1, FLUTTER/FLFACT (PK, sea-level density, one Mach),
 EIGRL.
 
-Nominal design (tail-gen 1.0 defaults, flutterrisk FE + DLM + p-k, 2026-12-13)
+Nominal design (tail-gen 1.1 defaults, flutterrisk FE + DLM + p-k, 2026-12-13)
 --------------------------------------------------------------------------------
-Modes 5.7 Hz (fin bending), 9.3 (rudder rotation), 13.7 (fin torsion), 18.8, 20.6,
-23.8, 27.2, 29.9 Hz. Flutter (sea level, M 0.5, g = 2 %): 342.9 m/s at 26.0 Hz, the
-rudder mechanism (modes 7 + 6, shallow crossing: damping slope 3e-4 per m/s); the fin
-bending-torsion mechanism (modes 1 + 3, 11.8 Hz, slope 9e-3 per m/s) at 357.9 m/s.
-``V_D = 228 m/s``: flutter margin 1.50. Not matched to METHOD.md's reference (13 Hz
-with 16.3/18.2 Hz modes). The equivalent moduli are low (a representative article
-tuned for its flutter behaviour, not a real laminate).
+Modes 6.39 Hz (fin bending), 12.14 (rudder rotation), 16.56 (fin torsion), 22.50
+(fin torsion / rudder, anti-phase), 23.20 (in-plane), 27.86, 31.23, 34.76 Hz. Flutter
+(sea level, M 0.5, g = 2 %): **415.8 m/s at 13.10 Hz**, fin bending-torsion (modes
+1 + 3 + 2, participation 0.78 / 0.14 / 0.07: the 16.6 Hz fin torsion takes part);
+second mechanism, rudder (modes 7 + 6 + 4, 29.8 Hz), at 429.4 m/s.
+``V_D = 277 m/s``: flutter margin 415.8 / 277 = 1.50. Against METHOD.md's reference
+(13 Hz, modes 16.3 and 18.2 Hz taking part): the flutter frequency and the 16 Hz
+mode are matched; the nearest mode to 18.2 Hz is the 22.5 Hz fin-torsion/rudder
+mode, which takes part in the rudder mechanism only (participation 0.10), not in the
+critical one. The equivalent moduli are low (a representative article tuned for its
+flutter behaviour, not a real laminate); speeds are sea-level TAS (= EAS) while the
+doublet lattice runs at M 0.5: the matched point is not enforced (the probabilistic
+part uses ``V / V_D`` only).
 
-Two mechanisms (METHOD.md sec. 6, issue #5): design change of 2026-12-13
----------------------------------------------------------------------------
-``Vf = min(V_rudder, V_fin)`` is bimodal with a narrow second peak because the
-rudder mechanism is the *broad* one and the fin mechanism the *narrow* one, lying at
-about +0.9 SD of the rudder mechanism's spread: the population piles up at V_fin on
-the right branch. This swaps METHOD.md's example roles (its mechanism 1 is the fin),
-not the structure of the explanation. Why the roles are swapped in this article
-(measured on the previous nominal, ``mechanism_spread.py``, 12 paired variants, +10 %
-of a design value):
-V_fin moves only +0.8 % for skin ``g12``, +0.4 % for ``e1``, +2.5 % for box-skin
-thickness, so the skins' 5 % panel scatter (one manufactured panel per skin side
-already) gives V_fin a COV of ~1 %; the 26 Hz rudder mechanism crosses zero damping
-at a shallow slope and follows the rudder trailing-edge masses (CONM2 COV 0.02) and
-rudder skins, COV 4-5 %. Actuator stiffness barely moves either (``k_actuator``
-4e6 or 1.5e7 with ``rudder_te_mass`` 3: V_fin 333.5 / 331.0, V_rudder 462.6 / 467.0).
-Change from the previous nominal: systems masses moved forward (``le_systems_mass``
-12 -> 18 kg, ``rear_systems_mass`` 12 -> 6 kg per station, total unchanged; this
-raises V_fin from 324 to 358 m/s), ``rudder_te_mass`` 4.0 -> 3.6 kg (V_rudder 330 ->
-345 m/s, out of the mode interaction that at 4.3-4.5 kg made both mechanisms narrow
-and lowered V_fin), ``v_dive`` 215 -> 228 m/s (margin kept at 1.5).
+How the 1.1 nominal was reached from tail-gen 1.0 (whose fin mechanism flew at
+11.8 Hz and whose critical rudder mechanism at 26 Hz), by single-parameter changes
+of the nominal (each a regenerated deck, modes and every p-k crossing):
 
-Measured (random fields only, no damage, seed 2026, ``mechanism_spread.py``):
+1. every stiffness (``e1``, ``e2``, ``g12``, ``e_web``, ``e_cap``, ``k_hinge``,
+   ``k_actuator``) times 1.42: all frequencies and flutter speeds scale by
+   sqrt(1.42) = 1.19 (fixed Mach and density), the fin mechanism goes to 14.06 Hz;
+2. ``cap_area_root`` 1.5e-3 -> 1.0e-3: fin bending falls more than torsion, the fin
+   mechanism's frequency ratio to torsion goes 0.86 -> 0.81 (12.98 Hz);
+3. ``rudder_te_mass`` 3.6 -> 2.4 kg and ``t_rudder`` 1.2 -> 0.78 mm place the rudder
+   mechanism 3 % above the fin mechanism (t_rudder 0.70 / 0.75 / 0.78 / 0.80 mm:
+   V_rudder 367 / 404 / 431 / 448 m/s, V_fin 416-417 throughout), so that it is
+   not critical at the nominal point but is for ~30 % of the variants;
+4. ``v_dive`` 228 -> 277 m/s (margin 1.50).
 
-=====================================  ======  =====  =====  =====  ==========
-design                                 n       V_fin  COV    V_rud  COV / P(r<f)
-=====================================  ======  =====  =====  =====  ==========
-previous nominal (TE 4, sys 12/12)     100     324.1  1.1 %  329.9  3.1 % / 0.31
-TE 4.3                                 60      318.3  1.2 %  317.1  1.8 % / 0.75
-TE 4.5                                 60      313.0  1.3 %  314.1  1.3 % / 0.82
-TE 3.5, sys 18/6                       16      357.1  0.8 %  357.2  3.5 % / 0.56
-TE 3.5, sys 20/4                       40      344.5  2.3 %  378.2  6.8 % / 0.07
-**TE 3.6, sys 18/6 (this nominal)**    100     358.1  0.9 %  345.0  4.2 % / 0.81
-=====================================  ======  =====  =====  =====  ==========
+Two mechanisms (METHOD.md sec. 6, issue #5)
+-------------------------------------------
+``Vf = min(V_fin, V_rudder)``. The fin bending-torsion mechanism is the *narrow* one
+(COV 0.9 %): its torsion is carried mostly by differential bending of the spars at the
+clamped root of this low-aspect-ratio box (the caps, CBAR COV 0.02 over 274 bars,
+average out) rather than by the skins' shear, so the skins' 5 % panel scatter moves it
+little (on tail-gen 1.0: +0.8 % for +10 % skin ``g12``). The rudder mechanism is the
+*broad* one (COV 5.8 %): it crosses zero damping at a shallow slope and follows the
+rudder skins (``t_rudder``: +11 % speed for +4 % thickness near the nominal) and the
+trailing-edge masses. The roles are swapped with respect to METHOD.md's example (its
+mechanism 1 is the fin), and the nominal puts the broad mechanism's body *above* the
+narrow one: the population piles up in a narrow peak at V_fin and the rudder
+mechanism forms a broad *left* tail (METHOD.md's "dangerous" case). ``t_rudder`` or
+``rudder_te_mass`` move the rudder mechanism, and with it the weight of the left
+tail: ``t_rudder`` 0.75 mm makes the rudder mechanism critical at the nominal point.
 
-This nominal, 100 variants: ``Vf`` mean 342.7 m/s, SD 9.8 (COV 2.9 %), range 323.2
-to 360.4; histogram of ``Vf`` in 12 bins over that range: [4, 4, 11, 7, 12, 12, 10, 7,
-7, 8, 12, 6] (broad rudder body, 19 % of the variants in the fin peak at 349-369 m/s,
-SD 3.3). Repeated with ``seed=7``, 100 variants: V_fin 357.2 (COV 0.9 %), V_rudder
-343.5 (COV 4.5 %), P(r<f) 0.85, ``Vf`` 341.1 (COV 3.2 %), 20 bins over [317.5, 358.4]:
-[3, 0, 1, 3, 5, 4, 7, 4, 9, 7, 4, 5, 6, 5, 5, 6, 6, 6, 5, 9] (last bin the fin peak).
-Not reached: METHOD.md's overall COV of ~9 % (ours 2.9-3.2 %); the peak is modest at
-n = 100 and should be confirmed by the >= 2000-variant analysis
-(``analyses/tail_virtual_tests.py``). ``rudder_te_mass`` moves V_rudder and so the
-peak's weight (3.5 kg: P(r<f) 0.56); ``le_systems_mass``/``rear_systems_mass`` move V_fin.
+Measured (random fields only, no damage, seed 2026, ``mechanism_spread.py 100
+bins=16``): V_fin 415.9 m/s (COV 0.86 %), V_rudder 429.8 (COV 5.77 %), P(V_rudder <
+V_fin) 0.31; ``Vf`` 411.3 (COV 2.02 %, range 382.4-421.7), histogram in 16 bins
+[1, 1, 3, 1, 1, 2, 1, 4, 0, 5, 6, 10, 22, 23, 10, 10] (the fin peak in the last five
+bins, the broad rudder tail on the left). Not reached: METHOD.md's overall COV of
+~9 % (ours 2 %). tail-gen 1.0 had the opposite arrangement (broad rudder body at
+26 Hz, narrow fin peak on its right, COV 3.4 %).
 
 Side file ``tail_panels.json``
 ------------------------------
@@ -116,7 +116,7 @@ from pathlib import Path
 import numpy as np
 
 #: Version of the generator; stored in the deck header and the side file.
-GENERATOR_VERSION = "tail-gen 1.0"
+GENERATOR_VERSION = "tail-gen 1.1"
 
 
 # --------------------------------------------------------------------------------------
@@ -239,40 +239,40 @@ class TailDesign:
     web_element: str = "CQUAD4"  # spar webs: "CQUAD4" (PSHELL) or "CSHEAR" (PSHEAR)
     scale: float = 1.0
     # skins (MAT8 laminate, equivalent in-plane properties)
-    e1: float = 27.0e9
-    e2: float = 20.0e9
+    e1: float = 38.3e9
+    e2: float = 28.4e9
     nu12: float = 0.30
-    g12: float = 1.2e9
+    g12: float = 1.70e9
     rho_cfrp: float = 1580.0
     t_box_root: float = 0.0016
     t_box_tip: float = 0.0008
     t_le: float = 0.0020
-    t_rudder: float = 0.0012
+    t_rudder: float = 0.00078
     rudder_bending_ratio: float = 25.0  # sandwich skins: 12 I / T^3
     t_rib: float = 0.0025
     # spar webs (CQUAD4/PSHELL or CSHEAR/PSHEAR over MAT1, quasi-isotropic equivalent)
-    e_web: float = 13.5e9
+    e_web: float = 19.2e9
     nu_web: float = 0.30
     t_web_root: float = 0.003
     t_web_tip: float = 0.0015
     # caps, stringers (MAT1)
-    e_cap: float = 50.0e9
+    e_cap: float = 71.0e9
     nu_cap: float = 0.30
     rho_cap: float = 1580.0
-    cap_area_root: float = 1.5e-3
+    cap_area_root: float = 1.0e-3
     cap_area_tip: float = 3.0e-4
     rudder_cap_area: float = 1.5e-4
     rib_cap_area: float = 1.0e-4
     stringer_area: float = 1.2e-4
     # hinges and actuator (CBUSH)
-    k_hinge: float = 2.0e8  # translational [N/m]
-    k_actuator: float = 7.5e6  # lateral [N/m]
+    k_hinge: float = 2.84e8  # translational [N/m]
+    k_actuator: float = 1.065e7  # lateral [N/m]
     actuator_arm: float = 0.14  # [m] ahead of the hinge line
     actuator_z: tuple[float, ...] = (0.25, 0.55, 0.85)  # span fractions of the actuators
     # non-structural masses (CONM2) [kg]
     le_systems_mass: float = 18.0  # per station group on the front spar
     rear_systems_mass: float = 6.0
-    rudder_te_mass: float = 3.6  # [kg] per rudder trailing-edge station
+    rudder_te_mass: float = 2.4  # [kg] per rudder trailing-edge station
     n_rudder_te_masses: int = 5
     structural_damping: float = 0.02  # g of every mode (TABDMP1 via SDAMP)
     le_mass_x: float = 0.02  # chord fraction of the LE systems masses
@@ -285,7 +285,7 @@ class TailDesign:
     # aero / flutter
     mach: float = 0.50
     density: float = 1.225
-    v_dive: float = 228.0  # design dive speed V_D [m/s] (EAS = TAS at sea level)
+    v_dive: float = 277.0  # design dive speed V_D [m/s] (EAS = TAS at sea level)
     velocities: tuple[float, ...] = field(
         default_factory=lambda: tuple(float(v) for v in np.arange(100.0, 501.0, 10.0))
     )
