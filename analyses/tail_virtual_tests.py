@@ -14,8 +14,9 @@ mechanism, and the first-order second-moment (FOSM) estimate: ``V_f`` and its
 gradient with respect to the named standard-normal features at the mean point (forward
 differences of step ``--fd-step``), ``Var = sum (dV/dz_i)^2`` -- the linearised
 estimate METHOD.md sec. 4 says fails where the mechanism switches. The FOSM normal CDF
-is drawn on the CDF plot. Everything is written to ``--out-dir`` with a
-``summary.json``.
+is drawn on the CDF plot. Both experiments draw run ``i``'s random fields from the same
+stream, so the damage effect is also given run by run (paired differences). Everything
+is written to ``--out-dir`` with a ``summary.json``.
 
 Usage::
 
@@ -64,6 +65,34 @@ def fosm(evaluator, fd_step: float, which: str = "means") -> dict:
             "seconds": time.perf_counter() - t0,
             "largest_sensitivities": {evaluator.field_model.feature_names[i]: float(grad[i])
                                       for i in order}}
+
+
+def paired_damage_effect(undamaged, damaged) -> dict:
+    """Damage effect run by run: both experiments draw run ``i``'s random fields from the
+    same ``(seed, i)`` stream before the damage, so run ``i`` differs only by its damage.
+
+    Returns the relative change ``V_dam / V_undam - 1`` (mean, SD, extremes), the
+    largest drop with its element, and how many runs changed mechanism class.
+    """
+    common = np.intersect1d(undamaged["run"].values, damaged["run"].values)
+    u = undamaged.sel(run=common)
+    d = damaged.sel(run=common)
+    vu = u["flutter_speed"].values
+    vd = d["flutter_speed"].values
+    ok = np.isfinite(vu) & np.isfinite(vd)
+    if not ok.any():
+        return {"n": 0}
+    r = vd[ok] / vu[ok] - 1.0
+    names = [str(x) for x in d["feature"].values]
+    elem = d["features"].values[ok][:, names.index("damage.element")] \
+        if "damage.element" in names else np.full(r.size, np.nan)
+    i = int(np.argmin(r))
+    switched = (u["mechanism_class"].values.astype(str)[ok]
+                != d["mechanism_class"].values.astype(str)[ok])
+    return {"n": int(ok.sum()), "mean": float(r.mean()), "sd": float(r.std(ddof=1)),
+            "min": float(r.min()), "max": float(r.max()),
+            "largest_drop_element": int(elem[i]) if np.isfinite(elem[i]) else None,
+            "mechanism_switches": int(switched.sum())}
 
 
 def plot(ds, v_dive: float, title: str, path: Path, fosm_est: dict | None) -> None:
@@ -115,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-fosm", action="store_true")
     ap.add_argument("--fosm-features", choices=("means", "all"), default="means")
     ap.add_argument("--n-damaged", type=int, default=None,
-                    help="runs of the damaged experiment (default: --n)")
+                    help="runs of the damaged experiment (default: --n; 0: skip it)")
     ap.add_argument("--out-dir", type=Path, default=REPO_ROOT / "out" / "tail_virtual_tests")
     args = ap.parse_args(argv)
 
@@ -124,12 +153,16 @@ def main(argv: list[str] | None = None) -> int:
 
     args.out_dir.mkdir(parents=True, exist_ok=True)
     summary: dict = {"model": str(args.model), "n": args.n, "seed": args.seed}
+    stores = {}
     for label, damage in (("undamaged", "none"), ("damaged", f"size={args.damage_size}")):
         ev = TailEvaluator(args.model, damage=damage, seed=args.seed)
         v_dive = ev.v_dive
         n_runs = args.n if label == "undamaged" or args.n_damaged is None else args.n_damaged
+        if n_runs == 0:
+            continue
         ds = sample_virtual_tests(n=n_runs, damage=damage, out=args.out_dir / f"runs_{label}.nc",
                                   workers=args.workers, seed=args.seed, evaluator=ev)
+        stores[label] = ds
         s = summarize(ds)
         f = None
         if not args.no_fosm and label == "undamaged":
@@ -150,6 +183,15 @@ def main(argv: list[str] | None = None) -> int:
         if f is not None:
             print(f"   FOSM: mean {f['mean'] / v_dive:.4f}, COV {100 * f['cov']:.2f} % "
                   f"({f['mechanism']} at the mean point)")
+
+    pair = (paired_damage_effect(stores["undamaged"], stores["damaged"])
+            if len(stores) == 2 else {"n": 0})
+    summary["damage_effect_paired"] = pair
+    if pair["n"]:
+        print(f"damage effect, run by run ({pair['n']} pairs): V_f change mean "
+              f"{100 * pair['mean']:+.3f} %, SD {100 * pair['sd']:.3f} %, range "
+              f"{100 * pair['min']:+.3f} to {100 * pair['max']:+.3f} %; "
+              f"{pair['mechanism_switches']} mechanism switches")
 
     def clean(x):
         if isinstance(x, dict):

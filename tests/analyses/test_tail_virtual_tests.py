@@ -1,0 +1,79 @@
+"""analyses/tail_virtual_tests.py end to end on a coarse tail, and its paired damage effect."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from flutterrisk.settings import REPO_ROOT
+
+
+def _load(name: str, path):
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    assert spec.loader is not None
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def script():
+    return _load("tail_virtual_tests", REPO_ROOT / "analyses" / "tail_virtual_tests.py")
+
+
+def _store(runs, v, cls, elements=None):
+    names = ["a"] + (["damage.element"] if elements is not None else [])
+    feats = np.zeros((len(runs), len(names)))
+    if elements is not None:
+        feats[:, 1] = elements
+    return xr.Dataset(
+        {"flutter_speed": ("run", np.asarray(v, float)),
+         "mechanism_class": ("run", np.asarray(cls)),
+         "features": (("run", "feature"), feats)},
+        coords={"run": np.asarray(runs), "feature": names})
+
+
+def test_paired_effect_closed_form(script) -> None:
+    """Damaged = undamaged x (1 - 0.01 i) on common runs: mean/min/max of those factors."""
+    u = _store([0, 1, 2, 3], [400.0, 410.0, 420.0, np.nan], ["fin"] * 4)
+    d = _store([3, 2, 1, 0, 7], [390.0, 420.0 * 0.98, 410.0 * 0.99, 400.0, 1.0],
+               ["fin", "fin", "rudder", "fin", "fin"], elements=[5, 6, 7, 8, 9])
+    e = script.paired_damage_effect(u, d)
+    assert e["n"] == 3  # run 3 is NaN undamaged, run 7 only damaged
+    assert e["mean"] == pytest.approx(-0.01)
+    assert e["min"] == pytest.approx(-0.02) and e["max"] == pytest.approx(0.0, abs=1e-15)
+    assert e["sd"] == pytest.approx(0.01)
+    assert e["largest_drop_element"] == 6
+    assert e["mechanism_switches"] == 1
+
+
+def test_script_end_to_end_on_a_coarse_tail(script, tmp_path) -> None:
+    gen = _load("generate_tail", REPO_ROOT / "models" / "tail" / "generate_tail.py")
+    deck, _ = gen.generate(tmp_path / "m", scale=0.4, name="tail_coarse")
+    out = tmp_path / "out"
+    assert script.main(["--model", str(deck), "--n", "3", "--no-fosm", "--out-dir",
+                        str(out), "--damage-size", "120mm", "--seed", "5"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["undamaged"]["n_runs"] == 3 and s["damaged"]["n_runs"] == 3
+    assert (out / "cdf_hist_undamaged.png").stat().st_size > 1000
+    assert (out / "cdf_hist_damaged.png").stat().st_size > 1000
+    pair = s["damage_effect_paired"]
+    with xr.open_dataset(out / "runs_undamaged.nc") as u, \
+            xr.open_dataset(out / "runs_damaged.nc") as d:
+        both = (np.isfinite(u["flutter_speed"].sortby("run").values)
+                & np.isfinite(d["flutter_speed"].sortby("run").values))
+    assert pair["n"] == int(both.sum())
+    if pair["n"] >= 2:
+        assert -0.5 < pair["min"] <= pair["mean"] <= pair["max"] < 0.5
+    # n_damaged 0 skips the damaged experiment
+    out2 = tmp_path / "out2"
+    assert script.main(["--model", str(deck), "--n", "2", "--n-damaged", "0", "--no-fosm",
+                        "--out-dir", str(out2), "--seed", "5"]) == 0
+    s2 = json.loads((out2 / "summary.json").read_text())
+    assert "damaged" not in s2 and s2["damage_effect_paired"] == {"n": 0}
