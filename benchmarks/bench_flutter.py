@@ -9,7 +9,8 @@ table, 30 speeds 30..450 m/s, and refined to 0.1 % in speed) for
   Python loops, Brent refinement: ``_reference.flutter_speed_reference``),
 
 all on the same random stiffness variants, then the ratio and the n_jobs=1 vs 2
-scaling. Run: ``python benchmarks/bench_flutter.py [--variants N] [--reference M]``.
+scaling. Run: ``python benchmarks/bench_flutter.py [--variants N] [--reference M] [--repeat R]``
+(best of R timed runs each).
 Timings exclude numba compilation (one warm-up call).
 """
 
@@ -30,9 +31,11 @@ def _problem():
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--variants", type=int, default=200)
+    ap.add_argument("--variants", type=int, default=2000)
     ap.add_argument("--reference", type=int, default=4)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="timed repetitions of each batch; the best is reported")
     args = ap.parse_args(argv)
 
     from flutterrisk.flutter._reference import aero_table, flutter_speed_reference
@@ -52,12 +55,17 @@ def main(argv: list[str] | None = None) -> int:
     cpu_rates: dict[str, float] = {}
 
     def rate(fn, nvar, label=None):
-        t0, c0 = time.perf_counter(), time.process_time()
-        out = fn()
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        """Best of ``--repeat`` runs (wall and CPU), so one stall of a shared machine
+        does not decide a rate or a thread-scaling ratio."""
+        best_wall = best_cpu = np.inf
+        for _ in range(max(1, args.repeat)):
+            t0, c0 = time.perf_counter(), time.process_time()
+            out = fn()
+            best_wall = min(best_wall, time.perf_counter() - t0)
+            best_cpu = min(best_cpu, time.process_time() - c0)
         if label:
-            cpu_rates[label] = nvar / max(cpu, 1e-12)
-        return nvar / wall, out
+            cpu_rates[label] = nvar / max(best_cpu, 1e-12)
+        return nvar / best_wall, out
 
     solve_batch(prob, ms[:2], ks[:2], extrapolate=True)  # compile
     r_pk, res_pk = rate(lambda: solve_batch(prob, ms, ks, extrapolate=True), args.variants,
