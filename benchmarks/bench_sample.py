@@ -12,12 +12,13 @@ Prints, in the same run:
 * the baseline: the same variant rebuilt from scratch (``FEModel.from_deck`` of the
   modified deck), same modes and flutter solution, and the ratio;
 * throughput with 1 and 2 local workers (joblib/loky, workers warmed up first so
-  their one-off chain build is not timed), and the ratio (target >= 1.8x).
+  their one-off chain build is not timed; best of ``--repeat`` runs of ``--n-throughput``
+  new variants each), and the ratio (target >= 1.8x).
 
 Timings on a machine shared with other jobs are inflated; the script says how many
 CPUs it saw.
 
-Usage: ``python benchmarks/bench_sample.py [--n-variants 4] [--n-throughput 32]``
+Usage: ``python benchmarks/bench_sample.py [--n-variants 4] [--n-throughput 48] [--repeat 2]``
 """
 
 from __future__ import annotations
@@ -38,7 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--model", type=Path, default=REPO_ROOT / "models" / "tail" / "tail.bdf")
     ap.add_argument("--n-variants", type=int, default=4)
-    ap.add_argument("--n-throughput", type=int, default=32)
+    ap.add_argument("--n-throughput", type=int, default=48)
+    ap.add_argument("--repeat", type=int, default=2,
+                    help="timed throughput runs per worker count; the best is reported")
     ap.add_argument("--blas-threads", type=int, default=1,
                     help="BLAS threads per variant (0: the library's default)")
     args = ap.parse_args(argv)
@@ -109,11 +112,16 @@ def main(argv: list[str] | None = None) -> int:
     for workers in (1, 2):
         run_batch(ev, range(20_000, 20_000 + 4 * workers), len(ev.feature_names),
                   workers=workers, progress=False)  # warm the workers
-        t = time.perf_counter()
-        run_batch(ev, range(30_000, 30_000 + n), len(ev.feature_names), workers=workers,
-                  progress=False)
-        res[workers] = n / (time.perf_counter() - t)
-        print(f"throughput, {workers} worker(s): {res[workers]:.3f} variants/s")
+        rates = []
+        for rep in range(args.repeat):
+            start = 30_000 + rep * n  # new variants each time (same for 1 and 2 workers)
+            t = time.perf_counter()
+            run_batch(ev, range(start, start + n), len(ev.feature_names), workers=workers,
+                      progress=False)
+            rates.append(n / (time.perf_counter() - t))
+        res[workers] = max(rates)
+        print(f"throughput, {workers} worker(s): {res[workers]:.3f} variants/s (best of "
+              f"{args.repeat}: " + ", ".join(f"{r:.3f}" for r in rates) + ")")
     print(f"2 workers / 1 worker = {res[2] / res[1]:.2f}x (target >= 1.8x)")
     return 0
 
