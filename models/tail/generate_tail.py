@@ -91,7 +91,27 @@ V_fin) 0.31; ``Vf`` 411.3 (COV 2.02 %, range 382.4-421.7), histogram in 16 bins
 [1, 1, 3, 1, 1, 2, 1, 4, 0, 5, 6, 10, 22, 23, 10, 10] (the fin peak in the last five
 bins, the broad rudder tail on the left). Not reached: METHOD.md's overall COV of
 ~9 % (ours 2 %). tail-gen 1.0 had the opposite arrangement (broad rudder body at
-26 Hz, narrow fin peak on its right, COV 3.4 %).
+26 Hz, narrow fin peak on its right, COV 3.4 %). 2 x 2000 runs
+(``analyses/tail_virtual_tests.py``, ``docs/results/tail_virtual_tests/``): undamaged
+``V_f / V_D`` 1.4803, COV 2.54 % (fin 1356 runs, COV 0.87 %; rudder 644, COV 3.19 %);
+with ``--set t_rudder=0.00075`` the rudder mechanism becomes the broad body (1396 runs)
+and the fin mechanism a narrow peak on its right (COV 4.09 % overall).
+
+An 18 Hz mode taking part (searched, not adopted)
+-------------------------------------------------
+A random search (700 designs, 12 sizing/mass parameters, frequencies rescaled to a
+13 Hz flutter point) found one family where modes near 16 and 18 Hz both take part:
+``--set t_rudder=0.00047 k_actuator=6.64e6 balance_mass=5.67 rudder_te_mass=1.54
+cap_area_root=1.31e-3 actuator_arm=0.24 t_box_root=0.0014 t_le=0.0031
+le_systems_mass=14.35 rear_systems_mass=9.6 g12=1.597e9 e_cap=5.33e10 e1=40.2e9
+e2=29.8e9 e_web=20.2e9 k_hinge=2.98e8``: modes 5.94, 15.42 (fin torsion), 18.32 Hz
+(rudder rotation with fin torsion); flutter 409.7 m/s at 12.96 Hz, participation
+0.56 / 0.28 / 0.15 of those three; rudder mechanism (28.7 Hz) at 422.0 m/s; 60
+variants: ``Vf`` COV 1.21 %, P(rudder critical) 0.40. Not adopted: the 15.4 Hz mode
+carries 48 % of its kinetic energy in the rudder, so the fin/rudder class of the
+critical point flips on that mode's share crossing 50 % (23 of 60 variants), and the
+mechanism split the virtual tests report would follow the labelling rule rather than
+the physics.
 
 Side file ``tail_panels.json``
 ------------------------------
