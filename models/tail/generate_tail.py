@@ -99,7 +99,7 @@ and the fin mechanism a narrow peak on its right (COV 4.09 % overall).
 
 An 18 Hz mode taking part (searched, not adopted)
 -------------------------------------------------
-A random search (586 designs, 12 sizing/mass parameters, frequencies rescaled to a
+A random search (657 designs, 12 sizing/mass parameters, frequencies rescaled to a
 13 Hz flutter point) found one family where modes near 16 and 18 Hz both take part:
 ``--set t_rudder=0.00047 k_actuator=6.64e6 balance_mass=5.67 rudder_te_mass=1.54
 cap_area_root=1.31e-3 actuator_arm=0.24 t_box_root=0.0014 t_le=0.0031
