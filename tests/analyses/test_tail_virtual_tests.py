@@ -2,29 +2,18 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 
 import numpy as np
 import pytest
 import xarray as xr
 
-from flutterrisk.settings import REPO_ROOT
-
-
-def _load(name: str, path):
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    assert spec.loader is not None
-    spec.loader.exec_module(mod)
-    return mod
+from _scripts import load_script, load_tail_generator
 
 
 @pytest.fixture(scope="module")
 def script():
-    return _load("tail_virtual_tests", REPO_ROOT / "analyses" / "tail_virtual_tests.py")
+    return load_script("analyses/tail_virtual_tests.py", "tail_virtual_tests")
 
 
 def _store(runs, v, cls, elements=None):
@@ -54,7 +43,7 @@ def test_paired_effect_closed_form(script) -> None:
 
 
 def test_script_end_to_end_on_a_coarse_tail(script, tmp_path) -> None:
-    gen = _load("generate_tail", REPO_ROOT / "models" / "tail" / "generate_tail.py")
+    gen = load_tail_generator()
     deck, _ = gen.generate(tmp_path / "m", scale=0.4, name="tail_coarse")
     out = tmp_path / "out"
     assert script.main(["--model", str(deck), "--n", "3", "--no-fosm", "--out-dir",

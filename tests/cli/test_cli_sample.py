@@ -2,23 +2,17 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 
 import pytest
 
+from _scripts import load_tail_generator
 from flutterrisk.cli import main
-from flutterrisk.settings import REPO_ROOT
 
 
 @pytest.fixture(scope="module")
 def coarse_deck(tmp_path_factory):
-    path = REPO_ROOT / "models" / "tail" / "generate_tail.py"
-    spec = importlib.util.spec_from_file_location("generate_tail", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["generate_tail"] = mod
-    spec.loader.exec_module(mod)
+    mod = load_tail_generator()
     # one shared folder: the evaluator's per-process chain cache (keyed by path and
     # hash) is then built once for both test files when they run in one process
     out = tmp_path_factory.getbasetemp() / "tail_coarse_shared"

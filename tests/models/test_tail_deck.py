@@ -4,14 +4,13 @@ stated V_D, a second mechanism near enough for scatter to switch to it)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 import warnings
 
 import numpy as np
 import pytest
 
+from _scripts import load_tail_generator
 from flutterrisk.settings import REPO_ROOT
 from flutterrisk.virtual_tests.features import mechanism_class, rudder_energy_fractions
 from flutterrisk.virtual_tests.tail import TailEvaluator, _selected_mode_indices
@@ -19,18 +18,9 @@ from flutterrisk.virtual_tests.tail import TailEvaluator, _selected_mode_indices
 TAIL = REPO_ROOT / "models" / "tail"
 
 
-def _generator():
-    spec = importlib.util.spec_from_file_location("generate_tail", TAIL / "generate_tail.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["generate_tail"] = mod
-    assert spec.loader is not None
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_shipped_deck_is_the_generators_output(tmp_path) -> None:
     """Regenerating with the defaults gives the shipped deck and side file byte for byte."""
-    deck, side = _generator().generate(tmp_path, 1.0, "tail")
+    deck, side = load_tail_generator().generate(tmp_path, 1.0, "tail")
     assert deck.read_bytes() == (TAIL / "tail.bdf").read_bytes()
     assert json.loads(side.read_text()) == json.loads((TAIL / "tail_panels.json").read_text())
 

@@ -2,28 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
 
-from flutterrisk.settings import REPO_ROOT
-
-
-def load_generator():
-    path = REPO_ROOT / "models" / "tail" / "generate_tail.py"
-    spec = importlib.util.spec_from_file_location("generate_tail", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["generate_tail"] = mod
-    assert spec.loader is not None
-    spec.loader.exec_module(mod)
-    return mod
+from _scripts import load_tail_generator
 
 
 @pytest.fixture(scope="session")
 def coarse_tail(tmp_path_factory) -> tuple[Path, Path]:
     """(deck, side file) of the tail at mesh scale 0.4."""
-    gen = load_generator()
+    gen = load_tail_generator()
     out = tmp_path_factory.mktemp("tail")
     return gen.generate(out, scale=0.4, name="tail_coarse")
