@@ -55,26 +55,42 @@ density until flutter must). ``flutterrisk.virtual_tests.matched`` finds the neu
 density per mechanism class with the batch p-k kernel; flutter speeds are EAS and
 the margin V_f / V_D is a result.
 
-*Nominal (flutterrisk FE + DLM + matched search, 2026-12-16).* Modes 5.37 Hz (fin
-bending, 26 % of its kinetic energy in the rudder), 15.33 (rudder rotation, 82 %),
-23.35 (fin torsion with rudder, 58 %), 23.46 (fin torsion, 23 %), 32.91, 34.05 Hz.
-Flutter **336.2 m/s EAS at 12.18 Hz** (density ratio 1.18), ``V_f / V_D = 1.815``:
-fin bending (participation 0.92) driven by the 23.3 Hz torsion/rudder mode (0.05)
-and the 15.3 Hz rudder rotation (0.03); the deck's own PKNL list solved by
-``solve_pk`` gives 336.21 m/s, 12.182 Hz. Its class is "rudder" because the 23.35 Hz
-mode carries 58 % of its energy in the rudder; no second crossing of the other class
-lies below 2.6 V_D. Against METHOD.md's reference (13 Hz, modes ~16 and ~18 Hz taking
-part, margin ~1.57): the flutter frequency is near (12.2 Hz), the participating modes
-are 5.4 and 23.3 Hz (the 15.3 Hz rudder rotation takes part at 3 %), the margin is
-1.82. Searched on the way (single-parameter changes of this design, matched EAS /
-V_D): ``rudder_te_mass`` 3 -> 1.99 (class fin, 13.1 Hz), 4.5 -> 1.82, 5 -> 1.77,
-6 -> 1.61 (11.1 Hz); ``k_actuator`` 4e6 with 6 kg -> 1.39; ``k_actuator`` 3e7 -> 1.92
-(13.03 Hz); 3e7 with 8 kg -> 1.64; 1.5e7 with 8 kg and ``t_rudder`` 0.8 mm -> 1.54
-(11.2 Hz, modes 14.2 and 18.5 Hz both rudder-dominated): every one of these has a
-single crossing below 2.6 V_D. The mechanism is one
-physical family (fin bending with torsion/rudder) whose class label flips with the
-rudder share of the 23 Hz mode, so METHOD.md's picture (a broad fin mechanism and a
-separate narrow rudder mechanism on its right) is *not* reproduced by this design.
+*Nominal (flutterrisk FE + DLM + matched search, 2026-12-16, session 5).* Modes 5.48 Hz
+(fin bending), 18.26 (rudder rotation), 23.68 (fin torsion, LE-heavy), 24.79 (fin
+torsion with rudder), 30.70 (second torsion with rudder), 39.29 Hz. Two mechanisms
+below 2.6 V_D, classed by the participation of the fin's first bending mode
+(``mechanism_classes`` in the side file, threshold 0.5):
+
+* **torsion_rudder** (critical): **341.5 m/s EAS at 27.7 Hz, V_f / V_D = 1.844**; modes
+  30.7 Hz (participation 0.40), 18.3 Hz rudder rotation (0.24), 24.8 Hz torsion (0.22),
+  bending (0.14). A soft ("hump") crossing: along the matched line its damping peaks
+  only ~+0.005 above zero and its slope dg/dV is ~10x smaller than the other's, so the
+  scatter of the skins, the LE and rudder masses moves it a lot, and in some variants
+  it does not cross at all: the broad mechanism (METHOD.md sec. 6, mechanism 1).
+* **bending_torsion**: 377.0 m/s EAS at 12.4 Hz, ``V_f / V_D = 2.036``; fin bending
+  (participation ~0.89) with the 24.8 Hz torsion. A hard crossing (steep g(V)) set by
+  the bending/torsion frequencies and the rudder's mass: the narrow mechanism, on the
+  right of the first one's spread (METHOD.md's picture).
+
+How the default was found (session 5): with ``rudder_te_mass`` 4.5 (the session-4
+design) the bending-torsion flutter at 1.81 V_D was the only crossing; lowering the
+trailing-edge mass to 2 kg raises it to ~2.04 and lets a second branch (the 30 Hz
+torsion-rudder mode) approach neutral stability; the leading-edge systems mass
+(``le_systems_mass``, 1 -> 3.25 kg per station pair) then raises that hump just above
+zero (1: no crossing on the matched line; 3: crosses in about half the variants;
+3.5: in ~90 %). A fixed-density V-g (the first search) was misleading here: the
+torsion-rudder crossing is TAS-limited at low density and only the matched line at
+M 0.89 tells whether it exists. Variant with the narrow peak on the *left*: no single
+parameter was found (session 5, nominal matched search): every one that lowers the
+bending-torsion speed (``rudder_te_mass`` 4 or 5, ``rear_mass_x`` 0.70/0.76,
+``rear_systems_mass`` 14/18) also removes the torsion-rudder crossing, and ``k_actuator``
+or ``le_systems_mass`` move the torsion-rudder one only. The two-parameter variant
+``--set rudder_te_mass=4 --set le_systems_mass=5`` gives bending-torsion 1.915 and
+torsion-rudder 1.976 V_D at the nominal (not yet run as a Monte Carlo study).
+Against METHOD.md's reference (flutter ~13 Hz, modes ~16 and ~18 Hz
+taking part, margin ~1.57): the main mechanism flutters at 27.7 Hz with the 18.3 Hz
+rudder rotation taking part, the second at 12.4 Hz; the margin is 1.84. A lower margin
+needs a softer or heavier box, which lowers every frequency further from the reference.
 
 The article is *representative*, not any real aircraft's: a swept, tapered fin with a
 two-spar torsion box, a leading-edge (LE) skin, ribs, and a rudder on hinge springs
@@ -523,10 +539,10 @@ class TailDesign2(TailDesign):
     k_hinge: float = 4.0e8
     k_actuator: float = 7.0e6
     actuator_arm: float = 0.14
-    le_systems_mass: float = 1.0
+    le_systems_mass: float = 3.25
     rear_systems_mass: float = 10.0
     rear_mass_x: float = 0.64
-    rudder_te_mass: float = 4.5
+    rudder_te_mass: float = 2.0
     hinge_fitting_mass: float = 1.0
     actuator_mass: float = 4.0
     balance_mass: float = 0.0
@@ -1207,6 +1223,12 @@ def side_file(tm: TailModel, deck_path: Path, deck_sha: str) -> dict:
         out["matched_point"] = {"mach": d.mach, "rho_ref": RHO0, "atmosphere": "ISA",
                                 "v_max_eas": float(eas[-1]), "v_min_eas": float(eas[0])}
         out["laminates"] = tm.laminates
+        # Both mechanisms of tail-gen 2 involve fin torsion and the rudder; what tells
+        # them apart is the fin's first bending mode (participation ~0.9 in the
+        # bending-torsion flutter, ~0.15 in the torsion-rudder one).
+        out["mechanism_classes"] = {"rule": "first_mode_participation",
+                                    "names": ["bending_torsion", "torsion_rudder"],
+                                    "threshold": 0.5}
         fin = sum(m for p, _, _, m in tm.lumped if p == "fin")
         rud = sum(m for p, _, _, m in tm.lumped if p == "rudder")
         out["mass_budget"] = {"fin_structure_lumped": round(fin, 3),

@@ -10,11 +10,17 @@ Mechanism classes: a natural mode is *rudder-dominated* when more than half of i
 modal kinetic energy (``phi^T M phi`` restricted to the rudder's DOFs over the total)
 sits in the rudder; a flutter point is of class ``"rudder"`` when one of its two most
 participating modes is rudder-dominated, else ``"fin"`` (fin bending-torsion).
+
+A deck's side file may declare another rule (``"mechanism_classes"``, see
+:func:`mechanism_classifier`): tail-gen 2 classes a flutter point by the
+participation of the fin's first bending mode, because both of its mechanisms
+involve fin torsion and the rudder, and only the bending share tells them apart.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -64,3 +70,52 @@ def mechanism_class(participation: Sequence[float], rudder_fraction: np.ndarray,
         return ""
     top = np.argsort(-p)[:2]
     return "rudder" if np.any(np.asarray(rudder_fraction)[top] > threshold) else "fin"
+
+
+RUDDER_ENERGY_CLASSES: tuple[str, ...] = ("fin", "rudder")
+
+
+def mechanism_classifier(spec: dict | None, rudder_fraction: np.ndarray
+                         ) -> tuple[tuple[str, ...], Callable[[Any], str]]:
+    """Class names and the participation -> class rule a deck's side file declares.
+
+    Parameters
+    ----------
+    spec : dict or None
+        The side file's ``"mechanism_classes"`` entry. ``None`` (or ``{"rule":
+        "rudder_energy"}``): classes ``("fin", "rudder")`` by
+        :func:`mechanism_class`. ``{"rule": "first_mode_participation", "names":
+        [A, B], "threshold": t}``: class ``A`` when the first (lowest) used mode's
+        participation is at least ``t``, else ``B``.
+    rudder_fraction : (n_modes,) array
+        Rudder energy fraction of each used mode (the ``rudder_energy`` rule).
+
+    Raises
+    ------
+    InputError
+        Unknown rule, or names/threshold missing or malformed (the message names it).
+    """
+    if spec is None or spec.get("rule", "rudder_energy") == "rudder_energy":
+        fr = np.asarray(rudder_fraction, dtype=float)
+        return RUDDER_ENERGY_CLASSES, lambda q: mechanism_class(list(q), fr)
+    rule = spec.get("rule")
+    if rule != "first_mode_participation":
+        raise InputError(f"mechanism_classes: unknown rule {rule!r}; valid: "
+                         "'rudder_energy', 'first_mode_participation'")
+    names = spec.get("names")
+    if not (isinstance(names, (list, tuple)) and len(names) == 2
+            and all(isinstance(n, str) and n for n in names) and names[0] != names[1]):
+        raise InputError(f"mechanism_classes: 'names' must be two distinct class names, "
+                         f"got {names!r}")
+    t = spec.get("threshold")
+    if not isinstance(t, (int, float)) or not 0.0 < float(t) < 1.0:
+        raise InputError(f"mechanism_classes: 'threshold' must be in (0, 1), got {t!r}")
+    first, other, thr = str(names[0]), str(names[1]), float(t)
+
+    def classify(q: Any) -> str:
+        p = np.asarray(q, dtype=float)
+        if p.size == 0:
+            return ""
+        return first if p[0] >= thr else other
+
+    return (first, other), classify

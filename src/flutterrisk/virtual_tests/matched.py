@@ -162,7 +162,16 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
             v, f, part, mech, mode, status = solve(prob)
             res.n_solves += 1
             if status.startswith("failed"):
-                raise _SweepFailed(status)
+                if not found:
+                    raise _SweepFailed(status)
+                # A restart just above a crossing: the branch that crossed is unstable
+                # there and its roots may not converge further on; the crossings below
+                # stand, the next one is "not found" at this density (recorded).
+                res.warnings.append(f"sweep above V={start:.6g} at density ratio "
+                                    f"{sigma:.4g} {status}: next crossing not searched")
+                found.append(Crossing(sigma, float("inf"), float("nan"), np.zeros(0), "", 0,
+                                      "none"))
+                break
             if not np.isfinite(v):
                 found.append(Crossing(sigma, float("inf"), float("nan"), np.zeros(0), "", 0,
                                       "none"))
@@ -192,25 +201,12 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
                 c = lowest(s, cls)
                 if c is None:
                     continue
-            hist: list[tuple[float, float]] = []  # (ln sigma, ln sigma_next - ln sigma)
-            for _ in range(max_iter):
-                s_new = sigma_at_eas(min(c.eas, 4.0 * v_max_eas), mach)
-                hist.append((math.log(s), math.log(s_new) - math.log(s)))
-                if abs(c.eas / eas_at_sigma(s, mach) - 1.0) < eas_tol:
-                    break
-                if len(hist) >= 2 and hist[-1][1] != hist[-2][1]:  # secant on the residual
-                    (x0, r0), (x1, r1) = hist[-2], hist[-1]
-                    x2 = x1 - r1 * (x1 - x0) / (r1 - r0)
-                    s_new = math.exp(min(max(x2, x1 - 1.0), x1 + 1.0))
-                s = s_new
-                c2 = lowest(s, cls)
-                if c2 is None:
-                    c = None
-                    break
-                c = c2
-            else:
-                res.warnings.append(f"matched point of class {cls!r} not converged in "
-                                    f"{max_iter} iterations")
+            def at(x: float, k: str = cls) -> Crossing | None:
+                return lowest(math.exp(x), k)
+
+            c = _solve_matched(at, math.log(s), c, mach,
+                               eas_tol, max_iter, math.log(sigma_at_eas(v_min_eas, mach)),
+                               math.log(s_top), res.warnings, cls)
             if c is not None and c.eas <= v_max_eas:
                 res.by_class[cls] = c
     except _SweepFailed as exc:
@@ -225,6 +221,89 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
 
 class _SweepFailed(Exception):
     pass
+
+
+def _solve_matched(lowest: Callable[[float], Crossing | None], x: float, c: Crossing,
+                   mach: float, eas_tol: float, max_iter: int, x_min: float, x_max: float,
+                   warnings_out: list[str], cls: str) -> Crossing | None:
+    """Density ratio where a class's crossing EAS equals the matched EAS at ``mach``.
+
+    ``x = ln sigma``; the residual ``r(x) = ln EAS_c(x) - ln EAS_M(x)`` (crossing EAS
+    against the EAS the Mach number gives at that density) decreases with ``x`` for
+    any mechanism whose crossing TAS falls less than ``1/sqrt(sigma)``. Fixed-point
+    steps first (they converge in 2-4 solves for hard flutter); when they stall or
+    oscillate (a soft, "hump" mechanism's crossing moves a lot with density), the
+    bracket they produced is closed by the Illinois false-position method. A density
+    where the class is not found counts as ``r > 0`` (its crossing lies above the
+    sweep). Returns the converged crossing, or None (warning recorded) if none is
+    found inside ``[x_min, x_max]``.
+    """
+    def resid(cc: Crossing | None, xx: float) -> float:
+        if cc is None:
+            return math.inf
+        return math.log(cc.eas) - math.log(eas_at_sigma(math.exp(xx), mach))
+
+    pts: dict[float, tuple[float, Crossing | None]] = {x: (resid(c, x), c)}
+    tol = math.log1p(eas_tol)
+    cur: Crossing | None = c
+    for _ in range(min(3, max_iter)):  # fixed-point steps
+        r = pts[x][0]
+        if abs(r) < tol:
+            return cur
+        if not math.isfinite(r):
+            break
+        x_new = min(max(math.log(sigma_at_eas(min(cur.eas, 1e6), mach)), x_min), x_max) \
+            if cur is not None else x_max
+        if x_new in pts:
+            break
+        x, cur = x_new, lowest(x_new)
+        pts[x] = (resid(cur, x), cur)
+    r_now = pts[x][0]
+    if abs(r_now) < tol:
+        return cur
+    # bracket: the largest x with r > 0 and the smallest x with r < 0
+    for _ in range(2 * max_iter):
+        pos = [(xx, rr) for xx, (rr, _) in pts.items() if rr > 0]
+        neg = [(xx, rr) for xx, (rr, _) in pts.items() if rr < 0]
+        if pos and neg:
+            break
+        if not neg:  # crossing above the matched EAS everywhere so far: raise density
+            xn = max(pts) + 0.4
+            if max(pts) >= x_max:
+                return None
+            xn = min(xn, x_max)
+        else:  # below everywhere so far: lower the density
+            if min(pts) <= x_min:
+                return None
+            xn = max(min(pts) - 0.4, x_min)
+        cc = lowest(xn)
+        pts[xn] = (resid(cc, xn), cc)
+    else:
+        return None
+    (xa, ra), (xb, rb) = max(pos), min(neg)
+    side = 0
+    for _ in range(4 * max_iter):
+        ra_f = ra if math.isfinite(ra) else 1.0
+        xn = xb - rb * (xb - xa) / (rb - ra_f) if math.isfinite(ra) else 0.5 * (xa + xb)
+        if not (min(xa, xb) < xn < max(xa, xb)):
+            xn = 0.5 * (xa + xb)
+        cc = lowest(xn)
+        rn = resid(cc, xn)
+        if abs(rn) < tol or abs(xb - xa) < 1e-9:
+            return cc
+        if rn > 0:
+            xa, ra = xn, rn
+            if side == 1:
+                rb *= 0.5
+            side = 1
+        else:
+            xb, rb = xn, rn
+            if side == -1 and math.isfinite(ra):
+                ra *= 0.5
+            side = -1
+    warnings_out.append(f"matched point of class {cls!r} not converged in {4 * max_iter} "
+                        "bracketing steps")
+    return cc
 
 
 def _batch_solver(prob: Any) -> tuple[float, float, np.ndarray, str, int, str]:

@@ -50,16 +50,18 @@ from flutterrisk.uncertainty.damage import DamageModel, damage_features, parse_d
 from flutterrisk.uncertainty.random_fields import RandomFieldModel, load_panels
 from flutterrisk.uncertainty.variants import StructuralVariant, build_variant
 from flutterrisk.virtual_tests.features import (
+    RUDDER_ENERGY_CLASSES,
     feature_names,
-    mechanism_class,
+    mechanism_classifier,
     rudder_energy_fractions,
 )
 from flutterrisk.virtual_tests.matched import RHO0, lowest_by_class, matched_search, sigma_at_eas
 from flutterrisk.virtual_tests.sample import run_rng
 from flutterrisk.virtual_tests.store import RunResult
 
-#: mechanism classes searched per run (``class_flutter_speed``)
-CLASSES: tuple[str, ...] = ("fin", "rudder")
+#: default mechanism classes searched per run (``class_flutter_speed``); a side file's
+#: ``"mechanism_classes"`` entry may declare others (features.mechanism_classifier)
+CLASSES: tuple[str, ...] = RUDDER_ENERGY_CLASSES
 
 
 def side_file_for(deck: Path) -> Path:
@@ -327,8 +329,8 @@ class TailEvaluator:
             used = _selected_mode_indices_hz(dm.frequencies_hz, modes)
             fr = rudder_energy_fractions(modes.shapes[:, used], ch.mass_g, ch.rudder_dofs) \
                 if ch.rudder_dofs.size else np.zeros(used.size)
-            res = matched_search(prob, ms["mach"], lambda q: mechanism_class(list(q), fr),
-                                 CLASSES,
+            classes, classify = mechanism_classifier(self.side.get("mechanism_classes"), fr)
+            res = matched_search(prob, ms["mach"], classify, classes,
                                  ms["v_min_eas"], ms["v_max_eas"],
                                  sigma_start=ms["sigma_start"])
         msgs = [f"{w.category.__name__}: {w.message}" for w in caught] + res.warnings
@@ -534,10 +536,11 @@ class TailEvaluator:
                 if part.size and ch.rudder_dofs.size:
                     fr = rudder_energy_fractions(modes.shapes[:, fast["used"]], ch.mass_g,
                                                  ch.rudder_dofs)
-                    out.mechanism_class = mechanism_class(part, fr)
+                    classes, classify = mechanism_classifier(
+                        self.side.get("mechanism_classes"), fr)
+                    out.mechanism_class = classify(part)
                     prob = fast["problem"]
-                    by = lowest_by_class(prob, lambda q: mechanism_class(list(q), fr),
-                                         CLASSES)
+                    by = lowest_by_class(prob, classify, classes)
                     out.class_flutter_speed = {c: (x.tas if x else float("nan"))
                                                for c, x in by.items()}
                     out.class_flutter_frequency = {c: (x.frequency if x else float("nan"))
@@ -609,7 +612,8 @@ class TailEvaluator:
             if n and ch.rudder_dofs.size:
                 sel = _selected_mode_indices(sc, modes, n)
                 fr = rudder_energy_fractions(modes.shapes[:, sel], ch.mass_g, ch.rudder_dofs)
-                out.mechanism_class = mechanism_class(p.participation, fr)
+                out.mechanism_class = mechanism_classifier(
+                    self.side.get("mechanism_classes"), fr)[1](p.participation)
         out.elapsed = time.perf_counter() - t0
         return out
 
