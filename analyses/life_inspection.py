@@ -27,10 +27,10 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 from dataclasses import replace
 from pathlib import Path
 
+from flutterrisk.jsonio import write_json
 from flutterrisk.life.model import INSTRUMENTAL_POD, Inspection, visual_inspection
 from flutterrisk.life.simulate import ImportanceSampling, LifeConfig, simulate_lives
 
@@ -93,10 +93,10 @@ def main(argv: list[str] | None = None) -> int:
         wr = csv.DictWriter(fh, fieldnames=list(rows[0]))
         wr.writeheader()
         wr.writerows(rows)
-    (out / "life_inspection.json").write_text(json.dumps(
-        {"margin": args.margin, "lives_per_point": args.lives,
-         "importance": {"rate_factor": args.rate_factor, "size_factor": args.size_factor},
-         "rows": rows}, indent=2))
+    write_json(out / "life_inspection.json", {
+        "margin": args.margin, "lives_per_point": args.lives,
+        "importance": {"rate_factor": args.rate_factor, "size_factor": args.size_factor},
+        "rows": rows})
 
     import matplotlib.pyplot as plt
 

@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flutterrisk.jsonio import write_json
 from flutterrisk.life.model import DamageType, RuleOfMixturesModel
 from flutterrisk.life.simulate import ImportanceSampling, LifeConfig, simulate_lives
 from flutterrisk.reliability.airspeed import FLAPS_RETRACTED, log1mexp
@@ -205,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
                "importance": {"rate_factor": imp.rate_factor, "size_factor": imp.size_factor,
                               "x_spread": args.x_spread},
                "rows": rows, "extra_margin": extra}
-    (out / "life_margin.json").write_text(json.dumps(summary, indent=2))
+    write_json(out / "life_margin.json", summary)
     for e in extra:
         print(f"undamaged m={e['margin_undamaged']:.3f}: damaged needs "
               f"{e['margin_damaged_same_pof']:.4f} ({e['extra_margin_percent']:+.1f} %)")

@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 from pathlib import Path
 
+from flutterrisk.jsonio import write_json
 from flutterrisk.life.history import FLAPS, history_pof, parse_history
 
 
@@ -55,10 +55,10 @@ def main(argv: list[str] | None = None) -> int:
         wr = csv.DictWriter(fh, fieldnames=list(rows[0]))
         wr.writeheader()
         wr.writerows(rows)
-    (out / "life_worked_example.json").write_text(json.dumps(
-        {"history": args.history, "airspeed": {k: {"mu": a.mu, "beta": a.beta}
-                                                for k, a in FLAPS.items()},
-         "results": result}, indent=2))
+    write_json(out / "life_worked_example.json", {
+        "history": args.history,
+        "airspeed": {k: {"mu": a.mu, "beta": a.beta} for k, a in FLAPS.items()},
+        "results": result})
 
     import matplotlib.pyplot as plt
 
