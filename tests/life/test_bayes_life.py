@@ -198,3 +198,34 @@ def test_posterior_life_pof_uses_the_draws() -> None:
     hi = posterior_life_pof(az.from_dict(posterior=post), cfg, n_draws=2, n_lives=5000,
                             rng=3)
     assert hi["mean"] > res["mean"]
+
+
+def test_posterior_life_pof_uses_pod_draws() -> None:
+    # POD draws equal to the configured instrumental curve reproduce the plain
+    # simulation draw by draw; an instrumental POD that never finds anything (a50 =
+    # 1e4 mm) gives a higher life POF (damages stay unrepaired); the report carries
+    # the credible interval at the requested level and the Monte Carlo SEs
+    az = pytest.importorskip("arviz")
+    from flutterrisk.bayes.life_model import posterior_life_pof
+    from flutterrisk.life.simulate import LifeConfig, simulate_lives
+
+    cfg = LifeConfig(margin=1.15)
+    c = INSTRUMENTAL_POD
+    post = {"a50": np.full((1, 3, 1), c.a50), "sigma": np.full((1, 3, 1), c.sigma)}
+    kw = {"coords": {"programme": ["instrumental"]},
+          "dims": {"a50": ["programme"], "sigma": ["programme"]}}
+    res = posterior_life_pof(az.from_dict(posterior=post, **kw), cfg, n_draws=2,
+                             n_lives=4000, rng=5, level=0.8)
+    ref = [float(simulate_lives(cfg, 4000, rng=np.random.SeedSequence([5, k]),
+                                estimator="conditional").pof[0]) for k in range(2)]
+    np.testing.assert_allclose(res["pof_draws"], ref, rtol=1e-12)
+    assert res["pod_programmes_updated"] == ["instrumental"]
+    assert res["level"] == 0.8 and res["interval"][0] <= res["mean"] <= res["interval"][1]
+    assert res["draws"][0]["a50_instrumental"] == pytest.approx(c.a50)
+    assert all(s > 0 for s in res["pof_se_draws"])
+    post["a50"] = np.full((1, 3, 1), 1e4)
+    blind = posterior_life_pof(az.from_dict(posterior=post, **kw), cfg, n_draws=2,
+                               n_lives=4000, rng=5)
+    assert blind["mean"] > res["mean"]
+    with pytest.raises(InputError, match="n_draws"):
+        posterior_life_pof(az.from_dict(posterior=post, **kw), cfg, n_draws=9)

@@ -18,8 +18,9 @@ small damages that are seldom found lower the expected count through ``p_i``)
 
 with ``N`` findings of sizes ``s_k``. ``H`` does not depend on the parameters: it is
 precomputed on a size grid (:func:`sufficient_statistics`), so the PyMC model is a
-``pm.Potential`` on two scalars per type. POD curves are taken as known (updating POD
-parameters from hit/miss data is not implemented).
+``pm.Potential`` on two scalars per type. POD curves are taken as known here; POD
+parameters updated from hit/miss data, jointly with this model (detection censoring
+couples them): :mod:`flutterrisk.bayes.life_pod`.
 
 Priors: ``log lam ~ Normal(log lam0, 1)``, ``log theta ~ Normal(log theta0, 0.75)``
 around the assumed defaults of :func:`flutterrisk.life.model.default_damage_types`.
@@ -188,29 +189,110 @@ def credible_interval(axis: NDArray[np.float64], marginal: NDArray[np.float64],
 
 
 def posterior_life_pof(idata: Any, cfg: Any, n_draws: int = 20, n_lives: int = 100_000,
-                       rng: Any = 0, importance: Any = None) -> dict[str, Any]:
+                       rng: Any = 0, importance: Any = None, *, pod_model: str = "loglogistic",
+                       level: float = 0.9, model: Any = None, workers: int = 1
+                       ) -> dict[str, Any]:
     """Posterior predictive life POF: formulation 2 at posterior draws of the damage process.
 
-    For ``n_draws`` posterior draws, the configuration's damage types get the drawn rates
-    and size scales and :func:`flutterrisk.life.simulate.simulate_lives` gives the life
-    POF; returns the draws' POFs, their mean and the 90 % interval.
+    For ``n_draws`` posterior draws (picked without replacement with ``rng``), the
+    configuration gets the drawn parameters and
+    :func:`flutterrisk.life.simulate.simulate_lives` (conditional estimator) gives the
+    life POF of that draw:
+
+    - damage types: ``rate_<type>`` (per m^2 per FH) and ``size_scale_<type>`` (mm)
+      where the posterior has them (:func:`build_life_model`,
+      :func:`flutterrisk.bayes.life_pod.build_joint_life_model`);
+    - POD: where the posterior has ``a50``/``sigma`` (dims ``programme``,
+      :mod:`flutterrisk.bayes.life_pod`), every inspection of ``cfg`` named like a
+      programme gets the drawn curve ``PODCurve(a50, sigma, pod_model)`` (for all
+      damage types; its latent-detectability setting is kept).
+
+    Parameters
+    ----------
+    idata : InferenceData-like
+        Anything with ``.posterior`` (dims ``chain``, ``draw``).
+    cfg : LifeConfig
+    n_draws, n_lives : int
+        Posterior draws used and lives simulated per draw.
+    rng : int
+        Seed of the draw selection; draw ``k`` simulates with
+        ``SeedSequence([rng, k])``.
+    importance : ImportanceSampling, optional
+    pod_model : {"loglogistic", "probit"}
+        Form of the updated POD curves.
+    level : float
+        Credible level of the interval (equal-tailed over the draws' POFs).
+    model : ResidualFlutterModel, optional
+        Residual flutter-speed model (default rule of mixtures).
+    workers : int
+        Local processes of each simulation.
+
+    Returns
+    -------
+    dict
+        ``pof_draws``, ``pof_se_draws`` (Monte Carlo SE of each), ``mean`` (the
+        posterior predictive life POF), ``mean_se`` (its Monte Carlo SE),
+        ``interval`` (the ``level`` credible interval of the life POF),
+        ``interval_90``, ``level``, ``between_draw_sd``, ``mean_mc_se`` (if it is
+        not well below ``between_draw_sd`` the interval is widened by Monte Carlo
+        noise: raise ``n_lives``), ``draws`` (the parameters of each draw),
+        ``n_lives``, ``pod_programmes_updated`` (inspections that got drawn POD
+        curves; a posterior programme without an inspection of ``cfg`` is unused).
     """
     from dataclasses import replace
 
     from flutterrisk.life.simulate import simulate_lives
 
-    post = idata.posterior.stack(sample=("chain", "draw"))
+    if not 0.0 < level < 1.0:
+        raise InputError(f"level must be in (0, 1), got {level!r}")
+    post = idata.posterior
+    post = post.to_dataset() if hasattr(post, "to_dataset") else post
+    post = post.stack(sample=("chain", "draw"))
+    n_avail = int(post.sizes["sample"])
+    if int(n_draws) < 1 or int(n_draws) > n_avail:
+        raise InputError(f"n_draws must be in [1, {n_avail}] (posterior draws), got {n_draws}")
     g = np.random.default_rng(rng)
-    pick = g.choice(post.sizes["sample"], size=int(n_draws), replace=False)
-    pofs = []
+    pick = g.choice(n_avail, size=int(n_draws), replace=False)
+    progs = ([str(p) for p in post["programme"].values]
+             if "a50" in post and "programme" in post.coords else [])
+    used = [i.name for i in cfg.inspections if i.name in progs]
+    pofs, ses, params = [], [], []
     for k, i in enumerate(pick):
-        types = tuple(replace(t, rate=float(post[f"rate_{t.name}"].values[i]),
-                              size_scale=float(post[f"size_scale_{t.name}"].values[i]))
-                      if f"rate_{t.name}" in post else t for t in cfg.damage_types)
-        ds = simulate_lives(replace(cfg, damage_types=types), n_lives,
-                            rng=np.random.SeedSequence([int(rng or 0), k]),
-                            estimator="conditional", importance=importance)
+        par: dict[str, float] = {}
+        types = []
+        for t in cfg.damage_types:
+            if f"rate_{t.name}" in post:
+                r = float(post[f"rate_{t.name}"].values[i])
+                sc = float(post[f"size_scale_{t.name}"].values[i])
+                par[f"rate_{t.name}"], par[f"size_scale_{t.name}"] = r, sc
+                t = replace(t, rate=r, size_scale=sc)
+            types.append(t)
+        insp = []
+        for ins in cfg.inspections:
+            if ins.name in progs:
+                a50 = float(post["a50"].sel(programme=ins.name).values[i])
+                sig = float(post["sigma"].sel(programme=ins.name).values[i])
+                par[f"a50_{ins.name}"], par[f"sigma_{ins.name}"] = a50, sig
+                curve = PODCurve(a50, sig, pod_model)
+                pod: Any = ({n: curve for n in ins.pod} if isinstance(ins.pod, Mapping)
+                            else curve)
+                ins = replace(ins, pod=pod)
+            insp.append(ins)
+        ds = simulate_lives(replace(cfg, damage_types=tuple(types), inspections=tuple(insp)),
+                            n_lives, rng=np.random.SeedSequence([int(rng or 0), k]),
+                            estimator="conditional", importance=importance, model=model,
+                            workers=workers)
         pofs.append(float(ds.pof[0]))
+        ses.append(float(ds.pof_se[0]))
+        params.append(par)
     arr = np.array(pofs)
-    return {"pof_draws": arr.tolist(), "mean": float(arr.mean()),
-            "interval_90": [float(np.quantile(arr, 0.05)), float(np.quantile(arr, 0.95))]}
+    se = np.array(ses)
+    a = (1.0 - level) / 2.0
+    return {"pof_draws": arr.tolist(), "pof_se_draws": se.tolist(), "mean": float(arr.mean()),
+            "mean_se": float(math.sqrt(np.sum(se**2)) / arr.size),
+            "interval": [float(np.quantile(arr, a)), float(np.quantile(arr, 1 - a))],
+            "interval_90": [float(np.quantile(arr, 0.05)), float(np.quantile(arr, 0.95))],
+            "level": level,
+            "between_draw_sd": float(arr.std(ddof=1)) if arr.size > 1 else 0.0,
+            "mean_mc_se": float(se.mean()), "draws": params, "n_lives": int(n_lives),
+            "pod_programmes_updated": used}
