@@ -10,7 +10,7 @@ import pytest
 from _scripts import load_script
 
 SCRIPTS = ["analyses/life_margin.py", "analyses/life_inspection.py",
-           "analyses/life_worked_example.py"]
+           "analyses/life_worked_example.py", "analyses/life_posterior.py"]
 
 
 @pytest.mark.parametrize("path", SCRIPTS)
@@ -52,3 +52,26 @@ def test_margin_and_inspection_small_runs(tmp_path) -> None:
                                                           "visual + instrumental"]
     assert res["rows"][0]["detections_instrumental"] == 0.0
     assert (tmp_path / "i" / "life_inspection.csv").exists()
+
+
+@pytest.mark.slow
+def test_posterior_small_run(tmp_path) -> None:
+    # a 12-aircraft fleet, short NUTS, 4 posterior draws x 3000 lives (~1-2 min under
+    # load): the outputs exist, the credible interval brackets the posterior mean and
+    # the instrumental a50 is learnt from the hit/miss data (truth 14 mm inside the
+    # posterior 90 % interval, which is narrower than the prior's e^(+-1.645))
+    pytest.importorskip("pymc")
+    mod = load_script("analyses/life_posterior.py", "life_posterior")
+    assert mod.main(["--aircraft", "12", "--draws", "150", "--tune", "150", "--pof-draws",
+                     "4", "--lives", "3000", "--out", str(tmp_path)]) == 0
+    res = json.loads((tmp_path / "life_posterior.json").read_text())
+    pp = res["posterior_life_pof"]
+    assert pp["interval"][0] <= pp["mean"] <= pp["interval"][1]
+    assert len(pp["pof_draws"]) == 4 and all(p > 0 for p in pp["pof_draws"])
+    a50 = res["parameters"]["a50"]
+    assert a50["q05"] < 14.0 < a50["q95"]
+    assert math.log(a50["q95"] / a50["q05"]) < 2 * 1.645
+    assert res["nuts"]["diagnostics"]["divergences"] == 0
+    for name in ("life_posterior.png", "life_posterior.csv", "inspections.csv",
+                 "findings.csv", "hit_miss.csv"):
+        assert (tmp_path / name).stat().st_size > 0
