@@ -455,9 +455,9 @@ def joint_terms(records: MaintenanceRecords, pods: Mapping[str, Any],
                     W[u] += area * G[..., :ng]
                     q_prev, u_prev = None, u
                 else:
-                    p = _fixed_pod(pods, prog, t.name)(s)
-                    W[nu] += area * p[:ng] * G[..., :ng]
-                    q_prev, u_prev = 1.0 - p, -1
+                    pod_s = _fixed_pod(pods, prog, t.name)(s)
+                    W[nu] += area * pod_s[:ng] * G[..., :ng]
+                    q_prev, u_prev = 1.0 - pod_s, -1
                 for r in at_time.get(float(ti), []):
                     j = col[r]
                     g = G[..., j]

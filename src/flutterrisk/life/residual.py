@@ -1,0 +1,310 @@
+"""Residual flutter speed of damaged/repaired intervals from a surrogate or the direct chain.
+
+The interface the life Monte Carlo calls is
+:class:`~flutterrisk.life.model.ResidualFlutterModel`:
+``residual_flutter_speed(damage_state) -> V_f / V_D`` per constant-damage interval
+(plus ``time_segments``). This module plugs a fitted step-7 surrogate
+(:mod:`flutterrisk.surrogates`, trained on a run store whose features include the
+damage features of :func:`flutterrisk.uncertainty.damage.damage_features`) or any
+function of the same feature rows (the direct flutter chain on request) into it.
+
+Feature rows
+------------
+Every damage ``j`` present in an interval becomes one row of the surrogate's features
+(:class:`DamageFeatureMap`): ``damage.present = 1``; ``damage.size`` the damage size
+(mm, the simulation's size multiplier applied) in deck length units;
+``damage.hole`` 1 for the ``"hole"`` type; ``damage.x/y/z`` the deck coordinates of
+the life model's skin location ``(x spanwise, y chordwise)`` by a linear map
+``origin + x * span + y * chord``; ``damage.stiffness_factor`` the [E12] residual
+element stiffness of the life model, ``1 - min(W_D/W, 1)(1 - k_damaged/k)``, after
+repair ``f + r (1 - f)``; ``damage.repaired``; ``damage.added_mass`` (deck mass
+units, 0 unless repaired); every other feature (random-field coefficients,
+``damage.element``) takes its ``baseline`` value (default 0: the nominal structure
+of a standardised random field). The undamaged row has the damage features of
+``damage_features(None)``.
+
+Several damages in one interval
+-------------------------------
+The run stores hold one damage per run, so the surrogate knows single damages only.
+Interval ratio from the single-damage ratios ``r_j = V(row_j) / V(undamaged)`` (an
+assumption; all three agree for one damage):
+
+- ``combine="loss_sum"`` (default): each ratio read as a torsional-stiffness loss
+  under the ``V ~ sqrt(GJ)`` law of the rule-of-mixtures model, ``L_j = 1 - r_j^2``,
+  the losses added, ``ratio = sqrt(max(1 - sum L_j, 0.01))``: the rule-of-mixtures
+  superposition (exactly that model when repairs add no mass), the conservative
+  choice;
+- ``combine="product"``: ``prod r_j`` (independent effects; higher speeds than
+  ``loss_sum`` when damages overlap in time: on the default life the fleet POF was
+  0.6 times the loss-sum one, tests/life/test_life_residual.py);
+- ``combine="min"``: the worst single damage only (least conservative).
+
+The interval's flutter speed is
+``v0[life] * ratio * (1 + damping_sensitivity (damping_growth - 1) t)`` (``v0``: the
+sampled undamaged speed in ``V_D`` units, margin included; the damping factor as in
+:class:`~flutterrisk.life.model.RuleOfMixturesModel`, off by default). Relative
+ratios keep the surrogate's units out of the life model: only ``V_damaged /
+V_undamaged`` is used.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from flutterrisk.checks import finite_scalar, non_negative, positive
+from flutterrisk.errors import InputError
+from flutterrisk.life.model import DamageState
+from flutterrisk.uncertainty.damage import damage_features
+
+#: damage feature names of the run stores, in store order
+DAMAGE_FEATURE_NAMES: tuple[str, ...] = tuple(damage_features(None))
+_COMBINE = ("loss_sum", "product", "min")
+
+
+def _vec3(name: str, v: ArrayLike) -> NDArray[np.float64]:
+    a = np.asarray(v, dtype=float).ravel()
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise InputError(f"{name} must be 3 finite numbers, got {v!r}")
+    return a
+
+
+@dataclass(frozen=True)
+class DamageFeatureMap:
+    """Life-model damage -> surrogate feature row (see the module docstring).
+
+    Parameters
+    ----------
+    feature_names : sequence of str
+        The surrogate's features, in its order (e.g. the artifact card's
+        ``feature_names``); must contain at least one damage feature.
+    length_unit_m : float
+        Deck length unit in metres (sizes are converted from mm), default 1e-3 (mm).
+    mass_unit_kg : float
+        Deck mass unit in kg (repair masses are converted from kg), default 1000
+        (the tonne of an mm-t-s deck).
+    origin, span, chord : 3 floats
+        Deck coordinates of the skin location ``origin + x span + y chord``.
+    baseline : mapping, optional
+        Values of the other features (default 0 each).
+    """
+
+    feature_names: tuple[str, ...]
+    length_unit_m: float = 1e-3
+    mass_unit_kg: float = 1000.0
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    span: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    chord: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    baseline: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        names = tuple(str(n) for n in self.feature_names)
+        if len(set(names)) != len(names):
+            raise InputError("surrogate feature names must be unique")
+        if not set(names) & (set(DAMAGE_FEATURE_NAMES) - {"damage.element"}):
+            raise InputError("the surrogate has no damage features (damage.size, "
+                             "damage.stiffness_factor, ...): it was not trained on damaged "
+                             "runs (run store with --damage)")
+        unknown = sorted(set(self.baseline) - set(names))
+        if unknown:
+            raise InputError(f"baseline names features the surrogate lacks: {unknown}")
+        object.__setattr__(self, "feature_names", names)
+        object.__setattr__(self, "length_unit_m", positive("length_unit_m", self.length_unit_m))
+        object.__setattr__(self, "mass_unit_kg", positive("mass_unit_kg", self.mass_unit_kg))
+        for k in ("origin", "span", "chord"):
+            object.__setattr__(self, k, tuple(_vec3(k, getattr(self, k))))
+        object.__setattr__(self, "baseline", {str(k): finite_scalar(f"baseline[{k!r}]", v)
+                                              for k, v in self.baseline.items()})
+
+    def _base_row(self) -> NDArray[np.float64]:
+        undamaged = damage_features(None)
+        return np.array([self.baseline.get(n, undamaged.get(n, 0.0))
+                         for n in self.feature_names], dtype=float)
+
+    def undamaged(self) -> NDArray[np.float64]:
+        """The feature row of the undamaged structure, shape (1, n_features)."""
+        return self._base_row()[None, :]
+
+    def rows(self, state: DamageState) -> NDArray[np.float64]:
+        """One feature row per damage-interval pair of ``state`` (pairs order)."""
+        j = state.pair_damage
+        rep = state.pair_repaired
+        X = np.repeat(self._base_row()[None, :], j.size, axis=0)
+        ratio = np.minimum(state.size[j] / state.width[j], 1.0)
+        f = 1.0 - ratio * (1.0 - state.residual_stiffness[j])
+        f = np.where(rep, f + state.restored_fraction[j] * (1.0 - f), f)
+        xyz = (np.asarray(self.origin)[None, :] + state.x[j][:, None] * np.asarray(self.span)
+               + state.y[j][:, None] * np.asarray(self.chord))
+        hole_t = np.array([n == "hole" for n in state.type_names], dtype=bool)
+        hole = hole_t[state.damage_type[j]] if hole_t.size else np.zeros(j.size, dtype=bool)
+        cols = {"damage.present": np.ones(j.size),
+                "damage.size": state.size[j] * 1e-3 / self.length_unit_m,
+                "damage.hole": hole.astype(float),
+                "damage.x": xyz[:, 0], "damage.y": xyz[:, 1], "damage.z": xyz[:, 2],
+                "damage.stiffness_factor": f, "damage.repaired": rep.astype(float),
+                "damage.added_mass": np.where(rep, state.added_mass[j], 0.0)
+                / self.mass_unit_kg}
+        for c, name in enumerate(self.feature_names):
+            if name in cols and name not in self.baseline:
+                X[:, c] = cols[name]
+        return X
+
+
+@dataclass(frozen=True)
+class FeatureResidualModel:
+    """A :class:`~flutterrisk.life.model.ResidualFlutterModel` from a function of feature rows.
+
+    Parameters
+    ----------
+    speed : callable
+        ``speed(X) -> V_f`` for feature rows ``X`` (n, n_features), any speed unit
+        (only ratios to the undamaged row are used): a surrogate's ``predict`` or the
+        direct chain (:func:`cached`).
+    features : DamageFeatureMap
+    combine : {"loss_sum", "product", "min"}
+        How single-damage ratios combine in an interval with several damages (module
+        docstring).
+    damping_growth, damping_sensitivity : float
+        Damping growth over the life (>= 1) and the relative flutter-speed gain per
+        unit relative damping increase (>= 0), as in the rule-of-mixtures model;
+        defaults 1 and 0 (no time dependence).
+    segments : int
+        Equal life segments when the damping factor is on.
+    """
+
+    speed: Callable[[NDArray[np.float64]], ArrayLike]
+    features: DamageFeatureMap
+    combine: str = "loss_sum"
+    damping_growth: float = 1.0
+    damping_sensitivity: float = 0.0
+    segments: int = 8
+
+    def __post_init__(self) -> None:
+        if not callable(self.speed):
+            raise InputError("speed must be callable(X) -> flutter speeds")
+        if not isinstance(self.features, DamageFeatureMap):
+            raise InputError("features must be a DamageFeatureMap")
+        if self.combine not in _COMBINE:
+            raise InputError(f"combine must be one of {_COMBINE}, got {self.combine!r}")
+        g = finite_scalar("damping_growth", self.damping_growth)
+        if g < 1.0:
+            raise InputError(f"damping_growth must be >= 1 (damping grows), got {g!r}")
+        object.__setattr__(self, "damping_sensitivity",
+                           non_negative("damping_sensitivity", self.damping_sensitivity))
+        if int(self.segments) != self.segments or self.segments < 1:
+            raise InputError(f"segments must be an integer >= 1, got {self.segments!r}")
+
+    @property
+    def time_segments(self) -> int:
+        """Equal life segments for the damping factor (1 if it is off)."""
+        on = self.damping_growth > 1.0 and self.damping_sensitivity > 0.0
+        return int(self.segments) if on else 1
+
+    def _predict(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
+        v = np.asarray(self.speed(X), dtype=float).ravel()
+        if v.shape != (X.shape[0],):
+            raise InputError(f"speed returned {v.shape[0]} values for {X.shape[0]} rows")
+        if not np.all(np.isfinite(v) & (v > 0)):
+            bad = int(np.argmax(~(np.isfinite(v) & (v > 0))))
+            raise InputError(f"speed returned a non-positive or non-finite flutter speed "
+                             f"{v[bad]!r} for feature row {X[bad].tolist()}")
+        return v
+
+    def damage_ratios(self, state: DamageState) -> NDArray[np.float64]:
+        """``V(damage row) / V(undamaged)`` of each damage-interval pair."""
+        v_ref = float(self._predict(self.features.undamaged())[0])
+        if state.pair_damage.size == 0:
+            return np.zeros(0)
+        return self._predict(self.features.rows(state)) / v_ref
+
+    def __call__(self, state: DamageState) -> NDArray[np.float64]:
+        """Flutter speed of each interval of ``state`` (units of ``V_D``)."""
+        n = state.n_intervals
+        r = self.damage_ratios(state)
+        if self.combine == "loss_sum":
+            loss = np.bincount(state.pair_interval, 1.0 - r * r, minlength=n)
+            ratio = np.sqrt(np.maximum(1.0 - loss, 0.01))
+        elif self.combine == "product":
+            ratio = np.exp(np.bincount(state.pair_interval, np.log(r), minlength=n))
+        else:
+            ratio = np.full(n, np.inf)
+            np.minimum.at(ratio, state.pair_interval, r)
+            ratio[~np.isfinite(ratio)] = 1.0
+        damp = 1.0 + self.damping_sensitivity * (self.damping_growth - 1.0) * state.midpoint
+        return np.asarray(state.v0[state.life] * ratio * damp, dtype=float)
+
+
+def surrogate_residual_model(surrogate: Any, feature_names: Sequence[str] | None = None,
+                             **kwargs: Any) -> FeatureResidualModel:
+    """The residual model of a fitted surrogate (estimator or loaded artifact).
+
+    Parameters
+    ----------
+    surrogate : estimator with ``predict`` or :class:`~flutterrisk.surrogates.artifact.
+        SurrogateArtifact`
+        Fitted on a run store with damage features.
+    feature_names : sequence of str, optional
+        The surrogate's feature order; default the artifact card's ``feature_names``.
+    **kwargs
+        :class:`DamageFeatureMap` fields (``length_unit_m``, ``mass_unit_kg``,
+        ``origin``, ``span``, ``chord``, ``baseline``) and :class:`FeatureResidualModel`
+        options (``combine``, ``damping_growth``, ``damping_sensitivity``,
+        ``segments``).
+    """
+    est = getattr(surrogate, "model", surrogate)
+    if feature_names is None:
+        card = getattr(surrogate, "card", None)
+        if card is None:
+            raise InputError("feature_names are needed for a bare estimator (or pass the "
+                             "loaded artifact, whose card names them)")
+        feature_names = card["feature_names"]
+    if not hasattr(est, "predict"):
+        raise InputError(f"surrogate {type(est).__name__} has no predict method")
+    model_keys = {"combine", "damping_growth", "damping_sensitivity", "segments"}
+    fm = DamageFeatureMap(tuple(feature_names),
+                          **{k: v for k, v in kwargs.items() if k not in model_keys})
+    return FeatureResidualModel(est.predict, fm,
+                                **{k: v for k, v in kwargs.items() if k in model_keys})
+
+
+def cached(fn: Callable[[NDArray[np.float64]], float], decimals: int = 12
+           ) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+    """Row-wise ``fn(row) -> V_f`` (e.g. one run of the direct flutter chain) for a matrix.
+
+    Rows are rounded to ``decimals`` and each distinct row is evaluated once (and
+    remembered across calls): the chain is expensive and a life Monte Carlo repeats the
+    same damage in every interval it is present in.
+    """
+    memo: dict[bytes, float] = {}
+
+    def speed(X: NDArray[np.float64]) -> NDArray[np.float64]:
+        Xr = np.round(np.asarray(X, dtype=float), decimals)
+        out = np.empty(Xr.shape[0])
+        for i, row in enumerate(Xr):
+            key = row.tobytes()
+            if key not in memo:
+                memo[key] = float(fn(row))
+            out[i] = memo[key]
+        return out
+
+    speed.cache = memo  # type: ignore[attr-defined]
+    return speed
+
+
+def chain_residual_model(evaluate: Callable[[NDArray[np.float64]], float],
+                         feature_names: Sequence[str], **kwargs: Any) -> FeatureResidualModel:
+    """The residual model of the direct chain: ``evaluate(feature_row) -> V_f`` per row.
+
+    ``evaluate`` rebuilds and solves the damaged (or repaired) structure of one feature
+    row (e.g. a :class:`flutterrisk.virtual_tests.tail.TailEvaluator` wrapper); rows
+    are cached (:func:`cached`). Use for small Monte Carlo runs or to check a surrogate.
+    """
+    model_keys = {"combine", "damping_growth", "damping_sensitivity", "segments"}
+    fm = DamageFeatureMap(tuple(feature_names),
+                          **{k: v for k, v in kwargs.items() if k not in model_keys})
+    return FeatureResidualModel(cached(evaluate), fm,
+                                **{k: v for k, v in kwargs.items() if k in model_keys})
