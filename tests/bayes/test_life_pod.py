@@ -105,7 +105,7 @@ def test_pod_model_bad_input() -> None:
 
 
 def test_pod_nuts_recovery() -> None:
-    # 400 hit/miss trials (MIL-HDBK-1823A asks >= 60): the posterior means of ln a50 and
+    # 400 hit/miss trials (fits to < 60 are unstable: see flutterrisk.life.model): the posterior means of ln a50 and
     # ln slope lie within 3 posterior SDs of the truth, and the sampler converged
     # (r_hat <= 1.01, bulk/tail ESS >= 400, no divergences)
     pytest.importorskip("pymc")

@@ -21,12 +21,35 @@ sources; the *forms* used here follow them:
   maintenance planning for small airplanes": inspection schedules, hit/miss POD curves
   parametrised by a50 and slope or by a90 (MIL-HDBK-1823A convention).
 
-The numerical defaults below (:func:`default_damage_types`, :func:`default_inspections`,
-:class:`Repair`, :class:`RuleOfMixturesModel`) are **assumed** values: the library
-search available to this project (2026-12) found the papers but not their tables, so
-every number is an engineering assumption of the order of magnitude those sources
-discuss, stated as such in its docstring; replace them with operator data (or the
-posterior of :mod:`flutterrisk.bayes`) for any real assessment.
+Further sources found by the library search of 2026-12-16 (``search`` tool, public web
+pages; only their openings were readable, not their tables):
+
+- MIL-HDBK-1823A (2009), "Nondestructive Evaluation System Reliability Assessment",
+  hit/miss analysis (mh1823.com background page): the POD(a) model goes to 0 on the left
+  and to 1 on the right, which is ``pod_max = 1`` here and in
+  :mod:`flutterrisk.bayes.life_pod`; POD-vs-size fits to fewer than 60 hit/miss
+  targets are unstable (the warning of Statistical Engineering's study of target size
+  and sample size for MIL-HDBK-1823A analyses, 1library copy). An upper asymptote below 1 (``pod_max``) is the extension discussed by the
+  ASNT paper "Profile likelihood: what to do when maximum probability of detection
+  never gets to one" (2015);
+- Rusk, Lin, Swartz & Ridgeway, "Bayesian updating of damage size probabilities for
+  aircraft structural life-cycle management" (University of Washington / FAA): baseline
+  composite damage-size distributions of Boeing 757/767 control surfaces updated from
+  the FAA Service Difficulty Reporting System, the baselines found conservative: the
+  approach of :mod:`flutterrisk.bayes.life_model`;
+- Gary & Riskalla, DOT/FAA/AR-95/17 (1997), "Development of probabilistic design
+  methodology for composite structures" (Vought), and the FAA composite damage
+  tolerance material of Ilcewicz (damage threat assessment): the likely source of
+  impact-threat distributions, tables not readable here.
+
+ASSUMPTIONS. No table of damage rates, size exceedance or POD parameters was reachable,
+so every number in :func:`default_damage_types`, :data:`VISUAL_POD`,
+:data:`VISUAL_PER_INSPECTION`, :data:`INSTRUMENTAL_POD`, :class:`Repair` and
+:class:`RuleOfMixturesModel` is an engineering assumption of the order of magnitude the
+sources above discuss, stated as such in its docstring and in the README; replace them
+with operator data, or with the posterior of :mod:`flutterrisk.bayes.life_model` /
+:mod:`flutterrisk.bayes.life_pod` fitted to maintenance records and hit/miss data, for
+any real assessment.
 """
 
 from __future__ import annotations
@@ -477,7 +500,7 @@ class RuleOfMixturesModel:
 
 
 def default_damage_types() -> tuple[DamageType, DamageType]:
-    """Holes and delaminations of the torsion-box skin (assumed values).
+    """Holes and delaminations of the torsion-box skin (ASSUMED values, no source found).
 
     Rates per m^2 per flight hour and exponential size parameters are assumptions of
     the order discussed by Lin & Styuart (2007) and Huang & Lin (2005): with a 12 m^2
@@ -499,16 +522,18 @@ def default_damage_types() -> tuple[DamageType, DamageType]:
 #: with the latent model (``per_inspection``): holes are visible (a50 = 25 mm),
 #: delaminations are barely visible (a50 = 200 mm: a 100 mm delamination is detectable
 #: visually with probability 0.04), probit in log size. After the visual-inspection POD
-#: discussion of Huang & Lin (2005); the numbers are assumptions.
+#: discussion of Huang & Lin (2005); the numbers are ASSUMPTIONS (no source found).
 VISUAL_POD: dict[str, PODCurve] = {
     "hole": PODCurve(25.0, 0.3, "probit"),
     "delamination": PODCurve(200.0, 0.4, "probit"),
 }
-#: Assumed chance that one walk-around finds a visually detectable damage on the fin
-#: torsion box (seen from the ground, at height).
+#: Assumed chance (ASSUMPTION, no source found) that one walk-around finds a visually
+#: detectable damage on the fin torsion box (seen from the ground, at height).
 VISUAL_PER_INSPECTION = 0.5
 #: Assumed POD of a scheduled instrumental (ultrasonic) inspection: a50 = 10 mm,
-#: a90 = 20 mm, log-logistic, for both types, hit/miss (DOT/FAA/TC-16/33 form).
+#: a90 = 20 mm, log-logistic, for both types, hit/miss: the MIL-HDBK-1823A /
+#: DOT/FAA/TC-16/33 form, the numbers an ASSUMPTION (no source found); update them from
+#: hit/miss data with :func:`flutterrisk.bayes.life_pod.build_pod_model`.
 INSTRUMENTAL_POD: PODCurve = PODCurve.from_a90(10.0, 20.0)
 
 
