@@ -105,9 +105,9 @@ def test_pod_model_bad_input() -> None:
 
 
 def test_pod_nuts_recovery() -> None:
-    # 400 hit/miss trials (fits to < 60 are unstable: see flutterrisk.life.model): the posterior means of ln a50 and
-    # ln slope lie within 3 posterior SDs of the truth, and the sampler converged
-    # (r_hat <= 1.01, bulk/tail ESS >= 400, no divergences)
+    # 400 hit/miss trials (fits to < 60 are unstable: see flutterrisk.life.model): the
+    # posterior means of ln a50 and ln slope lie within 3 posterior SDs of the truth,
+    # and the sampler converged (r_hat <= 1.01, bulk/tail ESS >= 400, no divergences)
     pytest.importorskip("pymc")
     from flutterrisk.bayes.life_model import sample_life_model
 

@@ -29,9 +29,10 @@ pages; only their openings were readable, not their tables):
   and to 1 on the right, which is ``pod_max = 1`` here and in
   :mod:`flutterrisk.bayes.life_pod`; POD-vs-size fits to fewer than 60 hit/miss
   targets are unstable (the warning of Statistical Engineering's study of target size
-  and sample size for MIL-HDBK-1823A analyses, 1library copy). An upper asymptote below 1 (``pod_max``) is the extension discussed by the
-  ASNT paper "Profile likelihood: what to do when maximum probability of detection
-  never gets to one" (2015);
+  and sample size for MIL-HDBK-1823A analyses, 1library copy). An upper asymptote
+  below 1 (``pod_max``) is the extension discussed by the ASNT paper "Profile
+  likelihood: what to do when maximum probability of detection never gets to one"
+  (2015);
 - Rusk, Lin, Swartz & Ridgeway, "Bayesian updating of damage size probabilities for
   aircraft structural life-cycle management" (University of Washington / FAA): baseline
   composite damage-size distributions of Boeing 757/767 control surfaces updated from
