@@ -241,3 +241,38 @@ def test_min_combination_and_cache() -> None:
     X = np.array([[1.0, 2.0], [1.0, 2.0], [3.0, 4.0]])
     np.testing.assert_array_equal(f(X), [3.0, 3.0, 7.0])
     assert len(f.cache) == 2  # type: ignore[attr-defined]
+
+
+@pytest.mark.slow
+def test_tail_chain_adapter_matches_direct_solve(tmp_path_factory) -> None:
+    # the direct-chain adapter turns the store feature row of a known damage (as the
+    # sampler writes it, damage_features(dmg, centroid)) back into the same damage and
+    # gives the flutter speed of solving that variant directly; the undamaged row gives
+    # the nominal (conditional-mean field) speed
+    from _scripts import load_tail_generator
+    from flutterrisk.life.residual import tail_chain
+    from flutterrisk.uncertainty.damage import Damage, damage_features
+    from flutterrisk.uncertainty.variants import build_variant
+    from flutterrisk.virtual_tests.tail import TailEvaluator
+
+    out = tmp_path_factory.getbasetemp() / "tail_coarse_shared"
+    deck = out / "tail_coarse.bdf"
+    if not deck.exists():
+        deck, _ = load_tail_generator().generate(out, scale=0.5, name="tail_coarse")
+    ev = TailEvaluator(deck, damage="random", seed=3, n_freq=6)
+    evaluate = tail_chain(ev)
+    ch, fm, dm = ev.chain(), ev.field_model, ev._damage
+    nf = len(fm.feature_names)
+    zero = np.zeros(nf)
+    nominal = ev.evaluate_variant(-1, zero, build_variant(ch.deck, fm.field_from_features(
+        zero, None), fm, None)).flutter_speed
+    row0 = np.concatenate([zero, list(damage_features(None).values())])
+    assert evaluate(row0) == pytest.approx(nominal, rel=1e-12)
+    el, w = dm.elements[0], dm.widths[0]
+    dmg = Damage(el, 0.8 * w, "delamination", w, True, 0.6, 0.0)
+    row = np.concatenate([zero, list(damage_features(dmg, ch.centroids[el]).values())])
+    direct = ev.evaluate_variant(-1, row, build_variant(ch.deck, fm.field_from_features(
+        zero, None), fm, dmg)).flutter_speed
+    assert evaluate(row) == pytest.approx(direct, rel=1e-12)
+    with pytest.raises(InputError, match="no damage zone"):
+        tail_chain(TailEvaluator(deck, seed=0))

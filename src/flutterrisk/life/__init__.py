@@ -25,6 +25,7 @@ from flutterrisk.life.residual import (
     FeatureResidualModel,
     chain_residual_model,
     surrogate_residual_model,
+    tail_chain,
 )
 from flutterrisk.life.simulate import ImportanceSampling, LifeConfig, simulate_lives
 
@@ -48,4 +49,5 @@ __all__ = [
     "parse_history",
     "simulate_lives",
     "surrogate_residual_model",
+    "tail_chain",
 ]

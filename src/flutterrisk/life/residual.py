@@ -308,3 +308,68 @@ def chain_residual_model(evaluate: Callable[[NDArray[np.float64]], float],
                           **{k: v for k, v in kwargs.items() if k not in model_keys})
     return FeatureResidualModel(cached(evaluate), fm,
                                 **{k: v for k, v in kwargs.items() if k in model_keys})
+
+
+def tail_chain(evaluator: Any) -> Callable[[NDArray[np.float64]], float]:
+    """``evaluate(feature_row) -> V_f``: the direct chain of a tail model for one row.
+
+    ``evaluator`` is a :class:`flutterrisk.virtual_tests.tail.TailEvaluator` built with
+    a damage option (so it knows the damage zone). A row (the evaluator's own
+    ``feature_names``, as :class:`DamageFeatureMap` writes it) becomes a structural
+    variant: the random field from the field features (residual 0: the conditional
+    mean field); if ``damage.present``, a :class:`~flutterrisk.uncertainty.damage.
+    Damage` in the damage-zone element whose centroid is nearest to ``damage.x/y/z``,
+    of size ``damage.size`` (clipped to the element width), of type hole or
+    delamination, repaired with the restored fraction that gives the row's
+    ``damage.stiffness_factor`` from that element's unrepaired [E12] factor (clipped to
+    [0, 1]) and ``damage.added_mass``. The variant is solved by the evaluator's chain;
+    a run without flutter in the analysed range or a failed solve is an error (the life
+    model needs a speed). Wrap with :func:`chain_residual_model` (cached rows).
+    """
+    from flutterrisk.uncertainty.damage import Damage
+    from flutterrisk.uncertainty.variants import build_variant
+
+    dm = getattr(evaluator, "_damage", None)
+    if dm is None:
+        raise InputError("the tail evaluator has no damage zone (damage='none'); build it "
+                         "with a damage option, e.g. damage='random'")
+    ch = evaluator.chain()
+    fm = evaluator.field_model
+    names = list(evaluator.feature_names)
+    col = {n: i for i, n in enumerate(names)}
+    nf = len(fm.feature_names)
+    els = [int(e) for e in dm.elements]
+    widths = np.asarray(dm.widths, dtype=float)
+    missing = [e for e in els if e not in ch.centroids]
+    if missing:
+        raise InputError(f"damage-zone elements {missing[:5]} have no centroid in the side "
+                         "file")
+    cents = np.array([ch.centroids[e] for e in els], dtype=float)
+
+    def evaluate(row: NDArray[np.float64]) -> float:
+        r = np.asarray(row, dtype=float).ravel()
+        if r.size != len(names):
+            raise InputError(f"feature row has {r.size} values, the evaluator {len(names)}")
+        fs = fm.field_from_features(r[:nf], None)
+        dmg = None
+        if r[col["damage.present"]] > 0.5:
+            p = r[[col["damage.x"], col["damage.y"], col["damage.z"]]]
+            i = int(np.argmin(np.linalg.norm(cents - p, axis=1)))
+            kind = "hole" if r[col["damage.hole"]] > 0.5 else "delamination"
+            size = float(min(r[col["damage.size"]], widths[i]))
+            base = Damage(els[i], size, kind, float(widths[i]))  # type: ignore[arg-type]
+            repaired = bool(r[col["damage.repaired"]] > 0.5)
+            f0 = base.stiffness_factor
+            rest = (float(np.clip((r[col["damage.stiffness_factor"]] - f0) / (1.0 - f0),
+                                  0.0, 1.0)) if repaired and f0 < 1.0 else 0.0)
+            dmg = Damage(els[i], size, kind, float(widths[i]),  # type: ignore[arg-type]
+                         repaired, rest, float(r[col["damage.added_mass"]]))
+        res = evaluator.evaluate_variant(-1, r, build_variant(ch.deck, fs, fm, dmg))
+        v = float(res.flutter_speed)
+        if res.status != "ok" or not np.isfinite(v):
+            raise InputError(f"direct chain: no flutter speed for feature row "
+                             f"(status {res.status!r}: {res.reason}); the life model needs "
+                             "one for every interval")
+        return v
+
+    return evaluate
