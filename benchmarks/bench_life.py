@@ -10,7 +10,11 @@ sizes. Figure of merit ``1 / (cov^2 t)`` (independent of the number of lives: th
 c.o.v. after one second of sampling is ``1/sqrt(FOM)``).
 
 The residual flutter-speed model is the default rule-of-mixtures model inside the
-kernel; a step-7 surrogate would run through the NumPy path (``engine="numpy"``).
+kernel. A step-7 surrogate runs through the NumPy path: the last block times a
+:class:`~flutterrisk.surrogates.FlutterGPRegressor` (fitted to 250 synthetic runs with
+the run stores' damage features, as in tests/life/test_life_residual.py) plugged in by
+:func:`flutterrisk.life.residual.surrogate_residual_model`, beside the NumPy reference
+of the rule-of-mixtures model in the same run.
 """
 
 from __future__ import annotations
@@ -19,6 +23,8 @@ import argparse
 import math
 import os
 import time
+
+import numpy as np
 
 from flutterrisk.life.simulate import ImportanceSampling, LifeConfig, simulate_lives
 
@@ -34,6 +40,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--lives", type=int, default=4_000_000, help="lives per numba timing")
     ap.add_argument("--ref-lives", type=int, default=400_000, help="lives for the reference")
     ap.add_argument("--repeat", type=int, default=2, help="best of this many timed runs")
+    ap.add_argument("--surrogate-lives", type=int, default=100_000,
+                    help="lives timed with the GP surrogate")
     args = ap.parse_args(argv)
     cfg = LifeConfig()
     print(f"service-life Monte Carlo, default fleet ({cfg.life_hours:.0f} FH, "
@@ -76,7 +84,37 @@ def main(argv: list[str] | None = None) -> None:
     if foms[1] > 0:
         print(f"  IS + conditioning vs conditioning alone: {foms[2] / foms[1]:.0f}x FOM; "
               f"plain MC: {'no failure observed' if foms[0] == 0 else f'{foms[2] / foms[0]:.0f}x'}")
+    surrogate_block(args.surrogate_lives, rates["NumPy reference, 1 worker"])
     print("(timings on a shared 2-core machine; other jobs may inflate them)")
+
+
+def surrogate_block(n: int, ref_rate: float) -> None:
+    """Lives/s with a fitted GP surrogate as the residual flutter-speed model."""
+    from flutterrisk.life.model import torsion_influence
+    from flutterrisk.life.residual import DAMAGE_FEATURE_NAMES, surrogate_residual_model
+    from flutterrisk.surrogates import FlutterGPRegressor
+
+    names = ["field.xi0", "damage.stiffness_factor", "damage.z", "damage.added_mass"]
+    g = np.random.default_rng(3)
+    m = 250
+    f = np.where(g.random(m) < 0.8, 1 - g.uniform(0, 0.7, m), 1.0)
+    X = np.column_stack([g.normal(size=m), f, g.random(m), np.where(g.random(m) < 0.4, 0.3,
+                                                                    0.0)])
+    y = (300 * np.sqrt(1 - 0.2 * (1 - X[:, 1]) * torsion_influence(X[:, 2]))
+         * (1 - 0.005 * X[:, 3]) * (1 + 0.01 * X[:, 0]))
+    t0 = time.perf_counter()
+    gp = FlutterGPRegressor(reduction=None, random_state=0, out_of_domain="ignore").fit(X, y)
+    t_fit = time.perf_counter() - t0
+    assert set(names[1:]) <= set(DAMAGE_FEATURE_NAMES)
+    model = surrogate_residual_model(gp, names, mass_unit_kg=1.0)
+    cfg = LifeConfig()
+    _, t = _timed(cfg=cfg, n_lives=n, rng=5, estimator="conditional", model=model)
+    rate = n / t
+    print(f"with a fitted GP surrogate (250 training runs, 4 features; fit {t_fit:.1f} s), "
+          "NumPy path, 1 worker:")
+    print(f"  {'GP surrogate':28s} {rate:12.0f} lives/s  ({60 * rate:.3g} lives/min); "
+          f"rule-of-mixtures NumPy reference {ref_rate:.0f}/s: {rate / ref_rate:.2f}x; "
+          f"target 1e7/min: {'met' if 60 * rate * 2 >= 1e7 else 'MISSED'} (x2 workers)")
 
 
 if __name__ == "__main__":
