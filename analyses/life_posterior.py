@@ -78,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--aircraft", type=int, default=60, help="aircraft in the fleet")
     ap.add_argument("--hours", type=float, default=30_000.0, help="FH flown per aircraft")
     ap.add_argument("--hit-miss", type=int, default=200, help="hit/miss trials")
-    ap.add_argument("--draws", type=int, default=500, help="NUTS draws per chain")
+    ap.add_argument("--draws", type=int, default=1000, help="NUTS draws per chain")
     ap.add_argument("--tune", type=int, default=700, help="NUTS tuning steps")
     ap.add_argument("--chains", type=int, default=2)
     ap.add_argument("--pof-draws", type=int, default=40,

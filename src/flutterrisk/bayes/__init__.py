@@ -8,6 +8,12 @@
 - :mod:`flutterrisk.bayes.grid`: :func:`grid_posterior` (brute-force check)
 - :mod:`flutterrisk.bayes.pof_expr`: [E10] fleet POF in PyTensor / NumPy
 - :mod:`flutterrisk.bayes.fleet_case`: :func:`run_fleet_case` (``flutterrisk fleet``)
+- :mod:`flutterrisk.bayes.life_records`: maintenance records (schema, validation,
+  synthetic generator)
+- :mod:`flutterrisk.bayes.life_model`: damage rates and sizes from records (known POD),
+  :func:`~flutterrisk.bayes.life_model.posterior_life_pof`
+- :mod:`flutterrisk.bayes.life_pod`: POD from hit/miss data, and the joint damage-process
+  + POD model
 
 PyMC is imported only when a model is built.
 """
