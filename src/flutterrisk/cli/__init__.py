@@ -41,6 +41,7 @@ COMMANDS: dict[str, str] = {
     "store": "store",
     "life": "life",
     "surrogate": "surrogate",
+    "run": "run",
 }
 
 _HELP_FALLBACK = {
@@ -52,6 +53,7 @@ _HELP_FALLBACK = {
     "store": "run-store maintenance (compact a store folder into one NetCDF file)",
     "life": "service-life POF of a given history ([E13])",
     "surrogate": "train, validate and describe flutter-speed surrogates (skops + JSON card)",
+    "run": "the main job: deck in, fleet and life POF out, with an HTML report",
 }
 
 

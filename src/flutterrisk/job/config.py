@@ -1,0 +1,355 @@
+"""The configuration of the main job (``flutterrisk run CONFIG.toml``): schema and checks.
+
+A job config is a TOML file of tables; every key is optional (defaults below) except
+``model.deck``. Relative paths are relative to the config file's folder. Unknown
+tables or keys are refused, and a bad value is named with its key, e.g.
+``job config: fleet.y_std must be a number >= 0, got -1``.
+
+The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
+
+``[job]``
+    ``name`` (str), ``seed`` (int >= 0: root seed of every random stage; each stage
+    derives its own child seed, see :func:`flutterrisk.job.run.stage_seed`).
+``[model]``
+    ``deck`` (path, required: a NASTRAN SOL 145 deck; the virtual tests also need its
+    side file ``<stem>_panels.json``), ``subcase`` (int, default: every flutter
+    subcase), ``v_dive`` (number in the deck's velocity unit; default the side file's
+    ``v_dive``).
+``[virtual_tests]``
+    ``store`` (path of the run store the job reads), ``n_runs``, ``seed``, ``damage``,
+    ``workers`` (used when the store is (re)generated: ``--regenerate`` or a missing
+    store).
+``[surrogate]``
+    ``artifact`` (folder of a ``flutterrisk surrogate train`` artifact), ``model``
+    (``min-of-experts``, ``mixture``, ``gp``), ``holdout``, ``seed`` (training, when
+    regenerated), ``n_population`` (surrogate population drawn to compare its CDF with
+    the runs').
+``[fleet]``
+    ``y_mean``, ``y_std`` (prior of the systemic ratio ``Y`` of the analysis, METHOD.md
+    sec. 4, before the design's extra margin), ``cov_x`` (number, or ``"virtual_tests"``:
+    the run store's flutter-speed COV), ``certification_margin`` (``m`` of [E10], the
+    flight test passes at ``m V_D``), ``measurement_error``, ``fleets``, ``aircraft``
+    (Monte Carlo population), ``replicates`` (Monte Carlo replicates for the 5-95 %
+    band), ``tests`` (array of tables ``{aircraft, measured}`` or ``{aircraft,
+    no_flutter_up_to}``, in units of ``m V_D`` as in ``flutterrisk fleet``).
+``[fleet.bayes]``
+    ``draws``, ``tune``, ``chains``, ``cores``, ``target_accept``.
+``[life]``
+    ``lives`` (per point), ``life_hours``, ``instrumental_interval`` (flight hours; 0
+    for visual inspections only), ``inspection_intervals`` (list, flight hours: the POF
+    versus interval curve), ``rate_factor``, ``size_factor`` (importance sampling of
+    damage arrivals and sizes).
+``[margins]``
+    ``values`` (design margin factors ``V_f / V_D`` of the POF-versus-margin curve),
+    ``lives`` (lives per damaged point).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from flutterrisk.errors import InputError
+
+__all__ = ["SCHEMA", "JobConfig", "load_config", "schema_text", "validate_config"]
+
+Check = Callable[[str, Any], Any]
+
+
+def _fail(key: str, what: str, value: Any) -> InputError:
+    return InputError(f"job config: {key} must be {what}, got {value!r}")
+
+
+def _int(lo: int) -> Check:
+    def check(key: str, v: Any) -> int:
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            raise _fail(key, f"an integer >= {lo}", v)
+        return int(v)
+    check.__doc__ = f"integer >= {lo}"
+    return check
+
+
+def _num(lo: float | None = None, hi: float | None = None, strict: bool = False) -> Check:
+    def check(key: str, v: Any) -> float:
+        ok = (not isinstance(v, bool) and isinstance(v, int | float)
+              and math.isfinite(float(v)))
+        if ok and lo is not None:
+            ok = float(v) > lo if strict else float(v) >= lo
+        if ok and hi is not None:
+            ok = float(v) < hi
+        if not ok:
+            rng = []
+            if lo is not None:
+                rng.append(f"{'>' if strict else '>='} {lo:g}")
+            if hi is not None:
+                rng.append(f"< {hi:g}")
+            raise _fail(key, "a number" + (" " + " and ".join(rng) if rng else ""), v)
+        return float(v)
+    check.__doc__ = "number" + (f" >{'' if strict else '='} {lo:g}" if lo is not None else "") \
+        + (f" < {hi:g}" if hi is not None else "")
+    return check
+
+
+def _str(choices: tuple[str, ...] | None = None) -> Check:
+    def check(key: str, v: Any) -> str:
+        if not isinstance(v, str) or (choices is not None and v not in choices):
+            raise _fail(key, "a string" if choices is None else f"one of {list(choices)}", v)
+        return v
+    check.__doc__ = "string" if choices is None else " | ".join(choices)
+    return check
+
+
+def _path(key: str, v: Any) -> str:
+    if not isinstance(v, str) or not v.strip():
+        raise _fail(key, "a path (string)", v)
+    return v
+
+
+_path.__doc__ = "path (relative to the config file)"
+
+
+def _opt_int(key: str, v: Any) -> int | None:
+    return None if v is None else _int(1)(key, v)
+
+
+def _opt_num(key: str, v: Any) -> float | None:
+    return None if v is None else _num(0.0, strict=True)(key, v)
+
+
+def _cov_x(key: str, v: Any) -> float | str:
+    if v == "virtual_tests":
+        return v
+    return _num(0.0, 1.0)(key, v)
+
+
+_cov_x.__doc__ = "number in [0, 1) or \"virtual_tests\""
+
+
+def _num_list(lo: float) -> Check:
+    def check(key: str, v: Any) -> list[float]:
+        if not isinstance(v, list) or not v:
+            raise _fail(key, f"a non-empty list of numbers > {lo:g}", v)
+        out = [_num(lo, strict=True)(f"{key}[{i}]", x) for i, x in enumerate(v)]
+        if sorted(out) != out or len(set(out)) != len(out):
+            raise _fail(key, "increasing", v)
+        return out
+    check.__doc__ = f"increasing list of numbers > {lo:g}"
+    return check
+
+
+def _tests(key: str, v: Any) -> list[dict[str, Any]]:
+    if not isinstance(v, list):
+        raise _fail(key, "an array of tables {aircraft, measured | no_flutter_up_to}", v)
+    out = []
+    for i, t in enumerate(v):
+        k = f"{key}[{i}]"
+        if not isinstance(t, dict):
+            raise _fail(k, "a table {aircraft, measured | no_flutter_up_to}", t)
+        bad = sorted(set(t) - {"aircraft", "measured", "no_flutter_up_to", "extrapolated"})
+        if bad:
+            raise InputError(f"job config: {k}: unknown keys {bad}; allowed aircraft, measured,"
+                             " no_flutter_up_to, extrapolated")
+        if ("measured" in t) == ("no_flutter_up_to" in t):
+            raise InputError(f"job config: {k} needs exactly one of measured / "
+                             "no_flutter_up_to")
+        row: dict[str, Any] = {"aircraft": _int(0)(f"{k}.aircraft", t.get("aircraft", i))}
+        for name in ("measured", "no_flutter_up_to"):
+            if name in t:
+                row[name] = _num(0.0, strict=True)(f"{k}.{name}", t[name])
+        if "extrapolated" in t:
+            if not isinstance(t["extrapolated"], bool):
+                raise _fail(f"{k}.extrapolated", "true or false", t["extrapolated"])
+            row["extrapolated"] = t["extrapolated"]
+        out.append(row)
+    return out
+
+
+_tests.__doc__ = "array of tables {aircraft, measured | no_flutter_up_to}"
+
+#: table -> key -> (default, check, description). ``model.deck`` has no default.
+SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
+    "job": {
+        "name": ("flutterrisk job", _str(), "title of the report"),
+        "seed": (0, _int(0), "root seed of the random stages"),
+    },
+    "model": {
+        "deck": (None, _path, "NASTRAN SOL 145 deck (required)"),
+        "subcase": (None, _opt_int, "flutter subcase of the nominal analysis (default all)"),
+        "v_dive": (None, _opt_num, "design dive speed V_D, deck velocity unit (default: "
+                                   "the side file's v_dive)"),
+    },
+    "virtual_tests": {
+        "store": ("runs.nc", _path, "run store read by the job"),
+        "n_runs": (240, _int(10), "runs when the store is (re)generated"),
+        "seed": (0, _int(0), "sampler seed when (re)generated"),
+        "damage": ("none", _str(), "sampler damage option (flutterrisk sample --damage)"),
+        "workers": (2, _int(1), "worker processes when (re)generated"),
+    },
+    "surrogate": {
+        "artifact": ("surrogate", _path, "surrogate artifact folder"),
+        "model": ("min-of-experts", _str(("min-of-experts", "mixture", "gp")),
+                  "estimator when (re)trained"),
+        "holdout": (0.25, _num(0.0, 1.0, strict=True), "held-out fraction when (re)trained"),
+        "seed": (0, _int(0), "training seed when (re)trained"),
+        "n_population": (4000, _int(10), "surrogate population for its CDF"),
+    },
+    "fleet": {
+        "y_mean": (0.9, _num(0.0, strict=True), "prior mean of Y before the design's extra "
+                                                 "margin (METHOD.md sec. 4)"),
+        "y_std": (0.09, _num(0.0), "prior sd of Y"),
+        "cov_x": ("virtual_tests", _cov_x, "aircraft-to-aircraft COV of X"),
+        "certification_margin": (1.15, _num(1.0), "m of [E10]: tests pass at m V_D"),
+        "measurement_error": (0.01, _num(0.0), "relative flight-test error (sd)"),
+        "fleets": (100, _int(1), "Monte Carlo fleets N"),
+        "aircraft": (100, _int(1), "Monte Carlo aircraft per fleet M"),
+        "replicates": (100, _int(2), "Monte Carlo replicates of the N x M population"),
+        "tests": ([{"aircraft": 0, "measured": 1.12}], _tests,
+                  "flight tests of the fleet, units of certification_margin x V_D"),
+    },
+    "fleet.bayes": {
+        "draws": (500, _int(50), "NUTS draws per chain"),
+        "tune": (500, _int(50), "NUTS tuning steps"),
+        "chains": (2, _int(2), "chains (>= 2 for r_hat)"),
+        "cores": (1, _int(1), "processes for the chains"),
+        "target_accept": (0.9, _num(0.5, 1.0), "NUTS target acceptance"),
+    },
+    "life": {
+        "lives": (40_000, _int(100), "simulated lives per point"),
+        "life_hours": (60_000.0, _num(0.0, strict=True), "service life, flight hours"),
+        "instrumental_interval": (12_000.0, _num(0.0), "instrumental inspection interval, "
+                                                       "FH (0: visual only)"),
+        "inspection_intervals": ([3000.0, 6000.0, 12000.0, 24000.0], _num_list(0.0),
+                                 "intervals of the POF-vs-interval curve, FH"),
+        "rate_factor": (2.0, _num(1.0), "importance sampling factor on damage rates"),
+        "size_factor": (3.0, _num(1.0), "importance sampling factor on the size scale"),
+    },
+    "margins": {
+        "values": ([1.15, 1.2, 1.25, 1.3, 1.4, 1.5, 1.6], _num_list(1.0),
+                   "design margin factors V_f/V_D"),
+        "lives": (20_000, _int(100), "simulated lives per damaged point"),
+    },
+}
+
+
+@dataclass(frozen=True)
+class JobConfig:
+    """A validated job config: ``values[table][key]``, absolute paths, its source."""
+
+    values: dict[str, dict[str, Any]]
+    source: Path | None
+
+    def __getitem__(self, table: str) -> dict[str, Any]:
+        return self.values[table]
+
+    def path(self, table: str, key: str) -> Path:
+        """The absolute path of a path key."""
+        return Path(self.values[table][key])
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready copy (the report's provenance)."""
+        return {t: dict(v) for t, v in self.values.items()}
+
+
+_PATH_KEYS = (("model", "deck"), ("virtual_tests", "store"), ("surrogate", "artifact"))
+
+
+def validate_config(raw: dict[str, Any], base: str | Path | None = None,
+                    source: Path | None = None) -> JobConfig:
+    """Check a config mapping against :data:`SCHEMA`, fill defaults, resolve paths.
+
+    Parameters
+    ----------
+    raw : dict
+        The parsed TOML (``fleet.bayes`` as a nested table ``fleet = {bayes = {...}}``).
+    base : path, optional
+        Folder relative paths are resolved against (default: the current folder).
+
+    Raises
+    ------
+    InputError
+        Unknown table or key, missing ``model.deck``, a value of the wrong type or range
+        (the message names the key and the value).
+    """
+    if not isinstance(raw, dict):
+        raise InputError("job config must be a table of tables")
+    tables: dict[str, dict[str, Any]] = {}
+    for name, val in raw.items():
+        if name not in SCHEMA or "." in name:
+            raise InputError(f"job config: unknown table [{name}]; allowed "
+                             f"{[t for t in SCHEMA if '.' not in t]}")
+        if not isinstance(val, dict):
+            raise InputError(f"job config: [{name}] must be a table, got {val!r}")
+        val = dict(val)
+        for sub in [t.split(".", 1)[1] for t in SCHEMA if t.startswith(name + ".")]:
+            if sub in val:
+                inner = val.pop(sub)
+                if not isinstance(inner, dict):
+                    raise InputError(f"job config: [{name}.{sub}] must be a table, got "
+                                     f"{inner!r}")
+                tables[f"{name}.{sub}"] = dict(inner)
+        tables[name] = val
+    out: dict[str, dict[str, Any]] = {}
+    for tname, spec in SCHEMA.items():
+        given = tables.get(tname, {})
+        unknown = sorted(set(given) - set(spec))
+        if unknown:
+            raise InputError(f"job config: [{tname}]: unknown keys {unknown}; allowed "
+                             f"{sorted(spec)}")
+        vals: dict[str, Any] = {}
+        for key, (default, check, _) in spec.items():
+            full = f"{tname}.{key}"
+            if key in given:
+                vals[key] = check(full, given[key])
+            elif default is None and (tname, key) == ("model", "deck"):
+                raise InputError("job config: model.deck is required (the NASTRAN deck)")
+            else:
+                vals[key] = default
+        out[tname] = vals
+    root = Path(base) if base is not None else Path.cwd()
+    for t, k in _PATH_KEYS:
+        p = Path(out[t][k]).expanduser()
+        out[t][k] = str(p if p.is_absolute() else (root / p).resolve())
+    return JobConfig(out, source)
+
+
+def load_config(path: str | Path) -> JobConfig:
+    """Read and validate a TOML job config (relative paths: from its folder)."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"job config {str(p)!r} not found")
+    try:
+        with p.open("rb") as fh:
+            raw = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"job config {str(p)!r}: not valid TOML: {exc}") from None
+    return validate_config(raw, p.resolve().parent, p.resolve())
+
+
+def _toml(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {_toml(x)}" for k, x in v.items()) + "}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml(x) for x in v) + "]"
+    return repr(v)
+
+
+def schema_text() -> str:
+    """The schema as TOML-like text: every table, key, default, type and meaning."""
+    lines = ["# flutterrisk run: job config schema (every key optional but model.deck)"]
+    for tname, spec in SCHEMA.items():
+        lines.append(f"\n[{tname}]")
+        for key, (default, check, doc) in spec.items():
+            lines.append(f"# {doc}; {check.__doc__ or ''}")
+            if default is None:
+                lines.append(f"# {key} = ...")
+            else:
+                lines.append(f"{key} = {_toml(default)}")
+    return "\n".join(lines)
