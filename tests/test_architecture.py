@@ -35,6 +35,7 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
     ("problems", frozenset({"problems", "deck", "cases"})),
     ("analyses", frozenset({"uncertainty", "virtual_tests", "reliability", "bayes",
                            "surrogates", "life"})),
+    ("application", frozenset({"job", "report"})),
     ("cli", frozenset({"cli", "__main__"})),
 )
 LAYER_OF = {unit: i for i, (_, units) in enumerate(LAYERS) for unit in units}

@@ -18,6 +18,7 @@ from virtual_tests._toy import ToyEvaluator
 ROOT = Path(__file__).resolve().parents[2]
 FLEET_CASE = ROOT / "analyses" / "cases" / "metal_unconservative_mc.toml"
 TAIL = ROOT / "models" / "tail" / "tail.bdf"
+TINY_JOB = ROOT / "tests" / "job" / "tiny_job.toml"
 
 
 def _run(args: list[str]) -> int:
@@ -33,12 +34,13 @@ def _minimal_args(command: str, nastran_dir: Path) -> list[str]:
             "fleet": ["fleet", str(FLEET_CASE)], "sample": ["sample", str(TAIL)],
             "store": ["store", "compact", str(TAIL), "out.nc"],
             "life": ["life", "--history", "0:1.15"],
-            "surrogate": ["surrogate", "info", str(TAIL)]}[command]
+            "surrogate": ["surrogate", "info", str(TAIL)],
+            "run": ["run", str(TINY_JOB)]}[command]
 
 
 def test_every_command_is_covered() -> None:
     assert set(COMMANDS) == {"demo", "flutter", "modes", "fleet", "sample", "store", "life",
-                             "surrogate"}
+                             "surrogate", "run"}
 
 
 @pytest.mark.parametrize("command", sorted(COMMANDS))

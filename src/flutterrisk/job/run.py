@@ -389,7 +389,7 @@ def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: lis
     nominal = float(np.mean(y[fin]))
     with warnings.catch_warnings():  # out-of-domain runs: counted in the card's metrics
         warnings.simplefilter("ignore")
-        scaled = art.model.predictive_distribution(td.X, scale=1.0 / nominal)
+        scaled = art.model.predictive_distribution(td.X, scale=nominal)
     pof_direct = pof_quadrature(x_direct, FLAPS_RETRACTED, m_d)
     pof_sur = pof_quadrature(scaled, FLAPS_RETRACTED, m_d)
     return {
