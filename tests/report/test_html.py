@@ -1,0 +1,142 @@
+"""The HTML report: self-contained, escaped, every figure embedded; renders in Chromium.
+
+The fast tests render a small :class:`~flutterrisk.job.JobResult`: the summary of the
+tiny job (``summary_tiny.json``, written by ``flutterrisk run tests/job/tiny_job.toml``)
+with small PNGs drawn here. The browser test opens the report in headless Chromium
+(Debian's ``chromium`` package; ``make test`` installs it when it can), takes a
+screenshot and dumps the DOM after the page's script has counted the decoded figures
+(``naturalWidth > 0``); it is skipped, with the reason, where chromium is absent.
+"""
+
+from __future__ import annotations
+
+import base64
+import copy
+import json
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flutterrisk.errors import InputError
+from flutterrisk.job import Figure, JobResult
+from flutterrisk.report import render_html, write_report
+
+SUMMARY = Path(__file__).with_name("summary_tiny.json")
+SECTIONS = ("model", "virtual_tests", "surrogate", "fleet", "diagnostics", "life", "margins")
+
+
+def _png(path: Path, seed: int) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(3, 2))
+    ax.plot(np.random.default_rng(seed).normal(size=20))
+    fig.savefig(path, dpi=50)
+    plt.close(fig)
+
+
+def _result(tmp_path: Path, drop: tuple[str, ...] = ()) -> JobResult:
+    summary = json.loads(SUMMARY.read_text())
+    summary.pop("figures", None)
+    for k in drop:
+        summary.pop(k)
+    figs = []
+    for i, sec in enumerate(s for s in SECTIONS if s in summary or
+                            (s == "diagnostics" and "fleet" in summary)):
+        name = f"fig_{sec}.png"
+        _png(tmp_path / name, i)
+        figs.append(Figure(name, f"figure <{sec}>", f"caption of {sec} & more", sec))
+    return JobResult(summary, figs, tmp_path)
+
+
+def test_report_embeds_every_figure_and_escapes(tmp_path: Path) -> None:
+    res = _result(tmp_path)
+    html = write_report(res).read_text()
+    blobs = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', html)
+    assert len(blobs) == len(res.figures) == 7
+    for blob, f in zip(blobs, res.figures):
+        assert base64.b64decode(blob) == (tmp_path / f.file).read_bytes()
+    assert "tiny &lt;job&gt; &amp; test" in html and "<job>" not in html  # config name
+    assert "figure &lt;fleet&gt;" in html and "caption of fleet &amp; more" in html
+    assert f'data-images-total="{len(res.figures)}"' in html
+    assert not re.search(r'(src|href)="(https?:|//|file:)', html)  # nothing external
+    for sec in SECTIONS:
+        assert f'id="{sec}"' in html
+    s = res.summary
+    # numbers of the summary appear as written (format of the tables)
+    assert f"{s['model']['design_margin']:.4f}" in html
+    assert s["model"]["deck_sha256"] in html
+    assert f"{s['fleet']['bayes']['posterior']['pof_flaps_retracted']['mean']:.3e}" in html
+
+
+def test_report_without_the_optional_stages(tmp_path: Path) -> None:
+    res = _result(tmp_path, drop=("surrogate", "fleet", "life", "margins"))
+    html = render_html(res.summary, [{"data": "", "title": f.title, "caption": f.caption,
+                                      "section": f.section} for f in res.figures])
+    assert 'id="model"' in html and 'id="fleet"' not in html and 'id="diagnostics"' not in html
+
+
+def test_missing_figure_is_an_input_error(tmp_path: Path) -> None:
+    res = _result(tmp_path)
+    (tmp_path / res.figures[2].file).unlink()
+    with pytest.raises(InputError, match="figure .*fig_surrogate.png.* is missing"):
+        write_report(res)
+
+
+def test_unconverged_chain_is_flagged(tmp_path: Path) -> None:
+    res = _result(tmp_path)
+    s = copy.deepcopy(res.summary)
+    s["fleet"]["bayes"]["diagnostics"]["passed"] = False
+    html = render_html(s, [])
+    assert "NOT converged" in html
+    s["fleet"]["bayes"]["diagnostics"]["passed"] = True
+    assert "NOT converged" not in render_html(s, [])
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def _chromium(*args: str) -> subprocess.CompletedProcess[str]:
+    assert CHROMIUM is not None
+    return subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
+                           "--hide-scrollbars", "--allow-file-access-from-files", *args],
+                          capture_output=True, text=True, timeout=120, check=False)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (Debian package "
+                    "'chromium'; `make test` installs it when it can)")
+def test_report_renders_in_headless_chromium(tmp_path: Path) -> None:
+    import matplotlib.image as mpimg
+
+    res = _result(tmp_path)
+    report = write_report(res)
+    shot = tmp_path / "shot.png"
+    r = _chromium("--window-size=1200,2400", f"--screenshot={shot}", report.as_uri())
+    assert shot.is_file(), r.stderr[-2000:]
+    img = mpimg.imread(shot)
+    assert img.shape[:2] == (2400, 1200)
+    assert float(np.std(img[..., :3])) > 0.05  # not a blank page
+    r = _chromium("--virtual-time-budget=10000", "--dump-dom", report.as_uri())
+    dom = r.stdout
+    assert "<h1>tiny &lt;job&gt; &amp; test</h1>" in dom, r.stderr[-2000:]
+    n = len(res.figures)
+    assert len(re.findall(r"<img ", dom)) == n
+    ok = re.search(r'data-images-ok="(\w+)"', dom)
+    assert ok is not None and ok.group(1) == str(n), (ok and ok.group(1), n)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed")
+def test_chromium_check_sees_a_broken_figure(tmp_path: Path) -> None:
+    """The DOM check can fail: a corrupt PNG is counted as not decoded."""
+    res = _result(tmp_path)
+    (tmp_path / res.figures[0].file).write_bytes(b"\x89PNG\r\n\x1a\n not a png")
+    report = write_report(res)
+    dom = _chromium("--virtual-time-budget=10000", "--dump-dom", report.as_uri()).stdout
+    ok = re.search(r'data-images-ok="(\w+)"', dom)
+    assert ok is not None and ok.group(1) == str(len(res.figures) - 1)
