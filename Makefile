@@ -11,7 +11,7 @@ export NUMBA_CACHE_DIR ?= $(abspath .numba_cache)
 export MPLBACKEND ?= Agg
 PYTEST_WORKERS ?= 2
 
-.PHONY: venv demo test test-slow test-all bench lint typecheck clean
+.PHONY: venv demo validate chromium test test-slow test-all bench lint typecheck clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -23,10 +23,29 @@ $(STAMP): pyproject.toml | $(BIN)/python
 
 venv: $(STAMP)
 
+# the main job on the bundled tail model (~1-2 min); report in out/demo/report.html
 demo: $(STAMP)
-	$(BIN)/flutterrisk demo
+	$(BIN)/flutterrisk run models/tail/demo/tail_job.toml --out out/demo
 
-test: $(STAMP)
+# the flutter validation table (ours vs NASTRAN f06 and published values)
+validate: $(STAMP)
+	$(BIN)/flutterrisk demo --validation
+
+# Debian's chromium for the report's headless-browser test: installed when it can be
+# (root or passwordless sudo with apt-get), never a failure (the test is skipped without it)
+chromium:
+	@if command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1; then :; \
+	elif ! command -v apt-get >/dev/null 2>&1; then \
+	  echo "make: no apt-get: chromium not installed, the report's browser test is skipped"; \
+	elif [ "$$(id -u)" = 0 ]; then \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null 2>&1 \
+	    || echo "make: apt-get install chromium failed: the report's browser test is skipped"; \
+	elif command -v sudo >/dev/null 2>&1 && sudo -n true 2>/dev/null; then \
+	  sudo -n env DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null 2>&1 \
+	    || echo "make: apt-get install chromium failed: the report's browser test is skipped"; \
+	else echo "make: not root and no sudo: chromium not installed, the report's browser test is skipped"; fi
+
+test: $(STAMP) chromium
 	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -q
 
 test-slow: $(STAMP)
