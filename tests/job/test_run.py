@@ -109,7 +109,7 @@ def test_store_of_another_deck_is_refused(tmp_path: Path) -> None:
            "virtual_tests": {"store": str(tmp_path / "other.nc")}}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        with pytest.raises(InputError, match="made from another deck.*--regenerate"):
+        with pytest.raises(InputError, match=r"made from another deck.*--regenerate"):
             run_job(raw, tmp_path / "out", progress=False, stages=("model",))
 
 

@@ -85,7 +85,7 @@ def test_report_without_the_optional_stages(tmp_path: Path) -> None:
 def test_missing_figure_is_an_input_error(tmp_path: Path) -> None:
     res = _result(tmp_path)
     (tmp_path / res.figures[2].file).unlink()
-    with pytest.raises(InputError, match="figure .*fig_surrogate.png.* is missing"):
+    with pytest.raises(InputError, match=r"figure .*fig_surrogate\.png.* is missing"):
         write_report(res)
 
 

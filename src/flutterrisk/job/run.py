@@ -477,7 +477,7 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out:
     post = idata.posterior
     names = [v for v in ("y", "y_certified", "x", "pof_flaps_retracted", "pof_flaps_extended")
              if v in post]
-    summ = az.summary(idata, var_names=names, round_to="none")
+    summ: Any = az.summary(idata, var_names=names, round_to="none")  # a DataFrame
     diag_rows = [{"variable": str(idx), **{c: float(summ.loc[idx, c]) for c in
                   ("mean", "sd", "r_hat", "ess_bulk", "ess_tail") if c in summ.columns}}
                  for idx in summ.index]
@@ -525,11 +525,11 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out:
                        "tests (dotted: the measured values), PyMC against the exact grid "
                        "posterior. Right: the Monte Carlo population of all fleets before and "
                        "after the certification flight tests (METHOD.md sec. 5).", "fleet"))
-    tv = [v for v in ("y", "pof_flaps_retracted") if v in post]
+    tv = [v for v in ("y", "x") if v in post]  # the free variables (POFs derive from them)
     axes = az.plot_trace(idata, var_names=tv, compact=True, figsize=(10, 2.4 * len(tv)))
     figs.append(Figure(_save(np.asarray(axes).ravel()[0].figure, out, "bayes_trace.png"),
-                       "ArviZ trace", "Posterior density per chain and trace of Y and the "
-                       "flaps-retracted POF of the tested fleet.", "diagnostics"))
+                       "ArviZ trace", "Posterior density per chain and trace of the tested "
+                       "fleet's Y and of its tested aircraft's X.", "diagnostics"))
     axes = az.plot_rank(idata, var_names=tv, figsize=(10, 2.6 * len(tv)))
     figs.append(Figure(_save(np.asarray(axes).ravel()[0].figure, out, "bayes_rank.png"),
                        "ArviZ rank plot", "Rank histograms per chain: uniform when the "
@@ -637,7 +637,6 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds
                    ) -> dict[str, Any]:
     from flutterrisk.life.simulate import ImportanceSampling, LifeConfig
     from flutterrisk.reliability.airspeed import FLAPS_RETRACTED
-    from flutterrisk.reliability.flight_tests import simulate_flight_tests
     from flutterrisk.reliability.pof import pof_quadrature
 
     mg, lc, f = cfg["margins"], cfg["life"], cfg["fleet"]
@@ -648,15 +647,18 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds
         base = LifeConfig(life_hours=lc["life_hours"], margin=m, flutter_speed=x)
         d = _life(base, mg["lives"], seed + k, imp)
         u = _life(replace(base, damage_types=_no_damage()), mg["lives"], seed + k, None)
-        pop = simulate_flight_tests(_fleet_case(cfg, model, vt, m), f["fleets"], f["aircraft"],
-                                    rng=seed + k, measurement_error=f["measurement_error"])
-        s = pop.summary()
+        # single N x M populations scatter by orders of magnitude: the replicate band
+        b = _mc_band(_fleet_case(cfg, model, vt, m), cfg, seed + 1000 + k)
+        ba, bf = b["analysis_only"]["pof_flaps_retracted"], b["flight_tested"][
+            "pof_flaps_retracted"]
         rows.append({"margin": m,
                      "pof_e9_virtual_tests": pof_quadrature(x, FLAPS_RETRACTED, m).value,
                      "pof_life_undamaged": u["pof"], "pof_life_undamaged_se": u["pof_se"],
                      "pof_life_damaged": d["pof"], "pof_life_damaged_se": d["pof_se"],
-                     "pof_fleet_analysis_only": s["analysis_only"]["pof_flaps_retracted"],
-                     "pof_fleet_flight_tested": s["flight_tested"]["pof_flaps_retracted"]})
+                     "pof_fleet_analysis_only": ba["q50"],
+                     "pof_fleet_analysis_only_band": [ba["q05"], ba["q95"]],
+                     "pof_fleet_flight_tested": bf["q50"],
+                     "pof_fleet_flight_tested_band": [bf["q05"], bf["q95"]]})
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7.5, 4.6))
     ms = [r["margin"] for r in rows]
@@ -671,8 +673,13 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds
     se = np.array([r["pof_life_damaged_se"] for r in rows])
     ax.errorbar(ms, np.maximum(p, tiny), yerr=np.vstack([np.minimum(2 * se, 0.9 * p), 2 * se]),
                 fmt="r-s", capsize=3, label="life with damage, inspections, repair (+-2 SE)")
-    line("pof_fleet_analysis_only", "b:^", "fleet, analysis only (prior Y)")
-    line("pof_fleet_flight_tested", "m-.v", "fleet, after flight tests (MC)")
+    for key, style, color, label in (
+            ("pof_fleet_analysis_only", ":^", "b", "fleet, analysis only (prior Y)"),
+            ("pof_fleet_flight_tested", "-.v", "m", "fleet, after flight tests")):
+        line(key, style, f"{label}: MC median, 5-95 % band")
+        ax.lines[-1].set_color(color)
+        ax.fill_between(ms, [max(r[key + "_band"][0], tiny) for r in rows],
+                        [max(r[key + "_band"][1], tiny) for r in rows], color=color, alpha=0.12)
     ax.axvline(model["design_margin"], color="0.5", lw=0.8, ls="--")
     ax.set_xlabel("design margin factor V_f / V_D")
     ax.set_ylabel("POF (flaps retracted)")
@@ -683,9 +690,10 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds
                        "The design's POF as its margin factor changes (the grey line is the "
                        "nominal deck's): aircraft scatter of the virtual tests alone ([E9]); "
                        "service lives without and with damage; whole fleets with the "
-                       "analysis' systemic error Y, before and after flight tests.",
+                       "analysis' systemic error Y, before and after flight tests (median and "
+                       "5-95 % band over the Monte Carlo replicates).",
                        "margins"))
-    return {"lives": mg["lives"], "seed": seed, "rows": rows}
+    return {"lives": mg["lives"], "seed": seed, "replicates": f["replicates"], "rows": rows}
 
 
 # ----------------------------------------------------------------------------- the job
