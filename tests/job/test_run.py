@@ -155,3 +155,30 @@ def test_default_job_within_budget(tmp_path: Path) -> None:
     assert s["fleet"]["bayes"]["diagnostics"]["passed"], s["fleet"]["bayes"]["diagnostics"]
     li = s["life"]["damaged"]
     assert li["pof_se"] < 0.5 * li["pof"]  # the life Monte Carlo resolves its POF
+
+
+@pytest.mark.slow
+def test_regenerate_makes_store_and_surrogate(tmp_path: Path) -> None:
+    """``--regenerate``: the store is sampled and compacted, the surrogate trained, from
+    the config's keys; a second run without the flag reads them back unchanged."""
+    raw = {"model": {"deck": str(ROOT / "models" / "tail" / "tail.bdf")},
+           "virtual_tests": {"store": str(tmp_path / "runs.nc"), "n_runs": 24, "seed": 3,
+                             "workers": 2},
+           "surrogate": {"artifact": str(tmp_path / "sur"), "model": "mixture",
+                         "holdout": 0.25, "seed": 1}}
+    stages = ("model", "virtual_tests", "surrogate")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        a = run_job(raw, tmp_path / "a", progress=False, regenerate=True, stages=stages)
+        b = run_job(raw, tmp_path / "b", progress=False, stages=stages)
+    assert a.summary["virtual_tests"]["regenerated"] and a.summary["surrogate"]["retrained"]
+    assert not b.summary["virtual_tests"]["regenerated"]
+    assert not b.summary["surrogate"]["retrained"]
+    assert (tmp_path / "runs.nc").is_file() and not (tmp_path / "runs.nc.parts").exists()
+    ds = load_store(tmp_path / "runs.nc")
+    assert ds.sizes["run"] == 24 and int(ds.attrs["seed"]) == 3
+    assert a.summary["virtual_tests"]["flutter_speed"] == b.summary["virtual_tests"][
+        "flutter_speed"]
+    assert a.summary["surrogate"]["model_sha256"] == b.summary["surrogate"]["model_sha256"]
+    assert b.summary["surrogate"]["n_train"] == 18 and b.summary["surrogate"][
+        "holdout_split_recovered"]

@@ -1,0 +1,44 @@
+"""``flutterrisk run``: schema, usage and input errors (the job itself: tests/job/)."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from flutterrisk.cli import build_parser, main
+
+
+def test_schema_is_printed_as_toml(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", "--schema"]) == 0
+    doc = tomllib.loads(capsys.readouterr().out)
+    assert doc["fleet"]["y_mean"] == 0.9 and "deck" not in doc["model"]  # deck has no default
+
+
+def test_config_is_required(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["run"])
+    assert exc.value.code == 2
+    assert "required: CONFIG" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ('[model]\ndeck = "d.bdf"\n[fleet]\ny_std = -1\n',
+     "job config: fleet.y_std must be a number >= 0, got -1"),
+    ('[model]\ndeck = "d.bdf"\n[life]\nlifes = 3\n', "job config: [life]: unknown keys ['lifes']"),
+    ('[model]\ndeck = "nowhere.bdf"\n', "model.deck"),
+])
+def test_bad_config_is_one_line_input_error(text: str, message: str, tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = tmp_path / "job.toml"
+    cfg.write_text(text)
+    assert main(["run", str(cfg), "--out", str(tmp_path / "out"), "--no-progress"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("flutterrisk run: error: job config")
+    assert message in err[0]
+
+
+def test_demo_validation_flag_parses() -> None:
+    assert build_parser(["demo"]).parse_args(["demo", "--validation"]).validation is True
+    assert build_parser(["demo"]).parse_args(["demo"]).validation is False
