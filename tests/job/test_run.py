@@ -101,6 +101,18 @@ def test_outputs_written(fast_job) -> None:  # type: ignore[no-untyped-def]
     assert "fleet" not in doc and set(doc["elapsed_s"]) == {*FAST, "total"}
 
 
+def test_result_reloads_and_renders(fast_job) -> None:  # type: ignore[no-untyped-def]
+    from flutterrisk.job import JobResult
+    from flutterrisk.report import write_report
+
+    back = JobResult.load(fast_job.out_dir)
+    assert back.figures == fast_job.figures
+    assert back.to_dict() == json.loads((fast_job.out_dir / "summary.json").read_text())
+    html = write_report(back).read_text()
+    assert html.count("data:image/png;base64,") == len(fast_job.figures)
+    assert 'id="fleet"' not in html and 'id="margins"' in html
+
+
 def test_store_of_another_deck_is_refused(tmp_path: Path) -> None:
     ds = load_store(ROOT / "models" / "tail" / "demo" / "runs.nc").load()
     ds.attrs["deck_sha256"] = "0" * 64

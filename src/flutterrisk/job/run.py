@@ -99,6 +99,18 @@ class JobResult:
         """The JSON summary (figures listed under ``figures``)."""
         return {**self.summary, "figures": [f.__dict__ for f in self.figures]}
 
+    @classmethod
+    def load(cls, out_dir: str | Path) -> JobResult:
+        """A finished job read back from its folder's ``summary.json`` (e.g. to re-render
+        the report)."""
+        out = Path(out_dir)
+        f = out / "summary.json"
+        if not f.is_file():
+            raise InputError(f"{str(f)!r} not found: not the output folder of a job")
+        doc = json.loads(f.read_text(encoding="utf-8"))
+        figs = [Figure(**x) for x in doc.pop("figures", [])]
+        return cls(doc, figs, out)
+
 
 def stage_seed(root: int, stage: str) -> int:
     """Seed of a stage: ``SeedSequence([root, crc32(stage)])``'s first 32-bit word."""
