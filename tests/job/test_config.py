@@ -19,6 +19,7 @@ def test_defaults_fill_every_key(tmp_path: Path) -> None:
     for table, spec in SCHEMA.items():
         assert set(cfg[table]) == set(spec), table
     assert cfg["fleet"]["y_mean"] == 0.9 and cfg["fleet.bayes"]["chains"] == 2
+    assert cfg["model"]["design_margin"] is None and cfg["model"]["v_dive"] is None
     assert cfg.path("model", "deck") == (tmp_path / "d.bdf").resolve()
     assert cfg.path("surrogate", "artifact") == (tmp_path / "surrogate").resolve()
 

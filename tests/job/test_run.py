@@ -125,6 +125,21 @@ def test_store_of_another_deck_is_refused(tmp_path: Path) -> None:
             run_job(raw, tmp_path / "out", progress=False, stages=("model",))
 
 
+def test_design_margin_given_in_the_config(tmp_path: Path) -> None:
+    """``model.design_margin`` replaces the deck's crossing (PKNL decks matched in EAS)."""
+    raw = {"model": {"deck": str(ROOT / "models" / "tail" / "tail.bdf"), "design_margin": 1.4,
+                     "v_dive": 250.0},
+           "virtual_tests": {"store": str(ROOT / "models" / "tail" / "demo" / "runs.nc")}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = run_job(raw, tmp_path, progress=False, stages=("model",))
+    m = res.summary["model"]
+    assert m["design_margin"] == 1.4 and m["design_margin_source"] == "config model.design_margin"
+    assert m["v_dive"] == 250.0 and m["v_dive_source"] == "config model.v_dive"
+    vt = res.summary["virtual_tests"]
+    assert vt["flutter_speed"]["mean_over_vd"] == pytest.approx(vt["flutter_speed"]["mean"] / 250)
+
+
 def test_unknown_stage_refused(tmp_path: Path) -> None:
     with pytest.raises(InputError, match=r"unknown stages \['fleat'\]"):
         run_job(TINY, tmp_path, progress=False, stages=("fleat",))

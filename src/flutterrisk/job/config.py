@@ -14,7 +14,9 @@ The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
     ``deck`` (path, required: a NASTRAN SOL 145 deck; the virtual tests also need its
     side file ``<stem>_panels.json``), ``subcase`` (int, default: every flutter
     subcase), ``v_dive`` (number in the deck's velocity unit; default the side file's
-    ``v_dive``).
+    ``v_dive``), ``design_margin`` (nominal ``V_f / V_D``; default the deck's lowest flutter
+    crossing over ``V_D``: a PKNL deck whose design point is a matched search in EAS, as
+    ``tail2.bdf``, needs it given).
 ``[virtual_tests]``
     ``store`` (path of the run store the job reads), ``n_runs``, ``seed``, ``damage``,
     ``workers`` (used when the store is (re)generated: ``--regenerate`` or a missing
@@ -181,6 +183,9 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
         "subcase": (None, _opt_int, "flutter subcase of the nominal analysis (default all)"),
         "v_dive": (None, _opt_num, "design dive speed V_D, deck velocity unit (default: "
                                    "the side file's v_dive)"),
+        "design_margin": (None, _opt_num, "nominal V_f / V_D (default: the deck's lowest "
+                                          "flutter crossing over V_D; give it when the design "
+                                          "point is a matched search, e.g. tail2 in EAS)"),
     },
     "virtual_tests": {
         "store": ("runs.nc", _path, "run store read by the job"),

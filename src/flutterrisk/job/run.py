@@ -226,7 +226,11 @@ def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> dict[str, Any
         "flutter": [p.to_dict() for p in sorted(pts, key=lambda p: p.velocity)],
         "critical": crit.to_dict(),
         "v_dive": v_d, "v_dive_source": v_d_source,
-        "design_margin": crit.velocity / v_d,
+        "design_margin": (crit.velocity / v_d if cfg["model"]["design_margin"] is None
+                          else cfg["model"]["design_margin"]),
+        "design_margin_source": ("deck: lowest flutter crossing / V_D"
+                                 if cfg["model"]["design_margin"] is None
+                                 else "config model.design_margin"),
     }
 
 
