@@ -65,6 +65,7 @@ def test_virtual_test_stage_is_the_store(fast_job) -> None:  # type: ignore[no-u
 def test_surrogate_stage_recovers_the_cards_split(fast_job) -> None:  # type: ignore[no-untyped-def]
     su = fast_job.summary["surrogate"]
     assert su["holdout_split_recovered"]  # the held-out rows reproduce the card's KS
+    assert su["trained_on_this_store"] is True  # the shipped card's training_store_sha256
     pp = su["pof_at_design_margin"]
     # both POFs of the same margin: the surrogate population and the runs' KDE agree to
     # within a few orders of magnitude at POF ~1e-25 (the surrogate's held-out Q2 is 0.3)

@@ -89,6 +89,14 @@ def test_missing_figure_is_an_input_error(tmp_path: Path) -> None:
         write_report(res)
 
 
+def test_surrogate_of_another_store_is_flagged(tmp_path: Path) -> None:
+    res = _result(tmp_path)
+    s = copy.deepcopy(res.summary)
+    assert "trained on this run store" in render_html(s, [])
+    s["surrogate"]["trained_on_this_store"] = False
+    assert "trained on another run store" in render_html(s, [])
+
+
 def test_unconverged_chain_is_flagged(tmp_path: Path) -> None:
     res = _result(tmp_path)
     s = copy.deepcopy(res.summary)

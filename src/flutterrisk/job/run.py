@@ -332,7 +332,7 @@ def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: lis
     from flutterrisk.reliability.distributions import Empirical
     from flutterrisk.reliability.pof import pof_quadrature
     from flutterrisk.surrogates import artifact
-    from flutterrisk.surrogates.data import from_store
+    from flutterrisk.surrogates.data import file_sha256, from_store
 
     sc = cfg["surrogate"]
     folder = cfg.path("surrogate", "artifact")
@@ -350,6 +350,9 @@ def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: lis
                          "--regenerate, or point surrogate.artifact at its artifact")
     td = from_store(store)
     artifact.check_features(card, td.feature_names)
+    # trained on this very store? (single-file stores; a folder store is not hashed here)
+    same_store = (file_sha256(store) == card.get("training_store_sha256")
+                  if store.is_file() else None)
     if card.get("v_max") is not None and td.v_max is None:
         td.v_max = float(card["v_max"])
     rows = _holdout_split(td.X.shape[0], float(card.get("holdout", sc["holdout"])),
@@ -413,6 +416,7 @@ def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: lis
         "estimator": card["estimator"].get("class"), "n_train": card.get("n_train"),
         "n_holdout": card.get("n_holdout"), "card_metrics": card["metrics"],
         "holdout_split_recovered": bool(split_ok),
+        "trained_on_this_store": same_store,
         "model_sha256": card.get("model_sha256"),
         "pof_at_design_margin": {
             "margin": m_d,
