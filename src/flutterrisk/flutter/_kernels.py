@@ -359,7 +359,7 @@ def _crossing_target(ga, gb, g_tol):
 @njit(cache=True)
 def flutter_one(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g_tol,
                 k_real, part_out, counters):
-    """Complete p-k flutter solution of one variant.
+    """Complete p-k flutter solution of one variant (sweep started from in-vacuo roots).
 
     Returns
     -------
@@ -370,6 +370,33 @@ def flutter_one(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g_t
         Newton iterations of the sweep.
     """
     n = m.shape[0]
+    p0 = np.empty(0, dtype=np.complex128)
+    u0 = np.empty((0, 0), dtype=np.complex128)
+    return flutter_sweep(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter,
+                         g_tol, k_real, part_out, counters, p0, u0,
+                         np.empty(n, dtype=np.complex128), np.empty((n, n), dtype=np.complex128))
+
+
+@njit(cache=True)
+def flutter_sweep(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g_tol,
+                  k_real, part_out, counters, p_start, u_start, p_end, u_end):
+    """:func:`flutter_one` with a given start and the end state of the sweep.
+
+    ``p_start`` (n,) / ``u_start`` (n, n), column j = branch j: roots and eigenvectors
+    of every branch near ``vel[0]`` (the end state of an earlier sweep of the same
+    problem), used instead of the in-vacuo roots as the first guesses and MAC
+    references; empty arrays (size 0): start from the in-vacuo roots. ``p_end`` /
+    ``u_end`` (n,) / (n, n) receive the roots and eigenvectors (largest entry 1) of every branch at
+    the last speed before the reported crossing (the last speed when there is none).
+
+    A sweep restarted just above a crossing from the in-vacuo roots has to find every
+    branch at a high speed from a poor guess (Newton fails, the eigenvalue-based
+    fallback runs for many branches and speeds: ~0.1 s against ~5 ms on the tail-gen 2
+    model), and may land on another root; continuing from the tracked roots is the
+    sweep it continues.
+    """
+    n = m.shape[0]
+    warm = p_start.shape[0] == n and u_start.shape[0] == n
     nv = vel.size
     # the sweep only needs the sign of g: a looser Newton tolerance there, a tighter
     # one where the crossing is refined
@@ -402,9 +429,9 @@ def flutter_one(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g_t
     g_new = np.empty(n)
     f_new = np.empty(n)
     for j in range(n):
-        p_prev[j] = 1j * omega[j]
+        p_prev[j] = p_start[j] if warm else 1j * omega[j]
         for i in range(n):
-            u_prev[i, j] = phi[i, j]
+            u_prev[i, j] = u_start[i, j] if warm else phi[i, j]
     # branches on a coordinate with no aerodynamic and no structural coupling (e.g.
     # in-plane modes without aerodynamic forces) keep their in-vacuo root at every speed
     fixed = np.zeros(n, dtype=np.bool_)
@@ -588,6 +615,9 @@ def flutter_one(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g_t
             if best_j >= 0:
                 if skipped:
                     status = FAIL_CONVERGENCE
+                for j in range(n):
+                    p_end[j] = p_prev[j]
+                    u_end[:, j] = u_prev[:, j]
                 return best_v, best_f, best_j + 1, status
         for j in range(n):
             p_prev3[j] = p_prev2[j]
@@ -597,21 +627,27 @@ def flutter_one(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g_t
             g_prev[j] = g_new[j]
             conv_prev[j] = conv_new[j]
             f_prev[j] = f_new[j]
+    for j in range(n):
+        p_end[j] = p_prev[j]
+        u_end[:, j] = u_prev[:, j]
     return np.inf, np.nan, 0, FAIL_CONVERGENCE if skipped else NO_FLUTTER
 
 
 @njit(cache=True, nogil=True)
 def batch_serial(masses, stiffs, damps, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter,
-                 g_tol, k_real, speeds, freqs, modes, status, parts, counters):
-    """Loop :func:`flutter_one` over variants (first axis of the stacks).
+                 g_tol, k_real, speeds, freqs, modes, status, parts, counters, p_start,
+                 u_start, p_end, u_end):
+    """Loop :func:`flutter_sweep` over variants (first axis of the stacks).
 
-    Releases the GIL, so :mod:`flutterrisk.flutter.batch` runs chunks of variants on
-    several Python threads in parallel (no separate parallel kernel to compile).
+    ``p_start`` (n_var, n) / ``u_start`` (n_var, n, n): start roots of each variant
+    (second axis of size 0: in-vacuo starts); ``p_end`` / ``u_end`` receive the end
+    states. Releases the GIL, so :mod:`flutterrisk.flutter.batch` runs chunks of
+    variants on several Python threads in parallel (no separate parallel kernel).
     """
     for i in range(masses.shape[0]):
-        s, f, md, st = flutter_one(masses[i], stiffs[i], damps[i], kt, cr, ci, rho, b, vel,
-                                   speed_tol, tol, max_iter, g_tol, k_real, parts[i],
-                                   counters[i])
+        s, f, md, st = flutter_sweep(masses[i], stiffs[i], damps[i], kt, cr, ci, rho, b,
+                                     vel, speed_tol, tol, max_iter, g_tol, k_real, parts[i],
+                                     counters[i], p_start[i], u_start[i], p_end[i], u_end[i])
         speeds[i] = s
         freqs[i] = f
         modes[i] = md

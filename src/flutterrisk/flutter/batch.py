@@ -130,6 +130,8 @@ def solve_batch(
     extrapolate: bool = False,
     n_lags: int = 4,
     k_fit_max: float | None = None,
+    start_roots: np.ndarray | None = None,
+    start_vectors: np.ndarray | None = None,
 ) -> BatchFlutterResult:
     """Flutter speed, frequency, branch and mechanism of many structural variants.
 
@@ -174,10 +176,19 @@ def solve_batch(
         State-space methods only: fit the rational approximation to the table points
         up to this reduced frequency (see
         :func:`flutterrisk.flutter.statespace.fit_range`); whole table if omitted.
+    start_roots, start_vectors : (n_var, n) and (n_var, n, n) complex arrays, optional
+        p-k only: continue an earlier sweep of the same variants instead of starting
+        from the in-vacuo roots: the roots ``p`` [rad/s] and eigenvectors (column j =
+        branch j) of every branch at a speed just below ``velocities[0]``, as returned
+        in ``extra["end_roots"]`` / ``extra["end_vectors"]``. Used to restart a sweep
+        just above a crossing (the next crossing) on the branches it was following.
 
     Returns
     -------
     BatchFlutterResult
+        p-k: ``extra["end_roots"]`` (n_var, n) and ``extra["end_vectors"]``
+        (n_var, n, n) hold every branch's root and eigenvector (largest entry 1) at the last table
+        speed before the reported crossing (the last speed when there is none).
 
     Raises
     ------
@@ -204,6 +215,9 @@ def solve_batch(
         raise InputError(f"n_jobs must be >= 1 or -1, got {n_jobs}")
     key = str(method).lower()
     if key.startswith("ss"):
+        if start_roots is not None or start_vectors is not None:
+            raise InputError(f"start_roots/start_vectors are for the p-k method, not "
+                             f"{method!r}")
         return _batch_state_space(problem, masses, stiffs, damps, key, speed_tol, n_jobs,
                                   n_lags=n_lags, k_fit_max=k_fit_max)
     if key != "pk":
@@ -219,9 +233,13 @@ def solve_batch(
     status = np.empty(nvar, dtype=np.int64)
     parts = np.zeros((nvar, n))
     counters = np.zeros((nvar, 5), dtype=np.int64)
+    p0, u0 = _start_state(start_roots, start_vectors, nvar, n)
+    p_end = np.zeros((nvar, n), dtype=complex)
+    u_end = np.zeros((nvar, n, n), dtype=complex)
     args = (masses, stiffs, damps, aero.kt, aero.cr, aero.ci, problem.density,
             gaf.semichord, vel, float(speed_tol), float(tol), int(max_iter), G_TOL,
-            _k_real(gaf.reduced_frequencies), speeds, freqs, modes, status, parts, counters)
+            _k_real(gaf.reduced_frequencies), speeds, freqs, modes, status, parts, counters,
+            p0, u0, p_end, u_end)
     if n_jobs == 1 or nvar == 1:
         K.batch_serial(*args)
     else:
@@ -231,9 +249,32 @@ def solve_batch(
     out.divergence_speed, out.extra["divergence_computed"] = _divergence(
         problem, stiffs, aero)
     out.extra["counters"] = counters
+    out.extra["end_roots"] = p_end
+    out.extra["end_vectors"] = u_end
     out.extra["counter_names"] = ("newton_solves", "real_axis_retries", "eig_fallbacks",
                                   "refine_steps", "newton_iterations")
     return out
+
+
+def _start_state(p: np.ndarray | None, u: np.ndarray | None, nvar: int, n: int
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Checked start roots/vectors for the kernel (second axis 0: in-vacuo starts)."""
+    if p is None and u is None:
+        return np.zeros((nvar, 0), dtype=complex), np.zeros((nvar, 0, 0), dtype=complex)
+    if p is None or u is None:
+        raise InputError("start_roots and start_vectors go together (give both or neither)")
+    pa = np.asarray(p, dtype=complex)
+    ua = np.asarray(u, dtype=complex)
+    if pa.ndim == 1:
+        pa = pa[None]
+    if ua.ndim == 2:
+        ua = ua[None]
+    if pa.shape != (nvar, n) or ua.shape != (nvar, n, n):
+        raise InputError(f"start_roots/start_vectors must have shapes ({nvar}, {n}) and "
+                         f"({nvar}, {n}, {n}), got {pa.shape} and {ua.shape}")
+    if not (np.all(np.isfinite(pa)) and np.all(np.isfinite(ua))):
+        raise InputError("start_roots/start_vectors have a non-finite entry")
+    return np.ascontiguousarray(pa), np.ascontiguousarray(ua)
 
 
 def _divergence(problem: FlutterProblem, stiffs: np.ndarray, aero: Any
@@ -268,7 +309,7 @@ def _run_threads(args: tuple[Any, ...], nvar: int, n_jobs: int) -> None:
 
     shared = args[3:14]
     per_var = (args[0], args[1], args[2])
-    outs = args[14:]
+    outs = args[14:]  # outputs and the per-variant start states: sliced alike
     edges = np.linspace(0, nvar, min(n_jobs, nvar) + 1).astype(int)
 
     def work(lo: int, hi: int) -> None:

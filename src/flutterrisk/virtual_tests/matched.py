@@ -142,7 +142,7 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
         raise InputError(f"mach must be in (0, 1), got {mach!r}")
     if not (0 < v_min_eas < v_max_eas):
         raise InputError(f"need 0 < v_min_eas < v_max_eas, got {v_min_eas!r}, {v_max_eas!r}")
-    solve = solver or _batch_solver
+    solve = _WarmSolver(solver)
     cache: dict[float, list[Crossing]] = {}
     res = MatchedResult(None, dict.fromkeys(classes))
 
@@ -159,7 +159,9 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
                 break
             prob = dataclasses.replace(problem, density=rho,
                                        velocities=np.linspace(start, v_hi, n_speeds))
-            v, f, part, mech, mode, status = solve(prob)
+            # a restart continues the branches the previous sweep at this density
+            # followed (its end state), not the in-vacuo roots
+            v, f, part, mech, mode, status = solve(prob, key, bool(found))
             res.n_solves += 1
             if status.startswith("failed"):
                 raise _SweepFailed(status)
@@ -225,6 +227,42 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
 
 class _SweepFailed(Exception):
     pass
+
+
+class _WarmSolver:
+    """One p-k sweep per call; the default (batch kernel) keeps each density's end state.
+
+    ``solve(prob, key, warm)``: the end state of the sweep (every branch's root and
+    eigenvector at the last speed before its crossing) is kept under ``key`` (the
+    density); with ``warm`` the sweep starts from the state kept under ``key`` (the
+    previous sweep at that density, which ended just below the crossing this one
+    restarts above) instead of the in-vacuo roots. Restarted from the in-vacuo roots,
+    a sweep starting at a high speed found most branches only by the eigenvalue-based
+    fallback (~0.1 s a sweep against ~5 ms on tail-gen 2: two thirds of a run's
+    flutter time). A user ``solver`` (no end state) always starts afresh.
+    """
+
+    def __init__(self, solver: Callable[..., Any] | None) -> None:
+        self.user = solver
+        self.state: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+
+    def __call__(self, prob: Any, key: float, warm: bool
+                 ) -> tuple[float, float, np.ndarray, str, int, str]:
+        if self.user is not None:
+            return self.user(prob)  # type: ignore[no-any-return]
+        from flutterrisk.flutter.batch import solve_batch
+
+        mdl = prob.model
+        c = None if mdl.damping is None else mdl.damping[None]
+        st = self.state.get(key) if warm else None
+        b = solve_batch(prob, mdl.mass[None], mdl.stiffness[None], c, method="pk",
+                        speed_tol=1e-4, extrapolate=True,
+                        start_roots=None if st is None else st[0],
+                        start_vectors=None if st is None else st[1])
+        self.state[key] = (b.extra["end_roots"], b.extra["end_vectors"])
+        return (float(b.flutter_speed[0]), float(b.frequency_hz[0]),
+                np.asarray(b.participation[0], float), b.mechanism[0], int(b.mode[0]),
+                b.status[0])
 
 
 def _batch_solver(prob: Any) -> tuple[float, float, np.ndarray, str, int, str]:
