@@ -64,6 +64,7 @@ class AICCache:
             raise InputError(f"max_memory_entries must be >= 1, got {max_memory_entries}")
         self.max_memory_entries = int(max_memory_entries)
         self._mem: dict[str, np.ndarray] = {}
+        self._lu: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self.hits = 0
         self.misses = 0
 
@@ -150,6 +151,32 @@ class AICCache:
                 out[i] = a
         return [a for a in out if a is not None]
 
+    def get_many_lu(self, mesh: AeroMesh, mach: float,
+                    reduced_frequencies: np.ndarray | list[float], semichord: float,
+                    symmetry: int = 0, kernel: dlm.Kernel = "quartic"
+                    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """LU factors (``scipy.linalg.lu_factor``) of the AICs of :meth:`get_many`.
+
+        Kept in memory (not on disk) next to the AICs, with the same bound on the
+        number of entries; a structural variant then only back-substitutes.
+        """
+        from scipy.linalg import lu_factor
+
+        ks = [float(k) for k in np.asarray(reduced_frequencies, dtype=float).reshape(-1)]
+        keys = [aic_key(mesh, mach, k, semichord, symmetry, kernel) for k in ks]
+        if all(key in self._lu for key in keys):
+            self.hits += len(keys)
+            return [self._lu[key] for key in keys]
+        aics = self.get_many(mesh, mach, ks, semichord, symmetry, kernel)
+        for key, a in zip(keys, aics):
+            if key not in self._lu:
+                lu, piv = lu_factor(a, check_finite=False)
+                lu.setflags(write=False)
+                self._lu[key] = (lu, piv)
+                while len(self._lu) > self.max_memory_entries:
+                    self._lu.pop(next(iter(self._lu)))
+        return [self._lu[key] for key in keys]
+
     def _write(self, path: Path, a: np.ndarray) -> None:
         assert self.directory is not None
         fd, tmp = tempfile.mkstemp(prefix=".aic-", suffix=".npz", dir=self.directory)
@@ -164,6 +191,7 @@ class AICCache:
     def clear(self, disk: bool = False) -> None:
         """Forget the in-memory entries (and the disk ones when ``disk``)."""
         self._mem.clear()
+        self._lu.clear()
         if disk and self.directory is not None:
             for p in self.directory.glob("*.npz"):
                 p.unlink(missing_ok=True)

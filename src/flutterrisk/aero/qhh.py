@@ -31,23 +31,34 @@ from flutterrisk.aero.panels import AeroMesh
 from flutterrisk.aero.splines import SplineMatrix
 from flutterrisk.errors import InputError
 
+_CONTROLLER: list[object] = []
+
 
 @contextlib.contextmanager
 def _one_blas_thread(n: int) -> Iterator[None]:
     """Single-threaded BLAS for small dense solves (n < 2000).
 
     Multi-threaded OpenBLAS on an oversubscribed machine spins: a 228-box complex
-    solve took 0.6 s with 2 threads against 1 ms with one (measured).
+    solve took 0.6 s with 2 threads against 1 ms with one (measured). The
+    threadpoolctl controller is built once per process: ``threadpool_limits`` scans the
+    process's shared libraries on every call (~4 ms in a run process with numba and
+    scipy loaded, 15 calls per ``Q_hh`` table: half the table's cost on tail-gen 2).
     """
     if n >= 2000:
         yield
         return
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - threadpoolctl comes with scikit-learn
+    if not _CONTROLLER:
+        try:
+            from threadpoolctl import ThreadpoolController
+        except ImportError:  # pragma: no cover - threadpoolctl comes with scikit-learn
+            _CONTROLLER.append(None)
+        else:
+            _CONTROLLER.append(ThreadpoolController())
+    ctl = _CONTROLLER[0]
+    if ctl is None:  # pragma: no cover
         yield
         return
-    with threadpool_limits(1, user_api="blas"):
+    with ctl.limit(limits=1, user_api="blas"):  # type: ignore[attr-defined]
         yield
 
 
@@ -90,6 +101,25 @@ def qhh_matrix(mesh: AeroMesh, aic: np.ndarray, spl: SplineMatrix, phi: np.ndarr
     return hforce.T @ cp
 
 
+def _qhh_from_lu(mesh: AeroMesh, lu: tuple[np.ndarray, np.ndarray], k: float,
+                 semichord: float, motion: tuple[np.ndarray, ...]) -> np.ndarray:
+    """:func:`qhh_matrix` from the LU factors of the AIC (``scipy.linalg.lu_factor``).
+
+    The AICs are the same for every structural variant, only the modal projection
+    changes: with the factors kept (:meth:`AICCache.get_many_lu`) a variant's table
+    costs triangular solves instead of one complex LU per k (238 boxes on tail-gen 2:
+    ~4 ms -> ~0.2 ms per k). Same arithmetic as the solve up to round-off.
+    """
+    from scipy.linalg import lu_solve
+
+    hd, sd, hf, sf = motion
+    c4 = 0.25 * mesh.chord[:, None]
+    w = sd + 1j * (k / semichord) * (hd + sd * c4)
+    cp = lu_solve(lu, w, check_finite=False)
+    hforce = (hf - sf * c4) * mesh.area[:, None]
+    return hforce.T @ cp
+
+
 class AeroResolutionWarning(UserWarning):
     """The box mesh is too coarse for the highest reduced frequency requested."""
 
@@ -125,7 +155,8 @@ def gaf_table(mesh: AeroMesh, spl: SplineMatrix, phi: np.ndarray, mach: float,
                       f"solution stays below", AeroResolutionWarning, stacklevel=2)
     motion = box_motion(spl, phi)
     mats = np.empty((ks.size, motion[0].shape[1], motion[0].shape[1]), dtype=complex)
-    aics = cache.get_many(mesh, mach, ks, semichord, symmetry, kernel)
-    for i, k in enumerate(ks):
-        mats[i] = qhh_matrix(mesh, aics[i], spl, phi, float(k), semichord, motion)
+    with _one_blas_thread(mesh.n_boxes):
+        lus = cache.get_many_lu(mesh, mach, ks, semichord, symmetry, kernel)
+        for i, k in enumerate(ks):
+            mats[i] = _qhh_from_lu(mesh, lus[i], float(k), semichord, motion)
     return GAFTable(ks, mats, semichord, mach, name or f"DLM M={mach:g}")
