@@ -1,34 +1,43 @@
 #!/usr/bin/env python
 """Virtual-test cost on the tail model: per variant on one core, and 1 vs 2 workers.
 
+Default model: tail-gen 2 (``models/tail/tail2.bdf``, PKNL matched point at M 0.89).
 Prints, in the same run:
 
-* cost per variant of our path (replacement cards -> ``FEModel.with_properties``:
-  only the changed element matrices recomputed, pattern and constraints reused ->
-  the LMODES modes (Lanczos from the nominal shift) -> cached AICs, modal projection
-  -> numba batch p-k kernel), split into its stages, wall and CPU (target <= 0.5 s);
-* the previous path (the deck's EIGRL modes, ``DeckAnalysis.flutter_for_fe`` ->
-  ``solve_pk`` with NumPy roots) and the ratio;
-* the baseline: the same variant rebuilt from scratch (``FEModel.from_deck`` of the
-  modified deck), same modes and flutter solution, and the ratio;
+* tail-gen 2 (matched point): CPU and wall time of one whole run (``TailEvaluator(i)``:
+  sample + replacement cards -> ``FEModel.with_properties`` -> the LMODES modes ->
+  ``Q_hh`` from the cached AIC factors -> the matched-point search, p-k sweeps
+  restarted from the previous sweep's end state), split into its stages (target
+  <= 0.4 s CPU); then the **previous path** (main at fd41505: every p-k sweep started
+  from the in-vacuo roots, ``Q_hh`` by one complex LU per k with ``threadpool_limits``
+  entered per k), on the same variants, the ratio previous/ours and the largest
+  relative difference of their flutter speeds;
+* a deck without a matched point (tail-gen 1.1, ``--model models/tail/tail.bdf``): the
+  stages of the batch p-k path, the previous single-solution path (the deck's EIGRL
+  modes, ``DeckAnalysis.flutter_for_fe`` -> ``solve_pk``) and the rebuild of the FE
+  model from the modified deck, with the ratios;
 * throughput with 1 and 2 local workers (joblib/loky, workers warmed up first so
   their one-off chain build is not timed; best of ``--repeat`` runs of ``--n-throughput``
   new variants each), and the ratio (target >= 1.8x).
 
-Timings on a machine shared with other jobs are inflated; the script says how many
-CPUs it saw.
+Timings on a machine shared with other jobs are inflated (wall more than CPU); the
+script prints the CPU count and the load average before and after.
 
-Usage: ``python benchmarks/bench_sample.py [--n-variants 4] [--n-throughput 48] [--repeat 2]``
+Usage: ``python benchmarks/bench_sample.py [--model PATH] [--n-variants 8]
+[--n-throughput 48] [--repeat 3]``
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import time
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -37,19 +46,18 @@ from flutterrisk.settings import REPO_ROOT
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--model", type=Path, default=REPO_ROOT / "models" / "tail" / "tail.bdf")
-    ap.add_argument("--n-variants", type=int, default=4)
+    ap.add_argument("--model", type=Path, default=REPO_ROOT / "models" / "tail" / "tail2.bdf")
+    ap.add_argument("--n-variants", type=int, default=8)
     ap.add_argument("--n-throughput", type=int, default=48)
-    ap.add_argument("--repeat", type=int, default=2,
+    ap.add_argument("--repeat", type=int, default=3,
                     help="timed throughput runs per worker count; the best is reported")
     ap.add_argument("--blas-threads", type=int, default=1,
                     help="BLAS threads per variant (0: the library's default)")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
 
-    from flutterrisk.structures.fe import FEModel
     from flutterrisk.virtual_tests.runner import run_batch
-    from flutterrisk.virtual_tests.tail import TailEvaluator, _blas_limit
+    from flutterrisk.virtual_tests.tail import TailEvaluator
 
     print(f"CPUs visible: {os.cpu_count()}, load average {os.getloadavg()[0]:.1f} "
           "(timings inflated when the machine is shared)")
@@ -62,6 +70,156 @@ def main(argv: list[str] | None = None) -> int:
     print(f"one-off set-up (deck, FE model, aero mesh, splines, AICs, first run): "
           f"{time.perf_counter() - t0:.2f} s")
 
+    if ev.matched_settings() is not None:
+        _matched(ev, args.n_variants)
+    else:
+        _unmatched(ev, ch, args.n_variants, threads)
+
+    n = args.n_throughput
+    res = {}
+    for workers in (1, 2):
+        run_batch(ev, range(20_000, 20_000 + 4 * workers), len(ev.feature_names),
+                  workers=workers, progress=False)  # warm the workers
+        rates = []
+        for rep in range(args.repeat):
+            start = 30_000 + rep * n  # new variants each time (same for 1 and 2 workers)
+            t = time.perf_counter()
+            run_batch(ev, range(start, start + n), len(ev.feature_names), workers=workers,
+                      progress=False)
+            rates.append(n / (time.perf_counter() - t))
+        res[workers] = max(rates)
+        print(f"throughput, {workers} worker(s): {res[workers]:.3f} variants/s (best of "
+              f"{args.repeat}: " + ", ".join(f"{r:.3f}" for r in rates) + ")")
+    print(f"2 workers / 1 worker = {res[2] / res[1]:.2f}x (target >= 1.8x)")
+    print(f"load average at the end {os.getloadavg()[0]:.1f}")
+    return 0
+
+
+def _matched(ev: Any, n_var: int) -> None:
+    """Whole runs of a matched-point deck: ours, split in stages, and the previous path."""
+    stages = _StageTimer()
+    ours = np.zeros((n_var, 2))
+    v_ours = np.zeros(n_var)
+    with stages:
+        for n in range(n_var):
+            c0, t0 = time.process_time(), time.perf_counter()
+            v_ours[n] = ev(n).flutter_speed
+            ours[n] = (time.process_time() - c0, time.perf_counter() - t0)
+    prev = np.zeros((n_var, 2))
+    v_prev = np.zeros(n_var)
+    with _previous_path():
+        for n in range(n_var):
+            c0, t0 = time.process_time(), time.perf_counter()
+            v_prev[n] = ev(n).flutter_speed
+            prev[n] = (time.process_time() - c0, time.perf_counter() - t0)
+    print(f"per variant (tail-gen 2 matched point), one core, mean of {n_var}: ours "
+          f"{ours[:, 0].mean():.3f} s CPU, {ours[:, 1].mean():.3f} s wall (target <= 0.4 s)"
+          f" = " + ", ".join(f"{k} {v / n_var:.3f}" for k, v in stages.totals.items())
+          + " (wall)")
+    print(f"previous path (fd41505: sweeps restarted from in-vacuo roots, Q_hh by an LU "
+          f"per k and threadpool_limits per k): {prev[:, 0].mean():.3f} s CPU, "
+          f"{prev[:, 1].mean():.3f} s wall; ratio previous/ours = "
+          f"{prev[:, 0].mean() / ours[:, 0].mean():.2f}x CPU, "
+          f"{prev[:, 1].mean() / ours[:, 1].mean():.2f}x wall")
+    both = np.isfinite(v_ours) & np.isfinite(v_prev)
+    same_nan = bool(np.all(np.isfinite(v_ours) == np.isfinite(v_prev)))
+    diff = float(np.max(np.abs(v_ours[both] / v_prev[both] - 1))) if both.any() else 0.0
+    print(f"flutter EAS ours vs previous: largest relative difference {diff:.2e} over "
+          f"{int(both.sum())} runs; same no-flutter runs: {same_nan}")
+
+
+class _StageTimer:
+    """Wall time of the stages of a run (wrappers installed while in the ``with``)."""
+
+    def __init__(self) -> None:
+        from flutterrisk.deck import DeckAnalysis
+        from flutterrisk.structures.fe.model import FEModel
+        from flutterrisk.virtual_tests import tail
+
+        self.targets = [(tail.TailEvaluator, "variant", "sample+cards"),
+                        (FEModel, "with_properties", "with_properties"),
+                        (FEModel, "modes", "modes"),
+                        (DeckAnalysis, "qhh", "Q_hh"),
+                        (tail, "matched_search", "matched search")]
+        self.totals: dict[str, float] = {name: 0.0 for _, _, name in self.targets}
+        self._saved: list[tuple[Any, str, Any]] = []
+
+    def __enter__(self) -> _StageTimer:
+        for obj, attr, name in self.targets:
+            f = getattr(obj, attr)
+            self._saved.append((obj, attr, f))
+
+            def timed(*a: Any, _f: Any = f, _n: str = name, **k: Any) -> Any:
+                t = time.perf_counter()
+                try:
+                    return _f(*a, **k)
+                finally:
+                    self.totals[_n] += time.perf_counter() - t
+
+            setattr(obj, attr, timed)
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        for obj, attr, f in reversed(self._saved):
+            setattr(obj, attr, f)
+        self._saved.clear()
+
+
+@contextlib.contextmanager
+def _previous_path() -> Iterator[None]:
+    """The matched path as it was at fd41505 (the named baseline).
+
+    Every p-k sweep starts from the in-vacuo roots (also the restarts above a
+    crossing), and ``Q_hh`` is formed by one ``numpy.linalg.solve`` of the AIC per k
+    inside ``threadpoolctl.threadpool_limits`` entered per k (the AIC cache as now).
+    """
+    from threadpoolctl import threadpool_limits
+
+    import flutterrisk.deck as deck_mod
+    from flutterrisk.aero import qhh
+    from flutterrisk.aero.aic_cache import default_cache
+    from flutterrisk.aero.gaf import GAFTable
+    from flutterrisk.virtual_tests import matched
+
+    def gaf_table(mesh: Any, spl: Any, phi: Any, mach: float, ks: Any, semichord: float,
+                  symmetry: int = 0, cache: Any = None, name: str = "",
+                  kernel: str = "quartic") -> Any:
+        ks = np.unique(np.asarray(ks, dtype=float))
+        cache = default_cache() if cache is None else cache
+        if ks[-1] > qhh.max_resolved_k(mesh, semichord):
+            warnings.warn("aero resolution", qhh.AeroResolutionWarning, stacklevel=2)
+        hd, sd, hf, sf = qhh.box_motion(spl, phi)
+        mats = np.empty((ks.size, hd.shape[1], hd.shape[1]), dtype=complex)
+        aics = cache.get_many(mesh, mach, ks, semichord, symmetry, kernel)
+        c4 = 0.25 * mesh.chord[:, None]
+        for i, k in enumerate(ks):
+            w = sd + 1j * (k / semichord) * (hd + sd * c4)
+            with threadpool_limits(1, user_api="blas"):
+                cp = np.linalg.solve(aics[i], w)
+            mats[i] = ((hf - sf * c4) * mesh.area[:, None]).T @ cp
+        return GAFTable(ks, mats, semichord, mach, name or f"DLM M={mach:g}")
+
+    real_call = matched._WarmSolver.__call__
+
+    def cold(self: Any, prob: Any, key: float, warm: bool) -> Any:
+        return real_call(self, prob, key, False)
+
+    saved = deck_mod.gaf_table
+    deck_mod.gaf_table = gaf_table  # type: ignore[assignment]
+    matched._WarmSolver.__call__ = cold  # type: ignore[method-assign]
+    try:
+        yield
+    finally:
+        deck_mod.gaf_table = saved
+        matched._WarmSolver.__call__ = real_call  # type: ignore[method-assign]
+
+
+def _unmatched(ev: Any, ch: Any, n_var: int, threads: int | None) -> None:
+    """Stages of the batch p-k path of a deck without a matched point, and baselines."""
+    from flutterrisk.structures.fe import FEModel
+    from flutterrisk.virtual_tests.tail import _blas_limit
+
+    args = argparse.Namespace(n_variants=n_var)
     stages = np.zeros((args.n_variants, 4))
     cpu = np.zeros(args.n_variants)
     old = np.zeros((args.n_variants, 2))
@@ -106,24 +264,6 @@ def main(argv: list[str] | None = None) -> int:
           f"{per_old.mean() / per.mean():.2f}x")
     print(f"baseline (FEModel.from_deck per variant): {base.mean():.3f} s; "
           f"ratio baseline/ours = {base.mean() / per.mean():.2f}x")
-
-    n = args.n_throughput
-    res = {}
-    for workers in (1, 2):
-        run_batch(ev, range(20_000, 20_000 + 4 * workers), len(ev.feature_names),
-                  workers=workers, progress=False)  # warm the workers
-        rates = []
-        for rep in range(args.repeat):
-            start = 30_000 + rep * n  # new variants each time (same for 1 and 2 workers)
-            t = time.perf_counter()
-            run_batch(ev, range(start, start + n), len(ev.feature_names), workers=workers,
-                      progress=False)
-            rates.append(n / (time.perf_counter() - t))
-        res[workers] = max(rates)
-        print(f"throughput, {workers} worker(s): {res[workers]:.3f} variants/s (best of "
-              f"{args.repeat}: " + ", ".join(f"{r:.3f}" for r in rates) + ")")
-    print(f"2 workers / 1 worker = {res[2] / res[1]:.2f}x (target >= 1.8x)")
-    return 0
 
 
 if __name__ == "__main__":
