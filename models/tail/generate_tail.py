@@ -1239,6 +1239,89 @@ def _side_file_1(tm: TailModel, deck_path: Path, deck_sha: str) -> dict:
 #: generator versions selectable with ``--version``
 VERSIONS: dict[str, type[TailDesign]] = {"1.1": TailDesign, "2": TailDesign2}
 
+#: integer parameters and their smallest meaningful value
+_INT_MIN = {"n_span": 1, "n_box": 1, "n_le": 1, "n_rudder": 1, "rib_every": 1,
+            "rudder_rib_every": 1, "stringers": 1, "n_hinges": 2, "n_rudder_te_masses": 0,
+            "n_mass_stations": 1, "n_modes": 1, "n_flutter_modes": 1, "n_matched": 5}
+#: chord or span fractions in [0, 1]
+_FRACTIONS = ("le_mass_x", "rear_mass_x", "rudder_z0", "rudder_z1")
+
+
+def check_design(design: TailDesign) -> None:
+    """Checks every generator version shares (tail-gen 2 adds :meth:`TailDesign2.validate`).
+
+    Raises
+    ------
+    ValueError
+        Naming the first bad parameter and its value: a non-integer or too small
+        count, a non-finite number, a thickness, area, modulus, length or stiffness
+        that is not > 0, a negative mass or damping, a chord/span fraction outside
+        [0, 1] (spars outside the chord, rudder span reversed), a Poisson ratio outside
+        its range, a UD ply that is not 4 values, an unknown web element, speeds or
+        reduced frequencies that are not increasing.
+    """
+    for f, lo in _INT_MIN.items():
+        v = getattr(design, f, None)
+        if v is None:
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+            raise ValueError(f"{f} = {v!r} must be an integer >= {lo}")
+    if design.n_flutter_modes > design.n_modes:
+        raise ValueError(f"n_flutter_modes ({design.n_flutter_modes}) must not exceed "
+                         f"n_modes ({design.n_modes})")
+    for f in design.__dataclass_fields__:
+        v = getattr(design, f)
+        vals = v if isinstance(v, tuple) else (v,)
+        for x in vals:
+            if isinstance(x, float) and not math.isfinite(x):
+                raise ValueError(f"{f} = {v!r} is not finite")
+    positive = [f for f in design.__dataclass_fields__
+                if f.startswith(("t_", "e_", "cap_area", "k_"))
+                or f.endswith(("_area", "_chord"))]
+    positive += ["span", "thickness_ratio", "e1", "e2", "g12", "rho_cfrp", "rho_cap",
+                 "rudder_bending_ratio", "density", "v_dive", "mach", "aero_box", "scale"]
+    for f in positive:
+        v = getattr(design, f, None)
+        if isinstance(v, (int, float)) and not v > 0:
+            raise ValueError(f"{f} = {v!r} must be > 0")
+    for f in design.__dataclass_fields__:
+        v = getattr(design, f)
+        if (f.endswith("_mass") or f in ("structural_damping", "balance_arm")) \
+                and isinstance(v, (int, float)) and v < 0:
+            raise ValueError(f"{f} = {v!r} must be >= 0")
+    if not design.thickness_ratio < 0.5:
+        raise ValueError(f"thickness_ratio = {design.thickness_ratio!r} must be < 0.5")
+    if not (0.0 < design.front_spar < design.rear_spar < design.hinge < 1.0):
+        raise ValueError(
+            f"spars outside the chord: need 0 < front_spar ({design.front_spar:g}) < "
+            f"rear_spar ({design.rear_spar:g}) < hinge ({design.hinge:g}) < 1")
+    for f in _FRACTIONS:
+        v = getattr(design, f)
+        if not 0.0 <= v <= 1.0:
+            raise ValueError(f"{f} = {v!r} must be a fraction in [0, 1]")
+    if not design.rudder_z0 < design.rudder_z1:
+        raise ValueError(f"rudder span reversed: rudder_z0 ({design.rudder_z0:g}) must be "
+                         f"below rudder_z1 ({design.rudder_z1:g})")
+    if not all(0.0 < z < 1.0 for z in design.actuator_z) or not design.actuator_z:
+        raise ValueError(f"actuator_z = {design.actuator_z!r}: span fractions in (0, 1)")
+    for f in ("nu_web", "nu_cap"):
+        v = getattr(design, f)
+        if not 0.0 <= v < 0.5:
+            raise ValueError(f"{f} = {v!r}: an isotropic Poisson ratio must be in [0, 0.5)")
+    if not 0.0 <= design.nu12 < math.sqrt(design.e1 / design.e2):
+        raise ValueError(f"nu12 = {design.nu12!r} must be in [0, sqrt(e1/e2))")
+    if design.web_element not in ("CQUAD4", "CSHEAR"):
+        raise ValueError(f"web_element = {design.web_element!r} must be CQUAD4 or CSHEAR")
+    ply = getattr(design, "ply", None)
+    if ply is not None and len(ply) != 4:
+        raise ValueError(f"ply = {ply!r} must be the 4 values E1, E2, NU12, G12 [Pa]")
+    for f, lo in (("velocities", 0.0), ("k_table", -1.0)):
+        v = np.asarray(getattr(design, f), dtype=float)
+        if v.size == 0 or v.min() < lo or (f == "velocities" and v.min() <= 0) \
+                or np.any(np.diff(v) <= 0):
+            raise ValueError(f"{f} = {getattr(design, f)!r} must be increasing and "
+                             f"{'> 0' if f == 'velocities' else '>= 0'}")
+
 
 def make_design(version: str = "1.1", overrides: dict | None = None,
                 scale: float = 1.0) -> TailDesign:
@@ -1257,6 +1340,7 @@ def make_design(version: str = "1.1", overrides: dict | None = None,
     if bad:
         raise ValueError(f"unknown design parameter {bad[0]!r} for tail-gen {version}")
     design = cls(**{**(overrides or {}), "scale": scale})
+    check_design(design)
     if isinstance(design, TailDesign2):
         design.validate()
     return design
@@ -1302,9 +1386,14 @@ def main(argv: Iterable[str] | None = None) -> int:
                 over[k] = v
             elif isinstance(cur, tuple):
                 over[k] = tuple(float(x) for x in v.split(","))
+            elif isinstance(cur, int):
+                x = float(v)
+                if not x.is_integer():
+                    ap.error(f"--set {k}: {v!r} is not an integer")
+                over[k] = int(x)
             else:
                 over[k] = type(cur)(float(v))
-        except ValueError:
+        except (ValueError, OverflowError):
             ap.error(f"--set {k}: cannot read {v!r}")
     name = args.name or ("tail" if args.version == "1.1" else "tail2")
     try:

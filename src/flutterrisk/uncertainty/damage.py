@@ -193,6 +193,11 @@ class DamageModel:
         if not (0.0 <= self.repair_probability <= 1.0):
             raise InputError(f"repair_probability must be in [0, 1], got "
                              f"{self.repair_probability!r}")
+        if not (0.0 <= self.restored_fraction <= 1.0):
+            raise InputError(f"restored_fraction (repair) must be in [0, 1], got "
+                             f"{self.restored_fraction!r}")
+        if not (np.isfinite(self.added_mass) and self.added_mass >= 0.0):
+            raise InputError(f"added_mass (repair) must be >= 0, got {self.added_mass!r}")
         object.__setattr__(self, "elements", el)
         object.__setattr__(self, "widths", w)
 
@@ -252,7 +257,11 @@ def parse_damage_option(text: str, length_unit_m: float = 1.0) -> dict | None:
             m = re.fullmatch(r"([0-9.eE+-]+)\s*(mm|cm|m|in)?", val)
             if not m:
                 raise InputError(f"--damage: cannot read size {val!r} (e.g. size=150mm)")
-            v = float(m.group(1))
+            try:
+                v = float(m.group(1))
+            except ValueError:
+                raise InputError(f"--damage: cannot read size {val!r} (e.g. size=150mm)"
+                                 ) from None
             if v < 0:
                 raise InputError(f"--damage: negative damage size {val!r}")
             out["size"] = v * to_m[m.group(2)] / length_unit_m if m.group(2) else v
@@ -263,9 +272,10 @@ def parse_damage_option(text: str, length_unit_m: float = 1.0) -> dict | None:
             out["kinds"] = (val,)
         elif key == "repair":
             out["repair_probability"] = 1.0
-            out["restored_fraction"] = float(val)
+            out["restored_fraction"] = _option_float("repair", val, "restored stiffness "
+                                                     "fraction in [0, 1], e.g. repair=0.9")
         elif key == "mass":
-            out["added_mass"] = float(val)
+            out["added_mass"] = _option_float("mass", val, "added mass >= 0 [deck mass]")
         elif key == "zone":
             try:
                 z = float(val)
@@ -298,3 +308,14 @@ def damage_features(damage: Damage | None,
             "damage.stiffness_factor": damage.stiffness_factor,
             "damage.repaired": float(damage.repaired),
             "damage.added_mass": damage.mass_added, "damage.element": float(damage.element)}
+
+
+def _option_float(key: str, val: str, what: str) -> float:
+    """A finite number of the ``--damage`` option ``key`` (InputError naming it)."""
+    try:
+        x = float(val)
+    except ValueError:
+        x = float("nan")
+    if not np.isfinite(x):
+        raise InputError(f"--damage: cannot read {key}={val!r} ({what})")
+    return x
