@@ -454,4 +454,57 @@ def _result(ls: _LimitState, state: dict[str, Any], converged: bool,
     )
 
 
-__all__ = ["ActiveLearningResult", "estimate_pof"]
+class RowLimitState:
+    """A vectorised limit state from a one-point one, evaluated in parallel.
+
+    ``RowLimitState(point)(u)`` is ``[point(u_i) for each row u_i of u]``, computed by
+    :func:`flutterrisk.virtual_tests.runner.map_rows`: serially, on ``workers`` local
+    processes, or on a Dask cluster (``scheduler``: ``"tcp://host:port"``, or a
+    ``dask.distributed.Client``). Give it to :func:`estimate_pof` when one limit-state
+    value is a flutter solution: the initial design and the verification batches run
+    in parallel; single learning points run one at a time, as the algorithm needs.
+    A Dask worker that dies while a batch runs only delays it (its points are
+    computed again elsewhere); ``point`` must therefore be deterministic and
+    picklable (a module-level function or an instance of a module-level class).
+
+    With an address the client is opened on the first call and kept until
+    :meth:`close` (or the end of a ``with`` block); a client passed in is the caller's.
+    """
+
+    def __init__(self, point: Callable[[NDArray[np.float64]], float], *, workers: int = 1,
+                 scheduler: Any = None) -> None:
+        if not callable(point):
+            raise InputError("point must be callable(u_row) -> float")
+        if int(workers) != workers or workers < 1:
+            raise InputError(f"workers must be an integer >= 1, got {workers!r}")
+        self.point, self.workers, self.scheduler = point, int(workers), scheduler
+        self._client: Any = None
+
+    def __call__(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
+        from flutterrisk.virtual_tests.runner import map_rows
+
+        rows = list(np.atleast_2d(np.asarray(u, dtype=float)))
+        sched = self.scheduler
+        if isinstance(sched, str):
+            if self._client is None:
+                from dask.distributed import Client
+
+                self._client = Client(sched)
+            sched = self._client
+        return np.asarray(map_rows(self.point, rows, workers=self.workers, scheduler=sched),
+                          dtype=float).reshape(-1)
+
+    def close(self) -> None:
+        """Close the client this object opened (if any)."""
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+
+    def __enter__(self) -> RowLimitState:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+__all__ = ["ActiveLearningResult", "RowLimitState", "estimate_pof"]

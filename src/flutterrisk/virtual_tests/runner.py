@@ -76,14 +76,53 @@ def dask_client(scheduler: Any) -> Iterator[Any]:
 
 def _dask(evaluate: Evaluate, idx: Sequence[int], nf: int, scheduler: Any
           ) -> Iterator[RunResult]:
+    """Runs as Dask tasks, one per index, results in completion order.
+
+    A worker that dies mid-batch costs nothing but time: the scheduler gives the tasks
+    it held (running or queued) to the other workers, and each run's future completes
+    once, so no run is lost or reported twice. The evaluation object travels inside
+    each task (it pickles small, see :class:`~flutterrisk.virtual_tests.tail.TailEvaluator`)
+    rather than as scattered data, which a cluster that loses every worker holding it
+    could not recompute. A task the scheduler gives up on (it killed
+    ``distributed.scheduler.allowed-failures`` workers, or raised outside
+    :func:`safe_evaluate`) becomes a failed run with the reason.
+    """
     from dask.distributed import as_completed
 
     with dask_client(scheduler) as client:
-        fut_eval = client.scatter(evaluate, broadcast=True)
-        futures = client.map(safe_evaluate, [fut_eval] * len(idx), list(idx), [nf] * len(idx),
-                             pure=False)
+        futures = client.map(safe_evaluate, [evaluate] * len(idx), list(idx),
+                             [nf] * len(idx), pure=False)
+        index_of = {f.key: i for f, i in zip(futures, idx, strict=True)}
         for fut in as_completed(futures):
-            yield fut.result()
+            try:
+                r = fut.result()
+            except Exception as exc:  # KilledWorker, lost dependencies, cancellation
+                r = RunResult.failed(index_of[fut.key], nf,
+                                     f"dask: {type(exc).__name__}: {exc}")
+            yield r
+
+
+def map_rows(func: Callable[[Any], Any], rows: Sequence[Any], *, workers: int = 1,
+             scheduler: Any = None) -> list[Any]:
+    """``[func(r) for r in rows]`` on the runner's backends, in input order.
+
+    Serial, local processes (joblib/loky) or Dask (``scheduler``: an address or a
+    client; overrides ``workers``). ``func`` must be picklable and deterministic in
+    its argument (a run's result may be computed again on another worker when one
+    dies). An exception of ``func`` is raised here.
+    """
+    rows = list(rows)
+    if int(workers) != workers or workers < 1:
+        raise InputError(f"workers must be an integer >= 1, got {workers!r}")
+    if scheduler is not None:
+        with dask_client(scheduler) as client:
+            return list(client.gather(client.map(func, rows, pure=False)))
+    if workers > 1 and len(rows) > 1:
+        from joblib import Parallel, delayed
+
+        return list(Parallel(n_jobs=int(workers), backend="loky")(
+            delayed(func)(r) for r in rows))
+    return [func(r) for r in rows]
 
 
 def run_batch(
