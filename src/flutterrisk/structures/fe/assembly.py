@@ -140,6 +140,7 @@ class Assembler:
         self.indptr = np.searchsorted(rows, np.arange(self.n_dof + 1)).astype(np.int32)
         self.slices: dict[str, slice] = {}
         self.scatter = inv
+        self._positions: dict[tuple[str, bytes], np.ndarray] = {}
         start = 0
         for g, kk in zip(groups, keys, strict=True):
             self.slices[g.name] = slice(start, start + len(kk))
@@ -167,8 +168,19 @@ class Assembler:
         """(len(idx), nd*nd) CSR data positions of the entries of elements ``idx``."""
         nd2 = group.dofs.shape[1] ** 2
         sl = self.slices[group.name]
-        local = np.asarray(idx)[:, None] * nd2 + np.arange(nd2)[None, :]
-        return self.scatter[sl.start + local]
+        ix = np.ascontiguousarray(idx, dtype=np.int64)
+        # A Monte Carlo changes the same elements in every variant: the gather (~8 ms
+        # for 850 shells) is kept per (group, element list); read-only, a few entries.
+        key = (group.name, ix.tobytes())
+        pos = self._positions.get(key)
+        if pos is None:
+            local = ix[:, None] * nd2 + np.arange(nd2)[None, :]
+            pos = self.scatter[sl.start + local]
+            pos.setflags(write=False)
+            if len(self._positions) >= 32:
+                self._positions.pop(next(iter(self._positions)))
+            self._positions[key] = pos
+        return pos
 
     def csr(self, data: np.ndarray) -> sp.csr_matrix:
         """CSR matrix with the cached pattern and the given data."""
