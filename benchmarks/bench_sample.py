@@ -10,7 +10,8 @@ Prints, in the same run:
   restarted from the previous sweep's end state), split into its stages (target
   <= 0.4 s CPU); then the **previous path** (main at fd41505: every p-k sweep started
   from the in-vacuo roots, ``Q_hh`` by one complex LU per k with ``threadpool_limits``
-  entered per k), on the same variants, the ratio previous/ours and the largest
+  entered per k, the CSR positions of the changed elements gathered per update), on
+  the same variants, the ratio previous/ours and the largest
   relative difference of their flutter speeds;
 * a deck without a matched point (tail-gen 1.1, ``--model models/tail/tail.bdf``): the
   stages of the batch p-k path, the previous single-solution path (the deck's EIGRL
@@ -117,7 +118,8 @@ def _matched(ev: Any, n_var: int) -> None:
           f" = " + ", ".join(f"{k} {v / n_var:.3f}" for k, v in stages.totals.items())
           + " (wall)")
     print(f"previous path (fd41505: sweeps restarted from in-vacuo roots, Q_hh by an LU "
-          f"per k and threadpool_limits per k): {prev[:, 0].mean():.3f} s CPU, "
+          f"per k and threadpool_limits per k, CSR positions gathered per update): "
+          f"{prev[:, 0].mean():.3f} s CPU, "
           f"{prev[:, 1].mean():.3f} s wall; ratio previous/ours = "
           f"{prev[:, 0].mean() / ours[:, 0].mean():.2f}x CPU, "
           f"{prev[:, 1].mean() / ours[:, 1].mean():.2f}x wall")
@@ -170,8 +172,9 @@ def _previous_path() -> Iterator[None]:
     """The matched path as it was at fd41505 (the named baseline).
 
     Every p-k sweep starts from the in-vacuo roots (also the restarts above a
-    crossing), and ``Q_hh`` is formed by one ``numpy.linalg.solve`` of the AIC per k
-    inside ``threadpoolctl.threadpool_limits`` entered per k (the AIC cache as now).
+    crossing), ``Q_hh`` is formed by one ``numpy.linalg.solve`` of the AIC per k
+    inside ``threadpoolctl.threadpool_limits`` entered per k (the AIC cache as now),
+    and the FE update gathers the CSR positions of the changed elements every time.
     """
     from threadpoolctl import threadpool_limits
 
@@ -179,6 +182,7 @@ def _previous_path() -> Iterator[None]:
     from flutterrisk.aero import qhh
     from flutterrisk.aero.aic_cache import default_cache
     from flutterrisk.aero.gaf import GAFTable
+    from flutterrisk.structures.fe.assembly import Assembler
     from flutterrisk.virtual_tests import matched
 
     def gaf_table(mesh: Any, spl: Any, phi: Any, mach: float, ks: Any, semichord: float,
@@ -204,14 +208,22 @@ def _previous_path() -> Iterator[None]:
     def cold(self: Any, prob: Any, key: float, warm: bool) -> Any:
         return real_call(self, prob, key, False)
 
+    def positions(self: Any, group: Any, idx: Any) -> Any:  # the gather, every time
+        nd2 = group.dofs.shape[1] ** 2
+        local = np.asarray(idx)[:, None] * nd2 + np.arange(nd2)[None, :]
+        return self.scatter[self.slices[group.name].start + local]
+
     saved = deck_mod.gaf_table
+    saved_pos = Assembler.positions
     deck_mod.gaf_table = gaf_table  # type: ignore[assignment]
     matched._WarmSolver.__call__ = cold  # type: ignore[method-assign]
+    Assembler.positions = positions  # type: ignore[method-assign]
     try:
         yield
     finally:
         deck_mod.gaf_table = saved
         matched._WarmSolver.__call__ = real_call  # type: ignore[method-assign]
+        Assembler.positions = saved_pos  # type: ignore[method-assign]
 
 
 def _unmatched(ev: Any, ch: Any, n_var: int, threads: int | None) -> None:
