@@ -10,7 +10,12 @@ Mach list does) until the system is neutrally stable:
 * at a density ratio ``sigma`` the p-k batch kernel
   (:func:`flutterrisk.flutter.batch.solve_batch`) sweeps the true airspeed and returns
   the first crossing ``V(sigma)``; restarted just above it, it returns the next one,
-  so the lowest crossing of *each* mechanism class is found (up to ``max_sweeps``);
+  so the lowest crossing of *each* mechanism class is found (up to ``max_sweeps``).
+  A restart continues the branches of the previous sweep at that density (its end
+  state: every root and eigenvector at the last speed below the crossing) instead of
+  starting again from the in-vacuo roots, which at a high speed made Newton fail on
+  most branches and the eigenvalue-based fallback run (two thirds of a tail-gen 2
+  run's flutter time; same crossings to round-off, tests/virtual_tests/test_matched_pins.py);
 * for each class, ``sigma`` is updated by the fixed point
   ``sigma <- sigma_at_eas(V_c(sigma) sqrt(sigma), M)``: the EAS of a flutter
   mechanism changes little with density at a fixed Mach (the mass ratio is the only
