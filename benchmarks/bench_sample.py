@@ -92,8 +92,40 @@ def main(argv: list[str] | None = None) -> int:
         print(f"throughput, {workers} worker(s): {res[workers]:.3f} variants/s (best of "
               f"{args.repeat}: " + ", ".join(f"{r:.3f}" for r in rates) + ")")
     print(f"2 workers / 1 worker = {res[2] / res[1]:.2f}x (target >= 1.8x)")
+    _cpu_scaling(ev, max(8, n // 4))
     print(f"load average at the end {os.getloadavg()[0]:.1f}")
     return 0
+
+
+def _cpu_block(ev: Any, indices: list[int]) -> tuple[float, float]:
+    """CPU and wall seconds of ``indices`` run one after the other in this process."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    for i in indices:
+        ev(i)
+    return time.process_time() - c0, time.perf_counter() - t0
+
+
+def _cpu_scaling(ev: Any, n: int) -> None:
+    """Load-robust proxy of the 2-worker speed-up: CPU time per variant in a worker
+    running alone vs in each of 2 workers running at once.
+
+    On a shared machine the wall-clock ratio measures the other jobs; the CPU time a
+    variant costs in a worker while a second worker runs measures what two workers
+    cost each other (memory bandwidth, shared cache), which is what bounds the
+    speed-up on 2 idle cores: ``2 * cpu_alone / cpu_concurrent``.
+    """
+    from joblib import Parallel, delayed
+
+    with Parallel(n_jobs=2, backend="loky") as par:
+        par(delayed(_cpu_block)(ev, [40_000 + w]) for w in range(2))  # warm both
+        alone = par(delayed(_cpu_block)(ev, list(range(41_000, 41_000 + n))) for _ in [0])
+        both = par(delayed(_cpu_block)(ev, list(range(42_000 + w * n, 42_000 + (w + 1) * n)))
+                   for w in range(2))
+    a = alone[0][0] / n
+    b = sum(c for c, _ in both) / (2 * n)
+    print(f"CPU per variant in a loky worker ({n} variants each): alone {a:.3f} s, with a "
+          f"second worker running {b:.3f} s; load-robust 2-worker bound "
+          f"2 x {a:.3f} / {b:.3f} = {2 * a / b:.2f}x")
 
 
 def _matched(ev: Any, n_var: int) -> None:
