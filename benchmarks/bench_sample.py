@@ -24,7 +24,7 @@ Prints, in the same run:
 Timings on a machine shared with other jobs are inflated (wall more than CPU); the
 script prints the CPU count and the load average before and after.
 
-Usage: ``python benchmarks/bench_sample.py [--model PATH] [--n-variants 8]
+Usage: ``python benchmarks/bench_sample.py [--model PATH] [--n-variants 16]
 [--n-throughput 48] [--repeat 3]``
 """
 
@@ -48,7 +48,7 @@ from flutterrisk.settings import REPO_ROOT
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--model", type=Path, default=REPO_ROOT / "models" / "tail" / "tail2.bdf")
-    ap.add_argument("--n-variants", type=int, default=8)
+    ap.add_argument("--n-variants", type=int, default=16)
     ap.add_argument("--n-throughput", type=int, default=48)
     ap.add_argument("--repeat", type=int, default=3,
                     help="timed throughput runs per worker count; the best is reported")
@@ -133,25 +133,32 @@ def _matched(ev: Any, n_var: int) -> None:
     stages = _StageTimer()
     ours = np.zeros((n_var, 2))
     v_ours = np.zeros(n_var)
-    with stages:
-        for n in range(n_var):
-            c0, t0 = time.process_time(), time.perf_counter()
-            v_ours[n] = ev(n).flutter_speed
-            ours[n] = (time.process_time() - c0, time.perf_counter() - t0)
     prev = np.zeros((n_var, 2))
     v_prev = np.zeros(n_var)
-    with _previous_path():
-        for n in range(n_var):
-            c0, t0 = time.process_time(), time.perf_counter()
-            v_prev[n] = ev(n).flutter_speed
-            prev[n] = (time.process_time() - c0, time.perf_counter() - t0)
+
+    def run(n: int, out: np.ndarray, v: np.ndarray) -> None:
+        c0, t0 = time.process_time(), time.perf_counter()
+        v[n] = ev(n).flutter_speed
+        out[n] = (time.process_time() - c0, time.perf_counter() - t0)
+
+    # the two paths alternate variant by variant (and in which goes first), so that a
+    # change of the machine's load affects both alike
+    for n in range(n_var):
+        for path in ((0, 1) if n % 2 == 0 else (1, 0)):
+            if path == 0:
+                with stages:
+                    run(n, ours, v_ours)
+            else:
+                with _previous_path():
+                    run(n, prev, v_prev)
     print(f"per variant (tail-gen 2 matched point), one core, mean of {n_var}: ours "
-          f"{ours[:, 0].mean():.3f} s CPU, {ours[:, 1].mean():.3f} s wall (target <= 0.4 s)"
+          f"{ours[:, 0].mean():.3f} s CPU (median {np.median(ours[:, 0]):.3f}), "
+          f"{ours[:, 1].mean():.3f} s wall (target <= 0.4 s)"
           f" = " + ", ".join(f"{k} {v / n_var:.3f}" for k, v in stages.totals.items())
           + " (wall)")
     print(f"previous path (fd41505: sweeps restarted from in-vacuo roots, Q_hh by an LU "
           f"per k and threadpool_limits per k, CSR positions gathered per update): "
-          f"{prev[:, 0].mean():.3f} s CPU, "
+          f"{prev[:, 0].mean():.3f} s CPU (median {np.median(prev[:, 0]):.3f}), "
           f"{prev[:, 1].mean():.3f} s wall; ratio previous/ours = "
           f"{prev[:, 0].mean() / ours[:, 0].mean():.2f}x CPU, "
           f"{prev[:, 1].mean() / ours[:, 1].mean():.2f}x wall")
