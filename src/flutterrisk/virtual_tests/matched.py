@@ -10,7 +10,12 @@ Mach list does) until the system is neutrally stable:
 * at a density ratio ``sigma`` the p-k batch kernel
   (:func:`flutterrisk.flutter.batch.solve_batch`) sweeps the true airspeed and returns
   the first crossing ``V(sigma)``; restarted just above it, it returns the next one,
-  so the lowest crossing of *each* mechanism class is found (up to ``max_sweeps``);
+  so the lowest crossing of *each* mechanism class is found (up to ``max_sweeps``).
+  A restart continues the branches of the previous sweep at that density (its end
+  state: every root and eigenvector at the last speed below the crossing) instead of
+  starting again from the in-vacuo roots, which at a high speed made Newton fail on
+  most branches and the eigenvalue-based fallback run (two thirds of a tail-gen 2
+  run's flutter time; same crossings to round-off, tests/virtual_tests/test_matched_pins.py);
 * for each class, ``sigma`` is updated by the fixed point
   ``sigma <- sigma_at_eas(V_c(sigma) sqrt(sigma), M)``: the EAS of a flutter
   mechanism changes little with density at a fixed Mach (the mass ratio is the only
@@ -142,7 +147,7 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
         raise InputError(f"mach must be in (0, 1), got {mach!r}")
     if not (0 < v_min_eas < v_max_eas):
         raise InputError(f"need 0 < v_min_eas < v_max_eas, got {v_min_eas!r}, {v_max_eas!r}")
-    solve = solver or _batch_solver
+    solve = _WarmSolver(solver)
     cache: dict[float, list[Crossing]] = {}
     res = MatchedResult(None, dict.fromkeys(classes))
 
@@ -159,7 +164,9 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
                 break
             prob = dataclasses.replace(problem, density=rho,
                                        velocities=np.linspace(start, v_hi, n_speeds))
-            v, f, part, mech, mode, status = solve(prob)
+            # a restart continues the branches the previous sweep at this density
+            # followed (its end state), not the in-vacuo roots
+            v, f, part, mech, mode, status = solve(prob, key, bool(found))
             res.n_solves += 1
             if status.startswith("failed"):
                 if not found:
@@ -304,6 +311,41 @@ def _solve_matched(lowest: Callable[[float], Crossing | None], x: float, c: Cros
     warnings_out.append(f"matched point of class {cls!r} not converged in {4 * max_iter} "
                         "bracketing steps")
     return cc
+
+class _WarmSolver:
+    """One p-k sweep per call; the default (batch kernel) keeps each density's end state.
+
+    ``solve(prob, key, warm)``: the end state of the sweep (every branch's root and
+    eigenvector at the last speed before its crossing) is kept under ``key`` (the
+    density); with ``warm`` the sweep starts from the state kept under ``key`` (the
+    previous sweep at that density, which ended just below the crossing this one
+    restarts above) instead of the in-vacuo roots. Restarted from the in-vacuo roots,
+    a sweep starting at a high speed found most branches only by the eigenvalue-based
+    fallback (~0.1 s a sweep against ~5 ms on tail-gen 2: two thirds of a run's
+    flutter time). A user ``solver`` (no end state) always starts afresh.
+    """
+
+    def __init__(self, solver: Callable[..., Any] | None) -> None:
+        self.user = solver
+        self.state: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+
+    def __call__(self, prob: Any, key: float, warm: bool
+                 ) -> tuple[float, float, np.ndarray, str, int, str]:
+        if self.user is not None:
+            return self.user(prob)  # type: ignore[no-any-return]
+        from flutterrisk.flutter.batch import solve_batch
+
+        mdl = prob.model
+        c = None if mdl.damping is None else mdl.damping[None]
+        st = self.state.get(key) if warm else None
+        b = solve_batch(prob, mdl.mass[None], mdl.stiffness[None], c, method="pk",
+                        speed_tol=1e-4, extrapolate=True,
+                        start_roots=None if st is None else st[0],
+                        start_vectors=None if st is None else st[1])
+        self.state[key] = (b.extra["end_roots"], b.extra["end_vectors"])
+        return (float(b.flutter_speed[0]), float(b.frequency_hz[0]),
+                np.asarray(b.participation[0], float), b.mechanism[0], int(b.mode[0]),
+                b.status[0])
 
 
 def _batch_solver(prob: Any) -> tuple[float, float, np.ndarray, str, int, str]:
