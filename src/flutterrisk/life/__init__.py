@@ -5,7 +5,9 @@
   residual flutter-speed model protocol (default: rule of mixtures [E12]);
 - :mod:`flutterrisk.life.simulate`: formulation 2, Monte Carlo of random histories;
 - :mod:`flutterrisk.life.residual`: residual flutter speeds from a fitted surrogate or
-  the direct chain (feature rows of the run stores' damage features).
+  the direct chain (feature rows of the run stores' damage features), and
+  :class:`~flutterrisk.life.residual.TabulatedResidual`, a surrogate tabulated once
+  over the damage state for the numba kernel.
 """
 
 from flutterrisk.life.history import HistoryResult, history_pof, parse_history
@@ -23,6 +25,7 @@ from flutterrisk.life.model import (
 from flutterrisk.life.residual import (
     DamageFeatureMap,
     FeatureResidualModel,
+    TabulatedResidual,
     chain_residual_model,
     surrogate_residual_model,
     tail_chain,
@@ -42,6 +45,7 @@ __all__ = [
     "Repair",
     "ResidualFlutterModel",
     "RuleOfMixturesModel",
+    "TabulatedResidual",
     "chain_residual_model",
     "default_damage_types",
     "default_inspections",

@@ -49,6 +49,7 @@ V_undamaged`` is used.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -223,19 +224,26 @@ class FeatureResidualModel:
 
     def __call__(self, state: DamageState) -> NDArray[np.float64]:
         """Flutter speed of each interval of ``state`` (units of ``V_D``)."""
-        n = state.n_intervals
-        r = self.damage_ratios(state)
-        if self.combine == "loss_sum":
-            loss = np.bincount(state.pair_interval, 1.0 - r * r, minlength=n)
-            ratio = np.sqrt(np.maximum(1.0 - loss, 0.01))
-        elif self.combine == "product":
-            ratio = np.exp(np.bincount(state.pair_interval, np.log(r), minlength=n))
-        else:
-            ratio = np.full(n, np.inf)
-            np.minimum.at(ratio, state.pair_interval, r)
-            ratio[~np.isfinite(ratio)] = 1.0
-        damp = 1.0 + self.damping_sensitivity * (self.damping_growth - 1.0) * state.midpoint
-        return np.asarray(state.v0[state.life] * ratio * damp, dtype=float)
+        return _combine_intervals(state, self.damage_ratios(state), self.combine,
+                                  self.damping_growth, self.damping_sensitivity)
+
+
+def _combine_intervals(state: DamageState, r: NDArray[np.float64], combine: str,
+                       damping_growth: float, damping_sensitivity: float
+                       ) -> NDArray[np.float64]:
+    """Interval speeds from the pair ratios ``r`` (module docstring)."""
+    n = state.n_intervals
+    if combine == "loss_sum":
+        loss = np.bincount(state.pair_interval, 1.0 - r * r, minlength=n)
+        ratio = np.sqrt(np.maximum(1.0 - loss, 0.01))
+    elif combine == "product":
+        ratio = np.exp(np.bincount(state.pair_interval, np.log(r), minlength=n))
+    else:
+        ratio = np.full(n, np.inf)
+        np.minimum.at(ratio, state.pair_interval, r)
+        ratio[~np.isfinite(ratio)] = 1.0
+    damp = 1.0 + damping_sensitivity * (damping_growth - 1.0) * state.midpoint
+    return np.asarray(state.v0[state.life] * ratio * damp, dtype=float)
 
 
 def surrogate_residual_model(surrogate: Any, feature_names: Sequence[str] | None = None,
@@ -373,3 +381,282 @@ def tail_chain(evaluator: Any) -> Callable[[NDArray[np.float64]], float]:
         return v
 
     return evaluate
+
+
+#: default table resolution: nodes in size/width, spanwise and chordwise location
+DEFAULT_TABLE_POINTS: tuple[int, int, int] = (33, 33, 17)
+_COORDS = ("damage.x", "damage.y", "damage.z")
+
+
+def _points(name: str, v: Any) -> int:
+    if isinstance(v, bool) or int(v) != v or v < 2:
+        raise InputError(f"{name} must be an integer >= 2 (table nodes), got {v!r}")
+    return int(v)
+
+
+@dataclass(frozen=True)
+class TabulatedResidual:
+    """A surrogate's single-damage ratios tabulated once, read by the numba life kernel.
+
+    ``ratio[t, r, a, b, c]`` is ``V(damage row) / V(undamaged)``
+    (:meth:`FeatureResidualModel.damage_ratios`) of a damage of type ``t`` (index into
+    ``type_names``), unrepaired (``r = 0``) or repaired (``r = 1``), of size
+    ``q_nodes[a]`` times the element width ``W(x)``, at spanwise ``x_nodes[b]`` and
+    chordwise ``y_nodes[c]`` skin location, with the damage type's residual stiffness
+    and the repair of the :class:`~flutterrisk.life.simulate.LifeConfig` it was built
+    for (:meth:`from_model`, :meth:`from_surrogate`). A damage's ratio is the trilinear
+    interpolation in ``(size / W, x, y)``, clamped to the node range (sizes above
+    ``q_nodes[-1] W`` read the last node); intervals combine ratios and apply the
+    damping factor exactly as :class:`FeatureResidualModel`.
+
+    Axes the surrogate cannot see collapse to one node (exactly): ``y`` unless a
+    location feature (``damage.x/y/z``, not fixed by ``baseline``) has a chordwise
+    component; ``x`` unless one has a spanwise component or ``damage.size`` is a feature
+    and the element width varies; sizes beyond ``W`` only matter through
+    ``damage.size`` (the [E12] stiffness factor saturates at ``W``), so ``q_nodes``
+    end at 1 unless ``damage.size`` is a feature.
+
+    Calling the instance on a :class:`~flutterrisk.life.model.DamageState` is the NumPy
+    reference of the kernel (interpolation by :class:`scipy.interpolate.
+    RegularGridInterpolator`, an independent implementation).
+
+    Attributes
+    ----------
+    interpolation_error : float
+        Largest ``|ratio(table) - ratio(model)|`` at ``validation_points`` random damage
+        states (uniform in the table's domain, both repair states, all types) measured
+        when the table was built; NaN if not measured.
+    """
+
+    ratio: NDArray[np.float64]
+    q_nodes: NDArray[np.float64]
+    x_nodes: NDArray[np.float64]
+    y_nodes: NDArray[np.float64]
+    type_names: tuple[str, ...]
+    residual_stiffness: tuple[float, ...]
+    restored_fraction: float
+    added_mass: float
+    element_width: tuple[float, float]
+    combine: str = "loss_sum"
+    damping_growth: float = 1.0
+    damping_sensitivity: float = 0.0
+    segments: int = 8
+    interpolation_error: float = math.nan
+
+    def __post_init__(self) -> None:
+        nodes = []
+        for k in ("q_nodes", "x_nodes", "y_nodes"):
+            a = np.ascontiguousarray(getattr(self, k), dtype=float).ravel()
+            if a.size < 1 or not np.all(np.isfinite(a)) or np.any(np.diff(a) <= 0):
+                raise InputError(f"{k} must be finite and strictly increasing")
+            object.__setattr__(self, k, a)
+            nodes.append(a.size)
+        nt = len(self.type_names)
+        r = np.ascontiguousarray(self.ratio, dtype=float)
+        if r.shape != (nt, 2, *nodes):
+            raise InputError(f"ratio table has shape {r.shape}, expected {(nt, 2, *nodes)}")
+        if not np.all(np.isfinite(r) & (r > 0)):
+            raise InputError("ratio table holds non-positive or non-finite values")
+        object.__setattr__(self, "ratio", r)
+        if len(self.residual_stiffness) != nt:
+            raise InputError("residual_stiffness needs one value per damage type")
+        if self.combine not in _COMBINE:
+            raise InputError(f"combine must be one of {_COMBINE}, got {self.combine!r}")
+        if finite_scalar("damping_growth", self.damping_growth) < 1.0:
+            raise InputError(f"damping_growth must be >= 1, got {self.damping_growth!r}")
+        non_negative("damping_sensitivity", self.damping_sensitivity)
+        if int(self.segments) != self.segments or self.segments < 1:
+            raise InputError(f"segments must be an integer >= 1, got {self.segments!r}")
+
+    @property
+    def time_segments(self) -> int:
+        """Equal life segments for the damping factor (1 if it is off)."""
+        on = self.damping_growth > 1.0 and self.damping_sensitivity > 0.0
+        return int(self.segments) if on else 1
+
+    @classmethod
+    def from_model(cls, model: FeatureResidualModel, cfg: Any = None, *,
+                   size_points: int = DEFAULT_TABLE_POINTS[0],
+                   x_points: int = DEFAULT_TABLE_POINTS[1],
+                   y_points: int = DEFAULT_TABLE_POINTS[2],
+                   max_size_ratio: float = 4.0, validation_points: int = 512,
+                   rng: Any = 0) -> TabulatedResidual:
+        """Tabulate a :class:`FeatureResidualModel` for the lives of ``cfg``.
+
+        Parameters
+        ----------
+        model : FeatureResidualModel
+            The surrogate (or direct chain) hook-up; one batch call of its ``speed``.
+        cfg : LifeConfig, optional
+            The population the table serves (damage types, repair, element widths);
+            default ``LifeConfig()``. :func:`~flutterrisk.life.simulate.simulate_lives`
+            refuses a table built for another configuration.
+        size_points, x_points, y_points : int
+            Nodes (>= 2) in size over element width ``[0, 1]``, spanwise ``[0, 1]``,
+            chordwise ``[0, 1]``; default 33, 33, 17 (axes the surrogate cannot see get
+            one node). Linear interpolation: the error falls as the square of the
+            node spacing.
+        max_size_ratio : float
+            Largest size over element width tabulated (> 1) when ``damage.size`` is a
+            feature: ``size_points // 2`` more equally spaced nodes on
+            ``(1, max_size_ratio]``; larger damages read the last node. Default 4.
+        validation_points : int
+            Random damage states at which the table is checked against ``model``
+            (``interpolation_error``); 0 skips the check.
+        rng : int, Generator or None
+            Seed of the validation states.
+        """
+        from flutterrisk.life.simulate import LifeConfig
+
+        cfg = LifeConfig() if cfg is None else cfg
+        if not isinstance(cfg, LifeConfig):
+            raise InputError("cfg must be a LifeConfig")
+        if not isinstance(model, FeatureResidualModel):
+            raise InputError("model must be a FeatureResidualModel (e.g. from "
+                             "surrogate_residual_model)")
+        nq = _points("size_points", size_points)
+        nx = _points("x_points", x_points)
+        ny = _points("y_points", y_points)
+        if isinstance(validation_points, bool) or int(validation_points) != validation_points \
+                or validation_points < 0:
+            raise InputError(f"validation_points must be an integer >= 0, got "
+                             f"{validation_points!r}")
+        fm = model.features
+        used = set(fm.feature_names) - set(fm.baseline)
+        coords = [c for c, n in enumerate(_COORDS) if n in used]
+        size_on = "damage.size" in used
+        w0, w1 = cfg.element_width
+        q = np.linspace(0.0, 1.0, nq)
+        if size_on:
+            qmax = finite_scalar("max_size_ratio", max_size_ratio)
+            if qmax <= 1.0:
+                raise InputError(f"max_size_ratio must be > 1, got {max_size_ratio!r}")
+            q = np.concatenate([q, np.linspace(1.0, qmax, max(nq // 2, 1) + 1)[1:]])
+        x_on = any(fm.span[c] != 0.0 for c in coords) or (size_on and w0 != w1)
+        y_on = any(fm.chord[c] != 0.0 for c in coords)
+        xn = np.linspace(0.0, 1.0, nx) if x_on else np.array([0.5])
+        yn = np.linspace(0.0, 1.0, ny) if y_on else np.array([0.5])
+        types = cfg.damage_types
+        k = np.array([d.residual_stiffness for d in types], dtype=float)
+        rep = cfg.repair
+        T, R, A, B, C = np.meshgrid(np.arange(len(types)), [0, 1], np.arange(q.size),
+                                    np.arange(xn.size), np.arange(yn.size), indexing="ij")
+        ratios = model.damage_ratios(_synthetic_state(
+            T.ravel(), R.ravel().astype(bool), q[A.ravel()], xn[B.ravel()], yn[C.ravel()],
+            cfg, k))
+        kw = {"combine": model.combine, "damping_growth": model.damping_growth,
+              "damping_sensitivity": model.damping_sensitivity, "segments": model.segments}
+        tab = cls(ratios.reshape(T.shape), q, xn, yn, cfg.type_names, tuple(k.tolist()),
+                  float(rep.restored_fraction), float(rep.added_mass),
+                  (float(w0), float(w1)), **kw)  # type: ignore[arg-type]
+        m = int(validation_points)
+        if m == 0:
+            return tab
+        g = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        t_v = g.integers(0, len(types), m)
+        r_v = g.random(m) < 0.5
+        q_v = g.uniform(0.0, q[-1], m)
+        x_v, y_v = g.random(m), g.random(m)
+        st = _synthetic_state(t_v, r_v, q_v, x_v, y_v, cfg, k)
+        err = float(np.max(np.abs(tab.damage_ratios(st) - model.damage_ratios(st))))
+        object.__setattr__(tab, "interpolation_error", err)
+        return tab
+
+    @classmethod
+    def from_surrogate(cls, surrogate: Any, cfg: Any = None,
+                       feature_names: Sequence[str] | None = None, *,
+                       size_points: int = DEFAULT_TABLE_POINTS[0],
+                       x_points: int = DEFAULT_TABLE_POINTS[1],
+                       y_points: int = DEFAULT_TABLE_POINTS[2],
+                       max_size_ratio: float = 4.0, validation_points: int = 512,
+                       rng: Any = 0, **kwargs: Any) -> TabulatedResidual:
+        """Tabulate a fitted surrogate: :func:`surrogate_residual_model` then
+        :meth:`from_model` (``kwargs``: the feature map and combination options)."""
+        model = surrogate_residual_model(surrogate, feature_names, **kwargs)
+        return cls.from_model(model, cfg, size_points=size_points, x_points=x_points,
+                              y_points=y_points, max_size_ratio=max_size_ratio,
+                              validation_points=validation_points, rng=rng)
+
+    def check_config(self, cfg: Any) -> None:
+        """Raise :class:`InputError` unless the table was built for ``cfg``'s damage."""
+        k = tuple(float(d.residual_stiffness) for d in cfg.damage_types)
+        got = {"damage types": cfg.type_names, "residual stiffness": k,
+               "restored fraction": float(cfg.repair.restored_fraction),
+               "repair mass": float(cfg.repair.added_mass),
+               "element width": tuple(float(w) for w in cfg.element_width)}
+        want = {"damage types": self.type_names, "residual stiffness": self.residual_stiffness,
+                "restored fraction": self.restored_fraction, "repair mass": self.added_mass,
+                "element width": self.element_width}
+        for key, v in want.items():
+            if got[key] != v:
+                raise InputError(f"the residual table was built for {key} {v!r}, the life "
+                                 f"configuration has {got[key]!r}: rebuild it "
+                                 "(TabulatedResidual.from_surrogate(..., cfg))")
+
+    def _grid_value(self, t: NDArray[np.int64], rep: NDArray[np.bool_], q: NDArray[np.float64],
+                    x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+        from scipy.interpolate import RegularGridInterpolator
+
+        axes = [(self.q_nodes, q), (self.x_nodes, x), (self.y_nodes, y)]
+        keep = [k for k, (nodes, _) in enumerate(axes) if nodes.size > 1]
+        pts = np.column_stack([np.clip(axes[k][1], axes[k][0][0], axes[k][0][-1])
+                               for k in keep]) if keep else np.zeros((q.size, 0))
+        out = np.empty(q.size)
+        for ti in range(len(self.type_names)):
+            for ri in (0, 1):
+                sel = (t == ti) & (rep == bool(ri))
+                if not sel.any():
+                    continue
+                vals = self.ratio[ti, ri]
+                if not keep:
+                    out[sel] = vals.ravel()[0]
+                    continue
+                vals = vals.reshape([vals.shape[k] for k in keep])
+                f = RegularGridInterpolator([axes[k][0] for k in keep], vals)
+                out[sel] = f(pts[sel])
+        return out
+
+    def damage_ratios(self, state: DamageState) -> NDArray[np.float64]:
+        """Interpolated ``V(damage)/V(undamaged)`` of each damage-interval pair."""
+        j = state.pair_damage
+        if j.size == 0:
+            return np.zeros(0)
+        if tuple(state.type_names) and tuple(state.type_names) != self.type_names:
+            raise InputError(f"damage types {state.type_names} differ from the table's "
+                             f"{self.type_names}")
+        k = np.asarray(self.residual_stiffness)[state.damage_type]
+        if not np.allclose(state.residual_stiffness, k, rtol=0, atol=1e-12):
+            raise InputError("the damage state's residual stiffness differs from the table's")
+        return self._grid_value(state.damage_type[j], state.pair_repaired,
+                                state.size[j] / state.width[j], state.x[j], state.y[j])
+
+    def __call__(self, state: DamageState) -> NDArray[np.float64]:
+        """Flutter speed of each interval of ``state`` (units of ``V_D``): NumPy reference."""
+        return _combine_intervals(state, self.damage_ratios(state), self.combine,
+                                  self.damping_growth, self.damping_sensitivity)
+
+    def kernel_args(self) -> tuple[Any, ...]:
+        """Table arrays and options in the order the numba kernel reads them."""
+        from flutterrisk.life._kernels import COMBINE_CODES
+
+        return (self.ratio, self.q_nodes, self.x_nodes, self.y_nodes,
+                COMBINE_CODES[self.combine], float(self.damping_growth),
+                float(self.damping_sensitivity))
+
+
+def _synthetic_state(t: NDArray[np.int64], rep: NDArray[np.bool_], q: NDArray[np.float64],
+                     x: NDArray[np.float64], y: NDArray[np.float64], cfg: Any,
+                     k: NDArray[np.float64]) -> DamageState:
+    """One damage per interval (one life each) at the given table coordinates."""
+    m = t.size
+    w0, w1 = cfg.element_width
+    width = w0 + (w1 - w0) * x
+    idx = np.arange(m, dtype=np.int64)
+    return DamageState(
+        life=idx, start=np.zeros(m), end=np.ones(m), v0=np.ones(m), damage_life=idx,
+        damage_type=np.asarray(t, dtype=np.int64), size=q * width, x=np.asarray(x, float),
+        y=np.asarray(y, float), width=width, residual_stiffness=k[t],
+        restored_fraction=np.full(m, float(cfg.repair.restored_fraction)),
+        added_mass=np.full(m, float(cfg.repair.added_mass)), pair_interval=idx,
+        pair_damage=idx, pair_repaired=np.asarray(rep, dtype=bool),
+        type_names=cfg.type_names)

@@ -60,6 +60,7 @@ from flutterrisk.life.model import (
     default_damage_types,
     default_inspections,
 )
+from flutterrisk.life.residual import TabulatedResidual
 from flutterrisk.reliability.airspeed import FLAPS_RETRACTED, Gumbel
 
 _U_EPS = 2.0 ** -54  # shifts Generator.random() from [0, 1) into the open (0, 1)
@@ -289,12 +290,19 @@ def sample_primitives(cfg: LifeConfig, n: int, rng: np.random.Generator,
     }
 
 
-def run_kernel(p: dict[str, Any], model: RuleOfMixturesModel, cfg: LifeConfig,
-               do_plain: bool) -> tuple[Any, ...]:
-    """The numba kernel on primitives ``p`` (default model only)."""
-    from flutterrisk.life._kernels import life_kernel
+def run_kernel(p: dict[str, Any], model: RuleOfMixturesModel | TabulatedResidual,
+               cfg: LifeConfig, do_plain: bool) -> tuple[Any, ...]:
+    """The numba kernel on primitives ``p`` (rule-of-mixtures model or a residual table)."""
+    from flutterrisk.life._kernels import life_kernel, tabulated_kernel
 
     a = cfg.airspeed
+    if isinstance(model, TabulatedResidual):
+        return tabulated_kernel(p["dmg_off"], p["arrival"], p["damage_type"], p["size"],
+                                p["x"], p["y"], p["width"], p["u_det"], p["pod"], p["v0"],
+                                p["insp_dt"], p["insp_pin"], p["times"], p["times_off"],
+                                *model.kernel_args(), int(model.time_segments),
+                                float(p["life"]), a.mu, a.beta, cfg.threshold, p["u_plain"],
+                                p["u_off"], bool(do_plain))
     return life_kernel(p["dmg_off"], p["arrival"], p["size"], p["x"], p["width"], p["resid"],
                        p["restored"], p["mass"], p["u_det"], p["pod"], p["v0"], p["insp_dt"],
                        p["insp_pin"], p["times"], p["times_off"], model.params(),
@@ -439,7 +447,9 @@ def simulate_lives(
     workers : int
         Local processes (joblib/loky); ``scheduler`` (Dask address or Client) overrides.
     engine : {"auto", "numba", "numpy"}
-        "numba" needs the default model; "auto" picks it when possible.
+        "numba" needs :class:`RuleOfMixturesModel` or a
+        :class:`~flutterrisk.life.residual.TabulatedResidual` (a surrogate tabulated
+        once, built for ``cfg``); "auto" picks it when possible.
     keep_lives : bool
         Also return the per-life arrays (dimension ``life``).
 
@@ -467,12 +477,17 @@ def simulate_lives(
     ts = model.time_segments
     if int(ts) != ts or ts < 1:
         raise InputError(f"model.time_segments must be an integer >= 1, got {ts!r}")
+    kernel_model = type(model) in (RuleOfMixturesModel, TabulatedResidual)
+    if isinstance(model, TabulatedResidual):
+        model.check_config(cfg)
     if engine == "auto":
-        engine = "numba" if type(model) is RuleOfMixturesModel else "numpy"
+        engine = "numba" if kernel_model else "numpy"
     if engine not in ("numba", "numpy"):
         raise InputError(f"engine must be 'auto', 'numba' or 'numpy', got {engine!r}")
-    if engine == "numba" and type(model) is not RuleOfMixturesModel:
-        raise InputError("engine='numba' supports only RuleOfMixturesModel; use engine='numpy'")
+    if engine == "numba" and not kernel_model:
+        raise InputError("engine='numba' supports only RuleOfMixturesModel and TabulatedResidual "
+                         "(tabulate a surrogate with TabulatedResidual.from_surrogate); use "
+                         "engine='numpy'")
     if importance is not None and not isinstance(importance, ImportanceSampling):
         raise InputError("importance must be an ImportanceSampling or None")
     do_plain = estimator in ("plain", "both")
