@@ -45,6 +45,23 @@ sampled undamaged speed in ``V_D`` units, margin included; the damping factor as
 :class:`~flutterrisk.life.model.RuleOfMixturesModel`, off by default). Relative
 ratios keep the surrogate's units out of the life model: only ``V_damaged /
 V_undamaged`` is used.
+
+Tabulation (the fast path)
+--------------------------
+A surrogate called per interval from Python runs ~1e4 lives/s. Given the life
+configuration, a single damage's feature row is a function of its type, repair state,
+size over element width ``q = size / W(x)`` and skin location ``(x, y)`` only (the
+residual stiffness, restored fraction and repair mass are the configuration's), so
+:class:`TabulatedResidual` evaluates the surrogate's ratio once on a grid over
+``(type, repaired, q, x, y)`` (one batch ``predict``; axes the surrogate cannot see
+collapse to one node) and the numba kernel
+(:func:`flutterrisk.life._kernels.tabulated_kernel`) reads it by trilinear
+interpolation inside the life loop, with the same interval combination and damping
+factor. The interpolation error (second order in the node spacing, ~1e-4 in the ratio
+at the default 33 x 33 x 17 nodes on a smooth surrogate; measured against the model
+when the table is built: ``interpolation_error``) moves the speed by that fraction;
+through ``POF ~ exp(-(V - mu) / beta)`` the life POF by ~ ``V dr / beta`` relative
+(2 % for ``dr = 1e-4``, ``beta = 0.0063 V_D``).
 """
 
 from __future__ import annotations
