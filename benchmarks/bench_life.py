@@ -147,19 +147,26 @@ def precision_block(n: int, model: Any, label: str) -> None:
             ("conditional + IS (rate x2, size x4)",
              {"estimator": "conditional", "importance": ImportanceSampling(2.0, 4.0)},
              "conditional")]
-    foms = []
+    foms, pofs, times = [], [], []
     for name, kw, est in rows:
         ds, t = _timed(cfg=cfg, n_lives=n, rng=100, model=model, **kw)
         p, se = float(ds.pof.sel(estimator=est)), float(ds.pof_se.sel(estimator=est))
+        pofs.append(p)
+        times.append(t)
         cov = se / p if p > 0 else math.inf
         fom = 1.0 / (cov * cov * t) if p > 0 and se > 0 else 0.0
         foms.append(fom)
         c1 = f"{1 / math.sqrt(fom):8.3g}" if fom > 0 else "     inf"
         print(f"  {name:36s} POF {p:.3e} +- {se:.1e}  c.o.v. {cov:6.3f}  {t:5.1f} s  "
               f"FOM 1/(cov^2 t) {fom:9.3g}/s  c.o.v. after 1 s {c1}")
-    if foms[1] > 0:
-        print(f"  IS + conditioning vs conditioning alone: {foms[2] / foms[1]:.0f}x FOM; "
-              f"plain MC: {'no failure observed' if foms[0] == 0 else f'{foms[2] / foms[0]:.0f}x'}")
+    # plain MC's FOM follows from its rate and the POF: cov^2 = (1 - p) / (N p), so
+    # FOM = (N / t) p / (1 - p); with the IS estimate of p when plain MC saw no failure
+    p_is = pofs[2]
+    fom_plain = foms[0] if foms[0] > 0 else n / times[0] * p_is / (1.0 - p_is)
+    how = "measured" if foms[0] > 0 else f"expected at POF {p_is:.2e}, no failure observed"
+    print(f"  plain MC FOM {fom_plain:.3g}/s ({how}; c.o.v. after 1 s "
+          f"{1 / math.sqrt(fom_plain):.3g}): conditional + IS {foms[2] / fom_plain:.0f}x, "
+          f"conditional alone {foms[1] / fom_plain:.2g}x")
 
 
 if __name__ == "__main__":
