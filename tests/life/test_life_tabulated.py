@@ -252,5 +252,10 @@ def test_table_config_mismatch_and_engine() -> None:
         simulate_lives(cfg, 100, model=_model(), rng=0, engine="numba")
     with pytest.raises(InputError, match="FeatureResidualModel"):
         TabulatedResidual.from_model(lambda s: s, cfg)  # type: ignore[arg-type]
+    other = tuple(replace(d, residual_stiffness=0.5) for d in cfg.damage_types)
+    with pytest.raises(InputError, match="residual stiffness"):
+        simulate_lives(replace(cfg, damage_types=other), 100, model=tab, rng=0)
+    with pytest.raises(InputError, match="residual stiffness differs"):
+        tab(_state(replace(cfg, damage_types=other), 300, 1))
     with pytest.raises(InputError, match="ratio table has shape"):
         replace(tab, ratio=tab.ratio[:, :, :-1])
