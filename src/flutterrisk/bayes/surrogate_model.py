@@ -1,0 +1,739 @@
+"""A trained flutter surrogate inside the hierarchical fleet model (PyMC, NUTS only).
+
+:func:`build_surrogate_fleet_model` joins a trained surrogate of the flutter speed
+(:class:`~flutterrisk.surrogates.FlutterGPRegressor`,
+:class:`~flutterrisk.surrogates.MinOfExpertsGP` or
+:class:`~flutterrisk.surrogates.MixtureOfExpertsGP`) and, optionally, GP surrogates of
+other measurable quantities (ground-vibration-test natural frequencies, the flight-test
+flutter frequency; e.g. GPs fitted on a run store's ``natural_frequencies``) to the
+hierarchical fleet model of :mod:`flutterrisk.bayes.model` (fleet ``Y``, aircraft
+``X``). For fleets ``j``, tested aircraft ``i`` (every aircraft slot that has a flight
+test or a frequency test) and the fleet's designs::
+
+    Y_j      ~ Normal(mu_Y, sigma_Y) truncated to Y > 0   (hyperpriors as the fleet model)
+    x_i      = m0 + L u_i,  u_i ~ N(0, I_d)               (structural features, prior
+                                                           mean m0, covariance L L^T)
+    V_i | x_i ~ the surrogate's predictive distribution   [deck units]
+    X_i      = Y_j V_i / v_ref                            (normalised flutter speed)
+    measured flight test on design d:  X_m ~ Normal(F_d X_i, (e F_d X_i)^2)
+    "no flutter up to V" on design d:  ln P(X_m > V), censored (pm.Censored)
+    frequency test of quantity q:      f_m ~ Normal(mu_q(x_i), s_q(x_i)^2 + sd_m^2)
+    fleet record of Y_j:               r ~ Normal(Y_j, sd_r^2)
+
+``v_ref`` is the design flutter speed (``V_DFS`` in deck units), by default the mean of
+the surrogate's prior predictive population, so that ``E[X | Y] = Y`` as in METHOD.md
+sec. 4; the aircraft-to-aircraft scatter ``COV_X`` of the fleet model is here the
+scatter of the structural features propagated through the surrogate.
+
+**Reduced features, exactly.** Every surrogate GP ``g`` reads the features through an
+affine map ``t_g = x A_g + b_g`` (its scaling and learned reduction,
+:func:`~flutterrisk.surrogates.pytensor_gp.gp_input_map`), and a mixture's classifier
+through one linear logit map. With ``x = m0 + u^T L^T``, every surrogate depends on
+``u`` only through its projection on the span of the columns ``L^T A_g``; with ``Q`` an
+orthonormal basis of that span (rank ``r <= d``), ``s = Q^T u ~ N(0, I_r)`` are the
+*reduced structural features*, the free variables of each tested aircraft (dims
+``tested, feature_reduced``). The orthogonal rest of ``u`` enters no likelihood and
+keeps its prior, so the reduction loses nothing; ``features`` (tested, feature) is the
+posterior of ``E[x | s] = m0 + L Q s``.
+
+**The min of experts, smooth.** The latent true flutter speed ``V_i`` of a tested
+aircraft has the surrogate's exact predictive density given its features, with the
+critical mechanism marginalised (summed out), a smooth, differentiable expression
+(no soft-min, no temperature): for the min of independent experts
+``V_k ~ N(mu_k, s_k^2)``::
+
+    ln f(v) = logsumexp_k [ln phi_k(v) - ln sf_k(v)] + sum_k ln sf_k(v)
+    ln sf(v) = sum_k ln Phi((mu_k - v) / s_k)
+
+and for the mixture of experts ``f(v) = sum_k p_k(x) N(v; mu_k, s_k^2)`` with the
+classifier's probabilities (default ``StandardScaler + LogisticRegression`` only: a
+linear logit, exactly). ``V_i`` is sampled as ``v = m(s) + sd(s) v_std`` with ``m``,
+``sd`` the moments of that density (Clark's for the min), so that ``v_std`` has unit
+scale whatever the GP's predictive width; the Jacobian ``ln sd`` is included.
+``p_mechanism`` (tested, mechanism) is the posterior probability that mechanism ``k``
+is the critical one of the tested aircraft.
+
+**POF of the untested aircraft** (``pof_flaps_retracted``, ``pof_flaps_extended``,
+dims ``fleet``): ``E[P_F(F_last Y_j V / v_ref)]`` over the fleet's population,
+``V`` from the surrogate's population predictive distribution over ``n_population``
+prior feature draws (fixed at build time from ``population_seed``: common random
+numbers, so the POF is a smooth function of ``Y_j``), integrated on a grid of speeds
+(trapezoidal rule in log space, at least 8 points per smallest predictive standard
+deviation, weights renormalised to the grid's probability mass) with [E10]'s stable
+``ln P_F`` (:func:`~flutterrisk.bayes.pof_expr.log_pof_aircraft_pt`). The tested
+aircraft's own POF is ``pof_tested_*`` (tested).
+
+Sampling: NUTS only (:func:`sample_surrogate_fleet_model` assigns ``pm.NUTS`` to every
+free variable and refuses anything else); ArviZ diagnostics (r_hat, ESS, divergences)
+on the free variables and on the derived POF.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import linalg
+
+from flutterrisk.bayes import _blas
+from flutterrisk.bayes.data import FleetData
+from flutterrisk.bayes.model import FleetPosterior, HierarchicalPriors, lognormal_params
+from flutterrisk.bayes.pof_expr import log_pof_aircraft_pt
+from flutterrisk.checks import finite_scalar, non_negative, positive, positive_int
+from flutterrisk.errors import InputError
+from flutterrisk.reliability.airspeed import FLAPS_EXTENDED, FLAPS_RETRACTED, Gumbel
+from flutterrisk.reliability.pof import DEFAULT_MARGIN
+
+_blas.configure()
+
+POF_VARS = ("pof_flaps_retracted", "pof_flaps_extended")
+POF_TESTED_VARS = ("pof_tested_flaps_retracted", "pof_tested_flaps_extended")
+#: variables checked by the diagnostics (free and derived)
+DIAGNOSED_VARS = ("mu_y", "sigma_y", "y", "features_reduced", "v_std", "flutter_speed",
+                  "y_certified", *POF_VARS, *POF_TESTED_VARS)
+SAMPLER = "PyMC NUTS (pm.NUTS on every free variable), default start"
+KINDS = ("gp", "min-of-experts", "mixture")
+
+
+@dataclass(frozen=True)
+class FrequencyTest:
+    """A measured frequency of a tested aircraft (ground vibration test, or the flutter
+    frequency of a flight test), predicted by a frequency surrogate.
+
+    Parameters
+    ----------
+    fleet, aircraft : int
+        Indices of the aircraft slot (as :class:`~flutterrisk.bayes.data.FlightTest`).
+    quantity : str
+        Key of the surrogate in ``frequency_surrogates`` (e.g. ``"mode_1"``).
+    value : float
+        Measured frequency [Hz].
+    sd : float
+        Measurement standard deviation [Hz] (> 0).
+    """
+
+    fleet: int
+    aircraft: int
+    quantity: str
+    value: float
+    sd: float
+
+
+@dataclass(frozen=True)
+class FeaturePrior:
+    """Gaussian prior of a tested aircraft's structural features.
+
+    Parameters
+    ----------
+    mean : array_like (n_features,)
+        Prior mean [feature units].
+    cov : array_like (n_features, n_features) or (n_features,)
+        Covariance, or the standard deviations of independent features.
+    """
+
+    mean: ArrayLike
+    cov: ArrayLike
+
+    def arrays(self, d: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(m0, L)``, ``L`` lower Cholesky factor of the covariance."""
+        m = np.asarray(self.mean, dtype=float).reshape(-1)
+        c = np.asarray(self.cov, dtype=float)
+        if m.shape != (d,) or not np.all(np.isfinite(m)):
+            raise InputError(f"feature prior mean must be {d} finite values, got shape "
+                             f"{m.shape}")
+        if c.ndim == 1:
+            if c.shape != (d,) or not np.all(np.isfinite(c)) or np.any(c <= 0):
+                raise InputError(f"feature prior standard deviations must be {d} finite "
+                                 "values > 0")
+            return m, np.diag(c)
+        if c.shape != (d, d) or not np.all(np.isfinite(c)):
+            raise InputError(f"feature prior covariance must be ({d}, {d}) and finite, got "
+                             f"shape {c.shape}")
+        try:
+            L = linalg.cholesky(0.5 * (c + c.T), lower=True)
+        except linalg.LinAlgError as exc:
+            raise InputError("feature prior covariance is not positive definite") from exc
+        return m, L
+
+
+def _kind(surrogate: Any) -> str:
+    from flutterrisk.surrogates import FlutterGPRegressor, MinOfExpertsGP, MixtureOfExpertsGP
+
+    if isinstance(surrogate, FlutterGPRegressor):
+        if not hasattr(surrogate, "gp_"):
+            raise InputError("the flutter-speed surrogate is not fitted")
+        return "gp"
+    if isinstance(surrogate, MinOfExpertsGP | MixtureOfExpertsGP):
+        if not hasattr(surrogate, "experts_"):
+            raise InputError("the flutter-speed surrogate is not fitted")
+        bad = [type(e).__name__ for e in surrogate.experts_
+               if not isinstance(e, FlutterGPRegressor)]
+        if bad:
+            raise InputError(f"the experts must be FlutterGPRegressor to be expressed in "
+                             f"PyTensor, got {bad}")
+        return "min-of-experts" if isinstance(surrogate, MinOfExpertsGP) else "mixture"
+    raise InputError(f"surrogate must be a fitted FlutterGPRegressor, MinOfExpertsGP or "
+                     f"MixtureOfExpertsGP, got {type(surrogate).__name__}")
+
+
+def _classifier_map(model: Any, d: int) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                 NDArray[np.int64]] | None:
+    """``(beta, beta0, classes)``: logits ``x beta + beta0`` of a mixture's classifier."""
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    clf = model.classifier_
+    if clf is None:
+        return None
+    steps = clf.steps if isinstance(clf, Pipeline) else [("clf", clf)]
+    scaler = [s for _, s in steps[:-1]]
+    last = steps[-1][1]
+    if (not isinstance(last, LogisticRegression)
+            or any(not isinstance(s, StandardScaler) for s in scaler) or len(scaler) > 1):
+        raise InputError("a mixture of experts inside PyMC needs the default classifier "
+                         "(StandardScaler + LogisticRegression: a linear logit); got "
+                         f"{clf!r}")
+    mean = np.zeros(d)
+    scale = np.ones(d)
+    if scaler:
+        sc = scaler[0]
+        mean = np.zeros(d) if sc.mean_ is None else np.asarray(sc.mean_, dtype=float)
+        scale = np.ones(d) if sc.scale_ is None else np.asarray(sc.scale_, dtype=float)
+    coef = np.asarray(last.coef_, dtype=float)  # (1 or C, d)
+    beta = (coef / scale).T  # (d, 1 or C)
+    beta0 = np.asarray(last.intercept_, dtype=float) - (mean / scale) @ coef.T
+    return beta, beta0, np.asarray(clf.classes_, dtype=np.int64)
+
+
+@dataclass
+class _Linear:
+    """``t = s M + c`` for one GP, in the reduced coordinates ``s``."""
+
+    M: NDArray[np.float64]
+    c: NDArray[np.float64]
+
+
+def _reduced_basis(maps: list[NDArray[np.float64]]) -> NDArray[np.float64]:
+    """Orthonormal basis (d, r) of the span of the columns of all ``L^T A_g``."""
+    B = np.concatenate(maps, axis=1)
+    U, S, _ = linalg.svd(B, full_matrices=False)
+    r = int(np.sum(S > 1e-10 * S[0])) if S.size and S[0] > 0 else 0
+    if r == 0:
+        raise InputError("the surrogates do not depend on the features (zero input map)")
+    return np.asarray(U[:, :r], dtype=float)
+
+
+def _normal_logpdf(v: Any, mu: Any, sd: Any) -> Any:
+    import pytensor.tensor as pt
+
+    z = (v - mu) / sd
+    return -0.5 * z * z - pt.log(sd) - 0.5 * math.log(2 * math.pi)
+
+
+def _min_logpdf_logsf(v: Any, mu: Any, sd: Any) -> tuple[Any, Any]:
+    """``ln f`` and ``ln sf`` of ``min_k N(mu_k, sd_k^2)`` at ``v``; arrays (n, K)."""
+    import pytensor.tensor as pt
+    from pymc.distributions.dist_math import normal_lccdf
+
+    vv = v[:, None]
+    lsf_k = normal_lccdf(mu, sd, vv)
+    lsf = pt.sum(lsf_k, axis=1)
+    lpdf = pt.logsumexp(_normal_logpdf(vv, mu, sd) - lsf_k, axis=1) + lsf
+    return lpdf, lsf
+
+
+def _mix_logpdf_logsf(v: Any, mu: Any, sd: Any, logw: Any) -> tuple[Any, Any]:
+    import pytensor.tensor as pt
+    from pymc.distributions.dist_math import normal_lccdf
+
+    vv = v[:, None]
+    lpdf = pt.logsumexp(logw + _normal_logpdf(vv, mu, sd), axis=1)
+    lsf = pt.logsumexp(logw + normal_lccdf(mu, sd, vv), axis=1)
+    return lpdf, lsf
+
+
+def _clark_pt(mu: Any, sd: Any, K: int) -> tuple[Any, Any]:
+    """Clark's moments of the min, PyTensor (as :func:`surrogates.clark_min_moments`)."""
+    import pytensor.tensor as pt
+
+    mean, var = mu[:, 0], sd[:, 0] ** 2
+    for k in range(1, K):
+        ma, mb = -mean, -mu[:, k]
+        va, vb = var, sd[:, k] ** 2
+        th = pt.sqrt(va + vb)
+        a = (ma - mb) / th
+        P = 0.5 * pt.erfc(-a / math.sqrt(2.0))
+        p = pt.exp(-0.5 * a * a) / math.sqrt(2 * math.pi)
+        e1 = ma * P + mb * (1 - P) + th * p
+        e2 = (ma * ma + va) * P + (mb * mb + vb) * (1 - P) + (ma + mb) * th * p
+        mean = -e1
+        var = pt.maximum(e2 - e1 * e1, 1e-12 * (va + vb))
+    return mean, pt.sqrt(var)
+
+
+class _SurrogateExpr:
+    """The surrogates of a model as functions of the reduced features ``s``."""
+
+    def __init__(self, surrogate: Any, freq: Mapping[str, Any], prior: FeaturePrior | None,
+                 feature_names: Sequence[str] | None) -> None:
+        from flutterrisk.surrogates import FlutterGPRegressor
+        from flutterrisk.surrogates.pytensor_gp import gp_input_map
+
+        self.surrogate = surrogate
+        self.kind = _kind(surrogate)
+        self.experts: list[Any] = ([surrogate] if self.kind == "gp"
+                                   else list(surrogate.experts_))
+        self.classes = (["all"] if self.kind == "gp"
+                        else [str(c) for c in surrogate.classes_])
+        d = int(self.experts[0].n_features_in_)
+        self.d = d
+        for q, g in freq.items():
+            if not isinstance(g, FlutterGPRegressor) or not hasattr(g, "gp_"):
+                raise InputError(f"frequency surrogate {q!r} must be a fitted "
+                                 "FlutterGPRegressor")
+            if int(g.n_features_in_) != d:
+                raise InputError(f"frequency surrogate {q!r} takes {g.n_features_in_} "
+                                 f"features, the flutter-speed surrogate {d}: they must "
+                                 "share the feature schema")
+        self.freq = dict(freq)
+        if feature_names is not None:
+            names = [str(n) for n in feature_names]
+            if len(names) != d:
+                raise InputError(f"feature_names has {len(names)} names for {d} features")
+        else:
+            names = [f"x{i}" for i in range(d)]
+        self.feature_names = names
+        if prior is None:
+            e0 = self.experts[0]
+            prior = FeaturePrior(e0.x_mean_, e0.x_scale_)
+        self.m0, self.L = prior.arrays(d)
+        maps = [gp_input_map(g) for g in [*self.experts, *self.freq.values()]]
+        cols = [self.L.T @ A for A, _ in maps]
+        self.clf = _classifier_map(surrogate, d) if self.kind == "mixture" else None
+        if self.clf is not None:
+            cols.append(self.L.T @ self.clf[0])
+        self.Q = _reduced_basis(cols)
+        self.r = self.Q.shape[1]
+        QL = self.Q.T @ self.L.T  # (r, d): x = m0 + s QL
+        self.QL = QL
+        self.lin = [_Linear(QL @ A, self.m0 @ A + b) for A, b in maps]
+
+    # ---------------------------------------------------------------- symbolic
+    def _gp(self, g: Any, lin: _Linear, s: Any) -> tuple[Any, Any]:
+        import pytensor.tensor as pt
+
+        from flutterrisk.surrogates.pytensor_gp import gp_mean_var_reduced
+
+        mean, var = gp_mean_var_reduced(g, pt.dot(s, lin.M) + lin.c)
+        return mean, var
+
+    def expert_moments(self, s: Any) -> tuple[Any, Any]:
+        """Experts' predictive means and sds, (n, K) [deck units]."""
+        import pytensor.tensor as pt
+
+        out = [self._gp(g, lin, s) for g, lin in zip(self.experts, self.lin)]
+        mu = pt.stack([o[0] for o in out], axis=1)
+        sd = pt.stack([pt.sqrt(o[1]) for o in out], axis=1)
+        return mu, sd
+
+    def frequency(self, q: str, s: Any) -> tuple[Any, Any]:
+        i = len(self.experts) + list(self.freq).index(q)
+        return self._gp(self.freq[q], self.lin[i], s)
+
+    def log_weights(self, s: Any) -> Any:
+        """Mixture: log class probabilities (n, K)."""
+        import pytensor.tensor as pt
+
+        K = len(self.experts)
+        model = self.surrogate
+        if self.clf is None:
+            out = np.full(K, -np.inf)
+            out[int(model.single_class_)] = 0.0
+            return pt.as_tensor_variable(out)[None, :] + pt.zeros((s.shape[0], 1))
+        beta, beta0, cls = self.clf
+        x = self.m0 + pt.dot(s, self.QL)
+        z = pt.dot(x, beta) + beta0
+        if beta.shape[1] == 1:  # binary logistic regression: p(classes[1]) = sigmoid(z)
+            cols = {int(cls[1]): -pt.softplus(-z[:, 0]), int(cls[0]): -pt.softplus(z[:, 0])}
+        else:
+            lz = z - pt.logsumexp(z, axis=1, keepdims=True)
+            cols = {int(c): lz[:, j] for j, c in enumerate(cls)}
+        ninf = pt.full((s.shape[0],), -np.inf)
+        return pt.stack([cols.get(k, ninf) for k in range(K)], axis=1)
+
+    def speed(self, s: Any) -> dict[str, Any]:
+        """Moments and the log density/survival functions of the critical speed at ``s``."""
+        import pytensor.tensor as pt
+
+        mu, sd = self.expert_moments(s)
+        K = len(self.experts)
+        if self.kind == "gp":
+            m, sdev = mu[:, 0], sd[:, 0]
+
+            def fns(v: Any) -> tuple[Any, Any]:
+                return _min_logpdf_logsf(v, mu, sd)
+        elif self.kind == "min-of-experts":
+            m, sdev = _clark_pt(mu, sd, K)
+
+            def fns(v: Any) -> tuple[Any, Any]:
+                return _min_logpdf_logsf(v, mu, sd)
+        else:
+            logw = self.log_weights(s)
+            w = pt.exp(logw)
+            m = pt.sum(w * mu, axis=1)
+            sdev = pt.sqrt(pt.maximum(pt.sum(w * (sd * sd + mu * mu), axis=1) - m * m,
+                                      1e-12 * pt.min(sd, axis=1) ** 2))
+
+            def fns(v: Any) -> tuple[Any, Any]:
+                return _mix_logpdf_logsf(v, mu, sd, logw)
+        return {"mu": mu, "sd": sd, "mean": m, "std": sdev, "logpdf_logsf": fns}
+
+    def mechanism_proba(self, v: Any, s: Any, parts: dict[str, Any]) -> Any:
+        """``P(mechanism k critical | V = v, s)``, (n, K)."""
+        import pytensor.tensor as pt
+        from pymc.distributions.dist_math import normal_lccdf
+
+        mu, sd = parts["mu"], parts["sd"]
+        vv = v[:, None]
+        lpdf = _normal_logpdf(vv, mu, sd)
+        if self.kind == "mixture":
+            a = self.log_weights(s) + lpdf
+        else:
+            lsf_k = normal_lccdf(mu, sd, vv)
+            a = lpdf - lsf_k + pt.sum(lsf_k, axis=1, keepdims=True)
+        return pt.exp(a - pt.logsumexp(a, axis=1, keepdims=True))
+
+    # ---------------------------------------------------------------- numeric
+    def population(self, n: int, seed: int) -> Any:
+        """The prior predictive population distribution of ``V`` (deck units)."""
+        rng = np.random.default_rng(seed)
+        u = rng.standard_normal((n, self.d))
+        X = self.m0 + u @ self.L.T
+        import warnings
+
+        from flutterrisk.surrogates import OutOfDomainWarning
+
+        with warnings.catch_warnings():
+            # prior draws in the prior's tails may leave the training box: the population
+            # is what the prior says, and the surrogate's domain check would warn per call
+            warnings.simplefilter("ignore", OutOfDomainWarning)
+            return self.surrogate.predictive_distribution(X), X
+
+
+def _pop_grid(dist: Any, kind: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Speed grid and log trapezoid weights ``ln(w_g f(v_g))`` normalised to mass 1."""
+    if kind == "min-of-experts":
+        mu, sd = dist.means, dist.stds
+        lo = float(np.min(mu - 12 * sd))
+        hi = float(np.max(np.min(mu + 8 * sd, axis=1)))
+    else:
+        mu, sd = dist.means, dist.stds
+        lo = float(np.min(mu - 12 * sd))
+        hi = float(np.max(mu + 8 * sd))
+    smin = float(np.min(sd))
+    n = int(np.clip(math.ceil(8 * (hi - lo) / smin), 2000, 40_000))
+    v = np.linspace(lo, hi, n)
+    w = np.full(n, (hi - lo) / (n - 1))
+    w[[0, -1]] *= 0.5
+    lf = np.asarray(dist.logpdf(v), dtype=float)
+    lw = np.log(w) + lf
+    from scipy import special
+
+    lw -= special.logsumexp(lw)
+    return v, lw
+
+
+def _tested_slots(data: FleetData, ftests: Sequence[FrequencyTest]) -> list[tuple[int, int]]:
+    slots = {(int(t.fleet), int(t.aircraft)) for t in data.tests}
+    slots |= {(int(t.fleet), int(t.aircraft)) for t in ftests}
+    return sorted(slots)
+
+
+def build_surrogate_fleet_model(
+    surrogate: Any,
+    data: FleetData,
+    *,
+    frequency_surrogates: Mapping[str, Any] | None = None,
+    frequency_tests: Sequence[FrequencyTest] = (),
+    feature_prior: FeaturePrior | None = None,
+    feature_names: Sequence[str] | None = None,
+    priors: HierarchicalPriors | None = None,
+    v_ref: float | None = None,
+    margin: float = DEFAULT_MARGIN,
+    flaps_retracted: Gumbel = FLAPS_RETRACTED,
+    flaps_extended: Gumbel = FLAPS_EXTENDED,
+    n_population: int = 1000,
+    population_seed: int = 0,
+) -> Any:
+    """Build the PyMC model of a trained surrogate inside the hierarchical fleet model.
+
+    Parameters
+    ----------
+    surrogate : FlutterGPRegressor, MinOfExpertsGP or MixtureOfExpertsGP
+        Fitted flutter-speed surrogate [deck units] (kernel ``C * RBF + White``).
+    data : FleetData
+        Fleets, aircraft slots, flight tests (values in units of ``V_DFS = v_ref``),
+        fleet records, redesigns (as :func:`~flutterrisk.bayes.model.build_fleet_model`).
+    frequency_surrogates : mapping str -> FlutterGPRegressor, optional
+        GPs of measurable frequencies [Hz] on the same features.
+    frequency_tests : sequence of FrequencyTest
+        Measured frequencies of tested aircraft.
+    feature_prior : FeaturePrior, optional
+        Prior of the structural features; default: independent Normal with the
+        training runs' mean and standard deviation (the surrogate's input scaling,
+        i.e. the population the run store sampled).
+    feature_names : sequence of str, optional
+        Labels of the ``feature`` coordinate (e.g. the artifact card's).
+    priors : HierarchicalPriors, optional
+        Priors of ``Y`` (``y_mean``, ``y_std``, ``learn``, ``mu_sd``, ``log_sd``;
+        ``cov_x`` is not used: the aircraft scatter comes from the feature prior).
+    v_ref : float, optional
+        Design flutter speed ``V_DFS`` [deck units] normalising the speeds; default the
+        mean of the prior predictive population.
+    margin, flaps_retracted, flaps_extended
+        [E10] margin and airspeed cases, as the fleet model.
+    n_population : int
+        Prior feature draws of the untested aircraft's population (POF).
+    population_seed : int
+        Seed of those draws (reproducible).
+
+    Returns
+    -------
+    pymc.Model
+        Coords ``fleet``, ``aircraft``, ``tested``, ``feature``, ``feature_reduced``,
+        ``mechanism``, ``measured_test``, ``censored_test``, ``record``,
+        ``frequency_test``. Free ``y`` (fleet), ``features_reduced`` (tested,
+        feature_reduced), ``v_std`` (tested), and ``mu_y``, ``sigma_y`` when learned;
+        deterministics ``features`` (tested, feature), ``flutter_speed``, ``x``
+        (tested), ``p_mechanism`` (tested, mechanism), ``y_certified`` and the POF
+        (fleet), ``pof_tested_*`` (tested).
+    """
+    _blas.configure()
+    import pymc as pm
+    import pytensor.tensor as pt
+
+    if not isinstance(data, FleetData):
+        raise InputError(f"data must be a FleetData, got {type(data).__name__}")
+    priors = priors or HierarchicalPriors()
+    margin = positive("margin", margin)
+    n_population = positive_int("n_population", n_population)
+    freq = dict(frequency_surrogates or {})
+    ftests = list(frequency_tests)
+    for i, ft in enumerate(ftests):
+        where = f"frequency_tests[{i}]"
+        if not isinstance(ft, FrequencyTest):
+            raise InputError(f"{where} must be a FrequencyTest, got {ft!r}")
+        if ft.quantity not in freq:
+            raise InputError(f"{where}.quantity={ft.quantity!r} has no frequency surrogate "
+                             f"(have {sorted(freq)})")
+        if not 0 <= int(ft.fleet) < data.n_fleets or not 0 <= int(ft.aircraft) < data.n_aircraft:
+            raise InputError(f"{where}: aircraft slot ({ft.fleet}, {ft.aircraft}) outside the "
+                             f"{data.n_fleets} fleets x {data.n_aircraft} aircraft")
+        positive(f"{where}.value", finite_scalar(f"{where}.value", ft.value))
+        positive(f"{where}.sd", ft.sd)
+    expr = _SurrogateExpr(surrogate, freq, feature_prior, feature_names)
+    dist, _ = expr.population(n_population, int(population_seed))
+    if v_ref is None:
+        v_ref = float(dist.mean)
+    v_ref = positive("v_ref", v_ref)
+    grid_v, grid_lw = _pop_grid(dist, expr.kind)
+
+    slots = _tested_slots(data, ftests)
+    index = {s: i for i, s in enumerate(slots)}
+    arr = data.arrays()
+    e = data.measurement_error
+    meas_t = np.array([index[(int(f), int(a))] for f, a in
+                       zip(arr["meas_fleet"], arr["meas_aircraft"])], dtype=np.int64)
+    cens_t = np.array([index[(int(f), int(a))] for f, a in
+                       zip(arr["cens_fleet"], arr["cens_aircraft"])], dtype=np.int64)
+    tested_fleet = np.array([f for f, _ in slots], dtype=np.int64)
+    coords: dict[str, list[Any]] = {
+        "fleet": list(data.fleet_names or []),
+        "aircraft": list(range(data.n_aircraft)),
+        "tested": [f"{data.fleet_names[f]}/{a}" for f, a in slots],  # type: ignore[index]
+        "feature": expr.feature_names,
+        "feature_reduced": list(range(expr.r)),
+        "mechanism": expr.classes,
+        "measured_test": list(range(arr["meas_value"].size)),
+        "censored_test": list(range(arr["cens_value"].size)),
+        "record": list(range(arr["rec_value"].size)),
+        "frequency_test": list(range(len(ftests))),
+    }
+    final = arr["final_factor"]
+    with pm.Model(coords=coords) as model:
+        if priors.learn:
+            m_mu, s_mu = lognormal_params(priors.y_mean, priors.mu_sd)
+            mu_y = pm.LogNormal("mu_y", m_mu, s_mu)
+            sigma_y = pm.LogNormal("sigma_y", math.log(priors.y_std), priors.log_sd)
+        else:
+            mu_y = pt.constant(priors.y_mean)
+            sigma_y = pt.constant(priors.y_std)
+        y = pm.TruncatedNormal("y", mu_y, sigma_y, lower=0.0, dims="fleet")
+        yc = pm.Deterministic("y_certified", y * final, dims="fleet")
+        # untested aircraft of the certified design: E over the population of P_F
+        xg = yc[:, None] * (grid_v / v_ref)[None, :]
+        for name, g in zip(POF_VARS, (flaps_retracted, flaps_extended)):
+            lp = pt.logsumexp(grid_lw[None, :] + log_pof_aircraft_pt(xg, g, margin), axis=1)
+            pm.Deterministic(name, pt.exp(lp), dims="fleet")
+        n_t = len(slots)
+        if n_t:
+            s = pm.Normal("features_reduced", 0.0, 1.0, dims=("tested", "feature_reduced"))
+            pm.Deterministic("features", expr.m0 + pt.dot(s, expr.QL),
+                             dims=("tested", "feature"))
+            parts = expr.speed(s)
+            v_std = pm.Flat("v_std", dims="tested")
+            v = pm.Deterministic("flutter_speed", parts["mean"] + parts["std"] * v_std,
+                                 dims="tested")
+            lpdf, _ = parts["logpdf_logsf"](v)
+            pm.Potential("flutter_speed_density", pt.sum(lpdf + pt.log(parts["std"])))
+            if len(expr.experts) > 1:
+                pm.Deterministic("p_mechanism", expr.mechanism_proba(v, s, parts),
+                                 dims=("tested", "mechanism"))
+            x = pm.Deterministic("x", y[tested_fleet] * v / v_ref, dims="tested")
+            for name, g in zip(POF_TESTED_VARS, (flaps_retracted, flaps_extended)):
+                xt = x * final[tested_fleet]
+                pm.Deterministic(name, pt.exp(log_pof_aircraft_pt(xt, g, margin)),
+                                 dims="tested")
+            xo = x[meas_t] * arr["meas_factor"]
+            pm.Normal("measured", mu=xo, sigma=e * xo, observed=arr["meas_value"],
+                      dims="measured_test")
+            xcn = x[cens_t] * arr["cens_factor"]
+            pm.Censored("no_flutter_up_to", pm.Normal.dist(mu=xcn, sigma=e * xcn),
+                        lower=None, upper=arr["cens_value"], observed=arr["cens_value"],
+                        dims="censored_test")
+            if ftests:
+                qs = [q for q in freq if any(ft.quantity == q for ft in ftests)]
+                fms, fvs = zip(*(expr.frequency(q, s) for q in qs))
+                fm_all = pt.stack(fms, axis=1)  # (tested, quantity)
+                fv_all = pt.stack(fvs, axis=1)
+                ti = np.array([index[(int(ft.fleet), int(ft.aircraft))] for ft in ftests],
+                              dtype=np.int64)
+                qi = np.array([qs.index(ft.quantity) for ft in ftests], dtype=np.int64)
+                msd = np.array([ft.sd for ft in ftests], dtype=float)
+                fmu = fm_all[ti, qi]
+                fsd = pt.sqrt(fv_all[ti, qi] + msd**2)
+                pm.Normal("frequency_measured", mu=fmu, sigma=fsd,
+                          observed=np.array([ft.value for ft in ftests]),
+                          dims="frequency_test")
+        pm.Normal("fleet_record", mu=y[arr["rec_fleet"]], sigma=arr["rec_sd"],
+                  observed=arr["rec_value"], dims="record")
+    model._flutterrisk_surrogate = {  # what the posterior summaries need
+        "v_ref": v_ref, "kind": expr.kind, "n_reduced": expr.r, "slots": slots,
+        "population_mean": float(dist.mean), "Q": expr.Q, "m0": expr.m0, "L": expr.L,
+    }
+    return model
+
+
+def reduced_features(model: Any, features: ArrayLike) -> NDArray[np.float64]:
+    """``s = Q^T L^-1 (x - m0)``: the reduced coordinates of feature rows ``x``."""
+    info = getattr(model, "_flutterrisk_surrogate", None)
+    if info is None:
+        raise InputError("model was not built by build_surrogate_fleet_model")
+    x = np.atleast_2d(np.asarray(features, dtype=float))
+    u = linalg.solve_triangular(info["L"], (x - info["m0"]).T, lower=True).T
+    return np.asarray(u @ info["Q"], dtype=float)
+
+
+@dataclass
+class SurrogatePosterior(FleetPosterior):
+    """Posterior of :func:`build_surrogate_fleet_model` (``fleet_summary`` as the fleet
+    model's; tested aircraft by :meth:`tested_summary`)."""
+
+    def tested_summary(self, ci: float = 0.90) -> list[dict[str, Any]]:
+        """Per tested aircraft: flutter speed, ``x``, own POF and mechanism probabilities."""
+        post = self.idata.posterior
+        if "tested" not in post.coords:
+            return []
+        q = [(1 - ci) / 2, 0.5, (1 + ci) / 2]
+        out = []
+        for t in post["tested"].values:
+            row: dict[str, Any] = {"tested": str(t), "ci": ci}
+            for var in ("flutter_speed", "x", *POF_TESTED_VARS):
+                v = np.asarray(post[var].sel(tested=t).values).ravel()
+                lo, med, hi = np.quantile(v, q)
+                row[var] = {"mean": float(v.mean()), "sd": float(v.std(ddof=1)),
+                            "median": float(med), "ci_low": float(lo), "ci_high": float(hi)}
+            if "p_mechanism" in post:
+                pmech = post["p_mechanism"].sel(tested=t).mean(("chain", "draw"))
+                row["p_mechanism"] = {str(k): float(pmech.sel(mechanism=k))
+                                      for k in pmech["mechanism"].values}
+            out.append(row)
+        return out
+
+    def to_netcdf(self, path: str | Path) -> Path:
+        """Save the InferenceData with the diagnostics (JSON in the posterior's attrs)."""
+        from flutterrisk.jsonio import to_jsonable
+
+        self.idata.posterior.attrs["flutterrisk_diagnostics"] = json.dumps(
+            to_jsonable(self.diagnostics))
+        self.idata.posterior.attrs["flutterrisk_sampler"] = self.sampler
+        return super().to_netcdf(path)
+
+
+def sample_surrogate_fleet_model(
+    model: Any,
+    draws: int = 500,
+    tune: int = 500,
+    chains: int = 2,
+    cores: int = 1,
+    seed: int = 0,
+    target_accept: float = 0.9,
+    rhat_max: float = 1.01,
+    ess_min: float = 400.0,
+    progressbar: bool = False,
+) -> SurrogatePosterior:
+    """NUTS on every free variable (nothing gradient-free), then ArviZ diagnostics.
+
+    Parameters
+    ----------
+    model : pymc.Model
+        From :func:`build_surrogate_fleet_model`.
+    draws, tune, chains, cores, seed, target_accept, rhat_max, ess_min, progressbar
+        As :func:`~flutterrisk.bayes.model.sample_fleet_model`.
+
+    Raises
+    ------
+    InputError
+        A free variable is not continuous (NUTS cannot sample it).
+    """
+    import pymc as pm
+
+    from flutterrisk.bayes.diagnostics import diagnose
+
+    draws = positive_int("draws", draws)
+    tune = int(non_negative("tune", tune))
+    chains = positive_int("chains", chains)
+    cores = positive_int("cores", cores)
+    if not 0 < target_accept < 1:
+        raise InputError(f"target_accept must be in (0, 1), got {target_accept}")
+    discrete = [v.name for v in model.free_RVs if not str(v.dtype).startswith("float")]
+    if discrete:
+        raise InputError(f"free variables {discrete} are discrete: NUTS cannot sample them "
+                         "and no gradient-free step is used")
+    t0 = time.perf_counter()
+    with model:
+        step = pm.NUTS(vars=model.free_RVs, target_accept=target_accept)
+        methods = step.methods if hasattr(step, "methods") else [step]
+        if not all(isinstance(m, pm.NUTS) for m in methods):  # pragma: no cover
+            raise InputError("only NUTS steps are allowed")
+        idata = pm.sample(draws=draws, tune=tune, chains=chains, cores=cores,
+                          random_seed=seed, step=step, progressbar=progressbar,
+                          compute_convergence_checks=False)
+    seconds = time.perf_counter() - t0
+    names = [v for v in DIAGNOSED_VARS if v in idata.posterior]
+    diag = diagnose(idata, var_names=names, rhat_max=rhat_max, ess_min=ess_min)
+    diag["step_methods"] = sorted({type(m).__name__ for m in methods})
+    return SurrogatePosterior(idata, diag, SAMPLER, seconds)
+
+
+__all__ = ["DIAGNOSED_VARS", "KINDS", "POF_TESTED_VARS", "POF_VARS", "SAMPLER",
+           "FeaturePrior", "FrequencyTest", "SurrogatePosterior",
+           "build_surrogate_fleet_model", "reduced_features", "sample_surrogate_fleet_model"]
