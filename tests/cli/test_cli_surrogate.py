@@ -100,3 +100,61 @@ def test_usage_errors_exit_2(argv: list[str], message: str,
         main(["surrogate", *argv])
     assert exc.value.code == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["retrain", "s"], "surrogate retrain takes NAME RUNS..., got 1 positional"),
+    (["active", "--model", "t.bdf"], "surrogate active needs --budget N"),
+    (["active", "--budget", "9"], "surrogate active needs --model DECK"),
+    (["active", "x", "--budget", "9", "--model", "t.bdf"], "takes no positional argument"),
+    (["info", "s", "--budget", "4"], "--budget: options of 'surrogate active'"),
+    (["validate", "s", "r", "--model", "gp"], "--model is an option of 'surrogate train'"),
+    (["train", "r.nc", "--out", "s", "--no-original"], "--no-original is an option of"),
+])
+def test_usage_errors_of_retrain_and_active(argv: list[str], message: str,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["surrogate", *argv])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_retrain_prints_metric_changes(trained: tuple[Path, Path, dict], tmp_path: Path,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    _, out, doc = trained
+    more = write_store(tmp_path / "more.nc", 30, seed=5)
+    js = tmp_path / "retrain.json"
+    dest = tmp_path / "v2"
+    assert _run(["surrogate", "retrain", str(out), str(more), "--out", str(dest),
+                 "--json", str(js)]) == 0
+    card = json.loads(js.read_text())
+    assert card == json.loads((dest / "card.json").read_text())
+    assert card["version"] == 2 and card["previous"]["metrics"] == doc["metrics"]
+    assert card["n_train"] + card["n_holdout"] == 60
+    text = capsys.readouterr().out
+    assert "metric changes (new - old):" in text and "ks_distance:" in text
+    # another deck: exit 1, one line
+    other = write_store(tmp_path / "deck.nc", 10, seed=6, deck_sha256="another")
+    assert _run(["surrogate", "retrain", str(out), str(other), "--out", str(dest)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "comes from another deck" in err[0]
+
+
+def test_active_replays_a_store(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``surrogate active --runs DIR`` without a model replays the store of a finished
+    run (written here by the library with a cheap analytic chain) to the same estimate."""
+    from flutterrisk.surrogates.active_chain import run_active_learning
+    from surrogates.test_surrogate_active_chain import ChainToy
+
+    store = tmp_path / "runs.nc"
+    ref = run_active_learning(evaluator=ChainToy(), runs=store, budget=80, seed=3, n_dim=2)
+    js = tmp_path / "active.json"
+    assert _run(["surrogate", "active", "--runs", str(store), "--budget", "80", "--seed", "3",
+                 "--json", str(js)]) == 0
+    doc = json.loads(js.read_text())
+    assert doc["pof"] == ref["pof"] and doc["n_solved"] == 0
+    assert doc["n_replayed"] == ref["n_calls"]
+    assert "POF P[V_f <= 1.15 V_D]" in capsys.readouterr().out
+    # a budget below the replayed run's solves stops it unconverged: exit 3
+    assert _run(["surrogate", "active", "--runs", str(store), "--budget", "5", "--seed",
+                 "3"]) == 3

@@ -63,6 +63,41 @@ def test_unknown_option_is_usage_error(command: str, nastran_dir: Path,
     assert "unrecognized arguments: --no-such-option" in capsys.readouterr().err
 
 
+#: the minimal command lines of the surrogate actions beyond ``info``
+SURROGATE_ACTIONS = {
+    "train": ["surrogate", "train", str(TAIL), "--out", "s"],
+    "validate": ["surrogate", "validate", str(TAIL), str(TAIL)],
+    "retrain": ["surrogate", "retrain", str(TAIL), str(TAIL)],
+    "active": ["surrogate", "active", "--model", str(TAIL), "--budget", "10"],
+}
+
+
+def test_every_surrogate_action_is_covered() -> None:
+    from flutterrisk.cli.surrogate import ACTIONS
+
+    assert set(ACTIONS) == {"info", *SURROGATE_ACTIONS}
+
+
+@pytest.mark.parametrize("action", sorted(SURROGATE_ACTIONS))
+def test_surrogate_action_conventions(action: str, tmp_path: Path,
+                                      capsys: pytest.CaptureFixture[str]) -> None:
+    """Each surrogate action: an unknown option is a usage error (2); an unwritable
+    --json is an input error (1) reported in one line before anything runs."""
+    argv = SURROGATE_ACTIONS[action]
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, "--no-such-option"])
+    assert exc.value.code == 2
+    assert "unrecognized arguments: --no-such-option" in capsys.readouterr().err
+    (tmp_path / "file.txt").write_text("x")
+    bad = tmp_path / "file.txt" / "out.json"
+    assert _run([*argv, "--json", str(bad)]) == 1
+    cap = capsys.readouterr()
+    lines = cap.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        "flutterrisk surrogate: error: cannot write --json file")
+    assert cap.out == ""
+
+
 @pytest.mark.parametrize("command", sorted(COMMANDS))
 @pytest.mark.parametrize("kind", ["parent-is-a-file", "is-a-directory"])
 def test_unwritable_json_is_input_error(command: str, kind: str, nastran_dir: Path,

@@ -51,7 +51,8 @@ _HELP_FALLBACK = {
     "sample": "virtual tests: Monte Carlo structural variants into a NetCDF run store",
     "store": "run-store maintenance (compact a store folder into one NetCDF file)",
     "life": "service-life POF of a given history ([E13])",
-    "surrogate": "train, validate and describe flutter-speed surrogates (skops + JSON card)",
+    "surrogate": ("train, validate, describe and retrain flutter-speed surrogates (skops + "
+                  "JSON card); active learning of the POF on the direct chain"),
 }
 
 

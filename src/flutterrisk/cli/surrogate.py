@@ -1,11 +1,21 @@
-"""``flutterrisk surrogate train|validate|info``: trained flutter-speed surrogates on disk.
+"""``flutterrisk surrogate train|validate|info|retrain|active``: flutter-speed surrogates.
 
 - ``surrogate train RUNS --out surrogates/NAME [--model min-of-experts|mixture|gp]
   [--holdout 0.2] [--seed S]``: fit on a run store, measure on held-out runs, save the
   artifact (``model.skops`` + ``card.json``, :mod:`flutterrisk.surrogates.artifact`);
 - ``surrogate validate NAME RUNS``: the card's metrics on another run store (its
   features must be the card's);
-- ``surrogate info NAME``: print the card.
+- ``surrogate info NAME``: print the card;
+- ``surrogate retrain NAME RUNS... [--out DIR] [--no-original]``: refit the artifact's
+  configuration (estimator, hold-out fraction, seed) on its original training store
+  plus the given ones, new ``version`` on the card, and print how each metric changed
+  (:func:`~flutterrisk.surrogates.artifact.retrain_surrogate`); a store with other
+  features or from another deck is refused;
+- ``surrogate active --model tail.bdf --budget N [--runs DIR] [--margin M] [--n-dim K]
+  [--target-cov C] [--seed S] [--v-max V]``: AK-MCS estimate of the POF
+  ``P[V_f <= M V_D]`` with the direct chain as the oracle, every solve kept in the run
+  store ``--runs`` (resumable; without ``--model`` the store is replayed)
+  (:func:`~flutterrisk.surrogates.active_chain.run_active_learning`).
 
 ``NAME`` is the artifact folder (or ``surrogates/NAME`` when only a name is given).
 Thin layer over :func:`~flutterrisk.surrogates.artifact.train_surrogate`,
@@ -13,7 +23,8 @@ Thin layer over :func:`~flutterrisk.surrogates.artifact.train_surrogate`,
 :func:`~flutterrisk.surrogates.artifact.read_card`.
 
 Exit status: 0 ok, 1 input error (store or artifact missing, unreadable, of another
-schema or other features; unwritable output), 2 usage.
+schema or other features; unwritable output), 2 usage, 3 ``active`` stopped by the
+budget before its stopping rules held.
 """
 
 from __future__ import annotations
@@ -24,43 +35,101 @@ from typing import Any
 
 from flutterrisk.cli.common import UsageError, add_json_option, emit_json, setup
 
-HELP = "train, validate and describe surrogates of the flutter speed (skops + JSON card)"
+HELP = ("train, validate, describe and retrain surrogates of the flutter speed (skops + "
+        "JSON card); active learning of the POF on the direct chain")
 
-#: action -> its positionals
-ACTIONS = {"train": ("RUNS",), "validate": ("NAME", "RUNS"), "info": ("NAME",)}
+#: action -> its positionals ("RUNS..." : one or more)
+ACTIONS = {"train": ("RUNS",), "validate": ("NAME", "RUNS"), "info": ("NAME",),
+           "retrain": ("NAME", "RUNS..."), "active": ()}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """``flutterrisk surrogate ACTION ...`` (see the module docstring)."""
-    setup(parser)
+    setup(parser, failed="surrogate active: the budget stopped the learning before its "
+                         "stopping rules held (the estimate is reported, not converged)")
     parser.add_argument("action", choices=tuple(ACTIONS),
-                        help="train RUNS --out DIR | validate NAME RUNS | info NAME")
-    parser.add_argument("inputs", nargs="+", metavar="NAME|RUNS",
+                        help="train RUNS --out DIR | validate NAME RUNS | info NAME | "
+                             "retrain NAME RUNS... | active --model DECK --budget N")
+    parser.add_argument("inputs", nargs="*", metavar="NAME|RUNS",
                         help="artifact folder NAME and/or run store RUNS, as the action needs")
     parser.add_argument("--out", default=None, metavar="DIR",
-                        help="train: artifact folder to write (e.g. surrogates/NAME)")
-    parser.add_argument("--model", default="min-of-experts",
-                        choices=("min-of-experts", "mixture", "gp"),
-                        help="train: estimator (default: min-of-experts, needs the store's "
-                             "class_flutter_speed)")
+                        help="train: artifact folder to write (e.g. surrogates/NAME); "
+                             "retrain: write the retrained artifact there instead of "
+                             "replacing NAME")
+    parser.add_argument("--no-original", action="store_true",
+                        help="retrain: train on the given stores only, not on the "
+                             "artifact's original training store")
+    parser.add_argument("--budget", type=int, default=None, metavar="N",
+                        help="active: most flutter solves (required)")
+    parser.add_argument("--runs", default=None, metavar="DIR",
+                        help="active: run store of the solves (resumable; replayed "
+                             "without a model)")
+    parser.add_argument("--margin", type=float, default=1.15,
+                        help="active: m of the limit state V_f / (m V_D) - 1 (default 1.15)")
+    parser.add_argument("--n-dim", type=int, default=None, metavar="K",
+                        help="active: leading field features varied (default all)")
+    parser.add_argument("--target-cov", type=float, default=0.05, metavar="C",
+                        help="active: target c.o.v. of the POF estimate (default 0.05)")
+    parser.add_argument("--v-max", type=float, default=None, metavar="V",
+                        help="active: top of the analysed speed range [deck units], for "
+                             "runs without flutter (censored)")
+    parser.add_argument("--model", default=None, metavar="KIND|DECK",
+                        help="train: estimator, one of min-of-experts (default; needs the "
+                             "store's class_flutter_speed), mixture, gp; active: the tail "
+                             "model's deck (the direct chain)")
     parser.add_argument("--holdout", type=float, default=0.2, metavar="FRAC",
                         help="train: fraction of runs held out for the card's metrics "
                              "(default 0.2)")
     parser.add_argument("--seed", type=int, default=0,
-                        help="train: seed of the split and the estimator (default 0)")
-    add_json_option(parser, "the card (info, train) or the metrics (validate)")
+                        help="train: seed of the split and the estimator; active: seed of "
+                             "the candidates and the kriging (default 0)")
+    add_json_option(parser, "the card (info, train, retrain), the metrics (validate) or "
+                            "the POF estimate (active)")
 
 
 def finalize(args: argparse.Namespace) -> None:
-    """Positionals as the action needs them; ``--out`` with ``train`` only."""
+    """Positionals as the action needs them; options only with their actions."""
+    from flutterrisk.surrogates.artifact import MODELS
+
     want = ACTIONS[args.action]
-    if len(args.inputs) != len(want):
-        raise UsageError(f"surrogate {args.action} takes {' '.join(want)}, got "
-                         f"{len(args.inputs)} positional argument(s)")
-    if args.action == "train" and args.out is None:
-        raise UsageError("surrogate train needs --out DIR (the artifact folder)")
-    if args.action != "train" and args.out is not None:
-        raise UsageError(f"--out is an option of 'surrogate train', not of '{args.action}'")
+    n = len(args.inputs)
+    if want and want[-1].endswith("..."):
+        if n < len(want):
+            raise UsageError(f"surrogate {args.action} takes {' '.join(want)}, got "
+                             f"{n} positional argument(s)")
+    elif n != len(want):
+        raise UsageError(f"surrogate {args.action} takes "
+                         f"{' '.join(want) or 'no positional argument'}, got {n} "
+                         "positional argument(s)")
+    if args.action == "train":
+        if args.out is None:
+            raise UsageError("surrogate train needs --out DIR (the artifact folder)")
+        args.model = args.model or "min-of-experts"
+        if args.model not in MODELS:
+            raise UsageError(f"argument --model: invalid choice: {args.model!r} (surrogate "
+                             f"train: choose from {', '.join(MODELS)})")
+    elif args.action == "active":
+        if args.budget is None:
+            raise UsageError("surrogate active needs --budget N (most flutter solves)")
+        if args.model is None and args.runs is None:
+            raise UsageError("surrogate active needs --model DECK (the direct chain) or "
+                             "--runs DIR (an active-learning run store to replay)")
+    elif args.model is not None:
+        raise UsageError(f"--model is an option of 'surrogate train' and 'surrogate "
+                         f"active', not of '{args.action}'")
+    if args.action not in ("train", "retrain") and args.out is not None:
+        raise UsageError(f"--out is an option of 'surrogate train' and 'surrogate "
+                         f"retrain', not of '{args.action}'")
+    active_opts = {"--budget": args.budget is not None, "--runs": args.runs is not None,
+                   "--n-dim": args.n_dim is not None, "--v-max": args.v_max is not None}
+    if args.action != "active":
+        bad = [k for k, v in active_opts.items() if v]
+        if bad:
+            raise UsageError(f"{', '.join(bad)}: options of 'surrogate active', not of "
+                             f"'{args.action}'")
+    if args.no_original and args.action != "retrain":
+        raise UsageError(f"--no-original is an option of 'surrogate retrain', not of "
+                         f"'{args.action}'")
 
 
 def _fmt(x: Any) -> str:
@@ -96,6 +165,38 @@ def run(args: argparse.Namespace) -> int:
         _print_metrics(m)
         emit_json(args, {"surrogate": str(art.path), "runs": str(args.inputs[1]),
                          "metrics": m, "card_metrics": art.card["metrics"]})
+    elif args.action == "retrain":
+        art, changes = artifact.retrain_surrogate(
+            args.inputs[0], [Path(r) for r in args.inputs[1:]],
+            out=None if args.out is None else Path(args.out),
+            include_original=not args.no_original)
+        c = art.card
+        print(f"{art.path}: {c['model']} retrained (version {c['version']}) on "
+              f"{c['n_train']} runs from {len(c['training_stores'])} store(s), metrics on "
+              f"{c['n_holdout']} held-out runs")
+        _print_metrics(c["metrics"])
+        print("  metric changes (new - old):")
+        for k, v in changes.items():
+            print(f"    {k}: {_fmt(v['old'])} -> {_fmt(v['new'])} "
+                  f"({'n/a' if v['change'] is None else format(v['change'], '+.4g')})")
+        emit_json(args, c)
+    elif args.action == "active":
+        from flutterrisk.cli.common import EXIT_FAILED
+        from flutterrisk.surrogates.active_chain import run_active_learning
+
+        res = run_active_learning(
+            None if args.model is None else Path(args.model),
+            runs=None if args.runs is None else Path(args.runs), budget=args.budget,
+            margin=args.margin, n_dim=args.n_dim, target_cov=args.target_cov,
+            seed=args.seed, v_max=args.v_max)
+        print(f"POF P[V_f <= {args.margin:g} V_D] = {res['pof']:.4g} (c.o.v. "
+              f"{res['cov']:.3g}, beta {res['beta']:.3f}) by {res['method']} with "
+              f"{res['n_calls']} flutter solves ({res['n_solved']} new, "
+              f"{res['n_replayed']} from the store), {res['n_dim']} features varied")
+        if not res["converged"]:
+            print(f"  not converged: the budget of {args.budget} solves stopped the learning")
+        emit_json(args, res)
+        return 0 if res["converged"] else EXIT_FAILED
     else:
         card = artifact.read_card(args.inputs[0])
         print(f"{artifact.resolve(args.inputs[0])}: {card['estimator']['class']} "

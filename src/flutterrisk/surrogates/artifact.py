@@ -463,8 +463,193 @@ def validate_surrogate(name: str | Path, runs: str | Path) -> tuple[SurrogateArt
     return art, card_metrics(art.model, td)
 
 
+# ----------------------------------------------------------------------------- retrain
+def _concat(tds: list[TrainingData], where: list[str]) -> TrainingData:
+    """One TrainingData from several stores of the same features and classes."""
+    first = tds[0]
+    for td, w in zip(tds[1:], where[1:]):
+        if td.feature_names != first.feature_names:
+            raise InputError(f"run store {w!r} has other features than {where[0]!r}")
+        if (td.class_names is None) != (first.class_names is None) or (
+                td.class_names is not None and td.class_names != first.class_names):
+            raise InputError(f"run store {w!r} has mechanism classes {td.class_names}, "
+                             f"{where[0]!r} has {first.class_names}")
+    vmax = [td.v_max for td in tds if td.v_max is not None]
+    if vmax and any(abs(v - vmax[0]) > 1e-9 * abs(vmax[0]) for v in vmax):
+        raise InputError(f"the run stores have different v_max {sorted(set(vmax))}: the "
+                         "censoring level of 'no flutter' runs must be one")
+
+    def cat(name: str) -> Any:
+        parts = [getattr(td, name) for td in tds]
+        if any(p is None for p in parts):
+            return None
+        shapes = {p.shape[1:] for p in parts}
+        return np.concatenate(parts) if len(shapes) == 1 else None
+
+    offset, runs = 0, []
+    for td in tds:  # run indices made unique across stores
+        runs.append(td.run + offset)
+        offset += int(td.run.max()) + 1 if td.run.size else 0
+    return TrainingData(X=np.concatenate([td.X for td in tds]),
+                        y=np.concatenate([td.y for td in tds]),
+                        mechanism=np.concatenate([td.mechanism for td in tds]),
+                        feature_names=first.feature_names, run=np.concatenate(runs),
+                        v_max=vmax[0] if vmax else None, class_names=first.class_names,
+                        class_speeds=cat("class_speeds"),
+                        class_frequencies=cat("class_frequencies"),
+                        participation=cat("participation"),
+                        n_failed=sum(td.n_failed for td in tds), attrs=dict(first.attrs))
+
+
+def _store_sha(path: Path) -> str:
+    return file_sha256(path) if path.is_file() else _folder_sha256(path)
+
+
+def _metric_changes(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
+    """``{metric: {"old", "new", "change"}}`` for the scalar and per-mechanism metrics."""
+    out: dict[str, Any] = {}
+    for k in ("class_accuracy", "ks_distance", "q2_all", "rmse_all", "n"):
+        a, b = old.get(k), new.get(k)
+        out[k] = {"old": a, "new": b,
+                  "change": None if a is None or b is None else float(b) - float(a)}
+    for k in ("q2", "rmse"):
+        for c in sorted(set(old.get(k) or {}) | set(new.get(k) or {})):
+            a, b = (old.get(k) or {}).get(c), (new.get(k) or {}).get(c)
+            out[f"{k}[{c}]"] = {"old": a, "new": b,
+                                "change": None if a is None or b is None
+                                else float(b) - float(a)}
+    return out
+
+
+def retrain_surrogate(name: str | Path, runs: list[str | Path], *,
+                      out: str | Path | None = None, include_original: bool = True
+                      ) -> tuple[SurrogateArtifact, dict[str, Any]]:
+    """Refit an artifact's configuration on more (or new) run stores.
+
+    The estimator kind, hold-out fraction and seed are the card's. The training runs
+    are those of ``runs`` plus, with ``include_original``, the card's original
+    training store(s) (which must still exist unchanged: same SHA-256). Every store must
+    have the card's feature names (same order) and deck (``deck_sha256``). The new card
+    has ``version`` = old + 1, the ``previous`` card's identity and metrics, and
+    ``metric_changes`` (old, new, change of each held-out metric; note the held-out
+    runs are drawn from the new, larger set).
+
+    Parameters
+    ----------
+    name : path
+        Existing artifact folder (or ``surrogates/NAME``).
+    runs : list of paths
+        Run stores to add.
+    out : path, optional
+        Where to write the retrained artifact; default: replace ``name`` (atomically).
+    include_original : bool
+        Train on the original training store(s) too.
+
+    Returns
+    -------
+    (SurrogateArtifact, dict)
+        The new artifact and its ``metric_changes``.
+
+    Raises
+    ------
+    InputError
+        Artifact unreadable; a store with other features or from another deck; the
+        original store missing or changed (with ``include_original``); too few runs.
+    """
+    art = load_surrogate(name)
+    card = art.card
+    kind = card.get("model")
+    if kind not in MODELS:
+        raise InputError(f"surrogate {str(art.path)!r}: its card has no trainable "
+                         f"configuration (model = {kind!r}, expected one of {MODELS})")
+    if not runs:
+        raise InputError("retrain needs at least one run store")
+    holdout = float(card.get("holdout", 0.2))
+    seed = card.get("seed", 0)
+    sources: list[dict[str, Any]] = []
+    if include_original:
+        prev = card.get("training_stores") or [
+            {"path": card.get("training_store"), "sha256": card["training_store_sha256"]}]
+        for entry in prev:
+            p = entry.get("path")
+            if p is None or not Path(p).exists():
+                raise InputError(
+                    f"surrogate {str(art.path)!r}: its original training store {p!r} is not "
+                    "found; give it among the run stores, or retrain on the new stores "
+                    "only (--no-original)")
+            sha = _store_sha(Path(p))
+            if sha != entry.get("sha256"):
+                raise InputError(
+                    f"surrogate {str(art.path)!r}: the original training store {p!r} has "
+                    f"changed since training (SHA-256 {sha[:12]}..., the card says "
+                    f"{str(entry.get('sha256'))[:12]}...); give the stores to train on "
+                    "explicitly with --no-original")
+            sources.append({"path": str(p), "sha256": sha})
+    for r in runs:
+        p = Path(r)
+        if not p.exists():
+            raise InputError(f"run store {str(r)!r} not found")
+        sha = _store_sha(p)
+        if any(s["sha256"] == sha for s in sources):
+            continue  # the same store given twice (or the original again): counted once
+        sources.append({"path": str(r), "sha256": sha})
+    tds, where = [], []
+    for src in sources:
+        td = from_store(src["path"])
+        try:
+            check_features(card, td.feature_names)
+        except InputError as exc:
+            raise InputError(f"run store {src['path']!r}: {exc} -- an incompatible feature "
+                             "schema; retrain needs the card's features") from None
+        deck = td.attrs.get("deck_sha256")
+        if card.get("deck_sha256") is not None and deck is not None and \
+                str(deck) != str(card["deck_sha256"]):
+            raise InputError(f"run store {src['path']!r} comes from another deck (deck_sha256 "
+                             f"{str(deck)[:12]}..., the surrogate's "
+                             f"{str(card['deck_sha256'])[:12]}...)")
+        if td.v_max is None and card.get("v_max") is not None:
+            td.v_max = float(card["v_max"])
+        tds.append(td)
+        where.append(src["path"])
+    td = _concat(tds, where)
+    n = td.X.shape[0]
+    n_hold = round(holdout * n)
+    if n_hold < 2 or n - n_hold < 2:
+        raise InputError(f"the run stores have {n} usable runs: holdout = {holdout} leaves "
+                         f"{n - n_hold} to train and {n_hold} to validate (2 each at least)")
+    perm = np.random.default_rng(seed).permutation(n)
+    tr, te = np.sort(perm[n_hold:]), np.sort(perm[:n_hold])
+    train, test = _subset(td, tr), _subset(td, te)
+    if not np.isfinite(test.y).any():
+        raise InputError(f"none of the {n_hold} held-out runs flutters below v_max")
+    est = fit_model(kind, train, seed)
+    metrics = card_metrics(est, test)
+    changes = _metric_changes(card["metrics"], metrics)
+    combined = hashlib.sha256("".join(s["sha256"] for s in sources).encode()).hexdigest()
+    version = int(card.get("version", 1)) + 1
+    extra = {k: v for k, v in card.items() if k not in CARD_KEYS and k not in
+             ("classes", "previous", "metric_changes", "training_stores", "version")}
+    extra.update({
+        "model": kind, "v_max": td.v_max, "n_train": int(tr.size), "n_holdout": int(te.size),
+        "holdout": holdout, "seed": seed, "n_failed_runs": td.n_failed,
+        "training_store": sources[0]["path"] if len(sources) == 1 else None,
+        "training_stores": sources, "version": version,
+        "previous": {"version": version - 1, "created": card["created"],
+                     "model_sha256": card["model_sha256"],
+                     "training_store_sha256": card["training_store_sha256"],
+                     "n_train": card.get("n_train"), "metrics": card["metrics"]},
+        "metric_changes": changes,
+    })
+    deck_sha = card.get("deck_sha256")
+    folder = save_surrogate(est, art.path if out is None else out,
+                            feature_names=td.feature_names, X_train=train.X,
+                            training_store_sha256=sources[0]["sha256"] if len(sources) == 1
+                            else combined, deck_sha256=deck_sha, metrics=metrics, extra=extra)
+    return load_surrogate(folder), changes
+
+
 __all__ = ["ALLOWED_FLUTTERRISK_TYPES", "ALLOWED_MODULE_PREFIXES", "CARD_FILE", "MODELS",
            "MODEL_FILE", "SCHEMA_VERSION", "SurrogateArtifact", "card_metrics",
            "check_features", "check_trusted", "fit_model", "load_surrogate", "make_model",
-           "read_card", "resolve", "save_surrogate", "train_surrogate",
+           "read_card", "resolve", "retrain_surrogate", "save_surrogate", "train_surrogate",
            "validate_surrogate"]

@@ -1,0 +1,275 @@
+"""Active learning of the flutter POF on the direct chain, recorded in a run store.
+
+:func:`run_active_learning` is the library function behind ``flutterrisk surrogate
+active``: :func:`flutterrisk.surrogates.active.estimate_pof` (AK-MCS / AK-IS) with the
+limit state
+
+    g(u) = V_f(u) / (m V_D) - 1          (failure where V_f <= m V_D)
+
+of the standard-normal structural features ``u`` (the run store's field features; the
+first ``n_dim`` vary, the others stay at their mean 0, and the field residual is 0: the
+conditional-mean field of :meth:`TailEvaluator.evaluate_features`). ``V_f`` is the
+critical flutter speed of the variant [deck units] and ``V_D`` the deck's dive speed
+(its side file's ``v_dive``).
+
+The oracle answering ``g`` is :class:`ChainOracle`: every point is solved by the direct
+chain (an evaluator with ``evaluate_features``) and written at once to a run store
+(:class:`~flutterrisk.virtual_tests.store.RunStore`, run index = call order). Since
+``estimate_pof`` is reproducible from its seed, a second call with the same settings
+asks for the same points in the same order: those already in the store are answered
+from it (their features are checked against the request), so an interrupted run
+*resumes* where it stopped; without an evaluator (``model=None``) the store alone is
+the oracle (a replay) and a point it does not hold is an error.
+
+A run without flutter below the analysed range (``status == "no_flutter"``) is known
+only to have ``V_f > v_max``; it enters as ``g = v_max / (m V_D) - 1``, a lower bound
+of its limit state (conservative). A failed solve is an error naming the point.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flutterrisk.errors import InputError
+from flutterrisk.surrogates.active import ActiveLearningResult, estimate_pof
+
+#: ``sampler_version`` of active-learning run stores
+ACTIVE_SAMPLER_VERSION = "flutterrisk active learning 1"
+
+
+class FeatureEvaluator(Protocol):
+    """What the oracle needs of a direct chain (``TailEvaluator`` has it)."""
+
+    feature_names: list[str]
+    n_freq: int
+
+    def identity(self) -> dict[str, Any]: ...
+
+    def evaluate_features(self, features: np.ndarray, rng: Any = None) -> Any: ...
+
+
+def _n_field_features(evaluator: Any) -> int:
+    fm = getattr(evaluator, "field_model", None)
+    if fm is not None and hasattr(fm, "n_features"):
+        return int(fm.n_features)
+    return len(evaluator.feature_names)
+
+
+class ChainOracle:
+    """``g(u)`` by the direct chain, every run kept in a run store (resumable).
+
+    Parameters
+    ----------
+    evaluator : FeatureEvaluator or None
+        The direct chain; ``None``: answer from ``runs`` only (replay).
+    runs : path or None
+        Run store folder (created, resumed or replayed).
+    n_dim : int
+        Number of leading features varied (``u`` has ``n_dim`` columns).
+    n_features : int
+        Length of the full feature vector given to the evaluator.
+    margin : float
+        ``m`` in ``g = V_f / (m V_D) - 1``.
+    v_dive : float
+        ``V_D`` [deck units].
+    v_max : float or None
+        Top of the analysed speed range [deck units] (needed for no-flutter runs).
+    attrs : dict
+        Identity attributes of the store.
+    feature_names : list of str
+    n_freq : int
+    """
+
+    def __init__(self, evaluator: Any, runs: str | Path | None, *, n_dim: int, n_features: int,
+                 margin: float, v_dive: float, v_max: float | None, attrs: dict[str, Any],
+                 feature_names: Sequence[str], n_freq: int) -> None:
+        from flutterrisk.virtual_tests.store import RunStore
+
+        self.evaluator = evaluator
+        self.n_dim, self.n_features = int(n_dim), int(n_features)
+        self.margin, self.v_dive, self.v_max = float(margin), float(v_dive), v_max
+        self.store = None
+        self.stored: dict[int, tuple[NDArray[np.float64], float, str, str]] = {}
+        if runs is not None:
+            self.store = RunStore.open(runs, attrs, list(feature_names), int(n_freq))
+            if self.store.done:
+                ds = self.store.dataset()
+                for i, run in enumerate(np.asarray(ds["run"].values, dtype=int)):
+                    self.stored[int(run)] = (
+                        np.asarray(ds["features"].values[i], dtype=float),
+                        float(ds["flutter_speed"].values[i]), str(ds["status"].values[i]),
+                        str(ds["reason"].values[i]) if "reason" in ds else "")
+        self.n_calls = 0
+        self.n_solved = 0
+        self.n_replayed = 0
+
+    def _g(self, speed: float, status: str, reason: str, u: NDArray[np.float64]) -> float:
+        if status == "ok" and math.isfinite(speed):
+            return speed / (self.margin * self.v_dive) - 1.0
+        if status == "no_flutter":
+            if self.v_max is None:
+                raise InputError(
+                    f"the variant at u = {np.round(u, 4).tolist()} has no flutter below the "
+                    "analysed speed range: give v_max (--v-max, the top of the range) so it "
+                    "counts as the censored limit state v_max / (m V_D) - 1")
+            return float(self.v_max) / (self.margin * self.v_dive) - 1.0
+        raise InputError(f"the flutter solve failed at u = {np.round(u, 4).tolist()} "
+                         f"(status {status!r}: {reason or 'no reason given'})")
+
+    def __call__(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        out = np.empty(u.shape[0])
+        new = []
+        for k in range(u.shape[0]):
+            full = np.zeros(self.n_features)
+            full[: self.n_dim] = u[k]
+            idx = self.n_calls
+            self.n_calls += 1
+            if idx in self.stored:
+                feats, speed, status, reason = self.stored[idx]
+                if feats.shape != full.shape or not np.allclose(feats, full, rtol=0,
+                                                                atol=1e-9):
+                    raise InputError(
+                        f"run {idx} of the store holds other features than this active-"
+                        "learning run asks for: the store was written with other settings "
+                        "(seed, n_dim, margin, budget) -- use another --runs folder")
+                self.n_replayed += 1
+                out[k] = self._g(speed, status, reason, u[k])
+                continue
+            if self.evaluator is None:
+                raise InputError(
+                    f"the run store holds {len(self.stored)} runs of this active-learning "
+                    f"run; call {idx + 1} needs the direct chain: give the model (--model)")
+            res = self.evaluator.evaluate_features(full)
+            res.index = idx
+            self.n_solved += 1
+            new.append(res)
+            out[k] = self._g(float(res.flutter_speed), str(res.status),
+                             str(getattr(res, "reason", "")), u[k])
+        if new and self.store is not None:
+            self.store.add(new)
+            self.store.flush()
+        return out
+
+
+def run_active_learning(
+    model: str | Path | None = None,
+    *,
+    runs: str | Path | None = None,
+    budget: int = 300,
+    margin: float = 1.15,
+    n_dim: int | None = None,
+    target_cov: float = 0.05,
+    seed: int = 0,
+    v_max: float | None = None,
+    method: str = "auto",
+    n_candidates: int = 10_000,
+    evaluator: Any = None,
+) -> dict[str, Any]:
+    """AK-MCS estimate of ``P[V_f <= m V_D]`` on the direct chain (see the module doc).
+
+    Parameters
+    ----------
+    model : path, optional
+        Deck of the tail model (a :class:`~flutterrisk.virtual_tests.tail.TailEvaluator`
+        is built on it, no damage); or give ``evaluator``; or neither, to replay
+        ``runs``.
+    runs : path, optional
+        Run store of the solves (resumable); required without a model.
+    budget : int
+        Most flutter solves (``max_calls`` of :func:`estimate_pof`, replayed ones
+        included).
+    margin : float
+        ``m`` (1.15: ``V_DFS = 1.15 V_D``).
+    n_dim : int, optional
+        Leading features varied; default all field features.
+    target_cov, seed, method, n_candidates
+        Passed to :func:`estimate_pof` (``random_state=seed``).
+    v_max : float, optional
+        Top of the analysed speed range [deck units], for no-flutter runs.
+    evaluator : FeatureEvaluator, optional
+        The direct chain (default: built from ``model``).
+
+    Returns
+    -------
+    dict
+        ``pof``, ``cov``, ``beta``, ``n_calls``, ``n_solved`` (this session),
+        ``n_replayed`` (answered by the store), ``converged``, ``method``,
+        ``n_candidates``, ``margin``, ``n_dim``, ``v_dive``, ``runs``, ``history``.
+    """
+    from flutterrisk import __version__
+
+    if int(budget) != budget or budget < 2:
+        raise InputError(f"budget must be an integer >= 2 (flutter solves), got {budget!r}")
+    if not (isinstance(margin, int | float) and math.isfinite(margin) and margin > 0):
+        raise InputError(f"margin must be a finite number > 0, got {margin!r}")
+    if evaluator is None and model is not None:
+        from flutterrisk.virtual_tests.tail import TailEvaluator
+
+        evaluator = TailEvaluator(model, damage="none", seed=int(seed))
+    if evaluator is None:
+        if runs is None or not Path(runs).exists():
+            raise InputError("give the model (a deck: the direct chain) or an existing run "
+                             "store of an active-learning run (--runs) to replay")
+        from flutterrisk.virtual_tests.store import load_store
+
+        ds = load_store(runs)
+        if ds.attrs.get("sampler_version") != ACTIVE_SAMPLER_VERSION:
+            raise InputError(f"run store {str(runs)!r} was not written by active learning "
+                             f"(sampler_version {ds.attrs.get('sampler_version')!r})")
+        names = [str(f) for f in ds["feature"].values]
+        n_feat, n_freq = len(names), int(ds.sizes.get("mode", 0))
+        attrs = {k: ds.attrs[k] for k in ds.attrs}
+        v_d = float(ds.attrs.get("v_dive", float("nan")))
+        stored_dim = int(ds.attrs.get("active_n_dim", n_feat))
+        if n_dim is not None and int(n_dim) != stored_dim:
+            raise InputError(f"the store was written with n_dim = {stored_dim}, not {n_dim}")
+        n_dim = stored_dim
+        if float(ds.attrs.get("active_margin", margin)) != float(margin):
+            raise InputError(f"the store was written with margin "
+                             f"{ds.attrs.get('active_margin')}, not {margin}")
+        if int(ds.attrs.get("seed", seed)) != int(seed):
+            raise InputError(f"the store was written with seed {ds.attrs.get('seed')}, "
+                             f"not {seed}")
+    else:
+        names = list(evaluator.feature_names)
+        n_feat = _n_field_features(evaluator)
+        n_freq = int(evaluator.n_freq)
+        v_d = float(getattr(evaluator, "v_dive", float("nan")))
+        if n_dim is None:
+            n_dim = n_feat
+        attrs = {**dict(evaluator.identity()), "sampler_version": ACTIVE_SAMPLER_VERSION,
+                 "flutterrisk_version": __version__, "seed": int(seed), "damage": "none",
+                 "active_margin": float(margin), "active_n_dim": int(n_dim),
+                 "v_dive": v_d,
+                 "title": "flutterrisk active learning (AK-MCS) flutter solves"}
+    if int(n_dim) != n_dim or not 1 <= n_dim <= n_feat:
+        raise InputError(f"n_dim must be an integer in 1..{n_feat} (the field features), "
+                         f"got {n_dim!r}")
+    if not (math.isfinite(v_d) and v_d > 0):
+        raise InputError("the model states no dive speed V_D (side file 'v_dive'): the "
+                         "limit state V_f / (m V_D) - 1 needs it")
+    oracle = ChainOracle(evaluator, runs, n_dim=int(n_dim), n_features=n_feat,
+                         margin=float(margin), v_dive=v_d, v_max=v_max, attrs=attrs,
+                         feature_names=names, n_freq=n_freq)
+    res: ActiveLearningResult = estimate_pof(
+        oracle, int(n_dim), target_cov=target_cov, max_calls=int(budget),
+        random_state=int(seed), method=method, n_candidates=int(n_candidates))
+    return {
+        "pof": res.pof, "cov": res.cov, "beta": res.beta, "n_calls": res.n_calls,
+        "n_solved": oracle.n_solved, "n_replayed": oracle.n_replayed,
+        "converged": res.converged, "method": res.method, "n_candidates": res.n_candidates,
+        "margin": float(margin), "n_dim": int(n_dim), "v_dive": v_d,
+        "runs": None if runs is None else str(runs), "budget": int(budget),
+        "target_cov": target_cov, "seed": int(seed), "history": res.history,
+    }
+
+
+__all__ = ["ACTIVE_SAMPLER_VERSION", "ChainOracle", "FeatureEvaluator",
+           "run_active_learning"]
