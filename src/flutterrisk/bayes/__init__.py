@@ -7,6 +7,9 @@
 - :mod:`flutterrisk.bayes.diagnostics`: :func:`diagnose`
 - :mod:`flutterrisk.bayes.grid`: :func:`grid_posterior` (brute-force check)
 - :mod:`flutterrisk.bayes.pof_expr`: [E10] fleet POF in PyTensor / NumPy
+- :mod:`flutterrisk.bayes.surrogate_model`: :func:`build_surrogate_fleet_model`,
+  :func:`sample_surrogate_fleet_model` (a trained surrogate inside the fleet model:
+  structural features, GVT frequencies, flight tests; NUTS only)
 - :mod:`flutterrisk.bayes.fleet_case`: :func:`run_fleet_case` (``flutterrisk fleet``)
 
 PyMC is imported only when a model is built.

@@ -7,7 +7,10 @@
 - :class:`PopulationMinOfNormals`: predictive population distribution of the min of
   experts, a :class:`~flutterrisk.reliability.distributions.FlutterSpeedDistribution`;
 - :mod:`flutterrisk.surrogates.data`: run store -> ``X, y, classes``;
-- :mod:`flutterrisk.surrogates.active`: kriging-based active learning of a POF.
+- :mod:`flutterrisk.surrogates.active`: kriging-based active learning of a POF;
+- :mod:`flutterrisk.surrogates.active_chain`: that on the direct chain, every solve in
+  a run store (``flutterrisk surrogate active``);
+- :mod:`flutterrisk.surrogates.pytensor_gp`: a trained GP as PyTensor expressions.
 """
 
 from flutterrisk.surrogates._common import OutOfDomainWarning
