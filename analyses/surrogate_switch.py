@@ -19,15 +19,15 @@ mechanism). Figures:
 1. ``switch_slice.png``: the predictive mean and 95 % band along ``x0`` (the other
    features 0) across the switch at ``x0 ~ 0.9``; the single GP smooths the kink;
 2. ``switch_density.png``: the held-out population's flutter-speed histogram and each
-   model's predictive population density; the narrow peak at ``V_2`` is where the
-   single GP smears;
+   model's predictive population (histogram of its draws, same bins); the narrow peak
+   at ``V_2`` is where the single GP smears;
 3. ``switch_cdf_tail.png``: the population CDF on a log scale (the low tail that
    decides the POF), truth from ``--n-truth`` exact draws.
 
 Numbers (printed and in ``switch.json``): Q^2 and RMSE on the held-out runs, the KS
-distance of each model's population CDF to the held-out truth, and the height of the
-narrow peak (density at the mode of the held-out speeds near ``V_2``) relative to the
-truth's histogram.
+distance of each model's population CDF to the held-out truth, and the narrow peak: each
+model's population probability within +-0.005 of the held-out speeds' mode near
+``V_2``, relative to the held-out fraction there.
 
 Usage::
 
@@ -108,33 +108,41 @@ def main() -> None:
     plt.close(fig)
 
     # 2. population density, 3. low-tail CDF
-    grid = np.linspace(vt.min() - 0.05, vt.max() + 0.03, 600)
+    grid = np.linspace(vt.min() - 0.05, vt.max() + 0.03, 4000)
     Xtr = rng.standard_normal((a.n_truth, 5))
     vtr = np.sort(truth(Xtr).min(axis=1))
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    ax.hist(vt, bins=120, density=True, color="0.75", label="held-out truth")
+    ax.hist(vt, bins=np.histogram_bin_edges(vt, bins=120), density=True, color="0.75",
+            label="held-out truth")
     fig2, ax2 = plt.subplots(figsize=(7, 4.2))
     ecdf = np.arange(1, vtr.size + 1) / vtr.size
     ax2.semilogy(vtr, ecdf, "k-", lw=2, label=f"truth ({a.n_truth} draws)")
     hist, edges = np.histogram(vt, bins=120, density=True)
     centres = 0.5 * (edges[1:] + edges[:-1])
     near = np.abs(centres - 1.08) < 0.03
-    peak_true = float(hist[near].max())
     v_peak = float(centres[near][np.argmax(hist[near])])
+    # the narrow peak as a probability mass (a density at one point is meaningless for
+    # a population of nearly exact, very narrow predictive members)
+    lo_p, hi_p = v_peak - 0.005, v_peak + 0.005
+    peak_true = float(np.mean((vt >= lo_p) & (vt <= hi_p)))
     for name, m in models.items():
         dist = m.predictive_distribution(Xt)
-        pdf = np.exp(np.asarray(dist.logpdf(grid), dtype=float))
-        ax.plot(grid, pdf, color=colors[name], label=name)
+        # histogram of draws from the predictive population (the same bins as the truth):
+        # a nearly exact surrogate's population is a sum of very narrow members whose
+        # density, drawn on a grid, would be a comb of spikes
+        draws = dist.sample(20 * a.n_test, rng)
+        ax.hist(draws, bins=edges, density=True, histtype="step", color=colors[name],
+                lw=1.4, label=name)
         cdf = np.exp(np.asarray(dist.logcdf(grid), dtype=float))
         ax2.semilogy(grid, cdf, color=colors[name], label=name)
         pred = m.predict(Xt)
-        peak = float(np.exp(np.asarray(dist.logpdf(np.array([v_peak])), dtype=float))[0])
+        peak = float(np.diff(np.asarray(dist.cdf(np.array([lo_p, hi_p])), dtype=float))[0])
         out["models"][name] = {
             "q2": q2(vt, pred), "rmse": float(np.sqrt(np.mean((pred - vt) ** 2))),
             "ks_distance": ks_distance(dist, vt),
-            "narrow_peak_density": peak, "narrow_peak_ratio": peak / peak_true,
+            "narrow_peak_mass": peak, "narrow_peak_ratio": peak / peak_true,
         }
-    out["narrow_peak"] = {"speed": v_peak, "truth_histogram_density": peak_true}
+    out["narrow_peak"] = {"speed": v_peak, "window": [lo_p, hi_p], "truth_mass": peak_true}
     ax.set_xlabel("flutter speed [deck units]")
     ax.set_ylabel("density")
     ax.set_title("Population flutter-speed density: the narrow second peak")
@@ -153,6 +161,7 @@ def main() -> None:
     plt.close(fig2)
 
     print(f"{a.n_train} training runs, {a.n_test} held-out runs (fit {t_fit:.1f} s)")
+    print(f"narrow peak: held-out mass {peak_true:.4f} within +-0.005 of {v_peak:.4f}")
     print(f"{'model':22s}{'Q2':>9s}{'RMSE':>10s}{'KS':>9s}{'peak/true':>11s}")
     for name, r in out["models"].items():
         print(f"{name:22s}{r['q2']:9.4f}{r['rmse']:10.5f}{r['ks_distance']:9.4f}"
