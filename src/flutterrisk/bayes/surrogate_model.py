@@ -66,6 +66,13 @@ aircraft's own POF is ``pof_tested_*`` (tested).
 Sampling: NUTS only (:func:`sample_surrogate_fleet_model` assigns ``pm.NUTS`` to every
 free variable and refuses anything else); ArviZ diagnostics (r_hat, ESS, divergences)
 on the free variables and on the derived POF.
+
+Known noise: with PyTensor 2.38 the compilation logs ``ERROR
+(pytensor.graph.rewriting.basic) ... FusionOptimizer ... KeyError`` tracebacks. That is
+PyTensor issue #2145 (the fusion planner orders a producer before its consumer; fixed
+upstream by PR #2150): the rewrite is skipped for that subgraph, results are
+unaffected (the log densities are checked term by term in the tests), only some
+elementwise fusion is lost.
 """
 
 from __future__ import annotations
