@@ -171,6 +171,36 @@ def test_untested_pof_matches_quadrature(toy) -> None:
             assert got[k][j] == pytest.approx(ref, rel=2e-4), (j, g)
 
 
+def test_untested_pof_of_a_nearly_exact_surrogate() -> None:
+    """Noise-free training labels: members (sd 3e-7 .. 4e-5) far narrower than the grid
+    allows; their sds are floored at two grid steps (population_sd_floor > 0) and the
+    POF agrees with the members' average of P_F at their own min(mu_1, mu_2) (sd that
+    small moves P_F by < 1e-6: 20,000 draws per member gave the same 0.312616 to 7
+    digits) to 5e-3. The floor lowers E[min] of members at the switch by up to
+    ~0.56 x 4e-5 V, and P_F is steep (measured 2.1e-3 at Y = 0.9, flaps retracted).
+    (pof_quadrature misses such narrow members: 0.168 instead of 0.313 here.)"""
+    import pytensor
+
+    from bayes._surrogate_toy import speeds
+    from flutterrisk.bayes.pof_expr import log_pof_aircraft_np
+    from flutterrisk.surrogates import MinOfExpertsGP
+
+    rng = np.random.default_rng(2)
+    X = rng.standard_normal((40, 3))
+    moe = MinOfExpertsGP(random_state=0).fit(X, speeds(X), class_names=list(CLASSES))
+    model = build_surrogate_fleet_model(moe, FleetData(1, 1), n_population=200,
+                                        priors=HierarchicalPriors(learn=False))
+    info = model._flutterrisk_surrogate
+    assert info["population_sd_floor"] > 0
+    outs = model.replace_rvs_by_values([model[k] for k in POF_VARS])
+    got = pytensor.function(model.value_vars, outs)(np.log([0.9]))
+    dist, _ = _SurrogateExpr(moe, {}, None, None).population(200, 0)
+    x = 0.9 * dist.means.min(axis=1) / info["v_ref"]
+    for k, g in enumerate((FLAPS_RETRACTED, FLAPS_EXTENDED)):
+        ref = float(np.mean(np.exp(log_pof_aircraft_np(x, g, 1.15))))
+        assert got[k][0] == pytest.approx(ref, rel=5e-3)
+
+
 # ----------------------------------------------------------------------------- inputs
 def test_bad_inputs(toy) -> None:
     data = FleetData(1, 2, [FlightTest(0, 0, 1.0)])
@@ -282,6 +312,8 @@ def test_nuts_only_diagnostics_recovery_netcdf(toy, tmp_path) -> None:
     for k in truth:
         assert np.all(np.abs(z[k]) < 4.0), (k, z[k])
     assert np.all(z["features_reduced_sd"] < 0.5), z["features_reduced_sd"]
+    text = post.report()
+    assert "max r_hat" in text and "divergences 0" in text and "pof_flaps_retracted" in text
     pof = post.fleet_summary(0)["pof_flaps_retracted"]
     assert 0 < pof["ci_low"] < pof["median"] < pof["ci_high"] < 1
     path = post.to_netcdf(tmp_path / "post.nc")

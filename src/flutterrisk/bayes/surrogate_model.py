@@ -58,8 +58,9 @@ dims ``fleet``): ``E[P_F(F_last Y_j V / v_ref)]`` over the fleet's population,
 ``V`` from the surrogate's population predictive distribution over ``n_population``
 prior feature draws (fixed at build time from ``population_seed``: common random
 numbers, so the POF is a smooth function of ``Y_j``), integrated on a grid of speeds
-(trapezoidal rule in log space, at least 8 points per smallest predictive standard
-deviation, weights renormalised to the grid's probability mass) with [E10]'s stable
+(trapezoidal rule in log space, at least 2 points per smallest predictive standard
+deviation, at most 20,000 points -- beyond, the narrowest members are widened to the
+grid step, see ``_pop_grid`` --, weights renormalised to the grid's probability mass) with [E10]'s stable
 ``ln P_F`` (:func:`~flutterrisk.bayes.pof_expr.log_pof_aircraft_pt`). The tested
 aircraft's own POF is ``pof_tested_*`` (tested).
 
@@ -435,27 +436,43 @@ class _SurrogateExpr:
             return self.surrogate.predictive_distribution(X), X
 
 
-def _pop_grid(dist: Any, kind: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Speed grid and log trapezoid weights ``ln(w_g f(v_g))`` normalised to mass 1."""
-    if kind == "min-of-experts":
-        mu, sd = dist.means, dist.stds
-        lo = float(np.min(mu - 12 * sd))
-        hi = float(np.max(np.min(mu + 8 * sd, axis=1)))
-    else:
-        mu, sd = dist.means, dist.stds
-        lo = float(np.min(mu - 12 * sd))
-        hi = float(np.max(mu + 8 * sd))
+def _pop_grid(dist: Any, kind: str, max_points: int = 20_000
+              ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """Speed grid, log trapezoid weights ``ln(w_g f(v_g))`` normalised to mass 1, and the
+    floor put on the members' standard deviations (0 if none was needed).
+
+    The trapezoidal rule on a Gaussian of sd ``s`` with step ``h`` errs by about
+    ``exp(-2 pi^2 s^2 / h^2)`` (Poisson summation): 2e-9 relative at ``h = s``, so two
+    points per smallest member sd suffice. When that needs more than ``max_points``
+    (a nearly exact surrogate: members far narrower than the population), the members'
+    sds are floored at the step ``h = (hi - lo) / max_points`` (each member widened by
+    at most ``h``, 1/20,000 of the population's range) instead of letting the grid
+    miss narrow members.
+    """
+    from scipy import special
+
+    from flutterrisk.reliability.distributions import NormalMixture
+    from flutterrisk.surrogates.predictive import PopulationMinOfNormals
+
+    mu, sd = dist.means, dist.stds
+    lo = float(np.min(mu - 12 * sd))
+    hi = (float(np.max(np.min(mu + 8 * sd, axis=1))) if kind == "min-of-experts"
+          else float(np.max(mu + 8 * sd)))
     smin = float(np.min(sd))
-    n = int(np.clip(math.ceil(8 * (hi - lo) / smin), 2000, 40_000))
+    need = math.ceil(2 * (hi - lo) / smin)
+    floor = 0.0
+    if need > max_points:
+        floor = 2 * (hi - lo) / max_points
+        sd2 = np.maximum(sd, floor)
+        dist = (PopulationMinOfNormals(mu, sd2, dist.weights) if kind == "min-of-experts"
+                else NormalMixture(mu, sd2, dist.weights))
+    n = int(np.clip(need, 2000, max_points))
     v = np.linspace(lo, hi, n)
     w = np.full(n, (hi - lo) / (n - 1))
     w[[0, -1]] *= 0.5
-    lf = np.asarray(dist.logpdf(v), dtype=float)
-    lw = np.log(w) + lf
-    from scipy import special
-
+    lw = np.log(w) + np.asarray(dist.logpdf(v), dtype=float)
     lw -= special.logsumexp(lw)
-    return v, lw
+    return v, lw, floor
 
 
 def _tested_slots(data: FleetData, ftests: Sequence[FrequencyTest]) -> list[tuple[int, int]]:
@@ -551,7 +568,7 @@ def build_surrogate_fleet_model(
     if v_ref is None:
         v_ref = float(dist.mean)
     v_ref = positive("v_ref", v_ref)
-    grid_v, grid_lw = _pop_grid(dist, expr.kind)
+    grid_v, grid_lw, sd_floor = _pop_grid(dist, expr.kind)
 
     slots = _tested_slots(data, ftests)
     index = {s: i for i, s in enumerate(slots)}
@@ -634,7 +651,8 @@ def build_surrogate_fleet_model(
                   observed=arr["rec_value"], dims="record")
     model._flutterrisk_surrogate = {  # what the posterior summaries need
         "v_ref": v_ref, "kind": expr.kind, "n_reduced": expr.r, "slots": slots,
-        "population_mean": float(dist.mean), "Q": expr.Q, "m0": expr.m0, "L": expr.L,
+        "population_mean": float(dist.mean), "population_sd_floor": sd_floor, "Q": expr.Q,
+        "m0": expr.m0, "L": expr.L,
     }
     return model
 
@@ -674,6 +692,24 @@ class SurrogatePosterior(FleetPosterior):
                                       for k in pmech["mechanism"].values}
             out.append(row)
         return out
+
+    def report(self) -> str:
+        """The ArviZ diagnostics as text (free and derived variables, POF per variable)."""
+        d = self.diagnostics
+        w = d.get("worst", {})
+        lines = [
+            f"{self.sampler}: {d['chains']} chains x {d['draws']} draws in "
+            f"{self.seconds:.1f} s, steps {', '.join(d.get('step_methods', []))}",
+            f"  max r_hat {d['max_rhat']:.4f} ({w.get('rhat')}), min bulk ESS "
+            f"{d['min_ess_bulk']:.0f} ({w.get('ess_bulk')}), min tail ESS "
+            f"{d['min_ess_tail']:.0f} ({w.get('ess_tail')}), divergences {d['divergences']}"
+            f" -> {'passed' if d['passed'] else 'NOT passed'} (r_hat <= {d['rhat_max']}, "
+            f"ESS >= {d['ess_min']:.0f})",
+        ]
+        for k, v in d.get("pof", {}).items():
+            lines.append(f"  {k}: r_hat {v['max_rhat']:.4f}, bulk ESS {v['min_ess_bulk']:.0f}"
+                         f", MCSE/mean {v['max_rel_mcse']:.3g}")
+        return "\n".join(lines)
 
     def to_netcdf(self, path: str | Path) -> Path:
         """Save the InferenceData with the diagnostics (JSON in the posterior's attrs)."""
