@@ -110,4 +110,6 @@ def test_damage_sweep_on_a_coarse_tail_gen_2(script, tmp_path) -> None:
         assert r["size_mm"] == 100 and r["paired"]["n"] <= 2
         assert r["type"] in ("hole", "zone")
     assert (out / "damage_sweep.png").stat().st_size > 1000
-    assert set(s["undamaged"]["class_flutter_speed_over_vd"]) == {"fin", "rudder"}
+    # tail-gen 2's side file declares its classes (first-mode participation rule)
+    assert set(s["undamaged"]["class_flutter_speed_over_vd"]) == {"bending_torsion",
+                                                                 "torsion_rudder"}

@@ -199,7 +199,8 @@ def test_store_keeps_class_speeds_and_participation(coarse_deck2, tmp_path) -> N
                               seed=4, evaluator=ev, progress=False, n_freq=10)
     assert ds.attrs["speed_kind"] == "EAS"
     assert ds["class_flutter_speed"].dims == ("run", "mech_class")
-    assert list(ds["mech_class"].values) == ["fin", "rudder"]
+    # tail-gen 2 declares its classes in the side file (first-mode participation rule)
+    assert list(ds["mech_class"].values) == ["bending_torsion", "torsion_rudder"]
     assert ds["participation"].dims == ("run", "mode")
     ok = ds["status"].values.astype(str) == "ok"
     assert ok.any()

@@ -60,7 +60,8 @@ prior feature draws (fixed at build time from ``population_seed``: common random
 numbers, so the POF is a smooth function of ``Y_j``), integrated on a grid of speeds
 (trapezoidal rule in log space, at least 2 points per smallest predictive standard
 deviation, at most 20,000 points -- beyond, the narrowest members are widened to the
-grid step, see ``_pop_grid`` --, weights renormalised to the grid's probability mass) with [E10]'s stable
+grid step, see ``_pop_grid`` --, weights renormalised to the grid's probability mass)
+with [E10]'s stable
 ``ln P_F`` (:func:`~flutterrisk.bayes.pof_expr.log_pof_aircraft_pt`). The tested
 aircraft's own POF is ``pof_tested_*`` (tested).
 

@@ -213,7 +213,7 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
 
             c = _solve_matched(at, math.log(s), c, mach,
                                eas_tol, max_iter, math.log(sigma_at_eas(v_min_eas, mach)),
-                               math.log(s_top), res.warnings, cls)
+                               math.log(s_top), res.warnings, cls, v_max_eas)
             if c is not None and c.eas <= v_max_eas:
                 res.by_class[cls] = c
     except _SweepFailed as exc:
@@ -232,7 +232,7 @@ class _SweepFailed(Exception):
 
 def _solve_matched(lowest: Callable[[float], Crossing | None], x: float, c: Crossing,
                    mach: float, eas_tol: float, max_iter: int, x_min: float, x_max: float,
-                   warnings_out: list[str], cls: str) -> Crossing | None:
+                   warnings_out: list[str], cls: str, v_max_eas: float) -> Crossing | None:
     """Density ratio where a class's crossing EAS equals the matched EAS at ``mach``.
 
     ``x = ln sigma``; the residual ``r(x) = ln EAS_c(x) - ln EAS_M(x)`` (crossing EAS
@@ -251,23 +251,29 @@ def _solve_matched(lowest: Callable[[float], Crossing | None], x: float, c: Cros
         return math.log(cc.eas) - math.log(eas_at_sigma(math.exp(xx), mach))
 
     pts: dict[float, tuple[float, Crossing | None]] = {x: (resid(c, x), c)}
-    tol = math.log1p(eas_tol)
     cur: Crossing | None = c
-    for _ in range(min(3, max_iter)):  # fixed-point steps
-        r = pts[x][0]
-        if abs(r) < tol:
+    # Phase 1: fixed point sigma <- sigma_at_eas(EAS_c(sigma)) with a secant step on
+    # its residual (the search before session 5, kept verbatim so hard crossings give
+    # the same converged points: tests/virtual_tests/test_matched_pins.py).
+    hist: list[tuple[float, float]] = []  # (ln sigma, ln sigma_next - ln sigma)
+    for _ in range(max_iter):
+        assert cur is not None
+        x_new = math.log(sigma_at_eas(min(cur.eas, 4.0 * v_max_eas), mach))
+        hist.append((x, x_new - x))
+        if abs(cur.eas / eas_at_sigma(math.exp(x), mach) - 1.0) < eas_tol:
             return cur
-        if not math.isfinite(r):
-            break
-        x_new = min(max(math.log(sigma_at_eas(min(cur.eas, 1e6), mach)), x_min), x_max) \
-            if cur is not None else x_max
-        if x_new in pts:
-            break
-        x, cur = x_new, lowest(x_new)
+        if len(hist) >= 2 and hist[-1][1] != hist[-2][1]:  # secant on the residual
+            (x0, r0), (x1, r1) = hist[-2], hist[-1]
+            x2 = x1 - r1 * (x1 - x0) / (r1 - r0)
+            x_new = min(max(x2, x1 - 1.0), x1 + 1.0)
+        x = x_new
+        cur = lowest(x)
         pts[x] = (resid(cur, x), cur)
-    r_now = pts[x][0]
-    if abs(r_now) < tol:
-        return cur
+        if cur is None:
+            break
+    tol = math.log1p(eas_tol)
+    # Phase 2 (the class was lost at a density, or the fixed point did not converge):
+    # close the bracket of the points met so far by false position.
     # bracket: the largest x with r > 0 and the smallest x with r < 0
     for _ in range(2 * max_iter):
         pos = [(xx, rr) for xx, (rr, _) in pts.items() if rr > 0]
