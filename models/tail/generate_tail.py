@@ -55,42 +55,43 @@ density until flutter must). ``flutterrisk.virtual_tests.matched`` finds the neu
 density per mechanism class with the batch p-k kernel; flutter speeds are EAS and
 the margin V_f / V_D is a result.
 
-*Nominal (flutterrisk FE + DLM + matched search, 2026-12-16, session 5).* Modes 5.48 Hz
-(fin bending), 18.26 (rudder rotation), 23.68 (fin torsion, LE-heavy), 24.79 (fin
-torsion with rudder), 30.70 (second torsion with rudder), 39.29 Hz. Two mechanisms
+*Nominal (flutterrisk FE + DLM + matched search, 2026-12-16, session 5).* Modes 5.52 Hz
+(fin bending), 18.54 (rudder rotation), 23.89 (fin torsion, LE-heavy), 25.22 (fin
+torsion with rudder), 31.42 (second torsion with rudder), 39.38 Hz. Two mechanisms
 below 2.6 V_D, classed by the participation of the fin's first bending mode
 (``mechanism_classes`` in the side file, threshold 0.5):
 
-* **torsion_rudder** (critical): **341.5 m/s EAS at 27.7 Hz, V_f / V_D = 1.844**; modes
-  30.7 Hz (participation 0.40), 18.3 Hz rudder rotation (0.24), 24.8 Hz torsion (0.22),
+* **torsion_rudder** (critical): **360.9 m/s EAS at 27.9 Hz, V_f / V_D = 1.949**; modes
+  31.4 Hz (participation 0.34), 25.2 Hz torsion (0.28), 18.5 Hz rudder rotation (0.24),
   bending (0.14). A soft ("hump") crossing: along the matched line its damping peaks
-  only ~+0.005 above zero and its slope dg/dV is ~10x smaller than the other's, so the
-  scatter of the skins, the LE and rudder masses moves it a lot, and in some variants
-  it does not cross at all: the broad mechanism (METHOD.md sec. 6, mechanism 1).
-* **bending_torsion**: 377.0 m/s EAS at 12.4 Hz, ``V_f / V_D = 2.036``; fin bending
-  (participation ~0.89) with the 24.8 Hz torsion. A hard crossing (steep g(V)) set by
-  the bending/torsion frequencies and the rudder's mass: the narrow mechanism, on the
-  right of the first one's spread (METHOD.md's picture).
+  only a little above zero and its slope dg/dV is ~10x smaller than the other's, so
+  the scatter of the webs, caps, skins' G22 and the actuators moves it a lot, and in
+  some variants it does not cross at all: the broad mechanism (METHOD.md sec. 6,
+  mechanism 1).
+* **bending_torsion**: 378.1 m/s EAS at 12.7 Hz, ``V_f / V_D = 2.041``; fin bending
+  (participation ~0.89) with the 25 Hz torsion. A hard crossing (steep g(V)) set by the
+  bending/torsion frequencies and the rudder's mass: the narrow mechanism, on the right
+  of the first one's spread (METHOD.md's picture).
 
 How the default was found (session 5): with ``rudder_te_mass`` 4.5 (the session-4
 design) the bending-torsion flutter at 1.81 V_D was the only crossing; lowering the
 trailing-edge mass to 2 kg raises it to ~2.04 and lets a second branch (the 30 Hz
 torsion-rudder mode) approach neutral stability; the leading-edge systems mass
-(``le_systems_mass``, 1 -> 3.25 kg per station pair) then raises that hump just above
-zero (1: no crossing on the matched line; 3: crosses in about half the variants;
-3.5: in ~90 %). A fixed-density V-g (the first search) was misleading here: the
-torsion-rudder crossing is TAS-limited at low density and only the matched line at
-M 0.89 tells whether it exists. Variant with the narrow peak on the *left*: no single
-parameter was found (session 5, nominal matched search): every one that lowers the
-bending-torsion speed (``rudder_te_mass`` 4 or 5, ``rear_mass_x`` 0.70/0.76,
-``rear_systems_mass`` 14/18) also removes the torsion-rudder crossing, and ``k_actuator``
-or ``le_systems_mass`` move the torsion-rudder one only. The two-parameter variant
-``--set rudder_te_mass=4 --set le_systems_mass=5`` gives bending-torsion 1.915 and
-torsion-rudder 1.976 V_D at the nominal (not yet run as a Monte Carlo study).
-Against METHOD.md's reference (flutter ~13 Hz, modes ~16 and ~18 Hz
-taking part, margin ~1.57): the main mechanism flutters at 27.7 Hz with the 18.3 Hz
-rudder rotation taking part, the second at 12.4 Hz; the margin is 1.84. A lower margin
-needs a softer or heavier box, which lowers every frequency further from the reference.
+(``le_systems_mass``, 1 -> 2.6 kg per station pair) then raises that hump just above
+zero. 50-variant checks (seed 2024): ``le_systems_mass`` 2.4: torsion-rudder critical
+in 28 of 50; 2.6: 40 of 50; 2.9: 46 of 50. A fixed-density V-g (the first search) was
+misleading here: the torsion-rudder crossing is TAS-limited at low density and only
+the matched line at M 0.89 tells whether it exists.
+Variant with the narrow peak on the *left*: no single parameter was found (nominal
+matched search): every one that lowers the bending-torsion speed (``rudder_te_mass``
+4 or 5, ``rear_mass_x`` 0.70/0.76, ``rear_systems_mass`` 14/18) also removes the
+torsion-rudder crossing, and ``k_actuator`` or ``le_systems_mass`` move the
+torsion-rudder one only. The two-parameter variant ``--set rudder_te_mass=4 --set
+le_systems_mass=5`` is the one studied (docs/results/tail_virtual_tests_gen2).
+Against METHOD.md's reference (flutter ~13 Hz, modes ~16 and ~18 Hz taking part,
+margin ~1.57): the main mechanism flutters at 27.9 Hz with the 18.5 Hz rudder rotation
+taking part, the second at 12.7 Hz; the margin is 1.95. A lower margin needs a softer
+or heavier box, which lowers every frequency further from the reference.
 
 The article is *representative*, not any real aircraft's: a swept, tapered fin with a
 two-spar torsion box, a leading-edge (LE) skin, ribs, and a rudder on hinge springs
@@ -539,7 +540,7 @@ class TailDesign2(TailDesign):
     k_hinge: float = 4.0e8
     k_actuator: float = 7.0e6
     actuator_arm: float = 0.14
-    le_systems_mass: float = 3.25
+    le_systems_mass: float = 2.6
     rear_systems_mass: float = 10.0
     rear_mass_x: float = 0.64
     rudder_te_mass: float = 2.0

@@ -152,8 +152,8 @@ def test_nominal_has_both_mechanisms_method_picture() -> None:
     """tail-gen 2 nominal: the torsion-rudder mechanism is critical, bending-torsion above.
 
     Reference values: the generator docstring's nominal (flutterrisk matched search at
-    M 0.89, 2026-12-16): torsion_rudder 341.5 m/s EAS at 27.7 Hz, bending_torsion
-    377.0 m/s EAS at 12.4 Hz; the matched search converges to eas_tol = 1e-3, hence
+    M 0.89, 2026-12-16): torsion_rudder 360.9 m/s EAS at 27.9 Hz, bending_torsion
+    378.1 m/s EAS at 12.7 Hz; the matched search converges to eas_tol = 1e-3, hence
     rel 2e-3. METHOD.md sec. 6: the narrow second mechanism on the right of the main one.
     """
     import warnings
@@ -166,9 +166,9 @@ def test_nominal_has_both_mechanisms_method_picture() -> None:
         r = ev.evaluate_features(np.zeros(len(ev.field_model.feature_names)))
     assert r.mechanism_class == "torsion_rudder"
     v = r.class_flutter_speed
-    assert v["torsion_rudder"] == pytest.approx(341.5, rel=2e-3)
-    assert v["bending_torsion"] == pytest.approx(377.0, rel=2e-3)
-    assert r.class_flutter_frequency["torsion_rudder"] == pytest.approx(27.7, abs=0.1)
-    assert r.class_flutter_frequency["bending_torsion"] == pytest.approx(12.4, abs=0.1)
-    assert r.flutter_speed / ev.v_dive == pytest.approx(1.844, abs=3e-3)  # margin: a result
+    assert v["torsion_rudder"] == pytest.approx(360.9, rel=2e-3)
+    assert v["bending_torsion"] == pytest.approx(378.1, rel=2e-3)
+    assert r.class_flutter_frequency["torsion_rudder"] == pytest.approx(27.9, abs=0.1)
+    assert r.class_flutter_frequency["bending_torsion"] == pytest.approx(12.7, abs=0.1)
+    assert r.flutter_speed / ev.v_dive == pytest.approx(1.949, abs=3e-3)  # margin: a result
     assert r.participation[0] < 0.5  # the fin bending mode is not what drives it
