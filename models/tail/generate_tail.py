@@ -82,12 +82,14 @@ zero. 50-variant checks (seed 2024): ``le_systems_mass`` 2.4: torsion-rudder cri
 in 28 of 50; 2.6: 40 of 50; 2.9: 46 of 50. A fixed-density V-g (the first search) was
 misleading here: the torsion-rudder crossing is TAS-limited at low density and only
 the matched line at M 0.89 tells whether it exists.
-Variant with the narrow peak on the *left*: no single parameter was found (nominal
-matched search): every one that lowers the bending-torsion speed (``rudder_te_mass``
-4 or 5, ``rear_mass_x`` 0.70/0.76, ``rear_systems_mass`` 14/18) also removes the
-torsion-rudder crossing, and ``k_actuator`` or ``le_systems_mass`` move the
-torsion-rudder one only. The two-parameter variant ``--set rudder_te_mass=4 --set
-le_systems_mass=5`` is the one studied (docs/results/tail_virtual_tests_gen2).
+Variant with the narrow peak on the *left*: ``--set e_cap=70e9`` (caps and stringers
+at 70 GPa): the fin bending frequency drops, bending-torsion falls to 1.951 V_D at the
+nominal, below torsion-rudder (1.997), and in a Monte Carlo the population piles at the
+narrow bending-torsion speed with a broad torsion-rudder left tail
+(docs/results/tail_virtual_tests_gen2). Parameters that do not do it alone:
+``rudder_te_mass`` 4 or 5, ``rear_mass_x`` 0.70/0.76, ``rear_systems_mass`` 14/18 and
+``hinge_fitting_mass`` 4 remove the torsion-rudder crossing; ``k_actuator``,
+``le_systems_mass``, ``t_rudder`` move the torsion-rudder one mostly.
 Against METHOD.md's reference (flutter ~13 Hz, modes ~16 and ~18 Hz taking part,
 margin ~1.57): the main mechanism flutters at 27.9 Hz with the 18.5 Hz rudder rotation
 taking part, the second at 12.7 Hz; the margin is 1.95. A lower margin needs a softer
