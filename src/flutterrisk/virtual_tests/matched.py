@@ -176,10 +176,7 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
                 # stand, the next one is "not found" at this density (recorded).
                 res.warnings.append(f"sweep above V={start:.6g} at density ratio "
                                     f"{sigma:.4g} {status}: next crossing not searched")
-                found.append(Crossing(sigma, float("inf"), float("nan"), np.zeros(0), "", 0,
-                                      "none"))
-                break
-            if not np.isfinite(v):
+            if status.startswith("failed") or not np.isfinite(v):
                 found.append(Crossing(sigma, float("inf"), float("nan"), np.zeros(0), "", 0,
                                       "none"))
                 break
@@ -273,18 +270,17 @@ def _solve_matched(lowest: Callable[[float], Crossing | None], x: float, c: Cros
             break
     tol = math.log1p(eas_tol)
     # Phase 2 (the class was lost at a density, or the fixed point did not converge):
-    # close the bracket of the points met so far by false position.
-    # bracket: the largest x with r > 0 and the smallest x with r < 0
+    # widen until the points met so far bracket r = 0 (the largest x with r > 0, the
+    # smallest with r < 0), then close the bracket by false position.
     for _ in range(2 * max_iter):
         pos = [(xx, rr) for xx, (rr, _) in pts.items() if rr > 0]
         neg = [(xx, rr) for xx, (rr, _) in pts.items() if rr < 0]
         if pos and neg:
             break
         if not neg:  # crossing above the matched EAS everywhere so far: raise density
-            xn = max(pts) + 0.4
             if max(pts) >= x_max:
                 return None
-            xn = min(xn, x_max)
+            xn = min(max(pts) + 0.4, x_max)
         else:  # below everywhere so far: lower the density
             if min(pts) <= x_min:
                 return None
@@ -296,8 +292,7 @@ def _solve_matched(lowest: Callable[[float], Crossing | None], x: float, c: Cros
     (xa, ra), (xb, rb) = max(pos), min(neg)
     side = 0
     for _ in range(4 * max_iter):
-        ra_f = ra if math.isfinite(ra) else 1.0
-        xn = xb - rb * (xb - xa) / (rb - ra_f) if math.isfinite(ra) else 0.5 * (xa + xb)
+        xn = xb - rb * (xb - xa) / (rb - ra) if math.isfinite(ra) else 0.5 * (xa + xb)
         if not (min(xa, xb) < xn < max(xa, xb)):
             xn = 0.5 * (xa + xb)
         cc = lowest(xn)
@@ -317,6 +312,7 @@ def _solve_matched(lowest: Callable[[float], Crossing | None], x: float, c: Cros
     warnings_out.append(f"matched point of class {cls!r} not converged in {4 * max_iter} "
                         "bracketing steps")
     return cc
+
 
 class _WarmSolver:
     """One p-k sweep per call; the default (batch kernel) keeps each density's end state.

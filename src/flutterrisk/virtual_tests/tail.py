@@ -38,7 +38,7 @@ import hashlib
 import json
 import time
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -50,7 +50,6 @@ from flutterrisk.uncertainty.damage import DamageModel, damage_features, parse_d
 from flutterrisk.uncertainty.random_fields import RandomFieldModel, load_panels
 from flutterrisk.uncertainty.variants import StructuralVariant, build_variant
 from flutterrisk.virtual_tests.features import (
-    RUDDER_ENERGY_CLASSES,
     feature_names,
     mechanism_classifier,
     rudder_energy_fractions,
@@ -58,10 +57,6 @@ from flutterrisk.virtual_tests.features import (
 from flutterrisk.virtual_tests.matched import RHO0, lowest_by_class, matched_search, sigma_at_eas
 from flutterrisk.virtual_tests.sample import run_rng
 from flutterrisk.virtual_tests.store import RunResult
-
-#: default mechanism classes searched per run (``class_flutter_speed``); a side file's
-#: ``"mechanism_classes"`` entry may declare others (features.mechanism_classifier)
-CLASSES: tuple[str, ...] = RUDDER_ENERGY_CLASSES
 
 
 def side_file_for(deck: Path) -> Path:
@@ -329,7 +324,7 @@ class TailEvaluator:
             used = _selected_mode_indices_hz(dm.frequencies_hz, modes)
             fr = rudder_energy_fractions(modes.shapes[:, used], ch.mass_g, ch.rudder_dofs) \
                 if ch.rudder_dofs.size else np.zeros(used.size)
-            classes, classify = mechanism_classifier(self.side.get("mechanism_classes"), fr)
+            classes, classify = self._classifier(fr)
             res = matched_search(prob, ms["mach"], classify, classes,
                                  ms["v_min_eas"], ms["v_max_eas"],
                                  sigma_start=ms["sigma_start"])
@@ -351,6 +346,11 @@ class TailEvaluator:
                    mechanism_class=c.cls, critical_mode=c.mode,
                    participation=_per_mode(c.participation, used, self.n_freq))
         return out
+
+    def _classifier(self, rudder_fraction: np.ndarray
+                    ) -> tuple[tuple[str, ...], Callable[[Any], str]]:
+        """Mechanism classes and rule of this deck (its side file's ``mechanism_classes``)."""
+        return mechanism_classifier(self.side.get("mechanism_classes"), rudder_fraction)
 
     def chain(self) -> _Chain:
         """The per-process chain (built on first use)."""
@@ -536,8 +536,7 @@ class TailEvaluator:
                 if part.size and ch.rudder_dofs.size:
                     fr = rudder_energy_fractions(modes.shapes[:, fast["used"]], ch.mass_g,
                                                  ch.rudder_dofs)
-                    classes, classify = mechanism_classifier(
-                        self.side.get("mechanism_classes"), fr)
+                    classes, classify = self._classifier(fr)
                     out.mechanism_class = classify(part)
                     prob = fast["problem"]
                     by = lowest_by_class(prob, classify, classes)
@@ -612,8 +611,7 @@ class TailEvaluator:
             if n and ch.rudder_dofs.size:
                 sel = _selected_mode_indices(sc, modes, n)
                 fr = rudder_energy_fractions(modes.shapes[:, sel], ch.mass_g, ch.rudder_dofs)
-                out.mechanism_class = mechanism_classifier(
-                    self.side.get("mechanism_classes"), fr)[1](p.participation)
+                out.mechanism_class = self._classifier(fr)[1](p.participation)
         out.elapsed = time.perf_counter() - t0
         return out
 
