@@ -560,24 +560,16 @@ class TailDesign2(TailDesign):
                                   0.8, 1.0, 1.3, 1.7, 2.2, 3.0, 4.0)
 
     def validate(self) -> None:
-        """Raise ValueError naming the first unphysical parameter."""
-        for f in ("span", "root_chord", "tip_chord", "t_box_root", "t_box_tip", "t_le",
-                  "t_rudder", "t_rib", "t_web_root", "t_web_tip", "e_cap", "cap_area_root",
-                  "cap_area_tip", "rudder_cap_area", "rib_cap_area", "stringer_area",
-                  "k_hinge", "k_actuator", "actuator_arm", "rho_cfrp", "rho_cap", "mach",
-                  "v_dive", "v_cruise", "balance_arm"):
+        """Raise ValueError naming the first unphysical tail-gen 2 parameter.
+
+        The checks tail-gen 2 adds to :func:`check_design` (which :func:`make_design`
+        runs first: finiteness, thicknesses/areas/moduli/stiffnesses > 0, masses >= 0,
+        spars inside the chord are not repeated here).
+        """
+        for f in ("actuator_arm", "v_cruise", "balance_arm"):
             v = getattr(self, f)
-            if not (math.isfinite(v) and v > 0):
+            if not v > 0:
                 raise ValueError(f"{f} = {v!r} must be > 0")
-        for f in ("le_systems_mass", "rear_systems_mass", "rudder_te_mass",
-                  "hinge_fitting_mass", "actuator_mass", "balance_mass"):
-            v = getattr(self, f)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"{f} = {v!r} must be >= 0")
-        if not (0.0 < self.front_spar < self.rear_spar < self.hinge < 1.0):
-            raise ValueError(
-                f"spars outside the chord: need 0 < front_spar ({self.front_spar:g}) < "
-                f"rear_spar ({self.rear_spar:g}) < hinge ({self.hinge:g}) < 1")
         if not (0.0 <= self.skin_mass_fraction <= 1.0):
             raise ValueError(f"skin_mass_fraction = {self.skin_mass_fraction!r} must be in "
                              "[0, 1]")
