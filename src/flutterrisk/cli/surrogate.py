@@ -1,8 +1,10 @@
 """``flutterrisk surrogate train|validate|info|retrain|active``: flutter-speed surrogates.
 
 - ``surrogate train RUNS --out surrogates/NAME [--model min-of-experts|mixture|gp]
-  [--holdout 0.2] [--seed S]``: fit on a run store, measure on held-out runs, save the
-  artifact (``model.skops`` + ``card.json``, :mod:`flutterrisk.surrogates.artifact`);
+  [--expert hump-linear|linear|gp|hump-gp] [--reduction none|pls|pca|active_subspace]
+  [--n-components K] [--v-max V] [--holdout 0.2] [--seed S]``: fit on a run store,
+  measure on held-out runs, save the artifact (``model.skops`` + ``card.json``,
+  :mod:`flutterrisk.surrogates.artifact`);
 - ``surrogate validate NAME RUNS``: the card's metrics on another run store (its
   features must be the card's);
 - ``surrogate info NAME``: print the card;
@@ -43,6 +45,12 @@ ACTIONS = {"train": ("RUNS",), "validate": ("NAME", "RUNS"), "info": ("NAME",),
            "retrain": ("NAME", "RUNS..."), "active": ()}
 
 
+#: the choices of artifact.EXPERTS / artifact.REDUCTIONS, repeated here so that building
+#: the parser does not import the estimators (a test keeps them equal)
+EXPERTS = ("hump-linear", "linear", "gp", "hump-gp")
+REDUCTIONS = ("none", "pls", "pca", "active_subspace")
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """``flutterrisk surrogate ACTION ...`` (see the module docstring)."""
     setup(parser, failed="surrogate active: the budget stopped the learning before its "
@@ -71,12 +79,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--target-cov", type=float, default=0.05, metavar="C",
                         help="active: target c.o.v. of the POF estimate (default 0.05)")
     parser.add_argument("--v-max", type=float, default=None, metavar="V",
-                        help="active: top of the analysed speed range [deck units], for "
-                             "runs without flutter (censored)")
+                        help="active, train: top of the analysed speed range [deck units], "
+                             "for runs without flutter (censored); train: when the store "
+                             "has no v_max attribute")
     parser.add_argument("--model", default=None, metavar="KIND|DECK",
                         help="train: estimator, one of min-of-experts (default; needs the "
                              "store's class_flutter_speed), mixture, gp; active: the tail "
                              "model's deck (the direct chain)")
+    parser.add_argument("--expert", default=None, choices=EXPERTS,
+                        help="train: the per-mechanism expert (default hump-linear; 'gp' "
+                             "for --model gp): Bayesian linear or GP regression, of the speed "
+                             "or of the hump latent that lets a crossing disappear")
+    parser.add_argument("--reduction", default=None, choices=REDUCTIONS,
+                        help="train, GP experts: dimension reduction of the inputs "
+                             "(default pls)")
+    parser.add_argument("--n-components", type=int, default=None, metavar="K",
+                        help="train, GP experts: reduced dimension (default: the GP's "
+                             "own choice)")
     parser.add_argument("--holdout", type=float, default=0.2, metavar="FRAC",
                         help="train: fraction of runs held out for the card's metrics "
                              "(default 0.2)")
@@ -120,8 +139,17 @@ def finalize(args: argparse.Namespace) -> None:
     if args.action not in ("train", "retrain") and args.out is not None:
         raise UsageError(f"--out is an option of 'surrogate train' and 'surrogate "
                          f"retrain', not of '{args.action}'")
+    train_opts = {"--expert": args.expert is not None,
+                  "--reduction": args.reduction is not None,
+                  "--n-components": args.n_components is not None}
+    if args.action != "train":
+        bad = [k for k, v in train_opts.items() if v]
+        if bad:
+            raise UsageError(f"{', '.join(bad)}: options of 'surrogate train', not of "
+                             f"'{args.action}' (retrain keeps the card's options)")
     active_opts = {"--budget": args.budget is not None, "--runs": args.runs is not None,
-                   "--n-dim": args.n_dim is not None, "--v-max": args.v_max is not None}
+                   "--n-dim": args.n_dim is not None,
+                   "--v-max": args.v_max is not None and args.action != "train"}
     if args.action != "active":
         bad = [k for k, v in active_opts.items() if v]
         if bad:
@@ -153,7 +181,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.action == "train":
         art = artifact.train_surrogate(Path(args.inputs[0]), Path(args.out), model=args.model,
-                                       holdout=args.holdout, seed=args.seed)
+                                       holdout=args.holdout, seed=args.seed,
+                                       expert=args.expert, reduction=args.reduction,
+                                       n_components=args.n_components, v_max=args.v_max)
         c = art.card
         print(f"{art.path}: {args.model} on {c['n_train']} runs, metrics on "
               f"{c['n_holdout']} held-out runs")

@@ -56,12 +56,19 @@ CARD_KEYS = ("schema_version", "estimator", "feature_names", "feature_ranges",
 
 #: ``--model`` names -> estimator classes
 MODELS = ("min-of-experts", "mixture", "gp")
+#: per-mechanism experts (``--expert``): Bayesian linear or GP regression, on the
+#: speed or on the hump latent of :mod:`flutterrisk.surrogates.crossing`
+EXPERTS = ("hump-linear", "linear", "gp", "hump-gp")
+#: dimension reductions of a GP expert (``--reduction``; "none": all scaled inputs)
+REDUCTIONS = ("none", "pls", "pca", "active_subspace")
 
 #: flutterrisk types a surrogate artifact may hold (exact names)
 ALLOWED_FLUTTERRISK_TYPES = frozenset({
     "flutterrisk.surrogates.gp.FlutterGPRegressor",
     "flutterrisk.surrogates.experts.MinOfExpertsGP",
     "flutterrisk.surrogates.experts.MixtureOfExpertsGP",
+    "flutterrisk.surrogates.linear.LinearFlutterRegressor",
+    "flutterrisk.surrogates.crossing.HumpCrossingRegressor",
     "flutterrisk.surrogates._common.DomainBox",
 })
 #: other types are allowed when their module is one of these libraries
@@ -353,18 +360,63 @@ def check_features(card: dict[str, Any], feature_names: list[str]) -> None:
 
 
 # ----------------------------------------------------------------------------- train
-def make_model(kind: str, v_max: float | None, random_state: int | None) -> Any:
-    """A fresh estimator for ``--model`` ``kind`` (:data:`MODELS`)."""
-    from flutterrisk.surrogates.experts import MinOfExpertsGP, MixtureOfExpertsGP
-    from flutterrisk.surrogates.gp import FlutterGPRegressor
+def model_options(kind: str, expert: str | None = None, reduction: str | None = None,
+                  n_components: int | None = None) -> dict[str, Any]:
+    """Checked estimator options of a ``kind`` surrogate, with their defaults.
 
+    ``expert`` defaults to ``"hump-linear"`` for the mechanism-aware kinds and ``"gp"``
+    for ``kind="gp"`` (a single model of the critical speed); ``reduction`` (GP experts
+    only) to ``"pls"``, since a GP on all ~160 scaled inputs of 2000 runs is poorly
+    determined and takes more than 30 minutes; ``n_components`` to the GP's own choice.
+    """
+    if kind not in MODELS:
+        raise InputError(f"model must be one of {MODELS}, got {kind!r}")
+    ex = expert or ("gp" if kind == "gp" else "hump-linear")
+    if ex not in EXPERTS:
+        raise InputError(f"expert must be one of {EXPERTS}, got {ex!r}")
+    gp_expert = ex in ("gp", "hump-gp")
+    if not gp_expert and (reduction is not None or n_components is not None):
+        raise InputError(f"reduction and n_components are options of a GP expert ('gp', "
+                         f"'hump-gp'), not of {ex!r}")
+    red = reduction or ("pls" if gp_expert else None)
+    if red is not None and red not in REDUCTIONS:
+        raise InputError(f"reduction must be one of {REDUCTIONS}, got {red!r}")
+    if n_components is not None and (int(n_components) != n_components or n_components < 1):
+        raise InputError(f"n_components must be an integer >= 1, got {n_components!r}")
+    return {"expert": ex, "reduction": red,
+            "n_components": None if n_components is None else int(n_components)}
+
+
+def _make_expert(options: dict[str, Any]) -> Any:
+    from flutterrisk.surrogates.crossing import HumpCrossingRegressor
+    from flutterrisk.surrogates.gp import FlutterGPRegressor
+    from flutterrisk.surrogates.linear import LinearFlutterRegressor
+
+    ex = options["expert"]
+    if ex in ("gp", "hump-gp"):
+        red = None if options["reduction"] in (None, "none") else options["reduction"]
+        base: Any = FlutterGPRegressor(reduction=red, n_components=options["n_components"])
+    else:
+        base = LinearFlutterRegressor()
+    return HumpCrossingRegressor(base=base) if ex.startswith("hump-") else base
+
+
+def make_model(kind: str, v_max: float | None, random_state: int | None,
+               options: dict[str, Any] | None = None) -> Any:
+    """A fresh estimator for ``--model`` ``kind`` (:data:`MODELS`) and ``options``
+    (:func:`model_options`; default its defaults)."""
+    from flutterrisk.surrogates.experts import MinOfExpertsGP, MixtureOfExpertsGP
+
+    opts = model_options(kind) if options is None else model_options(kind, **options)
+    expert = _make_expert(opts)
     if kind == "min-of-experts":
-        return MinOfExpertsGP(v_max=v_max, random_state=random_state)
+        return MinOfExpertsGP(expert, v_max=v_max, random_state=random_state)
     if kind == "mixture":
-        return MixtureOfExpertsGP(v_max=v_max, random_state=random_state)
-    if kind == "gp":
-        return FlutterGPRegressor(v_max=v_max, random_state=random_state)
-    raise InputError(f"model must be one of {MODELS}, got {kind!r}")
+        return MixtureOfExpertsGP(expert, v_max=v_max, random_state=random_state)
+    params = expert.get_params()
+    upd = {k: v for k, v in (("v_max", v_max), ("random_state", random_state))
+           if k in params}
+    return expert.set_params(**upd)
 
 
 def _subset(td: TrainingData, rows: np.ndarray) -> TrainingData:
@@ -379,9 +431,11 @@ def _subset(td: TrainingData, rows: np.ndarray) -> TrainingData:
                         attrs=td.attrs)
 
 
-def fit_model(kind: str, td: TrainingData, random_state: int | None) -> Any:
-    """Fit a ``kind`` estimator on the training arrays."""
-    model = make_model(kind, td.v_max, random_state)
+def fit_model(kind: str, td: TrainingData, random_state: int | None,
+              options: dict[str, Any] | None = None) -> Any:
+    """Fit a ``kind`` estimator (with ``options``, :func:`model_options`) on the
+    training arrays."""
+    model = make_model(kind, td.v_max, random_state, options)
     if kind == "min-of-experts":
         cs, names = td.require_class_speeds()
         return model.fit(td.X, cs, class_names=names)
@@ -391,7 +445,9 @@ def fit_model(kind: str, td: TrainingData, random_state: int | None) -> Any:
 
 
 def train_surrogate(runs: str | Path, out: str | Path, *, model: str = "min-of-experts",
-                    holdout: float = 0.2, seed: int | None = 0) -> SurrogateArtifact:
+                    holdout: float = 0.2, seed: int | None = 0, expert: str | None = None,
+                    reduction: str | None = None, n_components: int | None = None,
+                    v_max: float | None = None) -> SurrogateArtifact:
     """Fit a surrogate on a run store, measure it on held-out runs, save the artifact.
 
     Parameters
@@ -405,12 +461,16 @@ def train_surrogate(runs: str | Path, out: str | Path, *, model: str = "min-of-e
         Fraction of the usable runs held out for the card's metrics, in (0, 1).
     seed : int or None
         Seed of the hold-out split and the estimator.
+    expert, reduction, n_components
+        Estimator options (:func:`model_options`), kept on the card for retraining.
+    v_max : float, optional
+        Top of the analysed speed range [store units] when the store does not record
+        it (attribute ``v_max``): a mechanism without a crossing below it is censored.
     """
-    if model not in MODELS:
-        raise InputError(f"model must be one of {MODELS}, got {model!r}")
+    opts = model_options(model, expert, reduction, n_components)
     if not 0.0 < holdout < 1.0:
         raise InputError(f"holdout must be a fraction in (0, 1), got {holdout}")
-    td = from_store(runs)
+    td = from_store(runs, v_max=v_max)
     n = td.X.shape[0]
     n_hold = round(holdout * n)
     if n_hold < 2 or n - n_hold < 2:
@@ -422,7 +482,7 @@ def train_surrogate(runs: str | Path, out: str | Path, *, model: str = "min-of-e
     if not np.isfinite(test.y).any():
         raise InputError(f"none of the {n_hold} held-out runs flutters below v_max: no "
                          "metric can be computed (more runs or a larger holdout)")
-    est = fit_model(model, train, seed)
+    est = fit_model(model, train, seed, opts)
     metrics = card_metrics(est, test)
     path = Path(runs)
     store_sha = file_sha256(path) if path.is_file() else _folder_sha256(path)
@@ -431,7 +491,8 @@ def train_surrogate(runs: str | Path, out: str | Path, *, model: str = "min-of-e
         est, out, feature_names=td.feature_names, X_train=train.X,
         training_store_sha256=store_sha, deck_sha256=None if deck is None else str(deck),
         metrics=metrics,
-        extra={"model": model, "v_max": td.v_max, "n_train": int(tr.size),
+        extra={"model": model, "model_options": opts, "v_max": td.v_max,
+               "n_train": int(tr.size),
                "n_holdout": int(te.size), "holdout": holdout, "seed": seed,
                "n_failed_runs": td.n_failed, "training_store": str(runs)})
     return load_surrogate(folder)
@@ -622,7 +683,9 @@ def retrain_surrogate(name: str | Path, runs: list[str | Path], *,
     train, test = _subset(td, tr), _subset(td, te)
     if not np.isfinite(test.y).any():
         raise InputError(f"none of the {n_hold} held-out runs flutters below v_max")
-    est = fit_model(kind, train, seed)
+    # cards written before the options existed: the estimator of that time
+    opts = card.get("model_options") or {"expert": "gp", "reduction": "none"}
+    est = fit_model(kind, train, seed, opts)
     metrics = card_metrics(est, test)
     changes = _metric_changes(card["metrics"], metrics)
     combined = hashlib.sha256("".join(s["sha256"] for s in sources).encode()).hexdigest()
@@ -630,7 +693,8 @@ def retrain_surrogate(name: str | Path, runs: list[str | Path], *,
     extra = {k: v for k, v in card.items() if k not in CARD_KEYS and k not in
              ("classes", "previous", "metric_changes", "training_stores", "version")}
     extra.update({
-        "model": kind, "v_max": td.v_max, "n_train": int(tr.size), "n_holdout": int(te.size),
+        "model": kind, "model_options": model_options(kind, **opts), "v_max": td.v_max,
+        "n_train": int(tr.size), "n_holdout": int(te.size),
         "holdout": holdout, "seed": seed, "n_failed_runs": td.n_failed,
         "training_store": sources[0]["path"] if len(sources) == 1 else None,
         "training_stores": sources, "version": version,
@@ -648,7 +712,8 @@ def retrain_surrogate(name: str | Path, runs: list[str | Path], *,
     return load_surrogate(folder), changes
 
 
-__all__ = ["ALLOWED_FLUTTERRISK_TYPES", "ALLOWED_MODULE_PREFIXES", "CARD_FILE", "MODELS",
+__all__ = ["ALLOWED_FLUTTERRISK_TYPES", "ALLOWED_MODULE_PREFIXES", "CARD_FILE", "EXPERTS",
+           "MODELS", "REDUCTIONS", "model_options",
            "MODEL_FILE", "SCHEMA_VERSION", "SurrogateArtifact", "card_metrics",
            "check_features", "check_trusted", "fit_model", "load_surrogate", "make_model",
            "read_card", "resolve", "retrain_surrogate", "save_surrogate", "train_surrogate",

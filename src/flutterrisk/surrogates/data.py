@@ -191,6 +191,8 @@ def from_store(store: xr.Dataset | str | Path, *, v_max: float | None = None,
         mech = np.full(y.shape, "", dtype=object)
     vm = v_max if v_max is not None else ds.attrs.get("v_max")
     vm = None if vm in (None, "") else float(vm)
+    if vm is not None and not np.isfinite(vm):
+        vm = None  # a store of a deck without a known top speed writes NaN
     out = TrainingData(X=X, y=y, mechanism=mech, feature_names=names,
                        run=np.asarray(ds["run"].values, dtype=np.int64)[keep], v_max=vm,
                        n_failed=n_failed, attrs=dict(ds.attrs))

@@ -46,7 +46,12 @@ from flutterrisk.errors import InputError
 from flutterrisk.reliability.distributions import NormalMixture
 from flutterrisk.surrogates._common import DomainBox, check_domain_option
 from flutterrisk.surrogates.gp import FlutterGPRegressor
-from flutterrisk.surrogates.predictive import PopulationMinOfNormals, clark_min_moments
+from flutterrisk.surrogates.predictive import (
+    PopulationMinOfNormals,
+    clark_min_moments,
+    crossing_transform,
+    speed_of_latent,
+)
 
 _GH_T, _GH_W = np.polynomial.hermite.hermgauss(48)
 
@@ -109,12 +114,48 @@ class _ExpertsBase(RegressorMixin, BaseEstimator):
         return np.asarray(Xv)
 
     def expert_predictions(self, X: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Each expert's predictive mean and std, arrays (n_rows, n_classes) [deck units]."""
+        """Each expert's predictive mean and std, arrays (n_rows, n_classes) [deck units].
+
+        For a hump expert (:class:`~flutterrisk.surrogates.crossing.HumpCrossingRegressor`)
+        its point prediction (median capped at its peak) and delta-method std.
+        """
         Xv = self._check_X(X)
         out = [e.predict(Xv, return_std=True) for e in self.experts_]
         mu = np.column_stack([o[0] for o in out])
         sd = np.column_stack([o[1] for o in out])
-        return mu, np.maximum(sd, 1e-9 * np.maximum(np.abs(mu), 1.0))
+        with np.errstate(invalid="ignore"):
+            return mu, np.maximum(sd, 1e-9 * np.maximum(np.abs(mu), 1.0))
+
+    @property
+    def peaks_(self) -> NDArray[np.float64]:
+        """Peak speed of each expert's hump latent (``inf``: a plain normal expert)."""
+        check_is_fitted(self, "experts_")
+        return np.array([float(getattr(e, "peak_", np.inf)) for e in self.experts_])
+
+    def expert_latents(self, X: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                    NDArray[np.float64], NDArray[np.float64]]:
+        """``(mu, sd, peaks, pi)``: each expert's Gaussian (on its hump latent, or on the
+        speed where ``peaks`` is inf) and its hurdle probability of a crossing, arrays
+        (n_rows, n_classes), (n_classes,) and (n_rows, n_classes)."""
+        Xv = self._check_X(X)
+        peaks = self.peaks_
+        mus, sds, pis = [], [], []
+        for e in self.experts_:
+            if hasattr(e, "latent_predictions"):
+                m, s = e.latent_predictions(Xv)
+                pis.append(e.hurdle_probability(Xv))
+            else:
+                m, s = e.predict(Xv, return_std=True)
+                pis.append(np.ones(Xv.shape[0]))
+            mus.append(np.asarray(m, float))
+            sds.append(np.asarray(s, float))
+        mu, sd = np.column_stack(mus), np.column_stack(sds)
+        return (mu, np.maximum(sd, 1e-9 * np.maximum(np.abs(mu), 1.0)), peaks,
+                np.column_stack(pis))
+
+    def _plain_experts(self) -> bool:
+        return bool(np.all(np.isinf(self.peaks_))) and not any(
+            getattr(e, "hurdle_", False) for e in self.experts_)
 
     def predictive_mean_std(self, X: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(mean, std)`` per row (``reliability.distributions.from_predictive`` protocol).
@@ -198,10 +239,21 @@ class MinOfExpertsGP(_ExpertsBase):
 
     def predict(self, X: ArrayLike, return_std: bool = False
                 ) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Mean of ``min_k V_k`` (and its std), Clark's closed form [deck units]."""
-        mu, sd = self.expert_predictions(X)
-        m, s = clark_min_moments(mu, sd)
-        return (m, s) if return_std else m
+        """Mean of ``min_k V_k`` (and its std), Clark's closed form [deck units].
+
+        With hump experts: the min of the experts' point predictions (medians, capped
+        at their peaks) and the delta-method std of the expert that gives it; the exact
+        distribution is :meth:`predictive_distribution`.
+        """
+        if self._plain_experts():
+            mu, sd = self.expert_predictions(X)
+            m, s = clark_min_moments(mu, sd)
+            return (m, s) if return_std else m
+        med, sdv = self.expert_predictions(X)
+        k = np.argmin(med, axis=1)
+        rows = np.arange(med.shape[0])
+        m = med[rows, k]
+        return (m, sdv[rows, k]) if return_std else m
 
     def predict_mechanism_proba(self, X: ArrayLike) -> NDArray[np.float64]:
         """``P(mechanism k is the critical one)`` per row, (n_rows, n_classes).
@@ -209,6 +261,8 @@ class MinOfExpertsGP(_ExpertsBase):
         ``int f_k(v) prod_{j != k} sf_j(v) dv`` by 48-point Gauss-Hermite quadrature
         (for two mechanisms: ``Phi((mu_2 - mu_1)/sqrt(s_1^2 + s_2^2))``).
         """
+        if not self._plain_experts():
+            return self._mechanism_proba_latent(X)
         mu, sd = self.expert_predictions(X)
         K = mu.shape[1]
         if K == 1:
@@ -223,11 +277,52 @@ class MinOfExpertsGP(_ExpertsBase):
             P[:, k] = np.exp(lsf) @ _GH_W / math.sqrt(math.pi)
         return P / P.sum(axis=1, keepdims=True)
 
+    def _mechanism_proba_latent(self, X: ArrayLike) -> NDArray[np.float64]:
+        """``P(k critical) = E_{w_k}[1(k crosses) prod_{j != k} sf_j(V_k)]`` by 64-point
+        Gauss-Legendre quadrature on the probability scale of each ``w_k`` (the indicator
+        of a crossing makes the integrand jump, which Gauss-Hermite handles badly).
+        Rows where no mechanism crosses get the class whose crossing is most likely."""
+        mu, sd, peaks, pi = self.expert_latents(X)
+        n, K = mu.shape
+        if K == 1:
+            return np.ones((n, 1))
+        u, wq = np.polynomial.legendre.leggauss(64)
+        u, wq = 0.5 * (u + 1.0), 0.5 * wq
+        q = special.ndtri(u)  # (Q,)
+        P = np.zeros((n, K))
+        for k in range(K):
+            w = mu[:, k, None] + sd[:, k, None] * q[None, :]  # (n, Q)
+            v = speed_of_latent(w, float(peaks[k]))
+            if self.v_max is not None:
+                v = np.where(v <= self.v_max, v, np.inf)
+            lsf = np.zeros_like(w)
+            for j in range(K):
+                if j != k:
+                    g = crossing_transform(v, peaks[j:j + 1])[..., 0]
+                    g = np.where(np.isfinite(v), g, np.inf)
+                    sf = special.ndtr((mu[:, j, None] - g) / sd[:, j, None])
+                    lsf += np.log(np.maximum(1.0 - pi[:, j, None] + pi[:, j, None] * sf,
+                                             1e-300))
+            P[:, k] = pi[:, k] * (np.where(np.isfinite(v), np.exp(lsf), 0.0) @ wq)
+        tot = P.sum(axis=1, keepdims=True)
+        none = tot[:, 0] <= 1e-300
+        if none.any():
+            cross = pi * np.column_stack([special.ndtr(-mu[:, k] / sd[:, k])
+                                          if np.isfinite(peaks[k]) else np.ones(n)
+                                          for k in range(K)])
+            P[none] = np.eye(K)[np.argmax(cross[none], axis=1)]
+            tot = P.sum(axis=1, keepdims=True)
+        return P / tot
+
     def predictive_distribution(self, X: ArrayLike, scale: float = 1.0
                                 ) -> PopulationMinOfNormals:
         """Population distribution of ``V_f / scale`` over the rows of ``X``."""
-        mu, sd = self.expert_predictions(X)
-        return PopulationMinOfNormals(mu / scale, sd / scale)
+        mu, sd, peaks, pi = self.expert_latents(X)
+        if self._plain_experts():
+            return PopulationMinOfNormals(mu / scale, sd / scale)
+        # hump latents scale with the square of the speed: w / s^2 = -(p/s - V/s)^2
+        f = np.where(np.isinf(peaks), scale, scale * scale)
+        return PopulationMinOfNormals(mu / f, sd / f, peaks=peaks / scale, cross_prob=pi)
 
 
 class MixtureOfExpertsGP(_ExpertsBase):

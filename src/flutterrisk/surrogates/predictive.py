@@ -9,6 +9,12 @@ and flutter speed ``V_i = min_k V_ik``; the population is the equally weighted
     sf_i(x)  = prod_k Phi((mu_ik - x) / s_ik)            (so F_i = 1 - prod_k (1 - F_ik))
     f_i(x)   = sum_k phi_k(x) prod_{j != k} sf_ij(x)
 
+A mechanism may be a "hump" crossing (:mod:`flutterrisk.surrogates.crossing`): its
+Gaussian is then on the latent ``w = -(p - V)^2`` (``p`` its peak speed, ``peaks``),
+``V = p - sqrt(-w)`` for ``w < 0`` and no crossing (``V = +inf``) for ``w >= 0``, and
+``sf_ik(x) = Phi((mu_ik - g_k(x)) / s_ik)`` with ``g_k(x) = -(p_k - x)^2`` below ``p_k``,
+``0`` above (the identity for ``p_k = inf``, the plain normal expert).
+
 All evaluated in logs (``log_ndtr``, log-sum-exp), so ``logsf`` and ``logcdf`` keep
 their relative precision in the far tails that decide the POF. It is a
 :class:`flutterrisk.reliability.distributions.FlutterSpeedDistribution`, accepted by
@@ -39,6 +45,30 @@ _CHUNK = 2_000_000  # members x speeds evaluated per block
 
 def _ret(x: NDArray[np.float64]) -> FloatOrArray:
     return float(x) if np.ndim(x) == 0 else x
+
+
+def crossing_transform(x: ArrayLike, peaks: ArrayLike) -> NDArray[np.float64]:
+    """``g_k(x)``, shape ``x.shape + (K,)``: ``x`` for ``p_k = inf``, else
+    ``-(p_k - x)^2`` below ``p_k`` and ``0`` above."""
+    xx = np.asarray(x, dtype=float)[..., None]
+    pk = np.asarray(peaks, dtype=float)
+    hump = -np.square(np.clip(pk - xx, 0.0, None))
+    return np.asarray(np.where(np.isinf(pk), xx, hump), dtype=float)
+
+
+def _crossing_slope(x: NDArray[np.float64], peaks: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``g_k'(x)`` (1 for the identity, ``2 (p - x)`` below a peak, 0 above)."""
+    xx = x[..., None]
+    return np.where(np.isinf(peaks), 1.0, 2.0 * np.clip(peaks - xx, 0.0, None))
+
+
+def speed_of_latent(w: ArrayLike, peak: float) -> NDArray[np.float64]:
+    """Flutter speed of a latent value: ``w`` (no hump), ``p - sqrt(-w)`` or ``+inf``."""
+    ww = np.asarray(w, dtype=float)
+    if math.isinf(peak):
+        return ww.copy()
+    with np.errstate(invalid="ignore"):
+        return np.where(ww < 0.0, peak - np.sqrt(np.maximum(-ww, 0.0)), np.inf)
 
 
 def clark_min_moments(mu: NDArray[np.float64], sd: NDArray[np.float64]
@@ -76,10 +106,17 @@ class PopulationMinOfNormals(FlutterSpeedDistribution):
         mechanism's flutter speed.
     weights : array_like (n_members,), optional
         Member weights (normalised); equal if omitted.
+    peaks : array_like (n_mechanisms,), optional
+        Peak speed of each mechanism whose Gaussian is on the hump latent
+        ``w = -(p - V)^2`` (``inf``: a plain normal on ``V``); default all ``inf``.
+    cross_prob : array_like (n_members, n_mechanisms), optional
+        Probability ``pi_ik`` that mechanism ``k`` crosses at all in member ``i`` (a
+        "hurdle" expert: ``sf_ik = 1 - pi_ik + pi_ik Phi(z_ik)``); default 1.
     """
 
     def __init__(self, means: ArrayLike, stds: ArrayLike,
-                 weights: ArrayLike | None = None) -> None:
+                 weights: ArrayLike | None = None, peaks: ArrayLike | None = None,
+                 cross_prob: ArrayLike | None = None) -> None:
         mu = finite_array("means", means, ndim=None)
         sd = finite_array("stds", stds, ndim=None)
         if mu.ndim == 1:
@@ -101,8 +138,41 @@ class PopulationMinOfNormals(FlutterSpeedDistribution):
                 raise InputError(f"weights must be {n} values >= 0 with a positive sum")
             w = w / w.sum()
         self.means, self.stds, self.weights = mu, sd, w
+        if peaks is None:
+            pk = np.full(mu.shape[1], np.inf)
+        else:
+            pk = np.asarray(peaks, dtype=float).reshape(-1)
+            if pk.shape != (mu.shape[1],) or np.any(np.isnan(pk)) or np.any(pk == -np.inf):
+                raise InputError(f"peaks must be {mu.shape[1]} speeds (inf: no hump), got "
+                                 f"{np.asarray(peaks).tolist()}")
+        self.peaks = pk
+        if cross_prob is None:
+            self.cross_prob = None
+        else:
+            pi = finite_array("cross_prob", cross_prob, ndim=None)
+            pi = pi.reshape(mu.shape) if pi.size == mu.size else pi
+            if pi.shape != mu.shape or np.any(pi < 0) or np.any(pi > 1):
+                raise InputError(f"cross_prob must be probabilities of shape {mu.shape}")
+            self.cross_prob = None if np.all(pi == 1.0) else pi
+        self._plain = bool(np.all(np.isinf(pk))) and self.cross_prob is None
         with np.errstate(divide="ignore"):
             self._logw = np.log(w)
+
+    def _z(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(mu_ik - g_k(x)) / s_ik``, shape (len(x), n_members, K)."""
+        if self._plain:
+            return np.asarray((self.means[None] - x[:, None, None]) / self.stds[None])
+        g = crossing_transform(x, self.peaks)[:, None, :]  # (m, 1, K)
+        return np.asarray((self.means[None] - g) / self.stds[None])
+
+    def _log_sf_k(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Per-mechanism log sf from ``z`` (m, n, K), with the hurdle ``pi``."""
+        lsf = special.log_ndtr(z)
+        if self.cross_prob is None:
+            return np.asarray(lsf)
+        with np.errstate(divide="ignore"):
+            return np.asarray(np.logaddexp(np.log1p(-self.cross_prob)[None],
+                                           np.log(self.cross_prob)[None] + lsf))
 
     # per-member log sf of each mechanism: (m, n, K)
     def _blocks(self, x: ArrayLike) -> tuple[NDArray[np.float64], tuple[int, ...], int]:
@@ -114,8 +184,8 @@ class PopulationMinOfNormals(FlutterSpeedDistribution):
         xs, shape, step = self._blocks(x)
         out = np.empty(xs.size)
         for s in range(0, xs.size, step):
-            z = (self.means[None] - xs[s:s + step, None, None]) / self.stds[None]
-            lsf = special.log_ndtr(z).sum(axis=2)  # (m, n)
+            z = self._z(xs[s:s + step])
+            lsf = self._log_sf_k(z).sum(axis=2)  # (m, n)
             out[s:s + step] = special.logsumexp(lsf + self._logw, axis=1)
         return _ret(out.reshape(shape))
 
@@ -123,8 +193,8 @@ class PopulationMinOfNormals(FlutterSpeedDistribution):
         xs, shape, step = self._blocks(x)
         out = np.empty(xs.size)
         for s in range(0, xs.size, step):
-            z = (self.means[None] - xs[s:s + step, None, None]) / self.stds[None]
-            lsf = np.minimum(special.log_ndtr(z).sum(axis=2), 0.0)
+            z = self._z(xs[s:s + step])
+            lsf = np.minimum(self._log_sf_k(z).sum(axis=2), 0.0)
             lcdf = log1mexp(lsf)  # per member log(1 - prod sf): accurate far left
             with np.errstate(divide="ignore"):
                 out[s:s + step] = special.logsumexp(lcdf + self._logw, axis=1)
@@ -134,10 +204,16 @@ class PopulationMinOfNormals(FlutterSpeedDistribution):
         xs, shape, step = self._blocks(x)
         out = np.empty(xs.size)
         for s in range(0, xs.size, step):
-            z = (self.means[None] - xs[s:s + step, None, None]) / self.stds[None]
-            lsf_k = special.log_ndtr(z)  # (m, n, K)
+            xb = xs[s:s + step]
+            z = self._z(xb)
+            lsf_k = self._log_sf_k(z)  # (m, n, K)
             total = lsf_k.sum(axis=2, keepdims=True)
             lpdf_k = -0.5 * z * z - np.log(self.stds)[None] - _LOG_SQRT_2PI
+            if not self._plain:
+                with np.errstate(divide="ignore"):
+                    lpdf_k = lpdf_k + np.log(_crossing_slope(xb, self.peaks))[:, None, :]
+                    if self.cross_prob is not None:
+                        lpdf_k = lpdf_k + np.log(self.cross_prob)[None]
             terms = lpdf_k + total - lsf_k
             out[s:s + step] = special.logsumexp(
                 special.logsumexp(terms, axis=2) + self._logw, axis=1
@@ -148,11 +224,38 @@ class PopulationMinOfNormals(FlutterSpeedDistribution):
         n = positive_int("n", n)
         i = rng.choice(self.means.shape[0], size=n, p=self.weights)
         v = self.means[i] + self.stds[i] * rng.standard_normal((n, self.means.shape[1]))
+        if not self._plain:
+            v = np.column_stack([speed_of_latent(v[:, k], float(p))
+                                 for k, p in enumerate(self.peaks)])
+            if self.cross_prob is not None:
+                v = np.where(rng.random(v.shape) < self.cross_prob[i], v, np.inf)
         return np.asarray(v.min(axis=1), dtype=float)
 
+    def member_medians(self) -> NDArray[np.float64]:
+        """Per-member min over mechanisms of each mechanism's median speed."""
+        med = np.column_stack([speed_of_latent(self.means[:, k], float(p))
+                               for k, p in enumerate(self.peaks)])
+        return np.asarray(med.min(axis=1), dtype=float)
+
     def member_moments(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Per-member mean and std of the min (:func:`clark_min_moments`)."""
-        return clark_min_moments(self.means, self.stds)
+        """Per-member mean and std of the min (:func:`clark_min_moments`; with hump
+        mechanisms by quadrature of the survival function, ``inf`` where a member may
+        have no crossing at all)."""
+        if self._plain:
+            return clark_min_moments(self.means, self.stds)
+        lo, hi = self._bracket()
+        x = np.linspace(lo, hi, 801)
+        z = self._z(x)  # (801, n, K)
+        sf = np.exp(self._log_sf_k(z).sum(axis=2))  # (801, n)
+        dx = x[1] - x[0]
+        tr = (sf[1:] + sf[:-1]) * 0.5 * dx
+        m = lo + tr.sum(axis=0)
+        xm = 0.5 * (x[1:] + x[:-1])
+        m2 = lo * lo + 2.0 * np.sum(xm[:, None] * tr, axis=0)
+        inf = sf[-1] > 1e-12
+        mean = np.where(inf, np.inf, m)
+        std = np.where(inf, np.inf, np.sqrt(np.maximum(m2 - m * m, 0.0)))
+        return mean, std
 
     @property
     def mean(self) -> float:
@@ -166,15 +269,24 @@ class PopulationMinOfNormals(FlutterSpeedDistribution):
         return float(math.sqrt(max(m2 - self.mean**2, 0.0)))
 
     def _bracket(self) -> tuple[float, float]:
-        lo = float(np.min(self.means - 40 * self.stds))
-        hi = float(np.max(np.min(self.means + 40 * self.stds, axis=1)))
-        return lo, hi
+        if self._plain:
+            lo = float(np.min(self.means - 40 * self.stds))
+            hi = float(np.max(np.min(self.means + 40 * self.stds, axis=1)))
+            return lo, hi
+        low = np.column_stack([speed_of_latent(self.means[:, k] - 40 * self.stds[:, k], p)
+                               for k, p in enumerate(self.peaks)])
+        up = np.column_stack([np.minimum(speed_of_latent(self.means[:, k] + 40 * self.stds[:, k],
+                                                         p), p)
+                              for k, p in enumerate(self.peaks)])
+        return float(np.min(low)), float(np.max(np.min(up, axis=1)))
 
     def breakpoints(self) -> NDArray[np.float64]:
-        m, _ = self.member_moments()
+        m = self.member_moments()[0] if self._plain else self.member_medians()
+        m = m[np.isfinite(m)]
         if m.size <= 50:
             return np.unique(m)
         return np.quantile(m, np.linspace(0.0, 1.0, 51))
 
 
-__all__ = ["PopulationMinOfNormals", "clark_min_moments"]
+__all__ = ["PopulationMinOfNormals", "clark_min_moments", "crossing_transform",
+           "speed_of_latent"]

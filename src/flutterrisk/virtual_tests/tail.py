@@ -269,6 +269,10 @@ class TailEvaluator:
             "speed_kind": str(self.side.get("speed_kind", "TAS")),
             "matched_mach": (float("nan") if self.matched_settings() is None
                              else self.matched_settings()["mach"]),  # type: ignore[index]
+            # top of the analysed speed range: a mechanism with no crossing below it is
+            # "not found" (NaN), a censored "V > v_max" for the surrogates
+            "v_max": (float("nan") if self.matched_settings() is None
+                      else self.matched_settings()["v_max_eas"]),  # type: ignore[index]
         }
 
     def matched_settings(self) -> dict[str, Any] | None:
