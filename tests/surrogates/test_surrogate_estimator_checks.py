@@ -19,6 +19,8 @@ from flutterrisk.surrogates import (
     OutOfDomainWarning,
 )
 from flutterrisk.surrogates._sklearn_checks import expected_failed_checks
+from flutterrisk.surrogates.crossing import HumpCrossingRegressor
+from flutterrisk.surrogates.linear import LinearFlutterRegressor
 
 # Fixed kernel hyper-parameters keep the ~50 checks x 4 estimators fast (the
 # marginal-likelihood optimisation is scikit-learn's own); the default, optimised
@@ -30,6 +32,9 @@ ESTIMATORS = [
     FlutterGPRegressor(kernel=_FIXED, reduction="pls", n_components=1, random_state=0),
     MinOfExpertsGP(_FAST_GP, random_state=0),
     MixtureOfExpertsGP(_FAST_GP, random_state=0),
+    LinearFlutterRegressor(),
+    HumpCrossingRegressor(random_state=0),
+    MinOfExpertsGP(HumpCrossingRegressor(), random_state=0),
 ]
 DEFAULTS = [
     FlutterGPRegressor(random_state=0),

@@ -81,7 +81,8 @@ class _EvidenceRidge:
         yty = float(yc @ yc)
         lam, n = self.lam, self.n
         alpha, beta = 1.0, 1.0 / max(float(np.var(y)), 1e-300)
-        for _ in range(max(int(max_iter), 1)):
+        it = 0
+        for it in range(1, max(int(max_iter), 1) + 1):
             m = beta * b / (alpha + beta * lam)
             gamma = float(np.sum(beta * lam / (alpha + beta * lam)))
             sse = max(yty - 2.0 * float(m @ b) + float(np.sum(lam * m * m)), 0.0)
@@ -94,7 +95,8 @@ class _EvidenceRidge:
         m = beta * b / (alpha + beta * lam)
         coef = self.V @ m
         return {"coef": coef, "intercept": ym - float(self.z_mean @ coef), "alpha": alpha,
-                "beta": beta, "sigma_factor": self.V / np.sqrt(alpha + beta * lam)}
+                "beta": beta, "sigma_factor": self.V / np.sqrt(alpha + beta * lam),
+                "n_iter": it}
 
 
 class LinearFlutterRegressor(RegressorMixin, BaseEstimator):
@@ -125,6 +127,10 @@ class LinearFlutterRegressor(RegressorMixin, BaseEstimator):
         Posterior covariance of ``coef_``.
     noise_var_ : float
         Fitted noise variance [target units^2].
+    prior_precision_ : float
+        Fitted precision of the coefficients' prior.
+    n_iter_ : int
+        Evidence-maximisation iterations of the last fit.
     censored_ : ndarray of bool
         Which training targets were censored.
     y_train_imputed_ : ndarray
@@ -191,6 +197,7 @@ class LinearFlutterRegressor(RegressorMixin, BaseEstimator):
         self.sigma_ = self.sigma_factor_ @ self.sigma_factor_.T
         self.noise_var_ = float(1.0 / fit["beta"])
         self.prior_precision_ = float(fit["alpha"])
+        self.n_iter_ = int(fit["n_iter"])
 
     def _mean_std(self, Z: NDArray[np.float64]) -> tuple[NDArray[np.float64],
                                                        NDArray[np.float64]]:

@@ -52,7 +52,8 @@ def crossing_transform(x: ArrayLike, peaks: ArrayLike) -> NDArray[np.float64]:
     ``-(p_k - x)^2`` below ``p_k`` and ``0`` above."""
     xx = np.asarray(x, dtype=float)[..., None]
     pk = np.asarray(peaks, dtype=float)
-    hump = -np.square(np.clip(pk - xx, 0.0, None))
+    with np.errstate(invalid="ignore"):  # inf - inf where x and the peak are both inf
+        hump = -np.square(np.clip(pk - xx, 0.0, None))
     return np.asarray(np.where(np.isinf(pk), xx, hump), dtype=float)
 
 
