@@ -278,12 +278,18 @@ class HumpCrossingRegressor(RegressorMixin, BaseEstimator):
         median (at least ``sqrt(s_w)``, its value one latent standard deviation below
         the peak).
         """
+        if not return_std:
+            check_is_fitted(self, "expert_")
+            Xv = validate_data(self, X, dtype=np.float64, reset=False)
+            self.domain_.check(Xv, self.out_of_domain)
+            mean = np.asarray(self.expert_.predict(Xv), float)  # no std: the cheap path
+            if math.isinf(self.peak_):
+                return mean
+            return np.minimum(speed_of_latent(mean, self.peak_), self.peak_)
         mu, sd = self.latent_predictions(X)
         if math.isinf(self.peak_):
-            return (mu, sd) if return_std else mu
+            return mu, sd
         med = np.minimum(speed_of_latent(mu, self.peak_), self.peak_)
-        if not return_std:
-            return med
         s = sd / (2.0 * np.sqrt(np.maximum(-mu, sd)))
         return med, s
 

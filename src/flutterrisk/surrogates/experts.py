@@ -249,11 +249,13 @@ class MinOfExpertsGP(_ExpertsBase):
             mu, sd = self.expert_predictions(X)
             m, s = clark_min_moments(mu, sd)
             return (m, s) if return_std else m
+        if not return_std:
+            Xv = self._check_X(X)
+            return np.min(np.column_stack([e.predict(Xv) for e in self.experts_]), axis=1)
         med, sdv = self.expert_predictions(X)
         k = np.argmin(med, axis=1)
         rows = np.arange(med.shape[0])
-        m = med[rows, k]
-        return (m, sdv[rows, k]) if return_std else m
+        return med[rows, k], sdv[rows, k]
 
     def predict_mechanism_proba(self, X: ArrayLike) -> NDArray[np.float64]:
         """``P(mechanism k is the critical one)`` per row, (n_rows, n_classes).

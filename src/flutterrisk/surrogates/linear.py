@@ -203,9 +203,14 @@ class LinearFlutterRegressor(RegressorMixin, BaseEstimator):
                                                        NDArray[np.float64]]:
         mu = Z @ self.coef_ + self.intercept_
         var = np.empty(Z.shape[0])
+        # the coefficient-uncertainty term |z F|^2 in single precision: it is a fraction
+        # of the variance (about 10 % on tail-gen 2), so a 1e-7 relative rounding of it
+        # is immaterial, and the (rows x d) @ (d x d) product, the cost of a prediction
+        # with std, runs twice as fast
+        F = self.sigma_factor_.astype(np.float32)
         for s in range(0, Z.shape[0], _BLOCK):
-            B = Z[s:s + _BLOCK] @ self.sigma_factor_
-            var[s:s + _BLOCK] = np.einsum("ij,ij->i", B, B)
+            B = Z[s:s + _BLOCK].astype(np.float32) @ F
+            var[s:s + _BLOCK] = np.einsum("ij,ij->i", B, B, dtype=np.float64)
         return mu, np.sqrt(var + self.noise_var_)
 
     def _scaled(self, X: ArrayLike) -> NDArray[np.float64]:

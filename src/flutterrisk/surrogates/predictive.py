@@ -168,12 +168,13 @@ class PopulationMinOfNormals(FlutterSpeedDistribution):
 
     def _log_sf_k(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
         """Per-mechanism log sf from ``z`` (m, n, K), with the hurdle ``pi``."""
-        lsf = special.log_ndtr(z)
         if self.cross_prob is None:
-            return np.asarray(lsf)
+            return np.asarray(special.log_ndtr(z))
+        # log(1 - pi Phi(-z)) from log(pi Phi(-z)): exact in the far tail, where the
+        # sum (1 - pi) + pi Phi(z) would round to 1 - pi
         with np.errstate(divide="ignore"):
-            return np.asarray(np.logaddexp(np.log1p(-self.cross_prob)[None],
-                                           np.log(self.cross_prob)[None] + lsf))
+            lcdf = np.log(self.cross_prob)[None] + special.log_ndtr(-z)
+        return np.asarray(log1mexp(np.minimum(lcdf, 0.0)))
 
     # per-member log sf of each mechanism: (m, n, K)
     def _blocks(self, x: ArrayLike) -> tuple[NDArray[np.float64], tuple[int, ...], int]:
