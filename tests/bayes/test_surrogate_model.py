@@ -377,3 +377,76 @@ def test_recovery_over_replicates(toy) -> None:
     assert np.all(np.abs(zz) < 4.0), zz
     assert cover.mean() >= 0.75, cover.mean()
     assert 0.45 <= np.mean(zz**2) <= 1.55, np.mean(zz**2)
+
+
+# ------------------------------------------------------- hump / hurdle linear experts
+def _hump_surrogate():
+    """Min of a hump-latent expert (w = -4 + 2 x0 + x1, peak 10, no crossing where
+    w >= 0) and a hurdle expert (V = 9.3 + 0.1 x2, missing with a probability rising with
+    x3), both on LinearFlutterRegressor, 4 features; the truth as in
+    tests/surrogates/test_surrogate_linear_crossing.py."""
+    from flutterrisk.surrogates.crossing import HumpCrossingRegressor
+
+    rng = np.random.default_rng(0)
+    X = rng.standard_normal((1200, 4))
+    w = -4.0 + 2.0 * X[:, 0] + X[:, 1] + 0.05 * rng.standard_normal(1200)
+    v1 = np.where(w < 0, 10.0 - np.sqrt(np.maximum(-w, 0.0)), np.nan)
+    v2 = 9.3 + 0.1 * X[:, 2] + 0.02 * rng.standard_normal(1200)
+    v2 = np.where(rng.random(1200) < 1 / (1 + np.exp(3.0 - 2.0 * X[:, 3])), np.nan, v2)
+    from flutterrisk.surrogates import MinOfExpertsGP
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return MinOfExpertsGP(HumpCrossingRegressor(), v_max=20.0, random_state=0).fit(
+            X, np.c_[v1, v2], class_names=["hump", "hurdle"])
+
+
+def test_log_density_hump_and_hurdle_experts() -> None:
+    """logp of the PyMC model with a min of a hump and a hurdle linear expert = the
+    NumPy PopulationMinOfNormals density of the same member (exact latent transform,
+    crossing probability), Clark scaling from the experts' delta-method moments, and
+    the data terms; the mechanism probabilities at the latent speed as NumPy's."""
+    sur = _hump_surrogate()
+    forms = [e.model_form_ for e in sur.experts_]
+    assert forms[0] not in ("none", "hurdle") and forms[1] == "hurdle"
+    data = FleetData(1, 2, [FlightTest(0, 1, 0.98)])
+    model = build_surrogate_fleet_model(sur, data, priors=HierarchicalPriors(learn=False),
+                                        v_ref=9.0)
+    info = model._flutterrisk_surrogate
+    assert info["n_reduced"] == 4
+    for s0, vz in ((0.3, 0.4), (-0.5, -0.8), (0.8, 1.2)):
+        s = np.full((1, info["n_reduced"]), s0)
+        y = np.array([0.97])
+        logp = model.compile_logp(jacobian=False)(
+            {"y_interval__": np.log(y), "features_reduced": s, "v_std": np.array([vz])})
+        x = info["m0"] + s @ info["Q"].T @ info["L"].T
+        mu_v, sd_v = sur.expert_predictions(x)  # delta-method moments, as the sampler's
+        r = np.sqrt(np.maximum(-sur.expert_latents(x)[0][:, 0], sur.expert_latents(x)[1][:, 0]))
+        mu_v[:, 0] = sur.experts_[0].peak_ - r
+        m, sdev = clark_min_moments(mu_v, sd_v)
+        v = m + sdev * vz
+        dist = sur.predictive_distribution(x)
+        dens = float(dist.logpdf(v[0])) + np.log(sdev[0])
+        ref = _truncnorm_logpdf(y, 0.9, 0.09).sum() + stats.norm.logpdf(s).sum() + dens
+        xx = y[0] * v[0] / 9.0
+        ref += stats.norm(xx, 0.01 * xx).logpdf(0.98)
+        assert logp == pytest.approx(ref, rel=1e-7, abs=1e-6), (s0, vz)
+
+
+@pytest.mark.slow
+def test_nuts_with_hump_and_hurdle_experts() -> None:
+    """NUTS samples the model with the hump / hurdle min of experts (2 chains x 300
+    draws from the default start): no divergences, r_hat <= 1.05 (600 draws); ~200 s
+    under load (the untested-aircraft POF sums a 20,000-point speed grid per step)."""
+    sur = _hump_surrogate()
+    data = FleetData(1, 2, [FlightTest(0, 0, 1.0), FlightTest(0, 1, 0.85, censored=True)])
+    model = build_surrogate_fleet_model(sur, data, priors=HierarchicalPriors(learn=False))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        post = sample_surrogate_fleet_model(model, draws=300, tune=300, chains=2, cores=1,
+                                            seed=3)
+    d = post.diagnostics
+    assert d["step_methods"] == ["NUTS"] and d["divergences"] == 0, d
+    assert d["max_rhat"] <= 1.05, d
+    p = post.idata.posterior["p_mechanism"].values
+    assert np.allclose(p.sum(axis=-1), 1.0)

@@ -174,6 +174,8 @@ class FeaturePrior:
 
 def _kind(surrogate: Any) -> str:
     from flutterrisk.surrogates import FlutterGPRegressor, MinOfExpertsGP, MixtureOfExpertsGP
+    from flutterrisk.surrogates.crossing import HumpCrossingRegressor
+    from flutterrisk.surrogates.linear import LinearFlutterRegressor
 
     if isinstance(surrogate, FlutterGPRegressor):
         if not hasattr(surrogate, "gp_"):
@@ -182,12 +184,17 @@ def _kind(surrogate: Any) -> str:
     if isinstance(surrogate, MinOfExpertsGP | MixtureOfExpertsGP):
         if not hasattr(surrogate, "experts_"):
             raise InputError("the flutter-speed surrogate is not fitted")
-        bad = [type(e).__name__ for e in surrogate.experts_
-               if not isinstance(e, FlutterGPRegressor)]
+        kind = "min-of-experts" if isinstance(surrogate, MinOfExpertsGP) else "mixture"
+        ok = (FlutterGPRegressor,) if kind == "mixture" else (
+            FlutterGPRegressor, LinearFlutterRegressor, HumpCrossingRegressor)
+        bad = [type(e).__name__ for e in surrogate.experts_ if not isinstance(e, ok)
+               or (isinstance(e, HumpCrossingRegressor)
+                   and not isinstance(e.expert_, LinearFlutterRegressor))]
         if bad:
-            raise InputError(f"the experts must be FlutterGPRegressor to be expressed in "
-                             f"PyTensor, got {bad}")
-        return "min-of-experts" if isinstance(surrogate, MinOfExpertsGP) else "mixture"
+            raise InputError(f"the experts of a {kind} must be "
+                             f"{' or '.join(c.__name__ for c in ok)} (hump experts on a "
+                             f"LinearFlutterRegressor) to be expressed in PyTensor, got {bad}")
+        return kind
     raise InputError(f"surrogate must be a fitted FlutterGPRegressor, MinOfExpertsGP or "
                      f"MixtureOfExpertsGP, got {type(surrogate).__name__}")
 
@@ -288,6 +295,122 @@ def _clark_pt(mu: Any, sd: Any, K: int) -> tuple[Any, Any]:
     return mean, pt.sqrt(var)
 
 
+def _logit_map(clf: Any, d: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(beta (d, 1), beta0 (1,))``: the logit of class 1 of a binary
+    ``StandardScaler + LogisticRegression`` (a hurdle's "crosses at all")."""
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    steps = clf.steps if isinstance(clf, Pipeline) else [("clf", clf)]
+    sc, last = [t for _, t in steps[:-1]], steps[-1][1]
+    if (not isinstance(last, LogisticRegression) or len(sc) > 1
+            or any(not isinstance(t, StandardScaler) for t in sc)
+            or list(last.classes_) != [0, 1]):
+        raise InputError(f"a hurdle classifier inside PyMC must be StandardScaler + binary "
+                         f"LogisticRegression, got {clf!r}")
+    mean = np.asarray(sc[0].mean_, float) if sc else np.zeros(d)
+    scale = np.asarray(sc[0].scale_, float) if sc else np.ones(d)
+    coef = np.asarray(last.coef_, float)[0]
+    return (coef / scale)[:, None], np.asarray(last.intercept_, float) - (mean / scale) @ coef
+
+
+class _ExpertExpr:
+    """One expert of a min of experts as PyTensor functions of its inputs.
+
+    ``form``: ``"gp"`` (a :class:`FlutterGPRegressor` of the speed), ``"linear"``
+    (a :class:`LinearFlutterRegressor` of the speed), ``"hump"`` (a
+    :class:`HumpCrossingRegressor`'s linear latent ``w = -(p - V)^2``) or ``"hurdle"``
+    (its linear speed model times ``pi(x)``, the logistic probability of a crossing).
+    Densities as :class:`~flutterrisk.surrogates.predictive.PopulationMinOfNormals`::
+
+        hump:    ln f(v) = ln phi((g - mu) / s) - ln s + ln(2 (p - v)),  g = -(p - v)^2
+                 ln sf(v) = ln Phi((mu - g) / s)      (P(w > g): includes no crossing)
+        hurdle:  ln f(v) = ln pi + ln N(v; mu, s^2),  ln sf(v) = ln(1 - pi Phi((v - mu)/s))
+
+    Above the peak (``v >= p``) the hump's density is ``~0`` (``p - v`` is floored at
+    1e-300, which keeps the expression and its gradient finite).
+    """
+
+    def __init__(self, est: Any, d: int) -> None:
+        from flutterrisk.surrogates import FlutterGPRegressor
+        from flutterrisk.surrogates.linear import LinearFlutterRegressor
+
+        self.est = est
+        self.peak = math.inf
+        self.logit: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        if isinstance(est, FlutterGPRegressor):
+            self.form, self.base = "gp", est
+        elif isinstance(est, LinearFlutterRegressor):
+            self.form, self.base = "linear", est
+        else:  # HumpCrossingRegressor on a LinearFlutterRegressor (checked by _kind)
+            self.base = est.expert_
+            if est.hurdle_:
+                self.form = "hurdle"
+                self.logit = _logit_map(est.classifier_, d)
+            elif math.isfinite(est.peak_):
+                self.form, self.peak = "hump", float(est.peak_)
+            else:
+                self.form = "linear"
+
+    def input_maps(self) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+        """The affine maps ``x A + b`` the expert reads the features through."""
+        from flutterrisk.surrogates.pytensor_gp import gp_input_map
+
+        if self.form == "gp":
+            return [gp_input_map(self.base)]
+        A = np.diag(1.0 / self.base.x_scale_)
+        out = [(A, -self.base.x_mean_ / self.base.x_scale_)]
+        if self.logit is not None:
+            out.append((self.logit[0], self.logit[1]))
+        return out
+
+    def latent(self, ts: list[Any]) -> dict[str, Any]:
+        """Mean, sd (latent or speed) and ``ln pi`` at the mapped inputs ``ts``."""
+        import pytensor.tensor as pt
+
+        from flutterrisk.surrogates.pytensor_gp import gp_mean_var_reduced
+
+        if self.form == "gp":
+            mean, var = gp_mean_var_reduced(self.base, ts[0])
+            return {"mu": mean, "sd": pt.sqrt(var), "lpi": None}
+        b = self.base
+        mean = pt.dot(ts[0], b.coef_) + b.intercept_
+        var = b.noise_var_ + pt.sum(pt.dot(ts[0], b.sigma_factor_) ** 2, axis=1)
+        lpi = -pt.softplus(-ts[1][:, 0]) if self.logit is not None else None
+        return {"mu": mean, "sd": pt.sqrt(var), "lpi": lpi}
+
+    def speed_moments(self, part: dict[str, Any]) -> tuple[Any, Any]:
+        """Normal approximation of the expert's speed (for the sampler's scaling only)."""
+        import pytensor.tensor as pt
+
+        if self.form != "hump":
+            return part["mu"], part["sd"]
+        r = pt.sqrt(pt.maximum(-part["mu"], part["sd"]))
+        return self.peak - r, part["sd"] / (2.0 * r)
+
+    def logpdf_logsf(self, v: Any, part: dict[str, Any]) -> tuple[Any, Any]:
+        import pytensor.tensor as pt
+        from pymc.distributions.dist_math import normal_lccdf, normal_lcdf
+
+        mu, sd = part["mu"], part["sd"]
+        if self.form == "hump":
+            dv = pt.maximum(self.peak - v, 1e-300)
+            g = -dv * dv
+            return (_normal_logpdf(g, mu, sd) + pt.log(2.0 * dv), normal_lccdf(mu, sd, g))
+        lpdf, lsf = _normal_logpdf(v, mu, sd), normal_lccdf(mu, sd, v)
+        if part["lpi"] is None:
+            return lpdf, lsf
+        lpi = part["lpi"]
+        return lpdf + lpi, pt.log1mexp(pt.minimum(lpi + normal_lcdf(mu, sd, v), 0.0))
+
+
+def _feature_scaling(est: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Mean and scale of the training features of an expert (the default prior)."""
+    inner = getattr(est, "expert_", est)
+    return np.asarray(inner.x_mean_, float), np.asarray(inner.x_scale_, float)
+
+
 class _SurrogateExpr:
     """The surrogates of a model as functions of the reduced features ``s``."""
 
@@ -321,10 +444,18 @@ class _SurrogateExpr:
             names = [f"x{i}" for i in range(d)]
         self.feature_names = names
         if prior is None:
-            e0 = self.experts[0]
-            prior = FeaturePrior(e0.x_mean_, e0.x_scale_)
+            prior = FeaturePrior(*_feature_scaling(self.experts[0]))
         self.m0, self.L = prior.arrays(d)
-        maps = [gp_input_map(g) for g in [*self.experts, *self.freq.values()]]
+        self.generic = any(not isinstance(e, FlutterGPRegressor) for e in self.experts)
+        if self.generic:
+            # linear / hump / hurdle experts: each reads one or two affine maps
+            self.eexpr = [_ExpertExpr(e, d) for e in self.experts]
+            emaps = [em.input_maps() for em in self.eexpr]
+            self.n_maps = [len(m) for m in emaps]
+            maps = [mp for m in emaps for mp in m] + [gp_input_map(g)
+                                                     for g in self.freq.values()]
+        else:
+            maps = [gp_input_map(g) for g in [*self.experts, *self.freq.values()]]
         cols = [self.L.T @ A for A, _ in maps]
         self.clf = _classifier_map(surrogate, d) if self.kind == "mixture" else None
         if self.clf is not None:
@@ -354,8 +485,42 @@ class _SurrogateExpr:
         return mu, sd
 
     def frequency(self, q: str, s: Any) -> tuple[Any, Any]:
-        i = len(self.experts) + list(self.freq).index(q)
+        n_exp = sum(self.n_maps) if self.generic else len(self.experts)
+        i = n_exp + list(self.freq).index(q)
         return self._gp(self.freq[q], self.lin[i], s)
+
+    def _generic_parts(self, s: Any) -> list[dict[str, Any]]:
+        import pytensor.tensor as pt
+
+        out, j = [], 0
+        for em, k in zip(self.eexpr, self.n_maps):
+            ts = [pt.dot(s, self.lin[j + i].M) + self.lin[j + i].c for i in range(k)]
+            out.append(em.latent(ts))
+            j += k
+        return out
+
+    def _generic_speed(self, s: Any) -> dict[str, Any]:
+        """Min of linear / hump / hurdle experts: exact density, Clark-scaled sampler."""
+        import pytensor.tensor as pt
+
+        parts = self._generic_parts(s)
+        mom = [em.speed_moments(p) for em, p in zip(self.eexpr, parts)]
+        mu = pt.stack([m for m, _ in mom], axis=1)
+        sd = pt.stack([sv for _, sv in mom], axis=1)
+        m, sdev = _clark_pt(mu, sd, len(self.experts))
+
+        def per_expert(v: Any) -> tuple[Any, Any]:
+            res = [em.logpdf_logsf(v, p) for em, p in zip(self.eexpr, parts)]
+            return (pt.stack([r[0] for r in res], axis=1),
+                    pt.stack([r[1] for r in res], axis=1))
+
+        def fns(v: Any) -> tuple[Any, Any]:
+            lpdf_k, lsf_k = per_expert(v)
+            lsf = pt.sum(lsf_k, axis=1)
+            return pt.logsumexp(lpdf_k - lsf_k, axis=1) + lsf, lsf
+
+        return {"mu": mu, "sd": sd, "mean": m, "std": sdev, "logpdf_logsf": fns,
+                "per_expert": per_expert}
 
     def log_weights(self, s: Any) -> Any:
         """Mixture: log class probabilities (n, K)."""
@@ -382,6 +547,8 @@ class _SurrogateExpr:
         """Moments and the log density/survival functions of the critical speed at ``s``."""
         import pytensor.tensor as pt
 
+        if self.generic:
+            return self._generic_speed(s)
         mu, sd = self.expert_moments(s)
         K = len(self.experts)
         if self.kind == "gp":
@@ -410,6 +577,10 @@ class _SurrogateExpr:
         import pytensor.tensor as pt
         from pymc.distributions.dist_math import normal_lccdf
 
+        if "per_expert" in parts:
+            lpdf_k, lsf_k = parts["per_expert"](v)
+            a = lpdf_k - lsf_k + pt.sum(lsf_k, axis=1, keepdims=True)
+            return pt.exp(a - pt.logsumexp(a, axis=1, keepdims=True))
         mu, sd = parts["mu"], parts["sd"]
         vv = v[:, None]
         lpdf = _normal_logpdf(vv, mu, sd)
@@ -455,6 +626,16 @@ def _pop_grid(dist: Any, kind: str, max_points: int = 20_000
     from flutterrisk.reliability.distributions import NormalMixture
     from flutterrisk.surrogates.predictive import PopulationMinOfNormals
 
+    if isinstance(dist, PopulationMinOfNormals) and not dist._plain:
+        # hump latents / hurdles: the grid from the distribution's own bracket, at the
+        # most points (the members' speed scales are not their latent sds)
+        lo, hi = dist._bracket()
+        v = np.linspace(lo, hi, max_points)
+        w = np.full(max_points, (hi - lo) / (max_points - 1))
+        w[[0, -1]] *= 0.5
+        lw = np.log(w) + np.asarray(dist.logpdf(v), dtype=float)
+        lw -= special.logsumexp(lw)
+        return v, lw, 0.0
     mu, sd = dist.means, dist.stds
     lo = float(np.min(mu - 12 * sd))
     hi = (float(np.max(np.min(mu + 8 * sd, axis=1))) if kind == "min-of-experts"
@@ -568,6 +749,8 @@ def build_surrogate_fleet_model(
     dist, _ = expr.population(n_population, int(population_seed))
     if v_ref is None:
         v_ref = float(dist.mean)
+        if not math.isfinite(v_ref):  # members that may not cross at all: the median
+            v_ref = float(np.median(dist.member_medians()))
     v_ref = positive("v_ref", v_ref)
     grid_v, grid_lw, sd_floor = _pop_grid(dist, expr.kind)
 
@@ -652,7 +835,8 @@ def build_surrogate_fleet_model(
                   observed=arr["rec_value"], dims="record")
     model._flutterrisk_surrogate = {  # what the posterior summaries need
         "v_ref": v_ref, "kind": expr.kind, "n_reduced": expr.r, "slots": slots,
-        "population_mean": float(dist.mean), "population_sd_floor": sd_floor, "Q": expr.Q,
+        "population_mean": v_ref if not math.isfinite(float(dist.mean)) else float(dist.mean),
+        "population_sd_floor": sd_floor, "Q": expr.Q,
         "m0": expr.m0, "L": expr.L,
     }
     return model
