@@ -712,9 +712,27 @@ def retrain_surrogate(name: str | Path, runs: list[str | Path], *,
     return load_surrogate(folder), changes
 
 
-__all__ = ["ALLOWED_FLUTTERRISK_TYPES", "ALLOWED_MODULE_PREFIXES", "CARD_FILE", "EXPERTS",
-           "MODELS", "REDUCTIONS", "model_options",
-           "MODEL_FILE", "SCHEMA_VERSION", "SurrogateArtifact", "card_metrics",
-           "check_features", "check_trusted", "fit_model", "load_surrogate", "make_model",
-           "read_card", "resolve", "retrain_surrogate", "save_surrogate", "train_surrogate",
-           "validate_surrogate"]
+__all__ = [
+    "ALLOWED_FLUTTERRISK_TYPES",
+    "ALLOWED_MODULE_PREFIXES",
+    "CARD_FILE",
+    "EXPERTS",
+    "MODELS",
+    "MODEL_FILE",
+    "REDUCTIONS",
+    "SCHEMA_VERSION",
+    "SurrogateArtifact",
+    "card_metrics",
+    "check_features",
+    "check_trusted",
+    "fit_model",
+    "load_surrogate",
+    "make_model",
+    "model_options",
+    "read_card",
+    "resolve",
+    "retrain_surrogate",
+    "save_surrogate",
+    "train_surrogate",
+    "validate_surrogate",
+]

@@ -81,8 +81,8 @@ class _EvidenceRidge:
         yty = float(yc @ yc)
         lam, n = self.lam, self.n
         alpha, beta = 1.0, 1.0 / max(float(np.var(y)), 1e-300)
-        it = 0
-        for it in range(1, max(int(max_iter), 1) + 1):
+        n_iter = 0
+        for n_iter in range(1, max(int(max_iter), 1) + 1):  # noqa: B007 (reported)
             m = beta * b / (alpha + beta * lam)
             gamma = float(np.sum(beta * lam / (alpha + beta * lam)))
             sse = max(yty - 2.0 * float(m @ b) + float(np.sum(lam * m * m)), 0.0)
@@ -96,7 +96,7 @@ class _EvidenceRidge:
         coef = self.V @ m
         return {"coef": coef, "intercept": ym - float(self.z_mean @ coef), "alpha": alpha,
                 "beta": beta, "sigma_factor": self.V / np.sqrt(alpha + beta * lam),
-                "n_iter": it}
+                "n_iter": n_iter}
 
 
 class LinearFlutterRegressor(RegressorMixin, BaseEstimator):
