@@ -158,3 +158,48 @@ def test_active_replays_a_store(tmp_path: Path, capsys: pytest.CaptureFixture[st
     # a budget below the replayed run's solves stops it unconverged: exit 3
     assert _run(["surrogate", "active", "--runs", str(store), "--budget", "5", "--seed",
                  "3"]) == 3
+
+
+def test_train_options_reach_the_card(tmp_path: Path) -> None:
+    """--expert/--reduction/--n-components are kept on the card (and used by retrain)."""
+    runs = write_store(tmp_path / "runs.nc", 30, seed=1)
+    out, js = tmp_path / "s", tmp_path / "c.json"
+    assert _run(["surrogate", "train", str(runs), "--out", str(out), "--expert", "gp",
+                 "--reduction", "pls", "--n-components", "2", "--json", str(js)]) == 0
+    card = json.loads(js.read_text())
+    assert card["model_options"] == {"expert": "gp", "reduction": "pls", "n_components": 2}
+    expert = card["estimator"]["params"]["expert"]
+    assert expert["class"] == "flutterrisk.surrogates.gp.FlutterGPRegressor"
+    assert expert["params"]["reduction"] == "pls" and expert["params"]["n_components"] == 2
+    more = write_store(tmp_path / "more.nc", 20, seed=4)
+    assert _run(["surrogate", "retrain", str(out), str(more), "--json", str(js)]) == 0
+    assert json.loads(js.read_text())["model_options"] == card["model_options"]
+
+
+def test_cli_choices_are_the_librarys() -> None:
+    from flutterrisk.cli import surrogate as cli
+    from flutterrisk.surrogates import artifact
+
+    assert cli.EXPERTS == artifact.EXPERTS and cli.REDUCTIONS == artifact.REDUCTIONS
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["train", "r.nc", "--out", "s", "--expert", "kriging"], "invalid choice: 'kriging'"),
+    (["info", "s", "--expert", "gp"], "--expert: options of 'surrogate train'"),
+    (["retrain", "s", "r.nc", "--reduction", "pls"], "retrain keeps the card's options"),
+])
+def test_train_option_usage_errors(argv: list[str], message: str,
+                                   capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["surrogate", *argv])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_linear_expert_with_reduction_is_an_input_error(tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]
+                                                        ) -> None:
+    runs = write_store(tmp_path / "runs.nc", 30, seed=1)
+    assert _run(["surrogate", "train", str(runs), "--out", str(tmp_path / "s"),
+                 "--expert", "linear", "--reduction", "pls"]) == 1
+    assert "options of a GP expert" in capsys.readouterr().err
