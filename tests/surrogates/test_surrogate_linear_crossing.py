@@ -175,3 +175,14 @@ def test_min_of_experts_with_hump_expert_mechanism_probability() -> None:
     # the point prediction and the distribution agree on the bulk
     yt = np.minimum(np.where(np.isnan(y1), np.inf, y1), y2)
     assert q2(yt, model.predict(X)) > 0.98
+
+
+def test_far_left_tail_keeps_precision() -> None:
+    """Below 1e-308 the CDF of the min is the sum of the mechanisms' CDFs (log scale):
+    a plain normal N(10, 0.1^2) at 6 (z = -40) and a hurdle one; reference
+    ln Phi(-40) + ln pi from scipy's log_ndtr."""
+    from scipy import special
+
+    d = PopulationMinOfNormals([[10.0, 10.0]], [[0.1, 0.1]], cross_prob=[[1.0, 0.5]])
+    ref = float(np.logaddexp(special.log_ndtr(-40.0), special.log_ndtr(-40.0) + np.log(0.5)))
+    assert float(d.logcdf(6.0)) == pytest.approx(ref, rel=1e-12)

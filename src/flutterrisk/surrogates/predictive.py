@@ -198,6 +198,16 @@ class PopulationMinOfNormals(FlutterSpeedDistribution):
             z = self._z(xs[s:s + step])
             lsf = np.minimum(self._log_sf_k(z).sum(axis=2), 0.0)
             lcdf = log1mexp(lsf)  # per member log(1 - prod sf): accurate far left
+            # where every sf rounds to 1 (ln sf > -1e-12), 1 - prod(1 - F_k) = sum F_k to
+            # O(F^2): from the per-mechanism log F_k, which keep their precision below
+            # 1e-308 where ln sf underflows to 0
+            far = lsf > -1e-12
+            if far.any():
+                with np.errstate(divide="ignore"):
+                    lpk = special.log_ndtr(-z)
+                    if self.cross_prob is not None:
+                        lpk = lpk + np.log(self.cross_prob)[None]
+                lcdf = np.where(far, special.logsumexp(lpk, axis=2), lcdf)
             with np.errstate(divide="ignore"):
                 out[s:s + step] = special.logsumexp(lcdf + self._logw, axis=1)
         return _ret(out.reshape(shape))
