@@ -118,8 +118,10 @@ def main() -> None:
         met = validation_metrics(model, te.X, y, te.mechanism, v_max)
         dist = model.predictive_distribution(te.X)
         dists[label] = dist
-        pof = {str(m): float(np.exp(dist.logcdf(m * vd))) for m in MARGINS}
-        out["models"][label] = {"metrics": met, "pof": pof}
+        lp = {str(m): float(dist.logcdf(m * vd)) for m in MARGINS}
+        pof = {k: float(np.exp(v)) for k, v in lp.items()}
+        out["models"][label] = {"metrics": met, "pof": pof,
+                                "log10_pof": {k: v / math.log(10) for k, v in lp.items()}}
         per = met.get("per_mechanism", {})
         print(f"{label}: accuracy {met.get('class_accuracy')}, KS {met['ks_distance']:.4f}, "
               + ", ".join(f"{c} Q2 {v['q2']:.4f}" for c, v in per.items()))
@@ -127,10 +129,15 @@ def main() -> None:
     for m in MARGINS:
         d = out["pof_direct"][str(m)]
         print(f"  m = {m:.2f}: {d['pof']:.3g} [{d['ci95'][0]:.2g}, {d['ci95'][1]:.2g}] | "
-              + " | ".join(f"{out['models'][lbl]['pof'][str(m)]:.3g}" for lbl in models))
+              + " | ".join(_fmt(out["models"][lbl], m) for lbl in models))
     a.out_dir.mkdir(parents=True, exist_ok=True)
     write_json(a.out_dir / "summary.json", out, what="surrogate validation summary")
     _plots(a.out_dir, y[fin] / vd, dists, vd)
+
+
+def _fmt(entry: dict[str, Any], m: float) -> str:
+    pof, lg = entry["pof"][str(m)], entry["log10_pof"][str(m)]
+    return f"{pof:.3g}" if pof > 1e-300 else f"1e{lg:.0f}"
 
 
 def _plots(out: Path, v: np.ndarray, dists: dict[str, Any], vd: float) -> None:
