@@ -74,6 +74,29 @@ def truncated_normal_mean(mu: NDArray[np.float64], sd: NDArray[np.float64],
     return np.asarray(mu + sd * np.exp(log_mills), dtype=float)
 
 
+def scale_training_data(est: object, X: ArrayLike, y: ArrayLike, v_max: float | None
+                        ) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                   NDArray[np.float64], NDArray[np.bool_]]:
+    """Validated ``(X, y, Z, censored)`` of a fit, setting ``est.x_mean_``,
+    ``est.x_scale_`` (zero-spread features get scale 1) and ``est.censored_``.
+
+    ``Z`` is ``X`` scaled to zero mean, unit variance; ``y`` one-dimensional with NaN
+    for censored targets (:func:`check_targets`).
+    """
+    from sklearn.utils.validation import validate_data
+
+    Xv = validate_data(est, X, dtype=np.float64, ensure_min_samples=2)
+    yv = check_targets(y, Xv.shape[0], v_max)
+    if yv.ndim != 1:
+        raise InputError(f"y must be one-dimensional, got shape {yv.shape}")
+    mean = Xv.mean(axis=0)
+    sc = Xv.std(axis=0)
+    scale = np.where(sc > 0, sc, 1.0)
+    cens = np.isnan(yv)
+    est.x_mean_, est.x_scale_, est.censored_ = mean, scale, cens  # type: ignore[attr-defined]
+    return Xv, yv, (Xv - mean) / scale, cens
+
+
 class DomainBox:
     """Per-feature training box ``[min - tol*range, max + tol*range]``."""
 

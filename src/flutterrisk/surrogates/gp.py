@@ -44,7 +44,7 @@ from flutterrisk.reliability.distributions import NormalMixture
 from flutterrisk.surrogates._common import (
     DomainBox,
     check_domain_option,
-    check_targets,
+    scale_training_data,
     truncated_normal_mean,
 )
 
@@ -197,16 +197,7 @@ class FlutterGPRegressor(RegressorMixin, BaseEstimator):
         if self.n_components is not None and (int(self.n_components) != self.n_components
                                               or self.n_components < 1):
             raise InputError(f"n_components must be an integer >= 1, got {self.n_components!r}")
-        Xv = validate_data(self, X, dtype=np.float64, ensure_min_samples=2)
-        yv = check_targets(y, Xv.shape[0], self.v_max)
-        if yv.ndim != 1:
-            raise InputError(f"y must be one-dimensional, got shape {yv.shape}")
-        self.x_mean_ = Xv.mean(axis=0)
-        sc = Xv.std(axis=0)
-        self.x_scale_ = np.where(sc > 0, sc, 1.0)
-        Z = (Xv - self.x_mean_) / self.x_scale_
-        cens = np.isnan(yv)
-        self.censored_ = cens
+        Xv, yv, Z, cens = scale_training_data(self, X, y, self.v_max)
         yw = yv.copy()
         if cens.any():
             yw[cens] = float(self.v_max)  # type: ignore[arg-type]

@@ -44,7 +44,7 @@ from flutterrisk.reliability.distributions import NormalMixture
 from flutterrisk.surrogates._common import (
     DomainBox,
     check_domain_option,
-    check_targets,
+    scale_training_data,
     truncated_normal_mean,
 )
 
@@ -163,16 +163,7 @@ class LinearFlutterRegressor(RegressorMixin, BaseEstimator):
         if int(self.n_censor_iter) != self.n_censor_iter or self.n_censor_iter < 0:
             raise InputError(f"n_censor_iter must be an integer >= 0, got "
                              f"{self.n_censor_iter!r}")
-        Xv = validate_data(self, X, dtype=np.float64, ensure_min_samples=2)
-        yv = check_targets(y, Xv.shape[0], self.v_max)
-        if yv.ndim != 1:
-            raise InputError(f"y must be one-dimensional, got shape {yv.shape}")
-        self.x_mean_ = Xv.mean(axis=0)
-        sc = Xv.std(axis=0)
-        self.x_scale_ = np.where(sc > 0, sc, 1.0)
-        Z = (Xv - self.x_mean_) / self.x_scale_
-        cens = np.isnan(yv)
-        self.censored_ = cens
+        Xv, yv, Z, cens = scale_training_data(self, X, y, self.v_max)
         yw = yv.copy()
         if cens.any():
             c = float(self.v_max)  # type: ignore[arg-type]
