@@ -58,10 +58,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit, prange
 
 from flutterrisk.bayes import _blas
 from flutterrisk.bayes.data import FleetData
-from flutterrisk.bayes.pof_expr import log_fleet_pof_pt
+from flutterrisk.bayes.pof_expr import LOG_WEIGHTS, T_NODES, log_fleet_pof_pt
 from flutterrisk.checks import non_negative, positive, positive_int
 from flutterrisk.errors import InputError
 from flutterrisk.reliability.airspeed import FLAPS_EXTENDED, FLAPS_RETRACTED, Gumbel
@@ -85,6 +86,112 @@ def lognormal_params(mean: float, sd: float) -> tuple[float, float]:
     s2 = math.log1p((sd / mean) ** 2)
     return math.log(mean) - 0.5 * s2, math.sqrt(s2)
 
+
+
+@njit(cache=True)
+def _pof_term(y: float, cov: float, t: float, w: float, margin: float, mu: float,
+              beta: float) -> float:  # pragma: no cover - compiled by numba
+    """``w P_F(y (1 + cov t))`` of [E10]."""
+    s = (margin * y * (1.0 + cov * t) - mu) / beta
+    return w * -math.expm1(-math.exp(-max(s, -700.0)))
+
+
+@njit(parallel=True, cache=True)
+def _fleet_pof_kernel(y: Any, cov: Any, t: Any, lw: Any, margin: float, mu: float,
+                      beta: float) -> Any:  # pragma: no cover - compiled by numba
+    """``exp(log_fleet_pof)`` of :mod:`flutterrisk.bayes.pof_expr` for flat arrays ``y``
+    and ``cov`` (one value per posterior draw and fleet), parallel over them.
+
+    The same trapezoid nodes ``t``, log-weights ``lw`` and [E10] terms
+    ``f_k = w_k P_F(x_k)``. ``f_k`` is log-concave in ``t_k`` (the Gaussian weight times
+    the survival function of a Gumbel, whose density is log-concave), hence unimodal:
+    its peak is found by bisection on the node index and the sum taken outward from it,
+    each side until a term is below 1e-20 of the peak; by log-concavity the terms
+    beyond decay at least geometrically with ratio ``exp(-46 / 761)``, so the dropped
+    tail is < 4e-19 of the sum (below the rounding of a double). When the peak term is
+    below 1e-250 (POF near the underflow of a double), the full sum is taken in the log
+    form of ``pof_expr`` (``logsumexp(lw_k + ln P_F(x_k))``).
+    """
+    n = y.size
+    k = t.size
+    out = np.empty(n)
+    w = np.exp(lw)
+    for i in prange(n):
+        yi = y[i]
+        ci = cov[i]
+        lo = 0
+        hi = k - 1
+        while lo < hi:  # first index with f[j] >= f[j + 1]
+            mid = (lo + hi) // 2
+            if (_pof_term(yi, ci, t[mid], w[mid], margin, mu, beta)
+                    < _pof_term(yi, ci, t[mid + 1], w[mid + 1], margin, mu, beta)):
+                lo = mid + 1
+            else:
+                hi = mid
+        peak = _pof_term(yi, ci, t[lo], w[lo], margin, mu, beta)
+        if peak > 1e-250:
+            cut = 1e-20 * peak
+            acc = peak
+            for j in range(lo + 1, k):
+                f = _pof_term(yi, ci, t[j], w[j], margin, mu, beta)
+                acc += f
+                if f < cut:
+                    break
+            for j in range(lo - 1, -1, -1):
+                f = _pof_term(yi, ci, t[j], w[j], margin, mu, beta)
+                acc += f
+                if f < cut:
+                    break
+            out[i] = acc
+            continue
+        terms = np.empty(k)
+        top = -np.inf
+        for j in range(k):
+            s = (margin * yi * (1.0 + ci * t[j]) - mu) / beta
+            u = math.exp(-max(s, -700.0))
+            if s > 35.0:
+                lpf = -s - 0.5 * u
+            elif u < math.log(2.0):
+                lpf = math.log(-math.expm1(-u))
+            else:
+                lpf = math.log1p(-math.exp(-u))
+            terms[j] = lw[j] + lpf
+            top = max(top, terms[j])
+        if not np.isfinite(top):
+            out[i] = math.exp(top)
+            continue
+        tot = 0.0
+        for j in range(k):
+            tot += math.exp(terms[j] - top)
+        out[i] = math.exp(top + math.log(tot))
+    return out
+
+
+def fleet_pof_draws(y: Any, cov_x: Any, airspeed: Gumbel, margin: float) -> Any:
+    """Posterior (predictive) POF ``E_{X|Y, COV_X}[P_F(X)]`` of each draw and fleet.
+
+    The numba twin of :func:`flutterrisk.bayes.pof_expr.log_fleet_pof_pt` (same nodes and
+    terms; equal to 1e-12 relative, tests/bayes/test_model.py), evaluated after sampling
+    on the stored draws: about 10x cheaper than the PyTensor graph evaluated per draw
+    while sampling (issue 12).
+
+    Parameters
+    ----------
+    y : array, shape (..., fleet)
+        Systemic ratio of the certified design, units of ``V_DFS``.
+    cov_x : float or array, shape (...)
+        Aircraft COV of each draw (scalar when fixed).
+    airspeed : Gumbel
+        Life-maximum airspeed case.
+    margin : float
+        ``m`` of [E10].
+    """
+    yy = np.asarray(y, dtype=float)
+    cc = np.broadcast_to(np.asarray(cov_x, dtype=float)[..., None], yy.shape)
+    flat = _fleet_pof_kernel(np.ascontiguousarray(yy).ravel(),
+                             np.ascontiguousarray(cc).ravel(), T_NODES, LOG_WEIGHTS,
+                             float(margin), float(airspeed.mu), float(airspeed.beta))
+    return flat.reshape(yy.shape)
 
 @dataclass(frozen=True)
 class HierarchicalPriors:
@@ -202,7 +309,47 @@ def build_fleet_model(
             pm.Deterministic(name, pt.exp(log_fleet_pof_pt(yc, cov_x, g, margin)),
                              dims="fleet")
     model._flutterrisk_shape = (data.n_fleets, data.n_aircraft)  # checked by update
+    # what sample_fleet_model needs to compute the POF deterministics from the draws
+    model._flutterrisk_pof = {"margin": margin, "cov_x": None if priors.learn else priors.cov_x,
+                              "airspeed": dict(zip(POF_VARS, (flaps_retracted, flaps_extended)))}
     return model
+
+
+def add_pof_draws(idata: Any, model: Any, threads: int = 1) -> Any:
+    """Add the derived POFs (:data:`POF_VARS`, dims ``chain, draw, fleet``) to
+    ``idata.posterior``, from its ``y_certified`` and ``cov_x`` draws.
+
+    The values of the model's POF deterministics at each draw (the same [E10] average,
+    :func:`fleet_pof_draws`), computed on ``threads`` numba threads.
+
+    Parameters
+    ----------
+    idata : arviz.InferenceData (or DataTree)
+        Sampled from ``model`` (with ``y_certified`` and, when learned, ``cov_x``).
+    model : pymc.Model
+        From :func:`build_fleet_model`.
+    threads : int
+        Numba threads.
+    """
+    import numba
+    import xarray as xr
+
+    pof = getattr(model, "_flutterrisk_pof", None)
+    if pof is None:
+        raise InputError("model was not built by build_fleet_model (no POF definition)")
+    post = idata.posterior
+    yc = post["y_certified"]
+    cov: Any = pof["cov_x"] if pof["cov_x"] is not None else np.asarray(post["cov_x"].values)
+    old = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(positive_int("threads", threads),
+                                     numba.config.NUMBA_NUM_THREADS)))
+    try:
+        for name, airspeed in pof["airspeed"].items():
+            vals = fleet_pof_draws(np.asarray(yc.values), cov, airspeed, pof["margin"])
+            post[name] = xr.DataArray(vals, dims=yc.dims, coords=yc.coords)
+    finally:
+        numba.set_num_threads(old)
+    return idata
 
 
 def _dim_of(key: str) -> str:
@@ -242,7 +389,8 @@ class FleetPosterior:
         :func:`flutterrisk.bayes.diagnostics.diagnose`).
     sampler : str
     seconds : float
-        Wall time of ``pm.sample`` (including the sampler's compilation).
+        Wall time of ``pm.sample`` (including the sampler's compilation) and of the
+        derived POFs computed from its draws.
     """
 
     idata: Any
@@ -335,6 +483,15 @@ def sample_fleet_model(
     kw: dict[str, Any] = {}
     if sampler == "pymc":
         kw["compute_convergence_checks"] = False
+    else:
+        kw["nuts_sampler_kwargs"] = {"cores": cores}
+    pof = getattr(model, "_flutterrisk_pof", None)
+    if pof is not None:
+        # the POF deterministics are not traced per draw (for PyMC, in the main process,
+        # tuning draws included: 14 ms a draw, half the CPU of the benchmark); they are
+        # computed from the stored draws afterwards (add_pof_draws), same values
+        kw["var_names"] = [v.name for v in model.free_RVs] + [
+            v.name for v in model.deterministics if v.name not in POF_VARS]
     t0 = time.perf_counter()
     with model:
         idata = pm.sample(
@@ -342,6 +499,8 @@ def sample_fleet_model(
             target_accept=target_accept, progressbar=progressbar, nuts_sampler=sampler,
             **kw,
         )
+    if pof is not None:
+        add_pof_draws(idata, model, threads=cores)
     seconds = time.perf_counter() - t0
     diag = diagnose(idata, rhat_max=rhat_max, ess_min=ess_min)
     label = SAMPLER if sampler == "pymc" else "nutpie (pm.sample nuts_sampler='nutpie')"
