@@ -294,8 +294,7 @@ def build_fleet_model(
             sigma_y = pt.constant(priors.y_std)
             cov_x = pt.constant(priors.cov_x)
         y = pm.TruncatedNormal("y", mu_y, sigma_y, lower=0.0, dims="fleet")
-        x = pm.TruncatedNormal("x", y[:, None], cov_x * y[:, None], lower=0.0,
-                               dims=("fleet", "aircraft"))
+        x = _aircraft_ratios(d, y, cov_x, (data.n_fleets, data.n_aircraft))
         xo = x[d["meas_fleet"], d["meas_aircraft"]] * d["meas_factor"]
         pm.Normal("measured", mu=xo, sigma=e * xo, observed=d["meas_value"],
                   dims="measured_test")
@@ -350,6 +349,49 @@ def add_pof_draws(idata: Any, model: Any, threads: int = 1) -> Any:
     finally:
         numba.set_num_threads(old)
     return idata
+
+
+def _aircraft_ratios(d: dict[str, Any], y: Any, cov_x: Any, shape: tuple[int, int]) -> Any:
+    """``X_ij ~ Normal(Y_j, (COV_X Y_j)^2)`` truncated to ``X > 0``, sampled in mixed
+    coordinates: free ``x_raw`` (fleet, aircraft), deterministic ``x``.
+
+    An aircraft with a measured flight test (its ``X`` pinned to 1 % by the data) is
+    centred, ``X = exp(x_raw)`` (the log transform PyMC gives a truncated Normal, as
+    before); every other aircraft (untested, or only "no flutter up to V") is
+    non-centred, ``X = Y (1 + COV_X z)`` with ``z = softplus(x_raw + 1 / COV_X) - 1 / COV_X``
+    (a bijection of the real line onto ``z > -1 / COV_X``, i.e. ``X > 0``; ``z ~ x_raw``
+    for ``x_raw >> -25``). Centred, those aircraft move with ``COV_X`` and ``Y`` and make
+    the sampler's steps short (issue 12: depth-5 trees, ``cov_x`` the worst ESS). The
+    density is exactly the truncated Normal's with the Jacobian of each map:
+
+        centred:     ln N(X | Y, COV Y) - ln Phi(1 / COV) + x_raw
+        non-centred: ln N(z | 0, 1)     - ln Phi(1 / COV) + ln sigmoid(x_raw + 1 / COV)
+
+    (``dz / dx_raw = sigmoid``), so the posterior of every model variable is unchanged.
+    Which aircraft is centred follows the ``meas_*`` data containers, so
+    :func:`update_fleet_data` keeps it right.
+    """
+    import pymc as pm
+    import pytensor.tensor as pt
+    from pymc.distributions.dist_math import normal_lccdf
+
+    raw = pm.Flat("x_raw", dims=("fleet", "aircraft"))
+    centred = pt.set_subtensor(pt.zeros(shape, dtype="bool")[d["meas_fleet"],
+                                                             d["meas_aircraft"]], np.True_)
+    yy = y[:, None]
+    a = 1.0 / cov_x
+    xc = pt.exp(raw)
+    zp = pt.softplus(raw + a)  # z + 1 / COV_X > 0
+    z = zp - a
+    x = pm.Deterministic("x", pt.switch(centred, xc, yy * cov_x * zp),
+                         dims=("fleet", "aircraft"))
+    log_norm = normal_lccdf(0.0, 1.0, -a)  # ln Phi(1 / COV_X), the truncation
+    lp_c = -0.5 * ((xc - yy) / (cov_x * yy)) ** 2 - pt.log(cov_x * yy) + raw
+    lp_n = -0.5 * z**2 - pt.softplus(-(raw + a))
+    n = shape[0] * shape[1]
+    pm.Potential("x_prior", pt.switch(centred, lp_c, lp_n).sum()
+                 - n * (0.5 * math.log(2 * math.pi) + log_norm))
+    return x
 
 
 def _dim_of(key: str) -> str:
