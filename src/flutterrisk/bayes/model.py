@@ -73,6 +73,8 @@ from flutterrisk.reliability.pof import DEFAULT_MARGIN
 _blas.configure()
 
 SAMPLERS = ("pymc", "nutpie")
+#: PyTensor compile modes of PyMC's sampler
+BACKENDS = {"c": "FAST_RUN", "numba": "NUMBA"}
 SAMPLER = "PyMC NUTS (pm.sample), default start"
 POF_VARS = ("pof_flaps_retracted", "pof_flaps_extended")
 #: the ``pm.Data`` containers (name -> key of :meth:`FleetData.arrays`)
@@ -286,15 +288,15 @@ def build_fleet_model(
              for k, v in vals.items()}
         if priors.learn:
             m_mu, s_mu = lognormal_params(priors.y_mean, priors.mu_sd)
-            mu_y = pm.LogNormal("mu_y", m_mu, s_mu)
-            sigma_y = pm.LogNormal("sigma_y", math.log(priors.y_std), priors.log_sd)
-            cov_x = pm.LogNormal("cov_x", math.log(priors.cov_x), priors.log_sd)
+            mu_y = _lognormal_std("mu_y", m_mu, s_mu)
+            sigma_y = _lognormal_std("sigma_y", math.log(priors.y_std), priors.log_sd)
+            cov_x = _lognormal_std("cov_x", math.log(priors.cov_x), priors.log_sd)
         else:
             mu_y = pt.constant(priors.y_mean)
             sigma_y = pt.constant(priors.y_std)
             cov_x = pt.constant(priors.cov_x)
-        y = pm.TruncatedNormal("y", mu_y, sigma_y, lower=0.0, dims="fleet")
-        x = _aircraft_ratios(d, y, cov_x, (data.n_fleets, data.n_aircraft))
+        y = _fleet_ratios(mu_y, sigma_y, priors, data.n_fleets)
+        x = _aircraft_ratios(d, y, cov_x, (data.n_fleets, data.n_aircraft), e)
         xo = x[d["meas_fleet"], d["meas_aircraft"]] * d["meas_factor"]
         pm.Normal("measured", mu=xo, sigma=e * xo, observed=d["meas_value"],
                   dims="measured_test")
@@ -351,46 +353,90 @@ def add_pof_draws(idata: Any, model: Any, threads: int = 1) -> Any:
     return idata
 
 
-def _aircraft_ratios(d: dict[str, Any], y: Any, cov_x: Any, shape: tuple[int, int]) -> Any:
-    """``X_ij ~ Normal(Y_j, (COV_X Y_j)^2)`` truncated to ``X > 0``, sampled in mixed
-    coordinates: free ``x_raw`` (fleet, aircraft), deterministic ``x``.
+_LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
 
-    An aircraft with a measured flight test (its ``X`` pinned to 1 % by the data) is
-    centred, ``X = exp(x_raw)`` (the log transform PyMC gives a truncated Normal, as
-    before); every other aircraft (untested, or only "no flutter up to V") is
-    non-centred, ``X = Y (1 + COV_X z)`` with ``z = softplus(x_raw + 1 / COV_X) - 1 / COV_X``
-    (a bijection of the real line onto ``z > -1 / COV_X``, i.e. ``X > 0``; ``z ~ x_raw``
-    for ``x_raw >> -25``). Centred, those aircraft move with ``COV_X`` and ``Y`` and make
-    the sampler's steps short (issue 12: depth-5 trees, ``cov_x`` the worst ESS). The
-    density is exactly the truncated Normal's with the Jacobian of each map:
 
-        centred:     ln N(X | Y, COV Y) - ln Phi(1 / COV) + x_raw
+def _lognormal_std(name: str, mu: float, sigma: float) -> Any:
+    """``LogNormal(mu, sigma)`` as ``exp(mu + sigma r)``, free ``r = <name>_raw`` with the
+    standard Normal density (exactly the log-normal: ``p(v) dv = N(r) dr``)."""
+    import pymc as pm
+    import pytensor.tensor as pt
+
+    r = pm.Flat(f"{name}_raw")
+    pm.Potential(f"{name}_prior", -0.5 * r**2 - _LOG_SQRT_2PI)
+    return pm.Deterministic(name, pt.exp(mu + sigma * r))
+
+
+def _fleet_ratios(mu_y: Any, sigma_y: Any, priors: HierarchicalPriors, n: int) -> Any:
+    """``Y_j ~ Normal(mu_Y, sigma_Y)`` truncated to ``Y > 0``: deterministic ``y``, free
+    ``y_raw`` with ``ln Y = ln y_mean + s y_raw``, ``s = y_std / (2 y_mean)`` (0.05).
+
+    The log map PyMC uses for a truncated Normal, shifted and scaled so that ``y_raw``
+    is of order 1 (posterior sd 0.3-2: the fleets' ``ln Y`` have sd 0.015-0.1), as the
+    sampler's unit mass matrix before its first adaptation assumes. Density: the
+    truncated Normal's plus the Jacobian ``ln(s Y)``.
+    """
+    import pymc as pm
+    import pytensor.tensor as pt
+    from pymc.distributions.dist_math import normal_lccdf
+
+    scale = priors.y_std / (2 * priors.y_mean)
+    raw = pm.Flat("y_raw", dims="fleet")
+    log_y = math.log(priors.y_mean) + scale * raw
+    y = pm.Deterministic("y", pt.exp(log_y), dims="fleet")
+    lp = -0.5 * ((y - mu_y) / sigma_y) ** 2 + log_y  # + ln s, constant
+    norm = normal_lccdf(mu_y, sigma_y, 0.0)  # ln Phi(mu_Y / sigma_Y), the truncation
+    pm.Potential("y_prior", lp.sum() - n * (_LOG_SQRT_2PI + pt.log(sigma_y) + norm
+                                            - math.log(scale)))
+    return y
+
+
+def _aircraft_ratios(d: dict[str, Any], y: Any, cov_x: Any, shape: tuple[int, int],
+                     e: float) -> Any:
+    """``X_ij ~ Normal(Y_j, (COV_X Y_j)^2)`` truncated to ``X > 0``, in mixed coordinates:
+    free ``x_raw`` (fleet, aircraft), deterministic ``x``.
+
+    An aircraft with a measured flight test (its ``X`` pinned to ``e`` = 1 % by the data)
+    is centred, ``ln X = ln(v / F) + e x_raw`` (``v / F`` its measured value on design 0;
+    PyMC's log map of a truncated Normal, shifted and scaled to order 1); every other
+    aircraft (untested, or only "no flutter up to V") is non-centred,
+    ``X = Y (1 + COV_X z)`` with ``z = softplus(x_raw + 1 / COV_X) - 1 / COV_X`` (a
+    bijection of the real line onto ``z > -1 / COV_X``, i.e. ``X > 0``; ``z ~ x_raw`` for
+    ``x_raw >> -25``). Centred, those aircraft move with ``COV_X`` and ``Y`` (issue 12:
+    ``cov_x`` the worst ESS). The density is exactly the truncated Normal's with the
+    Jacobian of each map:
+
+        centred:     ln N(X | Y, COV Y) - ln Phi(1 / COV) + ln(e X)
         non-centred: ln N(z | 0, 1)     - ln Phi(1 / COV) + ln sigmoid(x_raw + 1 / COV)
 
     (``dz / dx_raw = sigmoid``), so the posterior of every model variable is unchanged.
-    Which aircraft is centred follows the ``meas_*`` data containers, so
-    :func:`update_fleet_data` keeps it right.
+    Which aircraft is centred, and its ``v / F``, follow the ``meas_*`` data containers,
+    so :func:`update_fleet_data` keeps them right.
     """
     import pymc as pm
     import pytensor.tensor as pt
     from pymc.distributions.dist_math import normal_lccdf
 
     raw = pm.Flat("x_raw", dims=("fleet", "aircraft"))
-    centred = pt.set_subtensor(pt.zeros(shape, dtype="bool")[d["meas_fleet"],
-                                                             d["meas_aircraft"]], np.True_)
+    mf, ma = d["meas_fleet"], d["meas_aircraft"]
+    centred = pt.set_subtensor(pt.zeros(shape, dtype="bool")[mf, ma], np.True_)
+    anchor = pt.set_subtensor(pt.zeros(shape)[mf, ma], pt.log(d["meas_value"]
+                                                              / d["meas_factor"]))
     yy = y[:, None]
     a = 1.0 / cov_x
-    xc = pt.exp(raw)
+    log_xc = anchor + e * raw
+    xc = pt.exp(log_xc)
     zp = pt.softplus(raw + a)  # z + 1 / COV_X > 0
     z = zp - a
     x = pm.Deterministic("x", pt.switch(centred, xc, yy * cov_x * zp),
                          dims=("fleet", "aircraft"))
     log_norm = normal_lccdf(0.0, 1.0, -a)  # ln Phi(1 / COV_X), the truncation
-    lp_c = -0.5 * ((xc - yy) / (cov_x * yy)) ** 2 - pt.log(cov_x * yy) + raw
+    lp_c = (-0.5 * ((xc - yy) / (cov_x * yy)) ** 2 - pt.log(cov_x * yy) + log_xc
+            + math.log(e))
     lp_n = -0.5 * z**2 - pt.softplus(-(raw + a))
     n = shape[0] * shape[1]
     pm.Potential("x_prior", pt.switch(centred, lp_c, lp_n).sum()
-                 - n * (0.5 * math.log(2 * math.pi) + log_norm))
+                 - n * (_LOG_SQRT_2PI + log_norm))
     return x
 
 
@@ -491,6 +537,7 @@ def sample_fleet_model(
     ess_min: float = 400.0,
     progressbar: bool = False,
     sampler: str = "pymc",
+    backend: str = "c",
 ) -> FleetPosterior:
     """Sample from the sampler's own default start and attach the ArviZ diagnostics.
 
@@ -509,6 +556,9 @@ def sample_fleet_model(
         Thresholds recorded in the diagnostics (``passed``).
     sampler : {"pymc", "nutpie"}
         ``nuts_sampler`` of ``pm.sample``.
+    backend : {"c", "numba"}
+        PyTensor backend of PyMC's logp and gradient (``"numba"``: ``mode="NUMBA"``);
+        nutpie always compiles with numba.
     """
     import pymc as pm
 
@@ -523,8 +573,11 @@ def sample_fleet_model(
     if sampler not in SAMPLERS:
         raise InputError(f"sampler must be one of {SAMPLERS}, got {sampler!r}")
     kw: dict[str, Any] = {}
+    if backend not in BACKENDS:
+        raise InputError(f"backend must be one of {tuple(BACKENDS)}, got {backend!r}")
     if sampler == "pymc":
         kw["compute_convergence_checks"] = False
+        kw["compile_kwargs"] = {"mode": BACKENDS[backend]}
     else:
         kw["nuts_sampler_kwargs"] = {"cores": cores}
     pof = getattr(model, "_flutterrisk_pof", None)
