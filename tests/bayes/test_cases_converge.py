@@ -40,5 +40,8 @@ def test_shipped_case_converges_short() -> None:
 @pytest.mark.parametrize("path", CASES, ids=[p.name for p in CASES])
 def test_every_shipped_case_converges(path: Path, seed: int) -> None:
     d = _run(path, seed, 1000, 4)["diagnostics"]
+    print(f"{path.name} seed {seed}: r_hat max {d['max_rhat']:.4f}, ESS bulk min "
+          f"{d['min_ess_bulk']:.0f}, tail min {d['min_ess_tail']:.0f}, divergences "
+          f"{d['divergences']}")
     assert d["max_rhat"] <= 1.01 and d["divergences"] == 0, d
     assert d["min_ess_bulk"] >= 400 and d["min_ess_tail"] >= 400, d

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy import stats
+from scipy import special, stats
 
 from flutterrisk.bayes.data import (
     FleetData,
@@ -59,10 +59,27 @@ def _truncnorm_logpdf(v, mu, sd):
     return stats.truncnorm.logpdf(v, -mu / sd, np.inf, loc=mu, scale=sd)
 
 
+def _raw_point(data: FleetData, y: np.ndarray, x: np.ndarray, cov: float) -> dict:
+    """The model's free coordinates (``y_raw``, ``x_raw``) of the ratios ``y``, ``x``
+    (inverse of the maps in flutterrisk.bayes.model, default priors: ln Y = ln 0.9 +
+    0.05 y_raw; measured aircraft ln X = ln(v / F) + e x_raw; others non-centred)."""
+    arr = data.arrays()
+    cen = np.zeros(x.shape, bool)
+    cen[arr["meas_fleet"], arr["meas_aircraft"]] = True
+    anchor = np.zeros(x.shape)
+    anchor[arr["meas_fleet"], arr["meas_aircraft"]] = np.log(arr["meas_value"]
+                                                             / arr["meas_factor"])
+    a = 1 / cov
+    zp = (x / y[:, None] - 1) / cov + a
+    raw = np.where(cen, (np.log(x) - anchor) / data.measurement_error,
+                   np.log(np.expm1(zp)) - a)
+    return {"y_raw": (np.log(y) - math.log(0.9)) / 0.05, "x_raw": raw}, cen, raw
+
+
 def test_log_likelihood_by_hand() -> None:
-    # logp of the model (no Jacobian) at a point = the terms written out with scipy.stats:
-    # truncated-Normal priors of Y and X, a measured test on design 1 (factor 1.05), a
-    # censored test and a record.
+    # logp of the model at a point of its free coordinates = the terms written out with
+    # scipy.stats: truncated-Normal priors of Y and X, a measured test on design 1 (factor
+    # 1.05), a censored test and a record, plus the Jacobian of each coordinate map.
     data = FleetData(2, 2, [FlightTest(0, 0, 1.01, design=1),
                             FlightTest(1, 1, 0.85, censored=True)],
                      [FleetRecord(1, 0.93, 0.02)], redesigns=[Redesign(0, 1, 1.05)])
@@ -70,14 +87,94 @@ def test_log_likelihood_by_hand() -> None:
     model = build_fleet_model(data, pr)
     y = np.array([0.95, 0.88])
     x = np.array([[0.97, 0.9], [0.86, 0.91]])
-    logp = model.compile_logp(jacobian=False)({"y_interval__": np.log(y),
-                                               "x_interval__": np.log(x)})
+    point, cen, raw = _raw_point(data, y, x, 0.04)
+    logp = model.compile_logp()(point)
     ref = _truncnorm_logpdf(y, 0.9, 0.09).sum()
     ref += _truncnorm_logpdf(x, y[:, None], 0.04 * y[:, None]).sum()
     ref += stats.norm(1.05 * x[0, 0], 0.01 * 1.05 * x[0, 0]).logpdf(1.01)
     ref += stats.norm(x[1, 1], 0.01 * x[1, 1]).logsf(0.85)  # censored: P(X_m > V)
     ref += stats.norm(y[1], 0.02).logpdf(0.93)
+    # Jacobians: dY/dy_raw = 0.05 Y; measured aircraft dX/dx_raw = e X, others
+    # Y COV sigmoid(x_raw + 1 / COV)
+    ref += np.log(0.05 * y).sum()
+    ref += np.where(cen, np.log(0.01 * x),
+                    np.log(y[:, None] * 0.04) + special.log_expit(raw + 25)).sum()
+    assert cen.tolist() == [[True, False], [False, False]]
     assert logp == pytest.approx(ref, rel=1e-9)
+
+
+def _reference_model(data: FleetData, pr: HierarchicalPriors):
+    """The model written with PyMC's own distributions (LogNormal hyperpriors,
+    TruncatedNormal Y and X, log transforms): what build_fleet_model must equal."""
+    import pymc as pm
+
+    v = data.arrays()
+    e = data.measurement_error
+    with pm.Model() as m:
+        mu = pm.LogNormal("mu_y", *lognormal_params(pr.y_mean, pr.mu_sd))
+        sg = pm.LogNormal("sigma_y", math.log(pr.y_std), pr.log_sd)
+        cv = pm.LogNormal("cov_x", math.log(pr.cov_x), pr.log_sd)
+        y = pm.TruncatedNormal("y", mu, sg, lower=0.0, shape=data.n_fleets)
+        x = pm.TruncatedNormal("x", y[:, None], cv * y[:, None], lower=0.0,
+                               shape=(data.n_fleets, data.n_aircraft))
+        xo = x[v["meas_fleet"], v["meas_aircraft"]] * v["meas_factor"]
+        pm.Normal("measured", mu=xo, sigma=e * xo, observed=v["meas_value"])
+        xc = x[v["cens_fleet"], v["cens_aircraft"]] * v["cens_factor"]
+        pm.Censored("no_flutter_up_to", pm.Normal.dist(mu=xc, sigma=e * xc), lower=None,
+                    upper=v["cens_value"], observed=v["cens_value"])
+        pm.Normal("fleet_record", mu=y[v["rec_fleet"]], sigma=v["rec_sd"],
+                  observed=v["rec_value"])
+    return m
+
+
+def test_standardised_coordinates_are_exactly_the_reference_model() -> None:
+    # issue 12 reparameterisation: at random points, logp in the sampler's coordinates =
+    # the PyMC-distribution model's logp (in its log coordinates) + ln |d old / d new|,
+    # to rounding: the same posterior of every variable.
+    data, _ = simulate_fleet_data(6, 3, rng=3)
+    data = FleetData(6, 3, [*data.tests, FlightTest(2, 1, 0.99, design=1)], data.records,
+                     redesigns=[Redesign(2, 1, 1.04)])
+    pr = HierarchicalPriors()
+    new = build_fleet_model(data, pr).compile_logp()
+    old = _reference_model(data, pr).compile_logp()
+    m_mu, s_mu = lognormal_params(pr.y_mean, pr.mu_sd)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        r = rng.standard_normal(3)
+        cov = math.exp(math.log(pr.cov_x) + pr.log_sd * r[2])
+        y = 0.9 * np.exp(0.05 * rng.standard_normal(6))
+        x = y[:, None] * (1 + cov * rng.standard_normal((6, 3)))
+        point, cen, raw = _raw_point(data, y, x, cov)
+        got = new({**point, "mu_y_raw": r[0], "sigma_y_raw": r[1], "cov_x_raw": r[2]})
+        ref = old({"mu_y_log__": m_mu + s_mu * r[0],
+                   "sigma_y_log__": math.log(pr.y_std) + pr.log_sd * r[1],
+                   "cov_x_log__": math.log(cov), "y_interval__": np.log(y),
+                   "x_interval__": np.log(x)})
+        # d ln(hyper)/dr = s; d ln Y/dy_raw = 0.05; measured d ln X/dx_raw = e; others
+        # d ln X/dx_raw = sigmoid(x_raw + 1/COV) / softplus(x_raw + 1/COV)
+        a = 1 / cov
+        jac = (math.log(s_mu) + 2 * math.log(pr.log_sd) + 6 * math.log(0.05)
+               + np.where(cen, math.log(0.01),
+                          special.log_expit(raw + a) - np.log(np.logaddexp(0, raw + a))).sum())
+        assert cen.sum() > 0 and (~cen).sum() > 0
+        assert got == pytest.approx(ref + jac, rel=1e-12, abs=1e-9)
+
+
+def test_pof_draws_equal_pof_expr() -> None:
+    # the numba twin (computed after sampling) = pof_expr's NumPy form, from POF ~ 1 to
+    # far below 1e-12, both Gumbel cases
+    from flutterrisk.bayes.model import fleet_pof_draws
+    from flutterrisk.reliability.airspeed import FLAPS_EXTENDED
+
+    rng = np.random.default_rng(1)
+    y = np.concatenate([np.linspace(0.3, 2.5, 300), 0.9 + 0.1 * rng.standard_normal(300)])
+    y = y.reshape(6, 100)
+    cov = np.abs(0.04 + 0.02 * rng.standard_normal(6))
+    for g in (FLAPS_RETRACTED, FLAPS_EXTENDED):
+        ref = np.exp(log_fleet_pof_np(y, cov[:, None], g, 1.15))
+        got = fleet_pof_draws(y, cov, g, 1.15)
+        assert ref.min() < 1e-20 and ref.max() > 0.5
+        np.testing.assert_allclose(got, ref, rtol=1e-12)
 
 
 def test_learned_hyperprior_of_mu_y_keeps_mean_and_sd() -> None:
@@ -99,7 +196,8 @@ def test_names_do_not_depend_on_the_data() -> None:
         assert dims["y"] == ("fleet",) and dims["x"] == ("fleet", "aircraft")
         assert all(dims[k] == ("fleet",) for k in ("y_certified", *POF_VARS))
     assert sets[0] == sets[1] == sets[2]
-    assert sets[0][0] == {"mu_y", "sigma_y", "cov_x", "y", "x"}
+    assert sets[0][0] == {"mu_y_raw", "sigma_y_raw", "cov_x_raw", "y_raw", "x_raw"}
+    assert {"mu_y", "sigma_y", "cov_x"} <= sets[0][1]
 
 
 def test_new_flight_test_updates_without_rebuilding() -> None:
@@ -109,8 +207,7 @@ def test_new_flight_test_updates_without_rebuilding() -> None:
                     [FleetRecord(0, 0.95, 0.03)], redesigns=[Redesign(1, 1, 1.02)])
     pr = HierarchicalPriors(learn=False)
     model = build_fleet_model(old, pr)
-    point = {"y_interval__": np.log([0.97, 0.93]),
-             "x_interval__": np.log([[1.0, 0.95], [0.9, 0.96]])}
+    point = {"y_raw": np.array([1.5, 0.7]), "x_raw": np.array([[0.3, -0.4], [1.1, 0.2]])}
     before = model.compile_logp()(point)
     update_fleet_data(model, new)
     assert model.compile_logp()(point) == pytest.approx(
@@ -152,6 +249,18 @@ def test_pof_deterministic_is_e10_average(fixed_posterior) -> None:
     got = post["pof_flaps_retracted"].values.ravel()
     np.testing.assert_allclose(got, np.exp(log_fleet_pof_np(y, 0.04, FLAPS_RETRACTED, 1.15)),
                                rtol=1e-9)
+
+
+def test_stored_pof_is_the_model_deterministic(fixed_posterior) -> None:
+    # the POFs added after sampling = the model's PyTensor deterministic at those draws
+    post = fixed_posterior.idata.posterior
+    model = build_fleet_model(SMALL, HierarchicalPriors(learn=False))
+    fn = model.compile_fn(inputs=model.free_RVs, outs=model["pof_flaps_extended"],
+                          on_unused_input="ignore")
+    for c, dr in [(0, 0), (1, 500), (0, 999)]:
+        point = {k: post[k].values[c, dr] for k in ("y_raw", "x_raw")}
+        np.testing.assert_allclose(post["pof_flaps_extended"].values[c, dr], fn(point),
+                                   rtol=1e-12)
 
 
 def test_netcdf_round_trip(fixed_posterior, tmp_path) -> None:
@@ -250,6 +359,8 @@ def test_benchmark_data_converges_from_default_start(seed: int) -> None:
         (lambda: sample_fleet_model(build_fleet_model(FleetData(1, 1)), draws=0), "draws"),
         (lambda: sample_fleet_model(build_fleet_model(FleetData(1, 1)), sampler="x"),
          "sampler"),
+        (lambda: sample_fleet_model(build_fleet_model(FleetData(1, 1)), backend="jax"),
+         "backend"),
         (lambda: build_fleet_model([]), "FleetData"),
     ],
 )

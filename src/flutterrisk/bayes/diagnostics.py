@@ -13,8 +13,11 @@ from typing import Any
 
 import numpy as np
 
-#: variables checked by default: every free variable, the ratios and the derived POF
-DEFAULT_VARS = ("mu_y", "sigma_y", "cov_x", "y", "x", "y_certified",
+#: variables checked by default: every free variable of the fleet model (the
+#: standardised ``*_raw`` coordinates the sampler moves in), the hyperparameters and
+#: ratios they map to, and the derived POF
+DEFAULT_VARS = ("mu_y_raw", "sigma_y_raw", "cov_x_raw", "y_raw", "x_raw",
+                "mu_y", "sigma_y", "cov_x", "y", "x", "y_certified",
                 "pof_flaps_retracted", "pof_flaps_extended")
 
 
