@@ -27,13 +27,14 @@ from flutterrisk.bayes.model import build_fleet_model, sample_fleet_model
 
 
 def run(sampler: str, n_fleets: int, draws: int, chains: int, cores: int,
-        target_accept: float, seed: int) -> dict:
+        target_accept: float, seed: int, tune: int, backend: str) -> dict:
     data, truth = simulate_fleet_data(n_fleets, 3, rng=2026)
     ru0 = [resource.getrusage(w) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
     t0 = time.perf_counter()
     model = build_fleet_model(data)
-    post = sample_fleet_model(model, draws=draws, tune=1000, chains=chains, cores=cores,
-                              seed=seed, target_accept=target_accept, sampler=sampler)
+    post = sample_fleet_model(model, draws=draws, tune=tune, chains=chains, cores=cores,
+                              seed=seed, target_accept=target_accept, sampler=sampler,
+                              backend=backend)
     total = time.perf_counter() - t0
     ru1 = [resource.getrusage(w) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
     cpu = sum(b.ru_utime + b.ru_stime - a.ru_utime - a.ru_stime for a, b in zip(ru0, ru1))
@@ -47,7 +48,10 @@ def main() -> None:
     p.add_argument("--chains", type=int, default=4)
     p.add_argument("--cores", type=int, default=2)
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--target-accept", type=float, default=0.9)
+    p.add_argument("--target-accept", type=float, default=0.8)
+    p.add_argument("--tune", type=int, default=1000)
+    p.add_argument("--backend", default="numba", choices=("c", "numba"),
+                   help="PyTensor backend of PyMC's NUTS (nutpie always compiles with numba)")
     p.add_argument("--samplers", default="pymc,nutpie",
                    help="comma list, ours first (default pymc,nutpie; nutpie skipped if "
                         "not installed)")
@@ -64,8 +68,12 @@ def main() -> None:
     res = {}
     for i, s in enumerate(samplers):
         label = f"{s} ({'ours' if i == 0 else 'baseline'})"
-        r = run(s, a.fleets, a.draws, a.chains, a.cores, a.target_accept, a.seed)
+        load0 = os.getloadavg()[0]
+        r = run(s, a.fleets, a.draws, a.chains, a.cores, a.target_accept, a.seed, a.tune,
+                a.backend)
         d = r["post"].diagnostics
+        st = r["post"].idata.sample_stats
+        steps = float(st["n_steps"].mean())
         ess = min(d["min_ess_bulk"], d["min_ess_tail"])
         res[label] = (r, ess)
         print(f"{label:18s} {a.fleets} fleets, {a.chains} chains x {a.draws} draws, "
@@ -77,13 +85,18 @@ def main() -> None:
               f"min ESS/s {ess / r['total']:.1f}; target < 60 s: "
               f"{'met' if r['total'] < 60 else 'MISSED'}")
         print(f"{'':18s} CPU time (this process + sampler workers) {r['cpu']:.1f} s = "
-              f"{r['cpu'] / a.cores:.1f} s per core: the wall time on {a.cores} idle cores")
+              f"{r['cpu'] / a.cores:.1f} s per core: the wall time on {a.cores} idle cores; "
+              f"{steps:.1f} leapfrog steps per draw; target_accept {a.target_accept}, tune "
+              f"{a.tune}{', backend ' + a.backend if s == 'pymc' else ''}; load average "
+              f"{load0:.2f} -> {os.getloadavg()[0]:.2f}")
     labels = list(res)
     (r0, e0) = res[labels[0]]
     for lab in labels[1:]:
         r1, e1 = res[lab]
-        print(f"ratio of worst-case ESS per second (incl. compilation), {labels[0]} / {lab}:"
-              f" {(e0 / r0['total']) / max(e1 / r1['total'], 1e-12):.2f}")
+        print(f"worst-case ESS per second (incl. compilation): {labels[0]} "
+              f"{e0 / r0['total']:.1f}, {lab} {e1 / r1['total']:.1f}; ratio "
+              f"{(e0 / r0['total']) / max(e1 / r1['total'], 1e-12):.2f}; per CPU second "
+              f"{e0 / r0['cpu']:.1f} vs {e1 / r1['cpu']:.1f}")
     print(f"(load average now {os.getloadavg()[0]:.2f}; other jobs on a shared machine "
           "inflate the wall times)")
 
