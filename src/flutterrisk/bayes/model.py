@@ -28,8 +28,22 @@ shapes, mean and COV exactly up to the Normal mass below 0 (``Phi(-10) = 8e-24``
 Carlo keep the same model. The hyperprior of ``mu_Y`` (earlier Normal(0.9, 0.03)) is
 a log-normal with the same mean and sd, for the same reason.
 
-The variable names do not depend on the data: free ``mu_y``, ``sigma_y``, ``cov_x``
-(when learned), ``y`` (fleet), ``x`` (fleet, aircraft); observations ``measured``,
+Coordinates of the sampler (issue 12, speed). The same densities are sampled in
+standardised coordinates, free ``*_raw`` variables each of order 1, so PyMC's unit mass
+matrix before its first adaptation window fits (with PyTensor's log maps the first 100
+tuning draws ran 255 leapfrog steps each) and ``COV_X`` does not drag the aircraft
+nobody measured: ``mu_Y, sigma_Y, COV_X = exp(m + s r)`` (``r ~ N(0, 1)``, exactly the
+log-normal), ``ln Y = ln y_mean + 0.05 y_raw``, and per aircraft either centred
+``ln X = ln(v / F) + e x_raw`` (a measured test ``v`` on design factor ``F``) or
+non-centred ``X = Y (1 + COV_X z)``, ``z = softplus(x_raw + 1/COV_X) - 1/COV_X``
+(:func:`_aircraft_ratios`). Each density carries the Jacobian of its map, so the
+posterior of ``mu_y, sigma_y, cov_x, y, x`` is exactly that of the truncated-Normal
+model above (tests/bayes/test_model.py checks the log density against the model written
+with PyMC's own LogNormal/TruncatedNormal at random points, to rounding).
+
+The variable names do not depend on the data: free ``mu_y_raw``, ``sigma_y_raw``,
+``cov_x_raw`` (when learned), ``y_raw`` (fleet), ``x_raw`` (fleet, aircraft);
+deterministics ``mu_y``, ``sigma_y``, ``cov_x``, ``y``, ``x``; observations ``measured``,
 ``no_flutter_up_to``, ``fleet_record`` (always present, possibly of length 0); data
 containers (``pm.Data``) ``meas_*``, ``cens_*``, ``rec_*``, ``final_factor``, so a new
 flight test updates the model through :func:`update_fleet_data` without rebuilding it.
@@ -43,7 +57,10 @@ Derived per fleet (``dims="fleet"``): ``y_certified = F_j,last Y_j`` (the system
 the fleet's latest, certified design) and the posterior (predictive) POF of a new
 aircraft of that design, flaps retracted [E7] and extended [E8],
 ``E_{X|Y, COV_X}[P_F(X)]`` from :mod:`flutterrisk.bayes.pof_expr` (PyTensor, stable log
-forms).
+forms). :func:`sample_fleet_model` does not trace those two per draw (PyMC evaluated them
+in its main process for every tuning and kept draw, half the benchmark's CPU); it adds
+them to the posterior from the stored draws of ``y_certified`` and ``cov_x`` with
+:func:`fleet_pof_draws`, a numba twin of the same [E10] average (equal to 1e-12).
 
 Samplers: PyMC's NUTS (``pm.sample``) or nutpie (``sampler="nutpie"``, when installed),
 both from their default starts.
@@ -550,8 +567,9 @@ def sample_fleet_model(
     seed : int
         ``random_seed`` (reproducible).
     target_accept : float
-        NUTS target acceptance (PyMC's default 0.9 is enough on the positive-support
-        model).
+        NUTS target acceptance. 0.9 (default here) and 0.8 (PyMC's default) both meet the
+        diagnostics on the benchmark and the shipped cases; 0.8 takes depth-4 trees (15
+        steps a draw) where 0.9 often takes depth 5 (31).
     rhat_max, ess_min : float
         Thresholds recorded in the diagnostics (``passed``).
     sampler : {"pymc", "nutpie"}
