@@ -10,6 +10,30 @@ slots, 2 flight tests per fleet (25 % censored "no flutter up to V"), records of
 half of them (``simulate_fleet_data(100, 3, rng=2026)``); hyperparameters learned.
 Prints PyTensor's linker and BLAS flags (the "could not link to a BLAS installation"
 warning degrades its C backend).
+
+Measured (session 6, 2026-12-23, the 2-core machine shared with other jobs: load average
+5-9, so wall times are inflated ~2-3x; CPU time is the load-robust number; nutpie 0.16.8
+in a separate venv with the same PyMC 5.28.5 / PyTensor 2.38.3):
+
+=========================================  ======  ======  =====  =====  =========  =====
+row (tune 1000, seed 1)                    wall s  CPU s   steps  r_hat  ESS b/t    load
+=========================================  ======  ======  =====  =====  =========  =====
+before (log maps, POF traced), C, ta 0.9   226.0   145.6   31     1.005  1312/2177  4-6
+nutpie, same model as the row above        235.3   124.4   26     1.005   911/1395  5-8
+POF after sampling, C, ta 0.9              206.2    98.4   31     1.005  1312/2177  7-9
++ standardised coordinates, C, ta 0.8      107.4    70.0   15     1.006  2129/2129  7
++ numba backend, ta 0.8 (default)          138.7    47.5   15     1.006  1825/2039  5-8.5
+nutpie, same model and data                156.1    52.3   15     1.007  1856/2042  8.5
+standardised, numba, ta 0.9                 82.7    57.3   31     1.007  2968/1985  6
+=========================================  ======  ======  =====  =====  =========  =====
+
+(steps: leapfrog steps per kept draw; ESS b/t: worst bulk / tail ESS over the free and
+derived variables; 0 divergences in every row.) The earlier idle figure was 77.6 s wall,
+120.9 s CPU. Where the CPU went before: the two POF deterministics (761-node [E10]
+average of 100 fleets, 14 ms a draw) evaluated by PyMC's main process for all 8000
+tuning and kept draws; 42,000 leapfrog steps of tuning per chain (the first 100 draws at
+the depth-8 limit, unit mass matrix against log-scale sds of 0.01); ~170 us per
+logp+gradient with the C backend vs ~50 us with numba.
 """
 
 from __future__ import annotations
