@@ -25,10 +25,17 @@ POF after sampling, C, ta 0.9              206.2    98.4   31     1.005  1312/21
 + numba backend, ta 0.8 (default)          138.7    47.5   15     1.006  1825/2039  5-8.5
 nutpie, same model and data                156.1    52.3   15     1.007  1856/2042  8.5
 standardised, numba, ta 0.9                 82.7    57.3   31     1.007  2968/1985  6
+final run: numba, ta 0.8 (default)          71.9    42.2   15     1.006  1825/2039  5.1-5.5
+final run: nutpie, same model and data      63.8    43.2   15     1.007  1856/2042  5.5-5.2
 =========================================  ======  ======  =====  =====  =========  =====
 
 (steps: leapfrog steps per kept draw; ESS b/t: worst bulk / tail ESS over the free and
-derived variables; 0 divergences in every row.) The earlier idle figure was 77.6 s wall,
+derived variables; 0 divergences in every row.) Final run: worst-case ESS per wall second
+25.4 (PyMC) vs 29.1 (nutpie), ratio 0.87; per CPU second 43.2 vs 43.0. Of PyMC's 71.9 s
+at load 5, the NUTS loop took 34 s; compiling (numba: the jitter-check logp and the
+logp+gradient, ~10 s each at that load), ArviZ diagnostics (~8 s) and the POFs are serial.
+The < 60 s wall target was not measured idle (CPU 42 s over 2 cores, serial ~1/3: about
+30-35 s expected). The earlier idle figure was 77.6 s wall,
 120.9 s CPU. Where the CPU went before: the two POF deterministics (761-node [E10]
 average of 100 fleets, 14 ms a draw) evaluated by PyMC's main process for all 8000
 tuning and kept draws; 42,000 leapfrog steps of tuning per chain (the first 100 draws at
