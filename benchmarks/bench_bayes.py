@@ -27,6 +27,7 @@ nutpie, same model and data                156.1    52.3   15     1.007  1856/20
 standardised, numba, ta 0.9                 82.7    57.3   31     1.007  2968/1985  6
 final run: numba, ta 0.8 (default)          71.9    42.2   15     1.006  1825/2039  5.1-5.5
 final run: nutpie, same model and data      63.8    43.2   15     1.007  1856/2042  5.5-5.2
+numba, ta 0.8, seed 2 (PyMC only)           71.0    46.3   15     1.006  1869/1901  4.1-5.3
 =========================================  ======  ======  =====  =====  =========  =====
 
 (steps: leapfrog steps per kept draw; ESS b/t: worst bulk / tail ESS over the free and
