@@ -82,7 +82,7 @@ def fit_one(k: int, args: argparse.Namespace) -> dict[str, Any]:
     with m:
         idata = pm.sample(draws=args.draws, tune=args.tune, chains=args.chains, cores=1,
                           random_seed=seed, progressbar=False,
-                          compute_convergence_checks=False)
+                          compute_convergence_checks=False, nuts_sampler="pymc")
     diag = diagnose(idata, var_names=[v.name for v in m.free_RVs])
     a = (1.0 - args.level) / 2.0
     out: dict[str, Any] = {"dataset": k, "seed": seed, "findings": len(rec.findings),

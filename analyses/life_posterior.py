@@ -114,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     with m:
         idata = pm.sample(draws=args.draws, tune=args.tune, chains=args.chains, cores=1,
                           random_seed=args.seed, progressbar=False,
-                          compute_convergence_checks=False)
+                          compute_convergence_checks=False, nuts_sampler="pymc")
     names = [v.name for v in m.free_RVs]
     diag = diagnose(idata, var_names=names)
     print(f"NUTS: max r_hat {diag['max_rhat']:.4f}, min ESS bulk {diag['min_ess_bulk']:.0f}, "

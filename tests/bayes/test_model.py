@@ -155,15 +155,19 @@ def test_pof_deterministic_is_e10_average(fixed_posterior) -> None:
 
 
 def test_netcdf_round_trip(fixed_posterior, tmp_path) -> None:
+    # the NetCDF file keeps the draws, the observations and the sampler statistics: the
+    # diagnostics recomputed from the file equal those of the run (either ArviZ)
     import arviz as az
+
+    from flutterrisk.bayes.compat import group_names
+    from flutterrisk.bayes.diagnostics import diagnose
 
     path = fixed_posterior.to_netcdf(tmp_path / "fleet.nc")
     back = az.from_netcdf(str(path), engine="h5netcdf")
     np.testing.assert_array_equal(back.posterior["y"].values,
                                   fixed_posterior.idata.posterior["y"].values)
-    # ArviZ 0.2x: InferenceData.groups() -> names; ArviZ 1.x: DataTree.groups -> paths
-    groups = back.groups() if callable(back.groups) else [g.strip("/") for g in back.groups]
-    assert "observed_data" in groups
+    assert {"posterior", "sample_stats", "observed_data"} <= group_names(back)
+    assert diagnose(back) == fixed_posterior.diagnostics
 
 
 def test_grid_redesign_is_a_rescaled_test() -> None:

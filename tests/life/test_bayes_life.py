@@ -138,7 +138,7 @@ def test_pymc_matches_grid_and_covers() -> None:
     # PyMC NUTS on the same likelihood: posterior medians within 0.1 (log scale) of the
     # grid's, and over 12 repeated synthetic fleets the 90 % intervals cover the truth
     # in >= 38 of 48 cases (Binomial(48, 0.9): mean 43.2, sd 2.1)
-    import arviz as az
+    from flutterrisk.bayes.compat import hdi as hdi_of
 
     hit = 0
     for rep in range(12):
@@ -151,7 +151,7 @@ def test_pymc_matches_grid_and_covers() -> None:
         for st, t in zip(stats, TYPES, strict=True):
             for var, true in ((f"log_rate_{t.name}", TRUTH.rate[t.name]),
                               (f"log_size_scale_{t.name}", TRUTH.size_scale[t.name])):
-                hdi = az.hdi(idata, var_names=[var], hdi_prob=0.9)[var].values
+                hdi = hdi_of(idata, var, 0.9)
                 hit += hdi[0] < math.log(true) < hdi[1]
             if rep == 0:
                 gp = grid_posterior(st, t)
@@ -182,20 +182,21 @@ def test_posterior_life_pof_uses_the_draws() -> None:
     # a posterior whose draws all equal the defaults must give the plain simulation's POF
     # for each draw (same streams), and a posterior with 10x the delamination rate a
     # higher POF
-    az = pytest.importorskip("arviz")
+    pytest.importorskip("arviz")
+    from flutterrisk.bayes.compat import from_dict
     from flutterrisk.bayes.life_model import posterior_life_pof
     from flutterrisk.life.simulate import LifeConfig, simulate_lives
 
     cfg = LifeConfig(margin=1.15)
     post = {f"rate_{t.name}": np.full((1, 4), t.rate) for t in TYPES}
     post.update({f"size_scale_{t.name}": np.full((1, 4), t.size_scale) for t in TYPES})
-    res = posterior_life_pof(az.from_dict(posterior=post), cfg, n_draws=2, n_lives=5000,
+    res = posterior_life_pof(from_dict({"posterior": post}), cfg, n_draws=2, n_lives=5000,
                              rng=3)
     ref = [float(simulate_lives(cfg, 5000, rng=np.random.SeedSequence([3, k]),
                                 estimator="conditional").pof[0]) for k in range(2)]
     np.testing.assert_allclose(res["pof_draws"], ref, rtol=1e-12)
     post["rate_delamination"] = post["rate_delamination"] * 10
-    hi = posterior_life_pof(az.from_dict(posterior=post), cfg, n_draws=2, n_lives=5000,
+    hi = posterior_life_pof(from_dict({"posterior": post}), cfg, n_draws=2, n_lives=5000,
                             rng=3)
     assert hi["mean"] > res["mean"]
 
@@ -205,7 +206,8 @@ def test_posterior_life_pof_uses_pod_draws() -> None:
     # simulation draw by draw; an instrumental POD that never finds anything (a50 =
     # 1e4 mm) gives a higher life POF (damages stay unrepaired); the report carries
     # the credible interval at the requested level and the Monte Carlo SEs
-    az = pytest.importorskip("arviz")
+    pytest.importorskip("arviz")
+    from flutterrisk.bayes.compat import from_dict
     from flutterrisk.bayes.life_model import posterior_life_pof
     from flutterrisk.life.simulate import LifeConfig, simulate_lives
 
@@ -214,7 +216,7 @@ def test_posterior_life_pof_uses_pod_draws() -> None:
     post = {"a50": np.full((1, 3, 1), c.a50), "sigma": np.full((1, 3, 1), c.sigma)}
     kw = {"coords": {"programme": ["instrumental"]},
           "dims": {"a50": ["programme"], "sigma": ["programme"]}}
-    res = posterior_life_pof(az.from_dict(posterior=post, **kw), cfg, n_draws=2,
+    res = posterior_life_pof(from_dict({"posterior": post}, **kw), cfg, n_draws=2,
                              n_lives=4000, rng=5, level=0.8)
     ref = [float(simulate_lives(cfg, 4000, rng=np.random.SeedSequence([5, k]),
                                 estimator="conditional").pof[0]) for k in range(2)]
@@ -224,8 +226,8 @@ def test_posterior_life_pof_uses_pod_draws() -> None:
     assert res["draws"][0]["a50_instrumental"] == pytest.approx(c.a50)
     assert all(s > 0 for s in res["pof_se_draws"])
     post["a50"] = np.full((1, 3, 1), 1e4)
-    blind = posterior_life_pof(az.from_dict(posterior=post, **kw), cfg, n_draws=2,
+    blind = posterior_life_pof(from_dict({"posterior": post}, **kw), cfg, n_draws=2,
                                n_lives=4000, rng=5)
     assert blind["mean"] > res["mean"]
     with pytest.raises(InputError, match="n_draws"):
-        posterior_life_pof(az.from_dict(posterior=post, **kw), cfg, n_draws=9)
+        posterior_life_pof(from_dict({"posterior": post}, **kw), cfg, n_draws=9)

@@ -18,12 +18,6 @@ DEFAULT_VARS = ("mu_y", "sigma_y", "cov_x", "y", "x", "y_certified",
                 "pof_flaps_retracted", "pof_flaps_extended")
 
 
-def _dataset(obj: Any) -> Any:
-    """The posterior group as a plain ``xarray.Dataset`` (InferenceData or DataTree)."""
-    post = obj.posterior
-    return post.to_dataset() if hasattr(post, "to_dataset") else post
-
-
 def _az_stat(fn: Any, ds: Any, **kw: Any) -> Any:
     out = fn(ds, **kw)
     return out.to_dataset() if hasattr(out, "to_dataset") else out
@@ -71,7 +65,9 @@ def diagnose(
     """
     import arviz as az
 
-    post = _dataset(idata)
+    from flutterrisk.bayes.compat import group_dataset
+
+    post = group_dataset(idata)
     names = [v for v in (var_names or DEFAULT_VARS) if v in post]
     sub = post[names]
     rhat = _az_stat(az.rhat, sub)

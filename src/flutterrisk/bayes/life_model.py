@@ -145,11 +145,12 @@ def sample_life_model(model: Any, draws: int = 1000, tune: int = 1000, chains: i
     """NUTS with the fleet model's ArviZ diagnostics (r_hat, ESS, divergences)."""
     import pymc as pm
 
+    from flutterrisk.bayes.compat import PYMC_NUTS
     from flutterrisk.bayes.diagnostics import diagnose
 
     with model:
         idata = pm.sample(draws=draws, tune=tune, chains=chains, cores=1, random_seed=seed,
-                          progressbar=False, compute_convergence_checks=False)
+                          progressbar=False, compute_convergence_checks=False, **PYMC_NUTS)
     names = [v.name for v in model.free_RVs]
     return idata, diagnose(idata, var_names=names)
 
@@ -245,9 +246,9 @@ def posterior_life_pof(idata: Any, cfg: Any, n_draws: int = 20, n_lives: int = 1
 
     if not 0.0 < level < 1.0:
         raise InputError(f"level must be in (0, 1), got {level!r}")
-    post = idata.posterior
-    post = post.to_dataset() if hasattr(post, "to_dataset") else post
-    post = post.stack(sample=("chain", "draw"))
+    from flutterrisk.bayes.compat import group_dataset
+
+    post = group_dataset(idata).stack(sample=("chain", "draw"))
     n_avail = int(post.sizes["sample"])
     if int(n_draws) < 1 or int(n_draws) > n_avail:
         raise InputError(f"n_draws must be in [1, {n_avail}] (posterior draws), got {n_draws}")

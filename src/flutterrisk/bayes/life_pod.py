@@ -622,7 +622,9 @@ def joint_log_likelihood(terms: Sequence[JointTerms], lam: Sequence[float],
 
 def posterior_pod_curves(idata: Any, model: str = "loglogistic") -> list[dict[str, PODCurve]]:
     """The posterior draws of ``a50``/``sigma`` as PODCurve mappings, one per draw."""
-    post = idata.posterior
+    from flutterrisk.bayes.compat import group_dataset
+
+    post = group_dataset(idata)
     if "a50" not in post:
         raise InputError("posterior has no 'a50' (not a POD model)")
     st = post[["a50", "sigma"]].stack(sample=("chain", "draw"))

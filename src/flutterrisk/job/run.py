@@ -475,6 +475,7 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out:
                  figs: list[Figure], seed: int, prog: _Progress) -> dict[str, Any]:
     import arviz as az
 
+    from flutterrisk.bayes import compat
     from flutterrisk.bayes.fleet_case import run_fleet_case
     from flutterrisk.reliability.flight_tests import simulate_flight_tests
 
@@ -497,7 +498,7 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out:
     post = idata.posterior
     names = [v for v in ("y", "y_certified", "x", "pof_flaps_retracted", "pof_flaps_extended")
              if v in post]
-    summ: Any = az.summary(idata, var_names=names, round_to="none")  # a DataFrame
+    summ: Any = compat.summary(idata, names)  # a DataFrame
     diag_rows = [{"variable": str(idx), **{c: float(summ.loc[idx, c]) for c in
                   ("mean", "sd", "r_hat", "ess_bulk", "ess_tail") if c in summ.columns}}
                  for idx in summ.index]
@@ -546,14 +547,13 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out:
                        "posterior. Right: the Monte Carlo population of all fleets before and "
                        "after the certification flight tests (METHOD.md sec. 5).", "fleet"))
     tv = [v for v in ("y", "x") if v in post]  # the free variables (POFs derive from them)
-    axes = az.plot_trace(idata, var_names=tv, compact=True, figsize=(10, 2.4 * len(tv)))
-    figs.append(Figure(_save(np.asarray(axes).ravel()[0].figure, out, "bayes_trace.png"),
+    fig = compat.trace_figure(idata, tv, figsize=(10, 2.4 * len(tv)))
+    figs.append(Figure(_save(fig, out, "bayes_trace.png"),
                        "ArviZ trace", "Posterior density per chain and trace of the tested "
                        "fleet's Y and of its tested aircraft's X.", "diagnostics"))
-    axes = az.plot_rank(idata, var_names=tv, figsize=(10, 2.6 * len(tv)))
-    figs.append(Figure(_save(np.asarray(axes).ravel()[0].figure, out, "bayes_rank.png"),
-                       "ArviZ rank plot", "Rank histograms per chain: uniform when the "
-                       "chains mix.", "diagnostics"))
+    fig = compat.rank_figure(idata, tv, figsize=(10, 2.6 * len(tv)))
+    figs.append(Figure(_save(fig, out, "bayes_rank.png"), "ArviZ rank plot",
+                       compat.RANK_PLOT_TEXT[min(compat.arviz_major(), 1)], "diagnostics"))
     return {
         "design_case": {"y_mean": case.y_mean, "y_std": case.y_std, "cov_x": case.cov_x,
                         "certification_margin": case.margin,
