@@ -1,7 +1,17 @@
 # flutterrisk: set-up, demo, tests, benchmarks.
-# Needs only a Python 3.11 interpreter on PATH (python3.11, else python3).
+# Needs a Python 3.12 or 3.13 interpreter: python3.12, python3.13 or python3 on PATH, else
+# one built by pyenv ($(pyenv root)/versions/3.12.*, 3.13.*). `make PYTHON=/path/to/python`
+# chooses another (3.11 still installs, with the older PyMC 5 / ArviZ 0.23 stack).
 
-PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
+# Candidates in order of preference; each is run, since pyenv's shims exist for every
+# installed version but fail for one that is not selected.
+PY_OK := import sys; sys.exit(not (3, 12) <= sys.version_info[:2] <= (3, 13))
+PYENV_DIR = $(shell pyenv root 2>/dev/null || echo "$${PYENV_ROOT:-$$HOME/.pyenv}")
+PY_CANDIDATES = python3.12 python3.13 python3 \
+  $(sort $(wildcard $(PYENV_DIR)/versions/3.12*/bin/python3.12)) \
+  $(sort $(wildcard $(PYENV_DIR)/versions/3.13*/bin/python3.13))
+PYTHON ?= $(firstword $(foreach p,$(PY_CANDIDATES),$(if $(shell $(p) -c '$(PY_OK)' \
+  >/dev/null 2>&1 && echo y),$(p))))
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
@@ -14,6 +24,12 @@ PYTEST_WORKERS ?= 2
 .PHONY: venv demo validate chromium test test-slow test-all bench lint typecheck clean
 
 $(BIN)/python:
+	@if [ -z "$(PYTHON)" ]; then \
+	  echo "make: no Python 3.12 or 3.13 found (tried python3.12, python3.13, python3 on PATH" >&2; \
+	  echo "  and pyenv's $(PYENV_DIR)/versions/3.12*, 3.13*). Install one, e.g." >&2; \
+	  echo "  'pyenv install 3.12' or 'apt-get install python3.12 python3.12-venv', or point" >&2; \
+	  echo "  make at one: make PYTHON=/path/to/python3.12 ..." >&2; exit 1; fi
+	@echo "make: creating $(VENV) with $(PYTHON) ($$($(PYTHON) -V 2>&1))"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 

@@ -19,11 +19,17 @@ from typing import Any
 import numpy as np
 
 
+def _arviz() -> Any:
+    """The ArviZ module, typed ``Any``: its two majors have different signatures, and
+    mypy checks this module against whichever is installed."""
+    import arviz
+
+    return arviz
+
+
 def arviz_major() -> int:
     """Major version of the installed ArviZ (0 or 1)."""
-    import arviz as az
-
-    return int(str(az.__version__).split(".")[0])
+    return int(str(_arviz().__version__).split(".")[0])
 
 
 #: ``pm.sample`` keyword that pins PyMC's own NUTS. PyMC 6 switches to nutpie when no
@@ -63,8 +69,7 @@ def from_dict(groups: Mapping[str, Mapping[str, Any]], **kw: Any) -> Any:
     **kw
         ``coords``, ``dims`` (passed on to ``az.from_dict``).
     """
-    import arviz as az
-
+    az = _arviz()
     if arviz_major() >= 1:
         return az.from_dict({k: dict(v) for k, v in groups.items()}, **kw)
     return az.from_dict(**{k: dict(v) for k, v in groups.items()}, **kw)
@@ -74,8 +79,7 @@ def summary(idata: Any, var_names: Sequence[str]) -> Any:
     """ArviZ's summary table, unrounded: a ``pandas.DataFrame`` indexed like ``y[fleet]``
     with at least the columns ``mean``, ``sd``, ``r_hat``, ``ess_bulk``, ``ess_tail``
     (the credible-interval columns differ: ``hdi_3%`` in 0.23, ``eti89_lb`` in 1.x)."""
-    import arviz as az
-
+    az = _arviz()
     return az.summary(idata, var_names=list(var_names), round_to="none")
 
 
@@ -95,8 +99,7 @@ def trace_figure(idata: Any, var_names: Sequence[str], figsize: tuple[float, flo
     -------
     matplotlib.figure.Figure
     """
-    import arviz as az
-
+    az = _arviz()
     if arviz_major() >= 1:
         pc = az.plot_trace_dist(idata, var_names=list(var_names), backend="matplotlib",
                                 figure_kwargs={"figsize": figsize})
@@ -118,8 +121,7 @@ def rank_figure(idata: Any, var_names: Sequence[str], figsize: tuple[float, floa
     -------
     matplotlib.figure.Figure
     """
-    import arviz as az
-
+    az = _arviz()
     if arviz_major() >= 1:
         pc = az.plot_rank(idata, var_names=list(var_names), backend="matplotlib",
                           figure_kwargs={"figsize": figsize})
@@ -129,8 +131,7 @@ def rank_figure(idata: Any, var_names: Sequence[str], figsize: tuple[float, floa
 
 def hdi(idata: Any, var_name: str, prob: float) -> Any:
     """Highest-density interval of one variable: array ``(..., 2)`` (lower, upper)."""
-    import arviz as az
-
+    az = _arviz()
     if arviz_major() >= 1:
         out = az.hdi(idata, var_names=[var_name], prob=prob)
         da = out[var_name]

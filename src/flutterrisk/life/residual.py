@@ -652,7 +652,8 @@ class TabulatedResidual:
         return _combine_intervals(state, self.damage_ratios(state), self.combine,
                                   self.damping_growth, self.damping_sensitivity)
 
-    def kernel_args(self) -> tuple[Any, ...]:
+    def kernel_args(self) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                   NDArray[np.float64], NDArray[np.float64], int, float, float]:
         """Table arrays and options in the order the numba kernel reads them."""
         from flutterrisk.life._kernels import COMBINE_CODES
 

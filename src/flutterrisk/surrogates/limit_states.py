@@ -29,9 +29,10 @@ def four_branch(k: float) -> LimitState:
 
     def g(u: NDArray[np.float64]) -> NDArray[np.float64]:
         u1, u2 = u[:, 0], u[:, 1]
-        return np.min(np.c_[3 + 0.1 * (u1 - u2) ** 2 - (u1 + u2) / _SQ2,
-                            3 + 0.1 * (u1 - u2) ** 2 + (u1 + u2) / _SQ2,
-                            (u1 - u2) + k / _SQ2, (u2 - u1) + k / _SQ2], axis=1)
+        branches = np.column_stack([3 + 0.1 * (u1 - u2) ** 2 - (u1 + u2) / _SQ2,
+                                    3 + 0.1 * (u1 - u2) ** 2 + (u1 + u2) / _SQ2,
+                                    (u1 - u2) + k / _SQ2, (u2 - u1) + k / _SQ2])
+        return np.asarray(branches.min(axis=1), dtype=np.float64)
 
     return g
 

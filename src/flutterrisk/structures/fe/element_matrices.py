@@ -645,7 +645,7 @@ class ElementBuilder:
             t[3:, 3:] = ax
             out[n] = t.T @ c.m @ t
             w = np.linalg.eigvalsh(c.m)
-            if w.min() < -1e-12 * max(abs(w).max(), 1e-300):
+            if w.min() < -1e-12 * max(float(np.abs(w).max()), 1e-300):
                 raise DeckError(f"mass matrix is not positive semi-definite (eigenvalue "
                                 f"{w.min():.4g})", "CONM1", c.eid, "Mij")
         return self._to_cd(out, np.array([[self._gidx[c.nid]] for c in cards]))

@@ -216,9 +216,9 @@ def modes_result(lam: np.ndarray, vec: np.ndarray, k: sp.csr_matrix, m: sp.csr_m
         val = shapes[point]
         amax = np.abs(vec).max(axis=0)
         ok = np.abs(val) > 1e-12 * amax
-        scale = np.where(ok, val, amax)
-        vec = vec / scale
-        shapes = shapes / scale
+        point_scale = np.where(ok, val, amax)
+        vec = vec / point_scale
+        shapes = shapes / point_scale
         norm_used = "POINT"
     gm = np.einsum("ij,ij->j", vec, m @ vec)
     gk = np.einsum("ij,ij->j", vec, k @ vec)

@@ -631,10 +631,9 @@ def _batch(
     if not np.all(np.isfinite(xyz)):
         raise InputError("xyz has non-finite entries")
     xyz = np.ascontiguousarray(xyz)
-    arrs = []
-    for name, arr, shp in (("a", a, (3, 3)), ("b", b, (3, 3)), ("d", d, (3, 3)),
-                           ("gs", gs, (2, 2))):
-        arrs.append(_batch_arg(arr, (ne, *shp), name, 0.0))
+    ab, bb, db = (_batch_arg(arr, (ne, 3, 3), name, 0.0)
+                  for name, arr in (("a", a), ("b", b), ("d", d)))
+    gsb = _batch_arg(gs, (ne, 2, 2), "gs", 0.0)
     ma = _batch_arg(mass_area, (ne,), "mass_area", 0.0)
     ns = _batch_arg(nsm, (ne,), "nsm", 0.0)
     ir = _batch_arg(rot_inertia, (ne,), "rot_inertia", 0.0)
@@ -646,11 +645,11 @@ def _batch(
     k = np.empty((ne, 6 * nn, 6 * nn))
     m = np.empty((ne, 6 * nn, 6 * nn))
     if nn == 4:
-        status = _k.quad4_batch_kernel(xyz, *arrs, ma - ns, ns, ir, tr, z0, th, float(drill),
-                                       bool(lumped), k, m)
+        status = _k.quad4_batch_kernel(xyz, ab, bb, db, gsb, ma - ns, ns, ir, tr, z0, th,
+                                       float(drill), bool(lumped), k, m)
     else:
-        status = _k.tria3_batch_kernel(xyz, *arrs, ma - ns, ns, ir, tr, z0, th, float(drill),
-                                       bool(lumped), k, m, TRIA_SHEAR_STAB)
+        status = _k.tria3_batch_kernel(xyz, ab, bb, db, gsb, ma - ns, ns, ir, tr, z0, th,
+                                       float(drill), bool(lumped), k, m, TRIA_SHEAR_STAB)
     bad = np.flatnonzero(status)
     if bad.size:
         i = int(bad[0])
