@@ -30,10 +30,32 @@ def gen():
 
 @pytest.mark.parametrize(("version", "name"), [("1.1", "tail"), ("2", "tail2")])
 def test_shipped_decks_are_the_generators_output(gen, tmp_path, version, name) -> None:
-    """Both versions regenerate their shipped deck and side file byte for byte."""
+    """Both versions regenerate their shipped deck byte for byte, and their side file
+    key for key and value for value, floats to 1e-12 relative: the skin's equivalent
+    laminate moduli (``laminates.skin``, not written to the deck) differ in the last
+    bit between numpy 2.4 (Python 3.11) and numpy 2.5 (3.12), e.g. E_x 45604340058.212975
+    vs ...21297; 1e-12 is still 10^4 times tighter than any value the deck carries."""
     deck, side = gen.generate(tmp_path, 1.0, name, version=version)
     assert deck.read_bytes() == (TAIL / f"{name}.bdf").read_bytes()
-    assert side.read_bytes() == (TAIL / f"{name}_panels.json").read_bytes()
+    got = json.loads(side.read_text())
+    want = json.loads((TAIL / f"{name}_panels.json").read_text())
+    _assert_same_tree(got, want, "")
+
+
+def _assert_same_tree(got: object, want: object, where: str) -> None:
+    if isinstance(want, dict):
+        assert isinstance(got, dict) and list(got) == list(want), where
+        for k, v in want.items():
+            _assert_same_tree(got[k], v, f"{where}.{k}")
+    elif isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want), where
+        for i, (g, w) in enumerate(zip(got, want, strict=True)):
+            _assert_same_tree(g, w, f"{where}[{i}]")
+    elif isinstance(want, float) and not isinstance(got, bool):
+        assert isinstance(got, float) and got == pytest.approx(want, rel=1e-12, abs=0.0), \
+            (where, got, want)
+    else:
+        assert type(got) is type(want) and got == want, (where, got, want)
 
 
 def test_cli_version_switch(gen, tmp_path) -> None:

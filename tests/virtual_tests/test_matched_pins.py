@@ -7,7 +7,8 @@ Two checks:
   sha256 of the deck 5d1ed7c1...) and the matched flutter EAS / frequency of a few
   runs of seed 5, computed with the main code at fd41505, BEFORE the cost work of
   issue #10 (warm restarts of the p-k sweeps, one BLAS limit per Q_hh table...). The
-  frozen deck keeps the pins valid while tail-gen 2's design values change;
+  frozen deck keeps the pins valid while tail-gen 2's design values change; held to
+  1e-5 relative (they were made on Python 3.11's numeric stack, see the test);
 * on the deck the generator makes today: the warm-restarted search equals the
   search restarting every sweep from the in-vacuo roots (the code before), computed
   here, to 1e-6 relative.
@@ -69,11 +70,17 @@ def test_pinned_matched_flutter(pin_deck, damage) -> None:
             continue
         r = ev(i)
         assert r.status == "ok"
-        assert r.flutter_speed == pytest.approx(v, rel=1e-6)
-        assert r.flutter_frequency == pytest.approx(f, rel=1e-6)
+        # 1e-5 relative: the pins were made on Python 3.11 (numpy 2.4, numba 0.65); on
+        # 3.12's stack (numpy 2.5, numba 0.68) the refined crossing moves inside its
+        # bracket (speed_tol 1e-4 of the matched search's p-k sweeps; Newton tolerance
+        # 1e-6 on k): measured 2.7e-6 in speed (run 2) and 1.2e-6 in frequency (run 1).
+        # 1e-5 is ten times tighter than the bracket; on one stack the warm/cold test
+        # below still holds the search to 1e-6.
+        assert r.flutter_speed == pytest.approx(v, rel=1e-5)
+        assert r.flutter_frequency == pytest.approx(f, rel=1e-5)
         assert r.mechanism_class == cls
-        assert _close(r.class_flutter_speed["fin"], v_fin, 1e-6)
-        assert _close(r.class_flutter_speed["rudder"], v_rud, 1e-6)
+        assert _close(r.class_flutter_speed["fin"], v_fin, 1e-5)
+        assert _close(r.class_flutter_speed["rudder"], v_rud, 1e-5)
 
 
 @pytest.fixture(scope="module")
