@@ -33,8 +33,9 @@ def test_shipped_decks_are_the_generators_output(gen, tmp_path, version, name) -
     """Both versions regenerate their shipped deck byte for byte, and their side file
     key for key and value for value, floats to 1e-12 relative: the skin's equivalent
     laminate moduli (``laminates.skin``, not written to the deck) differ in the last
-    bit between numpy 2.4 (Python 3.11) and numpy 2.5 (3.12), e.g. E_x 45604340058.212975
-    vs ...21297; 1e-12 is still 10^4 times tighter than any value the deck carries."""
+    bit from the shipped file on this session's machine (2026-12-23), on Python 3.11
+    (numpy 2.4) and 3.12 (numpy 2.5) alike, e.g. E_x 45604340058.212975 vs ...21297;
+    1e-12 is still 10^4 times tighter than any value the deck carries."""
     deck, side = gen.generate(tmp_path, 1.0, name, version=version)
     assert deck.read_bytes() == (TAIL / f"{name}.bdf").read_bytes()
     got = json.loads(side.read_text())

@@ -8,7 +8,7 @@ Two checks:
   runs of seed 5, computed with the main code at fd41505, BEFORE the cost work of
   issue #10 (warm restarts of the p-k sweeps, one BLAS limit per Q_hh table...). The
   frozen deck keeps the pins valid while tail-gen 2's design values change; held to
-  1e-5 relative (they were made on Python 3.11's numeric stack, see the test);
+  1e-5 relative (inside the search's bracket, see the test);
 * on the deck the generator makes today: the warm-restarted search equals the
   search restarting every sweep from the in-vacuo roots (the code before), computed
   here, to 1e-6 relative.
@@ -70,11 +70,12 @@ def test_pinned_matched_flutter(pin_deck, damage) -> None:
             continue
         r = ev(i)
         assert r.status == "ok"
-        # 1e-5 relative: the pins were made on Python 3.11 (numpy 2.4, numba 0.65); on
-        # 3.12's stack (numpy 2.5, numba 0.68) the refined crossing moves inside its
-        # bracket (speed_tol 1e-4 of the matched search's p-k sweeps; Newton tolerance
-        # 1e-6 on k): measured 2.7e-6 in speed (run 2) and 1.2e-6 in frequency (run 1).
-        # 1e-5 is ten times tighter than the bracket; on one stack the warm/cold test
+        # 1e-5 relative: last-bit differences of the numerics (this session's machine,
+        # 2026-12-23, on Python 3.11 at 2ab98ac..27acb15 as on 3.12's numpy 2.5 / numba
+        # 0.68) move the refined crossing inside its bracket (speed_tol 1e-4 of the
+        # matched search's p-k sweeps; Newton tolerance 1e-6 on k): run 1's frequency
+        # 1.5e-6 (3.11) and 1.2e-6 (3.12) from its pin, run 2's speed 2.7e-6 (3.12).
+        # 1e-5 is ten times tighter than the bracket; on one machine the warm/cold test
         # below still holds the search to 1e-6.
         assert r.flutter_speed == pytest.approx(v, rel=1e-5)
         assert r.flutter_frequency == pytest.approx(f, rel=1e-5)
