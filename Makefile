@@ -1,7 +1,8 @@
 # flutterrisk: set-up, demo, tests, benchmarks.
 # Needs a Python 3.12 or 3.13 interpreter: python3.12, python3.13 or python3 on PATH, else
-# one built by pyenv ($(pyenv root)/versions/3.12.*, 3.13.*). `make PYTHON=/path/to/python`
-# chooses another (3.11 still installs, with the older PyMC 5 / ArviZ 0.23 stack).
+# one built by pyenv ($(pyenv root)/versions/3.12.*, 3.13.*); without one it falls back,
+# with a warning, to a Python 3.11 (the older PyMC 5 / ArviZ 0.23 stack).
+# `make PYTHON=/path/to/python` chooses another.
 
 # Candidates in order of preference; each is run, since pyenv's shims exist for every
 # installed version but fail for one that is not selected.
@@ -10,8 +11,13 @@ PYENV_DIR = $(shell pyenv root 2>/dev/null || echo "$${PYENV_ROOT:-$$HOME/.pyenv
 PY_CANDIDATES = python3.12 python3.13 python3 \
   $(sort $(wildcard $(PYENV_DIR)/versions/3.12*/bin/python3.12)) \
   $(sort $(wildcard $(PYENV_DIR)/versions/3.13*/bin/python3.13))
-PYTHON ?= $(firstword $(foreach p,$(PY_CANDIDATES),$(if $(shell $(p) -c '$(PY_OK)' \
+PY_NEW = $(firstword $(foreach p,$(PY_CANDIDATES),$(if $(shell $(p) -c '$(PY_OK)' \
   >/dev/null 2>&1 && echo y),$(p))))
+# the older, still supported stack (PyMC 5.28 / ArviZ 0.23) when no 3.12/3.13 is found
+PY_OLD = $(firstword $(foreach p,python3.11 python3 $(sort $(wildcard \
+  $(PYENV_DIR)/versions/3.11*/bin/python3.11)),$(if $(shell $(p) -c \
+  'import sys; sys.exit(sys.version_info[:2] != (3, 11))' >/dev/null 2>&1 && echo y),$(p))))
+PYTHON ?= $(or $(PY_NEW),$(PY_OLD))
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
@@ -25,10 +31,14 @@ PYTEST_WORKERS ?= 2
 
 $(BIN)/python:
 	@if [ -z "$(PYTHON)" ]; then \
-	  echo "make: no Python 3.12 or 3.13 found (tried python3.12, python3.13, python3 on PATH" >&2; \
-	  echo "  and pyenv's $(PYENV_DIR)/versions/3.12*, 3.13*). Install one, e.g." >&2; \
+	  echo "make: no Python 3.12, 3.13 or 3.11 found (tried python3.12, python3.13, python3.11," >&2; \
+	  echo "  python3 on PATH and pyenv's $(PYENV_DIR)/versions/3.1[123]*). Install one, e.g." >&2; \
 	  echo "  'pyenv install 3.12' or 'apt-get install python3.12 python3.12-venv', or point" >&2; \
 	  echo "  make at one: make PYTHON=/path/to/python3.12 ..." >&2; exit 1; fi
+	@if ! $(PYTHON) -c '$(PY_OK)' 2>/dev/null; then \
+	  echo "make: warning: no Python 3.12/3.13 found; using $(PYTHON) ($$($(PYTHON) -V 2>&1))," >&2; \
+	  echo "  the older supported stack (PyMC 5.28 / ArviZ 0.23). Install Python 3.12 for the" >&2; \
+	  echo "  current one (PyMC 6 / ArviZ 1.x): 'pyenv install 3.12'." >&2; fi
 	@echo "make: creating $(VENV) with $(PYTHON) ($$($(PYTHON) -V 2>&1))"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
