@@ -38,6 +38,19 @@ def arviz_major() -> int:
 PYMC_NUTS: dict[str, str] = {"nuts_sampler": "pymc"}
 
 
+def nutpie_sample_kwargs(cores: int) -> dict[str, Any]:
+    """Extra ``pm.sample(nuts_sampler="nutpie")`` arguments for ``cores`` threads.
+
+    PyMC 5 does not hand ``cores`` to nutpie (which then uses every core), so it goes in
+    ``nuts_sampler_kwargs``; PyMC 6 passes it itself and refuses it twice.
+    """
+    import pymc as pm
+
+    if int(str(pm.__version__).split(".")[0]) >= 6:
+        return {}
+    return {"nuts_sampler_kwargs": {"cores": int(cores)}}
+
+
 def group_dataset(idata: Any, group: str = "posterior") -> Any:
     """One group (``posterior``, ``sample_stats``, ...) as a plain ``xarray.Dataset``.
 

@@ -77,7 +77,7 @@ from typing import Any
 import numpy as np
 from numba import njit, prange
 
-from flutterrisk.bayes import _blas
+from flutterrisk.bayes import _blas, compat
 from flutterrisk.bayes.data import FleetData
 from flutterrisk.bayes.pof_expr import LOG_WEIGHTS, T_NODES, log_fleet_pof_pt
 from flutterrisk.checks import non_negative, positive, positive_int
@@ -597,7 +597,7 @@ def sample_fleet_model(
         kw["compute_convergence_checks"] = False
         kw["compile_kwargs"] = {"mode": BACKENDS[backend]}
     else:
-        kw["nuts_sampler_kwargs"] = {"cores": cores}
+        kw.update(compat.nutpie_sample_kwargs(cores))
     pof = getattr(model, "_flutterrisk_pof", None)
     if pof is not None:
         # the POF deterministics are not traced per draw (for PyMC, in the main process,
