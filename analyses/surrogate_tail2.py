@@ -82,7 +82,6 @@ def main() -> None:
         raise SystemExit(f"{a.train} is not the surrogate's training store (SHA-256 differs "
                          "from its card)")
     v_max = float(card["v_max"])
-    vd = None
     tr_all = from_store(a.train, v_max=v_max)
     te = from_store(a.holdout, v_max=v_max)
     vd = float(tr_all.attrs["v_dive"])

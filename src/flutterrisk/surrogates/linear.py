@@ -23,10 +23,10 @@ needs:
   ``E[y | y > v_max]`` under the current predictive distribution and refits,
   ``n_censor_iter`` times (the same single-imputation scheme as
   :class:`~flutterrisk.surrogates.gp.FlutterGPRegressor`);
-- the predictive standard deviation ``sqrt(noise + z Sigma z^T)`` evaluated with one
-  matrix product per block (about 2e6 rows/s on one core for 157 features, the reason
-  this is not left to ``BayesianRidge.predict``, which forms the same product row by row
-  through a ``(n, d) * (n, d)`` temporary of the same cost but no blocking);
+- the predictive standard deviation ``sqrt(noise + |z F|^2)`` (``Sigma = F F^T``) by one
+  blocked single-precision matrix product (``benchmarks/bench_surrogate_predict.py``:
+  the two experts of ``surrogates/tail2`` give their Gaussians for 2.0e5 rows/s on one
+  core, 157 features);
 - the gradient ``d mean / d x`` (constant) and a training-domain check.
 """
 
