@@ -46,7 +46,7 @@ from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from flutterrisk.errors import InputError
-from flutterrisk.surrogates._common import check_domain_option, check_targets
+from flutterrisk.surrogates._common import DomainBox, check_domain_option, check_targets
 from flutterrisk.surrogates.predictive import (
     PopulationMinOfNormals,
     crossing_transform,
@@ -250,8 +250,6 @@ class HumpCrossingRegressor(RegressorMixin, BaseEstimator):
         else:
             self.censor_level_ = float("nan") if c is None else float(c)
             self.expert_, self.classifier_ = self._fit_base(Xv, w, c, seed), None
-        from flutterrisk.surrogates._common import DomainBox
-
         self.domain_ = DomainBox(Xv, float(self.domain_tol))
         return self
 
