@@ -1,7 +1,8 @@
-"""Every shipped case (analyses/cases/*) samples with PyMC's NUTS from pm.sample's
-default start (no initvals): r_hat <= 1.01 and no divergences, free and derived (POF)
-variables alike. The default run checks one small case with short chains; the full
-check (every case, three seeds, 4 chains x 1000 draws) is marked slow."""
+"""Every shipped case (analyses/cases/*) samples with PyMC's NUTS (and, where installed,
+nutpie) from the sampler's default start (no initvals): r_hat <= 1.01 and no
+divergences, free and derived (POF) variables alike. The default run checks one small
+case with short chains; the full check (every case, three seeds, 4 chains x 1000 draws)
+is marked slow."""
 
 from __future__ import annotations
 
@@ -17,11 +18,11 @@ pytestmark = pytest.mark.filterwarnings("ignore::UserWarning", "ignore::FutureWa
 CASES = sorted((Path(__file__).resolve().parents[2] / "analyses" / "cases").glob("*.*"))
 
 
-def _run(path: Path, seed: int, draws: int, chains: int) -> dict:
+def _run(path: Path, seed: int, draws: int, chains: int, sampler: str = "pymc") -> dict:
     cfg = load_case(path)
     cfg["method"] = "bayes"
     cfg["bayes"] = {**cfg.get("bayes", {}), "draws": draws, "tune": 1000,
-                    "chains": chains, "cores": min(chains, 2)}
+                    "chains": chains, "cores": min(chains, 2), "sampler": sampler}
     return run_fleet_case(cfg, seed=seed)
 
 
@@ -36,11 +37,14 @@ def test_shipped_case_converges_short() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("sampler", ["pymc", "nutpie"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("path", CASES, ids=[p.name for p in CASES])
-def test_every_shipped_case_converges(path: Path, seed: int) -> None:
-    d = _run(path, seed, 1000, 4)["diagnostics"]
-    print(f"{path.name} seed {seed}: r_hat max {d['max_rhat']:.4f}, ESS bulk min "
+def test_every_shipped_case_converges(path: Path, seed: int, sampler: str) -> None:
+    if sampler == "nutpie":
+        pytest.importorskip("nutpie")  # installed with the Python >= 3.12 stack
+    d = _run(path, seed, 1000, 4, sampler)["diagnostics"]
+    print(f"{path.name} seed {seed} {sampler}: r_hat max {d['max_rhat']:.4f}, ESS bulk min "
           f"{d['min_ess_bulk']:.0f}, tail min {d['min_ess_tail']:.0f}, divergences "
           f"{d['divergences']}")
     assert d["max_rhat"] <= 1.01 and d["divergences"] == 0, d
