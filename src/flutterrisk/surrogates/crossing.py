@@ -254,12 +254,16 @@ class HumpCrossingRegressor(RegressorMixin, BaseEstimator):
         return self
 
     # ------------------------------------------------------------------ prediction
-    def latent_predictions(self, X: ArrayLike) -> tuple[NDArray[np.float64],
-                                                        NDArray[np.float64]]:
-        """Predictive mean and std of the latent ``w`` per row (speeds if ``peak_`` is inf)."""
+    def _inputs(self, X: ArrayLike) -> NDArray[np.float64]:
         check_is_fitted(self, "expert_")
         Xv = validate_data(self, X, dtype=np.float64, reset=False)
         self.domain_.check(Xv, self.out_of_domain)
+        return np.asarray(Xv)
+
+    def latent_predictions(self, X: ArrayLike) -> tuple[NDArray[np.float64],
+                                                        NDArray[np.float64]]:
+        """Predictive mean and std of the latent ``w`` per row (speeds if ``peak_`` is inf)."""
+        Xv = self._inputs(X)  # checks fitted-ness before expert_ is read
         mu, sd = self.expert_.predict(Xv, return_std=True)
         return np.asarray(mu, float), np.maximum(np.asarray(sd, float), 1e-300)
 
@@ -277,9 +281,7 @@ class HumpCrossingRegressor(RegressorMixin, BaseEstimator):
         the peak).
         """
         if not return_std:
-            check_is_fitted(self, "expert_")
-            Xv = validate_data(self, X, dtype=np.float64, reset=False)
-            self.domain_.check(Xv, self.out_of_domain)
+            Xv = self._inputs(X)
             mean = np.asarray(self.expert_.predict(Xv), float)  # no std: the cheap path
             if math.isinf(self.peak_):
                 return mean
