@@ -199,22 +199,20 @@ def _kind(surrogate: Any) -> str:
                      f"MixtureOfExpertsGP, got {type(surrogate).__name__}")
 
 
-def _classifier_map(model: Any, d: int) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                                 NDArray[np.int64]] | None:
-    """``(beta, beta0, classes)``: logits ``x beta + beta0`` of a mixture's classifier."""
+def _linear_logit(clf: Any, d: int, what: str
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """``(beta, beta0, classes)``: the logits ``x beta + beta0`` of a
+    ``StandardScaler + LogisticRegression`` classifier (``what`` names it in errors)."""
     from sklearn.linear_model import LogisticRegression
     from sklearn.pipeline import Pipeline
     from sklearn.preprocessing import StandardScaler
 
-    clf = model.classifier_
-    if clf is None:
-        return None
     steps = clf.steps if isinstance(clf, Pipeline) else [("clf", clf)]
     scaler = [s for _, s in steps[:-1]]
     last = steps[-1][1]
     if (not isinstance(last, LogisticRegression)
             or any(not isinstance(s, StandardScaler) for s in scaler) or len(scaler) > 1):
-        raise InputError("a mixture of experts inside PyMC needs the default classifier "
+        raise InputError(f"{what} inside PyMC needs the default classifier "
                          "(StandardScaler + LogisticRegression: a linear logit); got "
                          f"{clf!r}")
     mean = np.zeros(d)
@@ -227,6 +225,13 @@ def _classifier_map(model: Any, d: int) -> tuple[NDArray[np.float64], NDArray[np
     beta = (coef / scale).T  # (d, 1 or C)
     beta0 = np.asarray(last.intercept_, dtype=float) - (mean / scale) @ coef.T
     return beta, beta0, np.asarray(clf.classes_, dtype=np.int64)
+
+
+def _classifier_map(model: Any, d: int) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                 NDArray[np.int64]] | None:
+    """``(beta, beta0, classes)``: logits ``x beta + beta0`` of a mixture's classifier."""
+    clf = model.classifier_
+    return None if clf is None else _linear_logit(clf, d, "a mixture of experts")
 
 
 @dataclass
@@ -295,26 +300,6 @@ def _clark_pt(mu: Any, sd: Any, K: int) -> tuple[Any, Any]:
     return mean, pt.sqrt(var)
 
 
-def _logit_map(clf: Any, d: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``(beta (d, 1), beta0 (1,))``: the logit of class 1 of a binary
-    ``StandardScaler + LogisticRegression`` (a hurdle's "crosses at all")."""
-    from sklearn.linear_model import LogisticRegression
-    from sklearn.pipeline import Pipeline
-    from sklearn.preprocessing import StandardScaler
-
-    steps = clf.steps if isinstance(clf, Pipeline) else [("clf", clf)]
-    sc, last = [t for _, t in steps[:-1]], steps[-1][1]
-    if (not isinstance(last, LogisticRegression) or len(sc) > 1
-            or any(not isinstance(t, StandardScaler) for t in sc)
-            or list(last.classes_) != [0, 1]):
-        raise InputError(f"a hurdle classifier inside PyMC must be StandardScaler + binary "
-                         f"LogisticRegression, got {clf!r}")
-    mean = np.asarray(sc[0].mean_, float) if sc else np.zeros(d)
-    scale = np.asarray(sc[0].scale_, float) if sc else np.ones(d)
-    coef = np.asarray(last.coef_, float)[0]
-    return (coef / scale)[:, None], np.asarray(last.intercept_, float) - (mean / scale) @ coef
-
-
 class _ExpertExpr:
     """One expert of a min of experts as PyTensor functions of its inputs.
 
@@ -347,7 +332,11 @@ class _ExpertExpr:
             self.base = est.expert_
             if est.hurdle_:
                 self.form = "hurdle"
-                self.logit = _logit_map(est.classifier_, d)
+                beta, beta0, cls = _linear_logit(est.classifier_, d, "a hurdle expert")
+                if list(cls) != [0, 1]:
+                    raise InputError(f"a hurdle classifier must be binary (classes 0, 1), "
+                                     f"got classes {list(cls)}")
+                self.logit = (beta, beta0)
             elif math.isfinite(est.peak_):
                 self.form, self.peak = "hump", float(est.peak_)
             else:

@@ -155,6 +155,9 @@ class PopulationMinOfNormals(FlutterSpeedDistribution):
             if pi.shape != mu.shape or np.any(pi < 0) or np.any(pi > 1):
                 raise InputError(f"cross_prob must be probabilities of shape {mu.shape}")
             self.cross_prob = None if np.all(pi == 1.0) else pi
+        if self.cross_prob is not None:
+            with np.errstate(divide="ignore"):
+                self._log_cross = np.log(self.cross_prob)[None]  # (1, n, K), once
         self._plain = bool(np.all(np.isinf(pk))) and self.cross_prob is None
         with np.errstate(divide="ignore"):
             self._logw = np.log(w)
@@ -173,7 +176,7 @@ class PopulationMinOfNormals(FlutterSpeedDistribution):
         # log(1 - pi Phi(-z)) from log(pi Phi(-z)): exact in the far tail, where the
         # sum (1 - pi) + pi Phi(z) would round to 1 - pi
         with np.errstate(divide="ignore"):
-            lcdf = np.log(self.cross_prob)[None] + special.log_ndtr(-z)
+            lcdf = self._log_cross + special.log_ndtr(-z)
         return np.asarray(log1mexp(np.minimum(lcdf, 0.0)))
 
     # per-member log sf of each mechanism: (m, n, K)
@@ -206,7 +209,7 @@ class PopulationMinOfNormals(FlutterSpeedDistribution):
                 with np.errstate(divide="ignore"):
                     lpk = special.log_ndtr(-z)
                     if self.cross_prob is not None:
-                        lpk = lpk + np.log(self.cross_prob)[None]
+                        lpk = lpk + self._log_cross
                 lcdf = np.where(far, special.logsumexp(lpk, axis=2), lcdf)
             with np.errstate(divide="ignore"):
                 out[s:s + step] = special.logsumexp(lcdf + self._logw, axis=1)
@@ -225,7 +228,7 @@ class PopulationMinOfNormals(FlutterSpeedDistribution):
                 with np.errstate(divide="ignore"):
                     lpdf_k = lpdf_k + np.log(_crossing_slope(xb, self.peaks))[:, None, :]
                     if self.cross_prob is not None:
-                        lpdf_k = lpdf_k + np.log(self.cross_prob)[None]
+                        lpdf_k = lpdf_k + self._log_cross
             terms = lpdf_k + total - lsf_k
             out[s:s + step] = special.logsumexp(
                 special.logsumexp(terms, axis=2) + self._logw, axis=1
