@@ -76,6 +76,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="active: m of the limit state V_f / (m V_D) - 1 (default 1.15)")
     parser.add_argument("--n-dim", type=int, default=None, metavar="K",
                         help="active: leading field features varied (default all)")
+    parser.add_argument("--subspace", default=None, choices=("none", "gradient"),
+                        help="active: kriging on all features (none, default) or in the "
+                             "subspace of the mechanisms' analytic flutter-speed gradients "
+                             "(gradient; matched-point decks such as tail2.bdf)")
+    parser.add_argument("--residual", action="store_true",
+                        help="active: draw the field residual too (the full random model "
+                             "of 'flutterrisk sample'; default: residual 0)")
     parser.add_argument("--target-cov", type=float, default=0.05, metavar="C",
                         help="active: target c.o.v. of the POF estimate (default 0.05)")
     parser.add_argument("--v-max", type=float, default=None, metavar="V",
@@ -149,6 +156,7 @@ def finalize(args: argparse.Namespace) -> None:
                              f"'{args.action}' (retrain keeps the card's options)")
     active_opts = {"--budget": args.budget is not None, "--runs": args.runs is not None,
                    "--n-dim": args.n_dim is not None,
+                   "--subspace": args.subspace is not None, "--residual": args.residual,
                    "--v-max": args.v_max is not None and args.action != "train"}
     if args.action != "active":
         bad = [k for k, v in active_opts.items() if v]
@@ -218,11 +226,15 @@ def run(args: argparse.Namespace) -> int:
             None if args.model is None else Path(args.model),
             runs=None if args.runs is None else Path(args.runs), budget=args.budget,
             margin=args.margin, n_dim=args.n_dim, target_cov=args.target_cov,
-            seed=args.seed, v_max=args.v_max)
+            seed=args.seed, v_max=args.v_max, subspace=args.subspace or "none",
+            residual=args.residual)
         print(f"POF P[V_f <= {args.margin:g} V_D] = {res['pof']:.4g} (c.o.v. "
               f"{res['cov']:.3g}, beta {res['beta']:.3f}) by {res['method']} with "
               f"{res['n_calls']} flutter solves ({res['n_solved']} new, "
               f"{res['n_replayed']} from the store), {res['n_dim']} features varied")
+        if res["subspace"] == "gradient":
+            print(f"  kriging in a {res['subspace_dim']}-dimensional gradient subspace "
+                  f"({res['n_subspace_solves']} of the solves built it)")
         if not res["converged"]:
             print(f"  not converged: the budget of {args.budget} solves stopped the learning")
         emit_json(args, res)

@@ -226,6 +226,8 @@ def estimate_pof(
     max_candidates: int = 1_000_000,
     u_stop: float = 2.0,
     n_verify: int | None = None,
+    subspace: Any = None,
+    candidates: Any = None,
 ) -> ActiveLearningResult:
     """Probability of failure ``P[limit_state(U) <= 0]``, ``U ~ N(0, I_n_dim)``, by AK-MCS/AK-IS.
 
@@ -256,7 +258,16 @@ def estimate_pof(
         Stopping threshold of the learning function ``min U``.
     n_verify : int, optional
         Points of each verification batch of the stopping guard; default
-        ``max(4, 2 n_dim)``.
+        ``max(4, 2 n_dim)`` (``max(4, 2 d)`` with a subspace).
+    subspace : array (n_dim, d), optional
+        Directions along which the limit state mostly changes (an active subspace,
+        e.g. gradients): the kriging model works on ``z = u W`` and treats the rest as
+        noise (:mod:`flutterrisk.surrogates.active_subspace`; Monte Carlo candidates
+        only, ``method`` must be ``"auto"`` or ``"mcs"``).
+    candidates : array (N, n_dim), optional
+        A fixed candidate population (e.g. the inputs of an existing Monte Carlo
+        sample) instead of ``n_candidates`` fresh draws; it does not grow, and a
+        c.o.v. above ``target_cov`` is then a warning.
 
     Returns
     -------
@@ -286,11 +297,36 @@ def estimate_pof(
         raise InputError("need n_initial >= 2 and 100 <= n_candidates <= max_candidates")
     rng = (random_state if isinstance(random_state, np.random.Generator)
            else np.random.default_rng(random_state))
+    if candidates is not None:
+        try:
+            candidates = np.asarray(candidates, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError("candidates must be an array (N, n_dim) of numbers") from None
+        if candidates.ndim != 2 or candidates.shape[1] != n_dim or candidates.shape[0] < 2:
+            raise InputError(f"candidates must have shape (N, {n_dim}) with N >= 2, got "
+                             f"{candidates.shape}")
+        if not np.all(np.isfinite(candidates)):
+            raise InputError("candidates contain non-finite values")
+        if method == "is":
+            raise InputError("method 'is' draws its own candidates: give candidates with "
+                             "method 'auto' or 'mcs'")
     ls = _LimitState(limit_state, n_dim, None if max_calls is None else int(max_calls))
+    if subspace is not None:
+        if method == "is":
+            raise InputError("method 'is' has no subspace variant: use 'auto' or 'mcs'")
+        from flutterrisk.surrogates.active_subspace import estimate_pof_subspace
+
+        return estimate_pof_subspace(  # type: ignore[no-any-return]
+            ls, subspace, target_cov=float(target_cov), rng=rng,
+            n_initial=n_initial, n_candidates=int(n_candidates),
+            max_candidates=int(max_candidates), n_verify=n_verify,
+            candidates=candidates, result=_result, budget_exhausted=_BudgetExhausted)
     krig = _Kriging(n_dim, rng)
     history: list[dict[str, float]] = []
+    fixed = candidates is not None
     state: dict[str, Any] = {"method": "ak-is" if method == "is" else "ak-mcs",
-                             "pop": rng.standard_normal((int(n_candidates), n_dim)),
+                             "pop": (candidates if fixed else
+                                     rng.standard_normal((int(n_candidates), n_dim))),
                              "center": None, "pof": math.nan, "cov": math.inf}
 
     def weights(pop: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -345,6 +381,11 @@ def estimate_pof(
                 state["verified"] = bool(np.all((mv[: len(gv)] <= 0) == (gv <= 0)))
                 if not state["verified"]:
                     continue
+            if fixed and (pf == 0.0 or cov > target_cov):
+                warnings.warn(f"estimate_pof: c.o.v. {cov:.3g} of the fixed population of "
+                              f"{pop.shape[0]} candidates is above target_cov",
+                              RuntimeWarning, stacklevel=2)
+                return _result(ls, state, True, history)
             if pf == 0.0 or cov > target_cov:
                 # no predicted failure: P_f is below ~1/N, needing >= N / target_cov^2
                 need = math.ceil(pop.shape[0] * (

@@ -21,6 +21,22 @@ from it (their features are checked against the request), so an interrupted run
 *resumes* where it stopped; without an evaluator (``model=None``) the store alone is
 the oracle (a replay) and a point it does not hold is an error.
 
+With ``residual=True`` the field residual (the part of the random field the features
+do not describe) is drawn too, from a generator seeded by the run seed and a hash of
+the point, so the limit state is that of the full random model of ``flutterrisk
+sample`` (same distribution of structures) and stays a deterministic, replayable
+function of ``u``; its effect is then noise to the kriging model.
+
+With ``subspace="gradient"`` the kriging model works in an active subspace
+(:mod:`flutterrisk.surrogates.active_subspace`) spanned by analytic gradients of the
+mechanism classes' flutter speeds (:mod:`flutterrisk.virtual_tests.gradients`): at the
+nominal structure, and at the point of each class where its own speed reaches
+``m V_D`` along its steepest-descent line (found by a secant search, a few direct
+solves each; a class that does not reach it within 6 standard deviations is left
+out). Those solves count against the budget. This is what makes active learning work
+on the 157 features of tail-gen 2, where kriging on all of them does not find the
+failure domain within 300 solves.
+
 A run without flutter below the analysed range (``status == "no_flutter"``) is known
 only to have ``V_f > v_max``; it enters as ``g = v_max / (m V_D) - 1``, a lower bound
 of its limit state (conservative). A failed solve is an error naming the point.
@@ -84,14 +100,19 @@ class ChainOracle:
         Identity attributes of the store.
     feature_names : list of str
     n_freq : int
+    residual : bool
+        Draw the field residual (seeded by ``seed`` and a hash of the point).
+    seed : int
     """
 
     def __init__(self, evaluator: Any, runs: str | Path | None, *, n_dim: int, n_features: int,
                  margin: float, v_dive: float, v_max: float | None, attrs: dict[str, Any],
-                 feature_names: Sequence[str], n_freq: int) -> None:
+                 feature_names: Sequence[str], n_freq: int, residual: bool = False,
+                 seed: int = 0) -> None:
         from flutterrisk.virtual_tests.store import RunStore
 
         self.evaluator = evaluator
+        self.residual, self.seed = bool(residual), int(seed)
         self.n_dim, self.n_features = int(n_dim), int(n_features)
         self.margin, self.v_dive, self.v_max = float(margin), float(v_dive), v_max
         self.store = None
@@ -122,6 +143,16 @@ class ChainOracle:
         raise InputError(f"the flutter solve failed at u = {np.round(u, 4).tolist()} "
                          f"(status {status!r}: {reason or 'no reason given'})")
 
+    def residual_rng(self, full: NDArray[np.float64]) -> np.random.Generator | None:
+        """Generator of the point's field residual (None: residual 0)."""
+        if not self.residual:
+            return None
+        import hashlib
+
+        h = int.from_bytes(hashlib.sha256(np.ascontiguousarray(full).tobytes()).digest()[:8],
+                           "little")
+        return np.random.default_rng([self.seed, h])
+
     def __call__(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
         u = np.atleast_2d(np.asarray(u, dtype=float))
         out = np.empty(u.shape[0])
@@ -146,7 +177,9 @@ class ChainOracle:
                 raise InputError(
                     f"the run store holds {len(self.stored)} runs of this active-learning "
                     f"run; call {idx + 1} needs the direct chain: give the model (--model)")
-            res = self.evaluator.evaluate_features(full)
+            rng = self.residual_rng(full)
+            res = (self.evaluator.evaluate_features(full) if rng is None
+                   else self.evaluator.evaluate_features(full, rng))
             res.index = idx
             self.n_solved += 1
             new.append(res)
@@ -156,6 +189,90 @@ class ChainOracle:
             self.store.add(new)
             self.store.flush()
         return out
+
+
+def gradient_subspace(evaluator: Any, *, margin: float, v_dive: float, n_dim: int,
+                      s_max: float = 6.0, tol: float = 0.5, max_iter: int = 6
+                      ) -> tuple[NDArray[np.float64], dict[str, Any]]:
+    """Active subspace of the flutter limit state from analytic class-speed gradients.
+
+    Columns: the gradient of every mechanism class's flutter speed at the nominal, and,
+    for each class, the gradient at the point ``-s d_c`` (``d_c`` its unit gradient at
+    the nominal) where its matched EAS reaches ``margin * v_dive`` (secant in ``s``
+    on direct solves, ``0 < s <= s_max``, to ``tol`` m/s); a class that stays above it
+    at ``s_max`` contributes only its nominal gradient.
+
+    Parameters
+    ----------
+    evaluator : TailEvaluator
+        Direct chain of a matched-point deck.
+    margin, v_dive : float
+        The limit state's ``m`` and ``V_D`` [m/s].
+    n_dim : int
+        Leading features varied (the subspace is cut to them).
+    s_max, tol, max_iter : float, float, int
+        Search bound [standard deviations], tolerance [m/s] and secant iterations.
+
+    Returns
+    -------
+    W : ndarray (n_dim, d)
+        Directions (not orthonormalised).
+    info : dict
+        ``n_solves`` (flutter solves spent: one matched search per gradient and per
+        secant step), ``points`` (class, s, EAS at each design point), ``classes``.
+    """
+    from flutterrisk.virtual_tests.gradients import class_speed_gradients
+
+    target = float(margin) * float(v_dive)
+    g0 = class_speed_gradients(evaluator)
+    n_solves = 1
+    cols = [g0.gradients[i, :n_dim] for i in range(len(g0.classes))]
+    d0 = g0.directions()
+    points = []
+    for i, c in enumerate(g0.classes):
+        d = np.zeros_like(d0[:, i])
+        d[:n_dim] = d0[:n_dim, i]
+        d /= max(float(np.linalg.norm(d)), 1e-300)
+
+        def speed(s: float, d: NDArray[np.float64] = d, c: str = c) -> float:
+            r = evaluator.evaluate_features(-s * d)
+            v = float(getattr(r, "class_flutter_speed", {}).get(c, math.nan))
+            return v if math.isfinite(v) else math.inf
+
+        s_a, f_a = 0.0, float(g0.eas[i]) - target
+        if f_a <= 0:
+            points.append({"class": c, "s": 0.0, "eas": float(g0.eas[i])})
+            continue
+        s_b = min(2.0, s_max)
+        f_b = speed(s_b) - target
+        n_solves += 1
+        found = None
+        for _ in range(max_iter):
+            if abs(f_b) <= tol:
+                found = s_b
+                break
+            if not math.isfinite(f_b) or f_b == f_a:
+                s_n = 0.5 * (s_a + s_b)
+            else:
+                s_n = s_b - f_b * (s_b - s_a) / (f_b - f_a)
+            s_n = float(min(max(s_n, 0.05), s_max))
+            if s_n == s_b == s_max and f_b > 0:
+                break
+            s_a, f_a, s_b = s_b, f_b, s_n
+            f_b = speed(s_b) - target
+            n_solves += 1
+        else:
+            found = s_b if abs(f_b) <= 5 * tol else None
+        if found is None:
+            points.append({"class": c, "s": None, "eas": None})
+            continue
+        gs = class_speed_gradients(evaluator, -found * d)
+        n_solves += 1
+        if c in gs.classes:
+            cols.append(gs.gradients[gs.classes.index(c), :n_dim])
+        points.append({"class": c, "s": float(found), "eas": float(f_b + target)})
+    return np.column_stack(cols), {"n_solves": n_solves, "points": points,
+                                   "classes": list(g0.classes)}
 
 
 def run_active_learning(
@@ -171,6 +288,8 @@ def run_active_learning(
     method: str = "auto",
     n_candidates: int = 10_000,
     evaluator: Any = None,
+    subspace: str = "none",
+    residual: bool = False,
 ) -> dict[str, Any]:
     """AK-MCS estimate of ``P[V_f <= m V_D]`` on the direct chain (see the module doc).
 
@@ -195,6 +314,11 @@ def run_active_learning(
         Top of the analysed speed range [deck units], for no-flutter runs.
     evaluator : FeatureEvaluator, optional
         The direct chain (default: built from ``model``).
+    subspace : {"none", "gradient"}
+        Kriging on all ``n_dim`` features, or in the gradient subspace of
+        :func:`gradient_subspace` (a matched-point deck; needs the model).
+    residual : bool
+        Include the field residual (the full random model of ``flutterrisk sample``).
 
     Returns
     -------
@@ -209,6 +333,8 @@ def run_active_learning(
         raise InputError(f"budget must be an integer >= 2 (flutter solves), got {budget!r}")
     if not (isinstance(margin, int | float) and math.isfinite(margin) and margin > 0):
         raise InputError(f"margin must be a finite number > 0, got {margin!r}")
+    if subspace not in ("none", "gradient"):
+        raise InputError(f"subspace must be 'none' or 'gradient', got {subspace!r}")
     if evaluator is None and model is not None:
         from flutterrisk.virtual_tests.tail import TailEvaluator
 
@@ -234,6 +360,13 @@ def run_active_learning(
         if float(ds.attrs.get("active_margin", margin)) != float(margin):
             raise InputError(f"the store was written with margin "
                              f"{ds.attrs.get('active_margin')}, not {margin}")
+        for key, val in (("active_subspace", subspace), ("active_residual", int(residual))):
+            if key in ds.attrs and ds.attrs[key] != val:
+                raise InputError(f"the store was written with {key} = {ds.attrs[key]!r}, "
+                                 f"not {val!r}")
+        if subspace == "gradient":
+            raise InputError("a gradient subspace needs the direct chain: give the model "
+                             "(--model) to resume this run")
         if int(ds.attrs.get("seed", seed)) != int(seed):
             raise InputError(f"the store was written with seed {ds.attrs.get('seed')}, "
                              f"not {seed}")
@@ -247,6 +380,7 @@ def run_active_learning(
         attrs = {**dict(evaluator.identity()), "sampler_version": ACTIVE_SAMPLER_VERSION,
                  "flutterrisk_version": __version__, "seed": int(seed), "damage": "none",
                  "active_margin": float(margin), "active_n_dim": int(n_dim),
+                 "active_subspace": subspace, "active_residual": int(residual),
                  "v_dive": v_d,
                  "title": "flutterrisk active learning (AK-MCS) flutter solves"}
     if int(n_dim) != n_dim or not 1 <= n_dim <= n_feat:
@@ -257,12 +391,26 @@ def run_active_learning(
                          "limit state V_f / (m V_D) - 1 needs it")
     oracle = ChainOracle(evaluator, runs, n_dim=int(n_dim), n_features=n_feat,
                          margin=float(margin), v_dive=v_d, v_max=v_max, attrs=attrs,
-                         feature_names=names, n_freq=n_freq)
+                         feature_names=names, n_freq=n_freq, residual=residual,
+                         seed=int(seed))
+    w = None
+    sub_info: dict[str, Any] = {"n_solves": 0}
+    if subspace == "gradient":
+        w, sub_info = gradient_subspace(evaluator, margin=float(margin), v_dive=v_d,
+                                        n_dim=int(n_dim))
+        if sub_info["n_solves"] + 2 > budget:
+            raise InputError(f"the gradient subspace took {sub_info['n_solves']} flutter "
+                             f"solves: a budget of {budget} leaves too few for learning")
     res: ActiveLearningResult = estimate_pof(
-        oracle, int(n_dim), target_cov=target_cov, max_calls=int(budget),
-        random_state=int(seed), method=method, n_candidates=int(n_candidates))
+        oracle, int(n_dim), target_cov=target_cov,
+        max_calls=int(budget) - int(sub_info["n_solves"]), random_state=int(seed),
+        method=method, n_candidates=int(n_candidates), subspace=w)
     return {
-        "pof": res.pof, "cov": res.cov, "beta": res.beta, "n_calls": res.n_calls,
+        "pof": res.pof, "cov": res.cov, "beta": res.beta,
+        "n_calls": res.n_calls + int(sub_info["n_solves"]),
+        "n_learning_calls": res.n_calls, "n_subspace_solves": int(sub_info["n_solves"]),
+        "subspace": subspace, "subspace_dim": 0 if w is None else int(w.shape[1]),
+        "subspace_points": sub_info.get("points", []), "residual": bool(residual),
         "n_solved": oracle.n_solved, "n_replayed": oracle.n_replayed,
         "converged": res.converged, "method": res.method, "n_candidates": res.n_candidates,
         "margin": float(margin), "n_dim": int(n_dim), "v_dive": v_d,

@@ -1,0 +1,278 @@
+"""AK-MCS in a given subspace of the inputs, for high-dimensional limit states.
+
+Kriging on all inputs fails when they are many (157 random-field features of the tail:
+300 points cannot determine 157 length scales, and the learning function then never
+finds the failure domain). When the limit state changes mostly along a few known
+directions ``W`` (an *active subspace*: here the gradients of each mechanism's flutter
+speed, :mod:`flutterrisk.virtual_tests.gradients`), the kriging model works on the
+coordinates ``z = u W`` and what the other directions contribute is treated as noise:
+
+    g(u) = f(z) + e,   f ~ GP(ARD squared exponential on z),   e ~ N(0, s_n^2)
+
+(scikit-learn's :class:`~sklearn.gaussian_process.GaussianProcessRegressor` with a
+:class:`~sklearn.gaussian_process.kernels.WhiteKernel`; ``s_n`` is fitted with the
+other hyper-parameters). The sign of ``g`` at a candidate is then uncertain for two
+reasons, the kriging's (epistemic, ``s_f(z)``, reduced by calls near ``z``) and the
+noise (aleatory, not reducible in ``z``), and the estimator and the rules account for
+both:
+
+* ``P_f = (1/N) sum_i p_i`` over the candidate population, ``p_i = 1[g_i <= 0]`` for a
+  candidate that was evaluated, ``p_i = Phi(-mu_i / sqrt(s_f,i^2 + s_n^2))``
+  otherwise (the probability that candidate fails, given the model);
+* the epistemic band ``[P_lo, P_hi]`` with ``mu_i -+ 2 s_f,i`` in place of ``mu_i`` (and
+  ``s_n`` alone in the denominator); its half-width over 2 is the epistemic standard
+  deviation of ``P_f``;
+* learning point: the candidate with the largest contribution to the band,
+  ``Phi(-(mu - 2 s_f)/s_n) - Phi(-(mu + 2 s_f)/s_n)``; this plays the role of AK-MCS's
+  ``U`` function (Echard, Gayton & Lemaire 2011) and the band that of an error-based
+  stopping criterion on the estimate itself (in the spirit of Wang & Shafieezadeh
+  2019, *Struct. Multidisc. Optim.* 59:1621), since with noise ``min U >= 2`` is never
+  reached near the limit state;
+* stop when the epistemic c.o.v. is below ``target_cov / 2`` and the sampling c.o.v.
+  ``sqrt((1 - P_f) / (N P_f))`` is below ``target_cov``; the population grows (new
+  standard-normal candidates) while the latter is too large, unless it is fixed
+  (``candidates``: e.g. the inputs of an existing Monte Carlo sample, so the estimate
+  can be compared with that sample's without sampling noise);
+* guard: when the rules hold, ``n_verify`` candidates farthest (in ``z``) from the
+  design are evaluated; if any lies more than 3 predictive standard deviations from
+  the kriging mean, they join the design and learning goes on.
+
+The c.o.v. reported is ``sqrt(sampling^2 + epistemic^2)``. Small POFs (a population
+above ``max_candidates``) are not handled here (no importance-sampling variant in a
+subspace): the function warns and returns the estimate of the largest population.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import special
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+from flutterrisk.errors import InputError
+
+
+def _as_subspace(subspace: Any, n_dim: int) -> NDArray[np.float64]:
+    """Orthonormal basis ``(n_dim, d)`` of the span of the given columns."""
+    try:
+        w = np.asarray(subspace, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("subspace must be an array (n_dim, d) of directions") from None
+    if w.ndim == 1:
+        w = w[:, None]
+    if w.ndim != 2 or w.shape[0] != n_dim or not 1 <= w.shape[1] <= n_dim:
+        raise InputError(f"subspace must have shape (n_dim, d) = ({n_dim}, d) with "
+                         f"1 <= d <= {n_dim}, got {w.shape}")
+    if not np.all(np.isfinite(w)):
+        raise InputError("subspace contains non-finite values")
+    q, r = np.linalg.qr(w)
+    if np.min(np.abs(np.diag(r))) <= 1e-10 * max(float(np.max(np.abs(np.diag(r)))), 1e-300):
+        raise InputError("the subspace directions are linearly dependent (or zero)")
+    return np.asarray(q, dtype=float)
+
+
+class _NoisyKriging:
+    """GP on subspace coordinates with a fitted white-noise level."""
+
+    def __init__(self, d: int, rng: np.random.Generator) -> None:
+        self.kernel = (ConstantKernel(1.0, (1e-4, 1e4)) * RBF(np.ones(d), (1e-2, 1e3))
+                       + WhiteKernel(1e-2, (1e-8, 1.0)))
+        self.rng = rng
+        self.gp: GaussianProcessRegressor | None = None
+        self.n_fit = 0
+
+    def fit(self, z: NDArray[np.float64], g: NDArray[np.float64]) -> None:
+        # full hyper-parameter search (2 restarts) every 10 fits, warm start otherwise
+        fresh = self.gp is None or self.n_fit % 10 == 0
+        kern = self.kernel if self.gp is None else self.gp.kernel_
+        gp = GaussianProcessRegressor(kernel=kern, alpha=1e-10, normalize_y=True,
+                                      n_restarts_optimizer=2 if fresh else 0,
+                                      random_state=int(self.rng.integers(2**31 - 1)))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            gp.fit(z, g)
+        self.gp = gp
+        self.n_fit += 1
+
+    @property
+    def noise_sd(self) -> float:
+        """``s_n`` in limit-state units."""
+        assert self.gp is not None
+        level = float(self.gp.kernel_.k2.noise_level)
+        return math.sqrt(level) * float(np.atleast_1d(self.gp._y_train_std)[0])
+
+    def predict(self, z: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Mean and *latent* (noise-free) standard deviation."""
+        assert self.gp is not None
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            mu, sd = self.gp.predict(z, return_std=True)
+        sf2 = np.maximum(sd * sd - self.noise_sd ** 2, 0.0)
+        return mu, np.sqrt(sf2)
+
+
+def _probabilities(mu: NDArray[np.float64], sf: NDArray[np.float64], sn: float
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Failure probability of each candidate and its epistemic band (lo, hi)."""
+    sn = max(sn, 1e-12 * max(float(np.max(np.abs(mu))), 1e-300))
+    p = special.ndtr(-mu / np.sqrt(sf * sf + sn * sn))
+    lo = special.ndtr(-(mu + 2.0 * sf) / sn)
+    hi = special.ndtr(-(mu - 2.0 * sf) / sn)
+    return p, lo, hi
+
+
+def estimate_pof_subspace(
+    ls: Any,
+    subspace: Any,
+    *,
+    target_cov: float,
+    rng: np.random.Generator,
+    n_initial: int | None,
+    n_candidates: int,
+    max_candidates: int,
+    n_verify: int | None,
+    candidates: NDArray[np.float64] | None,
+    result: Callable[..., Any],
+    budget_exhausted: type[Exception],
+) -> Any:
+    """The subspace variant behind :func:`flutterrisk.surrogates.active.estimate_pof`.
+
+    ``ls`` is the counting limit state of ``estimate_pof``; ``result`` builds its
+    :class:`~flutterrisk.surrogates.active.ActiveLearningResult` from
+    ``(ls, state, converged, history)``.
+    """
+    n_dim = ls.n_dim
+    w = _as_subspace(subspace, n_dim)
+    d = w.shape[1]
+    n_init = max(12, 4 * d + 2) if n_initial is None else int(n_initial)
+    n_ver = max(4, 2 * d) if n_verify is None else int(n_verify)
+    fixed = candidates is not None
+    pop = (np.asarray(candidates, dtype=float) if fixed
+           else rng.standard_normal((int(n_candidates), n_dim)))
+    z = pop @ w
+    called = np.zeros(pop.shape[0], dtype=bool)
+    g_of = np.full(pop.shape[0], np.nan)
+    krig = _NoisyKriging(d, rng)
+    history: list[dict[str, float]] = []
+    state: dict[str, Any] = {"method": "ak-mcs-subspace", "pop": pop, "center": None,
+                             "pof": math.nan, "cov": math.inf}
+
+    def call(idx: NDArray[np.int64]) -> None:
+        idx = idx[~called[idx]]
+        if idx.size == 0:
+            return
+        g = ls(pop[idx])
+        idx = idx[: g.size]
+        g_of[idx] = g
+        called[idx] = True
+
+    def estimate() -> tuple[float, float, NDArray[np.float64]]:
+        mu, sf = krig.predict(z)
+        p, lo, hi = _probabilities(mu, sf, krig.noise_sd)
+        known = called
+        p = np.where(known, (g_of <= 0).astype(float), p)
+        lo = np.where(known, p, lo)
+        hi = np.where(known, p, hi)
+        pf = float(np.mean(p))
+        band = (float(np.mean(hi)) - float(np.mean(lo))) / 4.0
+        contrib = np.where(known, -1.0, hi - lo)
+        return pf, band, contrib
+
+    try:
+        k0 = min(n_init, pop.shape[0])
+        # a fixed population may be ordered (e.g. sorted runs): a random initial design
+        call(np.sort(rng.choice(pop.shape[0], k0, replace=False)) if fixed else np.arange(k0))
+        verified = False
+        while True:
+            u_doe, g_doe = ls.doe()
+            krig.fit(u_doe @ w, g_doe)
+            pf, epi_sd, contrib = estimate()
+            n = pop.shape[0]
+            cov_s = math.sqrt((1.0 - pf) / (n * pf)) if pf > 0 else math.inf
+            cov_e = epi_sd / pf if pf > 0 else math.inf
+            state["pof"], state["cov"] = pf, math.hypot(cov_s, cov_e)
+            history.append({"n_calls": ls.n_calls, "pof": pf, "cov_epistemic": cov_e,
+                            "cov_sampling": cov_s, "noise_sd": krig.noise_sd,
+                            "n_candidates": n})
+            if cov_e > 0.5 * target_cov or pf == 0.0:
+                if not np.any(contrib > 0):
+                    break  # every candidate evaluated
+                call(np.array([int(np.argmax(contrib))]))
+                verified = False
+                continue
+            if not verified:
+                far = _farthest_rows(z, u_doe @ w, n_ver, rng, exclude=called)
+                if far.size:
+                    m_far, s_far = krig.predict(z[far])
+                    call(far)
+                    tot = np.sqrt(s_far ** 2 + krig.noise_sd ** 2)
+                    ok = np.abs(g_of[far][: far.size] - m_far) <= 3.0 * tot
+                    verified = bool(np.all(ok))
+                    if not verified:
+                        continue
+                verified = True
+            if cov_s > target_cov and not fixed:
+                need = math.ceil(n * 1.05 * (cov_s / target_cov) ** 2)
+                if need > max_candidates:
+                    if n >= max_candidates:
+                        warnings.warn(f"estimate_pof: sampling c.o.v. {cov_s:.3g} above "
+                                      f"target_cov with the largest population "
+                                      f"({max_candidates}); raise max_candidates",
+                                      RuntimeWarning, stacklevel=3)
+                        return result(ls, state, True, history)
+                    need = max_candidates
+                new = rng.standard_normal((need - n, n_dim))
+                pop = np.vstack([pop, new])
+                z = pop @ w
+                called = np.concatenate([called, np.zeros(new.shape[0], dtype=bool)])
+                g_of = np.concatenate([g_of, np.full(new.shape[0], np.nan)])
+                state["pop"] = pop
+                verified = False
+                continue
+            if cov_s > target_cov:
+                warnings.warn(f"estimate_pof: sampling c.o.v. {cov_s:.3g} of the fixed "
+                              f"population of {n} candidates is above target_cov",
+                              RuntimeWarning, stacklevel=3)
+            return result(ls, state, True, history)
+        return result(ls, state, True, history)
+    except budget_exhausted:
+        warnings.warn(f"estimate_pof: max_calls = {ls.max_calls} reached before the stopping "
+                      "rule held; the estimate is not converged", RuntimeWarning,
+                      stacklevel=3)
+        u_doe, g_doe = ls.doe()
+        krig.fit(u_doe @ w, g_doe)
+        pf, epi_sd, _ = estimate()
+        n = pop.shape[0]
+        cov_s = math.sqrt((1.0 - pf) / (n * pf)) if pf > 0 else math.inf
+        state["pof"] = pf
+        state["cov"] = math.hypot(cov_s, epi_sd / pf) if pf > 0 else math.inf
+        return result(ls, state, False, history)
+
+
+def _farthest_rows(z: NDArray[np.float64], ref: NDArray[np.float64], k: int,
+                   rng: np.random.Generator, exclude: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """Indices of ``k`` rows of ``z`` picked one by one, farthest from ``ref`` and those
+    picked (rows in ``exclude`` are never picked)."""
+    cand = np.flatnonzero(~exclude)
+    if cand.size > 20_000:
+        cand = rng.choice(cand, 20_000, replace=False)
+    if cand.size == 0:
+        return cand
+    zc = z[cand]
+    dmin = np.full(cand.size, np.inf)
+    for r in ref:
+        dmin = np.minimum(dmin, np.sum((zc - r) ** 2, axis=1))
+    out = []
+    for _ in range(min(k, cand.size)):
+        i = int(np.argmax(dmin))
+        out.append(int(cand[i]))
+        dmin = np.minimum(dmin, np.sum((zc - zc[i]) ** 2, axis=1))
+        dmin[i] = -1.0
+    return np.array(out, dtype=np.int64)
