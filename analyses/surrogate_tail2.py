@@ -21,7 +21,10 @@ surrogate's own training runs the single models it replaces, and writes
 Figures: ``cdf.png`` (population CDFs, direct and models), ``hist.png`` (held-out
 histogram and each model's predictive population, same bins: where a single model
 smears the narrow bending-torsion shoulder), ``pof.png`` (POF against margin, log
-scale).
+scale). These compare several models; the figures of the shipped surrogate alone
+(parity, population, POF with Wilson intervals, per-mechanism experts) are
+``flutterrisk surrogate validate surrogates/tail2 HOLD.nc --plot DIR``
+(:func:`flutterrisk.surrogates.plots.plot_validation`).
 
 Usage::
 
@@ -53,18 +56,9 @@ from flutterrisk.surrogates.artifact import (
     load_surrogate,
 )
 from flutterrisk.surrogates.data import from_store
-from flutterrisk.surrogates.metrics import validation_metrics
+from flutterrisk.surrogates.metrics import validation_metrics, wilson_interval
 
 MARGINS = (1.15, 1.3, 1.5, 1.8, 1.85, 1.9, 1.95, 2.0)
-
-
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """95 % Wilson score interval of a binomial proportion ``k / n``."""
-    p = k / n
-    d = 1 + z * z / n
-    c = (p + z * z / (2 * n)) / d
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return max(c - h, 0.0), min(c + h, 1.0)
 
 
 def main() -> None:
@@ -110,7 +104,7 @@ def main() -> None:
     k_fail = {m: int(np.sum(y[fin] <= m * vd)) for m in MARGINS}
     out["pof_direct"] = {str(m): {"k": k_fail[m], "n": int(y.size),
                                   "pof": k_fail[m] / y.size,
-                                  "ci95": list(wilson(k_fail[m], int(y.size)))}
+                                  "ci95": list(wilson_interval(k_fail[m], int(y.size)))}
                          for m in MARGINS}
     dists = {}
     for label, model in models.items():

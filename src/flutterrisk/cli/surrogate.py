@@ -5,8 +5,11 @@
   [--n-components K] [--v-max V] [--holdout 0.2] [--seed S]``: fit on a run store,
   measure on held-out runs, save the artifact (``model.skops`` + ``card.json``,
   :mod:`flutterrisk.surrogates.artifact`);
-- ``surrogate validate NAME RUNS``: the card's metrics on another run store (its
-  features must be the card's);
+- ``surrogate validate NAME RUNS [--plot DIR]``: the card's metrics on another run
+  store (its features must be the card's); ``--plot DIR`` also writes the validation
+  figures (parity, population CDF and density, POF against margin, per-mechanism
+  experts) as PNG files into ``DIR``
+  (:func:`~flutterrisk.surrogates.plots.plot_validation`);
 - ``surrogate info NAME``: print the card;
 - ``surrogate retrain NAME RUNS... [--out DIR] [--no-original]``: refit the artifact's
   configuration (estimator, hold-out fraction, seed) on its original training store
@@ -21,12 +24,13 @@
 
 ``NAME`` is the artifact folder (or ``surrogates/NAME`` when only a name is given).
 Thin layer over :func:`~flutterrisk.surrogates.artifact.train_surrogate`,
-:func:`~flutterrisk.surrogates.artifact.validate_surrogate` and
+:func:`~flutterrisk.surrogates.artifact.validate_surrogate`,
+:func:`~flutterrisk.surrogates.plots.plot_validation` and
 :func:`~flutterrisk.surrogates.artifact.read_card`.
 
 Exit status: 0 ok, 1 input error (store or artifact missing, unreadable, of another
-schema or other features; unwritable output), 2 usage, 3 ``active`` stopped by the
-budget before its stopping rules held.
+schema or other features; unwritable output, ``--plot`` an existing file), 2 usage,
+3 ``active`` stopped by the budget before its stopping rules held.
 """
 
 from __future__ import annotations
@@ -56,7 +60,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     setup(parser, failed="surrogate active: the budget stopped the learning before its "
                          "stopping rules held (the estimate is reported, not converged)")
     parser.add_argument("action", choices=tuple(ACTIONS),
-                        help="train RUNS --out DIR | validate NAME RUNS | info NAME | "
+                        help="train RUNS --out DIR | validate NAME RUNS [--plot DIR] | "
+                             "info NAME | "
                              "retrain NAME RUNS... | active --model DECK --budget N")
     parser.add_argument("inputs", nargs="*", metavar="NAME|RUNS",
                         help="artifact folder NAME and/or run store RUNS, as the action needs")
@@ -102,8 +107,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0,
                         help="train: seed of the split and the estimator; active: seed of "
                              "the candidates and the kriging (default 0)")
-    add_json_option(parser, "the card (info, train, retrain), the metrics (validate) or "
-                            "the POF estimate (active)")
+    parser.add_argument("--plot", dest="plot_dir", default=None, metavar="DIR",
+                        help="validate: write the validation figures (PNG) into DIR "
+                             "(created): predicted vs direct, population CDF and "
+                             "density, POF against margin, per-mechanism experts")
+    add_json_option(parser, "the card (info, train, retrain), the metrics and the "
+                            "written figures (validate) or the POF estimate (active)")
 
 
 def finalize(args: argparse.Namespace) -> None:
@@ -155,6 +164,9 @@ def finalize(args: argparse.Namespace) -> None:
         if bad:
             raise UsageError(f"{', '.join(bad)}: options of 'surrogate active', not of "
                              f"'{args.action}'")
+    if args.plot_dir is not None and args.action != "validate":
+        raise UsageError(f"--plot is an option of 'surrogate validate', not of "
+                         f"'{args.action}'")
     if args.no_original and args.action != "retrain":
         raise UsageError(f"--no-original is an option of 'surrogate retrain', not of "
                          f"'{args.action}'")
@@ -190,11 +202,30 @@ def run(args: argparse.Namespace) -> int:
         _print_metrics(c["metrics"])
         emit_json(args, c)
     elif args.action == "validate":
+        if args.plot_dir is not None:  # a bad DIR fails before any work
+            from flutterrisk.surrogates.plots import check_plot_dir
+
+            check_plot_dir(args.plot_dir)
         art, m = artifact.validate_surrogate(args.inputs[0], Path(args.inputs[1]))
         print(f"{art.path} on {args.inputs[1]}:")
         _print_metrics(m)
-        emit_json(args, {"surrogate": str(art.path), "runs": str(args.inputs[1]),
-                         "metrics": m, "card_metrics": art.card["metrics"]})
+        doc = {"surrogate": str(art.path), "runs": str(args.inputs[1]),
+               "metrics": m, "card_metrics": art.card["metrics"]}
+        if args.plot_dir is not None:
+            from flutterrisk.surrogates.plots import plot_validation
+
+            rep = plot_validation(art, Path(args.inputs[1]), Path(args.plot_dir))
+            print(f"  figures in {rep['dir']} (speeds as {rep['speed_label']}):")
+            for f in rep["files"]:
+                print(f"    {f}")
+            for k, why in rep["skipped"].items():
+                print(f"    skipped {k}: {why}")
+            for note in rep["notes"]:
+                print(f"    note: {note}")
+            doc.update({"plots": rep["files"], "plots_skipped": rep["skipped"],
+                        "plot_notes": rep["notes"], "speed_label": rep["speed_label"],
+                        "v_ref": rep["v_ref"], "pof_vs_margin": rep["pof_vs_margin"]})
+        emit_json(args, doc)
     elif args.action == "retrain":
         art, changes = artifact.retrain_surrogate(
             args.inputs[0], [Path(r) for r in args.inputs[1:]],

@@ -10,7 +10,9 @@
 - :mod:`flutterrisk.surrogates.active`: kriging-based active learning of a POF;
 - :mod:`flutterrisk.surrogates.active_chain`: that on the direct chain, every solve in
   a run store (``flutterrisk surrogate active``);
-- :mod:`flutterrisk.surrogates.pytensor_gp`: a trained GP as PyTensor expressions.
+- :mod:`flutterrisk.surrogates.pytensor_gp`: a trained GP as PyTensor expressions;
+- :mod:`flutterrisk.surrogates.plots`: validation figures against held-out direct
+  solves (``flutterrisk surrogate validate NAME RUNS --plot DIR``).
 """
 
 from flutterrisk.surrogates._common import OutOfDomainWarning

@@ -507,13 +507,18 @@ def _folder_sha256(folder: Path) -> str:
     return h.hexdigest()
 
 
-def validate_surrogate(name: str | Path, runs: str | Path) -> tuple[SurrogateArtifact,
-                                                                    dict[str, Any]]:
-    """The card's metrics of a saved surrogate on another run store.
+def validation_data(art: SurrogateArtifact, runs: str | Path) -> TrainingData:
+    """The runs of a store to validate ``art`` against, checked against its card.
 
-    The store's features must be the card's (:func:`check_features`).
+    The store's features must be the card's (:func:`check_features`); a store without
+    a ``v_max`` attribute takes the card's (the censoring level of runs without
+    flutter).
+
+    Raises
+    ------
+    InputError
+        Other features; no run with flutter below ``v_max``.
     """
-    art = load_surrogate(name)
     td = from_store(runs)
     check_features(art.card, td.feature_names)
     if art.card.get("v_max") is not None and td.v_max is None:
@@ -521,7 +526,18 @@ def validate_surrogate(name: str | Path, runs: str | Path) -> tuple[SurrogateArt
     if not np.isfinite(td.y).any():
         raise InputError(f"run store {str(runs)!r} has no run with flutter below v_max: "
                          "nothing to validate against")
-    return art, card_metrics(art.model, td)
+    return td
+
+
+def validate_surrogate(name: str | Path, runs: str | Path) -> tuple[SurrogateArtifact,
+                                                                    dict[str, Any]]:
+    """The card's metrics of a saved surrogate on another run store.
+
+    The store's features must be the card's (:func:`validation_data`). The figures of
+    the same validation are :func:`flutterrisk.surrogates.plots.plot_validation`.
+    """
+    art = load_surrogate(name)
+    return art, card_metrics(art.model, validation_data(art, runs))
 
 
 # ----------------------------------------------------------------------------- retrain
@@ -735,4 +751,5 @@ __all__ = [
     "save_surrogate",
     "train_surrogate",
     "validate_surrogate",
+    "validation_data",
 ]

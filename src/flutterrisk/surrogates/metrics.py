@@ -8,11 +8,14 @@
 - Kolmogorov-Smirnov distance between the surrogate's population CDF of the flutter
   speed over the held-out inputs and the empirical CDF of their direct flutter speeds
   (runs without flutter below ``v_max`` count as ``+inf`` in the empirical CDF and the
-  comparison is made below ``v_max``).
+  comparison is made below ``v_max``);
+- the POF ``P[V_f <= m V_D]`` against the margin ``m`` by the surrogate and by direct
+  Monte Carlo with its Wilson interval (:func:`pof_against_margin`).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -28,6 +31,57 @@ def q2(y: ArrayLike, p: ArrayLike) -> float:
         return float("nan")
     sst = float(np.sum((yy - yy.mean()) ** 2))
     return float(1.0 - np.sum((yy - pp) ** 2) / sst) if sst > 0 else float("nan")
+
+
+def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion ``k / n`` (95 % for ``z = 1.96``).
+
+    Unlike the normal approximation it stays inside [0, 1] and is not empty at ``k = 0``
+    (upper end ``z^2 / (n + z^2)``, about ``3.8 / n``): the bound a direct Monte Carlo
+    without a single failure gives on a POF.
+    """
+    if n <= 0 or not 0 <= k <= n:
+        raise InputError(f"Wilson interval needs 0 <= k <= n and n > 0, got k = {k}, n = {n}")
+    p = k / n
+    d = 1.0 + z * z / n
+    c = (p + z * z / (2.0 * n)) / d
+    h = z * math.sqrt(p * (1.0 - p) / n + z * z / (4.0 * n * n)) / d
+    return max(c - h, 0.0), min(c + h, 1.0)
+
+
+def pof_against_margin(dist: Any, y: ArrayLike, margins: ArrayLike, v_ref: float = 1.0
+                       ) -> list[dict[str, Any]]:
+    """``P[V_f <= m v_ref]`` by the surrogate's population and by direct Monte Carlo.
+
+    Parameters
+    ----------
+    dist : FlutterSpeedDistribution
+        The surrogate's predictive population over the runs' inputs [deck units].
+    y : array_like (n_runs,)
+        Direct flutter speeds [deck units]; NaN: no flutter below ``v_max`` (a run that
+        never fails below any margin considered, still counted in ``n``).
+    margins : array_like
+        Margins ``m`` (dimensionless with ``v_ref = V_D``; speeds [deck units] with
+        ``v_ref = 1``).
+    v_ref : float
+        Reference speed [deck units], e.g. the dive speed ``V_D``.
+
+    Returns
+    -------
+    list of dict
+        Per margin: ``margin``, ``k`` direct runs with ``V_f <= m v_ref`` of ``n``,
+        ``direct`` = ``k / n``, ``ci95`` its Wilson interval and ``surrogate``.
+    """
+    yy = np.asarray(y, float)
+    n = int(yy.size)
+    fin = yy[np.isfinite(yy)]
+    out = []
+    for m in np.asarray(margins, float).ravel():
+        k = int(np.sum(fin <= m * v_ref))
+        out.append({"margin": float(m), "k": k, "n": n, "direct": k / n,
+                    "ci95": list(wilson_interval(k, n)),
+                    "surrogate": float(np.exp(dist.logcdf(m * v_ref)))})
+    return out
 
 
 def ks_distance(dist: Any, y: ArrayLike, v_max: float | None = None) -> float:
@@ -84,4 +138,4 @@ def validation_metrics(model: Any, X: ArrayLike, y: ArrayLike, mechanism: ArrayL
     return out
 
 
-__all__ = ["ks_distance", "q2", "validation_metrics"]
+__all__ = ["ks_distance", "pof_against_margin", "q2", "validation_metrics", "wilson_interval"]
