@@ -5,23 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from _scripts import load_tail_generator
 from flutterrisk.errors import InputError, StoreError
 from flutterrisk.uncertainty.damage import damage_features
 from flutterrisk.virtual_tests.sample import run_rng, sample_virtual_tests
 from flutterrisk.virtual_tests.tail import TailEvaluator
-
-
-@pytest.fixture(scope="module")
-def coarse_deck(tmp_path_factory):
-    mod = load_tail_generator()
-    # one shared folder: the evaluator's per-process chain cache (keyed by path and
-    # hash) is then built once for both test files when they run in one process
-    out = tmp_path_factory.getbasetemp() / "tail_coarse_shared"
-    deck = out / "tail_coarse.bdf"
-    if not deck.exists():
-        deck, _ = mod.generate(out, scale=0.5, name="tail_coarse")
-    return deck
 
 
 def test_runs_are_reproducible_and_stored(coarse_deck, tmp_path) -> None:
@@ -153,17 +140,6 @@ def test_unpickled_evaluator_reuses_the_process_models(coarse_deck) -> None:
     assert clone._damage is ev._damage
     other = TailEvaluator(coarse_deck, damage="none", seed=3, energy=0.9)
     assert other.field_model is not ev.field_model and other._damage is None
-
-
-@pytest.fixture(scope="module")
-def coarse_deck2(tmp_path_factory):
-    """tail-gen 2 at mesh scale 0.5 (PKNL matched point at M 0.89)."""
-    out = tmp_path_factory.getbasetemp() / "tail2_coarse_shared"
-    deck = out / "tail2_coarse.bdf"
-    if not deck.exists():
-        deck, _ = load_tail_generator().generate(out, scale=0.5, name="tail2_coarse",
-                                                 version="2")
-    return deck
 
 
 def test_matched_search_equals_the_decks_pknl(coarse_deck2) -> None:
