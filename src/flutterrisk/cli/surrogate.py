@@ -85,6 +85,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="active: kriging on all features (none, default) or in the "
                              "subspace of the mechanisms' analytic flutter-speed gradients "
                              "(gradient; matched-point decks such as tail2.bdf)")
+    parser.add_argument("--population", default=None, metavar="STORE",
+                        help="active: the runs of a 'flutterrisk sample' store on the same "
+                             "deck are the candidates, each solved as that run; the result "
+                             "sets the estimate against the store's own Monte Carlo POF")
     parser.add_argument("--residual", action="store_true",
                         help="active: draw the field residual too (the full random model "
                              "of 'flutterrisk sample'; default: residual 0)")
@@ -166,6 +170,7 @@ def finalize(args: argparse.Namespace) -> None:
     active_opts = {"--budget": args.budget is not None, "--runs": args.runs is not None,
                    "--n-dim": args.n_dim is not None,
                    "--subspace": args.subspace is not None, "--residual": args.residual,
+                   "--population": args.population is not None,
                    "--v-max": args.v_max is not None and args.action != "train"}
     if args.action != "active":
         bad = [k for k, v in active_opts.items() if v]
@@ -258,7 +263,8 @@ def run(args: argparse.Namespace) -> int:
             runs=None if args.runs is None else Path(args.runs), budget=args.budget,
             margin=args.margin, n_dim=args.n_dim, target_cov=args.target_cov,
             seed=args.seed, v_max=args.v_max, subspace=args.subspace or "none",
-            residual=args.residual)
+            residual=args.residual,
+            population=None if args.population is None else Path(args.population))
         print(f"POF P[V_f <= {args.margin:g} V_D] = {res['pof']:.4g} (c.o.v. "
               f"{res['cov']:.3g}, beta {res['beta']:.3f}) by {res['method']} with "
               f"{res['n_calls']} flutter solves ({res['n_solved']} new, "
@@ -266,6 +272,15 @@ def run(args: argparse.Namespace) -> int:
         if res["subspace"] == "gradient":
             print(f"  kriging in a {res['subspace_dim']}-dimensional gradient subspace "
                   f"({res['n_subspace_solves']} of the solves built it)")
+        if "population_direct" in res:
+            d, rp = res["population_direct"], res["population_reproduction"]
+            print(f"  population: {d['n']} runs of {res['population']}, direct Monte Carlo "
+                  f"POF {d['pof']:.4g} ({d['failures']} failures, 95 % Wilson "
+                  f"[{d['wilson95'][0]:.4g}, {d['wilson95'][1]:.4g}]); ratio "
+                  f"{res['pof'] / d['pof'] if d['pof'] else float('nan'):.4f}")
+            if rp["n"]:
+                print(f"  {rp['n']} runs solved again: largest relative difference from "
+                      f"the store {rp['max_rel_diff']:.3g}")
         if not res["converged"]:
             print(f"  not converged: the budget of {args.budget} solves stopped the learning")
         emit_json(args, res)

@@ -103,16 +103,28 @@ class ChainOracle:
     residual : bool
         Draw the field residual (seeded by ``seed`` and a hash of the point).
     seed : int
+    population : dict, optional
+        ``features.tobytes() -> run`` of a sampler's run store: a point must be one of
+        its runs, and is solved as that run (``run_evaluator(run)``, its own residual).
+    run_evaluator : callable, optional
+        ``run -> RunResult`` (a ``TailEvaluator`` with the store's seed).
+    population_speeds : array, optional
+        The store's flutter speeds by run (the re-solved ones are compared with them).
     """
 
     def __init__(self, evaluator: Any, runs: str | Path | None, *, n_dim: int, n_features: int,
                  margin: float, v_dive: float, v_max: float | None, attrs: dict[str, Any],
                  feature_names: Sequence[str], n_freq: int, residual: bool = False,
-                 seed: int = 0) -> None:
+                 seed: int = 0, population: dict[bytes, int] | None = None,
+                 run_evaluator: Any = None, population_speeds: Any = None) -> None:
         from flutterrisk.virtual_tests.store import RunStore
 
         self.evaluator = evaluator
         self.residual, self.seed = bool(residual), int(seed)
+        self.population, self.run_evaluator = population, run_evaluator
+        self.population_speeds = population_speeds
+        #: (stored, re-solved) flutter speeds of the population runs solved here
+        self.reproduced: list[tuple[float, float]] = []
         self.n_dim, self.n_features = int(n_dim), int(n_features)
         self.margin, self.v_dive, self.v_max = float(margin), float(v_dive), v_max
         self.store = None
@@ -177,9 +189,24 @@ class ChainOracle:
                 raise InputError(
                     f"the run store holds {len(self.stored)} runs of this active-learning "
                     f"run; call {idx + 1} needs the direct chain: give the model (--model)")
-            rng = self.residual_rng(full)
-            res = (self.evaluator.evaluate_features(full) if rng is None
-                   else self.evaluator.evaluate_features(full, rng))
+            if self.population is not None:
+                run = self.population.get(np.ascontiguousarray(full).tobytes())
+                if run is None:
+                    raise InputError(f"the point asked for at call {idx + 1} is not a run of "
+                                     "the population store")
+                res = self.run_evaluator(run)
+                if not np.allclose(np.asarray(res.features, float)[: full.size], full,
+                                   rtol=0, atol=1e-9):
+                    raise InputError(f"run {run} of the population store does not come out "
+                                     "with its stored features: the store was made with "
+                                     "other field settings or seed")
+                if self.population_speeds is not None:
+                    self.reproduced.append((float(self.population_speeds[run]),
+                                            float(res.flutter_speed)))
+            else:
+                rng = self.residual_rng(full)
+                res = (self.evaluator.evaluate_features(full) if rng is None
+                       else self.evaluator.evaluate_features(full, rng))
             res.index = idx
             self.n_solved += 1
             new.append(res)
@@ -290,6 +317,7 @@ def run_active_learning(
     evaluator: Any = None,
     subspace: str = "none",
     residual: bool = False,
+    population: str | Path | None = None,
 ) -> dict[str, Any]:
     """AK-MCS estimate of ``P[V_f <= m V_D]`` on the direct chain (see the module doc).
 
@@ -319,6 +347,13 @@ def run_active_learning(
         :func:`gradient_subspace` (a matched-point deck; needs the model).
     residual : bool
         Include the field residual (the full random model of ``flutterrisk sample``).
+    population : path, optional
+        A run store of ``flutterrisk sample`` on the same deck (no damage): its runs are
+        the candidate population (fixed, no growth), each solved as that very run
+        (seed, index: its own residual), so the estimate can be set against the
+        store's own Monte Carlo POF with no sampling difference (``population_direct``
+        in the result; ``population_reproduction`` compares the re-solved speeds with
+        the stored ones). Needs the model.
 
     Returns
     -------
@@ -389,10 +424,18 @@ def run_active_learning(
     if not (math.isfinite(v_d) and v_d > 0):
         raise InputError("the model states no dive speed V_D (side file 'v_dive'): the "
                          "limit state V_f / (m V_D) - 1 needs it")
+    pop = None
+    if population is not None:
+        if evaluator is None:
+            raise InputError("a population store needs the direct chain: give the model")
+        pop = _population(population, evaluator, n_feat, int(n_dim), float(margin), v_d)
+        attrs["active_population"] = pop["sha256"]
     oracle = ChainOracle(evaluator, runs, n_dim=int(n_dim), n_features=n_feat,
                          margin=float(margin), v_dive=v_d, v_max=v_max, attrs=attrs,
                          feature_names=names, n_freq=n_freq, residual=residual,
-                         seed=int(seed))
+                         seed=int(seed), population=None if pop is None else pop["lut"],
+                         run_evaluator=None if pop is None else pop["evaluator"],
+                         population_speeds=None if pop is None else pop["speeds"])
     w = None
     sub_info: dict[str, Any] = {"n_solves": 0}
     if subspace == "gradient":
@@ -404,7 +447,17 @@ def run_active_learning(
     res: ActiveLearningResult = estimate_pof(
         oracle, int(n_dim), target_cov=target_cov,
         max_calls=int(budget) - int(sub_info["n_solves"]), random_state=int(seed),
-        method=method, n_candidates=int(n_candidates), subspace=w)
+        method=method, n_candidates=int(n_candidates), subspace=w,
+        candidates=None if pop is None else pop["candidates"])
+    extra: dict[str, Any] = {}
+    if pop is not None:
+        rep = np.array(oracle.reproduced, dtype=float).reshape(-1, 2)
+        fin = np.all(np.isfinite(rep), axis=1)
+        extra = {"population": str(population), "population_direct": pop["direct"],
+                 "population_reproduction": {
+                     "n": int(rep.shape[0]),
+                     "max_rel_diff": (float(np.max(np.abs(rep[fin, 1] / rep[fin, 0] - 1)))
+                                      if fin.any() else None)}}
     return {
         "pof": res.pof, "cov": res.cov, "beta": res.beta,
         "n_calls": res.n_calls + int(sub_info["n_solves"]),
@@ -415,8 +468,60 @@ def run_active_learning(
         "converged": res.converged, "method": res.method, "n_candidates": res.n_candidates,
         "margin": float(margin), "n_dim": int(n_dim), "v_dive": v_d,
         "runs": None if runs is None else str(runs), "budget": int(budget),
-        "target_cov": target_cov, "seed": int(seed), "history": res.history,
+        "target_cov": target_cov, "seed": int(seed), "history": res.history, **extra,
     }
+
+
+def _population(path: str | Path, evaluator: Any, n_feat: int, n_dim: int, margin: float,
+                v_dive: float) -> dict[str, Any]:
+    """Candidates, lookup, run evaluator and direct POF of a sampler's run store."""
+    import copy
+
+    from scipy import stats
+
+    from flutterrisk.surrogates.data import file_sha256
+    from flutterrisk.virtual_tests.store import load_store
+
+    ds = load_store(path)
+    ident = dict(evaluator.identity())
+    for key in ("deck_sha256", "panels_sha256", "field_settings", "model_generator_version"):
+        if key in ds.attrs and key in ident and str(ds.attrs[key]) != str(ident[key]):
+            raise InputError(f"population store {str(path)!r} has {key} "
+                             f"{ds.attrs[key]!r}, the model {ident[key]!r}: another deck "
+                             "or field settings")
+    if str(ds.attrs.get("damage", "none")) != "none":
+        raise InputError(f"population store {str(path)!r} has damage "
+                         f"{ds.attrs.get('damage')!r}: active learning varies no damage")
+    if "seed" not in ds.attrs:
+        raise InputError(f"population store {str(path)!r} states no seed: its runs cannot "
+                         "be solved again")
+    feats = np.asarray(ds["features"].values, dtype=float)
+    if feats.shape[1] != n_feat or n_dim != n_feat:
+        raise InputError(f"population store {str(path)!r} has {feats.shape[1]} features; "
+                         f"the model has {n_feat} and all of them must vary (n_dim)")
+    status = ds["status"].values.astype(str)
+    bad = np.flatnonzero(~np.isin(status, ["ok", "no_flutter"]))
+    if bad.size:
+        raise InputError(f"population store {str(path)!r}: run "
+                         f"{int(ds['run'].values[bad[0]])} has status {status[bad[0]]!r}; "
+                         "only stores whose runs all solved can be a population")
+    runs = np.asarray(ds["run"].values, dtype=int)
+    speeds = np.asarray(ds["flutter_speed"].values, dtype=float)
+    lut = {np.ascontiguousarray(f).tobytes(): int(r) for f, r in zip(feats, runs)}
+    by_run = np.full(int(runs.max()) + 1, np.nan)
+    by_run[runs] = speeds
+    run_ev = copy.copy(evaluator)
+    run_ev.seed = int(ds.attrs["seed"])
+    v = np.where(status == "no_flutter", np.inf, speeds)
+    k, n = int(np.sum(v <= margin * v_dive)), int(v.size)
+    lo, hi = (stats.binomtest(k, n).proportion_ci(0.95, method="wilson") if n else (0, 1))
+    store_file = Path(path)
+    sha = file_sha256(store_file) if store_file.is_file() else str(ds.attrs.get(
+        "last_update", ""))
+    return {"candidates": feats, "lut": lut, "evaluator": run_ev, "speeds": by_run,
+            "sha256": sha,
+            "direct": {"n": n, "failures": k, "pof": k / n if n else float("nan"),
+                       "wilson95": [float(lo), float(hi)], "seed": int(ds.attrs["seed"])}}
 
 
 __all__ = ["ACTIVE_SAMPLER_VERSION", "ChainOracle", "FeatureEvaluator",
