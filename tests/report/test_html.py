@@ -94,7 +94,14 @@ def test_surrogate_of_another_store_is_flagged(tmp_path: Path) -> None:
     s = copy.deepcopy(res.summary)
     assert "trained on this run store" in render_html(s, [])
     s["surrogate"]["trained_on_this_store"] = False
-    assert "trained on another run store" in render_html(s, [])
+    html = render_html(s, [])
+    assert "trained on another run store" in html and "all held out" not in html
+    # with the job store's own held-out metrics (the demo: the shipped surrogates/tail2)
+    sm = copy.deepcopy(s["surrogate"]["card_metrics"])
+    sm.update(n=300, q2_all=0.97017)
+    s["surrogate"]["store_metrics"] = sm
+    html = render_html(s, [])
+    assert "store (300 runs, all held out)" in html and "0.97017" in html
 
 
 def test_unconverged_chain_is_flagged(tmp_path: Path) -> None:

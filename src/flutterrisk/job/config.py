@@ -24,8 +24,10 @@ The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
 ``[surrogate]``
     ``artifact`` (folder of a ``flutterrisk surrogate train`` artifact), ``model``
     (``min-of-experts``, ``mixture``, ``gp``), ``holdout``, ``seed`` (training, when
-    regenerated), ``n_population`` (surrogate population drawn to compare its CDF with
-    the runs').
+    regenerated), ``regenerate`` (bool, default true: ``--regenerate`` retrains the
+    artifact on the job's store; false: a fixed artifact trained elsewhere, e.g. the
+    shipped ``surrogates/tail2``, which the job only reads and never overwrites),
+    ``n_population`` (surrogate population drawn to compare its CDF with the runs').
 ``[fleet]``
     ``y_mean``, ``y_std`` (prior of the systemic ratio ``Y`` of the analysis, METHOD.md
     sec. 4, before the design's extra margin), ``cov_x`` (number, or ``"virtual_tests"``:
@@ -103,6 +105,15 @@ def _str(choices: tuple[str, ...] | None = None) -> Check:
         return v
     check.__doc__ = "string" if choices is None else " | ".join(choices)
     return check
+
+
+def _bool(key: str, v: Any) -> bool:
+    if not isinstance(v, bool):
+        raise _fail(key, "true or false", v)
+    return v
+
+
+_bool.__doc__ = "true | false"
 
 
 def _path(key: str, v: Any) -> str:
@@ -200,6 +211,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
                   "estimator when (re)trained"),
         "holdout": (0.25, _num(0.0, 1.0, strict=True), "held-out fraction when (re)trained"),
         "seed": (0, _int(0), "training seed when (re)trained"),
+        "regenerate": (True, _bool, "retrain the artifact on --regenerate (false: a fixed "
+                                    "artifact trained elsewhere, read only; it must exist)"),
         "n_population": (4000, _int(10), "surrogate population for its CDF"),
     },
     "fleet": {

@@ -338,11 +338,16 @@ def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: lis
     folder = cfg.path("surrogate", "artifact")
     store = cfg.path("virtual_tests", "store")
     made = False
-    if regenerate or not folder.exists():
+    if not sc["regenerate"] and not folder.exists():
+        raise InputError(f"surrogate.artifact {str(folder)!r} not found (surrogate.regenerate "
+                         "= false: a fixed artifact the job does not train)")
+    if sc["regenerate"] and (regenerate or not folder.exists()):
         prog.say(f"  training a {sc['model']} surrogate into {folder}")
         artifact.train_surrogate(store, folder, model=sc["model"], holdout=sc["holdout"],
                                  seed=sc["seed"])
         made = True
+    elif regenerate:
+        prog.say(f"  surrogate.regenerate = false: {folder} is read, not retrained")
     art = artifact.load_surrogate(folder)
     card = art.card
     if card.get("deck_sha256") != model["deck_sha256"]:
@@ -355,14 +360,24 @@ def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: lis
                   if store.is_file() else None)
     if card.get("v_max") is not None and td.v_max is None:
         td.v_max = float(card["v_max"])
-    rows = _holdout_split(td.X.shape[0], float(card.get("holdout", sc["holdout"])),
-                          card.get("seed"))
-    held = np.zeros(td.X.shape[0], dtype=bool)
-    held[rows] = True
-    # the split is train_surrogate's only if the card's metrics come out again
-    m_held = _metrics_on(art.model, td, held)
-    split_ok = (int(held.sum()) == int(card.get("n_holdout", -1))
-                and _close(m_held.get("ks_distance"), card["metrics"].get("ks_distance")))
+    n_runs = td.X.shape[0]
+    held = np.zeros(n_runs, dtype=bool)
+    if same_store is False:
+        # an artifact trained on another store: every run of this one is held out
+        held[:] = True
+        split_ok = False
+        holdout_rows = "all runs (the artifact was trained on another store)"
+    else:
+        held[_holdout_split(n_runs, float(card.get("holdout", sc["holdout"])),
+                            card.get("seed"))] = True
+        # the split is train_surrogate's only if the card's metrics come out again
+        m_held = _metrics_on(art.model, td, held)
+        split_ok = (int(held.sum()) == int(card.get("n_holdout", -1))
+                    and _close(m_held.get("ks_distance"), card["metrics"].get("ks_distance")))
+        holdout_rows = ("the card's held-out rows" if split_ok
+                        else "none (the card's split was not recovered)")
+    store_metrics = (artifact.card_metrics(art.model, td) if same_store is False
+                     else None)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         mean, sd = art.model.predictive_mean_std(td.X) if hasattr(
@@ -371,38 +386,62 @@ def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: lis
     v_d = model["v_dive"]
     y = td.y
     fin = np.isfinite(y)
+    cls = np.asarray(td.mechanism).astype(str)
     plt = _plt()
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4.2))
-    for mask, lab, mk in ((~held, "training runs", "."), (held, "held-out runs", "o")):
-        mm = mask & fin
-        if not split_ok and lab == "held-out runs":
-            continue
-        a1.errorbar(y[mm] / v_d, mean[mm] / v_d, yerr=2 * sd[mm] / v_d, fmt=mk, ms=4,
-                    alpha=0.6, label=lab if split_ok else "all runs", elinewidth=0.5)
+    fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(14, 4.2))
+    ok = fin & np.isfinite(mean) & np.isfinite(sd)
+    if split_ok:
+        groups = [(~held, "training runs", "."), (held, "held-out runs", "o")]
+    elif same_store is False:
+        groups = [(held, "held-out runs (independent store)", "o")]
+    else:
+        groups = [(np.ones(n_runs, dtype=bool), "all runs", "o")]
+    for mask, lab, mk in groups:
+        for c in sorted(set(cls[mask & ok])):
+            mm = mask & ok & (cls == c)
+            a1.errorbar(y[mm] / v_d, mean[mm] / v_d, yerr=2 * sd[mm] / v_d, fmt=mk, ms=4,
+                        alpha=0.6, label=f"{lab}: {c} ({int(mm.sum())})", elinewidth=0.5)
     lo, hi = np.nanmin(y[fin]) / v_d, np.nanmax(y[fin]) / v_d
     a1.plot([lo, hi], [lo, hi], "k--", lw=0.8)
     a1.set_xlabel("direct solve V_f / V_D")
     a1.set_ylabel("surrogate mean +- 2 sd, / V_D")
-    a1.legend(fontsize=8)
+    a1.legend(fontsize=7)
     a1.grid(alpha=0.3)
     ys = np.sort(y[fin]) / v_d
-    a2.step(ys, np.arange(1, ys.size + 1) / ys.size, where="post", color="k",
-            label="direct solves")
-    grid = np.linspace(ys[0] - 0.02, ys[-1] + 0.02, 300)
-    a2.plot(grid, pop.cdf(grid * v_d), "r-", label="surrogate predictive population")
+    grid = np.linspace(ys[0] - 0.02, ys[-1] + 0.02, 400)
+    # density: the direct solves' histogram by mechanism (stacked, as a share of all
+    # runs) against the surrogate population's density, where the two modes show
+    bins = np.linspace(grid[0], grid[-1], 36)
+    names = sorted(set(cls[fin]))
+    a2.hist([y[fin & (cls == c)] / v_d for c in names], bins=bins, stacked=True,
+            weights=[np.full(int((fin & (cls == c)).sum()), 1.0 / (ys.size * np.diff(bins)[0]))
+                     for c in names], alpha=0.6, label=[f"direct: {c}" for c in names])
+    a2.plot(grid, v_d * np.asarray(pop.pdf(grid * v_d)), "r-",
+            label="surrogate population density")
     a2.set_xlabel("V_f / V_D")
-    a2.set_ylabel("CDF")
-    a2.legend(fontsize=8)
+    a2.set_ylabel("density (per unit V_f / V_D)")
+    a2.legend(fontsize=7)
     a2.grid(alpha=0.3)
+    a3.step(ys, np.arange(1, ys.size + 1) / ys.size, where="post", color="k",
+            label="direct solves")
+    a3.plot(grid, pop.cdf(grid * v_d), "r-", label="surrogate predictive population")
+    a3.set_xlabel("V_f / V_D")
+    a3.set_ylabel("CDF")
+    a3.legend(fontsize=8)
+    a3.grid(alpha=0.3)
     fig.suptitle(f"Surrogate {card['estimator']['class'].rsplit('.', 1)[-1]} on "
                  f"{td.X.shape[0]} runs")
+    which = ("(training and held-out runs of the card's split). " if split_ok else
+             "(every run is held out: the artifact was trained on another store). "
+             if same_store is False else "(all runs; the card's split was not recovered). ")
     figs.append(Figure(_save(fig, out, "surrogate_validation.png"),
                        "Surrogate validation",
-                       "Left: surrogate predictive mean (+- 2 sd) against the direct solves "
-                       + ("(training and held-out runs of the card's split). "
-                          if split_ok else "(all runs; the card's split was not recovered). ")
-                       + "Right: the surrogate's predictive population over the runs' "
-                       "features against the runs' empirical CDF.", "surrogate"))
+                       "Left: surrogate predictive mean (+- 2 sd) against the direct solves, "
+                       "by the direct solve's critical mechanism " + which
+                       + "Middle: the direct solves' flutter-speed histogram (stacked by "
+                       "mechanism) against the density of the surrogate's predictive "
+                       "population over the runs' features. Right: the same population's "
+                       "CDF against the runs' empirical CDF.", "surrogate"))
     m_d = model["design_margin"]
     x_direct = Empirical(y[fin] / np.mean(y[fin]), smooth="kde")
     nominal = float(np.mean(y[fin]))
@@ -417,6 +456,8 @@ def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: lis
         "n_holdout": card.get("n_holdout"), "card_metrics": card["metrics"],
         "holdout_split_recovered": bool(split_ok),
         "trained_on_this_store": same_store,
+        "held_out_rows": holdout_rows,
+        "store_metrics": store_metrics,
         "model_sha256": card.get("model_sha256"),
         "pof_at_design_margin": {
             "margin": m_d,
@@ -700,15 +741,21 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds
         ax.lines[-1].set_color(color)
         ax.fill_between(ms, [max(r[key + "_band"][0], tiny) for r in rows],
                         [max(r[key + "_band"][1], tiny) for r in rows], color=color, alpha=0.12)
-    ax.axvline(model["design_margin"], color="0.5", lw=0.8, ls="--")
+    m_d = model["design_margin"]
+    inside = ms[0] <= m_d <= ms[-1]
+    if inside:  # else the line would stretch the axis over margins without a point
+        ax.axvline(m_d, color="0.5", lw=0.8, ls="--")
     ax.set_xlabel("design margin factor V_f / V_D")
     ax.set_ylabel("POF (flaps retracted)")
-    ax.set_title("POF versus design margin", fontsize=10)
+    ax.set_title("POF versus design margin" + ("" if inside else
+                 f" (the design's {m_d:.3f} is above the range: [E9] "
+                 f"{pof_quadrature(x, FLAPS_RETRACTED, m_d).value:.1e})"), fontsize=10)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="best")
     figs.append(Figure(_save(fig, out, "pof_vs_margin.png"), "POF versus design margin",
-                       "The design's POF as its margin factor changes (the grey line is the "
-                       "nominal deck's): aircraft scatter of the virtual tests alone ([E9]); "
+                       "The design's POF as its margin factor changes (the grey line, when "
+                       "in the range, is the nominal deck's): aircraft scatter of the "
+                       "virtual tests alone ([E9]); "
                        "service lives without and with damage; whole fleets with the "
                        "analysis' systemic error Y, before and after flight tests (median and "
                        "5-95 % band over the Monte Carlo replicates).",
@@ -806,17 +853,27 @@ def headline(res: JobResult) -> list[str]:
     unit = m["units"].get("velocity", "")
     lines = [f"{s['name']}: {Path(m['deck']).name}, flutter {c['velocity']:.5g} {unit} at "
              f"{c['frequency_hz']:.4g} Hz, V_D {m['v_dive']:.4g}: design margin "
-             f"{m['design_margin']:.3f}"]
+             f"{m['design_margin']:.3f}"
+             + (" (config model.design_margin)" if m.get("design_margin_source", "")
+                .startswith("config") else "")]
     vt = s["virtual_tests"]
     fs = vt["flutter_speed"]
     lines.append(f"virtual tests: {vt['n_runs']} runs, V_f/V_D mean {fs['mean_over_vd']:.4f}, "
                  f"COV {100 * fs['cov']:.2f} %; " + ", ".join(
                      f"{k} {v['n']}" for k, v in vt["by_mechanism"].items()))
     if "surrogate" in s:
-        cm = s["surrogate"]["card_metrics"]
-        lines.append(f"surrogate: {str(s['surrogate']['estimator']).rsplit('.', 1)[-1]}, "
-                     f"held-out q2 {_f(cm.get('q2_all'))}, KS {_f(cm.get('ks_distance'))}, "
-                     f"mechanism accuracy {_f(cm.get('class_accuracy'))}")
+        su = s["surrogate"]
+        cm = su["card_metrics"]
+        lines.append(f"surrogate: {str(su['estimator']).rsplit('.', 1)[-1]}, card's "
+                     f"held-out ({cm.get('n')} runs) q2 {_f(cm.get('q2_all'))}, KS "
+                     f"{_f(cm.get('ks_distance'))}, mechanism accuracy "
+                     f"{_f(cm.get('class_accuracy'))}")
+        sm = su.get("store_metrics")
+        if sm:  # an artifact trained on another store: this store is a held-out set
+            per = ", ".join(f"{c} {_f(v)}" for c, v in sm.get("q2", {}).items())
+            lines.append(f"  held out on this store ({sm.get('n')} runs, not trained on): "
+                         f"q2 {_f(sm.get('q2_all'))} ({per}), KS {_f(sm.get('ks_distance'))}, "
+                         f"mechanism accuracy {_f(sm.get('class_accuracy'))}")
     if "fleet" in s:
         fl = s["fleet"]
         mc = fl["monte_carlo"]
