@@ -22,6 +22,7 @@ def test_defaults_fill_every_key(tmp_path: Path) -> None:
     assert cfg["model"]["design_margin"] is None and cfg["model"]["v_dive"] is None
     assert cfg.path("model", "deck") == (tmp_path / "d.bdf").resolve()
     assert cfg.path("surrogate", "artifact") == (tmp_path / "surrogate").resolve()
+    assert cfg["surrogate"]["regenerate"] is True
 
 
 def test_schema_text_is_the_defaults_as_toml(tmp_path: Path) -> None:
@@ -56,6 +57,8 @@ def test_schema_text_is_the_defaults_as_toml(tmp_path: Path) -> None:
     ({**DECK, "surrogate": {"model": "svm"}}, "surrogate.model must be one of "
                                               "['min-of-experts', 'mixture', 'gp'], got 'svm'"),
     ({**DECK, "surrogate": {"holdout": 1.0}}, "surrogate.holdout must be a number > 0 and < 1"),
+    ({**DECK, "surrogate": {"regenerate": "no"}}, "surrogate.regenerate must be true or false, "
+                                                  "got 'no'"),
     ({"model": {"deck": ""}}, "model.deck must be a path (string), got ''"),
     ({"model": "d.bdf"}, "[model] must be a table"),
 ])
@@ -89,8 +92,21 @@ def test_load_config_file_errors(text: str | None, message: str, tmp_path: Path)
 
 
 def test_shipped_config_is_valid() -> None:
+    """``make demo``'s config: tail-gen 2, its own store, the shipped (fixed) surrogate."""
+    import json
+
+    from flutterrisk.surrogates.data import file_sha256
+
     root = Path(__file__).resolve().parents[2]
     cfg = load_config(root / "models" / "tail" / "demo" / "tail_job.toml")
-    assert cfg.path("model", "deck") == (root / "models" / "tail" / "tail.bdf").resolve()
+    deck = (root / "models" / "tail" / "tail2.bdf").resolve()
+    assert cfg.path("model", "deck") == deck
+    assert cfg["model"]["design_margin"] == 1.96  # tail2 (EAS matched point) needs it given
     assert cfg.path("virtual_tests", "store").is_file()
-    assert (cfg.path("surrogate", "artifact") / "card.json").is_file()
+    art = cfg.path("surrogate", "artifact")
+    assert art == (root / "surrogates" / "tail2").resolve()
+    assert cfg["surrogate"]["regenerate"] is False  # --regenerate never overwrites it
+    card = json.loads((art / "card.json").read_text())
+    assert card["deck_sha256"] == file_sha256(deck)
+    # the job's store is not the surrogate's training store: all its runs are held out
+    assert card["training_store_sha256"] != file_sha256(cfg.path("virtual_tests", "store"))

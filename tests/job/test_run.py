@@ -1,10 +1,11 @@
-"""``flutterrisk.job.run_job`` on the shipped tail store and surrogate.
+"""``flutterrisk.job.run_job`` on the shipped tail-gen 2 demo store and surrogate.
 
 The fast test runs every stage but the PyMC one on ``tests/job/tiny_job.toml`` (small
 sizes: its numbers are checked for consistency between stages and against the store and
 the deck's side file, not for accuracy); the slow tests run the whole tiny job (PyMC
 included) and the shipped default job (``make demo``), the latter within its 10-minute
-budget.
+budget. The demo store ``models/tail/demo/runs2.nc`` (300 runs of ``tail2.bdf``, seed 13)
+is independent of the shipped surrogate ``surrogates/tail2`` (trained on seed 11).
 """
 
 from __future__ import annotations
@@ -27,7 +28,20 @@ from flutterrisk.virtual_tests.store import load_store
 ROOT = Path(__file__).resolve().parents[2]
 TINY = Path(__file__).with_name("tiny_job.toml")
 DEFAULT = ROOT / "models" / "tail" / "demo" / "tail_job.toml"
+STORE = ROOT / "models" / "tail" / "demo" / "runs2.nc"
+SURROGATE = ROOT / "surrogates" / "tail2"
 FAST = ("model", "virtual_tests", "surrogate", "life", "margins")
+
+
+def _relabelled_store(path: Path, deck: Path) -> Path:
+    """A copy of the demo store labelled as made from ``deck`` (stages that read only its
+    flutter speeds, e.g. the model stage's default margin on another deck)."""
+    from flutterrisk.surrogates.data import file_sha256
+
+    ds = load_store(STORE).load()
+    ds.attrs["deck_sha256"] = file_sha256(deck)
+    ds.to_netcdf(path, engine="h5netcdf")
+    return path
 
 
 @pytest.fixture(scope="module")
@@ -38,41 +52,115 @@ def fast_job(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyp
         return run_job(TINY, out, progress=False, stages=FAST)
 
 
-def test_model_stage_margin_from_deck_and_side_file(fast_job) -> None:  # type: ignore[no-untyped-def]
+def test_model_stage_tail2_margin_from_config_and_side_file(fast_job) -> None:  # type: ignore[no-untyped-def]
     m = fast_job.summary["model"]
-    side = json.loads((ROOT / "models" / "tail" / "tail_panels.json").read_text())
-    assert m["v_dive"] == side["v_dive"] and m["v_dive_source"] == "tail_panels.json v_dive"
-    assert m["design_margin"] == pytest.approx(m["critical"]["velocity"] / m["v_dive"])
-    # README "composite tail (tail-gen 1.1): nominal flutter 415.8 m/s at 13.1 Hz, margin 1.50"
-    assert m["critical"]["velocity"] == pytest.approx(415.8, abs=0.1)
-    assert m["critical"]["frequency_hz"] == pytest.approx(13.1, abs=0.05)
+    side = json.loads((ROOT / "models" / "tail" / "tail2_panels.json").read_text())
+    assert m["v_dive"] == side["v_dive"] == 185.2
+    assert m["v_dive_source"] == "tail2_panels.json v_dive"
+    # tail2.bdf is a matched-point deck (EAS): its own lowest crossing (DeckAnalysis,
+    # 313.3 m/s at 27.95 Hz, 2026-12-23) is not the design point; the config gives 1.96
+    assert m["design_margin"] == 1.96 and m["design_margin_source"] == "config model.design_margin"
+    assert m["critical"]["velocity"] == pytest.approx(313.29, abs=0.05)
+    assert m["critical"]["frequency_hz"] == pytest.approx(27.95, abs=0.01)
     assert len(m["modes"]) >= 8
     f = [r["frequency_hz"] for r in m["modes"]]
     assert f == sorted(f)
 
 
+def test_model_stage_default_margin_is_the_decks_crossing(tmp_path: Path) -> None:
+    """Without model.design_margin: the deck's lowest crossing over the side file's V_D."""
+    deck = ROOT / "models" / "tail" / "tail.bdf"
+    raw = {"model": {"deck": str(deck)},
+           "virtual_tests": {"store": str(_relabelled_store(tmp_path / "r.nc", deck))}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = run_job(raw, tmp_path / "out", progress=False, stages=("model",)).summary["model"]
+    side = json.loads((ROOT / "models" / "tail" / "tail_panels.json").read_text())
+    assert m["v_dive"] == side["v_dive"] and m["v_dive_source"] == "tail_panels.json v_dive"
+    assert m["design_margin"] == pytest.approx(m["critical"]["velocity"] / m["v_dive"])
+    assert m["design_margin_source"] == "deck: lowest flutter crossing / V_D"
+    # README "composite tail (tail-gen 1.1): nominal flutter 415.8 m/s at 13.1 Hz, margin 1.50"
+    assert m["critical"]["velocity"] == pytest.approx(415.8, abs=0.1)
+    assert m["critical"]["frequency_hz"] == pytest.approx(13.1, abs=0.05)
+
+
 def test_virtual_test_stage_is_the_store(fast_job) -> None:  # type: ignore[no-untyped-def]
     vt = fast_job.summary["virtual_tests"]
-    ds = load_store(ROOT / "models" / "tail" / "demo" / "runs.nc")
+    ds = load_store(STORE)
     v = ds["flutter_speed"].values
-    assert vt["n_runs"] == v.size == 240 and not vt["regenerated"]
+    assert vt["n_runs"] == v.size == 300 and not vt["regenerated"]
+    assert vt["attrs"]["seed"] == 13  # independent of the surrogate's seeds 11 and 12
     assert vt["flutter_speed"]["mean"] == pytest.approx(float(np.nanmean(v)), rel=1e-12)
     assert sum(s["n"] for s in vt["by_mechanism"].values()) == vt["flutter_speed"]["n"]
+    # both mechanisms of tail-gen 2 are critical in some runs (models/tail/demo/README.md:
+    # torsion-rudder 235, bending-torsion 65)
+    assert {k: s["n"] for k, s in vt["by_mechanism"].items()} == {
+        "bending_torsion": 65, "torsion_rudder": 235}
     assert vt["flutter_speed"]["mean_over_vd"] == pytest.approx(
         vt["flutter_speed"]["mean"] / fast_job.summary["model"]["v_dive"])
 
 
-def test_surrogate_stage_recovers_the_cards_split(fast_job) -> None:  # type: ignore[no-untyped-def]
+def test_surrogate_stage_on_an_independent_store(fast_job) -> None:  # type: ignore[no-untyped-def]
+    """The shipped surrogate was trained on another store: every demo run is held out."""
+    from flutterrisk.surrogates.artifact import card_metrics, load_surrogate
+    from flutterrisk.surrogates.data import from_store
+
     su = fast_job.summary["surrogate"]
-    assert su["holdout_split_recovered"]  # the held-out rows reproduce the card's KS
-    assert su["trained_on_this_store"] is True  # the shipped card's training_store_sha256
+    assert su["trained_on_this_store"] is False and not su["holdout_split_recovered"]
+    assert not su["retrained"] and su["estimator"].endswith("MinOfExpertsGP")
+    card = json.loads((SURROGATE / "card.json").read_text())
+    assert su["card_metrics"] == card["metrics"] and su["model_sha256"] == card["model_sha256"]
+    sm = su["store_metrics"]
+    assert sm["n"] == 300 and sm["n_per_mechanism"] == {"bending_torsion": 65,
+                                                        "torsion_rudder": 235}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        again = card_metrics(load_surrogate(SURROGATE).model, from_store(STORE))
+    assert sm == again  # the same card_metrics of the same model on the same runs
+    # issue 11's targets on this independent held-out set (measured 2026-12-23: Q2
+    # 0.954 / 0.946, accuracy 0.953, KS 0.063; the KS 95 % point at n = 300 is 0.078)
+    assert min(sm["q2"].values()) > 0.9 and sm["class_accuracy"] > 0.95
+    assert sm["ks_distance"] < 0.078
     pp = su["pof_at_design_margin"]
-    # both POFs of the same margin: the surrogate population and the runs' KDE agree to
-    # within a few orders of magnitude at POF ~1e-25 (the surrogate's held-out Q2 is 0.3)
-    assert 0 < pp["direct_runs_kde"]["value"] < 1e-15
-    assert 0 < pp["surrogate_population"]["value"] < 1e-15
+    # the same margin (1.96): [E9] with the runs' KDE and with the surrogate population
+    # (measured 5.2e-57 and 1.6e-57) agree to within a factor 100
+    assert pp["margin"] == 1.96
+    assert 0 < pp["direct_runs_kde"]["value"] < 1e-40
+    assert 0 < pp["surrogate_population"]["value"] < 1e-40
     lr = abs(pp["direct_runs_kde"]["log_value"] - pp["surrogate_population"]["log_value"])
-    assert lr < math.log(1e6)
+    assert lr < math.log(100.0)
+
+
+def test_fixed_surrogate_is_not_retrained_by_regenerate(tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """surrogate.regenerate = false: ``--regenerate`` reads the artifact, never rewrites
+    it (the store's resampling is stubbed out: this test is about the surrogate)."""
+    import shutil
+
+    from flutterrisk.job import run as job_run
+
+    art = tmp_path / "tail2"
+    shutil.copytree(SURROGATE, art)
+    before = {f.name: f.read_bytes() for f in art.iterdir()}
+    called: list[Path] = []
+    monkeypatch.setattr(job_run, "_regenerate_store", lambda cfg, store, prog: called.append(
+        store))
+    raw = {"model": {"deck": str(ROOT / "models" / "tail" / "tail2.bdf"), "design_margin": 1.96},
+           "virtual_tests": {"store": str(STORE)},
+           "surrogate": {"artifact": str(art), "regenerate": False}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = run_job(raw, tmp_path / "out", progress=False, regenerate=True,
+                      stages=("model", "virtual_tests", "surrogate"))
+    assert called == [STORE]  # the store would have been resampled
+    assert not res.summary["surrogate"]["retrained"]
+    assert {f.name: f.read_bytes() for f in art.iterdir()} == before
+    raw["surrogate"]["artifact"] = str(tmp_path / "missing")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(InputError, match=r"surrogate.artifact .*missing.* not found"):
+            run_job(raw, tmp_path / "out2", progress=False,
+                    stages=("model", "virtual_tests", "surrogate"))
 
 
 def test_life_and_margin_stages(fast_job) -> None:  # type: ignore[no-untyped-def]
@@ -81,7 +169,7 @@ def test_life_and_margin_stages(fast_job) -> None:  # type: ignore[no-untyped-de
     assert [r["instrumental_interval_fh"] for r in li["inspection"]] == [None, 6000.0, 24000.0]
     assert li["undamaged"]["damages_per_life"] == 0.0 and li["damaged"]["damages_per_life"] > 0
     rows = fast_job.summary["margins"]["rows"]
-    assert [r["margin"] for r in rows] == [1.3, 1.5]
+    assert [r["margin"] for r in rows] == [1.15, 1.4]
     for key in ("pof_e9_virtual_tests", "pof_life_undamaged", "pof_fleet_analysis_only"):
         assert rows[0][key] > rows[1][key] > 0, key  # more margin, less risk
     # no damage: the life POF is [E9] with the damping growth, which only raises V_f
@@ -115,7 +203,7 @@ def test_result_reloads_and_renders(fast_job) -> None:  # type: ignore[no-untype
 
 
 def test_store_of_another_deck_is_refused(tmp_path: Path) -> None:
-    ds = load_store(ROOT / "models" / "tail" / "demo" / "runs.nc").load()
+    ds = load_store(STORE).load()
     ds.attrs["deck_sha256"] = "0" * 64
     ds.to_netcdf(tmp_path / "other.nc", engine="h5netcdf")
     raw = {"model": {"deck": str(ROOT / "models" / "tail" / "tail.bdf")},
@@ -128,9 +216,9 @@ def test_store_of_another_deck_is_refused(tmp_path: Path) -> None:
 
 def test_design_margin_given_in_the_config(tmp_path: Path) -> None:
     """``model.design_margin`` replaces the deck's crossing (PKNL decks matched in EAS)."""
-    raw = {"model": {"deck": str(ROOT / "models" / "tail" / "tail.bdf"), "design_margin": 1.4,
+    raw = {"model": {"deck": str(ROOT / "models" / "tail" / "tail2.bdf"), "design_margin": 1.4,
                      "v_dive": 250.0},
-           "virtual_tests": {"store": str(ROOT / "models" / "tail" / "demo" / "runs.nc")}}
+           "virtual_tests": {"store": str(STORE)}}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = run_job(raw, tmp_path, progress=False, stages=("model",))
@@ -181,8 +269,21 @@ def test_default_job_within_budget(tmp_path: Path) -> None:
     s = res.summary
     assert set(STAGES) <= set(s)
     assert s["fleet"]["bayes"]["diagnostics"]["passed"], s["fleet"]["bayes"]["diagnostics"]
-    li = s["life"]["damaged"]
-    assert li["pof_se"] < 0.5 * li["pof"]  # the life Monte Carlo resolves its POF
+    # the life Monte Carlo resolves its POF where damage makes it non-negligible: the
+    # visual-only programme at the design margin (measured 1.7e-7, SE 8 %) and every
+    # point of the margins curve (SE 0.4 - 19 %); the design's 12000 FH programme
+    # (measured 7.9e-10 +- 4.9e-10 with 2e6 lives) is a rare-event estimate it does not
+    # resolve, and is only checked to lie below visual-only
+    life = s["life"]
+    vis = life["inspection"][0]
+    assert vis["instrumental_interval_fh"] is None and vis["pof_se"] < 0.5 * vis["pof"]
+    assert 0 < life["damaged"]["pof"] < vis["pof"]
+    assert life["undamaged"]["pof"] < life["damaged"]["pof"]
+    for r in s["margins"]["rows"]:
+        assert r["pof_life_damaged_se"] < 0.5 * r["pof_life_damaged"], r["margin"]
+    # the shipped surrogate on the demo store: every run held out (not trained on it)
+    assert s["surrogate"]["trained_on_this_store"] is False
+    assert s["surrogate"]["store_metrics"]["n"] == s["virtual_tests"]["n_runs"]
 
 
 @pytest.mark.slow
