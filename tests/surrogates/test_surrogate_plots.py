@@ -1,8 +1,9 @@
 """Validation figures of a surrogate (surrogates/plots.py, ``surrogate validate --plot``).
 
-On the shipped demo artifact (``models/tail/demo/surrogate``: a mixture of GP experts
-on the 240-run tail-gen 1.1 store ``models/tail/demo/runs.nc``, which records
-``v_dive``), and on a single-GP artifact of the synthetic store of ``_artifact_store.py``
+On the shipped default surrogate (``surrogates/tail2``: min of a hump-crossing and a
+hurdle expert, tail-gen 2) with the demo job's 300-run tail-gen 2 store
+``models/tail/demo/runs2.nc`` (seed 13, not trained on; it records ``v_dive``
+185.2 m/s EAS), and on a single-GP artifact of the synthetic store of ``_artifact_store.py``
 (no experts, no ``v_dive``) for the skipped figure.
 """
 
@@ -25,6 +26,8 @@ from surrogates._artifact_store import write_store
 
 ROOT = Path(__file__).resolve().parents[2]
 DEMO = ROOT / "models" / "tail" / "demo"
+ARTIFACT = ROOT / "surrogates" / "tail2"
+STORE = DEMO / "runs2.nc"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
@@ -73,9 +76,9 @@ def test_pof_against_margin_counts_censored_runs() -> None:
 def test_validate_plot_writes_the_figures(tmp_path: Path,
                                           capsys: pytest.CaptureFixture[str]) -> None:
     """``surrogate validate NAME RUNS --plot DIR --json``: four PNGs listed in the text
-    and the JSON, speeds over V_D (the store's v_dive, 277 m/s TAS)."""
+    and the JSON, speeds over V_D (the store's v_dive, 185.2 m/s EAS)."""
     out, js = tmp_path / "figs" / "demo", tmp_path / "v.json"
-    assert _run(["surrogate", "validate", str(DEMO / "surrogate"), str(DEMO / "runs.nc"),
+    assert _run(["surrogate", "validate", str(ARTIFACT), str(STORE),
                  "--plot", str(out), "--json", str(js)]) == 0
     doc = json.loads(js.read_text())
     want = [str(out / FIGURES[k]) for k in ("parity", "population", "pof", "experts")]
@@ -84,15 +87,15 @@ def test_validate_plot_writes_the_figures(tmp_path: Path,
         w, h = _png_size(Path(f))
         assert w >= 600 and h >= 400, (f, w, h)
         assert Path(f).stat().st_size > 20_000, f  # a drawn figure, not an empty canvas
-    assert doc["v_ref"] == 277.0 and doc["speed_label"].startswith("V_f / V_D")
+    assert doc["v_ref"] == 185.2 and doc["speed_label"].startswith("V_f / V_D")
     pof = doc["pof_vs_margin"]
-    assert len(pof) == 25 and pof[-1]["k"] == pof[-1]["n"] == 240
+    assert len(pof) == 25 and pof[-1]["k"] == pof[-1]["n"] == 300
     # below the lowest direct speed no run fails: Wilson upper bound z^2 / (n + z^2)
     assert pof[0]["k"] == 0 and pof[0]["ci95"] == [0.0, pytest.approx(
-        1.96 ** 2 / (240 + 1.96 ** 2), rel=1e-12)]
+        1.96 ** 2 / (300 + 1.96 ** 2), rel=1e-12)]
     assert pof[0]["surrogate"] < pof[-1]["surrogate"] == pytest.approx(1.0, abs=0.01)
     assert all(r["ci95"][0] <= r["direct"] <= r["ci95"][1] for r in pof)
-    assert doc["metrics"]["n"] == 240
+    assert doc["metrics"]["n"] == 300
     text = capsys.readouterr().out
     for f in want:
         assert f in text
@@ -121,7 +124,7 @@ def test_plot_dir_that_is_a_file_is_an_input_error(tmp_path: Path,
                                                    ) -> None:
     bad = tmp_path / "figs.png"
     bad.write_text("x")
-    assert _run(["surrogate", "validate", str(DEMO / "surrogate"), str(DEMO / "runs.nc"),
+    assert _run(["surrogate", "validate", str(ARTIFACT), str(STORE),
                  "--plot", str(bad)]) == 1
     cap = capsys.readouterr()
     err = cap.err.strip().splitlines()

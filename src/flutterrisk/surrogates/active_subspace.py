@@ -19,17 +19,19 @@ both:
 * ``P_f = (1/N) sum_i p_i`` over the candidate population, ``p_i = 1[g_i <= 0]`` for a
   candidate that was evaluated, ``p_i = Phi(-mu_i / sqrt(s_f,i^2 + s_n^2))``
   otherwise (the probability that candidate fails, given the model);
-* the epistemic band ``[P_lo, P_hi]`` with ``mu_i -+ 2 s_f,i`` in place of ``mu_i`` (and
-  ``s_n`` alone in the denominator); its half-width over 2 is the epistemic standard
-  deviation of ``P_f``;
-* learning point: the candidate with the largest contribution to the band,
+* the epistemic standard deviation of ``P_f``: that of ``(1/N) sum_i Phi(-f(z_i)/s_n)``
+  over joint posterior draws of the latent ``f`` at the unresolved candidates (200
+  draws at up to 500 of them, the sum scaled up), which keeps the correlation of the
+  kriging errors between neighbouring candidates;
+* learning point: the unevaluated candidate with the widest band
   ``Phi(-(mu - 2 s_f)/s_n) - Phi(-(mu + 2 s_f)/s_n)``; this plays the role of AK-MCS's
-  ``U`` function (Echard, Gayton & Lemaire 2011) and the band that of an error-based
-  stopping criterion on the estimate itself (in the spirit of Wang & Shafieezadeh
-  2019, *Struct. Multidisc. Optim.* 59:1621), since with noise ``min U >= 2`` is never
-  reached near the limit state;
+  ``U`` function (Echard, Gayton & Lemaire 2011), and the epistemic c.o.v. that of an
+  error-based stopping criterion on the estimate itself (in the spirit of Wang &
+  Shafieezadeh 2019, *Struct. Multidisc. Optim.* 59:1621), since with noise
+  ``min U >= 2`` is never reached near the limit state;
 * stop when the epistemic c.o.v. is below ``target_cov / 2`` and the sampling c.o.v.
-  ``sqrt((1 - P_f) / (N P_f))`` is below ``target_cov``; the population grows (new
+  ``sqrt((1 - P_f) / (N P_f))`` below ``sqrt(target_cov^2 - epistemic^2)``, so that the
+  total is below ``target_cov``; the population grows (new
   standard-normal candidates) while the latter is too large, unless it is fixed
   (``candidates``: e.g. the inputs of an existing Monte Carlo sample, so the estimate
   can be compared with that sample's without sampling noise);
@@ -108,6 +110,37 @@ class _NoisyKriging:
         level = float(self.gp.kernel_.k2.noise_level)
         return math.sqrt(level) * float(np.atleast_1d(self.gp._y_train_std)[0])
 
+    def epistemic_sd(self, z: NDArray[np.float64], idx: NDArray[np.int64],
+                     rng: np.random.Generator, n_max: int = 500, n_draws: int = 200
+                     ) -> float:
+        """Standard deviation, over the kriging posterior, of ``sum_i p_i`` (candidates
+        ``idx``), ``p_i = Phi(-f(z_i) / s_n)``.
+
+        Joint posterior draws of the latent ``f`` at the candidates (at most ``n_max``
+        of them, a uniform subsample whose sum is scaled up), so the correlation of the
+        kriging errors between neighbouring candidates is kept: treating them as
+        independent would understate the uncertainty of the estimate, treating them as
+        fully correlated (one band for all) overstate it.
+        """
+        assert self.gp is not None
+        if idx.size == 0:
+            return 0.0
+        scale = 1.0
+        if idx.size > n_max:
+            scale = idx.size / n_max
+            idx = rng.choice(idx, n_max, replace=False)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            mu, cov = self.gp.predict(z[idx], return_cov=True)
+        sn = self.noise_sd
+        cov = cov - sn * sn * np.eye(idx.size)  # the white kernel's share: latent only
+        cov = 0.5 * (cov + cov.T)
+        w, v = np.linalg.eigh(cov)
+        root = v * np.sqrt(np.clip(w, 0.0, None))
+        f = mu[:, None] + root @ rng.standard_normal((idx.size, n_draws))
+        sums = scale * special.ndtr(-f / max(sn, 1e-300)).sum(axis=0)
+        return float(np.std(sums, ddof=1))
+
     def predict(self, z: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Mean and *latent* (noise-free) standard deviation."""
         assert self.gp is not None
@@ -173,17 +206,35 @@ def estimate_pof_subspace(
         g_of[idx] = g
         called[idx] = True
 
-    def estimate() -> tuple[float, float, NDArray[np.float64]]:
-        mu, sf = krig.predict(z)
+    cache: dict[str, Any] = {}
+
+    def estimate(full: bool = True) -> tuple[float, float, NDArray[np.float64]]:
+        # a full prediction of the population, or (cheap pass) only of the candidates
+        # that mattered at the last full one: those far on either side of the limit
+        # state (p below 1e-12 or above 1 - 1e-12 even at mu -+ 4 s_f) keep their
+        # values; every stopping decision is confirmed by a full pass
+        full = full or cache.get("n") != z.shape[0]
+        if full:
+            mu, sf = krig.predict(z)
+            cache.update(n=z.shape[0], mu=mu, sf=sf)
+        else:
+            mu, sf = cache["mu"], cache["sf"]
+            idx = cache["watch"]
+            mu[idx], sf[idx] = krig.predict(z[idx])
+        sn = max(krig.noise_sd, 1e-300)
+        far = (special.ndtr(-(mu - 4 * sf) / sn) < 1e-12) | (special.ndtr(-(mu + 4 * sf) / sn)
+                                                             > 1 - 1e-12)
+        if full:
+            cache["watch"] = np.flatnonzero(~far)
         p, lo, hi = _probabilities(mu, sf, krig.noise_sd)
         known = called
         p = np.where(known, (g_of <= 0).astype(float), p)
         lo = np.where(known, p, lo)
         hi = np.where(known, p, hi)
         pf = float(np.mean(p))
-        band = (float(np.mean(hi)) - float(np.mean(lo))) / 4.0
         contrib = np.where(known, -1.0, hi - lo)
-        return pf, band, contrib
+        return pf, krig.epistemic_sd(z, np.flatnonzero(contrib > 1e-9), rng) / z.shape[0], \
+            contrib
 
     try:
         k0 = min(n_init, pop.shape[0])
@@ -193,10 +244,13 @@ def estimate_pof_subspace(
         while True:
             u_doe, g_doe = ls.doe()
             krig.fit(u_doe @ w, g_doe)
-            pf, epi_sd, contrib = estimate()
+            pf, epi_sd, contrib = estimate(full=False)
             n = pop.shape[0]
-            cov_s = math.sqrt((1.0 - pf) / (n * pf)) if pf > 0 else math.inf
             cov_e = epi_sd / pf if pf > 0 else math.inf
+            if cov_e <= 0.5 * target_cov and pf > 0:
+                pf, epi_sd, contrib = estimate(full=True)
+                cov_e = epi_sd / pf if pf > 0 else math.inf
+            cov_s = math.sqrt((1.0 - pf) / (n * pf)) if pf > 0 else math.inf
             state["pof"], state["cov"] = pf, math.hypot(cov_s, cov_e)
             history.append({"n_calls": ls.n_calls, "pof": pf, "cov_epistemic": cov_e,
                             "cov_sampling": cov_s, "noise_sd": krig.noise_sd,
@@ -218,8 +272,10 @@ def estimate_pof_subspace(
                     if not verified:
                         continue
                 verified = True
-            if cov_s > target_cov and not fixed:
-                need = math.ceil(n * 1.05 * (cov_s / target_cov) ** 2)
+            # the sampling share of the target: total sqrt(s^2 + e^2) <= target_cov
+            s_target = math.sqrt(target_cov ** 2 - min(cov_e, 0.5 * target_cov) ** 2)
+            if cov_s > s_target and not fixed:
+                need = math.ceil(n * 1.05 * (cov_s / s_target) ** 2)
                 if need > max_candidates:
                     if n >= max_candidates:
                         warnings.warn(f"estimate_pof: sampling c.o.v. {cov_s:.3g} above "
@@ -236,7 +292,7 @@ def estimate_pof_subspace(
                 state["pop"] = pop
                 verified = False
                 continue
-            if cov_s > target_cov:
+            if cov_s > s_target:
                 warnings.warn(f"estimate_pof: sampling c.o.v. {cov_s:.3g} of the fixed "
                               f"population of {n} candidates is above target_cov",
                               RuntimeWarning, stacklevel=3)

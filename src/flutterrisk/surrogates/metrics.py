@@ -46,7 +46,10 @@ def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     d = 1.0 + z * z / n
     c = (p + z * z / (2.0 * n)) / d
     h = z * math.sqrt(p * (1.0 - p) / n + z * z / (4.0 * n * n)) / d
-    return max(c - h, 0.0), min(c + h, 1.0)
+    # exact at k = 0 and k = n (the rounding of c -+ h would put p a hair outside)
+    lo = 0.0 if k == 0 else max(c - h, 0.0)
+    hi = 1.0 if k == n else min(c + h, 1.0)
+    return min(lo, p), max(hi, p)
 
 
 def pof_against_margin(dist: Any, y: ArrayLike, margins: ArrayLike, v_ref: float = 1.0

@@ -252,8 +252,9 @@ def validation_plots(model: Any, data: Any, out_dir: str | Path, *,
     cl = np.array([r["ci95"][0] for r in table])
     cu = np.array([r["ci95"][1] for r in table])
     hit = d > 0
-    ax.errorbar(margins[hit], d[hit], yerr=[d[hit] - np.maximum(cl[hit], 1e-300),
-                                            cu[hit] - d[hit]],
+    # clipped at 0: at k = n the Wilson upper bound equals d only to rounding
+    ax.errorbar(margins[hit], d[hit], yerr=[np.maximum(d[hit] - np.maximum(cl[hit], 1e-300), 0),
+                                            np.maximum(cu[hit] - d[hit], 0)],
                 fmt="ko", ms=3.5, capsize=2, elinewidth=0.8,
                 label=f"direct Monte Carlo ({n} runs), 95 % Wilson")
     if (~hit).any():

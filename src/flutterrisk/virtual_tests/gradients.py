@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -63,8 +64,11 @@ class ClassSpeedGradients:
         True airspeed of the crossing [m/s].
     sigma : ndarray (n_classes,)
         Density ratio of the matched crossing.
-    gradients : ndarray (n_classes, n_features)
-        ``dV_tas/du`` at the crossing's fixed density [m/s per unit feature].
+    gradients : ndarray (n_classes, n_indices)
+        ``dV_tas/du_j`` at the crossing's fixed density [m/s per unit feature], for
+        the features ``indices``.
+    indices : ndarray of int (n_indices,)
+        Features differentiated (all by default).
     """
 
     features: NDArray[np.float64]
@@ -73,6 +77,7 @@ class ClassSpeedGradients:
     tas: NDArray[np.float64]
     sigma: NDArray[np.float64]
     gradients: NDArray[np.float64]
+    indices: NDArray[np.int64]
 
     def directions(self) -> NDArray[np.float64]:
         """Unit gradient directions, shape ``(n_features, n_classes)``."""
@@ -82,7 +87,8 @@ class ClassSpeedGradients:
 
 
 def class_speed_gradients(evaluator: Any, features: NDArray[np.float64] | None = None, *,
-                          step: float = 1e-3) -> ClassSpeedGradients:
+                          step: float = 1e-3, indices: Sequence[int] | None = None
+                          ) -> ClassSpeedGradients:
     """``dV/du`` of every mechanism class's flutter crossing (see the module doc).
 
     Parameters
@@ -95,6 +101,8 @@ def class_speed_gradients(evaluator: Any, features: NDArray[np.float64] | None =
         field residual is 0 (the conditional-mean field).
     step : float
         Forward-difference step of the assembled matrices in feature units (> 0).
+    indices : sequence of int, optional
+        Only these features (default all): one assembly each.
 
     Returns
     -------
@@ -127,6 +135,11 @@ def class_speed_gradients(evaluator: Any, features: NDArray[np.float64] | None =
         raise InputError("features contain non-finite values")
     if not (isinstance(step, int | float) and np.isfinite(step) and step > 0):
         raise InputError(f"step must be a finite number > 0, got {step!r}")
+    idx = np.arange(n) if indices is None else np.asarray(indices).reshape(-1)
+    if idx.size == 0 or not np.issubdtype(idx.dtype, np.integer) or idx.min() < 0 \
+            or idx.max() >= n or np.unique(idx).size != idx.size:
+        raise InputError(f"indices must be distinct integers in 0..{n - 1}, got "
+                         f"{np.asarray(indices).tolist()!r}")
     ch = evaluator.chain()
     an = ch.analysis
 
@@ -157,13 +170,13 @@ def class_speed_gradients(evaluator: Any, features: NDArray[np.float64] | None =
     params: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for j in range(n):
+        for j in idx:
             uj = u0.copy()
             uj[j] += step
             kj, mj = fe_of(uj).assemble_g()
             params[str(j)] = (phi.T @ ((mj - m0) @ phi) / step,
                               phi.T @ ((kj - k0) @ phi) / step)
-    grads = np.empty((len(found), n))
+    grads = np.empty((len(found), idx.size))
     for r, (_, x) in enumerate(found):
         p = dataclasses.replace(prob, density=RHO0 * x.sigma)
         pt = FlutterPoint(velocity=x.tas, frequency_hz=x.frequency, density=RHO0 * x.sigma,
@@ -171,8 +184,9 @@ def class_speed_gradients(evaluator: Any, features: NDArray[np.float64] | None =
                           kind="flutter", reduced_frequency=float("nan"),
                           dynamic_pressure=float("nan"), damping_slope=float("nan"))
         sens = flutter_speed_sensitivity(p, params, point=pt, method="pk")
-        grads[r] = [sens[str(j)].dv_dtheta for j in range(n)]
+        grads[r] = [sens[str(j)].dv_dtheta for j in idx]
     return ClassSpeedGradients(
         features=u0, classes=tuple(c for c, _ in found),
         eas=np.array([x.eas for _, x in found]), tas=np.array([x.tas for _, x in found]),
-        sigma=np.array([x.sigma for _, x in found]), gradients=grads)
+        sigma=np.array([x.sigma for _, x in found]), gradients=grads,
+        indices=idx.astype(np.int64))
