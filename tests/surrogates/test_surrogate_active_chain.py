@@ -20,6 +20,7 @@ from scipy import special
 
 from flutterrisk.errors import InputError, StoreError
 from flutterrisk.surrogates.active_chain import run_active_learning
+from flutterrisk.virtual_tests.sample import run_rng, sample_virtual_tests
 from flutterrisk.virtual_tests.store import RunResult, load_store
 
 REF_POF = float(special.ndtr(-5.0 / 3.0))
@@ -132,3 +133,102 @@ def test_no_flutter_runs_count_as_censored(tmp_path) -> None:
     assert res["converged"]
     assert abs(res["pof"] - REF_POF) <= 4 * res["cov"] * REF_POF
     assert math.isfinite(res["beta"])
+
+
+class PopulationToy(ChainToy):
+    """The toy chain with a field residual and sampler runs: run ``i`` draws
+    ``z ~ N(0, I_3)`` then a residual ``r ~ N(0, 1)`` from ``run_rng(seed, i)``;
+    ``V_1 = 300 (1 + 0.06 z1 + noise r)``: with ``noise > 0`` the residual is noise to
+    the features (which full-space kriging, interpolating, cannot learn)."""
+
+    def __init__(self, seed: int = 0, noise: float = 0.0) -> None:
+        super().__init__()
+        self.seed, self.noise = seed, noise
+
+    def _result(self, index: int, z: np.ndarray, r: float) -> RunResult:
+        self.calls += 1
+        v1, v2 = 300.0 * (1 + 0.06 * z[0] + self.noise * r), 330.0 * (1 + 0.01 * z[1])
+        fin = v1 < v2
+        return RunResult(index, z, "ok", min(v1, v2), 13.0 if fin else 15.0,
+                         "fin" if fin else "rudder", "fin" if fin else "rudder",
+                         natural_frequencies=np.array([5.0, 16.0]))
+
+    def __call__(self, index: int) -> RunResult:
+        rng = run_rng(self.seed, index)
+        z = rng.standard_normal(3)
+        return self._result(index, z, float(rng.standard_normal()))
+
+    def evaluate_features(self, features: np.ndarray, rng=None) -> RunResult:
+        z = np.asarray(features, dtype=float)
+        if rng is not None:
+            rng.standard_normal(3)  # as the field model: skip the feature block
+        return self._result(-1, z, 0.0 if rng is None else float(rng.standard_normal()))
+
+
+@pytest.fixture(scope="module")
+def population(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pop") / "pop.nc"
+    sample_virtual_tests(n=1000, out=out, seed=8, evaluator=PopulationToy(seed=8),
+                         progress=False)
+    return out
+
+
+def test_population_store_estimate_against_its_own_direct_count(population, tmp_path) -> None:
+    """Candidates = the store's 1000 runs, each re-solved as that run (same residual): the
+    estimate is the store's direct fraction up to the kriging's misclassification
+    (a noise-free limit state: within 5 %), the re-solved
+    speeds equal the stored ones, and far fewer than 1000 solves were needed."""
+    ds = load_store(population)
+    v = ds["flutter_speed"].values
+    direct = float(np.mean(v <= 270.0))
+    chain = PopulationToy(seed=0)  # the seed of the active learning, not of the store
+    res = run_active_learning(evaluator=chain, runs=tmp_path / "al.nc", budget=150, seed=2,
+                              population=population, subspace="none")
+    d = res["population_direct"]
+    assert d["n"] == 1000 and d["pof"] == pytest.approx(direct, abs=1e-15) and d["seed"] == 8
+    assert d["wilson95"][0] < direct < d["wilson95"][1]
+    assert res["n_candidates"] == 1000 and res["n_calls"] <= 150 < 1000
+    assert abs(res["pof"] / direct - 1) <= 0.05, (res["pof"], direct)
+    rep = res["population_reproduction"]
+    assert rep["n"] == res["n_solved"] > 0 and rep["max_rel_diff"] == 0.0
+    # every solve is a run of the population: its features are a row of the store
+    al = load_store(tmp_path / "al.nc")
+    rows = {f.tobytes() for f in ds["features"].values}
+    assert all(f.tobytes() in rows for f in al["features"].values)
+
+
+def test_population_store_of_another_model_is_refused(population, tmp_path) -> None:
+    class Other(PopulationToy):
+        def identity(self) -> dict:
+            return {**super().identity(), "deck_sha256": "another deck"}
+
+    with pytest.raises(InputError, match="deck_sha256"):
+        run_active_learning(evaluator=Other(), budget=40, population=population)
+    with pytest.raises(InputError, match="give the model"):
+        run_active_learning(None, runs=tmp_path / "x.nc", budget=40, population=population)
+    with pytest.raises(InputError, match="all of them must vary"):
+        run_active_learning(evaluator=PopulationToy(), budget=40, population=population,
+                            n_dim=2)
+
+
+def test_residual_draws_are_a_deterministic_function_of_the_point(tmp_path) -> None:
+    """With residual=True (the default) the point's residual comes from (seed, hash of
+    the point): the same points give the same values again, residual=False (the
+    conditional-mean field) other values; a store of one kind refuses the other."""
+    a = run_active_learning(evaluator=PopulationToy(noise=0.01), runs=tmp_path / "r.nc",
+                            budget=30, seed=3, n_dim=2, residual=True)
+    again = run_active_learning(evaluator=PopulationToy(noise=0.01), runs=tmp_path / "r2.nc",
+                                budget=30, seed=3, n_dim=2, residual=True)
+    assert again["pof"] == a["pof"]
+    s1 = load_store(tmp_path / "r.nc")["flutter_speed"].values
+    s2 = load_store(tmp_path / "r2.nc")["flutter_speed"].values
+    np.testing.assert_array_equal(s1, s2)
+    run_active_learning(evaluator=PopulationToy(noise=0.01), runs=tmp_path / "n.nc",
+                        budget=30, seed=3, n_dim=2, residual=False)
+    s0 = load_store(tmp_path / "n.nc")["flutter_speed"].values
+    k = min(s0.size, s1.size, 12)  # the initial design: the same points
+    assert not np.array_equal(s0[:k], s1[:k])
+    with pytest.raises(InputError, match="active_residual"):
+        run_active_learning(None, runs=tmp_path / "r.nc", budget=30, seed=3, residual=False)
+    with pytest.raises(InputError, match="subspace must be 'auto', 'none' or 'gradient'"):
+        run_active_learning(evaluator=PopulationToy(), budget=60, subspace="pls")

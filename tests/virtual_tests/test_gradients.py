@@ -19,6 +19,9 @@ import pytest
 from flutterrisk.errors import InputError
 from flutterrisk.virtual_tests.gradients import class_speed_gradients
 from flutterrisk.virtual_tests.tail import TailEvaluator
+from virtual_tests import _decks
+
+coarse_deck = _decks.coarse_deck  # shared fixture
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -9,6 +9,9 @@ from flutterrisk.errors import InputError, StoreError
 from flutterrisk.uncertainty.damage import damage_features
 from flutterrisk.virtual_tests.sample import run_rng, sample_virtual_tests
 from flutterrisk.virtual_tests.tail import TailEvaluator
+from virtual_tests import _decks
+
+coarse_deck, coarse_deck2 = _decks.coarse_deck, _decks.coarse_deck2  # shared fixtures
 
 
 def test_runs_are_reproducible_and_stored(coarse_deck, tmp_path) -> None:

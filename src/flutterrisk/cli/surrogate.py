@@ -81,17 +81,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="active: m of the limit state V_f / (m V_D) - 1 (default 1.15)")
     parser.add_argument("--n-dim", type=int, default=None, metavar="K",
                         help="active: leading field features varied (default all)")
-    parser.add_argument("--subspace", default=None, choices=("none", "gradient"),
-                        help="active: kriging on all features (none, default) or in the "
-                             "subspace of the mechanisms' analytic flutter-speed gradients "
-                             "(gradient; matched-point decks such as tail2.bdf)")
+    parser.add_argument("--subspace", default=None, choices=("auto", "none", "gradient"),
+                        help="active: kriging on all features (none) or in the subspace of "
+                             "the mechanisms' analytic flutter-speed gradients (gradient; "
+                             "matched-point decks such as tail2.bdf); default auto: "
+                             "gradient for such a deck with >= 10 features varied")
     parser.add_argument("--population", default=None, metavar="STORE",
                         help="active: the runs of a 'flutterrisk sample' store on the same "
                              "deck are the candidates, each solved as that run; the result "
                              "sets the estimate against the store's own Monte Carlo POF")
-    parser.add_argument("--residual", action="store_true",
-                        help="active: draw the field residual too (the full random model "
-                             "of 'flutterrisk sample'; default: residual 0)")
+    parser.add_argument("--no-residual", action="store_true",
+                        help="active: field residual 0 (the conditional-mean field of the "
+                             "features); default: drawn, the full random model of "
+                             "'flutterrisk sample'")
     parser.add_argument("--target-cov", type=float, default=0.05, metavar="C",
                         help="active: target c.o.v. of the POF estimate (default 0.05)")
     parser.add_argument("--v-max", type=float, default=None, metavar="V",
@@ -169,7 +171,7 @@ def finalize(args: argparse.Namespace) -> None:
                              f"'{args.action}' (retrain keeps the card's options)")
     active_opts = {"--budget": args.budget is not None, "--runs": args.runs is not None,
                    "--n-dim": args.n_dim is not None,
-                   "--subspace": args.subspace is not None, "--residual": args.residual,
+                   "--subspace": args.subspace is not None, "--no-residual": args.no_residual,
                    "--population": args.population is not None,
                    "--v-max": args.v_max is not None and args.action != "train"}
     if args.action != "active":
@@ -262,8 +264,8 @@ def run(args: argparse.Namespace) -> int:
             None if args.model is None else Path(args.model),
             runs=None if args.runs is None else Path(args.runs), budget=args.budget,
             margin=args.margin, n_dim=args.n_dim, target_cov=args.target_cov,
-            seed=args.seed, v_max=args.v_max, subspace=args.subspace or "none",
-            residual=args.residual,
+            seed=args.seed, v_max=args.v_max, subspace=args.subspace or "auto",
+            residual=not args.no_residual,
             population=None if args.population is None else Path(args.population))
         print(f"POF P[V_f <= {args.margin:g} V_D] = {res['pof']:.4g} (c.o.v. "
               f"{res['cov']:.3g}, beta {res['beta']:.3f}) by {res['method']} with "

@@ -368,7 +368,7 @@ def estimate_pof(
             U = np.abs(mu) / sd
             watch = U < _WATCH_U
             pf, cov = estimate(mu, pop)
-            state["pof"], state["cov"] = pf, cov
+            state["pof"], state["cov"], state["pof_at"] = pf, cov, ls.n_calls
             history.append({"n_calls": ls.n_calls, "pof": pf, "min_u": float(U.min())})
             if U.min() < u_stop:
                 ls(pop[int(np.argmin(U))][None])
@@ -414,7 +414,8 @@ def estimate_pof(
         warnings.warn(f"estimate_pof: max_calls = {max_calls} reached before the stopping "
                       "rule held; the estimate is not converged", RuntimeWarning, stacklevel=2)
         u, g = ls.doe()
-        if krig.gp is None or len(history) == 0 or history[-1]["n_calls"] < ls.n_calls:
+        # the last full estimate may predate the last calls (cheap passes in between)
+        if krig.gp is None or state.get("pof_at") != ls.n_calls:
             krig.fit(u, g)
             mu, _ = krig.predict(state["pop"])
             state["pof"], state["cov"] = estimate(mu, state["pop"])

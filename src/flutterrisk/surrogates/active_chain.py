@@ -315,8 +315,8 @@ def run_active_learning(
     method: str = "auto",
     n_candidates: int = 10_000,
     evaluator: Any = None,
-    subspace: str = "none",
-    residual: bool = False,
+    subspace: str = "auto",
+    residual: bool = True,
     population: str | Path | None = None,
 ) -> dict[str, Any]:
     """AK-MCS estimate of ``P[V_f <= m V_D]`` on the direct chain (see the module doc).
@@ -342,11 +342,15 @@ def run_active_learning(
         Top of the analysed speed range [deck units], for no-flutter runs.
     evaluator : FeatureEvaluator, optional
         The direct chain (default: built from ``model``).
-    subspace : {"none", "gradient"}
+    subspace : {"auto", "none", "gradient"}
         Kriging on all ``n_dim`` features, or in the gradient subspace of
-        :func:`gradient_subspace` (a matched-point deck; needs the model).
+        :func:`gradient_subspace` (a matched-point deck; needs the model); ``"auto"``:
+        the gradient subspace for a matched-point deck with at least 10 features
+        varied, else none (a replay: what the store was written with).
     residual : bool
-        Include the field residual (the full random model of ``flutterrisk sample``).
+        Include the field residual (default: the full random model of ``flutterrisk
+        sample``, whose direct Monte Carlo the estimate is then comparable with);
+        False: the conditional-mean field of the features.
     population : path, optional
         A run store of ``flutterrisk sample`` on the same deck (no damage): its runs are
         the candidate population (fixed, no growth), each solved as that very run
@@ -368,8 +372,8 @@ def run_active_learning(
         raise InputError(f"budget must be an integer >= 2 (flutter solves), got {budget!r}")
     if not (isinstance(margin, int | float) and math.isfinite(margin) and margin > 0):
         raise InputError(f"margin must be a finite number > 0, got {margin!r}")
-    if subspace not in ("none", "gradient"):
-        raise InputError(f"subspace must be 'none' or 'gradient', got {subspace!r}")
+    if subspace not in ("auto", "none", "gradient"):
+        raise InputError(f"subspace must be 'auto', 'none' or 'gradient', got {subspace!r}")
     if evaluator is None and model is not None:
         from flutterrisk.virtual_tests.tail import TailEvaluator
 
@@ -395,6 +399,8 @@ def run_active_learning(
         if float(ds.attrs.get("active_margin", margin)) != float(margin):
             raise InputError(f"the store was written with margin "
                              f"{ds.attrs.get('active_margin')}, not {margin}")
+        if subspace == "auto":
+            subspace = str(ds.attrs.get("active_subspace", "none"))
         for key, val in (("active_subspace", subspace), ("active_residual", int(residual))):
             if key in ds.attrs and ds.attrs[key] != val:
                 raise InputError(f"the store was written with {key} = {ds.attrs[key]!r}, "
@@ -412,6 +418,10 @@ def run_active_learning(
         v_d = float(getattr(evaluator, "v_dive", float("nan")))
         if n_dim is None:
             n_dim = n_feat
+        if subspace == "auto":
+            matched = getattr(evaluator, "matched_settings", None)
+            subspace = ("gradient" if callable(matched) and matched() is not None
+                        and int(n_dim) >= 10 else "none")
         attrs = {**dict(evaluator.identity()), "sampler_version": ACTIVE_SAMPLER_VERSION,
                  "flutterrisk_version": __version__, "seed": int(seed), "damage": "none",
                  "active_margin": float(margin), "active_n_dim": int(n_dim),

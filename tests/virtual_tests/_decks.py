@@ -1,4 +1,5 @@
-"""Coarse tail decks (mesh scale 0.5) shared by the virtual-test modules."""
+"""Coarse tail decks (mesh scale 0.5) shared by the virtual-test modules (imported as
+fixtures; not a conftest.py, whose module name would clash with tests/surrogates')."""
 
 from __future__ import annotations
 
