@@ -6,20 +6,10 @@ import json
 
 import pytest
 
-from _scripts import load_tail_generator
 from flutterrisk.cli import main
+from virtual_tests import _decks
 
-
-@pytest.fixture(scope="module")
-def coarse_deck(tmp_path_factory):
-    mod = load_tail_generator()
-    # one shared folder: the evaluator's per-process chain cache (keyed by path and
-    # hash) is then built once for both test files when they run in one process
-    out = tmp_path_factory.getbasetemp() / "tail_coarse_shared"
-    deck = out / "tail_coarse.bdf"
-    if not deck.exists():
-        deck, _ = mod.generate(out, scale=0.5, name="tail_coarse")
-    return deck
+coarse_deck = _decks.coarse_deck  # shared fixture
 
 
 def test_sample_writes_store_and_json(coarse_deck, tmp_path, capsys) -> None:

@@ -23,9 +23,9 @@ from pathlib import Path
 
 import pytest
 
-from _scripts import load_tail_generator
 from flutterrisk.virtual_tests import matched
 from flutterrisk.virtual_tests.tail import TailEvaluator
+from virtual_tests import _decks
 
 DATA = Path(__file__).with_name("data")
 
@@ -84,16 +84,7 @@ def test_pinned_matched_flutter(pin_deck, damage) -> None:
         assert _close(r.class_flutter_speed["rudder"], v_rud, 1e-5)
 
 
-@pytest.fixture(scope="module")
-def coarse_deck2(tmp_path_factory):
-    """tail-gen 2 at mesh scale 0.5 as the generator makes it now (shared with
-    test_tail.py)."""
-    out = tmp_path_factory.getbasetemp() / "tail2_coarse_shared"
-    deck = out / "tail2_coarse.bdf"
-    if not deck.exists():
-        deck, _ = load_tail_generator().generate(out, scale=0.5, name="tail2_coarse",
-                                                 version="2")
-    return deck
+coarse_deck2 = _decks.coarse_deck2  # shared fixture (tail-gen 2 as the generator makes it now)
 
 
 def test_warm_restarts_equal_cold_restarts_on_the_current_deck(coarse_deck2,

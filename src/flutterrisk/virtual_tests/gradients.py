@@ -114,13 +114,10 @@ def class_speed_gradients(evaluator: Any, features: NDArray[np.float64] | None =
         Not a matched-point deck, features of the wrong length or non-finite, a bad
         step, or no class crossing at the point.
     """
-    from flutterrisk.flutter.problem import FlutterProblem
     from flutterrisk.flutter.results import FlutterPoint
     from flutterrisk.flutter.sensitivity import flutter_speed_sensitivity
     from flutterrisk.uncertainty.variants import build_variant
-    from flutterrisk.virtual_tests.features import rudder_energy_fractions
     from flutterrisk.virtual_tests.matched import RHO0, matched_search
-    from flutterrisk.virtual_tests.tail import _selected_mode_indices_hz
 
     ms = evaluator.matched_settings()
     if ms is None:
@@ -141,7 +138,6 @@ def class_speed_gradients(evaluator: Any, features: NDArray[np.float64] | None =
         raise InputError(f"indices must be distinct integers in 0..{n - 1}, got "
                          f"{np.asarray(indices).tolist()!r}")
     ch = evaluator.chain()
-    an = ch.analysis
 
     def fe_of(u: NDArray[np.float64]) -> Any:
         var = build_variant(ch.deck, fm.field_from_features(u), fm)
@@ -151,15 +147,9 @@ def class_speed_gradients(evaluator: Any, features: NDArray[np.float64] | None =
         warnings.simplefilter("ignore")
         fe = fe_of(u0)
         modes = fe.modes(n_modes=evaluator.n_modes_needed())
-        dm = an._select_modes(modes)
-        model = an.modal_model(dm, ms["subcase"])
-        prob = FlutterProblem(model, an.qhh(ms["mach"], dm), RHO0,
-                              np.array([ms["v_min_eas"], ms["v_max_eas"]]))
-        used = _selected_mode_indices_hz(dm.frequencies_hz, modes)
-        fr = rudder_energy_fractions(modes.shapes[:, used], ch.mass_g, ch.rudder_dofs) \
-            if ch.rudder_dofs.size else np.zeros(used.size)
-        classes, classify = evaluator._classifier(fr)
-        res = matched_search(prob, ms["mach"], classify, classes, ms["v_min_eas"],
+        mp = evaluator.matched_problem(ch, modes)
+        prob, dm = mp["problem"], mp["modes"]
+        res = matched_search(prob, ms["mach"], mp["classify"], mp["classes"], ms["v_min_eas"],
                              ms["v_max_eas"], sigma_start=ms["sigma_start"])
     found = [(c, x) for c, x in res.by_class.items() if x is not None]
     if not found:

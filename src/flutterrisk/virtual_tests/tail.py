@@ -316,19 +316,11 @@ class TailEvaluator:
         ms = self.matched_settings()
         if ms is None:
             return None
-        from flutterrisk.flutter.problem import FlutterProblem
-
-        an = ch.analysis
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            dm = an._select_modes(modes)
-            model = an.modal_model(dm, ms["subcase"])
-            prob = FlutterProblem(model, an.qhh(ms["mach"], dm), RHO0,
-                                  np.array([ms["v_min_eas"], ms["v_max_eas"]]))
-            used = _selected_mode_indices_hz(dm.frequencies_hz, modes)
-            fr = rudder_energy_fractions(modes.shapes[:, used], ch.mass_g, ch.rudder_dofs) \
-                if ch.rudder_dofs.size else np.zeros(used.size)
-            classes, classify = self._classifier(fr)
+            mp = self.matched_problem(ch, modes)
+            prob, used, classes, classify = (mp["problem"], mp["used"], mp["classes"],
+                                             mp["classify"])
             res = matched_search(prob, ms["mach"], classify, classes,
                                  ms["v_min_eas"], ms["v_max_eas"],
                                  sigma_start=ms["sigma_start"])
@@ -350,6 +342,30 @@ class TailEvaluator:
                    mechanism_class=c.cls, critical_mode=c.mode,
                    participation=_per_mode(c.participation, used, self.n_freq))
         return out
+
+    def matched_problem(self, ch: _Chain, modes: Any) -> dict[str, Any]:
+        """The fixed-density modal flutter problem of a variant's modes at the matched
+        Mach number (sea-level density, EAS speed range) and its mechanism classifier.
+
+        Returns ``problem`` (FlutterProblem), ``modes`` (the selected modes), ``used``
+        (their indices in ``modes``), ``classes`` and ``classify``; a matched-point deck
+        only (``matched_settings()`` not None).
+        """
+        from flutterrisk.flutter.problem import FlutterProblem
+
+        ms = self.matched_settings()
+        assert ms is not None
+        an = ch.analysis
+        dm = an._select_modes(modes)
+        model = an.modal_model(dm, ms["subcase"])
+        prob = FlutterProblem(model, an.qhh(ms["mach"], dm), RHO0,
+                              np.array([ms["v_min_eas"], ms["v_max_eas"]]))
+        used = _selected_mode_indices_hz(dm.frequencies_hz, modes)
+        fr = rudder_energy_fractions(modes.shapes[:, used], ch.mass_g, ch.rudder_dofs) \
+            if ch.rudder_dofs.size else np.zeros(used.size)
+        classes, classify = self._classifier(fr)
+        return {"problem": prob, "modes": dm, "used": used, "classes": classes,
+                "classify": classify}
 
     def _classifier(self, rudder_fraction: np.ndarray
                     ) -> tuple[tuple[str, ...], Callable[[Any], str]]:
