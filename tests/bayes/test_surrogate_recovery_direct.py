@@ -35,6 +35,20 @@ Tolerances (from the stated errors): the speed is measured to
 ``sqrt(227^2 + (106 * 3.9)^2) / 1159.9 = 0.41`` (prior SD 1). The bending-torsion
 hurdle direction (``d_bt . d_tr = -0.02``) is not informed (its speed, 378 +- 4.6
 m/s a priori, is far above the measured one) and must keep its N(0, 1) prior.
+
+The linear experts' predictive variance (``noise + |t Sigma_f|^2``, parameter part ~11 %
+of the noise) reads every feature, so the exact reduction keeps all 157 reduced
+features of the tested aircraft as free variables (plus ``v_std`` and ``y``).
+
+Measured (2026-12-23, 2-core machine at load ~4, ``OPENBLAS_NUM_THREADS=1``; the whole
+test 66 s, NUTS 45 s of it, tree depth 4; results identical over two runs): ``eps =
+0.0012`` (``X_m v_ref = 348.005``); max r_hat 1.025 (``features_reduced``), min bulk
+ESS 1083, min tail ESS 356, 0 divergences; flutter speed 349.46 +- 3.62, 95 %
+[342.16, 356.31] m/s against the prior predictive 95 % [340.87, 382.97] (0.3 % of the
+prior aircraft without a crossing); ``u . d_tr`` -1.035 +- 0.347, 95 % [-1.740, -0.360]
+(true -1.300; the posterior leans to the prior mean because the surrogate predicts
+1.1 m/s below the direct chain at ``u_true``); ``u . d_bt`` 0.018 +- 0.993 (true
+-0.012); ``p_mechanism`` torsion_rudder 1.0000.
 """
 
 from __future__ import annotations
