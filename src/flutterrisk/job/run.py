@@ -884,7 +884,11 @@ def headline(res: JobResult) -> list[str]:
                      f"{mc['replicates']} replicates {b['q05']:.2e} .. {b['q95']:.2e})")
         p = fl["bayes"]["posterior"]["pof_flaps_retracted"]
         d = fl["bayes"]["diagnostics"]
-        lines.append(f"tested fleet, Bayesian: POF {p['mean']:.3e} (90 % {p['ci_low']:.2e} .. "
+        # the posterior of a POF is heavy-tailed: its mean (the expected POF) can lie
+        # above the 95 % quantile, carried by a few draws; the median says where most are
+        mcse = f" +- {p['mcse']:.1e}" if p.get("mcse") is not None else ""
+        lines.append(f"tested fleet, Bayesian: POF mean {p['mean']:.3e}{mcse}, median "
+                     f"{p['median']:.2e} (90 % {p['ci_low']:.2e} .. "
                      f"{p['ci_high']:.2e}), r_hat {d['max_rhat']:.4f}, ESS bulk "
                      f"{d['min_ess_bulk']:.0f}, divergences {d['divergences']}"
                      f"{'' if d['passed'] else ' NOT CONVERGED'}")
