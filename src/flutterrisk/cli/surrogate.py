@@ -221,7 +221,9 @@ def run(args: argparse.Namespace) -> int:
             from flutterrisk.surrogates.plots import check_plot_dir
 
             check_plot_dir(args.plot_dir)
-        art, m = artifact.validate_surrogate(args.inputs[0], Path(args.inputs[1]))
+        art = artifact.load_surrogate(args.inputs[0])
+        runs = artifact.validation_data(art, Path(args.inputs[1]))  # read once
+        art, m = artifact.validate_surrogate(art, runs)
         print(f"{art.path} on {args.inputs[1]}:")
         _print_metrics(m)
         doc = {"surrogate": str(art.path), "runs": str(args.inputs[1]),
@@ -229,7 +231,7 @@ def run(args: argparse.Namespace) -> int:
         if args.plot_dir is not None:
             from flutterrisk.surrogates.plots import plot_validation
 
-            rep = plot_validation(art, Path(args.inputs[1]), Path(args.plot_dir))
+            rep = plot_validation(art, runs, Path(args.plot_dir))
             print(f"  figures in {rep['dir']} (speeds as {rep['speed_label']}):")
             for f in rep["files"]:
                 print(f"    {f}")

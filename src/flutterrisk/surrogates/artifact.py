@@ -507,19 +507,20 @@ def _folder_sha256(folder: Path) -> str:
     return h.hexdigest()
 
 
-def validation_data(art: SurrogateArtifact, runs: str | Path) -> TrainingData:
+def validation_data(art: SurrogateArtifact, runs: str | Path | TrainingData) -> TrainingData:
     """The runs of a store to validate ``art`` against, checked against its card.
 
     The store's features must be the card's (:func:`check_features`); a store without
     a ``v_max`` attribute takes the card's (the censoring level of runs without
-    flutter).
+    flutter). ``runs`` may be a store already read (the same checks apply), so the
+    metrics and the figures of one validation read the store once.
 
     Raises
     ------
     InputError
         Other features; no run with flutter below ``v_max``.
     """
-    td = from_store(runs)
+    td = runs if isinstance(runs, TrainingData) else from_store(runs)
     check_features(art.card, td.feature_names)
     if art.card.get("v_max") is not None and td.v_max is None:
         td.v_max = float(art.card["v_max"])
@@ -529,14 +530,14 @@ def validation_data(art: SurrogateArtifact, runs: str | Path) -> TrainingData:
     return td
 
 
-def validate_surrogate(name: str | Path, runs: str | Path) -> tuple[SurrogateArtifact,
-                                                                    dict[str, Any]]:
-    """The card's metrics of a saved surrogate on another run store.
+def validate_surrogate(name: str | Path | SurrogateArtifact, runs: str | Path | TrainingData
+                       ) -> tuple[SurrogateArtifact, dict[str, Any]]:
+    """The card's metrics of a saved (or loaded) surrogate on another run store.
 
     The store's features must be the card's (:func:`validation_data`). The figures of
     the same validation are :func:`flutterrisk.surrogates.plots.plot_validation`.
     """
-    art = load_surrogate(name)
+    art = name if isinstance(name, SurrogateArtifact) else load_surrogate(name)
     return art, card_metrics(art.model, validation_data(art, runs))
 
 

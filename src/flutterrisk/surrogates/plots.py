@@ -332,7 +332,7 @@ def _experts_figure(model: Any, data: Any, X: NDArray[np.float64], y: NDArray[np
     return _save(fig, out, "experts")
 
 
-def plot_validation(name: Any, runs: str | Path, out_dir: str | Path, *,
+def plot_validation(name: Any, runs: Any, out_dir: str | Path, *,
                     title: str | None = None) -> dict[str, Any]:
     """The validation figures of a saved surrogate on a run store (see the module).
 
@@ -340,8 +340,9 @@ def plot_validation(name: Any, runs: str | Path, out_dir: str | Path, *,
     ----------
     name : path or SurrogateArtifact
         Artifact folder (or ``surrogates/NAME``), or a loaded artifact.
-    runs : path
-        Run store of held-out direct solves (features as the card's).
+    runs : path or TrainingData
+        Run store of held-out direct solves (features as the card's), or the same
+        store already read (:func:`~flutterrisk.surrogates.artifact.validation_data`).
     out_dir : path
         Directory of the PNG files (created).
     title : str, optional
