@@ -197,20 +197,25 @@ class _Kriging:
         return mu, np.maximum(sd, 1e-300)
 
 
-def _farthest(cand: NDArray[np.float64], ref: NDArray[np.float64], k: int,
-              rng: np.random.Generator) -> NDArray[np.float64]:
-    """``k`` candidates picked one by one, each farthest from ``ref`` and those picked."""
-    if cand.shape[0] > 20_000:
-        cand = cand[rng.choice(cand.shape[0], 20_000, replace=False)]
-    dmin = np.full(cand.shape[0], np.inf)
+def _farthest_indices(points: NDArray[np.float64], ref: NDArray[np.float64], k: int,
+                      rng: np.random.Generator,
+                      exclude: NDArray[np.bool_] | None = None) -> NDArray[np.int64]:
+    """Indices of ``k`` rows of ``points`` picked one by one, each farthest from ``ref``
+    and those picked (at most 20,000 rows considered, a random subset; rows in
+    ``exclude`` are never picked)."""
+    cand = np.arange(points.shape[0]) if exclude is None else np.flatnonzero(~exclude)
+    if cand.size > 20_000:
+        cand = rng.choice(cand, 20_000, replace=False)
+    pts = points[cand]
+    dmin = np.full(cand.size, np.inf)
     for r in ref:
-        dmin = np.minimum(dmin, np.sum((cand - r) ** 2, axis=1))
+        dmin = np.minimum(dmin, np.sum((pts - r) ** 2, axis=1))
     out = []
-    for _ in range(min(k, cand.shape[0])):
+    for _ in range(min(k, cand.size)):
         i = int(np.argmax(dmin))
-        out.append(cand[i])
-        dmin = np.minimum(dmin, np.sum((cand - cand[i]) ** 2, axis=1))
-    return np.array(out)
+        out.append(int(cand[i]))
+        dmin = np.minimum(dmin, np.sum((pts - pts[i]) ** 2, axis=1))
+    return np.array(out, dtype=np.int64)
 
 
 def estimate_pof(
@@ -375,7 +380,7 @@ def estimate_pof(
                 continue
             # stopping rule holds: guard (verification batch away from the DOE)
             if not state.get("verified"):
-                ver = _farthest(pop, u, n_ver, rng)
+                ver = pop[_farthest_indices(pop, u, n_ver, rng)]
                 mv, _ = krig.predict(ver)
                 gv = ls(ver)
                 state["verified"] = bool(np.all((mv[: len(gv)] <= 0) == (gv <= 0)))

@@ -59,6 +59,7 @@ from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
 from flutterrisk.errors import InputError
+from flutterrisk.surrogates.active import _farthest_indices
 
 
 def _as_subspace(subspace: Any, n_dim: int) -> NDArray[np.float64]:
@@ -161,6 +162,11 @@ def _probabilities(mu: NDArray[np.float64], sf: NDArray[np.float64], sn: float
     return p, lo, hi
 
 
+def _sampling_cov(pf: float, n: int) -> float:
+    """Monte Carlo c.o.v. ``sqrt((1 - P_f) / (N P_f))`` of a POF from ``n`` candidates."""
+    return math.sqrt((1.0 - pf) / (n * pf)) if pf > 0 else math.inf
+
+
 def estimate_pof_subspace(
     ls: Any,
     subspace: Any,
@@ -250,7 +256,7 @@ def estimate_pof_subspace(
             if cov_e <= 0.5 * target_cov and pf > 0:
                 pf, epi_sd, contrib = estimate(full=True)
                 cov_e = epi_sd / pf if pf > 0 else math.inf
-            cov_s = math.sqrt((1.0 - pf) / (n * pf)) if pf > 0 else math.inf
+            cov_s = _sampling_cov(pf, n)
             state["pof"], state["cov"] = pf, math.hypot(cov_s, cov_e)
             history.append({"n_calls": ls.n_calls, "pof": pf, "cov_epistemic": cov_e,
                             "cov_sampling": cov_s, "noise_sd": krig.noise_sd,
@@ -262,12 +268,12 @@ def estimate_pof_subspace(
                 verified = False
                 continue
             if not verified:
-                far = _farthest_rows(z, u_doe @ w, n_ver, rng, exclude=called)
+                far = _farthest_indices(z, u_doe @ w, n_ver, rng, exclude=called)
                 if far.size:
                     m_far, s_far = krig.predict(z[far])
                     call(far)
                     tot = np.sqrt(s_far ** 2 + krig.noise_sd ** 2)
-                    ok = np.abs(g_of[far][: far.size] - m_far) <= 3.0 * tot
+                    ok = np.abs(g_of[far] - m_far) <= 3.0 * tot
                     verified = bool(np.all(ok))
                     if not verified:
                         continue
@@ -306,29 +312,8 @@ def estimate_pof_subspace(
         krig.fit(u_doe @ w, g_doe)
         pf, epi_sd, _ = estimate()
         n = pop.shape[0]
-        cov_s = math.sqrt((1.0 - pf) / (n * pf)) if pf > 0 else math.inf
+        cov_s = _sampling_cov(pf, n)
         state["pof"] = pf
         state["cov"] = math.hypot(cov_s, epi_sd / pf) if pf > 0 else math.inf
         return result(ls, state, False, history)
 
-
-def _farthest_rows(z: NDArray[np.float64], ref: NDArray[np.float64], k: int,
-                   rng: np.random.Generator, exclude: NDArray[np.bool_]) -> NDArray[np.int64]:
-    """Indices of ``k`` rows of ``z`` picked one by one, farthest from ``ref`` and those
-    picked (rows in ``exclude`` are never picked)."""
-    cand = np.flatnonzero(~exclude)
-    if cand.size > 20_000:
-        cand = rng.choice(cand, 20_000, replace=False)
-    if cand.size == 0:
-        return cand
-    zc = z[cand]
-    dmin = np.full(cand.size, np.inf)
-    for r in ref:
-        dmin = np.minimum(dmin, np.sum((zc - r) ** 2, axis=1))
-    out = []
-    for _ in range(min(k, cand.size)):
-        i = int(np.argmax(dmin))
-        out.append(int(cand[i]))
-        dmin = np.minimum(dmin, np.sum((zc - zc[i]) ** 2, axis=1))
-        dmin[i] = -1.0
-    return np.array(out, dtype=np.int64)
