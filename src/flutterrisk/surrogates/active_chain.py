@@ -487,9 +487,8 @@ def _population(path: str | Path, evaluator: Any, n_feat: int, n_dim: int, margi
     """Candidates, lookup, run evaluator and direct POF of a sampler's run store."""
     import copy
 
-    from scipy import stats
-
     from flutterrisk.surrogates.data import file_sha256
+    from flutterrisk.surrogates.metrics import wilson_interval
     from flutterrisk.virtual_tests.store import load_store
 
     ds = load_store(path)
@@ -524,7 +523,7 @@ def _population(path: str | Path, evaluator: Any, n_feat: int, n_dim: int, margi
     run_ev.seed = int(ds.attrs["seed"])
     v = np.where(status == "no_flutter", np.inf, speeds)
     k, n = int(np.sum(v <= margin * v_dive)), int(v.size)
-    lo, hi = (stats.binomtest(k, n).proportion_ci(0.95, method="wilson") if n else (0, 1))
+    lo, hi = wilson_interval(k, n) if n else (0.0, 1.0)
     store_file = Path(path)
     sha = file_sha256(store_file) if store_file.is_file() else str(ds.attrs.get(
         "last_update", ""))
