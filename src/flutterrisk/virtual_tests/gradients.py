@@ -139,14 +139,12 @@ def class_speed_gradients(evaluator: Any, features: NDArray[np.float64] | None =
                          f"{np.asarray(indices).tolist()!r}")
     ch = evaluator.chain()
 
-    def fe_of(u: NDArray[np.float64]) -> Any:
-        var = build_variant(ch.deck, fm.field_from_features(u), fm)
-        return ch.fe.with_properties(var.properties, var.materials, var.conm2)
+    def variant(u: NDArray[np.float64]) -> Any:
+        return build_variant(ch.deck, fm.field_from_features(u), fm)
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        fe = fe_of(u0)
-        modes = fe.modes(n_modes=evaluator.n_modes_needed())
+        fe, modes = evaluator.variant_modes(variant(u0))
         mp = evaluator.matched_problem(ch, modes)
         prob, dm = mp["problem"], mp["modes"]
         res = matched_search(prob, ms["mach"], mp["classify"], mp["classes"], ms["v_min_eas"],
@@ -163,7 +161,7 @@ def class_speed_gradients(evaluator: Any, features: NDArray[np.float64] | None =
         for j in idx:
             uj = u0.copy()
             uj[j] += step
-            kj, mj = fe_of(uj).assemble_g()
+            kj, mj = evaluator.variant_fe(variant(uj)).assemble_g()
             params[str(j)] = (phi.T @ ((mj - m0) @ phi) / step,
                               phi.T @ ((kj - k0) @ phi) / step)
     grads = np.empty((len(found), idx.size))

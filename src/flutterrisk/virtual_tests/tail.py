@@ -453,10 +453,13 @@ class TailEvaluator:
             return None
         return max(int(lm), self.n_freq)
 
+    def variant_fe(self, var: StructuralVariant) -> Any:
+        """The nominal FE model with the variant's replacement cards (nothing solved)."""
+        return self.chain().fe.with_properties(var.properties, var.materials, var.conm2)
+
     def variant_modes(self, var: StructuralVariant) -> tuple[Any, Any]:
         """The variant's FE model and its normal modes (only the modes the run uses)."""
-        ch = self.chain()
-        fe = ch.fe.with_properties(var.properties, var.materials, var.conm2)
+        fe = self.variant_fe(var)
         if not hasattr(self, "_n_modes"):
             self._n_modes = self.n_modes_needed()
         return fe, fe.modes(n_modes=self._n_modes)
@@ -577,7 +580,7 @@ class TailEvaluator:
         """
         t0 = time.perf_counter()
         ch = self.chain()
-        fe = ch.fe.with_properties(var.properties, var.materials, var.conm2)
+        fe = self.variant_fe(var)
         modes = fe.modes()  # the deck's EIGRL, as before the batch path
         freqs = np.asarray(modes.frequencies_hz[: self.n_freq], dtype=float)
         return self._evaluate_reference(index, features, ch, fe, modes, freqs, [], t0)
