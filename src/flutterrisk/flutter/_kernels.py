@@ -27,6 +27,7 @@ import numpy as np
 from numba import njit
 
 LN2 = math.log(2.0)
+INVPHI = (math.sqrt(5.0) - 1.0) / 2.0  # golden section, as crossing.golden_max
 
 # status codes of the batch kernel
 OK = 0
@@ -350,6 +351,7 @@ def in_vacuo(m, kk):
 
 @njit(cache=True)
 def _crossing_target(ga, gb, g_tol):
+    """Twin of :func:`flutterrisk.flutter.crossing.crossing_target` (NaN: none)."""
     target = 0.0 if ga < -g_tol else 0.5 * g_tol
     if ga < target < gb and gb - ga > g_tol:
         return target
@@ -357,13 +359,232 @@ def _crossing_target(ga, gb, g_tol):
 
 
 @njit(cache=True)
+def _parabola_vertex(v0, v1, v2, g0, g1, g2):
+    """Twin of :func:`flutterrisk.flutter.crossing.parabola_vertex`."""
+    d01 = (g1 - g0) / (v1 - v0)
+    d12 = (g2 - g1) / (v2 - v1)
+    a = (d12 - d01) / (v2 - v0)
+    if not a < 0.0:
+        return g1
+    bc = d01 - a * (v0 + v1)
+    vs = -bc / (2.0 * a)
+    return a * vs * vs + bc * vs + (g0 - a * v0 * v0 - bc * v0)
+
+
+@njit(cache=True)
+def _is_hump(v0, v1, v2, g0, g1, g2, g_tol, hump_tol):
+    """Twin of :func:`flutterrisk.flutter.crossing.is_hump`."""
+    if not (g1 - g0 > g_tol and g1 - g2 > g_tol):
+        return False
+    if (not math.isnan(_crossing_target(g0, g1, g_tol))) or \
+            (not math.isnan(_crossing_target(g1, g2, g_tol))) or g1 > 0.0:
+        return False
+    return max(g1, _parabola_vertex(v0, v1, v2, g0, g1, g2)) >= -hump_tol
+
+
+@njit(cache=True)
+def _branch_at(m, c, kk, kt, cr, ci, rho, b, v, vs, ps, us, nseg, tol_refine, tol,
+               max_iter, minv, ws, k_real, qr, qik, jac, rhs, counters):
+    """Root of one branch at ``v`` inside the sampled bracket ``vs[0] .. vs[nseg]``.
+
+    The start is the linear interpolation of the sampled roots ``ps`` on the segment
+    holding ``v``, the MAC reference that segment's lower vector (``us[:, s]``); Newton
+    first, the eigenvalue-based iteration when it fails (as the crossing refinement).
+    """
+    s = 0
+    if nseg > 1 and v > vs[1]:
+        s = 1
+    t = (v - vs[s]) / (vs[s + 1] - vs[s])
+    guess = (1.0 - t) * ps[s] + t * ps[s + 1]
+    wa = us[:, s].copy()
+    p, u, ok = pk_root_newton(m, c, kk, kt, cr, ci, rho, b, v, guess, wa, wa, tol_refine,
+                              max_iter, qr, qik, jac, rhs)
+    if not ok:
+        counters[2] += 1
+        p, u, _, _, ok = pk_root_eig(minv, c, kk, kt, cr, ci, rho, b, v, guess, wa, ws, tol,
+                                     max_iter, k_real)
+    counters[3] += 1
+    return p, u, ok
+
+
+@njit(cache=True)
+def _golden_peak(m, c, kk, kt, cr, ci, rho, b, vs, ps, us, nseg, tol_refine, tol,
+                 max_iter, minv, ws, k_real, qr, qik, jac, rhs, counters, rel_tol):
+    """Twin of :func:`flutterrisk.flutter.crossing.golden_max` on ``g(V)`` of a branch.
+
+    Returns
+    -------
+    v_peak, g_peak, converged (every root solved)
+    """
+    a = vs[0]
+    bnd = vs[nseg]
+    allok = True
+    x1 = bnd - INVPHI * (bnd - a)
+    x2 = a + INVPHI * (bnd - a)
+    p, _, ok = _branch_at(m, c, kk, kt, cr, ci, rho, b, x1, vs, ps, us, nseg, tol_refine,
+                          tol, max_iter, minv, ws, k_real, qr, qik, jac, rhs, counters)
+    allok = allok and ok
+    f1, _ = damping_frequency(p, x1, b)
+    p, _, ok = _branch_at(m, c, kk, kt, cr, ci, rho, b, x2, vs, ps, us, nseg, tol_refine,
+                          tol, max_iter, minv, ws, k_real, qr, qik, jac, rhs, counters)
+    allok = allok and ok
+    f2, _ = damping_frequency(p, x2, b)
+    for _ in range(80):
+        if bnd - a <= rel_tol * abs(0.5 * (a + bnd)):
+            break
+        if f1 >= f2:
+            bnd = x2
+            x2 = x1
+            f2 = f1
+            x1 = bnd - INVPHI * (bnd - a)
+            p, _, ok = _branch_at(m, c, kk, kt, cr, ci, rho, b, x1, vs, ps, us, nseg,
+                                  tol_refine, tol, max_iter, minv, ws, k_real, qr, qik, jac,
+                                  rhs, counters)
+            allok = allok and ok
+            f1, _ = damping_frequency(p, x1, b)
+        else:
+            a = x1
+            x1 = x2
+            f1 = f2
+            x2 = a + INVPHI * (bnd - a)
+            p, _, ok = _branch_at(m, c, kk, kt, cr, ci, rho, b, x2, vs, ps, us, nseg,
+                                  tol_refine, tol, max_iter, minv, ws, k_real, qr, qik, jac,
+                                  rhs, counters)
+            allok = allok and ok
+            f2, _ = damping_frequency(p, x2, b)
+    if f1 >= f2:
+        return x1, f1, allok
+    return x2, f2, allok
+
+
+@njit(cache=True)
+def _refine_root(m, c, kk, kt, cr, ci, rho, b, va, vb, fa, fb, vs, ps, us, nseg, tgt,
+                 speed_tol, tol_refine, tol, max_iter, minv, ws, k_real, qr, qik, jac, rhs,
+                 counters):
+    """Illinois regula falsi on ``g(V) - tgt`` in ``[va, vb]`` (``fa < 0 < fb``).
+
+    Returns
+    -------
+    v, p, u, converged
+    """
+    side = 0
+    vf = vb
+    pf = ps[nseg]
+    uf = us[:, nseg].copy()
+    vm_old = np.nan
+    for _ in range(60):
+        vm = (va * fb - vb * fa) / (fb - fa)
+        pm, um, _ok = _branch_at(m, c, kk, kt, cr, ci, rho, b, vm, vs, ps, us, nseg,
+                                tol_refine, tol, max_iter, minv, ws, k_real, qr, qik, jac,
+                                rhs, counters)
+        gm, _ = damping_frequency(pm, vm, b)
+        fm = gm - tgt
+        vf = vm
+        pf = pm
+        uf = um
+        if fm == 0.0 or abs(vm - vm_old) <= 0.1 * speed_tol * vm or \
+                vb - va <= speed_tol * vm:
+            return vf, pf, uf, True
+        vm_old = vm
+        if (fm > 0.0) == (fb > 0.0):
+            vb = vm
+            fb = fm
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        else:
+            va = vm
+            fa = fm
+            if side == -1:
+                fb *= 0.5
+            side = -1
+    return vf, pf, uf, False
+
+
+@njit(cache=True)
+def _sweep_step(m, c, kk, kt, cr, ci, rho, b, vel, iv, tol_sweep, tol, max_iter, k_real,
+                minv, omega, ws, fixed, p_fixed, p_prev, p_prev2, p_prev3, u_prev, qr, qik,
+                jac, rhs, uw, p_new, u_new, conv_new, counters):
+    """Roots of every branch at ``vel[iv]``, continued from the previous speeds."""
+    n = m.shape[0]
+    v = vel[iv]
+    mac_min = 0.5 if iv == 0 else 0.8
+    for j in range(n):
+        if fixed[j]:
+            p_new[j] = p_fixed[j]
+            conv_new[j] = True
+            u_new[:, j] = u_prev[:, j]
+            continue
+        guess = p_prev[j]
+        if iv >= 3 and p_prev[j].imag != 0.0 and p_prev2[j].imag != 0.0 and \
+                p_prev3[j].imag != 0.0:
+            # quadratic (Lagrange) extrapolation through the last three speeds
+            x0, x1, x2 = vel[iv - 1], vel[iv - 2], vel[iv - 3]
+            l0 = (v - x1) * (v - x2) / ((x0 - x1) * (x0 - x2))
+            l1 = (v - x0) * (v - x2) / ((x1 - x0) * (x1 - x2))
+            l2 = (v - x0) * (v - x1) / ((x2 - x0) * (x2 - x1))
+            guess = l0 * p_prev[j] + l1 * p_prev2[j] + l2 * p_prev3[j]
+        elif iv >= 2 and p_prev[j].imag != 0.0 and p_prev2[j].imag != 0.0:
+            r = (v - vel[iv - 1]) / (vel[iv - 1] - vel[iv - 2])
+            guess = p_prev[j] + r * (p_prev[j] - p_prev2[j])
+        w = u_prev[:, j]
+        for i in range(n):
+            uw[i] = w[i]
+        p, ok, nit = newton_inplace(m, c, kk, kt, cr, ci, rho, b, v, guess, w, uw,
+                                    tol_sweep, max_iter, qr, qik, jac, rhs)
+        u = uw
+        counters[0] += 1
+        counters[4] += nit
+        # in-vacuo rigid-body modes are degenerate: no MAC test against them
+        rigid0 = iv == 0 and omega[j] <= 1e-6 * max(omega[n - 1], 1e-300)
+        if (not ok) or (_mac(u, w) < mac_min and not rigid0) or \
+                0.0 < abs(p.imag) * b / v < k_real:
+            # no consistent complex root nearby: a real root (k = 0) is often the
+            # continuation (NASTRAN reports such roots as real)
+            counters[1] += 1
+            p, u, ok = pk_root_newton(m, c, kk, kt, cr, ci, rho, b, v,
+                                      complex(p_prev[j].real, 0.0), w, w, tol_sweep,
+                                      max_iter, qr, qik, jac, rhs)
+            if (not ok) or _mac(u, w) < 0.5:
+                # last cheap try: the complex conjugate side / previous root unextrapolated
+                p, u, ok = pk_root_newton(m, c, kk, kt, cr, ci, rho, b, v,
+                                          complex(p_prev[j].real, abs(p_prev[j].imag)
+                                                  + 0.1 * ws), w, w, tol_sweep,
+                                          max_iter, qr, qik, jac, rhs)
+                if ok and (_mac(u, w) < 0.5 or 0.0 < abs(p.imag) * b / v < k_real):
+                    ok = False
+            if not ok:
+                counters[2] += 1
+                p, u, _, _, ok = pk_root_eig(minv, c, kk, kt, cr, ci, rho, b, v,
+                                             p_prev[j], u_prev[:, j], ws, tol,
+                                             min(max_iter, 3), k_real)
+        p_new[j] = p
+        conv_new[j] = ok
+        _normalise_into(u, u_new[:, j])
+    # two branches on one root: redo both with the eigenvalue-based selection
+    for i in range(n):
+        for j in range(i + 1, n):
+            if fixed[i] or fixed[j]:
+                continue
+            if abs(p_new[i] - p_new[j]) <= 1e-7 * max(abs(p_new[i]), 1e-12):
+                for jj in (i, j):
+                    counters[2] += 1
+                    p, u, _, _, ok = pk_root_eig(minv, c, kk, kt, cr, ci, rho, b, v,
+                                                 p_prev[jj], u_prev[:, jj], ws, tol,
+                                                 min(max_iter, 8), k_real)
+                    p_new[jj] = p
+                    conv_new[jj] = ok
+                    u_new[:, jj] = u
+
+
+@njit(cache=True)
 def flutter_one(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g_tol,
-                k_real, part_out, counters):
+                hump_tol, k_real, part_out, counters):
     """Complete p-k flutter solution of one variant (sweep started from in-vacuo roots).
 
     Returns
     -------
-    speed, freq_hz, mode (1-based, 0 none), status code
+    speed, freq_hz, mode (1-based, 0 none), status code, soft, peak damping
         ``part_out`` receives the participation ``M_ii |u_i|^2`` (normalised) of the
         flutter eigenvector; ``counters`` (int64, 5) accumulates the number of Newton
         root solves, real-axis retries, eigenvalue-based fallbacks, refinement steps and
@@ -373,13 +594,23 @@ def flutter_one(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g_t
     p0 = np.empty(0, dtype=np.complex128)
     u0 = np.empty((0, 0), dtype=np.complex128)
     return flutter_sweep(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter,
-                         g_tol, k_real, part_out, counters, p0, u0,
+                         g_tol, hump_tol, k_real, part_out, counters, p0, u0,
                          np.empty(n, dtype=np.complex128), np.empty((n, n), dtype=np.complex128))
 
 
 @njit(cache=True)
+def _participation(m, u, out):
+    s = 0.0
+    for i in range(m.shape[0]):
+        out[i] = abs(m[i, i]) * (u[i].real ** 2 + u[i].imag ** 2)
+        s += out[i]
+    for i in range(m.shape[0]):
+        out[i] /= s
+
+
+@njit(cache=True)
 def flutter_sweep(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g_tol,
-                  k_real, part_out, counters, p_start, u_start, p_end, u_end):
+                  hump_tol, k_real, part_out, counters, p_start, u_start, p_end, u_end):
     """:func:`flutter_one` with a given start and the end state of the sweep.
 
     ``p_start`` (n,) / ``u_start`` (n, n), column j = branch j: roots and eigenvectors
@@ -388,6 +619,13 @@ def flutter_sweep(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g
     references; empty arrays (size 0): start from the in-vacuo roots. ``p_end`` /
     ``u_end`` (n,) / (n, n) receive the roots and eigenvectors (largest entry 1) of every branch at
     the last speed before the reported crossing (the last speed when there is none).
+
+    Crossings follow :mod:`flutterrisk.flutter.crossing`: a sign change of ``g``
+    between two speeds, or a hump (sampled maximum within ``hump_tol`` of zero)
+    whose golden-section peak decides. A sign change or hump found at ``vel[iv]``
+    lies below ``vel[iv]``, but a hump at ``vel[iv]`` itself (bracket up to
+    ``vel[iv + 1]``) may cross lower, and a sign change's branch may turn back at
+    ``vel[iv + 1]`` (soft): so one more speed is solved before the lowest is returned.
 
     A sweep restarted just above a crossing from the in-vacuo roots has to find every
     branch at a high speed from a poor guess (Newton fails, the eigenvalue-based
@@ -402,6 +640,7 @@ def flutter_sweep(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g
     # one where the crossing is refined
     tol_sweep = min(10.0 * tol, 1e-3)
     tol_refine = 0.1 * tol
+    peak_tol = 0.1 * speed_tol
     minv = np.linalg.inv(m)
     omega, phi = in_vacuo(m, kk)
     el = 0.0
@@ -418,16 +657,26 @@ def flutter_sweep(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g
     uw = np.empty(n, dtype=np.complex128)
     conv_new = np.ones(n, dtype=np.bool_)
     conv_prev = np.ones(n, dtype=np.bool_)
+    conv_prev2 = np.ones(n, dtype=np.bool_)
+    conv_nx = np.ones(n, dtype=np.bool_)
     p_prev = np.empty(n, dtype=np.complex128)
     p_prev2 = np.empty(n, dtype=np.complex128)
     p_prev3 = np.empty(n, dtype=np.complex128)
     u_prev = np.empty((n, n), dtype=np.complex128)  # column j = branch j
+    u_prev2 = np.empty((n, n), dtype=np.complex128)
     g_prev = np.empty(n)
     f_prev = np.empty(n)
+    g_prev2 = np.full(n, np.nan)
+    f_prev2 = np.zeros(n)
     p_new = np.empty(n, dtype=np.complex128)
     u_new = np.empty((n, n), dtype=np.complex128)
     g_new = np.empty(n)
     f_new = np.empty(n)
+    p_nx = np.empty(n, dtype=np.complex128)
+    u_nx = np.empty((n, n), dtype=np.complex128)
+    vs = np.empty(3)
+    ps = np.empty(3, dtype=np.complex128)
+    us = np.empty((n, 3), dtype=np.complex128)
     for j in range(n):
         p_prev[j] = p_start[j] if warm else 1j * omega[j]
         for i in range(n):
@@ -470,73 +719,9 @@ def flutter_sweep(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g
     skipped = False
     for iv in range(nv):
         v = vel[iv]
-        mac_min = 0.5 if iv == 0 else 0.8
-        for j in range(n):
-            if fixed[j]:
-                p_new[j] = p_fixed[j]
-                conv_new[j] = True
-                u_new[:, j] = u_prev[:, j]
-                continue
-            guess = p_prev[j]
-            if iv >= 3 and p_prev[j].imag != 0.0 and p_prev2[j].imag != 0.0 and \
-                    p_prev3[j].imag != 0.0:
-                # quadratic (Lagrange) extrapolation through the last three speeds
-                x0, x1, x2 = vel[iv - 1], vel[iv - 2], vel[iv - 3]
-                l0 = (v - x1) * (v - x2) / ((x0 - x1) * (x0 - x2))
-                l1 = (v - x0) * (v - x2) / ((x1 - x0) * (x1 - x2))
-                l2 = (v - x0) * (v - x1) / ((x2 - x0) * (x2 - x1))
-                guess = l0 * p_prev[j] + l1 * p_prev2[j] + l2 * p_prev3[j]
-            elif iv >= 2 and p_prev[j].imag != 0.0 and p_prev2[j].imag != 0.0:
-                r = (v - vel[iv - 1]) / (vel[iv - 1] - vel[iv - 2])
-                guess = p_prev[j] + r * (p_prev[j] - p_prev2[j])
-            w = u_prev[:, j]
-            for i in range(n):
-                uw[i] = w[i]
-            p, ok, nit = newton_inplace(m, c, kk, kt, cr, ci, rho, b, v, guess, w, uw,
-                                        tol_sweep, max_iter, qr, qik, jac, rhs)
-            u = uw
-            counters[0] += 1
-            counters[4] += nit
-            # in-vacuo rigid-body modes are degenerate: no MAC test against them
-            rigid0 = iv == 0 and omega[j] <= 1e-6 * max(omega[n - 1], 1e-300)
-            if (not ok) or (_mac(u, w) < mac_min and not rigid0) or \
-                    0.0 < abs(p.imag) * b / v < k_real:
-                # no consistent complex root nearby: a real root (k = 0) is often the
-                # continuation (NASTRAN reports such roots as real)
-                counters[1] += 1
-                p, u, ok = pk_root_newton(m, c, kk, kt, cr, ci, rho, b, v,
-                                          complex(p_prev[j].real, 0.0), w, w, tol_sweep,
-                                          max_iter, qr, qik, jac, rhs)
-                if (not ok) or _mac(u, w) < 0.5:
-                    # last cheap try: the complex conjugate side / previous root unextrapolated
-                    p, u, ok = pk_root_newton(m, c, kk, kt, cr, ci, rho, b, v,
-                                              complex(p_prev[j].real, abs(p_prev[j].imag)
-                                                      + 0.1 * ws), w, w, tol_sweep,
-                                              max_iter, qr, qik, jac, rhs)
-                    if ok and (_mac(u, w) < 0.5 or 0.0 < abs(p.imag) * b / v < k_real):
-                        ok = False
-                if not ok:
-                    counters[2] += 1
-                    p, u, _, _, ok = pk_root_eig(minv, c, kk, kt, cr, ci, rho, b, v,
-                                                 p_prev[j], u_prev[:, j], ws, tol,
-                                                 min(max_iter, 3), k_real)
-            p_new[j] = p
-            conv_new[j] = ok
-            _normalise_into(u, u_new[:, j])
-        # two branches on one root: redo both with the eigenvalue-based selection
-        for i in range(n):
-            for j in range(i + 1, n):
-                if fixed[i] or fixed[j]:
-                    continue
-                if abs(p_new[i] - p_new[j]) <= 1e-7 * max(abs(p_new[i]), 1e-12):
-                    for jj in (i, j):
-                        counters[2] += 1
-                        p, u, _, _, ok = pk_root_eig(minv, c, kk, kt, cr, ci, rho, b, v,
-                                                     p_prev[jj], u_prev[:, jj], ws, tol,
-                                                     min(max_iter, 8), k_real)
-                        p_new[jj] = p
-                        conv_new[jj] = ok
-                        u_new[:, jj] = u
+        _sweep_step(m, c, kk, kt, cr, ci, rho, b, vel, iv, tol_sweep, tol, max_iter, k_real,
+                    minv, omega, ws, fixed, p_fixed, p_prev, p_prev2, p_prev3, u_prev, qr,
+                    qik, jac, rhs, uw, p_new, u_new, conv_new, counters)
         for j in range(n):
             g, f = damping_frequency(p_new[j], v, b)
             g_new[j] = g
@@ -545,6 +730,10 @@ def flutter_sweep(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g
             best_v = np.inf
             best_f = np.nan
             best_j = -1
+            best_soft = False
+            best_peak = np.nan
+            best_lo = iv - 1  # index of the last table speed below the best crossing
+            best_sign = False
             for j in range(n):
                 # a crossing needs oscillatory, converged roots at both speeds
                 if not (f_prev[j] > 0.0 and f_new[j] > 0.0):
@@ -555,100 +744,185 @@ def flutter_sweep(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g
                 if not (conv_prev[j] and conv_new[j]):
                     skipped = True
                     continue
-                # Illinois regula falsi on g(V) - tgt, Newton solves continued from V_a
-                va = vel[iv - 1]
-                vb = v
-                fa = g_prev[j] - tgt
-                fb = g_new[j] - tgt
-                wa = u_prev[:, j].copy()
-                side = 0
-                vf = vb
-                pf = p_new[j]
-                uf = u_new[:, j].copy()
-                conv = False
-                vm_old = np.nan
-                for _ in range(60):
-                    vm = (va * fb - vb * fa) / (fb - fa)
-                    t = (vm - vel[iv - 1]) / (v - vel[iv - 1])
-                    guess = (1.0 - t) * p_prev[j] + t * p_new[j]
-                    pm, um, ok = pk_root_newton(m, c, kk, kt, cr, ci, rho, b, vm, guess, wa,
-                                                wa, tol_refine, max_iter, qr, qik, jac, rhs)
-                    if not ok:
-                        counters[2] += 1
-                        pm, um, _, _, ok = pk_root_eig(minv, c, kk, kt, cr, ci, rho, b, vm,
-                                                       guess, wa, ws, tol, max_iter, k_real)
-                    counters[3] += 1
-                    gm, _ = damping_frequency(pm, vm, b)
-                    fm = gm - tgt
-                    vf = vm
-                    pf = pm
-                    uf = um
-                    if fm == 0.0 or abs(vm - vm_old) <= 0.1 * speed_tol * vm or \
-                            vb - va <= speed_tol * vm:
-                        conv = True
-                        break
-                    vm_old = vm
-                    if (fm > 0.0) == (fb > 0.0):
-                        vb = vm
-                        fb = fm
-                        if side == 1:
-                            fa *= 0.5
-                        side = 1
-                    else:
-                        va = vm
-                        fa = fm
-                        if side == -1:
-                            fb *= 0.5
-                        side = -1
+                vs[0] = vel[iv - 1]
+                vs[1] = v
+                ps[0] = p_prev[j]
+                ps[1] = p_new[j]
+                us[:, 0] = u_prev[:, j]
+                us[:, 1] = u_new[:, j]
+                vf, pf, uf, conv = _refine_root(
+                    m, c, kk, kt, cr, ci, rho, b, vel[iv - 1], v, g_prev[j] - tgt,
+                    g_new[j] - tgt, vs, ps, us, 1, tgt, speed_tol, tol_refine, tol,
+                    max_iter, minv, ws, k_real, qr, qik, jac, rhs, counters)
                 if not conv:
                     status = FAIL_REFINE
                 if vf < best_v:
                     best_v = vf
                     best_f = abs(pf.imag) / (2.0 * math.pi)
                     best_j = j
-                    s = 0.0
-                    for i in range(n):
-                        part_out[i] = abs(m[i, i]) * (uf[i].real ** 2 + uf[i].imag ** 2)
-                        s += part_out[i]
-                    for i in range(n):
-                        part_out[i] /= s
+                    best_lo = iv - 1
+                    best_sign = True
+                    best_soft = False
+                    best_peak = np.nan
+                    _participation(m, uf, part_out)
+            if iv >= 2:
+                # humps at the previous speed: bracket vel[iv-2] .. vel[iv]
+                for j in range(n):
+                    if fixed[j] or not (f_prev2[j] > 0.0 and f_prev[j] > 0.0
+                                        and f_new[j] > 0.0):
+                        continue
+                    if not _is_hump(vel[iv - 2], vel[iv - 1], v, g_prev2[j], g_prev[j],
+                                    g_new[j], g_tol, hump_tol):
+                        continue
+                    if not (conv_prev2[j] and conv_prev[j] and conv_new[j]):
+                        skipped = True
+                        continue
+                    vs[0] = vel[iv - 2]
+                    vs[1] = vel[iv - 1]
+                    vs[2] = v
+                    ps[0] = p_prev2[j]
+                    ps[1] = p_prev[j]
+                    ps[2] = p_new[j]
+                    us[:, 0] = u_prev2[:, j]
+                    us[:, 1] = u_prev[:, j]
+                    us[:, 2] = u_new[:, j]
+                    vp, gp, okp = _golden_peak(m, c, kk, kt, cr, ci, rho, b, vs, ps, us, 2,
+                                               tol_refine, tol, max_iter, minv, ws, k_real,
+                                               qr, qik, jac, rhs, counters, peak_tol)
+                    if not okp:
+                        skipped = True
+                        continue
+                    tgt = _crossing_target(g_prev2[j], gp, g_tol)
+                    if math.isnan(tgt) or not vp < best_v:
+                        continue
+                    vf, pf, uf, conv = _refine_root(
+                        m, c, kk, kt, cr, ci, rho, b, vel[iv - 2], vp, g_prev2[j] - tgt,
+                        gp - tgt, vs, ps, us, 2, tgt, speed_tol, tol_refine, tol, max_iter,
+                        minv, ws, k_real, qr, qik, jac, rhs, counters)
+                    if not conv:
+                        status = FAIL_REFINE
+                    if vf < best_v:
+                        best_v = vf
+                        best_f = abs(pf.imag) / (2.0 * math.pi)
+                        best_j = j
+                        best_lo = iv - 2 if vf < vel[iv - 1] else iv - 1
+                        best_sign = False
+                        best_soft = True
+                        best_peak = gp
+                        _participation(m, uf, part_out)
             if best_j >= 0:
+                if iv + 1 < nv:
+                    # one speed more: a hump at vel[iv] may cross lower, and the best
+                    # sign change may turn back (soft)
+                    _sweep_step(m, c, kk, kt, cr, ci, rho, b, vel, iv + 1, tol_sweep, tol,
+                                max_iter, k_real, minv, omega, ws, fixed, p_fixed, p_new,
+                                p_prev, p_prev2, u_new, qr, qik, jac, rhs, uw, p_nx, u_nx,
+                                conv_nx, counters)
+                    vn = vel[iv + 1]
+                    for j in range(n):
+                        if fixed[j]:
+                            continue
+                        gx, fx = damping_frequency(p_nx[j], vn, b)
+                        if not (f_prev[j] > 0.0 and f_new[j] > 0.0 and fx > 0.0):
+                            continue
+                        vs[0] = vel[iv - 1]
+                        vs[1] = v
+                        vs[2] = vn
+                        ps[0] = p_prev[j]
+                        ps[1] = p_new[j]
+                        ps[2] = p_nx[j]
+                        us[:, 0] = u_prev[:, j]
+                        us[:, 1] = u_new[:, j]
+                        us[:, 2] = u_nx[:, j]
+                        hump = _is_hump(vel[iv - 1], v, vn, g_prev[j], g_new[j], gx, g_tol,
+                                        hump_tol)
+                        turn = (best_sign and j == best_j and gx < g_new[j] - g_tol
+                                and g_new[j] <= hump_tol)
+                        if not (hump or turn):
+                            continue
+                        if not (conv_prev[j] and conv_new[j] and conv_nx[j]):
+                            skipped = True
+                            continue
+                        vp, gp, okp = _golden_peak(m, c, kk, kt, cr, ci, rho, b, vs, ps, us,
+                                                   2, tol_refine, tol, max_iter, minv, ws,
+                                                   k_real, qr, qik, jac, rhs, counters,
+                                                   peak_tol)
+                        if not okp:
+                            skipped = True
+                            continue
+                        if turn:
+                            best_soft = gp <= hump_tol
+                            best_peak = gp if best_soft else np.nan
+                            continue
+                        tgt = _crossing_target(g_prev[j], gp, g_tol)
+                        if math.isnan(tgt) or not vp < best_v:
+                            continue
+                        vf, pf, uf, conv = _refine_root(
+                            m, c, kk, kt, cr, ci, rho, b, vel[iv - 1], vp, g_prev[j] - tgt,
+                            gp - tgt, vs, ps, us, 2, tgt, speed_tol, tol_refine, tol,
+                            max_iter, minv, ws, k_real, qr, qik, jac, rhs, counters)
+                        if not conv:
+                            status = FAIL_REFINE
+                        if vf < best_v:
+                            best_v = vf
+                            best_f = abs(pf.imag) / (2.0 * math.pi)
+                            best_j = j
+                            best_lo = iv - 1 if vf < v else iv
+                            best_sign = False
+                            best_soft = True
+                            best_peak = gp
+                            _participation(m, uf, part_out)
                 if skipped:
                     status = FAIL_CONVERGENCE
                 for j in range(n):
-                    p_end[j] = p_prev[j]
-                    u_end[:, j] = u_prev[:, j]
-                return best_v, best_f, best_j + 1, status
+                    if best_lo == iv - 2:
+                        p_end[j] = p_prev2[j]
+                        u_end[:, j] = u_prev2[:, j]
+                    elif best_lo == iv - 1:
+                        p_end[j] = p_prev[j]
+                        u_end[:, j] = u_prev[:, j]
+                    else:
+                        p_end[j] = p_new[j]
+                        u_end[:, j] = u_new[:, j]
+                return best_v, best_f, best_j + 1, status, best_soft, best_peak
         for j in range(n):
             p_prev3[j] = p_prev2[j]
             p_prev2[j] = p_prev[j]
             p_prev[j] = p_new[j]
+            u_prev2[:, j] = u_prev[:, j]
             u_prev[:, j] = u_new[:, j]
+            g_prev2[j] = g_prev[j]
+            f_prev2[j] = f_prev[j]
+            conv_prev2[j] = conv_prev[j]
             g_prev[j] = g_new[j]
             conv_prev[j] = conv_new[j]
             f_prev[j] = f_new[j]
     for j in range(n):
         p_end[j] = p_prev[j]
         u_end[:, j] = u_prev[:, j]
-    return np.inf, np.nan, 0, FAIL_CONVERGENCE if skipped else NO_FLUTTER
+    return np.inf, np.nan, 0, FAIL_CONVERGENCE if skipped else NO_FLUTTER, False, np.nan
 
 
 @njit(cache=True, nogil=True)
 def batch_serial(masses, stiffs, damps, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter,
-                 g_tol, k_real, speeds, freqs, modes, status, parts, counters, p_start,
-                 u_start, p_end, u_end):
+                 g_tol, hump_tol, k_real, speeds, freqs, modes, status, soft, peaks, parts,
+                 counters, p_start, u_start, p_end, u_end):
     """Loop :func:`flutter_sweep` over variants (first axis of the stacks).
 
     ``p_start`` (n_var, n) / ``u_start`` (n_var, n, n): start roots of each variant
     (second axis of size 0: in-vacuo starts); ``p_end`` / ``u_end`` receive the end
-    states. Releases the GIL, so :mod:`flutterrisk.flutter.batch` runs chunks of
+    states; ``soft`` (bool) and ``peaks`` the soft-crossing flag and peak damping.
+    Releases the GIL, so :mod:`flutterrisk.flutter.batch` runs chunks of
     variants on several Python threads in parallel (no separate parallel kernel).
     """
     for i in range(masses.shape[0]):
-        s, f, md, st = flutter_sweep(masses[i], stiffs[i], damps[i], kt, cr, ci, rho, b,
-                                     vel, speed_tol, tol, max_iter, g_tol, k_real, parts[i],
-                                     counters[i], p_start[i], u_start[i], p_end[i], u_end[i])
+        s, f, md, st, sf, pk = flutter_sweep(
+            masses[i], stiffs[i], damps[i], kt, cr, ci, rho, b, vel, speed_tol, tol,
+            max_iter, g_tol, hump_tol, k_real, parts[i], counters[i], p_start[i],
+            u_start[i], p_end[i], u_end[i])
         speeds[i] = s
         freqs[i] = f
         modes[i] = md
         status[i] = st
+        soft[i] = sf
+        peaks[i] = pk

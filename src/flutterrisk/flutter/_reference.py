@@ -27,6 +27,13 @@ from scipy.interpolate import CubicSpline
 from scipy.optimize import brentq
 
 from flutterrisk.errors import InputError
+from flutterrisk.flutter.crossing import (
+    G_TOL,
+    HUMP_TOL,
+    crossing_candidates,
+    crossing_target,
+    golden_max,
+)
 
 LN2 = math.log(2.0)
 
@@ -169,18 +176,14 @@ def damping_frequency(p: complex, v: float, b: float, real_tol: float = 1e-9
     return 2.0 * b * p.real / (v * LN2), 0.0
 
 
-def crossing_target(ga: float, gb: float, g_tol: float = 1e-6) -> float | None:
-    """Level of ``g`` whose crossing marks flutter between two table speeds, or None.
-
-    Normally 0 (``g_a < -g_tol < 0 < g_b``). A branch that is neutral before the
-    crossing (``|g_a| <= g_tol``: undamped coalescence flutter, where ``g`` rises like
-    ``sqrt(V - V_F)``) is crossed at the level ``g_tol / 2`` so that the root is
-    well posed. Round-off flicker of uncoupled modes (``|g| ~ 1e-15``) never counts.
-    """
-    target = 0.0 if ga < -g_tol else 0.5 * g_tol
-    if ga < target < gb and gb - ga > g_tol:
-        return target
-    return None
+#: Relative radius around a root taken by another branch inside which no eigenvalue is a
+#: candidate (duplicate resolution). It must hold over the whole k-iteration, not only
+#: at convergence: at an intermediate k the taken root's eigenvalue lies ~|dp/dk| dk
+#: away from its converged value, and a radius of 1e-8 let the re-solved branch walk
+#: back onto it (three tail branches on one root, issue 20). 1e-3 is far below the
+#: spacing of distinct branches (coalescing roots are never excluded: exclusion only
+#: runs for branches found on the very same root).
+EXCLUDE_REL = 1e-3
 
 
 def _mac_vec(u0: np.ndarray, uc: np.ndarray) -> np.ndarray:
@@ -222,7 +225,7 @@ def pk_branch_reference(
         lam, x = scipy.linalg.eig(a)
         ok = lam.imag >= 0.0
         for e in exclude:
-            ok &= np.abs(lam - e) > 1e-8 * max(abs(e), 1e-12)
+            ok &= np.abs(lam - e) > EXCLUDE_REL * max(abs(e), 1e-12)
         cand = np.flatnonzero(ok) if np.any(ok) else np.flatnonzero(lam.imag >= 0.0)
         uc = x[:n, cand]
         score = _mac_vec(u0, uc) - 0.5 * np.abs(lam[cand] - pg) / (abs(pg) + omega_scale)
@@ -268,62 +271,91 @@ def omega_scale_of(omega: np.ndarray) -> float:
 def flutter_speed_reference(
     m: np.ndarray, kk: np.ndarray, c: np.ndarray, aero: AeroTable,
     rho: float, b: float, velocities: np.ndarray, speed_tol: float = 1e-3,
-    tol: float = 1e-6, g_tol: float = 1e-6,
+    tol: float = 1e-6, g_tol: float = G_TOL,
 ) -> tuple[float, float, int]:
     """Straightforward NumPy/SciPy p-k flutter speed (the benchmark baseline).
 
-    Sweeps ``velocities`` with :func:`pk_branch_reference` for every branch (Python
-    loops, ``scipy.linalg.eig`` per iteration), finds the first ``g`` sign change
-    from - to + of an oscillatory branch and refines it with Brent's method to
-    ``speed_tol`` relative.
+    ``(speed, frequency_hz, mode)`` of :func:`flutter_crossing_reference`.
+    """
+    v, f, mode, _, _ = flutter_crossing_reference(m, kk, c, aero, rho, b, velocities,
+                                                  speed_tol, tol, g_tol)
+    return v, f, mode
+
+
+def flutter_crossing_reference(
+    m: np.ndarray, kk: np.ndarray, c: np.ndarray, aero: AeroTable,
+    rho: float, b: float, velocities: np.ndarray, speed_tol: float = 1e-3,
+    tol: float = 1e-6, g_tol: float = G_TOL, hump_tol: float = HUMP_TOL,
+) -> tuple[float, float, int, bool, float]:
+    """NumPy twin of the batch kernel's sweep: the lowest crossing and whether it is soft.
+
+    Sweeps every speed of ``velocities`` with :func:`pk_branch_reference` for every
+    branch (Python loops, ``scipy.linalg.eig`` per iteration), then settles every
+    candidate of :func:`flutterrisk.flutter.crossing.crossing_candidates`: a sign
+    change by Brent's method to ``speed_tol`` relative; a hump by golden section on
+    its peak (to ``speed_tol / 10``), crossing only when the peak lies above the
+    target, then Brent in ``[V_lo, V_peak]``.
 
     Returns
     -------
-    speed, frequency_hz, mode
-        ``(inf, nan, 0)`` when nothing crosses below ``velocities[-1]``.
+    speed, frequency_hz, mode, soft, peak_damping
+        ``(inf, nan, 0, False, nan)`` when nothing crosses below ``velocities[-1]``.
     """
+    vel = np.asarray(velocities, dtype=float)
     minv = np.linalg.inv(m)
     omega, phi = in_vacuo_modes(m, kk)
     ws = omega_scale_of(omega)
-    n = m.shape[0]
-    p_prev = 1j * omega
-    u_prev = phi.copy()
-    g_prev = np.full(n, np.nan)
-    f_prev = np.zeros(n)
-    for iv, v in enumerate(velocities):
-        p_new = np.empty(n, dtype=complex)
-        u_new = np.empty_like(u_prev)
-        g_new = np.empty(n)
-        f_new = np.empty(n)
+    n, nv = m.shape[0], vel.size
+    eig = np.empty((n, nv), dtype=complex)
+    vecs = np.empty((n, n, nv), dtype=complex)
+    damp = np.empty((n, nv))
+    freq = np.empty((n, nv))
+    p_prev, u_prev = 1j * omega, phi.copy()
+    for iv, v in enumerate(vel):
         for j in range(n):
-            p, u, _, _, _ = pk_branch_reference(minv, c, kk, aero, rho, b, v,
+            p, u, _, _, _ = pk_branch_reference(minv, c, kk, aero, rho, b, float(v),
                                                 p_prev[j], u_prev[:, j], ws, tol)
-            p_new[j], u_new[:, j] = p, u
-            g_new[j], f_new[j] = damping_frequency(p, v, b)
-        if iv > 0:
-            best: tuple[float, float, int] | None = None
-            for j in range(n):
-                tgt = crossing_target(g_prev[j], g_new[j], g_tol)
-                if tgt is not None and f_prev[j] > 0 and f_new[j] > 0:
-                    va, vb = velocities[iv - 1], v
-                    pa, pb, ua = p_prev[j], p_new[j], u_prev[:, j]
+            eig[j, iv], vecs[j, :, iv] = p, u
+            damp[j, iv], freq[j, iv] = damping_frequency(p, float(v), b)
+        p_prev, u_prev = eig[:, iv], vecs[:, :, iv]
+    best: tuple[float, float, int, bool, float] = (math.inf, math.nan, 0, False, math.nan)
+    cands = crossing_candidates(vel, damp, freq, g_tol=g_tol, hump_tol=hump_tol)
+    # in speed order: past the best crossing so far nothing can be lower (and the
+    # table beyond flutter is tracked less well)
+    for cand in sorted(cands, key=lambda cd: cd.lo):
+        j, lo, hi = cand.branch, cand.lo, cand.hi
+        last = cand.turn if cand.turn >= 0 else hi
+        if vel[lo] >= best[0]:
+            break
 
-                    def gfun(vv: float, va: float = va, vb: float = vb, pa: complex = pa,
-                             pb: complex = pb, ua: np.ndarray = ua, tgt: float = tgt
-                             ) -> float:
-                        t = (vv - va) / (vb - va)
-                        pp, _, _, _, _ = pk_branch_reference(
-                            minv, c, kk, aero, rho, b, vv,
-                            (1 - t) * pa + t * pb, ua, ws, tol)
-                        return damping_frequency(pp, vv, b)[0] - tgt
+        def at(vv: float, j: int = j, lo: int = lo, last: int = last) -> complex:
+            s = min(max(int(np.searchsorted(vel, vv)) - 1, lo), last - 1)
+            t = (vv - vel[s]) / (vel[s + 1] - vel[s])
+            pp, _, _, _, _ = pk_branch_reference(minv, c, kk, aero, rho, b, vv,
+                                                 (1 - t) * eig[j, s] + t * eig[j, s + 1],
+                                                 vecs[j, :, s], ws, tol)
+            return complex(pp)
 
-                    vf = brentq(gfun, va, vb, xtol=speed_tol * va * 0.5, rtol=1e-12)
-                    t = (vf - va) / (vb - va)
-                    pf, _, _, _, _ = pk_branch_reference(minv, c, kk, aero, rho, b, vf,
-                                                         (1 - t) * pa + t * pb, ua, ws, tol)
-                    if best is None or vf < best[0]:
-                        best = (float(vf), abs(pf.imag) / (2 * math.pi), j + 1)
-            if best is not None:
-                return best
-        p_prev, u_prev, g_prev, f_prev = p_new, u_new, g_new, f_new
-    return math.inf, math.nan, 0
+        def g_at(vv: float) -> float:
+            return damping_frequency(at(vv), vv, b)[0]
+
+        va, ga = float(vel[lo]), float(damp[j, lo])
+        soft, peak, vb, tgt = False, math.nan, float(vel[hi]), cand.target
+        if cand.kind == "hump":
+            vb, gp = golden_max(g_at, va, float(vel[hi]), rel_tol=0.1 * speed_tol)
+            hump_tgt = crossing_target(ga, gp, g_tol)
+            if hump_tgt is None:
+                continue
+            soft, peak, tgt = True, gp, hump_tgt
+        try:
+            vf = float(brentq(lambda vv, tgt=tgt: g_at(vv) - tgt, va, vb,
+                              xtol=speed_tol * va * 0.5, rtol=1e-12))
+        except ValueError:  # the re-solved ends lost the sign change: not a crossing
+            continue
+        if cand.turn >= 0:
+            _, gp = golden_max(g_at, va, float(vel[cand.turn]), rel_tol=0.1 * speed_tol)
+            if gp <= hump_tol:
+                soft, peak = True, gp
+        if vf < best[0]:
+            best = (vf, abs(at(vf).imag) / (2 * math.pi), j + 1, soft, peak)
+    return best

@@ -20,8 +20,9 @@ import numpy as np
 from flutterrisk.errors import InputError
 from flutterrisk.flutter import _kernels as K
 from flutterrisk.flutter._reference import aero_table
+from flutterrisk.flutter.crossing import G_TOL, HUMP_TOL
 from flutterrisk.flutter.mechanism import label_from_participation
-from flutterrisk.flutter.pk import G_TOL, _k_real
+from flutterrisk.flutter.pk import _k_real
 from flutterrisk.flutter.problem import FlutterProblem
 
 _STATUS = {
@@ -61,6 +62,12 @@ class BatchFlutterResult:
         non-singular ``K`` only (``inf`` for free-free variants, see ``extra``).
     method : str
         Solution method used.
+    soft : (n,) ndarray of bool
+        p-k: the critical crossing is soft (its branch's damping peaks within
+        :data:`flutterrisk.flutter.crossing.HUMP_TOL` of zero; see
+        :class:`flutterrisk.flutter.results.FlutterPoint`); False elsewhere.
+    peak_damping : (n,) ndarray
+        p-k: the refined peak ``g`` of a soft crossing; NaN elsewhere.
     extra : dict
         Diagnostics (p-k: per-variant ``counters`` of Newton solves, real-axis retries,
         eigenvalue-based fallbacks and refinement steps).
@@ -74,6 +81,8 @@ class BatchFlutterResult:
     participation: np.ndarray
     method: str = "pk"
     divergence_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    soft: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    peak_damping: np.ndarray = field(default_factory=lambda: np.zeros(0))
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __len__(self) -> int:
@@ -231,14 +240,17 @@ def solve_batch(
     freqs = np.empty(nvar)
     modes = np.empty(nvar, dtype=np.int64)
     status = np.empty(nvar, dtype=np.int64)
+    soft = np.zeros(nvar, dtype=bool)
+    peaks = np.full(nvar, np.nan)
     parts = np.zeros((nvar, n))
     counters = np.zeros((nvar, 5), dtype=np.int64)
     p0, u0 = _start_state(start_roots, start_vectors, nvar, n)
     p_end = np.zeros((nvar, n), dtype=complex)
     u_end = np.zeros((nvar, n, n), dtype=complex)
     args = (masses, stiffs, damps, aero.kt, aero.cr, aero.ci, problem.density,
-            gaf.semichord, vel, float(speed_tol), float(tol), int(max_iter), G_TOL,
-            _k_real(gaf.reduced_frequencies), speeds, freqs, modes, status, parts, counters,
+            gaf.semichord, vel, float(speed_tol), float(tol), int(max_iter), G_TOL, HUMP_TOL,
+            _k_real(gaf.reduced_frequencies), speeds, freqs, modes, status, soft, peaks, parts,
+            counters,
             p0, u0, p_end, u_end)
     if n_jobs == 1 or nvar == 1:
         K.batch_serial(*args)
@@ -248,6 +260,8 @@ def solve_batch(
                   threshold, "pk")
     out.divergence_speed, out.extra["divergence_computed"] = _divergence(
         problem, stiffs, aero)
+    out.soft = soft
+    out.peak_damping = peaks
     out.extra["counters"] = counters
     out.extra["end_roots"] = p_end
     out.extra["end_vectors"] = u_end
@@ -307,9 +321,9 @@ def _run_threads(args: tuple[Any, ...], nvar: int, n_jobs: int) -> None:
     """Run the GIL-free batch kernel on ``n_jobs`` threads, one chunk of variants each."""
     from concurrent.futures import ThreadPoolExecutor
 
-    shared = args[3:14]
+    shared = args[3:15]
     per_var = (args[0], args[1], args[2])
-    outs = args[14:]  # outputs and the per-variant start states: sliced alike
+    outs = args[15:]  # outputs and the per-variant start states: sliced alike
     edges = np.linspace(0, nvar, min(n_jobs, nvar) + 1).astype(int)
 
     def work(lo: int, hi: int) -> None:

@@ -35,8 +35,9 @@ from scipy.optimize import brentq, linear_sum_assignment
 from flutterrisk.aero.gaf import GAFTable
 from flutterrisk.errors import InputError
 from flutterrisk.flutter._reference import aero_table, interp_q_reference
+from flutterrisk.flutter.crossing import G_TOL
 from flutterrisk.flutter.mechanism import mechanism_label
-from flutterrisk.flutter.pk import G_TOL, divergence_pressures
+from flutterrisk.flutter.pk import divergence_pressures
 from flutterrisk.flutter.problem import FlutterProblem
 from flutterrisk.flutter.results import FlutterPoint, FlutterSolution
 from flutterrisk.flutter.tracking import MAC_WARN, mac_matrix, match_branches

@@ -41,8 +41,10 @@ branches differently (its POINT 1 is our branch 2).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,21 +55,23 @@ from flutterrisk.errors import InputError, TrackingWarning
 from flutterrisk.flutter._reference import (
     AeroTable,
     aero_table,
-    crossing_target,
     damping_frequency,
     in_vacuo_modes,
     interp_q_reference,
     omega_scale_of,
     pk_branch_reference,
 )
+from flutterrisk.flutter.crossing import (
+    G_TOL,
+    HUMP_TOL,
+    crossing_candidates,
+    crossing_target,
+    golden_max,
+)
 from flutterrisk.flutter.mechanism import mechanism_label
 from flutterrisk.flutter.problem import FlutterProblem
 from flutterrisk.flutter.results import FlutterPoint, FlutterSolution
 from flutterrisk.flutter.tracking import MAC_WARN, match_branches
-
-#: A crossing needs ``g_after - g_before`` above this (ignores round-off flicker of
-#: aerodynamically uncoupled modes whose ``g`` is +-1e-15).
-G_TOL = 1e-6
 
 
 @dataclass
@@ -262,17 +266,7 @@ def solve_pk(
     if unstable0:
         msgs.append(f"modes {unstable0} are already unstable (g > 0) at the first speed "
                     f"V={vel[0]:.6g}: no crossing can be reported for them below it")
-    points: list[FlutterPoint] = []
-    for j in range(n):
-        for iv in range(1, nv):
-            tgt = crossing_target(damp[j, iv - 1], damp[j, iv], G_TOL)
-            if tgt is None or not (freq[j, iv - 1] > 0 and freq[j, iv] > 0):
-                continue
-            if not (conv[j, iv - 1] and conv[j, iv]):
-                msgs.append(f"possible crossing of mode {j + 1} between V={vel[iv - 1]:.6g} "
-                            f"and {vel[iv]:.6g} not reported: its p-k root did not converge")
-                continue
-            points.append(_crossing(problem, ctx, j, iv, tgt, eig, vecs, damp, refine, msgs))
+    points = _flutter_points(problem, ctx, eig, vecs, damp, freq, conv, refine, msgs)
     if divergence:
         points.extend(_divergence_points(problem, ctx, vecs, msgs))
     points = _dedupe(points)
@@ -325,29 +319,82 @@ def _duplicates(p: np.ndarray) -> list[int]:
     return sorted(set(out))
 
 
-def _crossing(problem: FlutterProblem, ctx: _PKContext, j: int, iv: int, target: float,
-              eig: np.ndarray, vecs: np.ndarray, damp: np.ndarray, refine: bool,
-              msgs: list[str]) -> FlutterPoint:
+def _flutter_points(problem: FlutterProblem, ctx: _PKContext, eig: np.ndarray,
+                    vecs: np.ndarray, damp: np.ndarray, freq: np.ndarray, conv: np.ndarray,
+                    refine: bool, msgs: list[str]) -> list[FlutterPoint]:
+    """Every crossing of the swept table, by the rule of :mod:`flutterrisk.flutter.crossing`.
+
+    Sign changes are root-found in their interval; a hump's peak is refined by golden
+    section first, and it crosses only when the refined peak lies above the target. A
+    hump that stays below is named in ``msgs`` with its peak (a near miss).
+    """
     vel = problem.velocities
-    va, vb = float(vel[iv - 1]), float(vel[iv])
-    ga, gb = float(damp[j, iv - 1]) - target, float(damp[j, iv]) - target
-    pa, pb = complex(eig[j, iv - 1]), complex(eig[j, iv])
-    ua = vecs[j, :, iv - 1]
     b = ctx.b
+    points: list[FlutterPoint] = []
+    for cand in crossing_candidates(vel, damp, freq, g_tol=G_TOL, hump_tol=HUMP_TOL):
+        j, lo, hi = cand.branch, cand.lo, cand.hi
+        last = cand.turn if cand.turn >= 0 else hi
+        if not conv[j, lo:last + 1].all():
+            msgs.append(f"possible crossing of mode {j + 1} between V={vel[lo]:.6g} "
+                        f"and {vel[last]:.6g} not reported: its p-k root did not converge")
+            continue
+
+        def at(v: float, j: int = j, lo: int = lo, last: int = last
+               ) -> tuple[complex, np.ndarray]:
+            # start from the table: the segment holding v, its lower vector as reference
+            s = min(max(int(np.searchsorted(vel, v)) - 1, lo), last - 1)
+            t = (v - vel[s]) / (vel[s + 1] - vel[s])
+            p, u, _, _, _ = ctx.root(v, (1.0 - t) * eig[j, s] + t * eig[j, s + 1],
+                                     vecs[j, :, s])
+            return p, u
+
+        def g_at(v: float) -> float:
+            return damping_frequency(at(v)[0], v, b)[0]
+
+        va, ga, pa, ua = float(vel[lo]), float(damp[j, lo]), eig[j, lo], vecs[j, :, lo]
+        if cand.kind == "hump":
+            vp, gp = golden_max(g_at, va, float(vel[hi]), rel_tol=0.1 * ctx.tol)
+            tgt = crossing_target(ga, gp, G_TOL)
+            if tgt is None:
+                msgs.append(f"mode {j + 1} damping peaks at g={gp:.3g} near V={vp:.6g}, "
+                            f"within {HUMP_TOL:g} of zero: a soft near miss, no crossing")
+                continue
+            pb, ub = at(vp)
+            pt = _crossing(problem, ctx, j, va, vp, ga, gp, pa, pb, ua, ub, tgt, at,
+                           refine, msgs)
+            points.append(dataclasses.replace(pt, soft=True, peak_damping=gp))
+            continue
+        pt = _crossing(problem, ctx, j, va, float(vel[hi]), ga, float(damp[j, hi]), pa,
+                       eig[j, hi], ua, vecs[j, :, hi], cand.target, at, refine, msgs)
+        if cand.turn >= 0:
+            _, gp = golden_max(g_at, va, float(vel[cand.turn]), rel_tol=0.1 * ctx.tol)
+            if gp <= HUMP_TOL:
+                pt = dataclasses.replace(pt, soft=True, peak_damping=gp)
+        points.append(pt)
+    return points
+
+
+def _crossing(problem: FlutterProblem, ctx: _PKContext, j: int, va: float, vb: float,
+              ga: float, gb: float, pa: complex, pb: complex, ua: np.ndarray,
+              ub: np.ndarray, target: float,
+              at: Callable[[float], tuple[complex, np.ndarray]], refine: bool,
+              msgs: list[str]) -> FlutterPoint:
+    """The crossing of ``g = target`` by branch ``j`` in ``[va, vb]`` (``ga < target < gb``).
+
+    ``at(v)`` solves the branch's root at ``v``; ``pa, pb, ua, ub`` are its roots and
+    vectors at the two ends (for the linear interpolation of ``refine=False``).
+    """
+    b = ctx.b
+    ga, gb = ga - target, gb - target
     slope = (gb - ga) / (vb - va)
 
-    def solve_at(v: float) -> tuple[complex, np.ndarray]:
-        t = (v - va) / (vb - va)
-        p, u, _, _, _ = ctx.root(v, (1.0 - t) * pa + t * pb, ua)
-        return p, u
-
     def gfun(v: float) -> float:
-        return damping_frequency(solve_at(v)[0], v, b)[0] - target
+        return damping_frequency(at(v)[0], v, b)[0] - target
 
     if refine:
         try:
             vf = float(brentq(gfun, va, vb, xtol=ctx.tol * va, rtol=4 * np.finfo(float).eps))
-            pf, uf = solve_at(vf)
+            pf, uf = at(vf)
             h = max(1e-4 * vf, 10 * ctx.tol * vf)
             lo, hi = max(va, vf - h), min(vb, vf + h)
             if hi > lo:
@@ -360,7 +407,7 @@ def _crossing(problem: FlutterProblem, ctx: _PKContext, j: int, iv: int, target:
         t = -ga / (gb - ga)
         vf = va + t * (vb - va)
         pf = complex(0.0, (1 - t) * abs(pa.imag) + t * abs(pb.imag))
-        uf = (1 - t) * ua + t * vecs[j, :, iv]
+        uf = (1 - t) * ua + t * ub
     label, part = mechanism_label(uf, problem.model)
     fhz = abs(pf.imag) / (2.0 * math.pi)
     return FlutterPoint(

@@ -52,6 +52,14 @@ class FlutterPoint:
         Normalised modal participation of the flutter eigenvector (sums to 1).
     reduced_velocity : float or None
         ``V / (b omega_theta)`` for the typical section.
+    soft : bool
+        The branch's damping peaks within
+        :data:`flutterrisk.flutter.crossing.HUMP_TOL` of zero around the crossing (a
+        hump: it crosses and turns back, or crosses only between table speeds), so the
+        call was a close one; decided on the refined peak
+        (:mod:`flutterrisk.flutter.crossing`).
+    peak_damping : float
+        The refined peak of ``g`` of a soft crossing's hump; NaN otherwise.
     """
 
     velocity: float
@@ -66,6 +74,8 @@ class FlutterPoint:
     damping_slope: float = float("nan")
     participation: tuple[float, ...] = ()
     reduced_velocity: float | None = None
+    soft: bool = False
+    peak_damping: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (NaN becomes None)."""
