@@ -85,9 +85,10 @@ def test_batch_kernel_path_equals_solve_pk_path(coarse_deck) -> None:
     Reference: ``evaluate_variant_reference`` (deck EIGRL modes -> ``flutter_for_fe``
     -> ``solve_pk``, NumPy roots). The batch kernel refines the crossing to
     ``speed_tol = 1e-3`` relative, so speeds and frequencies agree within 0.1 %;
-    branch, mechanism class and status must be identical.
+    the flutter eigenvector's participation to 1e-3; mechanism class and status must
+    be identical, and the branch number too but for one relabelling (see the end).
     """
-    n_ok = 0
+    n_ok = relabelled = 0
     for damage, seed in (("none", 11), ("size=100mm", 12)):
         ev = TailEvaluator(coarse_deck, damage=damage, seed=seed, n_freq=6)
         calls: list[int] = []
@@ -106,9 +107,20 @@ def test_batch_kernel_path_equals_solve_pk_path(coarse_deck) -> None:
                 assert fast.flutter_speed == pytest.approx(ref.flutter_speed, rel=1e-3)
                 assert fast.flutter_frequency == pytest.approx(ref.flutter_frequency,
                                                                rel=1e-3)
-                assert fast.critical_mode == ref.critical_mode
+                # the flutter eigenvector itself: refined to speed_tol, so its
+                # participation agrees to O(speed_tol)
+                np.testing.assert_allclose(fast.participation, ref.participation,
+                                           atol=1e-3)
+                relabelled += fast.critical_mode != ref.critical_mode
                 assert fast.mechanism_class == ref.mechanism_class
     assert n_ok >= 15
+    # The branch number is the in-vacuo mode a branch was tracked from. Variant 5
+    # (no damage, seed 11) crosses on the same root at 333.50 m/s on both paths
+    # (participation equal to 1e-5), but solve_pk's MAC tracking carries in-vacuo
+    # modes 8 and 9 on one root through 240-260 m/s and separates them the other
+    # way round (issue 20: before the duplicate-exclusion fix it lost that root and
+    # reported 341.95 m/s). One such relabelling is tolerated, not more.
+    assert relabelled <= 1
 
 
 def test_batch_failure_falls_back_to_solve_pk(coarse_deck, monkeypatch) -> None:
