@@ -432,8 +432,7 @@ def read_deck(path: str | Path, *, strict: bool = True) -> NastranDeck:
         Cards that matter to the analysis but are not supported (``strict=True``).
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"deck {str(path)!r} does not exist")
+    _check_text_file(path)
     model = _parse_with_pynastran(path.resolve())
     deck = NastranDeck(path=path)
     deck.sol = "" if model.sol is None else str(model.sol)
@@ -451,6 +450,7 @@ def read_deck(path: str | Path, *, strict: bool = True) -> NastranDeck:
         unsupported[name] = unsupported.get(name, 0) + n
     for name, _ in raw_cards:
         deck.card_count[name] = deck.card_count.get(name, 0) + 1
+    _check_bulk_data(path, deck.card_count, unsupported)
     if unsupported:
         if strict:
             listing = ", ".join(f"{k} (x{v})" for k, v in sorted(unsupported.items()))
@@ -473,6 +473,89 @@ def read_deck(path: str | Path, *, strict: bool = True) -> NastranDeck:
     _read_aero(model, deck, raw_cards)
     _read_case_control(model, deck)
     return deck
+
+
+#: control bytes a text deck may hold: TAB, LF, FF, CR and DOS end-of-file (Ctrl-Z)
+_TEXT_CONTROLS = frozenset(b"\t\n\x0c\r\x1a")
+#: a bulk-data card name: a letter, then letters and digits, at most 8 (``*``: large field)
+_CARD_NAME = re.compile(r"[A-Z][A-Z0-9]{0,7}")
+#: how much of an offending line an error message shows
+_SHOW_CHARS = 72
+
+
+def _check_text_file(path: Path) -> None:
+    """Refuse what cannot be a deck before pyNastran sees it, with one line of ours.
+
+    A missing path, a directory, an empty (or blank) file and a binary file (a NUL or
+    another control byte in the first 64 KiB: an OP2, a zip, an image) each get their
+    own message.
+    """
+    if path.is_dir():
+        raise InputError(f"deck {str(path)!r} is a directory; expected a NASTRAN deck file "
+                         f"(.bdf, .dat, .nas)")
+    if not path.exists():
+        raise InputError(f"deck {str(path)!r} does not exist")
+    if not path.is_file():
+        raise InputError(f"deck {str(path)!r} is not a regular file")
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(65536)
+    except OSError as exc:
+        raise InputError(f"cannot read deck {str(path)!r}: {exc.strerror or exc}") from None
+    if not head.strip():
+        raise InputError(f"deck {str(path)!r} is empty: not a NASTRAN bulk data file")
+    for offset, byte in enumerate(head):
+        if (byte < 0x20 and byte not in _TEXT_CONTROLS) or byte == 0x7F:
+            raise InputError(f"deck {str(path)!r} is not a NASTRAN bulk data file: binary "
+                             f"content (byte 0x{byte:02x} at offset {offset})")
+
+
+def _line_card_name(line: str) -> str | None:
+    """The card name of a bulk-data line as NASTRAN reads it; None for a comment, a
+    blank line, a continuation or a control line (INCLUDE, BEGIN BULK, ...)."""
+    text = line.split("$", 1)[0].rstrip()
+    if not text.strip() or text[0] in " +*,\t":
+        return None
+    head = re.split(r"[,\t ]", text, maxsplit=1)[0]
+    if "," not in text[:len(head) + 1] and "\t" not in text[:len(head) + 1]:
+        head = head[:8]  # small or large field: the name is columns 1-8
+    return head.rstrip("*").upper()
+
+
+def _check_bulk_data(path: Path, card_count: dict[str, int],
+                     unsupported: dict[str, int]) -> None:
+    """Raise ``not a NASTRAN bulk data file`` for text that is not a deck.
+
+    That is a deck with a "card" whose name no card can have (e.g. ``0CLGXMOM`` or
+    ``/BPXMQ0C`` from base64 text), or one of which no card at all is a card flutterrisk
+    or pyNastran knows. The message shows the first offending line of the main file only.
+    """
+    if not card_count:
+        raise InputError(f"deck {str(path)!r} has no bulk data cards: not a NASTRAN bulk "
+                         f"data file")
+    bogus = {n for n in unsupported if not _CARD_NAME.fullmatch(n)}
+    if not bogus and len(unsupported) < len(card_count):
+        return
+    offending = bogus or set(unsupported)
+    where = ", ".join(sorted(offending))
+    try:
+        text = path.read_text(encoding="latin-1")
+    except OSError:
+        text = ""
+    bulk = "BEGIN BULK" not in text.upper()
+    for number, line in enumerate(text.splitlines(), 1):
+        if not bulk:
+            bulk = line.strip().upper().startswith("BEGIN BULK")
+            continue
+        name = _line_card_name(line)
+        if name is not None and name in offending:
+            shown = line.rstrip()
+            if len(shown) > _SHOW_CHARS:
+                shown = shown[:_SHOW_CHARS] + "..."
+            where = f"line {number}: {shown!r}"
+            break
+    what = "is not a card name" if bogus else "is no card flutterrisk or pyNastran knows"
+    raise InputError(f"deck {str(path)!r} is not a NASTRAN bulk data file: {where} {what}")
 
 
 def _raw_rejects(model: Any) -> list[tuple[str, list[str]]]:
