@@ -7,6 +7,7 @@ import enum
 import json
 import math
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -125,6 +126,15 @@ def test_unwritable_paths(make, match: str, tmp_path: Path) -> None:
 def test_check_writable_accepts_new_directories(tmp_path: Path) -> None:
     assert check_writable(tmp_path / "new" / "dir" / "x.json") == tmp_path / "new/dir/x.json"
     assert not (tmp_path / "new").exists()  # checking creates nothing
+
+
+def test_check_writable_without_parents_names_the_first_missing_folder(tmp_path: Path
+                                                                       ) -> None:
+    with pytest.raises(InputError, match=re.escape(
+            f"directory {str(tmp_path / 'new')!r} does not exist (create it first)")):
+        check_writable(tmp_path / "new" / "dir" / "x.json", "--json file", parents=False)
+    assert check_writable(tmp_path / "x.json", parents=False) == tmp_path / "x.json"
+    assert not (tmp_path / "new").exists()
 
 
 @pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0,

@@ -101,12 +101,14 @@ def dumps(obj: Any, indent: int | None = 2) -> str:
 
 
 def check_writable(path: str | os.PathLike[str], what: str = "JSON file",
-                   directory_ok: bool = False) -> Path:
+                   directory_ok: bool = False, parents: bool = True) -> Path:
     """Raise :class:`InputError` unless a file can be written at ``path``.
 
     The path must not be a directory (unless ``directory_ok``: a store kept as a
     folder of files), and its nearest existing ancestor must be a writable directory
-    (missing parent directories are created by the writers).
+    (missing parent directories are created by the writers). With ``parents=False``
+    the parent directory itself must exist, as for a shell redirection (the CLI's
+    ``--json`` and ``--plot FILE``: a mistyped folder is an error, not a new folder).
 
     Parameters
     ----------
@@ -116,6 +118,9 @@ def check_writable(path: str | os.PathLike[str], what: str = "JSON file",
         How the message calls it (e.g. ``"--json file"``).
     directory_ok : bool
         Accept an existing writable directory at ``path``.
+    parents : bool
+        Accept missing parent directories (default; the writer creates them). False:
+        refuse them, naming the first missing one.
 
     Returns
     -------
@@ -131,11 +136,16 @@ def check_writable(path: str | os.PathLike[str], what: str = "JSON file",
     if p.is_dir():
         raise InputError(f"cannot write {what} {str(path)!r}: it is a directory")
     parent = p.parent
+    missing = None  # the first missing directory on the way down to ``path``
     while not parent.exists() and parent != parent.parent:
+        missing = parent
         parent = parent.parent
     if not parent.is_dir():
         raise InputError(f"cannot write {what} {str(path)!r}: {str(parent)!r} is not a "
                          f"directory")
+    if missing is not None and not parents:
+        raise InputError(f"cannot write {what} {str(path)!r}: directory {str(missing)!r} "
+                         f"does not exist (create it first)")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise InputError(f"cannot write {what} {str(path)!r}: directory {str(parent)!r} is "
                          f"not writable")

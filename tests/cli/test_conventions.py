@@ -121,6 +121,55 @@ def test_unwritable_json_is_input_error(command: str, kind: str, nastran_dir: Pa
     assert cap.out == ""  # nothing ran
 
 
+#: every command line that takes --json: each command, and each surrogate action
+JSON_COMMAND_LINES = {**{c: None for c in sorted(COMMANDS)},
+                      **{f"surrogate {a}": v for a, v in sorted(SURROGATE_ACTIONS.items())}}
+
+
+@pytest.mark.parametrize("name", sorted(JSON_COMMAND_LINES))
+def test_json_in_a_missing_folder_is_refused(name: str, nastran_dir: Path, tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    """One behaviour for every command (issue 21): ``--json DIR/x.json`` with DIR missing
+    is exit 1, one line naming the first missing directory, before anything runs, and
+    no directory is created (before: the directories were created silently)."""
+    argv = JSON_COMMAND_LINES[name] or _minimal_args(name, nastran_dir)
+    missing = tmp_path / "nonexistent"
+    bad = missing / "dir" / "x.json"
+    rc = _run([*argv, "--json", str(bad)])
+    cap = capsys.readouterr()
+    assert rc == 1
+    lines = cap.err.strip().splitlines()
+    command = argv[0]
+    assert lines == [f"flutterrisk {command}: error: cannot write --json file {str(bad)!r}: "
+                     f"directory {str(missing)!r} does not exist (create it first)"], cap.err
+    assert cap.out == ""  # nothing ran
+    assert not missing.exists()
+
+
+def test_json_in_an_existing_folder_is_written(tmp_path: Path) -> None:
+    """The other side of the rule: an existing folder is enough (the file is new)."""
+    out = tmp_path / "x.json"
+    assert _run(["life", "--history", "0:1.15", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["pof"] > 0
+
+
+def test_plot_file_in_a_missing_folder_is_refused(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """``flutter --plot FILE`` (one file, as --json) follows the same rule."""
+    bad = tmp_path / "nonexistent" / "vg.png"
+    assert _run(["flutter", "--case", "goland", "--quiet", "--plot", str(bad)]) == 1
+    err = capsys.readouterr().err
+    assert err.strip() == (f"flutterrisk flutter: error: cannot write --plot file "
+                           f"{str(bad)!r}: directory {str(bad.parent)!r} does not exist "
+                           f"(create it first)")
+
+
+def test_help_says_the_json_folder_must_exist(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["life", "--help"])
+    assert "OUT's folder must exist (it is not created: exit 1)" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize(("argv", "old", "dest", "value", "new"), [
     (["modes", "d.bdf", "--n", "4"], "--n", "n_modes", 4, "--n-modes"),
     (["sample", "--model", "t.bdf"], "--model", "model_alias", Path("t.bdf"),

@@ -13,7 +13,9 @@ The conventions they share (positional model, ``--n-modes``/``--n-runs``, ``--ou
 for data files, ``--json OUT``/``--json -``, ``--subcase`` default, exit status
 0/1/2/3, deprecated aliases) are in :mod:`flutterrisk.cli.common`. Before a
 command runs, its output paths (``--json``, ``--out``, ``--plot``) are checked to be
-writable, so a bad path fails in a second, not after the computation.
+writable, so a bad path fails in a second, not after the computation. The folder of a
+``--json OUT`` or ``--plot FILE`` must exist (a mistyped folder is an error, as in a
+shell redirection); an ``--out`` store or folder is created with its parents.
 
 Modules are imported only when their command is used, so ``flutterrisk --help``
 stays fast.
@@ -82,9 +84,12 @@ def build_parser(commands: Sequence[str] | None = None) -> argparse.ArgumentPars
     return parser
 
 
-#: output options checked before a command runs: attribute -> (name, a directory is ok)
-_OUTPUTS = {"json": ("--json file", False), "out": ("--out file", True),
-            "plot": ("--plot file", False)}
+#: output options checked before a command runs: attribute -> (name, a directory is ok,
+#: missing parent directories are created). One file written at the end (``--json``,
+#: ``--plot FILE``) needs its folder to exist, as a shell redirection does; a data store
+#: or an output folder (``--out``) is created with its parents, as ``mkdir -p`` does.
+_OUTPUTS = {"json": ("--json file", False, False), "out": ("--out file", True, True),
+            "plot": ("--plot file", False, False)}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -108,10 +113,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as exc:
         args._parser.error(str(exc))  # SystemExit(2)
     try:
-        for attr, (what, directory_ok) in _OUTPUTS.items():
+        for attr, (what, directory_ok, parents) in _OUTPUTS.items():
             target = getattr(args, attr, None)
             if target is not None and str(target) != "-":
-                check_writable(target, what, directory_ok=directory_ok)
+                check_writable(target, what, directory_ok=directory_ok, parents=parents)
         if str(getattr(args, "json", None)) == "-":
             setattr(args, JSON_STREAM_ATTR, sys.stdout)
             with contextlib.redirect_stdout(sys.stderr):

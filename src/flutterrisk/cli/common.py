@@ -5,6 +5,10 @@
 - ``--out FILE`` writes the data file (NetCDF); ``--json OUT`` the machine summary
   (``--json -``: to stdout, the human-readable text then goes to stderr).
   JSON goes through :mod:`flutterrisk.jsonio` (atomic, NaN/inf -> null).
+- Missing folders: the folder of ``--json OUT`` (and of ``--plot FILE``) must exist,
+  else exit 1 naming the missing directory, before anything runs (as a shell
+  redirection ``> dir/x.json`` does); ``--out`` (a run store, a NetCDF file, an
+  output or artifact folder) is created with its parent folders.
 - ``--subcase ID``: one subcase; default every subcase the command applies to.
 - Exit status: 0 ok; 1 input error (bad deck, bad value, unwritable path: one line
   on stderr naming the problem); 2 usage (unknown option, missing argument);
@@ -74,6 +78,7 @@ def epilog(failed: str | None = None, aliases: dict[str, str] | None = None) -> 
         lines += ["", "deprecated spellings (still accepted, with a warning):"]
         lines += [f"  {old:14s} -> {new}" for old, new in aliases.items()]
     lines += ["", "JSON: --json OUT writes atomically, NaN and infinities as null;",
+              "      OUT's folder must exist (it is not created: exit 1);",
               "      --json - prints it on stdout (the text then goes to stderr)."]
     return "\n".join(lines)
 
