@@ -292,6 +292,43 @@ def test_builtin_case_json_is_si(tmp_path: Path) -> None:
     assert json.loads(out.read_text())["units"]["velocity"] == "m/s"
 
 
+@pytest.mark.parametrize(("argv", "holds"), [
+    (["run", str(TINY_JOB)], "the job's figures, summary.json and report.html"),
+    (["surrogate", "train", str(TAIL)], "the surrogate artifact (model.skops and card.json)"),
+    (["surrogate", "retrain", str(TAIL), str(TAIL)],
+     "the surrogate artifact (model.skops and card.json)"),
+])
+def test_out_folder_that_is_a_file_is_refused(argv: list[str], holds: str, tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 21: ``run --out FILE`` gave a bare "'FILE' File exists" after the config was
+    read; now exit 1 before anything runs, saying a folder was expected, for what."""
+    f = tmp_path / "afile.txt"
+    f.write_text("x")
+    assert _run([*argv, "--out", str(f)]) == 1
+    cap = capsys.readouterr()
+    assert cap.err.strip().splitlines() == [
+        f"flutterrisk {argv[0]}: error: --out {str(f)!r} is an existing file; expected a "
+        f"folder for {holds} (an existing folder, or a new path: it is created)"]
+    assert cap.out == "" and f.read_text() == "x"
+
+
+def test_sample_out_that_is_not_a_store_is_refused(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """``sample --out FILE`` with a text file: what was expected, not HDF5's "file
+    signature not found"; a NetCDF file (the shipped demo store) passes the check."""
+    from flutterrisk.cli.sample import _check_out_store
+
+    _check_out_store(ROOT / "models" / "tail" / "demo" / "runs2.nc")  # no error
+    f = tmp_path / "afile.txt"
+    f.write_text("hello\n")
+    assert _run(["sample", str(TAIL), "--n-runs", "2", "--out", str(f)]) == 1
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"flutterrisk sample: error: --out {str(f)!r} is an existing file that is not a "
+        "NetCDF run store; expected a run store to resume (a folder written by "
+        "'flutterrisk sample', or one NetCDF file) or a new path"]
+    assert f.read_text() == "hello\n"
+
+
 @pytest.mark.parametrize("command", ["sample", "fleet"])
 def test_unwritable_out_is_input_error(command: str, nastran_dir: Path, tmp_path: Path,
                                        capsys: pytest.CaptureFixture[str]) -> None:

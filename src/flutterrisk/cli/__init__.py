@@ -30,7 +30,7 @@ import sys
 from collections.abc import Sequence
 
 from flutterrisk import __version__
-from flutterrisk.cli.common import EXIT_INPUT, JSON_STREAM_ATTR, UsageError
+from flutterrisk.cli.common import EXIT_INPUT, JSON_STREAM_ATTR, UsageError, check_out_folder
 from flutterrisk.errors import FlutterRiskError
 
 #: command name -> module name below ``flutterrisk.cli``
@@ -117,6 +117,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             target = getattr(args, attr, None)
             if target is not None and str(target) != "-":
                 check_writable(target, what, directory_ok=directory_ok, parents=parents)
+        check_out_folder(args)
         if str(getattr(args, "json", None)) == "-":
             setattr(args, JSON_STREAM_ATTR, sys.stdout)
             with contextlib.redirect_stdout(sys.stderr):

@@ -29,7 +29,8 @@ from typing import Any
 from flutterrisk.jsonio import write_json
 
 __all__ = ["EXIT_FAILED", "EXIT_INPUT", "EXIT_OK", "EXIT_USAGE", "DeprecatedAlias",
-           "UsageError", "add_json_option", "add_subcase_option", "emit_json", "epilog"]
+           "UsageError", "add_json_option", "add_subcase_option", "check_out_folder",
+           "emit_json", "epilog", "out_is_a_folder"]
 
 EXIT_OK = 0
 EXIT_INPUT = 1
@@ -38,6 +39,9 @@ EXIT_FAILED = 3
 
 #: attribute of the parsed arguments holding the real stdout when ``--json -``
 JSON_STREAM_ATTR = "_json_stream"
+#: attribute of the parsed arguments saying what an ``--out`` folder holds (set by the
+#: commands whose ``--out`` is a folder: :func:`out_is_a_folder`)
+OUT_FOLDER_ATTR = "_out_folder"
 
 
 class UsageError(Exception):
@@ -100,6 +104,35 @@ def add_subcase_option(parser: argparse.ArgumentParser, which: str) -> None:
     """``--subcase ID``, default every subcase (``which`` says which ones count)."""
     parser.add_argument("--subcase", type=int, default=None, metavar="ID",
                         help=f"only this subcase (default: every {which})")
+
+
+def out_is_a_folder(parser: argparse.ArgumentParser, holds: str) -> None:
+    """Declare that the command's ``--out`` is a folder; ``holds`` says what goes in it.
+
+    An ``--out`` naming an existing file is then refused before the command runs
+    (:func:`check_out_folder`), with what was expected.
+    """
+    parser.set_defaults(**{OUT_FOLDER_ATTR: holds})
+
+
+def check_out_folder(args: argparse.Namespace) -> None:
+    """Refuse an ``--out`` that names an existing file where a folder is expected.
+
+    Raises
+    ------
+    InputError
+        One line: the path, that it is a file, and what ``--out`` should be.
+    """
+    from flutterrisk.errors import InputError
+
+    holds = getattr(args, OUT_FOLDER_ATTR, None)
+    target = getattr(args, "out", None)
+    if holds is None or target is None:
+        return
+    p = Path(target)
+    if p.exists() and not p.is_dir():
+        raise InputError(f"--out {str(target)!r} is an existing file; expected a folder "
+                         f"for {holds} (an existing folder, or a new path: it is created)")
 
 
 def emit_json(args: argparse.Namespace, doc: Any) -> None:

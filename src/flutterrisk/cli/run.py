@@ -17,7 +17,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from flutterrisk.cli.common import EXIT_FAILED, UsageError, add_json_option, emit_json, setup
+from flutterrisk.cli.common import (
+    EXIT_FAILED,
+    UsageError,
+    add_json_option,
+    emit_json,
+    out_is_a_folder,
+    setup,
+)
 
 HELP = "the main job: deck in, fleet and life POF out, with an HTML report"
 
@@ -30,6 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("out/run"), metavar="DIR",
                         help="output folder: figures, summary.json, report.html "
                              "(default out/run)")
+    out_is_a_folder(parser, "the job's figures, summary.json and report.html")
     parser.add_argument("--regenerate", action="store_true",
                         help="remake the config's run store and surrogate artifact")
     parser.add_argument("--no-report", action="store_true", help="no report.html")

@@ -68,6 +68,24 @@ def finalize(args: argparse.Namespace) -> None:
         raise UsageError("the following arguments are required: MODEL")
 
 
+#: first bytes of the files a run store can be: NetCDF-4 (HDF5) and NetCDF classic
+_STORE_SIGNATURES = (b"\x89HDF\r\n\x1a\n", b"CDF\x01", b"CDF\x02", b"CDF\x05")
+
+
+def _check_out_store(out: Path) -> None:
+    """Refuse an ``--out`` that is an existing file but no NetCDF file (no run store)."""
+    from flutterrisk.errors import InputError
+
+    if not out.is_file():
+        return
+    with out.open("rb") as fh:
+        head = fh.read(8)
+    if not head.startswith(_STORE_SIGNATURES):
+        raise InputError(f"--out {str(out)!r} is an existing file that is not a NetCDF run "
+                         "store; expected a run store to resume (a folder written by "
+                         "'flutterrisk sample', or one NetCDF file) or a new path")
+
+
 def run(args: argparse.Namespace) -> int:
     """Run or resume the virtual tests and print a summary (exit 3 if runs failed)."""
     from flutterrisk.errors import InputError
@@ -75,6 +93,7 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.model.is_file():
         raise InputError(f"MODEL {str(args.model)!r}: deck not found")
+    _check_out_store(args.out)
     ds = sample_virtual_tests(
         args.model, n=args.n_runs, damage=args.damage, out=args.out, workers=args.workers,
         scheduler=args.scheduler, seed=args.seed, chunk_size=args.chunk_size,

@@ -39,7 +39,13 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from flutterrisk.cli.common import UsageError, add_json_option, emit_json, setup
+from flutterrisk.cli.common import (
+    UsageError,
+    add_json_option,
+    emit_json,
+    out_is_a_folder,
+    setup,
+)
 
 HELP = ("train, validate, describe and retrain surrogates of the flutter speed (skops + "
         "JSON card); active learning of the POF on the direct chain")
@@ -69,6 +75,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="train: artifact folder to write (e.g. surrogates/NAME); "
                              "retrain: write the retrained artifact there instead of "
                              "replacing NAME")
+    out_is_a_folder(parser, "the surrogate artifact (model.skops and card.json)")
     parser.add_argument("--no-original", action="store_true",
                         help="retrain: train on the given stores only, not on the "
                              "artifact's original training store")
