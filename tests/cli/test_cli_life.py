@@ -64,3 +64,26 @@ def test_usage_error_exit_2(argv) -> None:
     with pytest.raises(SystemExit) as exc:
         main(argv)
     assert exc.value.code == 2
+
+
+@pytest.mark.parametrize("mu", ["-5", "0", "nan"])
+def test_non_positive_mu_exit_1(mu, capsys) -> None:
+    """Issue 21: ``--mu -5`` printed ``life POF: -0.0000e+00``. The location is the mode of
+    the life-maximum airspeed over V_D: a speed, so > 0; refused in one line."""
+    assert main(["life", "--history", "0:1.15", "--mu", mu]) == 1
+    cap = capsys.readouterr()
+    assert cap.err.strip().splitlines() == [
+        "flutterrisk life: error: --mu must be > 0: the mode of the life-maximum airspeed, "
+        f"in units of V_D (default 1 for flaps retracted), got {float(mu):g}"]
+    assert cap.out == ""
+
+
+def test_underflowing_pof_prints_without_a_sign(tmp_path, capsys) -> None:
+    """A POF below the smallest double is +0, not -0: with mu = 1, beta = 0.0063 and
+    V_f / V_D = 6, ln F(6) = -exp(-(6 - 1) / 0.0063) = -exp(-794) underflows to 0."""
+    out = tmp_path / "o.json"
+    assert main(["life", "--history", "0:6", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "life POF: 0.0000e+00" in text and "-0.0000e+00" not in text
+    pof = json.loads(out.read_text())["pof"]
+    assert pof == 0.0 and math.copysign(1.0, pof) == 1.0

@@ -27,7 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--beta", type=float, default=None,
                         help="Gumbel scale of the life-maximum airspeed (default from --flaps)")
     parser.add_argument("--mu", type=float, default=None,
-                        help="Gumbel location (default from --flaps: 1.0)")
+                        help="Gumbel location (mode) of the life-maximum airspeed, in units "
+                             "of V_D (V_DF for flaps extended), > 0 (default from --flaps: "
+                             "1.0)")
     add_json_option(parser, "{pof, intervals: [{start, end, flutter_speed, pof}], airspeed}")
 
 
@@ -39,6 +41,10 @@ def run(args: argparse.Namespace) -> int:
 
     base = FLAPS[args.flaps]
     mu = base.mu if args.mu is None else args.mu
+    if not mu > 0:  # also NaN; an airspeed over V_D is positive
+        raise InputError(f"--mu must be > 0: the mode of the life-maximum airspeed, in "
+                         f"units of V_D (default {base.mu:g} for flaps {args.flaps}), got "
+                         f"{mu:g}")
     beta = base.beta if args.beta is None else args.beta
     try:
         airspeed = Gumbel(mu, beta)

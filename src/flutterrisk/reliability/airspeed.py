@@ -424,4 +424,4 @@ def pof_history(
         non_negative(f"durations[{i}]", ti)
     m = positive("margin", margin)
     log_survive = float(np.sum(t * np.asarray(airspeed.logcdf(m * x))))
-    return float(-np.expm1(log_survive))
+    return 0.0 - float(np.expm1(log_survive))  # 0.0 - : +0.0, not -0.0, when it underflows
