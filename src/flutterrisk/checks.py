@@ -89,3 +89,58 @@ def probability_array(name: str, value: ArrayLike) -> NDArray[np.float64]:
             f"{name} must hold probabilities in [0, 1]; entry {i} is {arr[i]!r}"
         )
     return arr
+
+
+def memory_limit() -> int | None:
+    """Bytes of memory a run may use: the machine's physical memory, or the cgroup
+    (container) limit when lower; None when neither can be read."""
+    import os
+
+    limits = []
+    try:
+        limits.append(int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE")))
+    except (AttributeError, ValueError, OSError):
+        pass
+    for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            with open(path) as fh:
+                text = fh.read().strip()
+        except OSError:
+            continue
+        if text.isdigit() and 0 < int(text) < 2**62:
+            limits.append(int(text))
+    return min(limits) if limits else None
+
+
+def format_bytes(n: float) -> str:
+    """``n`` bytes in binary units: ``'3.4 GiB'``, ``'4.3e+06 TiB'`` beyond a PiB."""
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n >= scale:
+            x = n / scale
+            return f"{x:.3g} {unit}" if x < 1024 else f"{x:.2g} {unit}"
+    return f"{int(n)} B"
+
+
+def check_memory(what: str, nbytes: float, how: str, limit: int | None = None) -> None:
+    """Refuse a size whose memory estimate exceeds what the machine has, before allocating.
+
+    Parameters
+    ----------
+    what : str
+        The size as the user gave it, e.g. ``"life.lives = 99999999999999999"``.
+    nbytes : float
+        The estimate [bytes].
+    how : str
+        How the estimate is made (e.g. ``"1.2e13 random-stream blocks x 400 B"``).
+    limit : int, optional
+        The limit [bytes]; default :func:`memory_limit` (no check when unknown).
+
+    Raises
+    ------
+    InputError
+        One line: the size, the estimate and how it is made, and the limit.
+    """
+    limit = memory_limit() if limit is None else limit
+    if limit is not None and nbytes > limit:
+        raise InputError(f"{what} needs about {format_bytes(nbytes)} of memory ({how}), more "
+                         f"than this machine's {format_bytes(limit)}; use a smaller size")

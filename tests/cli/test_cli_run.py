@@ -28,6 +28,16 @@ def test_config_is_required(capsys: pytest.CaptureFixture[str]) -> None:
      "job config: fleet.y_std must be a number >= 0, got -1"),
     ('[model]\ndeck = "d.bdf"\n[life]\nlifes = 3\n', "job config: [life]: unknown keys ['lifes']"),
     ('[model]\ndeck = "nowhere.bdf"\n', "model.deck"),
+    # issue 21, each refused at load (before: at --regenerate, after sampling, MemoryError)
+    ('[model]\ndeck = "d.bdf"\n[virtual_tests]\ndamage = "bogus"\n',
+     "job config: virtual_tests.damage: expected none, random or key=value pairs"),
+    ('[model]\ndeck = "d.bdf"\n[fleet]\naircraft = 100\n'
+     'tests = [{ aircraft = 500, measured = 1.2 }]\n',
+     "job config: fleet.tests[0].aircraft = 500 is not an aircraft of the fleet: "
+     "fleet.aircraft = 100 gives indices 0..99"),
+    ('[model]\ndeck = "d.bdf"\n[life]\nlives = 99999999999999999\n',
+     "job config: life.lives = 99999999999999999 needs about 4.4e+03 TiB of memory "
+     "(1.22e+13 random-stream blocks of 8192 lives x 400 B), more than this machine's "),
 ])
 def test_bad_config_is_one_line_input_error(text: str, message: str, tmp_path: Path,
                                             capsys: pytest.CaptureFixture[str]) -> None:

@@ -60,6 +60,23 @@ def test_schema_text_is_the_defaults_as_toml(tmp_path: Path) -> None:
     ({**DECK, "surrogate": {"regenerate": "no"}}, "surrogate.regenerate must be true or false, "
                                                   "got 'no'"),
     ({"model": {"deck": ""}}, "model.deck must be a path (string), got ''"),
+    # issue 21: accepted at load before, failing only under --regenerate (naming --damage)
+    ({**DECK, "virtual_tests": {"damage": "bogus"}},
+     "job config: virtual_tests.damage: expected none, random or key=value pairs "
+     "(size=150mm[,type=hole|delamination][,repair=F][,mass=KG][,zone=F]), got 'bogus' in "
+     "'bogus'"),
+    ({**DECK, "virtual_tests": {"damage": "size=150mm,type=crack"}},
+     "job config: virtual_tests.damage: type must be one of ['delamination', 'hole'], got "
+     "'crack'"),
+    ({**DECK, "virtual_tests": {"damage": 3}}, "virtual_tests.damage must be a string"),
+    # issue 21: not checked against fleet.aircraft before (the model grew to 501 aircraft)
+    ({**DECK, "fleet": {"aircraft": 100, "tests": [{"aircraft": 0, "measured": 1.1},
+                                                   {"aircraft": 500, "measured": 1.2}]}},
+     "job config: fleet.tests[1].aircraft = 500 is not an aircraft of the fleet: "
+     "fleet.aircraft = 100 gives indices 0..99"),
+    ({**DECK, "fleet": {"aircraft": 20, "tests": [{"aircraft": 20, "measured": 1.1}]}},
+     "fleet.tests[0].aircraft = 20 is not an aircraft of the fleet: fleet.aircraft = 20 "
+     "gives indices 0..19"),
     ({"model": "d.bdf"}, "[model] must be a table"),
 ])
 def test_bad_config_names_the_key_and_value(raw: dict, message: str, tmp_path: Path) -> None:
@@ -110,3 +127,53 @@ def test_shipped_config_is_valid() -> None:
     assert card["deck_sha256"] == file_sha256(deck)
     # the job's store is not the surrogate's training store: all its runs are held out
     assert card["training_store_sha256"] != file_sha256(cfg.path("virtual_tests", "store"))
+
+
+def test_valid_damage_options_load(tmp_path: Path) -> None:
+    for text in ("none", "random", "size=150mm,type=hole,repair=0.9,mass=0.2", "size=6in"):
+        cfg = validate_config({**DECK, "virtual_tests": {"damage": text}}, tmp_path)
+        assert cfg["virtual_tests"]["damage"] == text  # kept as given, parsed by the sampler
+
+
+def test_last_aircraft_of_the_fleet_may_be_tested(tmp_path: Path) -> None:
+    raw = {**DECK, "fleet": {"aircraft": 20, "tests": [{"aircraft": 19, "measured": 1.1}]}}
+    assert validate_config(raw, tmp_path)["fleet"]["tests"][0]["aircraft"] == 19
+
+
+@pytest.mark.parametrize(("table", "key", "value", "what", "how"), [
+    ("life", "lives", 99999999999999999, "life.lives = 99999999999999999",
+     "1.22e+13 random-stream blocks of 8192 lives x 400 B"),
+    ("margins", "lives", 10**16, "margins.lives = 10000000000000000",
+     "1.22e+12 random-stream blocks of 8192 lives x 400 B"),
+    ("fleet", "fleets", 10**6, "fleet.fleets x fleet.aircraft = 1000000 x 1000000",
+     "4 arrays of 1000000 fleets x 1000000 aircraft x 8 B"),
+])
+def test_sizes_beyond_the_memory_are_refused_at_load(table: str, key: str, value: int,
+                                                     what: str, how: str,
+                                                     tmp_path: Path) -> None:
+    """Issue 21: ``life.lives = 99999999999999999`` gave a MemoryError traceback after the
+    sampling stages. Now refused at load with the estimate, how it is made and the limit.
+    The estimates: ceil(1e17 / 8192) = 1.22e13 blocks x 400 B = 4.9e15 B = 4.4e3 TiB;
+    4 x 8 B x 1e6 x 1e6 = 3.2e13 B = 29 TiB. Both exceed any machine this runs on."""
+    from flutterrisk.checks import format_bytes, memory_limit
+    from flutterrisk.job.config import memory_needs
+
+    limit = memory_limit()
+    assert limit is not None and limit < 2**40  # the CI machines have < 1 TiB
+    raw = {**DECK, table: {key: value, **({"aircraft": 10**6} if table == "fleet" else {})}}
+    with pytest.raises(InputError) as exc:
+        validate_config(raw, tmp_path)
+    assert len(memory_needs(validate_config(DECK, tmp_path).values)) == 4  # defaults load
+    msg = str(exc.value)
+    assert msg.startswith(f"job config: {what} needs about ")
+    assert f"of memory ({how}), more than this machine's {format_bytes(limit)}" in msg
+    assert "\n" not in msg
+
+
+def test_memory_estimate_of_the_lives_is_the_blocks(tmp_path: Path) -> None:
+    from flutterrisk.job.config import memory_needs
+
+    cfg = validate_config({**DECK, "life": {"lives": 40_000}}, tmp_path)
+    nbytes, how = memory_needs(cfg.values)["life.lives = 40000"]
+    assert nbytes == 5 * 400  # ceil(40000 / 8192) = 5 blocks
+    assert how == "5 random-stream blocks of 8192 lives x 400 B"

@@ -59,7 +59,8 @@ from typing import Any
 
 from flutterrisk.errors import InputError
 
-__all__ = ["SCHEMA", "JobConfig", "load_config", "schema_text", "validate_config"]
+__all__ = ["SCHEMA", "JobConfig", "load_config", "memory_needs", "schema_text",
+           "validate_config"]
 
 Check = Callable[[str, Any], Any]
 
@@ -183,6 +184,19 @@ def _tests(key: str, v: Any) -> list[dict[str, Any]]:
 
 _tests.__doc__ = "array of tables {aircraft, measured | no_flutter_up_to}"
 
+
+def _damage(key: str, v: Any) -> str:
+    if not isinstance(v, str):
+        raise _fail(key, "a string (flutterrisk sample --damage)", v)
+    from flutterrisk.uncertainty.damage import parse_damage_option
+
+    parse_damage_option(v, option=f"job config: {key}")  # the deck's unit changes no check
+    return v
+
+
+_damage.__doc__ = ("none | random | size=150mm[,type=hole|delamination][,repair=F][,mass=KG]"
+                   "[,zone=F]")
+
 #: table -> key -> (default, check, description). ``model.deck`` has no default.
 SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
     "job": {
@@ -202,7 +216,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
         "store": ("runs.nc", _path, "run store read by the job"),
         "n_runs": (240, _int(10), "runs when the store is (re)generated"),
         "seed": (0, _int(0), "sampler seed when (re)generated"),
-        "damage": ("none", _str(), "sampler damage option (flutterrisk sample --damage)"),
+        "damage": ("none", _damage, "sampler damage option (flutterrisk sample --damage)"),
         "workers": (2, _int(1), "worker processes when (re)generated"),
     },
     "surrogate": {
@@ -290,7 +304,8 @@ def validate_config(raw: dict[str, Any], base: str | Path | None = None,
     ------
     InputError
         Unknown table or key, missing ``model.deck``, a value of the wrong type or range
-        (the message names the key and the value).
+        (the message names the key and the value), a tested aircraft outside
+        ``fleet.aircraft``, sizes needing more memory than the machine has.
     """
     if not isinstance(raw, dict):
         raise InputError("job config must be a table of tables")
@@ -327,11 +342,63 @@ def validate_config(raw: dict[str, Any], base: str | Path | None = None,
             else:
                 vals[key] = default
         out[tname] = vals
+    _check_across(out)
     root = Path(base) if base is not None else Path.cwd()
     for t, k in _PATH_KEYS:
         p = Path(out[t][k]).expanduser()
         out[t][k] = str(p if p.is_absolute() else (root / p).resolve())
     return JobConfig(out, source)
+
+
+def _check_across(cfg: dict[str, dict[str, Any]]) -> None:
+    """Checks between keys: the tested aircraft lie in the fleet, and no stage's sizes
+    need more memory than the machine has (estimated, see :func:`memory_needs`)."""
+    from flutterrisk.checks import check_memory
+
+    n_air = cfg["fleet"]["aircraft"]
+    for i, t in enumerate(cfg["fleet"]["tests"]):
+        if t["aircraft"] >= n_air:
+            raise InputError(f"job config: fleet.tests[{i}].aircraft = {t['aircraft']} is not "
+                             f"an aircraft of the fleet: fleet.aircraft = {n_air} gives "
+                             f"indices 0..{n_air - 1}")
+    for what, (nbytes, how) in memory_needs(cfg).items():
+        check_memory(f"job config: {what}", nbytes, how)
+
+
+def memory_needs(cfg: dict[str, dict[str, Any]]) -> dict[str, tuple[float, str]]:
+    """Estimated memory of the stages whose sizes the config sets [bytes], and how.
+
+    The stages run one after the other, so each is checked on its own: the fleet Monte
+    Carlo (``fleets`` x ``aircraft``, :func:`flutterrisk.reliability.flight_tests.
+    memory_estimate`), the PyMC posterior (``chains`` x ``draws`` x the tested fleet's
+    aircraft, ``x`` and ``x_raw``, in memory and read back), and the service lives of
+    ``life`` and ``margins`` (:func:`flutterrisk.life.simulate.memory_estimate`).
+
+    Parameters
+    ----------
+    cfg : dict
+        The validated tables (``values`` of a :class:`JobConfig`).
+
+    Returns
+    -------
+    dict
+        ``"<table>.<key> = <value>"`` -> (bytes, how it is estimated).
+    """
+    from flutterrisk.life.simulate import memory_estimate as life_memory
+    from flutterrisk.reliability.flight_tests import memory_estimate as fleet_memory
+
+    f, b = cfg["fleet"], cfg["fleet.bayes"]
+    n_air = max([t["aircraft"] for t in f["tests"]], default=0) + 1
+    draws = b["chains"] * b["draws"]
+    out = {f"fleet.fleets x fleet.aircraft = {f['fleets']} x {f['aircraft']}":
+           fleet_memory(f["fleets"], f["aircraft"]),
+           f"fleet.bayes.chains x draws = {b['chains']} x {b['draws']}":
+           (2.0 * 8.0 * draws * (2 * n_air + 8),
+            f"{draws:.3g} draws x ({n_air} aircraft x 2 + 8) variables x 8 B, twice")}
+    for table in ("life", "margins"):
+        n = cfg[table]["lives"]
+        out[f"{table}.lives = {n}"] = life_memory(n)
+    return out
 
 
 def load_config(path: str | Path) -> JobConfig:

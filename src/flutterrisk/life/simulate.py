@@ -48,7 +48,7 @@ import numpy as np
 import xarray as xr
 from numpy.typing import NDArray
 
-from flutterrisk.checks import positive
+from flutterrisk.checks import check_memory, positive
 from flutterrisk.errors import InputError
 from flutterrisk.life.model import (
     DamageType,
@@ -66,6 +66,11 @@ from flutterrisk.reliability.airspeed import FLAPS_RETRACTED, Gumbel
 _U_EPS = 2.0 ** -54  # shifts Generator.random() from [0, 1) into the open (0, 1)
 #: lives per random-stream block (fixed: changing it changes the streams)
 STREAM_BLOCK = 8192
+#: memory per random-stream block held until the end of a run: its spawned SeedSequence
+#: and list slots (394 B measured with tracemalloc, NumPy 2, CPython 3.12)
+_BYTES_PER_BLOCK = 400
+#: memory per life of ``keep_lives``: six 8-byte arrays, held per chunk then concatenated
+_BYTES_PER_KEPT_LIFE = 2 * 6 * 8
 
 
 @dataclass(frozen=True)
@@ -412,6 +417,27 @@ def _map(task: _Task, seeds: list[list[np.random.SeedSequence]], sizes: list[lis
     return [_run_chunk(task, s, m) for s, m in zip(seeds, sizes, strict=True)]
 
 
+def memory_estimate(n_lives: int, keep_lives: bool = False) -> tuple[float, str]:
+    """Memory of :func:`simulate_lives` that grows with ``n_lives`` [bytes], and how.
+
+    The random-stream blocks (one SeedSequence per :data:`STREAM_BLOCK` lives, all
+    spawned up front) and, with ``keep_lives``, the per-life arrays. The working set of a
+    chunk (bounded by ``chunk_size``, a few hundred MB at most) is not counted.
+
+    Returns
+    -------
+    (float, str)
+        The estimate [bytes] and how it is made (for a message).
+    """
+    blocks = -(-int(n_lives) // STREAM_BLOCK)
+    nbytes = float(blocks) * _BYTES_PER_BLOCK
+    how = f"{blocks:.3g} random-stream blocks of {STREAM_BLOCK} lives x {_BYTES_PER_BLOCK} B"
+    if keep_lives:
+        nbytes += float(n_lives) * _BYTES_PER_KEPT_LIFE
+        how += f" + {_BYTES_PER_KEPT_LIFE} B per kept life"
+    return nbytes, how
+
+
 def simulate_lives(
     cfg: LifeConfig | None = None,
     n_lives: int = 100_000,
@@ -465,6 +491,7 @@ def simulate_lives(
     if not isinstance(cfg, LifeConfig):
         raise InputError("cfg must be a LifeConfig")
     n_lives = int(positive("n_lives", n_lives))
+    check_memory(f"n_lives = {n_lives}", *memory_estimate(n_lives, keep_lives))
     chunk_size = int(positive("chunk_size", chunk_size))
     if int(workers) != workers or workers < 1:
         raise InputError(f"workers must be an integer >= 1, got {workers!r}")

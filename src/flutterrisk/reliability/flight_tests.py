@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flutterrisk.checks import (
+    check_memory,
     finite_scalar,
     non_negative,
     positive,
@@ -180,12 +181,22 @@ class FlightTestPopulation:
         }
 
 
+#: float64 arrays of N x M a flight-test simulation holds at its peak (the draws, the
+#: prior, the tested copy, a temporary)
+_POPULATION_ARRAYS = 4
+
+
+def memory_estimate(n_fleets: int, n_aircraft: int) -> tuple[float, str]:
+    """Peak memory of :func:`simulate_flight_tests` [bytes], and how it is estimated."""
+    nbytes = float(_POPULATION_ARRAYS) * 8.0 * float(n_fleets) * float(n_aircraft)
+    return nbytes, (f"{_POPULATION_ARRAYS} arrays of {n_fleets} fleets x {n_aircraft} "
+                    f"aircraft x 8 B")
+
+
 def _check_sizes(n_fleets: Any, n_aircraft: Any, measurement_error: Any) -> tuple[int, int, float]:
-    return (
-        positive_int("n_fleets", n_fleets),
-        positive_int("n_aircraft", n_aircraft),
-        non_negative("measurement_error", measurement_error),
-    )
+    n, m = positive_int("n_fleets", n_fleets), positive_int("n_aircraft", n_aircraft)
+    check_memory(f"n_fleets x n_aircraft = {n} x {m}", *memory_estimate(n, m))
+    return n, m, non_negative("measurement_error", measurement_error)
 
 
 def _draw_prior(

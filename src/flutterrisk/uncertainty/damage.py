@@ -224,7 +224,8 @@ class DamageModel:
                       self.restored_fraction, self.added_mass)
 
 
-def parse_damage_option(text: str, length_unit_m: float = 1.0) -> dict | None:
+def parse_damage_option(text: str, length_unit_m: float = 1.0,
+                        option: str = "--damage") -> dict | None:
     """Parse the CLI ``--damage`` value.
 
     ``none`` -> None; ``random`` -> random size (uniform 25-200 mm), type and element;
@@ -234,6 +235,15 @@ def parse_damage_option(text: str, length_unit_m: float = 1.0) -> dict | None:
     ``mass`` [deck mass] when given; ``zone=0.333`` restricts the damage to the
     damage-zone elements in the lowest third of the zone's height (``z`` of the
     centroids; the root of a fin), applied by the caller (key ``zone`` in the result).
+
+    Parameters
+    ----------
+    text : str
+        The option's value.
+    length_unit_m : float
+        The deck's length unit [m] (a bare size is in it).
+    option : str
+        How error messages name the option (``--damage``, or a job config key).
 
     Returns
     -------
@@ -252,44 +262,46 @@ def parse_damage_option(text: str, length_unit_m: float = 1.0) -> dict | None:
         key = key.strip()
         val = val.strip()
         if not eq:
-            raise InputError(f"--damage: expected key=value, got {part!r} in {text!r}")
+            raise InputError(f"{option}: expected none, random or key=value pairs "
+                             f"(size=150mm[,type=hole|delamination][,repair=F][,mass=KG]"
+                             f"[,zone=F]), got {part!r} in {text!r}")
         if key == "size":
             m = re.fullmatch(r"([0-9.eE+-]+)\s*(mm|cm|m|in)?", val)
             if not m:
-                raise InputError(f"--damage: cannot read size {val!r} (e.g. size=150mm)")
+                raise InputError(f"{option}: cannot read size {val!r} (e.g. size=150mm)")
             try:
                 v = float(m.group(1))
             except ValueError:
-                raise InputError(f"--damage: cannot read size {val!r} (e.g. size=150mm)"
+                raise InputError(f"{option}: cannot read size {val!r} (e.g. size=150mm)"
                                  ) from None
             if v < 0:
-                raise InputError(f"--damage: negative damage size {val!r}")
+                raise InputError(f"{option}: negative damage size {val!r}")
             out["size"] = v * to_m[m.group(2)] / length_unit_m if m.group(2) else v
         elif key == "type":
             if val not in DAMAGE_FRACTIONS:
-                raise InputError(f"--damage: type must be one of {sorted(DAMAGE_FRACTIONS)}, "
+                raise InputError(f"{option}: type must be one of {sorted(DAMAGE_FRACTIONS)}, "
                                  f"got {val!r}")
             out["kinds"] = (val,)
         elif key == "repair":
             out["repair_probability"] = 1.0
-            out["restored_fraction"] = _option_float("repair", val, "restored stiffness "
+            out["restored_fraction"] = _option_float(option, "repair", val, "restored stiffness "
                                                      "fraction in [0, 1], e.g. repair=0.9")
         elif key == "mass":
-            out["added_mass"] = _option_float("mass", val, "added mass >= 0 [deck mass]")
+            out["added_mass"] = _option_float(option, "mass", val, "added mass >= 0 [deck mass]")
         elif key == "zone":
             try:
                 z = float(val)
             except ValueError:
-                raise InputError(f"--damage: zone must be a fraction in (0, 1], got "
+                raise InputError(f"{option}: zone must be a fraction in (0, 1], got "
                                  f"{val!r}") from None
             if not (0.0 < z <= 1.0):
-                raise InputError(f"--damage: zone must be a fraction in (0, 1], got {val!r}")
+                raise InputError(f"{option}: zone must be a fraction in (0, 1], got {val!r}")
             out["zone"] = z
         else:
-            raise InputError(f"--damage: unknown key {key!r} (size, type, repair, mass, "
+            raise InputError(f"{option}: unknown key {key!r} (size, type, repair, mass, "
                              "zone)")
     if "size" not in out:
-        raise InputError(f"--damage: {text!r} gives no size (e.g. size=150mm)")
+        raise InputError(f"{option}: {text!r} gives no size (e.g. size=150mm)")
     return out
 
 
@@ -310,12 +322,12 @@ def damage_features(damage: Damage | None,
             "damage.added_mass": damage.mass_added, "damage.element": float(damage.element)}
 
 
-def _option_float(key: str, val: str, what: str) -> float:
-    """A finite number of the ``--damage`` option ``key`` (InputError naming it)."""
+def _option_float(option: str, key: str, val: str, what: str) -> float:
+    """A finite number of the damage option's ``key`` (InputError naming it)."""
     try:
         x = float(val)
     except ValueError:
         x = float("nan")
     if not np.isfinite(x):
-        raise InputError(f"--damage: cannot read {key}={val!r} ({what})")
+        raise InputError(f"{option}: cannot read {key}={val!r} ({what})")
     return x
