@@ -311,3 +311,60 @@ def test_regenerate_makes_store_and_surrogate(tmp_path: Path) -> None:
     assert a.summary["surrogate"]["model_sha256"] == b.summary["surrogate"]["model_sha256"]
     assert b.summary["surrogate"]["n_train"] == 18 and b.summary["surrogate"][
         "holdout_split_recovered"]
+
+
+# ------------------------------------------------- many tested aircraft (issue 21)
+def _posterior_of(n_aircraft: int, bad: tuple[int, ...] = ()) -> object:
+    """A two-chain posterior shaped as the fleet model's (``y`` per fleet, ``x`` per fleet
+    and aircraft); the aircraft in ``bad`` have chains offset by 3 sd (r_hat >> 1)."""
+    from flutterrisk.bayes import compat
+
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=(2, 200, 1, n_aircraft))
+    for a in bad:
+        x[1, :, 0, a] += 3.0
+    return compat.from_dict({"posterior": {"y": rng.normal(size=(2, 200, 1)), "x": x}},
+                            dims={"y": ["fleet"], "x": ["fleet", "aircraft"]},
+                            coords={"fleet": ["tested"]})
+
+
+def test_rank_plot_of_many_aircraft_draws_the_worst_mixed() -> None:
+    """45 aircraft would be 46 panels, over ArviZ's cap of 40 (the traceback of issue 21):
+    the rank plot draws y and the RANK_PLOT_AIRCRAFT aircraft of highest r_hat, and
+    the aircraft whose chains disagree are among them."""
+    from flutterrisk.bayes import compat
+    from flutterrisk.job.run import RANK_PLOT_AIRCRAFT, _rank_aircraft
+
+    idata = _posterior_of(45, bad=(3, 17, 44))
+    post = compat.group_dataset(idata)
+    shown, n = _rank_aircraft(post)
+    assert n == 45 and shown is not None and len(shown) == RANK_PLOT_AIRCRAFT
+    assert {3, 17, 44} <= set(shown) and shown == sorted(shown)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fig = compat.rank_figure(idata, ["y", "x"], (10, 8),
+                                 coords={"fleet": ["tested"], "aircraft": shown})
+    assert len([ax for ax in fig.axes if ax.has_data()]) == 1 + RANK_PLOT_AIRCRAFT
+    assert _rank_aircraft(compat.group_dataset(_posterior_of(RANK_PLOT_AIRCRAFT))) == \
+        (None, RANK_PLOT_AIRCRAFT)  # up to the cap: every aircraft, no subset
+
+
+@pytest.mark.slow
+def test_fleet_stage_with_45_tested_aircraft(tmp_path: Path) -> None:
+    """The fleet stage (PyMC included) with 45 tested aircraft of a 100-aircraft fleet:
+    the rank figure is written, its caption names the aircraft it draws."""
+    import tomllib
+
+    from flutterrisk.job.config import validate_config
+
+    raw = tomllib.loads(TINY.read_text())
+    raw["fleet"]["aircraft"] = 100
+    raw["fleet"]["tests"] = [{"aircraft": i, "measured": 1.45 + 0.001 * i} for i in range(45)]
+    cfg = validate_config(raw, TINY.parent, TINY)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = run_job(cfg, tmp_path, stages=("fleet",), progress=False)
+    rank = next(f for f in res.figures if f.file == "bayes_rank.png")
+    assert (tmp_path / "bayes_rank.png").stat().st_size > 10_000
+    assert "X is drawn for the 8 of the tested fleet's 45 aircraft with the highest r_hat" \
+        in rank.caption

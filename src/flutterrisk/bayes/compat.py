@@ -127,19 +127,25 @@ RANK_PLOT_TEXT = {0: "Rank histograms per chain: uniform when the chains mix.",
                      "envelope: inside it when the chains mix."}
 
 
-def rank_figure(idata: Any, var_names: Sequence[str], figsize: tuple[float, float]) -> Any:
+def rank_figure(idata: Any, var_names: Sequence[str], figsize: tuple[float, float],
+                coords: Mapping[str, Sequence[Any]] | None = None) -> Any:
     """Rank plot per variable (histograms in ArviZ 0.23, ECDF differences in 1.x).
+
+    ArviZ draws one panel per scalar and refuses more than ``plot.max_subplots`` (40):
+    ``coords`` (dimension -> the coordinate values to draw) selects a subset.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
     az = _arviz()
+    sel = {k: list(v) for k, v in (coords or {}).items()}
     if arviz_major() >= 1:
-        pc = az.plot_rank(idata, var_names=list(var_names), backend="matplotlib",
-                          figure_kwargs={"figsize": figsize})
+        pc = az.plot_rank(idata, var_names=list(var_names), coords=sel or None,
+                          backend="matplotlib", figure_kwargs={"figsize": figsize})
         return _figure_of(pc)
-    return _figure_of(az.plot_rank(idata, var_names=list(var_names), figsize=figsize))
+    return _figure_of(az.plot_rank(idata, var_names=list(var_names), coords=sel or None,
+                                   figsize=figsize))
 
 
 def hdi(idata: Any, var_name: str, prob: float) -> Any:

@@ -512,6 +512,31 @@ def _mc_band(case: Any, cfg: JobConfig, seed: int) -> dict[str, Any]:
     return {stage: {q: band(v) for q, v in row.items()} for stage, row in reps.items()}
 
 
+#: most aircraft whose X gets a panel of the rank plot (ArviZ draws one panel per scalar
+#: and refuses more than 40; a dozen is what a reader can look at)
+RANK_PLOT_AIRCRAFT = 8
+
+
+def _rank_aircraft(post: Any) -> tuple[list[Any] | None, int]:
+    """The tested fleet's aircraft whose ``x`` the rank plot draws, and how many it has.
+
+    None (draw every one) up to :data:`RANK_PLOT_AIRCRAFT` aircraft; else that many
+    with the highest rank-normalised r_hat, the worst mixed, in aircraft order.
+    """
+    if "x" not in post:
+        return None, 0
+    x = post["x"].sel(fleet="tested") if "fleet" in post["x"].dims else post["x"]
+    n = int(x.sizes.get("aircraft", 1))
+    if n <= RANK_PLOT_AIRCRAFT:
+        return None, n
+    import arviz as az
+
+    rhat = np.asarray(az.rhat(x.to_dataset(name="x"))["x"].values, dtype=float)
+    worst = np.argsort(-np.nan_to_num(rhat, nan=np.inf), kind="stable")[:RANK_PLOT_AIRCRAFT]
+    labels = x["aircraft"].values
+    return [labels[i].item() for i in sorted(worst)], n
+
+
 def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out: Path,
                  figs: list[Figure], seed: int, prog: _Progress) -> dict[str, Any]:
     import arviz as az
@@ -592,9 +617,20 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out:
     figs.append(Figure(_save(fig, out, "bayes_trace.png"),
                        "ArviZ trace", "Posterior density per chain and trace of the tested "
                        "fleet's Y and of its tested aircraft's X.", "diagnostics"))
-    fig = compat.rank_figure(idata, tv, figsize=(10, 2.6 * len(tv)))
+    shown, n_x = _rank_aircraft(post)
+    coords = {"fleet": ["tested"]} if "fleet" in post["y"].dims else {}
+    note = ""
+    if shown is not None:
+        coords["aircraft"] = shown
+        note = (f" X is drawn for the {len(shown)} of the tested fleet's {n_x} aircraft with "
+                f"the highest r_hat (aircraft {', '.join(str(a) for a in shown)}); the "
+                f"diagnostics table lists every one.")
+    n_panels = 1 + (n_x if shown is None else len(shown))
+    fig = compat.rank_figure(idata, tv, figsize=(10, 2.6 * min(n_panels, 4)),
+                             coords=coords)
     figs.append(Figure(_save(fig, out, "bayes_rank.png"), "ArviZ rank plot",
-                       compat.RANK_PLOT_TEXT[min(compat.arviz_major(), 1)], "diagnostics"))
+                       compat.RANK_PLOT_TEXT[min(compat.arviz_major(), 1)] + note,
+                       "diagnostics"))
     return {
         "design_case": {"y_mean": case.y_mean, "y_std": case.y_std, "cov_x": case.cov_x,
                         "certification_margin": case.margin,
