@@ -312,6 +312,15 @@ def test_out_folder_that_is_a_file_is_refused(argv: list[str], holds: str, tmp_p
     assert cap.out == "" and f.read_text() == "x"
 
 
+def test_sample_model_that_is_a_directory_is_named(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """A directory as MODEL was "deck not found"; the deck reader's own word for it."""
+    assert _run(["sample", str(tmp_path), "--n-runs", "2"]) == 1
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"flutterrisk sample: error: MODEL {str(tmp_path)!r} is a directory; expected a "
+        "NASTRAN deck file (e.g. models/tail/tail.bdf)"]
+
+
 def test_sample_out_that_is_not_a_store_is_refused(tmp_path: Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
     """``sample --out FILE`` with a text file: what was expected, not HDF5's "file

@@ -91,6 +91,9 @@ def run(args: argparse.Namespace) -> int:
     from flutterrisk.errors import InputError
     from flutterrisk.virtual_tests.sample import sample_virtual_tests, summarize
 
+    if args.model.is_dir():
+        raise InputError(f"MODEL {str(args.model)!r} is a directory; expected a NASTRAN deck "
+                         "file (e.g. models/tail/tail.bdf)")
     if not args.model.is_file():
         raise InputError(f"MODEL {str(args.model)!r}: deck not found")
     _check_out_store(args.out)
