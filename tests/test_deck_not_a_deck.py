@@ -129,10 +129,10 @@ def test_base64_names_the_first_bad_line_of_the_file(tmp_path: Path) -> None:
 def test_a_real_deck_with_an_unknown_card_is_still_listed(nastran_dir: Path,
                                                           tmp_path: Path) -> None:
     """The "not a bulk data file" rule does not swallow a real deck's unsupported card:
-    pt145.bdf plus one card name that exists in no NASTRAN (FOOBAR) keeps the listing."""
+    pt145.bdf plus two cards of a name that exists in no NASTRAN (FOOBAR) keeps the listing."""
     text = (nastran_dir / "pt145" / "pt145.bdf").read_text()
     assert "ENDDATA" in text
     deck = tmp_path / "pt145_foobar.bdf"
-    deck.write_text(text.replace("ENDDATA", "FOOBAR  1       2\nENDDATA", 1))
-    with pytest.raises(UnsupportedCardError, match=r"not supported: FOOBAR \(x\d\)"):
-        read_deck(deck)
+    deck.write_text(text.replace("ENDDATA", "FOOBAR  1       2\nFOOBAR  3       2\nENDDATA", 1))
+    with pytest.raises(UnsupportedCardError, match=r"not supported: FOOBAR \(x2\)\. "):
+        read_deck(deck)  # two cards, counted once each (pyNastran counts rejects too)

@@ -441,15 +441,18 @@ def read_deck(path: str | Path, *, strict: bool = True) -> NastranDeck:
     deck.card_count = {k: int(v) for k, v in model.card_count.items()}
 
     raw_cards = _raw_rejects(model)
+    # pyNastran's card_count counts the cards it rejected too: a rejected card is added
+    # only when its name is not there (else a card was counted twice, FOOBAR (x2))
+    for name, _ in raw_cards:
+        if name not in model.card_count:
+            deck.card_count[name] = deck.card_count.get(name, 0) + 1
     unsupported: dict[str, int] = {}
-    for name, n in list(deck.card_count.items()) + [(r[0], 1) for r in raw_cards]:
+    for name, n in deck.card_count.items():
         if name in STRUCTURAL_CARDS or name in AERO_CARDS or name in IGNORED_CARDS:
             continue
         if name in _RAW_PARSED:
             continue
-        unsupported[name] = unsupported.get(name, 0) + n
-    for name, _ in raw_cards:
-        deck.card_count[name] = deck.card_count.get(name, 0) + 1
+        unsupported[name] = n
     _check_bulk_data(path, deck.card_count, unsupported)
     if unsupported:
         if strict:
