@@ -66,6 +66,12 @@ def _base64(tmp: Path) -> Path:
     return p
 
 
+def _unknown_cards_only(tmp: Path) -> Path:
+    p = tmp / "notes.bdf"  # well-formed names, but not one card any NASTRAN has
+    p.write_text("$ shopping list\nAPPLES  3\nPEARS   4\n")
+    return p
+
+
 #: maker -> a regular expression of the one-line message (after ``deck '<path>' ``)
 CASES: dict[str, tuple[Callable[[Path], Path], str]] = {
     "binary": (_binary, r"is not a NASTRAN bulk data file: binary content \(byte 0x04 at "
@@ -76,6 +82,9 @@ CASES: dict[str, tuple[Callable[[Path], Path], str]] = {
     "empty": (_empty, r"is empty: not a NASTRAN bulk data file"),
     "blank": (_blank, r"is empty: not a NASTRAN bulk data file"),
     "comments": (_comments, r"has no bulk data cards: not a NASTRAN bulk data file"),
+    "unknown-cards-only": (_unknown_cards_only,
+                           r"is not a NASTRAN bulk data file: line 2: 'APPLES  3' is no card "
+                           r"flutterrisk or pyNastran knows$"),
     "base64": (_base64, r"is not a NASTRAN bulk data file: line \d+: '[A-Za-z0-9+/]{72}"
                         r"\.\.\.' is not a card name"),
 }
