@@ -121,6 +121,55 @@ def test_unwritable_json_is_input_error(command: str, kind: str, nastran_dir: Pa
     assert cap.out == ""  # nothing ran
 
 
+#: every command line that takes --json: each command, and each surrogate action
+JSON_COMMAND_LINES = {**{c: None for c in sorted(COMMANDS)},
+                      **{f"surrogate {a}": v for a, v in sorted(SURROGATE_ACTIONS.items())}}
+
+
+@pytest.mark.parametrize("name", sorted(JSON_COMMAND_LINES))
+def test_json_in_a_missing_folder_is_refused(name: str, nastran_dir: Path, tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    """One behaviour for every command (issue 21): ``--json DIR/x.json`` with DIR missing
+    is exit 1, one line naming the first missing directory, before anything runs, and
+    no directory is created (before: the directories were created silently)."""
+    argv = JSON_COMMAND_LINES[name] or _minimal_args(name, nastran_dir)
+    missing = tmp_path / "nonexistent"
+    bad = missing / "dir" / "x.json"
+    rc = _run([*argv, "--json", str(bad)])
+    cap = capsys.readouterr()
+    assert rc == 1
+    lines = cap.err.strip().splitlines()
+    command = argv[0]
+    assert lines == [f"flutterrisk {command}: error: cannot write --json file {str(bad)!r}: "
+                     f"directory {str(missing)!r} does not exist (create it first)"], cap.err
+    assert cap.out == ""  # nothing ran
+    assert not missing.exists()
+
+
+def test_json_in_an_existing_folder_is_written(tmp_path: Path) -> None:
+    """The other side of the rule: an existing folder is enough (the file is new)."""
+    out = tmp_path / "x.json"
+    assert _run(["life", "--history", "0:1.15", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["pof"] > 0
+
+
+def test_plot_file_in_a_missing_folder_is_refused(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """``flutter --plot FILE`` (one file, as --json) follows the same rule."""
+    bad = tmp_path / "nonexistent" / "vg.png"
+    assert _run(["flutter", "--case", "goland", "--quiet", "--plot", str(bad)]) == 1
+    err = capsys.readouterr().err
+    assert err.strip() == (f"flutterrisk flutter: error: cannot write --plot file "
+                           f"{str(bad)!r}: directory {str(bad.parent)!r} does not exist "
+                           f"(create it first)")
+
+
+def test_help_says_the_json_folder_must_exist(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["life", "--help"])
+    assert "OUT's folder must exist (it is not created: exit 1)" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize(("argv", "old", "dest", "value", "new"), [
     (["modes", "d.bdf", "--n", "4"], "--n", "n_modes", 4, "--n-modes"),
     (["sample", "--model", "t.bdf"], "--model", "model_alias", Path("t.bdf"),
@@ -241,6 +290,52 @@ def test_builtin_case_json_is_si(tmp_path: Path) -> None:
     out = tmp_path / "g.json"
     assert _run(["flutter", "--case", "goland", "--quiet", "--json", str(out)]) == 0
     assert json.loads(out.read_text())["units"]["velocity"] == "m/s"
+
+
+@pytest.mark.parametrize(("argv", "holds"), [
+    (["run", str(TINY_JOB)], "the job's figures, summary.json and report.html"),
+    (["surrogate", "train", str(TAIL)], "the surrogate artifact (model.skops and card.json)"),
+    (["surrogate", "retrain", str(TAIL), str(TAIL)],
+     "the surrogate artifact (model.skops and card.json)"),
+])
+def test_out_folder_that_is_a_file_is_refused(argv: list[str], holds: str, tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 21: ``run --out FILE`` gave a bare "'FILE' File exists" after the config was
+    read; now exit 1 before anything runs, saying a folder was expected, for what."""
+    f = tmp_path / "afile.txt"
+    f.write_text("x")
+    assert _run([*argv, "--out", str(f)]) == 1
+    cap = capsys.readouterr()
+    assert cap.err.strip().splitlines() == [
+        f"flutterrisk {argv[0]}: error: --out {str(f)!r} is an existing file; expected a "
+        f"folder for {holds} (an existing folder, or a new path: it is created)"]
+    assert cap.out == "" and f.read_text() == "x"
+
+
+def test_sample_model_that_is_a_directory_is_named(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """A directory as MODEL was "deck not found"; the deck reader's own word for it."""
+    assert _run(["sample", str(tmp_path), "--n-runs", "2"]) == 1
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"flutterrisk sample: error: MODEL {str(tmp_path)!r} is a directory; expected a "
+        "NASTRAN deck file (e.g. models/tail/tail.bdf)"]
+
+
+def test_sample_out_that_is_not_a_store_is_refused(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """``sample --out FILE`` with a text file: what was expected, not HDF5's "file
+    signature not found"; a NetCDF file (the shipped demo store) passes the check."""
+    from flutterrisk.cli.sample import _check_out_store
+
+    _check_out_store(ROOT / "models" / "tail" / "demo" / "runs2.nc")  # no error
+    f = tmp_path / "afile.txt"
+    f.write_text("hello\n")
+    assert _run(["sample", str(TAIL), "--n-runs", "2", "--out", str(f)]) == 1
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"flutterrisk sample: error: --out {str(f)!r} is an existing file that is not a "
+        "NetCDF run store; expected a run store to resume (a folder written by "
+        "'flutterrisk sample', or one NetCDF file) or a new path"]
+    assert f.read_text() == "hello\n"
 
 
 @pytest.mark.parametrize("command", ["sample", "fleet"])

@@ -5,6 +5,10 @@
 - ``--out FILE`` writes the data file (NetCDF); ``--json OUT`` the machine summary
   (``--json -``: to stdout, the human-readable text then goes to stderr).
   JSON goes through :mod:`flutterrisk.jsonio` (atomic, NaN/inf -> null).
+- Missing folders: the folder of ``--json OUT`` (and of ``--plot FILE``) must exist,
+  else exit 1 naming the missing directory, before anything runs (as a shell
+  redirection ``> dir/x.json`` does); ``--out`` (a run store, a NetCDF file, an
+  output or artifact folder) is created with its parent folders.
 - ``--subcase ID``: one subcase; default every subcase the command applies to.
 - Exit status: 0 ok; 1 input error (bad deck, bad value, unwritable path: one line
   on stderr naming the problem); 2 usage (unknown option, missing argument);
@@ -25,7 +29,8 @@ from typing import Any
 from flutterrisk.jsonio import write_json
 
 __all__ = ["EXIT_FAILED", "EXIT_INPUT", "EXIT_OK", "EXIT_USAGE", "DeprecatedAlias",
-           "UsageError", "add_json_option", "add_subcase_option", "emit_json", "epilog"]
+           "UsageError", "add_json_option", "add_subcase_option", "check_out_folder",
+           "emit_json", "epilog", "out_is_a_folder"]
 
 EXIT_OK = 0
 EXIT_INPUT = 1
@@ -34,6 +39,9 @@ EXIT_FAILED = 3
 
 #: attribute of the parsed arguments holding the real stdout when ``--json -``
 JSON_STREAM_ATTR = "_json_stream"
+#: attribute of the parsed arguments saying what an ``--out`` folder holds (set by the
+#: commands whose ``--out`` is a folder: :func:`out_is_a_folder`)
+OUT_FOLDER_ATTR = "_out_folder"
 
 
 class UsageError(Exception):
@@ -74,6 +82,7 @@ def epilog(failed: str | None = None, aliases: dict[str, str] | None = None) -> 
         lines += ["", "deprecated spellings (still accepted, with a warning):"]
         lines += [f"  {old:14s} -> {new}" for old, new in aliases.items()]
     lines += ["", "JSON: --json OUT writes atomically, NaN and infinities as null;",
+              "      OUT's folder must exist (it is not created: exit 1);",
               "      --json - prints it on stdout (the text then goes to stderr)."]
     return "\n".join(lines)
 
@@ -95,6 +104,35 @@ def add_subcase_option(parser: argparse.ArgumentParser, which: str) -> None:
     """``--subcase ID``, default every subcase (``which`` says which ones count)."""
     parser.add_argument("--subcase", type=int, default=None, metavar="ID",
                         help=f"only this subcase (default: every {which})")
+
+
+def out_is_a_folder(parser: argparse.ArgumentParser, holds: str) -> None:
+    """Declare that the command's ``--out`` is a folder; ``holds`` says what goes in it.
+
+    An ``--out`` naming an existing file is then refused before the command runs
+    (:func:`check_out_folder`), with what was expected.
+    """
+    parser.set_defaults(**{OUT_FOLDER_ATTR: holds})
+
+
+def check_out_folder(args: argparse.Namespace) -> None:
+    """Refuse an ``--out`` that names an existing file where a folder is expected.
+
+    Raises
+    ------
+    InputError
+        One line: the path, that it is a file, and what ``--out`` should be.
+    """
+    from flutterrisk.errors import InputError
+
+    holds = getattr(args, OUT_FOLDER_ATTR, None)
+    target = getattr(args, "out", None)
+    if holds is None or target is None:
+        return
+    p = Path(target)
+    if p.exists() and not p.is_dir():
+        raise InputError(f"--out {str(target)!r} is an existing file; expected a folder "
+                         f"for {holds} (an existing folder, or a new path: it is created)")
 
 
 def emit_json(args: argparse.Namespace, doc: Any) -> None:
