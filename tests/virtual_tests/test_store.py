@@ -177,13 +177,13 @@ def test_flush_writes_only_new_runs_and_keeps_few_parts(tmp_path, monkeypatch, c
     written O(log n) times, not O(n) as when the whole file was rewritten; the folder
     holds O(log n) parts."""
     written: list[int] = []
-    real = store_mod.write_atomic
+    real = store_mod.write_part
 
-    def counting(ds, path):
+    def counting(ds, folder, first, last):
         written.append(int(ds.sizes["run"]))
-        real(ds, path)
+        return real(ds, folder, first, last)
 
-    monkeypatch.setattr(store_mod, "write_atomic", counting)
+    monkeypatch.setattr(store_mod, "write_part", counting)
     t = store_mod._FAN_IN
     path = tmp_path / "s.nc"
     st = RunStore.open(path, IDENT, ["a", "b"], 2)
@@ -211,8 +211,25 @@ def test_flush_writes_only_new_runs_and_keeps_few_parts(tmp_path, monkeypatch, c
     np.testing.assert_array_equal(ds["natural_frequencies"].values[:, 1], 2.0 + np.arange(n))
     assert ds.attrs["deck_sha256"] == "x"
     xr.testing.assert_identical(open_store(path), ds)
+    st.close()
     again = RunStore.open(path, IDENT, ["a", "b"], 2)
     assert again.done == set(range(n)) and again.missing(n + 2) == [n, n + 1]
+
+
+def _ranges(folder: Path) -> list[str]:
+    """Names of the part files of ``folder`` without their checksum, sorted."""
+    names = []
+    for f in folder.iterdir():
+        m = re.fullmatch(r"(part-\d{6}-\d{6})-[0-9a-f]{32}\.nc", f.name)
+        assert m, f.name  # every part written now carries its checksum
+        assert f.name.endswith(f"-{store_mod._digest(f.read_bytes())}.nc")
+        names.append(m.group(1) + ".nc")
+    return sorted(names)
+
+
+def _part(folder: Path, first: int, last: int | None = None) -> Path:
+    (f,) = folder.glob(f"part-{first:06d}-{first if last is None else last:06d}-*.nc")
+    return f
 
 
 def test_interrupted_merge_and_stale_temp_files_are_ignored_then_removed(tmp_path) -> None:
@@ -221,23 +238,64 @@ def test_interrupted_merge_and_stale_temp_files_are_ignored_then_removed(tmp_pat
     for i0 in range(0, 16, 2):  # 8 flushes: merged into one part
         st.add(_results(range(i0, i0 + 2)))
         st.flush()
-    (merged,) = path.glob("part-*.nc")
-    assert merged.name == "part-000000-000007.nc"
+    st.close()
+    assert _ranges(path) == ["part-000000-000007.nc"]
     ref = load_store(path)
     # a kill between writing a merged part and deleting its sources leaves them behind
     src = RunStore.open(tmp_path / "other.nc", IDENT, ["a", "b"], 2)
     src.add(_results(range(2)))
     src.flush()
-    (leftover,) = (tmp_path / "other.nc").glob("part-*.nc")
-    os.replace(leftover, path / "part-000003-000003.nc")
+    leftover = _part(tmp_path / "other.nc", 0)
+    os.replace(leftover, path / leftover.name.replace("part-000000-000000", "part-000003-000003"))
     (path / ".part-000008-000008.nc.abcd.tmp").write_bytes(b"half a file")
     xr.testing.assert_identical(load_store(path), ref)
     st2 = RunStore.open(path, IDENT, ["a", "b"], 2)
-    assert sorted(f.name for f in path.iterdir()) == ["part-000000-000007.nc"]
+    assert sorted(f.name for f in path.iterdir()) == [_part(path, 0, 7).name]
     st2.add(_results(range(16, 18)))
     st2.flush()
     np.testing.assert_array_equal(load_store(path)["run"].values, np.arange(18))
-    assert (path / "part-000008-000008.nc").is_file()
+    assert _ranges(path) == ["part-000000-000007.nc", "part-000008-000008.nc"]
+
+
+def test_part_inside_another_with_runs_of_its_own_is_refused_not_dropped(tmp_path) -> None:
+    """A part whose flush range lies inside another's is dropped as a merge leftover only
+    when its runs are all in the other: two writers' parts of one range are refused."""
+    path = tmp_path / "s.nc"
+    with RunStore.open(path, IDENT, ["a", "b"], 2) as st:
+        st.add(_results(range(3)))
+        st.flush()
+    with RunStore.open(tmp_path / "o.nc", IDENT, ["a", "b"], 2) as other:
+        other.add(_results(range(3, 6)))  # other runs, the same flush number 0
+        other.flush()
+    f = _part(tmp_path / "o.nc", 0)
+    os.replace(f, path / f.name)
+    with pytest.raises(StoreError, match=r"overlap.*two writers"):
+        load_store(path)
+    with pytest.raises(StoreError, match="overlap"):
+        RunStore.open(path, IDENT, ["a", "b"], 2)
+    assert len(list(path.glob("part-*.nc"))) == 2  # nothing deleted
+
+
+def test_folder_of_earlier_version_without_checksums_reads_and_resumes(tmp_path) -> None:
+    """Parts named ``part-FFFFFF-LLLLLL.nc`` (no checksum, earlier versions) are read as
+    they are; new parts beside them carry their checksum."""
+    path = tmp_path / "s.nc"
+    with RunStore.open(path, IDENT, ["a", "b"], 2) as st:
+        for i0 in range(0, 9, 3):
+            st.add(_results(range(i0, i0 + 3)))
+            st.flush()
+    for f in path.glob("part-*.nc"):  # the same bytes, the names of earlier versions
+        f.rename(path / re.sub(r"-[0-9a-f]{32}\.nc$", ".nc", f.name))
+    assert sorted(f.name for f in path.iterdir()) == [
+        "part-000000-000000.nc", "part-000001-000001.nc", "part-000002-000002.nc"]
+    np.testing.assert_array_equal(load_store(path)["run"].values, np.arange(9))
+    with RunStore.open(path, IDENT, ["a", "b"], 2) as st:
+        assert st.missing(12) == [9, 10, 11]
+        st.add(_results(range(9, 12)))
+        st.flush()
+    assert re.fullmatch(r"part-000003-000003-[0-9a-f]{32}\.nc", _part(path, 3).name)
+    ds = load_store(path)
+    np.testing.assert_array_equal(ds["flutter_speed"].values, 100.0 + np.arange(12))
 
 
 def test_store_folder_appears_with_its_first_part(tmp_path, monkeypatch) -> None:
@@ -247,23 +305,24 @@ def test_store_folder_appears_with_its_first_part(tmp_path, monkeypatch) -> None
     st = RunStore.open(path, IDENT, ["a", "b"], 2)
     st.add(_results(range(3)))
 
-    def killed(ds, p):
-        Path(p).write_bytes(b"half a part")
+    def killed(ds, folder, first, last):
+        (Path(folder) / store_mod._part_name(first, last)).write_bytes(b"half a part")
         raise KeyboardInterrupt  # stands for the kill: nothing after this runs
 
-    monkeypatch.setattr(store_mod, "write_atomic", killed)
+    monkeypatch.setattr(store_mod, "write_part", killed)
     monkeypatch.setattr(store_mod.shutil, "rmtree", lambda *a, **k: None)  # killed: no cleanup
     with pytest.raises(KeyboardInterrupt):
         st.flush()
     monkeypatch.undo()
-    assert not path.exists() and len(list(tmp_path.glob(".s.nc.*"))) == 1
+    assert not path.exists() and len(list(tmp_path.glob(f".s.nc.*{store_mod._NEW_DIR}"))) == 1
     with pytest.raises(InputError, match="not found"):
         load_store(path)
+    st.close()
     st2 = RunStore.open(path, IDENT, ["a", "b"], 2)
-    assert st2.done == set() and not list(tmp_path.glob(".s.nc.*"))
+    assert st2.done == set() and not list(tmp_path.glob(f".s.nc.*{store_mod._NEW_DIR}"))
     st2.add(_results(range(3)))
     st2.flush()
-    assert sorted(f.name for f in path.iterdir()) == ["part-000000-000000.nc"]
+    assert _ranges(path) == ["part-000000-000000.nc"]
 
 
 def test_foreign_or_overlapping_parts_refused(tmp_path) -> None:
@@ -274,14 +333,17 @@ def test_foreign_or_overlapping_parts_refused(tmp_path) -> None:
     other = RunStore.open(tmp_path / "o.nc", {**IDENT, "seed": 9}, ["a", "b"], 2)
     other.add(_results(range(4, 8)))
     other.flush()
-    (f,) = (tmp_path / "o.nc").glob("part-*.nc")
-    os.replace(f, path / "part-000001-000001.nc")
-    with pytest.raises(StoreError, match=re.escape("part part-000000-000000.nc has seed = 0")):
+    st.close()
+    f = _part(tmp_path / "o.nc", 0)
+    f1 = path / f.name.replace("part-000000-000000", "part-000001-000001")
+    os.replace(f, f1)
+    f0 = _part(path, 0)
+    with pytest.raises(StoreError, match=re.escape(f"part {f0.name} has seed = 0")):
         load_store(path)
-    with pytest.raises(StoreError, match=r"\(part part-000001-000001.nc\).*seed"):
+    with pytest.raises(StoreError, match=re.escape(f"(part {f1.name})") + ".*seed"):
         RunStore.open(path, IDENT, ["a", "b"], 2)
-    os.replace(path / "part-000001-000001.nc", path / "part-000000-000003.nc")
-    (path / "part-000000-000000.nc").rename(path / "part-000002-000005.nc")
+    os.replace(f1, path / f1.name.replace("part-000001-000001", "part-000000-000003"))
+    f0.rename(path / f0.name.replace("part-000000-000000", "part-000002-000005"))
     with pytest.raises(StoreError, match="overlap"):
         load_store(path)
     junk = tmp_path / "folder"
@@ -318,7 +380,8 @@ def test_single_file_store_is_read_and_resumed_as_a_folder(tmp_path) -> None:
     st.add(_results(range(6, 9)))
     st.flush()
     assert f.is_dir()
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".single")]
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".single")] == [
+        ".single.nc.lock"]  # the writer lock stays (removing it would race)
     out = load_store(f)
     np.testing.assert_array_equal(out["run"].values, np.arange(9))
     np.testing.assert_array_equal(out["flutter_speed"].values, 100.0 + np.arange(9))

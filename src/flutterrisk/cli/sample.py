@@ -8,6 +8,7 @@ some runs failed (their reasons are in the store's ``reason`` variable).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -48,6 +49,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     par.add_argument("--workers", type=int, default=1, help="local worker processes")
     par.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                      help="Dask distributed scheduler address")
+    parser.add_argument("--wait-lock", type=float, nargs="?", const=math.inf, default=0.0,
+                        dest="wait_lock", metavar="SECONDS",
+                        help="when another process writes --out, wait for it to finish "
+                             "(up to SECONDS; without a value, as long as it takes) "
+                             "instead of refusing at once; the runs it wrote are then "
+                             "not computed again")
     parser.add_argument("--seed", type=int, default=0, help="experiment seed (default 0)")
     parser.add_argument("--chunk-size", type=int, default=None,
                         help="runs per atomic write of the store")
@@ -78,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     ds = sample_virtual_tests(
         args.model, n=args.n_runs, damage=args.damage, out=args.out, workers=args.workers,
         scheduler=args.scheduler, seed=args.seed, chunk_size=args.chunk_size,
-        progress=not args.no_progress, n_freq=args.n_freq,
+        progress=not args.no_progress, n_freq=args.n_freq, wait_lock=args.wait_lock,
     )
     s = summarize(ds)
     fs = s["flutter_speed"]

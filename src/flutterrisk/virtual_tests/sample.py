@@ -6,11 +6,19 @@ worker count or which runs were already finished. Rerunning with the same argume
 loads the store, computes only the missing indices and appends them; a store written
 for another deck, sampler or model-generator version, seed or damage option is
 refused (:class:`~flutterrisk.errors.StoreError`).
+
+One writer at a time: the store's writer lock is held from before the store is read
+until its last part is written, so a second ``sample`` on the same ``out`` is refused
+(or waits, ``wait_lock``) instead of computing the same runs and losing some. The
+dataset returned is read back from disk after the last write, so the counts printed are
+the runs on disk. An interrupt (SIGINT, or SIGTERM under the CLI) stops the workers and
+writes the runs finished so far before it propagates.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import sys
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -18,9 +26,9 @@ import numpy as np
 import xarray as xr
 
 from flutterrisk import __version__
-from flutterrisk.errors import InputError
+from flutterrisk.errors import InputError, StoreError
 from flutterrisk.virtual_tests.runner import run_batch
-from flutterrisk.virtual_tests.store import RunResult, RunStore
+from flutterrisk.virtual_tests.store import RunResult, RunStore, load_store
 
 #: version of the sampling scheme (random-field model, damage model, chain settings);
 #: bump when the meaning of (seed, index) -> variant changes.
@@ -64,6 +72,7 @@ def sample_virtual_tests(
     progress: bool = True,
     evaluator: Evaluator | None = None,
     n_freq: int = 8,
+    wait_lock: float = 0.0,
     **evaluator_options: Any,
 ) -> xr.Dataset:
     """Run (or resume) ``n`` virtual tests and return the run store's dataset.
@@ -99,6 +108,10 @@ def sample_virtual_tests(
         on ``model``.
     n_freq : int
         Natural frequencies kept per run.
+    wait_lock : float
+        Seconds to wait when another process writes ``out`` (0: refuse at once with
+        :class:`~flutterrisk.errors.StoreError`; ``math.inf``: wait as long as it
+        takes). The wait is announced on stderr when ``progress`` is on.
     **evaluator_options
         Passed to the default evaluator.
     """
@@ -125,21 +138,45 @@ def sample_virtual_tests(
         "damage": str(damage),
         "title": "flutterrisk virtual tests (structural variants through the flutter chain)",
     }
-    store = RunStore.open(out, attrs, evaluator.feature_names, evaluator.n_freq)
-    store.attrs["n_requested"] = max(int(n), int(store.attrs.get("n_requested", 0) or 0))
-    store.attrs["last_update"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-    todo = store.missing(int(n))
 
-    def flush(chunk: list[RunResult]) -> None:
-        store.add(chunk)
+    def tell(msg: str) -> None:
+        if progress:
+            print(msg, file=sys.stderr, flush=True)
+
+    with RunStore.open(out, attrs, evaluator.feature_names, evaluator.n_freq,
+                       wait_lock=wait_lock, on_wait=tell) as store:
+        store.attrs["n_requested"] = max(int(n), int(store.attrs.get("n_requested", 0) or 0))
+        store.attrs["last_update"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+        todo = store.missing(int(n))
+
+        def flush(chunk: list[RunResult]) -> None:
+            store.add(chunk)
+            store.flush()
+
+        try:
+            if todo:
+                run_batch(evaluator, todo, len(evaluator.feature_names), workers=workers,
+                          scheduler=scheduler, chunk_size=chunk_size, on_chunk=flush,
+                          progress=progress, desc=f"virtual tests -> {Path(out).name}")
+        except KeyboardInterrupt:
+            store.flush()  # runs of a chunk whose write the interrupt cut short
+            raise
         store.flush()
+        ds = load_store(out)  # what is on disk, not what this process believes
+    _check_on_disk(ds, int(n), out)
+    return ds
 
-    if todo:
-        run_batch(evaluator, todo, len(evaluator.feature_names), workers=workers,
-                  scheduler=scheduler, chunk_size=chunk_size, on_chunk=flush,
-                  progress=progress, desc=f"virtual tests -> {Path(out).name}")
-    store.flush()
-    return store.dataset()
+
+def _check_on_disk(ds: xr.Dataset, n: int, out: str | Path) -> None:
+    """Raise if runs ``0..n-1`` are not all in the store read back from disk."""
+    have = set(np.asarray(ds["run"].values, dtype=np.int64).tolist())
+    lost = [i for i in range(n) if i not in have]
+    if lost:
+        shown = ", ".join(map(str, lost[:10])) + (", ..." if len(lost) > 10 else "")
+        raise StoreError(
+            f"run store {str(out)!r} holds {n - len(lost)} of the {n} runs asked for after "
+            f"writing: runs {shown} are missing on disk (did another program write or "
+            "delete its parts?); rerun the same command to compute them")
 
 
 def summarize(ds: xr.Dataset) -> dict[str, Any]:

@@ -36,8 +36,15 @@ Attributes hold the identity of the experiment (``deck_sha256``, ``sampler_versi
 On disk
 -------
 A store is a **folder** (its name is whatever the user gave, e.g. ``runs.nc``) of
-self-describing NetCDF4 (h5netcdf) *parts* ``part-FFFFFF-LLLLLL.nc``, each holding the
-runs of flushes ``F..L`` with the full attributes. A flush writes only its new runs as
+self-describing NetCDF4 (h5netcdf) *parts* ``part-FFFFFF-LLLLLL-<sha256>.nc``, each
+holding the runs of flushes ``F..L`` with the full attributes; ``<sha256>`` is the first
+32 hex digits of the SHA-256 of the part's bytes (``sha256sum`` shows it). The name is
+therefore unique to the content (two writers never produce the same name, and a part is
+linked into place with :func:`os.link`, which never overwrites), and every read checks
+it: a part changed on disk after it was written (a flipped bit anywhere: data, strings,
+attributes or HDF5 metadata) is refused and named, with the way to recover (delete the
+part; the resume recomputes its runs). Parts named ``part-FFFFFF-LLLLLL.nc`` by earlier
+versions carry no checksum and are read as they are. A flush writes only its new runs as
 one part, so a flush costs O(chunk), not O(runs so far) as when the whole file was
 rewritten each time (O(n^2) for a run). To keep the number of files small (a resume
 reads them all), parts are merged size-tiered, as in a log-structured merge tree: when
@@ -48,13 +55,22 @@ than ``T``, so there are at most about ``(T - 1) log_T(n / chunk) + T`` parts (2
 each run is rewritten about ``log_T(n / chunk)`` times in all, against ``n / (2 chunk)``
 times when the whole file was rewritten (``benchmarks/bench_store.py`` measures it).
 
-Every file is written atomically (temporary file in the folder, fsync, :func:`os.replace`,
-fsync of the folder), so a SIGKILL at any moment leaves complete parts only; the folder
+One writer at a time: :meth:`RunStore.open` takes an exclusive lock
+(:func:`fcntl.flock`) on the file ``.<name>.lock`` beside the store and holds it until
+:meth:`RunStore.close`; a second writer is refused with the holder's PID and host, or
+waits for it (``wait_lock``). The kernel drops the lock when the holder dies, so a
+killed writer leaves no stale lock. Readers (:func:`load_store`) take no lock: they see
+complete parts only, and read again when a concurrent merge deleted a part under them.
+
+Every file is written atomically (temporary file in the folder, fsync, link or
+:func:`os.replace`, fsync of the folder), so a SIGKILL at any moment leaves complete
+parts only; the folder
 itself appears with its first part complete (built in a temporary folder beside it,
 then renamed). A merge
 writes the merged part before deleting its sources; a part whose flush range lies
-inside another's is the leftover of an interrupted merge and is ignored (and deleted by
-the next writer). Runs are keyed by index: a run present twice is read once.
+inside another's and whose runs are all in it is the leftover of an interrupted merge
+and is ignored (and deleted by the next writer). Runs are keyed by index: a run present
+twice is read once.
 
 NetCDF parts rather than zarr: a zarr append (``to_zarr(append_dim="run")``) resizes
 each array in turn, so a kill in the middle leaves arrays of different lengths; the
@@ -70,12 +86,19 @@ into a folder first (the file becomes the first part; crash-safe, see
 from __future__ import annotations
 
 import contextlib
+import datetime as _dt
+import errno
 import glob
+import hashlib
+import io
 import os
 import re
 import shutil
+import socket
 import tempfile
-from collections.abc import Iterable, Mapping, Sequence
+import time
+import warnings
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -127,8 +150,11 @@ class RunResult:
         return cls(index, f, status="failed", reason=reason, elapsed=elapsed)
 
 
-#: file names of the parts of a store folder: flush range ``first``-``last``
-_PART_RE = re.compile(r"^part-(\d{6,})-(\d{6,})\.nc$")
+#: file names of the parts of a store folder: flush range ``first``-``last`` and the
+#: SHA-256 prefix of the content (absent in the parts of earlier versions)
+_PART_RE = re.compile(r"^part-(\d{6,})-(\d{6,})(?:-([0-9a-f]{32}))?\.nc$")
+#: hex digits of the SHA-256 kept in a part's name (128 bits)
+_DIGEST_LEN = 32
 #: suffix of the temporary folder in which a new store folder gets its first part
 _NEW_DIR = ".new-store.tmp"
 #: size-tiered merging: the newest _FAN_IN parts are merged into one when the oldest of
@@ -136,8 +162,121 @@ _NEW_DIR = ".new-store.tmp"
 _FAN_IN = 8
 
 
-def _part_name(first: int, last: int) -> str:
-    return f"part-{first:06d}-{last:06d}.nc"
+def _part_name(first: int, last: int, digest: str | None = None) -> str:
+    """File name of a part (``digest`` None: the unchecked name of earlier versions)."""
+    tail = "" if digest is None else f"-{digest[:_DIGEST_LEN]}"
+    return f"part-{first:06d}-{last:06d}{tail}.nc"
+
+
+def _digest(data: bytes) -> str:
+    """The part-name checksum of a part's bytes (SHA-256 prefix, hex)."""
+    return hashlib.sha256(data).hexdigest()[:_DIGEST_LEN]
+
+
+def _lock_path(store: Path) -> Path:
+    """The writer-lock file of ``store``: ``.<name>.lock`` beside it (the folder itself
+    appears only with its first part, and a single-file store has no folder)."""
+    return store.parent / f".{store.name}.lock"
+
+
+class StoreLock:
+    """Exclusive writer lock of a run store (:func:`fcntl.flock` on ``.<name>.lock``).
+
+    The holder writes its PID, host and start time into the lock file, so that a
+    refused writer can say who holds it. The kernel releases the lock when the holder
+    exits or is killed, so a stale lock file is harmless.
+
+    Parameters
+    ----------
+    store : Path
+        The store (folder or file; need not exist yet).
+    wait : float
+        Seconds to wait for another writer to finish (0: refuse at once,
+        ``math.inf``: wait as long as it takes).
+    on_wait : callable(str), optional
+        Called once with a message when the lock is held by another process and
+        ``wait > 0``.
+
+    Raises
+    ------
+    StoreError
+        If another process holds the lock (after ``wait`` seconds).
+    """
+
+    #: seconds between attempts while waiting
+    poll = 0.2
+
+    def __init__(self, store: Path, wait: float = 0.0,
+                 on_wait: Callable[[str], None] | None = None) -> None:
+        if not (wait >= 0):
+            raise InputError(f"wait_lock must be >= 0 seconds, got {wait!r}")
+        self.store = Path(store)
+        self.path = _lock_path(self.store)
+        self._fh: Any = None
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not POSIX
+            warnings.warn(f"no file locking on this platform: nothing stops two writers "
+                          f"of {str(self.store)!r}", RuntimeWarning, stacklevel=3)
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fh = open(self.path, "a+", encoding="utf-8")  # held until release()
+        t0, told = time.monotonic(), False
+        while True:
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                holder = self._holder()
+                if time.monotonic() - t0 >= wait:
+                    fh.close()
+                    waited = f" after waiting {wait:g} s" if wait else ""
+                    hint = ("wait for it to finish, or give --wait-lock to wait for it"
+                            if not wait else "wait longer (--wait-lock without a value "
+                            "waits as long as it takes)")
+                    raise StoreError(
+                        f"run store {str(self.store)!r} is being written by another "
+                        f"process ({holder}){waited}: one writer at a time; {hint}, or "
+                        "use another --out") from None
+                if not told and on_wait is not None:
+                    on_wait(f"run store {str(self.store)!r} is being written by another "
+                            f"process ({holder}); waiting for it to finish")
+                    told = True
+                time.sleep(self.poll)
+            except OSError as exc:  # a file system without flock (some network mounts)
+                if exc.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS):
+                    fh.close()
+                    raise
+                warnings.warn(f"cannot lock {str(self.path)!r} ({exc.strerror}): nothing "
+                              "stops two writers of this store", RuntimeWarning,
+                              stacklevel=3)
+                break
+        fh.seek(0)
+        fh.truncate()
+        started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+        fh.write(f"pid {os.getpid()} on {socket.gethostname()} since {started}\n")
+        fh.flush()
+        self._fh = fh
+
+    def _holder(self) -> str:
+        try:
+            text = self.path.read_text(encoding="utf-8").strip()
+        except OSError:
+            text = ""
+        return text or "PID unknown"
+
+    @property
+    def held(self) -> bool:
+        """Whether this object holds the lock."""
+        return self._fh is not None
+
+    def release(self) -> None:
+        """Release the lock (idempotent)."""
+        fh, self._fh = self._fh, None
+        if fh is not None:
+            with contextlib.suppress(OSError):
+                fh.truncate(0)
+            fh.close()  # closing the descriptor drops the flock
 
 
 @dataclass
@@ -157,12 +296,15 @@ class _Part:
 class RunStore:
     """Finished runs of one experiment, backed by a store folder of NetCDF parts.
 
-    Use :meth:`open` (creates or resumes).
+    Use :meth:`open` (creates or resumes, and takes the store's writer lock) and
+    :meth:`close` (releases it), or ``with RunStore.open(...) as store:``.
     """
 
     def __init__(self, path: Path, attrs: dict[str, Any], feature_names: Sequence[str],
-                 n_freq: int, parts: Sequence[_Part] = (), single_file: bool = False) -> None:
+                 n_freq: int, parts: Sequence[_Part] = (), single_file: bool = False,
+                 lock: StoreLock | None = None) -> None:
         self.path = Path(path)
+        self._lock = lock
         self.attrs = dict(attrs)
         self.feature_names = list(feature_names)
         self.n_freq = int(n_freq)
@@ -175,31 +317,52 @@ class RunStore:
     # ------------------------------------------------------------------ opening
     @classmethod
     def open(cls, path: str | Path, attrs: Mapping[str, Any], feature_names: Sequence[str],
-             n_freq: int) -> RunStore:
+             n_freq: int, *, wait_lock: float = 0.0,
+             on_wait: Callable[[str], None] | None = None) -> RunStore:
         """Create a new store or resume an existing one with the same identity.
 
         ``path`` is a store folder (created on the first flush), or a single-file store
         of an earlier version / :func:`compact_store` (converted to a folder on the first
-        flush that adds runs).
+        flush that adds runs). The store's writer lock (:class:`StoreLock`) is taken
+        before anything is read and held until :meth:`close`.
+
+        Parameters
+        ----------
+        wait_lock : float
+            Seconds to wait for another writer of the store to finish (0: refuse at
+            once; ``math.inf``: wait as long as it takes).
+        on_wait : callable(str), optional
+            Told once, with a message naming the holder, when the wait begins.
 
         Raises
         ------
         StoreError
-            If the path exists but is not a run store, or was written for a different
-            deck, sampler/model generator version, seed or damage option.
+            If another process writes the store, the path exists but is not a run store
+            (or a part of it is corrupt), or it was written for a different deck,
+            sampler/model generator version, seed or damage option.
         """
         p = Path(path)
         for k in IDENTITY_KEYS:
             if k not in attrs:
                 raise InputError(f"store attrs lack the identity key {k!r}")
+        lock = StoreLock(p, wait_lock, on_wait)
+        try:
+            return cls._open_locked(p, attrs, feature_names, n_freq, lock)
+        except BaseException:
+            lock.release()
+            raise
+
+    @classmethod
+    def _open_locked(cls, p: Path, attrs: Mapping[str, Any], feature_names: Sequence[str],
+                     n_freq: int, lock: StoreLock) -> RunStore:
         _recover(p)
         if not p.exists():
-            return cls(p, dict(attrs), feature_names, n_freq)
+            return cls(p, dict(attrs), feature_names, n_freq, lock=lock)
         if p.is_dir():
-            _remove_leftovers(p)
-            parts = _read_parts(p)
+            parts, leftovers = _read_parts(p)
+            _remove_leftovers(p, leftovers)
             if not parts:
-                return cls(p, dict(attrs), feature_names, n_freq)
+                return cls(p, dict(attrs), feature_names, n_freq, lock=lock)
             single = False
         else:
             parts = [_Part(0, 0, _read_nc(p), p)]
@@ -216,7 +379,18 @@ class RunStore:
         if int(ds.sizes.get("mode", 0)) != int(n_freq):
             raise StoreError(f"refusing to append to {str(p)!r}: it keeps "
                              f"{ds.sizes.get('mode', 0)} natural frequencies, not {n_freq}")
-        return cls(p, {**ds.attrs, **attrs}, feature_names, n_freq, parts, single)
+        return cls(p, {**ds.attrs, **attrs}, feature_names, n_freq, parts, single, lock)
+
+    def close(self) -> None:
+        """Release the writer lock (pending runs are not written: :meth:`flush` first)."""
+        if self._lock is not None:
+            self._lock.release()
+
+    def __enter__(self) -> RunStore:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     # ------------------------------------------------------------------ content
     @property
@@ -323,9 +497,11 @@ class RunStore:
         """
         if not self._pending and self._parts:
             return
+        if self._lock is not None and not self._lock.held:
+            raise StoreError(f"run store {str(self.path)!r} was closed: open it again "
+                             "to write")
         if self._single_file:
-            _convert_single_file(self.path)
-            self._parts[0].path = self.path / _part_name(0, 0)
+            self._parts[0].path = _convert_single_file(self.path)
             self._single_file = False
         ds = self._to_dataset(self._pending)
         ds.attrs = _attrs(self.attrs)
@@ -350,22 +526,21 @@ class RunStore:
             self._parts[-_FAN_IN:] = [merged]
 
     def _write(self, part: _Part) -> None:
-        name = _part_name(part.first, part.last)
         if not self.path.exists():
             # the folder appears with its first part complete: built aside, renamed
             self.path.parent.mkdir(parents=True, exist_ok=True)
             tmpdir = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=_NEW_DIR,
                                            dir=self.path.parent))
             try:
-                write_atomic(part.ds, tmpdir / name)
-                os.rename(tmpdir, self.path)
+                name = write_part(part.ds, tmpdir, part.first, part.last).name
+                os.rename(tmpdir, self.path)  # refused if the folder appeared meanwhile
             finally:
                 if tmpdir.exists():
                     shutil.rmtree(tmpdir, ignore_errors=True)
             _fsync_dir(self.path.parent)
+            part.path = self.path / name
         else:
-            write_atomic(part.ds, self.path / name)
-        part.path = self.path / name
+            part.path = write_part(part.ds, self.path, part.first, part.last)
 
 
 def _attr(v: Any) -> Any:
@@ -392,61 +567,149 @@ def _fsync_dir(path: Path) -> None:
             os.close(dfd)
 
 
-def write_atomic(ds: xr.Dataset, path: str | Path) -> None:
-    """Write ``ds`` to ``path`` (NetCDF4 via h5netcdf) so that readers never see a
-    partial file: temp file in the same folder, fsync, :func:`os.replace`, fsync dir."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+@contextlib.contextmanager
+def _temp_netcdf(ds: xr.Dataset, folder: Path, name: str) -> Iterator[Path]:
+    """``ds`` written (NetCDF4 via h5netcdf) and fsync'ed as a temporary file
+    ``.<name>.*.tmp`` in ``folder``; deleted on exit unless moved away."""
+    folder.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=folder)
     os.close(fd)
     try:
         ds.to_netcdf(tmp, engine="h5netcdf")
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
-        os.replace(tmp, p)
-        _fsync_dir(p.parent)
+        yield Path(tmp)
     finally:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
 
 
+def write_atomic(ds: xr.Dataset, path: str | Path) -> None:
+    """Write ``ds`` to ``path`` (NetCDF4 via h5netcdf) so that readers never see a
+    partial file: temp file in the same folder, fsync, :func:`os.replace`, fsync dir.
+    An existing ``path`` is replaced (store parts use :func:`write_part`, which never
+    replaces)."""
+    p = Path(path)
+    with _temp_netcdf(ds, p.parent, p.name) as tmp:
+        os.replace(tmp, p)
+        _fsync_dir(p.parent)
+
+
+def write_part(ds: xr.Dataset, folder: Path, first: int, last: int) -> Path:
+    """Write ``ds`` as the part of flushes ``first..last`` in ``folder``, atomically.
+
+    The part is named after its content (:func:`_part_name` with the SHA-256 prefix of
+    its bytes) and linked into place with :func:`os.link`, which fails rather than
+    replace an existing file, so no part can overwrite another. A file system without
+    hard links gets :func:`os.rename` after a check that the name is free.
+
+    Returns
+    -------
+    Path
+        The part's path.
+    """
+    with _temp_netcdf(ds, folder, _part_name(first, last)) as tmp:
+        dst = folder / _part_name(first, last, _digest(tmp.read_bytes()))
+        try:
+            os.link(tmp, dst)
+        except FileExistsError:
+            pass  # the same bytes under the same name: already there
+        except OSError as exc:
+            if exc.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.EXDEV, errno.EMLINK):
+                raise
+            if not dst.exists():
+                os.rename(tmp, dst)
+        _fsync_dir(folder)
+    return dst
+
+
 # ---------------------------------------------------------------------- reading
-def _read_nc(path: Path) -> xr.Dataset:
+def _read_nc(path: Path, digest: str | None = None, store: Path | None = None) -> xr.Dataset:
+    """Read one NetCDF file of a store; with ``digest``, check its bytes first.
+
+    A missing file raises :class:`FileNotFoundError` (a concurrent merge may have
+    deleted it: the caller lists the folder again).
+    """
+    where = f"run store {str(store)!r}: part {path.name}" if store is not None else \
+        repr(str(path))
+    hint = ("; delete that part and rerun the same 'flutterrisk sample' command (the "
+            "resume recomputes its runs)") if store is not None else ""
     try:
-        with xr.open_dataset(path, engine="h5netcdf") as ds:
-            out = ds.load()
+        if digest is None:
+            with xr.open_dataset(path, engine="h5netcdf") as ds:
+                out = ds.load()
+        else:
+            data = path.read_bytes()
+            have = _digest(data)
+            if have != digest:
+                raise StoreError(
+                    f"{where} is corrupt: the SHA-256 of its bytes begins {have[:12]}, its "
+                    f"name says {digest[:12]} (the file changed after it was written)"
+                    f"{hint}")
+            with xr.open_dataset(io.BytesIO(data), engine="h5netcdf") as ds:
+                out = ds.load()
+    except (StoreError, FileNotFoundError):
+        raise
     except Exception as exc:
-        raise StoreError(f"{str(path)!r} is not a readable run store: {exc}") from exc
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise StoreError(f"{where} is not a readable run store: {msg}{hint}") from exc
     if "flutter_speed" not in out or "run" not in out.dims:
-        raise StoreError(f"{str(path)!r} is a NetCDF file but not a run store")
+        raise StoreError(f"{where} is a NetCDF file but not a run store")
     return out
 
 
-def _part_files(folder: Path) -> list[tuple[int, int, Path]]:
-    """Part files of a store folder, leftovers of interrupted merges left out."""
+def _part_files(folder: Path) -> list[tuple[int, int, Path, str | None]]:
+    """``(first, last, path, digest)`` of the part files of a store folder, sorted by
+    flush range (the widest first among those starting at one flush)."""
     found = []
     for f in folder.iterdir():
         m = _PART_RE.match(f.name)
         if m and f.is_file():
-            found.append((int(m.group(1)), int(m.group(2)), f))
-    found.sort(key=lambda t: (t[0], -t[1]))
-    keep: list[tuple[int, int, Path]] = []
-    for first, last, f in found:
-        if keep and last <= keep[-1][1]:
-            continue  # inside an earlier (merged) part: its sources were not deleted yet
-        if keep and first <= keep[-1][1]:
-            raise StoreError(f"store {str(folder)!r}: parts {keep[-1][2].name} and {f.name} "
-                             "overlap; the folder was not written by one RunStore")
-        keep.append((first, last, f))
-    return keep
+            found.append((int(m.group(1)), int(m.group(2)), f, m.group(3)))
+    found.sort(key=lambda t: (t[0], -t[1], t[2].name))
+    return found
 
 
-def _read_parts(folder: Path) -> list[_Part]:
-    files = _part_files(folder)
-    if not files and any(not f.name.startswith(".") for f in folder.iterdir()):
-        raise StoreError(f"{str(folder)!r} is a folder but not a run store "
-                         "(no part-*.nc files)")
-    return [_Part(first, last, _read_nc(f), f) for first, last, f in files]
+def _read_parts(folder: Path, tries: int = 5) -> tuple[list[_Part], list[Path]]:
+    """The parts of a store folder, and the leftovers of interrupted merges.
+
+    A part whose flush range lies inside another's is a merge's source that was not
+    deleted yet when its runs are all in the other (it is then left out); any other
+    overlap means two writers wrote the folder at once and is refused.
+    """
+    for attempt in range(tries):
+        files = _part_files(folder)
+        if not files and any(not f.name.startswith(".") for f in folder.iterdir()):
+            raise StoreError(f"{str(folder)!r} is a folder but not a run store "
+                             "(no part-*.nc files)")
+        try:
+            return _sort_parts(folder, [_Part(first, last, _read_nc(f, dig, folder), f)
+                                        for first, last, f, dig in files])
+        except FileNotFoundError:  # a writer's merge deleted a part meanwhile
+            if attempt == tries - 1:
+                raise
+            time.sleep(0.05 * (attempt + 1))
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _sort_parts(folder: Path, parts: Sequence[_Part]) -> tuple[list[_Part], list[Path]]:
+    keep: list[_Part] = []
+    leftovers: list[Path] = []
+    for part in parts:  # sorted by (first, -last)
+        if keep and part.last <= keep[-1].last:
+            runs = set(part.ds["run"].values.tolist())
+            if runs <= set(keep[-1].ds["run"].values.tolist()):
+                assert part.path is not None
+                leftovers.append(part.path)
+                continue
+        if keep and part.first <= keep[-1].last:
+            a = keep[-1].path.name if keep[-1].path is not None else "?"
+            b = part.path.name if part.path is not None else "?"
+            raise StoreError(f"store {str(folder)!r}: parts {a} and {b} overlap; the folder "
+                             "was not written by one RunStore (two writers at once, on a "
+                             "file system without locks?)")
+        keep.append(part)
+    return keep, leftovers
 
 
 def _check_identity(ds: xr.Dataset, attrs: Mapping[str, Any], store: Path,
@@ -479,11 +742,13 @@ def _legacy_paths(p: Path) -> tuple[Path, Path]:
     return p.parent / f".{p.name}.single-file", p.parent / f".{p.name}.folder-tmp"
 
 
-def _convert_single_file(p: Path) -> None:
-    """Turn the single-file store ``p`` into a store folder whose first part it is.
+def _convert_single_file(p: Path) -> Path:
+    """Turn the single-file store ``p`` into a store folder whose first part it is;
+    returns the part's path.
 
     Crash-safe: (1) the folder is built complete beside ``p`` (a hard link or copy of
-    the file as ``part-000000-000000.nc``, fsync'ed); (2) ``p`` is renamed to a backup;
+    the file as ``part-000000-000000-<sha256>.nc``, fsync'ed; its checksum protects it
+    from then on); (2) ``p`` is renamed to a backup;
     (3) the folder is renamed to ``p``; (4) the backup is deleted. A kill after (2)
     leaves no ``p`` but the backup and the complete folder: readers read the backup and
     the next writer finishes the move (:func:`_recover`).
@@ -492,7 +757,7 @@ def _convert_single_file(p: Path) -> None:
     if tmpdir.exists():
         shutil.rmtree(tmpdir)
     tmpdir.mkdir()
-    dst = tmpdir / _part_name(0, 0)
+    dst = tmpdir / _part_name(0, 0, _digest(p.read_bytes()))
     try:
         os.link(p, dst)
     except OSError:
@@ -506,6 +771,7 @@ def _convert_single_file(p: Path) -> None:
     _fsync_dir(p.parent)
     os.unlink(backup)
     _fsync_dir(p.parent)
+    return p / dst.name
 
 
 def _recover(p: Path) -> None:
@@ -516,7 +782,7 @@ def _recover(p: Path) -> None:
             shutil.rmtree(d, ignore_errors=True)
     backup, tmpdir = _legacy_paths(p)
     if not p.exists() and backup.exists():
-        if tmpdir.is_dir() and (tmpdir / _part_name(0, 0)).exists():
+        if tmpdir.is_dir() and _part_files(tmpdir):
             os.rename(tmpdir, p)
             os.unlink(backup)
         else:
@@ -528,14 +794,13 @@ def _recover(p: Path) -> None:
         shutil.rmtree(tmpdir)
 
 
-def _remove_leftovers(folder: Path) -> None:
-    """Delete temporary files of killed writes and sources of interrupted merges."""
-    keep = {f for _, _, f in _part_files(folder)}
-    for f in folder.iterdir():
-        if (f.name.startswith(".part-") and f.name.endswith(".tmp")) or (
-                _PART_RE.match(f.name) and f not in keep):
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(f)
+def _remove_leftovers(folder: Path, leftovers: Iterable[Path]) -> None:
+    """Delete temporary files of killed writes and sources of interrupted merges (by
+    the writer, which holds the lock)."""
+    for f in [*leftovers, *(f for f in folder.iterdir()
+                            if f.name.startswith(".part-") and f.name.endswith(".tmp"))]:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(f)
 
 
 def load_store(path: str | Path) -> xr.Dataset:
@@ -556,7 +821,7 @@ def load_store(path: str | Path) -> xr.Dataset:
         raise InputError(f"run store {str(path)!r} not found")
     if not p.is_dir():
         return _read_nc(p)
-    parts = _read_parts(p)
+    parts, _ = _read_parts(p)
     if not parts:
         raise StoreError(f"run store {str(p)!r} is an empty folder")
     newest = parts[-1].ds.attrs
