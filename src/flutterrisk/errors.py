@@ -67,3 +67,21 @@ class TrackingWarning(UserWarning):
 
 class DeckWarning(UserWarning):
     """A deck runs but probably does not model what was meant (the message says why)."""
+
+
+class Terminated(SystemExit):
+    """The process got SIGTERM while running a batch of virtual tests.
+
+    Raised in the main thread by the handler that :func:`flutterrisk.virtual_tests.runner.
+    run_batch` installs, so that the workers are stopped and the finished runs written
+    before the process ends. A :class:`SystemExit` with status 143 (128 + SIGTERM): not
+    caught as an error, and a script that does not catch it exits as a shell expects
+    after SIGTERM, without a traceback.
+    """
+
+    def __init__(self, message: str = "SIGTERM") -> None:
+        super().__init__(143)
+        self.message = message
+
+    def __str__(self) -> str:
+        return self.message

@@ -50,11 +50,13 @@ def expected_speed(seed: int, index: int) -> float:
     return float(min(300.0 * (1 + 0.06 * z[0]), 330.0 * (1 + 0.01 * z[1])))
 
 
-if __name__ == "__main__":  # used by the SIGKILL test
+if __name__ == "__main__":  # used by the SIGKILL and two-writer tests
     import sys
 
     from flutterrisk.virtual_tests.sample import sample_virtual_tests
 
     out, n = sys.argv[1], int(sys.argv[2])
+    delay = float(sys.argv[3]) if len(sys.argv) > 3 else 0.02
+    workers = int(sys.argv[4]) if len(sys.argv) > 4 else 1
     sample_virtual_tests(n=n, out=out, seed=5, chunk_size=4, progress=False,
-                         evaluator=ToyEvaluator(seed=5, delay=0.02))
+                         workers=workers, evaluator=ToyEvaluator(seed=5, delay=delay))

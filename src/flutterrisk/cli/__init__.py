@@ -29,7 +29,10 @@ from collections.abc import Sequence
 
 from flutterrisk import __version__
 from flutterrisk.cli.common import EXIT_INPUT, JSON_STREAM_ATTR, UsageError
-from flutterrisk.errors import FlutterRiskError
+from flutterrisk.errors import FlutterRiskError, Terminated
+
+#: exit statuses of a command stopped by SIGINT / SIGTERM (128 + the signal number)
+EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 
 #: command name -> module name below ``flutterrisk.cli``
 COMMANDS: dict[str, str] = {
@@ -91,7 +94,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``flutterrisk`` console script; returns the exit status.
 
     Usage errors raise ``SystemExit(2)`` (argparse); input errors print one line
-    ``flutterrisk COMMAND: error: ...`` on stderr and return 1.
+    ``flutterrisk COMMAND: error: ...`` on stderr and return 1. A command stopped by
+    Ctrl-C (or by SIGTERM while it runs workers, see
+    :func:`flutterrisk.virtual_tests.runner.terminate_as_interrupt`) prints one line
+    and returns 130 (143).
     """
     from flutterrisk.jsonio import check_writable
 
@@ -125,6 +131,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"flutterrisk {args.command}: error:{where} {exc.strerror or exc}",
               file=sys.stderr)
         return EXIT_INPUT
+    except (KeyboardInterrupt, Terminated) as exc:  # the workers are stopped by now
+        term = isinstance(exc, Terminated)
+        print(f"flutterrisk {args.command}: stopped by {'SIGTERM' if term else 'SIGINT'}",
+              file=sys.stderr)
+        return EXIT_SIGTERM if term else EXIT_SIGINT
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -77,16 +77,21 @@ def finalize(args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run or resume the virtual tests and print a summary (exit 3 if runs failed)."""
-    from flutterrisk.errors import InputError
+    from flutterrisk.errors import InputError, Terminated
     from flutterrisk.virtual_tests.sample import sample_virtual_tests, summarize
 
     if not args.model.is_file():
         raise InputError(f"MODEL {str(args.model)!r}: deck not found")
-    ds = sample_virtual_tests(
-        args.model, n=args.n_runs, damage=args.damage, out=args.out, workers=args.workers,
-        scheduler=args.scheduler, seed=args.seed, chunk_size=args.chunk_size,
-        progress=not args.no_progress, n_freq=args.n_freq, wait_lock=args.wait_lock,
-    )
+    try:
+        ds = sample_virtual_tests(
+            args.model, n=args.n_runs, damage=args.damage, out=args.out,
+            workers=args.workers, scheduler=args.scheduler, seed=args.seed,
+            chunk_size=args.chunk_size, progress=not args.no_progress, n_freq=args.n_freq,
+            wait_lock=args.wait_lock,
+        )
+    except (KeyboardInterrupt, Terminated):
+        _tell_stored(args.out)
+        raise
     s = summarize(ds)
     fs = s["flutter_speed"]
     print(f"{args.out}: {s['n_runs']} runs ({s['n_ok']} ok, {s['n_no_flutter']} without "
@@ -104,3 +109,16 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return EXIT_FAILED
     return 0
+
+
+def _tell_stored(out: Path) -> None:
+    """After an interrupt: how many runs the store holds, and how to go on."""
+    from flutterrisk.errors import FlutterRiskError
+    from flutterrisk.virtual_tests.store import load_store
+
+    try:
+        n = int(load_store(out).sizes["run"])
+    except FlutterRiskError:
+        n = 0
+    print(f"{out}: {n} finished runs on disk; rerun the same command to compute the rest",
+          file=sys.stderr)

@@ -9,20 +9,104 @@ on.
 The evaluation function must be picklable (a module-level function or an instance of
 a module-level class); it should build heavy state (decks, FE model, AIC cache) lazily
 once per worker process, see :class:`flutterrisk.virtual_tests.tail.TailEvaluator`.
+
+Workers never outlive the batch's process:
+
+- SIGINT, and SIGTERM (turned into :class:`~flutterrisk.errors.Terminated` while a
+  batch runs in the main thread, when no handler of the caller's is installed), stop
+  the workers (joblib's abort kills them) and hand the results finished so far to
+  ``on_chunk`` before the interrupt propagates;
+- after a SIGKILL of the parent, which runs no code, each local worker notices within
+  :data:`WATCHDOG_INTERVAL` of its next chance to run Python code: a daemon thread
+  started with its first task polls :func:`os.getppid` and ends the worker with
+  :func:`os._exit` once the parent is gone (the worker has been re-parented). A
+  watchdog rather than ``prctl(PR_SET_PDEATHSIG)``: the death signal fires when the
+  *thread* that forked the worker exits, and loky forks from whichever thread submits
+  or from its manager thread, so a worker could die while its process lives on.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
+import signal
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Sequence
+from types import FrameType
 from typing import Any
 
-from flutterrisk.errors import InputError
+from flutterrisk.errors import InputError, Terminated
 from flutterrisk.virtual_tests.store import RunResult
 
 Evaluate = Callable[[int], RunResult]
+
+#: seconds between two checks of a worker's watchdog that its parent is alive
+WATCHDOG_INTERVAL = 0.5
+#: exit status of a worker whose parent died (128 + SIGKILL, as if killed with it)
+_ORPHAN_EXIT = 128 + 9
+#: the parent PID this worker process watches (None: no watchdog here)
+_watched_parent: int | None = None
+
+
+def watch_parent(parent: int, interval: float = WATCHDOG_INTERVAL) -> bool:
+    """In a worker process: end it when its parent ``parent`` is gone.
+
+    Starts (once per process) a daemon thread that polls :func:`os.getppid` every
+    ``interval`` seconds and calls :func:`os._exit` when it is no longer ``parent``
+    (the parent died and the worker was re-parented). Nothing happens in ``parent``
+    itself or in a process that is not its direct child (a Dask worker, say, whose
+    life its nanny manages).
+
+    Returns
+    -------
+    bool
+        Whether a watchdog watches ``parent`` in this process.
+    """
+    global _watched_parent
+    if _watched_parent == parent:
+        return True
+    if os.getpid() == parent or os.getppid() != parent:
+        return False
+    _watched_parent = parent
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(interval)
+        os._exit(_ORPHAN_EXIT)
+
+    threading.Thread(target=watch, name="flutterrisk-parent-watchdog", daemon=True).start()
+    return True
+
+
+def _in_worker(func: Callable[..., Any], parent: int, *args: Any) -> Any:
+    """``func(*args)`` in a local worker process, its parent watched."""
+    watch_parent(parent)
+    return func(*args)
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """While inside: SIGTERM raises :class:`~flutterrisk.errors.Terminated` in the main
+    thread (the default action would end the process at once and orphan its workers).
+
+    Nothing changes outside the main thread, or when the caller installed a SIGTERM
+    handler of its own.
+    """
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL):
+        yield
+        return
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        raise Terminated("SIGTERM")
+
+    signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def safe_evaluate(evaluate: Evaluate, index: int, n_features: int) -> RunResult:
@@ -56,7 +140,8 @@ def _joblib(evaluate: Evaluate, idx: Sequence[int], nf: int, workers: int
 
     par = Parallel(n_jobs=workers, backend="loky", return_as="generator_unordered",
                    batch_size=1, pre_dispatch=f"{2 * workers}")
-    yield from par(delayed(safe_evaluate)(evaluate, i, nf) for i in idx)
+    parent = os.getpid()
+    yield from par(delayed(_in_worker)(safe_evaluate, parent, evaluate, i, nf) for i in idx)
 
 
 @contextlib.contextmanager
@@ -120,8 +205,10 @@ def map_rows(func: Callable[[Any], Any], rows: Sequence[Any], *, workers: int = 
     if workers > 1 and len(rows) > 1:
         from joblib import Parallel, delayed
 
-        return list(Parallel(n_jobs=int(workers), backend="loky")(
-            delayed(func)(r) for r in rows))
+        parent = os.getpid()
+        with terminate_as_interrupt():
+            return list(Parallel(n_jobs=int(workers), backend="loky")(
+                delayed(_in_worker)(func, parent, r) for r in rows))
     return [func(r) for r in rows]
 
 
@@ -158,6 +245,13 @@ def run_batch(
         Called with each chunk of finished results (and the remainder at the end).
     progress : bool
         Show a tqdm progress bar (rate and ETA) on stderr.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        On SIGINT, or :class:`~flutterrisk.errors.Terminated` (a ``SystemExit``) on
+        SIGTERM (see the module's notes): the workers are stopped and the results
+        finished so far handed to ``on_chunk`` first.
     """
     idx = [int(i) for i in indices]
     if int(workers) != workers or workers < 1:
@@ -175,18 +269,38 @@ def run_batch(
 
     out: list[RunResult] = []
     buf: list[RunResult] = []
-    with tqdm(total=len(idx), desc=desc, unit="run", disable=not progress,
-              smoothing=0.1, dynamic_ncols=True) as bar:
-        for r in it:
-            out.append(r)
-            buf.append(r)
-            bar.update(1)
-            if r.status == "failed":
-                bar.set_postfix_str(f"failed: {sum(x.status == 'failed' for x in out)}")
-            if len(buf) >= chunk:
-                if on_chunk is not None:
-                    on_chunk(buf)
-                buf = []
+    with terminate_as_interrupt(), tqdm(total=len(idx), desc=desc, unit="run",
+                                        disable=not progress, smoothing=0.1,
+                                        dynamic_ncols=True) as bar:
+        try:
+            for r in it:
+                out.append(r)
+                buf.append(r)
+                bar.update(1)
+                if r.status == "failed":
+                    bar.set_postfix_str(f"failed: {sum(x.status == 'failed' for x in out)}")
+                if len(buf) >= chunk:
+                    done, buf = buf, []
+                    if on_chunk is not None:
+                        on_chunk(done)
+        except BaseException:  # an interrupt, or a worker that died (SIGTERM to all)
+            _close(it)  # stop the workers first: joblib's abort kills them
+            if buf and on_chunk is not None:
+                on_chunk(buf)  # what is done is kept (buf: not handed over yet)
+            raise
+        finally:
+            _close(it)
     if buf and on_chunk is not None:
         on_chunk(buf)
     return out
+
+
+def _close(it: Iterator[RunResult]) -> None:
+    """Close a backend's generator (a joblib generator aborts and kills its workers)."""
+    close = getattr(it, "close", None)
+    if close is not None:
+        import warnings
+
+        with warnings.catch_warnings():  # joblib warns that the generator ended early
+            warnings.simplefilter("ignore")
+            close()

@@ -158,8 +158,8 @@ def sample_virtual_tests(
                 run_batch(evaluator, todo, len(evaluator.feature_names), workers=workers,
                           scheduler=scheduler, chunk_size=chunk_size, on_chunk=flush,
                           progress=progress, desc=f"virtual tests -> {Path(out).name}")
-        except KeyboardInterrupt:
-            store.flush()  # runs of a chunk whose write the interrupt cut short
+        except BaseException:
+            store.flush()  # runs of a chunk whose write an interrupt cut short
             raise
         store.flush()
         ds = load_store(out)  # what is on disk, not what this process believes
