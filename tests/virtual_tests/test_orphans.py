@@ -8,7 +8,7 @@ Measured before the watchdog and the SIGTERM handler (issue #21, code of main at
 4d721cf): with this toy sampler, both SIGKILL and SIGTERM left all 4 children (2 loky
 workers, 2 resource trackers) alive 20 s later, re-parented to PID 1; with
 ``flutterrisk sample`` on the coarse tail deck, SIGTERM left 4 (2 workers of ~490 MB)
-for 386 s, SIGKILL 4 (2 workers of ~720 MB) for over 120 s: loky's idle-worker timeout
+for 386 s, SIGKILL 4 (2 workers of ~720 MB) for 374-377 s: loky's idle-worker timeout
 (300 s) is what ended them.
 """
 
