@@ -142,6 +142,11 @@ class ChainOracle:
         self.n_solved = 0
         self.n_replayed = 0
 
+    def close(self) -> None:
+        """Release the run store's writer lock (every solved point is written by then)."""
+        if self.store is not None:
+            self.store.close()
+
     def _g(self, speed: float, status: str, reason: str, u: NDArray[np.float64]) -> float:
         if status == "ok" and math.isfinite(speed):
             return speed / (self.margin * self.v_dive) - 1.0
@@ -446,19 +451,23 @@ def run_active_learning(
                          seed=int(seed), population=None if pop is None else pop["lut"],
                          run_evaluator=None if pop is None else pop["evaluator"],
                          population_speeds=None if pop is None else pop["speeds"])
-    w = None
-    sub_info: dict[str, Any] = {"n_solves": 0}
-    if subspace == "gradient":
-        w, sub_info = gradient_subspace(evaluator, margin=float(margin), v_dive=v_d,
-                                        n_dim=int(n_dim))
-        if sub_info["n_solves"] + 2 > budget:
-            raise InputError(f"the gradient subspace took {sub_info['n_solves']} flutter "
-                             f"solves: a budget of {budget} leaves too few for learning")
-    res: ActiveLearningResult = estimate_pof(
-        oracle, int(n_dim), target_cov=target_cov,
-        max_calls=int(budget) - int(sub_info["n_solves"]), random_state=int(seed),
-        method=method, n_candidates=int(n_candidates), subspace=w,
-        candidates=None if pop is None else pop["candidates"])
+    try:  # the oracle holds the run store's writer lock until closed
+        w = None
+        sub_info: dict[str, Any] = {"n_solves": 0}
+        if subspace == "gradient":
+            w, sub_info = gradient_subspace(evaluator, margin=float(margin), v_dive=v_d,
+                                            n_dim=int(n_dim))
+            if sub_info["n_solves"] + 2 > budget:
+                raise InputError(f"the gradient subspace took {sub_info['n_solves']} "
+                                 f"flutter solves: a budget of {budget} leaves too few for "
+                                 "learning")
+        res: ActiveLearningResult = estimate_pof(
+            oracle, int(n_dim), target_cov=target_cov,
+            max_calls=int(budget) - int(sub_info["n_solves"]), random_state=int(seed),
+            method=method, n_candidates=int(n_candidates), subspace=w,
+            candidates=None if pop is None else pop["candidates"])
+    finally:
+        oracle.close()
     extra: dict[str, Any] = {}
     if pop is not None:
         rep = np.array(oracle.reproduced, dtype=float).reshape(-1, 2)
