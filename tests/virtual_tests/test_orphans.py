@@ -28,8 +28,10 @@ from _toy import ToyEvaluator, expected_speed
 from flutterrisk.virtual_tests.runner import WATCHDOG_INTERVAL, run_batch
 from flutterrisk.virtual_tests.sample import sample_virtual_tests
 from flutterrisk.virtual_tests.store import load_store
+from virtual_tests import _decks
 
 HERE = Path(__file__).resolve().parent
+coarse_deck = _decks.coarse_deck  # shared fixture
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(),
                                 reason="counts processes through /proc (Linux)")
@@ -51,10 +53,11 @@ def session_pids(sid: int) -> list[int]:
     return out
 
 
-def _start(out: Path, n: int, delay: float) -> subprocess.Popen[bytes]:
+def _start(out: Path, n: int, delay: float, cmd: list[str] | None = None
+           ) -> subprocess.Popen[bytes]:
     env = {**os.environ, "PYTHONPATH": f"{HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
-    return subprocess.Popen([sys.executable, str(HERE / "_toy.py"), str(out), str(n),
-                             str(delay), "2"], env=env, start_new_session=True,
+    cmd = cmd or [str(HERE / "_toy.py"), str(out), str(n), str(delay), "2"]
+    return subprocess.Popen([sys.executable, *cmd], env=env, start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
@@ -62,13 +65,13 @@ def _signal_when_running(proc: subprocess.Popen[bytes], out: Path, sig: int) -> 
     """Wait for the first part on disk and both workers up, send ``sig``; returns the
     number of processes the session had then."""
     t0 = time.monotonic()
-    while time.monotonic() - t0 < 60:
+    while time.monotonic() - t0 < 600:
         if out.is_dir() and any(out.glob("part-*")) and len(session_pids(proc.pid)) >= 3:
             break
         assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else ""
         time.sleep(0.05)
     else:
-        raise AssertionError("the sampler did not start its workers within 60 s")
+        raise AssertionError("the sampler did not start its workers within 600 s")
     n = len(session_pids(proc.pid))
     os.kill(proc.pid, sig)
     return n
@@ -173,3 +176,37 @@ def test_interrupted_sample_keeps_the_runs_done(tmp_path) -> None:
                               evaluator=ToyEvaluator(seed=1))
     np.testing.assert_array_equal(ds["flutter_speed"].values,
                                   [expected_speed(1, i) for i in range(20)])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_cli_sample_leaves_no_process(coarse_deck, tmp_path, sig) -> None:
+    """``flutterrisk sample --workers 2`` on the coarse tail deck, signalled once its
+    first runs are on disk (slow: the workers compile the numba kernels unless the
+    cache is warm). Measured on a loaded 2-core machine: SIGKILL, 4 children at the
+    kill, none left 3.3 s later (a worker inside a numba call runs its watchdog when
+    the call returns); SIGTERM, exit 143 1.5 s after the signal (10 runs on disk), none
+    left 3.1 s after it. With a warm numba cache each case takes 20-26 s."""
+    out = tmp_path / "runs.nc"
+    proc = _start(out, 0, 0.0, cmd=["-m", "flutterrisk", "sample", str(coarse_deck),
+                                    "--n-runs", "400", "--workers", "2", "--chunk-size",
+                                    "2", "--out", str(out), "--no-progress"])
+    try:
+        n_before = _signal_when_running(proc, out, sig)
+        rc = proc.wait(60)
+        took, left = _left_over(proc.pid, 30.0)
+        err = proc.stderr.read().decode() if proc.stderr else ""
+    finally:
+        _cleanup(proc)
+    assert n_before >= 3
+    assert not left, f"{len(left)} processes outlived the sampler by {took:.1f} s"
+    n_done = load_store(out).sizes["run"]
+    if sig == signal.SIGTERM:
+        assert rc == 143
+        lines = err.strip().splitlines()
+        assert lines[-2:] == [f"{out}: {n_done} finished runs on disk; rerun the same "
+                              "command to compute the rest",
+                              "flutterrisk sample: stopped by SIGTERM"], err
+    else:
+        assert rc == -signal.SIGKILL
+    assert 0 < n_done < 400
