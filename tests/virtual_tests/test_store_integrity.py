@@ -246,3 +246,52 @@ def test_every_bit_flip_in_a_part_is_refused_and_named(tmp_path) -> None:
     assert ev.calls == list(range(8, 16))
     np.testing.assert_array_equal(ds["flutter_speed"].values, ref["flutter_speed"].values)
     np.testing.assert_array_equal(ds["features"].values, ref["features"].values)
+
+
+IDENT = {"deck_sha256": "x", "sampler_version": "s", "model_generator_version": "m",
+         "seed": 0, "damage": "none"}
+
+
+def test_reader_lists_again_when_a_merge_deletes_a_part_under_it(tmp_path, monkeypatch) -> None:
+    from flutterrisk.virtual_tests import store as store_mod
+
+    path = tmp_path / "s.nc"
+    with RunStore.open(path, IDENT, ["a"], 1) as st:
+        for i in range(3):
+            st.add([RunResult(i, np.array([0.1 * i]), flutter_speed=200.0 + i)])
+            st.flush()
+    real, calls = store_mod._read_nc, []
+
+    def vanishing(f, *a, **k):  # the first read of each listing: deleted by a merge
+        calls.append(f.name)
+        if len(calls) in (1, 5):
+            raise FileNotFoundError(2, "No such file or directory", str(f))
+        return real(f, *a, **k)
+
+    monkeypatch.setattr(store_mod, "_read_nc", vanishing)
+    np.testing.assert_array_equal(load_store(path)["flutter_speed"].values, [200, 201, 202])
+    monkeypatch.setattr(store_mod, "_read_nc", lambda f, *a, **k: (_ for _ in ()).throw(
+        FileNotFoundError(2, "No such file or directory", str(f))))
+    with pytest.raises(StoreError, match=r"part part-000000-000000-\w+\.nc vanished while "
+                                         r"reading, 5 times"):
+        load_store(path)
+
+
+def test_file_system_without_locks_warns_and_writes(tmp_path, monkeypatch) -> None:
+    import errno
+    import fcntl
+
+    def no_locks(fd, op):
+        raise OSError(errno.ENOLCK, "No locks available")
+
+    monkeypatch.setattr(fcntl, "flock", no_locks)
+    path = tmp_path / "s.nc"
+    with pytest.warns(RuntimeWarning, match="nothing stops two writers"):
+        st = RunStore.open(path, IDENT, ["a"], 1)
+    with st:
+        st.add([RunResult(0, np.array([0.5]), flutter_speed=210.0)])
+        st.flush()
+    assert load_store(path)["flutter_speed"].values.tolist() == [210.0]
+    st.add([RunResult(1, np.array([0.7]), flutter_speed=211.0)])
+    with pytest.raises(StoreError, match="was closed"):
+        st.flush()

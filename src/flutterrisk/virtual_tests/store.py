@@ -213,6 +213,7 @@ class StoreLock:
         self.store = Path(store)
         self.path = _lock_path(self.store)
         self._fh: Any = None
+        self._released = False
         try:
             import fcntl
         except ImportError:  # pragma: no cover - not POSIX
@@ -267,11 +268,12 @@ class StoreLock:
 
     @property
     def held(self) -> bool:
-        """Whether this object holds the lock."""
-        return self._fh is not None
+        """Whether this object holds the lock (or would, where there is no locking)."""
+        return not self._released
 
     def release(self) -> None:
         """Release the lock (idempotent)."""
+        self._released = True
         fh, self._fh = self._fh, None
         if fh is not None:
             with contextlib.suppress(OSError):
@@ -685,9 +687,11 @@ def _read_parts(folder: Path, tries: int = 5) -> tuple[list[_Part], list[Path]]:
         try:
             return _sort_parts(folder, [_Part(first, last, _read_nc(f, dig, folder), f)
                                         for first, last, f, dig in files])
-        except FileNotFoundError:  # a writer's merge deleted a part meanwhile
+        except FileNotFoundError as exc:  # a writer's merge deleted a part meanwhile
             if attempt == tries - 1:
-                raise
+                raise StoreError(f"run store {str(folder)!r}: part {Path(str(exc.filename)).name} "
+                                 f"vanished while reading, {tries} times (a writer keeps "
+                                 "merging parts); read it again later") from exc
             time.sleep(0.05 * (attempt + 1))
     raise AssertionError("unreachable")  # pragma: no cover
 
