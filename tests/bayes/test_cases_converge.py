@@ -41,8 +41,6 @@ def test_shipped_case_converges_short() -> None:
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("path", CASES, ids=[p.name for p in CASES])
 def test_every_shipped_case_converges(path: Path, seed: int, sampler: str) -> None:
-    if sampler == "nutpie":
-        pytest.importorskip("nutpie")  # installed with the Python >= 3.12 stack
     d = _run(path, seed, 1000, 4, sampler)["diagnostics"]
     print(f"{path.name} seed {seed} {sampler}: r_hat max {d['max_rhat']:.4f}, ESS bulk min "
           f"{d['min_ess_bulk']:.0f}, tail min {d['min_ess_tail']:.0f}, divergences "

@@ -1,14 +1,11 @@
-"""The one place where the two supported Bayesian stacks differ.
+"""Small adapters over ArviZ 1.x and PyMC 6, shared by the Bayesian modules and the job.
 
-- Python >= 3.12: PyMC 6.x, PyTensor 3.x, ArviZ 1.x. ``pm.sample`` returns an
-  ``xarray.DataTree``; ArviZ's plots return a ``PlotCollection``; ``az.from_dict`` takes
-  one mapping of groups; PyMC picks nutpie when no sampler is named and nutpie is installed.
-- Python 3.11: PyMC 5.28, PyTensor 2.x, ArviZ 0.23: ``arviz.InferenceData``, plots return
-  matplotlib axes, ``az.from_dict(posterior=..., ...)``, PyMC's own NUTS by default.
-
-Everything else in the package (``idata.posterior[var]``, ``az.rhat`` / ``az.ess`` /
-``az.mcse`` on a Dataset, ``to_netcdf(path, engine="h5netcdf")``, ``az.from_netcdf``) is
-written once for both. Nothing here imports ArviZ or PyMC at import time.
+The package runs on one stack (Python 3.12: PyMC 6.4, PyTensor 3.3, ArviZ 1.3; exact
+versions in ``locks/py3.12.txt``). ``pm.sample`` and ``az.from_netcdf`` return an
+``xarray.DataTree``; ArviZ's plots return a ``PlotCollection``; ``az.hdi`` puts its
+bounds on a ``ci_bound`` dimension. The helpers here turn these into the plain objects
+the callers use (a Dataset, a matplotlib Figure, an array ``(..., 2)``). Nothing here
+imports ArviZ or PyMC at import time.
 """
 
 from __future__ import annotations
@@ -20,35 +17,16 @@ import numpy as np
 
 
 def _arviz() -> Any:
-    """The ArviZ module, typed ``Any``: its two majors have different signatures, and
-    mypy checks this module against whichever is installed."""
+    """The ArviZ module, typed ``Any``: ``arviz`` ships no type information (it
+    star-imports arviz_base, arviz_stats and arviz_plots inside ``try`` blocks)."""
     import arviz
 
     return arviz
 
 
-def arviz_major() -> int:
-    """Major version of the installed ArviZ (0 or 1)."""
-    return int(str(_arviz().__version__).split(".")[0])
-
-
-#: ``pm.sample`` keyword that pins PyMC's own NUTS. PyMC 6 switches to nutpie when no
-#: sampler is named (and nutpie is installed), PyMC 5 never does; naming it keeps one
-#: sampler on both stacks.
+#: ``pm.sample`` keyword that pins PyMC's own NUTS: PyMC 6 switches to nutpie when no
+#: sampler is named and nutpie is installed (as it is here).
 PYMC_NUTS: dict[str, str] = {"nuts_sampler": "pymc"}
-
-
-def nutpie_sample_kwargs(cores: int) -> dict[str, Any]:
-    """Extra ``pm.sample(nuts_sampler="nutpie")`` arguments for ``cores`` threads.
-
-    PyMC 5 does not hand ``cores`` to nutpie (which then uses every core), so it goes in
-    ``nuts_sampler_kwargs``; PyMC 6 passes it itself and refuses it twice.
-    """
-    import pymc as pm
-
-    if int(str(pm.__version__).split(".")[0]) >= 6:
-        return {}
-    return {"nuts_sampler_kwargs": {"cores": int(cores)}}
 
 
 def group_dataset(idata: Any, group: str = "posterior") -> Any:
@@ -56,8 +34,9 @@ def group_dataset(idata: Any, group: str = "posterior") -> Any:
 
     Parameters
     ----------
-    idata : arviz.InferenceData or xarray.DataTree
-        Anything with the group as an attribute.
+    idata : xarray.DataTree
+        Anything with the group as an attribute (a DataTree node is converted with
+        ``to_dataset``, a Dataset is returned as it is).
     group : str
     """
     if not hasattr(idata, group):
@@ -67,13 +46,12 @@ def group_dataset(idata: Any, group: str = "posterior") -> Any:
 
 
 def group_names(idata: Any) -> set[str]:
-    """Names of the groups (``{"posterior", "sample_stats", ...}``), either stack."""
-    groups = idata.groups() if callable(idata.groups) else idata.groups
-    return {str(g).strip("/") for g in groups} - {""}
+    """Names of the groups of a DataTree (``{"posterior", "sample_stats", ...}``)."""
+    return {str(g).strip("/") for g in idata.groups} - {""}
 
 
 def from_dict(groups: Mapping[str, Mapping[str, Any]], **kw: Any) -> Any:
-    """Inference data from ``{group: {variable: array (chain, draw, ...)}}``.
+    """Inference data (a DataTree) from ``{group: {variable: array (chain, draw, ...)}}``.
 
     Parameters
     ----------
@@ -82,75 +60,57 @@ def from_dict(groups: Mapping[str, Mapping[str, Any]], **kw: Any) -> Any:
     **kw
         ``coords``, ``dims`` (passed on to ``az.from_dict``).
     """
-    az = _arviz()
-    if arviz_major() >= 1:
-        return az.from_dict({k: dict(v) for k, v in groups.items()}, **kw)
-    return az.from_dict(**{k: dict(v) for k, v in groups.items()}, **kw)
+    return _arviz().from_dict({k: dict(v) for k, v in groups.items()}, **kw)
 
 
 def summary(idata: Any, var_names: Sequence[str]) -> Any:
     """ArviZ's summary table, unrounded: a ``pandas.DataFrame`` indexed like ``y[fleet]``
     with at least the columns ``mean``, ``sd``, ``r_hat``, ``ess_bulk``, ``ess_tail``
-    (the credible-interval columns differ: ``hdi_3%`` in 0.23, ``eti89_lb`` in 1.x)."""
-    az = _arviz()
-    return az.summary(idata, var_names=list(var_names), round_to="none")
+    and the equal-tailed interval ``eti89_lb`` / ``eti89_ub``."""
+    return _arviz().summary(idata, var_names=list(var_names), round_to="none")
 
 
-def _figure_of(obj: Any) -> Any:
-    """The matplotlib Figure behind an ArviZ plot result (axes array or PlotCollection)."""
-    if hasattr(obj, "get_viz"):  # ArviZ 1.x PlotCollection
-        fig = obj.get_viz("figure")
-        return fig if hasattr(fig, "savefig") else np.asarray(fig).item()
-    return np.asarray(obj).ravel()[0].figure
+def _figure_of(pc: Any) -> Any:
+    """The matplotlib Figure behind an ArviZ ``PlotCollection``."""
+    fig = pc.get_viz("figure")
+    return fig if hasattr(fig, "savefig") else np.asarray(fig).item()
 
 
 def trace_figure(idata: Any, var_names: Sequence[str], figsize: tuple[float, float]) -> Any:
     """Posterior density per chain beside each chain's trace, one row per variable
-    (``az.plot_trace(compact=True)`` in 0.23, ``az.plot_trace_dist`` in 1.x).
+    (``az.plot_trace_dist``).
 
     Returns
     -------
     matplotlib.figure.Figure
     """
-    az = _arviz()
-    if arviz_major() >= 1:
-        pc = az.plot_trace_dist(idata, var_names=list(var_names), backend="matplotlib",
-                                figure_kwargs={"figsize": figsize})
-        return _figure_of(pc)
-    return _figure_of(az.plot_trace(idata, var_names=list(var_names), compact=True,
-                                    figsize=figsize))
+    pc = _arviz().plot_trace_dist(idata, var_names=list(var_names), backend="matplotlib",
+                                  figure_kwargs={"figsize": figsize})
+    return _figure_of(pc)
 
 
-#: what the rank figure shows on the installed ArviZ (for the report's caption)
-RANK_PLOT_TEXT = {0: "Rank histograms per chain: uniform when the chains mix.",
-                  1: "Fractional-rank ECDF difference per chain with its simultaneous "
-                     "envelope: inside it when the chains mix."}
+#: what the rank figure shows (for the report's caption)
+RANK_PLOT_TEXT = ("Fractional-rank ECDF difference per chain with its simultaneous "
+                  "envelope: inside it when the chains mix.")
 
 
 def rank_figure(idata: Any, var_names: Sequence[str], figsize: tuple[float, float]) -> Any:
-    """Rank plot per variable (histograms in ArviZ 0.23, ECDF differences in 1.x).
+    """Rank plot per variable: fractional-rank ECDF differences (``az.plot_rank``).
 
     Returns
     -------
     matplotlib.figure.Figure
     """
-    az = _arviz()
-    if arviz_major() >= 1:
-        pc = az.plot_rank(idata, var_names=list(var_names), backend="matplotlib",
-                          figure_kwargs={"figsize": figsize})
-        return _figure_of(pc)
-    return _figure_of(az.plot_rank(idata, var_names=list(var_names), figsize=figsize))
+    pc = _arviz().plot_rank(idata, var_names=list(var_names), backend="matplotlib",
+                            figure_kwargs={"figsize": figsize})
+    return _figure_of(pc)
 
 
 def hdi(idata: Any, var_name: str, prob: float) -> Any:
     """Highest-density interval of one variable: array ``(..., 2)`` (lower, upper)."""
-    az = _arviz()
-    if arviz_major() >= 1:
-        out = az.hdi(idata, var_names=[var_name], prob=prob)
-        da = out[var_name]
-        return np.moveaxis(np.asarray(da.values), list(da.dims).index("ci_bound"), -1)
-    return np.asarray(az.hdi(idata, var_names=[var_name], hdi_prob=prob)[var_name].values)
+    da = _arviz().hdi(idata, var_names=[var_name], prob=prob)[var_name]
+    return np.moveaxis(np.asarray(da.values), list(da.dims).index("ci_bound"), -1)
 
 
-__all__ = ["PYMC_NUTS", "RANK_PLOT_TEXT", "arviz_major", "from_dict", "group_dataset",
-           "group_names", "hdi", "rank_figure", "summary", "trace_figure"]
+__all__ = ["PYMC_NUTS", "RANK_PLOT_TEXT", "from_dict", "group_dataset", "group_names",
+           "hdi", "rank_figure", "summary", "trace_figure"]

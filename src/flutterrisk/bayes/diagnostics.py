@@ -1,9 +1,8 @@
 """ArviZ convergence diagnostics of a fleet posterior: r_hat, bulk/tail ESS, MCSE,
 divergences, on the free variables and on the derived POF quantities.
 
-Works with ArviZ 0.2x (``InferenceData``) and ArviZ 1.x (``DataTree``): both give
-``idata.posterior`` as an xarray Dataset and ``az.rhat`` / ``az.ess`` / ``az.mcse``
-accept it.
+Takes ArviZ 1.x inference data (an ``xarray.DataTree``): its ``posterior`` group as a
+Dataset goes to ``az.rhat`` / ``az.ess`` / ``az.mcse``.
 """
 
 from __future__ import annotations

@@ -77,7 +77,7 @@ from typing import Any
 import numpy as np
 from numba import njit, prange
 
-from flutterrisk.bayes import _blas, compat
+from flutterrisk.bayes import _blas
 from flutterrisk.bayes.data import FleetData
 from flutterrisk.bayes.pof_expr import LOG_WEIGHTS, T_NODES, log_fleet_pof_pt
 from flutterrisk.checks import non_negative, positive, positive_int
@@ -342,7 +342,7 @@ def add_pof_draws(idata: Any, model: Any, threads: int = 1) -> Any:
 
     Parameters
     ----------
-    idata : arviz.InferenceData (or DataTree)
+    idata : xarray.DataTree
         Sampled from ``model`` (with ``y_certified`` and, when learned, ``cov_x``).
     model : pymc.Model
         From :func:`build_fleet_model`.
@@ -359,8 +359,10 @@ def add_pof_draws(idata: Any, model: Any, threads: int = 1) -> Any:
     yc = post["y_certified"]
     cov: Any = pof["cov_x"] if pof["cov_x"] is not None else np.asarray(post["cov_x"].values)
     old = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(positive_int("threads", threads),
-                                     numba.config.NUMBA_NUM_THREADS)))
+    # NUMBA_NUM_THREADS is set on numba.config at import, from the environment; numba
+    # 0.68's stubs do not declare it
+    max_threads = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+    numba.set_num_threads(max(1, min(positive_int("threads", threads), max_threads)))
     try:
         for name, airspeed in pof["airspeed"].items():
             vals = fleet_pof_draws(np.asarray(yc.values), cov, airspeed, pof["margin"])
@@ -483,11 +485,11 @@ def update_fleet_data(model: Any, data: FleetData) -> Any:
 
 @dataclass
 class FleetPosterior:
-    """Sampling result: the InferenceData, its diagnostics and summaries.
+    """Sampling result: the inference data (DataTree), its diagnostics and summaries.
 
     Attributes
     ----------
-    idata : arviz.InferenceData (or DataTree with ArviZ 1.x)
+    idata : xarray.DataTree
     diagnostics : dict
         ``max_rhat``, ``min_ess_bulk``, ``min_ess_tail``, ``divergences``, ``passed``,
         thresholds and the variables checked, free and derived (POF) alike (see
@@ -596,8 +598,6 @@ def sample_fleet_model(
     if sampler == "pymc":
         kw["compute_convergence_checks"] = False
         kw["compile_kwargs"] = {"mode": BACKENDS[backend]}
-    else:
-        kw.update(compat.nutpie_sample_kwargs(cores))
     pof = getattr(model, "_flutterrisk_pof", None)
     if pof is not None:
         # the POF deterministics are not traced per draw (for PyMC, in the main process,

@@ -594,7 +594,7 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out:
                        "fleet's Y and of its tested aircraft's X.", "diagnostics"))
     fig = compat.rank_figure(idata, tv, figsize=(10, 2.6 * len(tv)))
     figs.append(Figure(_save(fig, out, "bayes_rank.png"), "ArviZ rank plot",
-                       compat.RANK_PLOT_TEXT[min(compat.arviz_major(), 1)], "diagnostics"))
+                       compat.RANK_PLOT_TEXT, "diagnostics"))
     return {
         "design_case": {"y_mean": case.y_mean, "y_std": case.y_std, "cov_x": case.cov_x,
                         "certification_margin": case.margin,
