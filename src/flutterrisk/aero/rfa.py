@@ -22,7 +22,7 @@ import contextlib
 import functools
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import Any, Literal, TypeVar
+from typing import Any, Literal
 
 import numpy as np
 import scipy.optimize
@@ -31,7 +31,6 @@ from flutterrisk.aero.gaf import GAFTable
 from flutterrisk.errors import InputError
 
 RFAKind = Literal["roger", "minimum-state"]
-_F = TypeVar("_F", bound=Callable[..., Any])
 
 
 @contextlib.contextmanager
@@ -51,7 +50,7 @@ def single_blas_thread() -> Iterator[None]:
         yield
 
 
-def with_single_blas_thread(func: _F) -> _F:
+def with_single_blas_thread[F: Callable[..., Any]](func: F) -> F:
     """Decorator: run ``func`` under :func:`single_blas_thread`."""
 
     @functools.wraps(func)
