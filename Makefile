@@ -29,6 +29,8 @@ export MPLBACKEND ?= Agg
 # tests/test_lock.py compares the installed versions with this file (make's venv only)
 export FLUTTERRISK_LOCK_FILE := $(abspath $(LOCK))
 PYTEST_WORKERS ?= 2
+# more pytest arguments, e.g. make test-latest PYTEST_ARGS='tests/bayes -x'
+PYTEST_ARGS ?=
 
 .PHONY: venv demo validate chromium test test-slow test-all bench lint typecheck clean \
   lock venv-latest test-latest
@@ -88,13 +90,13 @@ chromium:
 	else echo "make: not root and no sudo: chromium not installed, the report's browser test is skipped"; fi
 
 test: $(STAMP) chromium
-	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -q
+	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -q $(PYTEST_ARGS)
 
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -q -m slow
+	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -q -m slow $(PYTEST_ARGS)
 
 test-all: $(STAMP)
-	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -q -m 'slow or not slow'
+	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -q -m 'slow or not slow' $(PYTEST_ARGS)
 
 bench: $(STAMP)
 	@for f in benchmarks/bench_*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
@@ -132,7 +134,7 @@ test-latest: venv-latest chromium
 	@$(VENV_LATEST)/bin/python -m pip freeze --all --exclude-editable | LC_ALL=C sort -f \
 	  | diff -I '^#' $(LOCK) - || true
 	FLUTTERRISK_LOCK_FILE= NUMBA_CACHE_DIR=$(abspath .numba_cache-latest) \
-	  $(VENV_LATEST)/bin/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -q
+	  $(VENV_LATEST)/bin/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -q $(PYTEST_ARGS)
 
 clean:
 	rm -rf $(VENV) $(VENV_LATEST) .numba_cache .numba_cache-latest .pytest_cache .mypy_cache .ruff_cache out

@@ -64,7 +64,11 @@ def project_requirements() -> list[Requirement]:
 def test_a_lock_for_the_supported_interpreter() -> None:
     """One lock, for Python 3.12 (the only interpreter make installs and CI tests)."""
     assert [p.name for p in LOCKS] == ["py3.12.txt"]
-    assert "LOCK   := locks/py3.12.txt" in (ROOT / "Makefile").read_text()
+    assert re.search(r"^LOCK\s*:=\s*locks/py3\.12\.txt$", (ROOT / "Makefile").read_text(),
+                     re.MULTILINE)
+    # resolved by the interpreter it is named after (make lock writes it in the header)
+    head = LOCKS[0].read_text().split("\n", 5)[:4]
+    assert any(re.search(r"For Python 3\.12\.\d+ on Linux x86_64\.", h) for h in head), head
 
 
 @pytest.mark.parametrize("lock", LOCKS, ids=lambda p: p.name)
