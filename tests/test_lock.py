@@ -136,6 +136,6 @@ def test_installed_versions_equal_the_lock() -> None:
     versions (nothing missing, nothing extra)."""
     path = os.environ.get("FLUTTERRISK_LOCK_FILE", "")
     if not path:
-        pytest.skip("FLUTTERRISK_LOCK_FILE is not set: not make's venv, versions not locked")
+        pytest.skip("FLUTTERRISK_LOCK_FILE unset or empty: not make's venv (or make test-latest)")
     diff = differences(read_lock(Path(path)), installed_versions())
     assert not diff, f"the environment differs from {path} (run make to re-install): {diff}"
