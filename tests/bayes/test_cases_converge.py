@@ -1,5 +1,5 @@
-"""Every shipped case (analyses/cases/*) samples with PyMC's NUTS (and, where installed,
-nutpie) from the sampler's default start (no initvals): r_hat <= 1.01 and no
+"""Every shipped case (analyses/cases/*) samples with PyMC's NUTS and with nutpie (both
+locked) from the sampler's default start (no initvals): r_hat <= 1.01 and no
 divergences, free and derived (POF) variables alike. The default run checks one small
 case with short chains; the full check (every case, three seeds, 4 chains x 1000 draws)
 is marked slow."""
