@@ -4,8 +4,8 @@ Target (issue 12): under 60 s wall including compilation, r_hat <= 1.01, bulk an
 ESS >= 400 over the free and the derived (POF) variables, no divergences, every
 sampler from its own default start (no initvals). Rows: the positive-support model of
 :mod:`flutterrisk.bayes.model` sampled by PyMC's NUTS (``pm.sample``, ours) and, in the
-same run on the same model and data, by nutpie (``nuts_sampler="nutpie"``) when it is
-installed (``--samplers pymc`` skips it). Data: 100 synthetic fleets of 3 aircraft
+same run on the same model and data, by nutpie (``nuts_sampler="nutpie"``, a dependency;
+``--samplers pymc`` skips it). Data: 100 synthetic fleets of 3 aircraft
 slots, 2 flight tests per fleet (25 % censored "no flutter up to V"), records of Y for
 half of them (``simulate_fleet_data(100, 3, rng=2026)``); hyperparameters learned.
 Prints PyTensor's linker and BLAS flags (the "could not link to a BLAS installation"
@@ -47,7 +47,6 @@ logp+gradient with the C backend vs ~50 us with numba.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import os
 import platform
 import resource
@@ -85,8 +84,7 @@ def main() -> None:
     p.add_argument("--backend", default="numba", choices=("c", "numba"),
                    help="PyTensor backend of PyMC's NUTS (nutpie always compiles with numba)")
     p.add_argument("--samplers", default="pymc,nutpie",
-                   help="comma list, ours first (default pymc,nutpie; nutpie skipped if "
-                        "not installed)")
+                   help="comma list, ours first (default pymc,nutpie)")
     a = p.parse_args()
     warnings.filterwarnings("ignore")
     import pymc as pm
@@ -95,8 +93,7 @@ def main() -> None:
     print(f"Python {platform.python_version()}, PyMC {pm.__version__}, PyTensor "
           f"{pytensor.__version__}; linker {pytensor.config.linker}, blas__ldflags "
           f"{pytensor.config.blas__ldflags!r}; load average {os.getloadavg()[0]:.2f}")
-    samplers = [s for s in a.samplers.split(",")
-                if s != "nutpie" or importlib.util.find_spec("nutpie") is not None]
+    samplers = a.samplers.split(",")
     res = {}
     for i, s in enumerate(samplers):
         label = f"{s} ({'ours' if i == 0 else 'baseline'})"
