@@ -77,7 +77,6 @@ def test_pod_log_likelihood_by_hand(model) -> None:
 @pytest.mark.parametrize("model", ["loglogistic", "probit"])
 def test_pod_model_logp_matches_numpy(model) -> None:
     # the PyMC graph = Bernoulli log-likelihood (NumPy) + the normal priors
-    pytest.importorskip("pymc")
     d = synthetic_hit_miss({"ut": TRUE_POD, "ev": PODCurve(30.0, 0.5)}, 40, rng=2)
     m = build_pod_model(d, model, prior_curves={"ut": INSTRUMENTAL_POD,
                                                 "ev": PODCurve(30.0, 0.5)})
@@ -96,7 +95,6 @@ def test_pod_model_logp_matches_numpy(model) -> None:
 
 
 def test_pod_model_bad_input() -> None:
-    pytest.importorskip("pymc")
     d = synthetic_hit_miss({"ut": TRUE_POD}, 10, rng=3)
     with pytest.raises(InputError, match="POD model"):
         build_pod_model(d, "weibull")
@@ -108,7 +106,6 @@ def test_pod_nuts_recovery() -> None:
     # 400 hit/miss trials (fits to < 60 are unstable: see flutterrisk.life.model): the
     # posterior means of ln a50 and ln slope lie within 3 posterior SDs of the truth,
     # and the sampler converged (r_hat <= 1.01, bulk/tail ESS >= 400, no divergences)
-    pytest.importorskip("pymc")
     from flutterrisk.bayes.life_model import sample_life_model
 
     d = synthetic_hit_miss({"instrumental": TRUE_POD}, 400, rng=11)
@@ -203,7 +200,6 @@ def test_joint_model_logp_matches_numpy(fleet) -> None:
     # the PyMC joint graph = NumPy records log-likelihood (the known-POD likelihood of
     # life_model on its 4001-point grid plus each finding's ln p_i G_i, which is a
     # constant there) + hit/miss log-likelihood + the normal priors
-    pytest.importorskip("pymc")
     hm = synthetic_hit_miss({"instrumental": TRUE_POD}, 100, rng=7)
     m = build_joint_life_model(fleet, TYPES, PODS, ["instrumental"], hit_miss=hm)
     point = {"log_a50": np.array([math.log(13.0)]), "log_slope": np.array([math.log(2.5)]),
@@ -247,7 +243,6 @@ def _priors(point) -> float:
 
 
 def test_joint_model_bad_input(fleet) -> None:
-    pytest.importorskip("pymc")
     with pytest.raises(InputError, match="at least one programme"):
         build_joint_life_model(fleet, TYPES, PODS, [])
     with pytest.raises(InputError, match="no POD curve"):

@@ -13,13 +13,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from dask import distributed
 
 from flutterrisk.cli import main
 from flutterrisk.virtual_tests.store import load_store
 from flutterrisk.virtual_tests.tail import TailEvaluator
 
 DATA = Path(__file__).resolve().parents[1] / "virtual_tests" / "data"
-distributed = pytest.importorskip("dask.distributed")
 
 
 @pytest.mark.slow

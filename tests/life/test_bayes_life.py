@@ -171,7 +171,6 @@ def test_synthetic_records_schema() -> None:
 
 
 def test_bad_rate_prior() -> None:
-    pytest.importorskip("pymc")
     rec = synthetic_records(TRUTH, PODS, SCHED, n_aircraft=2, hours=10000.0, rng=1)
     zero = (DamageType("hole", 0.0, 5.0, 10.0), TYPES[1])
     with pytest.raises(InputError, match="rate > 0"):
@@ -182,7 +181,6 @@ def test_posterior_life_pof_uses_the_draws() -> None:
     # a posterior whose draws all equal the defaults must give the plain simulation's POF
     # for each draw (same streams), and a posterior with 10x the delamination rate a
     # higher POF
-    pytest.importorskip("arviz")
     from flutterrisk.bayes.compat import from_dict
     from flutterrisk.bayes.life_model import posterior_life_pof
     from flutterrisk.life.simulate import LifeConfig, simulate_lives
@@ -206,7 +204,6 @@ def test_posterior_life_pof_uses_pod_draws() -> None:
     # simulation draw by draw; an instrumental POD that never finds anything (a50 =
     # 1e4 mm) gives a higher life POF (damages stay unrepaired); the report carries
     # the credible interval at the requested level and the Monte Carlo SEs
-    pytest.importorskip("arviz")
     from flutterrisk.bayes.compat import from_dict
     from flutterrisk.bayes.life_model import posterior_life_pof
     from flutterrisk.life.simulate import LifeConfig, simulate_lives

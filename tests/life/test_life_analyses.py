@@ -60,7 +60,6 @@ def test_posterior_small_run(tmp_path) -> None:
     # load): the outputs exist, the credible interval brackets the posterior mean and
     # the instrumental a50 is learnt from the hit/miss data (truth 14 mm inside the
     # posterior 90 % interval, which is narrower than the prior's e^(+-1.645))
-    pytest.importorskip("pymc")
     mod = load_script("analyses/life_posterior.py", "life_posterior")
     assert mod.main(["--aircraft", "12", "--draws", "150", "--tune", "150", "--pof-draws",
                      "4", "--lives", "3000", "--out", str(tmp_path)]) == 0

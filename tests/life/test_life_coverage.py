@@ -49,7 +49,6 @@ def test_binomial_threshold(mod, K) -> None:
 def test_small_run_resumes(mod, tmp_path, capsys) -> None:
     # two tiny fits (8 aircraft, short chains), then a third data set: the rerun resumes
     # from the state file, fits only the new one, and writes JSON/CSV/PNG
-    pytest.importorskip("pymc")
     args = ["--aircraft", "8", "--hit-miss", "60", "--draws", "100", "--tune", "150",
             "--out", str(tmp_path)]
     mod.main(["--datasets", "2", *args])

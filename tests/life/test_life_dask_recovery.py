@@ -7,12 +7,10 @@ worker gives the same numbers: the result equals the serial one bit for bit.
 from __future__ import annotations
 
 import numpy as np
-import pytest
+from dask import distributed
 
 from _dask_helpers import DyingRuleOfMixtures, local_cluster
 from flutterrisk.life import LifeConfig, RuleOfMixturesModel, simulate_lives
-
-distributed = pytest.importorskip("dask.distributed")
 
 
 def test_life_mc_survives_a_killed_worker(tmp_path) -> None:

@@ -159,7 +159,8 @@ def test_streams_independent_of_workers_and_chunks() -> None:
 
 
 def test_dask_backend_same_as_serial() -> None:
-    distributed = pytest.importorskip("dask.distributed")
+    from dask import distributed
+
     cfg = LifeConfig()
     a = simulate_lives(cfg, 20_000, rng=8)
     with distributed.Client(processes=False, n_workers=1, threads_per_worker=2,

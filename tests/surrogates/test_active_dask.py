@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from dask import distributed
 from scipy.stats import norm
 
 from _dask_helpers import DieOnce, LinearPoint, local_cluster
 from flutterrisk.errors import InputError
 from flutterrisk.surrogates.active import RowLimitState, estimate_pof
-
-distributed = pytest.importorskip("dask.distributed")
 
 
 def test_active_learning_on_dask_equals_serial(tmp_path) -> None:

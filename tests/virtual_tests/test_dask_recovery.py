@@ -15,13 +15,12 @@ import time
 import numpy as np
 import pytest
 from _toy import ToyEvaluator, expected_speed
+from dask import distributed
 
 from _dask_helpers import DieAlwaysAt, DieOnce, kill_a_worker_when, local_cluster, worker_pids
 from flutterrisk.virtual_tests.runner import map_rows, run_batch
 from flutterrisk.virtual_tests.sample import sample_virtual_tests
 from flutterrisk.virtual_tests.store import load_store
-
-distributed = pytest.importorskip("dask.distributed")
 
 
 @pytest.fixture(scope="module")
