@@ -629,8 +629,7 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out:
     fig = compat.rank_figure(idata, tv, figsize=(10, 2.6 * min(n_panels, 4)),
                              coords=coords)
     figs.append(Figure(_save(fig, out, "bayes_rank.png"), "ArviZ rank plot",
-                       compat.RANK_PLOT_TEXT[min(compat.arviz_major(), 1)] + note,
-                       "diagnostics"))
+                       compat.RANK_PLOT_TEXT + note, "diagnostics"))
     return {
         "design_case": {"y_mean": case.y_mean, "y_std": case.y_std, "cov_x": case.cov_x,
                         "certification_margin": case.margin,
