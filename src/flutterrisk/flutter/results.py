@@ -66,6 +66,8 @@ class FlutterPoint:
     damping_slope: float = float("nan")
     participation: tuple[float, ...] = ()
     reduced_velocity: float | None = None
+    soft: bool = False
+    peak_damping: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (NaN becomes None)."""
@@ -110,6 +112,13 @@ class FlutterSolution:
         Tracking or convergence warnings met during the solution.
     fit_error : float, optional
         Relative RMS error of the rational-function fit (state-space methods).
+    fit_k_max : float, optional
+        Largest reduced frequency of the table the rational function was fitted to
+        (state-space methods).
+    fit_error_at_flutter : float, optional
+        Relative (Frobenius) error of the fitted ``Q(ik)`` against the table
+        (spline-interpolated as p-k reads it) at the critical flutter point's reduced
+        frequency (state-space methods with flutter).
     mode_names : tuple of str
         Name of each branch's structural mode.
     semichord : float, optional
@@ -130,6 +139,8 @@ class FlutterSolution:
     eigenvectors: np.ndarray | None = None
     warnings: list[str] = field(default_factory=list)
     fit_error: float | None = None
+    fit_k_max: float | None = None
+    fit_error_at_flutter: float | None = None
     mode_names: tuple[str, ...] = ()
     semichord: float | None = None
 
@@ -178,6 +189,8 @@ class FlutterSolution:
             ],
             "warnings": list(self.warnings),
             "fit_error": self.fit_error,
+            "fit_k_max": self.fit_k_max,
+            "fit_error_at_flutter": self.fit_error_at_flutter,
         }
 
     def format_table(self) -> str:
