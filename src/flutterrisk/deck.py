@@ -216,6 +216,8 @@ class DeckFlutterResult:
                 "; ".join(f"flutter V = {p.velocity:.6g}, f = {p.frequency_hz:.4g} Hz, "
                           f"mode {p.mode} ({p.mechanism})" for p in pts)
                 if pts else "no flutter in the velocity range"))
+            notes = [n for n in (sol.fit_note() for sol in sc.solutions) if n]
+            out.extend(f"  {n}" for n in notes)
             out.append("")
         return "\n".join(out)
 

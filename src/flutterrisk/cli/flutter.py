@@ -71,6 +71,8 @@ def solution_json(case: str, solution: Any, reference: dict[str, Any] | None = N
 
 def _print_points(sol: Any) -> None:
     print(sol.summary())
+    if sol.fit_note():
+        print(f"  {sol.fit_note()}")
     for p in sol.points:
         extra = "" if p.reduced_velocity is None else f"  U/(b w_theta) = {p.reduced_velocity:.4f}"
         print(f"  {p.kind:10s} V = {p.velocity:10.5g}  f = {p.frequency_hz:9.4g} Hz  "
@@ -116,6 +118,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"case {case}: {problem.model.n_modes} modes, M = {problem.mach:g}, "
               f"rho = {problem.density:g} kg/m^3, b = {problem.semichord:g} m")
         print(sol.format_table())
+        if sol.fit_note():
+            print(sol.fit_note())
         if sol.warnings:
             print("warnings:")
             for w in sol.warnings:

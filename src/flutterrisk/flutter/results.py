@@ -212,3 +212,20 @@ class FlutterSolution:
             lines.append(f"  {p.kind:10s} V = {p.velocity:12.6g}  f = {p.frequency_hz:9.4g} Hz"
                          f"  mode {p.mode:2d}  {p.mechanism}")
         return "\n".join(lines)
+
+    def fit_note(self) -> str | None:
+        """One line on the rational-function fit (state-space methods), else None.
+
+        Its range, RMS error and its error at the critical flutter point's k, e.g.
+        ``"RFA fitted over k <= 0.2: RMS error 0.019 %, at the flutter k = 0.101:
+        0.022 %"``.
+        """
+        if self.fit_error is None:
+            return None
+        rng = "" if self.fit_k_max is None else f" over k <= {self.fit_k_max:.4g}"
+        out = f"RFA fitted{rng}: RMS error {100 * self.fit_error:.2g} %"
+        c = self.critical
+        if c is not None and self.fit_error_at_flutter is not None:
+            out += (f", at the flutter k = {c.reduced_frequency:.4g}: "
+                    f"{100 * self.fit_error_at_flutter:.2g} %")
+        return out

@@ -24,6 +24,7 @@ happens exactly where ``det(K - q A0) = 0`` (``A x = 0`` forces ``xi' = 0``,
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from typing import Literal
@@ -42,6 +43,8 @@ from flutterrisk.aero.rfa import (
 )
 from flutterrisk.errors import InputError, TrackingWarning
 from flutterrisk.flutter import _ss_reference as _ref
+from flutterrisk.flutter._reference import aero_table, interp_q_reference
+from flutterrisk.flutter.crossing import crossing_candidates, crossing_target, golden_max
 from flutterrisk.flutter.mechanism import mechanism_label
 from flutterrisk.flutter.problem import FlutterProblem
 from flutterrisk.flutter.results import FlutterPoint, FlutterSolution
@@ -49,8 +52,10 @@ from flutterrisk.flutter.tracking import mac_matrix, match_branches
 from flutterrisk.modal import ModalModel
 
 __all__ = [
+    "auto_fit",
     "batch_flutter_speeds",
     "divergence_speeds",
+    "fit_error_at",
     "fit_range",
     "fit_rfa",
     "solve_state_space",
@@ -67,6 +72,15 @@ MAC_STEP = 0.8
 FIT_WARN = 0.01
 #: Eigenvalues with ``Im p`` below ``IM_TOL * omega_scale`` are treated as real roots.
 IM_TOL = 1e-4
+#: The automatic fit range (:func:`auto_fit`) is accepted when the fitted ``Q`` is within
+#: this relative (Frobenius) error of the table at the flutter point's k. BAH's flutter is
+#: flat (dg/dV = 8e-4 per m/s), so a small error there moves it far. Measured on
+#: bah_plane_qhh.bdf subcase 2 (p-k 395.64 m/s), 4-lag fits: minimum state over k <= 1,
+#: 0.64 % off the table at the flutter k, flutter 4.6 % low (377.3 m/s); over k <= 0.5,
+#: 0.15 %, -0.77 %; over k <= 0.2, 0.022 %, -0.19 %; Roger over k <= 1, 0.091 %, -0.31 %.
+FIT_TOL_AT_FLUTTER = 1e-3
+#: The fit must reach this factor above the flutter point's reduced frequency.
+FLUTTER_K_MARGIN = 1.5
 
 
 # --------------------------------------------------------------------------- validation
@@ -241,6 +255,143 @@ def _fit_table(gaf: GAFTable, k_fit_max: float | None) -> GAFTable:
     return GAFTable(k[sel], gaf.matrices[sel], gaf.semichord, gaf.mach, gaf.name)
 
 
+def fit_error_at(rfa: RationalApproximation, gaf: GAFTable, k: float) -> float:
+    """Relative error of the fitted ``Q(ik)`` against the table at one reduced frequency.
+
+    Parameters
+    ----------
+    rfa : RationalApproximation
+        The fit.
+    gaf : GAFTable
+        The table it approximates (its whole k range, not only the fitted part).
+    k : float
+        Reduced frequency ``omega b / V`` [-], >= 0.
+
+    Returns
+    -------
+    float
+        ``||Q_fit(ik) - Q(ik)||_F / ||Q(ik)||_F`` with ``Q(ik)`` interpolated in the table
+        as the p-k method reads it (natural spline of ``Q^R`` and ``Q^I / k``,
+        :func:`flutterrisk.flutter._reference.aero_table`); NaN for a zero ``Q(ik)``.
+    """
+    kk = float(k)
+    if not (np.isfinite(kk) and kk >= 0):
+        raise InputError(f"k must be finite and >= 0, got {k!r}")
+    aero = aero_table(gaf.reduced_frequencies, gaf.matrices, "spline")
+    qr, qik = interp_q_reference(aero, kk)
+    q = qr + 1j * kk * qik
+    den = float(np.linalg.norm(q))
+    if den == 0:
+        return float("nan")
+    return float(np.linalg.norm(rfa.evaluate(kk) - q)) / den
+
+
+def auto_fit(problem: FlutterProblem, kind: str = "minimum-state", n_lags: int = 4, *,
+             v_min: float | None = None, v_max: float | None = None, tol: float = 1e-3,
+             n_sweep: int = 40) -> tuple[RationalApproximation, list[str]]:
+    """The rational fit over the reduced frequencies the flutter search meets.
+
+    The range starts at what the sweep meets, every mode's ``omega_j b / V`` over
+    ``[v_min, v_max]`` (:func:`fit_range` of all modes at ``v_min``, x 1.2), and is
+    narrowed while the fit is not accurate where it matters, at the flutter point:
+
+    1. fit over ``[0, k_fit]`` (:func:`fit_rfa`) and run the automated sweep
+       (:mod:`flutterrisk.flutter._ss_reference`);
+    2. accept when it finds flutter at a reduced frequency ``k_F`` with
+       ``FLUTTER_K_MARGIN k_F`` inside the fitted range and the fit's error at ``k_F``
+       (:func:`fit_error_at`) at most :data:`FIT_TOL_AT_FLUTTER`;
+    3. otherwise halve ``k_fit`` (the fit then covers every mode at twice the speed),
+       never below ``FLUTTER_K_MARGIN k_F`` of a flutter point found, and repeat while
+       the table keeps at least 3 k values in the range.
+
+    A single rational function of a few lags cannot follow a table over decades of k
+    (BAH: 0.001 ... 10, 3-16 % RMS), and its errors at large k spoil it at the flutter
+    k (~0.1); the roots that a narrowed fit leaves outside its range (high modes at low
+    speed, k above the fit) are not counted as flutter and are named in the solution's
+    warnings (:func:`solve_state_space`). Without flutter in any range, the narrowest
+    fit is returned. Measured on bah_plane_qhh.bdf subcase 2 (30 ... 450 m/s, every mode
+    at 30 m/s: k <= 11, the whole table), 4 lags: minimum state no flutter over the whole
+    table, then fit ranges k <= 6, 3, 1.5, 1, 0.5 off the table at their flutter k by
+    6.7 ... 0.15 %, accepted at k <= 0.2 (0.022 %): 394.87 m/s, 3.175 Hz (p-k 395.64,
+    NASTRAN 394.0), 1.4 s in all; Roger accepted at k <= 1 (0.091 %): 394.40 m/s.
+
+    Parameters
+    ----------
+    problem : FlutterProblem
+        Structure, table, density, speeds.
+    kind, n_lags :
+        As :func:`fit_rfa`.
+    v_min, v_max, tol, n_sweep :
+        The sweep's speed range [m/s or deck units], relative speed tolerance and
+        steps, as :func:`solve_state_space`.
+
+    Returns
+    -------
+    rfa : RationalApproximation
+        The accepted (or last) fit; ``rfa.reduced_frequencies[-1]`` is its range.
+    notes : list of str
+        One line per range tried, for the solution's warnings.
+    """
+    lo, hi = _speed_range(v_min, v_max, problem)
+    t = _check_tol(tol)
+    gaf = problem.gaf
+    k_tab = gaf.reduced_frequencies
+    model = problem.model
+    b = gaf.semichord
+    has_elastic = bool(np.any(model.natural_frequencies() > 0))
+    k_fit = fit_range(model, b, lo) if has_elastic else float(k_tab[-1])
+    notes: list[str] = []
+    best: tuple[float, RationalApproximation] | None = None
+    fit: RationalApproximation | None = None
+    last_top = -1.0
+    while True:
+        top_i = min(int(np.searchsorted(k_tab, k_fit * (1 - 1e-9))), k_tab.size - 1)
+        if top_i < 2:
+            break
+        top = float(k_tab[top_i])
+        if top != last_top:
+            last_top = top
+            fit = fit_rfa(gaf, kind, n_lags, k_fit_max=None if top_i == k_tab.size - 1
+                          else top)
+            vf, f_hz, _, status = _ref.solve_one(
+                model.mass, model.stiffness, model.damping_matrix, fit.a0, fit.a1, fit.a2,
+                fit.d, fit.e, fit.r, problem.density, b, lo, hi, t, n_sweep,
+                _k_limit(fit), _k_low(fit))
+            if status == _ref.STATUS_FLUTTER and np.isfinite(f_hz):
+                k_f = 2 * math.pi * f_hz * b / vf
+                err = fit_error_at(fit, gaf, k_f)
+                notes.append(f"RFA fit over k <= {top:.4g}: flutter at V={vf:.6g}, k={k_f:.4g},"
+                             f" fit error there {100 * err:.2g} %")
+                if err <= FIT_TOL_AT_FLUTTER and FLUTTER_K_MARGIN * k_f <= top * (1 + 1e-9):
+                    return fit, notes
+                if best is None or err < best[0]:
+                    best = (err, fit)
+                k_next = max(0.5 * k_fit, FLUTTER_K_MARGIN * k_f)
+            else:
+                notes.append(f"RFA fit over k <= {top:.4g}: no flutter in "
+                             f"[{lo:.6g}, {hi:.6g}]")
+                k_next = 0.5 * k_fit
+        else:
+            k_next = 0.5 * k_fit
+        if k_next >= k_fit * (1 - 1e-9):
+            break
+        k_fit = k_next
+    if best is not None:
+        notes.append(f"no RFA fit range reached a fit error <= {100 * FIT_TOL_AT_FLUTTER:.2g} "
+                     f"% at the flutter k: the most accurate one kept, compare with p-k")
+        return best[1], notes
+    if fit is None:
+        fit = fit_rfa(gaf, kind, n_lags)
+    return fit, notes
+
+
+def _check_kind_lags(rfa: object, n_lags: object) -> None:
+    if not isinstance(n_lags, int | np.integer) or int(n_lags) < 1:
+        raise InputError(f"n_lags must be an integer >= 1, got {n_lags!r}")
+    if not isinstance(rfa, str):
+        raise InputError(f"rfa must be a kind name or a RationalApproximation, got {rfa!r}")
+
+
 def _resolve_rfa(problem: FlutterProblem, rfa: str | RationalApproximation, n_lags: int,
                  k_fit_max: float | None = None) -> RationalApproximation:
     if isinstance(rfa, RationalApproximation):
@@ -249,10 +400,7 @@ def _resolve_rfa(problem: FlutterProblem, rfa: str | RationalApproximation, n_la
             raise InputError(f"the RFA's semichord {rfa.semichord!r} differs from the "
                              f"problem's {problem.semichord!r}")
         return rfa
-    if not isinstance(n_lags, int | np.integer) or int(n_lags) < 1:
-        raise InputError(f"n_lags must be an integer >= 1, got {n_lags!r}")
-    if not isinstance(rfa, str):
-        raise InputError(f"rfa must be a kind name or a RationalApproximation, got {rfa!r}")
+    _check_kind_lags(rfa, n_lags)
     return fit_rfa(problem.gaf, rfa, int(n_lags), k_fit_max=k_fit_max)
 
 
@@ -523,19 +671,28 @@ def solve_state_space(
         steps shrink adaptively where ``f`` rises toward zero.
     k_fit_max : float, optional
         When fitting here, fit only the table's k <= ``k_fit_max`` (see
-        :func:`fit_rfa` and :func:`fit_range`; the BAH Q_hh case needs <= 0.5). Roots
-        count as flutter only between the smallest unsteady and the largest fitted
-        k (x 0.99, x 1.01); unstable branches outside are listed in ``warnings``.
+        :func:`fit_rfa` and :func:`fit_range`). By default (None) the range is chosen
+        from the problem by :func:`auto_fit`: the reduced frequencies the sweep meets,
+        narrowed until the fit is accurate at the flutter point's k (each range tried
+        is listed in ``warnings``). Roots count as flutter only between the smallest
+        unsteady and the largest fitted k (x 0.99, x 1.01); unstable branches outside
+        are listed in ``warnings``.
 
     Returns
     -------
     FlutterSolution
         ``method`` ``"ss-minimum-state"`` or ``"ss-roger"``; ``fit_error`` is the RFA's
-        relative RMS error; the V-g table at the problem velocities has branches
-        tracked by MAC of the structural part of the eigenvectors (numbered by
-        in-vacuo mode); ``points`` holds the automated flutter point (first crossing),
-        further branch crossings seen in the table and divergence speeds within
-        ``[v_min, v_max]``.
+        relative RMS error, ``fit_k_max`` its range and ``fit_error_at_flutter`` its
+        error at the critical point's k (:func:`fit_error_at`); the V-g table at the
+        problem velocities has branches tracked by MAC of the structural part of the
+        eigenvectors (numbered by in-vacuo mode); ``points`` holds the automated
+        flutter point (first crossing), further branch crossings seen in the table and
+        divergence speeds within ``[v_min, v_max]``. Crossings follow
+        :mod:`flutterrisk.flutter.crossing`: a tracked branch whose tabulated damping
+        humps up to within ``HUMP_TOL`` of zero has its peak refined by golden section
+        (the state-space eigenproblem re-solved at intermediate speeds) before the
+        call, and such a crossing, or a sign change whose branch turns back at the
+        next speed, is ``soft`` with its ``peak_damping``.
 
     Raises
     ------
@@ -547,13 +704,19 @@ def solve_state_space(
     tol = _check_tol(tol)
     lo, hi = _speed_range(v_min, v_max, problem)
     n_steps = 40 if n_sweep is None else _check_steps("n_sweep", n_sweep)
-    fit = _resolve_rfa(problem, rfa, n_lags, k_fit_max)
+    if k_fit_max is None and not isinstance(rfa, RationalApproximation):
+        _check_kind_lags(rfa, n_lags)
+        fit, fit_notes = auto_fit(problem, str(rfa), int(n_lags), v_min=lo, v_max=hi,
+                                  tol=tol, n_sweep=n_steps)
+    else:
+        fit = _resolve_rfa(problem, rfa, n_lags, k_fit_max)
+        fit_notes = []
     model = problem.model
     rho = problem.density
     b = fit.semichord
     n = model.n_modes
     tracker = _Tracker(fit, model, rho)
-    msgs: list[str] = []
+    msgs: list[str] = list(fit_notes)
     if fit.fit_error > FIT_WARN:
         msgs.append(f"RFA fit error {100 * fit.fit_error:.2g} % (max {100 * fit.max_error:.2g} % "
                     f"at one k) exceeds {100 * FIT_WARN:.0f} %: state-space results may be "
@@ -613,25 +776,9 @@ def solve_state_space(
             j = int(np.argmax(pv.real / np.maximum(np.abs(pv), 1e-300)))
             pc, xc = complex(pv[j]), xv[:, j]
         points.append(_point_at(problem, fit, tracker, float(vf), pc, xc, j, "flutter"))
-    # further crossings of tracked branches inside the table (beyond the first)
-    for j in range(n):
-        for iv in range(1, nv):
-            ga, gb = damp[j, iv - 1], damp[j, iv]
-            # round-off flicker of modes without aerodynamic coupling (|g| ~ 1e-15)
-            # never counts: the same threshold as the sweep (zeta > 1e-9, g = 2 zeta)
-            if not (ga < 0 and gb > 2 * _ref.ZETA_TOL and freq[j, iv - 1] > 0
-                    and freq[j, iv] > 0):
-                continue
-            if not k_low < 2 * np.pi * freq[j, iv] * b / float(vel[iv]) <= k_lim:
-                continue
-            va, vb = float(vel[iv - 1]), float(vel[iv])
-            if points and points[0].kind == "flutter" and va <= points[0].velocity <= vb \
-                    and points[0].mode == j + 1:
-                continue
-            if vb < lo or va > hi:
-                continue
-            vc, pc, xc = _refine_branch(tracker, states[va], j, va, vb, tol)
-            points.append(_point_at(problem, fit, tracker, vc, pc, xc, j, "flutter"))
+    # every crossing of a tracked branch in the table by the one rule (crossing.py)
+    points = _table_crossings(problem, fit, tracker, states, vel, damp, freq, points,
+                              lo, hi, tol, k_low, k_lim, msgs)
     # divergence
     dv, shapes = divergence_speeds(fit, model, rho)
     for k, vd in enumerate(dv):
@@ -659,6 +806,14 @@ def solve_state_space(
             msgs.append(f"branch {j + 1} is unstable at V={vel[low[0]]:.6g} with k="
                         f"{kj[low[0]]:.4g} below the first unsteady k of the fit ("
                         f"{k_low / 0.99:.4g}): not counted as flutter")
+    crit = next((pt for pt in points if pt.kind == "flutter"), None)
+    err_f = None
+    if crit is not None:
+        err_f = fit_error_at(fit, problem.gaf, crit.reduced_frequency)
+        if err_f > FIT_WARN:
+            msgs.append(f"the RFA is {100 * err_f:.2g} % off the table at the flutter "
+                        f"k={crit.reduced_frequency:.4g} (> {100 * FIT_WARN:.0f} %): the "
+                        "flutter speed may be off, compare with p-k")
     msgs.extend(tracker.messages)
     for m in tracker.messages:
         warnings.warn(m, TrackingWarning, stacklevel=3)
@@ -666,7 +821,72 @@ def solve_state_space(
         method=f"ss-{fit.kind}", velocities=vel.copy(), density=rho, mach=problem.mach,
         damping=damp, frequency_hz=freq, eigenvalues=eig, points=points, v_max=hi,
         eigenvectors=vecs, warnings=msgs, fit_error=float(fit.fit_error),
+        fit_k_max=float(fit.reduced_frequencies[-1]) if fit.reduced_frequencies.size
+        else None, fit_error_at_flutter=err_f,
         mode_names=model.names, semichord=problem.semichord)
+
+
+def _table_crossings(problem: FlutterProblem, fit: RationalApproximation, tracker: _Tracker,
+                     states: dict[float, tuple[np.ndarray, np.ndarray]], vel: np.ndarray,
+                     damp: np.ndarray, freq: np.ndarray, points: list[FlutterPoint],
+                     lo: float, hi: float, tol: float, k_low: float, k_lim: float,
+                     msgs: list[str]) -> list[FlutterPoint]:
+    """The automated point plus every table crossing by :mod:`.crossing`'s rule.
+
+    ``points`` holds the sweep's point (if any). Candidates
+    (:func:`~flutterrisk.flutter.crossing.crossing_candidates` on the tracked V-g table)
+    are kept within ``[lo, hi]`` and the fitted k range. A hump, or a sign change whose
+    branch turns back at the next speed, has its peak refined by
+    :func:`~flutterrisk.flutter.crossing.golden_max` on the branch's ``g(V)`` (branches
+    continued from the table speed below by MAC, :class:`_Tracker`); a hump crosses when
+    its refined peak does, the crossing is then bracketed on ``[V_lo, V*]``. A table
+    crossing on the sweep point's branch and interval is the sweep point (made soft
+    when the rule says so).
+    """
+    b = fit.semichord
+    out = list(points)
+    sweep = out[0] if out and out[0].kind == "flutter" else None
+
+    def k_ok(j: int, i: int) -> bool:
+        return bool(k_low < 2 * np.pi * freq[j, i] * b / float(vel[i]) <= k_lim)
+
+    def peak(j: int, va: float, vb: float) -> tuple[float, float]:
+        pa, xa = states[va]
+
+        def g(v: float) -> float:
+            pv, _ = tracker.advance(va, pa, xa, v)
+            return _damping_frequency(complex(pv[j]), v, b, tracker.im_tol)[0]
+
+        return golden_max(g, va, vb)
+
+    for c in crossing_candidates(vel, damp, freq):
+        j = c.branch
+        va, vb = float(vel[c.lo]), float(vel[c.hi])
+        if vb < lo or va > hi or not (k_ok(j, c.lo) and k_ok(j, c.hi)):
+            continue
+        soft, g_peak, v_hi = False, float("nan"), vb
+        if c.kind == "hump":
+            v_star, g_peak = peak(j, va, vb)
+            soft = True
+            if crossing_target(float(damp[j, c.lo]), g_peak) is None:
+                msgs.append(f"branch {j + 1}: damping peaks at g={g_peak:.3g} at "
+                            f"V={v_star:.6g} (refined hump between {va:.6g} and {vb:.6g}): "
+                            "no crossing")
+                continue
+            v_hi = v_star
+        elif c.turn >= 0:
+            _, g_peak = peak(j, va, float(vel[c.turn]))
+            g_peak = max(g_peak, float(damp[j, c.hi]))
+            soft = True
+        if sweep is not None and sweep.mode == j + 1 and va <= sweep.velocity <= v_hi:
+            if soft:
+                out[0] = dataclasses.replace(sweep, soft=True, peak_damping=g_peak)
+            continue
+        vc, pc, xc = _refine_branch(tracker, states[va], j, va, v_hi, tol)
+        pt = _point_at(problem, fit, tracker, vc, pc, xc, j, "flutter")
+        out.append(dataclasses.replace(pt, soft=soft, peak_damping=g_peak) if soft else pt)
+    out.sort(key=lambda pt: pt.velocity)
+    return out
 
 
 def _refine_branch(tracker: _Tracker, state_a: tuple[np.ndarray, np.ndarray], j: int,
