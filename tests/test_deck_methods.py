@@ -37,11 +37,6 @@ DECKS = {
     "pt145": ("pt145/pt145.bdf", None),
 }
 
-#: the state-space fit range BAH needs (flutterrisk.cases.CASE_OPTIONS, from
-#: statespace.fit_range over the modes taking part): fitting the whole 0.001..10 table
-#: gives no or wrong flutter (measured: none for min-state, 343.8 m/s for Roger)
-SS_BAH = {"k_fit_max": 0.2}
-
 #: (deck, method) -> "flutter" or the refusal's message (regex)
 _PKNL_REFUSAL = (r"0012_flutter\.bdf: FLUTTER 50 is PKNL \(FLFACT 53 lists matched "
                  r"\(density, Mach, velocity\) triples\); method '{m}' needs")
@@ -63,17 +58,24 @@ def analyses(nastran_dir):
             for name, (p, _) in DECKS.items()}
 
 
+_SOLVED: dict[tuple[str, str | None], object] = {}
+
+
 def _solve(da, deck, method):
-    opts = SS_BAH if deck == "bah" and method and method.startswith("ss") else {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return da.flutter(subcase=DECKS[deck][1], method=method, **opts)
+    """The deck's flutter by ``method`` with default options (cached per module run:
+    the state-space fit range, for one, is the solver's own choice, statespace.auto_fit)."""
+    key = (deck, method)
+    if key not in _SOLVED:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            _SOLVED[key] = da.flutter(subcase=DECKS[deck][1], method=method)
+    return _SOLVED[key]
 
 
 def _first(points):
-    """Lowest-speed oscillatory crossing (zero-frequency ones are static)."""
-    pts = [p for p in points if p.frequency_hz > 0]
-    return min(pts, key=lambda p: p.velocity)
+    """Lowest-speed flutter crossing (no solver reports zero-frequency ones as flutter)."""
+    assert all(p.frequency_hz > 0 for p in points)
+    return min(points, key=lambda p: p.velocity)
 
 
 @pytest.mark.parametrize(("deck", "method"),
@@ -208,3 +210,93 @@ def test_deck_public_signatures_have_no_any():
             for a, t in getattr(obj, "__annotations__", {}).items():
                 assert "Any" not in str(t), (n, a, t)
     assert seen > 10
+
+
+# ---------------------------------------------------------------- every method vs the f06
+
+def _pt145_ke_crossing(path):
+    """pt145.f06 POINT 2 (KE): rows in k order, so g = 0 is found along rising speed
+    (lines 269-270: g = -1.72e-2 at 5831.8 in/s, +1.09e-2 at 6112.9 in/s)."""
+    s = next(x for x in read_flutter_summaries(path) if x.point == 2)
+    o = np.argsort(s.velocity)
+    v, g, f = s.velocity[o], s.damping[o], s.frequency[o]
+    j = int(np.flatnonzero((g[:-1] < 0) & (g[1:] >= 0))[0])
+    t = -g[j] / (g[j + 1] - g[j])
+    return v[j] + t * (v[j + 1] - v[j]), f[j] + t * (f[j + 1] - f[j])
+
+
+def _f06_reference(nastran_dir, deck):
+    """NASTRAN's critical crossing of the deck: (speed, frequency [Hz])."""
+    folder = nastran_dir / Path(DECKS[deck][0]).parent
+    if deck == "bah":       # bah_plane_qhh.f06:2174-2175, SUBCASE 2, POINT 4 (PK)
+        c = next(c for c in flutter_crossings(read_flutter_summaries(
+            folder / "bah_plane_qhh.f06")) if c.subcase == 2 and c.point == 4)
+        return c.v_interp, c.f_interp
+    if deck == "two_mode":  # 0012_flutter.f06:555-556, POINT 2 (PKNL)
+        c = flutter_crossings(read_flutter_summaries(folder / "0012_flutter.f06"))[0]
+        return c.v_interp, c.f_interp
+    return _pt145_ke_crossing(folder / "pt145.f06")
+
+
+#: (deck, method, relative tolerance on the speed, on the frequency), by construction
+#: only the pairs a deck allows (the refusals are test_every_method_on_every_deck_kind's):
+#: - bah (PK, FLFACT 6: 30..450 m/s, M 0.2): every method. The f06 value (394.03 m/s,
+#:   3.178 Hz) is NASTRAN's linear interpolation over 392.07..406.55 m/s; our Q_hh (DLM)
+#:   is within 1.02 % of NASTRAN's to k = 1.5 (test_deck_bah) and our p-k reproduces
+#:   NASTRAN's PK damping to 2.85e-4 on it (flutter/pk.py), 0.4 m/s at this crossing's
+#:   dg/dV = 7.6e-4 per m/s: 1 %. p-k, k, KE and PKNL (p-k per speed, NASTRAN's linear
+#:   interpolation) have the same roots at g = 0; state space adds its fit error at the
+#:   flutter k (<= 0.1 %, statespace.auto_fit): 1 % too. Measured: pk 395.64, k / ke
+#:   395.63, pknl 395.71, ss 394.87, ss-roger 394.40 m/s; all 3.175 Hz.
+#: - two_mode (PKNL, matched triples): pk and pknl only (ss, k, ke: no fixed density to
+#:   sweep). 0012_flutter.f06 crossing 149.29 m/s, 6.22 Hz; NASTRAN's other version
+#:   (0012_flutter2.f06) 148.75 m/s, 5.81 Hz: the two coalescing modes' frequency is
+#:   7 % apart between versions, so the frequency is held to 10 %, the speed to 1 %
+#:   (issue 4's bracket, test_deck_two_mode). Measured 148.72 m/s, 5.69 Hz.
+#: - pt145 (KE, reduced frequencies 0.1..0.25): k and ke only (a k list sets no speed
+#:   range for pk, pknl, ss). The f06 KE list is coarse (k 0.1429 -> 0.1667 brackets the
+#:   crossing): 3 % (issue 4, test_deck_pt145). Measured 6036.5 in/s, 140.4 Hz.
+#: - ha145e is not here: ha145.bdf is SOL 103 (modes only, no FLUTTER card) and its f06
+#:   has no flutter summary (flutter_deck refuses it, test_deck_errors).
+F06_CASES = ([("bah", m, 0.01, 0.02) for m in ("pk", "k", "ke", "pknl", "ss", "ss-roger",
+                                              "ss-minimum-state")]
+             + [("two_mode", m, 0.01, 0.10) for m in ("pknl", "pk")]
+             + [("pt145", m, 0.03, 0.03) for m in ("k", "ke")])
+
+
+@pytest.mark.parametrize(("deck", "method", "rel_v", "rel_f"), F06_CASES,
+                         ids=[f"{d}-{m}" for d, m, _, _ in F06_CASES])
+def test_every_method_finds_the_f06_flutter_point(analyses, nastran_dir, deck, method,
+                                                   rel_v, rel_f):
+    """Each method's critical flutter point against the same f06 line, with default
+    options (a method that misses, as ss did on BAH with its old fixed fit range, or
+    that reports a zero-frequency crossing as flutter, as pknl did, fails here)."""
+    res = _solve(analyses[deck], deck, method)
+    pts = res.subcases[0].flutter_points
+    assert pts, f"{method} finds no flutter on {deck}"
+    assert all(p.frequency_hz > 0 and p.kind == "flutter" for p in pts)
+    assert all(p.frequency_hz > 0 for s in res.solutions for p in s.flutter_points)
+    v_ref, f_ref = _f06_reference(nastran_dir, deck)
+    c = min(pts, key=lambda p: p.velocity)
+    assert c.velocity == pytest.approx(v_ref, rel=rel_v)
+    assert c.frequency_hz == pytest.approx(f_ref, rel=rel_f)
+    if method.startswith("ss"):
+        sol = res.solutions[0]
+        assert sol.fit_error_at_flutter is not None and sol.fit_error_at_flutter <= 1e-3
+        assert "at the flutter k" in (sol.fit_note() or "")
+
+
+def test_cli_ss_on_bah_finds_flutter_and_prints_its_fit_error(nastran_dir, capsys):
+    """`flutterrisk flutter bah_plane_qhh.bdf --subcase 2 --method ss` (issue 20: "no
+    flutter in the velocity range" with the old fixed fit range) names the flutter
+    point and the RFA's range and error at the flutter k."""
+    deck = nastran_dir / "bah_plane" / "bah_plane_qhh.bdf"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["flutter", str(deck), "--subcase", "2", "--method", "ss"]) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if x.startswith("SUBCASE 2:"))
+    v = float(line.split("flutter V = ")[1].split(",")[0])
+    assert v == pytest.approx(394.03, rel=0.01)   # bah_plane_qhh.f06:2174-2175
+    note = next(x for x in out.splitlines() if "RFA fitted over k <=" in x)
+    assert "at the flutter k = 0.1" in note
