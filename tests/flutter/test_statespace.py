@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from _ss_cases import JONES_C, typical_section_gaf, typical_section_model
+from flutterrisk.aero.gaf import GAFTable
 from flutterrisk.aero.rfa import RationalApproximation, fit_minimum_state, fit_roger
 from flutterrisk.errors import InputError
 from flutterrisk.flutter import _ss_reference
@@ -15,8 +16,10 @@ from flutterrisk.flutter.problem import FlutterProblem
 from flutterrisk.flutter.statespace import (
     _k_limit,
     _k_low,
+    auto_fit,
     batch_flutter_speeds,
     divergence_speeds,
+    fit_error_at,
     fit_range,
     fit_rfa,
     solve_state_space,
@@ -264,18 +267,65 @@ def test_bah_fit_range_and_roots_below_the_table(cases):
         fit_range(pr.model, pr.semichord, 300.0, modes=11)
 
 
+def test_fit_error_at_a_reduced_frequency_closed_form():
+    """Q(s) = A s^2 / (s + beta) is Roger's form with one lag at beta (A1 = A, D = -A beta,
+    E = 1): the exact fit is 0 off the table (up to the table's spline: measured 2.6e-8 at
+    k = 0.1012 between grid points of this 201-point table, 1e-16 on one), a fit scaled by
+    1.01 is 1 % off."""
+    beta, a = 0.2, 0.016
+    k = np.linspace(0.0, 1.0, 201)
+    table = GAFTable(k, (a * (1j * k) ** 2 / (1j * k + beta))[:, None, None], 1.0)
+    z = np.zeros((1, 1))
+
+    def roger(scale: float) -> RationalApproximation:
+        return RationalApproximation("roger", z, np.array([[scale * a]]), z,
+                                     np.array([[-scale * a * beta]]), np.array([[1.0]]),
+                                     np.array([beta]), semichord=1.0)
+
+    for kk in (0.1012, 0.2, 0.7071):
+        assert fit_error_at(roger(1.0), table, kk) < 1e-7
+        assert fit_error_at(roger(1.01), table, kk) == pytest.approx(0.01, abs=1e-7)
+    with pytest.raises(InputError, match="k must be finite and >= 0"):
+        fit_error_at(roger(1.0), table, -0.1)
+
+
+def test_auto_fit_keeps_the_sweeps_range_when_it_is_accurate_at_flutter():
+    """On the typical section the fit over what the sweep meets is already within 0.1 %
+    of the table at the flutter k: auto_fit takes it at once (one range tried)."""
+    pr = FlutterProblem(typical_section_model(), typical_section_gaf(), 1.0,
+                        np.linspace(0.5, 4.0, 36))
+    fit, notes = auto_fit(pr, "roger", 4)
+    assert len(notes) == 1 and "flutter at V=" in notes[0]
+    sol = solve_state_space(pr, rfa="roger", n_lags=4)
+    assert sol.fit_k_max == pytest.approx(float(fit.reduced_frequencies[-1]))
+    assert sol.fit_error_at_flutter is not None and sol.fit_error_at_flutter <= 1e-3
+    assert sol.critical is not None
+    assert sol.critical.velocity == pytest.approx(
+        solve_pk(pr, extrapolate=True).critical.velocity, rel=0.005)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["goland", "bah-qhh"])
 def test_known_shortfalls_are_reported(cases, case):
     # records the measured state of the whole-table fits that miss the 2 % target (Goland
-    # minimum state with 2 states; BAH without k_fit_max), so a fix shows
+    # minimum state with 2 states; BAH fitted over its whole table), so a fix shows
     pr = cases[case]
+    whole = float(pr.gaf.reduced_frequencies[-1])
     sol = solve_state_space(pr, rfa="minimum-state", n_lags=4 if case == "bah-qhh" else 2,
-                            tol=1e-3)
+                            tol=1e-3, k_fit_max=whole)
     assert sol.fit_error is not None and sol.fit_error > 0
+    assert sol.fit_k_max == whole
     if case == "bah-qhh":
         # measured fit error 3-7 % on this 15-point table: the solver says so
         assert any("RFA fit error" in w for w in sol.warnings)
+        # the default fit range (statespace.auto_fit, issue 20) narrows until the fit is
+        # within 0.1 % of the table at the flutter k, and then meets the target
+        auto = solve_state_space(pr, rfa="minimum-state", n_lags=4, tol=1e-3)
+        assert auto.critical is not None and auto.critical.mode == 4
+        assert auto.critical.velocity == pytest.approx(_pk_speed(pr), rel=0.01)
+        assert auto.fit_error_at_flutter is not None and auto.fit_error_at_flutter <= 1e-3
+        assert auto.fit_k_max is not None and auto.fit_k_max < whole
+        assert not any("RFA fit error" in w for w in auto.warnings)
 
 
 # ----------------------------------------------------------------- batch kernel
