@@ -34,7 +34,7 @@ from flutterrisk.flutter import _ss_reference
 from flutterrisk.flutter.crossing import HUMP_TOL, crossing_candidates
 from flutterrisk.flutter.pknl import solve_pknl
 from flutterrisk.flutter.problem import FlutterProblem
-from flutterrisk.flutter.statespace import solve_state_space
+from flutterrisk.flutter.statespace import batch_flutter_speeds, solve_state_space
 from flutterrisk.modal import ModalModel
 
 OMEGA0 = 2.0 * math.pi          # rad/s (1 Hz)
@@ -149,3 +149,32 @@ def test_pknl_decides_the_hump_by_its_refined_peak(hump):
         assert sol.critical is None
         assert any("peaks at g=" in w and "no crossing" in w for w in sol.warnings)
     assert not sol.divergence_points
+
+
+@pytest.mark.parametrize("n_steps", [4, 40])
+def test_state_space_batch_kernel_and_its_reference_decide_the_hump(hump, n_steps):
+    """The sweep of the batch kernel (numba) and of its NumPy twin: the same rule on the
+    sampled least-stable root (a hump refined by golden section, or a crossing whose
+    envelope turns back at the next step), the same decision and the same numbers;
+    4 steps hide the peak between samples, 40 sample it finely."""
+    peak, zeta, _ = hump
+    m = _model(zeta)
+    rfa = _rfa()
+    got = batch_flutter_speeds(rfa, m.mass, m.stiffness, m.damping_matrix, RHO, 10.0, 70.0,
+                               tol=1e-6, n_steps=n_steps, peaks=True)
+    ref = _ss_reference.batch_reference(
+        m.mass[None], m.stiffness[None], m.damping_matrix[None], rfa.a0, rfa.a1, rfa.a2,
+        rfa.d, rfa.e, rfa.r, RHO, B, 10.0, 70.0, 1e-6, n_steps)
+    for a, b in zip(got, ref, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-10)
+    speed, _, _, status, g_peak = (float(x[0]) for x in got)
+    if peak > 0:
+        v_cross = brentq(lambda v: _g_exact(zeta, v), 25.0, _peak_exact(zeta)[0],
+                         xtol=1e-12)
+        assert status == 0 and speed == pytest.approx(v_cross, rel=1e-5)
+        assert g_peak == pytest.approx(PEAK, abs=1e-7)
+    else:
+        assert status == 1 and math.isinf(speed) and math.isnan(g_peak)
+    four = batch_flutter_speeds(rfa, m.mass, m.stiffness, m.damping_matrix, RHO, 10.0, 70.0,
+                                tol=1e-6, n_steps=n_steps)
+    assert len(four) == 4                 # the default return is unchanged

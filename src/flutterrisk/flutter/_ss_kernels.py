@@ -7,9 +7,13 @@ Public entry point: :func:`flutterrisk.flutter.statespace.batch_flutter_speeds`.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange, types
 from numba.np.linalg import _LAPACK
+
+from flutterrisk.flutter.crossing import G_TOL, HUMP_TOL, PEAK_REL_TOL
 
 #: LAPACK dgeev as wrapped by numba itself (resolved by symbol name, so cacheable).
 #: ``np.linalg.eigvals`` in numba refuses real matrices with complex eigenvalues, and
@@ -18,6 +22,10 @@ _RGEEV = _LAPACK().numba_ez_rgeev(types.float64)
 
 NO_ROOT = -1e300
 GOLDEN = 0.3819660112501051
+INVPHI = (math.sqrt(5.0) - 1.0) / 2.0       # crossing.golden_max's
+#: crossing.py's tolerances on g, for f = Re(lam)/|lam| ~ g / 2 (as _ss_reference)
+F_TOL = 0.5 * G_TOL
+F_HUMP = 0.5 * HUMP_TOL
 MIN_STEP_DIVISOR = 16
 ZETA_TOL = 1e-9
 AMBIGUITY = 0.25
@@ -87,6 +95,92 @@ def _fmax(lam, eps_im, im_max):
             if val > best:
                 best = val
     return best
+
+
+@njit(cache=True)
+def _f_at(a, pk, pc, pa0, pa1, pd, e, r, rho, b, v, eps_im, k_low, k_lim):
+    lam = _eigs(a, pk, pc, pa0, pa1, pd, e, r, rho, b, v)
+    return _fmax(lam, max(eps_im, k_low * v / b), k_lim * v / b)
+
+
+@njit(cache=True)
+def _golden_max(a, b, pk, pc, pa0, pa1, pd, e, r, rho, bref, eps_im, k_low, k_lim, work):
+    """crossing.golden_max of f(V) on [a, b], step for step (max_iter 80)."""
+    x1 = b - INVPHI * (b - a)
+    x2 = a + INVPHI * (b - a)
+    f1 = _f_at(work, pk, pc, pa0, pa1, pd, e, r, rho, bref, x1, eps_im, k_low, k_lim)
+    f2 = _f_at(work, pk, pc, pa0, pa1, pd, e, r, rho, bref, x2, eps_im, k_low, k_lim)
+    for _ in range(80):
+        if b - a <= PEAK_REL_TOL * abs(0.5 * (a + b)):
+            break
+        if f1 >= f2:
+            b = x2
+            x2 = x1
+            f2 = f1
+            x1 = b - INVPHI * (b - a)
+            f1 = _f_at(work, pk, pc, pa0, pa1, pd, e, r, rho, bref, x1, eps_im, k_low,
+                       k_lim)
+        else:
+            a = x1
+            x1 = x2
+            f1 = f2
+            x2 = a + INVPHI * (b - a)
+            f2 = _f_at(work, pk, pc, pa0, pa1, pd, e, r, rho, bref, x2, eps_im, k_low,
+                       k_lim)
+    if f1 >= f2:
+        return x1, f1
+    return x2, f2
+
+
+@njit(cache=True)
+def _parabola_vertex(v0, v1, v2, g0, g1, g2):
+    d01 = (g1 - g0) / (v1 - v0)
+    d12 = (g2 - g1) / (v2 - v1)
+    aa = (d12 - d01) / (v2 - v0)
+    if not aa < 0.0:
+        return g1
+    bcoef = d01 - aa * (v0 + v1)
+    vs = -bcoef / (2.0 * aa)
+    return aa * vs * vs + bcoef * vs + (g0 - aa * v0 * v0 - bcoef * v0)
+
+
+@njit(cache=True)
+def _hump3(v0, v1, v2, f0, f1, f2):
+    if not (f0 > NO_ROOT and f2 > NO_ROOT and f1 - f0 > F_TOL and f1 - f2 > F_TOL
+            and f1 < 0.0):
+        return False
+    return max(f1, _parabola_vertex(v0, v1, v2, f0, f1, f2)) >= -F_HUMP
+
+
+@njit(cache=True)
+def _g_of_f(f):
+    z = min(max(f + ZETA_TOL, -0.999999), 0.999999)
+    return 2.0 * z / np.sqrt(1.0 - z * z)
+
+
+@njit(cache=True)
+def _soft_peak(v, vn, fn, h_max, v_max, pk, pc, pa0, pa1, pd, e, r, rho, b, eps_im, k_low,
+               k_lim, work):
+    """_ss_reference._soft_peak, step for step."""
+    if fn > F_HUMP:
+        return np.nan
+    v_prev = v
+    v_a = vn
+    f_a = fn
+    while True:
+        vt = min(v_a + h_max, v_max)
+        if not vt > v_a:
+            return np.nan
+        ft = _f_at(work, pk, pc, pa0, pa1, pd, e, r, rho, b, vt, eps_im, k_low, k_lim)
+        if f_a - ft > F_TOL:
+            _, fs = _golden_max(v_prev, vt, pk, pc, pa0, pa1, pd, e, r, rho, b, eps_im,
+                                k_low, k_lim, work)
+            return _g_of_f(max(fs, f_a))
+        if ft > F_HUMP:
+            return np.nan
+        v_prev = v_a
+        v_a = vt
+        f_a = ft
 
 
 @njit(cache=True)
@@ -163,14 +257,14 @@ def _branch(sv, se, ns, v_end, lam_start, eps_im, a, pk, pc, pa0, pa1, pd, e, r,
 @njit(cache=True)
 def solve_one(mass, stiff, damp, a0, a1, a2, d, e, r, rho, b, v_min, v_max, tol, n_steps,
               k_lim, k_low):
-    """One variant: (speed, frequency [Hz], 1-based branch, status)."""
+    """One variant: (speed, frequency [Hz], 1-based branch, status, peak damping)."""
     n = mass.shape[0]
     nl = r.size
     nn = 2 * n + nl
     mbar = mass - 0.5 * rho * b * b * a2
     # singular Mbar -> failure status (np.linalg.inv raises inside numba)
     if abs(np.linalg.det(mbar)) == 0.0:
-        return np.nan, np.nan, 0, 3
+        return np.nan, np.nan, 0, 3, np.nan
     minv = np.linalg.inv(mbar)
     pk = minv @ stiff
     pc = minv @ damp
@@ -190,7 +284,7 @@ def solve_one(mass, stiff, damp, a0, a1, a2, d, e, r, rho, b, v_min, v_max, tol,
     se = np.empty((max_samples, nn), dtype=np.complex128)
     lam = _eigs(a, pk, pc, pa0, pa1, pd, e, r, rho, b, v_min)
     if not _all_finite(lam):
-        return np.nan, np.nan, 0, 3
+        return np.nan, np.nan, 0, 3, np.nan
     sv[0] = v_min
     se[0, :] = lam
     ns = 1
@@ -203,7 +297,7 @@ def solve_one(mass, stiff, damp, a0, a1, a2, d, e, r, rho, b, v_min, v_max, tol,
         if i >= 0:
             br = _branch(sv, se, ns, v_min, lam[i], eps_im, a, pk, pc, pa0, pa1, pd, e, r,
                          rho, b)
-        return v_min, fr, br, 2
+        return v_min, fr, br, 2, np.nan
     h = h_max
     lo = 0.0
     hi = 0.0
@@ -211,6 +305,9 @@ def solve_one(mass, stiff, damp, a0, a1, a2, d, e, r, rho, b, v_min, v_max, tol,
     fhi = 0.0
     lam_hi = lam.copy()
     found = False
+    peak = np.nan
+    vp = NO_ROOT
+    fp = NO_ROOT
     while v < v_max and ns < max_samples:
         step = min(h, v_max - v)
         if step <= 1e-14 * v_max:
@@ -218,7 +315,7 @@ def solve_one(mass, stiff, damp, a0, a1, a2, d, e, r, rho, b, v_min, v_max, tol,
         vn = v + step
         lam = _eigs(a, pk, pc, pa0, pa1, pd, e, r, rho, b, vn)
         if not _all_finite(lam):
-            return np.nan, np.nan, 0, 3
+            return np.nan, np.nan, 0, 3, np.nan
         sv[ns] = vn
         se[ns, :] = lam
         ns += 1
@@ -230,22 +327,42 @@ def solve_one(mass, stiff, damp, a0, a1, a2, d, e, r, rho, b, v_min, v_max, tol,
             flo = fv
             fhi = fn
             found = True
+            peak = _soft_peak(v, vn, fn, h_max, v_max, pk, pc, pa0, pa1, pd, e, r, rho, b,
+                              eps_im, k_low, k_lim, a)
             break
+        if _hump3(vp, v, vn, fp, fv, fn):
+            v_star, f_star = _golden_max(vp, vn, pk, pc, pa0, pa1, pd, e, r, rho, b, eps_im,
+                                         k_low, k_lim, a)
+            if f_star >= 0.0:
+                if v < v_star:
+                    lo = v
+                    flo = fv
+                else:
+                    lo = vp
+                    flo = fp
+                hi = v_star
+                fhi = f_star
+                lam_hi = _eigs(a, pk, pc, pa0, pa1, pd, e, r, rho, b, v_star)
+                found = True
+                peak = _g_of_f(f_star)
+                break
         if fv > NO_ROOT and fn > NO_ROOT and fn > fv:
             slope = (fn - fv) / step
             h = min(max(0.5 * (-fn) / slope, h_min), h_max)
         else:
             h = h_max
+        vp = v
+        fp = fv
         v = vn
         fv = fn
     if not found:
-        return np.inf, np.nan, 0, 1
+        return np.inf, np.nan, 0, 1, np.nan
     while hi - lo > tol * lo:
         w = hi - lo
         x = lo + GOLDEN * w if -flo < fhi else hi - GOLDEN * w
         lam = _eigs(a, pk, pc, pa0, pa1, pd, e, r, rho, b, x)
         if not _all_finite(lam):
-            return np.nan, np.nan, 0, 3
+            return np.nan, np.nan, 0, 3, np.nan
         fx = _fmax(lam, max(eps_im, k_low * x / b), k_lim * x / b)
         if fx >= 0.0:
             hi = x
@@ -262,9 +379,9 @@ def solve_one(mass, stiff, damp, a0, a1, a2, d, e, r, rho, b, v_min, v_max, tol,
     lam = _eigs(a, pk, pc, pa0, pa1, pd, e, r, rho, b, vf)
     k, _, _ = _nearest_osc(lam, lam_hi[ic], eps_im)
     if k < 0:
-        return vf, np.nan, 0, 0
+        return vf, np.nan, 0, 0, peak
     br = _branch(sv, se, ns, vf, lam[k], eps_im, a, pk, pc, pa0, pa1, pd, e, r, rho, b)
-    return vf, lam[k].imag / (2.0 * np.pi), br, 0
+    return vf, lam[k].imag / (2.0 * np.pi), br, 0, peak
 
 
 @njit(cache=True)
@@ -275,14 +392,16 @@ def batch_serial(masses, stiffs, damps, a0, a1, a2, d, e, r, rho, b, v_min, v_ma
     freqs = np.empty(nb)
     branch = np.zeros(nb, dtype=np.int64)
     status = np.zeros(nb, dtype=np.int64)
+    peaks = np.empty(nb)
     for i in range(nb):
-        s, f, br, st = solve_one(masses[i], stiffs[i], damps[i], a0, a1, a2, d, e, r, rho, b,
+        s, f, br, st, pkd = solve_one(masses[i], stiffs[i], damps[i], a0, a1, a2, d, e, r, rho, b,
                                  v_min, v_max, tol, n_steps, k_lim, k_low)
         speeds[i] = s
         freqs[i] = f
         branch[i] = br
         status[i] = st
-    return speeds, freqs, branch, status
+        peaks[i] = pkd
+    return speeds, freqs, branch, status, peaks
 
 
 @njit(cache=True, parallel=True)
@@ -293,11 +412,13 @@ def batch_parallel(masses, stiffs, damps, a0, a1, a2, d, e, r, rho, b, v_min, v_
     freqs = np.empty(nb)
     branch = np.zeros(nb, dtype=np.int64)
     status = np.zeros(nb, dtype=np.int64)
+    peaks = np.empty(nb)
     for i in prange(nb):
-        s, f, br, st = solve_one(masses[i], stiffs[i], damps[i], a0, a1, a2, d, e, r, rho, b,
+        s, f, br, st, pkd = solve_one(masses[i], stiffs[i], damps[i], a0, a1, a2, d, e, r, rho, b,
                                  v_min, v_max, tol, n_steps, k_lim, k_low)
         speeds[i] = s
         freqs[i] = f
         branch[i] = br
         status[i] = st
-    return speeds, freqs, branch, status
+        peaks[i] = pkd
+    return speeds, freqs, branch, status, peaks

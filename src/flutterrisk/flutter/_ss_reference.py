@@ -21,6 +21,20 @@ The algorithm, shared line for line with :mod:`flutterrisk.flutter._ss_kernels`:
    (the trial point at 0.382 of the bracket from the end where ``|f|`` is smaller)
    until ``(hi - lo) <= tol * lo``; the speed is the linear interpolation of ``f``
    within the final bracket.
+   The crossing rule of :mod:`flutterrisk.flutter.crossing` on the sampled ``f``
+   (``f ~ g / 2``, so its tolerances are halved: :data:`F_TOL`, :data:`F_HUMP`): a
+   sampled local maximum ``f_{i-1} < f_i > f_{i+1}`` below zero whose sample or
+   parabola vertex lies within ``F_HUMP`` of zero (a hump) has its peak refined by
+   golden section on ``f(V)`` over ``[V_{i-1}, V_{i+1}]``
+   (:func:`flutterrisk.flutter.crossing.golden_max`); when the peak ``f*`` is ``>= 0``
+   the bracket is ``[V_{i-1} or V_i, V*]`` and the crossing is soft. After a sign
+   change the sweep samples further: when ``f`` turns back (and the
+   crossing sample is within ``F_HUMP`` of zero) the crossing is soft too, its peak
+   refined around the largest sample. The sweep's steps near a crossing are small
+   (``h_min``), so it looks ahead in steps of ``h_max`` while ``f`` stays within
+   ``F_HUMP``: soft means the envelope's peak after the crossing is within the hump
+   window, whatever the local step. The peak is returned as ``g = 2 zeta /
+   sqrt(1 - zeta^2)``, ``zeta = f + 1e-9`` (NaN for a hard crossing).
 5. The frequency is that of the least stable oscillatory root at the speed found.
    The branch is found by following that root back through the sweep samples to
    ``v_min`` (nearest eigenvalue to a linear prediction; when the second nearest is
@@ -36,13 +50,16 @@ as the critical root (``k_lim``: the RFA's largest fitted k x 1.01 in the public
 extrapolation, and ill-determined fits produce spurious roots there (high-k roots; and
 near-real roots of rigid-body modes, k ~ 4e-4 below the BAH table's k = 0.001).
 
-Status codes: 0 flutter found; 1 no flutter below ``v_max`` (speed ``inf``);
-2 unstable already at ``v_min`` (speed ``v_min``); 3 numerical failure (speed NaN).
+Returns ``(speed, frequency, branch, status, peak_damping)``. Status codes: 0 flutter
+found; 1 no flutter below ``v_max`` (speed ``inf``); 2 unstable already at ``v_min``
+(speed ``v_min``); 3 numerical failure (speed NaN).
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from flutterrisk.flutter.crossing import G_TOL, HUMP_TOL, golden_max, parabola_vertex
 
 NO_ROOT = -1e300
 GOLDEN = 0.3819660112501051
@@ -54,6 +71,24 @@ MIN_STEP_DIVISOR = 16
 ZETA_TOL = 1e-9
 AMBIGUITY = 0.25
 MIN_TRACK_STEP = 1e-4
+#: crossing.py's tolerances on g, for f = Re(lam)/|lam| ~ g / 2
+F_TOL = 0.5 * G_TOL
+F_HUMP = 0.5 * HUMP_TOL
+
+
+def g_of_f(f):
+    """``g = 2 Re / Im`` of a root with ``Re / |lam| = f + ZETA_TOL``."""
+    z = min(max(f + ZETA_TOL, -0.999999), 0.999999)
+    return 2.0 * z / np.sqrt(1.0 - z * z)
+
+
+def hump3(v0, v1, v2, f0, f1, f2):
+    """Whether three sweep samples hold a hump to refine (crossing.is_hump on f)."""
+    if not (f0 > NO_ROOT and f2 > NO_ROOT and f1 - f0 > F_TOL and f1 - f2 > F_TOL
+            and f1 < 0.0):
+        return False
+    return max(f1, parabola_vertex(np.array([v0, v1, v2]), np.array([f0, f1, f2]))) \
+        >= -F_HUMP
 
 
 def prepare(mass, stiff, damp, a0, a1, a2, d, rho, b):
@@ -95,19 +130,22 @@ def solve_one(mass, stiff, damp, a0, a1, a2, d, e, r, rho, b, v_min, v_max, tol,
     try:
         pk, pc, pa0, pa1, pd = prepare(mass, stiff, damp, a0, a1, a2, d, rho, b)
     except np.linalg.LinAlgError:
-        return np.nan, np.nan, 0, STATUS_FAILED
+        return np.nan, np.nan, 0, STATUS_FAILED, np.nan
     tr = np.trace(pk) / n
     eps_im = 1e-4 * np.sqrt(abs(tr)) if tr != 0 else 1e-12
 
     def eigs_at(v):
         return np.linalg.eigvals(assemble(pk, pc, pa0, pa1, pd, e, r, rho, b, v))
 
+    def f_at(v):
+        return _fmax(eigs_at(v), max(eps_im, k_low * v / b), k_lim * v / b)
+
     h_max = (v_max - v_min) / n_steps
     h_min = h_max / MIN_STEP_DIVISOR
     samples_v = [v_min]
     lam = eigs_at(v_min)
     if not np.all(np.isfinite(lam)):
-        return np.nan, np.nan, 0, STATUS_FAILED
+        return np.nan, np.nan, 0, STATUS_FAILED, np.nan
     samples_e = [lam]
     fv = _fmax(lam, max(eps_im, k_low * v_min / b), k_lim * v_min / b)
     v = v_min
@@ -115,10 +153,12 @@ def solve_one(mass, stiff, damp, a0, a1, a2, d, e, r, rho, b, v_min, v_max, tol,
         ic = _critical(lam, max(eps_im, k_low * v_min / b), k_lim * v_min / b)
         br = _branch(samples_v, samples_e, v_min, lam[ic], eps_im, eigs_at) if ic >= 0 else 0
         f0 = _freq_of(lam, max(eps_im, k_low * v_min / b), k_lim * v_min / b)
-        return v_min, f0, br, STATUS_UNSTABLE_AT_VMIN
+        return v_min, f0, br, STATUS_UNSTABLE_AT_VMIN, np.nan
     h = h_max
     lo = hi = flo = fhi = 0.0
     found = False
+    peak = np.nan
+    vp = fp = NO_ROOT
     while v < v_max:
         step = min(h, v_max - v)
         if step <= 1e-14 * v_max:
@@ -126,7 +166,7 @@ def solve_one(mass, stiff, damp, a0, a1, a2, d, e, r, rho, b, v_min, v_max, tol,
         vn = v + step
         lam = eigs_at(vn)
         if not np.all(np.isfinite(lam)):
-            return np.nan, np.nan, 0, STATUS_FAILED
+            return np.nan, np.nan, 0, STATUS_FAILED, np.nan
         samples_v.append(vn)
         samples_e.append(lam)
         fn = _fmax(lam, max(eps_im, k_low * vn / b), k_lim * vn / b)
@@ -134,21 +174,32 @@ def solve_one(mass, stiff, damp, a0, a1, a2, d, e, r, rho, b, v_min, v_max, tol,
             lo, hi, flo, fhi = v, vn, fv, fn
             lam_hi = lam
             found = True
+            peak = _soft_peak(f_at, v, vn, fn, h_max, v_max)
             break
+        if hump3(vp, v, vn, fp, fv, fn):
+            v_star, f_star = golden_max(f_at, vp, vn)
+            if f_star >= 0.0:
+                lo, flo = (v, fv) if v < v_star else (vp, fp)
+                hi, fhi = v_star, f_star
+                lam_hi = eigs_at(v_star)
+                found = True
+                peak = g_of_f(f_star)
+                break
         if fv > NO_ROOT and fn > NO_ROOT and fn > fv:
             slope = (fn - fv) / step
             h = min(max(0.5 * (-fn) / slope, h_min), h_max)
         else:
             h = h_max
+        vp, fp = v, fv
         v, fv = vn, fn
     if not found:
-        return np.inf, np.nan, 0, STATUS_NO_FLUTTER
+        return np.inf, np.nan, 0, STATUS_NO_FLUTTER, np.nan
     while hi - lo > tol * lo:
         w = hi - lo
         x = lo + GOLDEN * w if -flo < fhi else hi - GOLDEN * w
         lam = eigs_at(x)
         if not np.all(np.isfinite(lam)):
-            return np.nan, np.nan, 0, STATUS_FAILED
+            return np.nan, np.nan, 0, STATUS_FAILED, np.nan
         fx = _fmax(lam, max(eps_im, k_low * x / b), k_lim * x / b)
         if fx >= 0.0:
             hi, fhi = x, fx
@@ -166,9 +217,32 @@ def solve_one(mass, stiff, damp, a0, a1, a2, d, e, r, rho, b, v_min, v_max, tol,
     lam = eigs_at(vf)
     k, _, _ = _nearest_osc(lam, lam_hi[ic], eps_im)
     if k < 0:
-        return vf, np.nan, 0, STATUS_FLUTTER
+        return vf, np.nan, 0, STATUS_FLUTTER, peak
     br = _branch(samples_v, samples_e, vf, lam[k], eps_im, eigs_at)
-    return vf, lam[k].imag / (2.0 * np.pi), br, STATUS_FLUTTER
+    return vf, lam[k].imag / (2.0 * np.pi), br, STATUS_FLUTTER, peak
+
+
+def _soft_peak(f_at, v, vn, fn, h_max, v_max):
+    """Peak ``g`` of a soft sign-change crossing between ``v`` and ``vn``, else NaN.
+
+    Soft: the envelope turns back, within ``F_HUMP`` of zero, at a look-ahead sample
+    (steps of ``h_max`` from ``vn``, while ``f`` stays <= ``F_HUMP``); its peak is then
+    refined by golden section between the samples around the largest one.
+    """
+    if fn > F_HUMP:
+        return np.nan
+    v_prev, v_a, f_a = v, vn, fn
+    while True:
+        vt = min(v_a + h_max, v_max)
+        if not vt > v_a:
+            return np.nan
+        ft = f_at(vt)
+        if f_a - ft > F_TOL:
+            _, fs = golden_max(f_at, v_prev, vt)
+            return g_of_f(max(fs, f_a))
+        if ft > F_HUMP:
+            return np.nan
+        v_prev, v_a, f_a = v_a, vt, ft
 
 
 def _critical(lam, eps_im, im_max=np.inf):
@@ -246,8 +320,9 @@ def batch_reference(masses, stiffs, damps, a0, a1, a2, d, e, r, rho, b, v_min, v
     freqs = np.empty(nb)
     branch = np.zeros(nb, dtype=np.int64)
     status = np.zeros(nb, dtype=np.int64)
+    peaks = np.empty(nb)
     for i in range(nb):
-        speeds[i], freqs[i], branch[i], status[i] = solve_one(
+        speeds[i], freqs[i], branch[i], status[i], peaks[i] = solve_one(
             masses[i], stiffs[i], damps[i], a0, a1, a2, d, e, r, rho, b, v_min, v_max, tol,
             n_steps, k_lim, k_low)
-    return speeds, freqs, branch, status
+    return speeds, freqs, branch, status, peaks

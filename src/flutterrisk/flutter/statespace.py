@@ -353,7 +353,7 @@ def auto_fit(problem: FlutterProblem, kind: str = "minimum-state", n_lags: int =
             last_top = top
             fit = fit_rfa(gaf, kind, n_lags, k_fit_max=None if top_i == k_tab.size - 1
                           else top)
-            vf, f_hz, _, status = _ref.solve_one(
+            vf, f_hz, _, status, _ = _ref.solve_one(
                 model.mass, model.stiffness, model.damping_matrix, fit.a0, fit.a1, fit.a2,
                 fit.d, fit.e, fit.r, problem.density, b, lo, hi, t, n_sweep,
                 _k_limit(fit), _k_low(fit))
@@ -725,7 +725,7 @@ def solve_state_space(
     # automated flutter point (same algorithm as the batch kernel)
     k_lim = _k_limit(fit)
     k_low = _k_low(fit)
-    vf, f_crit, _, status = _ref.solve_one(
+    vf, f_crit, _, status, sweep_peak = _ref.solve_one(
         model.mass, model.stiffness, model.damping_matrix, fit.a0, fit.a1, fit.a2, fit.d,
         fit.e, fit.r, rho, b, lo, hi, tol, n_steps, k_lim, k_low)
     if status == _ref.STATUS_FAILED:
@@ -775,7 +775,10 @@ def solve_state_space(
         else:
             j = int(np.argmax(pv.real / np.maximum(np.abs(pv), 1e-300)))
             pc, xc = complex(pv[j]), xv[:, j]
-        points.append(_point_at(problem, fit, tracker, float(vf), pc, xc, j, "flutter"))
+        pt = _point_at(problem, fit, tracker, float(vf), pc, xc, j, "flutter")
+        if np.isfinite(sweep_peak):     # soft by the sweep's own reading of the rule
+            pt = dataclasses.replace(pt, soft=True, peak_damping=float(sweep_peak))
+        points.append(pt)
     # every crossing of a tracked branch in the table by the one rule (crossing.py)
     points = _table_crossings(problem, fit, tracker, states, vel, damp, freq, points,
                               lo, hi, tol, k_low, k_lim, msgs)
@@ -925,7 +928,8 @@ def batch_flutter_speeds(
     tol: float = 1e-3,
     n_steps: int = 40,
     parallel: bool = False,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    peaks: bool = False,
+) -> tuple[np.ndarray, ...]:
     """Flutter speeds of many structural variants with shared rational aerodynamics.
 
     One numba kernel (:mod:`flutterrisk.flutter._ss_kernels`) runs the automated
@@ -951,6 +955,8 @@ def batch_flutter_speeds(
         Maximum-size sweep steps over the range (>= 2).
     parallel : bool
         Spread the variants over numba threads (``prange``).
+    peaks : bool
+        Also return the peak damping of soft crossings (fifth array).
 
     Returns
     -------
@@ -964,6 +970,11 @@ def batch_flutter_speeds(
         ``v_min`` (0 without flutter).
     status : (nb,) ndarray of int
         0 flutter, 1 no flutter below ``v_max``, 2 unstable at ``v_min``, 3 failure.
+    peak_damping : (nb,) ndarray
+        Only with ``peaks=True``: the refined peak ``g`` of a soft crossing (the rule
+        of :mod:`flutterrisk.flutter.crossing` on the sweep's least stable root, see
+        :mod:`flutterrisk.flutter._ss_reference`), NaN for a hard one or none; a
+        variant's crossing is soft where it is finite.
     """
     from flutterrisk.flutter import _ss_kernels
 
@@ -983,8 +994,9 @@ def batch_flutter_speeds(
     ns = _check_steps("n_steps", n_steps)
     kern = _ss_kernels.batch_parallel if parallel else _ss_kernels.batch_serial
     with single_blas_thread():
-        return kern(m, k, c, rfa.a0, rfa.a1, rfa.a2, rfa.d, rfa.e, rfa.r, rho, rfa.semichord,
-                    lo, hi, t, ns, _k_limit(rfa), _k_low(rfa))
+        out = kern(m, k, c, rfa.a0, rfa.a1, rfa.a2, rfa.d, rfa.e, rfa.r, rho, rfa.semichord,
+                   lo, hi, t, ns, _k_limit(rfa), _k_low(rfa))
+    return tuple(out) if peaks else tuple(out[:4])
 
 
 def _stack(name: str, a: object, n: int, nb: int | None = None) -> np.ndarray:
