@@ -178,3 +178,29 @@ def test_state_space_batch_kernel_and_its_reference_decide_the_hump(hump, n_step
     four = batch_flutter_speeds(rfa, m.mass, m.stiffness, m.damping_matrix, RHO, 10.0, 70.0,
                                 tol=1e-6, n_steps=n_steps)
     assert len(four) == 4                 # the default return is unchanged
+
+
+def test_pknl_refines_across_mach_changes_with_the_listed_tables_only(hump):
+    """Triples whose Mach number changes from one to the next: the hump is refined on
+    Q blended linearly between the two triples' tables, so ``gaf`` is called at the
+    listed Machs only (a dict lookup here, which has no other Mach). The tables are
+    the same Q, so the answer is the one-Mach answer."""
+    peak, zeta, table = hump
+    n = SPEEDS.size
+    machs = np.linspace(0.0, 0.4, n)
+    tables = {float(m): GAFTable(table.reduced_frequencies, table.matrices, B, float(m))
+              for m in machs}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sol = solve_pknl(_model(zeta), tables.__getitem__, np.full(n, RHO), machs, SPEEDS)
+        one = solve_pknl(_model(zeta), lambda m: table, np.full(n, RHO), np.zeros(n),
+                         SPEEDS)
+    if peak > 0:
+        c, c1 = sol.critical, one.critical
+        assert c is not None and c1 is not None and c.soft
+        assert c.peak_damping == pytest.approx(c1.peak_damping, abs=1e-12)
+        assert c.velocity == pytest.approx(c1.velocity, rel=1e-12)
+        i = int(np.searchsorted(SPEEDS, c.velocity))
+        assert machs[i - 1] < c.mach < machs[i]
+    else:
+        assert sol.critical is None and one.critical is None

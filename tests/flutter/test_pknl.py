@@ -102,3 +102,35 @@ def test_flutter_solution_is_keyword_only():
     s = FlutterSolution(method="pk", velocities=v, density=1.0, mach=0.0, damping=z,
                         frequency_hz=z, eigenvalues=z.astype(complex))
     assert s.semichord is None and s.critical is None
+
+
+def test_pknl_divergence_is_static_never_a_zero_frequency_flutter_point():
+    """One mode on a spring, Q(ik) = a0 (real, steady): p^2 M + K - q a0 = 0 has an
+    oscillatory root below q_D = K / a0 and a real one through p = 0 above it (closed
+    form). Along triples of rising density and speed PKNL reports divergence where
+    rho V^2 / 2 - q_D changes sign (interpolated linearly between the triples, as the
+    crossings), the zero-frequency crossing of g is named in warnings, and there is no
+    flutter point (before issue 20 it was one, at 0 Hz)."""
+    from flutterrisk.aero.gaf import GAFTable
+    from flutterrisk.modal import ModalModel
+
+    kk, a0 = (2 * np.pi) ** 2, 1.0
+    model = ModalModel(np.eye(1), np.array([[kk]]))
+    table = GAFTable(np.array([0.0, 0.5, 1.0]), np.full((3, 1, 1), a0 + 0j), 1.0)
+    v = np.arange(5.0, 13.0)
+    rho = np.linspace(1.0, 1.1, v.size)
+    sol = solve_pknl(model, lambda m: table, rho, np.zeros(v.size), v)
+    assert sol.flutter_points == []
+    assert any("zero-frequency (real) root crosses g = 0" in w for w in sol.warnings)
+    (d,) = sol.divergence_points
+    q_d = kk / a0
+    q = 0.5 * rho * v**2
+    i = int(np.flatnonzero((q[:-1] < q_d) & (q[1:] >= q_d))[0])
+    t = (q_d - q[i]) / (q[i + 1] - q[i])
+    assert d.kind == "divergence" and d.frequency_hz == 0.0
+    assert d.velocity == pytest.approx(v[i] + t * (v[i + 1] - v[i]), rel=1e-12)
+    assert d.density == pytest.approx(rho[i] + t * (rho[i + 1] - rho[i]), rel=1e-12)
+    # the exact divergence speed at the interpolated density, within the bracket's
+    # linear-interpolation error
+    assert d.velocity == pytest.approx(np.sqrt(2 * q_d / d.density), rel=2e-3)
+    assert v[i] < d.velocity < v[i + 1]
