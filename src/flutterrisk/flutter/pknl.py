@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
@@ -119,8 +120,7 @@ def solve_pknl(
     tables = [gaf(float(mach[i])) for i in range(n)]
     b = tables[-1].semichord
     v = np.abs(vel)
-    opts = {"tol": tol, "max_iter": max_iter, "extrapolate": extrapolate,
-            "interpolation": interpolation}
+    opts = _PKOptions(tol, max_iter, extrapolate, interpolation)
     for i in range(n):
         s = _solve_at(model, tables[i], float(dens[i]), float(v[i]), opts)
         g[:, i] = s.damping[:, 0]
@@ -140,11 +140,23 @@ def solve_pknl(
         warnings=warns, mode_names=model.names, semichord=b)
 
 
+@dataclass(frozen=True)
+class _PKOptions:
+    """The p-k options every triple (and every refinement point) is solved with."""
+
+    tol: float
+    max_iter: int
+    extrapolate: bool
+    interpolation: str
+
+
 def _solve_at(model: ModalModel, table: GAFTable, rho: float, v: float,
-              opts: dict[str, object]) -> FlutterSolution:
+              opts: _PKOptions) -> FlutterSolution:
     """p-k at one flight condition (no divergence search: that is done on the list)."""
     prob = FlutterProblem(model, table, rho, np.array([v]))
-    return solve_pk(prob, refine=False, divergence=False, **opts)  # type: ignore[arg-type]
+    return solve_pk(prob, tol=opts.tol, max_iter=opts.max_iter, refine=False,
+                    divergence=False, extrapolate=opts.extrapolate,
+                    interpolation=opts.interpolation)
 
 
 class _Segments:
@@ -156,7 +168,7 @@ class _Segments:
     """
 
     def __init__(self, model: ModalModel, tables: list[GAFTable], dens: np.ndarray,
-                 mach: np.ndarray, vel: np.ndarray, opts: dict[str, object]) -> None:
+                 mach: np.ndarray, vel: np.ndarray, opts: _PKOptions) -> None:
         self.model, self.tables, self.opts = model, tables, opts
         self.dens, self.mach, self.vel = dens, mach, vel
 
