@@ -184,7 +184,8 @@ def solve_batch(
     k_fit_max : float, optional
         State-space methods only: fit the rational approximation to the table points
         up to this reduced frequency (see
-        :func:`flutterrisk.flutter.statespace.fit_range`); whole table if omitted.
+        :func:`flutterrisk.flutter.statespace.fit_range`); if omitted, the range is
+        chosen from the problem by :func:`flutterrisk.flutter.statespace.auto_fit`.
     start_roots, start_vectors : (n_var, n) and (n_var, n, n) complex arrays, optional
         p-k only: continue an earlier sweep of the same variants instead of starting
         from the in-vacuo roots: the roots ``p`` [rad/s] and eigenvectors (column j =
@@ -378,11 +379,14 @@ def _batch_state_space(problem: FlutterProblem, masses: np.ndarray, stiffs: np.n
     (:func:`flutterrisk.flutter.statespace.batch_flutter_speeds`)."""
     ss = importlib.import_module("flutterrisk.flutter.statespace")
     kind = "roger" if key == "ss-roger" else "minimum-state"
-    rfa = ss.fit_rfa(problem.gaf, kind=kind, n_lags=n_lags, k_fit_max=k_fit_max)
+    # the fit range from the problem (the reduced frequencies its sweep meets, narrowed
+    # until the fit is accurate at the nominal flutter k), as solve_state_space does
+    rfa = (ss.auto_fit(problem, kind, n_lags, tol=speed_tol)[0] if k_fit_max is None
+           else ss.fit_rfa(problem.gaf, kind=kind, n_lags=n_lags, k_fit_max=k_fit_max))
     vel = problem.velocities
-    speeds, freqs, branch, codes = ss.batch_flutter_speeds(
+    speeds, freqs, branch, codes, peaks = ss.batch_flutter_speeds(
         rfa, masses, stiffs, damps, problem.density, float(vel[0]), float(vel[-1]),
-        tol=speed_tol, parallel=n_jobs > 1)
+        tol=speed_tol, parallel=n_jobs > 1, peaks=True)
     speeds = np.asarray(speeds, dtype=float)
     codes = np.asarray(codes, dtype=int)
     reasons = {0: "ok", 1: "no-flutter", 2: "failed: unstable already at V_min",
@@ -395,6 +399,9 @@ def _batch_state_space(problem: FlutterProblem, masses: np.ndarray, stiffs: np.n
     out = _finish(problem, speeds, np.where(ok, np.asarray(freqs, dtype=float), np.nan),
                   modes, status, parts, 0.15, "ss-roger" if kind == "roger"
                   else "ss-minimum-state")
+    peaks = np.asarray(peaks, dtype=float)
+    out.soft = ok & np.isfinite(peaks)
+    out.peak_damping = np.where(ok, peaks, np.nan)
     out.extra["fit_error"] = getattr(rfa, "fit_error", None)
     out.mechanism = ["" for _ in out.mechanism]
     return out

@@ -120,6 +120,13 @@ class FlutterSolution:
         Tracking or convergence warnings met during the solution.
     fit_error : float, optional
         Relative RMS error of the rational-function fit (state-space methods).
+    fit_k_max : float, optional
+        Largest reduced frequency of the table the rational function was fitted to
+        (state-space methods).
+    fit_error_at_flutter : float, optional
+        Relative (Frobenius) error of the fitted ``Q(ik)`` against the table
+        (spline-interpolated as p-k reads it) at the critical flutter point's reduced
+        frequency (state-space methods with flutter).
     mode_names : tuple of str
         Name of each branch's structural mode.
     semichord : float, optional
@@ -140,6 +147,8 @@ class FlutterSolution:
     eigenvectors: np.ndarray | None = None
     warnings: list[str] = field(default_factory=list)
     fit_error: float | None = None
+    fit_k_max: float | None = None
+    fit_error_at_flutter: float | None = None
     mode_names: tuple[str, ...] = ()
     semichord: float | None = None
 
@@ -188,6 +197,8 @@ class FlutterSolution:
             ],
             "warnings": list(self.warnings),
             "fit_error": self.fit_error,
+            "fit_k_max": self.fit_k_max,
+            "fit_error_at_flutter": self.fit_error_at_flutter,
         }
 
     def format_table(self) -> str:
@@ -209,3 +220,20 @@ class FlutterSolution:
             lines.append(f"  {p.kind:10s} V = {p.velocity:12.6g}  f = {p.frequency_hz:9.4g} Hz"
                          f"  mode {p.mode:2d}  {p.mechanism}")
         return "\n".join(lines)
+
+    def fit_note(self) -> str | None:
+        """One line on the rational-function fit (state-space methods), else None.
+
+        Its range, RMS error and its error at the critical flutter point's k, e.g.
+        ``"RFA fitted over k <= 0.2: RMS error 0.019 %, at the flutter k = 0.101:
+        0.022 %"``.
+        """
+        if self.fit_error is None:
+            return None
+        rng = "" if self.fit_k_max is None else f" over k <= {self.fit_k_max:.4g}"
+        out = f"RFA fitted{rng}: RMS error {100 * self.fit_error:.2g} %"
+        c = self.critical
+        if c is not None and self.fit_error_at_flutter is not None:
+            out += (f", at the flutter k = {c.reduced_frequency:.4g}: "
+                    f"{100 * self.fit_error_at_flutter:.2g} %")
+        return out
