@@ -1,7 +1,12 @@
 """``flutterrisk sample DECK --scheduler tcp://...`` on a Dask LocalCluster.
 
 The frozen coarse tail-gen 2 deck of tests/virtual_tests/data (PKNL matched point):
-the runs computed by two worker processes equal the ones computed here, run by run.
+the runs computed by two worker processes equal the ones computed here, run by run, bit
+for bit: the store promises that a run's numbers do not depend on the backend or the
+process (``TailEvaluator(blas_threads=1)`` runs every BLAS call of a run on one thread;
+a worker starts with ``OPENBLAS_NUM_THREADS=1``, this process with one thread a core).
+Before that, run 0 differed by 7.7e-11 relative (244.76309916969 in a worker against
+244.76309915080 here).
 """
 
 from __future__ import annotations
@@ -43,4 +48,7 @@ def test_cli_sample_on_a_dask_cluster(tmp_path, capsys) -> None:
     for i in range(6):
         r = ev(i)
         assert ds["status"].values[i] == r.status
-        assert ds["flutter_speed"].values[i] == pytest.approx(r.flutter_speed, rel=1e-12)
+        # bit for bit (NaN equal to NaN): the promise of the store's docstring
+        np.testing.assert_array_equal(ds["flutter_speed"].values[i], r.flutter_speed)
+        np.testing.assert_array_equal(ds["flutter_frequency"].values[i], r.flutter_frequency)
+        np.testing.assert_array_equal(ds["features"].values[i], r.features)

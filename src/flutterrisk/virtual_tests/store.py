@@ -60,6 +60,19 @@ NetCDF parts rather than zarr: a zarr append (``to_zarr(append_dim="run")``) res
 each array in turn, so a kill in the middle leaves arrays of different lengths; the
 per-part files need no new dependency and every part is itself a valid NetCDF file.
 
+What a store promises about its numbers
+---------------------------------------
+A run's results depend only on the experiment's identity (deck, seed, damage, settings),
+the run index and the numeric stack (library versions, CPU): not on chunking, on the
+number of workers, on the backend (serial, joblib, Dask) or on the BLAS threads the
+process started with, bit for bit, while the evaluator fixes its BLAS thread count
+(``TailEvaluator(blas_threads=1)``, the default). So a store resumed in another process
+configuration on the same machine and stack holds the runs a single session would have
+written (``tests/cli/test_sample_dask.py``, ``tests/virtual_tests/test_tail_blas_threads.py``).
+Across machines or library versions (which the identity does not record) the promise is
+the solver's tolerance, not the last bit: a run solved elsewhere agrees with a stored
+one to the tolerance of its crossing search (``docs/DESIGN.md``, "Tolerances in tests").
+
 Readers use :func:`load_store` (alias :func:`open_store`), which also reads the single
 NetCDF file that earlier versions wrote (and that :func:`compact_store` /
 ``flutterrisk store compact`` write). Appending to such a single-file store converts it

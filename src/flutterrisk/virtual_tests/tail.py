@@ -155,11 +155,19 @@ class TailEvaluator:
         When the p-k solution reports a tracking warning, solve again on a speed
         table this many times finer (1: never); the retry is noted in the warnings.
     blas_threads : int or None
-        BLAS threads while a variant is evaluated (None: leave the library's setting).
+        BLAS threads for everything a run computes: the random-field bases and the
+        nominal chain (built once per process), the variant's sampling and its
+        evaluation (None: leave the library's setting).
         Default 1: each variant's matrices are small (a few thousand DOFs, ~10 modes)
         and threads only add overhead and contention; parallelise over variants
         (runner workers) instead. On the tail model, 2 OpenBLAS threads cost 0.54 s
         CPU per variant against 0.38 s with one (benchmarks/bench_sample.py).
+        A fixed count also makes a run's numbers the same in every process: the
+        Karhunen-Loeve ``eigh`` differs in the last bits between 1 and 2 OpenBLAS
+        threads, and a Dask worker starts with ``OPENBLAS_NUM_THREADS=1`` (the nanny's
+        default) where this process may have 2; built on 2 threads, the in-process run
+        0 of the frozen coarse tail2 deck (seed 3) differed from the worker's by 7.7e-11
+        relative in flutter speed. With None that sameness is not promised.
     """
 
     def __init__(self, model: str | Path, damage: str = "none", seed: int = 0, n_freq: int = 8,
@@ -202,29 +210,34 @@ class TailEvaluator:
         key = (str(self.side_path), self.side_sha,
                json.dumps(self.field_options, sort_keys=True), self.damage_option)
         if key not in _MODELS:
-            panels, side = load_panels(self.side_path)
-            unit = float(side.get("units", {}).get("length_unit_m", 1.0))
-            field = RandomFieldModel(panels, length_unit_m=unit,
-                                     **self.field_options)  # type: ignore[arg-type]
-            opts = parse_damage_option(self.damage_option, unit)
-            damage = None
-            if opts is not None:
-                dz = side.get("damage_zone")
-                if not dz:
-                    raise InputError(f"{str(self.side_path)!r} lists no damage zone")
-                els, wid = list(dz["elements"]), list(dz["width"])
-                zone = opts.pop("zone", None)
-                if zone is not None:  # the lowest fraction ``zone`` of the zone's height
-                    cz = {int(e): float(c[2]) for p in side["panels"].values()
-                          for e, c in zip(p["elements"], p.get("centroids", []))}
-                    z = np.array([cz[int(e)] for e in els])
-                    keep = z <= z.min() + zone * (z.max() - z.min()) + 1e-9
-                    els = [e for e, k in zip(els, keep) if k]
-                    wid = [w for w, k in zip(wid, keep) if k]
-                damage = DamageModel(tuple(els), tuple(wid), **opts)
-            _MODELS[key] = (side, field, damage)
+            with _blas_limit(getattr(self, "blas_threads", 1)):
+                _MODELS[key] = self._build_models()
         self._side, self._field, self._damage = _MODELS[key]
         self.feature_names = feature_names(self._field.feature_names, self._damage is not None)
+
+    def _build_models(self) -> tuple[dict, RandomFieldModel, DamageModel | None]:
+        """Side file, random-field model (its Karhunen-Loeve bases) and damage model."""
+        panels, side = load_panels(self.side_path)
+        unit = float(side.get("units", {}).get("length_unit_m", 1.0))
+        field = RandomFieldModel(panels, length_unit_m=unit,
+                                 **self.field_options)  # type: ignore[arg-type]
+        opts = parse_damage_option(self.damage_option, unit)
+        damage = None
+        if opts is not None:
+            dz = side.get("damage_zone")
+            if not dz:
+                raise InputError(f"{str(self.side_path)!r} lists no damage zone")
+            els, wid = list(dz["elements"]), list(dz["width"])
+            zone = opts.pop("zone", None)
+            if zone is not None:  # the lowest fraction ``zone`` of the zone's height
+                cz = {int(e): float(c[2]) for p in side["panels"].values()
+                      for e, c in zip(p["elements"], p.get("centroids", []))}
+                z = np.array([cz[int(e)] for e in els])
+                keep = z <= z.min() + zone * (z.max() - z.min()) + 1e-9
+                els = [e for e, k in zip(els, keep) if k]
+                wid = [w for w, k in zip(wid, keep) if k]
+            damage = DamageModel(tuple(els), tuple(wid), **opts)
+        return side, field, damage
 
     def __getstate__(self) -> dict:
         st = dict(self.__dict__)
@@ -373,8 +386,12 @@ class TailEvaluator:
         return mechanism_classifier(self.side.get("mechanism_classes"), rudder_fraction)
 
     def chain(self) -> _Chain:
-        """The per-process chain (built on first use)."""
-        return _build_chain(self.deck_path, self.deck_sha, self.side)
+        """The per-process chain (built on first use, on ``blas_threads`` threads)."""
+        key = (str(self.deck_path), self.deck_sha)
+        if key in _CHAINS:
+            return _CHAINS[key]
+        with _blas_limit(getattr(self, "blas_threads", 1)):
+            return _build_chain(self.deck_path, self.deck_sha, self.side)
 
     # ---------------------------------------------------------------- runs
     def variant(self, index: int) -> tuple[np.ndarray, StructuralVariant]:
@@ -390,22 +407,24 @@ class TailEvaluator:
         return feats, build_variant(self.chain().deck, fs, fm, dmg)
 
     def __call__(self, index: int) -> RunResult:
-        """Evaluate run ``index``."""
+        """Evaluate run ``index`` (sampled and solved on ``blas_threads`` threads)."""
         t0 = time.perf_counter()
-        feats, var = self.variant(index)
-        return self.evaluate_variant(index, feats, var, t0)
+        with _blas_limit(getattr(self, "blas_threads", 1)):
+            feats, var = self.variant(index)
+            return self.evaluate_variant(index, feats, var, t0)
 
     def evaluate_features(self, features: np.ndarray, rng: np.random.Generator | None = None
                           ) -> RunResult:
         """Flutter of the field rebuilt from (named) features; no damage (FOSM, surrogates)."""
         t0 = time.perf_counter()
-        fm = self.field_model
-        fs = fm.field_from_features(features, rng)
-        var = build_variant(self.chain().deck, fs, fm)
-        feats = fs.features
-        if self._damage is not None:
-            feats = np.concatenate([feats, list(damage_features(None).values())])
-        return self.evaluate_variant(-1, feats, var, t0)
+        with _blas_limit(getattr(self, "blas_threads", 1)):
+            fm = self.field_model
+            fs = fm.field_from_features(features, rng)
+            var = build_variant(self.chain().deck, fs, fm)
+            feats = fs.features
+            if self._damage is not None:
+                feats = np.concatenate([feats, list(damage_features(None).values())])
+            return self.evaluate_variant(-1, feats, var, t0)
 
     def _retry_finer(self, ch: _Chain, fe: Any, modes: Any, sols: list[Any]
                      ) -> tuple[list[Any], list[str]]:
