@@ -31,30 +31,72 @@ def gen():
 @pytest.mark.parametrize(("version", "name"), [("1.1", "tail"), ("2", "tail2")])
 def test_shipped_decks_are_the_generators_output(gen, tmp_path, version, name) -> None:
     """Both versions regenerate their shipped deck byte for byte, and their side file
-    key for key and value for value, floats to 1e-12 relative: the skin's equivalent
-    laminate moduli (``laminates.skin``, not written to the deck) differ in the last
-    bit from the shipped file on this session's machine (2026-12-23), on Python 3.11
-    (numpy 2.4) and 3.12 (numpy 2.5) alike, e.g. E_x 45604340058.212975 vs ...21297;
-    1e-12 is still 10^4 times tighter than any value the deck carries."""
+    key for key and value for value: exactly, except the laminates' equivalent moduli
+    (``laminates.*.e_x`` ..., tail-gen 2 only, not written to the deck), which come out
+    of a LAPACK inverse and are held to the bound :func:`_moduli_rtol` derives from it.
+
+    The exact values are inputs (``design``), values rounded to 6 decimals as in the
+    deck (``centroids``, ``width``, ``mass_budget``) or IEEE products of inputs
+    (``matched_point``: ``linspace`` ends exactly at its stop). The moduli differ in the last
+    bit from the shipped file on another machine (2026-12-23, Python 3.11 / numpy 2.4
+    and 3.12 / numpy 2.5 alike): skin E_x 45604340058.212975 against ...21297, 1 ulp
+    (1.7e-16 relative), against a bound of 2.6e-13 for the skin's A."""
     deck, side = gen.generate(tmp_path, 1.0, name, version=version)
     assert deck.read_bytes() == (TAIL / f"{name}.bdf").read_bytes()
     got = json.loads(side.read_text())
     want = json.loads((TAIL / f"{name}_panels.json").read_text())
-    _assert_same_tree(got, want, "")
+    rtol = {f".laminates.{lam}.{key}": _moduli_rtol(_membrane_a(want, lam))
+            for lam in want.get("laminates", {}) for key in _MODULI}
+    _assert_same_tree(got, want, "", rtol)
 
 
-def _assert_same_tree(got: object, want: object, where: str) -> None:
+#: the laminate-equivalent values of ``laminate_equivalent`` computed from ``inv(A)``
+_MODULI = ("e_x", "e_y", "g_xy", "nu_xy", "nu_yx")
+
+
+def _membrane_a(side: dict, lam: str) -> np.ndarray:
+    """``A / t`` of laminate ``lam`` of a side file, as ``laminate_equivalent`` builds it."""
+    e1, e2, nu12, g12 = side["design"]["ply"]
+    d = side["laminates"][lam]
+    half = [(1, 0.5 * f, a) for a, f in zip(d["angles"], d["fractions"]) if f > 0]
+    sec = laminate_section(PComp(1, tuple(half + half[::-1]), -0.5),
+                           {1: Mat8(1, e1, e2, nu12, g12)})
+    return np.asarray(sec.a / sec.thickness, dtype=float)
+
+
+def _moduli_rtol(a: np.ndarray, ulp_a: float = 8.0, nu_min: float = 0.4) -> float:
+    """Relative bound on the difference of a laminate's moduli between two machines.
+
+    The moduli are ``1/inv[i, i]`` and ``-inv[0, 1]/inv[i, i]`` of ``inv = inv(A)``
+    (LAPACK LU; its kernels and NumPy's SIMD ``sin``/``cos`` differ by CPU and version).
+    To first order, per machine: ``A``'s entries carry ``ulp_a`` units of roundoff (the
+    ply rotation's ``sin``/``cos``, up to 4 ulp in NumPy's SIMD loops, and the stack's
+    products and sums); the LU inverse adds ``n`` (Higham, *Accuracy and Stability of
+    Numerical Algorithms*, 2nd ed., section 14.1, with c_n taken as n), both amplified
+    by ``kappa = cond_inf(A)`` in norm. An entry relative to itself costs another
+    ``kappa`` (``inv[i, i] >= 1/A[i, i] >= 1/||A||`` for an SPD ``A``) and
+    ``1/nu_min`` for ``inv[0, 1] = -nu inv[0, 0]`` (``nu`` 0.41-0.55 in the shipped
+    laminates); a ratio adds two entries' errors and two machines double it:
+    ``2 * 2 * (n + ulp_a) * kappa**2 / nu_min * eps``.
+    """
+    n = a.shape[0]
+    kappa = float(np.linalg.cond(a, np.inf))
+    return 2 * 2 * (n + ulp_a) * kappa**2 / min(1.0, nu_min) * float(np.finfo(float).eps)
+
+
+def _assert_same_tree(got: object, want: object, where: str, rtol: dict[str, float]
+                      ) -> None:
     if isinstance(want, dict):
         assert isinstance(got, dict) and list(got) == list(want), where
         for k, v in want.items():
-            _assert_same_tree(got[k], v, f"{where}.{k}")
+            _assert_same_tree(got[k], v, f"{where}.{k}", rtol)
     elif isinstance(want, list):
         assert isinstance(got, list) and len(got) == len(want), where
         for i, (g, w) in enumerate(zip(got, want, strict=True)):
-            _assert_same_tree(g, w, f"{where}[{i}]")
-    elif isinstance(want, float) and not isinstance(got, bool):
-        assert isinstance(got, float) and got == pytest.approx(want, rel=1e-12, abs=0.0), \
-            (where, got, want)
+            _assert_same_tree(g, w, f"{where}[{i}]", rtol)
+    elif where in rtol:
+        assert isinstance(got, float) and got == pytest.approx(want, rel=rtol[where], abs=0.0), \
+            (where, got, want, rtol[where])
     else:
         assert type(got) is type(want) and got == want, (where, got, want)
 
