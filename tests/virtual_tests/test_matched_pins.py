@@ -7,27 +7,58 @@ Two checks:
   sha256 of the deck 5d1ed7c1...) and the matched flutter EAS / frequency of a few
   runs of seed 5, computed with the main code at fd41505, BEFORE the cost work of
   issue #10 (warm restarts of the p-k sweeps, one BLAS limit per Q_hh table...). The
-  frozen deck keeps the pins valid while tail-gen 2's design values change; held to
-  1e-5 relative (inside the search's bracket, see the test);
+  frozen deck keeps the pins valid while tail-gen 2's design values change;
 * on the deck the generator makes today: the warm-restarted search equals the
   search restarting every sweep from the in-vacuo roots (the code before), computed
-  here, to 1e-6 relative.
+  here.
+
+Both are held to the search's own tolerance (:data:`SPEED_RTOL`, :data:`FREQ_RTOL`),
+not to a literal: the pins differ from today's numbers only by round-off (machine,
+numpy / numba versions, BLAS threads), warm and cold restarts only by the start roots
+of the sweeps; either moves a refined crossing inside the regula falsi's stop rule.
+Measured: pins up to 2.7e-6 in speed and 1.5e-6 in frequency on one machine
+(2026-12-23), 8.3e-6 and 7.3e-6 (run 3) on another (2026-12-24, random-field bases on
+one BLAS thread), where the earlier literal 1e-5 held with 20 % to spare; warm and
+cold restarts equal to the last bit on runs 0-2 of seed 8 (2026-12-24).
 """
 
 from __future__ import annotations
 
 import gzip
+import inspect
 import math
 import shutil
 from pathlib import Path
 
 import pytest
 
+from flutterrisk.flutter.batch import solve_batch
 from flutterrisk.virtual_tests import matched
 from flutterrisk.virtual_tests.tail import TailEvaluator
 from virtual_tests import _decks
 
 DATA = Path(__file__).with_name("data")
+
+#: The refinement's Newton step tolerance on a p-k root: ``tol / 10`` of
+#: :func:`solve_batch`, whose default ``tol`` the search uses (1e-6).
+NEWTON_RTOL = 0.1 * inspect.signature(solve_batch).parameters["tol"].default
+#: Slopes of the critical branch at the pins' matched crossings (``solve_pk`` at the
+#: converged density, V 0.995-1.005 x the crossing TAS, runs 0-3 of seed 5, measured
+#: 2026-12-24): ``V dg/dV`` 1.79-1.83 (a hard crossing), ``d ln f / d ln V`` 0.41-0.43.
+V_DG_DV_MIN, DLNF_DLNV_MAX = 1.7, 0.5
+#: Relative tolerance of a matched crossing speed (EAS) between two paths that differ
+#: in round-off or in the sweeps' start roots. Per path: the p-k kernel's regula falsi
+#: stops once a step moves the crossing by <= 0.1 speed_tol (``flutter/_kernels.py``,
+#: ``flutter_sweep``), and the Newton tolerance leaves ``g = 2 Re p / Im p`` uncertain
+#: by 2 NEWTON_RTOL, i.e. the crossing by ``2 NEWTON_RTOL / (V dg/dV)``; two paths
+#: differ by twice that (2.2e-5 with the search's speed_tol 1e-4). The matched EAS is
+#: the crossing EAS at the last density, and the fixed-point / false-position
+#: iteration on the density carries the crossing's error, not more, while it takes
+#: the same steps.
+SPEED_RTOL = 2 * (0.1 * matched.SWEEP_SPEED_TOL + 2 * NEWTON_RTOL / V_DG_DV_MIN)
+#: Frequency ``Im p / 2 pi`` at the refined crossing: the speed's error times
+#: ``d ln f / d ln V``, plus the Newton tolerance on ``p``, per path and twice for two.
+FREQ_RTOL = DLNF_DLNV_MAX * SPEED_RTOL + 2 * NEWTON_RTOL
 
 #: (damage, run) -> (flutter EAS [m/s], flutter frequency [Hz], class, fin EAS, rudder
 #: EAS); TailEvaluator(tail2_pin.bdf, seed=5, n_freq=10, damage=...)(run) at fd41505
@@ -70,18 +101,14 @@ def test_pinned_matched_flutter(pin_deck, damage) -> None:
             continue
         r = ev(i)
         assert r.status == "ok"
-        # 1e-5 relative: last-bit differences of the numerics (this session's machine,
-        # 2026-12-23, on Python 3.11 at 2ab98ac..27acb15 as on 3.12's numpy 2.5 / numba
-        # 0.68) move the refined crossing inside its bracket (speed_tol 1e-4 of the
-        # matched search's p-k sweeps; Newton tolerance 1e-6 on k): run 1's frequency
-        # 1.5e-6 (3.11) and 1.2e-6 (3.12) from its pin, run 2's speed 2.7e-6 (3.12).
-        # 1e-5 is ten times tighter than the bracket; on one machine the warm/cold test
-        # below still holds the search to 1e-6.
-        assert r.flutter_speed == pytest.approx(v, rel=1e-5)
-        assert r.flutter_frequency == pytest.approx(f, rel=1e-5)
+        # the pins were made at fd41505 on another machine's numerics: round-off moves
+        # a refined crossing inside the search's stop rule (run 1's frequency 1.5e-6 and
+        # 1.2e-6 from its pin on 3.11 and 3.12 there, run 2's speed 2.7e-6 on 3.12)
+        assert r.flutter_speed == pytest.approx(v, rel=SPEED_RTOL)
+        assert r.flutter_frequency == pytest.approx(f, rel=FREQ_RTOL)
         assert r.mechanism_class == cls
-        assert _close(r.class_flutter_speed["fin"], v_fin, 1e-5)
-        assert _close(r.class_flutter_speed["rudder"], v_rud, 1e-5)
+        assert _close(r.class_flutter_speed["fin"], v_fin, SPEED_RTOL)
+        assert _close(r.class_flutter_speed["rudder"], v_rud, SPEED_RTOL)
 
 
 coarse_deck2 = _decks.coarse_deck2  # shared fixture (tail-gen 2 as the generator makes it now)
@@ -100,8 +127,10 @@ def test_warm_restarts_equal_cold_restarts_on_the_current_deck(coarse_deck2,
     for i, w in enumerate(warm):
         c = ev(i)
         assert c.status == w.status
-        assert _close(c.flutter_speed, w.flutter_speed, 1e-6)
-        assert _close(c.flutter_frequency, w.flutter_frequency, 1e-6)
+        # the cold sweeps start from the in-vacuo roots: the same crossings to the
+        # search's stop rule, as for the pins
+        assert _close(c.flutter_speed, w.flutter_speed, SPEED_RTOL)
+        assert _close(c.flutter_frequency, w.flutter_frequency, FREQ_RTOL)
         assert c.mechanism_class == w.mechanism_class
         for k in c.class_flutter_speed:
-            assert _close(c.class_flutter_speed[k], w.class_flutter_speed[k], 1e-6)
+            assert _close(c.class_flutter_speed[k], w.class_flutter_speed[k], SPEED_RTOL)

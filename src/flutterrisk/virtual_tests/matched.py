@@ -44,6 +44,11 @@ import numpy as np
 from flutterrisk.errors import InputError
 
 RHO0 = 1.225  #: ISA sea-level density [kg/m^3]
+#: relative ``speed_tol`` of every p-k sweep of the search (:func:`solve_batch`): its
+#: regula falsi stops once a step moves the crossing by <= 0.1 of it (or the bracket is
+#: narrower than it), so a crossing is reproducible to ``0.1 * SWEEP_SPEED_TOL`` between
+#: paths that differ only in round-off or in the sweep's start roots
+SWEEP_SPEED_TOL = 1e-4
 _T0, _LAPSE, _R_AIR, _G0, _GAMMA = 288.15, 0.0065, 287.05287, 9.80665, 1.4
 _T11 = 216.65
 _EXP = _G0 / (_LAPSE * _R_AIR) - 1.0  # rho/rho0 = (T/T0)^_EXP in the troposphere
@@ -341,7 +346,7 @@ class _WarmSolver:
         c = None if mdl.damping is None else mdl.damping[None]
         st = self.state.get(key) if warm else None
         b = solve_batch(prob, mdl.mass[None], mdl.stiffness[None], c, method="pk",
-                        speed_tol=1e-4, extrapolate=True,
+                        speed_tol=SWEEP_SPEED_TOL, extrapolate=True,
                         start_roots=None if st is None else st[0],
                         start_vectors=None if st is None else st[1])
         self.state[key] = (b.extra["end_roots"], b.extra["end_vectors"])
@@ -356,7 +361,7 @@ def _batch_solver(prob: Any) -> tuple[float, float, np.ndarray, str, int, str]:
     mdl = prob.model
     c = None if mdl.damping is None else mdl.damping[None]
     b = solve_batch(prob, mdl.mass[None], mdl.stiffness[None], c, method="pk",
-                    speed_tol=1e-4, extrapolate=True)
+                    speed_tol=SWEEP_SPEED_TOL, extrapolate=True)
     return (float(b.flutter_speed[0]), float(b.frequency_hz[0]),
             np.asarray(b.participation[0], float), b.mechanism[0], int(b.mode[0]),
             b.status[0])
