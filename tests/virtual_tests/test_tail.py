@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 import pytest
 
 from flutterrisk.errors import InputError, StoreError
+from flutterrisk.flutter import solve_pk
 from flutterrisk.uncertainty.damage import damage_features
 from flutterrisk.virtual_tests.sample import run_rng, sample_virtual_tests
 from flutterrisk.virtual_tests.tail import TailEvaluator
 from virtual_tests import _decks
 
 coarse_deck, coarse_deck2 = _decks.coarse_deck, _decks.coarse_deck2  # shared fixtures
+EPS = float(np.finfo(float).eps)
 
 
 def test_runs_are_reproducible_and_stored(coarse_deck, tmp_path) -> None:
@@ -29,10 +33,10 @@ def test_runs_are_reproducible_and_stored(coarse_deck, tmp_path) -> None:
     assert set(ds["mechanism_class"].values[ok].astype(str)) <= {"fin", "rudder"}
     feats = ds["features"].sel(run=1).values
     assert feats[n_field + list(damage_features(None)).index("damage.present")] == 1.0
-    # the same run again: identical result (rng from (seed, index) only)
+    # the same run again: identical result, bit for bit (rng from (seed, index) only,
+    # BLAS on one thread: the store's promise)
     again = ev(1)
-    assert again.flutter_speed == pytest.approx(float(ds["flutter_speed"].sel(run=1)),
-                                                rel=1e-9, nan_ok=True)
+    np.testing.assert_array_equal(again.flutter_speed, ds["flutter_speed"].sel(run=1).values)
     np.testing.assert_array_equal(again.features, feats)
     # the field is rebuilt from the stored features and the run's rng
     fm = ev.field_model
@@ -128,7 +132,13 @@ def test_batch_failure_falls_back_to_solve_pk(coarse_deck, monkeypatch) -> None:
 
     monkeypatch.setattr(batch, "solve_batch", failing)
     got = ev.evaluate_variant(0, feats, var)
-    assert got.flutter_speed == pytest.approx(ref.flutter_speed, rel=1e-9, nan_ok=True)
+    # the fallback is the reference path (solve_pk) on the run's modes (PARAM LMODES
+    # modes, the reference the deck's EIGRL): the shapes differ within Lanczos's 1e-10
+    # over the gaps (3.6e-10 in speed measured), and each solve_pk refines its crossing
+    # by Brent to xtol = tol * V: two paths agree to twice solve_pk's tol
+    assert got.flutter_speed == pytest.approx(ref.flutter_speed, nan_ok=True,
+                                              rel=2 * inspect.signature(solve_pk)
+                                              .parameters["tol"].default)
     assert got.critical_mode == ref.critical_mode
 
 
@@ -166,8 +176,10 @@ def test_matched_search_equals_the_decks_pknl(coarse_deck2) -> None:
             # the critical class's lowest speed is the critical speed
             assert fast.class_flutter_speed[fast.mechanism_class] == fast.flutter_speed
             # participations sum to 1 (the PKNL reference normalises |eigenvector|
-            # instead of the kernel's energy weights: the values differ by definition)
-            assert fast.participation.sum() == pytest.approx(1.0, abs=1e-6)
+            # instead of the kernel's energy weights: the values differ by definition),
+            # to the round-off of n divisions by their sum and of summing n terms
+            n = fast.participation.size
+            assert fast.participation.sum() == pytest.approx(1.0, abs=2 * n * EPS)
             assert np.argmax(fast.participation) == np.argmax(ref.participation)
     assert n_ok >= 2
 
@@ -185,8 +197,11 @@ def test_store_keeps_class_speeds_and_participation(coarse_deck2, tmp_path) -> N
     assert ok.any()
     v = ds["flutter_speed"].values[ok]
     lowest = np.nanmin(ds["class_flutter_speed"].values[ok], axis=1)
-    np.testing.assert_allclose(lowest, v, rtol=1e-12)
-    np.testing.assert_allclose(ds["participation"].values[ok].sum(axis=1), 1.0, atol=1e-6)
+    # the critical speed is the lowest class's value itself (copied, not recomputed)
+    np.testing.assert_array_equal(lowest, v)
+    part = ds["participation"].values[ok]
+    # normalised to sum 1: round-off of n divisions and of summing n terms
+    np.testing.assert_allclose(part.sum(axis=1), 1.0, rtol=0, atol=2 * part.shape[1] * EPS)
     names = list(ds["feature"].values)
     for f in ("damage.size", "damage.hole", "damage.x", "damage.y", "damage.z",
               "damage.repaired", "damage.element"):

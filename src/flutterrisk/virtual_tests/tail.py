@@ -595,14 +595,15 @@ class TailEvaluator:
         """The single-problem path: ``flutter_for_fe`` -> ``solve_pk`` (NumPy roots).
 
         The reference the batch path of :meth:`evaluate_variant` is tested against,
-        and its fallback.
+        and its fallback; on ``blas_threads`` threads as the run.
         """
         t0 = time.perf_counter()
-        ch = self.chain()
-        fe = self.variant_fe(var)
-        modes = fe.modes()  # the deck's EIGRL, as before the batch path
-        freqs = np.asarray(modes.frequencies_hz[: self.n_freq], dtype=float)
-        return self._evaluate_reference(index, features, ch, fe, modes, freqs, [], t0)
+        with _blas_limit(getattr(self, "blas_threads", 1)):
+            ch = self.chain()
+            fe = self.variant_fe(var)
+            modes = fe.modes()  # the deck's EIGRL, as before the batch path
+            freqs = np.asarray(modes.frequencies_hz[: self.n_freq], dtype=float)
+            return self._evaluate_reference(index, features, ch, fe, modes, freqs, [], t0)
 
     def _evaluate_reference(self, index: int, features: np.ndarray, ch: _Chain, fe: Any,
                             modes: Any, freqs: np.ndarray, msgs: list[str], t0: float
