@@ -30,6 +30,7 @@ import math
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from flutterrisk.flutter.batch import solve_batch
@@ -106,6 +107,13 @@ def test_pinned_matched_flutter(pin_deck, damage) -> None:
         # 1.2e-6 from its pin on 3.11 and 3.12 there, run 2's speed 2.7e-6 on 3.12)
         assert r.flutter_speed == pytest.approx(v, rel=SPEED_RTOL)
         assert r.flutter_frequency == pytest.approx(f, rel=FREQ_RTOL)
+        # the class is a decision on the two most participating modes (their rudder
+        # energy fractions): compared only where that pair is not within the
+        # participations' tolerance of changing (the speed's error moves them O(1)
+        # times it, the eigenvector's Newton tolerance adds 2 NEWTON_RTOL); measured
+        # margins 0.030-0.036
+        top = np.sort(r.participation)[::-1]
+        assert top[1] - top[2] > SPEED_RTOL + 2 * NEWTON_RTOL, top
         assert r.mechanism_class == cls
         assert _close(r.class_flutter_speed["fin"], v_fin, SPEED_RTOL)
         assert _close(r.class_flutter_speed["rudder"], v_rud, SPEED_RTOL)
