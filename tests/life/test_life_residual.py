@@ -267,12 +267,18 @@ def test_tail_chain_adapter_matches_direct_solve(tmp_path_factory) -> None:
     nominal = ev.evaluate_variant(-1, zero, build_variant(ch.deck, fm.field_from_features(
         zero, None), fm, None)).flutter_speed
     row0 = np.concatenate([zero, list(damage_features(None).values())])
-    assert evaluate(row0) == pytest.approx(nominal, rel=1e-12)
+    # the same variant through the same path (evaluate_variant): bit for bit (the run
+    # store's promise, docs/DESIGN.md "Tolerances in tests" rule 1)
+    assert evaluate(row0) == nominal
     el, w = dm.elements[0], dm.widths[0]
     dmg = Damage(el, 0.8 * w, "delamination", w, True, 0.6, 0.0)
     row = np.concatenate([zero, list(damage_features(dmg, ch.centroids[el]).values())])
     direct = ev.evaluate_variant(-1, row, build_variant(ch.deck, fm.field_from_features(
         zero, None), fm, dmg)).flutter_speed
-    assert evaluate(row) == pytest.approx(direct, rel=1e-12)
+    # bit for bit too: the restored fraction's round trip through damage.stiffness_factor
+    # is scalar IEEE arithmetic (the same on every machine) and gives back this variant
+    # exactly (measured 2026-12-24); were it off by an ulp the speeds would differ by the
+    # kernel's stop rule, not by round-off
+    assert evaluate(row) == direct
     with pytest.raises(InputError, match="no damage zone"):
         tail_chain(TailEvaluator(deck, seed=0))
