@@ -57,8 +57,9 @@ def test_nominal_gradients_match_the_chains_finite_differences(evaluator2, nomin
     assert g.gradients.shape == (2, 6) and g.classes == ("bending_torsion", "torsion_rudder")
     base = ev.evaluate_features(np.zeros(n))
     for r, c in enumerate(g.classes):
-        # the crossing differentiated is the chain's own (matched EAS to the search's 1e-3)
-        assert g.eas[r] == pytest.approx(base.class_flutter_speed[c], rel=1e-3)
+        # the crossing differentiated is the chain's own: the same matched search on the
+        # same variant, on the evaluator's BLAS threads: bit for bit
+        assert g.eas[r] == base.class_flutter_speed[c]
         cols = [int(np.flatnonzero(g.indices == ev.field_model.feature_names.index(f))[0])
                 for f in TOP[c]]
         # these are this class's largest components among the six
@@ -89,8 +90,9 @@ def test_a_subset_gives_the_same_components(evaluator2, nominal) -> None:
     idx = nominal.indices[[4, 0]]
     sub = class_speed_gradients(evaluator2, indices=idx)
     assert sub.indices.tolist() == idx.tolist()
-    np.testing.assert_allclose(sub.gradients, nominal.gradients[:, [4, 0]], rtol=1e-9,
-                               atol=1e-12)
+    # each component is computed on its own (one assembly and one sensitivity each):
+    # the same numbers, bit for bit
+    np.testing.assert_array_equal(sub.gradients, nominal.gradients[:, [4, 0]])
 
 
 @pytest.mark.parametrize("kwargs, match", [

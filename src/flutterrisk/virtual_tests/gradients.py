@@ -114,11 +114,6 @@ def class_speed_gradients(evaluator: Any, features: NDArray[np.float64] | None =
         Not a matched-point deck, features of the wrong length or non-finite, a bad
         step, or no class crossing at the point.
     """
-    from flutterrisk.flutter.results import FlutterPoint
-    from flutterrisk.flutter.sensitivity import flutter_speed_sensitivity
-    from flutterrisk.uncertainty.variants import build_variant
-    from flutterrisk.virtual_tests.matched import RHO0, matched_search
-
     ms = evaluator.matched_settings()
     if ms is None:
         raise InputError("class_speed_gradients needs a matched-point deck (a PKNL FLUTTER "
@@ -137,6 +132,19 @@ def class_speed_gradients(evaluator: Any, features: NDArray[np.float64] | None =
             or idx.max() >= n or np.unique(idx).size != idx.size:
         raise InputError(f"indices must be distinct integers in 0..{n - 1}, got "
                          f"{np.asarray(indices).tolist()!r}")
+    # on the evaluator's BLAS threads: the base point is then the run's own, bit for bit
+    with evaluator.blas_limited():
+        return _gradients(evaluator, ms, fm, u0, idx, float(step))
+
+
+def _gradients(evaluator: Any, ms: dict[str, Any], fm: Any, u0: NDArray[np.float64],
+               idx: NDArray[Any], step: float) -> ClassSpeedGradients:
+    """The body of :func:`class_speed_gradients` on checked arguments."""
+    from flutterrisk.flutter.results import FlutterPoint
+    from flutterrisk.flutter.sensitivity import flutter_speed_sensitivity
+    from flutterrisk.uncertainty.variants import build_variant
+    from flutterrisk.virtual_tests.matched import RHO0, matched_search
+
     ch = evaluator.chain()
 
     def variant(u: NDArray[np.float64]) -> Any:

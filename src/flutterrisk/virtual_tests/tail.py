@@ -385,6 +385,11 @@ class TailEvaluator:
         """Mechanism classes and rule of this deck (its side file's ``mechanism_classes``)."""
         return mechanism_classifier(self.side.get("mechanism_classes"), rudder_fraction)
 
+    def blas_limited(self) -> contextlib.AbstractContextManager[None]:
+        """Context in which BLAS runs on ``blas_threads`` threads, as in a run (for
+        computations beside the runs that must give a run's numbers, e.g. gradients)."""
+        return _blas_limit(getattr(self, "blas_threads", 1))
+
     def chain(self) -> _Chain:
         """The per-process chain (built on first use, on ``blas_threads`` threads)."""
         key = (str(self.deck_path), self.deck_sha)
