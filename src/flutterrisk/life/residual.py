@@ -372,6 +372,11 @@ def tail_chain(evaluator: Any) -> Callable[[NDArray[np.float64]], float]:
     cents = np.array([ch.centroids[e] for e in els], dtype=float)
 
     def evaluate(row: NDArray[np.float64]) -> float:
+        # on the evaluator's BLAS threads, as its runs: the same numbers in any process
+        with evaluator.blas_limited():
+            return _evaluate(row)
+
+    def _evaluate(row: NDArray[np.float64]) -> float:
         r = np.asarray(row, dtype=float).ravel()
         if r.size != len(names):
             raise InputError(f"feature row has {r.size} values, the evaluator {len(names)}")
