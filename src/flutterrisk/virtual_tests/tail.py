@@ -85,13 +85,17 @@ class _Chain:
     centroids: dict[int, np.ndarray]
 
 
-_CHAINS: dict[tuple[str, str], _Chain] = {}
+#: Per-process chains, keyed by deck (path, SHA-256) and the BLAS threads they were
+#: built on (the nominal modes seed every variant's Lanczos shift)
+_CHAINS: dict[tuple[str, str, int | None], _Chain] = {}
 
 #: Per-process random-field and damage models, keyed by side file (path, SHA-256),
-#: field settings and damage option. A worker unpickles a fresh evaluator with every
-#: task; rebuilding the Karhunen-Loeve bases each time cost 0.12 s a run (a third of a
-#: run's 0.37 s), which is what held 2 workers to 1.4x one worker.
-_MODELS: dict[tuple[str, str, str, str], tuple[dict, RandomFieldModel, DamageModel | None]] = {}
+#: field settings, damage option and the BLAS threads they were built on. A worker
+#: unpickles a fresh evaluator with every task; rebuilding the Karhunen-Loeve bases each
+#: time cost 0.12 s a run (a third of a run's 0.37 s), which is what held 2 workers to
+#: 1.4x one worker.
+_MODELS: dict[tuple[str, str, str, str, int | None],
+              tuple[dict, RandomFieldModel, DamageModel | None]] = {}
 
 
 def _case_control_sdamp(deck: Any) -> None:
@@ -110,8 +114,8 @@ def _case_control_sdamp(deck: Any) -> None:
     deck.subcases = subs
 
 
-def _build_chain(deck_path: Path, sha: str, side: dict) -> _Chain:
-    key = (str(deck_path), sha)
+def _build_chain(deck_path: Path, sha: str, side: dict, threads: int | None) -> _Chain:
+    key = (str(deck_path), sha, threads)
     if key in _CHAINS:
         return _CHAINS[key]
     from flutterrisk.deck import DeckAnalysis
@@ -207,10 +211,11 @@ class TailEvaluator:
 
     # ---------------------------------------------------------------- set-up
     def _init_models(self) -> None:
+        threads = getattr(self, "blas_threads", 1)
         key = (str(self.side_path), self.side_sha,
-               json.dumps(self.field_options, sort_keys=True), self.damage_option)
+               json.dumps(self.field_options, sort_keys=True), self.damage_option, threads)
         if key not in _MODELS:
-            with _blas_limit(getattr(self, "blas_threads", 1)):
+            with _blas_limit(threads):
                 _MODELS[key] = self._build_models()
         self._side, self._field, self._damage = _MODELS[key]
         self.feature_names = feature_names(self._field.feature_names, self._damage is not None)
@@ -392,11 +397,12 @@ class TailEvaluator:
 
     def chain(self) -> _Chain:
         """The per-process chain (built on first use, on ``blas_threads`` threads)."""
-        key = (str(self.deck_path), self.deck_sha)
+        threads = getattr(self, "blas_threads", 1)
+        key = (str(self.deck_path), self.deck_sha, threads)
         if key in _CHAINS:
             return _CHAINS[key]
-        with _blas_limit(getattr(self, "blas_threads", 1)):
-            return _build_chain(self.deck_path, self.deck_sha, self.side)
+        with _blas_limit(threads):
+            return _build_chain(self.deck_path, self.deck_sha, self.side, threads)
 
     # ---------------------------------------------------------------- runs
     def variant(self, index: int) -> tuple[np.ndarray, StructuralVariant]:
