@@ -13,7 +13,9 @@ The conventions they share (positional model, ``--n-modes``/``--n-runs``, ``--ou
 for data files, ``--json OUT``/``--json -``, ``--subcase`` default, exit status
 0/1/2/3, deprecated aliases) are in :mod:`flutterrisk.cli.common`. Before a
 command runs, its output paths (``--json``, ``--out``, ``--plot``) are checked to be
-writable, so a bad path fails in a second, not after the computation.
+writable, so a bad path fails in a second, not after the computation. The folder of a
+``--json OUT`` or ``--plot FILE`` must exist (a mistyped folder is an error, as in a
+shell redirection); an ``--out`` store or folder is created with its parents.
 
 Modules are imported only when their command is used, so ``flutterrisk --help``
 stays fast.
@@ -28,8 +30,11 @@ import sys
 from collections.abc import Sequence
 
 from flutterrisk import __version__
-from flutterrisk.cli.common import EXIT_INPUT, JSON_STREAM_ATTR, UsageError
-from flutterrisk.errors import FlutterRiskError
+from flutterrisk.cli.common import EXIT_INPUT, JSON_STREAM_ATTR, UsageError, check_out_folder
+from flutterrisk.errors import FlutterRiskError, Terminated
+
+#: exit statuses of a command stopped by SIGINT / SIGTERM (128 + the signal number)
+EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 
 #: command name -> module name below ``flutterrisk.cli``
 COMMANDS: dict[str, str] = {
@@ -82,16 +87,22 @@ def build_parser(commands: Sequence[str] | None = None) -> argparse.ArgumentPars
     return parser
 
 
-#: output options checked before a command runs: attribute -> (name, a directory is ok)
-_OUTPUTS = {"json": ("--json file", False), "out": ("--out file", True),
-            "plot": ("--plot file", False)}
+#: output options checked before a command runs: attribute -> (name, a directory is ok,
+#: missing parent directories are created). One file written at the end (``--json``,
+#: ``--plot FILE``) needs its folder to exist, as a shell redirection does; a data store
+#: or an output folder (``--out``) is created with its parents, as ``mkdir -p`` does.
+_OUTPUTS = {"json": ("--json file", False, False), "out": ("--out file", True, True),
+            "plot": ("--plot file", False, False)}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``flutterrisk`` console script; returns the exit status.
 
     Usage errors raise ``SystemExit(2)`` (argparse); input errors print one line
-    ``flutterrisk COMMAND: error: ...`` on stderr and return 1.
+    ``flutterrisk COMMAND: error: ...`` on stderr and return 1. A command stopped by
+    Ctrl-C (or by SIGTERM while it runs workers, see
+    :func:`flutterrisk.virtual_tests.runner.terminate_as_interrupt`) prints one line
+    and returns 130 (143).
     """
     from flutterrisk.jsonio import check_writable
 
@@ -108,10 +119,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as exc:
         args._parser.error(str(exc))  # SystemExit(2)
     try:
-        for attr, (what, directory_ok) in _OUTPUTS.items():
+        for attr, (what, directory_ok, parents) in _OUTPUTS.items():
             target = getattr(args, attr, None)
             if target is not None and str(target) != "-":
-                check_writable(target, what, directory_ok=directory_ok)
+                check_writable(target, what, directory_ok=directory_ok, parents=parents)
+        check_out_folder(args)
         if str(getattr(args, "json", None)) == "-":
             setattr(args, JSON_STREAM_ATTR, sys.stdout)
             with contextlib.redirect_stdout(sys.stderr):
@@ -125,6 +137,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"flutterrisk {args.command}: error:{where} {exc.strerror or exc}",
               file=sys.stderr)
         return EXIT_INPUT
+    except (KeyboardInterrupt, Terminated) as exc:  # the workers are stopped by now
+        term = isinstance(exc, Terminated)
+        print(f"flutterrisk {args.command}: stopped by {'SIGTERM' if term else 'SIGINT'}",
+              file=sys.stderr)
+        return EXIT_SIGTERM if term else EXIT_SIGINT
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -8,6 +8,7 @@ some runs failed (their reasons are in the store's ``reason`` variable).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -48,6 +49,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     par.add_argument("--workers", type=int, default=1, help="local worker processes")
     par.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                      help="Dask distributed scheduler address")
+    parser.add_argument("--wait-lock", type=float, nargs="?", const=math.inf, default=0.0,
+                        dest="wait_lock", metavar="SECONDS",
+                        help="when another process writes --out, wait for it to finish "
+                             "(up to SECONDS; without a value, as long as it takes) "
+                             "instead of refusing at once; the runs it wrote are then "
+                             "not computed again")
     parser.add_argument("--seed", type=int, default=0, help="experiment seed (default 0)")
     parser.add_argument("--chunk-size", type=int, default=None,
                         help="runs per atomic write of the store")
@@ -68,18 +75,45 @@ def finalize(args: argparse.Namespace) -> None:
         raise UsageError("the following arguments are required: MODEL")
 
 
+#: first bytes of the files a run store can be: NetCDF-4 (HDF5) and NetCDF classic
+_STORE_SIGNATURES = (b"\x89HDF\r\n\x1a\n", b"CDF\x01", b"CDF\x02", b"CDF\x05")
+
+
+def _check_out_store(out: Path) -> None:
+    """Refuse an ``--out`` that is an existing file but no NetCDF file (no run store)."""
+    from flutterrisk.errors import InputError
+
+    if not out.is_file():
+        return
+    with out.open("rb") as fh:
+        head = fh.read(8)
+    if not head.startswith(_STORE_SIGNATURES):
+        raise InputError(f"--out {str(out)!r} is an existing file that is not a NetCDF run "
+                         "store; expected a run store to resume (a folder written by "
+                         "'flutterrisk sample', or one NetCDF file) or a new path")
+
+
 def run(args: argparse.Namespace) -> int:
     """Run or resume the virtual tests and print a summary (exit 3 if runs failed)."""
-    from flutterrisk.errors import InputError
+    from flutterrisk.errors import InputError, Terminated
     from flutterrisk.virtual_tests.sample import sample_virtual_tests, summarize
 
+    if args.model.is_dir():
+        raise InputError(f"MODEL {str(args.model)!r} is a directory; expected a NASTRAN deck "
+                         "file (e.g. models/tail/tail.bdf)")
     if not args.model.is_file():
         raise InputError(f"MODEL {str(args.model)!r}: deck not found")
-    ds = sample_virtual_tests(
-        args.model, n=args.n_runs, damage=args.damage, out=args.out, workers=args.workers,
-        scheduler=args.scheduler, seed=args.seed, chunk_size=args.chunk_size,
-        progress=not args.no_progress, n_freq=args.n_freq,
-    )
+    _check_out_store(args.out)
+    try:
+        ds = sample_virtual_tests(
+            args.model, n=args.n_runs, damage=args.damage, out=args.out,
+            workers=args.workers, scheduler=args.scheduler, seed=args.seed,
+            chunk_size=args.chunk_size, progress=not args.no_progress, n_freq=args.n_freq,
+            wait_lock=args.wait_lock,
+        )
+    except (KeyboardInterrupt, Terminated):
+        _tell_stored(args.out)
+        raise
     s = summarize(ds)
     fs = s["flutter_speed"]
     print(f"{args.out}: {s['n_runs']} runs ({s['n_ok']} ok, {s['n_no_flutter']} without "
@@ -97,3 +131,16 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return EXIT_FAILED
     return 0
+
+
+def _tell_stored(out: Path) -> None:
+    """After an interrupt: how many runs the store holds, and how to go on."""
+    from flutterrisk.errors import FlutterRiskError
+    from flutterrisk.virtual_tests.store import load_store
+
+    try:
+        n = int(load_store(out).sizes["run"])
+    except FlutterRiskError:
+        n = 0
+    print(f"{out}: {n} finished runs on disk; rerun the same command to compute the rest",
+          file=sys.stderr)
