@@ -17,9 +17,10 @@ not to a literal: the pins differ from today's numbers only by round-off (machin
 numpy / numba versions, BLAS threads), warm and cold restarts only by the start roots
 of the sweeps; either moves a refined crossing inside the regula falsi's stop rule.
 Measured: pins up to 2.7e-6 in speed and 1.5e-6 in frequency on one machine
-(2026-12-23), 8.3e-6 and 7.3e-6 (run 3) on another (2026-12-24, random-field bases on
-one BLAS thread), where the earlier literal 1e-5 held with 20 % to spare; warm and
-cold restarts equal to the last bit on runs 0-2 of seed 8 (2026-12-24).
+(2026-12-23), 8.3e-6 and 7.3e-6 (run 3) on another (2026-12-24, the same before and
+after the random-field bases moved to one BLAS thread), where the earlier literal 1e-5
+held with 20 % to spare; warm and cold restarts equal to the last bit on runs 0-2 of
+seed 8 (2026-12-24).
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ V_DG_DV_MIN, DLNF_DLNV_MAX = 1.7, 0.5
 #: Relative tolerance of a matched crossing speed (EAS) between two paths that differ
 #: in round-off or in the sweeps' start roots. Per path: the p-k kernel's regula falsi
 #: stops once a step moves the crossing by <= 0.1 speed_tol (``flutter/_kernels.py``,
-#: ``flutter_sweep``), and the Newton tolerance leaves ``g = 2 Re p / Im p`` uncertain
+#: ``_refine_root``), and the Newton tolerance leaves ``g = 2 Re p / Im p`` uncertain
 #: by 2 NEWTON_RTOL, i.e. the crossing by ``2 NEWTON_RTOL / (V dg/dV)``; two paths
 #: differ by twice that (2.2e-5 with the search's speed_tol 1e-4). The matched EAS is
 #: the crossing EAS at the last density, and the fixed-point / false-position
