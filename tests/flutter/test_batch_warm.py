@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import os
 import warnings
 from pathlib import Path
@@ -26,18 +27,40 @@ def _problems():
     return out
 
 
+#: the sweeps' relative speed tolerance here
+SPEED_TOL = 1e-4
+#: Newton step tolerances on the roots: the batch kernel's refinement (``tol / 10``) and
+#: solve_pk's (``tol``, also Brent's relative ``xtol`` on the crossing)
+BATCH_NEWTON = 0.1 * inspect.signature(solve_batch).parameters["tol"].default
+PK_TOL = inspect.signature(solve_pk).parameters["tol"].default
+
+
+def _batch_error(v_dg_dv: float) -> float:
+    """Relative error of one batch-kernel crossing: its regula falsi stops once a step
+    moves the crossing by <= 0.1 speed_tol (``_kernels._refine_root``), and a Newton
+    tolerance ``t`` on the root leaves ``g = 2 Re p / Im p`` uncertain by ``2 t``, i.e.
+    the crossing by ``2 t / (V dg/dV)``."""
+    return 0.1 * SPEED_TOL + 2 * BATCH_NEWTON / v_dg_dv
+
+
+def _pk_error(v_dg_dv: float) -> float:
+    """The same for solve_pk: Brent to ``xtol = tol V``, Newton to ``tol``."""
+    return PK_TOL + 2 * PK_TOL / v_dg_dv
+
+
 def _solve(prob, **kw):
     m = prob.model
     c = None if m.damping is None else m.damping
-    return solve_batch(prob, m.mass, m.stiffness, c, speed_tol=1e-4, extrapolate=True, **kw)
+    return solve_batch(prob, m.mass, m.stiffness, c, speed_tol=SPEED_TOL, extrapolate=True,
+                       **kw)
 
 
 @pytest.mark.parametrize("name,make", _problems(), ids=[n for n, _ in _problems()])
 def test_split_sweep_continued_from_end_state_equals_one_sweep(name, make) -> None:
     """The table cut in two below the crossing: the second part started from the first
-    part's end state finds the crossing of the whole table (Newton roots to 1e-6, the
-    crossing refined to 1e-4 by both: agreement within 1e-6 relative), and solve_pk's
-    (reference, Brent to 1e-6) within the 1e-4 speed tolerance."""
+    part's end state finds the crossing of the whole table, and solve_pk's (reference),
+    each to the sum of the two paths' errors (:func:`_batch_error`, :func:`_pk_error`,
+    with the crossing's slope ``V dg/dV`` from solve_pk)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         prob = make()
@@ -53,10 +76,13 @@ def test_split_sweep_continued_from_end_state_equals_one_sweep(name, make) -> No
                         start_roots=first.extra["end_roots"],
                         start_vectors=first.extra["end_vectors"])
         ref = solve_pk(prob, extrapolate=True).critical
-    assert second.flutter_speed[0] == pytest.approx(vf, rel=1e-6)
+    v_dg_dv = ref.velocity * ref.damping_slope
+    assert v_dg_dv > 0  # a crossing from below: the slope is the derivation's
+    assert second.flutter_speed[0] == pytest.approx(vf, rel=2 * _batch_error(v_dg_dv))
     assert second.mode[0] == whole.mode[0]
     assert second.status == ["ok"]
-    assert second.flutter_speed[0] == pytest.approx(ref.velocity, rel=1e-4)
+    assert second.flutter_speed[0] == pytest.approx(
+        ref.velocity, rel=_batch_error(v_dg_dv) + _pk_error(v_dg_dv))
     # the end state of the first part: eigenvectors scaled to a largest entry of 1
     u = first.extra["end_vectors"][0]
     np.testing.assert_allclose(np.abs(u).max(axis=0), 1.0, rtol=1e-12)
