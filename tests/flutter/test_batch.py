@@ -15,6 +15,7 @@ from flutterrisk.modal import ModalModel
 
 from ._bah import bah_problem
 from ._sections import typical_section_problem
+from ._tolerances import batch_error, pk_error
 
 
 def _variants(prob, n, seed, cov=0.05):
@@ -40,8 +41,10 @@ def test_typical_section_batch_equals_loop():
             assert r.flutter_speed[i] == np.inf and r.mode[i] == 0
             assert r.status[i] == "no-flutter"
             continue
-        # both refined (Brent to 1e-6 / Illinois to speed_tol = 1e-4 relative)
-        assert r.flutter_speed[i] == pytest.approx(c.velocity, rel=1e-4)
+        # both refined (Brent / Illinois): to the sum of the two paths' errors
+        rtol = batch_error(1e-4, c.velocity * c.damping_slope) + pk_error(
+            c.velocity * c.damping_slope)
+        assert r.flutter_speed[i] == pytest.approx(c.velocity, rel=rtol)
         assert r.frequency_hz[i] == pytest.approx(c.frequency_hz, rel=1e-3)
         assert r.mode[i] == c.mode and r.mechanism[i] == c.mechanism
         assert r.status[i] == "ok"
@@ -74,7 +77,9 @@ def test_bah_batch_vs_solve_pk(nastran_dir):
             p = FlutterProblem(ModalModel(ms[i], ks[i], mode_names=prob.model.names),
                                prob.gaf, prob.density, prob.velocities)
             c = solve_pk(p, extrapolate=True).critical
-            assert r.flutter_speed[i] == pytest.approx(c.velocity, rel=2e-4)
+            v_dg_dv = c.velocity * c.damping_slope
+            assert r.flutter_speed[i] == pytest.approx(
+                c.velocity, rel=batch_error(1e-4, v_dg_dv) + pk_error(v_dg_dv))
             assert r.mode[i] == c.mode
     # nominal: NASTRAN interpolates the mode 4 crossing at ~394.0 m/s, 3.18 Hz
     # (bah_plane_qhh.f06, SUBCASE 2, POINT 4, between 392.07 and 406.55 m/s)

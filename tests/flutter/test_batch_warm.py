@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import os
 import warnings
 from pathlib import Path
@@ -17,6 +16,7 @@ from flutterrisk.flutter.pk import solve_pk
 
 from ._bah import bah_problem
 from ._sections import typical_section_problem
+from ._tolerances import batch_error, pk_error
 
 
 def _problems():
@@ -29,23 +29,10 @@ def _problems():
 
 #: the sweeps' relative speed tolerance here
 SPEED_TOL = 1e-4
-#: Newton step tolerances on the roots: the batch kernel's refinement (``tol / 10``) and
-#: solve_pk's (``tol``, also Brent's relative ``xtol`` on the crossing)
-BATCH_NEWTON = 0.1 * inspect.signature(solve_batch).parameters["tol"].default
-PK_TOL = inspect.signature(solve_pk).parameters["tol"].default
 
 
 def _batch_error(v_dg_dv: float) -> float:
-    """Relative error of one batch-kernel crossing: its regula falsi stops once a step
-    moves the crossing by <= 0.1 speed_tol (``_kernels._refine_root``), and a Newton
-    tolerance ``t`` on the root leaves ``g = 2 Re p / Im p`` uncertain by ``2 t``, i.e.
-    the crossing by ``2 t / (V dg/dV)``."""
-    return 0.1 * SPEED_TOL + 2 * BATCH_NEWTON / v_dg_dv
-
-
-def _pk_error(v_dg_dv: float) -> float:
-    """The same for solve_pk: Brent to ``xtol = tol V``, Newton to ``tol``."""
-    return PK_TOL + 2 * PK_TOL / v_dg_dv
+    return batch_error(SPEED_TOL, v_dg_dv)
 
 
 def _solve(prob, **kw):
@@ -59,8 +46,8 @@ def _solve(prob, **kw):
 def test_split_sweep_continued_from_end_state_equals_one_sweep(name, make) -> None:
     """The table cut in two below the crossing: the second part started from the first
     part's end state finds the crossing of the whole table, and solve_pk's (reference),
-    each to the sum of the two paths' errors (:func:`_batch_error`, :func:`_pk_error`,
-    with the crossing's slope ``V dg/dV`` from solve_pk)."""
+    each to the sum of the two paths' errors (``_tolerances.batch_error`` and
+    ``pk_error``, with the crossing's slope ``V dg/dV`` from solve_pk)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         prob = make()
@@ -82,7 +69,7 @@ def test_split_sweep_continued_from_end_state_equals_one_sweep(name, make) -> No
     assert second.mode[0] == whole.mode[0]
     assert second.status == ["ok"]
     assert second.flutter_speed[0] == pytest.approx(
-        ref.velocity, rel=_batch_error(v_dg_dv) + _pk_error(v_dg_dv))
+        ref.velocity, rel=_batch_error(v_dg_dv) + pk_error(v_dg_dv))
     # the end state of the first part: eigenvectors scaled to a largest entry of 1
     u = first.extra["end_vectors"][0]
     np.testing.assert_allclose(np.abs(u).max(axis=0), 1.0, rtol=1e-12)
