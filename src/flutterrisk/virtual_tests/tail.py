@@ -85,13 +85,17 @@ class _Chain:
     centroids: dict[int, np.ndarray]
 
 
-_CHAINS: dict[tuple[str, str], _Chain] = {}
+#: Per-process chains, keyed by deck (path, SHA-256) and the BLAS threads they were
+#: built on (the nominal modes seed every variant's Lanczos shift)
+_CHAINS: dict[tuple[str, str, int | None], _Chain] = {}
 
 #: Per-process random-field and damage models, keyed by side file (path, SHA-256),
-#: field settings and damage option. A worker unpickles a fresh evaluator with every
-#: task; rebuilding the Karhunen-Loeve bases each time cost 0.12 s a run (a third of a
-#: run's 0.37 s), which is what held 2 workers to 1.4x one worker.
-_MODELS: dict[tuple[str, str, str, str], tuple[dict, RandomFieldModel, DamageModel | None]] = {}
+#: field settings, damage option and the BLAS threads they were built on. A worker
+#: unpickles a fresh evaluator with every task; rebuilding the Karhunen-Loeve bases each
+#: time cost 0.12 s a run (a third of a run's 0.37 s), which is what held 2 workers to
+#: 1.4x one worker.
+_MODELS: dict[tuple[str, str, str, str, int | None],
+              tuple[dict, RandomFieldModel, DamageModel | None]] = {}
 
 
 def _case_control_sdamp(deck: Any) -> None:
@@ -110,8 +114,8 @@ def _case_control_sdamp(deck: Any) -> None:
     deck.subcases = subs
 
 
-def _build_chain(deck_path: Path, sha: str, side: dict) -> _Chain:
-    key = (str(deck_path), sha)
+def _build_chain(deck_path: Path, sha: str, side: dict, threads: int | None) -> _Chain:
+    key = (str(deck_path), sha, threads)
     if key in _CHAINS:
         return _CHAINS[key]
     from flutterrisk.deck import DeckAnalysis
@@ -155,11 +159,19 @@ class TailEvaluator:
         When the p-k solution reports a tracking warning, solve again on a speed
         table this many times finer (1: never); the retry is noted in the warnings.
     blas_threads : int or None
-        BLAS threads while a variant is evaluated (None: leave the library's setting).
+        BLAS threads for everything a run computes: the random-field bases and the
+        nominal chain (built once per process), the variant's sampling and its
+        evaluation (None: leave the library's setting).
         Default 1: each variant's matrices are small (a few thousand DOFs, ~10 modes)
         and threads only add overhead and contention; parallelise over variants
         (runner workers) instead. On the tail model, 2 OpenBLAS threads cost 0.54 s
         CPU per variant against 0.38 s with one (benchmarks/bench_sample.py).
+        A fixed count also makes a run's numbers the same in every process: the
+        Karhunen-Loeve ``eigh`` differs in the last bits between 1 and 2 OpenBLAS
+        threads, and a Dask worker starts with ``OPENBLAS_NUM_THREADS=1`` (the nanny's
+        default) where this process may have 2; built on 2 threads, the in-process run
+        0 of the frozen coarse tail2 deck (seed 3) differed from the worker's by 7.7e-11
+        relative in flutter speed. With None that sameness is not promised.
     """
 
     def __init__(self, model: str | Path, damage: str = "none", seed: int = 0, n_freq: int = 8,
@@ -199,32 +211,38 @@ class TailEvaluator:
 
     # ---------------------------------------------------------------- set-up
     def _init_models(self) -> None:
+        threads = getattr(self, "blas_threads", 1)
         key = (str(self.side_path), self.side_sha,
-               json.dumps(self.field_options, sort_keys=True), self.damage_option)
+               json.dumps(self.field_options, sort_keys=True), self.damage_option, threads)
         if key not in _MODELS:
-            panels, side = load_panels(self.side_path)
-            unit = float(side.get("units", {}).get("length_unit_m", 1.0))
-            field = RandomFieldModel(panels, length_unit_m=unit,
-                                     **self.field_options)  # type: ignore[arg-type]
-            opts = parse_damage_option(self.damage_option, unit)
-            damage = None
-            if opts is not None:
-                dz = side.get("damage_zone")
-                if not dz:
-                    raise InputError(f"{str(self.side_path)!r} lists no damage zone")
-                els, wid = list(dz["elements"]), list(dz["width"])
-                zone = opts.pop("zone", None)
-                if zone is not None:  # the lowest fraction ``zone`` of the zone's height
-                    cz = {int(e): float(c[2]) for p in side["panels"].values()
-                          for e, c in zip(p["elements"], p.get("centroids", []))}
-                    z = np.array([cz[int(e)] for e in els])
-                    keep = z <= z.min() + zone * (z.max() - z.min()) + 1e-9
-                    els = [e for e, k in zip(els, keep) if k]
-                    wid = [w for w, k in zip(wid, keep) if k]
-                damage = DamageModel(tuple(els), tuple(wid), **opts)
-            _MODELS[key] = (side, field, damage)
+            with _blas_limit(threads):
+                _MODELS[key] = self._build_models()
         self._side, self._field, self._damage = _MODELS[key]
         self.feature_names = feature_names(self._field.feature_names, self._damage is not None)
+
+    def _build_models(self) -> tuple[dict, RandomFieldModel, DamageModel | None]:
+        """Side file, random-field model (its Karhunen-Loeve bases) and damage model."""
+        panels, side = load_panels(self.side_path)
+        unit = float(side.get("units", {}).get("length_unit_m", 1.0))
+        field = RandomFieldModel(panels, length_unit_m=unit,
+                                 **self.field_options)  # type: ignore[arg-type]
+        opts = parse_damage_option(self.damage_option, unit)
+        damage = None
+        if opts is not None:
+            dz = side.get("damage_zone")
+            if not dz:
+                raise InputError(f"{str(self.side_path)!r} lists no damage zone")
+            els, wid = list(dz["elements"]), list(dz["width"])
+            zone = opts.pop("zone", None)
+            if zone is not None:  # the lowest fraction ``zone`` of the zone's height
+                cz = {int(e): float(c[2]) for p in side["panels"].values()
+                      for e, c in zip(p["elements"], p.get("centroids", []))}
+                z = np.array([cz[int(e)] for e in els])
+                keep = z <= z.min() + zone * (z.max() - z.min()) + 1e-9
+                els = [e for e, k in zip(els, keep) if k]
+                wid = [w for w, k in zip(wid, keep) if k]
+            damage = DamageModel(tuple(els), tuple(wid), **opts)
+        return side, field, damage
 
     def __getstate__(self) -> dict:
         st = dict(self.__dict__)
@@ -372,9 +390,19 @@ class TailEvaluator:
         """Mechanism classes and rule of this deck (its side file's ``mechanism_classes``)."""
         return mechanism_classifier(self.side.get("mechanism_classes"), rudder_fraction)
 
+    def blas_limited(self) -> contextlib.AbstractContextManager[None]:
+        """Context in which BLAS runs on ``blas_threads`` threads, as in a run (for
+        computations beside the runs that must give a run's numbers, e.g. gradients)."""
+        return _blas_limit(getattr(self, "blas_threads", 1))
+
     def chain(self) -> _Chain:
-        """The per-process chain (built on first use)."""
-        return _build_chain(self.deck_path, self.deck_sha, self.side)
+        """The per-process chain (built on first use, on ``blas_threads`` threads)."""
+        threads = getattr(self, "blas_threads", 1)
+        key = (str(self.deck_path), self.deck_sha, threads)
+        if key in _CHAINS:
+            return _CHAINS[key]
+        with _blas_limit(threads):
+            return _build_chain(self.deck_path, self.deck_sha, self.side, threads)
 
     # ---------------------------------------------------------------- runs
     def variant(self, index: int) -> tuple[np.ndarray, StructuralVariant]:
@@ -390,22 +418,24 @@ class TailEvaluator:
         return feats, build_variant(self.chain().deck, fs, fm, dmg)
 
     def __call__(self, index: int) -> RunResult:
-        """Evaluate run ``index``."""
+        """Evaluate run ``index`` (sampled and solved on ``blas_threads`` threads)."""
         t0 = time.perf_counter()
-        feats, var = self.variant(index)
-        return self.evaluate_variant(index, feats, var, t0)
+        with _blas_limit(getattr(self, "blas_threads", 1)):
+            feats, var = self.variant(index)
+            return self.evaluate_variant(index, feats, var, t0)
 
     def evaluate_features(self, features: np.ndarray, rng: np.random.Generator | None = None
                           ) -> RunResult:
         """Flutter of the field rebuilt from (named) features; no damage (FOSM, surrogates)."""
         t0 = time.perf_counter()
-        fm = self.field_model
-        fs = fm.field_from_features(features, rng)
-        var = build_variant(self.chain().deck, fs, fm)
-        feats = fs.features
-        if self._damage is not None:
-            feats = np.concatenate([feats, list(damage_features(None).values())])
-        return self.evaluate_variant(-1, feats, var, t0)
+        with _blas_limit(getattr(self, "blas_threads", 1)):
+            fm = self.field_model
+            fs = fm.field_from_features(features, rng)
+            var = build_variant(self.chain().deck, fs, fm)
+            feats = fs.features
+            if self._damage is not None:
+                feats = np.concatenate([feats, list(damage_features(None).values())])
+            return self.evaluate_variant(-1, feats, var, t0)
 
     def _retry_finer(self, ch: _Chain, fe: Any, modes: Any, sols: list[Any]
                      ) -> tuple[list[Any], list[str]]:
@@ -576,14 +606,15 @@ class TailEvaluator:
         """The single-problem path: ``flutter_for_fe`` -> ``solve_pk`` (NumPy roots).
 
         The reference the batch path of :meth:`evaluate_variant` is tested against,
-        and its fallback.
+        and its fallback; on ``blas_threads`` threads as the run.
         """
         t0 = time.perf_counter()
-        ch = self.chain()
-        fe = self.variant_fe(var)
-        modes = fe.modes()  # the deck's EIGRL, as before the batch path
-        freqs = np.asarray(modes.frequencies_hz[: self.n_freq], dtype=float)
-        return self._evaluate_reference(index, features, ch, fe, modes, freqs, [], t0)
+        with _blas_limit(getattr(self, "blas_threads", 1)):
+            ch = self.chain()
+            fe = self.variant_fe(var)
+            modes = fe.modes()  # the deck's EIGRL, as before the batch path
+            freqs = np.asarray(modes.frequencies_hz[: self.n_freq], dtype=float)
+            return self._evaluate_reference(index, features, ch, fe, modes, freqs, [], t0)
 
     def _evaluate_reference(self, index: int, features: np.ndarray, ch: _Chain, fe: Any,
                             modes: Any, freqs: np.ndarray, msgs: list[str], t0: float
