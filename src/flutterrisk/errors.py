@@ -67,3 +67,11 @@ class TrackingWarning(UserWarning):
 
 class DeckWarning(UserWarning):
     """A deck runs but probably does not model what was meant (the message says why)."""
+
+
+class ArtifactVersionWarning(UserWarning):
+    """A saved artifact was written by other library versions than this environment's.
+
+    One line naming each package, the artifact's version and this environment's; the
+    artifact still loads (a version change can move its predictions slightly).
+    """

@@ -120,14 +120,14 @@ def test_check_features_refuses(names: list[str], message: str) -> None:
     check_features({"feature_names": list(FEATURES)}, list(FEATURES))  # the same: fine
 
 
-@pytest.mark.parametrize("version", [2, 0, None])
+@pytest.mark.parametrize("version", [1, 3, 0, None])
 def test_schema_mismatch_refused(version: Any, saved: Path, tmp_path: Path) -> None:
     art = _copy(saved, tmp_path / "a")
     card = json.loads((art / CARD_FILE).read_text())
     card["schema_version"] = version
     (art / CARD_FILE).write_text(json.dumps(card))
     with pytest.raises(InputError, match=rf"has schema_version {version!r}; this flutterrisk "
-                                         r"reads schema_version 1"):
+                                         r"reads schema_version 2"):
         load_surrogate(art)
 
 
@@ -233,7 +233,11 @@ def test_train_refuses_bad_options(kw: dict[str, Any], message: str, store: Path
     assert not (tmp_path / "s").exists()
 
 
-def test_allow_list_is_explicit_for_flutterrisk() -> None:
+def test_allow_list_is_explicit() -> None:
     assert all(t.startswith("flutterrisk.surrogates.")
                for t in artifact.ALLOWED_FLUTTERRISK_TYPES)
-    assert "flutterrisk." not in artifact.ALLOWED_MODULE_PREFIXES
+    assert not hasattr(artifact, "ALLOWED_MODULE_PREFIXES")  # no prefix trusts a module
+    assert artifact.ALLOWED_TYPES == frozenset().union(*artifact.ALLOWED_NODES.values())
+    for node in ("FunctionNode", "MethodNode", "PartialNode", "OperatorFuncNode",
+                 "ReduceNode"):
+        assert node not in artifact.ALLOWED_NODES

@@ -1,22 +1,26 @@
 """Trained surrogates on disk: a folder ``surrogates/NAME/`` with the model and its card.
 
-- ``model.skops``: the fitted estimator, written with :func:`skops.io.dump` (not pickle:
-  loading a skops file runs no arbitrary code; the types it would instantiate are listed
-  by :func:`skops.io.get_untrusted_types` and checked here against an allow-list of
-  scikit-learn, NumPy/SciPy and flutterrisk surrogate types before anything is
-  trusted -- never ``trusted=True`` blindly);
+- ``model.skops``: the fitted estimator, written with :func:`skops.io.dump` (not pickle).
+  Before anything is built, :func:`audit_model` reads the file's ``schema.json`` and
+  refuses every node whose kind and exact type are not in :data:`ALLOWED_NODES`: the
+  flutterrisk estimators and the few scikit-learn/NumPy types they hold when fitted,
+  never a function, a method, a class object or a pickled array. This allow-list is the
+  security boundary (docs/DESIGN.md, "Trust of surrogate artifacts").
 - ``card.json``: what the model is and what it was trained on (:data:`SCHEMA_VERSION`,
   estimator class and parameters, ``feature_names`` and the per-feature training range,
   mechanism classes, ``v_max``, ``training_store_sha256``, ``deck_sha256``, library
   versions, held-out ``metrics`` with ``class_accuracy``, ``ks_distance``, ``q2`` and
-  ``rmse`` per mechanism, the SHA-256 of ``model.skops`` and a ``created`` timestamp).
+  ``rmse`` per mechanism, the SHA-256 of ``model.skops``, a ``created`` timestamp and
+  ``card_sha256``, the SHA-256 of the card's own canonical JSON without that key).
 
 The folder is written atomically: both files go to a temporary folder next to the
 target, which is then renamed into place (an old artifact is replaced only after the
 new one is complete). Loading refuses, with an :class:`~flutterrisk.errors.InputError`
-naming the problem, a missing or corrupt card, another ``schema_version``, a model file
-whose hash is not the card's, or types outside the allow-list; :func:`check_features`
-refuses a run store whose feature names are not the card's.
+naming the problem, a missing, corrupt or edited card (``card_sha256``), another
+``schema_version``, a model file whose hash is not the card's, or types outside the
+allow-list; :func:`check_features` refuses a run store whose feature names are not the
+card's. Library versions other than the card's give one
+:class:`~flutterrisk.errors.ArtifactVersionWarning`.
 
 :func:`train_surrogate` and :func:`validate_surrogate` are the library functions behind
 ``flutterrisk surrogate train`` / ``validate``.
@@ -45,14 +49,14 @@ from flutterrisk.surrogates.data import TrainingData, file_sha256, from_store
 from flutterrisk.surrogates.metrics import validation_metrics
 
 #: version of the artifact layout (card keys, file names); bumped when either changes
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 MODEL_FILE = "model.skops"
 CARD_FILE = "card.json"
 
 #: card keys every reader relies on
 CARD_KEYS = ("schema_version", "estimator", "feature_names", "feature_ranges",
              "training_store_sha256", "deck_sha256", "versions", "metrics", "created",
-             "model_sha256")
+             "model_sha256", "card_sha256")
 
 #: ``--model`` names -> estimator classes
 MODELS = ("min-of-experts", "mixture", "gp")
@@ -62,7 +66,7 @@ EXPERTS = ("hump-linear", "linear", "gp", "hump-gp")
 #: dimension reductions of a GP expert (``--reduction``; "none": all scaled inputs)
 REDUCTIONS = ("none", "pls", "pca", "active_subspace")
 
-#: flutterrisk types a surrogate artifact may hold (exact names)
+#: flutterrisk estimator types a surrogate artifact may hold (exact names)
 ALLOWED_FLUTTERRISK_TYPES = frozenset({
     "flutterrisk.surrogates.gp.FlutterGPRegressor",
     "flutterrisk.surrogates.experts.MinOfExpertsGP",
@@ -71,8 +75,44 @@ ALLOWED_FLUTTERRISK_TYPES = frozenset({
     "flutterrisk.surrogates.crossing.HumpCrossingRegressor",
     "flutterrisk.surrogates._common.DomainBox",
 })
-#: other types are allowed when their module is one of these libraries
-ALLOWED_MODULE_PREFIXES = ("sklearn.", "numpy.", "scipy.")
+#: the other objects (skops ``ObjectNode``) those estimators hold when fitted: every type
+#: found by dumping each kind of :data:`MODELS` x :data:`EXPERTS` x :data:`REDUCTIONS`
+#: with :func:`skops.io.dump` (scikit-learn 1.10, skops 0.16); classes whose instances
+#: hold data, never a function, a method or a class object
+ALLOWED_LIBRARY_TYPES = frozenset({
+    "sklearn.gaussian_process._gpr.GaussianProcessRegressor",
+    "sklearn.gaussian_process.kernels.ConstantKernel",
+    "sklearn.gaussian_process.kernels.Product",
+    "sklearn.gaussian_process.kernels.RBF",
+    "sklearn.gaussian_process.kernels.Sum",
+    "sklearn.gaussian_process.kernels.WhiteKernel",
+    "sklearn.linear_model._logistic.LogisticRegression",
+    "sklearn.pipeline.Pipeline",
+    "sklearn.preprocessing._data.StandardScaler",
+})
+#: skops node kind (``__loader__`` in ``schema.json``) -> the exact types it may carry.
+#: No ``FunctionNode``, ``MethodNode``, ``PartialNode``, ``OperatorFuncNode``,
+#: ``ReduceNode`` or ``SparseMatrixNode``: a surrogate never holds a callable. A
+#: ``TypeNode`` (a class object) is allowed only as a dict's key type (str), a
+#: ``CachedNode`` (a reference to an object met earlier) only with an allowed type.
+ALLOWED_NODES: dict[str, frozenset[str]] = {
+    "ObjectNode": ALLOWED_FLUTTERRISK_TYPES | ALLOWED_LIBRARY_TYPES,
+    "DictNode": frozenset({"builtins.dict"}),
+    "ListNode": frozenset({"builtins.list"}),
+    "TupleNode": frozenset({"builtins.tuple"}),
+    "JsonNode": frozenset({"builtins.str", "builtins.int", "builtins.float",
+                           "builtins.bool", "builtins.NoneType"}),
+    "NdArrayNode": frozenset({"numpy.ndarray", "numpy.float64"}),
+    "RandomStateNode": frozenset({"numpy.random.mtrand.RandomState"}),
+    "TypeNode": frozenset({"builtins.str"}),
+}
+#: every exact type name a surrogate artifact may hold
+ALLOWED_TYPES = frozenset().union(*ALLOWED_NODES.values())
+#: skops nodes that build a callable (named in the refusal)
+_CALLABLE_NODES = {"FunctionNode": "a function", "MethodNode": "a bound method",
+                   "PartialNode": "a functools.partial", "OperatorFuncNode":
+                   "an operator function", "TypeNode": "a class or builtin callable",
+                   "ReduceNode": "an object built by calling a constructor"}
 
 
 def _versions() -> dict[str, str | None]:
@@ -207,6 +247,7 @@ def save_surrogate(model: Any, folder: str | Path, *, feature_names: list[str],
             if k in CARD_KEYS:
                 raise InputError(f"extra card entry {k!r} would override a card key")
             card[k] = v
+        card["card_sha256"] = card_digest(card)
         write_json(tmp / CARD_FILE, card, what="surrogate card")
         old = None
         if target.exists():
@@ -272,54 +313,210 @@ def read_card(folder: str | Path) -> dict[str, Any]:
     if not isinstance(card["feature_names"], list):
         raise InputError(f"surrogate {str(p)!r}: {CARD_FILE} is corrupt (feature_names is "
                          "not a list)")
+    digest = card_digest(card)
+    if digest != card["card_sha256"]:
+        raise InputError(f"surrogate {str(p)!r}: {CARD_FILE} was edited after it was "
+                         f"written (its content has SHA-256 {digest[:12]}..., its "
+                         f"card_sha256 says {str(card['card_sha256'])[:12]}...); retrain or "
+                         "restore the artifact")
     return card
 
 
 def check_trusted(untrusted: list[str]) -> list[str]:
-    """The types of a skops file to trust: all must be in the allow-list.
+    """The types of a skops file to trust: all must be in :data:`ALLOWED_TYPES` (exact).
 
     Raises
     ------
     InputError
-        Naming the types outside :data:`ALLOWED_FLUTTERRISK_TYPES` and
-        :data:`ALLOWED_MODULE_PREFIXES`.
+        Naming the types outside the allow-list.
     """
-    bad = [t for t in untrusted if t not in ALLOWED_FLUTTERRISK_TYPES
-           and not t.startswith(ALLOWED_MODULE_PREFIXES)]
+    bad = [t for t in untrusted if t not in ALLOWED_TYPES]
     if bad:
         raise InputError(f"{MODEL_FILE} holds types outside the allow-list of surrogate "
                          f"types, not loaded: {sorted(bad)}")
     return list(untrusted)
 
 
-def load_surrogate(folder: str | Path) -> SurrogateArtifact:
-    """Load an artifact folder: card checked, model hash checked, types allow-listed.
+def _node_refusal(loader: str, name: str, why: str) -> str:
+    what = _CALLABLE_NODES.get(loader)
+    return f"{name} ({what if what else loader}{', ' + why if why else ''})"
+
+
+def audit_model(data: bytes, where: str = MODEL_FILE) -> None:
+    """Refuse a skops file holding anything but the types of :data:`ALLOWED_NODES`.
+
+    Reads only ``schema.json`` and the headers of the stored ``.npy`` arrays: no object
+    is built and nothing is imported, so a hostile file is refused before it can run
+    code. Every node of the schema is checked, wherever it sits: its kind
+    (``__loader__``) and its exact type; a class object only as a dict key type; an
+    object array only of JSON scalars; a stored array only of a non-object dtype.
+
+    Parameters
+    ----------
+    data : bytes
+        Content of the model file.
+    where : str
+        How messages name the file.
 
     Raises
     ------
     InputError
-        See :func:`read_card` and :func:`check_trusted`; model file missing or not the
+        Not a skops file (a Python pickle is named as such); a node kind or type
+        outside the allow-list, naming the types.
+    """
+    import io
+    import zipfile
+
+    if data[:1] == b"\x80":  # the PROTO opcode that starts every pickle of protocol >= 2
+        raise InputError(f"{where} is a Python pickle, not a skops file: a pickle can run "
+                         "any code when loaded and is never read")
+    try:
+        zf = zipfile.ZipFile(io.BytesIO(data))
+        schema = json.loads(zf.read("schema.json"))
+    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{where} is not a skops file ({exc})") from exc
+    bad: set[str] = set()
+
+    def npy_ok(member: Any) -> str:
+        """'' when the stored array has a plain dtype, else why not."""
+        from numpy.lib import format as npf
+
+        try:
+            with zf.open(str(member)) as fh:
+                version = npf.read_magic(fh)
+                if version == (1, 0):
+                    _, _, dtype = npf.read_array_header_1_0(fh)
+                else:
+                    _, _, dtype = npf.read_array_header_2_0(fh)
+        except (KeyError, ValueError, OSError) as exc:
+            return f"unreadable array {member!r}: {exc}"
+        return "a pickled object array" if dtype.hasobject else ""
+
+    def walk(node: Any, key_types: bool = False, in_object_array: bool = False) -> None:
+        if isinstance(node, list):
+            for v in node:
+                walk(v, key_types, in_object_array)
+            return
+        if not isinstance(node, dict):
+            return
+        if "__loader__" in node:
+            loader = str(node.get("__loader__"))
+            name = f"{node.get('__module__')}.{node.get('__class__')}"
+            why = ""
+            if loader == "CachedNode":
+                ok = name in ALLOWED_TYPES
+            elif loader == "TypeNode":
+                ok, why = key_types and name in ALLOWED_NODES[loader], "not a dict key type"
+            else:
+                ok = name in ALLOWED_NODES.get(loader, frozenset())
+                if ok and in_object_array and loader != "JsonNode":
+                    ok, why = False, "inside an object array"
+                if ok and loader == "NdArrayNode":
+                    if node.get("type") == "numpy":
+                        why = npy_ok(node.get("file"))
+                        ok = not why
+                    elif node.get("type") != "json":
+                        ok, why = False, f"array storage {node.get('type')!r}"
+            if not ok:
+                bad.add(_node_refusal(loader, name, why))
+            if loader == "NdArrayNode" and node.get("type") == "json":
+                walk(node.get("content"), in_object_array=True)
+                walk(node.get("shape"))
+                return
+        for k, v in node.items():
+            walk(v, key_types=(k == "key_types") or (key_types and k == "content"))
+
+    walk(schema)
+    if bad:
+        shown = sorted(bad)
+        raise InputError(f"{where} holds types outside the allow-list of surrogate types, "
+                         f"not loaded (nothing was built): {'; '.join(shown[:6])}"
+                         f"{f' and {len(shown) - 6} more' if len(shown) > 6 else ''}")
+
+
+def card_digest(card: dict[str, Any]) -> str:
+    """SHA-256 of a card's canonical JSON (sorted keys, no spaces), without ``card_sha256``.
+
+    Detects an edited card (a changed metric, feature or version): it is not a
+    signature, anyone who edits the card can compute it again (see docs/DESIGN.md).
+    """
+    from flutterrisk.jsonio import to_jsonable
+
+    body = to_jsonable({k: v for k, v in card.items() if k != "card_sha256"})
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True,
+                      allow_nan=False)
+    return hashlib.sha256(text.encode("ascii")).hexdigest()
+
+
+def version_mismatch(card: dict[str, Any]) -> dict[str, tuple[str, str | None]]:
+    """``{package: (artifact's version, this environment's)}`` where the two differ."""
+    here = _versions()
+    versions = card.get("versions")
+    saved: dict[str, Any] = versions if isinstance(versions, dict) else {}
+    return {k: (str(v), here.get(k)) for k, v in saved.items()
+            if k in here and v is not None and str(v) != str(here.get(k))}
+
+
+def _warn_versions(p: Path, diff: dict[str, tuple[str, str | None]]) -> None:
+    from flutterrisk.errors import ArtifactVersionWarning
+
+    if not diff:
+        return
+    names = {"sklearn": "scikit-learn"}
+    text = ", ".join(f"{names.get(k, k)} {a} (here {b})" for k, (a, b) in sorted(diff.items()))
+    warnings.warn(ArtifactVersionWarning(
+        f"surrogate {str(p)!r} was written with {text}: its predictions may differ "
+        "slightly; retrain it here ('flutterrisk surrogate retrain') to silence this"),
+        stacklevel=3)
+
+
+def load_surrogate(folder: str | Path) -> SurrogateArtifact:
+    """Load an artifact folder: card and model hashes checked, types allow-listed.
+
+    The model file is read once; its bytes are hashed, audited (:func:`audit_model`,
+    before any object is built) and loaded. Library versions other than the card's
+    give one :class:`~flutterrisk.errors.ArtifactVersionWarning` (scikit-learn's own
+    ``InconsistentVersionWarning`` is folded into it).
+
+    Raises
+    ------
+    InputError
+        See :func:`read_card` and :func:`audit_model`; model file missing or not the
         one the card describes (hash, class, number of features).
     """
     import skops.io as sio
+    from sklearn.exceptions import InconsistentVersionWarning
 
     p = resolve(folder)
     card = read_card(p)
     mf = p / MODEL_FILE
     if not mf.is_file():
         raise InputError(f"surrogate {str(p)!r} has no {MODEL_FILE}")
-    sha = file_sha256(mf)
+    data = mf.read_bytes()
+    sha = hashlib.sha256(data).hexdigest()
     if sha != card["model_sha256"]:
         raise InputError(f"surrogate {str(p)!r}: {MODEL_FILE} has SHA-256 {sha[:12]}..., the "
                          f"card says {str(card['model_sha256'])[:12]}...: the model file was "
                          "changed or belongs to another card")
+    audit_model(data, f"surrogate {str(p)!r}: {MODEL_FILE}")
+    diff = version_mismatch(card)
     try:
-        trusted = check_trusted(sio.get_untrusted_types(file=mf))
-        model = sio.load(mf, trusted=trusted)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            trusted = check_trusted(sio.get_untrusted_types(data=data))
+            model = sio.loads(data, trusted=trusted)
     except InputError:
         raise
     except Exception as exc:
         raise InputError(f"surrogate {str(p)!r}: {MODEL_FILE} cannot be read ({exc})") from exc
+    for w in caught:
+        if issubclass(w.category, InconsistentVersionWarning):
+            m = w.message
+            diff.setdefault("sklearn", (str(getattr(m, "original_sklearn_version", "?")),
+                                        str(getattr(m, "current_sklearn_version", "?"))))
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    _warn_versions(p, diff)
     cls = card["estimator"].get("class") if isinstance(card["estimator"], dict) else None
     if _qualname(model) != cls:
         raise InputError(f"surrogate {str(p)!r}: {MODEL_FILE} holds a {_qualname(model)}, "
@@ -518,10 +715,17 @@ def validation_data(art: SurrogateArtifact, runs: str | Path | TrainingData) -> 
     Raises
     ------
     InputError
-        Other features; no run with flutter below ``v_max``.
+        Other features; a store of another deck (``deck_sha256``, when both record it);
+        no run with flutter below ``v_max``.
     """
     td = runs if isinstance(runs, TrainingData) else from_store(runs)
     check_features(art.card, td.feature_names)
+    deck, want = td.attrs.get("deck_sha256"), art.card.get("deck_sha256")
+    if deck is not None and want is not None and str(deck) != str(want):
+        raise InputError(f"run store {str(runs)!r} comes from another deck (deck_sha256 "
+                         f"{str(deck)[:12]}..., the surrogate's {str(want)[:12]}...): its "
+                         "features match by name only, validate against runs of the "
+                         "surrogate's deck")
     if art.card.get("v_max") is not None and td.v_max is None:
         td.v_max = float(art.card["v_max"])
     if not np.isfinite(td.y).any():
@@ -731,7 +935,9 @@ def retrain_surrogate(name: str | Path, runs: list[str | Path], *,
 
 __all__ = [
     "ALLOWED_FLUTTERRISK_TYPES",
-    "ALLOWED_MODULE_PREFIXES",
+    "ALLOWED_LIBRARY_TYPES",
+    "ALLOWED_NODES",
+    "ALLOWED_TYPES",
     "CARD_FILE",
     "EXPERTS",
     "MODELS",
@@ -739,6 +945,8 @@ __all__ = [
     "REDUCTIONS",
     "SCHEMA_VERSION",
     "SurrogateArtifact",
+    "audit_model",
+    "card_digest",
     "card_metrics",
     "check_features",
     "check_trusted",
@@ -753,4 +961,5 @@ __all__ = [
     "train_surrogate",
     "validate_surrogate",
     "validation_data",
+    "version_mismatch",
 ]
