@@ -49,6 +49,7 @@ def test_info_prints_the_card(trained: tuple[Path, Path, dict], tmp_path: Path,
     text = capsys.readouterr().out
     assert "MinOfExpertsGP" in text and "features (3): x0, x1, x2" in text
     assert "mechanism classes: fin, rudder" in text
+    assert f"checked: card_sha256 {doc['card_sha256'][:12]}..." in text
 
 
 def test_info_json_to_stdout(trained: tuple[Path, Path, dict],
@@ -75,13 +76,17 @@ def test_validate_on_another_store(trained: tuple[Path, Path, dict], tmp_path: P
     (["validate", "{art}", "{bad}"], "run store features do not match the surrogate's card: "
                                      "the store lacks ['x2'] and has extra ['z']"),
     (["info", "{tmp}/none"], "surrogate '{tmp}/none' not found"),
+    (["validate", "{art}", "{deck}"], "run store '{deck}' comes from another deck "
+                                      "(deck_sha256 another..., the surrogate's synthetic-de...)"),
     (["train", "{tmp}/none.nc", "--out", "{tmp}/s"], "run store '{tmp}/none.nc' not found"),
 ])
 def test_input_errors_exit_1(argv: list[str], message: str,
                              trained: tuple[Path, Path, dict], tmp_path: Path,
                              capsys: pytest.CaptureFixture[str]) -> None:
     bad = write_store(tmp_path / "bad.nc", 8, seed=4, features=("x0", "x1", "z"))
-    fill = {"art": str(trained[1]), "bad": str(bad), "tmp": str(tmp_path)}
+    deck = write_store(tmp_path / "deck.nc", 8, seed=4, deck_sha256="another")
+    fill = {"art": str(trained[1]), "bad": str(bad), "deck": str(deck),
+            "tmp": str(tmp_path)}
     assert _run(["surrogate", *(a.format(**fill) for a in argv)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("flutterrisk surrogate: error: ")
@@ -207,3 +212,49 @@ def test_linear_expert_with_reduction_is_an_input_error(tmp_path: Path,
     assert _run(["surrogate", "train", str(runs), "--out", str(tmp_path / "s"),
                  "--expert", "linear", "--reduction", "pls"]) == 1
     assert "options of a GP expert" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("damage", "message"), [
+    ("model-byte", r"model.skops has SHA-256 .*, the card says"),
+    ("edited-metric", "card.json was edited after it was written"),
+    ("hostile", "model.skops holds types outside the allow-list of surrogate types, not "
+                "loaded (nothing was built): sklearn.preprocessing._function_transformer."
+                "FunctionTransformer (ObjectNode)"),
+])
+def test_info_checks_the_artifact(damage: str, message: str,
+                                  trained: tuple[Path, Path, dict], tmp_path: Path,
+                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """issue 21: info verifies the model as validate does; never exit 0 on a bad one."""
+    import re
+
+    import skops.io as sio
+    from sklearn.preprocessing import FunctionTransformer
+
+    from flutterrisk.surrogates.artifact import card_digest, load_surrogate
+
+    src = trained[1]
+    art = tmp_path / "a"
+    art.mkdir()
+    for f in ("model.skops", "card.json"):
+        (art / f).write_bytes((src / f).read_bytes())
+    card = json.loads((art / "card.json").read_text())
+    if damage == "model-byte":
+        (art / "model.skops").write_bytes((art / "model.skops").read_bytes() + b"\0")
+    elif damage == "edited-metric":
+        card["metrics"]["q2_all"] = 0.999
+        (art / "card.json").write_text(json.dumps(card))
+    else:  # a forger who re-hashes both the model and the card
+        import hashlib
+
+        model = load_surrogate(src).model
+        model.experts_[0].expert_ = FunctionTransformer()
+        (art / "model.skops").write_bytes(sio.dumps(model))
+        card["model_sha256"] = hashlib.sha256((art / "model.skops").read_bytes()).hexdigest()
+        card["card_sha256"] = card_digest(card)
+        (art / "card.json").write_text(json.dumps(card))
+    assert _run(["surrogate", "info", str(art)]) == 1
+    cap = capsys.readouterr()
+    err = cap.err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("flutterrisk surrogate: error: ")
+    assert re.search(message if damage == "model-byte" else re.escape(message), err[0])
+    assert "0.999" not in cap.out

@@ -6,11 +6,12 @@
   measure on held-out runs, save the artifact (``model.skops`` + ``card.json``,
   :mod:`flutterrisk.surrogates.artifact`);
 - ``surrogate validate NAME RUNS [--plot DIR]``: the card's metrics on another run
-  store (its features must be the card's); ``--plot DIR`` also writes the validation
-  figures (parity, population CDF and density, POF against margin, per-mechanism
-  experts) as PNG files into ``DIR``
+  store (its features must be the card's, its deck, ``deck_sha256``, the card's);
+  ``--plot DIR`` also writes the validation figures (parity, population CDF and
+  density, POF against margin, per-mechanism experts) as PNG files into ``DIR``
   (:func:`~flutterrisk.surrogates.plots.plot_validation`);
-- ``surrogate info NAME``: print the card;
+- ``surrogate info NAME``: check the artifact as ``validate`` does (card and model
+  hashes, the allow-list of model types) and print the card;
 - ``surrogate retrain NAME RUNS... [--out DIR] [--no-original]``: refit the artifact's
   configuration (estimator, hold-out fraction, seed) on its original training store
   plus the given ones, new ``version`` on the card, and print how each metric changed
@@ -26,10 +27,11 @@
 Thin layer over :func:`~flutterrisk.surrogates.artifact.train_surrogate`,
 :func:`~flutterrisk.surrogates.artifact.validate_surrogate`,
 :func:`~flutterrisk.surrogates.plots.plot_validation` and
-:func:`~flutterrisk.surrogates.artifact.read_card`.
+:func:`~flutterrisk.surrogates.artifact.load_surrogate`.
 
 Exit status: 0 ok, 1 input error (store or artifact missing, unreadable, of another
-schema or other features; unwritable output, ``--plot`` an existing file), 2 usage,
+schema, edited, holding types outside the allow-list, other features or
+another deck; unwritable output, ``--plot`` an existing file), 2 usage,
 3 ``active`` stopped by the budget before its stopping rules held.
 """
 
@@ -290,9 +292,13 @@ def run(args: argparse.Namespace) -> int:
         emit_json(args, res)
         return 0 if res["converged"] else EXIT_FAILED
     else:
-        card = artifact.read_card(args.inputs[0])
-        print(f"{artifact.resolve(args.inputs[0])}: {card['estimator']['class']} "
+        # the whole artifact is checked (card hash, model hash, allow-list), as validate
+        art = artifact.load_surrogate(args.inputs[0])
+        card = art.card
+        print(f"{art.path}: {card['estimator']['class']} "
               f"(schema {card['schema_version']}, created {card['created']})")
+        print(f"  checked: card_sha256 {card['card_sha256'][:12]}..., model.skops "
+              f"sha256 {card['model_sha256'][:12]}..., types in the allow-list")
         print(f"  features ({len(card['feature_names'])}): "
               + ", ".join(card["feature_names"]))
         if card.get("classes"):
