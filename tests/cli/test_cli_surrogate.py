@@ -258,3 +258,27 @@ def test_info_checks_the_artifact(damage: str, message: str,
     assert len(err) == 1 and err[0].startswith("flutterrisk surrogate: error: ")
     assert re.search(message if damage == "model-byte" else re.escape(message), err[0])
     assert "0.999" not in cap.out
+
+
+def test_other_versions_warn_in_one_line(trained: tuple[Path, Path, dict], tmp_path: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    """issue 20: a card of other library versions: one warning line of ours on stderr."""
+    from flutterrisk.surrogates.artifact import card_digest
+
+    art = tmp_path / "a"
+    art.mkdir()
+    for f in ("model.skops", "card.json"):
+        (art / f).write_bytes((trained[1] / f).read_bytes())
+    card = json.loads((art / "card.json").read_text())
+    here = card["versions"]["sklearn"]
+    card["versions"]["sklearn"] = "1.0.0"
+    card["card_sha256"] = card_digest(card)
+    (art / "card.json").write_text(json.dumps(card))
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        assert main(["surrogate", "info", str(art)]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"flutterrisk surrogate: warning: surrogate {str(art)!r} was written "
+                   f"with scikit-learn 1.0.0 (here {here}): its predictions may differ "
+                   "slightly; retrain it here ('flutterrisk surrogate retrain') to silence "
+                   "this"]

@@ -25,11 +25,13 @@ import argparse
 import contextlib
 import importlib
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
+from typing import TextIO
 
 from flutterrisk import __version__
 from flutterrisk.cli.common import EXIT_INPUT, JSON_STREAM_ATTR, UsageError
-from flutterrisk.errors import FlutterRiskError
+from flutterrisk.errors import ArtifactVersionWarning, FlutterRiskError
 
 #: command name -> module name below ``flutterrisk.cli``
 COMMANDS: dict[str, str] = {
@@ -87,6 +89,27 @@ _OUTPUTS = {"json": ("--json file", False), "out": ("--out file", True),
             "plot": ("--plot file", False)}
 
 
+#: warnings printed as one line ``flutterrisk COMMAND: warning: ...`` (no source line)
+ONE_LINE_WARNINGS: tuple[type[Warning], ...] = (ArtifactVersionWarning,)
+
+
+@contextlib.contextmanager
+def _one_line_warnings(command: str) -> Iterator[None]:
+    """Show :data:`ONE_LINE_WARNINGS` as ``flutterrisk COMMAND: warning: MESSAGE``."""
+    with warnings.catch_warnings():  # restores showwarning on exit
+        default = warnings.showwarning
+
+        def show(message: Warning | str, category: type[Warning], filename: str,
+                 lineno: int, file: TextIO | None = None, line: str | None = None) -> None:
+            if issubclass(category, ONE_LINE_WARNINGS):
+                print(f"flutterrisk {command}: warning: {message}", file=sys.stderr)
+            else:
+                default(message, category, filename, lineno, file, line)
+
+        warnings.showwarning = show
+        yield
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``flutterrisk`` console script; returns the exit status.
 
@@ -108,15 +131,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as exc:
         args._parser.error(str(exc))  # SystemExit(2)
     try:
-        for attr, (what, directory_ok) in _OUTPUTS.items():
-            target = getattr(args, attr, None)
-            if target is not None and str(target) != "-":
-                check_writable(target, what, directory_ok=directory_ok)
-        if str(getattr(args, "json", None)) == "-":
-            setattr(args, JSON_STREAM_ATTR, sys.stdout)
-            with contextlib.redirect_stdout(sys.stderr):
-                return int(args._run(args) or 0)
-        return int(args._run(args) or 0)
+        with _one_line_warnings(args.command):
+            for attr, (what, directory_ok) in _OUTPUTS.items():
+                target = getattr(args, attr, None)
+                if target is not None and str(target) != "-":
+                    check_writable(target, what, directory_ok=directory_ok)
+            if str(getattr(args, "json", None)) == "-":
+                setattr(args, JSON_STREAM_ATTR, sys.stdout)
+                with contextlib.redirect_stdout(sys.stderr):
+                    return int(args._run(args) or 0)
+            return int(args._run(args) or 0)
     except FlutterRiskError as exc:
         print(f"flutterrisk {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
