@@ -85,3 +85,11 @@ class Terminated(SystemExit):
 
     def __str__(self) -> str:
         return self.message
+
+
+class ArtifactVersionWarning(UserWarning):
+    """A saved artifact was written by other library versions than this environment's.
+
+    One line naming each package, the artifact's version and this environment's; the
+    artifact still loads (a version change can move its predictions slightly).
+    """
