@@ -180,5 +180,5 @@ def test_kernel_twins_agree_with_numpy(rng=None):
         g = rng.uniform(-3 * HUMP_TOL, HUMP_TOL, 3)
         assert K._is_hump(v[0], v[1], v[2], g[0], g[1], g[2], G_TOL, HUMP_TOL) == \
             is_hump(g, v)
-        assert K._parabola_vertex(v[0], v[1], v[2], g[0], g[1], g[2]) == \
+        assert K.parabola_vertex(v[0], v[1], v[2], g[0], g[1], g[2]) == \
             pytest.approx(parabola_vertex(v, g), rel=1e-12, abs=1e-15)

@@ -359,8 +359,9 @@ def _crossing_target(ga, gb, g_tol):
 
 
 @njit(cache=True)
-def _parabola_vertex(v0, v1, v2, g0, g1, g2):
-    """Twin of :func:`flutterrisk.flutter.crossing.parabola_vertex`."""
+def parabola_vertex(v0, v1, v2, g0, g1, g2):
+    """Twin of :func:`flutterrisk.flutter.crossing.parabola_vertex` (also used by the
+    state-space kernels)."""
     d01 = (g1 - g0) / (v1 - v0)
     d12 = (g2 - g1) / (v2 - v1)
     a = (d12 - d01) / (v2 - v0)
@@ -379,7 +380,21 @@ def _is_hump(v0, v1, v2, g0, g1, g2, g_tol, hump_tol):
     if (not math.isnan(_crossing_target(g0, g1, g_tol))) or \
             (not math.isnan(_crossing_target(g1, g2, g_tol))) or g1 > 0.0:
         return False
-    return max(g1, _parabola_vertex(v0, v1, v2, g0, g1, g2)) >= -hump_tol
+    return max(g1, parabola_vertex(v0, v1, v2, g0, g1, g2)) >= -hump_tol
+
+
+@njit(cache=True)
+def _fill_bracket(vs, ps, us, j, v0, v1, v2, p0, p1, p2, u0, u1, u2):
+    """Branch ``j``'s samples at three speeds into the bracket work arrays."""
+    vs[0] = v0
+    vs[1] = v1
+    vs[2] = v2
+    ps[0] = p0[j]
+    ps[1] = p1[j]
+    ps[2] = p2[j]
+    us[:, 0] = u0[:, j]
+    us[:, 1] = u1[:, j]
+    us[:, 2] = u2[:, j]
 
 
 @njit(cache=True)
@@ -777,15 +792,8 @@ def flutter_sweep(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g
                     if not (conv_prev2[j] and conv_prev[j] and conv_new[j]):
                         skipped = True
                         continue
-                    vs[0] = vel[iv - 2]
-                    vs[1] = vel[iv - 1]
-                    vs[2] = v
-                    ps[0] = p_prev2[j]
-                    ps[1] = p_prev[j]
-                    ps[2] = p_new[j]
-                    us[:, 0] = u_prev2[:, j]
-                    us[:, 1] = u_prev[:, j]
-                    us[:, 2] = u_new[:, j]
+                    _fill_bracket(vs, ps, us, j, vel[iv - 2], vel[iv - 1], v, p_prev2,
+                                  p_prev, p_new, u_prev2, u_prev, u_new)
                     vp, gp, okp = _golden_peak(m, c, kk, kt, cr, ci, rho, b, vs, ps, us, 2,
                                                tol_refine, tol, max_iter, minv, ws, k_real,
                                                qr, qik, jac, rhs, counters, peak_tol)
@@ -825,15 +833,8 @@ def flutter_sweep(m, kk, c, kt, cr, ci, rho, b, vel, speed_tol, tol, max_iter, g
                         gx, fx = damping_frequency(p_nx[j], vn, b)
                         if not (f_prev[j] > 0.0 and f_new[j] > 0.0 and fx > 0.0):
                             continue
-                        vs[0] = vel[iv - 1]
-                        vs[1] = v
-                        vs[2] = vn
-                        ps[0] = p_prev[j]
-                        ps[1] = p_new[j]
-                        ps[2] = p_nx[j]
-                        us[:, 0] = u_prev[:, j]
-                        us[:, 1] = u_new[:, j]
-                        us[:, 2] = u_nx[:, j]
+                        _fill_bracket(vs, ps, us, j, vel[iv - 1], v, vn, p_prev, p_new,
+                                      p_nx, u_prev, u_new, u_nx)
                         hump = _is_hump(vel[iv - 1], v, vn, g_prev[j], g_new[j], gx, g_tol,
                                         hump_tol)
                         turn = (best_sign and j == best_j and gx < g_new[j] - g_tol

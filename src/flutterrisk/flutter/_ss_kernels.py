@@ -13,6 +13,7 @@ import numpy as np
 from numba import njit, prange, types
 from numba.np.linalg import _LAPACK
 
+from flutterrisk.flutter._kernels import parabola_vertex
 from flutterrisk.flutter.crossing import G_TOL, HUMP_TOL, PEAK_REL_TOL
 
 #: LAPACK dgeev as wrapped by numba itself (resolved by symbol name, so cacheable).
@@ -133,23 +134,11 @@ def _golden_max(a, b, pk, pc, pa0, pa1, pd, e, r, rho, bref, eps_im, k_low, k_li
 
 
 @njit(cache=True)
-def _parabola_vertex(v0, v1, v2, g0, g1, g2):
-    d01 = (g1 - g0) / (v1 - v0)
-    d12 = (g2 - g1) / (v2 - v1)
-    aa = (d12 - d01) / (v2 - v0)
-    if not aa < 0.0:
-        return g1
-    bcoef = d01 - aa * (v0 + v1)
-    vs = -bcoef / (2.0 * aa)
-    return aa * vs * vs + bcoef * vs + (g0 - aa * v0 * v0 - bcoef * v0)
-
-
-@njit(cache=True)
 def _hump3(v0, v1, v2, f0, f1, f2):
     if not (f0 > NO_ROOT and f2 > NO_ROOT and f1 - f0 > F_TOL and f1 - f2 > F_TOL
             and f1 < 0.0):
         return False
-    return max(f1, _parabola_vertex(v0, v1, v2, f0, f1, f2)) >= -F_HUMP
+    return max(f1, parabola_vertex(v0, v1, v2, f0, f1, f2)) >= -F_HUMP
 
 
 @njit(cache=True)
