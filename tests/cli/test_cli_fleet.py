@@ -26,8 +26,10 @@ def test_mc_case_from_toml_matches_library(tmp_path, capsys) -> None:
     res = json.loads(out.read_text())
     pop = simulate_flight_tests("metal_unconservative", 100, 100, rng=4)
     ref = pop.summary()
-    assert res["analysis_only"] == pytest.approx(ref["analysis_only"])
-    assert res["flight_tested"] == pytest.approx(ref["flight_tested"])
+    for part in ("analysis_only", "flight_tested"):
+        got, want = dict(res[part]), dict(ref[part])
+        assert got.pop("resolution") == want.pop("resolution")
+        assert got == pytest.approx(want)
     assert "flight_tested" in capsys.readouterr().out
 
 

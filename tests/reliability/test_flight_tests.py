@@ -93,12 +93,15 @@ def test_table_schema_and_flight_tests_help(tmp_path) -> None:
         "metal_unconservative", "metal_conservative", "composite_unconservative",
         "composite_a_basis", "composite_margin_1_25",
     ]
-    keys = {"mean", "cov", "pof_flaps_retracted", "pof_flaps_extended"}
+    keys = {"mean", "cov", "pof_flaps_retracted", "pof_flaps_extended", "resolution"}
     for name, row in table.items():
         assert set(row) == {"analysis_only", "flight_tested"}
         for part in row.values():
             assert set(part) == keys
             assert 0 < part["cov"] < 1 and 0 <= part["pof_flaps_retracted"] <= 1
+            # every Monte Carlo POF says whether its sample resolved it
+            assert set(part["resolution"]) == {"pof_flaps_retracted", "pof_flaps_extended"}
+            assert all(isinstance(r["resolved"], bool) for r in part["resolution"].values())
         # flight testing removes the weak fleets: POF drops, mean rises
         assert row["flight_tested"]["pof_flaps_retracted"] < row["analysis_only"][
             "pof_flaps_retracted"]

@@ -114,16 +114,52 @@ def population_summary(
     margin: float,
     flaps_retracted: Gumbel = FLAPS_RETRACTED,
     flaps_extended: Gumbel = FLAPS_EXTENDED,
-) -> dict[str, float]:
-    """Mean, COV (fraction) and fleet POF [E10] (flaps retracted [E7] and extended [E8])."""
-    flat = np.ravel(x)
+) -> dict[str, Any]:
+    """Mean, COV (fraction) and fleet POF [E10] (flaps retracted [E7] and extended [E8]),
+    and whether the sample resolves each POF.
+
+    Parameters
+    ----------
+    x : ndarray, shape (N, M) or (n,)
+        ``N`` fleets of ``M`` aircraft (or one flat population), units of ``V_DFS``.
+    margin : float
+        ``m`` of [E10].
+    flaps_retracted, flaps_extended : Gumbel
+        Life-maximum airspeed cases.
+
+    Returns
+    -------
+    dict
+        ``mean``, ``cov``, ``pof_flaps_retracted``, ``pof_flaps_extended`` and
+        ``resolution``: per POF, :func:`flutterrisk.reliability.tails.mean_resolution`
+        of the per-fleet contributions (each fleet's average [E10]; the fleets are the
+        independent units of the sample): ``resolved``, ``pareto_k``, ``k_threshold``,
+        ``mcse``, ``rel_mcse``. A POF that is not resolved is not an estimate of the
+        model's answer (issue 22: the N x M Monte Carlo never draws the fleets whose
+        ``Y`` lies far in the low tail, and those carry a small POF).
+    """
+    from scipy import special
+
+    from flutterrisk.reliability.pof import log_pof_aircraft
+    from flutterrisk.reliability.tails import mean_resolution
+
+    arr = np.asarray(x, dtype=float)
+    flat = np.ravel(arr)
     mean = float(np.mean(flat))
-    return {
+    out: dict[str, Any] = {
         "mean": mean,
         "cov": float(np.std(flat, ddof=1) / mean) if flat.size > 1 else 0.0,
-        "pof_flaps_retracted": pof_population(flat, flaps_retracted, margin),
-        "pof_flaps_extended": pof_population(flat, flaps_extended, margin),
     }
+    groups = arr.reshape(arr.shape[0], -1) if arr.ndim >= 2 else flat[:, None]
+    res: dict[str, Any] = {}
+    for key, g in (("pof_flaps_retracted", flaps_retracted),
+                   ("pof_flaps_extended", flaps_extended)):
+        out[key] = pof_population(flat, g, margin)
+        lp = np.asarray(log_pof_aircraft(groups, g, margin))
+        res[key] = mean_resolution(special.logsumexp(lp, axis=1) - np.log(groups.shape[1]))
+        res[key].pop("mean")
+    out["resolution"] = res
+    return out
 
 
 @dataclass
@@ -169,8 +205,9 @@ class FlightTestPopulation:
     )
     test_log: dict[str, NDArray[Any]] = field(default_factory=dict)
 
-    def summary(self) -> dict[str, dict[str, float]]:
-        """``{"analysis_only": {...}, "flight_tested": {...}}`` (the table-2 row)."""
+    def summary(self) -> dict[str, dict[str, Any]]:
+        """``{"analysis_only": {...}, "flight_tested": {...}}`` (the table-2 row, with the
+        ``resolution`` of each POF, :func:`population_summary`)."""
         kw = {
             "flaps_retracted": self.airspeed["flaps_retracted"],
             "flaps_extended": self.airspeed["flaps_extended"],
@@ -338,7 +375,7 @@ def flight_test_table(
     n_aircraft: int = 100,
     seed: int = 0,
     cases: dict[str, DesignCase] | None = None,
-) -> tuple[dict[str, dict[str, dict[str, float]]], dict[str, FlightTestPopulation]]:
+) -> tuple[dict[str, dict[str, dict[str, Any]]], dict[str, FlightTestPopulation]]:
     """The table of METHOD.md sec. 5 for every design case (the issue's JSON schema).
 
     Each case gets its own child of ``numpy.random.SeedSequence(seed)`` (in the
@@ -355,7 +392,7 @@ def flight_test_table(
     cases = DESIGN_CASES if cases is None else cases
     seed = int(finite_scalar("seed", seed))
     children = np.random.SeedSequence(seed).spawn(len(cases))
-    table: dict[str, dict[str, dict[str, float]]] = {}
+    table: dict[str, dict[str, dict[str, Any]]] = {}
     pops: dict[str, FlightTestPopulation] = {}
     for (name, case), ss in zip(cases.items(), children):
         pop = simulate_flight_tests(case, n_fleets, n_aircraft, np.random.default_rng(ss))
@@ -406,8 +443,8 @@ PopulationSummary = Callable[[FlightTestPopulation], dict[str, dict[str, float]]
 def _one_replicate(
     ss: np.random.SeedSequence, cases: dict[str, DesignCase], n_fleets: int, n_aircraft: int,
     extra: PopulationSummary | None,
-) -> dict[str, dict[str, dict[str, float]]]:
-    out: dict[str, dict[str, dict[str, float]]] = {}
+) -> dict[str, dict[str, dict[str, Any]]]:
+    out: dict[str, dict[str, dict[str, Any]]] = {}
     for (name, case), child in zip(cases.items(), ss.spawn(len(cases))):
         pop = simulate_flight_tests(case, n_fleets, n_aircraft, np.random.default_rng(child))
         row = pop.summary()
