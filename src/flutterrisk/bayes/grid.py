@@ -9,6 +9,14 @@ integrated out on a fine standard-normal grid, then the posterior of ``Y`` is
 normalised on a fine ``Y`` grid: an independent check of the NUTS posterior of
 :func:`flutterrisk.bayes.model.build_fleet_model` (``learn=False``) and a fast exact
 answer for single-fleet questions.
+
+The fleet POF is the quadrature of ``P(Y) = E_{X|Y}[P_F(X)]`` [E10] against the prior or
+the posterior density of ``Y`` (issue 22: the headline wherever the model allows it). The
+X population is pluggable (:class:`XPopulation`): :class:`NormalX` is METHOD.md's
+``X | Y ~ N(Y, (COV Y)^2)`` (the exact trapezoid of :mod:`flutterrisk.bayes.pof_expr`);
+:class:`DistributionX` takes any :class:`~flutterrisk.reliability.distributions.
+FlutterSpeedDistribution` of ``U = X / Y`` (with a density, or only a CDF of ``V``, e.g.
+a surrogate's predictive population), ``X = Y U``.
 """
 
 from __future__ import annotations
@@ -17,9 +25,10 @@ import functools
 import math
 from collections import defaultdict
 from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy import special
 
 from flutterrisk.bayes.data import FleetData
@@ -27,10 +36,181 @@ from flutterrisk.bayes.pof_expr import log_fleet_pof_np
 from flutterrisk.checks import positive, positive_int
 from flutterrisk.errors import InputError
 from flutterrisk.reliability.airspeed import FLAPS_EXTENDED, FLAPS_RETRACTED, Gumbel
-from flutterrisk.reliability.pof import DEFAULT_MARGIN
+from flutterrisk.reliability.distributions import FlutterSpeedDistribution, Scaled
+from flutterrisk.reliability.pof import DEFAULT_MARGIN, pof_quadrature
 
 _T = np.linspace(-9.0, 9.0, 601)
 _LOGW_T = -0.5 * _T**2 - special.logsumexp(-0.5 * _T**2)
+
+
+@runtime_checkable
+class XPopulation(Protocol):
+    """The individual aircraft's flutter speed ``X`` of a fleet with systemic ratio ``Y``.
+
+    ``name`` says which it is in the job's summary (``x_population``: ``"normal"``,
+    ``"surrogate"``, ``"runs_kde"``); ``log_pof`` is ``ln E_{X|Y}[P_F(X)]`` of [E10] for an
+    array of ``Y`` (units of ``V_DFS``), exact in ``X``.
+    """
+
+    @property
+    def name(self) -> str:
+        """Label of the population in summaries."""
+        ...
+
+    def log_pof(self, y: ArrayLike, airspeed: Gumbel, margin: float) -> NDArray[np.float64]:
+        """``ln P(Y)`` for each ``Y``."""
+        ...
+
+
+@dataclass(frozen=True)
+class NormalX:
+    """METHOD.md sec. 4: ``X | Y ~ N(Y, (COV_X Y)^2)``.
+
+    Parameters
+    ----------
+    cov_x : float
+        Coefficient of variation of ``X | Y`` (fraction).
+    """
+
+    cov_x: float
+    name: str = "normal"
+
+    def __post_init__(self) -> None:
+        positive("cov_x", self.cov_x)
+
+    def log_pof(self, y: ArrayLike, airspeed: Gumbel, margin: float) -> NDArray[np.float64]:
+        """The trapezoid of :func:`flutterrisk.bayes.pof_expr.log_fleet_pof_np`."""
+        return np.asarray(log_fleet_pof_np(y, self.cov_x, airspeed, margin), dtype=float)
+
+
+@dataclass(frozen=True)
+class DistributionX:
+    """``X = Y U``, ``U`` any flutter-speed distribution normalised to the fleet's mean.
+
+    ``P(Y)`` is [E9] of ``Y U`` by :func:`flutterrisk.reliability.pof.pof_quadrature`
+    (adaptive Gauss-Kronrod on the log-scaled integrand; a CDF-only ``U`` is integrated by
+    parts against the airspeed density). For many ``Y`` at once, ``ln P`` is computed at
+    ``n_nodes`` Chebyshev points of their range and interpolated by the barycentric
+    Chebyshev interpolant (``ln P(Y)`` is smooth in ``Y``; the interpolation error is
+    checked against :class:`NormalX` in tests/bayes/test_pof_quadrature.py).
+
+    Parameters
+    ----------
+    u : FlutterSpeedDistribution
+        Distribution of ``X / Y`` (mean 1 for ``Y`` to be the fleet's mean ratio).
+    name : str
+        Label in summaries (``"surrogate"``, ``"runs_kde"``, ...).
+    n_nodes : int
+        Chebyshev nodes of the interpolant (used when more ``Y`` values are asked).
+    rtol : float
+        Relative tolerance of each quadrature.
+    """
+
+    u: FlutterSpeedDistribution
+    name: str = "distribution"
+    n_nodes: int = 48
+    rtol: float = 1e-10
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.u, FlutterSpeedDistribution):
+            raise InputError(f"DistributionX.u must be a FlutterSpeedDistribution, got "
+                             f"{type(self.u).__name__}")
+        positive_int("n_nodes", self.n_nodes)
+
+    def _direct(self, y: NDArray[np.float64], airspeed: Gumbel, margin: float
+                ) -> NDArray[np.float64]:
+        return np.array([pof_quadrature(Scaled(self.u, float(v)), airspeed, margin,
+                                        rtol=self.rtol).log_value for v in y])
+
+    def log_pof(self, y: ArrayLike, airspeed: Gumbel, margin: float) -> NDArray[np.float64]:
+        """``ln P(Y)``: direct quadrature, or the Chebyshev interpolant of it."""
+        from scipy.interpolate import BarycentricInterpolator
+
+        yy = np.asarray(y, dtype=float)
+        flat = yy.ravel()
+        if flat.size and np.any(~np.isfinite(flat) | (flat <= 0)):
+            raise InputError("Y must be finite and > 0 for the fleet POF")
+        if flat.size <= self.n_nodes or np.ptp(flat) == 0:
+            return self._direct(flat, airspeed, margin).reshape(yy.shape)
+        a, b = float(flat.min()), float(flat.max())
+        k = np.arange(self.n_nodes)
+        nodes = 0.5 * (a + b) + 0.5 * (b - a) * np.cos(np.pi * (k + 0.5) / self.n_nodes)
+        interp = BarycentricInterpolator(nodes, self._direct(nodes, airspeed, margin))
+        return np.asarray(interp(flat), dtype=float).reshape(yy.shape)
+
+
+def _population(x_population: XPopulation | None, cov_x: float) -> XPopulation:
+    if x_population is None:
+        return NormalX(cov_x)
+    if not isinstance(x_population, XPopulation):
+        raise InputError(f"x_population must provide name and log_pof(y, airspeed, margin), "
+                         f"got {type(x_population).__name__}")
+    return x_population
+
+
+@dataclass(frozen=True)
+class QuadraturePof:
+    """A fleet POF by quadrature over ``Y``.
+
+    Attributes
+    ----------
+    value : float
+        ``int P(F Y) p(Y) dY`` (prior or posterior density of ``Y``).
+    log_value : float
+        Its natural logarithm (finite where ``value`` underflows).
+    method : str
+        How it was computed (for the summary).
+    x_population : str
+        The :class:`XPopulation`'s name.
+    """
+
+    value: float
+    log_value: float
+    method: str
+    x_population: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly dictionary."""
+        return {"value": self.value, "log_value": self.log_value, "method": self.method,
+                "x_population": self.x_population}
+
+
+def _y_grid(y_mean: float, y_std: float, n_grid: int) -> NDArray[np.float64]:
+    return np.linspace(max(y_mean - 8 * y_std, 1e-3), y_mean + 8 * y_std, n_grid)
+
+
+def prior_pof_quadrature(
+    y_mean: float, y_std: float, x_population: XPopulation,
+    airspeed: Gumbel = FLAPS_RETRACTED, margin: float = DEFAULT_MARGIN, n_grid: int = 2001,
+) -> QuadraturePof:
+    """Fleet POF of an untested fleet: ``int P(Y) N(Y; y_mean, y_std) dY``.
+
+    Trapezoid rule on ``y_mean +- 8 y_std`` (``n_grid`` points; the Normal's mass beyond
+    is 1.2e-15 and ``P`` is at most 1), in log space, so a POF far below 1e-300 keeps
+    its exponent.
+
+    Parameters
+    ----------
+    y_mean, y_std : float
+        Prior of ``Y`` (units of ``V_DFS``).
+    x_population : XPopulation
+        ``X | Y``.
+    airspeed : Gumbel
+        Life-maximum airspeed [E7]/[E8].
+    margin : float
+        ``m`` of [E10].
+    n_grid : int
+        Trapezoid points.
+    """
+    y_std = positive("y_std", y_std)
+    n_grid = positive_int("n_grid", n_grid)
+    y = _y_grid(y_mean, y_std, n_grid)
+    lw = -0.5 * ((y - y_mean) / y_std) ** 2
+    lp = x_population.log_pof(y, airspeed, margin)
+    lv = float(special.logsumexp(lw + lp) - special.logsumexp(lw))
+    return QuadraturePof(math.exp(lv), lv, f"quadrature: prior N({y_mean:.4g}, {y_std:.4g}) "
+                         f"of Y x {x_population.name} X population, {n_grid}-point "
+                         f"trapezoid over +-8 sd", x_population.name)
 
 
 @functools.lru_cache(maxsize=256)
@@ -38,10 +218,10 @@ def _prior_mean_pof(
     y_mean: float, y_std: float, cov_x: float, margin: float, mu: float, beta: float,
     n_grid: int,
 ) -> float:
-    y = np.linspace(max(y_mean - 8 * y_std, 1e-3), y_mean + 8 * y_std, n_grid)
-    w = np.exp(-0.5 * ((y - y_mean) / y_std) ** 2)
-    p = np.exp(log_fleet_pof_np(y, cov_x, Gumbel(mu, beta), margin))
-    return float(np.sum(w * p) / np.sum(w))
+    """:func:`prior_pof_quadrature` of the Normal X population (cached: the grid and the
+    job ask for it once per case)."""
+    return prior_pof_quadrature(y_mean, y_std, NormalX(cov_x), Gumbel(mu, beta), margin,
+                                n_grid).value
 
 
 @dataclass(frozen=True)
@@ -57,9 +237,9 @@ class GridPosterior:
     mean, sd : float
         Posterior mean and standard deviation of ``Y`` (design 0).
     pof : dict
-        Per airspeed case: posterior mean, median and equal-tailed interval of the
-        fleet POF ``P(F_last Y)`` of the certified design; and the prior mean POF
-        (analysis only, design 0).
+        Per airspeed case: posterior mean (``mean``, ``log_mean``), median and
+        equal-tailed interval of the fleet POF ``P(F_last Y)`` of the certified design;
+        the prior mean POF (analysis only, design 0); ``method`` and ``x_population``.
     factor : float
         ``F_last``, the cumulative redesign factor of the certified design (1: none).
     """
@@ -68,7 +248,7 @@ class GridPosterior:
     density: NDArray[np.float64]
     mean: float
     sd: float
-    pof: dict[str, dict[str, float]]
+    pof: dict[str, dict[str, Any]]
     factor: float = 1.0
 
     def quantile(self, q: float) -> float:
@@ -89,8 +269,10 @@ def grid_posterior(
     flaps_extended: Gumbel = FLAPS_EXTENDED,
     n_grid: int = 2001,
     ci: float = 0.90,
+    x_population: XPopulation | None = None,
 ) -> GridPosterior:
-    """Grid posterior of ``Y`` of ``fleet`` from that fleet's tests and records.
+    """Grid posterior of ``Y`` of ``fleet`` from that fleet's tests and records, and the
+    posterior (and prior) fleet POF by quadrature over it.
 
     Parameters
     ----------
@@ -106,14 +288,31 @@ def grid_posterior(
         Points of the ``Y`` grid (over prior mean +- 8 prior sd).
     ci : float
         Credible level of the POF interval.
+    x_population : XPopulation, optional
+        ``X | Y`` of the POF (default :class:`NormalX` ``(cov_x)``). The tested aircraft's
+        likelihood integrates ``X`` over METHOD.md's Normal; another population is
+        accepted only for a fleet without flight tests (its tested aircraft's ``X`` would
+        need that population's density: issue 22 sec. 3).
+
+    Notes
+    -----
+    ``pof[case]`` holds ``mean`` (the posterior mean POF, trapezoid over the grid
+    posterior: the exact answer of the fixed-hyperparameter model), ``log_mean``,
+    ``median``, ``ci_low``, ``ci_high`` (of ``P(F_last Y)`` under the posterior of ``Y``),
+    ``prior_mean`` (the untested fleet, design 0), ``method`` and ``x_population``.
     """
     y_std = positive("y_std", y_std)
     cov_x = positive("cov_x", cov_x)
     n_grid = positive_int("n_grid", n_grid)
     if not 0 <= fleet < data.n_fleets:
         raise InputError(f"fleet={fleet} outside 0..{data.n_fleets - 1}")
+    xpop = _population(x_population, cov_x)
+    if not isinstance(xpop, NormalX) and any(t.fleet == fleet for t in data.tests):
+        raise InputError(f"x_population {xpop.name!r}: the grid posterior of a tested fleet "
+                         "integrates the tested aircraft over a Normal X | Y; use the "
+                         "default (NormalX) for a fleet with flight tests")
     e = data.measurement_error
-    y = np.linspace(max(y_mean - 8 * y_std, 1e-3), y_mean + 8 * y_std, n_grid)
+    y = _y_grid(y_mean, y_std, n_grid)
     logp = -0.5 * ((y - y_mean) / y_std) ** 2
     by_aircraft: dict[int, list] = defaultdict(list)
     for t in data.tests:
@@ -143,18 +342,28 @@ def grid_posterior(
     # < 1e-14 relative), the prior mean from a cached grid
     sup = w > 1e-18 * w.max()
     ys, ws = y[sup], w[sup]
-    pof: dict[str, dict[str, float]] = {}
+    pof: dict[str, Any] = {}
     f_last = data.design_factor(fleet)
+    method = (f"quadrature: grid posterior of Y ({n_grid} points over the prior's +-8 sd) "
+              f"x {xpop.name} X population")
     for key, g in (("flaps_retracted", flaps_retracted), ("flaps_extended", flaps_extended)):
-        p = np.exp(log_fleet_pof_np(ys * f_last, cov_x, g, margin))
+        lp = xpop.log_pof(ys * f_last, g, margin)
+        p = np.exp(lp)
         order = np.argsort(p)
         cdf = (np.cumsum(ws[order]) - 0.5 * ws[order]) * dy
         lo, med, hi = np.interp([(1 - ci) / 2, 0.5, (1 + ci) / 2], cdf, p[order])
+        log_mean = float(special.logsumexp(lp + np.log(ws)) + math.log(dy))
+        prior = (_prior_mean_pof(y_mean, y_std, cov_x, margin, g.mu, g.beta, n_grid)
+                 if isinstance(xpop, NormalX) else
+                 prior_pof_quadrature(y_mean, y_std, xpop, g, margin, n_grid).value)
         pof[key] = {
-            "mean": float(np.sum(ws * p) * dy),
+            "mean": math.exp(log_mean),
+            "log_mean": log_mean,
             "median": float(med),
             "ci_low": float(lo),
             "ci_high": float(hi),
-            "prior_mean": _prior_mean_pof(y_mean, y_std, cov_x, margin, g.mu, g.beta, n_grid),
+            "prior_mean": prior,
+            "method": method,
+            "x_population": xpop.name,
         }
     return GridPosterior(y, w, mean, sd, pof, f_last)

@@ -478,6 +478,57 @@ class Empirical(FlutterSpeedDistribution):
         return float(np.mean(func(self.samples)))
 
 
+class Scaled(FlutterSpeedDistribution):
+    """``c U`` for a distribution ``U`` and a factor ``c > 0`` (e.g. an individual
+    aircraft's ``X = Y U`` of a fleet with systemic ratio ``Y``, ``U`` the population
+    normalised by its mean). Keeps ``U``'s ``has_density``."""
+
+    def __init__(self, base: FlutterSpeedDistribution, factor: float) -> None:
+        if not isinstance(base, FlutterSpeedDistribution):
+            raise InputError(f"base must be a FlutterSpeedDistribution, got "
+                             f"{type(base).__name__}")
+        self.base = base
+        self.factor = positive("factor", factor)
+        self.has_density = base.has_density
+
+    def logpdf(self, x: ArrayLike) -> FloatOrArray:
+        u = np.asarray(x, dtype=float) / self.factor
+        return _ret(np.asarray(self.base.logpdf(u)) - math.log(self.factor))
+
+    def logcdf(self, x: ArrayLike) -> FloatOrArray:
+        return self.base.logcdf(np.asarray(x, dtype=float) / self.factor)
+
+    def logsf(self, x: ArrayLike) -> FloatOrArray:
+        return self.base.logsf(np.asarray(x, dtype=float) / self.factor)
+
+    def ppf(self, p: ArrayLike) -> FloatOrArray:
+        return _ret(self.factor * np.asarray(self.base.ppf(p), dtype=float))
+
+    def sample(self, n: int, rng: np.random.Generator) -> NDArray[np.float64]:
+        return self.factor * self.base.sample(n, rng)
+
+    @property
+    def mean(self) -> float:
+        return self.factor * self.base.mean
+
+    @property
+    def std(self) -> float:
+        return self.factor * self.base.std
+
+    def breakpoints(self) -> NDArray[np.float64]:
+        return self.factor * np.asarray(self.base.breakpoints(), dtype=float)
+
+    def _bracket(self) -> tuple[float, float]:
+        lo, hi = self.base._bracket()
+        return self.factor * lo, self.factor * hi
+
+    def expect(self, func: Any) -> float | None:
+        return self.base.expect(lambda u: func(self.factor * np.asarray(u)))
+
+    def __repr__(self) -> str:
+        return f"Scaled({self.base!r}, factor={self.factor!r})"
+
+
 def from_predictive(predictor: Any, features: ArrayLike) -> NormalMixture:
     """Flutter-speed distribution from a probabilistic surrogate's predictions.
 
