@@ -290,6 +290,8 @@ def _run_posterior(
 
     g = grid_posterior(data, 0, case.y_mean, case.y_std, case.cov_x, case.margin, retr, ext)
     prior_pof = {k: v["prior_mean"] for k, v in g.pof.items()}
+    prior_method = (f"quadrature: prior N({case.y_mean:.4g}, {case.y_std:.4g}) of Y x normal "
+                    "X population")
     if method == "grid":
         if data.records:
             raise InputError("method grid uses fixed hyperparameters: fleet_records need "
@@ -297,11 +299,13 @@ def _run_posterior(
         post = {
             "y": {"mean": g.mean, "sd": g.sd, "median": g.quantile(0.5),
                   "ci_low": g.quantile(0.05), "ci_high": g.quantile(0.95)},
-            **{f"pof_{k}": {kk: vv for kk, vv in v.items() if kk != "prior_mean"}
+            # exact (quadrature): no Monte Carlo error, no tail to diagnose
+            **{f"pof_{k}": {**{kk: vv for kk, vv in v.items() if kk != "prior_mean"},
+                            "mcse": 0.0, "pareto_k": None, "reliable": True}
                for k, v in g.pof.items()},
             "ci": 0.90,
         }
-        return {"prior_pof": prior_pof, "posterior": post}
+        return {"prior_pof": prior_pof, "prior_pof_method": prior_method, "posterior": post}
     from flutterrisk.bayes.model import HierarchicalPriors, build_fleet_model, sample_fleet_model
 
     b = dict(cfg.get("bayes", {}))
@@ -316,9 +320,24 @@ def _run_posterior(
                             chains=b.get("chains", 2), cores=b.get("cores", 1), seed=seed,
                             target_accept=b.get("target_accept", 0.9),
                             sampler=b.get("sampler", "pymc"))
+    from flutterrisk.bayes.model import POF_VARS
+    from flutterrisk.bayes.posterior_pof import posterior_pof
+
+    summ = fp.fleet_summary("tested")
+    fixed = {} if learn else {"cov_x": case.cov_x, "y_mean": case.y_mean,
+                              "y_std": case.y_std}
+    for var, gum in zip(POF_VARS, (retr, ext)):
+        rb = posterior_pof(fp.idata, data, 0, var, gum, case.margin, **fixed)
+        rb["sd"] = summ[var]["sd"]
+        if not learn:  # the exact answer of the same model, and the distance in MCSE
+            exact = g.pof[var.removeprefix("pof_")]["mean"]
+            rb["exact_grid"] = exact
+            rb["z_mcse"] = (rb["mean"] - exact) / rb["mcse"] if rb["mcse"] > 0 else None
+        summ[var] = rb
     out: dict[str, Any] = {
         "prior_pof": prior_pof,
-        "posterior": fp.fleet_summary("tested"),
+        "prior_pof_method": prior_method,
+        "posterior": summ,
         "hyperparameters": fp.hyperparameters(),
         "learn_hyperparameters": learn,
         "diagnostics": {k: v for k, v in fp.diagnostics.items() if k != "var_names"},
@@ -352,9 +371,21 @@ def format_result(res: dict[str, Any]) -> str:
                      f"{100 * res['redesigned_fraction']:.1f} % of fleets redesigned")
         for part in ("analysis_only", "flight_tested"):
             v = res[part]
+            res_ = v.get("resolution", {})
+
+            def flag(k: str, res_: dict[str, Any] = res_) -> str:
+                r = res_.get(k)
+                if r is None:
+                    return ""
+                if r["resolved"]:
+                    return ""
+                k = "n/a" if r["pareto_k"] is None else f"{r['pareto_k']:.2f}"
+                se = "n/a" if r["rel_mcse"] is None else f"{100 * r['rel_mcse']:.0f} %"
+                return f" [NOT RESOLVED: k-hat {k}, MCSE {se}]"
             lines.append(f"  {part:14s} mean {v['mean']:.4f}  COV {100 * v['cov']:.2f} %  "
-                         f"POF retracted {v['pof_flaps_retracted']:.3e}  "
-                         f"extended {v['pof_flaps_extended']:.3e}")
+                         f"POF retracted {v['pof_flaps_retracted']:.3e}"
+                         f"{flag('pof_flaps_retracted')}  "
+                         f"extended {v['pof_flaps_extended']:.3e}{flag('pof_flaps_extended')}")
     else:
         post = res["posterior"]
         lines.append(f"  {len(res['tests'])} flight test(s) on the tested fleet")
@@ -366,9 +397,22 @@ def format_result(res: dict[str, Any]) -> str:
                          f"{res['certified_design_factor']:.4f} of the original design")
         for k in ("flaps_retracted", "flaps_extended"):
             p = post[f"pof_{k}"]
-            se = f", MCSE {p['mcse']:.1e}" if "mcse" in p else ""
+            if p.get("mcse") == 0.0 and p.get("pareto_k") is None:
+                se = " (exact)"
+            else:
+                k_ = "n/a" if p.get("pareto_k") is None else f"{p['pareto_k']:.2f}"
+                se = f", MCSE {p['mcse']:.1e}, k-hat {k_}"
+            bad = "" if p.get("reliable", True) else " [NOT RELIABLE]"
             lines.append(f"  POF {k:15s} prior {res['prior_pof'][k]:.3e} -> posterior mean "
-                         f"{p['mean']:.3e}{se} (90 % {p['ci_low']:.2e} .. {p['ci_high']:.2e})")
+                         f"{p['mean']:.3e}{se}{bad}, median {p['median']:.2e} (90 % "
+                         f"{p['ci_low']:.2e} .. {p['ci_high']:.2e})")
+            if "exact_grid" in p:
+                z = "" if p["z_mcse"] is None else f", {p['z_mcse']:+.1f} MCSE"
+                dr = p["draws"]
+                dk = "n/a" if dr["pareto_k"] is None else f"{dr['pareto_k']:.2f}"
+                lines.append(f"      exact (grid) {p['exact_grid']:.3e}{z}; plain mean of the "
+                             f"draws {dr['mean']:.2e} (k-hat {dk}"
+                             f"{'' if dr['reliable'] else ', not reliable'})")
         if "diagnostics" in res:
             d = res["diagnostics"]
             lines.append(f"  {res['sampler']}: r_hat max {d['max_rhat']:.4f}, ESS bulk min "
