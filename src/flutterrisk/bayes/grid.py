@@ -108,7 +108,7 @@ class DistributionX:
 
     u: FlutterSpeedDistribution
     name: str = "distribution"
-    n_nodes: int = 48
+    n_nodes: int = 128
     rtol: float = 1e-10
 
     def __post_init__(self) -> None:
