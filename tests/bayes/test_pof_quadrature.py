@@ -89,7 +89,7 @@ def test_quadrature_pof_equals_independent_quadrature(case: DesignCase, test: fl
     assert p["log_mean"] == pytest.approx(math.log(p["mean"]), abs=1e-12)
 
 
-@pytest.mark.parametrize("name", list(DESIGN_CASES) + ["demo"])
+@pytest.mark.parametrize("name", [*DESIGN_CASES, "demo"])
 def test_pluggable_population_equals_normal_shortcut(name: str) -> None:
     """A generic X population (Normal(1, COV) as a FlutterSpeedDistribution of X / Y,
     [E9] by adaptive quadrature, Chebyshev-interpolated in Y) gives NormalX's answer;

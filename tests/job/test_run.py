@@ -234,6 +234,49 @@ def test_unknown_stage_refused(tmp_path: Path) -> None:
         run_job(TINY, tmp_path, progress=False, stages=("fleat",))
 
 
+def test_fleet_stage_headline_keys(tmp_path: Path) -> None:
+    """Issue 22: ``fleet.headline`` (machines read it): the prior POF by quadrature, the
+    posterior POF with MCSE, k-hat, median and CI, the X population; the Monte Carlo only
+    as a cross-check with its ``resolved`` flag; one definition of Y (``ratio``: the
+    design's margin factor 1.96 / 1.15 scales both the mean and the sd of 0.9, 0.09)."""
+    from flutterrisk.bayes.grid import NormalX, prior_pof_quadrature
+    from flutterrisk.job.run import headline
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = run_job(TINY, tmp_path, stages=("fleet",), progress=False)
+    fl = res.summary["fleet"]
+    dc = fl["design_case"]
+    k = 1.96 / 1.15
+    assert dc["y_scaling"] == "ratio"
+    assert dc["y_mean"] == pytest.approx(0.9 * k) and dc["y_std"] == pytest.approx(0.09 * k)
+    hd = fl["headline"]
+    assert hd["x_population"] == "normal" and hd["airspeed"] == "flaps_retracted"
+    assert set(hd["prior_pof"]) == {"value", "method"}
+    assert hd["prior_pof"]["method"].startswith("quadrature")
+    ref = prior_pof_quadrature(dc["y_mean"], dc["y_std"], NormalX(dc["cov_x"]))
+    assert hd["prior_pof"]["value"] == pytest.approx(ref.value, rel=1e-9)
+    po, pd = hd["posterior_pof"], hd["posterior_pof_draws"]
+    keys = {"mean", "mcse", "pareto_k", "median", "ci_low", "ci_high", "method"}
+    assert keys <= set(po) and keys <= set(pd)
+    # fixed hyperparameters: the headline is the quadrature over the grid posterior ...
+    assert po["mean"] == fl["grid"]["posterior"]["pof_flaps_retracted"]["mean"]
+    assert po["method"].startswith("quadrature") and po["mcse"] == 0.0
+    assert po["ci_low"] <= po["median"] <= po["ci_high"]
+    # ... and the Rao-Blackwellised PyMC draws its cross-check, with MCSE and k-hat
+    assert pd["mcse"] > 0 and pd["pareto_k"] is not None and pd["z_mcse"] is not None
+    for st in ("analysis_only", "flight_tested"):
+        c = hd["monte_carlo_cross_check"][st]
+        assert isinstance(c["resolved"], bool)
+        # 20 fleets cannot show their tail: never reported as resolved
+        assert c["pareto_k"] is None and not c["resolved"]
+    text = "\n".join(headline(res))
+    assert f"analysis only: {hd['prior_pof']['value']:.3e} (quadrature" in text
+    assert "cross-check, Monte Carlo 20 x 20" in text and "NOT RESOLVED" in text
+    doc = json.loads((tmp_path / "summary.json").read_text())
+    assert doc["fleet"]["headline"]["posterior_pof"]["mean"] == pytest.approx(po["mean"])
+
+
 # ----------------------------------------------------------------------------- slow
 @pytest.mark.slow
 def test_tiny_job_all_stages_through_the_cli(tmp_path: Path) -> None:

@@ -30,7 +30,9 @@ The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
     ``n_population`` (surrogate population drawn to compare its CDF with the runs').
 ``[fleet]``
     ``y_mean``, ``y_std`` (prior of the systemic ratio ``Y`` of the analysis, METHOD.md
-    sec. 4, before the design's extra margin), ``cov_x`` (number, or ``"virtual_tests"``:
+    sec. 4, before the design's extra margin), ``y_scaling`` (``"ratio"``: the design's
+    margin factor scales the mean and the sd of ``Y``; ``"shift"``: the mean only; see
+    docs/DESIGN.md "One definition of Y"), ``cov_x`` (number, or ``"virtual_tests"``:
     the run store's flutter-speed COV), ``certification_margin`` (``m`` of [E10], the
     flight test passes at ``m V_D``), ``measurement_error``, ``fleets``, ``aircraft``
     (Monte Carlo population), ``replicates`` (Monte Carlo replicates for the 5-95 %
@@ -233,6 +235,9 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
         "y_mean": (0.9, _num(0.0, strict=True), "prior mean of Y before the design's extra "
                                                  "margin (METHOD.md sec. 4)"),
         "y_std": (0.09, _num(0.0), "prior sd of Y"),
+        "y_scaling": ("ratio", _str(("ratio", "shift")),
+                      "how the design's extra margin scales Y: ratio (mean and sd, COV "
+                      "kept) or shift (mean only; docs/DESIGN.md)"),
         "cov_x": ("virtual_tests", _cov_x, "aircraft-to-aircraft COV of X"),
         "certification_margin": (1.15, _num(1.0), "m of [E10]: tests pass at m V_D"),
         "measurement_error": (0.01, _num(0.0), "relative flight-test error (sd)"),

@@ -13,8 +13,10 @@ library (nothing here computes physics or statistics of its own):
    by :func:`~flutterrisk.surrogates.artifact.train_surrogate` when missing or
    ``regenerate``), parity and CDF against the direct solves, POF by quadrature of its
    predictive population against the runs';
-4. ``fleet``: the design case (prior of ``Y`` times the design's extra margin over the
-   certification margin, ``COV_X`` of the virtual tests), flight-test Monte Carlo
+4. ``fleet``: the design case (prior of ``Y`` scaled by the design's extra margin over the
+   certification margin, ``fleet.y_scaling``, ``COV_X`` of the virtual tests); the
+   headline POFs by quadrature (prior) and from the Rao-Blackwellised posterior draws
+   with the exact grid beside them (``fleet.headline``); flight-test Monte Carlo
    (:func:`~flutterrisk.reliability.flight_tests.simulate_flight_tests`, replicated for
    a 5-95 % band) and the Bayesian posterior of the tested fleet
    (:func:`~flutterrisk.bayes.fleet_case.run_fleet_case`, PyMC, with the exact grid
@@ -487,15 +489,19 @@ def _metrics_on(model: Any, td: Any, rows: np.ndarray) -> dict[str, Any]:
 
 def _fleet_case(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
                 margin_factor: float | None = None) -> Any:
-    """The design case: prior of Y times the design's extra margin, COV_X of the runs."""
-    from flutterrisk.reliability.flight_tests import DesignCase
+    """The design case: prior of Y scaled by the design's extra margin (``fleet.y_scaling``,
+    :func:`~flutterrisk.reliability.flight_tests.scale_systemic`), COV_X of the runs. The
+    one definition of Y every fleet path (Monte Carlo, grid, PyMC) is given."""
+    from flutterrisk.reliability.flight_tests import DesignCase, scale_systemic
 
     f = cfg["fleet"]
     m_c = f["certification_margin"]
     m_d = model["design_margin"] if margin_factor is None else margin_factor
     cov = vt["flutter_speed"]["cov"] if f["cov_x"] == "virtual_tests" else f["cov_x"]
-    return DesignCase("design", f["y_mean"] * m_d / m_c, f["y_std"], float(cov), m_c,
-                      f"design margin {m_d:.3f} V_D, certified at {m_c:g} V_D")
+    y_mean, y_std = scale_systemic(f["y_mean"], f["y_std"], m_d / m_c, f["y_scaling"])
+    return DesignCase("design", y_mean, y_std, float(cov), m_c,
+                      f"design margin {m_d:.3f} V_D, certified at {m_c:g} V_D; Y scaled by "
+                      f"{m_d / m_c:.4f} ({f['y_scaling']})")
 
 
 def _mc_band(case: Any, cfg: JobConfig, seed: int) -> dict[str, Any]:
@@ -508,7 +514,8 @@ def _mc_band(case: Any, cfg: JobConfig, seed: int) -> dict[str, Any]:
                                     measurement_error=f["measurement_error"])
         for stage, row in pop.summary().items():
             for q, v in row.items():
-                reps.setdefault(stage, {}).setdefault(q, []).append(float(v))
+                if q != "resolution":  # the floats; resolution is per population
+                    reps.setdefault(stage, {}).setdefault(q, []).append(float(v))
     return {stage: {q: band(v) for q, v in row.items()} for stage, row in reps.items()}
 
 
@@ -631,8 +638,9 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out:
     figs.append(Figure(_save(fig, out, "bayes_rank.png"), "ArviZ rank plot",
                        compat.RANK_PLOT_TEXT + note, "diagnostics"))
     return {
+        "headline": _fleet_headline(grid, bayes, mc),
         "design_case": {"y_mean": case.y_mean, "y_std": case.y_std, "cov_x": case.cov_x,
-                        "certification_margin": case.margin,
+                        "y_scaling": f["y_scaling"], "certification_margin": case.margin,
                         "cov_x_source": "virtual_tests" if f["cov_x"] == "virtual_tests"
                         else "config", "description": case.description},
         "tests": f["tests"],
@@ -640,12 +648,58 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out:
                         **mc, "tests_per_fleet": float(pop.n_tests.mean()),
                         "redesigned_fraction": float((pop.n_redesigns > 0).mean()),
                         "replicates": f["replicates"], "bands": mc_band},
-        "grid": {"prior_pof": grid["prior_pof"], "posterior": grid["posterior"]},
-        "bayes": {k: bayes[k] for k in ("prior_pof", "posterior", "diagnostics", "sampler",
+        "grid": {"prior_pof": grid["prior_pof"], "prior_pof_method": grid["prior_pof_method"],
+                 "posterior": grid["posterior"]},
+        "bayes": {k: bayes[k] for k in ("prior_pof", "prior_pof_method", "posterior",
+                                         "diagnostics", "sampler",
                                          "sampling_seconds", "certified_design_factor")
                   if k in bayes},
         "diagnostics_table": diag_rows,
         "posterior_netcdf": str(nc),
+    }
+
+
+#: the airspeed case of the headline (the design's flaps-retracted life, [E7])
+HEADLINE_AIRSPEED = "flaps_retracted"
+
+
+def _fleet_headline(grid: dict[str, Any], bayes: dict[str, Any], mc: dict[str, Any]
+                    ) -> dict[str, Any]:
+    """``fleet.headline`` of summary.json (issue 22).
+
+    ``prior_pof``: the untested fleet's POF by quadrature. ``posterior_pof``: the tested
+    fleet's posterior mean POF by quadrature over the grid posterior of ``Y`` wherever the
+    model allows it (fixed hyperparameters, ``bayes.posterior.pof_*.exact_grid``; then
+    ``mcse`` 0 and ``pareto_k`` None), else the posterior draws Rao-Blackwellised over X
+    and Y with their MCSE and k-hat. ``posterior_pof_draws``: that draws estimate as the
+    cross-check (``z_mcse``: its distance from the quadrature in MCSE). The Monte Carlo
+    of METHOD.md sec. 5 only as a flagged cross-check (``resolved``).
+    """
+    k = HEADLINE_AIRSPEED
+    p = bayes["posterior"][f"pof_{k}"]
+    ci = bayes["posterior"].get("ci", 0.90)
+    draws = {q: p.get(q) for q in ("mean", "mcse", "pareto_k", "rel_mcse", "reliable",
+                                   "median", "ci_low", "ci_high", "method", "z_mcse")}
+    g = grid["posterior"][f"pof_{k}"]
+    if p.get("exact_grid") is not None:
+        post = {"mean": g["mean"], "mcse": 0.0, "pareto_k": None, "median": g["median"],
+                "ci_low": g["ci_low"], "ci_high": g["ci_high"], "method": g["method"],
+                "reliable": True, "ci": ci}
+    else:
+        post = {**{q: draws[q] for q in ("mean", "mcse", "pareto_k", "median", "ci_low",
+                                         "ci_high", "method", "reliable")}, "ci": ci}
+    cross = {}
+    for st in ("analysis_only", "flight_tested"):
+        r = mc[st]["resolution"][f"pof_{k}"]
+        cross[st] = {"value": mc[st][f"pof_{k}"], "resolved": r["resolved"],
+                     "pareto_k": r["pareto_k"], "rel_mcse": r["rel_mcse"]}
+    return {
+        "airspeed": k,
+        "x_population": g.get("x_population", "normal"),
+        "prior_pof": {"value": grid["prior_pof"][k], "method": grid["prior_pof_method"]},
+        "posterior_pof": post,
+        "posterior_pof_draws": draws,
+        "monte_carlo_cross_check": cross,
     }
 
 
@@ -912,19 +966,40 @@ def headline(res: JobResult) -> list[str]:
     if "fleet" in s:
         fl = s["fleet"]
         mc = fl["monte_carlo"]
-        b = fl["monte_carlo"]["bands"]["flight_tested"]["pof_flaps_retracted"]
-        lines.append(f"fleet POF (flaps retracted), Monte Carlo: analysis only "
-                     f"{mc['analysis_only']['pof_flaps_retracted']:.3e}, flight tested "
-                     f"{mc['flight_tested']['pof_flaps_retracted']:.3e} (5-95 % over "
-                     f"{mc['replicates']} replicates {b['q05']:.2e} .. {b['q95']:.2e})")
-        p = fl["bayes"]["posterior"]["pof_flaps_retracted"]
+        hd = fl["headline"]
+        pr, po = hd["prior_pof"], hd["posterior_pof"]
+        lines.append(f"fleet POF ({hd['airspeed'].replace('_', ' ')}), analysis only: "
+                     f"{pr['value']:.3e} (quadrature, prior of Y x {hd['x_population']} X "
+                     f"population)")
+        cc = hd["monte_carlo_cross_check"]
+        b = mc["bands"]["flight_tested"]["pof_flaps_retracted"]
+
+        def flag(c: dict[str, Any]) -> str:
+            if c["resolved"]:
+                return "resolved"
+            k = "n/a" if c["pareto_k"] is None else f"{c['pareto_k']:.2f}"
+            return f"NOT RESOLVED, k-hat {k}"
+        lines.append(f"  cross-check, Monte Carlo {mc['fleets']} x {mc['aircraft']}: analysis "
+                     f"only {cc['analysis_only']['value']:.2e} "
+                     f"[{flag(cc['analysis_only'])}], flight tested "
+                     f"{cc['flight_tested']['value']:.2e} [{flag(cc['flight_tested'])}] "
+                     f"(5-95 % over {mc['replicates']} replicates {b['q05']:.2e} .. "
+                     f"{b['q95']:.2e})")
         d = fl["bayes"]["diagnostics"]
-        # the posterior of a POF is heavy-tailed: its mean (the expected POF) can lie
-        # above the 95 % quantile, carried by a few draws; the median says where most are
-        mcse = f" +- {p['mcse']:.1e}" if p.get("mcse") is not None else ""
-        lines.append(f"tested fleet, Bayesian: POF mean {p['mean']:.3e}{mcse}, median "
-                     f"{p['median']:.2e} (90 % {p['ci_low']:.2e} .. "
-                     f"{p['ci_high']:.2e}), r_hat {d['max_rhat']:.4f}, ESS bulk "
+        pd = hd["posterior_pof_draws"]
+
+        def est(p: dict[str, Any]) -> str:
+            if p["mcse"] == 0.0 and p["pareto_k"] is None:
+                return "quadrature over the grid posterior of Y"
+            k = "n/a" if p["pareto_k"] is None else f"{p['pareto_k']:.2f}"
+            return (f"+- {p['mcse']:.1e}, k-hat {k}"
+                    f"{'' if p['reliable'] else ', NOT RELIABLE'}")
+        lines.append(f"tested fleet, Bayesian: posterior POF mean {po['mean']:.3e} "
+                     f"({est(po)}), median {po['median']:.2e} (90 % {po['ci_low']:.2e} .. "
+                     f"{po['ci_high']:.2e})")
+        z = "" if pd.get("z_mcse") is None else f", {pd['z_mcse']:+.1f} MCSE from it"
+        lines.append(f"  cross-check, PyMC draws Rao-Blackwellised over X and Y: "
+                     f"{pd['mean']:.3e} ({est(pd)}){z}; r_hat {d['max_rhat']:.4f}, ESS bulk "
                      f"{d['min_ess_bulk']:.0f}, divergences {d['divergences']}"
                      f"{'' if d['passed'] else ' NOT CONVERGED'}")
     if "life" in s:

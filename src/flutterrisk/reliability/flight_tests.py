@@ -97,6 +97,34 @@ DESIGN_CASES: dict[str, DesignCase] = {
 }
 
 
+#: How a design's extra margin over the certification margin scales the systemic ratio
+#: ``Y`` (docs/DESIGN.md, "One definition of Y"). ``"ratio"`` (the default): ``Y`` is
+#: the analysis' error factor times the design's margin factor ``k = m_d / m_c``, so both
+#: its mean and its sd scale by ``k`` (COV kept: METHOD.md's A-basis row, Normal(1.15,
+#: 0.115), is exactly the 10 % COV of Normal(0.9, 0.09)). ``"shift"``: the mean scales and
+#: the sd is kept (METHOD.md's conservative metal row, Normal(0.9 x 1.22, 0.09)).
+Y_SCALINGS = ("ratio", "shift")
+
+
+def scale_systemic(y_mean: float, y_std: float, factor: float,
+                   scaling: str = "ratio") -> tuple[float, float]:
+    """The prior ``(mean, sd)`` of ``Y`` of a design with extra margin ``factor``.
+
+    Parameters
+    ----------
+    y_mean, y_std : float
+        Prior of the analysis' systemic ratio (METHOD.md sec. 4: 0.9, 0.09).
+    factor : float
+        ``m_d / m_c``: the design's margin over the certification margin (> 0).
+    scaling : {"ratio", "shift"}
+        :data:`Y_SCALINGS`.
+    """
+    factor = positive("design margin factor", factor)
+    if scaling not in Y_SCALINGS:
+        raise InputError(f"y_scaling must be one of {Y_SCALINGS}, got {scaling!r}")
+    return (y_mean * factor, y_std * factor if scaling == "ratio" else y_std)
+
+
 def design_case(name_or_case: str | DesignCase) -> DesignCase:
     """Look a case up by name (or pass a :class:`DesignCase` through)."""
     if isinstance(name_or_case, DesignCase):
