@@ -199,6 +199,81 @@ def load_panels(path: str | Path) -> tuple[list[Panel], dict]:
     return panels, data
 
 
+def _spec_from(where: str, d: object, base: PropertySpec | None) -> PropertySpec:
+    if not isinstance(d, Mapping):
+        raise InputError(f"side file: {where} must be a table of panel_cov, element_cov, "
+                         f"corr_radius, named_elements, got {d!r}")
+    allowed = {"panel_cov", "element_cov", "corr_radius", "named_elements"}
+    bad = sorted(set(d) - allowed)
+    if bad:
+        raise InputError(f"side file: {where}: unknown keys {bad}; allowed {sorted(allowed)}")
+    start = base or PropertySpec(0.0)
+    vals = {k: d.get(k, getattr(start, k)) for k in sorted(allowed)}
+    for k in ("panel_cov", "element_cov"):
+        v = vals[k]
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise InputError(f"side file: {where}.{k} must be a number >= 0, got {v!r}")
+    try:
+        return PropertySpec(float(vals["panel_cov"]), float(vals["element_cov"]),
+                            None if vals["corr_radius"] is None else float(vals["corr_radius"]),
+                            bool(vals["named_elements"]))
+    except InputError as exc:
+        raise InputError(f"side file: {where}: {exc}") from None
+
+
+def specs_from_side(side: Mapping, length_unit_m: float = 1.0
+                    ) -> tuple[dict[str, dict[str, PropertySpec]],
+                               dict[str, dict[str, PropertySpec]]]:
+    """Scatter of a side file: per-kind table and per-panel overrides.
+
+    ``side["random_field"]`` (``{kind: {prop: {panel_cov, element_cov, corr_radius,
+    named_elements}}}``) replaces :func:`default_specs` key by key (a key left out keeps
+    its default); a panel's ``"cov"`` entry (``{prop: {...}}``) overrides its own
+    properties. Correlation radii are in the deck's length unit.
+
+    Returns
+    -------
+    specs, panel_specs
+        For :class:`RandomFieldModel`.
+
+    Raises
+    ------
+    InputError
+        Unknown kind, property or key, or a bad value (the message names its place).
+    """
+    specs = default_specs(length_unit_m)
+    table = side.get("random_field") or {}
+    if not isinstance(table, Mapping):
+        raise InputError(f"side file: random_field must be a table, got {table!r}")
+    for kind, props in table.items():
+        if kind not in KIND_PROPERTIES:
+            raise InputError(f"side file: random_field.{kind}: unknown panel kind; known "
+                             f"{sorted(KIND_PROPERTIES)}")
+        if not isinstance(props, Mapping):
+            raise InputError(f"side file: random_field.{kind} must be a table, got {props!r}")
+        for prop, d in props.items():
+            if prop not in KIND_PROPERTIES[kind]:
+                raise InputError(f"side file: random_field.{kind}.{prop}: unknown property; "
+                                 f"known {list(KIND_PROPERTIES[kind])}")
+            specs[kind][prop] = _spec_from(f"random_field.{kind}.{prop}", d,
+                                           specs[kind].get(prop))
+    per: dict[str, dict[str, PropertySpec]] = {}
+    for name, p in (side.get("panels") or {}).items():
+        cov = p.get("cov") if isinstance(p, Mapping) else None
+        if not cov:
+            continue
+        kind = p.get("kind")
+        if not isinstance(cov, Mapping):
+            raise InputError(f"side file: panels.{name}.cov must be a table, got {cov!r}")
+        for prop, d in cov.items():
+            if prop not in KIND_PROPERTIES.get(kind, ()):
+                raise InputError(f"side file: panels.{name}.cov.{prop}: unknown property of "
+                                 f"a {kind} panel; known {list(KIND_PROPERTIES.get(kind, ()))}")
+            per.setdefault(name, {})[prop] = _spec_from(
+                f"panels.{name}.cov.{prop}", d, specs.get(kind, {}).get(prop))
+    return specs, per
+
+
 @dataclass
 class _Block:
     """Sampling data of one (panel, property)."""

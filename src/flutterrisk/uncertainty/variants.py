@@ -26,7 +26,9 @@ Damage multiplies the damaged element's MAT8 E1, E2, G12 by
 mass goes into the PSHELL NSM (mass / element area).
 
 Every element must own its property and material cards (METHOD.md sec. 6); a card
-shared by elements that receive different factors is a :class:`DeckError`.
+shared by elements that receive different factors is a :class:`DeckError`. A real deck
+that shares cards is made to comply in memory by :func:`split_shared_cards` (the
+evaluator does it when the deck is read), without writing a new deck.
 """
 
 from __future__ import annotations
@@ -252,3 +254,109 @@ def _apply_factors(b: _Builder, kind: str, prop: str, elements: np.ndarray,
                 b.scale_mat(p.mid, "e", f, ("e", "g"), eid)
         else:  # pragma: no cover - kinds are validated by Panel
             raise InputError(f"unknown panel kind {kind!r}")
+
+
+#: material-id fields of the property cards :func:`split_shared_cards` copies
+_MID_FIELDS = ("mid", "mid1", "mid2", "mid3", "mid4")
+
+
+def split_shared_cards(deck: Any, elements: Any) -> dict[str, int]:
+    """Give every listed element its own property and material cards, in memory.
+
+    A real deck shares one PSHELL/PBAR/PROD/PSHEAR (and one MAT1/MAT8) among many
+    elements; the random field of METHOD.md sec. 6 gives every element its own factor.
+    Each listed element whose property card is used by another element gets a copy of
+    that card under a new PID (above the deck's largest), and each property whose
+    material is used by another property gets a copy of the material under a new MID.
+    Copies are identical, so the nominal structure (mass and stiffness matrices, modes,
+    flutter) is unchanged; the deck file is not touched. Elements outside ``elements``
+    keep the original cards, which the variants therefore never scale. NSM/NSML cards
+    that select a split property by PID select its copies too.
+
+    Parameters
+    ----------
+    deck : NastranDeck
+        Modified in place (``elements``, ``properties``, ``materials``, ``nsms``).
+    elements : iterable of int
+        EIDs of the elements the random field scatters (shell, shear, bar, rod panels).
+
+    Returns
+    -------
+    dict
+        ``{"properties": n, "materials": n}``: the cards added.
+
+    Raises
+    ------
+    DeckError
+        A listed element is not in the deck, or its property is a PCOMP (ply-level
+        scatter is not supported: the card is refused rather than varied wrongly).
+    """
+    where: dict[int, str] = {}
+    for name, table in deck.elements.items():
+        for eid in table:
+            where[int(eid)] = name
+    wanted = [int(e) for e in elements]
+    wanted_set = set(wanted)
+    owner_p: dict[int, int] = {}  # pid -> the element that keeps it
+    owner_m: dict[int, int] = {}  # mid -> the property that keeps it
+    # elements left out of the panels claim their cards first: they must stay nominal
+    others = [(n, e) for n, t in deck.elements.items() for e in t if int(e) not in wanted_set]
+    for name, eid in others:
+        pid = getattr(deck.elements[name][eid], "pid", None)
+        if pid is not None:
+            owner_p.setdefault(int(pid), int(eid))
+    for pid in sorted(owner_p):
+        for f in _MID_FIELDS:
+            mid = getattr(deck.properties.get(pid), f, None)
+            if mid:
+                owner_m.setdefault(int(mid), pid)
+    next_pid = max(deck.properties, default=0) + 1
+    next_mid = max(deck.materials, default=0) + 1
+    added = {"properties": 0, "materials": 0}
+    new_of: dict[int, list[int]] = {}
+    for eid in wanted:
+        name = where.get(eid)
+        if name is None:
+            raise DeckError("element not found in the deck (panel side file does not match "
+                            "the deck?)", card="element", card_id=eid)
+        el = deck.elements[name][eid]
+        pid = int(el.pid)
+        prop = deck.properties.get(pid)
+        if prop is None:
+            raise DeckError("property not found", card="property", card_id=pid)
+        if type(prop).__name__ == "PComp":
+            raise DeckError("PCOMP properties cannot be scattered yet (ply-level scatter "
+                            "is not implemented); leave its elements out of the panels",
+                            card="PCOMP", card_id=pid)
+        if owner_p.setdefault(pid, eid) != eid:
+            prop = dataclasses.replace(prop, pid=next_pid)
+            deck.properties[next_pid] = prop
+            deck.elements[name][eid] = dataclasses.replace(el, pid=next_pid)
+            new_of.setdefault(pid, []).append(next_pid)
+            pid = next_pid
+            next_pid += 1
+            added["properties"] += 1
+        upd: dict[str, int] = {}
+        copies: dict[int, int] = {}
+        for f in _MID_FIELDS:
+            mid = getattr(prop, f, None)
+            if not mid:
+                continue
+            mid = int(mid)
+            if mid in copies:
+                upd[f] = copies[mid]
+            elif owner_m.setdefault(mid, pid) != pid:
+                deck.materials[next_mid] = dataclasses.replace(deck.materials[mid],
+                                                               mid=next_mid)
+                copies[mid] = upd[f] = next_mid
+                next_mid += 1
+                added["materials"] += 1
+        if upd:
+            deck.properties[pid] = dataclasses.replace(prop, **upd)
+    if new_of and getattr(deck, "nsms", None):
+        for sid, cards in deck.nsms.items():
+            deck.nsms[sid] = [
+                dataclasses.replace(c, ids=tuple(c.ids) + tuple(
+                    n for i in c.ids if isinstance(i, int) for n in new_of.get(i, [])))
+                if str(c.target).upper().startswith("P") else c for c in cards]
+    return added

@@ -86,7 +86,9 @@ def mechanism_classifier(spec: dict | None, rudder_fraction: np.ndarray
         "rudder_energy"}``): classes ``("fin", "rudder")`` by
         :func:`mechanism_class`. ``{"rule": "first_mode_participation", "names":
         [A, B], "threshold": t}``: class ``A`` when the first (lowest) used mode's
-        participation is at least ``t``, else ``B``.
+        participation is at least ``t``, else ``B``. ``{"rule": "single", "names":
+        [A]}``: one class ``A`` for every run (a deck with one flutter mechanism, or whose
+        mechanisms have not been told apart: ``flutterrisk init``'s default).
     rudder_fraction : (n_modes,) array
         Rudder energy fraction of each used mode (the ``rudder_energy`` rule).
 
@@ -99,9 +101,17 @@ def mechanism_classifier(spec: dict | None, rudder_fraction: np.ndarray
         fr = np.asarray(rudder_fraction, dtype=float)
         return RUDDER_ENERGY_CLASSES, lambda q: mechanism_class(list(q), fr)
     rule = spec.get("rule")
+    if rule == "single":
+        names = spec.get("names")
+        if not (isinstance(names, (list, tuple)) and len(names) == 1
+                and isinstance(names[0], str) and names[0]):
+            raise InputError(f"mechanism_classes: rule 'single' needs 'names' = [one class "
+                             f"name], got {names!r}")
+        only = str(names[0])
+        return (only,), lambda q: only if np.asarray(q).size else ""
     if rule != "first_mode_participation":
         raise InputError(f"mechanism_classes: unknown rule {rule!r}; valid: "
-                         "'rudder_energy', 'first_mode_participation'")
+                         "'rudder_energy', 'first_mode_participation', 'single'")
     names = spec.get("names")
     if not (isinstance(names, (list, tuple)) and len(names) == 2
             and all(isinstance(n, str) and n for n in names) and names[0] != names[1]):

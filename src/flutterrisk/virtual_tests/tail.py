@@ -47,7 +47,7 @@ import numpy as np
 
 from flutterrisk.errors import InputError
 from flutterrisk.uncertainty.damage import DamageModel, damage_features, parse_damage_option
-from flutterrisk.uncertainty.random_fields import RandomFieldModel, load_panels
+from flutterrisk.uncertainty.random_fields import RandomFieldModel, load_panels, specs_from_side
 from flutterrisk.uncertainty.variants import StructuralVariant, build_variant
 from flutterrisk.virtual_tests.features import (
     feature_names,
@@ -62,6 +62,35 @@ from flutterrisk.virtual_tests.store import RunResult
 def side_file_for(deck: Path) -> Path:
     """``<stem>_panels.json`` next to the deck."""
     return deck.with_name(f"{deck.stem}_panels.json")
+
+
+def prepare_deck(deck: Any, side: dict) -> dict[str, int]:
+    """What the side file asks of the nominal deck, applied in memory (not to the file).
+
+    - SDAMP from the case control (:func:`_case_control_sdamp`);
+    - ``"flutter": {"fmethod": SID}``: every flutter subcase analyses FLUTTER ``SID``
+      (a card of the deck the case control does not select, as FLUTTER 502 of
+      ``bah_plane.bdf``);
+    - ``"split_shared_cards": true``: every element of a shell, shear, bar or rod panel
+      gets its own property and material cards
+      (:func:`~flutterrisk.uncertainty.variants.split_shared_cards`).
+
+    Returns the counts of cards added by the split (empty without it).
+    """
+    from flutterrisk.uncertainty.variants import split_shared_cards
+
+    _case_control_sdamp(deck)
+    fm = (side.get("flutter") or {}).get("fmethod")
+    if fm is not None:
+        if int(fm) not in deck.flutters:
+            raise InputError(f"side file: flutter.fmethod = {fm}: the deck has no FLUTTER "
+                             f"{fm} (it has {sorted(deck.flutters)})")
+        deck.subcases = [dataclasses.replace(sc, fmethod=int(fm)) for sc in deck.subcases]
+    if not side.get("split_shared_cards"):
+        return {}
+    els = [int(e) for p in side["panels"].values()
+           if p.get("kind") in ("shell", "shear", "bar", "rod") for e in p["elements"]]
+    return split_shared_cards(deck, els)
 
 
 def file_sha256(path: Path) -> str:
@@ -122,7 +151,7 @@ def _build_chain(deck_path: Path, sha: str, side: dict, threads: int | None) -> 
     from flutterrisk.io.nastran import read_deck
 
     deck = read_deck(deck_path)
-    _case_control_sdamp(deck)
+    prepare_deck(deck, side)
     an = DeckAnalysis(deck)
     fe = an.fe
     _, mg = fe.assemble_g()
@@ -144,7 +173,10 @@ class TailEvaluator:
     Parameters
     ----------
     model : path
-        NASTRAN deck; its side file ``<stem>_panels.json`` must be next to it.
+        NASTRAN deck.
+    side_file : path, optional
+        Its panel side file (default ``<stem>_panels.json`` next to the deck; elsewhere
+        for a side file drafted by ``flutterrisk init``).
     damage : str
         ``none``, ``random`` or ``size=...`` (:func:`parse_damage_option`).
     seed : int
@@ -177,15 +209,18 @@ class TailEvaluator:
     def __init__(self, model: str | Path, damage: str = "none", seed: int = 0, n_freq: int = 8,
                  method: str = "kl", energy: float = 0.95, n_kl_features: int = 2,
                  distribution: str = "lognormal", flutter_method: str | None = None,
-                 retry_refine: int = 4, blas_threads: int | None = 1) -> None:
+                 retry_refine: int = 4, blas_threads: int | None = 1,
+                 side_file: str | Path | None = None) -> None:
         self.deck_path = Path(model).resolve()
         if not self.deck_path.is_file():
             raise InputError(f"--model {str(model)!r}: deck not found")
-        self.side_path = side_file_for(self.deck_path)
+        self.side_path = (side_file_for(self.deck_path) if side_file is None
+                          else Path(side_file).resolve())
         if not self.side_path.is_file():
             raise InputError(
                 f"panel side file {str(self.side_path)!r} not found: the sampler needs the "
-                "list of panels and damage-zone elements (generate it with the deck)"
+                "list of panels and damage-zone elements (draft one with `flutterrisk init "
+                f"{self.deck_path.name}`)"
             )
         if int(n_freq) != n_freq or n_freq < 1:
             raise InputError(f"n_freq must be an integer >= 1, got {n_freq!r}")
@@ -224,7 +259,8 @@ class TailEvaluator:
         """Side file, random-field model (its Karhunen-Loeve bases) and damage model."""
         panels, side = load_panels(self.side_path)
         unit = float(side.get("units", {}).get("length_unit_m", 1.0))
-        field = RandomFieldModel(panels, length_unit_m=unit,
+        specs, per_panel = specs_from_side(side, unit)
+        field = RandomFieldModel(panels, specs=specs, panel_specs=per_panel, length_unit_m=unit,
                                  **self.field_options)  # type: ignore[arg-type]
         opts = parse_damage_option(self.damage_option, unit)
         damage = None
@@ -384,6 +420,12 @@ class TailEvaluator:
         classes, classify = self._classifier(fr)
         return {"problem": prob, "modes": dm, "used": used, "classes": classes,
                 "classify": classify}
+
+    def _classifies(self, ch: _Chain) -> bool:
+        """Whether runs get a mechanism class: the rudder-energy rule needs rudder grids,
+        the other rules (:func:`mechanism_classifier`) need none."""
+        spec = self.side.get("mechanism_classes") or {}
+        return bool(ch.rudder_dofs.size) or spec.get("rule", "rudder_energy") != "rudder_energy"
 
     def _classifier(self, rudder_fraction: np.ndarray
                     ) -> tuple[tuple[str, ...], Callable[[Any], str]]:
@@ -586,7 +628,7 @@ class TailEvaluator:
                 out.critical_mode = crit["mode"]
                 part = crit["participation"]
                 out.participation = _per_mode(part, fast["used"], self.n_freq)
-                if part.size and ch.rudder_dofs.size:
+                if part.size and self._classifies(ch):
                     fr = rudder_energy_fractions(modes.shapes[:, fast["used"]], ch.mass_g,
                                                  ch.rudder_dofs)
                     classes, classify = self._classifier(fr)
@@ -662,7 +704,7 @@ class TailEvaluator:
             n = len(p.participation)
             out.participation = _per_mode(np.asarray(p.participation, float),
                                           _selected_mode_indices(sc, modes, n), self.n_freq)
-            if n and ch.rudder_dofs.size:
+            if n and self._classifies(ch):
                 sel = _selected_mode_indices(sc, modes, n)
                 fr = rudder_energy_fractions(modes.shapes[:, sel], ch.mass_g, ch.rudder_dofs)
                 out.mechanism_class = self._classifier(fr)[1](p.participation)
