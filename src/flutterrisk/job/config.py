@@ -12,7 +12,9 @@ The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
     derives its own child seed, see :func:`flutterrisk.job.run.stage_seed`).
 ``[model]``
     ``deck`` (path, required: a NASTRAN SOL 145 deck; the virtual tests also need its
-    side file ``<stem>_panels.json``), ``subcase`` (int, default: every flutter
+    panel side file), ``panels`` (path of that side file; default ``<stem>_panels.json``
+    next to the deck; ``flutterrisk init`` drafts one and points this key at it),
+    ``subcase`` (int, default: every flutter
     subcase), ``v_dive`` (number in the deck's velocity unit; default the side file's
     ``v_dive``), ``design_margin`` (nominal ``V_f / V_D``; default the deck's lowest flutter
     crossing over ``V_D``: a PKNL deck whose design point is a matched search in EAS, as
@@ -126,6 +128,13 @@ def _path(key: str, v: Any) -> str:
 _path.__doc__ = "path (relative to the config file)"
 
 
+def _opt_path(key: str, v: Any) -> str | None:
+    return None if v is None else _path(key, v)
+
+
+_opt_path.__doc__ = "path (relative to the config file)"
+
+
 def _opt_int(key: str, v: Any) -> int | None:
     return None if v is None else _int(1)(key, v)
 
@@ -205,6 +214,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
     },
     "model": {
         "deck": (None, _path, "NASTRAN SOL 145 deck (required)"),
+        "panels": (None, _opt_path, "panel side file (default: <stem>_panels.json next to "
+                                    "the deck; drafted by flutterrisk init)"),
         "subcase": (None, _opt_int, "flutter subcase of the nominal analysis (default all)"),
         "v_dive": (None, _opt_num, "design dive speed V_D, deck velocity unit (default: "
                                    "the side file's v_dive)"),
@@ -286,7 +297,8 @@ class JobConfig:
         return {t: dict(v) for t, v in self.values.items()}
 
 
-_PATH_KEYS = (("model", "deck"), ("virtual_tests", "store"), ("surrogate", "artifact"))
+_PATH_KEYS = (("model", "deck"), ("model", "panels"), ("virtual_tests", "store"),
+              ("surrogate", "artifact"))
 
 
 def validate_config(raw: dict[str, Any], base: str | Path | None = None,
@@ -345,6 +357,8 @@ def validate_config(raw: dict[str, Any], base: str | Path | None = None,
     _check_across(out)
     root = Path(base) if base is not None else Path.cwd()
     for t, k in _PATH_KEYS:
+        if out[t][k] is None:  # optional path keys left to their default
+            continue
         p = Path(out[t][k]).expanduser()
         out[t][k] = str(p if p.is_absolute() else (root / p).resolve())
     return JobConfig(out, source)

@@ -175,13 +175,19 @@ def _versions() -> dict[str, str | None]:
 def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> dict[str, Any]:
     from flutterrisk.deck import DeckAnalysis
     from flutterrisk.flutter.plotting import plot_vg
+    from flutterrisk.io.nastran import read_deck
     from flutterrisk.surrogates.data import file_sha256
-    from flutterrisk.virtual_tests.tail import side_file_for
+    from flutterrisk.virtual_tests.tail import prepare_deck
 
     deck_path = cfg.path("model", "deck")
     if not deck_path.is_file():
         raise InputError(f"job config: model.deck {str(deck_path)!r}: deck not found")
-    da = DeckAnalysis.from_file(deck_path)
+    side = _side_file(cfg)
+    deck_in = read_deck(deck_path)
+    side_doc = json.loads(side.read_text()) if side.is_file() else {}
+    # the side file's flutter card choice (flutterrisk init --fmethod)
+    prepare_deck(deck_in, {"flutter": side_doc.get("flutter")})
+    da = DeckAnalysis(deck_in)
     sub = cfg["model"]["subcase"]
     res = da.flutter(sub)
     modes = da.modes(res.subcases[0].id if res.subcases else sub)
@@ -190,11 +196,10 @@ def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> dict[str, Any
     v_d = cfg["model"]["v_dive"]
     v_d_source = "config model.v_dive"
     if v_d is None:
-        side = side_file_for(deck_path)
         if not side.is_file():
             raise InputError(f"model.v_dive not given and the deck has no side file "
                              f"{str(side)!r} stating v_dive")
-        v_d = json.loads(side.read_text()).get("v_dive")
+        v_d = side_doc.get("v_dive")
         if v_d is None:
             raise InputError(f"model.v_dive not given and {str(side)!r} has no v_dive")
         v_d = float(v_d)
@@ -226,12 +231,24 @@ def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> dict[str, Any
         "flutter": [p.to_dict() for p in sorted(pts, key=lambda p: p.velocity)],
         "critical": crit.to_dict(),
         "v_dive": v_d, "v_dive_source": v_d_source,
+        "panels": str(side),
+        # no damage zone (a deck without skins, flutterrisk init's default): the life
+        # stages simulate lives without damage
+        "damage_zone": bool(side_doc.get("damage_zone", True)),
         "design_margin": (crit.velocity / v_d if cfg["model"]["design_margin"] is None
                           else cfg["model"]["design_margin"]),
         "design_margin_source": ("deck: lowest flutter crossing / V_D"
                                  if cfg["model"]["design_margin"] is None
                                  else "config model.design_margin"),
     }
+
+
+def _side_file(cfg: JobConfig) -> Path:
+    """The panel side file: config ``model.panels``, else ``<stem>_panels.json``."""
+    from flutterrisk.virtual_tests.tail import side_file_for
+
+    given = cfg["model"].get("panels")
+    return Path(given) if given else side_file_for(cfg.path("model", "deck"))
 
 
 def _regenerate_store(cfg: JobConfig, store: Path, prog: _Progress) -> None:
@@ -244,7 +261,7 @@ def _regenerate_store(cfg: JobConfig, store: Path, prog: _Progress) -> None:
         shutil.rmtree(parts)
     sample_virtual_tests(cfg.path("model", "deck"), n=vt["n_runs"], damage=vt["damage"],
                          out=parts, workers=vt["workers"], seed=vt["seed"],
-                         progress=prog.enabled)
+                         progress=prog.enabled, side_file=_side_file(cfg))
     store.parent.mkdir(parents=True, exist_ok=True)
     if store.is_dir():
         shutil.rmtree(store)
@@ -355,6 +372,15 @@ def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: lis
                          "--regenerate, or point surrogate.artifact at its artifact")
     td = from_store(store)
     artifact.check_features(card, td.feature_names)
+    n_tr, n_f = int(card.get("n_train") or 0), len(td.feature_names)
+    # 10 runs per input: the rule of thumb for a GP of a computer experiment (Loeppky,
+    # Sacks & Welch 2009, Technometrics 51(4)); below it the fit is trained on what
+    # there is and the report says so
+    few = (f"trained on {n_tr} runs for {n_f} features, fewer than the 10 per feature a "
+           f"GP wants ({10 * n_f}): its metrics and POF are indicative; raise "
+           "virtual_tests.n_runs and rerun with --regenerate") if n_tr < 10 * n_f else None
+    if few:
+        prog.say(f"  surrogate: {few}")
     # trained on this very store? (single-file stores; a folder store is not hashed here)
     same_store = (file_sha256(store) == card.get("training_store_sha256")
                   if store.is_file() else None)
@@ -451,7 +477,7 @@ def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: lis
     pof_direct = pof_quadrature(x_direct, FLAPS_RETRACTED, m_d)
     pof_sur = pof_quadrature(scaled, FLAPS_RETRACTED, m_d)
     return {
-        "artifact": str(folder), "retrained": made,
+        "artifact": str(folder), "retrained": made, "too_few_runs": few,
         "estimator": card["estimator"].get("class"), "n_train": card.get("n_train"),
         "n_holdout": card.get("n_holdout"), "card_metrics": card["metrics"],
         "holdout_split_recovered": bool(split_ok),
@@ -688,6 +714,9 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], ds: Any, out: Path,
                                                          interval=iv))
     base = LifeConfig(life_hours=lc["life_hours"], inspections=insp, margin=m_d,
                       flutter_speed=x)
+    if not model.get("damage_zone", True):
+        prog.say("  no damage zone in the side file: lives without damage")
+        base = replace(base, damage_types=_no_damage())
     imp = ImportanceSampling(lc["rate_factor"], lc["size_factor"])
     n = lc["lives"]
     damaged = _life(base, n, seed, imp)
@@ -725,6 +754,8 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], ds: Any, out: Path,
             "instrumental_interval_fh": iv or None,
             "importance": {"rate_factor": lc["rate_factor"], "size_factor": lc["size_factor"]},
             "x_distribution": "virtual tests / their mean, Gaussian KDE",
+            "damage": ("METHOD.md sec. 7 damage types" if model.get("damage_zone", True)
+                       else "none: the side file has no damage zone"),
             "damaged": damaged, "undamaged": undamaged, "inspection": rows}
 
 
@@ -741,6 +772,8 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds
     rows = []
     for k, m in enumerate(prog.bar(mg["values"], "margins")):
         base = LifeConfig(life_hours=lc["life_hours"], margin=m, flutter_speed=x)
+        if not model.get("damage_zone", True):  # no damage zone: lives without damage
+            base = replace(base, damage_types=_no_damage())
         d = _life(base, mg["lives"], seed + k, imp)
         u = _life(replace(base, damage_types=_no_damage()), mg["lives"], seed + k, None)
         # single N x M populations scatter by orders of magnitude: the replicate band
@@ -903,6 +936,8 @@ def headline(res: JobResult) -> list[str]:
                      f"held-out ({cm.get('n')} runs) q2 {_f(cm.get('q2_all'))}, KS "
                      f"{_f(cm.get('ks_distance'))}, mechanism accuracy "
                      f"{_f(cm.get('class_accuracy'))}")
+        if su.get("too_few_runs"):
+            lines.append(f"  surrogate {su['too_few_runs']}")
         sm = su.get("store_metrics")
         if sm:  # an artifact trained on another store: this store is a held-out set
             per = ", ".join(f"{c} {_f(v)}" for c, v in sm.get("q2", {}).items())
@@ -930,7 +965,9 @@ def headline(res: JobResult) -> list[str]:
     if "life" in s:
         li = s["life"]
         lines.append(f"life POF: with damage {li['damaged']['pof']:.3e} +- "
-                     f"{li['damaged']['pof_se']:.1e}, without {li['undamaged']['pof']:.3e}")
+                     f"{li['damaged']['pof_se']:.1e}, without {li['undamaged']['pof']:.3e}"
+                     + ("" if li.get("damage", "METHOD").startswith("METHOD")
+                        else f" (damage {li['damage']})"))
     if "margins" in s:
         r = s["margins"]["rows"]
         lines.append("POF vs margin (life with damage): " + ", ".join(
