@@ -197,7 +197,21 @@ def write_json(path: str | os.PathLike[str] | IO[str], obj: Any, *, indent: int 
         path.write(text)  # type: ignore[union-attr]
         path.flush()  # type: ignore[union-attr]
         return None
-    p = check_writable(path, what)  # type: ignore[arg-type]
+    return write_text(path, text, what=what)  # type: ignore[arg-type]
+
+
+def write_text(path: str | os.PathLike[str], text: str, *, what: str = "file") -> Path:
+    """Write ``text`` to ``path`` atomically (temporary file, fsync, :func:`os.replace`).
+
+    The writing half of :func:`write_json`, for other text files (a drafted job TOML);
+    parent directories are created.
+
+    Raises
+    ------
+    InputError
+        The path cannot be written (names the path and the reason).
+    """
+    p = check_writable(path, what)
     tmp: str | None = None
     try:
         p.parent.mkdir(parents=True, exist_ok=True)

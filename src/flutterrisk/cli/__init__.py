@@ -41,6 +41,7 @@ EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 #: command name -> module name below ``flutterrisk.cli``
 COMMANDS: dict[str, str] = {
     "demo": "demo",
+    "init": "init",
     "flutter": "flutter",
     "modes": "modes",
     "fleet": "fleet",
@@ -53,6 +54,7 @@ COMMANDS: dict[str, str] = {
 
 _HELP_FALLBACK = {
     "demo": "run the bundled validation cases and print ours vs reference",
+    "init": "draft the panel side file and a runnable job.toml from a SOL 145 deck",
     "flutter": "flutter analysis of a built-in case or a NASTRAN SOL 145 deck",
     "modes": "natural frequencies of a NASTRAN deck",
     "fleet": "fleet probability of flutter failure from a small TOML/YAML case",

@@ -32,7 +32,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
           aliases=_ALIASES)
     parser.add_argument("model", nargs="?", type=Path, default=None, metavar="MODEL",
                         help="NASTRAN deck (e.g. models/tail/tail.bdf); its side file "
-                             "<stem>_panels.json must sit next to it")
+                             "<stem>_panels.json sits next to it, or give --panels")
+    parser.add_argument("--panels", type=Path, default=None, metavar="FILE",
+                        help="panel side file (default <stem>_panels.json next to MODEL; "
+                             "'flutterrisk init' drafts one)")
     parser.add_argument("--model", dest="model_alias", type=Path, default=None,
                         action=DeprecatedAlias, new="the positional MODEL",
                         help=argparse.SUPPRESS)
@@ -109,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
             args.model, n=args.n_runs, damage=args.damage, out=args.out,
             workers=args.workers, scheduler=args.scheduler, seed=args.seed,
             chunk_size=args.chunk_size, progress=not args.no_progress, n_freq=args.n_freq,
-            wait_lock=args.wait_lock,
+            wait_lock=args.wait_lock, side_file=args.panels,
         )
     except (KeyboardInterrupt, Terminated):
         _tell_stored(args.out)

@@ -1,0 +1,438 @@
+"""``flutterrisk init``: a panel side file and a runnable job from a NASTRAN deck alone.
+
+The virtual tests (:class:`~flutterrisk.virtual_tests.tail.TailEvaluator`) need a side
+file that a deck does not hold: the panels (groups of elements whose properties scatter
+together), the dive speed, the mechanism classes, the damage zone. For a deck the
+package did not write, :func:`draft_job` drafts it from the deck:
+
+- **panels**: one per property card (PSHELL, PSHEAR, PBAR/PBEAM, PROD, PBUSH) with the
+  elements that use it, plus one panel of all the CONM2 masses. A PSHELL over MAT8 is a
+  ``shell`` panel (thickness, E1, E2, G12), a PSHELL over MAT1 or MAT2 a ``shear``
+  panel (thickness and the one modulus E, G: an isotropic shell has no E1/E2 to tell
+  apart). PCOMP, PELAS, PMASS, CMASS1/2 and CONM1 are left out (listed as not varied).
+  Random-field inputs are METHOD.md sec. 6's table
+  (:func:`~flutterrisk.uncertainty.random_fields.default_specs`), correlation radii
+  converted to the deck's length unit;
+- **shared cards**: a real deck shares one card among many elements; the side file
+  says ``"split_shared_cards": true`` and the evaluator gives every varied element its
+  own copy of its cards in memory (:func:`~flutterrisk.uncertainty.variants.
+  split_shared_cards`), so element-to-element scatter enters every element and the deck
+  file stays as it is;
+- **flight condition**: the deck's own FLUTTER/FLFACT table of the chosen subcase (or of
+  the FLUTTER card ``fmethod``), the dive speed ``v_dive`` given by the user (NASTRAN
+  has no card for it), the speed kind (EAS for a PKNL matched-point list, else TAS);
+- **mechanism classes**: one class (``{"rule": "single"}``);
+- **damage zone**: none (the job then runs the life stage without damage).
+
+:func:`draft_job` checks the deck first and refuses, in one line, a deck without aero or
+flutter cards, a FLUTTER card whose FLFACT is missing, a deck without MKAERO entries and
+one without properties to vary; then it solves the nominal flutter with the deck's own
+analysis and through the sampler's chain (the split deck), and refuses a deck whose
+nominal does not flutter in its velocity range.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flutterrisk.errors import DeckError, InputError
+
+#: generator label of a drafted side file (the store's ``model_generator_version``)
+DRAFT_VERSION = "flutterrisk-init 1"
+
+#: property card class -> (panel kind or None when not varied, NASTRAN card name)
+_PROPERTY_KINDS = {"Pbar": "bar", "Pbeam": "bar", "Prod": "rod", "PShear": "shear",
+                   "Pbush": "pbush"}
+
+#: length unit (metres) of the systems :func:`flutterrisk.deck.deck_units` names
+_LENGTH_M = {"m/s": 1.0, "mm/s": 1e-3, "in/s": 0.0254, "ft/s": 0.3048}
+
+
+@dataclass
+class Draft:
+    """What :func:`draft_job` wrote and assumed.
+
+    Attributes
+    ----------
+    side_file, job_file : Path
+        The files written.
+    side : dict
+        The side file's content.
+    assumptions : list of str
+        One line per assumption, with the key that changes it.
+    nominal : dict
+        Nominal flutter: ``deck`` (the deck's own analysis: speed, frequency, mechanism)
+        and ``chain`` (the sampler's chain on the split deck), deck velocity unit.
+    """
+
+    side_file: Path
+    job_file: Path
+    side: dict[str, Any]
+    assumptions: list[str] = field(default_factory=list)
+    nominal: dict[str, Any] = field(default_factory=dict)
+
+
+def check_deck(deck: Any, subcase: int | None = None, fmethod: int | None = None) -> Any:
+    """Refuse a deck the chain cannot run on; return its (first) FLUTTER card.
+
+    Raises
+    ------
+    DeckError
+        No aero or flutter cards (e.g. a SOL 103 deck), no MKAERO entries, a FLUTTER
+        card whose FLFACT is missing, ``fmethod`` not a FLUTTER card of the deck.
+    """
+    name = Path(deck.path).name
+    if not deck.caero1 or not deck.flutters:
+        missing = [c for c, have in (("CAERO1", deck.caero1), ("FLUTTER", deck.flutters))
+                   if not have]
+        raise DeckError(f"{name} (SOL {deck.sol or '?'}) has no {' and no '.join(missing)} "
+                        "cards: flutterrisk needs a SOL 145 deck with aerodynamic and "
+                        "flutter cards")
+    if not deck.mkaero:
+        raise DeckError(f"{name} has no MKAERO1/MKAERO2 entries: the aerodynamic matrices "
+                        "need the (Mach, k) pairs they list", card="MKAERO1")
+    if fmethod is not None:
+        if fmethod not in deck.flutters:
+            raise DeckError(f"--fmethod {fmethod}: {name} has no FLUTTER {fmethod} (it has "
+                            f"{sorted(deck.flutters)})", card="FLUTTER", card_id=fmethod)
+        fl = deck.flutters[fmethod]
+    else:
+        subs = [s for s in deck.subcases if s.fmethod is not None
+                and (subcase is None or s.id == subcase)]
+        if not subs:
+            what = f"subcase {subcase} has" if subcase is not None else "no subcase has"
+            raise DeckError(f"{name}: {what} no FMETHOD (flutter request)"
+                            + ("" if subcase is not None else
+                               f"; name a FLUTTER card with --fmethod (the deck has "
+                               f"{sorted(deck.flutters)})"), card="SUBCASE", field="FMETHOD")
+        fl = deck.flutters.get(subs[0].fmethod)
+        if fl is None:
+            raise DeckError(f"FMETHOD = {subs[0].fmethod} refers to a missing FLUTTER card",
+                            card="FLUTTER", card_id=subs[0].fmethod)
+    for what, sid in (("DENS", fl.density), ("MACH", fl.mach), ("RFREQ/VEL", fl.rfreq_vel)):
+        if sid not in deck.flfacts:
+            raise DeckError(f"FLFACT {sid} is not defined", card="FLUTTER", card_id=fl.sid,
+                            field=what)
+    return fl
+
+
+def _centroid(deck: Any, nids: Any) -> list[float]:
+    xyz = np.array([deck.grids[int(n)].xyz for n in nids if n in deck.grids], dtype=float)
+    return [round(float(x), 9) for x in xyz.mean(axis=0)] if xyz.size else [0.0, 0.0, 0.0]
+
+
+def _element_grids(el: Any) -> tuple[int, ...]:
+    for names in (("nids",), ("ga", "gb"), ("n1", "n2")):
+        if all(hasattr(el, n) for n in names):
+            vals = [getattr(el, n) for n in names]
+            return tuple(int(v) for x in vals for v in (x if isinstance(x, tuple) else (x,)))
+    return ()
+
+
+def draft_panels(deck: Any) -> tuple[dict[str, dict[str, Any]], dict[str, int]]:
+    """Panels of a deck, one per property card, plus the CONM2 masses.
+
+    Returns
+    -------
+    panels : dict
+        Side-file ``panels`` table: name -> ``kind``, ``elements`` (EIDs; PIDs for
+        ``pbush``), ``centroids`` (deck length unit), ``card``.
+    not_varied : dict
+        Card name -> count of the property and mass cards left out.
+
+    Raises
+    ------
+    DeckError
+        Nothing to vary (no supported property card used by an element, no CONM2).
+    """
+    by_pid: dict[int, list[tuple[int, list[float]]]] = {}
+    for table in deck.elements.values():
+        for eid, el in sorted(table.items()):
+            pid = getattr(el, "pid", None)
+            if pid is not None:
+                by_pid.setdefault(int(pid), []).append(
+                    (int(eid), _centroid(deck, _element_grids(el))))
+    panels: dict[str, dict[str, Any]] = {}
+    skipped: dict[str, int] = {}
+    for pid in sorted(by_pid):
+        prop = deck.properties.get(pid)
+        if prop is None:
+            raise DeckError("property not found (used by element "
+                            f"{by_pid[pid][0][0]})", card="property", card_id=pid)
+        cls = type(prop).__name__
+        card = getattr(prop, "card", None) or cls.upper()
+        kind = _PROPERTY_KINDS.get(cls)
+        if cls == "PShell":
+            mats = [deck.materials.get(m) for m in (prop.mid1, prop.mid2) if m]
+            kind = ("shell" if mats and all(type(m).__name__ == "Mat8" for m in mats)
+                    else "shear" if mats else None)
+        if kind is None:
+            skipped[card] = skipped.get(card, 0) + 1
+            continue
+        els = by_pid[pid]
+        if kind == "pbush":
+            panels[f"{card}_{pid}"] = {"kind": "pbush", "card": card, "elements": [pid],
+                                       "centroids": []}
+        else:
+            panels[f"{card}_{pid}"] = {"kind": kind, "card": card,
+                                       "elements": [e for e, _ in els],
+                                       "centroids": [c for _, c in els]}
+    conm2 = deck.masses.get("CONM2", {})
+    if conm2:
+        ids = sorted(int(e) for e in conm2)
+        panels["CONM2"] = {"kind": "conm2", "card": "CONM2", "elements": ids,
+                           "centroids": [_centroid(deck, [conm2[e].nid]) for e in ids]}
+    for name, table in deck.masses.items():
+        if name != "CONM2" and table:
+            skipped[name] = len(table)
+    if not panels:
+        raise DeckError(f"{Path(deck.path).name} has no properties to vary: no PSHELL, "
+                        "PSHEAR, PBAR, PBEAM, PROD or PBUSH used by an element and no CONM2"
+                        + (f" (not varied: {', '.join(sorted(skipped))})" if skipped else ""))
+    return panels, skipped
+
+
+def _length_unit_m(units: dict[str, Any]) -> float | None:
+    return _LENGTH_M.get(str(units.get("velocity", "")))
+
+
+def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = None,
+              n_runs: int = 240, subcase: int | None = None, fmethod: int | None = None,
+              length_unit_m: float | None = None, workers: int = 2,
+              overwrite: bool = False) -> Draft:
+    """Draft ``out/<stem>_panels.json`` and ``out/job.toml`` for a deck.
+
+    Parameters
+    ----------
+    deck_path : path
+        NASTRAN SOL 145 deck.
+    out : path
+        Folder of the drafted files (created).
+    v_dive : float
+        Design dive speed V_D [deck velocity unit]; required (no NASTRAN card states it).
+    n_runs : int
+        ``virtual_tests.n_runs`` of the job (>= 10).
+    subcase : int, optional
+        Flutter subcase (``model.subcase``); default the deck's first with an FMETHOD.
+    fmethod : int, optional
+        Analyse this FLUTTER card instead of the one the case control selects.
+    length_unit_m : float, optional
+        Metres per deck length unit (correlation radii); default from AERO RHOREF's
+        unit system, else an error asking for it.
+    workers : int
+        ``virtual_tests.workers`` of the job.
+    overwrite : bool
+        Replace existing drafted files (else an existing one is an error).
+
+    Returns
+    -------
+    Draft
+
+    Raises
+    ------
+    InputError, DeckError
+        The checks of :func:`check_deck`, no properties to vary, no flutter of the nominal
+        deck in its velocity range, no ``v_dive``, files already there.
+    """
+    import dataclasses
+    import warnings
+
+    from flutterrisk.deck import DeckAnalysis
+    from flutterrisk.io.nastran import read_deck
+    from flutterrisk.jsonio import write_json
+    from flutterrisk.uncertainty.random_fields import default_specs
+    from flutterrisk.uncertainty.variants import StructuralVariant
+    from flutterrisk.virtual_tests.tail import TailEvaluator, file_sha256
+
+    deck_path = Path(deck_path)
+    if not deck_path.is_file():
+        raise InputError(f"DECK {str(deck_path)!r}: deck not found")
+    if int(n_runs) != n_runs or n_runs < 10:
+        raise InputError(f"--n-runs must be an integer >= 10 (the job needs 10 runs with "
+                         f"flutter at least), got {n_runs!r}")
+    out = Path(out)
+    side_file = out / f"{deck_path.stem}_panels.json"
+    job_file = out / "job.toml"
+    for f in (side_file, job_file):
+        if f.exists() and not overwrite:
+            raise InputError(f"{str(f)!r} exists: edit it, or run init again with --force "
+                             "to draft it anew")
+    deck = read_deck(deck_path)
+    fl = check_deck(deck, subcase, fmethod)
+    panels, skipped = draft_panels(deck)
+    name = deck_path.name
+    if fmethod is not None:
+        deck.subcases = [dataclasses.replace(s, fmethod=int(fmethod)) for s in deck.subcases]
+    an = DeckAnalysis(deck)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = an.flutter(subcase)
+    pts = [p for sc in res.subcases for p in sc.flutter_points]
+    vels = np.abs(np.asarray(deck.flfacts[fl.rfreq_vel].factors, dtype=float))
+    unit = str(res.units.get("velocity", "deck units"))
+    if not pts:
+        others = sorted(set(deck.flutters) - {fl.sid})
+        raise InputError(
+            f"{name}: FLUTTER {fl.sid} ({fl.method}) finds no flutter in its table "
+            f"(FLFACT {fl.rfreq_vel}: {vels.min():.6g} to {vels.max():.6g} {unit}): no "
+            "nominal crossing to scatter around; "
+            + (f"analyse another FLUTTER card with --fmethod (the deck also has "
+               f"{', '.join(map(str, others))})" if others
+               else f"extend FLFACT {fl.rfreq_vel}"))
+    crit = min(pts, key=lambda p: p.velocity)
+    if v_dive is None:
+        raise InputError(f"{name}: no NASTRAN card states the dive speed: give --v-dive V_D "
+                         f"in {unit} (the nominal flutter speed is {crit.velocity:.5g} "
+                         f"{unit}: --v-dive {crit.velocity / 1.15:.4g} puts it at 1.15 V_D)")
+    if not np.isfinite(v_dive) or v_dive <= 0:
+        raise InputError(f"--v-dive must be a speed > 0, got {v_dive!r}")
+    unit_m = length_unit_m if length_unit_m is not None else _length_unit_m(res.units)
+    if unit_m is None:
+        raise InputError(f"{name}: the deck's length unit is not identified "
+                         f"({res.units.get('source')}): give --length-unit M (metres "
+                         "per deck length unit, e.g. 0.0254 for inches) for the correlation "
+                         "radii")
+    pknl_matched = (fl.method.upper().startswith("PKNL")
+                    and np.unique(np.asarray(deck.flfacts[fl.mach].factors)).size == 1)
+    kind_counts: dict[str, int] = {}
+    for p in panels.values():
+        kind_counts[p["kind"]] = kind_counts.get(p["kind"], 0) + 1
+    specs = default_specs(unit_m)
+    side: dict[str, Any] = {
+        "generator_version": DRAFT_VERSION,
+        "deck": name, "deck_sha256": file_sha256(deck_path),
+        "units": {"velocity": unit, "length_unit_m": unit_m,
+                  "system": res.units.get("system")},
+        "v_dive": float(v_dive),
+        "speed_kind": "EAS" if pknl_matched else "TAS",
+        "flutter": {"fmethod": fmethod, "card": fl.sid, "method": fl.method,
+                    "subcase": subcase},
+        "split_shared_cards": True,
+        "panels": panels,
+        "random_field": {
+            k: {prop: {"panel_cov": s.panel_cov, "element_cov": s.element_cov,
+                       "corr_radius": s.corr_radius} for prop, s in v.items()}
+            for k, v in specs.items() if k in kind_counts},
+        "damage_zone": None,
+        "mechanism_classes": {"rule": "single", "names": ["flutter"]},
+        "not_varied": skipped,
+        "counts": dict(sorted(deck.card_count.items())),
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(side_file, side, what="side file")
+    # the nominal through the sampler's chain (split deck): must be the deck's own
+    ev = TailEvaluator(deck_path, side_file=side_file, n_freq=8)
+    nom = ev.evaluate_variant(-1, np.zeros(len(ev.feature_names)), StructuralVariant())
+    shared = _shared_counts(deck, panels)
+    d = Draft(side_file, job_file, side)
+    d.nominal = {"deck": {"speed": crit.velocity, "frequency_hz": crit.frequency_hz,
+                          "mechanism": crit.mechanism, "subcase": res.subcases[0].id},
+                 "chain": {"speed": nom.flutter_speed, "frequency_hz": nom.flutter_frequency,
+                           "status": nom.status, "mechanism": nom.mechanism},
+                 "unit": unit, "n_features": len(ev.feature_names)}
+    kinds = ", ".join(f"{n} {k}" for k, n in sorted(kind_counts.items()))
+    a = d.assumptions
+    a.append(f"panels: {len(panels)} ({kinds}), one per property card plus the CONM2 "
+             f"masses -> side file 'panels' (merge, split or rename them there)")
+    if shared["properties"] or shared["materials"]:
+        a.append(f"shared cards: {shared['properties']} property and {shared['materials']} "
+                 "material cards are used by several varied elements or properties; each "
+                 "element gets its own copy in memory (deck file untouched) -> "
+                 "'split_shared_cards'")
+    if skipped:
+        a.append(f"not varied: {', '.join(f'{k} x{n}' for k, n in sorted(skipped.items()))} "
+                 "(no scatter model for these cards)")
+    a.append("scatter: METHOD.md sec. 6 table (COV panel/element, correlation radius in "
+             f"deck length unit, 1 unit = {unit_m:g} m): "
+             + "; ".join(f"{k}.{p} {s.panel_cov:g}/{s.element_cov:g}"
+                         + (f"/R {s.corr_radius:.4g}" if s.corr_radius else "")
+                         for k, v in specs.items() if k in kind_counts for p, s in v.items())
+             + " -> side file 'random_field' (per kind), or a 'cov' table in one panel "
+             "(docs/your_deck.md)")
+    a.append(f"flight condition: FLUTTER {fl.sid} ({fl.method}, FLFACT {fl.density}/"
+             f"{fl.mach}/{fl.rfreq_vel}: {vels.min():.6g} to {vels.max():.6g} {unit})"
+             + (", chosen by --fmethod instead of the case control's" if fmethod else "")
+             + f"; V_D = {v_dive:g} {unit} {side['speed_kind']} -> 'v_dive', job "
+             "model.v_dive")
+    a.append("mechanism classes: one ('flutter') -> side file 'mechanism_classes'")
+    a.append("damage zone: none; the job's life stage runs without damage -> side file "
+             "'damage_zone'")
+    for w in dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught):
+        a.append(f"the deck's nominal analysis warned: {w}")
+    _write_job(job_file, deck_path, side_file, name, v_dive, n_runs, subcase, workers,
+               pknl_matched)
+    return d
+
+
+def _shared_counts(deck: Any, panels: dict[str, dict[str, Any]]) -> dict[str, int]:
+    """Property / material cards used by more than one varied element / property."""
+    users: dict[int, int] = {}
+    mat_users: dict[int, set[int]] = {}
+    where = {int(e): el for t in deck.elements.values() for e, el in t.items()}
+    for p in panels.values():
+        if p["kind"] in ("pbush", "conm2"):
+            continue
+        for e in p["elements"]:
+            pid = int(where[int(e)].pid)
+            users[pid] = users.get(pid, 0) + 1
+    for pid in users:
+        for f in ("mid", "mid1", "mid2", "mid3", "mid4"):
+            m = getattr(deck.properties[pid], f, None)
+            if m:
+                mat_users.setdefault(int(m), set()).add(pid)
+    return {"properties": sum(1 for n in users.values() if n > 1),
+            "materials": sum(1 for s in mat_users.values() if len(s) > 1)}
+
+
+def _write_job(path: Path, deck: Path, side: Path, name: str, v_dive: float, n_runs: int,
+               subcase: int | None, workers: int, pknl_matched: bool) -> None:
+    from flutterrisk.jsonio import write_text
+
+    rel_deck = os.path.relpath(deck.resolve(), path.parent.resolve())
+    if rel_deck.startswith(".."):  # not below the job's folder: the absolute path reads better
+        rel_deck = str(deck.resolve())
+    lines = [
+        f"# flutterrisk run {path}   (drafted by flutterrisk init from {name})",
+        "#",
+        "# Every key is optional but model.deck; the full schema with defaults:",
+        "# `flutterrisk run --schema`. Relative paths are relative to this file's folder.",
+        "",
+        "[job]",
+        f'name = "{name}: fleet and life POF"',
+        "seed = 0",
+        "",
+        "[model]",
+        f'deck = "{rel_deck}"',
+        f'panels = "{side.name}"      # the drafted side file: panels, V_D, classes',
+        f"v_dive = {float(v_dive)!r}",
+    ]
+    if subcase is not None:
+        lines.append(f"subcase = {int(subcase)}")
+    if pknl_matched:
+        lines.append("# PKNL matched-point deck: give design_margin (nominal V_f/V_D at the "
+                     "matched point, EAS)")
+        lines.append("# design_margin = ...")
+    lines += [
+        "",
+        "[virtual_tests]",
+        'store = "runs.nc"',
+        f"n_runs = {int(n_runs)}",
+        "seed = 0",
+        'damage = "none"          # the drafted side file has no damage zone',
+        f"workers = {int(workers)}",
+        "",
+        "[surrogate]",
+        'artifact = "surrogate"',
+        'model = "min-of-experts"',
+        "",
+        "[fleet]",
+        "# y_mean = 0.9, y_std = 0.09 (METHOD.md sec. 4), certification_margin = 1.15",
+        'cov_x = "virtual_tests"',
+        "",
+    ]
+    write_text(path, "\n".join(lines) + "\n", what="job config")
