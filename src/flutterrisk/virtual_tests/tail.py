@@ -516,14 +516,22 @@ class TailEvaluator:
 
         ``max(PARAM LMODES, n_freq)`` when the deck selects its flutter modes by
         ``LMODES`` alone (no ``LFREQ``/``HFREQ`` range); ``None`` (the deck's EIGRL)
-        otherwise.
+        otherwise. LMODES is capped by the ND of the subcase's EIGR/EIGRL, as in
+        NASTRAN, which computes ND modes only (``bah_plane.bdf``: LMODES 10, EIGR ND 8;
+        the 2 extra modes moved the nominal crossing by 2.9e-4 relative).
         """
         deck = self.chain().deck
         lm = deck.param("LMODES")
         if lm is None or int(lm) <= 0 or deck.param("LFREQ") is not None \
                 or deck.param("HFREQ") is not None:
             return None
-        return max(int(lm), self.n_freq)
+        lm = int(lm)
+        subs = [sc for sc in deck.subcases if sc.fmethod is not None] or deck.subcases
+        meth = deck.methods.get(subs[0].method) if subs and subs[0].method else None
+        nd = getattr(meth, "nd", None)
+        if nd is not None and 0 < int(nd) < lm:
+            lm = int(nd)
+        return max(lm, self.n_freq)
 
     def variant_fe(self, var: StructuralVariant) -> Any:
         """The nominal FE model with the variant's replacement cards (nothing solved)."""
