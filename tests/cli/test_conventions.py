@@ -35,12 +35,12 @@ def _minimal_args(command: str, nastran_dir: Path) -> list[str]:
             "store": ["store", "compact", str(TAIL), "out.nc"],
             "life": ["life", "--history", "0:1.15"],
             "surrogate": ["surrogate", "info", str(TAIL)],
-            "run": ["run", str(TINY_JOB)]}[command]
+            "run": ["run", str(TINY_JOB)], "init": ["init", deck]}[command]
 
 
 def test_every_command_is_covered() -> None:
     assert set(COMMANDS) == {"demo", "flutter", "modes", "fleet", "sample", "store", "life",
-                             "surrogate", "run"}
+                             "surrogate", "run", "init"}
 
 
 @pytest.mark.parametrize("command", sorted(COMMANDS))
@@ -294,6 +294,7 @@ def test_builtin_case_json_is_si(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(("argv", "holds"), [
     (["run", str(TINY_JOB)], "the job's figures, summary.json and report.html"),
+    (["init", str(TAIL)], "the drafted side file and job.toml"),
     (["surrogate", "train", str(TAIL)], "the surrogate artifact (model.skops and card.json)"),
     (["surrogate", "retrain", str(TAIL), str(TAIL)],
      "the surrogate artifact (model.skops and card.json)"),

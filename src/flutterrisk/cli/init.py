@@ -10,7 +10,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from flutterrisk.cli.common import add_json_option, add_subcase_option, emit_json, setup
+from flutterrisk.cli.common import (
+    add_json_option,
+    add_subcase_option,
+    emit_json,
+    out_is_a_folder,
+    setup,
+)
 
 HELP = "draft the panel side file and a runnable job.toml from a SOL 145 deck"
 
@@ -21,6 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("deck", type=Path, metavar="DECK", help="NASTRAN SOL 145 deck (.bdf)")
     parser.add_argument("--out", type=Path, default=Path("flutterrisk_job"), metavar="DIR",
                         help="folder of the drafted files (default flutterrisk_job)")
+    out_is_a_folder(parser, "the drafted side file and job.toml")
     parser.add_argument("--v-dive", type=float, default=None, dest="v_dive", metavar="V",
                         help="design dive speed V_D in the deck's velocity unit (required: "
                              "no NASTRAN card states it)")

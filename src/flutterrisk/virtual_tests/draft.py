@@ -364,8 +364,19 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
              "'damage_zone'")
     for w in dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught):
         a.append(f"the deck's nominal analysis warned: {w}")
+    margin = None
+    if pknl_matched:
+        if nom.status != "ok" or not np.isfinite(nom.flutter_speed):
+            raise InputError(f"{name}: PKNL matched-point deck, but the sampler's chain finds "
+                             f"no matched flutter point of the nominal ({nom.status}): "
+                             "nothing to scatter around")
+        margin = float(nom.flutter_speed) / float(v_dive)
+        a.append(f"PKNL matched point (one Mach): the virtual tests give EAS at the matched "
+                 f"point ({nom.flutter_speed:.6g} {unit}), not the deck's TAS crossing "
+                 f"({crit.velocity:.6g}); job model.design_margin = {margin:.4g} (that EAS / "
+                 "V_D), V_D taken as EAS")
     _write_job(job_file, deck_path, side_file, name, v_dive, n_runs, subcase, workers,
-               pknl_matched)
+               margin)
     return d
 
 
@@ -390,7 +401,7 @@ def _shared_counts(deck: Any, panels: dict[str, dict[str, Any]]) -> dict[str, in
 
 
 def _write_job(path: Path, deck: Path, side: Path, name: str, v_dive: float, n_runs: int,
-               subcase: int | None, workers: int, pknl_matched: bool) -> None:
+               subcase: int | None, workers: int, margin: float | None) -> None:
     from flutterrisk.jsonio import write_text
 
     rel_deck = os.path.relpath(deck.resolve(), path.parent.resolve())
@@ -413,10 +424,11 @@ def _write_job(path: Path, deck: Path, side: Path, name: str, v_dive: float, n_r
     ]
     if subcase is not None:
         lines.append(f"subcase = {int(subcase)}")
-    if pknl_matched:
-        lines.append("# PKNL matched-point deck: give design_margin (nominal V_f/V_D at the "
-                     "matched point, EAS)")
-        lines.append("# design_margin = ...")
+    if margin is not None:
+        lines.append("# PKNL matched-point deck: the nominal V_f / V_D at the matched point "
+                     "(EAS, through the")
+        lines.append("# sampler's chain), not the deck's lowest TAS crossing over V_D")
+        lines.append(f"design_margin = {margin:.6g}")
     lines += [
         "",
         "[virtual_tests]",

@@ -1,0 +1,225 @@
+"""``flutterrisk init``: side file and job drafted from a deck the package did not write.
+
+Reference numbers: the nominal flutter of ``bah_plane.bdf`` through its FLUTTER 502
+card is what our own deck analysis gives (``flutterrisk flutter`` on a copy whose case
+control selects FLUTTER 502: 395.639 m/s, 3.175 Hz); the split deck must give the same
+(identical cards, so to the solver's round-off). The tolerances are the p-k solvers'
+(tests/flutter/_tolerances.py).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flutterrisk.cli import main
+from flutterrisk.errors import DeckError, InputError
+from flutterrisk.io.nastran import read_deck
+from flutterrisk.job import load_config, run_job
+from flutterrisk.structures.fe.model import FEModel
+from flutterrisk.uncertainty.variants import StructuralVariant, split_shared_cards
+from flutterrisk.virtual_tests.draft import draft_job, draft_panels
+
+_BAH_FILES = ("structure_bah.inc", "interface_bah.inc", "aero_bah.inc", "bah_plane.bdf")
+
+
+def _bah_copy(nastran_dir: Path, tmp_path: Path, edit: list[tuple[str, str, str]]) -> Path:
+    src = nastran_dir / "bah_plane"
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    for f in _BAH_FILES:
+        shutil.copy(src / f, tmp_path / f)
+    for name, old, new in edit:
+        p = tmp_path / name
+        text = p.read_text()
+        assert old in text
+        p.write_text(text.replace(old, new))
+    return tmp_path / "bah_plane.bdf"
+
+
+@pytest.fixture(scope="module")
+def bah_draft(nastran_dir: Path, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    out = tmp_path_factory.mktemp("init_bah")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return draft_job(nastran_dir / "bah_plane" / "bah_plane.bdf", out, v_dive=300.0,
+                         n_runs=20, fmethod=502, workers=1)
+
+
+def test_split_shared_cards_gives_each_element_its_cards_and_keeps_the_modes(
+        nastran_dir: Path) -> None:
+    deck = read_deck(nastran_dir / "bah_plane" / "bah_plane.bdf")
+    f0 = FEModel.from_deck(deck).modes().frequencies_hz
+    # bah_plane: 5 CBARs with their own PBAR 201..205, all on MAT1 501
+    added = split_shared_cards(deck, [101, 102, 103, 104, 105])
+    assert added == {"properties": 0, "materials": 4}
+    bars = deck.elements["CBAR"]
+    pids = [bars[e].pid for e in (101, 102, 103, 104, 105)]
+    mids = [deck.properties[p].mid for p in pids]
+    assert len(set(pids)) == 5 and len(set(mids)) == 5
+    assert all(deck.materials[m].e == 70e9 for m in mids)
+    f1 = FEModel.from_deck(deck).modes().frequencies_hz
+    elastic = f0 > 0.1  # the two rigid-body modes (1e-5 Hz) are round-off
+    np.testing.assert_allclose(f1[elastic], f0[elastic], rtol=1e-10)
+
+
+def test_split_shared_cards_one_property_many_elements(nastran_dir: Path) -> None:
+    """0012_flutter.bdf: 84 CQUAD4 on one PSHELL 1 / MAT1 1."""
+    deck = read_deck(nastran_dir / "two_mode_flutter" / "0012_flutter.bdf")
+    quads = sorted(deck.elements["CQUAD4"])
+    assert {deck.elements["CQUAD4"][e].pid for e in quads} == {1}
+    f0 = FEModel.from_deck(deck).modes().frequencies_hz
+    added = split_shared_cards(deck, quads)
+    assert added == {"properties": 83, "materials": 83}
+    pids = {deck.elements["CQUAD4"][e].pid for e in quads}
+    assert len(pids) == 84
+    f1 = FEModel.from_deck(deck).modes().frequencies_hz
+    np.testing.assert_allclose(f1, f0, rtol=1e-9)
+
+
+def test_draft_panels_bah(nastran_dir: Path) -> None:
+    deck = read_deck(nastran_dir / "bah_plane" / "bah_plane.bdf")
+    panels, skipped = draft_panels(deck)
+    assert sorted(panels) == ["CONM2", "PBAR_201", "PBAR_202", "PBAR_203", "PBAR_204",
+                              "PBAR_205"]
+    assert panels["PBAR_203"]["elements"] == [103]
+    # structure_bah.inc: CBAR 103 runs from GRID 3 (0, 4.724, 0) to GRID 4 (0, 6.807, 0)
+    assert panels["PBAR_203"]["centroids"] == [[0.0, pytest.approx(5.7655), 0.0]]
+    assert len(panels["CONM2"]["elements"]) == 11  # structure_bah.inc: 11 CONM2
+    assert skipped == {}
+
+
+def test_draft_panels_nothing_to_vary(nastran_dir: Path) -> None:
+    deck = read_deck(nastran_dir / "bah_plane" / "bah_plane.bdf")
+    deck.elements = {}
+    deck.masses = {}
+    with pytest.raises(DeckError, match="no properties to vary"):
+        draft_panels(deck)
+
+
+def test_init_bah_side_file_job_and_nominal(bah_draft, nastran_dir: Path) -> None:  # type: ignore[no-untyped-def]
+    side = json.loads(bah_draft.side_file.read_text())
+    assert side["v_dive"] == 300.0 and side["speed_kind"] == "TAS"
+    assert side["flutter"]["fmethod"] == 502
+    assert side["split_shared_cards"] is True
+    assert side["mechanism_classes"] == {"rule": "single", "names": ["flutter"]}
+    assert side["damage_zone"] is None
+    cfg = load_config(bah_draft.job_file)
+    assert cfg["virtual_tests"]["n_runs"] == 20
+    assert cfg["model"]["v_dive"] == 300.0
+    assert Path(cfg["model"]["panels"]) == bah_draft.side_file.resolve()
+    assert cfg.path("model", "deck") == (nastran_dir / "bah_plane" / "bah_plane.bdf").resolve()
+    n = bah_draft.nominal
+    # the sampler's chain (batch p-k kernel, speed_tol 1e-3, split deck) against the deck's
+    # own solve_pk: measured 8.8e-7 relative, within batch_error(1e-3, .) >= 1e-4
+    assert n["chain"]["speed"] == pytest.approx(n["deck"]["speed"], rel=1e-4)
+    assert any("shared cards: 0 property and 1 material" in a for a in bah_draft.assumptions)
+
+
+def test_split_deck_reference_path_equals_deck(bah_draft, nastran_dir: Path) -> None:  # type: ignore[no-untyped-def]
+    """The nominal through the split deck by solve_pk (the evaluator's reference path) is
+    the deck's own flutter (same solver, identical cards): measured 2.8e-11 relative."""
+    from flutterrisk.virtual_tests.tail import TailEvaluator
+
+    ev = TailEvaluator(nastran_dir / "bah_plane" / "bah_plane.bdf",
+                       side_file=bah_draft.side_file)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = ev.evaluate_variant_reference(-1, np.zeros(len(ev.feature_names)),
+                                          StructuralVariant())
+    assert r.flutter_speed == pytest.approx(bah_draft.nominal["deck"]["speed"], rel=1e-8)
+    assert r.mechanism_class == "flutter"
+    # the side file's scatter edited: a COV override on one panel reaches the field model
+    side = json.loads(bah_draft.side_file.read_text())
+    side["panels"]["PBAR_201"]["cov"] = {"e": {"panel_cov": 0.1}}
+    side["random_field"]["conm2"]["mass"]["element_cov"] = 0.05
+    edited = bah_draft.side_file.with_name("edited_panels.json")
+    edited.write_text(json.dumps(side))
+    fm = TailEvaluator(nastran_dir / "bah_plane" / "bah_plane.bdf",
+                       side_file=edited).field_model
+    specs = {(b.panel, b.prop): b.spec for b in fm._blocks}
+    assert specs[("PBAR_201", "e")].panel_cov == 0.1
+    assert specs[("PBAR_202", "e")].panel_cov == 0.02
+    assert specs[("CONM2", "mass")].element_cov == 0.05
+
+
+def test_init_errors_one_line(nastran_dir: Path, tmp_path: Path,
+                              capsys: pytest.CaptureFixture[str]) -> None:
+    bah = nastran_dir / "bah_plane" / "bah_plane.bdf"
+    cases = [
+        ([str(nastran_dir / "ha145e" / "ha145.bdf")],
+         "ha145.bdf (SOL 103) has no CAERO1 and no FLUTTER cards"),
+        ([str(bah), "--v-dive", "300"],
+         "FLUTTER 501 (PK) finds no flutter in its table (FLFACT 3: 4774.3 to 5542.34 m/s)"
+         ": no nominal crossing to scatter around; analyse another FLUTTER card with "
+         "--fmethod (the deck also has 502)"),
+        ([str(bah), "--fmethod", "502"], "give --v-dive V_D in m/s (the nominal flutter "
+                                         "speed is 395.64 m/s"),
+        ([str(bah), "--fmethod", "777", "--v-dive", "300"], "has no FLUTTER 777"),
+        ([str(_bah_copy(nastran_dir, tmp_path / "flfact", [
+            ("bah_plane.bdf", "FLFACT,6,30., THRU, 450., 30", "")])),
+          "--fmethod", "502", "--v-dive", "300"],
+         "FLUTTER 502, field RFREQ/VEL: FLFACT 6 is not defined"),
+        ([str(_bah_copy(nastran_dir, tmp_path / "mkaero", [
+            ("bah_plane.bdf", "MKAERO1,0.,.2, , , , , , ,+MK100\n"
+                              "+MK100,0.001,0.05,0.10,0.20,0.50,1.0,1.2,1.5\n"
+                              "MKAERO1,0.,0.2, , , , , , ,+MK101\n"
+                              "+MK101,2.0,3.0,4.0,5.0,6.0,7.0,10.\n", "")])),
+          "--fmethod", "502", "--v-dive", "300"], "has no MKAERO1/MKAERO2 entries"),
+    ]
+    for k, (argv, msg) in enumerate(cases):
+        rc = main(["init", *argv, "--out", str(tmp_path / f"o{k}")])
+        err = capsys.readouterr().err.strip()
+        assert rc == 1, argv
+        assert err.startswith("flutterrisk init: error: ") and msg in err, err
+        assert "\n" not in err and "Traceback" not in err, err
+
+
+def test_init_refuses_to_overwrite(bah_draft, nastran_dir: Path) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(InputError, match="exists: edit it, or run init again with --force"):
+        draft_job(nastran_dir / "bah_plane" / "bah_plane.bdf", bah_draft.side_file.parent,
+                  v_dive=300.0, fmethod=502)
+
+
+def test_job_on_drafted_bah_reports_the_deck_flutter(bah_draft, nastran_dir: Path,  # type: ignore[no-untyped-def]
+                                                     tmp_path: Path) -> None:
+    """init -> run (every stage, small sizes) on a deck the package did not write; the
+    nominal the job reports is `flutterrisk flutter` on the same deck and card."""
+    import tomllib
+
+    raw = tomllib.loads(bah_draft.job_file.read_text())
+    base = bah_draft.job_file.parent
+    for k in ("deck", "panels"):
+        raw["model"][k] = str((base / raw["model"][k]).resolve())
+    raw["virtual_tests"]["store"] = str(tmp_path / "runs.nc")
+    raw["surrogate"]["artifact"] = str(tmp_path / "surrogate")
+    raw["fleet"].update(fleets=20, aircraft=20, replicates=4)
+    raw["fleet"]["bayes"] = {"draws": 100, "tune": 100, "chains": 2}
+    raw["life"] = {"lives": 500, "inspection_intervals": [6000.0]}
+    raw["margins"] = {"values": [1.15, 1.3], "lives": 500}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = run_job(raw, tmp_path / "out", progress=False)
+    s = res.summary
+    assert s["virtual_tests"]["n_runs"] == 20
+    assert s["virtual_tests"]["flutter_speed"]["n"] == 20
+    assert s["surrogate"]["too_few_runs"].startswith("trained on 15 runs for 21 features")
+    assert s["life"]["damage"] == "none: the side file has no damage zone"
+    assert s["life"]["damaged"]["pof"] == s["life"]["undamaged"]["pof"]
+    # `flutterrisk flutter` on a copy of the deck whose case control selects FLUTTER 502
+    deck502 = _bah_copy(nastran_dir, tmp_path / "deck502",
+                        [("bah_plane.bdf", "FMETHOD = 501", "FMETHOD = 502")])
+    out = tmp_path / "flutter.json"
+    assert main(["flutter", str(deck502), "--quiet", "--json", str(out)]) == 0
+    pts = [p for sc in json.loads(out.read_text())["subcases"] for p in sc["flutter_points"]]
+    ref = min(p["velocity"] for p in pts)
+    # same solver, same cards: the deck's solve_pk crossing to its own tolerance (pk_tol)
+    assert s["model"]["critical"]["velocity"] == pytest.approx(ref, rel=1e-8)
+    assert s["model"]["design_margin"] == pytest.approx(ref / 300.0, rel=1e-8)
+    # the runs scatter about the nominal: mean within 3 standard errors of it
+    fs = s["virtual_tests"]["flutter_speed"]
+    assert abs(fs["mean"] / ref - 1) < 3 * fs["cov"] / np.sqrt(fs["n"]) + 1e-4
