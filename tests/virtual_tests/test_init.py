@@ -223,3 +223,24 @@ def test_job_on_drafted_bah_reports_the_deck_flutter(bah_draft, nastran_dir: Pat
     # the runs scatter about the nominal: mean within 3 standard errors of it
     fs = s["virtual_tests"]["flutter_speed"]
     assert abs(fs["mean"] / ref - 1) < 3 * fs["cov"] / np.sqrt(fs["n"]) + 1e-4
+
+
+def test_init_pknl_deck_0012(nastran_dir: Path, tmp_path: Path) -> None:
+    """0012_flutter.bdf (PKNL, one Mach: a matched-point list): the virtual tests give EAS
+    at the matched point; the drafted job's design margin is that EAS over V_D. The deck's
+    own crossing (148.72 TAS at 0.3938 density) is 84.317 EAS; the matched search agrees
+    within test_tail.py's 2e-3 (the deck's crossing is interpolated between list points)."""
+    deck = nastran_dir / "two_mode_flutter" / "0012_flutter.bdf"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(InputError, match="length unit is not identified"):
+            draft_job(deck, tmp_path / "a", v_dive=70.0)
+        d = draft_job(deck, tmp_path / "b", v_dive=70.0, n_runs=30, length_unit_m=1.0)
+    side = json.loads(d.side_file.read_text())
+    assert side["speed_kind"] == "EAS" and side["not_varied"] == {"CELAS2": 2}
+    assert list(side["panels"]) == ["PSHELL_1"] and side["panels"]["PSHELL_1"]["kind"] == "shear"
+    n = d.nominal
+    eas_deck = n["deck"]["speed"] * np.sqrt(0.39376709 / 1.225)
+    assert n["chain"]["speed"] == pytest.approx(eas_deck, rel=2e-3)
+    cfg = load_config(d.job_file)
+    assert cfg["model"]["design_margin"] == pytest.approx(n["chain"]["speed"] / 70.0, rel=1e-5)

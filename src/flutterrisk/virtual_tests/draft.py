@@ -9,7 +9,8 @@ package did not write, :func:`draft_job` drafts it from the deck:
   elements that use it, plus one panel of all the CONM2 masses. A PSHELL over MAT8 is a
   ``shell`` panel (thickness, E1, E2, G12), a PSHELL over MAT1 or MAT2 a ``shear``
   panel (thickness and the one modulus E, G: an isotropic shell has no E1/E2 to tell
-  apart). PCOMP, PELAS, PMASS, CMASS1/2 and CONM1 are left out (listed as not varied).
+  apart). PCOMP, PELAS, PMASS, CELAS2, CONROD, CMASS1/2 and CONM1 are left out (listed
+  as not varied).
   Random-field inputs are METHOD.md sec. 6's table
   (:func:`~flutterrisk.uncertainty.random_fields.default_specs`), correlation radii
   converted to the deck's length unit;
@@ -151,14 +152,16 @@ def draft_panels(deck: Any) -> tuple[dict[str, dict[str, Any]], dict[str, int]]:
         Nothing to vary (no supported property card used by an element, no CONM2).
     """
     by_pid: dict[int, list[tuple[int, list[float]]]] = {}
-    for table in deck.elements.values():
+    skipped: dict[str, int] = {}
+    for card, table in deck.elements.items():
         for eid, el in sorted(table.items()):
             pid = getattr(el, "pid", None)
+            if pid is None and table:  # CELAS2, CONROD: the element is its own card
+                skipped[card] = skipped.get(card, 0) + 1
             if pid is not None:
                 by_pid.setdefault(int(pid), []).append(
                     (int(eid), _centroid(deck, _element_grids(el))))
     panels: dict[str, dict[str, Any]] = {}
-    skipped: dict[str, int] = {}
     for pid in sorted(by_pid):
         prop = deck.properties.get(pid)
         if prop is None:
