@@ -96,11 +96,11 @@ def check_deck(deck: Any, subcase: int | None = None, fmethod: int | None = None
                         "flutter cards")
     if not deck.mkaero:
         raise DeckError(f"{name} has no MKAERO1/MKAERO2 entries: the aerodynamic matrices "
-                        "need the (Mach, k) pairs they list", card="MKAERO1")
+                        "need the (Mach, k) pairs they list")
     if fmethod is not None:
         if fmethod not in deck.flutters:
             raise DeckError(f"--fmethod {fmethod}: {name} has no FLUTTER {fmethod} (it has "
-                            f"{sorted(deck.flutters)})", card="FLUTTER", card_id=fmethod)
+                            f"{sorted(deck.flutters)})")
         fl = deck.flutters[fmethod]
     else:
         subs = [s for s in deck.subcases if s.fmethod is not None
