@@ -244,3 +244,52 @@ def test_init_pknl_deck_0012(nastran_dir: Path, tmp_path: Path) -> None:
     assert n["chain"]["speed"] == pytest.approx(eas_deck, rel=2e-3)
     cfg = load_config(d.job_file)
     assert cfg["model"]["design_margin"] == pytest.approx(n["chain"]["speed"] / 70.0, rel=1e-5)
+
+
+def test_pilot_mechanisms_on_the_tail2_demo_store() -> None:
+    """The pilot rule on the first 30 runs of models/tail/demo/runs2.nc (tail2.bdf, seed
+    13: 235 torsion-rudder and 65 bending-torsion runs by the generator's own rule, see
+    tail_job.toml) finds two classes, and its nearest-centroid rule classifies all 300
+    runs as the generator's rule does."""
+    from flutterrisk.virtual_tests.draft import discover_mechanisms
+    from flutterrisk.virtual_tests.features import mechanism_classifier
+    from flutterrisk.virtual_tests.store import load_store
+
+    ds = load_store(Path(__file__).resolve().parents[2] / "models" / "tail" / "demo"
+                    / "runs2.nc")
+    P = ds["participation"].values
+    ref = ds["mechanism_class"].values.astype(str)
+    spec, ev = discover_mechanisms(P[:30], np.median(ds["natural_frequencies"].values, 0))
+    assert spec["rule"] == "nearest_centroid" and len(spec["names"]) == 2
+    assert ev["silhouette"] > 0.9 and ev["centroid_l1"] > 1.0
+    _, classify = mechanism_classifier(spec, np.zeros(0))
+    got = np.array([classify(p) for p in P])
+    pairs = {(r, g) for r, g in zip(ref, got, strict=True)}
+    assert len(pairs) == 2  # a one-to-one map between the two labellings
+    assert sorted(np.unique(got, return_counts=True)[1].tolist()) == [65, 235]
+
+
+def test_pilot_bah_is_one_class(bah_draft) -> None:  # type: ignore[no-untyped-def]
+    """bah_plane: every pilot run flutters in mode 3 with the rigid-body pair (1e-6 Hz);
+    2-means splits the runs by which rigid mode takes part (an arbitrary basis of the
+    rigid subspace), which summing the rigid modes removes: one class, and why."""
+    ev = bah_draft.nominal["pilot"]
+    assert ev["pilot"] == {"runs": 30, "seed": 0, "with_flutter": 30}
+    assert ev["rigid_modes"] == 2
+    assert ev["centroid_l1"] < 0.3 and ev["decision"].startswith("one class (2-means")
+    side = json.loads(bah_draft.side_file.read_text())
+    assert side["mechanism_classes"] == {"rule": "single", "names": ["flutter"]}
+    assert side["mechanism_evidence"]["decision"] == ev["decision"]
+
+
+def test_nearest_centroid_rule_checks_its_spec() -> None:
+    from flutterrisk.virtual_tests.features import mechanism_classifier
+
+    with pytest.raises(InputError, match="'centroids' must be one list of numbers per class"):
+        mechanism_classifier({"rule": "nearest_centroid", "names": ["a", "b"],
+                              "centroids": [[1.0, 0.0]]}, np.zeros(0))
+    names, c = mechanism_classifier({"rule": "nearest_centroid", "names": ["a", "b"],
+                                     "centroids": [[0.9, 0.1], [0.1, 0.9]],
+                                     "rigid_modes": 2}, np.zeros(0))
+    # centroids over (rigid modes 1 + 2, mode 3): (0.5 + 0.4, 0.1) is a, (0.1, 0.9) is b
+    assert names == ("a", "b") and c([0.5, 0.4, 0.1]) == "a" and c([0.05, 0.05, 0.9]) == "b"

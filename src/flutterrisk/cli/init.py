@@ -40,6 +40,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--length-unit", type=float, default=None, dest="length_unit_m",
                         metavar="M", help="metres per deck length unit (default: from AERO "
                                           "RHOREF's unit system)")
+    parser.add_argument("--pilot", type=int, default=30, metavar="N",
+                        help="pilot runs that decide the mechanism classes (default 30; 0: "
+                             "one class)")
+    parser.add_argument("--seed", type=int, default=0, help="pilot sample seed (default 0)")
     parser.add_argument("--workers", type=int, default=2,
                         help="virtual_tests.workers of the job (default 2)")
     parser.add_argument("--force", action="store_true",
@@ -54,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     d = draft_job(args.deck, args.out, v_dive=args.v_dive, n_runs=args.n_runs,
                   subcase=args.subcase, fmethod=args.fmethod,
                   length_unit_m=args.length_unit_m, workers=args.workers,
-                  overwrite=args.force)
+                  overwrite=args.force, pilot=args.pilot, seed=args.seed)
     n = d.nominal
     u = n["unit"]
     print(f"wrote {d.side_file}")

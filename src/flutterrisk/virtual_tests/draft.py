@@ -207,7 +207,7 @@ def _length_unit_m(units: dict[str, Any]) -> float | None:
 def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = None,
               n_runs: int = 240, subcase: int | None = None, fmethod: int | None = None,
               length_unit_m: float | None = None, workers: int = 2,
-              overwrite: bool = False) -> Draft:
+              overwrite: bool = False, pilot: int = 30, seed: int = 0) -> Draft:
     """Draft ``out/<stem>_panels.json`` and ``out/job.toml`` for a deck.
 
     Parameters
@@ -231,6 +231,11 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
         ``virtual_tests.workers`` of the job.
     overwrite : bool
         Replace existing drafted files (else an existing one is an error).
+    pilot : int
+        Pilot runs for the mechanism classes (:func:`discover_mechanisms`; 0: one
+        class without a pilot).
+    seed : int
+        Pilot sample seed (runs ``0..pilot-1`` of the sampler with this seed).
 
     Returns
     -------
@@ -362,7 +367,25 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
              + (", chosen by --fmethod instead of the case control's" if fmethod else "")
              + f"; V_D = {v_dive:g} {unit} {side['speed_kind']} -> 'v_dive', job "
              "model.v_dive")
-    a.append("mechanism classes: one ('flutter') -> side file 'mechanism_classes'")
+    if int(pilot) != pilot or pilot < 0:
+        raise InputError(f"--pilot must be an integer >= 0, got {pilot!r}")
+    if pilot:
+        pev = TailEvaluator(deck_path, side_file=side_file, n_freq=8, seed=int(seed))
+        runs = [pev(i) for i in range(int(pilot))]
+        ok = [r for r in runs if r.status == "ok" and r.participation is not None]
+        spec, evid = discover_mechanisms(np.array([r.participation for r in ok]).reshape(
+            len(ok), -1), nom.natural_frequencies, random_state=int(seed))
+        evid["pilot"] = {"runs": int(pilot), "seed": int(seed), "with_flutter": len(ok)}
+        side["mechanism_classes"] = spec
+        side["mechanism_evidence"] = evid
+        write_json(side_file, side, what="side file")
+        d.nominal["pilot"] = evid
+        a.append(f"mechanism classes: pilot of {pilot} runs (seed {seed}, {len(ok)} with "
+                 f"flutter, {evid['rigid_modes']} rigid-body modes summed): "
+                 f"{evid['decision']} -> side file 'mechanism_classes'")
+    else:
+        a.append("mechanism classes: one ('flutter'), no pilot -> side file "
+                 "'mechanism_classes'")
     a.append("damage zone: none; the job's life stage runs without damage -> side file "
              "'damage_zone'")
     for w in dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught):
@@ -381,6 +404,90 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     _write_job(job_file, deck_path, side_file, name, v_dive, n_runs, subcase, workers,
                margin)
     return d
+
+
+#: two clusters are two mechanisms only when they are well separated (silhouette), far
+#: apart (L1 distance of their mean participations: 0.3 = 15 % of the flutter's energy
+#: moved between modes) and neither is a handful of runs
+MIN_SILHOUETTE, MIN_CENTROID_L1, MIN_SHARE = 0.5, 0.3, 0.1
+
+
+def discover_mechanisms(participation: np.ndarray, frequencies_hz: np.ndarray,
+                        random_state: int = 0) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Mechanism classes from a pilot sample's critical-mode participations.
+
+    The leading rigid-body modes (below 1e-3 of the highest frequency kept) are summed
+    into one coordinate (:func:`~flutterrisk.virtual_tests.features.group_rigid`), then
+    2-means (scikit-learn ``KMeans``, ``n_init=10``) splits the runs; two classes are kept
+    when the split is well separated (silhouette >= :data:`MIN_SILHOUETTE`), the mean
+    participations differ by at least :data:`MIN_CENTROID_L1` (L1) and the smaller class
+    holds at least :data:`MIN_SHARE` of the runs (and 3); else one class.
+
+    Parameters
+    ----------
+    participation : (n_runs, n_modes) array
+        Per-run participation of the natural modes in the critical flutter mode (runs with
+        flutter only).
+    frequencies_hz : (n_modes,) array
+        The nominal natural frequencies [Hz].
+    random_state : int
+        KMeans seed.
+
+    Returns
+    -------
+    spec : dict
+        The side file's ``mechanism_classes`` (``single`` or ``nearest_centroid``).
+    evidence : dict
+        ``n_runs``, ``rigid_modes``, ``sizes``, ``silhouette``, ``centroid_l1``,
+        ``decision`` (one line).
+    """
+    from sklearn.cluster import KMeans
+    from sklearn.metrics import silhouette_score
+
+    from flutterrisk.virtual_tests.features import group_rigid
+
+    f = np.asarray(frequencies_hz, dtype=float)
+    rigid = 0
+    while rigid < f.size and f[rigid] < 1e-3 * np.nanmax(f):
+        rigid += 1
+    P = group_rigid(np.asarray(participation, dtype=float), rigid)
+    ev: dict[str, Any] = {"n_runs": int(P.shape[0]), "rigid_modes": rigid}
+    single = {"rule": "single", "names": ["flutter"]}
+    if P.shape[0] < 10:
+        ev["decision"] = f"one class: {P.shape[0]} pilot runs with flutter (10 needed to split)"
+        return single, ev
+    if np.allclose(P, P[0], atol=1e-12):
+        ev["decision"] = "one class: every pilot run has the same participation"
+        return single, ev
+    km = KMeans(n_clusters=2, n_init=10, random_state=random_state).fit(P)
+    lab = km.labels_
+    sizes = np.bincount(lab, minlength=2)
+    sil = float(silhouette_score(P, lab)) if sizes.min() > 1 else 0.0
+    cents = np.array([P[lab == k].mean(axis=0) for k in range(2)])
+    l1 = float(np.abs(cents[0] - cents[1]).sum())
+    ev.update(sizes=sizes.tolist(), silhouette=sil, centroid_l1=l1)
+    two = (sil >= MIN_SILHOUETTE and l1 >= MIN_CENTROID_L1
+           and sizes.min() >= max(3, MIN_SHARE * P.shape[0]))
+    crit = (f"2-means: sizes {sizes[0]}/{sizes[1]}, silhouette {sil:.2f} (needs >= "
+            f"{MIN_SILHOUETTE}), centroid L1 distance {l1:.3f} (needs >= {MIN_CENTROID_L1}), "
+            f"smaller share {sizes.min() / P.shape[0]:.2f} (needs >= {MIN_SHARE})")
+    if not two:
+        ev["decision"] = f"one class ({crit}: not all met)"
+        return single, ev
+
+    def name(c: np.ndarray) -> str:  # the two leading coordinates, as mode numbers
+        top = np.argsort(c)[::-1][:2]
+        lbl = ["rigid" if (rigid > 1 and i == 0) else f"mode{i + 1 + max(rigid - 1, 0)}"
+               for i in top]
+        return "+".join(lbl)
+
+    names = [name(c) for c in cents]
+    if names[0] == names[1]:
+        names = [f"{names[0]}_a", f"{names[1]}_b"]
+    ev["decision"] = f"two classes {names} ({crit})"
+    return {"rule": "nearest_centroid", "names": names,
+            "centroids": [[round(float(x), 6) for x in c] for c in cents],
+            "rigid_modes": rigid}, ev
 
 
 def _shared_counts(deck: Any, panels: dict[str, dict[str, Any]]) -> dict[str, int]:

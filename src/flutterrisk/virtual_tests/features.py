@@ -89,6 +89,10 @@ def mechanism_classifier(spec: dict | None, rudder_fraction: np.ndarray
         participation is at least ``t``, else ``B``. ``{"rule": "single", "names":
         [A]}``: one class ``A`` for every run (a deck with one flutter mechanism, or whose
         mechanisms have not been told apart: ``flutterrisk init``'s default).
+        ``{"rule": "nearest_centroid", "names": [A, B, ...], "centroids": [[...], ...],
+        "rigid_modes": r}``: the class whose centroid (participation over the used modes,
+        the first ``r`` summed into one coordinate) is nearest to the run's normalised
+        participation (drafted by ``flutterrisk init`` from a pilot sample).
     rudder_fraction : (n_modes,) array
         Rudder energy fraction of each used mode (the ``rudder_energy`` rule).
 
@@ -101,6 +105,8 @@ def mechanism_classifier(spec: dict | None, rudder_fraction: np.ndarray
         fr = np.asarray(rudder_fraction, dtype=float)
         return RUDDER_ENERGY_CLASSES, lambda q: mechanism_class(list(q), fr)
     rule = spec.get("rule")
+    if rule == "nearest_centroid":
+        return _nearest_centroid(spec)
     if rule == "single":
         names = spec.get("names")
         if not (isinstance(names, (list, tuple)) and len(names) == 1
@@ -111,7 +117,8 @@ def mechanism_classifier(spec: dict | None, rudder_fraction: np.ndarray
         return (only,), lambda q: only if np.asarray(q).size else ""
     if rule != "first_mode_participation":
         raise InputError(f"mechanism_classes: unknown rule {rule!r}; valid: "
-                         "'rudder_energy', 'first_mode_participation', 'single'")
+                         "'rudder_energy', 'first_mode_participation', 'single', "
+                         "'nearest_centroid'")
     names = spec.get("names")
     if not (isinstance(names, (list, tuple)) and len(names) == 2
             and all(isinstance(n, str) and n for n in names) and names[0] != names[1]):
@@ -129,3 +136,45 @@ def mechanism_classifier(spec: dict | None, rudder_fraction: np.ndarray
         return first if p[0] >= thr else other
 
     return (first, other), classify
+
+
+def group_rigid(participation: np.ndarray, rigid_modes: int) -> np.ndarray:
+    """Participation (rows: runs, or one run) with the first ``rigid_modes`` modes summed
+    into one coordinate, normalised to sum 1 (rigid-body modes at ~0 Hz span a subspace
+    whose basis is arbitrary: which of them a run's flutter picks means nothing)."""
+    p = np.atleast_2d(np.asarray(participation, dtype=float))
+    r = int(rigid_modes)
+    if r > 1:
+        p = np.hstack([p[:, :r].sum(axis=1, keepdims=True), p[:, r:]])
+    tot = p.sum(axis=1, keepdims=True)
+    return np.divide(p, tot, out=np.zeros_like(p), where=tot > 0)
+
+
+def _nearest_centroid(spec: dict) -> tuple[tuple[str, ...], Callable[[Any], str]]:
+    names, cents = spec.get("names"), spec.get("centroids")
+    if not (isinstance(names, (list, tuple)) and len(names) >= 2
+            and all(isinstance(n, str) and n for n in names) and len(set(names)) == len(names)):
+        raise InputError(f"mechanism_classes: rule 'nearest_centroid' needs 'names' = two or "
+                         f"more distinct class names, got {names!r}")
+    try:
+        c = np.asarray(cents, dtype=float)
+    except (TypeError, ValueError):
+        c = np.zeros((0, 0))
+    if c.ndim != 2 or c.shape[0] != len(names) or c.shape[1] < 1 or not np.isfinite(c).all():
+        raise InputError(f"mechanism_classes: 'centroids' must be one list of numbers per "
+                         f"class name ({len(names)}), got {cents!r}")
+    r = spec.get("rigid_modes", 0)
+    if isinstance(r, bool) or not isinstance(r, int) or r < 0:
+        raise InputError(f"mechanism_classes: 'rigid_modes' must be an integer >= 0, got {r!r}")
+    labels = tuple(str(n) for n in names)
+
+    def classify(q: Any) -> str:
+        p = np.asarray(q, dtype=float).reshape(-1)
+        if p.size == 0:
+            return ""
+        g = group_rigid(p, r)[0]
+        m = c.shape[1]
+        g = np.pad(g, (0, max(0, m - g.size)))[:m]
+        return labels[int(np.argmin(((c - g) ** 2).sum(axis=1)))]
+
+    return labels, classify
