@@ -177,7 +177,7 @@ def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> dict[str, Any
     from flutterrisk.flutter.plotting import plot_vg
     from flutterrisk.io.nastran import read_deck
     from flutterrisk.surrogates.data import file_sha256
-    from flutterrisk.virtual_tests.tail import prepare_deck
+    from flutterrisk.virtual_tests.tail import apply_flutter_choice
 
     deck_path = cfg.path("model", "deck")
     if not deck_path.is_file():
@@ -186,7 +186,7 @@ def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> dict[str, Any
     deck_in = read_deck(deck_path)
     side_doc = json.loads(side.read_text()) if side.is_file() else {}
     # the side file's flutter card choice (flutterrisk init --fmethod)
-    prepare_deck(deck_in, {"flutter": side_doc.get("flutter")})
+    apply_flutter_choice(deck_in, side_doc)
     da = DeckAnalysis(deck_in)
     sub = cfg["model"]["subcase"]
     res = da.flutter(sub)

@@ -64,6 +64,17 @@ def side_file_for(deck: Path) -> Path:
     return deck.with_name(f"{deck.stem}_panels.json")
 
 
+def apply_flutter_choice(deck: Any, side: dict) -> None:
+    """``"flutter": {"fmethod": SID}`` of a side file: every flutter subcase analyses
+    FLUTTER ``SID`` (in memory); nothing without it."""
+    fm = (side.get("flutter") or {}).get("fmethod")
+    if fm is not None:
+        if int(fm) not in deck.flutters:
+            raise InputError(f"side file: flutter.fmethod = {fm}: the deck has no FLUTTER "
+                             f"{fm} (it has {sorted(deck.flutters)})")
+        deck.subcases = [dataclasses.replace(sc, fmethod=int(fm)) for sc in deck.subcases]
+
+
 def prepare_deck(deck: Any, side: dict) -> dict[str, int]:
     """What the side file asks of the nominal deck, applied in memory (not to the file).
 
@@ -80,12 +91,7 @@ def prepare_deck(deck: Any, side: dict) -> dict[str, int]:
     from flutterrisk.uncertainty.variants import split_shared_cards
 
     _case_control_sdamp(deck)
-    fm = (side.get("flutter") or {}).get("fmethod")
-    if fm is not None:
-        if int(fm) not in deck.flutters:
-            raise InputError(f"side file: flutter.fmethod = {fm}: the deck has no FLUTTER "
-                             f"{fm} (it has {sorted(deck.flutters)})")
-        deck.subcases = [dataclasses.replace(sc, fmethod=int(fm)) for sc in deck.subcases]
+    apply_flutter_choice(deck, side)
     if not side.get("split_shared_cards"):
         return {}
     els = [int(e) for p in side["panels"].values()
