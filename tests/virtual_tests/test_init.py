@@ -293,3 +293,20 @@ def test_nearest_centroid_rule_checks_its_spec() -> None:
                                      "rigid_modes": 2}, np.zeros(0))
     # centroids over (rigid modes 1 + 2, mode 3): (0.5 + 0.4, 0.1) is a, (0.1, 0.9) is b
     assert names == ("a", "b") and c([0.5, 0.4, 0.1]) == "a" and c([0.05, 0.05, 0.9]) == "b"
+
+
+def test_sample_cli_with_drafted_panels(bah_draft, nastran_dir: Path, tmp_path: Path,  # type: ignore[no-untyped-def]
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    """`flutterrisk sample DECK --panels FILE`: the drafted side file outside the deck's
+    folder (the issue's failing command, now with --panels); without it, the message
+    says how to get one."""
+    bah = str(nastran_dir / "bah_plane" / "bah_plane.bdf")
+    assert main(["sample", bah, "--n-runs", "2", "--out", str(tmp_path / "x.nc")]) == 1
+    assert "draft one with `flutterrisk init bah_plane.bdf`" in capsys.readouterr().err
+    out = tmp_path / "runs.nc"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rc = main(["sample", bah, "--panels", str(bah_draft.side_file), "--n-runs", "3",
+                   "--out", str(out), "--no-progress"])
+    assert rc == 0
+    assert f"{out}: 3 runs (3 ok" in capsys.readouterr().out
