@@ -14,6 +14,7 @@ from __future__ import annotations
 import importlib.metadata
 import os
 import re
+import sysconfig
 import tomllib
 from pathlib import Path
 
@@ -96,10 +97,19 @@ def test_lock_pins_every_requirement_within_its_range(lock: Path) -> None:
 
 
 def installed_versions() -> dict[str, Version]:
-    """``{canonical name: version}`` of every distribution the running interpreter sees,
-    the project itself (installed editable, not locked) left out."""
+    """``{canonical name: version}`` of every distribution installed in the running
+    interpreter's environment, the project itself (installed editable, not locked) left
+    out.
+
+    Only the environment's own site-packages are read, not every ``sys.path`` entry:
+    once setuptools is imported it appends its vendored packages (``setuptools/_vendor``:
+    jaraco.*, zipp, tomli, wheel...) to ``sys.path``, so what ``distributions()`` sees
+    depended on which test ran first in the same worker (a fresh-clone ``make test``
+    failed that way).
+    """
+    site = sorted({sysconfig.get_paths()[k] for k in ("purelib", "platlib")})
     out: dict[str, Version] = {}
-    for dist in importlib.metadata.distributions():
+    for dist in importlib.metadata.distributions(path=site):
         name = canonicalize_name(dist.metadata["Name"])
         out.setdefault(name, Version(dist.version))
     out.pop("flutterrisk", None)
