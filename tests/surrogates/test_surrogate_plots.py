@@ -93,7 +93,11 @@ def test_validate_plot_writes_the_figures(tmp_path: Path,
     # below the lowest direct speed no run fails: Wilson upper bound z^2 / (n + z^2)
     assert pof[0]["k"] == 0 and pof[0]["ci95"] == [0.0, pytest.approx(
         1.96 ** 2 / (300 + 1.96 ** 2), rel=1e-12)]
-    assert pof[0]["surrogate"] < pof[-1]["surrogate"] == pytest.approx(1.0, abs=0.01)
+    # above the highest direct speed every run fails (k = n = 300): the surrogate's POF
+    # lies inside the direct estimate's 95 % Wilson interval, [n / (n + z^2), 1] = [0.987, 1]
+    assert pof[-1]["ci95"] == [pytest.approx(300 / (300 + 1.96 ** 2), rel=1e-12), 1.0]
+    assert pof[0]["surrogate"] < pof[-1]["surrogate"]
+    assert pof[-1]["ci95"][0] <= pof[-1]["surrogate"] <= 1.0
     assert all(r["ci95"][0] <= r["direct"] <= r["ci95"][1] for r in pof)
     assert doc["metrics"]["n"] == 300
     text = capsys.readouterr().out

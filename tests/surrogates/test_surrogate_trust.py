@@ -282,9 +282,6 @@ def test_shipped_artifact_is_sealed() -> None:
     assert card["model_sha256"] == file_sha256(SHIPPED / MODEL_FILE)
 
 
-@pytest.mark.xfail(strict=True, reason="surrogates/tail2 was written with scikit-learn "
-                   "1.9.1, numpy 2.4.6, scipy 1.17.1 and not yet retrained under the "
-                   "locked stack (its 2000-run training store is not in the repository)")
 def test_shipped_artifact_loads_without_a_version_warning() -> None:
     import sklearn  # noqa: F401 - imported before the filter: only the load is checked
 
