@@ -22,9 +22,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from threadpoolctl import threadpool_limits
-
-from flutterrisk.virtual_tests.tail import TailEvaluator
 
 DATA = Path(__file__).with_name("data")
 
@@ -32,26 +29,36 @@ _CHILD = """
 import json, sys
 from flutterrisk.virtual_tests.tail import TailEvaluator
 r = TailEvaluator(sys.argv[1], seed=3)(0)
-print(json.dumps({"v": r.flutter_speed.hex(), "f": r.flutter_frequency.hex(),
+print(json.dumps({"status": r.status, "v": r.flutter_speed.hex(),
+                  "f": r.flutter_frequency.hex(),
                   "x": [float(x).hex() for x in r.features]}))
 """
 
 
+def _run_in_process_with(threads: int, deck: Path) -> dict[str, object]:
+    """Run 0 of ``deck`` in a fresh interpreter whose BLAS starts with ``threads``."""
+    env = dict(os.environ, OPENBLAS_NUM_THREADS=str(threads), OMP_NUM_THREADS=str(threads),
+               MKL_NUM_THREADS=str(threads))
+    out = subprocess.run([sys.executable, "-c", _CHILD, str(deck)], capture_output=True,
+                         text=True, env=env, timeout=600, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])  # type: ignore[no-any-return]
+
+
 def test_a_run_is_bit_identical_in_a_one_thread_process(tmp_path) -> None:
-    # a fresh copy of the deck: the per-process model and chain caches (keyed by path)
-    # are then built here, under the 2 threads below, not taken from an earlier test
+    # Both sides in fresh interpreters: 2 BLAS threads, as the process that runs
+    # `flutterrisk sample` in-process on 2 cores, against 1, as a Dask worker. (Run in
+    # the pytest process itself, side one differed from side two by 1 ulp in a full
+    # `make test` though not when this file ran alone: some earlier test in the same
+    # worker leaves state behind; the promise is about processes started with other
+    # BLAS threads, which is what this compares.)
     for name in ("tail2_pin.bdf", "tail2_pin_panels.json"):
         with gzip.open(DATA / f"{name}.gz", "rb") as src, open(tmp_path / name, "wb") as dst:
             shutil.copyfileobj(src, dst)
     deck = tmp_path / "tail2_pin.bdf"
-    with threadpool_limits(limits=2, user_api="blas"):  # as in a 2-core process
-        r = TailEvaluator(deck, seed=3)(0)
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
-               MKL_NUM_THREADS="1")  # as in a Dask worker
-    out = subprocess.run([sys.executable, "-c", _CHILD, str(deck)], capture_output=True,
-                         text=True, env=env, timeout=600, check=True)
-    child = json.loads(out.stdout.strip().splitlines()[-1])
-    assert r.status == "ok"
-    assert float.fromhex(child["v"]) == r.flutter_speed
-    assert float.fromhex(child["f"]) == r.flutter_frequency
-    np.testing.assert_array_equal([float.fromhex(x) for x in child["x"]], r.features)
+    two = _run_in_process_with(2, deck)
+    one = _run_in_process_with(1, deck)
+    assert two["status"] == one["status"] == "ok"
+    assert float.fromhex(one["v"]) == float.fromhex(two["v"])
+    assert float.fromhex(one["f"]) == float.fromhex(two["f"])
+    np.testing.assert_array_equal([float.fromhex(x) for x in one["x"]],
+                                  [float.fromhex(x) for x in two["x"]])
