@@ -38,3 +38,23 @@ def write_store(path: Path, n: int, seed: int, deck_sha256: str = "synthetic-dec
     )
     ds.to_netcdf(path, engine="h5netcdf")
     return path
+
+
+def trained_artifact(store: Path, root: Path) -> Path:
+    """A min-of-experts artifact trained by ``train_surrogate`` on ``store``, in
+    ``root/surrogates/tail`` (the artifact and trust tests share it, read-only)."""
+    from flutterrisk.surrogates.artifact import train_surrogate
+
+    out = root / "surrogates" / "tail"
+    train_surrogate(store, out, model="min-of-experts", holdout=0.3, seed=0)
+    return out
+
+
+def copy_artifact(src: Path, dst: Path) -> Path:
+    """A writable copy of the artifact folder ``src`` (model and card) at ``dst``."""
+    from flutterrisk.surrogates.artifact import CARD_FILE, MODEL_FILE
+
+    dst.mkdir(parents=True)
+    for f in (MODEL_FILE, CARD_FILE):
+        (dst / f).write_bytes((src / f).read_bytes())
+    return dst

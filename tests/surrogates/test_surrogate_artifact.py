@@ -30,7 +30,7 @@ from flutterrisk.surrogates.artifact import (
     validate_surrogate,
 )
 from flutterrisk.surrogates.data import file_sha256, from_store
-from surrogates._artifact_store import FEATURES, write_store
+from surrogates._artifact_store import FEATURES, copy_artifact, trained_artifact, write_store
 
 MODELS = ("min-of-experts", "mixture", "gp")
 
@@ -43,16 +43,10 @@ def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def saved(store: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A min-of-experts artifact trained by train_surrogate (shared, read-only)."""
-    out = tmp_path_factory.mktemp("art") / "surrogates" / "tail"
-    train_surrogate(store, out, model="min-of-experts", holdout=0.3, seed=0)
-    return out
+    return trained_artifact(store, tmp_path_factory.mktemp("art"))
 
 
-def _copy(src: Path, dst: Path) -> Path:
-    dst.mkdir(parents=True)
-    for f in (MODEL_FILE, CARD_FILE):
-        (dst / f).write_bytes((src / f).read_bytes())
-    return dst
+_copy = copy_artifact
 
 
 @pytest.mark.parametrize("kind", MODELS)

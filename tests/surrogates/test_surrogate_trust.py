@@ -31,10 +31,9 @@ from flutterrisk.surrogates.artifact import (
     fit_model,
     load_surrogate,
     model_options,
-    train_surrogate,
 )
 from flutterrisk.surrogates.data import file_sha256, from_store
-from surrogates._artifact_store import write_store
+from surrogates._artifact_store import copy_artifact, trained_artifact, write_store
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "surrogates" / "tail2"
@@ -48,16 +47,11 @@ def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="module")
 def saved(store: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("art") / "tail"
-    train_surrogate(store, out, model="min-of-experts", holdout=0.3, seed=0)
-    return out
+    """A min-of-experts artifact trained by train_surrogate (shared, read-only)."""
+    return trained_artifact(store, tmp_path_factory.mktemp("art"))
 
 
-def _copy(src: Path, dst: Path) -> Path:
-    dst.mkdir(parents=True)
-    for f in (MODEL_FILE, CARD_FILE):
-        (dst / f).write_bytes((src / f).read_bytes())
-    return dst
+_copy = copy_artifact
 
 
 def _forge(saved: Path, dst: Path, model_bytes: bytes) -> Path:
