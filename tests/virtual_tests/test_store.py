@@ -423,3 +423,27 @@ def test_compact_store_writes_one_file_equal_to_the_folder(tmp_path) -> None:
         compact_store(path, path)
     with pytest.raises(InputError, match="is a folder"):
         compact_store(path, tmp_path)
+
+
+def test_soft_crossing_flag_and_peak_are_kept_and_absent_in_earlier_stores(tmp_path) -> None:
+    """``soft`` / ``peak_damping`` of the critical crossing (flutter.crossing) round-trip;
+    runs of a part written before they existed (variables absent) read back as NaN, so
+    "not recorded" is never mistaken for "not soft"."""
+    path = tmp_path / "s.nc"
+    old = _results(range(3))
+    with RunStore.open(path, IDENT, ["a", "b"], 2) as st:
+        st.add(old)
+        st.flush()
+    (f,) = path.glob("part-*.nc")
+    ds = xr.load_dataset(f).drop_vars(["soft", "peak_damping"])  # an earlier version's part
+    f.unlink()
+    ds.to_netcdf(path / "part-000000-000000.nc", engine="h5netcdf")
+    new = _results(range(3, 5))
+    new[0].soft, new[0].peak_damping = True, 1e-4
+    with RunStore.open(path, IDENT, ["a", "b"], 2) as st:
+        st.add(new)
+        st.flush()
+    got = load_store(path)
+    np.testing.assert_array_equal(got["soft"].values, [np.nan, np.nan, np.nan, 1.0, 0.0])
+    np.testing.assert_array_equal(got["peak_damping"].values,
+                                  [np.nan, np.nan, np.nan, 1e-4, np.nan])

@@ -116,6 +116,8 @@ def test_batch_kernel_path_equals_solve_pk_path(coarse_deck) -> None:
                 np.testing.assert_allclose(fast.participation, ref.participation,
                                            atol=1e-3)
                 relabelled += fast.critical_mode != ref.critical_mode
+                # one crossing rule (flutter.crossing) on both paths: the same soft call
+                assert fast.soft == ref.soft
                 assert fast.mechanism_class == ref.mechanism_class
     assert n_ok >= 15
     # The branch number is the in-vacuo mode a branch was tracked from. Variant 5

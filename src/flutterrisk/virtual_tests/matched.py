@@ -44,6 +44,11 @@ import numpy as np
 from flutterrisk.errors import InputError
 
 RHO0 = 1.225  #: ISA sea-level density [kg/m^3]
+
+#: what a sweep returns: TAS, frequency [Hz], participation, mechanism label, mode,
+#: status, and (from the batch kernel; a user solver may stop after the status) the soft
+#: flag and peak damping of :mod:`flutterrisk.flutter.crossing`
+SweepResult = tuple[Any, ...]
 #: relative ``speed_tol`` of every p-k sweep of the search (:func:`solve_batch`): its
 #: regula falsi stops once a step moves the crossing by <= 0.1 of it (or the bracket is
 #: narrower than it), so a crossing is reproducible to ``0.1 * SWEEP_SPEED_TOL`` between
@@ -96,6 +101,8 @@ class Crossing:
     mechanism: str
     mode: int
     cls: str
+    soft: bool = False  #: a soft crossing (flutter.crossing): its hump peaks near zero
+    peak_damping: float = float("nan")  #: the refined peak g of a soft crossing
 
     @property
     def eas(self) -> float:
@@ -171,7 +178,10 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
                                        velocities=np.linspace(start, v_hi, n_speeds))
             # a restart continues the branches the previous sweep at this density
             # followed (its end state), not the in-vacuo roots
-            v, f, part, mech, mode, status = solve(prob, key, bool(found))
+            sol = solve(prob, key, bool(found))
+            # a user solver may return the 6 fields without the soft flag and peak
+            v, f, part, mech, mode, status = sol[:6]
+            soft, peak = (bool(sol[6]), float(sol[7])) if len(sol) > 6 else (False, math.nan)
             res.n_solves += 1
             if status.startswith("failed"):
                 if not found:
@@ -186,7 +196,7 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
                                       "none"))
                 break
             c = Crossing(sigma, float(v), float(f), np.asarray(part, float), mech, int(mode),
-                         classify(np.asarray(part, float)))
+                         classify(np.asarray(part, float)), soft, peak)
             found.append(c)
             if c.cls == want:
                 break
@@ -336,8 +346,7 @@ class _WarmSolver:
         self.user = solver
         self.state: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
-    def __call__(self, prob: Any, key: float, warm: bool
-                 ) -> tuple[float, float, np.ndarray, str, int, str]:
+    def __call__(self, prob: Any, key: float, warm: bool) -> SweepResult:
         if self.user is not None:
             return self.user(prob)  # type: ignore[no-any-return]
         from flutterrisk.flutter.batch import solve_batch
@@ -352,10 +361,10 @@ class _WarmSolver:
         self.state[key] = (b.extra["end_roots"], b.extra["end_vectors"])
         return (float(b.flutter_speed[0]), float(b.frequency_hz[0]),
                 np.asarray(b.participation[0], float), b.mechanism[0], int(b.mode[0]),
-                b.status[0])
+                b.status[0], bool(b.soft[0]), float(b.peak_damping[0]))
 
 
-def _batch_solver(prob: Any) -> tuple[float, float, np.ndarray, str, int, str]:
+def _batch_solver(prob: Any) -> SweepResult:
     from flutterrisk.flutter.batch import solve_batch
 
     mdl = prob.model
@@ -364,7 +373,7 @@ def _batch_solver(prob: Any) -> tuple[float, float, np.ndarray, str, int, str]:
                     speed_tol=SWEEP_SPEED_TOL, extrapolate=True)
     return (float(b.flutter_speed[0]), float(b.frequency_hz[0]),
             np.asarray(b.participation[0], float), b.mechanism[0], int(b.mode[0]),
-            b.status[0])
+            b.status[0], bool(b.soft[0]), float(b.peak_damping[0]))
 
 
 def lowest_by_class(problem: Any, classify: Callable[[np.ndarray], str],
@@ -384,11 +393,13 @@ def lowest_by_class(problem: Any, classify: Callable[[np.ndarray], str],
         if start >= v[-1]:
             break
         prob = dataclasses.replace(problem, velocities=np.linspace(start, v[-1], n))
-        s, f, part, mech, mode, status = solve(prob)
+        sol = solve(prob)
+        s, f, part, mech, mode, status = sol[:6]
         if status.startswith("failed") or not np.isfinite(s):
             break
+        soft, peak = (bool(sol[6]), float(sol[7])) if len(sol) > 6 else (False, math.nan)
         c = Crossing(sigma, float(s), float(f), np.asarray(part, float), mech, int(mode),
-                     classify(np.asarray(part, float)))
+                     classify(np.asarray(part, float)), soft, peak)
         if c.cls in out and out[c.cls] is None:
             out[c.cls] = c
         if all(x is not None for x in out.values()):

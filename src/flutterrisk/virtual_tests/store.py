@@ -26,6 +26,12 @@ dims ``run`` (the run index, the key of a run), ``feature`` (named input feature
                               mech_class)
 ``participation``             (run, mode)      participation of each natural mode in
                                                the critical point (NaN: none)
+``soft``                      (run,)           1 when the critical crossing is soft
+                                               (its branch's damping peaks within
+                                               ``crossing.HUMP_TOL`` of zero), else 0;
+                                               NaN for runs stored before it was kept
+``peak_damping``              (run,)           the refined peak ``g`` of a soft
+                                               crossing (NaN otherwise)
 ============================  ===============  ======================================
 
 The persistence code below is generic: any further variable of the per-run datasets
@@ -154,6 +160,10 @@ class RunResult:
     #: participation of each natural mode (1-based store ``mode`` order) in the critical
     #: point; modes the flutter solution did not use are 0
     participation: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the critical crossing is soft (:mod:`flutterrisk.flutter.crossing`: a damping hump
+    #: within ``HUMP_TOL`` of zero) and its refined peak damping (NaN when not soft)
+    soft: bool = False
+    peak_damping: float = float("nan")
 
     @classmethod
     def failed(cls, index: int, n_features: int, reason: str, elapsed: float = float("nan"),
@@ -483,6 +493,9 @@ class RunStore:
                 "class_flutter_speed": (("run", CLASS_DIM), cls_v),
                 "class_flutter_frequency": (("run", CLASS_DIM), cls_f),
                 "participation": (("run", "mode"), part),
+                # float, so that runs of earlier stores (no record) read back as NaN
+                "soft": ("run", np.array([float(r.soft) for r in rs], float)),
+                "peak_damping": ("run", np.array([r.peak_damping for r in rs], float)),
             },
             coords={
                 "run": np.array([r.index for r in rs], np.int64),

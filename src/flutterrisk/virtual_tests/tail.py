@@ -400,7 +400,8 @@ class TailEvaluator:
             return out
         out.update(flutter_speed=c.eas, flutter_frequency=c.frequency, mechanism=c.mechanism,
                    mechanism_class=c.cls, critical_mode=c.mode,
-                   participation=_per_mode(c.participation, used, self.n_freq))
+                   participation=_per_mode(c.participation, used, self.n_freq),
+                   soft=c.soft, peak_damping=c.peak_damping)
         return out
 
     def matched_problem(self, ch: _Chain, modes: Any) -> dict[str, Any]:
@@ -588,7 +589,8 @@ class TailEvaluator:
                 if np.isfinite(v) and (best is None or v < best["speed"]):
                     best = {"speed": v, "frequency": float(b.frequency_hz[0]), "problem": prob,
                             "mode": int(b.mode[0]), "mechanism": b.mechanism[0],
-                            "participation": np.asarray(b.participation[0], float)}
+                            "participation": np.asarray(b.participation[0], float),
+                            "soft": bool(b.soft[0]), "peak_damping": float(b.peak_damping[0])}
         msgs = [f"{w.category.__name__}: {w.message}" for w in caught]
         used = _selected_mode_indices_hz(dm.frequencies_hz, modes)
         return {"critical": best, "divergence": div, "used": used,
@@ -638,6 +640,8 @@ class TailEvaluator:
             else:
                 out.flutter_speed = crit["speed"]
                 out.flutter_frequency = crit["frequency"]
+                out.soft = crit["soft"]
+                out.peak_damping = crit["peak_damping"]
                 out.mechanism = crit["mechanism"]
                 out.critical_mode = crit["mode"]
                 part = crit["participation"]
@@ -713,6 +717,8 @@ class TailEvaluator:
             p = min(crit, key=_eas)
             out.flutter_speed = _eas(p)
             out.flutter_frequency = float(p.frequency_hz)
+            out.soft = bool(p.soft)
+            out.peak_damping = float(p.peak_damping)
             out.mechanism = p.mechanism
             out.critical_mode = int(p.mode)
             n = len(p.participation)
