@@ -2,24 +2,11 @@
 
 from __future__ import annotations
 
-import shutil
-
 import pytest
 
+from _deck_copies import bah_copy
 from flutterrisk.deck import DeckAnalysis, flutter_deck
 from flutterrisk.errors import DeckError, InputError
-
-
-def _bah_copy(nastran_dir, tmp_path, edit):
-    src = nastran_dir / "bah_plane"
-    for f in ("structure_bah.inc", "interface_bah.inc", "aero_bah.inc", "bah_plane.bdf"):
-        shutil.copy(src / f, tmp_path / f)
-    for name, old, new in edit:
-        p = tmp_path / name
-        text = p.read_text()
-        assert old in text
-        p.write_text(text.replace(old, new))
-    return tmp_path / "bah_plane.bdf"
 
 
 def test_sol103_deck_without_aero_names_the_card(nastran_dir):
@@ -28,7 +15,7 @@ def test_sol103_deck_without_aero_names_the_card(nastran_dir):
 
 
 def test_zero_area_caero1(nastran_dir, tmp_path):
-    deck = _bah_copy(nastran_dir, tmp_path, [
+    deck = bah_copy(nastran_dir, tmp_path, [
         ("aero_bah.inc", "+CAERO10,-2.,0.,0.,5.7,-1.11,12.7,0.,2.5",
          "+CAERO10,-2.,0.,0.,0.,-1.11,12.7,0.,0.")])
     with pytest.raises(DeckError, match="CAERO1 601"):
@@ -36,7 +23,7 @@ def test_zero_area_caero1(nastran_dir, tmp_path):
 
 
 def test_fmethod_without_flutter_card(nastran_dir, tmp_path):
-    deck = _bah_copy(nastran_dir, tmp_path, [("bah_plane.bdf", "FMETHOD = 501",
+    deck = bah_copy(nastran_dir, tmp_path, [("bah_plane.bdf", "FMETHOD = 501",
                                               "FMETHOD = 777")])
     da = DeckAnalysis.from_file(deck)
     with pytest.raises(DeckError, match="FLUTTER 777"):
@@ -44,7 +31,7 @@ def test_fmethod_without_flutter_card(nastran_dir, tmp_path):
 
 
 def test_spline_box_range_outside_panel(nastran_dir, tmp_path):
-    deck = _bah_copy(nastran_dir, tmp_path, [
+    deck = bah_copy(nastran_dir, tmp_path, [
         ("interface_bah.inc", "SPLINE2,801,601,601,800", "SPLINE2,801,601,601,850")])
     with pytest.raises(DeckError, match="SPLINE2 801"):
         DeckAnalysis.from_file(deck)
@@ -59,7 +46,7 @@ def test_unknown_method_and_subcase(nastran_dir):
 
 
 def test_symxy_is_refused(nastran_dir, tmp_path):
-    deck = _bah_copy(nastran_dir, tmp_path, [("aero_bah.inc", "AERO,2,1.,4.,1.225, 1",
+    deck = bah_copy(nastran_dir, tmp_path, [("aero_bah.inc", "AERO,2,1.,4.,1.225, 1",
                                               "AERO,2,1.,4.,1.225, 1, -1")])
     with pytest.raises(DeckError, match="SYMXY"):
         DeckAnalysis.from_file(deck)

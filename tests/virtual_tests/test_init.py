@@ -10,13 +10,13 @@ control selects FLUTTER 502: 395.639 m/s, 3.175 Hz); the split deck must give th
 from __future__ import annotations
 
 import json
-import shutil
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from _deck_copies import bah_copy
 from flutterrisk.cli import main
 from flutterrisk.errors import DeckError, InputError
 from flutterrisk.io.nastran import read_deck
@@ -24,21 +24,6 @@ from flutterrisk.job import load_config, run_job
 from flutterrisk.structures.fe.model import FEModel
 from flutterrisk.uncertainty.variants import StructuralVariant, split_shared_cards
 from flutterrisk.virtual_tests.draft import draft_job, draft_panels
-
-_BAH_FILES = ("structure_bah.inc", "interface_bah.inc", "aero_bah.inc", "bah_plane.bdf")
-
-
-def _bah_copy(nastran_dir: Path, tmp_path: Path, edit: list[tuple[str, str, str]]) -> Path:
-    src = nastran_dir / "bah_plane"
-    tmp_path.mkdir(parents=True, exist_ok=True)
-    for f in _BAH_FILES:
-        shutil.copy(src / f, tmp_path / f)
-    for name, old, new in edit:
-        p = tmp_path / name
-        text = p.read_text()
-        assert old in text
-        p.write_text(text.replace(old, new))
-    return tmp_path / "bah_plane.bdf"
 
 
 @pytest.fixture(scope="module")
@@ -160,11 +145,11 @@ def test_init_errors_one_line(nastran_dir: Path, tmp_path: Path,
         ([str(bah), "--fmethod", "502"], "give --v-dive V_D in m/s (the nominal flutter "
                                          "speed is 395.64 m/s"),
         ([str(bah), "--fmethod", "777", "--v-dive", "300"], "has no FLUTTER 777"),
-        ([str(_bah_copy(nastran_dir, tmp_path / "flfact", [
+        ([str(bah_copy(nastran_dir, tmp_path / "flfact", [
             ("bah_plane.bdf", "FLFACT,6,30., THRU, 450., 30", "")])),
           "--fmethod", "502", "--v-dive", "300"],
          "FLUTTER 502, field RFREQ/VEL: FLFACT 6 is not defined"),
-        ([str(_bah_copy(nastran_dir, tmp_path / "mkaero", [
+        ([str(bah_copy(nastran_dir, tmp_path / "mkaero", [
             ("bah_plane.bdf", "MKAERO1,0.,.2, , , , , , ,+MK100\n"
                               "+MK100,0.001,0.05,0.10,0.20,0.50,1.0,1.2,1.5\n"
                               "MKAERO1,0.,0.2, , , , , , ,+MK101\n"
@@ -211,7 +196,7 @@ def test_job_on_drafted_bah_reports_the_deck_flutter(bah_draft, nastran_dir: Pat
     assert s["life"]["damage"] == "none: the side file has no damage zone"
     assert s["life"]["damaged"]["pof"] == s["life"]["undamaged"]["pof"]
     # `flutterrisk flutter` on a copy of the deck whose case control selects FLUTTER 502
-    deck502 = _bah_copy(nastran_dir, tmp_path / "deck502",
+    deck502 = bah_copy(nastran_dir, tmp_path / "deck502",
                         [("bah_plane.bdf", "FMETHOD = 501", "FMETHOD = 502")])
     out = tmp_path / "flutter.json"
     assert main(["flutter", str(deck502), "--quiet", "--json", str(out)]) == 0
