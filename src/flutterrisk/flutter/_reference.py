@@ -289,8 +289,10 @@ def flutter_crossing_reference(
 ) -> tuple[float, float, int, bool, float]:
     """NumPy twin of the batch kernel's sweep: the lowest crossing and whether it is soft.
 
-    Sweeps every speed of ``velocities`` with :func:`pk_branch_reference` for every
-    branch (Python loops, ``scipy.linalg.eig`` per iteration), then settles every
+    Sweeps ``velocities`` with :func:`pk_branch_reference` for every branch (Python
+    loops, ``scipy.linalg.eig`` per iteration) until the table holds a candidate, and one
+    speed more, as the kernel does (so that the benchmark's baseline does no more work
+    than the kernel), then settles every
     candidate of :func:`flutterrisk.flutter.crossing.crossing_candidates`: a sign
     change by Brent's method to ``speed_tol`` relative; a hump by golden section on
     its peak (to ``speed_tol / 10``), crossing only when the peak lies above the
@@ -311,6 +313,7 @@ def flutter_crossing_reference(
     damp = np.empty((n, nv))
     freq = np.empty((n, nv))
     p_prev, u_prev = 1j * omega, phi.copy()
+    last = nv - 1
     for iv, v in enumerate(vel):
         for j in range(n):
             p, u, _, _, _ = pk_branch_reference(minv, c, kk, aero, rho, b, float(v),
@@ -318,6 +321,16 @@ def flutter_crossing_reference(
             eig[j, iv], vecs[j, :, iv] = p, u
             damp[j, iv], freq[j, iv] = damping_frequency(p, float(v), b)
         p_prev, u_prev = eig[:, iv], vecs[:, :, iv]
+        if iv == last:
+            break
+        # as the kernel: once the table up to vel[iv] holds a candidate, one speed more
+        # (a hump at vel[iv], a sign change turning back) and the sweep stops
+        if last == nv - 1 and crossing_candidates(vel[:iv + 1], damp[:, :iv + 1],
+                                                  freq[:, :iv + 1], g_tol=g_tol,
+                                                  hump_tol=hump_tol):
+            last = iv + 1
+    vel, eig, vecs = vel[:last + 1], eig[:, :last + 1], vecs[:, :, :last + 1]
+    damp, freq = damp[:, :last + 1], freq[:, :last + 1]
     best: tuple[float, float, int, bool, float] = (math.inf, math.nan, 0, False, math.nan)
     cands = crossing_candidates(vel, damp, freq, g_tol=g_tol, hump_tol=hump_tol)
     # in speed order: past the best crossing so far nothing can be lower (and the
