@@ -49,6 +49,11 @@ RHO0 = 1.225  #: ISA sea-level density [kg/m^3]
 #: status, and (from the batch kernel; a user solver may stop after the status) the soft
 #: flag and peak damping of :mod:`flutterrisk.flutter.crossing`
 SweepResult = tuple[Any, ...]
+
+
+def _fields(sol: SweepResult) -> SweepResult:
+    """The 8 fields of a sweep result; a user solver's 6 get ``soft=False``, NaN peak."""
+    return tuple(sol) if len(sol) > 6 else (*sol[:6], False, math.nan)
 #: relative ``speed_tol`` of every p-k sweep of the search (:func:`solve_batch`): its
 #: regula falsi stops once a step moves the crossing by <= 0.1 of it (or the bracket is
 #: narrower than it), so a crossing is reproducible to ``0.1 * SWEEP_SPEED_TOL`` between
@@ -178,10 +183,8 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
                                        velocities=np.linspace(start, v_hi, n_speeds))
             # a restart continues the branches the previous sweep at this density
             # followed (its end state), not the in-vacuo roots
-            sol = solve(prob, key, bool(found))
-            # a user solver may return the 6 fields without the soft flag and peak
-            v, f, part, mech, mode, status = sol[:6]
-            soft, peak = (bool(sol[6]), float(sol[7])) if len(sol) > 6 else (False, math.nan)
+            v, f, part, mech, mode, status, soft, peak = _fields(solve(prob, key,
+                                                                       bool(found)))
             res.n_solves += 1
             if status.startswith("failed"):
                 if not found:
@@ -393,11 +396,9 @@ def lowest_by_class(problem: Any, classify: Callable[[np.ndarray], str],
         if start >= v[-1]:
             break
         prob = dataclasses.replace(problem, velocities=np.linspace(start, v[-1], n))
-        sol = solve(prob)
-        s, f, part, mech, mode, status = sol[:6]
+        s, f, part, mech, mode, status, soft, peak = _fields(solve(prob))
         if status.startswith("failed") or not np.isfinite(s):
             break
-        soft, peak = (bool(sol[6]), float(sol[7])) if len(sol) > 6 else (False, math.nan)
         c = Crossing(sigma, float(s), float(f), np.asarray(part, float), mech, int(mode),
                      classify(np.asarray(part, float)), soft, peak)
         if c.cls in out and out[c.cls] is None:
