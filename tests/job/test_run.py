@@ -62,6 +62,20 @@ def test_model_stage_tail2_margin_from_config_and_side_file(fast_job) -> None:  
     assert m["design_margin"] == 1.96 and m["design_margin_source"] == "config model.design_margin"
     assert m["critical"]["velocity"] == pytest.approx(313.29, abs=0.05)
     assert m["critical"]["frequency_hz"] == pytest.approx(27.95, abs=0.01)
+    # the design point: the nominal design at the matched point M 0.89 (EAS), on the
+    # virtual tests' chain; 360.926 m/s at 27.936 Hz, torsion-rudder, computed with
+    # virtual_tests.design_point at c35848f (2026-12-24), held to the matched search's
+    # tolerance (tests/virtual_tests/test_matched_pins.py)
+    from virtual_tests.test_matched_pins import FREQ_RTOL, SPEED_RTOL
+
+    dp = m["design_point"]
+    assert dp["velocity"] == pytest.approx(360.926, rel=SPEED_RTOL + 1e-6)
+    assert dp["frequency_hz"] == pytest.approx(27.9355, rel=FREQ_RTOL + 2e-6)
+    assert dp["mechanism_class"] == "torsion_rudder" and dp["mach"] == 0.89
+    assert dp["margin"] == pytest.approx(dp["velocity"] / m["v_dive"], rel=1e-15)
+    # the demo store's runs scatter around it: their median V_f / V_D (1.95) within 1 %
+    v = load_store(STORE)["flutter_speed"].values
+    assert float(np.nanmedian(v)) / m["v_dive"] == pytest.approx(dp["margin"], rel=0.01)
     assert len(m["modes"]) >= 8
     f = [r["frequency_hz"] for r in m["modes"]]
     assert f == sorted(f)
@@ -79,6 +93,7 @@ def test_model_stage_default_margin_is_the_decks_crossing(tmp_path: Path) -> Non
     assert m["v_dive"] == side["v_dive"] and m["v_dive_source"] == "tail_panels.json v_dive"
     assert m["design_margin"] == pytest.approx(m["critical"]["velocity"] / m["v_dive"])
     assert m["design_margin_source"] == "deck: lowest flutter crossing / V_D"
+    assert m["design_point"] is None  # tail-gen 1.1 is a p-k deck, not a matched point
     # README "composite tail (tail-gen 1.1): nominal flutter 415.8 m/s at 13.1 Hz, margin 1.50"
     assert m["critical"]["velocity"] == pytest.approx(415.8, abs=0.1)
     assert m["critical"]["frequency_hz"] == pytest.approx(13.1, abs=0.05)

@@ -155,3 +155,15 @@ def test_chromium_check_sees_a_broken_figure(tmp_path: Path) -> None:
     dom = _chromium("--virtual-time-budget=10000", "--dump-dom", report.as_uri()).stdout
     ok = re.search(r'data-images-ok="(\w+)"', dom)
     assert ok is not None and ok.group(1) == str(len(res.figures) - 1)
+
+
+def test_design_point_leads_and_the_decks_crossing_is_a_detail(tmp_path: Path) -> None:
+    s = copy.deepcopy(_result(tmp_path).summary)
+    assert "design point (nominal design)" not in render_html(s, [])  # a p-k deck: none
+    s["model"]["design_point"] = {
+        "velocity": 360.926, "frequency_hz": 27.9355, "mechanism": "mode 5 + mode 4",
+        "mechanism_class": "torsion_rudder", "margin": 1.94885, "v_dive": 185.2,
+        "mach": 0.89, "soft": False, "method": "matched point M 0.89"}
+    html = render_html(s, [])
+    assert "design point (nominal design)" in html and "1.9488" in html
+    assert html.index("design point (nominal design)") < html.index("own lowest crossing")

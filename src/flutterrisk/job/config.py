@@ -16,9 +16,10 @@ The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
     next to the deck; ``flutterrisk init`` drafts one and points this key at it),
     ``subcase`` (int, default: every flutter
     subcase), ``v_dive`` (number in the deck's velocity unit; default the side file's
-    ``v_dive``), ``design_margin`` (nominal ``V_f / V_D``; default the deck's lowest flutter
-    crossing over ``V_D``: a PKNL deck whose design point is a matched search in EAS, as
-    ``tail2.bdf``, needs it given).
+    ``v_dive``), ``design_margin`` (nominal ``V_f / V_D``; default the design point's: the nominal
+    design's matched-point flutter over ``V_D`` for a matched-point PKNL deck such as
+    ``tail2.bdf`` (:mod:`flutterrisk.virtual_tests.design_point`), else the deck's lowest
+    flutter crossing over ``V_D``).
 ``[virtual_tests]``
     ``store`` (path of the run store the job reads), ``n_runs``, ``seed``, ``damage``,
     ``workers`` (used when the store is (re)generated: ``--regenerate`` or a missing
@@ -221,9 +222,10 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
         "subcase": (None, _opt_int, "flutter subcase of the nominal analysis (default all)"),
         "v_dive": (None, _opt_num, "design dive speed V_D, deck velocity unit (default: "
                                    "the side file's v_dive)"),
-        "design_margin": (None, _opt_num, "nominal V_f / V_D (default: the deck's lowest "
-                                          "flutter crossing over V_D; give it when the design "
-                                          "point is a matched search, e.g. tail2 in EAS)"),
+        "design_margin": (None, _opt_num, "nominal V_f / V_D (default: the design point, "
+                                          "the nominal design's matched-point flutter over V_D "
+                                          "for a matched-point deck, else the deck's lowest "
+                                          "flutter crossing over V_D)"),
     },
     "virtual_tests": {
         "store": ("runs.nc", _path, "run store read by the job"),

@@ -211,6 +211,7 @@ def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> dict[str, Any
         raise InputError(f"the nominal deck {deck_path.name} has no flutter point in its "
                          "velocity range: no design margin to start from")
     crit = min(pts, key=lambda p: p.velocity)
+    dp = _design_point(deck_path, side, v_d, res)
     counts = {k: len(v) for k, v in deck.elements.items() if v}
     counts.update({k: len(v) for k, v in deck.masses.items() if v})
     sols = list(res.solutions)
@@ -237,12 +238,32 @@ def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> dict[str, Any
         # no damage zone (a deck without skins, flutterrisk init's default): the life
         # stages simulate lives without damage
         "damage_zone": bool(side_doc.get("damage_zone", True)),
-        "design_margin": (crit.velocity / v_d if cfg["model"]["design_margin"] is None
-                          else cfg["model"]["design_margin"]),
-        "design_margin_source": ("deck: lowest flutter crossing / V_D"
-                                 if cfg["model"]["design_margin"] is None
-                                 else "config model.design_margin"),
+        # the design point (matched-point decks); the deck's own crossing is the fallback
+        "design_point": None if dp is None else dp.to_dict(),
+        "design_margin": (cfg["model"]["design_margin"] if cfg["model"]["design_margin"]
+                          is not None else crit.velocity / v_d if dp is None else dp.margin),
+        "design_margin_source": ("config model.design_margin"
+                                 if cfg["model"]["design_margin"] is not None
+                                 else "deck: lowest flutter crossing / V_D" if dp is None
+                                 else "design point: matched-point flutter / V_D"),
     }
+
+
+def _design_point(deck: Path, side: Path, v_d: float, res: Any) -> Any:
+    """The nominal design at the matched point (a DesignPoint), None without one.
+
+    Only a deck whose flutter solutions are all PKNL on one Mach number can be a
+    matched-point deck; the others are told from the nominal solve, without building the
+    sampler's chain.
+    """
+    from flutterrisk.virtual_tests.design_point import design_point
+
+    sols = list(res.solutions)
+    if not side.is_file() or not sols or any(
+            not str(s.method).upper().startswith("PKNL") for s in sols) or len(
+            {float(s.mach) for s in sols}) != 1:
+        return None
+    return design_point(deck, side, v_d)
 
 
 def _side_file(cfg: JobConfig) -> Path:
@@ -973,11 +994,22 @@ def headline(res: JobResult) -> list[str]:
     m = s["model"]
     c = m["critical"]
     unit = m["units"].get("velocity", "")
-    lines = [f"{s['name']}: {Path(m['deck']).name}, flutter {c['velocity']:.5g} {unit} at "
-             f"{c['frequency_hz']:.4g} Hz, V_D {m['v_dive']:.4g}: design margin "
-             f"{m['design_margin']:.3f}"
-             + (" (config model.design_margin)" if m.get("design_margin_source", "")
-                .startswith("config") else "")]
+    dp = m.get("design_point")
+    src = (" (config model.design_margin)" if m.get("design_margin_source", "")
+           .startswith("config") else "")
+    if dp:
+        lines = [f"{s['name']}: {Path(m['deck']).name}, design point (matched, M "
+                 f"{dp['mach']:g}): flutter {dp['velocity']:.5g} {unit} EAS at "
+                 f"{dp['frequency_hz']:.4g} Hz"
+                 + (f" ({dp['mechanism_class']})" if dp.get("mechanism_class") else "")
+                 + f", V_D {m['v_dive']:.4g}, margin {dp['margin']:.3f}; design margin "
+                 f"used {m['design_margin']:.3f}{src}",
+                 f"  detail: the deck's own lowest crossing over its table "
+                 f"{c['velocity']:.5g} {unit} at {c['frequency_hz']:.4g} Hz"]
+    else:
+        lines = [f"{s['name']}: {Path(m['deck']).name}, flutter {c['velocity']:.5g} {unit} "
+                 f"at {c['frequency_hz']:.4g} Hz, V_D {m['v_dive']:.4g}: design margin "
+                 f"{m['design_margin']:.3f}{src}"]
     vt = s["virtual_tests"]
     fs = vt["flutter_speed"]
     lines.append(f"virtual tests: {vt['n_runs']} runs, V_f/V_D mean {fs['mean_over_vd']:.4f}, "
