@@ -53,6 +53,7 @@ from flutterrisk.surrogates.artifact import (
     _store_sha,
     _subset,
     fit_model,
+    holdout_split,
     load_surrogate,
 )
 from flutterrisk.surrogates.data import from_store
@@ -79,10 +80,8 @@ def main() -> None:
     tr_all = from_store(a.train, v_max=v_max)
     te = from_store(a.holdout, v_max=v_max)
     vd = float(tr_all.attrs["v_dive"])
-    n = tr_all.X.shape[0]
-    n_hold = round(float(card["holdout"]) * n)
-    perm = np.random.default_rng(card["seed"]).permutation(n)
-    train = _subset(tr_all, np.sort(perm[n_hold:]))  # the surrogate's own training runs
+    tr_rows, _ = holdout_split(tr_all.X.shape[0], float(card["holdout"]), card["seed"])
+    train = _subset(tr_all, tr_rows)  # the surrogate's own training runs
     models: dict[str, Any] = {"shipped (min of hump-linear experts)": art.model}
     fit_s: dict[str, float] = {}
     for label, kind, opts in (

@@ -175,95 +175,24 @@ def _versions() -> dict[str, str | None]:
 
 # ----------------------------------------------------------------------------- stages
 def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> dict[str, Any]:
-    from flutterrisk.deck import DeckAnalysis
     from flutterrisk.flutter.plotting import plot_vg
-    from flutterrisk.io.nastran import read_deck
-    from flutterrisk.surrogates.data import file_sha256
-    from flutterrisk.virtual_tests.tail import apply_flutter_choice
+    from flutterrisk.virtual_tests.design_point import nominal_design
 
-    deck_path = cfg.path("model", "deck")
-    if not deck_path.is_file():
-        raise InputError(f"job config: model.deck {str(deck_path)!r}: deck not found")
-    side = _side_file(cfg)
-    deck_in = read_deck(deck_path)
-    side_doc = json.loads(side.read_text()) if side.is_file() else {}
-    # the side file's flutter card choice (flutterrisk init --fmethod)
-    apply_flutter_choice(deck_in, side_doc)
-    da = DeckAnalysis(deck_in)
-    sub = cfg["model"]["subcase"]
-    res = da.flutter(sub)
-    modes = da.modes(res.subcases[0].id if res.subcases else sub)
-    deck = da.deck
-    unit = str(res.units.get("velocity", "deck units"))
-    v_d = cfg["model"]["v_dive"]
-    v_d_source = "config model.v_dive"
-    if v_d is None:
-        if not side.is_file():
-            raise InputError(f"model.v_dive not given and the deck has no side file "
-                             f"{str(side)!r} stating v_dive")
-        v_d = side_doc.get("v_dive")
-        if v_d is None:
-            raise InputError(f"model.v_dive not given and {str(side)!r} has no v_dive")
-        v_d = float(v_d)
-        v_d_source = f"{side.name} v_dive"
-    pts = [p for sc in res.subcases for p in sc.flutter_points]
-    if not pts:
-        raise InputError(f"the nominal deck {deck_path.name} has no flutter point in its "
-                         "velocity range: no design margin to start from")
-    crit = min(pts, key=lambda p: p.velocity)
-    dp = _design_point(deck_path, side, v_d, res)
-    counts = {k: len(v) for k, v in deck.elements.items() if v}
-    counts.update({k: len(v) for k, v in deck.masses.items() if v})
-    sols = list(res.solutions)
-    plot_vg(sols, out / "vg_vf.png", title=f"{deck_path.name}: nominal V-g / V-f",
+    mc = cfg["model"]
+    nom, sols = nominal_design(cfg.path("model", "deck"), _side_file(cfg),
+                               subcase=mc["subcase"], v_dive=mc["v_dive"],
+                               design_margin=mc["design_margin"])
+    unit = str(nom.units.get("velocity", "deck units"))
+    crit = nom.critical
+    plot_vg(sols, out / "vg_vf.png", title=f"{Path(nom.deck).name}: nominal V-g / V-f",
             labels=[f"{s.method} M={s.mach:g}" for s in sols] if len(sols) > 1 else None,
             velocity_unit=unit)
     figs.append(Figure("vg_vf.png", "V-g / V-f of the nominal design",
-                       f"Damping and frequency of every branch versus speed ({unit}), "
-                       f"flutter at {crit.velocity:.4g} {unit}, {crit.frequency_hz:.4g} Hz "
-                       f"(mode {crit.mode}, {crit.mechanism}).", "model"))
-    return {
-        "deck": str(deck_path), "deck_sha256": file_sha256(deck_path),
-        "n_grids": len(deck.grids), "elements": dict(sorted(counts.items())),
-        "n_aero_boxes": int(getattr(da.mesh, "n_boxes", 0) or 0) or None,
-        "units": res.units,
-        "modes": [{"mode": i + 1, "frequency_hz": float(f),
-                   "generalized_mass": float(m)}
-                  for i, (f, m) in enumerate(zip(modes.frequencies_hz,
-                                                 modes.generalized_mass))],
-        "flutter": [p.to_dict() for p in sorted(pts, key=lambda p: p.velocity)],
-        "critical": crit.to_dict(),
-        "v_dive": v_d, "v_dive_source": v_d_source,
-        "panels": str(side),
-        # no damage zone (a deck without skins, flutterrisk init's default): the life
-        # stages simulate lives without damage
-        "damage_zone": bool(side_doc.get("damage_zone", True)),
-        # the design point (matched-point decks); the deck's own crossing is the fallback
-        "design_point": None if dp is None else dp.to_dict(),
-        "design_margin": (cfg["model"]["design_margin"] if cfg["model"]["design_margin"]
-                          is not None else crit.velocity / v_d if dp is None else dp.margin),
-        "design_margin_source": ("config model.design_margin"
-                                 if cfg["model"]["design_margin"] is not None
-                                 else "deck: lowest flutter crossing / V_D" if dp is None
-                                 else "design point: matched-point flutter / V_D"),
-    }
-
-
-def _design_point(deck: Path, side: Path, v_d: float, res: Any) -> Any:
-    """The nominal design at the matched point (a DesignPoint), None without one.
-
-    Only a deck whose flutter solutions are all PKNL on one Mach number can be a
-    matched-point deck; the others are told from the nominal solve, without building the
-    sampler's chain.
-    """
-    from flutterrisk.virtual_tests.design_point import design_point
-
-    sols = list(res.solutions)
-    if not side.is_file() or not sols or any(
-            not str(s.method).upper().startswith("PKNL") for s in sols) or len(
-            {float(s.mach) for s in sols}) != 1:
-        return None
-    return design_point(deck, side, v_d)
+                       f"Damping and frequency of every branch versus speed ({unit}) over the "
+                       f"deck's own table, lowest crossing at {crit['velocity']:.4g} {unit}, "
+                       f"{crit['frequency_hz']:.4g} Hz (mode {crit['mode']}, "
+                       f"{crit['mechanism']}).", "model"))
+    return nom.to_dict()
 
 
 def _side_file(cfg: JobConfig) -> Path:
@@ -357,13 +286,6 @@ def _stage_virtual_tests(cfg: JobConfig, model: dict[str, Any], out: Path, figs:
     return out_s, ds
 
 
-def _holdout_split(n: int, holdout: float, seed: int | None) -> np.ndarray:
-    """The held-out rows of :func:`flutterrisk.surrogates.artifact.train_surrogate`'s
-    split (checked against the card's metrics by the caller)."""
-    n_hold = round(holdout * n)
-    return np.sort(np.random.default_rng(seed).permutation(n)[:n_hold])
-
-
 def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: list[Figure],
                      regenerate: bool, prog: _Progress) -> dict[str, Any]:
     import warnings
@@ -417,8 +339,9 @@ def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: lis
         split_ok = False
         holdout_rows = "all runs (the artifact was trained on another store)"
     else:
-        held[_holdout_split(n_runs, float(card.get("holdout", sc["holdout"])),
-                            card.get("seed"))] = True
+        # the card's split (checked below against the card's metrics)
+        held[artifact.holdout_split(n_runs, float(card.get("holdout", sc["holdout"])),
+                                    card.get("seed"))[1]] = True
         # the split is train_surrogate's only if the card's metrics come out again
         m_held = _metrics_on(art.model, td, held)
         split_ok = (int(held.sum()) == int(card.get("n_holdout", -1))

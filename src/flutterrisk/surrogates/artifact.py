@@ -616,6 +616,21 @@ def make_model(kind: str, v_max: float | None, random_state: int | None,
     return expert.set_params(**upd)
 
 
+def holdout_split(n: int, holdout: float, seed: int | None, what: str = "run store"
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The training and held-out rows (sorted) of a surrogate's split: one permutation
+    of ``n`` rows by ``numpy.random.default_rng(seed)``, the first ``round(holdout n)``
+    held out. The one split of :func:`train_surrogate`, :func:`retrain_surrogate` and
+    of whoever recovers an artifact's held-out rows from its card (``holdout``, ``seed``).
+    """
+    n_hold = round(holdout * n)
+    if n_hold < 2 or n - n_hold < 2:
+        raise InputError(f"{what} has {n} usable runs: holdout = {holdout} leaves "
+                         f"{n - n_hold} to train and {n_hold} to validate (2 each at least)")
+    perm = np.random.default_rng(seed).permutation(n)
+    return np.sort(perm[n_hold:]), np.sort(perm[:n_hold])
+
+
 def _subset(td: TrainingData, rows: np.ndarray) -> TrainingData:
     def take(a: Any) -> Any:
         return None if a is None else a[rows]
@@ -668,16 +683,10 @@ def train_surrogate(runs: str | Path, out: str | Path, *, model: str = "min-of-e
     if not 0.0 < holdout < 1.0:
         raise InputError(f"holdout must be a fraction in (0, 1), got {holdout}")
     td = from_store(runs, v_max=v_max)
-    n = td.X.shape[0]
-    n_hold = round(holdout * n)
-    if n_hold < 2 or n - n_hold < 2:
-        raise InputError(f"run store has {n} usable runs: holdout = {holdout} leaves "
-                         f"{n - n_hold} to train and {n_hold} to validate (2 each at least)")
-    perm = np.random.default_rng(seed).permutation(n)
-    tr, te = np.sort(perm[n_hold:]), np.sort(perm[:n_hold])
+    tr, te = holdout_split(td.X.shape[0], holdout, seed, what="run store")
     train, test = _subset(td, tr), _subset(td, te)
     if not np.isfinite(test.y).any():
-        raise InputError(f"none of the {n_hold} held-out runs flutters below v_max: no "
+        raise InputError(f"none of the {te.size} held-out runs flutters below v_max: no "
                          "metric can be computed (more runs or a larger holdout)")
     est = fit_model(model, train, seed, opts)
     metrics = card_metrics(est, test)
@@ -894,16 +903,10 @@ def retrain_surrogate(name: str | Path, runs: list[str | Path], *,
         tds.append(td)
         where.append(src["path"])
     td = _concat(tds, where)
-    n = td.X.shape[0]
-    n_hold = round(holdout * n)
-    if n_hold < 2 or n - n_hold < 2:
-        raise InputError(f"the run stores have {n} usable runs: holdout = {holdout} leaves "
-                         f"{n - n_hold} to train and {n_hold} to validate (2 each at least)")
-    perm = np.random.default_rng(seed).permutation(n)
-    tr, te = np.sort(perm[n_hold:]), np.sort(perm[:n_hold])
+    tr, te = holdout_split(td.X.shape[0], holdout, seed, what="the run stores")
     train, test = _subset(td, tr), _subset(td, te)
     if not np.isfinite(test.y).any():
-        raise InputError(f"none of the {n_hold} held-out runs flutters below v_max")
+        raise InputError(f"none of the {te.size} held-out runs flutters below v_max")
     # cards written before the options existed: the estimator of that time
     opts = card.get("model_options") or {"expert": "gp", "reduction": "none"}
     est = fit_model(kind, train, seed, opts)
