@@ -152,13 +152,13 @@ def test_fixed_surrogate_is_not_retrained_by_regenerate(tmp_path: Path,
     it (the store's resampling is stubbed out: this test is about the surrogate)."""
     import shutil
 
-    from flutterrisk.job import run as job_run
+    from flutterrisk.virtual_tests import campaign
 
     art = tmp_path / "tail2"
     shutil.copytree(SURROGATE, art)
     before = {f.name: f.read_bytes() for f in art.iterdir()}
     called: list[Path] = []
-    monkeypatch.setattr(job_run, "_regenerate_store", lambda cfg, store, prog: called.append(
+    monkeypatch.setattr(campaign, "sample_store", lambda deck, store, **kw: called.append(
         store))
     raw = {"model": {"deck": str(ROOT / "models" / "tail" / "tail2.bdf"), "design_margin": 1.96},
            "virtual_tests": {"store": str(STORE)},

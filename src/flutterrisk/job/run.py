@@ -42,7 +42,6 @@ import datetime as _dt
 import json
 import math
 import platform
-import shutil
 import sys
 import time
 import zlib
@@ -203,210 +202,51 @@ def _side_file(cfg: JobConfig) -> Path:
     return Path(given) if given else side_file_for(cfg.path("model", "deck"))
 
 
-def _regenerate_store(cfg: JobConfig, store: Path, prog: _Progress) -> None:
-    from flutterrisk.virtual_tests.sample import sample_virtual_tests
-    from flutterrisk.virtual_tests.store import compact_store
-
-    vt = cfg["virtual_tests"]
-    parts = store.with_name(store.name + ".parts")
-    if parts.exists():
-        shutil.rmtree(parts)
-    sample_virtual_tests(cfg.path("model", "deck"), n=vt["n_runs"], damage=vt["damage"],
-                         out=parts, workers=vt["workers"], seed=vt["seed"],
-                         progress=prog.enabled, side_file=_side_file(cfg))
-    store.parent.mkdir(parents=True, exist_ok=True)
-    if store.is_dir():
-        shutil.rmtree(store)
-    compact_store(parts, store)
-    shutil.rmtree(parts)
-
-
 def _stage_virtual_tests(cfg: JobConfig, model: dict[str, Any], out: Path, figs: list[Figure],
                          regenerate: bool, prog: _Progress) -> tuple[dict[str, Any], Any]:
-    from flutterrisk.virtual_tests.sample import summarize
-    from flutterrisk.virtual_tests.store import load_store
+    from flutterrisk.virtual_tests.campaign import read_campaign, sample_store
+    from flutterrisk.virtual_tests.figures import flutter_speed_by_mechanism
 
+    vt = cfg["virtual_tests"]
     store = cfg.path("virtual_tests", "store")
-    made = False
-    if regenerate or not store.exists():
-        prog.say(f"  sampling {cfg['virtual_tests']['n_runs']} virtual tests into {store}")
-        _regenerate_store(cfg, store, prog)
-        made = True
-    ds = load_store(store)
-    sha = str(ds.attrs.get("deck_sha256", ""))
-    if sha != model["deck_sha256"]:
-        raise InputError(f"run store {str(store)!r} was made from another deck (deck_sha256 "
-                         f"{sha[:12]}..., model.deck has {model['deck_sha256'][:12]}...): "
-                         "run with --regenerate, or point virtual_tests.store at its store")
-    s = summarize(ds)
-    if s["flutter_speed"]["n"] < 10:
-        raise InputError(f"run store {str(store)!r} has {s['flutter_speed']['n']} runs with "
-                         "flutter below v_max: at least 10 are needed")
-    v = ds["flutter_speed"].values
-    cls = ds["mechanism_class"].values.astype(str)
-    ok = np.isfinite(v)
-    v_d = model["v_dive"]
-    plt = _plt()
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
-    x = v[ok] / v_d
-    bins = np.linspace(x.min(), x.max(), 30)
-    for c in sorted(set(cls[ok])):
-        xc = np.sort(v[ok & (cls == c)] / v_d)
-        a1.hist(xc, bins=bins, alpha=0.6, label=f"{c} ({xc.size})")
-        a2.step(xc, np.arange(1, xc.size + 1) / x.size, where="post", label=f"{c}")
-    xs = np.sort(x)
-    a2.step(xs, np.arange(1, xs.size + 1) / xs.size, where="post", color="k", label="all")
-    a2.axvline(model["design_margin"], color="r", ls="--", lw=0.8, label="nominal")
-    a1.axvline(model["design_margin"], color="r", ls="--", lw=0.8)
-    a1.set_xlabel("V_f / V_D")
-    a1.set_ylabel("runs")
-    a2.set_xlabel("V_f / V_D")
-    a2.set_ylabel("CDF (by mechanism: share of all runs)")
-    for a in (a1, a2):
-        a.grid(alpha=0.3)
-        a.legend(fontsize=8)
-    fig.suptitle(f"Virtual tests: {x.size} runs with flutter")
+    made = regenerate or not store.exists()
+    if made:
+        prog.say(f"  sampling {vt['n_runs']} virtual tests into {store}")
+        sample_store(cfg.path("model", "deck"), store, n_runs=vt["n_runs"],
+                     damage=vt["damage"], workers=vt["workers"], seed=vt["seed"],
+                     side_file=_side_file(cfg), progress=prog.enabled)
+    summ, ds = read_campaign(store, model["deck_sha256"], model["v_dive"], regenerated=made)
+    fig = flutter_speed_by_mechanism(ds, model["v_dive"], model["design_margin"])
     figs.append(Figure(_save(fig, out, "virtual_tests.png"),
                        "Flutter-speed histogram and CDF by mechanism",
                        "Virtual tests of the run store: flutter speed over V_D per mechanism "
                        "class; the dashed line is the nominal design.", "virtual_tests"))
-    stats = {k: {**st, "mean_over_vd": st["mean"] / v_d} for k, st in s["by_mechanism"].items()}
-    out_s = {
-        "store": str(store), "regenerated": made,
-        "attrs": {k: ds.attrs.get(k) for k in ("seed", "damage", "sampler_version",
-                                                "model_generator_version", "deck_sha256",
-                                                "flutterrisk_version", "n_requested")},
-        **{k: s[k] for k in ("n_runs", "n_ok", "n_no_flutter", "n_failed")},
-        "flutter_speed": {**s["flutter_speed"],
-                          "mean_over_vd": s["flutter_speed"]["mean"] / v_d},
-        "by_mechanism": stats,
-        "quantiles_over_vd": {f"q{int(q * 100):02d}": float(np.quantile(x, q))
-                              for q in (0.01, 0.05, 0.5, 0.95, 0.99)},
-    }
-    return out_s, ds
+    return summ.to_dict(), ds
 
 
 def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: list[Figure],
                      regenerate: bool, prog: _Progress) -> dict[str, Any]:
-    import warnings
-
-    from flutterrisk.reliability.airspeed import FLAPS_RETRACTED
-    from flutterrisk.reliability.distributions import Empirical
-    from flutterrisk.reliability.pof import pof_quadrature
-    from flutterrisk.surrogates import artifact
-    from flutterrisk.surrogates.data import file_sha256, from_store
+    from flutterrisk.surrogates.on_store import check_on_store
+    from flutterrisk.surrogates.plots import store_validation_figure
 
     sc = cfg["surrogate"]
     folder = cfg.path("surrogate", "artifact")
-    store = cfg.path("virtual_tests", "store")
-    made = False
     if not sc["regenerate"] and not folder.exists():
         raise InputError(f"surrogate.artifact {str(folder)!r} not found (surrogate.regenerate "
                          "= false: a fixed artifact the job does not train)")
-    if sc["regenerate"] and (regenerate or not folder.exists()):
-        prog.say(f"  training a {sc['model']} surrogate into {folder}")
-        artifact.train_surrogate(store, folder, model=sc["model"], holdout=sc["holdout"],
-                                 seed=sc["seed"])
-        made = True
-    elif regenerate:
+    train = ({"model": sc["model"], "holdout": sc["holdout"], "seed": sc["seed"]}
+             if sc["regenerate"] and (regenerate or not folder.exists()) else None)
+    if train is None and regenerate:
         prog.say(f"  surrogate.regenerate = false: {folder} is read, not retrained")
-    art = artifact.load_surrogate(folder)
-    card = art.card
-    if card.get("deck_sha256") != model["deck_sha256"]:
-        raise InputError(f"surrogate {str(folder)!r} was trained on another deck: run with "
-                         "--regenerate, or point surrogate.artifact at its artifact")
-    td = from_store(store)
-    artifact.check_features(card, td.feature_names)
-    n_tr, n_f = int(card.get("n_train") or 0), len(td.feature_names)
-    # 10 runs per input: the rule of thumb for a GP of a computer experiment (Loeppky,
-    # Sacks & Welch 2009, Technometrics 51(4)); below it the fit is trained on what
-    # there is and the report says so
-    few = (f"trained on {n_tr} runs for {n_f} features, fewer than the 10 per feature a "
-           f"GP wants ({10 * n_f}): its metrics and POF are indicative; raise "
-           "virtual_tests.n_runs and rerun with --regenerate") if n_tr < 10 * n_f else None
-    if few:
-        prog.say(f"  surrogate: {few}")
-    # trained on this very store? (single-file stores; a folder store is not hashed here)
-    same_store = (file_sha256(store) == card.get("training_store_sha256")
-                  if store.is_file() else None)
-    if card.get("v_max") is not None and td.v_max is None:
-        td.v_max = float(card["v_max"])
-    n_runs = td.X.shape[0]
-    held = np.zeros(n_runs, dtype=bool)
-    if same_store is False:
-        # an artifact trained on another store: every run of this one is held out
-        held[:] = True
-        split_ok = False
-        holdout_rows = "all runs (the artifact was trained on another store)"
-    else:
-        # the card's split (checked below against the card's metrics)
-        held[artifact.holdout_split(n_runs, float(card.get("holdout", sc["holdout"])),
-                                    card.get("seed"))[1]] = True
-        # the split is train_surrogate's only if the card's metrics come out again
-        m_held = _metrics_on(art.model, td, held)
-        split_ok = (int(held.sum()) == int(card.get("n_holdout", -1))
-                    and _close(m_held.get("ks_distance"), card["metrics"].get("ks_distance")))
-        holdout_rows = ("the card's held-out rows" if split_ok
-                        else "none (the card's split was not recovered)")
-    store_metrics = (artifact.card_metrics(art.model, td) if same_store is False
-                     else None)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        mean, sd = art.model.predictive_mean_std(td.X) if hasattr(
-            art.model, "predictive_mean_std") else art.model.predict(td.X, return_std=True)
-        pop = art.model.predictive_distribution(td.X)
-    v_d = model["v_dive"]
-    y = td.y
-    fin = np.isfinite(y)
-    cls = np.asarray(td.mechanism).astype(str)
-    plt = _plt()
-    fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(14, 4.2))
-    ok = fin & np.isfinite(mean) & np.isfinite(sd)
-    if split_ok:
-        groups = [(~held, "training runs", "."), (held, "held-out runs", "o")]
-    elif same_store is False:
-        groups = [(held, "held-out runs (independent store)", "o")]
-    else:
-        groups = [(np.ones(n_runs, dtype=bool), "all runs", "o")]
-    for mask, lab, mk in groups:
-        for c in sorted(set(cls[mask & ok])):
-            mm = mask & ok & (cls == c)
-            a1.errorbar(y[mm] / v_d, mean[mm] / v_d, yerr=2 * sd[mm] / v_d, fmt=mk, ms=4,
-                        alpha=0.6, label=f"{lab}: {c} ({int(mm.sum())})", elinewidth=0.5)
-    lo, hi = np.nanmin(y[fin]) / v_d, np.nanmax(y[fin]) / v_d
-    a1.plot([lo, hi], [lo, hi], "k--", lw=0.8)
-    a1.set_xlabel("direct solve V_f / V_D")
-    a1.set_ylabel("surrogate mean +- 2 sd, / V_D")
-    a1.legend(fontsize=7)
-    a1.grid(alpha=0.3)
-    ys = np.sort(y[fin]) / v_d
-    grid = np.linspace(ys[0] - 0.02, ys[-1] + 0.02, 400)
-    # density: the direct solves' histogram by mechanism (stacked, as a share of all
-    # runs) against the surrogate population's density, where the two modes show
-    bins = np.linspace(grid[0], grid[-1], 36)
-    names = sorted(set(cls[fin]))
-    a2.hist([y[fin & (cls == c)] / v_d for c in names], bins=bins, stacked=True,
-            weights=[np.full(int((fin & (cls == c)).sum()), 1.0 / (ys.size * np.diff(bins)[0]))
-                     for c in names], alpha=0.6, label=[f"direct: {c}" for c in names])
-    a2.plot(grid, v_d * np.asarray(pop.pdf(grid * v_d)), "r-",
-            label="surrogate population density")
-    a2.set_xlabel("V_f / V_D")
-    a2.set_ylabel("density (per unit V_f / V_D)")
-    a2.legend(fontsize=7)
-    a2.grid(alpha=0.3)
-    a3.step(ys, np.arange(1, ys.size + 1) / ys.size, where="post", color="k",
-            label="direct solves")
-    a3.plot(grid, pop.cdf(grid * v_d), "r-", label="surrogate predictive population")
-    a3.set_xlabel("V_f / V_D")
-    a3.set_ylabel("CDF")
-    a3.legend(fontsize=8)
-    a3.grid(alpha=0.3)
-    fig.suptitle(f"Surrogate {card['estimator']['class'].rsplit('.', 1)[-1]} on "
-                 f"{td.X.shape[0]} runs")
-    which = ("(training and held-out runs of the card's split). " if split_ok else
+    res, plot = check_on_store(folder, cfg.path("virtual_tests", "store"),
+                               deck_sha256=model["deck_sha256"], v_dive=model["v_dive"],
+                               design_margin=model["design_margin"], train=train,
+                               holdout=sc["holdout"], say=prog.say)
+    which = ("(training and held-out runs of the card's split). " if plot["split_ok"] else
              "(every run is held out: the artifact was trained on another store). "
-             if same_store is False else "(all runs; the card's split was not recovered). ")
-    figs.append(Figure(_save(fig, out, "surrogate_validation.png"),
+             if plot["same_store"] is False else
+             "(all runs; the card's split was not recovered). ")
+    figs.append(Figure(_save(store_validation_figure(**plot), out, "surrogate_validation.png"),
                        "Surrogate validation",
                        "Left: surrogate predictive mean (+- 2 sd) against the direct solves, "
                        "by the direct solve's critical mechanism " + which
@@ -414,47 +254,7 @@ def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: lis
                        "mechanism) against the density of the surrogate's predictive "
                        "population over the runs' features. Right: the same population's "
                        "CDF against the runs' empirical CDF.", "surrogate"))
-    m_d = model["design_margin"]
-    x_direct = Empirical(y[fin] / np.mean(y[fin]), smooth="kde")
-    nominal = float(np.mean(y[fin]))
-    with warnings.catch_warnings():  # out-of-domain runs: counted in the card's metrics
-        warnings.simplefilter("ignore")
-        scaled = art.model.predictive_distribution(td.X, scale=nominal)
-    pof_direct = pof_quadrature(x_direct, FLAPS_RETRACTED, m_d)
-    pof_sur = pof_quadrature(scaled, FLAPS_RETRACTED, m_d)
-    return {
-        "artifact": str(folder), "retrained": made, "too_few_runs": few,
-        "estimator": card["estimator"].get("class"), "n_train": card.get("n_train"),
-        "n_holdout": card.get("n_holdout"), "card_metrics": card["metrics"],
-        "holdout_split_recovered": bool(split_ok),
-        "trained_on_this_store": same_store,
-        "held_out_rows": holdout_rows,
-        "store_metrics": store_metrics,
-        "model_sha256": card.get("model_sha256"),
-        "pof_at_design_margin": {
-            "margin": m_d,
-            "direct_runs_kde": pof_direct.to_dict(),
-            "surrogate_population": pof_sur.to_dict(),
-        },
-    }
-
-
-def _close(a: Any, b: Any) -> bool:
-    try:
-        return abs(float(a) - float(b)) <= 1e-9 * max(1.0, abs(float(b)))
-    except (TypeError, ValueError):
-        return False
-
-
-def _metrics_on(model: Any, td: Any, rows: np.ndarray) -> dict[str, Any]:
-    import warnings
-
-    from flutterrisk.surrogates.metrics import validation_metrics
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return dict(validation_metrics(model, td.X[rows], td.y[rows], td.mechanism[rows],
-                                       td.v_max))
+    return res.to_dict()
 
 
 def _fleet_case(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],

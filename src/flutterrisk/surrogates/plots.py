@@ -37,7 +37,8 @@ from flutterrisk.errors import InputError
 from flutterrisk.jsonio import check_writable
 from flutterrisk.surrogates.metrics import ks_distance, pof_against_margin, q2
 
-__all__ = ["FIGURES", "check_plot_dir", "plot_validation", "validation_plots"]
+__all__ = ["FIGURES", "check_plot_dir", "plot_validation", "store_validation_figure",
+           "validation_plots"]
 
 #: figure key -> file name written into the plot directory
 FIGURES = {"parity": "validation_parity.png", "population": "validation_population.png",
@@ -370,3 +371,86 @@ def plot_validation(name: Any, runs: Any, out_dir: str | Path, *,
     td = validation_data(art, runs)
     return validation_plots(art.model, td, out_dir,
                             title=art.path.name if title is None else title)
+
+
+def store_validation_figure(model: Any, data: Any, held: NDArray[np.bool_], split_ok: bool,
+                            same_store: bool | None, population: Any, v_dive: float,
+                            name: str) -> Any:
+    """The main job's surrogate figure: parity, density and CDF on a run store.
+
+    Parameters
+    ----------
+    model : estimator
+        The surrogate (``predictive_mean_std`` or ``predict(return_std=True)``).
+    data : TrainingData
+        The run store's features and flutter speeds [store velocity unit].
+    held : bool array (n_runs,)
+        Held-out runs.
+    split_ok : bool
+        Whether ``held`` is the card's own split (training runs then drawn apart).
+    same_store : bool or None
+        Whether the artifact was trained on this store.
+    population : FlutterSpeedDistribution
+        The surrogate's predictive population over the runs' features [store unit].
+    v_dive : float
+        Dive speed [store velocity unit].
+    name : str
+        The estimator's name (title).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    plt = _plt()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        mean, sd_or_none = _mean_sd(model, data.X)
+    sd = np.zeros_like(mean) if sd_or_none is None else sd_or_none
+    y = data.y
+    n_runs = y.size
+    fin = np.isfinite(y)
+    cls = np.asarray(data.mechanism).astype(str)
+    fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(14, 4.2))
+    ok = fin & np.isfinite(mean) & np.isfinite(sd)
+    if split_ok:
+        groups = [(~held, "training runs", "."), (held, "held-out runs", "o")]
+    elif same_store is False:
+        groups = [(held, "held-out runs (independent store)", "o")]
+    else:
+        groups = [(np.ones(n_runs, dtype=bool), "all runs", "o")]
+    for mask, lab, mk in groups:
+        for c in sorted(set(cls[mask & ok])):
+            mm = mask & ok & (cls == c)
+            a1.errorbar(y[mm] / v_dive, mean[mm] / v_dive, yerr=2 * sd[mm] / v_dive, fmt=mk,
+                        ms=4, alpha=0.6, label=f"{lab}: {c} ({int(mm.sum())})",
+                        elinewidth=0.5)
+    lo, hi = np.nanmin(y[fin]) / v_dive, np.nanmax(y[fin]) / v_dive
+    a1.plot([lo, hi], [lo, hi], "k--", lw=0.8)
+    a1.set_xlabel("direct solve V_f / V_D")
+    a1.set_ylabel("surrogate mean +- 2 sd, / V_D")
+    a1.legend(fontsize=7)
+    a1.grid(alpha=0.3)
+    ys = np.sort(y[fin]) / v_dive
+    grid = np.linspace(ys[0] - 0.02, ys[-1] + 0.02, 400)
+    # density: the direct solves' histogram by mechanism (stacked, as a share of all
+    # runs) against the surrogate population's density, where the two modes show
+    bins = np.linspace(grid[0], grid[-1], 36)
+    names = sorted(set(cls[fin]))
+    a2.hist([y[fin & (cls == c)] / v_dive for c in names], bins=bins, stacked=True,
+            weights=[np.full(int((fin & (cls == c)).sum()), 1.0 / (ys.size * np.diff(bins)[0]))
+                     for c in names], alpha=0.6, label=[f"direct: {c}" for c in names])
+    a2.plot(grid, v_dive * np.asarray(population.pdf(grid * v_dive)), "r-",
+            label="surrogate population density")
+    a2.set_xlabel("V_f / V_D")
+    a2.set_ylabel("density (per unit V_f / V_D)")
+    a2.legend(fontsize=7)
+    a2.grid(alpha=0.3)
+    a3.step(ys, np.arange(1, ys.size + 1) / ys.size, where="post", color="k",
+            label="direct solves")
+    a3.plot(grid, population.cdf(grid * v_dive), "r-", label="surrogate predictive population")
+    a3.set_xlabel("V_f / V_D")
+    a3.set_ylabel("CDF")
+    a3.legend(fontsize=8)
+    a3.grid(alpha=0.3)
+    fig.suptitle(f"Surrogate {name} on {n_runs} runs")
+    return fig
