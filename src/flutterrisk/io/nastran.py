@@ -115,7 +115,7 @@ __all__ = [
 STRUCTURAL_CARDS = frozenset(
     """GRID GRDSET CORD1R CORD1C CORD1S CORD2R CORD2C CORD2S CBAR PBAR PBARL CBEAM PBEAM CROD PROD
     CONROD CELAS1 CELAS2 PELAS CBUSH PBUSH CONM1 CONM2 CMASS1 CMASS2 PMASS CQUAD4 CTRIA3 PSHELL
-    PCOMP
+    PCOMP PCOMPG
     CSHEAR PSHEAR MAT1 MAT2 MAT8 RBE1 RBE2 RBAR RBE3 MPC MPCADD SPC SPC1 SPCADD ASET ASET1 OMIT
     OMIT1 EIGRL EIGR PARAM NSM NSM1 NSML NSML1 NSMADD DMIG""".split()
 )
@@ -814,17 +814,17 @@ def _read_properties_materials(model: Any, deck: NastranDeck) -> None:
                         f"{getattr(p, fname)!r} are not supported (leave blank or 0)",
                         "PSHEAR", pid, fname.upper())
             obj = PShear(pid, int(p.mid), _f(p.t), _f(p.nsm))
-        elif name == "PCOMP":
+        elif name in ("PCOMP", "PCOMPG"):  # PCOMPG: global ply IDs are not needed here
             lam = str(p.lam or "").upper()
             if lam not in ("", "SYM"):
                 raise UnsupportedCardError(f"LAM = {lam!r} is not supported (blank or SYM)",
-                                           "PCOMP", pid, "LAM")
+                                           name, pid, "LAM")
             plies = [(int(mid), _f(t), _f(th)) for mid, t, th in
                      zip(p.mids, p.thicknesses, p.thetas, strict=False)]
             if lam == "SYM":
                 plies = plies + plies[::-1]
             if not plies or any(t <= 0 for _, t, _ in plies):
-                raise DeckError("every ply needs a thickness T > 0", "PCOMP", pid, "Ti")
+                raise DeckError("every ply needs a thickness T > 0", name, pid, "Ti")
             total = sum(t for _, t, _ in plies)
             z0 = -0.5 * total if p.z0 is None else float(p.z0)
             obj = PComp(pid, tuple(plies), z0, _f(p.nsm), lam)

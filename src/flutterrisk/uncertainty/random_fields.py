@@ -80,7 +80,25 @@ KIND_PROPERTIES: dict[str, tuple[str, ...]] = {
     "rod": ("area", "e"),
     "conm2": ("mass",),
     "pbush": ("k",),
+    "laminate": ("t", "e1", "e2", "g12"),  # per ply: see panel_properties
 }
+
+#: per-ply properties of a ``laminate`` panel (PCOMP/PCOMPG over MAT8 plies): the ply
+#: thickness and its MAT8 E1, E2, G12
+PLY_PROPERTIES: tuple[str, ...] = KIND_PROPERTIES["laminate"]
+
+
+def panel_properties(kind: str, plies: int = 0) -> tuple[str, ...]:
+    """Properties a panel varies: ``KIND_PROPERTIES[kind]``, or for a ``laminate`` of
+    ``plies`` plies ``ply1.t, ply1.e1, ..., ply<n>.g12`` (every ply its own field)."""
+    if kind == "laminate":
+        return tuple(f"ply{k}.{q}" for k in range(1, int(plies) + 1) for q in PLY_PROPERTIES)
+    return KIND_PROPERTIES[kind]
+
+
+def base_property(prop: str) -> str:
+    """``ply3.e1`` -> ``e1`` (the key of the per-kind table); other names unchanged."""
+    return prop.rsplit(".", 1)[-1]
 
 
 @dataclass(frozen=True)
@@ -142,17 +160,26 @@ def default_specs(length_unit_m: float = 1.0) -> dict[str, dict[str, PropertySpe
         "rod": {"area": PropertySpec(0.02), "e": PropertySpec(0.02)},
         "conm2": {"mass": PropertySpec(0.0, 0.02, None, named_elements=True)},
         "pbush": {"k": PropertySpec(0.0, 0.02, None, named_elements=True)},
+        # every ply of a PCOMP as a shell of METHOD.md's table (our assumption: the table
+        # is for the laminate; plies scattering independently give the laminate a COV
+        # about 1/sqrt(n_plies) of it)
+        "laminate": {"t": PropertySpec(0.03, 0.01, r10), "e1": g, "e2": g, "g12": g},
     }
 
 
 @dataclass(frozen=True)
 class Panel:
-    """A separately manufactured group of elements (or of cards for ``pbush``)."""
+    """A separately manufactured group of elements (or of cards for ``pbush``).
+
+    ``plies``: number of plies of a ``laminate`` panel (its PCOMPs, SYM expanded; every
+    element of the panel must have that many), 0 for the other kinds.
+    """
 
     name: str
     kind: str
     elements: np.ndarray
     centroids: np.ndarray
+    plies: int = 0
 
     def __post_init__(self) -> None:
         if self.kind not in KIND_PROPERTIES:
@@ -170,8 +197,20 @@ class Panel:
             raise InputError(
                 f"panel {self.name!r}: centroids shape {c.shape}, expected ({el.size}, 3)"
             )
+        if self.kind == "laminate" and (int(self.plies) != self.plies or self.plies < 1):
+            raise InputError(f"panel {self.name!r}: a laminate panel needs 'plies' >= 1 (the "
+                             f"plies of its PCOMP), got {self.plies!r}")
+        if self.kind != "laminate" and self.plies:
+            raise InputError(f"panel {self.name!r}: 'plies' is for laminate panels only "
+                             f"(kind {self.kind!r})")
         object.__setattr__(self, "elements", el)
         object.__setattr__(self, "centroids", c)
+        object.__setattr__(self, "plies", int(self.plies))
+
+    @property
+    def properties(self) -> tuple[str, ...]:
+        """The properties this panel varies (:func:`panel_properties`)."""
+        return panel_properties(self.kind, self.plies)
 
 
 def load_panels(path: str | Path) -> tuple[list[Panel], dict]:
@@ -193,10 +232,18 @@ def load_panels(path: str | Path) -> tuple[list[Panel], dict]:
     if "panels" not in data or not isinstance(data["panels"], dict):
         raise InputError(f"panel side file {str(p)!r} has no 'panels' table")
     panels = [
-        Panel(name, d["kind"], np.asarray(d["elements"]), np.asarray(d.get("centroids", [])))
+        Panel(name, d["kind"], np.asarray(d["elements"]), np.asarray(d.get("centroids", [])),
+              _plies(name, d))
         for name, d in data["panels"].items()
     ]
     return panels, data
+
+
+def _plies(name: str, d: Mapping) -> int:
+    v = d.get("plies", 0)
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise InputError(f"side file: panels.{name}.plies must be an integer, got {v!r}")
+    return v
 
 
 def _spec_from(where: str, d: object, base: PropertySpec | None) -> PropertySpec:
@@ -265,12 +312,15 @@ def specs_from_side(side: Mapping, length_unit_m: float = 1.0
         kind = p.get("kind")
         if not isinstance(cov, Mapping):
             raise InputError(f"side file: panels.{name}.cov must be a table, got {cov!r}")
+        known = list(KIND_PROPERTIES.get(kind, ()))
+        if kind == "laminate":  # a ply's own entry, or one for every ply
+            known += list(panel_properties(kind, _plies(name, p)))
         for prop, d in cov.items():
-            if prop not in KIND_PROPERTIES.get(kind, ()):
+            if prop not in known:
                 raise InputError(f"side file: panels.{name}.cov.{prop}: unknown property of "
-                                 f"a {kind} panel; known {list(KIND_PROPERTIES.get(kind, ()))}")
+                                 f"a {kind} panel; known {known}")
             per.setdefault(name, {})[prop] = _spec_from(
-                f"panels.{name}.cov.{prop}", d, specs.get(kind, {}).get(prop))
+                f"panels.{name}.cov.{prop}", d, specs.get(kind, {}).get(base_property(prop)))
     return specs, per
 
 
@@ -363,14 +413,17 @@ class RandomFieldModel:
         for p in self.panels:
             kind_specs = base.get(p.kind, {})
             pover = over.get(p.name, {})
-            bad = sorted(set(pover) - set(KIND_PROPERTIES[p.kind]))
+            known = set(p.properties) | set(KIND_PROPERTIES[p.kind])
+            bad = sorted(set(pover) - known)
             if bad:
                 raise InputError(
                     f"panel {p.name!r} ({p.kind}): unknown properties {bad}; "
-                    f"known: {list(KIND_PROPERTIES[p.kind])}"
+                    f"known: {list(p.properties)}"
                 )
-            for prop in KIND_PROPERTIES[p.kind]:
-                spec = pover.get(prop, kind_specs.get(prop))
+            for prop in p.properties:
+                # a laminate ply: its own entry, else the panel's for every ply, else kind's
+                bprop = base_property(prop)
+                spec = pover.get(prop, pover.get(bprop, kind_specs.get(bprop)))
                 if spec is None or (spec.panel_cov == 0 and spec.element_cov == 0):
                     continue
                 blk, nf, nr = self._make_block(p, prop, spec, nf, nr)
@@ -548,12 +601,15 @@ def subset_panels(panels: Iterable[Panel], names: Iterable[str]) -> list[Panel]:
 
 
 __all__ = [
+    "PLY_PROPERTIES",
     "FieldSample",
     "Panel",
     "PropertySpec",
     "RandomFieldModel",
+    "base_property",
     "default_specs",
     "exponential_correlation",
     "load_panels",
+    "panel_properties",
     "subset_panels",
 ]

@@ -19,6 +19,12 @@ bar        ``area`` -> PBAR A, I1, I2, I12, J (thin-walled cap: section properti
 rod        ``area`` -> PROD A and J; ``e`` -> MAT1 E and G.
 conm2      ``mass`` -> CONM2 M and its inertias.
 pbush      ``k`` -> PBUSH K1..K6 (the ``elements`` of a pbush panel are PIDs).
+laminate   ``ply<k>.t`` -> PCOMP/PCOMPG thickness of ply k (SYM expanded, bottom
+           first); ``ply<k>.e1``, ``.e2``, ``.g12`` -> E1, E2, G12 (and G1Z, G2Z when
+           given) of ply k's MAT8. The laminate ABD is rebuilt from the plies
+           (:func:`flutterrisk.structures.fe.laminate.laminate_section`). A centred
+           laminate (Z0 = -T/2, NASTRAN's default) stays centred when its plies change
+           thickness; an explicit other Z0 (the tool-side surface) is kept.
 =========  ====================================================================
 
 Damage multiplies the damaged element's MAT8 E1, E2, G12 by
@@ -144,6 +150,20 @@ class _Builder:
                 upd[name] = v * f
         self.props[pid] = dataclasses.replace(p, **upd)
 
+    def scale_ply(self, pid: int, k: int, f: float, eid: int) -> None:
+        """Ply ``k`` (0-based) of a PCOMP thicker by ``f`` (Z0 rule: module docstring)."""
+        if not self._check(self._pfac, (pid, f"ply{k + 1}.t"), f, "PCOMP", eid):
+            return
+        p = self.prop(pid)
+        plies = list(p.plies)
+        t_old = float(sum(t for _, t, _ in plies))
+        mid, t, th = plies[k]
+        plies[k] = (mid, t * f, th)
+        t_new = float(sum(t for _, t, _ in plies))
+        centred = abs(p.z0 + 0.5 * t_old) <= 1e-9 * t_old
+        self.props[pid] = dataclasses.replace(
+            p, plies=tuple(plies), z0=-0.5 * t_new if centred else p.z0)
+
     def scale_mat(self, mid: int | None, what: str, f: float, fields: tuple[str, ...],
                   eid: int) -> None:
         if mid is None:
@@ -159,6 +179,8 @@ class _Builder:
 
 
 def _shell_mids(p: Any) -> set[int]:
+    if type(p).__name__ == "PComp":
+        return {int(m) for m, _, _ in p.plies}
     return {m for m in (getattr(p, "mid1", None), getattr(p, "mid2", None)) if m}
 
 
@@ -215,6 +237,22 @@ def _shell_area(deck: Any, el: Any) -> float:
 
 
 _SHELL_MAT = {"g11": ("e1",), "g22": ("e2",), "g12": ("g12", "g1z", "g2z")}
+_PLY_MAT = {"e1": ("e1",), "e2": ("e2",), "g12": ("g12", "g1z", "g2z")}
+
+
+def _laminate_ply(b: _Builder, prop: str, el: Any, eid: int) -> tuple[Any, int, str]:
+    """The PCOMP of a laminate element, ply index (0-based) and base property."""
+    p = b.prop(el.pid)
+    if type(p).__name__ != "PComp":
+        raise DeckError(f"element {eid} of a laminate panel has a {type(p).__name__.upper()}, "
+                        "not a PCOMP/PCOMPG", card="property", card_id=int(el.pid))
+    ply, _, base = prop.partition(".")
+    k = int(ply[3:]) - 1
+    if not 0 <= k < len(p.plies):
+        raise DeckError(f"laminate panel property {prop}: element {eid}'s PCOMP has "
+                        f"{len(p.plies)} plies (SYM expanded)", card="PCOMP",
+                        card_id=int(el.pid))
+    return p, k, base
 
 
 def _apply_factors(b: _Builder, kind: str, prop: str, elements: np.ndarray,
@@ -245,6 +283,19 @@ def _apply_factors(b: _Builder, kind: str, prop: str, elements: np.ndarray,
                 mids = {p.mid} if hasattr(p, "mid") else _shell_mids(p)
                 for mid in mids:
                     b.scale_mat(mid, prop, f, ("e", "g"), eid)
+        elif kind == "laminate":
+            p, k, base = _laminate_ply(b, prop, el, int(eid))
+            if base == "t":
+                b.scale_ply(el.pid, k, f, int(eid))
+            else:
+                mid = int(p.plies[k][0])
+                if type(b.mat(mid)).__name__ != "Mat8":
+                    raise DeckError(f"ply {k + 1} of element {eid}: material {mid} is "
+                                    f"{type(b.mat(mid)).__name__.upper()}; ply E1, E2, G12 "
+                                    "scatter needs MAT8", card="PCOMP", card_id=int(el.pid))
+                # keyed by the base property: two plies sharing one MAT8 with different
+                # factors are refused (split_shared_cards gives each ply its own)
+                b.scale_mat(mid, base, f, _PLY_MAT[base], int(eid))
         elif kind in ("bar", "rod"):
             card = "PBAR" if kind == "bar" else "PROD"
             if prop == "area":
@@ -260,6 +311,15 @@ def _apply_factors(b: _Builder, kind: str, prop: str, elements: np.ndarray,
 _MID_FIELDS = ("mid", "mid1", "mid2", "mid3", "mid4")
 
 
+def property_mids(prop: Any) -> list[int]:
+    """Material IDs a property card uses (PCOMP: its plies')."""
+    if prop is None:
+        return []
+    if type(prop).__name__ == "PComp":
+        return [int(m) for m, _, _ in prop.plies]
+    return [int(m) for f in _MID_FIELDS if (m := getattr(prop, f, None))]
+
+
 def split_shared_cards(deck: Any, elements: Any) -> dict[str, int]:
     """Give every listed element its own property and material cards, in memory.
 
@@ -271,7 +331,9 @@ def split_shared_cards(deck: Any, elements: Any) -> dict[str, int]:
     Copies are identical, so the nominal structure (mass and stiffness matrices, modes,
     flutter) is unchanged; the deck file is not touched. Elements outside ``elements``
     keep the original cards, which the variants therefore never scale. NSM/NSML cards
-    that select a split property by PID select its copies too.
+    that select a split property by PID select its copies too. A PCOMP/PCOMPG of a
+    listed element gets a MAT8 copy for every ply whose material another ply or
+    property uses (ply-level scatter: every ply its own material).
 
     Parameters
     ----------
@@ -288,8 +350,7 @@ def split_shared_cards(deck: Any, elements: Any) -> dict[str, int]:
     Raises
     ------
     DeckError
-        A listed element is not in the deck, or its property is a PCOMP (ply-level
-        scatter is not supported: the card is refused rather than varied wrongly).
+        A listed element is not in the deck, or its property is missing.
     """
     where: dict[int, str] = {}
     for name, table in deck.elements.items():
@@ -298,7 +359,7 @@ def split_shared_cards(deck: Any, elements: Any) -> dict[str, int]:
     wanted = [int(e) for e in elements]
     wanted_set = set(wanted)
     owner_p: dict[int, int] = {}  # pid -> the element that keeps it
-    owner_m: dict[int, int] = {}  # mid -> the property that keeps it
+    owner_m: dict[int, Any] = {}  # mid -> the property (or (PCOMP, ply)) that keeps it
     # elements left out of the panels claim their cards first: they must stay nominal
     others = [(n, e) for n, t in deck.elements.items() for e in t if int(e) not in wanted_set]
     for name, eid in others:
@@ -306,10 +367,8 @@ def split_shared_cards(deck: Any, elements: Any) -> dict[str, int]:
         if pid is not None:
             owner_p.setdefault(int(pid), int(eid))
     for pid in sorted(owner_p):
-        for f in _MID_FIELDS:
-            mid = getattr(deck.properties.get(pid), f, None)
-            if mid:
-                owner_m.setdefault(int(mid), pid)
+        for m0 in property_mids(deck.properties.get(pid)):
+            owner_m.setdefault(m0, pid)
     next_pid = max(deck.properties, default=0) + 1
     next_mid = max(deck.materials, default=0) + 1
     added = {"properties": 0, "materials": 0}
@@ -324,10 +383,6 @@ def split_shared_cards(deck: Any, elements: Any) -> dict[str, int]:
         prop = deck.properties.get(pid)
         if prop is None:
             raise DeckError("property not found", card="property", card_id=pid)
-        if type(prop).__name__ == "PComp":
-            raise DeckError("PCOMP properties cannot be scattered yet (ply-level scatter "
-                            "is not implemented); leave its elements out of the panels",
-                            card="PCOMP", card_id=pid)
         if owner_p.setdefault(pid, eid) != eid:
             prop = dataclasses.replace(prop, pid=next_pid)
             deck.properties[next_pid] = prop
@@ -336,6 +391,19 @@ def split_shared_cards(deck: Any, elements: Any) -> dict[str, int]:
             pid = next_pid
             next_pid += 1
             added["properties"] += 1
+        if type(prop).__name__ == "PComp":
+            plies = list(prop.plies)
+            for k, (pmid, t, th) in enumerate(plies):
+                if owner_m.setdefault(int(pmid), (pid, k)) != (pid, k):
+                    deck.materials[next_mid] = dataclasses.replace(deck.materials[pmid],
+                                                                   mid=next_mid)
+                    plies[k] = (next_mid, t, th)
+                    owner_m[next_mid] = (pid, k)  # a later copy of this card copies it
+                    next_mid += 1
+                    added["materials"] += 1
+            if plies != list(prop.plies):
+                deck.properties[pid] = dataclasses.replace(prop, plies=tuple(plies))
+            continue
         upd: dict[str, int] = {}
         copies: dict[int, int] = {}
         for f in _MID_FIELDS:
@@ -349,6 +417,7 @@ def split_shared_cards(deck: Any, elements: Any) -> dict[str, int]:
                 deck.materials[next_mid] = dataclasses.replace(deck.materials[mid],
                                                                mid=next_mid)
                 copies[mid] = upd[f] = next_mid
+                owner_m[next_mid] = pid  # a later copy of this card copies it again
                 next_mid += 1
                 added["materials"] += 1
         if upd:

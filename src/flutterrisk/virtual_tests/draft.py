@@ -9,8 +9,9 @@ package did not write, :func:`draft_job` drafts it from the deck:
   elements that use it, plus one panel of all the CONM2 masses. A PSHELL over MAT8 is a
   ``shell`` panel (thickness, E1, E2, G12), a PSHELL over MAT1 or MAT2 a ``shear``
   panel (thickness and the one modulus E, G: an isotropic shell has no E1/E2 to tell
-  apart). PCOMP, PELAS, PMASS, CELAS2, CONROD, CMASS1/2 and CONM1 are left out (listed
-  as not varied).
+  apart). A PCOMP/PCOMPG over MAT8 plies is a ``laminate`` panel (every ply's
+  thickness, E1, E2, G12: the ABD is rebuilt from the plies). PELAS, PMASS, CELAS2,
+  CONROD, CMASS1/2, CONM1 and PCOMPs with MAT1 plies are left out (listed as not varied).
   Random-field inputs are METHOD.md sec. 6's table
   (:func:`~flutterrisk.uncertainty.random_fields.default_specs`), correlation radii
   converted to the deck's length unit;
@@ -174,11 +175,20 @@ def draft_panels(deck: Any) -> tuple[dict[str, dict[str, Any]], dict[str, int]]:
             mats = [deck.materials.get(m) for m in (prop.mid1, prop.mid2) if m]
             kind = ("shell" if mats and all(type(m).__name__ == "Mat8" for m in mats)
                     else "shear" if mats else None)
+        n_plies = 0
+        if cls == "PComp":  # ply-level scatter over MAT8 plies (MAT1 plies: not varied)
+            n_plies = len(prop.plies)
+            if all(type(deck.materials.get(m)).__name__ == "Mat8" for m, _, _ in prop.plies):
+                kind = "laminate"
         if kind is None:
             skipped[card] = skipped.get(card, 0) + 1
             continue
         els = by_pid[pid]
-        if kind == "pbush":
+        if kind == "laminate":
+            panels[f"{card}_{pid}"] = {"kind": kind, "card": card, "plies": n_plies,
+                                       "elements": [e for e, _ in els],
+                                       "centroids": [c for _, c in els]}
+        elif kind == "pbush":
             panels[f"{card}_{pid}"] = {"kind": "pbush", "card": card, "elements": [pid],
                                        "centroids": []}
         else:
@@ -195,7 +205,8 @@ def draft_panels(deck: Any) -> tuple[dict[str, dict[str, Any]], dict[str, int]]:
             skipped[name] = len(table)
     if not panels:
         raise DeckError(f"{Path(deck.path).name} has no properties to vary: no PSHELL, "
-                        "PSHEAR, PBAR, PBEAM, PROD or PBUSH used by an element and no CONM2"
+                        "PSHEAR, PCOMP, PBAR, PBEAM, PROD or PBUSH used by an element and no "
+                        "CONM2"
                         + (f" (not varied: {', '.join(sorted(skipped))})" if skipped else ""))
     return panels, skipped
 
@@ -492,8 +503,10 @@ def discover_mechanisms(participation: np.ndarray, frequencies_hz: np.ndarray,
 
 def _shared_counts(deck: Any, panels: dict[str, dict[str, Any]]) -> dict[str, int]:
     """Property / material cards used by more than one varied element / property."""
+    from flutterrisk.uncertainty.variants import property_mids
+
     users: dict[int, int] = {}
-    mat_users: dict[int, set[int]] = {}
+    mat_users: dict[int, set[tuple[int, int]]] = {}
     where = {int(e): el for t in deck.elements.values() for e, el in t.items()}
     for p in panels.values():
         if p["kind"] in ("pbush", "conm2"):
@@ -502,10 +515,8 @@ def _shared_counts(deck: Any, panels: dict[str, dict[str, Any]]) -> dict[str, in
             pid = int(where[int(e)].pid)
             users[pid] = users.get(pid, 0) + 1
     for pid in users:
-        for f in ("mid", "mid1", "mid2", "mid3", "mid4"):
-            m = getattr(deck.properties[pid], f, None)
-            if m:
-                mat_users.setdefault(int(m), set()).add(pid)
+        for k, m in enumerate(property_mids(deck.properties[pid])):
+            mat_users.setdefault(int(m), set()).add((pid, k))
     return {"properties": sum(1 for n in users.values() if n > 1),
             "materials": sum(1 for s in mat_users.values() if len(s) > 1)}
 

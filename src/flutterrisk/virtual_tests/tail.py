@@ -82,9 +82,9 @@ def prepare_deck(deck: Any, side: dict) -> dict[str, int]:
     - ``"flutter": {"fmethod": SID}``: every flutter subcase analyses FLUTTER ``SID``
       (a card of the deck the case control does not select, as FLUTTER 502 of
       ``bah_plane.bdf``);
-    - ``"split_shared_cards": true``: every element of a shell, shear, bar or rod panel
-      gets its own property and material cards
-      (:func:`~flutterrisk.uncertainty.variants.split_shared_cards`).
+    - ``"split_shared_cards": true``: every element of a shell, shear, bar, rod or
+      laminate panel gets its own property and material cards (a laminate every ply its
+      own MAT8; :func:`~flutterrisk.uncertainty.variants.split_shared_cards`).
 
     Returns the counts of cards added by the split (empty without it).
     """
@@ -95,7 +95,8 @@ def prepare_deck(deck: Any, side: dict) -> dict[str, int]:
     if not side.get("split_shared_cards"):
         return {}
     els = [int(e) for p in side["panels"].values()
-           if p.get("kind") in ("shell", "shear", "bar", "rod") for e in p["elements"]]
+           if p.get("kind") in ("shell", "shear", "bar", "rod", "laminate")
+           for e in p["elements"]]
     return split_shared_cards(deck, els)
 
 
