@@ -92,7 +92,7 @@ def test_init_bah_side_file_job_and_nominal(bah_draft, nastran_dir: Path) -> Non
     assert side["flutter"]["fmethod"] == 502
     assert side["split_shared_cards"] is True
     assert side["mechanism_classes"] == {"rule": "single", "names": ["flutter"]}
-    assert side["damage_zone"] is None
+    assert side["damage_zones"] == {} and "damage_zone" not in side
     cfg = load_config(bah_draft.job_file)
     assert cfg["virtual_tests"]["n_runs"] == 20
     assert cfg["model"]["v_dive"] == 300.0

@@ -46,6 +46,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="pilot sample seed (default 0)")
     parser.add_argument("--workers", type=int, default=2,
                         help="virtual_tests.workers of the job (default 2)")
+    parser.add_argument("--damage-zone", action="append", default=[], dest="damage_zone",
+                        metavar="NAME=RULE",
+                        help="a damage zone of shell elements by rule, repeatable: "
+                             "pid:1,2 | elements:1-40 | box:x0,y0,z0,x1,y1,z1 (terms joined "
+                             "by ';' must all hold); default none")
     parser.add_argument("--force", action="store_true",
                         help="replace drafted files already in DIR")
     add_json_option(parser, "what was drafted (files, assumptions, nominal flutter)")
@@ -53,12 +58,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Draft the files and print the assumptions."""
+    from flutterrisk.errors import InputError
     from flutterrisk.virtual_tests.draft import draft_job
+    from flutterrisk.virtual_tests.zones import parse_zone_rule
 
+    zones: dict = {}
+    for text in args.damage_zone:
+        name, rule = parse_zone_rule(text)
+        if name in zones:
+            raise InputError(f"--damage-zone: zone {name!r} given twice")
+        zones[name] = rule
     d = draft_job(args.deck, args.out, v_dive=args.v_dive, n_runs=args.n_runs,
                   subcase=args.subcase, fmethod=args.fmethod,
                   length_unit_m=args.length_unit_m, workers=args.workers,
-                  overwrite=args.force, pilot=args.pilot, seed=args.seed)
+                  overwrite=args.force, pilot=args.pilot, seed=args.seed,
+                  damage_zones=zones)
     n = d.nominal
     u = n["unit"]
     print(f"wrote {d.side_file}")

@@ -236,7 +236,7 @@ def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> dict[str, Any
         "panels": str(side),
         # no damage zone (a deck without skins, flutterrisk init's default): the life
         # stages simulate lives without damage
-        "damage_zone": bool(side_doc.get("damage_zone", True)),
+        "damage_zone": side_has_damage_zone(side_doc),
         "design_margin": (crit.velocity / v_d if cfg["model"]["design_margin"] is None
                           else cfg["model"]["design_margin"]),
         "design_margin_source": ("deck: lowest flutter crossing / V_D"
@@ -746,6 +746,15 @@ def _life(cfg_life: Any, n: int, seed: int, imp: Any) -> dict[str, float]:
             "damages_per_life": float(ds.damages.sum()),
             "repairs_per_life": float(ds.repairs.sum()),
             "time_below_margin": float(ds.time_below), "p_below_margin": float(ds.p_below)}
+
+
+def side_has_damage_zone(side_doc: dict) -> bool:
+    """Whether a side file lists a damage zone: ``damage_zones`` (named zones) or the old
+    single ``damage_zone``; a side file with neither key (written before either existed)
+    counts as having one, as before."""
+    if "damage_zones" in side_doc or "damage_zone" in side_doc:
+        return bool(side_doc.get("damage_zones") or side_doc.get("damage_zone"))
+    return True
 
 
 def _no_damage() -> tuple[Any, ...]:

@@ -24,7 +24,10 @@ package did not write, :func:`draft_job` drafts it from the deck:
   the FLUTTER card ``fmethod``), the dive speed ``v_dive`` given by the user (NASTRAN
   has no card for it), the speed kind (EAS for a PKNL matched-point list, else TAS);
 - **mechanism classes**: one class (``{"rule": "single"}``);
-- **damage zone**: none (the job then runs the life stage without damage).
+- **damage zones**: by rule (``damage_zones``: property IDs, element IDs, a box of
+  centroids; :mod:`flutterrisk.virtual_tests.zones`), the element widths along x
+  computed from the mesh; without a rule, none (the job then runs the life stage
+  without damage).
 
 :func:`draft_job` checks the deck first and refuses, in one line, a deck without aero or
 flutter cards, a FLUTTER card whose FLFACT is missing, a deck without MKAERO entries and
@@ -218,7 +221,8 @@ def _length_unit_m(units: dict[str, Any]) -> float | None:
 def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = None,
               n_runs: int = 240, subcase: int | None = None, fmethod: int | None = None,
               length_unit_m: float | None = None, workers: int = 2,
-              overwrite: bool = False, pilot: int = 30, seed: int = 0) -> Draft:
+              overwrite: bool = False, pilot: int = 30, seed: int = 0,
+              damage_zones: dict[str, dict[str, Any]] | None = None) -> Draft:
     """Draft ``out/<stem>_panels.json`` and ``out/job.toml`` for a deck.
 
     Parameters
@@ -247,6 +251,9 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
         class without a pilot).
     seed : int
         Pilot sample seed (runs ``0..pilot-1`` of the sampler with this seed).
+    damage_zones : dict, optional
+        Zone name -> rule (:func:`flutterrisk.virtual_tests.zones.parse_zone_rule`:
+        ``pids``, ``elements``, ``box``); none by default.
 
     Returns
     -------
@@ -284,6 +291,7 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     deck = read_deck(deck_path)
     fl = check_deck(deck, subcase, fmethod)
     panels, skipped = draft_panels(deck)
+    zones, zone_lines = draft_damage_zones(deck, damage_zones or {})
     name = deck_path.name
     if fmethod is not None:
         deck.subcases = [dataclasses.replace(s, fmethod=int(fmethod)) for s in deck.subcases]
@@ -337,7 +345,7 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
             k: {prop: {"panel_cov": s.panel_cov, "element_cov": s.element_cov,
                        "corr_radius": s.corr_radius} for prop, s in v.items()}
             for k, v in specs.items() if k in kind_counts},
-        "damage_zone": None,
+        "damage_zones": zones,
         "mechanism_classes": {"rule": "single", "names": ["flutter"]},
         "not_varied": skipped,
         "counts": dict(sorted(deck.card_count.items())),
@@ -397,8 +405,7 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     else:
         a.append("mechanism classes: one ('flutter'), no pilot -> side file "
                  "'mechanism_classes'")
-    a.append("damage zone: none; the job's life stage runs without damage -> side file "
-             "'damage_zone'")
+    a += zone_lines
     for w in dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught):
         a.append(f"the deck's nominal analysis warned: {w}")
     margin = None
@@ -413,8 +420,41 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
                  f"({crit.velocity:.6g}); job model.design_margin = {margin:.4g} (that EAS / "
                  "V_D), V_D taken as EAS")
     _write_job(job_file, deck_path, side_file, name, v_dive, n_runs, subcase, workers,
-               margin)
+               margin, bool(zones))
     return d
+
+
+def draft_damage_zones(deck: Any, rules: dict[str, dict[str, Any]]
+                       ) -> tuple[dict[str, dict[str, Any]], list[str]]:
+    """Side-file ``damage_zones`` from rules, and the assumption lines saying so.
+
+    Each zone is ``{"description", "elements"}`` (the shared layout); its widths along
+    x are computed here once (an element without a width along x is refused now rather
+    than when the sampler needs it) and again from the mesh by the sampler.
+    """
+    from flutterrisk.virtual_tests.zones import SHELL_CARDS, select_zone, zone_widths
+
+    n_shell = sum(len(deck.elements.get(c, {})) for c in SHELL_CARDS)
+    if not rules:
+        why = ("the deck has no shell elements (CQUAD4, CTRIA3) to damage" if not n_shell
+               else f"none asked for ({n_shell} shell elements: add zones with "
+               "--damage-zone NAME=pid:..|elements:..|box:x0,y0,z0,x1,y1,z1)")
+        return {}, [f"damage zones: {why}; the job's life stage runs without damage -> "
+                    "side file 'damage_zones'"]
+    zones: dict[str, dict[str, Any]] = {}
+    lines = []
+    for name, rule in rules.items():
+        els = select_zone(deck, name, rule)
+        w = np.asarray(zone_widths(deck, els))
+        zones[name] = {"description": f"flutterrisk init rule {rule.get('rule', '')!r}: "
+                                      f"{len(els)} shell elements; width W along the "
+                                      "aircraft x axis from the mesh",
+                       "elements": els}
+        lines.append(f"damage zone {name!r}: {len(els)} shell elements by rule "
+                     f"{rule.get('rule', '')!r}, width along x {w.min():.4g} to "
+                     f"{w.max():.4g} deck length units (from the mesh) -> side file "
+                     f"'damage_zones'")
+    return zones, lines
 
 
 #: two clusters are two mechanisms only when they are well separated (silhouette), far
@@ -522,7 +562,8 @@ def _shared_counts(deck: Any, panels: dict[str, dict[str, Any]]) -> dict[str, in
 
 
 def _write_job(path: Path, deck: Path, side: Path, name: str, v_dive: float, n_runs: int,
-               subcase: int | None, workers: int, margin: float | None) -> None:
+               subcase: int | None, workers: int, margin: float | None,
+               zones: bool = False) -> None:
     from flutterrisk.jsonio import write_text
 
     rel_deck = os.path.relpath(deck.resolve(), path.parent.resolve())
@@ -556,7 +597,9 @@ def _write_job(path: Path, deck: Path, side: Path, name: str, v_dive: float, n_r
         'store = "runs.nc"',
         f"n_runs = {int(n_runs)}",
         "seed = 0",
-        'damage = "none"          # the drafted side file has no damage zone',
+        ('damage = "none"          # intact virtual tests; the life stage damages the '
+         "side file's zones" if zones else
+         'damage = "none"          # the drafted side file has no damage zone'),
         f"workers = {int(workers)}",
         "",
         "[surrogate]",

@@ -100,6 +100,34 @@ def prepare_deck(deck: Any, side: dict) -> dict[str, int]:
     return split_shared_cards(deck, els)
 
 
+def damage_zone_elements(side: dict, deck_path: Path, side_path: Path
+                         ) -> tuple[list[int], list[float]]:
+    """Elements and widths along x of the side file's damage zones, all zones together.
+
+    ``damage_zones`` or the old ``damage_zone`` (:func:`~flutterrisk.virtual_tests.zones.
+    read_damage_zones`); a zone without ``width`` gets its widths from the mesh
+    (:func:`~flutterrisk.virtual_tests.zones.zone_widths`); an element in several zones
+    counts once.
+    """
+    from flutterrisk.io.nastran import read_deck
+    from flutterrisk.virtual_tests.zones import read_damage_zones, zone_widths
+
+    zones = read_damage_zones(side)
+    if not zones:
+        raise InputError(f"{str(side_path)!r} lists no damage zone")
+    deck = None
+    out: dict[int, float] = {}
+    for z in zones.values():
+        if "width" in z:
+            w = [float(x) for x in z["width"]]
+        else:
+            deck = deck or read_deck(deck_path)
+            w = zone_widths(deck, z["elements"])
+        for e, x in zip(z["elements"], w, strict=True):
+            out.setdefault(int(e), x)
+    return list(out), list(out.values())
+
+
 def file_sha256(path: Path) -> str:
     """SHA-256 of a file's bytes."""
     h = hashlib.sha256()
@@ -272,10 +300,7 @@ class TailEvaluator:
         opts = parse_damage_option(self.damage_option, unit)
         damage = None
         if opts is not None:
-            dz = side.get("damage_zone")
-            if not dz:
-                raise InputError(f"{str(self.side_path)!r} lists no damage zone")
-            els, wid = list(dz["elements"]), list(dz["width"])
+            els, wid = damage_zone_elements(side, self.deck_path, self.side_path)
             zone = opts.pop("zone", None)
             if zone is not None:  # the lowest fraction ``zone`` of the zone's height
                 cz = {int(e): float(c[2]) for p in side["panels"].values()

@@ -1,0 +1,207 @@
+"""Damage zones of a side file: drafted by rule, read in the old and the new layout.
+
+Layout (shared with the bundled tail's side files)::
+
+    "damage_zones": {"<zone name>": {"description": "...", "elements": [EID, ...]}, ...}
+
+The single zone of the earlier layout, ``"damage_zone": {"description", "elements"[,
+"width"]}``, reads as one zone named :data:`OLD_ZONE_NAME`. The width of a damage-zone
+element along the aircraft x axis (the damage's cross-section ``W``, METHOD.md sec. 7)
+is computed from the mesh (:func:`element_width_x`) unless the old layout lists it.
+
+Rules (``flutterrisk init --damage-zone NAME=RULE``): one or more terms separated by
+``;``, all of which an element must meet; only shell elements (CQUAD4, CTRIA3) take
+damage:
+
+- ``pid:1,2,10-12``: the elements of these property cards;
+- ``elements:1-40,45``: these element IDs (a non-shell one is an error);
+- ``box:x0,y0,z0,x1,y1,z1``: elements whose centroid lies in the box (deck length unit).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from flutterrisk.errors import InputError
+
+__all__ = ["OLD_ZONE_NAME", "SHELL_CARDS", "element_width_x", "parse_zone_rule",
+           "read_damage_zones", "select_zone", "zone_widths"]
+
+#: the name the old single ``damage_zone`` reads as
+OLD_ZONE_NAME = "fin_box_skins"
+#: element cards that take damage
+SHELL_CARDS = ("CQUAD4", "CTRIA3")
+
+
+def element_width_x(xyz: np.ndarray) -> float:
+    """Width of a planar-ish polygon along the x axis through its centroid [length].
+
+    The x direction is projected onto the element's mean plane; the width is the chord
+    of the polygon on the line through the centroid in that direction (the rule of
+    ``models/tail/generate_tail.py``, which wrote the widths of the bundled side files).
+
+    Raises
+    ------
+    InputError
+        The element is normal to x (no width along x) or degenerate.
+    """
+    p = np.asarray(xyz, dtype=float)
+    c = p.mean(axis=0)
+    n = (np.cross(p[1] - p[0], p[2] - p[0]) if len(p) == 3
+         else np.cross(p[2] - p[0], p[3] - p[1]))
+    nn = float(np.linalg.norm(n))
+    ex = np.array([1.0, 0.0, 0.0])
+    d = ex - n * (n @ ex) / nn**2 if nn > 0 else ex
+    if nn == 0 or np.linalg.norm(d) < 1e-9:
+        raise InputError("element normal to the x axis or degenerate: no width along x")
+    n = n / nn
+    d = d / np.linalg.norm(d)
+    q = (p - c) @ np.column_stack([d, np.cross(n, d)])  # 2-D, centroid at origin
+    ts = []
+    m = len(q)
+    for i in range(m):
+        a, b = q[i], q[(i + 1) % m]
+        if ((a[1] > 0) != (b[1] > 0) or a[1] == 0.0) and b[1] != a[1]:
+            s = a[1] / (a[1] - b[1])
+            if 0.0 <= s <= 1.0:
+                ts.append(a[0] + s * (b[0] - a[0]))
+    if len(ts) < 2:
+        raise InputError("polygon does not cross its own centroid line")
+    return float(max(ts) - min(ts))
+
+
+def _ids(text: str, where: str) -> list[int]:
+    out: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        m = re.fullmatch(r"(\d+)(?:\s*-\s*(\d+))?", part)
+        if not m:
+            raise InputError(f"{where}: cannot read {part!r} (IDs and ranges, e.g. 1,4,10-20)")
+        lo, hi = int(m.group(1)), int(m.group(2) or m.group(1))
+        if hi < lo:
+            raise InputError(f"{where}: range {part!r} runs backwards")
+        out += range(lo, hi + 1)
+    return out
+
+
+def parse_zone_rule(text: str) -> tuple[str, dict[str, Any]]:
+    """``NAME=RULE`` of ``--damage-zone`` -> (name, rule table).
+
+    The rule table has ``pids``, ``elements`` (lists of int) and ``box`` (two corners)
+    for the terms given, and ``rule`` (the text, for the zone's description).
+    """
+    name, eq, rule = text.partition("=")
+    name = name.strip()
+    where = f"--damage-zone {text!r}"
+    if not eq or not name or not rule.strip():
+        raise InputError(f"{where}: expected NAME=RULE, e.g. skins=pid:1,2 or "
+                         "le=box:0,0,-1,0.3,5,1")
+    if not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
+        raise InputError(f"{where}: zone name {name!r}: letters, digits, _ . - only")
+    out: dict[str, Any] = {"rule": rule.strip()}
+    for term in rule.split(";"):
+        key, colon, val = term.strip().partition(":")
+        key = key.strip().lower()
+        if not colon:
+            raise InputError(f"{where}: term {term.strip()!r} is not KEY:VALUES (pid, "
+                             "elements, box)")
+        if key in ("pid", "pids"):
+            out["pids"] = _ids(val, where)
+        elif key in ("elements", "eid", "eids"):
+            out["elements"] = _ids(val, where)
+        elif key == "box":
+            try:
+                v = [float(x) for x in val.split(",")]
+            except ValueError:
+                v = []
+            if len(v) != 6 or not np.all(np.isfinite(v)):
+                raise InputError(f"{where}: box needs 6 numbers x0,y0,z0,x1,y1,z1, got "
+                                 f"{val!r}")
+            out["box"] = [v[:3], v[3:]]
+        else:
+            raise InputError(f"{where}: unknown term {key!r} (pid, elements, box)")
+    return name, out
+
+
+def _centroid(deck: Any, el: Any) -> np.ndarray:
+    return np.array([deck.grids[int(n)].xyz for n in el.nids], dtype=float).mean(axis=0)
+
+
+def select_zone(deck: Any, name: str, rule: Mapping[str, Any]) -> list[int]:
+    """Shell elements (CQUAD4/CTRIA3) of ``deck`` that meet every term of ``rule``.
+
+    Raises
+    ------
+    InputError
+        The deck has no shell elements, a listed element is not a shell of the deck, or
+        no element meets the rule.
+    """
+    shells = {int(e): el for c in SHELL_CARDS for e, el in deck.elements.get(c, {}).items()}
+    if not shells:
+        raise InputError(f"damage zone {name!r}: the deck has no shell elements (CQUAD4, "
+                         "CTRIA3): damage zones need skins")
+    keep = set(shells)
+    if "elements" in rule:
+        bad = sorted(set(rule["elements"]) - keep)
+        if bad:
+            raise InputError(f"damage zone {name!r}: elements {bad[:5]} are not CQUAD4/CTRIA3 "
+                             f"elements of the deck ({len(bad)} of {len(rule['elements'])})")
+        keep &= set(rule["elements"])
+    if "pids" in rule:
+        keep = {e for e in keep if int(shells[e].pid) in set(rule["pids"])}
+    if "box" in rule:
+        lo = np.minimum(*map(np.asarray, rule["box"]))
+        hi = np.maximum(*map(np.asarray, rule["box"]))
+        keep = {e for e in keep
+                if np.all((_centroid(deck, shells[e]) >= lo - 1e-12)
+                          & (_centroid(deck, shells[e]) <= hi + 1e-12))}
+    if not keep:
+        raise InputError(f"damage zone {name!r}: no CQUAD4/CTRIA3 element meets the rule "
+                         f"{rule.get('rule', dict(rule))!r}")
+    return sorted(keep)
+
+
+def zone_widths(deck: Any, elements: Any) -> list[float]:
+    """Width along the aircraft x axis of each element (:func:`element_width_x`)."""
+    shells = {int(e): el for c in SHELL_CARDS for e, el in deck.elements.get(c, {}).items()}
+    out = []
+    for e in elements:
+        el = shells.get(int(e))
+        if el is None:
+            raise InputError(f"damage-zone element {int(e)} is not a CQUAD4/CTRIA3 of the deck")
+        try:
+            out.append(element_width_x(np.array([deck.grids[int(n)].xyz for n in el.nids])))
+        except InputError as exc:
+            raise InputError(f"damage-zone element {int(e)}: {exc}") from None
+    return out
+
+
+def read_damage_zones(side: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """The side file's damage zones, ``{name: {"description", "elements"[, "width"]}}``.
+
+    ``damage_zones`` (the layout above) or the old single ``damage_zone`` (as one zone
+    :data:`OLD_ZONE_NAME`); ``{}`` when there is none (absent or null).
+
+    Raises
+    ------
+    InputError
+        A zone that is not a table with a non-empty ``elements`` list, or both keys.
+    """
+    new, old = side.get("damage_zones"), side.get("damage_zone")
+    if new and old:
+        raise InputError("side file: both 'damage_zones' and the old 'damage_zone'; keep "
+                         "'damage_zones'")
+    zones = dict(new) if new else ({OLD_ZONE_NAME: old} if old else {})
+    for name, z in zones.items():
+        where = f"side file: damage_zones.{name}" if new else "side file: damage_zone"
+        if not isinstance(z, Mapping) or not isinstance(z.get("elements"), list) \
+                or not z["elements"]:
+            raise InputError(f"{where} must be a table with a non-empty 'elements' list")
+        if "width" in z and len(z["width"]) != len(z["elements"]):
+            raise InputError(f"{where}: 'width' has {len(z['width'])} values for "
+                             f"{len(z['elements'])} elements")
+    return zones
