@@ -295,3 +295,60 @@ def test_sample_cli_with_drafted_panels(bah_draft, nastran_dir: Path, tmp_path: 
                    "--out", str(out), "--no-progress"])
     assert rc == 0
     assert f"{out}: 3 runs (3 ok" in capsys.readouterr().out
+
+
+def _pk_copy_of_0012(nastran_dir: Path, tmp_path: Path) -> Path:
+    """0012_flutter.bdf as a PK deck: FLUTTER 50 PK at density 1.225 kg/m^3 (AERO RHOREF
+    is 1: FLFACT densities are kg/m^3), Mach 0.5, TAS 40 to 200 m/s."""
+    import shutil
+
+    src = nastran_dir / "two_mode_flutter"
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    for f in ("0012_flutter.bdf", "aero_cards.inc", "rigid_modes.inc", "geom.inc"):
+        shutil.copy(src / f, tmp_path / f)
+    aero = (tmp_path / "aero_cards.inc").read_text()
+    assert "FLUTTER       50    PKNL" in aero
+    (tmp_path / "aero_cards.inc").write_text(aero.replace("FLUTTER       50    PKNL",
+                                                          "FLUTTER       50    PK  "))
+    (tmp_path / "flutter_cards.inc").write_text(
+        "FLFACT,51,1.225\nFLFACT,52,.5\nFLFACT,53,40.,THRU,200.,17\n")
+    return tmp_path / "0012_flutter.bdf"
+
+
+def test_matched_point_on_request(nastran_dir: Path, tmp_path: Path) -> None:
+    """A PK deck on one Mach, --matched: the virtual tests give the matched-point EAS,
+    the same flutter as the PKNL deck 0012_flutter.bdf (matched automatically) at the
+    same Mach; both are the matched search's (eas_tol 1e-3 relative, default)."""
+    deck_pk = _pk_copy_of_0012(nastran_dir, tmp_path / "pk")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        d_pk = draft_job(deck_pk, tmp_path / "a", v_dive=70.0, n_runs=10, length_unit_m=1.0,
+                         pilot=0, matched=True)
+        d_nl = draft_job(nastran_dir / "two_mode_flutter" / "0012_flutter.bdf",
+                         tmp_path / "b", v_dive=70.0, n_runs=10, length_unit_m=1.0, pilot=0)
+        with pytest.raises(InputError, match="SI units"):
+            draft_job(deck_pk, tmp_path / "c", v_dive=70.0, length_unit_m=0.0254, pilot=0,
+                      matched=True)
+    side = json.loads(d_pk.side_file.read_text())
+    assert side["matched"] is True and side["speed_kind"] == "EAS"
+    eas_pk, eas_nl = d_pk.nominal["chain"]["speed"], d_nl.nominal["chain"]["speed"]
+    assert eas_pk == pytest.approx(eas_nl, rel=2e-3)  # two searches, each to 1e-3
+    # the PK deck's own crossing is at its one density (sea level), TAS = EAS there
+    assert d_pk.nominal["deck"]["speed"] != pytest.approx(eas_pk, rel=1e-2)
+    assert any("matched point at Mach 0.5 (asked" in a and "density ratio" in a
+               for a in d_pk.assumptions)
+    assert load_config(d_pk.job_file)["model"]["design_margin"] == pytest.approx(
+        eas_pk / 70.0, rel=1e-5)
+
+
+def test_matched_point_refused_where_the_deck_cannot_match(nastran_dir: Path,
+                                                           tmp_path: Path) -> None:
+    """bah_plane's FLUTTER 502 (Mach 0.2): the nominal flutters near 396 m/s EAS, but
+    Mach 0.2 reaches 450 m/s EAS (the card's top speed) only at a density ratio near 20:
+    no matched point in the card's range."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(InputError, match=r"--matched: no matched flutter point of the "
+                                             r"nominal at Mach 0.2 .*EAS 30 to 450 m/s"):
+            draft_job(nastran_dir / "bah_plane" / "bah_plane.bdf", tmp_path, v_dive=300.0,
+                      fmethod=502, pilot=0, matched=True)

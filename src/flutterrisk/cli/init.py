@@ -51,6 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a damage zone of shell elements by rule, repeatable: "
                              "pid:1,2 | elements:1-40 | box:x0,y0,z0,x1,y1,z1 (terms joined "
                              "by ';' must all hold); default none")
+    parser.add_argument("--matched", action="store_true",
+                        help="virtual tests at the matched point of the FLUTTER card's one "
+                             "Mach (EAS, ISA; SI decks), not at the card's density")
     parser.add_argument("--force", action="store_true",
                         help="replace drafted files already in DIR")
     add_json_option(parser, "what was drafted (files, assumptions, nominal flutter)")
@@ -72,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
                   subcase=args.subcase, fmethod=args.fmethod,
                   length_unit_m=args.length_unit_m, workers=args.workers,
                   overwrite=args.force, pilot=args.pilot, seed=args.seed,
-                  damage_zones=zones)
+                  damage_zones=zones, matched=args.matched)
     n = d.nominal
     u = n["unit"]
     print(f"wrote {d.side_file}")

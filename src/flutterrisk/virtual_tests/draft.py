@@ -222,7 +222,8 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
               n_runs: int = 240, subcase: int | None = None, fmethod: int | None = None,
               length_unit_m: float | None = None, workers: int = 2,
               overwrite: bool = False, pilot: int = 30, seed: int = 0,
-              damage_zones: dict[str, dict[str, Any]] | None = None) -> Draft:
+              damage_zones: dict[str, dict[str, Any]] | None = None,
+              matched: bool = False) -> Draft:
     """Draft ``out/<stem>_panels.json`` and ``out/job.toml`` for a deck.
 
     Parameters
@@ -254,6 +255,9 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     damage_zones : dict, optional
         Zone name -> rule (:func:`flutterrisk.virtual_tests.zones.parse_zone_rule`:
         ``pids``, ``elements``, ``box``); none by default.
+    matched : bool
+        Virtual tests at the matched point of the FLUTTER card's one Mach number (EAS,
+        ISA: an SI deck), not at its density; a PKNL card on one Mach is matched anyway.
 
     Returns
     -------
@@ -324,8 +328,15 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
                          f"({res.units.get('source')}): give --length-unit M (metres "
                          "per deck length unit, e.g. 0.0254 for inches) for the correlation "
                          "radii")
-    pknl_matched = (fl.method.upper().startswith("PKNL")
-                    and np.unique(np.asarray(deck.flfacts[fl.mach].factors)).size == 1)
+    machs = np.unique(np.asarray(deck.flfacts[fl.mach].factors, dtype=float))
+    pknl_matched = fl.method.upper().startswith("PKNL") and machs.size == 1
+    if matched and machs.size != 1:
+        raise InputError(f"{name}: --matched: FLUTTER {fl.sid} lists {machs.size} Mach numbers "
+                         f"(FLFACT {fl.mach}); the matched point needs one: choose a FLUTTER "
+                         "card on one Mach with --fmethod")
+    if matched and unit_m != 1.0:
+        raise InputError(f"{name}: --matched: the matched point uses the ISA atmosphere in SI "
+                         f"units (m, kg, s); this deck's length unit is {unit_m:g} m")
     kind_counts: dict[str, int] = {}
     for p in panels.values():
         kind_counts[p["kind"]] = kind_counts.get(p["kind"], 0) + 1
@@ -336,10 +347,11 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
         "units": {"velocity": unit, "length_unit_m": unit_m,
                   "system": res.units.get("system")},
         "v_dive": float(v_dive),
-        "speed_kind": "EAS" if pknl_matched else "TAS",
+        "speed_kind": "EAS" if pknl_matched or matched else "TAS",
         "flutter": {"fmethod": fmethod, "card": fl.sid, "method": fl.method,
                     "subcase": subcase},
         "split_shared_cards": True,
+        **({"matched": True} if matched else {}),
         "panels": panels,
         "random_field": {
             k: {prop: {"panel_cov": s.panel_cov, "element_cov": s.element_cov,
@@ -362,6 +374,8 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
                  "chain": {"speed": nom.flutter_speed, "frequency_hz": nom.flutter_frequency,
                            "status": nom.status, "mechanism": nom.mechanism},
                  "unit": unit, "n_features": len(ev.feature_names)}
+    if matched:
+        _check_matched(name, nom, float(machs[0]), ev.matched_settings(), unit)
     kinds = ", ".join(f"{n} {k}" for k, n in sorted(kind_counts.items()))
     a = d.assumptions
     a.append(f"panels: {len(panels)} ({kinds}), one per property card plus the CONM2 "
@@ -409,19 +423,45 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     for w in dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught):
         a.append(f"the deck's nominal analysis warned: {w}")
     margin = None
-    if pknl_matched:
+    if pknl_matched or matched:
         if nom.status != "ok" or not np.isfinite(nom.flutter_speed):
             raise InputError(f"{name}: PKNL matched-point deck, but the sampler's chain finds "
                              f"no matched flutter point of the nominal ({nom.status}): "
                              "nothing to scatter around")
+        from flutterrisk.virtual_tests.matched import sigma_at_eas
+
         margin = float(nom.flutter_speed) / float(v_dive)
-        a.append(f"PKNL matched point (one Mach): the virtual tests give EAS at the matched "
-                 f"point ({nom.flutter_speed:.6g} {unit}), not the deck's TAS crossing "
+        what = ("PKNL matched point (one Mach)" if pknl_matched else
+                f"matched point at Mach {machs[0]:g} (asked: --matched -> side file "
+                "'matched')")
+        sig = (f", density ratio {sigma_at_eas(float(nom.flutter_speed), float(machs[0])):.4g}"
+               if unit_m == 1.0 else "")
+        a.append(f"{what}: the virtual tests give EAS at the matched point "
+                 f"({nom.flutter_speed:.6g} {unit}{sig}), not the deck's TAS crossing "
                  f"({crit.velocity:.6g}); job model.design_margin = {margin:.4g} (that EAS / "
                  "V_D), V_D taken as EAS")
     _write_job(job_file, deck_path, side_file, name, v_dive, n_runs, subcase, workers,
                margin, bool(zones))
     return d
+
+
+def _check_matched(name: str, nom: Any, mach: float, ms: dict[str, Any] | None,
+                   unit: str) -> None:
+    """Refuse a matched point asked for that the nominal does not have in the atmosphere."""
+    from flutterrisk.virtual_tests.matched import sigma_at_eas
+
+    rng = (f"EAS {ms['v_min_eas']:.5g} to {ms['v_max_eas']:.5g} {unit}" if ms else "")
+    if nom.status != "ok" or not np.isfinite(nom.flutter_speed):
+        raise InputError(f"{name}: --matched: no matched flutter point of the nominal at Mach "
+                         f"{mach:g} in the card's speed range ({rng}; {nom.status}); ask for "
+                         "a higher Mach (a FLUTTER card on it, --fmethod) or leave out "
+                         "--matched")
+    sigma = sigma_at_eas(float(nom.flutter_speed), mach)
+    if sigma > 1.0:
+        raise InputError(f"{name}: --matched: at Mach {mach:g} the nominal flutters at "
+                         f"{nom.flutter_speed:.5g} {unit} EAS, which needs density ratio "
+                         f"{sigma:.3g} (below sea level, not a flight condition); ask for a "
+                         "higher Mach or leave out --matched")
 
 
 def draft_damage_zones(deck: Any, rules: dict[str, dict[str, Any]]

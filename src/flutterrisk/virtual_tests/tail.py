@@ -362,7 +362,9 @@ class TailEvaluator:
         }
 
     def matched_settings(self) -> dict[str, Any] | None:
-        """Matched-point settings of a PKNL deck on one Mach number (else None).
+        """Matched-point settings of a PKNL deck on one Mach number, or of a deck whose
+        side file asks for the matched point (``"matched": true``; the FLUTTER card's one
+        Mach, its densities and speeds crossed), else None.
 
         ``mach``, ``v_min_eas``/``v_max_eas`` (the EAS range of the deck's PKNL list:
         density ratio x TAS^2), ``sigma_start`` (the density ratio at 1.5 V_D, or the
@@ -376,14 +378,18 @@ class TailEvaluator:
             sc = ch.analysis._flutter_subcases(None)
         except Exception:  # no flutter subcase: not a matched deck
             sc = []
+        asked = bool(self.side.get("matched"))  # a matched point asked for (flutterrisk init)
         if len(sc) == 1:
             fl = ch.deck.flutters.get(sc[0].fmethod)
-            if fl is not None and fl.method.upper().startswith("PKNL"):
+            if fl is not None and (asked or fl.method.upper().startswith("PKNL")):
                 dens = ch.analysis._flfact(fl.density, "density", fl.sid) * ch.analysis.rho_ref
                 machs = ch.analysis._flfact(fl.mach, "mach", fl.sid)
                 vels = np.abs(ch.analysis._flfact(fl.rfreq_vel, "rfreq/velocity", fl.sid))
-                if machs.size and np.allclose(machs, machs[0]) and dens.size == vels.size:
-                    eas = vels * np.sqrt(dens / RHO0)
+                if machs.size and np.allclose(machs, machs[0]) and (
+                        dens.size == vels.size or asked):
+                    # a PKNL list pairs density and speed; a PK table crosses them
+                    eas = (vels * np.sqrt(dens / RHO0) if dens.size == vels.size
+                           else np.outer(vels, np.sqrt(dens / RHO0)).ravel())
                     m = float(machs[0])
                     vd = self.v_dive
                     v0 = 1.5 * vd if np.isfinite(vd) and eas.min() < 1.5 * vd < eas.max() \
@@ -412,6 +418,9 @@ class TailEvaluator:
                                  sigma_start=ms["sigma_start"])
         msgs = [f"{w.category.__name__}: {w.message}" for w in caught] + res.warnings
         if res.status.startswith("failed"):
+            if self.side.get("matched"):  # a PK deck's table would give TAS, not EAS
+                return {"status": "failed", "reason": f"matched search {res.status}",
+                        "warnings": list(dict.fromkeys(msgs))}
             return None  # the reference path (the deck's PKNL by solve_pk) takes over
         out: dict[str, Any] = {
             "warnings": list(dict.fromkeys(msgs)),
