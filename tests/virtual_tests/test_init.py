@@ -21,6 +21,7 @@ from flutterrisk.cli import main
 from flutterrisk.errors import DeckError, InputError
 from flutterrisk.io.nastran import read_deck
 from flutterrisk.job import load_config, run_job
+from flutterrisk.job.run import STAGES
 from flutterrisk.structures.fe.model import FEModel
 from flutterrisk.uncertainty.variants import StructuralVariant, split_shared_cards
 from flutterrisk.virtual_tests.draft import draft_job, draft_panels
@@ -210,7 +211,16 @@ def test_job_on_drafted_bah_reports_the_deck_flutter(bah_draft, nastran_dir: Pat
     assert abs(fs["mean"] / ref - 1) < 3 * fs["cov"] / np.sqrt(fs["n"]) + 1e-4
 
 
-def test_init_pknl_deck_0012(nastran_dir: Path, tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def draft0012(nastran_dir: Path, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return draft_job(nastran_dir / "two_mode_flutter" / "0012_flutter.bdf",
+                         tmp_path_factory.mktemp("init_0012"), v_dive=70.0, n_runs=20,
+                         length_unit_m=1.0, workers=1)
+
+
+def test_init_pknl_deck_0012(draft0012, nastran_dir: Path, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     """0012_flutter.bdf (PKNL, one Mach: a matched-point list): the virtual tests give EAS
     at the matched point; the drafted job's design margin is that EAS over V_D. The deck's
     own crossing (148.72 TAS at 0.3938 density) is 84.317 EAS; the matched search agrees
@@ -220,7 +230,7 @@ def test_init_pknl_deck_0012(nastran_dir: Path, tmp_path: Path) -> None:
         warnings.simplefilter("ignore")
         with pytest.raises(InputError, match="length unit is not identified"):
             draft_job(deck, tmp_path / "a", v_dive=70.0)
-        d = draft_job(deck, tmp_path / "b", v_dive=70.0, n_runs=30, length_unit_m=1.0)
+    d = draft0012
     side = json.loads(d.side_file.read_text())
     assert side["speed_kind"] == "EAS" and side["not_varied"] == {"CELAS2": 2}
     assert list(side["panels"]) == ["PSHELL_1"] and side["panels"]["PSHELL_1"]["kind"] == "shear"
@@ -295,6 +305,51 @@ def test_sample_cli_with_drafted_panels(bah_draft, nastran_dir: Path, tmp_path: 
                    "--out", str(out), "--no-progress"])
     assert rc == 0
     assert f"{out}: 3 runs (3 ok" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("stages", [
+    ("model", "virtual_tests", "surrogate"),
+    pytest.param(STAGES, marks=pytest.mark.slow),  # + fleet, life, margins: 21 s more
+])
+def test_job_on_drafted_0012_pknl(draft0012, nastran_dir: Path,  # type: ignore[no-untyped-def]
+                                  tmp_path: Path, stages: tuple[str, ...]) -> None:
+    """init -> run on the PKNL deck (small sizes; the deck-specific stages by default, every
+    stage in the slow suite: the bah test above runs them all by default): the job's
+    nominal is `flutterrisk flutter` on the deck, its design margin the matched EAS over
+    V_D, and the virtual tests (matched EAS) scatter about that margin."""
+    import tomllib
+
+    raw = tomllib.loads(draft0012.job_file.read_text())
+    base = draft0012.job_file.parent
+    for k in ("deck", "panels"):
+        raw["model"][k] = str((base / raw["model"][k]).resolve())
+    raw["virtual_tests"]["store"] = str(tmp_path / "runs.nc")
+    raw["surrogate"]["artifact"] = str(tmp_path / "surrogate")
+    raw["fleet"].update(fleets=20, aircraft=20, replicates=4)
+    raw["fleet"]["bayes"] = {"draws": 100, "tune": 100, "chains": 2}
+    raw["life"] = {"lives": 500, "inspection_intervals": [6000.0]}
+    raw["margins"] = {"values": [1.15, 1.3], "lives": 500}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = run_job(raw, tmp_path / "out", progress=False, stages=stages)
+    s = res.summary
+    assert s["virtual_tests"]["n_runs"] == 20 == s["virtual_tests"]["flutter_speed"]["n"]
+    assert s["surrogate"]["too_few_runs"].startswith("trained on 15 runs")
+    out = tmp_path / "flutter.json"
+    assert main(["flutter", str(nastran_dir / "two_mode_flutter" / "0012_flutter.bdf"),
+                 "--quiet", "--json", str(out)]) == 0
+    ref = min(p["velocity"] for sc in json.loads(out.read_text())["subcases"]
+              for p in sc["flutter_points"])
+    assert s["model"]["critical"]["velocity"] == pytest.approx(ref, rel=1e-8)  # same solver
+    margin = draft0012.nominal["chain"]["speed"] / 70.0
+    assert s["model"]["design_margin"] == pytest.approx(margin, rel=1e-5)
+    fs = s["virtual_tests"]["flutter_speed"]
+    # V_f/V_D of the runs about the nominal margin: within 3 standard errors plus the
+    # matched search's 1e-3
+    assert abs(fs["mean"] / margin / 70.0 - 1) < 3 * fs["cov"] / np.sqrt(fs["n"]) + 1e-3
+    if "life" in stages:
+        assert s["life"]["damage"] == "none: the side file has no damage zone"
+        assert s["life"]["damaged"]["pof"] == s["life"]["undamaged"]["pof"]
 
 
 def _pk_copy_of_0012(nastran_dir: Path, tmp_path: Path) -> Path:
