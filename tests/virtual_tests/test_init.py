@@ -407,3 +407,40 @@ def test_matched_point_refused_where_the_deck_cannot_match(nastran_dir: Path,
                                              r"nominal at Mach 0.2 .*EAS 30 to 450 m/s"):
             draft_job(nastran_dir / "bah_plane" / "bah_plane.bdf", tmp_path, v_dive=300.0,
                       fmethod=502, pilot=0, matched=True)
+
+
+def test_init_and_sample_a_pcomp_deck(nastran_dir: Path, tmp_path: Path) -> None:
+    """0012_flutter.bdf with its PSHELL replaced by a PCOMP of four MAT8 plies (same mass
+    per area, 4 x 2.5 mm at 2800 kg/m^3 = 28 kg/m^2): init drafts one laminate panel of
+    4 plies; the sampler's nominal is the deck's matched flutter; the runs scatter."""
+    import shutil
+
+    from flutterrisk.virtual_tests.tail import TailEvaluator
+
+    src = nastran_dir / "two_mode_flutter"
+    for f in ("0012_flutter.bdf", "aero_cards.inc", "flutter_cards.inc", "rigid_modes.inc",
+              "geom.inc"):
+        shutil.copy(src / f, tmp_path / f)
+    geom = (tmp_path / "geom.inc").read_text()
+    old = "PSHELL   1       1      .01      1               1\n"
+    assert old in geom
+    pcomp = ("PCOMP,1\n,2,.0025,0.,YES,2,.0025,90.,YES\n,2,.0025,90.,YES,2,.0025,0.,YES\n"
+             "MAT8,2,1.4+11,1.0+10,.3,5.0+9,,,2800.\n")
+    (tmp_path / "geom.inc").write_text(geom.replace(old, pcomp))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        d = draft_job(tmp_path / "0012_flutter.bdf", tmp_path / "job", v_dive=70.0,
+                      n_runs=10, length_unit_m=1.0, pilot=0)
+    side = json.loads(d.side_file.read_text())
+    p = side["panels"]["PCOMP_1"]
+    assert p["kind"] == "laminate" and p["plies"] == 4 and len(p["elements"]) == 84
+    assert side["random_field"]["laminate"]["t"]["panel_cov"] == 0.03
+    # 4 plies x 4 properties x (panel mean + 2 KL terms)
+    assert d.nominal["n_features"] == 4 * 4 * 3
+    eas_deck = d.nominal["deck"]["speed"] * np.sqrt(0.39376709 / 1.225)
+    assert d.nominal["chain"]["speed"] == pytest.approx(eas_deck, rel=2e-3)
+    ev = TailEvaluator(tmp_path / "0012_flutter.bdf", side_file=d.side_file)
+    runs = [ev(i) for i in range(3)]
+    assert all(r.status == "ok" for r in runs)
+    v = np.array([r.flutter_speed for r in runs])
+    assert np.all(v != d.nominal["chain"]["speed"]) and np.ptp(v) > 0
