@@ -143,3 +143,33 @@ def test_sampler_takes_the_zones_widths_from_the_mesh(nastran_dir: Path,
     assert dm is not None and list(dm.elements) == els
     np.testing.assert_allclose(dm.widths, w)
     assert "intact virtual tests; the life stage damages" in d.job_file.read_text()
+
+
+def test_panel_rules(deck0012, nastran_dir: Path) -> None:  # type: ignore[no-untyped-def]
+    """--panel NAME=RULE: the selected elements leave their per-card panel; an emptied
+    per-card panel is dropped; rules apply in order."""
+    from flutterrisk.virtual_tests.draft import apply_panel_rules, draft_panels
+
+    panels, _ = draft_panels(deck0012)
+    rules = dict(parse_zone_rule(t, "--panel") for t in ("le=box:-1,-1,-1,0.34,10,1",
+                                                          "root=box:-1,-1,-1,2,1,1"))
+    got, lines = apply_panel_rules(deck0012, panels, rules)
+    assert list(got) == ["le", "root", "PSHELL_1"]
+    assert len(got["le"]["elements"]) == 28 and got["le"]["kind"] == "shear"
+    assert got["root"]["elements"] == [29, 30, 31, 57, 58, 59]  # 1, 2, 3 went to le
+    assert len(got["PSHELL_1"]["elements"]) == 84 - 28 - 6
+    assert len(got["PSHELL_1"]["centroids"]) == 50
+    assert lines[0] == "panel 'le' by rule 'box:-1,-1,-1,0.34,10,1': 28 shear elements"
+    # the five BAH bars into one panel: PBAR_201..205 are emptied and dropped
+    bah = read_deck(nastran_dir / "bah_plane" / "bah_plane.bdf")
+    p, _ = draft_panels(bah)
+    got, _ = apply_panel_rules(bah, p, dict([parse_zone_rule("spar=pid:201-205",
+                                                             "--panel")]))
+    assert list(got) == ["spar", "CONM2"] and got["spar"]["elements"] == [101, 102, 103,
+                                                                           104, 105]
+    with pytest.raises(InputError, match="the panel name is taken"):
+        apply_panel_rules(bah, p, {"CONM2": {"pids": [201]}})
+    with pytest.raises(InputError, match=r"elements \[999\] are in no varied panel"):
+        apply_panel_rules(bah, p, {"x": {"elements": [999]}})
+    with pytest.raises(InputError, match="no element of a varied panel meets the rule"):
+        apply_panel_rules(bah, p, {"x": {"pids": [7], "rule": "pid:7"}})

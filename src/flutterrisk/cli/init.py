@@ -51,6 +51,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a damage zone of shell elements by rule, repeatable: "
                              "pid:1,2 | elements:1-40 | box:x0,y0,z0,x1,y1,z1 (terms joined "
                              "by ';' must all hold); default none")
+    parser.add_argument("--panel", action="append", default=[], dest="panel",
+                        metavar="NAME=RULE",
+                        help="a panel of elements by rule, repeatable, taken out of the "
+                             "per-card panels: pid:1,2 | elements:1-40 | box:x0,y0,z0,x1,y1,"
+                             "z1 (terms joined by ';' must all hold)")
     parser.add_argument("--matched", action="store_true",
                         help="virtual tests at the matched point of the FLUTTER card's one "
                              "Mach (EAS, ISA; SI decks), not at the card's density")
@@ -71,11 +76,17 @@ def run(args: argparse.Namespace) -> int:
         if name in zones:
             raise InputError(f"--damage-zone: zone {name!r} given twice")
         zones[name] = rule
+    rules: dict = {}
+    for text in args.panel:
+        name, rule = parse_zone_rule(text, "--panel")
+        if name in rules:
+            raise InputError(f"--panel: panel {name!r} given twice")
+        rules[name] = rule
     d = draft_job(args.deck, args.out, v_dive=args.v_dive, n_runs=args.n_runs,
                   subcase=args.subcase, fmethod=args.fmethod,
                   length_unit_m=args.length_unit_m, workers=args.workers,
                   overwrite=args.force, pilot=args.pilot, seed=args.seed,
-                  damage_zones=zones, matched=args.matched)
+                  damage_zones=zones, matched=args.matched, panel_rules=rules)
     n = d.nominal
     u = n["unit"]
     print(f"wrote {d.side_file}")

@@ -223,7 +223,8 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
               length_unit_m: float | None = None, workers: int = 2,
               overwrite: bool = False, pilot: int = 30, seed: int = 0,
               damage_zones: dict[str, dict[str, Any]] | None = None,
-              matched: bool = False) -> Draft:
+              matched: bool = False,
+              panel_rules: dict[str, dict[str, Any]] | None = None) -> Draft:
     """Draft ``out/<stem>_panels.json`` and ``out/job.toml`` for a deck.
 
     Parameters
@@ -255,6 +256,9 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     damage_zones : dict, optional
         Zone name -> rule (:func:`flutterrisk.virtual_tests.zones.parse_zone_rule`:
         ``pids``, ``elements``, ``box``); none by default.
+    panel_rules : dict, optional
+        Panel name -> rule (as ``damage_zones``): the elements it selects form one panel,
+        taken out of their per-card panels (:func:`apply_panel_rules`).
     matched : bool
         Virtual tests at the matched point of the FLUTTER card's one Mach number (EAS,
         ISA: an SI deck), not at its density; a PKNL card on one Mach is matched anyway.
@@ -295,6 +299,7 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     deck = read_deck(deck_path)
     fl = check_deck(deck, subcase, fmethod)
     panels, skipped = draft_panels(deck)
+    panels, panel_lines = apply_panel_rules(deck, panels, panel_rules or {})
     zones, zone_lines = draft_damage_zones(deck, damage_zones or {})
     name = deck_path.name
     if fmethod is not None:
@@ -378,8 +383,11 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
         _check_matched(name, nom, float(machs[0]), ev.matched_settings(), unit)
     kinds = ", ".join(f"{n} {k}" for k, n in sorted(kind_counts.items()))
     a = d.assumptions
-    a.append(f"panels: {len(panels)} ({kinds}), one per property card plus the CONM2 "
-             f"masses -> side file 'panels' (merge, split or rename them there)")
+    a.append(f"panels: {len(panels)} ({kinds}), "
+             + ("by rule, the rest " if panel_lines else "")
+             + "one per property card plus the CONM2 masses -> side file 'panels' (merge, "
+             "split or rename them there)")
+    a += panel_lines
     if shared["properties"] or shared["materials"]:
         a.append(f"shared cards: {shared['properties']} property and {shared['materials']} "
                  "material cards are used by several varied elements or properties; each "
@@ -462,6 +470,88 @@ def _check_matched(name: str, nom: Any, mach: float, ms: dict[str, Any] | None,
                          f"{nom.flutter_speed:.5g} {unit} EAS, which needs density ratio "
                          f"{sigma:.3g} (below sea level, not a flight condition); ask for a "
                          "higher Mach or leave out --matched")
+
+
+def apply_panel_rules(deck: Any, panels: dict[str, dict[str, Any]],
+                      rules: dict[str, dict[str, Any]]
+                      ) -> tuple[dict[str, dict[str, Any]], list[str]]:
+    """Group elements into panels by rule (``init --panel NAME=RULE``).
+
+    A rule (:func:`flutterrisk.virtual_tests.zones.parse_zone_rule`: ``pids``,
+    ``elements``, ``box`` of centroids, all must hold) selects elements of the per-card
+    panels (not the CONM2 or PBUSH ones); they become panel ``NAME`` and leave their
+    per-card panels, which are dropped when empty. Rules apply in order: an element an
+    earlier rule took is not taken again.
+
+    Raises
+    ------
+    InputError
+        A name already used, a listed element that is in no per-card panel (or was taken
+        by an earlier rule), no element selected, or elements of different kinds (or
+        laminates of different ply counts) in one panel.
+    """
+    if not rules:
+        return panels, []
+    pid_of = {int(e): getattr(el, "pid", None) for t in deck.elements.values()
+              for e, el in t.items()}
+    where: dict[int, tuple[str, int]] = {}
+    for pname, p in panels.items():
+        if p["kind"] not in ("conm2", "pbush"):
+            for i, e in enumerate(p["elements"]):
+                where[int(e)] = (pname, i)
+    new: dict[str, dict[str, Any]] = {}
+    lines = []
+    for name, rule in rules.items():
+        if name in panels or name in new:
+            raise InputError(f"--panel {name}: the panel name is taken; choose another")
+        cand = set(where)
+        if "elements" in rule:
+            bad = sorted(set(rule["elements"]) - cand)
+            if bad:
+                raise InputError(f"--panel {name}: elements {bad[:5]} are in no varied panel "
+                                 "(or an earlier --panel took them)")
+            cand &= set(rule["elements"])
+        if "pids" in rule:
+            cand = {e for e in cand if pid_of.get(e) in set(rule["pids"])}
+        if "box" in rule:
+            lo = np.minimum(*map(np.asarray, rule["box"]))
+            hi = np.maximum(*map(np.asarray, rule["box"]))
+
+            def inside(e: int) -> bool:
+                pn, i = where[e]
+                c = np.asarray(panels[pn]["centroids"][i], dtype=float)
+                return bool(np.all((c >= lo - 1e-12) & (c <= hi + 1e-12)))
+
+            cand = {e for e in cand if inside(e)}
+        if not cand:
+            raise InputError(f"--panel {name}: no element of a varied panel meets the rule "
+                             f"{rule.get('rule', '')!r}")
+        sel = sorted(cand)
+        src = {(panels[where[e][0]]["kind"], panels[where[e][0]].get("plies", 0))
+               for e in sel}
+        if len(src) > 1:
+            raise InputError(f"--panel {name}: the rule selects elements of different kinds "
+                             f"{sorted(src)} ((kind, plies)); one panel scatters one kind")
+        first = panels[where[sel[0]][0]]
+        new[name] = {"kind": first["kind"], "card": first["card"],
+                     **({"plies": first["plies"]} if "plies" in first else {}),
+                     "elements": sel,
+                     "centroids": [panels[where[e][0]]["centroids"][where[e][1]] for e in sel],
+                     "rule": rule.get("rule", "")}
+        lines.append(f"panel {name!r} by rule {rule.get('rule', '')!r}: {len(sel)} "
+                     f"{first['kind']} elements")
+        for e in sel:
+            del where[e]
+    kept: dict[str, dict[str, Any]] = {}
+    for pname, p in panels.items():
+        if p["kind"] in ("conm2", "pbush"):
+            kept[pname] = p
+            continue
+        idx = [i for i, e in enumerate(p["elements"]) if where.get(int(e)) == (pname, i)]
+        if idx:
+            kept[pname] = {**p, "elements": [p["elements"][i] for i in idx],
+                           "centroids": [p["centroids"][i] for i in idx]}
+    return {**new, **kept}, lines
 
 
 def draft_damage_zones(deck: Any, rules: dict[str, dict[str, Any]]

@@ -88,15 +88,15 @@ def _ids(text: str, where: str) -> list[int]:
     return out
 
 
-def parse_zone_rule(text: str) -> tuple[str, dict[str, Any]]:
-    """``NAME=RULE`` of ``--damage-zone`` -> (name, rule table).
+def parse_zone_rule(text: str, option: str = "--damage-zone") -> tuple[str, dict[str, Any]]:
+    """``NAME=RULE`` of ``--damage-zone`` (or ``--panel``) -> (name, rule table).
 
     The rule table has ``pids``, ``elements`` (lists of int) and ``box`` (two corners)
     for the terms given, and ``rule`` (the text, for the zone's description).
     """
     name, eq, rule = text.partition("=")
     name = name.strip()
-    where = f"--damage-zone {text!r}"
+    where = f"{option} {text!r}"
     if not eq or not name or not rule.strip():
         raise InputError(f"{where}: expected NAME=RULE, e.g. skins=pid:1,2 or "
                          "le=box:0,0,-1,0.3,5,1")
