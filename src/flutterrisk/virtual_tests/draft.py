@@ -472,6 +472,11 @@ def _check_matched(name: str, nom: Any, mach: float, ms: dict[str, Any] | None,
                          "higher Mach or leave out --matched")
 
 
+def _in_box(c: Any, lo: np.ndarray, hi: np.ndarray) -> bool:
+    x = np.asarray(c, dtype=float)
+    return bool(np.all((x >= lo - 1e-12) & (x <= hi + 1e-12)))
+
+
 def apply_panel_rules(deck: Any, panels: dict[str, dict[str, Any]],
                       rules: dict[str, dict[str, Any]]
                       ) -> tuple[dict[str, dict[str, Any]], list[str]]:
@@ -517,12 +522,8 @@ def apply_panel_rules(deck: Any, panels: dict[str, dict[str, Any]],
             lo = np.minimum(*map(np.asarray, rule["box"]))
             hi = np.maximum(*map(np.asarray, rule["box"]))
 
-            def inside(e: int) -> bool:
-                pn, i = where[e]
-                c = np.asarray(panels[pn]["centroids"][i], dtype=float)
-                return bool(np.all((c >= lo - 1e-12) & (c <= hi + 1e-12)))
-
-            cand = {e for e in cand if inside(e)}
+            cand = {e for e in cand if _in_box(panels[where[e][0]]["centroids"][where[e][1]],
+                                               lo, hi)}
         if not cand:
             raise InputError(f"--panel {name}: no element of a varied panel meets the rule "
                              f"{rule.get('rule', '')!r}")
