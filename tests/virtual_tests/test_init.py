@@ -67,6 +67,31 @@ def test_split_shared_cards_one_property_many_elements(nastran_dir: Path) -> Non
     np.testing.assert_allclose(f1, f0, rtol=1e-9)
 
 
+def test_split_shared_cards_copies_of_a_card_whose_material_was_copied(
+        nastran_dir: Path, tmp_path: Path) -> None:
+    """0012 with CQUAD4 84 on a second PSHELL 2 over the same MAT1 1, elements 1..83
+    varied: element 1 keeps PSHELL 1 but MAT1 1 goes to PSHELL 2 (claimed first, element
+    84 is not varied), so PSHELL 1 gets a MAT1 copy; the copies of PSHELL 1 for elements
+    2..83 must each get a material of their own, not share that copy."""
+    import shutil
+
+    src = nastran_dir / "two_mode_flutter"
+    for f in ("0012_flutter.bdf", "aero_cards.inc", "flutter_cards.inc", "rigid_modes.inc",
+              "geom.inc"):
+        shutil.copy(src / f, tmp_path / f)
+    geom = (tmp_path / "geom.inc").read_text()
+    old = "CQUAD4   84      1       86"
+    assert old in geom
+    geom = geom.replace(old, "CQUAD4   84      2       86")
+    (tmp_path / "geom.inc").write_text(geom + "PSHELL,2,1,.01,1,,1\n")
+    deck = read_deck(tmp_path / "0012_flutter.bdf")
+    split_shared_cards(deck, range(1, 84))
+    quads = deck.elements["CQUAD4"]
+    mids = [deck.properties[quads[e].pid].mid1 for e in range(1, 84)]
+    assert len(set(mids)) == 83 and 1 not in mids
+    assert deck.properties[quads[84].pid].mid1 == 1
+
+
 def test_draft_panels_bah(nastran_dir: Path) -> None:
     deck = read_deck(nastran_dir / "bah_plane" / "bah_plane.bdf")
     panels, skipped = draft_panels(deck)
