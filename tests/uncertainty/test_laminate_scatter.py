@@ -223,3 +223,22 @@ def test_laminate_panel_errors(lam_deck, tmp_path: Path) -> None:  # type: ignor
     side["panels"]["skin"]["cov"] = {"ply5.t": {"panel_cov": 0.1}}
     with pytest.raises(InputError, match=r"panels.skin.cov.ply5.t: unknown property"):
         specs_from_side(side)
+
+
+def test_pcompg_reads_as_the_same_laminate(tmp_path: Path) -> None:
+    """PCOMPG (global ply IDs) gives the PCOMP's plies and section; SYM expands."""
+    base = write_laminate_deck(tmp_path / "a.bdf").read_text()
+    plies = "".join(f",{100 + k},{m},{t},{th},YES\n" for k, (m, t, th) in enumerate(PLIES))
+    pcomp = base[base.index("PCOMP"):base.index("ENDDATA")]
+    (tmp_path / "g.bdf").write_text(base.replace(pcomp, "PCOMPG,10\n" + plies))
+    (tmp_path / "s.bdf").write_text(base.replace(pcomp, "PCOMP,10,,,,,,,SYM\n"
+                                                 ",1,.0002,0.,YES,2,.0003,90.,YES\n"))
+    a = read_deck(tmp_path / "a.bdf")
+    g = read_deck(tmp_path / "g.bdf")
+    s = read_deck(tmp_path / "s.bdf")
+    assert g.properties[10].plies == a.properties[10].plies == PLIES
+    assert s.properties[10].plies == ((1, 2e-4, 0.0), (2, 3e-4, 90.0), (2, 3e-4, 90.0),
+                                      (1, 2e-4, 0.0))
+    assert s.properties[10].z0 == pytest.approx(-5e-4, rel=1e-12)  # blank Z0: -T/2
+    np.testing.assert_array_equal(laminate_section(g.properties[10], g.materials).d,
+                                  laminate_section(a.properties[10], a.materials).d)
