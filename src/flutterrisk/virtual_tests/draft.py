@@ -398,7 +398,8 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
                  "(no scatter model for these cards)")
     a.append("scatter: METHOD.md sec. 6 table (COV panel/element, correlation radius in "
              f"deck length unit, 1 unit = {unit_m:g} m): "
-             + "; ".join(f"{k}.{p} {s.panel_cov:g}/{s.element_cov:g}"
+             + "; ".join(f"{k}.{'ply*.' if k == 'laminate' else ''}{p} "
+                         f"{s.panel_cov:g}/{s.element_cov:g}"
                          + (f"/R {s.corr_radius:.4g}" if s.corr_radius else "")
                          for k, v in specs.items() if k in kind_counts for p, s in v.items())
              + " -> side file 'random_field' (per kind), or a 'cov' table in one panel "
