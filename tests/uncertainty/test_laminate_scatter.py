@@ -242,3 +242,22 @@ def test_pcompg_reads_as_the_same_laminate(tmp_path: Path) -> None:
     assert s.properties[10].z0 == pytest.approx(-5e-4, rel=1e-12)  # blank Z0: -T/2
     np.testing.assert_array_equal(laminate_section(g.properties[10], g.materials).d,
                                   laminate_section(a.properties[10], a.materials).d)
+
+
+def test_panel_rule_refuses_two_kinds(tmp_path: Path) -> None:
+    """CQUAD4 1 on the PCOMP, CQUAD4 2 on a PSHELL over MAT8: a laminate and a shell
+    panel by card; one rule over both is refused (one panel scatters one kind)."""
+    from flutterrisk.virtual_tests.draft import apply_panel_rules, draft_panels
+
+    text = write_laminate_deck(tmp_path / "a.bdf").read_text()
+    old = _f8("CQUAD4", 2, 10, 2, 3, 6, 5)
+    assert old in text
+    text = text.replace(old, _f8("CQUAD4", 2, 20, 2, 3, 6, 5) + "\n"
+                        + _f8("PSHELL", 20, 1, ".001", 1))
+    (tmp_path / "b.bdf").write_text(text)
+    deck = read_deck(tmp_path / "b.bdf")
+    panels, _ = draft_panels(deck)
+    assert {n: p["kind"] for n, p in panels.items()} == {"PCOMP_10": "laminate",
+                                                          "PSHELL_20": "shell"}
+    with pytest.raises(InputError, match="selects elements of different kinds"):
+        apply_panel_rules(deck, panels, {"skin": {"pids": [10, 20]}})
