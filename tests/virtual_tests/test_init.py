@@ -21,6 +21,7 @@ from flutterrisk.cli import main
 from flutterrisk.errors import DeckError, InputError
 from flutterrisk.io.nastran import read_deck
 from flutterrisk.job import load_config, run_job
+from flutterrisk.job.run import STAGES
 from flutterrisk.structures.fe.model import FEModel
 from flutterrisk.uncertainty.variants import StructuralVariant, split_shared_cards
 from flutterrisk.virtual_tests.draft import draft_job, draft_panels
@@ -66,6 +67,31 @@ def test_split_shared_cards_one_property_many_elements(nastran_dir: Path) -> Non
     np.testing.assert_allclose(f1, f0, rtol=1e-9)
 
 
+def test_split_shared_cards_copies_of_a_card_whose_material_was_copied(
+        nastran_dir: Path, tmp_path: Path) -> None:
+    """0012 with CQUAD4 84 on a second PSHELL 2 over the same MAT1 1, elements 1..83
+    varied: element 1 keeps PSHELL 1 but MAT1 1 goes to PSHELL 2 (claimed first, element
+    84 is not varied), so PSHELL 1 gets a MAT1 copy; the copies of PSHELL 1 for elements
+    2..83 must each get a material of their own, not share that copy."""
+    import shutil
+
+    src = nastran_dir / "two_mode_flutter"
+    for f in ("0012_flutter.bdf", "aero_cards.inc", "flutter_cards.inc", "rigid_modes.inc",
+              "geom.inc"):
+        shutil.copy(src / f, tmp_path / f)
+    geom = (tmp_path / "geom.inc").read_text()
+    old = "CQUAD4   84      1       86"
+    assert old in geom
+    geom = geom.replace(old, "CQUAD4   84      2       86")
+    (tmp_path / "geom.inc").write_text(geom + "PSHELL,2,1,.01,1,,1\n")
+    deck = read_deck(tmp_path / "0012_flutter.bdf")
+    split_shared_cards(deck, range(1, 84))
+    quads = deck.elements["CQUAD4"]
+    mids = [deck.properties[quads[e].pid].mid1 for e in range(1, 84)]
+    assert len(set(mids)) == 83 and 1 not in mids
+    assert deck.properties[quads[84].pid].mid1 == 1
+
+
 def test_draft_panels_bah(nastran_dir: Path) -> None:
     deck = read_deck(nastran_dir / "bah_plane" / "bah_plane.bdf")
     panels, skipped = draft_panels(deck)
@@ -92,7 +118,7 @@ def test_init_bah_side_file_job_and_nominal(bah_draft, nastran_dir: Path) -> Non
     assert side["flutter"]["fmethod"] == 502
     assert side["split_shared_cards"] is True
     assert side["mechanism_classes"] == {"rule": "single", "names": ["flutter"]}
-    assert side["damage_zone"] is None
+    assert side["damage_zones"] == {} and "damage_zone" not in side
     cfg = load_config(bah_draft.job_file)
     assert cfg["virtual_tests"]["n_runs"] == 20
     assert cfg["model"]["v_dive"] == 300.0
@@ -210,7 +236,16 @@ def test_job_on_drafted_bah_reports_the_deck_flutter(bah_draft, nastran_dir: Pat
     assert abs(fs["mean"] / ref - 1) < 3 * fs["cov"] / np.sqrt(fs["n"]) + 1e-4
 
 
-def test_init_pknl_deck_0012(nastran_dir: Path, tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def draft0012(nastran_dir: Path, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return draft_job(nastran_dir / "two_mode_flutter" / "0012_flutter.bdf",
+                         tmp_path_factory.mktemp("init_0012"), v_dive=70.0, n_runs=20,
+                         length_unit_m=1.0, workers=1)
+
+
+def test_init_pknl_deck_0012(draft0012, nastran_dir: Path, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     """0012_flutter.bdf (PKNL, one Mach: a matched-point list): the virtual tests give EAS
     at the matched point; the drafted job's design margin is that EAS over V_D. The deck's
     own crossing (148.72 TAS at 0.3938 density) is 84.317 EAS; the matched search agrees
@@ -220,7 +255,7 @@ def test_init_pknl_deck_0012(nastran_dir: Path, tmp_path: Path) -> None:
         warnings.simplefilter("ignore")
         with pytest.raises(InputError, match="length unit is not identified"):
             draft_job(deck, tmp_path / "a", v_dive=70.0)
-        d = draft_job(deck, tmp_path / "b", v_dive=70.0, n_runs=30, length_unit_m=1.0)
+    d = draft0012
     side = json.loads(d.side_file.read_text())
     assert side["speed_kind"] == "EAS" and side["not_varied"] == {"CELAS2": 2}
     assert list(side["panels"]) == ["PSHELL_1"] and side["panels"]["PSHELL_1"]["kind"] == "shear"
@@ -295,3 +330,142 @@ def test_sample_cli_with_drafted_panels(bah_draft, nastran_dir: Path, tmp_path: 
                    "--out", str(out), "--no-progress"])
     assert rc == 0
     assert f"{out}: 3 runs (3 ok" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("stages", [
+    ("model", "virtual_tests", "surrogate"),
+    pytest.param(STAGES, marks=pytest.mark.slow),  # + fleet, life, margins: 21 s more
+])
+def test_job_on_drafted_0012_pknl(draft0012, nastran_dir: Path,  # type: ignore[no-untyped-def]
+                                  tmp_path: Path, stages: tuple[str, ...]) -> None:
+    """init -> run on the PKNL deck (small sizes; the deck-specific stages by default, every
+    stage in the slow suite: the bah test above runs them all by default): the job's
+    nominal is `flutterrisk flutter` on the deck, its design margin the matched EAS over
+    V_D, and the virtual tests (matched EAS) scatter about that margin."""
+    import tomllib
+
+    raw = tomllib.loads(draft0012.job_file.read_text())
+    base = draft0012.job_file.parent
+    for k in ("deck", "panels"):
+        raw["model"][k] = str((base / raw["model"][k]).resolve())
+    raw["virtual_tests"]["store"] = str(tmp_path / "runs.nc")
+    raw["surrogate"]["artifact"] = str(tmp_path / "surrogate")
+    raw["fleet"].update(fleets=20, aircraft=20, replicates=4)
+    raw["fleet"]["bayes"] = {"draws": 100, "tune": 100, "chains": 2}
+    raw["life"] = {"lives": 500, "inspection_intervals": [6000.0]}
+    raw["margins"] = {"values": [1.15, 1.3], "lives": 500}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = run_job(raw, tmp_path / "out", progress=False, stages=stages)
+    s = res.summary
+    assert s["virtual_tests"]["n_runs"] == 20 == s["virtual_tests"]["flutter_speed"]["n"]
+    assert s["surrogate"]["too_few_runs"].startswith("trained on 15 runs")
+    out = tmp_path / "flutter.json"
+    assert main(["flutter", str(nastran_dir / "two_mode_flutter" / "0012_flutter.bdf"),
+                 "--quiet", "--json", str(out)]) == 0
+    ref = min(p["velocity"] for sc in json.loads(out.read_text())["subcases"]
+              for p in sc["flutter_points"])
+    assert s["model"]["critical"]["velocity"] == pytest.approx(ref, rel=1e-8)  # same solver
+    margin = draft0012.nominal["chain"]["speed"] / 70.0
+    assert s["model"]["design_margin"] == pytest.approx(margin, rel=1e-5)
+    fs = s["virtual_tests"]["flutter_speed"]
+    # V_f/V_D of the runs about the nominal margin: within 3 standard errors plus the
+    # matched search's 1e-3
+    assert abs(fs["mean"] / margin / 70.0 - 1) < 3 * fs["cov"] / np.sqrt(fs["n"]) + 1e-3
+    if "life" in stages:
+        assert s["life"]["damage"] == "none: the side file has no damage zone"
+        assert s["life"]["damaged"]["pof"] == s["life"]["undamaged"]["pof"]
+
+
+def _pk_copy_of_0012(nastran_dir: Path, tmp_path: Path) -> Path:
+    """0012_flutter.bdf as a PK deck: FLUTTER 50 PK at density 1.225 kg/m^3 (AERO RHOREF
+    is 1: FLFACT densities are kg/m^3), Mach 0.5, TAS 40 to 200 m/s."""
+    import shutil
+
+    src = nastran_dir / "two_mode_flutter"
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    for f in ("0012_flutter.bdf", "aero_cards.inc", "rigid_modes.inc", "geom.inc"):
+        shutil.copy(src / f, tmp_path / f)
+    aero = (tmp_path / "aero_cards.inc").read_text()
+    assert "FLUTTER       50    PKNL" in aero
+    (tmp_path / "aero_cards.inc").write_text(aero.replace("FLUTTER       50    PKNL",
+                                                          "FLUTTER       50    PK  "))
+    (tmp_path / "flutter_cards.inc").write_text(
+        "FLFACT,51,1.225\nFLFACT,52,.5\nFLFACT,53,40.,THRU,200.,17\n")
+    return tmp_path / "0012_flutter.bdf"
+
+
+def test_matched_point_on_request(nastran_dir: Path, tmp_path: Path) -> None:
+    """A PK deck on one Mach, --matched: the virtual tests give the matched-point EAS,
+    the same flutter as the PKNL deck 0012_flutter.bdf (matched automatically) at the
+    same Mach; both are the matched search's (eas_tol 1e-3 relative, default)."""
+    deck_pk = _pk_copy_of_0012(nastran_dir, tmp_path / "pk")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        d_pk = draft_job(deck_pk, tmp_path / "a", v_dive=70.0, n_runs=10, length_unit_m=1.0,
+                         pilot=0, matched=True)
+        d_nl = draft_job(nastran_dir / "two_mode_flutter" / "0012_flutter.bdf",
+                         tmp_path / "b", v_dive=70.0, n_runs=10, length_unit_m=1.0, pilot=0)
+        with pytest.raises(InputError, match="SI units"):
+            draft_job(deck_pk, tmp_path / "c", v_dive=70.0, length_unit_m=0.0254, pilot=0,
+                      matched=True)
+    side = json.loads(d_pk.side_file.read_text())
+    assert side["matched"] is True and side["speed_kind"] == "EAS"
+    eas_pk, eas_nl = d_pk.nominal["chain"]["speed"], d_nl.nominal["chain"]["speed"]
+    assert eas_pk == pytest.approx(eas_nl, rel=2e-3)  # two searches, each to 1e-3
+    # the PK deck's own crossing is at its one density (sea level), TAS = EAS there
+    assert d_pk.nominal["deck"]["speed"] != pytest.approx(eas_pk, rel=1e-2)
+    assert any("matched point at Mach 0.5 (asked" in a and "density ratio" in a
+               for a in d_pk.assumptions)
+    assert load_config(d_pk.job_file)["model"]["design_margin"] == pytest.approx(
+        eas_pk / 70.0, rel=1e-5)
+
+
+def test_matched_point_refused_where_the_deck_cannot_match(nastran_dir: Path,
+                                                           tmp_path: Path) -> None:
+    """bah_plane's FLUTTER 502 (Mach 0.2): the nominal flutters near 396 m/s EAS, but
+    Mach 0.2 reaches 450 m/s EAS (the card's top speed) only at a density ratio near 20:
+    no matched point in the card's range."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(InputError, match=r"--matched: no matched flutter point of the "
+                                             r"nominal at Mach 0.2 .*EAS 30 to 450 m/s"):
+            draft_job(nastran_dir / "bah_plane" / "bah_plane.bdf", tmp_path, v_dive=300.0,
+                      fmethod=502, pilot=0, matched=True)
+
+
+def test_init_and_sample_a_pcomp_deck(nastran_dir: Path, tmp_path: Path) -> None:
+    """0012_flutter.bdf with its PSHELL replaced by a PCOMP of four MAT8 plies (same mass
+    per area, 4 x 2.5 mm at 2800 kg/m^3 = 28 kg/m^2): init drafts one laminate panel of
+    4 plies; the sampler's nominal is the deck's matched flutter; the runs scatter."""
+    import shutil
+
+    from flutterrisk.virtual_tests.tail import TailEvaluator
+
+    src = nastran_dir / "two_mode_flutter"
+    for f in ("0012_flutter.bdf", "aero_cards.inc", "flutter_cards.inc", "rigid_modes.inc",
+              "geom.inc"):
+        shutil.copy(src / f, tmp_path / f)
+    geom = (tmp_path / "geom.inc").read_text()
+    old = "PSHELL   1       1      .01      1               1\n"
+    assert old in geom
+    pcomp = ("PCOMP,1\n,2,.0025,0.,YES,2,.0025,90.,YES\n,2,.0025,90.,YES,2,.0025,0.,YES\n"
+             "MAT8,2,1.4+11,1.0+10,.3,5.0+9,,,2800.\n")
+    (tmp_path / "geom.inc").write_text(geom.replace(old, pcomp))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        d = draft_job(tmp_path / "0012_flutter.bdf", tmp_path / "job", v_dive=70.0,
+                      n_runs=10, length_unit_m=1.0, pilot=0)
+    side = json.loads(d.side_file.read_text())
+    p = side["panels"]["PCOMP_1"]
+    assert p["kind"] == "laminate" and p["plies"] == 4 and len(p["elements"]) == 84
+    assert side["random_field"]["laminate"]["t"]["panel_cov"] == 0.03
+    # 4 plies x 4 properties x (panel mean + 2 KL terms)
+    assert d.nominal["n_features"] == 4 * 4 * 3
+    eas_deck = d.nominal["deck"]["speed"] * np.sqrt(0.39376709 / 1.225)
+    assert d.nominal["chain"]["speed"] == pytest.approx(eas_deck, rel=2e-3)
+    ev = TailEvaluator(tmp_path / "0012_flutter.bdf", side_file=d.side_file)
+    runs = [ev(i) for i in range(3)]
+    assert all(r.status == "ok" for r in runs)
+    v = np.array([r.flutter_speed for r in runs])
+    assert np.all(v != d.nominal["chain"]["speed"]) and np.ptp(v) > 0

@@ -211,6 +211,7 @@ def nominal_design(deck: str | Path, side_file: str | Path, *, subcase: int | No
     from flutterrisk.deck import DeckAnalysis
     from flutterrisk.io.nastran import read_deck
     from flutterrisk.virtual_tests.tail import apply_flutter_choice, file_sha256
+    from flutterrisk.virtual_tests.zones import side_has_damage_zone
 
     deck_path, side = Path(deck), Path(side_file)
     if not deck_path.is_file():
@@ -255,6 +256,6 @@ def nominal_design(deck: str | Path, side_file: str | Path, *, subcase: int | No
         v_dive_source=v_src, panels=str(side),
         # no damage zone (a deck without skins, flutterrisk init's default): the life
         # stages simulate lives without damage
-        damage_zone=bool(side_doc.get("damage_zone", True)),
+        damage_zone=side_has_damage_zone(side_doc),
         design_point=None if dp is None else dp.to_dict(), design_margin=m,
         design_margin_source=m_src), sols

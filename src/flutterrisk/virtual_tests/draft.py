@@ -9,8 +9,9 @@ package did not write, :func:`draft_job` drafts it from the deck:
   elements that use it, plus one panel of all the CONM2 masses. A PSHELL over MAT8 is a
   ``shell`` panel (thickness, E1, E2, G12), a PSHELL over MAT1 or MAT2 a ``shear``
   panel (thickness and the one modulus E, G: an isotropic shell has no E1/E2 to tell
-  apart). PCOMP, PELAS, PMASS, CELAS2, CONROD, CMASS1/2 and CONM1 are left out (listed
-  as not varied).
+  apart). A PCOMP/PCOMPG over MAT8 plies is a ``laminate`` panel (every ply's
+  thickness, E1, E2, G12: the ABD is rebuilt from the plies). PELAS, PMASS, CELAS2,
+  CONROD, CMASS1/2, CONM1 and PCOMPs with MAT1 plies are left out (listed as not varied).
   Random-field inputs are METHOD.md sec. 6's table
   (:func:`~flutterrisk.uncertainty.random_fields.default_specs`), correlation radii
   converted to the deck's length unit;
@@ -23,7 +24,10 @@ package did not write, :func:`draft_job` drafts it from the deck:
   the FLUTTER card ``fmethod``), the dive speed ``v_dive`` given by the user (NASTRAN
   has no card for it), the speed kind (EAS for a PKNL matched-point list, else TAS);
 - **mechanism classes**: one class (``{"rule": "single"}``);
-- **damage zone**: none (the job then runs the life stage without damage).
+- **damage zones**: by rule (``damage_zones``: property IDs, element IDs, a box of
+  centroids; :mod:`flutterrisk.virtual_tests.zones`), the element widths along x
+  computed from the mesh; without a rule, none (the job then runs the life stage
+  without damage).
 
 :func:`draft_job` checks the deck first and refuses, in one line, a deck without aero or
 flutter cards, a FLUTTER card whose FLFACT is missing, a deck without MKAERO entries and
@@ -174,11 +178,20 @@ def draft_panels(deck: Any) -> tuple[dict[str, dict[str, Any]], dict[str, int]]:
             mats = [deck.materials.get(m) for m in (prop.mid1, prop.mid2) if m]
             kind = ("shell" if mats and all(type(m).__name__ == "Mat8" for m in mats)
                     else "shear" if mats else None)
+        n_plies = 0
+        if cls == "PComp":  # ply-level scatter over MAT8 plies (MAT1 plies: not varied)
+            n_plies = len(prop.plies)
+            if all(type(deck.materials.get(m)).__name__ == "Mat8" for m, _, _ in prop.plies):
+                kind = "laminate"
         if kind is None:
             skipped[card] = skipped.get(card, 0) + 1
             continue
         els = by_pid[pid]
-        if kind == "pbush":
+        if kind == "laminate":
+            panels[f"{card}_{pid}"] = {"kind": kind, "card": card, "plies": n_plies,
+                                       "elements": [e for e, _ in els],
+                                       "centroids": [c for _, c in els]}
+        elif kind == "pbush":
             panels[f"{card}_{pid}"] = {"kind": "pbush", "card": card, "elements": [pid],
                                        "centroids": []}
         else:
@@ -195,7 +208,8 @@ def draft_panels(deck: Any) -> tuple[dict[str, dict[str, Any]], dict[str, int]]:
             skipped[name] = len(table)
     if not panels:
         raise DeckError(f"{Path(deck.path).name} has no properties to vary: no PSHELL, "
-                        "PSHEAR, PBAR, PBEAM, PROD or PBUSH used by an element and no CONM2"
+                        "PSHEAR, PCOMP, PBAR, PBEAM, PROD or PBUSH used by an element and no "
+                        "CONM2"
                         + (f" (not varied: {', '.join(sorted(skipped))})" if skipped else ""))
     return panels, skipped
 
@@ -207,7 +221,10 @@ def _length_unit_m(units: dict[str, Any]) -> float | None:
 def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = None,
               n_runs: int = 240, subcase: int | None = None, fmethod: int | None = None,
               length_unit_m: float | None = None, workers: int = 2,
-              overwrite: bool = False, pilot: int = 30, seed: int = 0) -> Draft:
+              overwrite: bool = False, pilot: int = 30, seed: int = 0,
+              damage_zones: dict[str, dict[str, Any]] | None = None,
+              matched: bool = False,
+              panel_rules: dict[str, dict[str, Any]] | None = None) -> Draft:
     """Draft ``out/<stem>_panels.json`` and ``out/job.toml`` for a deck.
 
     Parameters
@@ -236,6 +253,15 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
         class without a pilot).
     seed : int
         Pilot sample seed (runs ``0..pilot-1`` of the sampler with this seed).
+    damage_zones : dict, optional
+        Zone name -> rule (:func:`flutterrisk.virtual_tests.zones.parse_zone_rule`:
+        ``pids``, ``elements``, ``box``); none by default.
+    panel_rules : dict, optional
+        Panel name -> rule (as ``damage_zones``): the elements it selects form one panel,
+        taken out of their per-card panels (:func:`apply_panel_rules`).
+    matched : bool
+        Virtual tests at the matched point of the FLUTTER card's one Mach number (EAS,
+        ISA: an SI deck), not at its density; a PKNL card on one Mach is matched anyway.
 
     Returns
     -------
@@ -273,6 +299,8 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     deck = read_deck(deck_path)
     fl = check_deck(deck, subcase, fmethod)
     panels, skipped = draft_panels(deck)
+    panels, panel_lines = apply_panel_rules(deck, panels, panel_rules or {})
+    zones, zone_lines = draft_damage_zones(deck, damage_zones or {})
     name = deck_path.name
     if fmethod is not None:
         deck.subcases = [dataclasses.replace(s, fmethod=int(fmethod)) for s in deck.subcases]
@@ -305,8 +333,15 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
                          f"({res.units.get('source')}): give --length-unit M (metres "
                          "per deck length unit, e.g. 0.0254 for inches) for the correlation "
                          "radii")
-    pknl_matched = (fl.method.upper().startswith("PKNL")
-                    and np.unique(np.asarray(deck.flfacts[fl.mach].factors)).size == 1)
+    machs = np.unique(np.asarray(deck.flfacts[fl.mach].factors, dtype=float))
+    pknl_matched = fl.method.upper().startswith("PKNL") and machs.size == 1
+    if matched and machs.size != 1:
+        raise InputError(f"{name}: --matched: FLUTTER {fl.sid} lists {machs.size} Mach numbers "
+                         f"(FLFACT {fl.mach}); the matched point needs one: choose a FLUTTER "
+                         "card on one Mach with --fmethod")
+    if matched and unit_m != 1.0:
+        raise InputError(f"{name}: --matched: the matched point uses the ISA atmosphere in SI "
+                         f"units (m, kg, s); this deck's length unit is {unit_m:g} m")
     kind_counts: dict[str, int] = {}
     for p in panels.values():
         kind_counts[p["kind"]] = kind_counts.get(p["kind"], 0) + 1
@@ -317,16 +352,17 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
         "units": {"velocity": unit, "length_unit_m": unit_m,
                   "system": res.units.get("system")},
         "v_dive": float(v_dive),
-        "speed_kind": "EAS" if pknl_matched else "TAS",
+        "speed_kind": "EAS" if pknl_matched or matched else "TAS",
         "flutter": {"fmethod": fmethod, "card": fl.sid, "method": fl.method,
                     "subcase": subcase},
         "split_shared_cards": True,
+        **({"matched": True} if matched else {}),
         "panels": panels,
         "random_field": {
             k: {prop: {"panel_cov": s.panel_cov, "element_cov": s.element_cov,
                        "corr_radius": s.corr_radius} for prop, s in v.items()}
             for k, v in specs.items() if k in kind_counts},
-        "damage_zone": None,
+        "damage_zones": zones,
         "mechanism_classes": {"rule": "single", "names": ["flutter"]},
         "not_varied": skipped,
         "counts": dict(sorted(deck.card_count.items())),
@@ -343,10 +379,15 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
                  "chain": {"speed": nom.flutter_speed, "frequency_hz": nom.flutter_frequency,
                            "status": nom.status, "mechanism": nom.mechanism},
                  "unit": unit, "n_features": len(ev.feature_names)}
+    if matched:
+        _check_matched(name, nom, float(machs[0]), ev.matched_settings(), unit)
     kinds = ", ".join(f"{n} {k}" for k, n in sorted(kind_counts.items()))
     a = d.assumptions
-    a.append(f"panels: {len(panels)} ({kinds}), one per property card plus the CONM2 "
-             f"masses -> side file 'panels' (merge, split or rename them there)")
+    a.append(f"panels: {len(panels)} ({kinds}), "
+             + ("by rule, the rest " if panel_lines else "")
+             + "one per property card plus the CONM2 masses -> side file 'panels' (merge, "
+             "split or rename them there)")
+    a += panel_lines
     if shared["properties"] or shared["materials"]:
         a.append(f"shared cards: {shared['properties']} property and {shared['materials']} "
                  "material cards are used by several varied elements or properties; each "
@@ -357,7 +398,8 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
                  "(no scatter model for these cards)")
     a.append("scatter: METHOD.md sec. 6 table (COV panel/element, correlation radius in "
              f"deck length unit, 1 unit = {unit_m:g} m): "
-             + "; ".join(f"{k}.{p} {s.panel_cov:g}/{s.element_cov:g}"
+             + "; ".join(f"{k}.{'ply*.' if k == 'laminate' else ''}{p} "
+                         f"{s.panel_cov:g}/{s.element_cov:g}"
                          + (f"/R {s.corr_radius:.4g}" if s.corr_radius else "")
                          for k, v in specs.items() if k in kind_counts for p, s in v.items())
              + " -> side file 'random_field' (per kind), or a 'cov' table in one panel "
@@ -386,24 +428,165 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     else:
         a.append("mechanism classes: one ('flutter'), no pilot -> side file "
                  "'mechanism_classes'")
-    a.append("damage zone: none; the job's life stage runs without damage -> side file "
-             "'damage_zone'")
+    a += zone_lines
     for w in dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught):
         a.append(f"the deck's nominal analysis warned: {w}")
     margin = None
-    if pknl_matched:
+    if pknl_matched or matched:
         if nom.status != "ok" or not np.isfinite(nom.flutter_speed):
             raise InputError(f"{name}: PKNL matched-point deck, but the sampler's chain finds "
                              f"no matched flutter point of the nominal ({nom.status}): "
                              "nothing to scatter around")
+        from flutterrisk.virtual_tests.matched import sigma_at_eas
+
         margin = float(nom.flutter_speed) / float(v_dive)
-        a.append(f"PKNL matched point (one Mach): the virtual tests give EAS at the matched "
-                 f"point ({nom.flutter_speed:.6g} {unit}), not the deck's TAS crossing "
+        what = ("PKNL matched point (one Mach)" if pknl_matched else
+                f"matched point at Mach {machs[0]:g} (asked: --matched -> side file "
+                "'matched')")
+        sig = (f", density ratio {sigma_at_eas(float(nom.flutter_speed), float(machs[0])):.4g}"
+               if unit_m == 1.0 else "")
+        a.append(f"{what}: the virtual tests give EAS at the matched point "
+                 f"({nom.flutter_speed:.6g} {unit}{sig}), not the deck's TAS crossing "
                  f"({crit.velocity:.6g}); job model.design_margin = {margin:.4g} (that EAS / "
                  "V_D), V_D taken as EAS")
     _write_job(job_file, deck_path, side_file, name, v_dive, n_runs, subcase, workers,
-               margin)
+               margin, bool(zones))
     return d
+
+
+def _check_matched(name: str, nom: Any, mach: float, ms: dict[str, Any] | None,
+                   unit: str) -> None:
+    """Refuse a matched point asked for that the nominal does not have in the atmosphere."""
+    from flutterrisk.virtual_tests.matched import sigma_at_eas
+
+    rng = (f"EAS {ms['v_min_eas']:.5g} to {ms['v_max_eas']:.5g} {unit}" if ms else "")
+    if nom.status != "ok" or not np.isfinite(nom.flutter_speed):
+        raise InputError(f"{name}: --matched: no matched flutter point of the nominal at Mach "
+                         f"{mach:g} in the card's speed range ({rng}; {nom.status}); ask for "
+                         "a higher Mach (a FLUTTER card on it, --fmethod) or leave out "
+                         "--matched")
+    sigma = sigma_at_eas(float(nom.flutter_speed), mach)
+    if sigma > 1.0:
+        raise InputError(f"{name}: --matched: at Mach {mach:g} the nominal flutters at "
+                         f"{nom.flutter_speed:.5g} {unit} EAS, which needs density ratio "
+                         f"{sigma:.3g} (below sea level, not a flight condition); ask for a "
+                         "higher Mach or leave out --matched")
+
+
+def _in_box(c: Any, lo: np.ndarray, hi: np.ndarray) -> bool:
+    x = np.asarray(c, dtype=float)
+    return bool(np.all((x >= lo - 1e-12) & (x <= hi + 1e-12)))
+
+
+def apply_panel_rules(deck: Any, panels: dict[str, dict[str, Any]],
+                      rules: dict[str, dict[str, Any]]
+                      ) -> tuple[dict[str, dict[str, Any]], list[str]]:
+    """Group elements into panels by rule (``init --panel NAME=RULE``).
+
+    A rule (:func:`flutterrisk.virtual_tests.zones.parse_zone_rule`: ``pids``,
+    ``elements``, ``box`` of centroids, all must hold) selects elements of the per-card
+    panels (not the CONM2 or PBUSH ones); they become panel ``NAME`` and leave their
+    per-card panels, which are dropped when empty. Rules apply in order: an element an
+    earlier rule took is not taken again.
+
+    Raises
+    ------
+    InputError
+        A name already used, a listed element that is in no per-card panel (or was taken
+        by an earlier rule), no element selected, or elements of different kinds (or
+        laminates of different ply counts) in one panel.
+    """
+    if not rules:
+        return panels, []
+    pid_of = {int(e): getattr(el, "pid", None) for t in deck.elements.values()
+              for e, el in t.items()}
+    where: dict[int, tuple[str, int]] = {}
+    for pname, p in panels.items():
+        if p["kind"] not in ("conm2", "pbush"):
+            for i, e in enumerate(p["elements"]):
+                where[int(e)] = (pname, i)
+    new: dict[str, dict[str, Any]] = {}
+    lines = []
+    for name, rule in rules.items():
+        if name in panels or name in new:
+            raise InputError(f"--panel {name}: the panel name is taken; choose another")
+        cand = set(where)
+        if "elements" in rule:
+            bad = sorted(set(rule["elements"]) - cand)
+            if bad:
+                raise InputError(f"--panel {name}: elements {bad[:5]} are in no varied panel "
+                                 "(or an earlier --panel took them)")
+            cand &= set(rule["elements"])
+        if "pids" in rule:
+            cand = {e for e in cand if pid_of.get(e) in set(rule["pids"])}
+        if "box" in rule:
+            lo = np.minimum(*map(np.asarray, rule["box"]))
+            hi = np.maximum(*map(np.asarray, rule["box"]))
+
+            cand = {e for e in cand if _in_box(panels[where[e][0]]["centroids"][where[e][1]],
+                                               lo, hi)}
+        if not cand:
+            raise InputError(f"--panel {name}: no element of a varied panel meets the rule "
+                             f"{rule.get('rule', '')!r}")
+        sel = sorted(cand)
+        src = {(panels[where[e][0]]["kind"], panels[where[e][0]].get("plies", 0))
+               for e in sel}
+        if len(src) > 1:
+            raise InputError(f"--panel {name}: the rule selects elements of different kinds "
+                             f"{sorted(src)} ((kind, plies)); one panel scatters one kind")
+        first = panels[where[sel[0]][0]]
+        new[name] = {"kind": first["kind"], "card": first["card"],
+                     **({"plies": first["plies"]} if "plies" in first else {}),
+                     "elements": sel,
+                     "centroids": [panels[where[e][0]]["centroids"][where[e][1]] for e in sel],
+                     "rule": rule.get("rule", "")}
+        lines.append(f"panel {name!r} by rule {rule.get('rule', '')!r}: {len(sel)} "
+                     f"{first['kind']} elements")
+        for e in sel:
+            del where[e]
+    kept: dict[str, dict[str, Any]] = {}
+    for pname, p in panels.items():
+        if p["kind"] in ("conm2", "pbush"):
+            kept[pname] = p
+            continue
+        idx = [i for i, e in enumerate(p["elements"]) if where.get(int(e)) == (pname, i)]
+        if idx:
+            kept[pname] = {**p, "elements": [p["elements"][i] for i in idx],
+                           "centroids": [p["centroids"][i] for i in idx]}
+    return {**new, **kept}, lines
+
+
+def draft_damage_zones(deck: Any, rules: dict[str, dict[str, Any]]
+                       ) -> tuple[dict[str, dict[str, Any]], list[str]]:
+    """Side-file ``damage_zones`` from rules, and the assumption lines saying so.
+
+    Each zone is ``{"description", "elements"}`` (the shared layout); its widths along
+    x are computed here once (an element without a width along x is refused now rather
+    than when the sampler needs it) and again from the mesh by the sampler.
+    """
+    from flutterrisk.virtual_tests.zones import SHELL_CARDS, select_zone, zone_widths
+
+    n_shell = sum(len(deck.elements.get(c, {})) for c in SHELL_CARDS)
+    if not rules:
+        why = ("the deck has no shell elements (CQUAD4, CTRIA3) to damage" if not n_shell
+               else f"none asked for ({n_shell} shell elements: add zones with "
+               "--damage-zone NAME=pid:..|elements:..|box:x0,y0,z0,x1,y1,z1)")
+        return {}, [f"damage zones: {why}; the job's life stage runs without damage -> "
+                    "side file 'damage_zones'"]
+    zones: dict[str, dict[str, Any]] = {}
+    lines = []
+    for name, rule in rules.items():
+        els = select_zone(deck, name, rule)
+        w = np.asarray(zone_widths(deck, els))
+        zones[name] = {"description": f"flutterrisk init rule {rule.get('rule', '')!r}: "
+                                      f"{len(els)} shell elements; width W along the "
+                                      "aircraft x axis from the mesh",
+                       "elements": els}
+        lines.append(f"damage zone {name!r}: {len(els)} shell elements by rule "
+                     f"{rule.get('rule', '')!r}, width along x {w.min():.4g} to "
+                     f"{w.max():.4g} deck length units (from the mesh) -> side file "
+                     f"'damage_zones'")
+    return zones, lines
 
 
 #: two clusters are two mechanisms only when they are well separated (silhouette), far
@@ -492,8 +675,10 @@ def discover_mechanisms(participation: np.ndarray, frequencies_hz: np.ndarray,
 
 def _shared_counts(deck: Any, panels: dict[str, dict[str, Any]]) -> dict[str, int]:
     """Property / material cards used by more than one varied element / property."""
+    from flutterrisk.uncertainty.variants import property_mids
+
     users: dict[int, int] = {}
-    mat_users: dict[int, set[int]] = {}
+    mat_users: dict[int, set[tuple[int, int]]] = {}
     where = {int(e): el for t in deck.elements.values() for e, el in t.items()}
     for p in panels.values():
         if p["kind"] in ("pbush", "conm2"):
@@ -502,16 +687,15 @@ def _shared_counts(deck: Any, panels: dict[str, dict[str, Any]]) -> dict[str, in
             pid = int(where[int(e)].pid)
             users[pid] = users.get(pid, 0) + 1
     for pid in users:
-        for f in ("mid", "mid1", "mid2", "mid3", "mid4"):
-            m = getattr(deck.properties[pid], f, None)
-            if m:
-                mat_users.setdefault(int(m), set()).add(pid)
+        for k, m in enumerate(property_mids(deck.properties[pid])):
+            mat_users.setdefault(int(m), set()).add((pid, k))
     return {"properties": sum(1 for n in users.values() if n > 1),
             "materials": sum(1 for s in mat_users.values() if len(s) > 1)}
 
 
 def _write_job(path: Path, deck: Path, side: Path, name: str, v_dive: float, n_runs: int,
-               subcase: int | None, workers: int, margin: float | None) -> None:
+               subcase: int | None, workers: int, margin: float | None,
+               zones: bool = False) -> None:
     from flutterrisk.jsonio import write_text
 
     rel_deck = os.path.relpath(deck.resolve(), path.parent.resolve())
@@ -545,7 +729,9 @@ def _write_job(path: Path, deck: Path, side: Path, name: str, v_dive: float, n_r
         'store = "runs.nc"',
         f"n_runs = {int(n_runs)}",
         "seed = 0",
-        'damage = "none"          # the drafted side file has no damage zone',
+        ('damage = "none"          # intact virtual tests; the life stage damages the '
+         "side file's zones" if zones else
+         'damage = "none"          # the drafted side file has no damage zone'),
         f"workers = {int(workers)}",
         "",
         "[surrogate]",

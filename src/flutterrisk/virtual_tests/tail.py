@@ -82,9 +82,9 @@ def prepare_deck(deck: Any, side: dict) -> dict[str, int]:
     - ``"flutter": {"fmethod": SID}``: every flutter subcase analyses FLUTTER ``SID``
       (a card of the deck the case control does not select, as FLUTTER 502 of
       ``bah_plane.bdf``);
-    - ``"split_shared_cards": true``: every element of a shell, shear, bar or rod panel
-      gets its own property and material cards
-      (:func:`~flutterrisk.uncertainty.variants.split_shared_cards`).
+    - ``"split_shared_cards": true``: every element of a shell, shear, bar, rod or
+      laminate panel gets its own property and material cards (a laminate every ply its
+      own MAT8; :func:`~flutterrisk.uncertainty.variants.split_shared_cards`).
 
     Returns the counts of cards added by the split (empty without it).
     """
@@ -95,8 +95,37 @@ def prepare_deck(deck: Any, side: dict) -> dict[str, int]:
     if not side.get("split_shared_cards"):
         return {}
     els = [int(e) for p in side["panels"].values()
-           if p.get("kind") in ("shell", "shear", "bar", "rod") for e in p["elements"]]
+           if p.get("kind") in ("shell", "shear", "bar", "rod", "laminate")
+           for e in p["elements"]]
     return split_shared_cards(deck, els)
+
+
+def damage_zone_elements(side: dict, deck_path: Path, side_path: Path
+                         ) -> tuple[list[int], list[float]]:
+    """Elements and widths along x of the side file's damage zones, all zones together.
+
+    ``damage_zones`` or the old ``damage_zone`` (:func:`~flutterrisk.virtual_tests.zones.
+    read_damage_zones`); a zone without ``width`` gets its widths from the mesh
+    (:func:`~flutterrisk.virtual_tests.zones.zone_widths`); an element in several zones
+    counts once.
+    """
+    from flutterrisk.io.nastran import read_deck
+    from flutterrisk.virtual_tests.zones import read_damage_zones, zone_widths
+
+    zones = read_damage_zones(side)
+    if not zones:
+        raise InputError(f"{str(side_path)!r} lists no damage zone")
+    deck = None
+    out: dict[int, float] = {}
+    for z in zones.values():
+        if "width" in z:
+            w = [float(x) for x in z["width"]]
+        else:
+            deck = deck or read_deck(deck_path)
+            w = zone_widths(deck, z["elements"])
+        for e, x in zip(z["elements"], w, strict=True):
+            out.setdefault(int(e), x)
+    return list(out), list(out.values())
 
 
 def file_sha256(path: Path) -> str:
@@ -271,10 +300,7 @@ class TailEvaluator:
         opts = parse_damage_option(self.damage_option, unit)
         damage = None
         if opts is not None:
-            dz = side.get("damage_zone")
-            if not dz:
-                raise InputError(f"{str(self.side_path)!r} lists no damage zone")
-            els, wid = list(dz["elements"]), list(dz["width"])
+            els, wid = damage_zone_elements(side, self.deck_path, self.side_path)
             zone = opts.pop("zone", None)
             if zone is not None:  # the lowest fraction ``zone`` of the zone's height
                 cz = {int(e): float(c[2]) for p in side["panels"].values()
@@ -336,7 +362,9 @@ class TailEvaluator:
         }
 
     def matched_settings(self) -> dict[str, Any] | None:
-        """Matched-point settings of a PKNL deck on one Mach number (else None).
+        """Matched-point settings of a PKNL deck on one Mach number, or of a deck whose
+        side file asks for the matched point (``"matched": true``; the FLUTTER card's one
+        Mach, its densities and speeds crossed), else None.
 
         ``mach``, ``v_min_eas``/``v_max_eas`` (the EAS range of the deck's PKNL list:
         density ratio x TAS^2), ``sigma_start`` (the density ratio at 1.5 V_D, or the
@@ -350,14 +378,18 @@ class TailEvaluator:
             sc = ch.analysis._flutter_subcases(None)
         except Exception:  # no flutter subcase: not a matched deck
             sc = []
+        asked = bool(self.side.get("matched"))  # a matched point asked for (flutterrisk init)
         if len(sc) == 1:
             fl = ch.deck.flutters.get(sc[0].fmethod)
-            if fl is not None and fl.method.upper().startswith("PKNL"):
+            if fl is not None and (asked or fl.method.upper().startswith("PKNL")):
                 dens = ch.analysis._flfact(fl.density, "density", fl.sid) * ch.analysis.rho_ref
                 machs = ch.analysis._flfact(fl.mach, "mach", fl.sid)
                 vels = np.abs(ch.analysis._flfact(fl.rfreq_vel, "rfreq/velocity", fl.sid))
-                if machs.size and np.allclose(machs, machs[0]) and dens.size == vels.size:
-                    eas = vels * np.sqrt(dens / RHO0)
+                if machs.size and np.allclose(machs, machs[0]) and (
+                        dens.size == vels.size or asked):
+                    # a PKNL list pairs density and speed; a PK table crosses them
+                    eas = (vels * np.sqrt(dens / RHO0) if dens.size == vels.size
+                           else np.outer(vels, np.sqrt(dens / RHO0)).ravel())
                     m = float(machs[0])
                     vd = self.v_dive
                     v0 = 1.5 * vd if np.isfinite(vd) and eas.min() < 1.5 * vd < eas.max() \
@@ -386,6 +418,9 @@ class TailEvaluator:
                                  sigma_start=ms["sigma_start"])
         msgs = [f"{w.category.__name__}: {w.message}" for w in caught] + res.warnings
         if res.status.startswith("failed"):
+            if self.side.get("matched"):  # a PK deck's table would give TAS, not EAS
+                return {"status": "failed", "reason": f"matched search {res.status}",
+                        "warnings": list(dict.fromkeys(msgs))}
             return None  # the reference path (the deck's PKNL by solve_pk) takes over
         out: dict[str, Any] = {
             "warnings": list(dict.fromkeys(msgs)),
