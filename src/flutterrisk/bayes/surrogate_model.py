@@ -827,6 +827,9 @@ def build_surrogate_fleet_model(
         "population_mean": v_ref if not math.isfinite(float(dist.mean)) else float(dist.mean),
         "population_sd_floor": sd_floor, "Q": expr.Q,
         "m0": expr.m0, "L": expr.L,
+        # the untested aircraft's population on its speed grid (for exact checks and
+        # Rao-Blackwellisation outside the model: bayes.tested_aircraft)
+        "grid_v": grid_v, "grid_lw": grid_lw, "margin": margin,
     }
     return model
 

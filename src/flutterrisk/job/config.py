@@ -50,6 +50,18 @@ The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
 ``[margins]``
     ``values`` (design margin factors ``V_f / V_D`` of the POF-versus-margin curve),
     ``lives`` (lives per damaged point).
+``[tested_aircraft]``
+    The tested fleet's aircraft through the surrogate inside the fleet model, with a
+    ground-vibration test (GVT) made on the direct chain (issue 22 sec. 3):
+    ``enabled`` (bool, default false: the stage needs a deck the virtual tests can
+    solve), ``aircraft`` (the GVT aircraft's slot in the tested fleet), ``variant_seed``,
+    ``variant_index`` (the known structural variant: run ``variant_index`` of a
+    virtual-test experiment with ``variant_seed``; not a run of the job's store),
+    ``modes`` (1-based natural modes measured, default the first three),
+    ``gvt_error`` (relative measurement error, sd), ``noise_seed`` (its seed),
+    ``frequency_holdout`` (held-out fraction of the store for the frequency GPs),
+    ``n_population`` (prior feature draws of the model's population), ``draws``,
+    ``tune``, ``chains``, ``cores``, ``target_accept`` (NUTS, for each of the two runs).
 """
 
 from __future__ import annotations
@@ -196,6 +208,17 @@ def _tests(key: str, v: Any) -> list[dict[str, Any]]:
 _tests.__doc__ = "array of tables {aircraft, measured | no_flutter_up_to}"
 
 
+def _modes(key: str, v: Any) -> list[int]:
+    if (not isinstance(v, list) or not v
+            or any(isinstance(m, bool) or not isinstance(m, int) or m < 1 for m in v)
+            or len(set(v)) != len(v)):
+        raise _fail(key, "a non-empty list of distinct integers >= 1 (1-based modes)", v)
+    return sorted(int(m) for m in v)
+
+
+_modes.__doc__ = "list of distinct integers >= 1"
+
+
 def _damage(key: str, v: Any) -> str:
     if not isinstance(v, str):
         raise _fail(key, "a string (flutterrisk sample --damage)", v)
@@ -279,6 +302,25 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
         "values": ([1.15, 1.2, 1.25, 1.3, 1.4, 1.5, 1.6], _num_list(1.0),
                    "design margin factors V_f/V_D"),
         "lives": (20_000, _int(100), "simulated lives per damaged point"),
+    },
+    "tested_aircraft": {
+        "enabled": (False, _bool, "run the tested-aircraft stage (surrogate fleet model "
+                                  "without and with the GVT)"),
+        "aircraft": (0, _int(0), "the GVT aircraft's slot in the tested fleet"),
+        "variant_seed": (2026, _int(0), "experiment seed of the GVT aircraft's variant"),
+        "variant_index": (0, _int(0), "run index of that variant"),
+        "modes": ([1, 2, 3], _modes, "natural modes the GVT measures (1-based)"),
+        "gvt_error": (0.01, _num(0.0, 1.0, strict=True),
+                      "relative GVT measurement error (sd)"),
+        "noise_seed": (0, _int(0), "seed of the GVT measurement errors"),
+        "frequency_holdout": (0.25, _num(0.0, 1.0, strict=True),
+                              "held-out fraction of the store for the frequency GPs"),
+        "n_population": (1000, _int(10), "prior feature draws of the model's population"),
+        "draws": (300, _int(50), "NUTS draws per chain (each run)"),
+        "tune": (300, _int(50), "NUTS tuning steps (each run)"),
+        "chains": (2, _int(2), "chains (>= 2 for r_hat)"),
+        "cores": (1, _int(1), "processes for the chains"),
+        "target_accept": (0.9, _num(0.5, 1.0), "NUTS target acceptance"),
     },
 }
 
@@ -380,6 +422,19 @@ def _check_across(cfg: dict[str, dict[str, Any]]) -> None:
             raise InputError(f"job config: fleet.tests[{i}].aircraft = {t['aircraft']} is not "
                              f"an aircraft of the fleet: fleet.aircraft = {n_air} gives "
                              f"indices 0..{n_air - 1}")
+    ta = cfg["tested_aircraft"]
+    if ta["enabled"]:
+        if ta["aircraft"] >= n_air:
+            raise InputError(f"job config: tested_aircraft.aircraft = {ta['aircraft']} is "
+                             f"not an aircraft of the fleet: fleet.aircraft = {n_air} gives "
+                             f"indices 0..{n_air - 1}")
+        vt = cfg["virtual_tests"]
+        if ta["variant_seed"] == vt["seed"] and ta["variant_index"] < vt["n_runs"]:
+            raise InputError(f"job config: tested_aircraft.variant_seed = {ta['variant_seed']}"
+                             f" and variant_index = {ta['variant_index']} is run "
+                             f"{ta['variant_index']} of the store (virtual_tests.seed = "
+                             f"{vt['seed']}), which the frequency GPs are trained on: "
+                             "choose another seed or an index >= virtual_tests.n_runs")
     for what, (nbytes, how) in memory_needs(cfg).items():
         check_memory(f"job config: {what}", nbytes, how)
 

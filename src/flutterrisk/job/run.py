@@ -25,6 +25,13 @@ library (nothing here computes physics or statistics of its own):
    (:func:`~flutterrisk.life.simulate.simulate_lives`, the virtual tests' flutter-speed
    distribution), against the same lives without damage, and versus the instrumental
    inspection interval;
+   ``tested_aircraft`` (``[tested_aircraft] enabled``): the tested fleet's aircraft
+   through the surrogate inside the fleet model
+   (:func:`~flutterrisk.bayes.tested_aircraft.tested_aircraft_posterior`), with its
+   flight tests, then with a ground-vibration test of one aircraft made on the direct
+   chain (:func:`~flutterrisk.virtual_tests.gvt.make_gvt`) and observed through GP
+   surrogates of the store's natural frequencies
+   (:func:`~flutterrisk.surrogates.frequency.frequency_surrogates_from_store`);
 6. ``margins``: POF versus the design margin factor: [E9] quadrature, life with and
    without damage, fleet Monte Carlo before and after flight tests.
 
@@ -62,7 +69,8 @@ from flutterrisk.job.config import JobConfig, load_config, validate_config
 __all__ = ["STAGES", "Figure", "JobResult", "run_job", "stage_seed"]
 
 #: stage names, in order
-STAGES = ("model", "virtual_tests", "surrogate", "fleet", "life", "margins")
+STAGES = ("model", "virtual_tests", "surrogate", "fleet", "tested_aircraft", "life",
+          "margins")
 
 #: libraries whose versions go into the provenance
 _VERSIONED = ("numpy", "scipy", "numba", "pymc", "arviz", "scikit-learn", "skops", "xarray",
@@ -729,6 +737,82 @@ def _fleet_headline(grid: dict[str, Any], bayes: dict[str, Any], mc: dict[str, A
     }
 
 
+def _stage_tested_aircraft(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
+                           ds: Any, out: Path, figs: list[Figure], seed: int,
+                           prog: _Progress) -> dict[str, Any]:
+    """The tested aircraft without and with its GVT (library calls; issue 22 sec. 3)."""
+    import warnings
+
+    from flutterrisk.bayes.data import FlightTest
+    from flutterrisk.bayes.figures import plot_tested_aircraft
+    from flutterrisk.bayes.surrogate_model import FeaturePrior
+    from flutterrisk.bayes.tested_aircraft import tested_aircraft_posterior
+    from flutterrisk.surrogates import artifact
+    from flutterrisk.surrogates.frequency import frequency_surrogates_from_store
+    from flutterrisk.virtual_tests.gvt import make_gvt
+
+    ta, f = cfg["tested_aircraft"], cfg["fleet"]
+    case = _fleet_case(cfg, model, vt)  # the fleet stage's Y (one definition of Y)
+    t0 = time.perf_counter()
+    gvt = make_gvt(cfg.path("model", "deck"), seed=ta["variant_seed"],
+                   index=ta["variant_index"], modes=ta["modes"], rel_error=ta["gvt_error"],
+                   noise_seed=ta["noise_seed"], side_file=_side_file(cfg))
+    t_gvt = time.perf_counter() - t0
+    prog.say(f"  GVT aircraft solved on the direct chain in {t_gvt:.1f} s: V_f "
+             f"{gvt.flutter_speed:.2f} ({gvt.mechanism_class})")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fs = frequency_surrogates_from_store(ds, ta["modes"], holdout=ta["frequency_holdout"],
+                                             seed=seed)
+        art = artifact.load_surrogate(cfg.path("surrogate", "artifact"))
+    names = list(art.card.get("feature_names") or [])
+    store_names = [str(n) for n in ds["feature"].values] if "feature" in ds.coords else names
+    if names and store_names != names:
+        raise InputError("tested_aircraft: the run store's features are not the surrogate's: "
+                         "the frequency GPs and the flutter surrogate must share them")
+    d = len(store_names)
+    tests = [FlightTest(0, t["aircraft"], t.get("measured", t.get("no_flutter_up_to")),
+                        censored="no_flutter_up_to" in t,
+                        extrapolated=bool(t.get("extrapolated", False))) for t in f["tests"]]
+    res = tested_aircraft_posterior(
+        art.model, tests, y_mean=case.y_mean, y_std=case.y_std, aircraft=ta["aircraft"],
+        gvt=gvt, frequency_surrogates=fs.models, margin=case.margin,
+        measurement_error=f["measurement_error"],
+        # the sampler's features are standard normal (random-field coefficients)
+        feature_prior=FeaturePrior(np.zeros(d), np.ones(d)), feature_names=store_names,
+        n_population=ta["n_population"], population_seed=seed % (2**31),
+        draws=ta["draws"], tune=ta["tune"], chains=ta["chains"], cores=ta["cores"],
+        seed=seed % (2**31), target_accept=ta["target_accept"],
+        frequency_summary=fs.to_dict(), say=prog.say)
+    v_d = model["v_dive"]
+    unit = str(model["units"].get("velocity", "deck units"))
+    fig = plot_tested_aircraft(res, v_unit=unit, v_d=v_d)
+    fr = res.fits
+    txt = "; ".join(f"{x.label}: median {x.flutter_speed['median'] / v_d:.4f} V_D, 90 % "
+                    f"{x.flutter_speed['ci_low'] / v_d:.4f} .. "
+                    f"{x.flutter_speed['ci_high'] / v_d:.4f}" for x in fr)
+    figs.append(Figure(_save(fig, out, "tested_aircraft_gvt.png"),
+                       "Tested aircraft: flight test and ground-vibration test",
+                       f"Flutter speed V of the tested fleet's aircraft {ta['aircraft']} "
+                       "(the analysis' speed, before the fleet's systemic Y): prior (the "
+                       "shipped surrogate's population over the random structure), posterior "
+                       "from the flight tests (NUTS, and the exact quadrature dotted), and "
+                       f"with a GVT of modes {ta['modes']} measured to "
+                       f"{100 * ta['gvt_error']:g} %, against the direct chain's truth "
+                       f"{gvt.flutter_speed / v_d:.4f} V_D (dashed). {txt}.",
+                       "tested_aircraft"))
+    doc = res.to_dict()
+    doc["gvt_solve_seconds"] = t_gvt
+    doc["design_case"] = {"y_mean": case.y_mean, "y_std": case.y_std,
+                          "certification_margin": case.margin}
+    doc["v_dive"] = v_d
+    doc["assumption"] = ("the GVT aircraft is the tested fleet's aircraft "
+                         f"{ta['aircraft']}; its flight test measures Y V / v_ref, the "
+                         "direct chain's V is the truth of the analysis' speed V (Y, the "
+                         "analysis' systemic error, is not known for it)")
+    return doc
+
+
 def _x_distribution(ds: Any) -> Any:
     """The virtual tests' flutter speed normalised by its mean (Gaussian KDE)."""
     from flutterrisk.reliability.distributions import Empirical
@@ -927,6 +1011,8 @@ def run_job(config: JobConfig | dict[str, Any] | str | Path, out_dir: str | Path
     started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     summary: dict[str, Any] = {"name": cfg["job"]["name"]}
     wanted = set(stages) | {"model", "virtual_tests"}
+    if not cfg["tested_aircraft"]["enabled"]:  # opt-in: it solves a variant of the deck
+        wanted.discard("tested_aircraft")
     run_order: list[tuple[str, Callable[[], Any]]] = []
     ds_holder: dict[str, Any] = {}
 
@@ -942,6 +1028,9 @@ def run_job(config: JobConfig | dict[str, Any] | str | Path, out_dir: str | Path
                                                prog)),
         ("fleet", lambda: _stage_fleet(cfg, summary["model"], summary["virtual_tests"], out,
                                        figs, seeds["fleet"], prog)),
+        ("tested_aircraft", lambda: _stage_tested_aircraft(
+            cfg, summary["model"], summary["virtual_tests"], ds_holder["ds"], out, figs,
+            seeds["tested_aircraft"], prog)),
         ("life", lambda: _stage_life(cfg, summary["model"], ds_holder["ds"], out, figs,
                                      seeds["life"], prog)),
         ("margins", lambda: _stage_margins(cfg, summary["model"], summary["virtual_tests"],
@@ -1037,6 +1126,25 @@ def headline(res: JobResult) -> list[str]:
                      f"{pd['mean']:.3e} ({est(pd)}){z}; r_hat {d['max_rhat']:.4f}, ESS bulk "
                      f"{d['min_ess_bulk']:.0f}, divergences {d['divergences']}"
                      f"{'' if d['passed'] else ' NOT CONVERGED'}")
+    if "tested_aircraft" in s:
+        ta = s["tested_aircraft"]
+        vd = ta["v_dive"]
+
+        def iv(st: dict[str, Any]) -> str:
+            return (f"{st['median'] / vd:.4f} ({st['ci_low'] / vd:.4f} .. "
+                    f"{st['ci_high'] / vd:.4f})")
+        fits = ta["fits"]
+        lines.append(f"tested aircraft {ta['aircraft']}, V / V_D median (90 %): prior "
+                     f"{iv(ta['prior'])}, " + ", ".join(f"{f['label']} {iv(f['flutter_speed'])}"
+                                                      for f in fits)
+                     + (f"; truth {ta['truth']['flutter_speed'] / vd:.4f} (direct chain)"
+                        if ta.get("truth") else ""))
+        worst = max(f["diagnostics"]["max_rhat"] for f in fits)
+        ess = min(f["diagnostics"]["min_ess_bulk"] for f in fits)
+        div = sum(f["diagnostics"]["divergences"] for f in fits)
+        lines.append(f"  surrogate fleet model: r_hat {worst:.4f}, ESS bulk {ess:.0f}, "
+                     f"divergences {div}; GVT narrows the interval to "
+                     f"{_f(ta.get('narrowing'))} of its width")
     if "life" in s:
         li = s["life"]
         lines.append(f"life POF: with damage {li['damaged']['pof']:.3e} +- "

@@ -25,6 +25,7 @@ SECTIONS = (
     ("surrogate", "Surrogate"),
     ("fleet", "Fleet POF with flight tests"),
     ("diagnostics", "Bayesian diagnostics"),
+    ("tested_aircraft", "Tested aircraft: ground-vibration test"),
     ("life", "Service life: damage, inspections, repair"),
     ("margins", "POF versus design margin"),
 )
