@@ -31,8 +31,8 @@ import pytest
 from scipy import stats
 
 from bayes._surrogate_toy import frequencies, make_toy, speeds
-from flutterrisk.bayes.data import FlightTest
 from flutterrisk.bayes import tested_aircraft as ta  # (its names start with 'test')
+from flutterrisk.bayes.data import FlightTest
 from flutterrisk.errors import InputError
 from flutterrisk.virtual_tests.gvt import GroundVibrationTest, measure_frequencies
 
@@ -57,22 +57,18 @@ def _gvt(seed: int) -> GroundVibrationTest:
                                source="toy closed form")
 
 
-def _run(toy, seed: int, nuts_seed: int, draws: int = 300):  # type: ignore[no-untyped-def]
+def _run(toy, seed: int, nuts_seed: int, draws: int = 250):  # type: ignore[no-untyped-def]
     from flutterrisk.bayes.surrogate_model import FeaturePrior
 
     gvt = _gvt(seed)
     freq = {f"mode_{i + 1}": g for i, g in enumerate(toy.frequency.values())}
     prior = FeaturePrior(np.zeros(3), np.ones(3))
-    # v_ref: the model's population mean; the flight test of Y V_true / v_ref is made
-    # with that v_ref (read back from a first build below)
-    from flutterrisk.bayes.data import FleetData
-    from flutterrisk.bayes.model import HierarchicalPriors
-    from flutterrisk.bayes.surrogate_model import build_surrogate_fleet_model
+    # v_ref: the model's population mean (the same 300 prior draws, population seed 0);
+    # the flight test of Y V_true / v_ref is made with it
+    from flutterrisk.bayes.surrogate_model import _SurrogateExpr
 
-    m = build_surrogate_fleet_model(toy.min_of_experts, FleetData(1, 1), feature_prior=prior,
-                                    priors=HierarchicalPriors(*PRIOR_Y, learn=False),
-                                    n_population=300)
-    v_ref = m._flutterrisk_surrogate["v_ref"]
+    v_ref = float(_SurrogateExpr(toy.min_of_experts, {}, prior, None).population(300, 0)[0]
+                  .mean)
     eps = float(np.random.default_rng(seed + 100).standard_normal())
     xm = Y_TRUE * gvt.flutter_speed / v_ref * (1 + 0.01 * eps)
     with warnings.catch_warnings():

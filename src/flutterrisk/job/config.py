@@ -315,7 +315,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
         "noise_seed": (0, _int(0), "seed of the GVT measurement errors"),
         "frequency_holdout": (0.25, _num(0.0, 1.0, strict=True),
                               "held-out fraction of the store for the frequency GPs"),
-        "n_population": (1000, _int(10), "prior feature draws of the model's population"),
+        "n_population": (500, _int(10), "prior feature draws of the model's population"),
         "draws": (300, _int(50), "NUTS draws per chain (each run)"),
         "tune": (300, _int(50), "NUTS tuning steps (each run)"),
         "chains": (2, _int(2), "chains (>= 2 for r_hat)"),
