@@ -102,15 +102,25 @@ def test_gvt_narrows_and_covers_the_truth(result) -> None:  # type: ignore[no-un
 
 
 def test_flight_test_only_agrees_with_exact_quadrature(result) -> None:  # type: ignore[no-untyped-def]
-    """Without the GVT the aircraft's V is a population member a priori, and the exact
-    2-D quadrature of (Y, V) is the same model: the NUTS median of V within 4 MCSE of a
-    median (MCSE ~ sd sqrt(pi / 2 / ESS)), and the Rao-Blackwellised posterior mean POF
-    within 4 of its MCSE of the exact mean (4: two quantities, two airspeed cases)."""
+    """Without the GVT the aircraft's V is a population member a priori. The NUTS median
+    of V against (a) the importance-sampling check over 20,000 fresh prior draws (the
+    continuous prior the model samples) within 4 combined MCSE of a median (MCSE ~ sd
+    sqrt(pi / 2 / ESS)), and (b) the exact 2-D quadrature on the model's 300-member
+    population, which adds that population's sampling error (~1.25 sd / sqrt(300)); the
+    Rao-Blackwellised posterior mean POF (computed on that same population) within 4 of
+    its MCSE of the quadrature's mean (4: several quantities, two airspeed cases)."""
     ft = result.fits[0]
     ex = result.exact
     ess = ft.diagnostics["min_ess_bulk"]
-    se_med = ft.flutter_speed["sd"] * math.sqrt(math.pi / 2 / ess)
-    assert abs(ft.flutter_speed["median"] - ex["flutter_speed"]["median"]) < 4 * se_med
+    sd = ft.flutter_speed["sd"]
+    se_med = sd * math.sqrt(math.pi / 2 / ess)
+    im = ex["flutter_speed_importance"]
+    se_is = im["sd"] * math.sqrt(math.pi / 2 / im["ess"])
+    assert im["ess"] > 1000 and im["n"] == 20_000
+    assert abs(ft.flutter_speed["median"] - im["median"]) < 4 * math.hypot(se_med, se_is)
+    se_pop = 1.25 * sd / math.sqrt(300)
+    assert abs(ft.flutter_speed["median"] - ex["flutter_speed"]["median"]) < 4 * math.hypot(
+        se_med, se_pop)
     for k, p in ex["pof"].items():
         assert p["z_mcse"] is not None and abs(p["z_mcse"]) < 4, (k, p)
         assert ft.pof[k]["rel_mcse"] < 0.1, ft.pof[k]
@@ -149,6 +159,9 @@ def test_frequency_tests_and_bad_input(toy) -> None:  # type: ignore[no-untyped-
     with pytest.raises(InputError, match="FlightTest objects of fleet 0"):
         ta.tested_aircraft_posterior(toy.min_of_experts, [FlightTest(1, 0, 1.0)], y_mean=0.9,
                                   y_std=0.09)
+    with pytest.raises(InputError, match="aircraft 1 has no flight test"):
+        ta.tested_aircraft_posterior(toy.min_of_experts, [FlightTest(0, 0, 1.0)], y_mean=0.9,
+                                     y_std=0.09, aircraft=1)
     with pytest.raises(InputError, match="ci must be in"):
         ta.tested_aircraft_posterior(toy.min_of_experts, [], y_mean=0.9, y_std=0.09, ci=1.5)
 

@@ -36,6 +36,8 @@ def test_defaults_are_off_and_sane(tmp_path: Path) -> None:
     ({"noise": 1}, "[tested_aircraft]: unknown keys ['noise']"),
     ({**ON, "aircraft": 100}, "tested_aircraft.aircraft = 100 is not an aircraft of the "
                               "fleet: fleet.aircraft = 100 gives indices 0..99"),
+    ({**ON, "aircraft": 3}, "tested_aircraft.aircraft = 3 has no flight test in "
+                            "fleet.tests (flight-tested aircraft: [0])"),
     ({**ON, "variant_seed": 0, "variant_index": 5},
      "tested_aircraft.variant_seed = 0 and variant_index = 5 is run 5 of the store"),
 ])

@@ -62,6 +62,8 @@ AIRSPEEDS: dict[str, Gumbel] = {"flaps_retracted": FLAPS_RETRACTED,
                                 "flaps_extended": FLAPS_EXTENDED}
 #: points of the Y grids (Rao-Blackwellisation and the exact check), over the prior +-8 sd
 N_Y_GRID = 1201
+#: fresh prior feature draws of the importance-sampling check (flight tests only)
+IS_DRAWS = 20_000
 
 
 def _interval(v: NDArray[np.float64], ci: float) -> dict[str, float]:
@@ -291,6 +293,35 @@ def _exact_flight_tests_only(by_aircraft: Mapping[int, list], data: FleetData,
     return out, wv / (wv.sum() * dv.mean())
 
 
+def _is_check(surrogate: Any, info: Mapping[str, Any], tests: Sequence[FlightTest],
+              data: FleetData, priors: HierarchicalPriors, y: NDArray[np.float64],
+              n: int, seed: int, ci: float) -> dict[str, Any]:
+    """Flight tests only, one tested aircraft: the posterior of its ``V`` by importance
+    sampling over ``n`` fresh prior feature draws (the continuous feature prior the model
+    samples, not its finite population), each draw's ``V`` from the surrogate's predictive
+    distribution, weighted by the flight-test likelihood integrated over ``Y``."""
+    import warnings
+
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal((n, info["m0"].size))
+    X = info["m0"] + u @ info["L"].T
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        v = np.asarray(surrogate.predictive_distribution(X).sample(n, rng), dtype=float)
+    v = np.where(np.isfinite(v), v, 1e6 * info["v_ref"])  # NaN: no crossing at all
+    lw = np.empty(n)
+    lpy = _y_log_prior(y, priors)
+    for i in range(0, n, 512):
+        x = y[None, :] * (v[i:i + 512, None] / info["v_ref"])
+        lw[i:i + 512] = special.logsumexp(lpy[None, :] + _test_loglik(x, tests, data), axis=1)
+    w = np.exp(lw - lw.max())
+    o = np.argsort(v)
+    out = _weighted_quantiles(v[o], w[o], ci)
+    out["ess"] = float(w.sum() ** 2 / np.sum(w**2))
+    out["n"] = int(n)
+    return out
+
+
 # ----------------------------------------------------------------------------- the runs
 def _one_run(label: str, surrogate: Any, data: FleetData, ftests: list[Any],
              freq_models: Mapping[str, Any], gvt_aircraft: int, priors: HierarchicalPriors,
@@ -431,6 +462,10 @@ def tested_aircraft_posterior(
     tests = list(tests)
     if not all(isinstance(t, FlightTest) and t.fleet == 0 for t in tests):
         raise InputError("tests must be FlightTest objects of fleet 0 (the tested fleet)")
+    if tests and aircraft not in {t.aircraft for t in tests}:
+        raise InputError(f"aircraft {aircraft} has no flight test: the tested aircraft is "
+                         f"one of the flight-tested ones "
+                         f"({sorted({t.aircraft for t in tests})})")
     n_air = max([t.aircraft for t in tests] + [aircraft]) + 1
     data = FleetData(1, n_air, tests, fleet_names=["tested"],
                      measurement_error=measurement_error)
@@ -492,6 +527,14 @@ def tested_aircraft_posterior(
                                          if st["mcse"] > 0 else None)
         exact["flutter_speed"]["nuts_median"] = f0.flutter_speed["median"]
         exact["y"]["nuts_median"] = f0.y["median"]
+        exact["population_note"] = (
+            f"exact for the model's population of {n_population} prior feature draws "
+            "(its V grid); the tested aircraft itself has the continuous feature prior, "
+            "so the two differ by the population's sampling error")
+        if set(by_aircraft) == {aircraft}:  # one tested aircraft: the continuous prior
+            exact["flutter_speed_importance"] = _is_check(
+                surrogate, info, by_aircraft[aircraft], data, priors, cache["y"],
+                IS_DRAWS, int(population_seed) + 1, ci)
     truth = None
     if gvt is not None:
         vt = float(gvt.flutter_speed)

@@ -428,6 +428,11 @@ def _check_across(cfg: dict[str, dict[str, Any]]) -> None:
             raise InputError(f"job config: tested_aircraft.aircraft = {ta['aircraft']} is "
                              f"not an aircraft of the fleet: fleet.aircraft = {n_air} gives "
                              f"indices 0..{n_air - 1}")
+        flown = sorted({t["aircraft"] for t in cfg["fleet"]["tests"]})
+        if ta["aircraft"] not in flown:
+            raise InputError(f"job config: tested_aircraft.aircraft = {ta['aircraft']} has "
+                             f"no flight test in fleet.tests (flight-tested aircraft: "
+                             f"{flown})")
         vt = cfg["virtual_tests"]
         if ta["variant_seed"] == vt["seed"] and ta["variant_index"] < vt["n_runs"]:
             raise InputError(f"job config: tested_aircraft.variant_seed = {ta['variant_seed']}"
