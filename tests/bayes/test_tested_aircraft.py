@@ -193,3 +193,18 @@ def test_coverage_over_repeated_measurements(toy) -> None:  # type: ignore[no-un
         inside += bool(res.truth["inside"]["flight tests + GVT"])
     assert inside >= 15, inside
     assert stats.binom(20, 0.9).cdf(14) < 0.012
+
+
+def test_gvt_figure(result, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The figure function writes the PNG; its density panel has the prior, both NUTS
+    posteriors and the quadrature curve, and the truth line sits at the truth."""
+    from flutterrisk.bayes.figures import plot_tested_aircraft
+
+    f = tmp_path / "gvt.png"
+    fig = plot_tested_aircraft(result, f)
+    assert f.stat().st_size > 10_000
+    ax = fig.axes[0]
+    labels = [ln.get_label() for ln in ax.get_lines()]
+    assert sum(lab.startswith("posterior") for lab in labels) == 3
+    truth = next(ln for ln in ax.get_lines() if ln.get_label().startswith("truth"))
+    assert truth.get_xdata()[0] == pytest.approx(result.truth["flutter_speed"])

@@ -60,14 +60,14 @@ def plot_tested_aircraft(result: Any, path: str | Path | None = None, *,
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.2),
                                  gridspec_kw={"width_ratios": [2.2, 1]})
     ax.plot(g * scale, np.interp(g, grid_v, prior_d) / scale, color="0.4", lw=1.5,
-            label="prior: surrogate population")
+            label=f"prior: surrogate population ({result.prior.get('n_population', '?')} members)")
     colors = ("tab:blue", "tab:red")
     for f, c in zip(fits, colors):
         ax.plot(g * scale, _kde(f.draws, g) / scale, color=c, lw=1.8,
                 label=f"posterior, {f.label} (NUTS)")
     if fits and exact_d.any():
         ax.plot(g * scale, np.interp(g, grid_v, exact_d) / scale, color=colors[0], ls=":",
-                lw=1.2, label="posterior, flight tests (exact quadrature)")
+                lw=1.2, label="posterior, flight tests (quadrature on the population)")
     if result.truth is not None:
         ax.axvline(result.truth["flutter_speed"] * scale, color="k", ls="--", lw=1.2,
                    label=f"truth: direct chain ({result.truth['mechanism_class']})")
@@ -85,6 +85,7 @@ def plot_tested_aircraft(result: Any, path: str | Path | None = None, *,
         bx.plot(st["median"] * scale, i, "o", color=c)
     if result.truth is not None:
         bx.axvline(result.truth["flutter_speed"] * scale, color="k", ls="--", lw=1.2)
+    bx.set_xlim((min(lo) - 0.08 * span) * scale, (max(hi) + 0.08 * span) * scale)
     bx.set_yticks(range(len(rows)), [r[0] for r in rows], fontsize=8)
     bx.set_ylim(-0.6, len(rows) - 0.4)
     bx.invert_yaxis()

@@ -795,8 +795,10 @@ def _stage_tested_aircraft(cfg: JobConfig, model: dict[str, Any], vt: dict[str, 
                        "Tested aircraft: flight test and ground-vibration test",
                        f"Flutter speed V of the tested fleet's aircraft {ta['aircraft']} "
                        "(the analysis' speed, before the fleet's systemic Y): prior (the "
-                       "shipped surrogate's population over the random structure), posterior "
-                       "from the flight tests (NUTS, and the exact quadrature dotted), and "
+                       "shipped surrogate's population over the random structure: a mixture "
+                       "of its prior feature draws' predictive densities, spiky where the "
+                       "bending-torsion members are narrow), posterior from the flight tests "
+                       "(NUTS, and the quadrature on the same population dotted), and "
                        f"with a GVT of modes {ta['modes']} measured to "
                        f"{100 * ta['gvt_error']:g} %, against the direct chain's truth "
                        f"{gvt.flutter_speed / v_d:.4f} V_D (dashed). {txt}.",
