@@ -57,7 +57,8 @@ def _gvt(seed: int) -> GroundVibrationTest:
                                source="toy closed form")
 
 
-def _run(toy, seed: int, nuts_seed: int, draws: int = 250):  # type: ignore[no-untyped-def]
+def _run(toy, seed: int, nuts_seed: int, draws: int = 250,  # type: ignore[no-untyped-def]
+         **kw):
     from flutterrisk.bayes.surrogate_model import FeaturePrior
 
     gvt = _gvt(seed)
@@ -76,7 +77,7 @@ def _run(toy, seed: int, nuts_seed: int, draws: int = 250):  # type: ignore[no-u
         return ta.tested_aircraft_posterior(
             toy.min_of_experts, [FlightTest(0, 0, xm)], y_mean=PRIOR_Y[0], y_std=PRIOR_Y[1],
             gvt=gvt, frequency_surrogates=freq, feature_prior=prior, n_population=300,
-            draws=draws, tune=draws, chains=2, seed=nuts_seed)
+            draws=draws, tune=draws, chains=2, seed=nuts_seed, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -193,6 +194,20 @@ def test_coverage_over_repeated_measurements(toy) -> None:  # type: ignore[no-un
         inside += bool(res.truth["inside"]["flight tests + GVT"])
     assert inside >= 15, inside
     assert stats.binom(20, 0.9).cdf(14) < 0.012
+
+
+def test_gvt_run_alone(toy) -> None:  # type: ignore[no-untyped-def]
+    """``sample_without_gvt=False``: one NUTS run (with the GVT); the flight-tests-only
+    posterior is the quadrature and the importance-sampling check, and the narrowing is
+    measured against the latter (same seeds as the module fixture: the GVT run is the
+    same model, so its interval is as narrow, < 0.8 of the flight-test one)."""
+    res = _run(toy, 3, 5, draws=200, sample_without_gvt=False)
+    assert [f.label for f in res.fits] == ["flight tests + GVT"]
+    im = res.exact["flutter_speed_importance"]
+    assert res.narrowing == pytest.approx(res.fits[0].flutter_speed["width"] / im["width"])
+    assert res.narrowing < 0.8
+    assert "nuts_mean" not in res.exact["pof"]["flaps_retracted"]
+    assert list(res.truth["inside"]) == ["flight tests + GVT"]
 
 
 def test_gvt_figure(result, tmp_path) -> None:  # type: ignore[no-untyped-def]

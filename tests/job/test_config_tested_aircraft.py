@@ -31,6 +31,8 @@ def test_defaults_are_off_and_sane(tmp_path: Path) -> None:
     ({"chains": 1}, "tested_aircraft.chains must be an integer >= 2, got 1"),
     ({"draws": 10}, "tested_aircraft.draws must be an integer >= 50, got 10"),
     ({"enabled": "yes"}, "tested_aircraft.enabled must be true or false, got 'yes'"),
+    ({"nuts_without_gvt": 1}, "tested_aircraft.nuts_without_gvt must be true or false, "
+                              "got 1"),
     ({"frequency_holdout": 1.0}, "tested_aircraft.frequency_holdout must be a number > 0 "
                                  "and < 1, got 1.0"),
     ({"noise": 1}, "[tested_aircraft]: unknown keys ['noise']"),

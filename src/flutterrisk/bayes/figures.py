@@ -61,12 +61,13 @@ def plot_tested_aircraft(result: Any, path: str | Path | None = None, *,
                                  gridspec_kw={"width_ratios": [2.2, 1]})
     ax.plot(g * scale, np.interp(g, grid_v, prior_d) / scale, color="0.4", lw=1.5,
             label=f"prior: surrogate population ({result.prior.get('n_population', '?')} members)")
-    colors = ("tab:blue", "tab:red")
+    palette = {"flight tests": "tab:blue", "flight tests + GVT": "tab:red"}
+    colors = tuple(palette.get(f.label, "tab:green") for f in fits)
     for f, c in zip(fits, colors):
         ax.plot(g * scale, _kde(f.draws, g) / scale, color=c, lw=1.8,
                 label=f"posterior, {f.label} (NUTS)")
     if fits and exact_d.any():
-        ax.plot(g * scale, np.interp(g, grid_v, exact_d) / scale, color=colors[0], ls=":",
+        ax.plot(g * scale, np.interp(g, grid_v, exact_d) / scale, color="tab:blue", ls=":",
                 lw=1.2, label="posterior, flight tests (quadrature on the population)")
     if result.truth is not None:
         ax.axvline(result.truth["flutter_speed"] * scale, color="k", ls="--", lw=1.2,

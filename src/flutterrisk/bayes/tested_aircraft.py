@@ -190,10 +190,16 @@ class TestedAircraftResult:
 
     @property
     def narrowing(self) -> float | None:
-        """Width of the interval of ``V`` with the GVT over the width without it."""
-        if len(self.fits) < 2:
+        """Width of the interval of ``V`` with the GVT over the width without it (the
+        NUTS run without it, else the importance-sampling check, else the quadrature)."""
+        by = {f.label: f.flutter_speed["width"] for f in self.fits}
+        if "flight tests + GVT" not in by:
             return None
-        return self.fits[1].flutter_speed["width"] / self.fits[0].flutter_speed["width"]
+        ref = by.get("flight tests")
+        if ref is None and self.exact:
+            ref = (self.exact.get("flutter_speed_importance")
+                   or self.exact["flutter_speed"])["width"]
+        return None if ref is None else by["flight tests + GVT"] / ref
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary."""
@@ -406,6 +412,7 @@ def tested_aircraft_posterior(
     ess_min: float = 400.0,
     ci: float = 0.90,
     frequency_summary: dict[str, Any] | None = None,
+    sample_without_gvt: bool = True,
     say: Callable[[str], None] | None = None,
 ) -> TestedAircraftResult:
     """The tested fleet's posterior without and with the GVT of one aircraft.
@@ -443,6 +450,10 @@ def tested_aircraft_posterior(
         Credible level of the intervals.
     frequency_summary : dict, optional
         Validation of the frequency surrogates, copied into the result.
+    sample_without_gvt : bool
+        Also sample the flight-tests-only model with NUTS (the cross-check of its
+        quadrature); False halves the cost: without the GVT the posterior of ``V`` is
+        then the quadrature and the importance-sampling check alone.
     say : callable, optional
         Progress messages.
 
@@ -490,7 +501,7 @@ def tested_aircraft_posterior(
     cache: dict[str, Any] = {}
     fits = []
     info: dict[str, Any] = {}
-    if tests:
+    if tests and (sample_without_gvt or not ftests):
         if say:
             say("  surrogate fleet model, flight tests only (NUTS)")
         fit, info = _one_run("flight tests", ftests=[], freq_models={},
@@ -517,16 +528,19 @@ def tested_aircraft_posterior(
         exact, post_density = _exact_flight_tests_only(by_aircraft, data, priors, v_ref,
                                                        grid_v, grid_lw, aircraft,
                                                        cache["y"], logP, ci)
-        f0 = fits[0]
+        f0 = fits[0] if fits[0].label == "flight tests" else None
         for k in AIRSPEEDS:
+            if f0 is None:
+                break
             st = f0.pof[k]
             ex = exact["pof"][k]["mean"]
             exact["pof"][k]["nuts_mean"] = st["mean"]
             exact["pof"][k]["nuts_mcse"] = st["mcse"]
             exact["pof"][k]["z_mcse"] = ((st["mean"] - ex) / st["mcse"]
                                          if st["mcse"] > 0 else None)
-        exact["flutter_speed"]["nuts_median"] = f0.flutter_speed["median"]
-        exact["y"]["nuts_median"] = f0.y["median"]
+        if f0 is not None:
+            exact["flutter_speed"]["nuts_median"] = f0.flutter_speed["median"]
+            exact["y"]["nuts_median"] = f0.y["median"]
         exact["population_note"] = (
             f"exact for the model's population of {n_population} prior feature draws "
             "(its V grid); the tested aircraft itself has the continuous feature prior, "

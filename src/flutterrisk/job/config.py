@@ -61,7 +61,9 @@ The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
     ``gvt_error`` (relative measurement error, sd), ``noise_seed`` (its seed),
     ``frequency_holdout`` (held-out fraction of the store for the frequency GPs),
     ``n_population`` (prior feature draws of the model's population), ``draws``,
-    ``tune``, ``chains``, ``cores``, ``target_accept`` (NUTS, for each of the two runs).
+    ``tune``, ``chains``, ``cores``, ``target_accept`` (NUTS, for each of the two runs),
+    ``nuts_without_gvt`` (bool, default true: also sample the flight-tests-only model, the
+    cross-check of its quadrature; false halves the stage's time).
 """
 
 from __future__ import annotations
@@ -321,6 +323,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
         "chains": (2, _int(2), "chains (>= 2 for r_hat)"),
         "cores": (1, _int(1), "processes for the chains"),
         "target_accept": (0.9, _num(0.5, 1.0), "NUTS target acceptance"),
+        "nuts_without_gvt": (True, _bool, "also sample the flight-tests-only model (false: "
+                                          "its quadrature alone; halves the stage's time)"),
     },
 }
 

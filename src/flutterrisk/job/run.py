@@ -783,7 +783,8 @@ def _stage_tested_aircraft(cfg: JobConfig, model: dict[str, Any], vt: dict[str, 
         n_population=ta["n_population"], population_seed=seed % (2**31),
         draws=ta["draws"], tune=ta["tune"], chains=ta["chains"], cores=ta["cores"],
         seed=seed % (2**31), target_accept=ta["target_accept"],
-        frequency_summary=fs.to_dict(), say=prog.say)
+        frequency_summary=fs.to_dict(), sample_without_gvt=ta["nuts_without_gvt"],
+        say=prog.say)
     v_d = model["v_dive"]
     unit = str(model["units"].get("velocity", "deck units"))
     fig = plot_tested_aircraft(res, v_unit=unit, v_d=v_d)
