@@ -177,6 +177,7 @@ def run_fleet_case(
     seed: int | None = None,
     json_out: str | Path | None = None,
     netcdf: str | Path | None = None,
+    x_population: Any = None,
 ) -> dict[str, Any]:
     """Run a fleet case and return (and optionally write) the result.
 
@@ -192,6 +193,10 @@ def run_fleet_case(
         Write the result as JSON.
     netcdf : path, optional
         (bayes) save the InferenceData (h5netcdf); overrides ``bayes.netcdf``.
+    x_population : XPopulation, optional
+        (grid) ``X | Y`` of the grid posterior and its POFs
+        (:func:`flutterrisk.bayes.grid.grid_posterior`; default METHOD.md's Normal with the
+        case's ``cov_x``). Method ``bayes`` (the PyMC model, Normal X) refuses another.
 
     Returns
     -------
@@ -250,31 +255,16 @@ def run_fleet_case(
             result["note"] = ("the redesign Monte Carlo simulates its own flight tests; the "
                               "case's observed tests are used by method bayes/grid only")
     else:
-        rng_range = cfg.get("test_speed_range", (0.5, 1.6))
-        if not isinstance(rng_range, list | tuple) or len(rng_range) != 2:
-            raise InputError(f"test_speed_range must be [low, high], got {rng_range!r}")
-        recs_cfg = cfg.get("fleet_records", [])
-        n_air = max([t.aircraft for t in tests], default=0) + 1
-        records = []
-        for i, r in enumerate(recs_cfg):
-            if not isinstance(r, dict) or set(r) - {"value", "sd", "name"}:
-                raise InputError(f"fleet_records[{i}] must have value, sd (and optional name)")
-            records.append(FleetRecord(i + 1, finite_scalar(f"fleet_records[{i}].value",
-                                                            r.get("value")),
-                                       finite_scalar(f"fleet_records[{i}].sd", r.get("sd"))))
-        names = ["tested"] + [str(r.get("name", f"record_{i + 1}"))
-                              for i, r in enumerate(recs_cfg)]
-        env = finite_scalar("envelope", cfg.get("envelope", 1.0))
-        if env <= 0:
-            raise InputError(f"envelope must be > 0 (units of V_D), got {env}")
-        data = FleetData(1 + len(records), n_air, tests, records, names,
-                         measurement_error=e, test_speed_range=tuple(rng_range),
-                         redesigns=_redesigns(cfg), envelope=env / case.margin)
+        data = _case_data(cfg, case, tests, e)
         result["tests"] = [{"aircraft": t.aircraft, "value": t.value, "censored": t.censored,
                             "design": t.design, "extrapolated": t.extrapolated}
                            for t in tests]
         result["certified_design_factor"] = data.design_factor(0)
-        result.update(_run_posterior(method, cfg, case, data, retr, ext, seed, netcdf))
+        if x_population is not None and method != "grid":
+            raise InputError("x_population is a setting of method grid (the PyMC model's X "
+                             "is METHOD.md's Normal)")
+        result.update(_run_posterior(method, cfg, case, data, retr, ext, seed, netcdf,
+                                     x_population))
     if json_out is not None:
         from flutterrisk.jsonio import write_json
 
@@ -282,15 +272,62 @@ def run_fleet_case(
     return result
 
 
+def case_grid_posterior(config: dict[str, Any], x_population: Any = None) -> Any:
+    """The grid posterior (:func:`flutterrisk.bayes.grid.grid_posterior`) of a case's tested
+    fleet, as :func:`run_fleet_case` with method ``grid`` computes it, returned as the
+    :class:`~flutterrisk.bayes.grid.GridPosterior` (its ``y`` grid and density: what the
+    job's life stage integrates over)."""
+    from flutterrisk.bayes.grid import grid_posterior
+
+    cfg = dict(config)
+    case = _case_from_config(cfg)
+    air = dict(cfg.get("airspeed", {}))
+    retr: Gumbel = gumbel_from_config(air.get("flaps_retracted", "flaps_retracted"),
+                                      "airspeed.flaps_retracted")
+    ext: Gumbel = gumbel_from_config(air.get("flaps_extended", "flaps_extended"),
+                                     "airspeed.flaps_extended")
+    e = finite_scalar("measurement_error", cfg.get("measurement_error", 0.01))
+    data = _case_data(cfg, case, _tests(cfg), e)
+    return grid_posterior(data, 0, case.y_mean, case.y_std, case.cov_x, case.margin, retr, ext,
+                          x_population=x_population)
+
+
+def _case_data(cfg: dict[str, Any], case: DesignCase, tests: list[FlightTest], e: float
+               ) -> FleetData:
+    """The case's observations as :class:`FleetData` (fleet 0 the tested one)."""
+    rng_range = cfg.get("test_speed_range", (0.5, 1.6))
+    if not isinstance(rng_range, list | tuple) or len(rng_range) != 2:
+        raise InputError(f"test_speed_range must be [low, high], got {rng_range!r}")
+    recs_cfg = cfg.get("fleet_records", [])
+    n_air = max([t.aircraft for t in tests], default=0) + 1
+    records = []
+    for i, r in enumerate(recs_cfg):
+        if not isinstance(r, dict) or set(r) - {"value", "sd", "name"}:
+            raise InputError(f"fleet_records[{i}] must have value, sd (and optional name)")
+        records.append(FleetRecord(i + 1, finite_scalar(f"fleet_records[{i}].value",
+                                                        r.get("value")),
+                                   finite_scalar(f"fleet_records[{i}].sd", r.get("sd"))))
+    names = ["tested"] + [str(r.get("name", f"record_{i + 1}"))
+                          for i, r in enumerate(recs_cfg)]
+    env = finite_scalar("envelope", cfg.get("envelope", 1.0))
+    if env <= 0:
+        raise InputError(f"envelope must be > 0 (units of V_D), got {env}")
+    return FleetData(1 + len(records), n_air, tests, records, names,
+                     measurement_error=e, test_speed_range=tuple(rng_range),
+                     redesigns=_redesigns(cfg), envelope=env / case.margin)
+
+
 def _run_posterior(
     method: str, cfg: dict[str, Any], case: DesignCase, data: FleetData, retr: Gumbel,
-    ext: Gumbel, seed: int, netcdf: str | Path | None,
+    ext: Gumbel, seed: int, netcdf: str | Path | None, x_population: Any = None,
 ) -> dict[str, Any]:
     from flutterrisk.bayes.grid import grid_posterior
 
-    g = grid_posterior(data, 0, case.y_mean, case.y_std, case.cov_x, case.margin, retr, ext)
+    g = grid_posterior(data, 0, case.y_mean, case.y_std, case.cov_x, case.margin, retr, ext,
+                       x_population=x_population)
     prior_pof = {k: v["prior_mean"] for k, v in g.pof.items()}
-    prior_method = (f"quadrature: prior N({case.y_mean:.4g}, {case.y_std:.4g}) of Y x normal "
+    xname = g.pof["flaps_retracted"]["x_population"]
+    prior_method = (f"quadrature: prior N({case.y_mean:.4g}, {case.y_std:.4g}) of Y x {xname} "
                     "X population")
     if method == "grid":
         if data.records:

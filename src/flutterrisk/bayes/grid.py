@@ -32,11 +32,12 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import special
 
 from flutterrisk.bayes.data import FleetData
-from flutterrisk.bayes.pof_expr import log_fleet_pof_np
+from flutterrisk.bayes.pof_expr import log_fleet_pof_np, log_pof_aircraft_np
 from flutterrisk.checks import positive, positive_int
 from flutterrisk.errors import InputError
 from flutterrisk.reliability.airspeed import FLAPS_EXTENDED, FLAPS_RETRACTED, Gumbel
 from flutterrisk.reliability.distributions import FlutterSpeedDistribution, Scaled
+from flutterrisk.reliability.gridlaw import GridLaw
 from flutterrisk.reliability.pof import DEFAULT_MARGIN, pof_quadrature
 
 _T = np.linspace(-9.0, 9.0, 601)
@@ -137,6 +138,88 @@ class DistributionX:
         nodes = 0.5 * (a + b) + 0.5 * (b - a) * np.cos(np.pi * (k + 0.5) / self.n_nodes)
         interp = BarycentricInterpolator(nodes, self._direct(nodes, airspeed, margin))
         return np.asarray(interp(flat), dtype=float).reshape(yy.shape)
+
+
+@dataclass(frozen=True)
+class TabulatedX:
+    """``X = Y U`` with ``U`` a tabulated law (:class:`~flutterrisk.reliability.gridlaw.
+    GridLaw`), e.g. the surrogate's predictive population
+    (:func:`flutterrisk.surrogates.population.surrogate_population`).
+
+    ``P(Y) = E_U[P_F(Y U)]`` [E10] by the midpoint rule on the law's cells (uniform density
+    inside each), for all ``Y`` at once; the tested aircraft's flight-test likelihood
+    integrates ``X = Y U`` over the same cells (:meth:`quadrature_nodes`). Exact for the
+    tabulated law up to the midpoint rule, whose error is ``(du / w)^2 / 24`` relative for
+    a cell width ``du`` against the integrand's scale ``w`` (the Gumbel's
+    ``beta / (m Y)``: 3.7e-3 at the demo's ``m Y``, against ``du`` ~1e-4).
+
+    Parameters
+    ----------
+    law : GridLaw
+        Law of ``U`` (mean 1 for ``Y`` to be the fleet's mean ratio).
+    name : str
+        Label in summaries.
+    tail_cut : float, optional
+        ``U`` of the lowest training run: :meth:`log_pof` with ``below=tail_cut`` gives the
+        part of the POF from ``U`` below it (resting on the surrogate's noise model rather
+        than on runs).
+    n_nodes : int
+        Chebyshev nodes of the ``ln P(Y)`` interpolant when more ``Y`` are asked (as
+        :class:`DistributionX`; checked against the direct sum in
+        tests/bayes/test_surrogate_population_grid.py).
+    """
+
+    law: GridLaw
+    name: str = "surrogate"
+    tail_cut: float | None = None
+    n_nodes: int = 128
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.law, GridLaw):
+            raise InputError(f"TabulatedX.law must be a GridLaw, got {type(self.law).__name__}")
+
+    def log_pof(self, y: ArrayLike, airspeed: Gumbel, margin: float,
+                below: float | None = None) -> NDArray[np.float64]:
+        """``ln P(Y)`` for each ``Y`` (``below``: only the cells with ``U < below``)."""
+        yy = np.asarray(y, dtype=float)
+        flat = yy.ravel()
+        if flat.size and np.any(~np.isfinite(flat) | (flat <= 0)):
+            raise InputError("Y must be finite and > 0 for the fleet POF")
+        u = self.law.midpoints
+        lp = self.law.log_prob
+        if below is not None:
+            keep = u < below
+            u, lp = u[keep], lp[keep]
+        if not u.size:
+            return np.full(yy.shape, -np.inf)
+
+        def direct(v: NDArray[np.float64]) -> NDArray[np.float64]:
+            out = np.empty(v.size)
+            step = max(1, 4_000_000 // u.size)
+            for s in range(0, v.size, step):
+                x = v[s:s + step, None] * u[None, :]
+                out[s:s + step] = special.logsumexp(
+                    lp[None, :] + log_pof_aircraft_np(x, airspeed, margin), axis=1)
+            return out
+
+        if flat.size <= self.n_nodes or np.ptp(flat) == 0:
+            return direct(flat).reshape(yy.shape)
+        # ln P(Y) is smooth in Y: the barycentric Chebyshev interpolant of DistributionX
+        from scipy.interpolate import BarycentricInterpolator
+
+        a, b = float(flat.min()), float(flat.max())
+        k = np.arange(self.n_nodes)
+        nodes = 0.5 * (a + b) + 0.5 * (b - a) * np.cos(np.pi * (k + 0.5) / self.n_nodes)
+        interp = BarycentricInterpolator(nodes, direct(nodes))
+        return np.asarray(interp(flat), dtype=float).reshape(yy.shape)
+
+    def quadrature_nodes(self, floor: float = 60.0) -> tuple[NDArray[np.float64],
+                                                             NDArray[np.float64]]:
+        """``(u, ln w)``: cell midpoints and log probabilities, the cells within
+        ``floor`` nats of the largest (the rest weighs < 1e-26 of the peak each)."""
+        lp = self.law.log_prob
+        keep = lp > lp.max() - floor
+        return self.law.midpoints[keep], lp[keep]
 
 
 def _population(x_population: XPopulation | None, cov_x: float) -> XPopulation:
@@ -289,17 +372,22 @@ def grid_posterior(
     ci : float
         Credible level of the POF interval.
     x_population : XPopulation, optional
-        ``X | Y`` of the POF (default :class:`NormalX` ``(cov_x)``). The tested aircraft's
-        likelihood integrates ``X`` over METHOD.md's Normal; another population is
-        accepted only for a fleet without flight tests (its tested aircraft's ``X`` would
-        need that population's density: issue 22 sec. 3).
+        ``X | Y`` of the POF and of the tested aircraft (default :class:`NormalX`
+        ``(cov_x)``). A tested aircraft's likelihood ``p(measured | Y) = int f_U(u)
+        p(measured | X = Y u) du`` is integrated on the population's
+        ``quadrature_nodes()`` (:class:`NormalX`: METHOD.md's standard-normal grid;
+        :class:`TabulatedX`: the cells of its law); a population without them is
+        accepted only for a fleet without flight tests.
 
     Notes
     -----
     ``pof[case]`` holds ``mean`` (the posterior mean POF, trapezoid over the grid
     posterior: the exact answer of the fixed-hyperparameter model), ``log_mean``,
     ``median``, ``ci_low``, ``ci_high`` (of ``P(F_last Y)`` under the posterior of ``Y``),
-    ``prior_mean`` (the untested fleet, design 0), ``method`` and ``x_population``.
+    ``prior_mean`` (the untested fleet, design 0), ``method`` and ``x_population``; with
+    a :class:`TabulatedX` that has a ``tail_cut``, ``far_tail_fraction`` and
+    ``prior_far_tail_fraction``: the share of the posterior (prior) mean POF from ``U``
+    below the lowest training run.
     """
     y_std = positive("y_std", y_std)
     cov_x = positive("cov_x", cov_x)
@@ -307,10 +395,16 @@ def grid_posterior(
     if not 0 <= fleet < data.n_fleets:
         raise InputError(f"fleet={fleet} outside 0..{data.n_fleets - 1}")
     xpop = _population(x_population, cov_x)
-    if not isinstance(xpop, NormalX) and any(t.fleet == fleet for t in data.tests):
+    if isinstance(xpop, NormalX):  # METHOD.md: U = 1 + COV T, T standard normal
+        u_nodes, lw_nodes = 1.0 + xpop.cov_x * _T, _LOGW_T
+    elif hasattr(xpop, "quadrature_nodes"):
+        u_nodes, lw_nodes = xpop.quadrature_nodes()
+    elif any(t.fleet == fleet for t in data.tests):
         raise InputError(f"x_population {xpop.name!r}: the grid posterior of a tested fleet "
-                         "integrates the tested aircraft over a Normal X | Y; use the "
-                         "default (NormalX) for a fleet with flight tests")
+                         "integrates the tested aircraft over X = Y U and needs the "
+                         "population's quadrature_nodes() (NormalX, TabulatedX)")
+    else:
+        u_nodes, lw_nodes = _T[:1], _LOGW_T[:1]  # not used: no tested aircraft
     e = data.measurement_error
     y = _y_grid(y_mean, y_std, n_grid)
     logp = -0.5 * ((y - y_mean) / y_std) ** 2
@@ -318,7 +412,7 @@ def grid_posterior(
     for t in data.tests:
         if t.fleet == fleet:
             by_aircraft[t.aircraft].append(t)
-    x = y[:, None] * (1.0 + cov_x * _T[None, :])  # (n_y, n_t)
+    x = y[:, None] * u_nodes[None, :]  # (n_y, n_u): X = Y U
     xa = np.abs(x) + 1e-300
     for tests in by_aircraft.values():
         ll = np.zeros_like(x)
@@ -329,7 +423,7 @@ def grid_posterior(
                 ll += special.log_ndtr((xf - t.value) / (e * xfa))
             else:
                 ll += -0.5 * ((t.value - xf) / (e * xfa)) ** 2 - np.log(e * xfa)
-        logp += special.logsumexp(_LOGW_T[None, :] + ll, axis=1)
+        logp += special.logsumexp(lw_nodes[None, :] + ll, axis=1)
     for r in data.records:
         if r.fleet == fleet:
             logp += -0.5 * ((r.value - y) / r.sd) ** 2
@@ -356,7 +450,19 @@ def grid_posterior(
         prior = (_prior_mean_pof(y_mean, y_std, cov_x, margin, g.mu, g.beta, n_grid)
                  if isinstance(xpop, NormalX) else
                  prior_pof_quadrature(y_mean, y_std, xpop, g, margin, n_grid).value)
+        cut = getattr(xpop, "tail_cut", None)
+        tail: dict[str, float] = {}
+        if cut is not None:
+            lb = xpop.log_pof(ys * f_last, g, margin, below=cut)  # type: ignore[call-arg]
+            tail["far_tail_fraction"] = float(np.exp(
+                special.logsumexp(lb + np.log(ws)) + math.log(dy) - log_mean))
+            yp = _y_grid(y_mean, y_std, n_grid)
+            lwp = -0.5 * ((yp - y_mean) / y_std) ** 2
+            tail["prior_far_tail_fraction"] = float(np.exp(
+                special.logsumexp(lwp + xpop.log_pof(yp, g, margin, below=cut))  # type: ignore[call-arg]
+                - special.logsumexp(lwp + xpop.log_pof(yp, g, margin))))
         pof[key] = {
+            **tail,
             "mean": math.exp(log_mean),
             "log_mean": log_mean,
             "median": float(med),
