@@ -222,6 +222,27 @@ class TabulatedX:
         return self.law.midpoints[keep], lp[keep]
 
 
+def log_cell_pof(law: GridLaw, y: ArrayLike, log_w: ArrayLike, airspeed: Gumbel,
+                 margin: float) -> NDArray[np.float64]:
+    """``ln h_j = ln sum_y w(y) P_F(y u_j)`` at the cells ``u_j`` of ``law``: the POF of an
+    aircraft with ``U = u_j`` averaged over ``Y`` (``log_w``: log weights of the ``Y`` nodes,
+    e.g. the grid posterior's density times ``dy``). The population's POF is
+    ``sum_j P(cell j) h_j``; per structural variant, the variance of the population
+    (:func:`flutterrisk.surrogates.population.member_log_contributions`)."""
+    yy = np.asarray(y, dtype=float).ravel()
+    lw = np.asarray(log_w, dtype=float).ravel()
+    if yy.shape != lw.shape:
+        raise InputError("y and log_w must have the same length")
+    u = law.midpoints
+    out = np.empty(u.size)
+    step = max(1, 4_000_000 // max(yy.size, 1))
+    for s in range(0, u.size, step):
+        x = yy[:, None] * u[None, s:s + step]
+        out[s:s + step] = special.logsumexp(lw[:, None] + log_pof_aircraft_np(x, airspeed,
+                                                                              margin), axis=0)
+    return out
+
+
 def _population(x_population: XPopulation | None, cov_x: float) -> XPopulation:
     if x_population is None:
         return NormalX(cov_x)
@@ -459,7 +480,7 @@ def grid_posterior(
             yp = _y_grid(y_mean, y_std, n_grid)
             lwp = -0.5 * ((yp - y_mean) / y_std) ** 2
             tail["prior_far_tail_fraction"] = float(np.exp(
-                special.logsumexp(lwp + xpop.log_pof(yp, g, margin, below=cut))  # type: ignore[call-arg]
+                special.logsumexp(lwp + xpop.log_pof(yp, g, margin, below=cut))  # type: ignore[call-arg, operator]
                 - special.logsumexp(lwp + xpop.log_pof(yp, g, margin))))
         pof[key] = {
             **tail,

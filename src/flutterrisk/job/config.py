@@ -38,7 +38,10 @@ The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
     the run store's flutter-speed COV), ``certification_margin`` (``m`` of [E10], the
     flight test passes at ``m V_D``), ``measurement_error``, ``fleets``, ``aircraft``
     (Monte Carlo population), ``replicates`` (Monte Carlo replicates for the 5-95 %
-    band), ``tests`` (array of tables ``{aircraft, measured}`` or ``{aircraft,
+    band), ``x_population`` (``auto``, ``surrogate``, ``runs_kde``, ``normal``: the
+    individual aircraft's ``X = Y U`` of every stage; docs/DESIGN.md "The surrogate's
+    population and Y in every stage"), ``population_size`` (structural variants of the
+    surrogate population), ``tests`` (array of tables ``{aircraft, measured}`` or ``{aircraft,
     no_flutter_up_to}``, in units of ``m V_D`` as in ``flutterrisk fleet``).
 ``[fleet.bayes]``
     ``draws``, ``tune``, ``chains``, ``cores``, ``target_accept``.
@@ -255,6 +258,13 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
         "fleets": (100, _int(1), "Monte Carlo fleets N"),
         "aircraft": (100, _int(1), "Monte Carlo aircraft per fleet M"),
         "replicates": (100, _int(2), "Monte Carlo replicates of the N x M population"),
+        "x_population": ("auto", _str(("auto", "surrogate", "runs_kde", "normal")),
+                         "X | Y of the fleet, life and margins stages: the surrogate's "
+                         "predictive population over the random structure, the runs' "
+                         "Gaussian KDE, or METHOD.md's Normal with cov_x (auto: surrogate "
+                         "when surrogate.artifact exists, else normal)"),
+        "population_size": (2000, _int(100), "structural variants of the surrogate "
+                                             "population"),
         "tests": ([{"aircraft": 0, "measured": 1.12}], _tests,
                   "flight tests of the fleet, units of certification_margin x V_D"),
     },

@@ -530,6 +530,105 @@ def _fleet_case(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
                       f"{m_d / m_c:.4f} ({f['y_scaling']})")
 
 
+def _x_population(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds: Any,
+                  seed: int, prog: _Progress) -> dict[str, Any]:
+    """``U`` of ``X = Y U`` for every stage (``fleet.x_population``; docs/DESIGN.md "The
+    surrogate's population and Y in every stage").
+
+    Returns ``name``, ``xpop`` (the fleet's :class:`~flutterrisk.bayes.grid.XPopulation`),
+    ``law`` (the :class:`~flutterrisk.reliability.gridlaw.GridLaw` of ``U`` the life and
+    margins stages sample), ``pop`` (the :class:`~flutterrisk.surrogates.population.
+    SurrogatePopulation`, or None), ``kde`` (the runs' KDE population, the labelled
+    comparison) and ``summary``.
+    """
+    from flutterrisk.bayes.grid import NormalX, TabulatedX
+    from flutterrisk.reliability.distributions import Empirical, Normal
+    from flutterrisk.reliability.gridlaw import GridLaw
+
+    f = cfg["fleet"]
+    want = f["x_population"]
+    folder = cfg.path("surrogate", "artifact")
+    if want == "auto":
+        want = "surrogate" if folder.exists() else "normal"
+    v = ds["flutter_speed"].values
+    v = v[np.isfinite(v)]
+    v_d = model["v_dive"]
+    runs_mean = float(np.mean(v))
+    runs = {"n": int(v.size), "mean_over_vd": runs_mean / v_d,
+            "cov": float(np.std(v, ddof=1) / runs_mean), "lowest_over_vd": float(v.min()) / v_d}
+    kde_law = GridLaw.tabulate(Empirical(v / runs_mean, smooth="kde"), float(v.max()) / runs_mean
+                               + 0.3)
+    kde = TabulatedX(kde_law, "runs_kde", tail_cut=float(v.min()) / runs_mean)
+    out: dict[str, Any] = {"name": want, "kde": kde, "pop": None}
+    if want == "surrogate":
+        from flutterrisk.surrogates.artifact import load_surrogate
+        from flutterrisk.surrogates.population import population_from_deck
+
+        if not folder.exists():
+            raise InputError(f"fleet.x_population = 'surrogate' but surrogate.artifact "
+                             f"{str(folder)!r} does not exist")
+        art = load_surrogate(folder)
+        v_max = art.card.get("v_max") or ds.attrs.get("v_max")
+        if v_max is None or not math.isfinite(float(v_max)):
+            raise InputError("the surrogate population needs v_max (the artifact's card or "
+                             "the run store has none)")
+        prog.say(f"  surrogate population: {f['population_size']} structural variants")
+        pop = population_from_deck(art, str(cfg.path("model", "deck")), str(_side_file(cfg)),
+                                   json.loads(str(ds.attrs.get("field_settings", "{}"))),
+                                   f["population_size"], np.random.default_rng(seed),
+                                   v_max=float(v_max))
+        cut = float(v.min()) / pop.scale
+        out.update(pop=pop, law=pop.law, xpop=TabulatedX(pop.law, "surrogate", tail_cut=cut))
+        out["summary"] = {"name": want, **pop.to_dict(v_d), "seed": seed,
+                          "u_lowest_run": cut, "runs": runs,
+                          "description": "the shipped surrogate's predictive population "
+                                         "over the deck's random structure (no flutter "
+                                         "solve), normalised to its mean"}
+    elif want == "runs_kde":
+        out.update(law=kde_law, xpop=kde)
+        out["summary"] = {"name": want, "runs": runs, "u_lowest_run": kde.tail_cut,
+                          "description": "Gaussian KDE of the runs / their mean"}
+    else:
+        cov = float(vt["flutter_speed"]["cov"] if f["cov_x"] == "virtual_tests" else f["cov_x"])
+        out.update(law=GridLaw.tabulate(Normal(1.0, cov), 1.0 + 40 * cov), xpop=NormalX(cov))
+        out["summary"] = {"name": want, "cov": cov, "runs": runs,
+                          "description": "METHOD.md sec. 4: X | Y ~ N(Y, (COV Y)^2)"}
+    return out
+
+
+def _case_dict(cfg: JobConfig, case: Any, seed: int) -> dict[str, Any]:
+    """The design case as a :func:`~flutterrisk.bayes.fleet_case.run_fleet_case` config."""
+    f = cfg["fleet"]
+    return {"name": cfg["job"]["name"], "seed": seed,
+            "prior": {"y_mean": case.y_mean, "y_std": case.y_std, "cov_x": case.cov_x,
+                      "margin": case.margin},
+            "measurement_error": f["measurement_error"], "tests": f["tests"],
+            "bayes": dict(cfg["fleet.bayes"])}
+
+
+def _population_error(popd: dict[str, Any], y: np.ndarray, log_w: np.ndarray, margin: float
+                      ) -> dict[str, Any] | None:
+    """The population's Monte Carlo error over its structural variants, of the POF over
+    ``Y`` nodes ``y`` with log weights ``log_w`` (None without a surrogate population)."""
+    from flutterrisk.bayes.grid import log_cell_pof
+    from flutterrisk.reliability.airspeed import FLAPS_RETRACTED
+    from flutterrisk.reliability.tails import mean_resolution
+    from flutterrisk.surrogates.population import member_log_contributions
+
+    pop = popd["pop"]
+    if pop is None:
+        return None
+    lh = log_cell_pof(pop.law, y, log_w, FLAPS_RETRACTED, margin)
+    c = member_log_contributions(pop, lh)
+    if c is None:
+        return None
+    r = mean_resolution(c)
+    return {"mean": r["mean"], "mcse": r["mcse"], "rel_mcse": r["rel_mcse"],
+            "pareto_k": r["pareto_k"], "resolved": r["resolved"], "n_structures": pop.n,
+            "note": "mean and error of the POF over the population's structural variants "
+                    "(independent draws of the random structure), Y's law held fixed"}
+
+
 def _mc_band(case: Any, cfg: JobConfig, seed: int) -> dict[str, Any]:
     from flutterrisk.reliability.flight_tests import band, simulate_flight_tests
 
@@ -570,26 +669,57 @@ def _rank_aircraft(post: Any) -> tuple[list[Any] | None, int]:
     return [labels[i].item() for i in sorted(worst)], n
 
 
-def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out: Path,
-                 figs: list[Figure], seed: int, prog: _Progress) -> dict[str, Any]:
+def _grid_of(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], popd: dict[str, Any],
+             seed: int) -> dict[str, Any]:
+    """The fleet stage's quadrature: the grid posterior of the tested fleet's ``Y`` over
+    the job's X population, its POFs (``run_fleet_case`` method grid) and the
+    :class:`~flutterrisk.bayes.grid.GridPosterior` itself (for the life stage)."""
+    from flutterrisk.bayes.fleet_case import case_grid_posterior, run_fleet_case
+
+    if "grid" not in popd:  # once per job: the fleet and the life stage share it
+        case = _fleet_case(cfg, model, vt)
+        fc = _case_dict(cfg, case, seed)
+        xp = None if popd["name"] == "normal" else popd["xpop"]
+        popd["grid"] = {"case": case, "fc": fc,
+                        "result": run_fleet_case(fc, method="grid", x_population=xp),
+                        "posterior": case_grid_posterior(fc, x_population=xp)}
+    return dict(popd["grid"])
+
+
+def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], popd: dict[str, Any],
+                 out: Path, figs: list[Figure], seed: int, prog: _Progress) -> dict[str, Any]:
     import arviz as az
 
     from flutterrisk.bayes import compat
     from flutterrisk.bayes.fleet_case import run_fleet_case
+    from flutterrisk.bayes.grid import prior_pof_quadrature
+    from flutterrisk.life.systemic import YLaw
     from flutterrisk.reliability.flight_tests import simulate_flight_tests
 
     f = cfg["fleet"]
-    case = _fleet_case(cfg, model, vt)
+    gd = _grid_of(cfg, model, vt, popd, seed)
+    case, fc, grid, gp = gd["case"], gd["fc"], gd["result"], gd["posterior"]
     pop = simulate_flight_tests(case, f["fleets"], f["aircraft"], rng=seed,
                                 measurement_error=f["measurement_error"])
     mc = pop.summary()
     mc_band = _mc_band(case, cfg, seed + 1)
-    fc = {"name": cfg["job"]["name"], "seed": seed,
-          "prior": {"y_mean": case.y_mean, "y_std": case.y_std, "cov_x": case.cov_x,
-                    "margin": case.margin},
-          "measurement_error": f["measurement_error"], "tests": f["tests"],
-          "bayes": dict(cfg["fleet.bayes"])}
-    grid = run_fleet_case(fc, method="grid")
+    # the population's error over its structural variants, prior and posterior
+    yl = YLaw.normal(case.y_mean, case.y_std)
+    sup = gp.density > 1e-18 * gp.density.max()
+    dy = float(gp.y[1] - gp.y[0])
+    err = {"prior": _population_error(popd, yl.y, np.log(yl.density * yl.dy), case.margin),
+           "posterior": _population_error(popd, gp.y[sup] * gp.factor,
+                                          np.log(gp.density[sup] * dy), case.margin)}
+    # the runs' KDE: a labelled comparison, never the headline
+    kde = popd["kde"]
+    kgp = run_fleet_case(fc, method="grid", x_population=kde) if popd["name"] != "runs_kde" \
+        else grid
+    comparison = {"runs_kde": {
+        "prior_pof": prior_pof_quadrature(case.y_mean, case.y_std, kde).value
+        if popd["name"] != "runs_kde" else grid["prior_pof"][HEADLINE_AIRSPEED],
+        "posterior_pof_mean": kgp["posterior"][f"pof_{HEADLINE_AIRSPEED}"]["mean"],
+        "note": "Gaussian KDE of the runs / their mean as X | Y: its tail below the lowest "
+                "run is the kernel's, not data (comparison only)"}}
     prog.say("  PyMC fleet model (NUTS)")
     nc = out / "fleet_posterior.nc"
     bayes = run_fleet_case(fc, method="bayes", netcdf=nc)
@@ -616,7 +746,8 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out:
             label="posterior of Y (PyMC)")
     gp = grid["posterior"]["y"]
     a1.plot([gp["ci_low"], gp["median"], gp["ci_high"]], [0.05, 0.5, 0.95], "ko", mfc="none",
-            label="exact grid posterior 5/50/95 %")
+            label=f"grid posterior ({grid['posterior']['pof_flaps_retracted']['x_population']}"
+                  " X) 5/50/95 %")
     if yc is not None and bayes.get("certified_design_factor", 1.0) != 1.0:
         a1.step(yc, np.arange(1, yc.size + 1) / yc.size, where="post", color="m",
                 label="certified design")
@@ -642,9 +773,10 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out:
     a2.grid(alpha=0.3, which="both")
     figs.append(Figure(_save(fig, out, "fleet_cdfs.png"), "Prior versus posterior",
                        "Left: the tested fleet's systemic ratio Y before and after its flight "
-                       "tests (dotted: the measured values), PyMC against the exact grid "
-                       "posterior. Right: the Monte Carlo population of all fleets before and "
-                       "after the certification flight tests (METHOD.md sec. 5).", "fleet"))
+                       "tests (dotted: the measured values), the PyMC model (Normal X) "
+                       "against the grid posterior of the headline's X population. Right: "
+                       "the Monte Carlo population of all fleets before and after the "
+                       "certification flight tests (METHOD.md sec. 5, Normal X).", "fleet"))
     tv = [v for v in ("y", "x") if v in post]  # the free variables (POFs derive from them)
     fig = compat.trace_figure(idata, tv, figsize=(10, 2.4 * len(tv)))
     figs.append(Figure(_save(fig, out, "bayes_trace.png"),
@@ -664,7 +796,9 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out:
     figs.append(Figure(_save(fig, out, "bayes_rank.png"), "ArviZ rank plot",
                        compat.RANK_PLOT_TEXT + note, "diagnostics"))
     return {
-        "headline": _fleet_headline(grid, bayes, mc),
+        "headline": _fleet_headline(grid, bayes, mc, err, popd),
+        "x_population": popd["summary"],
+        "comparison": comparison,
         "design_case": {"y_mean": case.y_mean, "y_std": case.y_std, "cov_x": case.cov_x,
                         "y_scaling": f["y_scaling"], "certification_margin": case.margin,
                         "cov_x_source": "virtual_tests" if f["cov_x"] == "virtual_tests"
@@ -689,28 +823,45 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], out:
 HEADLINE_AIRSPEED = "flaps_retracted"
 
 
-def _fleet_headline(grid: dict[str, Any], bayes: dict[str, Any], mc: dict[str, Any]
+def _fleet_headline(grid: dict[str, Any], bayes: dict[str, Any], mc: dict[str, Any],
+                    err: dict[str, Any] | None = None, popd: dict[str, Any] | None = None
                     ) -> dict[str, Any]:
     """``fleet.headline`` of summary.json (issue 22).
 
-    ``prior_pof``: the untested fleet's POF by quadrature. ``posterior_pof``: the tested
-    fleet's posterior mean POF by quadrature over the grid posterior of ``Y`` wherever the
-    model allows it (fixed hyperparameters, ``bayes.posterior.pof_*.exact_grid``; then
-    ``mcse`` 0 and ``pareto_k`` None), else the posterior draws Rao-Blackwellised over X
-    and Y with their MCSE and k-hat. ``posterior_pof_draws``: that draws estimate as the
-    cross-check (``z_mcse``: its distance from the quadrature in MCSE). The Monte Carlo
-    of METHOD.md sec. 5 only as a flagged cross-check (``resolved``).
+    ``prior_pof``: the untested fleet's POF by quadrature over the job's X population.
+    ``posterior_pof``: the tested fleet's posterior mean POF by quadrature over the grid
+    posterior of ``Y`` (the fixed-hyperparameter model the job states). Its ``mcse`` and
+    ``pareto_k``: with the surrogate population, its Monte Carlo error over the
+    population's structural variants (``population_error``; the quadrature over ``Y``
+    and ``U`` is exact to its grid); with METHOD.md's Normal, 0 and None (exact), or,
+    with learned hyperparameters, the Rao-Blackwellised PyMC draws. ``far_tail``: the
+    share of each POF from ``U`` below the lowest run, which rests on the surrogate's
+    noise model rather than on runs. ``posterior_pof_draws``: the PyMC model's draws, a
+    cross-check (``model`` says which X it has: METHOD.md's Normal, so with another
+    population it is a different model, compared with its own exact grid by ``z_mcse``).
+    The Monte Carlo of METHOD.md sec. 5 only as a flagged cross-check (``resolved``).
     """
     k = HEADLINE_AIRSPEED
     p = bayes["posterior"][f"pof_{k}"]
     ci = bayes["posterior"].get("ci", 0.90)
-    draws = {q: p.get(q) for q in ("mean", "mcse", "pareto_k", "rel_mcse", "reliable",
-                                   "median", "ci_low", "ci_high", "method", "z_mcse")}
     g = grid["posterior"][f"pof_{k}"]
-    if p.get("exact_grid") is not None:
-        post = {"mean": g["mean"], "mcse": 0.0, "pareto_k": None, "median": g["median"],
+    xname = g.get("x_population", "normal")
+    draws = {q: p.get(q) for q in ("mean", "mcse", "pareto_k", "rel_mcse", "reliable",
+                                   "median", "ci_low", "ci_high", "method", "z_mcse",
+                                   "exact_grid")}
+    draws["model"] = ("PyMC, X | Y Normal with the runs' COV (METHOD.md sec. 4)"
+                      + ("" if xname == "normal" else
+                         f": not the headline's model ({xname} X population); z_mcse is "
+                         "against its own exact grid"))
+    perr = (err or {}).get("posterior")
+    if xname != "normal" or p.get("exact_grid") is not None:
+        post = {"mean": g["mean"], "mcse": perr["mcse"] if perr else 0.0,
+                "pareto_k": perr["pareto_k"] if perr else None, "median": g["median"],
                 "ci_low": g["ci_low"], "ci_high": g["ci_high"], "method": g["method"],
-                "reliable": True, "ci": ci}
+                "reliable": bool(perr["resolved"]) if perr else True, "ci": ci}
+        if perr:
+            post["mcse_source"] = ("the population's structural variants (Monte Carlo "
+                                   "over the random structure); the quadrature is exact")
     else:
         post = {**{q: draws[q] for q in ("mean", "mcse", "pareto_k", "median", "ci_low",
                                          "ci_high", "method", "reliable")}, "ci": ci}
@@ -718,32 +869,34 @@ def _fleet_headline(grid: dict[str, Any], bayes: dict[str, Any], mc: dict[str, A
     for st in ("analysis_only", "flight_tested"):
         r = mc[st]["resolution"][f"pof_{k}"]
         cross[st] = {"value": mc[st][f"pof_{k}"], "resolved": r["resolved"],
-                     "pareto_k": r["pareto_k"], "rel_mcse": r["rel_mcse"]}
-    return {
+                     "pareto_k": r["pareto_k"], "rel_mcse": r["rel_mcse"],
+                     "model": "METHOD.md sec. 5 Monte Carlo, X | Y Normal"}
+    out: dict[str, Any] = {
         "airspeed": k,
-        "x_population": g.get("x_population", "normal"),
+        "x_population": xname,
         "prior_pof": {"value": grid["prior_pof"][k], "method": grid["prior_pof_method"]},
         "posterior_pof": post,
         "posterior_pof_draws": draws,
         "monte_carlo_cross_check": cross,
     }
+    if err is not None:
+        out["population_error"] = err
+    if "far_tail_fraction" in g:
+        cut = (popd or {}).get("summary", {}).get("u_lowest_run")
+        out["far_tail"] = {
+            "u_lowest_run": cut, "prior_fraction": g["prior_far_tail_fraction"],
+            "posterior_fraction": g["far_tail_fraction"],
+            "note": "share of the POF from U below the lowest run: it rests on the "
+                    "surrogate's noise model (its predictive tails), not on runs"}
+    return out
 
 
-def _x_distribution(ds: Any) -> Any:
-    """The virtual tests' flutter speed normalised by its mean (Gaussian KDE)."""
-    from flutterrisk.reliability.distributions import Empirical
+def _life(cfg_life: Any, law: Any, n: int, seed: int, imp: Any) -> dict[str, float]:
+    """One life run with ``X`` of ``law`` (drawn from its low-speed proposal)."""
+    from flutterrisk.life.systemic import simulate_folded
 
-    v = ds["flutter_speed"].values
-    v = v[np.isfinite(v)]
-    return Empirical(v / float(np.mean(v)), smooth="kde")
-
-
-def _life(cfg_life: Any, n: int, seed: int, imp: Any) -> dict[str, float]:
-    from flutterrisk.life.simulate import simulate_lives
-
-    ds = simulate_lives(cfg_life, n, rng=seed, estimator="conditional", importance=imp)
-    return {"pof": float(ds.pof[0]), "pof_se": float(ds.pof_se[0]),
-            "damages_per_life": float(ds.damages.sum()),
+    p, se, ds = simulate_folded(cfg_life, law, n, seed, imp)
+    return {"pof": p, "pof_se": se, "damages_per_life": float(ds.damages.sum()),
             "repairs_per_life": float(ds.repairs.sum()),
             "time_below_margin": float(ds.time_below), "p_below_margin": float(ds.p_below)}
 
@@ -754,34 +907,67 @@ def _no_damage() -> tuple[Any, ...]:
     return (DamageType("none", 0.0, 1.0, 1.0),)
 
 
-def _stage_life(cfg: JobConfig, model: dict[str, Any], ds: Any, out: Path,
-                figs: list[Figure], seed: int, prog: _Progress) -> dict[str, Any]:
-    from flutterrisk.life.model import INSTRUMENTAL_POD, Inspection, visual_inspection
-    from flutterrisk.life.simulate import ImportanceSampling, LifeConfig
+def _damage_types(model: dict[str, Any]) -> tuple[Any, ...] | None:
+    """The life stages' damage choice, in one place: None (LifeConfig's default, METHOD.md
+    sec. 7 damage types) or no damage when the side file has no damage zone."""
+    return None if model.get("damage_zone", True) else _no_damage()
+
+
+def _life_base(cfg: JobConfig, model: dict[str, Any], margin: float, inspections: Any = None
+               ) -> Any:
+    from flutterrisk.life.simulate import LifeConfig
 
     lc = cfg["life"]
-    x = _x_distribution(ds)
-    m_d = model["design_margin"]
+    kw: dict[str, Any] = {"life_hours": lc["life_hours"], "margin": margin}
+    if inspections is not None:
+        kw["inspections"] = inspections
+    dt = _damage_types(model)
+    if dt is not None:
+        kw["damage_types"] = dt
+    return LifeConfig(**kw)
+
+
+def _stage_life(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], popd: dict[str, Any],
+                out: Path, figs: list[Figure], seed: int, prog: _Progress) -> dict[str, Any]:
+    from flutterrisk.life.model import INSTRUMENTAL_POD, Inspection, visual_inspection
+    from flutterrisk.life.simulate import ImportanceSampling
+    from flutterrisk.life.systemic import YLaw, life_pof_over_y, product_law
+
+    lc = cfg["life"]
+    gd = _grid_of(cfg, model, vt, popd, stage_seed(cfg["job"]["seed"], "fleet"))
+    case, gp = gd["case"], gd["posterior"]
+    m_c = case.margin
+    u = popd["law"]
     visual = visual_inspection(2.0)
     iv = lc["instrumental_interval"]
     insp = (visual,) if iv == 0 else (visual, Inspection("instrumental", INSTRUMENTAL_POD,
                                                          interval=iv))
-    base = LifeConfig(life_hours=lc["life_hours"], inspections=insp, margin=m_d,
-                      flutter_speed=x)
-    if not model.get("damage_zone", True):
+    base = _life_base(cfg, model, m_c, insp)
+    if _damage_types(model) is not None:
         prog.say("  no damage zone in the side file: lives without damage")
-        base = replace(base, damage_types=_no_damage())
+    undamaged_cfg = replace(base, damage_types=_no_damage())
     imp = ImportanceSampling(lc["rate_factor"], lc["size_factor"])
     n = lc["lives"]
-    damaged = _life(base, n, seed, imp)
-    undamaged = _life(replace(base, damage_types=_no_damage()), n, seed, None)
+    laws = {"prior": YLaw.normal(case.y_mean, case.y_std),
+            "posterior": YLaw(gp.y * gp.factor, gp.density,
+                              f"grid posterior of the tested fleet ({popd['name']} X)")}
+    ss = np.random.SeedSequence(seed).spawn(4)
+    head: dict[str, dict[str, Any]] = {"with_damage": {}, "without_damage": {}}
+    for k, (which, yl) in enumerate(laws.items()):
+        prog.say(f"  life over the {which} of Y")
+        d = life_pof_over_y(base, yl, u, n, ss[2 * k], imp)
+        nd = life_pof_over_y(undamaged_cfg, yl, u, n, ss[2 * k + 1], None, undamaged=True)
+        head["with_damage"][which] = d.to_dict()
+        head["without_damage"][which] = nd.to_dict()
+    post_law = product_law(laws["posterior"], u)
     rows = [{"programme": "visual only", "instrumental_interval_fh": None,
-             **_life(replace(base, inspections=(visual,)), n, seed + 1, imp)}]
+             **_life(replace(base, inspections=(visual,)), post_law, n, seed + 1, imp)}]
     for k, t in enumerate(prog.bar(lc["inspection_intervals"], "life: inspection intervals")):
         c = replace(base, inspections=(visual, Inspection("instrumental", INSTRUMENTAL_POD,
                                                           interval=t)))
         rows.append({"programme": "visual + instrumental", "instrumental_interval_fh": t,
-                     **_life(c, n, seed + 2 + k, imp)})
+                     **_life(c, post_law, n, seed + 2 + k, imp)})
+    dpost, upost = head["with_damage"]["posterior"], head["without_damage"]["posterior"]
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4.3))
     per = [r for r in rows if r["instrumental_interval_fh"] is not None]
@@ -791,52 +977,75 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], ds: Any, out: Path,
                 yerr=np.vstack([np.minimum(2 * se, 0.9 * p), 2 * se]), fmt="b-o", capsize=3,
                 label="visual + instrumental (+-2 SE)")
     ax.axhline(rows[0]["pof"], color="r", ls="--", label="visual only")
-    ax.axhline(undamaged["pof"], color="k", ls=":", label="no damage")
+    ax.axhline(upost["mean"], color="k", ls=":", label="no damage")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("instrumental inspection interval (flight hours)")
     ax.set_ylabel("life POF (flaps retracted)")
-    ax.set_title(f"Life POF vs inspection interval (design margin {m_d:.3f})", fontsize=10)
+    ax.set_title("Life POF vs inspection interval, tested fleet (posterior of Y)", fontsize=10)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     figs.append(Figure(_save(fig, out, "life_inspection.png"), "Life POF versus inspection "
                        "interval", "Formulation 2 (METHOD.md sec. 8): random lives with "
                        "holes and delaminations, pre-flight visual inspections and an "
-                       "instrumental inspection every interval, repair; conditional estimator "
+                       "instrumental inspection every interval, repair; each life's initial "
+                       f"flutter speed m Y U (m = {m_c:g}, Y from the tested fleet's grid "
+                       f"posterior, U the {popd['name']} population); conditional estimator "
                        "with importance sampling (+-2 standard errors).", "life"))
-    return {"design_margin": m_d, "lives": n, "life_hours": lc["life_hours"], "seed": seed,
+
+    def pick(r: dict[str, Any]) -> dict[str, Any]:
+        return {q: r[q] for q in ("mean", "mcse", "pareto_k", "median", "ci_low", "ci_high",
+                                  "method", "resolved", "quadrature", "z_mcse")}
+
+    return {"margin": m_c, "lives": n, "life_hours": lc["life_hours"], "seed": seed,
             "instrumental_interval_fh": iv or None,
-            "importance": {"rate_factor": lc["rate_factor"], "size_factor": lc["size_factor"]},
-            "x_distribution": "virtual tests / their mean, Gaussian KDE",
-            "damage": ("METHOD.md sec. 7 damage types" if model.get("damage_zone", True)
+            "importance": {"rate_factor": lc["rate_factor"], "size_factor": lc["size_factor"],
+                           "flutter_speed": "defensive mixture of X's law and its tilts "
+                                            "towards failing speeds (life/systemic.py)"},
+            "x_distribution": f"X = Y U: U the {popd['name']} population, Y its prior "
+                              "or the tested fleet's grid posterior (V0 = m Y U)",
+            "damage": ("METHOD.md sec. 7 damage types" if _damage_types(model) is None
                        else "none: the side file has no damage zone"),
-            "damaged": damaged, "undamaged": undamaged, "inspection": rows}
+            "headline": {"with_damage": {"prior": pick(head["with_damage"]["prior"]),
+                                         "posterior": pick(dpost)},
+                         "without_damage": {"prior": pick(head["without_damage"]["prior"]),
+                                            "posterior": pick(upost)},
+                         "x_population": popd["name"]},
+            "details": head,
+            "damaged": {"pof": dpost["mean"], "pof_se": dpost["mcse"], **(dpost["stats"] or {})},
+            "undamaged": {"pof": upost["mean"], "pof_se": upost["mcse"],
+                          **(upost["stats"] or {})},
+            "inspection": rows}
 
 
-def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds: Any,
-                   out: Path, figs: list[Figure], seed: int, prog: _Progress
-                   ) -> dict[str, Any]:
-    from flutterrisk.life.simulate import ImportanceSampling, LifeConfig
+def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
+                   popd: dict[str, Any], out: Path, figs: list[Figure], seed: int,
+                   prog: _Progress) -> dict[str, Any]:
+    from flutterrisk.bayes.grid import prior_pof_quadrature
+    from flutterrisk.life.simulate import ImportanceSampling
+    from flutterrisk.life.systemic import YLaw, no_damage_quadrature, product_law
     from flutterrisk.reliability.airspeed import FLAPS_RETRACTED
-    from flutterrisk.reliability.pof import pof_quadrature
 
     mg, lc, f = cfg["margins"], cfg["life"], cfg["fleet"]
-    x = _x_distribution(ds)
+    u, xpop = popd["law"], popd["xpop"]
     imp = ImportanceSampling(lc["rate_factor"], lc["size_factor"])
     rows = []
     for k, m in enumerate(prog.bar(mg["values"], "margins")):
-        base = LifeConfig(life_hours=lc["life_hours"], margin=m, flutter_speed=x)
-        if not model.get("damage_zone", True):  # no damage zone: lives without damage
-            base = replace(base, damage_types=_no_damage())
-        d = _life(base, mg["lives"], seed + k, imp)
-        u = _life(replace(base, damage_types=_no_damage()), mg["lives"], seed + k, None)
+        case = _fleet_case(cfg, model, vt, m)
+        law = product_law(YLaw.normal(case.y_mean, case.y_std), u)
+        base = _life_base(cfg, model, case.margin)
+        d = _life(base, law, mg["lives"], seed + k, imp)
         # single N x M populations scatter by orders of magnitude: the replicate band
-        b = _mc_band(_fleet_case(cfg, model, vt, m), cfg, seed + 1000 + k)
+        b = _mc_band(case, cfg, seed + 1000 + k)
         ba, bf = b["analysis_only"]["pof_flaps_retracted"], b["flight_tested"][
             "pof_flaps_retracted"]
-        rows.append({"margin": m,
-                     "pof_e9_virtual_tests": pof_quadrature(x, FLAPS_RETRACTED, m).value,
-                     "pof_life_undamaged": u["pof"], "pof_life_undamaged_se": u["pof_se"],
+        rows.append({"margin": m, "y_prior": [case.y_mean, case.y_std],
+                     "pof_fleet_prior_quadrature": prior_pof_quadrature(
+                         case.y_mean, case.y_std, xpop, FLAPS_RETRACTED, case.margin).value,
+                     "pof_e9_y1": float(np.exp(xpop.log_pof(np.array([1.0]), FLAPS_RETRACTED,
+                                                            m))[0]),
+                     "pof_life_undamaged": no_damage_quadrature(law, case.margin,
+                                                                FLAPS_RETRACTED),
                      "pof_life_damaged": d["pof"], "pof_life_damaged_se": d["pof_se"],
                      "pof_fleet_analysis_only": ba["q50"],
                      "pof_fleet_analysis_only_band": [ba["q05"], ba["q95"]],
@@ -850,16 +1059,18 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds
     def line(key: str, style: str, label: str) -> None:
         ax.semilogy(ms, [max(r[key], tiny) for r in rows], style, label=label)
 
-    line("pof_e9_virtual_tests", "k-o", "[E9], virtual-tests distribution, Y = 1")
-    line("pof_life_undamaged", "g--", "life, no damage (damping growth)")
+    line("pof_fleet_prior_quadrature", "b-o", "fleet, prior of Y ([E10] quadrature)")
+    line("pof_life_undamaged", "g--", "life, no damage, prior of Y (quadrature)")
     p = np.array([r["pof_life_damaged"] for r in rows])
     se = np.array([r["pof_life_damaged_se"] for r in rows])
     ax.errorbar(ms, np.maximum(p, tiny), yerr=np.vstack([np.minimum(2 * se, 0.9 * p), 2 * se]),
-                fmt="r-s", capsize=3, label="life with damage, inspections, repair (+-2 SE)")
+                fmt="r-s", capsize=3, label="life with damage, inspections, repair, prior of Y "
+                                            "(+-2 SE)")
+    line("pof_e9_y1", "k:", "comparison: [E9] at Y = 1 (no systemic error)")
     for key, style, color, label in (
-            ("pof_fleet_analysis_only", ":^", "b", "fleet, analysis only (prior Y)"),
-            ("pof_fleet_flight_tested", "-.v", "m", "fleet, after flight tests")):
-        line(key, style, f"{label}: MC median, 5-95 % band")
+            ("pof_fleet_analysis_only", ":^", "c", "fleet MC (Normal X), analysis only"),
+            ("pof_fleet_flight_tested", "-.v", "m", "fleet MC (Normal X), after flight tests")):
+        line(key, style, f"{label}: median, 5-95 % band")
         ax.lines[-1].set_color(color)
         ax.fill_between(ms, [max(r[key + "_band"][0], tiny) for r in rows],
                         [max(r[key + "_band"][1], tiny) for r in rows], color=color, alpha=0.12)
@@ -870,19 +1081,21 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds
     ax.set_xlabel("design margin factor V_f / V_D")
     ax.set_ylabel("POF (flaps retracted)")
     ax.set_title("POF versus design margin" + ("" if inside else
-                 f" (the design's {m_d:.3f} is above the range: [E9] "
-                 f"{pof_quadrature(x, FLAPS_RETRACTED, m_d).value:.1e})"), fontsize=10)
+                 f" (the design's {m_d:.3f} is above the range)"), fontsize=10)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="best")
+    ax.legend(fontsize=6.5, loc="best")
     figs.append(Figure(_save(fig, out, "pof_vs_margin.png"), "POF versus design margin",
                        "The design's POF as its margin factor changes (the grey line, when "
-                       "in the range, is the nominal deck's): aircraft scatter of the "
-                       "virtual tests alone ([E9]); "
-                       "service lives without and with damage; whole fleets with the "
-                       "analysis' systemic error Y, before and after flight tests (median and "
-                       "5-95 % band over the Monte Carlo replicates).",
-                       "margins"))
-    return {"lives": mg["lives"], "seed": seed, "replicates": f["replicates"], "rows": rows}
+                       "in the range, is the nominal deck's), every line over the prior of "
+                       f"the systemic ratio Y scaled to that margin ({f['y_scaling']}) and "
+                       f"the {popd['name']} population of U: the untested fleet ([E10]), "
+                       "service lives without and with damage; for comparison only, [E9] "
+                       "at Y = 1 and the METHOD.md sec. 5 Monte Carlo of whole fleets "
+                       "(Normal X; median and 5-95 % band over the replicates).", "margins"))
+    return {"lives": mg["lives"], "seed": seed, "replicates": f["replicates"],
+            "y": "prior of Y scaled to each margin (fleet.y_scaling); the tested fleet's "
+                 "posterior is that of the design margin only",
+            "x_population": popd["name"], "rows": rows}
 
 
 # ----------------------------------------------------------------------------- the job
@@ -935,17 +1148,25 @@ def run_job(config: JobConfig | dict[str, Any] | str | Path, out_dir: str | Path
         ds_holder["ds"] = ds
         return s
 
+    def popd() -> dict[str, Any]:
+        """The X population of the fleet, life and margins stages (once per job)."""
+        if "pop" not in ds_holder:
+            ds_holder["pop"] = _x_population(cfg, summary["model"], summary["virtual_tests"],
+                                             ds_holder["ds"], stage_seed(seed, "x_population"),
+                                             prog)
+        return ds_holder["pop"]
+
     run_order = [
         ("model", lambda: _stage_model(cfg, out, figs)),
         ("virtual_tests", vt_stage),
         ("surrogate", lambda: _stage_surrogate(cfg, summary["model"], out, figs, regenerate,
                                                prog)),
-        ("fleet", lambda: _stage_fleet(cfg, summary["model"], summary["virtual_tests"], out,
-                                       figs, seeds["fleet"], prog)),
-        ("life", lambda: _stage_life(cfg, summary["model"], ds_holder["ds"], out, figs,
-                                     seeds["life"], prog)),
+        ("fleet", lambda: _stage_fleet(cfg, summary["model"], summary["virtual_tests"],
+                                       popd(), out, figs, seeds["fleet"], prog)),
+        ("life", lambda: _stage_life(cfg, summary["model"], summary["virtual_tests"], popd(),
+                                     out, figs, seeds["life"], prog)),
         ("margins", lambda: _stage_margins(cfg, summary["model"], summary["virtual_tests"],
-                                           ds_holder["ds"], out, figs, seeds["margins"], prog)),
+                                           popd(), out, figs, seeds["margins"], prog)),
     ]
     todo = [(n, fn) for n, fn in run_order if n in wanted]
     for name, fn in prog.bar(todo, "flutterrisk run", total=len(todo)):

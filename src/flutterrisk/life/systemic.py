@@ -100,7 +100,8 @@ class YLaw:
         """Quantiles (midpoint-rule CDF, as :meth:`flutterrisk.bayes.grid.GridPosterior.
         quantile`)."""
         cdf = (np.cumsum(self.density) - 0.5 * self.density) * self.dy
-        return np.asarray(np.interp(q, cdf / cdf[-1], self.y), dtype=float)
+        qq = np.asarray(q, dtype=np.float64)
+        return np.asarray(np.interp(qq, cdf / cdf[-1], self.y), dtype=np.float64)
 
     def mean(self) -> float:
         """Mean of ``Y``."""
@@ -114,7 +115,7 @@ def product_law(y_law: YLaw, u: GridLaw, n_cells: int = N_CELLS_X) -> GridLaw:
     cell edges, which span ``[min Y min U, max Y max U]``.
     """
     n_cells = positive_int("n_cells", n_cells)
-    u_lo, u_hi = u.support()
+    u_lo, u_hi = u.support
     x = np.linspace(y_law.y[0] * u_lo, y_law.y[-1] * u_hi, n_cells + 1)
     lw = np.log(y_law.density * y_law.dy)
     lw -= special.logsumexp(lw)
@@ -195,6 +196,8 @@ class LifePof:
         Independent value (no damage: :func:`no_damage_quadrature`), else None.
     z_mcse : float or None
         ``(mean - quadrature) / mcse``.
+    stats : dict
+        The mean run's damages, repairs and time below the threshold per life.
     """
 
     mean: float
@@ -210,14 +213,21 @@ class LifePof:
     method: str
     quadrature: float | None = None
     z_mcse: float | None = None
+    stats: dict[str, float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly dictionary."""
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 
-def _run(cfg: LifeConfig, law: GridLaw, n: int, seed: Any, importance: ImportanceSampling | None,
-         keep: bool) -> tuple[float, float, Any]:
+def simulate_folded(cfg: LifeConfig, law: GridLaw, n: int, seed: Any,
+                    importance: ImportanceSampling | None = None, keep: bool = False
+                    ) -> tuple[float, float, Any]:
+    """Lives whose flutter speed ``X`` has ``law``, drawn from :func:`proposal` of it.
+
+    Returns ``(pof, pof_se, dataset)`` of :func:`~flutterrisk.life.simulate.simulate_lives`
+    (conditional estimator; ``importance``'s damage factors kept).
+    """
     imp = replace(importance or ImportanceSampling(), flutter_speed=proposal(
         law, cfg.margin, cfg.airspeed))
     ds = simulate_lives(replace(cfg, flutter_speed=law), n, rng=seed, estimator="conditional",
@@ -259,7 +269,7 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
     ss = rng if isinstance(rng, np.random.SeedSequence) else np.random.SeedSequence(rng)
     s_mean, *s_q = ss.spawn(4)
     law = product_law(y_law, u)
-    mean, se, ds = _run(cfg, law, n_lives, s_mean, importance, True)
+    mean, se, ds = simulate_folded(cfg, law, n_lives, s_mean, importance, True)
     with np.errstate(divide="ignore"):
         lv = np.log(np.asarray(ds["weight"].values) * np.asarray(ds["conditional_pof"].values))
     res = mean_resolution(lv, mcse=se)
@@ -267,10 +277,14 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
     yq = [float(v) for v in y_law.quantile(qs)]
     med = lo = hi = None
     q_se: list[float] = []
-    if quantiles:
+    if undamaged:  # P_life(y) in closed form over U: the quantiles exactly
+        hi, med, lo = (no_damage_quadrature(scaled_law(u, y), cfg.margin, cfg.airspeed)
+                       for y in yq)
+        q_se = [0.0, 0.0, 0.0]
+    elif quantiles:
         vals = []
         for y, s in zip(yq, s_q, strict=True):
-            p, e, _ = _run(cfg, scaled_law(u, y), n_lives, s, importance, False)
+            p, e, _ = simulate_folded(cfg, scaled_law(u, y), n_lives, s, importance, False)
             vals.append(p)
             q_se.append(e)
         hi, med, lo = vals  # P_life decreases with Y
@@ -280,11 +294,15 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
         z = (mean - quad) / se if se > 0 else None
     method = (f"life Monte Carlo, {n_lives} lives, X = Y U with Y ~ {y_law.label} folded into "
               "the flutter speed, defensive importance proposal towards low speeds; median "
-              "and interval: P_life at Y's quantiles")
+              "and interval: P_life at Y's quantiles"
+              + (" (closed form without damage, quadrature over U)" if undamaged else ""))
+    stats = {"damages_per_life": float(ds.damages.sum()),
+             "repairs_per_life": float(ds.repairs.sum()),
+             "time_below_margin": float(ds.time_below), "p_below_margin": float(ds.p_below)}
     return LifePof(mean, se, res["pareto_k"], bool(res["resolved"]), med, lo, hi, ci, yq, q_se,
-                   method, quad, z)
+                   method, quad, z, stats)
 
 
 __all__ = ["N_CELLS_X", "TILT_SHIFTS", "LifePof", "YLaw", "life_pof_over_y",
            "no_damage_log_pof", "no_damage_quadrature", "product_law", "proposal",
-           "scaled_law"]
+           "scaled_law", "simulate_folded"]

@@ -89,6 +89,25 @@ class GridLaw(FlutterSpeedDistribution):
         return cls(e, lp)
 
     @classmethod
+    def tabulate(cls, dist: FlutterSpeedDistribution, hi: float, n_cells: int = 8000,
+                 log_cdf_low: float = -700.0) -> GridLaw:
+        """``dist`` tabulated from where ``ln F = log_cdf_low`` (bisection on
+        ``[hi / 64, hi]``) to ``hi`` (its mass above in the last cell)."""
+        n_cells = positive_int("n_cells", n_cells)
+        if not (math.isfinite(hi) and hi > 0):
+            raise InputError(f"GridLaw.tabulate: hi must be a finite speed > 0, got {hi!r}")
+        a, b = hi / 64.0, hi
+        if float(dist.logcdf(a)) <= log_cdf_low:
+            for _ in range(60):
+                c = 0.5 * (a + b)
+                if float(dist.logcdf(c)) > log_cdf_low:
+                    b = c
+                else:
+                    a = c
+        e = np.linspace(a, hi, n_cells + 1)
+        return cls.from_logcdf(e, np.asarray(dist.logcdf(e), dtype=float))
+
+    @classmethod
     def from_logdensity(cls, edges: ArrayLike, log_density_mid: ArrayLike) -> GridLaw:
         """The law with density ``exp(log_density_mid)`` (up to a constant) on each cell."""
         e = np.asarray(edges, dtype=float)
@@ -173,6 +192,7 @@ class GridLaw(FlutterSpeedDistribution):
         return float(math.sqrt(max(np.sum(p * ((self.midpoints - m) ** 2 + self._dx**2 / 12)),
                                    0.0)))
 
+    @property
     def support(self) -> tuple[float, float]:
         return float(self.edges[0]), float(self.edges[-1])
 

@@ -116,20 +116,6 @@ class SurrogatePopulation:
         return d
 
 
-def _lower_edge(dist: Any, hi: float) -> float:
-    """Speed where ``ln F`` is :data:`LOG_CDF_LOW` (bisection on ``[hi / 64, hi]``)."""
-    a, b = hi / 64.0, hi
-    if float(dist.logcdf(a)) > LOG_CDF_LOW:
-        return a
-    for _ in range(60):
-        c = 0.5 * (a + b)
-        if float(dist.logcdf(c)) > LOG_CDF_LOW:
-            b = c
-        else:
-            a = c
-    return a
-
-
 def surrogate_population(model: Any, features: NDArray[np.float64], v_max: float,
                          n_cells: int = N_CELLS) -> SurrogatePopulation:
     """The predictive population of ``model`` over ``features``, normalised (module doc).
@@ -155,8 +141,8 @@ def surrogate_population(model: Any, features: NDArray[np.float64], v_max: float
     with warnings.catch_warnings():  # out-of-domain members: the surrogate extrapolates
         warnings.simplefilter("ignore")
         raw = model.predictive_distribution(X)
-    lo = _lower_edge(raw, v_max)
-    v = np.linspace(lo, v_max, n_cells + 1)
+    raw_law = GridLaw.tabulate(raw, v_max, n_cells, LOG_CDF_LOW)
+    v = raw_law.edges
     lcdf = np.asarray(raw.logcdf(v), dtype=float)
     cdf = np.exp(lcdf)
     f_top = float(cdf[-1])
@@ -173,6 +159,61 @@ def surrogate_population(model: Any, features: NDArray[np.float64], v_max: float
     law = GridLaw.from_logcdf(v / mean, lcdf)
     return SurrogatePopulation(dist, law, float(mean), sd / mean, 1.0 - f_top, float(v_max),
                                int(X.shape[0]))
+
+
+def member_log_contributions(pop: SurrogatePopulation, log_h: NDArray[np.float64]
+                             ) -> NDArray[np.float64] | None:
+    """Per structural variant ``ln c_i = ln sum_j P_i(cell j) h_j`` on the law's cells.
+
+    The population's expectation of a function of ``U`` (``h_j`` at cell ``j``, e.g. the
+    POF ``E_Y[P_F(m Y u_j)]`` of an aircraft with ``U = u_j``) is the mean of the
+    members' ``c_i``: the ``n`` variants are independent draws of the random structure, so
+    ``sd(c) / sqrt(n)`` is the Monte Carlo error of the population over the structure and
+    the Pareto k-hat of the ``c_i`` says whether a few variants carry it. The mass of a
+    member above the table goes to the last cell, as in :attr:`SurrogatePopulation.law`.
+    None when the distribution has no per-member CDF (``member_logcdf``).
+
+    Parameters
+    ----------
+    pop : SurrogatePopulation
+    log_h : ndarray (n_cells,)
+        ``ln h_j`` at the cells of ``pop.law``.
+    """
+    from scipy import special
+
+    from flutterrisk.reliability.airspeed import log1mexp
+
+    dist = pop.distribution
+    if not hasattr(dist, "member_logcdf"):
+        return None
+    e = pop.law.edges
+    lh = np.asarray(log_h, dtype=float)
+    if lh.shape != (e.size - 1,):
+        raise InputError(f"log_h must have {e.size - 1} values (one per cell)")
+    acc = np.full(pop.n, -np.inf)
+    step = max(2, 2_000_000 // pop.n)
+    prev: NDArray[np.float64] | None = None
+    for s in range(0, e.size, step):
+        lc = np.asarray(dist.member_logcdf(e[s:s + step]), dtype=float)  # (m, n)
+        if prev is not None:
+            lc_all = np.vstack([prev, lc])
+            j0 = s - 1
+        else:
+            lc_all = lc
+            j0 = s
+            # mass below the first edge into the first cell
+            acc = np.logaddexp(acc, lc[0] + lh[0])
+        lc_all = np.maximum.accumulate(lc_all, axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lp = lc_all[1:] + log1mexp(np.minimum(lc_all[:-1] - lc_all[1:], 0.0))
+        lp = np.where(np.isfinite(lc_all[1:]), lp, -np.inf)
+        cells = lh[j0:j0 + lp.shape[0]]
+        acc = np.logaddexp(acc, special.logsumexp(lp + cells[:, None], axis=0))
+        prev = lc_all[-1:]
+    assert prev is not None
+    with np.errstate(divide="ignore"):
+        top = log1mexp(np.minimum(prev[0], 0.0))  # mass above the table: last cell
+    return np.asarray(np.logaddexp(acc, top + lh[-1]), dtype=float)
 
 
 def population_from_deck(artifact: Any, deck: str, side_file: str | None, field_settings:
@@ -209,5 +250,6 @@ def population_from_deck(artifact: Any, deck: str, side_file: str | None, field_
     return surrogate_population(artifact.model, X, float(top))
 
 
-__all__ = ["LOG_CDF_LOW", "N_CELLS", "SurrogatePopulation", "population_from_deck",
+__all__ = ["LOG_CDF_LOW", "N_CELLS", "SurrogatePopulation", "member_log_contributions",
+           "population_from_deck",
            "sample_structure_features", "surrogate_population"]

@@ -198,22 +198,34 @@ class PopulationMinOfNormals(FlutterSpeedDistribution):
         xs, shape, step = self._blocks(x)
         out = np.empty(xs.size)
         for s in range(0, xs.size, step):
-            z = self._z(xs[s:s + step])
-            lsf = np.minimum(self._log_sf_k(z).sum(axis=2), 0.0)
-            lcdf = log1mexp(lsf)  # per member log(1 - prod sf): accurate far left
-            # where every sf rounds to 1 (ln sf > -1e-12), 1 - prod(1 - F_k) = sum F_k to
-            # O(F^2): from the per-mechanism log F_k, which keep their precision below
-            # 1e-308 where ln sf underflows to 0
-            far = lsf > -1e-12
-            if far.any():
-                with np.errstate(divide="ignore"):
-                    lpk = special.log_ndtr(-z)
-                    if self.cross_prob is not None:
-                        lpk = lpk + self._log_cross
-                lcdf = np.where(far, special.logsumexp(lpk, axis=2), lcdf)
             with np.errstate(divide="ignore"):
-                out[s:s + step] = special.logsumexp(lcdf + self._logw, axis=1)
+                out[s:s + step] = special.logsumexp(self._member_logcdf(xs[s:s + step])
+                                                    + self._logw, axis=1)
         return _ret(out.reshape(shape))
+
+    def member_logcdf(self, x: ArrayLike) -> NDArray[np.float64]:
+        """Per-member ``ln F_i(x)``, shape ``(x.size, n_members)`` (``x`` flattened)."""
+        xs, _, step = self._blocks(x)
+        out = np.empty((xs.size, self.means.shape[0]))
+        for s in range(0, xs.size, step):
+            out[s:s + step] = self._member_logcdf(xs[s:s + step])
+        return out
+
+    def _member_logcdf(self, xb: NDArray[np.float64]) -> NDArray[np.float64]:
+        z = self._z(xb)
+        lsf = np.minimum(self._log_sf_k(z).sum(axis=2), 0.0)
+        lcdf = log1mexp(lsf)  # per member log(1 - prod sf): accurate far left
+        # where every sf rounds to 1 (ln sf > -1e-12), 1 - prod(1 - F_k) = sum F_k to
+        # O(F^2): from the per-mechanism log F_k, which keep their precision below
+        # 1e-308 where ln sf underflows to 0
+        far = lsf > -1e-12
+        if far.any():
+            with np.errstate(divide="ignore"):
+                lpk = special.log_ndtr(-z)
+                if self.cross_prob is not None:
+                    lpk = lpk + self._log_cross
+            lcdf = np.where(far, special.logsumexp(lpk, axis=2), lcdf)
+        return np.asarray(lcdf, dtype=float)
 
     def logpdf(self, x: ArrayLike) -> FloatOrArray:
         xs, shape, step = self._blocks(x)
