@@ -178,6 +178,7 @@ def run_fleet_case(
     json_out: str | Path | None = None,
     netcdf: str | Path | None = None,
     x_population: Any = None,
+    keep_grid: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Run a fleet case and return (and optionally write) the result.
 
@@ -194,9 +195,12 @@ def run_fleet_case(
     netcdf : path, optional
         (bayes) save the InferenceData (h5netcdf); overrides ``bayes.netcdf``.
     x_population : XPopulation, optional
-        (grid) ``X | Y`` of the grid posterior and its POFs
+        ``X | Y`` of the grid posterior and its POFs
         (:func:`flutterrisk.bayes.grid.grid_posterior`; default METHOD.md's Normal with the
         case's ``cov_x``). Method ``bayes`` (the PyMC model, Normal X) refuses another.
+    keep_grid : dict, optional
+        (grid, bayes) receives the :class:`~flutterrisk.bayes.grid.GridPosterior` under
+        ``"grid"`` (its ``Y`` grid and density).
 
     Returns
     -------
@@ -264,32 +268,12 @@ def run_fleet_case(
             raise InputError("x_population is a setting of method grid (the PyMC model's X "
                              "is METHOD.md's Normal)")
         result.update(_run_posterior(method, cfg, case, data, retr, ext, seed, netcdf,
-                                     x_population))
+                                     x_population, keep_grid))
     if json_out is not None:
         from flutterrisk.jsonio import write_json
 
         write_json(json_out, result)
     return result
-
-
-def case_grid_posterior(config: dict[str, Any], x_population: Any = None) -> Any:
-    """The grid posterior (:func:`flutterrisk.bayes.grid.grid_posterior`) of a case's tested
-    fleet, as :func:`run_fleet_case` with method ``grid`` computes it, returned as the
-    :class:`~flutterrisk.bayes.grid.GridPosterior` (its ``y`` grid and density: what the
-    job's life stage integrates over)."""
-    from flutterrisk.bayes.grid import grid_posterior
-
-    cfg = dict(config)
-    case = _case_from_config(cfg)
-    air = dict(cfg.get("airspeed", {}))
-    retr: Gumbel = gumbel_from_config(air.get("flaps_retracted", "flaps_retracted"),
-                                      "airspeed.flaps_retracted")
-    ext: Gumbel = gumbel_from_config(air.get("flaps_extended", "flaps_extended"),
-                                     "airspeed.flaps_extended")
-    e = finite_scalar("measurement_error", cfg.get("measurement_error", 0.01))
-    data = _case_data(cfg, case, _tests(cfg), e)
-    return grid_posterior(data, 0, case.y_mean, case.y_std, case.cov_x, case.margin, retr, ext,
-                          x_population=x_population)
 
 
 def _case_data(cfg: dict[str, Any], case: DesignCase, tests: list[FlightTest], e: float
@@ -320,11 +304,14 @@ def _case_data(cfg: dict[str, Any], case: DesignCase, tests: list[FlightTest], e
 def _run_posterior(
     method: str, cfg: dict[str, Any], case: DesignCase, data: FleetData, retr: Gumbel,
     ext: Gumbel, seed: int, netcdf: str | Path | None, x_population: Any = None,
+    keep_grid: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     from flutterrisk.bayes.grid import grid_posterior
 
     g = grid_posterior(data, 0, case.y_mean, case.y_std, case.cov_x, case.margin, retr, ext,
                        x_population=x_population)
+    if keep_grid is not None:
+        keep_grid["grid"] = g
     prior_pof = {k: v["prior_mean"] for k, v in g.pof.items()}
     xname = g.pof["flaps_retracted"]["x_population"]
     prior_method = (f"quadrature: prior N({case.y_mean:.4g}, {case.y_std:.4g}) of Y x {xname} "

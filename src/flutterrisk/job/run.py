@@ -606,27 +606,34 @@ def _case_dict(cfg: JobConfig, case: Any, seed: int) -> dict[str, Any]:
             "bayes": dict(cfg["fleet.bayes"])}
 
 
-def _population_error(popd: dict[str, Any], y: np.ndarray, log_w: np.ndarray, margin: float
-                      ) -> dict[str, Any] | None:
+def _population_error(popd: dict[str, Any], laws: dict[str, tuple[np.ndarray, np.ndarray]],
+                      margin: float) -> dict[str, Any]:
     """The population's Monte Carlo error over its structural variants, of the POF over
-    ``Y`` nodes ``y`` with log weights ``log_w`` (None without a surrogate population)."""
+    each ``Y`` law (name: nodes and log weights); None per law without a surrogate
+    population."""
     from flutterrisk.bayes.grid import log_cell_pof
     from flutterrisk.reliability.airspeed import FLAPS_RETRACTED
     from flutterrisk.reliability.tails import mean_resolution
     from flutterrisk.surrogates.population import member_log_contributions
 
     pop = popd["pop"]
+    out: dict[str, Any] = dict.fromkeys(laws)
     if pop is None:
-        return None
-    lh = log_cell_pof(pop.law, y, log_w, FLAPS_RETRACTED, margin)
+        return out
+    lh = np.stack([log_cell_pof(pop.law, y, lw, FLAPS_RETRACTED, margin)
+                   for y, lw in laws.values()])
     c = member_log_contributions(pop, lh)
     if c is None:
-        return None
-    r = mean_resolution(c)
-    return {"mean": r["mean"], "mcse": r["mcse"], "rel_mcse": r["rel_mcse"],
-            "pareto_k": r["pareto_k"], "resolved": r["resolved"], "n_structures": pop.n,
-            "note": "mean and error of the POF over the population's structural variants "
-                    "(independent draws of the random structure), Y's law held fixed"}
+        return out
+    for name, ci in zip(laws, c, strict=True):
+        r = mean_resolution(ci)
+        out[name] = {"mean": r["mean"], "mcse": r["mcse"], "rel_mcse": r["rel_mcse"],
+                     "pareto_k": r["pareto_k"], "resolved": r["resolved"],
+                     "n_structures": pop.n,
+                     "note": "mean and error of the POF over the population's structural "
+                             "variants (independent draws of the random structure), Y's "
+                             "law held fixed"}
+    return out
 
 
 def _mc_band(case: Any, cfg: JobConfig, seed: int) -> dict[str, Any]:
@@ -674,15 +681,15 @@ def _grid_of(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], popd: di
     """The fleet stage's quadrature: the grid posterior of the tested fleet's ``Y`` over
     the job's X population, its POFs (``run_fleet_case`` method grid) and the
     :class:`~flutterrisk.bayes.grid.GridPosterior` itself (for the life stage)."""
-    from flutterrisk.bayes.fleet_case import case_grid_posterior, run_fleet_case
+    from flutterrisk.bayes.fleet_case import run_fleet_case
 
     if "grid" not in popd:  # once per job: the fleet and the life stage share it
         case = _fleet_case(cfg, model, vt)
         fc = _case_dict(cfg, case, seed)
         xp = None if popd["name"] == "normal" else popd["xpop"]
-        popd["grid"] = {"case": case, "fc": fc,
-                        "result": run_fleet_case(fc, method="grid", x_population=xp),
-                        "posterior": case_grid_posterior(fc, x_population=xp)}
+        keep: dict[str, Any] = {}
+        res = run_fleet_case(fc, method="grid", x_population=xp, keep_grid=keep)
+        popd["grid"] = {"case": case, "fc": fc, "result": res, "posterior": keep["grid"]}
     return dict(popd["grid"])
 
 
@@ -707,9 +714,9 @@ def _stage_fleet(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], popd
     yl = YLaw.normal(case.y_mean, case.y_std)
     sup = gp.density > 1e-18 * gp.density.max()
     dy = float(gp.y[1] - gp.y[0])
-    err = {"prior": _population_error(popd, yl.y, np.log(yl.density * yl.dy), case.margin),
-           "posterior": _population_error(popd, gp.y[sup] * gp.factor,
-                                          np.log(gp.density[sup] * dy), case.margin)}
+    err = _population_error(popd, {"prior": (yl.y, np.log(yl.density * yl.dy)),
+                                   "posterior": (gp.y[sup] * gp.factor,
+                                                 np.log(gp.density[sup] * dy))}, case.margin)
     # the runs' KDE: a labelled comparison, never the headline
     kde = popd["kde"]
     kgp = run_fleet_case(fc, method="grid", x_population=kde) if popd["name"] != "runs_kde" \

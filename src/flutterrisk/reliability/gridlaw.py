@@ -93,19 +93,7 @@ class GridLaw(FlutterSpeedDistribution):
                  log_cdf_low: float = -700.0) -> GridLaw:
         """``dist`` tabulated from where ``ln F = log_cdf_low`` (bisection on
         ``[hi / 64, hi]``) to ``hi`` (its mass above in the last cell)."""
-        n_cells = positive_int("n_cells", n_cells)
-        if not (math.isfinite(hi) and hi > 0):
-            raise InputError(f"GridLaw.tabulate: hi must be a finite speed > 0, got {hi!r}")
-        a, b = hi / 64.0, hi
-        if float(dist.logcdf(a)) <= log_cdf_low:
-            for _ in range(60):
-                c = 0.5 * (a + b)
-                if float(dist.logcdf(c)) > log_cdf_low:
-                    b = c
-                else:
-                    a = c
-        e = np.linspace(a, hi, n_cells + 1)
-        return cls.from_logcdf(e, np.asarray(dist.logcdf(e), dtype=float))
+        return cls.from_logcdf(*tabulate_logcdf(dist, hi, n_cells, log_cdf_low))
 
     @classmethod
     def from_logdensity(cls, edges: ArrayLike, log_density_mid: ArrayLike) -> GridLaw:
@@ -201,4 +189,24 @@ class GridLaw(FlutterSpeedDistribution):
         return float(special.logsumexp(self.log_prob + np.asarray(log_g_mid, dtype=float)))
 
 
-__all__ = ["GridLaw"]
+def tabulate_logcdf(dist: FlutterSpeedDistribution, hi: float, n_cells: int = 8000,
+                     log_cdf_low: float = -700.0
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Edges from where ``ln F = log_cdf_low`` (bisection on ``[hi / 64, hi]``) to ``hi``,
+    and ``ln F`` of ``dist`` at them (:meth:`GridLaw.tabulate`)."""
+    n_cells = positive_int("n_cells", n_cells)
+    if not (math.isfinite(hi) and hi > 0):
+        raise InputError(f"GridLaw.tabulate: hi must be a finite speed > 0, got {hi!r}")
+    a, b = hi / 64.0, hi
+    if float(dist.logcdf(a)) <= log_cdf_low:
+        for _ in range(60):
+            c = 0.5 * (a + b)
+            if float(dist.logcdf(c)) > log_cdf_low:
+                b = c
+            else:
+                a = c
+    e = np.linspace(a, hi, n_cells + 1)
+    return e, np.asarray(dist.logcdf(e), dtype=float)
+
+
+__all__ = ["GridLaw", "tabulate_logcdf"]

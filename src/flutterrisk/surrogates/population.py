@@ -39,7 +39,7 @@ from scipy import integrate
 
 from flutterrisk.checks import positive_int
 from flutterrisk.errors import InputError
-from flutterrisk.reliability.gridlaw import GridLaw
+from flutterrisk.reliability.gridlaw import GridLaw, tabulate_logcdf
 
 #: cells of the tabulated law of ``U`` (spacing ~1e-4 over ``U`` in [0.5, 1.35]: 40 cells
 #: per Gumbel width ``beta / (m Y)`` of the flaps-retracted airspeed at the demo's ``m Y``)
@@ -141,9 +141,7 @@ def surrogate_population(model: Any, features: NDArray[np.float64], v_max: float
     with warnings.catch_warnings():  # out-of-domain members: the surrogate extrapolates
         warnings.simplefilter("ignore")
         raw = model.predictive_distribution(X)
-    raw_law = GridLaw.tabulate(raw, v_max, n_cells, LOG_CDF_LOW)
-    v = raw_law.edges
-    lcdf = np.asarray(raw.logcdf(v), dtype=float)
+    v, lcdf = tabulate_logcdf(raw, v_max, n_cells, LOG_CDF_LOW)
     cdf = np.exp(lcdf)
     f_top = float(cdf[-1])
     if not f_top > 0:
@@ -161,8 +159,8 @@ def surrogate_population(model: Any, features: NDArray[np.float64], v_max: float
                                int(X.shape[0]))
 
 
-def member_log_contributions(pop: SurrogatePopulation, log_h: NDArray[np.float64]
-                             ) -> NDArray[np.float64] | None:
+def member_log_contributions(pop: SurrogatePopulation, log_h: NDArray[np.float64],
+                             floor: float = 60.0) -> NDArray[np.float64] | None:
     """Per structural variant ``ln c_i = ln sum_j P_i(cell j) h_j`` on the law's cells.
 
     The population's expectation of a function of ``U`` (``h_j`` at cell ``j``, e.g. the
@@ -171,13 +169,22 @@ def member_log_contributions(pop: SurrogatePopulation, log_h: NDArray[np.float64
     ``sd(c) / sqrt(n)`` is the Monte Carlo error of the population over the structure and
     the Pareto k-hat of the ``c_i`` says whether a few variants carry it. The mass of a
     member above the table goes to the last cell, as in :attr:`SurrogatePopulation.law`.
-    None when the distribution has no per-member CDF (``member_logcdf``).
+    Only the cells where the population's ``P(cell) h`` is within ``floor + ln n`` nats of
+    its largest are summed (a member's cell probability is at most ``n`` times the
+    population's, so the rest is below ``e^-floor`` of the largest term for every
+    member). None when the distribution has no per-member CDF (``member_logcdf``).
 
     Parameters
     ----------
     pop : SurrogatePopulation
-    log_h : ndarray (n_cells,)
-        ``ln h_j`` at the cells of ``pop.law``.
+    log_h : ndarray (n_cells,) or (k, n_cells)
+        ``ln h_j`` at the cells of ``pop.law`` (``k`` functions at once).
+    floor : float
+        Nats below the largest term where cells are left out.
+
+    Returns
+    -------
+    ndarray (n,) or (k, n)
     """
     from scipy import special
 
@@ -187,33 +194,36 @@ def member_log_contributions(pop: SurrogatePopulation, log_h: NDArray[np.float64
     if not hasattr(dist, "member_logcdf"):
         return None
     e = pop.law.edges
-    lh = np.asarray(log_h, dtype=float)
-    if lh.shape != (e.size - 1,):
+    lh = np.atleast_2d(np.asarray(log_h, dtype=float))
+    if lh.shape[1] != e.size - 1:
         raise InputError(f"log_h must have {e.size - 1} values (one per cell)")
-    acc = np.full(pop.n, -np.inf)
+    tot = pop.law.log_prob[None, :] + lh
+    keep = np.any(tot > tot.max() - floor - math.log(pop.n), axis=0)
+    j0, j1 = int(np.argmax(keep)), int(keep.size - np.argmax(keep[::-1]))  # cells j0..j1-1
+    acc = np.full((lh.shape[0], pop.n), -np.inf)
     step = max(2, 2_000_000 // pop.n)
     prev: NDArray[np.float64] | None = None
-    for s in range(0, e.size, step):
-        lc = np.asarray(dist.member_logcdf(e[s:s + step]), dtype=float)  # (m, n)
-        if prev is not None:
-            lc_all = np.vstack([prev, lc])
-            j0 = s - 1
+    for s in range(j0, j1 + 1, step):
+        lc = np.asarray(dist.member_logcdf(e[s:min(s + step, j1 + 1)]), dtype=float)  # (m, n)
+        if prev is None:  # the mass below edge j0 into cell j0
+            acc = np.logaddexp(acc, lc[0][None, :] + lh[:, j0, None])
+            lc_all, c0 = lc, s
         else:
-            lc_all = lc
-            j0 = s
-            # mass below the first edge into the first cell
-            acc = np.logaddexp(acc, lc[0] + lh[0])
+            lc_all, c0 = np.vstack([prev, lc]), s - 1
         lc_all = np.maximum.accumulate(lc_all, axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):
             lp = lc_all[1:] + log1mexp(np.minimum(lc_all[:-1] - lc_all[1:], 0.0))
-        lp = np.where(np.isfinite(lc_all[1:]), lp, -np.inf)
-        cells = lh[j0:j0 + lp.shape[0]]
-        acc = np.logaddexp(acc, special.logsumexp(lp + cells[:, None], axis=0))
+        lp = np.where(np.isfinite(lc_all[1:]), lp, -np.inf)  # (cells, n)
+        cells = lh[:, c0:c0 + lp.shape[0]]  # (k, cells)
+        acc = np.logaddexp(acc, special.logsumexp(lp[None, :, :] + cells[:, :, None], axis=1))
         prev = lc_all[-1:]
     assert prev is not None
-    with np.errstate(divide="ignore"):
-        top = log1mexp(np.minimum(prev[0], 0.0))  # mass above the table: last cell
-    return np.asarray(np.logaddexp(acc, top + lh[-1]), dtype=float)
+    out = acc
+    if j1 == e.size - 1:  # the mass above the table: its last cell (else left out: < e^-floor)
+        with np.errstate(divide="ignore"):
+            top = log1mexp(np.minimum(prev[0], 0.0))
+        out = np.logaddexp(acc, top[None, :] + lh[:, j1 - 1, None])
+    return np.asarray(out[0] if np.ndim(log_h) == 1 else out, dtype=float)
 
 
 def population_from_deck(artifact: Any, deck: str, side_file: str | None, field_settings:
