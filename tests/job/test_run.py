@@ -164,17 +164,36 @@ def test_fixed_surrogate_is_not_retrained_by_regenerate(tmp_path: Path,
 
 
 def test_life_and_margin_stages(fast_job) -> None:  # type: ignore[no-untyped-def]
+    """Issue 22 sec. 2: the life POF over Y (V0 = m Y U, U the surrogate population), prior
+    and posterior, with and without damage, in ``life.headline``; without damage the
+    Monte Carlo is checked against the closed form over the same law (``z_mcse``)."""
     li = fast_job.summary["life"]
-    assert li["design_margin"] == fast_job.summary["model"]["design_margin"]
+    assert li["margin"] == 1.15  # m of V0 = m Y U: the design case's certification margin
     assert [r["instrumental_interval_fh"] for r in li["inspection"]] == [None, 6000.0, 24000.0]
     assert li["undamaged"]["damages_per_life"] == 0.0 and li["damaged"]["damages_per_life"] > 0
+    hd = li["headline"]
+    assert hd["x_population"] == "surrogate"
+    keys = {"mean", "mcse", "pareto_k", "median", "ci_low", "ci_high", "method"}
+    for dmg in ("with_damage", "without_damage"):
+        for which in ("prior", "posterior"):
+            r = hd[dmg][which]
+            assert keys <= set(r), (dmg, which)
+            assert r["ci_low"] <= r["median"] <= r["ci_high"], (dmg, which)
+            assert r["mean"] > 0 and r["mcse"] >= 0
+    for which in ("prior", "posterior"):
+        nd = hd["without_damage"][which]
+        assert abs(nd["z_mcse"]) < 3, (which, nd)
+    # the flight test lowers the fleet's risk
+    assert hd["without_damage"]["posterior"]["mean"] < hd["without_damage"]["prior"]["mean"]
     rows = fast_job.summary["margins"]["rows"]
     assert [r["margin"] for r in rows] == [1.15, 1.4]
-    for key in ("pof_e9_virtual_tests", "pof_life_undamaged", "pof_fleet_analysis_only"):
+    for key in ("pof_fleet_prior_quadrature", "pof_life_undamaged", "pof_e9_y1",
+                "pof_fleet_analysis_only"):
         assert rows[0][key] > rows[1][key] > 0, key  # more margin, less risk
-    # no damage: the life POF is [E9] with the damping growth, which only raises V_f
+    # no damage: the life POF is [E10] with the damping growth, which only raises V_f
     for r in rows:
-        assert r["pof_life_undamaged"] <= r["pof_e9_virtual_tests"] * 1.5
+        assert r["pof_life_undamaged"] <= r["pof_fleet_prior_quadrature"]
+    assert fast_job.summary["margins"]["x_population"] == "surrogate"
 
 
 def test_outputs_written(fast_job) -> None:  # type: ignore[no-untyped-def]
@@ -239,8 +258,10 @@ def test_fleet_stage_headline_keys(tmp_path: Path) -> None:
     posterior POF with MCSE, k-hat, median and CI, the X population; the Monte Carlo only
     as a cross-check with its ``resolved`` flag; one definition of Y (``ratio``: the
     design's margin factor 1.96 / 1.15 scales both the mean and the sd of 0.9, 0.09)."""
-    from flutterrisk.bayes.grid import NormalX, prior_pof_quadrature
+    from flutterrisk.bayes.grid import TabulatedX, prior_pof_quadrature
     from flutterrisk.job.run import headline
+    from flutterrisk.surrogates.artifact import load_surrogate
+    from flutterrisk.surrogates.population import population_from_deck
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -251,20 +272,40 @@ def test_fleet_stage_headline_keys(tmp_path: Path) -> None:
     assert dc["y_scaling"] == "ratio"
     assert dc["y_mean"] == pytest.approx(0.9 * k) and dc["y_std"] == pytest.approx(0.09 * k)
     hd = fl["headline"]
-    assert hd["x_population"] == "normal" and hd["airspeed"] == "flaps_retracted"
+    assert hd["x_population"] == "surrogate" and hd["airspeed"] == "flaps_retracted"
     assert set(hd["prior_pof"]) == {"value", "method"}
     assert hd["prior_pof"]["method"].startswith("quadrature")
-    ref = prior_pof_quadrature(dc["y_mean"], dc["y_std"], NormalX(dc["cov_x"]))
+    # the same population rebuilt from its seed (the summary's) gives the same prior POF
+    xp = fl["x_population"]
+    ds = load_store(STORE)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pop = population_from_deck(load_surrogate(SURROGATE), str(ROOT / "models" / "tail" /
+                                   "tail2.bdf"), None, json.loads(ds.attrs["field_settings"]),
+                                   xp["n_structures"], np.random.default_rng(xp["seed"]))
+    ref = prior_pof_quadrature(dc["y_mean"], dc["y_std"], TabulatedX(pop.law))
     assert hd["prior_pof"]["value"] == pytest.approx(ref.value, rel=1e-9)
+    # its mean and COV beside the runs' (1.9594 V_D, 3.18 %)
+    assert xp["mean_over_vd"] == pytest.approx(xp["runs"]["mean_over_vd"], rel=0.01)
+    # the error over the structural variants: prior resolved, posterior carried by a few
+    pe = hd["population_error"]
+    assert pe["prior"]["resolved"] and pe["prior"]["mean"] == pytest.approx(
+        hd["prior_pof"]["value"], rel=1e-3)
+    ft = hd["far_tail"]
+    assert 0 <= ft["prior_fraction"] <= ft["posterior_fraction"] <= 1
+    assert fl["comparison"]["runs_kde"]["prior_pof"] > 0
     po, pd = hd["posterior_pof"], hd["posterior_pof_draws"]
     keys = {"mean", "mcse", "pareto_k", "median", "ci_low", "ci_high", "method"}
     assert keys <= set(po) and keys <= set(pd)
-    # fixed hyperparameters: the headline is the quadrature over the grid posterior ...
+    # fixed hyperparameters: the headline is the quadrature over the grid posterior, its
+    # MCSE that of the population over its structural variants ...
     assert po["mean"] == fl["grid"]["posterior"]["pof_flaps_retracted"]["mean"]
-    assert po["method"].startswith("quadrature") and po["mcse"] == 0.0
+    assert po["method"].startswith("quadrature") and po["mcse"] == pe["posterior"]["mcse"]
     assert po["ci_low"] <= po["median"] <= po["ci_high"]
-    # ... and the Rao-Blackwellised PyMC draws its cross-check, with MCSE and k-hat
+    # ... and the Rao-Blackwellised PyMC draws (the Normal-X model) its cross-check, with
+    # MCSE and k-hat, against that model's own exact grid
     assert pd["mcse"] > 0 and pd["pareto_k"] is not None and pd["z_mcse"] is not None
+    assert "Normal" in pd["model"] and "not the headline's model" in pd["model"]
     for st in ("analysis_only", "flight_tested"):
         c = hd["monte_carlo_cross_check"][st]
         assert isinstance(c["resolved"], bool)

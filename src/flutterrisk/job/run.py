@@ -1231,9 +1231,22 @@ def headline(res: JobResult) -> list[str]:
         mc = fl["monte_carlo"]
         hd = fl["headline"]
         pr, po = hd["prior_pof"], hd["posterior_pof"]
+        pe = hd.get("population_error") or {}
+
+        def perr(e: dict[str, Any] | None) -> str:
+            if not e:
+                return ""
+            k = "n/a" if e["pareto_k"] is None else f"{e['pareto_k']:.2f}"
+            return (f"; +- {e['mcse']:.1e} over its {e['n_structures']} structures, k-hat {k}"
+                    f"{'' if e['resolved'] else ', NOT RESOLVED'}")
         lines.append(f"fleet POF ({hd['airspeed'].replace('_', ' ')}), analysis only: "
                      f"{pr['value']:.3e} (quadrature, prior of Y x {hd['x_population']} X "
-                     f"population)")
+                     f"population{perr(pe.get('prior'))})")
+        xp = fl.get("x_population", {})
+        if "mean_over_vd" in xp and "runs" in xp:
+            lines.append(f"  {hd['x_population']} population: mean {xp['mean_over_vd']:.4f} "
+                         f"V_D, COV {100 * xp['cov']:.2f} % (runs: "
+                         f"{xp['runs']['mean_over_vd']:.4f}, {100 * xp['runs']['cov']:.2f} %)")
         cc = hd["monte_carlo_cross_check"]
         b = mc["bands"]["flight_tested"]["pof_flaps_retracted"]
 
@@ -1257,23 +1270,46 @@ def headline(res: JobResult) -> list[str]:
             k = "n/a" if p["pareto_k"] is None else f"{p['pareto_k']:.2f}"
             return (f"+- {p['mcse']:.1e}, k-hat {k}"
                     f"{'' if p['reliable'] else ', NOT RELIABLE'}")
+        src = ("quadrature over the grid posterior of Y" + perr(pe.get("posterior"))
+               if pe.get("posterior") else est(po))
         lines.append(f"tested fleet, Bayesian: posterior POF mean {po['mean']:.3e} "
-                     f"({est(po)}), median {po['median']:.2e} (90 % {po['ci_low']:.2e} .. "
+                     f"({src}), median {po['median']:.2e} (90 % {po['ci_low']:.2e} .. "
                      f"{po['ci_high']:.2e})")
-        z = "" if pd.get("z_mcse") is None else f", {pd['z_mcse']:+.1f} MCSE from it"
-        lines.append(f"  cross-check, PyMC draws Rao-Blackwellised over X and Y: "
+        ft = hd.get("far_tail")
+        if ft:
+            lines.append(f"  far tail: {100 * ft['prior_fraction']:.1f} % of the prior POF and "
+                         f"{100 * ft['posterior_fraction']:.1f} % of the posterior POF come "
+                         "from U below the lowest run: the surrogate's noise model, not runs")
+        kd = fl.get("comparison", {}).get("runs_kde")
+        if kd and hd["x_population"] != "runs_kde":
+            lines.append(f"  comparison, runs' KDE as X: prior {kd['prior_pof']:.3e}, "
+                         f"posterior {kd['posterior_pof_mean']:.3e}")
+        z = "" if pd.get("z_mcse") is None else f", {pd['z_mcse']:+.1f} MCSE from its grid"
+        nx = "" if hd["x_population"] == "normal" else " (Normal-X model)"
+        lines.append(f"  cross-check{nx}, PyMC draws Rao-Blackwellised over X and Y: "
                      f"{pd['mean']:.3e} ({est(pd)}){z}; r_hat {d['max_rhat']:.4f}, ESS bulk "
                      f"{d['min_ess_bulk']:.0f}, divergences {d['divergences']}"
                      f"{'' if d['passed'] else ' NOT CONVERGED'}")
     if "life" in s:
         li = s["life"]
-        lines.append(f"life POF: with damage {li['damaged']['pof']:.3e} +- "
-                     f"{li['damaged']['pof_se']:.1e}, without {li['undamaged']['pof']:.3e}"
-                     + ("" if li.get("damage", "METHOD").startswith("METHOD")
-                        else f" (damage {li['damage']})"))
+        lh = li.get("headline")
+        if lh:
+            def lp(r: dict[str, Any]) -> str:
+                k = "n/a" if r["pareto_k"] is None else f"{r['pareto_k']:.2f}"
+                q = ("" if r.get("quadrature") is None else
+                     f", closed form {r['quadrature']:.3e} ({r['z_mcse']:+.1f} MCSE)")
+                return (f"{r['mean']:.3e} +- {r['mcse']:.1e} (k-hat {k}"
+                        f"{'' if r['resolved'] else ', NOT RESOLVED'}{q}), median "
+                        f"{r['median']:.1e} (90 % {r['ci_low']:.1e} .. {r['ci_high']:.1e})")
+            for dmg, lab in (("with_damage", "with damage"), ("without_damage", "without")):
+                h = lh[dmg]
+                lines.append(f"life POF {lab}, over Y: untested {lp(h['prior'])}; tested "
+                             f"fleet {lp(h['posterior'])}")
+            if not li.get("damage", "METHOD").startswith("METHOD"):
+                lines.append(f"  (damage {li['damage']})")
     if "margins" in s:
         r = s["margins"]["rows"]
-        lines.append("POF vs margin (life with damage): " + ", ".join(
+        lines.append("POF vs margin (life with damage, prior of Y): " + ", ".join(
             f"{x['margin']:g}: {x['pof_life_damaged']:.1e}" for x in r))
     lines.append(f"({s['elapsed_s']['total']:.0f} s; {res.out_dir / 'summary.json'})")
     return lines
