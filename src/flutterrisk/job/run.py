@@ -962,8 +962,10 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], popd:
     head: dict[str, dict[str, Any]] = {"with_damage": {}, "without_damage": {}}
     for k, (which, yl) in enumerate(laws.items()):
         prog.say(f"  life over the {which} of Y")
-        d = life_pof_over_y(base, yl, u, n, ss[2 * k], imp)
         nd = life_pof_over_y(undamaged_cfg, yl, u, n, ss[2 * k + 1], None, undamaged=True)
+        # no damage zone: the lives "with damage" are these
+        d = (life_pof_over_y(base, yl, u, n, ss[2 * k], imp) if _damage_types(model) is None
+             else nd)
         head["with_damage"][which] = d.to_dict()
         head["without_damage"][which] = nd.to_dict()
     post_law = product_law(laws["posterior"], u)
