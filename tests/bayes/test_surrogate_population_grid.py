@@ -31,7 +31,7 @@ def test_normal_u_reproduces_normal_x() -> None:
     """The demo's case in case-file form (Y ~ N(1.5339, 0.1534), one test measured 1.47):
     a tabulated Normal U gives METHOD.md's NormalX answers, prior and posterior, to the
     midpoint rule's 1e-4."""
-    law = GridLaw.tabulate(Normal(1.0, COV), 1.0 + 40 * COV, 8000)
+    law = GridLaw.tabulate(Normal(1.0, COV), 1.0 + 40 * COV, 4000)
     tx = TabulatedX(law, "normal_tabulated")
     ym, ys = 1.533913, 0.1533913
     for air in (FLAPS_RETRACTED, FLAPS_EXTENDED):
@@ -53,8 +53,16 @@ def test_bimodal_population_against_brute_force() -> None:
     (flaps extended, where it is ~1e-9, well inside float range)."""
     w, m1, s1, m2, s2 = 0.7, 0.98, 0.025, 1.047, 0.008
 
+    c = 1.0 / math.sqrt(2 * math.pi)
+
+    def npdf(x: float, m: float, s: float) -> float:
+        return c / s * math.exp(-0.5 * ((x - m) / s) ** 2)
+
     def f_u(u: float) -> float:
-        return w * stats.norm.pdf(u, m1, s1) + (1 - w) * stats.norm.pdf(u, m2, s2)
+        return w * npdf(u, m1, s1) + (1 - w) * npdf(u, m2, s2)
+
+    def sf(v: float) -> float:  # Gumbel exceedance [E4]
+        return -math.expm1(-math.exp(-(v - air.mu) / air.beta))
 
     e = np.linspace(0.6, 1.4, 8001)
     lc = np.log(w * stats.norm.cdf(e, m1, s1) + (1 - w) * stats.norm.cdf(e, m2, s2))
@@ -62,16 +70,16 @@ def test_bimodal_population_against_brute_force() -> None:
     tx = TabulatedX(law, "bimodal")
     ym, ysd, meas, me, air, m = 1.3, 0.13, 1.28, 0.01, FLAPS_EXTENDED, 1.15
     g = grid_posterior(_data(meas), 0, ym, ysd, COV, m, x_population=tx)
-    # brute force
-    yb = np.linspace(ym - 8 * ysd, ym + 8 * ysd, 801)
-    lik = np.array([integrate.quad(lambda u, y=y: f_u(u) * stats.norm.pdf(
-        meas, y * u, me * y * u), 0.6, 1.4, points=[m1, m2, meas / y], limit=200)[0]
-        for y in yb])
+    # brute force; Y where the likelihood is not negligible (meas / Y within U's support)
+    yb = np.linspace(1.0, 1.7, 281)
+    lik = np.array([integrate.quad(lambda u, y=y: f_u(u) * npdf(meas, y * u, me * y * u),
+                                   0.6, 1.4, points=[m1, m2, meas / y], limit=200)[0]
+                    for y in yb])
     post = stats.norm.pdf(yb, ym, ysd) * lik
     post /= integrate.trapezoid(post, yb)
     ey = integrate.trapezoid(post * yb, yb)
-    pf = np.array([integrate.quad(lambda u, y=y: f_u(u) * float(air.sf(m * y * u)), 0.6,
-                                  1.4, points=[m1, m2], limit=200)[0] for y in yb])
+    pf = np.array([integrate.quad(lambda u, y=y: f_u(u) * sf(m * y * u), 0.6, 1.4,
+                                  points=[m1, m2], limit=200)[0] for y in yb])
     pof = integrate.trapezoid(post * pf, yb)
     assert g.mean == pytest.approx(ey, rel=1e-5)
     assert g.pof["flaps_extended"]["mean"] == pytest.approx(pof, rel=2e-3)

@@ -35,8 +35,10 @@ def test_tabulated_normal_keeps_its_cdf_at_the_edges_and_far_tails() -> None:
 def test_sampler_is_the_law() -> None:
     """The draws follow the tabulated CDF itself (KS against ``law.cdf``, p > 1e-3 at this
     seed) and the density integrates to the cell probabilities."""
-    law = GridLaw.mixture([GridLaw.tabulate(Normal(0.95, 0.02), 1.3, 3000),
-                           GridLaw.tabulate(Normal(1.05, 0.01), 1.3, 3000)], [0.7, 0.3])
+    e = np.linspace(0.7, 1.3, 3001)
+    law = GridLaw.mixture([GridLaw.from_logcdf(e, special.log_ndtr((e - 0.95) / 0.02)),
+                           GridLaw.from_logcdf(e, special.log_ndtr((e - 1.05) / 0.01))],
+                          [0.7, 0.3])
     x = law.sample(20_000, np.random.default_rng(4))
     assert stats.kstest(x, law.cdf).pvalue > 1e-3
     p = np.exp(np.asarray(law.logpdf(law.midpoints))) * np.diff(law.edges)

@@ -172,7 +172,7 @@ class TabulatedX:
     law: GridLaw
     name: str = "surrogate"
     tail_cut: float | None = None
-    n_nodes: int = 128
+    n_nodes: int = 256
 
     def __post_init__(self) -> None:
         if not isinstance(self.law, GridLaw):

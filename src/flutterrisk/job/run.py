@@ -964,8 +964,8 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], popd:
         prog.say(f"  life over the {which} of Y")
         nd = life_pof_over_y(undamaged_cfg, yl, u, n, ss[2 * k + 1], None, undamaged=True)
         # no damage zone: the lives "with damage" are these
-        d = (life_pof_over_y(base, yl, u, n, ss[2 * k], imp) if _damage_types(model) is None
-             else nd)
+        d = (life_pof_over_y(base, yl, u, n, ss[2 * k], imp, n_quantile=max(n // 4, 100))
+             if _damage_types(model) is None else nd)
         head["with_damage"][which] = d.to_dict()
         head["without_damage"][which] = nd.to_dict()
     post_law = product_law(laws["posterior"], u)

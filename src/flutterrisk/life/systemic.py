@@ -119,10 +119,16 @@ def product_law(y_law: YLaw, u: GridLaw, n_cells: int = N_CELLS_X) -> GridLaw:
     x = np.linspace(y_law.y[0] * u_lo, y_law.y[-1] * u_hi, n_cells + 1)
     lw = np.log(y_law.density * y_law.dy)
     lw -= special.logsumexp(lw)
+    # ln F_U at U's edges, interpolated linearly in ln F between them (np.interp: ~10x
+    # faster than the law's own piecewise-linear F; the two differ inside a cell only, by
+    # far less than the midpoint rule over Y)
+    lcu = np.maximum(np.asarray(u.logcdf(u.edges), dtype=float), -1e4)
+    lcu[0] = -1e4
     out = np.empty(x.size)
     step = max(1, 4_000_000 // y_law.y.size)
     for s in range(0, x.size, step):
-        lf = np.asarray(u.logcdf(x[s:s + step, None] / y_law.y[None, :]), dtype=float)
+        lf = np.interp(x[s:s + step, None] / y_law.y[None, :], u.edges, lcu, left=-1e4,
+                       right=0.0)
         out[s:s + step] = special.logsumexp(lf + lw[None, :], axis=1)
     return GridLaw.from_logcdf(x, out)
 
@@ -237,7 +243,8 @@ def simulate_folded(cfg: LifeConfig, law: GridLaw, n: int, seed: Any,
 
 def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng: Any,
                     importance: ImportanceSampling | None = None, ci: float = 0.90,
-                    quantiles: bool = True, undamaged: bool = False) -> LifePof:
+                    quantiles: bool = True, undamaged: bool = False,
+                    n_quantile: int | None = None) -> LifePof:
     """The life POF of a fleet whose ``Y`` has law ``y_law`` (module docstring).
 
     Parameters
@@ -250,7 +257,7 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
     u : GridLaw
         ``U`` (mean 1).
     n_lives : int
-        Lives of each run (the mean, and each quantile).
+        Lives of the mean's run.
     rng : int or SeedSequence
         Seed; the mean and the quantile runs use spawned streams.
     importance : ImportanceSampling, optional
@@ -260,7 +267,10 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
     quantiles : bool
         Also compute the median and interval (three more runs).
     undamaged : bool
-        ``cfg`` has no damage: add the independent quadrature and the distance in MCSE.
+        ``cfg`` has no damage: add the independent quadrature and the distance in MCSE
+        (and the median and interval in closed form).
+    n_quantile : int, optional
+        Lives of each quantile run (default ``n_lives``).
     """
     from flutterrisk.reliability.tails import mean_resolution
 
@@ -284,7 +294,8 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
     elif quantiles:
         vals = []
         for y, s in zip(yq, s_q, strict=True):
-            p, e, _ = simulate_folded(cfg, scaled_law(u, y), n_lives, s, importance, False)
+            p, e, _ = simulate_folded(cfg, scaled_law(u, y), n_quantile or n_lives, s,
+                                      importance, False)
             vals.append(p)
             q_se.append(e)
         hi, med, lo = vals  # P_life decreases with Y
