@@ -40,8 +40,10 @@ def test_normal_u_reproduces_normal_x() -> None:
         assert a == pytest.approx(b, rel=1e-4)
     g1 = grid_posterior(_data(1.47), 0, ym, ys, COV, 1.15, x_population=tx)
     g0 = grid_posterior(_data(1.47), 0, ym, ys, COV, 1.15)
-    assert g1.mean == pytest.approx(g0.mean, rel=1e-7) and g1.sd == pytest.approx(g0.sd,
-                                                                                  rel=1e-5)
+    # the likelihood by the midpoint rule on 3e-4 cells against its width of ~1.5e-2 in U:
+    # (3e-4 / 1.5e-2)^2 / 24 = 1.7e-5 relative, which moves Y's moments by far less
+    assert g1.mean == pytest.approx(g0.mean, rel=1e-6) and g1.sd == pytest.approx(g0.sd,
+                                                                                  rel=1e-4)
     for k in ("flaps_retracted", "flaps_extended"):
         assert g1.pof[k]["mean"] == pytest.approx(g0.pof[k]["mean"], rel=1e-3)
         assert g1.pof[k]["x_population"] == "normal_tabulated"
