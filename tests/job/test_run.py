@@ -178,8 +178,13 @@ def test_life_and_margin_stages(fast_job) -> None:  # type: ignore[no-untyped-de
         for which in ("prior", "posterior"):
             r = hd[dmg][which]
             assert keys <= set(r), (dmg, which)
-            assert r["ci_low"] <= r["median"] <= r["ci_high"], (dmg, which)
             assert r["mean"] > 0 and r["mcse"] >= 0
+    # without damage the median and interval are the closed form at Y's quantiles, ordered;
+    # with damage they are Monte Carlo runs of 500 lives here, each with its own error
+    for which in ("prior", "posterior"):
+        r = hd["without_damage"][which]
+        assert r["ci_low"] <= r["median"] <= r["ci_high"]
+        assert len(hd["with_damage"][which]["quantile_mcse"]) == 3
     for which in ("prior", "posterior"):
         nd = hd["without_damage"][which]
         assert abs(nd["z_mcse"]) < 3, (which, nd)

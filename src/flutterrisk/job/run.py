@@ -1004,7 +1004,8 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], popd:
 
     def pick(r: dict[str, Any]) -> dict[str, Any]:
         return {q: r[q] for q in ("mean", "mcse", "pareto_k", "median", "ci_low", "ci_high",
-                                  "method", "resolved", "quadrature", "z_mcse")}
+                                  "method", "resolved", "quadrature", "z_mcse", "y_quantiles",
+                                  "quantile_mcse")}
 
     return {"margin": m_c, "lives": n, "life_hours": lc["life_hours"], "seed": seed,
             "instrumental_interval_fh": iv or None,
