@@ -569,9 +569,12 @@ def _x_population(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds:
                              f"{str(folder)!r} does not exist")
         art = load_surrogate(folder)
         v_max = art.card.get("v_max") or ds.attrs.get("v_max")
+        v_max_source = "the analysed top speed (card or store v_max)"
         if v_max is None or not math.isfinite(float(v_max)):
-            raise InputError("the surrogate population needs v_max (the artifact's card or "
-                             "the run store has none)")
+            # a deck without a matched-point range: the table's top at twice the highest
+            # run (its mass above, p_no_crossing, flutters far beyond any POF)
+            v_max = 2.0 * float(v.max())
+            v_max_source = "twice the highest run (the deck states no analysed top speed)"
         prog.say(f"  surrogate population: {f['population_size']} structural variants")
         pop = population_from_deck(art, str(cfg.path("model", "deck")), str(_side_file(cfg)),
                                    json.loads(str(ds.attrs.get("field_settings", "{}"))),
@@ -579,7 +582,8 @@ def _x_population(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds:
                                    v_max=float(v_max))
         cut = float(v.min()) / pop.scale
         out.update(pop=pop, law=pop.law, xpop=TabulatedX(pop.law, "surrogate", tail_cut=cut))
-        out["summary"] = {"name": want, **pop.to_dict(v_d), "seed": seed,
+        out["summary"] = {"name": want, **pop.to_dict(v_d), "v_max_source": v_max_source,
+                          "seed": seed,
                           "u_lowest_run": cut, "runs": runs,
                           "description": "the shipped surrogate's predictive population "
                                          "over the deck's random structure (no flutter "
