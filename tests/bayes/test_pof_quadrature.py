@@ -126,7 +126,8 @@ def test_population_bad_input() -> None:
         grid_posterior(FleetData(1, 1, []), x_population=object())  # type: ignore[arg-type]
     kde = DistributionX(Empirical(np.random.default_rng(0).normal(1, 0.03, 200),
                                   smooth="kde"), "runs_kde", n_nodes=12)
-    with pytest.raises(InputError, match="Normal X"):
+    # a population without quadrature nodes cannot integrate a tested aircraft
+    with pytest.raises(InputError, match="quadrature_nodes"):
         grid_posterior(FleetData(1, 1, [FlightTest(0, 0, 1.05)]), x_population=kde)
     untested = grid_posterior(FleetData(1, 1, []), cov_x=0.03, x_population=kde, n_grid=401)
     assert untested.pof["flaps_retracted"]["x_population"] == "runs_kde"
