@@ -1009,7 +1009,7 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], popd:
     def pick(r: dict[str, Any]) -> dict[str, Any]:
         return {q: r[q] for q in ("mean", "mcse", "pareto_k", "median", "ci_low", "ci_high",
                                   "method", "resolved", "quadrature", "z_mcse", "y_quantiles",
-                                  "quantile_mcse")}
+                                  "quantile_mcse", "quantiles_resolved")}
 
     return {"margin": m_c, "lives": n, "life_hours": lc["life_hours"], "seed": seed,
             "instrumental_interval_fh": iv or None,
@@ -1305,9 +1305,11 @@ def headline(res: JobResult) -> list[str]:
                 k = "n/a" if r["pareto_k"] is None else f"{r['pareto_k']:.2f}"
                 q = ("" if r.get("quadrature") is None else
                      f", closed form {r['quadrature']:.3e} ({r['z_mcse']:+.1f} MCSE)")
+                qn = ("" if r.get("quantiles_resolved") in (None, True)
+                      else " [quantiles NOT RESOLVED]")
                 return (f"{r['mean']:.3e} +- {r['mcse']:.1e} (k-hat {k}"
                         f"{'' if r['resolved'] else ', NOT RESOLVED'}{q}), median "
-                        f"{r['median']:.1e} (90 % {r['ci_low']:.1e} .. {r['ci_high']:.1e})")
+                        f"{r['median']:.1e} (90 % {r['ci_low']:.1e} .. {r['ci_high']:.1e}){qn}")
             for dmg, lab in (("with_damage", "with damage"), ("without_damage", "without")):
                 h = lh[dmg]
                 lines.append(f"life POF {lab}, over Y: untested {lp(h['prior'])}; tested "

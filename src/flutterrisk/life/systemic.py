@@ -204,6 +204,8 @@ class LifePof:
         ``(mean - quadrature) / mcse``.
     stats : dict
         The mean run's damages, repairs and time below the threshold per life.
+    quantiles_resolved : bool or None
+        Every quantile's relative error at most 10 % (None: not computed).
     """
 
     mean: float
@@ -220,6 +222,7 @@ class LifePof:
     quadrature: float | None = None
     z_mcse: float | None = None
     stats: dict[str, float] | None = None
+    quantiles_resolved: bool | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly dictionary."""
@@ -272,7 +275,7 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
     n_quantile : int, optional
         Lives of each quantile run (default ``n_lives``).
     """
-    from flutterrisk.reliability.tails import mean_resolution
+    from flutterrisk.reliability.tails import REL_MCSE_MAX, mean_resolution
 
     if not 0 < ci < 1:
         raise InputError(f"ci must be in (0, 1), got {ci!r}")
@@ -283,6 +286,15 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
     with np.errstate(divide="ignore"):
         lv = np.log(np.asarray(ds["weight"].values) * np.asarray(ds["conditional_pof"].values))
     res = mean_resolution(lv, mcse=se)
+    # the defensive proposal bounds the weights, and lives certain to fail (conditional POF
+    # 1) all carry the same largest contribution: when the fitted tail (ArviZ's largest
+    # min(S/5, 3 sqrt(S)) values) is one value, there is no tail to fit (k-hat NaN) and the
+    # contributions are bounded: the mean is resolved by its MCSE alone
+    m_tail = math.ceil(min(0.2 * lv.size, 3 * math.sqrt(lv.size)))
+    top = np.partition(lv, lv.size - m_tail)[lv.size - m_tail:] if lv.size > m_tail else lv
+    if res["pareto_k"] is None and np.ptp(top) == 0 and np.isfinite(top).all():
+        res = {**res, "resolved": bool(res["rel_mcse"] is not None
+                                       and res["rel_mcse"] <= REL_MCSE_MAX)}
     qs = [(1 - ci) / 2, 0.5, (1 + ci) / 2]
     yq = [float(v) for v in y_law.quantile(qs)]
     med = lo = hi = None
@@ -310,8 +322,12 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
     stats = {"damages_per_life": float(ds.damages.sum()),
              "repairs_per_life": float(ds.repairs.sum()),
              "time_below_margin": float(ds.time_below), "p_below_margin": float(ds.p_below)}
+    q_ok = None
+    if med is not None:
+        q_ok = all(e <= REL_MCSE_MAX * v for e, v in zip(q_se, (hi, med, lo), strict=True)
+                   if v is not None)
     return LifePof(mean, se, res["pareto_k"], bool(res["resolved"]), med, lo, hi, ci, yq, q_se,
-                   method, quad, z, stats)
+                   method, quad, z, stats, q_ok)
 
 
 __all__ = ["N_CELLS_X", "TILT_SHIFTS", "LifePof", "YLaw", "life_pof_over_y",
