@@ -287,12 +287,12 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
         lv = np.log(np.asarray(ds["weight"].values) * np.asarray(ds["conditional_pof"].values))
     res = mean_resolution(lv, mcse=se)
     # the defensive proposal bounds the weights, and lives certain to fail (conditional POF
-    # 1) all carry the same largest contribution: when the fitted tail (ArviZ's largest
-    # min(S/5, 3 sqrt(S)) values) is one value, there is no tail to fit (k-hat NaN) and the
-    # contributions are bounded: the mean is resolved by its MCSE alone
+    # ~1) all carry about the same largest contribution: when the fitted tail (ArviZ's
+    # largest min(S/5, 3 sqrt(S)) values) agrees to 0.1 %, there is no tail to fit (k-hat
+    # NaN or -inf) and the contributions are bounded: the mean is resolved by its MCSE
     m_tail = math.ceil(min(0.2 * lv.size, 3 * math.sqrt(lv.size)))
     top = np.partition(lv, lv.size - m_tail)[lv.size - m_tail:] if lv.size > m_tail else lv
-    if res["pareto_k"] is None and np.ptp(top) == 0 and np.isfinite(top).all():
+    if res["pareto_k"] is None and np.isfinite(top).all() and np.ptp(top) <= 1e-3:
         res = {**res, "resolved": bool(res["rel_mcse"] is not None
                                        and res["rel_mcse"] <= REL_MCSE_MAX)}
     qs = [(1 - ci) / 2, 0.5, (1 + ci) / 2]
