@@ -358,11 +358,11 @@ def test_default_job_within_budget(tmp_path: Path) -> None:
     s = res.summary
     assert set(STAGES) <= set(s)
     assert s["fleet"]["bayes"]["diagnostics"]["passed"], s["fleet"]["bayes"]["diagnostics"]
-    # the life Monte Carlo resolves its POF where damage makes it non-negligible: the
-    # visual-only programme at the design margin (measured 1.7e-7, SE 8 %) and every
-    # point of the margins curve (SE 0.4 - 19 %); the design's 12000 FH programme
-    # (measured 7.9e-10 +- 4.9e-10 with 2e6 lives) is a rare-event estimate it does not
-    # resolve, and is only checked to lie below visual-only
+    # the life Monte Carlo (X = Y U over the tested fleet's posterior of Y) resolves its
+    # POF where damage makes it non-negligible: the visual-only programme (measured
+    # 1.66e-6, SE 7.9 %) and every point of the margins curve (prior of Y, SE 0.2 - 0.3 %);
+    # the design's 12000 FH programme (measured 1.9e-8 +- 41 % with 2e6 lives) is a
+    # rare-event estimate it does not resolve, and is only checked to lie below visual-only
     life = s["life"]
     vis = life["inspection"][0]
     assert vis["instrumental_interval_fh"] is None and vis["pof_se"] < 0.5 * vis["pof"]
