@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -15,6 +16,7 @@ from flutterrisk.life.model import (
     Inspection,
     PODCurve,
     RuleOfMixturesModel,
+    default_damage_types,
 )
 from flutterrisk.life.simulate import ImportanceSampling, LifeConfig, simulate_lives
 from flutterrisk.reliability.airspeed import FLAPS_EXTENDED, FLAPS_RETRACTED, pof_history
@@ -79,10 +81,18 @@ def test_importance_weights_unbiased_for_counts(importance) -> None:
     np.testing.assert_allclose(ds.damages.values, cfg.expected_damages(), rtol=0.05)
 
 
+def _damage_dominated_types() -> tuple[DamageType, DamageType]:
+    """The default types with the delamination residual stiffness 0.3 (its value before
+    issue 23 shared 0.65 with the virtual tests): a regime where damage sets the POF,
+    which these estimator tests need (the estimators, not the value, are under test)."""
+    h, d = default_damage_types()
+    return h, dataclasses.replace(d, residual_stiffness=0.3)
+
+
 def test_variance_reduced_estimators_unbiased() -> None:
     # a case where plain MC is feasible (POF ~ 1e-2): plain indicator MC, the conditional
     # estimator and importance-sampled conditional must agree within their standard errors
-    cfg = LifeConfig(margin=1.10)
+    cfg = LifeConfig(margin=1.10, damage_types=_damage_dominated_types())
     model = RuleOfMixturesModel()
     plain = simulate_lives(cfg, 200_000, model=model, rng=21, estimator="plain")
     cond = simulate_lives(cfg, 200_000, model=model, rng=22, estimator="conditional")
@@ -120,7 +130,7 @@ def test_importance_sampling_tail_dominated_below_1e6() -> None:
     # holes, which 2e5 lives without IS hardly sample. Two IS settings must agree within
     # their SEs; their c.o.v. at 2e5 lives measured 0.28-0.42 over 4 runs (seeds 33-36),
     # so < 0.6 is the tolerance
-    cfg = LifeConfig(margin=1.45)
+    cfg = LifeConfig(margin=1.45, damage_types=_damage_dominated_types())
     a = simulate_lives(cfg, 200_000, rng=33, estimator="conditional",
                        importance=ImportanceSampling(2.0, 4.0))
     b = simulate_lives(cfg, 200_000, rng=34, estimator="conditional",

@@ -178,7 +178,7 @@ def test_collapsed_axes_and_size_clamp() -> None:
                                atol=tab.interpolation_error * 1.5 + 1e-12)
     # with damage.size a feature, sizes above max_size_ratio W read the last node
     full = TabulatedResidual.from_model(_model(), cfg, max_size_ratio=2.0, validation_points=0)
-    k = np.array([0.0, 0.3])
+    k = np.array([d.residual_stiffness for d in cfg.damage_types])
     one = [_synthetic_state(np.array([1]), np.array([False]), np.array([q]), np.array([0.3]),
                             np.array([0.6]), cfg, k) for q in (2.0, 10.0)]
     assert full.damage_ratios(one[0])[0] == full.damage_ratios(one[1])[0]

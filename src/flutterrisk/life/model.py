@@ -508,14 +508,18 @@ def default_damage_types() -> tuple[DamageType, DamageType]:
     torsion-box skin and a 60,000 FH life they give about 0.36 holes and 1.44
     delaminations (> 5 mm) per life; mean sizes 5 + 10 mm (holes: mostly small
     punctures) and 5 + 40 mm (delaminations spread well beyond their surface mark)
-    before the size multiplier. Residual stiffness [E12]: 0 for a hole, 0.3 for a
-    delamination (compression mostly lost; METHOD.md section 7).
+    before the size multiplier. Residual stiffness [E12]: the virtual tests' one value
+    per type, :data:`flutterrisk.uncertainty.damage.RESIDUAL_STIFFNESS` (0 for a hole,
+    0.65 for a delamination: the mean of its 0.9 tension and 0.4 compression
+    fractions), so both stages damage a skin by the same amount (issue 23; 0.3 before).
     """
+    from flutterrisk.uncertainty.damage import RESIDUAL_STIFFNESS
+
     return (
         DamageType("hole", rate=5.0e-7, size_threshold=5.0, size_scale=10.0,
-                   residual_stiffness=0.0),
+                   residual_stiffness=RESIDUAL_STIFFNESS["hole"]),
         DamageType("delamination", rate=2.0e-6, size_threshold=5.0, size_scale=40.0,
-                   residual_stiffness=0.3),
+                   residual_stiffness=RESIDUAL_STIFFNESS["delamination"]),
     )
 
 

@@ -21,9 +21,10 @@ conm2      ``mass`` -> CONM2 M and its inertias.
 pbush      ``k`` -> PBUSH K1..K6 (the ``elements`` of a pbush panel are PIDs).
 =========  ====================================================================
 
-Damage multiplies the damaged element's MAT8 E1, E2, G12 by
-:attr:`~flutterrisk.uncertainty.damage.Damage.stiffness_factor`; a repair's added
-mass goes into the PSHELL NSM (mass / element area).
+Damage multiplies the damaged element's MAT8 E1, E2, G12 (MAT1 E, G of a CSHEAR web)
+by :attr:`~flutterrisk.uncertainty.damage.Damage.stiffness_factor`; a repair's added
+mass goes into the PSHELL (PSHEAR) NSM (mass / element area). Several damages apply one
+after the other.
 
 Every element must own its property and material cards (METHOD.md sec. 6); a card
 shared by elements that receive different factors is a :class:`DeckError`. A real deck
@@ -35,6 +36,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -57,14 +59,14 @@ class StructuralVariant:
         New material cards by MID (MAT1, MAT8).
     conm2 : dict[int, object]
         New CONM2 cards by EID.
-    damage : Damage or None
-        The damage applied (for the record).
+    damage : Damage, tuple of Damage or None
+        The damage(s) applied (for the record).
     """
 
     properties: dict[int, Any] = field(default_factory=dict)
     materials: dict[int, Any] = field(default_factory=dict)
     conm2: dict[int, Any] = field(default_factory=dict)
-    damage: Damage | None = None
+    damage: Damage | tuple[Damage, ...] | None = None
 
     @property
     def n_changed(self) -> int:
@@ -166,7 +168,7 @@ def build_variant(
     deck: Any,
     fields: FieldSample | None = None,
     model: RandomFieldModel | None = None,
-    damage: Damage | None = None,
+    damage: Damage | Sequence[Damage] | None = None,
 ) -> StructuralVariant:
     """Apply random-field factors and a damage to the nominal deck's cards.
 
@@ -177,7 +179,8 @@ def build_variant(
     fields : FieldSample, optional
         Factors from :meth:`RandomFieldModel.sample`; needs ``model`` (for the panels).
     model : RandomFieldModel, optional
-    damage : Damage, optional
+    damage : Damage or sequence of Damage, optional
+        One damage, or several (applied one after the other).
 
     Returns
     -------
@@ -190,21 +193,36 @@ def build_variant(
         for (pname, prop), fac in fields.factors.items():
             panel = model.panel(pname)
             _apply_factors(b, panel.kind, prop, panel.elements, fac)
-    if damage is not None:
-        name, el = b.element(damage.element)
-        if name not in ("CQUAD4", "CTRIA3"):
-            raise InputError(f"damaged element {damage.element} is a {name}, not a skin shell")
-        p = b.prop(el.pid)
-        f = damage.stiffness_factor
-        for mid in _shell_mids(p):
-            m = b.mat(mid)
-            fields8 = ("e1", "e2", "g12", "g1z", "g2z") if hasattr(m, "e1") else ("e", "g")
-            upd = {k: getattr(m, k) * f for k in fields8 if getattr(m, k, None) is not None}
-            b.mats[mid] = dataclasses.replace(m, **upd)
-        if damage.mass_added > 0:
-            area = _shell_area(deck, el)
-            b.props[el.pid] = dataclasses.replace(p, nsm=p.nsm + damage.mass_added / area)
-    return StructuralVariant(b.props, b.mats, b.conm2, damage)
+    damages: tuple[Damage, ...] = (() if damage is None else
+                                   (damage,) if isinstance(damage, Damage) else tuple(damage))
+    for dmg in damages:
+        _apply_damage(b, deck, dmg)
+    rec = damages[0] if len(damages) == 1 else (damages or None)
+    return StructuralVariant(b.props, b.mats, b.conm2, rec)  # type: ignore[arg-type]
+
+
+def _apply_damage(b: _Builder, deck: Any, damage: Damage) -> None:
+    """One damage: element moduli times the stiffness factor, repair mass as NSM.
+
+    Shells (CQUAD4/CTRIA3 over MAT8 or MAT1): E1, E2, G12 (G1Z, G2Z) or E, G; shear
+    webs (CSHEAR over MAT1): E and G (a web's shear stiffness is G t), mass into the
+    PSHEAR NSM. Several damages on one element multiply.
+    """
+    name, el = b.element(damage.element)
+    if name not in ("CQUAD4", "CTRIA3", "CSHEAR"):
+        raise InputError(f"damaged element {damage.element} is a {name}, not a skin shell "
+                         "or shear web")
+    p = b.prop(el.pid)
+    f = damage.stiffness_factor
+    mids = {p.mid} if name == "CSHEAR" else _shell_mids(p)
+    for mid in mids:
+        m = b.mat(mid)
+        fields8 = ("e1", "e2", "g12", "g1z", "g2z") if hasattr(m, "e1") else ("e", "g")
+        upd = {k: getattr(m, k) * f for k in fields8 if getattr(m, k, None) is not None}
+        b.mats[mid] = dataclasses.replace(m, **upd)
+    if damage.mass_added > 0:
+        area = _shell_area(deck, el)
+        b.props[el.pid] = dataclasses.replace(p, nsm=p.nsm + damage.mass_added / area)
 
 
 def _shell_area(deck: Any, el: Any) -> float:

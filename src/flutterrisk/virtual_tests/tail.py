@@ -46,7 +46,14 @@ from typing import Any
 import numpy as np
 
 from flutterrisk.errors import InputError
-from flutterrisk.uncertainty.damage import DamageModel, damage_features, parse_damage_option
+from flutterrisk.uncertainty.damage import (
+    LEGACY_ZONE,
+    DamageModel,
+    ZonedDamageModel,
+    damage_features,
+    parse_damage_option,
+    read_damage_zones,
+)
 from flutterrisk.uncertainty.random_fields import RandomFieldModel, load_panels, specs_from_side
 from flutterrisk.uncertainty.variants import StructuralVariant, build_variant
 from flutterrisk.virtual_tests.features import (
@@ -130,7 +137,7 @@ _CHAINS: dict[tuple[str, str, int | None], _Chain] = {}
 #: time cost 0.12 s a run (a third of a run's 0.37 s), which is what held 2 workers to
 #: 1.4x one worker.
 _MODELS: dict[tuple[str, str, str, str, int | None],
-              tuple[dict, RandomFieldModel, DamageModel | None]] = {}
+              tuple[dict, RandomFieldModel, DamageModel | ZonedDamageModel | None]] = {}
 
 
 def _case_control_sdamp(deck: Any) -> None:
@@ -247,7 +254,7 @@ class TailEvaluator:
         self.side_sha = file_sha256(self.side_path)
         self._side: dict | None = None
         self._field: RandomFieldModel | None = None
-        self._damage: DamageModel | None = None
+        self._damage: DamageModel | ZonedDamageModel | None = None
         self._init_models()
 
     # ---------------------------------------------------------------- set-up
@@ -259,9 +266,14 @@ class TailEvaluator:
             with _blas_limit(threads):
                 _MODELS[key] = self._build_models()
         self._side, self._field, self._damage = _MODELS[key]
-        self.feature_names = feature_names(self._field.feature_names, self._damage is not None)
+        if isinstance(self._damage, ZonedDamageModel):
+            self.feature_names = [*self._field.feature_names, *self._damage.feature_names()]
+        else:
+            self.feature_names = feature_names(self._field.feature_names,
+                                               self._damage is not None)
 
-    def _build_models(self) -> tuple[dict, RandomFieldModel, DamageModel | None]:
+    def _build_models(self) -> tuple[dict, RandomFieldModel,
+                                     DamageModel | ZonedDamageModel | None]:
         """Side file, random-field model (its Karhunen-Loeve bases) and damage model."""
         panels, side = load_panels(self.side_path)
         unit = float(side.get("units", {}).get("length_unit_m", 1.0))
@@ -269,22 +281,53 @@ class TailEvaluator:
         field = RandomFieldModel(panels, specs=specs, panel_specs=per_panel, length_unit_m=unit,
                                  **self.field_options)  # type: ignore[arg-type]
         opts = parse_damage_option(self.damage_option, unit)
-        damage = None
-        if opts is not None:
-            dz = side.get("damage_zone")
-            if not dz:
-                raise InputError(f"{str(self.side_path)!r} lists no damage zone")
+        damage: DamageModel | ZonedDamageModel | None = None
+        if opts is None:
+            return side, field, damage
+        if opts.pop("zoned", False):
+            zones = self._zones(side)
+            want = opts.pop("zones")
+            names = list(zones) if want == "all" else list(want)
+            unknown = [n for n in names if n not in zones]
+            if unknown:
+                raise InputError(f"--damage: unknown damage zone(s) {unknown}; the side file "
+                                 f"has {list(zones)}")
+            return side, field, ZonedDamageModel(tuple(zones[n] for n in names), **opts)
+        dz = side.get("damage_zone")
+        if dz:
             els, wid = list(dz["elements"]), list(dz["width"])
-            zone = opts.pop("zone", None)
-            if zone is not None:  # the lowest fraction ``zone`` of the zone's height
-                cz = {int(e): float(c[2]) for p in side["panels"].values()
-                      for e, c in zip(p["elements"], p.get("centroids", []))}
-                z = np.array([cz[int(e)] for e in els])
-                keep = z <= z.min() + zone * (z.max() - z.min()) + 1e-9
-                els = [e for e, k in zip(els, keep) if k]
-                wid = [w for w, k in zip(wid, keep) if k]
-            damage = DamageModel(tuple(els), tuple(wid), **opts)
+        elif side.get("damage_zones"):
+            zones = self._zones(side)
+            if LEGACY_ZONE not in zones:
+                raise InputError(f"{str(self.side_path)!r} has no damage zone "
+                                 f"{LEGACY_ZONE!r}: name the zone (--damage zone=NAME,...; "
+                                 f"zones: {list(zones)})")
+            els, wid = list(zones[LEGACY_ZONE].elements), list(zones[LEGACY_ZONE].widths)
+        else:
+            raise InputError(f"{str(self.side_path)!r} lists no damage zone")
+        zone = opts.pop("zone", None)
+        if zone is not None:  # the lowest fraction ``zone`` of the zone's height
+            cz = {int(e): float(c[2]) for p in side["panels"].values()
+                  for e, c in zip(p["elements"], p.get("centroids", []))}
+            z = np.array([cz[int(e)] for e in els])
+            keep = z <= z.min() + zone * (z.max() - z.min()) + 1e-9
+            els = [e for e, k in zip(els, keep) if k]
+            wid = [w for w, k in zip(wid, keep) if k]
+        damage = DamageModel(tuple(els), tuple(wid), **opts)
         return side, field, damage
+
+    def _zones(self, side: dict) -> dict[str, Any]:
+        """The side file's damage zones, geometry from the deck (the per-process chain)."""
+        chain = _build_chain(self.deck_path, self.deck_sha, side,
+                             getattr(self, "blas_threads", 1))
+        return read_damage_zones(side, chain.deck)
+
+    @property
+    def damage_model(self) -> DamageModel | ZonedDamageModel | None:
+        """The damage model of the experiment (None: undamaged)."""
+        if self._field is None:
+            self._init_models()
+        return self._damage
 
     def __getstate__(self) -> dict:
         st = dict(self.__dict__)
@@ -459,6 +502,12 @@ class TailEvaluator:
         rng = run_rng(self.seed, index)
         fm = self.field_model
         fs = fm.sample(rng)
+        if isinstance(self._damage, ZonedDamageModel):
+            dmgs = self._damage.sample(rng)
+            cents = {e: c for z in self._damage.zones
+                     for e, c in zip(z.elements, z.centroids)}
+            feats = np.concatenate([fs.features, self._damage.features(dmgs, cents)])
+            return feats, build_variant(self.chain().deck, fs, fm, dmgs)
         dmg = self._damage.sample(rng) if self._damage is not None else None
         feats = fs.features
         if self._damage is not None:
@@ -482,7 +531,9 @@ class TailEvaluator:
             fs = fm.field_from_features(features, rng)
             var = build_variant(self.chain().deck, fs, fm)
             feats = fs.features
-            if self._damage is not None:
+            if isinstance(self._damage, ZonedDamageModel):
+                feats = np.concatenate([feats, self._damage.features((), {})])
+            elif self._damage is not None:
                 feats = np.concatenate([feats, list(damage_features(None).values())])
             return self.evaluate_variant(-1, feats, var, t0)
 
