@@ -13,6 +13,7 @@ from flutterrisk.errors import InputError
 from flutterrisk.uncertainty.damage import (
     LEGACY_ZONE,
     RESIDUAL_STIFFNESS,
+    STIFFNESS_FLOOR,
     Damage,
     ZonedDamageModel,
     element_width_x,
@@ -38,11 +39,12 @@ def tail2():
 @pytest.mark.parametrize("q", [0.0, 0.3, 1.0])
 def test_one_residual_stiffness_per_type(kind, q) -> None:
     # [E12] on the mean of tension and compression is linear in q = W_D/W:
-    # 1 - q (1 - k) with k = (0 + 0)/2 = 0 (hole), (0.9 + 0.4)/2 = 0.65 (delamination)
+    # 1 - q (1 - k) with k = (0 + 0)/2 = 0 (hole), (0.9 + 0.4)/2 = 0.65 (delamination),
+    # at least STIFFNESS_FLOOR = 0.01 (a hole as wide as its element)
     assert RESIDUAL_STIFFNESS == {"hole": 0.0, "delamination": 0.65}
     d = Damage(1, q * 0.3, kind, 0.3)
-    assert d.stiffness_factor == pytest.approx(1 - q * (1 - RESIDUAL_STIFFNESS[kind]),
-                                               rel=1e-14)
+    want = max(1 - q * (1 - RESIDUAL_STIFFNESS[kind]), STIFFNESS_FLOOR)
+    assert d.stiffness_factor == pytest.approx(want, rel=1e-14)
 
 
 def test_life_model_reads_the_same_residual_stiffness() -> None:

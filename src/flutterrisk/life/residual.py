@@ -683,3 +683,183 @@ def _synthetic_state(t: NDArray[np.int64], rep: NDArray[np.bool_], q: NDArray[np
         added_mass=np.full(m, float(cfg.repair.added_mass)), pair_interval=idx,
         pair_damage=idx, pair_repaired=np.asarray(rep, dtype=bool),
         type_names=cfg.type_names)
+
+
+# ------------------------------------------------------------------ zoned damage surrogate
+def zone_edges(areas: Sequence[float]) -> NDArray[np.float64]:
+    """Band edges in the life model's chordwise coordinate ``y`` of zones with ``areas``.
+
+    The life model places a damage uniformly on the unit square ``(x, y)``; with zones
+    side by side in ``y``, band ``i`` is ``[edges[i], edges[i + 1])`` of width
+    ``area_i / sum(area)``, so the zone of a damage has probability proportional to its
+    area (METHOD.md sec. 8: rates per skin area) and ``(y - edges[i]) / width_i`` is the
+    chordwise position inside zone ``i``.
+    """
+    a = np.asarray(areas, dtype=float)
+    if a.ndim != 1 or a.size == 0 or np.any(~np.isfinite(a)) or np.any(a <= 0):
+        raise InputError(f"zone areas must be positive numbers, got {areas!r}")
+    return np.concatenate([[0.0], np.cumsum(a) / a.sum()])
+
+
+def zone_of(y: ArrayLike, edges: NDArray[np.float64]
+            ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Zone index (0-based) and chordwise position in the zone of life-model ``y``."""
+    yy = np.clip(np.asarray(y, dtype=float), 0.0, 1.0)
+    i = np.clip(np.searchsorted(edges, yy, side="right") - 1, 0, edges.size - 2)
+    return i.astype(np.int64), (yy - edges[i]) / (edges[i + 1] - edges[i])
+
+
+def damage_surrogate_table(predict: Callable[[NDArray[np.float64]], ArrayLike],
+                           frames: Sequence[Any], cfg: Any = None, *,
+                           length_unit_m: float = 1.0, combine: str = "loss_sum",
+                           size_points: int = 41, max_size_ratio: float = 2.0,
+                           x_points: int = 17, chord_points: int = 5,
+                           validation_points: int = 512, rng: Any = 0) -> TabulatedResidual:
+    """Tabulate a zoned damage surrogate (:mod:`flutterrisk.surrogates.damage`) for the life
+    kernel.
+
+    The damage zones lie side by side in the life model's ``y`` (:func:`zone_edges`,
+    by area); ``x`` is the spanwise position in the zone (0 root, 1 tip). A damage of
+    life size ``d`` (mm, multiplier applied) at ``x`` in zone ``z`` is, in the finite-
+    element model, the fraction ``q = min(d / W_z(x), 1)`` of an element of width
+    ``W_z(x)`` (the zone's fitted element width, ``frames[z].element_width``); its
+    surrogate input ``loss = q (1 - k)`` for the type's residual stiffness ``k``, times
+    ``(1 - r)`` once repaired (restored fraction ``r``), with the repair mass. The
+    table's size axis is the life model's ``d / W(x)`` (``cfg.element_width``) on
+    ``[0, max_size_ratio]`` (``size_points`` nodes; larger sizes read the last node, by
+    then ``q = 1`` in every zone whose element is at most ``max_size_ratio`` times the
+    life width); its ``y`` axis has ``chord_points`` nodes inside each band, from
+    ``1e-4`` of the band width off its edges (so at most ``2e-4`` of the damages, those
+    within that distance of a band edge, read a blend of two zones).
+
+    Parameters
+    ----------
+    predict : callable
+        ``predict(F) -> ratios`` on rows of the surrogate's features
+        (``zone, span, chord, loss, mass``; zone 1-based in ``frames`` order).
+    frames : sequence
+        Per zone: ``area`` and ``element_width(s)`` [deck length]
+        (:class:`~flutterrisk.surrogates.damage.ZoneFrame`).
+    cfg : LifeConfig, optional
+        Damage types, repair and life element width the table serves.
+    length_unit_m : float
+        Deck length unit [m] (zone widths are converted to mm).
+    combine : {"loss_sum", "product", "min"}
+        Combination of several damages in one interval.
+    size_points, max_size_ratio, x_points, chord_points : int, float, int, int
+        Table resolution (see above).
+    validation_points : int
+        Random single-damage states at which the table is checked against ``predict``
+        (``interpolation_error``; 0 skips).
+    rng : int, Generator or None
+        Seed of the validation states.
+    """
+    from flutterrisk.life.simulate import LifeConfig
+
+    cfg = LifeConfig() if cfg is None else cfg
+    if not isinstance(cfg, LifeConfig):
+        raise InputError("cfg must be a LifeConfig")
+    if not callable(predict):
+        raise InputError("predict must be callable(features) -> ratios")
+    fr = list(frames)
+    if not fr:
+        raise InputError("need at least one damage zone")
+    edges = zone_edges([f.area for f in fr])
+    nq = _points("size_points", size_points)
+    nx = _points("x_points", x_points)
+    nc = _points("chord_points", chord_points)
+    qmax = positive("max_size_ratio", max_size_ratio)
+    unit_mm = positive("length_unit_m", length_unit_m) * 1000.0
+    q = np.linspace(0.0, qmax, nq)
+    xn = np.linspace(0.0, 1.0, nx)
+    yn, yz, yc = [], [], []
+    for i in range(len(fr)):
+        w = edges[i + 1] - edges[i]
+        c = np.linspace(1e-4, 1.0 - 1e-4, nc)
+        yn.append(edges[i] + c * w)
+        yz.append(np.full(nc, i))
+        yc.append(c)
+    y_nodes = np.concatenate(yn)
+    zi, ci = np.concatenate(yz).astype(np.int64), np.concatenate(yc)
+    types = cfg.damage_types
+    k = np.array([d.residual_stiffness for d in types], dtype=float)
+    rest = float(cfg.repair.restored_fraction)
+    mass = float(cfg.repair.added_mass)
+    w0, w1 = cfg.element_width
+
+    def rows(t: NDArray[np.int64], rep: NDArray[np.bool_], qq: NDArray[np.float64],
+             x: NDArray[np.float64], z: NDArray[np.int64], c: NDArray[np.float64]
+             ) -> NDArray[np.float64]:
+        w_life = w0 + (w1 - w0) * x
+        w_fe = np.empty_like(x)
+        for j, f in enumerate(fr):
+            s = z == j
+            if s.any():
+                w_fe[s] = np.asarray(f.element_width(x[s]), dtype=float) * unit_mm
+        qfe = np.minimum(qq * w_life / w_fe, 1.0)
+        loss = qfe * (1.0 - k[t]) * np.where(rep, 1.0 - rest, 1.0)
+        return np.column_stack([z + 1.0, x, c, loss, np.where(rep, mass, 0.0)])
+
+    def ratios(F: NDArray[np.float64]) -> NDArray[np.float64]:
+        r = np.asarray(predict(F), dtype=float).ravel()
+        if r.shape != (F.shape[0],) or not np.all(np.isfinite(r) & (r > 0)):
+            raise InputError("the damage surrogate returned non-positive or non-finite "
+                             "ratios")
+        return r
+
+    T, R, A, B, C = np.meshgrid(np.arange(len(types)), [0, 1], np.arange(nq), np.arange(nx),
+                                np.arange(y_nodes.size), indexing="ij")
+    F = rows(T.ravel(), R.ravel().astype(bool), q[A.ravel()], xn[B.ravel()], zi[C.ravel()],
+             ci[C.ravel()])
+    tab = TabulatedResidual(ratios(F).reshape(T.shape), q, xn, y_nodes, cfg.type_names,
+                            tuple(k.tolist()), rest, mass, (float(w0), float(w1)),
+                            combine=combine)
+    m = int(validation_points)
+    if m <= 0:
+        return tab
+    g = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    t_v = g.integers(0, len(types), m)
+    r_v = g.random(m) < 0.5
+    q_v = g.uniform(0.0, qmax, m)
+    x_v = g.random(m)
+    z_v = g.integers(0, len(fr), m)
+    c_v = g.uniform(1e-4, 1.0 - 1e-4, m)
+    y_v = edges[z_v] + c_v * (edges[z_v + 1] - edges[z_v])
+    st = _synthetic_state(t_v, r_v, q_v, x_v, y_v, cfg, k)
+    direct = ratios(rows(t_v, r_v, q_v, x_v, z_v, c_v))
+    err = float(np.max(np.abs(tab.damage_ratios(st) - direct)))
+    object.__setattr__(tab, "interpolation_error", err)
+    return tab
+
+
+def single_damage_ratios(model: Any, x: ArrayLike, y: ArrayLike, size_mm: float,
+                         kind: str, cfg: Any = None, repaired: bool = False
+                         ) -> NDArray[np.float64]:
+    """``V(one damage) / V(undamaged)`` of a residual model at life locations ``(x, y)``.
+
+    One damage of ``size_mm`` (the simulation's size, multiplier applied) and type
+    ``kind`` per location, present over the whole life, over the same interval without
+    damage (an unrepaired damage of zero size). Works for any
+    :class:`~flutterrisk.life.model.ResidualFlutterModel` (rule of mixtures or a table).
+    """
+    from flutterrisk.life.simulate import LifeConfig
+
+    cfg = LifeConfig() if cfg is None else cfg
+    names = cfg.type_names
+    if kind not in names:
+        raise InputError(f"damage type {kind!r} is not one of the life model's {names}")
+    xx = np.asarray(x, dtype=float).ravel()
+    yy = np.asarray(y, dtype=float).ravel()
+    if xx.shape != yy.shape:
+        raise InputError("x and y need the same number of locations")
+    m = xx.size
+    k = np.array([d.residual_stiffness for d in cfg.damage_types], dtype=float)
+    t = np.full(m, names.index(kind), dtype=np.int64)
+    w0, w1 = cfg.element_width
+    width = w0 + (w1 - w0) * xx
+    st = _synthetic_state(t, np.full(m, bool(repaired)), float(size_mm) / width, xx, yy,
+                          cfg, k)
+    st0 = _synthetic_state(t, np.zeros(m, dtype=bool), np.zeros(m), xx, yy, cfg, k)
+    # one interval per life over the whole life, v0 = 1; divided by the same interval
+    # without damage so that time factors (damping growth) cancel
+    return np.asarray(np.asarray(model(st), dtype=float) / np.asarray(model(st0), dtype=float))

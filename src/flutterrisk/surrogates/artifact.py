@@ -74,6 +74,7 @@ ALLOWED_FLUTTERRISK_TYPES = frozenset({
     "flutterrisk.surrogates.linear.LinearFlutterRegressor",
     "flutterrisk.surrogates.crossing.HumpCrossingRegressor",
     "flutterrisk.surrogates._common.DomainBox",
+    "flutterrisk.surrogates.damage.DamageRatioGP",
 })
 #: the other objects (skops ``ObjectNode``) those estimators hold when fitted: every type
 #: found by dumping each kind of :data:`MODELS` x :data:`EXPERTS` x :data:`REDUCTIONS`

@@ -63,6 +63,8 @@ DAMAGE_FRACTIONS: dict[str, tuple[float, float]] = {
 #: compression fractions: what linear flutter sees), shared with the life model
 RESIDUAL_STIFFNESS: dict[str, float] = {k: 0.5 * (t + c) for k, (t, c) in
                                         DAMAGE_FRACTIONS.items()}
+#: least stiffness factor of a damaged element (a hole as wide as its element)
+STIFFNESS_FLOOR = 0.01
 #: zone name the old single ``damage_zone`` of a side file reads as
 LEGACY_ZONE = "fin_box_skins"
 
@@ -150,8 +152,14 @@ class Damage:
 
     @property
     def stiffness_factor(self) -> float:
-        """Multiplier on the element's stiffness moduli (after repair, if repaired)."""
-        f = 0.5 * (self.tension_ratio + self.compression_ratio)
+        """Multiplier on the element's stiffness moduli (after repair, if repaired).
+
+        At least :data:`STIFFNESS_FLOOR` before repair: a hole as wide as its element
+        ([E12] gives 0) keeps 1 % of the moduli, so the element matrices stay regular
+        (a zero modulus is refused by the material cards); the element then carries
+        next to nothing, as a removed element would.
+        """
+        f = max(0.5 * (self.tension_ratio + self.compression_ratio), STIFFNESS_FLOOR)
         if self.repaired:
             f = f + self.restored_fraction * (1.0 - f)
         return f

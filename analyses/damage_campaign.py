@@ -1,0 +1,294 @@
+"""The paired damage campaign of tail-gen 2 (issue 23): figures, damage surrogate, card.
+
+    python analyses/damage_campaign.py --undamaged U.nc --single S.nc --multi M.nc \
+        --out-dir docs/results/damage_campaign --surrogate surrogates/tail2_damage
+
+Reads three run stores made with the same seed (so run ``i`` is the same structural
+variant in each; see :mod:`flutterrisk.surrogates.damage`):
+
+- ``U``: undamaged (``--damage none``);
+- ``S``: one damage per variant over every zone
+  (``zone=all,size=10-400mm,p_repair=0.3,repair=0.5-1,mass=0.1-1,weights=equal``);
+- ``M``: 2-5 damages per variant (the same with ``count=2-5``).
+
+Writes ``summary.json`` and the figures into ``--out-dir``; trains
+:class:`~flutterrisk.surrogates.damage.DamageRatioGP` on every single-damage pair
+(5-fold cross-validated predictions give the held-out figures: Q^2, RMSE, the 1 % worst
+drops) and saves it with its card to ``--surrogate``. The multi-damage runs test the
+life model's interval combination rules (``loss_sum``, ``product``, ``min``) of the
+surrogate's single-damage ratios against the direct chain.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from flutterrisk.io.nastran import read_deck  # noqa: E402
+from flutterrisk.surrogates.damage import (  # noqa: E402
+    FEATURES,
+    DamageRatioGP,
+    ZoneFrame,
+    combine_ratios,
+    paired_ratios,
+    q2_score,
+    slot_features,
+)
+from flutterrisk.uncertainty.damage import read_damage_zones  # noqa: E402
+from flutterrisk.virtual_tests.store import load_store  # noqa: E402
+
+SIZE_BINS_MM = (0, 50, 100, 150, 200, 300, 400)
+RULES = ("loss_sum", "product", "min")
+
+
+def _stats(r: np.ndarray) -> dict[str, float]:
+    c = 100.0 * (r - 1.0)
+    return {"n": int(r.size), "mean_pct": float(c.mean()) if r.size else float("nan"),
+            "sd_pct": float(c.std(ddof=1)) if r.size > 1 else float("nan"),
+            "worst_pct": float(c.min()) if r.size else float("nan"),
+            "best_pct": float(c.max()) if r.size else float("nan")}
+
+
+def _store_sha(path: Path) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    files = sorted(path.glob("*.nc")) if path.is_dir() else [path]
+    for f in files:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--undamaged", type=Path, required=True)
+    ap.add_argument("--single", type=Path, required=True)
+    ap.add_argument("--multi", type=Path, default=None)
+    ap.add_argument("--deck", type=Path, default=ROOT / "models" / "tail" / "tail2.bdf")
+    ap.add_argument("--out-dir", type=Path, required=True)
+    ap.add_argument("--surrogate", type=Path, default=None)
+    ap.add_argument("--folds", type=int, default=5)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--max-train", type=int, default=500,
+                    help="pairs a GP is fitted on (random subset; its n x n Cholesky factor "
+                         "is stored: 500 pairs ~2 MB)")
+    a = ap.parse_args(argv)
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    side = json.loads(a.deck.with_name(f"{a.deck.stem}_panels.json").read_text())
+    v_d = float(side.get("v_dive", 1.0))
+    zones = read_damage_zones(side, read_deck(a.deck))
+    frames = [ZoneFrame.from_zone(z) for z in zones.values()]
+    names = [f.name for f in frames]
+    U = load_store(a.undamaged)
+    S = load_store(a.single)
+    runs, ratio = paired_ratios(S, U)
+    Ss = S.sel(run=runs)
+    F = slot_features(Ss, frames, 1)
+    feat = {str(n): i for i, n in enumerate(S["feature"].values)}
+    fv = Ss["features"].values
+    size_mm = fv[:, feat["damage1.size"]] * float(side["units"].get("length_unit_m", 1.0)) \
+        * 1000.0
+    hole = fv[:, feat["damage1.hole"]] > 0.5
+    rep = fv[:, feat["damage1.repaired"]] > 0.5
+    vu = U["flutter_speed"].sel(run=runs).values / v_d
+    vdm = S["flutter_speed"].sel(run=runs).values / v_d
+    cls_u = U["mechanism_class"].sel(run=runs).values.astype(str)
+    cls_d = S["mechanism_class"].sel(run=runs).values.astype(str)
+    out: dict = {"n_pairs_single": int(runs.size),
+                 "n_failed_or_no_flutter_single": int(S.sizes["run"] - runs.size),
+                 "seed": int(S.attrs["seed"]), "damage_single": str(S.attrs["damage"]),
+                 "v_dive": v_d, "zones": [z.to_dict() for z in zones.values()]}
+    out["all"] = _stats(ratio)
+    out["by_zone"] = {n: _stats(ratio[F[:, 0] == k]) for k, n in enumerate(names, 1)}
+    out["by_type"] = {"hole": _stats(ratio[hole & ~rep]),
+                      "delamination": _stats(ratio[~hole & ~rep]),
+                      "repaired": _stats(ratio[rep])}
+    bins = list(zip(SIZE_BINS_MM[:-1], SIZE_BINS_MM[1:], strict=True))
+    out["by_size_mm"] = {f"{lo}-{hi}": _stats(ratio[(size_mm > lo) & (size_mm <= hi) & ~rep])
+                         for lo, hi in bins}
+    out["by_zone_size_mm"] = {n: {f"{lo}-{hi}": _stats(ratio[(F[:, 0] == k) & (size_mm > lo)
+                                                            & (size_mm <= hi) & ~rep])
+                                  for lo, hi in bins} for k, n in enumerate(names, 1)}
+    out["mechanism_switches"] = int(np.sum(cls_u != cls_d))
+    out["cov"] = {"undamaged_pct": float(100 * vu.std(ddof=1) / vu.mean()),
+                  "damaged_pct": float(100 * vdm.std(ddof=1) / vdm.mean()),
+                  "mean_undamaged": float(vu.mean()), "mean_damaged": float(vdm.mean())}
+
+    # ---- surrogate: k-fold held-out predictions, then the model on all pairs
+    rng = np.random.default_rng(a.seed)
+    fold = rng.permutation(runs.size) % a.folds
+    pred = np.empty(runs.size)
+
+    def subset(idx: np.ndarray) -> np.ndarray:
+        return idx if idx.size <= a.max_train else np.sort(rng.choice(idx, a.max_train,
+                                                                      replace=False))
+
+    for k in range(a.folds):
+        tr = subset(np.flatnonzero(fold != k))
+        m = DamageRatioGP(n_zones=len(frames), n_restarts=0, random_state=a.seed).fit(
+            F[tr], ratio[tr])
+        pred[fold == k] = m.predict(F[fold == k])
+    tr_all = subset(np.arange(runs.size))
+    model = DamageRatioGP(n_zones=len(frames), random_state=a.seed).fit(F[tr_all],
+                                                                         ratio[tr_all])
+    worst = np.argsort(ratio)[: max(1, int(round(0.01 * runs.size)))]
+    resid = ratio - pred
+    out["surrogate"] = {
+        "held_out": f"{a.folds}-fold cross-validation over the {runs.size} single-damage "
+                    f"pairs (each fold's GP on a random {a.max_train} of its training "
+                    "pairs, as the shipped one)",
+        "n_train_shipped": int(tr_all.size),
+        "q2": q2_score(ratio, pred), "rmse_pct": float(100 * np.sqrt(np.mean(resid ** 2))),
+        "q2_by_zone": {n: q2_score(ratio[F[:, 0] == k], pred[F[:, 0] == k])
+                       for k, n in enumerate(names, 1)},
+        "noise_sd_pct": 100 * model.noise_sd_,
+        "worst_1pct": {"n": int(worst.size),
+                       "direct_pct": (100 * (ratio[worst] - 1)).round(4).tolist(),
+                       "surrogate_pct": (100 * (pred[worst] - 1)).round(4).tolist(),
+                       "zones": [names[int(F[i, 0]) - 1] for i in worst],
+                       "size_mm": size_mm[worst].round(1).tolist(),
+                       "mechanism_switch": [bool(cls_u[i] != cls_d[i]) for i in worst]},
+        "kernel": str(model.gp_.named_steps["gp"].kernel_)}
+    # ---- multi-damage runs: combination rules against the direct chain
+    if a.multi is not None:
+        M = load_store(a.multi)
+        mr, mratio = paired_ratios(M, U)
+        Ms = M.sel(run=mr)
+        cnt = Ms["features"].sel(feature="damage.count").values.astype(int)
+        singles = [model.predict(slot_features(Ms, frames, s)) for s in range(1, 6)]
+        comb = {r: np.array([combine_ratios([singles[s][i] for s in range(cnt[i])], r)
+                             for i in range(mr.size)]) for r in RULES}
+        out["multi"] = {"n_pairs": int(mr.size), "damage": str(M.attrs["damage"]),
+                        "direct": _stats(mratio),
+                        "rules": {r: {"bias_pct": float(100 * np.mean(comb[r] - mratio)),
+                                      "rmse_pct": float(100 * np.sqrt(np.mean(
+                                          (comb[r] - mratio) ** 2))),
+                                      "q2": q2_score(mratio, comb[r]),
+                                      "share_direct_below": float(np.mean(mratio < comb[r]))}
+                                  for r in RULES},
+                        "by_count": {int(c): _stats(mratio[cnt == c]) for c in range(2, 6)}}
+
+    # ---- figures
+    a.out_dir.mkdir(parents=True, exist_ok=True)
+    fig, axs = plt.subplots(1, 3, figsize=(13, 4.2))
+    ax = axs[0]
+    data = [100 * (ratio[F[:, 0] == k] - 1) for k in range(1, len(names) + 1)]
+    ax.boxplot(data, showfliers=True, whis=(1, 99))
+    ax.set_xticks(range(1, len(names) + 1), [n.replace("_", "\n") for n in names], fontsize=8)
+    ax.set_ylabel("V_damaged / V_undamaged - 1 (%)")
+    ax.set_title("by zone (whiskers 1-99 %)", fontsize=10)
+    ax = axs[1]
+    for k, n in enumerate(names, 1):
+        s = (F[:, 0] == k) & ~rep
+        ax.plot(size_mm[s], 100 * (ratio[s] - 1), ".", ms=3, label=n)
+    ax.set_xlabel("damage size (mm; capped at the element width)")
+    ax.set_title("by size (unrepaired)", fontsize=10)
+    ax.legend(fontsize=7, markerscale=2)
+    ax = axs[2]
+    for lab, s in (("hole", hole & ~rep), ("delamination", ~hole & ~rep), ("repaired", rep)):
+        ax.plot(F[s, 3], 100 * (ratio[s] - 1), ".", ms=3, label=lab)
+    ax.set_xlabel("element stiffness loss 1 - factor")
+    ax.set_title("by type (repaired: restored fraction 0.5-1, 0.1-1 kg)", fontsize=10)
+    ax.legend(fontsize=7, markerscale=2)
+    for ax in axs:
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"tail-gen 2: {runs.size} paired runs, one damage each (seed "
+                 f"{out['seed']})", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(a.out_dir / "drop_by_zone_size_type.png", dpi=110)
+    plt.close(fig)
+
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    ax = axs[0]
+    ax.hist(vu, bins=40, histtype="step", label=f"undamaged, COV {out['cov']['undamaged_pct']:.2f} %")
+    ax.hist(vdm, bins=40, histtype="step",
+            label=f"one damage, COV {out['cov']['damaged_pct']:.2f} %")
+    ax.set_xlabel("V_f / V_D")
+    ax.legend(fontsize=8)
+    ax.set_title("flutter speed with and without damage (same variants)", fontsize=10)
+    ax = axs[1]
+    ax.plot(100 * (ratio - 1), 100 * (pred - 1), ".", ms=3)
+    lim = [100 * (min(ratio.min(), pred.min()) - 1), 100 * (max(ratio.max(), pred.max()) - 1)]
+    ax.plot(lim, lim, "k-", lw=0.8)
+    ax.plot(100 * (ratio[worst] - 1), 100 * (pred[worst] - 1), "rs", mfc="none",
+            label="1 % worst drops")
+    ax.set_xlabel("direct chain (%)")
+    ax.set_ylabel("surrogate, held out (%)")
+    ax.set_title(f"damage surrogate: Q^2 {out['surrogate']['q2']:.3f}", fontsize=10)
+    ax.legend(fontsize=8)
+    for ax in axs:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(a.out_dir / "cov_and_surrogate.png", dpi=110)
+    plt.close(fig)
+
+    if "multi" in out:
+        fig, ax = plt.subplots(figsize=(5.5, 4.5))
+        for r in RULES:
+            ax.plot(100 * (mratio - 1), 100 * (comb[r] - 1), ".", ms=4,
+                    label=f"{r}: bias {out['multi']['rules'][r]['bias_pct']:+.3f} %")
+        lim = [100 * (mratio.min() - 1), 100 * (mratio.max() - 1)]
+        ax.plot(lim, lim, "k-", lw=0.8)
+        ax.set_xlabel("direct chain, 2-5 damages (%)")
+        ax.set_ylabel("surrogate singles combined (%)")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(a.out_dir / "multi_damage_rules.png", dpi=110)
+        plt.close(fig)
+
+    # ---- the binned comparison the job's damage-effect figure draws (card entry)
+    binned = []
+    for k, n in enumerate(names, 1):
+        for lo, hi in bins:
+            s = (F[:, 0] == k) & (size_mm > lo) & (size_mm <= hi) & ~rep
+            if s.sum() >= 3:
+                binned.append({"zone": n, "size_mm": [lo, hi], "n": int(s.sum()),
+                               "direct_mean": float(ratio[s].mean()),
+                               "direct_min": float(ratio[s].min()),
+                               "direct_max": float(ratio[s].max()),
+                               "features_mean": F[s].mean(axis=0).tolist(),
+                               "surrogate_mean": float(model.predict(F[s]).mean())})
+    out["binned"] = binned
+    (a.out_dir / "summary.json").write_text(json.dumps(out, indent=1) + "\n")
+
+    if a.surrogate is not None:
+        from flutterrisk.surrogates.artifact import save_surrogate
+
+        metrics = {k: out["surrogate"][k] for k in ("held_out", "q2", "rmse_pct",
+                                                     "q2_by_zone", "noise_sd_pct")}
+        metrics["worst_1pct"] = out["surrogate"]["worst_1pct"]
+        if "multi" in out:
+            metrics["multi_damage_rules"] = out["multi"]["rules"]
+        save_surrogate(model, a.surrogate, feature_names=list(FEATURES), X_train=F[tr_all],
+                       training_store_sha256=_store_sha(a.single),
+                       deck_sha256=str(S.attrs["deck_sha256"]), metrics=metrics,
+                       extra={"kind": "damage_ratio",
+                              "target": "V_damaged / V_undamaged (one damage)",
+                              "zones": [f.to_dict() for f in frames],
+                              "length_unit_m": float(side["units"].get("length_unit_m", 1.0)),
+                              "mass_unit_kg": 1.0,
+                              "undamaged_store_sha256": _store_sha(a.undamaged),
+                              "campaign": {"seed": out["seed"], "damage": out["damage_single"],
+                                           "n_pairs": int(runs.size)},
+                              "noise_sd": model.noise_sd_, "binned": binned})
+    return out
+
+
+if __name__ == "__main__":
+    res = main()
+    print(json.dumps({k: res[k] for k in ("n_pairs_single", "all", "cov")}, indent=1))
+    print(json.dumps(res["surrogate"], indent=1)[:3000])
