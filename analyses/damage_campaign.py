@@ -22,6 +22,7 @@ surrogate's single-damage ratios against the direct chain.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import sys
 from pathlib import Path
@@ -116,7 +117,7 @@ def main(argv: list[str] | None = None) -> dict:
     out["by_type"] = {"hole": _stats(ratio[hole & ~rep]),
                       "delamination": _stats(ratio[~hole & ~rep]),
                       "repaired": _stats(ratio[rep])}
-    bins = list(zip(SIZE_BINS_MM[:-1], SIZE_BINS_MM[1:], strict=True))
+    bins = list(itertools.pairwise(SIZE_BINS_MM))
     out["by_size_mm"] = {f"{lo}-{hi}": _stats(ratio[(size_mm > lo) & (size_mm <= hi) & ~rep])
                          for lo, hi in bins}
     out["by_zone_size_mm"] = {n: {f"{lo}-{hi}": _stats(ratio[(F[:, 0] == k) & (size_mm > lo)
@@ -144,7 +145,7 @@ def main(argv: list[str] | None = None) -> dict:
     tr_all = subset(np.arange(runs.size))
     model = DamageRatioGP(n_zones=len(frames), random_state=a.seed).fit(F[tr_all],
                                                                          ratio[tr_all])
-    worst = np.argsort(ratio)[: max(1, int(round(0.01 * runs.size)))]
+    worst = np.argsort(ratio)[: max(1, round(0.01 * runs.size))]
     resid = ratio - pred
     out["surrogate"] = {
         "held_out": f"{a.folds}-fold cross-validation over the {runs.size} single-damage "
@@ -213,7 +214,8 @@ def main(argv: list[str] | None = None) -> dict:
 
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
     ax = axs[0]
-    ax.hist(vu, bins=40, histtype="step", label=f"undamaged, COV {out['cov']['undamaged_pct']:.2f} %")
+    ax.hist(vu, bins=40, histtype="step",
+            label=f"undamaged, COV {out['cov']['undamaged_pct']:.2f} %")
     ax.hist(vdm, bins=40, histtype="step",
             label=f"one damage, COV {out['cov']['damaged_pct']:.2f} %")
     ax.set_xlabel("V_f / V_D")

@@ -46,10 +46,17 @@ The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
     ``lives`` (per point), ``life_hours``, ``instrumental_interval`` (flight hours; 0
     for visual inspections only), ``inspection_intervals`` (list, flight hours: the POF
     versus interval curve), ``rate_factor``, ``size_factor`` (importance sampling of
-    damage arrivals and sizes).
+    damage arrivals and sizes), ``damage_model`` (``"auto"``: the damage surrogate
+    trained on the deck's paired virtual tests, found next to ``surrogate.artifact`` or
+    in the repository's ``surrogates/``, else the rule-of-mixtures model labelled an
+    assumption; ``"rule_of_mixtures"``; or a damage surrogate folder), ``combine``
+    (``loss_sum``, ``product``, ``min``: several damages in one interval),
+    ``resolve_top`` (heaviest lives re-solved on the direct chain).
 ``[margins]``
     ``values`` (design margin factors ``V_f / V_D`` of the POF-versus-margin curve),
-    ``lives`` (lives per damaged point).
+    ``lives`` (lives per damaged point), ``certification_margin`` and ``extra_margin``
+    (the extra design margin at which the damaged life POF equals the undamaged one at
+    the certification margin, by bisection).
 """
 
 from __future__ import annotations
@@ -274,11 +281,21 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
                                  "intervals of the POF-vs-interval curve, FH"),
         "rate_factor": (2.0, _num(1.0), "importance sampling factor on damage rates"),
         "size_factor": (3.0, _num(1.0), "importance sampling factor on the size scale"),
+        "damage_model": ("auto", _str(), "auto (the deck's damage surrogate from the "
+                         "virtual tests, else the assumed rule of mixtures), "
+                         "rule_of_mixtures (an assumption), or a damage surrogate folder"),
+        "combine": ("loss_sum", _str(("loss_sum", "product", "min")),
+                    "several damages in one interval: combination of single ratios"),
+        "resolve_top": (20, _int(0), "heaviest lives re-solved on the direct chain (0: none)"),
     },
     "margins": {
         "values": ([1.15, 1.2, 1.25, 1.3, 1.4, 1.5, 1.6], _num_list(1.0),
                    "design margin factors V_f/V_D"),
         "lives": (20_000, _int(100), "simulated lives per damaged point"),
+        "certification_margin": (1.15, _num(0.0, strict=True),
+                                 "margin of the undamaged life POF the extra margin for "
+                                 "damage keeps"),
+        "extra_margin": (True, _bool, "compute the extra design margin for damage"),
     },
 }
 

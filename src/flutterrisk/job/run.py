@@ -738,10 +738,12 @@ def _x_distribution(ds: Any) -> Any:
     return Empirical(v / float(np.mean(v)), smooth="kde")
 
 
-def _life(cfg_life: Any, n: int, seed: int, imp: Any) -> dict[str, float]:
+def _life(cfg_life: Any, n: int, seed: int, imp: Any, res_model: Any = None
+          ) -> dict[str, float]:
     from flutterrisk.life.simulate import simulate_lives
 
-    ds = simulate_lives(cfg_life, n, rng=seed, estimator="conditional", importance=imp)
+    ds = simulate_lives(cfg_life, n, rng=seed, estimator="conditional", importance=imp,
+                        model=res_model)
     return {"pof": float(ds.pof[0]), "pof_se": float(ds.pof_se[0]),
             "damages_per_life": float(ds.damages.sum()),
             "repairs_per_life": float(ds.repairs.sum()),
@@ -752,6 +754,187 @@ def _no_damage() -> tuple[Any, ...]:
     from flutterrisk.life.model import DamageType
 
     return (DamageType("none", 0.0, 1.0, 1.0),)
+
+
+# ----------------------------------------------------------------- damage model (issue 23)
+def _damage_surrogate_folder(cfg: JobConfig, model: dict[str, Any]) -> Path | None:
+    """``life.damage_model``: the damage surrogate folder to use (None: rule of mixtures).
+
+    ``"auto"``: a folder with a damage surrogate card (``kind = "damage_ratio"``) of the
+    job's deck (``deck_sha256``) next to ``surrogate.artifact`` or in the repository's
+    ``surrogates/``; ``"rule_of_mixtures"``: None; else the named folder (relative to
+    the config file), which must be a damage surrogate of this deck.
+    """
+    from flutterrisk.life.damage_effect import DAMAGE_SURROGATE_KIND
+    from flutterrisk.surrogates.artifact import read_card
+
+    v = str(cfg["life"]["damage_model"])
+    if v == "rule_of_mixtures":
+        return None
+    if v != "auto":
+        p = Path(v)
+        if not p.is_absolute():
+            p = (cfg.source.parent if cfg.source else Path.cwd()) / p
+        card = read_card(p)
+        if card.get("kind") != DAMAGE_SURROGATE_KIND:
+            raise InputError(f"life.damage_model {v!r} is not a damage surrogate (card kind "
+                             f"{card.get('kind')!r})")
+        if card.get("deck_sha256") != model["deck_sha256"]:
+            raise InputError(f"life.damage_model {v!r} was trained on another deck")
+        return p
+    roots = [cfg.path("surrogate", "artifact").parent,
+             Path(__file__).resolve().parents[3] / "surrogates"]
+    for root in roots:
+        if not root.is_dir():
+            continue
+        for cf in sorted(root.glob("*/card.json")):
+            try:
+                card = json.loads(cf.read_text(encoding="utf-8"))
+            except (OSError, ValueError):
+                continue
+            if (card.get("kind") == DAMAGE_SURROGATE_KIND
+                    and card.get("deck_sha256") == model["deck_sha256"]):
+                return cf.parent
+    return None
+
+
+def _life_damage_model(cfg: JobConfig, model: dict[str, Any], base: Any,
+                       prog: _Progress) -> tuple[Any, Any, dict[str, Any]]:
+    """The life stages' residual flutter-speed model, its life config and the
+    ``life.damage_effect`` summary.
+
+    Default: the deck's damage surrogate (:func:`_damage_surrogate_folder`) tabulated
+    for the life configuration, the damage zones side by side by area and the skin
+    area their total; otherwise the rule-of-mixtures model, labelled an assumption.
+    ``hole_150mm``: one 150 mm hole placed as ``flutterrisk sample --damage size=150mm``
+    places it (uniformly over the fin box skins' elements; the rule-of-mixtures model:
+    uniformly over its span), as that model predicts it.
+    """
+    from flutterrisk.life.damage_effect import (
+        damage_residual_model,
+        damage_skin_area,
+        life_coordinates,
+        load_damage_surrogate,
+        placed_damage_effect,
+    )
+    from flutterrisk.life.model import RuleOfMixturesModel
+
+    rom = RuleOfMixturesModel()
+    folder = _damage_surrogate_folder(cfg, model)
+    if folder is None:
+        x = (np.arange(320) + 0.5) / 320
+        info = {"source": "rule_of_mixtures",
+                "assumption": "ASSUMPTION: the rule-of-mixtures residual model "
+                              f"(sensitivity {rom.sensitivity}), not the virtual tests"
+                              + ("" if cfg["life"]["damage_model"] == "rule_of_mixtures"
+                                 else " (no damage surrogate of this deck)"),
+                "hole_150mm": placed_damage_effect(rom, base, x, np.full(x.size, 0.5)),
+                "skin_area_m2": base.skin_area}
+        return rom, base, info
+    from flutterrisk.io.nastran import read_deck
+    from flutterrisk.uncertainty.damage import LEGACY_ZONE, read_damage_zones
+
+    art, frames = load_damage_surrogate(folder)
+    unit = float(art.card.get("length_unit_m", 1.0))
+    base = replace(base, skin_area=damage_skin_area(frames, unit))
+    tab = damage_residual_model(art, frames, base, combine=cfg["life"]["combine"],
+                                damping_growth=rom.damping_growth,
+                                damping_sensitivity=rom.damping_sensitivity)
+    side = json.loads(_side_file(cfg).read_text(encoding="utf-8"))
+    zones = read_damage_zones(side, read_deck(cfg.path("model", "deck")))
+    zone = LEGACY_ZONE if LEGACY_ZONE in zones else next(iter(zones))
+    x, y = life_coordinates(frames, zone, np.asarray(zones[zone].centroids))
+    prog.say(f"  damage model: surrogate {folder.name} (table interpolation error "
+             f"{tab.interpolation_error:.1e})")
+    info = {"source": f"surrogate:{folder.name}", "assumption": None,
+            "hole_150mm": {**placed_damage_effect(tab, base, x, y), "zone": zone},
+            "skin_area_m2": base.skin_area, "combine": tab.combine,
+            "zones": [f.name for f in frames],
+            "interpolation_error": tab.interpolation_error,
+            "surrogate_metrics": {k: art.card["metrics"].get(k)
+                                  for k in ("q2", "rmse_pct", "noise_sd_pct")},
+            "damping": {"growth": rom.damping_growth,
+                        "sensitivity": rom.damping_sensitivity,
+                        "note": "ASSUMPTION: the rule-of-mixtures model's damping growth, "
+                                "as in the undamaged lives"},
+            "_artifact": art, "_frames": frames, "_zones": zones}
+    return tab, base, info
+
+
+def _public(info: dict[str, Any]) -> dict[str, Any]:
+    """The summary part of a damage-model info (no objects)."""
+    return {k: v for k, v in info.items() if not k.startswith("_")}
+
+
+def _extra_margin(cfg: JobConfig, base: Any, res_model: Any, imp: Any, seed: int
+                  ) -> dict[str, Any] | None:
+    """``margins.extra_margin_for_damage`` by bisection (None when switched off)."""
+    from flutterrisk.life.damage_effect import extra_margin_for_damage
+
+    mg = cfg["margins"]
+    if not mg["extra_margin"]:
+        return None
+    return extra_margin_for_damage(base, res_model, mg["lives"], seed, imp,
+                                   certification_margin=mg["certification_margin"])
+
+
+def _resolve_heaviest(cfg: JobConfig, base: Any, res_model: Any, info: dict[str, Any],
+                      imp: Any, seed: int, prog: _Progress) -> dict[str, Any] | None:
+    """The top ``life.resolve_top`` lives of the damaged life POF re-solved directly.
+
+    Each life's damages, all present and unrepaired, on the nominal structure, against
+    the surrogate table's ratio for the same damages; "within error" when the
+    difference is within 2 sqrt(n) times the surrogate's held-out RMSE per damage plus
+    its white-noise SD (the structural scatter it does not model).
+    """
+    from flutterrisk.life.damage_effect import (
+        all_damages_ratio,
+        heaviest_lives,
+        resolve_on_chain,
+    )
+    from flutterrisk.virtual_tests.tail import TailEvaluator
+
+    top = int(cfg["life"]["resolve_top"])
+    if top == 0 or "_artifact" not in info:
+        return None
+    art, frames, zones = info["_artifact"], info["_frames"], info["_zones"]
+    h = heaviest_lives(base, res_model, cfg["life"]["lives"], seed, imp, top=top)
+    prog.say(f"  re-solving the {len(h['lives'])} heaviest lives on the direct chain")
+    ev = TailEvaluator(cfg.path("model", "deck"), damage="none", side_file=_side_file(cfg))
+    direct = resolve_on_chain(h["lives"], ev, frames, zones,
+                              float(art.card.get("length_unit_m", 1.0)))
+    rm = float(art.card["metrics"].get("rmse_pct", 0.0)) / 100.0
+    ns = float(art.card.get("noise_sd", 0.0))
+    rows = []
+    for life, d in zip(h["lives"], direct, strict=True):
+        r_s = all_damages_ratio(res_model, base, life["damages"])
+        tol = 2.0 * math.sqrt(max(len(life["damages"]), 1)) * (rm + ns)
+        rows.append({"index": life["index"], "share_of_pof": life["share"],
+                     "n_damages": len(life["damages"]), "v0": life["v0"],
+                     "ratio_surrogate": r_s, "ratio_direct": d["ratio_direct"],
+                     "difference": d["ratio_direct"] - r_s, "tolerance": tol,
+                     "within_error": bool(abs(d["ratio_direct"] - r_s) <= tol),
+                     "status": d["status"]})
+    return {"pof": h["pof"], "lives": rows,
+            "n_within_error": int(sum(r["within_error"] for r in rows)),
+            "share_of_pof": float(sum(r["share_of_pof"] for r in rows))}
+
+
+def _damage_effect_fig(info: dict[str, Any], out: Path, figs: list[Figure]) -> None:
+    """The report's damage-effect figure (direct paired runs against the surrogate)."""
+    from flutterrisk.life.figures import damage_effect_figure
+
+    art = info.get("_artifact")
+    if art is None or not art.card.get("binned"):
+        return
+    fig = damage_effect_figure(art.card["binned"], title=f"{info['source']}: paired runs "
+                               "of the damage campaign against the surrogate")
+    figs.append(Figure(_save(fig, out, "damage_effect.png"), "Damage effect: virtual tests "
+                       "against the damage surrogate", "V_damaged / V_undamaged of the "
+                       "paired damage campaign (same structural variant solved with and "
+                       "without one unrepaired damage), by damage zone and size: mean and "
+                       "range of the direct chain, and the surrogate's mean on the same "
+                       "damages (the life stages' residual model).", "life"))
 
 
 def _stage_life(cfg: JobConfig, model: dict[str, Any], ds: Any, out: Path,
@@ -768,20 +951,23 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], ds: Any, out: Path,
                                                          interval=iv))
     base = LifeConfig(life_hours=lc["life_hours"], inspections=insp, margin=m_d,
                       flutter_speed=x)
+    res, info = None, None
     if not model.get("damage_zone", True):
         prog.say("  no damage zone in the side file: lives without damage")
         base = replace(base, damage_types=_no_damage())
+    else:
+        res, base, info = _life_damage_model(cfg, model, base, prog)
     imp = ImportanceSampling(lc["rate_factor"], lc["size_factor"])
     n = lc["lives"]
-    damaged = _life(base, n, seed, imp)
+    damaged = _life(base, n, seed, imp, res)
     undamaged = _life(replace(base, damage_types=_no_damage()), n, seed, None)
     rows = [{"programme": "visual only", "instrumental_interval_fh": None,
-             **_life(replace(base, inspections=(visual,)), n, seed + 1, imp)}]
+             **_life(replace(base, inspections=(visual,)), n, seed + 1, imp, res)}]
     for k, t in enumerate(prog.bar(lc["inspection_intervals"], "life: inspection intervals")):
         c = replace(base, inspections=(visual, Inspection("instrumental", INSTRUMENTAL_POD,
                                                           interval=t)))
         rows.append({"programme": "visual + instrumental", "instrumental_interval_fh": t,
-                     **_life(c, n, seed + 2 + k, imp)})
+                     **_life(c, n, seed + 2 + k, imp, res)})
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4.3))
     per = [r for r in rows if r["instrumental_interval_fh"] is not None]
@@ -799,6 +985,8 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], ds: Any, out: Path,
     ax.set_title(f"Life POF vs inspection interval (design margin {m_d:.3f})", fontsize=10)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
+    if info is not None:
+        _damage_effect_fig(info, out, figs)
     figs.append(Figure(_save(fig, out, "life_inspection.png"), "Life POF versus inspection "
                        "interval", "Formulation 2 (METHOD.md sec. 8): random lives with "
                        "holes and delaminations, pre-flight visual inspections and an "
@@ -810,7 +998,10 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], ds: Any, out: Path,
             "x_distribution": "virtual tests / their mean, Gaussian KDE",
             "damage": ("METHOD.md sec. 7 damage types" if model.get("damage_zone", True)
                        else "none: the side file has no damage zone"),
-            "damaged": damaged, "undamaged": undamaged, "inspection": rows}
+            "damaged": damaged, "undamaged": undamaged, "inspection": rows,
+            "damage_effect": None if info is None else _public(info),
+            "heaviest_lives": (None if info is None else
+                               _resolve_heaviest(cfg, base, res, info, imp, seed, prog))}
 
 
 def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds: Any,
@@ -824,11 +1015,15 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds
     x = _x_distribution(ds)
     imp = ImportanceSampling(lc["rate_factor"], lc["size_factor"])
     rows = []
+    base0 = LifeConfig(life_hours=lc["life_hours"], flutter_speed=x)
+    res, info = None, None
+    if model.get("damage_zone", True):
+        res, base0, info = _life_damage_model(cfg, model, base0, prog)
     for k, m in enumerate(prog.bar(mg["values"], "margins")):
-        base = LifeConfig(life_hours=lc["life_hours"], margin=m, flutter_speed=x)
+        base = replace(base0, margin=m)
         if not model.get("damage_zone", True):  # no damage zone: lives without damage
             base = replace(base, damage_types=_no_damage())
-        d = _life(base, mg["lives"], seed + k, imp)
+        d = _life(base, mg["lives"], seed + k, imp, res)
         u = _life(replace(base, damage_types=_no_damage()), mg["lives"], seed + k, None)
         # single N x M populations scatter by orders of magnitude: the replicate band
         b = _mc_band(_fleet_case(cfg, model, vt, m), cfg, seed + 1000 + k)
@@ -882,7 +1077,10 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds
                        "analysis' systemic error Y, before and after flight tests (median and "
                        "5-95 % band over the Monte Carlo replicates).",
                        "margins"))
-    return {"lives": mg["lives"], "seed": seed, "replicates": f["replicates"], "rows": rows}
+    extra = None if info is None else _extra_margin(cfg, base0, res, imp, seed + 500)
+    return {"lives": mg["lives"], "seed": seed, "replicates": f["replicates"], "rows": rows,
+            "damage_model": None if info is None else info["source"],
+            "extra_margin_for_damage": extra}
 
 
 # ----------------------------------------------------------------------------- the job

@@ -110,7 +110,7 @@ def life_coordinates(frames: Sequence[Any], zone: str, centroids: NDArray[np.flo
 
 def placed_damage_effect(model: Any, cfg: LifeConfig, x: NDArray[np.float64],
                          y: NDArray[np.float64], size_mm: float = 150.0,
-                         kind: str = "hole") -> dict[str, float]:
+                         kind: str = "hole") -> dict[str, Any]:
     """``mean_ratio``, ``sd_ratio``, ``worst_ratio`` of one damage at each ``(x, y)``
     (equal weights: one location per element, as the sampler draws elements)."""
     r = single_damage_ratios(model, x, y, size_mm, kind, cfg)

@@ -730,7 +730,9 @@ def damage_surrogate_table(predict: Callable[[NDArray[np.float64]], ArrayLike],
     then ``q = 1`` in every zone whose element is at most ``max_size_ratio`` times the
     life width); its ``y`` axis has ``chord_points`` nodes inside each band, from
     ``1e-4`` of the band width off its edges (so at most ``2e-4`` of the damages, those
-    within that distance of a band edge, read a blend of two zones).
+    within that distance of a band edge, read a blend of two zones). Each tabulated
+    ratio is the surrogate's over its value at the same place without damage (loss 0,
+    mass 0), so that no damage is exactly ratio 1.
 
     Parameters
     ----------
@@ -801,11 +803,14 @@ def damage_surrogate_table(predict: Callable[[NDArray[np.float64]], ArrayLike],
         return np.column_stack([z + 1.0, x, c, loss, np.where(rep, mass, 0.0)])
 
     def ratios(F: NDArray[np.float64]) -> NDArray[np.float64]:
-        r = np.asarray(predict(F), dtype=float).ravel()
-        if r.shape != (F.shape[0],) or not np.all(np.isfinite(r) & (r > 0)):
+        F0 = F.copy()
+        F0[:, 3:5] = 0.0
+        r = np.asarray(predict(np.vstack([F, F0])), dtype=float).ravel()
+        if r.shape != (2 * F.shape[0],) or not np.all(np.isfinite(r) & (r > 0)):
             raise InputError("the damage surrogate returned non-positive or non-finite "
                              "ratios")
-        return r
+        # over the surrogate at the same place without damage: no damage, ratio 1
+        return r[: F.shape[0]] / r[F.shape[0]:]
 
     T, R, A, B, C = np.meshgrid(np.arange(len(types)), [0, 1], np.arange(nq), np.arange(nx),
                                 np.arange(y_nodes.size), indexing="ij")
