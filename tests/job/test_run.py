@@ -177,6 +177,25 @@ def test_life_and_margin_stages(fast_job) -> None:  # type: ignore[no-untyped-de
         assert r["pof_life_undamaged"] <= r["pof_e9_virtual_tests"] * 1.5
 
 
+def test_life_damage_model_is_the_decks_damage_surrogate(fast_job) -> None:  # type: ignore[no-untyped-def]
+    # issue 23: tail-gen 2 has a shipped damage surrogate (surrogates/tail2_damage),
+    # so the life stages use it, not the assumed rule of mixtures
+    de = fast_job.summary["life"]["damage_effect"]
+    assert de["source"] == "surrogate:tail2_damage" and de["assumption"] is None
+    h = de["hole_150mm"]
+    assert h["zone"] == "fin_box_skins" and h["n_locations"] == 320
+    assert h["worst_ratio"] <= h["mean_ratio"] and h["sd_ratio"] >= 0
+    # the table reproduces the surrogate to its measured interpolation error
+    assert de["interpolation_error"] < 1e-3
+    hl = fast_job.summary["life"]["heaviest_lives"]
+    assert len(hl["lives"]) == 3
+    for r in hl["lives"]:
+        assert np.isfinite(r["ratio_direct"]) and r["ratio_surrogate"] > 0
+    xm = fast_job.summary["margins"]["extra_margin_for_damage"]
+    assert xm["ci_low"] <= xm["value"] <= xm["ci_high"]
+    assert fast_job.summary["margins"]["damage_model"] == de["source"]
+
+
 def test_outputs_written(fast_job) -> None:  # type: ignore[no-untyped-def]
     out = fast_job.out_dir
     doc = json.loads((out / "summary.json").read_text())

@@ -1241,10 +1241,22 @@ def headline(res: JobResult) -> list[str]:
                      f"{li['damaged']['pof_se']:.1e}, without {li['undamaged']['pof']:.3e}"
                      + ("" if li.get("damage", "METHOD").startswith("METHOD")
                         else f" (damage {li['damage']})"))
+        de = li.get("damage_effect")
+        if de:
+            h = de["hole_150mm"]
+            lines.append(f"damage model: {de['source']}"
+                         + (f" [{de['assumption']}]" if de.get("assumption") else "")
+                         + f"; 150 mm hole: V ratio mean {h['mean_ratio']:.5f}, worst "
+                         f"{h['worst_ratio']:.5f}")
     if "margins" in s:
         r = s["margins"]["rows"]
         lines.append("POF vs margin (life with damage): " + ", ".join(
             f"{x['margin']:g}: {x['pof_life_damaged']:.1e}" for x in r))
+        xm = s["margins"].get("extra_margin_for_damage")
+        if xm:
+            lines.append(f"extra margin for damage: {100 * xm['value']:.3f} % "
+                         f"[{100 * xm['ci_low']:.3f}, {100 * xm['ci_high']:.3f}] "
+                         f"(damage model {s['margins'].get('damage_model')})")
     lines.append(f"({s['elapsed_s']['total']:.0f} s; {res.out_dir / 'summary.json'})")
     return lines
 
