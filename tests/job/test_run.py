@@ -185,8 +185,10 @@ def test_life_damage_model_is_the_decks_damage_surrogate(fast_job) -> None:  # t
     h = de["hole_150mm"]
     assert h["zone"] == "fin_box_skins" and h["n_locations"] == 320
     assert h["worst_ratio"] <= h["mean_ratio"] and h["sd_ratio"] >= 0
-    # the table reproduces the surrogate to its measured interpolation error
-    assert de["interpolation_error"] < 1e-3
+    # the table's largest interpolation error (measured when it is built) stays below
+    # the surrogate's own held-out RMSE, so tabulating adds less than the surrogate
+    # already misses
+    assert de["interpolation_error"] < de["surrogate_metrics"]["rmse_pct"] / 100
     hl = fast_job.summary["life"]["heaviest_lives"]
     assert len(hl["lives"]) == 3
     for r in hl["lives"]:

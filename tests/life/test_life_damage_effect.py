@@ -52,9 +52,11 @@ def test_zone_bands_by_area() -> None:
 def test_table_reads_the_surrogate() -> None:
     cfg = LifeConfig()
     tab = damage_surrogate_table(_predict, _frames(), cfg, validation_points=400, rng=1)
-    # trilinear interpolation of a function linear in loss and span, and loss is
-    # piecewise linear in size (kink at q_FE = 1): error small against the effect
-    assert tab.interpolation_error < 2e-4
+    # the function is linear in loss, span and chord, so trilinear interpolation is exact
+    # except across the kink of loss at q_FE = 1 (zone b: q_life = 200 mm / W_life):
+    # there the error is at most (slope jump) h / 4, slope jump <= 0.04 * 450/200 per
+    # unit q_life and node spacing h = 2/16
+    assert tab.interpolation_error < 0.04 * 450 / 200 * (2 / 16) / 4
     # a 100 mm hole at x = 0.5 in zone b (y = 0.9): q_FE = 100/200, loss 0.5, so the
     # surrogate gives 1 - 0.04 * 0.5 * 0.75 + 0.001 c (c = (0.9 - 0.75)/0.25 = 0.6),
     # over its 1 + 0.001 c at the same place without damage

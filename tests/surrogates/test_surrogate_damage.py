@@ -51,7 +51,7 @@ def test_fit_recovers_a_known_effect(tmp_path) -> None:
 
 def test_bad_input() -> None:
     X, y = _data(20, 2)
-    with pytest.raises(InputError, match="zone index 4 outside 1..3"):
+    with pytest.raises(InputError, match=r"zone index 4 outside 1\.\.3"):
         DamageRatioGP(n_zones=3).fit(np.vstack([X, [4, 0, 0, 0, 0]]), np.append(y, 1.0))
     with pytest.raises(InputError, match="must be > 0"):
         DamageRatioGP(n_zones=3).fit(X, -y)

@@ -45,7 +45,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         new="--n-runs", help=argparse.SUPPRESS)
     parser.add_argument("--damage", default="none",
                         help="none | random | size=150mm[,type=hole|delamination]"
-                             "[,repair=FRACTION][,mass=KG] (default none)")
+                             "[,repair=FRACTION][,mass=KG] (one damage on the fin box "
+                             "skins) | zone=NAME[+NAME]|all,size=A-Bmm[,count=A-B]"
+                             "[,p_repair=P][,repair=A-B][,mass=A-B][,weights=area|equal] "
+                             "(1-5 damages over the side file's damage_zones; default "
+                             "none)")
     parser.add_argument("--out", type=Path, default=Path("runs.nc"),
                         help="NetCDF run store, created or resumed (default runs.nc)")
     par = parser.add_mutually_exclusive_group()

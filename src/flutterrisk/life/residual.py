@@ -712,8 +712,8 @@ def zone_of(y: ArrayLike, edges: NDArray[np.float64]
 def damage_surrogate_table(predict: Callable[[NDArray[np.float64]], ArrayLike],
                            frames: Sequence[Any], cfg: Any = None, *,
                            length_unit_m: float = 1.0, combine: str = "loss_sum",
-                           size_points: int = 41, max_size_ratio: float = 2.0,
-                           x_points: int = 17, chord_points: int = 5,
+                           size_points: int = 17, max_size_ratio: float = 2.0,
+                           x_points: int = 65, chord_points: int = 3,
                            validation_points: int = 512, rng: Any = 0) -> TabulatedResidual:
     """Tabulate a zoned damage surrogate (:mod:`flutterrisk.surrogates.damage`) for the life
     kernel.
@@ -803,14 +803,16 @@ def damage_surrogate_table(predict: Callable[[NDArray[np.float64]], ArrayLike],
         return np.column_stack([z + 1.0, x, c, loss, np.where(rep, mass, 0.0)])
 
     def ratios(F: NDArray[np.float64]) -> NDArray[np.float64]:
-        F0 = F.copy()
-        F0[:, 3:5] = 0.0
+        # over the surrogate at the same place without damage (loss 0, mass 0; one
+        # prediction per distinct place): no damage is ratio 1
+        places, inv = np.unique(F[:, :3], axis=0, return_inverse=True)
+        F0 = np.column_stack([places, np.zeros((places.shape[0], 2))])
         r = np.asarray(predict(np.vstack([F, F0])), dtype=float).ravel()
-        if r.shape != (2 * F.shape[0],) or not np.all(np.isfinite(r) & (r > 0)):
+        n = F.shape[0]
+        if r.shape != (n + places.shape[0],) or not np.all(np.isfinite(r) & (r > 0)):
             raise InputError("the damage surrogate returned non-positive or non-finite "
                              "ratios")
-        # over the surrogate at the same place without damage: no damage, ratio 1
-        return r[: F.shape[0]] / r[F.shape[0]:]
+        return r[:n] / r[n:][np.asarray(inv).ravel()]
 
     T, R, A, B, C = np.meshgrid(np.arange(len(types)), [0, 1], np.arange(nq), np.arange(nx),
                                 np.arange(y_nodes.size), indexing="ij")
