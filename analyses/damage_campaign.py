@@ -169,7 +169,12 @@ def main(argv: list[str] | None = None) -> dict:
         mr, mratio = paired_ratios(M, U)
         Ms = M.sel(run=mr)
         cnt = Ms["features"].sel(feature="damage.count").values.astype(int)
-        singles = [model.predict(slot_features(Ms, frames, s)) for s in range(1, 6)]
+        singles = []
+        for s in range(1, 6):
+            Fs = slot_features(Ms, frames, s)
+            empty = Fs[:, 0] == 0  # no damage in this slot: not combined, any zone will do
+            Fs[empty] = [1.0, 0.0, 0.0, 0.0, 0.0]
+            singles.append(model.predict(Fs))
         comb = {r: np.array([combine_ratios([singles[s][i] for s in range(cnt[i])], r)
                              for i in range(mr.size)]) for r in RULES}
         out["multi"] = {"n_pairs": int(mr.size), "damage": str(M.attrs["damage"]),
