@@ -219,9 +219,10 @@ def main(argv: list[str] | None = None) -> dict:
 
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
     ax = axs[0]
-    ax.hist(vu, bins=40, histtype="step",
+    edges = np.linspace(min(vu.min(), vdm.min()), max(vu.max(), vdm.max()), 41)
+    ax.hist(vu, bins=edges, histtype="step",
             label=f"undamaged, COV {out['cov']['undamaged_pct']:.2f} %")
-    ax.hist(vdm, bins=40, histtype="step",
+    ax.hist(vdm, bins=edges, histtype="step",
             label=f"one damage, COV {out['cov']['damaged_pct']:.2f} %")
     ax.set_xlabel("V_f / V_D")
     ax.legend(fontsize=8)
