@@ -63,8 +63,8 @@ def test_schema_text_is_the_defaults_as_toml(tmp_path: Path) -> None:
     # issue 21: accepted at load before, failing only under --regenerate (naming --damage)
     ({**DECK, "virtual_tests": {"damage": "bogus"}},
      "job config: virtual_tests.damage: expected none, random or key=value pairs "
-     "(size=150mm[,type=hole|delamination][,repair=F][,mass=KG][,zone=F]), got 'bogus' in "
-     "'bogus'"),
+     "(size=150mm[,type=hole|delamination][,repair=F][,mass=KG][,zone=F|NAME][,count=N]"
+     "[,p_repair=P]), got 'bogus' in 'bogus'"),
     ({**DECK, "virtual_tests": {"damage": "size=150mm,type=crack"}},
      "job config: virtual_tests.damage: type must be one of ['delamination', 'hole'], got "
      "'crack'"),
