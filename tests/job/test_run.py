@@ -333,18 +333,21 @@ def test_default_job_within_budget(tmp_path: Path) -> None:
     s = res.summary
     assert set(STAGES) <= set(s)
     assert s["fleet"]["bayes"]["diagnostics"]["passed"], s["fleet"]["bayes"]["diagnostics"]
-    # the life Monte Carlo resolves its POF where damage makes it non-negligible: the
-    # visual-only programme at the design margin (measured 1.7e-7, SE 8 %) and every
-    # point of the margins curve (SE 0.4 - 19 %); the design's 12000 FH programme
-    # (measured 7.9e-10 +- 4.9e-10 with 2e6 lives) is a rare-event estimate it does not
-    # resolve, and is only checked to lie below visual-only
+    # issue 23: with the damage effect of the virtual tests (surrogates/tail2_damage) the
+    # life POF at the design margin is a rare-event estimate for every programme
+    # (measured 1.4e-52 +- 1.3e-52 with 2e6 lives): checked to be positive and above the
+    # undamaged one only. The margins curve is resolved below 1.3 (SE 1.4 - 43 % of the
+    # POF measured, 2e6 lives) and more loosely above (SE 22 - 52 %)
     life = s["life"]
     vis = life["inspection"][0]
-    assert vis["instrumental_interval_fh"] is None and vis["pof_se"] < 0.5 * vis["pof"]
-    assert 0 < life["damaged"]["pof"] < vis["pof"]
-    assert life["undamaged"]["pof"] < life["damaged"]["pof"]
+    assert vis["instrumental_interval_fh"] is None and vis["pof"] > 0
+    assert 0 < life["undamaged"]["pof"] < life["damaged"]["pof"]
     for r in s["margins"]["rows"]:
-        assert r["pof_life_damaged_se"] < 0.5 * r["pof_life_damaged"], r["margin"]
+        lim = 0.6 if r["margin"] < 1.3 else 0.8
+        assert r["pof_life_damaged_se"] < lim * r["pof_life_damaged"], r["margin"]
+    assert life["damage_effect"]["source"] == "surrogate:tail2_damage"
+    xm = s["margins"]["extra_margin_for_damage"]
+    assert xm["ci_low"] <= xm["value"] <= xm["ci_high"]
     # the shipped surrogate on the demo store: every run held out (not trained on it)
     assert s["surrogate"]["trained_on_this_store"] is False
     assert s["surrogate"]["store_metrics"]["n"] == s["virtual_tests"]["n_runs"]
