@@ -934,7 +934,9 @@ def _damage_effect_fig(info: dict[str, Any], out: Path, figs: list[Figure]) -> N
                        "paired damage campaign (same structural variant solved with and "
                        "without one unrepaired damage), by damage zone and size: mean and "
                        "range of the direct chain, and the surrogate's mean on the same "
-                       "damages (the life stages' residual model).", "life"))
+                       "damages (the life stages' residual model; in-sample: it was fitted "
+                       "on 500 of these pairs, its held-out Q^2 and worst-drop figures are "
+                       "on its card and in docs/results/damage_campaign).", "life"))
 
 
 def _stage_life(cfg: JobConfig, model: dict[str, Any], ds: Any, out: Path,
