@@ -1,0 +1,70 @@
+"""Which residual model the life stages use (issue 23): the deck's damage surrogate by
+default, the rule of mixtures only when named (labelled an assumption)."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from flutterrisk.errors import InputError
+from flutterrisk.job import run as jr
+from flutterrisk.job.config import validate_config
+from flutterrisk.life.model import RuleOfMixturesModel
+from flutterrisk.life.residual import TabulatedResidual
+from flutterrisk.life.simulate import LifeConfig
+from flutterrisk.virtual_tests.tail import file_sha256
+
+TINY = Path(__file__).with_name("tiny_job.toml")
+
+
+def _cfg(**life):  # type: ignore[no-untyped-def]
+    raw = tomllib.loads(TINY.read_text())
+    raw["life"].update(life)
+    return validate_config(raw, base=TINY.parent, source=TINY)
+
+
+def _model(cfg):  # type: ignore[no-untyped-def]
+    return {"deck_sha256": file_sha256(cfg.path("model", "deck"))}
+
+
+def test_default_is_the_decks_damage_surrogate() -> None:
+    cfg = _cfg()
+    folder = jr._damage_surrogate_folder(cfg, _model(cfg))
+    assert folder is not None and folder.name == "tail2_damage"
+
+
+def test_rule_of_mixtures_only_when_named_and_labelled() -> None:
+    cfg = _cfg(damage_model="rule_of_mixtures")
+    res, base, info = jr._life_damage_model(cfg, _model(cfg), LifeConfig(),
+                                            jr._Progress(False))
+    assert isinstance(res, RuleOfMixturesModel) and info["source"] == "rule_of_mixtures"
+    assert info["assumption"].startswith("ASSUMPTION")
+    assert "no damage surrogate" not in info["assumption"]
+    # its 150 mm hole: sqrt(1 - 0.2 q w(x)) averaged over the span, a ~4 % drop
+    assert 0.94 < info["hole_150mm"]["mean_ratio"] < 0.98
+
+
+def test_no_surrogate_for_another_deck_falls_back_labelled() -> None:
+    cfg = _cfg()
+    res, _, info = jr._life_damage_model(cfg, {"deck_sha256": "0" * 64}, LifeConfig(),
+                                         jr._Progress(False))
+    assert isinstance(res, RuleOfMixturesModel)
+    assert "no damage surrogate of this deck" in info["assumption"]
+
+
+def test_surrogate_path_of_another_kind_is_refused() -> None:
+    cfg = _cfg(damage_model="../../surrogates/tail2")
+    with pytest.raises(InputError, match="is not a damage surrogate"):
+        jr._damage_surrogate_folder(cfg, _model(cfg))
+
+
+def test_named_surrogate_is_tabulated_for_the_life_config() -> None:
+    cfg = _cfg(damage_model="../../surrogates/tail2_damage")
+    res, base, info = jr._life_damage_model(cfg, _model(cfg), LifeConfig(),
+                                            jr._Progress(False))
+    assert isinstance(res, TabulatedResidual)
+    res.check_config(base)
+    # rates per area: the life model's skin is the zones' total area (m^2)
+    assert base.skin_area == pytest.approx(info["skin_area_m2"]) and 24 < base.skin_area < 26
