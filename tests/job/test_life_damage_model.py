@@ -37,8 +37,8 @@ def test_default_is_the_decks_damage_surrogate() -> None:
 
 def test_rule_of_mixtures_only_when_named_and_labelled() -> None:
     cfg = _cfg(damage_model="rule_of_mixtures")
-    res, base, info = jr._life_damage_model(cfg, _model(cfg), LifeConfig(),
-                                            jr._Progress(False))
+    res, _, info = jr._life_damage_model(cfg, _model(cfg), LifeConfig(),
+                                         jr._Progress(False))
     assert isinstance(res, RuleOfMixturesModel) and info["source"] == "rule_of_mixtures"
     assert info["assumption"].startswith("ASSUMPTION")
     assert "no damage surrogate" not in info["assumption"]
