@@ -216,6 +216,27 @@ def test_life_and_margin_stages(fast_job) -> None:  # type: ignore[no-untyped-de
     assert fast_job.summary["margins"]["x_population"] == "surrogate"
 
 
+def test_life_damage_model_is_the_decks_damage_surrogate(fast_job) -> None:  # type: ignore[no-untyped-def]
+    # issue 23: tail-gen 2 has a shipped damage surrogate (surrogates/tail2_damage),
+    # so the life stages use it, not the assumed rule of mixtures
+    de = fast_job.summary["life"]["damage_effect"]
+    assert de["source"] == "surrogate:tail2_damage" and de["assumption"] is None
+    h = de["hole_150mm"]
+    assert h["zone"] == "fin_box_skins" and h["n_locations"] == 320
+    assert h["worst_ratio"] <= h["mean_ratio"] and h["sd_ratio"] >= 0
+    # the table's largest interpolation error (measured when it is built) stays below
+    # the surrogate's own held-out RMSE, so tabulating adds less than the surrogate
+    # already misses
+    assert de["interpolation_error"] < de["surrogate_metrics"]["rmse_pct"] / 100
+    hl = fast_job.summary["life"]["heaviest_lives"]
+    assert len(hl["lives"]) == 3
+    for r in hl["lives"]:
+        assert np.isfinite(r["ratio_direct"]) and r["ratio_surrogate"] > 0
+    xm = fast_job.summary["margins"]["extra_margin_for_damage"]
+    assert xm["ci_low"] <= xm["value"] <= xm["ci_high"]
+    assert fast_job.summary["margins"]["damage_model"] == de["source"]
+
+
 def test_outputs_written(fast_job) -> None:  # type: ignore[no-untyped-def]
     out = fast_job.out_dir
     doc = json.loads((out / "summary.json").read_text())
@@ -373,18 +394,21 @@ def test_default_job_within_budget(tmp_path: Path) -> None:
     s = res.summary
     assert set(STAGES) <= set(s)
     assert s["fleet"]["bayes"]["diagnostics"]["passed"], s["fleet"]["bayes"]["diagnostics"]
-    # the life Monte Carlo (X = Y U over the tested fleet's posterior of Y) resolves its
-    # POF where damage makes it non-negligible: the visual-only programme (measured
-    # 1.66e-6, SE 7.9 %) and every point of the margins curve (prior of Y, SE 0.2 - 0.3 %);
-    # the design's 12000 FH programme (measured 1.9e-8 +- 41 % with 2e6 lives) is a
-    # rare-event estimate it does not resolve, and is only checked to lie below visual-only
+    # issue 23: with the damage effect of the virtual tests (surrogates/tail2_damage) the
+    # life POF at the design margin is a rare-event estimate for every programme
+    # (measured 1.4e-52 +- 1.3e-52 with 2e6 lives): checked to be positive and above the
+    # undamaged one only. The margins curve is resolved below 1.3 (SE 1.4 - 43 % of the
+    # POF measured, 2e6 lives) and more loosely above (SE 22 - 52 %)
     life = s["life"]
     vis = life["inspection"][0]
-    assert vis["instrumental_interval_fh"] is None and vis["pof_se"] < 0.5 * vis["pof"]
-    assert 0 < life["damaged"]["pof"] < vis["pof"]
-    assert life["undamaged"]["pof"] < life["damaged"]["pof"]
+    assert vis["instrumental_interval_fh"] is None and vis["pof"] > 0
+    assert 0 < life["undamaged"]["pof"] < life["damaged"]["pof"]
     for r in s["margins"]["rows"]:
-        assert r["pof_life_damaged_se"] < 0.5 * r["pof_life_damaged"], r["margin"]
+        lim = 0.6 if r["margin"] < 1.3 else 0.8
+        assert r["pof_life_damaged_se"] < lim * r["pof_life_damaged"], r["margin"]
+    assert life["damage_effect"]["source"] == "surrogate:tail2_damage"
+    xm = s["margins"]["extra_margin_for_damage"]
+    assert xm["ci_low"] <= xm["value"] <= xm["ci_high"]
     # the shipped surrogate on the demo store: every run held out (not trained on it)
     assert s["surrogate"]["trained_on_this_store"] is False
     assert s["surrogate"]["store_metrics"]["n"] == s["virtual_tests"]["n_runs"]

@@ -733,11 +733,13 @@ def _stage_tested_aircraft(cfg: JobConfig, model: dict[str, Any], vt: dict[str, 
     return doc
 
 
-def _life(cfg_life: Any, law: Any, n: int, seed: int, imp: Any) -> dict[str, float]:
-    """One life run with ``X`` of ``law`` (drawn from its low-speed proposal)."""
+def _life(cfg_life: Any, law: Any, n: int, seed: int, imp: Any, res_model: Any = None
+          ) -> dict[str, float]:
+    """One life run with ``X`` of ``law`` (drawn from its low-speed proposal) and the
+    residual model ``res_model`` (None: the rule of mixtures)."""
     from flutterrisk.life.systemic import simulate_folded
 
-    p, se, ds = simulate_folded(cfg_life, law, n, seed, imp)
+    p, se, ds = simulate_folded(cfg_life, law, n, seed, imp, residual=res_model)
     return {"pof": p, "pof_se": se, "damages_per_life": float(ds.damages.sum()),
             "repairs_per_life": float(ds.repairs.sum()),
             "time_below_margin": float(ds.time_below), "p_below_margin": float(ds.p_below)}
@@ -747,6 +749,189 @@ def _no_damage() -> tuple[Any, ...]:
     from flutterrisk.life.model import DamageType
 
     return (DamageType("none", 0.0, 1.0, 1.0),)
+
+
+# ----------------------------------------------------------------- damage model (issue 23)
+def _damage_surrogate_folder(cfg: JobConfig, model: dict[str, Any]) -> Path | None:
+    """``life.damage_model``: the damage surrogate folder to use (None: rule of mixtures).
+
+    ``"auto"``: a folder with a damage surrogate card (``kind = "damage_ratio"``) of the
+    job's deck (``deck_sha256``) next to ``surrogate.artifact`` or in the repository's
+    ``surrogates/``; ``"rule_of_mixtures"``: None; else the named folder (relative to
+    the config file), which must be a damage surrogate of this deck.
+    """
+    from flutterrisk.life.damage_effect import DAMAGE_SURROGATE_KIND
+    from flutterrisk.surrogates.artifact import read_card
+
+    v = str(cfg["life"]["damage_model"])
+    if v == "rule_of_mixtures":
+        return None
+    if v != "auto":
+        p = Path(v)
+        if not p.is_absolute():
+            p = (cfg.source.parent if cfg.source else Path.cwd()) / p
+        card = read_card(p)
+        if card.get("kind") != DAMAGE_SURROGATE_KIND:
+            raise InputError(f"life.damage_model {v!r} is not a damage surrogate (card kind "
+                             f"{card.get('kind')!r})")
+        if card.get("deck_sha256") != model["deck_sha256"]:
+            raise InputError(f"life.damage_model {v!r} was trained on another deck")
+        return p
+    roots = [cfg.path("surrogate", "artifact").parent,
+             Path(__file__).resolve().parents[3] / "surrogates"]
+    for root in roots:
+        if not root.is_dir():
+            continue
+        for cf in sorted(root.glob("*/card.json")):
+            try:
+                card = json.loads(cf.read_text(encoding="utf-8"))
+            except (OSError, ValueError):
+                continue
+            if (card.get("kind") == DAMAGE_SURROGATE_KIND
+                    and card.get("deck_sha256") == model["deck_sha256"]):
+                return cf.parent
+    return None
+
+
+def _life_damage_model(cfg: JobConfig, model: dict[str, Any], base: Any,
+                       prog: _Progress) -> tuple[Any, Any, dict[str, Any]]:
+    """The life stages' residual flutter-speed model, its life config and the
+    ``life.damage_effect`` summary.
+
+    Default: the deck's damage surrogate (:func:`_damage_surrogate_folder`) tabulated
+    for the life configuration, the damage zones side by side by area and the skin
+    area their total; otherwise the rule-of-mixtures model, labelled an assumption.
+    ``hole_150mm``: one 150 mm hole placed as ``flutterrisk sample --damage size=150mm``
+    places it (uniformly over the fin box skins' elements; the rule-of-mixtures model:
+    uniformly over its span), as that model predicts it.
+    """
+    from flutterrisk.life.damage_effect import (
+        damage_residual_model,
+        damage_skin_area,
+        life_coordinates,
+        load_damage_surrogate,
+        placed_damage_effect,
+    )
+    from flutterrisk.life.model import RuleOfMixturesModel
+
+    rom = RuleOfMixturesModel()
+    folder = _damage_surrogate_folder(cfg, model)
+    if folder is None:
+        x = (np.arange(320) + 0.5) / 320
+        info = {"source": "rule_of_mixtures",
+                "assumption": "ASSUMPTION: the rule-of-mixtures residual model "
+                              f"(sensitivity {rom.sensitivity}), not the virtual tests"
+                              + ("" if cfg["life"]["damage_model"] == "rule_of_mixtures"
+                                 else " (no damage surrogate of this deck)"),
+                "hole_150mm": placed_damage_effect(rom, base, x, np.full(x.size, 0.5)),
+                "skin_area_m2": base.skin_area}
+        return rom, base, info
+    from flutterrisk.io.nastran import read_deck
+    from flutterrisk.uncertainty.damage import LEGACY_ZONE, read_damage_zones
+
+    art, frames = load_damage_surrogate(folder)
+    unit = float(art.card.get("length_unit_m", 1.0))
+    base = replace(base, skin_area=damage_skin_area(frames, unit))
+    tab = damage_residual_model(art, frames, base, combine=cfg["life"]["combine"],
+                                damping_growth=rom.damping_growth,
+                                damping_sensitivity=rom.damping_sensitivity)
+    side = json.loads(_side_file(cfg).read_text(encoding="utf-8"))
+    zones = read_damage_zones(side, read_deck(cfg.path("model", "deck")))
+    zone = LEGACY_ZONE if LEGACY_ZONE in zones else next(iter(zones))
+    x, y = life_coordinates(frames, zone, np.asarray(zones[zone].centroids))
+    prog.say(f"  damage model: surrogate {folder.name} (table interpolation error "
+             f"{tab.interpolation_error:.1e})")
+    info = {"source": f"surrogate:{folder.name}", "assumption": None,
+            "hole_150mm": {**placed_damage_effect(tab, base, x, y), "zone": zone},
+            "skin_area_m2": base.skin_area, "combine": tab.combine,
+            "zones": [f.name for f in frames],
+            "interpolation_error": tab.interpolation_error,
+            "surrogate_metrics": {k: art.card["metrics"].get(k)
+                                  for k in ("q2", "rmse_pct", "noise_sd_pct")},
+            "damping": {"growth": rom.damping_growth,
+                        "sensitivity": rom.damping_sensitivity,
+                        "note": "ASSUMPTION: the rule-of-mixtures model's damping growth, "
+                                "as in the undamaged lives"},
+            "_artifact": art, "_frames": frames, "_zones": zones}
+    return tab, base, info
+
+
+def _public(info: dict[str, Any]) -> dict[str, Any]:
+    """The summary part of a damage-model info (no objects)."""
+    return {k: v for k, v in info.items() if not k.startswith("_")}
+
+
+def _extra_margin(cfg: JobConfig, base: Any, res_model: Any, imp: Any, seed: int
+                  ) -> dict[str, Any] | None:
+    """``margins.extra_margin_for_damage`` by bisection (None when switched off)."""
+    from flutterrisk.life.damage_effect import extra_margin_for_damage
+
+    mg = cfg["margins"]
+    if not mg["extra_margin"]:
+        return None
+    return extra_margin_for_damage(base, res_model, mg["lives"], seed, imp,
+                                   certification_margin=mg["certification_margin"])
+
+
+def _resolve_heaviest(cfg: JobConfig, base: Any, res_model: Any, info: dict[str, Any],
+                      imp: Any, seed: int, prog: _Progress) -> dict[str, Any] | None:
+    """The top ``life.resolve_top`` lives of the damaged life POF re-solved directly.
+
+    Each life's damages, all present and unrepaired, on the nominal structure, against
+    the surrogate table's ratio for the same damages; "within error" when the
+    difference is within 2 sqrt(n) times the surrogate's held-out RMSE per damage plus
+    its white-noise SD (the structural scatter it does not model).
+    """
+    from flutterrisk.life.damage_effect import (
+        all_damages_ratio,
+        heaviest_lives,
+        resolve_on_chain,
+    )
+    from flutterrisk.virtual_tests.tail import TailEvaluator
+
+    top = int(cfg["life"]["resolve_top"])
+    if top == 0 or "_artifact" not in info:
+        return None
+    art, frames, zones = info["_artifact"], info["_frames"], info["_zones"]
+    h = heaviest_lives(base, res_model, cfg["life"]["lives"], seed, imp, top=top)
+    prog.say(f"  re-solving the {len(h['lives'])} heaviest lives on the direct chain")
+    ev = TailEvaluator(cfg.path("model", "deck"), damage="none", side_file=_side_file(cfg))
+    direct = resolve_on_chain(h["lives"], ev, frames, zones,
+                              float(art.card.get("length_unit_m", 1.0)))
+    rm = float(art.card["metrics"].get("rmse_pct", 0.0)) / 100.0
+    ns = float(art.card.get("noise_sd", 0.0))
+    rows = []
+    for life, d in zip(h["lives"], direct, strict=True):
+        r_s = all_damages_ratio(res_model, base, life["damages"])
+        tol = 2.0 * math.sqrt(max(len(life["damages"]), 1)) * (rm + ns)
+        rows.append({"index": life["index"], "share_of_pof": life["share"],
+                     "n_damages": len(life["damages"]), "v0": life["v0"],
+                     "ratio_surrogate": r_s, "ratio_direct": d["ratio_direct"],
+                     "difference": d["ratio_direct"] - r_s, "tolerance": tol,
+                     "within_error": bool(abs(d["ratio_direct"] - r_s) <= tol),
+                     "status": d["status"]})
+    return {"pof": h["pof"], "lives": rows,
+            "n_within_error": int(sum(r["within_error"] for r in rows)),
+            "share_of_pof": float(sum(r["share_of_pof"] for r in rows))}
+
+
+def _damage_effect_fig(info: dict[str, Any], out: Path, figs: list[Figure]) -> None:
+    """The report's damage-effect figure (direct paired runs against the surrogate)."""
+    from flutterrisk.life.figures import damage_effect_figure
+
+    art = info.get("_artifact")
+    if art is None or not art.card.get("binned"):
+        return
+    fig = damage_effect_figure(art.card["binned"], title=f"{info['source']}: paired runs "
+                               "of the damage campaign against the surrogate")
+    figs.append(Figure(_save(fig, out, "damage_effect.png"), "Damage effect: virtual tests "
+                       "against the damage surrogate", "V_damaged / V_undamaged of the "
+                       "paired damage campaign (same structural variant solved with and "
+                       "without one unrepaired damage), by damage zone and size: mean and "
+                       "range of the direct chain, and the surrogate's mean on the same "
+                       "damages (the life stages' residual model; in-sample: it was fitted "
+                       "on 500 of these pairs, its held-out Q^2 and worst-drop figures are "
+                       "on its card and in docs/results/damage_campaign).", "life"))
 
 
 def _damage_types(model: dict[str, Any]) -> tuple[Any, ...] | None:
@@ -785,8 +970,11 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], popd:
     insp = (visual,) if iv == 0 else (visual, Inspection("instrumental", INSTRUMENTAL_POD,
                                                          interval=iv))
     base = _life_base(cfg, model, m_c, insp)
+    res, info = None, None
     if _damage_types(model) is not None:
         prog.say("  no damage zone in the side file: lives without damage")
+    else:
+        res, base, info = _life_damage_model(cfg, model, base, prog)
     undamaged_cfg = replace(base, damage_types=_no_damage())
     imp = ImportanceSampling(lc["rate_factor"], lc["size_factor"])
     n = lc["lives"]
@@ -799,18 +987,19 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], popd:
         prog.say(f"  life over the {which} of Y")
         nd = life_pof_over_y(undamaged_cfg, yl, u, n, ss[2 * k + 1], None, undamaged=True)
         # no damage zone: the lives "with damage" are these
-        d = (life_pof_over_y(base, yl, u, n, ss[2 * k], imp, n_quantile=max(n // 4, 100))
+        d = (life_pof_over_y(base, yl, u, n, ss[2 * k], imp, n_quantile=max(n // 4, 100),
+                             residual=res)
              if _damage_types(model) is None else nd)
         head["with_damage"][which] = d.to_dict()
         head["without_damage"][which] = nd.to_dict()
     post_law = product_law(laws["posterior"], u)
     rows = [{"programme": "visual only", "instrumental_interval_fh": None,
-             **_life(replace(base, inspections=(visual,)), post_law, n, seed + 1, imp)}]
+             **_life(replace(base, inspections=(visual,)), post_law, n, seed + 1, imp, res)}]
     for k, t in enumerate(prog.bar(lc["inspection_intervals"], "life: inspection intervals")):
         c = replace(base, inspections=(visual, Inspection("instrumental", INSTRUMENTAL_POD,
                                                           interval=t)))
         rows.append({"programme": "visual + instrumental", "instrumental_interval_fh": t,
-                     **_life(c, post_law, n, seed + 2 + k, imp)})
+                     **_life(c, post_law, n, seed + 2 + k, imp, res)})
     dpost, upost = head["with_damage"]["posterior"], head["without_damage"]["posterior"]
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4.3))
@@ -829,6 +1018,8 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], popd:
     ax.set_title("Life POF vs inspection interval, tested fleet (posterior of Y)", fontsize=10)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
+    if info is not None:
+        _damage_effect_fig(info, out, figs)
     figs.append(Figure(_save(fig, out, "life_inspection.png"), "Life POF versus inspection "
                        "interval", "Formulation 2 (METHOD.md sec. 8): random lives with "
                        "holes and delaminations, pre-flight visual inspections and an "
@@ -849,8 +1040,8 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], popd:
                                             "towards failing speeds (life/systemic.py)"},
             "x_distribution": f"X = Y U: U the {popd['name']} population, Y its prior "
                               "or the tested fleet's grid posterior (V0 = m Y U)",
-            "damage": ("METHOD.md sec. 7 damage types" if _damage_types(model) is None
-                       else "none: the side file has no damage zone"),
+            "damage": ("none: the side file has no damage zone" if info is None else
+                       f"METHOD.md sec. 7 damage types, residual model {info['source']}"),
             "headline": {"with_damage": {"prior": pick(head["with_damage"]["prior"]),
                                          "posterior": pick(dpost)},
                          "without_damage": {"prior": pick(head["without_damage"]["prior"]),
@@ -860,7 +1051,12 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], popd:
             "damaged": {"pof": dpost["mean"], "pof_se": dpost["mcse"], **(dpost["stats"] or {})},
             "undamaged": {"pof": upost["mean"], "pof_se": upost["mcse"],
                           **(upost["stats"] or {})},
-            "inspection": rows}
+            "inspection": rows,
+            "damage_effect": None if info is None else _public(info),
+            # the heaviest lives of the tested fleet's damaged life POF (X = Y U, Y its
+            # posterior), re-solved on the direct chain
+            "heaviest_lives": (None if info is None else _resolve_heaviest(
+                cfg, replace(base, flutter_speed=post_law), res, info, imp, seed, prog))}
 
 
 def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
@@ -875,11 +1071,15 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
     u, xpop = popd["law"], popd["xpop"]
     imp = ImportanceSampling(lc["rate_factor"], lc["size_factor"])
     rows = []
+    base0 = _life_base(cfg, model, 1.0)
+    res, info = None, None
+    if _damage_types(model) is None:
+        res, base0, info = _life_damage_model(cfg, model, base0, prog)
     for k, m in enumerate(prog.bar(mg["values"], "margins")):
         case = _fleet_case(cfg, model, vt, m)
         law = product_law(YLaw.normal(case.y_mean, case.y_std), u)
-        base = _life_base(cfg, model, case.margin)
-        d = _life(base, law, mg["lives"], seed + k, imp)
+        base = replace(base0, margin=case.margin)
+        d = _life(base, law, mg["lives"], seed + k, imp, res)
         # single N x M populations scatter by orders of magnitude: the replicate band
         b = _mc_band(case, cfg, seed + 1000 + k)
         ba, bf = b["analysis_only"]["pof_flaps_retracted"], b["flight_tested"][
@@ -940,7 +1140,12 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
     return {"lives": mg["lives"], "seed": seed, "replicates": f["replicates"],
             "y": "prior of Y scaled to each margin (fleet.y_scaling); the tested fleet's "
                  "posterior is that of the design margin only",
-            "x_population": popd["name"], "rows": rows}
+            "x_population": popd["name"], "rows": rows,
+            "damage_model": None if info is None else info["source"],
+            # at Y = 1 over the U population: the structure's own scatter (Y scales the
+            # damaged and the undamaged lives alike)
+            "extra_margin_for_damage": (None if info is None else _extra_margin(
+                cfg, replace(base0, flutter_speed=u), res, imp, seed + 500))}
 
 
 # ----------------------------------------------------------------------------- the job
@@ -1182,10 +1387,22 @@ def headline(res: JobResult) -> list[str]:
                              f"fleet {lp(h['posterior'])}")
             if not li.get("damage", "METHOD").startswith("METHOD"):
                 lines.append(f"  (damage {li['damage']})")
+        de = li.get("damage_effect")
+        if de:
+            h = de["hole_150mm"]
+            lines.append(f"damage model: {de['source']}"
+                         + (f" [{de['assumption']}]" if de.get("assumption") else "")
+                         + f"; 150 mm hole: V ratio mean {h['mean_ratio']:.5f}, worst "
+                         f"{h['worst_ratio']:.5f}")
     if "margins" in s:
         r = s["margins"]["rows"]
         lines.append("POF vs margin (life with damage, prior of Y): " + ", ".join(
             f"{x['margin']:g}: {x['pof_life_damaged']:.1e}" for x in r))
+        xm = s["margins"].get("extra_margin_for_damage")
+        if xm:
+            lines.append(f"extra margin for damage: {100 * xm['value']:.3f} % "
+                         f"[{100 * xm['ci_low']:.3f}, {100 * xm['ci_high']:.3f}] "
+                         f"(damage model {s['margins'].get('damage_model')})")
     lines.append(f"({s['elapsed_s']['total']:.0f} s; {res.out_dir / 'summary.json'})")
     return lines
 

@@ -230,24 +230,25 @@ class LifePof:
 
 
 def simulate_folded(cfg: LifeConfig, law: GridLaw, n: int, seed: Any,
-                    importance: ImportanceSampling | None = None, keep: bool = False
-                    ) -> tuple[float, float, Any]:
+                    importance: ImportanceSampling | None = None, keep: bool = False,
+                    residual: Any = None) -> tuple[float, float, Any]:
     """Lives whose flutter speed ``X`` has ``law``, drawn from :func:`proposal` of it.
 
     Returns ``(pof, pof_se, dataset)`` of :func:`~flutterrisk.life.simulate.simulate_lives`
-    (conditional estimator; ``importance``'s damage factors kept).
+    (conditional estimator; ``importance``'s damage factors kept; ``residual`` its
+    residual-flutter model, default the rule of mixtures).
     """
     imp = replace(importance or ImportanceSampling(), flutter_speed=proposal(
         law, cfg.margin, cfg.airspeed))
     ds = simulate_lives(replace(cfg, flutter_speed=law), n, rng=seed, estimator="conditional",
-                        importance=imp, keep_lives=keep)
+                        importance=imp, keep_lives=keep, model=residual)
     return float(ds.pof[0]), float(ds.pof_se[0]), ds
 
 
 def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng: Any,
                     importance: ImportanceSampling | None = None, ci: float = 0.90,
                     quantiles: bool = True, undamaged: bool = False,
-                    n_quantile: int | None = None) -> LifePof:
+                    n_quantile: int | None = None, residual: Any = None) -> LifePof:
     """The life POF of a fleet whose ``Y`` has law ``y_law`` (module docstring).
 
     Parameters
@@ -274,6 +275,8 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
         (and the median and interval in closed form).
     n_quantile : int, optional
         Lives of each quantile run (default ``n_lives``).
+    residual : ResidualFlutterModel, optional
+        The lives' residual-flutter (damage) model (default the rule of mixtures).
     """
     from flutterrisk.reliability.tails import REL_MCSE_MAX, mean_resolution
 
@@ -282,7 +285,7 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
     ss = rng if isinstance(rng, np.random.SeedSequence) else np.random.SeedSequence(rng)
     s_mean, *s_q = ss.spawn(4)
     law = product_law(y_law, u)
-    mean, se, ds = simulate_folded(cfg, law, n_lives, s_mean, importance, True)
+    mean, se, ds = simulate_folded(cfg, law, n_lives, s_mean, importance, True, residual)
     with np.errstate(divide="ignore"):
         lv = np.log(np.asarray(ds["weight"].values) * np.asarray(ds["conditional_pof"].values))
     res = mean_resolution(lv, mcse=se)
@@ -307,7 +310,7 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
         vals = []
         for y, s in zip(yq, s_q, strict=True):
             p, e, _ = simulate_folded(cfg, scaled_law(u, y), n_quantile or n_lives, s,
-                                      importance, False)
+                                      importance, False, residual)
             vals.append(p)
             q_se.append(e)
         hi, med, lo = vals  # P_life decreases with Y
