@@ -394,18 +394,18 @@ def test_default_job_within_budget(tmp_path: Path) -> None:
     s = res.summary
     assert set(STAGES) <= set(s)
     assert s["fleet"]["bayes"]["diagnostics"]["passed"], s["fleet"]["bayes"]["diagnostics"]
-    # issue 23: with the damage effect of the virtual tests (surrogates/tail2_damage) the
-    # life POF at the design margin is a rare-event estimate for every programme
-    # (measured 1.4e-52 +- 1.3e-52 with 2e6 lives): checked to be positive and above the
-    # undamaged one only. The margins curve is resolved below 1.3 (SE 1.4 - 43 % of the
-    # POF measured, 2e6 lives) and more loosely above (SE 22 - 52 %)
+    # the life POF of the tested fleet (X = Y U over its grid posterior of Y) with the damage
+    # effect of the virtual tests (surrogates/tail2_damage) is a rare-event estimate for
+    # every inspection programme (measured 7.7e-17 +- 33 %, the programmes' SE 6 - 75 %,
+    # 5e5 lives): checked to be positive and above the undamaged one only. The margins
+    # curve (prior of Y) is resolved at every margin: SE 1.3 - 1.9 % of the POF measured
+    # with 2e5 lives (2026-12-24)
     life = s["life"]
     vis = life["inspection"][0]
     assert vis["instrumental_interval_fh"] is None and vis["pof"] > 0
     assert 0 < life["undamaged"]["pof"] < life["damaged"]["pof"]
     for r in s["margins"]["rows"]:
-        lim = 0.6 if r["margin"] < 1.3 else 0.8
-        assert r["pof_life_damaged_se"] < lim * r["pof_life_damaged"], r["margin"]
+        assert r["pof_life_damaged_se"] < 0.1 * r["pof_life_damaged"], r["margin"]
     assert life["damage_effect"]["source"] == "surrogate:tail2_damage"
     xm = s["margins"]["extra_margin_for_damage"]
     assert xm["ci_low"] <= xm["value"] <= xm["ci_high"]

@@ -1365,9 +1365,10 @@ def headline(res: JobResult) -> list[str]:
         worst = max(f["diagnostics"]["max_rhat"] for f in fits)
         ess = min(f["diagnostics"]["min_ess_bulk"] for f in fits)
         div = sum(f["diagnostics"]["divergences"] for f in fits)
+        ok = all(f["diagnostics"].get("passed", True) for f in fits)
         lines.append(f"  surrogate fleet model: r_hat {worst:.4f}, ESS bulk {ess:.0f}, "
-                     f"divergences {div}; GVT narrows the interval to "
-                     f"{_f(ta.get('narrowing'))} of its width")
+                     f"divergences {div}{'' if ok else ' NOT CONVERGED'}; GVT narrows the "
+                     f"interval to {_f(ta.get('narrowing'))} of its width")
     if "life" in s:
         li = s["life"]
         lh = li.get("headline")
