@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import optimize
+from scipy import optimize, special
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel
@@ -79,9 +79,31 @@ class ActiveLearningResult:
     n_candidates : int
         Size of the final candidate population.
     design_point : ndarray or None
-        Centre of the importance density (``"ak-is"``).
+        Centre of the importance density (``"ak-is"``): the found design point of
+        smallest norm.
     history : list of dict
         ``n_calls``, ``pof``, ``min_u`` after each refit.
+    design_points : ndarray (K, n_dim) or None
+        Every found failure region's design point (``"ak-is"``): the centres of the
+        mixture importance density, smallest norm first.
+    region_share : list of float
+        Share of the estimate carried by each region (failing candidates assigned to
+        the nearest design point, their importance weights summed), same order.
+    restarts_new_regions : list of int
+        For each independent region-search restart after the first search, how many
+        new regions it found (a restart runs after each convergence; the last entry
+        should be 0 for a trusted result).
+    pareto_k : float or None
+        Pareto k-hat (ArviZ, :func:`flutterrisk.reliability.tails.pareto_khat`) of the
+        contributions ``w_i 1[mu_i <= 0]`` to the importance-sampling estimate; None
+        for AK-MCS or when it cannot be fitted.
+    k_threshold : float or None
+        The sample-size dependent k-hat threshold ``min(1 - 1/log10(N), 0.7)``.
+    trusted : bool
+        False when a diagnostic says the estimate may miss a failure region or its
+        c.o.v. cannot be believed (see ``flags``); the c.o.v. is then not an error bar.
+    flags : list of str
+        Why ``trusted`` is False (empty otherwise).
     """
 
     pof: float
@@ -94,6 +116,29 @@ class ActiveLearningResult:
     n_candidates: int
     design_point: NDArray[np.float64] | None = None
     history: list[dict[str, float]] = field(default_factory=list)
+    design_points: NDArray[np.float64] | None = None
+    region_share: list[float] = field(default_factory=list)
+    restarts_new_regions: list[int] = field(default_factory=list)
+    pareto_k: float | None = None
+    k_threshold: float | None = None
+    trusted: bool = True
+    flags: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (the DOE and the history are left out: see the attributes)."""
+        return {
+            "pof": self.pof, "cov": self.cov, "beta": self.beta, "n_calls": self.n_calls,
+            "method": self.method, "converged": self.converged,
+            "n_candidates": self.n_candidates,
+            "design_point": None if self.design_point is None else
+            [float(x) for x in self.design_point],
+            "design_points": None if self.design_points is None else
+            [[float(x) for x in c] for c in self.design_points],
+            "region_share": [float(x) for x in self.region_share],
+            "restarts_new_regions": [int(x) for x in self.restarts_new_regions],
+            "pareto_k": self.pareto_k, "k_threshold": self.k_threshold,
+            "trusted": self.trusted, "flags": list(self.flags),
+        }
 
     @property
     def beta(self) -> float:
@@ -233,6 +278,7 @@ def estimate_pof(
     n_verify: int | None = None,
     subspace: Any = None,
     candidates: Any = None,
+    max_restarts: int = 4,
 ) -> ActiveLearningResult:
     """Probability of failure ``P[limit_state(U) <= 0]``, ``U ~ N(0, I_n_dim)``, by AK-MCS/AK-IS.
 
@@ -273,6 +319,10 @@ def estimate_pof(
         A fixed candidate population (e.g. the inputs of an existing Monte Carlo
         sample) instead of ``n_candidates`` fresh draws; it does not grow, and a
         c.o.v. above ``target_cov`` is then a warning.
+    max_restarts : int
+        Most independent region-search restarts of the importance-sampling variant
+        (one runs after each convergence while the previous one found a new region;
+        0 disables them, and the result is then flagged as possibly missing regions).
 
     Returns
     -------
@@ -298,6 +348,8 @@ def estimate_pof(
         raise InputError("limit_state must be callable")
     n_init = max(12, 2 * n_dim + 2) if n_initial is None else int(n_initial)
     n_ver = max(4, 2 * n_dim) if n_verify is None else int(n_verify)
+    if int(max_restarts) != max_restarts or max_restarts < 0:
+        raise InputError(f"max_restarts must be an integer >= 0, got {max_restarts!r}")
     if n_init < 2 or n_candidates < 100 or max_candidates < n_candidates:
         raise InputError("need n_initial >= 2 and 100 <= n_candidates <= max_candidates")
     rng = (random_state if isinstance(random_state, np.random.Generator)
@@ -332,16 +384,13 @@ def estimate_pof(
     state: dict[str, Any] = {"method": "ak-is" if method == "is" else "ak-mcs",
                              "pop": (candidates if fixed else
                                      rng.standard_normal((int(n_candidates), n_dim))),
-                             "center": None, "pof": math.nan, "cov": math.inf}
-
-    def weights(pop: NDArray[np.float64]) -> NDArray[np.float64]:
-        c = state["center"]
-        if c is None:
-            return np.ones(pop.shape[0])
-        return np.asarray(np.exp(-pop @ c + 0.5 * float(c @ c)), dtype=float)
+                             "center": None, "centers": None, "mix": None,
+                             "pof": math.nan, "cov": math.inf, "restarts": [],
+                             "flags": [], "u_stop": float(u_stop), "n_verify": n_ver}
 
     def estimate(mu: NDArray[np.float64], pop: NDArray[np.float64]) -> tuple[float, float]:
-        w = weights(pop) * (mu <= 0)
+        state["mu_pop"] = mu
+        w = _is_weights(pop, state) * (mu <= 0)
         n = pop.shape[0]
         pf = float(np.mean(w))
         if pf <= 0:
@@ -407,13 +456,24 @@ def estimate_pof(
                     else:
                         _start_is(ls, krig, state, rng, n_candidates)
                         state["verified"] = False
+                        watch = None
                         continue
                 extra = need - pop.shape[0]
-                c = state["center"]
-                new = rng.standard_normal((extra, n_dim)) + (0.0 if c is None else c)
-                state["pop"] = np.vstack([pop, new])
+                state["pop"] = np.vstack([pop, _draw(rng, extra, n_dim, state)])
                 state["verified"] = False
                 continue
+            restarts = state["restarts"]
+            if (state["method"] == "ak-is" and len(restarts) < max_restarts
+                    and (not restarts or restarts[-1] > 0)):
+                # an independent region search on a fresh exploration population: the
+                # estimate is trusted only once a search finds no new region
+                found = _explore(ls, krig, state, rng, n_candidates)
+                restarts.append(found)
+                if found:
+                    state["pop"] = _draw(rng, pop.shape[0], n_dim, state)
+                    state["verified"] = False
+                    watch = None
+                    continue
             return _result(ls, state, True, history)
     except _BudgetExhausted:
         warnings.warn(f"estimate_pof: max_calls = {max_calls} reached before the stopping "
@@ -452,8 +512,12 @@ def _start_is(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
         raise InputError("estimate_pof: no failure point found while probing for the design "
                          "point (60 probes); the limit state may never be <= 0")
     state["center"] = ustar
+    state["centers"] = ustar[None, :]
+    state["mix"] = np.ones(1)
     state["method"] = "ak-is"
-    state["pop"] = rng.standard_normal((int(n_candidates), n_dim)) + ustar
+    # the first region search (not counted as a restart): the other failure regions
+    _explore(ls, krig, state, rng, n_candidates)
+    state["pop"] = _draw(rng, int(n_candidates), n_dim, state)
 
 
 def _design_point(krig: _Kriging, u: NDArray[np.float64], g: NDArray[np.float64],
@@ -490,14 +554,215 @@ def _lowest_on_sphere(krig: _Kriging, r: float, rng: np.random.Generator) -> NDA
     return np.asarray(v[int(np.argmin(mu - 2.0 * sd))], dtype=float)
 
 
+#: cosine above which two design points are the same region
+_COS_SAME = 0.98
+#: the exploration density is N(0, s^2 I) with s = |u*| / _EXPLORE_SIGMAS: a region whose
+#: design point lies at |u*| (+1 or so) holds ~0.6 % (~0.1 %) of its candidates
+_EXPLORE_SIGMAS = 2.5
+#: regions whose FORM probability Phi(-|c|) is below this share of the largest are dropped
+_REGION_FLOOR = 1e-3
+#: design-point searches per region search (then only learning calls)
+_MAX_STARTS = 10
+
+
+def _is_weights(pop: NDArray[np.float64], state: dict[str, Any]) -> NDArray[np.float64]:
+    """``phi(u) / h(u)`` for the mixture ``h = sum_k pi_k N(c_k, I)`` (1 without centres)."""
+    centers = state["centers"]
+    if centers is None:
+        return np.ones(pop.shape[0])
+    out = np.empty(pop.shape[0])
+    shift = -0.5 * np.sum(centers * centers, axis=1) + np.log(state["mix"])
+    step = 200_000
+    for s in range(0, pop.shape[0], step):
+        a = pop[s:s + step] @ centers.T + shift  # log(pi_k N(u; c_k, I) / phi(u))
+        out[s:s + step] = np.exp(-special.logsumexp(a, axis=1))
+    return out
+
+
+def _draw(rng: np.random.Generator, n: int, n_dim: int, state: dict[str, Any]
+          ) -> NDArray[np.float64]:
+    """``n`` independent draws of the importance density (standard normal without one)."""
+    z = rng.standard_normal((int(n), n_dim))
+    centers = state["centers"]
+    if centers is None:
+        return z
+    labels = rng.choice(centers.shape[0], int(n), p=state["mix"])
+    return np.asarray(z + centers[labels], dtype=float)
+
+
+def _set_mixture(state: dict[str, Any], centers: NDArray[np.float64]) -> None:
+    """Centres sorted by norm, negligible ones dropped, weights ``pi_k``: half by the
+    FORM probabilities ``Phi(-|c_k|)``, half equal (defensive: a FORM share that is
+    wrong by a lot still leaves a region 1/(2K) of the candidates)."""
+    beta = np.linalg.norm(centers, axis=1)
+    order = np.argsort(beta)
+    centers, beta = centers[order], beta[order]
+    logp = special.log_ndtr(-beta)
+    keep = logp >= logp[0] + math.log(_REGION_FLOOR)
+    centers, logp = centers[keep], logp[keep]
+    form = np.exp(logp - logp[0])
+    mix = 0.5 * form / form.sum() + 0.5 / centers.shape[0]
+    state["centers"], state["mix"] = centers, mix / mix.sum()
+    state["center"] = centers[0]
+
+
+def _dp_from(krig: _Kriging, start: NDArray[np.float64], radius: float = 1.0
+             ) -> NDArray[np.float64]:
+    """``argmin |u|`` subject to ``mu_GP(u) <= 0`` by SLSQP from ``start``, within a box
+    of half-width ``radius`` around it (a *local* design point: unbounded, SLSQP jumps
+    from a separate failure region to the best known one)."""
+    assert krig.gp is not None
+    gp = krig.gp
+    res = optimize.minimize(
+        lambda x: float(x @ x), start, jac=lambda x: 2 * x, method="SLSQP",
+        bounds=[(float(a) - radius, float(a) + radius) for a in start],
+        constraints=[{"type": "ineq", "fun": lambda x: -float(gp.predict(x[None])[0])}],
+        options={"maxiter": 100},
+    )
+    x = res.x if res.success and gp.predict(res.x[None])[0] <= 1e-6 else start
+    return np.asarray(x, dtype=float)
+
+
+def _connected(krig: _Kriging, pts: NDArray[np.float64], centers: NDArray[np.float64],
+               u_stop: float, tol: float) -> NDArray[np.bool_]:
+    """Whether each point is joined to some centre by a straight segment on which the
+    kriging cannot exclude failure (``mu - u_stop sd <= tol`` at 7 interior points): the
+    point is then in (or next to) that centre's failure region. (The centres are on
+    the limit state, where ``mu`` is ~0: ``tol`` keeps rounding from cutting them off.)"""
+    t = np.linspace(0.0, 1.0, 9)[1:-1]
+    out = np.zeros(pts.shape[0], dtype=bool)
+    for c in centers:
+        todo = np.flatnonzero(~out)
+        if todo.size == 0:
+            break
+        seg = c + t[None, :, None] * (pts[todo, None, :] - c)
+        mu, sd = krig.predict(seg.reshape(-1, pts.shape[1]))
+        out[todo] = np.all((mu - u_stop * sd <= tol).reshape(todo.size, t.size), axis=1)
+    return out
+
+
+def _explore(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
+             rng: np.random.Generator, n_candidates: int) -> int:
+    """One region search; returns how many new failure regions it added.
+
+    A fresh exploration population ``N(0, s^2 I)``, ``s = max(1, |u*| / 2.5)`` (every
+    direction; a region with its design point at ``|u*|`` holds ~0.6 % of it, one at
+    ``|u*| + 1`` ~0.1 %: regions that matter are seen whatever the dimension). A
+    candidate the kriging cannot call safe (``mu - 2 sd <= 0``, with the learning
+    threshold ``u_stop``) is *explained* when a straight segment joins it to a known
+    design point through such candidates (:func:`_connected`). Unexplained ones are
+    resolved one by one: a predicted-failing one (``mu <= 0``, smallest norm first)
+    starts a design-point search on the kriging (SLSQP), whose result is evaluated and,
+    if it fails, is a new region; an uncertain one (smallest ``U``) is evaluated. The
+    search ends when every candidate is explained or safe, or at a cap of
+    ``60 + 30 n_dim`` calls (the result is then flagged).
+    """
+    u_stop = state["u_stop"]
+    centers = state["centers"]
+    r0 = float(np.linalg.norm(centers[0]))
+    s = max(1.0, r0 / _EXPLORE_SIGMAS)
+    pop = rng.standard_normal((int(n_candidates), ls.n_dim)) * s
+    cap_calls = 60 + 30 * ls.n_dim
+    cap = ls.n_calls + cap_calls
+    known = list(centers)
+    n_new = 0
+    n_dp = 0
+    searched = np.zeros(pop.shape[0], dtype=bool)  # design-point search started there
+    while True:
+        if ls.n_calls >= cap:
+            state["flags"].append(f"a region search stopped at its cap of {cap_calls} calls "
+                                  "with candidates the kriging cannot call safe or explain")
+            break
+        u, g = ls.doe()
+        krig.fit(u, g)
+        mu, sd = krig.predict(pop)
+        # the kriging's design points are on mu = 0, where the true g is ~0: a tolerance
+        # of 5 % of the spread of g seen so far (the centre of a density need not be exact)
+        tol = 0.05 * float(np.std(g))
+        maybe = np.flatnonzero(mu - u_stop * sd <= 0)
+        if maybe.size == 0:
+            break
+        # predicted failing first (smallest norm), then uncertain (smallest U)
+        failing = maybe[(mu[maybe] <= 0) & ~searched[maybe]]
+        failing = failing[np.argsort(np.linalg.norm(pop[failing], axis=1))]
+        unsure = maybe[mu[maybe] > 0]
+        unsure = unsure[np.argsort(mu[unsure] / sd[unsure])]
+        pick = None
+        for group, kind in ((failing, "fail"), (unsure, "unsure")):
+            for c0 in range(0, group.size, 256):
+                chunk = group[c0:c0 + 256]
+                conn = _connected(krig, pop[chunk], np.asarray(known), u_stop, tol)
+                if not conn.all():
+                    pick = (int(chunk[int(np.argmax(~conn))]), kind)
+                    break
+            if pick is not None:
+                break
+        if pick is None:
+            break
+        i, kind = pick
+        if kind == "unsure":
+            ls(pop[i][None])
+            continue
+        if n_dp >= _MAX_STARTS:
+            state["flags"].append(f"a region search left predicted-failing candidates "
+                                  f"unexplained after {_MAX_STARTS} design-point searches")
+            break
+        n_dp += 1
+        searched[i] = True
+        c = _dp_from(krig, pop[i])
+        gc = float(ls(c[None])[0])
+        if gc <= tol and np.linalg.norm(c) > 1e-12:
+            cn = float(np.linalg.norm(c))
+            if all(float(c @ k) / (cn * float(np.linalg.norm(k))) < _COS_SAME for k in known):
+                known.append(c)
+                n_new += 1
+    if not n_new:
+        return 0
+    before = {tuple(c) for c in state["centers"]}
+    _set_mixture(state, np.vstack(known))
+    return sum(tuple(c) not in before for c in state["centers"])
+
+
 def _result(ls: _LimitState, state: dict[str, Any], converged: bool,
             history: list[dict[str, float]]) -> ActiveLearningResult:
+    from flutterrisk.reliability.tails import khat_threshold, pareto_khat
+
     u, g = ls.doe()
+    flags = list(dict.fromkeys(state.get("flags", [])))
+    share: list[float] = []
+    khat: float | None = None
+    kthr: float | None = None
+    centers = state.get("centers")
+    restarts = list(state.get("restarts", []))
+    if not converged:
+        flags.append("max_calls reached before the stopping rules held")
+    if state["method"] == "ak-is" and centers is not None and "mu_pop" in state \
+            and state["mu_pop"].shape[0] == state["pop"].shape[0]:
+        pop, mu = state["pop"], state["mu_pop"]
+        w = _is_weights(pop, state) * (mu <= 0)
+        if w.sum() > 0:
+            d2 = (np.sum(pop * pop, axis=1)[:, None] - 2 * pop @ centers.T
+                  + np.sum(centers * centers, axis=1))
+            near = np.argmin(d2, axis=1)
+            share = [float(w[near == k].sum() / w.sum()) for k in range(centers.shape[0])]
+            with np.errstate(divide="ignore"):
+                k = pareto_khat(np.log(w))
+            kthr = khat_threshold(pop.shape[0])
+            khat = float(k) if math.isfinite(k) else None
+            if khat is not None and khat > kthr:
+                flags.append(f"Pareto k-hat {khat:.2f} of the importance weights is above "
+                             f"{kthr:.2f}: the c.o.v. is not reliable (a region may be "
+                             "sampled by the wrong component)")
+        if not restarts or restarts[-1] > 0:
+            flags.append("the last region search found a new region (or none was run): "
+                         "another may be missed; raise max_restarts")
     return ActiveLearningResult(
         pof=float(state["pof"]), cov=float(state["cov"]), n_calls=ls.n_calls, doe=u,
         doe_values=g, method=state["method"], converged=converged,
         n_candidates=int(state["pop"].shape[0]), design_point=state["center"],
-        history=history,
+        history=history, design_points=centers, region_share=share,
+        restarts_new_regions=restarts, pareto_k=khat, k_threshold=kthr,
+        trusted=not flags, flags=flags,
     )
 
 
