@@ -467,9 +467,9 @@ def estimate_pof(
                     and (not restarts or restarts[-1] > 0)):
                 # an independent region search on a fresh exploration population: the
                 # estimate is trusted only once a search finds no new region
-                found = _explore(ls, krig, state, rng, n_candidates)
+                found, changed = _explore(ls, krig, state, rng, n_candidates)
                 restarts.append(found)
-                if found:
+                if changed:
                     state["pop"] = _draw(rng, pop.shape[0], n_dim, state)
                     state["verified"] = False
                     watch = None
@@ -516,7 +516,7 @@ def _start_is(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
     state["mix"] = np.ones(1)
     state["method"] = "ak-is"
     # the first region search (not counted as a restart): the other failure regions
-    _explore(ls, krig, state, rng, n_candidates)
+    _explore(ls, krig, state, rng, n_candidates, first=True)
     state["pop"] = _draw(rng, int(n_candidates), n_dim, state)
 
 
@@ -608,19 +608,35 @@ def _set_mixture(state: dict[str, Any], centers: NDArray[np.float64]) -> None:
 
 def _dp_from(krig: _Kriging, start: NDArray[np.float64], radius: float = 1.0
              ) -> NDArray[np.float64]:
-    """``argmin |u|`` subject to ``mu_GP(u) <= 0`` by SLSQP from ``start``, within a box
-    of half-width ``radius`` around it (a *local* design point: unbounded, SLSQP jumps
-    from a separate failure region to the best known one)."""
+    """``argmin |u|`` subject to ``mu_GP(u) <= 0`` by SLSQP from ``start``, in boxes of
+    half-width ``radius`` (a *local* design point: unbounded, SLSQP jumps from a
+    separate failure region to the best known one), each box centred on the previous
+    result, until a step moves less than 0.02 (at most 8 boxes)."""
     assert krig.gp is not None
     gp = krig.gp
-    res = optimize.minimize(
-        lambda x: float(x @ x), start, jac=lambda x: 2 * x, method="SLSQP",
-        bounds=[(float(a) - radius, float(a) + radius) for a in start],
-        constraints=[{"type": "ineq", "fun": lambda x: -float(gp.predict(x[None])[0])}],
-        options={"maxiter": 100},
-    )
-    x = res.x if res.success and gp.predict(res.x[None])[0] <= 1e-6 else start
-    return np.asarray(x, dtype=float)
+    x = np.asarray(start, dtype=float)
+    for _ in range(8):
+        res = optimize.minimize(
+            lambda v: float(v @ v), x, jac=lambda v: 2 * v, method="SLSQP",
+            bounds=[(float(a) - radius, float(a) + radius) for a in x],
+            constraints=[{"type": "ineq", "fun": lambda v: -float(gp.predict(v[None])[0])}],
+            options={"maxiter": 100},
+        )
+        if not (res.success and gp.predict(res.x[None])[0] <= 1e-6):
+            break
+        step = float(np.linalg.norm(res.x - x))
+        x = np.asarray(res.x, dtype=float)
+        if step < 0.02:
+            break
+    return x
+
+
+def _grad_norm(krig: _Kriging, x: NDArray[np.float64], h: float = 1e-4) -> float:
+    """``|grad mu_GP(x)|`` by central differences."""
+    assert krig.gp is not None
+    e = np.eye(x.size) * h
+    m = krig.gp.predict(np.vstack([x + e, x - e]))
+    return float(np.linalg.norm((m[: x.size] - m[x.size:]) / (2 * h)))
 
 
 def _connected(krig: _Kriging, pts: NDArray[np.float64], centers: NDArray[np.float64],
@@ -642,8 +658,10 @@ def _connected(krig: _Kriging, pts: NDArray[np.float64], centers: NDArray[np.flo
 
 
 def _explore(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
-             rng: np.random.Generator, n_candidates: int) -> int:
-    """One region search; returns how many new failure regions it added.
+             rng: np.random.Generator, n_candidates: int, first: bool = False
+             ) -> tuple[int, bool]:
+    """One region search; returns how many new failure regions it added, and whether
+    the mixture changed (new regions, or a known design point that moved).
 
     A fresh exploration population ``N(0, s^2 I)``, ``s = max(1, |u*| / 2.5)`` (every
     direction; a region with its design point at ``|u*|`` holds ~0.6 % of it, one at
@@ -655,7 +673,9 @@ def _explore(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
     starts a design-point search on the kriging (SLSQP), whose result is evaluated and,
     if it fails, is a new region; an uncertain one (smallest ``U``) is evaluated. The
     search ends when every candidate is explained or safe, or at a cap of
-    ``60 + 30 n_dim`` calls (the result is then flagged).
+    ``60 + 30 n_dim`` calls (the result is then flagged). After the first search, or
+    one that found a region, every design point is refined on the final kriging (the
+    first one was found on a cruder one) and the mixture is rebuilt.
     """
     u_stop = state["u_stop"]
     centers = state["centers"]
@@ -664,7 +684,10 @@ def _explore(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
     pop = rng.standard_normal((int(n_candidates), ls.n_dim)) * s
     cap_calls = 60 + 30 * ls.n_dim
     cap = ls.n_calls + cap_calls
-    known = list(centers)
+    # the known design points, refined on the current kriging (a restart's kriging has
+    # learned the limit state where the importance density sampled it)
+    known = list(centers) if first else [_dp_from(krig, k) for k in centers]
+    changed = first or any(float(np.linalg.norm(a - b)) > 0.25 for a, b in zip(known, centers))
     n_new = 0
     n_dp = 0
     searched = np.zeros(pop.shape[0], dtype=bool)  # design-point search started there
@@ -711,16 +734,30 @@ def _explore(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
         searched[i] = True
         c = _dp_from(krig, pop[i])
         gc = float(ls(c[None])[0])
-        if gc <= tol and np.linalg.norm(c) > 1e-12:
-            cn = float(np.linalg.norm(c))
-            if all(float(c @ k) / (cn * float(np.linalg.norm(k))) < _COS_SAME for k in known):
-                known.append(c)
-                n_new += 1
-    if not n_new:
-        return 0
-    before = {tuple(c) for c in state["centers"]}
-    _set_mixture(state, np.vstack(known))
-    return sum(tuple(c) not in before for c in state["centers"])
+        cn = float(np.linalg.norm(c))
+        # on the limit state within 0.1 in u (|g| / |grad mu|): the kriging's design
+        # point is on mu = 0, the centre of a density need not be exact
+        if cn <= 1e-12 or gc > 0.1 * _grad_norm(krig, c):
+            continue
+        same = [j for j, k in enumerate(known)
+                if float(c @ k) / (cn * float(np.linalg.norm(k))) >= _COS_SAME]
+        if not same:
+            known.append(c)
+            n_new += 1
+        elif cn < float(np.linalg.norm(known[same[0]])) - 0.1:
+            known[same[0]] = c  # a better design point of a known region
+            changed = True
+    if not (n_new or changed):
+        return 0, False
+    n_old = len(state["centers"])
+    refined: list[NDArray[np.float64]] = []
+    for c in (_dp_from(krig, k) for k in known):
+        cn = float(np.linalg.norm(c))
+        if cn > 1e-12 and all(float(c @ k) / (cn * float(np.linalg.norm(k))) < _COS_SAME
+                              for k in refined):
+            refined.append(c)
+    _set_mixture(state, np.vstack(refined))
+    return (max(len(state["centers"]) - n_old, 0) if n_new else 0), True
 
 
 def _result(ls: _LimitState, state: dict[str, Any], converged: bool,
