@@ -1,18 +1,38 @@
-"""Benchmark: AK-MCS/AK-IS calls and c.o.v. vs OpenTURNS subset simulation, side by side.
+"""Benchmark: AK-MCS/AK-IS against OpenTURNS subset simulation and FORM + importance
+sampling, on limit states with exact POFs, including small POFs with several failure
+regions (issue 25).
 
-Limit states (standard-normal inputs, failure where g <= 0) with reference POFs:
-linear beta=3 (Phi(-3), closed form), four-branch series system k=6 and k=7
-(Echard, Gayton & Lemaire 2011, Struct. Safety 33:145; references from our own 4e7-point
-MC, see tests/surrogates/test_surrogate_active.py), parabolic b=4, kappa=0.25 (1-D
-quadrature), linear beta=4.75 (P_f ~ 1e-6).
+Limit states (standard-normal inputs, failure where g <= 0; references in
+``flutterrisk.surrogates.limit_states`` and tests/surrogates/test_active_regions.py):
 
-For each: ``estimate_pof(target_cov=0.05)`` over several seeds (mean calls, mean
-reported c.o.v., observed relative RMS error against the reference), and OpenTURNS
-``SubsetSampling`` (conditional probability 0.1) with the per-level sample size that
-reaches about the same c.o.v. (its own reported c.o.v. and calls). The "calls" of both
-are points at which the limit state is evaluated. Needs ``openturns`` (dev extra).
+- ``linear beta=3`` (2-D), ``linear beta=4.75`` (2-D), ``linear beta=5`` (20-D):
+  ``Phi(-beta)``, closed form;
+- ``four-branch k=6/7`` (Echard, Gayton & Lemaire 2011), ``four-branch b=5 k=10``
+  (thresholds moved out, four separate regions): one-dimensional quadrature
+  (``four_branch_pof``);
+- ``parabolic b=4``: one-dimensional quadrature;
+- ``2 regions`` (2-D, branches 127 degrees apart, beta 3.9/4.0 and 5.7/5.8) and
+  ``3-branch 6-D`` (orthogonal, beta 4.5/4.6/4.8): series systems of linear branches,
+  inclusion-exclusion / ``1 - prod(1 - Phi(-beta_i))`` (``series_linear_pof``).
 
-Usage: python benchmarks/bench_active.py [--seeds N]
+Each method runs on every case over several seeds; reported: mean calls, mean
+reported c.o.v., the observed relative RMS error against the reference, and how many of
+the case's failure regions the method *saw* (the failing points it used, each assigned
+to the nearest exact design point; for AK-IS its mixture centres; a region counts when
+it holds at least 2 % of them; the worst seed is shown). "calls@cov" scales each
+method's calls to the case's target c.o.v. by ``calls (cov / target)^2`` (Monte Carlo
+scaling; for AK-MCS/AK-IS the calls are not sampling-bound, so they are shown as run).
+
+- AK: ``estimate_pof(target_cov=T)`` (T = 0.05 for the larger POFs, 0.1 for the small
+  ones, as in issue 25), with its ``trusted`` flag;
+- SS: OpenTURNS ``SubsetSampling`` (conditional probability 0.1, ``--subset-n``
+  samples per level);
+- FORM+IS: OpenTURNS ``FORM`` (Abdo-Rackwitz, finite-difference gradients counted as
+  calls) then ``ProbabilitySimulationAlgorithm`` with an ``ImportanceSamplingExperiment``
+  ``N(u*, I)`` to the target c.o.v. (blocks of 100).
+
+Needs ``openturns`` (dev extra). Usage: python benchmarks/bench_active.py [--seeds N]
+[--cases name,name] [--subset-n N]
 """
 
 from __future__ import annotations
@@ -20,50 +40,148 @@ from __future__ import annotations
 import argparse
 import math
 import time
+import warnings
 
 import numpy as np
 from scipy import special
 
 from flutterrisk.surrogates.active import estimate_pof
-from flutterrisk.surrogates.limit_states import four_branch, linear, parabolic
+from flutterrisk.surrogates.limit_states import (
+    four_branch,
+    four_branch_pof,
+    linear,
+    parabolic,
+    series_linear,
+    series_linear_pof,
+)
 
+_SQ = math.sqrt(0.5)
+_D2 = np.array([[1.0, -0.6], [0.0, 0.8]])
+_Q6 = np.linalg.qr(np.random.default_rng(5).standard_normal((6, 3)))[0]
+
+
+def _diag(n: int, beta: float) -> np.ndarray:
+    return np.full((1, n), beta / math.sqrt(n))
+
+
+def _four_dp(b: float, k: float) -> np.ndarray:
+    # design points: the curved branches at w = +-b (v = 0), the linear ones at v = +-k/2
+    return np.array([[b * _SQ, b * _SQ], [-b * _SQ, -b * _SQ],
+                     [k / 2 * _SQ, -k / 2 * _SQ], [-k / 2 * _SQ, k / 2 * _SQ]])
+
+
+def _series_dp(betas, dirs) -> np.ndarray:
+    a = dirs / np.linalg.norm(dirs, axis=0, keepdims=True)
+    return (a * np.asarray(betas)).T
+
+
+# name, g, n_dim, reference, target c.o.v., exact design points (one per region)
 CASES = [
-    ("linear beta=3", linear(3.0), float(special.ndtr(-3.0))),
-    ("four-branch k=6", four_branch(6), 4.4633e-3),
-    ("four-branch k=7", four_branch(7), 2.2355e-3),
-    ("parabolic b=4", parabolic(4.0, 0.25), 6.945047051628201e-4),
-    ("linear beta=4.75", linear(4.75), float(special.ndtr(-4.75))),
+    ("linear beta=3", linear(3.0), 2, float(special.ndtr(-3.0)), 0.05, _diag(2, 3.0)),
+    ("four-branch k=6", four_branch(6), 2, four_branch_pof(6), 0.05, _four_dp(3, 6)),
+    ("four-branch k=7", four_branch(7), 2, four_branch_pof(7), 0.05, _four_dp(3, 7)),
+    ("parabolic b=4", parabolic(4.0, 0.25), 2, 6.945047051628201e-4, 0.05,
+     np.array([[0.0, 4.0]])),
+    ("linear beta=4.75", linear(4.75), 2, float(special.ndtr(-4.75)), 0.05, _diag(2, 4.75)),
+    ("2 regions 8e-5", series_linear((3.9, 4.0), _D2), 2, series_linear_pof((3.9, 4.0), _D2),
+     0.1, _series_dp((3.9, 4.0), _D2)),
+    ("4-branch b5 k10", four_branch(10, 5), 2, four_branch_pof(10, 5), 0.1, _four_dp(5, 10)),
+    ("2 regions 9e-9", series_linear((5.7, 5.8), _D2), 2, series_linear_pof((5.7, 5.8), _D2),
+     0.1, _series_dp((5.7, 5.8), _D2)),
+    ("3-branch 6-D", series_linear((4.5, 4.6, 4.8), _Q6), 6,
+     series_linear_pof((4.5, 4.6, 4.8), _Q6), 0.1, _series_dp((4.5, 4.6, 4.8), _Q6)),
+    ("linear 20-D b=5", linear(5.0), 20, float(special.ndtr(-5.0)), 0.1, _diag(20, 5.0)),
 ]
 
 
-def subset(g, n_per_level, seed):
+def _regions_seen(points: np.ndarray, dps: np.ndarray) -> int:
+    """Regions (exact design points) holding >= 2 % of ``points`` (nearest-assigned)."""
+    if points.size == 0:
+        return 0
+    d2 = ((points[:, None, :] - dps[None, :, :]) ** 2).sum(axis=2)
+    counts = np.bincount(np.argmin(d2, axis=1), minlength=dps.shape[0])
+    return int(np.sum(counts >= 0.02 * points.shape[0]))
+
+
+class _Counted:
+    """A vectorised limit state for OpenTURNS that counts calls and keeps failing inputs."""
+
+    def __init__(self, g) -> None:
+        self.g, self.calls, self.fail = g, 0, []
+
+    def __call__(self, x):
+        a = np.asarray(x, dtype=float)
+        self.calls += a.shape[0]
+        v = np.asarray(self.g(a), dtype=float)
+        self.fail.append(a[v <= 0])
+        return v[:, None]
+
+    def failing(self) -> np.ndarray:
+        return np.vstack(self.fail) if self.fail else np.zeros((0, 1))
+
+
+def _event(ot, f: _Counted, n_dim: int):
+    fun = ot.PythonFunction(n_dim, 1, func_sample=f)
+    return ot.ThresholdEvent(ot.CompositeRandomVector(fun, ot.RandomVector(ot.Normal(n_dim))),
+                             ot.LessOrEqual(), 0.0)
+
+
+def subset(g, n_dim: int, n_per_level: int, seed: int):
     import openturns as ot
 
     ot.RandomGenerator.SetSeed(seed)
-    calls = [0]
-
-    def fs(x):
-        a = np.asarray(x)
-        calls[0] += a.shape[0]
-        return np.asarray(g(a))[:, None]
-
-    f = ot.PythonFunction(2, 1, func_sample=fs)
-    event = ot.ThresholdEvent(ot.CompositeRandomVector(f, ot.RandomVector(ot.Normal(2))),
-                              ot.LessOrEqual(), 0.0)
-    algo = ot.SubsetSampling(event)
-    # samples per level = outer sampling x block size
-    algo.setBlockSize(1000)
+    f = _Counted(g)
+    algo = ot.SubsetSampling(_event(ot, f, n_dim))
+    algo.setBlockSize(1000)  # samples per level = outer sampling x block size
     algo.setMaximumOuterSampling(max(1, n_per_level // 1000))
     algo.setConditionalProbability(0.1)
     algo.run()
     r = algo.getResult()
-    return r.getProbabilityEstimate(), r.getCoefficientOfVariation(), calls[0]
+    # the failing points of the last level are the ones the estimate rests on
+    last = f.failing()[-n_per_level:]
+    return r.getProbabilityEstimate(), r.getCoefficientOfVariation(), f.calls, last
+
+
+def form_is(g, n_dim: int, target_cov: float, seed: int):
+    import openturns as ot
+
+    ot.RandomGenerator.SetSeed(seed)
+    f = _Counted(g)
+    event = _event(ot, f, n_dim)
+    solver = ot.AbdoRackwitz()
+    solver.setMaximumIterationNumber(100)
+    rs = np.random.default_rng(seed)
+    solver.setStartingPoint(ot.Point((0.1 * rs.standard_normal(n_dim)).tolist()))
+    form = ot.FORM(solver, event)
+    form.run()
+    dp = np.array(form.getResult().getStandardSpaceDesignPoint())
+    f.fail = []
+    exp = ot.ImportanceSamplingExperiment(ot.Normal(ot.Point(dp.tolist()),
+                                                    ot.CovarianceMatrix(n_dim)))
+    algo = ot.ProbabilitySimulationAlgorithm(event, exp)
+    algo.setBlockSize(100)
+    algo.setMaximumOuterSampling(20_000)
+    algo.setMaximumCoefficientOfVariation(target_cov)
+    algo.run()
+    r = algo.getResult()
+    return r.getProbabilityEstimate(), r.getCoefficientOfVariation(), f.calls, f.failing()
+
+
+def _row(name: str, ref: float, t: float, k: int, label: str, res: list) -> str:
+    a = np.array([(p, c, n) for p, c, n, _ in res], dtype=float)
+    rmse = math.sqrt(np.mean((a[:, 0] / ref - 1) ** 2))
+    seen = min(s for *_, s in res)
+    cov = float(np.mean(a[:, 1]))
+    scaled = a[:, 2].mean() * (cov / t) ** 2 if label != "AK" else a[:, 2].mean()
+    return (f"{name:17s} {ref:9.3e} {t:4.2f} {label:7s} {a[:, 2].mean():9.0f} {scaled:9.0f} "
+            f"{cov:6.3f} {rmse:6.3f} {float(np.mean(a[:, 0]) / ref):6.3f} {seen:d}/{k}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--subset-n", type=int, default=12000, help="samples per subset level")
+    ap.add_argument("--cases", default="", help="comma-separated case names (default all)")
     args = ap.parse_args()
     try:
         import openturns as ot
@@ -71,30 +189,46 @@ def main() -> None:
         ot_version = ot.__version__
     except ImportError:
         ot_version = None
-    print(f"AK-MCS/AK-IS (flutterrisk) vs subset simulation (OpenTURNS {ot_version}), "
-          f"{args.seeds} seeds, target c.o.v. 0.05")
-    print(f"{'case':18s} {'ref':>10s} | {'AK calls':>8s} {'AK cov':>7s} {'AK rmse':>7s} "
-          f"{'AK s':>6s} | {'SS calls':>8s} {'SS cov':>7s} {'SS rmse':>7s} | calls ratio")
-    for name, g, ref in CASES:
-        ak = []
-        t = time.perf_counter()
-        for s in range(args.seeds):
-            r = estimate_pof(g, 2, random_state=s)
-            ak.append((r.pof, r.cov, r.n_calls))
-        t_ak = (time.perf_counter() - t) / args.seeds
-        a = np.array(ak)
-        ak_rmse = math.sqrt(np.mean((a[:, 0] / ref - 1) ** 2))
-        if ot_version is None:
-            print(f"{name:18s} {ref:10.4e} | {a[:, 2].mean():8.0f} {a[:, 1].mean():7.3f} "
-                  f"{ak_rmse:7.3f} {t_ak:6.1f} | openturns not installed")
+    want = [c.strip() for c in args.cases.split(",") if c.strip()]
+    print(f"AK-MCS/AK-IS (flutterrisk) vs OpenTURNS {ot_version} subset simulation (SS) and "
+          f"FORM + importance sampling (FORM+IS), {args.seeds} seeds")
+    print(f"{'case':17s} {'ref':>9s} {'tcov':>4s} {'method':7s} {'calls':>9s} "
+          f"{'calls@cov':>9s} {'cov':>6s} {'rmse':>6s} {'ratio':>6s} regions")
+    for name, g, n_dim, ref, t, dps in CASES:
+        if want and name not in want:
             continue
-        ss = np.array([subset(g, args.subset_n, 100 + s) for s in range(args.seeds)])
-        ss_rmse = math.sqrt(np.mean((ss[:, 0] / ref - 1) ** 2))
-        print(f"{name:18s} {ref:10.4e} | {a[:, 2].mean():8.0f} {a[:, 1].mean():7.3f} "
-              f"{ak_rmse:7.3f} {t_ak:6.1f} | {ss[:, 2].mean():8.0f} {ss[:, 1].mean():7.3f} "
-              f"{ss_rmse:7.3f} | {ss[:, 2].mean() / a[:, 2].mean():6.1f}x fewer")
-    print("cov: mean reported c.o.v.; rmse: observed relative RMS error vs the reference "
-          "over the seeds; AK s: wall time per AK run (GP fits; shared 2-core machine)")
+        ak = []
+        tic = time.perf_counter()
+        trusted = []
+        for s in range(args.seeds):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                r = estimate_pof(g, n_dim, target_cov=t, random_state=s, max_calls=800)
+            pts = (r.design_points if r.design_points is not None
+                   else r.doe[r.doe_values <= 0])
+            seen = (_regions_seen(pts, dps) if r.design_points is None
+                    else len({int(np.argmin(((dps - c) ** 2).sum(axis=1))) for c in pts}))
+            ak.append((r.pof, r.cov, r.n_calls, seen))
+            trusted.append(r.trusted)
+        t_ak = (time.perf_counter() - tic) / args.seeds
+        print(_row(name, ref, t, dps.shape[0], "AK", ak)
+              + f"  trusted {sum(trusted)}/{len(trusted)}, {t_ak:.0f} s/run", flush=True)
+        if ot_version is None:
+            continue
+        ss = []
+        for s in range(args.seeds):
+            p, c, n, last = subset(g, n_dim, args.subset_n, 100 + s)
+            ss.append((p, c, n, _regions_seen(last, dps)))
+        print(_row(name, ref, t, dps.shape[0], "SS", ss), flush=True)
+        fi = []
+        for s in range(args.seeds):
+            p, c, n, fail = form_is(g, n_dim, t, 200 + s)
+            fi.append((p, c, n, _regions_seen(fail, dps)))
+        print(_row(name, ref, t, dps.shape[0], "FORM+IS", fi), flush=True)
+    print("calls: limit-state evaluations (mean over seeds); calls@cov: scaled to the target "
+          "c.o.v. (SS, FORM+IS); cov: mean reported c.o.v.; rmse: observed relative RMS "
+          "error vs the reference; ratio: mean estimate / reference; regions: failure "
+          "regions seen / present (worst seed); trusted: AK results without a flag")
 
 
 if __name__ == "__main__":

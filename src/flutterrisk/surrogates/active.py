@@ -377,7 +377,8 @@ def estimate_pof(
             ls, subspace, target_cov=float(target_cov), rng=rng,
             n_initial=n_initial, n_candidates=int(n_candidates),
             max_candidates=int(max_candidates), n_verify=n_verify,
-            candidates=candidates, result=_result, budget_exhausted=_BudgetExhausted)
+            candidates=candidates, result=_result, budget_exhausted=_BudgetExhausted,
+            max_restarts=int(max_restarts))
     krig = _Kriging(n_dim, rng)
     history: list[dict[str, float]] = []
     fixed = candidates is not None
@@ -606,7 +607,7 @@ def _set_mixture(state: dict[str, Any], centers: NDArray[np.float64]) -> None:
     state["center"] = centers[0]
 
 
-def _dp_from(krig: _Kriging, start: NDArray[np.float64], radius: float = 1.0
+def _dp_from(krig: Any, start: NDArray[np.float64], radius: float = 1.0
              ) -> NDArray[np.float64]:
     """``argmin |u|`` subject to ``mu_GP(u) <= 0`` by SLSQP from ``start``, in boxes of
     half-width ``radius`` (a *local* design point: unbounded, SLSQP jumps from a
@@ -631,7 +632,7 @@ def _dp_from(krig: _Kriging, start: NDArray[np.float64], radius: float = 1.0
     return x
 
 
-def _grad_norm(krig: _Kriging, x: NDArray[np.float64], h: float = 1e-4) -> float:
+def _grad_norm(krig: Any, x: NDArray[np.float64], h: float = 1e-4) -> float:
     """``|grad mu_GP(x)|`` by central differences."""
     assert krig.gp is not None
     e = np.eye(x.size) * h
@@ -639,7 +640,7 @@ def _grad_norm(krig: _Kriging, x: NDArray[np.float64], h: float = 1e-4) -> float
     return float(np.linalg.norm((m[: x.size] - m[x.size:]) / (2 * h)))
 
 
-def _connected(krig: _Kriging, pts: NDArray[np.float64], centers: NDArray[np.float64],
+def _connected(krig: Any, pts: NDArray[np.float64], centers: NDArray[np.float64],
                u_stop: float, tol: float) -> NDArray[np.bool_]:
     """Whether each point is joined to some centre by a straight segment on which the
     kriging cannot exclude failure (``mu - u_stop sd <= tol`` at 7 interior points): the
@@ -657,7 +658,7 @@ def _connected(krig: _Kriging, pts: NDArray[np.float64], centers: NDArray[np.flo
     return out
 
 
-def _explore(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
+def _explore(ls: _LimitState, krig: Any, state: dict[str, Any],
              rng: np.random.Generator, n_candidates: int, first: bool = False
              ) -> tuple[int, bool]:
     """One region search; returns how many new failure regions it added, and whether
@@ -681,7 +682,9 @@ def _explore(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
     centers = state["centers"]
     r0 = float(np.linalg.norm(centers[0]))
     s = max(1.0, r0 / _EXPLORE_SIGMAS)
-    pop = rng.standard_normal((int(n_candidates), ls.n_dim)) * s
+    draw = state.get("explore_draw")
+    pop = (rng.standard_normal((int(n_candidates), ls.n_dim)) * s if draw is None
+           else draw(rng, int(n_candidates), s))
     cap_calls = 60 + 30 * ls.n_dim
     cap = ls.n_calls + cap_calls
     # the known design points, refined on the current kriging (a restart's kriging has
@@ -737,7 +740,7 @@ def _explore(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
         cn = float(np.linalg.norm(c))
         # on the limit state within 0.1 in u (|g| / |grad mu|): the kriging's design
         # point is on mu = 0, the centre of a density need not be exact
-        if cn <= 1e-12 or gc > 0.1 * _grad_norm(krig, c):
+        if cn <= 1e-12 or gc > 0.1 * _grad_norm(krig, c) + state.get("accept_noise", 0.0):
             continue
         same = [j for j, k in enumerate(known)
                 if float(c @ k) / (cn * float(np.linalg.norm(k))) >= _COS_SAME]
@@ -773,7 +776,7 @@ def _result(ls: _LimitState, state: dict[str, Any], converged: bool,
     restarts = list(state.get("restarts", []))
     if not converged:
         flags.append("max_calls reached before the stopping rules held")
-    if state["method"] == "ak-is" and centers is not None and "mu_pop" in state \
+    if state["method"].startswith("ak-is") and centers is not None and "mu_pop" in state \
             and state["mu_pop"].shape[0] == state["pop"].shape[0]:
         pop, mu = state["pop"], state["mu_pop"]
         w = _is_weights(pop, state) * (mu <= 0)
@@ -793,6 +796,10 @@ def _result(ls: _LimitState, state: dict[str, Any], converged: bool,
         if not restarts or restarts[-1] > 0:
             flags.append("the last region search found a new region (or none was run): "
                          "another may be missed; raise max_restarts")
+        if converged and flags:
+            warnings.warn(f"estimate_pof: P_f = {float(state['pof']):.3g} is not trusted "
+                          f"(its c.o.v. is not an error bar): {'; '.join(flags)}",
+                          RuntimeWarning, stacklevel=3)
     return ActiveLearningResult(
         pof=float(state["pof"]), cov=float(state["cov"]), n_calls=ls.n_calls, doe=u,
         doe_values=g, method=state["method"], converged=converged,

@@ -59,7 +59,14 @@ from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
 from flutterrisk.errors import InputError
-from flutterrisk.surrogates.active import _farthest_indices
+from flutterrisk.surrogates.active import (
+    _dp_from,
+    _draw,
+    _explore,
+    _farthest_indices,
+    _is_weights,
+    _set_mixture,
+)
 
 
 def _as_subspace(subspace: Any, n_dim: int) -> NDArray[np.float64]:
@@ -112,13 +119,14 @@ class _NoisyKriging:
         return math.sqrt(level) * float(np.atleast_1d(self.gp._y_train_std)[0])
 
     def epistemic_sd(self, z: NDArray[np.float64], idx: NDArray[np.int64],
-                     rng: np.random.Generator, n_max: int = 500, n_draws: int = 200
-                     ) -> float:
+                     rng: np.random.Generator, n_max: int = 500, n_draws: int = 200,
+                     weights: NDArray[np.float64] | None = None) -> float:
         """Standard deviation, over the kriging posterior, of ``sum_i p_i`` (candidates
         ``idx``), ``p_i = Phi(-f(z_i) / s_n)``.
 
         Joint posterior draws of the latent ``f`` at the candidates (at most ``n_max``
-        of them, a uniform subsample whose sum is scaled up), so the correlation of the
+        of them, a uniform subsample whose sum is scaled up; ``weights``, importance
+        weights of all candidates, multiply the terms), so the correlation of the
         kriging errors between neighbouring candidates is kept: treating them as
         independent would understate the uncertainty of the estimate, treating them as
         fully correlated (one band for all) overstate it.
@@ -139,7 +147,10 @@ class _NoisyKriging:
         w, v = np.linalg.eigh(cov)
         root = v * np.sqrt(np.clip(w, 0.0, None))
         f = mu[:, None] + root @ rng.standard_normal((idx.size, n_draws))
-        sums = scale * special.ndtr(-f / max(sn, 1e-300)).sum(axis=0)
+        pf = special.ndtr(-f / max(sn, 1e-300))
+        if weights is not None:  # importance weights of the candidates
+            pf = weights[idx][:, None] * pf
+        sums = scale * pf.sum(axis=0)
         return float(np.std(sums, ddof=1))
 
     def predict(self, z: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -162,9 +173,43 @@ def _probabilities(mu: NDArray[np.float64], sf: NDArray[np.float64], sn: float
     return p, lo, hi
 
 
-def _sampling_cov(pf: float, n: int) -> float:
-    """Monte Carlo c.o.v. ``sqrt((1 - P_f) / (N P_f))`` of a POF from ``n`` candidates."""
-    return math.sqrt((1.0 - pf) / (n * pf)) if pf > 0 else math.inf
+def _weighted_cov(p: NDArray[np.float64], wts: NDArray[np.float64]) -> float:
+    """Sampling c.o.v. of ``mean(w_i 1[fail_i])`` with ``P[fail_i] = p_i``:
+    ``sqrt((mean(w^2 p) - P_f^2) / N) / P_f`` (``sqrt((1 - P_f)/(N P_f))`` for ``w = 1``)."""
+    pf = float(np.mean(wts * p))
+    if pf <= 0:
+        return math.inf
+    return math.sqrt(max(float(np.mean(wts * wts * p)) - pf * pf, 0.0) / p.size) / pf
+
+
+class _UGP:
+    """Prediction on ``u`` of a scikit-learn GP fitted on ``z = u W``."""
+
+    def __init__(self, gp: Any, w: NDArray[np.float64]) -> None:
+        self.gp, self.w = gp, w
+
+    def predict(self, x: NDArray[np.float64], return_std: bool = False) -> Any:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            return self.gp.predict(np.atleast_2d(x) @ self.w, return_std=return_std)
+
+
+class _OnU:
+    """The subspace kriging seen from ``u``, for the region search of
+    :mod:`flutterrisk.surrogates.active` (``fit``, ``predict``, ``gp`` on ``u``)."""
+
+    def __init__(self, krig: _NoisyKriging, w: NDArray[np.float64]) -> None:
+        self.krig, self.w = krig, w
+
+    def fit(self, u: NDArray[np.float64], g: NDArray[np.float64]) -> None:
+        self.krig.fit(u @ self.w, g)
+
+    def predict(self, u: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        return self.krig.predict(u @ self.w)
+
+    @property
+    def gp(self) -> _UGP:
+        return _UGP(self.krig.gp, self.w)
 
 
 def estimate_pof_subspace(
@@ -180,6 +225,7 @@ def estimate_pof_subspace(
     candidates: NDArray[np.float64] | None,
     result: Callable[..., Any],
     budget_exhausted: type[Exception],
+    max_restarts: int = 4,
 ) -> Any:
     """The subspace variant behind :func:`flutterrisk.surrogates.active.estimate_pof`.
 
@@ -201,7 +247,43 @@ def estimate_pof_subspace(
     krig = _NoisyKriging(d, rng)
     history: list[dict[str, float]] = []
     state: dict[str, Any] = {"method": "ak-mcs-subspace", "pop": pop, "center": None,
-                             "pof": math.nan, "cov": math.inf}
+                             "centers": None, "mix": None, "pof": math.nan, "cov": math.inf,
+                             "restarts": [], "flags": [], "u_stop": 2.0, "n_verify": n_ver}
+    onu = _OnU(krig, w)
+    wts = np.ones(pop.shape[0])  # importance weights phi / h of the candidates
+
+    def explore_draw(rng: np.random.Generator, n: int, s: float) -> NDArray[np.float64]:
+        # inflated along the subspace only: the rest keeps the noise the model assumes
+        xi = rng.standard_normal((n, n_dim))
+        return np.asarray(xi + (s * rng.standard_normal((n, d)) - xi @ w) @ w.T, dtype=float)
+
+    def new_population(n: int) -> None:
+        nonlocal pop, z, called, g_of, wts
+        # centres in the subspace (the design-point search leaves the rest at ~0)
+        _set_mixture(state, (state["centers"] @ w) @ w.T)
+        pop = _draw(rng, n, n_dim, state)
+        z = pop @ w
+        called = np.zeros(n, dtype=bool)
+        g_of = np.full(n, np.nan)
+        wts = _is_weights(pop, state)
+        state["pop"] = pop
+        cache.clear()
+
+    def start_is() -> None:
+        """Importance sampling in the subspace: the kriging's design points (a region
+        search as in the full space, on subspace-inflated explorations)."""
+        mu, _ = krig.predict(z)
+        start = pop[int(np.argmin(mu))]
+        c = _dp_from(onu, start)
+        c = (c @ w) @ w.T
+        if float(np.linalg.norm(c)) <= 1e-12:
+            c = start
+        state["centers"], state["mix"], state["center"] = c[None, :], np.ones(1), c
+        state["method"] = "ak-is-subspace"
+        state["explore_draw"] = explore_draw
+        state["accept_noise"] = 2.0 * krig.noise_sd
+        _explore(ls, onu, state, rng, n_candidates, first=True)
+        new_population(int(n_candidates))
 
     def call(idx: NDArray[np.int64]) -> None:
         idx = idx[~called[idx]]
@@ -237,10 +319,13 @@ def estimate_pof_subspace(
         p = np.where(known, (g_of <= 0).astype(float), p)
         lo = np.where(known, p, lo)
         hi = np.where(known, p, hi)
-        pf = float(np.mean(p))
-        contrib = np.where(known, -1.0, hi - lo)
-        return pf, krig.epistemic_sd(z, np.flatnonzero(contrib > 1e-9), rng) / z.shape[0], \
-            contrib
+        pf = float(np.mean(wts * p))
+        cache["p"] = p
+        state["mu_pop"] = mu
+        contrib = np.where(known, -1.0, wts * (hi - lo))
+        isw = None if state["centers"] is None else wts
+        return pf, krig.epistemic_sd(z, np.flatnonzero(contrib > 1e-9), rng,
+                                     weights=isw) / z.shape[0], contrib
 
     try:
         k0 = min(n_init, pop.shape[0])
@@ -256,13 +341,17 @@ def estimate_pof_subspace(
             if cov_e <= 0.5 * target_cov and pf > 0:
                 pf, epi_sd, contrib = estimate(full=True)
                 cov_e = epi_sd / pf if pf > 0 else math.inf
-            cov_s = _sampling_cov(pf, n)
+            cov_s = _weighted_cov(cache["p"], wts)
             state["pof"], state["cov"] = pf, math.hypot(cov_s, cov_e)
             history.append({"n_calls": ls.n_calls, "pof": pf, "cov_epistemic": cov_e,
                             "cov_sampling": cov_s, "noise_sd": krig.noise_sd,
                             "n_candidates": n})
             if cov_e > 0.5 * target_cov or pf == 0.0:
                 if not np.any(contrib > 0):
+                    if pf == 0.0 and not fixed and state["centers"] is None:
+                        start_is()  # no failure anywhere near: importance sampling
+                        verified = False
+                        continue
                     break  # every candidate evaluated
                 call(np.array([int(np.argmax(contrib))]))
                 verified = False
@@ -282,6 +371,11 @@ def estimate_pof_subspace(
             s_target = math.sqrt(target_cov ** 2 - min(cov_e, 0.5 * target_cov) ** 2)
             if cov_s > s_target and not fixed:
                 need = math.ceil(n * 1.05 * (cov_s / s_target) ** 2)
+                if need > max_candidates and state["centers"] is None:
+                    # too small for Monte Carlo candidates: importance sampling
+                    start_is()
+                    verified = False
+                    continue
                 if need > max_candidates:
                     if n >= max_candidates:
                         warnings.warn(f"estimate_pof: sampling c.o.v. {cov_s:.3g} above "
@@ -290,11 +384,12 @@ def estimate_pof_subspace(
                                       RuntimeWarning, stacklevel=3)
                         return result(ls, state, True, history)
                     need = max_candidates
-                new = rng.standard_normal((need - n, n_dim))
+                new = _draw(rng, need - n, n_dim, state)
                 pop = np.vstack([pop, new])
                 z = pop @ w
                 called = np.concatenate([called, np.zeros(new.shape[0], dtype=bool)])
                 g_of = np.concatenate([g_of, np.full(new.shape[0], np.nan)])
+                wts = np.concatenate([wts, _is_weights(new, state)])
                 state["pop"] = pop
                 verified = False
                 continue
@@ -302,6 +397,15 @@ def estimate_pof_subspace(
                 warnings.warn(f"estimate_pof: sampling c.o.v. {cov_s:.3g} of the fixed "
                               f"population of {n} candidates is above target_cov",
                               RuntimeWarning, stacklevel=3)
+            restarts = state["restarts"]
+            if (state["centers"] is not None and len(restarts) < max_restarts
+                    and (not restarts or restarts[-1] > 0)):
+                found, changed = _explore(ls, onu, state, rng, n_candidates)
+                restarts.append(found)
+                if changed:
+                    new_population(n)
+                    verified = False
+                    continue
             return result(ls, state, True, history)
         return result(ls, state, True, history)
     except budget_exhausted:
@@ -311,8 +415,7 @@ def estimate_pof_subspace(
         u_doe, g_doe = ls.doe()
         krig.fit(u_doe @ w, g_doe)
         pf, epi_sd, _ = estimate()
-        n = pop.shape[0]
-        cov_s = _sampling_cov(pf, n)
+        cov_s = _weighted_cov(cache["p"], wts)
         state["pof"] = pf
         state["cov"] = math.hypot(cov_s, epi_sd / pf) if pf > 0 else math.inf
         return result(ls, state, False, history)
