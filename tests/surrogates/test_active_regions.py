@@ -167,3 +167,43 @@ def test_without_restarts_the_result_is_flagged() -> None:
 def test_bad_max_restarts() -> None:
     with pytest.raises(InputError, match="max_restarts must be an integer >= 0"):
         estimate_pof(linear(3.0), 2, max_restarts=-1)
+
+
+# --- in a subspace (the tail's case: two mechanisms, the rest of the inputs as noise) --
+
+def _sub_basis(n_dim: int, k: int) -> np.ndarray:
+    return np.linalg.qr(np.random.default_rng(5).standard_normal((n_dim, k)))[0]
+
+
+def test_subspace_importance_sampling_100d_linear_3e_7() -> None:
+    """100-D ``g = 5 - a.u``, subspace ``a``: ``Phi(-5) = 2.867e-7`` (closed form);
+    Monte Carlo candidates would need 3.5e8 of them for c.o.v. 0.1."""
+    a = _sub_basis(100, 1)
+    r = _run(lambda u: 5.0 - u @ a[:, 0], 100, seed=1, subspace=a)
+    ref = float(special.ndtr(-5.0))
+    assert r.method == "ak-is-subspace" and r.converged and r.trusted, r.flags
+    assert r.cov <= COV * 1.0001
+    assert abs(r.pof - ref) <= 4 * COV * ref, (r.pof, ref)
+    assert r.n_calls <= 40
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_subspace_two_mechanisms_with_noise_6e_6(seed) -> None:
+    """40-D ``min(4.5 - a1.u, 4.6 - a2.u) - 0.1 a3.u``, subspace ``[a1, a2]``:
+    ``P_f = 1 - int phi(x) Phi(4.5 - 0.1 x) Phi(4.6 - 0.1 x) dx`` = 6.130e-6
+    (scipy.integrate.quad); both regions must be in the mixture."""
+    q = _sub_basis(40, 3)
+    ref = 1.0 - integrate.quad(
+        lambda x: stats.norm.pdf(x) * special.ndtr(4.5 - 0.1 * x) * special.ndtr(4.6 - 0.1 * x),
+        -12, 12, epsabs=0, epsrel=1e-13)[0]
+
+    def g(u):
+        return np.minimum(4.5 - u @ q[:, 0], 4.6 - u @ q[:, 1]) - 0.1 * (u @ q[:, 2])
+
+    r = _run(g, 40, seed=seed, subspace=q[:, :2], max_calls=400)
+    assert r.method == "ak-is-subspace" and r.converged and r.trusted, r.flags
+    assert abs(r.pof - ref) <= 4 * COV * ref, (r.pof, ref)
+    assert r.design_points is not None and len(r.design_points) == 2
+    dirs = r.design_points @ q[:, :2]
+    assert {int(np.argmax(d)) for d in dirs} == {0, 1}  # one on each mechanism

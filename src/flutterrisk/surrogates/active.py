@@ -445,7 +445,11 @@ def estimate_pof(
                 # no predicted failure: P_f is below ~1/N, needing >= N / target_cov^2
                 need = math.ceil(pop.shape[0] * (
                     1.0 / target_cov**2 if pf == 0.0 else 1.05 * (cov / target_cov) ** 2))
-                if need > max_candidates:
+                # (with "auto", no failure at all goes to importance sampling at once:
+                # learning on N / target_cov^2 candidates that hold a handful of
+                # failures costs calls and minutes of predictions for nothing)
+                if need > max_candidates or (pf == 0.0 and method == "auto"
+                                             and state["method"] == "ak-mcs"):
                     if state["method"] == "ak-is" or method == "mcs":
                         if pop.shape[0] >= max_candidates:
                             warnings.warn(f"estimate_pof: c.o.v. {cov:.3g} above target_cov "
