@@ -282,6 +282,11 @@ def run(args: argparse.Namespace) -> int:
               f"{res['cov']:.3g}, beta {res['beta']:.3f}) by {res['method']} with "
               f"{res['n_calls']} flutter solves ({res['n_solved']} new, "
               f"{res['n_replayed']} from the store), {res['n_dim']} features varied")
+        if res["n_regions"]:
+            print(f"  importance sampling over {res['n_regions']} failure region(s), shares "
+                  + ", ".join(f"{x:.2f}" for x in res["region_share"]))
+        if not res["trusted"]:
+            print("  NOT TRUSTED (the c.o.v. is not an error bar): " + "; ".join(res["flags"]))
         if res["subspace"] == "gradient":
             print(f"  kriging in a {res['subspace_dim']}-dimensional gradient subspace "
                   f"({res['n_subspace_solves']} of the solves built it)")

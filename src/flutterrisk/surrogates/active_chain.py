@@ -487,7 +487,14 @@ def run_active_learning(
         "converged": res.converged, "method": res.method, "n_candidates": res.n_candidates,
         "margin": float(margin), "n_dim": int(n_dim), "v_dive": v_d,
         "runs": None if runs is None else str(runs), "budget": int(budget),
-        "target_cov": target_cov, "seed": int(seed), "history": res.history, **extra,
+        "target_cov": target_cov, "seed": int(seed), "history": res.history,
+        # importance sampling's region diagnostics (issue 25): a POF with trusted False is
+        # not reported at its c.o.v.
+        "trusted": res.trusted, "flags": list(res.flags),
+        "n_regions": 0 if res.design_points is None else len(res.design_points),
+        "region_share": list(res.region_share),
+        "restarts_new_regions": list(res.restarts_new_regions), "pareto_k": res.pareto_k,
+        **extra,
     }
 
 
