@@ -1372,8 +1372,29 @@ def generate(out_dir: Path, scale: float = 1.0, name: str = "tail",
     deck = out_dir / f"{name}.bdf"
     sha = write_deck(tm, deck)
     side = out_dir / f"{name}_panels.json"
-    side.write_text(json.dumps(side_file(tm, deck, sha), indent=1) + "\n")
+    doc = side_file(tm, deck, sha)
+    if isinstance(design, TailDesign2):  # the named damage zones (issue 23), last key
+        doc["damage_zones"] = _damage_zones(deck, doc)
+    side.write_text(json.dumps(doc, indent=1) + "\n")
     return deck, side
+
+
+def _damage_zones(deck: Path, side: dict) -> dict:
+    """``damage_zones`` of a tail-gen 2 side file (``damage_zones.py`` beside this file,
+    on the deck as the package reads it)."""
+    import importlib.util
+
+    src = Path(__file__).resolve().parents[2] / "src"
+    if str(src) not in sys.path:
+        sys.path.insert(0, str(src))
+    from flutterrisk.io.nastran import read_deck
+
+    spec = importlib.util.spec_from_file_location(
+        "_tail_damage_zones", Path(__file__).with_name("damage_zones.py"))
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return dict(mod.zones(read_deck(deck), side))
 
 
 def main(argv: Iterable[str] | None = None) -> int:
