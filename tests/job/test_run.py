@@ -461,7 +461,8 @@ def test_rank_plot_of_many_aircraft_draws_the_worst_mixed() -> None:
     the rank plot draws y and the RANK_PLOT_AIRCRAFT aircraft of highest r_hat, and
     the aircraft whose chains disagree are among them."""
     from flutterrisk.bayes import compat
-    from flutterrisk.job.run import RANK_PLOT_AIRCRAFT, _rank_aircraft
+    from flutterrisk.bayes.figures import RANK_PLOT_AIRCRAFT
+    from flutterrisk.bayes.figures import rank_aircraft as _rank_aircraft
 
     idata = _posterior_of(45, bad=(3, 17, 44))
     post = compat.group_dataset(idata)

@@ -1,4 +1,8 @@
-"""Figures of the life layer (matplotlib, drawn on a given or new figure)."""
+"""Figures of the life layer (matplotlib, drawn on a given or new figure).
+
+:func:`damage_effect_figure`: paired damage runs against the damage surrogate;
+:func:`life_inspection_figure`: the life stage's POF versus the inspection interval.
+"""
 
 from __future__ import annotations
 
@@ -52,4 +56,40 @@ def damage_effect_figure(binned: Sequence[dict[str, Any]], title: str = "") -> A
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
+    return fig
+
+
+def life_inspection_figure(result: Any) -> Any:
+    """Life POF versus the instrumental inspection interval (the tested fleet, posterior of
+    ``Y``), with the visual-only programme and the POF without damage as lines.
+
+    Parameters
+    ----------
+    result : ServiceLifePof
+        From :func:`flutterrisk.life.service_life.service_life_pof` (``inspection`` rows:
+        ``instrumental_interval_fh`` in flight hours, ``pof``, ``pof_se``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.pyplot as plt
+
+    rows = result.inspection
+    fig, ax = plt.subplots(figsize=(7, 4.3))
+    per = [r for r in rows if r["instrumental_interval_fh"] is not None]
+    p = np.array([r["pof"] for r in per])
+    se = np.array([r["pof_se"] for r in per])
+    ax.errorbar([r["instrumental_interval_fh"] for r in per], p,
+                yerr=np.vstack([np.minimum(2 * se, 0.9 * p), 2 * se]), fmt="b-o", capsize=3,
+                label="visual + instrumental (+-2 SE)")
+    ax.axhline(rows[0]["pof"], color="r", ls="--", label="visual only")
+    ax.axhline(result.no_damage_pof, color="k", ls=":", label="no damage")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("instrumental inspection interval (flight hours)")
+    ax.set_ylabel("life POF (flaps retracted)")
+    ax.set_title("Life POF vs inspection interval, tested fleet (posterior of Y)", fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
     return fig
