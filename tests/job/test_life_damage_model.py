@@ -37,8 +37,8 @@ def test_default_is_the_decks_damage_surrogate() -> None:
 
 def test_rule_of_mixtures_only_when_named_and_labelled() -> None:
     cfg = _cfg(damage_model="rule_of_mixtures")
-    res, _, info = jr._life_damage_model(cfg, _model(cfg), LifeConfig(),
-                                         jr._Progress(False))
+    dm = jr._life_damage_model(cfg, _model(cfg), LifeConfig(), jr._Progress(False))
+    res, info = dm.residual, dm.to_dict()
     assert isinstance(res, RuleOfMixturesModel) and info["source"] == "rule_of_mixtures"
     assert info["assumption"].startswith("ASSUMPTION")
     assert "no damage surrogate" not in info["assumption"]
@@ -48,8 +48,9 @@ def test_rule_of_mixtures_only_when_named_and_labelled() -> None:
 
 def test_no_surrogate_for_another_deck_falls_back_labelled() -> None:
     cfg = _cfg()
-    res, _, info = jr._life_damage_model(cfg, {"deck_sha256": "0" * 64}, LifeConfig(),
-                                         jr._Progress(False))
+    dm = jr._life_damage_model(cfg, {"deck_sha256": "0" * 64}, LifeConfig(),
+                               jr._Progress(False))
+    res, info = dm.residual, dm.to_dict()
     assert isinstance(res, RuleOfMixturesModel)
     assert "no damage surrogate of this deck" in info["assumption"]
 
@@ -62,8 +63,8 @@ def test_surrogate_path_of_another_kind_is_refused() -> None:
 
 def test_named_surrogate_is_tabulated_for_the_life_config() -> None:
     cfg = _cfg(damage_model="../../surrogates/tail2_damage")
-    res, base, info = jr._life_damage_model(cfg, _model(cfg), LifeConfig(),
-                                            jr._Progress(False))
+    dm = jr._life_damage_model(cfg, _model(cfg), LifeConfig(), jr._Progress(False))
+    res, base, info = dm.residual, dm.config, dm.to_dict()
     assert isinstance(res, TabulatedResidual)
     res.check_config(base)
     # rates per area: the life model's skin is the zones' total area (m^2)
