@@ -20,11 +20,14 @@ library (nothing here computes physics or statistics of its own):
    (:func:`~flutterrisk.reliability.flight_tests.simulate_flight_tests`, replicated for
    a 5-95 % band) and the Bayesian posterior of the tested fleet
    (:func:`~flutterrisk.bayes.fleet_case.run_fleet_case`, PyMC, with the exact grid
-   posterior beside it), ArviZ diagnostics;
+   posterior beside it), ArviZ diagnostics: :func:`~flutterrisk.bayes.fleet_pof.fleet_pof`
+   over :func:`~flutterrisk.bayes.fleet_pof.x_population` (``U`` of ``X = Y U`` of every
+   stage) and :func:`~flutterrisk.bayes.fleet_pof.fleet_grid`;
 5. ``life``: service-life POF with damage, inspections and repair
    (:func:`~flutterrisk.life.simulate.simulate_lives`, the virtual tests' flutter-speed
    distribution), against the same lives without damage, and versus the instrumental
-   inspection interval;
+   inspection interval: :func:`~flutterrisk.life.service_life.service_life_pof`, its
+   residual model :func:`~flutterrisk.life.service_life.life_damage_model`;
    ``tested_aircraft`` (``[tested_aircraft] enabled``): the tested fleet's aircraft
    through the surrogate inside the fleet model
    (:func:`~flutterrisk.bayes.tested_aircraft.tested_aircraft_posterior`), with its
@@ -33,7 +36,8 @@ library (nothing here computes physics or statistics of its own):
    surrogates of the store's natural frequencies
    (:func:`~flutterrisk.surrogates.frequency.frequency_surrogates_from_store`);
 6. ``margins``: POF versus the design margin factor: [E9] quadrature, life with and
-   without damage, fleet Monte Carlo before and after flight tests.
+   without damage, fleet Monte Carlo before and after flight tests:
+   :func:`~flutterrisk.bayes.margins.pof_versus_margin`.
 
 Every stage writes its figures (PNG) into the output folder; the result
 (:class:`JobResult`) holds the JSON summary (``summary.json``) and the figure list, from
