@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from flutterrisk.errors import InputError
+from flutterrisk.uncertainty.damage import element_width_x  # the one width rule
 
 __all__ = ["OLD_ZONE_NAME", "SHELL_CARDS", "element_width_x", "parse_zone_rule",
            "read_damage_zones", "select_zone", "zone_widths"]
@@ -35,43 +36,6 @@ __all__ = ["OLD_ZONE_NAME", "SHELL_CARDS", "element_width_x", "parse_zone_rule",
 OLD_ZONE_NAME = "fin_box_skins"
 #: element cards that take damage
 SHELL_CARDS = ("CQUAD4", "CTRIA3")
-
-
-def element_width_x(xyz: np.ndarray) -> float:
-    """Width of a planar-ish polygon along the x axis through its centroid [length].
-
-    The x direction is projected onto the element's mean plane; the width is the chord
-    of the polygon on the line through the centroid in that direction (the rule of
-    ``models/tail/generate_tail.py``, which wrote the widths of the bundled side files).
-
-    Raises
-    ------
-    InputError
-        The element is normal to x (no width along x) or degenerate.
-    """
-    p = np.asarray(xyz, dtype=float)
-    c = p.mean(axis=0)
-    n = (np.cross(p[1] - p[0], p[2] - p[0]) if len(p) == 3
-         else np.cross(p[2] - p[0], p[3] - p[1]))
-    nn = float(np.linalg.norm(n))
-    ex = np.array([1.0, 0.0, 0.0])
-    d = ex - n * (n @ ex) / nn**2 if nn > 0 else ex
-    if nn == 0 or np.linalg.norm(d) < 1e-9:
-        raise InputError("element normal to the x axis or degenerate: no width along x")
-    n = n / nn
-    d = d / np.linalg.norm(d)
-    q = (p - c) @ np.column_stack([d, np.cross(n, d)])  # 2-D, centroid at origin
-    ts = []
-    m = len(q)
-    for i in range(m):
-        a, b = q[i], q[(i + 1) % m]
-        if ((a[1] > 0) != (b[1] > 0) or a[1] == 0.0) and b[1] != a[1]:
-            s = a[1] / (a[1] - b[1])
-            if 0.0 <= s <= 1.0:
-                ts.append(a[0] + s * (b[0] - a[0]))
-    if len(ts) < 2:
-        raise InputError("polygon does not cross its own centroid line")
-    return float(max(ts) - min(ts))
 
 
 def _ids(text: str, where: str) -> list[int]:
