@@ -105,8 +105,9 @@ def test_side_file_layouts() -> None:
     assert list(read_damage_zones(new)) == ["le", "te"]
     assert read_damage_zones({"damage_zones": {}}) == {}
     assert read_damage_zones({"damage_zone": None}) == {}
-    with pytest.raises(InputError, match="both 'damage_zones' and the old 'damage_zone'"):
-        read_damage_zones({**old, **new})
+    # both keys (tail-gen 2's side file keeps the old one for older readers): the named
+    # zones win, as uncertainty.damage.read_damage_zones reads them
+    assert list(read_damage_zones({**old, **new})) == ["le", "te"]
     with pytest.raises(InputError, match=r"damage_zones.le must be a table with a non-empty"):
         read_damage_zones({"damage_zones": {"le": {"elements": []}}})
     # the job's life stage: damage with a zone in either layout, none with an empty one

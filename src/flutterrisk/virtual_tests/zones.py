@@ -148,17 +148,16 @@ def read_damage_zones(side: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     """The side file's damage zones, ``{name: {"description", "elements"[, "width"]}}``.
 
     ``damage_zones`` (the layout above) or the old single ``damage_zone`` (as one zone
-    :data:`OLD_ZONE_NAME`); ``{}`` when there is none (absent or null).
+    :data:`OLD_ZONE_NAME`); ``{}`` when there is none (absent or null). With both,
+    ``damage_zones`` wins, as in :func:`flutterrisk.uncertainty.damage.read_damage_zones`
+    (tail-gen 2's side file keeps the old key for older readers).
 
     Raises
     ------
     InputError
-        A zone that is not a table with a non-empty ``elements`` list, or both keys.
+        A zone that is not a table with a non-empty ``elements`` list.
     """
     new, old = side.get("damage_zones"), side.get("damage_zone")
-    if new and old:
-        raise InputError("side file: both 'damage_zones' and the old 'damage_zone'; keep "
-                         "'damage_zones'")
     zones = dict(new) if new else ({OLD_ZONE_NAME: old} if old else {})
     for name, z in zones.items():
         where = f"side file: damage_zones.{name}" if new else "side file: damage_zone"
