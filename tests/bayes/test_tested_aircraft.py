@@ -196,6 +196,8 @@ def test_coverage_over_repeated_measurements(toy) -> None:  # type: ignore[no-un
     assert stats.binom(20, 0.9).cdf(14) < 0.012
 
 
+# 15 s; the default suite keeps the GVT-narrows-and-covers test on the same toy
+@pytest.mark.slow
 def test_gvt_run_alone(toy) -> None:  # type: ignore[no-untyped-def]
     """``sample_without_gvt=False``: one NUTS run (with the GVT); the flight-tests-only
     posterior is the quadrature and the importance-sampling check, and the narrowing is
