@@ -28,6 +28,7 @@ from flutterrisk.bayes.model import (
     SAMPLER,
     HierarchicalPriors,
     build_fleet_model,
+    centre_measured,
     lognormal_params,
     sample_fleet_model,
     update_fleet_data,
@@ -59,13 +60,16 @@ def _truncnorm_logpdf(v, mu, sd):
     return stats.truncnorm.logpdf(v, -mu / sd, np.inf, loc=mu, scale=sd)
 
 
-def _raw_point(data: FleetData, y: np.ndarray, x: np.ndarray, cov: float) -> dict:
+def _raw_point(data: FleetData, y: np.ndarray, x: np.ndarray, cov: float,
+               centre: bool = True) -> dict:
     """The model's free coordinates (``y_raw``, ``x_raw``) of the ratios ``y``, ``x``
     (inverse of the maps in flutterrisk.bayes.model, default priors: ln Y = ln 0.9 +
-    0.05 y_raw; measured aircraft ln X = ln(v / F) + e x_raw; others non-centred)."""
+    0.05 y_raw; measured aircraft ln X = ln(v / F) + e x_raw when ``centre``; others
+    non-centred)."""
     arr = data.arrays()
     cen = np.zeros(x.shape, bool)
-    cen[arr["meas_fleet"], arr["meas_aircraft"]] = True
+    if centre:
+        cen[arr["meas_fleet"], arr["meas_aircraft"]] = True
     anchor = np.zeros(x.shape)
     anchor[arr["meas_fleet"], arr["meas_aircraft"]] = np.log(arr["meas_value"]
                                                              / arr["meas_factor"])
@@ -76,21 +80,35 @@ def _raw_point(data: FleetData, y: np.ndarray, x: np.ndarray, cov: float) -> dic
     return {"y_raw": (np.log(y) - math.log(0.9)) / 0.05, "x_raw": raw}, cen, raw
 
 
-def test_log_likelihood_by_hand() -> None:
+def test_measured_aircraft_centred_only_when_the_test_is_the_sharper() -> None:
+    # centred on the test when e < COV_X (METHOD.md: 1 % against 4-6 %), else non-centred
+    # (0012_flutter.bdf's job: COV_X 0.13 % from its virtual tests)
+    assert centre_measured(0.04, 0.01) and centre_measured(0.06, 0.01)
+    assert not centre_measured(0.0013, 0.01) and not centre_measured(0.01, 0.01)
+    data = FleetData(1, 2, [FlightTest(0, 0, 1.12)])
+    assert build_fleet_model(data, HierarchicalPriors(learn=False))._flutterrisk_centred
+    assert not build_fleet_model(data, HierarchicalPriors(
+        learn=False, cov_x=0.0013))._flutterrisk_centred
+
+
+@pytest.mark.parametrize("cov", [0.04, 0.005])
+def test_log_likelihood_by_hand(cov: float) -> None:
     # logp of the model at a point of its free coordinates = the terms written out with
     # scipy.stats: truncated-Normal priors of Y and X, a measured test on design 1 (factor
-    # 1.05), a censored test and a record, plus the Jacobian of each coordinate map.
+    # 1.05), a censored test and a record, plus the Jacobian of each coordinate map
+    # (COV_X 0.005 < e: the measured aircraft non-centred too, the same density).
     data = FleetData(2, 2, [FlightTest(0, 0, 1.01, design=1),
                             FlightTest(1, 1, 0.85, censored=True)],
                      [FleetRecord(1, 0.93, 0.02)], redesigns=[Redesign(0, 1, 1.05)])
-    pr = HierarchicalPriors(learn=False, y_mean=0.9, y_std=0.09, cov_x=0.04)
+    pr = HierarchicalPriors(learn=False, y_mean=0.9, y_std=0.09, cov_x=cov)
     model = build_fleet_model(data, pr)
     y = np.array([0.95, 0.88])
-    x = np.array([[0.97, 0.9], [0.86, 0.91]])
-    point, cen, raw = _raw_point(data, y, x, 0.04)
+    x = np.array([[0.97, 0.9], [0.86, 0.91]]) if cov > 0.01 else \
+        y[:, None] * np.array([[1.004, 0.997], [1.002, 1.006]])
+    point, cen, raw = _raw_point(data, y, x, cov, centre=cov > 0.01)
     logp = model.compile_logp()(point)
     ref = _truncnorm_logpdf(y, 0.9, 0.09).sum()
-    ref += _truncnorm_logpdf(x, y[:, None], 0.04 * y[:, None]).sum()
+    ref += _truncnorm_logpdf(x, y[:, None], cov * y[:, None]).sum()
     ref += stats.norm(1.05 * x[0, 0], 0.01 * 1.05 * x[0, 0]).logpdf(1.01)
     ref += stats.norm(x[1, 1], 0.01 * x[1, 1]).logsf(0.85)  # censored: P(X_m > V)
     ref += stats.norm(y[1], 0.02).logpdf(0.93)
@@ -98,8 +116,8 @@ def test_log_likelihood_by_hand() -> None:
     # Y COV sigmoid(x_raw + 1 / COV)
     ref += np.log(0.05 * y).sum()
     ref += np.where(cen, np.log(0.01 * x),
-                    np.log(y[:, None] * 0.04) + special.log_expit(raw + 25)).sum()
-    assert cen.tolist() == [[True, False], [False, False]]
+                    np.log(y[:, None] * cov) + special.log_expit(raw + 1 / cov)).sum()
+    assert cen.tolist() == [[cov > 0.01, False], [False, False]]
     assert logp == pytest.approx(ref, rel=1e-9)
 
 

@@ -313,7 +313,8 @@ def build_fleet_model(
             sigma_y = pt.constant(priors.y_std)
             cov_x = pt.constant(priors.cov_x)
         y = _fleet_ratios(mu_y, sigma_y, priors, data.n_fleets)
-        x = _aircraft_ratios(d, y, cov_x, (data.n_fleets, data.n_aircraft), e)
+        centre = centre_measured(priors.cov_x, e)
+        x = _aircraft_ratios(d, y, cov_x, (data.n_fleets, data.n_aircraft), e, centre)
         xo = x[d["meas_fleet"], d["meas_aircraft"]] * d["meas_factor"]
         pm.Normal("measured", mu=xo, sigma=e * xo, observed=d["meas_value"],
                   dims="measured_test")
@@ -327,6 +328,7 @@ def build_fleet_model(
             pm.Deterministic(name, pt.exp(log_fleet_pof_pt(yc, cov_x, g, margin)),
                              dims="fleet")
     model._flutterrisk_shape = (data.n_fleets, data.n_aircraft)  # checked by update
+    model._flutterrisk_centred = centre  # the measured aircraft's coordinates (provenance)
     # what sample_fleet_model needs to compute the POF deterministics from the draws
     model._flutterrisk_pof = {"margin": margin, "cov_x": None if priors.learn else priors.cov_x,
                               "airspeed": dict(zip(POF_VARS, (flaps_retracted, flaps_extended)))}
@@ -410,8 +412,29 @@ def _fleet_ratios(mu_y: Any, sigma_y: Any, priors: HierarchicalPriors, n: int) -
     return y
 
 
+def centre_measured(cov_x: float, e: float) -> bool:
+    """Whether a measured aircraft's ``X`` is sampled centred on its test (else
+    non-centred on ``Y``, as the aircraft nobody measured).
+
+    The usual rule (Papaspiliopoulos, Roberts & Skold 2007, "A general framework for
+    the parametrization of hierarchical models"): centre on the more informative of the
+    two. The test pins ``X`` to the relative measurement error ``e``, the prior pins it
+    to ``Y`` within ``COV_X``. With ``e < COV_X`` (METHOD.md's 1 % against 4-6 %) the
+    test does, and centred ``ln X = ln(v / F) + e x_raw`` leaves ``x_raw`` and
+    ``y_raw`` nearly independent. With ``COV_X <= e`` the prior does: centred, ``Y``
+    must follow ``X`` within ``COV_X``, a ridge between ``y_raw`` and ``x_raw`` of
+    relative width ``COV_X / e`` that a diagonal mass matrix crosses in small steps
+    (0012_flutter.bdf's drafted job, ``COV_X`` = 0.13 % from its virtual tests: r_hat
+    1.023, bulk ESS 196 of 1000 draws); non-centred, ``X = Y (1 + COV_X z)`` with ``z``
+    near its prior, and the ridge is gone. A learned ``COV_X`` is judged by its prior
+    centre (the choice must not depend on a sampled value: the map would change inside
+    the chain).
+    """
+    return bool(float(cov_x) > float(e))
+
+
 def _aircraft_ratios(d: dict[str, Any], y: Any, cov_x: Any, shape: tuple[int, int],
-                     e: float) -> Any:
+                     e: float, centre: bool = True) -> Any:
     """``X_ij ~ Normal(Y_j, (COV_X Y_j)^2)`` truncated to ``X > 0``, in mixed coordinates:
     free ``x_raw`` (fleet, aircraft), deterministic ``x``.
 
@@ -430,7 +453,8 @@ def _aircraft_ratios(d: dict[str, Any], y: Any, cov_x: Any, shape: tuple[int, in
 
     (``dz / dx_raw = sigmoid``), so the posterior of every model variable is unchanged.
     Which aircraft is centred, and its ``v / F``, follow the ``meas_*`` data containers,
-    so :func:`update_fleet_data` keeps them right.
+    so :func:`update_fleet_data` keeps them right. With ``centre=False``
+    (:func:`centre_measured`: ``COV_X <= e``) every aircraft is non-centred.
     """
     import pymc as pm
     import pytensor.tensor as pt
@@ -438,7 +462,8 @@ def _aircraft_ratios(d: dict[str, Any], y: Any, cov_x: Any, shape: tuple[int, in
 
     raw = pm.Flat("x_raw", dims=("fleet", "aircraft"))
     mf, ma = d["meas_fleet"], d["meas_aircraft"]
-    centred = pt.set_subtensor(pt.zeros(shape, dtype="bool")[mf, ma], np.True_)
+    centred = (pt.set_subtensor(pt.zeros(shape, dtype="bool")[mf, ma], np.True_) if centre
+               else pt.zeros(shape, dtype="bool"))
     anchor = pt.set_subtensor(pt.zeros(shape)[mf, ma], pt.log(d["meas_value"]
                                                               / d["meas_factor"]))
     yy = y[:, None]
