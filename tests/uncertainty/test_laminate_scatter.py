@@ -261,3 +261,82 @@ def test_panel_rule_refuses_two_kinds(tmp_path: Path) -> None:
                                                           "PSHELL_20": "shell"}
     with pytest.raises(InputError, match="selects elements of different kinds"):
         apply_panel_rules(deck, panels, {"skin": {"pids": [10, 20]}})
+
+
+#: a metal laminate (fibre-metal or bonded sheets): plies (MID, T [m], THETA) on MAT1 3
+#: (aluminium, E 7.0e10, NU 0.33) and MAT1 4 (steel, E 2.0e11, NU 0.3)
+ISO_PLIES = ((3, 1.0e-3, 0.0), (4, 0.5e-3, 0.0), (3, 1.5e-3, 0.0))
+
+
+def write_iso_laminate_deck(path: Path) -> Path:
+    """The two CQUAD4 of :func:`write_laminate_deck` on PCOMP 30 of MAT1 plies."""
+    text = write_laminate_deck(path).read_text()
+    lines = [_f8("MAT1", 3, "7.0+10", "", ".33", "2700."),
+             _f8("MAT1", 4, "2.0+11", "", ".3", "7800."), _f8("PCOMP", 30)]
+    row: list[object] = [""]
+    for mid, t, th in ISO_PLIES:
+        row += [mid, t, th, "YES"]
+        if len(row) == 9:
+            lines.append(_f8(*row))
+            row = [""]
+    lines.append(_f8(*row))
+    text = (text.replace(_f8("CQUAD4", 1, 10, 1, 2, 5, 4), _f8("CQUAD4", 1, 30, 1, 2, 5, 4))
+            .replace(_f8("CQUAD4", 2, 10, 2, 3, 6, 5), _f8("CQUAD4", 2, 30, 2, 3, 6, 5))
+            .replace("ENDDATA", "\n".join(lines) + "\nENDDATA"))
+    path.write_text(text)
+    return path
+
+
+def test_mat1_plies_scatter_e_and_t_with_the_clt_a_scatter(tmp_path: Path) -> None:
+    """A PCOMP of MAT1 plies is a laminate panel too (``ply_materials``): per ply its
+    thickness and E (G with it, NU kept), the ABD rebuilt. Closed form (Jones eq. 4.22
+    with the isotropic Q11 = E / (1 - NU^2), Q66 = G = E / (2 (1 + NU))): A11 and A66 are
+    linear in each ply's E and in each ply's t, so with independent factors of variance
+    v their SDs are sqrt(v sum_k (Q_k t_k)^2) exactly, and NU stays each ply's."""
+    from flutterrisk.virtual_tests.draft import draft_panels
+
+    deck = read_deck(write_iso_laminate_deck(tmp_path / "iso.bdf"))
+    panels, skipped = draft_panels(deck)
+    p = panels["PCOMP_30"]
+    assert (p["kind"], p["plies"], p["ply_materials"]) == ("laminate", 3, ["MAT1"] * 3)
+    assert "PCOMP" not in skipped
+    split_shared_cards(deck, [1, 2])
+    pid = deck.elements["CQUAD4"][1].pid
+    mids = [m for m, _, _ in deck.properties[pid].plies]
+    assert len(set(mids)) == 3  # every ply its own MAT1 copy
+    t = np.array([q[1] for q in ISO_PLIES])
+    q11 = np.array([deck.materials[m].e / (1 - deck.materials[m].nu ** 2) for m in mids])
+    q66 = np.array([deck.materials[m].g for m in mids])
+    assert q66 == pytest.approx([7.0e10 / 2.66, 2.0e11 / 2.6, 7.0e10 / 2.66], rel=1e-12)
+    xyz = np.array([[0.05, 0.05, 0.0], [0.15, 0.05, 0.0]])
+    specs = default_specs(1.0)
+    for prop, seed in (("e", 4), ("t", 5)):
+        model = RandomFieldModel([Panel("skin", "laminate", np.array([1, 2]), xyz, plies=3,
+                                        ply_materials=("MAT1",) * 3)],
+                                 specs={"laminate": {prop: specs["laminate"][prop]}})
+        assert model.panels[0].properties == tuple(f"ply{k}.{q}" for k in (1, 2, 3)
+                                                   for q in ("t", "e"))
+        assert {f"skin.ply{k}.{prop}.mean" for k in (1, 2, 3)} <= set(model.feature_names)
+        rng = np.random.default_rng(seed)
+        a11, a66, nus = [], [], []
+        for _ in range(N):
+            var = build_variant(deck, model.sample(rng), model)
+            d = var.apply_to(deck)
+            sec = laminate_section(d.properties[pid], d.materials)
+            a11.append(sec.a[0, 0])
+            a66.append(sec.a[2, 2])
+            nus.append([d.materials[m].e / (2 * d.materials[m].g) - 1 for m in mids])
+        v = _var(specs["laminate"][prop])
+        for got, q in ((np.array(a11), q11), (np.array(a66), q66)):
+            sd = np.sqrt(v * np.sum((q * t) ** 2))
+            assert abs(got.mean() - float(q @ t)) < 4 * sd / np.sqrt(N)
+            assert got.std(ddof=1) == pytest.approx(sd, rel=4 / np.sqrt(2 * N))
+        np.testing.assert_allclose(np.array(nus), [[0.33, 0.3, 0.33]] * N, rtol=1e-12)
+    # a MAT8 property on a MAT1 ply is refused, naming the ply and the card
+    bad = RandomFieldModel([Panel("skin", "laminate", np.array([1]), xyz[:1], plies=3)],
+                           specs={"laminate": {"e1": PropertySpec(0.05)}})
+    with pytest.raises(DeckError, match=r"ply 1 of element 1: material .* is MAT1; ply E1 "
+                                        r"scatter needs MAT8"):
+        build_variant(deck, bad.sample(np.random.default_rng(0)), bad)
+    with pytest.raises(InputError, match="'ply_materials' must list one of"):
+        Panel("skin", "laminate", np.array([1]), xyz[:1], plies=3, ply_materials=("MAT2",) * 3)

@@ -80,19 +80,29 @@ KIND_PROPERTIES: dict[str, tuple[str, ...]] = {
     "rod": ("area", "e"),
     "conm2": ("mass",),
     "pbush": ("k",),
-    "laminate": ("t", "e1", "e2", "g12"),  # per ply: see panel_properties
+    "laminate": ("t", "e1", "e2", "g12", "e"),  # per ply: see panel_properties
 }
 
-#: per-ply properties of a ``laminate`` panel (PCOMP/PCOMPG over MAT8 plies): the ply
-#: thickness and its MAT8 E1, E2, G12
-PLY_PROPERTIES: tuple[str, ...] = KIND_PROPERTIES["laminate"]
+#: per-ply properties of a ``laminate`` panel's MAT8 ply: the ply thickness and its
+#: MAT8 E1, E2, G12
+PLY_PROPERTIES: tuple[str, ...] = ("t", "e1", "e2", "g12")
+#: per-ply properties of a MAT1 (isotropic) ply: thickness and E (G scaled with it, so
+#: NU is kept: G from NU)
+ISO_PLY_PROPERTIES: tuple[str, ...] = ("t", "e")
+#: ply material cards a laminate panel scatters
+PLY_MATERIALS = ("MAT8", "MAT1")
 
 
-def panel_properties(kind: str, plies: int = 0) -> tuple[str, ...]:
+def panel_properties(kind: str, plies: int = 0,
+                     ply_materials: Sequence[str] = ()) -> tuple[str, ...]:
     """Properties a panel varies: ``KIND_PROPERTIES[kind]``, or for a ``laminate`` of
-    ``plies`` plies ``ply1.t, ply1.e1, ..., ply<n>.g12`` (every ply its own field)."""
+    ``plies`` plies ``ply1.t, ply1.e1, ..., ply<n>.g12`` (every ply its own field; a
+    MAT1 ply, ``ply_materials[k - 1] == "MAT1"``, has ``ply<k>.t, ply<k>.e``)."""
     if kind == "laminate":
-        return tuple(f"ply{k}.{q}" for k in range(1, int(plies) + 1) for q in PLY_PROPERTIES)
+        mats = list(ply_materials) or ["MAT8"] * int(plies)
+        return tuple(f"ply{k}.{q}" for k in range(1, int(plies) + 1)
+                     for q in (ISO_PLY_PROPERTIES if mats[k - 1] == "MAT1"
+                               else PLY_PROPERTIES))
     return KIND_PROPERTIES[kind]
 
 
@@ -163,7 +173,9 @@ def default_specs(length_unit_m: float = 1.0) -> dict[str, dict[str, PropertySpe
         # every ply of a PCOMP as a shell of METHOD.md's table (our assumption: the table
         # is for the laminate; plies scattering independently give the laminate a COV
         # about 1/sqrt(n_plies) of it)
-        "laminate": {"t": PropertySpec(0.03, 0.01, r10), "e1": g, "e2": g, "g12": g},
+        # (a MAT1 ply's E, with G: the shells' moduli row, as e1)
+        "laminate": {"t": PropertySpec(0.03, 0.01, r10), "e1": g, "e2": g, "g12": g,
+                     "e": g},
     }
 
 
@@ -173,6 +185,8 @@ class Panel:
 
     ``plies``: number of plies of a ``laminate`` panel (its PCOMPs, SYM expanded; every
     element of the panel must have that many), 0 for the other kinds.
+    ``ply_materials``: the material card of each ply (``"MAT8"`` or ``"MAT1"``, bottom
+    first), empty for all MAT8.
     """
 
     name: str
@@ -180,6 +194,7 @@ class Panel:
     elements: np.ndarray
     centroids: np.ndarray
     plies: int = 0
+    ply_materials: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.kind not in KIND_PROPERTIES:
@@ -203,14 +218,21 @@ class Panel:
         if self.kind != "laminate" and self.plies:
             raise InputError(f"panel {self.name!r}: 'plies' is for laminate panels only "
                              f"(kind {self.kind!r})")
+        mats = tuple(str(m).upper() for m in self.ply_materials)
+        if mats and (self.kind != "laminate" or len(mats) != self.plies
+                     or any(m not in PLY_MATERIALS for m in mats)):
+            raise InputError(f"panel {self.name!r}: 'ply_materials' must list one of "
+                             f"{list(PLY_MATERIALS)} per ply of a laminate panel "
+                             f"({self.plies} plies), got {list(self.ply_materials)!r}")
         object.__setattr__(self, "elements", el)
         object.__setattr__(self, "centroids", c)
         object.__setattr__(self, "plies", int(self.plies))
+        object.__setattr__(self, "ply_materials", mats)
 
     @property
     def properties(self) -> tuple[str, ...]:
         """The properties this panel varies (:func:`panel_properties`)."""
-        return panel_properties(self.kind, self.plies)
+        return panel_properties(self.kind, self.plies, self.ply_materials)
 
 
 def load_panels(path: str | Path) -> tuple[list[Panel], dict]:
@@ -233,7 +255,7 @@ def load_panels(path: str | Path) -> tuple[list[Panel], dict]:
         raise InputError(f"panel side file {str(p)!r} has no 'panels' table")
     panels = [
         Panel(name, d["kind"], np.asarray(d["elements"]), np.asarray(d.get("centroids", [])),
-              _plies(name, d))
+              _plies(name, d), _ply_materials(name, d))
         for name, d in data["panels"].items()
     ]
     return panels, data
@@ -244,6 +266,14 @@ def _plies(name: str, d: Mapping) -> int:
     if isinstance(v, bool) or not isinstance(v, int):
         raise InputError(f"side file: panels.{name}.plies must be an integer, got {v!r}")
     return v
+
+
+def _ply_materials(name: str, d: Mapping) -> tuple[str, ...]:
+    v = d.get("ply_materials", [])
+    if not isinstance(v, list) or not all(isinstance(m, str) for m in v):
+        raise InputError(f"side file: panels.{name}.ply_materials must be a list of "
+                         f"{list(PLY_MATERIALS)}, got {v!r}")
+    return tuple(v)
 
 
 def _spec_from(where: str, d: object, base: PropertySpec | None) -> PropertySpec:
@@ -314,7 +344,7 @@ def specs_from_side(side: Mapping, length_unit_m: float = 1.0
             raise InputError(f"side file: panels.{name}.cov must be a table, got {cov!r}")
         known = list(KIND_PROPERTIES.get(kind, ()))
         if kind == "laminate":  # a ply's own entry, or one for every ply
-            known += list(panel_properties(kind, _plies(name, p)))
+            known += list(panel_properties(kind, _plies(name, p), _ply_materials(name, p)))
         for prop, d in cov.items():
             if prop not in known:
                 raise InputError(f"side file: panels.{name}.cov.{prop}: unknown property of "
@@ -601,6 +631,8 @@ def subset_panels(panels: Iterable[Panel], names: Iterable[str]) -> list[Panel]:
 
 
 __all__ = [
+    "ISO_PLY_PROPERTIES",
+    "PLY_MATERIALS",
     "PLY_PROPERTIES",
     "FieldSample",
     "Panel",

@@ -21,7 +21,9 @@ conm2      ``mass`` -> CONM2 M and its inertias.
 pbush      ``k`` -> PBUSH K1..K6 (the ``elements`` of a pbush panel are PIDs).
 laminate   ``ply<k>.t`` -> PCOMP/PCOMPG thickness of ply k (SYM expanded, bottom
            first); ``ply<k>.e1``, ``.e2``, ``.g12`` -> E1, E2, G12 (and G1Z, G2Z when
-           given) of ply k's MAT8. The laminate ABD is rebuilt from the plies
+           given) of ply k's MAT8; a MAT1 ply has ``ply<k>.t`` and ``ply<k>.e`` ->
+           its MAT1 E and G together (NU kept, so G from NU). The laminate ABD is
+           rebuilt from the plies
            (:func:`flutterrisk.structures.fe.laminate.laminate_section`). A centred
            laminate (Z0 = -T/2, NASTRAN's default) stays centred when its plies change
            thickness; an explicit other Z0 (the tool-side surface) is kept.
@@ -255,7 +257,7 @@ def _shell_area(deck: Any, el: Any) -> float:
 
 
 _SHELL_MAT = {"g11": ("e1",), "g22": ("e2",), "g12": ("g12", "g1z", "g2z")}
-_PLY_MAT = {"e1": ("e1",), "e2": ("e2",), "g12": ("g12", "g1z", "g2z")}
+_PLY_MAT = {"e1": ("e1",), "e2": ("e2",), "g12": ("g12", "g1z", "g2z"), "e": ("e", "g")}
 
 
 def _laminate_ply(b: _Builder, prop: str, el: Any, eid: int) -> tuple[Any, int, str]:
@@ -307,11 +309,14 @@ def _apply_factors(b: _Builder, kind: str, prop: str, elements: np.ndarray,
                 b.scale_ply(el.pid, k, f, int(eid))
             else:
                 mid = int(p.plies[k][0])
-                if type(b.mat(mid)).__name__ != "Mat8":
+                mcls = type(b.mat(mid)).__name__
+                want = "Mat1" if base == "e" else "Mat8"
+                if mcls != want:
                     raise DeckError(f"ply {k + 1} of element {eid}: material {mid} is "
-                                    f"{type(b.mat(mid)).__name__.upper()}; ply E1, E2, G12 "
-                                    "scatter needs MAT8", card="PCOMP", card_id=int(el.pid))
-                # keyed by the base property: two plies sharing one MAT8 with different
+                                    f"{mcls.upper()}; ply {base.upper()} scatter needs "
+                                    f"{want.upper()} (the side file's ply_materials do not "
+                                    "match the deck?)", card="PCOMP", card_id=int(el.pid))
+                # keyed by the base property: two plies sharing one material with different
                 # factors are refused (split_shared_cards gives each ply its own)
                 b.scale_mat(mid, base, f, _PLY_MAT[base], int(eid))
         elif kind in ("bar", "rod"):

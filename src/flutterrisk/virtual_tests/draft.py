@@ -9,9 +9,11 @@ package did not write, :func:`draft_job` drafts it from the deck:
   elements that use it, plus one panel of all the CONM2 masses. A PSHELL over MAT8 is a
   ``shell`` panel (thickness, E1, E2, G12), a PSHELL over MAT1 or MAT2 a ``shear``
   panel (thickness and the one modulus E, G: an isotropic shell has no E1/E2 to tell
-  apart). A PCOMP/PCOMPG over MAT8 plies is a ``laminate`` panel (every ply's
-  thickness, E1, E2, G12: the ABD is rebuilt from the plies). PELAS, PMASS, CELAS2,
-  CONROD, CMASS1/2, CONM1 and PCOMPs with MAT1 plies are left out (listed as not varied).
+  apart). A PCOMP/PCOMPG over MAT8 and/or MAT1 plies is a ``laminate`` panel (every
+  ply's thickness, and E1, E2, G12 of a MAT8 ply or E (G with it) of a MAT1 ply,
+  ``ply_materials``: the ABD is rebuilt from the plies). PELAS, PMASS, CELAS2, CONROD,
+  CMASS1/2, CONM1 and PCOMPs with other ply materials are left out (listed as not
+  varied).
   Random-field inputs are METHOD.md sec. 6's table
   (:func:`~flutterrisk.uncertainty.random_fields.default_specs`), correlation radii
   converted to the deck's length unit;
@@ -179,9 +181,11 @@ def draft_panels(deck: Any) -> tuple[dict[str, dict[str, Any]], dict[str, int]]:
             kind = ("shell" if mats and all(type(m).__name__ == "Mat8" for m in mats)
                     else "shear" if mats else None)
         n_plies = 0
-        if cls == "PComp":  # ply-level scatter over MAT8 plies (MAT1 plies: not varied)
+        ply_mats: list[str] = []
+        if cls == "PComp":  # ply-level scatter over MAT8 and MAT1 plies
             n_plies = len(prop.plies)
-            if all(type(deck.materials.get(m)).__name__ == "Mat8" for m, _, _ in prop.plies):
+            ply_mats = [type(deck.materials.get(m)).__name__.upper() for m, _, _ in prop.plies]
+            if all(m in ("MAT8", "MAT1") for m in ply_mats):
                 kind = "laminate"
         if kind is None:
             skipped[card] = skipped.get(card, 0) + 1
@@ -189,6 +193,8 @@ def draft_panels(deck: Any) -> tuple[dict[str, dict[str, Any]], dict[str, int]]:
         els = by_pid[pid]
         if kind == "laminate":
             panels[f"{card}_{pid}"] = {"kind": kind, "card": card, "plies": n_plies,
+                                       **({"ply_materials": ply_mats} if "MAT1" in ply_mats
+                                          else {}),
                                        "elements": [e for e, _ in els],
                                        "centroids": [c for _, c in els]}
         elif kind == "pbush":
@@ -345,7 +351,7 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     kind_counts: dict[str, int] = {}
     for p in panels.values():
         kind_counts[p["kind"]] = kind_counts.get(p["kind"], 0) + 1
-    specs = default_specs(unit_m)
+    specs = _used_specs(default_specs(unit_m), panels)
     side: dict[str, Any] = {
         "generator_version": DRAFT_VERSION,
         "deck": name, "deck_sha256": file_sha256(deck_path),
@@ -452,6 +458,19 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     _write_job(job_file, deck_path, side_file, name, v_dive, n_runs, subcase, workers,
                margin, bool(zones))
     return d
+
+
+def _used_specs(specs: dict[str, Any], panels: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The default specs of the kinds and properties the panels vary (a laminate of MAT8
+    plies has no MAT1 ``e``, one of MAT1 plies no ``e1, e2, g12``)."""
+    from flutterrisk.uncertainty.random_fields import base_property, panel_properties
+
+    used: dict[str, set[str]] = {}
+    for p in panels.values():
+        props = panel_properties(p["kind"], p.get("plies", 0), p.get("ply_materials", ()))
+        used.setdefault(p["kind"], set()).update(base_property(q) for q in props)
+    return {k: {q: s for q, s in v.items() if q in used[k]} for k, v in specs.items()
+            if k in used}
 
 
 def _check_matched(name: str, nom: Any, mach: float, ms: dict[str, Any] | None,
