@@ -8,14 +8,23 @@ from pathlib import Path
 import pytest
 
 from flutterrisk.errors import InputError
-from flutterrisk.job.config import SCHEMA, load_config, schema_text, validate_config
+from flutterrisk.job.config import (
+    RULE_TABLES,
+    SCHEMA,
+    load_config,
+    schema_text,
+    validate_config,
+)
 
 DECK = {"model": {"deck": "d.bdf"}}
 
 
 def test_defaults_fill_every_key(tmp_path: Path) -> None:
     cfg = validate_config(DECK, tmp_path)
-    assert set(cfg.values) == set(SCHEMA)
+    assert set(cfg.values) == set(SCHEMA) | set(RULE_TABLES)
+    # no rules over the side file by default
+    assert cfg.values["panels"] == cfg.values["damage_zones"] == []
+    assert cfg.values["random_field"] == {} and cfg.side_file is None
     for table, spec in SCHEMA.items():
         assert set(cfg[table]) == set(spec), table
     assert cfg["fleet"]["y_mean"] == 0.9 and cfg["fleet.bayes"]["chains"] == 2

@@ -469,3 +469,71 @@ def test_init_and_sample_a_pcomp_deck(nastran_dir: Path, tmp_path: Path) -> None
     assert all(r.status == "ok" for r in runs)
     v = np.array([r.flutter_speed for r in runs])
     assert np.all(v != d.nominal["chain"]["speed"]) and np.ptp(v) > 0
+
+
+def test_panel_rules_are_job_keys_applied_by_run(nastran_dir: Path, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    """`init --panel` writes the rule into job.toml ([[panels]]), the side file keeps the
+    per-card panels; `run` applies the job's rules (and a rule's cov, and
+    [random_field]) over the side file, and the sampler's features are those panels'.
+    Bad rules: one line each, before any stage runs."""
+    import tomllib
+
+    from flutterrisk.virtual_tests.store import load_store
+
+    bah = str(nastran_dir / "bah_plane" / "bah_plane.bdf")
+    d = tmp_path / "job"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["init", bah, "--out", str(d), "--fmethod", "502", "--v-dive", "300",
+                     "--n-runs", "10", "--pilot", "0", "--workers", "1",
+                     "--panel", "spar=pid:201-203"]) == 0
+    assert "panel 'spar' by rule 'pid:201-203': 3 bar elements" in capsys.readouterr().out
+    side = json.loads((d / "bah_plane_panels.json").read_text())
+    assert list(side["panels"]) == [f"PBAR_{p}" for p in range(201, 206)] + ["CONM2"]
+    text = (d / "job.toml").read_text()
+    assert '[[panels]]\nname = "spar"\npids = "201-203"\n' in text
+    assert tomllib.loads(text)["panels"] == [{"name": "spar", "pids": "201-203"}]
+    # the user edits the job: a COV for the rule's panel, a COV for every CONM2
+    text = text.replace('pids = "201-203"\n', 'pids = "201-203"\ncov = {e = {panel_cov = '
+                        '0.05}}\n') + "[random_field.conm2]\nmass = {element_cov = 0.03}\n"
+    (d / "job.toml").write_text(text)
+    cfg = load_config(d / "job.toml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = run_job(cfg, tmp_path / "out", progress=False,
+                      stages=("model", "virtual_tests"))
+    jr = res.summary["model"]["job_rules"]
+    assert jr["applied"] == ["panel 'spar' by rule 'pid:201-203': 3 bar elements, cov e "
+                             "panel_cov 0.05",
+                             "random_field.conm2.mass: element_cov 0.03 (over the side file's)"]
+    used = json.loads((tmp_path / "out" / "job_side_file.json").read_text())
+    assert list(used["panels"]) == ["spar", "PBAR_204", "PBAR_205", "CONM2"]
+    assert used["panels"]["spar"]["elements"] == [101, 102, 103]
+    assert used["random_field"]["conm2"]["mass"]["element_cov"] == 0.03
+    ds = load_store(cfg.path("virtual_tests", "store"))
+    feats = [str(f) for f in ds["feature"].values]
+    assert "spar.e.mean" in feats and "PBAR_201.e.mean" not in feats
+    assert "PBAR_204.area.mean" in feats
+    # bad rules, one line each (exit 1), named by the job config key
+    for extra, msg in [
+        ('[[panels]]\nname = "tip"\npids = "203-205"\n',
+         "job config: panels tip: the rule 'pid:203-205' selects elements 103 that rule "
+         "'spar' selects too (1 elements); an element belongs to one panel: narrow one rule"),
+        ('[[panels]]\nname = "tip"\npids = "7"\n',
+         "job config: panels tip: no element of a varied panel meets the rule 'pid:7'"),
+        ('[[panels]]\nname = "tip"\nelements = "105-104"\n',
+         "job config: panels[1] 'tip': elements: range '105-104' runs backwards"),
+        ('[[damage_zones]]\nname = "skin"\npids = "201"\n',
+         "job config: damage zone 'skin': the deck has no shell elements (CQUAD4, CTRIA3): "
+         "damage zones "
+         "need skins"),
+        ('[[panels]]\nname = "tip"\npids = "204"\ncov = {x = {panel_cov = 0.1}}\n',
+         "job config: panels.tip.cov.x: unknown property of a bar panel; known ['area', "
+         "'e']"),
+    ]:
+        (d / "bad.toml").write_text(text + extra)
+        assert main(["run", str(d / "bad.toml"), "--out", str(tmp_path / "bad"),
+                     "--no-progress"]) == 1
+        err = capsys.readouterr().err.strip()
+        assert err == f"flutterrisk run: error: {msg}"

@@ -119,27 +119,37 @@ def test_side_file_layouts() -> None:
 
 def test_sampler_takes_the_zones_widths_from_the_mesh(nastran_dir: Path,
                                                       tmp_path: Path) -> None:
-    """Two overlapping zones of a drafted side file: the sampler's damage model gets
-    their union once each, with the mesh widths."""
-    from flutterrisk.virtual_tests.draft import draft_job
+    """Two zones drafted by rule go into the job (``[[damage_zones]]``), the side file
+    keeps none; the job's rules applied over it give the sampler's damage model both
+    zones' elements once each, with the mesh widths."""
+    from flutterrisk.job import load_config
+    from flutterrisk.virtual_tests.draft import apply_job_rules, draft_job
 
     deck = nastran_dir / "two_mode_flutter" / "0012_flutter.bdf"
     zones = dict(parse_zone_rule(t) for t in ("le=box:-1,-1,-1,0.34,10,1",
-                                               "root=pid:1;box:-1,-1,-1,2,1,1"))
+                                               "root=pid:1;box:0.34,-1,-1,2,1,1"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         d = draft_job(deck, tmp_path, v_dive=70.0, n_runs=10, length_unit_m=1.0, pilot=0,
                       damage_zones=zones)
-    side = json.loads(d.side_file.read_text())
+    assert json.loads(d.side_file.read_text())["damage_zones"] == {}
+    cfg = load_config(d.job_file)
+    assert [(r["name"], r["rule"]) for r in cfg.values["damage_zones"]] == [
+        ("le", "box:-1,-1,-1,0.34,10,1"), ("root", "pid:1;box:0.34,-1,-1,2,1,1")]
+    side, lines = apply_job_rules(read_deck(deck), json.loads(
+        d.side_file.read_text()), [], cfg.values["damage_zones"], {})
     assert sorted(side["damage_zones"]) == ["le", "root"]
     assert all(set(z) == {"description", "elements"} for z in side["damage_zones"].values())
     assert any("damage zone 'le': 28 shell elements" in a for a in d.assumptions)
-    els, w = damage_zone_elements(side, deck, d.side_file)
-    assert len(els) == 28 + 6 == len(set(els))  # root's 1, 2, 3 are in le already
+    assert lines[0].startswith("damage zone 'le': 28 shell elements")
+    side_file = tmp_path / "job_side.json"
+    side_file.write_text(json.dumps(side))
+    els, w = damage_zone_elements(side, deck, side_file)
+    assert len(els) == 28 + 6 == len(set(els))  # root: the two aft strips' first row
     # the middle chordwise strip (elements 29..56) runs from x = 0.333 to 0.667
     np.testing.assert_allclose(w, [0.334 if 29 <= e <= 56 else 0.333 for e in els],
                                rtol=1e-12)
-    ev = TailEvaluator(deck, damage="random", side_file=d.side_file)
+    ev = TailEvaluator(deck, damage="random", side_file=side_file)
     dm = ev._damage
     assert dm is not None and list(dm.elements) == els
     np.testing.assert_allclose(dm.widths, w)
@@ -148,16 +158,16 @@ def test_sampler_takes_the_zones_widths_from_the_mesh(nastran_dir: Path,
 
 def test_panel_rules(deck0012, nastran_dir: Path) -> None:  # type: ignore[no-untyped-def]
     """--panel NAME=RULE: the selected elements leave their per-card panel; an emptied
-    per-card panel is dropped; rules apply in order."""
+    per-card panel is dropped; two rules may not select one element."""
     from flutterrisk.virtual_tests.draft import apply_panel_rules, draft_panels
 
     panels, _ = draft_panels(deck0012)
     rules = dict(parse_zone_rule(t, "--panel") for t in ("le=box:-1,-1,-1,0.34,10,1",
-                                                          "root=box:-1,-1,-1,2,1,1"))
+                                                          "root=box:0.34,-1,-1,2,1,1"))
     got, lines = apply_panel_rules(deck0012, panels, rules)
     assert list(got) == ["le", "root", "PSHELL_1"]
     assert len(got["le"]["elements"]) == 28 and got["le"]["kind"] == "shear"
-    assert got["root"]["elements"] == [29, 30, 31, 57, 58, 59]  # 1, 2, 3 went to le
+    assert got["root"]["elements"] == [29, 30, 31, 57, 58, 59]
     assert len(got["PSHELL_1"]["elements"]) == 84 - 28 - 6
     assert len(got["PSHELL_1"]["centroids"]) == 50
     assert lines[0] == "panel 'le' by rule 'box:-1,-1,-1,0.34,10,1': 28 shear elements"
@@ -170,7 +180,68 @@ def test_panel_rules(deck0012, nastran_dir: Path) -> None:  # type: ignore[no-un
                                                                            104, 105]
     with pytest.raises(InputError, match="the panel name is taken"):
         apply_panel_rules(bah, p, {"CONM2": {"pids": [201]}})
-    with pytest.raises(InputError, match=r"elements \[999\] are in no varied panel"):
+    with pytest.raises(InputError, match=r"elements 999 are in no varied panel"):
         apply_panel_rules(bah, p, {"x": {"elements": [999]}})
     with pytest.raises(InputError, match="no element of a varied panel meets the rule"):
         apply_panel_rules(bah, p, {"x": {"pids": [7], "rule": "pid:7"}})
+
+
+def test_overlapping_rules_are_refused(deck0012) -> None:  # type: ignore[no-untyped-def]
+    """An element in two panel rules (or two damage zones) is a one-line error naming both
+    rules and the shared elements."""
+    from flutterrisk.virtual_tests.draft import (
+        apply_panel_rules,
+        draft_damage_zones,
+        draft_panels,
+    )
+
+    panels, _ = draft_panels(deck0012)
+    rules = dict(parse_zone_rule(t, "--panel") for t in ("le=box:-1,-1,-1,0.34,10,1",
+                                                          "root=box:-1,-1,-1,2,1,1"))
+    with pytest.raises(InputError, match=r"^--panel root: the rule 'box:-1,-1,-1,2,1,1' "
+                                         r"selects elements 1-3 that rule 'le' selects too "
+                                         r"\(3 elements\); an element belongs to one panel"):
+        apply_panel_rules(deck0012, panels, rules)
+    with pytest.raises(InputError, match=r"^--damage-zone root: .* elements 1-3 that zone "
+                                         r"'le' has too \(3 elements\); a damage would count "
+                                         "twice"):
+        draft_damage_zones(deck0012, rules)
+
+
+def test_rule_tables_of_the_job_config() -> None:
+    """[[panels]] / [[damage_zones]] tables read into the rules of --panel; every bad one
+    a one-line error naming the table, the rule and the key."""
+    from flutterrisk.virtual_tests.zones import (
+        ids_text,
+        rule_from_table,
+        rule_tables_toml,
+        rule_text,
+    )
+
+    r = rule_from_table("t", {"name": "spar", "pids": "201-203,205", "box": [0, 0, 0, 1, 2,
+                                                                                3]})
+    assert r == {"name": "spar", "pids": [201, 202, 203, 205],
+                 "box": [[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]], "rule":
+                 "pid:201-203,205;box:0,0,0,1,2,3"}
+    assert parse_zone_rule("spar=" + r["rule"])[1] == {k: v for k, v in r.items()
+                                                       if k != "name"}
+    assert rule_from_table("t", {"name": "a", "elements": [3, 1, 2]})["rule"] == "elements:1-3"
+    assert rule_from_table("t", {"name": "a", "set1": 7})["set1"] == 7
+    assert ids_text([5, 1, 2, 3, 9, 10]) == "1-3,5,9-10" and rule_text({"set1": 4}) == "set1:4"
+    toml = "\n".join(rule_tables_toml("panels", {"spar": {**r, "cov": {"e": {
+        "panel_cov": 0.05}}}}))
+    assert toml == ('[[panels]]\nname = "spar"\npids = "201-203,205"\n'
+                    "box = [0.0, 0.0, 0.0, 1.0, 2.0, 3.0]\ncov = {e = {panel_cov = 0.05}}\n")
+    for table, match in [
+        ({"pids": "1"}, r"^t: 'name' is required$"),
+        ({"name": "a b", "pids": "1"}, r"^t: name 'a b': letters, digits"),
+        ({"name": "a"}, r"^t 'a': no selector; give one or more of"),
+        ({"name": "a", "pids": "5-1"}, r"^t 'a': pids: range '5-1' runs backwards$"),
+        ({"name": "a", "pids": "1-x"}, r"^t 'a': pids: cannot read '1-x'"),
+        ({"name": "a", "elements": [1, -2]}, r"^t 'a': elements must be IDs and ranges"),
+        ({"name": "a", "box": [0, 0, 1]}, r"^t 'a': box needs 6 numbers"),
+        ({"name": "a", "set1": "x"}, r"^t 'a': set1 must be a SET1 card ID"),
+        ({"name": "a", "pid": "1"}, r"^t: unknown keys \['pid'\]; allowed"),
+    ]:
+        with pytest.raises(InputError, match=match):
+            rule_from_table("t", table)

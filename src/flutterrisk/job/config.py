@@ -46,6 +46,22 @@ The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
     no_flutter_up_to}``, in units of ``m V_D`` as in ``flutterrisk fleet``).
 ``[fleet.bayes]``
     ``draws``, ``tune``, ``chains``, ``cores``, ``target_accept``.
+``[[panels]]``, ``[[damage_zones]]``, ``[random_field]``
+    Rules over the side file (:data:`RULE_TABLES`; ``flutterrisk init --panel`` and
+    ``--damage-zone`` write them here, so the job file is the one place to edit).
+    A ``[[panels]]`` or ``[[damage_zones]]`` table has ``name`` and one or more
+    selectors, all of which must hold: ``pids`` and ``elements`` (``"1-40,45"`` or a
+    list of IDs), ``set1`` (a SET1 card ID, its IDs read as element IDs), ``box``
+    (``[x0, y0, z0, x1, y1, z1]``, element centroids, deck length unit); a panel rule
+    may have ``cov`` (``{property = {panel_cov, element_cov, corr_radius}}``, its
+    random-field inputs). ``[random_field.<kind>]`` has ``<property> = {panel_cov,
+    element_cov, corr_radius, named_elements}``. The job wins over the side file
+    (:func:`flutterrisk.virtual_tests.draft.apply_job_rules`): a panel rule takes its
+    elements out of the side file's panels, the job's damage zones replace the side
+    file's, ``random_field`` entries replace the side file's key by key. An element in
+    two rules, a rule that selects nothing, a bad ID range: one-line errors naming the
+    rule. ``flutterrisk run`` writes the side file it ran on into its output folder
+    (``job_side_file.json``).
 ``[life]``
     ``lives`` (per point), ``life_hours``, ``instrumental_interval`` (flight hours; 0
     for visual inspections only), ``inspection_intervals`` (list, flight hours: the POF
@@ -88,8 +104,8 @@ from typing import Any
 
 from flutterrisk.errors import InputError
 
-__all__ = ["SCHEMA", "JobConfig", "load_config", "memory_needs", "schema_text",
-           "validate_config"]
+__all__ = ["RULE_TABLES", "SCHEMA", "JobConfig", "load_config", "memory_needs",
+           "schema_text", "validate_config"]
 
 Check = Callable[[str, Any], Any]
 
@@ -358,12 +374,23 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
 }
 
 
+#: rule tables of the job config over the side file (module docstring)
+RULE_TABLES = ("panels", "damage_zones", "random_field")
+
+
 @dataclass(frozen=True)
 class JobConfig:
-    """A validated job config: ``values[table][key]``, absolute paths, its source."""
+    """A validated job config: ``values[table][key]``, absolute paths, its source.
 
-    values: dict[str, dict[str, Any]]
+    ``values["panels"]`` and ``values["damage_zones"]`` are lists of rule tables
+    (:func:`flutterrisk.virtual_tests.zones.rule_from_table`), ``values["random_field"]``
+    a table. ``side_file`` is the side file the job runs on once its rules are applied
+    (set by :func:`flutterrisk.job.run.run_job`; None: ``model.panels`` as it is).
+    """
+
+    values: dict[str, Any]
     source: Path | None
+    side_file: Path | None = None
 
     def __getitem__(self, table: str) -> dict[str, Any]:
         return self.values[table]
@@ -374,7 +401,9 @@ class JobConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready copy (the report's provenance)."""
-        return {t: dict(v) for t, v in self.values.items()}
+        return {t: (dict(v) if isinstance(v, dict) else [
+            {k: x for k, x in r.items() if k not in ("pids", "elements")} for r in v])
+            for t, v in self.values.items()}
 
 
 _PATH_KEYS = (("model", "deck"), ("model", "panels"), ("virtual_tests", "store"),
@@ -401,11 +430,13 @@ def validate_config(raw: dict[str, Any], base: str | Path | None = None,
     """
     if not isinstance(raw, dict):
         raise InputError("job config must be a table of tables")
+    raw = dict(raw)
+    rules = {k: raw.pop(k) for k in RULE_TABLES if k in raw}
     tables: dict[str, dict[str, Any]] = {}
     for name, val in raw.items():
         if name not in SCHEMA or "." in name:
             raise InputError(f"job config: unknown table [{name}]; allowed "
-                             f"{[t for t in SCHEMA if '.' not in t]}")
+                             f"{[t for t in SCHEMA if '.' not in t] + list(RULE_TABLES)}")
         if not isinstance(val, dict):
             raise InputError(f"job config: [{name}] must be a table, got {val!r}")
         val = dict(val)
@@ -435,6 +466,7 @@ def validate_config(raw: dict[str, Any], base: str | Path | None = None,
                 vals[key] = default
         out[tname] = vals
     _check_across(out)
+    out.update(_rule_tables(rules))
     root = Path(base) if base is not None else Path.cwd()
     for t, k in _PATH_KEYS:
         if out[t][k] is None:  # optional path keys left to their default
@@ -442,6 +474,43 @@ def validate_config(raw: dict[str, Any], base: str | Path | None = None,
         p = Path(out[t][k]).expanduser()
         out[t][k] = str(p if p.is_absolute() else (root / p).resolve())
     return JobConfig(out, source)
+
+
+def _rule_tables(raw: dict[str, Any]) -> dict[str, Any]:
+    """``[[panels]]``, ``[[damage_zones]]`` (lists of rule tables) and ``[random_field]``
+    checked without the deck (names, selectors, ID ranges, boxes, table shapes); what
+    needs the deck (a rule matching nothing, two rules on one element, a property of
+    the panel's kind) is checked when the job applies them."""
+    from flutterrisk.virtual_tests.zones import rule_from_table
+
+    out: dict[str, Any] = {"panels": [], "damage_zones": [], "random_field": {}}
+    for key, extra in (("panels", ("cov",)), ("damage_zones", ())):
+        val = raw.get(key, [])
+        if not isinstance(val, list):
+            raise InputError(f"job config: {key} must be an array of tables ([[{key}]]), got "
+                             f"{val!r}")
+        for i, t in enumerate(val):
+            r = rule_from_table(f"job config: {key}[{i}]", t, extra)
+            if "cov" in r:
+                cov = r["cov"]
+                if not isinstance(cov, dict) or not all(isinstance(d, dict)
+                                                        for d in cov.values()):
+                    raise InputError(f"job config: {key}[{i}] {r['name']!r}: cov must be a "
+                                     "table of property = {panel_cov, element_cov, "
+                                     f"corr_radius}}, got {cov!r}")
+            out[key].append(r)
+        names = [r["name"] for r in out[key]]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise InputError(f"job config: {key}: name {dup[0]!r} given twice")
+    rf = raw.get("random_field", {})
+    if not isinstance(rf, dict) or not all(
+            isinstance(p, dict) and all(isinstance(d, dict) for d in p.values())
+            for p in rf.values()):
+        raise InputError("job config: random_field must be tables [random_field.<kind>] of "
+                         f"<property> = {{panel_cov, element_cov, corr_radius}}, got {rf!r}")
+    out["random_field"] = {k: {p: dict(d) for p, d in v.items()} for k, v in rf.items()}
+    return out
 
 
 def _check_across(cfg: dict[str, dict[str, Any]]) -> None:
@@ -549,4 +618,19 @@ def schema_text() -> str:
                 lines.append(f"# {key} = ...")
             else:
                 lines.append(f"{key} = {_toml(default)}")
+    lines += [
+        "\n# Rules over the side file (the job wins; none by default). An array of tables",
+        "# per panel / damage zone: name, and pids / elements (\"1-40,45\" or a list of IDs),",
+        "# set1 (a SET1 card ID), box = [x0, y0, z0, x1, y1, z1] (centroids, deck length",
+        "# unit), all of which must hold; a panel rule's cov is its random-field inputs.",
+        "# [[panels]]",
+        '# name = "spar"',
+        '# pids = "201-205"',
+        "# cov = {e = {panel_cov = 0.05}}",
+        "# [[damage_zones]]",
+        '# name = "le"',
+        "# box = [-1.0, -1.0, -1.0, 0.34, 10.0, 1.0]",
+        "# [random_field.<kind>]        (shell, shear, bar, rod, conm2, pbush, laminate)",
+        "# <property> = {panel_cov = ..., element_cov = ..., corr_radius = ...}",
+    ]
     return "\n".join(lines)

@@ -207,11 +207,49 @@ def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> dict[str, Any
 
 
 def _side_file(cfg: JobConfig) -> Path:
-    """The panel side file: config ``model.panels``, else ``<stem>_panels.json``."""
+    """The panel side file the job runs on: with the job's rules applied
+    (:func:`_apply_job_rules`), else config ``model.panels``, else ``<stem>_panels.json``."""
     from flutterrisk.virtual_tests.tail import side_file_for
 
+    if cfg.side_file is not None:
+        return cfg.side_file
     given = cfg["model"].get("panels")
     return Path(given) if given else side_file_for(cfg.path("model", "deck"))
+
+
+#: the side file a job with rules runs on, in its output folder
+JOB_SIDE_FILE = "job_side_file.json"
+
+
+def _apply_job_rules(cfg: JobConfig, out: Path) -> tuple[JobConfig, dict[str, Any] | None]:
+    """The job config's ``[[panels]]``, ``[[damage_zones]]`` and ``[random_field]`` applied
+    over the side file (:func:`flutterrisk.virtual_tests.draft.apply_job_rules`), written
+    to ``out/job_side_file.json``, which every stage then reads; without rules the config
+    is returned as it is."""
+    import dataclasses
+
+    if not (cfg["panels"] or cfg["damage_zones"] or cfg["random_field"]):
+        return cfg, None
+    from flutterrisk.io.nastran import read_deck
+    from flutterrisk.jsonio import write_json
+    from flutterrisk.virtual_tests.draft import apply_job_rules
+
+    src = _side_file(cfg)
+    if not src.is_file():
+        raise InputError(f"job config: model.panels {str(src)!r} not found: the job's "
+                         "[[panels]] / [[damage_zones]] / [random_field] apply over a side "
+                         "file (draft one with `flutterrisk init`)")
+    try:
+        side = json.loads(src.read_text())
+    except json.JSONDecodeError as exc:
+        raise InputError(f"side file {str(src)!r} is not valid JSON: {exc}") from None
+    side, lines = apply_job_rules(read_deck(cfg.path("model", "deck")), side,
+                                  cfg.values["panels"], cfg.values["damage_zones"],
+                                  cfg.values["random_field"])
+    path = out / JOB_SIDE_FILE
+    write_json(path, side, what="side file")
+    return dataclasses.replace(cfg, side_file=path.resolve()), {
+        "side_file": str(path), "over": str(src), "applied": lines}
 
 
 def _stage_virtual_tests(cfg: JobConfig, model: dict[str, Any], out: Path, figs: list[Figure],
@@ -587,6 +625,7 @@ def run_job(config: JobConfig | dict[str, Any] | str | Path, out_dir: str | Path
         raise InputError(f"unknown stages {bad}; stages are {list(STAGES)}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    cfg, job_rules = _apply_job_rules(cfg, out)
     prog = _Progress(progress)
     seed = cfg["job"]["seed"]
     seeds = {s: stage_seed(seed, s) for s in STAGES}
@@ -638,6 +677,8 @@ def run_job(config: JobConfig | dict[str, Any] | str | Path, out_dir: str | Path
     for name, fn in prog.bar(todo, "flutterrisk run", total=len(todo)):
         with _timed(times, name, prog):
             summary[name] = fn()
+        if name == "model" and job_rules:
+            summary["model"]["job_rules"] = job_rules
     summary["elapsed_s"] = {**times, "total": time.perf_counter() - t0}
     summary["provenance"] = {
         "started": started, "config_file": str(cfg.source) if cfg.source else None,
@@ -676,6 +717,10 @@ def headline(res: JobResult) -> list[str]:
         lines = [f"{s['name']}: {Path(m['deck']).name}, flutter {c['velocity']:.5g} {unit} "
                  f"at {c['frequency_hz']:.4g} Hz, V_D {m['v_dive']:.4g}: design margin "
                  f"{m['design_margin']:.3f}{src}"]
+    jr = m.get("job_rules")
+    if jr:
+        lines.append(f"  the job's rules over the side file ({Path(jr['side_file']).name}): "
+                     + "; ".join(jr["applied"]))
     vt = s["virtual_tests"]
     fs = vt["flutter_speed"]
     lines.append(f"virtual tests: {vt['n_runs']} runs, V_f/V_D mean {fs['mean_over_vd']:.4f}, "

@@ -41,6 +41,8 @@ nominal does not flutter in its velocity range.
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -304,8 +306,11 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
                              "to draft it anew")
     deck = read_deck(deck_path)
     fl = check_deck(deck, subcase, fmethod)
-    panels, skipped = draft_panels(deck)
-    panels, panel_lines = apply_panel_rules(deck, panels, panel_rules or {})
+    base, skipped = draft_panels(deck)
+    # the rules go into job.toml ([[panels]], [[damage_zones]]), the side file keeps the
+    # per-card panels: `run` applies the job's rules (apply_job_rules); here the same
+    # functions give the nominal and the pilot the panels the job will have
+    panels, panel_lines = apply_panel_rules(deck, base, panel_rules or {})
     zones, zone_lines = draft_damage_zones(deck, damage_zones or {})
     name = deck_path.name
     if fmethod is not None:
@@ -351,7 +356,7 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     kind_counts: dict[str, int] = {}
     for p in panels.values():
         kind_counts[p["kind"]] = kind_counts.get(p["kind"], 0) + 1
-    specs = _used_specs(default_specs(unit_m), panels)
+    specs = _used_specs(default_specs(unit_m), base)
     side: dict[str, Any] = {
         "generator_version": DRAFT_VERSION,
         "deck": name, "deck_sha256": file_sha256(deck_path),
@@ -363,101 +368,108 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
                     "subcase": subcase},
         "split_shared_cards": True,
         **({"matched": True} if matched else {}),
-        "panels": panels,
+        "panels": base,
         "random_field": {
             k: {prop: {"panel_cov": s.panel_cov, "element_cov": s.element_cov,
                        "corr_radius": s.corr_radius} for prop, s in v.items()}
             for k, v in specs.items() if k in kind_counts},
-        "damage_zones": zones,
+        "damage_zones": {},
         "mechanism_classes": {"rule": "single", "names": ["flutter"]},
         "not_varied": skipped,
         "counts": dict(sorted(deck.card_count.items())),
     }
     out.mkdir(parents=True, exist_ok=True)
     write_json(side_file, side, what="side file")
-    # the nominal through the sampler's chain (split deck): must be the deck's own
-    ev = TailEvaluator(deck_path, side_file=side_file, n_freq=8)
-    nom = ev.evaluate_variant(-1, np.zeros(len(ev.feature_names)), StructuralVariant())
-    shared = _shared_counts(deck, panels)
-    d = Draft(side_file, job_file, side)
-    d.nominal = {"deck": {"speed": crit.velocity, "frequency_hz": crit.frequency_hz,
-                          "mechanism": crit.mechanism, "subcase": res.subcases[0].id},
-                 "chain": {"speed": nom.flutter_speed, "frequency_hz": nom.flutter_frequency,
-                           "status": nom.status, "mechanism": nom.mechanism},
-                 "unit": unit, "n_features": len(ev.feature_names)}
-    if matched:
-        _check_matched(name, nom, float(machs[0]), ev.matched_settings(), unit)
-    kinds = ", ".join(f"{n} {k}" for k, n in sorted(kind_counts.items()))
-    a = d.assumptions
-    a.append(f"panels: {len(panels)} ({kinds}), "
-             + ("by rule, the rest " if panel_lines else "")
-             + "one per property card plus the CONM2 masses -> side file 'panels' (merge, "
-             "split or rename them there)")
-    a += panel_lines
-    if shared["properties"] or shared["materials"]:
-        a.append(f"shared cards: {shared['properties']} property and {shared['materials']} "
-                 "material cards are used by several varied elements or properties; each "
-                 "element gets its own copy in memory (deck file untouched) -> "
-                 "'split_shared_cards'")
-    if skipped:
-        a.append(f"not varied: {', '.join(f'{k} x{n}' for k, n in sorted(skipped.items()))} "
-                 "(no scatter model for these cards)")
-    a.append("scatter: METHOD.md sec. 6 table (COV panel/element, correlation radius in "
-             f"deck length unit, 1 unit = {unit_m:g} m): "
-             + "; ".join(f"{k}.{'ply*.' if k == 'laminate' else ''}{p} "
-                         f"{s.panel_cov:g}/{s.element_cov:g}"
-                         + (f"/R {s.corr_radius:.4g}" if s.corr_radius else "")
-                         for k, v in specs.items() if k in kind_counts for p, s in v.items())
-             + " -> side file 'random_field' (per kind), or a 'cov' table in one panel "
-             "(docs/your_deck.md)")
-    a.append(f"flight condition: FLUTTER {fl.sid} ({fl.method}, FLFACT {fl.density}/"
-             f"{fl.mach}/{fl.rfreq_vel}: {vels.min():.6g} to {vels.max():.6g} {unit})"
-             + (", chosen by --fmethod instead of the case control's" if fmethod else "")
-             + f"; V_D = {v_dive:g} {unit} {side['speed_kind']} -> 'v_dive', job "
-             "model.v_dive")
-    if int(pilot) != pilot or pilot < 0:
-        raise InputError(f"--pilot must be an integer >= 0, got {pilot!r}")
-    if pilot:
-        pev = TailEvaluator(deck_path, side_file=side_file, n_freq=8, seed=int(seed))
-        runs = [pev(i) for i in range(int(pilot))]
-        ok = [r for r in runs if r.status == "ok" and r.participation is not None]
-        spec, evid = discover_mechanisms(np.array([r.participation for r in ok]).reshape(
-            len(ok), -1), nom.natural_frequencies, random_state=int(seed))
-        evid["pilot"] = {"runs": int(pilot), "seed": int(seed), "with_flutter": len(ok)}
-        side["mechanism_classes"] = spec
-        side["mechanism_evidence"] = evid
-        write_json(side_file, side, what="side file")
-        d.nominal["pilot"] = evid
-        a.append(f"mechanism classes: pilot of {pilot} runs (seed {seed}, {len(ok)} with "
-                 f"flutter, {evid['rigid_modes']} rigid-body modes summed): "
-                 f"{evid['decision']} -> side file 'mechanism_classes'")
-    else:
-        a.append("mechanism classes: one ('flutter'), no pilot -> side file "
-                 "'mechanism_classes'")
-    a += zone_lines
-    for w in dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught):
-        a.append(f"the deck's nominal analysis warned: {w}")
-    margin = None
-    if pknl_matched or matched:
-        if nom.status != "ok" or not np.isfinite(nom.flutter_speed):
-            raise InputError(f"{name}: PKNL matched-point deck, but the sampler's chain finds "
-                             f"no matched flutter point of the nominal ({nom.status}): "
-                             "nothing to scatter around")
-        from flutterrisk.virtual_tests.matched import sigma_at_eas
+    tmp = Path(tempfile.mkdtemp(prefix="flutterrisk-init-"))
+    try:
+        # the panels and zones the job will have (its rules applied), for the nominal and pilot
+        job_side = tmp / side_file.name
+        write_json(job_side, {**side, "panels": panels, "damage_zones": zones}, what="side file")
+        # the nominal through the sampler's chain (split deck): must be the deck's own
+        ev = TailEvaluator(deck_path, side_file=job_side, n_freq=8)
+        nom = ev.evaluate_variant(-1, np.zeros(len(ev.feature_names)), StructuralVariant())
+        shared = _shared_counts(deck, panels)
+        d = Draft(side_file, job_file, side)
+        d.nominal = {"deck": {"speed": crit.velocity, "frequency_hz": crit.frequency_hz,
+                              "mechanism": crit.mechanism, "subcase": res.subcases[0].id},
+                     "chain": {"speed": nom.flutter_speed, "frequency_hz": nom.flutter_frequency,
+                               "status": nom.status, "mechanism": nom.mechanism},
+                     "unit": unit, "n_features": len(ev.feature_names)}
+        if matched:
+            _check_matched(name, nom, float(machs[0]), ev.matched_settings(), unit)
+        kinds = ", ".join(f"{n} {k}" for k, n in sorted(kind_counts.items()))
+        a = d.assumptions
+        a.append(f"panels: {len(panels)} ({kinds}), "
+                 + ("by rule (job [[panels]]), the rest " if panel_lines else "")
+                 + "one per property card plus the CONM2 masses -> job [[panels]] rules (over "
+                 "the side file's per-card 'panels')")
+        a += panel_lines
+        if shared["properties"] or shared["materials"]:
+            a.append(f"shared cards: {shared['properties']} property and {shared['materials']} "
+                     "material cards are used by several varied elements or properties; each "
+                     "element gets its own copy in memory (deck file untouched) -> "
+                     "'split_shared_cards'")
+        if skipped:
+            a.append(f"not varied: {', '.join(f'{k} x{n}' for k, n in sorted(skipped.items()))} "
+                     "(no scatter model for these cards)")
+        a.append("scatter: METHOD.md sec. 6 table (COV panel/element, correlation radius in "
+                 f"deck length unit, 1 unit = {unit_m:g} m): "
+                 + "; ".join(f"{k}.{'ply*.' if k == 'laminate' else ''}{p} "
+                             f"{s.panel_cov:g}/{s.element_cov:g}"
+                             + (f"/R {s.corr_radius:.4g}" if s.corr_radius else "")
+                             for k, v in specs.items() if k in kind_counts for p, s in v.items())
+                 + " -> job [random_field.<kind>] (over the side file's 'random_field'), or "
+                 "a [[panels]] rule's cov (docs/your_deck.md)")
+        a.append(f"flight condition: FLUTTER {fl.sid} ({fl.method}, FLFACT {fl.density}/"
+                 f"{fl.mach}/{fl.rfreq_vel}: {vels.min():.6g} to {vels.max():.6g} {unit})"
+                 + (", chosen by --fmethod instead of the case control's" if fmethod else "")
+                 + f"; V_D = {v_dive:g} {unit} {side['speed_kind']} -> 'v_dive', job "
+                 "model.v_dive")
+        if int(pilot) != pilot or pilot < 0:
+            raise InputError(f"--pilot must be an integer >= 0, got {pilot!r}")
+        if pilot:
+            pev = TailEvaluator(deck_path, side_file=job_side, n_freq=8, seed=int(seed))
+            runs = [pev(i) for i in range(int(pilot))]
+            ok = [r for r in runs if r.status == "ok" and r.participation is not None]
+            spec, evid = discover_mechanisms(np.array([r.participation for r in ok]).reshape(
+                len(ok), -1), nom.natural_frequencies, random_state=int(seed))
+            evid["pilot"] = {"runs": int(pilot), "seed": int(seed), "with_flutter": len(ok)}
+            side["mechanism_classes"] = spec
+            side["mechanism_evidence"] = evid
+            write_json(side_file, side, what="side file")
+            d.nominal["pilot"] = evid
+            a.append(f"mechanism classes: pilot of {pilot} runs (seed {seed}, {len(ok)} with "
+                     f"flutter, {evid['rigid_modes']} rigid-body modes summed): "
+                     f"{evid['decision']} -> side file 'mechanism_classes'")
+        else:
+            a.append("mechanism classes: one ('flutter'), no pilot -> side file "
+                     "'mechanism_classes'")
+        a += zone_lines
+        for w in dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught):
+            a.append(f"the deck's nominal analysis warned: {w}")
+        margin = None
+        if pknl_matched or matched:
+            if nom.status != "ok" or not np.isfinite(nom.flutter_speed):
+                raise InputError(f"{name}: PKNL matched-point deck, but the sampler's chain finds "
+                                 f"no matched flutter point of the nominal ({nom.status}): "
+                                 "nothing to scatter around")
+            from flutterrisk.virtual_tests.matched import sigma_at_eas
 
-        margin = float(nom.flutter_speed) / float(v_dive)
-        what = ("PKNL matched point (one Mach)" if pknl_matched else
-                f"matched point at Mach {machs[0]:g} (asked: --matched -> side file "
-                "'matched')")
-        sig = (f", density ratio {sigma_at_eas(float(nom.flutter_speed), float(machs[0])):.4g}"
-               if unit_m == 1.0 else "")
-        a.append(f"{what}: the virtual tests give EAS at the matched point "
-                 f"({nom.flutter_speed:.6g} {unit}{sig}), not the deck's TAS crossing "
-                 f"({crit.velocity:.6g}); job model.design_margin = {margin:.4g} (that EAS / "
-                 "V_D), V_D taken as EAS")
-    _write_job(job_file, deck_path, side_file, name, v_dive, n_runs, subcase, workers,
-               margin, bool(zones))
-    return d
+            margin = float(nom.flutter_speed) / float(v_dive)
+            what = ("PKNL matched point (one Mach)" if pknl_matched else
+                    f"matched point at Mach {machs[0]:g} (asked: --matched -> side file "
+                    "'matched')")
+            sig = (f", density ratio {sigma_at_eas(float(nom.flutter_speed), float(machs[0])):.4g}"
+                   if unit_m == 1.0 else "")
+            a.append(f"{what}: the virtual tests give EAS at the matched point "
+                     f"({nom.flutter_speed:.6g} {unit}{sig}), not the deck's TAS crossing "
+                     f"({crit.velocity:.6g}); job model.design_margin = {margin:.4g} (that EAS / "
+                     "V_D), V_D taken as EAS")
+        _write_job(job_file, deck_path, side_file, name, v_dive, n_runs, subcase, workers,
+                   margin, panel_rules or {}, damage_zones or {})
+        return d
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _used_specs(specs: dict[str, Any], panels: dict[str, dict[str, Any]]) -> dict[str, Any]:
@@ -498,114 +510,243 @@ def _in_box(c: Any, lo: np.ndarray, hi: np.ndarray) -> bool:
 
 
 def apply_panel_rules(deck: Any, panels: dict[str, dict[str, Any]],
-                      rules: dict[str, dict[str, Any]]
+                      rules: dict[str, dict[str, Any]], where: str = "--panel"
                       ) -> tuple[dict[str, dict[str, Any]], list[str]]:
-    """Group elements into panels by rule (``init --panel NAME=RULE``).
+    """Group elements into panels by rule (``init --panel``, job config ``[[panels]]``).
 
-    A rule (:func:`flutterrisk.virtual_tests.zones.parse_zone_rule`: ``pids``,
-    ``elements``, ``box`` of centroids, all must hold) selects elements of the per-card
-    panels (not the CONM2 or PBUSH ones); they become panel ``NAME`` and leave their
-    per-card panels, which are dropped when empty. Rules apply in order: an element an
-    earlier rule took is not taken again.
+    A rule (:func:`flutterrisk.virtual_tests.zones.parse_zone_rule` or
+    :func:`~flutterrisk.virtual_tests.zones.rule_from_table`: ``pids``, ``elements``,
+    ``set1``, ``box`` of centroids, all must hold) selects elements of the given panels
+    (not the CONM2 or PBUSH ones); they become panel ``NAME`` and leave the panels they
+    were in, which are dropped when empty. A rule's ``cov`` table becomes the new panel's
+    ``cov`` (its random-field inputs, :func:`~flutterrisk.uncertainty.random_fields.
+    specs_from_side`).
 
     Raises
     ------
     InputError
-        A name already used, a listed element that is in no per-card panel (or was taken
-        by an earlier rule), no element selected, or elements of different kinds (or
-        laminates of different ply counts) in one panel.
+        A name already used, a listed element that is in no varied panel, no element
+        selected, two rules selecting one element (an element belongs to one panel), or
+        elements of different kinds (or laminates of different plies) in one panel; the
+        message starts with ``where`` and the rule's name.
     """
+    from flutterrisk.virtual_tests.zones import ids_text, resolve_set1
+
     if not rules:
         return panels, []
     pid_of = {int(e): getattr(el, "pid", None) for t in deck.elements.values()
               for e, el in t.items()}
-    where: dict[int, tuple[str, int]] = {}
+    where_of: dict[int, tuple[str, int]] = {}
     for pname, p in panels.items():
         if p["kind"] not in ("conm2", "pbush"):
             for i, e in enumerate(p["elements"]):
-                where[int(e)] = (pname, i)
+                where_of[int(e)] = (pname, i)
+
+    def centroid(e: int) -> Any:
+        pn, i = where_of[e]
+        return panels[pn]["centroids"][i]
+
     new: dict[str, dict[str, Any]] = {}
     lines = []
+    taken: dict[int, str] = {}
     for name, rule in rules.items():
-        if name in panels or name in new:
-            raise InputError(f"--panel {name}: the panel name is taken; choose another")
-        cand = set(where)
-        if "elements" in rule:
-            bad = sorted(set(rule["elements"]) - cand)
+        at = f"{where} {name}"
+        if name in panels:
+            raise InputError(f"{at}: the panel name is taken by a panel of the side file; "
+                             "choose another")
+        cand = set(where_of)
+        for key, ids in (("elements", rule.get("elements")),
+                         ("set1", resolve_set1(deck, at, rule))):
+            if ids is None:
+                continue
+            bad = sorted(set(ids) - cand)
             if bad:
-                raise InputError(f"--panel {name}: elements {bad[:5]} are in no varied panel "
-                                 "(or an earlier --panel took them)")
-            cand &= set(rule["elements"])
+                src = "elements" if key == "elements" else f"SET1 {rule['set1']}"
+                raise InputError(f"{at}: {src} {ids_text(bad[:5])}"
+                                 f"{' ...' if len(bad) > 5 else ''} are in no varied panel "
+                                 f"({len(bad)} of {len(ids)})")
+            cand &= set(ids)
         if "pids" in rule:
             cand = {e for e in cand if pid_of.get(e) in set(rule["pids"])}
         if "box" in rule:
             lo = np.minimum(*map(np.asarray, rule["box"]))
             hi = np.maximum(*map(np.asarray, rule["box"]))
-
-            cand = {e for e in cand if _in_box(panels[where[e][0]]["centroids"][where[e][1]],
-                                               lo, hi)}
+            cand = {e for e in cand if _in_box(centroid(e), lo, hi)}
         if not cand:
-            raise InputError(f"--panel {name}: no element of a varied panel meets the rule "
+            raise InputError(f"{at}: no element of a varied panel meets the rule "
                              f"{rule.get('rule', '')!r}")
         sel = sorted(cand)
-        src = {(panels[where[e][0]]["kind"], panels[where[e][0]].get("plies", 0))
-               for e in sel}
-        if len(src) > 1:
-            raise InputError(f"--panel {name}: the rule selects elements of different kinds "
-                             f"{sorted(src)} ((kind, plies)); one panel scatters one kind")
-        first = panels[where[sel[0]][0]]
+        both = [e for e in sel if e in taken]
+        if both:
+            raise InputError(f"{at}: the rule {rule.get('rule', '')!r} selects elements "
+                             f"{ids_text(both[:5])}{' ...' if len(both) > 5 else ''} that "
+                             f"rule {taken[both[0]]!r} selects too ({len(both)} elements); "
+                             "an element belongs to one panel: narrow one rule")
+        kinds = {(panels[where_of[e][0]]["kind"], panels[where_of[e][0]].get("plies", 0),
+                tuple(panels[where_of[e][0]].get("ply_materials", ()))) for e in sel}
+        if len(kinds) > 1:
+            raise InputError(f"{at}: the rule selects elements of different kinds "
+                             f"{sorted((k, n) for k, n, _ in kinds)} ((kind, plies)); one panel "
+                             "scatters one kind")
+        first = panels[where_of[sel[0]][0]]
         new[name] = {"kind": first["kind"], "card": first["card"],
                      **({"plies": first["plies"]} if "plies" in first else {}),
-                     "elements": sel,
-                     "centroids": [panels[where[e][0]]["centroids"][where[e][1]] for e in sel],
-                     "rule": rule.get("rule", "")}
+                     **({"ply_materials": first["ply_materials"]}
+                        if "ply_materials" in first else {}),
+                     "elements": sel, "centroids": [centroid(e) for e in sel],
+                     "rule": rule.get("rule", ""),
+                     **({"cov": dict(rule["cov"])} if rule.get("cov") else {})}
         lines.append(f"panel {name!r} by rule {rule.get('rule', '')!r}: {len(sel)} "
-                     f"{first['kind']} elements")
+                     f"{first['kind']} elements"
+                     + (f", cov {_cov_text(rule['cov'])}" if rule.get("cov") else ""))
         for e in sel:
-            del where[e]
+            taken[e] = name
     kept: dict[str, dict[str, Any]] = {}
     for pname, p in panels.items():
         if p["kind"] in ("conm2", "pbush"):
             kept[pname] = p
             continue
-        idx = [i for i, e in enumerate(p["elements"]) if where.get(int(e)) == (pname, i)]
-        if idx:
+        idx = [i for i, e in enumerate(p["elements"]) if int(e) not in taken]
+        if len(idx) == len(p["elements"]):
+            kept[pname] = p
+        elif idx:
             kept[pname] = {**p, "elements": [p["elements"][i] for i in idx],
                            "centroids": [p["centroids"][i] for i in idx]}
     return {**new, **kept}, lines
 
 
-def draft_damage_zones(deck: Any, rules: dict[str, dict[str, Any]]
+def _cov_text(cov: Any) -> str:
+    return "; ".join(f"{prop} " + ", ".join(f"{k} {v}" for k, v in d.items())
+                     for prop, d in dict(cov).items() if isinstance(d, dict))
+
+
+def draft_damage_zones(deck: Any, rules: dict[str, dict[str, Any]],
+                       where: str = "--damage-zone"
                        ) -> tuple[dict[str, dict[str, Any]], list[str]]:
     """Side-file ``damage_zones`` from rules, and the assumption lines saying so.
 
     Each zone is ``{"description", "elements"}`` (the shared layout); its widths along
     x are computed here once (an element without a width along x is refused now rather
-    than when the sampler needs it) and again from the mesh by the sampler.
+    than when the sampler needs it) and again from the mesh by the sampler. Two zones
+    may not share an element (a damage would count twice).
     """
-    from flutterrisk.virtual_tests.zones import SHELL_CARDS, select_zone, zone_widths
+    from flutterrisk.virtual_tests.zones import SHELL_CARDS, ids_text, select_zone, zone_widths
 
     n_shell = sum(len(deck.elements.get(c, {})) for c in SHELL_CARDS)
     if not rules:
         why = ("the deck has no shell elements (CQUAD4, CTRIA3) to damage" if not n_shell
                else f"none asked for ({n_shell} shell elements: add zones with "
-               "--damage-zone NAME=pid:..|elements:..|box:x0,y0,z0,x1,y1,z1)")
+               "--damage-zone NAME=pid:..|elements:..|box:x0,y0,z0,x1,y1,z1, or "
+               "[[damage_zones]] tables in job.toml)")
         return {}, [f"damage zones: {why}; the job's life stage runs without damage -> "
-                    "side file 'damage_zones'"]
+                    "job [[damage_zones]]"]
     zones: dict[str, dict[str, Any]] = {}
     lines = []
+    taken: dict[int, str] = {}
     for name, rule in rules.items():
         els = select_zone(deck, name, rule)
+        both = [e for e in els if e in taken]
+        if both:
+            raise InputError(f"{where} {name}: the rule {rule.get('rule', '')!r} selects "
+                             f"elements {ids_text(both[:5])}{' ...' if len(both) > 5 else ''}"
+                             f" that zone {taken[both[0]]!r} has too ({len(both)} elements);"
+                             " a damage would count twice: narrow one rule")
+        taken.update({e: name for e in els})
         w = np.asarray(zone_widths(deck, els))
-        zones[name] = {"description": f"flutterrisk init rule {rule.get('rule', '')!r}: "
+        zones[name] = {"description": f"rule {rule.get('rule', '')!r}: "
                                       f"{len(els)} shell elements; width W along the "
                                       "aircraft x axis from the mesh",
                        "elements": els}
         lines.append(f"damage zone {name!r}: {len(els)} shell elements by rule "
                      f"{rule.get('rule', '')!r}, width along x {w.min():.4g} to "
-                     f"{w.max():.4g} deck length units (from the mesh) -> side file "
-                     f"'damage_zones'")
+                     f"{w.max():.4g} deck length units (from the mesh) -> job "
+                     "[[damage_zones]]")
     return zones, lines
+
+
+def apply_job_rules(deck: Any, side: dict[str, Any], panel_rules: list[dict[str, Any]],
+                    zone_rules: list[dict[str, Any]], random_field: dict[str, Any],
+                    where: str = "job config") -> tuple[dict[str, Any], list[str]]:
+    """The side file a job runs on: the side file with the job config's rules applied.
+
+    Precedence (the job config wins, key by key): ``[[panels]]`` rules take their
+    elements out of the side file's panels into new panels (:func:`apply_panel_rules`;
+    a rule's ``cov`` is its panel's random-field inputs); ``[[damage_zones]]``, when
+    given, replace the side file's damage zones (``damage_zones`` and the old
+    ``damage_zone``); ``[random_field]`` replaces the side file's ``random_field``
+    entries property by property (keys left out keep the side file's, then METHOD.md's).
+
+    Parameters
+    ----------
+    deck : NastranDeck
+        The job's deck (read, not changed).
+    side : dict
+        The side file's content (not changed).
+    panel_rules, zone_rules : list of dict
+        Rule tables (:func:`flutterrisk.virtual_tests.zones.rule_from_table`), in order.
+    random_field : dict
+        ``{kind: {property: {panel_cov, element_cov, corr_radius, named_elements}}}``.
+
+    Returns
+    -------
+    side : dict
+        A new side file content (``job_rules`` records what was applied).
+    lines : list of str
+        One line per rule applied.
+
+    Raises
+    ------
+    InputError
+        A rule that matches no element, overlapping rules, a bad ``cov`` or
+        ``random_field`` entry (the message names the job config key).
+    """
+    import copy
+
+    from flutterrisk.uncertainty.random_fields import specs_from_side
+
+    out = copy.deepcopy(side)
+    lines: list[str] = []
+    if panel_rules:
+        names = [r["name"] for r in panel_rules]
+        rules = {r["name"]: r for r in panel_rules}
+        if len(set(names)) != len(names):
+            raise InputError(f"{where}: [[panels]] names {names} repeat one")
+        out["panels"], lines = apply_panel_rules(deck, out["panels"], rules,
+                                                 f"{where}: panels")
+    if zone_rules:
+        names = [r["name"] for r in zone_rules]
+        if len(set(names)) != len(names):
+            raise InputError(f"{where}: [[damage_zones]] names {names} repeat one")
+        out.pop("damage_zone", None)
+        try:
+            out["damage_zones"], zl = draft_damage_zones(
+                deck, {r["name"]: r for r in zone_rules}, f"{where}: damage_zones")
+        except InputError as exc:
+            msg = str(exc)
+            raise InputError(msg if msg.startswith(where) else f"{where}: {msg}") from None
+        lines += [f"{line.rsplit(' -> ', 1)[0]} (replaces the side file's zones)"
+                  for line in zl]
+    if random_field:
+        try:
+            specs_from_side({"random_field": random_field})
+        except InputError as exc:
+            raise InputError(str(exc).replace("side file: ", f"{where}: ", 1)) from None
+        rf = out.setdefault("random_field", {})
+        for kind, props in random_field.items():
+            for prop, d in props.items():
+                rf.setdefault(kind, {}).setdefault(prop, {}).update(d)
+                lines.append(f"random_field.{kind}.{prop}: "
+                             + ", ".join(f"{k} {v}" for k, v in d.items())
+                             + " (over the side file's)")
+    try:  # a panel rule's cov, validated with its panel's kind
+        specs_from_side({"panels": {n: p for n, p in out["panels"].items()
+                                    if n in {r["name"] for r in panel_rules}}})
+    except InputError as exc:
+        raise InputError(str(exc).replace("side file: ", f"{where}: ", 1)) from None
+    out["job_rules"] = {"panels": [r["rule"] for r in panel_rules],
+                        "damage_zones": [r["rule"] for r in zone_rules],
+                        "random_field": random_field}
+    return out, lines
 
 
 #: two clusters are two mechanisms only when they are well separated (silhouette), far
@@ -714,8 +855,11 @@ def _shared_counts(deck: Any, panels: dict[str, dict[str, Any]]) -> dict[str, in
 
 def _write_job(path: Path, deck: Path, side: Path, name: str, v_dive: float, n_runs: int,
                subcase: int | None, workers: int, margin: float | None,
-               zones: bool = False) -> None:
+               panel_rules: dict[str, Any], zone_rules: dict[str, Any]) -> None:
     from flutterrisk.jsonio import write_text
+    from flutterrisk.virtual_tests.zones import rule_tables_toml
+
+    zones = bool(zone_rules)
 
     rel_deck = os.path.relpath(deck.resolve(), path.parent.resolve())
     if rel_deck.startswith(".."):  # not below the job's folder: the absolute path reads better
@@ -761,5 +905,21 @@ def _write_job(path: Path, deck: Path, side: Path, name: str, v_dive: float, n_r
         "# y_mean = 0.9, y_std = 0.09 (METHOD.md sec. 4), certification_margin = 1.15",
         'cov_x = "virtual_tests"',
         "",
+        "# Panels, damage zones and scatter by rule: applied by `flutterrisk run` over the",
+        "# side file (the job wins: [[panels]] take their elements out of the side file's",
+        "# panels, [[damage_zones]] replace its zones, [random_field] its entries). A rule",
+        "# selects elements by pids, elements (\"1-40,45\" or a list), set1 (a SET1 card",
+        "# of element IDs) and/or box = [x0, y0, z0, x1, y1, z1] (centroids, deck length",
+        "# unit), all of which must hold; an element belongs to one rule. E.g.",
+        "#   [[panels]]",
+        '#   name = "spar"',
+        '#   pids = "201-205"',
+        "#   cov = {e = {panel_cov = 0.05}}     # this panel's random-field inputs",
+        "#   [random_field.bar]                 # every bar panel's",
+        "#   area = {panel_cov = 0.03, element_cov = 0.01, corr_radius = 0.5}",
+        "# After a change: flutterrisk run ... --regenerate (new virtual tests).",
+        "",
     ]
+    lines += rule_tables_toml("panels", panel_rules)
+    lines += rule_tables_toml("damage_zones", zone_rules)
     write_text(path, "\n".join(lines) + "\n", what="job config")

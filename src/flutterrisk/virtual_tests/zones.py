@@ -15,7 +15,12 @@ damage:
 
 - ``pid:1,2,10-12``: the elements of these property cards;
 - ``elements:1-40,45``: these element IDs (a non-shell one is an error);
-- ``box:x0,y0,z0,x1,y1,z1``: elements whose centroid lies in the box (deck length unit).
+- ``box:x0,y0,z0,x1,y1,z1``: elements whose centroid lies in the box (deck length unit);
+- ``set1:SID``: the IDs of the deck's SET1 card SID, read as element IDs.
+
+The same rules are keys of the job config (``[[panels]]``, ``[[damage_zones]]``: ``pids``,
+``elements``, ``set1``, ``box``), read by :func:`rule_from_table` into the same rule
+table; :func:`rule_tables_toml` writes a rule table as such a TOML table.
 """
 
 from __future__ import annotations
@@ -29,8 +34,12 @@ import numpy as np
 from flutterrisk.errors import InputError
 from flutterrisk.uncertainty.damage import element_width_x  # the one width rule
 
-__all__ = ["OLD_ZONE_NAME", "SHELL_CARDS", "element_width_x", "parse_zone_rule",
-           "read_damage_zones", "select_zone", "zone_widths"]
+__all__ = ["OLD_ZONE_NAME", "RULE_TERMS", "SHELL_CARDS", "element_width_x", "ids_text",
+           "parse_zone_rule", "read_damage_zones", "resolve_set1", "rule_from_table",
+           "rule_tables_toml", "rule_text", "select_zone", "zone_widths"]
+
+#: selector keys of a rule table (job config) and their text terms (``init`` options)
+RULE_TERMS = {"pids": "pid", "elements": "elements", "set1": "set1", "box": "box"}
 
 #: the name the old single ``damage_zone`` reads as
 OLD_ZONE_NAME = "fin_box_skins"
@@ -50,6 +59,143 @@ def _ids(text: str, where: str) -> list[int]:
             raise InputError(f"{where}: range {part!r} runs backwards")
         out += range(lo, hi + 1)
     return out
+
+
+def ids_text(ids: Any) -> str:
+    """``[1, 2, 3, 7]`` -> ``"1-3,7"`` (the form :func:`_ids` reads)."""
+    v = sorted({int(i) for i in ids})
+    parts: list[str] = []
+    i = 0
+    while i < len(v):
+        j = i
+        while j + 1 < len(v) and v[j + 1] == v[j] + 1:
+            j += 1
+        parts.append(str(v[i]) if i == j else f"{v[i]}-{v[j]}")
+        i = j + 1
+    return ",".join(parts)
+
+
+def rule_text(rule: Mapping[str, Any]) -> str:
+    """The text form of a rule table (``pid:1-4;box:...``), as ``init`` takes it."""
+    terms = []
+    for key in ("pids", "elements"):
+        if key in rule:
+            terms.append(f"{RULE_TERMS[key]}:{ids_text(rule[key])}")
+    if "set1" in rule:
+        terms.append(f"set1:{int(rule['set1'])}")
+    if "box" in rule:
+        terms.append("box:" + ",".join(f"{float(x):g}" for c in rule["box"] for x in c))
+    return ";".join(terms)
+
+
+def _name(where: str, name: Any) -> str:
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
+        raise InputError(f"{where}: name {name!r}: letters, digits, _ . - only")
+    return name
+
+
+def rule_from_table(where: str, table: Any, extra: tuple[str, ...] = ()) -> dict[str, Any]:
+    """A job config rule table -> the rule table of :func:`parse_zone_rule`.
+
+    Keys: ``name`` (required), one or more of ``pids`` and ``elements`` (a string of IDs
+    and ranges, ``"1-40,45"``, or a list of integers), ``set1`` (a SET1 card ID),
+    ``box`` (six numbers ``[x0, y0, z0, x1, y1, z1]``, deck length unit), and the keys
+    ``extra`` (returned as given, e.g. ``cov``).
+
+    Raises
+    ------
+    InputError
+        Not a table, unknown key, no name or no selector, a bad ID list or range, a box
+        that is not six finite numbers; the message starts with ``where``.
+    """
+    if not isinstance(table, Mapping):
+        raise InputError(f"{where} must be a table, got {table!r}")
+    allowed = {"name", *RULE_TERMS, *extra}
+    bad = sorted(set(table) - allowed)
+    if bad:
+        raise InputError(f"{where}: unknown keys {bad}; allowed {sorted(allowed)}")
+    if "name" not in table:
+        raise InputError(f"{where}: 'name' is required")
+    name = _name(where, table["name"])
+    where = f"{where} {name!r}"
+    if not set(table) & set(RULE_TERMS):
+        raise InputError(f"{where}: no selector; give one or more of "
+                         f"{sorted(RULE_TERMS)}")
+    out: dict[str, Any] = {"name": name}
+    for key in ("pids", "elements"):
+        if key not in table:
+            continue
+        v = table[key]
+        if isinstance(v, str):
+            ids = _ids(v, f"{where}: {key}")
+        elif isinstance(v, list) and v and all(
+                isinstance(i, int) and not isinstance(i, bool) and i > 0 for i in v):
+            ids = [int(i) for i in v]
+        else:
+            raise InputError(f"{where}: {key} must be IDs and ranges (\"1-40,45\") or a "
+                             f"non-empty list of positive integers, got {v!r}")
+        out[key] = ids
+    if "set1" in table:
+        v = table["set1"]
+        if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
+            raise InputError(f"{where}: set1 must be a SET1 card ID (an integer > 0), got "
+                             f"{v!r}")
+        out["set1"] = int(v)
+    if "box" in table:
+        v = table["box"]
+        ok = (isinstance(v, list) and len(v) == 6 and all(
+            isinstance(x, int | float) and not isinstance(x, bool) for x in v)
+            and bool(np.all(np.isfinite(np.asarray(v, dtype=float)))))
+        if not ok:
+            raise InputError(f"{where}: box needs 6 numbers [x0, y0, z0, x1, y1, z1], got "
+                             f"{v!r}")
+        out["box"] = [[float(x) for x in v[:3]], [float(x) for x in v[3:]]]
+    for key in extra:
+        if key in table:
+            out[key] = table[key]
+    out["rule"] = rule_text(out)
+    return out
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, Mapping):
+        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+def rule_tables_toml(table: str, rules: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """``[[table]]`` TOML lines of named rule tables (``init`` writes them into job.toml)."""
+    lines: list[str] = []
+    for name, rule in rules.items():
+        lines += [f"[[{table}]]", f"name = {_toml_value(name)}"]
+        for key in ("pids", "elements"):
+            if key in rule:
+                lines.append(f"{key} = {_toml_value(ids_text(rule[key]))}")
+        if "set1" in rule:
+            lines.append(f"set1 = {int(rule['set1'])}")
+        if "box" in rule:
+            lines.append("box = " + _toml_value([float(x) for c in rule["box"] for x in c]))
+        if rule.get("cov"):
+            lines.append(f"cov = {_toml_value(dict(rule['cov']))}")
+        lines.append("")
+    return lines
+
+
+def resolve_set1(deck: Any, where: str, rule: Mapping[str, Any]) -> list[int] | None:
+    """The element IDs of a rule's ``set1`` (the SET1 card's IDs), None without one."""
+    if "set1" not in rule:
+        return None
+    card = getattr(deck, "set1", {}).get(int(rule["set1"]))
+    if card is None:
+        raise InputError(f"{where}: set1 = {int(rule['set1'])}: the deck has no SET1 "
+                         f"{int(rule['set1'])} (it has {sorted(getattr(deck, 'set1', {}))})")
+    return [int(i) for i in card.ids]
 
 
 def parse_zone_rule(text: str, option: str = "--damage-zone") -> tuple[str, dict[str, Any]]:
@@ -72,11 +218,17 @@ def parse_zone_rule(text: str, option: str = "--damage-zone") -> tuple[str, dict
         key = key.strip().lower()
         if not colon:
             raise InputError(f"{where}: term {term.strip()!r} is not KEY:VALUES (pid, "
-                             "elements, box)")
+                             "elements, set1, box)")
         if key in ("pid", "pids"):
             out["pids"] = _ids(val, where)
         elif key in ("elements", "eid", "eids"):
             out["elements"] = _ids(val, where)
+        elif key == "set1":
+            try:
+                out["set1"] = int(val)
+            except ValueError:
+                raise InputError(f"{where}: set1 needs one SET1 card ID, got {val!r}") \
+                    from None
         elif key == "box":
             try:
                 v = [float(x) for x in val.split(",")]
@@ -87,7 +239,7 @@ def parse_zone_rule(text: str, option: str = "--damage-zone") -> tuple[str, dict
                                  f"{val!r}")
             out["box"] = [v[:3], v[3:]]
         else:
-            raise InputError(f"{where}: unknown term {key!r} (pid, elements, box)")
+            raise InputError(f"{where}: unknown term {key!r} (pid, elements, set1, box)")
     return name, out
 
 
@@ -109,6 +261,14 @@ def select_zone(deck: Any, name: str, rule: Mapping[str, Any]) -> list[int]:
         raise InputError(f"damage zone {name!r}: the deck has no shell elements (CQUAD4, "
                          "CTRIA3): damage zones need skins")
     keep = set(shells)
+    s1 = resolve_set1(deck, f"damage zone {name!r}", rule)
+    if s1 is not None:
+        bad = sorted(set(s1) - keep)
+        if bad:
+            raise InputError(f"damage zone {name!r}: SET1 {rule['set1']} lists {bad[:5]}, "
+                             f"not CQUAD4/CTRIA3 elements of the deck ({len(bad)} of "
+                             f"{len(s1)})")
+        keep &= set(s1)
     if "elements" in rule:
         bad = sorted(set(rule["elements"]) - keep)
         if bad:
