@@ -21,7 +21,6 @@ from flutterrisk.cli import main
 from flutterrisk.errors import DeckError, InputError
 from flutterrisk.io.nastran import read_deck
 from flutterrisk.job import load_config, run_job
-from flutterrisk.job.run import STAGES
 from flutterrisk.structures.fe.model import FEModel
 from flutterrisk.uncertainty.variants import StructuralVariant, split_shared_cards
 from flutterrisk.virtual_tests.draft import draft_job, draft_panels
@@ -332,32 +331,36 @@ def test_sample_cli_with_drafted_panels(bah_draft, nastran_dir: Path, tmp_path: 
     assert f"{out}: 3 runs (3 ok" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("stages", [
-    ("model", "virtual_tests", "surrogate"),
-    pytest.param(STAGES, marks=pytest.mark.slow),  # + fleet, life, margins: 21 s more
-])
 def test_job_on_drafted_0012_pknl(draft0012, nastran_dir: Path,  # type: ignore[no-untyped-def]
-                                  tmp_path: Path, stages: tuple[str, ...]) -> None:
-    """init -> run on the PKNL deck (small sizes; the deck-specific stages by default, every
-    stage in the slow suite: the bah test above runs them all by default): the job's
-    nominal is `flutterrisk flutter` on the deck, its design margin the matched EAS over
-    V_D, and the virtual tests (matched EAS) scatter about that margin."""
-    import tomllib
-
-    raw = tomllib.loads(draft0012.job_file.read_text())
+                                  tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """init -> `flutterrisk run` on the PKNL deck, every stage (small Monte Carlo and life
+    sizes; the fleet's PyMC cross-check at the job's default 2 x 500 draws, which its
+    convergence check needs: ESS >= 400): exit 0, i.e. the cross-check converged (before
+    the measured aircraft was sampled non-centred for COV_X <= e it did not: r_hat 1.023,
+    ESS 196, exit 3). The job's nominal is `flutterrisk flutter` on the deck, its design
+    margin the matched EAS over V_D, and the virtual tests (matched EAS) scatter about
+    that margin."""
     base = draft0012.job_file.parent
+    text = draft0012.job_file.read_text()
     for k in ("deck", "panels"):
-        raw["model"][k] = str((base / raw["model"][k]).resolve())
-    raw["virtual_tests"]["store"] = str(tmp_path / "runs.nc")
-    raw["surrogate"]["artifact"] = str(tmp_path / "surrogate")
-    raw["fleet"].update(fleets=20, aircraft=20, replicates=4)
-    raw["fleet"]["bayes"] = {"draws": 100, "tune": 100, "chains": 2}
-    raw["life"] = {"lives": 500, "inspection_intervals": [6000.0]}
-    raw["margins"] = {"values": [1.15, 1.3], "lives": 500}
+        line = next(x for x in text.splitlines() if x.startswith(f"{k} = "))
+        rel = line.split('"')[1]
+        text = text.replace(line, f'{k} = "{(base / rel).resolve()}"')
+    text = text.replace('cov_x = "virtual_tests"\n', 'cov_x = "virtual_tests"\nfleets = 20\n'
+                        "aircraft = 20\nreplicates = 4\n")
+    text += ("\n[life]\nlives = 500\ninspection_intervals = [6000.0]\n"
+             "\n[margins]\nvalues = [1.15, 1.3]\nlives = 500\n")
+    job = tmp_path / "job.toml"
+    job.write_text(text)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = run_job(raw, tmp_path / "out", progress=False, stages=stages)
-    s = res.summary
+        rc = main(["run", str(job), "--out", str(tmp_path / "out"), "--no-progress",
+                   "--no-report", "--json", str(tmp_path / "res.json")])
+    printed = capsys.readouterr().out
+    s = json.loads((tmp_path / "res.json").read_text())
+    diag = s["fleet"]["bayes"]["diagnostics"]
+    assert rc == 0, (printed, diag)
+    assert diag["passed"] and diag["max_rhat"] <= 1.01 and diag["min_ess_bulk"] >= 400
     assert s["virtual_tests"]["n_runs"] == 20 == s["virtual_tests"]["flutter_speed"]["n"]
     assert s["surrogate"]["too_few_runs"].startswith("trained on 15 runs")
     out = tmp_path / "flutter.json"
@@ -372,9 +375,8 @@ def test_job_on_drafted_0012_pknl(draft0012, nastran_dir: Path,  # type: ignore[
     # V_f/V_D of the runs about the nominal margin: within 3 standard errors plus the
     # matched search's 1e-3
     assert abs(fs["mean"] / margin / 70.0 - 1) < 3 * fs["cov"] / np.sqrt(fs["n"]) + 1e-3
-    if "life" in stages:
-        assert s["life"]["damage"] == "none: the side file has no damage zone"
-        assert s["life"]["damaged"]["pof"] == s["life"]["undamaged"]["pof"]
+    assert s["life"]["damage"] == "none: the side file has no damage zone"
+    assert s["life"]["damaged"]["pof"] == s["life"]["undamaged"]["pof"]
 
 
 def _pk_copy_of_0012(nastran_dir: Path, tmp_path: Path) -> Path:
