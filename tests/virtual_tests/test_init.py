@@ -539,3 +539,15 @@ def test_panel_rules_are_job_keys_applied_by_run(nastran_dir: Path, tmp_path: Pa
                      "--no-progress"]) == 1
         err = capsys.readouterr().err.strip()
         assert err == f"flutterrisk run: error: {msg}"
+
+
+def test_store_top_speed_of_a_pk_deck(bah_draft, nastran_dir: Path) -> None:  # type: ignore[no-untyped-def]
+    """A PK deck not matched: the store's v_max is the top of the analysed FLFACT (bah's
+    FLUTTER 502: FLFACT 6, 30 to 450 m/s), so runs without a crossing below it are
+    censored 'V > 450' for the surrogate instead of refused."""
+    from flutterrisk.virtual_tests.tail import TailEvaluator
+
+    deck = nastran_dir / "bah_plane" / "bah_plane.bdf"
+    ev = TailEvaluator(deck, side_file=bah_draft.side_file)
+    assert ev.matched_settings() is None
+    assert ev.identity()["v_max"] == 450.0

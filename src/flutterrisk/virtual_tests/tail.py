@@ -401,9 +401,28 @@ class TailEvaluator:
                              else self.matched_settings()["mach"]),  # type: ignore[index]
             # top of the analysed speed range: a mechanism with no crossing below it is
             # "not found" (NaN), a censored "V > v_max" for the surrogates
-            "v_max": (float("nan") if self.matched_settings() is None
+            "v_max": (self._table_top() if self.matched_settings() is None
                       else self.matched_settings()["v_max_eas"]),  # type: ignore[index]
         }
+
+    def _table_top(self) -> float:
+        """Top of the speed tables the runs are solved over when not matched: the lowest
+        of the flutter subcases' largest FLFACT |velocity| (p-k methods; a run without a
+        crossing in any subcase flutters above each table's top, so above the lowest);
+        NaN for a K-method card (its FLFACT lists reduced frequencies) or no subcase."""
+        ch = self.chain()
+        try:
+            subs = ch.analysis._flutter_subcases(None)
+        except Exception:  # no flutter subcase
+            return float("nan")
+        tops = []
+        for sc in subs:
+            fl = ch.deck.flutters.get(sc.fmethod)
+            if fl is None or not fl.method.upper().startswith("PK"):
+                return float("nan")
+            tops.append(float(np.abs(ch.analysis._flfact(fl.rfreq_vel, "rfreq/velocity",
+                                                         fl.sid)).max()))
+        return min(tops) if tops else float("nan")
 
     def matched_settings(self) -> dict[str, Any] | None:
         """Matched-point settings of a PKNL deck on one Mach number, or of a deck whose
