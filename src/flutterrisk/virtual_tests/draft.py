@@ -893,8 +893,8 @@ def _write_job(path: Path, deck: Path, side: Path, name: str, v_dive: float, n_r
         f"n_runs = {int(n_runs)}",
         "seed = 0",
         ('damage = "none"          # intact virtual tests; the life stage damages the '
-         "side file's zones" if zones else
-         'damage = "none"          # the drafted side file has no damage zone'),
+         "[[damage_zones]] below" if zones else
+         'damage = "none"          # no [[damage_zones]]: lives without damage'),
         f"workers = {int(workers)}",
         "",
         "[surrogate]",
