@@ -25,10 +25,13 @@ package did not write, :func:`draft_job` drafts it from the deck:
 - **flight condition**: the deck's own FLUTTER/FLFACT table of the chosen subcase (or of
   the FLUTTER card ``fmethod``), the dive speed ``v_dive`` given by the user (NASTRAN
   has no card for it), the speed kind (EAS for a PKNL matched-point list, else TAS);
-- **mechanism classes**: one class (``{"rule": "single"}``);
-- **damage zones**: by rule (``damage_zones``: property IDs, element IDs, a box of
-  centroids; :mod:`flutterrisk.virtual_tests.zones`), the element widths along x
-  computed from the mesh; without a rule, none (the job then runs the life stage
+- **mechanism classes**: from a pilot sample (:func:`discover_mechanisms`), else one
+  class (``{"rule": "single"}``);
+- **panels and damage zones by rule** (property IDs, element IDs, a SET1, a box of
+  centroids; :mod:`flutterrisk.virtual_tests.zones`): written into the job as
+  ``[[panels]]`` / ``[[damage_zones]]``, which ``flutterrisk run`` applies over the side
+  file (:func:`apply_job_rules`; the job wins); the zones' element widths along x are
+  computed from the mesh; without a zone rule, none (the job then runs the life stage
   without damage).
 
 :func:`draft_job` checks the deck first and refuses, in one line, a deck without aero or
@@ -263,10 +266,13 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
         Pilot sample seed (runs ``0..pilot-1`` of the sampler with this seed).
     damage_zones : dict, optional
         Zone name -> rule (:func:`flutterrisk.virtual_tests.zones.parse_zone_rule`:
-        ``pids``, ``elements``, ``box``); none by default.
+        ``pids``, ``elements``, ``set1``, ``box``); none by default. Written into the
+        job as ``[[damage_zones]]`` (the side file keeps none); checked here.
     panel_rules : dict, optional
         Panel name -> rule (as ``damage_zones``): the elements it selects form one panel,
-        taken out of their per-card panels (:func:`apply_panel_rules`).
+        taken out of their per-card panels (:func:`apply_panel_rules`). Written into the
+        job as ``[[panels]]`` (the side file keeps the per-card panels); the nominal and
+        the pilot run on the panels the job will have.
     matched : bool
         Virtual tests at the matched point of the FLUTTER card's one Mach number (EAS,
         ISA: an SI deck), not at its density; a PKNL card on one Mach is matched anyway.
