@@ -23,6 +23,7 @@ import xarray as xr
 from flutterrisk.cli import main
 from flutterrisk.errors import InputError
 from flutterrisk.job import STAGES, load_config, run_job, stage_seed
+from flutterrisk.job.run import headline
 from flutterrisk.virtual_tests.store import load_store
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -203,6 +204,18 @@ def test_life_and_margin_stages(fast_job) -> None:  # type: ignore[no-untyped-de
     for which in ("prior", "posterior"):
         nd = hd["without_damage"][which]
         assert abs(nd["z_mcse"]) < 3, (which, nd)
+    # a median/band whose runs at Y's quantiles are not resolved is never printed as a
+    # value (0012's drafted job printed a band with its lower end above its upper)
+    text = "\n".join(headline(fast_job))
+    for dmg, lab in (("with_damage", "with damage"), ("without_damage", "without")):
+        line = next(t for t in text.splitlines() if t.startswith(f"life POF {lab},"))
+        for which in ("prior", "posterior"):
+            r = hd[dmg][which]
+            shown = f"median {r['median']:.1e} (90 % {r['ci_low']:.1e} .. {r['ci_high']:.1e})"
+            assert (shown in line) == (r.get("quantiles_resolved") is not False), (dmg, which)
+    n_unresolved = sum(hd[d][w].get("quantiles_resolved") is False
+                       for d in ("with_damage", "without_damage") for w in ("prior", "posterior"))
+    assert text.count("median and 90 % band NOT RESOLVED") == n_unresolved
     # the flight test lowers the fleet's risk
     assert hd["without_damage"]["posterior"]["mean"] < hd["without_damage"]["prior"]["mean"]
     rows = fast_job.summary["margins"]["rows"]
@@ -259,6 +272,11 @@ def test_result_reloads_and_renders(fast_job) -> None:  # type: ignore[no-untype
     assert back.to_dict() == json.loads((fast_job.out_dir / "summary.json").read_text())
     html = write_report(back).read_text()
     assert html.count("data:image/png;base64,") == len(fast_job.figures)
+    # the life table marks unresolved medians/bands instead of printing them
+    hd = back.summary["life"]["headline"]
+    n_unresolved = sum(hd[d][w].get("quantiles_resolved") is False
+                       for d in ("with_damage", "without_damage") for w in ("prior", "posterior"))
+    assert html.count('<td colspan="2"><span class="warn">not resolved</span></td>') == n_unresolved
     assert 'id="fleet"' not in html and 'id="margins"' in html
 
 
@@ -300,7 +318,6 @@ def test_fleet_stage_headline_keys(tmp_path: Path) -> None:
     as a cross-check with its ``resolved`` flag; one definition of Y (``ratio``: the
     design's margin factor 1.96 / 1.15 scales both the mean and the sd of 0.9, 0.09)."""
     from flutterrisk.bayes.grid import TabulatedX, prior_pof_quadrature
-    from flutterrisk.job.run import headline
     from flutterrisk.surrogates.artifact import load_surrogate
     from flutterrisk.surrogates.population import population_from_deck
 

@@ -833,11 +833,13 @@ def headline(res: JobResult) -> list[str]:
                 k = "n/a" if r["pareto_k"] is None else f"{r['pareto_k']:.2f}"
                 q = ("" if r.get("quadrature") is None else
                      f", closed form {r['quadrature']:.3e} ({r['z_mcse']:+.1f} MCSE)")
-                qn = ("" if r.get("quantiles_resolved") in (None, True)
-                      else " [quantiles NOT RESOLVED]")
+                # a median or band whose Monte Carlo runs at Y's quantiles are not
+                # resolved is not printed as a value (its runs need not even be ordered)
+                band = (f"median {r['median']:.1e} (90 % {r['ci_low']:.1e} .. "
+                        f"{r['ci_high']:.1e})" if r.get("quantiles_resolved") in (None, True)
+                        else "median and 90 % band NOT RESOLVED")
                 return (f"{r['mean']:.3e} +- {r['mcse']:.1e} (k-hat {k}"
-                        f"{'' if r['resolved'] else ', NOT RESOLVED'}{q}), median "
-                        f"{r['median']:.1e} (90 % {r['ci_low']:.1e} .. {r['ci_high']:.1e}){qn}")
+                        f"{'' if r['resolved'] else ', NOT RESOLVED'}{q}), {band}")
             for dmg, lab in (("with_damage", "with damage"), ("without_damage", "without")):
                 h = lh[dmg]
                 lines.append(f"life POF {lab}, over Y: untested {lp(h['prior'])}; tested "
