@@ -11,10 +11,14 @@ variant in each; see :mod:`flutterrisk.surrogates.damage`):
   (``zone=all,size=10-400mm,p_repair=0.3,repair=0.5-1,mass=0.1-1,weights=equal``);
 - ``M``: 2-5 damages per variant (the same with ``count=2-5``).
 
-Writes ``summary.json`` and the figures into ``--out-dir``; trains
-:class:`~flutterrisk.surrogates.damage.DamageRatioGP` on every single-damage pair
-(5-fold cross-validated predictions give the held-out figures: Q^2, RMSE, the 1 % worst
-drops) and saves it with its card to ``--surrogate``. The multi-damage runs test the
+Writes ``summary.json`` and the figures into ``--out-dir``; computes the element
+sensitivities of the nominal design (:func:`~flutterrisk.surrogates.damage.
+element_sensitivities`, ~5 min; ``--sensitivities FILE`` caches them as JSON), compares
+the input sets of :data:`DESIGNS` for
+:class:`~flutterrisk.surrogates.damage.DamageRatioGP` by 5-fold cross-validation (the
+same folds for each; held-out Q^2, by zone, RMSE, the 1 % worst drops), ships the one
+with the highest held-out Q^2 (the rule fixed before the comparison) and saves it with
+its card to ``--surrogate``. The multi-damage runs test the
 life model's interval combination rules (``loss_sum``, ``product``, ``min``) of the
 surrogate's single-damage ratios against the direct chain.
 """
@@ -36,8 +40,10 @@ from flutterrisk.io.nastran import read_deck  # noqa: E402
 from flutterrisk.surrogates.damage import (  # noqa: E402
     FEATURES,
     DamageRatioGP,
+    ElementSensitivities,
     ZoneFrame,
     combine_ratios,
+    element_sensitivities,
     paired_ratios,
     q2_score,
     slot_features,
@@ -47,6 +53,24 @@ from flutterrisk.virtual_tests.store import load_store  # noqa: E402
 
 SIZE_BINS_MM = (0, 50, 100, 150, 200, 300, 400)
 RULES = ("loss_sum", "product", "min")
+#: life-table resolution the card asks for (``damage_residual_model``): element-wise
+#: inputs change from one element to the next, so several table nodes per element
+#: station (40 spanwise stations in the fin box, 35 on the rudder; at most 4
+#: element columns per zone)
+TABLE_X_POINTS = 129
+TABLE_CHORD_POINTS = 7
+#: GP input sets compared (the first is the surrogate before the element sensitivities)
+DESIGNS: dict[str, tuple[tuple[str, ...], str]] = {
+    "geometric": (FEATURES, "zero"),
+    "geometric+first_order": ((*FEATURES, "first_order"), "zero"),
+    "geometric+first_order+strain_energy": ((*FEATURES, "first_order", "strain_energy"),
+                                            "zero"),
+    "physical_mean+geometric+first_order": ((*FEATURES, "first_order"), "first_order"),
+    "physical_mean+geometric+first_order+strain_energy": (
+        (*FEATURES, "first_order", "strain_energy"), "first_order"),
+    "physical_mean+zone+first_order+loss+mass": (("zone", "first_order", "loss", "mass"),
+                                                 "first_order"),
+}
 
 
 def _stats(r: np.ndarray) -> dict[str, float]:
@@ -68,6 +92,22 @@ def _store_sha(path: Path) -> str:
     return h.hexdigest()
 
 
+def _content_sha(ds) -> str:  # type: ignore[no-untyped-def]
+    """SHA-256 of a store's physics: runs, feature names and values, flutter speeds.
+
+    The files' own hash is not reproducible (the store keeps each run's elapsed time,
+    an update timestamp, and parts whose boundaries depend on timing); these arrays are.
+    """
+    import hashlib
+
+    h = hashlib.sha256()
+    for name in ("run", "feature"):
+        h.update("\n".join(str(v) for v in ds[name].values).encode())
+    for name in ("features", "flutter_speed"):
+        h.update(np.ascontiguousarray(ds[name].values, dtype="<f8").tobytes())
+    return h.hexdigest()
+
+
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--undamaged", type=Path, required=True)
@@ -78,6 +118,9 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--surrogate", type=Path, default=None)
     ap.add_argument("--folds", type=int, default=5)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--sensitivities", type=Path, default=None,
+                    help="element sensitivities JSON: read if it exists, else computed "
+                         "and written there")
     ap.add_argument("--max-train", type=int, default=500,
                     help="pairs a GP is fitted on (random subset; its n x n Cholesky factor "
                          "is stored: 500 pairs ~2 MB)")
@@ -128,29 +171,103 @@ def main(argv: list[str] | None = None) -> dict:
                   "damaged_pct": float(100 * vdm.std(ddof=1) / vdm.mean()),
                   "mean_undamaged": float(vu.mean()), "mean_damaged": float(vdm.mean())}
 
-    # ---- surrogate: k-fold held-out predictions, then the model on all pairs
+    # ---- element sensitivities of the nominal design (the physical predictor)
+    if a.sensitivities is not None and a.sensitivities.is_file():
+        es = ElementSensitivities.from_dict(json.loads(a.sensitivities.read_text()))
+    else:
+        from flutterrisk.virtual_tests.tail import TailEvaluator
+
+        ev = TailEvaluator(a.deck, damage="none", seed=int(S.attrs["seed"]), n_freq=10)
+        es = element_sensitivities(ev, zones, frames)
+        if a.sensitivities is not None:
+            a.sensitivities.write_text(json.dumps(es.to_dict()))
+    w_el = es.lookup(F[:, 0], F[:, 1], F[:, 2])
+    lin = es.predicted_ratio(w_el, F[:, 3], F[:, 4])
+    cls_names = list(es.classes)
+    out["element_sensitivities"] = {
+        "classes": cls_names, "nominal_eas": es.eas.tolist(),
+        "eas_factor": es.eas_factor.tolist(),
+        "by_zone": {n: {c: {"min": float(es.loss[es.zone == k, j].min()),
+                            "max": float(es.loss[es.zone == k, j].max()),
+                            "mass_min_per_kg": float(es.mass[es.zone == k, j].min())}
+                        for j, c in enumerate(cls_names)} for k, n in enumerate(names, 1)},
+        "first_order_alone": {"q2": q2_score(ratio, lin),
+                              "corr": float(np.corrcoef(ratio, lin)[0, 1])}}
+
+    # ---- surrogate: k-fold held-out predictions of each input set, then the model
     rng = np.random.default_rng(a.seed)
     fold = rng.permutation(runs.size) % a.folds
-    pred = np.empty(runs.size)
-
-    def subset(idx: np.ndarray) -> np.ndarray:
-        return idx if idx.size <= a.max_train else np.sort(rng.choice(idx, a.max_train,
-                                                                      replace=False))
-
-    for k in range(a.folds):
-        tr = subset(np.flatnonzero(fold != k))
-        m = DamageRatioGP(n_zones=len(frames), n_restarts=0, random_state=a.seed).fit(
-            F[tr], ratio[tr])
-        pred[fold == k] = m.predict(F[fold == k])
-    tr_all = subset(np.arange(runs.size))
-    model = DamageRatioGP(n_zones=len(frames), random_state=a.seed).fit(F[tr_all],
-                                                                         ratio[tr_all])
     worst = np.argsort(ratio)[: max(1, round(0.01 * runs.size))]
+    subsets = [np.sort(rng.choice(np.flatnonzero(fold != k), a.max_train, replace=False))
+               if np.sum(fold != k) > a.max_train else np.flatnonzero(fold != k)
+               for k in range(a.folds)]
+    tr_all = (np.sort(rng.choice(runs.size, a.max_train, replace=False))
+              if runs.size > a.max_train else np.arange(runs.size))
+
+    def held_out(inputs: tuple[str, ...], mean: str) -> dict:
+        pred = np.empty(runs.size)
+        for k in range(a.folds):
+            m = DamageRatioGP(n_zones=len(frames), n_restarts=0, random_state=a.seed,
+                              inputs=inputs, mean=mean).fit(F[subsets[k]],
+                                                            ratio[subsets[k]],
+                                                            sensitivities=es)
+            pred[fold == k] = m.predict(F[fold == k])
+        resid = ratio - pred
+        return {"inputs": list(inputs), "mean": mean, "q2": q2_score(ratio, pred),
+                "rmse_pct": float(100 * np.sqrt(np.mean(resid ** 2))),
+                "q2_by_zone": {n: q2_score(ratio[F[:, 0] == k], pred[F[:, 0] == k])
+                               for k, n in enumerate(names, 1)},
+                "worst_1pct_surrogate_pct": (100 * (pred[worst] - 1)).round(4).tolist(),
+                "pred": pred}
+
+    designs = {name: held_out(*d) for name, d in DESIGNS.items()}
+    chosen = max(designs, key=lambda n: designs[n]["q2"])
+    pred = designs[chosen]["pred"]
+    model = DamageRatioGP(n_zones=len(frames), random_state=a.seed,
+                          inputs=DESIGNS[chosen][0], mean=DESIGNS[chosen][1]).fit(
+        F[tr_all], ratio[tr_all], sensitivities=es)
+    # diagnostic: the variant's own features (the gap between its two mechanisms' speeds,
+    # ln(V_bt / V_tr), a class that does not cross set at v_max) added to the chosen set
+    cs = U["class_flutter_speed"].sel(run=runs).values
+    cs = np.where(np.isfinite(cs), cs, float(U.attrs.get("v_max", np.nanmax(cs))))
+    gap = np.log(cs[:, 0] / cs[:, 1])
+    pg = np.empty(runs.size)
+    for k in range(a.folds):
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+        from sklearn.pipeline import Pipeline
+        from sklearn.preprocessing import StandardScaler
+
+        m = DamageRatioGP(n_zones=len(frames), n_restarts=0, random_state=a.seed,
+                          inputs=DESIGNS[chosen][0], mean=DESIGNS[chosen][1])
+        m.fit(F[subsets[k]][:3], ratio[subsets[k]][:3], sensitivities=es)  # tables only
+        Dk = np.column_stack([m._design(F), gap])
+        off = m._offset(F)
+        tr = subsets[k]
+        gp = Pipeline([("s", StandardScaler()), ("gp", GaussianProcessRegressor(
+            ConstantKernel(1.0, (1e-4, 1e4)) * RBF(np.ones(Dk.shape[1]), (1e-2, 1e3))
+            + WhiteKernel(0.1, (1e-6, 1e2)), normalize_y=True, random_state=a.seed))])
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            gp.fit(Dk[tr], 100 * (ratio[tr] - 1) - off[tr])
+        te = fold == k
+        pg[te] = 1 + (gp.predict(Dk[te]) + off[te]) / 100
+    out["variant_gap_diagnostic"] = {
+        "inputs": [*DESIGNS[chosen][0], "ln(V_bt/V_tr) of the undamaged variant"],
+        "mean": DESIGNS[chosen][1], "q2": q2_score(ratio, pg),
+        "rmse_pct": float(100 * np.sqrt(np.mean((ratio - pg) ** 2))),
+        "q2_by_zone": {n: q2_score(ratio[F[:, 0] == k], pg[F[:, 0] == k])
+                       for k, n in enumerate(names, 1)}}
     resid = ratio - pred
+    out["surrogate_designs"] = {n: {k: v for k, v in d.items() if k != "pred"}
+                                for n, d in designs.items()}
     out["surrogate"] = {
         "held_out": f"{a.folds}-fold cross-validation over the {runs.size} single-damage "
                     f"pairs (each fold's GP on a random {a.max_train} of its training "
                     "pairs, as the shipped one)",
+        "design": chosen, "inputs": list(DESIGNS[chosen][0]), "mean": DESIGNS[chosen][1],
         "n_train_shipped": int(tr_all.size),
         "q2": q2_score(ratio, pred), "rmse_pct": float(100 * np.sqrt(np.mean(resid ** 2))),
         "q2_by_zone": {n: q2_score(ratio[F[:, 0] == k], pred[F[:, 0] == k])
@@ -159,6 +276,7 @@ def main(argv: list[str] | None = None) -> dict:
         "worst_1pct": {"n": int(worst.size),
                        "direct_pct": (100 * (ratio[worst] - 1)).round(4).tolist(),
                        "surrogate_pct": (100 * (pred[worst] - 1)).round(4).tolist(),
+                       "first_order_pct": (100 * (lin[worst] - 1)).round(4).tolist(),
                        "zones": [names[int(F[i, 0]) - 1] for i in worst],
                        "size_mm": size_mm[worst].round(1).tolist(),
                        "mechanism_switch": [bool(cls_u[i] != cls_d[i]) for i in worst]},
@@ -279,6 +397,10 @@ def main(argv: list[str] | None = None) -> dict:
         metrics = {k: out["surrogate"][k] for k in ("held_out", "q2", "rmse_pct",
                                                      "q2_by_zone", "noise_sd_pct")}
         metrics["worst_1pct"] = out["surrogate"]["worst_1pct"]
+        metrics["design"] = out["surrogate"]["design"]
+        metrics["designs_held_out"] = {
+            n: {k: d[k] for k in ("inputs", "mean", "q2", "rmse_pct", "q2_by_zone")}
+            for n, d in out["surrogate_designs"].items()}
         if "multi" in out:
             metrics["multi_damage_rules"] = out["multi"]["rules"]
         save_surrogate(model, a.surrogate, feature_names=list(FEATURES), X_train=F[tr_all],
@@ -290,9 +412,21 @@ def main(argv: list[str] | None = None) -> dict:
                               "length_unit_m": float(side["units"].get("length_unit_m", 1.0)),
                               "mass_unit_kg": 1.0,
                               "undamaged_store_sha256": _store_sha(a.undamaged),
+                              "store_content_sha256": {
+                                  "single": _content_sha(S), "undamaged": _content_sha(U),
+                                  "note": "runs, feature names and values, flutter "
+                                          "speeds: reproducible from the seed, unlike "
+                                          "the files' hashes (timings, timestamps)"},
                               "campaign": {"seed": out["seed"], "damage": out["damage_single"],
                                            "n_pairs": int(runs.size)},
-                              "noise_sd": model.noise_sd_, "binned": binned})
+                              "noise_sd": model.noise_sd_, "binned": binned,
+                              "inputs": list(DESIGNS[chosen][0]),
+                              "mean": DESIGNS[chosen][1],
+                              "element_sensitivities": {
+                                  k: out["element_sensitivities"][k]
+                                  for k in ("classes", "nominal_eas", "eas_factor")},
+                              "table": {"x_points": TABLE_X_POINTS,
+                                        "chord_points": TABLE_CHORD_POINTS}})
     return out
 
 

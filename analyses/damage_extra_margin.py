@@ -76,7 +76,8 @@ def main(argv: list[str] | None = None) -> dict:
                               np.asarray(zones["fin_box_skins"].centroids))
     out: dict = {"lives": a.lives, "seed": a.seed, "store": str(a.store.name),
                  "x_distribution": "store runs / their mean, Gaussian KDE",
-                 "interpolation_error": tab.interpolation_error}
+                 "interpolation_error": tab.interpolation_error,
+                 "interpolation_rms": tab.interpolation_rms}
     for name, cfg, model, hx, hy in (
             ("surrogate", sbase, tab, cx, cy),
             ("rule_of_mixtures", base, rom, (np.arange(cx.size) + 0.5) / cx.size,

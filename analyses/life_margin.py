@@ -6,9 +6,11 @@ distribution of the tail virtual tests (issue 13, "From virtual tests to POF"):
 
 - ``--runs STORE.nc``: the empirical distribution of a ``flutterrisk sample`` run store
   (variable ``flutter_speed``, normalised by its mean);
-- default: the two-mechanism normal mixture of the 2 x 2000 tail virtual tests in
-  ``docs/results/tail_virtual_tests/summary.json`` (``by_mechanism``: fin and rudder
-  counts, means and COVs), normalised by the overall mean.
+- default: the two-mechanism normal mixture of the 2000 tail-gen 2 virtual tests in
+  ``docs/results/tail_virtual_tests_gen2/summary.json`` (``by_mechanism``:
+  bending-torsion and torsion-rudder counts, means and COVs), normalised by the overall
+  mean (``--summary`` names another, e.g. tail-gen 1.1's
+  ``docs/results/tail_virtual_tests/summary.json``).
 
 For each margin ``m`` (1.15 to 1.6):
 
@@ -17,7 +19,12 @@ For each margin ``m`` (1.15 to 1.6):
   (``fosm`` mean and SD of the same summary) and a single normal fitted to the runs
   (overall mean and COV), which miss the bimodal left tail;
 - damaged: formulation 2 (``flutterrisk.life.simulate_lives``: default damage,
-  inspection and repair programme, conditional estimator with importance sampling of
+  inspection and repair programme; the residual flutter-speed model of the job's life
+  stage by default, the tail-gen 2 damage surrogate ``surrogates/tail2_damage``
+  tabulated for the config with the damage zones' skin area
+  (:func:`flutterrisk.life.service_life.life_damage_model`); ``--damage-model
+  rule_of_mixtures`` takes the assumed rule-of-mixtures model instead, and the output
+  labels it an ASSUMPTION; conditional estimator with importance sampling of
   arrivals and sizes, and of ``X`` from the same distribution with ``--x-spread`` times
   wider components), with the same lives without damage as a control variate against
   the exact undamaged POF (same seed, so each life keeps its ``X``): damaged POF =
@@ -51,7 +58,9 @@ from flutterrisk.reliability.distributions import Empirical, Normal, NormalMixtu
 from flutterrisk.reliability.pof import pof_quadrature
 from flutterrisk.settings import REPO_ROOT
 
-SUMMARY = REPO_ROOT / "docs" / "results" / "tail_virtual_tests" / "summary.json"
+SUMMARY = REPO_ROOT / "docs" / "results" / "tail_virtual_tests_gen2" / "summary.json"
+DECK = REPO_ROOT / "models" / "tail" / "tail2.bdf"
+DAMAGE_SURROGATE = REPO_ROOT / "surrogates" / "tail2_damage"
 NO_DAMAGE = (DamageType("none", 0.0, 1.0, 1.0),)
 
 
@@ -94,9 +103,29 @@ def undamaged_exact(dist: object, m: float) -> float:
     return pof_quadrature(dist, SEGMENTED, m).value  # type: ignore[arg-type]
 
 
-def distributions(runs: str | None, spread: float = 3.0) -> dict[str, object]:
+def damage_model(name: str, base: LifeConfig) -> tuple[object, LifeConfig, dict]:
+    """The residual model (None: the rule of mixtures), its config and its label.
+
+    ``"surrogate"`` (default): the tail-gen 2 damage surrogate as the job's life stage
+    uses it; ``"rule_of_mixtures"``: the assumed model; else a damage surrogate folder.
+    """
+    from flutterrisk.life.service_life import life_damage_model
+
+    if name == "rule_of_mixtures":
+        lm = life_damage_model(None, base, deck=DECK, side_file=DECK.with_name(
+            f"{DECK.stem}_panels.json"), combine="loss_sum", rule_of_mixtures_chosen=True)
+        return None, lm.config, lm.info
+    folder = DAMAGE_SURROGATE if name == "surrogate" else Path(name)
+    lm = life_damage_model(folder, base, deck=DECK,
+                           side_file=DECK.with_name(f"{DECK.stem}_panels.json"),
+                           combine="loss_sum")
+    return lm.residual, lm.config, lm.info
+
+
+def distributions(runs: str | None, spread: float = 3.0, summary: Path = SUMMARY
+                  ) -> dict[str, object]:
     """The flutter-speed distributions: virtual tests, FOSM normal, fitted normal."""
-    s = json.loads(SUMMARY.read_text())["undamaged"]
+    s = json.loads(summary.read_text())["undamaged"]
     if runs:
         import xarray as xr
 
@@ -117,7 +146,7 @@ def distributions(runs: str | None, spread: float = 3.0) -> dict[str, object]:
         proposal = NormalMixture(mu / nominal, spread * sd / nominal, w)
         fitted = Normal(s["flutter_speed"]["mean"] / nominal, s["flutter_speed"]["cov"]
                         * s["flutter_speed"]["mean"] / nominal)
-        source = f"{SUMMARY.relative_to(REPO_ROOT)} by_mechanism (normal mixture)"
+        source = f"{summary.resolve().relative_to(REPO_ROOT)} by_mechanism (normal mixture)"
     f = s["fosm"]
     fosm = Normal(f["mean"] / nominal, f["std"] / nominal)
     return {"virtual_tests": vt, "proposal": proposal, "fosm": fosm, "fitted_normal": fitted,
@@ -148,13 +177,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--size-factor", type=float, default=3.0, help="IS factor on size scale")
     ap.add_argument("--x-spread", type=float, default=3.0,
                     help="IS proposal of X: the distribution with its SDs times this")
+    ap.add_argument("--summary", type=Path, default=SUMMARY,
+                    help="virtual-test summary.json of the default distribution")
+    ap.add_argument("--damage-model", default="surrogate",
+                    help="surrogate (the tail-gen 2 damage surrogate, as the job), "
+                         "rule_of_mixtures (an ASSUMPTION), or a damage surrogate folder")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--out-dir", default="out/life_margin")
     args = ap.parse_args(argv)
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    d = distributions(args.runs, args.x_spread)
+    d = distributions(args.runs, args.x_spread, args.summary)
+    residual, dcfg, dinfo = damage_model(args.damage_model,
+                                         LifeConfig(flutter_speed=d["virtual_tests"]))
+    label = dinfo["assumption"] or dinfo["source"]
+    tag = "ASSUMED rule of mixtures" if dinfo["assumption"] else dinfo["source"]
+    print(f"damage model: {label}", flush=True)
     margins = np.array([float(x) for x in args.margins.split(",")])
     rows = []
     imp = ImportanceSampling(args.rate_factor, args.size_factor, d["proposal"])
@@ -165,8 +204,9 @@ def main(argv: list[str] | None = None) -> int:
             r = pof_quadrature(d[name], SEGMENTED, m)  # type: ignore[arg-type]
             row[f"pof_undamaged_{name}"] = r.value
             row[f"log_pof_undamaged_{name}"] = r.log_value
-        cfg = LifeConfig(margin=float(m), flutter_speed=d["virtual_tests"])
-        ds = simulate_lives(cfg, args.lives, rng=args.seed + k, importance=imp,
+        cfg = replace(dcfg, margin=float(m))
+        ds = simulate_lives(cfg, args.lives, model=residual, rng=args.seed + k,
+                            importance=imp,
                             estimator="conditional", workers=args.workers, keep_lives=True)
         # control variate: the same lives without damage (same seed: X is drawn first, so
         # every life keeps its X) against the exact undamaged POF of the same model
@@ -186,7 +226,8 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(row)
         print(f"m={m:.3f}  undamaged {row['pof_undamaged_virtual_tests']:.3e} "
               f"(FOSM {row['pof_undamaged_fosm']:.2e}, normal "
-              f"{row['pof_undamaged_fitted_normal']:.2e})  damaged {row['pof_damaged']:.3e} "
+              f"{row['pof_undamaged_fitted_normal']:.2e})  damaged [{tag}] "
+              f"{row['pof_damaged']:.3e} "
               f"+- {row['pof_damaged_se']:.1e}", flush=True)
     lp_d = np.log([max(r["pof_damaged"], 1e-300) for r in rows])
     extra = []
@@ -201,6 +242,8 @@ def main(argv: list[str] | None = None) -> int:
         wr.writeheader()
         wr.writerows(rows)
     summary = {"distribution_source": d["source"], "nominal_flutter_speed": d["nominal"],
+               "damage_model": dinfo["source"], "damage_model_assumption": dinfo["assumption"],
+               "damage_effect": dinfo,
                "airspeed": {"mu": FLAPS_RETRACTED.mu, "beta": FLAPS_RETRACTED.beta},
                "lives_per_point": args.lives,
                "importance": {"rate_factor": imp.rate_factor, "size_factor": imp.size_factor,
@@ -208,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
                "rows": rows, "extra_margin": extra}
     write_json(out / "life_margin.json", summary)
     for e in extra:
-        print(f"undamaged m={e['margin_undamaged']:.3f}: damaged needs "
+        print(f"undamaged m={e['margin_undamaged']:.3f}: damaged [{tag}] needs "
               f"{e['margin_damaged_same_pof']:.4f} ({e['extra_margin_percent']:+.1f} %)")
 
     import matplotlib.pyplot as plt
@@ -224,7 +267,9 @@ def main(argv: list[str] | None = None) -> int:
                 label="with damage, inspection, repair (+-2 SE)")
     ax.set_xlabel("design margin factor m")
     ax.set_ylabel("life POF")
-    ax.set_title("Life POF vs design margin (flaps retracted, [E7])")
+    ax.set_title("Life POF vs design margin (flaps retracted, [E7])\ndamage model: "
+                 + ("ASSUMPTION: rule of mixtures" if dinfo["assumption"] else dinfo["source"]),
+                 fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()

@@ -84,10 +84,18 @@ def damage_residual_model(art: Any, frames: Sequence[Any], cfg: LifeConfig, *,
                           combine: str = "loss_sum", damping_growth: float = 1.0,
                           damping_sensitivity: float = 0.0) -> TabulatedResidual:
     """The surrogate tabulated for ``cfg`` (:func:`~flutterrisk.life.residual.
-    damage_surrogate_table`), with the damping factor of the life model."""
+    damage_surrogate_table`), with the damping factor of the life model.
+
+    The table's spanwise and chordwise resolution is the card's ``table`` entry
+    (``x_points``, ``chord_points``) when it has one: a surrogate whose inputs change
+    from element to element (the element sensitivities) needs several nodes per
+    element station; else the table's defaults.
+    """
+    res = art.card.get("table") or {}
+    kw = {k: int(res[k]) for k in ("x_points", "chord_points") if k in res}
     tab = damage_surrogate_table(art.model.predict, frames, cfg,
                                  length_unit_m=float(art.card.get("length_unit_m", 1.0)),
-                                 combine=combine)
+                                 combine=combine, **kw)
     return dataclasses.replace(tab, damping_growth=float(damping_growth),
                                damping_sensitivity=float(damping_sensitivity))
 

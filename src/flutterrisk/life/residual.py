@@ -448,6 +448,8 @@ class TabulatedResidual:
         Largest ``|ratio(table) - ratio(model)|`` at ``validation_points`` random damage
         states (uniform in the table's domain, both repair states, all types) measured
         when the table was built; NaN if not measured.
+    interpolation_rms : float
+        The root mean square of the same differences (NaN if not measured).
     """
 
     ratio: NDArray[np.float64]
@@ -464,6 +466,7 @@ class TabulatedResidual:
     damping_sensitivity: float = 0.0
     segments: int = 8
     interpolation_error: float = math.nan
+    interpolation_rms: float = math.nan
 
     def __post_init__(self) -> None:
         nodes = []
@@ -834,8 +837,9 @@ def damage_surrogate_table(predict: Callable[[NDArray[np.float64]], ArrayLike],
     y_v = edges[z_v] + c_v * (edges[z_v + 1] - edges[z_v])
     st = _synthetic_state(t_v, r_v, q_v, x_v, y_v, cfg, k)
     direct = ratios(rows(t_v, r_v, q_v, x_v, z_v, c_v))
-    err = float(np.max(np.abs(tab.damage_ratios(st) - direct)))
-    object.__setattr__(tab, "interpolation_error", err)
+    diff = tab.damage_ratios(st) - direct
+    object.__setattr__(tab, "interpolation_error", float(np.max(np.abs(diff))))
+    object.__setattr__(tab, "interpolation_rms", float(np.sqrt(np.mean(diff ** 2))))
     return tab
 
 

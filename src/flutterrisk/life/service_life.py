@@ -212,8 +212,10 @@ def life_damage_model(folder: Path | None, base: LifeConfig, *, deck: Path, side
             "skin_area_m2": base.skin_area, "combine": tab.combine,
             "zones": [f.name for f in frames],
             "interpolation_error": tab.interpolation_error,
+            "interpolation_rms": tab.interpolation_rms,
             "surrogate_metrics": {k: art.card["metrics"].get(k)
                                   for k in ("q2", "rmse_pct", "noise_sd_pct")},
+            "surrogate_inputs": list(art.card.get("inputs") or art.card["feature_names"]),
             "damping": {"growth": rom.damping_growth,
                         "sensitivity": rom.damping_sensitivity,
                         "note": "ASSUMPTION: the rule-of-mixtures model's damping growth, "

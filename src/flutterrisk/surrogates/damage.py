@@ -35,6 +35,8 @@ near 1 (no censoring, no flutter-speed units) and the zone is categorical.
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -53,8 +55,25 @@ from flutterrisk.errors import InputError
 FEATURES: tuple[str, ...] = ("zone", "span", "chord", "loss", "mass")
 
 
+#: inputs the GP may take besides :data:`FEATURES`, derived from them and the element
+#: sensitivities (:class:`ElementSensitivities`) the model is fitted with:
+#: ``first_order`` one column per mechanism class, ``100 (loss d ln V_c/d loss + mass
+#: d ln V_c/d m)`` [%]; ``strain_energy`` one column per class, ``loss`` times the
+#: element's share of the class crossing's modal strain energy
+DERIVED: tuple[str, ...] = ("first_order", "strain_energy")
+#: rows per chunk of :meth:`DamageRatioGP.predict`
+PREDICT_CHUNK = 4096
+
+
 class DamageRatioGP(RegressorMixin, BaseEstimator):
     """GP of ``V_damaged / V_undamaged`` on damage features (:data:`FEATURES`).
+
+    The model always takes the five :data:`FEATURES` as ``X``; ``inputs`` says which of
+    them and of the :data:`DERIVED` physical predictors the kernel sees (the zone
+    one-hot encoded). The derived ones need the element sensitivities at fit time
+    (``fit(X, y, sensitivities=...)``); they are kept in the fitted model, so that
+    :meth:`predict` derives them from ``X`` alone (nearest element of the zone,
+    :meth:`ElementSensitivities.lookup`).
 
     Parameters
     ----------
@@ -64,24 +83,83 @@ class DamageRatioGP(RegressorMixin, BaseEstimator):
         Optimizer restarts of the kernel hyperparameters.
     random_state : int or None
         Seed of the restarts.
+    inputs : tuple of str
+        Kernel inputs, from :data:`FEATURES` and :data:`DERIVED` (default: the five
+        features).
+    mean : {"zero", "first_order"}
+        Prior mean of the GP: ``"zero"`` (a constant: the training mean), or
+        ``"first_order"``, the first-order ratio of the nominal design
+        (:meth:`ElementSensitivities.predicted_ratio`): the GP then models what the
+        first-order physics leaves (the nonlinearity of large losses, the other
+        variants, the mode-shape change), and far from the data it returns the
+        physics rather than the training mean. Needs the sensitivities.
     """
 
     def __init__(self, n_zones: int = 5, n_restarts: int = 1,
-                 random_state: int | None = 0) -> None:
+                 random_state: int | None = 0, inputs: tuple[str, ...] = FEATURES,
+                 mean: str = "zero") -> None:
         self.n_zones = n_zones
         self.n_restarts = n_restarts
         self.random_state = random_state
+        self.inputs = inputs
+        self.mean = mean
+
+    def _offset(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The prior mean [%] at ``X``."""
+        if self.mean == "zero":
+            return np.zeros(X.shape[0])
+        es = self._sensitivities()
+        w = es.lookup(X[:, 0], X[:, 1], X[:, 2])
+        return np.asarray(100.0 * (es.predicted_ratio(w, X[:, 3], X[:, 4]) - 1.0))
+
+    def _check_inputs(self) -> tuple[str, ...]:
+        ins = tuple(str(i) for i in self.inputs)
+        bad = [i for i in ins if i not in FEATURES + DERIVED]
+        if bad or not ins or len(set(ins)) != len(ins):
+            raise InputError(f"inputs must be distinct names from {FEATURES + DERIVED}, got "
+                             f"{list(self.inputs)!r}")
+        return ins
+
+    def _sensitivities(self) -> ElementSensitivities:
+        n = self.sens_loss_.shape[0]
+        return ElementSensitivities(
+            np.arange(n, dtype=np.int64), np.rint(self.sens_zone_).astype(np.int64),
+            self.sens_span_, self.sens_chord_, tuple(self.sens_classes_), self.sens_eas_,
+            self.sens_loss_, self.sens_mass_, self.sens_energy_,
+            np.ones(len(self.sens_classes_)))
 
     def _design(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         z = np.rint(X[:, 0]).astype(int)
         if np.any((z < 1) | (z > int(self.n_zones))):
             bad = z[(z < 1) | (z > int(self.n_zones))][0]
             raise InputError(f"zone index {bad} outside 1..{self.n_zones}")
-        onehot = (z[:, None] == np.arange(1, int(self.n_zones) + 1)[None, :]).astype(float)
-        return np.column_stack([onehot, X[:, 1:]])
+        cols = []
+        ins = self._check_inputs()
+        w = None
+        for name in ins:
+            if name == "zone":
+                cols.append((z[:, None] == np.arange(1, int(self.n_zones) + 1)[None, :]
+                             ).astype(float))
+            elif name in FEATURES:
+                cols.append(X[:, [FEATURES.index(name)]])
+            else:
+                es = self._sensitivities()
+                w = es.lookup(X[:, 0], X[:, 1], X[:, 2]) if w is None else w
+                if name == "first_order":
+                    cols.append(100.0 * es.first_order(w, X[:, 3], X[:, 4]))
+                else:
+                    cols.append(X[:, [3]] * (w @ es.strain_energy))
+        return np.column_stack(cols)
 
-    def fit(self, X: ArrayLike, y: ArrayLike) -> DamageRatioGP:
-        """Fit on features ``X`` (n, 5) and ratios ``y`` (n,)."""
+    def fit(self, X: ArrayLike, y: ArrayLike,
+            sensitivities: ElementSensitivities | Mapping[str, Any] | None = None
+            ) -> DamageRatioGP:
+        """Fit on features ``X`` (n, 5) and ratios ``y`` (n,).
+
+        ``sensitivities`` (an :class:`ElementSensitivities` or its ``to_dict()``) is
+        needed when ``inputs`` holds a :data:`DERIVED` name; its zone indices must be
+        those of ``X``'s column 0.
+        """
         from sklearn.gaussian_process import GaussianProcessRegressor
         from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
         from sklearn.pipeline import Pipeline
@@ -89,12 +167,30 @@ class DamageRatioGP(RegressorMixin, BaseEstimator):
 
         if int(self.n_zones) != self.n_zones or self.n_zones < 1:
             raise InputError(f"n_zones must be an integer >= 1, got {self.n_zones!r}")
+        ins = self._check_inputs()
         Xa, ya = validate_data(self, X, y, y_numeric=True)
         if Xa.shape[1] != len(FEATURES):
             raise InputError(f"X needs the {len(FEATURES)} columns {FEATURES}, got "
                              f"{Xa.shape[1]}")
         if np.any(ya <= 0):
             raise InputError("flutter-speed ratios must be > 0")
+        if self.mean not in ("zero", "first_order"):
+            raise InputError(f"mean must be 'zero' or 'first_order', got {self.mean!r}")
+        if any(i in DERIVED for i in ins) or self.mean == "first_order":
+            if sensitivities is None:
+                raise InputError(f"inputs {list(ins)} with mean {self.mean!r} need the "
+                                 "element sensitivities (fit(X, y, sensitivities=...))")
+            es = (sensitivities if isinstance(sensitivities, ElementSensitivities)
+                  else ElementSensitivities.from_dict(sensitivities))
+            # float arrays only: what the artifact's allow-list admits
+            self.sens_zone_ = es.zone.astype(float)
+            self.sens_span_ = np.asarray(es.span, dtype=float)
+            self.sens_chord_ = np.asarray(es.chord, dtype=float)
+            self.sens_loss_ = np.asarray(es.loss, dtype=float)
+            self.sens_mass_ = np.asarray(es.mass, dtype=float)
+            self.sens_energy_ = np.asarray(es.strain_energy, dtype=float)
+            self.sens_eas_ = np.asarray(es.eas, dtype=float)
+            self.sens_classes_ = [str(c) for c in es.classes]
         D = self._design(Xa)
         kern = (ConstantKernel(1.0, (1e-4, 1e4))
                 * RBF(np.ones(D.shape[1]), (1e-2, 1e3))
@@ -107,7 +203,7 @@ class DamageRatioGP(RegressorMixin, BaseEstimator):
             # a length scale at its upper bound means "this input does not matter"
             # (e.g. the mass column of unrepaired runs): expected, not a failure
             warnings.simplefilter("ignore", ConvergenceWarning)
-            self.gp_.fit(D, 100.0 * (ya - 1.0))
+            self.gp_.fit(D, 100.0 * (ya - 1.0) - self._offset(Xa))
         k = self.gp_.named_steps["gp"].kernel_
         self.noise_sd_ = float(np.sqrt(k.k2.noise_level)) * float(
             self.gp_.named_steps["gp"]._y_train_std) / 100.0
@@ -115,13 +211,28 @@ class DamageRatioGP(RegressorMixin, BaseEstimator):
 
     def predict(self, X: ArrayLike, return_std: bool = False
                 ) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Mean ratio (and the SD of that mean, without the white noise)."""
+        """Mean ratio (and the SD of that mean, without the white noise).
+
+        In chunks of :data:`PREDICT_CHUNK` rows: a life table asks for ~10^5 rows,
+        whose cross-covariance with the training set would not fit in memory at once.
+        """
         check_is_fitted(self, "gp_")
         Xa = validate_data(self, X, reset=False)
-        D = self._design(Xa)
+        mu_l, sd_l = [], []
+        for i in range(0, max(Xa.shape[0], 1), PREDICT_CHUNK):
+            Xc = Xa[i:i + PREDICT_CHUNK]
+            D = self._design(Xc)
+            off = self._offset(Xc)
+            if return_std:
+                m_, s_ = self.gp_.predict(D, return_std=True)
+                mu_l.append(np.asarray(m_) + off)
+                sd_l.append(np.asarray(s_))
+            else:
+                mu_l.append(np.asarray(self.gp_.predict(D)) + off)
+        mu = np.concatenate(mu_l) if mu_l else np.zeros(0)
         if not return_std:
-            return np.asarray(1.0 + self.gp_.predict(D) / 100.0)
-        mu, sd = self.gp_.predict(D, return_std=True)
+            return np.asarray(1.0 + mu / 100.0)
+        sd = np.concatenate(sd_l) if sd_l else np.zeros(0)
         # predictive SD includes the white noise: remove it to get the SD of the mean
         var = np.maximum(np.asarray(sd) ** 2 - (100.0 * self.noise_sd_) ** 2, 0.0)
         return np.asarray(1.0 + mu / 100.0), np.sqrt(var) / 100.0
@@ -271,3 +382,316 @@ def combine_ratios(r: Sequence[float] | NDArray[np.float64], rule: str) -> float
     if rule == "min":
         return float(np.min(a))
     raise InputError(f"combination rule must be loss_sum, product or min, got {rule!r}")
+
+
+# ------------------------------------------------------------ physical predictor
+@dataclass(frozen=True)
+class ElementSensitivities:
+    """First-order flutter-speed sensitivities of every damageable element.
+
+    Computed at one structure (the nominal design, :func:`element_sensitivities`) for
+    every mechanism class that crosses in the analysed range.
+
+    Attributes
+    ----------
+    elements : ndarray of int (n,)
+        Element ids, zone by zone in the frames' order.
+    zone : ndarray of int (n,)
+        1-based zone index of each element.
+    span, chord : ndarray (n,)
+        The element centroid's zone coordinates (:class:`ZoneFrame`).
+    classes : tuple of str
+        Mechanism classes (columns below).
+    eas : ndarray (n_classes,)
+        Matched flutter EAS of each class at the structure [m/s].
+    loss : ndarray (n, n_classes)
+        ``d ln V_c / d loss``: relative change of class ``c``'s matched EAS per unit
+        stiffness loss (``loss = 1 - stiffness factor``) of the element; negative when
+        softening lowers the speed.
+    mass : ndarray (n, n_classes)
+        ``d ln V_c / d m`` per kg of repair mass spread over the element [1/kg].
+    strain_energy : ndarray (n, n_classes)
+        The element's share of the modal strain energy of the class's crossing,
+        ``sum_j p_j phi_j^T K_e phi_j / omega_j^2`` with the crossing's mode
+        participations ``p_j`` (summing to 1) and mass-normalised modes.
+    eas_factor : ndarray (n_classes,)
+        ``d ln EAS_matched / d ln V_tas`` at fixed density (implicit-function theorem
+        along the Mach line), the factor between the fixed-density derivative and the
+        matched one.
+    """
+
+    elements: NDArray[np.int64]
+    zone: NDArray[np.int64]
+    span: NDArray[np.float64]
+    chord: NDArray[np.float64]
+    classes: tuple[str, ...]
+    eas: NDArray[np.float64]
+    loss: NDArray[np.float64]
+    mass: NDArray[np.float64]
+    strain_energy: NDArray[np.float64]
+    eas_factor: NDArray[np.float64]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready (the damage surrogate's card holds it)."""
+        return {"elements": self.elements.tolist(), "zone": self.zone.tolist(),
+                "span": np.round(self.span, 9).tolist(),
+                "chord": np.round(self.chord, 9).tolist(), "classes": list(self.classes),
+                "eas": self.eas.tolist(), "loss": self.loss.tolist(),
+                "mass": self.mass.tolist(), "strain_energy": self.strain_energy.tolist(),
+                "eas_factor": self.eas_factor.tolist()}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> ElementSensitivities:
+        """From :meth:`to_dict`."""
+        try:
+            out = cls(np.asarray(d["elements"], dtype=np.int64),
+                      np.asarray(d["zone"], dtype=np.int64),
+                      np.asarray(d["span"], dtype=float), np.asarray(d["chord"], dtype=float),
+                      tuple(str(c) for c in d["classes"]), np.asarray(d["eas"], dtype=float),
+                      np.asarray(d["loss"], dtype=float), np.asarray(d["mass"], dtype=float),
+                      np.asarray(d["strain_energy"], dtype=float),
+                      np.asarray(d["eas_factor"], dtype=float))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"element sensitivities are malformed ({exc})") from None
+        n, c = out.elements.size, len(out.classes)
+        for name in ("zone", "span", "chord"):
+            if getattr(out, name).shape != (n,):
+                raise InputError(f"element sensitivities: {name} needs {n} values")
+        for name in ("loss", "mass", "strain_energy"):
+            if getattr(out, name).shape != (n, c):
+                raise InputError(f"element sensitivities: {name} needs shape ({n}, {c})")
+        return out
+
+    def lookup(self, zone: ArrayLike, span: ArrayLike, chord: ArrayLike
+               ) -> NDArray[np.float64]:
+        """Interpolation weights ``(n, n_elements)`` of the elements at each
+        ``(zone, span, chord)``, in its zone.
+
+        At an element's centroid (where the campaign puts a damage) the weight is that
+        element's. Between centroids the element values are interpolated linearly: over
+        the Delaunay triangles of the zone's centroids in ``(span, chord)``
+        (scipy.spatial), along the span for a zone of one element column (the rudder
+        spar web); outside their hull, the nearest centroid's. Linear rather than
+        nearest, because the life model's damage location is continuous and its table
+        interpolates linearly between nodes: a surrogate with steps at element edges
+        would make the table's error as large as a step (measured 0.045 in the
+        ratio with nearest-element steps on tail-gen 2). Elements at the same
+        ``(span, chord)`` (the left and right skin of a box: a zone's frame does not tell
+        them apart) share the weight equally.
+        """
+        from scipy.spatial import Delaunay, QhullError
+
+        z = np.rint(np.asarray(zone, dtype=float)).astype(np.int64).reshape(-1)
+        s = np.asarray(span, dtype=float).reshape(-1)
+        c = np.asarray(chord, dtype=float).reshape(-1)
+        out = np.zeros((z.size, self.elements.size))
+        for k in np.unique(z):
+            rows = np.flatnonzero(self.zone == k)
+            if rows.size == 0:
+                raise InputError(f"zone index {k} has no element sensitivities")
+            sel = np.flatnonzero(z == k)
+            pts = np.round(np.column_stack([self.span[rows], self.chord[rows]]), 9)
+            up, inv = np.unique(pts, axis=0, return_inverse=True)
+            inv = np.asarray(inv).ravel()
+            share = np.zeros((up.shape[0], rows.size))
+            share[inv, np.arange(rows.size)] = 1.0
+            share /= share.sum(axis=1, keepdims=True)
+            q = np.column_stack([s[sel], c[sel]])
+            d = ((q[:, None, :] - up[None, :, :]) ** 2).sum(axis=2)
+            w = (d <= d.min(axis=1, keepdims=True) + 1e-12).astype(float)
+            w /= w.sum(axis=1, keepdims=True)
+            if np.unique(up[:, 1]).size == 1 and up.shape[0] > 1:  # one column: along span
+                o = np.argsort(up[:, 0])
+                xs = up[o, 0]
+                inside = (q[:, 0] >= xs[0]) & (q[:, 0] <= xs[-1])
+                j = np.clip(np.searchsorted(xs, q[inside, 0]) - 1, 0, xs.size - 2)
+                t = (q[inside, 0] - xs[j]) / (xs[j + 1] - xs[j])
+                wi = np.zeros((int(inside.sum()), up.shape[0]))
+                r_ = np.arange(wi.shape[0])
+                wi[r_, o[j]] = 1.0 - t
+                wi[r_, o[j + 1]] += t
+                w[inside] = wi
+            elif up.shape[0] >= 3:
+                try:
+                    tri = Delaunay(up)
+                except QhullError:  # degenerate (collinear) centroids: nearest only
+                    tri = None
+                if tri is not None:
+                    simp = tri.find_simplex(q)
+                    inside = simp >= 0
+                    tr = tri.transform[simp[inside]]
+                    b2 = np.einsum("nij,nj->ni", tr[:, :2], q[inside] - tr[:, 2])
+                    bary = np.column_stack([b2, 1.0 - b2.sum(axis=1)])
+                    wi = np.zeros((int(inside.sum()), up.shape[0]))
+                    np.put_along_axis(wi, tri.simplices[simp[inside]], bary, axis=1)
+                    w[inside] = wi
+            out[np.ix_(sel, rows)] = w @ share
+        return out
+
+    def first_order(self, weights: NDArray[np.float64], loss: ArrayLike, mass: ArrayLike
+                    ) -> NDArray[np.float64]:
+        """First-order relative change of each class's speed, ``(n, n_classes)``:
+        ``loss * d ln V/d loss + mass * d ln V/d m`` of the elements ``weights``
+        (:meth:`lookup`)."""
+        lo = np.asarray(loss, dtype=float).reshape(-1, 1)
+        ma = np.asarray(mass, dtype=float).reshape(-1, 1)
+        return np.asarray(lo * (weights @ self.loss) + ma * (weights @ self.mass))
+
+    def predicted_ratio(self, weights: NDArray[np.float64], loss: ArrayLike,
+                        mass: ArrayLike) -> NDArray[np.float64]:
+        """First-order ``V_damaged / V_undamaged`` of the structure the sensitivities are
+        of: the lowest class speed after the change over the lowest before."""
+        d = self.first_order(weights, loss, mass)
+        v = self.eas[None, :] * (1.0 + d)
+        return np.asarray(v.min(axis=1) / self.eas.min())
+
+
+def element_sensitivities(evaluator: Any, zones: Mapping[str, Any],
+                          frames: Sequence[ZoneFrame], *, loss_step: float = 0.5,
+                          mass_step: float = 1.0, density_step: float = 1e-4
+                          ) -> ElementSensitivities:
+    """Per-element ``d ln V_c / d loss`` and ``d ln V_c / d m`` at the nominal design.
+
+    Method, per damageable element ``e`` (the damage zones' elements):
+
+    1. the nominal structure (random-field features 0, residual 0), its modes
+       ``Phi`` and every mechanism class's matched crossing (as the chain solves it);
+    2. ``dK_e = Phi^T (K(e damaged) - K) Phi / loss_step`` and
+       ``dM_e = Phi^T (M(e repaired) - M) Phi / mass_step``: the g-set matrices of the
+       structure with element ``e``'s moduli times ``1 - loss_step`` and
+       ``mass_step`` kg of repair mass on it, as the campaign's damage applies them
+       (:func:`flutterrisk.uncertainty.variants.build_variant`). The element matrices
+       are linear in the moduli and in the non-structural mass, so the difference is
+       exact, not a finite-difference approximation; one assembly per element, no
+       eigen solve;
+    3. :func:`flutterrisk.flutter.sensitivity.flutter_speed_sensitivity`
+       (``method="pk"``) of each class's crossing at its fixed density, with the mode
+       shapes held fixed, times the class's ``eas_factor`` to go from the fixed-density
+       true airspeed to the matched EAS: ``g(sigma, theta) = M a(sigma)`` on the Mach
+       line gives ``d ln EAS / d theta = -(EAS'(sigma) V / EAS) / (g_sigma -
+       M a'(sigma)) d ln g / d theta``, ``g_sigma`` by a central difference of the
+       neutral point in density (relative step ``density_step``).
+
+    What the fixed mode shapes leave out is the modal-truncation part of the
+    derivative (the change of the shapes outside the retained modes); it is measured
+    against re-solves in ``tests/surrogates/test_surrogate_damage.py``.
+
+    Parameters
+    ----------
+    evaluator : TailEvaluator
+        Direct chain of a matched-point deck.
+    zones : mapping of str to DamageZone
+        The damage zones (:func:`flutterrisk.uncertainty.damage.read_damage_zones`).
+    frames : sequence of ZoneFrame
+        Their frames, in the same order (span and chord of each element).
+    loss_step, mass_step, density_step : float
+        Stiffness loss in (0, 1), repair mass [deck mass] > 0 and relative density
+        step in (0, 0.01) of step 2 and 3.
+
+    Raises
+    ------
+    InputError
+        Not a matched-point deck, bad steps, zones and frames that disagree, or no
+        class crossing at the nominal.
+    """
+    from flutterrisk.flutter.results import FlutterPoint
+    from flutterrisk.flutter.sensitivity import flutter_speed_sensitivity, neutral_point
+    from flutterrisk.uncertainty.damage import Damage
+    from flutterrisk.uncertainty.variants import build_variant
+    from flutterrisk.virtual_tests.matched import (
+        RHO0,
+        eas_at_sigma,
+        isa_speed_of_sound,
+        matched_search,
+    )
+
+    ms = evaluator.matched_settings()
+    if ms is None:
+        raise InputError("element_sensitivities needs a matched-point deck (as tail2.bdf)")
+    if not (0.0 < loss_step < 1.0):
+        raise InputError(f"loss_step must be in (0, 1), got {loss_step!r}")
+    if not (math.isfinite(mass_step) and mass_step > 0):
+        raise InputError(f"mass_step must be > 0, got {mass_step!r}")
+    if not (0.0 < density_step < 0.01):
+        raise InputError(f"density_step must be in (0, 0.01), got {density_step!r}")
+    names = [f.name for f in frames]
+    if list(zones) != names:
+        raise InputError(f"zones {list(zones)} and frames {names} differ")
+    ch = evaluator.chain()
+    fm = evaluator.field_model
+    fs = fm.field_from_features(np.zeros(int(fm.n_features)))
+    with evaluator.blas_limited(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fe, modes = evaluator.variant_modes(build_variant(ch.deck, fs, fm))
+        mp = evaluator.matched_problem(ch, modes)
+        prob, dm = mp["problem"], mp["modes"]
+        res = matched_search(prob, ms["mach"], mp["classify"], mp["classes"],
+                             ms["v_min_eas"], ms["v_max_eas"], sigma_start=ms["sigma_start"])
+        found = [(c, x) for c, x in res.by_class.items() if x is not None]
+        if not found:
+            raise InputError("no mechanism class crosses at the nominal structure")
+        phi = np.asarray(dm.shapes, dtype=float)
+        k0, m0 = fe.assemble_g()
+        omega2 = np.asarray((2 * np.pi * np.asarray(dm.frequencies_hz, float)) ** 2)
+        gen_m = np.einsum("ij,ij->j", phi, m0 @ phi)
+        els, zi, sp, cp = [], [], [], []
+        params: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+        diag_k = []
+        for k, (name, z) in enumerate(zones.items(), start=1):
+            fr = frames[k - 1]
+            c = np.asarray(z.centroids, dtype=float)
+            s = fr.span(c[:, 2])
+            chd = fr.chord(c[:, 0], s)
+            for j, e in enumerate(z.elements):
+                w = float(z.widths[j])
+                # repaired with restored fraction r: factor 0.01 + r 0.99 = 1 - loss_step
+                r = (1.0 - loss_step - 0.01) / 0.99
+                dmg = Damage(int(e), w, "hole", w, repaired=True, restored_fraction=r,
+                             added_mass=float(mass_step), zone=name)
+                h = 1.0 - dmg.stiffness_factor
+                kj, mj = evaluator.variant_fe(build_variant(ch.deck, fs, fm, dmg)).assemble_g()
+                dk = phi.T @ ((kj - k0) @ phi) / h  # dK/d loss = -K_e (modal)
+                dmm = phi.T @ ((mj - m0) @ phi) / float(mass_step)
+                params[f"k{e}"] = (np.zeros_like(dk), dk)
+                params[f"m{e}"] = (dmm, np.zeros_like(dmm))
+                diag_k.append(-np.diag(dk) / (omega2 * gen_m))
+                els.append(int(e))
+                zi.append(k)
+                sp.append(float(s[j]))
+                cp.append(float(chd[j]))
+        n = len(els)
+        loss = np.empty((n, len(found)))
+        mass = np.empty((n, len(found)))
+        mse = np.empty((n, len(found)))
+        fac = np.empty(len(found))
+        dk_frac = np.asarray(diag_k)  # (n, n_modes): strain-energy share of each mode
+        for r_, (_, x) in enumerate(found):
+            pt = FlutterPoint(velocity=x.tas, frequency_hz=x.frequency,
+                              density=RHO0 * x.sigma, mach=ms["mach"], mode=x.mode,
+                              mechanism=x.mechanism, kind="flutter",
+                              reduced_frequency=float("nan"),
+                              dynamic_pressure=float("nan"), damping_slope=float("nan"))
+            p = dataclasses.replace(prob, density=RHO0 * x.sigma)
+            v0, _ = neutral_point(p, method="pk", point=pt)
+            gs = []
+            for sgn in (1.0, -1.0):
+                sg = x.sigma * (1.0 + sgn * density_step)
+                gs.append(neutral_point(dataclasses.replace(prob, density=RHO0 * sg),
+                                        method="pk", point=pt)[0])
+            ds = 2.0 * density_step * x.sigma
+            g_s = (gs[0] - gs[1]) / ds
+            sp_, sm_ = x.sigma * (1 + density_step), x.sigma * (1 - density_step)
+            h_s = ms["mach"] * (isa_speed_of_sound(sp_) - isa_speed_of_sound(sm_)) / ds
+            e_s = (eas_at_sigma(sp_, ms["mach"]) - eas_at_sigma(sm_, ms["mach"])) / ds
+            eas0 = eas_at_sigma(x.sigma, ms["mach"])
+            fac[r_] = -e_s * v0 / (eas0 * (g_s - h_s))
+            sens = flutter_speed_sensitivity(p, params, point=pt, method="pk")
+            loss[:, r_] = [fac[r_] * sens[f"k{e}"].dv_dtheta / v0 for e in els]
+            mass[:, r_] = [fac[r_] * sens[f"m{e}"].dv_dtheta / v0 for e in els]
+            part = np.abs(np.asarray(x.participation, dtype=float))
+            part = part / part.sum() if part.sum() > 0 else part
+            mse[:, r_] = dk_frac @ part if part.size == dk_frac.shape[1] else np.nan
+    return ElementSensitivities(
+        np.asarray(els, dtype=np.int64), np.asarray(zi, dtype=np.int64), np.asarray(sp),
+        np.asarray(cp), tuple(c for c, _ in found), np.array([x.eas for _, x in found]),
+        loss, mass, mse, fac)
