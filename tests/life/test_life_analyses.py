@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 
 from _scripts import load_script
 
+ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ["analyses/life_margin.py", "analyses/life_inspection.py",
            "analyses/life_worked_example.py", "analyses/life_posterior.py"]
 
@@ -36,14 +38,27 @@ def test_worked_example_outputs(tmp_path) -> None:
 
 def test_margin_and_inspection_small_runs(tmp_path) -> None:
     m = load_script("analyses/life_margin.py", "life_margin")
+    # default: tail-gen 2's virtual tests and damage surrogate, as the job's life stage
     assert m.main(["--margins", "1.15,1.25", "--lives", "3000", "--out-dir",
                    str(tmp_path / "m")]) == 0
     res = json.loads((tmp_path / "m" / "life_margin.json").read_text())
     rows = res["rows"]
-    # undamaged POF falls with the margin; FOSM and the single normal miss the bimodal tail
+    assert res["damage_model"] == "surrogate:tail2_damage"
+    assert res["damage_model_assumption"] is None
+    assert "tail_virtual_tests_gen2" in res["distribution_source"]
     assert rows[1]["pof_undamaged_virtual_tests"] < rows[0]["pof_undamaged_virtual_tests"]
-    assert rows[0]["pof_undamaged_fosm"] < rows[0]["pof_undamaged_virtual_tests"]
     assert (tmp_path / "m" / "life_margin.png").exists()
+    # the assumed model only when named, and labelled so; tail-gen 1.1's distribution,
+    # where FOSM misses the bimodal left tail (its fin mechanism is broad and low)
+    assert m.main(["--margins", "1.15,1.25", "--lives", "2000", "--damage-model",
+                   "rule_of_mixtures", "--summary",
+                   str(ROOT / "docs" / "results" / "tail_virtual_tests" / "summary.json"),
+                   "--out-dir", str(tmp_path / "r")]) == 0
+    res = json.loads((tmp_path / "r" / "life_margin.json").read_text())
+    assert res["damage_model"] == "rule_of_mixtures"
+    assert res["damage_model_assumption"].startswith("ASSUMPTION")
+    rows = res["rows"]
+    assert rows[0]["pof_undamaged_fosm"] < rows[0]["pof_undamaged_virtual_tests"]
     i = load_script("analyses/life_inspection.py", "life_inspection")
     assert i.main(["--intervals", "6000", "--schedule", "30000,50000", "--lives", "3000",
                    "--out-dir", str(tmp_path / "i")]) == 0

@@ -193,12 +193,16 @@ def test_element_sensitivities_against_re_solves() -> None:
     sensitivity and one fin-box skin element:
 
     - the same modal problem (the nominal modes, ``K_hh + h dK_e``) solved by the
-      matched-point search: what the analytic derivative differentiates, so central
-      differences at h = 0.05 agree to O(h^2) + the search tolerance (measured 0.1 %);
+      matched-point search: what the analytic derivative differentiates. Central
+      differences at h = 0.05 differ from it by 0.005-0.93 % (measured 2026-12-24). The
+      O(h^2) term is < 0.05 % here (full-chain differences at h 0.1 and 0.2 differ by
+      0.6 %, times (0.05^2 / (0.2^2 - 0.1^2))); the rest is the matched-point conversion
+      (``eas_factor``, a linearisation through a density difference of the neutral
+      point), not resolved further: tolerance 2 %;
     - the full chain (modes recomputed, element moduli times 1 -+ h): the fixed mode
-      shapes leave out the shapes' change, measured 2-11 % on the dominant entries
-      (docs/results/damage_campaign/README.md), so this checks sign and size (within
-      25 %).
+      shapes leave out the shapes' change, measured 10 % on this entry (2-55 % over
+      the dominant entries of 5 elements, docs/results/damage_campaign/README.md), so
+      this checks sign and size (within 25 %).
     """
     import dataclasses
     import json
@@ -259,9 +263,8 @@ def test_element_sensitivities_against_re_solves() -> None:
                - matched(dataclasses.replace(prob, model=_perturbed(prob.model, 0 * dk, dk,
                                                                     0 * dk, -h))))
               / (2 * h) / v0]
-        # O(h^2): the second derivative at most ~|S|/0.2 (full-chain differences at h 0.1
-        # and 0.2 differ by 1-2 %), so h^2 |V'''| / 6 < 0.5 % of |S|; plus 1e-7 m/s EAS
-        np.testing.assert_allclose(fd[0], es.loss[row], rtol=0.01, atol=1e-6)
+        # see the docstring: measured 0.005-0.93 %; atol for the 1e-7 m/s search
+        np.testing.assert_allclose(fd[0], es.loss[row], rtol=0.02, atol=1e-6)
     # the full chain on the rudder-spar element: sign and size of the dominant entry
     row = int(np.flatnonzero(es.elements == 1389)[0])
 
