@@ -400,7 +400,8 @@ def test_default_job_within_budget(tmp_path: Path) -> None:
     assert s["fleet"]["bayes"]["diagnostics"]["passed"], s["fleet"]["bayes"]["diagnostics"]
     # the life POF of the tested fleet (X = Y U over its grid posterior of Y) with the damage
     # effect of the virtual tests (surrogates/tail2_damage) is a rare-event estimate for
-    # every inspection programme (measured 7.7e-17 +- 33 %, the programmes' SE 6 - 75 %,
+    # every inspection programme (measured 7.7e-17 +- 33 % with the geometric damage
+    # surrogate, 2.2e-15 +- 81 % with the physical one (2026-12-24), the programmes' SE 6 - 75 %,
     # 5e5 lives): checked to be positive and above the undamaged one only. The margins
     # curve (prior of Y) is resolved at every margin: SE 1.3 - 1.9 % of the POF measured
     # with 2e5 lives (2026-12-24)
