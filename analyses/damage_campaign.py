@@ -18,7 +18,8 @@ the input sets of :data:`DESIGNS` for
 :class:`~flutterrisk.surrogates.damage.DamageRatioGP` by 5-fold cross-validation (the
 same folds for each; held-out Q^2, by zone, RMSE, the 1 % worst drops), ships the one
 with the highest held-out Q^2 (the rule fixed before the comparison) and saves it with
-its card to ``--surrogate``. The multi-damage runs test the
+its card to ``--surrogate``. A diagnostic adds the variant's own mechanism gap
+``ln(V_bt / V_tr)`` to the shipped set (``variant_gap_diagnostic``). The multi-damage runs test the
 life model's interval combination rules (``loss_sum``, ``product``, ``min``) of the
 surrogate's single-damage ratios against the direct chain.
 """

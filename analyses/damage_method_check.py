@@ -171,7 +171,8 @@ def main(argv: list[str] | None = None) -> dict:
         sec8["job"] = {"value_pct": 100 * x["value"],
                        "ci_pct": [100 * x["ci_low"], 100 * x["ci_high"]],
                        "damage_model": js["margins"].get("damage_model"),
-                       "source": str(a.job_summary)}
+                       "source": "margins.extra_margin_for_damage of the job summary "
+                                 f"{a.job_summary.name} (make demo)"}
     out["sec8_extra_margin"] = sec8
 
     # ---- figure
@@ -203,7 +204,8 @@ def main(argv: list[str] | None = None) -> dict:
     xs = np.arange(len(cases))
     ax.bar(xs - 0.2, [c[1]["cov_undamaged_pct"] for c in cases], 0.4, label="undamaged")
     ax.bar(xs + 0.2, [c[1]["cov_damaged_pct"] for c in cases], 0.4, label="with the hole")
-    ax.set_xticks(xs, [c[0].replace("_", " ") for c in cases], fontsize=7)
+    ax.set_xticks(xs, [c[0].replace("_", " ") for c in cases], fontsize=7, rotation=30,
+                  ha="right")
     ax.set_ylabel("COV of V_f over the same variants (%)")
     ax.set_title("sec. 7: COV with and without a large hole (paired runs)", fontsize=10)
     ax.legend(fontsize=7)
