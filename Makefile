@@ -33,7 +33,7 @@ PYTEST_WORKERS ?= 2
 PYTEST_ARGS ?=
 
 .PHONY: venv demo validate chromium test test-slow test-all bench lint typecheck clean \
-  lock venv-latest test-latest
+  lock venv-latest test-latest docs
 
 # stops when no interpreter is found, warns when it is not the locked 3.12
 define CHECK_PYTHON
@@ -101,6 +101,11 @@ test-all: $(STAMP)
 bench: $(STAMP)
 	@for f in benchmarks/bench_*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
 
+# the API documentation (Sphinx + numpydoc, docs/conf.py): any warning fails the build
+docs: $(STAMP)
+	$(BIN)/python -m sphinx -b html -W --keep-going -q docs docs/_build/html
+	@echo "make: the API documentation is in docs/_build/html/index.html"
+
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks analyses models
 	$(BIN)/mypy
@@ -137,4 +142,5 @@ test-latest: venv-latest chromium
 	  $(VENV_LATEST)/bin/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -q $(PYTEST_ARGS)
 
 clean:
-	rm -rf $(VENV) $(VENV_LATEST) .numba_cache .numba_cache-latest .pytest_cache .mypy_cache .ruff_cache out
+	rm -rf $(VENV) $(VENV_LATEST) .numba_cache .numba_cache-latest .pytest_cache .mypy_cache .ruff_cache out \
+	  docs/_build docs/analyses

@@ -2,7 +2,7 @@
 
 Participation measure (documented choice): with the flutter eigenvector ``xi``
 in the model's generalised coordinates and the generalised mass diagonal
-``M_ii``, mode ``i`` participates with the kinetic-energy-like share
+``M_ii``, mode ``i`` participates with the kinetic-energy-like share::
 
     w_i = M_ii |xi_i|^2 / sum_j M_jj |xi_j|^2 .
 

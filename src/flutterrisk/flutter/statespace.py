@@ -2,7 +2,7 @@
 
 With a rational approximation ``Q(s) = A0 + s A1 + s^2 A2 + s D (sI + R)^-1 E`` of the
 generalised aerodynamic forces (:mod:`flutterrisk.aero.rfa`, ``s = p b / V``), the
-aeroelastic equations become ``x' = A(q) x`` with ``x = {xi, xi', x_lag}``:
+aeroelastic equations become ``x' = A(q) x`` with ``x = {xi, xi', x_lag}``::
 
     Mbar = M - q (b/V)^2 A2,   Cbar = C - q (b/V) A1,   Kbar = K - q A0
     A = [[0, I, 0],

@@ -154,7 +154,7 @@ def gauss_kronrod_adaptive(
     Returns
     -------
     value, error : float
-        The integral and the sum of the interval error estimates |K15 - G7|.
+        The integral and the sum of the interval error estimates ``|K15 - G7|``.
     """
     e = np.unique(np.asarray(edges, dtype=float))
     if e.size < 2:

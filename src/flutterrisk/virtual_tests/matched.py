@@ -19,8 +19,8 @@ Mach list does) until the system is neutrally stable:
 * for each class, ``sigma`` is updated by the fixed point
   ``sigma <- sigma_at_eas(V_c(sigma) sqrt(sigma), M)``: the EAS of a flutter
   mechanism changes little with density at a fixed Mach (the mass ratio is the only
-  parameter that moves), so the iteration contracts fast (factor |d ln V_E / d ln
-  sigma| / 0.5, about 0.1 here); it stops when the EAS changes by less than
+  parameter that moves), so the iteration contracts fast (factor ``|d ln V_E / d ln
+  sigma| / 0.5``, about 0.1 here); it stops when the EAS changes by less than
   ``eas_tol`` (relative) and is accelerated by a secant step in ``ln sigma``.
 
 The critical point is the class with the lowest matched EAS. A class whose crossing
@@ -48,7 +48,7 @@ RHO0 = 1.225  #: ISA sea-level density [kg/m^3]
 #: what a sweep returns: TAS, frequency [Hz], participation, mechanism label, mode,
 #: status, and (from the batch kernel; a user solver may stop after the status) the soft
 #: flag and peak damping of :mod:`flutterrisk.flutter.crossing`
-SweepResult = tuple[Any, ...]
+type SweepResult = tuple[Any, ...]
 
 
 def _fields(sol: SweepResult) -> SweepResult:

@@ -29,7 +29,7 @@ from flutterrisk.io.deck_cards import Mpc, Rbar, Rbe1, Rbe2, Rbe3
 __all__ = ["Equations", "build_transformation", "rigid_equations"]
 
 #: dependent DOF -> ({independent DOF: coefficient}, source "RBE2 12")
-Equations = dict[int, tuple[dict[int, float], str]]
+type Equations = dict[int, tuple[dict[int, float], str]]
 
 
 def _skew(w: np.ndarray) -> np.ndarray:

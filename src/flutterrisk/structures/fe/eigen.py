@@ -358,7 +358,7 @@ def _low_ritz(lu: spla.SuperLU, k: sp.csr_matrix, m: sp.csr_matrix, n: int, bloc
 
 
 def normalize(vec: np.ndarray, m: sp.spmatrix, norm: str) -> np.ndarray:
-    """Scale mode shapes: ``"MASS"`` unit generalised mass, ``"MAX"`` max |phi| = 1.
+    """Scale mode shapes: ``"MASS"`` unit generalised mass, ``"MAX"`` max ``|phi|`` = 1.
 
     The sign is chosen so that the largest-magnitude component is positive.
     """

@@ -1,7 +1,7 @@
 """Shell elements CQUAD4 (MITC4 + residual bending flexibility) and CTRIA3 (MITC3) over PSHELL.
 
 Formulation (decision and evidence: ``docs/decisions/fe-shell-elements.md``)
----------------------------------------------------------------------------
+----------------------------------------------------------------------------
 First-order shear deformation (Reissner-Mindlin) flat shell, 6 DOF per node,
 NASTRAN sign convention: the displacement at a distance ``z`` from the reference
 plane is ``u + z R2``, ``v - z R1``, ``w``; curvatures
