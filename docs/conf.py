@@ -11,6 +11,7 @@ warning fails the build.
 from __future__ import annotations
 
 import ast
+import inspect
 import sys
 from pathlib import Path
 
@@ -99,11 +100,12 @@ def _skip_member(app, what, name, obj, skip, options):  # noqa: ANN001, ANN202
 
 
 def _verbatim_pending(app, what, name, obj, options, lines):  # noqa: ANN001, ANN202
-    if name in PENDING_VERBATIM and lines:
-        lines[:] = [lines[0], "", "::", ""] + ["    " + line for line in lines[1:]]
+    if name in PENDING_VERBATIM:
+        doc = (inspect.getdoc(obj) or "").splitlines()
+        lines[:] = ["::", ""] + ["    " + line for line in doc] + [""]
 
 
 def setup(app):  # noqa: ANN001, ANN201
     app.connect("autodoc-skip-member", _skip_member)
-    # before numpydoc (priority 500) parses the sections
-    app.connect("autodoc-process-docstring", _verbatim_pending, priority=100)
+    # after numpydoc (priority 500): its output replaced by the raw docstring
+    app.connect("autodoc-process-docstring", _verbatim_pending, priority=900)

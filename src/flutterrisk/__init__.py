@@ -1,2 +1,5 @@
 """flutterrisk."""
+__all__: list[str] = []
+
+
 __version__ = "0.1.0"

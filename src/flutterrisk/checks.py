@@ -13,6 +13,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "check_memory",
+    "finite_array",
+    "finite_scalar",
+    "format_bytes",
+    "memory_limit",
+    "non_negative",
+    "positive",
+    "positive_int",
+    "probability",
+    "probability_array",
+]
+
 
 def finite_scalar(name: str, value: Any) -> float:
     """``value`` as a finite float, else :class:`InputError` naming ``name``."""

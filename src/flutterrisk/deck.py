@@ -74,6 +74,17 @@ if TYPE_CHECKING:
     from flutterrisk.structures.fe.model import FEModel
     from flutterrisk.structures.fe.modes import ModesResult
 
+__all__ = [
+    "MACH_INTERPOLATIONS",
+    "DeckAnalysis",
+    "DeckFlutterResult",
+    "DeckFlutterSubcase",
+    "deck_modes_from_result",
+    "deck_units",
+    "flutter_deck",
+]
+
+
 #: ``Q_hh`` at a Mach number between MKAERO Machs: NASTRAN-like linear interpolation
 #: between the two tables, or the DLM at the Mach itself
 MACH_INTERPOLATIONS = ("nastran", "exact")

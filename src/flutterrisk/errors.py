@@ -6,6 +6,19 @@ whose message names the offending parameter, card, field and value.
 
 from __future__ import annotations
 
+__all__ = [
+    "ArtifactVersionWarning",
+    "ConvergenceError",
+    "DeckError",
+    "DeckWarning",
+    "FlutterRiskError",
+    "InputError",
+    "StoreError",
+    "Terminated",
+    "TrackingWarning",
+    "UnsupportedCardError",
+]
+
 
 class FlutterRiskError(Exception):
     """Base class of all flutterrisk errors."""

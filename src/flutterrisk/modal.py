@@ -26,6 +26,12 @@ import scipy.linalg
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "ModalModel",
+    "ModeSet",
+]
+
+
 _SYM_RTOL = 1e-8
 
 

@@ -13,6 +13,14 @@ from pathlib import Path
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "ENV_VALIDATION_DIR",
+    "REPO_ROOT",
+    "nastran_validation_file",
+    "validation_dir",
+]
+
+
 ENV_VALIDATION_DIR = "FLUTTERRISK_VALIDATION_DIR"
 
 #: Repository root for an editable install (``src/flutterrisk/settings.py`` -> root).

@@ -20,6 +20,14 @@ from flutterrisk.aero import dlm
 from flutterrisk.aero.panels import AeroMesh
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "FORMULATION_VERSION",
+    "AICCache",
+    "aic_key",
+    "default_cache",
+]
+
+
 #: bump when the AIC formulation changes so that stale disk entries are ignored
 FORMULATION_VERSION = "dlm-quartic-1"
 

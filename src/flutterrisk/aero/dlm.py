@@ -53,6 +53,17 @@ from flutterrisk.aero import _dlm_reference as _ref
 from flutterrisk.aero.panels import AeroMesh
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "KERNELS",
+    "Kernel",
+    "aic_matrices",
+    "aic_matrix",
+    "lift_coefficient_slope",
+    "pressure_coefficients",
+    "steady_aic",
+]
+
+
 Backend = Literal["numba", "numpy"]
 Kernel = Literal["quartic", "parabolic"]
 KERNELS = ("quartic", "parabolic")

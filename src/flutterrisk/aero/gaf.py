@@ -14,6 +14,10 @@ import numpy as np
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "GAFTable",
+]
+
 
 @dataclass(frozen=True)
 class GAFTable:

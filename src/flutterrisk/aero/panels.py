@@ -28,6 +28,14 @@ import numpy as np
 
 from flutterrisk.errors import DeckError, InputError
 
+__all__ = [
+    "AeroMesh",
+    "CAERO1Geometry",
+    "aero_frame",
+    "mesh_from_deck",
+]
+
+
 #: relative tolerance below which a length or an area counts as zero
 _ZERO_TOL = 1e-9
 

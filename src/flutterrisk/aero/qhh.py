@@ -31,6 +31,15 @@ from flutterrisk.aero.panels import AeroMesh
 from flutterrisk.aero.splines import SplineMatrix
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "AeroResolutionWarning",
+    "box_motion",
+    "gaf_table",
+    "max_resolved_k",
+    "qhh_matrix",
+]
+
+
 _CONTROLLER: list[object] = []
 
 

@@ -42,6 +42,21 @@ import numpy as np
 from flutterrisk.aero.panels import AeroMesh
 from flutterrisk.errors import DeckError, DeckWarning
 
+__all__ = [
+    "OFF_AXIS_FRACTION",
+    "SplineMatrix",
+    "SplineSpec",
+    "assemble",
+    "beam_axis_offset",
+    "beam_bending",
+    "beam_torsion",
+    "box_block",
+    "ips_coefficients",
+    "ips_evaluate",
+    "specs_from_deck",
+]
+
+
 _USAGES = ("FORCE", "DISP", "BOTH")
 
 

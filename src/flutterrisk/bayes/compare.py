@@ -30,6 +30,17 @@ from flutterrisk.reliability.flight_tests import (
 )
 from flutterrisk.reliability.pof import pof_aircraft
 
+__all__ = [
+    "CASES",
+    "bayes_population_summary",
+    "five_case_comparison",
+    "fleet_history",
+    "one_test_comparison",
+    "plot_one_test_comparison",
+    "population_history",
+]
+
+
 CASES = {"flaps_retracted": FLAPS_RETRACTED, "flaps_extended": FLAPS_EXTENDED}
 
 

@@ -11,6 +11,14 @@ from numpy.typing import NDArray
 from flutterrisk.checks import finite_scalar, non_negative, positive, positive_int
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "FleetData",
+    "FleetRecord",
+    "FlightTest",
+    "Redesign",
+    "simulate_fleet_data",
+]
+
 
 @dataclass(frozen=True)
 class FlightTest:

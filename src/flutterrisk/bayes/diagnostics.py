@@ -12,6 +12,13 @@ from typing import Any
 
 import numpy as np
 
+__all__ = [
+    "DEFAULT_VARS",
+    "diagnose",
+    "mcse_ess",
+]
+
+
 #: variables checked by default: every free variable of the fleet model (the
 #: standardised ``*_raw`` coordinates the sampler moves in), the hyperparameters and
 #: ratios they map to, and the derived POF

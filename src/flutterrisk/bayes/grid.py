@@ -40,6 +40,19 @@ from flutterrisk.reliability.distributions import FlutterSpeedDistribution, Scal
 from flutterrisk.reliability.gridlaw import GridLaw
 from flutterrisk.reliability.pof import DEFAULT_MARGIN, pof_quadrature
 
+__all__ = [
+    "DistributionX",
+    "GridPosterior",
+    "NormalX",
+    "QuadraturePof",
+    "TabulatedX",
+    "XPopulation",
+    "grid_posterior",
+    "log_cell_pof",
+    "prior_pof_quadrature",
+]
+
+
 _T = np.linspace(-9.0, 9.0, 601)
 _LOGW_T = -0.5 * _T**2 - special.logsumexp(-0.5 * _T**2)
 

@@ -41,6 +41,19 @@ from flutterrisk.bayes.life_records import MaintenanceRecords
 from flutterrisk.errors import InputError
 from flutterrisk.life.model import DamageType, PODCurve
 
+__all__ = [
+    "LifePriors",
+    "TypeStats",
+    "build_life_model",
+    "credible_interval",
+    "grid_posterior",
+    "log_likelihood",
+    "posterior_life_pof",
+    "sample_life_model",
+    "sufficient_statistics",
+]
+
+
 #: size-excess grid (mm) e = 3000 v^2, v uniform on [0, 1] (dense near 0), with Simpson
 #: weights in v times de/dv = 6000 v: int_0^3000 g(e) de = sum _W g(_E); relative error
 #: of int f(s|theta) below 3e-9 for theta >= 1 mm

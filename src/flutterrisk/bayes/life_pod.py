@@ -76,6 +76,29 @@ from flutterrisk.checks import positive
 from flutterrisk.errors import InputError
 from flutterrisk.life.model import DamageType, PODCurve
 
+__all__ = [
+    "HIT_MISS_COLUMNS",
+    "POD_MODELS",
+    "HitMissData",
+    "JointTerms",
+    "PODPriors",
+    "build_joint_life_model",
+    "build_pod_model",
+    "joint_h",
+    "joint_log_g",
+    "joint_log_likelihood",
+    "joint_terms",
+    "pod_grid_posterior",
+    "pod_log_likelihood",
+    "pod_logs",
+    "pod_logs_findings",
+    "posterior_pod_curves",
+    "size_grid",
+    "synthetic_hit_miss",
+    "validate_hit_miss",
+]
+
+
 _blas.configure()
 
 HIT_MISS_COLUMNS = ("programme", "size_mm", "hit")

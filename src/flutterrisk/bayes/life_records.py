@@ -42,6 +42,16 @@ import pandas as pd
 from flutterrisk.errors import InputError
 from flutterrisk.life.model import PODCurve
 
+__all__ = [
+    "FINDING_COLUMNS",
+    "INSPECTION_COLUMNS",
+    "MaintenanceRecords",
+    "TrueDamageProcess",
+    "synthetic_records",
+    "validate_records",
+]
+
+
 INSPECTION_COLUMNS = ("aircraft", "time_fh", "programme", "area_m2")
 FINDING_COLUMNS = ("aircraft", "time_fh", "damage_type", "size_mm")
 

@@ -85,6 +85,23 @@ from flutterrisk.errors import InputError
 from flutterrisk.reliability.airspeed import FLAPS_EXTENDED, FLAPS_RETRACTED, Gumbel
 from flutterrisk.reliability.pof import DEFAULT_MARGIN
 
+__all__ = [
+    "BACKENDS",
+    "DATA_VARS",
+    "POF_VARS",
+    "SAMPLER",
+    "SAMPLERS",
+    "FleetPosterior",
+    "HierarchicalPriors",
+    "add_pof_draws",
+    "build_fleet_model",
+    "fleet_pof_draws",
+    "lognormal_params",
+    "sample_fleet_model",
+    "update_fleet_data",
+]
+
+
 # link PyTensor's C backend to SciPy's bundled OpenBLAS before pytensor is first
 # imported (no effect if it already is; see flutterrisk.bayes._blas)
 _blas.configure()

@@ -35,6 +35,14 @@ from flutterrisk import __version__
 from flutterrisk.cli.common import EXIT_INPUT, JSON_STREAM_ATTR, UsageError, check_out_folder
 from flutterrisk.errors import ArtifactVersionWarning, FlutterRiskError, Terminated
 
+__all__ = [
+    "COMMANDS",
+    "ONE_LINE_WARNINGS",
+    "build_parser",
+    "main",
+]
+
+
 #: exit statuses of a command stopped by SIGINT / SIGTERM (128 + the signal number)
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 

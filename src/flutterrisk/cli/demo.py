@@ -17,6 +17,13 @@ import time
 
 from flutterrisk.cli.common import EXIT_FAILED, add_json_option, emit_json, setup
 
+__all__ = [
+    "HELP",
+    "add_arguments",
+    "run",
+]
+
+
 HELP = "run the bundled validation cases and print ours vs reference"
 
 

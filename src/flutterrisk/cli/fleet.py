@@ -10,6 +10,13 @@ import argparse
 
 from flutterrisk.cli.common import EXIT_FAILED, DeprecatedAlias, add_json_option, emit_json, setup
 
+__all__ = [
+    "HELP",
+    "add_arguments",
+    "run",
+]
+
+
 HELP = "fleet probability of flutter failure from a small TOML/YAML case (mc, bayes, grid)"
 
 _ALIASES = {"--netcdf FILE": "--out FILE"}

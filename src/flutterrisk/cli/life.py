@@ -10,6 +10,13 @@ import argparse
 
 from flutterrisk.cli.common import add_json_option, emit_json, setup
 
+__all__ = [
+    "HELP",
+    "add_arguments",
+    "run",
+]
+
+
 HELP = "service-life POF of a given history of constant flutter speeds ([E13])"
 
 

@@ -31,6 +31,13 @@ from flutterrisk.cli.common import (
     setup,
 )
 
+__all__ = [
+    "HELP",
+    "add_arguments",
+    "run",
+]
+
+
 HELP = "natural frequencies of a NASTRAN deck (FE normal modes)"
 
 _ALIASES = {"--n N": "--n-modes N"}

@@ -26,6 +26,14 @@ from flutterrisk.cli.common import (
     setup,
 )
 
+__all__ = [
+    "HELP",
+    "add_arguments",
+    "finalize",
+    "run",
+]
+
+
 HELP = "the main job: deck in, fleet and life POF out, with an HTML report"
 
 

@@ -21,6 +21,14 @@ from flutterrisk.cli.common import (
     setup,
 )
 
+__all__ = [
+    "HELP",
+    "add_arguments",
+    "finalize",
+    "run",
+]
+
+
 HELP = "virtual tests: Monte Carlo structural variants into a NetCDF run store"
 
 _ALIASES = {"--model MODEL": "MODEL (positional)", "--n N": "--n-runs N"}

@@ -16,6 +16,14 @@ from pathlib import Path
 
 from flutterrisk.cli.common import add_json_option, emit_json, setup
 
+__all__ = [
+    "ACTIONS",
+    "HELP",
+    "add_arguments",
+    "run",
+]
+
+
 HELP = "run-store maintenance: compact a store folder into one NetCDF file"
 
 #: store actions (one today); a positional so the shared options sit on one parser

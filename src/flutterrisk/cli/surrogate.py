@@ -49,6 +49,17 @@ from flutterrisk.cli.common import (
     setup,
 )
 
+__all__ = [
+    "ACTIONS",
+    "EXPERTS",
+    "HELP",
+    "REDUCTIONS",
+    "add_arguments",
+    "finalize",
+    "run",
+]
+
+
 HELP = ("train, validate, describe and retrain surrogates of the flutter speed (skops + "
         "JSON card); active learning of the POF on the direct chain")
 

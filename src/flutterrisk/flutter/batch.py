@@ -25,6 +25,12 @@ from flutterrisk.flutter.mechanism import label_from_participation
 from flutterrisk.flutter.pk import _k_real
 from flutterrisk.flutter.problem import FlutterProblem
 
+__all__ = [
+    "BatchFlutterResult",
+    "solve_batch",
+]
+
+
 _STATUS = {
     K.OK: "ok",
     K.NO_FLUTTER: "no-flutter",

@@ -23,6 +23,15 @@ import numpy as np
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "K_MARGIN",
+    "POINTS_PER_DECADE",
+    "RIGID_FRACTION",
+    "elastic_frequencies",
+    "reduced_frequency_range",
+]
+
+
 #: relative widening of the converted k range at each end (k_lo / 2, k_hi x 2)
 K_MARGIN = 2.0
 #: log-spaced reduced frequencies per decade of the converted range

@@ -43,6 +43,12 @@ from flutterrisk.flutter.results import FlutterPoint, FlutterSolution
 from flutterrisk.flutter.tracking import MAC_WARN, mac_matrix, match_branches
 from flutterrisk.modal import ModalModel
 
+__all__ = [
+    "solve_k",
+    "solve_k_listed",
+    "solve_ke",
+]
+
 
 def _k_eig(m: np.ndarray, kk: np.ndarray, q: np.ndarray, rho: float, b: float, k: float
            ) -> tuple[np.ndarray, np.ndarray]:

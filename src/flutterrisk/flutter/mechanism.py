@@ -18,6 +18,12 @@ import numpy as np
 from flutterrisk.errors import InputError
 from flutterrisk.modal import ModalModel
 
+__all__ = [
+    "label_from_participation",
+    "mechanism_label",
+    "participation",
+]
+
 
 def participation(eigvec: np.ndarray, mass: np.ndarray) -> np.ndarray:
     """Normalised modal participation ``w_i`` (see module docstring).

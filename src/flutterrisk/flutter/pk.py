@@ -73,6 +73,11 @@ from flutterrisk.flutter.problem import FlutterProblem
 from flutterrisk.flutter.results import FlutterPoint, FlutterSolution
 from flutterrisk.flutter.tracking import MAC_WARN, match_branches
 
+__all__ = [
+    "divergence_pressures",
+    "solve_pk",
+]
+
 
 @dataclass
 class _PKContext:

@@ -11,6 +11,10 @@ from flutterrisk.aero.gaf import GAFTable
 from flutterrisk.errors import InputError
 from flutterrisk.modal import ModalModel
 
+__all__ = [
+    "FlutterProblem",
+]
+
 
 @dataclass(frozen=True)
 class FlutterProblem:

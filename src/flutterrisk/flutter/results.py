@@ -13,6 +13,12 @@ from typing import Any, Literal
 
 import numpy as np
 
+__all__ = [
+    "FlutterPoint",
+    "FlutterSolution",
+]
+
+
 FlutterKind = Literal["flutter", "divergence"]
 
 

@@ -10,6 +10,12 @@ from flutterrisk.flutter.methods import FlutterMethod, get_method, method_names
 from flutterrisk.flutter.problem import FlutterProblem
 from flutterrisk.flutter.results import FlutterSolution
 
+__all__ = [
+    "METHODS",
+    "solve_flutter",
+]
+
+
 #: the methods that solve one :class:`FlutterProblem` (every registry entry but PKNL,
 #: which needs matched density/Mach/velocity triples: :func:`.pknl.solve_pknl`)
 METHODS: Mapping[str, FlutterMethod] = {

@@ -12,6 +12,13 @@ from scipy.optimize import linear_sum_assignment
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "MAC_WARN",
+    "mac_matrix",
+    "match_branches",
+]
+
+
 #: Below this MAC a match is reported as ambiguous (see :func:`match_branches`).
 MAC_WARN = 0.5
 

@@ -14,6 +14,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+__all__ = [
+    "Mat1",
+    "Mat2",
+    "Mat8",
+    "Material",
+    "PShear",
+    "PShell",
+]
+
 
 @dataclass(frozen=True)
 class Mat1:

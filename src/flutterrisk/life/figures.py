@@ -13,6 +13,11 @@ import numpy as np
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "damage_effect_figure",
+    "life_inspection_figure",
+]
+
 
 def damage_effect_figure(binned: Sequence[dict[str, Any]], title: str = "") -> Any:
     """Direct paired runs against the damage surrogate, by zone and size.

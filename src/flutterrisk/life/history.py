@@ -31,6 +31,14 @@ from flutterrisk.reliability.airspeed import (
     pof_history,
 )
 
+__all__ = [
+    "FLAPS",
+    "HistoryResult",
+    "history_pof",
+    "parse_history",
+]
+
+
 FLAPS: dict[str, Gumbel] = {"retracted": FLAPS_RETRACTED, "extended": FLAPS_EXTENDED}
 
 

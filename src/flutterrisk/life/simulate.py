@@ -63,6 +63,18 @@ from flutterrisk.life.model import (
 from flutterrisk.life.residual import TabulatedResidual
 from flutterrisk.reliability.airspeed import FLAPS_RETRACTED, Gumbel
 
+__all__ = [
+    "STREAM_BLOCK",
+    "ImportanceSampling",
+    "LifeConfig",
+    "memory_estimate",
+    "run_kernel",
+    "run_reference",
+    "sample_primitives",
+    "simulate_lives",
+]
+
+
 _U_EPS = 2.0 ** -54  # shifts Generator.random() from [0, 1) into the open (0, 1)
 #: lives per random-stream block (fixed: changing it changes the streams)
 STREAM_BLOCK = 8192

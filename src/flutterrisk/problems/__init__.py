@@ -16,3 +16,5 @@ This layer sits above ``structures``, ``aero``, ``modal`` and ``flutter`` (see
 The NASTRAN deck path (:mod:`flutterrisk.deck`) and the validation cases
 (:mod:`flutterrisk.cases`) are top-level modules of the same layer.
 """
+
+__all__: list[str] = []

@@ -32,6 +32,15 @@ from scipy import optimize, special
 from flutterrisk.checks import positive, positive_int, probability
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "ABasisResult",
+    "abasis_ratio",
+    "weibull_cov",
+    "weibull_percentile_ratio",
+    "weibull_shape_from_cov",
+    "weibull_tolerance_factor",
+]
+
 
 def weibull_cov(shape: float) -> float:
     """COV of a Weibull distribution with shape ``k``: ``sqrt(G(1+2/k)/G(1+1/k)^2 - 1)``."""

@@ -39,6 +39,22 @@ from flutterrisk.checks import (
 )
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "AIRCRAFT",
+    "DEFAULT_MARGIN",
+    "DESIGN_AIRSPEED",
+    "EULER_GAMMA",
+    "FLAPS_EXTENDED",
+    "FLAPS_RETRACTED",
+    "AircraftAirspeed",
+    "ExceedanceLifeDistribution",
+    "Gumbel",
+    "gumbel_from_config",
+    "log1mexp",
+    "pof_history",
+]
+
+
 #: Certification margin of FAR 25.629, ``V_DFS = DEFAULT_MARGIN * V_D``: the one
 #: definition of the default margin (public as ``reliability.pof.DEFAULT_MARGIN``; it
 #: lives here, the lowest reliability module, because ``pof`` imports ``airspeed``).

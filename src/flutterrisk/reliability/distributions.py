@@ -37,6 +37,19 @@ from flutterrisk.checks import finite_array, positive, positive_int
 from flutterrisk.errors import InputError
 from flutterrisk.reliability.airspeed import log1mexp
 
+__all__ = [
+    "Empirical",
+    "FloatOrArray",
+    "FlutterSpeedDistribution",
+    "MinOfIndependent",
+    "Mixture",
+    "Normal",
+    "NormalMixture",
+    "Scaled",
+    "from_predictive",
+]
+
+
 FloatOrArray = float | NDArray[np.float64]
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 

@@ -41,6 +41,31 @@ from flutterrisk.errors import InputError
 from flutterrisk.reliability.airspeed import FLAPS_EXTENDED, FLAPS_RETRACTED, Gumbel
 from flutterrisk.reliability.pof import DEFAULT_MARGIN, pof_population
 
+__all__ = [
+    "DESIGN_CASES",
+    "MEASUREMENT_ERROR",
+    "QUANTITIES",
+    "STAGES",
+    "Y_COV",
+    "Y_SCALINGS",
+    "Y_SPREADS",
+    "DesignCase",
+    "FlightTestPopulation",
+    "band",
+    "design_case",
+    "design_cases",
+    "flight_test_replicates",
+    "flight_test_table",
+    "memory_estimate",
+    "plot_population_cdfs",
+    "population_summary",
+    "scale_systemic",
+    "simulate_flight_tests",
+    "simulate_flight_tests_reference",
+    "write_flight_test_table",
+]
+
+
 #: Default relative flight-test (measurement and extrapolation) error, METHOD.md sec. 5.
 MEASUREMENT_ERROR = 0.01
 

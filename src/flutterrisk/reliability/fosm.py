@@ -21,6 +21,12 @@ from flutterrisk.reliability.airspeed import FLAPS_RETRACTED
 from flutterrisk.reliability.distributions import Normal
 from flutterrisk.reliability.pof import DEFAULT_MARGIN, PofResult, pof_quadrature
 
+__all__ = [
+    "FosmResult",
+    "fosm",
+    "fosm_pof",
+]
+
 
 @dataclass(frozen=True)
 class FosmResult:

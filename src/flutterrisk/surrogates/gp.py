@@ -48,6 +48,15 @@ from flutterrisk.surrogates._common import (
     truncated_normal_mean,
 )
 
+__all__ = [
+    "MAX_AUTO_COMPONENTS",
+    "FlutterGPRegressor",
+    "default_kernel",
+    "rbf_mean_gradient",
+    "rbf_parts",
+]
+
+
 _REDUCTIONS = (None, "active_subspace", "pls", "pca")
 #: most reduced coordinates chosen automatically (``n_components=None``)
 MAX_AUTO_COMPONENTS = 10

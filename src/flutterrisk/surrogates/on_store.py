@@ -19,6 +19,13 @@ from numpy.typing import NDArray
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "RUNS_PER_FEATURE",
+    "SurrogateOnStore",
+    "check_on_store",
+]
+
+
 #: runs per input a GP of a computer experiment wants (Loeppky, Sacks & Welch 2009,
 #: Technometrics 51(4)); below it the fit is trained on what there is and the report says so
 RUNS_PER_FEATURE = 10

@@ -13,6 +13,14 @@ import xarray as xr
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "MIN_RUNS_WITH_FLUTTER",
+    "CampaignSummary",
+    "read_campaign",
+    "sample_store",
+]
+
+
 #: fewest runs with flutter below ``v_max`` the job's later stages accept
 MIN_RUNS_WITH_FLUTTER = 10
 

@@ -23,6 +23,13 @@ import numpy as np
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "DesignPoint",
+    "NominalDesign",
+    "design_point",
+    "nominal_design",
+]
+
 
 @dataclass(frozen=True)
 class DesignPoint:

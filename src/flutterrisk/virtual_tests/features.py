@@ -28,6 +28,17 @@ import scipy.sparse as sp
 from flutterrisk.errors import InputError
 from flutterrisk.uncertainty.damage import damage_features
 
+__all__ = [
+    "DAMAGE_FEATURES",
+    "RUDDER_ENERGY_CLASSES",
+    "feature_names",
+    "group_rigid",
+    "mechanism_class",
+    "mechanism_classifier",
+    "rudder_energy_fractions",
+]
+
+
 DAMAGE_FEATURES: tuple[str, ...] = tuple(damage_features(None))
 
 

@@ -7,6 +7,10 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+__all__ = [
+    "flutter_speed_by_mechanism",
+]
+
 
 def flutter_speed_by_mechanism(ds: xr.Dataset, v_dive: float, design_margin: float) -> Any:
     """Histogram and CDF of ``V_f / V_D`` per mechanism class of a run store.

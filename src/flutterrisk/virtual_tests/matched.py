@@ -43,6 +43,20 @@ import numpy as np
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "RHO0",
+    "SWEEP_SPEED_TOL",
+    "Crossing",
+    "MatchedResult",
+    "SweepResult",
+    "eas_at_sigma",
+    "isa_speed_of_sound",
+    "lowest_by_class",
+    "matched_search",
+    "sigma_at_eas",
+]
+
+
 RHO0 = 1.225  #: ISA sea-level density [kg/m^3]
 
 #: what a sweep returns: TAS, frequency [Hz], participation, mechanism label, mode,

@@ -40,6 +40,17 @@ from typing import Any
 from flutterrisk.errors import InputError, Terminated
 from flutterrisk.virtual_tests.store import RunResult
 
+__all__ = [
+    "WATCHDOG_INTERVAL",
+    "dask_client",
+    "map_rows",
+    "run_batch",
+    "safe_evaluate",
+    "terminate_as_interrupt",
+    "watch_parent",
+]
+
+
 Evaluate = Callable[[int], RunResult]
 
 #: seconds between two checks of a worker's watchdog that its parent is alive

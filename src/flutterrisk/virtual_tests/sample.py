@@ -30,6 +30,15 @@ from flutterrisk.errors import InputError, StoreError
 from flutterrisk.virtual_tests.runner import run_batch
 from flutterrisk.virtual_tests.store import RunResult, RunStore, load_store
 
+__all__ = [
+    "SAMPLER_VERSION",
+    "Evaluator",
+    "run_rng",
+    "sample_virtual_tests",
+    "summarize",
+]
+
+
 #: version of the sampling scheme (random-field model, damage model, chain settings);
 #: bump when the meaning of (seed, index) -> variant changes.
 SAMPLER_VERSION = "vt-sampler 1"

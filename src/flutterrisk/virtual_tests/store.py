@@ -127,6 +127,20 @@ import xarray as xr
 
 from flutterrisk.errors import InputError, StoreError
 
+__all__ = [
+    "CLASS_DIM",
+    "IDENTITY_KEYS",
+    "RunResult",
+    "RunStore",
+    "StoreLock",
+    "compact_store",
+    "load_store",
+    "open_store",
+    "write_atomic",
+    "write_part",
+]
+
+
 #: dimension of the per-class variables; not ``mechanism_class``, which is already the
 #: (run,) variable of the critical point's class (xarray forbids a dimension named
 #: like a non-coordinate variable)

@@ -65,6 +65,15 @@ from flutterrisk.virtual_tests.matched import RHO0, lowest_by_class, matched_sea
 from flutterrisk.virtual_tests.sample import run_rng
 from flutterrisk.virtual_tests.store import RunResult
 
+__all__ = [
+    "TailEvaluator",
+    "apply_flutter_choice",
+    "damage_zone_elements",
+    "file_sha256",
+    "prepare_deck",
+    "side_file_for",
+]
+
 
 def side_file_for(deck: Path) -> Path:
     """``<stem>_panels.json`` next to the deck."""

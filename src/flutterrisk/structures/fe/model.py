@@ -8,8 +8,9 @@
 - constraints (:mod:`.reduction`): :class:`~.reduction.ConstraintSets` (m-set, s-set,
   ASET/OMIT), :class:`~.reduction.AutoSpc`, Guyan condensation and the fixed
   :class:`~.reduction.ReductionMap` g-set data -> a-set data;
-- eigen-solution (:mod:`~flutterrisk.structures.fe.modes`, :mod:`.eigen`): :class:`~.eigen.EigenRequest` from
-  the method card, :func:`~.eigen.solve_eigen`, packed as :class:`~.modes.ModesResult`.
+- eigen-solution (:mod:`~flutterrisk.structures.fe.modes`, :mod:`.eigen`):
+  :class:`~.eigen.EigenRequest` from the method card, :func:`~.eigen.solve_eigen`, packed as
+  :class:`~.modes.ModesResult`.
 
 Usage
 -----
