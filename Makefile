@@ -73,7 +73,7 @@ demo: $(STAMP)
 
 # the flutter validation table (ours vs NASTRAN f06 and published values)
 validate: $(STAMP)
-	$(BIN)/flutterrisk demo --validation
+	$(BIN)/flutterrisk demo
 
 # Debian's chromium for the report's headless-browser test: installed when it can be
 # (root or passwordless sudo with apt-get), never a failure (the test is skipped without it)

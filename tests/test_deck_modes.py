@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flutterrisk.deck import DeckAnalysis, deck_modes_from_result
+from flutterrisk.deck import DeckAnalysis, _as_modes_result
 from flutterrisk.errors import DeckError, InputError
 from flutterrisk.structures.fe import ModesResult
 from flutterrisk.structures.fe.assembly import DofMap
@@ -51,10 +51,9 @@ def test_deck_modes_are_the_fe_modes_result(pt145: DeckAnalysis) -> None:
     np.testing.assert_array_equal(pt145.spline_shapes(m), phi)
 
 
-def test_deprecated_alias_is_the_identity(pt145: DeckAnalysis) -> None:
+def test_a_modes_result_is_taken_as_it_is(pt145: DeckAnalysis) -> None:
     m = pt145.modes()
-    with pytest.warns(DeprecationWarning, match="deck_modes_from_result"):
-        assert deck_modes_from_result(pt145.deck, m, pt145.fe) is m
+    assert _as_modes_result(pt145.deck, m, pt145.fe) is m
 
 
 def test_result_without_generalized_stiffness(pt145: DeckAnalysis) -> None:
@@ -63,8 +62,7 @@ def test_result_without_generalized_stiffness(pt145: DeckAnalysis) -> None:
     res = pt145.fe.modes(method=pt145.deck.subcases[0].method)
     replay = types.SimpleNamespace(frequencies_hz=res.frequencies_hz, shapes=res.shapes,
                                    generalized_mass=res.generalized_mass)
-    with pytest.warns(DeprecationWarning):
-        packed = deck_modes_from_result(pt145.deck, replay)
+    packed = _as_modes_result(pt145.deck, replay)
     assert isinstance(packed, ModesResult)
     np.testing.assert_array_equal(packed.generalized_stiffness, res.generalized_mass
                                   * (2 * np.pi * res.frequencies_hz) ** 2)

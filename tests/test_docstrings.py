@@ -162,8 +162,8 @@ def test_public_api_passes_numpydoc_validation() -> None:
     assert not new, ("public callables failing numpydoc validation (fix the docstring; "
                      "the codes are numpydoc.validate.ERROR_MSGS):\n"
                      + "\n".join(f"  {k}: {', '.join(v)}" for k, v in sorted(new.items())))
-    assert not paid, ("tests/docstring_debt.txt lists what passes now (delete the code, "
-                      "or the line): " + "; ".join(f"{k} {','.join(v)}"
+    assert not paid, ("tests/docstring_debt.txt lists what passes now or is gone (delete "
+                      "the code, or the line): " + "; ".join(f"{k} {','.join(v)}"
                                                    for k, v in sorted(paid.items())))
 
 

@@ -483,7 +483,7 @@ def laminate_equivalent(angles: Sequence[float], fractions: Sequence[float],
     if not (e1 > 0 and e2 > 0 and g12 > 0 and 0 <= nu12 < math.sqrt(e1 / e2)):
         raise ValueError(f"ply properties {tuple(ply)!r} are not physical")
     PComp = _import("flutterrisk.io.deck_cards").PComp  # type: ignore[attr-defined]
-    Mat8 = _import("flutterrisk.structures.fe.cards").Mat8  # type: ignore[attr-defined]
+    Mat8 = _import("flutterrisk.io.material_cards").Mat8  # type: ignore[attr-defined]
     laminate_section = _import(  # type: ignore[attr-defined]
         "flutterrisk.structures.fe.laminate").laminate_section
     half = [(1, 0.5 * f, a) for a, f in zip(ang, fr) if f > 0]

@@ -79,7 +79,6 @@ __all__ = [
     "DeckAnalysis",
     "DeckFlutterResult",
     "DeckFlutterSubcase",
-    "deck_modes_from_result",
     "deck_units",
     "flutter_deck",
 ]
@@ -332,20 +331,6 @@ def _as_modes_result(deck: NastranDeck, res: object, fe: FEModel | None = None
     return ModesResult(freqs, lam, shapes, gm, gk, dof_map,
                        str(getattr(res, "normalization", "MASS")),
                        grid_axes=_grid_axes(deck, dof_map.nids))
-
-
-def deck_modes_from_result(deck: NastranDeck, res: ModesResult | object,
-                           fe: FEModel | None = None) -> ModesResult:
-    """Deprecated: the deck path takes :class:`ModesResult` itself.
-
-    Kept one release (step 5 of issue 9); returns ``res`` (a result of another type
-    packed as :meth:`DeckAnalysis.flutter_for_fe` does). ``DeckModes``
-    is gone: its ``grid_shapes(nids)`` is :meth:`ModesResult.basic_shapes`.
-    """
-    warnings.warn("deck_modes_from_result is deprecated: DeckAnalysis takes the "
-                  "ModesResult itself (DeckModes.grid_shapes is "
-                  "ModesResult.basic_shapes)", DeprecationWarning, stacklevel=2)
-    return _as_modes_result(deck, res, fe)
 
 
 # ----------------------------------------------------------------------------- analysis

@@ -49,6 +49,10 @@ def test_bad_config_is_one_line_input_error(text: str, message: str, tmp_path: P
     assert message in err[0]
 
 
-def test_demo_validation_flag_parses() -> None:
-    assert build_parser(["demo"]).parse_args(["demo", "--validation"]).validation is True
-    assert build_parser(["demo"]).parse_args(["demo"]).validation is False
+def test_demo_has_no_validation_flag(capsys: pytest.CaptureFixture[str]) -> None:
+    """``demo`` is the validation table; the ``--validation`` flag that changed nothing
+    is gone (issue 26), so it is refused as any unknown option is."""
+    with pytest.raises(SystemExit) as exc:
+        build_parser(["demo"]).parse_args(["demo", "--validation"])
+    assert exc.value.code == 2
+    assert "unrecognized arguments: --validation" in capsys.readouterr().err

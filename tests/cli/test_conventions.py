@@ -170,20 +170,20 @@ def test_help_says_the_json_folder_must_exist(capsys: pytest.CaptureFixture[str]
     assert "OUT's folder must exist (it is not created: exit 1)" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize(("argv", "old", "dest", "value", "new"), [
-    (["modes", "d.bdf", "--n", "4"], "--n", "n_modes", 4, "--n-modes"),
-    (["sample", "--model", "t.bdf"], "--model", "model_alias", Path("t.bdf"),
-     "positional MODEL"),
-    (["sample", "t.bdf", "--n", "7"], "--n", "n_runs", 7, "--n-runs"),
-    (["fleet", "c.toml", "--netcdf", "f.nc"], "--netcdf", "out", "f.nc", "--out"),
+@pytest.mark.parametrize(("argv", "message"), [
+    (["sample", "--model", "t.bdf"], "unrecognized arguments: --model"),
+    (["sample", "t.bdf", "--n", "7"], "ambiguous option: --n could match --n-runs, --n-freq"),
+    (["fleet", "c.toml", "--netcdf", "f.nc"], "unrecognized arguments: --netcdf"),
 ])
-def test_deprecated_aliases_warn(argv: list[str], old: str, dest: str, value: object,
-                                 new: str, capsys: pytest.CaptureFixture[str]) -> None:
-    args = build_parser([argv[0]]).parse_args(argv)
-    assert getattr(args, dest) == value
-    err = capsys.readouterr().err
-    assert f"flutterrisk {argv[0]}: warning: {old} is deprecated, use " in err
-    assert new in err
+def test_removed_spellings_are_refused(argv: list[str], message: str,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    """The old spellings (deprecated aliases of a package never released) are gone
+    (issue 26): usage error, exit status 2. (``modes --n N`` still parses, as argparse's
+    abbreviation of ``--n-modes``, the only option it is a prefix of.)"""
+    with pytest.raises(SystemExit) as exc:
+        build_parser([argv[0]]).parse_args(argv)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("argv", [["modes", "d.bdf", "--n-modes", "4"],
@@ -195,34 +195,11 @@ def test_new_spellings_do_not_warn(argv: list[str], capsys: pytest.CaptureFixtur
     assert capsys.readouterr().err == ""
 
 
-@pytest.mark.parametrize(("new", "old"), [
-    (["modes", "{deck}", "--n-modes", "3"], ["modes", "{deck}", "--n", "3"]),
-])
-def test_alias_gives_the_same_result(new: list[str], old: list[str], nastran_dir: Path,
-                                     tmp_path: Path, capsys: pytest.CaptureFixture[str]
-                                     ) -> None:
-    deck = str(nastran_dir / "bah_plane" / "bah_plane.bdf")
-    docs = []
-    for i, argv in enumerate((new, old)):
-        out = tmp_path / f"{i}.json"
-        assert _run([a.format(deck=deck) for a in argv] + ["--json", str(out)]) == 0
-        docs.append(json.loads(out.read_text()))
-    assert "deprecated" in capsys.readouterr().err
-    assert docs[0] == docs[1] and len(docs[0]["modes"]) == 3
-
-
 def test_sample_needs_a_model(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exc:
         main(["sample", "--n-runs", "3"])
     assert exc.value.code == 2
     assert "required: MODEL" in capsys.readouterr().err
-
-
-def test_sample_model_given_twice(capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exc:
-        main(["sample", "a.bdf", "--model", "b.bdf"])
-    assert exc.value.code == 2
-    assert "MODEL given twice" in capsys.readouterr().err
 
 
 # ----------------------------------------------------------------------------- sample, toy

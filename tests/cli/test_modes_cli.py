@@ -15,8 +15,8 @@ from flutterrisk.io.f06 import read_real_eigenvalues
 def test_modes_cli_bah_plane(nastran_dir: Path, tmp_path: Path,
                              capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "m.json"
-    rc = main(["modes", str(nastran_dir / "bah_plane" / "bah_plane.bdf"), "--n", "6", "--mass",
-               "--json", str(out)])
+    rc = main(["modes", str(nastran_dir / "bah_plane" / "bah_plane.bdf"), "--n-modes", "6",
+               "--mass", "--json", str(out)])
     assert rc == 0
     text = capsys.readouterr().out
     assert "CYCLES" in text
@@ -39,7 +39,7 @@ def test_modes_cli_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
 def test_modes_cli_mass(nastran_dir: Path, tmp_path: Path) -> None:
     """--mass: total mass of bah_plane = sum of its 11 CONM2 (structure_bah.inc)."""
     out = tmp_path / "m.json"
-    assert main(["modes", str(nastran_dir / "bah_plane" / "bah_plane.bdf"), "--n", "3",
+    assert main(["modes", str(nastran_dir / "bah_plane" / "bah_plane.bdf"), "--n-modes", "3",
                  "--mass", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     total = 7864.8 + 2 * (1364.8 + 2305.2 + 949.2 + 768.4 + 153.68)

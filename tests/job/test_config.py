@@ -56,6 +56,9 @@ def test_schema_text_is_the_defaults_as_toml(tmp_path: Path) -> None:
                                                      "non-empty list"),
     ({**DECK, "surrogate": {"model": "svm"}}, "surrogate.model must be one of "
                                               "['min-of-experts', 'mixture', 'gp'], got 'svm'"),
+    # never read by the job, removed in issue 26 (fleet.population_size is the size)
+    ({**DECK, "surrogate": {"n_population": 4000}}, "[surrogate]: unknown keys "
+                                                    "['n_population']"),
     ({**DECK, "surrogate": {"holdout": 1.0}}, "surrogate.holdout must be a number > 0 and < 1"),
     ({**DECK, "surrogate": {"regenerate": "no"}}, "surrogate.regenerate must be true or false, "
                                                   "got 'no'"),

@@ -16,8 +16,8 @@ import pytest
 
 from _scripts import load_tail_generator
 from flutterrisk.io.deck_cards import PComp
+from flutterrisk.io.material_cards import Mat8
 from flutterrisk.settings import REPO_ROOT
-from flutterrisk.structures.fe.cards import Mat8
 from flutterrisk.structures.fe.laminate import laminate_section, rotate_plane_stress
 
 TAIL = REPO_ROOT / "models" / "tail"

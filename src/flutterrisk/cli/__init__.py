@@ -11,7 +11,7 @@ Each command lives in its own module ``flutterrisk.cli.<name>`` exposing
 
 The conventions they share (positional model, ``--n-modes``/``--n-runs``, ``--out``
 for data files, ``--json OUT``/``--json -``, ``--subcase`` default, exit status
-0/1/2/3, deprecated aliases) are in :mod:`flutterrisk.cli.common`. Before a
+0/1/2/3) are in :mod:`flutterrisk.cli.common`. Before a
 command runs, its output paths (``--json``, ``--out``, ``--plot``) are checked to be
 writable, so a bad path fails in a second, not after the computation. The folder of a
 ``--json OUT`` or ``--plot FILE`` must exist (a mistyped folder is an error, as in a

@@ -14,7 +14,6 @@
   on stderr naming the problem); 2 usage (unknown option, missing argument);
   3 the command ran but its checks failed (diagnostics not met, a validation case
   off its tolerance, some Monte Carlo runs failed).
-- Old spellings are kept as deprecated aliases that warn on stderr.
 """
 
 from __future__ import annotations
@@ -22,13 +21,12 @@ from __future__ import annotations
 import argparse
 import sys
 import textwrap
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from flutterrisk.jsonio import write_json
 
-__all__ = ["EXIT_FAILED", "EXIT_INPUT", "EXIT_OK", "EXIT_USAGE", "DeprecatedAlias",
+__all__ = ["EXIT_FAILED", "EXIT_INPUT", "EXIT_OK", "EXIT_USAGE",
            "UsageError", "add_json_option", "add_subcase_option", "check_out_folder",
            "emit_json", "epilog", "out_is_a_folder"]
 
@@ -48,50 +46,24 @@ class UsageError(Exception):
     """Arguments that parse but do not make a valid command line (exit status 2)."""
 
 
-class DeprecatedAlias(argparse.Action):
-    """An old option spelling: stores into the new option's ``dest`` and warns on stderr.
-
-    Parameters
-    ----------
-    new : str
-        The option (or positional) that replaces it, named in the warning.
-    """
-
-    def __init__(self, option_strings: Sequence[str], dest: str, new: str = "",
-                 **kwargs: Any) -> None:
-        self.new = new
-        kwargs.setdefault("help", f"deprecated alias of {new}")
-        super().__init__(option_strings, dest, **kwargs)
-
-    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
-                 values: Any, option_string: str | None = None) -> None:
-        print(f"{parser.prog}: warning: {option_string} is deprecated, use {self.new}",
-              file=sys.stderr)
-        setattr(namespace, self.dest, values)
-
-
-def epilog(failed: str | None = None, aliases: dict[str, str] | None = None) -> str:
-    """The ``--help`` epilog: exit codes (3 explained by ``failed``) and old spellings."""
+def epilog(failed: str | None = None) -> str:
+    """The ``--help`` epilog: exit codes (3 explained by ``failed``) and the JSON rules."""
     lines = ["exit status:",
              "  0  ok",
              "  1  input error (bad deck or case file, bad value, unwritable output path)",
              "  2  usage error (unknown option, missing argument)"]
     lines += textwrap.wrap(failed or "(not used by this command)", 76, initial_indent="  3  ",
                            subsequent_indent="     ")
-    if aliases:
-        lines += ["", "deprecated spellings (still accepted, with a warning):"]
-        lines += [f"  {old:14s} -> {new}" for old, new in aliases.items()]
     lines += ["", "JSON: --json OUT writes atomically, NaN and infinities as null;",
               "      OUT's folder must exist (it is not created: exit 1);",
               "      --json - prints it on stdout (the text then goes to stderr)."]
     return "\n".join(lines)
 
 
-def setup(parser: argparse.ArgumentParser, failed: str | None = None,
-          aliases: dict[str, str] | None = None) -> None:
+def setup(parser: argparse.ArgumentParser, failed: str | None = None) -> None:
     """Give a command's parser the shared epilog (raw formatting)."""
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
-    parser.epilog = epilog(failed, aliases)
+    parser.epilog = epilog(failed)
 
 
 def add_json_option(parser: argparse.ArgumentParser, content: str) -> None:

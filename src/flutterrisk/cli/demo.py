@@ -1,7 +1,7 @@
-"""``flutterrisk demo [--validation] [--json OUT|-]``: the validation cases, ours vs reference.
+"""``flutterrisk demo [--json OUT|-]``: the validation cases, ours vs reference.
 
 (``make demo`` runs the main job, ``flutterrisk run models/tail/demo/tail_job.toml``; this
-command is the validation table, also spelled ``flutterrisk demo --validation``.)
+command is the validation table, ``make validate``.)
 
 Runs the typical section (Hodges & Pierce), Goland's wing (beam FE + strip theory)
 and the BAH wing Q_hh replay of NASTRAN (bah_plane_qhh.op4/.f06), and prints
@@ -30,9 +30,6 @@ HELP = "run the bundled validation cases and print ours vs reference"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Command-line options."""
     setup(parser, failed="a validation case failed or is off its tolerance")
-    parser.add_argument("--validation", action="store_true",
-                        help="the validation table (what this command prints; the main "
-                             "job is 'flutterrisk run CONFIG')")
     add_json_option(parser, "the rows {'rows': [...], 'elapsed_s': ...}")
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from flutterrisk.cli.common import EXIT_FAILED, DeprecatedAlias, add_json_option, emit_json, setup
+from flutterrisk.cli.common import EXIT_FAILED, add_json_option, emit_json, setup
 
 __all__ = [
     "HELP",
@@ -19,13 +19,10 @@ __all__ = [
 
 HELP = "fleet probability of flutter failure from a small TOML/YAML case (mc, bayes, grid)"
 
-_ALIASES = {"--netcdf FILE": "--out FILE"}
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of the ``fleet`` command."""
     setup(parser, failed="a bayes run does not meet the convergence diagnostics "
-                         "(r_hat <= 1.01, ESS >= 400, no divergences)", aliases=_ALIASES)
+                         "(r_hat <= 1.01, ESS >= 400, no divergences)")
     parser.add_argument("case", help="case file (.toml, .yaml/.yml or .json)")
     parser.add_argument("--method", choices=("mc", "bayes", "grid"),
                         help="override the case's method: mc (redesign Monte Carlo), "
@@ -33,8 +30,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, help="override the case's random seed")
     parser.add_argument("--out", metavar="FILE.nc", default=None,
                         help="(bayes) save the InferenceData as NetCDF")
-    parser.add_argument("--netcdf", dest="out", metavar="FILE", action=DeprecatedAlias,
-                        new="--out", help=argparse.SUPPRESS)
     add_json_option(parser, "the result")
 
 

@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import Any
 
 from flutterrisk.cli.common import (
-    DeprecatedAlias,
     add_json_option,
     add_subcase_option,
     emit_json,
@@ -40,17 +39,12 @@ __all__ = [
 
 HELP = "natural frequencies of a NASTRAN deck (FE normal modes)"
 
-_ALIASES = {"--n N": "--n-modes N"}
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Command-line options."""
-    setup(parser, aliases=_ALIASES)
+    setup(parser)
     parser.add_argument("deck", type=Path, help="NASTRAN deck (.bdf/.dat), INCLUDEs allowed")
     parser.add_argument("--n-modes", type=int, default=None, metavar="N", dest="n_modes",
                         help="number of lowest modes (default: the subcase's EIGRL/EIGR)")
-    parser.add_argument("--n", type=int, dest="n_modes", action=DeprecatedAlias,
-                        new="--n-modes", metavar="N", help=argparse.SUPPRESS)
     add_subcase_option(parser, "subcase")
     parser.add_argument("--norm", choices=("MASS", "MAX"), default=None,
                         help="mode normalisation (default: the method card's NORM)")

@@ -14,8 +14,6 @@ from pathlib import Path
 
 from flutterrisk.cli.common import (
     EXIT_FAILED,
-    DeprecatedAlias,
-    UsageError,
     add_json_option,
     emit_json,
     setup,
@@ -24,33 +22,23 @@ from flutterrisk.cli.common import (
 __all__ = [
     "HELP",
     "add_arguments",
-    "finalize",
     "run",
 ]
 
 
 HELP = "virtual tests: Monte Carlo structural variants into a NetCDF run store"
 
-_ALIASES = {"--model MODEL": "MODEL (positional)", "--n N": "--n-runs N"}
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``flutterrisk sample``."""
-    setup(parser, failed="some runs failed (reasons in the store's 'reason' variable)",
-          aliases=_ALIASES)
-    parser.add_argument("model", nargs="?", type=Path, default=None, metavar="MODEL",
+    setup(parser, failed="some runs failed (reasons in the store's 'reason' variable)")
+    parser.add_argument("model", type=Path, metavar="MODEL",
                         help="NASTRAN deck (e.g. models/tail/tail.bdf); its side file "
                              "<stem>_panels.json sits next to it, or give --panels")
     parser.add_argument("--panels", type=Path, default=None, metavar="FILE",
                         help="panel side file (default <stem>_panels.json next to MODEL; "
                              "'flutterrisk init' drafts one)")
-    parser.add_argument("--model", dest="model_alias", type=Path, default=None,
-                        action=DeprecatedAlias, new="the positional MODEL",
-                        help=argparse.SUPPRESS)
     parser.add_argument("--n-runs", type=int, default=2000, dest="n_runs", metavar="N",
                         help="total number of runs (default 2000)")
-    parser.add_argument("--n", type=int, dest="n_runs", metavar="N", action=DeprecatedAlias,
-                        new="--n-runs", help=argparse.SUPPRESS)
     parser.add_argument("--damage", default="none",
                         help="none | random | size=150mm[,type=hole|delamination]"
                              "[,repair=FRACTION][,mass=KG] (one damage on the fin box "
@@ -77,17 +65,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="natural frequencies kept per run (default 8)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_json_option(parser, "a summary (counts, mean/COV overall and per mechanism)")
-
-
-def finalize(args: argparse.Namespace) -> None:
-    """Resolve the deprecated ``--model`` into the positional ``model``."""
-    alias = getattr(args, "model_alias", None)
-    if alias is not None:
-        if args.model is not None and args.model != alias:
-            raise UsageError(f"MODEL given twice: {args.model} and --model {alias}")
-        args.model = alias
-    if args.model is None:
-        raise UsageError("the following arguments are required: MODEL")
 
 
 #: first bytes of the files a run store can be: NetCDF-4 (HDF5) and NetCDF classic

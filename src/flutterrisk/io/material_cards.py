@@ -3,9 +3,8 @@
 The NASTRAN reader (:mod:`flutterrisk.io.nastran`) turns pyNastran objects into these
 dataclasses; element routines (:mod:`flutterrisk.structures.fe`) consume them, so
 no element code depends on pyNastran. Units are the deck's. Field names follow the
-NASTRAN Quick Reference Guide; ``None`` means a blank field. (Formerly
-``flutterrisk.structures.fe.cards``; it lives in ``io`` so that ``io`` does not
-import ``structures``.)
+NASTRAN Quick Reference Guide; ``None`` means a blank field. (It lives in ``io``, not in
+``structures.fe``, so that ``io`` does not import ``structures``.)
 """
 
 from __future__ import annotations

@@ -29,8 +29,9 @@ The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
     (``min-of-experts``, ``mixture``, ``gp``), ``holdout``, ``seed`` (training, when
     regenerated), ``regenerate`` (bool, default true: ``--regenerate`` retrains the
     artifact on the job's store; false: a fixed artifact trained elsewhere, e.g. the
-    shipped ``surrogates/tail2``, which the job only reads and never overwrites),
-    ``n_population`` (surrogate population drawn to compare its CDF with the runs').
+    shipped ``surrogates/tail2``, which the job only reads and never overwrites).
+    (``n_population``, never read, is no longer a key: the surrogate population's size
+    is ``fleet.population_size``.)
 ``[fleet]``
     ``y_mean``, ``y_std`` (prior of the systemic ratio ``Y`` of the analysis, METHOD.md
     sec. 4, before the design's extra margin), ``y_scaling`` (``"ratio"``: the design's
@@ -277,7 +278,6 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
         "seed": (0, _int(0), "training seed when (re)trained"),
         "regenerate": (True, _bool, "retrain the artifact on --regenerate (false: a fixed "
                                     "artifact trained elsewhere, read only; it must exist)"),
-        "n_population": (4000, _int(10), "surrogate population for its CDF"),
     },
     "fleet": {
         "y_mean": (0.9, _num(0.0, strict=True), "prior mean of Y before the design's extra "
