@@ -6,7 +6,7 @@ table, 30 speeds 30..450 m/s, and refined to 0.1 % in speed) for
 - batch p-k (numba kernel, ``solve_batch(method="pk")``),
 - batch state space (minimum state, 4 lags, ``solve_batch(method="ss")``),
 - the straightforward NumPy/SciPy p-k loop (``scipy.linalg.eig`` per iteration,
-  Python loops, Brent refinement: ``_reference.flutter_speed_reference``),
+  Python loops, Brent refinement: ``_pk_numpy.flutter_speed_reference``),
 
 all on the same random stiffness variants, then the ratio and the n_jobs=1 vs 2
 scaling. Run: ``python benchmarks/bench_flutter.py [--variants N] [--reference M] [--repeat R]``
@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="timed repetitions of each batch; the best is reported")
     args = ap.parse_args(argv)
 
-    from flutterrisk.flutter._reference import aero_table, flutter_speed_reference
+    from flutterrisk.flutter._pk_numpy import aero_table, flutter_speed_reference
     from flutterrisk.flutter.batch import solve_batch
 
     prob = _problem()

@@ -169,9 +169,9 @@ def test_cli_pknl_on_the_two_mode_deck(nastran_dir, tmp_path, capsys):
 def test_cli_method_choices_are_the_registry():
     from flutterrisk.cli import flutter as cli_flutter
 
-    assert set(cli_flutter.METHODS) == set(method_names(aliases=True))
+    assert set(cli_flutter.METHOD_NAMES) == set(method_names(aliases=True))
     assert {"pk", "pknl", "k", "ke", "ss", "ss-roger", "ss-minimum-state", "pks",
-            "pknls"} <= set(cli_flutter.METHODS)
+            "pknls"} <= set(cli_flutter.METHOD_NAMES)
 
 
 def test_solutions_carry_the_semichord(analyses):

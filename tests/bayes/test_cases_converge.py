@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from flutterrisk.bayes.fleet_case import load_case, run_fleet_case
+from flutterrisk.bayes.fleet_case import read_fleet_case, run_fleet_case
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning", "ignore::FutureWarning",
                                         "ignore::RuntimeWarning")
@@ -19,7 +19,7 @@ CASES = sorted((Path(__file__).resolve().parents[2] / "analyses" / "cases").glob
 
 
 def _run(path: Path, seed: int, draws: int, chains: int, sampler: str = "pymc") -> dict:
-    cfg = load_case(path)
+    cfg = read_fleet_case(path)
     cfg["method"] = "bayes"
     cfg["bayes"] = {**cfg.get("bayes", {}), "draws": draws, "tune": 1000,
                     "chains": chains, "cores": min(chains, 2), "sampler": sampler}

@@ -119,9 +119,9 @@ def test_k_range_checked():
 
 
 def test_batch_vs_straightforward_reference_loop():
-    """The numba batch against the plain NumPy/SciPy loop of ``_reference`` (the
+    """The numba batch against the plain NumPy/SciPy loop of ``_pk_numpy`` (the
     benchmark baseline): both refine to speed_tol = 1e-4 relative."""
-    from flutterrisk.flutter._reference import aero_table, flutter_speed_reference
+    from flutterrisk.flutter._pk_numpy import aero_table, flutter_speed_reference
 
     prob = typical_section_problem(velocities=np.linspace(0.2, 3.2, 16))
     ms, ks = _variants(prob, 3, seed=5)

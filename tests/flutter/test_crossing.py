@@ -19,7 +19,7 @@ from scipy.optimize import brentq, minimize_scalar
 from flutterrisk.aero.gaf import GAFTable
 from flutterrisk.flutter import _kernels as K
 from flutterrisk.flutter import solve_pk
-from flutterrisk.flutter._reference import aero_table, flutter_crossing_reference
+from flutterrisk.flutter._pk_numpy import aero_table, flutter_crossing_reference
 from flutterrisk.flutter.batch import solve_batch
 from flutterrisk.flutter.crossing import (
     G_TOL,

@@ -9,7 +9,7 @@ import scipy.linalg
 from scipy.interpolate import CubicSpline
 
 from flutterrisk.flutter import _kernels as K
-from flutterrisk.flutter import _reference as R
+from flutterrisk.flutter import _pk_numpy as R
 
 from ._sections import typical_section_problem
 

@@ -10,8 +10,7 @@ from flutterrisk.flutter.methods import METHODS, get_method, method_names, nastr
 from flutterrisk.flutter.pk import solve_pk
 from flutterrisk.flutter.pknl import solve_pknl
 from flutterrisk.flutter.results import FlutterSolution
-from flutterrisk.flutter.solve import METHODS as PROBLEM_METHODS
-from flutterrisk.flutter.solve import solve_flutter
+from flutterrisk.flutter.solve import PROBLEM_METHODS, solve_flutter
 
 from ._sections import typical_section_problem
 

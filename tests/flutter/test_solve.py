@@ -5,12 +5,12 @@ from __future__ import annotations
 import pytest
 
 from flutterrisk.errors import InputError
-from flutterrisk.flutter.solve import METHODS, solve_flutter
+from flutterrisk.flutter.solve import PROBLEM_METHODS, solve_flutter
 
 from ._sections import typical_section_problem
 
 
-@pytest.mark.parametrize("method", sorted(METHODS))
+@pytest.mark.parametrize("method", sorted(PROBLEM_METHODS))
 def test_every_method_solves_the_typical_section(method):
     # Hodges & Pierce example: every method finds U/(b omega_theta) ~ 2.18 (+-1 %)
     s = solve_flutter(typical_section_problem(), method)

@@ -11,7 +11,7 @@ import pytest
 from flutterrisk.bayes.life_model import (
     build_life_model,
     credible_interval,
-    grid_posterior,
+    life_grid_posterior,
     log_likelihood,
     sample_life_model,
     sufficient_statistics,
@@ -107,7 +107,7 @@ def test_grid_posterior_recovers_large_fleet() -> None:
     # truth and are narrow
     rec = synthetic_records(TRUTH, PODS, SCHED, n_aircraft=100, hours=30000.0, rng=123)
     for st, t in zip(sufficient_statistics(rec, PODS, TYPES), TYPES, strict=True):
-        gp = grid_posterior(st, t)
+        gp = life_grid_posterior(st, t)
         lo, hi = credible_interval(gp["log_rate"], gp["rate_marginal"], 0.99)
         assert lo < math.log(TRUTH.rate[t.name]) < hi
         assert hi - lo < 1.5
@@ -123,7 +123,7 @@ def test_grid_coverage_over_repeated_data_sets() -> None:
     for rep in range(40):
         rec = synthetic_records(TRUTH, PODS, SCHED, n_aircraft=40, hours=30000.0, rng=rep)
         for st, t in zip(sufficient_statistics(rec, PODS, TYPES), TYPES, strict=True):
-            gp = grid_posterior(st, t)
+            gp = life_grid_posterior(st, t)
             for ax, marg, true in (("log_rate", "rate_marginal", TRUTH.rate[t.name]),
                                    ("log_size_scale", "scale_marginal",
                                     TRUTH.size_scale[t.name])):
@@ -154,7 +154,7 @@ def test_pymc_matches_grid_and_covers() -> None:
                 hdi = hdi_of(idata, var, 0.9)
                 hit += hdi[0] < math.log(true) < hdi[1]
             if rep == 0:
-                gp = grid_posterior(st, t)
+                gp = life_grid_posterior(st, t)
                 c = np.cumsum(gp["rate_marginal"])
                 med = float(np.interp(0.5, c / c[-1], gp["log_rate"]))
                 assert float(idata.posterior[f"log_rate_{t.name}"].median()) == pytest.approx(

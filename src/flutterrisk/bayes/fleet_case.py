@@ -54,7 +54,6 @@ Case file keys (all optional except a prior)::
 from __future__ import annotations
 
 import json
-import math
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -77,8 +76,27 @@ _TEST_KEYS = {"aircraft", "measured", "no_flutter_up_to", "design", "extrapolate
 METHODS = ("mc", "bayes", "grid")
 
 
-def load_case(path: str | Path) -> dict[str, Any]:
-    """Read a case file (``.toml``, ``.yaml``/``.yml`` or ``.json``)."""
+def read_fleet_case(path: str | Path) -> dict[str, Any]:
+    """Read a fleet case file (``.toml``, ``.yaml``/``.yml`` or ``.json``).
+
+    (``load_case`` until issue 26, the name of :func:`flutterrisk.cases.load_case`,
+    which builds a built-in flutter problem.)
+
+    Parameters
+    ----------
+    path : str or Path
+        The case file.
+
+    Returns
+    -------
+    dict
+        Its tables as read (checked by :func:`run_fleet_case`).
+
+    Raises
+    ------
+    InputError
+        The file is missing, of another type, or not a mapping.
+    """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"case file {str(path)!r} not found")
@@ -212,7 +230,7 @@ def run_fleet_case(
         ``posterior`` (Y and POF of the tested fleet: mean, median, 90 % interval);
         ``bayes`` adds ``hyperparameters``, ``diagnostics``, ``sampler``, ``netcdf``.
     """
-    cfg = load_case(config_or_path) if isinstance(config_or_path, str | Path) else dict(
+    cfg = read_fleet_case(config_or_path) if isinstance(config_or_path, str | Path) else dict(
         config_or_path)
     unknown = set(cfg) - _TOP_KEYS
     if unknown:
@@ -448,4 +466,4 @@ def format_result(res: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["METHODS", "format_result", "load_case", "math", "run_fleet_case"]
+__all__ = ["METHODS", "format_result", "read_fleet_case", "run_fleet_case"]

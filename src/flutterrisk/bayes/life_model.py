@@ -24,7 +24,7 @@ couples them): :mod:`flutterrisk.bayes.life_pod`.
 
 Priors: ``log lam ~ Normal(log lam0, 1)``, ``log theta ~ Normal(log theta0, 0.75)``
 around the assumed defaults of :func:`flutterrisk.life.model.default_damage_types`.
-:func:`grid_posterior` evaluates the same posterior on a grid (exact check).
+:func:`life_grid_posterior` evaluates the same posterior on a grid (exact check).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ __all__ = [
     "TypeStats",
     "build_life_model",
     "credible_interval",
-    "grid_posterior",
+    "life_grid_posterior",
     "log_likelihood",
     "posterior_life_pof",
     "sample_life_model",
@@ -168,11 +168,32 @@ def sample_life_model(model: Any, draws: int = 1000, tune: int = 1000, chains: i
     return idata, diagnose(idata, var_names=names)
 
 
-def grid_posterior(st: TypeStats, t: DamageType, priors: LifePriors | None = None,
-                   n: int = 121, width: float = 5.0) -> dict[str, NDArray[np.float64]]:
+def life_grid_posterior(st: TypeStats, t: DamageType, priors: LifePriors | None = None,
+                        n: int = 121, width: float = 5.0) -> dict[str, NDArray[np.float64]]:
     """Exact posterior on a (log rate, log size-scale) grid centred on the likelihood mode.
 
-    Returns the grid axes, the normalised probability table and the marginals.
+    (``grid_posterior`` until issue 26, the name of the fleet model's
+    :func:`flutterrisk.bayes.grid.grid_posterior`, which returns a
+    :class:`~flutterrisk.bayes.grid.GridPosterior`.)
+
+    Parameters
+    ----------
+    st : TypeStats
+        The damage type's sufficient statistics (:func:`sufficient_statistics`).
+    t : DamageType
+        The assumed type: its rate and size scale centre the priors.
+    priors : LifePriors, optional
+        Log-normal prior widths (default :class:`LifePriors`).
+    n : int
+        Grid points per axis.
+    width : float
+        Half-width of the grid in likelihood standard deviations (about).
+
+    Returns
+    -------
+    dict
+        ``log_rate`` and ``log_size_scale`` (the axes, ``n`` each), ``prob`` (the
+        normalised ``n x n`` table), ``rate_marginal`` and ``scale_marginal``.
     """
     pr = priors or LifePriors()
     # locate the mode roughly: lam_hat = N / I(theta_hat) with theta_hat = mean excess

@@ -35,7 +35,7 @@ from flutterrisk.jsonio import to_jsonable
 HELP = "flutter analysis of a built-in case or a NASTRAN SOL 145 deck"
 
 #: every name and alias of the one registry (:mod:`flutterrisk.flutter.methods`)
-METHODS = method_names(aliases=True)
+METHOD_NAMES = method_names(aliases=True)
 
 __all__ = ["HELP", "add_arguments", "run", "run_flutter_case", "solution_json"]
 
@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="NASTRAN SOL 145 deck (.bdf); omit to run a built-in --case")
     parser.add_argument("--case", choices=CASES, default=None,
                         help="built-in validation case (default typical-section)")
-    parser.add_argument("--method", choices=METHODS, default=None,
+    parser.add_argument("--method", choices=METHOD_NAMES, default=None,
                         help="flutter method (default pk; for a deck: the FLUTTER card's; "
                              "pknl on decks only)")
     add_subcase_option(parser, "subcase of the deck with an FMETHOD")

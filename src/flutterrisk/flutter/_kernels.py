@@ -1,8 +1,8 @@
 """numba kernels of the p-k method (private; use :mod:`.pk` / :mod:`.batch`).
 
-Each kernel has a plain NumPy counterpart in :mod:`._reference`; the tests compare
-them. Conventions as in :mod:`._reference`: ``Q^R`` and ``Q^I / k`` come from the
-piecewise-cubic coefficient arrays of :class:`._reference.AeroTable`.
+Each kernel has a plain NumPy counterpart in :mod:`._pk_numpy`; the tests compare
+them. Conventions as in :mod:`._pk_numpy`: ``Q^R`` and ``Q^I / k`` come from the
+piecewise-cubic coefficient arrays of :class:`._pk_numpy.AeroTable`.
 
 The batch kernel follows every branch from speed to speed by a Newton iteration on
 the p-k equation augmented with a normalisation,
@@ -79,7 +79,7 @@ def eval_coefficients(kt, c, k, out):
 
 @njit(cache=True)
 def damping_frequency(p, v, b):
-    """``(g, f_Hz)`` in NASTRAN's convention (see ``_reference.damping_frequency``)."""
+    """``(g, f_Hz)`` in NASTRAN's convention (see ``_pk_numpy.damping_frequency``)."""
     if abs(p.imag) > 1e-9 * max(abs(p), 1e-300):
         return 2.0 * p.real / abs(p.imag), abs(p.imag) / (2.0 * math.pi)
     return 2.0 * b * p.real / (v * LN2), 0.0
@@ -135,7 +135,7 @@ def _normalise(u):
 @njit(cache=True)
 def pk_root_eig(minv, c, kk, kt, cr, ci, rho, b, v, p0, u0, omega_scale, tol, max_iter,
                 k_real):
-    """Same algorithm as ``_reference.pk_branch_reference`` (companion form + eig)."""
+    """Same algorithm as ``_pk_numpy.pk_branch_reference`` (companion form + eig)."""
     n = kk.shape[0]
     qr = np.empty((n, n))
     qik = np.empty((n, n))

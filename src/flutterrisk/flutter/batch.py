@@ -19,7 +19,7 @@ import numpy as np
 
 from flutterrisk.errors import InputError
 from flutterrisk.flutter import _kernels as K
-from flutterrisk.flutter._reference import aero_table
+from flutterrisk.flutter._pk_numpy import aero_table
 from flutterrisk.flutter.crossing import G_TOL, HUMP_TOL
 from flutterrisk.flutter.mechanism import label_from_participation
 from flutterrisk.flutter.pk import _k_real
@@ -301,7 +301,7 @@ def _start_state(p: np.ndarray | None, u: np.ndarray | None, nvar: int, n: int
 def _divergence(problem: FlutterProblem, stiffs: np.ndarray, aero: Any
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Vectorised lowest divergence speed of each variant (non-singular K only)."""
-    from flutterrisk.flutter._reference import interp_q_reference
+    from flutterrisk.flutter._pk_numpy import interp_q_reference
 
     gaf = problem.gaf
     qr0, _ = interp_q_reference(aero, gaf.k_min if gaf.k_min > 0.01 else 0.0)

@@ -34,7 +34,7 @@ from scipy.optimize import brentq, linear_sum_assignment
 
 from flutterrisk.aero.gaf import GAFTable
 from flutterrisk.errors import InputError
-from flutterrisk.flutter._reference import aero_table, interp_q_reference
+from flutterrisk.flutter._pk_numpy import aero_table, interp_q_reference
 from flutterrisk.flutter.crossing import G_TOL
 from flutterrisk.flutter.mechanism import mechanism_label
 from flutterrisk.flutter.pk import divergence_pressures

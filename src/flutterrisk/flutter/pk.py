@@ -52,7 +52,7 @@ import scipy.linalg
 from scipy.optimize import brentq
 
 from flutterrisk.errors import InputError, TrackingWarning
-from flutterrisk.flutter._reference import (
+from flutterrisk.flutter._pk_numpy import (
     AeroTable,
     aero_table,
     damping_frequency,
@@ -168,7 +168,7 @@ def solve_pk(
         names the largest ``k`` met). By default such a root is an :class:`InputError`.
     interpolation : {"spline", "linear"}
         Interpolation of ``Q^R`` and ``Q^I / k`` in ``k``
-        (:func:`flutterrisk.flutter._reference.aero_table`); NASTRAN-like by default.
+        (:func:`flutterrisk.flutter._pk_numpy.aero_table`); NASTRAN-like by default.
 
     Returns
     -------

@@ -5,21 +5,22 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from flutterrisk.errors import InputError
-from flutterrisk.flutter.methods import METHODS as _REGISTRY
-from flutterrisk.flutter.methods import FlutterMethod, get_method, method_names
+from flutterrisk.flutter.methods import METHODS, FlutterMethod, get_method, method_names
 from flutterrisk.flutter.problem import FlutterProblem
 from flutterrisk.flutter.results import FlutterSolution
 
 __all__ = [
-    "METHODS",
+    "PROBLEM_METHODS",
     "solve_flutter",
 ]
 
 
-#: the methods that solve one :class:`FlutterProblem` (every registry entry but PKNL,
-#: which needs matched density/Mach/velocity triples: :func:`.pknl.solve_pknl`)
-METHODS: Mapping[str, FlutterMethod] = {
-    k: m for k, m in _REGISTRY.items() if m.solves_problem}
+#: the methods that solve one :class:`FlutterProblem` (every entry of the registry
+#: :data:`flutterrisk.flutter.methods.METHODS` but PKNL, which needs matched
+#: density/Mach/velocity triples: :func:`.pknl.solve_pknl`). Named ``METHODS`` until
+#: issue 26, which shadowed the registry's own name.
+PROBLEM_METHODS: Mapping[str, FlutterMethod] = {
+    k: m for k, m in METHODS.items() if m.solves_problem}
 
 
 def solve_flutter(problem: FlutterProblem, method: str = "pk",

@@ -43,7 +43,7 @@ from flutterrisk.aero.rfa import (
 )
 from flutterrisk.errors import InputError, TrackingWarning
 from flutterrisk.flutter import _ss_reference as _ref
-from flutterrisk.flutter._reference import aero_table, interp_q_reference
+from flutterrisk.flutter._pk_numpy import aero_table, interp_q_reference
 from flutterrisk.flutter.crossing import crossing_candidates, crossing_target, golden_max
 from flutterrisk.flutter.mechanism import mechanism_label
 from flutterrisk.flutter.problem import FlutterProblem
@@ -272,7 +272,7 @@ def fit_error_at(rfa: RationalApproximation, gaf: GAFTable, k: float) -> float:
     float
         ``||Q_fit(ik) - Q(ik)||_F / ||Q(ik)||_F`` with ``Q(ik)`` interpolated in the table
         as the p-k method reads it (natural spline of ``Q^R`` and ``Q^I / k``,
-        :func:`flutterrisk.flutter._reference.aero_table`); NaN for a zero ``Q(ik)``.
+        :func:`flutterrisk.flutter._pk_numpy.aero_table`); NaN for a zero ``Q(ik)``.
     """
     kk = float(k)
     if not (np.isfinite(kk) and kk >= 0):

@@ -1,10 +1,18 @@
-"""Plain NumPy/SciPy reference implementations of the p-k building blocks.
+"""The p-k building blocks in plain NumPy/SciPy: the production path of one solution.
 
-These are the readable versions of the numba kernels in :mod:`._kernels`; the
-tests compare the two. :func:`solve_pk` is built on them (one flutter solution
-does not need compiled code), and :func:`flutter_speed_reference` is the
-"straightforward NumPy/SciPy p-k loop" that the batch kernel is benchmarked
-against.
+Two roles (the module was ``_reference.py`` until issue 26, a name that told only the
+second):
+
+- **production**: :func:`flutterrisk.flutter.pk.solve_pk`,
+  :func:`flutterrisk.flutter.kmethod.solve_k`, PKNL and the state-space method run on
+  these functions (:func:`aero_table`, :func:`interp_q_reference`,
+  :func:`pk_branch_reference`, ...): one flutter solution does not need compiled code;
+- **twin of the numba kernels** in :mod:`._kernels` (the batch path,
+  :func:`flutterrisk.flutter.batch.solve_batch`): the same algorithms written to be
+  read; the tests compare the two, and :func:`flutter_speed_reference` is the
+  "straightforward NumPy/SciPy p-k loop" the batch kernel is benchmarked against.
+  (The ``_reference`` suffix of the function names says that: the kernels' version of
+  each is the one checked against it.)
 
 p-k equation (NASTRAN's PK form, MSC Nastran Aeroelastic Analysis User's Guide,
 PK method): with ``Q(ik) = Q^R + i Q^I`` interpolated at ``k = omega b / V``,
