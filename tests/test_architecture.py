@@ -10,7 +10,14 @@ mirrored in docs/DESIGN.md ("Architecture"):
 2. the units' import graph has no cycle;
 3. a name starting with ``_`` (a private function/constant, or a private module
    ``_x.py``) is imported only inside its own unit; dunder names
-   (``flutterrisk.__version__``) are public.
+   (``flutterrisk.__version__``) are public;
+4. inside a unit, a private *name* (a function, class or constant ``_x``, not a
+   module) is imported by no module but its own: what modules of one unit share is
+   public in its module, or lives in a private module ``_y.py`` of the unit under a
+   public name (``flutter._pk_numpy.quasi_steady_k``, ``surrogates._common``).
+   Importing a private module, and its public names, inside the unit stays allowed
+   (rule 3 keeps it inside). :data:`PRIVATE_NAMES_ALLOWED` lists what broke the rule
+   when it came in (issue 26); it only shrinks (a listed import that is gone fails).
 
 A failure names the file, line and import statement, so it can be fixed or
 argued about where it is.
@@ -193,6 +200,51 @@ def test_no_private_name_imported_from_another_unit() -> None:
         "\n".join(f"  {i.where()}  [{p!r} of {i.dst_unit}]" for i, p in bad)
 
 
+#: (importing module, imported module, private name): rule 4's exceptions when it came
+#: in (issue 26), all in modules other branches of issue 26 were editing then (the
+#: active-learning loops, one loop being written; the damage effect). Empty it as they
+#: go: the test fails on an entry that no longer occurs.
+PRIVATE_NAMES_ALLOWED = frozenset({
+    ("flutterrisk.life.damage_effect", "flutterrisk.life.residual", "_combine_intervals"),
+    ("flutterrisk.life.damage_effect", "flutterrisk.life.simulate", "_seed_sequence"),
+    ("flutterrisk.surrogates.active_subspace", "flutterrisk.surrogates.active", "_dp_from"),
+    ("flutterrisk.surrogates.active_subspace", "flutterrisk.surrogates.active", "_draw"),
+    ("flutterrisk.surrogates.active_subspace", "flutterrisk.surrogates.active", "_explore"),
+    ("flutterrisk.surrogates.active_subspace", "flutterrisk.surrogates.active",
+     "_farthest_indices"),
+    ("flutterrisk.surrogates.active_subspace", "flutterrisk.surrogates.active", "_is_weights"),
+    ("flutterrisk.surrogates.active_subspace", "flutterrisk.surrogates.active",
+     "_set_mixture"),
+})
+
+
+def private_names_across_modules(imports: list[Import]) -> dict[tuple[str, str, str], Import]:
+    """Rule 4's violations: ``(importing module, imported module, name)`` -> the import,
+    for each private name imported inside its unit from another module."""
+    out = {}
+    for i in imports:
+        if i.src_unit != i.dst_unit or i.name is None or not i.name.startswith("_"):
+            continue
+        if i.name.startswith("__") and i.name.endswith("__"):
+            continue
+        if _submodule_exists([*i.module.split("."), i.name]):
+            continue  # ``from flutterrisk.flutter import _kernels``: a private module
+        me = ".".join(_module_name(i.path))
+        if me != i.module:
+            out.setdefault((me, i.module, i.name), i)
+    return out
+
+
+def test_no_private_name_imported_from_another_module_of_the_unit() -> None:
+    found = private_names_across_modules(IMPORTS)
+    bad = {k: i for k, i in found.items() if k not in PRIVATE_NAMES_ALLOWED}
+    assert not bad, ("private names imported from another module of the same unit (make "
+                     "them public, or move them to a private module of the unit):\n"
+                     + "\n".join(f"  {i.where()}" for i in bad.values()))
+    gone = sorted(PRIVATE_NAMES_ALLOWED - set(found))
+    assert not gone, f"PRIVATE_NAMES_ALLOWED lists imports that are gone (remove them): {gone}"
+
+
 # ---------------------------------------------------------------- the checker itself
 
 
@@ -237,3 +289,21 @@ def test_checker_finds_a_cycle_and_private_names() -> None:
     assert _private_part(mk("flutterrisk.aero.rfa", "_one_thread")) == "_one_thread"
     assert _private_part(mk("flutterrisk", "__version__")) is None
     assert _private_part(mk("flutterrisk.io.f06", None)) is None
+
+
+def test_rule_4_finds_a_private_name_from_a_sibling_module(tmp_path: Path) -> None:
+    imps = _graph(tmp_path, {
+        "__init__.py": "", "flutter/__init__.py": "", "flutter/_k.py": "def f():\n    pass\n",
+        "flutter/pk.py": "def _k_real():\n    pass\n",
+        "flutter/batch.py": ("from flutterrisk.flutter.pk import _k_real\n"
+                             "from flutterrisk.flutter import _k\n"
+                             "from flutterrisk.flutter._k import f\n"),
+        "flutter/solve.py": "from .pk import _k_real\n"})
+    global PACKAGE
+    old, PACKAGE = PACKAGE, tmp_path / "src" / "flutterrisk"
+    try:
+        found = private_names_across_modules(imps)
+    finally:
+        PACKAGE = old
+    assert sorted(found) == [("flutterrisk.flutter.batch", "flutterrisk.flutter.pk", "_k_real"),
+                             ("flutterrisk.flutter.solve", "flutterrisk.flutter.pk", "_k_real")]

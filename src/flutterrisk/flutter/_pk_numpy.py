@@ -61,6 +61,15 @@ class AeroTable:
     ci: np.ndarray
 
 
+def quasi_steady_k(kt: np.ndarray) -> float:
+    """Smallest positive tabulated k if it is a quasi-steady one (<= 0.01), else 0.
+
+    (``pk._k_real`` until issue 26; the batch path uses it too.)
+    """
+    pos = kt[kt > 0]
+    return float(pos[0]) if pos.size and pos[0] <= 0.01 else 0.0
+
+
 def aero_table(kt: np.ndarray, q: np.ndarray, interpolation: str = "spline") -> AeroTable:
     """Build the interpolation coefficients of a GAF table.
 

@@ -19,10 +19,9 @@ import numpy as np
 
 from flutterrisk.errors import InputError
 from flutterrisk.flutter import _kernels as K
-from flutterrisk.flutter._pk_numpy import aero_table
+from flutterrisk.flutter._pk_numpy import aero_table, quasi_steady_k
 from flutterrisk.flutter.crossing import G_TOL, HUMP_TOL
 from flutterrisk.flutter.mechanism import label_from_participation
-from flutterrisk.flutter.pk import _k_real
 from flutterrisk.flutter.problem import FlutterProblem
 
 __all__ = [
@@ -256,8 +255,8 @@ def solve_batch(
     u_end = np.zeros((nvar, n, n), dtype=complex)
     args = (masses, stiffs, damps, aero.kt, aero.cr, aero.ci, problem.density,
             gaf.semichord, vel, float(speed_tol), float(tol), int(max_iter), G_TOL, HUMP_TOL,
-            _k_real(gaf.reduced_frequencies), speeds, freqs, modes, status, soft, peaks, parts,
-            counters,
+            quasi_steady_k(gaf.reduced_frequencies), speeds, freqs, modes, status, soft, peaks,
+            parts, counters,
             p0, u0, p_end, u_end)
     if n_jobs == 1 or nvar == 1:
         K.batch_serial(*args)

@@ -60,6 +60,7 @@ from flutterrisk.flutter._pk_numpy import (
     interp_q_reference,
     omega_scale_of,
     pk_branch_reference,
+    quasi_steady_k,
 )
 from flutterrisk.flutter.crossing import (
     G_TOL,
@@ -189,7 +190,7 @@ def solve_pk(
     omega, phi = in_vacuo_modes(m, kk)
     ctx = _PKContext(np.linalg.inv(m), c, kk, aero, problem.density, gaf.semichord,
                      omega_scale_of(omega), float(tol), int(max_iter),
-                     _k_real(gaf.reduced_frequencies))
+                     quasi_steady_k(gaf.reduced_frequencies))
     vel = problem.velocities
     n, nv = model.n_modes, vel.size
     b = gaf.semichord
@@ -297,12 +298,6 @@ def _dedupe(points: list[FlutterPoint]) -> list[FlutterPoint]:
             continue
         out.append(pt)
     return out
-
-
-def _k_real(kt: np.ndarray) -> float:
-    """Smallest positive tabulated k if it is a quasi-steady one (<= 0.01), else 0."""
-    pos = kt[kt > 0]
-    return float(pos[0]) if pos.size and pos[0] <= 0.01 else 0.0
 
 
 def _duplicate_pairs(p: np.ndarray) -> list[tuple[int, int]]:
