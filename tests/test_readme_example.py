@@ -18,6 +18,9 @@ from pathlib import Path
 import pytest
 from scipy import integrate, stats
 
+#: runs the job (or the README's example) end to end
+pytestmark = pytest.mark.e2e
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -43,6 +43,7 @@ def test_paired_effect_closed_form(script) -> None:
     assert e["mechanism_switches"] == 1
 
 
+@pytest.mark.e2e
 def test_script_end_to_end_on_a_coarse_tail(script, tmp_path) -> None:
     gen = load_tail_generator()
     deck, _ = gen.generate(tmp_path / "m", scale=0.4, name="tail_coarse")
@@ -93,6 +94,7 @@ def test_fosm_forward_differences_on_the_panel_means(script) -> None:
     assert f["largest_sensitivities"]["skin.E.e1"] == 0.0
 
 
+@pytest.mark.e2e
 def test_damage_sweep_on_a_coarse_tail_gen_2(script, tmp_path) -> None:
     """The sweep (one hole size, one root-zone size) paired with the undamaged runs: one
     table row per experiment, a plot, EAS speeds and per-class speeds in the summary."""

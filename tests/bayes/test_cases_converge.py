@@ -26,6 +26,7 @@ def _run(path: Path, seed: int, draws: int, chains: int, sampler: str = "pymc") 
     return run_fleet_case(cfg, seed=seed)
 
 
+@pytest.mark.pymc
 def test_shipped_case_converges_short() -> None:
     res = _run(next(p for p in CASES if p.name == "redesigned_fleet.toml"), 0, 500, 2)
     d = res["diagnostics"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from flutterrisk.bayes.compare import one_test_comparison, plot_one_test_comparison
 
@@ -48,6 +49,7 @@ def test_population_history_is_the_procedure() -> None:
     assert [t.design for t in h.tests] == list(range(pop.n_tests[redesigned]))
 
 
+@pytest.mark.pymc
 def test_five_case_comparison_schema() -> None:
     from flutterrisk.bayes.compare import five_case_comparison
 

@@ -102,6 +102,7 @@ def test_pod_model_bad_input() -> None:
         build_pod_model(d, prior_curves={"ut": {"hole": TRUE_POD}})  # type: ignore[dict-item]
 
 
+@pytest.mark.pymc
 def test_pod_nuts_recovery() -> None:
     # 400 hit/miss trials (fits to < 60 are unstable: see flutterrisk.life.model): the
     # posterior means of ln a50 and ln slope lie within 3 posterior SDs of the truth,
@@ -253,6 +254,7 @@ def test_joint_model_bad_input(fleet) -> None:
         build_joint_life_model(fleet, TYPES, PODS, ["instrumental"], hit_miss=hm)
 
 
+@pytest.mark.pymc
 @pytest.mark.slow
 def test_joint_nuts_recovery() -> None:
     # a 60-aircraft synthetic fleet (instrumental every 6000 FH with the true POD

@@ -217,6 +217,7 @@ def test_new_flight_test_updates_without_rebuilding() -> None:
         update_fleet_data(model, FleetData(3, 2))
 
 
+@pytest.mark.pymc
 def test_diagnostics_met_on_free_and_derived(fixed_posterior) -> None:
     d = fixed_posterior.diagnostics
     assert d["passed"], d
@@ -229,6 +230,7 @@ def test_diagnostics_met_on_free_and_derived(fixed_posterior) -> None:
     assert fixed_posterior.sampler == SAMPLER
 
 
+@pytest.mark.pymc
 def test_posterior_matches_brute_force_grid(fixed_posterior) -> None:
     g = grid_posterior(SMALL, y_mean=0.9, y_std=0.09, cov_x=0.04)
     s = fixed_posterior.fleet_summary(0)
@@ -243,6 +245,7 @@ def test_posterior_matches_brute_force_grid(fixed_posterior) -> None:
         assert 0 < p["mcse"] < 2 * p["sd"] / math.sqrt(p["ess"])
 
 
+@pytest.mark.pymc
 def test_pof_deterministic_is_e10_average(fixed_posterior) -> None:
     post = fixed_posterior.idata.posterior
     y = post["y"].values.ravel()
@@ -251,6 +254,7 @@ def test_pof_deterministic_is_e10_average(fixed_posterior) -> None:
                                rtol=1e-9)
 
 
+@pytest.mark.pymc
 def test_stored_pof_is_the_model_deterministic(fixed_posterior) -> None:
     # the POFs added after sampling = the model's PyTensor deterministic at those draws
     post = fixed_posterior.idata.posterior
@@ -263,6 +267,7 @@ def test_stored_pof_is_the_model_deterministic(fixed_posterior) -> None:
                                    rtol=1e-12)
 
 
+@pytest.mark.pymc
 def test_netcdf_round_trip(fixed_posterior, tmp_path) -> None:
     # the NetCDF file keeps the draws, the observations and the sampler statistics: the
     # diagnostics recomputed from the file equal those of the run (either ArviZ)
@@ -297,6 +302,7 @@ def test_grid_redesign_is_a_rescaled_test() -> None:
         np.sum(ws * p) / np.sum(ws), rel=1e-9)
 
 
+@pytest.mark.pymc
 def test_pymc_redesign_matches_grid() -> None:
     data = FleetData(1, 2, [FlightTest(0, 0, 0.97), FlightTest(0, 1, 1.02, design=1)],
                      redesigns=[Redesign(0, 1, 1 / 0.97)])
@@ -312,6 +318,7 @@ def test_pymc_redesign_matches_grid() -> None:
     assert abs(p["mean"] - g.pof["flaps_extended"]["mean"]) < 4 * p["sd"] / math.sqrt(ess)
 
 
+@pytest.mark.pymc
 @pytest.mark.slow
 def test_learned_hyperparameters_recover_truth() -> None:
     data, truth = simulate_fleet_data(8, 3, rng=4, record_fraction=0.75)
@@ -324,6 +331,7 @@ def test_learned_hyperparameters_recover_truth() -> None:
     assert np.all(np.abs(y_post - truth["y"]) < 4 * y_sd)
 
 
+@pytest.mark.pymc
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_benchmark_data_converges_from_default_start(seed: int) -> None:
@@ -337,6 +345,7 @@ def test_benchmark_data_converges_from_default_start(seed: int) -> None:
     assert 0.03 < float(post.idata.posterior["cov_x"].max()) < 0.1  # stays near its prior
 
 
+@pytest.mark.pymc
 @pytest.mark.parametrize(
     ("make", "match"),
     [

@@ -246,6 +246,7 @@ def _case_cfg(case: DesignCase, test: float, draws: int) -> dict:
             "bayes": {"draws": draws, "tune": 1000, "chains": 2}}
 
 
+@pytest.mark.pymc
 @pytest.mark.filterwarnings("ignore::UserWarning", "ignore::FutureWarning",
                             "ignore::RuntimeWarning")
 def test_pymc_demo_case_matches_exact_grid() -> None:
@@ -263,6 +264,7 @@ def test_pymc_demo_case_matches_exact_grid() -> None:
     assert res["prior_pof"]["flaps_retracted"] == pytest.approx(DEMO_PRIOR_POF, rel=1e-3)
 
 
+@pytest.mark.pymc
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::UserWarning", "ignore::FutureWarning",
                             "ignore::RuntimeWarning")

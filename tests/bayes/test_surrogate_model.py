@@ -285,6 +285,7 @@ def z_scores(post, truth):
     return out
 
 
+@pytest.mark.pymc
 def test_nuts_only_diagnostics_recovery_netcdf(toy, tmp_path) -> None:
     """Default-suite run (single GP, 2 tested aircraft, 3 GVT modes each, 2 x 400 draws):
     NUTS is the only step; the diagnostics of the free variables and of the derived POF
@@ -323,6 +324,7 @@ def test_nuts_only_diagnostics_recovery_netcdf(toy, tmp_path) -> None:
     np.testing.assert_allclose(back.posterior["y"].values, post.idata.posterior["y"].values)
 
 
+@pytest.mark.pymc
 @pytest.mark.slow
 def test_nuts_recovery_min_of_experts(toy) -> None:
     """As above with the min of experts and 3 tested aircraft (the last one censored at
@@ -346,6 +348,7 @@ def test_nuts_recovery_min_of_experts(toy) -> None:
     assert set(tested[0]["p_mechanism"]) == set(CLASSES)
 
 
+@pytest.mark.pymc
 @pytest.mark.slow
 def test_recovery_over_replicates(toy) -> None:
     """Coverage over 8 replicates with truths drawn from the prior (13 scalar truths
@@ -433,6 +436,7 @@ def test_log_density_hump_and_hurdle_experts() -> None:
         assert logp == pytest.approx(ref, rel=1e-7, abs=1e-6), (s0, vz)
 
 
+@pytest.mark.pymc
 @pytest.mark.slow
 def test_nuts_with_hump_and_hurdle_experts() -> None:
     """NUTS samples the model with the hump / hurdle min of experts (2 chains x 300

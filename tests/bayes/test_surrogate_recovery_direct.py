@@ -85,6 +85,7 @@ def _direction(expert) -> np.ndarray:
     return c / np.linalg.norm(c)
 
 
+@pytest.mark.pymc
 def test_recovery_from_direct_solver_measurement() -> None:
     """One fleet, one tested aircraft measured on the direct chain; NUTS, 2 chains x
     500 tune / 500 draws (seed 1), from the default start. Checked: no divergences,

@@ -85,6 +85,7 @@ def result(toy):  # type: ignore[no-untyped-def]
     return _run(toy, 3, 5)
 
 
+@pytest.mark.pymc
 def test_gvt_narrows_and_covers_the_truth(result) -> None:  # type: ignore[no-untyped-def]
     """Fixed seeds (module docstring): the GVT's interval is narrower than the flight
     test's (expected about half: x0, x1 pinned to ~0.45 prior sd), both contain the
@@ -102,6 +103,7 @@ def test_gvt_narrows_and_covers_the_truth(result) -> None:  # type: ignore[no-un
                                              / ft.flutter_speed["width"])
 
 
+@pytest.mark.pymc
 def test_flight_test_only_agrees_with_exact_quadrature(result) -> None:  # type: ignore[no-untyped-def]
     """Without the GVT the aircraft's V is a population member a priori. The NUTS median
     of V against (a) the importance-sampling check over 20,000 fresh prior draws (the
@@ -127,6 +129,7 @@ def test_flight_test_only_agrees_with_exact_quadrature(result) -> None:  # type:
         assert ft.pof[k]["rel_mcse"] < 0.1, ft.pof[k]
 
 
+@pytest.mark.pymc
 def test_prior_is_the_population(result, toy) -> None:  # type: ignore[no-untyped-def]
     """The prior summary is the surrogate's population (the model's 300 prior draws):
     its median against the median of a fresh 20,000-member sample of the toy's
@@ -140,6 +143,7 @@ def test_prior_is_the_population(result, toy) -> None:  # type: ignore[no-untype
                                                    abs=4 * 1.25 * sd / math.sqrt(300))
 
 
+@pytest.mark.pymc
 def test_to_dict_is_json(result) -> None:  # type: ignore[no-untyped-def]
     import json
 
@@ -148,6 +152,7 @@ def test_to_dict_is_json(result) -> None:  # type: ignore[no-untyped-def]
     assert doc["truth"]["modes"] == [1, 2, 3]
 
 
+@pytest.mark.pymc
 def test_frequency_tests_and_bad_input(toy) -> None:  # type: ignore[no-untyped-def]
     ft = ta.frequency_tests(_gvt(0), 0, 2)
     assert [t.quantity for t in ft] == ["mode_1", "mode_2", "mode_3"]
@@ -182,6 +187,7 @@ def test_measure_frequencies() -> None:
                                 np.random.default_rng(0))
 
 
+@pytest.mark.pymc
 @pytest.mark.slow
 def test_coverage_over_repeated_measurements(toy) -> None:  # type: ignore[no-untyped-def]
     """Coverage of the 90 % interval with the GVT over 20 independent measurement sets
@@ -197,6 +203,7 @@ def test_coverage_over_repeated_measurements(toy) -> None:  # type: ignore[no-un
 
 
 # 15 s; the default suite keeps the GVT-narrows-and-covers test on the same toy
+@pytest.mark.pymc
 @pytest.mark.slow
 def test_gvt_run_alone(toy) -> None:  # type: ignore[no-untyped-def]
     """``sample_without_gvt=False``: one NUTS run (with the GVT); the flight-tests-only
@@ -212,6 +219,7 @@ def test_gvt_run_alone(toy) -> None:  # type: ignore[no-untyped-def]
     assert list(res.truth["inside"]) == ["flight tests + GVT"]
 
 
+@pytest.mark.pymc
 def test_gvt_figure(result, tmp_path) -> None:  # type: ignore[no-untyped-def]
     """The figure function writes the PNG; its density panel has the prior, both NUTS
     posteriors and the quadrature curve, and the truth line sits at the truth."""

@@ -88,6 +88,7 @@ def test_cli_reports_errors_cleanly(tmp_path, capsys) -> None:
     assert main(["fleet", str(tmp_path / "missing.toml")]) == 1
 
 
+@pytest.mark.pymc
 @pytest.mark.slow
 def test_bayes_case_runs_and_converges(tmp_path) -> None:
     res = run_fleet_case(CASES / "fleet_records_bayes.yaml", netcdf=tmp_path / "f.nc")

@@ -25,6 +25,9 @@ from flutterrisk.errors import InputError
 from flutterrisk.job import STAGES, load_config, run_job, stage_seed
 from flutterrisk.virtual_tests.store import load_store
 
+#: runs the job (or the README's example) end to end
+pytestmark = pytest.mark.e2e
+
 ROOT = Path(__file__).resolve().parents[2]
 TINY = Path(__file__).with_name("tiny_job.toml")
 DEFAULT = ROOT / "models" / "tail" / "demo" / "tail_job.toml"

@@ -16,6 +16,8 @@ from flutterrisk.job.run import headline
 TINY = Path(__file__).with_name("tiny_job.toml")
 
 
+@pytest.mark.pymc
+@pytest.mark.e2e
 @pytest.mark.slow
 def test_tested_aircraft_stage(tmp_path: Path) -> None:
     """Summary keys, the GVT figure, the report section, the truth and the exact check

@@ -133,6 +133,7 @@ def test_grid_coverage_over_repeated_data_sets() -> None:
     assert hit >= 130, (hit, total)
 
 
+@pytest.mark.pymc
 @pytest.mark.slow
 def test_pymc_matches_grid_and_covers() -> None:
     # PyMC NUTS on the same likelihood: posterior medians within 0.1 (log scale) of the

@@ -22,6 +22,7 @@ def test_help(path, capsys) -> None:
     assert "usage" in capsys.readouterr().out
 
 
+@pytest.mark.e2e
 def test_worked_example_outputs(tmp_path) -> None:
     mod = load_script("analyses/life_worked_example.py", "life_worked_example")
     assert mod.main(["--out-dir", str(tmp_path)]) == 0
@@ -34,6 +35,7 @@ def test_worked_example_outputs(tmp_path) -> None:
     assert (tmp_path / "life_worked_example.csv").read_text().startswith("flaps,case,start")
 
 
+@pytest.mark.e2e
 def test_margin_and_inspection_small_runs(tmp_path) -> None:
     m = load_script("analyses/life_margin.py", "life_margin")
     assert m.main(["--margins", "1.15,1.25", "--lives", "3000", "--out-dir",
@@ -54,6 +56,8 @@ def test_margin_and_inspection_small_runs(tmp_path) -> None:
     assert (tmp_path / "i" / "life_inspection.csv").exists()
 
 
+@pytest.mark.pymc
+@pytest.mark.e2e
 @pytest.mark.slow
 def test_posterior_small_run(tmp_path) -> None:
     # a 12-aircraft fleet, short NUTS, 4 posterior draws x 3000 lives (~1-2 min under

@@ -45,6 +45,8 @@ def test_binomial_threshold(mod, K) -> None:
     assert bad["pooled"]["covered"] == 6 * K - (K - thr + 1)
 
 
+@pytest.mark.pymc
+@pytest.mark.e2e
 @pytest.mark.slow
 def test_small_run_resumes(mod, tmp_path, capsys) -> None:
     # two tiny fits (8 aircraft, short chains), then a third data set: the rerun resumes

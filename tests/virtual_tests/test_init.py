@@ -196,6 +196,7 @@ def test_init_refuses_to_overwrite(bah_draft, nastran_dir: Path) -> None:  # typ
                   v_dive=300.0, fmethod=502)
 
 
+@pytest.mark.e2e
 def test_job_on_drafted_bah_reports_the_deck_flutter(bah_draft, nastran_dir: Path,  # type: ignore[no-untyped-def]
                                                      tmp_path: Path) -> None:
     """init -> run (every stage, small sizes) on a deck the package did not write; the
@@ -332,6 +333,7 @@ def test_sample_cli_with_drafted_panels(bah_draft, nastran_dir: Path, tmp_path: 
     assert f"{out}: 3 runs (3 ok" in capsys.readouterr().out
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize("stages", [
     ("model", "virtual_tests", "surrogate"),
     pytest.param(STAGES, marks=pytest.mark.slow),  # + fleet, life, margins: 21 s more
