@@ -10,7 +10,8 @@ its checks must pass (numpydoc's codes):
 - ``GL08``: the object has a docstring;
 - ``SS01``: the docstring starts with a summary line;
 - ``PR01`` / ``PR02``: its Parameters section documents every parameter of the
-  signature (for a class: of its constructor), and no parameter that is not there;
+  signature (for a class: of its constructor), and no parameter that is not there
+  (a dataclass may document its fields under Attributes instead: they are both);
 - ``RT01``: a function that returns something has a Returns (or Yields) section.
 
 Two lists let the suite pass while that is being fixed, and both only shrink: an entry
@@ -26,11 +27,13 @@ that no longer fails is itself a failure ("remove it"), so neither goes stale.
 from __future__ import annotations
 
 import ast
+import dataclasses
 import importlib
 import inspect
 import re
 from pathlib import Path
 
+import numpydoc.docscrape
 import numpydoc.validate
 import pytest
 
@@ -127,11 +130,27 @@ def public_callables() -> list[str]:
     return out
 
 
+def _fields_documented_as_attributes(name: str) -> bool:
+    """A dataclass whose every constructor field is documented under Parameters or
+    Attributes (a dataclass's fields are both: its Attributes section documents them)."""
+    module, _, attr = name.rpartition(".")
+    obj = getattr(importlib.import_module(module), attr)
+    if not (inspect.isclass(obj) and dataclasses.is_dataclass(obj)):
+        return False
+    doc = numpydoc.docscrape.ClassDoc(obj, config={"show_class_members": False})
+    documented = {n.strip() for p in (*doc["Parameters"], *doc["Attributes"])
+                  for n in p.name.split(",")}
+    fields = {f.name for f in dataclasses.fields(obj) if f.init}
+    return fields <= documented
+
+
 def failures(names: list[str]) -> dict[str, tuple[str, ...]]:
     """``{module.name: failed checks}`` of the names that fail one of :data:`CHECKS`."""
     out = {}
     for name in names:
         codes = {code for code, _ in numpydoc.validate.validate(name)["errors"]}
+        if "PR01" in codes and _fields_documented_as_attributes(name):
+            codes.discard("PR01")
         failed = tuple(c for c in CHECKS if c in codes)
         if failed:
             out[name] = failed
@@ -174,12 +193,17 @@ def test_the_check_can_fail(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> 
         'def bare(x):\n    """Summary line."""\n    return x\n\n\n'
         'def documented(x):\n    """Summary line.\n\n    Parameters\n    ----------\n'
         '    x : float\n        A number.\n\n    Returns\n    -------\n    float\n'
-        '        ``x``.\n    """\n    return x\n\n\ndef missing(x):\n    return x\n')
+        '        ``x``.\n    """\n    return x\n\n\ndef missing(x):\n    return x\n\n\n'
+        'import dataclasses\n\n\n@dataclasses.dataclass\nclass Fields:\n'
+        '    """Summary line.\n\n    Attributes\n    ----------\n    a : int\n'
+        '        A.\n    """\n\n    a: int\n\n\n@dataclasses.dataclass\nclass Bare:\n'
+        '    """Summary line."""\n\n    a: int\n')
     monkeypatch.syspath_prepend(str(tmp_path))
     got = failures(["docstring_probe.bare", "docstring_probe.documented",
-                    "docstring_probe.missing"])
+                    "docstring_probe.missing", "docstring_probe.Fields",
+                    "docstring_probe.Bare"])
     assert got == {"docstring_probe.bare": ("PR01", "RT01"),
-                   "docstring_probe.missing": ("GL08",)}
+                   "docstring_probe.missing": ("GL08",), "docstring_probe.Bare": ("PR01",)}
     f = tmp_path / "debt.txt"
     f.write_text("a.b PR01\na.b RT01\n")
     with pytest.raises(AssertionError, match="twice"):

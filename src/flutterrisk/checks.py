@@ -28,7 +28,25 @@ __all__ = [
 
 
 def finite_scalar(name: str, value: Any) -> float:
-    """``value`` as a finite float, else :class:`InputError` naming ``name``."""
+    """``value`` as a finite float, else :class:`InputError` naming ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        Anything ``float()`` takes.
+
+    Returns
+    -------
+    float
+        ``float(value)``.
+
+    Raises
+    ------
+    InputError
+        Not a number, or NaN / infinite.
+    """
     try:
         out = float(value)
     except (TypeError, ValueError):
@@ -39,7 +57,20 @@ def finite_scalar(name: str, value: Any) -> float:
 
 
 def positive(name: str, value: Any) -> float:
-    """A finite, strictly positive float."""
+    """A finite, strictly positive float.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        Anything ``float()`` takes.
+
+    Returns
+    -------
+    float
+        ``float(value)``, > 0.
+    """
     out = finite_scalar(name, value)
     if out <= 0.0:
         raise InputError(f"{name} must be > 0, got {out!r}")
@@ -47,7 +78,20 @@ def positive(name: str, value: Any) -> float:
 
 
 def non_negative(name: str, value: Any) -> float:
-    """A finite float >= 0."""
+    """A finite float >= 0.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        Anything ``float()`` takes.
+
+    Returns
+    -------
+    float
+        ``float(value)``, >= 0.
+    """
     out = finite_scalar(name, value)
     if out < 0.0:
         raise InputError(f"{name} must be >= 0, got {out!r}")
@@ -55,7 +99,20 @@ def non_negative(name: str, value: Any) -> float:
 
 
 def positive_int(name: str, value: Any) -> int:
-    """An integer >= 1 (bools and non-integral floats are refused)."""
+    """An integer >= 1 (bools and non-integral floats are refused).
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        An integer, or a float equal to one.
+
+    Returns
+    -------
+    int
+        ``int(value)``, >= 1.
+    """
     if isinstance(value, bool):
         raise InputError(f"{name} must be an integer >= 1, got {value!r}")
     try:
@@ -68,7 +125,20 @@ def positive_int(name: str, value: Any) -> int:
 
 
 def probability(name: str, value: Any) -> float:
-    """A float in [0, 1]."""
+    """A float in [0, 1].
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        Anything ``float()`` takes.
+
+    Returns
+    -------
+    float
+        ``float(value)``, in [0, 1].
+    """
     out = finite_scalar(name, value)
     if not 0.0 <= out <= 1.0:
         raise InputError(f"{name} must be a probability in [0, 1], got {out!r}")
@@ -76,7 +146,27 @@ def probability(name: str, value: Any) -> float:
 
 
 def finite_array(name: str, value: ArrayLike, ndim: int | None = 1) -> NDArray[np.float64]:
-    """A finite float array (of dimension ``ndim`` if given), non-empty."""
+    """A finite float array (of dimension ``ndim`` if given), non-empty.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : array_like
+        Numbers.
+    ndim : int or None
+        The dimension required (default 1); None: any.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``value`` as a float array.
+
+    Raises
+    ------
+    InputError
+        Not numbers, another dimension, empty, or a NaN / infinite entry (its index named).
+    """
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -93,7 +183,20 @@ def finite_array(name: str, value: ArrayLike, ndim: int | None = 1) -> NDArray[n
 
 
 def probability_array(name: str, value: ArrayLike) -> NDArray[np.float64]:
-    """A finite 1-D array with every entry in [0, 1]."""
+    """A finite 1-D array with every entry in [0, 1].
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : array_like
+        Probabilities.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``value`` as a 1-D float array.
+    """
     arr = finite_array(name, value)
     bad = (arr < 0.0) | (arr > 1.0)
     if bad.any():
@@ -105,8 +208,15 @@ def probability_array(name: str, value: ArrayLike) -> NDArray[np.float64]:
 
 
 def memory_limit() -> int | None:
-    """Bytes of memory a run may use: the machine's physical memory, or the cgroup
-    (container) limit when lower; None when neither can be read."""
+    """Bytes of memory a run may use.
+
+    The machine's physical memory, or the cgroup (container) limit when lower.
+
+    Returns
+    -------
+    int or None
+        The limit [bytes]; None when neither can be read.
+    """
     import os
 
     limits = []
@@ -126,7 +236,18 @@ def memory_limit() -> int | None:
 
 
 def format_bytes(n: float) -> str:
-    """``n`` bytes in binary units: ``'3.4 GiB'``, ``'4.3e+06 TiB'`` beyond a PiB."""
+    """``n`` bytes in binary units: ``'3.4 GiB'``, ``'4.3e+06 TiB'`` beyond a PiB.
+
+    Parameters
+    ----------
+    n : float
+        A size [bytes].
+
+    Returns
+    -------
+    str
+        Three significant digits and the unit (B, KiB, MiB, GiB or TiB).
+    """
     for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
         if n >= scale:
             x = n / scale
