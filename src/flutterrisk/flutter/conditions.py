@@ -42,7 +42,18 @@ RIGID_FRACTION = 1e-4
 
 
 def elastic_frequencies(frequencies_hz: Sequence[float] | np.ndarray) -> np.ndarray:
-    """Natural frequencies above the rigid-body floor [Hz], sorted."""
+    """Natural frequencies above the rigid-body floor [Hz], sorted.
+
+    Parameters
+    ----------
+    frequencies_hz : sequence of float
+        Natural frequencies [Hz], rigid-body modes included.
+
+    Returns
+    -------
+    numpy.ndarray
+        The elastic ones, ascending.
+    """
     f = np.sort(np.abs(np.asarray(frequencies_hz, dtype=float).reshape(-1)))
     if f.size == 0 or not np.all(np.isfinite(f)) or f[-1] <= 0:
         raise InputError(f"natural frequencies must be finite with one > 0, got {f.tolist()}")

@@ -81,6 +81,18 @@ def crossing_target(ga: float, gb: float, g_tol: float = G_TOL) -> float | None:
     ``sqrt(V - V_F)``) is crossed at the level ``g_tol / 2`` so that the root is
     well posed. Round-off flicker of uncoupled modes (``|g| ~ 1e-15``) never counts.
     ``gb`` may be a refined hump peak instead of a table value.
+
+    Parameters
+    ----------
+    ga, gb : float
+        Damping ``g`` at the lower and the upper speed.
+    g_tol : float
+        Damping below which a branch counts as neutral.
+
+    Returns
+    -------
+    float or None
+        The level to find the crossing of; None: no flutter between the two.
     """
     target = 0.0 if ga < -g_tol else 0.5 * g_tol
     if ga < target < gb and gb - ga > g_tol:
@@ -91,8 +103,16 @@ def crossing_target(ga: float, gb: float, g_tol: float = G_TOL) -> float | None:
 def parabola_vertex(v: np.ndarray, g: np.ndarray) -> float:
     """Value at the vertex of the parabola through three points ``(v_k, g_k)``.
 
-    Returns the middle value when the three are collinear or the parabola opens
-    upwards (no interior maximum).
+    Parameters
+    ----------
+    v, g : (3,) ndarray
+        The three abscissae (distinct) and values.
+
+    Returns
+    -------
+    float
+        The vertex value; the middle value when the three are collinear or the
+        parabola opens upwards (no interior maximum).
     """
     v0, v1, v2 = (float(x) for x in v)
     g0, g1, g2 = (float(x) for x in g)
@@ -163,6 +183,10 @@ def crossing_candidates(velocities: np.ndarray, damping: np.ndarray,
     damping, frequency : (n_branches, n_v) arrays
         Sampled ``g`` [-] and frequency [Hz] of each branch; a candidate needs
         oscillatory roots (frequency > 0) at every sample it uses.
+    g_tol : float
+        Damping below which a branch counts as neutral (:func:`crossing_target`).
+    hump_tol : float
+        How close to zero a sampled hump's peak must come to be a (soft) candidate.
 
     Returns
     -------
@@ -197,6 +221,17 @@ def golden_max(fun: Callable[[float], float], a: float, b: float,
     Written out (not ``scipy.optimize.minimize_scalar``) so that the numba kernel's
     twin (:func:`flutterrisk.flutter._kernels.golden_max`) takes the very same steps,
     which the tests compare evaluation by evaluation.
+
+    Parameters
+    ----------
+    fun : callable
+        ``float -> float``, unimodal on ``[a, b]``.
+    a, b : float
+        The bracket.
+    rel_tol : float
+        Relative width of the final bracket.
+    max_iter : int
+        Most golden-section steps.
 
     Returns
     -------

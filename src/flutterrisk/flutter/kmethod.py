@@ -231,7 +231,20 @@ def solve_k(
 
 
 def solve_ke(problem: FlutterProblem, **options: object) -> FlutterSolution:
-    """NASTRAN KE: the k method without eigenvectors (tracking by frequency distance)."""
+    """NASTRAN KE: the k method without eigenvectors (tracking by frequency distance).
+
+    Parameters
+    ----------
+    problem : FlutterProblem
+        The flutter problem.
+    **options
+        Keyword options of :func:`solve_k` (``vectors`` is set to False).
+
+    Returns
+    -------
+    FlutterSolution
+        As :func:`solve_k`.
+    """
     return solve_k(problem, vectors=False, **options)  # type: ignore[arg-type]
 
 
@@ -337,6 +350,11 @@ def solve_k_listed(
         As :func:`solve_k`.
     name : str
         Problem label.
+
+    Returns
+    -------
+    FlutterSolution
+        Branches per listed ``k`` (columns in the order given) and the crossings.
 
     Raises
     ------

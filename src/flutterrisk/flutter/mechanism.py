@@ -90,6 +90,20 @@ def label_from_participation(
     strongest is always named. Flutter is a coupling, so when a single mode dominates
     its strongest partner is named too if it carries at least ``threshold / 5``
     (e.g. BAH's flutter: 86 % mode 3, 8 % mode 2).
+
+    Parameters
+    ----------
+    shares : (n_modes,) ndarray
+        Participation shares (:func:`participation`), summing to 1.
+    names : tuple of str
+        The modes' names.
+    threshold : float
+        Least share of a named mode.
+
+    Returns
+    -------
+    str
+        The names joined by ``" + "``, strongest first.
     """
     if not (0.0 < float(threshold) <= 1.0):
         raise InputError(f"threshold must be in (0, 1], got {threshold!r}")

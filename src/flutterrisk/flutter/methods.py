@@ -127,6 +127,11 @@ def method_names(*, aliases: bool = False, solves_problem: bool | None = None
         Also list the aliases (``pks``, ``pknls``).
     solves_problem : bool, optional
         Only methods that do (True) or do not (False) solve one FlutterProblem.
+
+    Returns
+    -------
+    tuple of str
+        The names.
     """
     ms = [m for m in METHODS.values()
           if solves_problem is None or m.solves_problem == solves_problem]
@@ -138,6 +143,16 @@ def method_names(*, aliases: bool = False, solves_problem: bool | None = None
 
 def get_method(name: str) -> FlutterMethod:
     """The method of a name or alias (case and surrounding blanks ignored).
+
+    Parameters
+    ----------
+    name : str
+        A name or alias of :data:`METHODS` (``"pk"``, ``"PKS"``, ...).
+
+    Returns
+    -------
+    FlutterMethod
+        Its registry entry.
 
     Raises
     ------
@@ -154,6 +169,18 @@ def get_method(name: str) -> FlutterMethod:
 
 def nastran_method(card_method: str, *, where: str = "FLUTTER") -> FlutterMethod:
     """Our method for a NASTRAN FLUTTER card METHOD field (``PK``, ``PKS``, ``KE``, ...).
+
+    Parameters
+    ----------
+    card_method : str
+        The METHOD field.
+    where : str
+        The card, for the message (e.g. ``"FLUTTER 30"``).
+
+    Returns
+    -------
+    FlutterMethod
+        Its registry entry.
 
     Raises
     ------

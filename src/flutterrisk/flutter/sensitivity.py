@@ -312,6 +312,8 @@ def neutral_point(problem: FlutterProblem, *, method: Method = "state-space",
         Starting guess (default: the critical point of a solve).
     rfa : RationalApproximation, optional
         State-space aerodynamics (default: fitted minimum state, 4 lags).
+    model : ModalModel, optional
+        Structure replacing the problem's (a perturbed variant).
 
     Returns
     -------
@@ -422,6 +424,26 @@ def finite_difference_sensitivity(
     ``theta = +-step`` for each parameter; the neutral point of each perturbed model
     is converged by Newton from the nominal one (same method and aerodynamics as
     :func:`flutter_speed_sensitivity`), so the truncation error is O(step^2).
+
+    Parameters
+    ----------
+    problem : FlutterProblem
+        The nominal problem.
+    parameters : dict
+        ``name -> (dM, dK)`` or ``(dM, dK, dC)`` as :func:`flutter_speed_sensitivity`.
+    step : float
+        ``theta`` step, > 0.
+    point : FlutterPoint, optional
+        Starting guess of the nominal flutter point.
+    method : {"state-space", "pk"}
+        Which neutral condition.
+    rfa : RationalApproximation, optional
+        State-space aerodynamics (default: fitted minimum state, 4 lags).
+
+    Returns
+    -------
+    dict of str to SensitivityResult
+        ``dV_F/dtheta`` and ``domega_F/dtheta`` per parameter.
     """
     if not (np.isfinite(step) and step > 0):
         raise InputError(f"step must be finite and > 0, got {step!r}")

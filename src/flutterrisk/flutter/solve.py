@@ -40,6 +40,11 @@ def solve_flutter(problem: FlutterProblem, method: str = "pk",
         Keyword options of the chosen solver (e.g. ``tol``, ``refine`` for p-k,
         ``reduced_frequencies`` for k).
 
+    Returns
+    -------
+    FlutterSolution
+        The chosen solver's solution.
+
     Raises
     ------
     InputError

@@ -451,7 +451,24 @@ def _blocks(rfa: RationalApproximation, model: ModalModel, rho: float
 
 def state_eigen(rfa: RationalApproximation, model: ModalModel, density: float,
                 velocity: float) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenvalues ``p`` [1/s] and right eigenvectors (columns) of ``A``."""
+    """Eigenvalues ``p`` [1/s] and right eigenvectors (columns) of ``A``.
+
+    Parameters
+    ----------
+    rfa : RationalApproximation
+        The aerodynamics.
+    model : ModalModel
+        Generalised structure.
+    density, velocity : float
+        The flight condition.
+
+    Returns
+    -------
+    p : ndarray
+        The eigenvalues of the state matrix ``A(q)``.
+    vectors : ndarray
+        Its right eigenvectors (columns).
+    """
     lam, vec = np.linalg.eig(state_matrix(rfa, model, density, velocity))
     return lam, vec
 
@@ -461,6 +478,15 @@ def state_eigen(rfa: RationalApproximation, model: ModalModel, density: float,
 def divergence_speeds(rfa: RationalApproximation, model: ModalModel, density: float
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Static divergence speeds from ``det(K - q A0) = 0``.
+
+    Parameters
+    ----------
+    rfa : RationalApproximation
+        The aerodynamics (its ``A0``).
+    model : ModalModel
+        Generalised structure (its ``K``).
+    density : float
+        Air density.
 
     Returns
     -------

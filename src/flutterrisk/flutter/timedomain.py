@@ -215,8 +215,20 @@ def neutral_point_time_domain(
         and divergent at ``v_high``.
     tol : float
         Relative width of the final bracket.
+    rfa : RationalApproximation, optional
+        Aerodynamics (default: fitted once, ``kind`` with ``n_lags`` lags).
+    density : float, optional
+        Air density (default the problem's).
+    t_end : float, optional
+        Simulated time [s] (as :func:`time_domain_check`).
+    n_cycles_skip : int
+        Transient cycles skipped before counting peaks.
     rng : Generator or int
         Seed of the initial condition, reused for every simulation.
+    kind : str
+        RFA kind when fitted here (``"minimum-state"`` or ``"roger"``).
+    n_lags : int
+        Its lag count.
 
     Returns
     -------

@@ -72,7 +72,21 @@ def pof_aircraft(
     """[E10]: ``P_F(X) = 1 - exp(-exp(-(m X - mu)/beta))`` for each flutter speed ``X``.
 
     Computed as ``-expm1(logcdf)``: correct down to the smallest positive floats.
-    ``airspeed`` is any object with ``sf`` (:class:`Gumbel` for [E10] itself).
+
+    Parameters
+    ----------
+    x : array_like
+        Flutter speeds ``X`` [units of ``V_DFS``].
+    airspeed : object
+        Life-maximum airspeed with ``sf`` (:class:`Gumbel` for [E10] itself) [units of
+        ``V_D``].
+    margin : float
+        ``m``: ``V_DFS / V_D``.
+
+    Returns
+    -------
+    numpy.ndarray or float
+        ``P_F`` per flutter speed (a float for a scalar ``x``).
     """
     m = positive("margin", margin)
     xx = np.asarray(x, dtype=float)
@@ -82,7 +96,22 @@ def pof_aircraft(
 def log_pof_aircraft(
     x: ArrayLike, airspeed: Any = FLAPS_RETRACTED, margin: float = DEFAULT_MARGIN
 ) -> NDArray[np.float64] | float:
-    """``ln P_F(X)`` of [E10], finite far below the float range of ``P_F`` itself."""
+    """``ln P_F(X)`` of [E10], finite far below the float range of ``P_F`` itself.
+
+    Parameters
+    ----------
+    x : array_like
+        Flutter speeds ``X`` [units of ``V_DFS``].
+    airspeed : object
+        Life-maximum airspeed with ``logsf`` (:class:`Gumbel`) [units of ``V_D``].
+    margin : float
+        ``m``: ``V_DFS / V_D``.
+
+    Returns
+    -------
+    numpy.ndarray or float
+        ``ln P_F`` per flutter speed (a float for a scalar ``x``).
+    """
     m = positive("margin", margin)
     return airspeed.logsf(m * np.asarray(x, dtype=float))
 
@@ -94,6 +123,20 @@ def pof_population(
 
     The mean is formed with log-sum-exp so that a population of tiny POFs keeps
     its precision.
+
+    Parameters
+    ----------
+    x : array_like
+        The population's flutter speeds [units of ``V_DFS``].
+    airspeed : object
+        Life-maximum airspeed (:class:`Gumbel`) [units of ``V_D``].
+    margin : float
+        ``m``: ``V_DFS / V_D``.
+
+    Returns
+    -------
+    float
+        The mean of ``P_F`` over the population.
     """
     xx = finite_array("x", np.ravel(np.asarray(x, dtype=float)))
     lp = np.asarray(log_pof_aircraft(xx, airspeed, margin))
@@ -150,6 +193,8 @@ def gauss_kronrod_adaptive(
         where the integrand has features.
     rtol, atol : float
         Relative and absolute tolerances.
+    max_intervals : int
+        Most intervals before it stops refining (the error estimate then says so).
 
     Returns
     -------
@@ -264,6 +309,11 @@ def pof_quadrature(
         Relative tolerance of the quadrature.
     engine : {"gk", "scipy"}
         Quadrature engine.
+
+    Returns
+    -------
+    PofResult
+        The POF, its quadrature error bound and the method.
     """
     m = positive("margin", margin)
     exact = dist.expect(lambda x: np.asarray(airspeed.sf(m * x)))
@@ -313,6 +363,26 @@ def pof_monte_carlo(
     ``sqrt(p(1-p)/n)``. ``"conditional"`` (Rao-Blackwellised): the mean of
     ``P_F(X_i)`` [E10] over draws of ``X``, standard error ``s/sqrt(n)``;
     unbiased with a far smaller variance for small POF.
+
+    Parameters
+    ----------
+    dist : FlutterSpeedDistribution
+        Flutter speed ``X`` [units of ``V_DFS``], with ``sample``.
+    n : int
+        Draws.
+    rng : numpy.random.Generator
+        The random stream.
+    airspeed : Gumbel or ExceedanceLifeDistribution
+        Life-maximum airspeed [units of ``V_D``].
+    margin : float
+        ``m``: ``V_DFS / V_D``.
+    method : {"indicator", "conditional"}
+        The estimator.
+
+    Returns
+    -------
+    PofResult
+        The POF, its standard error, the method and ``n``.
     """
     n = positive_int("n", n)
     m = positive("margin", margin)
