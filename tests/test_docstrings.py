@@ -11,7 +11,8 @@ its checks must pass (numpydoc's codes):
 - ``SS01``: the docstring starts with a summary line;
 - ``PR01`` / ``PR02``: its Parameters section documents every parameter of the
   signature (for a class: of its constructor), and no parameter that is not there
-  (a dataclass may document its fields under Attributes instead: they are both);
+  (a dataclass may document its fields under Attributes instead: they are both; a
+  :class:`typing.Protocol` has no constructor of its own to document);
 - ``RT01``: a function that returns something has a Returns (or Yields) section.
 
 Two lists let the suite pass while that is being fixed, and both only shrink: an entry
@@ -144,12 +145,20 @@ def _fields_documented_as_attributes(name: str) -> bool:
     return fields <= documented
 
 
+def _is_protocol(name: str) -> bool:
+    """A :class:`typing.Protocol` (never constructed: its ``__init__`` is typing's)."""
+    module, _, attr = name.rpartition(".")
+    obj = getattr(importlib.import_module(module), attr)
+    return inspect.isclass(obj) and bool(getattr(obj, "_is_protocol", False))
+
+
 def failures(names: list[str]) -> dict[str, tuple[str, ...]]:
     """``{module.name: failed checks}`` of the names that fail one of :data:`CHECKS`."""
     out = {}
     for name in names:
         codes = {code for code, _ in numpydoc.validate.validate(name)["errors"]}
-        if "PR01" in codes and _fields_documented_as_attributes(name):
+        if "PR01" in codes and (_fields_documented_as_attributes(name)
+                                or _is_protocol(name)):
             codes.discard("PR01")
         failed = tuple(c for c in CHECKS if c in codes)
         if failed:

@@ -63,7 +63,15 @@ class DeckError(InputError):
 
 
 class UnsupportedCardError(DeckError):
-    """Cards present in a deck that matter to the analysis but are not supported."""
+    """Cards present in a deck that matter to the analysis but are not supported.
+
+    Parameters
+    ----------
+    message : str
+        What is not supported.
+    card, card_id, field : optional
+        As :class:`DeckError`.
+    """
 
 
 class ConvergenceError(FlutterRiskError, RuntimeError):
@@ -90,6 +98,11 @@ class Terminated(SystemExit):
     before the process ends. A :class:`SystemExit` with status 143 (128 + SIGTERM): not
     caught as an error, and a script that does not catch it exits as a shell expects
     after SIGTERM, without a traceback.
+
+    Parameters
+    ----------
+    message : str
+        What is printed.
     """
 
     def __init__(self, message: str = "SIGTERM") -> None:

@@ -49,6 +49,8 @@ def to_jsonable(obj: Any, _where: str = "$") -> Any:
     ----------
     obj : object
         Result to convert.
+    _where : str
+        Internal: the path of ``obj`` in the document, for the error message.
 
     Returns
     -------
@@ -96,7 +98,20 @@ def to_jsonable(obj: Any, _where: str = "$") -> Any:
 
 
 def dumps(obj: Any, indent: int | None = 2) -> str:
-    """``obj`` as strict JSON text (NaN/inf as ``null``), ending in a newline."""
+    """``obj`` as strict JSON text (NaN/inf as ``null``), ending in a newline.
+
+    Parameters
+    ----------
+    obj : object
+        Anything :func:`to_jsonable` takes.
+    indent : int or None
+        JSON indentation (None: one line).
+
+    Returns
+    -------
+    str
+        The JSON text.
+    """
     return json.dumps(to_jsonable(obj), indent=indent, allow_nan=False) + "\n"
 
 

@@ -53,6 +53,16 @@ def validation_dir() -> Path:
 def nastran_validation_file(*parts: str) -> Path:
     """Path of a file below ``<validation_dir>/nastran``, checked to exist.
 
+    Parameters
+    ----------
+    *parts : str
+        Path components below ``nastran/``.
+
+    Returns
+    -------
+    Path
+        The file.
+
     Examples
     --------
     >>> nastran_validation_file("bah_plane", "bah_plane_qhh.op4")  # doctest: +SKIP

@@ -47,7 +47,18 @@ class UsageError(Exception):
 
 
 def epilog(failed: str | None = None) -> str:
-    """The ``--help`` epilog: exit codes (3 explained by ``failed``) and the JSON rules."""
+    """The ``--help`` epilog: exit codes and the JSON rules.
+
+    Parameters
+    ----------
+    failed : str, optional
+        What exit status 3 means for the command (default: not used).
+
+    Returns
+    -------
+    str
+        The epilog text (for a raw-description formatter).
+    """
     lines = ["exit status:",
              "  0  ok",
              "  1  input error (bad deck or case file, bad value, unwritable output path)",
@@ -67,13 +78,29 @@ def setup(parser: argparse.ArgumentParser, failed: str | None = None) -> None:
 
 
 def add_json_option(parser: argparse.ArgumentParser, content: str) -> None:
-    """``--json OUT`` (``-`` for stdout); ``content`` says what the document holds."""
+    """``--json OUT`` (``-`` for stdout).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    content : str
+        What the document holds, for the help.
+    """
     parser.add_argument("--json", default=None, metavar="OUT",
                         help=f"write {content} as JSON to OUT ('-': stdout)")
 
 
 def add_subcase_option(parser: argparse.ArgumentParser, which: str) -> None:
-    """``--subcase ID``, default every subcase (``which`` says which ones count)."""
+    """``--subcase ID``, default every subcase.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    which : str
+        Which subcases count, for the help.
+    """
     parser.add_argument("--subcase", type=int, default=None, metavar="ID",
                         help=f"only this subcase (default: every {which})")
 
@@ -83,12 +110,24 @@ def out_is_a_folder(parser: argparse.ArgumentParser, holds: str) -> None:
 
     An ``--out`` naming an existing file is then refused before the command runs
     (:func:`check_out_folder`), with what was expected.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    holds : str
+        What the folder holds, for the message.
     """
     parser.set_defaults(**{OUT_FOLDER_ATTR: holds})
 
 
 def check_out_folder(args: argparse.Namespace) -> None:
     """Refuse an ``--out`` that names an existing file where a folder is expected.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments (their ``out``, and what :func:`out_is_a_folder` set).
 
     Raises
     ------
@@ -112,6 +151,13 @@ def emit_json(args: argparse.Namespace, doc: Any) -> None:
 
     Nothing when ``--json`` was not given; ``-`` writes to the real stdout (the
     dispatcher has redirected the text output to stderr).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments (their ``json``).
+    doc : object
+        The document (anything :func:`flutterrisk.jsonio.to_jsonable` takes).
     """
     target = getattr(args, "json", None)
     if target is None:

@@ -360,7 +360,16 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
 
 @dataclass(frozen=True)
 class JobConfig:
-    """A validated job config: ``values[table][key]``, absolute paths, its source."""
+    """A validated job config: ``values[table][key]``, absolute paths, its source.
+
+    Parameters
+    ----------
+    values : dict
+        ``{table: {key: value}}``, every key of :data:`SCHEMA` (defaults filled, paths
+        absolute).
+    source : Path or None
+        The file it was read from.
+    """
 
     values: dict[str, dict[str, Any]]
     source: Path | None
@@ -391,6 +400,13 @@ def validate_config(raw: dict[str, Any], base: str | Path | None = None,
         The parsed TOML (``fleet.bayes`` as a nested table ``fleet = {bayes = {...}}``).
     base : path, optional
         Folder relative paths are resolved against (default: the current folder).
+    source : Path, optional
+        The file ``raw`` was read from (kept as :attr:`JobConfig.source`).
+
+    Returns
+    -------
+    JobConfig
+        Every key of the schema, defaults filled, paths absolute.
 
     Raises
     ------
@@ -514,7 +530,18 @@ def memory_needs(cfg: dict[str, dict[str, Any]]) -> dict[str, tuple[float, str]]
 
 
 def load_config(path: str | Path) -> JobConfig:
-    """Read and validate a TOML job config (relative paths: from its folder)."""
+    """Read and validate a TOML job config (relative paths: from its folder).
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file.
+
+    Returns
+    -------
+    JobConfig
+        As :func:`validate_config`.
+    """
     p = Path(path)
     if not p.is_file():
         raise InputError(f"job config {str(p)!r} not found")
@@ -539,7 +566,14 @@ def _toml(v: Any) -> str:
 
 
 def schema_text() -> str:
-    """The schema as TOML-like text: every table, key, default, type and meaning."""
+    """The schema as TOML-like text: every table, key, default, type and meaning.
+
+    Returns
+    -------
+    str
+        Valid TOML (``run --schema`` prints it; it validates as a config once
+        ``model.deck`` is set).
+    """
     lines = ["# flutterrisk run: job config schema (every key optional but model.deck)"]
     for tname, spec in SCHEMA.items():
         lines.append(f"\n[{tname}]")
