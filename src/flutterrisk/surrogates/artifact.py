@@ -151,6 +151,13 @@ def _params(est: Any) -> dict[str, Any]:
 def card_metrics(model: Any, data: TrainingData) -> dict[str, Any]:
     """The card's metrics of ``model`` on the runs of ``data`` (direct solves).
 
+    Parameters
+    ----------
+    model : estimator
+        A fitted surrogate.
+    data : TrainingData
+        The runs (features, direct flutter speeds and mechanism classes).
+
     Returns
     -------
     dict
@@ -266,7 +273,17 @@ def save_surrogate(model: Any, folder: str | Path, *, feature_names: list[str],
 # ----------------------------------------------------------------------------- load
 @dataclass
 class SurrogateArtifact:
-    """A loaded surrogate: the estimator, its card and its folder."""
+    """A loaded surrogate: the estimator, its card and its folder.
+
+    Attributes
+    ----------
+    model : estimator
+        The fitted surrogate (:data:`MODELS`).
+    card : dict
+        Its ``card.json`` (features and ranges, hashes, versions, held-out metrics).
+    path : Path
+        The artifact folder.
+    """
 
     model: Any
     card: dict[str, Any]
@@ -274,7 +291,18 @@ class SurrogateArtifact:
 
 
 def resolve(name: str | Path) -> Path:
-    """The artifact folder of ``name``: a path, else ``surrogates/NAME`` when that exists."""
+    """The artifact folder of ``name``: a path, else ``surrogates/NAME`` when that exists.
+
+    Parameters
+    ----------
+    name : str or Path
+        A folder, or the name of a shipped artifact.
+
+    Returns
+    -------
+    Path
+        The folder (not checked to exist).
+    """
     p = Path(name)
     if not p.exists() and len(p.parts) == 1 and (Path("surrogates") / p).exists():
         return Path("surrogates") / p
@@ -283,6 +311,16 @@ def resolve(name: str | Path) -> Path:
 
 def read_card(folder: str | Path) -> dict[str, Any]:
     """The card of an artifact folder, checked (keys, ``schema_version``).
+
+    Parameters
+    ----------
+    folder : str or Path
+        The artifact folder.
+
+    Returns
+    -------
+    dict
+        The card.
 
     Raises
     ------
@@ -325,6 +363,16 @@ def read_card(folder: str | Path) -> dict[str, Any]:
 
 def check_trusted(untrusted: list[str]) -> list[str]:
     """The types of a skops file to trust: all must be in :data:`ALLOWED_TYPES` (exact).
+
+    Parameters
+    ----------
+    untrusted : list of str
+        The file's types as ``skops.io.get_untrusted_types`` lists them.
+
+    Returns
+    -------
+    list of str
+        The same types, to pass to ``skops.io.load(trusted=...)``.
 
     Raises
     ------
@@ -440,6 +488,16 @@ def card_digest(card: dict[str, Any]) -> str:
 
     Detects an edited card (a changed metric, feature or version): it is not a
     signature, anyone who edits the card can compute it again (see docs/DESIGN.md).
+
+    Parameters
+    ----------
+    card : dict
+        The card (its ``card_sha256`` key, if any, is left out).
+
+    Returns
+    -------
+    str
+        The hex digest.
     """
     from flutterrisk.jsonio import to_jsonable
 
@@ -450,7 +508,18 @@ def card_digest(card: dict[str, Any]) -> str:
 
 
 def version_mismatch(card: dict[str, Any]) -> dict[str, tuple[str, str | None]]:
-    """``{package: (artifact's version, this environment's)}`` where the two differ."""
+    """``{package: (artifact's version, this environment's)}`` where the two differ.
+
+    Parameters
+    ----------
+    card : dict
+        The artifact's card (its ``versions``).
+
+    Returns
+    -------
+    dict
+        Empty when every version matches (a package not installed here is left out).
+    """
     here = _versions()
     versions = card.get("versions")
     saved: dict[str, Any] = versions if isinstance(versions, dict) else {}
@@ -478,6 +547,16 @@ def load_surrogate(folder: str | Path) -> SurrogateArtifact:
     before any object is built) and loaded. Library versions other than the card's
     give one :class:`~flutterrisk.errors.ArtifactVersionWarning` (scikit-learn's own
     ``InconsistentVersionWarning`` is folded into it).
+
+    Parameters
+    ----------
+    folder : str or Path
+        The artifact folder (``model.skops`` and ``card.json``).
+
+    Returns
+    -------
+    SurrogateArtifact
+        The estimator, its card and the folder.
 
     Raises
     ------
@@ -532,6 +611,13 @@ def load_surrogate(folder: str | Path) -> SurrogateArtifact:
 def check_features(card: dict[str, Any], feature_names: list[str]) -> None:
     """Refuse a run store whose features are not the card's (same names, same order).
 
+    Parameters
+    ----------
+    card : dict
+        The artifact's card (its ``feature_names``).
+    feature_names : list of str
+        The store's features.
+
     Raises
     ------
     InputError
@@ -566,6 +652,27 @@ def model_options(kind: str, expert: str | None = None, reduction: str | None = 
     for ``kind="gp"`` (a single model of the critical speed); ``reduction`` (GP experts
     only) to ``"pls"``, since a GP on all ~160 scaled inputs of 2000 runs is poorly
     determined and takes more than 30 minutes; ``n_components`` to the GP's own choice.
+
+    Parameters
+    ----------
+    kind : {"min-of-experts", "mixture", "gp"}
+        The estimator.
+    expert : {"hump-linear", "linear", "gp", "hump-gp"}, optional
+        The experts' model.
+    reduction : {"none", "pls", "pca", "active_subspace"}, optional
+        The GP experts' input reduction.
+    n_components : int, optional
+        Its dimension.
+
+    Returns
+    -------
+    dict
+        ``expert``, ``reduction``, ``n_components`` as the estimator takes them.
+
+    Raises
+    ------
+    InputError
+        An unknown value, or an option the kind does not take.
     """
     if kind not in MODELS:
         raise InputError(f"model must be one of {MODELS}, got {kind!r}")
@@ -601,8 +708,24 @@ def _make_expert(options: dict[str, Any]) -> Any:
 
 def make_model(kind: str, v_max: float | None, random_state: int | None,
                options: dict[str, Any] | None = None) -> Any:
-    """A fresh estimator for ``--model`` ``kind`` (:data:`MODELS`) and ``options``
-    (:func:`model_options`; default its defaults)."""
+    """A fresh estimator for ``--model`` ``kind`` (:data:`MODELS`) and ``options``.
+
+    Parameters
+    ----------
+    kind : {"min-of-experts", "mixture", "gp"}
+        The estimator.
+    v_max : float or None
+        Top of the analysed speed range (censoring level) [store units].
+    random_state : int or None
+        The estimator's seed.
+    options : dict, optional
+        Checked options (:func:`model_options`; default its defaults).
+
+    Returns
+    -------
+    estimator
+        Unfitted.
+    """
     from flutterrisk.surrogates.experts import MinOfExpertsGP, MixtureOfExpertsGP
 
     opts = model_options(kind) if options is None else model_options(kind, **options)
@@ -647,7 +770,24 @@ def _subset(td: TrainingData, rows: np.ndarray) -> TrainingData:
 def fit_model(kind: str, td: TrainingData, random_state: int | None,
               options: dict[str, Any] | None = None) -> Any:
     """Fit a ``kind`` estimator (with ``options``, :func:`model_options`) on the
-    training arrays."""
+    training arrays.
+
+    Parameters
+    ----------
+    kind : {"min-of-experts", "mixture", "gp"}
+        The estimator (:data:`MODELS`).
+    td : TrainingData
+        The training runs (their ``v_max`` censors runs without flutter).
+    random_state : int or None
+        The estimator's seed.
+    options : dict, optional
+        Checked options (:func:`model_options`; default its defaults).
+
+    Returns
+    -------
+    estimator
+        Fitted.
+    """
     model = make_model(kind, td.v_max, random_state, options)
     if kind == "min-of-experts":
         cs, names = td.require_class_speeds()
@@ -679,6 +819,11 @@ def train_surrogate(runs: str | Path, out: str | Path, *, model: str = "min-of-e
     v_max : float, optional
         Top of the analysed speed range [store units] when the store does not record
         it (attribute ``v_max``): a mechanism without a crossing below it is censored.
+
+    Returns
+    -------
+    SurrogateArtifact
+        The saved artifact, as :func:`load_surrogate` reads it back.
     """
     opts = model_options(model, expert, reduction, n_components)
     if not 0.0 < holdout < 1.0:
@@ -722,6 +867,18 @@ def validation_data(art: SurrogateArtifact, runs: str | Path | TrainingData) -> 
     flutter). ``runs`` may be a store already read (the same checks apply), so the
     metrics and the figures of one validation read the store once.
 
+    Parameters
+    ----------
+    art : SurrogateArtifact
+        The artifact.
+    runs : str, Path or TrainingData
+        The run store, or its runs already read.
+
+    Returns
+    -------
+    TrainingData
+        The store's runs.
+
     Raises
     ------
     InputError
@@ -750,6 +907,20 @@ def validate_surrogate(name: str | Path | SurrogateArtifact, runs: str | Path | 
 
     The store's features must be the card's (:func:`validation_data`). The figures of
     the same validation are :func:`flutterrisk.surrogates.plots.plot_validation`.
+
+    Parameters
+    ----------
+    name : str, Path or SurrogateArtifact
+        The artifact (:func:`resolve`), or one loaded.
+    runs : str, Path or TrainingData
+        The run store, or its runs already read.
+
+    Returns
+    -------
+    artifact : SurrogateArtifact
+        The artifact validated.
+    metrics : dict
+        :func:`card_metrics` on the store's runs.
     """
     art = name if isinstance(name, SurrogateArtifact) else load_surrogate(name)
     return art, card_metrics(art.model, validation_data(art, runs))
