@@ -32,7 +32,9 @@ class CampaignSummary:
     Attributes
     ----------
     store : str
-        The store's path; ``regenerated`` whether this job sampled it.
+        The store's path.
+    regenerated : bool
+        Whether this job sampled it.
     attrs : dict
         Provenance attributes of the store (seed, damage option, versions, deck hash).
     n_runs, n_ok, n_no_flutter, n_failed : int
@@ -69,6 +71,30 @@ def sample_store(deck: str | Path, store: str | Path, *, n_runs: int, damage: st
 
     The runs go into ``<store>.parts`` (resumable, :func:`sample_virtual_tests`), then are
     compacted into ``store``, which replaces an earlier one only once complete.
+
+    Parameters
+    ----------
+    deck : str or Path
+        The NASTRAN deck.
+    store : str or Path
+        The single-file run store to write.
+    n_runs : int
+        Runs.
+    damage : str
+        The sampler's damage option (``flutterrisk sample --damage``).
+    workers : int
+        Local worker processes.
+    seed : int
+        Experiment seed.
+    side_file : str or Path
+        The deck's panel side file.
+    progress : bool
+        Progress bar.
+
+    Returns
+    -------
+    Path
+        ``store``.
     """
     from flutterrisk.virtual_tests.sample import sample_virtual_tests
     from flutterrisk.virtual_tests.store import compact_store
@@ -101,6 +127,13 @@ def read_campaign(store: str | Path, deck_sha256: str, v_dive: float, *,
         Dive speed [store velocity unit] for the ``V_f / V_D`` statistics.
     regenerated : bool
         Recorded in the summary.
+
+    Returns
+    -------
+    summary : CampaignSummary
+        Counts and statistics.
+    runs : xarray.Dataset
+        The store's runs, in memory.
 
     Raises
     ------

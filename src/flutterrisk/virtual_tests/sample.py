@@ -60,7 +60,21 @@ class Evaluator(Protocol):
 
 
 def run_rng(seed: int, index: int) -> np.random.Generator:
-    """Generator of run ``index`` of an experiment with ``seed``."""
+    """Generator of run ``index`` of an experiment with ``seed``.
+
+    Parameters
+    ----------
+    seed : int
+        The experiment's seed.
+    index : int
+        The run's index.
+
+    Returns
+    -------
+    numpy.random.Generator
+        The run's own stream: the same for the same ``(seed, index)`` whatever the
+        worker, the chunk or the order the runs are computed in.
+    """
     if int(seed) != seed or seed < 0:
         raise InputError(f"seed must be an integer >= 0, got {seed!r}")
     if int(index) != index or index < 0:
@@ -123,6 +137,11 @@ def sample_virtual_tests(
         takes). The wait is announced on stderr when ``progress`` is on.
     **evaluator_options
         Passed to the default evaluator.
+
+    Returns
+    -------
+    xarray.Dataset
+        Every run of the store (:func:`~flutterrisk.virtual_tests.store.load_store`).
     """
     if int(n) != n or n < 1:
         raise InputError(f"n must be an integer >= 1, got {n!r}")
@@ -189,7 +208,19 @@ def _check_on_disk(ds: xr.Dataset, n: int, out: str | Path) -> None:
 
 
 def summarize(ds: xr.Dataset) -> dict[str, Any]:
-    """Counts, mean/COV of flutter speed overall and per mechanism class."""
+    """Counts, mean/COV of flutter speed overall and per mechanism class.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A run store's runs.
+
+    Returns
+    -------
+    dict
+        ``n_runs``, ``n_ok``, ``n_no_flutter``, ``n_failed``; ``flutter_speed``
+        (``n``, ``mean`` [store unit], ``cov``) and ``by_mechanism`` (the same per class).
+    """
     v = ds["flutter_speed"].values
     status = ds["status"].values.astype(str)
     cls = ds["mechanism_class"].values.astype(str)

@@ -152,7 +152,40 @@ IDENTITY_KEYS = ("deck_sha256", "sampler_version", "model_generator_version", "s
 
 @dataclass
 class RunResult:
-    """Outcome of one virtual test (one structural variant)."""
+    """Outcome of one virtual test (one structural variant).
+
+    Attributes
+    ----------
+    index : int
+        The run's index in the experiment.
+    features : ndarray
+        Its features (the store's ``feature_names`` order).
+    status : {"ok", "no_flutter", "failed"}
+        Outcome.
+    flutter_speed, flutter_frequency : float
+        The critical flutter point [deck units, Hz]; NaN without one.
+    mechanism, mechanism_class : str
+        Its mechanism label (modes taking part) and class.
+    critical_mode : int
+        The critical branch (1-based).
+    divergence_speed : float
+        Lowest divergence speed; NaN without one.
+    natural_frequencies : ndarray
+        Kept natural frequencies [Hz].
+    reason : str
+        Why it failed.
+    warnings : tuple of str
+        Warnings of the solution.
+    elapsed : float
+        Wall time [s].
+    class_flutter_speed, class_flutter_frequency : dict
+        Lowest flutter speed / frequency of each mechanism class found below ``v_max``
+        (a class searched but not found is NaN).
+    participation : ndarray
+        Each natural mode's participation in the critical point.
+    soft, peak_damping : bool, float
+        Whether the critical crossing is soft, and its refined peak damping.
+    """
 
     index: int
     features: np.ndarray
@@ -337,6 +370,23 @@ class RunStore:
 
     Use :meth:`open` (creates or resumes, and takes the store's writer lock) and
     :meth:`close` (releases it), or ``with RunStore.open(...) as store:``.
+
+    Parameters
+    ----------
+    path : Path
+        The store folder.
+    attrs : dict
+        The experiment's identity and provenance attributes.
+    feature_names : sequence of str
+        Feature order.
+    n_freq : int
+        Natural frequencies kept per run.
+    parts : sequence
+        The parts already written (as :meth:`open` reads them).
+    single_file : bool
+        The store is an earlier version's single NetCDF file.
+    lock : StoreLock, optional
+        The writer lock held.
     """
 
     def __init__(self, path: Path, attrs: dict[str, Any], feature_names: Sequence[str],
@@ -628,9 +678,18 @@ def _temp_netcdf(ds: xr.Dataset, folder: Path, name: str) -> Iterator[Path]:
 
 def write_atomic(ds: xr.Dataset, path: str | Path) -> None:
     """Write ``ds`` to ``path`` (NetCDF4 via h5netcdf) so that readers never see a
-    partial file: temp file in the same folder, fsync, :func:`os.replace`, fsync dir.
-    An existing ``path`` is replaced (store parts use :func:`write_part`, which never
-    replaces)."""
+    partial file.
+
+    Temp file in the same folder, fsync, :func:`os.replace`, fsync dir. An existing
+    ``path`` is replaced (store parts use :func:`write_part`, which never replaces).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        What to write.
+    path : str or Path
+        The file.
+    """
     p = Path(path)
     with _temp_netcdf(ds, p.parent, p.name) as tmp:
         os.replace(tmp, p)
@@ -644,6 +703,15 @@ def write_part(ds: xr.Dataset, folder: Path, first: int, last: int) -> Path:
     its bytes) and linked into place with :func:`os.link`, which fails rather than
     replace an existing file, so no part can overwrite another. A file system without
     hard links gets :func:`os.rename` after a check that the name is free.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The part's runs.
+    folder : Path
+        The store folder.
+    first, last : int
+        The flushes the part holds.
 
     Returns
     -------
@@ -850,6 +918,16 @@ def _remove_leftovers(folder: Path, leftovers: Iterable[Path]) -> None:
 def load_store(path: str | Path) -> xr.Dataset:
     """Read a run store (folder of parts, or single NetCDF file) into memory.
 
+    Parameters
+    ----------
+    path : str or Path
+        The store.
+
+    Returns
+    -------
+    xarray.Dataset
+        Its runs, with the experiment's attributes (of the newest part).
+
     Raises
     ------
     InputError
@@ -887,6 +965,13 @@ def compact_store(src: str | Path, dst: str | Path) -> xr.Dataset:
     """Write the whole run store ``src`` as one NetCDF file ``dst`` (atomically).
 
     ``dst`` is itself a valid (single-file) run store; ``src`` is left as it is.
+
+    Parameters
+    ----------
+    src : str or Path
+        The run store.
+    dst : str or Path
+        The NetCDF file to write.
 
     Returns
     -------
