@@ -398,7 +398,18 @@ def _run_posterior(
 
 
 def format_result(res: dict[str, Any]) -> str:
-    """Human-readable summary of :func:`run_fleet_case`'s result."""
+    """Human-readable summary of :func:`run_fleet_case`'s result.
+
+    Parameters
+    ----------
+    res : dict
+        What :func:`run_fleet_case` returned.
+
+    Returns
+    -------
+    str
+        Lines for the terminal (``flutterrisk fleet``).
+    """
     c = res["case"]
     lines = [
         f"fleet case {res['name']!r} ({c['description']}), method {res['method']}, "

@@ -84,6 +84,8 @@ class NormalX:
     ----------
     cov_x : float
         Coefficient of variation of ``X | Y`` (fraction).
+    name : str
+        Label in results (``x_population``).
     """
 
     cov_x: float
@@ -241,7 +243,26 @@ def log_cell_pof(law: GridLaw, y: ArrayLike, log_w: ArrayLike, airspeed: Gumbel,
     aircraft with ``U = u_j`` averaged over ``Y`` (``log_w``: log weights of the ``Y`` nodes,
     e.g. the grid posterior's density times ``dy``). The population's POF is
     ``sum_j P(cell j) h_j``; per structural variant, the variance of the population
-    (:func:`flutterrisk.surrogates.population.member_log_contributions`)."""
+    (:func:`flutterrisk.surrogates.population.member_log_contributions`).
+
+    Parameters
+    ----------
+    law : GridLaw
+        The population's law of ``U`` (its cells ``u_j``).
+    y : array_like
+        Nodes of ``Y``.
+    log_w : array_like
+        Log weights of the nodes.
+    airspeed : Gumbel
+        Life-maximum airspeed [E7]/[E8].
+    margin : float
+        ``m`` of [E10].
+
+    Returns
+    -------
+    numpy.ndarray
+        ``ln h_j``, one per cell.
+    """
     yy = np.asarray(y, dtype=float).ravel()
     lw = np.asarray(log_w, dtype=float).ravel()
     if yy.shape != lw.shape:
@@ -318,6 +339,11 @@ def prior_pof_quadrature(
         ``m`` of [E10].
     n_grid : int
         Trapezoid points.
+
+    Returns
+    -------
+    QuadraturePof
+        The POF (and its log) of the untested fleet.
     """
     y_std = positive("y_std", y_std)
     n_grid = positive_int("n_grid", n_grid)
@@ -412,6 +438,11 @@ def grid_posterior(
         ``quadrature_nodes()`` (:class:`NormalX`: METHOD.md's standard-normal grid;
         :class:`TabulatedX`: the cells of its law); a population without them is
         accepted only for a fleet without flight tests.
+
+    Returns
+    -------
+    GridPosterior
+        The grid, the posterior density of ``Y`` and ``pof`` per flaps case.
 
     Notes
     -----

@@ -149,7 +149,15 @@ class FlutterSpeedDistribution(ABC):
 
 
 class Normal(FlutterSpeedDistribution):
-    """Normal flutter speed ``N(mean, std**2)`` (std > 0)."""
+    """Normal flutter speed ``N(mean, std**2)`` (std > 0).
+
+    Parameters
+    ----------
+    mean : float
+        Mean flutter speed.
+    std : float
+        Its standard deviation, > 0.
+    """
 
     def __init__(self, mean: float, std: float) -> None:
         self._mean = float(finite_array("mean", [mean])[0])
@@ -263,7 +271,15 @@ class NormalMixture(FlutterSpeedDistribution):
 
 
 class Mixture(FlutterSpeedDistribution):
-    """Mixture of arbitrary flutter-speed distributions with weights (normalised)."""
+    """Mixture of arbitrary flutter-speed distributions with weights (normalised).
+
+    Parameters
+    ----------
+    components : sequence of FlutterSpeedDistribution
+        The mixed distributions.
+    weights : array_like
+        Their weights (>= 0; normalised to sum 1).
+    """
 
     def __init__(
         self, components: Sequence[FlutterSpeedDistribution], weights: ArrayLike
@@ -330,6 +346,11 @@ class MinOfIndependent(FlutterSpeedDistribution):
     ``sf = prod sf_i``; ``pdf = sum_i f_i prod_{j != i} sf_j``. With a broad
     mechanism 1 and a narrow mechanism 2 in its upper part this is the bimodal
     two-mechanism flutter-speed distribution.
+
+    Parameters
+    ----------
+    components : sequence of FlutterSpeedDistribution
+        The mechanisms' flutter-speed distributions.
     """
 
     def __init__(self, components: Sequence[FlutterSpeedDistribution]) -> None:
@@ -494,7 +515,15 @@ class Empirical(FlutterSpeedDistribution):
 class Scaled(FlutterSpeedDistribution):
     """``c U`` for a distribution ``U`` and a factor ``c > 0`` (e.g. an individual
     aircraft's ``X = Y U`` of a fleet with systemic ratio ``Y``, ``U`` the population
-    normalised by its mean). Keeps ``U``'s ``has_density``."""
+    normalised by its mean). Keeps ``U``'s ``has_density``.
+
+    Parameters
+    ----------
+    base : FlutterSpeedDistribution
+        ``U``.
+    factor : float
+        ``c``, > 0.
+    """
 
     def __init__(self, base: FlutterSpeedDistribution, factor: float) -> None:
         if not isinstance(base, FlutterSpeedDistribution):
@@ -556,6 +585,11 @@ def from_predictive(predictor: Any, features: ArrayLike) -> NormalMixture:
         scikit-learn style ``predict(features, return_std=True) -> (mean, std)``.
     features : array_like
         Inputs, one row per population member.
+
+    Returns
+    -------
+    NormalMixture
+        The equally weighted mixture of the members' predictive normals.
     """
     if hasattr(predictor, "predictive_mean_std"):
         mean, std = predictor.predictive_mean_std(features)
