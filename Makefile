@@ -107,7 +107,7 @@ docs: $(STAMP)
 	@echo "make: the API documentation is in docs/_build/html/index.html"
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks analyses models
+	$(BIN)/ruff check src tests benchmarks analyses models docs
 	$(BIN)/mypy
 
 # A fresh venv with the newest versions pyproject.toml's ranges allow today (always built

@@ -23,7 +23,7 @@ import flutterrisk  # noqa: E402
 
 project = "flutterrisk"
 author = "flutterrisk developers"
-copyright = "flutterrisk developers, BSD-3-Clause"  # noqa: A001
+copyright = "flutterrisk developers, BSD-3-Clause"
 release = version = flutterrisk.__version__
 
 extensions = [
@@ -91,7 +91,7 @@ PENDING_VERBATIM = {
 }
 
 
-def _skip_member(app, what, name, obj, skip, options):  # noqa: ANN001, ANN202
+def _skip_member(app, what, name, obj, skip, options):
     # scikit-learn's metadata-routing setters (set_fit_request, ...) are generated on
     # every estimator class; they are sklearn's API, documented there
     if name.startswith("set_") and name.endswith("_request"):
@@ -99,13 +99,13 @@ def _skip_member(app, what, name, obj, skip, options):  # noqa: ANN001, ANN202
     return None
 
 
-def _verbatim_pending(app, what, name, obj, options, lines):  # noqa: ANN001, ANN202
+def _verbatim_pending(app, what, name, obj, options, lines):
     if name in PENDING_VERBATIM:
         doc = (inspect.getdoc(obj) or "").splitlines()
         lines[:] = ["::", ""] + ["    " + line for line in doc] + [""]
 
 
-def setup(app):  # noqa: ANN001, ANN201
+def setup(app):
     app.connect("autodoc-skip-member", _skip_member)
     # after numpydoc (priority 500): its output replaced by the raw docstring
     app.connect("autodoc-process-docstring", _verbatim_pending, priority=900)
