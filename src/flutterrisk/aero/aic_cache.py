@@ -34,7 +34,24 @@ FORMULATION_VERSION = "dlm-quartic-1"
 
 def aic_key(mesh: AeroMesh, mach: float, k: float, semichord: float,
             symmetry: int = 0, kernel: str = "quartic") -> str:
-    """Hex key of one AIC: SHA-256 of mesh fingerprint, M, k/b, symmetry and kernel."""
+    """Hex key of one AIC: SHA-256 of mesh fingerprint, M, k/b, symmetry and kernel.
+
+    Parameters
+    ----------
+    mesh : AeroMesh
+        The box mesh (its geometry fingerprint).
+    mach, k, semichord : float
+        Mach number, reduced frequency and reference semichord ``b``.
+    symmetry : {-1, 0, 1}
+        XZ-plane symmetry.
+    kernel : str
+        DLM kernel approximation.
+
+    Returns
+    -------
+    str
+        The hex digest.
+    """
     h = hashlib.sha256()
     h.update(FORMULATION_VERSION.encode())
     h.update(kernel.encode())
@@ -209,7 +226,13 @@ _DEFAULT: AICCache | None = None
 
 
 def default_cache() -> AICCache:
-    """Process-wide cache; on disk in ``$FLUTTERRISK_AIC_CACHE`` when that is set."""
+    """Process-wide cache; on disk in ``$FLUTTERRISK_AIC_CACHE`` when that is set.
+
+    Returns
+    -------
+    AICCache
+        The same object for every call of the process.
+    """
     global _DEFAULT
     if _DEFAULT is None:
         d = os.environ.get("FLUTTERRISK_AIC_CACHE")

@@ -175,6 +175,11 @@ def steady_aic(mesh: AeroMesh, mach: float, symmetry: int = 0,
         XZ-plane symmetry (see the module docstring).
     backend : {"numba", "numpy"}
         Kernel implementation (the NumPy one is the slow reference).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``D0``, ``(n, n)`` real.
     """
     m, _, sym = _check(mach, 0.0, 1.0, symmetry)
     if sym:
@@ -247,6 +252,28 @@ def aic_matrices(mesh: AeroMesh, mach: float, reduced_frequencies: np.ndarray | 
     all ``k`` (measured: bah_plane's 15 MKAERO k with symmetry 0.42 s CPU against
     0.85 s for 15 calls; a planar 1000-box wing at 4 k, 20 % less). ``k`` are taken in
     chunks that keep the work array under about 64 MB.
+
+    Parameters
+    ----------
+    mesh : AeroMesh
+        Box mesh in the aerodynamic frame.
+    mach : float
+        Mach number, ``0 <= M < 1``.
+    reduced_frequencies : array_like
+        The ``k = omega b / U``.
+    semichord : float
+        ``b`` [length].
+    symmetry : {-1, 0, 1}
+        XZ-plane symmetry.
+    backend : {"numba", "numpy"}
+        Kernel implementation.
+    kernel : {"quartic", "parabolic"}
+        Approximation of the oscillatory kernel (:data:`KERNELS`).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_k, n, n)`` complex AICs, in the order of ``reduced_frequencies``.
     """
     ks = np.asarray(reduced_frequencies, dtype=float).reshape(-1)
     if ks.size == 0:
@@ -297,8 +324,14 @@ def pressure_coefficients(mesh: AeroMesh, mach: float, k: float, semichord: floa
 
     Parameters
     ----------
+    mesh : AeroMesh
+        Box mesh in the aerodynamic frame.
+    mach, k, semichord : float
+        Mach number, reduced frequency and ``b`` [length].
     downwash : (n,) or (n, m) array_like
         Normalwash ``w / U`` at the collocation points (complex allowed).
+    symmetry : {-1, 0, 1}
+        XZ-plane symmetry.
     aic : ndarray, optional
         A precomputed :func:`aic_matrix` (otherwise computed).
 
@@ -320,6 +353,22 @@ def lift_coefficient_slope(mesh: AeroMesh, mach: float, reference_area: float | 
 
     For ``symmetry = +1`` the mesh is a half model and the result is that of the
     full configuration (lift and area both doubled).
+
+    Parameters
+    ----------
+    mesh : AeroMesh
+        Box mesh in the aerodynamic frame.
+    mach : float
+        Mach number.
+    reference_area : float, optional
+        Reference area (default: the boxes' planform area).
+    symmetry : {-1, 0, 1}
+        XZ-plane symmetry.
+
+    Returns
+    -------
+    float
+        ``dC_L / d alpha`` [1/rad].
     """
     d = steady_aic(mesh, mach, symmetry)
     # alpha nose-up: surface h = -alpha x, so w/U = -alpha on boxes with normal +z

@@ -72,7 +72,20 @@ def _one_blas_thread(n: int) -> Iterator[None]:
 
 
 def box_motion(spl: SplineMatrix, phi: np.ndarray) -> tuple[np.ndarray, ...]:
-    """``(h_disp, s_disp, h_force, s_force)``, each ``(n_box, n_modes)``."""
+    """``(h_disp, s_disp, h_force, s_force)``, each ``(n_box, n_modes)``.
+
+    Parameters
+    ----------
+    spl : SplineMatrix
+        Structure-to-boxes interpolation.
+    phi : (6 n_grid, n_modes) ndarray
+        Modes at the spline grids, aerodynamic frame.
+
+    Returns
+    -------
+    tuple of ndarray
+        Box heave and slope of the displacement spline and of the force spline.
+    """
     p = np.asarray(phi, dtype=float)
     if p.ndim != 2 or p.shape[0] != spl.g_disp.shape[1]:
         raise InputError(f"mode shapes at the spline grids must have shape "
@@ -100,6 +113,11 @@ def qhh_matrix(mesh: AeroMesh, aic: np.ndarray, spl: SplineMatrix, phi: np.ndarr
         ``b`` [length].
     motion : tuple, optional
         Precomputed :func:`box_motion` (reuse across k).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``Q_hh(ik)``, ``(n_modes, n_modes)`` complex.
     """
     hd, sd, hf, sf = box_motion(spl, phi) if motion is None else motion
     c4 = 0.25 * mesh.chord[:, None]
@@ -138,6 +156,18 @@ def max_resolved_k(mesh: AeroMesh, semichord: float) -> float:
 
     Box chord ``dx <= 0.08 V / f`` (about 12 boxes per wavelength, MSC's
     Aeroelastic User's Guide), i.e. ``k <= 0.08 * 2 pi * b / dx_max``.
+
+    Parameters
+    ----------
+    mesh : AeroMesh
+        Box mesh.
+    semichord : float
+        ``b`` [length].
+
+    Returns
+    -------
+    float
+        The largest resolved ``k``.
     """
     return float(0.08 * 2.0 * np.pi * semichord / np.max(mesh.chord))
 
@@ -151,6 +181,34 @@ def gaf_table(mesh: AeroMesh, spl: SplineMatrix, phi: np.ndarray, mach: float,
     AICs come from ``cache`` (the process default when None), so a second call
     for another structure (other ``phi``) costs only the modal projection;
     ``kernel`` is passed to :func:`flutterrisk.aero.dlm.aic_matrix`.
+
+    Parameters
+    ----------
+    mesh : AeroMesh
+        Box mesh in the aerodynamic frame.
+    spl : SplineMatrix
+        Structure-to-boxes interpolation.
+    phi : (6 n_grid, n_modes) ndarray
+        Modes at the spline grids, aerodynamic frame.
+    mach : float
+        Mach number.
+    reduced_frequencies : sequence of float
+        The ``k`` (sorted and made unique here).
+    semichord : float
+        ``b`` [length].
+    symmetry : {-1, 0, 1}
+        XZ-plane symmetry.
+    cache : AICCache, optional
+        AIC cache (default :func:`flutterrisk.aero.aic_cache.default_cache`).
+    name : str
+        Label of the table.
+    kernel : {"quartic", "parabolic"}
+        DLM kernel approximation.
+
+    Returns
+    -------
+    GAFTable
+        ``Q_hh(ik)`` per reduced frequency.
     """
     ks = np.unique(np.asarray(reduced_frequencies, dtype=float))
     if ks.size == 0:
