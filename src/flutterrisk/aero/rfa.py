@@ -51,7 +51,18 @@ def single_blas_thread() -> Iterator[None]:
 
 
 def with_single_blas_thread[F: Callable[..., Any]](func: F) -> F:
-    """Decorator: run ``func`` under :func:`single_blas_thread`."""
+    """Decorator: run ``func`` under :func:`single_blas_thread`.
+
+    Parameters
+    ----------
+    func : callable
+        The function to wrap.
+
+    Returns
+    -------
+    callable
+        ``func`` with BLAS limited to one thread while it runs.
+    """
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -208,6 +219,18 @@ def default_lag_roots(k_max: float, n_lags: int) -> np.ndarray:
     ``gamma_l = 1.7 k_max (l / (n_lags + 1))^2``, l = 1..n_lags (the rule of Tiffany
     and Adams, NASA TP-2776, 1988), which clusters roots at low k where ``Q`` varies
     fastest and keeps the largest below ``1.7 k_max``.
+
+    Parameters
+    ----------
+    k_max : float
+        Largest reduced frequency of the table.
+    n_lags : int
+        Number of lag roots.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``gamma_1 ... gamma_n_lags``, ascending.
     """
     if n_lags < 1:
         raise InputError(f"n_lags must be >= 1, got {n_lags}")

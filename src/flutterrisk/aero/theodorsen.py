@@ -189,9 +189,25 @@ def section_gaf_matrix(k: float | np.ndarray, a: float, b: float = 1.0,
     """``Q(ik)`` of the section, shape ``(n_k, n, n)`` (``n`` = 2 or 3).
 
     Substituting harmonic motion (``omega = k U / b``) into :func:`section_matrices`
-    and dividing by ``q = rho U^2 / 2``:
+    and dividing by ``q = rho U^2 / 2``::
 
         Q(ik) = 2 (k^2 Mnc - i k b Bnc - b^2 Knc) + 2 b C(k) w (r0 + (i k / b) r1)^T
+
+    Parameters
+    ----------
+    k : float or ndarray
+        Reduced frequencies.
+    a : float
+        Elastic axis, semichords aft of mid-chord.
+    b : float
+        Semichord [m].
+    c : float, optional
+        Flap hinge (3-DOF section); ``None`` for ``h, alpha``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_k, n, n)`` complex.
     """
     kk = np.atleast_1d(np.asarray(k, dtype=float))
     mnc, bnc, knc, w, r = section_matrices(a, b, c)
@@ -208,6 +224,18 @@ def default_k_grid(k_max: float = 4.0, n: int | None = None) -> np.ndarray:
 
     ``n`` defaults to 60 points per decade (steps of 4 %), so that linear
     interpolation of ``Q`` is accurate to about 1e-4 relative.
+
+    Parameters
+    ----------
+    k_max : float
+        Largest reduced frequency.
+    n : int, optional
+        Points of the geometric part.
+
+    Returns
+    -------
+    numpy.ndarray
+        The grid, ascending, starting at 0.
     """
     if n is None:
         n = int(np.ceil(60 * np.log10(max(k_max, 1.1e-3) / 1e-3))) + 2
@@ -232,6 +260,11 @@ def section_gaf(a: float, b: float = 1.0, c: float | None = None,
         Reduced frequencies; :func:`default_k_grid` when omitted.
     name : str
         Label of the table.
+
+    Returns
+    -------
+    GAFTable
+        ``Q(ik)`` on the grid.
     """
     kk = default_k_grid() if k is None else np.asarray(k, dtype=float)
     return GAFTable(kk, section_gaf_matrix(kk, a, b, c), b, 0.0,

@@ -84,6 +84,11 @@ class HistoryResult:
 def parse_history(text: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Parse ``"t0:v0,t1:v1,..."`` (start time as a fraction of life : flutter speed).
 
+    Parameters
+    ----------
+    text : str
+        The history, as ``flutterrisk life --history`` takes it.
+
     Returns
     -------
     starts, speeds : ndarray
@@ -125,6 +130,11 @@ def history_pof(
         Flutter speed of each interval, units of ``V_D`` (> 0).
     airspeed : Gumbel or ExceedanceLifeDistribution
         Life-maximum airspeed distribution of one full life, same units.
+
+    Returns
+    -------
+    HistoryResult
+        The POF of each interval and of the life.
 
     Raises
     ------

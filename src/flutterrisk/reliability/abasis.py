@@ -43,7 +43,18 @@ __all__ = [
 
 
 def weibull_cov(shape: float) -> float:
-    """COV of a Weibull distribution with shape ``k``: ``sqrt(G(1+2/k)/G(1+1/k)^2 - 1)``."""
+    """COV of a Weibull distribution with shape ``k``: ``sqrt(G(1+2/k)/G(1+1/k)^2 - 1)``.
+
+    Parameters
+    ----------
+    shape : float
+        ``k`` > 0.
+
+    Returns
+    -------
+    float
+        The coefficient of variation.
+    """
     k = positive("shape", shape)
     lg1 = special.gammaln(1 + 1 / k)
     lg2 = special.gammaln(1 + 2 / k)
@@ -51,7 +62,18 @@ def weibull_cov(shape: float) -> float:
 
 
 def weibull_shape_from_cov(cov: float) -> float:
-    """Weibull shape ``k`` whose COV equals ``cov`` (0 < cov < ~5)."""
+    """Weibull shape ``k`` whose COV equals ``cov`` (0 < cov < ~5).
+
+    Parameters
+    ----------
+    cov : float
+        Coefficient of variation (fraction).
+
+    Returns
+    -------
+    float
+        ``k``.
+    """
     cov = positive("cov", cov)
     f = lambda lk: weibull_cov(math.exp(lk)) - cov  # noqa: E731
     lo, hi = math.log(0.1), math.log(1e4)
@@ -61,7 +83,20 @@ def weibull_shape_from_cov(cov: float) -> float:
 
 
 def weibull_percentile_ratio(cov: float, p: float = 0.01) -> float:
-    """Population ``p``-quantile over mean of a Weibull with the given COV."""
+    """Population ``p``-quantile over mean of a Weibull with the given COV.
+
+    Parameters
+    ----------
+    cov : float
+        Coefficient of variation (fraction, > 0).
+    p : float
+        The quantile.
+
+    Returns
+    -------
+    float
+        ``x_p / mean``.
+    """
     p = probability("p", p)
     k = weibull_shape_from_cov(cov)
     return math.exp(math.log(-math.log1p(-p)) / k - special.gammaln(1 + 1 / k))
@@ -108,6 +143,22 @@ def weibull_tolerance_factor(
 
     Simulated from the standard smallest-extreme-value law (u = 0, b = 1), for which
     ``y_p = ln(-ln(1 - p))``.
+
+    Parameters
+    ----------
+    n : int
+        Sample size (coupons).
+    p, confidence : float
+        Percentile and confidence.
+    n_sim : int
+        Monte Carlo size.
+    rng : Generator or int
+        Randomness of the simulation.
+
+    Returns
+    -------
+    float
+        ``t``.
     """
     n = positive_int("n", n)
     if n < 3:
@@ -173,6 +224,11 @@ def abasis_ratio(
         Monte Carlo size for the pivotal quantile.
     rng : Generator or int
         Randomness of the pivotal simulation.
+
+    Returns
+    -------
+    ABasisResult
+        The A-basis ratio and how it was obtained.
     """
     k = weibull_shape_from_cov(cov)
     pop = weibull_percentile_ratio(cov, p)
