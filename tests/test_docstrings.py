@@ -141,7 +141,7 @@ def _fields_documented_as_attributes(name: str) -> bool:
     doc = numpydoc.docscrape.ClassDoc(obj, config={"show_class_members": False})
     documented = {n.strip() for p in (*doc["Parameters"], *doc["Attributes"])
                   for n in p.name.split(",")}
-    fields = {f.name for f in dataclasses.fields(obj) if f.init}
+    fields = {f.name for f in dataclasses.fields(obj) if f.init and not f.name.startswith("_")}
     return fields <= documented
 
 

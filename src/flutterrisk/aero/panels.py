@@ -333,6 +333,20 @@ def aero_frame(deck: object) -> tuple[int, np.ndarray, np.ndarray]:
     ``axes`` rows are the aero x, y, z unit vectors in basic; a basic point ``p``
     has aero coordinates ``(p - origin) @ axes.T``. AEROS's ACSID wins over AERO's
     (SOL 144/146 vs 145 decks normally have one of them); no card: basic.
+
+    Parameters
+    ----------
+    deck : NastranDeck
+        The deck.
+
+    Returns
+    -------
+    acsid : int
+        The aerodynamic coordinate system's id (0: basic).
+    origin : (3,) ndarray
+        Its origin in basic.
+    axes : (3, 3) ndarray
+        Its unit vectors (rows) in basic.
     """
     ref = getattr(deck, "aeros", None) or getattr(deck, "aero", None)
     acsid = int(getattr(ref, "acsid", 0) or 0)
@@ -355,6 +369,16 @@ def mesh_from_deck(deck: object) -> AeroMesh:
     Corners are taken from the reader (basic system) and expressed in the
     aerodynamic frame (AERO/AEROS ACSID); chords run along the aero ``x`` axis.
     LSPAN/LCHORD AEFACT division points are honoured.
+
+    Parameters
+    ----------
+    deck : NastranDeck
+        The deck.
+
+    Returns
+    -------
+    AeroMesh
+        The boxes, in the aerodynamic frame.
 
     Raises
     ------

@@ -87,6 +87,18 @@ def ips_coefficients(xy_grid: np.ndarray, dz: float = 0.0) -> np.ndarray:
     """Inverse of the infinite-plate system: ``coef = C @ w_grid`` -> (n + 3, n).
 
     ``coef[:n]`` are the point forces ``P``, ``coef[n:]`` are ``a0, a1, a2``.
+
+    Parameters
+    ----------
+    xy_grid : (n, 2) ndarray
+        Grid positions in the spline plane.
+    dz : float
+        Attachment flexibility (smoothing; 0 interpolates).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``C``, ``(n + 3, n)``.
     """
     xy = np.asarray(xy_grid, dtype=float)
     n = xy.shape[0]
@@ -104,7 +116,20 @@ def ips_coefficients(xy_grid: np.ndarray, dz: float = 0.0) -> np.ndarray:
 
 
 def ips_evaluate(xy_grid: np.ndarray, xy_points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rows of ``w`` and ``dw/dx`` at points per unit coefficient -> two (m, n + 3)."""
+    """Rows of ``w`` and ``dw/dx`` at points per unit coefficient -> two (m, n + 3).
+
+    Parameters
+    ----------
+    xy_grid : (n, 2) ndarray
+        Grid positions in the spline plane.
+    xy_points : (m, 2) ndarray
+        Where to evaluate.
+
+    Returns
+    -------
+    W, Wx : ndarray
+        ``(m, n + 3)`` each.
+    """
     xy = np.asarray(xy_grid, dtype=float)
     p = np.asarray(xy_points, dtype=float)
     dx = p[:, None, 0] - xy[None, :, 0]
@@ -126,6 +151,22 @@ def beam_bending(eta_g: np.ndarray, eta_p: np.ndarray, dz: float,
     Returns ``(W, Wp)`` with ``w(eta_p) = W @ q`` and ``w'(eta_p) = Wp @ q`` where
     ``q = [w_1..w_n, theta_x1..theta_xn]`` (the slopes only when ``dthx`` is not None;
     otherwise ``q = [w_1..w_n]``).
+
+    Parameters
+    ----------
+    eta_g : (n,) ndarray
+        Grid stations along the beam axis.
+    eta_p : (m,) ndarray
+        Stations to evaluate (box points).
+    dz : float
+        NASTRAN DZ: linear attachment flexibility (0: interpolating).
+    dthx : float or None
+        DTHX: rotational attachment flexibility; None: no slopes used.
+
+    Returns
+    -------
+    W, Wp : ndarray
+        ``(m, len(q))`` rows of ``w`` and ``w'``.
     """
     eg = np.asarray(eta_g, dtype=float)
     ep = np.asarray(eta_p, dtype=float)
@@ -169,7 +210,24 @@ def beam_bending(eta_g: np.ndarray, eta_p: np.ndarray, dz: float,
 
 def beam_torsion(eta_g: np.ndarray, eta_p: np.ndarray, dtor: float,
                  dthy: float) -> tuple[np.ndarray, np.ndarray]:
-    """Torsion bar (GJ = 1/DTOR) through grid twists: ``(T, Tp)`` for theta and theta'."""
+    """Torsion bar (GJ = 1/DTOR) through grid twists: ``(T, Tp)`` for theta and theta'.
+
+    Parameters
+    ----------
+    eta_g : (n,) ndarray
+        Grid stations along the beam axis.
+    eta_p : (m,) ndarray
+        Stations to evaluate.
+    dtor : float
+        NASTRAN DTOR (torsional flexibility ratio).
+    dthy : float
+        DTHY: twist attachment flexibility.
+
+    Returns
+    -------
+    T, Tp : ndarray
+        ``(m, n)`` rows of ``theta`` and ``theta'`` per grid twist.
+    """
     eg = np.asarray(eta_g, dtype=float)
     ep = np.asarray(eta_p, dtype=float)
     n = eg.size
@@ -208,7 +266,33 @@ def _box_ref_points(mesh: AeroMesh, rows: np.ndarray) -> np.ndarray:
 
 def box_block(caero_id: int, nchord: int, n_boxes: int, first: int, last: int,
               card: str, spline_id: int) -> np.ndarray:
-    """Local indices of the rectangular block of boxes ``first..last`` of a CAERO1."""
+    """Local indices of the rectangular block of boxes ``first..last`` of a CAERO1.
+
+    Parameters
+    ----------
+    caero_id : int
+        The CAERO1 EID (box ids start there).
+    nchord : int
+        Boxes per chordwise strip.
+    n_boxes : int
+        Boxes of the panel.
+    first, last : int
+        BOX1 and BOX2 of the spline card (box ids).
+    card : str
+        The spline card's name, for the message.
+    spline_id : int
+        Its id, for the message.
+
+    Returns
+    -------
+    numpy.ndarray
+        Local (0-based) box indices, chordwise first.
+
+    Raises
+    ------
+    DeckError
+        ``first``/``last`` outside the panel, or ``last`` before ``first``.
+    """
     i1, i2 = first - caero_id, last - caero_id
     if not (0 <= i1 < n_boxes and 0 <= i2 < n_boxes) or i2 < i1:
         raise DeckError(f"box range {first}..{last} is outside CAERO1 {caero_id} "
@@ -352,6 +436,18 @@ def beam_axis_offset(spec: SplineSpec, mesh: AeroMesh) -> tuple[float, float]:
     ``d theta``. Returns ``(d_max, chord)``: ``d_max`` is the largest ``|xi|`` of the
     grids (in-plane distance normal to the axis), ``chord`` the mean chord along
     ``xi`` of the spline's box strips [aero-frame length].
+
+    Parameters
+    ----------
+    spec : SplineSpec
+        A beam spline (SPLINE2/SPLINE5).
+    mesh : AeroMesh
+        The boxes.
+
+    Returns
+    -------
+    d_max, chord : float
+        [aero-frame length].
     """
     if spec.kind != "beam":
         raise DeckError("only beam splines (SPLINE2/SPLINE5) have an axis", card=spec.card,
@@ -412,6 +508,18 @@ def _warn_off_axis(spec: SplineSpec, xi_g: np.ndarray, corners: np.ndarray, o: n
 
 def assemble(mesh: AeroMesh, specs: Iterable[SplineSpec]) -> SplineMatrix:
     """``G`` matrices of the mesh from the splines.
+
+    Parameters
+    ----------
+    mesh : AeroMesh
+        The boxes.
+    specs : iterable of SplineSpec
+        The resolved splines (:func:`specs_from_deck`).
+
+    Returns
+    -------
+    SplineMatrix
+        Displacement and force interpolation of every box.
 
     Raises
     ------
@@ -511,8 +619,24 @@ def specs_from_deck(deck: object, mesh: AeroMesh) -> list[SplineSpec]:
     """Resolve a NastranDeck's SPLINE1/2/4/5 cards into :class:`SplineSpec`.
 
     Grid positions, beam axes and origins are expressed in the aerodynamic frame
-    (AERO/AEROS ACSID). Raises DeckError naming the spline for missing CAERO1,
-    SET, AELIST, coordinate system or grids.
+    (AERO/AEROS ACSID).
+
+    Parameters
+    ----------
+    deck : NastranDeck
+        The deck.
+    mesh : AeroMesh
+        Its boxes (:func:`flutterrisk.aero.panels.mesh_from_deck`).
+
+    Returns
+    -------
+    list of SplineSpec
+        One per spline card.
+
+    Raises
+    ------
+    DeckError
+        Naming the spline, for a missing CAERO1, SET, AELIST, coordinate system or grid.
     """
     from flutterrisk.aero.panels import aero_frame
 
