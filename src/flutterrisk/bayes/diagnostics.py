@@ -38,6 +38,12 @@ def mcse_ess(samples: Any) -> tuple[float, float]:
     Parameters
     ----------
     samples : array, shape (chain, draw)
+        Draws of the quantity.
+
+    Returns
+    -------
+    mcse, ess : float
+        MCSE of the mean (same units as ``samples``) and bulk ESS.
     """
     import arviz as az
     import xarray as xr
@@ -62,6 +68,17 @@ def diagnose(
 ) -> dict[str, Any]:
     """Worst-case rank-normalised r_hat, bulk and tail ESS over the variables (free and
     derived), and the number of divergent transitions.
+
+    Parameters
+    ----------
+    idata : xarray.DataTree
+        The sampled posterior (with its ``sample_stats``).
+    var_names : sequence of str, optional
+        The variables to check (default :data:`DEFAULT_VARS` present in it).
+    rhat_max : float
+        Largest r_hat that passes.
+    ess_min : float
+        Smallest bulk and tail ESS that pass.
 
     Returns
     -------

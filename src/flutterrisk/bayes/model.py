@@ -118,7 +118,18 @@ DATA_VARS = ("meas_fleet", "meas_aircraft", "meas_value", "meas_factor", "cens_f
 
 
 def lognormal_params(mean: float, sd: float) -> tuple[float, float]:
-    """``(mu, sigma)`` of the log-normal with the given mean and standard deviation."""
+    """``(mu, sigma)`` of the log-normal with the given mean and standard deviation.
+
+    Parameters
+    ----------
+    mean, sd : float
+        Mean (> 0) and standard deviation (>= 0) of the variable itself.
+
+    Returns
+    -------
+    mu, sigma : float
+        Mean and standard deviation of its logarithm.
+    """
     s2 = math.log1p((sd / mean) ** 2)
     return math.log(mean) - 0.5 * s2, math.sqrt(s2)
 
@@ -221,6 +232,11 @@ def fleet_pof_draws(y: Any, cov_x: Any, airspeed: Gumbel, margin: float) -> Any:
         Life-maximum airspeed case.
     margin : float
         ``m`` of [E10].
+
+    Returns
+    -------
+    numpy.ndarray
+        The POF, shape of ``y``.
     """
     yy = np.asarray(y, dtype=float)
     cc = np.broadcast_to(np.asarray(cov_x, dtype=float)[..., None], yy.shape)
@@ -365,6 +381,11 @@ def add_pof_draws(idata: Any, model: Any, threads: int = 1) -> Any:
         From :func:`build_fleet_model`.
     threads : int
         Numba threads.
+
+    Returns
+    -------
+    xarray.DataTree
+        ``idata``, with the POF variables added.
     """
     import numba
     import xarray as xr
@@ -485,6 +506,18 @@ def update_fleet_data(model: Any, data: FleetData) -> Any:
 
     ``data`` must have the model's fleets and aircraft slots (new flight tests,
     censored tests, records, redesigns of existing fleets); the model is not rebuilt.
+
+    Parameters
+    ----------
+    model : pymc.Model
+        From :func:`build_fleet_model`.
+    data : FleetData
+        The new observations.
+
+    Returns
+    -------
+    pymc.Model
+        ``model``, its data replaced.
     """
     import pymc as pm
 
@@ -591,11 +624,18 @@ def sample_fleet_model(
         steps a draw) where 0.9 often takes depth 5 (31).
     rhat_max, ess_min : float
         Thresholds recorded in the diagnostics (``passed``).
+    progressbar : bool
+        The sampler's progress bar.
     sampler : {"pymc", "nutpie"}
         ``nuts_sampler`` of ``pm.sample``.
     backend : {"c", "numba"}
         PyTensor backend of PyMC's logp and gradient (``"numba"``: ``mode="NUMBA"``);
         nutpie always compiles with numba.
+
+    Returns
+    -------
+    FleetPosterior
+        The posterior (with the POF draws) and its diagnostics.
     """
     import pymc as pm
 

@@ -134,6 +134,11 @@ def conditional_y_pof(
     n_grid : int
         Trapezoid points of the ``Y`` grid (common to all draws; it covers every draw's
         conditional to 1e-18 of its peak or the grid is widened).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(chain, draw)``: the conditional POF of each draw.
     """
     from flutterrisk.bayes.compat import group_dataset
     from flutterrisk.bayes.model import fleet_pof_draws
