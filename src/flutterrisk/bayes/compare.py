@@ -50,6 +50,18 @@ def fleet_history(pop: FlightTestPopulation, fleet: int) -> FleetData:
     Every flight test of the fleet (aircraft renumbered 0, 1, ... in the order first
     flown), and after each failed test (``X_m < 1``) the redesign by ``1 / X_m`` the
     procedure applied; the last test certified the fleet.
+
+    Parameters
+    ----------
+    pop : FlightTestPopulation
+        The Monte Carlo population.
+    fleet : int
+        The fleet's index.
+
+    Returns
+    -------
+    FleetData
+        One fleet: its tests and redesigns.
     """
     log = pop.test_log
     if not log:
@@ -71,9 +83,23 @@ def fleet_history(pop: FlightTestPopulation, fleet: int) -> FleetData:
 
 
 def population_history(pop: FlightTestPopulation, fleets: int | None = None) -> FleetData:
-    """The design histories of the first ``fleets`` Monte Carlo fleets as one data set
-    (fleet ``j`` of the population is fleet ``j`` of the data; aircraft slots as in
-    :func:`fleet_history`)."""
+    """The design histories of the first ``fleets`` Monte Carlo fleets as one data set.
+
+    Fleet ``j`` of the population is fleet ``j`` of the data; aircraft slots as in
+    :func:`fleet_history`.
+
+    Parameters
+    ----------
+    pop : FlightTestPopulation
+        The Monte Carlo population.
+    fleets : int, optional
+        How many (default all).
+
+    Returns
+    -------
+    FleetData
+        Their tests and redesigns.
+    """
     n = pop.prior.shape[0] if fleets is None else min(int(fleets), pop.prior.shape[0])
     hist = [fleet_history(pop, j) for j in range(n)]
     tests = [FlightTest(j, t.aircraft, t.value, design=t.design)
@@ -101,6 +127,27 @@ def five_case_comparison(
     the design histories of the first ``pymc_fleets`` fleets of one population
     (redesign factors ``1 / X_m``), sampled from the default start, its fleet-averaged
     posterior POF of the certified designs against the grid's for the same fleets.
+
+    Parameters
+    ----------
+    n_fleets, n_aircraft : int
+        Fleets and aircraft per fleet of each Monte Carlo population.
+    replicates : int
+        Populations per case (the bands).
+    seed : int
+        Seed of the populations and of the PyMC check.
+    pymc_fleets : int
+        Fleets in the PyMC check (0: no check).
+    pymc_draws : int
+        Draws per chain of the check.
+    n_jobs : int
+        Processes for the replicates.
+
+    Returns
+    -------
+    dict
+        ``cases``: per design case the Monte Carlo and Bayesian bands and
+        ``pymc_check``; and the settings.
     """
     from flutterrisk.bayes.model import HierarchicalPriors, build_fleet_model, sample_fleet_model
     from flutterrisk.reliability.flight_tests import DESIGN_CASES, flight_test_replicates
@@ -154,6 +201,13 @@ def bayes_population_summary(
     Monte Carlo noise integrated out (by the law of total expectation its mean equals
     the Monte Carlo population's up to the 1 / M share of tested aircraft). ``n_grid``
     301: the same numbers as 2001 points to 1e-13 relative on the 1.25-margin case.
+
+    Parameters
+    ----------
+    pop : FlightTestPopulation
+        A redesign Monte Carlo population (its fleets' design histories).
+    n_grid : int
+        Points of each fleet's ``Y`` grid.
 
     Returns
     -------
@@ -295,7 +349,20 @@ def one_test_comparison(
 
 
 def plot_one_test_comparison(res: dict[str, Any], path: str | Path) -> Path:
-    """POF vs measured ``X_m``: Bayes curve with 90 % band, MC bins, prior and MC levels."""
+    """POF vs measured ``X_m``: Bayes curve with 90 % band, MC bins, prior and MC levels.
+
+    Parameters
+    ----------
+    res : dict
+        :func:`one_test_comparison`'s result.
+    path : str or Path
+        The PNG to write.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     import matplotlib
 
     matplotlib.use("Agg")

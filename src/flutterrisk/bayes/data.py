@@ -55,9 +55,20 @@ class FlightTest:
 
 @dataclass(frozen=True)
 class Redesign:
-    """Redesign ``design`` (``d >= 1``) of fleet ``fleet``: every aircraft's flutter speed
-    is multiplied by ``factor`` relative to design ``d - 1`` (METHOD.md sec. 5 step 3:
-    ``factor = 1 / X_m`` of the failed test)."""
+    """Redesign ``design`` (``d >= 1``) of fleet ``fleet``.
+
+    Every aircraft's flutter speed is multiplied by ``factor`` relative to design
+    ``d - 1`` (METHOD.md sec. 5 step 3: ``factor = 1 / X_m`` of the failed test).
+
+    Attributes
+    ----------
+    fleet : int
+        The fleet.
+    design : int
+        The new design's number, >= 1.
+    factor : float
+        Flutter-speed factor over the previous design, > 0.
+    """
 
     fleet: int
     design: int
@@ -70,6 +81,15 @@ class FleetRecord:
 
     E.g. the measured mean flutter speed of an earlier aircraft model divided by its
     design (predicted) flutter speed, with standard deviation ``sd``.
+
+    Attributes
+    ----------
+    fleet : int
+        The fleet.
+    value : float
+        The measured ``Y``.
+    sd : float
+        Its standard deviation.
     """
 
     fleet: int
@@ -247,7 +267,33 @@ def simulate_fleet_data(
 
     Each fleet gets ``tests_per_fleet`` tests on distinct aircraft; a fraction of them
     are censored at 0.95 of the true speed ("no flutter up to V"); a fraction of the
-    fleets have a record of their ``Y``. Returns the data and the true values.
+    fleets have a record of their ``Y``.
+
+    Parameters
+    ----------
+    n_fleets, n_aircraft : int
+        Fleets and aircraft slots per fleet.
+    rng : Generator, int or None
+        Randomness.
+    y_mean, y_std, cov_x : float
+        The true model (METHOD.md sec. 4).
+    tests_per_fleet : int
+        Flight tests per fleet.
+    censored_fraction : float
+        Share of the tests censored.
+    record_fraction : float
+        Share of the fleets with a record of ``Y``.
+    record_sd : float
+        The records' standard deviation.
+    measurement_error : float
+        Relative flight-test error (sd).
+
+    Returns
+    -------
+    data : FleetData
+        The observations.
+    truth : dict
+        ``y`` (per fleet) and ``x`` (per fleet and aircraft), the true values.
     """
     gen = np.random.default_rng(rng)
     n_fleets = positive_int("n_fleets", n_fleets)

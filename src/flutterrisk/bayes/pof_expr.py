@@ -30,7 +30,22 @@ LOG_WEIGHTS = _LOGW - special.logsumexp(_LOGW)  # normalised trapezoid weights
 
 
 def log_pof_aircraft_np(x: ArrayLike, airspeed: Gumbel, margin: float) -> NDArray[np.float64]:
-    """NumPy ``ln P_F(X)`` with the same branches as :func:`log_pof_aircraft_pt`."""
+    """NumPy ``ln P_F(X)`` with the same branches as :func:`log_pof_aircraft_pt`.
+
+    Parameters
+    ----------
+    x : array_like
+        Flutter speeds [units of ``V_DFS``].
+    airspeed : Gumbel
+        Life-maximum airspeed case.
+    margin : float
+        ``m`` of [E10].
+
+    Returns
+    -------
+    numpy.ndarray
+        ``ln P_F(X)``.
+    """
     s = (margin * np.asarray(x, dtype=float) - airspeed.mu) / airspeed.beta
     with np.errstate(over="ignore", under="ignore"):
         u = np.exp(-s)
@@ -40,14 +55,46 @@ def log_pof_aircraft_np(x: ArrayLike, airspeed: Gumbel, margin: float) -> NDArra
 def log_fleet_pof_np(
     y: ArrayLike, cov_x: ArrayLike, airspeed: Gumbel, margin: float
 ) -> NDArray[np.float64]:
-    """NumPy ``ln P(Y)`` for arrays ``y`` and ``cov_x`` (broadcast)."""
+    """NumPy ``ln P(Y)`` for arrays ``y`` and ``cov_x`` (broadcast).
+
+    Parameters
+    ----------
+    y : array_like
+        Systemic ratio ``Y`` [units of ``V_DFS``].
+    cov_x : array_like
+        Aircraft COV.
+    airspeed : Gumbel
+        Life-maximum airspeed case.
+    margin : float
+        ``m`` of [E10].
+
+    Returns
+    -------
+    numpy.ndarray
+        ``ln E_{X|Y}[P_F(X)]``.
+    """
     yy, cc = np.broadcast_arrays(np.asarray(y, dtype=float), np.asarray(cov_x, dtype=float))
     x = yy[..., None] * (1.0 + cc[..., None] * T_NODES)
     return special.logsumexp(LOG_WEIGHTS + log_pof_aircraft_np(x, airspeed, margin), axis=-1)
 
 
 def log_pof_aircraft_pt(x: Any, airspeed: Gumbel, margin: float) -> Any:
-    """PyTensor ``ln P_F(X)`` of [E10] (element-wise)."""
+    """PyTensor ``ln P_F(X)`` of [E10] (element-wise).
+
+    Parameters
+    ----------
+    x : pytensor variable
+        Flutter speeds [units of ``V_DFS``].
+    airspeed : Gumbel
+        Life-maximum airspeed case.
+    margin : float
+        ``m`` of [E10].
+
+    Returns
+    -------
+    pytensor variable
+        ``ln P_F(X)``.
+    """
     import pytensor.tensor as pt
 
     s = (margin * x - airspeed.mu) / airspeed.beta
@@ -56,7 +103,24 @@ def log_pof_aircraft_pt(x: Any, airspeed: Gumbel, margin: float) -> Any:
 
 
 def log_fleet_pof_pt(y: Any, cov_x: Any, airspeed: Gumbel, margin: float) -> Any:
-    """PyTensor ``ln P(Y)`` for a vector ``y`` (per fleet) and scalar or vector ``cov_x``."""
+    """PyTensor ``ln P(Y)`` for a vector ``y`` (per fleet) and scalar or vector ``cov_x``.
+
+    Parameters
+    ----------
+    y : pytensor variable
+        Systemic ratio per fleet.
+    cov_x : pytensor variable or float
+        Aircraft COV.
+    airspeed : Gumbel
+        Life-maximum airspeed case.
+    margin : float
+        ``m`` of [E10].
+
+    Returns
+    -------
+    pytensor variable
+        ``ln E_{X|Y}[P_F(X)]`` per fleet.
+    """
     import pytensor.tensor as pt
 
     t = pt.constant(T_NODES)
