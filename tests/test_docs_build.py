@@ -1,5 +1,5 @@
 """``make docs`` in the slow suite: the Sphinx build of the API documentation, warnings
-as errors (a clean build takes 34-37 s wall on 2 loaded cores, over the default suite's
+as errors (a clean build takes 34-51 s wall on 2 loaded cores, over the default suite's
 ~30 s budget for one test; the numpydoc validation of the same docstrings is in the
 default suite, tests/test_docstrings.py)."""
 
