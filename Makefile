@@ -33,7 +33,7 @@ PYTEST_WORKERS ?= 2
 PYTEST_ARGS ?=
 
 .PHONY: venv demo validate chromium test test-slow test-all bench lint typecheck clean \
-  lock venv-latest test-latest
+  lock venv-latest test-latest docs
 
 # stops when no interpreter is found, warns when it is not the locked 3.12
 define CHECK_PYTHON
@@ -73,7 +73,7 @@ demo: $(STAMP)
 
 # the flutter validation table (ours vs NASTRAN f06 and published values)
 validate: $(STAMP)
-	$(BIN)/flutterrisk demo --validation
+	$(BIN)/flutterrisk demo
 
 # Debian's chromium for the report's headless-browser test: installed when it can be
 # (root or passwordless sudo with apt-get), never a failure (the test is skipped without it)
@@ -101,8 +101,13 @@ test-all: $(STAMP)
 bench: $(STAMP)
 	@for f in benchmarks/bench_*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
 
+# the API documentation (Sphinx + numpydoc, docs/conf.py): any warning fails the build
+docs: $(STAMP)
+	$(BIN)/python -m sphinx -b html -W --keep-going -q docs docs/_build/html
+	@echo "make: the API documentation is in docs/_build/html/index.html"
+
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks analyses models
+	$(BIN)/ruff check src tests benchmarks analyses models docs
 	$(BIN)/mypy
 
 # A fresh venv with the newest versions pyproject.toml's ranges allow today (always built
@@ -137,4 +142,5 @@ test-latest: venv-latest chromium
 	  $(VENV_LATEST)/bin/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile -q $(PYTEST_ARGS)
 
 clean:
-	rm -rf $(VENV) $(VENV_LATEST) .numba_cache .numba_cache-latest .pytest_cache .mypy_cache .ruff_cache out
+	rm -rf $(VENV) $(VENV_LATEST) .numba_cache .numba_cache-latest .pytest_cache .mypy_cache .ruff_cache out \
+	  docs/_build docs/analyses

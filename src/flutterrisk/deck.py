@@ -74,6 +74,16 @@ if TYPE_CHECKING:
     from flutterrisk.structures.fe.model import FEModel
     from flutterrisk.structures.fe.modes import ModesResult
 
+__all__ = [
+    "MACH_INTERPOLATIONS",
+    "DeckAnalysis",
+    "DeckFlutterResult",
+    "DeckFlutterSubcase",
+    "deck_units",
+    "flutter_deck",
+]
+
+
 #: ``Q_hh`` at a Mach number between MKAERO Machs: NASTRAN-like linear interpolation
 #: between the two tables, or the DLM at the Mach itself
 MACH_INTERPOLATIONS = ("nastran", "exact")
@@ -321,20 +331,6 @@ def _as_modes_result(deck: NastranDeck, res: object, fe: FEModel | None = None
     return ModesResult(freqs, lam, shapes, gm, gk, dof_map,
                        str(getattr(res, "normalization", "MASS")),
                        grid_axes=_grid_axes(deck, dof_map.nids))
-
-
-def deck_modes_from_result(deck: NastranDeck, res: ModesResult | object,
-                           fe: FEModel | None = None) -> ModesResult:
-    """Deprecated: the deck path takes :class:`ModesResult` itself.
-
-    Kept one release (step 5 of issue 9); returns ``res`` (a result of another type
-    packed as :meth:`DeckAnalysis.flutter_for_fe` does). ``DeckModes``
-    is gone: its ``grid_shapes(nids)`` is :meth:`ModesResult.basic_shapes`.
-    """
-    warnings.warn("deck_modes_from_result is deprecated: DeckAnalysis takes the "
-                  "ModesResult itself (DeckModes.grid_shapes is "
-                  "ModesResult.basic_shapes)", DeprecationWarning, stacklevel=2)
-    return _as_modes_result(deck, res, fe)
 
 
 # ----------------------------------------------------------------------------- analysis

@@ -6,6 +6,19 @@ whose message names the offending parameter, card, field and value.
 
 from __future__ import annotations
 
+__all__ = [
+    "ArtifactVersionWarning",
+    "ConvergenceError",
+    "DeckError",
+    "DeckWarning",
+    "FlutterRiskError",
+    "InputError",
+    "StoreError",
+    "Terminated",
+    "TrackingWarning",
+    "UnsupportedCardError",
+]
+
 
 class FlutterRiskError(Exception):
     """Base class of all flutterrisk errors."""
@@ -50,7 +63,15 @@ class DeckError(InputError):
 
 
 class UnsupportedCardError(DeckError):
-    """Cards present in a deck that matter to the analysis but are not supported."""
+    """Cards present in a deck that matter to the analysis but are not supported.
+
+    Parameters
+    ----------
+    message : str
+        What is not supported.
+    card, card_id, field : optional
+        As :class:`DeckError`.
+    """
 
 
 class ConvergenceError(FlutterRiskError, RuntimeError):
@@ -77,6 +98,11 @@ class Terminated(SystemExit):
     before the process ends. A :class:`SystemExit` with status 143 (128 + SIGTERM): not
     caught as an error, and a script that does not catch it exits as a shell expects
     after SIGTERM, without a traceback.
+
+    Parameters
+    ----------
+    message : str
+        What is printed.
     """
 
     def __init__(self, message: str = "SIGTERM") -> None:

@@ -13,6 +13,14 @@ from pathlib import Path
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "ENV_VALIDATION_DIR",
+    "REPO_ROOT",
+    "nastran_validation_file",
+    "validation_dir",
+]
+
+
 ENV_VALIDATION_DIR = "FLUTTERRISK_VALIDATION_DIR"
 
 #: Repository root for an editable install (``src/flutterrisk/settings.py`` -> root).
@@ -44,6 +52,16 @@ def validation_dir() -> Path:
 
 def nastran_validation_file(*parts: str) -> Path:
     """Path of a file below ``<validation_dir>/nastran``, checked to exist.
+
+    Parameters
+    ----------
+    *parts : str
+        Path components below ``nastran/``.
+
+    Returns
+    -------
+    Path
+        The file.
 
     Examples
     --------

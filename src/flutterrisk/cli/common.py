@@ -14,7 +14,6 @@
   on stderr naming the problem); 2 usage (unknown option, missing argument);
   3 the command ran but its checks failed (diagnostics not met, a validation case
   off its tolerance, some Monte Carlo runs failed).
-- Old spellings are kept as deprecated aliases that warn on stderr.
 """
 
 from __future__ import annotations
@@ -22,13 +21,12 @@ from __future__ import annotations
 import argparse
 import sys
 import textwrap
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from flutterrisk.jsonio import write_json
 
-__all__ = ["EXIT_FAILED", "EXIT_INPUT", "EXIT_OK", "EXIT_USAGE", "DeprecatedAlias",
+__all__ = ["EXIT_FAILED", "EXIT_INPUT", "EXIT_OK", "EXIT_USAGE",
            "UsageError", "add_json_option", "add_subcase_option", "check_out_folder",
            "emit_json", "epilog", "out_is_a_folder"]
 
@@ -48,60 +46,61 @@ class UsageError(Exception):
     """Arguments that parse but do not make a valid command line (exit status 2)."""
 
 
-class DeprecatedAlias(argparse.Action):
-    """An old option spelling: stores into the new option's ``dest`` and warns on stderr.
+def epilog(failed: str | None = None) -> str:
+    """The ``--help`` epilog: exit codes and the JSON rules.
 
     Parameters
     ----------
-    new : str
-        The option (or positional) that replaces it, named in the warning.
+    failed : str, optional
+        What exit status 3 means for the command (default: not used).
+
+    Returns
+    -------
+    str
+        The epilog text (for a raw-description formatter).
     """
-
-    def __init__(self, option_strings: Sequence[str], dest: str, new: str = "",
-                 **kwargs: Any) -> None:
-        self.new = new
-        kwargs.setdefault("help", f"deprecated alias of {new}")
-        super().__init__(option_strings, dest, **kwargs)
-
-    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
-                 values: Any, option_string: str | None = None) -> None:
-        print(f"{parser.prog}: warning: {option_string} is deprecated, use {self.new}",
-              file=sys.stderr)
-        setattr(namespace, self.dest, values)
-
-
-def epilog(failed: str | None = None, aliases: dict[str, str] | None = None) -> str:
-    """The ``--help`` epilog: exit codes (3 explained by ``failed``) and old spellings."""
     lines = ["exit status:",
              "  0  ok",
              "  1  input error (bad deck or case file, bad value, unwritable output path)",
              "  2  usage error (unknown option, missing argument)"]
     lines += textwrap.wrap(failed or "(not used by this command)", 76, initial_indent="  3  ",
                            subsequent_indent="     ")
-    if aliases:
-        lines += ["", "deprecated spellings (still accepted, with a warning):"]
-        lines += [f"  {old:14s} -> {new}" for old, new in aliases.items()]
     lines += ["", "JSON: --json OUT writes atomically, NaN and infinities as null;",
               "      OUT's folder must exist (it is not created: exit 1);",
               "      --json - prints it on stdout (the text then goes to stderr)."]
     return "\n".join(lines)
 
 
-def setup(parser: argparse.ArgumentParser, failed: str | None = None,
-          aliases: dict[str, str] | None = None) -> None:
+def setup(parser: argparse.ArgumentParser, failed: str | None = None) -> None:
     """Give a command's parser the shared epilog (raw formatting)."""
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
-    parser.epilog = epilog(failed, aliases)
+    parser.epilog = epilog(failed)
 
 
 def add_json_option(parser: argparse.ArgumentParser, content: str) -> None:
-    """``--json OUT`` (``-`` for stdout); ``content`` says what the document holds."""
+    """``--json OUT`` (``-`` for stdout).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    content : str
+        What the document holds, for the help.
+    """
     parser.add_argument("--json", default=None, metavar="OUT",
                         help=f"write {content} as JSON to OUT ('-': stdout)")
 
 
 def add_subcase_option(parser: argparse.ArgumentParser, which: str) -> None:
-    """``--subcase ID``, default every subcase (``which`` says which ones count)."""
+    """``--subcase ID``, default every subcase.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    which : str
+        Which subcases count, for the help.
+    """
     parser.add_argument("--subcase", type=int, default=None, metavar="ID",
                         help=f"only this subcase (default: every {which})")
 
@@ -111,12 +110,24 @@ def out_is_a_folder(parser: argparse.ArgumentParser, holds: str) -> None:
 
     An ``--out`` naming an existing file is then refused before the command runs
     (:func:`check_out_folder`), with what was expected.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser.
+    holds : str
+        What the folder holds, for the message.
     """
     parser.set_defaults(**{OUT_FOLDER_ATTR: holds})
 
 
 def check_out_folder(args: argparse.Namespace) -> None:
     """Refuse an ``--out`` that names an existing file where a folder is expected.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments (their ``out``, and what :func:`out_is_a_folder` set).
 
     Raises
     ------
@@ -140,6 +151,13 @@ def emit_json(args: argparse.Namespace, doc: Any) -> None:
 
     Nothing when ``--json`` was not given; ``-`` writes to the real stdout (the
     dispatcher has redirected the text output to stderr).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments (their ``json``).
+    doc : object
+        The document (anything :func:`flutterrisk.jsonio.to_jsonable` takes).
     """
     target = getattr(args, "json", None)
     if target is None:

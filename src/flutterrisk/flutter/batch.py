@@ -19,11 +19,16 @@ import numpy as np
 
 from flutterrisk.errors import InputError
 from flutterrisk.flutter import _kernels as K
-from flutterrisk.flutter._reference import aero_table
+from flutterrisk.flutter._pk_numpy import aero_table, quasi_steady_k
 from flutterrisk.flutter.crossing import G_TOL, HUMP_TOL
 from flutterrisk.flutter.mechanism import label_from_participation
-from flutterrisk.flutter.pk import _k_real
 from flutterrisk.flutter.problem import FlutterProblem
+
+__all__ = [
+    "BatchFlutterResult",
+    "solve_batch",
+]
+
 
 _STATUS = {
     K.OK: "ok",
@@ -250,8 +255,8 @@ def solve_batch(
     u_end = np.zeros((nvar, n, n), dtype=complex)
     args = (masses, stiffs, damps, aero.kt, aero.cr, aero.ci, problem.density,
             gaf.semichord, vel, float(speed_tol), float(tol), int(max_iter), G_TOL, HUMP_TOL,
-            _k_real(gaf.reduced_frequencies), speeds, freqs, modes, status, soft, peaks, parts,
-            counters,
+            quasi_steady_k(gaf.reduced_frequencies), speeds, freqs, modes, status, soft, peaks,
+            parts, counters,
             p0, u0, p_end, u_end)
     if n_jobs == 1 or nvar == 1:
         K.batch_serial(*args)
@@ -295,7 +300,7 @@ def _start_state(p: np.ndarray | None, u: np.ndarray | None, nvar: int, n: int
 def _divergence(problem: FlutterProblem, stiffs: np.ndarray, aero: Any
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Vectorised lowest divergence speed of each variant (non-singular K only)."""
-    from flutterrisk.flutter._reference import interp_q_reference
+    from flutterrisk.flutter._pk_numpy import interp_q_reference
 
     gaf = problem.gaf
     qr0, _ = interp_q_reference(aero, gaf.k_min if gaf.k_min > 0.01 else 0.0)

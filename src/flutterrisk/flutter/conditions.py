@@ -23,6 +23,15 @@ import numpy as np
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "K_MARGIN",
+    "POINTS_PER_DECADE",
+    "RIGID_FRACTION",
+    "elastic_frequencies",
+    "reduced_frequency_range",
+]
+
+
 #: relative widening of the converted k range at each end (k_lo / 2, k_hi x 2)
 K_MARGIN = 2.0
 #: log-spaced reduced frequencies per decade of the converted range
@@ -33,7 +42,18 @@ RIGID_FRACTION = 1e-4
 
 
 def elastic_frequencies(frequencies_hz: Sequence[float] | np.ndarray) -> np.ndarray:
-    """Natural frequencies above the rigid-body floor [Hz], sorted."""
+    """Natural frequencies above the rigid-body floor [Hz], sorted.
+
+    Parameters
+    ----------
+    frequencies_hz : sequence of float
+        Natural frequencies [Hz], rigid-body modes included.
+
+    Returns
+    -------
+    numpy.ndarray
+        The elastic ones, ascending.
+    """
     f = np.sort(np.abs(np.asarray(frequencies_hz, dtype=float).reshape(-1)))
     if f.size == 0 or not np.all(np.isfinite(f)) or f[-1] <= 0:
         raise InputError(f"natural frequencies must be finite with one > 0, got {f.tolist()}")

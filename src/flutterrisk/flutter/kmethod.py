@@ -34,7 +34,7 @@ from scipy.optimize import brentq, linear_sum_assignment
 
 from flutterrisk.aero.gaf import GAFTable
 from flutterrisk.errors import InputError
-from flutterrisk.flutter._reference import aero_table, interp_q_reference
+from flutterrisk.flutter._pk_numpy import aero_table, interp_q_reference
 from flutterrisk.flutter.crossing import G_TOL
 from flutterrisk.flutter.mechanism import mechanism_label
 from flutterrisk.flutter.pk import divergence_pressures
@@ -42,6 +42,12 @@ from flutterrisk.flutter.problem import FlutterProblem
 from flutterrisk.flutter.results import FlutterPoint, FlutterSolution
 from flutterrisk.flutter.tracking import MAC_WARN, mac_matrix, match_branches
 from flutterrisk.modal import ModalModel
+
+__all__ = [
+    "solve_k",
+    "solve_k_listed",
+    "solve_ke",
+]
 
 
 def _k_eig(m: np.ndarray, kk: np.ndarray, q: np.ndarray, rho: float, b: float, k: float
@@ -225,7 +231,20 @@ def solve_k(
 
 
 def solve_ke(problem: FlutterProblem, **options: object) -> FlutterSolution:
-    """NASTRAN KE: the k method without eigenvectors (tracking by frequency distance)."""
+    """NASTRAN KE: the k method without eigenvectors (tracking by frequency distance).
+
+    Parameters
+    ----------
+    problem : FlutterProblem
+        The flutter problem.
+    **options
+        Keyword options of :func:`solve_k` (``vectors`` is set to False).
+
+    Returns
+    -------
+    FlutterSolution
+        As :func:`solve_k`.
+    """
     return solve_k(problem, vectors=False, **options)  # type: ignore[arg-type]
 
 
@@ -331,6 +350,11 @@ def solve_k_listed(
         As :func:`solve_k`.
     name : str
         Problem label.
+
+    Returns
+    -------
+    FlutterSolution
+        Branches per listed ``k`` (columns in the order given) and the crossings.
 
     Raises
     ------

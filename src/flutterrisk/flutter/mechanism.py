@@ -2,7 +2,7 @@
 
 Participation measure (documented choice): with the flutter eigenvector ``xi``
 in the model's generalised coordinates and the generalised mass diagonal
-``M_ii``, mode ``i`` participates with the kinetic-energy-like share
+``M_ii``, mode ``i`` participates with the kinetic-energy-like share::
 
     w_i = M_ii |xi_i|^2 / sum_j M_jj |xi_j|^2 .
 
@@ -17,6 +17,12 @@ import numpy as np
 
 from flutterrisk.errors import InputError
 from flutterrisk.modal import ModalModel
+
+__all__ = [
+    "label_from_participation",
+    "mechanism_label",
+    "participation",
+]
 
 
 def participation(eigvec: np.ndarray, mass: np.ndarray) -> np.ndarray:
@@ -84,6 +90,20 @@ def label_from_participation(
     strongest is always named. Flutter is a coupling, so when a single mode dominates
     its strongest partner is named too if it carries at least ``threshold / 5``
     (e.g. BAH's flutter: 86 % mode 3, 8 % mode 2).
+
+    Parameters
+    ----------
+    shares : (n_modes,) ndarray
+        Participation shares (:func:`participation`), summing to 1.
+    names : tuple of str
+        The modes' names.
+    threshold : float
+        Least share of a named mode.
+
+    Returns
+    -------
+    str
+        The names joined by ``" + "``, strongest first.
     """
     if not (0.0 < float(threshold) <= 1.0):
         raise InputError(f"threshold must be in (0, 1], got {threshold!r}")

@@ -2,7 +2,7 @@
 
 With a rational approximation ``Q(s) = A0 + s A1 + s^2 A2 + s D (sI + R)^-1 E`` of the
 generalised aerodynamic forces (:mod:`flutterrisk.aero.rfa`, ``s = p b / V``), the
-aeroelastic equations become ``x' = A(q) x`` with ``x = {xi, xi', x_lag}``:
+aeroelastic equations become ``x' = A(q) x`` with ``x = {xi, xi', x_lag}``::
 
     Mbar = M - q (b/V)^2 A2,   Cbar = C - q (b/V) A1,   Kbar = K - q A0
     A = [[0, I, 0],
@@ -43,7 +43,7 @@ from flutterrisk.aero.rfa import (
 )
 from flutterrisk.errors import InputError, TrackingWarning
 from flutterrisk.flutter import _ss_reference as _ref
-from flutterrisk.flutter._reference import aero_table, interp_q_reference
+from flutterrisk.flutter._pk_numpy import aero_table, interp_q_reference
 from flutterrisk.flutter.crossing import crossing_candidates, crossing_target, golden_max
 from flutterrisk.flutter.mechanism import mechanism_label
 from flutterrisk.flutter.problem import FlutterProblem
@@ -272,7 +272,7 @@ def fit_error_at(rfa: RationalApproximation, gaf: GAFTable, k: float) -> float:
     float
         ``||Q_fit(ik) - Q(ik)||_F / ||Q(ik)||_F`` with ``Q(ik)`` interpolated in the table
         as the p-k method reads it (natural spline of ``Q^R`` and ``Q^I / k``,
-        :func:`flutterrisk.flutter._reference.aero_table`); NaN for a zero ``Q(ik)``.
+        :func:`flutterrisk.flutter._pk_numpy.aero_table`); NaN for a zero ``Q(ik)``.
     """
     kk = float(k)
     if not (np.isfinite(kk) and kk >= 0):
@@ -451,7 +451,24 @@ def _blocks(rfa: RationalApproximation, model: ModalModel, rho: float
 
 def state_eigen(rfa: RationalApproximation, model: ModalModel, density: float,
                 velocity: float) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenvalues ``p`` [1/s] and right eigenvectors (columns) of ``A``."""
+    """Eigenvalues ``p`` [1/s] and right eigenvectors (columns) of ``A``.
+
+    Parameters
+    ----------
+    rfa : RationalApproximation
+        The aerodynamics.
+    model : ModalModel
+        Generalised structure.
+    density, velocity : float
+        The flight condition.
+
+    Returns
+    -------
+    p : ndarray
+        The eigenvalues of the state matrix ``A(q)``.
+    vectors : ndarray
+        Its right eigenvectors (columns).
+    """
     lam, vec = np.linalg.eig(state_matrix(rfa, model, density, velocity))
     return lam, vec
 
@@ -461,6 +478,15 @@ def state_eigen(rfa: RationalApproximation, model: ModalModel, density: float,
 def divergence_speeds(rfa: RationalApproximation, model: ModalModel, density: float
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Static divergence speeds from ``det(K - q A0) = 0``.
+
+    Parameters
+    ----------
+    rfa : RationalApproximation
+        The aerodynamics (its ``A0``).
+    model : ModalModel
+        Generalised structure (its ``K``).
+    density : float
+        Air density.
 
     Returns
     -------

@@ -29,8 +29,9 @@ The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
     (``min-of-experts``, ``mixture``, ``gp``), ``holdout``, ``seed`` (training, when
     regenerated), ``regenerate`` (bool, default true: ``--regenerate`` retrains the
     artifact on the job's store; false: a fixed artifact trained elsewhere, e.g. the
-    shipped ``surrogates/tail2``, which the job only reads and never overwrites),
-    ``n_population`` (surrogate population drawn to compare its CDF with the runs').
+    shipped ``surrogates/tail2``, which the job only reads and never overwrites).
+    (``n_population``, never read, is no longer a key: the surrogate population's size
+    is ``fleet.population_size``.)
 ``[fleet]``
     ``y_mean``, ``y_std`` (prior of the systemic ratio ``Y`` of the analysis, METHOD.md
     sec. 4, before the design's extra margin), ``y_scaling`` (``"ratio"``: the design's
@@ -293,7 +294,6 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
         "seed": (0, _int(0), "training seed when (re)trained"),
         "regenerate": (True, _bool, "retrain the artifact on --regenerate (false: a fixed "
                                     "artifact trained elsewhere, read only; it must exist)"),
-        "n_population": (4000, _int(10), "surrogate population for its CDF"),
     },
     "fleet": {
         "y_mean": (0.9, _num(0.0, strict=True), "prior mean of Y before the design's extra "
@@ -386,6 +386,16 @@ class JobConfig:
     (:func:`flutterrisk.virtual_tests.zones.rule_from_table`), ``values["random_field"]``
     a table. ``side_file`` is the side file the job runs on once its rules are applied
     (set by :func:`flutterrisk.job.run.run_job`; None: ``model.panels`` as it is).
+
+    Parameters
+    ----------
+    values : dict
+        ``{table: {key: value}}``, every key of :data:`SCHEMA` (defaults filled, paths
+        absolute).
+    source : Path or None
+        The file it was read from.
+    side_file : Path or None
+        The side file the job runs on once its rules are applied (None: ``model.panels``).
     """
 
     values: dict[str, Any]
@@ -420,6 +430,13 @@ def validate_config(raw: dict[str, Any], base: str | Path | None = None,
         The parsed TOML (``fleet.bayes`` as a nested table ``fleet = {bayes = {...}}``).
     base : path, optional
         Folder relative paths are resolved against (default: the current folder).
+    source : Path, optional
+        The file ``raw`` was read from (kept as :attr:`JobConfig.source`).
+
+    Returns
+    -------
+    JobConfig
+        Every key of the schema, defaults filled, paths absolute.
 
     Raises
     ------
@@ -583,7 +600,18 @@ def memory_needs(cfg: dict[str, dict[str, Any]]) -> dict[str, tuple[float, str]]
 
 
 def load_config(path: str | Path) -> JobConfig:
-    """Read and validate a TOML job config (relative paths: from its folder)."""
+    """Read and validate a TOML job config (relative paths: from its folder).
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file.
+
+    Returns
+    -------
+    JobConfig
+        As :func:`validate_config`.
+    """
     p = Path(path)
     if not p.is_file():
         raise InputError(f"job config {str(p)!r} not found")
@@ -608,7 +636,14 @@ def _toml(v: Any) -> str:
 
 
 def schema_text() -> str:
-    """The schema as TOML-like text: every table, key, default, type and meaning."""
+    """The schema as TOML-like text: every table, key, default, type and meaning.
+
+    Returns
+    -------
+    str
+        Valid TOML (``run --schema`` prints it; it validates as a config once
+        ``model.deck`` is set).
+    """
     lines = ["# flutterrisk run: job config schema (every key optional but model.deck)"]
     for tname, spec in SCHEMA.items():
         lines.append(f"\n[{tname}]")
