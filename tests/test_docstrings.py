@@ -53,18 +53,6 @@ OTHER_BRANCHES = frozenset({
     "flutterrisk.surrogates.limit_states",
     "flutterrisk.bayes.margins",
     "flutterrisk.job.run",
-    # damage surrogate and the residual flutter-speed models
-    "flutterrisk.surrogates.damage",
-    "flutterrisk.life.damage_effect",
-    "flutterrisk.life.residual",
-    "flutterrisk.life.model",
-    # the init command, damage zones, laminate uncertainty
-    "flutterrisk.cli.init",
-    "flutterrisk.virtual_tests.zones",
-    "flutterrisk.virtual_tests.draft",
-    "flutterrisk.uncertainty.damage",
-    "flutterrisk.uncertainty.variants",
-    "flutterrisk.uncertainty.random_fields",
 })
 
 

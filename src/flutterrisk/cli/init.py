@@ -18,6 +18,12 @@ from flutterrisk.cli.common import (
     setup,
 )
 
+__all__ = [
+    "HELP",
+    "add_arguments",
+    "run",
+]
+
 HELP = "draft the panel side file and a runnable job.toml from a SOL 145 deck"
 
 

@@ -47,6 +47,20 @@ from flutterrisk.life.simulate import (
     simulate_lives,
 )
 
+__all__ = [
+    "DAMAGE_SURROGATE_KIND",
+    "all_damages_ratio",
+    "damage_residual_model",
+    "damage_skin_area",
+    "extra_margin_for_damage",
+    "heaviest_lives",
+    "life_coordinates",
+    "load_damage_surrogate",
+    "no_damage",
+    "placed_damage_effect",
+    "resolve_on_chain",
+]
+
 #: card ``kind`` of a zoned damage surrogate
 DAMAGE_SURROGATE_KIND = "damage_ratio"
 

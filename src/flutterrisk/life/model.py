@@ -67,6 +67,24 @@ from scipy import special
 from flutterrisk.checks import finite_scalar, non_negative, positive
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "INSTRUMENTAL_POD",
+    "VISUAL_PER_INSPECTION",
+    "VISUAL_POD",
+    "DamageState",
+    "DamageType",
+    "Inspection",
+    "PODCurve",
+    "Repair",
+    "ResidualFlutterModel",
+    "RuleOfMixturesModel",
+    "check_types",
+    "default_damage_types",
+    "default_inspections",
+    "torsion_influence",
+    "visual_inspection",
+]
+
 #: ln-size quantile factors of the two POD models: logit(p) and Phi^-1(p)
 _POD_MODELS = ("loglogistic", "probit")
 

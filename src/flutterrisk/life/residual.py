@@ -79,6 +79,22 @@ from flutterrisk.errors import InputError
 from flutterrisk.life.model import DamageState
 from flutterrisk.uncertainty.damage import damage_features
 
+__all__ = [
+    "DAMAGE_FEATURE_NAMES",
+    "DEFAULT_TABLE_POINTS",
+    "DamageFeatureMap",
+    "FeatureResidualModel",
+    "TabulatedResidual",
+    "cached",
+    "chain_residual_model",
+    "damage_surrogate_table",
+    "single_damage_ratios",
+    "surrogate_residual_model",
+    "tail_chain",
+    "zone_edges",
+    "zone_of",
+]
+
 #: damage feature names of the run stores, in store order
 DAMAGE_FEATURE_NAMES: tuple[str, ...] = tuple(damage_features(None))
 _COMBINE = ("loss_sum", "product", "min")

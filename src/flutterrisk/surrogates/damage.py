@@ -51,6 +51,20 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "DERIVED",
+    "FEATURES",
+    "PREDICT_CHUNK",
+    "DamageRatioGP",
+    "ElementSensitivities",
+    "ZoneFrame",
+    "combine_ratios",
+    "element_sensitivities",
+    "paired_ratios",
+    "q2_score",
+    "slot_features",
+]
+
 #: surrogate input columns, in order
 FEATURES: tuple[str, ...] = ("zone", "span", "chord", "loss", "mass")
 

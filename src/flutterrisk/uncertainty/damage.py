@@ -51,6 +51,27 @@ from numpy.typing import ArrayLike, NDArray
 
 from flutterrisk.errors import InputError
 
+__all__ = [
+    "DAMAGE_FRACTIONS",
+    "LEGACY_ZONE",
+    "RESIDUAL_STIFFNESS",
+    "STIFFNESS_FLOOR",
+    "ZONED_KEYS",
+    "ZONED_SLOT_FEATURES",
+    "ZONE_ELEMENT_TYPES",
+    "Damage",
+    "DamageKind",
+    "DamageModel",
+    "DamageZone",
+    "ZonedDamageModel",
+    "damage_features",
+    "element_width_x",
+    "parse_damage_option",
+    "polygon_area",
+    "read_damage_zones",
+    "residual_stiffness",
+]
+
 DamageKind = Literal["hole", "delamination"]
 
 #: residual (tension, compression) stiffness fractions of the damaged material

@@ -54,6 +54,13 @@ from flutterrisk.errors import DeckError, InputError
 from flutterrisk.uncertainty.damage import Damage
 from flutterrisk.uncertainty.random_fields import FieldSample, RandomFieldModel
 
+__all__ = [
+    "StructuralVariant",
+    "build_variant",
+    "property_mids",
+    "split_shared_cards",
+]
+
 
 @dataclass
 class StructuralVariant:

@@ -54,6 +54,18 @@ import numpy as np
 
 from flutterrisk.errors import DeckError, InputError
 
+__all__ = [
+    "DRAFT_VERSION",
+    "Draft",
+    "apply_job_rules",
+    "apply_panel_rules",
+    "check_deck",
+    "discover_mechanisms",
+    "draft_damage_zones",
+    "draft_job",
+    "draft_panels",
+]
+
 #: generator label of a drafted side file (the store's ``model_generator_version``)
 DRAFT_VERSION = "flutterrisk-init 1"
 
