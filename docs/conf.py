@@ -85,10 +85,7 @@ _analysis_pages()
 # Docstrings of objects in files that other branches are editing now (issue 26): their
 # reST warnings are fixed there, so until they merge these docstrings are shown
 # verbatim (a literal block) instead of parsed. Empty this after the merge.
-PENDING_VERBATIM = {
-    "flutterrisk.life.model.RuleOfMixturesModel",  # underline shorter than its title
-    "flutterrisk.life.residual.surrogate_residual_model",  # an unclosed backquote
-}
+PENDING_VERBATIM: set[str] = set()
 
 
 def _skip_member(app, what, name, obj, skip, options):

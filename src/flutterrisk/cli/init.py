@@ -28,7 +28,13 @@ HELP = "draft the panel side file and a runnable job.toml from a SOL 145 deck"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``flutterrisk init``."""
+    """Options of ``flutterrisk init``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser, to which the options are added.
+    """
     setup(parser)
     parser.add_argument("deck", type=Path, metavar="DECK", help="NASTRAN SOL 145 deck (.bdf)")
     parser.add_argument("--out", type=Path, default=Path("flutterrisk_job"), metavar="DIR",
@@ -71,7 +77,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Draft the files and print the assumptions."""
+    """Draft the files and print the assumptions.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options of :func:`add_arguments`.
+
+    Returns
+    -------
+    int
+        The exit status, 0 (bad input raises :class:`~flutterrisk.errors.InputError`).
+    """
     from flutterrisk.errors import InputError
     from flutterrisk.virtual_tests.draft import draft_job
     from flutterrisk.virtual_tests.zones import parse_zone_rule

@@ -68,6 +68,18 @@ DAMAGE_SURROGATE_KIND = "damage_ratio"
 def load_damage_surrogate(folder: str | Path) -> tuple[Any, list[Any]]:
     """A damage surrogate artifact and its zone frames.
 
+    Parameters
+    ----------
+    folder : str or Path
+        The surrogate artifact's folder.
+
+    Returns
+    -------
+    artifact : SurrogateArtifact
+        The loaded artifact (card ``kind`` :data:`DAMAGE_SURROGATE_KIND`).
+    frames : list of ZoneFrame
+        Its zone frames, in the card's order.
+
     Raises
     ------
     InputError
@@ -90,20 +102,52 @@ def load_damage_surrogate(folder: str | Path) -> tuple[Any, list[Any]]:
 
 
 def damage_skin_area(frames: Sequence[Any], length_unit_m: float) -> float:
-    """Total damage-zone area [m^2] (the life model's ``skin_area``: rates per area)."""
+    """Total damage-zone area [m^2] (the life model's ``skin_area``: rates per area).
+
+    Parameters
+    ----------
+    frames : sequence of ZoneFrame
+        The zone frames (``area`` in deck length unit squared).
+    length_unit_m : float
+        Metres per deck length unit.
+
+    Returns
+    -------
+    float
+        The sum of the zones' areas (m^2).
+    """
     return float(sum(f.area for f in frames)) * float(length_unit_m) ** 2
 
 
 def damage_residual_model(art: Any, frames: Sequence[Any], cfg: LifeConfig, *,
                           combine: str = "loss_sum", damping_growth: float = 1.0,
                           damping_sensitivity: float = 0.0) -> TabulatedResidual:
-    """The surrogate tabulated for ``cfg`` (:func:`~flutterrisk.life.residual.
-    damage_surrogate_table`), with the damping factor of the life model.
+    """The surrogate tabulated for ``cfg``, with the damping factor of the life model.
 
-    The table's spanwise and chordwise resolution is the card's ``table`` entry
-    (``x_points``, ``chord_points``) when it has one: a surrogate whose inputs change
-    from element to element (the element sensitivities) needs several nodes per
-    element station; else the table's defaults.
+    The table is :func:`~flutterrisk.life.residual.damage_surrogate_table`'s. Its
+    spanwise and chordwise resolution is the card's ``table`` entry (``x_points``,
+    ``chord_points``) when it has one: a surrogate whose inputs change from element to
+    element (the element sensitivities) needs several nodes per element station; else
+    the table's defaults.
+
+    Parameters
+    ----------
+    art : SurrogateArtifact
+        The damage surrogate (:func:`load_damage_surrogate`).
+    frames : sequence of ZoneFrame
+        Its zone frames.
+    cfg : LifeConfig
+        The life configuration the table serves (damage types, repair, element width).
+    combine : {"loss_sum", "product", "min"}
+        How single-damage ratios combine in an interval with several damages.
+    damping_growth, damping_sensitivity : float
+        The damping factor (as :class:`~flutterrisk.life.residual.TabulatedResidual`);
+        defaults 1 and 0 (none).
+
+    Returns
+    -------
+    TabulatedResidual
+        The table.
     """
     res = art.card.get("table") or {}
     kw = {k: int(res[k]) for k in ("x_points", "chord_points") if k in res}
@@ -116,7 +160,25 @@ def damage_residual_model(art: Any, frames: Sequence[Any], cfg: LifeConfig, *,
 
 def life_coordinates(frames: Sequence[Any], zone: str, centroids: NDArray[np.float64]
                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Life-model ``(x, y)`` of element centroids [deck length] of one zone."""
+    """Life-model ``(x, y)`` of element centroids [deck length] of one zone.
+
+    Parameters
+    ----------
+    frames : sequence of ZoneFrame
+        The surrogate's zone frames.
+    zone : str
+        The zone's name, one of the frames'.
+    centroids : ndarray, shape (n, 3)
+        Element centroids (deck length unit).
+
+    Returns
+    -------
+    x : ndarray, shape (n,)
+        Spanwise position in the zone (0 root .. 1 tip).
+    y : ndarray, shape (n,)
+        Chordwise life-model coordinate, inside the zone's band (:func:`zone_edges`),
+        at least ``1e-4`` of the band width off its edges.
+    """
     names = [f.name for f in frames]
     if zone not in names:
         raise InputError(f"damage zone {zone!r} is not one of the surrogate's {names}")
@@ -133,8 +195,29 @@ def life_coordinates(frames: Sequence[Any], zone: str, centroids: NDArray[np.flo
 def placed_damage_effect(model: Any, cfg: LifeConfig, x: NDArray[np.float64],
                          y: NDArray[np.float64], size_mm: float = 150.0,
                          kind: str = "hole") -> dict[str, Any]:
-    """``mean_ratio``, ``sd_ratio``, ``worst_ratio`` of one damage at each ``(x, y)``
-    (equal weights: one location per element, as the sampler draws elements)."""
+    """Mean, SD and worst flutter-speed ratio of one damage placed at each ``(x, y)``.
+
+    Equal weights: one location per element, as the sampler draws elements.
+
+    Parameters
+    ----------
+    model : ResidualFlutterModel
+        The residual model.
+    cfg : LifeConfig
+        The life configuration (damage types, repair, element width).
+    x, y : ndarray
+        Life-model locations (:func:`life_coordinates`).
+    size_mm : float, optional
+        The damage size (mm).
+    kind : str, optional
+        The damage type.
+
+    Returns
+    -------
+    dict
+        ``mean_ratio``, ``sd_ratio`` (ddof 1), ``worst_ratio`` (the smallest),
+        ``n_locations``, ``size_mm``, ``type``.
+    """
     r = single_damage_ratios(model, x, y, size_mm, kind, cfg)
     return {"mean_ratio": float(np.mean(r)), "sd_ratio": float(np.std(r, ddof=1)),
             "worst_ratio": float(np.min(r)), "n_locations": int(r.size),
@@ -142,7 +225,13 @@ def placed_damage_effect(model: Any, cfg: LifeConfig, x: NDArray[np.float64],
 
 
 def no_damage() -> tuple[DamageType, ...]:
-    """A single damage type that never arrives (lives without damage)."""
+    """A single damage type that never arrives (lives without damage).
+
+    Returns
+    -------
+    tuple of DamageType
+        One type, ``"none"``, of rate 0.
+    """
     return (DamageType("none", 0.0, 1.0, 1.0),)
 
 
@@ -169,6 +258,27 @@ def extra_margin_for_damage(cfg: LifeConfig, model: Any, n_lives: int, seed: int
     ``ln P_d(m) - ln P_u`` converges to ``m*`` within ``tol``. The interval adds the
     Monte Carlo error: ``m* +- (2 sqrt(s_d^2 + s_u^2) / |d ln P_d / dm| + tol)`` with
     ``s`` the relative standard errors (2 sigma).
+
+    Parameters
+    ----------
+    cfg : LifeConfig
+        The life configuration with its damage types (its ``margin`` is varied).
+    model : ResidualFlutterModel
+        The damaged residual model.
+    n_lives : int
+        Lives per POF evaluation.
+    seed : int
+        The seed of every evaluation (common random numbers).
+    importance : ImportanceSampling, optional
+        Importance sampling of the damaged runs.
+    certification_margin : float, optional
+        The certification margin ``m_c`` (> 0).
+    undamaged_model : ResidualFlutterModel, optional
+        The model of the lives without damage.
+    tol : float, optional
+        Bisection tolerance on the margin.
+    max_iter : int, optional
+        Bisection steps at most.
 
     Returns
     -------
@@ -251,6 +361,21 @@ def heaviest_lives(cfg: LifeConfig, model: Any, n_lives: int, seed: int,
     from ``SeedSequence(seed).spawn(n_blocks)[b]``), so each life's damages (type,
     size in mm with the multiplier, location ``x, y``) are the simulated ones.
 
+    Parameters
+    ----------
+    cfg : LifeConfig
+        The life configuration.
+    model : ResidualFlutterModel or None
+        The residual model.
+    n_lives : int
+        Lives simulated.
+    seed : int
+        The simulation's seed.
+    importance : ImportanceSampling, optional
+        Importance sampling, as in the simulation.
+    top : int, optional
+        How many lives to return.
+
     Returns
     -------
     dict
@@ -288,7 +413,24 @@ def heaviest_lives(cfg: LifeConfig, model: Any, n_lives: int, seed: int,
 
 def all_damages_ratio(model: TabulatedResidual, cfg: LifeConfig,
                       damages: Sequence[dict[str, Any]]) -> float:
-    """The table's ratio with every damage of a life present at once, unrepaired."""
+    """The table's ratio with every damage of a life present at once, unrepaired.
+
+    Parameters
+    ----------
+    model : TabulatedResidual
+        The table.
+    cfg : LifeConfig
+        The life configuration (damage types, repair).
+    damages : sequence of dict
+        The life's damages, ``{type, size_mm, x, y, width_mm}`` (as
+        :func:`heaviest_lives` lists them).
+
+    Returns
+    -------
+    float
+        ``V(all damages) / V(undamaged)`` over the whole life, without damping factor;
+        1 for no damage.
+    """
     from flutterrisk.life.model import DamageState
 
     m = len(damages)
@@ -322,6 +464,19 @@ def resolve_on_chain(lives: Sequence[dict[str, Any]], evaluator: Any, frames: Se
     nearest, of the type and size (mm, multiplier applied; capped at the element width)
     the life drew, unrepaired. The nominal structure is the mean random field
     (features 0, residual 0).
+
+    Parameters
+    ----------
+    lives : sequence of dict
+        Lives with their ``damages`` (:func:`heaviest_lives`).
+    evaluator : TailEvaluator
+        The tail evaluator of the direct chain.
+    frames : sequence of ZoneFrame
+        The surrogate's zone frames.
+    zones : dict
+        ``{name: DamageZone}`` of the side file (their elements and centroids).
+    length_unit_m : float
+        Metres per deck length unit.
 
     Returns
     -------

@@ -353,17 +353,45 @@ class Repair:
 class DamageState:
     """Batch of constant-damage intervals of many lives: the input of a residual model.
 
-    Intervals (index ``i``): ``life[i]``, ``start[i]``, ``end[i]`` (fractions of the
-    life). Damages (index ``j``): ``damage_life``, ``damage_type`` (index into
-    ``type_names``), ``size`` (mm, multiplier applied), ``x`` (spanwise, 0 root .. 1
-    tip), ``y`` (chordwise 0..1), ``width`` (element width ``W``, mm),
-    ``residual_stiffness`` (``k(damaged)/k``), ``restored_fraction``, ``added_mass``.
-    Pairs (index ``k``): damage ``pair_damage[k]`` is present during interval
-    ``pair_interval[k]``, repaired there if ``pair_repaired[k]``. ``v0[l]`` is the
-    undamaged flutter speed of life ``l`` (units of ``V_D``).
+    Three kinds of rows: intervals (index ``i``), damages (index ``j``) and pairs
+    (index ``k``: damage ``pair_damage[k]`` is present during interval
+    ``pair_interval[k]``, repaired there if ``pair_repaired[k]``).
 
     A step-7 surrogate can be plugged in as a :class:`ResidualFlutterModel` that reads
     the per-damage features (size, location, type) of each interval's pairs.
+
+    Attributes
+    ----------
+    life : ndarray of int, shape (n_intervals,)
+        The life each interval belongs to.
+    start, end : ndarray of float, shape (n_intervals,)
+        Start and end of each interval (fractions of the life).
+    v0 : ndarray of float, shape (n_lives,)
+        Undamaged flutter speed of each life (units of ``V_D``).
+    damage_life : ndarray of int, shape (n_damages,)
+        The life each damage belongs to.
+    damage_type : ndarray of int, shape (n_damages,)
+        Index of each damage's type into ``type_names``.
+    size : ndarray of float, shape (n_damages,)
+        Damage size (mm, size multiplier applied).
+    x : ndarray of float, shape (n_damages,)
+        Spanwise location (0 root .. 1 tip).
+    y : ndarray of float, shape (n_damages,)
+        Chordwise location (0 .. 1).
+    width : ndarray of float, shape (n_damages,)
+        Width ``W`` of the damaged element (mm).
+    residual_stiffness : ndarray of float, shape (n_damages,)
+        ``k(damaged)/k`` of the damaged area.
+    restored_fraction : ndarray of float, shape (n_damages,)
+        Fraction of the stiffness loss a repair restores.
+    added_mass : ndarray of float, shape (n_damages,)
+        Mass a repair adds (kg).
+    pair_interval, pair_damage : ndarray of int, shape (n_pairs,)
+        The interval and the damage of each pair.
+    pair_repaired : ndarray of bool, shape (n_pairs,)
+        Whether the damage is repaired during that interval.
+    type_names : tuple of str
+        The damage types' names.
     """
 
     life: NDArray[np.int64]
@@ -422,6 +450,16 @@ def torsion_influence(x: ArrayLike) -> NDArray[np.float64]:
     ``theta(x) = sin(pi x / 2)``, is proportional to ``theta'(x)^2 = cos^2(pi x/2)``;
     by the Rayleigh quotient a local stiffness loss changes ``omega^2`` in proportion to
     that density: damage near the root matters most, at the tip hardly at all.
+
+    Parameters
+    ----------
+    x : array_like
+        Spanwise location (0 root .. 1 tip).
+
+    Returns
+    -------
+    ndarray
+        ``2 cos^2(pi x / 2)``, of the shape of ``x`` (dimensionless).
     """
     xx = np.asarray(x, dtype=float)
     return np.asarray(2.0 * np.cos(0.5 * np.pi * xx) ** 2)
@@ -448,7 +486,10 @@ class RuleOfMixturesModel:
     with ``M`` the added repair mass (kg) and ``g(t) = 1 + (damping_growth - 1) t`` the
     structural damping relative to new (METHOD.md section 8: 1.2-1.3 times per life).
 
-    Parameters (all assumed values, to be calibrated against the step-7 virtual tests)
+    The parameters are all assumed values, to be calibrated against the step-7 virtual
+    tests.
+
+    Parameters
     ----------
     sensitivity : float
         Share of the element's loss seen by the flutter mode (>= 0), default 0.2: a
@@ -463,6 +504,10 @@ class RuleOfMixturesModel:
         0.02 (a 25 % damping rise gives +0.5 %).
     ageing_loss : float
         Global stiffness loss from moisture/ageing at end of life, in [0, 1), default 0.
+    segments : int
+        Equal life segments (>= 1) the simulator splits a life into when the model
+        depends on time (``ageing_loss > 0``, or damping growth with a non-zero
+        ``damping_sensitivity``), default 8; see :attr:`time_segments`.
     """
 
     sensitivity: float = 0.2
@@ -530,6 +575,11 @@ def default_damage_types() -> tuple[DamageType, DamageType]:
     per type, :data:`flutterrisk.uncertainty.damage.RESIDUAL_STIFFNESS` (0 for a hole,
     0.65 for a delamination: the mean of its 0.9 tension and 0.4 compression
     fractions), so both stages damage a skin by the same amount (issue 23; 0.3 before).
+
+    Returns
+    -------
+    tuple of DamageType
+        ``(hole, delamination)``; rates per m^2 per flight hour, sizes in mm.
     """
     from flutterrisk.uncertainty.damage import RESIDUAL_STIFFNESS
 
@@ -561,7 +611,19 @@ INSTRUMENTAL_POD: PODCurve = PODCurve.from_a90(10.0, 20.0)
 
 
 def visual_inspection(flight_hours: float = 2.0) -> Inspection:
-    """The pre-flight walk-around every flight of ``flight_hours`` (latent detectability)."""
+    """The pre-flight walk-around every flight of ``flight_hours`` (latent detectability).
+
+    Parameters
+    ----------
+    flight_hours : float, optional
+        Flight hours per flight: the inspection interval (FH).
+
+    Returns
+    -------
+    Inspection
+        ``"visual"``, POD :data:`VISUAL_POD`, found per inspection with probability
+        :data:`VISUAL_PER_INSPECTION`.
+    """
     return Inspection("visual", VISUAL_POD, interval=flight_hours,
                       per_inspection=VISUAL_PER_INSPECTION)
 
@@ -569,7 +631,21 @@ def visual_inspection(flight_hours: float = 2.0) -> Inspection:
 def default_inspections(
     flight_hours: float = 2.0, instrumental_interval: float | None = 12_000.0
 ) -> tuple[Inspection, ...]:
-    """Pre-flight visual each flight plus (optionally) instrumental every ``interval`` FH."""
+    """Pre-flight visual each flight plus (optionally) instrumental every ``interval`` FH.
+
+    Parameters
+    ----------
+    flight_hours : float, optional
+        Flight hours per flight: the visual inspection's interval (FH).
+    instrumental_interval : float or None, optional
+        Interval of the instrumental inspection (FH); None for none.
+
+    Returns
+    -------
+    tuple of Inspection
+        :func:`visual_inspection`, then the ``"instrumental"`` one (POD
+        :data:`INSTRUMENTAL_POD`) if asked for.
+    """
     out: list[Inspection] = [visual_inspection(flight_hours)]
     if instrumental_interval is not None:
         out.append(Inspection("instrumental", INSTRUMENTAL_POD, interval=instrumental_interval))
@@ -577,7 +653,23 @@ def default_inspections(
 
 
 def check_types(types: Sequence[DamageType]) -> tuple[DamageType, ...]:
-    """At least one damage type, unique names."""
+    """At least one damage type, unique names.
+
+    Parameters
+    ----------
+    types : sequence of DamageType
+        The damage types.
+
+    Returns
+    -------
+    tuple of DamageType
+        ``types`` as a tuple.
+
+    Raises
+    ------
+    InputError
+        No type, repeated names, or an element that is not a :class:`DamageType`.
+    """
     t = tuple(types)
     if not t:
         raise InputError("need at least one damage type")

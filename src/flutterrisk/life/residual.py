@@ -285,9 +285,10 @@ def surrogate_residual_model(surrogate: Any, feature_names: Sequence[str] | None
 
     Parameters
     ----------
-    surrogate : estimator with ``predict`` or :class:`~flutterrisk.surrogates.artifact.
-        SurrogateArtifact`
-        Fitted on a run store with damage features.
+    surrogate : estimator or SurrogateArtifact
+        An estimator with ``predict`` or a loaded
+        :class:`~flutterrisk.surrogates.artifact.SurrogateArtifact`, fitted on a run
+        store with damage features.
     feature_names : sequence of str, optional
         The surrogate's feature order; default the artifact card's ``feature_names``.
     **kwargs
@@ -295,6 +296,12 @@ def surrogate_residual_model(surrogate: Any, feature_names: Sequence[str] | None
         ``origin``, ``span``, ``chord``, ``baseline``) and :class:`FeatureResidualModel`
         options (``combine``, ``damping_growth``, ``damping_sensitivity``,
         ``segments``).
+
+    Returns
+    -------
+    FeatureResidualModel
+        The surrogate's ``predict`` on the rows a :class:`DamageFeatureMap` of
+        ``feature_names`` writes.
     """
     est = getattr(surrogate, "model", surrogate)
     if feature_names is None:
@@ -319,6 +326,19 @@ def cached(fn: Callable[[NDArray[np.float64]], float], decimals: int = 12
     Rows are rounded to ``decimals`` and each distinct row is evaluated once (and
     remembered across calls): the chain is expensive and a life Monte Carlo repeats the
     same damage in every interval it is present in.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(row) -> V_f`` for one feature row (any speed unit).
+    decimals : int, optional
+        Decimals the rows are rounded to before the look-up.
+
+    Returns
+    -------
+    callable
+        ``speed(X) -> ndarray`` of shape ``(n,)`` for rows ``X`` (n, n_features); its
+        ``cache`` attribute is the memo (row bytes -> speed).
     """
     memo: dict[bytes, float] = {}
 
@@ -343,6 +363,21 @@ def chain_residual_model(evaluate: Callable[[NDArray[np.float64]], float],
     ``evaluate`` rebuilds and solves the damaged (or repaired) structure of one feature
     row (e.g. a :class:`flutterrisk.virtual_tests.tail.TailEvaluator` wrapper); rows
     are cached (:func:`cached`). Use for small Monte Carlo runs or to check a surrogate.
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``evaluate(feature_row) -> V_f`` (any speed unit; only ratios are used).
+    feature_names : sequence of str
+        The feature order of the rows ``evaluate`` reads.
+    **kwargs
+        :class:`DamageFeatureMap` fields and :class:`FeatureResidualModel` options, as
+        :func:`surrogate_residual_model`.
+
+    Returns
+    -------
+    FeatureResidualModel
+        The model on the cached ``evaluate``.
     """
     model_keys = {"combine", "damping_growth", "damping_sensitivity", "segments"}
     fm = DamageFeatureMap(tuple(feature_names),
@@ -366,6 +401,24 @@ def tail_chain(evaluator: Any) -> Callable[[NDArray[np.float64]], float]:
     [0, 1]) and ``damage.added_mass``. The variant is solved by the evaluator's chain;
     a run without flutter in the analysed range or a failed solve is an error (the life
     model needs a speed). Wrap with :func:`chain_residual_model` (cached rows).
+
+    Parameters
+    ----------
+    evaluator : TailEvaluator
+        A tail evaluator built with a damage option.
+
+    Returns
+    -------
+    callable
+        ``evaluate(row) -> float``, the flutter speed of the row's variant (the
+        evaluator's speed unit), run on the evaluator's BLAS thread limit.
+
+    Raises
+    ------
+    InputError
+        The evaluator has no damage zone, or a damage-zone element has no centroid in
+        the side file (at once); a row of the wrong length or without a flutter speed
+        (when called).
     """
     from flutterrisk.uncertainty.damage import Damage
     from flutterrisk.uncertainty.variants import build_variant
@@ -460,6 +513,28 @@ class TabulatedResidual:
 
     Attributes
     ----------
+    ratio : ndarray of float, shape (n_types, 2, n_q, n_x, n_y)
+        The tabulated ratios (dimensionless, > 0).
+    q_nodes, x_nodes, y_nodes : ndarray of float
+        The table's nodes (strictly increasing): size over element width, spanwise
+        location (0 root .. 1 tip), chordwise location (0 .. 1).
+    type_names : tuple of str
+        The damage types of the table's first axis.
+    residual_stiffness : tuple of float
+        Each type's residual stiffness ``k(damaged)/k`` the table was built with.
+    restored_fraction : float
+        The repair's restored fraction the table was built with.
+    added_mass : float
+        The repair's added mass the table was built with (kg).
+    element_width : (float, float)
+        The life model's element width at root and tip (mm).
+    combine : {"loss_sum", "product", "min"}
+        How single-damage ratios combine in an interval with several damages, as
+        :class:`FeatureResidualModel`.
+    damping_growth, damping_sensitivity : float
+        The damping factor's parameters, as :class:`FeatureResidualModel`.
+    segments : int
+        Equal life segments when the damping factor is on.
     interpolation_error : float
         Largest ``|ratio(table) - ratio(model)|`` at ``validation_points`` random damage
         states (uniform in the table's domain, both repair states, all types) measured
@@ -713,6 +788,16 @@ def zone_edges(areas: Sequence[float]) -> NDArray[np.float64]:
     ``area_i / sum(area)``, so the zone of a damage has probability proportional to its
     area (METHOD.md sec. 8: rates per skin area) and ``(y - edges[i]) / width_i`` is the
     chordwise position inside zone ``i``.
+
+    Parameters
+    ----------
+    areas : sequence of float
+        The zones' skin areas (any one area unit), > 0.
+
+    Returns
+    -------
+    ndarray, shape (n_zones + 1,)
+        The edges, from 0 to 1.
     """
     a = np.asarray(areas, dtype=float)
     if a.ndim != 1 or a.size == 0 or np.any(~np.isfinite(a)) or np.any(a <= 0):
@@ -722,7 +807,22 @@ def zone_edges(areas: Sequence[float]) -> NDArray[np.float64]:
 
 def zone_of(y: ArrayLike, edges: NDArray[np.float64]
             ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """Zone index (0-based) and chordwise position in the zone of life-model ``y``."""
+    """Zone index (0-based) and chordwise position in the zone of life-model ``y``.
+
+    Parameters
+    ----------
+    y : array_like
+        Chordwise life-model coordinate (clipped to [0, 1]).
+    edges : ndarray
+        The band edges (:func:`zone_edges`).
+
+    Returns
+    -------
+    zone : ndarray of int
+        The zone of each ``y``.
+    position : ndarray of float
+        The position inside the zone's band, 0 .. 1.
+    """
     yy = np.clip(np.asarray(y, dtype=float), 0.0, 1.0)
     i = np.clip(np.searchsorted(edges, yy, side="right") - 1, 0, edges.size - 2)
     return i.astype(np.int64), (yy - edges[i]) / (edges[i + 1] - edges[i])
@@ -774,6 +874,12 @@ def damage_surrogate_table(predict: Callable[[NDArray[np.float64]], ArrayLike],
         (``interpolation_error``; 0 skips).
     rng : int, Generator or None
         Seed of the validation states.
+
+    Returns
+    -------
+    TabulatedResidual
+        The table, with ``interpolation_error`` and ``interpolation_rms`` measured
+        (NaN when ``validation_points`` is 0).
     """
     from flutterrisk.life.simulate import LifeConfig
 
@@ -868,6 +974,28 @@ def single_damage_ratios(model: Any, x: ArrayLike, y: ArrayLike, size_mm: float,
     ``kind`` per location, present over the whole life, over the same interval without
     damage (an unrepaired damage of zero size). Works for any
     :class:`~flutterrisk.life.model.ResidualFlutterModel` (rule of mixtures or a table).
+
+    Parameters
+    ----------
+    model : ResidualFlutterModel
+        The residual model.
+    x, y : array_like
+        Spanwise (0 root .. 1 tip) and chordwise (0 .. 1) life locations, the same
+        number of each.
+    size_mm : float
+        The damage size (mm).
+    kind : str
+        The damage type, one of ``cfg``'s type names.
+    cfg : LifeConfig, optional
+        The life configuration (damage types, repair, element width); default
+        ``LifeConfig()``.
+    repaired : bool, optional
+        Whether the damage is repaired.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The ratio at each location (dimensionless).
     """
     from flutterrisk.life.simulate import LifeConfig
 

@@ -257,10 +257,22 @@ class DamageRatioGP(RegressorMixin, BaseEstimator):
 class ZoneFrame:
     """Spanwise/chordwise coordinates of one damage zone (the card's ``zones`` entry).
 
-    ``z0``, ``z1``: least and largest centroid height; chordwise edges
-    ``x_lo(s) = lo[0] + lo[1] s``, ``x_hi(s) = hi[0] + hi[1] s``; element width
-    ``W(s) = width[0] + width[1] s`` [deck length] (least-squares lines); ``area``
-    [deck length^2].
+    The lines are least-squares fits over the zone's element centroids
+    (:meth:`from_zone`); ``s`` is the spanwise coordinate (:meth:`span`).
+
+    Attributes
+    ----------
+    name : str
+        The zone's name.
+    z0, z1 : float
+        Least and largest centroid height [deck length].
+    lo, hi : (float, float)
+        Chordwise edges ``x_lo(s) = lo[0] + lo[1] s``, ``x_hi(s) = hi[0] + hi[1] s``
+        [deck length].
+    width : (float, float)
+        Element width ``W(s) = width[0] + width[1] s`` [deck length].
+    area : float
+        The zone's skin area [deck length^2].
     """
 
     name: str
@@ -331,7 +343,31 @@ class ZoneFrame:
 
 def slot_features(ds: xr.Dataset, frames: Sequence[ZoneFrame], slot: int,
                   mass_unit_kg: float = 1.0) -> NDArray[np.float64]:
-    """The :data:`FEATURES` of damage slot ``slot`` (1-based) of every run of a store."""
+    """The :data:`FEATURES` of damage slot ``slot`` (1-based) of every run of a store.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A zoned damage run store (features ``damage<slot>.zone``, ``.x``, ``.z``,
+        ``.stiffness_factor``, ``.added_mass``).
+    frames : sequence of ZoneFrame
+        The zones' frames, in the store's 1-based zone order.
+    slot : int
+        The damage slot (1-based).
+    mass_unit_kg : float, optional
+        Kilograms per deck mass unit (the store's added mass is in deck mass units).
+
+    Returns
+    -------
+    ndarray, shape (n_runs, 5)
+        Columns ``zone``, ``span``, ``chord``, ``loss``, ``mass`` [kg]; span and chord 0
+        for runs whose slot has no zone (zone 0).
+
+    Raises
+    ------
+    InputError
+        The store lacks one of the slot's features (not a zoned damage store).
+    """
     f = ds["features"]
     names = [str(n) for n in ds["feature"].values]
 
@@ -360,6 +396,19 @@ def paired_ratios(damaged: xr.Dataset, undamaged: xr.Dataset
                   ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Run indices present in both stores with a finite flutter speed, and the ratios.
 
+    Parameters
+    ----------
+    damaged, undamaged : xarray.Dataset
+        The paired run stores (same seed, deck and field settings; the second with
+        damage ``'none'``).
+
+    Returns
+    -------
+    runs : ndarray of int
+        The run indices in both stores with finite flutter speeds (the undamaged > 0).
+    ratios : ndarray of float
+        ``V_damaged / V_undamaged`` of those runs.
+
     Raises
     ------
     InputError
@@ -379,7 +428,20 @@ def paired_ratios(damaged: xr.Dataset, undamaged: xr.Dataset
 
 
 def q2_score(y: ArrayLike, pred: ArrayLike) -> float:
-    """``Q^2 = 1 - sum (y - pred)^2 / sum (y - mean y)^2`` on held-out data."""
+    """``Q^2 = 1 - sum (y - pred)^2 / sum (y - mean y)^2`` on held-out data.
+
+    Parameters
+    ----------
+    y : array_like
+        The held-out values.
+    pred : array_like
+        The predictions of them.
+
+    Returns
+    -------
+    float
+        ``Q^2`` (dimensionless); NaN when ``y`` is constant.
+    """
     yy = np.asarray(y, dtype=float)
     pp = np.asarray(pred, dtype=float)
     d = float(np.sum((yy - yy.mean()) ** 2))
@@ -387,7 +449,20 @@ def q2_score(y: ArrayLike, pred: ArrayLike) -> float:
 
 
 def combine_ratios(r: Sequence[float] | NDArray[np.float64], rule: str) -> float:
-    """Several single-damage ratios combined as :mod:`flutterrisk.life.residual` does."""
+    """Several single-damage ratios combined as :mod:`flutterrisk.life.residual` does.
+
+    Parameters
+    ----------
+    r : sequence of float
+        Single-damage flutter-speed ratios ``V_damaged / V_undamaged``.
+    rule : {"loss_sum", "product", "min"}
+        ``loss_sum``: ``sqrt(max(1 - sum(1 - r^2), 0.01))``; ``product``; ``min``.
+
+    Returns
+    -------
+    float
+        The combined ratio.
+    """
     a = np.asarray(r, dtype=float)
     if rule == "loss_sum":
         return float(np.sqrt(max(1.0 - float(np.sum(1.0 - a * a)), 0.01)))
@@ -601,6 +676,11 @@ def element_sensitivities(evaluator: Any, zones: Mapping[str, Any],
     loss_step, mass_step, density_step : float
         Stiffness loss in (0, 1), repair mass [deck mass] > 0 and relative density
         step in (0, 0.01) of step 2 and 3.
+
+    Returns
+    -------
+    ElementSensitivities
+        The sensitivities of every element of the zones.
 
     Raises
     ------

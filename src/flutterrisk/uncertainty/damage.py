@@ -101,6 +101,16 @@ def residual_stiffness(width: float, size: float, damaged_fraction: float) -> fl
         Damage cross-section ``W_D`` [deck length], 0 <= W_D <= W.
     damaged_fraction : float
         Stiffness fraction kept by the damaged material, in [0, 1].
+
+    Returns
+    -------
+    float
+        The residual stiffness ratio ``k / k_undamaged``, in [0, 1].
+
+    Raises
+    ------
+    InputError
+        ``W <= 0``, ``W_D`` negative or above ``W``, or a fraction outside [0, 1].
     """
     if not np.isfinite(width) or width <= 0:
         raise InputError(f"element width W must be > 0, got {width!r}")
@@ -439,7 +449,23 @@ def parse_damage_option(text: str, length_unit_m: float = 1.0,
 
 def damage_features(damage: Damage | None,
                     centroid: Sequence[float] | np.ndarray | None = None) -> dict[str, float]:
-    """Named damage features for the run store (NaN-free: zeros when undamaged)."""
+    """Named damage features for the run store (NaN-free: zeros when undamaged).
+
+    Parameters
+    ----------
+    damage : Damage or None
+        The run's damage; None for an undamaged run.
+    centroid : sequence of float, optional
+        The damaged element's centroid [deck length]; default the origin.
+
+    Returns
+    -------
+    dict
+        ``damage.present``, ``.size`` [deck length], ``.hole`` (1 hole, 0
+        delamination), ``.x``, ``.y``, ``.z`` [deck length], ``.stiffness_factor``,
+        ``.repaired``, ``.added_mass`` [deck mass] and ``.element`` (the ID), as
+        floats; an undamaged run has all 0 but ``stiffness_factor`` 1.
+    """
     if damage is None:
         return {"damage.present": 0.0, "damage.size": 0.0, "damage.hole": 0.0,
                 "damage.x": 0.0, "damage.y": 0.0, "damage.z": 0.0,
@@ -486,6 +512,17 @@ def element_width_x(xyz: ArrayLike) -> float:
     ----------
     xyz : (3, 3) or (4, 3) array
         Corner coordinates [deck length].
+
+    Returns
+    -------
+    float
+        The width [deck length].
+
+    Raises
+    ------
+    InputError
+        Not 3 or 4 corners in 3-D, a degenerate element, an element plane normal to x,
+        or a polygon that does not cross its centroid line.
     """
     p = np.asarray(xyz, dtype=float)
     if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] not in (3, 4):
@@ -520,7 +557,19 @@ def element_width_x(xyz: ArrayLike) -> float:
 
 
 def polygon_area(xyz: ArrayLike) -> float:
-    """Area of a triangle or a (planar-ish) quadrilateral [deck length^2]."""
+    """Area of a triangle or a (planar-ish) quadrilateral [deck length^2].
+
+    Parameters
+    ----------
+    xyz : (3, 3) or (4, 3) array
+        Corner coordinates [deck length]; a quadrilateral's area is half the norm of
+        its diagonals' cross product.
+
+    Returns
+    -------
+    float
+        The area [deck length^2].
+    """
     p = np.asarray(xyz, dtype=float)
     if len(p) == 3:
         return 0.5 * float(np.linalg.norm(np.cross(p[1] - p[0], p[2] - p[0])))

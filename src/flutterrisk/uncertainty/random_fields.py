@@ -97,7 +97,23 @@ def panel_properties(kind: str, plies: int = 0,
                      ply_materials: Sequence[str] = ()) -> tuple[str, ...]:
     """Properties a panel varies: ``KIND_PROPERTIES[kind]``, or for a ``laminate`` of
     ``plies`` plies ``ply1.t, ply1.e1, ..., ply<n>.g12`` (every ply its own field; a
-    MAT1 ply, ``ply_materials[k - 1] == "MAT1"``, has ``ply<k>.t, ply<k>.e``)."""
+    MAT1 ply, ``ply_materials[k - 1] == "MAT1"``, has ``ply<k>.t, ply<k>.e``).
+
+    Parameters
+    ----------
+    kind : str
+        The panel kind, a key of ``KIND_PROPERTIES``.
+    plies : int, optional
+        Number of plies of a ``laminate`` panel (unused for other kinds).
+    ply_materials : sequence of str, optional
+        Material card per ply (``"MAT8"`` or ``"MAT1"``, bottom first); empty for all
+        MAT8.
+
+    Returns
+    -------
+    tuple of str
+        The property names, in field order.
+    """
     if kind == "laminate":
         mats = list(ply_materials) or ["MAT8"] * int(plies)
         return tuple(f"ply{k}.{q}" for k in range(1, int(plies) + 1)
@@ -107,7 +123,18 @@ def panel_properties(kind: str, plies: int = 0,
 
 
 def base_property(prop: str) -> str:
-    """``ply3.e1`` -> ``e1`` (the key of the per-kind table); other names unchanged."""
+    """``ply3.e1`` -> ``e1`` (the key of the per-kind table); other names unchanged.
+
+    Parameters
+    ----------
+    prop : str
+        A property name, per-ply (``ply<k>.<q>``) or not.
+
+    Returns
+    -------
+    str
+        The part after the last ``.``.
+    """
     return prop.rsplit(".", 1)[-1]
 
 
@@ -157,6 +184,13 @@ def default_specs(length_unit_m: float = 1.0) -> dict[str, dict[str, PropertySpe
     ----------
     length_unit_m : float
         Metres per deck length unit (1.0 for SI decks, 0.0254 for inch decks).
+
+    Returns
+    -------
+    dict
+        ``{kind: {prop: PropertySpec}}`` for the kinds ``shell``, ``shear``, ``bar``,
+        ``rod``, ``conm2``, ``pbush``, ``laminate``; correlation radii in the deck
+        length unit.
     """
     if not np.isfinite(length_unit_m) or length_unit_m <= 0:
         raise InputError(f"length_unit_m must be > 0, got {length_unit_m!r}")
@@ -183,10 +217,24 @@ def default_specs(length_unit_m: float = 1.0) -> dict[str, dict[str, PropertySpe
 class Panel:
     """A separately manufactured group of elements (or of cards for ``pbush``).
 
-    ``plies``: number of plies of a ``laminate`` panel (its PCOMPs, SYM expanded; every
-    element of the panel must have that many), 0 for the other kinds.
-    ``ply_materials``: the material card of each ply (``"MAT8"`` or ``"MAT1"``, bottom
-    first), empty for all MAT8.
+    Parameters
+    ----------
+    name : str
+        The panel's name.
+    kind : str
+        Its kind, a key of ``KIND_PROPERTIES`` (``shell``, ``shear``, ``bar``, ``rod``,
+        ``conm2``, ``pbush``, ``laminate``).
+    elements : ndarray of int, shape (n,)
+        Element IDs (card IDs for ``conm2`` and ``pbush``); at least one.
+    centroids : ndarray of float, shape (n, 3)
+        Element centroids (deck length unit), the points of the correlated field; empty
+        for zeros.
+    plies : int, optional
+        Number of plies of a ``laminate`` panel (its PCOMPs, SYM expanded; every
+        element of the panel must have that many), 0 for the other kinds.
+    ply_materials : tuple of str, optional
+        The material card of each ply (``"MAT8"`` or ``"MAT1"``, bottom first), empty
+        for all MAT8.
     """
 
     name: str
@@ -238,11 +286,22 @@ class Panel:
 def load_panels(path: str | Path) -> tuple[list[Panel], dict]:
     """Read panels from a side file (``tail_panels.json`` layout).
 
+    Parameters
+    ----------
+    path : str or Path
+        The side file (JSON with a ``panels`` table).
+
     Returns
     -------
     panels : list of Panel
+        The panels of the ``panels`` table, in file order.
     meta : dict
-        The rest of the file (units, damage zone, design data, ...).
+        The whole file as read (units, damage zone, design data, ...).
+
+    Raises
+    ------
+    InputError
+        The file is missing, not JSON, has no ``panels`` table, or a panel is invalid.
     """
     p = Path(path)
     try:
@@ -372,7 +431,18 @@ class _Block:
 
 @dataclass
 class FieldSample:
-    """One sample: features, residual and the factors per (panel, property)."""
+    """One sample: features, residual and the factors per (panel, property).
+
+    Parameters
+    ----------
+    features : ndarray, shape (n_features,)
+        The named standard-normal features (module docstring), in the model's order.
+    residual : ndarray, shape (n_residual,)
+        The other standard-normal variables.
+    factors : dict
+        ``{(panel name, property): factors}``, the multiplicative factors on the
+        nominal value, one per element of the panel (dimensionless).
+    """
 
     features: np.ndarray
     residual: np.ndarray
@@ -613,14 +683,40 @@ class RandomFieldModel:
 
 
 def exponential_correlation(xyz: np.ndarray, radius: float) -> np.ndarray:
-    """[E11] correlation matrix ``exp(-|x_i - x_j| / R)`` over points ``xyz`` (n, 3)."""
+    """[E11] correlation matrix ``exp(-|x_i - x_j| / R)`` over points ``xyz`` (n, 3).
+
+    Parameters
+    ----------
+    xyz : ndarray, shape (n, 3)
+        The points (deck length unit).
+    radius : float
+        The correlation radius ``R`` (deck length unit), > 0.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        The correlation matrix (Euclidean distances).
+    """
     if not np.isfinite(radius) or radius <= 0:
         raise InputError(f"corr_radius must be > 0, got {radius!r}")
     return np.exp(-cdist(np.asarray(xyz, float), np.asarray(xyz, float)) / radius)
 
 
 def subset_panels(panels: Iterable[Panel], names: Iterable[str]) -> list[Panel]:
-    """Panels with the given names, in that order (:class:`InputError` for unknown)."""
+    """Panels with the given names, in that order (:class:`InputError` for unknown).
+
+    Parameters
+    ----------
+    panels : iterable of Panel
+        The panels to pick from.
+    names : iterable of str
+        The names wanted.
+
+    Returns
+    -------
+    list of Panel
+        One panel per name, in the order of ``names``.
+    """
     by = {p.name: p for p in panels}
     out = []
     for n in names:

@@ -1,7 +1,7 @@
 """Structural variants: random-field factors and damage applied to a nominal deck.
 
 A :class:`StructuralVariant` holds *replacement cards* (the frozen dataclasses of
-:mod:`flutterrisk.structures.fe.cards` and :mod:`flutterrisk.io.deck_cards`) for the
+:mod:`flutterrisk.io.material_cards` and :mod:`flutterrisk.io.deck_cards`) for the
 property, material and mass cards that change; nothing else of the deck changes (the
 aerodynamic model, splines and hence the AICs stay those of the nominal deck).
 
@@ -342,7 +342,19 @@ _MID_FIELDS = ("mid", "mid1", "mid2", "mid3", "mid4")
 
 
 def property_mids(prop: Any) -> list[int]:
-    """Material IDs a property card uses (PCOMP: its plies')."""
+    """Material IDs a property card uses (PCOMP: its plies').
+
+    Parameters
+    ----------
+    prop : property card or None
+        A property card (PSHELL, PSHEAR, PCOMP, PBAR, PROD, ...) of the deck.
+
+    Returns
+    -------
+    list of int
+        The non-zero ``mid``, ``mid1`` .. ``mid4`` fields it has, in that order (a
+        PCOMP's ply MIDs, bottom first); ``[]`` for None.
+    """
     if prop is None:
         return []
     if type(prop).__name__ == "PComp":

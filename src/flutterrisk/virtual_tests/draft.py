@@ -104,6 +104,21 @@ class Draft:
 def check_deck(deck: Any, subcase: int | None = None, fmethod: int | None = None) -> Any:
     """Refuse a deck the chain cannot run on; return its (first) FLUTTER card.
 
+    Parameters
+    ----------
+    deck : NastranDeck
+        The parsed deck.
+    subcase : int, optional
+        The subcase whose FMETHOD names the FLUTTER card; default the first subcase
+        with an FMETHOD.
+    fmethod : int, optional
+        A FLUTTER card ID, instead of a subcase's FMETHOD.
+
+    Returns
+    -------
+    Flutter
+        The FLUTTER card (its DENS, MACH and RFREQ/VEL FLFACTs exist).
+
     Raises
     ------
     DeckError
@@ -160,6 +175,11 @@ def _element_grids(el: Any) -> tuple[int, ...]:
 
 def draft_panels(deck: Any) -> tuple[dict[str, dict[str, Any]], dict[str, int]]:
     """Panels of a deck, one per property card, plus the CONM2 masses.
+
+    Parameters
+    ----------
+    deck : NastranDeck
+        The parsed deck.
 
     Returns
     -------
@@ -540,6 +560,24 @@ def apply_panel_rules(deck: Any, panels: dict[str, dict[str, Any]],
     ``cov`` (its random-field inputs, :func:`~flutterrisk.uncertainty.random_fields.
     specs_from_side`).
 
+    Parameters
+    ----------
+    deck : NastranDeck
+        The parsed deck (its elements and grids; not changed).
+    panels : dict
+        The side-file ``panels`` table (:func:`draft_panels`; not changed).
+    rules : dict
+        ``{name: rule table}``, applied in order.
+    where : str, optional
+        The start of the error messages (the option or job config key).
+
+    Returns
+    -------
+    panels : dict
+        The new ``panels`` table: the rules' panels first, then the remaining ones.
+    lines : list of str
+        One assumption line per rule's panel.
+
     Raises
     ------
     InputError
@@ -647,6 +685,29 @@ def draft_damage_zones(deck: Any, rules: dict[str, dict[str, Any]],
     x are computed here once (an element without a width along x is refused now rather
     than when the sampler needs it) and again from the mesh by the sampler. Two zones
     may not share an element (a damage would count twice).
+
+    Parameters
+    ----------
+    deck : NastranDeck
+        The parsed deck.
+    rules : dict
+        ``{name: rule table}`` (:func:`flutterrisk.virtual_tests.zones.parse_zone_rule`
+        or :func:`~flutterrisk.virtual_tests.zones.rule_from_table`).
+    where : str, optional
+        The start of the error messages (the option or job config key).
+
+    Returns
+    -------
+    zones : dict
+        The side-file ``damage_zones`` table (``{}`` without rules).
+    lines : list of str
+        One assumption line per zone (its element count and width range, deck length
+        unit), or one saying why there is none.
+
+    Raises
+    ------
+    InputError
+        A rule that selects no shell element, or an element two zones select.
     """
     from flutterrisk.virtual_tests.zones import SHELL_CARDS, ids_text, select_zone, zone_widths
 
@@ -704,6 +765,8 @@ def apply_job_rules(deck: Any, side: dict[str, Any], panel_rules: list[dict[str,
         Rule tables (:func:`flutterrisk.virtual_tests.zones.rule_from_table`), in order.
     random_field : dict
         ``{kind: {property: {panel_cov, element_cov, corr_radius, named_elements}}}``.
+    where : str, optional
+        The start of the error messages.
 
     Returns
     -------

@@ -62,7 +62,19 @@ def _ids(text: str, where: str) -> list[int]:
 
 
 def ids_text(ids: Any) -> str:
-    """``[1, 2, 3, 7]`` -> ``"1-3,7"`` (the form :func:`_ids` reads)."""
+    """``[1, 2, 3, 7]`` -> ``"1-3,7"``: IDs as sorted ranges (the form rules read).
+
+    Parameters
+    ----------
+    ids : iterable of int
+        Card IDs (any order, repeats allowed).
+
+    Returns
+    -------
+    str
+        The distinct IDs, sorted, runs of consecutive IDs written ``lo-hi``, joined by
+        ``,``; ``""`` for no IDs.
+    """
     v = sorted({int(i) for i in ids})
     parts: list[str] = []
     i = 0
@@ -76,7 +88,21 @@ def ids_text(ids: Any) -> str:
 
 
 def rule_text(rule: Mapping[str, Any]) -> str:
-    """The text form of a rule table (``pid:1-4;box:...``), as ``init`` takes it."""
+    """The text form of a rule table (``pid:1-4;box:...``), as ``init`` takes it.
+
+    Parameters
+    ----------
+    rule : Mapping
+        A rule table (:func:`parse_zone_rule`, :func:`rule_from_table`): any of
+        ``pids``, ``elements`` (IDs), ``set1`` (a SET1 card ID) and ``box`` (two corners,
+        deck length unit).
+
+    Returns
+    -------
+    str
+        The terms ``pid:``, ``elements:``, ``set1:``, ``box:`` present, in that order,
+        joined by ``;``.
+    """
     terms = []
     for key in ("pids", "elements"):
         if key in rule:
@@ -101,6 +127,23 @@ def rule_from_table(where: str, table: Any, extra: tuple[str, ...] = ()) -> dict
     and ranges, ``"1-40,45"``, or a list of integers), ``set1`` (a SET1 card ID),
     ``box`` (six numbers ``[x0, y0, z0, x1, y1, z1]``, deck length unit), and the keys
     ``extra`` (returned as given, e.g. ``cov``).
+
+    Parameters
+    ----------
+    where : str
+        Where the table is (e.g. ``"[[damage_zones]] 2"``), the start of every error
+        message.
+    table : Mapping
+        The TOML table as read.
+    extra : tuple of str, optional
+        Further keys allowed and passed through unchanged.
+
+    Returns
+    -------
+    dict
+        ``name``, ``pids`` / ``elements`` (lists of int), ``set1`` (int), ``box`` (two
+        corners ``[[x0, y0, z0], [x1, y1, z1]]``, floats, deck length unit) for the keys
+        given, the ``extra`` keys given, and ``rule`` (:func:`rule_text` of the rule).
 
     Raises
     ------
@@ -170,7 +213,21 @@ def _toml_value(v: Any) -> str:
 
 
 def rule_tables_toml(table: str, rules: Mapping[str, Mapping[str, Any]]) -> list[str]:
-    """``[[table]]`` TOML lines of named rule tables (``init`` writes them into job.toml)."""
+    """``[[table]]`` TOML lines of named rule tables (``init`` writes them into job.toml).
+
+    Parameters
+    ----------
+    table : str
+        The name of the TOML array of tables (``"panels"``, ``"damage_zones"``).
+    rules : Mapping
+        ``{name: rule table}``; each rule's ``pids``, ``elements``, ``set1``, ``box``
+        and a non-empty ``cov`` are written.
+
+    Returns
+    -------
+    list of str
+        The TOML lines, one table after another, each followed by an empty line.
+    """
     lines: list[str] = []
     for name, rule in rules.items():
         lines += [f"[[{table}]]", f"name = {_toml_value(name)}"]
@@ -188,7 +245,27 @@ def rule_tables_toml(table: str, rules: Mapping[str, Mapping[str, Any]]) -> list
 
 
 def resolve_set1(deck: Any, where: str, rule: Mapping[str, Any]) -> list[int] | None:
-    """The element IDs of a rule's ``set1`` (the SET1 card's IDs), None without one."""
+    """The element IDs of a rule's ``set1`` (the SET1 card's IDs), None without one.
+
+    Parameters
+    ----------
+    deck : Deck
+        The parsed deck (its ``set1`` cards).
+    where : str
+        The start of the error message.
+    rule : Mapping
+        A rule table.
+
+    Returns
+    -------
+    list of int or None
+        The IDs of SET1 card ``rule["set1"]``, or None when the rule has no ``set1``.
+
+    Raises
+    ------
+    InputError
+        The deck has no SET1 card of that ID.
+    """
     if "set1" not in rule:
         return None
     card = getattr(deck, "set1", {}).get(int(rule["set1"]))
@@ -203,6 +280,27 @@ def parse_zone_rule(text: str, option: str = "--damage-zone") -> tuple[str, dict
 
     The rule table has ``pids``, ``elements`` (lists of int) and ``box`` (two corners)
     for the terms given, and ``rule`` (the text, for the zone's description).
+
+    Parameters
+    ----------
+    text : str
+        ``NAME=RULE``: a name of letters, digits, ``_ . -`` and the rule's terms
+        (module docstring), separated by ``;``.
+    option : str, optional
+        The command-line option the text came from, for the error message.
+
+    Returns
+    -------
+    name : str
+        The zone (or panel) name.
+    rule : dict
+        ``pids``, ``elements`` (lists of int), ``set1`` (int), ``box`` (two corners, deck
+        length unit) for the terms given, and ``rule`` (the rule text).
+
+    Raises
+    ------
+    InputError
+        Not ``NAME=RULE``, a bad name, an unknown or malformed term.
     """
     name, eq, rule = text.partition("=")
     name = name.strip()
@@ -250,6 +348,21 @@ def _centroid(deck: Any, el: Any) -> np.ndarray:
 def select_zone(deck: Any, name: str, rule: Mapping[str, Any]) -> list[int]:
     """Shell elements (CQUAD4/CTRIA3) of ``deck`` that meet every term of ``rule``.
 
+    Parameters
+    ----------
+    deck : Deck
+        The parsed deck (its grids, shell elements and SET1 cards).
+    name : str
+        The zone's name, for the error messages.
+    rule : Mapping
+        A rule table (:func:`parse_zone_rule`); a ``box`` selects by element centroid
+        (deck length unit, corners in any order, inclusive within 1e-12).
+
+    Returns
+    -------
+    list of int
+        The element IDs, sorted.
+
     Raises
     ------
     InputError
@@ -290,7 +403,25 @@ def select_zone(deck: Any, name: str, rule: Mapping[str, Any]) -> list[int]:
 
 
 def zone_widths(deck: Any, elements: Any) -> list[float]:
-    """Width along the aircraft x axis of each element (:func:`element_width_x`)."""
+    """Width along the aircraft x axis of each element (:func:`element_width_x`).
+
+    Parameters
+    ----------
+    deck : Deck
+        The parsed deck (its grids and shell elements).
+    elements : iterable of int
+        CQUAD4/CTRIA3 element IDs.
+
+    Returns
+    -------
+    list of float
+        The widths, in the order of ``elements`` (deck length unit).
+
+    Raises
+    ------
+    InputError
+        An ID that is not a CQUAD4/CTRIA3 of the deck, or a degenerate element.
+    """
     shells = {int(e): el for c in SHELL_CARDS for e, el in deck.elements.get(c, {}).items()}
     out = []
     for e in elements:
@@ -311,6 +442,16 @@ def read_damage_zones(side: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     :data:`OLD_ZONE_NAME`); ``{}`` when there is none (absent or null). With both,
     ``damage_zones`` wins, as in :func:`flutterrisk.uncertainty.damage.read_damage_zones`
     (tail-gen 2's side file keeps the old key for older readers).
+
+    Parameters
+    ----------
+    side : Mapping
+        The side file, as read from its JSON.
+
+    Returns
+    -------
+    dict
+        ``{name: zone table}``, the zone tables as in the side file.
 
     Raises
     ------
