@@ -86,6 +86,16 @@ def components(value: object) -> tuple[int, ...]:
 
     ``0``/blank gives ``()`` (a scalar point's component is reported as ``(0,)`` by
     callers that need it).
+
+    Parameters
+    ----------
+    value : str, int or None
+        The field as read.
+
+    Returns
+    -------
+    tuple of int
+        The distinct component digits 1-6 in it, sorted (zeros and non-digits ignored).
     """
     if value is None:
         return ()
@@ -172,6 +182,21 @@ class Grid:
 
     ``cd`` is the displacement coordinate system, ``ps`` the permanent single-point
     constraint components.
+
+    Attributes
+    ----------
+    nid : int
+        Grid ID.
+    cp : int
+        Coordinate system CP of the input position.
+    xyz_input : ndarray, shape (3,)
+        The input position X1, X2, X3, in ``cp`` [deck length].
+    cd : int
+        Displacement coordinate system CD.
+    ps : tuple of int
+        Permanent single-point constraint components PS.
+    xyz : ndarray, shape (3,)
+        The position in the basic system [deck length].
     """
 
     nid: int
@@ -188,7 +213,27 @@ class Grid:
 @dataclass(frozen=True)
 class Cbar:
     """CBAR (also used for CBEAM geometry): orientation ``x`` (in CD of GA unless
-    ``offt[0]`` is ``"B"``) or ``g0``; pin flags; offsets ``wa``/``wb`` per ``offt``."""
+    ``offt[0]`` is ``"B"``) or ``g0``; pin flags; offsets ``wa``/``wb`` per ``offt``.
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    pid : int
+        Property ID.
+    ga, gb : int
+        End grids.
+    x : ndarray, shape (3,), or None
+        Orientation vector X1, X2, X3 (None when ``g0`` is given).
+    g0 : int or None
+        Orientation grid G0, instead of ``x``.
+    offt : str
+        OFFT: the systems of the orientation vector and the offsets (``"GGG"`` default).
+    pa, pb : tuple of int
+        Pin flags at ends A and B (released components).
+    wa, wb : ndarray, shape (3,)
+        Offset vectors at ends A and B [deck length].
+    """
 
     eid: int
     pid: int
@@ -205,12 +250,42 @@ class Cbar:
 
 @dataclass(frozen=True)
 class Cbeam(Cbar):
-    """CBEAM: same geometry fields as CBAR (warping/SA/SB scalar points not used)."""
+    """CBEAM: same geometry fields as CBAR (warping/SA/SB scalar points not used).
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    pid : int
+        Property ID.
+    ga, gb : int
+        End grids.
+    x : ndarray, shape (3,), or None
+        Orientation vector X1, X2, X3 (None when ``g0`` is given).
+    g0 : int or None
+        Orientation grid G0, instead of ``x``.
+    offt : str
+        OFFT: the systems of the orientation vector and the offsets (``"GGG"`` default).
+    pa, pb : tuple of int
+        Pin flags at ends A and B (released components).
+    wa, wb : ndarray, shape (3,)
+        Offset vectors at ends A and B [deck length].
+    """
 
 
 @dataclass(frozen=True)
 class Crod:
-    """CROD: rod between ``n1`` and ``n2`` with PROD ``pid``."""
+    """CROD: rod between ``n1`` and ``n2`` with PROD ``pid``.
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    pid : int
+        PROD property ID.
+    n1, n2 : int
+        End grids.
+    """
 
     eid: int
     pid: int
@@ -220,7 +295,25 @@ class Crod:
 
 @dataclass(frozen=True)
 class Conrod:
-    """CONROD: rod with its own MID, A, J, C, NSM."""
+    """CONROD: rod with its own MID, A, J, C, NSM.
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    n1, n2 : int
+        End grids.
+    mid : int
+        Material ID.
+    a : float
+        Cross-section area [deck length^2].
+    j : float
+        Torsional constant [deck length^4].
+    c : float
+        Torsional stress recovery coefficient C.
+    nsm : float
+        Non-structural mass per length [deck mass / deck length].
+    """
 
     eid: int
     n1: int
@@ -234,7 +327,19 @@ class Conrod:
 
 @dataclass(frozen=True)
 class Celas1:
-    """CELAS1: scalar spring with PELAS ``pid`` between (g1, c1) and (g2, c2)."""
+    """CELAS1: scalar spring with PELAS ``pid`` between (g1, c1) and (g2, c2).
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    pid : int
+        PELAS property ID.
+    g1, g2 : int or None
+        The grid or scalar points connected (None: grounded).
+    c1, c2 : int
+        Their components (0 for a scalar point).
+    """
 
     eid: int
     pid: int
@@ -246,7 +351,21 @@ class Celas1:
 
 @dataclass(frozen=True)
 class Celas2:
-    """CELAS2: scalar spring of stiffness ``k`` between (g1, c1) and (g2, c2)."""
+    """CELAS2: scalar spring of stiffness ``k`` between (g1, c1) and (g2, c2).
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    k : float
+        Stiffness K.
+    g1, g2 : int or None
+        The grid or scalar points connected (None: grounded).
+    c1, c2 : int
+        Their components (0 for a scalar point).
+    ge : float
+        Structural damping coefficient GE.
+    """
 
     eid: int
     k: float
@@ -260,7 +379,27 @@ class Celas2:
 @dataclass(frozen=True)
 class Cbush:
     """CBUSH: generalised spring. Element axes from ``cid`` (>= 0) or GA->GB with
-    orientation ``x``/``g0``; spring located at fraction ``s`` of GA->GB."""
+    orientation ``x``/``g0``; spring located at fraction ``s`` of GA->GB.
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    pid : int
+        PBUSH property ID.
+    ga : int
+        End grid A.
+    gb : int or None
+        End grid B (None: grounded).
+    x : ndarray, shape (3,), or None
+        Orientation vector X1, X2, X3.
+    g0 : int or None
+        Orientation grid G0, instead of ``x``.
+    cid : int or None
+        Element coordinate system CID (>= 0 overrides ``x``/``g0``).
+    s : float
+        Location of the spring as a fraction of GA->GB.
+    """
 
     eid: int
     pid: int
@@ -274,7 +413,19 @@ class Cbush:
 
 @dataclass(frozen=True)
 class Cmass1:
-    """CMASS1: scalar mass with PMASS ``pid``."""
+    """CMASS1: scalar mass with PMASS ``pid``.
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    pid : int
+        PMASS property ID.
+    g1, g2 : int or None
+        The grid or scalar points connected (None: grounded).
+    c1, c2 : int
+        Their components (0 for a scalar point).
+    """
 
     eid: int
     pid: int
@@ -286,7 +437,19 @@ class Cmass1:
 
 @dataclass(frozen=True)
 class Cmass2:
-    """CMASS2: scalar mass ``mass`` between (g1, c1) and (g2, c2)."""
+    """CMASS2: scalar mass ``mass`` between (g1, c1) and (g2, c2).
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    mass : float
+        Scalar mass [deck mass].
+    g1, g2 : int or None
+        The grid or scalar points connected (None: grounded).
+    c1, c2 : int
+        Their components (0 for a scalar point).
+    """
 
     eid: int
     mass: float
@@ -300,7 +463,23 @@ class Cmass2:
 class Conm2:
     """CONM2: concentrated mass at ``nid``; offset ``x`` and inertia ``i`` =
     (I11, I21, I22, I31, I32, I33) in ``cid`` (``cid=-1``: ``x`` is the basic position
-    of the c.g. and ``i`` is in basic)."""
+    of the c.g. and ``i`` is in basic).
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    nid : int
+        The grid the mass is attached to.
+    cid : int
+        Coordinate system CID of ``x`` and ``i`` (-1: basic, ``x`` the c.g. position).
+    mass : float
+        Mass [deck mass].
+    x : ndarray, shape (3,)
+        Offset of the c.g. from the grid (or its basic position) [deck length].
+    i : ndarray, shape (6,)
+        Inertias I11, I21, I22, I31, I32, I33 [deck mass deck length^2].
+    """
 
     eid: int
     nid: int
@@ -323,7 +502,27 @@ class Conm1:
 @dataclass(frozen=True)
 class Cquad4:
     """CQUAD4: four grids, PSHELL ``pid``, ``theta`` [deg] or ``mcid``, ``zoffs``,
-    corner thicknesses ``t`` (None = PSHELL T; ``tflag=1`` means factors of T)."""
+    corner thicknesses ``t`` (None = PSHELL T; ``tflag=1`` means factors of T).
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    pid : int
+        Property ID (PSHELL or PCOMP).
+    nids : tuple of int
+        The corner grids, in order.
+    theta : float
+        Material orientation angle THETA [deg] (0 when ``mcid`` is given).
+    mcid : int or None
+        Material coordinate system MCID, instead of ``theta``.
+    zoffs : float
+        Offset of the element reference plane from the grids [deck length].
+    tflag : int
+        TFLAG: 0, the corner thicknesses are values; 1, factors of the PSHELL T.
+    t : tuple of float or None
+        Corner thicknesses T1.. [deck length] (None: the PSHELL T).
+    """
 
     eid: int
     pid: int
@@ -337,7 +536,27 @@ class Cquad4:
 
 @dataclass(frozen=True)
 class Ctria3:
-    """CTRIA3: three grids, otherwise as :class:`Cquad4`."""
+    """CTRIA3: three grids, otherwise as :class:`Cquad4`.
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    pid : int
+        Property ID (PSHELL or PCOMP).
+    nids : tuple of int
+        The corner grids, in order.
+    theta : float
+        Material orientation angle THETA [deg] (0 when ``mcid`` is given).
+    mcid : int or None
+        Material coordinate system MCID, instead of ``theta``.
+    zoffs : float
+        Offset of the element reference plane from the grids [deck length].
+    tflag : int
+        TFLAG: 0, the corner thicknesses are values; 1, factors of the PSHELL T.
+    t : tuple of float or None
+        Corner thicknesses T1.. [deck length] (None: the PSHELL T).
+    """
 
     eid: int
     pid: int
@@ -351,7 +570,17 @@ class Ctria3:
 
 @dataclass(frozen=True)
 class Cshear:
-    """CSHEAR: four-grid shear panel with PSHEAR ``pid``."""
+    """CSHEAR: four-grid shear panel with PSHEAR ``pid``.
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    pid : int
+        PSHEAR property ID.
+    nids : tuple of int
+        The four corner grids, in order.
+    """
 
     eid: int
     pid: int
@@ -364,7 +593,27 @@ class Cshear:
 @dataclass(frozen=True)
 class Pbar:
     """PBAR (and PBARL after section evaluation): A, I1, I2, I12, J, NSM and shear
-    factors K1, K2 (``None``: no transverse shear flexibility)."""
+    factors K1, K2 (``None``: no transverse shear flexibility).
+
+    Attributes
+    ----------
+    pid : int
+        Property ID.
+    mid : int
+        Material ID.
+    a : float
+        Cross-section area [deck length^2].
+    i1, i2, i12 : float
+        Area moments of inertia [deck length^4].
+    j : float
+        Torsional constant [deck length^4].
+    nsm : float
+        Non-structural mass per length [deck mass / deck length].
+    k1, k2 : float or None
+        Shear area factors (None: no transverse shear flexibility).
+    card : str
+        The card it came from (``"PBAR"``, ``"PBARL"``, ...).
+    """
 
     pid: int
     mid: int
@@ -382,7 +631,29 @@ class Pbar:
 @dataclass(frozen=True)
 class Pbeam(Pbar):
     """PBEAM: section at end A (``a`` ...) and end B (``*_b``); used as a uniform
-    beam with the mean of the two ends. ``k1``/``k2`` default 1.0 as in NASTRAN."""
+    beam with the mean of the two ends. ``k1``/``k2`` default 1.0 as in NASTRAN.
+
+    Attributes
+    ----------
+    pid : int
+        Property ID.
+    mid : int
+        Material ID.
+    a : float
+        Cross-section area [deck length^2].
+    i1, i2, i12 : float
+        Area moments of inertia [deck length^4].
+    j : float
+        Torsional constant [deck length^4].
+    nsm : float
+        Non-structural mass per length [deck mass / deck length].
+    k1, k2 : float or None
+        Shear area factors (None: no transverse shear flexibility).
+    card : str
+        The card it came from (``"PBAR"``, ``"PBARL"``, ...).
+    a_b, i1_b, i2_b, i12_b, j_b, nsm_b : float
+        The same section properties at end B.
+    """
 
     a_b: float = 0.0
     i1_b: float = 0.0
@@ -394,7 +665,23 @@ class Pbeam(Pbar):
 
 @dataclass(frozen=True)
 class Prod:
-    """PROD: MID, A, J, C, NSM."""
+    """PROD: MID, A, J, C, NSM.
+
+    Attributes
+    ----------
+    pid : int
+        Property ID.
+    mid : int
+        Material ID.
+    a : float
+        Cross-section area [deck length^2].
+    j : float
+        Torsional constant [deck length^4].
+    c : float
+        Torsional stress recovery coefficient C.
+    nsm : float
+        Non-structural mass per length [deck mass / deck length].
+    """
 
     pid: int
     mid: int
@@ -406,7 +693,17 @@ class Prod:
 
 @dataclass(frozen=True)
 class Pelas:
-    """PELAS: K, GE."""
+    """PELAS: K, GE.
+
+    Attributes
+    ----------
+    pid : int
+        Property ID.
+    k : float
+        Stiffness K.
+    ge : float
+        Structural damping coefficient GE.
+    """
 
     pid: int
     k: float
@@ -415,7 +712,15 @@ class Pelas:
 
 @dataclass(frozen=True)
 class Pmass:
-    """PMASS: scalar mass value."""
+    """PMASS: scalar mass value.
+
+    Attributes
+    ----------
+    pid : int
+        Property ID.
+    mass : float
+        Scalar mass [deck mass].
+    """
 
     pid: int
     mass: float
@@ -423,7 +728,20 @@ class Pmass:
 
 @dataclass(frozen=True)
 class Pbush:
-    """PBUSH: stiffness K1..K6 (element axes), damping B1..B6, GE1."""
+    """PBUSH: stiffness K1..K6 (element axes), damping B1..B6, GE1.
+
+    Attributes
+    ----------
+    pid : int
+        Property ID.
+    k : ndarray, shape (6,)
+        Stiffnesses K1..K6 in the element axes (deck force per length, or moment per
+        radian).
+    b : ndarray, shape (6,)
+        Viscous damping B1..B6.
+    ge : float
+        Structural damping coefficient GE1.
+    """
 
     pid: int
     k: np.ndarray  # (6,)
@@ -460,7 +778,19 @@ ElementCard = Cbar | Cbeam | Crod | Conrod | Celas1 | Celas2 | Cbush | Cquad4 | 
 
 @dataclass(frozen=True)
 class Rbe2:
-    """RBE2: independent ``gn``, dependent components ``cm`` at grids ``gm``."""
+    """RBE2: independent ``gn``, dependent components ``cm`` at grids ``gm``.
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    gn : int
+        The independent grid.
+    cm : tuple of int
+        The dependent components.
+    gm : tuple of int
+        The dependent grids.
+    """
 
     eid: int
     gn: int
@@ -470,7 +800,19 @@ class Rbe2:
 
 @dataclass(frozen=True)
 class Rbar:
-    """RBAR: rigid bar GA-GB; independent ``cna``/``cnb``, dependent ``cma``/``cmb``."""
+    """RBAR: rigid bar GA-GB; independent ``cna``/``cnb``, dependent ``cma``/``cmb``.
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    ga, gb : int
+        End grids.
+    cna, cnb : tuple of int
+        Independent components at GA and GB.
+    cma, cmb : tuple of int
+        Dependent components at GA and GB.
+    """
 
     eid: int
     ga: int
@@ -495,7 +837,22 @@ class Rbe1:
 class Rbe3:
     """RBE3: reference grid ``refgrid`` (components ``refc`` dependent) as the weighted
     average of ``groups`` = ((weight, components, grids), ...); ``um`` optional
-    ((grid, components), ...) moving the dependent set (not supported when given)."""
+    ((grid, components), ...) moving the dependent set (not supported when given).
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    refgrid : int
+        The reference (dependent) grid.
+    refc : tuple of int
+        Its dependent components.
+    groups : tuple
+        ``((weight, components, grids), ...)``: the weighted independent grids.
+    um : tuple
+        ``((grid, components), ...)`` moving the dependent set (not supported when
+        given).
+    """
 
     eid: int
     refgrid: int
@@ -506,7 +863,16 @@ class Rbe3:
 
 @dataclass(frozen=True)
 class Mpc:
-    """MPC equation sum_i a_i u(g_i, c_i) = 0; the first term is dependent."""
+    """MPC equation sum_i a_i u(g_i, c_i) = 0; the first term is dependent.
+
+    Attributes
+    ----------
+    sid : int
+        MPC set ID.
+    terms : tuple
+        ``((grid, component, coefficient), ...)``; the first term is dependent (its
+        coefficient is non-zero).
+    """
 
     sid: int
     terms: tuple[tuple[int, int, float], ...]
@@ -517,7 +883,19 @@ class Mpc:
 
 @dataclass(frozen=True)
 class Eigrl:
-    """EIGRL: Lanczos; frequency range V1..V2 [Hz], ND roots, NORM (MASS/MAX)."""
+    """EIGRL: Lanczos; frequency range V1..V2 [Hz], ND roots, NORM (MASS/MAX).
+
+    Attributes
+    ----------
+    sid : int
+        Set ID.
+    v1, v2 : float or None
+        Frequency range [Hz].
+    nd : int or None
+        Number of roots wanted.
+    norm : str
+        Eigenvector normalisation (``MASS`` or ``MAX``).
+    """
 
     sid: int
     v1: float | None = None
@@ -528,7 +906,25 @@ class Eigrl:
 
 @dataclass(frozen=True)
 class Eigr:
-    """EIGR: METHOD, F1..F2 [Hz], NE, ND, NORM (MASS/MAX/POINT), G, C."""
+    """EIGR: METHOD, F1..F2 [Hz], NE, ND, NORM (MASS/MAX/POINT), G, C.
+
+    Attributes
+    ----------
+    sid : int
+        Set ID.
+    method : str
+        Eigenvalue method METHOD.
+    f1, f2 : float or None
+        Frequency range [Hz].
+    ne : int or None
+        Estimated number of roots NE.
+    nd : int or None
+        Number of roots wanted.
+    norm : str
+        Eigenvector normalisation (``MASS``, ``MAX`` or ``POINT``).
+    g, c : int or None
+        Grid and component of ``POINT`` normalisation.
+    """
 
     sid: int
     method: str = "LAN"
@@ -546,7 +942,21 @@ class Eigr:
 
 @dataclass(frozen=True)
 class Aero:
-    """AERO: ACSID, VELOCITY, REFC, RHOREF, SYMXZ, SYMXY."""
+    """AERO: ACSID, VELOCITY, REFC, RHOREF, SYMXZ, SYMXY.
+
+    Attributes
+    ----------
+    acsid : int
+        Aerodynamic coordinate system ACSID.
+    velocity : float or None
+        VELOCITY [deck velocity unit].
+    cref : float
+        Reference chord REFC [deck length].
+    rho_ref : float
+        Reference density RHOREF [deck mass / deck length^3].
+    symxz, symxy : int
+        Symmetry keys SYMXZ, SYMXY (1 symmetric, -1 antisymmetric, 0 none).
+    """
 
     acsid: int
     velocity: float | None
@@ -558,7 +968,23 @@ class Aero:
 
 @dataclass(frozen=True)
 class Aeros:
-    """AEROS: ACSID, RCSID, REFC, REFB, REFS, SYMXZ, SYMXY."""
+    """AEROS: ACSID, RCSID, REFC, REFB, REFS, SYMXZ, SYMXY.
+
+    Attributes
+    ----------
+    acsid : int
+        Aerodynamic coordinate system ACSID.
+    rcsid : int
+        Reference coordinate system RCSID of the rigid-body motions.
+    cref : float
+        Reference chord REFC [deck length].
+    bref : float
+        Reference span REFB [deck length].
+    sref : float
+        Reference area REFS [deck length^2].
+    symxz, symxy : int
+        Symmetry keys SYMXZ, SYMXY (1 symmetric, -1 antisymmetric, 0 none).
+    """
 
     acsid: int
     rcsid: int
@@ -578,6 +1004,29 @@ class Caero1:
     X43 e_x(CP)). ``nspan``/``nchord`` are box counts (0 when ``lspan``/``lchord``
     give AEFACT ids of division points instead). ``p1_input``, ``p4_input`` keep the
     CP-system values; ``chord_dir`` is the CP x axis in basic.
+
+    Attributes
+    ----------
+    eid : int
+        Element ID (the first box's ID).
+    pid : int
+        PAERO1 property ID.
+    cp : int
+        Coordinate system CP of the input corners.
+    nspan, nchord : int
+        Numbers of spanwise and chordwise boxes (0 when ``lspan``/``lchord`` are given).
+    lspan, lchord : int
+        AEFACT IDs of the spanwise and chordwise division points (0: none).
+    igid : int
+        Interference group IGID.
+    p1, p2, p3, p4 : ndarray, shape (3,)
+        The corners in the basic system [deck length].
+    x12, x43 : float
+        Edge chords at P1 and P4 [deck length].
+    p1_input, p4_input : ndarray, shape (3,)
+        P1 and P4 as input, in ``cp`` [deck length].
+    chord_dir : ndarray, shape (3,)
+        The CP x axis at P1, in basic.
     """
 
     eid: int
@@ -601,7 +1050,15 @@ class Caero1:
 
 @dataclass(frozen=True)
 class Paero1:
-    """PAERO1: associated body ids (unused by the DLM)."""
+    """PAERO1: associated body ids (unused by the DLM).
+
+    Attributes
+    ----------
+    pid : int
+        Property ID.
+    bodies : tuple of int
+        Associated CAERO2 body IDs.
+    """
 
     pid: int
     bodies: tuple[int, ...] = ()
@@ -609,7 +1066,27 @@ class Paero1:
 
 @dataclass(frozen=True)
 class Spline1:
-    """SPLINE1 (surface/infinite plate): boxes BOX1..BOX2 of CAERO, grids SETG."""
+    """SPLINE1 (surface/infinite plate): boxes BOX1..BOX2 of CAERO, grids SETG.
+
+    Attributes
+    ----------
+    eid : int
+        Spline ID.
+    caero : int
+        The CAERO card whose boxes it connects.
+    box1, box2 : int
+        First and last box IDs.
+    setg : int
+        SET1/SET2 ID of the structural grids.
+    dz : float
+        Linear attachment flexibility DZ.
+    method : str
+        METH: ``IPS`` (infinite plate), ``TPS`` or ``FPS``.
+    usage : str
+        USAGE: ``FORCE``, ``DISP`` or ``BOTH``.
+    nelements, melements : int
+        NELEM, MELEM: numbers of elements along the spline's x and y axes (FPS).
+    """
 
     eid: int
     caero: int
@@ -626,7 +1103,29 @@ class Spline1:
 @dataclass(frozen=True)
 class Spline2:
     """SPLINE2 (beam): boxes ID1..ID2, SETG, DZ, DTOR, CID (y axis = beam axis),
-    DTHX, DTHY (-1 or None: no attachment of that rotation), USAGE."""
+    DTHX, DTHY (-1 or None: no attachment of that rotation), USAGE.
+
+    Attributes
+    ----------
+    eid : int
+        Spline ID.
+    caero : int
+        The CAERO card whose boxes it connects.
+    id1, id2 : int
+        First and last box IDs.
+    setg : int
+        SET1/SET2 ID of the structural grids.
+    dz : float
+        Linear attachment flexibility DZ.
+    dtor : float
+        Torsional flexibility ratio DTOR.
+    cid : int
+        Coordinate system CID whose y axis is the beam axis.
+    dthx, dthy : float or None
+        Rotational attachment flexibilities (-1 or None: no attachment).
+    usage : str
+        USAGE: ``FORCE``, ``DISP`` or ``BOTH``.
+    """
 
     eid: int
     caero: int
@@ -643,7 +1142,27 @@ class Spline2:
 
 @dataclass(frozen=True)
 class Spline4:
-    """SPLINE4: boxes from AELIST, SETG, DZ, METHOD (IPS/TPS/FPS), USAGE."""
+    """SPLINE4: boxes from AELIST, SETG, DZ, METHOD (IPS/TPS/FPS), USAGE.
+
+    Attributes
+    ----------
+    eid : int
+        Spline ID.
+    caero : int
+        The CAERO card whose boxes it connects.
+    aelist : int
+        AELIST ID of the boxes.
+    setg : int
+        SET1/SET2 ID of the structural grids.
+    dz : float
+        Linear attachment flexibility DZ.
+    method : str
+        METH: ``IPS``, ``TPS`` or ``FPS``.
+    usage : str
+        USAGE: ``FORCE``, ``DISP`` or ``BOTH``.
+    nelements, melements : int
+        NELEM, MELEM: numbers of elements along the spline's x and y axes (FPS).
+    """
 
     eid: int
     caero: int
@@ -658,7 +1177,31 @@ class Spline4:
 
 @dataclass(frozen=True)
 class Spline5:
-    """SPLINE5: boxes from AELIST, SETG, DZ, DTOR, CID, DTHX, DTHY, USAGE, METH."""
+    """SPLINE5: boxes from AELIST, SETG, DZ, DTOR, CID, DTHX, DTHY, USAGE, METH.
+
+    Attributes
+    ----------
+    eid : int
+        Spline ID.
+    caero : int
+        The CAERO card whose boxes it connects.
+    aelist : int
+        AELIST ID of the boxes.
+    setg : int
+        SET1/SET2 ID of the structural grids.
+    dz : float
+        Linear attachment flexibility DZ.
+    dtor : float
+        Torsional flexibility ratio DTOR.
+    cid : int
+        Coordinate system CID whose y axis is the beam axis.
+    dthx, dthy : float or None
+        Rotational attachment flexibilities (-1 or None: no attachment).
+    usage : str
+        USAGE: ``FORCE``, ``DISP`` or ``BOTH``.
+    method : str
+        METH (``BEAM`` default).
+    """
 
     eid: int
     caero: int
@@ -675,7 +1218,15 @@ class Spline5:
 
 @dataclass(frozen=True)
 class Set1:
-    """SET1: a list of ids (grids or boxes)."""
+    """SET1: a list of ids (grids or boxes).
+
+    Attributes
+    ----------
+    sid : int
+        Set ID.
+    ids : tuple of int
+        The IDs.
+    """
 
     sid: int
     ids: tuple[int, ...]
@@ -684,7 +1235,21 @@ class Set1:
 @dataclass(frozen=True)
 class Set2:
     """SET2: grids inside a sub-region (SP1, SP2 spanwise, CH1, CH2 chordwise fractions)
-    of CAERO ``macro``, between ZMIN and ZMAX."""
+    of CAERO ``macro``, between ZMIN and ZMAX.
+
+    Attributes
+    ----------
+    sid : int
+        Set ID.
+    macro : int
+        The CAERO card whose sub-region it is.
+    sp1, sp2 : float
+        Spanwise bounds (fractions of the span).
+    ch1, ch2 : float
+        Chordwise bounds (fractions of the chord).
+    zmax, zmin : float or None
+        Heights above and below the panel that bound the region [deck length].
+    """
 
     sid: int
     macro: int
@@ -698,7 +1263,15 @@ class Set2:
 
 @dataclass(frozen=True)
 class Aelist:
-    """AELIST: box ids."""
+    """AELIST: box ids.
+
+    Attributes
+    ----------
+    sid : int
+        Set ID.
+    elements : tuple of int
+        The aerodynamic box IDs.
+    """
 
     sid: int
     elements: tuple[int, ...]
@@ -706,7 +1279,15 @@ class Aelist:
 
 @dataclass(frozen=True)
 class Aefact:
-    """AEFACT: list of factors (division points)."""
+    """AEFACT: list of factors (division points).
+
+    Attributes
+    ----------
+    sid : int
+        Set ID.
+    factors : ndarray
+        The factors.
+    """
 
     sid: int
     factors: np.ndarray
@@ -715,7 +1296,26 @@ class Aefact:
 @dataclass(frozen=True)
 class Flutter:
     """FLUTTER: METHOD (PK, PKNL, K, KE, PKS, PKNLS), FLFACT ids DENS, MACH, RFREQ/VEL,
-    IMETH, NVALUE, EPS (OMAX for PKS)."""
+    IMETH, NVALUE, EPS (OMAX for PKS).
+
+    Attributes
+    ----------
+    sid : int
+        Set ID.
+    method : str
+        METHOD (upper case).
+    density, mach, rfreq_vel : int
+        FLFACT IDs of the density ratios, Mach numbers and reduced frequencies or
+        velocities.
+    imeth : str
+        IMETH, the aerodynamic interpolation method.
+    nvalue : int or None
+        NVALUE, the number of eigenvalues output.
+    epsilon : float
+        EPS, the convergence tolerance.
+    omax : float or None
+        OMAX of the PKS methods.
+    """
 
     sid: int
     method: str
@@ -730,7 +1330,15 @@ class Flutter:
 
 @dataclass(frozen=True)
 class Flfact:
-    """FLFACT: list of factors (densities ratios, Mach numbers, velocities or k)."""
+    """FLFACT: list of factors (densities ratios, Mach numbers, velocities or k).
+
+    Attributes
+    ----------
+    sid : int
+        Set ID.
+    factors : ndarray
+        The factors.
+    """
 
     sid: int
     factors: np.ndarray
@@ -738,7 +1346,17 @@ class Flfact:
 
 @dataclass(frozen=True)
 class Mkaero:
-    """MKAERO1/MKAERO2: (Mach, k) pairs (MKAERO1 expanded to the full product)."""
+    """MKAERO1/MKAERO2: (Mach, k) pairs (MKAERO1 expanded to the full product).
+
+    Attributes
+    ----------
+    card : str
+        ``"MKAERO1"`` or ``"MKAERO2"``.
+    machs : ndarray
+        Mach numbers.
+    rfreqs : ndarray
+        Reduced frequencies (MKAERO1: every one with every Mach; MKAERO2: pairwise).
+    """
 
     card: str
     machs: np.ndarray
@@ -753,7 +1371,19 @@ class Mkaero:
 
 @dataclass(frozen=True)
 class Tabdmp1:
-    """TABDMP1: damping table, TYPE (G, CRIT, Q), frequencies ``f`` [Hz], values ``g``."""
+    """TABDMP1: damping table, TYPE (G, CRIT, Q), frequencies ``f`` [Hz], values ``g``.
+
+    Attributes
+    ----------
+    tid : int
+        Table ID.
+    kind : str
+        TYPE: ``G``, ``CRIT`` or ``Q``.
+    f : ndarray
+        Frequencies [Hz].
+    g : ndarray
+        Damping values, of kind ``kind``.
+    """
 
     tid: int
     kind: str
@@ -774,7 +1404,15 @@ class Tabdmp1:
 
 @dataclass(frozen=True)
 class Param:
-    """PARAM: name and values (one value for most parameters)."""
+    """PARAM: name and values (one value for most parameters).
+
+    Attributes
+    ----------
+    name : str
+        Parameter name (upper case).
+    values : tuple
+        Its values.
+    """
 
     name: str
     values: tuple[object, ...]
@@ -794,6 +1432,21 @@ class Subcase:
 
     ``method``, ``fmethod``, ``spc``, ``mpc``, ``sdamp``, ``cmethod`` are set ids or
     ``None``; ``options`` holds every case-control entry as ``NAME -> value``.
+
+    Attributes
+    ----------
+    id : int
+        Subcase ID.
+    title, subtitle, label : str
+        TITLE, SUBTITLE, LABEL.
+    method, fmethod, spc, mpc, sdamp, cmethod : int or None
+        METHOD, FMETHOD, SPC, MPC, SDAMP, CMETHOD set IDs.
+    options : dict
+        Every case-control entry, ``NAME -> value``.
+    nsm : int or None
+        NSM set ID.
+    k2gg, m2gg : tuple of str
+        K2GG, M2GG matrix names (DMIG).
     """
 
     id: int
