@@ -76,7 +76,19 @@ _HELP_FALLBACK = {
 
 
 def build_parser(commands: Sequence[str] | None = None) -> argparse.ArgumentParser:
-    """Argument parser; ``commands`` restricts which command modules are imported."""
+    """Argument parser; ``commands`` restricts which command modules are imported.
+
+    Parameters
+    ----------
+    commands : sequence of str, optional
+        Command names whose modules are imported and whose options are added; the
+        other commands get a placeholder subparser (their help line only). Default all.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``flutterrisk`` parser with one subparser per command.
+    """
     from flutterrisk.cli.common import epilog
 
     parser = argparse.ArgumentParser(
@@ -136,6 +148,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     Ctrl-C (or by SIGTERM while it runs workers, see
     :func:`flutterrisk.virtual_tests.runner.terminate_as_interrupt`) prints one line
     and returns 130 (143).
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status: the command's (0 ok, 3 its checks failed), 1 bad input or a
+        file that could not be read or written, 2 no command given (the help is
+        printed), 130/143 interrupted.
     """
     from flutterrisk.jsonio import check_writable
 

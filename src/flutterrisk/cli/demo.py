@@ -28,7 +28,13 @@ HELP = "run the bundled validation cases and print ours vs reference"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Command-line options."""
+    """Command-line options.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser, to which the options are added.
+    """
     setup(parser, failed="a validation case failed or is off its tolerance")
     add_json_option(parser, "the rows {'rows': [...], 'elapsed_s': ...}")
 
@@ -39,7 +45,18 @@ def _fmt(v: object, spec: str = ".5g") -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print the table (exit status 3 if a case failed or is off its tolerance)."""
+    """Print the table (exit status 3 if a case failed or is off its tolerance).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options (:func:`add_arguments`).
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 3 (``EXIT_FAILED``) when a case failed or is off its tolerance.
+    """
     from flutterrisk.cases import load_case, validation_table
 
     t0 = time.perf_counter()

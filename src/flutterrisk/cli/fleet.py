@@ -20,7 +20,13 @@ __all__ = [
 HELP = "fleet probability of flutter failure from a small TOML/YAML case (mc, bayes, grid)"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments of the ``fleet`` command."""
+    """Arguments of the ``fleet`` command.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser, to which the options are added.
+    """
     setup(parser, failed="a bayes run does not meet the convergence diagnostics "
                          "(r_hat <= 1.01, ESS >= 400, no divergences)")
     parser.add_argument("case", help="case file (.toml, .yaml/.yml or .json)")
@@ -38,6 +44,17 @@ def run(args: argparse.Namespace) -> int:
 
     Exit status 0; 1 for bad input (by the dispatcher); 3 when a bayes run does not
     meet the convergence diagnostics (r_hat <= 1.01, ESS >= 400, no divergences).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options (:func:`add_arguments`).
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 3 (``EXIT_FAILED``) when a bayes run does not meet the
+        convergence diagnostics.
     """
     from flutterrisk.bayes.fleet_case import format_result, run_fleet_case
 

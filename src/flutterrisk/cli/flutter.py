@@ -41,7 +41,13 @@ __all__ = ["HELP", "add_arguments", "run", "run_flutter_case", "solution_json"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Command-line options."""
+    """Command-line options.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser, to which the options are added.
+    """
     setup(parser)
     parser.add_argument("deck", nargs="?", type=Path, default=None,
                         help="NASTRAN SOL 145 deck (.bdf); omit to run a built-in --case")
@@ -61,7 +67,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def solution_json(case: str, solution: Any, reference: dict[str, Any] | None = None
                   ) -> dict[str, Any]:
-    """The CLI's JSON document of one case's :class:`FlutterSolution`."""
+    """The CLI's JSON document of one case's :class:`FlutterSolution`.
+
+    Parameters
+    ----------
+    case : str
+        The case's name.
+    solution : FlutterSolution
+        The solution (SI units).
+    reference : dict, optional
+        Reference values to record beside it (default none).
+
+    Returns
+    -------
+    dict
+        ``case``, the solution's :meth:`to_dict` entries, ``reference`` and ``units``
+        (velocity m/s, frequency Hz, density kg/m^3, damping g), JSON-ready.
+    """
     out = {"case": case, **solution.to_dict()}
     out["reference"] = reference or {}
     out["units"] = {"velocity": "m/s", "frequency_hz": "Hz", "density": "kg/m^3",
@@ -80,7 +102,18 @@ def _print_points(sol: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Solve, print, and write JSON/plot when asked."""
+    """Solve, print, and write JSON/plot when asked.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options (:func:`add_arguments`).
+
+    Returns
+    -------
+    int
+        The exit status: 0 (bad input raises :class:`~flutterrisk.errors.InputError`).
+    """
     from flutterrisk.errors import InputError
 
     opts: dict[str, Any] = {}

@@ -21,7 +21,13 @@ HELP = "service-life POF of a given history of constant flutter speeds ([E13])"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments of the ``life`` command."""
+    """Arguments of the ``life`` command.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser, to which the options are added.
+    """
     setup(parser)
     parser.add_argument(
         "--history", required=True, metavar="T:V,...",
@@ -41,7 +47,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print the POF of each interval and of the life; write ``--json``."""
+    """Print the POF of each interval and of the life; write ``--json``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options (:func:`add_arguments`).
+
+    Returns
+    -------
+    int
+        The exit status: 0 (bad input raises :class:`~flutterrisk.errors.InputError`).
+    """
     from flutterrisk.errors import InputError
     from flutterrisk.life.history import FLAPS, history_pof, parse_history
     from flutterrisk.reliability.airspeed import Gumbel

@@ -40,7 +40,13 @@ __all__ = [
 HELP = "natural frequencies of a NASTRAN deck (FE normal modes)"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Command-line options."""
+    """Command-line options.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser, to which the options are added.
+    """
     setup(parser)
     parser.add_argument("deck", type=Path, help="NASTRAN deck (.bdf/.dat), INCLUDEs allowed")
     parser.add_argument("--n-modes", type=int, default=None, metavar="N", dest="n_modes",
@@ -112,7 +118,18 @@ def _entry(ids: list[int | None], res: Any, mp: Any) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Compute and print the table(s); write JSON when asked."""
+    """Compute and print the table(s); write JSON when asked.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options (:func:`add_arguments`).
+
+    Returns
+    -------
+    int
+        The exit status: 0 (bad input raises :class:`~flutterrisk.errors.InputError`).
+    """
     from flutterrisk.errors import InputError
     from flutterrisk.io.nastran import read_deck
     from flutterrisk.structures.fe import FEModel

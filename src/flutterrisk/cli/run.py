@@ -38,7 +38,13 @@ HELP = "the main job: deck in, fleet and life POF out, with an HTML report"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``flutterrisk run``."""
+    """Options of ``flutterrisk run``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser, to which the options are added.
+    """
     setup(parser, failed="the Bayesian diagnostics were not met or virtual tests failed")
     parser.add_argument("config", nargs="?", type=Path, default=None, metavar="CONFIG",
                         help="job config (TOML), e.g. models/tail/demo/tail_job.toml")
@@ -56,13 +62,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def finalize(args: argparse.Namespace) -> None:
-    """CONFIG is required unless ``--schema``."""
+    """CONFIG is required unless ``--schema``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options (:func:`add_arguments`), checked before :func:`run`.
+
+    Raises
+    ------
+    UsageError
+        No CONFIG and no ``--schema``.
+    """
     if args.config is None and not args.schema:
         raise UsageError("the following arguments are required: CONFIG")
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the job, print its headline, write the report (exit 3: checks not met)."""
+    """Run the job, print its headline, write the report (exit 3: checks not met).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options (:func:`add_arguments`).
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 3 (``EXIT_FAILED``) when the job's checks are not met.
+    """
     if args.schema:
         from flutterrisk.job import schema_text
 

@@ -29,7 +29,13 @@ __all__ = [
 HELP = "virtual tests: Monte Carlo structural variants into a NetCDF run store"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``flutterrisk sample``."""
+    """Options of ``flutterrisk sample``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser, to which the options are added.
+    """
     setup(parser, failed="some runs failed (reasons in the store's 'reason' variable)")
     parser.add_argument("model", type=Path, metavar="MODEL",
                         help="NASTRAN deck (e.g. models/tail/tail.bdf); its side file "
@@ -86,7 +92,18 @@ def _check_out_store(out: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run or resume the virtual tests and print a summary (exit 3 if runs failed)."""
+    """Run or resume the virtual tests and print a summary (exit 3 if runs failed).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options (:func:`add_arguments`).
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 3 (``EXIT_FAILED``) when runs failed.
+    """
     from flutterrisk.errors import InputError, Terminated
     from flutterrisk.virtual_tests.sample import sample_virtual_tests, summarize
 

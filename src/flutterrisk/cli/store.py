@@ -31,7 +31,13 @@ ACTIONS = ("compact",)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``flutterrisk store compact STORE OUT.nc [--json OUT]``."""
+    """``flutterrisk store compact STORE OUT.nc [--json OUT]``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser, to which the options are added.
+    """
     setup(parser)
     parser.add_argument("action", choices=ACTIONS,
                         help="compact: write every run of STORE into one NetCDF file OUT.nc")
@@ -42,7 +48,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Compact the store (thin layer over ``compact_store``)."""
+    """Compact the store (thin layer over ``compact_store``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options (:func:`add_arguments`).
+
+    Returns
+    -------
+    int
+        The exit status: 0 (bad input raises :class:`~flutterrisk.errors.InputError`).
+    """
     from flutterrisk.virtual_tests.store import compact_store
 
     src: Path = args.store

@@ -75,7 +75,13 @@ REDUCTIONS = ("none", "pls", "pca", "active_subspace")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``flutterrisk surrogate ACTION ...`` (see the module docstring)."""
+    """``flutterrisk surrogate ACTION ...`` (see the module docstring).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser, to which the options are added.
+    """
     setup(parser, failed="surrogate active: the budget stopped the learning before its "
                          "stopping rules held (the estimate is reported, not converged)")
     parser.add_argument("action", choices=tuple(ACTIONS),
@@ -149,7 +155,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def finalize(args: argparse.Namespace) -> None:
-    """Positionals as the action needs them; options only with their actions."""
+    """Positionals as the action needs them; options only with their actions.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options (:func:`add_arguments`), checked before :func:`run`.
+
+    Raises
+    ------
+    UsageError
+        Positionals or options that the action does not take.
+    """
     from flutterrisk.surrogates.artifact import MODELS
 
     want = ACTIONS[args.action]
@@ -223,7 +240,19 @@ def _print_metrics(m: dict[str, Any]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Dispatch the action."""
+    """Dispatch the action.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options (:func:`add_arguments`).
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 3 (``EXIT_FAILED``) when ``active`` learning did not converge within
+        its budget.
+    """
     from flutterrisk.surrogates import artifact
 
     if args.action == "train":
