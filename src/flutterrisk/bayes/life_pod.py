@@ -108,7 +108,14 @@ POD_MODELS = ("loglogistic", "probit")
 # --------------------------------------------------------------------------- data
 @dataclass(frozen=True)
 class HitMissData:
-    """A validated hit/miss table (see the module docstring for the schema)."""
+    """A validated hit/miss table (see the module docstring for the schema).
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        Columns ``programme`` (str), ``size_mm`` (float, mm, > 0) and ``hit`` (int,
+        0 or 1), one row per inspection (:func:`validate_hit_miss` builds it).
+    """
 
     table: pd.DataFrame
 
@@ -127,6 +134,19 @@ class HitMissData:
 
 def validate_hit_miss(table: Any, programmes: Sequence[str] | None = None) -> HitMissData:
     """Read (DataFrame, CSV or Parquet path) and check a hit/miss table.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame, str or Path
+        The table, or a CSV or Parquet (``.parquet``, ``.pq``) file of it.
+    programmes : sequence of str, optional
+        The programmes allowed (default any).
+
+    Returns
+    -------
+    HitMissData
+        The schema's three columns only, ``size_mm`` as float and ``hit`` as int, with
+        a fresh index.
 
     Raises
     ------
@@ -177,6 +197,22 @@ def synthetic_hit_miss(pods: Mapping[str, PODCurve], n_per_programme: int,
     Sizes log-uniform over ``size_range[prog]`` (default the curve's ``[a05, a95]``
     widened by a factor 1.5 each side: MIL-HDBK-1823A asks for specimens spread over
     the whole transition), one inspection per specimen.
+
+    Parameters
+    ----------
+    pods : mapping of str to PODCurve
+        The true POD curve of each programme (sizes in mm).
+    n_per_programme : int
+        Specimens per programme (> 0).
+    size_range : mapping of str to (float, float), optional
+        Size range (mm) per programme.
+    rng : int, Generator or None
+        Seed or generator.
+
+    Returns
+    -------
+    HitMissData
+        The simulated table.
     """
     g = np.random.default_rng(rng)
     n = int(positive("n_per_programme", n_per_programme))
@@ -219,7 +255,24 @@ def _check_model(model: str) -> str:
 
 def pod_log_likelihood(data: HitMissData, programme: str, log_a50: ArrayLike,
                        log_slope: ArrayLike, model: str = "loglogistic") -> NDArray[np.float64]:
-    """Bernoulli log-likelihood of one programme's hit/miss data (NumPy, broadcasting)."""
+    """Bernoulli log-likelihood of one programme's hit/miss data (NumPy, broadcasting).
+
+    Parameters
+    ----------
+    data : HitMissData
+        The hit/miss data.
+    programme : str
+        The programme whose rows are used.
+    log_a50, log_slope : array_like
+        ``ln a50`` (a50 in mm) and ``ln slope``, of one broadcast shape.
+    model : {"loglogistic", "probit"}
+        The POD form.
+
+    Returns
+    -------
+    ndarray
+        The log-likelihood, of the broadcast shape of ``log_a50`` and ``log_slope``.
+    """
     _check_model(model)
     t = data.table[data.table["programme"] == programme]
     la = np.log(t["size_mm"].to_numpy())
@@ -237,6 +290,13 @@ class PODPriors:
 
     ``a50_log_sd = 1`` (a50 known to a factor e) and ``slope_log_sd = 0.75`` are
     assumed, weakly informative values.
+
+    Attributes
+    ----------
+    a50_log_sd : float
+        SD of the normal prior on ``ln a50``.
+    slope_log_sd : float
+        SD of the normal prior on ``ln slope``.
     """
 
     a50_log_sd: float = 1.0
@@ -338,6 +398,30 @@ def pod_grid_posterior(data: HitMissData, programme: str, prior_curve: PODCurve,
 
     The grid is centred on the prior-free maximum-likelihood point (Newton-free: a
     coarse scan), ``width`` approximate posterior SDs each way.
+
+    Parameters
+    ----------
+    data : HitMissData
+        The hit/miss data.
+    programme : str
+        The programme.
+    prior_curve : PODCurve
+        The prior centre (its ``a50`` in mm and ``sigma``).
+    model : {"loglogistic", "probit"}
+        The POD form.
+    priors : PODPriors, optional
+        The prior SDs (default :class:`PODPriors`).
+    n : int, optional
+        Grid points per axis.
+    width : float, optional
+        Half-width of the grid, in approximate posterior SDs.
+
+    Returns
+    -------
+    dict
+        ``log_a50`` (n,), ``log_slope`` (n,): the grid axes; ``prob`` (n, n): the
+        normalised posterior mass per node; ``a50_marginal``, ``slope_marginal``
+        (n,): its marginals.
     """
     pr = priors or PODPriors()
     t = data.table[data.table["programme"] == programme]
@@ -368,7 +452,20 @@ def pod_grid_posterior(data: HitMissData, programme: str, prior_curve: PODCurve,
 #: :mod:`flutterrisk.bayes.life_model`, fewer points: 801 keep int f(s|theta) to
 #: 2e-7 relative for theta >= 5 mm, checked in the tests against the 4001-point grid)
 def size_grid(n: int = 801) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``(e, w)``: excess sizes (mm) and quadrature weights, ``int g de = sum w g(e)``."""
+    """``(e, w)``: excess sizes (mm) and quadrature weights, ``int g de = sum w g(e)``.
+
+    Parameters
+    ----------
+    n : int, optional
+        Number of points (odd, >= 3).
+
+    Returns
+    -------
+    e : ndarray, shape (n,)
+        Excess sizes ``3000 v^2`` mm on ``v`` in [0, 1].
+    w : ndarray, shape (n,)
+        Simpson weights in ``v`` times ``de/dv`` (mm).
+    """
     if n < 3 or n % 2 == 0:
         raise InputError(f"size grid needs an odd number >= 3 of points, got {n}")
     v = np.linspace(0.0, 1.0, n)
@@ -388,6 +485,17 @@ class JointTerms:
     J), ``f_c`` (N, J, U), ``f_k`` (N,) the same for each finding's ``G_i(s_k)``
     (J padded keys, weight 0), ``f_logp`` (N,) ``ln p_i(s_k)`` of known programmes (0
     for updated ones), ``excess`` (N,) ``s_k - d0``.
+
+    Attributes
+    ----------
+    name : str
+        The damage type.
+    size_threshold : float
+        Its size threshold ``d0`` (mm).
+    w, c, k : ndarray
+        The keys of ``H``, as above.
+    f_w, f_c, f_k, f_logp, excess : ndarray
+        The findings' arrays, as above.
     """
 
     name: str
@@ -425,6 +533,30 @@ def joint_terms(records: MaintenanceRecords, pods: Mapping[str, Any],
 
     ``pods`` gives the known curves of the programmes not in ``updated`` (a curve or a
     mapping by damage type); ``excess_grid`` the size excesses (mm) of ``H``.
+
+    Parameters
+    ----------
+    records : MaintenanceRecords
+        The inspections and findings.
+    pods : mapping
+        Programme -> PODCurve, or -> mapping damage type -> PODCurve.
+    types : sequence of DamageType
+        The damage types (their names and size thresholds).
+    updated : sequence of str
+        The programmes whose POD is unknown.
+    excess_grid : ndarray
+        Size excesses over the threshold (mm), e.g. :func:`size_grid`'s.
+
+    Returns
+    -------
+    list of JointTerms
+        One per damage type, in the order of ``types``.
+
+    Raises
+    ------
+    InputError
+        An inspection programme with no curve that is not updated, a curve missing
+        for a damage type, or a finding of POD 0 under a known curve.
     """
     upd = list(updated)
     nu = len(upd)
@@ -516,14 +648,44 @@ def joint_terms(records: MaintenanceRecords, pods: Mapping[str, Any],
 
 def joint_h(terms: JointTerms, log_p: NDArray[np.float64], log_q: NDArray[np.float64],
             xp: Any = np) -> Any:
-    """``H`` on the grid from ``ln p_u``, ``ln q_u`` (U, grid); NumPy or PyTensor (``xp``)."""
+    """``H`` on the grid from ``ln p_u``, ``ln q_u`` (U, grid); NumPy or PyTensor (``xp``).
+
+    Parameters
+    ----------
+    terms : JointTerms
+        The damage type's known arrays.
+    log_p, log_q : array, shape (U, n_grid)
+        ``ln p_u(s)`` and ``ln(1 - p_u(s))`` of the updated programmes on the grid.
+    xp : module, optional
+        ``numpy`` or ``pytensor.tensor``.
+
+    Returns
+    -------
+    array, shape (n_grid,)
+        ``H(s)`` on the grid (m^2 FH).
+    """
     lp = xp.concatenate([log_p, xp.zeros((1, terms.w.shape[1]))], axis=0)
     expo = terms.c @ log_q + lp[terms.k]  # k = -1 picks the zero row
     return xp.sum(terms.w * xp.exp(expo), axis=0)
 
 
 def joint_log_g(terms: JointTerms, log_p_f: Any, log_q_f: Any, xp: Any = np) -> Any:
-    """``ln(p_i(s_k) G_i(s_k))`` of each finding; ``log_p_f``, ``log_q_f`` (N, U)."""
+    """``ln(p_i(s_k) G_i(s_k))`` of each finding; ``log_p_f``, ``log_q_f`` (N, U).
+
+    Parameters
+    ----------
+    terms : JointTerms
+        The damage type's known arrays.
+    log_p_f, log_q_f : array, shape (N, U)
+        ``ln p_u(s_k)`` and ``ln q_u(s_k)`` at each finding's size.
+    xp : module, optional
+        ``numpy`` or ``pytensor.tensor``.
+
+    Returns
+    -------
+    array, shape (N,)
+        The log factor of each finding (empty without findings).
+    """
     n = terms.n_found
     if n == 0:
         return xp.zeros(0)
@@ -534,7 +696,24 @@ def joint_log_g(terms: JointTerms, log_p_f: Any, log_q_f: Any, xp: Any = np) -> 
 
 
 def pod_logs(log_a50: Any, slope: Any, sizes: Any, model: str, xp: Any = np) -> tuple[Any, Any]:
-    """``(ln p_u(s), ln q_u(s))`` with shape (U, len(sizes)) (``xp``: NumPy or PyTensor)."""
+    """``(ln p_u(s), ln q_u(s))`` with shape (U, len(sizes)) (``xp``: NumPy or PyTensor).
+
+    Parameters
+    ----------
+    log_a50, slope : array, shape (U,)
+        ``ln a50`` (a50 in mm) and slope of each updated programme's curve.
+    sizes : array_like
+        Damage sizes (mm).
+    model : {"loglogistic", "probit"}
+        The POD form.
+    xp : module, optional
+        ``numpy`` or ``pytensor.tensor``.
+
+    Returns
+    -------
+    log_p, log_q : array, shape (U, len(sizes))
+        ``ln POD`` and ``ln(1 - POD)``.
+    """
     ls = np.log(np.maximum(np.asarray(sizes, dtype=float), 1e-300))
     z = slope[:, None] * (ls[None, :] - log_a50[:, None])
     if xp is np:
@@ -544,7 +723,24 @@ def pod_logs(log_a50: Any, slope: Any, sizes: Any, model: str, xp: Any = np) -> 
 
 def pod_logs_findings(log_a50: Any, slope: Any, sizes: NDArray[np.float64], model: str,
                       xp: Any = np) -> tuple[Any, Any]:
-    """``(ln p_u(s_k), ln q_u(s_k))`` with shape (N, U)."""
+    """``(ln p_u(s_k), ln q_u(s_k))`` with shape (N, U).
+
+    Parameters
+    ----------
+    log_a50, slope : array, shape (U,)
+        As :func:`pod_logs`.
+    sizes : ndarray, shape (N,)
+        The findings' sizes (mm).
+    model : {"loglogistic", "probit"}
+        The POD form.
+    xp : module, optional
+        ``numpy`` or ``pytensor.tensor``.
+
+    Returns
+    -------
+    log_p, log_q : array, shape (N, U)
+        :func:`pod_logs` transposed.
+    """
     lp, lq = pod_logs(log_a50, slope, sizes, model, xp)
     return lp.T, lq.T
 
@@ -560,6 +756,7 @@ def build_joint_life_model(records: MaintenanceRecords, types: Sequence[DamageTy
     Parameters
     ----------
     records : MaintenanceRecords
+        The inspections and findings.
     types : sequence of DamageType
         Prior centres of rate and size scale, and the size thresholds.
     pods : mapping programme -> PODCurve (or mapping damage type -> PODCurve)
@@ -572,6 +769,11 @@ def build_joint_life_model(records: MaintenanceRecords, types: Sequence[DamageTy
         the records alone (weakly: confounded with the rates).
     model : {"loglogistic", "probit"}
         POD form of the updated programmes.
+    priors : LifePriors, optional
+        Prior SDs of the rates and size scales (default
+        :class:`~flutterrisk.bayes.life_model.LifePriors`).
+    pod_priors : PODPriors, optional
+        Prior SDs of the POD parameters (default :class:`PODPriors`).
     n_grid : int
         Points of the size grid of ``H`` (odd).
 
@@ -626,7 +828,28 @@ def joint_log_likelihood(terms: Sequence[JointTerms], lam: Sequence[float],
                          theta: Sequence[float], log_a50: NDArray[np.float64],
                          slope: NDArray[np.float64], model: str,
                          n_grid: int = 801) -> float:
-    """The records part of the joint log-likelihood in NumPy (same terms as the model)."""
+    """The records part of the joint log-likelihood in NumPy (same terms as the model).
+
+    Parameters
+    ----------
+    terms : sequence of JointTerms
+        Per damage type (:func:`joint_terms`).
+    lam : sequence of float
+        Damage rate of each type (per m^2 per FH).
+    theta : sequence of float
+        Size scale of each type (mm).
+    log_a50, slope : ndarray, shape (U,)
+        The updated programmes' POD parameters (a50 in mm).
+    model : {"loglogistic", "probit"}
+        The POD form.
+    n_grid : int, optional
+        Points of the size grid (odd).
+
+    Returns
+    -------
+    float
+        The log-likelihood (without the hit/miss terms).
+    """
     e, wq = size_grid(n_grid)
     total = 0.0
     for tt, la, th in zip(terms, lam, theta, strict=True):
@@ -644,7 +867,21 @@ def joint_log_likelihood(terms: Sequence[JointTerms], lam: Sequence[float],
 
 
 def posterior_pod_curves(idata: Any, model: str = "loglogistic") -> list[dict[str, PODCurve]]:
-    """The posterior draws of ``a50``/``sigma`` as PODCurve mappings, one per draw."""
+    """The posterior draws of ``a50``/``sigma`` as PODCurve mappings, one per draw.
+
+    Parameters
+    ----------
+    idata : xarray.DataTree
+        The inference data of a POD model (posterior variables ``a50``, ``sigma``, dim
+        ``programme``; read with :func:`flutterrisk.bayes.compat.group_dataset`).
+    model : {"loglogistic", "probit"}
+        The POD form.
+
+    Returns
+    -------
+    list of dict
+        ``{programme: PODCurve}`` per draw, chains stacked.
+    """
     from flutterrisk.bayes.compat import group_dataset
 
     post = group_dataset(idata)
