@@ -143,6 +143,12 @@ def scale_systemic(y_mean: float, y_std: float, factor: float,
         ``m_d / m_c``: the design's margin over the certification margin (> 0).
     scaling : {"ratio", "shift"}
         :data:`Y_SCALINGS`.
+
+    Returns
+    -------
+    mean, sd : float
+        The design's prior of ``Y``: both times ``factor`` (``"ratio"``), or the mean
+        times ``factor`` and the sd kept (``"shift"``).
     """
     factor = positive("design margin factor", factor)
     if scaling not in Y_SCALINGS:
@@ -151,7 +157,23 @@ def scale_systemic(y_mean: float, y_std: float, factor: float,
 
 
 def design_case(name_or_case: str | DesignCase) -> DesignCase:
-    """Look a case up by name (or pass a :class:`DesignCase` through)."""
+    """Look a case up by name (or pass a :class:`DesignCase` through).
+
+    Parameters
+    ----------
+    name_or_case : str or DesignCase
+        A key of :data:`DESIGN_CASES`, or a case.
+
+    Returns
+    -------
+    DesignCase
+        The case.
+
+    Raises
+    ------
+    InputError
+        An unknown name.
+    """
     if isinstance(name_or_case, DesignCase):
         return name_or_case
     try:
@@ -222,6 +244,7 @@ class FlightTestPopulation:
     Attributes
     ----------
     case : DesignCase
+        The design case simulated.
     y : ndarray, shape (N,)
         Systemic ratio drawn per fleet (before any redesign).
     prior : ndarray, shape (N, M)
@@ -236,6 +259,11 @@ class FlightTestPopulation:
         The measured ``X_m`` of each fleet's first test.
     first_aircraft : ndarray of int, shape (N,)
         Index of the aircraft flown in each fleet's first test.
+    measurement_error : float
+        Standard deviation of the relative test error ``e`` used.
+    airspeed : dict of Gumbel
+        The airspeed distributions of the POFs of :meth:`summary`
+        (``flaps_retracted``, ``flaps_extended``; units of ``V_D``).
     test_log : dict of ndarray
         Every flight test in order (:func:`simulate_flight_tests` only): ``fleet``,
         ``aircraft``, ``design`` (redesigns before the test) and ``value`` (``X_m``);
@@ -277,7 +305,20 @@ _POPULATION_ARRAYS = 4
 
 
 def memory_estimate(n_fleets: int, n_aircraft: int) -> tuple[float, str]:
-    """Peak memory of :func:`simulate_flight_tests` [bytes], and how it is estimated."""
+    """Peak memory of :func:`simulate_flight_tests` [bytes], and how it is estimated.
+
+    Parameters
+    ----------
+    n_fleets, n_aircraft : int
+        ``N`` fleets of ``M`` aircraft.
+
+    Returns
+    -------
+    nbytes : float
+        The estimate [bytes]: four float64 arrays of ``N x M``.
+    how : str
+        The estimate in words.
+    """
     nbytes = float(_POPULATION_ARRAYS) * 8.0 * float(n_fleets) * float(n_aircraft)
     return nbytes, (f"{_POPULATION_ARRAYS} arrays of {n_fleets} fleets x {n_aircraft} "
                     f"aircraft x 8 B")
@@ -319,6 +360,11 @@ def simulate_flight_tests(
         Standard deviation of the relative test error ``e`` (0.01 = 1 %).
     max_rounds : int
         Safety bound on test rounds (each round tests every uncertified fleet).
+
+    Returns
+    -------
+    FlightTestPopulation
+        The prior and posterior populations, with the test log.
 
     Raises
     ------
@@ -382,6 +428,24 @@ def simulate_flight_tests_reference(
 
     Consumes the random stream in the same order, so the two agree to rounding from
     the same seed; used by the tests and as the benchmark baseline.
+
+    Parameters
+    ----------
+    case : str or DesignCase
+        A key of :data:`DESIGN_CASES` or an explicit case.
+    n_fleets, n_aircraft : int
+        ``N`` fleets of ``M`` aircraft (>= 1).
+    rng : numpy.random.Generator or int, optional
+        Random generator or seed.
+    measurement_error : float
+        Standard deviation of the relative test error.
+    max_rounds : int
+        Safety bound on test rounds.
+
+    Returns
+    -------
+    FlightTestPopulation
+        As :func:`simulate_flight_tests` (without the test log).
     """
     case = design_case(case)
     n, m, e_sd = _check_sizes(n_fleets, n_aircraft, measurement_error)
@@ -434,6 +498,15 @@ def flight_test_table(
     Each case gets its own child of ``numpy.random.SeedSequence(seed)`` (in the
     order of ``cases``), so results are reproducible and cases independent.
 
+    Parameters
+    ----------
+    n_fleets, n_aircraft : int
+        ``N`` fleets of ``M`` aircraft per case.
+    seed : int
+        Root seed.
+    cases : dict of DesignCase, optional
+        The cases, by name (default :data:`DESIGN_CASES`).
+
     Returns
     -------
     table : dict
@@ -468,7 +541,19 @@ QUANTITIES = ("mean", "cov", "pof_flaps_retracted", "pof_flaps_extended")
 
 
 def design_cases(y_spread: str = "sd") -> dict[str, DesignCase]:
-    """The METHOD.md sec. 5 cases under a systemic-scatter convention (:data:`Y_SPREADS`)."""
+    """The METHOD.md sec. 5 cases under a systemic-scatter convention (:data:`Y_SPREADS`).
+
+    Parameters
+    ----------
+    y_spread : {"sd", "cov"}, optional
+        ``"sd"``: :data:`DESIGN_CASES` as they are; ``"cov"``: each with ``y_std =``
+        :data:`Y_COV` ``y_mean``.
+
+    Returns
+    -------
+    dict of DesignCase
+        The cases, by name.
+    """
     if y_spread not in Y_SPREADS:
         raise InputError(f"y_spread must be one of {Y_SPREADS}, got {y_spread!r}")
     if y_spread == "sd":
@@ -479,7 +564,18 @@ def design_cases(y_spread: str = "sd") -> dict[str, DesignCase]:
 
 
 def band(values: Any) -> dict[str, float]:
-    """Mean, 5 %, 50 % and 95 % quantiles of replicate values (the table's band)."""
+    """Mean, 5 %, 50 % and 95 % quantiles of replicate values (the table's band).
+
+    Parameters
+    ----------
+    values : array_like
+        The replicate values.
+
+    Returns
+    -------
+    dict
+        ``mean``, ``q05``, ``q50``, ``q95`` (numpy's default linear quantiles).
+    """
     v = np.asarray(values, dtype=float)
     q05, q50, q95 = np.quantile(v, [0.05, 0.5, 0.95])
     return {"mean": float(v.mean()), "q05": float(q05), "q50": float(q50),
@@ -580,6 +676,18 @@ def plot_population_cdfs(pop: FlightTestPopulation, path: str | Path) -> Path:
 
     The vertical axis is the standard-normal quantile of the plotting position
     ``(i - 0.5)/n`` (a normal population is a straight line), labelled in probability.
+
+    Parameters
+    ----------
+    pop : FlightTestPopulation
+        The populations.
+    path : str or Path
+        The PNG file to write.
+
+    Returns
+    -------
+    Path
+        ``path``.
     """
     import matplotlib
 
@@ -630,6 +738,30 @@ def write_flight_test_table(
     of the analysis-only population under both conventions (their bands).
     The single-seed values stay where they were (``seed``, convention ``"sd"``), and
     the file is written once, complete (temporary file, then renamed).
+
+    Parameters
+    ----------
+    out : str or Path
+        The JSON file to write (its folder is created).
+    n_fleets, n_aircraft : int
+        ``N`` fleets of ``M`` aircraft.
+    seed : int
+        Root seed.
+    plots : bool
+        Write the PNGs.
+    replicates : int
+        ``R``; 0 for none.
+    y_spread : {"sd", "cov"}
+        Systemic-scatter convention of the cases.
+    extra : callable, optional
+        Further stages of each replicate (:func:`flight_test_replicates`).
+    n_jobs : int
+        joblib workers of the replicates.
+
+    Returns
+    -------
+    dict
+        The table as written.
     """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
