@@ -38,6 +38,17 @@ def group_dataset(idata: Any, group: str = "posterior") -> Any:
         Anything with the group as an attribute (a DataTree node is converted with
         ``to_dataset``, a Dataset is returned as it is).
     group : str
+        The group's name.
+
+    Returns
+    -------
+    xarray.Dataset
+        The group.
+
+    Raises
+    ------
+    ValueError
+        ``idata`` has no such group.
     """
     if not hasattr(idata, group):
         raise ValueError(f"the inference data has no {group!r} group")
@@ -46,7 +57,18 @@ def group_dataset(idata: Any, group: str = "posterior") -> Any:
 
 
 def group_names(idata: Any) -> set[str]:
-    """Names of the groups of a DataTree (``{"posterior", "sample_stats", ...}``)."""
+    """Names of the groups of a DataTree (``{"posterior", "sample_stats", ...}``).
+
+    Parameters
+    ----------
+    idata : xarray.DataTree
+        The inference data.
+
+    Returns
+    -------
+    set of str
+        Its group paths without the slashes (the root excluded).
+    """
     return {str(g).strip("/") for g in idata.groups} - {""}
 
 
@@ -59,14 +81,32 @@ def from_dict(groups: Mapping[str, Mapping[str, Any]], **kw: Any) -> Any:
         E.g. ``{"posterior": {...}, "sample_stats": {...}}``.
     **kw
         ``coords``, ``dims`` (passed on to ``az.from_dict``).
+
+    Returns
+    -------
+    xarray.DataTree
+        The inference data.
     """
     return _arviz().from_dict({k: dict(v) for k, v in groups.items()}, **kw)
 
 
 def summary(idata: Any, var_names: Sequence[str]) -> Any:
-    """ArviZ's summary table, unrounded: a ``pandas.DataFrame`` indexed like ``y[fleet]``
-    with at least the columns ``mean``, ``sd``, ``r_hat``, ``ess_bulk``, ``ess_tail``
-    and the equal-tailed interval ``eti89_lb`` / ``eti89_ub``."""
+    """ArviZ's summary table, unrounded.
+
+    Parameters
+    ----------
+    idata : xarray.DataTree
+        The inference data.
+    var_names : sequence of str
+        The variables to summarise.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed like ``y[fleet]``, with at least the columns ``mean``, ``sd``,
+        ``r_hat``, ``ess_bulk``, ``ess_tail`` and the equal-tailed interval
+        ``eti89_lb`` / ``eti89_ub``.
+    """
     return _arviz().summary(idata, var_names=list(var_names), round_to="none")
 
 
@@ -80,9 +120,19 @@ def trace_figure(idata: Any, var_names: Sequence[str], figsize: tuple[float, flo
     """Posterior density per chain beside each chain's trace, one row per variable
     (``az.plot_trace_dist``).
 
+    Parameters
+    ----------
+    idata : xarray.DataTree
+        The inference data.
+    var_names : sequence of str
+        The variables drawn.
+    figsize : (float, float)
+        Figure size (inches).
+
     Returns
     -------
     matplotlib.figure.Figure
+        The figure.
     """
     pc = _arviz().plot_trace_dist(idata, var_names=list(var_names), backend="matplotlib",
                                   figure_kwargs={"figsize": figsize})
@@ -101,9 +151,21 @@ def rank_figure(idata: Any, var_names: Sequence[str], figsize: tuple[float, floa
     ArviZ draws one panel per scalar and refuses more than ``plot.max_subplots`` (40):
     ``coords`` (dimension -> the coordinate values to draw) selects a subset.
 
+    Parameters
+    ----------
+    idata : xarray.DataTree
+        The inference data.
+    var_names : sequence of str
+        The variables drawn.
+    figsize : (float, float)
+        Figure size (inches).
+    coords : mapping, optional
+        Dimension -> coordinate values to draw (default all).
+
     Returns
     -------
     matplotlib.figure.Figure
+        The figure.
     """
     sel = {k: list(v) for k, v in (coords or {}).items()}
     pc = _arviz().plot_rank(idata, var_names=list(var_names), coords=sel or None,
@@ -112,7 +174,22 @@ def rank_figure(idata: Any, var_names: Sequence[str], figsize: tuple[float, floa
 
 
 def hdi(idata: Any, var_name: str, prob: float) -> Any:
-    """Highest-density interval of one variable: array ``(..., 2)`` (lower, upper)."""
+    """Highest-density interval of one variable: array ``(..., 2)`` (lower, upper).
+
+    Parameters
+    ----------
+    idata : xarray.DataTree
+        The inference data.
+    var_name : str
+        The variable.
+    prob : float
+        The interval's probability mass, in (0, 1).
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        Lower and upper bounds, over the variable's non-sample dimensions.
+    """
     da = _arviz().hdi(idata, var_names=[var_name], prob=prob)[var_name]
     return np.moveaxis(np.asarray(da.values), list(da.dims).index("ci_bound"), -1)
 

@@ -67,7 +67,21 @@ _W = _SIMPSON * (_V[1] - _V[0]) / 3.0 * 6000.0 * _V
 
 @dataclass(frozen=True)
 class TypeStats:
-    """Sufficient statistics of one damage type."""
+    """Sufficient statistics of one damage type.
+
+    Attributes
+    ----------
+    name : str
+        The damage type.
+    size_threshold : float
+        Its size threshold ``d0`` (mm).
+    n_found : int
+        Number of findings ``N``.
+    sum_excess : float
+        ``sum(s_k - d0)`` over the findings (mm).
+    h : ndarray
+        ``H(d0 + e)`` on the module's size-excess grid (m^2 FH).
+    """
 
     name: str
     size_threshold: float
@@ -87,7 +101,22 @@ def _pod(pods: Mapping[str, Any], prog: str, dtype: str) -> PODCurve:
 
 def sufficient_statistics(records: MaintenanceRecords, pods: Mapping[str, Any],
                           types: Sequence[DamageType]) -> list[TypeStats]:
-    """``N``, ``sum(s_k - d0)`` and ``H`` on the size grid, per damage type."""
+    """``N``, ``sum(s_k - d0)`` and ``H`` on the size grid, per damage type.
+
+    Parameters
+    ----------
+    records : MaintenanceRecords
+        The inspections and findings.
+    pods : mapping
+        Programme -> PODCurve, or -> mapping damage type -> PODCurve (sizes in mm).
+    types : sequence of DamageType
+        The damage types (names and size thresholds).
+
+    Returns
+    -------
+    list of TypeStats
+        One per type, in the order of ``types``.
+    """
     out = []
     for t in types:
         s = t.size_threshold + _E
@@ -112,7 +141,22 @@ def sufficient_statistics(records: MaintenanceRecords, pods: Mapping[str, Any],
 
 def log_likelihood(st: TypeStats, lam: NDArray[np.float64] | float,
                    theta: NDArray[np.float64] | float) -> NDArray[np.float64]:
-    """The log-likelihood above (NumPy, broadcasting over ``lam`` and ``theta``)."""
+    """The log-likelihood above (NumPy, broadcasting over ``lam`` and ``theta``).
+
+    Parameters
+    ----------
+    st : TypeStats
+        The damage type's sufficient statistics.
+    lam : float or ndarray
+        Damage rate (per m^2 per FH).
+    theta : float or ndarray
+        Size scale (mm).
+
+    Returns
+    -------
+    ndarray
+        ``log L`` (up to its constant), of the broadcast shape.
+    """
     lam_a = np.asarray(lam, dtype=float)
     th = np.asarray(theta, dtype=float)
     f = np.exp(-_E / th[..., None]) / th[..., None]
@@ -123,7 +167,15 @@ def log_likelihood(st: TypeStats, lam: NDArray[np.float64] | float,
 
 @dataclass(frozen=True)
 class LifePriors:
-    """Log-normal priors centred on the assumed defaults (per type)."""
+    """Log-normal priors centred on the assumed defaults (per type).
+
+    Attributes
+    ----------
+    rate_log_sd : float
+        SD of the normal prior on ``log lam``.
+    scale_log_sd : float
+        SD of the normal prior on ``log theta``.
+    """
 
     rate_log_sd: float = 1.0
     scale_log_sd: float = 0.75
@@ -131,7 +183,24 @@ class LifePriors:
 
 def build_life_model(stats: Sequence[TypeStats], types: Sequence[DamageType],
                      priors: LifePriors | None = None) -> Any:
-    """PyMC model: ``rate_<type>`` (per m^2 per FH) and ``size_scale_<type>`` (mm)."""
+    """PyMC model: ``rate_<type>`` (per m^2 per FH) and ``size_scale_<type>`` (mm).
+
+    Parameters
+    ----------
+    stats : sequence of TypeStats
+        Sufficient statistics per type (:func:`sufficient_statistics`).
+    types : sequence of DamageType
+        The assumed types, in the same order: their rates and size scales centre the
+        priors.
+    priors : LifePriors, optional
+        Prior widths (default :class:`LifePriors`).
+
+    Returns
+    -------
+    pymc.Model
+        Free ``log_rate_<type>``, ``log_size_scale_<type>``; derived ``rate_<type>``,
+        ``size_scale_<type>``; one ``loglik_<type>`` potential each.
+    """
     import pymc as pm
     import pytensor.tensor as pt
 
@@ -155,7 +224,24 @@ def build_life_model(stats: Sequence[TypeStats], types: Sequence[DamageType],
 
 def sample_life_model(model: Any, draws: int = 1000, tune: int = 1000, chains: int = 2,
                       seed: int = 0) -> tuple[Any, dict[str, Any]]:
-    """NUTS with the fleet model's ArviZ diagnostics (r_hat, ESS, divergences)."""
+    """NUTS with the fleet model's ArviZ diagnostics (r_hat, ESS, divergences).
+
+    Parameters
+    ----------
+    model : pymc.Model
+        The model (:func:`build_life_model`).
+    draws, tune, chains : int, optional
+        Draws and tuning steps per chain, and chains (run on one core).
+    seed : int, optional
+        The random seed.
+
+    Returns
+    -------
+    idata : xarray.DataTree
+        The inference data.
+    diagnostics : dict
+        :func:`flutterrisk.bayes.diagnostics.diagnose` of the free variables.
+    """
     import pymc as pm
 
     from flutterrisk.bayes.compat import PYMC_NUTS
@@ -216,7 +302,22 @@ def life_grid_posterior(st: TypeStats, t: DamageType, priors: LifePriors | None 
 
 def credible_interval(axis: NDArray[np.float64], marginal: NDArray[np.float64],
                       level: float = 0.9) -> tuple[float, float]:
-    """Equal-tailed interval of a gridded marginal (linear interpolation of the CDF)."""
+    """Equal-tailed interval of a gridded marginal (linear interpolation of the CDF).
+
+    Parameters
+    ----------
+    axis : ndarray
+        The grid axis.
+    marginal : ndarray
+        The marginal mass per node (normalised here).
+    level : float, optional
+        The interval's probability.
+
+    Returns
+    -------
+    lower, upper : float
+        The bounds, in the units of ``axis``.
+    """
     c = np.cumsum(marginal)
     c = c / c[-1]
     a = (1 - level) / 2
