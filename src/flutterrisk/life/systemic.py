@@ -113,6 +113,20 @@ def product_law(y_law: YLaw, u: GridLaw, n_cells: int = N_CELLS_X) -> GridLaw:
 
     ``ln F_X(x) = ln sum_i p(y_i) dy F_U(x / y_i)`` (midpoint rule over ``Y``'s grid) at the
     cell edges, which span ``[min Y min U, max Y max U]``.
+
+    Parameters
+    ----------
+    y_law : YLaw
+        The law of ``Y`` (units of ``m V_D``).
+    u : GridLaw
+        The law of ``U`` (mean 1).
+    n_cells : int, optional
+        Cells of the table.
+
+    Returns
+    -------
+    GridLaw
+        The law of ``X``.
     """
     n_cells = positive_int("n_cells", n_cells)
     u_lo, u_hi = u.support
@@ -134,14 +148,45 @@ def product_law(y_law: YLaw, u: GridLaw, n_cells: int = N_CELLS_X) -> GridLaw:
 
 
 def scaled_law(u: GridLaw, y: float) -> GridLaw:
-    """``X = y U`` for a fixed ``y`` (the same cells, scaled)."""
+    """``X = y U`` for a fixed ``y`` (the same cells, scaled).
+
+    Parameters
+    ----------
+    u : GridLaw
+        The law of ``U``.
+    y : float
+        The systemic ratio (> 0).
+
+    Returns
+    -------
+    GridLaw
+        The law of ``y U``.
+    """
     return GridLaw(u.edges * positive("y", y), u.log_prob)
 
 
 def proposal(law: GridLaw, margin: float, airspeed: Gumbel,
              shifts: tuple[float, ...] = TILT_SHIFTS) -> GridLaw:
-    """Defensive importance proposal: equal mixture of ``law`` and its tilts
-    ``f(x) P_F(s m x)`` (``P_F`` the airspeed's exceedance of the speed)."""
+    """Defensive importance proposal: equal mixture of ``law`` and its tilts.
+
+    The tilts are ``f(x) P_F(s m x)``, ``P_F`` the airspeed's exceedance of the speed.
+
+    Parameters
+    ----------
+    law : GridLaw
+        The law of ``X``.
+    margin : float
+        The certification margin ``m``.
+    airspeed : Gumbel
+        The airspeed distribution (units of ``V_D``).
+    shifts : tuple of float, optional
+        The tilts' speed factors ``s`` (> 0).
+
+    Returns
+    -------
+    GridLaw
+        The mixture, on the cells of ``law``.
+    """
     x = law.midpoints
     tilts = [law.tilted(np.asarray(airspeed.logsf(positive("shift", s) * margin * x)))
              for s in shifts]
@@ -157,6 +202,20 @@ def no_damage_log_pof(v0: ArrayLike, airspeed: Gumbel,
     1) t_s)`` (damping growth ``g``, sensitivity ``d``), and [E13] ``ln S = sum_s (1/S)
     ln F_Va(V_s)``; POF ``= 1 - exp(ln S)``. Written from the model's definition
     (life/model.py), not from the kernel.
+
+    Parameters
+    ----------
+    v0 : array_like
+        Initial flutter speeds (units of ``V_D``).
+    airspeed : Gumbel
+        The airspeed distribution (units of ``V_D``).
+    model : RuleOfMixturesModel, optional
+        Its time factors (default :class:`RuleOfMixturesModel`).
+
+    Returns
+    -------
+    ndarray
+        ``ln POF`` of the shape of ``v0`` (``-inf`` for POF 0).
     """
     m = RuleOfMixturesModel() if model is None else model
     v = np.asarray(v0, dtype=float)
@@ -171,7 +230,24 @@ def no_damage_log_pof(v0: ArrayLike, airspeed: Gumbel,
 
 def no_damage_quadrature(law: GridLaw, margin: float, airspeed: Gumbel,
                          model: RuleOfMixturesModel | None = None) -> float:
-    """``E[P_life(m X)]`` without damage over ``law`` (midpoint rule on its cells)."""
+    """``E[P_life(m X)]`` without damage over ``law`` (midpoint rule on its cells).
+
+    Parameters
+    ----------
+    law : GridLaw
+        The law of ``X``.
+    margin : float
+        The certification margin ``m``.
+    airspeed : Gumbel
+        The airspeed distribution (units of ``V_D``).
+    model : RuleOfMixturesModel, optional
+        Its time factors (default :class:`RuleOfMixturesModel`).
+
+    Returns
+    -------
+    float
+        The expected life POF.
+    """
     return math.exp(law.expectation(no_damage_log_pof(margin * law.midpoints, airspeed,
                                                       model)))
 
@@ -234,9 +310,29 @@ def simulate_folded(cfg: LifeConfig, law: GridLaw, n: int, seed: Any,
                     residual: Any = None) -> tuple[float, float, Any]:
     """Lives whose flutter speed ``X`` has ``law``, drawn from :func:`proposal` of it.
 
-    Returns ``(pof, pof_se, dataset)`` of :func:`~flutterrisk.life.simulate.simulate_lives`
-    (conditional estimator; ``importance``'s damage factors kept; ``residual`` its
-    residual-flutter model, default the rule of mixtures).
+    Parameters
+    ----------
+    cfg : LifeConfig
+        The lives (its ``flutter_speed`` is replaced by ``law``).
+    law : GridLaw
+        The law of ``X``.
+    n : int
+        Lives.
+    seed : int or SeedSequence
+        The seed.
+    importance : ImportanceSampling, optional
+        Its damage factors are kept, its ``flutter_speed`` replaced by the proposal.
+    keep : bool, optional
+        Keep the per-life variables (``keep_lives``).
+    residual : ResidualFlutterModel, optional
+        The residual-flutter model (default the rule of mixtures).
+
+    Returns
+    -------
+    pof, pof_se : float
+        The life POF (conditional estimator) and its standard error.
+    dataset : xarray.Dataset
+        :func:`~flutterrisk.life.simulate.simulate_lives`'s result.
     """
     imp = replace(importance or ImportanceSampling(), flutter_speed=proposal(
         law, cfg.margin, cfg.airspeed))
@@ -277,6 +373,12 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
         Lives of each quantile run (default ``n_lives``).
     residual : ResidualFlutterModel, optional
         The lives' residual-flutter (damage) model (default the rule of mixtures).
+
+    Returns
+    -------
+    LifePof
+        The mean with its MCSE and resolution, and (with ``quantiles``) the median and
+        interval.
     """
     from flutterrisk.reliability.tails import REL_MCSE_MAX, mean_resolution
 
