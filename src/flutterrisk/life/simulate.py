@@ -99,6 +99,16 @@ class ImportanceSampling:
     virtual-test mixture with wider components, to reach its far left tail at large
     margins); the weight gains ``f_X(x) / g(x)``. Both the configuration's
     distribution and the proposal need a density (``logpdf``).
+
+    Attributes
+    ----------
+    rate_factor : float or mapping of str to float
+        Factor on the Poisson means of the damage counts (> 0), overall or per type.
+    size_factor : float or mapping of str to float
+        Factor on the exponential scale of the size excesses (> 0), overall or per type.
+    flutter_speed : distribution, optional
+        Proposal of the undamaged ``X`` (with ``sample`` and ``logpdf``); None to draw
+        ``X`` from the configuration's distribution.
     """
 
     rate_factor: float | Mapping[str, float] = 1.0
@@ -227,7 +237,33 @@ def _seed_sequence(rng: Any) -> np.random.SeedSequence:
 def sample_primitives(cfg: LifeConfig, n: int, rng: np.random.Generator,
                       importance: ImportanceSampling | None, do_plain: bool,
                       n_seg: int) -> dict[str, Any]:
-    """Primitive random variables of ``n`` lives (shared by the kernel and the reference)."""
+    """Primitive random variables of ``n`` lives (shared by the kernel and the reference).
+
+    Parameters
+    ----------
+    cfg : LifeConfig
+        The population.
+    n : int
+        Lives.
+    rng : numpy.random.Generator
+        The stream, consumed in a fixed order.
+    importance : ImportanceSampling or None
+        Importance sampling of the flutter speed, arrivals and sizes.
+    do_plain : bool
+        Also draw the uniforms of the plain estimator.
+    n_seg : int
+        Time segments of the residual model (the plain estimator's uniforms per life).
+
+    Returns
+    -------
+    dict
+        The arrays the kernels read: per life ``v0`` (units of ``V_D``), ``counts``,
+        ``logw`` (log importance weight); per damage ``damage_life``, ``damage_type``,
+        ``arrival`` (FH), ``size`` and ``width`` (mm), ``x``, ``y``, ``resid``,
+        ``restored``, ``mass`` (kg), ``u_det``, ``pod``; the inspections' ``insp_dt``,
+        ``insp_pin``, ``times``; offsets ``dmg_off``, ``times_off``, ``u_off``; and
+        ``n``, ``life`` (FH), ``u_plain``.
+    """
     types = cfg.damage_types
     L = cfg.life_hours
     nt = len(types)
@@ -309,7 +345,27 @@ def sample_primitives(cfg: LifeConfig, n: int, rng: np.random.Generator,
 
 def run_kernel(p: dict[str, Any], model: RuleOfMixturesModel | TabulatedResidual,
                cfg: LifeConfig, do_plain: bool) -> tuple[Any, ...]:
-    """The numba kernel on primitives ``p`` (rule-of-mixtures model or a residual table)."""
+    """The numba kernel on primitives ``p`` (rule-of-mixtures model or a residual table).
+
+    Parameters
+    ----------
+    p : dict
+        The primitives (:func:`sample_primitives`).
+    model : RuleOfMixturesModel or TabulatedResidual
+        The residual flutter-speed model.
+    cfg : LifeConfig
+        The population (airspeed and threshold).
+    do_plain : bool
+        Also form the plain estimator's failure flags.
+
+    Returns
+    -------
+    tuple
+        ``(log_surv, below, fail, det_time, det_prog)``: per life the log survival
+        probability, the fraction of the life below ``cfg.threshold`` and the plain
+        estimator's failure flag (int8); per damage the detection time (FH; inf: not
+        found) and the finding inspection (-1: not found).
+    """
     from flutterrisk.life._kernels import life_kernel, tabulated_kernel
 
     a = cfg.airspeed
@@ -329,7 +385,24 @@ def run_kernel(p: dict[str, Any], model: RuleOfMixturesModel | TabulatedResidual
 
 def run_reference(p: dict[str, Any], model: Any, cfg: LifeConfig,
                   do_plain: bool) -> tuple[Any, ...]:
-    """The NumPy reference (any residual model) on primitives ``p``."""
+    """The NumPy reference (any residual model) on primitives ``p``.
+
+    Parameters
+    ----------
+    p : dict
+        The primitives (:func:`sample_primitives`).
+    model : ResidualFlutterModel
+        Any residual flutter-speed model.
+    cfg : LifeConfig
+        The population (airspeed, threshold, damage type names).
+    do_plain : bool
+        Also form the plain estimator's failure flags.
+
+    Returns
+    -------
+    tuple
+        The outputs of :func:`run_kernel`.
+    """
     from flutterrisk.life._reference import life_reference
 
     a = cfg.airspeed
@@ -436,6 +509,13 @@ def memory_estimate(n_lives: int, keep_lives: bool = False) -> tuple[float, str]
     spawned up front) and, with ``keep_lives``, the per-life arrays. The working set of a
     chunk (bounded by ``chunk_size``, a few hundred MB at most) is not counted.
 
+    Parameters
+    ----------
+    n_lives : int
+        Lives simulated.
+    keep_lives : bool, optional
+        Whether the per-life arrays are kept.
+
     Returns
     -------
     (float, str)
@@ -484,6 +564,8 @@ def simulate_lives(
         Lives per work chunk, rounded up to whole stream blocks (no effect on results).
     workers : int
         Local processes (joblib/loky); ``scheduler`` (Dask address or Client) overrides.
+    scheduler : str or dask.distributed.Client, optional
+        A Dask scheduler to run the chunks on instead of ``workers``.
     engine : {"auto", "numba", "numpy"}
         "numba" needs :class:`RuleOfMixturesModel` or a
         :class:`~flutterrisk.life.residual.TabulatedResidual` (a surrogate tabulated
