@@ -49,16 +49,42 @@ def _no_damage() -> tuple[DamageType, ...]:
 
 
 def damage_types(damage_zone: bool) -> tuple[DamageType, ...] | None:
-    """The life stages' damage choice, in one place: None (LifeConfig's default, METHOD.md
-    sec. 7 damage types) or no damage when the side file has no damage zone."""
+    """The life stages' damage choice, in one place.
+
+    Parameters
+    ----------
+    damage_zone : bool
+        Whether the side file has a damage zone.
+
+    Returns
+    -------
+    tuple of DamageType or None
+        None (LifeConfig's default, the METHOD.md sec. 7 damage types) with a damage
+        zone; else one damage type that never arrives (no damage).
+    """
     return None if damage_zone else _no_damage()
 
 
 def life_config(life_hours: float, margin: float, inspections: Any = None,
                 damage_zone: bool = True) -> LifeConfig:
-    """The stages' :class:`~flutterrisk.life.simulate.LifeConfig`: ``life_hours`` (flight
-    hours), design ``margin`` (units of V_D), ``inspections`` (None: the default) and
-    the damage types of :func:`damage_types`."""
+    """The stages' :class:`~flutterrisk.life.simulate.LifeConfig`.
+
+    Parameters
+    ----------
+    life_hours : float
+        The service life (flight hours).
+    margin : float
+        The design margin (units of ``V_D``).
+    inspections : sequence of Inspection, optional
+        The inspections (None: LifeConfig's default).
+    damage_zone : bool, optional
+        Whether the side file has a damage zone (:func:`damage_types`).
+
+    Returns
+    -------
+    LifeConfig
+        The configuration.
+    """
     kw: dict[str, Any] = {"life_hours": life_hours, "margin": margin}
     if inspections is not None:
         kw["inspections"] = inspections
@@ -70,9 +96,30 @@ def life_config(life_hours: float, margin: float, inspections: Any = None,
 
 def life_run(cfg_life: LifeConfig, law: Any, n: int, seed: Any, imp: ImportanceSampling | None,
              res_model: Any = None) -> dict[str, float]:
-    """One life run with ``X`` of ``law`` (drawn from its low-speed proposal) and the
-    residual model ``res_model`` (None: the rule of mixtures): POF, its standard error
-    and the lives' damage statistics."""
+    """One life run with ``X`` of ``law``, drawn from its low-speed proposal.
+
+    Parameters
+    ----------
+    cfg_life : LifeConfig
+        The lives.
+    law : GridLaw
+        The law of ``X`` (:func:`flutterrisk.life.systemic.simulate_folded`).
+    n : int
+        Lives.
+    seed : int or SeedSequence
+        The seed.
+    imp : ImportanceSampling or None
+        Importance sampling of the damages.
+    res_model : ResidualFlutterModel, optional
+        The residual model (None: the rule of mixtures).
+
+    Returns
+    -------
+    dict
+        ``pof``, ``pof_se``, and the lives' ``damages_per_life``,
+        ``repairs_per_life``, ``time_below_margin`` (fraction of the life),
+        ``p_below_margin``.
+    """
     from flutterrisk.life.systemic import simulate_folded
 
     p, se, ds = simulate_folded(cfg_life, law, n, seed, imp, residual=res_model)
@@ -90,6 +137,28 @@ def find_damage_surrogate(setting: str, *, deck_sha256: str, roots: Sequence[Pat
     deck ``deck_sha256`` in one of ``roots`` (searched in order); ``"rule_of_mixtures"``:
     None; else the named folder (relative to ``relative_to``), which must be a damage
     surrogate of this deck.
+
+    Parameters
+    ----------
+    setting : str
+        ``"auto"``, ``"rule_of_mixtures"`` or a folder.
+    deck_sha256 : str
+        SHA-256 of the deck the surrogate must be trained on.
+    roots : sequence of Path
+        Folders searched by ``"auto"``, in order (missing ones skipped).
+    relative_to : Path
+        Base of a relative folder.
+
+    Returns
+    -------
+    Path or None
+        The surrogate folder, or None for the rule of mixtures (``"auto"`` finding
+        none included).
+
+    Raises
+    ------
+    InputError
+        A named folder that is not a damage surrogate of this deck.
     """
     from flutterrisk.life.damage_effect import DAMAGE_SURROGATE_KIND
     from flutterrisk.surrogates.artifact import read_card
@@ -171,6 +240,27 @@ def life_damage_model(folder: Path | None, base: LifeConfig, *, deck: Path, side
     ``hole_150mm``: one 150 mm hole placed as ``flutterrisk sample --damage size=150mm``
     places it (uniformly over the fin box skins' elements; the rule-of-mixtures model:
     uniformly over its span), as that model predicts it.
+
+    Parameters
+    ----------
+    folder : Path or None
+        The damage surrogate folder, or None for the rule of mixtures.
+    base : LifeConfig
+        The lives.
+    deck, side_file : Path
+        The deck and its panel side file (the damage zones).
+    combine : {"loss_sum", "product", "min"}
+        How damages combine in the surrogate's table.
+    rule_of_mixtures_chosen : bool, optional
+        Whether the configuration asked for the rule of mixtures (for the label).
+    say : callable, optional
+        Progress messages.
+
+    Returns
+    -------
+    LifeDamageModel
+        The residual model, its life config (skin area: the zones' total) and the
+        summary's ``life.damage_effect``.
     """
     from flutterrisk.life.damage_effect import (
         damage_residual_model,
@@ -233,6 +323,32 @@ def resolve_heaviest(base: LifeConfig, damage: LifeDamageModel, imp: ImportanceS
     the surrogate table's ratio for the same damages; "within error" when the
     difference is within 2 sqrt(n) times the surrogate's held-out RMSE per damage plus
     its white-noise SD (the structural scatter it does not model).
+
+    Parameters
+    ----------
+    base : LifeConfig
+        The lives.
+    damage : LifeDamageModel
+        The damage model (a surrogate's, else nothing is done).
+    imp : ImportanceSampling
+        Importance sampling, as in the life run.
+    seed : int
+        The life run's seed.
+    lives : int
+        Lives of the run.
+    top : int
+        Lives to re-solve (0: none).
+    deck, side_file : Path
+        The deck and its panel side file.
+    say : callable, optional
+        Progress messages.
+
+    Returns
+    -------
+    dict or None
+        ``pof``, ``lives`` (per life: ``index``, ``share_of_pof``, ``n_damages``,
+        ``v0``, ``ratio_surrogate``, ``ratio_direct``, ``difference``, ``tolerance``,
+        ``within_error``, ``status``), ``n_within_error``, ``share_of_pof``.
     """
     from flutterrisk.life.damage_effect import (
         all_damages_ratio,
@@ -275,6 +391,17 @@ class ServiceLifePof:
     ``damage`` is the residual model (None without a damage zone); ``inspection`` the
     rows of the POF versus the instrumental interval and ``no_damage_pof`` the tested
     fleet's posterior mean life POF without damage (the figure's reference line).
+
+    Attributes
+    ----------
+    summary : dict
+        ``life`` of summary.json.
+    damage : LifeDamageModel or None
+        The residual model.
+    inspection : list of dict
+        The POF versus instrumental inspection interval rows.
+    no_damage_pof : float
+        The tested fleet's posterior mean life POF without damage.
     """
 
     summary: dict[str, Any]
@@ -307,7 +434,9 @@ def service_life_pof(base: LifeConfig, damage: LifeDamageModel | None, prior: YL
     prior, posterior : YLaw
         Prior of ``Y`` and the tested fleet's grid posterior (units of ``m V_D``).
     u : GridLaw
-        ``U`` of ``X = Y U`` (dimensionless, mean 1); ``population`` its name.
+        ``U`` of ``X = Y U`` (dimensionless, mean 1).
+    population : str
+        The name of ``u``.
     lives : int
         Lives per run.
     inspection_intervals : sequence of float
