@@ -25,7 +25,21 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Mat1:
-    """Isotropic material MAT1: E, G, NU (two of three given, the third derived), RHO."""
+    """Isotropic material MAT1: E, G, NU (two of three given, the third derived), RHO.
+
+    Attributes
+    ----------
+    mid : int
+        Material ID.
+    e : float
+        Young's modulus E [deck stress unit].
+    g : float
+        Shear modulus G [deck stress unit].
+    nu : float
+        Poisson's ratio NU.
+    rho : float
+        Mass density RHO [deck mass / deck length^3].
+    """
 
     mid: int
     e: float
@@ -45,7 +59,18 @@ class Mat1:
 
 @dataclass(frozen=True)
 class Mat2:
-    """Anisotropic shell material MAT2: G11..G33 in the element/material system, RHO."""
+    """Anisotropic shell material MAT2: G11..G33 in the element/material system, RHO.
+
+    Attributes
+    ----------
+    mid : int
+        Material ID.
+    g : ndarray, shape (3, 3)
+        Symmetric ``[[G11, G12, G13], [G12, G22, G23], [G13, G23, G33]]`` [deck stress
+        unit].
+    rho : float
+        Mass density RHO [deck mass / deck length^3].
+    """
 
     mid: int
     g: np.ndarray  # (3, 3) symmetric: [[G11, G12, G13], [G12, G22, G23], [G13, G23, G33]]
@@ -63,7 +88,23 @@ class Mat2:
 
 @dataclass(frozen=True)
 class Mat8:
-    """Orthotropic shell material MAT8: E1, E2, NU12, G12, G1Z, G2Z, RHO."""
+    """Orthotropic shell material MAT8: E1, E2, NU12, G12, G1Z, G2Z, RHO.
+
+    Attributes
+    ----------
+    mid : int
+        Material ID.
+    e1, e2 : float
+        Young's moduli in the material 1 and 2 directions [deck stress unit].
+    nu12 : float
+        Poisson's ratio NU12.
+    g12 : float
+        In-plane shear modulus [deck stress unit].
+    g1z, g2z : float or None
+        Transverse shear moduli [deck stress unit] (None: blank, taken as G12 here).
+    rho : float
+        Mass density RHO [deck mass / deck length^3].
+    """
 
     mid: int
     e1: float
@@ -101,6 +142,29 @@ class PShell:
     """PSHELL: membrane MID1/T, bending MID2 with 12I/T^3, shear MID3 with TS/T, NSM, MID4.
 
     ``mid`` fields of 0/None mean the behaviour is absent (e.g. membrane-only).
+
+    Attributes
+    ----------
+    pid : int
+        Property ID.
+    mid1 : int or None
+        Membrane material ID.
+    t : float
+        Membrane thickness T [deck length].
+    mid2 : int or None
+        Bending material ID.
+    bending_ratio : float
+        ``12 I / T^3``.
+    mid3 : int or None
+        Transverse shear material ID.
+    ts_ratio : float
+        ``TS / T``.
+    nsm : float
+        Non-structural mass per area [deck mass / deck length^2].
+    z1, z2 : float or None
+        Fibre distances Z1, Z2 [deck length].
+    mid4 : int or None
+        Membrane-bending coupling material ID.
     """
 
     pid: int
@@ -118,7 +182,19 @@ class PShell:
 
 @dataclass(frozen=True)
 class PShear:
-    """PSHEAR: shear panel material MID, thickness T, non-structural mass NSM."""
+    """PSHEAR: shear panel material MID, thickness T, non-structural mass NSM.
+
+    Attributes
+    ----------
+    pid : int
+        Property ID.
+    mid : int
+        Material ID.
+    t : float
+        Thickness T [deck length].
+    nsm : float
+        Non-structural mass per area [deck mass / deck length^2].
+    """
 
     pid: int
     mid: int

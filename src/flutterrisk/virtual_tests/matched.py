@@ -80,7 +80,18 @@ _SIGMA11 = (_T11 / _T0) ** _EXP
 
 
 def isa_speed_of_sound(sigma: float) -> float:
-    """ISA speed of sound [m/s] at the density ratio ``sigma = rho / rho0`` (> 0)."""
+    """ISA speed of sound [m/s] at the density ratio ``sigma = rho / rho0`` (> 0).
+
+    Parameters
+    ----------
+    sigma : float
+        Density ratio (> 0).
+
+    Returns
+    -------
+    float
+        The speed of sound [m/s].
+    """
     if not (math.isfinite(sigma) and sigma > 0):
         raise InputError(f"density ratio must be > 0, got {sigma!r}")
     t = _T11 if sigma <= _SIGMA11 else _T0 * sigma ** (1.0 / _EXP)
@@ -88,7 +99,20 @@ def isa_speed_of_sound(sigma: float) -> float:
 
 
 def eas_at_sigma(sigma: float, mach: float) -> float:
-    """Equivalent airspeed [m/s] of Mach ``mach`` at the density ratio ``sigma``."""
+    """Equivalent airspeed [m/s] of Mach ``mach`` at the density ratio ``sigma``.
+
+    Parameters
+    ----------
+    sigma : float
+        Density ratio (> 0).
+    mach : float
+        Mach number.
+
+    Returns
+    -------
+    float
+        ``M a(sigma) sqrt(sigma)`` [m/s].
+    """
     return mach * isa_speed_of_sound(sigma) * math.sqrt(sigma)
 
 
@@ -96,6 +120,18 @@ def sigma_at_eas(v_eas: float, mach: float) -> float:
     """Density ratio at which Mach ``mach`` flies at the equivalent airspeed ``v_eas``.
 
     Bisection in ``log sigma`` on the monotone ``eas_at_sigma`` (1e-4 < sigma < 16).
+
+    Parameters
+    ----------
+    v_eas : float
+        Equivalent airspeed [m/s] (> 0).
+    mach : float
+        Mach number (> 0).
+
+    Returns
+    -------
+    float
+        The density ratio (to 1e-13 in ``log sigma``; clamped to the bracket).
     """
     if not (math.isfinite(v_eas) and v_eas > 0 and math.isfinite(mach) and mach > 0):
         raise InputError(f"EAS and Mach must be finite and > 0, got {v_eas!r}, {mach!r}")
@@ -111,7 +147,29 @@ def sigma_at_eas(v_eas: float, mach: float) -> float:
 
 @dataclass
 class Crossing:
-    """One p-k crossing at a density: TAS, frequency, participation, class."""
+    """One p-k crossing at a density: TAS, frequency, participation, class.
+
+    Attributes
+    ----------
+    sigma : float
+        Density ratio of the sweep.
+    tas : float
+        True airspeed of the crossing [m/s].
+    frequency : float
+        Its frequency [Hz].
+    participation : ndarray
+        Participation of the natural modes in the flutter mode.
+    mechanism : str
+        The sweep's mechanism label.
+    mode : int
+        The flutter branch.
+    cls : str
+        Its mechanism class (``classify`` of the participation).
+    soft : bool
+        A soft crossing (:mod:`flutterrisk.flutter.crossing`).
+    peak_damping : float
+        The refined peak damping ``g`` of a soft crossing (NaN otherwise).
+    """
 
     sigma: float
     tas: float
@@ -131,7 +189,21 @@ class Crossing:
 
 @dataclass
 class MatchedResult:
-    """Matched-point flutter of one structure."""
+    """Matched-point flutter of one structure.
+
+    Attributes
+    ----------
+    critical : Crossing or None
+        The class with the lowest matched EAS (None: no class found).
+    by_class : dict
+        Class -> its matched crossing, or None when not found below ``v_max_eas``.
+    status : str
+        ``"ok"``, ``"no_flutter"`` or ``"failed: ..."``.
+    n_solves : int
+        p-k sweeps run.
+    warnings : list of str
+        Sweeps that stopped early and classes whose matched point did not converge.
+    """
 
     critical: Crossing | None
     by_class: dict[str, Crossing | None]
@@ -173,6 +245,11 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
     solver : callable, optional
         ``solver(problem) -> (speed, frequency, participation, mechanism, mode,
         status)`` for one p-k sweep; default the numba batch kernel.
+
+    Returns
+    -------
+    MatchedResult
+        The critical class and each class's matched crossing.
     """
     if not (0 < mach < 1):
         raise InputError(f"mach must be in (0, 1), got {mach!r}")
@@ -400,6 +477,24 @@ def lowest_by_class(problem: Any, classify: Callable[[np.ndarray], str],
 
     The sweep restarts just above each crossing until every class is found, the table
     is exhausted or ``max_sweeps`` sweeps ran; speeds are the table's (TAS).
+
+    Parameters
+    ----------
+    problem : FlutterProblem
+        The modal model at its density and speed table.
+    classify : callable
+        Participation vector -> class name.
+    classes : tuple of str
+        The mechanism classes.
+    max_sweeps : int, optional
+        Sweeps at most.
+    solver : callable, optional
+        One p-k sweep, as in :func:`matched_search`.
+
+    Returns
+    -------
+    dict
+        Class -> its lowest crossing, or None when not found.
     """
     solve = solver or _batch_solver
     out: dict[str, Crossing | None] = dict.fromkeys(classes)
