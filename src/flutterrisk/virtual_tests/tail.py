@@ -76,13 +76,38 @@ __all__ = [
 
 
 def side_file_for(deck: Path) -> Path:
-    """``<stem>_panels.json`` next to the deck."""
+    """``<stem>_panels.json`` next to the deck.
+
+    Parameters
+    ----------
+    deck : Path
+        The deck file.
+
+    Returns
+    -------
+    Path
+        The side file's path (it may not exist).
+    """
     return deck.with_name(f"{deck.stem}_panels.json")
 
 
 def apply_flutter_choice(deck: Any, side: dict) -> None:
-    """``"flutter": {"fmethod": SID}`` of a side file: every flutter subcase analyses
-    FLUTTER ``SID`` (in memory); nothing without it."""
+    """``"flutter": {"fmethod": SID}`` of a side file: every flutter subcase analyses SID.
+
+    The deck is changed in memory (its subcases' FMETHOD); nothing without the key.
+
+    Parameters
+    ----------
+    deck : NastranDeck
+        The parsed deck, changed in place.
+    side : dict
+        The side file's content.
+
+    Raises
+    ------
+    InputError
+        The deck has no FLUTTER card SID.
+    """
     fm = (side.get("flutter") or {}).get("fmethod")
     if fm is not None:
         if int(fm) not in deck.flutters:
@@ -102,7 +127,17 @@ def prepare_deck(deck: Any, side: dict) -> dict[str, int]:
       laminate panel gets its own property and material cards (a laminate every ply its
       own MAT8; :func:`~flutterrisk.uncertainty.variants.split_shared_cards`).
 
-    Returns the counts of cards added by the split (empty without it).
+    Parameters
+    ----------
+    deck : NastranDeck
+        The parsed nominal deck, changed in place.
+    side : dict
+        The side file's content.
+
+    Returns
+    -------
+    dict
+        The counts of cards added by the split, by card (empty without it).
     """
     from flutterrisk.uncertainty.variants import split_shared_cards
 
@@ -124,6 +159,27 @@ def damage_zone_elements(side: dict, deck_path: Path, side_path: Path
     read_damage_zones`); a zone without ``width`` gets its widths from the mesh
     (:func:`~flutterrisk.virtual_tests.zones.zone_widths`); an element in several zones
     counts once.
+
+    Parameters
+    ----------
+    side : dict
+        The side file's content.
+    deck_path : Path
+        The deck (read only when a zone has no widths).
+    side_path : Path
+        The side file (for the error message).
+
+    Returns
+    -------
+    elements : list of int
+        The element IDs, zone by zone, in the zones' order.
+    widths : list of float
+        Their widths along x [deck length].
+
+    Raises
+    ------
+    InputError
+        The side file lists no damage zone.
     """
     from flutterrisk.io.nastran import read_deck
     from flutterrisk.virtual_tests.zones import read_damage_zones, zone_widths
@@ -145,7 +201,18 @@ def damage_zone_elements(side: dict, deck_path: Path, side_path: Path
 
 
 def file_sha256(path: Path) -> str:
-    """SHA-256 of a file's bytes."""
+    """SHA-256 of a file's bytes.
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+
+    Returns
+    -------
+    str
+        The hex digest.
+    """
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):
