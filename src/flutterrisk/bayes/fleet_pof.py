@@ -179,9 +179,25 @@ class FleetGrid:
 
 def fleet_grid(case: DesignCase, fleet_case: Mapping[str, Any], xpop: JobXPopulation
                ) -> FleetGrid:
-    """The grid posterior of the tested fleet's ``Y`` over the job's X population and its
-    POFs (``run_fleet_case`` method grid; METHOD.md's Normal when ``xpop.name`` is
-    ``"normal"``)."""
+    """The grid posterior of the tested fleet's ``Y`` over the job's X population, and POFs.
+
+    ``run_fleet_case`` method grid; METHOD.md's Normal when ``xpop.name`` is
+    ``"normal"``.
+
+    Parameters
+    ----------
+    case : DesignCase
+        The design case.
+    fleet_case : mapping
+        The :func:`~flutterrisk.bayes.fleet_case.run_fleet_case` configuration.
+    xpop : JobXPopulation
+        The job's X population.
+
+    Returns
+    -------
+    FleetGrid
+        The case, the configuration, the grid result and the grid posterior.
+    """
     from flutterrisk.bayes.fleet_case import run_fleet_case
 
     fc = dict(fleet_case)
@@ -193,9 +209,23 @@ def fleet_grid(case: DesignCase, fleet_case: Mapping[str, Any], xpop: JobXPopula
 
 def population_error(xpop: JobXPopulation, laws: Mapping[str, tuple[np.ndarray, np.ndarray]],
                      margin: float) -> dict[str, Any]:
-    """The population's Monte Carlo error over its structural variants, of the POF over
-    each ``Y`` law (name: nodes and log weights); None per law without a surrogate
-    population."""
+    """The population's Monte Carlo error over its structural variants, per ``Y`` law.
+
+    Parameters
+    ----------
+    xpop : JobXPopulation
+        The job's X population.
+    laws : mapping
+        ``{name: (nodes, log weights)}`` of ``Y`` (units of ``m V_D``).
+    margin : float
+        The certification margin.
+
+    Returns
+    -------
+    dict
+        Per law: the POF's ``mean``, ``mcse``, ``rel_mcse``, ``pareto_k``, ``resolved``,
+        ``n_structures``, ``note``; None per law without a surrogate population.
+    """
     from flutterrisk.bayes.grid import log_cell_pof
     from flutterrisk.reliability.airspeed import FLAPS_RETRACTED
     from flutterrisk.reliability.tails import mean_resolution
@@ -223,8 +253,26 @@ def population_error(xpop: JobXPopulation, laws: Mapping[str, tuple[np.ndarray, 
 
 def mc_band(case: DesignCase, *, fleets: int, aircraft: int, measurement_error: float,
             replicates: int, seed: int) -> dict[str, Any]:
-    """5-95 % band of METHOD.md sec. 5's Monte Carlo POFs over ``replicates`` independent
-    populations of ``fleets`` x ``aircraft`` (seeds spawned from ``seed``)."""
+    """5-95 % band of METHOD.md sec. 5's Monte Carlo POFs over independent populations.
+
+    Parameters
+    ----------
+    case : DesignCase
+        The design case.
+    fleets, aircraft : int
+        ``N`` fleets of ``M`` aircraft per population.
+    measurement_error : float
+        SD of the relative flight-test error.
+    replicates : int
+        Populations (seeds spawned from ``seed``).
+    seed : int
+        Root seed.
+
+    Returns
+    -------
+    dict
+        ``{stage: {quantity: band}}`` (:func:`flutterrisk.reliability.flight_tests.band`).
+    """
     from flutterrisk.reliability.flight_tests import band, simulate_flight_tests
 
     reps: dict[str, dict[str, list[float]]] = {}
@@ -242,9 +290,18 @@ def mc_band(case: DesignCase, *, fleets: int, aircraft: int, measurement_error: 
 class FleetPof:
     """The fleet stage's result: ``to_dict()`` is ``fleet`` of summary.json.
 
-    The other attributes are what its figures draw: ``case`` (the design case),
-    ``population`` (the METHOD.md sec. 5 Monte Carlo population), ``idata`` (the PyMC
-    posterior, ArviZ InferenceData) and ``fleets``, ``aircraft``.
+    The other attributes are what its figures draw.
+
+    Attributes
+    ----------
+    summary : dict
+        ``fleet`` of summary.json.
+    case : DesignCase
+        The design case.
+    population : FlightTestPopulation
+        The METHOD.md sec. 5 Monte Carlo population.
+    idata : xarray.DataTree
+        The PyMC posterior.
     """
 
     summary: dict[str, Any]
@@ -375,6 +432,27 @@ def fleet_headline(grid: Mapping[str, Any], bayes: Mapping[str, Any], mc: Mappin
     cross-check (``model`` says which X it has: METHOD.md's Normal, so with another
     population it is a different model, compared with its own exact grid by ``z_mcse``).
     The Monte Carlo of METHOD.md sec. 5 only as a flagged cross-check (``resolved``).
+
+    Parameters
+    ----------
+    grid : mapping
+        ``run_fleet_case`` method ``"grid"``'s result.
+    bayes : mapping
+        ``run_fleet_case`` method ``"bayes"``'s result.
+    mc : mapping
+        The Monte Carlo population's summary
+        (:meth:`~flutterrisk.reliability.flight_tests.FlightTestPopulation.summary`).
+    err : mapping, optional
+        :func:`population_error` of the prior and posterior.
+    xpop : JobXPopulation, optional
+        The job's X population (its lowest run, for ``far_tail``).
+
+    Returns
+    -------
+    dict
+        ``airspeed``, ``x_population``, ``prior_pof``, ``posterior_pof``,
+        ``posterior_pof_draws``, ``monte_carlo_cross_check`` and, when given or
+        available, ``population_error`` and ``far_tail``.
     """
     k = HEADLINE_AIRSPEED
     p = bayes["posterior"][f"pof_{k}"]

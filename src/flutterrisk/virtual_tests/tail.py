@@ -137,7 +137,8 @@ def prepare_deck(deck: Any, side: dict) -> dict[str, int]:
     Returns
     -------
     dict
-        The counts of cards added by the split, by card (empty without it).
+        The cards the split added, ``{"properties": n, "materials": n}`` (empty
+        without it).
     """
     from flutterrisk.uncertainty.variants import split_shared_cards
 
