@@ -43,7 +43,20 @@ DAMAGE_FEATURES: tuple[str, ...] = tuple(damage_features(None))
 
 
 def feature_names(field_names: Sequence[str], with_damage: bool) -> list[str]:
-    """Field feature names, then the damage feature names if ``with_damage``."""
+    """Field feature names, then the damage feature names if ``with_damage``.
+
+    Parameters
+    ----------
+    field_names : sequence of str
+        The random-field feature names.
+    with_damage : bool
+        Append :data:`DAMAGE_FEATURES`.
+
+    Returns
+    -------
+    list of str
+        The run store's feature names, in order.
+    """
     return [*field_names, *(DAMAGE_FEATURES if with_damage else ())]
 
 
@@ -56,8 +69,15 @@ def rudder_energy_fractions(shapes: np.ndarray, mass: sp.spmatrix | np.ndarray,
     shapes : (n_dof, n_modes) array
         Mode shapes in the DOF set of ``mass``.
     mass : (n_dof, n_dof) sparse or dense matrix
+        The mass matrix.
     rudder_dofs : (n_r,) int array
         Indices of the rudder's DOFs in that set.
+
+    Returns
+    -------
+    ndarray, shape (n_modes,)
+        ``phi_r^T M_rr phi_r / phi^T M phi`` of each mode (0 for a mode of zero
+        kinetic energy).
     """
     phi = np.asarray(shapes, dtype=float)
     if phi.ndim != 2 or phi.shape[0] != mass.shape[0]:
@@ -75,7 +95,22 @@ def rudder_energy_fractions(shapes: np.ndarray, mass: sp.spmatrix | np.ndarray,
 
 def mechanism_class(participation: Sequence[float], rudder_fraction: np.ndarray,
                     threshold: float = 0.5) -> str:
-    """``"rudder"`` if one of the two most participating modes is rudder-dominated."""
+    """``"rudder"`` if one of the two most participating modes is rudder-dominated.
+
+    Parameters
+    ----------
+    participation : sequence of float
+        Participation of each used mode in the flutter mode.
+    rudder_fraction : ndarray
+        Rudder energy fraction of each used mode (:func:`rudder_energy_fractions`).
+    threshold : float, optional
+        Rudder energy fraction above which a mode is rudder-dominated.
+
+    Returns
+    -------
+    str
+        ``"rudder"``, ``"fin"``, or ``""`` for an empty participation.
+    """
     p = np.asarray(participation, dtype=float)
     if p.size == 0:
         return ""
@@ -106,6 +141,13 @@ def mechanism_classifier(spec: dict | None, rudder_fraction: np.ndarray
         participation (drafted by ``flutterrisk init`` from a pilot sample).
     rudder_fraction : (n_modes,) array
         Rudder energy fraction of each used mode (the ``rudder_energy`` rule).
+
+    Returns
+    -------
+    classes : tuple of str
+        The class names.
+    classify : callable
+        Participation vector -> class name (``""`` for an empty one).
 
     Raises
     ------
@@ -150,9 +192,25 @@ def mechanism_classifier(spec: dict | None, rudder_fraction: np.ndarray
 
 
 def group_rigid(participation: np.ndarray, rigid_modes: int) -> np.ndarray:
-    """Participation (rows: runs, or one run) with the first ``rigid_modes`` modes summed
-    into one coordinate, normalised to sum 1 (rigid-body modes at ~0 Hz span a subspace
-    whose basis is arbitrary: which of them a run's flutter picks means nothing)."""
+    """Participation with the first ``rigid_modes`` modes summed into one coordinate.
+
+    Rigid-body modes at ~0 Hz span a subspace whose basis is arbitrary: which of them a
+    run's flutter picks means nothing.
+
+    Parameters
+    ----------
+    participation : ndarray, shape (n_runs, n_modes) or (n_modes,)
+        Participations (rows: runs, or one run).
+    rigid_modes : int
+        Leading modes summed (0 or 1: none).
+
+    Returns
+    -------
+    ndarray
+        Shape ``(n_runs, n_modes - rigid_modes + 1)`` (``rigid_modes > 1``), else
+        ``(n_runs, n_modes)``; 2-D for one run too. Rows normalised to sum 1 (a zero
+        row stays 0).
+    """
     p = np.atleast_2d(np.asarray(participation, dtype=float))
     r = int(rigid_modes)
     if r > 1:
