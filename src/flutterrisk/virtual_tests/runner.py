@@ -70,6 +70,13 @@ def watch_parent(parent: int, interval: float = WATCHDOG_INTERVAL) -> bool:
     itself or in a process that is not its direct child (a Dask worker, say, whose
     life its nanny manages).
 
+    Parameters
+    ----------
+    parent : int
+        The parent's process ID.
+    interval : float, optional
+        Polling interval [s].
+
     Returns
     -------
     bool
@@ -121,7 +128,23 @@ def terminate_as_interrupt() -> Iterator[None]:
 
 
 def safe_evaluate(evaluate: Evaluate, index: int, n_features: int) -> RunResult:
-    """``evaluate(index)``; an exception becomes a failed run with its reason."""
+    """``evaluate(index)``; an exception becomes a failed run with its reason.
+
+    Parameters
+    ----------
+    evaluate : callable(int) -> RunResult
+        The evaluation of one run.
+    index : int
+        The run index.
+    n_features : int
+        Feature count (for a failed run).
+
+    Returns
+    -------
+    RunResult
+        The run's result, or a failed run (the exception and where it was raised, a
+        result that is not a :class:`RunResult`, or one of another index).
+    """
     t0 = time.perf_counter()
     try:
         r = evaluate(index)
@@ -157,8 +180,19 @@ def _joblib(evaluate: Evaluate, idx: Sequence[int], nf: int, workers: int
 
 @contextlib.contextmanager
 def dask_client(scheduler: Any) -> Iterator[Any]:
-    """A ``dask.distributed.Client`` for ``scheduler``: an address (``"tcp://..."``),
-    opened here and closed on exit, or a client of the caller's, used as it is."""
+    """A ``dask.distributed.Client`` for ``scheduler`` (a context manager).
+
+    Parameters
+    ----------
+    scheduler : str or dask.distributed.Client
+        An address (``"tcp://..."``), opened here and closed on exit, or a client of
+        the caller's, used as it is.
+
+    Yields
+    ------
+    dask.distributed.Client
+        The client.
+    """
     from dask.distributed import Client
 
     own = not isinstance(scheduler, Client)
@@ -206,6 +240,22 @@ def map_rows(func: Callable[[Any], Any], rows: Sequence[Any], *, workers: int = 
     client; overrides ``workers``). ``func`` must be picklable and deterministic in
     its argument (a run's result may be computed again on another worker when one
     dies). An exception of ``func`` is raised here.
+
+    Parameters
+    ----------
+    func : callable
+        The function of one row.
+    rows : sequence
+        Its arguments.
+    workers : int, optional
+        Local worker processes (1: in this process).
+    scheduler : str or dask.distributed.Client, optional
+        A Dask scheduler; overrides ``workers``.
+
+    Returns
+    -------
+    list
+        ``func(r)`` of each row, in input order.
     """
     rows = list(rows)
     if int(workers) != workers or workers < 1:
@@ -256,6 +306,13 @@ def run_batch(
         Called with each chunk of finished results (and the remainder at the end).
     progress : bool
         Show a tqdm progress bar (rate and ETA) on stderr.
+    desc : str
+        The progress bar's label.
+
+    Returns
+    -------
+    list of RunResult
+        One per index, in completion order.
 
     Raises
     ------
