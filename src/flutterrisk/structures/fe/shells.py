@@ -179,6 +179,19 @@ def rotate_section(section: ShellSection, theta: float) -> ShellSection:
     """Express ``section`` in axes whose x is ``theta`` degrees clockwise of the current x.
 
     I.e. the material 1-axis ends up at ``section.theta + theta`` from the new x axis.
+
+    Parameters
+    ----------
+    section : ShellSection
+        The section.
+    theta : float
+        The rotation [deg].
+
+    Returns
+    -------
+    ShellSection
+        A new section: ``a``, ``b``, ``d``, ``gs`` rotated, ``theta`` increased by
+        ``theta``, the rest unchanged.
     """
     return ShellSection(
         a=_rot_plane(section.a, theta),
@@ -337,6 +350,12 @@ def mat8_plane_stress(e1: np.ndarray, e2: np.ndarray, nu12: np.ndarray,
     ----------
     e1, e2, nu12, g12 : array_like (ne,)
         MAT8 fields [force/area; -].
+
+    Returns
+    -------
+    ndarray (ne, 3, 3)
+        ``Q`` of each card [force/area], ``[sigma_1, sigma_2, tau_12]`` (engineering
+        shear).
 
     Raises
     ------
@@ -580,7 +599,33 @@ def tria3_matrices(
     """Stiffness and mass of one CTRIA3 (MITC3 + CST) in global coordinates.
 
     Same parameters as :func:`quad4_matrices` with three grids; THETA is measured
-    from G1 -> G2, which is also the element x axis. Returns ``K, M`` (18, 18).
+    from G1 -> G2, which is also the element x axis.
+
+    Parameters
+    ----------
+    xyz : ndarray (3, 3)
+        Basic coordinates of G1..G3 [length].
+    section : ShellSection
+        From :func:`shell_section`.
+    theta : float, optional
+        Material angle [deg] from G1 -> G2.
+    zoffs : float, optional
+        ZOFFS [length].
+    lumped : bool, optional
+        Row-sum lumped mass instead of consistent mass.
+    thickness : ndarray (3,), optional
+        Corner thicknesses T1..T3 (absolute, or fractions of T if ``tflag_relative``).
+    tflag_relative : bool, optional
+        TFLAG = 1 semantics for ``thickness``.
+    drill : float, optional
+        Drilling penalty factor (times A66).
+    eid : int, optional
+        Element id, for error messages.
+
+    Returns
+    -------
+    K, M : ndarray (18, 18)
+        Global stiffness and mass, DOF ``[T1, T2, T3, R1, R2, R3]`` per grid.
     """
     xyz = _check_xyz(xyz, 3, f"CTRIA3 {eid}")
     try:
@@ -731,7 +776,38 @@ def tria3_matrices_batch(
     drill: float = DRILL_FACTOR,
     eids: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Batch CTRIA3: as :func:`quad4_matrices_batch` with ``xyz (ne, 3, 3)``, out (ne, 18, 18)."""
+    """Batch CTRIA3: as :func:`quad4_matrices_batch` with ``xyz (ne, 3, 3)``, out (ne, 18, 18).
+
+    Parameters
+    ----------
+    xyz : ndarray (ne, 3, 3)
+        Grid coordinates.
+    a, b, d : ndarray (ne, 3, 3)
+        Section matrices in the material axes.
+    gs : ndarray (ne, 2, 2)
+        Transverse shear stiffness.
+    mass_area : ndarray (ne,)
+        ``rho T + NSM`` per element [mass/area].
+    theta : ndarray (ne,) or float, optional
+        Material angle [deg] from G1 -> G2.
+    nsm : ndarray (ne,) or float, optional
+        Part of ``mass_area`` that is non-structural.
+    rot_inertia : ndarray (ne,) or float, optional
+        Rotary inertia per area; default 0.
+    thickness_ratio : ndarray (ne, 3), optional
+        Corner thickness / T; default 1.
+    zoffs : ndarray (ne,) or float, optional
+        ZOFFS per element.
+    lumped, drill
+        As in :func:`quad4_matrices`.
+    eids : ndarray (ne,), optional
+        Element ids for messages.
+
+    Returns
+    -------
+    K, M : ndarray (ne, 18, 18)
+        Global matrices.
+    """
     return _batch(3, "CTRIA3", xyz, a, b, d, gs, mass_area, theta, nsm, rot_inertia,
                   thickness_ratio, zoffs, lumped, drill, eids)
 
@@ -745,6 +821,11 @@ def mcid_theta(xyz: np.ndarray, axis: np.ndarray) -> float:
         Element grids (basic).
     axis : ndarray (3,)
         x axis of the material coordinate system MCID, in basic coordinates.
+
+    Returns
+    -------
+    float
+        THETA [deg].
 
     Raises
     ------
