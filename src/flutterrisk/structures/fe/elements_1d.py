@@ -63,12 +63,15 @@ def bar_frames(
         Orientation vectors (basic).
     eids : (ne,) ndarray, optional
         Element ids used in error messages.
+    card : str, optional
+        Card name used in error messages.
 
     Returns
     -------
     R : (ne, 3, 3) ndarray
         Rows are the element x, y, z axes in basic.
     length : (ne,) ndarray
+        Lengths between the ends [length].
 
     Raises
     ------
@@ -148,6 +151,31 @@ def bar_local_matrices(
 
     ``k1``/``k2`` are shear factors (NaN: no shear flexibility). Principal axes
     are assumed (``I12`` handled by :func:`bar_matrices_batch`).
+
+    Parameters
+    ----------
+    length : (ne,) ndarray
+        Bar lengths [length].
+    e, g : (ne,) ndarray
+        Young's and shear moduli [force/area].
+    area : (ne,) ndarray
+        Cross-section area [length^2].
+    i1, i2 : (ne,) ndarray
+        Area moments of inertia in planes 1 (bending about the element z axis) and 2
+        (about y) [length^4].
+    j : (ne,) ndarray
+        Torsional constant [length^4].
+    k1, k2 : (ne,) ndarray
+        Shear area factors (NaN: rigid in shear).
+    mass_per_length : (ne,) ndarray
+        Mass per unit length (structural + NSM) [mass/length].
+    coupled : bool
+        Consistent (True) or lumped (False) mass.
+
+    Returns
+    -------
+    K, M : (ne, 12, 12) ndarray
+        Local stiffness and mass, DOF ``[T1, T2, T3, R1, R2, R3]`` at end A then B.
     """
     ne = len(length)
     L = length
@@ -202,7 +230,18 @@ def _release(K: np.ndarray, released: np.ndarray) -> np.ndarray:
 
 
 def offset_transform(wa: np.ndarray, wb: np.ndarray) -> np.ndarray:
-    """(ne, 12, 12) rigid-offset matrices ``u_end = E u_grid`` (offsets in basic)."""
+    """(ne, 12, 12) rigid-offset matrices ``u_end = E u_grid`` (offsets in basic).
+
+    Parameters
+    ----------
+    wa, wb : (ne, 3) ndarray
+        Offsets from the grids to the element ends A and B (basic) [length].
+
+    Returns
+    -------
+    (ne, 12, 12) ndarray
+        ``E``: identity, with ``u_end = u + theta x w`` in the translation rows.
+    """
     ne = len(wa)
     E = np.tile(np.eye(12), (ne, 1, 1))
     for off, w in ((0, wa), (6, wb)):
@@ -261,10 +300,15 @@ def bar_matrices_batch(
         Consistent (True) or lumped (False) mass.
     pin_a, pin_b : (ne, 6) bool ndarray, optional
         Released DOFs (element axes) at each end.
+    eids : (ne,) ndarray, optional
+        Element ids used in error messages.
+    card : str, optional
+        Card name used in error messages.
 
     Returns
     -------
     K, M : (ne, 12, 12) ndarray
+        Stiffness and mass at the two grids, basic axes.
     """
     pa = xa + wa
     pb = xb + wb
@@ -310,6 +354,30 @@ def rod_matrices_batch(
     card: str = "CROD",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Stiffness and mass of CROD/CONROD elements, (ne, 12, 12) in basic.
+
+    Parameters
+    ----------
+    xa, xb : (ne, 3) ndarray
+        End grid positions (basic) [length].
+    e, g : (ne,) ndarray
+        Young's and shear moduli [force/area].
+    area : (ne,) ndarray
+        Cross-section area [length^2].
+    j : (ne,) ndarray
+        Torsional constant [length^4].
+    mass_per_length : (ne,) ndarray
+        Mass per unit length [mass/length].
+    coupled : bool
+        Consistent (True) or lumped (False) mass.
+    eids : (ne,) ndarray, optional
+        Element ids used in error messages.
+    card : str, optional
+        Card name used in error messages.
+
+    Returns
+    -------
+    K, M : (ne, 12, 12) ndarray
+        Stiffness and mass at the two grids, basic axes.
 
     Raises
     ------
