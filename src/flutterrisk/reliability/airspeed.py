@@ -73,6 +73,11 @@ def log1mexp(a: ArrayLike) -> NDArray[np.float64]:
     ----------
     a : array_like
         Non-positive numbers.
+
+    Returns
+    -------
+    ndarray
+        ``log(1 - exp(a))``, of the shape of ``a`` (``-inf`` at 0).
     """
     a = np.asarray(a, dtype=float)
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
@@ -348,7 +353,19 @@ class ExceedanceLifeDistribution:
 
 @dataclass(frozen=True)
 class AircraftAirspeed:
-    """Fitted life distribution of one aircraft type (METHOD.md section 3 table)."""
+    """Fitted life distribution of one aircraft type (METHOD.md section 3 table).
+
+    Attributes
+    ----------
+    name : str
+        The aircraft type.
+    n_flights : float
+        Flights per life.
+    mu, beta : float
+        Location and scale of the Gumbel life-maximum airspeed (units of ``V_D``).
+    life_flight_hours : float
+        The life (flight hours) the fit is for.
+    """
 
     name: str
     n_flights: float
@@ -386,8 +403,27 @@ DESIGN_AIRSPEED: dict[str, Gumbel] = {
 
 
 def gumbel_from_config(cfg: Any, name: str = "airspeed") -> Gumbel:
-    """A :class:`Gumbel` from ``"flaps_retracted"``/``"flaps_extended"``, an aircraft name
-    of :data:`AIRCRAFT`, a ``{"mu": .., "beta": ..}`` mapping, or a :class:`Gumbel`."""
+    """A :class:`Gumbel` from a case name, an aircraft name, a table, or a Gumbel.
+
+    Parameters
+    ----------
+    cfg : str, dict or Gumbel
+        ``"flaps_retracted"``/``"flaps_extended"``, an aircraft name of
+        :data:`AIRCRAFT`, a ``{"mu": .., "beta": ..}`` mapping, or a :class:`Gumbel`
+        (returned as it is).
+    name : str, optional
+        The configuration key, for error messages.
+
+    Returns
+    -------
+    Gumbel
+        The life-maximum airspeed distribution (units of ``V_D``).
+
+    Raises
+    ------
+    InputError
+        An unknown name, a table without exactly ``mu`` and ``beta``, or bad values.
+    """
     if isinstance(cfg, Gumbel):
         return cfg
     if isinstance(cfg, str):
@@ -431,6 +467,11 @@ def pof_history(
         Life-maximum airspeed distribution (one life).
     margin : float
         ``m`` (default :data:`DEFAULT_MARGIN`, 1.15 per FAR 25.629).
+
+    Returns
+    -------
+    float
+        The life POF.
     """
     x = finite_array("flutter_speeds", flutter_speeds)
     t = finite_array("durations", durations)

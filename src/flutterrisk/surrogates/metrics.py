@@ -25,7 +25,20 @@ from flutterrisk.errors import InputError
 
 
 def q2(y: ArrayLike, p: ArrayLike) -> float:
-    """Predictivity coefficient ``1 - SSE / SST`` (NaN for fewer than 2 values)."""
+    """Predictivity coefficient ``1 - SSE / SST`` (NaN for fewer than 2 values).
+
+    Parameters
+    ----------
+    y : array_like
+        The held-out values.
+    p : array_like
+        The predictions of them.
+
+    Returns
+    -------
+    float
+        ``Q^2`` (dimensionless).
+    """
     yy, pp = np.asarray(y, float), np.asarray(p, float)
     if yy.size < 2:
         return float("nan")
@@ -39,6 +52,20 @@ def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     Unlike the normal approximation it stays inside [0, 1] and is not empty at ``k = 0``
     (upper end ``z^2 / (n + z^2)``, about ``3.8 / n``): the bound a direct Monte Carlo
     without a single failure gives on a POF.
+
+    Parameters
+    ----------
+    k : int
+        Successes (0 <= k <= n).
+    n : int
+        Trials (> 0).
+    z : float, optional
+        Standard-normal quantile of the confidence level.
+
+    Returns
+    -------
+    lower, upper : float
+        The interval, in [0, 1], containing ``k / n``.
     """
     if n <= 0 or not 0 <= k <= n:
         raise InputError(f"Wilson interval needs 0 <= k <= n and n > 0, got k = {k}, n = {n}")
@@ -88,7 +115,28 @@ def pof_against_margin(dist: Any, y: ArrayLike, margins: ArrayLike, v_ref: float
 
 
 def ks_distance(dist: Any, y: ArrayLike, v_max: float | None = None) -> float:
-    """``sup |F_surrogate - F_direct|`` over the held-out speeds (and below ``v_max``)."""
+    """``sup |F_surrogate - F_direct|`` over the held-out speeds (and below ``v_max``).
+
+    Parameters
+    ----------
+    dist : distribution
+        The surrogate's predictive distribution (with ``cdf``).
+    y : array_like
+        The held-out flutter speeds (non-finite: no flutter in range, counted in the
+        empirical CDF's denominator).
+    v_max : float, optional
+        Only speeds up to it are compared.
+
+    Returns
+    -------
+    float
+        The Kolmogorov-Smirnov distance, at and just below each held-out speed.
+
+    Raises
+    ------
+    InputError
+        No finite held-out speed.
+    """
     yy = np.asarray(y, float)
     fin = np.sort(yy[np.isfinite(yy)])
     if fin.size == 0:
@@ -107,6 +155,27 @@ def validation_metrics(model: Any, X: ArrayLike, y: ArrayLike, mechanism: ArrayL
 
     ``model`` needs ``predict`` and ``predictive_distribution``; ``predict_mechanism``
     is used when present and ``mechanism`` is given.
+
+    Parameters
+    ----------
+    model : estimator
+        The fitted surrogate.
+    X : array_like, shape (n, n_features)
+        Held-out features.
+    y : array_like, shape (n,)
+        Held-out flutter speeds (non-finite: censored).
+    mechanism : array_like, optional
+        Held-out critical mechanism labels.
+    v_max : float, optional
+        Upper end of the KS comparison.
+
+    Returns
+    -------
+    dict
+        ``n``, ``n_censored``, ``rmse`` (speed unit), ``q2``, ``ks_distance``; with
+        ``mechanism``, ``per_mechanism`` (``n``, ``rmse``, ``q2``, and the experts'
+        ``expert_rmse``, ``expert_q2``) and, when the model predicts mechanisms,
+        ``class_accuracy``.
     """
     Xv = np.asarray(X, float)
     yy = np.asarray(y, float)
