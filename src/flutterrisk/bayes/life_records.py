@@ -58,7 +58,17 @@ FINDING_COLUMNS = ("aircraft", "time_fh", "damage_type", "size_mm")
 
 @dataclass(frozen=True)
 class MaintenanceRecords:
-    """Validated inspection and finding tables (see the module docstring for the schema)."""
+    """Validated inspection and finding tables (see the module docstring for the schema).
+
+    Attributes
+    ----------
+    inspections : pandas.DataFrame
+        One row per inspection: ``aircraft``, ``time_fh`` (FH), ``programme``,
+        ``area_m2`` (m^2).
+    findings : pandas.DataFrame
+        One row per damage found: ``aircraft``, ``time_fh`` (FH), ``damage_type``,
+        ``size_mm`` (mm).
+    """
 
     inspections: pd.DataFrame
     findings: pd.DataFrame
@@ -92,6 +102,23 @@ def validate_records(inspections: Any, findings: Any,
                      damage_types: Sequence[str] | None = None,
                      size_threshold: float | Mapping[str, float] = 0.0) -> MaintenanceRecords:
     """Read (DataFrame, CSV or Parquet path) and check both tables.
+
+    Parameters
+    ----------
+    inspections, findings : pandas.DataFrame, str or Path
+        The tables, or CSV/Parquet files of them.
+    programmes : sequence of str, optional
+        The programmes allowed (default any).
+    damage_types : sequence of str, optional
+        The damage types allowed (default any).
+    size_threshold : float or mapping of str to float, optional
+        Reporting threshold (mm), overall or per damage type: smaller findings are
+        refused.
+
+    Returns
+    -------
+    MaintenanceRecords
+        The checked tables.
 
     Raises
     ------
@@ -169,6 +196,15 @@ class TrueDamageProcess:
 
     ``rate`` per m^2 per FH and ``size_scale`` (mm) per damage type; sizes are
     ``size_threshold + Exp(size_scale)`` (mm), as in :class:`flutterrisk.life.DamageType`.
+
+    Attributes
+    ----------
+    rate : mapping of str to float
+        Damage rate per damage type (per m^2 per FH).
+    size_scale : mapping of str to float
+        Exponential size scale per type (mm).
+    size_threshold : mapping of str to float
+        Size threshold per type (mm).
     """
 
     rate: Mapping[str, float]
@@ -185,6 +221,28 @@ def synthetic_records(truth: TrueDamageProcess, pods: Mapping[str, PODCurve],
     (offset by a random phase per aircraft) with hit/miss POD ``pods[k]``; damages
     arrive as Poisson processes with the true rates, sizes exponential; a damage is
     found (and repaired) at the first successful inspection after its arrival.
+
+    Parameters
+    ----------
+    truth : TrueDamageProcess
+        The true damage parameters.
+    pods : mapping of str to PODCurve
+        The hit/miss POD of each programme (sizes in mm).
+    schedule : mapping of str to float
+        Inspection interval of each programme (FH).
+    n_aircraft : int
+        Aircraft.
+    hours : float
+        Flight hours per aircraft.
+    area_m2 : float, optional
+        Inspected skin area per aircraft (m^2).
+    rng : int, Generator or None
+        Seed or generator.
+
+    Returns
+    -------
+    MaintenanceRecords
+        The simulated (validated) records.
     """
     g = np.random.default_rng(rng)
     if set(schedule) - set(pods):
