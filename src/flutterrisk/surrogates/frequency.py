@@ -48,14 +48,44 @@ RIDGE_ALPHAS = np.logspace(-3, 3, 25)
 
 
 def quantity_name(mode: int) -> str:
-    """The frequency quantity of a (1-based) store mode: ``"mode_<k>"``."""
+    """The frequency quantity of a (1-based) store mode: ``"mode_<k>"``.
+
+    Parameters
+    ----------
+    mode : int
+        The store mode (1-based).
+
+    Returns
+    -------
+    str
+        ``"mode_<k>"``.
+    """
     return f"mode_{int(mode)}"
 
 
 def holdout_split(n: int, holdout: float, seed: int) -> tuple[NDArray[np.int64],
                                                                NDArray[np.int64]]:
-    """``(train, held_out)`` row indices: a seeded permutation, ``round(holdout n)`` held
-    out (at least 2 of each)."""
+    """``(train, held_out)`` row indices: a seeded permutation, ``round(holdout n)`` held out.
+
+    Parameters
+    ----------
+    n : int
+        Rows.
+    holdout : float
+        Held-out share, in (0, 1).
+    seed : int
+        Seed of the permutation.
+
+    Returns
+    -------
+    train, held_out : ndarray of int
+        Sorted row indices.
+
+    Raises
+    ------
+    InputError
+        A share that leaves fewer than 2 rows on either side.
+    """
     n = positive_int("n", n)
     if not 0.0 < float(holdout) < 1.0:
         raise InputError(f"holdout must be in (0, 1), got {holdout!r}")
@@ -144,6 +174,8 @@ class FrequencySurrogates:
         The split.
     seed : int
         Seed of the split and the fits.
+    method : str
+        How the surrogates are built (for the report).
     """
 
     models: dict[str, FlutterGPRegressor]
@@ -223,8 +255,31 @@ def fit_frequency_surrogates(X: ArrayLike, frequencies: ArrayLike,
 def frequency_surrogates_from_store(ds: Any, modes: Sequence[int] = (1, 2, 3), *,
                                     holdout: float = 0.25, seed: int = 0
                                     ) -> FrequencySurrogates:
-    """:func:`fit_frequency_surrogates` on a run store's ``features`` and
-    ``natural_frequencies`` (successful runs only)."""
+    """:func:`fit_frequency_surrogates` on a run store's features and natural frequencies.
+
+    Successful runs only (``status`` ``"ok"``).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The run store (sampled with ``--n-freq``).
+    modes : sequence of int, optional
+        The store modes (1-based) to fit.
+    holdout : float, optional
+        Held-out share of the runs, in (0, 1).
+    seed : int, optional
+        Seed of the split and the fits.
+
+    Returns
+    -------
+    FrequencySurrogates
+        The fitted surrogates and their held-out metrics.
+
+    Raises
+    ------
+    InputError
+        The store has no ``natural_frequencies`` or ``features``.
+    """
     if "natural_frequencies" not in ds or "features" not in ds:
         raise InputError("the run store has no natural_frequencies (sample it with "
                          "--n-freq): no ground-vibration surrogates")
