@@ -143,6 +143,11 @@ def eigen_request(deck: NastranDeck, method_id: int | None, n_modes: int | None 
         Number of lowest modes (overrides the card's ND and range).
     method : Eigrl, Eigr or int, optional
         Card or its SID.
+
+    Returns
+    -------
+    EigenRequest
+        Which modes to extract (number, frequency range [Hz], normalisation).
     """
     if isinstance(method, int):
         method = deck.method(method)
@@ -169,7 +174,30 @@ def eigen_request(deck: NastranDeck, method_id: int | None, n_modes: int | None 
 
 def point_normalization(deck: NastranDeck, method_id: int | None, dof_map: DofMap,
                         method: Eigrl | Eigr | int | None) -> int | None:
-    """g-set index of an EIGR NORM=POINT component (None otherwise)."""
+    """g-set index of an EIGR NORM=POINT component (None otherwise).
+
+    Parameters
+    ----------
+    deck : NastranDeck
+        Holds the method cards.
+    method_id : int or None
+        The subcase's METHOD, used when ``method`` is None.
+    dof_map : DofMap
+        g-set numbering.
+    method : Eigrl, Eigr, int or None
+        Card or its SID.
+
+    Returns
+    -------
+    int or None
+        The g-set index of the EIGR's G, C; None unless the card is an EIGR with
+        NORM=POINT.
+
+    Raises
+    ------
+    DeckError
+        NORM=POINT without an existing grid G or a component C in 1..6.
+    """
     if isinstance(method, int):
         method = deck.method(method)
     if method is None and method_id is not None:
@@ -207,6 +235,11 @@ def modes_result(lam: np.ndarray, vec: np.ndarray, k: sp.csr_matrix, m: sp.csr_m
         DOFs removed by AUTOSPC (copied into the result).
     grid_axes : (n_grid, 3, 3) ndarray, optional
         Grid displacement systems (see :class:`ModesResult`).
+
+    Returns
+    -------
+    ModesResult
+        Frequencies, eigenvalues and g-set mode shapes with their normalisation.
     """
     shapes = np.asarray(t_ga @ vec)
     norm_used = norm

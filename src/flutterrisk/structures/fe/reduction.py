@@ -121,6 +121,20 @@ def constraint_sets(deck: NastranDeck, geometry: GridGeometry, spc_id: int | Non
                     mpc_id: int | None) -> ConstraintSets:
     """m-set elimination, s-set and ASET/OMIT of a subcase.
 
+    Parameters
+    ----------
+    deck : NastranDeck
+        The deck (its SPC, MPC, rigid elements, ASET/OMIT cards).
+    geometry : GridGeometry
+        Grid positions and displacement systems.
+    spc_id, mpc_id : int or None
+        The subcase's SPC and MPC set IDs.
+
+    Returns
+    -------
+    ConstraintSets
+        The sets, as g-set indices.
+
     Raises
     ------
     DeckError
@@ -171,7 +185,22 @@ def constraint_sets(deck: NastranDeck, geometry: GridGeometry, spc_id: int | Non
 
 def autospc(k: sp.csr_matrix, m: sp.csr_matrix, f_gdofs: np.ndarray, dof_map: DofMap
             ) -> AutoSpc:
-    """Transformation removing null (no stiffness, no mass) grid directions."""
+    """Transformation removing null (no stiffness, no mass) grid directions.
+
+    Parameters
+    ----------
+    k, m : csr_matrix
+        f-set stiffness and mass.
+    f_gdofs : ndarray
+        g-index of each f-set DOF.
+    dof_map : DofMap
+        g-set numbering (for the messages).
+
+    Returns
+    -------
+    AutoSpc
+        The transformation, the kept DOFs and one message per removed direction.
+    """
     nf = k.shape[0]
     g = f_gdofs
     block = (g // 6) * 2 + (g % 6) // 3
@@ -248,6 +277,17 @@ def guyan(k: sp.csr_matrix, m: sp.csr_matrix, gdofs: np.ndarray, cons: Constrain
           dof_map: DofMap) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.spmatrix, np.ndarray]:
     """Static condensation to the ASET (or all but the OMIT) DOFs.
 
+    Parameters
+    ----------
+    k, m : csr_matrix
+        Stiffness and mass of the DOFs ``gdofs``.
+    gdofs : ndarray
+        g-index of each of their DOFs.
+    cons : ConstraintSets
+        The subcase's sets (its ASET/OMIT).
+    dof_map : DofMap
+        g-set numbering.
+
     Returns
     -------
     k_a, m_a : csr_matrix
@@ -292,7 +332,22 @@ def guyan(k: sp.csr_matrix, m: sp.csr_matrix, gdofs: np.ndarray, cons: Constrain
 
 def reduction_map(t: sp.csr_matrix, assembler: Assembler, max_pairs: int = 30_000_000
                   ) -> ReductionMap | None:
-    """Map g-set CSR data -> a-set CSR data of ``T^T K T`` (None beyond ``max_pairs``)."""
+    """Map g-set CSR data -> a-set CSR data of ``T^T K T`` (None beyond ``max_pairs``).
+
+    Parameters
+    ----------
+    t : csr_matrix
+        ``u_g = T u_a``.
+    assembler : Assembler
+        The g-set assembler (its CSR pattern).
+    max_pairs : int, optional
+        Largest number of (g entry, T pair) products the map may hold.
+
+    Returns
+    -------
+    ReductionMap or None
+        The map, or None when it would exceed ``max_pairs``.
+    """
     t = t.tocsr()
     t.sort_indices()
     asm = assembler

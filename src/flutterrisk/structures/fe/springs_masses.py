@@ -22,12 +22,36 @@ __all__ = ["bush_matrix", "conm2_matrix", "scalar_matrix", "skew"]
 
 
 def skew(w: np.ndarray) -> np.ndarray:
-    """Cross-product matrix ``S(w) a = w x a``."""
+    """Cross-product matrix ``S(w) a = w x a``.
+
+    Parameters
+    ----------
+    w : (3,) ndarray
+        The vector.
+
+    Returns
+    -------
+    (3, 3) ndarray
+        ``S(w)`` (skew-symmetric).
+    """
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
 def scalar_matrix(value: float, grounded: bool) -> np.ndarray:
-    """Scalar spring or mass matrix: ``[[v]]`` grounded, else ``v [[1, -1], [-1, 1]]``."""
+    """Scalar spring or mass matrix: ``[[v]]`` grounded, else ``v [[1, -1], [-1, 1]]``.
+
+    Parameters
+    ----------
+    value : float
+        Stiffness or mass ``v``.
+    grounded : bool
+        One point (the other end grounded) or two.
+
+    Returns
+    -------
+    ndarray
+        (1, 1) or (2, 2).
+    """
     if grounded:
         return np.array([[value]])
     return value * np.array([[1.0, -1.0], [-1.0, 1.0]])
@@ -44,6 +68,11 @@ def conm2_matrix(mass: float, offset_basic: np.ndarray, inertia_basic: np.ndarra
         Vector from the grid to the c.g. (basic).
     inertia_basic : (3, 3) ndarray
         Inertia tensor about the c.g. (basic).
+
+    Returns
+    -------
+    (6, 6) ndarray
+        The mass matrix at the grid, DOF ``[T1, T2, T3, R1, R2, R3]``.
     """
     s = skew(np.asarray(offset_basic, dtype=float))
     m = np.zeros((6, 6))
@@ -79,6 +108,12 @@ def bush_matrix(
         Grid positions (basic); ``xb`` None for a grounded bush.
     spring_point : (3,) ndarray
         Location of the springs (basic).
+
+    Returns
+    -------
+    ndarray
+        (12, 12) for GA, GB, or (6, 6) for GA alone; DOF ``[T1, T2, T3, R1, R2, R3]``
+        per grid, basic axes.
     """
     lam = np.zeros((6, 6))
     lam[:3, :3] = axes
