@@ -69,6 +69,19 @@ def default_kernel(n_dims: int, isotropic: bool = False) -> Kernel:
     training runs from each other (a degenerate optimum of the marginal likelihood that
     the optimiser can fall into, seen with PLS(3) on the synthetic two-mechanism data:
     Q^2 = 0 instead of 0.986), so the lower bound is 0.1.
+
+    Parameters
+    ----------
+    n_dims : int
+        Number of (reduced) inputs.
+    isotropic : bool, optional
+        One length scale for all inputs.
+
+    Returns
+    -------
+    sklearn.gaussian_process.kernels.Kernel
+        ``ConstantKernel(1, (1e-3, 1e3)) * RBF(1, (0.1, 1e3)) + WhiteKernel(1e-4,
+        (1e-10, 0.1))`` (standardised units).
     """
     ls: float | NDArray[np.float64] = 1.0 if isotropic else np.ones(n_dims)
     return ConstantKernel(1.0, (1e-3, 1e3)) * RBF(ls, (1e-1, 1e3)) + WhiteKernel(
@@ -78,6 +91,20 @@ def default_kernel(n_dims: int, isotropic: bool = False) -> Kernel:
 
 def rbf_parts(kernel: Kernel) -> tuple[float, NDArray[np.float64], float]:
     """``(constant, length_scales, noise)`` of a fitted ``C * RBF + White`` kernel.
+
+    Parameters
+    ----------
+    kernel : sklearn.gaussian_process.kernels.Kernel
+        The fitted kernel.
+
+    Returns
+    -------
+    constant : float
+        ``C``.
+    length_scales : ndarray
+        The RBF length scales (1-D, one for an isotropic kernel).
+    noise : float
+        The white-noise level.
 
     Raises
     ------
@@ -98,7 +125,26 @@ def rbf_parts(kernel: Kernel) -> tuple[float, NDArray[np.float64], float]:
 def rbf_mean_gradient(T: NDArray[np.float64], T_train: NDArray[np.float64],
                       alpha: NDArray[np.float64], c: float,
                       ls: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Gradient of ``m(t) = sum_i alpha_i c exp(-|(t - t_i)/l|^2 / 2)`` w.r.t. ``t``."""
+    """Gradient of ``m(t) = sum_i alpha_i c exp(-|(t - t_i)/l|^2 / 2)`` w.r.t. ``t``.
+
+    Parameters
+    ----------
+    T : ndarray, shape (m, k)
+        Points ``t``.
+    T_train : ndarray, shape (n, k)
+        Training points ``t_i``.
+    alpha : ndarray, shape (n,)
+        The GP's dual coefficients.
+    c : float
+        The kernel constant.
+    ls : ndarray, shape (k,) or scalar
+        The length scales ``l``.
+
+    Returns
+    -------
+    ndarray, shape (m, k)
+        ``dm/dt`` at each point.
+    """
     ls = np.broadcast_to(ls, (T.shape[1],))
     out = np.empty_like(T)
     step = max(1, 2_000_000 // max(T_train.shape[0] * T.shape[1], 1))

@@ -48,8 +48,22 @@ def _ret(x: NDArray[np.float64]) -> FloatOrArray:
 
 
 def crossing_transform(x: ArrayLike, peaks: ArrayLike) -> NDArray[np.float64]:
-    """``g_k(x)``, shape ``x.shape + (K,)``: ``x`` for ``p_k = inf``, else
-    ``-(p_k - x)^2`` below ``p_k`` and ``0`` above."""
+    """``g_k(x)``, shape ``x.shape + (K,)``: ``x`` for ``p_k = inf``, else a hump.
+
+    The hump is ``-(p_k - x)^2`` below ``p_k`` and ``0`` above.
+
+    Parameters
+    ----------
+    x : array_like
+        Flutter speeds.
+    peaks : array_like, shape (K,)
+        The mechanisms' hump peaks ``p_k`` (inf: no hump).
+
+    Returns
+    -------
+    ndarray, shape ``x.shape + (K,)``
+        The latent values.
+    """
     xx = np.asarray(x, dtype=float)[..., None]
     pk = np.asarray(peaks, dtype=float)
     with np.errstate(invalid="ignore"):  # inf - inf where x and the peak are both inf
@@ -64,7 +78,21 @@ def _crossing_slope(x: NDArray[np.float64], peaks: NDArray[np.float64]) -> NDArr
 
 
 def speed_of_latent(w: ArrayLike, peak: float) -> NDArray[np.float64]:
-    """Flutter speed of a latent value: ``w`` (no hump), ``p - sqrt(-w)`` or ``+inf``."""
+    """Flutter speed of a latent value: ``w`` (no hump), ``p - sqrt(-w)`` or ``+inf``.
+
+    Parameters
+    ----------
+    w : array_like
+        Latent values.
+    peak : float
+        The hump's peak ``p`` (inf: no hump).
+
+    Returns
+    -------
+    ndarray
+        ``w`` when ``peak`` is inf; else ``p - sqrt(-w)`` for ``w < 0`` and ``+inf``
+        (no crossing) otherwise.
+    """
     ww = np.asarray(w, dtype=float)
     if math.isinf(peak):
         return ww.copy()
@@ -77,6 +105,17 @@ def clark_min_moments(mu: NDArray[np.float64], sd: NDArray[np.float64]
     """Mean and std of ``min_k V_k`` for independent ``V_k ~ N(mu[:, k], sd[:, k]^2)``.
 
     Exact for two mechanisms (Clark 1961), pairwise approximation for more.
+
+    Parameters
+    ----------
+    mu, sd : ndarray, shape (n, K) or (n,)
+        Means and standard deviations of the mechanisms' speeds (1-D: one mechanism,
+        returned as copies).
+
+    Returns
+    -------
+    mean, std : ndarray, shape (n,)
+        Moments of the minimum (speed unit of ``mu``).
     """
     m = np.asarray(mu, dtype=float)
     s = np.asarray(sd, dtype=float)
