@@ -835,7 +835,25 @@ def build_surrogate_fleet_model(
 
 
 def reduced_features(model: Any, features: ArrayLike) -> NDArray[np.float64]:
-    """``s = Q^T L^-1 (x - m0)``: the reduced coordinates of feature rows ``x``."""
+    """``s = Q^T L^-1 (x - m0)``: the reduced coordinates of feature rows ``x``.
+
+    Parameters
+    ----------
+    model : pymc.Model
+        A model of :func:`build_surrogate_fleet_model` (it carries ``m0``, ``L``, ``Q``).
+    features : array_like, shape (n, n_features) or (n_features,)
+        Feature rows.
+
+    Returns
+    -------
+    ndarray, shape (n, n_reduced)
+        The reduced coordinates.
+
+    Raises
+    ------
+    InputError
+        A model not built by :func:`build_surrogate_fleet_model`.
+    """
     info = getattr(model, "_flutterrisk_surrogate", None)
     if info is None:
         raise InputError("model was not built by build_surrogate_fleet_model")
@@ -846,8 +864,21 @@ def reduced_features(model: Any, features: ArrayLike) -> NDArray[np.float64]:
 
 @dataclass
 class SurrogatePosterior(FleetPosterior):
-    """Posterior of :func:`build_surrogate_fleet_model` (``fleet_summary`` as the fleet
-    model's; tested aircraft by :meth:`tested_summary`)."""
+    """Posterior of :func:`build_surrogate_fleet_model`.
+
+    ``fleet_summary`` as the fleet model's; tested aircraft by :meth:`tested_summary`.
+
+    Attributes
+    ----------
+    idata : xarray.DataTree
+        The inference data.
+    diagnostics : dict
+        The ArviZ diagnostics (:func:`flutterrisk.bayes.diagnostics.diagnose`).
+    sampler : str
+        The sampler that ran.
+    seconds : float
+        Wall time of the sampling and of the derived POFs [s].
+    """
 
     def tested_summary(self, ci: float = 0.90) -> list[dict[str, Any]]:
         """Per tested aircraft: flutter speed, ``x``, own POF and mechanism probabilities."""
@@ -918,6 +949,11 @@ def sample_surrogate_fleet_model(
         From :func:`build_surrogate_fleet_model`.
     draws, tune, chains, cores, seed, target_accept, rhat_max, ess_min, progressbar
         As :func:`~flutterrisk.bayes.model.sample_fleet_model`.
+
+    Returns
+    -------
+    SurrogatePosterior
+        The inference data with its diagnostics.
 
     Raises
     ------

@@ -138,6 +138,11 @@ def from_store(store: xr.Dataset | str | Path, *, v_max: float | None = None,
         Feature names to keep (in this order); default all. Missing names are an
         error naming them.
 
+    Returns
+    -------
+    TrainingData
+        The training arrays of the store's usable runs.
+
     Raises
     ------
     InputError
@@ -224,6 +229,11 @@ def classes_from_participation(participation: ArrayLike, mode_class: ArrayLike
         Participation of each natural mode in the critical flutter mode (>= 0).
     mode_class : sequence of str (n_modes,)
         Mechanism class each mode belongs to.
+
+    Returns
+    -------
+    ndarray of object (n_runs,)
+        The class name of each run (``""`` for a run without participation).
     """
     P = np.asarray(participation, dtype=float)
     mc = np.asarray(mode_class, dtype=object)
@@ -236,7 +246,18 @@ def classes_from_participation(participation: ArrayLike, mode_class: ArrayLike
 
 
 def file_sha256(path: str | Path) -> str:
-    """SHA-256 of a file (the identity of a training store)."""
+    """SHA-256 of a file (the identity of a training store).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    str
+        The hex digest.
+    """
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
