@@ -115,6 +115,19 @@ def rank_aircraft(post: Any) -> tuple[list[Any] | None, int]:
 
     None (draw every one) up to :data:`RANK_PLOT_AIRCRAFT` aircraft; else that many
     with the highest rank-normalised r_hat, the worst mixed, in aircraft order.
+
+    Parameters
+    ----------
+    post : xarray.Dataset
+        The posterior group (variable ``x``, dims ``aircraft`` and, with several
+        fleets, ``fleet`` with a ``"tested"`` entry).
+
+    Returns
+    -------
+    shown : list or None
+        The aircraft to draw (None: every one).
+    n_x : int
+        The tested fleet's aircraft (0 without ``x``).
     """
     if "x" not in post:
         return None, 0
@@ -200,8 +213,18 @@ def fleet_cdfs_figure(result: Any, tests: Sequence[Mapping[str, Any]]) -> Any:
 
 
 def fleet_trace_figure(result: Any) -> Any:
-    """ArviZ trace of the tested fleet's free variables (``y``, ``x``) of a
-    :class:`~flutterrisk.bayes.fleet_pof.FleetPof`; returns the Figure."""
+    """ArviZ trace of the tested fleet's free variables (``y``, ``x``).
+
+    Parameters
+    ----------
+    result : FleetPof
+        The fleet stage's result (:class:`~flutterrisk.bayes.fleet_pof.FleetPof`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     from flutterrisk.bayes import compat
 
     post = result.idata.posterior
@@ -213,9 +236,15 @@ def fleet_rank_figure(result: Any) -> tuple[Any, list[Any] | None, int]:
     """ArviZ rank plot of ``y`` and of the tested aircraft's ``x`` (at most
     :data:`RANK_PLOT_AIRCRAFT` of them, :func:`rank_aircraft`).
 
+    Parameters
+    ----------
+    result : FleetPof
+        The fleet stage's result (:class:`~flutterrisk.bayes.fleet_pof.FleetPof`).
+
     Returns
     -------
     fig : matplotlib.figure.Figure
+        The figure.
     shown : list or None
         The aircraft drawn (None: every one).
     n_x : int
