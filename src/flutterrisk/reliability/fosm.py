@@ -74,6 +74,11 @@ def fosm(
         ``"central"``: ``(f(x + h) - f(x - h)) / 2h``, error O(h^2), 2 evaluations per
         input; ``"forward"``: ``(f(x + h) - f(xbar)) / h``, error O(h), 1 evaluation per
         input (for expensive functions such as a whole flutter chain).
+
+    Returns
+    -------
+    FosmResult
+        The linearised mean and standard deviation of ``func(x)``.
     """
     if scheme not in ("central", "forward"):
         raise InputError(f"scheme must be 'central' or 'forward', got {scheme!r}")
@@ -102,5 +107,21 @@ def fosm(
 def fosm_pof(
     result: FosmResult, airspeed: Any = FLAPS_RETRACTED, margin: float = DEFAULT_MARGIN
 ) -> PofResult:
-    """[E9] with the FOSM normal approximation of the flutter speed."""
+    """[E9] with the FOSM normal approximation of the flutter speed.
+
+    Parameters
+    ----------
+    result : FosmResult
+        The FOSM moments (units of ``V_DFS``, as
+        :func:`~flutterrisk.reliability.pof.pof_quadrature` reads them).
+    airspeed : Gumbel, optional
+        The life-maximum airspeed distribution.
+    margin : float, optional
+        The design margin ``m``.
+
+    Returns
+    -------
+    PofResult
+        The POF by quadrature over the normal approximation.
+    """
     return pof_quadrature(result.distribution(), airspeed, margin)

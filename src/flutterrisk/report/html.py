@@ -55,6 +55,11 @@ def render_html(summary: dict[str, Any], figures: list[dict[str, str]]) -> str:
         :attr:`flutterrisk.job.JobResult.summary` (or ``summary.json`` read back).
     figures : list of dict
         ``{"data": base64 PNG, "title", "caption", "section"}`` per figure.
+
+    Returns
+    -------
+    str
+        The HTML document (figures embedded).
     """
     import json
     from importlib import resources

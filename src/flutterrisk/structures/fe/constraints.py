@@ -73,6 +73,12 @@ def rigid_equations(
     describe : callable g-index -> str, optional
         Names a DOF in messages.
 
+    Returns
+    -------
+    Equations
+        ``{dependent DOF: ({independent DOF: coefficient}, source)}`` (g-set indices;
+        source e.g. ``"RBE2 12"``).
+
     Raises
     ------
     DeckError

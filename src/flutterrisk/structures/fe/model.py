@@ -529,6 +529,11 @@ def compute_modes(path: str | Path, n_modes: int | None = None, subcase: int | N
         Subcase id (default: the first).
     norm : {"MASS", "MAX"}, optional
         Override the normalisation of the method card.
+
+    Returns
+    -------
+    ModesResult
+        The natural frequencies and g-set mode shapes.
     """
     from flutterrisk.io.nastran import read_deck
 
