@@ -192,8 +192,29 @@ class GridLaw(FlutterSpeedDistribution):
 def tabulate_logcdf(dist: FlutterSpeedDistribution, hi: float, n_cells: int = 8000,
                      log_cdf_low: float = -700.0
                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Edges from where ``ln F = log_cdf_low`` (bisection on ``[hi / 64, hi]``) to ``hi``,
-    and ``ln F`` of ``dist`` at them (:meth:`GridLaw.tabulate`)."""
+    """Edges up to ``hi`` and ``ln F`` of ``dist`` at them (:meth:`GridLaw.tabulate`).
+
+    The edges start where ``ln F = log_cdf_low`` (bisection on ``[hi / 64, hi]``; at
+    ``hi / 64`` when ``ln F`` is above it there already).
+
+    Parameters
+    ----------
+    dist : FlutterSpeedDistribution
+        The distribution (with ``logcdf``).
+    hi : float
+        Upper end (> 0, the distribution's speed unit).
+    n_cells : int, optional
+        Cells (equal width).
+    log_cdf_low : float, optional
+        ``ln F`` at the lower end.
+
+    Returns
+    -------
+    edges : ndarray, shape (n_cells + 1,)
+        The cell edges.
+    log_cdf : ndarray, shape (n_cells + 1,)
+        ``ln F`` at the edges.
+    """
     n_cells = positive_int("n_cells", n_cells)
     if not (math.isfinite(hi) and hi > 0):
         raise InputError(f"GridLaw.tabulate: hi must be a finite speed > 0, got {hi!r}")

@@ -34,7 +34,18 @@ KHAT_MAX = 0.7
 
 
 def khat_threshold(n: int) -> float:
-    """``min(1 - 1/log10(S), 0.7)``: the sample-size dependent k-hat threshold of PSIS."""
+    """``min(1 - 1/log10(S), 0.7)``: the sample-size dependent k-hat threshold of PSIS.
+
+    Parameters
+    ----------
+    n : int
+        The sample size ``S``.
+
+    Returns
+    -------
+    float
+        The threshold; ``-inf`` for fewer than 2 values.
+    """
     if n < 2:
         return -math.inf
     return min(1.0 - 1.0 / math.log10(n), KHAT_MAX)

@@ -130,6 +130,11 @@ def surrogate_population(model: Any, features: NDArray[np.float64], v_max: float
         Top of the analysed speed range (deck units; the card's ``v_max``).
     n_cells : int
         Cells of the tabulated law.
+
+    Returns
+    -------
+    SurrogatePopulation
+        The normalised predictive population.
     """
     X = np.asarray(features, dtype=float)
     if X.ndim != 2 or X.shape[0] < 1 or not np.all(np.isfinite(X)):
@@ -247,6 +252,11 @@ def population_from_deck(artifact: Any, deck: str, side_file: str | None, field_
         Random stream of the variants.
     v_max : float, optional
         Top of the analysed range (default the card's ``v_max``).
+
+    Returns
+    -------
+    SurrogatePopulation
+        The population over the ``n`` variants' feature vectors.
     """
     from flutterrisk.surrogates.artifact import check_features
     from flutterrisk.virtual_tests.tail import TailEvaluator

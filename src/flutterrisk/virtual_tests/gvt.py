@@ -84,7 +84,22 @@ class GroundVibrationTest:
 def measure_frequencies(true_hz: ArrayLike, rel_error: float,
                         rng: np.random.Generator) -> tuple[NDArray[np.float64],
                                                            NDArray[np.float64]]:
-    """``(measured, sd)``: ``true (1 + rel_error eps)`` and ``rel_error`` x measured [Hz]."""
+    """``(measured, sd)``: ``true (1 + rel_error eps)`` and ``rel_error`` x measured [Hz].
+
+    Parameters
+    ----------
+    true_hz : array_like, shape (n,)
+        The true frequencies [Hz] (> 0).
+    rel_error : float
+        Relative measurement error (sd), in (0, 1).
+    rng : numpy.random.Generator
+        Source of ``eps ~ N(0, 1)``.
+
+    Returns
+    -------
+    measured, sd : ndarray, shape (n,)
+        The measured frequencies and their standard deviations [Hz].
+    """
     f = np.asarray(true_hz, dtype=float)
     if f.ndim != 1 or not f.size or not np.all(np.isfinite(f)) or np.any(f <= 0):
         raise InputError(f"true frequencies must be finite values > 0 [Hz], got {true_hz!r}")
@@ -118,6 +133,12 @@ def make_gvt(deck: str | Path, *, seed: int, index: int, modes: Sequence[int] = 
         Panel side file (default next to the deck).
     evaluator : TailEvaluator, optional
         An evaluator to reuse (its seed must be ``seed``).
+
+    Returns
+    -------
+    GroundVibrationTest
+        The measured frequencies and their sd, the true ones, and the variant's
+        flutter speed, mechanism class and features.
 
     Raises
     ------
