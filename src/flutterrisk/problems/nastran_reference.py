@@ -35,6 +35,11 @@ def summaries_to_solution(summaries: list[F06FlutterSummary], density: float = f
     mode_names : tuple of str
         Branch labels.
 
+    Returns
+    -------
+    FlutterSolution
+        The V-g-f table with NASTRAN's crossings.
+
     Raises
     ------
     InputError

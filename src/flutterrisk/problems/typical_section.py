@@ -30,7 +30,24 @@ __all__ = ["TypicalSection", "TypicalSectionFlap", "needed_k_max"]
 
 
 def needed_k_max(model: ModalModel, b: float, v_min: float, factor: float = 1.5) -> float:
-    """Largest reduced frequency a p-k sweep can meet: ``factor * omega_max b / v_min``."""
+    """Largest reduced frequency a p-k sweep can meet: ``factor * omega_max b / v_min``.
+
+    Parameters
+    ----------
+    model : ModalModel
+        The modal model (its highest natural frequency ``omega_max``).
+    b : float
+        Reference semichord [m].
+    v_min : float
+        Lowest airspeed of the sweep [m/s].
+    factor : float, optional
+        Safety factor.
+
+    Returns
+    -------
+    float
+        The reduced frequency, at least 2.
+    """
     w = 2.0 * np.pi * float(np.max(model.natural_frequencies()))
     return max(factor * w * b / v_min, 2.0)
 

@@ -50,6 +50,17 @@ _DPI = 110
 def check_plot_dir(path: str | Path) -> Path:
     """Refuse a plot directory that cannot be made or written (before any work).
 
+    Parameters
+    ----------
+    path : str or Path
+        The plot directory (it may not exist yet: its nearest existing ancestor
+        must be a writable directory).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
     Raises
     ------
     InputError

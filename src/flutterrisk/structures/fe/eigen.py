@@ -361,6 +361,20 @@ def normalize(vec: np.ndarray, m: sp.spmatrix, norm: str) -> np.ndarray:
     """Scale mode shapes: ``"MASS"`` unit generalised mass, ``"MAX"`` max ``|phi|`` = 1.
 
     The sign is chosen so that the largest-magnitude component is positive.
+
+    Parameters
+    ----------
+    vec : ndarray, shape (n_dof, n_modes)
+        Mode shapes (columns).
+    m : sparse matrix
+        The mass matrix of their DOFs.
+    norm : {"MASS", "MAX"}
+        The normalisation.
+
+    Returns
+    -------
+    ndarray, shape (n_dof, n_modes)
+        The scaled shapes.
     """
     out = np.array(vec, dtype=float, copy=True)
     if out.size == 0:
