@@ -37,9 +37,9 @@ def needed_k_max(model: ModalModel, b: float, v_min: float, factor: float = 1.5)
     model : ModalModel
         The modal model (its highest natural frequency ``omega_max``).
     b : float
-        Reference semichord [m].
+        Reference semichord (length unit of ``v_min``).
     v_min : float
-        Lowest airspeed of the sweep [m/s].
+        Lowest airspeed of the sweep.
     factor : float, optional
         Safety factor.
 
