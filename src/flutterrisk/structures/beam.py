@@ -47,6 +47,13 @@ def _eval(p: Prop, y: np.ndarray, name: str) -> np.ndarray:
 def shape_functions(xi: np.ndarray, le: float) -> tuple[np.ndarray, ...]:
     """Element shape functions at ``xi`` in [0, 1] for DOFs ``(h1, h1', t1, h2, h2', t2)``.
 
+    Parameters
+    ----------
+    xi : ndarray
+        Positions along the element, fractions of its length.
+    le : float
+        Element length [m].
+
     Returns
     -------
     nh, dnh2, nt, dnt : ndarray

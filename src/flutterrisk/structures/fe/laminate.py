@@ -65,6 +65,18 @@ def rotate_plane_stress(q: np.ndarray, theta_deg: float) -> np.ndarray:
     """Plane-stress stiffness of a ply whose 1-axis lies at ``theta`` from x.
 
     ``Qbar = T^-1 Q T^-T`` with the stress transformation ``T`` (engineering shear).
+
+    Parameters
+    ----------
+    q : (3, 3) ndarray
+        The ply's stiffness in its material axes [force/area].
+    theta_deg : float
+        Angle of the 1-axis from x [deg].
+
+    Returns
+    -------
+    (3, 3) ndarray
+        ``Qbar`` in the x, y axes.
     """
     c, s = np.cos(np.radians(theta_deg)), np.sin(np.radians(theta_deg))
     t = np.array([[c * c, s * s, 2 * c * s], [s * s, c * c, -2 * c * s],
@@ -87,6 +99,18 @@ def _ply(mat: Material, pid: int, k: int) -> tuple[np.ndarray, np.ndarray, float
 
 def laminate_section(pcomp: PComp, materials: Mapping[int, Material]) -> LaminateSection:
     """ABD, shear stiffness and inertia of a PCOMP.
+
+    Parameters
+    ----------
+    pcomp : PComp
+        The laminate (plies bottom to top, Z0, NSM).
+    materials : mapping of int to Material
+        The deck's materials (the plies' MAT8 or MAT1).
+
+    Returns
+    -------
+    LaminateSection
+        The resultant stiffness and inertia, laminate axes.
 
     Raises
     ------

@@ -170,7 +170,25 @@ def cshear_matrices_batch(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Many CSHEAR panels: ``xyz (ne, 4, 3)``, ``g_t = G T (ne,)``, ``mass_area (ne,)``.
 
-    Returns ``K, M`` of shape (ne, 24, 24); same formulation as :func:`cshear_matrices`.
+    Same formulation as :func:`cshear_matrices`.
+
+    Parameters
+    ----------
+    xyz : ndarray (ne, 4, 3)
+        Basic coordinates of G1..G4 [length].
+    g_t : ndarray (ne,)
+        Shear modulus times thickness ``G T`` [force/length].
+    mass_area : ndarray (ne,)
+        Mass per area ``rho T + NSM`` [mass/area].
+    lumped : bool, optional
+        Lumped instead of consistent translational mass.
+    eids : ndarray (ne,), optional
+        Element ids for messages.
+
+    Returns
+    -------
+    K, M : ndarray (ne, 24, 24)
+        DOF ``[T1, T2, T3, R1, R2, R3]`` per grid; the rotational rows are zero.
     """
     xyz = np.asarray(xyz, dtype=float)
     if xyz.ndim != 3 or xyz.shape[1:] != (4, 3):
