@@ -37,6 +37,13 @@ __all__ = ["modal_strip_integrals", "strip_gaf"]
 def modal_strip_integrals(wing: BeamWing, modes: BeamModes) -> np.ndarray:
     """Span integrals ``I[r, s] = int phi_r phi_s^T dy`` for ``r, s`` in (h, theta).
 
+    Parameters
+    ----------
+    wing : BeamWing
+        The beam wing (its span).
+    modes : BeamModes
+        Its natural modes (plunge and twist shapes).
+
     Returns
     -------
     ndarray

@@ -38,11 +38,15 @@ class SurrogateOnStore:
     Attributes
     ----------
     artifact : str
-        The artifact folder; ``retrained`` whether this job trained it.
+        The artifact folder.
+    retrained : bool
+        Whether this job trained it.
     too_few_runs : str or None
         The note when it was trained on fewer than :data:`RUNS_PER_FEATURE` runs per feature.
-    estimator : str
-        The estimator's class; ``n_train``, ``n_holdout`` from its card.
+    estimator : str or None
+        The estimator's class.
+    n_train, n_holdout : int or None
+        Training and held-out runs, from its card.
     card_metrics : dict
         The card's held-out metrics.
     holdout_split_recovered : bool

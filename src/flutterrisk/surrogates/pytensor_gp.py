@@ -31,6 +31,11 @@ def gp_input_map(model: FlutterGPRegressor) -> tuple[np.ndarray, np.ndarray]:
     ``A = diag(1 / x_scale) W`` and ``b = -(x_mean / x_scale) W`` (``W`` the learned
     reduction, or the identity).
 
+    Parameters
+    ----------
+    model : FlutterGPRegressor
+        The fitted surrogate.
+
     Returns
     -------
     A : ndarray (n_features, n_components)

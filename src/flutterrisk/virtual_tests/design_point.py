@@ -147,7 +147,9 @@ class NominalDesign:
     critical : dict
         The lowest of them.
     v_dive : float
-        Dive speed [deck velocity unit]; ``v_dive_source`` says where from.
+        Dive speed [deck velocity unit].
+    v_dive_source : str
+        Where ``v_dive`` comes from.
     panels : str
         The panel side file.
     damage_zone : bool
@@ -155,7 +157,9 @@ class NominalDesign:
     design_point : dict or None
         :class:`DesignPoint` of a matched-point deck.
     design_margin : float
-        Nominal ``V_f / V_D`` the stages scale by; ``design_margin_source`` says where from.
+        Nominal ``V_f / V_D`` the stages scale by.
+    design_margin_source : str
+        Where ``design_margin`` comes from.
     """
 
     deck: str
