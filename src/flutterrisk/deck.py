@@ -196,8 +196,15 @@ def deck_units(deck: NastranDeck, rho_ref: float) -> dict[str, object]:
 class DeckFlutterResult:
     """Flutter results of a deck, one entry per flutter subcase.
 
-    ``units`` (:func:`deck_units`): the deck's velocity/density units, read from
-    AERO RHOREF and PARAM WTMASS.
+    Attributes
+    ----------
+    path : str
+        The deck.
+    subcases : list of DeckFlutterSubcase
+        One per flutter subcase.
+    units : dict
+        :func:`deck_units`: the deck's velocity/density units, read from AERO RHOREF
+        and PARAM WTMASS.
     """
 
     path: str

@@ -85,11 +85,26 @@ def _weighted_quantiles(x: NDArray[np.float64], w: NDArray[np.float64], ci: floa
 
 
 def frequency_tests(gvt: Any, fleet: int, aircraft: int) -> list[Any]:
-    """The GVT's frequencies as :class:`~flutterrisk.bayes.surrogate_model.FrequencyTest`
-    observations (quantities ``mode_<k>``) of one aircraft slot.
+    """The GVT's frequencies as frequency-test observations of one aircraft slot.
 
-    ``gvt`` has ``modes``, ``measured_hz`` and ``sd_hz`` (e.g. a
-    :class:`flutterrisk.virtual_tests.gvt.GroundVibrationTest`).
+    Parameters
+    ----------
+    gvt : GroundVibrationTest
+        Anything with ``modes``, ``measured_hz`` and ``sd_hz`` of one length (e.g. a
+        :class:`flutterrisk.virtual_tests.gvt.GroundVibrationTest`).
+    fleet, aircraft : int
+        The aircraft slot.
+
+    Returns
+    -------
+    list of FrequencyTest
+        One :class:`~flutterrisk.bayes.surrogate_model.FrequencyTest` per mode
+        (quantity ``mode_<k>``, value and sd [Hz]).
+
+    Raises
+    ------
+    InputError
+        ``gvt`` lacks those fields or their lengths differ.
     """
     from flutterrisk.bayes.surrogate_model import FrequencyTest
     from flutterrisk.surrogates.frequency import quantity_name
@@ -173,6 +188,8 @@ class TestedAircraftResult:
         ``to_dict``) and ``inside`` (per fit: the truth inside the interval).
     ci : float
         Credible level.
+    frequency_surrogates : dict or None
+        Validation of the frequency surrogates (as given to the run).
     grid : tuple of ndarray
         ``(v, prior density, exact posterior density)`` on the population grid (not in
         :meth:`to_dict`; the figure's).
