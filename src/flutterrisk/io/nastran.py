@@ -194,10 +194,18 @@ class NastranDeck:
     mpcs, spcs : dict[int, list]
         MPC equations and SPC ``(nid, components)`` pairs by set id (before
         MPCADD/SPCADD; use :meth:`mpc_set` / :meth:`spc_set`).
+    mpcadds, spcadds : dict[int, tuple[int, ...]]
+        MPCADD/SPCADD cards: the set ids each combines, by set id.
     aset, omit : list[tuple[int, tuple[int, ...]]]
         ASET/ASET1 and OMIT/OMIT1 ``(nid, components)`` (static condensation).
     methods : dict[int, Eigrl | Eigr]
         Real eigenvalue methods by SID.
+    nsms : dict[int, list[Nsm]]
+        NSM/NSM1/NSML/NSML1 cards by set id.
+    dmig : dict[str, Dmig]
+        DMIG matrices by name.
+    nsmadds : dict[int, tuple[int, ...]]
+        NSMADD cards: the set ids each combines, by set id.
     aero, aeros : Aero | None, Aeros | None
     caero1, paero1, splines, set1, set2, aelists, aefacts, flutters, flfacts, tabdmp1
         Aeroelastic cards by id (``splines`` holds SPLINE1/2/4/5 by EID).

@@ -175,8 +175,27 @@ class TypicalSection:
 class TypicalSectionFlap(TypicalSection):
     """Pitch-plunge-flap typical section (Theodorsen's three-degree-of-freedom case).
 
+    The parameters of :class:`TypicalSection` as there; ``r2`` and ``e`` describe the
+    whole section including the flap.
+
     Parameters
     ----------
+    a : float
+        Elastic axis position, semichords aft of mid-chord, in (-1, 1).
+    e : float
+        Mass-centre position of the whole section, semichords aft of mid-chord.
+    mu : float
+        Mass ratio ``m / (pi rho b^2)``, > 0.
+    r2 : float
+        Squared radius of gyration of the whole section about the elastic axis.
+    sigma : float
+        Plunge-to-pitch frequency ratio ``omega_h / omega_theta``, > 0.
+    b : float
+        Semichord [m].
+    omega_theta : float
+        Uncoupled pitch frequency [rad/s].
+    density : float
+        Air density [kg/m^3].
     c : float
         Hinge position, semichords aft of mid-chord, in (a, 1).
     x_beta : float
@@ -185,8 +204,6 @@ class TypicalSectionFlap(TypicalSection):
         Flap radius of gyration about the hinge squared, ``I_beta / (m b^2)``, > 0.
     omega_beta : float
         Uncoupled flap (hinge spring) frequency [rad/s], > 0.
-    (other parameters as :class:`TypicalSection`; ``r2`` and ``e`` describe the
-    whole section including the flap.)
     """
 
     c: float = 0.6
