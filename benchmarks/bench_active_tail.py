@@ -23,6 +23,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import time
 import warnings
@@ -40,8 +41,15 @@ def main() -> None:
     ap.add_argument("--budget", type=int, default=300)
     ap.add_argument("--v-max", type=float, default=481.52006765751406,
                     help="top of tail2.bdf's PKNL speed list [m/s EAS]")
+    ap.add_argument("--store-oracle", action="store_true",
+                    help="answer the limit state from the stores' own speeds (see lean())")
+    ap.add_argument("--noise", default="local", choices=["local", "single"])
     args = ap.parse_args()
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    if args.store_oracle:
+        for m in args.margins:
+            lean(args.population, m, args.seeds, args.budget, args.v_max, args.noise)
+        return
     from flutterrisk.surrogates.active_chain import run_active_learning
 
     deck = ROOT / "models" / "tail" / "tail2.bdf"
@@ -66,6 +74,64 @@ def main() -> None:
                       f"[{d['wilson95'][0]:.4f}, {d['wilson95'][1]:.4f}] {d['n']:6d} | "
                       f"{r['pof'] / d['pof']:6.3f} {d['n'] / r['n_calls']:11.1f}x "
                       f"{wall:7.1f}" + ("" if r["converged"] else "  (not converged)"))
+
+
+
+def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max: float,
+         noise: str) -> None:
+    """``--store-oracle``: the lean of the subspace AK-MCS (issue 25, sec. 3) on several
+    stores at low cost. The limit state is answered from each store's own flutter speeds
+    (the re-solve of a run reproduces its stored speed exactly, checked by the default
+    mode above), so a run of active learning costs only the gradient subspace, computed
+    once for the deck and margin (its solves are counted in each run's calls, as the
+    chain's are). ``--noise``: the subspace kriging's noise model (``"local"`` or
+    ``"single"``)."""
+    import numpy as np
+
+    from flutterrisk.surrogates.active import estimate_pof
+    from flutterrisk.surrogates.active_chain import _n_field_features, gradient_subspace
+    from flutterrisk.virtual_tests.store import load_store
+    from flutterrisk.virtual_tests.tail import TailEvaluator
+
+    deck = ROOT / "models" / "tail" / "tail2.bdf"
+    ev = TailEvaluator(deck, damage="none", seed=0)
+    v_d = float(ev.v_dive)
+    t0 = time.perf_counter()
+    w, info = gradient_subspace(ev, margin=margin, v_dive=v_d,
+                                n_dim=_n_field_features(ev))
+    print(f"gradient subspace: {w.shape[1]} directions, {info['n_solves']} solves, "
+          f"{time.perf_counter() - t0:.0f} s", flush=True)
+    ratios = []
+    print(f"{'store':>10} {'runs':>5} {'seed':>4} | {'AL POF':>8} {'c.o.v.':>6} {'calls':>5} | "
+          f"{'direct':>8} {'fails':>5} | {'ratio':>6} {'noise':>6}")
+    for store in stores:
+        ds = load_store(store)
+        feats = np.asarray(ds["features"].values, dtype=float)[:, : w.shape[0]]
+        status = ds["status"].values.astype(str)
+        v = np.where(status == "no_flutter", v_max,
+                     np.asarray(ds["flutter_speed"].values, dtype=float))
+        g_runs = v / (margin * v_d) - 1.0
+        lut = {np.ascontiguousarray(f).tobytes(): i for i, f in enumerate(feats)}
+
+        def g(u, lut=lut, g_runs=g_runs):
+            return np.array([g_runs[lut[np.ascontiguousarray(r).tobytes()]] for r in u])
+
+        k = int(np.sum(g_runs <= 0))
+        for s in seeds:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                r = estimate_pof(g, feats.shape[1], target_cov=0.05, random_state=s,
+                                 subspace=w, candidates=feats,
+                                 max_calls=budget - info["n_solves"],
+                                 subspace_noise=noise)
+            ratio = r.pof / (k / feats.shape[0])
+            ratios.append(ratio)
+            print(f"{Path(store).name:>10} {feats.shape[0]:5d} {s:4d} | {r.pof:8.4f} "
+                  f"{r.cov:6.3f} {r.n_calls + info['n_solves']:5d} | "
+                  f"{k / feats.shape[0]:8.4f} {k:5d} | {ratio:6.3f} {noise:>6}", flush=True)
+    a = np.asarray(ratios)
+    print(f"ratio over {a.size} runs: mean {a.mean():.3f}, sd {a.std(ddof=1):.3f}, "
+          f"standard error of the mean {a.std(ddof=1) / math.sqrt(a.size):.3f}")
 
 
 if __name__ == "__main__":

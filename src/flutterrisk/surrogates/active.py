@@ -193,6 +193,16 @@ class _LimitState:
         self.g.append(g)
         return g
 
+    @property
+    def g_scale(self) -> float:
+        """Spread of ``g`` over the first batch of calls (the initial design, drawn from
+        the input distribution): the scale of ``|grad g|`` in ``u`` units, to which
+        "on the limit state" is judged where the kriging's own gradient is not to be
+        believed (an early kriging can be steep by a factor 50)."""
+        if not self.g or self.g[0].size < 2:
+            return math.inf
+        return float(np.std(self.g[0])) or math.inf
+
     def doe(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         if not self.u:
             return np.zeros((0, self.n_dim)), np.zeros(0)
@@ -279,6 +289,7 @@ def estimate_pof(
     subspace: Any = None,
     candidates: Any = None,
     max_restarts: int = 4,
+    subspace_noise: str = "single",
 ) -> ActiveLearningResult:
     """Probability of failure ``P[limit_state(U) <= 0]``, ``U ~ N(0, I_n_dim)``, by AK-MCS/AK-IS.
 
@@ -319,6 +330,10 @@ def estimate_pof(
         A fixed candidate population (e.g. the inputs of an existing Monte Carlo
         sample) instead of ``n_candidates`` fresh draws; it does not grow, and a
         c.o.v. above ``target_cov`` is then a warning.
+    subspace_noise : {"single", "local"}
+        Noise model of the subspace kriging: one fitted level, or a level that varies
+        along the subspace (a kernel average of leave-one-out residuals,
+        :mod:`flutterrisk.surrogates.active_subspace`; issue 25 sec. 3).
     max_restarts : int
         Most independent region-search restarts of the importance-sampling variant
         (one runs after each convergence while the previous one found a new region;
@@ -378,7 +393,7 @@ def estimate_pof(
             n_initial=n_initial, n_candidates=int(n_candidates),
             max_candidates=int(max_candidates), n_verify=n_verify,
             candidates=candidates, result=_result, budget_exhausted=_BudgetExhausted,
-            max_restarts=int(max_restarts))
+            max_restarts=int(max_restarts), noise=subspace_noise)
     krig = _Kriging(n_dim, rng)
     history: list[dict[str, float]] = []
     fixed = candidates is not None
@@ -452,6 +467,18 @@ def estimate_pof(
                                              and state["method"] == "ak-mcs"):
                     if state["method"] == "ak-is" or method == "mcs":
                         if pop.shape[0] >= max_candidates:
+                            restarts = state["restarts"]
+                            if (state["method"] == "ak-is" and len(restarts) < max_restarts
+                                    and (not restarts or restarts[-1] > 0)):
+                                # the c.o.v. cannot be met: most often a poor centre, or a
+                                # region the mixture misses; search the regions first
+                                found, changed = _explore(ls, krig, state, rng, n_candidates)
+                                restarts.append(found)
+                                if changed:
+                                    state["pop"] = _draw(rng, int(n_candidates), n_dim, state)
+                                    state["verified"] = False
+                                    watch = None
+                                    continue
                             warnings.warn(f"estimate_pof: c.o.v. {cov:.3g} above target_cov "
                                           f"with the largest population ({max_candidates}); "
                                           "raise max_candidates", RuntimeWarning,
@@ -496,10 +523,24 @@ def _start_is(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
               rng: np.random.Generator, n_candidates: int) -> None:
     """Switch to importance sampling around the GP's most probable failure point."""
     n_dim = ls.n_dim
+    accepted = False
+    n_refine = 0
     for _ in range(60):
         u, g = ls.doe()
         krig.fit(u, g)
         ustar = _design_point(krig, u, g, rng)
+        if ustar is not None and n_refine < 8 and np.any(g <= 0):
+            # a failure is known: the design point must also be one of the limit state,
+            # not only a failing point (a kriging of ~30 calls can be far off: on the
+            # 6-D three-branch system of issue 25 a point at |u| = 8.6, g = -0.78, was
+            # the importance density's centre, the true design point at |u| = 4.5)
+            n_refine += 1
+            c, accepted = _refine_dp(ls, krig, ustar,
+                                     accept_noise=state.get("accept_noise", 0.0))
+            if accepted:
+                ustar = c
+                break
+            continue
         if ustar is None:
             # no failure seen nor predicted: probe the unexplored outer shell, where
             # the GP mean is lowest at growing radius
@@ -511,8 +552,18 @@ def _start_is(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
             ls(ustar[None])
             continue
         gs = ls(ustar[None])[0]
-        if gs <= 0 or abs(gs) <= 1e-3 * max(float(np.std(g)), 1e-12):
+        if abs(gs) <= 1e-3 * max(float(np.std(g)), 1e-12):
+            accepted = True
             break
+        # a failing call goes on to the refinement above, a safe one to a new search
+    u, g = ls.doe()
+    if not accepted and np.any(g <= 0):
+        # no design point of the limit state: the failing call of smallest norm
+        f = u[g <= 0]
+        ustar = f[int(np.argmin(np.linalg.norm(f, axis=1)))]
+        state["flags"].append("the first design point was not brought to the limit state: "
+                              "the importance density starts from the failing call of "
+                              "smallest norm")
     if ustar is None:
         raise InputError("estimate_pof: no failure point found while probing for the design "
                          "point (60 probes); the limit state may never be <= 0")
@@ -636,6 +687,63 @@ def _dp_from(krig: Any, start: NDArray[np.float64], radius: float = 1.0
     return x
 
 
+#: most kriging-refit steps of a design-point refinement (:func:`_refine_dp`)
+_REFINE_STEPS = 6
+
+
+def _refine_dp(ls: _LimitState, krig: Any, c: NDArray[np.float64], *,
+               accept_noise: float = 0.0, cap: int | None = None
+               ) -> tuple[NDArray[np.float64], bool]:
+    """A design point of the kriging made one of the limit state, by a fixed point of
+    "call ``g`` there, refit, search again": ``g`` is called at ``c``, the kriging
+    refitted with it and the local design point searched again from ``c``
+    (:func:`_dp_from`); ``c`` is accepted when it is on the limit state within 0.1 in
+    ``u`` (``|g| / G``, ``G`` the smaller of ``|grad mu|`` and the spread of ``g`` over
+    the initial design, ``_LimitState.g_scale``; plus ``accept_noise``: the centre of
+    a density need not be exact) *and* the new point stays within 0.25 of it, otherwise the search
+    goes on from the new point (at most ``_REFINE_STEPS`` calls, or until ``ls``
+    reaches ``cap`` calls). The second condition is what a failing point far inside
+    the failure domain does not meet: the kriging that proposed it may be badly off
+    there, with a gradient so steep that ``|g| / |grad mu|`` looks small (on the 6-D
+    three-branch system of issue 25 a point at ``|u| = 8.6``, ``g = -0.78``, was the
+    importance density's centre, the true design point at ``|u| = 4.5``). Returns the
+    last point called and whether it was accepted."""
+    x = np.asarray(c, dtype=float)
+    for _ in range(_REFINE_STEPS):
+        gx = float(ls(x[None])[0])
+        tol = 0.1 * min(_grad_norm(krig, x), ls.g_scale) + accept_noise
+        u, g = ls.doe()
+        krig.fit(u, g)
+        start = _to_limit_state(krig, x) if gx < -tol else x
+        nx = _dp_from(krig, start)
+        moved = float(np.linalg.norm(nx - x))
+        if abs(gx) <= tol and moved <= 0.25:
+            return x, True
+        if moved < 1e-6 or (cap is not None and ls.n_calls >= cap):
+            break
+        x = nx
+    return x, False
+
+
+def _to_limit_state(krig: Any, x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The point ``t x`` of the segment from the origin where the kriging mean crosses
+    zero (bisection, 40 steps), or ``x`` if the mean does not change sign on it (a
+    start for :func:`_dp_from` from a point deep in the failure domain, where SLSQP
+    may not leave it)."""
+    assert krig.gp is not None
+    gp = krig.gp
+    if float(gp.predict(x[None])[0]) > 0 or float(gp.predict(0 * x[None])[0]) <= 0:
+        return x
+    lo, hi = 0.0, 1.0  # mu(lo x) > 0 >= mu(hi x)
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if float(gp.predict((mid * x)[None])[0]) > 0:
+            lo = mid
+        else:
+            hi = mid
+    return np.asarray(hi * x, dtype=float)
+
+
 def _grad_norm(krig: Any, x: NDArray[np.float64], h: float = 1e-4) -> float:
     """``|grad mu_GP(x)|`` by central differences."""
     assert krig.gp is not None
@@ -739,12 +847,10 @@ def _explore(ls: _LimitState, krig: Any, state: dict[str, Any],
             break
         n_dp += 1
         searched[i] = True
-        c = _dp_from(krig, pop[i])
-        gc = float(ls(c[None])[0])
+        c, on_ls = _refine_dp(ls, krig, _dp_from(krig, pop[i]),
+                              accept_noise=state.get("accept_noise", 0.0), cap=cap)
         cn = float(np.linalg.norm(c))
-        # on the limit state within 0.1 in u (|g| / |grad mu|): the kriging's design
-        # point is on mu = 0, the centre of a density need not be exact
-        if cn <= 1e-12 or gc > 0.1 * _grad_norm(krig, c) + state.get("accept_noise", 0.0):
+        if cn <= 1e-12 or not on_ls:
             continue
         same = [j for j, k in enumerate(known)
                 if float(c @ k) / (cn * float(np.linalg.norm(k))) >= _COS_SAME]

@@ -88,15 +88,69 @@ def _as_subspace(subspace: Any, n_dim: int) -> NDArray[np.float64]:
     return np.asarray(q, dtype=float)
 
 
-class _NoisyKriging:
-    """GP on subspace coordinates with a fitted white-noise level."""
+#: pseudo-observations of the global noise level in the local noise average
+_NOISE_PRIOR = 4.0
 
-    def __init__(self, d: int, rng: np.random.Generator) -> None:
+
+class _NoisyKriging:
+    """GP on subspace coordinates with a fitted white-noise level; with ``local=True``
+    the noise level varies with ``z`` (:meth:`_fit_local`)."""
+
+    def __init__(self, d: int, rng: np.random.Generator, local: bool = False) -> None:
         self.kernel = (ConstantKernel(1.0, (1e-4, 1e4)) * RBF(np.ones(d), (1e-2, 1e3))
                        + WhiteKernel(1e-2, (1e-8, 1.0)))
         self.rng = rng
         self.gp: GaussianProcessRegressor | None = None
         self.n_fit = 0
+        self.local = bool(local)
+        self._loc: dict[str, Any] | None = None
+
+    def _fit_local(self, z: NDArray[np.float64], g: NDArray[np.float64]) -> None:
+        """Heteroscedastic refit: the noise variance at each design point is a kernel
+        average of the leave-one-out residuals of the homoscedastic fit (the fitted
+        RBF as weights, shrunk to the global level by ``_NOISE_PRIOR`` pseudo-points),
+        and the GP is refitted with that per-point noise and the same hyper-parameters.
+
+        Why: the part of ``g`` the subspace does not describe need not scatter equally
+        everywhere (on the tail it is larger near the torsion-rudder hump, where the
+        speed has a square-root edge); a single level, fitted mostly where the design
+        is dense, is then too small at the limit state, each candidate's failure
+        probability ``Phi(-mu / s)`` too sharp, and the POF below one half leans low
+        (issue 25, sec. 3). LOO residuals (Rasmussen & Williams 2006, eq. 5.12) are
+        ``[K^-1 y]_i / [K^-1]_ii`` with variance ``1 / [K^-1]_ii`` = latent + noise;
+        the noise share is that minus the latent LOO variance."""
+        from scipy.linalg import cho_solve
+
+        assert self.gp is not None
+        gp = self.gp
+        ystd = float(np.atleast_1d(gp._y_train_std)[0])
+        kinv = cho_solve((gp.L_, True), np.eye(gp.L_.shape[0]))
+        dk = np.diag(kinv)
+        r = gp.alpha_.ravel() / dk  # LOO residuals (normalised units)
+        level = float(gp.kernel_.k2.noise_level)
+        e = np.maximum(r * r - (1.0 / dk - level), 0.0)  # noise share of each residual^2
+        kf = gp.kernel_.k1  # constant * RBF, without the white kernel
+        c0 = float(kf.k1.constant_value)
+        W = kf(z) / c0  # RBF weights in [0, 1]
+        loc = (W @ e + _NOISE_PRIOR * level) / (W.sum(axis=1) + _NOISE_PRIOR)
+        loc = np.clip(loc, 1e-8, 1.0)
+        gp2 = GaussianProcessRegressor(kernel=kf, alpha=loc, normalize_y=True,
+                                       optimizer=None)
+        gp2.fit(z, g)
+        self._loc = {"gp": gp2, "z": z, "e": e, "level": level, "ystd": ystd, "kf": kf,
+                     "c0": c0}
+
+    def noise_at(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``s_n(z)`` in limit-state units (the global level without ``local``)."""
+        if self._loc is None:
+            return np.full(z.shape[0], self.noise_sd)
+        L = self._loc
+        out = np.empty(z.shape[0])
+        for s in range(0, z.shape[0], 20_000):
+            W = L["kf"](z[s:s + 20_000], L["z"]) / L["c0"]
+            v = (W @ L["e"] + _NOISE_PRIOR * L["level"]) / (W.sum(axis=1) + _NOISE_PRIOR)
+            out[s:s + 20_000] = np.sqrt(np.clip(v, 1e-8, 1.0)) * L["ystd"]
+        return out
 
     def fit(self, z: NDArray[np.float64], g: NDArray[np.float64]) -> None:
         # full hyper-parameter search (2 restarts) every 10 fits, warm start otherwise
@@ -110,6 +164,9 @@ class _NoisyKriging:
             gp.fit(z, g)
         self.gp = gp
         self.n_fit += 1
+        self._loc = None
+        if self.local and z.shape[0] >= 8:
+            self._fit_local(z, g)
 
     @property
     def noise_sd(self) -> float:
@@ -140,14 +197,18 @@ class _NoisyKriging:
             idx = rng.choice(idx, n_max, replace=False)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
-            mu, cov = self.gp.predict(z[idx], return_cov=True)
-        sn = self.noise_sd
-        cov = cov - sn * sn * np.eye(idx.size)  # the white kernel's share: latent only
+            if self._loc is not None:  # no white kernel: the covariance is latent
+                mu, cov = self._loc["gp"].predict(z[idx], return_cov=True)
+            else:
+                mu, cov = self.gp.predict(z[idx], return_cov=True)
+                sn0 = self.noise_sd
+                cov = cov - sn0 * sn0 * np.eye(idx.size)  # the white kernel's share
+        sn = np.maximum(self.noise_at(z[idx]), 1e-300)[:, None]
         cov = 0.5 * (cov + cov.T)
         w, v = np.linalg.eigh(cov)
         root = v * np.sqrt(np.clip(w, 0.0, None))
         f = mu[:, None] + root @ rng.standard_normal((idx.size, n_draws))
-        pf = special.ndtr(-f / max(sn, 1e-300))
+        pf = special.ndtr(-f / sn)
         if weights is not None:  # importance weights of the candidates
             pf = weights[idx][:, None] * pf
         sums = scale * pf.sum(axis=0)
@@ -158,15 +219,18 @@ class _NoisyKriging:
         assert self.gp is not None
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
+            if self._loc is not None:
+                mu, sd = self._loc["gp"].predict(z, return_std=True)
+                return mu, sd
             mu, sd = self.gp.predict(z, return_std=True)
         sf2 = np.maximum(sd * sd - self.noise_sd ** 2, 0.0)
         return mu, np.sqrt(sf2)
 
 
-def _probabilities(mu: NDArray[np.float64], sf: NDArray[np.float64], sn: float
+def _probabilities(mu: NDArray[np.float64], sf: NDArray[np.float64], sn: Any
                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Failure probability of each candidate and its epistemic band (lo, hi)."""
-    sn = max(sn, 1e-12 * max(float(np.max(np.abs(mu))), 1e-300))
+    sn = np.maximum(sn, 1e-12 * max(float(np.max(np.abs(mu))), 1e-300))
     p = special.ndtr(-mu / np.sqrt(sf * sf + sn * sn))
     lo = special.ndtr(-(mu + 2.0 * sf) / sn)
     hi = special.ndtr(-(mu - 2.0 * sf) / sn)
@@ -226,6 +290,7 @@ def estimate_pof_subspace(
     result: Callable[..., Any],
     budget_exhausted: type[Exception],
     max_restarts: int = 4,
+    noise: str = "single",
 ) -> Any:
     """The subspace variant behind :func:`flutterrisk.surrogates.active.estimate_pof`.
 
@@ -244,7 +309,9 @@ def estimate_pof_subspace(
     z = pop @ w
     called = np.zeros(pop.shape[0], dtype=bool)
     g_of = np.full(pop.shape[0], np.nan)
-    krig = _NoisyKriging(d, rng)
+    if noise not in ("single", "local"):
+        raise InputError(f"subspace_noise must be 'single' or 'local', got {noise!r}")
+    krig = _NoisyKriging(d, rng, local=noise == "local")
     history: list[dict[str, float]] = []
     state: dict[str, Any] = {"method": "ak-mcs-subspace", "pop": pop, "center": None,
                              "centers": None, "mix": None, "pof": math.nan, "cov": math.inf,
@@ -309,12 +376,17 @@ def estimate_pof_subspace(
             mu, sf = cache["mu"], cache["sf"]
             idx = cache["watch"]
             mu[idx], sf[idx] = krig.predict(z[idx])
-        sn = max(krig.noise_sd, 1e-300)
+        if full or "sn" not in cache or cache["sn"].shape[0] != z.shape[0]:
+            cache["sn"] = np.maximum(krig.noise_at(z), 1e-300)
+        elif krig.local:
+            idx = cache["watch"]
+            cache["sn"][idx] = np.maximum(krig.noise_at(z[idx]), 1e-300)
+        sn = cache["sn"]
         far = (special.ndtr(-(mu - 4 * sf) / sn) < 1e-12) | (special.ndtr(-(mu + 4 * sf) / sn)
                                                              > 1 - 1e-12)
         if full:
             cache["watch"] = np.flatnonzero(~far)
-        p, lo, hi = _probabilities(mu, sf, krig.noise_sd)
+        p, lo, hi = _probabilities(mu, sf, sn)
         known = called
         p = np.where(known, (g_of <= 0).astype(float), p)
         lo = np.where(known, p, lo)
@@ -361,7 +433,7 @@ def estimate_pof_subspace(
                 if far.size:
                     m_far, s_far = krig.predict(z[far])
                     call(far)
-                    tot = np.sqrt(s_far ** 2 + krig.noise_sd ** 2)
+                    tot = np.sqrt(s_far ** 2 + krig.noise_at(z[far]) ** 2)
                     ok = np.abs(g_of[far] - m_far) <= 3.0 * tot
                     verified = bool(np.all(ok))
                     if not verified:
