@@ -10,7 +10,8 @@ Limit states (standard-normal inputs, failure where g <= 0; references in
 - ``four-branch k=6/7`` (Echard, Gayton & Lemaire 2011), ``four-branch b=5 k=10``
   (thresholds moved out, four separate regions): one-dimensional quadrature
   (``four_branch_pof``);
-- ``parabolic b=4``: one-dimensional quadrature;
+- ``parabolic b=4``: one-dimensional quadrature; ``parabolic 10-D``: ``b = 5``,
+  ``kappa = 0.2`` in 10 inputs of which 8 do not enter (1.9127e-5, the same quadrature);
 - ``2 regions`` (2-D, branches 127 degrees apart, beta 3.9/4.0 and 5.7/5.8) and
   ``3-branch 6-D`` (orthogonal, beta 4.5/4.6/4.8): series systems of linear branches,
   inclusion-exclusion / ``1 - prod(1 - Phi(-beta_i))`` (``series_linear_pof``).
@@ -91,6 +92,9 @@ CASES = [
     ("3-branch 6-D", series_linear((4.5, 4.6, 4.8), _Q6), 6,
      series_linear_pof((4.5, 4.6, 4.8), _Q6), 0.1, _series_dp((4.5, 4.6, 4.8), _Q6)),
     ("linear 20-D b=5", linear(5.0), 20, float(special.ndtr(-5.0)), 0.1, _diag(20, 5.0)),
+    # g = 5 - u2 - 0.2 u1^2 with 8 more inputs that do not enter: quadrature as above
+    ("parabolic 10-D", lambda u: parabolic(5.0, 0.2)(u), 10, 1.912741574341514e-05, 0.1,
+     np.eye(10)[[1]] * 5.0),
 ]
 
 

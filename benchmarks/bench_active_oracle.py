@@ -11,8 +11,8 @@ latent draw per mechanism, and the bending-torsion hurdle's draw):
 ``--direct N``: ``N`` rows, counted at every margin of ``--margins`` in one pass
 (chunks of 100,000 rows, ~130 MB), written to ``--out`` as JSON with the rows/s.
 ``--active``: ``estimate_pof`` on the same function at each margin (subspace
-importance sampling on the oracle's directions, ``target_cov`` 0.1), over
-``--seeds``; with ``--direct-json`` the direct counts are printed beside it.
+importance sampling on the oracle's directions, ``target_cov`` 0.1, at most
+``--max-calls`` calls and 200,000 candidates of 160 inputs, ~260 MB), over ``--seeds``; with ``--direct-json`` the direct counts are printed beside it.
 
 Usage::
 
@@ -62,7 +62,8 @@ def direct(n: int, margins: list[float], seed: int, out: str, chunk: int) -> Non
         print(f"{done:.3g} rows, {done / dt:.3g} rows/s, failures {k.tolist()}", flush=True)
 
 
-def active(margins: list[float], seeds: list[int], ref: dict | None, max_calls: int) -> None:
+def active(margins: list[float], seeds: list[int], ref: dict | None, max_calls: int,
+           noise: str) -> None:
     from flutterrisk.surrogates.active import estimate_pof
 
     print(f"{'m':>5} {'seed':>4} | {'AL POF':>9} {'c.o.v.':>6} {'calls':>5} {'regions':>7} "
@@ -75,11 +76,12 @@ def active(margins: list[float], seeds: list[int], ref: dict | None, max_calls: 
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 r = estimate_pof(o, o.n_dim, target_cov=0.1, random_state=s, subspace=w,
-                                 max_calls=max_calls)
+                                 max_calls=max_calls, max_candidates=200_000,
+                                 subspace_noise=noise)
             wall = time.perf_counter() - t0
             line = (f"{m:5.2f} {s:4d} | {r.pof:9.3e} {r.cov:6.3f} {r.n_calls:5d} "
                     f"{0 if r.design_points is None else len(r.design_points):7d} "
-                    f"{str(r.trusted):>7} |")
+                    f"{r.trusted!s:>7} |")
             if ref is not None and m in ref["margins"]:
                 j = ref["margins"].index(m)
                 k, n = int(ref["failures"][j]), int(ref["n"])
@@ -109,13 +111,14 @@ def main() -> None:
     ap.add_argument("--out", default="oracle_direct.json")
     ap.add_argument("--direct-json", default=None)
     ap.add_argument("--max-calls", type=int, default=500)
+    ap.add_argument("--noise", default="single", choices=["single", "local"])
     args = ap.parse_args()
     if args.direct:
         direct(args.direct, args.margins, args.seed, args.out, args.chunk)
     if args.active:
         ref = None if args.direct_json is None else json.loads(Path(args.direct_json)
                                                                 .read_text())
-        active(args.margins, args.seeds, ref, args.max_calls)
+        active(args.margins, args.seeds, ref, args.max_calls, args.noise)
 
 
 if __name__ == "__main__":

@@ -44,11 +44,13 @@ def main() -> None:
     ap.add_argument("--store-oracle", action="store_true",
                     help="answer the limit state from the stores' own speeds (see lean())")
     ap.add_argument("--noise", default="local", choices=["local", "single"])
+    ap.add_argument("--subspace-cache", default=None, metavar="DIR")
     args = ap.parse_args()
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if args.store_oracle:
         for m in args.margins:
-            lean(args.population, m, args.seeds, args.budget, args.v_max, args.noise)
+            lean(args.population, m, args.seeds, args.budget, args.v_max, args.noise,
+                 args.subspace_cache)
         return
     from flutterrisk.surrogates.active_chain import run_active_learning
 
@@ -78,14 +80,14 @@ def main() -> None:
 
 
 def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max: float,
-         noise: str) -> None:
+         noise: str, cache_dir: str | None = None) -> None:
     """``--store-oracle``: the lean of the subspace AK-MCS (issue 25, sec. 3) on several
     stores at low cost. The limit state is answered from each store's own flutter speeds
     (the re-solve of a run reproduces its stored speed exactly, checked by the default
     mode above), so a run of active learning costs only the gradient subspace, computed
     once for the deck and margin (its solves are counted in each run's calls, as the
-    chain's are). ``--noise``: the subspace kriging's noise model (``"local"`` or
-    ``"single"``)."""
+    chain's are; ``--subspace-cache DIR`` keeps it between invocations). ``--noise``:
+    the subspace kriging's noise model (``"local"`` or ``"single"``)."""
     import numpy as np
 
     from flutterrisk.surrogates.active import estimate_pof
@@ -97,13 +99,21 @@ def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max:
     ev = TailEvaluator(deck, damage="none", seed=0)
     v_d = float(ev.v_dive)
     t0 = time.perf_counter()
-    w, info = gradient_subspace(ev, margin=margin, v_dive=v_d,
-                                n_dim=_n_field_features(ev))
+    cache = None if cache_dir is None else Path(cache_dir) / f"subspace_m{margin:.4f}.npz"
+    if cache is not None and cache.is_file():
+        with np.load(cache) as f:
+            w, info = f["w"], {"n_solves": int(f["n_solves"])}
+    else:
+        w, info = gradient_subspace(ev, margin=margin, v_dive=v_d,
+                                    n_dim=_n_field_features(ev))
+        if cache is not None:
+            np.savez(cache, w=w, n_solves=info["n_solves"])
     print(f"gradient subspace: {w.shape[1]} directions, {info['n_solves']} solves, "
           f"{time.perf_counter() - t0:.0f} s", flush=True)
-    ratios = []
+    ratios, biases = [], []
     print(f"{'store':>10} {'runs':>5} {'seed':>4} | {'AL POF':>8} {'c.o.v.':>6} {'calls':>5} | "
-          f"{'direct':>8} {'fails':>5} | {'ratio':>6} {'noise':>6}")
+          f"{'direct':>8} {'fails':>5} | {'ratio':>6} {'noise':>6} {'z_mean':>6} {'n':>4} "
+          f"{'sum_p':>6} {'fail':>4}  (uncalled runs with |mu|/s < 2)")
     for store in stores:
         ds = load_store(store)
         feats = np.asarray(ds["features"].values, dtype=float)[:, : w.shape[0]]
@@ -126,12 +136,45 @@ def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max:
                                  subspace_noise=noise)
             ratio = r.pof / (k / feats.shape[0])
             ratios.append(ratio)
+            bias = _bias_near_limit_state(r, w, feats, g_runs, noise)
+            biases.append(bias)
             print(f"{Path(store).name:>10} {feats.shape[0]:5d} {s:4d} | {r.pof:8.4f} "
                   f"{r.cov:6.3f} {r.n_calls + info['n_solves']:5d} | "
-                  f"{k / feats.shape[0]:8.4f} {k:5d} | {ratio:6.3f} {noise:>6}", flush=True)
+                  f"{k / feats.shape[0]:8.4f} {k:5d} | {ratio:6.3f} {noise:>6} "
+                  f"{bias['z_mean']:+6.2f} {bias['n']:4d} {bias['sum_p']:6.1f} "
+                  f"{bias['n_fail']:4d}", flush=True)
+    zb = np.array([b["z_mean"] for b in biases])
+    print(f"standardised residual (g - mu) / s of the uncalled runs near the limit state: "
+          f"mean over runs {np.nanmean(zb):+.2f}")
     a = np.asarray(ratios)
     print(f"ratio over {a.size} runs: mean {a.mean():.3f}, sd {a.std(ddof=1):.3f}, "
           f"standard error of the mean {a.std(ddof=1) / math.sqrt(a.size):.3f}")
+
+
+def _bias_near_limit_state(r, w, feats, g_runs, noise: str) -> dict:
+    """Refit the subspace kriging on the run's design and compare it with the truth on
+    the runs it did not call whose sign is in doubt (``|mu| / s < 2``, ``s`` the total
+    predictive sd): the mean standardised residual ``(g - mu) / s`` (negative: the
+    kriging mean sits high), their count, the sum of their model failure
+    probabilities and how many of them fail."""
+    import numpy as np
+
+    from flutterrisk.surrogates.active_subspace import _NoisyKriging, _probabilities
+
+    kr = _NoisyKriging(w.shape[1], np.random.default_rng(0), local=noise == "local")
+    q = np.linalg.qr(w)[0]
+    kr.fit(r.doe @ q, r.doe_values)
+    z = feats @ q
+    mu, sf = kr.predict(z)
+    sn = kr.noise_at(z)
+    s = np.sqrt(sf * sf + sn * sn)
+    called = {np.ascontiguousarray(x).tobytes() for x in r.doe}
+    unc = np.array([np.ascontiguousarray(x).tobytes() not in called for x in feats])
+    near = unc & (np.abs(mu) / s < 2)
+    p, _, _ = _probabilities(mu, sf, sn)
+    zr = (g_runs[near] - mu[near]) / s[near]
+    return {"z_mean": float(np.mean(zr)) if zr.size else float("nan"), "n": int(near.sum()),
+            "sum_p": float(p[near].sum()), "n_fail": int(np.sum(g_runs[near] <= 0))}
 
 
 if __name__ == "__main__":

@@ -375,10 +375,11 @@ def estimate_pof_subspace(
         else:
             mu, sf = cache["mu"], cache["sf"]
             idx = cache["watch"]
-            mu[idx], sf[idx] = krig.predict(z[idx])
+            if idx.size:  # (none watched: every candidate is far from the limit state)
+                mu[idx], sf[idx] = krig.predict(z[idx])
         if full or "sn" not in cache or cache["sn"].shape[0] != z.shape[0]:
             cache["sn"] = np.maximum(krig.noise_at(z), 1e-300)
-        elif krig.local:
+        elif krig.local and cache["watch"].size:
             idx = cache["watch"]
             cache["sn"][idx] = np.maximum(krig.noise_at(z[idx]), 1e-300)
         sn = cache["sn"]
