@@ -12,7 +12,8 @@ latent draw per mechanism, and the bending-torsion hurdle's draw):
 (chunks of 100,000 rows, ~130 MB), written to ``--out`` as JSON with the rows/s.
 ``--active``: ``estimate_pof`` on the same function at each margin (subspace
 importance sampling on the oracle's directions, ``target_cov`` 0.1, at most
-``--max-calls`` calls and 200,000 candidates of 160 inputs, ~260 MB), over ``--seeds``; with ``--direct-json`` the direct counts are printed beside it.
+``--max-calls`` calls and 200,000 candidates of 160 inputs, ~260 MB), over
+``--seeds``; with ``--direct-json`` the direct counts are printed beside it.
 
 Usage::
 
@@ -63,7 +64,7 @@ def direct(n: int, margins: list[float], seed: int, out: str, chunk: int) -> Non
 
 
 def active(margins: list[float], seeds: list[int], ref: dict | None, max_calls: int,
-           noise: str) -> None:
+           noise: str, mean: str = "constant") -> None:
     from flutterrisk.surrogates.active import estimate_pof
 
     print(f"{'m':>5} {'seed':>4} | {'AL POF':>9} {'c.o.v.':>6} {'calls':>5} {'regions':>7} "
@@ -77,7 +78,7 @@ def active(margins: list[float], seeds: list[int], ref: dict | None, max_calls: 
                 warnings.simplefilter("ignore")
                 r = estimate_pof(o, o.n_dim, target_cov=0.1, random_state=s, subspace=w,
                                  max_calls=max_calls, max_candidates=200_000,
-                                 subspace_noise=noise)
+                                 subspace_noise=noise, subspace_mean=mean)
             wall = time.perf_counter() - t0
             line = (f"{m:5.2f} {s:4d} | {r.pof:9.3e} {r.cov:6.3f} {r.n_calls:5d} "
                     f"{0 if r.design_points is None else len(r.design_points):7d} "
@@ -89,7 +90,7 @@ def active(margins: list[float], seeds: list[int], ref: dict | None, max_calls: 
                 hi = 0.5 * _chi2(0.975, 2 * k + 2) / n
                 line += (f" {k / n:9.3e} [{lo:9.3e}, {hi:9.3e}] {n:8.2g} | "
                          f"{r.pof / (k / n) if k else math.nan:6.3f}")
-            print(line + f"  {wall:.0f} s" + ("" if r.converged else " (not converged)"),
+            print(line + f"  {wall:.0f} s {noise}/{mean}" + ("" if r.converged else " (not converged)"),
                   flush=True)
 
 
@@ -112,13 +113,14 @@ def main() -> None:
     ap.add_argument("--direct-json", default=None)
     ap.add_argument("--max-calls", type=int, default=500)
     ap.add_argument("--noise", default="single", choices=["single", "local"])
+    ap.add_argument("--mean", default="constant", choices=["constant", "linear"])
     args = ap.parse_args()
     if args.direct:
         direct(args.direct, args.margins, args.seed, args.out, args.chunk)
     if args.active:
         ref = None if args.direct_json is None else json.loads(Path(args.direct_json)
                                                                 .read_text())
-        active(args.margins, args.seeds, ref, args.max_calls, args.noise)
+        active(args.margins, args.seeds, ref, args.max_calls, args.noise, args.mean)
 
 
 if __name__ == "__main__":

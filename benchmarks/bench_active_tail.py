@@ -43,14 +43,15 @@ def main() -> None:
                     help="top of tail2.bdf's PKNL speed list [m/s EAS]")
     ap.add_argument("--store-oracle", action="store_true",
                     help="answer the limit state from the stores' own speeds (see lean())")
-    ap.add_argument("--noise", default="local", choices=["local", "single"])
+    ap.add_argument("--noise", default="single", choices=["local", "single"])
     ap.add_argument("--subspace-cache", default=None, metavar="DIR")
+    ap.add_argument("--mean", default="constant", choices=["constant", "linear"])
     args = ap.parse_args()
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if args.store_oracle:
         for m in args.margins:
             lean(args.population, m, args.seeds, args.budget, args.v_max, args.noise,
-                 args.subspace_cache)
+                 args.subspace_cache, args.mean)
         return
     from flutterrisk.surrogates.active_chain import run_active_learning
 
@@ -80,14 +81,17 @@ def main() -> None:
 
 
 def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max: float,
-         noise: str, cache_dir: str | None = None) -> None:
+         noise: str, cache_dir: str | None = None, mean: str = "constant") -> None:
     """``--store-oracle``: the lean of the subspace AK-MCS (issue 25, sec. 3) on several
     stores at low cost. The limit state is answered from each store's own flutter speeds
     (the re-solve of a run reproduces its stored speed exactly, checked by the default
     mode above), so a run of active learning costs only the gradient subspace, computed
     once for the deck and margin (its solves are counted in each run's calls, as the
     chain's are; ``--subspace-cache DIR`` keeps it between invocations). ``--noise``:
-    the subspace kriging's noise model (``"local"`` or ``"single"``)."""
+    the subspace kriging's noise model (``"local"`` or ``"single"``); ``--mean``: its
+    mean model (``"constant"`` or ``"linear"``). Beside each ratio: the mean
+    standardised residual of the uncalled runs near the limit state on the final
+    design (:func:`_bias_near_limit_state`)."""
     import numpy as np
 
     from flutterrisk.surrogates.active import estimate_pof
@@ -133,14 +137,14 @@ def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max:
                 r = estimate_pof(g, feats.shape[1], target_cov=0.05, random_state=s,
                                  subspace=w, candidates=feats,
                                  max_calls=budget - info["n_solves"],
-                                 subspace_noise=noise)
+                                 subspace_noise=noise, subspace_mean=mean)
             ratio = r.pof / (k / feats.shape[0])
             ratios.append(ratio)
-            bias = _bias_near_limit_state(r, w, feats, g_runs, noise)
+            bias = _bias_near_limit_state(r, w, feats, g_runs, noise, mean)
             biases.append(bias)
             print(f"{Path(store).name:>10} {feats.shape[0]:5d} {s:4d} | {r.pof:8.4f} "
                   f"{r.cov:6.3f} {r.n_calls + info['n_solves']:5d} | "
-                  f"{k / feats.shape[0]:8.4f} {k:5d} | {ratio:6.3f} {noise:>6} "
+                  f"{k / feats.shape[0]:8.4f} {k:5d} | {ratio:6.3f} {noise[:3]}/{mean[:3]} "
                   f"{bias['z_mean']:+6.2f} {bias['n']:4d} {bias['sum_p']:6.1f} "
                   f"{bias['n_fail']:4d}", flush=True)
     zb = np.array([b["z_mean"] for b in biases])
@@ -151,7 +155,7 @@ def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max:
           f"standard error of the mean {a.std(ddof=1) / math.sqrt(a.size):.3f}")
 
 
-def _bias_near_limit_state(r, w, feats, g_runs, noise: str) -> dict:
+def _bias_near_limit_state(r, w, feats, g_runs, noise: str, mean: str) -> dict:
     """Refit the subspace kriging on the run's design and compare it with the truth on
     the runs it did not call whose sign is in doubt (``|mu| / s < 2``, ``s`` the total
     predictive sd): the mean standardised residual ``(g - mu) / s`` (negative: the
@@ -161,7 +165,8 @@ def _bias_near_limit_state(r, w, feats, g_runs, noise: str) -> dict:
 
     from flutterrisk.surrogates.active_subspace import _NoisyKriging, _probabilities
 
-    kr = _NoisyKriging(w.shape[1], np.random.default_rng(0), local=noise == "local")
+    kr = _NoisyKriging(w.shape[1], np.random.default_rng(0), local=noise == "local",
+                       linear=mean == "linear")
     q = np.linalg.qr(w)[0]
     kr.fit(r.doe @ q, r.doe_values)
     z = feats @ q

@@ -73,3 +73,27 @@ def test_direct_count_is_chunked_and_seeded(art) -> None:
     k2 = o.direct_pof(30_000, np.random.default_rng(3), margins=[1.80, 1.85], chunk=30_000)
     assert k1.tolist() == k2.tolist() and k1[0] <= k1[1]
     assert np.all(np.isfinite(o(np.random.default_rng(4).standard_normal((100, o.n_dim)) * 8)))
+
+
+# benchmarks/bench_active_oracle.py --direct 100000000 (seed 2025, 2026-12-24, 2660 s at
+# 3.8e4 rows/s on the loaded 2-core machine): 914 failures of 1e8 rows at m = 1.73
+DIRECT_173 = (914, 100_000_000)
+
+
+# 92 s under load (2026-12-24): the default suite keeps the exact oracle checks above
+@pytest.mark.slow
+def test_active_learning_on_the_oracle_against_1e8_direct_rows(art) -> None:
+    from flutterrisk.surrogates.active import estimate_pof
+
+    o = _oracle(art, 1.73)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = estimate_pof(o, o.n_dim, target_cov=0.1, random_state=1, subspace=o.directions(),
+                         max_calls=500, max_candidates=200_000)
+    k, n = DIRECT_173
+    ref = k / n
+    # 4 standard deviations of the difference: the AL c.o.v. and the Poisson one of k
+    tol = 4 * math.sqrt(r.cov ** 2 + 1.0 / k) * ref
+    assert r.converged and r.trusted and r.method == "ak-is-subspace", r.flags
+    assert abs(r.pof - ref) <= tol, (r.pof, ref, r.cov)
+    assert r.n_calls <= 300

@@ -290,6 +290,7 @@ def estimate_pof(
     candidates: Any = None,
     max_restarts: int = 4,
     subspace_noise: str = "single",
+    subspace_mean: str = "constant",
 ) -> ActiveLearningResult:
     """Probability of failure ``P[limit_state(U) <= 0]``, ``U ~ N(0, I_n_dim)``, by AK-MCS/AK-IS.
 
@@ -334,6 +335,9 @@ def estimate_pof(
         Noise model of the subspace kriging: one fitted level, or a level that varies
         along the subspace (a kernel average of leave-one-out residuals,
         :mod:`flutterrisk.surrogates.active_subspace`; issue 25 sec. 3).
+    subspace_mean : {"constant", "linear"}
+        Mean model of the subspace kriging: a constant, or a least-squares linear trend
+        in the subspace coordinates with the GP on what it leaves.
     max_restarts : int
         Most independent region-search restarts of the importance-sampling variant
         (one runs after each convergence while the previous one found a new region;
@@ -393,7 +397,7 @@ def estimate_pof(
             n_initial=n_initial, n_candidates=int(n_candidates),
             max_candidates=int(max_candidates), n_verify=n_verify,
             candidates=candidates, result=_result, budget_exhausted=_BudgetExhausted,
-            max_restarts=int(max_restarts), noise=subspace_noise)
+            max_restarts=int(max_restarts), noise=subspace_noise, mean=subspace_mean)
     krig = _Kriging(n_dim, rng)
     history: list[dict[str, float]] = []
     fixed = candidates is not None

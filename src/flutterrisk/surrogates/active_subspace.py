@@ -96,7 +96,8 @@ class _NoisyKriging:
     """GP on subspace coordinates with a fitted white-noise level; with ``local=True``
     the noise level varies with ``z`` (:meth:`_fit_local`)."""
 
-    def __init__(self, d: int, rng: np.random.Generator, local: bool = False) -> None:
+    def __init__(self, d: int, rng: np.random.Generator, local: bool = False,
+                 linear: bool = False) -> None:
         self.kernel = (ConstantKernel(1.0, (1e-4, 1e4)) * RBF(np.ones(d), (1e-2, 1e3))
                        + WhiteKernel(1e-2, (1e-8, 1.0)))
         self.rng = rng
@@ -104,6 +105,15 @@ class _NoisyKriging:
         self.n_fit = 0
         self.local = bool(local)
         self._loc: dict[str, Any] | None = None
+        self.linear = bool(linear)
+        self.beta = np.zeros(d + 1)  # trend [intercept, slopes] (zero: constant mean)
+
+    def trend(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The mean model's value at ``z`` (0 without ``linear``; the GP's constant mean
+        is then its ``normalize_y`` mean)."""
+        if not self.linear:
+            return np.zeros(z.shape[0])
+        return np.asarray(self.beta[0] + z @ self.beta[1:], dtype=float)
 
     def _fit_local(self, z: NDArray[np.float64], g: NDArray[np.float64]) -> None:
         """Heteroscedastic refit: the noise variance at each design point is a kernel
@@ -153,6 +163,18 @@ class _NoisyKriging:
         return out
 
     def fit(self, z: NDArray[np.float64], g: NDArray[np.float64]) -> None:
+        """Fit on ``(z, g)``. With ``linear``, a least-squares linear trend in ``z`` is
+        fitted first and the GP models what it leaves (a universal-kriging-like mean
+        model without the trend's own uncertainty, which is small with tens of points
+        in a few dimensions). Why: with a constant mean the posterior mean is shrunk
+        towards the mean of all calls (mostly safe, large ``g``) where the design is
+        thin against the noise, which is the tail of the population where the limit
+        state lies; the kriging mean there sat 0.3-0.6 predictive sd above the truth on
+        three tail stores, and the POF leaned low (issue 25, sec. 3)."""
+        if self.linear and z.shape[0] > z.shape[1] + 2:
+            a = np.column_stack([np.ones(z.shape[0]), z])
+            self.beta = np.linalg.lstsq(a, g, rcond=None)[0]
+        g = g - self.trend(z)
         # full hyper-parameter search (2 restarts) every 10 fits, warm start otherwise
         fresh = self.gp is None or self.n_fit % 10 == 0
         kern = self.kernel if self.gp is None else self.gp.kernel_
@@ -203,6 +225,7 @@ class _NoisyKriging:
                 mu, cov = self.gp.predict(z[idx], return_cov=True)
                 sn0 = self.noise_sd
                 cov = cov - sn0 * sn0 * np.eye(idx.size)  # the white kernel's share
+        mu = mu + self.trend(z[idx])
         sn = np.maximum(self.noise_at(z[idx]), 1e-300)[:, None]
         cov = 0.5 * (cov + cov.T)
         w, v = np.linalg.eigh(cov)
@@ -221,10 +244,18 @@ class _NoisyKriging:
             warnings.simplefilter("ignore", UserWarning)
             if self._loc is not None:
                 mu, sd = self._loc["gp"].predict(z, return_std=True)
-                return mu, sd
+                return mu + self.trend(z), sd
             mu, sd = self.gp.predict(z, return_std=True)
         sf2 = np.maximum(sd * sd - self.noise_sd ** 2, 0.0)
-        return mu, np.sqrt(sf2)
+        return mu + self.trend(z), np.sqrt(sf2)
+
+    def predict_total(self, z: NDArray[np.float64], return_std: bool = False) -> Any:
+        """Mean (and total sd, latent and noise) like ``GaussianProcessRegressor.predict``
+        (the region search's view of the model)."""
+        mu, sf = self.predict(z)
+        if not return_std:
+            return mu
+        return mu, np.sqrt(sf * sf + self.noise_at(z) ** 2)
 
 
 def _probabilities(mu: NDArray[np.float64], sf: NDArray[np.float64], sn: Any
@@ -247,15 +278,13 @@ def _weighted_cov(p: NDArray[np.float64], wts: NDArray[np.float64]) -> float:
 
 
 class _UGP:
-    """Prediction on ``u`` of a scikit-learn GP fitted on ``z = u W``."""
+    """Prediction on ``u`` of the subspace kriging fitted on ``z = u W``."""
 
-    def __init__(self, gp: Any, w: NDArray[np.float64]) -> None:
-        self.gp, self.w = gp, w
+    def __init__(self, krig: _NoisyKriging, w: NDArray[np.float64]) -> None:
+        self.krig, self.w = krig, w
 
     def predict(self, x: NDArray[np.float64], return_std: bool = False) -> Any:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
-            return self.gp.predict(np.atleast_2d(x) @ self.w, return_std=return_std)
+        return self.krig.predict_total(np.atleast_2d(x) @ self.w, return_std=return_std)
 
 
 class _OnU:
@@ -273,7 +302,7 @@ class _OnU:
 
     @property
     def gp(self) -> _UGP:
-        return _UGP(self.krig.gp, self.w)
+        return _UGP(self.krig, self.w)
 
 
 def estimate_pof_subspace(
@@ -291,6 +320,7 @@ def estimate_pof_subspace(
     budget_exhausted: type[Exception],
     max_restarts: int = 4,
     noise: str = "single",
+    mean: str = "constant",
 ) -> Any:
     """The subspace variant behind :func:`flutterrisk.surrogates.active.estimate_pof`.
 
@@ -311,7 +341,9 @@ def estimate_pof_subspace(
     g_of = np.full(pop.shape[0], np.nan)
     if noise not in ("single", "local"):
         raise InputError(f"subspace_noise must be 'single' or 'local', got {noise!r}")
-    krig = _NoisyKriging(d, rng, local=noise == "local")
+    if mean not in ("constant", "linear"):
+        raise InputError(f"subspace_mean must be 'constant' or 'linear', got {mean!r}")
+    krig = _NoisyKriging(d, rng, local=noise == "local", linear=mean == "linear")
     history: list[dict[str, float]] = []
     state: dict[str, Any] = {"method": "ak-mcs-subspace", "pop": pop, "center": None,
                              "centers": None, "mix": None, "pof": math.nan, "cov": math.inf,
