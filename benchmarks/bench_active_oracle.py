@@ -90,8 +90,8 @@ def active(margins: list[float], seeds: list[int], ref: dict | None, max_calls: 
                 hi = 0.5 * _chi2(0.975, 2 * k + 2) / n
                 line += (f" {k / n:9.3e} [{lo:9.3e}, {hi:9.3e}] {n:8.2g} | "
                          f"{r.pof / (k / n) if k else math.nan:6.3f}")
-            print(line + f"  {wall:.0f} s {noise}/{mean}" + ("" if r.converged else " (not converged)"),
-                  flush=True)
+            print(line + f"  {wall:.0f} s {noise}/{mean}"
+                  + ("" if r.converged else " (not converged)"), flush=True)
 
 
 def _chi2(q: float, dof: int) -> float:
