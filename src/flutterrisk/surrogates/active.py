@@ -334,10 +334,13 @@ def estimate_pof(
     subspace_noise : {"single", "local"}
         Noise model of the subspace kriging: one fitted level, or a level that varies
         along the subspace (a kernel average of leave-one-out residuals,
-        :mod:`flutterrisk.surrogates.active_subspace`; issue 25 sec. 3).
+        :mod:`flutterrisk.surrogates.active_subspace`; issue 25 sec. 3). Experimental:
+        on the tail2 surrogate oracle at 2.9e-6 it did not converge within 500 calls.
     subspace_mean : {"constant", "linear"}
         Mean model of the subspace kriging: a constant, or a least-squares linear trend
-        in the subspace coordinates with the GP on what it leaves.
+        in the subspace coordinates with the GP on what it leaves (removes the high
+        mean near the tail's limit state; the POF's lean did not move beyond its
+        standard error, see docs/DESIGN.md).
     max_restarts : int
         Most independent region-search restarts of the importance-sampling variant
         (one runs after each convergence while the previous one found a new region;
