@@ -138,11 +138,11 @@ def test_three_branch_series_6d_right_or_flagged(seed) -> None:
 
     Not solved within 600 calls. Seed 0 used to start from a poor first design point
     (|u*| ~ 8.6, g = -0.78: any failing call was taken), now refined to the limit state
-    (``_refine_dp``): diagnostic runs of 800 calls (2026-12-24) find the three regions
-    with centres 0.01-0.4 from the exact design points on seeds 0, 1 and 2 (one centre
-    1.3 off on seed 0), but the first region search hits its cap of 240 calls (flagged)
-    and the importance-sampling learning on the three planes takes ~440 more, so the
-    budget ends it. What must hold is the issue's point: a wrong answer is not reported
+    (``_refine_dp``): in diagnostic runs (2026-12-24) the first region search finds the
+    three regions on seeds 0, 1 and 2, centres within 1.3 of the exact design points
+    (126, 240 and 132 calls; seed 1 at its cap, flagged), and on seed 1 the
+    importance-sampling learning on the three planes takes ~440 more calls (centres
+    then 0.01-0.06 off), so a budget of 800 ends it. What must hold is the issue's point: a wrong answer is not reported
     as trusted (the single-design-point code gave 3.5e-6 at c.o.v. 0.03, seed 1,
     unflagged); and seed 1 finds the three regions."""
     q, _ = np.linalg.qr(np.random.default_rng(5).standard_normal((6, 3)))
