@@ -142,9 +142,11 @@ def test_three_branch_series_6d_right_or_flagged(seed) -> None:
     three regions on seeds 0, 1 and 2, centres within 1.3 of the exact design points
     (126, 240 and 132 calls; seed 1 at its cap, flagged), and on seed 1 the
     importance-sampling learning on the three planes takes ~440 more calls (centres
-    then 0.01-0.06 off), so a budget of 800 ends it. What must hold is the issue's point: a wrong answer is not reported
-    as trusted (the single-design-point code gave 3.5e-6 at c.o.v. 0.03, seed 1,
-    unflagged); and seed 1 finds the three regions."""
+    then 0.01-0.06 off), so a budget of 800 ends it (at 1.015 of the POF, flagged).
+    ``benchmarks/bench_active.py`` (800 calls, seeds 0 / 1): 1.003 of the POF on
+    average, rmse 0.013, one of the two trusted. What must hold is the issue's point: a
+    wrong answer is not reported as trusted (the single-design-point code gave 3.5e-6 at
+    c.o.v. 0.03, seed 1, unflagged); and seed 1 finds the three regions."""
     q, _ = np.linalg.qr(np.random.default_rng(5).standard_normal((6, 3)))
     betas = (4.5, 4.6, 4.8)
     ref = series_linear_pof(betas, q)
