@@ -44,16 +44,9 @@ DEBT = Path(__file__).with_name("docstring_debt.txt")
 CHECKS = ("GL08", "SS01", "PR01", "PR02", "RT01")
 
 #: Modules being edited on other branches of issue 26 when the check came in (not to
-#: be touched here, not even their docstrings). Empty this once they have merged.
-OTHER_BRANCHES = frozenset({
-    # active learning and the margins stage
-    "flutterrisk.surrogates.active",
-    "flutterrisk.surrogates.active_subspace",
-    "flutterrisk.surrogates.active_chain",
-    "flutterrisk.surrogates.limit_states",
-    "flutterrisk.bayes.margins",
-    "flutterrisk.job.run",
-})
+#: be touched here, not even their docstrings). All have merged: their failures are in
+#: the debt file now.
+OTHER_BRANCHES: frozenset[str] = frozenset()
 
 
 def public_modules() -> list[str]:

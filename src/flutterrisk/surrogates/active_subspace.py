@@ -68,6 +68,8 @@ from flutterrisk.surrogates.active import (
     _set_mixture,
 )
 
+__all__ = ["estimate_pof_subspace"]
+
 
 def _as_subspace(subspace: Any, n_dim: int) -> NDArray[np.float64]:
     """Orthonormal basis ``(n_dim, d)`` of the span of the given columns."""

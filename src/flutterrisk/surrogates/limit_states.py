@@ -15,6 +15,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+__all__ = [
+    "LimitState",
+    "SurrogateOracle",
+    "four_branch",
+    "four_branch_pof",
+    "linear",
+    "parabolic",
+    "series_linear",
+    "series_linear_pof",
+]
+
 LimitState = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
 _SQ2 = math.sqrt(2.0)
