@@ -48,6 +48,12 @@ def _relabelled_store(path: Path, deck: Path) -> Path:
     return path
 
 
+def _n_unresolved_quantiles(hd: dict) -> int:  # type: ignore[type-arg]
+    """Rows of ``life.headline`` whose median/band runs are not resolved."""
+    return sum(hd[d][w].get("quantiles_resolved") is False
+               for d in ("with_damage", "without_damage") for w in ("prior", "posterior"))
+
+
 @pytest.fixture(scope="module")
 def fast_job(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
     out = tmp_path_factory.mktemp("job")
@@ -216,8 +222,7 @@ def test_life_and_margin_stages(fast_job) -> None:  # type: ignore[no-untyped-de
             r = hd[dmg][which]
             shown = f"median {r['median']:.1e} (90 % {r['ci_low']:.1e} .. {r['ci_high']:.1e})"
             assert (shown in line) == (r.get("quantiles_resolved") is not False), (dmg, which)
-    n_unresolved = sum(hd[d][w].get("quantiles_resolved") is False
-                       for d in ("with_damage", "without_damage") for w in ("prior", "posterior"))
+    n_unresolved = _n_unresolved_quantiles(hd)
     assert text.count("median and 90 % band NOT RESOLVED") == n_unresolved
     # the flight test lowers the fleet's risk
     assert hd["without_damage"]["posterior"]["mean"] < hd["without_damage"]["prior"]["mean"]
@@ -281,8 +286,7 @@ def test_result_reloads_and_renders(fast_job) -> None:  # type: ignore[no-untype
     assert html.count("data:image/png;base64,") == len(fast_job.figures)
     # the life table marks unresolved medians/bands instead of printing them
     hd = back.summary["life"]["headline"]
-    n_unresolved = sum(hd[d][w].get("quantiles_resolved") is False
-                       for d in ("with_damage", "without_damage") for w in ("prior", "posterior"))
+    n_unresolved = _n_unresolved_quantiles(hd)
     assert html.count('<td colspan="2"><span class="warn">not resolved</span></td>') == n_unresolved
     assert 'id="fleet"' not in html and 'id="margins"' in html
 
