@@ -176,7 +176,7 @@ def main(argv: list[str] | None = None) -> dict:
     if a.sensitivities is not None and a.sensitivities.is_file():
         es = ElementSensitivities.from_dict(json.loads(a.sensitivities.read_text()))
     else:
-        from flutterrisk.virtual_tests.tail import TailEvaluator
+        from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
         ev = TailEvaluator(a.deck, damage="none", seed=int(S.attrs["seed"]), n_freq=10)
         es = element_sensitivities(ev, zones, frames)

@@ -319,8 +319,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="where summary.json and the PNGs go (default: --out-dir)")
     args = ap.parse_args(argv)
 
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
     from flutterrisk.virtual_tests.sample import sample_virtual_tests, summarize
-    from flutterrisk.virtual_tests.tail import TailEvaluator
 
     args.out_dir.mkdir(parents=True, exist_ok=True)
     sdir = args.summary_dir or args.out_dir

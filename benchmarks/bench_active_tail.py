@@ -96,8 +96,8 @@ def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max:
 
     from flutterrisk.surrogates.active import estimate_pof
     from flutterrisk.surrogates.active_chain import _n_field_features, gradient_subspace
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
     from flutterrisk.virtual_tests.store import load_store
-    from flutterrisk.virtual_tests.tail import TailEvaluator
 
     deck = ROOT / "models" / "tail" / "tail2.bdf"
     ev = TailEvaluator(deck, damage="none", seed=0)

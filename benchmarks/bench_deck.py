@@ -1,6 +1,6 @@
 """Benchmark: full bah_plane deck-to-flutter run (target < 5 s incl. numba warm start).
 
-Runs ``flutterrisk.deck`` on bah_plane_qhh.bdf subcase 2 (M 0.2, PK, 30 speeds,
+Runs ``flutterrisk.problems.deck`` on bah_plane_qhh.bdf subcase 2 (M 0.2, PK, 30 speeds,
 8 modes, 228 boxes with XZ symmetry, 15 MKAERO k) twice, each in a fresh Python
 process (imports, numba kernels loaded from their on-disk cache, pyNastran read,
 FE modes, AICs, Q_hh, PK) with the AIC disk cache ``$FLUTTERRISK_AIC_CACHE`` in a
@@ -32,7 +32,7 @@ def run_once() -> None:
     import warnings
 
     from flutterrisk.aero.aic_cache import default_cache
-    from flutterrisk.deck import DeckAnalysis
+    from flutterrisk.problems.deck import DeckAnalysis
     from flutterrisk.settings import nastran_validation_file
 
     warnings.simplefilter("ignore")

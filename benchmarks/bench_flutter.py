@@ -24,7 +24,7 @@ import numpy as np
 
 
 def _problem():
-    from flutterrisk.cases import load_case
+    from flutterrisk.problems.cases import load_case
 
     return load_case("bah-qhh")
 
@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
                           args.variants)
     ss_ok = True
     # the case's state-space fit range (cases.CASE_OPTIONS: BAH fitted for k <= 0.2)
-    from flutterrisk.cases import CASE_OPTIONS
+    from flutterrisk.problems.cases import CASE_OPTIONS
 
     ss_opts = CASE_OPTIONS["bah-qhh"]["ss"]
     try:

@@ -57,8 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
 
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
     from flutterrisk.virtual_tests.runner import run_batch
-    from flutterrisk.virtual_tests.tail import TailEvaluator
 
     print(f"CPUs visible: {os.cpu_count()}, load average {os.getloadavg()[0]:.1f} "
           "(timings inflated when the machine is shared)")
@@ -173,15 +173,15 @@ class _StageTimer:
     """Wall time of the stages of a run (wrappers installed while in the ``with``)."""
 
     def __init__(self) -> None:
-        from flutterrisk.deck import DeckAnalysis
+        from flutterrisk.problems.deck import DeckAnalysis
         from flutterrisk.structures.fe.model import FEModel
-        from flutterrisk.virtual_tests import tail
+        from flutterrisk.virtual_tests import deck_evaluator
 
-        self.targets = [(tail.TailEvaluator, "variant", "sample+cards"),
+        self.targets = [(deck_evaluator.TailEvaluator, "variant", "sample+cards"),
                         (FEModel, "with_properties", "with_properties"),
                         (FEModel, "modes", "modes"),
                         (DeckAnalysis, "qhh", "Q_hh"),
-                        (tail, "matched_search", "matched search")]
+                        (deck_evaluator, "matched_search", "matched search")]
         self.totals: dict[str, float] = {name: 0.0 for _, _, name in self.targets}
         self._saved: list[tuple[Any, str, Any]] = []
 
@@ -217,7 +217,7 @@ def _previous_path() -> Iterator[None]:
     """
     from threadpoolctl import threadpool_limits
 
-    import flutterrisk.deck as deck_mod
+    import flutterrisk.problems.deck as deck_mod
     from flutterrisk.aero import qhh
     from flutterrisk.aero.aic_cache import default_cache
     from flutterrisk.aero.gaf import GAFTable
@@ -268,7 +268,7 @@ def _previous_path() -> Iterator[None]:
 def _unmatched(ev: Any, ch: Any, n_var: int, threads: int | None) -> None:
     """Stages of the batch p-k path of a deck without a matched point, and baselines."""
     from flutterrisk.structures.fe import FEModel
-    from flutterrisk.virtual_tests.tail import _blas_limit
+    from flutterrisk.virtual_tests.deck_evaluator import _blas_limit
 
     args = argparse.Namespace(n_variants=n_var)
     stages = np.zeros((args.n_variants, 4))

@@ -18,9 +18,9 @@ import warnings
 import numpy as np
 
 from flutterrisk.aero.rfa import fit_minimum_state
-from flutterrisk.cases import _goland
 from flutterrisk.flutter import _ss_reference
 from flutterrisk.flutter.statespace import _k_limit, _k_low, batch_flutter_speeds
+from flutterrisk.problems.cases import _goland
 
 
 def main(n_variants: int = 400, n_reference: int = 20, seed: int = 0) -> None:
@@ -62,9 +62,9 @@ def main(n_variants: int = 400, n_reference: int = 20, seed: int = 0) -> None:
 
 def main_bah(n_variants: int = 200, seed: int = 1) -> None:
     """BAH Q_hh (10 modes, 2 rigid-body): minimum state, 4 lags fitted over k <= 0.2."""
-    from flutterrisk.cases import load_case
     from flutterrisk.flutter.pk import solve_pk
     from flutterrisk.flutter.statespace import fit_range, fit_rfa
+    from flutterrisk.problems.cases import load_case
 
     warnings.simplefilter("ignore")
     pr = load_case("bah-qhh")

@@ -3,7 +3,7 @@
 Every ``import`` / ``from ... import`` in ``src/flutterrisk`` (module level, inside
 functions and under ``TYPE_CHECKING`` alike) is parsed with :mod:`ast`. A *unit* is a
 subpackage or top-level module of ``flutterrisk`` (``flutterrisk.io``,
-``flutterrisk.deck``, ...; ``flutterrisk`` itself for its ``__init__``). The rules,
+``flutterrisk.jsonio``, ...; ``flutterrisk`` itself for its ``__init__``). The rules,
 mirrored in docs/DESIGN.md ("Architecture"):
 
 1. a unit imports only units of its own layer or of a lower layer (:data:`LAYERS`);
@@ -39,7 +39,7 @@ LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
     ("io", frozenset({"io"})),
     ("physics", frozenset({"structures", "aero", "modal"})),
     ("flutter", frozenset({"flutter"})),
-    ("problems", frozenset({"problems", "deck", "cases"})),
+    ("problems", frozenset({"problems"})),
     ("analyses", frozenset({"uncertainty", "virtual_tests", "reliability", "bayes",
                            "surrogates", "life"})),
     ("application", frozenset({"job", "report"})),

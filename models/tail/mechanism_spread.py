@@ -44,8 +44,8 @@ def main(argv: list[str] | None = None) -> int:
     seed = int(over.pop("seed", 2026))
     bins = int(over.pop("bins", 12))
     warnings.simplefilter("ignore")
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator, _selected_mode_indices
     from flutterrisk.virtual_tests.features import mechanism_class, rudder_energy_fractions
-    from flutterrisk.virtual_tests.tail import TailEvaluator, _selected_mode_indices
 
     here = Path(__file__).resolve().parent
     deck = here / "tail.bdf"

@@ -2,7 +2,7 @@
 with the shipped tail-gen 2 surrogate inside the PyMC fleet model (issue #11).
 
 Unlike ``test_surrogate_model.py`` (data simulated through a toy surrogate), the data
-here come from the direct solver (:class:`~flutterrisk.virtual_tests.tail.TailEvaluator`
+here come from the direct solver (:class:`~flutterrisk.virtual_tests.deck_evaluator.TailEvaluator`
 on ``models/tail/tail2.bdf``, ``damage="none", seed=0, n_freq=10``), and the model is
 the shipped default surrogate ``surrogates/tail2`` (min of a torsion-rudder hump
 expert and a bending-torsion hurdle expert, both on Bayesian linear bases over the 157
@@ -96,7 +96,7 @@ def test_recovery_from_direct_solver_measurement() -> None:
     projection on the bending-torsion direction keeps its prior (mean within 0.3 of
     0, SD in [0.8, 1.2]); ``p_mechanism`` puts > 0.95 on torsion_rudder."""
     from flutterrisk.surrogates.artifact import load_surrogate
-    from flutterrisk.virtual_tests.tail import TailEvaluator
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     art = load_surrogate(ROOT / "surrogates" / "tail2")
     sur = art.model

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-import flutterrisk.cases as cases
+import flutterrisk.problems.cases as cases
 from flutterrisk.cli import main
 
 

@@ -77,7 +77,7 @@ def test_unknown_case_rejected_by_parser() -> None:
 
 
 def test_deck_json(tmp_path: Path, nastran_dir: Path, capsys: pytest.CaptureFixture) -> None:
-    """A deck goes through flutterrisk.deck.flutter_deck; its to_dict() is written."""
+    """A deck goes through flutterrisk.problems.deck.flutter_deck; its to_dict() is written."""
     out = tmp_path / "deck.json"
     assert _run(["flutter", str(nastran_dir / "pt145/pt145.bdf"), "--json", str(out)]) == 0
     assert "SUBCASE 1" in capsys.readouterr().out

@@ -21,8 +21,8 @@ import pytest
 from dask import distributed
 
 from flutterrisk.cli import main
+from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 from flutterrisk.virtual_tests.store import load_store
-from flutterrisk.virtual_tests.tail import TailEvaluator
 
 DATA = Path(__file__).resolve().parents[1] / "virtual_tests" / "data"
 

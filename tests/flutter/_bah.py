@@ -4,7 +4,7 @@ Sources: ``bah_plane/bah_plane_qhh.op4`` (QHH, 30 matrices: per MKAERO1 card Mac
 0.2; the M = 0.2 ones are matrices 8-15 and 23-29), ``bah_plane_qhh.bdf`` (MKAERO1
 k list, FLFACT 6 = 30 speeds 30..450, AERO RHOREF 1.225, REFC 4 -> b = 2) and
 ``bah_plane_qhh.f06`` line 1768 (10 modes used, unit generalised masses). Uses
-``flutterrisk.cases.load_case("bah-qhh")`` once that exists.
+``flutterrisk.problems.cases.load_case("bah-qhh")`` once that exists.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ KT = np.array([0.001, 0.05, 0.10, 0.20, 0.50, 1.0, 1.2, 1.5,
 def bah_problem(nastran_dir: Path) -> FlutterProblem:
     """The 10-mode BAH wing flutter problem of SUBCASE 2 (M = 0.2, PK)."""
     try:
-        from flutterrisk.cases import load_case  # type: ignore[import-not-found]
+        from flutterrisk.problems.cases import load_case  # type: ignore[import-not-found]
 
         prob = load_case("bah-qhh")
         if isinstance(prob, FlutterProblem):

@@ -100,7 +100,7 @@ def test_rigid_body_roots_are_not_flutter(method):
     # BAH Q_hh replay has two free-free (0 Hz) modes; their k-method "damping" changes sign
     # at V = omega b / k ~ 0, which once became the critical point. NASTRAN's crossing of
     # mode 4 at ~394.0 m/s, 3.18 Hz (bah_plane_qhh.f06, SUBCASE 2 POINT 4) must stay critical.
-    from flutterrisk.cases import load_case
+    from flutterrisk.problems.cases import load_case
 
     sol = solve_flutter(load_case("bah-qhh"), method=method)
     assert all(p.velocity > 1.0 for p in sol.flutter_points)

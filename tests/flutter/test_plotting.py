@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from flutterrisk.cases import run_flutter_case
 from flutterrisk.errors import InputError
 from flutterrisk.flutter.plotting import plot_vg
+from flutterrisk.problems.cases import run_flutter_case
 
 
 @pytest.fixture(scope="module")

@@ -162,7 +162,7 @@ def _pk_speed(problem: FlutterProblem) -> float:
 
 @pytest.fixture(scope="module")
 def cases():
-    from flutterrisk.cases import load_case
+    from flutterrisk.problems.cases import load_case
 
     return {name: load_case(name) for name in ("typical-section", "goland", "bah-qhh")}
 

@@ -12,9 +12,9 @@ import warnings
 import numpy as np
 import pytest
 
-from flutterrisk.cases import load_case
 from flutterrisk.flutter import solve_flutter
 from flutterrisk.io.f06 import read_flutter_summaries
+from flutterrisk.problems.cases import load_case
 
 
 @pytest.fixture(scope="module")

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flutterrisk.cases import _goland, load_case
 from flutterrisk.flutter import solve_flutter
+from flutterrisk.problems.cases import _goland, load_case
 
 V_REF, W_REF = 137.2, 70.7
 

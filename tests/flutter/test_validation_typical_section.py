@@ -15,8 +15,8 @@ import warnings
 import numpy as np
 import pytest
 
-from flutterrisk.cases import load_case
 from flutterrisk.flutter import solve_flutter
+from flutterrisk.problems.cases import load_case
 from flutterrisk.problems.typical_section import TypicalSection
 
 UF, WF, UD = 2.18, 0.65, np.sqrt(8.0)

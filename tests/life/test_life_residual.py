@@ -253,7 +253,7 @@ def test_tail_chain_adapter_matches_direct_solve(tmp_path_factory) -> None:
     from flutterrisk.life.residual import tail_chain
     from flutterrisk.uncertainty.damage import Damage, damage_features
     from flutterrisk.uncertainty.variants import build_variant
-    from flutterrisk.virtual_tests.tail import TailEvaluator
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     out = tmp_path_factory.getbasetemp() / "tail_coarse_shared"
     deck = out / "tail_coarse.bdf"

@@ -223,7 +223,7 @@ def test_nominal_has_both_mechanisms_method_picture() -> None:
     """
     import warnings
 
-    from flutterrisk.virtual_tests.tail import TailEvaluator
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

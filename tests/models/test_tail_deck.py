@@ -12,8 +12,8 @@ import pytest
 
 from _scripts import load_tail_generator
 from flutterrisk.settings import REPO_ROOT
+from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator, _selected_mode_indices
 from flutterrisk.virtual_tests.features import mechanism_class, rudder_energy_fractions
-from flutterrisk.virtual_tests.tail import TailEvaluator, _selected_mode_indices
 
 TAIL = REPO_ROOT / "models" / "tail"
 

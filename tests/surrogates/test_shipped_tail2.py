@@ -31,7 +31,7 @@ def art():
 
 @pytest.fixture(scope="module")
 def evaluator():
-    from flutterrisk.virtual_tests.tail import TailEvaluator
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

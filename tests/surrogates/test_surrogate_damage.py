@@ -213,8 +213,8 @@ def test_element_sensitivities_against_re_solves() -> None:
     from flutterrisk.surrogates.damage import element_sensitivities
     from flutterrisk.uncertainty.damage import Damage, read_damage_zones
     from flutterrisk.uncertainty.variants import build_variant
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
     from flutterrisk.virtual_tests.matched import matched_search
-    from flutterrisk.virtual_tests.tail import TailEvaluator
 
     root = Path(__file__).resolve().parents[2]
     deck = root / "models" / "tail" / "tail2.bdf"

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from flutterrisk.errors import InputError
+from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 from flutterrisk.virtual_tests.gradients import class_speed_gradients
-from flutterrisk.virtual_tests.tail import TailEvaluator
 from virtual_tests import _decks
 
 coarse_deck = _decks.coarse_deck  # shared fixture

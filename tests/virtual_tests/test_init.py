@@ -133,7 +133,7 @@ def test_init_bah_side_file_job_and_nominal(bah_draft, nastran_dir: Path) -> Non
 def test_split_deck_reference_path_equals_deck(bah_draft, nastran_dir: Path) -> None:  # type: ignore[no-untyped-def]
     """The nominal through the split deck by solve_pk (the evaluator's reference path) is
     the deck's own flutter (same solver, identical cards): measured 2.8e-11 relative."""
-    from flutterrisk.virtual_tests.tail import TailEvaluator
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     ev = TailEvaluator(nastran_dir / "bah_plane" / "bah_plane.bdf",
                        side_file=bah_draft.side_file)
@@ -249,7 +249,8 @@ def test_init_pknl_deck_0012(draft0012, nastran_dir: Path, tmp_path: Path) -> No
     """0012_flutter.bdf (PKNL, one Mach: a matched-point list): the virtual tests give EAS
     at the matched point; the drafted job's design margin is that EAS over V_D. The deck's
     own crossing (148.72 TAS at 0.3938 density) is 84.317 EAS; the matched search agrees
-    within test_tail.py's 2e-3 (the deck's crossing is interpolated between list points)."""
+    within test_deck_evaluator.py's 2e-3 (the deck's crossing is interpolated between list
+    points)."""
     deck = nastran_dir / "two_mode_flutter" / "0012_flutter.bdf"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -444,7 +445,7 @@ def test_init_and_sample_a_pcomp_deck(nastran_dir: Path, tmp_path: Path) -> None
     4 plies; the sampler's nominal is the deck's matched flutter; the runs scatter."""
     import shutil
 
-    from flutterrisk.virtual_tests.tail import TailEvaluator
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     src = nastran_dir / "two_mode_flutter"
     for f in ("0012_flutter.bdf", "aero_cards.inc", "flutter_cards.inc", "rigid_modes.inc",
@@ -547,7 +548,7 @@ def test_store_top_speed_of_a_pk_deck(bah_draft, nastran_dir: Path) -> None:  # 
     """A PK deck not matched: the store's v_max is the top of the analysed FLFACT (bah's
     FLUTTER 502: FLFACT 6, 30 to 450 m/s), so runs without a crossing below it are
     censored 'V > 450' for the surrogate instead of refused."""
-    from flutterrisk.virtual_tests.tail import TailEvaluator
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     deck = nastran_dir / "bah_plane" / "bah_plane.bdf"
     ev = TailEvaluator(deck, side_file=bah_draft.side_file)

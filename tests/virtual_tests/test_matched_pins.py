@@ -36,7 +36,7 @@ import pytest
 
 from flutterrisk.flutter.batch import solve_batch
 from flutterrisk.virtual_tests import matched
-from flutterrisk.virtual_tests.tail import TailEvaluator
+from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 from virtual_tests import _decks
 
 DATA = Path(__file__).with_name("data")

@@ -19,7 +19,7 @@ import pytest
 
 from flutterrisk.errors import InputError
 from flutterrisk.io.nastran import read_deck
-from flutterrisk.virtual_tests.tail import TailEvaluator, damage_zone_elements
+from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator, damage_zone_elements
 from flutterrisk.virtual_tests.zones import (
     OLD_ZONE_NAME,
     element_width_x,

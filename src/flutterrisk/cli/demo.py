@@ -7,7 +7,7 @@ Runs the typical section (Hodges & Pierce), Goland's wing (beam FE + strip theor
 and the BAH wing Q_hh replay of NASTRAN (bah_plane_qhh.op4/.f06), and prints
 one row per case and method with our flutter speed and frequency, the reference,
 the error and where the reference comes from. A thin layer over
-:func:`flutterrisk.cases.validation_table`.
+:func:`flutterrisk.problems.cases.validation_table`.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit status: 0, or 3 (``EXIT_FAILED``) when a case failed or is off its tolerance.
     """
-    from flutterrisk.cases import load_case, validation_table
+    from flutterrisk.problems.cases import load_case, validation_table
 
     t0 = time.perf_counter()
     rows = validation_table()

@@ -1,9 +1,9 @@
 """``flutterrisk flutter [DECK] [--case NAME] [--method M] [--subcase ID] [--json OUT] ...``.
 
-Without ``DECK``: solve a built-in validation case (:func:`flutterrisk.cases.load_case`)
+Without ``DECK``: solve a built-in validation case (:func:`flutterrisk.problems.cases.load_case`)
 and print the velocity-damping-frequency table of every branch and the flutter
 points. With ``DECK``: run the NASTRAN SOL 145 deck pipeline
-(:func:`flutterrisk.deck.flutter_deck`) and print its table.
+(:func:`flutterrisk.problems.deck.flutter_deck`) and print its table.
 
 JSON of a built-in case (SI units)::
 
@@ -14,8 +14,8 @@ JSON of a built-in case (SI units)::
      "modes": [{"mode", "name", "damping": [...], "frequency_hz": [...]}],
      "reference": {...}, "units": {...}}
 
-JSON of a deck: :meth:`flutterrisk.deck.DeckFlutterResult.to_dict`, whose
-``"units"`` are the deck's (:func:`flutterrisk.deck.deck_units`: identified from
+JSON of a deck: :meth:`flutterrisk.problems.deck.DeckFlutterResult.to_dict`, whose
+``"units"`` are the deck's (:func:`flutterrisk.problems.deck.deck_units`: identified from
 AERO RHOREF, else "deck length unit/s"). NaN/inf are written as null
 (:mod:`flutterrisk.jsonio`).
 """
@@ -27,10 +27,10 @@ import math
 from pathlib import Path
 from typing import Any
 
-from flutterrisk.cases import CASES, run_flutter_case
 from flutterrisk.cli.common import add_json_option, add_subcase_option, emit_json, setup
 from flutterrisk.flutter.methods import method_names
 from flutterrisk.jsonio import to_jsonable
+from flutterrisk.problems.cases import CASES, run_flutter_case
 
 HELP = "flutter analysis of a built-in case or a NASTRAN SOL 145 deck"
 
@@ -124,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     if args.deck is not None:
         if args.case is not None:
             raise InputError("give either a DECK or --case, not both")
-        from flutterrisk.deck import flutter_deck
+        from flutterrisk.problems.deck import flutter_deck
 
         res = flutter_deck(args.deck, subcase=args.subcase, method=args.method)
         print(res.format_table())
@@ -141,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--subcase applies to a DECK only")
     case = args.case or "typical-section"
     method = args.method or "pk"
-    from flutterrisk.cases import load_case
+    from flutterrisk.problems.cases import load_case
 
     problem = load_case(case)
     sol = run_flutter_case(problem, method, **opts)

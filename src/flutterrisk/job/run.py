@@ -209,7 +209,7 @@ def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> dict[str, Any
 def _side_file(cfg: JobConfig) -> Path:
     """The panel side file the job runs on: with the job's rules applied
     (:func:`_apply_job_rules`), else config ``model.panels``, else ``<stem>_panels.json``."""
-    from flutterrisk.virtual_tests.tail import side_file_for
+    from flutterrisk.virtual_tests.deck_evaluator import side_file_for
 
     if cfg.side_file is not None:
         return cfg.side_file

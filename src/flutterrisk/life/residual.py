@@ -361,7 +361,7 @@ def chain_residual_model(evaluate: Callable[[NDArray[np.float64]], float],
     """The residual model of the direct chain: ``evaluate(feature_row) -> V_f`` per row.
 
     ``evaluate`` rebuilds and solves the damaged (or repaired) structure of one feature
-    row (e.g. a :class:`flutterrisk.virtual_tests.tail.TailEvaluator` wrapper); rows
+    row (e.g. a :class:`flutterrisk.virtual_tests.deck_evaluator.TailEvaluator` wrapper); rows
     are cached (:func:`cached`). Use for small Monte Carlo runs or to check a surrogate.
 
     Parameters
@@ -389,7 +389,7 @@ def chain_residual_model(evaluate: Callable[[NDArray[np.float64]], float],
 def tail_chain(evaluator: Any) -> Callable[[NDArray[np.float64]], float]:
     """``evaluate(feature_row) -> V_f``: the direct chain of a tail model for one row.
 
-    ``evaluator`` is a :class:`flutterrisk.virtual_tests.tail.TailEvaluator` built with
+    ``evaluator`` is a :class:`flutterrisk.virtual_tests.deck_evaluator.TailEvaluator` built with
     a damage option (so it knows the damage zone). A row (the evaluator's own
     ``feature_names``, as :class:`DamageFeatureMap` writes it) becomes a structural
     variant: the random field from the field features (residual 0: the conditional

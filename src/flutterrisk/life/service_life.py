@@ -355,7 +355,7 @@ def resolve_heaviest(base: LifeConfig, damage: LifeDamageModel, imp: ImportanceS
         heaviest_lives,
         resolve_on_chain,
     )
-    from flutterrisk.virtual_tests.tail import TailEvaluator
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     top = int(top)
     if top == 0 or damage.artifact is None:

@@ -11,10 +11,11 @@ This layer sits above ``structures``, ``aero``, ``modal`` and ``flutter`` (see
   ``flutterrisk.aero.strip``);
 - :mod:`~flutterrisk.problems.nastran_reference` — NASTRAN's printed flutter
   summaries as a :class:`~flutterrisk.flutter.results.FlutterSolution` (formerly
-  ``flutterrisk.io.f06.summaries_to_solution``).
-
-The NASTRAN deck path (:mod:`flutterrisk.deck`) and the validation cases
-(:mod:`flutterrisk.cases`) are top-level modules of the same layer.
+  ``flutterrisk.io.f06.summaries_to_solution``);
+- :mod:`~flutterrisk.problems.deck` — a NASTRAN SOL 145 deck in, its flutter summary
+  out (FE modes, doublet lattice, splines; formerly ``flutterrisk.deck``);
+- :mod:`~flutterrisk.problems.cases` — the built-in validation cases and their table
+  (formerly ``flutterrisk.cases``).
 """
 
 __all__: list[str] = []

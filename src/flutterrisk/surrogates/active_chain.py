@@ -380,7 +380,7 @@ def run_active_learning(
     if subspace not in ("auto", "none", "gradient"):
         raise InputError(f"subspace must be 'auto', 'none' or 'gradient', got {subspace!r}")
     if evaluator is None and model is not None:
-        from flutterrisk.virtual_tests.tail import TailEvaluator
+        from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
         evaluator = TailEvaluator(model, damage="none", seed=int(seed))
     if evaluator is None:

@@ -4,7 +4,7 @@ METHOD.md sec. 4 and 6: the individual aircraft's flutter speed ``X = Y U`` of a
 with systemic ratio ``Y``, where ``U`` is the structural scatter normalised to the
 population mean. Here ``U`` is the trained surrogate's predictive population over the
 deck's random structure: ``N`` structural feature vectors drawn from the deck's
-random-field model (:attr:`flutterrisk.virtual_tests.tail.TailEvaluator.field_model`,
+random-field model (:attr:`flutterrisk.virtual_tests.deck_evaluator.TailEvaluator.field_model`,
 ``sample(rng).features``: no flutter solve), and the artifact's
 ``predictive_distribution`` over them (for a min-of-experts surrogate a
 :class:`~flutterrisk.surrogates.predictive.PopulationMinOfNormals`: the mixture over
@@ -55,7 +55,7 @@ def sample_structure_features(field_model: Any, n: int, rng: np.random.Generator
     Parameters
     ----------
     field_model : RandomFieldModel
-        E.g. :attr:`flutterrisk.virtual_tests.tail.TailEvaluator.field_model`.
+        E.g. :attr:`flutterrisk.virtual_tests.deck_evaluator.TailEvaluator.field_model`.
     n : int
         Number of structural variants.
     rng : numpy.random.Generator
@@ -259,7 +259,7 @@ def population_from_deck(artifact: Any, deck: str, side_file: str | None, field_
         The population over the ``n`` variants' feature vectors.
     """
     from flutterrisk.surrogates.artifact import check_features
-    from flutterrisk.virtual_tests.tail import TailEvaluator
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     ev = TailEvaluator(deck, damage="none", side_file=side_file, **field_settings)
     check_features(artifact.card, list(ev.feature_names))

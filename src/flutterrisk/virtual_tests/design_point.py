@@ -95,7 +95,7 @@ def design_point(deck: str | Path, side_file: str | Path | None = None,
     InputError
         The nominal design does not flutter in the matched speed range, or no dive speed.
     """
-    from flutterrisk.virtual_tests.tail import TailEvaluator
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     ev = TailEvaluator(deck, side_file=side_file)
     ms = ev.matched_settings()
@@ -219,9 +219,9 @@ def nominal_design(deck: str | Path, side_file: str | Path, *, subcase: int | No
     """
     import json
 
-    from flutterrisk.deck import DeckAnalysis
     from flutterrisk.io.nastran import read_deck
-    from flutterrisk.virtual_tests.tail import apply_flutter_choice, file_sha256
+    from flutterrisk.problems.deck import DeckAnalysis
+    from flutterrisk.virtual_tests.deck_evaluator import apply_flutter_choice, file_sha256
     from flutterrisk.virtual_tests.zones import side_has_damage_zone
 
     deck_path, side = Path(deck), Path(side_file)

@@ -2,7 +2,7 @@
 
 :func:`class_speed_gradients` differentiates the flutter crossing of every mechanism
 class of a matched-point deck (tail-gen 2) with respect to the standard-normal
-random-field features ``u`` of :class:`~flutterrisk.virtual_tests.tail.TailEvaluator`.
+random-field features ``u`` of :class:`~flutterrisk.virtual_tests.deck_evaluator.TailEvaluator`.
 It is what an active subspace of the flutter limit state is built from
 (:func:`flutterrisk.surrogates.active_chain.run_active_learning`, ``subspace=
 "gradient"``): one gradient per mechanism at the nominal structure gives the directions

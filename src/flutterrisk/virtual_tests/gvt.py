@@ -1,7 +1,7 @@
 """A ground-vibration test (GVT) of a known structural variant, made on the direct chain.
 
 :func:`make_gvt` takes run ``index`` of a virtual-test experiment with ``seed`` (the
-:class:`~flutterrisk.virtual_tests.tail.TailEvaluator` run: random fields with their
+:class:`~flutterrisk.virtual_tests.deck_evaluator.TailEvaluator` run: random fields with their
 residual, FE normal modes, flutter by the deck's method), and returns its natural
 frequencies with a seeded relative measurement error (the GVT) and its flutter speed
 (the truth the posterior is judged against). The variant is an aircraft of the same
@@ -145,7 +145,7 @@ def make_gvt(deck: str | Path, *, seed: int, index: int, modes: Sequence[int] = 
     InputError
         Bad modes, a failed solve or a variant without flutter in the speed range.
     """
-    from flutterrisk.virtual_tests.tail import TailEvaluator
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     ms = tuple(int(m) for m in modes)
     if not ms or any(m < 1 for m in ms) or len(set(ms)) != len(ms):

@@ -8,7 +8,7 @@ on.
 
 The evaluation function must be picklable (a module-level function or an instance of
 a module-level class); it should build heavy state (decks, FE model, AIC cache) lazily
-once per worker process, see :class:`flutterrisk.virtual_tests.tail.TailEvaluator`.
+once per worker process, see :class:`flutterrisk.virtual_tests.deck_evaluator.TailEvaluator`.
 
 Workers never outlive the batch's process:
 
@@ -211,8 +211,9 @@ def _dask(evaluate: Evaluate, idx: Sequence[int], nf: int, scheduler: Any
     A worker that dies mid-batch costs nothing but time: the scheduler gives the tasks
     it held (running or queued) to the other workers, and each run's future completes
     once, so no run is lost or reported twice. The evaluation object travels inside
-    each task (it pickles small, see :class:`~flutterrisk.virtual_tests.tail.TailEvaluator`)
-    rather than as scattered data, which a cluster that loses every worker holding it
+    each task (it pickles small, see
+    :class:`~flutterrisk.virtual_tests.deck_evaluator.TailEvaluator`) rather than as
+    scattered data, which a cluster that loses every worker holding it
     could not recompute. A task the scheduler gives up on (it killed
     ``distributed.scheduler.allowed-failures`` workers, or raised outside
     :func:`safe_evaluate`) becomes a failed run with the reason.

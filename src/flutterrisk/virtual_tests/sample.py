@@ -127,7 +127,7 @@ def sample_virtual_tests(
     progress : bool
         tqdm progress bar.
     evaluator : Evaluator, optional
-        Evaluation object; default :class:`flutterrisk.virtual_tests.tail.TailEvaluator`
+        Evaluation object; default :class:`flutterrisk.virtual_tests.deck_evaluator.TailEvaluator`
         on ``model``.
     n_freq : int
         Natural frequencies kept per run.
@@ -150,7 +150,7 @@ def sample_virtual_tests(
     if evaluator is None:
         if model is None:
             raise InputError("sample_virtual_tests: give 'model' (a deck path) or 'evaluator'")
-        from flutterrisk.virtual_tests.tail import TailEvaluator
+        from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
         evaluator = TailEvaluator(model, damage=damage, seed=int(seed), n_freq=n_freq,
                                   **evaluator_options)

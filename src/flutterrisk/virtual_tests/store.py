@@ -90,7 +90,8 @@ number of workers, on the backend (serial, joblib, Dask) or on the BLAS threads 
 process started with, bit for bit, while the evaluator fixes its BLAS thread count
 (``TailEvaluator(blas_threads=1)``, the default). So a store resumed in another process
 configuration on the same machine and stack holds the runs a single session would have
-written (``tests/cli/test_sample_dask.py``, ``tests/virtual_tests/test_tail_blas_threads.py``).
+written (``tests/cli/test_sample_dask.py``,
+``tests/virtual_tests/test_deck_evaluator_blas_threads.py``).
 Across machines or library versions (which the identity does not record) the promise is
 the solver's tolerance, not the last bit: a run solved elsewhere agrees with a stored
 one to the tolerance of its crossing search (``docs/DESIGN.md``, "Tolerances in tests").

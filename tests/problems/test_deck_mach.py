@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from flutterrisk.aero.aic_cache import AICCache
-from flutterrisk.deck import DeckAnalysis
 from flutterrisk.errors import InputError
+from flutterrisk.problems.deck import DeckAnalysis
 
 KS = np.array([0.1, 0.5])
 

@@ -27,7 +27,7 @@ DATA = Path(__file__).with_name("data")
 
 _CHILD = """
 import json, sys
-from flutterrisk.virtual_tests.tail import TailEvaluator
+from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 r = TailEvaluator(sys.argv[1], seed=3)(0)
 print(json.dumps({"status": r.status, "v": r.flutter_speed.hex(),
                   "f": r.flutter_frequency.hex(),

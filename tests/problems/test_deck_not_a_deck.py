@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 from flutterrisk.cli import main
-from flutterrisk.deck import flutter_deck
 from flutterrisk.errors import InputError, UnsupportedCardError
 from flutterrisk.io.nastran import read_deck
+from flutterrisk.problems.deck import flutter_deck
 
 
 def _binary(tmp: Path) -> Path:

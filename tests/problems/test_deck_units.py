@@ -1,4 +1,4 @@
-"""flutterrisk.deck.deck_units: a deck's units from AERO RHOREF (and PARAM WTMASS)."""
+"""flutterrisk.problems.deck.deck_units: a deck's units from AERO RHOREF (and PARAM WTMASS)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from flutterrisk.deck import deck_units
+from flutterrisk.problems.deck import deck_units
 
 
 @pytest.mark.parametrize(("rho_ref", "system", "velocity", "density"), [

@@ -18,8 +18,8 @@ import pytest
 
 from _timeouts import time_limit
 from flutterrisk.aero.aic_cache import AICCache
-from flutterrisk.deck import DeckAnalysis
 from flutterrisk.errors import FlutterRiskError
+from flutterrisk.problems.deck import DeckAnalysis
 
 DECKS = [("pt145", "pt145.bdf"), ("two_mode_flutter", "0012_flutter.bdf"),
          ("bah_plane", "bah_plane.bdf")]

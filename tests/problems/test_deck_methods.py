@@ -25,11 +25,11 @@ import pytest
 
 from flutterrisk.aero.aic_cache import AICCache
 from flutterrisk.cli import main
-from flutterrisk.deck import DeckAnalysis, flutter_deck
 from flutterrisk.errors import InputError
 from flutterrisk.flutter.conditions import K_MARGIN, reduced_frequency_range
 from flutterrisk.flutter.methods import METHODS, method_names
 from flutterrisk.io.f06 import flutter_crossings, read_flutter_summaries
+from flutterrisk.problems.deck import DeckAnalysis, flutter_deck
 
 DECKS = {
     "bah": ("bah_plane/bah_plane_qhh.bdf", 2),
@@ -188,7 +188,7 @@ def test_solutions_carry_the_semichord(analyses):
 def test_deck_public_signatures_have_no_any():
     import inspect
 
-    import flutterrisk.deck as deck
+    import flutterrisk.problems.deck as deck
 
     names = [n for n in dir(deck) if not n.startswith("_")]
     seen = 0

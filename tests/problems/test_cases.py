@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flutterrisk.cases import CASES, bah_qhh_problem, load_case, run_flutter_case
 from flutterrisk.errors import InputError
+from flutterrisk.problems.cases import CASES, bah_qhh_problem, load_case, run_flutter_case
 
 
 @pytest.mark.parametrize("name", CASES)

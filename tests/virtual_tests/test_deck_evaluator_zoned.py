@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from flutterrisk.errors import InputError
-from flutterrisk.virtual_tests.tail import TailEvaluator
+from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
 DECK = Path(__file__).resolve().parents[2] / "models" / "tail" / "tail2.bdf"
 OPT = "zone=rudder_spar+fittings,size=10-400mm,count=2-3,p_repair=0.5,repair=0.5-1,mass=0.1-1"

@@ -14,8 +14,8 @@ import warnings
 import numpy as np
 import pytest
 
-from flutterrisk.deck import flutter_deck
 from flutterrisk.io.f06 import flutter_crossings, read_flutter_summaries
+from flutterrisk.problems.deck import flutter_deck
 
 WIDEN = 0.02
 

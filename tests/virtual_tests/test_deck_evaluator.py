@@ -10,8 +10,8 @@ import pytest
 from flutterrisk.errors import InputError, StoreError
 from flutterrisk.flutter import solve_pk
 from flutterrisk.uncertainty.damage import damage_features
+from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 from flutterrisk.virtual_tests.sample import run_rng, sample_virtual_tests
-from flutterrisk.virtual_tests.tail import TailEvaluator
 from virtual_tests import _decks
 
 coarse_deck, coarse_deck2 = _decks.coarse_deck, _decks.coarse_deck2  # shared fixtures

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flutterrisk.deck import DeckAnalysis, _as_modes_result
 from flutterrisk.errors import DeckError, InputError
+from flutterrisk.problems.deck import DeckAnalysis, _as_modes_result
 from flutterrisk.structures.fe import ModesResult
 from flutterrisk.structures.fe.assembly import DofMap
 

@@ -14,11 +14,11 @@ side file (``models/tail/tail.bdf`` + ``tail_panels.json``). For run ``i``:
    matrices are recomputed, the sparsity pattern and constraints are reused);
 3. its lowest ``max(PARAM LMODES, n_freq)`` normal modes (shift-invert Lanczos from
    the nominal model's shift), the AICs from the cache and the modal projection
-   (:meth:`flutterrisk.deck.DeckAnalysis.flutter_problems`), then the critical point
+   (:meth:`flutterrisk.problems.deck.DeckAnalysis.flutter_problems`), then the critical point
    by the numba p-k batch kernel (:func:`flutterrisk.flutter.batch.solve_batch`,
    ``speed_tol = 1e-3``, one variant); when the kernel reports ``"failed: ..."``
    (tracking, convergence, refinement) the run falls back to
-   :meth:`~flutterrisk.deck.DeckAnalysis.flutter_for_fe` (``solve_pk``, with a finer
+   :meth:`~flutterrisk.problems.deck.DeckAnalysis.flutter_for_fe` (``solve_pk``, with a finer
    speed table on a tracking warning). BLAS is limited to one thread per run;
 4. the critical flutter point, its mechanism (dominant modes) and class (``"fin"`` /
    ``"rudder"`` by the rudder energy of those modes, see
@@ -266,8 +266,8 @@ def _build_chain(deck_path: Path, sha: str, side: dict, threads: int | None) -> 
     key = (str(deck_path), sha, threads)
     if key in _CHAINS:
         return _CHAINS[key]
-    from flutterrisk.deck import DeckAnalysis
     from flutterrisk.io.nastran import read_deck
+    from flutterrisk.problems.deck import DeckAnalysis
 
     deck = read_deck(deck_path)
     prepare_deck(deck, side)

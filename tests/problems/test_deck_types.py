@@ -1,4 +1,4 @@
-"""No ``Any`` in the public signatures of ``flutterrisk.deck`` (issue 9, "Types").
+"""No ``Any`` in the public signatures of ``flutterrisk.problems.deck`` (issue 9, "Types").
 
 mypy's ``disallow_any_explicit`` flags every bare ``np.ndarray`` (see pyproject.toml),
 so the annotations as written are checked with the AST walker of
@@ -13,8 +13,8 @@ import re
 from collections.abc import Callable
 from pathlib import Path
 
-TESTS = Path(__file__).resolve().parent
-DECK = TESTS.parent / "src" / "flutterrisk" / "deck.py"
+TESTS = Path(__file__).resolve().parents[1]
+DECK = TESTS.parent / "src" / "flutterrisk" / "problems" / "deck.py"
 
 
 def _walker() -> Callable[[ast.Module], list[tuple[int, str, str]]]:
@@ -32,4 +32,4 @@ def test_no_any_in_deck_public_signatures() -> None:
     assert any(w == "DeckAnalysis.flutter_for_fe" for _, w, _a in found)   # walker sees it
     bad = [f"deck.py:{line}: {where}: {ann}" for line, where, ann in found
            if re.search(r"\bAny\b", ann)]
-    assert not bad, "Any in the public API of flutterrisk.deck:\n" + "\n".join(bad)
+    assert not bad, "Any in the public API of flutterrisk.problems.deck:\n" + "\n".join(bad)

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flutterrisk.deck import DeckAnalysis
 from flutterrisk.io.f06 import read_flutter_summaries, read_real_eigenvalues
+from flutterrisk.problems.deck import DeckAnalysis
 
 
 def _f06_g_zero(path, point):

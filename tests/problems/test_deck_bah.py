@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from flutterrisk.aero.aic_cache import AICCache
-from flutterrisk.deck import DeckAnalysis
 from flutterrisk.io.f06 import flutter_crossings, read_flutter_summaries
 from flutterrisk.io.op4 import read_op4
+from flutterrisk.problems.deck import DeckAnalysis
 
 #: modes 3..8 are eigenvectors in both models (1, 2 are a degenerate rigid-body pair,
 #: NASTRAN's 9, 10 are residual vectors): compare this block

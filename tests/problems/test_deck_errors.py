@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from _deck_copies import bah_copy
-from flutterrisk.deck import DeckAnalysis, flutter_deck
 from flutterrisk.errors import DeckError, InputError
+from flutterrisk.problems.deck import DeckAnalysis, flutter_deck
 
 
 def test_sol103_deck_without_aero_names_the_card(nastran_dir):
