@@ -1,4 +1,5 @@
-"""``flutterrisk surrogate train|validate|info`` end to end on a small synthetic store."""
+"""``flutterrisk surrogate train|validate|info|retrain|active`` end to end on a small synthetic
+store; each action is an argparse sub-command (issue 26)."""
 
 from __future__ import annotations
 
@@ -94,10 +95,12 @@ def test_input_errors_exit_1(argv: list[str], message: str,
 
 
 @pytest.mark.parametrize(("argv", "message"), [
-    (["train", "r.nc"], "surrogate train needs --out DIR"),
-    (["validate", "s"], "surrogate validate takes NAME RUNS, got 1 positional"),
-    (["info", "s", "--out", "x"], "--out is an option of 'surrogate train'"),
+    (["train", "r.nc"], "surrogate train: error: the following arguments are required: --out"),
+    (["validate", "s"], "surrogate validate: error: the following arguments are required: RUNS"),
+    (["info", "s", "--out", "x"], "surrogate info: error: unrecognized arguments: --out x"),
     (["train", "r.nc", "--out", "s", "--model", "kriging"], "invalid choice: 'kriging'"),
+    ([], "surrogate: error: the following arguments are required: ACTION"),
+    (["squash", "s"], "invalid choice: 'squash'"),
 ])
 def test_usage_errors_exit_2(argv: list[str], message: str,
                              capsys: pytest.CaptureFixture[str]) -> None:
@@ -108,17 +111,18 @@ def test_usage_errors_exit_2(argv: list[str], message: str,
 
 
 @pytest.mark.parametrize(("argv", "message"), [
-    (["retrain", "s"], "surrogate retrain takes NAME RUNS..., got 1 positional"),
-    (["active", "--model", "t.bdf"], "surrogate active needs --budget N"),
+    (["retrain", "s"], "surrogate retrain: error: the following arguments are required: RUNS"),
+    (["active", "--model", "t.bdf"], "the following arguments are required: --budget"),
     (["active", "--budget", "9"], "surrogate active needs --model DECK"),
-    (["active", "x", "--budget", "9", "--model", "t.bdf"], "takes no positional argument"),
-    (["info", "s", "--budget", "4"], "--budget: options of 'surrogate active'"),
-    (["info", "s", "--subspace", "gradient"], "--subspace: options of 'surrogate active'"),
+    (["active", "x", "--budget", "9", "--model", "t.bdf"], "unrecognized arguments: x"),
+    (["info", "s", "--budget", "4"], "surrogate info: error: unrecognized arguments: --budget"),
+    (["info", "s", "--subspace", "gradient"], "unrecognized arguments: --subspace gradient"),
     (["validate", "s", "r", "--population", "p.nc"],
-     "--population: options of 'surrogate active'"),
-    (["info", "s", "--no-residual"], "--no-residual: options of 'surrogate active'"),
-    (["validate", "s", "r", "--model", "gp"], "--model is an option of 'surrogate train'"),
-    (["train", "r.nc", "--out", "s", "--no-original"], "--no-original is an option of"),
+     "surrogate validate: error: unrecognized arguments: --population p.nc"),
+    (["info", "s", "--no-residual"], "unrecognized arguments: --no-residual"),
+    (["validate", "s", "r", "--model", "gp"], "unrecognized arguments: --model gp"),
+    (["train", "r.nc", "--out", "s", "--no-original"],
+     "surrogate train: error: unrecognized arguments: --no-original"),
 ])
 def test_usage_errors_of_retrain_and_active(argv: list[str], message: str,
                                             capsys: pytest.CaptureFixture[str]) -> None:
@@ -190,12 +194,14 @@ def test_cli_choices_are_the_librarys() -> None:
     from flutterrisk.surrogates import artifact
 
     assert cli.EXPERTS == artifact.EXPERTS and cli.REDUCTIONS == artifact.REDUCTIONS
+    assert cli.MODELS == artifact.MODELS
 
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["train", "r.nc", "--out", "s", "--expert", "kriging"], "invalid choice: 'kriging'"),
-    (["info", "s", "--expert", "gp"], "--expert: options of 'surrogate train'"),
-    (["retrain", "s", "r.nc", "--reduction", "pls"], "retrain keeps the card's options"),
+    (["info", "s", "--expert", "gp"], "surrogate info: error: unrecognized arguments: --expert"),
+    (["retrain", "s", "r.nc", "--reduction", "pls"],
+     "surrogate retrain: error: unrecognized arguments: --reduction pls"),
 ])
 def test_train_option_usage_errors(argv: list[str], message: str,
                                    capsys: pytest.CaptureFixture[str]) -> None:
@@ -282,3 +288,26 @@ def test_other_versions_warn_in_one_line(trained: tuple[Path, Path, dict], tmp_p
                    f"with scikit-learn 1.0.0 (here {here}): its predictions may differ "
                    "slightly; retrain it here ('flutterrisk surrogate retrain') to silence "
                    "this"]
+
+
+@pytest.mark.parametrize(("action", "has", "lacks"), [
+    ("train", ["RUNS", "--out DIR", "--holdout", "--expert", "--reduction"],
+     ["--budget", "--plot", "--no-original"]),
+    ("validate", ["NAME", "RUNS", "--plot DIR"], ["--out", "--budget", "--holdout"]),
+    ("info", ["NAME"], ["--out", "--plot", "--budget", "--seed"]),
+    ("retrain", ["NAME", "RUNS", "--out DIR", "--no-original"], ["--expert", "--budget"]),
+    ("active", ["--budget N", "--model DECK", "--subspace", "--population"],
+     ["--out", "--holdout", "--plot"]),
+])
+def test_each_action_has_its_own_options_and_help(action: str, has: list[str],
+                                                  lacks: list[str],
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """``surrogate ACTION --help`` lists that action's options and no other's (before
+    issue 26 one parser held every option of every action)."""
+    with pytest.raises(SystemExit) as exc:
+        main(["surrogate", action, "--help"])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    assert text.startswith(f"usage: flutterrisk surrogate {action} ")
+    assert all(h in text for h in has), text
+    assert not [x for x in lacks if x in text], text

@@ -43,17 +43,39 @@ def test_every_command_is_covered() -> None:
                              "surrogate", "run", "init"}
 
 
-@pytest.mark.parametrize("command", sorted(COMMANDS))
-def test_help_documents_exit_codes(command: str, capsys: pytest.CaptureFixture[str]) -> None:
+#: commands whose actions are argparse sub-commands (issue 26), with their actions
+ACTION_COMMANDS = {"store": ("compact",),
+                   "surrogate": ("active", "info", "retrain", "train", "validate")}
+#: every ``--help`` a user can ask for: each command, and each action of those above
+HELP_LINES = [[c] for c in sorted(COMMANDS)] + [
+    [c, a] for c, actions in sorted(ACTION_COMMANDS.items()) for a in actions]
+
+
+def test_action_commands_are_the_modules() -> None:
+    from flutterrisk.cli import store, surrogate
+
+    assert {"store": tuple(sorted(store.ACTIONS)),
+            "surrogate": tuple(sorted(surrogate.ACTIONS))} == ACTION_COMMANDS
+
+
+@pytest.mark.parametrize("argv", HELP_LINES, ids=" ".join)
+def test_help_documents_exit_codes(argv: list[str], capsys: pytest.CaptureFixture[str]
+                                   ) -> None:
+    """Every command's and action's --help has the exit codes; a command with actions
+    lists them, every other help has the --json option."""
     with pytest.raises(SystemExit) as exc:
-        main([command, "--help"])
+        main([*argv, "--help"])
     assert exc.value.code == 0
     text = capsys.readouterr().out
     flat = " ".join(text.split())  # argparse wraps the option help
     assert "exit status:" in text
     for code in ("0  ok", "1  input error", "2  usage error", "3  "):
-        assert code in text, (command, code)
-    assert "--json OUT" in flat and "'-': stdout" in flat
+        assert code in text, (argv, code)
+    if argv == [argv[0]] and argv[0] in ACTION_COMMANDS:
+        assert f"actions (flutterrisk {argv[0]} ACTION --help)" in text
+        assert all(f"    {a} " in text for a in ACTION_COMMANDS[argv[0]]), text
+    else:
+        assert "--json OUT" in flat and "'-': stdout" in flat
 
 
 @pytest.mark.parametrize("command", sorted(COMMANDS))

@@ -9,6 +9,11 @@ Each command lives in its own module ``flutterrisk.cli.<name>`` exposing
 - optionally ``finalize(args)``: checks across arguments, raising
   :class:`~flutterrisk.cli.common.UsageError` (exit status 2).
 
+A command with actions (``surrogate train|validate|info|retrain|active``, ``store
+compact``) adds them in ``add_arguments`` as argparse sub-commands, each with its own
+options and ``--help``, and sets ``_parser`` on each so that usage errors print the
+action's usage.
+
 The conventions they share (positional model, ``--n-modes``/``--n-runs``, ``--out``
 for data files, ``--json OUT``/``--json -``, ``--subcase`` default, exit status
 0/1/2/3) are in :mod:`flutterrisk.cli.common`. Before a
@@ -166,7 +171,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     wanted = [a for a in argv if a in COMMANDS][:1]
     parser = build_parser(wanted if wanted else [])
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # the usage of the (sub-)command that was parsed, not the top one
+        (getattr(args, "_parser", None) or parser).error(
+            f"unrecognized arguments: {' '.join(extra)}")
     if getattr(args, "_run", None) is None:
         parser.print_help()
         return 2

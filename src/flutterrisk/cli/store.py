@@ -12,6 +12,7 @@ Exit status: 0 ok, 1 input error (store missing or unreadable, output not writab
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
 
 from flutterrisk.cli.common import add_json_option, emit_json, setup
@@ -26,29 +27,43 @@ __all__ = [
 
 HELP = "run-store maintenance: compact a store folder into one NetCDF file"
 
-#: store actions (one today); a positional so the shared options sit on one parser
-ACTIONS = ("compact",)
+#: action -> its one-line help; each action is an argparse sub-command of ``store``
+ACTIONS: dict[str, str] = {
+    "compact": "write every run of STORE into one NetCDF file OUT.nc",
+}
+
+
+def _add_compact(p: argparse.ArgumentParser) -> None:
+    p.add_argument("store", type=Path, metavar="STORE",
+                   help="run store (folder written by 'flutterrisk sample', or one file)")
+    p.add_argument("out", type=Path, metavar="OUT.nc", help="NetCDF file to write")
+    add_json_option(p, "{store, out, n_runs, n_parts}")
+
+
+_ADDERS: dict[str, Callable[[argparse.ArgumentParser], None]] = {"compact": _add_compact}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """``flutterrisk store compact STORE OUT.nc [--json OUT]``.
+    """``flutterrisk store ACTION ...``: one sub-command per action of :data:`ACTIONS`
+    (today ``compact STORE OUT.nc [--json OUT]``).
 
     Parameters
     ----------
     parser : argparse.ArgumentParser
-        The command's parser, to which the options are added.
+        The command's parser, to which the actions are added.
     """
     setup(parser)
-    parser.add_argument("action", choices=ACTIONS,
-                        help="compact: write every run of STORE into one NetCDF file OUT.nc")
-    parser.add_argument("store", type=Path, metavar="STORE",
-                        help="run store (folder written by 'flutterrisk sample', or one file)")
-    parser.add_argument("out", type=Path, metavar="OUT.nc", help="NetCDF file to write")
-    add_json_option(parser, "{store, out, n_runs, n_parts}")
+    sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True,
+                                title="actions (flutterrisk store ACTION --help)")
+    for action, help_line in ACTIONS.items():
+        p = sub.add_parser(action, help=help_line, description=help_line)
+        setup(p)
+        _ADDERS[action](p)
+        p.set_defaults(_parser=p)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Compact the store (thin layer over ``compact_store``).
+    """``store compact``: compact the store (thin layer over ``compact_store``).
 
     Parameters
     ----------
