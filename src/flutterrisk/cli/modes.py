@@ -1,9 +1,9 @@
 """``flutterrisk modes DECK [--n-modes N] [--subcase ID] [--norm MASS|MAX] [--json OUT]``.
 
-Natural frequencies of a NASTRAN deck from our FE model (thin layer over
-:class:`flutterrisk.structures.fe.FEModel`, as
-:func:`flutterrisk.structures.fe.compute_modes`). Without ``--subcase`` every
-subcase is solved; subcases with the same SPC, MPC and METHOD share one table.
+Natural frequencies of a NASTRAN deck from our FE model: prints the tables of
+:func:`flutterrisk.structures.fe.subcase_modes.modes_by_subcase` and writes its
+``to_dict()``. Without ``--subcase`` every subcase is solved; subcases with the same
+SPC, MPC and METHOD share one table.
 
 JSON::
 
@@ -21,7 +21,7 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from flutterrisk.cli.common import (
     add_json_option,
@@ -29,6 +29,9 @@ from flutterrisk.cli.common import (
     emit_json,
     setup,
 )
+
+if TYPE_CHECKING:
+    from flutterrisk.structures.fe.subcase_modes import SubcaseModes
 
 __all__ = [
     "HELP",
@@ -61,21 +64,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                             "stiffness) of every subcase")
 
 
-def _groups(deck: Any, subcase: int | None) -> list[list[int | None]]:
-    """Subcase ids to solve, grouped by (SPC, MPC, METHOD)."""
-    if subcase is not None:
-        return [[deck.subcase(subcase).id]]
-    subs = list(getattr(deck, "subcases", []) or [])
-    if not subs:
-        return [[None]]
-    groups: dict[tuple[Any, Any, Any], list[int | None]] = {}
-    for sc in subs:
-        groups.setdefault((sc.spc, sc.mpc, sc.method), []).append(sc.id)
-    return list(groups.values())
-
-
-def _print_table(path: Path, ids: list[int | None], res: Any, mp: Any, wtmass: float) -> None:
-    which = "" if ids == [None] else (
+def _print_table(path: Path, group: SubcaseModes) -> None:
+    res, mp, ids = group.modes, group.mass_properties, group.subcases
+    which = "" if not ids else (
         f", subcase{'s' if len(ids) > 1 else ''} {', '.join(str(i) for i in ids)}")
     print(f"REAL EIGENVALUES of {path}{which} ({res.normalization} normalisation)")
     print(f"{'MODE':>6} {'EIGENVALUE':>14} {'RADIANS':>14} {'CYCLES':>14} "
@@ -91,34 +82,16 @@ def _print_table(path: Path, ids: list[int | None], res: Any, mp: Any, wtmass: f
     for z in res.zero_modes:
         print(f"zero-frequency {z}")
     if mp is not None:
-        print(f"MASS PROPERTIES (mass units, WTMASS {wtmass:g} applied): mass "
+        print(f"MASS PROPERTIES (mass units, WTMASS {group.wtmass:g} applied): mass "
               f"{mp.mass:.6e}, c.g. ({mp.cg[0]:.6g}, {mp.cg[1]:.6g}, {mp.cg[2]:.6g})")
         print("  inertia about the c.g. (NASTRAN I(S) convention):")
         for row in mp.inertia:
             print("   " + "  ".join(f"{v:13.6e}" for v in row))
 
 
-def _entry(ids: list[int | None], res: Any, mp: Any) -> dict[str, Any]:
-    out: dict[str, Any] = {
-        "subcases": [] if ids == [None] else ids,
-        "normalization": res.normalization,
-        "modes": [
-            {"mode": i + 1, "frequency_hz": res.frequencies_hz[i],
-             "eigenvalue": res.eigenvalues[i], "generalized_mass": res.generalized_mass[i],
-             "generalized_stiffness": res.generalized_stiffness[i]}
-            for i in range(res.n_modes)
-        ],
-        "autospc": res.autospc,
-        "zero_modes": res.zero_modes,
-    }
-    if mp is not None:
-        out["mass_properties"] = {"mass": mp.mass, "cg": mp.cg, "inertia_cg": mp.inertia,
-                                  "reference": mp.reference}
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
-    """Compute and print the table(s); write JSON when asked.
+    """Compute and print the table(s); write JSON when asked (thin layer over
+    :func:`~flutterrisk.structures.fe.subcase_modes.modes_by_subcase`).
 
     Parameters
     ----------
@@ -131,20 +104,13 @@ def run(args: argparse.Namespace) -> int:
         The exit status: 0 (bad input raises :class:`~flutterrisk.errors.InputError`).
     """
     from flutterrisk.errors import InputError
-    from flutterrisk.io.nastran import read_deck
-    from flutterrisk.structures.fe import FEModel
+    from flutterrisk.structures.fe.subcase_modes import modes_by_subcase
 
     if args.n_modes is not None and args.n_modes < 1:
         raise InputError(f"--n-modes must be >= 1, got {args.n_modes}")
-    deck = read_deck(args.deck)
-    entries = []
-    for ids in _groups(deck, args.subcase):
-        model = FEModel.from_deck(deck, subcase=ids[0])
-        res = model.modes(n_modes=args.n_modes, norm=args.norm)
-        mp = model.mass_properties() if args.mass else None
-        _print_table(args.deck, ids, res, mp, model.wtmass)
-        entries.append(_entry(ids, res, mp))
-    first = {k: v for k, v in entries[0].items() if k != "subcases"}
-    emit_json(args, {"deck": str(args.deck), "subcase": args.subcase, **first,
-                     "subcases": entries})
+    result = modes_by_subcase(args.deck, n_modes=args.n_modes, subcase=args.subcase,
+                              norm=args.norm, mass=args.mass)
+    for group in result.groups:
+        _print_table(args.deck, group)
+    emit_json(args, result.to_dict())
     return 0
