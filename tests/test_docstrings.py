@@ -89,6 +89,51 @@ def test_all_names_exist(module: str) -> None:
     assert not absent, f"{module}.__all__ names what the module does not have: {absent}"
 
 
+#: ``module: (names,)`` of public functions/classes defined in a module and left out of
+#: its ``__all__`` when the check below came in (issue 26), in modules other branches
+#: were editing then. It only shrinks: an entry that is fixed fails as stale.
+NOT_IN_ALL_YET: dict[str, tuple[str, ...]] = {
+    "flutterrisk.bayes.model": ("centre_measured",),
+    "flutterrisk.flutter.crossing": ("is_hump",),
+    "flutterrisk.flutter.statespace": ("dstate_dv",),
+    "flutterrisk.job.run": ("headline",),
+    "flutterrisk.structures.fe.springs_masses": ("conm2_inertia", "orientation_axes"),
+    "flutterrisk.surrogates.active_chain": ("gradient_subspace",),
+    "flutterrisk.surrogates.artifact": ("holdout_split",),
+    "flutterrisk.uncertainty.random_fields": ("specs_from_side",),
+}
+
+
+def _defined_not_in_all(module: str) -> tuple[str, ...]:
+    """Public top-level ``def``/``class`` names of the module's source not in its
+    ``__all__`` (a module without a literal ``__all__`` list is not checked here)."""
+    path = PACKAGE.parent.joinpath(*module.split("."))
+    path = path / "__init__.py" if path.is_dir() else path.with_suffix(".py")
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    names, listed = [], None
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and not node.name.startswith("_"):
+            names.append(node.name)
+        targets = (node.targets if isinstance(node, ast.Assign)
+                   else [node.target] if isinstance(node, ast.AnnAssign) else [])
+        if any(isinstance(t, ast.Name) and t.id == "__all__" for t in targets):
+            try:
+                listed = set(ast.literal_eval(node.value))  # type: ignore[arg-type]
+            except ValueError:
+                return ()
+    return () if listed is None else tuple(sorted(n for n in names if n not in listed))
+
+
+def test_every_public_definition_is_in_all() -> None:
+    """A public function or class defined in a public module is in its ``__all__``
+    (``io.deck_cards`` had left out PComp, Conm1, Rbe1, Dmig and Nsm)."""
+    found = {m: d for m in MODULES if (d := _defined_not_in_all(m))}
+    bad = {m: d for m, d in found.items() if NOT_IN_ALL_YET.get(m) != d}
+    assert not bad, f"public definitions missing from __all__: {bad}"
+    stale = sorted(set(NOT_IN_ALL_YET) - set(found))
+    assert not stale, f"NOT_IN_ALL_YET lists modules that are fixed (remove them): {stale}"
+
+
 def test_every_public_module_is_on_an_api_page() -> None:
     """``make docs`` documents each public module (``automodule`` in ``docs/api``)."""
     pages = {m for page in (ROOT / "docs" / "api").glob("*.rst")

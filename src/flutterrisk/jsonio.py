@@ -39,7 +39,7 @@ import numpy as np
 
 from flutterrisk.errors import InputError
 
-__all__ = ["check_writable", "dumps", "to_jsonable", "write_json"]
+__all__ = ["check_writable", "dumps", "to_jsonable", "write_json", "write_text"]
 
 
 def to_jsonable(obj: Any, _where: str = "$") -> Any:
@@ -220,6 +220,20 @@ def write_text(path: str | os.PathLike[str], text: str, *, what: str = "file") -
 
     The writing half of :func:`write_json`, for other text files (a drafted job TOML);
     parent directories are created.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write.
+    text : str
+        Its content (written as UTF-8).
+    what : str, default "file"
+        What the file is, for the error message.
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
 
     Raises
     ------

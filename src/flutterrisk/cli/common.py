@@ -28,7 +28,7 @@ from flutterrisk.jsonio import write_json
 
 __all__ = ["EXIT_FAILED", "EXIT_INPUT", "EXIT_OK", "EXIT_USAGE",
            "UsageError", "add_json_option", "add_subcase_option", "check_out_folder",
-           "emit_json", "epilog", "out_is_a_folder"]
+           "emit_json", "epilog", "out_is_a_folder", "setup"]
 
 EXIT_OK = 0
 EXIT_INPUT = 1
@@ -72,7 +72,15 @@ def epilog(failed: str | None = None) -> str:
 
 
 def setup(parser: argparse.ArgumentParser, failed: str | None = None) -> None:
-    """Give a command's parser the shared epilog (raw formatting)."""
+    """Give a command's parser the shared epilog (raw formatting).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's (or an action's) parser.
+    failed : str, optional
+        What exit status 3 means for it (see :func:`epilog`).
+    """
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.epilog = epilog(failed)
 

@@ -35,6 +35,7 @@ __all__ = [
     "Celas2",
     "Cmass1",
     "Cmass2",
+    "Conm1",
     "Conm2",
     "Conrod",
     "Coord",
@@ -42,6 +43,7 @@ __all__ = [
     "Crod",
     "Cshear",
     "Ctria3",
+    "Dmig",
     "Eigr",
     "Eigrl",
     "ElementCard",
@@ -55,6 +57,8 @@ __all__ = [
     "Material",
     "Mkaero",
     "Mpc",
+    "Nsm",
+    "PComp",
     "PShear",
     "PShell",
     "Paero1",
@@ -67,6 +71,7 @@ __all__ = [
     "Prod",
     "Property",
     "Rbar",
+    "Rbe1",
     "Rbe2",
     "Rbe3",
     "Set1",
@@ -491,7 +496,19 @@ class Conm2:
 
 @dataclass(frozen=True)
 class Conm1:
-    """CONM1: 6x6 symmetric mass matrix ``m`` at grid ``nid`` in system ``cid``."""
+    """CONM1: 6x6 symmetric mass matrix ``m`` at grid ``nid`` in system ``cid``.
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    nid : int
+        The grid.
+    cid : int
+        Coordinate system of ``m`` (0: basic).
+    m : (6, 6) ndarray
+        The symmetric mass matrix [deck mass and mass-length^2 units].
+    """
 
     eid: int
     nid: int
@@ -752,7 +769,22 @@ class Pbush:
 @dataclass(frozen=True)
 class PComp:
     """PCOMP laminate: plies ``(mid, t, theta [deg])`` bottom to top (SYM already
-    expanded), Z0 (reference plane to bottom surface), NSM, LAM."""
+    expanded), Z0 (reference plane to bottom surface), NSM, LAM.
+
+    Attributes
+    ----------
+    pid : int
+        Property ID.
+    plies : tuple of (int, float, float)
+        ``(mid, t, theta)`` per ply, bottom to top: material ID, thickness [deck
+        length], fibre angle [deg].
+    z0 : float
+        Distance from the reference plane to the bottom surface [deck length].
+    nsm : float
+        Non-structural mass per area [deck mass/length^2].
+    lam : str
+        The LAM field as read (``""`` when blank; SYM plies are already expanded).
+    """
 
     pid: int
     plies: tuple[tuple[int, float, float], ...]
@@ -826,7 +858,17 @@ class Rbar:
 @dataclass(frozen=True)
 class Rbe1:
     """RBE1: rigid body; independent ``(grid, components)`` pairs (six DOFs in all)
-    and dependent ``(grid, components)`` pairs (UM)."""
+    and dependent ``(grid, components)`` pairs (UM).
+
+    Attributes
+    ----------
+    eid : int
+        Element ID.
+    independent : tuple of (int, tuple of int)
+        ``(grid, components)`` of the independent DOFs (six in all).
+    dependent : tuple of (int, tuple of int)
+        ``(grid, components)`` of the dependent DOFs (UM).
+    """
 
     eid: int
     independent: tuple[tuple[int, tuple[int, ...]], ...]
@@ -1468,7 +1510,19 @@ class Subcase:
 @dataclass(frozen=True)
 class Dmig:
     """DMIG direct matrix input: ``entries`` = ((GJ, CJ, GI, CI, value), ...) of column
-    (GJ, CJ) and row (GI, CI); ``form`` is IFO (6 = symmetric, one triangle given)."""
+    (GJ, CJ) and row (GI, CI); ``form`` is IFO (6 = symmetric, one triangle given).
+
+    Attributes
+    ----------
+    name : str
+        The matrix name (as K2GG/M2GG select it).
+    form : int
+        IFO, NASTRAN's matrix form (6: symmetric, one triangle given; the FE model
+        takes only 6).
+    entries : tuple of (int, int, int, int, float)
+        ``(GJ, CJ, GI, CI, value)``: column grid and component, row grid and
+        component, the value (units of the matrix it is added to).
+    """
 
     name: str
     form: int
@@ -1481,7 +1535,22 @@ class Nsm:
     element) or NSML/NSML1 (``lumped=True``: ``value`` is a total mass spread over the
     selected elements in proportion to their areas/lengths). ``target`` is the TYPE
     field (PSHELL, PCOMP, PSHEAR, PBAR, PBARL, PBEAM, PROD, ELEMENT, CONROD, CQUAD4,
-    ...); ``ids`` the property/element ids, or ``("ALL",)``."""
+    ...); ``ids`` the property/element ids, or ``("ALL",)``.
+
+    Attributes
+    ----------
+    sid : int
+        Set ID (selected by case control NSM).
+    target : str
+        The TYPE field: a property or element card name, or ``"ELEMENT"``.
+    ids : tuple of int or str
+        The property or element IDs, or ``("ALL",)``.
+    value : float
+        Mass per area or length [deck mass/length^2 or /length], or the total mass
+        [deck mass] when ``lumped``.
+    lumped : bool
+        NSML/NSML1 (a total spread by area/length) rather than NSM/NSM1.
+    """
 
     sid: int
     target: str

@@ -33,7 +33,8 @@ from flutterrisk.flutter.problem import FlutterProblem
 from flutterrisk.flutter.results import FlutterSolution
 from flutterrisk.modal import ModalModel
 
-__all__ = ["CASES", "CASE_OPTIONS", "bah_qhh_problem", "load_case", "run_flutter_case"]
+__all__ = ["CASES", "CASE_OPTIONS", "bah_qhh_problem", "load_case", "run_flutter_case",
+           "validation_table"]
 
 CASES = ("typical-section", "typical-section-flap", "goland", "bah-qhh")
 

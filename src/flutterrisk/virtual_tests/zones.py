@@ -36,7 +36,8 @@ from flutterrisk.uncertainty.damage import element_width_x  # the one width rule
 
 __all__ = ["OLD_ZONE_NAME", "RULE_TERMS", "SHELL_CARDS", "element_width_x", "ids_text",
            "parse_zone_rule", "read_damage_zones", "resolve_set1", "rule_from_table",
-           "rule_tables_toml", "rule_text", "select_zone", "zone_widths"]
+           "rule_tables_toml", "rule_text", "select_zone", "side_has_damage_zone",
+           "zone_widths"]
 
 #: selector keys of a rule table (job config) and their text terms (``init`` options)
 RULE_TERMS = {"pids": "pid", "elements": "elements", "set1": "set1", "box": "box"}
@@ -474,7 +475,18 @@ def read_damage_zones(side: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
 def side_has_damage_zone(side_doc: dict) -> bool:
     """Whether a side file lists a damage zone: ``damage_zones`` (named zones) or the old
     single ``damage_zone``; a side file with neither key (written before either existed)
-    counts as having one, as before."""
+    counts as having one, as before.
+
+    Parameters
+    ----------
+    side_doc : dict
+        The panel side file, as read from its JSON.
+
+    Returns
+    -------
+    bool
+        True when it lists a (non-empty) zone or has neither key.
+    """
     if "damage_zones" in side_doc or "damage_zone" in side_doc:
         return bool(side_doc.get("damage_zones") or side_doc.get("damage_zone"))
     return True
