@@ -88,9 +88,7 @@ def test_mutated_tail_deck(tmp_path: Path, seed: int) -> None:
     """The shipped composite tail model (models/tail), mutated."""
     from flutterrisk.settings import REPO_ROOT
 
-    src = REPO_ROOT / "models" / "tail" / "tail.bdf"
-    if not src.is_file():
-        pytest.skip("tail model not generated")
+    src = REPO_ROOT / "models" / "tail" / "tail.bdf"  # shipped: missing fails, no skip
     rng = np.random.default_rng(1000 + seed)
     (tmp_path / "tail.bdf").write_text(_mutate(src.read_text(errors="replace"), rng))
     with time_limit(TIME_LIMIT_S * 2):

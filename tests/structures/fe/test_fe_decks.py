@@ -76,7 +76,6 @@ def test_eigrl_frequency_range(tmp_path: Path) -> None:
     np.testing.assert_allclose(res.frequencies_hz, f[2:8], rtol=1e-8)
 
 
-@pytest.mark.skipif(not TAIL.is_file(), reason="tail model not generated")
 def test_tail_model_modes_and_update() -> None:
     """The shipped composite tail (CQUAD4/CTRIA3 + MAT8, CSHEAR, CBAR, CROD, CBUSH,
     RBE2/RBE3, CONM2): clamped, so no rigid-body modes; MAT8 and CONM2 updates give
