@@ -109,7 +109,7 @@ def test_every_method_on_every_deck_kind(analyses, nastran_dir, deck, method):
         ref = flutter_crossings(read_flutter_summaries(folder / "0012_flutter.f06"))[0]
         assert p.velocity == pytest.approx(ref.v_interp, rel=0.01)
     else:
-        v_ref = 6004.0  # pt145.f06:269-270 interpolated (tests/test_deck_pt145.py)
+        v_ref = 6004.0  # pt145.f06:269-270 interpolated (tests/problems/test_deck_pt145.py)
         q = next(x for x in sc.flutter_points if x.mode == 2)
         assert q.velocity == pytest.approx(own.velocity, rel=1e-9)
         assert q.velocity == pytest.approx(v_ref, rel=0.03)

@@ -39,7 +39,7 @@ EIGR/EIGRL eigenvectors with static residual vectors before LMODES is applied; w
 use eigenvectors only. bah_plane_qhh.f06 shows it: 8 eigenvectors (EIGR ND = 8)
 "BEFORE AUGMENTATION OF RESIDUAL VECTORS", 12 after, of which LMODES = 10 enter
 the flutter solution; here the 8 eigenvectors do (the elastic block 3..8 of the
-QHH agrees, see tests/test_deck_bah.py).
+QHH agrees, see tests/problems/test_deck_bah.py).
 """
 
 from __future__ import annotations
