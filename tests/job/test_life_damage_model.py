@@ -61,6 +61,7 @@ def test_surrogate_path_of_another_kind_is_refused() -> None:
         jr._damage_surrogate_folder(cfg, _model(cfg))
 
 
+@pytest.mark.slow  # over 20 s on an idle 2-core machine (budget: docs/DESIGN.md 'Test budget')
 def test_named_surrogate_is_tabulated_for_the_life_config() -> None:
     cfg = _cfg(damage_model="../../surrogates/tail2_damage")
     dm = jr._life_damage_model(cfg, _model(cfg), LifeConfig(), jr._Progress(False))

@@ -37,6 +37,7 @@ def test_worked_example_outputs(tmp_path) -> None:
     assert (tmp_path / "life_worked_example.csv").read_text().startswith("flaps,case,start")
 
 
+@pytest.mark.slow  # over 20 s on an idle 2-core machine (budget: docs/DESIGN.md 'Test budget')
 @pytest.mark.e2e
 def test_margin_and_inspection_small_runs(tmp_path) -> None:
     m = load_script("analyses/life_margin.py", "life_margin")

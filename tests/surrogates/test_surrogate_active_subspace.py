@@ -57,7 +57,8 @@ def test_linear_in_a_known_direction(seed) -> None:
     assert r.doe.shape == (r.n_calls, N_DIM)
 
 
-@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=pytest.mark.slow)])
+@pytest.mark.slow  # over 20 s on an idle 2-core machine (budget: docs/DESIGN.md 'Test budget')
+@pytest.mark.parametrize("seed", [0, 1])
 def test_two_branch_series_with_noise_outside_the_subspace(seed) -> None:
     r = estimate_pof(two_branch, N_DIM, subspace=A[:, :2], random_state=seed)
     assert r.converged and r.cov <= 0.05 * 1.0001

@@ -103,6 +103,7 @@ def test_predictive_distributions_are_accepted_by_reliability(fitted, held_out):
     assert dmin.std == pytest.approx(dfp.std, rel=1e-6)
 
 
+@pytest.mark.slow  # over 20 s on an idle 2-core machine (budget: docs/DESIGN.md 'Test budget')
 def test_censored_class_speed_enters_as_censored():
     """Rudder crossings above v_max are NaN in class_flutter_speed (censored)."""
     ds = make_store(160, seed=4, v_max=1.085)

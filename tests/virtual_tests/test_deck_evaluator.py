@@ -83,6 +83,7 @@ def _counting(func, calls):
     return wrapped
 
 
+@pytest.mark.slow  # over 20 s on an idle 2-core machine (budget: docs/DESIGN.md 'Test budget')
 def test_batch_kernel_path_equals_solve_pk_path(coarse_deck) -> None:
     """20 variants (10 with damage): the numba batch p-k critical point vs the old path.
 

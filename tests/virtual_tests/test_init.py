@@ -111,6 +111,7 @@ def test_draft_panels_nothing_to_vary(nastran_dir: Path) -> None:
         draft_panels(deck)
 
 
+@pytest.mark.slow  # over 20 s on an idle 2-core machine (budget: docs/DESIGN.md 'Test budget')
 def test_init_bah_side_file_job_and_nominal(bah_draft, nastran_dir: Path) -> None:  # type: ignore[no-untyped-def]
     side = json.loads(bah_draft.side_file.read_text())
     assert side["v_dive"] == 300.0 and side["speed_kind"] == "TAS"
@@ -195,6 +196,7 @@ def test_init_refuses_to_overwrite(bah_draft, nastran_dir: Path) -> None:  # typ
                   v_dive=300.0, fmethod=502)
 
 
+@pytest.mark.slow  # over 20 s on an idle 2-core machine (budget: docs/DESIGN.md 'Test budget')
 @pytest.mark.e2e
 def test_job_on_drafted_bah_reports_the_deck_flutter(bah_draft, nastran_dir: Path,  # type: ignore[no-untyped-def]
                                                      tmp_path: Path) -> None:
