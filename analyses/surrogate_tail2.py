@@ -50,14 +50,13 @@ import numpy as np
 from flutterrisk.jsonio import write_json
 from flutterrisk.surrogates import OutOfDomainWarning
 from flutterrisk.surrogates.artifact import (
-    _store_sha,
     _subset,
     fit_model,
-    holdout_split,
     load_surrogate,
 )
-from flutterrisk.surrogates.data import from_store
+from flutterrisk.surrogates.data import from_store, holdout_split
 from flutterrisk.surrogates.metrics import validation_metrics, wilson_interval
+from flutterrisk.virtual_tests.store import store_sha256
 
 MARGINS = (1.15, 1.3, 1.5, 1.8, 1.85, 1.9, 1.95, 2.0)
 
@@ -73,7 +72,7 @@ def main() -> None:
     warnings.simplefilter("ignore", OutOfDomainWarning)
     art = load_surrogate(a.surrogate)
     card = art.card
-    if _store_sha(a.train) != card["training_store_sha256"]:
+    if store_sha256(a.train) != card["training_store_sha256"]:
         raise SystemExit(f"{a.train} is not the surrogate's training store (SHA-256 differs "
                          "from its card)")
     v_max = float(card["v_max"])

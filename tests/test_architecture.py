@@ -35,7 +35,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "flutterrisk"
 
 #: Layers from the bottom up. A unit may import its own layer and the layers below.
 LAYERS: tuple[tuple[str, frozenset[str]], ...] = (
-    ("foundation", frozenset({"flutterrisk", "errors", "settings", "checks", "jsonio"})),
+    ("foundation", frozenset({"flutterrisk", "errors", "settings", "checks", "jsonio",
+                             "provenance"})),
     ("io", frozenset({"io"})),
     ("physics", frozenset({"structures", "aero", "modal"})),
     ("flutter", frozenset({"flutter"})),

@@ -124,7 +124,7 @@ def test_shipped_config_is_valid() -> None:
     """``make demo``'s config: tail-gen 2, its own store, the shipped (fixed) surrogate."""
     import json
 
-    from flutterrisk.surrogates.data import file_sha256
+    from flutterrisk.provenance import file_sha256
 
     root = Path(__file__).resolve().parents[2]
     cfg = load_config(root / "models" / "tail" / "demo" / "tail_job.toml")

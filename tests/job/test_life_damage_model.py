@@ -14,7 +14,7 @@ from flutterrisk.job.config import validate_config
 from flutterrisk.life.model import RuleOfMixturesModel
 from flutterrisk.life.residual import TabulatedResidual
 from flutterrisk.life.simulate import LifeConfig
-from flutterrisk.virtual_tests.tail import file_sha256
+from flutterrisk.provenance import file_sha256
 
 TINY = Path(__file__).with_name("tiny_job.toml")
 

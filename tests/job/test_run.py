@@ -40,7 +40,7 @@ FAST = ("model", "virtual_tests", "surrogate", "life", "margins")
 def _relabelled_store(path: Path, deck: Path) -> Path:
     """A copy of the demo store labelled as made from ``deck`` (stages that read only its
     flutter speeds, e.g. the model stage's default margin on another deck)."""
-    from flutterrisk.surrogates.data import file_sha256
+    from flutterrisk.provenance import file_sha256
 
     ds = load_store(STORE).load()
     ds.attrs["deck_sha256"] = file_sha256(deck)

@@ -16,11 +16,11 @@ import pytest
 from scipy import stats
 
 from flutterrisk.errors import InputError
+from flutterrisk.surrogates.data import holdout_split
 from flutterrisk.surrogates.frequency import (
     fit_frequency_surrogate,
     fit_frequency_surrogates,
     frequency_surrogates_from_store,
-    holdout_split,
 )
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")

@@ -16,6 +16,7 @@ import pytest
 from sklearn.base import BaseEstimator
 
 from flutterrisk.errors import InputError
+from flutterrisk.provenance import file_sha256
 from flutterrisk.surrogates import artifact
 from flutterrisk.surrogates.artifact import (
     CARD_FILE,
@@ -29,7 +30,7 @@ from flutterrisk.surrogates.artifact import (
     train_surrogate,
     validate_surrogate,
 )
-from flutterrisk.surrogates.data import file_sha256, from_store
+from flutterrisk.surrogates.data import from_store
 from surrogates._artifact_store import FEATURES, copy_artifact, trained_artifact, write_store
 
 MODELS = ("min-of-experts", "mixture", "gp")

@@ -7,7 +7,8 @@ import pytest
 
 from conftest import CLASSES, make_store
 from flutterrisk.errors import InputError
-from flutterrisk.surrogates.data import classes_from_participation, file_sha256, from_store
+from flutterrisk.provenance import file_sha256
+from flutterrisk.surrogates.data import classes_from_participation, from_store
 
 
 def test_statuses_and_censoring():

@@ -23,6 +23,7 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import FunctionTransformer
 
 from flutterrisk.errors import ArtifactVersionWarning, InputError
+from flutterrisk.provenance import file_sha256, library_versions
 from flutterrisk.surrogates import artifact
 from flutterrisk.surrogates.artifact import (
     CARD_FILE,
@@ -32,7 +33,7 @@ from flutterrisk.surrogates.artifact import (
     load_surrogate,
     model_options,
 )
-from flutterrisk.surrogates.data import file_sha256, from_store
+from flutterrisk.surrogates.data import from_store
 from surrogates._artifact_store import copy_artifact, trained_artifact, write_store
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -290,7 +291,7 @@ def test_other_stack_gives_one_warning_of_ours(saved: Path, tmp_path: Path) -> N
     card["versions"].update({"sklearn": "1.0.0", "numpy": "1.20.0"})
     card["card_sha256"] = card_digest(card)
     (art / CARD_FILE).write_text(json.dumps(card))
-    here = artifact._versions()
+    here = library_versions(artifact.CARD_LIBRARIES)
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         load_surrogate(art)

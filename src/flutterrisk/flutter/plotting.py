@@ -1,16 +1,64 @@
-"""V-g and V-f diagrams of flutter solutions (matplotlib, Agg backend)."""
+"""V-g and V-f diagrams of flutter solutions (matplotlib, Agg backend).
+
+:func:`pyplot` and :func:`save_figure` are the one way the package's figure writers get
+``matplotlib.pyplot`` (Agg unless a backend is already chosen) and write a PNG.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from flutterrisk.errors import InputError
 from flutterrisk.flutter.results import FlutterSolution
 
-__all__ = ["plot_vg"]
+__all__ = ["FIGURE_DPI", "plot_vg", "pyplot", "save_figure"]
+
+#: resolution of the PNGs of :func:`save_figure` [dots per inch]
+FIGURE_DPI = 110
+
+
+def pyplot() -> Any:
+    """``matplotlib.pyplot``, on the Agg backend unless one is already in use.
+
+    Returns
+    -------
+    module
+        ``matplotlib.pyplot``.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig: Any, path: str | Path, dpi: int = FIGURE_DPI) -> Path:
+    """Lay out ``fig``, write it to ``path`` and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : str or Path
+        The image file (its suffix names the format).
+    dpi : int
+        Resolution [dots per inch].
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    out = Path(path)
+    fig.tight_layout()
+    fig.savefig(out, dpi=dpi)
+    pyplot().close(fig)
+    return out
 
 
 def plot_vg(

@@ -59,15 +59,14 @@ import zlib
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from flutterrisk import __version__
 from flutterrisk.errors import InputError
 from flutterrisk.job.config import JobConfig, load_config, validate_config
+from flutterrisk.provenance import library_versions
 
 __all__ = ["STAGES", "Figure", "JobResult", "run_job", "stage_seed"]
 
@@ -158,30 +157,11 @@ def _timed(times: dict[str, float], name: str, prog: _Progress) -> Iterator[None
     prog.say(f"[{name}] done in {times[name]:.1f} s")
 
 
-def _plt() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _save(fig: Any, out: Path, name: str) -> str:
-    fig.tight_layout()
-    fig.savefig(out / name, dpi=110)
-    _plt().close(fig)
+    from flutterrisk.flutter.plotting import save_figure
+
+    save_figure(fig, out / name)
     return name
-
-
-def _versions() -> dict[str, str | None]:
-    out: dict[str, str | None] = {"python": platform.python_version(), "flutterrisk": __version__}
-    for lib in _VERSIONED:
-        try:
-            out[lib] = metadata.version(lib)
-        except metadata.PackageNotFoundError:
-            out[lib] = None
-    return out
 
 
 # ----------------------------------------------------------------------------- stages
@@ -685,7 +665,7 @@ def run_job(config: JobConfig | dict[str, Any] | str | Path, out_dir: str | Path
         "config": cfg.to_dict(), "deck_sha256": summary["model"]["deck_sha256"],
         "seeds": {"job": seed, **{s: seeds[s] for s in STAGES if s in summary},
                   "virtual_tests_sampler": summary["virtual_tests"]["attrs"].get("seed")},
-        "versions": _versions(), "platform": platform.platform(),
+        "versions": library_versions(_VERSIONED, python=True), "platform": platform.platform(),
         "command": " ".join(sys.argv),
     }
     res = JobResult(summary, figs, out)

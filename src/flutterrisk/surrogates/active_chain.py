@@ -503,7 +503,7 @@ def _population(path: str | Path, evaluator: Any, n_feat: int, n_dim: int, margi
     """Candidates, lookup, run evaluator and direct POF of a sampler's run store."""
     import copy
 
-    from flutterrisk.surrogates.data import file_sha256
+    from flutterrisk.provenance import file_sha256
     from flutterrisk.surrogates.metrics import wilson_interval
     from flutterrisk.virtual_tests.store import load_store
 

@@ -37,16 +37,17 @@ import tempfile
 import uuid
 import warnings
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from flutterrisk.errors import InputError
+from flutterrisk.provenance import file_sha256, library_versions
 from flutterrisk.surrogates._common import OutOfDomainWarning
-from flutterrisk.surrogates.data import TrainingData, file_sha256, from_store
+from flutterrisk.surrogates.data import TrainingData, from_store, holdout_split
 from flutterrisk.surrogates.metrics import validation_metrics
+from flutterrisk.virtual_tests.store import store_sha256
 
 #: version of the artifact layout (card keys, file names); bumped when either changes
 SCHEMA_VERSION = 2
@@ -109,24 +110,14 @@ ALLOWED_NODES: dict[str, frozenset[str]] = {
 }
 #: every exact type name a surrogate artifact may hold
 ALLOWED_TYPES = frozenset().union(*ALLOWED_NODES.values())
+#: the libraries whose versions a card records, ``(distribution, card key)``
+CARD_LIBRARIES = (("scikit-learn", "sklearn"), ("numpy", "numpy"), ("scipy", "scipy"),
+                  ("skops", "skops"))
 #: skops nodes that build a callable (named in the refusal)
 _CALLABLE_NODES = {"FunctionNode": "a function", "MethodNode": "a bound method",
                    "PartialNode": "a functools.partial", "OperatorFuncNode":
                    "an operator function", "TypeNode": "a class or builtin callable",
                    "ReduceNode": "an object built by calling a constructor"}
-
-
-def _versions() -> dict[str, str | None]:
-    from flutterrisk import __version__
-
-    out: dict[str, str | None] = {"flutterrisk": __version__}
-    for dist, key in (("scikit-learn", "sklearn"), ("numpy", "numpy"), ("scipy", "scipy"),
-                      ("skops", "skops")):
-        try:
-            out[key] = metadata.version(dist)
-        except metadata.PackageNotFoundError:  # pragma: no cover - installed deps
-            out[key] = None
-    return out
 
 
 def _qualname(obj: Any) -> str:
@@ -246,7 +237,7 @@ def save_surrogate(model: Any, folder: str | Path, *, feature_names: list[str],
             "classes": [str(c) for c in getattr(model, "classes_", [])] or None,
             "training_store_sha256": training_store_sha256,
             "deck_sha256": deck_sha256,
-            "versions": _versions(),
+            "versions": library_versions(CARD_LIBRARIES),
             "metrics": metrics,
             "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
             "model_sha256": file_sha256(tmp / MODEL_FILE),
@@ -520,7 +511,7 @@ def version_mismatch(card: dict[str, Any]) -> dict[str, tuple[str, str | None]]:
     dict
         Empty when every version matches (a package not installed here is left out).
     """
-    here = _versions()
+    here = library_versions(CARD_LIBRARIES)
     versions = card.get("versions")
     saved: dict[str, Any] = versions if isinstance(versions, dict) else {}
     return {k: (str(v), here.get(k)) for k, v in saved.items()
@@ -740,21 +731,6 @@ def make_model(kind: str, v_max: float | None, random_state: int | None,
     return expert.set_params(**upd)
 
 
-def holdout_split(n: int, holdout: float, seed: int | None, what: str = "run store"
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    """The training and held-out rows (sorted) of a surrogate's split: one permutation
-    of ``n`` rows by ``numpy.random.default_rng(seed)``, the first ``round(holdout n)``
-    held out. The one split of :func:`train_surrogate`, :func:`retrain_surrogate` and
-    of whoever recovers an artifact's held-out rows from its card (``holdout``, ``seed``).
-    """
-    n_hold = round(holdout * n)
-    if n_hold < 2 or n - n_hold < 2:
-        raise InputError(f"{what} has {n} usable runs: holdout = {holdout} leaves "
-                         f"{n - n_hold} to train and {n_hold} to validate (2 each at least)")
-    perm = np.random.default_rng(seed).permutation(n)
-    return np.sort(perm[n_hold:]), np.sort(perm[:n_hold])
-
-
 def _subset(td: TrainingData, rows: np.ndarray) -> TrainingData:
     def take(a: Any) -> Any:
         return None if a is None else a[rows]
@@ -837,7 +813,7 @@ def train_surrogate(runs: str | Path, out: str | Path, *, model: str = "min-of-e
     est = fit_model(model, train, seed, opts)
     metrics = card_metrics(est, test)
     path = Path(runs)
-    store_sha = file_sha256(path) if path.is_file() else _folder_sha256(path)
+    store_sha = store_sha256(path)
     deck = td.attrs.get("deck_sha256")
     folder = save_surrogate(
         est, out, feature_names=td.feature_names, X_train=train.X,
@@ -848,15 +824,6 @@ def train_surrogate(runs: str | Path, out: str | Path, *, model: str = "min-of-e
                "n_holdout": int(te.size), "holdout": holdout, "seed": seed,
                "n_failed_runs": td.n_failed, "training_store": str(runs)})
     return load_surrogate(folder)
-
-
-def _folder_sha256(folder: Path) -> str:
-    """SHA-256 over the part files of a store folder (names and contents, sorted)."""
-    h = hashlib.sha256()
-    for f in sorted(folder.glob("part-*.nc")):
-        h.update(f.name.encode())
-        h.update(bytes.fromhex(file_sha256(f)))
-    return h.hexdigest()
 
 
 def validation_data(art: SurrogateArtifact, runs: str | Path | TrainingData) -> TrainingData:
@@ -964,10 +931,6 @@ def _concat(tds: list[TrainingData], where: list[str]) -> TrainingData:
                         n_failed=sum(td.n_failed for td in tds), attrs=dict(first.attrs))
 
 
-def _store_sha(path: Path) -> str:
-    return file_sha256(path) if path.is_file() else _folder_sha256(path)
-
-
 def _metric_changes(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
     """``{metric: {"old", "new", "change"}}`` for the scalar and per-mechanism metrics."""
     out: dict[str, Any] = {}
@@ -1040,7 +1003,7 @@ def retrain_surrogate(name: str | Path, runs: list[str | Path], *,
                     f"surrogate {str(art.path)!r}: its original training store {p!r} is not "
                     "found; give it among the run stores, or retrain on the new stores "
                     "only (--no-original)")
-            sha = _store_sha(Path(p))
+            sha = store_sha256(p)
             if sha != entry.get("sha256"):
                 raise InputError(
                     f"surrogate {str(art.path)!r}: the original training store {p!r} has "
@@ -1052,7 +1015,7 @@ def retrain_surrogate(name: str | Path, runs: list[str | Path], *,
         p = Path(r)
         if not p.exists():
             raise InputError(f"run store {str(r)!r} not found")
-        sha = _store_sha(p)
+        sha = store_sha256(p)
         if any(s["sha256"] == sha for s in sources):
             continue  # the same store given twice (or the original again): counted once
         sources.append({"path": str(r), "sha256": sha})
@@ -1114,6 +1077,7 @@ __all__ = [
     "ALLOWED_NODES",
     "ALLOWED_TYPES",
     "CARD_FILE",
+    "CARD_LIBRARIES",
     "EXPERTS",
     "MODELS",
     "MODEL_FILE",

@@ -20,7 +20,6 @@ Runs by ``status``:
 
 from __future__ import annotations
 
-import hashlib
 import json
 import warnings
 from dataclasses import dataclass, field
@@ -245,24 +244,48 @@ def classes_from_participation(participation: ArrayLike, mode_class: ArrayLike
     return np.where(np.nansum(P, axis=1) > 0, lab, "")
 
 
-def file_sha256(path: str | Path) -> str:
-    """SHA-256 of a file (the identity of a training store).
+def holdout_split(n: int, holdout: float, seed: int | None, what: str = "run store"
+                  ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The training and held-out rows of a surrogate's split.
+
+    One permutation of ``n`` rows by ``numpy.random.default_rng(seed)``, the first
+    ``round(holdout n)`` held out: the one split of
+    :func:`~flutterrisk.surrogates.artifact.train_surrogate`,
+    :func:`~flutterrisk.surrogates.artifact.retrain_surrogate`, the frequency GPs
+    (:func:`~flutterrisk.surrogates.frequency.fit_frequency_surrogates`) and of whoever
+    recovers an artifact's held-out rows from its card (``holdout``, ``seed``).
 
     Parameters
     ----------
-    path : str or Path
-        The file.
+    n : int
+        Rows.
+    holdout : float
+        Held-out share, in (0, 1).
+    seed : int or None
+        Seed of the permutation.
+    what : str
+        What the rows are, for the error message.
 
     Returns
     -------
-    str
-        The hex digest.
+    train, held_out : ndarray of int
+        Sorted row indices.
+
+    Raises
+    ------
+    InputError
+        A share outside (0, 1), or one that leaves fewer than 2 rows on either side.
     """
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+    if not 0.0 < float(holdout) < 1.0:
+        raise InputError(f"holdout must be in (0, 1), got {holdout!r}")
+    n = int(n)
+    n_hold = round(float(holdout) * n)
+    if n_hold < 2 or n - n_hold < 2:
+        raise InputError(f"{what} has {n} usable runs: holdout = {holdout} leaves "
+                         f"{n - n_hold} to train and {n_hold} to validate (at least 2 of "
+                         "each are needed)")
+    perm = np.random.default_rng(seed).permutation(n)
+    return np.sort(perm[n_hold:]), np.sort(perm[:n_hold])
 
 
-__all__ = ["TrainingData", "classes_from_participation", "file_sha256", "from_store"]
+__all__ = ["TrainingData", "classes_from_participation", "from_store", "holdout_split"]

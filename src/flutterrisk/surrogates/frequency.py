@@ -38,10 +38,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from flutterrisk.checks import positive_int
 from flutterrisk.errors import InputError
+from flutterrisk.surrogates.data import holdout_split
 from flutterrisk.surrogates.gp import FlutterGPRegressor
 
 __all__ = ["FrequencySurrogates", "fit_frequency_surrogate", "fit_frequency_surrogates",
-           "frequency_surrogates_from_store", "holdout_split", "quantity_name"]
+           "frequency_surrogates_from_store", "quantity_name"]
 
 #: ridge penalties tried by RidgeCV (features standardised)
 RIDGE_ALPHAS = np.logspace(-3, 3, 25)
@@ -61,40 +62,6 @@ def quantity_name(mode: int) -> str:
         ``"mode_<k>"``.
     """
     return f"mode_{int(mode)}"
-
-
-def holdout_split(n: int, holdout: float, seed: int) -> tuple[NDArray[np.int64],
-                                                               NDArray[np.int64]]:
-    """``(train, held_out)`` row indices: a seeded permutation, ``round(holdout n)`` held out.
-
-    Parameters
-    ----------
-    n : int
-        Rows.
-    holdout : float
-        Held-out share, in (0, 1).
-    seed : int
-        Seed of the permutation.
-
-    Returns
-    -------
-    train, held_out : ndarray of int
-        Sorted row indices.
-
-    Raises
-    ------
-    InputError
-        A share that leaves fewer than 2 rows on either side.
-    """
-    n = positive_int("n", n)
-    if not 0.0 < float(holdout) < 1.0:
-        raise InputError(f"holdout must be in (0, 1), got {holdout!r}")
-    n_hold = round(float(holdout) * n)
-    if n_hold < 2 or n - n_hold < 2:
-        raise InputError(f"holdout {holdout} of {n} runs leaves {n_hold} held-out and "
-                         f"{n - n_hold} training runs: at least 2 of each are needed")
-    perm = np.random.default_rng(seed).permutation(n)
-    return np.sort(perm[n_hold:]), np.sort(perm[:n_hold])
 
 
 def fit_frequency_surrogate(X: ArrayLike, f: ArrayLike, *, cv_folds: int = 10,
@@ -209,7 +176,7 @@ def fit_frequency_surrogates(X: ArrayLike, frequencies: ArrayLike,
     modes : sequence of int
         1-based modes to model.
     holdout : float
-        Held-out fraction (:func:`holdout_split`).
+        Held-out fraction (:func:`~flutterrisk.surrogates.data.holdout_split`).
     seed : int
         Seed of the split and the fits.
     cv_folds : int

@@ -133,7 +133,8 @@ def check_on_store(folder: str | Path, store: str | Path, *, deck_sha256: str,
     from flutterrisk.reliability.distributions import Empirical
     from flutterrisk.reliability.pof import pof_quadrature
     from flutterrisk.surrogates import artifact
-    from flutterrisk.surrogates.data import file_sha256, from_store
+    from flutterrisk.surrogates.data import from_store, holdout_split
+    from flutterrisk.virtual_tests.store import store_sha256
 
     folder, store = Path(folder), Path(store)
     if train is not None:
@@ -156,7 +157,7 @@ def check_on_store(folder: str | Path, store: str | Path, *, deck_sha256: str,
     if few and say:
         say(f"  surrogate: {few}")
     # trained on this very store? (single-file stores; a folder store is not hashed here)
-    same_store = (file_sha256(store) == card.get("training_store_sha256")
+    same_store = (store_sha256(store) == card.get("training_store_sha256")
                   if store.is_file() else None)
     if card.get("v_max") is not None and td.v_max is None:
         td.v_max = float(card["v_max"])
@@ -167,7 +168,7 @@ def check_on_store(folder: str | Path, store: str | Path, *, deck_sha256: str,
         split_ok = False
         rows = "all runs (the artifact was trained on another store)"
     else:
-        held[artifact.holdout_split(n_runs, float(card.get("holdout", holdout)),
+        held[holdout_split(n_runs, float(card.get("holdout", holdout)),
                                     card.get("seed"))[1]] = True
         # the split is train_surrogate's only if the card's metrics come out again
         m_held = _metrics_on(art.model, td, held)

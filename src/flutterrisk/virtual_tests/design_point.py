@@ -221,7 +221,8 @@ def nominal_design(deck: str | Path, side_file: str | Path, *, subcase: int | No
 
     from flutterrisk.deck import DeckAnalysis
     from flutterrisk.io.nastran import read_deck
-    from flutterrisk.virtual_tests.tail import apply_flutter_choice, file_sha256
+    from flutterrisk.provenance import file_sha256
+    from flutterrisk.virtual_tests.tail import apply_flutter_choice
     from flutterrisk.virtual_tests.zones import side_has_damage_zone
 
     deck_path, side = Path(deck), Path(side_file)

@@ -325,9 +325,10 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     from flutterrisk.deck import DeckAnalysis
     from flutterrisk.io.nastran import read_deck
     from flutterrisk.jsonio import write_json
+    from flutterrisk.provenance import file_sha256
     from flutterrisk.uncertainty.random_fields import default_specs
     from flutterrisk.uncertainty.variants import StructuralVariant
-    from flutterrisk.virtual_tests.tail import TailEvaluator, file_sha256
+    from flutterrisk.virtual_tests.tail import TailEvaluator
 
     deck_path = Path(deck_path)
     if not deck_path.is_file():

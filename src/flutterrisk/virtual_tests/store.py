@@ -126,6 +126,7 @@ import numpy as np
 import xarray as xr
 
 from flutterrisk.errors import InputError, StoreError
+from flutterrisk.provenance import file_sha256
 
 __all__ = [
     "CLASS_DIM",
@@ -136,6 +137,7 @@ __all__ = [
     "compact_store",
     "load_store",
     "open_store",
+    "store_sha256",
     "write_atomic",
     "write_part",
 ]
@@ -241,6 +243,31 @@ def _part_name(first: int, last: int, digest: str | None = None) -> str:
 def _digest(data: bytes) -> str:
     """The part-name checksum of a part's bytes (SHA-256 prefix, hex)."""
     return hashlib.sha256(data).hexdigest()[:_DIGEST_LEN]
+
+
+def store_sha256(path: str | Path) -> str:
+    """The identity of a run store as a surrogate card records it (``training_store_sha256``).
+
+    Parameters
+    ----------
+    path : str or Path
+        A single-file store, or a store folder.
+
+    Returns
+    -------
+    str
+        The SHA-256 (hex) of a single file's bytes; of a folder, the SHA-256 over its
+        ``part-*.nc`` files in name order, each contributing its name and the digest of
+        its bytes (so a copy of the folder has the same identity).
+    """
+    p = Path(path)
+    if p.is_file():
+        return file_sha256(p)
+    h = hashlib.sha256()
+    for f in sorted(p.glob("part-*.nc")):
+        h.update(f.name.encode())
+        h.update(bytes.fromhex(file_sha256(f)))
+    return h.hexdigest()
 
 
 def _lock_path(store: Path) -> Path:

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import hashlib
 import json
 import time
 import warnings
@@ -46,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from flutterrisk.errors import InputError
+from flutterrisk.provenance import file_sha256
 from flutterrisk.uncertainty.damage import (
     LEGACY_ZONE,
     DamageModel,
@@ -69,7 +69,6 @@ __all__ = [
     "TailEvaluator",
     "apply_flutter_choice",
     "damage_zone_elements",
-    "file_sha256",
     "prepare_deck",
     "side_file_for",
 ]
@@ -199,26 +198,6 @@ def damage_zone_elements(side: dict, deck_path: Path, side_path: Path
         for e, x in zip(z["elements"], w, strict=True):
             out.setdefault(int(e), x)
     return list(out), list(out.values())
-
-
-def file_sha256(path: Path) -> str:
-    """SHA-256 of a file's bytes.
-
-    Parameters
-    ----------
-    path : Path
-        The file.
-
-    Returns
-    -------
-    str
-        The hex digest.
-    """
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 @dataclass
