@@ -77,6 +77,7 @@ from numpy.typing import ArrayLike, NDArray
 from flutterrisk.checks import finite_scalar, non_negative, positive
 from flutterrisk.errors import InputError
 from flutterrisk.life.model import DamageState
+from flutterrisk.reliability.distributions import PointPredictor
 from flutterrisk.uncertainty.damage import damage_features
 
 __all__ = [
@@ -310,7 +311,7 @@ def surrogate_residual_model(surrogate: Any, feature_names: Sequence[str] | None
             raise InputError("feature_names are needed for a bare estimator (or pass the "
                              "loaded artifact, whose card names them)")
         feature_names = card["feature_names"]
-    if not hasattr(est, "predict"):
+    if not isinstance(est, PointPredictor):
         raise InputError(f"surrogate {type(est).__name__} has no predict method")
     model_keys = {"combine", "damping_growth", "damping_sensitivity", "segments"}
     fm = DamageFeatureMap(tuple(feature_names),

@@ -20,6 +20,17 @@ Provided:
   standard deviation per input sample (a Gaussian-process surrogate of ROADMAP
   step 5): the flutter-speed distribution is the equally weighted mixture of the
   per-sample predictive normals.
+
+The predictive-distribution protocol every surrogate estimator of
+:mod:`flutterrisk.surrogates` meets, and every consumer of a surrogate goes through:
+
+- :class:`PredictiveModel`: ``predictive_mean_std(X) -> (mean, std)`` per row;
+- :class:`SpeedSurrogate`: a :class:`PredictiveModel` of the flutter speed that also
+  gives its point prediction ``predict(X)`` and its population distribution
+  ``predictive_distribution(X, scale)`` (a :class:`FlutterSpeedDistribution`);
+- :class:`PointPredictor`: anything with ``predict(X)`` (a bare scikit-learn regressor);
+- :func:`predictive_mean_std`: ``(mean, std)`` of a :class:`PredictiveModel`, or of a
+  scikit-learn regressor's ``predict(X, return_std=True)``: the one dispatch.
 """
 
 from __future__ import annotations
@@ -27,7 +38,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -45,8 +56,12 @@ __all__ = [
     "Mixture",
     "Normal",
     "NormalMixture",
+    "PointPredictor",
+    "PredictiveModel",
     "Scaled",
+    "SpeedSurrogate",
     "from_predictive",
+    "predictive_mean_std",
 ]
 
 
@@ -571,6 +586,77 @@ class Scaled(FlutterSpeedDistribution):
         return f"Scaled({self.base!r}, factor={self.factor!r})"
 
 
+@runtime_checkable
+class PointPredictor(Protocol):
+    """Anything with a point prediction ``predict(X)`` (a scikit-learn regressor)."""
+
+    def predict(self, X: ArrayLike) -> Any:
+        """Point prediction per row of ``X``."""
+
+
+@runtime_checkable
+class PredictiveModel(Protocol):
+    """A model with a predictive normal per input row (every surrogate estimator)."""
+
+    def predictive_mean_std(self, X: ArrayLike
+                            ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(mean, std)`` of the prediction per row of ``X``."""
+
+
+@runtime_checkable
+class SpeedSurrogate(PredictiveModel, Protocol):
+    """A :class:`PredictiveModel` of the flutter speed: point prediction and population.
+
+    Met by every flutter-speed estimator of :mod:`flutterrisk.surrogates`
+    (``FlutterGPRegressor``, ``LinearFlutterRegressor``, ``HumpCrossingRegressor``,
+    ``MinOfExpertsGP``, ``MixtureOfExpertsGP``).
+    """
+
+    def predict(self, X: ArrayLike, return_std: bool = False) -> Any:
+        """Point prediction per row (with ``return_std``: ``(prediction, std)``)."""
+
+    def predictive_distribution(self, X: ArrayLike, scale: float = 1.0
+                                ) -> FlutterSpeedDistribution:
+        """Distribution of ``V_f / scale`` over the population of the rows of ``X``."""
+
+
+def predictive_mean_std(model: Any, X: ArrayLike
+                        ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Predictive mean and standard deviation per row of any predictive model.
+
+    Parameters
+    ----------
+    model : PredictiveModel or scikit-learn regressor
+        A :class:`PredictiveModel` (``predictive_mean_std``), or an estimator whose
+        ``predict(X, return_std=True)`` returns ``(mean, std)`` (e.g.
+        ``sklearn.gaussian_process.GaussianProcessRegressor``).
+    X : array_like
+        Inputs, one row per prediction.
+
+    Returns
+    -------
+    mean, std : ndarray
+        Float arrays, in the model's output unit.
+
+    Raises
+    ------
+    InputError
+        A model with neither method.
+    TypeError
+        A ``predict`` that takes no ``return_std`` (a point predictor only).
+    """
+    if isinstance(model, PredictiveModel):
+        mean, std = model.predictive_mean_std(X)
+    elif isinstance(model, PointPredictor):
+        mean, std = model.predict(X, return_std=True)  # type: ignore[call-arg]
+    else:
+        raise InputError(
+            "predictor must provide predictive_mean_std(features) or "
+            "predict(features, return_std=True)"
+        )
+    return np.asarray(mean, dtype=float), np.asarray(std, dtype=float)
+
+
 def from_predictive(predictor: Any, features: ArrayLike) -> NormalMixture:
     """Flutter-speed distribution from a probabilistic surrogate's predictions.
 
@@ -580,9 +666,8 @@ def from_predictive(predictor: Any, features: ArrayLike) -> NormalMixture:
 
     Parameters
     ----------
-    predictor : object
-        Either has ``predictive_mean_std(features) -> (mean, std)``, or a
-        scikit-learn style ``predict(features, return_std=True) -> (mean, std)``.
+    predictor : PredictiveModel or scikit-learn regressor
+        Anything :func:`predictive_mean_std` accepts.
     features : array_like
         Inputs, one row per population member.
 
@@ -591,15 +676,7 @@ def from_predictive(predictor: Any, features: ArrayLike) -> NormalMixture:
     NormalMixture
         The equally weighted mixture of the members' predictive normals.
     """
-    if hasattr(predictor, "predictive_mean_std"):
-        mean, std = predictor.predictive_mean_std(features)
-    elif hasattr(predictor, "predict"):
-        mean, std = predictor.predict(features, return_std=True)
-    else:
-        raise InputError(
-            "predictor must provide predictive_mean_std(features) or "
-            "predict(features, return_std=True)"
-        )
+    mean, std = predictive_mean_std(predictor, features)
     mean = finite_array("predictive mean", np.ravel(mean))
     std = finite_array("predictive std", np.ravel(std))
     # A surrogate may return exactly 0 std at training points: floor it.

@@ -293,6 +293,13 @@ class HumpCrossingRegressor(RegressorMixin, BaseEstimator):
         s = sd / (2.0 * np.sqrt(np.maximum(-mu, sd)))
         return med, s
 
+    def predictive_mean_std(self, X: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(point prediction, delta-method std)`` per row: :meth:`predict` with
+        ``return_std`` (the :class:`~flutterrisk.reliability.distributions.PredictiveModel`
+        protocol); the exact distribution is :meth:`predictive_distribution`."""
+        out = self.predict(X, return_std=True)
+        return out[0], out[1]
+
     def hurdle_probability(self, X: ArrayLike) -> NDArray[np.float64]:
         """``pi(x)``: the hurdle classifier's probability of a crossing (1 if none)."""
         check_is_fitted(self, "expert_")

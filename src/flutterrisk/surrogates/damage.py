@@ -251,6 +251,12 @@ class DamageRatioGP(RegressorMixin, BaseEstimator):
         var = np.maximum(np.asarray(sd) ** 2 - (100.0 * self.noise_sd_) ** 2, 0.0)
         return np.asarray(1.0 + mu / 100.0), np.sqrt(var) / 100.0
 
+    def predictive_mean_std(self, X: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(mean ratio, SD of that mean)`` per row: :meth:`predict` with ``return_std``
+        (the :class:`~flutterrisk.reliability.distributions.PredictiveModel` protocol)."""
+        out = self.predict(X, return_std=True)
+        return out[0], out[1]
+
 
 # ----------------------------------------------------------------------------- data
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from flutterrisk.errors import InputError
+from flutterrisk.surrogates.protocols import MechanismClassifier
 
 
 def q2(y: ArrayLike, p: ArrayLike) -> float:
@@ -204,7 +205,7 @@ def validation_metrics(model: Any, X: ArrayLike, y: ArrayLike, mechanism: ArrayL
                     per[c]["expert_rmse"] = float(np.sqrt(np.mean((pe - yy[sel]) ** 2)))
                     per[c]["expert_q2"] = q2(yy[sel], pe)
         out["per_mechanism"] = per
-        if hasattr(model, "predict_mechanism"):
+        if isinstance(model, MechanismClassifier):
             pm = np.asarray(model.predict_mechanism(Xv), dtype=object)
             out["class_accuracy"] = float(np.mean(pm[fin] == lab[fin]))
     return out

@@ -34,8 +34,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flutterrisk.errors import InputError
+from flutterrisk.flutter.plotting import pyplot, save_figure
 from flutterrisk.jsonio import check_writable
+from flutterrisk.reliability.distributions import predictive_mean_std
 from flutterrisk.surrogates.metrics import ks_distance, pof_against_margin, q2
+from flutterrisk.surrogates.protocols import ExpertsModel, MechanismClassifier
 
 __all__ = ["FIGURES", "check_plot_dir", "plot_validation", "store_validation_figure",
            "validation_plots"]
@@ -43,8 +46,6 @@ __all__ = ["FIGURES", "check_plot_dir", "plot_validation", "store_validation_fig
 #: figure key -> file name written into the plot directory
 FIGURES = {"parity": "validation_parity.png", "population": "validation_population.png",
            "pof": "validation_pof.png", "experts": "validation_experts.png"}
-
-_DPI = 110
 
 
 def check_plot_dir(path: str | Path) -> Path:
@@ -75,37 +76,20 @@ def check_plot_dir(path: str | Path) -> Path:
     return check_writable(p, "--plot directory", directory_ok=True)
 
 
-def _plt() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _save(fig: Any, out: Path, key: str) -> Path:
-    path = out / FIGURES[key]
-    fig.tight_layout()
-    fig.savefig(path, dpi=_DPI)
-    _plt().close(fig)
-    return path
+    return save_figure(fig, out / FIGURES[key])
 
 
 def _mean_sd(model: Any, X: NDArray[np.float64]
              ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
-    if hasattr(model, "predictive_mean_std"):
-        m, s = model.predictive_mean_std(X)
-        return np.asarray(m, float), np.asarray(s, float)
     try:
-        m, s = model.predict(X, return_std=True)
-        return np.asarray(m, float), np.asarray(s, float)
-    except TypeError:
+        return predictive_mean_std(model, X)
+    except TypeError:  # a point predictor only
         return np.asarray(model.predict(X), float), None
 
 
 def _colours(labels: list[str]) -> dict[str, Any]:
-    cmap = _plt().get_cmap("tab10")
+    cmap = pyplot().get_cmap("tab10")
     return {c: cmap(i % 10) for i, c in enumerate(labels)}
 
 
@@ -172,7 +156,7 @@ def validation_plots(model: Any, data: Any, out_dir: str | Path, *,
                      "POF (they never fail), not drawn in the parity plots")
     classes = sorted({str(c) for c in lab[fin]})
     col = _colours(sorted(set(classes) | {str(c) for c in getattr(model, "classes_", [])}))
-    plt = _plt()
+    plt = pyplot()
     report: dict[str, Any] = {"dir": str(out), "files": [], "figures": {}, "skipped": {},
                               "v_ref": v_ref, "speed_label": unit}
 
@@ -185,7 +169,7 @@ def validation_plots(model: Any, data: Any, out_dir: str | Path, *,
         mean, sd = _mean_sd(model, X)
         dist = model.predictive_distribution(X)
         pm = (np.asarray(model.predict_mechanism(X), dtype=object)
-              if hasattr(model, "predict_mechanism") else None)
+              if isinstance(model, MechanismClassifier) else None)
 
     # 1. parity: predicted mean +- 2 sd vs direct, by direct mechanism
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
@@ -298,7 +282,7 @@ def _experts_figure(model: Any, data: Any, X: NDArray[np.float64], y: NDArray[np
     """The per-mechanism expert figure, or the reason it cannot be drawn."""
     experts = getattr(model, "experts_", None)
     classes = [str(c) for c in getattr(model, "classes_", [])]
-    if experts is None or not hasattr(model, "expert_predictions"):
+    if experts is None or not isinstance(model, ExpertsModel):
         return f"{type(model).__name__} has no per-mechanism experts"
     if len(experts) != len(classes):
         return "the model's experts and mechanism classes do not match"
@@ -306,7 +290,7 @@ def _experts_figure(model: Any, data: Any, X: NDArray[np.float64], y: NDArray[np
         warnings.simplefilter("ignore")
         mu, sd = model.expert_predictions(X)
     have = list(data.class_names or [])
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(classes), figsize=(5.2 * len(classes), 4.8),
                              squeeze=False)
     for k, (c, ax) in enumerate(zip(classes, axes[0])):
@@ -392,7 +376,7 @@ def store_validation_figure(model: Any, data: Any, held: NDArray[np.bool_], spli
     Parameters
     ----------
     model : estimator
-        The surrogate (``predictive_mean_std`` or ``predict(return_std=True)``).
+        The surrogate (:class:`~flutterrisk.reliability.distributions.SpeedSurrogate`).
     data : TrainingData
         The run store's features and flutter speeds [store velocity unit].
     held : bool array (n_runs,)
@@ -412,7 +396,7 @@ def store_validation_figure(model: Any, data: Any, held: NDArray[np.bool_], spli
     -------
     matplotlib.figure.Figure
     """
-    plt = _plt()
+    plt = pyplot()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         mean, sd_or_none = _mean_sd(model, data.X)
