@@ -222,10 +222,10 @@ def sweep_row(label: str, size_mm: float, kind: str, undamaged, damaged, v_dive:
     """One row of the damage-sweep table (mean, COV, paired change, switches)."""
     from flutterrisk.virtual_tests.sample import summarize
 
-    s = summarize(damaged)
+    s = summarize(damaged).to_dict()
     pair = paired_damage_effect(undamaged, damaged)
     common = np.intersect1d(undamaged["run"].values, damaged["run"].values)
-    u = summarize(undamaged.sel(run=common))["flutter_speed"]
+    u = summarize(undamaged.sel(run=common)).flutter_speed.to_dict()
     return {"experiment": label, "size_mm": size_mm, "type": kind,
             "n": s["flutter_speed"]["n"],
             "mean_vf_vd": s["flutter_speed"]["mean"] / v_dive,
@@ -351,7 +351,7 @@ def main(argv: list[str] | None = None) -> int:
                                   workers=args.workers, seed=args.seed, evaluator=ev,
                                   n_freq=args.n_freq)
         stores[label] = ds
-        s = summarize(ds)
+        s = summarize(ds).to_dict()
         f = None
         if not args.no_fosm and label == "undamaged":
             f = fosm(ev, args.fd_step, args.fosm_features)

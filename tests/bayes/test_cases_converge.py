@@ -23,7 +23,7 @@ def _run(path: Path, seed: int, draws: int, chains: int, sampler: str = "pymc") 
     cfg["method"] = "bayes"
     cfg["bayes"] = {**cfg.get("bayes", {}), "draws": draws, "tune": 1000,
                     "chains": chains, "cores": min(chains, 2), "sampler": sampler}
-    return run_fleet_case(cfg, seed=seed)
+    return run_fleet_case(cfg, seed=seed).to_dict()
 
 
 @pytest.mark.pymc

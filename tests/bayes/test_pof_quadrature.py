@@ -205,8 +205,13 @@ def test_rao_blackwellised_mean_matches_grid(case: DesignCase, test: float) -> N
     3 MCSE of the exact grid, with an MCSE at most 10 % of the mean (issue 22 sec. 1)."""
     data = FleetData(1, 1, [FlightTest(0, 0, test)], fleet_names=["tested"])
     idata = _exact_posterior_draws(case, test, 2000, seed=7)
-    r = posterior_pof(idata, data, 0, "pof_flaps_retracted", FLAPS_RETRACTED, case.margin,
-                      cov_x=case.cov_x, y_mean=case.y_mean, y_std=case.y_std)
+    res = posterior_pof(idata, data, 0, "pof_flaps_retracted", FLAPS_RETRACTED, case.margin,
+                        cov_x=case.cov_x, y_mean=case.y_mean, y_std=case.y_std)
+    r = res.to_dict()
+    # the typed fields are the JSON's (to_dict nests them as the dict result had them)
+    assert r["mean"] == res.stats.mean and r["draws"]["mean"] == res.draws.mean
+    assert list(r) == ["mean", "mcse", "rel_mcse", "ess", "pareto_k", "k_threshold",
+                       "reliable", "median", "ci_low", "ci_high", "method", "draws"]
     exact = grid_posterior(data, 0, case.y_mean, case.y_std, case.cov_x,
                            case.margin).pof["flaps_retracted"]["mean"]
     assert abs(r["mean"] - exact) <= 3 * r["mcse"], (r["mean"], exact, r["mcse"])
@@ -223,8 +228,9 @@ def test_plain_mean_of_demo_draws_is_flagged() -> None:
     idata = _exact_posterior_draws(DEMO, DEMO_TEST, 2000, seed=3)
     r = posterior_pof(idata, data, 0, "pof_flaps_retracted", FLAPS_RETRACTED, 1.15,
                       cov_x=DEMO_COV, y_mean=DEMO.y_mean, y_std=DEMO.y_std)
-    assert not r["draws"]["reliable"] and r["draws"]["pareto_k"] > 0.7
-    assert r["reliable"]
+    assert r.draws.pareto_k is not None
+    assert not r.draws.reliable and r.draws.pareto_k > 0.7
+    assert r.stats.reliable
 
 
 def test_conditional_y_pof_bad_input() -> None:
@@ -253,7 +259,7 @@ def test_pymc_demo_case_matches_exact_grid() -> None:
     """``flutterrisk fleet`` on the demo's fleet (PyMC NUTS, 2 x 1000 draws): the
     posterior mean POF within 3 MCSE of the exact 3.439e-27, MCSE <= 10 %; every
     posterior POF carries mcse and pareto_k."""
-    res = run_fleet_case(_case_cfg(DEMO, DEMO_TEST, 1000))
+    res = run_fleet_case(_case_cfg(DEMO, DEMO_TEST, 1000)).to_dict()
     for key in ("pof_flaps_retracted", "pof_flaps_extended"):
         p = res["posterior"][key]
         assert {"mcse", "pareto_k", "median", "ci_low", "ci_high", "method"} <= set(p)
@@ -270,7 +276,7 @@ def test_pymc_demo_case_matches_exact_grid() -> None:
                             "ignore::RuntimeWarning")
 @pytest.mark.parametrize(("case", "test"), CASES[:-1], ids=IDS[:-1])
 def test_pymc_table2_cases_match_exact_grid(case: DesignCase, test: float) -> None:
-    res = run_fleet_case(_case_cfg(case, test, 2000))
+    res = run_fleet_case(_case_cfg(case, test, 2000)).to_dict()
     for key in ("pof_flaps_retracted", "pof_flaps_extended"):
         p = res["posterior"][key]
         assert abs(p["mean"] - p["exact_grid"]) <= 3 * p["mcse"], p

@@ -34,9 +34,16 @@ def test_mc_case_from_toml_matches_library(tmp_path, capsys) -> None:
 
 
 def test_grid_case_from_toml(tmp_path) -> None:
-    res = run_fleet_case(CASES / "composite_fin_tests.toml", json_out=tmp_path / "g.json")
-    assert res["method"] == "grid"
+    out = run_fleet_case(CASES / "composite_fin_tests.toml", json_out=tmp_path / "g.json")
+    res = out.to_dict()
+    # the JSON written is to_dict(), the typed fields carry the same values
+    assert json.loads((tmp_path / "g.json").read_text()) == json.loads(json.dumps(res))
+    assert out.method == res["method"] == "grid"
+    assert out.tests is not None and out.tests[1].censored
     assert res["tests"][1]["censored"] is True
+    assert list(res) == ["name", "method", "seed", "case", "airspeed", "measurement_error",
+                         "tests", "certified_design_factor", "prior_pof", "prior_pof_method",
+                         "posterior"]
     post = res["posterior"]
     # a measured 1.03 and a clean flight to 1.0: POF falls well below the prior
     assert post["pof_flaps_retracted"]["mean"] < 0.1 * res["prior_pof"]["flaps_retracted"]
@@ -50,7 +57,7 @@ def test_yaml_and_explicit_prior(tmp_path) -> None:
         "tests:\n  - {aircraft: 0, measured: 1.05}\n"
         "airspeed: {flaps_retracted: CRJ100, flaps_extended: {mu: 1.0, beta: 0.03}}\n"
     )
-    res = run_fleet_case(p)
+    res = run_fleet_case(p).to_dict()
     assert res["case"]["margin"] == 1.2 and res["case"]["cov_x"] == 0.05
     assert res["airspeed"]["flaps_retracted"]["beta"] == 0.006288
     assert res["airspeed"]["flaps_extended"]["beta"] == 0.03
@@ -91,7 +98,7 @@ def test_cli_reports_errors_cleanly(tmp_path, capsys) -> None:
 @pytest.mark.pymc
 @pytest.mark.slow
 def test_bayes_case_runs_and_converges(tmp_path) -> None:
-    res = run_fleet_case(CASES / "fleet_records_bayes.yaml", netcdf=tmp_path / "f.nc")
+    res = run_fleet_case(CASES / "fleet_records_bayes.yaml", netcdf=tmp_path / "f.nc").to_dict()
     assert res["diagnostics"]["passed"], res["diagnostics"]
     assert Path(res["netcdf"]).stat().st_size > 0
     assert set(res["hyperparameters"]) == {"mu_y", "sigma_y", "cov_x"}
@@ -102,9 +109,10 @@ def test_censoring_above_envelope_needs_extrapolation_flag() -> None:
     base = {"design_case": "metal_unconservative", "method": "grid"}
     with pytest.raises(InputError, match=r"above the flight envelope V_D = 0.8696 V_DFS"):
         run_fleet_case({**base, "tests": [{"aircraft": 0, "no_flutter_up_to": 1.0}]})
-    flown = run_fleet_case({**base, "tests": [{"aircraft": 0, "no_flutter_up_to": 0.8696}]})
+    flown = run_fleet_case({**base, "tests": [{"aircraft": 0, "no_flutter_up_to": 0.8696}]}
+                           ).to_dict()
     extra = run_fleet_case({**base, "tests": [{"aircraft": 0, "no_flutter_up_to": 1.0,
-                                               "extrapolated": True}]})
+                                               "extrapolated": True}]}).to_dict()
     # the extrapolated claim is the stronger one
     assert extra["posterior"]["y"]["mean"] > flown["posterior"]["y"]["mean"]
     with pytest.raises(InputError, match=r"redesigns\[0\].factor=-1.0"):

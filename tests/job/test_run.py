@@ -336,6 +336,11 @@ def test_fleet_stage_headline_keys(tmp_path: Path) -> None:
         warnings.simplefilter("ignore")
         res = run_job(TINY, tmp_path, stages=("fleet",), progress=False)
     fl = res.summary["fleet"]
+    # the keys of the fleet stage's summary dict before FleetPof had typed fields
+    # (bayes/fleet_pof.py fleet_pof at commit 0b62d26)
+    assert list(fl) == ["headline", "x_population", "comparison", "design_case", "tests",
+                        "monte_carlo", "grid", "bayes", "diagnostics_table",
+                        "posterior_netcdf"]
     dc = fl["design_case"]
     k = 1.96 / 1.15
     assert dc["y_scaling"] == "ratio"

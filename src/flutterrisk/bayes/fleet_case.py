@@ -48,13 +48,17 @@ Case file keys (all optional except a prior)::
     sampler = "pymc"                             # or "nutpie" (when installed)
     netcdf = "out/fleet.nc"
 
-``run_fleet_case`` returns a JSON-friendly dict; see its docstring.
+:class:`FleetCase` is the case checked (the typed input of ``run_fleet_case``; the job
+builds one directly); ``run_fleet_case`` returns a :class:`FleetCaseResult`, whose
+``to_dict()`` is the JSON of ``flutterrisk fleet``.
 """
 
 from __future__ import annotations
 
 import json
 import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -70,8 +74,9 @@ _TOP_KEYS = {
     "measurement_error", "test_speed_range", "tests", "fleet_records", "bayes",
     "redesigns", "envelope",
 }
-_BAYES_KEYS = {"learn_hyperparameters", "draws", "tune", "chains", "cores", "target_accept",
-               "netcdf", "mu_sd", "log_sd", "sampler"}
+#: keys of a case's ``[bayes]`` table (:class:`BayesSettings`)
+BAYES_KEYS = ("learn_hyperparameters", "draws", "tune", "chains", "cores", "target_accept",
+              "netcdf", "mu_sd", "log_sd", "sampler")
 _TEST_KEYS = {"aircraft", "measured", "no_flutter_up_to", "design", "extrapolated"}
 METHODS = ("mc", "bayes", "grid")
 
@@ -123,7 +128,7 @@ def read_fleet_case(path: str | Path) -> dict[str, Any]:
     raise InputError(f"case file {str(path)!r}: use .toml, .yaml/.yml or .json")
 
 
-def _case_from_config(cfg: dict[str, Any]) -> DesignCase:
+def _case_from_config(cfg: Mapping[str, Any]) -> DesignCase:
     base = design_case(cfg["design_case"]) if "design_case" in cfg else None
     prior = dict(cfg.get("prior", {}))
     unknown = set(prior) - {"y_mean", "y_std", "cov_x", "margin"}
@@ -148,9 +153,28 @@ def _case_from_config(cfg: dict[str, Any]) -> DesignCase:
         raise InputError(f"prior.{exc}") from None
 
 
-def _tests(cfg: dict[str, Any]) -> list[FlightTest]:
+def flight_tests_from_config(tests: Sequence[Any]) -> tuple[FlightTest, ...]:
+    """The ``[[tests]]`` tables of a case (fleet 0, the tested fleet), checked.
+
+    Parameters
+    ----------
+    tests : sequence of dict
+        Tables with ``aircraft`` (default: the index), exactly one of ``measured`` /
+        ``no_flutter_up_to`` (units of ``V_DFS``), optional ``design`` (int >= 0) and
+        ``extrapolated`` (bool).
+
+    Returns
+    -------
+    tuple of FlightTest
+        One per table, in order.
+
+    Raises
+    ------
+    InputError
+        A table with unknown keys, both or neither value, or bad values (named).
+    """
     out = []
-    for i, t in enumerate(cfg.get("tests", [])):
+    for i, t in enumerate(tests):
         if not isinstance(t, dict):
             raise InputError(f"tests[{i}] must be a table with aircraft and measured or "
                              "no_flutter_up_to")
@@ -174,10 +198,10 @@ def _tests(cfg: dict[str, Any]) -> list[FlightTest]:
         else:
             v = finite_scalar(f"tests[{i}].no_flutter_up_to", t["no_flutter_up_to"])
             out.append(FlightTest(0, a, v, censored=True, design=d, extrapolated=ext))
-    return out
+    return tuple(out)
 
 
-def _redesigns(cfg: dict[str, Any]) -> list[Redesign]:
+def _redesigns(cfg: Mapping[str, Any]) -> tuple[Redesign, ...]:
     out = []
     for i, r in enumerate(cfg.get("redesigns", [])):
         if not isinstance(r, dict) or set(r) - {"design", "factor"} or "factor" not in r:
@@ -186,30 +210,326 @@ def _redesigns(cfg: dict[str, Any]) -> list[Redesign]:
         if isinstance(d, bool) or not isinstance(d, int):
             raise InputError(f"redesigns[{i}].design must be an integer >= 1, got {d!r}")
         out.append(Redesign(0, d, finite_scalar(f"redesigns[{i}].factor", r["factor"])))
-    return out
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class BayesSettings:
+    """The ``[bayes]`` table of a fleet case: the PyMC model's sampler settings.
+
+    Attributes
+    ----------
+    learn_hyperparameters : bool or None
+        Learn the population hyperparameters from ``fleet_records``; None: when there
+        are records.
+    draws, tune, chains, cores : int
+        NUTS draws and tuning steps per chain, chains, processes.
+    target_accept : float
+        NUTS target acceptance.
+    netcdf : str or None
+        Where to save the InferenceData.
+    mu_sd, log_sd : float
+        Hyperprior scales of the population mean and log-SD (learned hyperparameters).
+    sampler : str
+        ``"pymc"`` or ``"nutpie"``.
+    """
+
+    learn_hyperparameters: bool | None = None
+    draws: int = 1000
+    tune: int = 1000
+    chains: int = 2
+    cores: int = 1
+    target_accept: float = 0.9
+    netcdf: str | None = None
+    mu_sd: float = 0.03
+    log_sd: float = 0.3
+    sampler: str = "pymc"
+
+    @classmethod
+    def from_config(cls, table: Mapping[str, Any]) -> BayesSettings:
+        """The settings of a ``[bayes]`` table (missing keys take the defaults).
+
+        Parameters
+        ----------
+        table : mapping
+            Keys of :data:`BAYES_KEYS`.
+
+        Returns
+        -------
+        BayesSettings
+
+        Raises
+        ------
+        InputError
+            Unknown keys.
+        """
+        b = dict(table)
+        bad = set(b) - set(BAYES_KEYS)
+        if bad:
+            raise InputError(f"bayes: unknown keys {sorted(bad)}; allowed {sorted(BAYES_KEYS)}")
+        return cls(**b)
+
+
+@dataclass(frozen=True)
+class FleetCase:
+    """A fleet case, checked: the typed input of :func:`run_fleet_case`.
+
+    :meth:`from_config` reads the TOML/YAML tables of the module docstring into it.
+
+    Attributes
+    ----------
+    design : DesignCase
+        Prior of ``Y``, ``COV_X``, margin; its ``name`` is the case's.
+    method : {"mc", "bayes", "grid"}
+        METHOD.md sec. 5 redesign Monte Carlo, PyMC hierarchical model, exact grid.
+    seed : int
+        Seed of the Monte Carlo or of the sampler.
+    flaps_retracted, flaps_extended : Gumbel
+        Life-maximum airspeed laws (units of ``V_D``).
+    measurement_error : float
+        Relative flight-test error.
+    tests : tuple of FlightTest
+        Flight tests of the tested fleet (fleet 0).
+    redesigns : tuple of Redesign
+        Its design history.
+    fleet_records : tuple of FleetRecord
+        Other fleets' measured ``Y`` (fleets ``1, 2, ...``).
+    record_names : tuple of str
+        Their names.
+    test_speed_range : (float, float)
+        Range of flown test speeds (units of ``V_DFS``).
+    envelope : float
+        Highest speed flown (units of ``V_D``).
+    fleets, aircraft : int
+        Monte Carlo population (method ``mc``).
+    bayes : BayesSettings
+        Sampler settings (method ``bayes``).
+    """
+
+    design: DesignCase
+    method: str = "mc"
+    seed: int = 0
+    flaps_retracted: Gumbel = field(
+        default_factory=lambda: gumbel_from_config("flaps_retracted"))
+    flaps_extended: Gumbel = field(
+        default_factory=lambda: gumbel_from_config("flaps_extended"))
+    measurement_error: float = 0.01
+    tests: tuple[FlightTest, ...] = ()
+    redesigns: tuple[Redesign, ...] = ()
+    fleet_records: tuple[FleetRecord, ...] = ()
+    record_names: tuple[str, ...] = ()
+    test_speed_range: tuple[float, float] = (0.5, 1.6)
+    envelope: float = 1.0
+    fleets: int = 100
+    aircraft: int = 100
+    bayes: BayesSettings = field(default_factory=BayesSettings)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise InputError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.envelope <= 0:
+            raise InputError(f"envelope must be > 0 (units of V_D), got {self.envelope}")
+
+    @property
+    def name(self) -> str:
+        """The case's name (its design case's)."""
+        return self.design.name
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any], method: str | None = None,
+                    seed: int | None = None) -> FleetCase:
+        """A case from its tables (the module docstring), checked.
+
+        Parameters
+        ----------
+        cfg : mapping
+            The case's tables (:func:`read_fleet_case`).
+        method : str, optional
+            Overrides ``method``.
+        seed : int, optional
+            Overrides ``seed``.
+
+        Returns
+        -------
+        FleetCase
+
+        Raises
+        ------
+        InputError
+            Unknown keys or bad values, named.
+        """
+        unknown = set(cfg) - _TOP_KEYS
+        if unknown:
+            raise InputError(f"case: unknown keys {sorted(unknown)}; allowed "
+                             f"{sorted(_TOP_KEYS)}")
+        method = method or cfg.get("method", "mc")
+        if method not in METHODS:
+            raise InputError(f"method must be one of {METHODS}, got {method!r}")
+        seed = int(cfg.get("seed", 0) if seed is None else seed)
+        design = _case_from_config(cfg)
+        air = dict(cfg.get("airspeed", {}))
+        bad = set(air) - {"flaps_retracted", "flaps_extended"}
+        if bad:
+            raise InputError(f"airspeed: unknown keys {sorted(bad)}")
+        retr = gumbel_from_config(air.get("flaps_retracted", "flaps_retracted"),
+                                  "airspeed.flaps_retracted")
+        ext = gumbel_from_config(air.get("flaps_extended", "flaps_extended"),
+                                 "airspeed.flaps_extended")
+        e = finite_scalar("measurement_error", cfg.get("measurement_error", 0.01))
+        tests = flight_tests_from_config(cfg.get("tests", []))
+        pop_cfg = dict(cfg.get("population", {}))
+        bad = set(pop_cfg) - {"fleets", "aircraft"}
+        if bad:
+            raise InputError(f"population: unknown keys {sorted(bad)}")
+        rng_range = cfg.get("test_speed_range", (0.5, 1.6))
+        if not isinstance(rng_range, list | tuple) or len(rng_range) != 2:
+            raise InputError(f"test_speed_range must be [low, high], got {rng_range!r}")
+        recs_cfg = cfg.get("fleet_records", [])
+        records = []
+        for i, r in enumerate(recs_cfg):
+            if not isinstance(r, dict) or set(r) - {"value", "sd", "name"}:
+                raise InputError(f"fleet_records[{i}] must have value, sd (and optional "
+                                 "name)")
+            records.append(FleetRecord(i + 1, finite_scalar(f"fleet_records[{i}].value",
+                                                            r.get("value")),
+                                       finite_scalar(f"fleet_records[{i}].sd", r.get("sd"))))
+        names = tuple(str(r.get("name", f"record_{i + 1}")) for i, r in enumerate(recs_cfg))
+        env = finite_scalar("envelope", cfg.get("envelope", 1.0))
+        return cls(design=design, method=method, seed=seed, flaps_retracted=retr,
+                   flaps_extended=ext, measurement_error=e, tests=tests,
+                   redesigns=_redesigns(cfg), fleet_records=tuple(records),
+                   record_names=names,
+                   test_speed_range=(rng_range[0], rng_range[1]), envelope=env,
+                   fleets=pop_cfg.get("fleets", 100), aircraft=pop_cfg.get("aircraft", 100),
+                   bayes=BayesSettings.from_config(cfg.get("bayes", {})))
+
+
+@dataclass(frozen=True)
+class FleetCaseResult:
+    """What :func:`run_fleet_case` returns; ``to_dict()`` is its JSON (``flutterrisk
+    fleet --json``).
+
+    A field that is None is not part of the method's result and is left out of
+    :meth:`to_dict`.
+
+    Attributes
+    ----------
+    name, method : str
+        The case and its method.
+    seed : int
+        The seed used.
+    case : DesignCase
+        Prior of ``Y``, ``COV_X``, margin.
+    flaps_retracted, flaps_extended : Gumbel
+        The airspeed laws.
+    measurement_error : float
+        Relative flight-test error.
+    analysis_only, flight_tested : dict or None
+        (mc) mean, cov, POFs and their ``resolution`` of the population before and
+        after flight tests (:meth:`~flutterrisk.reliability.flight_tests.
+        FlightTestPopulation.summary`).
+    population : dict or None
+        (mc) ``fleets``, ``aircraft``.
+    tests_per_fleet, redesigned_fraction : float or None
+        (mc) flight tests per fleet, share of fleets redesigned.
+    tests : tuple of FlightTest or None
+        (grid, bayes) the tested fleet's flight tests.
+    certified_design_factor : float or None
+        (grid, bayes) flutter-speed factor of the certified design.
+    prior_pof : dict or None
+        (grid, bayes) ``{airspeed: POF}`` of the untested fleet by quadrature.
+    prior_pof_method : str or None
+        How ``prior_pof`` was computed.
+    posterior : dict or None
+        (grid, bayes) ``y`` and ``pof_<airspeed>`` of the tested fleet (mean, median,
+        90 % interval; MCSE, Pareto k, reliability), ``ci``.
+    hyperparameters, diagnostics : dict or None
+        (bayes) posterior hyperparameters; ArviZ convergence diagnostics.
+    learn_hyperparameters : bool or None
+        (bayes) whether they were learned.
+    sampler : str or None
+        (bayes) the sampler.
+    sampling_seconds : float or None
+        (bayes) sampling time [s].
+    note : str or None
+        A remark on what the method used.
+    grid_check : dict or None
+        (bayes, fixed hyperparameters) the exact grid's ``Y`` moments and POF.
+    netcdf : str or None
+        (bayes) the InferenceData file written.
+    """
+
+    name: str
+    method: str
+    seed: int
+    case: DesignCase
+    flaps_retracted: Gumbel
+    flaps_extended: Gumbel
+    measurement_error: float
+    analysis_only: dict[str, Any] | None = None
+    flight_tested: dict[str, Any] | None = None
+    population: dict[str, int] | None = None
+    tests_per_fleet: float | None = None
+    redesigned_fraction: float | None = None
+    tests: tuple[FlightTest, ...] | None = None
+    certified_design_factor: float | None = None
+    prior_pof: dict[str, float] | None = None
+    prior_pof_method: str | None = None
+    posterior: dict[str, Any] | None = None
+    hyperparameters: dict[str, dict[str, float]] | None = None
+    learn_hyperparameters: bool | None = None
+    diagnostics: dict[str, Any] | None = None
+    sampler: str | None = None
+    sampling_seconds: float | None = None
+    note: str | None = None
+    grid_check: dict[str, float] | None = None
+    netcdf: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON-friendly result (the keys of the method's result, in order)."""
+        c = self.case
+        out: dict[str, Any] = {
+            "name": self.name, "method": self.method, "seed": self.seed,
+            "case": {"y_mean": c.y_mean, "y_std": c.y_std, "cov_x": c.cov_x,
+                     "margin": c.margin, "description": c.description},
+            "airspeed": {k: {"mu": g.mu, "beta": g.beta} for k, g in
+                         (("flaps_retracted", self.flaps_retracted),
+                          ("flaps_extended", self.flaps_extended))},
+            "measurement_error": self.measurement_error,
+        }
+        for f in fields(self)[7:]:
+            v = getattr(self, f.name)
+            if v is None:
+                continue
+            if f.name == "tests":
+                v = [{"aircraft": t.aircraft, "value": t.value, "censored": t.censored,
+                      "design": t.design, "extrapolated": t.extrapolated} for t in v]
+            out[f.name] = v
+        return out
 
 
 def run_fleet_case(
-    config_or_path: dict[str, Any] | str | Path,
+    config_or_path: FleetCase | Mapping[str, Any] | str | Path,
     method: str | None = None,
     seed: int | None = None,
     json_out: str | Path | None = None,
     netcdf: str | Path | None = None,
     x_population: Any = None,
     keep_grid: dict[str, Any] | None = None,
-) -> dict[str, Any]:
+) -> FleetCaseResult:
     """Run a fleet case and return (and optionally write) the result.
 
     Parameters
     ----------
-    config_or_path : dict or path
-        The case (see the module docstring) or a TOML/YAML/JSON file.
+    config_or_path : FleetCase, mapping or path
+        The case: checked (:class:`FleetCase`), its tables (see the module docstring),
+        or a TOML/YAML/JSON file of them.
     method : {"mc", "bayes", "grid"}, optional
-        Overrides the file's ``method`` (default ``"mc"``).
+        Overrides the case's ``method`` (default ``"mc"``).
     seed : int, optional
-        Overrides the file's ``seed`` (default 0).
+        Overrides the case's ``seed`` (default 0).
     json_out : path, optional
-        Write the result as JSON.
+        Write the result (``to_dict()``) as JSON.
     netcdf : path, optional
         (bayes) save the InferenceData (h5netcdf); overrides ``bayes.netcdf``.
     x_population : XPopulation, optional
@@ -222,110 +542,70 @@ def run_fleet_case(
 
     Returns
     -------
-    dict
-        Always: ``name``, ``method``, ``seed``, ``case`` (prior, COV, margin),
-        ``airspeed``. ``mc``: ``population``, ``analysis_only``, ``flight_tested``
+    FleetCaseResult
+        Always: ``name``, ``method``, ``seed``, ``case`` (prior, COV, margin), the
+        airspeed laws. ``mc``: ``population``, ``analysis_only``, ``flight_tested``
         (mean, cov, pof_flaps_retracted, pof_flaps_extended), ``tests_per_fleet``,
         ``redesigned_fraction``. ``grid``/``bayes``: ``tests``, ``prior_pof``,
         ``posterior`` (Y and POF of the tested fleet: mean, median, 90 % interval);
         ``bayes`` adds ``hyperparameters``, ``diagnostics``, ``sampler``, ``netcdf``.
     """
-    cfg = read_fleet_case(config_or_path) if isinstance(config_or_path, str | Path) else dict(
-        config_or_path)
-    unknown = set(cfg) - _TOP_KEYS
-    if unknown:
-        raise InputError(f"case: unknown keys {sorted(unknown)}; allowed {sorted(_TOP_KEYS)}")
-    method = method or cfg.get("method", "mc")
-    if method not in METHODS:
-        raise InputError(f"method must be one of {METHODS}, got {method!r}")
-    seed = int(cfg.get("seed", 0) if seed is None else seed)
-    case = _case_from_config(cfg)
-    air = dict(cfg.get("airspeed", {}))
-    bad = set(air) - {"flaps_retracted", "flaps_extended"}
-    if bad:
-        raise InputError(f"airspeed: unknown keys {sorted(bad)}")
-    retr: Gumbel = gumbel_from_config(air.get("flaps_retracted", "flaps_retracted"),
-                                      "airspeed.flaps_retracted")
-    ext: Gumbel = gumbel_from_config(air.get("flaps_extended", "flaps_extended"),
-                                     "airspeed.flaps_extended")
-    e = finite_scalar("measurement_error", cfg.get("measurement_error", 0.01))
-    result: dict[str, Any] = {
-        "name": case.name,
-        "method": method,
-        "seed": seed,
-        "case": {"y_mean": case.y_mean, "y_std": case.y_std, "cov_x": case.cov_x,
-                 "margin": case.margin, "description": case.description},
-        "airspeed": {"flaps_retracted": {"mu": retr.mu, "beta": retr.beta},
-                     "flaps_extended": {"mu": ext.mu, "beta": ext.beta}},
-        "measurement_error": e,
-    }
-    tests = _tests(cfg)
-    if method == "mc":
-        pop_cfg = dict(cfg.get("population", {}))
-        bad = set(pop_cfg) - {"fleets", "aircraft"}
-        if bad:
-            raise InputError(f"population: unknown keys {sorted(bad)}")
-        n = pop_cfg.get("fleets", 100)
-        m = pop_cfg.get("aircraft", 100)
-        pop = simulate_flight_tests(case, n, m, rng=seed, measurement_error=e)
-        pop.airspeed = {"flaps_retracted": retr, "flaps_extended": ext}
-        result.update(pop.summary())
-        result["population"] = {"fleets": int(n), "aircraft": int(m)}
-        result["tests_per_fleet"] = float(pop.n_tests.mean())
-        result["redesigned_fraction"] = float((pop.n_redesigns > 0).mean())
-        if tests:
-            result["note"] = ("the redesign Monte Carlo simulates its own flight tests; the "
-                              "case's observed tests are used by method bayes/grid only")
+    if isinstance(config_or_path, FleetCase):
+        fc = config_or_path
+        if method is not None or seed is not None:
+            fc = replace(fc, method=method or fc.method,
+                         seed=fc.seed if seed is None else int(seed))
     else:
-        data = _case_data(cfg, case, tests, e)
-        result["tests"] = [{"aircraft": t.aircraft, "value": t.value, "censored": t.censored,
-                            "design": t.design, "extrapolated": t.extrapolated}
-                           for t in tests]
-        result["certified_design_factor"] = data.design_factor(0)
-        if x_population is not None and method != "grid":
+        cfg = (read_fleet_case(config_or_path) if isinstance(config_or_path, str | Path)
+               else config_or_path)
+        fc = FleetCase.from_config(cfg, method, seed)
+    base = FleetCaseResult(name=fc.name, method=fc.method, seed=fc.seed, case=fc.design,
+                           flaps_retracted=fc.flaps_retracted,
+                           flaps_extended=fc.flaps_extended,
+                           measurement_error=fc.measurement_error)
+    if fc.method == "mc":
+        pop = simulate_flight_tests(fc.design, fc.fleets, fc.aircraft, rng=fc.seed,
+                                    measurement_error=fc.measurement_error)
+        pop.airspeed = {"flaps_retracted": fc.flaps_retracted,
+                        "flaps_extended": fc.flaps_extended}
+        summ = pop.summary()
+        result = replace(
+            base, analysis_only=summ["analysis_only"], flight_tested=summ["flight_tested"],
+            population={"fleets": int(fc.fleets), "aircraft": int(fc.aircraft)},
+            tests_per_fleet=float(pop.n_tests.mean()),
+            redesigned_fraction=float((pop.n_redesigns > 0).mean()),
+            note=("the redesign Monte Carlo simulates its own flight tests; the case's "
+                  "observed tests are used by method bayes/grid only") if fc.tests else None)
+    else:
+        data = _case_data(fc)
+        if x_population is not None and fc.method != "grid":
             raise InputError("x_population is a setting of method grid (the PyMC model's X "
                              "is METHOD.md's Normal)")
-        result.update(_run_posterior(method, cfg, case, data, retr, ext, seed, netcdf,
-                                     x_population, keep_grid))
+        result = replace(base, tests=fc.tests, certified_design_factor=data.design_factor(0),
+                         **_run_posterior(fc, data, netcdf, x_population, keep_grid))
     if json_out is not None:
         from flutterrisk.jsonio import write_json
 
-        write_json(json_out, result)
+        write_json(json_out, result.to_dict())
     return result
 
 
-def _case_data(cfg: dict[str, Any], case: DesignCase, tests: list[FlightTest], e: float
-               ) -> FleetData:
+def _case_data(fc: FleetCase) -> FleetData:
     """The case's observations as :class:`FleetData` (fleet 0 the tested one)."""
-    rng_range = cfg.get("test_speed_range", (0.5, 1.6))
-    if not isinstance(rng_range, list | tuple) or len(rng_range) != 2:
-        raise InputError(f"test_speed_range must be [low, high], got {rng_range!r}")
-    recs_cfg = cfg.get("fleet_records", [])
-    n_air = max([t.aircraft for t in tests], default=0) + 1
-    records = []
-    for i, r in enumerate(recs_cfg):
-        if not isinstance(r, dict) or set(r) - {"value", "sd", "name"}:
-            raise InputError(f"fleet_records[{i}] must have value, sd (and optional name)")
-        records.append(FleetRecord(i + 1, finite_scalar(f"fleet_records[{i}].value",
-                                                        r.get("value")),
-                                   finite_scalar(f"fleet_records[{i}].sd", r.get("sd"))))
-    names = ["tested"] + [str(r.get("name", f"record_{i + 1}"))
-                          for i, r in enumerate(recs_cfg)]
-    env = finite_scalar("envelope", cfg.get("envelope", 1.0))
-    if env <= 0:
-        raise InputError(f"envelope must be > 0 (units of V_D), got {env}")
-    return FleetData(1 + len(records), n_air, tests, records, names,
-                     measurement_error=e, test_speed_range=tuple(rng_range),
-                     redesigns=_redesigns(cfg), envelope=env / case.margin)
+    n_air = max([t.aircraft for t in fc.tests], default=0) + 1
+    return FleetData(1 + len(fc.fleet_records), n_air, list(fc.tests), list(fc.fleet_records),
+                     ["tested", *fc.record_names], measurement_error=fc.measurement_error,
+                     test_speed_range=fc.test_speed_range, redesigns=list(fc.redesigns),
+                     envelope=fc.envelope / fc.design.margin)
 
 
-def _run_posterior(
-    method: str, cfg: dict[str, Any], case: DesignCase, data: FleetData, retr: Gumbel,
-    ext: Gumbel, seed: int, netcdf: str | Path | None, x_population: Any = None,
-    keep_grid: dict[str, Any] | None = None,
-) -> dict[str, Any]:
+def _run_posterior(fc: FleetCase, data: FleetData, netcdf: str | Path | None,
+                   x_population: Any = None, keep_grid: dict[str, Any] | None = None,
+                   ) -> dict[str, Any]:
+    """The grid/bayes fields of :class:`FleetCaseResult`."""
     from flutterrisk.bayes.grid import grid_posterior
 
+    case, retr, ext = fc.design, fc.flaps_retracted, fc.flaps_extended
     g = grid_posterior(data, 0, case.y_mean, case.y_std, case.cov_x, case.margin, retr, ext,
                        x_population=x_population)
     if keep_grid is not None:
@@ -334,7 +614,7 @@ def _run_posterior(
     xname = g.pof["flaps_retracted"]["x_population"]
     prior_method = (f"quadrature: prior N({case.y_mean:.4g}, {case.y_std:.4g}) of Y x {xname} "
                     "X population")
-    if method == "grid":
+    if fc.method == "grid":
         if data.records:
             raise InputError("method grid uses fixed hyperparameters: fleet_records need "
                              "method bayes")
@@ -350,18 +630,14 @@ def _run_posterior(
         return {"prior_pof": prior_pof, "prior_pof_method": prior_method, "posterior": post}
     from flutterrisk.bayes.model import HierarchicalPriors, build_fleet_model, sample_fleet_model
 
-    b = dict(cfg.get("bayes", {}))
-    bad = set(b) - _BAYES_KEYS
-    if bad:
-        raise InputError(f"bayes: unknown keys {sorted(bad)}; allowed {sorted(_BAYES_KEYS)}")
-    learn = bool(b.get("learn_hyperparameters", bool(data.records)))
-    pri = HierarchicalPriors(case.y_mean, case.y_std, case.cov_x, learn,
-                             b.get("mu_sd", 0.03), b.get("log_sd", 0.3))
+    b = fc.bayes
+    learn = bool(b.learn_hyperparameters if b.learn_hyperparameters is not None
+                 else bool(data.records))
+    pri = HierarchicalPriors(case.y_mean, case.y_std, case.cov_x, learn, b.mu_sd, b.log_sd)
     model = build_fleet_model(data, pri, case.margin, retr, ext)
-    fp = sample_fleet_model(model, draws=b.get("draws", 1000), tune=b.get("tune", 1000),
-                            chains=b.get("chains", 2), cores=b.get("cores", 1), seed=seed,
-                            target_accept=b.get("target_accept", 0.9),
-                            sampler=b.get("sampler", "pymc"))
+    fp = sample_fleet_model(model, draws=b.draws, tune=b.tune, chains=b.chains,
+                            cores=b.cores, seed=fc.seed, target_accept=b.target_accept,
+                            sampler=b.sampler)
     from flutterrisk.bayes.model import POF_VARS
     from flutterrisk.bayes.posterior_pof import posterior_pof
 
@@ -369,7 +645,7 @@ def _run_posterior(
     fixed = {} if learn else {"cov_x": case.cov_x, "y_mean": case.y_mean,
                               "y_std": case.y_std}
     for var, gum in zip(POF_VARS, (retr, ext)):
-        rb = posterior_pof(fp.idata, data, 0, var, gum, case.margin, **fixed)
+        rb = posterior_pof(fp.idata, data, 0, var, gum, case.margin, **fixed).to_dict()
         rb["sd"] = summ[var]["sd"]
         if not learn:  # the exact answer of the same model, and the distance in MCSE
             exact = g.pof[var.removeprefix("pof_")]["mean"]
@@ -391,18 +667,18 @@ def _run_posterior(
     if not learn:
         out["grid_check"] = {"y_mean": g.mean, "y_sd": g.sd,
                              "pof_flaps_retracted_mean": g.pof["flaps_retracted"]["mean"]}
-    path = netcdf or b.get("netcdf")
+    path = netcdf or b.netcdf
     if path:
         out["netcdf"] = str(fp.to_netcdf(path))
     return out
 
 
-def format_result(res: dict[str, Any]) -> str:
+def format_result(result: FleetCaseResult) -> str:
     """Human-readable summary of :func:`run_fleet_case`'s result.
 
     Parameters
     ----------
-    res : dict
+    result : FleetCaseResult
         What :func:`run_fleet_case` returned.
 
     Returns
@@ -410,6 +686,7 @@ def format_result(res: dict[str, Any]) -> str:
     str
         Lines for the terminal (``flutterrisk fleet``).
     """
+    res = result.to_dict()
     c = res["case"]
     lines = [
         f"fleet case {res['name']!r} ({c['description']}), method {res['method']}, "
@@ -477,4 +754,5 @@ def format_result(res: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["METHODS", "format_result", "read_fleet_case", "run_fleet_case"]
+__all__ = ["BAYES_KEYS", "METHODS", "BayesSettings", "FleetCase", "FleetCaseResult",
+           "flight_tests_from_config", "format_result", "read_fleet_case", "run_fleet_case"]

@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from flutterrisk.bayes.fleet_case import FleetCase, FleetCaseResult, run_fleet_case
+from flutterrisk.bayes.grid import GridPosterior
 from flutterrisk.errors import InputError
 from flutterrisk.reliability.flight_tests import DesignCase
 
@@ -163,21 +165,21 @@ class FleetGrid:
     ----------
     case : DesignCase
         The design case.
-    fleet_case : dict
-        The :func:`~flutterrisk.bayes.fleet_case.run_fleet_case` configuration.
-    result : dict
+    fleet_case : FleetCase
+        The :func:`~flutterrisk.bayes.fleet_case.run_fleet_case` input.
+    result : FleetCaseResult
         ``run_fleet_case`` method ``"grid"``'s result (prior and posterior POFs).
     posterior : GridPosterior
         The grid posterior of the tested fleet's ``Y``.
     """
 
     case: DesignCase
-    fleet_case: dict[str, Any]
-    result: dict[str, Any]
-    posterior: Any
+    fleet_case: FleetCase
+    result: FleetCaseResult
+    posterior: GridPosterior
 
 
-def fleet_grid(case: DesignCase, fleet_case: Mapping[str, Any], xpop: JobXPopulation
+def fleet_grid(case: DesignCase, fleet_case: FleetCase, xpop: JobXPopulation
                ) -> FleetGrid:
     """The grid posterior of the tested fleet's ``Y`` over the job's X population, and POFs.
 
@@ -188,23 +190,20 @@ def fleet_grid(case: DesignCase, fleet_case: Mapping[str, Any], xpop: JobXPopula
     ----------
     case : DesignCase
         The design case.
-    fleet_case : mapping
-        The :func:`~flutterrisk.bayes.fleet_case.run_fleet_case` configuration.
+    fleet_case : FleetCase
+        The :func:`~flutterrisk.bayes.fleet_case.run_fleet_case` input.
     xpop : JobXPopulation
         The job's X population.
 
     Returns
     -------
     FleetGrid
-        The case, the configuration, the grid result and the grid posterior.
+        The case, the input, the grid result and the grid posterior.
     """
-    from flutterrisk.bayes.fleet_case import run_fleet_case
-
-    fc = dict(fleet_case)
     xp = None if xpop.name == "normal" else xpop.xpop
     keep: dict[str, Any] = {}
-    res = run_fleet_case(fc, method="grid", x_population=xp, keep_grid=keep)
-    return FleetGrid(case, fc, res, keep["grid"])
+    res = run_fleet_case(fleet_case, method="grid", x_population=xp, keep_grid=keep)
+    return FleetGrid(case, fleet_case, res, keep["grid"])
 
 
 def population_error(xpop: JobXPopulation, laws: Mapping[str, tuple[np.ndarray, np.ndarray]],
@@ -290,28 +289,76 @@ def mc_band(case: DesignCase, *, fleets: int, aircraft: int, measurement_error: 
 class FleetPof:
     """The fleet stage's result: ``to_dict()`` is ``fleet`` of summary.json.
 
-    The other attributes are what its figures draw.
+    ``population`` and ``idata`` are what its figures draw besides.
 
     Attributes
     ----------
-    summary : dict
-        ``fleet`` of summary.json.
+    headline : dict
+        ``fleet.headline`` (:func:`fleet_headline`).
+    x_population : JobXPopulation
+        The job's X population (``fleet.x_population``: its ``to_dict()``).
+    comparison : dict
+        The runs' KDE as X population, a labelled comparison.
     case : DesignCase
-        The design case.
+        The design case (``fleet.design_case`` with ``y_scaling`` and ``cov_x_source``).
+    y_scaling : str
+        How Y was scaled to the design margin (``fleet.y_scaling``).
+    cov_x_source : str
+        ``"virtual_tests"`` or ``"config"``.
+    tests : list of dict
+        The tested fleet's flight tests as configured.
+    monte_carlo : dict
+        METHOD.md sec. 5 Monte Carlo: population size, seed, POFs before and after the
+        flight tests, tests per fleet, redesigned share, the replicate ``bands``.
+    grid, bayes : FleetCaseResult
+        ``run_fleet_case`` methods ``"grid"`` and ``"bayes"`` on the tested fleet.
+    diagnostics_table : list of dict
+        ArviZ summary rows (``variable``, ``mean``, ``sd``, ``r_hat``, ``ess_bulk``,
+        ``ess_tail``).
+    posterior_netcdf : str
+        The PyMC posterior's file.
     population : FlightTestPopulation
         The METHOD.md sec. 5 Monte Carlo population.
     idata : xarray.DataTree
         The PyMC posterior.
     """
 
-    summary: dict[str, Any]
-    case: DesignCase = field(repr=False)
+    headline: dict[str, Any]
+    x_population: JobXPopulation
+    comparison: dict[str, Any]
+    case: DesignCase
+    y_scaling: str
+    cov_x_source: str
+    tests: list[dict[str, Any]]
+    monte_carlo: dict[str, Any]
+    grid: FleetCaseResult
+    bayes: FleetCaseResult
+    diagnostics_table: list[dict[str, Any]]
+    posterior_netcdf: str
     population: Any = field(repr=False)
     idata: Any = field(repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         """``fleet`` of summary.json."""
-        return self.summary
+        c, g, bd = self.case, self.grid, self.bayes.to_dict()
+        return {
+            "headline": self.headline,
+            "x_population": self.x_population.to_dict(),
+            "comparison": self.comparison,
+            "design_case": {"y_mean": c.y_mean, "y_std": c.y_std, "cov_x": c.cov_x,
+                            "y_scaling": self.y_scaling, "certification_margin": c.margin,
+                            "cov_x_source": self.cov_x_source, "description": c.description},
+            "tests": self.tests,
+            "monte_carlo": self.monte_carlo,
+            "grid": {"prior_pof": g.prior_pof, "prior_pof_method": g.prior_pof_method,
+                     "posterior": g.posterior},
+            "bayes": {k: bd[k] for k in ("prior_pof", "prior_pof_method", "posterior",
+                                          "diagnostics", "sampler",
+                                          "sampling_seconds", "certified_design_factor")
+                      if k in bd},
+            "diagnostics_table": self.diagnostics_table,
+            "posterior_netcdf": self.posterior_netcdf,
+        }
 
 
 def fleet_pof(grid: FleetGrid, xpop: JobXPopulation, *, tests: Sequence[Mapping[str, Any]],
@@ -353,7 +400,6 @@ def fleet_pof(grid: FleetGrid, xpop: JobXPopulation, *, tests: Sequence[Mapping[
     import arviz as az
 
     from flutterrisk.bayes import compat
-    from flutterrisk.bayes.fleet_case import run_fleet_case
     from flutterrisk.bayes.grid import prior_pof_quadrature
     from flutterrisk.life.systemic import YLaw
     from flutterrisk.reliability.flight_tests import simulate_flight_tests
@@ -377,8 +423,8 @@ def fleet_pof(grid: FleetGrid, xpop: JobXPopulation, *, tests: Sequence[Mapping[
         else res
     comparison = {"runs_kde": {
         "prior_pof": prior_pof_quadrature(case.y_mean, case.y_std, kde).value
-        if xpop.name != "runs_kde" else res["prior_pof"][HEADLINE_AIRSPEED],
-        "posterior_pof_mean": kgp["posterior"][f"pof_{HEADLINE_AIRSPEED}"]["mean"],
+        if xpop.name != "runs_kde" else _got(res.prior_pof)[HEADLINE_AIRSPEED],
+        "posterior_pof_mean": _got(kgp.posterior)[f"pof_{HEADLINE_AIRSPEED}"]["mean"],
         "note": "Gaussian KDE of the runs / their mean as X | Y: its tail below the lowest "
                 "run is the kernel's, not data (comparison only)"}}
     say("  PyMC fleet model (NUTS)")
@@ -391,31 +437,27 @@ def fleet_pof(grid: FleetGrid, xpop: JobXPopulation, *, tests: Sequence[Mapping[
     diag_rows = [{"variable": str(idx), **{c: float(summ.loc[idx, c]) for c in
                   ("mean", "sd", "r_hat", "ess_bulk", "ess_tail") if c in summ.columns}}
                  for idx in summ.index]
-    summary = {
-        "headline": fleet_headline(res, bayes, mc, err, xpop),
-        "x_population": xpop.to_dict(),
-        "comparison": comparison,
-        "design_case": {"y_mean": case.y_mean, "y_std": case.y_std, "cov_x": case.cov_x,
-                        "y_scaling": y_scaling, "certification_margin": case.margin,
-                        "cov_x_source": cov_x_source, "description": case.description},
-        "tests": list(tests),
-        "monte_carlo": {"fleets": fleets, "aircraft": aircraft, "seed": seed,
-                        **mc, "tests_per_fleet": float(pop.n_tests.mean()),
-                        "redesigned_fraction": float((pop.n_redesigns > 0).mean()),
-                        "replicates": replicates, "bands": band},
-        "grid": {"prior_pof": res["prior_pof"], "prior_pof_method": res["prior_pof_method"],
-                 "posterior": res["posterior"]},
-        "bayes": {k: bayes[k] for k in ("prior_pof", "prior_pof_method", "posterior",
-                                         "diagnostics", "sampler",
-                                         "sampling_seconds", "certified_design_factor")
-                  if k in bayes},
-        "diagnostics_table": diag_rows,
-        "posterior_netcdf": str(netcdf),
-    }
-    return FleetPof(summary, case, pop, idata)
+    return FleetPof(
+        headline=fleet_headline(res, bayes, mc, err, xpop), x_population=xpop,
+        comparison=comparison, case=case, y_scaling=y_scaling, cov_x_source=cov_x_source,
+        tests=[dict(t) for t in tests],
+        monte_carlo={"fleets": fleets, "aircraft": aircraft, "seed": seed,
+                     **mc, "tests_per_fleet": float(pop.n_tests.mean()),
+                     "redesigned_fraction": float((pop.n_redesigns > 0).mean()),
+                     "replicates": replicates, "bands": band},
+        grid=res, bayes=bayes, diagnostics_table=diag_rows, posterior_netcdf=str(netcdf),
+        population=pop, idata=idata)
 
 
-def fleet_headline(grid: Mapping[str, Any], bayes: Mapping[str, Any], mc: Mapping[str, Any],
+def _got(value: dict[str, Any] | None) -> dict[str, Any]:
+    """A grid/bayes field of a :class:`FleetCaseResult` (never None for those methods)."""
+    if value is None:
+        raise InputError("a fleet result of method grid or bayes was expected (its prior "
+                         "POF and posterior are missing)")
+    return value
+
+
+def fleet_headline(grid: FleetCaseResult, bayes: FleetCaseResult, mc: Mapping[str, Any],
                    err: Mapping[str, Any] | None = None, xpop: JobXPopulation | None = None
                    ) -> dict[str, Any]:
     """``fleet.headline`` of summary.json (issue 22).
@@ -435,9 +477,9 @@ def fleet_headline(grid: Mapping[str, Any], bayes: Mapping[str, Any], mc: Mappin
 
     Parameters
     ----------
-    grid : mapping
+    grid : FleetCaseResult
         ``run_fleet_case`` method ``"grid"``'s result.
-    bayes : mapping
+    bayes : FleetCaseResult
         ``run_fleet_case`` method ``"bayes"``'s result.
     mc : mapping
         The Monte Carlo population's summary
@@ -455,9 +497,10 @@ def fleet_headline(grid: Mapping[str, Any], bayes: Mapping[str, Any], mc: Mappin
         available, ``population_error`` and ``far_tail``.
     """
     k = HEADLINE_AIRSPEED
-    p = bayes["posterior"][f"pof_{k}"]
-    ci = bayes["posterior"].get("ci", 0.90)
-    g = grid["posterior"][f"pof_{k}"]
+    b_post, g_post = _got(bayes.posterior), _got(grid.posterior)
+    p = b_post[f"pof_{k}"]
+    ci = b_post.get("ci", 0.90)
+    g = g_post[f"pof_{k}"]
     xname = g.get("x_population", "normal")
     draws = {q: p.get(q) for q in ("mean", "mcse", "pareto_k", "rel_mcse", "reliable",
                                    "median", "ci_low", "ci_high", "method", "z_mcse",
@@ -487,7 +530,7 @@ def fleet_headline(grid: Mapping[str, Any], bayes: Mapping[str, Any], mc: Mappin
     out: dict[str, Any] = {
         "airspeed": k,
         "x_population": xname,
-        "prior_pof": {"value": grid["prior_pof"][k], "method": grid["prior_pof_method"]},
+        "prior_pof": {"value": _got(grid.prior_pof)[k], "method": grid.prior_pof_method},
         "posterior_pof": post,
         "posterior_pof_draws": draws,
         "monte_carlo_cross_check": cross,

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -50,7 +51,75 @@ from flutterrisk.reliability.airspeed import Gumbel
 from flutterrisk.reliability.tails import KHAT_MAX, REL_MCSE_MAX, khat_threshold, pareto_khat
 
 
-def expectation_stats(terms: Any, ci: float = 0.90, quantity: Any = None) -> dict[str, Any]:
+@dataclass(frozen=True)
+class ExpectationStats:
+    """A posterior expectation estimated from draws, with its Monte Carlo error.
+
+    Attributes
+    ----------
+    mean : float
+        The estimate (mean of the terms).
+    mcse : float
+        Its Monte Carlo standard error.
+    rel_mcse : float
+        ``mcse / mean`` (inf for a zero mean).
+    ess : float
+        Effective sample size of the terms.
+    pareto_k : float or None
+        Pareto k-hat of the terms' upper tail (None: not finite, e.g. all equal).
+    k_threshold : float
+        The k-hat threshold for the sample size.
+    reliable : bool
+        k-hat at most the threshold and the relative MCSE at most 10 %.
+    median, ci_low, ci_high : float
+        Median and equal-tailed credible interval of the quantity's draws.
+    """
+
+    mean: float
+    mcse: float
+    rel_mcse: float
+    ess: float
+    pareto_k: float | None
+    k_threshold: float
+    reliable: bool
+    median: float
+    ci_low: float
+    ci_high: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a dict (the JSON keys, in this order)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class PosteriorPof:
+    """What :func:`posterior_pof` returns.
+
+    Attributes
+    ----------
+    stats : ExpectationStats
+        The Rao-Blackwellised estimate (over ``X`` and ``Y``) and the quantiles of the
+        POF's posterior draws.
+    method : str
+        How ``stats`` was computed.
+    draws : ExpectationStats
+        The same statistics of the plain mean of the draws ``P(Y_d)``.
+    draws_method : str
+        How ``draws`` was computed.
+    """
+
+    stats: ExpectationStats
+    method: str
+    draws: ExpectationStats
+    draws_method: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """``stats``' keys, ``method`` and ``draws`` (``draws_method`` as its ``method``)."""
+        return {**self.stats.to_dict(), "method": self.method,
+                "draws": {**self.draws.to_dict(), "method": self.draws_method}}
+
+
+def expectation_stats(terms: Any, ci: float = 0.90, quantity: Any = None) -> ExpectationStats:
     """Mean, MCSE, Pareto k-hat of ``terms`` (chain, draw) and quantiles of ``quantity``.
 
     Parameters
@@ -65,7 +134,7 @@ def expectation_stats(terms: Any, ci: float = 0.90, quantity: Any = None) -> dic
 
     Returns
     -------
-    dict
+    ExpectationStats
         ``mean``, ``mcse``, ``rel_mcse``, ``ess``, ``pareto_k``, ``k_threshold``,
         ``reliable`` (k-hat at most the threshold and the relative MCSE at most 10 %),
         ``median``, ``ci_low``, ``ci_high``.
@@ -89,10 +158,10 @@ def expectation_stats(terms: Any, ci: float = 0.90, quantity: Any = None) -> dic
     lo, med, hi = np.quantile(q, [(1 - ci) / 2, 0.5, (1 + ci) / 2])
     ok = (k == -math.inf or (math.isfinite(k) and k <= min(thr, KHAT_MAX))) and \
         rel <= REL_MCSE_MAX
-    return {"mean": mean, "mcse": float(se * scale), "rel_mcse": float(rel), "ess": ess,
-            "pareto_k": float(k) if math.isfinite(k) else None, "k_threshold": thr,
-            "reliable": bool(ok),
-            "median": float(med), "ci_low": float(lo), "ci_high": float(hi)}
+    return ExpectationStats(mean=mean, mcse=float(se * scale), rel_mcse=float(rel), ess=ess,
+                            pareto_k=float(k) if math.isfinite(k) else None,
+                            k_threshold=thr, reliable=bool(ok), median=float(med),
+                            ci_low=float(lo), ci_high=float(hi))
 
 
 def _draws(post: Any, name: str, fleet: Any) -> NDArray[np.float64]:
@@ -226,7 +295,7 @@ def posterior_pof(
     y_mean: float | None = None,
     y_std: float | None = None,
     ci: float = 0.90,
-) -> dict[str, Any]:
+) -> PosteriorPof:
     """The posterior mean of a fleet POF from the draws, both Rao-Blackwell steps.
 
     Parameters
@@ -242,12 +311,12 @@ def posterior_pof(
 
     Returns
     -------
-    dict
-        ``mean``, ``mcse``, ``pareto_k``, ``median``, ``ci_low``, ``ci_high`` (the quantiles
-        of the POF's posterior, from the draws ``P(Y_d)``), ``method``, ``reliable``,
-        ``rel_mcse``, ``ess``, ``k_threshold``; and ``draws``: the same statistics of the
-        plain mean of ``P(Y_d)`` (Rao-Blackwellised over ``X`` only), with its own
-        ``reliable`` flag.
+    PosteriorPof
+        ``stats``: ``mean``, ``mcse``, ``pareto_k``, ``median``, ``ci_low``, ``ci_high``
+        (the quantiles of the POF's posterior, from the draws ``P(Y_d)``), ``reliable``,
+        ``rel_mcse``, ``ess``, ``k_threshold``; ``method``; and ``draws``: the same
+        statistics of the plain mean of ``P(Y_d)`` (Rao-Blackwellised over ``X`` only),
+        with its own ``reliable`` flag. ``to_dict()`` nests them as the JSON has them.
     """
     from flutterrisk.bayes.compat import group_dataset
 
@@ -256,11 +325,12 @@ def posterior_pof(
     p_d = _draws(post, var, names[fleet])
     plain = expectation_stats(p_d, ci)
     rb = conditional_y_pof(idata, data, fleet, airspeed, margin, cov_x, y_mean, y_std)
-    out = expectation_stats(rb, ci, quantity=p_d)
-    out["method"] = ("posterior draws, each Rao-Blackwellised over X (exact) and over Y "
-                     "(trapezoid of its full conditional)")
-    out["draws"] = {**plain, "method": "mean of the draws' P(Y_d), X integrated exactly"}
-    return out
+    return PosteriorPof(
+        stats=expectation_stats(rb, ci, quantity=p_d),
+        method=("posterior draws, each Rao-Blackwellised over X (exact) and over Y "
+                "(trapezoid of its full conditional)"),
+        draws=plain, draws_method="mean of the draws' P(Y_d), X integrated exactly")
 
 
-__all__ = ["conditional_y_pof", "expectation_stats", "posterior_pof"]
+__all__ = ["ExpectationStats", "PosteriorPof", "conditional_y_pof", "expectation_stats",
+           "posterior_pof"]

@@ -397,7 +397,7 @@ def _one_run(label: str, surrogate: Any, data: FleetData, ftests: list[Any],
         terms = _rb_terms(v_all, by_aircraft, data, priors, info["v_ref"], logP_cache[k], y)
         raw = np.asarray(p[f"pof_{k}"].sel(fleet=fleet_name).values, dtype=float)
         st = expectation_stats(terms, ci=ci, quantity=raw)
-        pof[k] = {**st, "draws_mean": float(raw.mean()),
+        pof[k] = {**st.to_dict(), "draws_mean": float(raw.mean()),
                   "method": "posterior draws, Rao-Blackwellised over X (population grid) "
                             "and over Y (full conditional given the tested aircraft's V)"}
     fit = TestedAircraftFit(label, _interval(vd.ravel(), ci), _interval(yd.ravel(), ci), pm,

@@ -60,6 +60,6 @@ def run(args: argparse.Namespace) -> int:
 
     res = run_fleet_case(args.case, method=args.method, seed=args.seed, netcdf=args.out)
     print(format_result(res))
-    emit_json(args, res)
-    diag = res.get("diagnostics")
+    emit_json(args, res.to_dict())
+    diag = res.diagnostics
     return 0 if diag is None or diag["passed"] else EXIT_FAILED

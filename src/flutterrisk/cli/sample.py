@@ -123,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
     except (KeyboardInterrupt, Terminated):
         _tell_stored(args.out)
         raise
-    s = summarize(ds)
+    s = summarize(ds).to_dict()
     fs = s["flutter_speed"]
     print(f"{args.out}: {s['n_runs']} runs ({s['n_ok']} ok, {s['n_no_flutter']} without "
           f"flutter below V_max, {s['n_failed']} failed)")

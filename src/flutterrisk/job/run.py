@@ -318,14 +318,18 @@ def _x_population(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds:
                         population_size=f["population_size"], seed=seed, say=prog.say)
 
 
-def _case_dict(cfg: JobConfig, case: Any, seed: int) -> dict[str, Any]:
-    """The design case as a :func:`~flutterrisk.bayes.fleet_case.run_fleet_case` config."""
+def _fleet_case_input(cfg: JobConfig, case: Any, seed: int) -> Any:
+    """The design case as the :class:`~flutterrisk.bayes.fleet_case.FleetCase` of
+    :func:`~flutterrisk.bayes.fleet_case.run_fleet_case` (named after the job)."""
+    import dataclasses
+
+    from flutterrisk.bayes.fleet_case import BayesSettings, FleetCase, flight_tests_from_config
+
     f = cfg["fleet"]
-    return {"name": cfg["job"]["name"], "seed": seed,
-            "prior": {"y_mean": case.y_mean, "y_std": case.y_std, "cov_x": case.cov_x,
-                      "margin": case.margin},
-            "measurement_error": f["measurement_error"], "tests": f["tests"],
-            "bayes": dict(cfg["fleet.bayes"])}
+    return FleetCase(design=dataclasses.replace(case, name=cfg["job"]["name"]), seed=seed,
+                     measurement_error=float(f["measurement_error"]),
+                     tests=flight_tests_from_config(f["tests"]),
+                     bayes=BayesSettings.from_config(cfg["fleet.bayes"]))
 
 
 def _grid_of(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], xpop: Any,
@@ -336,7 +340,7 @@ def _grid_of(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], xpop: An
 
     if "grid" not in cache:
         case = _fleet_case(cfg, model, vt)
-        cache["grid"] = fleet_grid(case, _case_dict(cfg, case, seed), xpop)
+        cache["grid"] = fleet_grid(case, _fleet_case_input(cfg, case, seed), xpop)
     return cache["grid"]
 
 

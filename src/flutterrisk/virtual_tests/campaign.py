@@ -150,8 +150,8 @@ def read_campaign(store: str | Path, deck_sha256: str, v_dive: float, *,
                          f"{sha[:12]}..., model.deck has {deck_sha256[:12]}...): "
                          "run with --regenerate, or point virtual_tests.store at its store")
     s = summarize(ds)
-    if s["flutter_speed"]["n"] < MIN_RUNS_WITH_FLUTTER:
-        raise InputError(f"run store {str(store)!r} has {s['flutter_speed']['n']} runs with "
+    if s.flutter_speed.n < MIN_RUNS_WITH_FLUTTER:
+        raise InputError(f"run store {str(store)!r} has {s.flutter_speed.n} runs with "
                          f"flutter below v_max: at least {MIN_RUNS_WITH_FLUTTER} are needed")
     v = ds["flutter_speed"].values
     x = v[np.isfinite(v)] / v_dive
@@ -160,10 +160,9 @@ def read_campaign(store: str | Path, deck_sha256: str, v_dive: float, *,
         attrs={k: ds.attrs.get(k) for k in ("seed", "damage", "sampler_version",
                                              "model_generator_version", "deck_sha256",
                                              "flutterrisk_version", "n_requested")},
-        n_runs=s["n_runs"], n_ok=s["n_ok"], n_no_flutter=s["n_no_flutter"],
-        n_failed=s["n_failed"],
-        flutter_speed={**s["flutter_speed"], "mean_over_vd": s["flutter_speed"]["mean"] / v_dive},
-        by_mechanism={k: {**st, "mean_over_vd": st["mean"] / v_dive}
-                      for k, st in s["by_mechanism"].items()},
+        n_runs=s.n_runs, n_ok=s.n_ok, n_no_flutter=s.n_no_flutter, n_failed=s.n_failed,
+        flutter_speed={**s.flutter_speed.to_dict(), "mean_over_vd": s.flutter_speed.mean / v_dive},
+        by_mechanism={k: {**st.to_dict(), "mean_over_vd": st.mean / v_dive}
+                      for k, st in s.by_mechanism.items()},
         quantiles_over_vd={f"q{int(q * 100):02d}": float(np.quantile(x, q))
                            for q in (0.01, 0.05, 0.5, 0.95, 0.99)}), ds

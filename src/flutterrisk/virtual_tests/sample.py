@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import datetime as _dt
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 import xarray as xr
+from numpy.typing import NDArray
 
 from flutterrisk import __version__
 from flutterrisk.errors import InputError, StoreError
@@ -33,6 +35,8 @@ from flutterrisk.virtual_tests.store import RunResult, RunStore, load_store
 __all__ = [
     "SAMPLER_VERSION",
     "Evaluator",
+    "RunStoreSummary",
+    "SpeedStats",
     "run_rng",
     "sample_virtual_tests",
     "summarize",
@@ -207,7 +211,78 @@ def _check_on_disk(ds: xr.Dataset, n: int, out: str | Path) -> None:
             "delete its parts?); rerun the same command to compute them")
 
 
-def summarize(ds: xr.Dataset) -> dict[str, Any]:
+@dataclass(frozen=True)
+class SpeedStats:
+    """Count, mean and coefficient of variation of flutter speeds.
+
+    Attributes
+    ----------
+    n : int
+        Runs with flutter.
+    mean : float
+        Mean flutter speed [store velocity unit] (NaN without runs).
+    cov : float
+        Sample standard deviation over the mean (0 for one run, NaN without runs).
+    """
+
+    n: int
+    mean: float
+    cov: float
+
+    @classmethod
+    def of(cls, x: NDArray[np.float64]) -> SpeedStats:
+        """The statistics of the speeds ``x`` [store velocity unit].
+
+        Parameters
+        ----------
+        x : ndarray
+            Finite flutter speeds.
+
+        Returns
+        -------
+        SpeedStats
+        """
+        if x.size == 0:
+            return cls(0, float("nan"), float("nan"))
+        m = float(np.mean(x))
+        sd = float(np.std(x, ddof=1)) if x.size > 1 else 0.0
+        return cls(int(x.size), m, sd / m if m else float("nan"))
+
+    def to_dict(self) -> dict[str, float]:
+        """``{"n", "mean", "cov"}``."""
+        return {"n": self.n, "mean": self.mean, "cov": self.cov}
+
+
+@dataclass(frozen=True)
+class RunStoreSummary:
+    """What :func:`summarize` returns; ``to_dict()`` is the JSON of ``flutterrisk sample``.
+
+    Attributes
+    ----------
+    n_runs, n_ok, n_no_flutter, n_failed : int
+        Runs, and those by status.
+    flutter_speed : SpeedStats
+        Over every run with flutter.
+    by_mechanism : dict of str to SpeedStats
+        Per mechanism class (sorted by name).
+    """
+
+    n_runs: int
+    n_ok: int
+    n_no_flutter: int
+    n_failed: int
+    flutter_speed: SpeedStats
+    by_mechanism: dict[str, SpeedStats]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``n_runs``, ``n_ok``, ``n_no_flutter``, ``n_failed``, ``flutter_speed``,
+        ``by_mechanism`` (plain dicts)."""
+        return {"n_runs": self.n_runs, "n_ok": self.n_ok, "n_no_flutter": self.n_no_flutter,
+                "n_failed": self.n_failed, "flutter_speed": self.flutter_speed.to_dict(),
+                "by_mechanism": {k: v.to_dict() for k, v in self.by_mechanism.items()}}
+
+
+def summarize(ds: xr.Dataset) -> RunStoreSummary:
     """Counts, mean/COV of flutter speed overall and per mechanism class.
 
     Parameters
@@ -217,7 +292,7 @@ def summarize(ds: xr.Dataset) -> dict[str, Any]:
 
     Returns
     -------
-    dict
+    RunStoreSummary
         ``n_runs``, ``n_ok``, ``n_no_flutter``, ``n_failed``; ``flutter_speed``
         (``n``, ``mean`` [store unit], ``cov``) and ``by_mechanism`` (the same per class).
     """
@@ -225,20 +300,9 @@ def summarize(ds: xr.Dataset) -> dict[str, Any]:
     status = ds["status"].values.astype(str)
     cls = ds["mechanism_class"].values.astype(str)
     ok = np.isfinite(v)
-    out: dict[str, Any] = {
-        "n_runs": int(v.size),
-        "n_ok": int(np.sum(status == "ok")),
-        "n_no_flutter": int(np.sum(status == "no_flutter")),
-        "n_failed": int(np.sum(status == "failed")),
-    }
-
-    def stats(x: np.ndarray) -> dict[str, float]:
-        if x.size == 0:
-            return {"n": 0, "mean": float("nan"), "cov": float("nan")}
-        m = float(np.mean(x))
-        sd = float(np.std(x, ddof=1)) if x.size > 1 else 0.0
-        return {"n": int(x.size), "mean": m, "cov": sd / m if m else float("nan")}
-
-    out["flutter_speed"] = stats(v[ok])
-    out["by_mechanism"] = {c: stats(v[ok & (cls == c)]) for c in sorted(set(cls[ok]))}
-    return out
+    return RunStoreSummary(
+        n_runs=int(v.size), n_ok=int(np.sum(status == "ok")),
+        n_no_flutter=int(np.sum(status == "no_flutter")),
+        n_failed=int(np.sum(status == "failed")),
+        flutter_speed=SpeedStats.of(v[ok]),
+        by_mechanism={c: SpeedStats.of(v[ok & (cls == c)]) for c in sorted(set(cls[ok]))})
