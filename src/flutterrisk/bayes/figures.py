@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from flutterrisk.flutter.plotting import pyplot
+
 __all__ = ["RANK_PLOT_AIRCRAFT", "fleet_cdfs_figure", "fleet_rank_figure", "fleet_trace_figure",
            "plot_tested_aircraft", "pof_versus_margin_figure", "rank_aircraft"]
 
@@ -47,11 +49,7 @@ def plot_tested_aircraft(result: Any, path: str | Path | None = None, *,
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     scale = 1.0 if v_d is None else 1.0 / float(v_d)
     grid_v, prior_d, exact_d = (np.asarray(a, dtype=float) for a in result.grid)
     fits = result.fits
@@ -162,11 +160,9 @@ def fleet_cdfs_figure(result: Any, tests: Sequence[Mapping[str, Any]]) -> Any:
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
     from scipy import stats
+
+    plt = pyplot()
 
     case, pop, post = result.case, result.population, result.idata.posterior
     s = result.to_dict()

@@ -16,14 +16,18 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from flutterrisk.bayes.fleet_case import FleetCase, FleetCaseResult, run_fleet_case
-from flutterrisk.bayes.grid import GridPosterior
+from flutterrisk.bayes.grid import GridPosterior, TabulatedX, XPopulation
 from flutterrisk.errors import InputError
 from flutterrisk.reliability.flight_tests import DesignCase
+from flutterrisk.reliability.gridlaw import GridLaw
+
+if TYPE_CHECKING:
+    from flutterrisk.surrogates.population import SurrogatePopulation
 
 __all__ = ["HEADLINE_AIRSPEED", "FleetGrid", "FleetPof", "JobXPopulation", "fleet_grid",
            "fleet_headline", "fleet_pof", "mc_band", "population_error", "x_population"]
@@ -59,10 +63,10 @@ class JobXPopulation:
     """
 
     name: str
-    xpop: Any
-    law: Any
-    kde: Any
-    pop: Any
+    xpop: XPopulation
+    law: GridLaw
+    kde: TabulatedX
+    pop: SurrogatePopulation | None
     summary: dict[str, Any]
 
     def to_dict(self) -> dict[str, Any]:
