@@ -1,8 +1,8 @@
 """The one registry of flutter solution methods.
 
 Every place that accepts a method name (:func:`flutterrisk.flutter.solve.solve_flutter`,
-the deck path :mod:`flutterrisk.deck`, ``flutterrisk flutter --method``,
-:func:`flutterrisk.cases.run_flutter_case`) reads :data:`METHODS` here.
+the deck path :mod:`flutterrisk.problems.deck`, ``flutterrisk flutter --method``,
+:func:`flutterrisk.problems.cases.run_flutter_case`) reads :data:`METHODS` here.
 
 Each :class:`FlutterMethod` says
 
