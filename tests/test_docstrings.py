@@ -99,7 +99,6 @@ NOT_IN_ALL_YET: dict[str, tuple[str, ...]] = {
     "flutterrisk.job.run": ("headline",),
     "flutterrisk.structures.fe.springs_masses": ("conm2_inertia", "orientation_axes"),
     "flutterrisk.surrogates.active_chain": ("gradient_subspace",),
-    "flutterrisk.surrogates.artifact": ("holdout_split",),
     "flutterrisk.uncertainty.random_fields": ("specs_from_side",),
 }
 
