@@ -26,6 +26,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -230,6 +231,120 @@ def _subcase_of(line: str) -> int | None:
     return int(m.group(1)) if m else None
 
 
+@dataclass
+class _SummaryHeader:
+    """The title lines of one FLUTTER SUMMARY block, up to its KFREQ column header."""
+
+    config: str
+    point: int
+    mach: float
+    dratio: float
+    method: str
+    kfreq_line: int  # 0-based index of the KFREQ column-header line
+
+
+def _summary_header(p: Path, lines: list[str], head: int) -> _SummaryHeader:
+    """Read CONFIGURATION, POINT, MACH NUMBER, DENSITY RATIO and METHOD from the (at
+    most 7) lines after the ``FLUTTER  SUMMARY`` line ``head``, up to the KFREQ header."""
+    n = len(lines)
+    config = ""
+    point = None
+    mach = float("nan")
+    dratio = float("nan")
+    method = ""
+    j = head + 1
+    while j < min(n, head + 8):
+        t = lines[j]
+        if (m := _RE_CONFIG.search(t)) is not None:
+            config = m.group(1)
+        if (m := _RE_POINT.search(t)) is not None:
+            point = int(m.group(1))
+            if (mm := _RE_MACH.search(t)) is not None:
+                mach = float(mm.group(1))
+            if (mm := _RE_DRATIO.search(t)) is not None:
+                dratio = float(mm.group(1))
+            if (mm := _RE_METHOD.search(t)) is not None:
+                method = mm.group(1)
+        if "KFREQ" in t:
+            break
+        j += 1
+    if point is None or j >= n or "KFREQ" not in lines[j]:
+        raise DeckError(
+            f"{p.name}:{head + 1}: FLUTTER SUMMARY block without a 'POINT =' line and "
+            f"a KFREQ column header"
+        )
+    return _SummaryHeader(config, point, mach, dratio, method, j)
+
+
+def _summary_rows(p: Path, lines: list[str], start: int, ncol: int,
+                  layout: str) -> tuple[list[list[float]], list[int], int]:
+    """The numeric rows of a summary table from line ``start``: (rows, their 1-based line
+    numbers, index of the first line after the table). Blank lines before the first row
+    are skipped; a blank line after rows, or a non-numeric line, ends the table."""
+    n = len(lines)
+    rows: list[list[float]] = []
+    rlines: list[int] = []
+    j = start
+    while j < n:
+        t = lines[j]
+        if not t.strip():
+            j += 1
+            if rows:
+                # a blank line after rows ends the table
+                break
+            continue
+        vals = _floats(t)
+        if vals is None:
+            break
+        if len(vals) != ncol:
+            raise DeckError(
+                f"{p.name}:{j + 1}: flutter summary row has {len(vals)} fields, "
+                f"expected {ncol} ({layout} layout)"
+            )
+        rows.append(vals)
+        rlines.append(j + 1)
+        j += 1
+    return rows, rlines, j
+
+
+def _summary_columns(arr: np.ndarray, pknl: bool, mach: float,
+                     dratio: float) -> dict[str, np.ndarray]:
+    """Named columns of a table: PKNL prints density and Mach per row (9 columns); the
+    other layouts (7 columns) take them from the block header."""
+    if pknl:
+        return {
+            "kfreq": arr[:, 0], "inv_kfreq": arr[:, 1], "densities": arr[:, 2],
+            "machs": arr[:, 3], "velocity": arr[:, 4], "damping": arr[:, 5],
+            "frequency": arr[:, 6], "eig_real": arr[:, 7], "eig_imag": arr[:, 8],
+        }
+    return {
+        "kfreq": arr[:, 0], "inv_kfreq": arr[:, 1], "velocity": arr[:, 2],
+        "damping": arr[:, 3], "frequency": arr[:, 4], "eig_real": arr[:, 5],
+        "eig_imag": arr[:, 6],
+        "densities": np.full(arr.shape[0], dratio),
+        "machs": np.full(arr.shape[0], mach),
+    }
+
+
+def _common_value(col: np.ndarray) -> float:
+    """The value every row of ``col`` has, NaN if the rows differ or there are none."""
+    return float(col[0]) if col.size and np.all(col == col[0]) else float("nan")
+
+
+def _summary_from_block(p: Path, b: dict[str, Any]) -> F06FlutterSummary:
+    """One merged block as a summary (PKNL: Mach and density ratio common to all rows)."""
+    c = b["cols"]
+    mach, dratio = b["mach"], b["dratio"]
+    if b["key"][4]:  # PKNL: common value if all rows agree
+        mach = _common_value(c["machs"])
+        dratio = _common_value(c["densities"])
+    return F06FlutterSummary(
+        point=b["point"], mach=mach, density_ratio=dratio, method=b["method"],
+        config=b["config"], subcase=b["subcase"], line=b["line"],
+        row_lines=tuple(b["row_lines"]), path=str(p), **c,
+    )
+
+
 def read_flutter_summaries(path: str | Path) -> list[F06FlutterSummary]:
     """Parse every ``FLUTTER  SUMMARY`` block of an f06 file.
 
@@ -257,7 +372,7 @@ def read_flutter_summaries(path: str | Path) -> list[F06FlutterSummary]:
         line number.
     """
     p, lines = _read_lines(path)
-    blocks: list[dict] = []
+    blocks: list[dict[str, Any]] = []
     subcase: int | None = None
     n = len(lines)
     i = 0
@@ -269,100 +384,28 @@ def read_flutter_summaries(path: str | Path) -> list[F06FlutterSummary]:
         if "FLUTTER  SUMMARY" not in line:
             i += 1
             continue
-        head = i
-        config = ""
-        point = None
-        mach = float("nan")
-        dratio = float("nan")
-        method = ""
-        j = i + 1
-        while j < min(n, head + 8):
-            t = lines[j]
-            if (m := _RE_CONFIG.search(t)) is not None:
-                config = m.group(1)
-            if (m := _RE_POINT.search(t)) is not None:
-                point = int(m.group(1))
-                if (mm := _RE_MACH.search(t)) is not None:
-                    mach = float(mm.group(1))
-                if (mm := _RE_DRATIO.search(t)) is not None:
-                    dratio = float(mm.group(1))
-                if (mm := _RE_METHOD.search(t)) is not None:
-                    method = mm.group(1)
-            if "KFREQ" in t:
-                break
-            j += 1
-        if point is None or j >= n or "KFREQ" not in lines[j]:
-            raise DeckError(
-                f"{p.name}:{head + 1}: FLUTTER SUMMARY block without a 'POINT =' line and "
-                f"a KFREQ column header"
-            )
-        header = lines[j].upper()
+        h = _summary_header(p, lines, i)
+        header = lines[h.kfreq_line].upper()
         pknl = "DENSITY" in header and "MACH" in header
         ncol = 9 if pknl else 7
-        rows: list[list[float]] = []
-        rlines: list[int] = []
-        j += 1
-        while j < n:
-            t = lines[j]
-            if not t.strip():
-                j += 1
-                if rows:
-                    # a blank line after rows ends the table
-                    break
-                continue
-            vals = _floats(t)
-            if vals is None:
-                break
-            if len(vals) != ncol:
-                raise DeckError(
-                    f"{p.name}:{j + 1}: flutter summary row has {len(vals)} fields, "
-                    f"expected {ncol} ({'PKNL' if pknl else method} layout)"
-                )
-            rows.append(vals)
-            rlines.append(j + 1)
-            j += 1
+        rows, rlines, j = _summary_rows(p, lines, h.kfreq_line + 1, ncol,
+                                        "PKNL" if pknl else h.method)
         arr = np.array(rows, dtype=float).reshape(-1, ncol)
-        if pknl:
-            cols = {
-                "kfreq": arr[:, 0], "inv_kfreq": arr[:, 1], "densities": arr[:, 2],
-                "machs": arr[:, 3], "velocity": arr[:, 4], "damping": arr[:, 5],
-                "frequency": arr[:, 6], "eig_real": arr[:, 7], "eig_imag": arr[:, 8],
-            }
-        else:
-            cols = {
-                "kfreq": arr[:, 0], "inv_kfreq": arr[:, 1], "velocity": arr[:, 2],
-                "damping": arr[:, 3], "frequency": arr[:, 4], "eig_real": arr[:, 5],
-                "eig_imag": arr[:, 6],
-                "densities": np.full(arr.shape[0], dratio),
-                "machs": np.full(arr.shape[0], mach),
-            }
-        key = (subcase, point, method, config, pknl,
-               None if pknl else (mach, dratio))
+        cols = _summary_columns(arr, pknl, h.mach, h.dratio)
+        key = (subcase, h.point, h.method, h.config, pknl,
+               None if pknl else (h.mach, h.dratio))
         if blocks and blocks[-1]["key"] == key:
             prev = blocks[-1]
             for name, col in cols.items():
                 prev["cols"][name] = np.concatenate([prev["cols"][name], col])
             prev["row_lines"].extend(rlines)
         else:
-            blocks.append({"key": key, "point": point, "method": method, "config": config,
-                           "mach": mach, "dratio": dratio, "subcase": subcase,
-                           "line": head + 1, "cols": cols, "row_lines": rlines})
+            blocks.append({"key": key, "point": h.point, "method": h.method,
+                           "config": h.config, "mach": h.mach, "dratio": h.dratio,
+                           "subcase": subcase, "line": i + 1, "cols": cols,
+                           "row_lines": rlines})
         i = j
-    out = []
-    for b in blocks:
-        c = b["cols"]
-        mach, dratio = b["mach"], b["dratio"]
-        if b["key"][4]:  # PKNL: common value if all rows agree
-            mach = float(c["machs"][0]) if c["machs"].size and np.all(
-                c["machs"] == c["machs"][0]) else float("nan")
-            dratio = float(c["densities"][0]) if c["densities"].size and np.all(
-                c["densities"] == c["densities"][0]) else float("nan")
-        out.append(F06FlutterSummary(
-            point=b["point"], mach=mach, density_ratio=dratio, method=b["method"],
-            config=b["config"], subcase=b["subcase"], line=b["line"],
-            row_lines=tuple(b["row_lines"]), path=str(p), **c,
-        ))
-    return out
+    return [_summary_from_block(p, b) for b in blocks]
 
 
 def flutter_crossings(

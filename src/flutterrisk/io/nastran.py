@@ -38,7 +38,7 @@ import os
 import re
 import tempfile
 import threading
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from contextlib import chdir, redirect_stderr, redirect_stdout
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -154,6 +154,11 @@ def _blank_mid(value: Any) -> int | None:
     if value is None or value == 0:
         return None
     return int(value)
+
+
+def _unsupported(deck: NastranDeck, card: str) -> None:
+    """Count one card of type ``card`` that the reader does not turn into a deck card."""
+    deck.unsupported[card] = deck.unsupported.get(card, 0) + 1
 
 
 def _fields_float(raw: str, card: str, sid: int | None, name: str) -> float:
@@ -762,107 +767,159 @@ def _read_elements(model: Any, deck: NastranDeck) -> None:
             quad: Any = tuple(int(n) for n in e.nodes)
             obj = Cshear(eid, int(e.pid), quad)
         else:
-            deck.unsupported[name] = deck.unsupported.get(name, 0) + 1
+            _unsupported(deck, name)
             continue
         el.setdefault(name, {})[eid] = obj
     deck.elements = el
 
 
+def _pbar(p: Any, pid: int) -> Pbar:
+    """PBAR (K1/K2 blank, 0 or >= 1e8 mean rigid in shear: stored as None)."""
+    k1 = None if p.k1 is None or p.k1 >= 1e8 or p.k1 == 0 else float(p.k1)
+    k2 = None if p.k2 is None or p.k2 >= 1e8 or p.k2 == 0 else float(p.k2)
+    return Pbar(pid, int(p.mid), _f(p.A), _f(p.i1), _f(p.i2), _f(p.i12), _f(p.j),
+                _f(p.nsm), k1, k2, "PBAR")
+
+
+def _pbarl(p: Any, pid: int) -> Pbar:
+    """PBARL as the equivalent PBAR (section constants from :func:`_pbarl_section`)."""
+    a_, i1_, i2_, i12_, j_ = _pbarl_section(p, pid)
+    return Pbar(pid, int(p.mid), a_, i1_, i2_, i12_, j_, nsm=_f(p.nsm), card="PBARL")
+
+
+def _pbeam(p: Any, pid: int) -> Pbeam:
+    """PBEAM: the section at end A (first station) and end B (last station)."""
+    a = np.asarray(p.A, dtype=float)
+    i1 = np.asarray(p.i1, dtype=float)
+    i2 = np.asarray(p.i2, dtype=float)
+    i12 = np.asarray(p.i12, dtype=float)
+    jj = np.asarray(p.j, dtype=float)
+    nsm = np.asarray(p.nsm, dtype=float)
+    k1 = None if p.k1 in (None, 0.0) else float(p.k1)
+    k2 = None if p.k2 in (None, 0.0) else float(p.k2)
+    return Pbeam(pid, int(p.mid), float(a[0]), float(i1[0]), float(i2[0]),
+                 float(i12[0]), float(jj[0]), float(nsm[0]), k1, k2, "PBEAM",
+                 float(a[-1]), float(i1[-1]), float(i2[-1]), float(i12[-1]),
+                 float(jj[-1]), float(nsm[-1]))
+
+
+def _prod(p: Any, pid: int) -> Prod:
+    """PROD."""
+    return Prod(pid, int(p.mid), _f(p.A), _f(p.j), _f(p.c), _f(p.nsm))
+
+
+def _pelas(p: Any, pid: int) -> Pelas:
+    """PELAS."""
+    return Pelas(pid, _f(p.k), _f(p.ge))
+
+
+def _pmass(p: Any, pid: int) -> Pmass:
+    """PMASS."""
+    return Pmass(pid, _f(p.mass))
+
+
+def _pbush(p: Any, pid: int) -> Pbush:
+    """PBUSH: the six K and B values (blank = 0) and the first GE."""
+    k = np.zeros(6)
+    b = np.zeros(6)
+    for i, v in enumerate(list(p.Ki or [])[:6]):
+        k[i] = _f(v)
+    for i, v in enumerate(list(p.Bi or [])[:6]):
+        b[i] = _f(v)
+    ge = _f((p.GEi or [0.0])[0]) if p.GEi else 0.0
+    return Pbush(pid, k, b, ge)
+
+
+def _pshell(p: Any, pid: int) -> PShell:
+    """PSHELL (blank MIDi as None, 12I/T^3 default 1, TS/T default 0.833333)."""
+    return PShell(pid, _blank_mid(p.mid1), _f(p.t), _blank_mid(p.mid2),
+                  _f(p.twelveIt3, 1.0), _blank_mid(p.mid3), _f(p.tst, 0.833333),
+                  _f(p.nsm), None if p.z1 is None else float(p.z1),
+                  None if p.z2 is None else float(p.z2), _blank_mid(p.mid4))
+
+
+def _pshear(p: Any, pid: int) -> PShear:
+    """PSHEAR; the effective extensional stiffeners F1/F2 are refused."""
+    for fname in ("f1", "f2"):
+        if _f(getattr(p, fname, 0.0)) != 0.0:
+            raise UnsupportedCardError(
+                f"effective extensional stiffeners {fname.upper()} = "
+                f"{getattr(p, fname)!r} are not supported (leave blank or 0)",
+                "PSHEAR", pid, fname.upper())
+    return PShear(pid, int(p.mid), _f(p.t), _f(p.nsm))
+
+
+def _pcomp(p: Any, pid: int) -> PComp:
+    """PCOMP or PCOMPG (global ply IDs are not needed here); LAM blank or SYM only."""
+    name = p.type
+    lam = str(p.lam or "").upper()
+    if lam not in ("", "SYM"):
+        raise UnsupportedCardError(f"LAM = {lam!r} is not supported (blank or SYM)",
+                                   name, pid, "LAM")
+    plies = [(int(mid), _f(t), _f(th)) for mid, t, th in
+             zip(p.mids, p.thicknesses, p.thetas, strict=False)]
+    if lam == "SYM":
+        plies = plies + plies[::-1]
+    if not plies or any(t <= 0 for _, t, _ in plies):
+        raise DeckError("every ply needs a thickness T > 0", name, pid, "Ti")
+    total = sum(t for _, t, _ in plies)
+    z0 = -0.5 * total if p.z0 is None else float(p.z0)
+    return PComp(pid, tuple(plies), z0, _f(p.nsm), lam)
+
+
+# property card type -> reader (pyNastran card, pid) -> deck card
+_PROPERTY_READERS: dict[str, Callable[[Any, int], Any]] = {
+    "PBAR": _pbar, "PBARL": _pbarl, "PBEAM": _pbeam, "PROD": _prod, "PELAS": _pelas,
+    "PMASS": _pmass, "PBUSH": _pbush, "PSHELL": _pshell, "PSHEAR": _pshear,
+    "PCOMP": _pcomp, "PCOMPG": _pcomp,
+}
+
+
+def _mat1(m: Any, mid: int) -> Mat1:
+    """MAT1."""
+    return Mat1(mid, _f(m.e), _f(m.g), _f(m.nu), _f(m.rho))
+
+
+def _mat8(m: Any, mid: int) -> Mat8:
+    """MAT8 (transverse shear moduli G1Z/G2Z blank or 1e8 stored as None)."""
+    g1z = None if m.g1z is None or m.g1z == 1e8 else float(m.g1z)
+    g2z = None if m.g2z is None or m.g2z == 1e8 else float(m.g2z)
+    return Mat8(mid, _f(m.e11), _f(m.e22), _f(m.nu12), _f(m.g12), g1z, g2z, _f(m.rho))
+
+
+def _mat2(m: Any, mid: int) -> Mat2:
+    """MAT2: the symmetric 3x3 constitutive matrix from its six Gij."""
+    gm = np.array([[_f(m.G11), _f(m.G12), _f(m.G13)],
+                   [_f(m.G12), _f(m.G22), _f(m.G23)],
+                   [_f(m.G13), _f(m.G23), _f(m.G33)]])
+    return Mat2(mid, gm, _f(m.rho))
+
+
+# material card type -> reader (pyNastran card, mid) -> deck card
+_MATERIAL_READERS: dict[str, Callable[[Any, int], Material]] = {
+    "MAT1": _mat1, "MAT8": _mat8, "MAT2": _mat2,
+}
+
+
 def _read_properties_materials(model: Any, deck: NastranDeck) -> None:
+    """Properties (also the PMASS that pyNastran keeps apart) and materials, by card type."""
     for pid, p in sorted(model.properties.items()):
-        pid = int(pid)
-        name = p.type
-        if name == "PBAR":
-            k1 = None if p.k1 is None or p.k1 >= 1e8 or p.k1 == 0 else float(p.k1)
-            k2 = None if p.k2 is None or p.k2 >= 1e8 or p.k2 == 0 else float(p.k2)
-            obj: Any = Pbar(pid, int(p.mid), _f(p.A), _f(p.i1), _f(p.i2), _f(p.i12), _f(p.j),
-                            _f(p.nsm), k1, k2, "PBAR")
-        elif name == "PBARL":
-            a_, i1_, i2_, i12_, j_ = _pbarl_section(p, pid)
-            obj = Pbar(pid, int(p.mid), a_, i1_, i2_, i12_, j_, nsm=_f(p.nsm), card="PBARL")
-        elif name == "PBEAM":
-            a = np.asarray(p.A, dtype=float)
-            i1 = np.asarray(p.i1, dtype=float)
-            i2 = np.asarray(p.i2, dtype=float)
-            i12 = np.asarray(p.i12, dtype=float)
-            jj = np.asarray(p.j, dtype=float)
-            nsm = np.asarray(p.nsm, dtype=float)
-            k1 = None if p.k1 in (None, 0.0) else float(p.k1)
-            k2 = None if p.k2 in (None, 0.0) else float(p.k2)
-            obj = Pbeam(pid, int(p.mid), float(a[0]), float(i1[0]), float(i2[0]),
-                        float(i12[0]), float(jj[0]), float(nsm[0]), k1, k2, "PBEAM",
-                        float(a[-1]), float(i1[-1]), float(i2[-1]), float(i12[-1]),
-                        float(jj[-1]), float(nsm[-1]))
-        elif name == "PROD":
-            obj = Prod(pid, int(p.mid), _f(p.A), _f(p.j), _f(p.c), _f(p.nsm))
-        elif name == "PELAS":
-            obj = Pelas(pid, _f(p.k), _f(p.ge))
-        elif name == "PMASS":
-            obj = Pmass(pid, _f(p.mass))
-        elif name == "PBUSH":
-            k = np.zeros(6)
-            b = np.zeros(6)
-            for i, v in enumerate(list(p.Ki or [])[:6]):
-                k[i] = _f(v)
-            for i, v in enumerate(list(p.Bi or [])[:6]):
-                b[i] = _f(v)
-            ge = _f((p.GEi or [0.0])[0]) if p.GEi else 0.0
-            obj = Pbush(pid, k, b, ge)
-        elif name == "PSHELL":
-            t = p.t
-            obj = PShell(pid, _blank_mid(p.mid1), _f(t), _blank_mid(p.mid2),
-                         _f(p.twelveIt3, 1.0), _blank_mid(p.mid3), _f(p.tst, 0.833333),
-                         _f(p.nsm), None if p.z1 is None else float(p.z1),
-                         None if p.z2 is None else float(p.z2), _blank_mid(p.mid4))
-        elif name == "PSHEAR":
-            for fname in ("f1", "f2"):
-                if _f(getattr(p, fname, 0.0)) != 0.0:
-                    raise UnsupportedCardError(
-                        f"effective extensional stiffeners {fname.upper()} = "
-                        f"{getattr(p, fname)!r} are not supported (leave blank or 0)",
-                        "PSHEAR", pid, fname.upper())
-            obj = PShear(pid, int(p.mid), _f(p.t), _f(p.nsm))
-        elif name in ("PCOMP", "PCOMPG"):  # PCOMPG: global ply IDs are not needed here
-            lam = str(p.lam or "").upper()
-            if lam not in ("", "SYM"):
-                raise UnsupportedCardError(f"LAM = {lam!r} is not supported (blank or SYM)",
-                                           name, pid, "LAM")
-            plies = [(int(mid), _f(t), _f(th)) for mid, t, th in
-                     zip(p.mids, p.thicknesses, p.thetas, strict=False)]
-            if lam == "SYM":
-                plies = plies + plies[::-1]
-            if not plies or any(t <= 0 for _, t, _ in plies):
-                raise DeckError("every ply needs a thickness T > 0", name, pid, "Ti")
-            total = sum(t for _, t, _ in plies)
-            z0 = -0.5 * total if p.z0 is None else float(p.z0)
-            obj = PComp(pid, tuple(plies), z0, _f(p.nsm), lam)
-        else:
-            deck.unsupported[name] = deck.unsupported.get(name, 0) + 1
+        reader = _PROPERTY_READERS.get(p.type)
+        if reader is None:
+            _unsupported(deck, p.type)
             continue
-        deck.properties[pid] = obj
+        deck.properties[int(pid)] = reader(p, int(pid))
     for pid, p in sorted(getattr(model, "properties_mass", {}).items()):
         if p.type == "PMASS":
-            deck.properties[int(pid)] = Pmass(int(pid), _f(p.mass))
+            deck.properties[int(pid)] = _pmass(p, int(pid))
         else:
-            deck.unsupported[p.type] = deck.unsupported.get(p.type, 0) + 1
+            _unsupported(deck, p.type)
     for mid, m in sorted(model.materials.items()):
-        mid = int(mid)
-        if m.type == "MAT1":
-            e, g, nu = _f(m.e), _f(m.g), _f(m.nu)
-            obj2: Material = Mat1(mid, e, g, nu, _f(m.rho))
-        elif m.type == "MAT8":
-            g1z = None if m.g1z is None or m.g1z == 1e8 else float(m.g1z)
-            g2z = None if m.g2z is None or m.g2z == 1e8 else float(m.g2z)
-            obj2 = Mat8(mid, _f(m.e11), _f(m.e22), _f(m.nu12), _f(m.g12), g1z, g2z, _f(m.rho))
-        elif m.type == "MAT2":
-            gm = np.array([[_f(m.G11), _f(m.G12), _f(m.G13)],
-                           [_f(m.G12), _f(m.G22), _f(m.G23)],
-                           [_f(m.G13), _f(m.G23), _f(m.G33)]])
-            obj2 = Mat2(mid, gm, _f(m.rho))
-        else:
-            deck.unsupported[m.type] = deck.unsupported.get(m.type, 0) + 1
+        mreader = _MATERIAL_READERS.get(m.type)
+        if mreader is None:
+            _unsupported(deck, m.type)
             continue
-        deck.materials[mid] = obj2
+        deck.materials[int(mid)] = mreader(m, int(mid))
 
 
 def _pbarl_section(p: Any, pid: int) -> list[float]:
@@ -913,7 +970,7 @@ def _read_masses_rigid(model: Any, deck: NastranDeck) -> None:
             obj = Cmass1(eid, int(m.pid), _i(m.nodes[0]) or None, int(m.c1 or 0),
                          _i(m.nodes[1]) or None, int(m.c2 or 0))
         else:
-            deck.unsupported[m.type] = deck.unsupported.get(m.type, 0) + 1
+            _unsupported(deck, m.type)
             continue
         masses.setdefault(m.type, {})[eid] = obj
     deck.masses = masses
@@ -941,54 +998,75 @@ def _read_masses_rigid(model: Any, deck: NastranDeck) -> None:
                                                                 strict=False))
             obj2 = Rbe3(eid, int(r.refgrid), components(r.refc), groups, um)
         else:
-            deck.unsupported[r.type] = deck.unsupported.get(r.type, 0) + 1
+            _unsupported(deck, r.type)
             continue
         deck.rigid[eid] = obj2
 
 
+def _set_union(cards: Iterable[Any]) -> tuple[int, ...]:
+    """The set ids listed by the SPCADD / MPCADD / NSMADD cards of one id, in card order."""
+    sets: list[int] = []
+    for c in cards:
+        sets.extend(int(s) for s in c.sets)
+    return tuple(sets)
+
+
+def _spc_entries(cards: Iterable[Any], deck: NastranDeck) -> list[tuple[int, tuple[int, ...]]]:
+    """(grid, components) of the SPC and SPC1 cards of one set id; other types counted."""
+    lst: list[tuple[int, tuple[int, ...]]] = []
+    for c in cards:
+        if c.type == "SPC":
+            for nid, comp in zip(c.nodes, c.components, strict=False):
+                lst.append((int(nid), components(comp)))
+        elif c.type == "SPC1":
+            comp = components(c.components)
+            lst.extend((int(nid), comp) for nid in c.nodes)
+        else:
+            _unsupported(deck, c.type)
+    return lst
+
+
+def _mpc_equations(sid: int, cards: Iterable[Any]) -> list[Mpc]:
+    """The MPC equations of one set id; the first (dependent) coefficient must be non-zero."""
+    mp: list[Mpc] = []
+    for c in cards:
+        terms = tuple(
+            (int(n), int(comp or 0), float(a))
+            for n, comp, a in zip(c.nodes, c.components, c.coefficients, strict=False)
+        )
+        if not terms or terms[0][2] == 0.0:
+            raise DeckError("the first (dependent) coefficient must be non-zero", "MPC",
+                            sid, "A1")
+        mp.append(Mpc(sid, terms))
+    return mp
+
+
+def _dof_list_entries(cards: Iterable[Any]) -> list[tuple[int, tuple[int, ...]]]:
+    """(grid, components) of ASET/ASET1 or OMIT/OMIT1 cards (one component per grid, or
+    one for all grids)."""
+    out: list[tuple[int, tuple[int, ...]]] = []
+    for c in cards:
+        comps = c.components
+        ids = c.ids if hasattr(c, "ids") else c.node_ids
+        if isinstance(comps, (list, tuple)):
+            out.extend((int(n), components(cc)) for n, cc in zip(ids, comps, strict=False))
+        else:
+            out.extend((int(n), components(comps)) for n in ids)
+    return out
+
+
 def _read_constraints(model: Any, deck: NastranDeck) -> None:
+    """SPC/SPC1, SPCADD, MPC, MPCADD, ASET and OMIT cards."""
     for sid, cards in model.spcs.items():
-        lst: list[tuple[int, tuple[int, ...]]] = []
-        for c in cards:
-            if c.type == "SPC":
-                for nid, comp in zip(c.nodes, c.components, strict=False):
-                    lst.append((int(nid), components(comp)))
-            elif c.type == "SPC1":
-                comp = components(c.components)
-                lst.extend((int(nid), comp) for nid in c.nodes)
-            else:
-                deck.unsupported[c.type] = deck.unsupported.get(c.type, 0) + 1
-        deck.spcs[int(sid)] = lst
+        deck.spcs[int(sid)] = _spc_entries(cards, deck)
     for sid, cards in model.spcadds.items():
-        sets: list[int] = []
-        for c in cards:
-            sets.extend(int(s) for s in c.sets)
-        deck.spcadds[int(sid)] = tuple(sets)
+        deck.spcadds[int(sid)] = _set_union(cards)
     for sid, cards in model.mpcs.items():
-        mp: list[Mpc] = []
-        for c in cards:
-            terms = tuple(
-                (int(n), int(comp or 0), float(a))
-                for n, comp, a in zip(c.nodes, c.components, c.coefficients, strict=False)
-            )
-            if not terms or terms[0][2] == 0.0:
-                raise DeckError("the first (dependent) coefficient must be non-zero", "MPC",
-                                int(sid), "A1")
-            mp.append(Mpc(int(sid), terms))
-        deck.mpcs[int(sid)] = mp
+        deck.mpcs[int(sid)] = _mpc_equations(int(sid), cards)
     for sid, cards in model.mpcadds.items():
-        sets2: list[int] = []
-        for c in cards:
-            sets2.extend(int(s) for s in c.sets)
-        deck.mpcadds[int(sid)] = tuple(sets2)
-    for target, cards in ((deck.aset, model.asets), (deck.omit, model.omits)):
-        for c in cards:
-            comps = c.components
-            ids = c.ids if hasattr(c, "ids") else c.node_ids
-            if isinstance(comps, (list, tuple)):
-                target.extend((int(n), components(cc)) for n, cc in zip(ids, comps, strict=False))
-            else:
-                target.extend((int(n), components(comps)) for n in ids)
+        deck.mpcadds[int(sid)] = _set_union(cards)
+    deck.aset.extend(_dof_list_entries(model.asets))
+    deck.omit.extend(_dof_list_entries(model.omits))
 
 
 def _read_methods(model: Any, deck: NastranDeck) -> None:
@@ -1037,16 +1115,14 @@ def _read_nsm(model: Any, deck: NastranDeck) -> None:
                 lst.append(Nsm(int(sid), target, ids, _f(c.value), lumped))
         deck.nsms[int(sid)] = lst
     for sid, cards in getattr(model, "nsmadds", {}).items():
-        sets: list[int] = []
-        for c in cards:
-            sets.extend(int(x) for x in c.sets)
-        deck.nsmadds[int(sid)] = tuple(sets)
+        deck.nsmadds[int(sid)] = _set_union(cards)
 
 
 # ------------------------------------------------------------------ aero
 
 
-def _read_aero(model: Any, deck: NastranDeck, raw_cards: list[tuple[str, list[str]]]) -> None:
+def _read_aero_references(model: Any, deck: NastranDeck) -> None:
+    """The AERO (flutter/dynamic) and AEROS (static) reference cards, when present."""
     a = model.aero
     if a is not None:
         deck.aero = Aero(int(a.acsid or 0), None if a.velocity is None else float(a.velocity),
@@ -1055,66 +1131,103 @@ def _read_aero(model: Any, deck: NastranDeck, raw_cards: list[tuple[str, list[st
     if s is not None:
         deck.aeros = Aeros(int(s.acsid or 0), int(s.rcsid or 0), _f(s.cref), _f(s.bref),
                            _f(s.sref), int(s.sym_xz or 0), int(s.sym_xy or 0))
+
+
+def _caero1(c: Any, eid: int, deck: NastranDeck) -> Caero1:
+    """CAERO1 with its corners resolved to the basic system (CP must be defined)."""
+    cp = int(c.cp or 0)
+    if cp not in deck.coords:
+        raise DeckError(f"coordinate system {cp} is not defined", "CAERO1", eid, "CP")
+    crd = deck.coords[cp]
+    p1i = np.asarray(c.p1, dtype=float)
+    p4i = np.asarray(c.p4, dtype=float)
+    p1 = crd.to_basic(p1i)
+    p4 = crd.to_basic(p4i)
+    ex1 = crd.axes_at(p1)[0]
+    ex4 = crd.axes_at(p4)[0]
+    x12, x43 = _f(c.x12), _f(c.x43)
+    return Caero1(
+        eid, int(c.pid), cp, int(c.nspan or 0), int(c.nchord or 0), int(c.lspan or 0),
+        int(c.lchord or 0), int(c.igroup or 0), p1, p1 + x12 * ex1, p4 + x43 * ex4, p4,
+        x12, x43, p1i, p4i, ex1,
+    )
+
+
+def _read_panels(model: Any, deck: NastranDeck) -> None:
+    """CAERO1 panels and PAERO1 properties (other CAEROi / PAEROi counted unsupported)."""
     for eid, c in sorted(model.caeros.items()):
-        eid = int(eid)
         if c.type != "CAERO1":
-            deck.unsupported[c.type] = deck.unsupported.get(c.type, 0) + 1
+            _unsupported(deck, c.type)
             continue
-        cp = int(c.cp or 0)
-        if cp not in deck.coords:
-            raise DeckError(f"coordinate system {cp} is not defined", "CAERO1", eid, "CP")
-        crd = deck.coords[cp]
-        p1i = np.asarray(c.p1, dtype=float)
-        p4i = np.asarray(c.p4, dtype=float)
-        p1 = crd.to_basic(p1i)
-        p4 = crd.to_basic(p4i)
-        ex1 = crd.axes_at(p1)[0]
-        ex4 = crd.axes_at(p4)[0]
-        x12, x43 = _f(c.x12), _f(c.x43)
-        deck.caero1[eid] = Caero1(
-            eid, int(c.pid), cp, int(c.nspan or 0), int(c.nchord or 0), int(c.lspan or 0),
-            int(c.lchord or 0), int(c.igroup or 0), p1, p1 + x12 * ex1, p4 + x43 * ex4, p4,
-            x12, x43, p1i, p4i, ex1,
-        )
+        deck.caero1[int(eid)] = _caero1(c, int(eid), deck)
     for pid, p in sorted(model.paeros.items()):
         if p.type == "PAERO1":
             deck.paero1[int(pid)] = Paero1(int(pid), tuple(int(b) for b in
                                                            (p.caero_body_ids or [])))
         else:
-            deck.unsupported[p.type] = deck.unsupported.get(p.type, 0) + 1
+            _unsupported(deck, p.type)
+
+
+def _spline1(sp: Any, eid: int) -> Spline1:
+    """SPLINE1 (surface spline over a box range)."""
+    return Spline1(eid, int(sp.caero), int(sp.box1), int(sp.box2), int(sp.setg),
+                   _f(sp.dz), str(sp.method or "IPS"), str(sp.usage or "BOTH"),
+                   int(sp.nelements or 10), int(sp.melements or 10))
+
+
+def _spline2(sp: Any, eid: int) -> Spline2:
+    """SPLINE2 (beam spline over a box range)."""
+    return Spline2(eid, int(sp.caero), int(sp.box1), int(sp.box2), int(sp.setg),
+                   _f(sp.dz), _f(sp.dtor, 1.0), int(sp.cid or 0),
+                   None if sp.dthx is None else float(sp.dthx),
+                   None if sp.dthy is None else float(sp.dthy),
+                   str(sp.usage or "BOTH"))
+
+
+def _spline4(sp: Any, eid: int) -> Spline4:
+    """SPLINE4 (surface spline over an AELIST of boxes)."""
+    return Spline4(eid, int(sp.caero), int(sp.aelist), int(sp.setg), _f(sp.dz),
+                   str(sp.method or "IPS"), str(sp.usage or "BOTH"),
+                   int(sp.nelements or 10), int(sp.melements or 10))
+
+
+def _spline5(sp: Any, eid: int) -> Spline5:
+    """SPLINE5 (beam spline over an AELIST of boxes)."""
+    return Spline5(eid, int(sp.caero), int(sp.aelist), int(sp.setg), _f(sp.dz),
+                   _f(sp.dtor, 1.0), int(sp.cid or 0),
+                   None if sp.thx is None else float(sp.thx),
+                   None if sp.thy is None else float(sp.thy),
+                   str(sp.usage or "BOTH"), str(sp.method or "BEAM"))
+
+
+# spline card type -> reader (pyNastran card, eid) -> deck card
+_SPLINE_READERS: dict[str, Callable[[Any, int], Any]] = {
+    "SPLINE1": _spline1, "SPLINE2": _spline2, "SPLINE4": _spline4, "SPLINE5": _spline5,
+}
+
+
+def _read_splines(model: Any, deck: NastranDeck) -> None:
+    """SPLINE1/2/4/5 by card type (other splines counted unsupported)."""
     for eid, sp in sorted(model.splines.items()):
-        eid = int(eid)
-        t = sp.type
-        if t == "SPLINE1":
-            obj: Any = Spline1(eid, int(sp.caero), int(sp.box1), int(sp.box2), int(sp.setg),
-                               _f(sp.dz), str(sp.method or "IPS"), str(sp.usage or "BOTH"),
-                               int(sp.nelements or 10), int(sp.melements or 10))
-        elif t == "SPLINE2":
-            obj = Spline2(eid, int(sp.caero), int(sp.box1), int(sp.box2), int(sp.setg),
-                          _f(sp.dz), _f(sp.dtor, 1.0), int(sp.cid or 0),
-                          None if sp.dthx is None else float(sp.dthx),
-                          None if sp.dthy is None else float(sp.dthy),
-                          str(sp.usage or "BOTH"))
-        elif t == "SPLINE4":
-            obj = Spline4(eid, int(sp.caero), int(sp.aelist), int(sp.setg), _f(sp.dz),
-                          str(sp.method or "IPS"), str(sp.usage or "BOTH"),
-                          int(sp.nelements or 10), int(sp.melements or 10))
-        elif t == "SPLINE5":
-            obj = Spline5(eid, int(sp.caero), int(sp.aelist), int(sp.setg), _f(sp.dz),
-                          _f(sp.dtor, 1.0), int(sp.cid or 0),
-                          None if sp.thx is None else float(sp.thx),
-                          None if sp.thy is None else float(sp.thy),
-                          str(sp.usage or "BOTH"), str(sp.method or "BEAM"))
-        else:
-            deck.unsupported[t] = deck.unsupported.get(t, 0) + 1
+        reader = _SPLINE_READERS.get(sp.type)
+        if reader is None:
+            _unsupported(deck, sp.type)
             continue
-        deck.splines[eid] = obj
+        deck.splines[int(eid)] = reader(sp, int(eid))
+
+
+def _read_aero_lists(model: Any, deck: NastranDeck) -> None:
+    """The id and number lists the aero cards point to: SET1, AELIST, AEFACT."""
     for sid, st in sorted(model.sets.items()):
         deck.set1[int(sid)] = Set1(int(sid), tuple(int(i) for i in st.ids))
     for sid, al in sorted(model.aelists.items()):
         deck.aelists[int(sid)] = Aelist(int(sid), tuple(int(i) for i in al.elements))
     for sid, af in sorted(model.aefacts.items()):
         deck.aefacts[int(sid)] = Aefact(int(sid), np.asarray(af.fractions, dtype=float))
+
+
+def _read_flutter_cards(model: Any, deck: NastranDeck) -> None:
+    """The flutter solution cards: FLUTTER, FLFACT, MKAERO1/2 and TABDMP1."""
     for sid, fl in sorted(model.flutters.items()):
         deck.flutters[int(sid)] = Flutter(
             int(sid), str(fl.method).upper(), int(fl.density), int(fl.mach),
@@ -1130,23 +1243,38 @@ def _read_aero(model: Any, deck: NastranDeck, raw_cards: list[tuple[str, list[st
             deck.tabdmp1[int(tid)] = Tabdmp1(int(tid), str(tb.Type or "G").upper(),
                                              np.asarray(tb.x, dtype=float),
                                              np.asarray(tb.y, dtype=float))
+
+
+def _set2(fields: list[str]) -> Set2:
+    """SET2 from its raw free fields (pyNastran 1.3.4 rejects the card; we read it)."""
+    f = [*fields, "", "", "", "", "", "", "", "", ""]
+    try:
+        sid = int(f[1])
+        macro = int(f[2])
+    except ValueError:
+        raise DeckError(f"bad SID/MACRO fields {f[1:3]!r}", "SET2", None, "SID") \
+            from None
+    vals = [_fields_float(f[k], "SET2", sid, n) if f[k] else None
+            for k, n in ((3, "SP1"), (4, "SP2"), (5, "CH1"), (6, "CH2"), (7, "ZMAX"),
+                         (8, "ZMIN"))]
+    for k, n in enumerate(("SP1", "SP2", "CH1", "CH2")):
+        if vals[k] is None:
+            raise DeckError("field is required", "SET2", sid, n)
+    return Set2(sid, macro, *[float(v) for v in vals[:4]],  # type: ignore
+                vals[4], vals[5])
+
+
+def _read_aero(model: Any, deck: NastranDeck, raw_cards: list[tuple[str, list[str]]]) -> None:
+    """Every aeroelastic card: references, panels, splines, lists, flutter cards, SET2."""
+    _read_aero_references(model, deck)
+    _read_panels(model, deck)
+    _read_splines(model, deck)
+    _read_aero_lists(model, deck)
+    _read_flutter_cards(model, deck)
     for name, fields in raw_cards:
         if name == "SET2":
-            f = [*fields, "", "", "", "", "", "", "", "", ""]
-            try:
-                sid = int(f[1])
-                macro = int(f[2])
-            except ValueError:
-                raise DeckError(f"bad SID/MACRO fields {f[1:3]!r}", "SET2", None, "SID") \
-                    from None
-            vals = [_fields_float(f[k], "SET2", sid, n) if f[k] else None
-                    for k, n in ((3, "SP1"), (4, "SP2"), (5, "CH1"), (6, "CH2"), (7, "ZMAX"),
-                                 (8, "ZMIN"))]
-            for k, n in enumerate(("SP1", "SP2", "CH1", "CH2")):
-                if vals[k] is None:
-                    raise DeckError("field is required", "SET2", sid, n)
-            deck.set2[sid] = Set2(sid, macro, *[float(v) for v in vals[:4]],  # type: ignore
-                                  vals[4], vals[5])
+            s2 = _set2(fields)
+            deck.set2[s2.sid] = s2
 
 
 # ------------------------------------------------------------------ case control

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import re
 import struct
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -102,79 +103,103 @@ def _ints(line: str, n: int, where: str, what: str) -> list[int]:
     return vals
 
 
+@dataclass
+class _FormattedMatrix:
+    """Header of one matrix of a formatted OUTPUT4 file, and the matrix being filled."""
+
+    name: str
+    ncol: int
+    nrow: int
+    per_line: int  # values per line of the Fortran format
+    width: int  # characters per value
+    words_per_entry: int  # 1 real, 2 complex
+    mat: np.ndarray
+
+
+def _formatted_header(p: Path, line: str, where: str) -> _FormattedMatrix:
+    """Parse ``NCOL NROW FORM TYPE NAME FORMAT`` (dense layout only) into an empty matrix."""
+    ncol, nrow, _form, typ = _ints(line, 4, where, "NCOL NROW FORM TYPE")
+    name = line[32:40].strip() if len(line) >= 40 else line[32:].split()[0]
+    fmt = line[40:].strip()
+    m = _RE_FMT.search(fmt)
+    if m is None:
+        raise DeckError(f"{where}: matrix {name!r}: cannot read the Fortran format {fmt!r}")
+    per_line, width = int(m.group(1)), int(m.group(2))
+    dt = _dtype(typ, name, where)
+    if nrow < 0:
+        raise DeckError(f"{where}: matrix {name!r} is in the sparse (BIGMAT, NROW<0) "
+                        f"layout, which is not supported; write it dense (OUTPUT4 with "
+                        f"a positive 'sparse' parameter omitted)")
+    if ncol <= 0 or nrow == 0:
+        raise DeckError(f"{where}: matrix {name!r} has NCOL={ncol}, NROW={nrow}")
+    wpe = 2 if dt is complex else 1
+    return _FormattedMatrix(name, ncol, nrow, per_line, width, wpe,
+                            np.zeros((nrow, ncol), dtype=dt))
+
+
+def _formatted_words(p: Path, lines: list[str], start: int, count: int,
+                     hm: _FormattedMatrix) -> tuple[np.ndarray, int]:
+    """``count`` fixed-width words from line ``start`` on (a line may be cut short by
+    blanks); returns them and the index of the line after the last one read."""
+    vals: list[float] = []
+    j = start
+    while len(vals) < count:
+        if j >= len(lines):
+            raise DeckError(f"{p.name}: matrix {hm.name!r}: file ends inside a column "
+                            f"(expected {count} words)")
+        s = lines[j]
+        for k in range(hm.per_line):
+            if len(vals) >= count:
+                break
+            f = s[k * hm.width:(k + 1) * hm.width]
+            if not f.strip():
+                break
+            try:
+                vals.append(float(f.replace("D", "E")))
+            except ValueError:
+                raise DeckError(f"{p.name}:{j + 1}: matrix {hm.name!r}: value {f!r} is "
+                                f"not a number") from None
+        j += 1
+    return np.asarray(vals), j
+
+
+def _formatted_columns(p: Path, lines: list[str], i: int, hm: _FormattedMatrix) -> int:
+    """Fill ``hm.mat`` from the column records starting at line ``i``, up to the
+    end-of-matrix record (ICOL > NCOL); returns the index of the line after it."""
+    name, ncol, nrow, wpe = hm.name, hm.ncol, hm.nrow, hm.words_per_entry
+    while True:
+        if i >= len(lines):
+            raise DeckError(f"{p.name}: matrix {name!r}: file ends before the end-of-matrix "
+                            f"record (column {ncol + 1})")
+        where = f"{p.name}:{i + 1}"
+        icol, irow, nw = _ints(lines[i], 3, where, "ICOL IROW NW")
+        i += 1
+        words, i = _formatted_words(p, lines, i, nw, hm)
+        if icol > ncol:
+            return i
+        if icol < 1:
+            raise DeckError(f"{where}: matrix {name!r}: column {icol} out of range 1..{ncol}")
+        if nw % wpe:
+            raise DeckError(f"{where}: matrix {name!r}: odd word count {nw} for complex data")
+        ne = nw // wpe
+        if irow < 1 or irow - 1 + ne > nrow:
+            raise DeckError(f"{where}: matrix {name!r}: rows {irow}..{irow + ne - 1} of "
+                            f"column {icol} exceed NROW={nrow}")
+        vals = words[0::2] + 1j * words[1::2] if wpe == 2 else words
+        hm.mat[irow - 1:irow - 1 + ne, icol - 1] = vals
+
+
 def _read_formatted(p: Path, lines: list[str]) -> dict[str, list[np.ndarray]]:
+    """Every matrix of a formatted (ASCII) OUTPUT4 file, blank lines between them skipped."""
     out: dict[str, list[np.ndarray]] = {}
     i = 0
-    n = len(lines)
-    while i < n:
+    while i < len(lines):
         if not lines[i].strip():
             i += 1
             continue
-        where = f"{p.name}:{i + 1}"
-        line = lines[i]
-        ncol, nrow, form, typ = _ints(line, 4, where, "NCOL NROW FORM TYPE")
-        name = line[32:40].strip() if len(line) >= 40 else line[32:].split()[0]
-        fmt = line[40:].strip()
-        m = _RE_FMT.search(fmt)
-        if m is None:
-            raise DeckError(f"{where}: matrix {name!r}: cannot read the Fortran format {fmt!r}")
-        per_line, width = int(m.group(1)), int(m.group(2))
-        dt = _dtype(typ, name, where)
-        if nrow < 0:
-            raise DeckError(f"{where}: matrix {name!r} is in the sparse (BIGMAT, NROW<0) "
-                            f"layout, which is not supported; write it dense (OUTPUT4 with "
-                            f"a positive 'sparse' parameter omitted)")
-        if ncol <= 0 or nrow == 0:
-            raise DeckError(f"{where}: matrix {name!r} has NCOL={ncol}, NROW={nrow}")
-        wpe = 2 if dt is complex else 1
-        mat: np.ndarray = np.zeros((nrow, ncol), dtype=dt)
-        i += 1
-
-        def read_words(count: int, start: int, name: str = name,
-                       per_line: int = per_line, width: int = width) -> tuple[np.ndarray, int]:
-            vals: list[float] = []
-            j = start
-            while len(vals) < count:
-                if j >= n:
-                    raise DeckError(f"{p.name}: matrix {name!r}: file ends inside a column "
-                                    f"(expected {count} words)")
-                s = lines[j]
-                for k in range(per_line):
-                    if len(vals) >= count:
-                        break
-                    f = s[k * width:(k + 1) * width]
-                    if not f.strip():
-                        break
-                    try:
-                        vals.append(float(f.replace("D", "E")))
-                    except ValueError:
-                        raise DeckError(f"{p.name}:{j + 1}: matrix {name!r}: value {f!r} is "
-                                        f"not a number") from None
-                j += 1
-            return np.asarray(vals), j
-
-        while True:
-            if i >= n:
-                raise DeckError(f"{p.name}: matrix {name!r}: file ends before the end-of-matrix "
-                                f"record (column {ncol + 1})")
-            where = f"{p.name}:{i + 1}"
-            icol, irow, nw = _ints(lines[i], 3, where, "ICOL IROW NW")
-            i += 1
-            words, i = read_words(nw, i)
-            if icol > ncol:
-                break
-            if icol < 1:
-                raise DeckError(f"{where}: matrix {name!r}: column {icol} out of range 1..{ncol}")
-            if nw % wpe:
-                raise DeckError(f"{where}: matrix {name!r}: odd word count {nw} for complex data")
-            ne = nw // wpe
-            if irow < 1 or irow - 1 + ne > nrow:
-                raise DeckError(f"{where}: matrix {name!r}: rows {irow}..{irow + ne - 1} of "
-                                f"column {icol} exceed NROW={nrow}")
-            vals = words[0::2] + 1j * words[1::2] if wpe == 2 else words
-            mat[irow - 1:irow - 1 + ne, icol - 1] = vals
-        _ = form
-        out.setdefault(name, []).append(mat)
+        hm = _formatted_header(p, lines[i], f"{p.name}:{i + 1}")
+        i = _formatted_columns(p, lines, i + 1, hm)
+        out.setdefault(hm.name, []).append(hm.mat)
     if not out:
         raise DeckError(f"op4 file {p.name!r} holds no matrix")
     return out
