@@ -95,68 +95,89 @@ def rigid_equations(
 
     for eid, r in sorted(rigid.items()):
         card = type(r).__name__.upper()
-        if isinstance(r, Rbe2):
-            grids = [("GN", r.gn)] + [("GM", g) for g in r.gm]
-        elif isinstance(r, Rbar):
-            grids = [("GA", r.ga), ("GB", r.gb)]
-        elif isinstance(r, Rbe1):
-            grids = [("GNi", g) for g, _ in r.independent] + [("GMi", g) for g, _ in r.dependent]
-        else:
-            grids = [("REFGRID", r.refgrid)] + [("Gi,j", g) for _, _, gs in r.groups for g in gs]
-        for fld, g in grids:
+        for fld, g in _element_grids(r):
             dof(g, 1, card, eid, fld)  # DeckError naming the field if the grid is missing
         if isinstance(r, Rbe2):
-            src = f"RBE2 {eid}"
-            xn = xyz(r.gn, "RBE2", eid)
-            tn = _block(cd_to_basic(r.gn))
-            nd = [dof(r.gn, c, "RBE2", eid, "GN") for c in range(1, 7)]
-            for gm in r.gm:
-                if gm == r.gn:
-                    raise DeckError("dependent grid equals the independent grid GN", "RBE2",
-                                    eid, "GM")
-                c6 = _block(cd_to_basic(gm)).T @ _rigid_g(xyz(gm, "RBE2", eid) - xn) @ tn
-                for c in r.cm:
-                    d = dof(gm, c, "RBE2", eid, "GM")
-                    add(d, {nd[k]: float(c6[c - 1, k]) for k in range(6)}, src)
+            _rbe2(r, eid, add, dof, xyz, cd_to_basic)
         elif isinstance(r, Rbar):
-            src = f"RBAR {eid}"
-            indep = [(r.ga, c) for c in r.cna] + [(r.gb, c) for c in r.cnb]
-            if len(indep) != 6:
-                raise DeckError(f"CNA + CNB must list six components, got {len(indep)}",
-                                "RBAR", eid, "CNA/CNB")
-            ta = _block(cd_to_basic(r.ga))
-            tb = _block(cd_to_basic(r.gb))
-            cab = tb.T @ _rigid_g(xyz(r.gb, "RBAR", eid) - xyz(r.ga, "RBAR", eid)) @ ta
-            # [cab, -I] w = 0, w = [u_a(6), u_b(6)]
-            a_mat = np.hstack([cab, -np.eye(6)])
-            cols = [(r.ga, c) for c in range(1, 7)] + [(r.gb, c) for c in range(1, 7)]
-            ii = [cols.index(p) for p in indep]
-            oth = [k for k in range(12) if k not in ii]
-            dmat = a_mat[:, oth]
-            if abs(np.linalg.det(dmat)) < 1e-12:
-                raise DeckError("independent components CNA/CNB do not define the rigid "
-                                "motion", "RBAR", eid, "CNA/CNB")
-            sol = -np.linalg.solve(dmat, a_mat[:, ii])  # w_oth = sol w_indep
-            idofs = [dof(g, c, "RBAR", eid, "GA/GB") for g, c in indep]
-            dep = {(r.ga, c) for c in r.cma} | {(r.gb, c) for c in r.cmb}
-            for row, k in enumerate(oth):
-                if cols[k] in dep:
-                    d = dof(cols[k][0], cols[k][1], "RBAR", eid, "CMA/CMB")
-                    add(d, {idofs[q]: float(sol[row, q]) for q in range(6)}, src)
+            _rbar(r, eid, add, dof, xyz, cd_to_basic)
         elif isinstance(r, Rbe1):
             _rbe1(r, eid, add, dof, xyz, cd_to_basic)
         elif isinstance(r, Rbe3):
             _rbe3(r, eid, add, dof, xyz, cd_to_basic)
     for m in mpcs:
-        g0, c0, a0 = m.terms[0]
-        src = f"MPC {m.sid}"
-        d = dof(g0, c0 if c0 else 1, "MPC", m.sid, "G1/C1")
-        terms: dict[int, float] = {}
-        for g, c, a in m.terms[1:]:
-            k = dof(g, c if c else 1, "MPC", m.sid, "Gi/Ci")
-            terms[k] = terms.get(k, 0.0) - a / a0
-        add(d, terms, src)
+        _mpc(m, add, dof)
     return eqs
+
+
+def _element_grids(r: Rbe1 | Rbe2 | Rbar | Rbe3) -> list[tuple[str, int]]:
+    """(field name, grid) of every grid a rigid element connects, for the existence check."""
+    if isinstance(r, Rbe2):
+        return [("GN", r.gn)] + [("GM", g) for g in r.gm]
+    if isinstance(r, Rbar):
+        return [("GA", r.ga), ("GB", r.gb)]
+    if isinstance(r, Rbe1):
+        return [("GNi", g) for g, _ in r.independent] + [("GMi", g) for g, _ in r.dependent]
+    return [("REFGRID", r.refgrid)] + [("Gi,j", g) for _, _, gs in r.groups for g in gs]
+
+
+def _rbe2(r: Rbe2, eid: int, add: Callable, dof: Callable, xyz: Callable,
+          cd_to_basic: Callable) -> None:
+    """RBE2: the CM components of every GM grid follow the rigid motion of GN."""
+    src = f"RBE2 {eid}"
+    xn = xyz(r.gn, "RBE2", eid)
+    tn = _block(cd_to_basic(r.gn))
+    nd = [dof(r.gn, c, "RBE2", eid, "GN") for c in range(1, 7)]
+    for gm in r.gm:
+        if gm == r.gn:
+            raise DeckError("dependent grid equals the independent grid GN", "RBE2",
+                            eid, "GM")
+        c6 = _block(cd_to_basic(gm)).T @ _rigid_g(xyz(gm, "RBE2", eid) - xn) @ tn
+        for c in r.cm:
+            d = dof(gm, c, "RBE2", eid, "GM")
+            add(d, {nd[k]: float(c6[c - 1, k]) for k in range(6)}, src)
+
+
+def _rbar(r: Rbar, eid: int, add: Callable, dof: Callable, xyz: Callable,
+          cd_to_basic: Callable) -> None:
+    """RBAR: the six independent components CNA + CNB fix the rigid motion of the bar;
+    the CMA/CMB components are solved for from it."""
+    src = f"RBAR {eid}"
+    indep = [(r.ga, c) for c in r.cna] + [(r.gb, c) for c in r.cnb]
+    if len(indep) != 6:
+        raise DeckError(f"CNA + CNB must list six components, got {len(indep)}",
+                        "RBAR", eid, "CNA/CNB")
+    ta = _block(cd_to_basic(r.ga))
+    tb = _block(cd_to_basic(r.gb))
+    cab = tb.T @ _rigid_g(xyz(r.gb, "RBAR", eid) - xyz(r.ga, "RBAR", eid)) @ ta
+    # [cab, -I] w = 0, w = [u_a(6), u_b(6)]
+    a_mat = np.hstack([cab, -np.eye(6)])
+    cols = [(r.ga, c) for c in range(1, 7)] + [(r.gb, c) for c in range(1, 7)]
+    ii = [cols.index(p) for p in indep]
+    oth = [k for k in range(12) if k not in ii]
+    dmat = a_mat[:, oth]
+    if abs(np.linalg.det(dmat)) < 1e-12:
+        raise DeckError("independent components CNA/CNB do not define the rigid "
+                        "motion", "RBAR", eid, "CNA/CNB")
+    sol = -np.linalg.solve(dmat, a_mat[:, ii])  # w_oth = sol w_indep
+    idofs = [dof(g, c, "RBAR", eid, "GA/GB") for g, c in indep]
+    dep = {(r.ga, c) for c in r.cma} | {(r.gb, c) for c in r.cmb}
+    for row, k in enumerate(oth):
+        if cols[k] in dep:
+            d = dof(cols[k][0], cols[k][1], "RBAR", eid, "CMA/CMB")
+            add(d, {idofs[q]: float(sol[row, q]) for q in range(6)}, src)
+
+
+def _mpc(m: Mpc, add: Callable, dof: Callable) -> None:
+    """MPC ``sum a_i u_i = 0`` as ``u_1 = -sum_{i>1} (a_i / a_1) u_i`` (blank C = 1)."""
+    g0, c0, a0 = m.terms[0]
+    src = f"MPC {m.sid}"
+    d = dof(g0, c0 if c0 else 1, "MPC", m.sid, "G1/C1")
+    terms: dict[int, float] = {}
+    for g, c, a in m.terms[1:]:
+        k = dof(g, c if c else 1, "MPC", m.sid, "Gi/Ci")
+        terms[k] = terms.get(k, 0.0) - a / a0
+    add(d, terms, src)
 
 
 def _rbe1(r: Rbe1, eid: int, add: Callable, dof: Callable, xyz: Callable,

@@ -422,37 +422,57 @@ class FEModel:
                 raise InputError(f"material {mid} is not in the model")
         self.properties.update(properties)
         self.materials.update(materials)
-        changed_p = set(properties)
         mids = set(materials)
-        if mids:
-            for pid, p in self.properties.items():
-                pm = {getattr(p, f, None) for f in ("mid", "mid1", "mid2", "mid3", "mid4")}
-                if isinstance(p, PComp):
-                    pm |= {mid for mid, _, _ in p.plies}
-                if pm & mids:
-                    changed_p.add(pid)
+        changed_p = set(properties) | self._properties_using(mids)
+        count = self._recompute_elements_of(changed_p, mids)
+        if masses:
+            count += self._replace_masses(masses)
+        return count
+
+    def _properties_using(self, mids: set[int]) -> set[int]:
+        """PIDs of the properties that reference any of the materials ``mids`` (MIDi
+        fields, or a ply of a PCOMP)."""
+        out: set[int] = set()
+        if not mids:
+            return out
+        for pid, p in self.properties.items():
+            pm = {getattr(p, f, None) for f in ("mid", "mid1", "mid2", "mid3", "mid4")}
+            if isinstance(p, PComp):
+                pm |= {mid for mid, _, _ in p.plies}
+            if pm & mids:
+                out.add(pid)
+        return out
+
+    def _recompute_elements_of(self, pids: set[int], mids: set[int]) -> int:
+        """Recompute every (non-mass) element with a property in ``pids``, and every
+        CONROD with a material in ``mids``; returns the number recomputed."""
         count = 0
         for name, cards in self._elements.cards.items():
             if name in ("CONM1", "CONM2", "CMASS2", "CMASS1"):
                 continue
             idx = [i for i, c in enumerate(cards)
-                   if getattr(c, "pid", None) in changed_p
+                   if getattr(c, "pid", None) in pids
                    or (isinstance(c, Conrod) and c.mid in mids)]
             if idx:
                 count += self._recompute(name, np.array(idx))
-        if masses:
-            for eid, card in masses.items():
-                name = type(card).__name__.upper()
-                if name not in self._elements.cards:
-                    raise InputError(f"{name} {eid} is not in the model")
-                eids = [c.eid for c in self._elements.cards[name]]
-                if eid not in eids:
-                    raise InputError(f"{name} {eid} is not in the model")
-                self._elements.cards[name][eids.index(eid)] = card
-                self.masses[name][eid] = card
-            for name in {type(c).__name__.upper() for c in masses.values()}:
-                idx = [i for i, c in enumerate(self._elements.cards[name]) if c.eid in masses]
-                count += self._recompute(name, np.array(idx))
+        return count
+
+    def _replace_masses(self, masses: dict[int, MassCard]) -> int:
+        """Swap in the mass cards (same type and EID as an existing one) and recompute
+        them; returns the number recomputed."""
+        count = 0
+        for eid, card in masses.items():
+            name = type(card).__name__.upper()
+            if name not in self._elements.cards:
+                raise InputError(f"{name} {eid} is not in the model")
+            eids = [c.eid for c in self._elements.cards[name]]
+            if eid not in eids:
+                raise InputError(f"{name} {eid} is not in the model")
+            self._elements.cards[name][eids.index(eid)] = card
+            self.masses[name][eid] = card
+        for name in {type(c).__name__.upper() for c in masses.values()}:
+            idx = [i for i, c in enumerate(self._elements.cards[name]) if c.eid in masses]
+            count += self._recompute(name, np.array(idx))
         return count
 
     def _recompute(self, name: str, idx: np.ndarray) -> int:

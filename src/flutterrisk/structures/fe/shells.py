@@ -242,6 +242,62 @@ def _finite(arr: np.ndarray, what: str, mid: int) -> np.ndarray:
     return arr
 
 
+def _section_thickness(pshell: PShell) -> tuple[float, bool]:
+    """(T, whether T was given): a blank or zero T is the reference thickness 1 (the
+    elements give T1..T4, as NASTRAN); a given T must be finite and > 0."""
+    t = pshell.t
+    t_given = not (t is None or t == 0.0)
+    if not t_given:
+        t = 1.0  # T blank: reference thickness; the elements give T1..T4 (NASTRAN)
+    if not np.isfinite(t) or t <= 0.0:
+        raise DeckError(f"thickness T must be > 0 or blank, got {t!r}", "PSHELL",
+                        pshell.pid, "T")
+    return float(t), t_given
+
+
+def _transverse_shear(pshell: PShell, materials: Mapping[int, Material], t: float,
+                      d: np.ndarray) -> np.ndarray:
+    """Gs = (TS/T) T G3 from MID3; MID3 blank, or a MAT8 with blank G1Z/G2Z, means no
+    shear flexibility: the stiff ``RIGID_SHEAR_FACTOR * 12 D / T^2``."""
+    pid = pshell.pid
+    if _present(pshell.mid3):
+        assert pshell.mid3 is not None
+        tsr = pshell.ts_ratio
+        if tsr is None or not np.isfinite(tsr) or tsr <= 0.0:
+            raise DeckError(f"TS/T must be > 0, got {tsr!r}", "PSHELL", pid, "TS/T")
+        m3 = _material(materials, pshell.mid3, pid, "MID3")
+        if not (isinstance(m3, Mat8) and not (m3.g1z and m3.g2z)):
+            return tsr * t * _finite(m3.transverse_shear(), "transverse shear", m3.mid)
+        # MAT8 with blank G1Z/G2Z: no shear flexibility
+    dm = 0.5 * (d[0, 0] + d[1, 1])
+    return RIGID_SHEAR_FACTOR * 12.0 * dm / t**2 * np.eye(2)
+
+
+def _bending(pshell: PShell, materials: Mapping[int, Material],
+             t: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """(D, Gs, RHO of MID2) of a PSHELL with MID2: ``D = (12I/T^3) T^3/12 G2``."""
+    assert pshell.mid2 is not None
+    pid = pshell.pid
+    ratio = pshell.bending_ratio
+    if ratio is None or not np.isfinite(ratio) or ratio < 0.0:
+        raise DeckError(f"12I/T^3 must be >= 0, got {ratio!r}", "PSHELL", pid, "12I/T**3")
+    m2 = _material(materials, pshell.mid2, pid, "MID2")
+    d = ratio * t**3 / 12.0 * _finite(m2.plane_stress(), "plane-stress matrix", m2.mid)
+    return d, _transverse_shear(pshell, materials, t, d), m2.rho
+
+
+def _check_section_mids(pshell: PShell) -> None:
+    """MID2 < 0 (plane strain) is refused, and MID1 or MID2 must be given."""
+    if pshell.mid2 is not None and pshell.mid2 < 0:
+        raise DeckError(
+            f"MID2 = {pshell.mid2} (plane strain) is not supported", "PSHELL", pshell.pid,
+            "MID2"
+        )
+    if not (_present(pshell.mid1) or _present(pshell.mid2)):
+        raise DeckError("neither MID1 (membrane) nor MID2 (bending) given", "PSHELL",
+                        pshell.pid)
+
+
 def shell_section(
     pshell: PShell, materials: Mapping[int, Material], theta: float = 0.0
 ) -> ShellSection:
@@ -273,20 +329,9 @@ def shell_section(
         MID1 and MID2, no membrane and no bending material.
     """
     pid = pshell.pid
-    t = pshell.t
-    t_given = not (t is None or t == 0.0)
-    if not t_given:
-        t = 1.0  # T blank: reference thickness; the elements give T1..T4 (NASTRAN)
-    if not np.isfinite(t) or t <= 0.0:
-        raise DeckError(f"thickness T must be > 0 or blank, got {t!r}", "PSHELL", pid, "T")
-    has1, has2 = _present(pshell.mid1), _present(pshell.mid2)
-    has3, has4 = _present(pshell.mid3), _present(pshell.mid4)
-    if pshell.mid2 is not None and pshell.mid2 < 0:
-        raise DeckError(
-            f"MID2 = {pshell.mid2} (plane strain) is not supported", "PSHELL", pid, "MID2"
-        )
-    if not (has1 or has2):
-        raise DeckError("neither MID1 (membrane) nor MID2 (bending) given", "PSHELL", pid)
+    t, t_given = _section_thickness(pshell)
+    _check_section_mids(pshell)
+    has1, has2, has4 = _present(pshell.mid1), _present(pshell.mid2), _present(pshell.mid4)
     a = np.zeros((3, 3))
     b = np.zeros((3, 3))
     d = np.zeros((3, 3))
@@ -298,29 +343,9 @@ def shell_section(
         a = t * _finite(m1.plane_stress(), "plane-stress matrix", m1.mid)
         rho = m1.rho
     if has2:
-        assert pshell.mid2 is not None
-        ratio = pshell.bending_ratio
-        if ratio is None or not np.isfinite(ratio) or ratio < 0.0:
-            raise DeckError(f"12I/T^3 must be >= 0, got {ratio!r}", "PSHELL", pid, "12I/T**3")
-        m2 = _material(materials, pshell.mid2, pid, "MID2")
-        d = ratio * t**3 / 12.0 * _finite(m2.plane_stress(), "plane-stress matrix", m2.mid)
+        d, gs, rho2 = _bending(pshell, materials, t)
         if not has1:
-            rho = m2.rho
-        rigid = True
-        if has3:
-            assert pshell.mid3 is not None
-            tsr = pshell.ts_ratio
-            if tsr is None or not np.isfinite(tsr) or tsr <= 0.0:
-                raise DeckError(f"TS/T must be > 0, got {tsr!r}", "PSHELL", pid, "TS/T")
-            m3 = _material(materials, pshell.mid3, pid, "MID3")
-            if isinstance(m3, Mat8) and not (m3.g1z and m3.g2z):
-                rigid = True  # MAT8 with blank G1Z/G2Z: no shear flexibility
-            else:
-                gs = tsr * t * _finite(m3.transverse_shear(), "transverse shear", m3.mid)
-                rigid = False
-        if rigid:
-            dm = 0.5 * (d[0, 0] + d[1, 1])
-            gs = RIGID_SHEAR_FACTOR * 12.0 * dm / t**2 * np.eye(2)
+            rho = rho2
     if has4:
         assert pshell.mid4 is not None
         if not (has1 and has2):
