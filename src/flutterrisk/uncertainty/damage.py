@@ -42,7 +42,7 @@ a mass, exactly as a life-model repair.
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -313,7 +313,119 @@ def _option_range(option: str, key: str, val: str, what: str, unit: str = ""
     return (a, b)
 
 
-def parse_damage_option(text: str, length_unit_m: float = 1.0,
+_TO_M = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "in": 0.0254}
+
+
+def _key_size(option: str, val: str, out: dict, ranged: list[str], unit_m: float) -> None:
+    """``size=A[-B][mm|cm|m|in]`` (a bare number in the deck's length unit)."""
+    if val.startswith("-"):
+        raise InputError(f"{option}: negative damage size {val!r}")
+    m = re.fullmatch(rf"({_NUM}(?:\s*-\s*{_NUM})?)\s*(mm|cm|m|in)?", val.lower())
+    if not m:
+        raise InputError(f"{option}: cannot read size {val!r} (e.g. size=150mm)")
+    v = _option_range(option, "size", m.group(1), "e.g. size=150mm")
+    f = _TO_M[m.group(2)] / unit_m if m.group(2) else 1.0
+    if isinstance(v, tuple):
+        out["size"] = (v[0] * f, v[1] * f)
+        ranged.append("size")
+    else:
+        out["size"] = v * f
+
+
+def _key_type(option: str, val: str, out: dict, ranged: list[str], unit_m: float) -> None:
+    """``type=hole|delamination|...`` (one of :data:`DAMAGE_FRACTIONS`)."""
+    if val.lower() not in DAMAGE_FRACTIONS:
+        raise InputError(f"{option}: type must be one of {sorted(DAMAGE_FRACTIONS)}, "
+                         f"got {val!r}")
+    out["kinds"] = (val.lower(),)
+
+
+def _key_repair(option: str, val: str, out: dict, ranged: list[str], unit_m: float) -> None:
+    """``repair=F`` or ``A-B``: restored stiffness fraction in [0, 1] (repaired always,
+    unless ``p_repair`` says otherwise)."""
+    out.setdefault("repair_probability", 1.0)
+    r = _option_range(option, "repair", val, "restored stiffness fraction in "
+                      "[0, 1], e.g. repair=0.9")
+    if max(np.atleast_1d(r)) > 1.0:
+        raise InputError(f"{option}: repair={val!r}: a restored fraction is at most 1")
+    out["restored_fraction"] = r
+    if isinstance(r, tuple):
+        ranged.append("repair")
+
+
+def _key_p_repair(option: str, val: str, out: dict, ranged: list[str], unit_m: float) -> None:
+    """``p_repair=P``: probability that a damage is repaired (makes the option zoned)."""
+    p = _option_float(option, "p_repair", val, "probability in [0, 1]")
+    if not 0.0 <= p <= 1.0:
+        raise InputError(f"{option}: p_repair must be in [0, 1], got {val!r}")
+    out["repair_probability"] = p
+    out["_zoned"] = True
+
+
+def _key_mass(option: str, val: str, out: dict, ranged: list[str], unit_m: float) -> None:
+    """``mass=A[-B]``: added mass of a repair [deck mass]."""
+    mm = _option_range(option, "mass", val, "added mass >= 0 [deck mass]")
+    out["added_mass"] = mm
+    if isinstance(mm, tuple):
+        ranged.append("mass")
+
+
+def _key_count(option: str, val: str, out: dict, ranged: list[str], unit_m: float) -> None:
+    """``count=N`` or ``A-B``: damages per variant, whole numbers in 1..5."""
+    c = _option_range(option, "count", val, "whole number of damages 1..5, or A-B")
+    lo, hi = (c, c) if not isinstance(c, tuple) else c
+    if lo != int(lo) or hi != int(hi) or lo < 1 or hi > 5:
+        raise InputError(f"{option}: count must be whole numbers in 1..5, got {val!r}")
+    out["count"] = (int(lo), int(hi))
+
+
+def _key_weights(option: str, val: str, out: dict, ranged: list[str], unit_m: float) -> None:
+    """``weights=area|equal``: zone probabilities."""
+    if val.lower() not in ("area", "equal"):
+        raise InputError(f"{option}: weights must be area or equal, got {val!r}")
+    out["weights"] = val.lower()
+
+
+def _key_zone(option: str, val: str, out: dict, ranged: list[str], unit_m: float) -> None:
+    """``zone=F`` (lowest fraction of the fin box skins' height) or
+    ``zone=NAME[+NAME...]`` / ``zone=all`` (named damage zones)."""
+    try:
+        z = float(val)
+    except ValueError:
+        names = tuple(n.strip() for n in val.split("+") if n.strip())
+        if not names:
+            raise InputError(f"{option}: zone needs a name, all, or a fraction "
+                             f"in (0, 1]") from None
+        out["zones"] = "all" if names == ("all",) else names
+        return
+    if not (0.0 < z <= 1.0):
+        raise InputError(f"{option}: zone must be a fraction in (0, 1], got {val!r}")
+    out["zone"] = z
+
+
+# --damage key -> handler (option, value, result, ranged keys, deck length unit [m])
+_DAMAGE_KEYS: dict[str, Callable[[str, str, dict, list[str], float], None]] = {
+    "size": _key_size, "type": _key_type, "repair": _key_repair, "p_repair": _key_p_repair,
+    "mass": _key_mass, "count": _key_count, "weights": _key_weights, "zone": _key_zone,
+}
+
+
+def _finish_zoned(option: str, out: dict, ranged: list[str]) -> None:
+    """Mark the result zoned when a zoned key (zones, count, weights, p_repair) or a
+    repair/mass range was given; zones then default to all."""
+    zoned = bool(out.pop("_zoned", False)) or any(k in out for k in ("zones", "count",
+                                                                       "weights")) \
+        or any(k in ranged for k in ("repair", "mass"))
+    if zoned:
+        if "zone" in out:
+            raise InputError(f"{option}: zone=FRACTION (the fin root) is for a single damage "
+                             "on the fin box skins; name zones instead (zone=NAME)")
+        out.setdefault("zones", "all")
+        out["zoned"] = True
+
+
+def parse_damage_option(
+text: str, length_unit_m: float = 1.0,
                         option: str = "--damage") -> dict | None:
     """Parse the CLI ``--damage`` value.
 
@@ -355,7 +467,6 @@ def parse_damage_option(text: str, length_unit_m: float = 1.0,
     s = text.strip().lower()
     if s == "none":
         return None
-    to_m = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "in": 0.0254}
     if s == "random":
         return {"size": (0.025 / length_unit_m, 0.200 / length_unit_m)}
     out: dict = {}
@@ -369,81 +480,14 @@ def parse_damage_option(text: str, length_unit_m: float = 1.0,
                              f"(size=150mm[,type=hole|delamination][,repair=F][,mass=KG]"
                              f"[,zone=F|NAME][,count=N][,p_repair=P]), got {part!r} in "
                              f"{text!r}")
-        if key == "size":
-            if val.startswith("-"):
-                raise InputError(f"{option}: negative damage size {val!r}")
-            m = re.fullmatch(rf"({_NUM}(?:\s*-\s*{_NUM})?)\s*(mm|cm|m|in)?", val.lower())
-            if not m:
-                raise InputError(f"{option}: cannot read size {val!r} (e.g. size=150mm)")
-            v = _option_range(option, "size", m.group(1), "e.g. size=150mm")
-            f = to_m[m.group(2)] / length_unit_m if m.group(2) else 1.0
-            if isinstance(v, tuple):
-                out["size"] = (v[0] * f, v[1] * f)
-                ranged.append("size")
-            else:
-                out["size"] = v * f
-        elif key == "type":
-            if val.lower() not in DAMAGE_FRACTIONS:
-                raise InputError(f"{option}: type must be one of {sorted(DAMAGE_FRACTIONS)}, "
-                                 f"got {val!r}")
-            out["kinds"] = (val.lower(),)
-        elif key == "repair":
-            out.setdefault("repair_probability", 1.0)
-            r = _option_range(option, "repair", val, "restored stiffness fraction in "
-                              "[0, 1], e.g. repair=0.9")
-            if max(np.atleast_1d(r)) > 1.0:
-                raise InputError(f"{option}: repair={val!r}: a restored fraction is at most 1")
-            out["restored_fraction"] = r
-            if isinstance(r, tuple):
-                ranged.append("repair")
-        elif key == "p_repair":
-            p = _option_float(option, "p_repair", val, "probability in [0, 1]")
-            if not 0.0 <= p <= 1.0:
-                raise InputError(f"{option}: p_repair must be in [0, 1], got {val!r}")
-            out["repair_probability"] = p
-            out["_zoned"] = True
-        elif key == "mass":
-            mm = _option_range(option, "mass", val, "added mass >= 0 [deck mass]")
-            out["added_mass"] = mm
-            if isinstance(mm, tuple):
-                ranged.append("mass")
-        elif key == "count":
-            c = _option_range(option, "count", val, "whole number of damages 1..5, or A-B")
-            lo, hi = (c, c) if not isinstance(c, tuple) else c
-            if lo != int(lo) or hi != int(hi) or lo < 1 or hi > 5:
-                raise InputError(f"{option}: count must be whole numbers in 1..5, got {val!r}")
-            out["count"] = (int(lo), int(hi))
-        elif key == "weights":
-            if val.lower() not in ("area", "equal"):
-                raise InputError(f"{option}: weights must be area or equal, got {val!r}")
-            out["weights"] = val.lower()
-        elif key == "zone":
-            try:
-                z = float(val)
-            except ValueError:
-                names = tuple(n.strip() for n in val.split("+") if n.strip())
-                if not names:
-                    raise InputError(f"{option}: zone needs a name, all, or a fraction "
-                                     f"in (0, 1]") from None
-                out["zones"] = "all" if names == ("all",) else names
-                continue
-            if not (0.0 < z <= 1.0):
-                raise InputError(f"{option}: zone must be a fraction in (0, 1], got {val!r}")
-            out["zone"] = z
-        else:
+        handler = _DAMAGE_KEYS.get(key)
+        if handler is None:
             raise InputError(f"{option}: unknown key {key!r} (size, type, repair, mass, "
                              "zone, count, p_repair, weights)")
+        handler(option, val, out, ranged, length_unit_m)
     if "size" not in out:
         raise InputError(f"{option}: {text!r} gives no size (e.g. size=150mm)")
-    zoned = bool(out.pop("_zoned", False)) or any(k in out for k in ("zones", "count",
-                                                                       "weights")) \
-        or any(k in ranged for k in ("repair", "mass"))
-    if zoned:
-        if "zone" in out:
-            raise InputError(f"{option}: zone=FRACTION (the fin root) is for a single damage "
-                             "on the fin box skins; name zones instead (zone=NAME)")
-        out.setdefault("zones", "all")
-        out["zoned"] = True
+    _finish_zoned(option, out, ranged)
     return out
 
 

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -282,59 +282,94 @@ def _laminate_ply(b: _Builder, prop: str, el: Any, eid: int) -> tuple[Any, int, 
     return p, k, base
 
 
+def _element_prop(b: _Builder, eid: int) -> tuple[Any, Any]:
+    """The element ``eid`` and its (possibly already modified) property card."""
+    _name, el = b.element(int(eid))
+    return el, b.prop(el.pid)
+
+
+def _factor_pbush(b: _Builder, kind: str, prop: str, eid: int, f: float) -> None:
+    """PBUSH panel: scale the stiffnesses K of the CBUSH's property (keyed by EID)."""
+    b.scale_prop(int(eid), "k", f, ("k",), "PBUSH", int(eid))
+
+
+def _factor_conm2(b: _Builder, kind: str, prop: str, eid: int, f: float) -> None:
+    """CONM2 panel: scale the mass and the inertia of the CONM2."""
+    try:
+        c = b.deck.masses["CONM2"][int(eid)]
+    except KeyError:
+        raise DeckError("CONM2 not found", card="CONM2", card_id=int(eid)) from None
+    b.conm2[int(eid)] = dataclasses.replace(c, mass=c.mass * f, i=np.asarray(c.i) * f)
+
+
+def _factor_shell(b: _Builder, kind: str, prop: str, eid: int, f: float) -> None:
+    """Shell panel: PSHELL thickness, or a modulus of every material of the PSHELL."""
+    el, p = _element_prop(b, eid)
+    if prop == "t":
+        b.scale_prop(el.pid, "t", f, ("t",), "PSHELL", eid)
+    else:
+        for mid in _shell_mids(p):
+            b.scale_mat(mid, prop, f, _SHELL_MAT[prop], eid)
+
+
+def _factor_shear(b: _Builder, kind: str, prop: str, eid: int, f: float) -> None:
+    """Shear panel (CSHEAR/PSHEAR or CQUAD4/PSHELL webs over MAT1): thickness or E, G."""
+    el, p = _element_prop(b, eid)
+    if prop == "t":
+        b.scale_prop(el.pid, "t", f, ("t",), type(p).__name__.upper(), eid)
+    else:
+        mids = {p.mid} if hasattr(p, "mid") else _shell_mids(p)
+        for mid in mids:
+            b.scale_mat(mid, prop, f, ("e", "g"), eid)
+
+
+def _factor_laminate(b: _Builder, kind: str, prop: str, eid: int, f: float) -> None:
+    """Laminate panel: one ply's thickness, or its material's modulus (MAT1 E or MAT8)."""
+    el, _ = _element_prop(b, eid)
+    p, k, base = _laminate_ply(b, prop, el, int(eid))
+    if base == "t":
+        b.scale_ply(el.pid, k, f, int(eid))
+        return
+    mid = int(p.plies[k][0])
+    mcls = type(b.mat(mid)).__name__
+    want = "Mat1" if base == "e" else "Mat8"
+    if mcls != want:
+        raise DeckError(f"ply {k + 1} of element {eid}: material {mid} is "
+                        f"{mcls.upper()}; ply {base.upper()} scatter needs "
+                        f"{want.upper()} (the side file's ply_materials do not "
+                        "match the deck?)", card="PCOMP", card_id=int(el.pid))
+    # keyed by the base property: two plies sharing one material with different
+    # factors are refused (split_shared_cards gives each ply its own)
+    b.scale_mat(mid, base, f, _PLY_MAT[base], int(eid))
+
+
+def _factor_bar_rod(b: _Builder, kind: str, prop: str, eid: int, f: float) -> None:
+    """Bar or rod panel: the section (area and inertias together) or the material's E, G."""
+    el, p = _element_prop(b, eid)
+    card = "PBAR" if kind == "bar" else "PROD"
+    if prop == "area":
+        flds = ("a", "i1", "i2", "i12", "j") if kind == "bar" else ("a", "j")
+        b.scale_prop(el.pid, "area", f, flds, card, eid)
+    else:
+        b.scale_mat(p.mid, "e", f, ("e", "g"), eid)
+
+
+# panel kind -> how one element's factor is applied (builder, kind, property, eid, factor)
+_FACTOR_APPLIERS: dict[str, Callable[[_Builder, str, str, int, float], None]] = {
+    "pbush": _factor_pbush, "conm2": _factor_conm2, "shell": _factor_shell,
+    "shear": _factor_shear, "laminate": _factor_laminate, "bar": _factor_bar_rod,
+    "rod": _factor_bar_rod,
+}
+
+
 def _apply_factors(b: _Builder, kind: str, prop: str, elements: np.ndarray,
                    fac: np.ndarray) -> None:
+    """Scale property ``prop`` of every element of a panel by its factor."""
+    apply = _FACTOR_APPLIERS.get(kind)
+    if apply is None:  # pragma: no cover - kinds are validated by Panel
+        raise InputError(f"unknown panel kind {kind!r}")
     for eid, f in zip(elements.tolist(), fac.tolist()):
-        if kind == "pbush":
-            b.scale_prop(int(eid), "k", f, ("k",), "PBUSH", int(eid))
-            continue
-        if kind == "conm2":
-            try:
-                c = b.deck.masses["CONM2"][int(eid)]
-            except KeyError:
-                raise DeckError("CONM2 not found", card="CONM2", card_id=int(eid)) from None
-            b.conm2[int(eid)] = dataclasses.replace(c, mass=c.mass * f, i=np.asarray(c.i) * f)
-            continue
-        _name, el = b.element(int(eid))
-        p = b.prop(el.pid)
-        if kind == "shell":
-            if prop == "t":
-                b.scale_prop(el.pid, "t", f, ("t",), "PSHELL", eid)
-            else:
-                for mid in _shell_mids(p):
-                    b.scale_mat(mid, prop, f, _SHELL_MAT[prop], eid)
-        elif kind == "shear":  # CSHEAR/PSHEAR or CQUAD4/PSHELL webs over MAT1
-            if prop == "t":
-                b.scale_prop(el.pid, "t", f, ("t",), type(p).__name__.upper(), eid)
-            else:
-                mids = {p.mid} if hasattr(p, "mid") else _shell_mids(p)
-                for mid in mids:
-                    b.scale_mat(mid, prop, f, ("e", "g"), eid)
-        elif kind == "laminate":
-            p, k, base = _laminate_ply(b, prop, el, int(eid))
-            if base == "t":
-                b.scale_ply(el.pid, k, f, int(eid))
-            else:
-                mid = int(p.plies[k][0])
-                mcls = type(b.mat(mid)).__name__
-                want = "Mat1" if base == "e" else "Mat8"
-                if mcls != want:
-                    raise DeckError(f"ply {k + 1} of element {eid}: material {mid} is "
-                                    f"{mcls.upper()}; ply {base.upper()} scatter needs "
-                                    f"{want.upper()} (the side file's ply_materials do not "
-                                    "match the deck?)", card="PCOMP", card_id=int(el.pid))
-                # keyed by the base property: two plies sharing one material with different
-                # factors are refused (split_shared_cards gives each ply its own)
-                b.scale_mat(mid, base, f, _PLY_MAT[base], int(eid))
-        elif kind in ("bar", "rod"):
-            card = "PBAR" if kind == "bar" else "PROD"
-            if prop == "area":
-                flds = ("a", "i1", "i2", "i12", "j") if kind == "bar" else ("a", "j")
-                b.scale_prop(el.pid, "area", f, flds, card, eid)
-            else:
-                b.scale_mat(p.mid, "e", f, ("e", "g"), eid)
-        else:  # pragma: no cover - kinds are validated by Panel
-            raise InputError(f"unknown panel kind {kind!r}")
+        apply(b, kind, prop, eid, f)
 
 
 #: material-id fields of the property cards :func:`split_shared_cards` copies
@@ -399,53 +434,85 @@ def split_shared_cards(deck: Any, elements: Any) -> dict[str, int]:
         for eid in table:
             where[int(eid)] = name
     wanted = [int(e) for e in elements]
-    wanted_set = set(wanted)
-    owner_p: dict[int, int] = {}  # pid -> the element that keeps it
-    owner_m: dict[int, Any] = {}  # mid -> the property (or (PCOMP, ply)) that keeps it
-    # elements left out of the panels claim their cards first: they must stay nominal
-    others = [(n, e) for n, t in deck.elements.items() for e in t if int(e) not in wanted_set]
-    for name, eid in others:
-        pid = getattr(deck.elements[name][eid], "pid", None)
-        if pid is not None:
-            owner_p.setdefault(int(pid), int(eid))
-    for pid in sorted(owner_p):
-        for m0 in property_mids(deck.properties.get(pid)):
-            owner_m.setdefault(m0, pid)
-    next_pid = max(deck.properties, default=0) + 1
-    next_mid = max(deck.materials, default=0) + 1
-    added = {"properties": 0, "materials": 0}
-    new_of: dict[int, list[int]] = {}
+    splitter = _CardSplitter(deck, set(wanted))
     for eid in wanted:
         name = where.get(eid)
         if name is None:
             raise DeckError("element not found in the deck (panel side file does not match "
                             "the deck?)", card="element", card_id=eid)
+        pid, prop = splitter.own_property(name, eid)
+        if type(prop).__name__ == "PComp":
+            splitter.own_ply_materials(pid, prop)
+        else:
+            splitter.own_materials(pid, prop)
+    splitter.extend_nsm_selections()
+    return splitter.added
+
+
+class _CardSplitter:
+    """Bookkeeping of :func:`split_shared_cards`: which element keeps each property and
+    which property (or ``(PCOMP, ply)``) keeps each material, the next free PID/MID, and
+    the cards added."""
+
+    def __init__(self, deck: Any, wanted: set[int]) -> None:
+        self.deck = deck
+        self.owner_p: dict[int, int] = {}  # pid -> the element that keeps it
+        self.owner_m: dict[int, Any] = {}  # mid -> the property (or (PCOMP, ply)) keeping it
+        # elements left out of the panels claim their cards first: they must stay nominal
+        others = [(n, e) for n, t in deck.elements.items() for e in t if int(e) not in wanted]
+        for name, eid in others:
+            pid = getattr(deck.elements[name][eid], "pid", None)
+            if pid is not None:
+                self.owner_p.setdefault(int(pid), int(eid))
+        for pid in sorted(self.owner_p):
+            for m0 in property_mids(deck.properties.get(pid)):
+                self.owner_m.setdefault(m0, pid)
+        self.next_pid = max(deck.properties, default=0) + 1
+        self.next_mid = max(deck.materials, default=0) + 1
+        self.added = {"properties": 0, "materials": 0}
+        self.new_of: dict[int, list[int]] = {}  # original pid -> its copies
+
+    def own_property(self, name: str, eid: int) -> tuple[int, Any]:
+        """The element's property, copied under a new PID if another element keeps it;
+        returns (pid, property) of the element after the split."""
+        deck = self.deck
         el = deck.elements[name][eid]
         pid = int(el.pid)
         prop = deck.properties.get(pid)
         if prop is None:
             raise DeckError("property not found", card="property", card_id=pid)
-        if owner_p.setdefault(pid, eid) != eid:
-            prop = dataclasses.replace(prop, pid=next_pid)
-            deck.properties[next_pid] = prop
-            deck.elements[name][eid] = dataclasses.replace(el, pid=next_pid)
-            new_of.setdefault(pid, []).append(next_pid)
-            pid = next_pid
-            next_pid += 1
-            added["properties"] += 1
-        if type(prop).__name__ == "PComp":
-            plies = list(prop.plies)
-            for k, (pmid, t, th) in enumerate(plies):
-                if owner_m.setdefault(int(pmid), (pid, k)) != (pid, k):
-                    deck.materials[next_mid] = dataclasses.replace(deck.materials[pmid],
-                                                                   mid=next_mid)
-                    plies[k] = (next_mid, t, th)
-                    owner_m[next_mid] = (pid, k)  # a later copy of this card copies it
-                    next_mid += 1
-                    added["materials"] += 1
-            if plies != list(prop.plies):
-                deck.properties[pid] = dataclasses.replace(prop, plies=tuple(plies))
-            continue
+        if self.owner_p.setdefault(pid, eid) != eid:
+            new = self.next_pid
+            prop = dataclasses.replace(prop, pid=new)
+            deck.properties[new] = prop
+            deck.elements[name][eid] = dataclasses.replace(el, pid=new)
+            self.new_of.setdefault(pid, []).append(new)
+            pid = new
+            self.next_pid += 1
+            self.added["properties"] += 1
+        return pid, prop
+
+    def _copy_material(self, mid: int, owner: Any) -> int:
+        """A copy of material ``mid`` under the next free MID, kept by ``owner``."""
+        new = self.next_mid
+        self.deck.materials[new] = dataclasses.replace(self.deck.materials[mid], mid=new)
+        self.owner_m[new] = owner  # a later copy of this card copies it again
+        self.next_mid += 1
+        self.added["materials"] += 1
+        return new
+
+    def own_ply_materials(self, pid: int, prop: Any) -> None:
+        """A PCOMP: every ply whose material another ply or property keeps gets a copy."""
+        plies = list(prop.plies)
+        for k, (pmid, t, th) in enumerate(plies):
+            if self.owner_m.setdefault(int(pmid), (pid, k)) != (pid, k):
+                plies[k] = (self._copy_material(pmid, (pid, k)), t, th)
+        if plies != list(prop.plies):
+            self.deck.properties[pid] = dataclasses.replace(prop, plies=tuple(plies))
+
+    def own_materials(self, pid: int, prop: Any) -> None:
+        """Every MIDi of the property that another property keeps gets a copy (one copy
+        per material, shared by the fields that name it)."""
         upd: dict[str, int] = {}
         copies: dict[int, int] = {}
         for f in _MID_FIELDS:
@@ -455,19 +522,18 @@ def split_shared_cards(deck: Any, elements: Any) -> dict[str, int]:
             mid = int(mid)
             if mid in copies:
                 upd[f] = copies[mid]
-            elif owner_m.setdefault(mid, pid) != pid:
-                deck.materials[next_mid] = dataclasses.replace(deck.materials[mid],
-                                                               mid=next_mid)
-                copies[mid] = upd[f] = next_mid
-                owner_m[next_mid] = pid  # a later copy of this card copies it again
-                next_mid += 1
-                added["materials"] += 1
+            elif self.owner_m.setdefault(mid, pid) != pid:
+                copies[mid] = upd[f] = self._copy_material(mid, pid)
         if upd:
-            deck.properties[pid] = dataclasses.replace(prop, **upd)
-    if new_of and getattr(deck, "nsms", None):
-        for sid, cards in deck.nsms.items():
-            deck.nsms[sid] = [
-                dataclasses.replace(c, ids=tuple(c.ids) + tuple(
-                    n for i in c.ids if isinstance(i, int) for n in new_of.get(i, [])))
-                if str(c.target).upper().startswith("P") else c for c in cards]
-    return added
+            self.deck.properties[pid] = dataclasses.replace(prop, **upd)
+
+    def extend_nsm_selections(self) -> None:
+        """NSM/NSML cards that select a split property by PID select its copies too."""
+        deck = self.deck
+        new_of = self.new_of
+        if new_of and getattr(deck, "nsms", None):
+            for sid, cards in deck.nsms.items():
+                deck.nsms[sid] = [
+                    dataclasses.replace(c, ids=tuple(c.ids) + tuple(
+                        n for i in c.ids if isinstance(i, int) for n in new_of.get(i, [])))
+                    if str(c.target).upper().startswith("P") else c for c in cards]
