@@ -1,6 +1,7 @@
 """Plain NumPy reference of the state-space flutter sweep (the numba kernel's twin).
 
-The algorithm, shared line for line with :mod:`flutterrisk.flutter._ss_kernels`:
+The algorithm, step for step the same as :mod:`flutterrisk.flutter._ss_kernels`
+(there one loop nest, as numba compiles best; here one helper per step):
 
 1. ``Mbar = M - (rho b^2 / 2) A2`` does not depend on the speed (``q (b/V)^2``
    = ``rho b^2 / 2``); its inverse is formed once per variant.
@@ -123,102 +124,158 @@ def _fmax(eigs, eps_im, im_max):
     return best
 
 
+_FAILED = (np.nan, np.nan, 0, STATUS_FAILED, np.nan)
+
+
+class _NonFinite(Exception):
+    """Eigenvalues that are not all finite at a sweep sample (a numerical failure)."""
+
+
+class _Variant:
+    """One variant's speed-independent blocks and root window: ``A(V)``'s eigenvalues
+    and the stability function ``f(V)`` of the algorithm (steps 1-2)."""
+
+    def __init__(self, blocks, e, r, rho, b, eps_im, k_low, k_lim):
+        self.blocks = blocks
+        self.e, self.r, self.rho, self.b = e, r, rho, b
+        self.eps_im, self.k_low, self.k_lim = eps_im, k_low, k_lim
+
+    def eigs(self, v):
+        """Eigenvalues of ``A(v)``."""
+        pk, pc, pa0, pa1, pd = self.blocks
+        return np.linalg.eigvals(assemble(pk, pc, pa0, pa1, pd, self.e, self.r, self.rho,
+                                          self.b, v))
+
+    def checked(self, v):
+        """Eigenvalues of ``A(v)``; :class:`_NonFinite` if any is not finite."""
+        lam = self.eigs(v)
+        if not np.all(np.isfinite(lam)):
+            raise _NonFinite
+        return lam
+
+    def window(self, v):
+        """(lower, upper) bound on ``Im lambda`` of the roots that count at speed ``v``."""
+        return max(self.eps_im, self.k_low * v / self.b), self.k_lim * v / self.b
+
+    def f_of(self, lam, v):
+        """``f`` of the eigenvalues ``lam`` of ``A(v)``."""
+        return _fmax(lam, *self.window(v))
+
+    def f(self, v):
+        """``f(v)``."""
+        return self.f_of(self.eigs(v), v)
+
+
 def solve_one(mass, stiff, damp, a0, a1, a2, d, e, r, rho, b, v_min, v_max, tol, n_steps,
               k_lim=np.inf, k_low=0.0):
     """Flutter speed, frequency [Hz], 1-based branch and status of one variant."""
     n = mass.shape[0]
     try:
-        pk, pc, pa0, pa1, pd = prepare(mass, stiff, damp, a0, a1, a2, d, rho, b)
+        blocks = prepare(mass, stiff, damp, a0, a1, a2, d, rho, b)
     except np.linalg.LinAlgError:
-        return np.nan, np.nan, 0, STATUS_FAILED, np.nan
-    tr = np.trace(pk) / n
+        return _FAILED
+    tr = np.trace(blocks[0]) / n
     eps_im = 1e-4 * np.sqrt(abs(tr)) if tr != 0 else 1e-12
+    var = _Variant(blocks, e, r, rho, b, eps_im, k_low, k_lim)
+    try:
+        lam = var.checked(v_min)
+        samples_v = [v_min]
+        samples_e = [lam]
+        fv = var.f_of(lam, v_min)
+        if fv >= 0.0:
+            return _unstable_at_vmin(var, lam, v_min, samples_v, samples_e)
+        bracket = _sweep(var, v_min, v_max, fv, (v_max - v_min) / n_steps, samples_v,
+                         samples_e)
+        if bracket is None:
+            return np.inf, np.nan, 0, STATUS_NO_FLUTTER, np.nan
+        lo, hi, flo, fhi, lam_hi, peak = bracket
+        lo, hi, flo, fhi, lam_hi = _golden_bracket(var, lo, hi, flo, fhi, lam_hi, tol)
+    except _NonFinite:
+        return _FAILED
+    if flo <= NO_ROOT:
+        vf = hi
+    else:
+        vf = lo + (hi - lo) * (-flo) / (fhi - flo)
+    return _flutter_result(var, vf, hi, lam_hi, peak, samples_v, samples_e)
 
-    def eigs_at(v):
-        return np.linalg.eigvals(assemble(pk, pc, pa0, pa1, pd, e, r, rho, b, v))
 
-    def f_at(v):
-        return _fmax(eigs_at(v), max(eps_im, k_low * v / b), k_lim * v / b)
+def _unstable_at_vmin(var, lam, v_min, samples_v, samples_e):
+    """Result when ``f(v_min) >= 0``: speed ``v_min``, the critical root's frequency and
+    branch."""
+    lo_im, hi_im = var.window(v_min)
+    ic = _critical(lam, lo_im, hi_im)
+    br = _branch(samples_v, samples_e, v_min, lam[ic], var.eps_im, var.eigs) if ic >= 0 \
+        else 0
+    f0 = _freq_of(lam, lo_im, hi_im)
+    return v_min, f0, br, STATUS_UNSTABLE_AT_VMIN, np.nan
 
-    h_max = (v_max - v_min) / n_steps
+
+def _sweep(var, v_min, v_max, fv, h_max, samples_v, samples_e):
+    """Step 3-4's sweep from ``v_min`` (``f(v_min) = fv < 0``) to the first bracket of a
+    crossing: ``(lo, hi, f(lo), f(hi), lambda(hi), peak g or NaN)``, or None when
+    ``f`` stays below zero up to ``v_max``. Every sample is appended to
+    ``samples_v``/``samples_e``."""
     h_min = h_max / MIN_STEP_DIVISOR
-    samples_v = [v_min]
-    lam = eigs_at(v_min)
-    if not np.all(np.isfinite(lam)):
-        return np.nan, np.nan, 0, STATUS_FAILED, np.nan
-    samples_e = [lam]
-    fv = _fmax(lam, max(eps_im, k_low * v_min / b), k_lim * v_min / b)
     v = v_min
-    if fv >= 0.0:
-        ic = _critical(lam, max(eps_im, k_low * v_min / b), k_lim * v_min / b)
-        br = _branch(samples_v, samples_e, v_min, lam[ic], eps_im, eigs_at) if ic >= 0 else 0
-        f0 = _freq_of(lam, max(eps_im, k_low * v_min / b), k_lim * v_min / b)
-        return v_min, f0, br, STATUS_UNSTABLE_AT_VMIN, np.nan
     h = h_max
-    lo = hi = flo = fhi = 0.0
-    found = False
-    peak = np.nan
     vp = fp = NO_ROOT
     while v < v_max:
         step = min(h, v_max - v)
         if step <= 1e-14 * v_max:
             break
         vn = v + step
-        lam = eigs_at(vn)
-        if not np.all(np.isfinite(lam)):
-            return np.nan, np.nan, 0, STATUS_FAILED, np.nan
+        lam = var.checked(vn)
         samples_v.append(vn)
         samples_e.append(lam)
-        fn = _fmax(lam, max(eps_im, k_low * vn / b), k_lim * vn / b)
+        fn = var.f_of(lam, vn)
         if fn >= 0.0:
-            lo, hi, flo, fhi = v, vn, fv, fn
-            lam_hi = lam
-            found = True
-            peak = _soft_peak(f_at, v, vn, fn, h_max, v_max)
-            break
+            return v, vn, fv, fn, lam, _soft_peak(var.f, v, vn, fn, h_max, v_max)
         if hump3(vp, v, vn, fp, fv, fn):
-            v_star, f_star = golden_max(f_at, vp, vn)
+            v_star, f_star = golden_max(var.f, vp, vn)
             if f_star >= 0.0:
                 lo, flo = (v, fv) if v < v_star else (vp, fp)
-                hi, fhi = v_star, f_star
-                lam_hi = eigs_at(v_star)
-                found = True
-                peak = g_of_f(f_star)
-                break
-        if fv > NO_ROOT and fn > NO_ROOT and fn > fv:
-            slope = (fn - fv) / step
-            h = min(max(0.5 * (-fn) / slope, h_min), h_max)
-        else:
-            h = h_max
+                return lo, v_star, flo, f_star, var.eigs(v_star), g_of_f(f_star)
+        h = _next_step(fv, fn, step, h_min, h_max)
         vp, fp = v, fv
         v, fv = vn, fn
-    if not found:
-        return np.inf, np.nan, 0, STATUS_NO_FLUTTER, np.nan
+    return None
+
+
+def _next_step(fv, fn, step, h_min, h_max):
+    """Half the linearly predicted distance to the crossing while ``f`` rises, clipped
+    to ``[h_min, h_max]``; ``h_max`` otherwise."""
+    if fv > NO_ROOT and fn > NO_ROOT and fn > fv:
+        slope = (fn - fv) / step
+        return min(max(0.5 * (-fn) / slope, h_min), h_max)
+    return h_max
+
+
+def _golden_bracket(var, lo, hi, flo, fhi, lam_hi, tol):
+    """Golden-section reduction of the bracket until ``hi - lo <= tol lo`` (step 4)."""
     while hi - lo > tol * lo:
         w = hi - lo
         x = lo + GOLDEN * w if -flo < fhi else hi - GOLDEN * w
-        lam = eigs_at(x)
-        if not np.all(np.isfinite(lam)):
-            return np.nan, np.nan, 0, STATUS_FAILED, np.nan
-        fx = _fmax(lam, max(eps_im, k_low * x / b), k_lim * x / b)
+        lam = var.checked(x)
+        fx = var.f_of(lam, x)
         if fx >= 0.0:
             hi, fhi = x, fx
             lam_hi = lam
         else:
             lo, flo = x, fx
-    if flo <= NO_ROOT:
-        vf = hi
-    else:
-        vf = lo + (hi - lo) * (-flo) / (fhi - flo)
+    return lo, hi, flo, fhi, lam_hi
+
+
+def _flutter_result(var, vf, hi, lam_hi, peak, samples_v, samples_e):
+    """Frequency and branch at the flutter speed ``vf`` (step 5)."""
     # the critical root is picked where it is clearly unstable (at hi), then followed
     # to vf: at vf itself it is neutral and could lose to round-off flicker of
     # uncoupled modes
-    ic = _critical(lam_hi, max(eps_im, k_low * hi / b), k_lim * hi / b)
-    lam = eigs_at(vf)
-    k, _, _ = _nearest_osc(lam, lam_hi[ic], eps_im)
+    ic = _critical(lam_hi, *var.window(hi))
+    lam = var.eigs(vf)
+    k, _, _ = _nearest_osc(lam, lam_hi[ic], var.eps_im)
     if k < 0:
         return vf, np.nan, 0, STATUS_FLUTTER, peak
-    br = _branch(samples_v, samples_e, vf, lam[k], eps_im, eigs_at)
+    br = _branch(samples_v, samples_e, vf, lam[k], var.eps_im, var.eigs)
     return vf, lam[k].imag / (2.0 * np.pi), br, STATUS_FLUTTER, peak
 
 

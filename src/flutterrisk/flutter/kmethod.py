@@ -129,6 +129,45 @@ def solve_k(
     gaf = problem.gaf
     model = problem.model
     b, rho = gaf.semichord, problem.density
+    ks = _k_values(problem, reduced_frequencies)
+    aero = aero_table(gaf.reduced_frequencies, gaf.matrices, interpolation)
+    kk = model.stiffness
+    n, nk = model.n_modes, ks.size
+    msgs: list[str] = []
+
+    def q_at(k: float) -> np.ndarray:
+        r, ik = interp_q_reference(aero, k)
+        return r + 1j * k * ik
+
+    lam_all, vec_all = _track_k_roots(problem, ks, q_at, vectors, msgs)
+    bv = np.empty((n, nk))
+    damp = np.empty((n, nk))
+    freq = np.empty((n, nk))
+    for i, k in enumerate(ks):
+        bv[:, i], damp[:, i], freq[:, i] = _roots_to_vgf(lam_all[:, i], b, float(k))
+    points = _k_flutter_points(problem, q_at, ks, lam_all, vec_all, bv, damp, freq, refine,
+                               vectors, msgs)
+    finite = bv[np.isfinite(bv)]
+    v_max = float(finite.max()) if finite.size else float("nan")
+    if divergence:
+        r0, _ = interp_q_reference(aero, 0.0)
+        points += _k_divergence_points(problem, kk, r0, vec_all)
+    points.sort(key=lambda pt: pt.velocity)
+    with np.errstate(invalid="ignore"):
+        col_v = np.array([np.nanmean(bv[:, i]) if np.any(np.isfinite(bv[:, i])) else np.nan
+                          for i in range(nk)])
+    return FlutterSolution(
+        method="k" if vectors else "ke", velocities=col_v, density=rho, mach=problem.mach,
+        damping=damp, frequency_hz=freq, eigenvalues=2j * math.pi * freq.astype(complex),
+        points=points, v_max=v_max, branch_velocities=bv,
+        eigenvectors=vec_all if vectors else None, warnings=msgs, mode_names=model.names,
+        semichord=b)
+
+
+def _k_values(problem: FlutterProblem, reduced_frequencies: np.ndarray | None) -> np.ndarray:
+    """The reduced frequencies to solve at, validated, in decreasing order (increasing
+    speed); default the GAF table's positive ``k``."""
+    gaf = problem.gaf
     if reduced_frequencies is None:
         ks = gaf.reduced_frequencies[gaf.reduced_frequencies > 0]
     else:
@@ -138,16 +177,41 @@ def solve_k(
         gaf.check_range(ks, "k-method reduced frequency")
     if ks.size < 2:
         raise InputError("the k method needs at least two positive reduced frequencies")
-    ks = np.sort(ks)[::-1]
-    aero = aero_table(gaf.reduced_frequencies, gaf.matrices, interpolation)
+    return np.sort(ks)[::-1]
+
+
+def _k_match(prev_lam: np.ndarray, prev_vec: np.ndarray, lam: np.ndarray, x: np.ndarray,
+             vectors: bool, first: bool, k: float, msgs: list[str]) -> np.ndarray:
+    """Permutation of the roots at ``k`` onto the branches of the previous ``k``: by
+    eigenvector MAC (K; a warning in ``msgs`` for MAC < MAC_WARN after the first ``k``),
+    or by frequency distance only (KE)."""
+    n = lam.size
+    if vectors:
+        fin_prev = np.where(np.isfinite(prev_lam), prev_lam, 0.0)
+        fin_new = np.where(np.isfinite(lam), lam, 0.0)
+        perm, mac = match_branches(prev_vec, x, fin_prev, fin_new)
+        low = [j + 1 for j in range(n) if mac[j] < MAC_WARN]
+        if not first and low:
+            msgs.append(f"ambiguous tracking (MAC < {MAC_WARN}) of modes {low} at "
+                        f"k={k:.4g}")
+        return perm
+    # KE: match by the distance of 1/sqrt(lambda) (frequency) only
+    om_p = 1.0 / np.sqrt(np.where(np.isfinite(prev_lam), prev_lam, 1e300))
+    om_n = 1.0 / np.sqrt(np.where(np.isfinite(lam), lam, 1e300))
+    cost = np.abs(om_p[:, None] - om_n[None, :])
+    _, perm = linear_sum_assignment(cost)
+    return perm
+
+
+def _track_k_roots(problem: FlutterProblem, ks: np.ndarray,
+                   q_at: Callable[[float], np.ndarray], vectors: bool,
+                   msgs: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Roots ``lambda`` (n, nk) and eigenvectors (n, n, nk) at every ``k``, tracked into
+    branches from the in-vacuo modes, corrected for viscous damping when there is any."""
+    model = problem.model
+    b, rho = problem.gaf.semichord, problem.density
     m, kk = model.mass, model.stiffness
     n, nk = model.n_modes, ks.size
-    msgs: list[str] = []
-
-    def q_at(k: float) -> np.ndarray:
-        r, ik = interp_q_reference(aero, k)
-        return r + 1j * k * ik
-
     c = model.damping_matrix
     damped = bool(np.any(c != 0))
     lam_all = np.empty((n, nk), dtype=complex)
@@ -158,20 +222,7 @@ def solve_k(
                         np.inf) + 0j
     for i, k in enumerate(ks):
         lam, x = _k_eig(m, kk, q_at(float(k)), rho, b, float(k))
-        if vectors:
-            fin_prev = np.where(np.isfinite(prev_lam), prev_lam, 0.0)
-            fin_new = np.where(np.isfinite(lam), lam, 0.0)
-            perm, mac = match_branches(prev_vec, x, fin_prev, fin_new)
-            low = [j + 1 for j in range(n) if mac[j] < MAC_WARN]
-            if i > 0 and low:
-                msgs.append(f"ambiguous tracking (MAC < {MAC_WARN}) of modes {low} at "
-                            f"k={k:.4g}")
-        else:
-            # KE: match by the distance of 1/sqrt(lambda) (frequency) only
-            om_p = 1.0 / np.sqrt(np.where(np.isfinite(prev_lam), prev_lam, 1e300))
-            om_n = 1.0 / np.sqrt(np.where(np.isfinite(lam), lam, 1e300))
-            cost = np.abs(om_p[:, None] - om_n[None, :])
-            _, perm = linear_sum_assignment(cost)
+        perm = _k_match(prev_lam, prev_vec, lam, x, vectors, i == 0, k, msgs)
         lam, x = lam[perm], x[:, perm]
         if damped:
             qk = q_at(float(k))
@@ -182,12 +233,16 @@ def solve_k(
         lam_all[:, i] = lam
         vec_all[:, :, i] = x.T
         prev_lam, prev_vec = lam, x
+    return lam_all, vec_all
 
-    bv = np.empty((n, nk))
-    damp = np.empty((n, nk))
-    freq = np.empty((n, nk))
-    for i, k in enumerate(ks):
-        bv[:, i], damp[:, i], freq[:, i] = _roots_to_vgf(lam_all[:, i], b, float(k))
+
+def _k_flutter_points(problem: FlutterProblem, q_at: Callable[[float], np.ndarray],
+                      ks: np.ndarray, lam_all: np.ndarray, vec_all: np.ndarray,
+                      bv: np.ndarray, damp: np.ndarray, freq: np.ndarray, refine: bool,
+                      vectors: bool, msgs: list[str]) -> list[FlutterPoint]:
+    """A flutter point for every sign change of a branch's ``g`` (- to +, by more than
+    G_TOL) between consecutive ``k``, except at zero-frequency roots."""
+    n, nk = damp.shape
     points: list[FlutterPoint] = []
     # Zero-frequency roots (rigid-body modes, V = omega b / k ~ 0) carry no meaningful
     # k-method damping: a sign change there is not flutter (it used to be reported at V = 0).
@@ -201,33 +256,30 @@ def solve_k(
                 continue
             points.append(_k_crossing(problem, q_at, ks, j, i, lam_all, vec_all, bv, damp,
                                       freq, refine, vectors, msgs))
-    finite = bv[np.isfinite(bv)]
-    v_max = float(finite.max()) if finite.size else float("nan")
-    if divergence:
-        r0, _ = interp_q_reference(aero, 0.0)
-        qd, xd = divergence_pressures(kk, r0)
-        for i in range(qd.size):
-            vd = math.sqrt(2.0 * qd[i] / rho)
-            if vd > problem.velocities[-1]:
-                continue
-            xv = xd[:, i].astype(complex)
-            macs = mac_matrix(vec_all[:, :, -1].T, xv)[:, 0]
-            label, part = mechanism_label(xv, model)
-            points.append(FlutterPoint(
-                velocity=vd, frequency_hz=0.0, density=rho, mach=problem.mach,
-                mode=int(np.argmax(macs)) + 1, mechanism=label, kind="divergence",
-                reduced_frequency=0.0, dynamic_pressure=float(qd[i]), participation=part,
-                reduced_velocity=_rv(problem, vd)))
-    points.sort(key=lambda pt: pt.velocity)
-    with np.errstate(invalid="ignore"):
-        col_v = np.array([np.nanmean(bv[:, i]) if np.any(np.isfinite(bv[:, i])) else np.nan
-                          for i in range(nk)])
-    return FlutterSolution(
-        method="k" if vectors else "ke", velocities=col_v, density=rho, mach=problem.mach,
-        damping=damp, frequency_hz=freq, eigenvalues=2j * math.pi * freq.astype(complex),
-        points=points, v_max=v_max, branch_velocities=bv,
-        eigenvectors=vec_all if vectors else None, warnings=msgs, mode_names=model.names,
-        semichord=b)
+    return points
+
+
+def _k_divergence_points(problem: FlutterProblem, kk: np.ndarray, r0: np.ndarray,
+                         vec_all: np.ndarray) -> list[FlutterPoint]:
+    """Static divergence (steady aerodynamics ``r0``) below the problem's largest speed,
+    each named by the branch whose last eigenvector it resembles most."""
+    model = problem.model
+    rho = problem.density
+    qd, xd = divergence_pressures(kk, r0)
+    points: list[FlutterPoint] = []
+    for i in range(qd.size):
+        vd = math.sqrt(2.0 * qd[i] / rho)
+        if vd > problem.velocities[-1]:
+            continue
+        xv = xd[:, i].astype(complex)
+        macs = mac_matrix(vec_all[:, :, -1].T, xv)[:, 0]
+        label, part = mechanism_label(xv, model)
+        points.append(FlutterPoint(
+            velocity=vd, frequency_hz=0.0, density=rho, mach=problem.mach,
+            mode=int(np.argmax(macs)) + 1, mechanism=label, kind="divergence",
+            reduced_frequency=0.0, dynamic_pressure=float(qd[i]), participation=part,
+            reduced_velocity=_rv(problem, vd)))
+    return points
 
 
 def solve_ke(problem: FlutterProblem, **options: object) -> FlutterSolution:

@@ -51,6 +51,7 @@ import numpy as np
 import scipy.linalg
 from scipy.optimize import brentq
 
+from flutterrisk.aero.gaf import GAFTable
 from flutterrisk.errors import InputError, TrackingWarning
 from flutterrisk.flutter._pk_numpy import (
     AeroTable,
@@ -194,19 +195,7 @@ def solve_pk(
     vel = problem.velocities
     n, nv = model.n_modes, vel.size
     b = gaf.semichord
-    k_hi = 0.0
-
-    def check_k(k: float, what: str) -> None:
-        nonlocal k_hi
-        if extrapolate and k > gaf.k_max:
-            k_hi = max(k_hi, k)
-            return
-        try:
-            gaf.check_range(k, what)
-        except InputError as exc:
-            hint = " (or pass extrapolate=True)" if k > gaf.k_max else ""
-            raise InputError(f"{exc}{hint}") from None
-
+    check_k = _KCheck(gaf, extrapolate)
     check_k(float(omega.max()) * b / float(vel[0]),
             "reduced frequency of the highest in-vacuo mode at the first speed")
 
@@ -216,46 +205,12 @@ def solve_pk(
     damp = np.empty((n, nv))
     freq = np.empty((n, nv))
     msgs: list[str] = []
-    low_k_warned = False
     p_prev = 1j * omega
     u_prev = phi.copy()
     for iv, v in enumerate(vel):
-        p_new = np.empty(n, dtype=complex)
-        u_new = np.empty((n, n), dtype=complex)
-        c_new = np.ones(n, dtype=bool)
-        for j in range(n):
-            p, u, k, _, ok = ctx.root(float(v), p_prev[j], u_prev[:, j])
-            c_new[j] = ok
-            if not ok:
-                msgs.append(f"p-k iteration of mode {j + 1} did not converge in {max_iter} "
-                            f"iterations at V={v:.6g}")
-            if k > 0:
-                check_k(k, f"reduced frequency of mode {j + 1} at V={v:.6g}")
-                if k < gaf.k_min * 0.99 and not low_k_warned:
-                    msgs.append(f"quasi-steady extrapolation below k_min={gaf.k_min:.4g}: "
-                                f"mode {j + 1} at V={v:.6g} has k={k:.4g}")
-                    low_k_warned = True
-            p_new[j], u_new[:, j] = p, u
-        perm, mac = match_branches(u_prev, u_new, p_prev, p_new)
-        if np.any(perm != np.arange(n)):
-            sw = [f"{j + 1}<->{int(perm[j]) + 1}" for j in range(n) if perm[j] != j]
-            msgs.append(f"tracking reassigned roots at V={v:.6g} ({', '.join(sw)})")
-            p_new, u_new, c_new = p_new[perm], u_new[:, perm], c_new[perm]
-        dup = _duplicates(p_new)
-        if dup:
-            # the branch that matches the shared root worse is re-solved without it
-            taken = {i: p_new[i] for i in range(n)}
-            for i, j in _duplicate_pairs(p_new):
-                mi = _mac1(u_prev[:, i], u_new[:, i])
-                mj = _mac1(u_prev[:, j], u_new[:, j])
-                lose = j if mi >= mj else i
-                excl = tuple(taken[o] for o in range(n) if o != lose)
-                p, u, _, _, ok = ctx.root(float(v), p_prev[lose], u_prev[:, lose], excl)
-                p_new[lose], u_new[:, lose], c_new[lose] = p, u, ok
-                taken[lose] = p
-            dup = _duplicates(p_new)
-        if dup:
-            msgs.append(f"branches {dup} converged to the same root at V={v:.6g}")
+        p_new, u_new, c_new = _roots_at(ctx, v, p_prev, u_prev, check_k, max_iter, msgs)
+        p_new, u_new, c_new, mac = _track_roots(v, p_prev, u_prev, p_new, u_new, c_new, msgs)
+        _separate_duplicates(ctx, v, p_prev, u_prev, p_new, u_new, c_new, msgs)
         low = [j + 1 for j in range(n) if mac[j] < MAC_WARN]
         if iv > 0 and low:
             msgs.append(f"ambiguous tracking (MAC < {MAC_WARN}) of modes {low} at V={v:.6g}")
@@ -266,8 +221,8 @@ def solve_pk(
         vecs[:, :, iv] = u_new.T
         p_prev, u_prev = p_new, u_new
 
-    if k_hi > 0:
-        msgs.append(f"Q extrapolated above k_max={gaf.k_max:.4g} up to k={k_hi:.4g}")
+    if check_k.k_hi > 0:
+        msgs.append(f"Q extrapolated above k_max={gaf.k_max:.4g} up to k={check_k.k_hi:.4g}")
     unstable0 = [j + 1 for j in range(n) if damp[j, 0] > G_TOL]
     if unstable0:
         msgs.append(f"modes {unstable0} are already unstable (g > 0) at the first speed "
@@ -286,6 +241,99 @@ def solve_pk(
         v_max=float(vel[-1]), eigenvectors=vecs, warnings=msgs, mode_names=model.names,
         semichord=problem.semichord,
     )
+
+
+class _KCheck:
+    """Converged reduced frequencies against the GAF table.
+
+    Out of the table's range is an :class:`InputError`; with ``extrapolate`` a ``k``
+    above ``k_max`` is allowed and the largest is kept in ``k_hi``. The first root below
+    ``k_min`` (quasi-steady extrapolation) is noted once.
+    """
+
+    def __init__(self, gaf: GAFTable, extrapolate: bool) -> None:
+        self.gaf = gaf
+        self.extrapolate = extrapolate
+        self.k_hi = 0.0
+        self.low_k_warned = False
+
+    def __call__(self, k: float, what: str) -> None:
+        """Check one reduced frequency ``k`` (``what`` names it in the error)."""
+        gaf = self.gaf
+        if self.extrapolate and k > gaf.k_max:
+            self.k_hi = max(self.k_hi, k)
+            return
+        try:
+            gaf.check_range(k, what)
+        except InputError as exc:
+            hint = " (or pass extrapolate=True)" if k > gaf.k_max else ""
+            raise InputError(f"{exc}{hint}") from None
+
+    def root(self, k: float, j: int, v: float, msgs: list[str]) -> None:
+        """Check the root of mode ``j`` (0-based) at speed ``v``; note a first low ``k``."""
+        self(k, f"reduced frequency of mode {j + 1} at V={v:.6g}")
+        if k < self.gaf.k_min * 0.99 and not self.low_k_warned:
+            msgs.append(f"quasi-steady extrapolation below k_min={self.gaf.k_min:.4g}: "
+                        f"mode {j + 1} at V={v:.6g} has k={k:.4g}")
+            self.low_k_warned = True
+
+
+def _roots_at(ctx: _PKContext, v: float, p_prev: np.ndarray, u_prev: np.ndarray,
+              check_k: _KCheck, max_iter: int,
+              msgs: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every branch's p-k root at speed ``v`` from its root at the previous speed:
+    ``(p, u, converged)``, non-convergence noted in ``msgs``."""
+    n = p_prev.size
+    p_new = np.empty(n, dtype=complex)
+    u_new = np.empty((n, n), dtype=complex)
+    c_new = np.ones(n, dtype=bool)
+    for j in range(n):
+        p, u, k, _, ok = ctx.root(float(v), p_prev[j], u_prev[:, j])
+        c_new[j] = ok
+        if not ok:
+            msgs.append(f"p-k iteration of mode {j + 1} did not converge in {max_iter} "
+                        f"iterations at V={v:.6g}")
+        if k > 0:
+            check_k.root(k, j, v, msgs)
+        p_new[j], u_new[:, j] = p, u
+    return p_new, u_new, c_new
+
+
+def _track_roots(v: float, p_prev: np.ndarray, u_prev: np.ndarray, p_new: np.ndarray,
+                 u_new: np.ndarray, c_new: np.ndarray, msgs: list[str]
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Reorder the roots at ``v`` onto the previous speed's branches (MAC and eigenvalue
+    distance); a reassignment is noted in ``msgs``. Returns ``(p, u, converged, mac)``."""
+    n = p_new.size
+    perm, mac = match_branches(u_prev, u_new, p_prev, p_new)
+    if np.any(perm != np.arange(n)):
+        sw = [f"{j + 1}<->{int(perm[j]) + 1}" for j in range(n) if perm[j] != j]
+        msgs.append(f"tracking reassigned roots at V={v:.6g} ({', '.join(sw)})")
+        p_new, u_new, c_new = p_new[perm], u_new[:, perm], c_new[perm]
+    return p_new, u_new, c_new, mac
+
+
+def _separate_duplicates(ctx: _PKContext, v: float, p_prev: np.ndarray, u_prev: np.ndarray,
+                         p_new: np.ndarray, u_new: np.ndarray, c_new: np.ndarray,
+                         msgs: list[str]) -> None:
+    """Two branches on the same root: the one that matches it worse is re-solved (in
+    place) with the other roots excluded; branches still shared are noted in ``msgs``."""
+    n = p_new.size
+    dup = _duplicates(p_new)
+    if dup:
+        # the branch that matches the shared root worse is re-solved without it
+        taken = {i: p_new[i] for i in range(n)}
+        for i, j in _duplicate_pairs(p_new):
+            mi = _mac1(u_prev[:, i], u_new[:, i])
+            mj = _mac1(u_prev[:, j], u_new[:, j])
+            lose = j if mi >= mj else i
+            excl = tuple(taken[o] for o in range(n) if o != lose)
+            p, u, _, _, ok = ctx.root(float(v), p_prev[lose], u_prev[:, lose], excl)
+            p_new[lose], u_new[:, lose], c_new[lose] = p, u, ok
+            taken[lose] = p
+        dup = _duplicates(p_new)
+    if dup:
+        msgs.append(f"branches {dup} converged to the same root at V={v:.6g}")
 
 
 def _dedupe(points: list[FlutterPoint]) -> list[FlutterPoint]:

@@ -740,7 +740,6 @@ def solve_state_space(
     model = problem.model
     rho = problem.density
     b = fit.semichord
-    n = model.n_modes
     tracker = _Tracker(fit, model, rho)
     msgs: list[str] = list(fit_notes)
     if fit.fit_error > FIT_WARN:
@@ -763,78 +762,19 @@ def solve_state_space(
     # V-g table by MAC tracking
     vel = problem.velocities
     extra = [float(vf)] if status in (_ref.STATUS_FLUTTER,) else []
-    speeds = np.unique(np.concatenate([vel, extra]))
-    p, x = tracker.start(float(speeds[0]))
-    states: dict[float, tuple[np.ndarray, np.ndarray]] = {float(speeds[0]): (p, x)}
-    v_prev = float(speeds[0])
-    for v in speeds[1:]:
-        p, x = tracker.advance(v_prev, p, x, float(v))
-        states[float(v)] = (p, x)
-        v_prev = float(v)
-    nv = vel.size
-    eig = np.empty((n, nv), dtype=complex)
-    vecs = np.empty((n, n, nv), dtype=complex)
-    damp = np.empty((n, nv))
-    freq = np.empty((n, nv))
-    for iv, v in enumerate(vel):
-        pv, xv = states[float(v)]
-        eig[:, iv] = pv
-        vecs[:, :, iv] = xv.T
-        for j in range(n):
-            damp[j, iv], freq[j, iv] = _damping_frequency(complex(pv[j]), float(v), b,
-                                                           tracker.im_tol)
+    states = _tracked_states(tracker, np.unique(np.concatenate([vel, extra])))
+    eig, vecs, damp, freq = _vg_table(tracker, states, vel, model.n_modes, b)
 
     points: list[FlutterPoint] = []
     if status == _ref.STATUS_FLUTTER:
-        # the critical root itself (same selection as the sweep), its branch by MAC
-        # against the tracked branches at the same speed
-        pv, xv = states[float(vf)]
-        lam, vec = tracker.eig(float(vf))
-        osc = np.flatnonzero((lam.imag > max(tracker.im_tol, k_low * float(vf) / b))
-                             & (lam.imag * b / float(vf) <= k_lim))
-        if osc.size and np.isfinite(f_crit):
-            # the sweep's critical root (neutral here: pick it by its frequency, not by
-            # the largest real part, which round-off flicker of uncoupled modes may win)
-            ic = int(osc[np.argmin(np.abs(lam[osc] - 2j * np.pi * f_crit))])
-            pc, xc = complex(lam[ic]), vec[:n, ic]
-            j = int(np.argmax(mac_matrix(xv, xc[:, None])[:, 0]))
-        else:
-            j = int(np.argmax(pv.real / np.maximum(np.abs(pv), 1e-300)))
-            pc, xc = complex(pv[j]), xv[:, j]
-        pt = _point_at(problem, fit, tracker, float(vf), pc, xc, j, "flutter")
-        if np.isfinite(sweep_peak):     # soft by the sweep's own reading of the rule
-            pt = dataclasses.replace(pt, soft=True, peak_damping=float(sweep_peak))
-        points.append(pt)
+        points.append(_sweep_point(problem, fit, tracker, states, float(vf), f_crit,
+                                   sweep_peak, k_low, k_lim))
     # every crossing of a tracked branch in the table by the one rule (crossing.py)
     points = _table_crossings(problem, fit, tracker, states, vel, damp, freq, points,
                               lo, hi, tol, k_low, k_lim, msgs)
-    # divergence
-    dv, shapes = divergence_speeds(fit, model, rho)
-    for k, vd in enumerate(dv):
-        if lo <= vd <= hi:
-            xi = shapes[:, k].astype(complex)
-            label, part = mechanism_label(xi, model)
-            j = int(np.argmax(part))
-            points.append(FlutterPoint(
-                velocity=float(vd), frequency_hz=0.0, density=rho, mach=problem.mach,
-                mode=j + 1, mechanism=label, kind="divergence", reduced_frequency=0.0,
-                dynamic_pressure=0.5 * rho * vd * vd, participation=part,
-                reduced_velocity=(vd / (b * problem.reference_frequency)
-                                  if problem.reference_frequency else None)))
+    points += _ss_divergence_points(problem, fit, lo, hi)
     points.sort(key=lambda pt: pt.velocity)
-    for j in range(n):
-        kj = 2 * np.pi * freq[j] * b / vel
-        unstable = damp[j] > 2 * _ref.ZETA_TOL  # not round-off flicker (as the sweep)
-        bad = np.flatnonzero(unstable & (kj > k_lim))
-        if bad.size:
-            msgs.append(f"branch {j + 1} is unstable at V={vel[bad[0]]:.6g} with k="
-                        f"{kj[bad[0]]:.4g} above the fitted table (k_max="
-                        f"{k_lim / 1.01:.4g}): RFA extrapolation, not counted as flutter")
-        low = np.flatnonzero(unstable & (freq[j] > 0) & (kj <= k_low))
-        if low.size:
-            msgs.append(f"branch {j + 1} is unstable at V={vel[low[0]]:.6g} with k="
-                        f"{kj[low[0]]:.4g} below the first unsteady k of the fit ("
-                        f"{k_low / 0.99:.4g}): not counted as flutter")
+    _note_unfitted_instability(vel, damp, freq, b, k_low, k_lim, msgs)
     crit = next((pt for pt in points if pt.kind == "flutter"), None)
     err_f = None
     if crit is not None:
@@ -853,6 +793,111 @@ def solve_state_space(
         fit_k_max=float(fit.reduced_frequencies[-1]) if fit.reduced_frequencies.size
         else None, fit_error_at_flutter=err_f,
         mode_names=model.names, semichord=problem.semichord)
+
+
+def _tracked_states(tracker: _Tracker, speeds: np.ndarray
+                    ) -> dict[float, tuple[np.ndarray, np.ndarray]]:
+    """Roots and structural eigenvectors at every (ascending) speed, tracked by MAC from
+    the first."""
+    p, x = tracker.start(float(speeds[0]))
+    states: dict[float, tuple[np.ndarray, np.ndarray]] = {float(speeds[0]): (p, x)}
+    v_prev = float(speeds[0])
+    for v in speeds[1:]:
+        p, x = tracker.advance(v_prev, p, x, float(v))
+        states[float(v)] = (p, x)
+        v_prev = float(v)
+    return states
+
+
+def _vg_table(tracker: _Tracker, states: dict[float, tuple[np.ndarray, np.ndarray]],
+              vel: np.ndarray, n: int, b: float
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The V-g table at the problem speeds: eigenvalues (n, nv), eigenvectors
+    (n, n, nv), damping and frequency [Hz] (n, nv)."""
+    nv = vel.size
+    eig = np.empty((n, nv), dtype=complex)
+    vecs = np.empty((n, n, nv), dtype=complex)
+    damp = np.empty((n, nv))
+    freq = np.empty((n, nv))
+    for iv, v in enumerate(vel):
+        pv, xv = states[float(v)]
+        eig[:, iv] = pv
+        vecs[:, :, iv] = xv.T
+        for j in range(n):
+            damp[j, iv], freq[j, iv] = _damping_frequency(complex(pv[j]), float(v), b,
+                                                           tracker.im_tol)
+    return eig, vecs, damp, freq
+
+
+def _sweep_point(problem: FlutterProblem, fit: RationalApproximation, tracker: _Tracker,
+                 states: dict[float, tuple[np.ndarray, np.ndarray]], vf: float,
+                 f_crit: float, sweep_peak: float, k_low: float,
+                 k_lim: float) -> FlutterPoint:
+    """The sweep's flutter point: the critical root itself (same selection as the sweep),
+    its branch by MAC against the tracked branches at the same speed; soft when the
+    sweep found a peak."""
+    n = problem.model.n_modes
+    b = fit.semichord
+    pv, xv = states[vf]
+    lam, vec = tracker.eig(vf)
+    osc = np.flatnonzero((lam.imag > max(tracker.im_tol, k_low * vf / b))
+                         & (lam.imag * b / vf <= k_lim))
+    if osc.size and np.isfinite(f_crit):
+        # the sweep's critical root (neutral here: pick it by its frequency, not by
+        # the largest real part, which round-off flicker of uncoupled modes may win)
+        ic = int(osc[np.argmin(np.abs(lam[osc] - 2j * np.pi * f_crit))])
+        pc, xc = complex(lam[ic]), vec[:n, ic]
+        j = int(np.argmax(mac_matrix(xv, xc[:, None])[:, 0]))
+    else:
+        j = int(np.argmax(pv.real / np.maximum(np.abs(pv), 1e-300)))
+        pc, xc = complex(pv[j]), xv[:, j]
+    pt = _point_at(problem, fit, tracker, vf, pc, xc, j, "flutter")
+    if np.isfinite(sweep_peak):     # soft by the sweep's own reading of the rule
+        pt = dataclasses.replace(pt, soft=True, peak_damping=float(sweep_peak))
+    return pt
+
+
+def _ss_divergence_points(problem: FlutterProblem, fit: RationalApproximation, lo: float,
+                          hi: float) -> list[FlutterPoint]:
+    """Static divergence speeds of the fit within ``[lo, hi]``, each named by its
+    largest modal participation."""
+    model = problem.model
+    rho = problem.density
+    b = fit.semichord
+    points: list[FlutterPoint] = []
+    dv, shapes = divergence_speeds(fit, model, rho)
+    for k, vd in enumerate(dv):
+        if lo <= vd <= hi:
+            xi = shapes[:, k].astype(complex)
+            label, part = mechanism_label(xi, model)
+            j = int(np.argmax(part))
+            points.append(FlutterPoint(
+                velocity=float(vd), frequency_hz=0.0, density=rho, mach=problem.mach,
+                mode=j + 1, mechanism=label, kind="divergence", reduced_frequency=0.0,
+                dynamic_pressure=0.5 * rho * vd * vd, participation=part,
+                reduced_velocity=(vd / (b * problem.reference_frequency)
+                                  if problem.reference_frequency else None)))
+    return points
+
+
+def _note_unfitted_instability(vel: np.ndarray, damp: np.ndarray, freq: np.ndarray,
+                               b: float, k_low: float, k_lim: float,
+                               msgs: list[str]) -> None:
+    """Note in ``msgs`` every branch unstable in the table at a k outside the fitted
+    range (above k_lim, or at or below k_low): not counted as flutter."""
+    for j in range(damp.shape[0]):
+        kj = 2 * np.pi * freq[j] * b / vel
+        unstable = damp[j] > 2 * _ref.ZETA_TOL  # not round-off flicker (as the sweep)
+        bad = np.flatnonzero(unstable & (kj > k_lim))
+        if bad.size:
+            msgs.append(f"branch {j + 1} is unstable at V={vel[bad[0]]:.6g} with k="
+                        f"{kj[bad[0]]:.4g} above the fitted table (k_max="
+                        f"{k_lim / 1.01:.4g}): RFA extrapolation, not counted as flutter")
+        low = np.flatnonzero(unstable & (freq[j] > 0) & (kj <= k_low))
+        if low.size:
+            msgs.append(f"branch {j + 1} is unstable at V={vel[low[0]]:.6g} with k="
+                        f"{kj[low[0]]:.4g} below the first unsteady k of the fit ("
+                        f"{k_low / 0.99:.4g}): not counted as flutter")
 
 
 def _table_crossings(problem: FlutterProblem, fit: RationalApproximation, tracker: _Tracker,
