@@ -148,8 +148,28 @@ class FleetData:
         self.tests = list(self.tests)
         self.records = list(self.records)
         self.redesigns = list(self.redesigns)
-        # design history: factors[f][d] = cumulative factor of design d of fleet f
-        self._factors: list[list[float]] = [[1.0] for _ in range(self.n_fleets)]
+        self._factors: list[list[float]] = self._design_history()
+        if self.fleet_names is None:
+            self.fleet_names = [f"fleet_{j}" for j in range(self.n_fleets)]
+        names = list(self.fleet_names)
+        if len(names) != self.n_fleets or len(set(names)) != len(names):
+            raise InputError(
+                f"fleet_names must hold {self.n_fleets} distinct names, got {names!r}"
+            )
+        self.fleet_names = names
+        for i, t in enumerate(self.tests):
+            self._check_test(f"tests[{i}]", t)
+        for i, r in enumerate(self.records):
+            if not 0 <= int(r.fleet) < self.n_fleets:
+                raise InputError(f"records[{i}].fleet={r.fleet} outside 0..{self.n_fleets - 1}")
+            positive(f"records[{i}].value", r.value)
+            positive(f"records[{i}].sd", r.sd)
+        non_negative("measurement_error", self.measurement_error)
+
+    def _design_history(self) -> list[list[float]]:
+        """``factors[f][d]``: cumulative factor of design ``d`` of fleet ``f``, from the
+        redesigns (checked: a fleet's redesigns numbered 1, 2, ..., factors > 0)."""
+        factors: list[list[float]] = [[1.0] for _ in range(self.n_fleets)]
         for i, rd in enumerate(self.redesigns):
             where = f"redesigns[{i}]"
             if not isinstance(rd, Redesign):
@@ -160,62 +180,52 @@ class FleetData:
             if fac <= 0:
                 raise InputError(f"{where}.factor={fac!r}: a redesign factor must be > 0 "
                                  "(it multiplies every flutter speed of the fleet)")
-            hist = self._factors[int(rd.fleet)]
+            hist = factors[int(rd.fleet)]
             if int(rd.design) != len(hist):
                 raise InputError(
                     f"{where}: fleet {rd.fleet} redesign numbered {rd.design}, expected "
                     f"{len(hist)} (redesigns of a fleet are numbered 1, 2, ... in order)")
             hist.append(hist[-1] * fac)
-        if self.fleet_names is None:
-            self.fleet_names = [f"fleet_{j}" for j in range(self.n_fleets)]
-        names = list(self.fleet_names)
-        if len(names) != self.n_fleets or len(set(names)) != len(names):
+        return factors
+
+    def _check_test(self, where: str, t: FlightTest) -> None:
+        """A flight test's fleet, aircraft and design exist, its value is in the tested
+        speed range, and a censored value above the envelope is marked extrapolated."""
+        if not 0 <= int(t.fleet) < self.n_fleets:
+            raise InputError(f"{where}.fleet={t.fleet} outside 0..{self.n_fleets - 1}")
+        if not 0 <= int(t.aircraft) < self.n_aircraft:
             raise InputError(
-                f"fleet_names must hold {self.n_fleets} distinct names, got {names!r}"
+                f"{where}.aircraft={t.aircraft} outside 0..{self.n_aircraft - 1}"
             )
-        self.fleet_names = names
-        for i, t in enumerate(self.tests):
-            where = f"tests[{i}]"
-            if not 0 <= int(t.fleet) < self.n_fleets:
-                raise InputError(f"{where}.fleet={t.fleet} outside 0..{self.n_fleets - 1}")
-            if not 0 <= int(t.aircraft) < self.n_aircraft:
-                raise InputError(
-                    f"{where}.aircraft={t.aircraft} outside 0..{self.n_aircraft - 1}"
-                )
-            d = t.design
-            if isinstance(d, bool) or not isinstance(d, int | np.integer) or d < 0:
-                raise InputError(f"{where}.design must be an integer >= 0, got {d!r}")
-            n_des = len(self._factors[int(t.fleet)])
-            if d >= n_des:
-                raise InputError(
-                    f"{where}.design={d}: fleet {t.fleet} has designs 0..{n_des - 1} only "
-                    "(add the Redesign record first)")
-            v = finite_scalar(f"{where}.value", t.value)
-            kind = "censored test ('no flutter up to V')" if t.censored else "measured value"
-            if v > hi:
-                raise InputError(
-                    f"{where}: {kind} {v} is above the tested speed range "
-                    f"test_speed_range={self.test_speed_range}"
-                )
-            if v < lo:
-                raise InputError(
-                    f"{where}: {kind} {v} is below the tested speed range "
-                    f"test_speed_range={self.test_speed_range}"
-                )
-            # (1e-4: a value written to 4 digits, 0.8696 for V_D = 1/1.15 V_DFS, is at V_D)
-            if t.censored and v > self.envelope * (1 + 1e-4) and not t.extrapolated:
-                raise InputError(
-                    f"{where}: censored test ('no flutter up to V') {v} is above the flight "
-                    f"envelope V_D = {self.envelope:.4g} V_DFS; a flight test is flown at or "
-                    "below V_D, so a higher value must be marked extrapolated=True (it then "
-                    f"carries the {100 * self.measurement_error:g} % extrapolation uncertainty)"
-                )
-        for i, r in enumerate(self.records):
-            if not 0 <= int(r.fleet) < self.n_fleets:
-                raise InputError(f"records[{i}].fleet={r.fleet} outside 0..{self.n_fleets - 1}")
-            positive(f"records[{i}].value", r.value)
-            positive(f"records[{i}].sd", r.sd)
-        non_negative("measurement_error", self.measurement_error)
+        d = t.design
+        if isinstance(d, bool) or not isinstance(d, int | np.integer) or d < 0:
+            raise InputError(f"{where}.design must be an integer >= 0, got {d!r}")
+        n_des = len(self._factors[int(t.fleet)])
+        if d >= n_des:
+            raise InputError(
+                f"{where}.design={d}: fleet {t.fleet} has designs 0..{n_des - 1} only "
+                "(add the Redesign record first)")
+        v = finite_scalar(f"{where}.value", t.value)
+        kind = "censored test ('no flutter up to V')" if t.censored else "measured value"
+        lo, hi = self.test_speed_range
+        if v > hi:
+            raise InputError(
+                f"{where}: {kind} {v} is above the tested speed range "
+                f"test_speed_range={self.test_speed_range}"
+            )
+        if v < lo:
+            raise InputError(
+                f"{where}: {kind} {v} is below the tested speed range "
+                f"test_speed_range={self.test_speed_range}"
+            )
+        # (1e-4: a value written to 4 digits, 0.8696 for V_D = 1/1.15 V_DFS, is at V_D)
+        if t.censored and v > self.envelope * (1 + 1e-4) and not t.extrapolated:
+            raise InputError(
+                f"{where}: censored test ('no flutter up to V') {v} is above the flight "
+                f"envelope V_D = {self.envelope:.4g} V_DFS; a flight test is flown at or "
+                "below V_D, so a higher value must be marked extrapolated=True (it then "
+                f"carries the {100 * self.measurement_error:g} % extrapolation uncertainty)"
+            )
 
     def design_factor(self, fleet: int, design: int | None = None) -> float:
         """Cumulative factor of ``design`` of ``fleet`` over design 0 (default: its

@@ -559,7 +559,6 @@ def joint_terms(records: MaintenanceRecords, pods: Mapping[str, Any],
         for a damage type, or a finding of POD 0 under a known curve.
     """
     upd = list(updated)
-    nu = len(upd)
     uidx = {p: i for i, p in enumerate(upd)}
     ins = records.inspections
     groups = [(str(ac), g["time_fh"].to_numpy(), [str(p) for p in g["programme"]],
@@ -579,71 +578,111 @@ def joint_terms(records: MaintenanceRecords, pods: Mapping[str, Any],
         for r, row in enumerate(fnd.itertuples(index=False)):
             by_ac.setdefault(str(row.aircraft), []).append((r, float(row.time_fh),
                                                            float(row.size_mm)))
-        ng = excess_grid.size
-        n_f = len(fnd)
-        W = np.zeros((nu + 1, *dims, ng))  # first axis: finding programme (last = known)
-        f_keys: list[list[tuple[tuple[int, ...], float]]] = [[] for _ in range(n_f)]
-        f_k = np.full(n_f, -1, dtype=np.int64)
-        f_logp = np.zeros(n_f)
-        excess = np.zeros(n_f)
+        acc = _TypeAccumulator.empty(len(upd), dims, excess_grid.size, len(fnd))
         for ac, times, progs, area in groups:
-            finds = by_ac.get(ac, [])
-            s = np.concatenate([t.size_threshold + excess_grid,
-                                np.array([f[2] for f in finds], dtype=float)])
-            col = {f[0]: ng + m for m, f in enumerate(finds)}
-            at_time: dict[float, list[int]] = {}
-            for f in finds:
-                at_time.setdefault(f[1], []).append(f[0])
-            G = np.zeros((*dims, s.size))
-            q_prev: NDArray[np.float64] | None = None
-            u_prev = -1
-            t_prev = 0.0
-            zero = (0,) * nu
-            for ti, prog in zip(times, progs, strict=True):
-                if q_prev is not None:
-                    G *= q_prev
-                elif u_prev >= 0:
-                    G = np.roll(G, 1, axis=u_prev)  # last bin is empty: never wraps
-                G[zero] += ti - t_prev
-                u = uidx.get(prog, -1)
-                if u >= 0:
-                    W[u] += area * G[..., :ng]
-                    q_prev, u_prev = None, u
-                else:
-                    pod_s = _fixed_pod(pods, prog, t.name)(s)
-                    W[nu] += area * pod_s[:ng] * G[..., :ng]
-                    q_prev, u_prev = 1.0 - pod_s, -1
-                for r in at_time.get(float(ti), []):
-                    j = col[r]
-                    g = G[..., j]
-                    nz = np.argwhere(g > 0)
-                    f_keys[r] = [(tuple(int(x) for x in key), float(g[tuple(key)]))
-                                 for key in nz]
-                    f_k[r] = u
-                    excess[r] = s[j] - t.size_threshold
-                    if u < 0:
-                        pv = _fixed_pod(pods, prog, t.name)(s[j])
-                        if pv <= 0:
-                            raise InputError(f"finding {r} of {t.name!r} (size {s[j]} mm) has "
-                                             f"POD 0 under the known curve of {prog!r}")
-                        f_logp[r] = math.log(float(pv))
-                t_prev = ti
-        flat = W.reshape(nu + 1, -1, ng)
+            _walk_aircraft(acc, t, pods, uidx, dims, excess_grid, times, progs, area,
+                           by_ac.get(ac, []))
+        out.append(acc.terms(t, dims))
+    return out
+
+
+@dataclass
+class _TypeAccumulator:
+    """The arrays of one damage type, filled aircraft by aircraft (see
+    :class:`JointTerms`): ``W`` (U + 1, *dims, grid), first axis the programme of the
+    inspection (last: a known one); per finding its keys and weights, its updated
+    programme (-1 known), ``ln p`` under a known programme and its size excess."""
+
+    W: NDArray[np.float64]
+    f_keys: list[list[tuple[tuple[int, ...], float]]]
+    f_k: NDArray[np.int64]
+    f_logp: NDArray[np.float64]
+    excess: NDArray[np.float64]
+
+    @classmethod
+    def empty(cls, nu: int, dims: tuple[int, ...], ng: int, n_f: int) -> _TypeAccumulator:
+        """Zero arrays for ``nu`` updated programmes, ``ng`` grid sizes, ``n_f`` findings."""
+        return cls(np.zeros((nu + 1, *dims, ng)), [[] for _ in range(n_f)],
+                   np.full(n_f, -1, dtype=np.int64), np.zeros(n_f), np.zeros(n_f))
+
+    def terms(self, t: DamageType, dims: tuple[int, ...]) -> JointTerms:
+        """The non-zero keys of ``W`` and the findings' padded key arrays."""
+        nu = self.W.shape[0] - 1
+        ng = self.W.shape[-1]
+        n_f = self.excess.size
+        flat = self.W.reshape(nu + 1, -1, ng)
         keep = np.argwhere(np.any(flat > 0, axis=2))
         w = flat[keep[:, 0], keep[:, 1]]
         counts = np.array(np.unravel_index(keep[:, 1], dims)).T.reshape(-1, nu) \
             if nu else np.zeros((len(keep), 0))
         k = np.where(keep[:, 0] == nu, -1, keep[:, 0]).astype(np.int64)
-        J = max((len(x) for x in f_keys), default=1) or 1
+        J = max((len(x) for x in self.f_keys), default=1) or 1
         f_w = np.zeros((n_f, J))
         f_c = np.zeros((n_f, J, nu))
-        for r, keys in enumerate(f_keys):
+        for r, keys in enumerate(self.f_keys):
             for m, (key, val) in enumerate(keys):
                 f_w[r, m] = val
                 f_c[r, m] = key
-        out.append(JointTerms(t.name, t.size_threshold, w, counts.astype(float), k, f_w, f_c,
-                              f_k, f_logp, excess))
-    return out
+        return JointTerms(t.name, t.size_threshold, w, counts.astype(float), k, f_w, f_c,
+                          self.f_k, self.f_logp, self.excess)
+
+
+def _walk_aircraft(acc: _TypeAccumulator, t: DamageType, pods: Mapping[str, Any],
+                   uidx: dict[str, int], dims: tuple[int, ...],
+                   excess_grid: NDArray[np.float64], times: NDArray[np.float64],
+                   progs: list[str], area: float,
+                   finds: list[tuple[int, float, float]]) -> None:
+    """Add one aircraft's inspection history to ``acc``: ``G`` (counts of misses by
+    updated programme, sizes) grows by the time since the last inspection, is thinned
+    by a known programme's ``1 - p`` or shifted one miss along an updated programme's
+    axis, and each finding ``(row, time, size)`` takes ``G`` at its size."""
+    nu = len(dims)
+    ng = excess_grid.size
+    s = np.concatenate([t.size_threshold + excess_grid,
+                        np.array([f[2] for f in finds], dtype=float)])
+    col = {f[0]: ng + m for m, f in enumerate(finds)}
+    at_time: dict[float, list[int]] = {}
+    for f in finds:
+        at_time.setdefault(f[1], []).append(f[0])
+    G = np.zeros((*dims, s.size))
+    q_prev: NDArray[np.float64] | None = None
+    u_prev = -1
+    t_prev = 0.0
+    zero = (0,) * nu
+    for ti, prog in zip(times, progs, strict=True):
+        if q_prev is not None:
+            G *= q_prev
+        elif u_prev >= 0:
+            G = np.roll(G, 1, axis=u_prev)  # last bin is empty: never wraps
+        G[zero] += ti - t_prev
+        u = uidx.get(prog, -1)
+        if u >= 0:
+            acc.W[u] += area * G[..., :ng]
+            q_prev, u_prev = None, u
+        else:
+            pod_s = _fixed_pod(pods, prog, t.name)(s)
+            acc.W[nu] += area * pod_s[:ng] * G[..., :ng]
+            q_prev, u_prev = 1.0 - pod_s, -1
+        for r in at_time.get(float(ti), []):
+            j = col[r]
+            _record_finding(acc, r, G[..., j], s[j], u, t, pods, prog)
+        t_prev = ti
+
+
+def _record_finding(acc: _TypeAccumulator, r: int, g: NDArray[np.float64], size: float,
+                    u: int, t: DamageType, pods: Mapping[str, Any], prog: str) -> None:
+    """Finding ``r`` (found by programme ``prog``, updated index ``u`` or -1): its keys of
+    ``G`` and, under a known programme, ``ln p`` at its size (POD 0 is refused)."""
+    nz = np.argwhere(g > 0)
+    acc.f_keys[r] = [(tuple(int(x) for x in key), float(g[tuple(key)])) for key in nz]
+    acc.f_k[r] = u
+    acc.excess[r] = size - t.size_threshold
+    if u < 0:
+        pv = _fixed_pod(pods, prog, t.name)(size)
+        if pv <= 0:
+            raise InputError(f"finding {r} of {t.name!r} (size {size} mm) has "
+                             f"POD 0 under the known curve of {prog!r}")
+        acc.f_logp[r] = math.log(float(pv))
 
 
 def joint_h(terms: JointTerms, log_p: NDArray[np.float64], log_q: NDArray[np.float64],

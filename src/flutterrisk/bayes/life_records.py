@@ -135,10 +135,22 @@ def validate_records(inspections: Any, findings: Any,
         missing = [c for c in cols if c not in df.columns]
         if missing:
             raise InputError(f"{name}: missing columns {missing} (schema: {list(cols)})")
-    ins = ins[list(INSPECTION_COLUMNS)].copy()
-    fnd = fnd[list(FINDING_COLUMNS)].copy()
+    ins = _checked_inspections(ins[list(INSPECTION_COLUMNS)].copy(), programmes)
+    fnd = _checked_findings(fnd[list(FINDING_COLUMNS)].copy(), set(ins["aircraft"]),
+                            damage_types, size_threshold)
+    keys = set(zip(ins["aircraft"], ins["time_fh"], strict=True))
+    for r, row in enumerate(fnd.itertuples(index=False)):
+        if (row.aircraft, row.time_fh) not in keys:
+            raise InputError(f"findings row {r}: aircraft {row.aircraft!r} has no inspection "
+                             f"at time_fh={row.time_fh}")
+    return MaintenanceRecords(ins.reset_index(drop=True), fnd.reset_index(drop=True))
+
+
+def _checked_inspections(ins: pd.DataFrame,
+                         programmes: Sequence[str] | None) -> pd.DataFrame:
+    """The inspections with aircraft as str and positive float times and areas, checked:
+    programmes known, per aircraft times strictly increasing and one area."""
     ins["aircraft"] = ins["aircraft"].astype(str)
-    fnd["aircraft"] = fnd["aircraft"].astype(str)
     for col in ("time_fh", "area_m2"):
         v = pd.to_numeric(ins[col], errors="coerce")
         bad = ~(np.isfinite(v) & (v > 0))
@@ -159,7 +171,15 @@ def validate_records(inspections: Any, findings: Any,
                              f"increasing in file order, got {t.tolist()}")
         if g["area_m2"].nunique() != 1:
             raise InputError(f"inspections of aircraft {ac!r}: area_m2 must be constant")
-    known = set(ins["aircraft"])
+    return ins
+
+
+def _checked_findings(fnd: pd.DataFrame, known: set[str],
+                      damage_types: Sequence[str] | None,
+                      size_threshold: float | Mapping[str, float]) -> pd.DataFrame:
+    """The findings with aircraft as str and float sizes and times, checked: aircraft in
+    ``known``, sizes > 0 and not below their type's threshold, damage types known."""
+    fnd["aircraft"] = fnd["aircraft"].astype(str)
     unknown_ac = sorted(set(fnd["aircraft"]) - known)
     if unknown_ac:
         raise InputError(f"findings: unknown aircraft {unknown_ac} (not in inspections)")
@@ -182,12 +202,7 @@ def validate_records(inspections: Any, findings: Any,
         if row.size_mm < thr:
             raise InputError(f"findings row {r}: size_mm {row.size_mm} is below the "
                              f"reporting threshold {thr} of {row.damage_type!r}")
-    keys = set(zip(ins["aircraft"], ins["time_fh"], strict=True))
-    for r, row in enumerate(fnd.itertuples(index=False)):
-        if (row.aircraft, row.time_fh) not in keys:
-            raise InputError(f"findings row {r}: aircraft {row.aircraft!r} has no inspection "
-                             f"at time_fh={row.time_fh}")
-    return MaintenanceRecords(ins.reset_index(drop=True), fnd.reset_index(drop=True))
+    return fnd
 
 
 @dataclass(frozen=True)

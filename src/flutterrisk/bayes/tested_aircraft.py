@@ -485,15 +485,7 @@ def tested_aircraft_posterior(
     positive("y_std", y_std)
     margin = positive("margin", margin)
     aircraft = int(aircraft)
-    if aircraft < 0:
-        raise InputError(f"aircraft must be an integer >= 0, got {aircraft}")
-    tests = list(tests)
-    if not all(isinstance(t, FlightTest) and t.fleet == 0 for t in tests):
-        raise InputError("tests must be FlightTest objects of fleet 0 (the tested fleet)")
-    if tests and aircraft not in {t.aircraft for t in tests}:
-        raise InputError(f"aircraft {aircraft} has no flight test: the tested aircraft is "
-                         f"one of the flight-tested ones "
-                         f"({sorted({t.aircraft for t in tests})})")
+    tests = _checked_tests(tests, aircraft)
     n_air = max([t.aircraft for t in tests] + [aircraft]) + 1
     data = FleetData(1, n_air, tests, fleet_names=["tested"],
                      measurement_error=measurement_error)
@@ -545,19 +537,8 @@ def tested_aircraft_posterior(
         exact, post_density = _exact_flight_tests_only(by_aircraft, data, priors, v_ref,
                                                        grid_v, grid_lw, aircraft,
                                                        cache["y"], logP, ci)
-        f0 = fits[0] if fits[0].label == "flight tests" else None
-        for k in AIRSPEEDS:
-            if f0 is None:
-                break
-            st = f0.pof[k]
-            ex = exact["pof"][k]["mean"]
-            exact["pof"][k]["nuts_mean"] = st["mean"]
-            exact["pof"][k]["nuts_mcse"] = st["mcse"]
-            exact["pof"][k]["z_mcse"] = ((st["mean"] - ex) / st["mcse"]
-                                         if st["mcse"] > 0 else None)
-        if f0 is not None:
-            exact["flutter_speed"]["nuts_median"] = f0.flutter_speed["median"]
-            exact["y"]["nuts_median"] = f0.y["median"]
+        if fits[0].label == "flight tests":
+            _add_nuts_comparison(exact, fits[0])
         exact["population_note"] = (
             f"exact for the model's population of {n_population} prior feature draws "
             "(its V grid); the tested aircraft itself has the continuous feature prior, "
@@ -566,13 +547,47 @@ def tested_aircraft_posterior(
             exact["flutter_speed_importance"] = _is_check(
                 surrogate, info, by_aircraft[aircraft], data, priors, cache["y"],
                 IS_DRAWS, int(population_seed) + 1, ci)
-    truth = None
-    if gvt is not None:
-        vt = float(gvt.flutter_speed)
-        truth = {**gvt.to_dict(),
-                 "inside": {f.label: bool(f.flutter_speed["ci_low"] <= vt
-                                          <= f.flutter_speed["ci_high"]) for f in fits},
-                 "prior_inside": bool(prior["ci_low"] <= vt <= prior["ci_high"])}
+    truth = None if gvt is None else _gvt_truth(gvt, fits, prior)
     return TestedAircraftResult(aircraft, v_ref, prior, fits, exact, truth, ci,
                                 frequency_summary,
                                 (grid_v, prior_density, post_density))
+
+
+def _checked_tests(tests: Sequence[FlightTest], aircraft: int) -> list[FlightTest]:
+    """The flight tests as a list, checked: all of fleet 0, and ``aircraft`` (>= 0) one
+    of the flight-tested aircraft when there are tests."""
+    if aircraft < 0:
+        raise InputError(f"aircraft must be an integer >= 0, got {aircraft}")
+    tests = list(tests)
+    if not all(isinstance(t, FlightTest) and t.fleet == 0 for t in tests):
+        raise InputError("tests must be FlightTest objects of fleet 0 (the tested fleet)")
+    if tests and aircraft not in {t.aircraft for t in tests}:
+        raise InputError(f"aircraft {aircraft} has no flight test: the tested aircraft is "
+                         f"one of the flight-tested ones "
+                         f"({sorted({t.aircraft for t in tests})})")
+    return tests
+
+
+def _add_nuts_comparison(exact: dict[str, Any], f0: TestedAircraftFit) -> None:
+    """Put the flight-tests-only NUTS run's POF (with its z-score against the exact
+    value in MCSE units), flutter-speed and ``Y`` medians beside the exact ones."""
+    for k in AIRSPEEDS:
+        st = f0.pof[k]
+        ex = exact["pof"][k]["mean"]
+        exact["pof"][k]["nuts_mean"] = st["mean"]
+        exact["pof"][k]["nuts_mcse"] = st["mcse"]
+        exact["pof"][k]["z_mcse"] = ((st["mean"] - ex) / st["mcse"]
+                                     if st["mcse"] > 0 else None)
+    exact["flutter_speed"]["nuts_median"] = f0.flutter_speed["median"]
+    exact["y"]["nuts_median"] = f0.y["median"]
+
+
+def _gvt_truth(gvt: Any, fits: list[TestedAircraftFit],
+               prior: dict[str, Any]) -> dict[str, Any]:
+    """The GVT aircraft's true flutter speed and whether each run's (and the prior's)
+    credible interval holds it."""
+    vt = float(gvt.flutter_speed)
+    return {**gvt.to_dict(),
+            "inside": {f.label: bool(f.flutter_speed["ci_low"] <= vt
+                                     <= f.flutter_speed["ci_high"]) for f in fits},
+            "prior_inside": bool(prior["ci_low"] <= vt <= prior["ci_high"])}
