@@ -46,6 +46,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -173,7 +174,58 @@ def _element_grids(el: Any) -> tuple[int, ...]:
     return ()
 
 
-def draft_panels(deck: Any) -> tuple[dict[str, dict[str, Any]], dict[str, int]]:
+def _elements_by_pid(deck: Any, skipped: dict[str, int]
+                     ) -> dict[int, list[tuple[int, list[float]]]]:
+    """(EID, centroid) of the elements of each PID; elements that are their own card
+    (CELAS2, CONROD) are counted in ``skipped``."""
+    by_pid: dict[int, list[tuple[int, list[float]]]] = {}
+    for card, table in deck.elements.items():
+        for eid, el in sorted(table.items()):
+            pid = getattr(el, "pid", None)
+            if pid is None and table:  # CELAS2, CONROD: the element is its own card
+                skipped[card] = skipped.get(card, 0) + 1
+            if pid is not None:
+                by_pid.setdefault(int(pid), []).append(
+                    (int(eid), _centroid(deck, _element_grids(el))))
+    return by_pid
+
+
+def _panel_kind(deck: Any, prop: Any) -> tuple[str | None, int, list[str]]:
+    """(panel kind or None when not varied, number of plies, ply material cards) of a
+    property: a PSHELL over MAT8 is a shell, over other materials a shear web; a PCOMP
+    of MAT8/MAT1 plies a laminate."""
+    cls = type(prop).__name__
+    kind = _PROPERTY_KINDS.get(cls)
+    if cls == "PShell":
+        mats = [deck.materials.get(m) for m in (prop.mid1, prop.mid2) if m]
+        kind = ("shell" if mats and all(type(m).__name__ == "Mat8" for m in mats)
+                else "shear" if mats else None)
+    n_plies = 0
+    ply_mats: list[str] = []
+    if cls == "PComp":  # ply-level scatter over MAT8 and MAT1 plies
+        n_plies = len(prop.plies)
+        ply_mats = [type(deck.materials.get(m)).__name__.upper() for m, _, _ in prop.plies]
+        if all(m in ("MAT8", "MAT1") for m in ply_mats):
+            kind = "laminate"
+    return kind, n_plies, ply_mats
+
+
+def _property_panel(kind: str, card: str, pid: int, els: list[tuple[int, list[float]]],
+                    n_plies: int, ply_mats: list[str]) -> dict[str, Any]:
+    """The side-file entry of the panel of one property card (a PBUSH panel lists its
+    PID)."""
+    if kind == "laminate":
+        return {"kind": kind, "card": card, "plies": n_plies,
+                **({"ply_materials": ply_mats} if "MAT1" in ply_mats else {}),
+                "elements": [e for e, _ in els], "centroids": [c for _, c in els]}
+    if kind == "pbush":
+        return {"kind": "pbush", "card": card, "elements": [pid], "centroids": []}
+    return {"kind": kind, "card": card, "elements": [e for e, _ in els],
+            "centroids": [c for _, c in els]}
+
+
+def draft_panels(
+deck: Any) -> tuple[dict[str, dict[str, Any]], dict[str, int]]:
     """Panels of a deck, one per property card, plus the CONM2 masses.
 
     Parameters
@@ -194,53 +246,21 @@ def draft_panels(deck: Any) -> tuple[dict[str, dict[str, Any]], dict[str, int]]:
     DeckError
         Nothing to vary (no supported property card used by an element, no CONM2).
     """
-    by_pid: dict[int, list[tuple[int, list[float]]]] = {}
     skipped: dict[str, int] = {}
-    for card, table in deck.elements.items():
-        for eid, el in sorted(table.items()):
-            pid = getattr(el, "pid", None)
-            if pid is None and table:  # CELAS2, CONROD: the element is its own card
-                skipped[card] = skipped.get(card, 0) + 1
-            if pid is not None:
-                by_pid.setdefault(int(pid), []).append(
-                    (int(eid), _centroid(deck, _element_grids(el))))
+    by_pid = _elements_by_pid(deck, skipped)
     panels: dict[str, dict[str, Any]] = {}
     for pid in sorted(by_pid):
         prop = deck.properties.get(pid)
         if prop is None:
             raise DeckError("property not found (used by element "
                             f"{by_pid[pid][0][0]})", card="property", card_id=pid)
-        cls = type(prop).__name__
-        card = getattr(prop, "card", None) or cls.upper()
-        kind = _PROPERTY_KINDS.get(cls)
-        if cls == "PShell":
-            mats = [deck.materials.get(m) for m in (prop.mid1, prop.mid2) if m]
-            kind = ("shell" if mats and all(type(m).__name__ == "Mat8" for m in mats)
-                    else "shear" if mats else None)
-        n_plies = 0
-        ply_mats: list[str] = []
-        if cls == "PComp":  # ply-level scatter over MAT8 and MAT1 plies
-            n_plies = len(prop.plies)
-            ply_mats = [type(deck.materials.get(m)).__name__.upper() for m, _, _ in prop.plies]
-            if all(m in ("MAT8", "MAT1") for m in ply_mats):
-                kind = "laminate"
+        card = getattr(prop, "card", None) or type(prop).__name__.upper()
+        kind, n_plies, ply_mats = _panel_kind(deck, prop)
         if kind is None:
             skipped[card] = skipped.get(card, 0) + 1
             continue
-        els = by_pid[pid]
-        if kind == "laminate":
-            panels[f"{card}_{pid}"] = {"kind": kind, "card": card, "plies": n_plies,
-                                       **({"ply_materials": ply_mats} if "MAT1" in ply_mats
-                                          else {}),
-                                       "elements": [e for e, _ in els],
-                                       "centroids": [c for _, c in els]}
-        elif kind == "pbush":
-            panels[f"{card}_{pid}"] = {"kind": "pbush", "card": card, "elements": [pid],
-                                       "centroids": []}
-        else:
-            panels[f"{card}_{pid}"] = {"kind": kind, "card": card,
-                                       "elements": [e for e, _ in els],
-                                       "centroids": [c for _, c in els]}
+        panels[f"{card}_{pid}"] = _property_panel(kind, card, pid, by_pid[pid], n_plies,
+                                                  ply_mats)
     conm2 = deck.masses.get("CONM2", {})
     if conm2:
         ids = sorted(int(e) for e in conm2)
@@ -330,18 +350,8 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     from flutterrisk.virtual_tests.tail import TailEvaluator, file_sha256
 
     deck_path = Path(deck_path)
-    if not deck_path.is_file():
-        raise InputError(f"DECK {str(deck_path)!r}: deck not found")
-    if int(n_runs) != n_runs or n_runs < 10:
-        raise InputError(f"--n-runs must be an integer >= 10 (the job needs 10 runs with "
-                         f"flutter at least), got {n_runs!r}")
+    side_file, job_file = _draft_files(deck_path, n_runs, Path(out), overwrite)
     out = Path(out)
-    side_file = out / f"{deck_path.stem}_panels.json"
-    job_file = out / "job.toml"
-    for f in (side_file, job_file):
-        if f.exists() and not overwrite:
-            raise InputError(f"{str(f)!r} exists: edit it, or run init again with --force "
-                             "to draft it anew")
     deck = read_deck(deck_path)
     fl = check_deck(deck, subcase, fmethod)
     base, skipped = draft_panels(deck)
@@ -357,40 +367,10 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         res = an.flutter(subcase)
-    pts = [p for sc in res.subcases for p in sc.flutter_points]
-    vels = np.abs(np.asarray(deck.flfacts[fl.rfreq_vel].factors, dtype=float))
-    unit = str(res.units.get("velocity", "deck units"))
-    if not pts:
-        others = sorted(set(deck.flutters) - {fl.sid})
-        raise InputError(
-            f"{name}: FLUTTER {fl.sid} ({fl.method}) finds no flutter in its table "
-            f"(FLFACT {fl.rfreq_vel}: {vels.min():.6g} to {vels.max():.6g} {unit}): no "
-            "nominal crossing to scatter around; "
-            + (f"analyse another FLUTTER card with --fmethod (the deck also has "
-               f"{', '.join(map(str, others))})" if others
-               else f"extend FLFACT {fl.rfreq_vel}"))
-    crit = min(pts, key=lambda p: p.velocity)
-    if v_dive is None:
-        raise InputError(f"{name}: no NASTRAN card states the dive speed: give --v-dive V_D "
-                         f"in {unit} (the nominal flutter speed is {crit.velocity:.5g} "
-                         f"{unit}: --v-dive {crit.velocity / 1.15:.4g} puts it at 1.15 V_D)")
-    if not np.isfinite(v_dive) or v_dive <= 0:
-        raise InputError(f"--v-dive must be a speed > 0, got {v_dive!r}")
-    unit_m = length_unit_m if length_unit_m is not None else _length_unit_m(res.units)
-    if unit_m is None:
-        raise InputError(f"{name}: the deck's length unit is not identified "
-                         f"({res.units.get('source')}): give --length-unit M (metres "
-                         "per deck length unit, e.g. 0.0254 for inches) for the correlation "
-                         "radii")
-    machs = np.unique(np.asarray(deck.flfacts[fl.mach].factors, dtype=float))
-    pknl_matched = fl.method.upper().startswith("PKNL") and machs.size == 1
-    if matched and machs.size != 1:
-        raise InputError(f"{name}: --matched: FLUTTER {fl.sid} lists {machs.size} Mach numbers "
-                         f"(FLFACT {fl.mach}); the matched point needs one: choose a FLUTTER "
-                         "card on one Mach with --fmethod")
-    if matched and unit_m != 1.0:
-        raise InputError(f"{name}: --matched: the matched point uses the ISA atmosphere in SI "
-                         f"units (m, kg, s); this deck's length unit is {unit_m:g} m")
+    crit, vels, unit = _nominal_crossing(name, deck, fl, res)
+    unit_m = _checked_speed_and_unit(name, v_dive, crit, unit, length_unit_m, res.units)
+    assert v_dive is not None
+    machs, pknl_matched = _flutter_machs(name, deck, fl, matched, unit_m)
     kind_counts: dict[str, int] = {}
     for p in panels.values():
         kind_counts[p["kind"]] = kind_counts.get(p["kind"], 0) + 1
@@ -450,64 +430,157 @@ def draft_job(deck_path: str | Path, out: str | Path, *, v_dive: float | None = 
         if skipped:
             a.append(f"not varied: {', '.join(f'{k} x{n}' for k, n in sorted(skipped.items()))} "
                      "(no scatter model for these cards)")
-        a.append("scatter: METHOD.md sec. 6 table (COV panel/element, correlation radius in "
-                 f"deck length unit, 1 unit = {unit_m:g} m): "
-                 + "; ".join(f"{k}.{'ply*.' if k == 'laminate' else ''}{p} "
-                             f"{s.panel_cov:g}/{s.element_cov:g}"
-                             + (f"/R {s.corr_radius:.4g}" if s.corr_radius else "")
-                             for k, v in specs.items() if k in kind_counts for p, s in v.items())
-                 + " -> job [random_field.<kind>] (over the side file's 'random_field'), or "
-                 "a [[panels]] rule's cov (docs/your_deck.md)")
+        a.append(_scatter_line(specs, kind_counts, unit_m))
         a.append(f"flight condition: FLUTTER {fl.sid} ({fl.method}, FLFACT {fl.density}/"
                  f"{fl.mach}/{fl.rfreq_vel}: {vels.min():.6g} to {vels.max():.6g} {unit})"
                  + (", chosen by --fmethod instead of the case control's" if fmethod else "")
                  + f"; V_D = {v_dive:g} {unit} {side['speed_kind']} -> 'v_dive', job "
                  "model.v_dive")
-        if int(pilot) != pilot or pilot < 0:
-            raise InputError(f"--pilot must be an integer >= 0, got {pilot!r}")
-        if pilot:
-            pev = TailEvaluator(deck_path, side_file=job_side, n_freq=8, seed=int(seed))
-            runs = [pev(i) for i in range(int(pilot))]
-            ok = [r for r in runs if r.status == "ok" and r.participation is not None]
-            spec, evid = discover_mechanisms(np.array([r.participation for r in ok]).reshape(
-                len(ok), -1), nom.natural_frequencies, random_state=int(seed))
-            evid["pilot"] = {"runs": int(pilot), "seed": int(seed), "with_flutter": len(ok)}
-            side["mechanism_classes"] = spec
-            side["mechanism_evidence"] = evid
-            write_json(side_file, side, what="side file")
-            d.nominal["pilot"] = evid
-            a.append(f"mechanism classes: pilot of {pilot} runs (seed {seed}, {len(ok)} with "
-                     f"flutter, {evid['rigid_modes']} rigid-body modes summed): "
-                     f"{evid['decision']} -> side file 'mechanism_classes'")
-        else:
-            a.append("mechanism classes: one ('flutter'), no pilot -> side file "
-                     "'mechanism_classes'")
+        a.append(_pilot_classes(deck_path, job_side, pilot, seed, nom, side, side_file, d))
         a += zone_lines
         for w in dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught):
             a.append(f"the deck's nominal analysis warned: {w}")
         margin = None
         if pknl_matched or matched:
-            if nom.status != "ok" or not np.isfinite(nom.flutter_speed):
-                raise InputError(f"{name}: PKNL matched-point deck, but the sampler's chain finds "
-                                 f"no matched flutter point of the nominal ({nom.status}): "
-                                 "nothing to scatter around")
-            from flutterrisk.virtual_tests.matched import sigma_at_eas
-
-            margin = float(nom.flutter_speed) / float(v_dive)
-            what = ("PKNL matched point (one Mach)" if pknl_matched else
-                    f"matched point at Mach {machs[0]:g} (asked: --matched -> side file "
-                    "'matched')")
-            sig = (f", density ratio {sigma_at_eas(float(nom.flutter_speed), float(machs[0])):.4g}"
-                   if unit_m == 1.0 else "")
-            a.append(f"{what}: the virtual tests give EAS at the matched point "
-                     f"({nom.flutter_speed:.6g} {unit}{sig}), not the deck's TAS crossing "
-                     f"({crit.velocity:.6g}); job model.design_margin = {margin:.4g} (that EAS / "
-                     "V_D), V_D taken as EAS")
+            margin, line = _matched_margin(name, nom, float(v_dive), float(machs[0]),
+                                           pknl_matched, unit_m, unit, crit.velocity)
+            a.append(line)
         _write_job(job_file, deck_path, side_file, name, v_dive, n_runs, subcase, workers,
                    margin, panel_rules or {}, damage_zones or {})
         return d
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _draft_files(deck_path: Path, n_runs: int, out: Path, overwrite: bool
+                 ) -> tuple[Path, Path]:
+    """The side file and job file to draft, after checking the deck exists, ``n_runs``
+    and that neither file is there (unless ``overwrite``)."""
+    if not deck_path.is_file():
+        raise InputError(f"DECK {str(deck_path)!r}: deck not found")
+    if int(n_runs) != n_runs or n_runs < 10:
+        raise InputError(f"--n-runs must be an integer >= 10 (the job needs 10 runs with "
+                         f"flutter at least), got {n_runs!r}")
+    side_file = out / f"{deck_path.stem}_panels.json"
+    job_file = out / "job.toml"
+    for f in (side_file, job_file):
+        if f.exists() and not overwrite:
+            raise InputError(f"{str(f)!r} exists: edit it, or run init again with --force "
+                             "to draft it anew")
+    return side_file, job_file
+
+
+def _nominal_crossing(name: str, deck: Any, fl: Any, res: Any) -> tuple[Any, np.ndarray, str]:
+    """(lowest flutter point, the card's speed table, velocity unit) of the nominal deck;
+    no flutter in the table is an error suggesting another card or a wider FLFACT."""
+    pts = [p for sc in res.subcases for p in sc.flutter_points]
+    vels = np.abs(np.asarray(deck.flfacts[fl.rfreq_vel].factors, dtype=float))
+    unit = str(res.units.get("velocity", "deck units"))
+    if not pts:
+        others = sorted(set(deck.flutters) - {fl.sid})
+        raise InputError(
+            f"{name}: FLUTTER {fl.sid} ({fl.method}) finds no flutter in its table "
+            f"(FLFACT {fl.rfreq_vel}: {vels.min():.6g} to {vels.max():.6g} {unit}): no "
+            "nominal crossing to scatter around; "
+            + (f"analyse another FLUTTER card with --fmethod (the deck also has "
+               f"{', '.join(map(str, others))})" if others
+               else f"extend FLFACT {fl.rfreq_vel}"))
+    return min(pts, key=lambda p: p.velocity), vels, unit
+
+
+def _checked_speed_and_unit(name: str, v_dive: float | None, crit: Any, unit: str,
+                            length_unit_m: float | None, units: dict[str, Any]) -> float:
+    """Check ``v_dive`` (required: the error suggests one from the nominal flutter
+    speed); the deck's length unit [m], given or identified from its units."""
+    if v_dive is None:
+        raise InputError(f"{name}: no NASTRAN card states the dive speed: give --v-dive V_D "
+                         f"in {unit} (the nominal flutter speed is {crit.velocity:.5g} "
+                         f"{unit}: --v-dive {crit.velocity / 1.15:.4g} puts it at 1.15 V_D)")
+    if not np.isfinite(v_dive) or v_dive <= 0:
+        raise InputError(f"--v-dive must be a speed > 0, got {v_dive!r}")
+    unit_m = length_unit_m if length_unit_m is not None else _length_unit_m(units)
+    if unit_m is None:
+        raise InputError(f"{name}: the deck's length unit is not identified "
+                         f"({units.get('source')}): give --length-unit M (metres "
+                         "per deck length unit, e.g. 0.0254 for inches) for the correlation "
+                         "radii")
+    return unit_m
+
+
+def _flutter_machs(name: str, deck: Any, fl: Any, matched: bool,
+                   unit_m: float) -> tuple[np.ndarray, bool]:
+    """The FLUTTER card's Mach numbers and whether it is a PKNL matched point (PKNL on
+    one Mach); ``matched`` needs one Mach and an SI deck."""
+    machs = np.unique(np.asarray(deck.flfacts[fl.mach].factors, dtype=float))
+    pknl_matched = fl.method.upper().startswith("PKNL") and machs.size == 1
+    if matched and machs.size != 1:
+        raise InputError(f"{name}: --matched: FLUTTER {fl.sid} lists {machs.size} Mach numbers "
+                         f"(FLFACT {fl.mach}); the matched point needs one: choose a FLUTTER "
+                         "card on one Mach with --fmethod")
+    if matched and unit_m != 1.0:
+        raise InputError(f"{name}: --matched: the matched point uses the ISA atmosphere in SI "
+                         f"units (m, kg, s); this deck's length unit is {unit_m:g} m")
+    return machs, pknl_matched
+
+
+def _scatter_line(specs: dict[str, Any], kind_counts: dict[str, int], unit_m: float) -> str:
+    """The assumption line of the default scatter of the panels' kinds."""
+    return ("scatter: METHOD.md sec. 6 table (COV panel/element, correlation radius in "
+            f"deck length unit, 1 unit = {unit_m:g} m): "
+            + "; ".join(f"{k}.{'ply*.' if k == 'laminate' else ''}{p} "
+                        f"{s.panel_cov:g}/{s.element_cov:g}"
+                        + (f"/R {s.corr_radius:.4g}" if s.corr_radius else "")
+                        for k, v in specs.items() if k in kind_counts for p, s in v.items())
+            + " -> job [random_field.<kind>] (over the side file's 'random_field'), or "
+            "a [[panels]] rule's cov (docs/your_deck.md)")
+
+
+def _pilot_classes(deck_path: Path, job_side: Path, pilot: int, seed: int, nom: Any,
+                   side: dict[str, Any], side_file: Path, d: Draft) -> str:
+    """Mechanism classes from ``pilot`` runs (written into the side file and
+    ``d.nominal``), or one class without a pilot; returns the assumption line."""
+    from flutterrisk.jsonio import write_json
+    from flutterrisk.virtual_tests.tail import TailEvaluator
+
+    if int(pilot) != pilot or pilot < 0:
+        raise InputError(f"--pilot must be an integer >= 0, got {pilot!r}")
+    if not pilot:
+        return "mechanism classes: one ('flutter'), no pilot -> side file 'mechanism_classes'"
+    pev = TailEvaluator(deck_path, side_file=job_side, n_freq=8, seed=int(seed))
+    runs = [pev(i) for i in range(int(pilot))]
+    ok = [r for r in runs if r.status == "ok" and r.participation is not None]
+    spec, evid = discover_mechanisms(np.array([r.participation for r in ok]).reshape(
+        len(ok), -1), nom.natural_frequencies, random_state=int(seed))
+    evid["pilot"] = {"runs": int(pilot), "seed": int(seed), "with_flutter": len(ok)}
+    side["mechanism_classes"] = spec
+    side["mechanism_evidence"] = evid
+    write_json(side_file, side, what="side file")
+    d.nominal["pilot"] = evid
+    return (f"mechanism classes: pilot of {pilot} runs (seed {seed}, {len(ok)} with "
+            f"flutter, {evid['rigid_modes']} rigid-body modes summed): "
+            f"{evid['decision']} -> side file 'mechanism_classes'")
+
+
+def _matched_margin(name: str, nom: Any, v_dive: float, mach: float, pknl_matched: bool,
+                    unit_m: float, unit: str, deck_speed: float) -> tuple[float, str]:
+    """The job's design margin at the matched point (nominal EAS / V_D) and its
+    assumption line; no matched flutter point of the nominal is an error."""
+    from flutterrisk.virtual_tests.matched import sigma_at_eas
+
+    if nom.status != "ok" or not np.isfinite(nom.flutter_speed):
+        raise InputError(f"{name}: PKNL matched-point deck, but the sampler's chain finds "
+                         f"no matched flutter point of the nominal ({nom.status}): "
+                         "nothing to scatter around")
+    margin = float(nom.flutter_speed) / float(v_dive)
+    what = ("PKNL matched point (one Mach)" if pknl_matched else
+            f"matched point at Mach {mach:g} (asked: --matched -> side file "
+            "'matched')")
+    sig = (f", density ratio {sigma_at_eas(float(nom.flutter_speed), float(mach)):.4g}"
+           if unit_m == 1.0 else "")
+    return margin, (f"{what}: the virtual tests give EAS at the matched point "
+                    f"({nom.flutter_speed:.6g} {unit}{sig}), not the deck's TAS crossing "
+                    f"({deck_speed:.6g}); job model.design_margin = {margin:.4g} (that EAS / "
+                    "V_D), V_D taken as EAS")
 
 
 def _used_specs(specs: dict[str, Any], panels: dict[str, dict[str, Any]]) -> dict[str, Any]:
@@ -586,7 +659,7 @@ def apply_panel_rules(deck: Any, panels: dict[str, dict[str, Any]],
         elements of different kinds (or laminates of different plies) in one panel; the
         message starts with ``where`` and the rule's name.
     """
-    from flutterrisk.virtual_tests.zones import ids_text, resolve_set1
+    from flutterrisk.virtual_tests.zones import ids_text
 
     if not rules:
         return panels, []
@@ -610,53 +683,77 @@ def apply_panel_rules(deck: Any, panels: dict[str, dict[str, Any]],
         if name in panels:
             raise InputError(f"{at}: the panel name is taken by a panel of the side file; "
                              "choose another")
-        cand = set(where_of)
-        for key, ids in (("elements", rule.get("elements")),
-                         ("set1", resolve_set1(deck, at, rule))):
-            if ids is None:
-                continue
-            bad = sorted(set(ids) - cand)
-            if bad:
-                src = "elements" if key == "elements" else f"SET1 {rule['set1']}"
-                raise InputError(f"{at}: {src} {ids_text(bad[:5])}"
-                                 f"{' ...' if len(bad) > 5 else ''} are in no varied panel "
-                                 f"({len(bad)} of {len(ids)})")
-            cand &= set(ids)
-        if "pids" in rule:
-            cand = {e for e in cand if pid_of.get(e) in set(rule["pids"])}
-        if "box" in rule:
-            lo = np.minimum(*map(np.asarray, rule["box"]))
-            hi = np.maximum(*map(np.asarray, rule["box"]))
-            cand = {e for e in cand if _in_box(centroid(e), lo, hi)}
-        if not cand:
-            raise InputError(f"{at}: no element of a varied panel meets the rule "
-                             f"{rule.get('rule', '')!r}")
-        sel = sorted(cand)
+        sel = _rule_selection(deck, at, rule, where_of, pid_of, centroid)
         both = [e for e in sel if e in taken]
         if both:
             raise InputError(f"{at}: the rule {rule.get('rule', '')!r} selects elements "
                              f"{ids_text(both[:5])}{' ...' if len(both) > 5 else ''} that "
                              f"rule {taken[both[0]]!r} selects too ({len(both)} elements); "
                              "an element belongs to one panel: narrow one rule")
-        kinds = {(panels[where_of[e][0]]["kind"], panels[where_of[e][0]].get("plies", 0),
-                tuple(panels[where_of[e][0]].get("ply_materials", ()))) for e in sel}
-        if len(kinds) > 1:
-            raise InputError(f"{at}: the rule selects elements of different kinds "
-                             f"{sorted((k, n) for k, n, _ in kinds)} ((kind, plies)); one panel "
-                             "scatters one kind")
-        first = panels[where_of[sel[0]][0]]
-        new[name] = {"kind": first["kind"], "card": first["card"],
-                     **({"plies": first["plies"]} if "plies" in first else {}),
-                     **({"ply_materials": first["ply_materials"]}
-                        if "ply_materials" in first else {}),
-                     "elements": sel, "centroids": [centroid(e) for e in sel],
-                     "rule": rule.get("rule", ""),
-                     **({"cov": dict(rule["cov"])} if rule.get("cov") else {})}
+        new[name] = _rule_panel(at, rule, sel, [panels[where_of[e][0]] for e in sel],
+                                [centroid(e) for e in sel])
         lines.append(f"panel {name!r} by rule {rule.get('rule', '')!r}: {len(sel)} "
-                     f"{first['kind']} elements"
+                     f"{new[name]['kind']} elements"
                      + (f", cov {_cov_text(rule['cov'])}" if rule.get("cov") else ""))
         for e in sel:
             taken[e] = name
+    return {**new, **_panels_without(panels, taken)}, lines
+
+
+def _rule_selection(deck: Any, at: str, rule: dict[str, Any],
+                    where_of: dict[int, tuple[str, int]], pid_of: dict[int, Any],
+                    centroid: Callable[[int], Any]) -> list[int]:
+    """The sorted EIDs of varied panels that meet every condition of one rule (listed
+    elements and SET1 must all be in varied panels); none is an error."""
+    from flutterrisk.virtual_tests.zones import ids_text, resolve_set1
+
+    cand = set(where_of)
+    for key, ids in (("elements", rule.get("elements")),
+                     ("set1", resolve_set1(deck, at, rule))):
+        if ids is None:
+            continue
+        bad = sorted(set(ids) - cand)
+        if bad:
+            src = "elements" if key == "elements" else f"SET1 {rule['set1']}"
+            raise InputError(f"{at}: {src} {ids_text(bad[:5])}"
+                             f"{' ...' if len(bad) > 5 else ''} are in no varied panel "
+                             f"({len(bad)} of {len(ids)})")
+        cand &= set(ids)
+    if "pids" in rule:
+        cand = {e for e in cand if pid_of.get(e) in set(rule["pids"])}
+    if "box" in rule:
+        lo = np.minimum(*map(np.asarray, rule["box"]))
+        hi = np.maximum(*map(np.asarray, rule["box"]))
+        cand = {e for e in cand if _in_box(centroid(e), lo, hi)}
+    if not cand:
+        raise InputError(f"{at}: no element of a varied panel meets the rule "
+                         f"{rule.get('rule', '')!r}")
+    return sorted(cand)
+
+
+def _rule_panel(at: str, rule: dict[str, Any], sel: list[int],
+                owners: list[dict[str, Any]], centroids: list[Any]) -> dict[str, Any]:
+    """The panel of a rule's elements ``sel`` (``owners``: the panel each is in now),
+    which must all be of one kind (and laminates of the same plies)."""
+    kinds = {(p["kind"], p.get("plies", 0), tuple(p.get("ply_materials", ()))) for p in owners}
+    if len(kinds) > 1:
+        raise InputError(f"{at}: the rule selects elements of different kinds "
+                         f"{sorted((k, n) for k, n, _ in kinds)} ((kind, plies)); one panel "
+                         "scatters one kind")
+    first = owners[0]
+    return {"kind": first["kind"], "card": first["card"],
+            **({"plies": first["plies"]} if "plies" in first else {}),
+            **({"ply_materials": first["ply_materials"]}
+               if "ply_materials" in first else {}),
+            "elements": sel, "centroids": centroids,
+            "rule": rule.get("rule", ""),
+            **({"cov": dict(rule["cov"])} if rule.get("cov") else {})}
+
+
+def _panels_without(panels: dict[str, dict[str, Any]],
+                    taken: dict[int, str]) -> dict[str, dict[str, Any]]:
+    """The panels with the ``taken`` elements removed (emptied panels dropped; CONM2
+    and PBUSH panels kept as they are)."""
     kept: dict[str, dict[str, Any]] = {}
     for pname, p in panels.items():
         if p["kind"] in ("conm2", "pbush"):
@@ -668,7 +765,7 @@ def apply_panel_rules(deck: Any, panels: dict[str, dict[str, Any]],
         elif idx:
             kept[pname] = {**p, "elements": [p["elements"][i] for i in idx],
                            "centroids": [p["centroids"][i] for i in idx]}
-    return {**new, **kept}, lines
+    return kept
 
 
 def _cov_text(cov: Any) -> str:

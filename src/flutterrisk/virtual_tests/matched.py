@@ -255,67 +255,22 @@ def matched_search(problem: Any, mach: float, classify: Callable[[np.ndarray], s
         raise InputError(f"mach must be in (0, 1), got {mach!r}")
     if not (0 < v_min_eas < v_max_eas):
         raise InputError(f"need 0 < v_min_eas < v_max_eas, got {v_min_eas!r}, {v_max_eas!r}")
-    solve = _WarmSolver(solver)
-    cache: dict[float, list[Crossing]] = {}
     res = MatchedResult(None, dict.fromkeys(classes))
-
-    def crossings(sigma: float, want: str) -> list[Crossing]:
-        key = round(math.log(sigma), 12)
-        found = cache.setdefault(key, [])
-        if any(c.cls == want for c in found) or (found and found[-1].cls == "none"):
-            return found
-        rho = RHO0 * sigma
-        v_hi = 1.02 * v_max_eas / math.sqrt(sigma)
-        start = found[-1].tas * 1.002 if found else v_min_eas / math.sqrt(sigma)
-        for _ in range(max_sweeps):
-            if start >= v_hi:
-                break
-            prob = dataclasses.replace(problem, density=rho,
-                                       velocities=np.linspace(start, v_hi, n_speeds))
-            # a restart continues the branches the previous sweep at this density
-            # followed (its end state), not the in-vacuo roots
-            v, f, part, mech, mode, status, soft, peak = _fields(solve(prob, key,
-                                                                       bool(found)))
-            res.n_solves += 1
-            if status.startswith("failed"):
-                if not found:
-                    raise _SweepFailed(status)
-                # A restart just above a crossing: the branch that crossed is unstable
-                # there and its roots may not converge further on; the crossings below
-                # stand, the next one is "not found" at this density (recorded).
-                res.warnings.append(f"sweep above V={start:.6g} at density ratio "
-                                    f"{sigma:.4g} {status}: next crossing not searched")
-            if status.startswith("failed") or not np.isfinite(v):
-                found.append(Crossing(sigma, float("inf"), float("nan"), np.zeros(0), "", 0,
-                                      "none"))
-                break
-            c = Crossing(sigma, float(v), float(f), np.asarray(part, float), mech, int(mode),
-                         classify(np.asarray(part, float)), soft, peak)
-            found.append(c)
-            if c.cls == want:
-                break
-            start = c.tas * 1.002
-        return found
-
-    def lowest(sigma: float, cls: str) -> Crossing | None:
-        for c in crossings(sigma, cls):
-            if c.cls == cls:
-                return c
-        return None
-
+    search = _CrossingSearch(problem, classify, v_min_eas, v_max_eas, n_speeds, max_sweeps,
+                             _WarmSolver(solver), res)
     s0 = sigma_start if sigma_start else sigma_at_eas(0.5 * (v_min_eas + v_max_eas), mach)
     s_top = sigma_at_eas(v_max_eas, mach)
     try:
         for cls in classes:
             s = s0
-            c = lowest(s, cls)
+            c = search.lowest(s, cls)
             if c is None:  # not found at the start density: try the top of the range
                 s = s_top
-                c = lowest(s, cls)
+                c = search.lowest(s, cls)
                 if c is None:
                     continue
             def at(x: float, k: str = cls) -> Crossing | None:
-                return lowest(math.exp(x), k)
+                return search.lowest(math.exp(x), k)
 
             c = _solve_matched(at, math.log(s), c, mach,
                                eas_tol, max_iter, math.log(sigma_at_eas(v_min_eas, mach)),
@@ -336,6 +291,85 @@ class _SweepFailed(Exception):
     pass
 
 
+class _CrossingSearch:
+    """The crossings met so far at each density, in increasing TAS, and the sweeps that
+    find the next one: a sweep at a density starts just above its last crossing, so each
+    crossing is found once however often the density is asked for again (sweep count and
+    warnings go into ``res``)."""
+
+    def __init__(self, problem: Any, classify: Callable[[np.ndarray], str], v_min_eas: float,
+                 v_max_eas: float, n_speeds: int, max_sweeps: int, solve: _WarmSolver,
+                 res: MatchedResult) -> None:
+        self.problem = problem
+        self.classify = classify
+        self.v_min_eas, self.v_max_eas = v_min_eas, v_max_eas
+        self.n_speeds, self.max_sweeps = n_speeds, max_sweeps
+        self.solve = solve
+        self.res = res
+        self.cache: dict[float, list[Crossing]] = {}
+
+    def crossings(self, sigma: float, want: str) -> list[Crossing]:
+        """The crossings at density ratio ``sigma``, swept on until one of class ``want``
+        is found, the sweep range is exhausted, or ``max_sweeps`` restarts are made (a
+        last ``"none"`` crossing marks that no further one exists)."""
+        key = round(math.log(sigma), 12)
+        found = self.cache.setdefault(key, [])
+        if any(c.cls == want for c in found) or (found and found[-1].cls == "none"):
+            return found
+        rho = RHO0 * sigma
+        v_hi = 1.02 * self.v_max_eas / math.sqrt(sigma)
+        start = found[-1].tas * 1.002 if found else self.v_min_eas / math.sqrt(sigma)
+        for _ in range(self.max_sweeps):
+            if start >= v_hi:
+                break
+            c, last = self._next_crossing(sigma, key, rho, start, v_hi, found)
+            found.append(c)
+            if last or c.cls == want:
+                break
+            start = c.tas * 1.002
+        return found
+
+    def _next_crossing(self, sigma: float, key: float, rho: float, start: float,
+                       v_hi: float, found: list[Crossing]) -> tuple[Crossing, bool]:
+        """One sweep from TAS ``start`` to ``v_hi``: (its crossing, False), or (a
+        ``"none"`` crossing, True) when it finds none or a restart fails (warning
+        recorded); a failed first sweep raises :class:`_SweepFailed`."""
+        prob = dataclasses.replace(self.problem, density=rho,
+                                   velocities=np.linspace(start, v_hi, self.n_speeds))
+        # a restart continues the branches the previous sweep at this density
+        # followed (its end state), not the in-vacuo roots
+        v, f, part, mech, mode, status, soft, peak = _fields(self.solve(prob, key,
+                                                                        bool(found)))
+        self.res.n_solves += 1
+        if status.startswith("failed"):
+            if not found:
+                raise _SweepFailed(status)
+            # A restart just above a crossing: the branch that crossed is unstable
+            # there and its roots may not converge further on; the crossings below
+            # stand, the next one is "not found" at this density (recorded).
+            self.res.warnings.append(f"sweep above V={start:.6g} at density ratio "
+                                     f"{sigma:.4g} {status}: next crossing not searched")
+        if status.startswith("failed") or not np.isfinite(v):
+            return Crossing(sigma, float("inf"), float("nan"), np.zeros(0), "", 0,
+                            "none"), True
+        return Crossing(sigma, float(v), float(f), np.asarray(part, float), mech, int(mode),
+                        self.classify(np.asarray(part, float)), soft, peak), False
+
+    def lowest(self, sigma: float, cls: str) -> Crossing | None:
+        """The lowest crossing of class ``cls`` at density ratio ``sigma``, or None."""
+        for c in self.crossings(sigma, cls):
+            if c.cls == cls:
+                return c
+        return None
+
+
+def _residual(cc: Crossing | None, xx: float, mach: float) -> float:
+    """``ln EAS_c - ln EAS_M`` at ``x = ln sigma`` (infinite when the class is not found)."""
+    if cc is None:
+        return math.inf
+    return math.log(cc.eas) - math.log(eas_at_sigma(math.exp(xx), mach))
+
+
 def _solve_matched(lowest: Callable[[float], Crossing | None], x: float, c: Crossing,
                    mach: float, eas_tol: float, max_iter: int, x_min: float, x_max: float,
                    warnings_out: list[str], cls: str, v_max_eas: float) -> Crossing | None:
@@ -351,15 +385,25 @@ def _solve_matched(lowest: Callable[[float], Crossing | None], x: float, c: Cros
     sweep). Returns the converged crossing, or None (warning recorded) if none is
     found inside ``[x_min, x_max]``.
     """
-    def resid(cc: Crossing | None, xx: float) -> float:
-        if cc is None:
-            return math.inf
-        return math.log(cc.eas) - math.log(eas_at_sigma(math.exp(xx), mach))
+    pts: dict[float, tuple[float, Crossing | None]] = {x: (_residual(c, x, mach), c)}
+    done = _matched_fixed_point(lowest, x, c, mach, eas_tol, max_iter, v_max_eas, pts)
+    if done is not None:
+        return done
+    bracket = _matched_bracket(lowest, pts, mach, max_iter, x_min, x_max)
+    if bracket is None:
+        return None
+    return _matched_false_position(lowest, bracket, mach, math.log1p(eas_tol), max_iter,
+                                   warnings_out, cls)
 
-    pts: dict[float, tuple[float, Crossing | None]] = {x: (resid(c, x), c)}
+
+def _matched_fixed_point(lowest: Callable[[float], Crossing | None], x: float, c: Crossing,
+                         mach: float, eas_tol: float, max_iter: int, v_max_eas: float,
+                         pts: dict[float, tuple[float, Crossing | None]]) -> Crossing | None:
+    """Phase 1: the fixed point ``sigma <- sigma_at_eas(EAS_c(sigma))`` with a secant
+    step on its residual; the converged crossing, or None (every point met is in
+    ``pts``) when the class is lost or ``max_iter`` steps do not converge."""
     cur: Crossing | None = c
-    # Phase 1: fixed point sigma <- sigma_at_eas(EAS_c(sigma)) with a secant step on
-    # its residual (the search before session 5, kept verbatim so hard crossings give
+    # (the search before session 5, kept verbatim so hard crossings give
     # the same converged points: tests/virtual_tests/test_matched_pins.py).
     hist: list[tuple[float, float]] = []  # (ln sigma, ln sigma_next - ln sigma)
     for _ in range(max_iter):
@@ -374,18 +418,24 @@ def _solve_matched(lowest: Callable[[float], Crossing | None], x: float, c: Cros
             x_new = min(max(x2, x1 - 1.0), x1 + 1.0)
         x = x_new
         cur = lowest(x)
-        pts[x] = (resid(cur, x), cur)
+        pts[x] = (_residual(cur, x, mach), cur)
         if cur is None:
             break
-    tol = math.log1p(eas_tol)
-    # Phase 2 (the class was lost at a density, or the fixed point did not converge):
-    # widen until the points met so far bracket r = 0 (the largest x with r > 0, the
-    # smallest with r < 0), then close the bracket by false position.
+    return None
+
+
+def _matched_bracket(lowest: Callable[[float], Crossing | None],
+                     pts: dict[float, tuple[float, Crossing | None]], mach: float,
+                     max_iter: int, x_min: float, x_max: float
+                     ) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    """Phase 2 (the class was lost at a density, or the fixed point did not converge):
+    widen until the points met so far bracket ``r = 0``; returns ``((x, r) of the largest
+    x with r > 0, (x, r) of the smallest with r < 0)``, or None at the range's end."""
     for _ in range(2 * max_iter):
         pos = [(xx, rr) for xx, (rr, _) in pts.items() if rr > 0]
         neg = [(xx, rr) for xx, (rr, _) in pts.items() if rr < 0]
         if pos and neg:
-            break
+            return max(pos), min(neg)
         if not neg:  # crossing above the matched EAS everywhere so far: raise density
             if max(pts) >= x_max:
                 return None
@@ -395,17 +445,25 @@ def _solve_matched(lowest: Callable[[float], Crossing | None], x: float, c: Cros
                 return None
             xn = max(min(pts) - 0.4, x_min)
         cc = lowest(xn)
-        pts[xn] = (resid(cc, xn), cc)
-    else:
-        return None
-    (xa, ra), (xb, rb) = max(pos), min(neg)
+        pts[xn] = (_residual(cc, xn, mach), cc)
+    return None
+
+
+def _matched_false_position(lowest: Callable[[float], Crossing | None],
+                            bracket: tuple[tuple[float, float], tuple[float, float]],
+                            mach: float, tol: float, max_iter: int, warnings_out: list[str],
+                            cls: str) -> Crossing | None:
+    """Phase 3: close the bracket by the Illinois false-position method (bisection while
+    the positive end is infinite); not converged: the last crossing, warning recorded."""
+    (xa, ra), (xb, rb) = bracket
     side = 0
+    cc: Crossing | None = None
     for _ in range(4 * max_iter):
         xn = xb - rb * (xb - xa) / (rb - ra) if math.isfinite(ra) else 0.5 * (xa + xb)
         if not (min(xa, xb) < xn < max(xa, xb)):
             xn = 0.5 * (xa + xb)
         cc = lowest(xn)
-        rn = resid(cc, xn)
+        rn = _residual(cc, xn, mach)
         if abs(rn) < tol or abs(xb - xa) < 1e-9:
             return cc
         if rn > 0:
