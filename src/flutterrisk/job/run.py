@@ -3,7 +3,8 @@
 :func:`run_job` runs the stages of METHOD.md end to end on one deck, each a call of the
 library (nothing here computes physics or statistics of its own):
 
-1. ``model``: the nominal deck's modes and flutter (:class:`flutterrisk.deck.DeckAnalysis`),
+1. ``model``: the nominal deck's modes and flutter
+   (:class:`~flutterrisk.problems.deck.DeckAnalysis`),
    V-g/V-f diagram (:func:`flutterrisk.flutter.plotting.plot_vg`), the design margin
    ``V_f / V_D``;
 2. ``virtual_tests``: the run store (:func:`~flutterrisk.virtual_tests.store.load_store`;

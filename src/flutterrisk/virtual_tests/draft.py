@@ -1,6 +1,6 @@
 """``flutterrisk init``: a panel side file and a runnable job from a NASTRAN deck alone.
 
-The virtual tests (:class:`~flutterrisk.virtual_tests.tail.TailEvaluator`) need a side
+The virtual tests (:class:`~flutterrisk.virtual_tests.deck_evaluator.TailEvaluator`) need a side
 file that a deck does not hold: the panels (groups of elements whose properties scatter
 together), the dive speed, the mechanism classes, the damage zone. For a deck the
 package did not write, :func:`draft_job` drafts it from the deck:
@@ -74,7 +74,7 @@ DRAFT_VERSION = "flutterrisk-init 1"
 _PROPERTY_KINDS = {"Pbar": "bar", "Pbeam": "bar", "Prod": "rod", "PShear": "shear",
                    "Pbush": "pbush"}
 
-#: length unit (metres) of the systems :func:`flutterrisk.deck.deck_units` names
+#: length unit (metres) of the systems :func:`flutterrisk.problems.deck.deck_units` names
 _LENGTH_M = {"m/s": 1.0, "mm/s": 1e-3, "in/s": 0.0254, "ft/s": 0.3048}
 
 
@@ -541,7 +541,7 @@ def _pilot_classes(deck_path: Path, job_side: Path, pilot: int, seed: int, nom: 
     """Mechanism classes from ``pilot`` runs (written into the side file and
     ``d.nominal``), or one class without a pilot; returns the assumption line."""
     from flutterrisk.jsonio import write_json
-    from flutterrisk.virtual_tests.tail import TailEvaluator
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     if int(pilot) != pilot or pilot < 0:
         raise InputError(f"--pilot must be an integer >= 0, got {pilot!r}")
