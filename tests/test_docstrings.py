@@ -93,13 +93,8 @@ def test_all_names_exist(module: str) -> None:
 #: its ``__all__`` when the check below came in (issue 26), in modules other branches
 #: were editing then. It only shrinks: an entry that is fixed fails as stale.
 NOT_IN_ALL_YET: dict[str, tuple[str, ...]] = {
-    "flutterrisk.bayes.model": ("centre_measured",),
-    "flutterrisk.flutter.crossing": ("is_hump",),
-    "flutterrisk.flutter.statespace": ("dstate_dv",),
     "flutterrisk.job.run": ("headline",),
-    "flutterrisk.structures.fe.springs_masses": ("conm2_inertia", "orientation_axes"),
     "flutterrisk.surrogates.active_chain": ("gradient_subspace",),
-    "flutterrisk.uncertainty.random_fields": ("specs_from_side",),
 }
 
 

@@ -95,6 +95,7 @@ __all__ = [
     "HierarchicalPriors",
     "add_pof_draws",
     "build_fleet_model",
+    "centre_measured",
     "fleet_pof_draws",
     "lognormal_params",
     "sample_fleet_model",
@@ -467,6 +468,19 @@ def centre_measured(cov_x: float, e: float) -> bool:
     near its prior, and the ridge is gone. A learned ``COV_X`` is judged by its prior
     centre (the choice must not depend on a sampled value: the map would change inside
     the chain).
+
+    Parameters
+    ----------
+    cov_x : float
+        Coefficient of variation of ``X`` about ``Y`` (the prior's, or a learned
+        ``COV_X``'s prior centre) [-].
+    e : float
+        Relative measurement error of a flight test [-].
+
+    Returns
+    -------
+    bool
+        True (centred) when ``cov_x > e``, else False (non-centred).
     """
     return bool(float(cov_x) > float(e))
 

@@ -50,6 +50,7 @@ __all__ = [
     "crossing_candidates",
     "crossing_target",
     "golden_max",
+    "is_hump",
     "parabola_vertex",
 ]
 
@@ -133,6 +134,22 @@ def is_hump(g3: np.ndarray, v3: np.ndarray, g_tol: float = G_TOL,
     The middle sample stands above both neighbours by more than ``g_tol``, none lies
     above the crossing target, and the sampled maximum or the parabola's vertex is
     within ``hump_tol`` of zero.
+
+    Parameters
+    ----------
+    g3 : (3,) ndarray
+        Damping ``g`` of the three samples [-].
+    v3 : (3,) ndarray
+        Their speeds [deck units], increasing.
+    g_tol : float
+        Damping tolerance of a crossing and of a hump's rise [-].
+    hump_tol : float
+        How close to zero the peak must come to be refined [-].
+
+    Returns
+    -------
+    bool
+        True when the three samples hold a hump to refine.
     """
     g0, g1, g2 = (float(x) for x in g3)
     if not (g1 - g0 > g_tol and g1 - g2 > g_tol):

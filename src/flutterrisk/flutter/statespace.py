@@ -55,6 +55,7 @@ __all__ = [
     "auto_fit",
     "batch_flutter_speeds",
     "divergence_speeds",
+    "dstate_dv",
     "fit_error_at",
     "fit_range",
     "fit_rfa",
@@ -610,9 +611,27 @@ def _eig_derivative_v(rfa: RationalApproximation, model: ModalModel, rho: float,
 
 def dstate_dv(rfa: RationalApproximation, model: ModalModel, rho: float, v: float
               ) -> np.ndarray:
-    """``dA/dV`` at fixed density: ``Mbar`` is speed-independent, so only
-    ``Kbar`` (``-rho V A0``), ``Cbar`` (``-(rho b / 2) A1``), ``q D`` and the lag
-    block change."""
+    """``dA/dV`` of the state matrix ([E3], :func:`state_matrix`) at fixed density.
+
+    ``Mbar`` is speed-independent, so only ``Kbar`` (``-rho V A0``), ``Cbar``
+    (``-(rho b / 2) A1``), ``q D`` and the lag block change.
+
+    Parameters
+    ----------
+    rfa : RationalApproximation
+        Rational aerodynamics (``n`` modes, ``n_lag_states`` lags).
+    model : ModalModel
+        ``M, C, K``.
+    rho : float
+        Air density [kg/m^3 or deck units].
+    v : float
+        True airspeed [m/s or deck units].
+
+    Returns
+    -------
+    (2 n + n_lag_states, 2 n + n_lag_states) ndarray
+        ``dA/dV`` [1/(deck length unit)].
+    """
     n = model.n_modes
     nl = rfa.n_lag_states
     b = rfa.semichord

@@ -367,6 +367,14 @@ def specs_from_side(side: Mapping, length_unit_m: float = 1.0
     its default); a panel's ``"cov"`` entry (``{prop: {...}}``) overrides its own
     properties. Correlation radii are in the deck's length unit.
 
+    Parameters
+    ----------
+    side : mapping
+        The side file (``random_field``, ``panels`` with their ``cov``).
+    length_unit_m : float
+        Metres per deck length unit (the default correlation radii, :func:`default_specs`,
+        are converted with it).
+
     Returns
     -------
     specs, panel_specs
@@ -739,5 +747,6 @@ __all__ = [
     "exponential_correlation",
     "load_panels",
     "panel_properties",
+    "specs_from_side",
     "subset_panels",
 ]

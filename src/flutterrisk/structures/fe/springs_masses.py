@@ -18,7 +18,8 @@ import numpy as np
 
 from flutterrisk.errors import DeckError
 
-__all__ = ["bush_matrix", "conm2_matrix", "scalar_matrix", "skew"]
+__all__ = ["bush_matrix", "conm2_inertia", "conm2_matrix", "orientation_axes",
+           "scalar_matrix", "skew"]
 
 
 def skew(w: np.ndarray) -> np.ndarray:
@@ -84,7 +85,20 @@ def conm2_matrix(mass: float, offset_basic: np.ndarray, inertia_basic: np.ndarra
 
 
 def conm2_inertia(i6: np.ndarray) -> np.ndarray:
-    """CONM2 (I11, I21, I22, I31, I32, I33) -> 3x3 inertia tensor."""
+    """CONM2 (I11, I21, I22, I31, I32, I33) -> 3x3 inertia tensor.
+
+    Parameters
+    ----------
+    i6 : (6,) array_like
+        The card's ``I11, I21, I22, I31, I32, I33`` [mass * length^2, deck units]
+        (NASTRAN's products of inertia enter the tensor negated).
+
+    Returns
+    -------
+    (3, 3) ndarray
+        The symmetric inertia tensor ``[[I11, -I21, -I31], [-I21, I22, -I32],
+        [-I31, -I32, I33]]``.
+    """
     i11, i21, i22, i31, i32, i33 = (float(v) for v in np.asarray(i6, dtype=float))
     return np.array([[i11, -i21, -i31], [-i21, i22, -i32], [-i31, -i32, i33]])
 
@@ -132,7 +146,29 @@ def bush_matrix(
 
 
 def orientation_axes(x_axis: np.ndarray, v: np.ndarray, card: str, eid: int) -> np.ndarray:
-    """Rows x, y, z from an axis and an orientation vector in the x-y plane."""
+    """Rows x, y, z from an axis and an orientation vector in the x-y plane.
+
+    Parameters
+    ----------
+    x_axis : (3,) ndarray
+        The element axis (``GA -> GB``) in basic [length].
+    v : (3,) ndarray
+        Orientation vector in the element's x-y plane, in basic.
+    card : str
+        Card name, for the error message.
+    eid : int
+        Element id, for the error message.
+
+    Returns
+    -------
+    (3, 3) ndarray
+        Unit rows ``x``, ``y``, ``z`` of the element frame (``z = x cross v``).
+
+    Raises
+    ------
+    DeckError
+        Zero-length axis, or ``v`` parallel to it or zero.
+    """
     nx = np.linalg.norm(x_axis)
     if nx == 0:
         raise DeckError("zero length element needs CID", card, eid, "CID")
