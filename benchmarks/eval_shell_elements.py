@@ -133,10 +133,8 @@ def row(label, got, exact):
     print(f"  {label:<28s}" + " ".join(f"{e:+7.2f}" for e in err))
 
 
-def main():
-    a = b = 1.0
-    h = 0.01
-    sec = iso_section(h)
+def _ss_plate(a, b, h, sec):
+    """(a) SS square plate."""
     print("(a) SS square plate a/h = 100, error % of modes 1..6 vs Kirchhoff closed form")
     ex = ss_exact(a, b, h)
     for n in (4, 8, 16):
@@ -149,6 +147,9 @@ def main():
     for name, fn in (("ours CQUAD4", ours(sec)), ("pyfe3d Quad4", pyfe3d_elements(sec))):
         row(f"{name} 8x8 skew", freqs(fn, a, b, 8, "ssss", skew=0.3), ex)
 
+
+def _cantilever_plate(a, b, h, sec):
+    """(b) cantilever square plate CFFF."""
     print("(b) cantilever square plate CFFF, nu = 0.3, error % vs Leissa lambda")
     lam = np.array([3.492, 8.525, 21.43, 27.33, 31.11])
     d = E * h**3 / (12 * (1 - NU**2))
@@ -160,6 +161,9 @@ def main():
                                ("pyfe3d Tria3DSG", pyfe3d_elements(sec, True), True)):
             row(f"{name} {n}x{n}", freqs(fn, a, b, n, "cfff", tria, nmodes=5), ex_c)
 
+
+def _orthotropic_plate(a, b, h):
+    """(d) orthotropic SS plate."""
     print("(d) orthotropic SS plate (MAT8 E1=140 GPa E2=10 G12=5 nu12=0.3, theta 0 and 90),"
           " error % modes 1..4; pyfe3d gets the same A, B, D from our section")
     mat8 = Mat8(8, 140e9, 10e9, 0.3, 5e9, 5e9, 3e9, 1600.0)
@@ -179,6 +183,9 @@ def main():
         row(f"pyfe3d Quad4 16x16 th={theta:.0f}",
             freqs(pyfe3d_elements(s8r), a, b, 16, "ssss", nmodes=4), om[:4])
 
+
+def _mindlin_plate(a, b):
+    """(e) Mindlin SS plate, mode (1,1)."""
     print("(e) Mindlin SS plate, error % of mode (1,1) vs Mindlin closed form (hard SS)")
     for hh in (0.2, 0.1, 0.01, 0.001, 1e-4):
         s = iso_section(hh)
@@ -191,12 +198,17 @@ def main():
               f"{100 * (res[1] / ex1 - 1):+7.2f}  MITC3 {100 * (res[2] / ex1 - 1):+7.2f}  "
               f"pyfe3d Tria3DSG {100 * (res[3] / ex1 - 1):+7.2f}   (8x8)")
 
+
+def _rigid_body_modes(sec, xyz):
+    """Zero eigenvalues of a free distorted quad (6 rigid-body modes)."""
     print("free-element zero eigenvalues (rigid body modes; 6 expected), distorted quad")
-    xyz = np.array([[0, 0, 0], [1, 0, 0], [1.1, 1.2, 0], [0, 1, 0.0]])
     for name, fn in (("ours CQUAD4", ours(sec)), ("pyfe3d Quad4", pyfe3d_elements(sec))):
         ev = np.linalg.eigvalsh(fn(xyz)[0])
         print(f"  {name:<14s} {int(np.sum(ev < 1e-10 * ev[-1]))}")
 
+
+def _membrane_cantilever():
+    """(c) MacNeal-Harder straight cantilever."""
     print("(c) membrane: MacNeal-Harder straight cantilever, in-plane tip shear, 6 elements,"
           " tip deflection / 0.1081")
     msec = shell_section(PShell(1, 1, 0.1, 1, 1.0, 1), {1: Mat1(1, 1e7, 1e7 / 2.6, 0.3, 1.0)})
@@ -204,6 +216,9 @@ def main():
         print(f"  {name:<16s} rectangular {cantilever(fn):.4f}  trapezoidal (45 deg) "
               f"{cantilever(fn, 0.1):.4f}")
 
+
+def _ha145e():
+    """(f) NASTRAN ha145e."""
     print("(f) NASTRAN ha145e (28 CQUAD4, tapered, 2 point supports, Guyan to T3): "
           "frequency error % vs f06 modes 1..4")
     import importlib.util
@@ -235,6 +250,9 @@ def main():
                      ("recovered rotations (norm)", 2)):
         print(f"    {lab:<28s}" + " ".join(f"{100 * v:+7.2f}" for v in chk[:, col]))
 
+
+def _timing(sec, xyz):
+    """Element matrices per second (this machine)."""
     print("element matrices per second (K and M, one element per call, this shared machine)")
     for name, fn in (("ours quad4_matrices", ours(sec)),
                      ("pyfe3d Quad4 (+dense)", pyfe3d_elements(sec))):
@@ -243,6 +261,21 @@ def main():
         for _ in range(2000):
             fn(xyz)
         print(f"  {name:<24s} {2000 / (time.perf_counter() - t0):9.0f} /s")
+
+
+def main():
+    a = b = 1.0
+    h = 0.01
+    sec = iso_section(h)
+    xyz = np.array([[0, 0, 0], [1, 0, 0], [1.1, 1.2, 0], [0, 1, 0.0]])
+    _ss_plate(a, b, h, sec)
+    _cantilever_plate(a, b, h, sec)
+    _orthotropic_plate(a, b, h)
+    _mindlin_plate(a, b)
+    _rigid_body_modes(sec, xyz)
+    _membrane_cantilever()
+    _ha145e()
+    _timing(sec, xyz)
 
 
 if __name__ == "__main__":
