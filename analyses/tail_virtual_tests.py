@@ -292,7 +292,7 @@ def class_summary(ds, v_dive: float) -> dict:
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
+def _parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--model", type=Path, default=REPO_ROOT / "models" / "tail" / "tail2.bdf")
     ap.add_argument("--n", type=int, default=2000)
@@ -317,15 +317,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out-dir", type=Path, default=REPO_ROOT / "out" / "tail_virtual_tests")
     ap.add_argument("--summary-dir", type=Path, default=None,
                     help="where summary.json and the PNGs go (default: --out-dir)")
-    args = ap.parse_args(argv)
+    return ap.parse_args(argv)
 
-    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
-    from flutterrisk.virtual_tests.sample import sample_virtual_tests, summarize
 
-    args.out_dir.mkdir(parents=True, exist_ok=True)
-    sdir = args.summary_dir or args.out_dir
-    sdir.mkdir(parents=True, exist_ok=True)
-    summary: dict = {"model": str(args.model), "n": args.n, "seed": args.seed}
+def _experiments(args: argparse.Namespace) -> list[tuple[str, str, float, str, int]]:
+    """``(label, damage spec, size [mm], kind, runs)`` of each experiment, undamaged first."""
     n_dam = args.n if args.n_damaged is None else args.n_damaged
     experiments = [("undamaged", "none", 0.0, "none", args.n)]
     if args.damage_size is not None:
@@ -338,6 +334,67 @@ def main(argv: list[str] | None = None) -> int:
         for sz in [float(x) for x in args.zone_sizes.split(",") if x]:
             experiments.append((f"zone_{sz:g}mm", f"size={sz:g}mm,zone={args.zone:.6g}", sz,
                                 "zone", n_dam))
+    return experiments
+
+
+def _add_over_vd(s: dict, ds, v_dive: float) -> None:
+    """Speeds of an experiment's summary ``s`` over ``V_D`` (in place)."""
+    s["v_dive"] = v_dive
+    s["speed_kind"] = str(ds.attrs.get("speed_kind", "TAS"))
+    s["flutter_speed_over_vd"] = {k: (v / v_dive if k == "mean" else v)
+                                  for k, v in s["flutter_speed"].items()}
+    s["by_mechanism_over_vd"] = {c: {**st, "mean": st["mean"] / v_dive}
+                                 for c, st in s["by_mechanism"].items()}
+    s["class_flutter_speed_over_vd"] = class_summary(ds, v_dive)
+
+
+def _print_experiment(label: str, s: dict, f: dict | None, v_dive: float) -> None:
+    fs = s["flutter_speed"]
+    print(f"{label}: mean V_f/V_D = {fs['mean'] / v_dive:.4f}, COV {100 * fs['cov']:.2f} %")
+    for c, st in s["by_mechanism"].items():
+        print(f"   {c}: {st['n']} runs, mean {st['mean'] / v_dive:.4f}, "
+              f"COV {100 * st['cov']:.2f} %")
+    if f is not None:
+        print(f"   FOSM: mean {f['mean'] / v_dive:.4f}, COV {100 * f['cov']:.2f} % "
+              f"({f['mechanism']} at the mean point)")
+    for e in s.get("elasticities", []):
+        print(f"   elasticity {e['group']:28s} {e['elasticity']:+.3f}  "
+              f"(COV contribution {100 * e['cov_contribution']:.2f} %)")
+
+
+def _print_sweep(rows: list[dict]) -> None:
+    print("damage sweep: experiment, n, mean V_f/V_D, COV %, paired change mean/SD/min %, "
+          "switches")
+    for r in rows:
+        p = r["paired"]
+        if p["n"]:
+            print(f"   {r['experiment']:18s} {r['n']:5d} {r['mean_vf_vd']:.4f} "
+                  f"{100 * r['cov']:.2f} {100 * p['mean']:+.3f} {100 * p['sd']:.3f} "
+                  f"{100 * p['min']:+.3f} {p['mechanism_switches']}")
+
+
+def _clean(x):
+    """``x`` with non-finite floats as None (JSON), through dicts and lists."""
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_clean(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parse_args(argv)
+
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
+    from flutterrisk.virtual_tests.sample import sample_virtual_tests, summarize
+
+    args.out_dir.mkdir(parents=True, exist_ok=True)
+    sdir = args.summary_dir or args.out_dir
+    sdir.mkdir(parents=True, exist_ok=True)
+    summary: dict = {"model": str(args.model), "n": args.n, "seed": args.seed}
+    experiments = _experiments(args)
     stores = {}
     rows: list[dict] = []
     changes: dict[str, np.ndarray] = {}
@@ -356,13 +413,7 @@ def main(argv: list[str] | None = None) -> int:
         if not args.no_fosm and label == "undamaged":
             f = fosm(ev, args.fd_step, args.fosm_features)
             s["fosm"] = f
-        s["v_dive"] = v_dive
-        s["speed_kind"] = str(ds.attrs.get("speed_kind", "TAS"))
-        s["flutter_speed_over_vd"] = {k: (v / v_dive if k == "mean" else v)
-                                      for k, v in s["flutter_speed"].items()}
-        s["by_mechanism_over_vd"] = {c: {**st, "mean": st["mean"] / v_dive}
-                                     for c, st in s["by_mechanism"].items()}
-        s["class_flutter_speed_over_vd"] = class_summary(ds, v_dive)
+        _add_over_vd(s, ds, v_dive)
         if label == "undamaged":
             title = f"tail virtual tests, undamaged: {s['flutter_speed']['n']} runs"
             plot(ds, v_dive, title, sdir / "cdf_hist_undamaged.png", f)
@@ -375,17 +426,7 @@ def main(argv: list[str] | None = None) -> int:
                 plot(ds, v_dive, f"tail virtual tests, {damage}: {s['flutter_speed']['n']} "
                      "runs", sdir / f"cdf_hist_{label}.png", None)
         summary[label] = s
-        fs = s["flutter_speed"]
-        print(f"{label}: mean V_f/V_D = {fs['mean'] / v_dive:.4f}, COV {100 * fs['cov']:.2f} %")
-        for c, st in s["by_mechanism"].items():
-            print(f"   {c}: {st['n']} runs, mean {st['mean'] / v_dive:.4f}, "
-                  f"COV {100 * st['cov']:.2f} %")
-        if f is not None:
-            print(f"   FOSM: mean {f['mean'] / v_dive:.4f}, COV {100 * f['cov']:.2f} % "
-                  f"({f['mechanism']} at the mean point)")
-        for e in s.get("elasticities", []):
-            print(f"   elasticity {e['group']:28s} {e['elasticity']:+.3f}  "
-                  f"(COV contribution {100 * e['cov_contribution']:.2f} %)")
+        _print_experiment(label, s, f, v_dive)
 
     summary["damage_effect_paired"] = {"n": 0}
     if rows:
@@ -393,27 +434,11 @@ def main(argv: list[str] | None = None) -> int:
         base = summary["undamaged"]["flutter_speed_over_vd"]
         plot_sweep(rows, {"mean": base["mean"], "cov": base["cov"]}, changes,
                    sdir / "damage_sweep.png")
-        print("damage sweep: experiment, n, mean V_f/V_D, COV %, paired change mean/SD/min %, "
-              "switches")
-        for r in rows:
-            p = r["paired"]
-            if p["n"]:
-                print(f"   {r['experiment']:18s} {r['n']:5d} {r['mean_vf_vd']:.4f} "
-                      f"{100 * r['cov']:.2f} {100 * p['mean']:+.3f} {100 * p['sd']:.3f} "
-                      f"{100 * p['min']:+.3f} {p['mechanism_switches']}")
+        _print_sweep(rows)
         if args.damage_size is not None:
             summary["damage_effect_paired"] = rows[0]["paired"]
 
-    def clean(x):
-        if isinstance(x, dict):
-            return {k: clean(v) for k, v in x.items()}
-        if isinstance(x, list):
-            return [clean(v) for v in x]
-        if isinstance(x, float) and not math.isfinite(x):
-            return None
-        return x
-
-    (sdir / "summary.json").write_text(json.dumps(clean(summary), indent=2) + "\n")
+    (sdir / "summary.json").write_text(json.dumps(_clean(summary), indent=2) + "\n")
     print(f"wrote {sdir}")
     return 0
 

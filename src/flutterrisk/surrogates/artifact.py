@@ -30,12 +30,14 @@ from __future__ import annotations
 
 import datetime as _dt
 import hashlib
+import io
 import json
 import os
 import shutil
 import tempfile
 import uuid
 import warnings
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -382,6 +384,66 @@ def _node_refusal(loader: str, name: str, why: str) -> str:
     return f"{name} ({what if what else loader}{', ' + why if why else ''})"
 
 
+def _npy_problem(zf: zipfile.ZipFile, member: Any) -> str:
+    """'' when the ``.npy`` array ``member`` of the skops zip has a plain dtype, else why
+    not (only its header is read)."""
+    from numpy.lib import format as npf
+
+    try:
+        with zf.open(str(member)) as fh:
+            version = npf.read_magic(fh)
+            if version == (1, 0):
+                _, _, dtype = npf.read_array_header_1_0(fh)
+            else:
+                _, _, dtype = npf.read_array_header_2_0(fh)
+    except (KeyError, ValueError, OSError) as exc:
+        return f"unreadable array {member!r}: {exc}"
+    return "a pickled object array" if dtype.hasobject else ""
+
+
+def _node_verdict(node: dict[str, Any], loader: str, name: str, key_types: bool,
+                  in_object_array: bool, zf: zipfile.ZipFile) -> tuple[bool, str]:
+    """``(allowed, why not)`` of one schema node of kind ``loader`` and type ``name``."""
+    if loader == "CachedNode":
+        return name in ALLOWED_TYPES, ""
+    if loader == "TypeNode":
+        return key_types and name in ALLOWED_NODES[loader], "not a dict key type"
+    if name not in ALLOWED_NODES.get(loader, frozenset()):
+        return False, ""
+    if in_object_array and loader != "JsonNode":
+        return False, "inside an object array"
+    if loader == "NdArrayNode":
+        if node.get("type") == "numpy":
+            why = _npy_problem(zf, node.get("file"))
+            return not why, why
+        if node.get("type") != "json":
+            return False, f"array storage {node.get('type')!r}"
+    return True, ""
+
+
+def _audit_node(node: Any, zf: zipfile.ZipFile, bad: set[str], key_types: bool = False,
+                in_object_array: bool = False) -> None:
+    """Add to ``bad`` the refusals of ``node`` and of every node below it."""
+    if isinstance(node, list):
+        for v in node:
+            _audit_node(v, zf, bad, key_types, in_object_array)
+        return
+    if not isinstance(node, dict):
+        return
+    if "__loader__" in node:
+        loader = str(node.get("__loader__"))
+        name = f"{node.get('__module__')}.{node.get('__class__')}"
+        ok, why = _node_verdict(node, loader, name, key_types, in_object_array, zf)
+        if not ok:
+            bad.add(_node_refusal(loader, name, why))
+        if loader == "NdArrayNode" and node.get("type") == "json":
+            _audit_node(node.get("content"), zf, bad, in_object_array=True)
+            _audit_node(node.get("shape"), zf, bad)
+            return
+    for k, v in node.items():
+        _audit_node(v, zf, bad, key_types=(k == "key_types") or (key_types and k == "content"))
+
+
 def audit_model(data: bytes, where: str = MODEL_FILE) -> None:
     """Refuse a skops file holding anything but the types of :data:`ALLOWED_NODES`.
 
@@ -404,9 +466,6 @@ def audit_model(data: bytes, where: str = MODEL_FILE) -> None:
         Not a skops file (a Python pickle is named as such); a node kind or type
         outside the allow-list, naming the types.
     """
-    import io
-    import zipfile
-
     if data[:1] == b"\x80":  # the PROTO opcode that starts every pickle of protocol >= 2
         raise InputError(f"{where} is a Python pickle, not a skops file: a pickle can run "
                          "any code when loaded and is never read")
@@ -416,57 +475,7 @@ def audit_model(data: bytes, where: str = MODEL_FILE) -> None:
     except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"{where} is not a skops file ({exc})") from exc
     bad: set[str] = set()
-
-    def npy_ok(member: Any) -> str:
-        """'' when the stored array has a plain dtype, else why not."""
-        from numpy.lib import format as npf
-
-        try:
-            with zf.open(str(member)) as fh:
-                version = npf.read_magic(fh)
-                if version == (1, 0):
-                    _, _, dtype = npf.read_array_header_1_0(fh)
-                else:
-                    _, _, dtype = npf.read_array_header_2_0(fh)
-        except (KeyError, ValueError, OSError) as exc:
-            return f"unreadable array {member!r}: {exc}"
-        return "a pickled object array" if dtype.hasobject else ""
-
-    def walk(node: Any, key_types: bool = False, in_object_array: bool = False) -> None:
-        if isinstance(node, list):
-            for v in node:
-                walk(v, key_types, in_object_array)
-            return
-        if not isinstance(node, dict):
-            return
-        if "__loader__" in node:
-            loader = str(node.get("__loader__"))
-            name = f"{node.get('__module__')}.{node.get('__class__')}"
-            why = ""
-            if loader == "CachedNode":
-                ok = name in ALLOWED_TYPES
-            elif loader == "TypeNode":
-                ok, why = key_types and name in ALLOWED_NODES[loader], "not a dict key type"
-            else:
-                ok = name in ALLOWED_NODES.get(loader, frozenset())
-                if ok and in_object_array and loader != "JsonNode":
-                    ok, why = False, "inside an object array"
-                if ok and loader == "NdArrayNode":
-                    if node.get("type") == "numpy":
-                        why = npy_ok(node.get("file"))
-                        ok = not why
-                    elif node.get("type") != "json":
-                        ok, why = False, f"array storage {node.get('type')!r}"
-            if not ok:
-                bad.add(_node_refusal(loader, name, why))
-            if loader == "NdArrayNode" and node.get("type") == "json":
-                walk(node.get("content"), in_object_array=True)
-                walk(node.get("shape"))
-                return
-        for k, v in node.items():
-            walk(v, key_types=(k == "key_types") or (key_types and k == "content"))
-
-    walk(schema)
+    _audit_node(schema, zf, bad)
     if bad:
         shown = sorted(bad)
         raise InputError(f"{where} holds types outside the allow-list of surrogate types, "

@@ -200,6 +200,14 @@ def from_store(store: xr.Dataset | str | Path, *, v_max: float | None = None,
     out = TrainingData(X=X, y=y, mechanism=mech, feature_names=names,
                        run=np.asarray(ds["run"].values, dtype=np.int64)[keep], v_max=vm,
                        n_failed=n_failed, attrs=dict(ds.attrs))
+    _add_optional_columns(out, ds, keep)
+    return out
+
+
+def _add_optional_columns(out: TrainingData, ds: xr.Dataset, keep: NDArray[np.bool_]
+                          ) -> None:
+    """Set ``out``'s per-class speeds and frequencies and its participation from the
+    store's optional variables, on the kept runs ``keep``."""
     if "class_flutter_speed" in ds.variables:
         cs = ds["class_flutter_speed"]
         if len(cs.dims) != 2 or "run" not in cs.dims:
@@ -215,7 +223,6 @@ def from_store(store: xr.Dataset | str | Path, *, v_max: float | None = None,
     if "participation" in ds.variables:
         out.participation = np.asarray(
             ds["participation"].transpose("run", ...).values, dtype=float)[keep]
-    return out
 
 
 def classes_from_participation(participation: ArrayLike, mode_class: ArrayLike
