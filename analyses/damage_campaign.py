@@ -109,7 +109,7 @@ def _content_sha(ds) -> str:  # type: ignore[no-untyped-def]
     return h.hexdigest()
 
 
-def main(argv: list[str] | None = None) -> dict:
+def _parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--undamaged", type=Path, required=True)
     ap.add_argument("--single", type=Path, required=True)
@@ -125,7 +125,102 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--max-train", type=int, default=500,
                     help="pairs a GP is fitted on (random subset; its n x n Cholesky factor "
                          "is stored: 500 pairs ~2 MB)")
-    a = ap.parse_args(argv)
+    return ap.parse_args(argv)
+
+
+def _sensitivities(a: argparse.Namespace, seed: int, zones, frames) -> ElementSensitivities:
+    """The element sensitivities of the nominal design: read from ``--sensitivities`` if
+    that file exists, else computed (and written there when given)."""
+    if a.sensitivities is not None and a.sensitivities.is_file():
+        return ElementSensitivities.from_dict(json.loads(a.sensitivities.read_text()))
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
+
+    ev = TailEvaluator(a.deck, damage="none", seed=seed, n_freq=10)
+    es = element_sensitivities(ev, zones, frames)
+    if a.sensitivities is not None:
+        a.sensitivities.write_text(json.dumps(es.to_dict()))
+    return es
+
+
+def _gap_held_out(a: argparse.Namespace, F: np.ndarray, ratio: np.ndarray, gap: np.ndarray,
+                  fold: np.ndarray, subsets: list[np.ndarray], es: ElementSensitivities,
+                  n_zones: int, design: tuple[tuple[str, ...], str]) -> np.ndarray:
+    """k-fold held-out ratios of the chosen design's GP with the variant's mechanism gap
+    ``gap`` as one more input (the ``variant_gap_diagnostic``)."""
+    pg = np.empty(ratio.size)  # one per pair
+    for k in range(a.folds):
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+        from sklearn.pipeline import Pipeline
+        from sklearn.preprocessing import StandardScaler
+
+        m = DamageRatioGP(n_zones=n_zones, n_restarts=0, random_state=a.seed,
+                          inputs=design[0], mean=design[1])
+        m.fit(F[subsets[k]][:3], ratio[subsets[k]][:3], sensitivities=es)  # tables only
+        Dk = np.column_stack([m._design(F), gap])
+        off = m._offset(F)
+        tr = subsets[k]
+        gp = Pipeline([("s", StandardScaler()), ("gp", GaussianProcessRegressor(
+            ConstantKernel(1.0, (1e-4, 1e4)) * RBF(np.ones(Dk.shape[1]), (1e-2, 1e3))
+            + WhiteKernel(0.1, (1e-6, 1e2)), normalize_y=True, random_state=a.seed))])
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            gp.fit(Dk[tr], 100 * (ratio[tr] - 1) - off[tr])
+        te = fold == k
+        pg[te] = 1 + (gp.predict(Dk[te]) + off[te]) / 100
+    return pg
+
+
+def _multi_damage_rules(M, U, frames: list[ZoneFrame], model: DamageRatioGP
+                        ) -> tuple[dict, np.ndarray, dict[str, np.ndarray]]:
+    """The combination rules of the surrogate's single-damage ratios against the direct
+    chain's multi-damage ratios: ``(summary entry, direct ratios, combined per rule)``."""
+    mr, mratio = paired_ratios(M, U)
+    Ms = M.sel(run=mr)
+    cnt = Ms["features"].sel(feature="damage.count").values.astype(int)
+    singles = []
+    for s in range(1, 6):
+        Fs = slot_features(Ms, frames, s)
+        empty = Fs[:, 0] == 0  # no damage in this slot: not combined, any zone will do
+        Fs[empty] = [1.0, 0.0, 0.0, 0.0, 0.0]
+        singles.append(model.predict(Fs))
+    comb = {r: np.array([combine_ratios([singles[s][i] for s in range(cnt[i])], r)
+                         for i in range(mr.size)]) for r in RULES}
+    multi = {"n_pairs": int(mr.size), "damage": str(M.attrs["damage"]),
+             "direct": _stats(mratio),
+             "rules": {r: {"bias_pct": float(100 * np.mean(comb[r] - mratio)),
+                           "rmse_pct": float(100 * np.sqrt(np.mean(
+                               (comb[r] - mratio) ** 2))),
+                           "q2": q2_score(mratio, comb[r]),
+                           "share_direct_below": float(np.mean(mratio < comb[r]))}
+                       for r in RULES},
+             "by_count": {int(c): _stats(mratio[cnt == c]) for c in range(2, 6)}}
+    return multi, mratio, comb
+
+
+def _binned(names: list[str], bins: list[tuple[int, int]], F: np.ndarray,
+            size_mm: np.ndarray, rep: np.ndarray, ratio: np.ndarray, model: DamageRatioGP
+            ) -> list[dict]:
+    """Direct against surrogate mean ratio per zone and size bin of the unrepaired
+    single damages (bins with >= 3 pairs): the card's ``binned`` entry."""
+    binned = []
+    for k, n in enumerate(names, 1):
+        for lo, hi in bins:
+            s = (F[:, 0] == k) & (size_mm > lo) & (size_mm <= hi) & ~rep
+            if s.sum() >= 3:
+                binned.append({"zone": n, "size_mm": [lo, hi], "n": int(s.sum()),
+                               "direct_mean": float(ratio[s].mean()),
+                               "direct_min": float(ratio[s].min()),
+                               "direct_max": float(ratio[s].max()),
+                               "features_mean": F[s].mean(axis=0).tolist(),
+                               "surrogate_mean": float(model.predict(F[s]).mean())})
+    return binned
+
+
+def main(argv: list[str] | None = None) -> dict:
+    a = _parse_args(argv)
 
     import matplotlib
 
@@ -173,15 +268,7 @@ def main(argv: list[str] | None = None) -> dict:
                   "mean_undamaged": float(vu.mean()), "mean_damaged": float(vdm.mean())}
 
     # ---- element sensitivities of the nominal design (the physical predictor)
-    if a.sensitivities is not None and a.sensitivities.is_file():
-        es = ElementSensitivities.from_dict(json.loads(a.sensitivities.read_text()))
-    else:
-        from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
-
-        ev = TailEvaluator(a.deck, damage="none", seed=int(S.attrs["seed"]), n_freq=10)
-        es = element_sensitivities(ev, zones, frames)
-        if a.sensitivities is not None:
-            a.sensitivities.write_text(json.dumps(es.to_dict()))
+    es = _sensitivities(a, int(S.attrs["seed"]), zones, frames)
     w_el = es.lookup(F[:, 0], F[:, 1], F[:, 2])
     lin = es.predicted_ratio(w_el, F[:, 3], F[:, 4])
     cls_names = list(es.classes)
@@ -232,29 +319,7 @@ def main(argv: list[str] | None = None) -> dict:
     cs = U["class_flutter_speed"].sel(run=runs).values
     cs = np.where(np.isfinite(cs), cs, float(U.attrs.get("v_max", np.nanmax(cs))))
     gap = np.log(cs[:, 0] / cs[:, 1])
-    pg = np.empty(runs.size)
-    for k in range(a.folds):
-        from sklearn.gaussian_process import GaussianProcessRegressor
-        from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
-        from sklearn.pipeline import Pipeline
-        from sklearn.preprocessing import StandardScaler
-
-        m = DamageRatioGP(n_zones=len(frames), n_restarts=0, random_state=a.seed,
-                          inputs=DESIGNS[chosen][0], mean=DESIGNS[chosen][1])
-        m.fit(F[subsets[k]][:3], ratio[subsets[k]][:3], sensitivities=es)  # tables only
-        Dk = np.column_stack([m._design(F), gap])
-        off = m._offset(F)
-        tr = subsets[k]
-        gp = Pipeline([("s", StandardScaler()), ("gp", GaussianProcessRegressor(
-            ConstantKernel(1.0, (1e-4, 1e4)) * RBF(np.ones(Dk.shape[1]), (1e-2, 1e3))
-            + WhiteKernel(0.1, (1e-6, 1e2)), normalize_y=True, random_state=a.seed))])
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            gp.fit(Dk[tr], 100 * (ratio[tr] - 1) - off[tr])
-        te = fold == k
-        pg[te] = 1 + (gp.predict(Dk[te]) + off[te]) / 100
+    pg = _gap_held_out(a, F, ratio, gap, fold, subsets, es, len(frames), DESIGNS[chosen])
     out["variant_gap_diagnostic"] = {
         "inputs": [*DESIGNS[chosen][0], "ln(V_bt/V_tr) of the undamaged variant"],
         "mean": DESIGNS[chosen][1], "q2": q2_score(ratio, pg),
@@ -284,27 +349,7 @@ def main(argv: list[str] | None = None) -> dict:
         "kernel": str(model.gp_.named_steps["gp"].kernel_)}
     # ---- multi-damage runs: combination rules against the direct chain
     if a.multi is not None:
-        M = load_store(a.multi)
-        mr, mratio = paired_ratios(M, U)
-        Ms = M.sel(run=mr)
-        cnt = Ms["features"].sel(feature="damage.count").values.astype(int)
-        singles = []
-        for s in range(1, 6):
-            Fs = slot_features(Ms, frames, s)
-            empty = Fs[:, 0] == 0  # no damage in this slot: not combined, any zone will do
-            Fs[empty] = [1.0, 0.0, 0.0, 0.0, 0.0]
-            singles.append(model.predict(Fs))
-        comb = {r: np.array([combine_ratios([singles[s][i] for s in range(cnt[i])], r)
-                             for i in range(mr.size)]) for r in RULES}
-        out["multi"] = {"n_pairs": int(mr.size), "damage": str(M.attrs["damage"]),
-                        "direct": _stats(mratio),
-                        "rules": {r: {"bias_pct": float(100 * np.mean(comb[r] - mratio)),
-                                      "rmse_pct": float(100 * np.sqrt(np.mean(
-                                          (comb[r] - mratio) ** 2))),
-                                      "q2": q2_score(mratio, comb[r]),
-                                      "share_direct_below": float(np.mean(mratio < comb[r]))}
-                                  for r in RULES},
-                        "by_count": {int(c): _stats(mratio[cnt == c]) for c in range(2, 6)}}
+        out["multi"], mratio, comb = _multi_damage_rules(load_store(a.multi), U, frames, model)
 
     # ---- figures
     a.out_dir.mkdir(parents=True, exist_ok=True)
@@ -378,17 +423,7 @@ def main(argv: list[str] | None = None) -> dict:
         plt.close(fig)
 
     # ---- the binned comparison the job's damage-effect figure draws (card entry)
-    binned = []
-    for k, n in enumerate(names, 1):
-        for lo, hi in bins:
-            s = (F[:, 0] == k) & (size_mm > lo) & (size_mm <= hi) & ~rep
-            if s.sum() >= 3:
-                binned.append({"zone": n, "size_mm": [lo, hi], "n": int(s.sum()),
-                               "direct_mean": float(ratio[s].mean()),
-                               "direct_min": float(ratio[s].min()),
-                               "direct_max": float(ratio[s].max()),
-                               "features_mean": F[s].mean(axis=0).tolist(),
-                               "surrogate_mean": float(model.predict(F[s]).mean())})
+    binned = _binned(names, bins, F, size_mm, rep, ratio, model)
     out["binned"] = binned
     (a.out_dir / "summary.json").write_text(json.dumps(out, indent=1) + "\n")
 
