@@ -50,7 +50,7 @@ from flutterrisk.surrogates.damage import (  # noqa: E402
     slot_features,
 )
 from flutterrisk.uncertainty.damage import read_damage_zones  # noqa: E402
-from flutterrisk.virtual_tests.store import load_store  # noqa: E402
+from flutterrisk.virtual_tests.store import load_store, store_sha256  # noqa: E402
 
 SIZE_BINS_MM = (0, 50, 100, 150, 200, 300, 400)
 RULES = ("loss_sum", "product", "min")
@@ -80,17 +80,6 @@ def _stats(r: np.ndarray) -> dict[str, float]:
             "sd_pct": float(c.std(ddof=1)) if r.size > 1 else float("nan"),
             "worst_pct": float(c.min()) if r.size else float("nan"),
             "best_pct": float(c.max()) if r.size else float("nan")}
-
-
-def _store_sha(path: Path) -> str:
-    import hashlib
-
-    h = hashlib.sha256()
-    files = sorted(path.glob("*.nc")) if path.is_dir() else [path]
-    for f in files:
-        h.update(f.name.encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()
 
 
 def _content_sha(ds) -> str:  # type: ignore[no-untyped-def]
@@ -440,14 +429,14 @@ def main(argv: list[str] | None = None) -> dict:
         if "multi" in out:
             metrics["multi_damage_rules"] = out["multi"]["rules"]
         save_surrogate(model, a.surrogate, feature_names=list(FEATURES), X_train=F[tr_all],
-                       training_store_sha256=_store_sha(a.single),
+                       training_store_sha256=store_sha256(a.single),
                        deck_sha256=str(S.attrs["deck_sha256"]), metrics=metrics,
                        extra={"kind": "damage_ratio",
                               "target": "V_damaged / V_undamaged (one damage)",
                               "zones": [f.to_dict() for f in frames],
                               "length_unit_m": float(side["units"].get("length_unit_m", 1.0)),
                               "mass_unit_kg": 1.0,
-                              "undamaged_store_sha256": _store_sha(a.undamaged),
+                              "undamaged_store_sha256": store_sha256(a.undamaged),
                               "store_content_sha256": {
                                   "single": _content_sha(S), "undamaged": _content_sha(U),
                                   "note": "runs, feature names and values, flutter "
