@@ -54,6 +54,9 @@ from flutterrisk.errors import InputError
 _METHODS = ("auto", "mcs", "is")
 #: candidates with U below this at a full prediction are re-predicted after each call
 _WATCH_U = 6.0
+#: the kriging's hyper-parameters are searched afresh when the design has grown by this
+#: factor since the last fresh search (warm-started refits otherwise)
+_FRESH_GROWTH = 1.25
 
 
 @dataclass
@@ -210,22 +213,29 @@ class _LimitState:
 
 
 class _Kriging:
-    """GP of the limit state, refitted from the previous hyper-parameters."""
+    """GP of the limit state, refitted from the previous hyper-parameters; a fresh
+    hyper-parameter search as well (the better log marginal likelihood kept) each
+    time the design has grown by ``_FRESH_GROWTH`` since the last one.
+
+    Why the fresh searches: warm starts alone keep the first fit's optimum, and in
+    many dimensions that can be degenerate. On the 20-D linear limit state (seed 1)
+    the 42-point first fit put 18 length scales at their bound and two at 0.01 and
+    0.34; warm-started, the kriging kept them, predicted no failure anywhere, and the
+    first design point came from random probes at ``|u| = 22.5`` (issue 25)."""
 
     def __init__(self, n_dim: int, rng: np.random.Generator) -> None:
         self.kernel = ConstantKernel(1.0, (1e-4, 1e4)) * RBF(np.ones(n_dim), (1e-2, 1e3))
         self.rng = rng
         self.gp: GaussianProcessRegressor | None = None
+        self.n_fresh = 0  # design size at the last fresh hyper-parameter search
 
-    def fit(self, u: NDArray[np.float64], g: NDArray[np.float64]) -> None:
-        kern = self.kernel if self.gp is None else self.gp.kernel_
-        seed = int(self.rng.integers(2**31 - 1))
+    def _fit(self, kern: Any, restarts: int, seed: int, u: NDArray[np.float64],
+             g: NDArray[np.float64]) -> GaussianProcessRegressor | None:
         # jitter grows only if the kernel matrix is numerically singular (smooth,
         # nearly linear limit states drive the length scales to their bound)
         for alpha in (1e-10, 1e-8, 1e-6, 1e-4):
             gp = GaussianProcessRegressor(kernel=kern, alpha=alpha, normalize_y=True,
-                                          n_restarts_optimizer=1 if self.gp is None else 0,
-                                          random_state=seed)
+                                          n_restarts_optimizer=restarts, random_state=seed)
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", ConvergenceWarning)
@@ -233,10 +243,26 @@ class _Kriging:
             except np.linalg.LinAlgError:
                 kern = self.kernel
                 continue
-            self.gp = gp
-            return
-        raise InputError("estimate_pof: the kriging model cannot be fitted to the design of "
-                         "experiments (singular kernel matrix even with jitter 1e-4)")
+            return gp
+        return None
+
+    def fit(self, u: NDArray[np.float64], g: NDArray[np.float64]) -> None:
+        seed = int(self.rng.integers(2**31 - 1))
+        if self.gp is None:
+            gp = self._fit(self.kernel, 1, seed, u, g)
+            self.n_fresh = u.shape[0]
+        else:
+            gp = self._fit(self.gp.kernel_, 0, seed, u, g)
+            if u.shape[0] >= _FRESH_GROWTH * self.n_fresh:
+                fresh = self._fit(self.kernel, 1, seed, u, g)
+                self.n_fresh = u.shape[0]
+                if gp is None or (fresh is not None and fresh.log_marginal_likelihood_value_
+                                  > gp.log_marginal_likelihood_value_):
+                    gp = fresh
+        if gp is None:
+            raise InputError("estimate_pof: the kriging model cannot be fitted to the design "
+                             "of experiments (singular kernel matrix even with jitter 1e-4)")
+        self.gp = gp
 
     def predict(self, u: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         assert self.gp is not None
@@ -250,6 +276,33 @@ class _Kriging:
                 m, d = self.gp.predict(u[s:s + step], return_std=True)
             mu[s:s + step], sd[s:s + step] = m, d
         return mu, np.maximum(sd, 1e-300)
+
+    def mean_grad(self, x: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """The GP mean at one point ``x`` and its gradient, in closed form (the ARD
+        squared-exponential kernel ``c exp(-|(x - x_i) / l|^2 / 2)``): the design-point
+        searches' constraint and its Jacobian. Finite differences cost ``n_dim + 1``
+        predictions a step, and in 20-D they were most of the run time (issue 25)."""
+        assert self.gp is not None
+        gp = self.gp
+        kern = gp.kernel_
+        scale = np.atleast_1d(kern.k2.length_scale)
+        d = (x[None, :] - gp.X_train_) / scale
+        kv = float(kern.k1.constant_value) * np.exp(-0.5 * np.sum(d * d, axis=1))
+        a = np.ravel(gp.alpha_)
+        ys = float(np.atleast_1d(gp._y_train_std)[0])
+        ym = float(np.atleast_1d(gp._y_train_mean)[0])
+        return ys * float(kv @ a) + ym, np.asarray(-ys * ((kv * a) @ d) / scale, dtype=float)
+
+
+def _mean_constraint(krig: Any) -> dict[str, Any]:
+    """SLSQP's ``mu_GP(u) <= 0`` constraint, with its closed-form Jacobian where the
+    kriging gives one (:meth:`_Kriging.mean_grad`; finite differences otherwise)."""
+    gp = krig.gp
+    con: dict[str, Any] = {"type": "ineq", "fun": lambda v: -float(gp.predict(v[None])[0])}
+    if hasattr(krig, "mean_grad"):
+        con["fun"] = lambda v: -krig.mean_grad(v)[0]
+        con["jac"] = lambda v: -krig.mean_grad(v)[1]
+    return con
 
 
 def _farthest_indices(points: NDArray[np.float64], ref: NDArray[np.float64], k: int,
@@ -532,10 +585,12 @@ def _start_is(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
     n_dim = ls.n_dim
     accepted = False
     n_refine = 0
+    closer: NDArray[np.float64] | None = None
     for _ in range(60):
         u, g = ls.doe()
         krig.fit(u, g)
-        ustar = _design_point(krig, u, g, rng)
+        ustar = _design_point(krig, u, g, rng) if closer is None else closer
+        closer = None
         if ustar is not None and n_refine < 8 and np.any(g <= 0):
             # a failure is known: the design point must also be one of the limit state,
             # not only a failing point (a kriging of ~30 calls can be far off: on the
@@ -545,8 +600,14 @@ def _start_is(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
             c, accepted = _refine_dp(ls, krig, ustar,
                                      accept_noise=state.get("accept_noise", 0.0))
             if accepted:
-                ustar = c
-                break
+                # on the limit state, but the most probable point? A point the local
+                # refinement accepts can be far along the limit state from it (the
+                # first failure found by probing far out; issue 25, 20-D linear)
+                o = _origin_dp(krig) if n_refine < 8 else None
+                if o is None or float(np.linalg.norm(o)) >= float(np.linalg.norm(c)) - 0.5:
+                    ustar = c
+                    break
+                accepted, closer = False, o
             continue
         if ustar is None:
             # no failure seen nor predicted: probe the unexplored outer shell, where
@@ -585,7 +646,18 @@ def _start_is(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
 
 def _design_point(krig: _Kriging, u: NDArray[np.float64], g: NDArray[np.float64],
                   rng: np.random.Generator) -> NDArray[np.float64] | None:
-    """``argmin |u|`` subject to ``mu_GP(u) <= 0``, started from failing points."""
+    """``argmin |u|`` subject to ``mu_GP(u) <= 0``, started from failing points (calls,
+    or probes the kriging predicts failing); without any, started from the origin
+    (SLSQP's first step is then the kriging's FORM step, ``-mu(0) grad mu(0) /
+    |grad mu(0)|^2``), None if that finds no point of ``mu <= 0``.
+
+    Why the origin start: without it the probing of :func:`_start_is` goes out on
+    random directions of the kriging's lowest ``mu - 2 sd``, which carry no
+    information in many dimensions; on the 20-D linear limit state (beta 5, seed 1)
+    the first failure was at ``|u| = 22.5``, the design point the refinement accepted
+    on the limit state at ``|u| = 20.8`` (tangentially 20 away from the true one), and
+    the importance density there cost 470 calls for 1.2 of the POF at c.o.v. 0.2
+    (issue 25)."""
     assert krig.gp is not None
     gp = krig.gp
     fail = u[g <= 0]
@@ -593,19 +665,31 @@ def _design_point(krig: _Kriging, u: NDArray[np.float64], g: NDArray[np.float64]
     mp = gp.predict(probe)
     starts = np.vstack([fail, probe[mp <= 0]])
     if starts.shape[0] == 0:
-        return None
+        return _origin_dp(krig)
     starts = starts[np.argsort(np.linalg.norm(starts, axis=1))[:5]]
     best = None
     for s in starts:
         res = optimize.minimize(
             lambda x: float(x @ x), s, jac=lambda x: 2 * x, method="SLSQP",
-            constraints=[{"type": "ineq", "fun": lambda x: -float(gp.predict(x[None])[0])}],
-            options={"maxiter": 100},
+            constraints=[_mean_constraint(krig)], options={"maxiter": 100},
         )
         x = res.x if res.success and gp.predict(res.x[None])[0] <= 1e-6 else s
         if best is None or x @ x < best @ best:
             best = x
     return None if best is None else np.asarray(best, dtype=float)
+
+
+def _origin_dp(krig: _Kriging) -> NDArray[np.float64] | None:
+    """``argmin |u|`` subject to ``mu_GP(u) <= 0`` by SLSQP from the origin (its first
+    step is the kriging's FORM step), or None if it ends on no point of ``mu <= 0``."""
+    assert krig.gp is not None
+    res = optimize.minimize(
+        lambda x: float(x @ x), np.zeros(krig.gp.X_train_.shape[1]), jac=lambda x: 2 * x,
+        method="SLSQP", constraints=[_mean_constraint(krig)], options={"maxiter": 100})
+    if res.success and krig.gp.predict(res.x[None])[0] <= 1e-6 \
+            and float(np.linalg.norm(res.x)) > 1e-9:
+        return np.asarray(res.x, dtype=float)
+    return None
 
 
 def _lowest_on_sphere(krig: _Kriging, r: float, rng: np.random.Generator) -> NDArray[np.float64]:
@@ -682,8 +766,7 @@ def _dp_from(krig: Any, start: NDArray[np.float64], radius: float = 1.0
         res = optimize.minimize(
             lambda v: float(v @ v), x, jac=lambda v: 2 * v, method="SLSQP",
             bounds=[(float(a) - radius, float(a) + radius) for a in x],
-            constraints=[{"type": "ineq", "fun": lambda v: -float(gp.predict(v[None])[0])}],
-            options={"maxiter": 100},
+            constraints=[_mean_constraint(krig)], options={"maxiter": 100},
         )
         if not (res.success and gp.predict(res.x[None])[0] <= 1e-6):
             break
@@ -754,6 +837,8 @@ def _to_limit_state(krig: Any, x: NDArray[np.float64]) -> NDArray[np.float64]:
 def _grad_norm(krig: Any, x: NDArray[np.float64], h: float = 1e-4) -> float:
     """``|grad mu_GP(x)|`` by central differences."""
     assert krig.gp is not None
+    if hasattr(krig, "mean_grad"):
+        return float(np.linalg.norm(krig.mean_grad(x)[1]))
     e = np.eye(x.size) * h
     m = krig.gp.predict(np.vstack([x + e, x - e]))
     return float(np.linalg.norm((m[: x.size] - m[x.size:]) / (2 * h)))
