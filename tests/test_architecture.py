@@ -207,14 +207,6 @@ def test_no_private_name_imported_from_another_unit() -> None:
 PRIVATE_NAMES_ALLOWED = frozenset({
     ("flutterrisk.life.damage_effect", "flutterrisk.life.residual", "_combine_intervals"),
     ("flutterrisk.life.damage_effect", "flutterrisk.life.simulate", "_seed_sequence"),
-    ("flutterrisk.surrogates.active_subspace", "flutterrisk.surrogates.active", "_dp_from"),
-    ("flutterrisk.surrogates.active_subspace", "flutterrisk.surrogates.active", "_draw"),
-    ("flutterrisk.surrogates.active_subspace", "flutterrisk.surrogates.active", "_explore"),
-    ("flutterrisk.surrogates.active_subspace", "flutterrisk.surrogates.active",
-     "_farthest_indices"),
-    ("flutterrisk.surrogates.active_subspace", "flutterrisk.surrogates.active", "_is_weights"),
-    ("flutterrisk.surrogates.active_subspace", "flutterrisk.surrogates.active",
-     "_set_mixture"),
 })
 
 

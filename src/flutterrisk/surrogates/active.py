@@ -25,8 +25,18 @@ Algorithm (AK-MCS: Echard, Gayton & Lemaire 2011, *Structural Safety* 33:145-154
    found): importance sampling around the most probable failure point of the GP
    (AK-IS: Echard, Gayton, Lemaire & Relun 2013, *Reliab. Eng. Syst. Saf.* 111:232):
    candidates ``u ~ N(u*, I)`` with weights ``phi(u) / phi(u - u*)``, same learning
-   and stopping rules, c.o.v. of the weighted estimator. A single design point:
-   several distinct failure regions of similar importance at tiny POF are a limitation.
+   and stopping rules, c.o.v. of the weighted estimator. Several failure regions
+   (issue 25): region searches on an exploration population find every design point
+   the kriging cannot rule out, the importance density is a mixture over them, and
+   an independent search runs after each convergence (restarts) until one finds
+   nothing new; the result carries the share of each region, the Pareto k-hat of
+   the weights and ``trusted``/``flags``.
+
+The loop is :class:`AKLoop` (one step method each: initial design, fit, learning
+step, guard, population/importance-sampling update, region search, result) on a
+kriging behind the small :class:`Kriging` protocol; the subspace variant
+(:mod:`flutterrisk.surrogates.active_subspace`) is the same loop with a noisy kriging
+on subspace coordinates and its own estimator.
 
 The c.o.v. reported is the sampling c.o.v. of the estimator given the GP's
 classification of the candidates (as in Echard et al.); the classification error is
@@ -37,10 +47,11 @@ at the stopping point, concentrated at the limit state).
 from __future__ import annotations
 
 import math
+import sys
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -326,6 +337,44 @@ def _farthest_indices(points: NDArray[np.float64], ref: NDArray[np.float64], k: 
     return np.array(out, dtype=np.int64)
 
 
+def _check_args(n_dim: Any, target_cov: Any, method: str, max_calls: Any, limit_state: Any,
+                max_restarts: Any) -> None:
+    """The scalar arguments of :func:`estimate_pof` (an :class:`InputError` naming the
+    bad one)."""
+    if int(n_dim) != n_dim or n_dim < 1:
+        raise InputError(f"n_dim must be an integer >= 1, got {n_dim!r}")
+    if not (isinstance(target_cov, (int, float)) and math.isfinite(target_cov)
+            and target_cov > 0):
+        raise InputError(f"target_cov must be a finite number > 0, got {target_cov!r}")
+    if method not in _METHODS:
+        raise InputError(f"method must be one of {_METHODS}, got {method!r}")
+    if max_calls is not None and (int(max_calls) != max_calls or max_calls < 2):
+        raise InputError(f"max_calls must be an integer >= 2, got {max_calls!r}")
+    if not callable(limit_state):
+        raise InputError("limit_state must be callable")
+    if int(max_restarts) != max_restarts or max_restarts < 0:
+        raise InputError(f"max_restarts must be an integer >= 0, got {max_restarts!r}")
+
+
+def _check_candidates(candidates: Any, n_dim: int, method: str) -> NDArray[np.float64] | None:
+    """``candidates`` as a float array ``(N, n_dim)`` (None stays None)."""
+    if candidates is None:
+        return None
+    try:
+        candidates = np.asarray(candidates, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("candidates must be an array (N, n_dim) of numbers") from None
+    if candidates.ndim != 2 or candidates.shape[1] != n_dim or candidates.shape[0] < 2:
+        raise InputError(f"candidates must have shape (N, {n_dim}) with N >= 2, got "
+                         f"{candidates.shape}")
+    if not np.all(np.isfinite(candidates)):
+        raise InputError("candidates contain non-finite values")
+    if method == "is":
+        raise InputError("method 'is' draws its own candidates: give candidates with "
+                         "method 'auto' or 'mcs'")
+    return candidates
+
+
 def estimate_pof(
     limit_state: Callable[[NDArray[np.float64]], Any],
     n_dim: int,
@@ -409,39 +458,15 @@ def estimate_pof(
         ``target_cov <= 0``, bad sizes, a ``limit_state`` returning the wrong shape or
         non-finite values.
     """
-    if int(n_dim) != n_dim or n_dim < 1:
-        raise InputError(f"n_dim must be an integer >= 1, got {n_dim!r}")
+    _check_args(n_dim, target_cov, method, max_calls, limit_state, max_restarts)
     n_dim = int(n_dim)
-    if not (isinstance(target_cov, (int, float)) and math.isfinite(target_cov)
-            and target_cov > 0):
-        raise InputError(f"target_cov must be a finite number > 0, got {target_cov!r}")
-    if method not in _METHODS:
-        raise InputError(f"method must be one of {_METHODS}, got {method!r}")
-    if max_calls is not None and (int(max_calls) != max_calls or max_calls < 2):
-        raise InputError(f"max_calls must be an integer >= 2, got {max_calls!r}")
-    if not callable(limit_state):
-        raise InputError("limit_state must be callable")
     n_init = max(12, 2 * n_dim + 2) if n_initial is None else int(n_initial)
     n_ver = max(4, 2 * n_dim) if n_verify is None else int(n_verify)
-    if int(max_restarts) != max_restarts or max_restarts < 0:
-        raise InputError(f"max_restarts must be an integer >= 0, got {max_restarts!r}")
     if n_init < 2 or n_candidates < 100 or max_candidates < n_candidates:
         raise InputError("need n_initial >= 2 and 100 <= n_candidates <= max_candidates")
     rng = (random_state if isinstance(random_state, np.random.Generator)
            else np.random.default_rng(random_state))
-    if candidates is not None:
-        try:
-            candidates = np.asarray(candidates, dtype=float)
-        except (TypeError, ValueError):
-            raise InputError("candidates must be an array (N, n_dim) of numbers") from None
-        if candidates.ndim != 2 or candidates.shape[1] != n_dim or candidates.shape[0] < 2:
-            raise InputError(f"candidates must have shape (N, {n_dim}) with N >= 2, got "
-                             f"{candidates.shape}")
-        if not np.all(np.isfinite(candidates)):
-            raise InputError("candidates contain non-finite values")
-        if method == "is":
-            raise InputError("method 'is' draws its own candidates: give candidates with "
-                             "method 'auto' or 'mcs'")
+    candidates = _check_candidates(candidates, n_dim, method)
     ls = _LimitState(limit_state, n_dim, None if max_calls is None else int(max_calls))
     if subspace is not None:
         if method == "is":
@@ -452,21 +477,220 @@ def estimate_pof(
             ls, subspace, target_cov=float(target_cov), rng=rng,
             n_initial=n_initial, n_candidates=int(n_candidates),
             max_candidates=int(max_candidates), n_verify=n_verify,
-            candidates=candidates, result=_result, budget_exhausted=_BudgetExhausted,
+            candidates=candidates, result=AKLoop.result, budget_exhausted=_BudgetExhausted,
             max_restarts=int(max_restarts), noise=subspace_noise, mean=subspace_mean)
-    krig = _Kriging(n_dim, rng)
-    history: list[dict[str, float]] = []
-    fixed = candidates is not None
-    state: dict[str, Any] = {"method": "ak-is" if method == "is" else "ak-mcs",
-                             "pop": (candidates if fixed else
-                                     rng.standard_normal((int(n_candidates), n_dim))),
-                             "center": None, "centers": None, "mix": None,
-                             "pof": math.nan, "cov": math.inf, "restarts": [],
-                             "flags": [], "u_stop": float(u_stop), "n_verify": n_ver}
+    loop = AKLoop(ls, _Kriging(n_dim, rng), rng, target_cov=float(target_cov), method=method,
+                  n_initial=n_init, n_candidates=int(n_candidates),
+                  max_candidates=int(max_candidates), u_stop=float(u_stop), n_verify=n_ver,
+                  candidates=candidates, max_restarts=int(max_restarts))
+    return loop.run()
 
-    def estimate(mu: NDArray[np.float64], pop: NDArray[np.float64]) -> tuple[float, float]:
-        state["mu_pop"] = mu
-        w = _is_weights(pop, state) * (mu <= 0)
+
+class Kriging(Protocol):
+    """What :class:`AKLoop` needs of a kriging model of the limit state on ``u``.
+
+    ``fit(u, g)`` refits on the design of experiments; ``predict(u)`` gives the mean and
+    the standard deviation the learning function uses (latent, for a noisy model);
+    ``gp`` has scikit-learn's ``predict(x, return_std=False)`` (the design-point
+    searches' view: for a noisy model its total standard deviation). A model may add
+    ``mean_grad(x) -> (mu, grad mu)`` (closed-form gradients for the searches).
+    """
+
+    def fit(self, u: NDArray[np.float64], g: NDArray[np.float64]) -> None:
+        """Fit on the design ``(u, g)``."""
+
+    def predict(self, u: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Mean and standard deviation at the rows of ``u``."""
+        ...
+
+    @property
+    def gp(self) -> Any:
+        """The fitted model (``predict(x, return_std=False)``)."""
+
+
+#: what a step of :meth:`AKLoop.run` says: learn again, or stop with the estimate
+_AGAIN, _DONE = "again", "done"
+
+
+def _warn(message: str) -> None:
+    """A RuntimeWarning attributed to the caller of :func:`estimate_pof`."""
+    level, frame = 1, sys._getframe(1)
+    while frame is not None and frame.f_globals.get("__name__") in _LOOP_MODULES:
+        frame, level = frame.f_back, level + 1  # type: ignore[assignment]
+    warnings.warn(message, RuntimeWarning, stacklevel=level)
+
+
+_LOOP_MODULES = ("flutterrisk.surrogates.active", "flutterrisk.surrogates.active_subspace")
+
+
+class AKLoop:
+    """The active-learning loop behind :func:`estimate_pof` (AK-MCS, AK-IS), as steps.
+
+    :meth:`run` repeats: :meth:`fit` the kriging, a :meth:`learning_step` (call the
+    limit state where the kriging is unsure), a :meth:`verify_step` (the stopping
+    guard), a :meth:`population_step` (grow the candidates, or switch to importance
+    sampling, :meth:`start_is`, when the POF is too small for them) and a
+    :meth:`restart_step` (an independent :meth:`region_search`, the importance
+    density rebuilt by :meth:`new_population` when it found something). Each step
+    either calls the limit state and says "again", says "done", or passes to the
+    next. The subspace variant (:mod:`flutterrisk.surrogates.active_subspace`) is
+    this loop with a noisy kriging on subspace coordinates and its own estimator,
+    learning, guard and population steps.
+
+    Parameters
+    ----------
+    ls : object
+        The counting limit state (``ls(u) -> g``, ``ls.doe()``, ``ls.n_calls``,
+        ``ls.n_dim``, ``ls.max_calls``, ``ls.g_scale``).
+    krig : Kriging
+        The kriging model, on ``u`` (:class:`Kriging`).
+    rng : numpy.random.Generator
+        Every random draw of the loop.
+    target_cov : float
+        Target c.o.v. of the estimate.
+    method : {"auto", "mcs", "is"}
+        As in :func:`estimate_pof`.
+    n_initial : int
+        Initial design size.
+    n_candidates : int
+        Initial candidate population (and each importance-sampling population).
+    max_candidates : int
+        Largest candidate population.
+    u_stop : float
+        Stopping threshold of the learning function.
+    n_verify : int
+        Points of each verification batch.
+    candidates : array (N, n_dim), optional
+        A fixed candidate population.
+    max_restarts : int
+        Most region-search restarts.
+    budget_exhausted : type of Exception
+        What ``ls`` raises when its budget is spent.
+    make_result : callable, optional
+        ``make_result(loop, converged) -> ActiveLearningResult`` (default
+        :meth:`result`).
+
+    Attributes
+    ----------
+    kind : str
+        ``"ak-mcs"``, ``"ak-is"`` (``"ak-mcs-subspace"``, ``"ak-is-subspace"``).
+    pop : ndarray (N, n_dim)
+        The candidate population.
+    centers, mix : ndarray or None
+        The importance density's centres (smallest norm first) and weights.
+    pof, cov : float
+        The last estimate and its c.o.v.
+    restarts : list of int
+        New regions found by each region-search restart.
+    flags : list of str
+        Why the result may not be trusted.
+    history : list of dict
+        One entry per refit.
+    """
+
+    #: what a step says: learn again, or stop with the estimate (None: go on)
+    AGAIN, DONE = _AGAIN, _DONE
+
+    def __init__(self, ls: Any, krig: Kriging, rng: np.random.Generator, *,
+                 target_cov: float, method: str = "auto", n_initial: int,
+                 n_candidates: int, max_candidates: int, u_stop: float = 2.0,
+                 n_verify: int, candidates: NDArray[np.float64] | None = None,
+                 max_restarts: int = 4, budget_exhausted: type[Exception] = _BudgetExhausted,
+                 make_result: Callable[..., ActiveLearningResult] | None = None) -> None:
+        self.ls, self.krig, self.ukrig, self.rng = ls, krig, krig, rng
+        self.target_cov, self.method = float(target_cov), method
+        self.n_init, self.n_verify = int(n_initial), int(n_verify)
+        self.n_candidates, self.max_candidates = int(n_candidates), int(max_candidates)
+        self.u_stop, self.max_restarts = float(u_stop), int(max_restarts)
+        self.budget_exhausted = budget_exhausted
+        self.make_result = AKLoop.result if make_result is None else make_result
+        self.fixed = candidates is not None
+        self.kind = "ak-is" if method == "is" else "ak-mcs"
+        self.pop: NDArray[np.float64] = (
+            candidates if candidates is not None
+            else rng.standard_normal((self.n_candidates, ls.n_dim)))
+        self.center: NDArray[np.float64] | None = None
+        self.centers: NDArray[np.float64] | None = None
+        self.mix: NDArray[np.float64] | None = None
+        self.pof, self.cov = math.nan, math.inf
+        self.restarts: list[int] = []
+        self.flags: list[str] = []
+        self.history: list[dict[str, float]] = []
+        self.mu_pop: NDArray[np.float64] | None = None
+        #: the region search's exploration draw ``(rng, n, s) -> (n, n_dim)`` (None:
+        #: ``N(0, s^2 I)``) and the tolerance added to "on the limit state" (noise)
+        self.explore_draw: Callable[..., NDArray[np.float64]] | None = None
+        self.accept_noise = 0.0
+        self.verified = False
+        self.watch: NDArray[np.bool_] | None = None  # candidates whose sign is in doubt
+        self.pof_at: int | None = None
+        self.u_doe = np.zeros((0, ls.n_dim))
+
+    @staticmethod
+    def warn(message: str) -> None:
+        """A RuntimeWarning attributed to the caller of :func:`estimate_pof`.
+
+        Parameters
+        ----------
+        message : str
+            The warning's text.
+        """
+        _warn(message)
+
+    # --- the loop -----------------------------------------------------------------------
+
+    def run(self) -> ActiveLearningResult:
+        """Learn until the rules hold (or the budget ends it).
+
+        Returns
+        -------
+        ActiveLearningResult
+        """
+        try:
+            self.initial_design()
+            while True:
+                self.fit()
+                step = self.learning_step()
+                for nxt in (self.verify_step, self.population_step, self.restart_step):
+                    if step is not None:
+                        break
+                    step = nxt()
+                if step != _AGAIN:
+                    return self.make_result(self, True)
+        except self.budget_exhausted:
+            return self.budget_stop()
+
+    def initial_design(self) -> None:
+        """Call the limit state on the first ``n_initial`` candidates (then, for
+        ``method="is"``, start the importance sampling)."""
+        self.ls(self.pop[:self.n_init])
+        if self.kind == "ak-is":
+            self.start_is()
+
+    def fit(self) -> None:
+        """Refit the kriging on the design of experiments."""
+        u, g = self.ls.doe()
+        self.krig.fit(u, g)
+        self.u_doe = u
+
+    def estimate(self, mu: NDArray[np.float64], pop: NDArray[np.float64]
+                 ) -> tuple[float, float]:
+        """``P_f = mean(w 1[mu <= 0])`` over ``pop`` and its sampling c.o.v.
+
+        Parameters
+        ----------
+        mu : ndarray (N,)
+            Kriging mean at the candidates.
+        pop : ndarray (N, n_dim)
+            The candidates.
+
+        Returns
+        -------
+        tuple of float
+            ``(P_f, c.o.v.)``.
+        """
+        self.mu_pop = mu
+        w = self.is_weights(pop) * (mu <= 0)
         n = pop.shape[0]
         pf = float(np.mean(w))
         if pf <= 0:
@@ -474,174 +698,524 @@ def estimate_pof(
         var = max(float(np.mean(w * w)) - pf * pf, 0.0) / n
         return pf, math.sqrt(var) / pf
 
-    try:
-        ls(state["pop"][:n_init])
-        if state["method"] == "ak-is":
-            _start_is(ls, krig, state, rng, n_candidates)
-        watch: NDArray[np.bool_] | None = None  # candidates whose sign is in doubt
-        while True:
-            u, g = ls.doe()
-            krig.fit(u, g)
-            pop = state["pop"]
-            if watch is not None and watch.shape[0] == pop.shape[0] and watch.any():
-                # cheap pass: only candidates that were near the limit state at the last
-                # full prediction (a full pass is made before any stopping decision)
-                idx = np.nonzero(watch)[0]
-                mw, sw = krig.predict(pop[idx])
-                Uw = np.abs(mw) / sw
-                if Uw.min() < u_stop:
-                    history.append({"n_calls": ls.n_calls, "pof": math.nan,
-                                    "min_u": float(Uw.min())})
-                    ls(pop[idx[int(np.argmin(Uw))]][None])
-                    continue
-            mu, sd = krig.predict(pop)
-            U = np.abs(mu) / sd
-            watch = U < _WATCH_U
-            pf, cov = estimate(mu, pop)
-            state["pof"], state["cov"], state["pof_at"] = pf, cov, ls.n_calls
-            history.append({"n_calls": ls.n_calls, "pof": pf, "min_u": float(U.min())})
-            if U.min() < u_stop:
-                ls(pop[int(np.argmin(U))][None])
-                continue
-            # stopping rule holds: guard (verification batch away from the DOE)
-            if not state.get("verified"):
-                ver = pop[_farthest_indices(pop, u, n_ver, rng)]
-                mv, _ = krig.predict(ver)
-                gv = ls(ver)
-                state["verified"] = bool(np.all((mv[: len(gv)] <= 0) == (gv <= 0)))
-                if not state["verified"]:
-                    continue
-            if fixed and (pf == 0.0 or cov > target_cov):
-                warnings.warn(f"estimate_pof: c.o.v. {cov:.3g} of the fixed population of "
-                              f"{pop.shape[0]} candidates is above target_cov",
-                              RuntimeWarning, stacklevel=2)
-                return _result(ls, state, True, history)
-            if pf == 0.0 or cov > target_cov:
-                # no predicted failure: P_f is below ~1/N, needing >= N / target_cov^2
-                need = math.ceil(pop.shape[0] * (
-                    1.0 / target_cov**2 if pf == 0.0 else 1.05 * (cov / target_cov) ** 2))
-                # (with "auto", no failure at all goes to importance sampling at once:
-                # learning on N / target_cov^2 candidates that hold a handful of
-                # failures costs calls and minutes of predictions for nothing)
-                if need > max_candidates or (pf == 0.0 and method == "auto"
-                                             and state["method"] == "ak-mcs"):
-                    if state["method"] == "ak-is" or method == "mcs":
-                        if pop.shape[0] >= max_candidates:
-                            restarts = state["restarts"]
-                            if (state["method"] == "ak-is" and len(restarts) < max_restarts
-                                    and (not restarts or restarts[-1] > 0)):
-                                # the c.o.v. cannot be met: most often a poor centre, or a
-                                # region the mixture misses; search the regions first
-                                found, changed = _explore(ls, krig, state, rng, n_candidates)
-                                restarts.append(found)
-                                if changed:
-                                    state["pop"] = _draw(rng, int(n_candidates), n_dim, state)
-                                    state["verified"] = False
-                                    watch = None
-                                    continue
-                            warnings.warn(f"estimate_pof: c.o.v. {cov:.3g} above target_cov "
-                                          f"with the largest population ({max_candidates}); "
-                                          "raise max_candidates", RuntimeWarning,
-                                          stacklevel=2)
-                            return _result(ls, state, True, history)
-                        need = max_candidates
-                    else:
-                        _start_is(ls, krig, state, rng, n_candidates)
-                        state["verified"] = False
-                        watch = None
-                        continue
-                extra = need - pop.shape[0]
-                state["pop"] = np.vstack([pop, _draw(rng, extra, n_dim, state)])
-                state["verified"] = False
-                continue
-            restarts = state["restarts"]
-            if (state["method"] == "ak-is" and len(restarts) < max_restarts
-                    and (not restarts or restarts[-1] > 0)):
-                # an independent region search on a fresh exploration population: the
-                # estimate is trusted only once a search finds no new region
-                found, changed = _explore(ls, krig, state, rng, n_candidates)
-                restarts.append(found)
-                if changed:
-                    state["pop"] = _draw(rng, pop.shape[0], n_dim, state)
-                    state["verified"] = False
-                    watch = None
-                    continue
-            return _result(ls, state, True, history)
-    except _BudgetExhausted:
-        warnings.warn(f"estimate_pof: max_calls = {max_calls} reached before the stopping "
-                      "rule held; the estimate is not converged", RuntimeWarning, stacklevel=2)
-        u, g = ls.doe()
+    def learning_step(self) -> str | None:
+        """Call ``g`` at the candidate of smallest ``U = |mu| / sd`` while ``U < u_stop``
+        (a cheap pass over the watched candidates first); else the estimate.
+
+        Returns
+        -------
+        str or None
+            "again" after a call, None when ``min U >= u_stop``.
+        """
+        pop, u_stop = self.pop, self.u_stop
+        watch = self.watch
+        if watch is not None and watch.shape[0] == pop.shape[0] and watch.any():
+            # cheap pass: only candidates that were near the limit state at the last
+            # full prediction (a full pass is made before any stopping decision)
+            idx = np.nonzero(watch)[0]
+            mw, sw = self.krig.predict(pop[idx])
+            Uw = np.abs(mw) / sw
+            if Uw.min() < u_stop:
+                self.history.append({"n_calls": self.ls.n_calls, "pof": math.nan,
+                                     "min_u": float(Uw.min())})
+                self.ls(pop[idx[int(np.argmin(Uw))]][None])
+                return _AGAIN
+        mu, sd = self.krig.predict(pop)
+        U = np.abs(mu) / sd
+        self.watch = U < _WATCH_U
+        self.pof, self.cov = self.estimate(mu, pop)
+        self.pof_at = self.ls.n_calls
+        self.history.append({"n_calls": self.ls.n_calls, "pof": self.pof,
+                             "min_u": float(U.min())})
+        if U.min() < u_stop:
+            self.ls(pop[int(np.argmin(U))][None])
+            return _AGAIN
+        return None
+
+    def verify_step(self) -> str | None:
+        """The stopping guard: ``g`` at ``n_verify`` candidates farthest from the
+        design; a sign the kriging got wrong sends the loop back to learning.
+
+        Returns
+        -------
+        str or None
+            "again" if a sign was wrong, else None.
+        """
+        if not self.verified:
+            ver = self.pop[self.farthest(self.pop, self.u_doe, self.n_verify)]
+            mv, _ = self.krig.predict(ver)
+            gv = self.ls(ver)
+            self.verified = bool(np.all((mv[: len(gv)] <= 0) == (gv <= 0)))
+            if not self.verified:
+                return _AGAIN
+        return None
+
+    def population_step(self) -> str | None:
+        """Grow the population to meet ``target_cov``, or go to importance sampling
+        when the POF is too small for ``max_candidates`` (or, with ``"auto"``, when no
+        candidate fails).
+
+        Returns
+        -------
+        str or None
+            "again" (new candidates to learn on), "done" (a fixed or the largest
+            population cannot meet the target), None (the target is met).
+        """
+        pf, cov, pop = self.pof, self.cov, self.pop
+        if self.fixed and (pf == 0.0 or cov > self.target_cov):
+            _warn(f"estimate_pof: c.o.v. {cov:.3g} of the fixed population of "
+                  f"{pop.shape[0]} candidates is above target_cov")
+            return _DONE
+        if not (pf == 0.0 or cov > self.target_cov):
+            return None
+        # no predicted failure: P_f is below ~1/N, needing >= N / target_cov^2
+        need = math.ceil(pop.shape[0] * (
+            1.0 / self.target_cov**2 if pf == 0.0 else 1.05 * (cov / self.target_cov) ** 2))
+        # (with "auto", no failure at all goes to importance sampling at once: learning
+        # on N / target_cov^2 candidates that hold a handful of failures costs calls
+        # and minutes of predictions for nothing)
+        if need > self.max_candidates or (pf == 0.0 and self.method == "auto"
+                                          and self.kind == "ak-mcs"):
+            if self.kind == "ak-is" or self.method == "mcs":
+                if pop.shape[0] >= self.max_candidates:
+                    return self._at_largest_population()
+                need = self.max_candidates
+            else:
+                self.start_is()
+                self.verified, self.watch = False, None
+                return _AGAIN
+        self.pop = np.vstack([pop, self.draw(need - pop.shape[0])])
+        self.verified = False
+        return _AGAIN
+
+    def _at_largest_population(self) -> str:
+        """The c.o.v. cannot be met at ``max_candidates``: most often a poor centre, or
+        a region the mixture misses; search the regions first, else stop."""
+        if self.kind == "ak-is" and self.may_restart():
+            found, changed = self.region_search()
+            self.restarts.append(found)
+            if changed:
+                self.new_population(self.n_candidates)
+                self.verified, self.watch = False, None
+                return _AGAIN
+        _warn(f"estimate_pof: c.o.v. {self.cov:.3g} above target_cov with the largest "
+              f"population ({self.max_candidates}); raise max_candidates")
+        return _DONE
+
+    def may_restart(self) -> bool:
+        """Whether another region-search restart is due (fewer than ``max_restarts``,
+        and none yet or the last one found a new region)."""
+        r = self.restarts
+        return len(r) < self.max_restarts and (not r or r[-1] > 0)
+
+    def restart_step(self) -> str:
+        """The rules hold: with importance sampling, an independent region search on a
+        fresh exploration population (the estimate is trusted only once a search finds
+        no new region).
+
+        Returns
+        -------
+        str
+            "again" when the mixture changed (a new population to learn on), else
+            "done".
+        """
+        if self.centers is not None and self.may_restart():
+            found, changed = self.region_search()
+            self.restarts.append(found)
+            if changed:
+                self.new_population(self.pop.shape[0])
+                self.verified, self.watch = False, None
+                return _AGAIN
+        return _DONE
+
+    def budget_stop(self) -> ActiveLearningResult:
+        """The result when ``max_calls`` ended the learning (estimated again if the
+        last estimate predates the last calls).
+
+        Returns
+        -------
+        ActiveLearningResult
+        """
+        _warn(f"estimate_pof: max_calls = {self.ls.max_calls} reached before the stopping "
+              "rule held; the estimate is not converged")
+        u, g = self.ls.doe()
         # the last full estimate may predate the last calls (cheap passes in between)
-        if krig.gp is None or state.get("pof_at") != ls.n_calls:
-            krig.fit(u, g)
-            mu, _ = krig.predict(state["pop"])
-            state["pof"], state["cov"] = estimate(mu, state["pop"])
-        return _result(ls, state, False, history)
+        if self.krig.gp is None or self.pof_at != self.ls.n_calls:
+            self.krig.fit(u, g)
+            mu, _ = self.krig.predict(self.pop)
+            self.pof, self.cov = self.estimate(mu, self.pop)
+        return self.make_result(self, False)
 
+    # --- importance sampling --------------------------------------------------------------
 
-def _start_is(ls: _LimitState, krig: _Kriging, state: dict[str, Any],
-              rng: np.random.Generator, n_candidates: int) -> None:
-    """Switch to importance sampling around the GP's most probable failure point."""
-    n_dim = ls.n_dim
-    accepted = False
-    n_refine = 0
-    closer: NDArray[np.float64] | None = None
-    for _ in range(60):
-        u, g = ls.doe()
-        krig.fit(u, g)
-        ustar = _design_point(krig, u, g, rng) if closer is None else closer
-        closer = None
-        if ustar is not None and n_refine < 8 and np.any(g <= 0):
-            # a failure is known: the design point must also be one of the limit state,
-            # not only a failing point (a kriging of ~30 calls can be far off: on the
-            # 6-D three-branch system of issue 25 a point at |u| = 8.6, g = -0.78, was
-            # the importance density's centre, the true design point at |u| = 4.5)
-            n_refine += 1
-            c, accepted = _refine_dp(ls, krig, ustar,
-                                     accept_noise=state.get("accept_noise", 0.0))
-            if accepted:
-                # on the limit state, but the most probable point? A point the local
-                # refinement accepts can be far along the limit state from it (the
-                # first failure found by probing far out; issue 25, 20-D linear)
-                o = _origin_dp(krig) if n_refine < 8 else None
-                if o is None or float(np.linalg.norm(o)) >= float(np.linalg.norm(c)) - 0.5:
-                    ustar = c
-                    break
-                accepted, closer = False, o
-            continue
-        if ustar is None:
-            # no failure seen nor predicted: probe the unexplored outer shell, where
-            # the GP mean is lowest at growing radius
-            r = max(3.0, 1.25 * float(np.max(np.linalg.norm(u, axis=1))))
-            if r > 40.0:
-                raise InputError("estimate_pof: no failure point found up to |u| = 40 "
-                                 "(P_f < 1e-300 or the limit state is never <= 0)")
-            ustar = _lowest_on_sphere(krig, r, rng)
-            ls(ustar[None])
-            continue
-        gs = ls(ustar[None])[0]
-        if abs(gs) <= 1e-3 * max(float(np.std(g)), 1e-12):
-            accepted = True
-            break
-        # a failing call goes on to the refinement above, a safe one to a new search
-    u, g = ls.doe()
-    if not accepted and np.any(g <= 0):
-        # no design point of the limit state: the failing call of smallest norm
-        f = u[g <= 0]
-        ustar = f[int(np.argmin(np.linalg.norm(f, axis=1)))]
-        state["flags"].append("the first design point was not brought to the limit state: "
+    def start_is(self) -> None:
+        """Switch to importance sampling around the kriging's most probable failure
+        point, brought to the limit state (:func:`_refine_dp`), then a first region
+        search for the other failure regions."""
+        ustar, accepted = self._first_design_point()
+        u, g = self.ls.doe()
+        if not accepted and np.any(g <= 0):
+            # no design point of the limit state: the failing call of smallest norm
+            f = u[g <= 0]
+            ustar = f[int(np.argmin(np.linalg.norm(f, axis=1)))]
+            self.flags.append("the first design point was not brought to the limit state: "
                               "the importance density starts from the failing call of "
                               "smallest norm")
-    if ustar is None:
-        raise InputError("estimate_pof: no failure point found while probing for the design "
-                         "point (60 probes); the limit state may never be <= 0")
-    state["center"] = ustar
-    state["centers"] = ustar[None, :]
-    state["mix"] = np.ones(1)
-    state["method"] = "ak-is"
-    # the first region search (not counted as a restart): the other failure regions
-    _explore(ls, krig, state, rng, n_candidates, first=True)
-    state["pop"] = _draw(rng, int(n_candidates), n_dim, state)
+        if ustar is None:
+            raise InputError("estimate_pof: no failure point found while probing for the "
+                             "design point (60 probes); the limit state may never be <= 0")
+        self.center, self.centers, self.mix = ustar, ustar[None, :], np.ones(1)
+        self.kind = "ak-is"
+        # the first region search (not counted as a restart): the other failure regions
+        self.region_search(first=True)
+        self.pop = self.draw(self.n_candidates)
+
+    def _first_design_point(self) -> tuple[NDArray[np.float64] | None, bool]:
+        """The kriging's design point, called, refitted and searched again until it is
+        one of the limit state (at most 60 rounds); returns it and whether it was."""
+        ls = self.ls
+        krig = cast(_Kriging, self.krig)  # the full-space loop's (the subspace has its own)
+        n_refine = 0
+        closer: NDArray[np.float64] | None = None
+        ustar: NDArray[np.float64] | None = None
+        for _ in range(60):
+            u, g = ls.doe()
+            krig.fit(u, g)
+            ustar = _design_point(krig, u, g, self.rng) if closer is None else closer
+            closer = None
+            if ustar is not None and n_refine < 8 and np.any(g <= 0):
+                # a failure is known: the design point must also be one of the limit
+                # state, not only a failing point (a kriging of ~30 calls can be far
+                # off: on the 6-D three-branch system of issue 25 a point at |u| = 8.6,
+                # g = -0.78, was the importance density's centre, the true design
+                # point at |u| = 4.5)
+                n_refine += 1
+                c, accepted = _refine_dp(ls, krig, ustar, accept_noise=self.accept_noise)
+                if accepted:
+                    # on the limit state, but the most probable point? A point the local
+                    # refinement accepts can be far along the limit state from it (the
+                    # first failure found by probing far out; issue 25, 20-D linear)
+                    o = _origin_dp(krig) if n_refine < 8 else None
+                    if o is None or float(np.linalg.norm(o)) >= float(np.linalg.norm(c)) - 0.5:
+                        return c, True
+                    closer = o
+                continue
+            if ustar is None:
+                # no failure seen nor predicted: probe the unexplored outer shell, where
+                # the GP mean is lowest at growing radius
+                r = max(3.0, 1.25 * float(np.max(np.linalg.norm(u, axis=1))))
+                if r > 40.0:
+                    raise InputError("estimate_pof: no failure point found up to |u| = 40 "
+                                     "(P_f < 1e-300 or the limit state is never <= 0)")
+                ustar = _lowest_on_sphere(krig, r, self.rng)
+                ls(ustar[None])
+                continue
+            gs = ls(ustar[None])[0]
+            if abs(gs) <= 1e-3 * max(float(np.std(g)), 1e-12):
+                return ustar, True
+            # a failing call goes on to the refinement above, a safe one to a new search
+        return ustar, False
+
+    def is_weights(self, pop: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``phi(u) / h(u)`` for the mixture ``h = sum_k pi_k N(c_k, I)`` (1 without
+        centres).
+
+        Parameters
+        ----------
+        pop : ndarray (N, n_dim)
+            Points.
+
+        Returns
+        -------
+        ndarray (N,)
+        """
+        return _mixture_weights(pop, self.centers, self.mix)
+
+    def draw(self, n: int) -> NDArray[np.float64]:
+        """``n`` independent draws of the importance density (standard normal without
+        one).
+
+        Parameters
+        ----------
+        n : int
+            Number of draws.
+
+        Returns
+        -------
+        ndarray (n, n_dim)
+        """
+        z = self.rng.standard_normal((int(n), self.ls.n_dim))
+        if self.centers is None:
+            return z
+        labels = self.rng.choice(self.centers.shape[0], int(n), p=self.mix)
+        return np.asarray(z + self.centers[labels], dtype=float)
+
+    def new_population(self, n: int) -> None:
+        """A fresh population of ``n`` draws of the (rebuilt) importance density.
+
+        Parameters
+        ----------
+        n : int
+            Population size.
+        """
+        self.pop = self.draw(n)
+
+    def set_mixture(self, centers: NDArray[np.float64]) -> None:
+        """Centres sorted by norm, negligible ones dropped, weights ``pi_k``: half by
+        the FORM probabilities ``Phi(-|c_k|)``, half equal (defensive: a FORM share
+        that is wrong by a lot still leaves a region 1/(2K) of the candidates).
+
+        Parameters
+        ----------
+        centers : ndarray (K, n_dim)
+            Design points of the found regions.
+        """
+        beta = np.linalg.norm(centers, axis=1)
+        order = np.argsort(beta)
+        centers, beta = centers[order], beta[order]
+        logp = special.log_ndtr(-beta)
+        keep = logp >= logp[0] + math.log(_REGION_FLOOR)
+        centers, logp = centers[keep], logp[keep]
+        form = np.exp(logp - logp[0])
+        mix = 0.5 * form / form.sum() + 0.5 / centers.shape[0]
+        self.centers, self.mix = centers, mix / mix.sum()
+        self.center = centers[0]
+
+    def farthest(self, points: NDArray[np.float64], ref: NDArray[np.float64], k: int,
+                 exclude: NDArray[np.bool_] | None = None) -> NDArray[np.int64]:
+        """Indices of ``k`` rows of ``points`` farthest from ``ref`` and each other
+        (:func:`_farthest_indices`, with the loop's generator).
+
+        Parameters
+        ----------
+        points : ndarray (N, d)
+            Candidates.
+        ref : ndarray (M, d)
+            Points already evaluated.
+        k : int
+            How many.
+        exclude : ndarray of bool (N,), optional
+            Rows never picked.
+
+        Returns
+        -------
+        ndarray of int
+        """
+        return _farthest_indices(points, ref, k, self.rng, exclude=exclude)
+
+    def local_design_point(self, start: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The kriging's local design point from ``start`` (:func:`_dp_from`).
+
+        Parameters
+        ----------
+        start : ndarray (n_dim,)
+            Start of the search.
+
+        Returns
+        -------
+        ndarray (n_dim,)
+        """
+        return _dp_from(self.ukrig, start)
+
+    # --- region search ----------------------------------------------------------------------
+
+    def region_search(self, first: bool = False) -> tuple[int, bool]:
+        """One region search; how many new failure regions it added, and whether the
+        mixture changed (new regions, or a known design point that moved).
+
+        A fresh exploration population ``N(0, s^2 I)``, ``s = max(1, |u*| / 2.5)``
+        (every direction; a region with its design point at ``|u*|`` holds ~0.6 % of
+        it, one at ``|u*| + 1`` ~0.1 %: regions that matter are seen whatever the
+        dimension). A candidate the kriging cannot call safe (``mu - u_stop sd <= 0``)
+        is *explained* when a straight segment joins it to a known design point through
+        such candidates (:func:`_connected`). Unexplained ones are resolved one by one
+        (:meth:`_region_pick`): a predicted-failing one (``mu <= 0``, smallest norm
+        first) starts a design-point search on the kriging, whose result is brought to
+        the limit state (:func:`_refine_dp`) and is a new region if no known one has
+        its direction; an uncertain one (smallest ``U``) is evaluated. The search ends
+        when every candidate is explained or safe, or at a cap of ``60 + 30 n_dim``
+        calls (the result is then flagged). After the first search, or one that found a
+        region, every design point is refined on the final kriging and the mixture is
+        rebuilt.
+
+        Parameters
+        ----------
+        first : bool
+            The first search (the known centre is taken as found, not refined).
+
+        Returns
+        -------
+        tuple (int, bool)
+        """
+        ls, krig = self.ls, self.ukrig
+        assert self.centers is not None
+        centers = self.centers
+        s = max(1.0, float(np.linalg.norm(centers[0])) / _EXPLORE_SIGMAS)
+        n = int(self.n_candidates)
+        pop = (self.rng.standard_normal((n, ls.n_dim)) * s if self.explore_draw is None
+               else self.explore_draw(self.rng, n, s))
+        cap_calls = 60 + 30 * ls.n_dim
+        cap = ls.n_calls + cap_calls
+        # the known design points, refined on the current kriging (a restart's kriging
+        # has learned the limit state where the importance density sampled it)
+        known = list(centers) if first else [_dp_from(krig, k) for k in centers]
+        changed = first or any(float(np.linalg.norm(a - b)) > 0.25
+                               for a, b in zip(known, centers))
+        n_new = n_dp = 0
+        searched = np.zeros(pop.shape[0], dtype=bool)  # design-point search started there
+        while True:
+            if ls.n_calls >= cap:
+                self.flags.append(f"a region search stopped at its cap of {cap_calls} calls "
+                                  "with candidates the kriging cannot call safe or explain")
+                break
+            pick = self._region_pick(pop, known, searched)
+            if pick is None:
+                break
+            i, kind = pick
+            if kind == "unsure":
+                ls(pop[i][None])
+                continue
+            if n_dp >= _MAX_STARTS:
+                self.flags.append(f"a region search left predicted-failing candidates "
+                                  f"unexplained after {_MAX_STARTS} design-point searches")
+                break
+            n_dp += 1
+            searched[i] = True
+            new, better = self._region_from(pop[i], known, cap)
+            n_new += new
+            changed = changed or better
+        if not (n_new or changed):
+            return 0, False
+        return self._rebuild_mixture(known, n_new)
+
+    def _region_pick(self, pop: NDArray[np.float64], known: list[NDArray[np.float64]],
+                     searched: NDArray[np.bool_]) -> tuple[int, str] | None:
+        """Refit, then the next unexplained candidate of the exploration population:
+        ``(index, "fail" | "unsure")``, or None when every one is explained or safe."""
+        u, g = self.ls.doe()
+        self.ukrig.fit(u, g)
+        mu, sd = self.ukrig.predict(pop)
+        # the kriging's design points are on mu = 0, where the true g is ~0: a tolerance
+        # of 5 % of the spread of g seen so far (the centre of a density need not be
+        # exact)
+        tol = 0.05 * float(np.std(g))
+        maybe = np.flatnonzero(mu - self.u_stop * sd <= 0)
+        if maybe.size == 0:
+            return None
+        # predicted failing first (smallest norm), then uncertain (smallest U)
+        failing = maybe[(mu[maybe] <= 0) & ~searched[maybe]]
+        failing = failing[np.argsort(np.linalg.norm(pop[failing], axis=1))]
+        unsure = maybe[mu[maybe] > 0]
+        unsure = unsure[np.argsort(mu[unsure] / sd[unsure])]
+        for group, kind in ((failing, "fail"), (unsure, "unsure")):
+            for c0 in range(0, group.size, 256):
+                chunk = group[c0:c0 + 256]
+                conn = _connected(self.ukrig, pop[chunk], np.asarray(known), self.u_stop, tol)
+                if not conn.all():
+                    return int(chunk[int(np.argmax(~conn))]), kind
+        return None
+
+    def _region_from(self, start: NDArray[np.float64], known: list[NDArray[np.float64]],
+                     cap: int) -> tuple[int, bool]:
+        """A design-point search from a predicted-failing candidate, brought to the
+        limit state; a new region is appended to ``known``, a better design point of a
+        known one replaces it. Returns ``(new regions, a known one replaced)``."""
+        c, on_ls = _refine_dp(self.ls, self.ukrig, _dp_from(self.ukrig, start),
+                              accept_noise=self.accept_noise, cap=cap)
+        cn = float(np.linalg.norm(c))
+        if cn <= 1e-12 or not on_ls:
+            return 0, False
+        same = [j for j, k in enumerate(known)
+                if float(c @ k) / (cn * float(np.linalg.norm(k))) >= _COS_SAME]
+        if not same:
+            known.append(c)
+            return 1, False
+        if cn < float(np.linalg.norm(known[same[0]])) - 0.1:
+            known[same[0]] = c  # a better design point of a known region
+            return 0, True
+        return 0, False
+
+    def _rebuild_mixture(self, known: list[NDArray[np.float64]], n_new: int
+                         ) -> tuple[int, bool]:
+        """Every design point refined on the final kriging, duplicates merged, the
+        mixture rebuilt; returns ``(new regions kept, True)``."""
+        assert self.centers is not None
+        n_old = len(self.centers)
+        refined: list[NDArray[np.float64]] = []
+        for c in (_dp_from(self.ukrig, k) for k in known):
+            cn = float(np.linalg.norm(c))
+            if cn > 1e-12 and all(float(c @ k) / (cn * float(np.linalg.norm(k))) < _COS_SAME
+                                  for k in refined):
+                refined.append(c)
+        self.set_mixture(np.vstack(refined))
+        return (max(len(self.centers) - n_old, 0) if n_new else 0), True
+
+    # --- the result ---------------------------------------------------------------------------
+
+    def result(self, converged: bool) -> ActiveLearningResult:
+        """The :class:`ActiveLearningResult` of the loop as it stands, with its
+        diagnostics (region shares, Pareto k-hat, flags; an untrusted converged
+        importance-sampling estimate warns).
+
+        Parameters
+        ----------
+        converged : bool
+            Whether the stopping rules held.
+
+        Returns
+        -------
+        ActiveLearningResult
+        """
+        u, g = self.ls.doe()
+        flags = list(dict.fromkeys(self.flags))
+        if not converged:
+            flags.append("max_calls reached before the stopping rules held")
+        share: list[float] = []
+        khat: float | None = None
+        kthr: float | None = None
+        mu = self.mu_pop
+        if self.kind.startswith("ak-is") and self.centers is not None and mu is not None \
+                and mu.shape[0] == self.pop.shape[0]:
+            share, khat, kthr = self._is_diagnostics(flags)
+            if not self.restarts or self.restarts[-1] > 0:
+                flags.append("the last region search found a new region (or none was "
+                             "run): another may be missed; raise max_restarts")
+            if converged and flags:
+                _warn(f"estimate_pof: P_f = {float(self.pof):.3g} is not trusted "
+                      f"(its c.o.v. is not an error bar): {'; '.join(flags)}")
+        return ActiveLearningResult(
+            pof=float(self.pof), cov=float(self.cov), n_calls=self.ls.n_calls, doe=u,
+            doe_values=g, method=self.kind, converged=converged,
+            n_candidates=int(self.pop.shape[0]), design_point=self.center,
+            history=self.history, design_points=self.centers, region_share=share,
+            restarts_new_regions=list(self.restarts), pareto_k=khat, k_threshold=kthr,
+            trusted=not flags, flags=flags,
+        )
+
+    def _is_diagnostics(self, flags: list[str]
+                        ) -> tuple[list[float], float | None, float | None]:
+        """Region shares and the Pareto k-hat of the importance-sampling estimate (a
+        k-hat above its threshold appended to ``flags``)."""
+        from flutterrisk.reliability.tails import khat_threshold, pareto_khat
+
+        pop, mu, centers = self.pop, self.mu_pop, self.centers
+        assert mu is not None and centers is not None
+        w = self.is_weights(pop) * (mu <= 0)
+        if w.sum() <= 0:
+            return [], None, None
+        d2 = (np.sum(pop * pop, axis=1)[:, None] - 2 * pop @ centers.T
+              + np.sum(centers * centers, axis=1))
+        near = np.argmin(d2, axis=1)
+        share = [float(w[near == k].sum() / w.sum()) for k in range(centers.shape[0])]
+        with np.errstate(divide="ignore"):
+            k = pareto_khat(np.log(w))
+        kthr = khat_threshold(pop.shape[0])
+        khat = float(k) if math.isfinite(k) else None
+        if khat is not None and khat > kthr:
+            flags.append(f"Pareto k-hat {khat:.2f} of the importance weights is above "
+                         f"{kthr:.2f}: the c.o.v. is not reliable (a region may be "
+                         "sampled by the wrong component)")
+        return share, khat, kthr
 
 
 def _design_point(krig: _Kriging, u: NDArray[np.float64], g: NDArray[np.float64],
@@ -712,45 +1286,19 @@ _REGION_FLOOR = 1e-3
 _MAX_STARTS = 10
 
 
-def _is_weights(pop: NDArray[np.float64], state: dict[str, Any]) -> NDArray[np.float64]:
+def _mixture_weights(pop: NDArray[np.float64], centers: NDArray[np.float64] | None,
+                     mix: NDArray[np.float64] | None) -> NDArray[np.float64]:
     """``phi(u) / h(u)`` for the mixture ``h = sum_k pi_k N(c_k, I)`` (1 without centres)."""
-    centers = state["centers"]
     if centers is None:
         return np.ones(pop.shape[0])
+    assert mix is not None
     out = np.empty(pop.shape[0])
-    shift = -0.5 * np.sum(centers * centers, axis=1) + np.log(state["mix"])
+    shift = -0.5 * np.sum(centers * centers, axis=1) + np.log(mix)
     step = 200_000
     for s in range(0, pop.shape[0], step):
         a = pop[s:s + step] @ centers.T + shift  # log(pi_k N(u; c_k, I) / phi(u))
         out[s:s + step] = np.exp(-special.logsumexp(a, axis=1))
     return out
-
-
-def _draw(rng: np.random.Generator, n: int, n_dim: int, state: dict[str, Any]
-          ) -> NDArray[np.float64]:
-    """``n`` independent draws of the importance density (standard normal without one)."""
-    z = rng.standard_normal((int(n), n_dim))
-    centers = state["centers"]
-    if centers is None:
-        return z
-    labels = rng.choice(centers.shape[0], int(n), p=state["mix"])
-    return np.asarray(z + centers[labels], dtype=float)
-
-
-def _set_mixture(state: dict[str, Any], centers: NDArray[np.float64]) -> None:
-    """Centres sorted by norm, negligible ones dropped, weights ``pi_k``: half by the
-    FORM probabilities ``Phi(-|c_k|)``, half equal (defensive: a FORM share that is
-    wrong by a lot still leaves a region 1/(2K) of the candidates)."""
-    beta = np.linalg.norm(centers, axis=1)
-    order = np.argsort(beta)
-    centers, beta = centers[order], beta[order]
-    logp = special.log_ndtr(-beta)
-    keep = logp >= logp[0] + math.log(_REGION_FLOOR)
-    centers, logp = centers[keep], logp[keep]
-    form = np.exp(logp - logp[0])
-    mix = 0.5 * form / form.sum() + 0.5 / centers.shape[0]
-    state["centers"], state["mix"] = centers, mix / mix.sum()
-    state["center"] = centers[0]
 
 
 def _dp_from(krig: Any, start: NDArray[np.float64], radius: float = 1.0
@@ -862,156 +1410,6 @@ def _connected(krig: Any, pts: NDArray[np.float64], centers: NDArray[np.float64]
     return out
 
 
-def _explore(ls: _LimitState, krig: Any, state: dict[str, Any],
-             rng: np.random.Generator, n_candidates: int, first: bool = False
-             ) -> tuple[int, bool]:
-    """One region search; returns how many new failure regions it added, and whether
-    the mixture changed (new regions, or a known design point that moved).
-
-    A fresh exploration population ``N(0, s^2 I)``, ``s = max(1, |u*| / 2.5)`` (every
-    direction; a region with its design point at ``|u*|`` holds ~0.6 % of it, one at
-    ``|u*| + 1`` ~0.1 %: regions that matter are seen whatever the dimension). A
-    candidate the kriging cannot call safe (``mu - 2 sd <= 0``, with the learning
-    threshold ``u_stop``) is *explained* when a straight segment joins it to a known
-    design point through such candidates (:func:`_connected`). Unexplained ones are
-    resolved one by one: a predicted-failing one (``mu <= 0``, smallest norm first)
-    starts a design-point search on the kriging (SLSQP), whose result is evaluated and,
-    if it fails, is a new region; an uncertain one (smallest ``U``) is evaluated. The
-    search ends when every candidate is explained or safe, or at a cap of
-    ``60 + 30 n_dim`` calls (the result is then flagged). After the first search, or
-    one that found a region, every design point is refined on the final kriging (the
-    first one was found on a cruder one) and the mixture is rebuilt.
-    """
-    u_stop = state["u_stop"]
-    centers = state["centers"]
-    r0 = float(np.linalg.norm(centers[0]))
-    s = max(1.0, r0 / _EXPLORE_SIGMAS)
-    draw = state.get("explore_draw")
-    pop = (rng.standard_normal((int(n_candidates), ls.n_dim)) * s if draw is None
-           else draw(rng, int(n_candidates), s))
-    cap_calls = 60 + 30 * ls.n_dim
-    cap = ls.n_calls + cap_calls
-    # the known design points, refined on the current kriging (a restart's kriging has
-    # learned the limit state where the importance density sampled it)
-    known = list(centers) if first else [_dp_from(krig, k) for k in centers]
-    changed = first or any(float(np.linalg.norm(a - b)) > 0.25 for a, b in zip(known, centers))
-    n_new = 0
-    n_dp = 0
-    searched = np.zeros(pop.shape[0], dtype=bool)  # design-point search started there
-    while True:
-        if ls.n_calls >= cap:
-            state["flags"].append(f"a region search stopped at its cap of {cap_calls} calls "
-                                  "with candidates the kriging cannot call safe or explain")
-            break
-        u, g = ls.doe()
-        krig.fit(u, g)
-        mu, sd = krig.predict(pop)
-        # the kriging's design points are on mu = 0, where the true g is ~0: a tolerance
-        # of 5 % of the spread of g seen so far (the centre of a density need not be exact)
-        tol = 0.05 * float(np.std(g))
-        maybe = np.flatnonzero(mu - u_stop * sd <= 0)
-        if maybe.size == 0:
-            break
-        # predicted failing first (smallest norm), then uncertain (smallest U)
-        failing = maybe[(mu[maybe] <= 0) & ~searched[maybe]]
-        failing = failing[np.argsort(np.linalg.norm(pop[failing], axis=1))]
-        unsure = maybe[mu[maybe] > 0]
-        unsure = unsure[np.argsort(mu[unsure] / sd[unsure])]
-        pick = None
-        for group, kind in ((failing, "fail"), (unsure, "unsure")):
-            for c0 in range(0, group.size, 256):
-                chunk = group[c0:c0 + 256]
-                conn = _connected(krig, pop[chunk], np.asarray(known), u_stop, tol)
-                if not conn.all():
-                    pick = (int(chunk[int(np.argmax(~conn))]), kind)
-                    break
-            if pick is not None:
-                break
-        if pick is None:
-            break
-        i, kind = pick
-        if kind == "unsure":
-            ls(pop[i][None])
-            continue
-        if n_dp >= _MAX_STARTS:
-            state["flags"].append(f"a region search left predicted-failing candidates "
-                                  f"unexplained after {_MAX_STARTS} design-point searches")
-            break
-        n_dp += 1
-        searched[i] = True
-        c, on_ls = _refine_dp(ls, krig, _dp_from(krig, pop[i]),
-                              accept_noise=state.get("accept_noise", 0.0), cap=cap)
-        cn = float(np.linalg.norm(c))
-        if cn <= 1e-12 or not on_ls:
-            continue
-        same = [j for j, k in enumerate(known)
-                if float(c @ k) / (cn * float(np.linalg.norm(k))) >= _COS_SAME]
-        if not same:
-            known.append(c)
-            n_new += 1
-        elif cn < float(np.linalg.norm(known[same[0]])) - 0.1:
-            known[same[0]] = c  # a better design point of a known region
-            changed = True
-    if not (n_new or changed):
-        return 0, False
-    n_old = len(state["centers"])
-    refined: list[NDArray[np.float64]] = []
-    for c in (_dp_from(krig, k) for k in known):
-        cn = float(np.linalg.norm(c))
-        if cn > 1e-12 and all(float(c @ k) / (cn * float(np.linalg.norm(k))) < _COS_SAME
-                              for k in refined):
-            refined.append(c)
-    _set_mixture(state, np.vstack(refined))
-    return (max(len(state["centers"]) - n_old, 0) if n_new else 0), True
-
-
-def _result(ls: _LimitState, state: dict[str, Any], converged: bool,
-            history: list[dict[str, float]]) -> ActiveLearningResult:
-    from flutterrisk.reliability.tails import khat_threshold, pareto_khat
-
-    u, g = ls.doe()
-    flags = list(dict.fromkeys(state.get("flags", [])))
-    share: list[float] = []
-    khat: float | None = None
-    kthr: float | None = None
-    centers = state.get("centers")
-    restarts = list(state.get("restarts", []))
-    if not converged:
-        flags.append("max_calls reached before the stopping rules held")
-    if state["method"].startswith("ak-is") and centers is not None and "mu_pop" in state \
-            and state["mu_pop"].shape[0] == state["pop"].shape[0]:
-        pop, mu = state["pop"], state["mu_pop"]
-        w = _is_weights(pop, state) * (mu <= 0)
-        if w.sum() > 0:
-            d2 = (np.sum(pop * pop, axis=1)[:, None] - 2 * pop @ centers.T
-                  + np.sum(centers * centers, axis=1))
-            near = np.argmin(d2, axis=1)
-            share = [float(w[near == k].sum() / w.sum()) for k in range(centers.shape[0])]
-            with np.errstate(divide="ignore"):
-                k = pareto_khat(np.log(w))
-            kthr = khat_threshold(pop.shape[0])
-            khat = float(k) if math.isfinite(k) else None
-            if khat is not None and khat > kthr:
-                flags.append(f"Pareto k-hat {khat:.2f} of the importance weights is above "
-                             f"{kthr:.2f}: the c.o.v. is not reliable (a region may be "
-                             "sampled by the wrong component)")
-        if not restarts or restarts[-1] > 0:
-            flags.append("the last region search found a new region (or none was run): "
-                         "another may be missed; raise max_restarts")
-        if converged and flags:
-            warnings.warn(f"estimate_pof: P_f = {float(state['pof']):.3g} is not trusted "
-                          f"(its c.o.v. is not an error bar): {'; '.join(flags)}",
-                          RuntimeWarning, stacklevel=3)
-    return ActiveLearningResult(
-        pof=float(state["pof"]), cov=float(state["cov"]), n_calls=ls.n_calls, doe=u,
-        doe_values=g, method=state["method"], converged=converged,
-        n_candidates=int(state["pop"].shape[0]), design_point=state["center"],
-        history=history, design_points=centers, region_share=share,
-        restarts_new_regions=restarts, pareto_k=khat, k_threshold=kthr,
-        trusted=not flags, flags=flags,
-    )
-
-
 class RowLimitState:
     """A vectorised limit state from a one-point one, evaluated in parallel.
 
@@ -1027,6 +1425,15 @@ class RowLimitState:
 
     With an address the client is opened on the first call and kept until
     :meth:`close` (or the end of a ``with`` block); a client passed in is the caller's.
+
+    Parameters
+    ----------
+    point : callable
+        ``point(u_row) -> float``: the limit state at one row of inputs.
+    workers : int
+        Local worker processes (1: serial).
+    scheduler : str or dask.distributed.Client, optional
+        A Dask scheduler address or client (then ``workers`` is not used).
     """
 
     def __init__(self, point: Callable[[NDArray[np.float64]], float], *, workers: int = 1,
@@ -1065,4 +1472,4 @@ class RowLimitState:
         self.close()
 
 
-__all__ = ["ActiveLearningResult", "RowLimitState", "estimate_pof"]
+__all__ = ["AKLoop", "ActiveLearningResult", "Kriging", "RowLimitState", "estimate_pof"]

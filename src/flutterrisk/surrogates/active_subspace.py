@@ -40,8 +40,12 @@ both:
   the kriging mean, they join the design and learning goes on.
 
 The c.o.v. reported is ``sqrt(sampling^2 + epistemic^2)``. Small POFs (a population
-above ``max_candidates``) are not handled here (no importance-sampling variant in a
-subspace): the function warns and returns the estimate of the largest population.
+above ``max_candidates``): importance sampling, a mixture over the kriging's design
+points in the subspace (``"ak-is-subspace"``), found by the full-space region search
+on explorations inflated along the subspace only.
+
+The loop is :class:`~flutterrisk.surrogates.active.AKLoop`; ``_SubspaceLoop`` here
+replaces its estimator, learning, guard and population steps.
 """
 
 from __future__ import annotations
@@ -59,14 +63,7 @@ from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
 from flutterrisk.errors import InputError
-from flutterrisk.surrogates.active import (
-    _dp_from,
-    _draw,
-    _explore,
-    _farthest_indices,
-    _is_weights,
-    _set_mixture,
-)
+from flutterrisk.surrogates.active import AKLoop
 
 __all__ = ["estimate_pof_subspace"]
 
@@ -307,6 +304,277 @@ class _OnU:
         return _UGP(self.krig, self.w)
 
 
+class _SubspaceLoop(AKLoop):
+    """:class:`~flutterrisk.surrogates.active.AKLoop` with the noisy kriging on
+    ``z = u W``: the probabilistic estimator and its epistemic band, the band as the
+    learning function, the 3-sigma guard, the sampling share of the target (see the
+    module docstring). Its candidates keep their evaluated values (``called``,
+    ``g_of``) and importance weights (``wts``)."""
+
+    def __init__(self, ls: Any, krig: _NoisyKriging, w: NDArray[np.float64],
+                 rng: np.random.Generator, *, pop: NDArray[np.float64], fixed: bool,
+                 **kw: Any) -> None:
+        super().__init__(ls, krig, rng, candidates=pop, **kw)
+        self.fixed = fixed
+        self.nkrig, self.w = krig, w
+        self.ukrig = _OnU(krig, w)
+        self.kind = "ak-mcs-subspace"
+        self.u_stop = 2.0
+        self.z = pop @ w
+        self.called = np.zeros(pop.shape[0], dtype=bool)
+        self.g_of = np.full(pop.shape[0], np.nan)
+        self.wts = np.ones(pop.shape[0])  # importance weights phi / h of the candidates
+        self.cache: dict[str, Any] = {}
+        self.cov_e = self.cov_s = math.inf
+        self.contrib = np.zeros(0)
+
+    def initial_design(self) -> None:
+        """Call the limit state at ``n_initial`` candidates (a random choice of a fixed
+        population, which may be ordered, e.g. sorted runs)."""
+        k0 = min(self.n_init, self.pop.shape[0])
+        self.call(np.sort(self.rng.choice(self.pop.shape[0], k0, replace=False))
+                  if self.fixed else np.arange(k0))
+
+    def fit(self) -> None:
+        """Refit the noisy kriging on the subspace coordinates of the design."""
+        u, g = self.ls.doe()
+        self.nkrig.fit(u @ self.w, g)
+        self.u_doe = u
+
+    def call(self, idx: NDArray[np.int64]) -> None:
+        """Evaluate the candidates ``idx`` not evaluated yet.
+
+        Parameters
+        ----------
+        idx : ndarray of int
+            Candidate indices.
+        """
+        idx = idx[~self.called[idx]]
+        if idx.size == 0:
+            return
+        g = self.ls(self.pop[idx])
+        idx = idx[: g.size]
+        self.g_of[idx] = g
+        self.called[idx] = True
+
+    def new_population(self, n: int) -> None:
+        """``n`` draws of the mixture rebuilt on the centres' subspace parts (the
+        design-point search leaves the rest at ~0).
+
+        Parameters
+        ----------
+        n : int
+            Population size.
+        """
+        assert self.centers is not None
+        self.set_mixture((self.centers @ self.w) @ self.w.T)
+        self.pop = self.draw(n)
+        self.z = self.pop @ self.w
+        self.called = np.zeros(n, dtype=bool)
+        self.g_of = np.full(n, np.nan)
+        self.wts = self.is_weights(self.pop)
+        self.cache.clear()
+
+    def _explore_draw(self, rng: np.random.Generator, n: int, s: float
+                      ) -> NDArray[np.float64]:
+        # inflated along the subspace only: the rest keeps the noise the model assumes
+        w = self.w
+        xi = rng.standard_normal((n, self.ls.n_dim))
+        return np.asarray(xi + (s * rng.standard_normal((n, w.shape[1])) - xi @ w) @ w.T,
+                          dtype=float)
+
+    def start_is(self) -> None:
+        """Importance sampling in the subspace: the kriging's design points (a region
+        search as in the full space, on subspace-inflated explorations)."""
+        w = self.w
+        mu, _ = self.nkrig.predict(self.z)
+        start = self.pop[int(np.argmin(mu))]
+        c = self.local_design_point(start)
+        c = (c @ w) @ w.T
+        if float(np.linalg.norm(c)) <= 1e-12:
+            c = start
+        self.centers, self.mix, self.center = c[None, :], np.ones(1), c
+        self.kind = "ak-is-subspace"
+        self.explore_draw = self._explore_draw
+        self.accept_noise = 2.0 * self.nkrig.noise_sd
+        self.region_search(first=True)
+        self.new_population(int(self.n_candidates))
+
+    def estimate_band(self, full: bool = True) -> tuple[float, float, NDArray[np.float64]]:
+        """``P_f``, the epistemic sd of ``P_f`` and each candidate's band contribution.
+
+        A full prediction of the population, or (cheap pass) only of the candidates
+        that mattered at the last full one: those far on either side of the limit state
+        (``p`` below 1e-12 or above 1 - 1e-12 even at ``mu -+ 4 s_f``) keep their
+        values; every stopping decision is confirmed by a full pass.
+
+        Parameters
+        ----------
+        full : bool
+            Predict every candidate.
+
+        Returns
+        -------
+        tuple (float, float, ndarray)
+        """
+        krig, z, cache = self.nkrig, self.z, self.cache
+        mu, sf, sn = self._predict_cached(full or cache.get("n") != z.shape[0])
+        p, lo, hi = _probabilities(mu, sf, sn)
+        known = self.called
+        p = np.where(known, (self.g_of <= 0).astype(float), p)
+        lo = np.where(known, p, lo)
+        hi = np.where(known, p, hi)
+        pf = float(np.mean(self.wts * p))
+        cache["p"] = p
+        self.mu_pop = mu
+        contrib = np.where(known, -1.0, self.wts * (hi - lo))
+        isw = None if self.centers is None else self.wts
+        return pf, krig.epistemic_sd(z, np.flatnonzero(contrib > 1e-9), self.rng,
+                                     weights=isw) / z.shape[0], contrib
+
+    def _predict_cached(self, full: bool) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                   NDArray[np.float64]]:
+        """Mean, latent sd and noise sd of every candidate (a full or a cheap pass)."""
+        krig, z, cache = self.nkrig, self.z, self.cache
+        if full:
+            mu, sf = krig.predict(z)
+            cache.update(n=z.shape[0], mu=mu, sf=sf)
+        else:
+            mu, sf = cache["mu"], cache["sf"]
+            idx = cache["watch"]
+            if idx.size:  # (none watched: every candidate is far from the limit state)
+                mu[idx], sf[idx] = krig.predict(z[idx])
+        if full or "sn" not in cache or cache["sn"].shape[0] != z.shape[0]:
+            cache["sn"] = np.maximum(krig.noise_at(z), 1e-300)
+        elif krig.local and cache["watch"].size:
+            idx = cache["watch"]
+            cache["sn"][idx] = np.maximum(krig.noise_at(z[idx]), 1e-300)
+        sn = cache["sn"]
+        far = (special.ndtr(-(mu - 4 * sf) / sn) < 1e-12) | (special.ndtr(-(mu + 4 * sf) / sn)
+                                                             > 1 - 1e-12)
+        if full:
+            cache["watch"] = np.flatnonzero(~far)
+        return mu, sf, sn
+
+    def learning_step(self) -> str | None:
+        """Estimate (cheap pass, full when the epistemic c.o.v. is met); while the
+        epistemic c.o.v. is above ``target_cov / 2`` call ``g`` at the widest band.
+
+        Returns
+        -------
+        str or None
+            "again" after a call (or the switch to importance sampling), "done" when
+            every candidate is evaluated, None when the epistemic target is met.
+        """
+        target = self.target_cov
+        pf, epi_sd, contrib = self.estimate_band(full=False)
+        cov_e = epi_sd / pf if pf > 0 else math.inf
+        if cov_e <= 0.5 * target and pf > 0:
+            pf, epi_sd, contrib = self.estimate_band(full=True)
+            cov_e = epi_sd / pf if pf > 0 else math.inf
+        cov_s = _weighted_cov(self.cache["p"], self.wts)
+        self.pof, self.cov = pf, math.hypot(cov_s, cov_e)
+        self.cov_e, self.cov_s = cov_e, cov_s
+        self.history.append({"n_calls": self.ls.n_calls, "pof": pf, "cov_epistemic": cov_e,
+                             "cov_sampling": cov_s, "noise_sd": self.nkrig.noise_sd,
+                             "n_candidates": self.pop.shape[0]})
+        if cov_e > 0.5 * target or pf == 0.0:
+            if not np.any(contrib > 0):
+                if pf == 0.0 and not self.fixed and self.centers is None:
+                    self.start_is()  # no failure anywhere near: importance sampling
+                    self.verified = False
+                    return self.AGAIN
+                return self.DONE  # every candidate evaluated
+            self.call(np.array([int(np.argmax(contrib))]))
+            self.verified = False
+            return self.AGAIN
+        return None
+
+    def verify_step(self) -> str | None:
+        """The guard: ``g`` at ``n_verify`` candidates farthest (in ``z``) from the
+        design; one more than 3 predictive sd from the kriging mean sends the loop back.
+
+        Returns
+        -------
+        str or None
+            "again" if a point was off, else None.
+        """
+        if self.verified:
+            return None
+        z, krig = self.z, self.nkrig
+        far = self.farthest(z, self.u_doe @ self.w, self.n_verify, exclude=self.called)
+        if far.size:
+            m_far, s_far = krig.predict(z[far])
+            self.call(far)
+            tot = np.sqrt(s_far ** 2 + krig.noise_at(z[far]) ** 2)
+            self.verified = bool(np.all(np.abs(self.g_of[far] - m_far) <= 3.0 * tot))
+            if not self.verified:
+                return self.AGAIN
+        self.verified = True
+        return None
+
+    def population_step(self) -> str | None:
+        """Grow the population until the sampling c.o.v. meets its share of the target
+        ``sqrt(target^2 - epistemic^2)`` (importance sampling when that needs more than
+        ``max_candidates``); a fixed population only warns.
+
+        Returns
+        -------
+        str or None
+            "again" (new candidates), "done" (the largest population cannot meet it),
+            None.
+        """
+        n, cov_s = self.pop.shape[0], self.cov_s
+        s_target = math.sqrt(self.target_cov ** 2 - min(self.cov_e, 0.5 * self.target_cov) ** 2)
+        if cov_s > s_target and not self.fixed:
+            need = math.ceil(n * 1.05 * (cov_s / s_target) ** 2)
+            if need > self.max_candidates and self.centers is None:
+                # too small for Monte Carlo candidates: importance sampling
+                self.start_is()
+                self.verified = False
+                return self.AGAIN
+            if need > self.max_candidates:
+                if n >= self.max_candidates:
+                    self.warn(f"estimate_pof: sampling c.o.v. {cov_s:.3g} above target_cov "
+                          f"with the largest population ({self.max_candidates}); raise "
+                          "max_candidates")
+                    return self.DONE
+                need = self.max_candidates
+            self._grow(need - n)
+            return self.AGAIN
+        if cov_s > s_target:
+            self.warn(f"estimate_pof: sampling c.o.v. {cov_s:.3g} of the fixed population of "
+                  f"{n} candidates is above target_cov")
+        return None
+
+    def _grow(self, extra: int) -> None:
+        """``extra`` more draws of the importance density (or standard normal)."""
+        new = self.draw(extra)
+        self.pop = np.vstack([self.pop, new])
+        self.z = self.pop @ self.w
+        self.called = np.concatenate([self.called, np.zeros(new.shape[0], dtype=bool)])
+        self.g_of = np.concatenate([self.g_of, np.full(new.shape[0], np.nan)])
+        self.wts = np.concatenate([self.wts, self.is_weights(new)])
+        self.verified = False
+
+    def budget_stop(self) -> Any:
+        """The result when ``max_calls`` ended the learning (estimated again).
+
+        Returns
+        -------
+        ActiveLearningResult
+        """
+        self.warn(f"estimate_pof: max_calls = {self.ls.max_calls} reached before the stopping "
+              "rule held; the estimate is not converged")
+        u, g = self.ls.doe()
+        self.nkrig.fit(u @ self.w, g)
+        pf, epi_sd, _ = self.estimate_band()
+        cov_s = _weighted_cov(self.cache["p"], self.wts)
+        self.pof = pf
+        self.cov = math.hypot(cov_s, epi_sd / pf) if pf > 0 else math.inf
+        return self.make_result(self, False)
+
+
 def estimate_pof_subspace(
     ls: Any,
     subspace: Any,
@@ -326,9 +594,49 @@ def estimate_pof_subspace(
 ) -> Any:
     """The subspace variant behind :func:`flutterrisk.surrogates.active.estimate_pof`.
 
-    ``ls`` is the counting limit state of ``estimate_pof``; ``result`` builds its
-    :class:`~flutterrisk.surrogates.active.ActiveLearningResult` from
-    ``(ls, state, converged, history)``.
+    Parameters
+    ----------
+    ls : object
+        The counting limit state of ``estimate_pof`` (``ls(u)``, ``ls.doe()``,
+        ``ls.n_dim``, ``ls.n_calls``, ``ls.max_calls``).
+    subspace : array (n_dim, d)
+        Directions spanning the subspace (orthonormalised here).
+    target_cov : float
+        Target total c.o.v. (sampling and epistemic).
+    rng : numpy.random.Generator
+        Every random draw.
+    n_initial : int or None
+        Initial design size; default ``max(12, 4 d + 2)``.
+    n_candidates : int
+        Initial candidate population.
+    max_candidates : int
+        Largest candidate population.
+    n_verify : int or None
+        Points of each verification batch; default ``max(4, 2 d)``.
+    candidates : array (N, n_dim) or None
+        A fixed candidate population.
+    result : callable
+        ``result(loop, converged)`` builds the
+        :class:`~flutterrisk.surrogates.active.ActiveLearningResult`
+        (:meth:`~flutterrisk.surrogates.active.AKLoop.result`).
+    budget_exhausted : type of Exception
+        What ``ls`` raises when its budget is spent.
+    max_restarts : int
+        Most region-search restarts of the importance-sampling variant.
+    noise : {"single", "local"}
+        Noise model of the kriging (:class:`_NoisyKriging`).
+    mean : {"constant", "linear"}
+        Mean model of the kriging.
+
+    Returns
+    -------
+    ActiveLearningResult
+        Method ``"ak-mcs-subspace"`` or ``"ak-is-subspace"``.
+
+    Raises
+    ------
+    InputError
+        A bad subspace, ``noise`` or ``mean``.
     """
     n_dim = ls.n_dim
     w = _as_subspace(subspace, n_dim)
@@ -338,192 +646,14 @@ def estimate_pof_subspace(
     fixed = candidates is not None
     pop = (np.asarray(candidates, dtype=float) if fixed
            else rng.standard_normal((int(n_candidates), n_dim)))
-    z = pop @ w
-    called = np.zeros(pop.shape[0], dtype=bool)
-    g_of = np.full(pop.shape[0], np.nan)
     if noise not in ("single", "local"):
         raise InputError(f"subspace_noise must be 'single' or 'local', got {noise!r}")
     if mean not in ("constant", "linear"):
         raise InputError(f"subspace_mean must be 'constant' or 'linear', got {mean!r}")
     krig = _NoisyKriging(d, rng, local=noise == "local", linear=mean == "linear")
-    history: list[dict[str, float]] = []
-    state: dict[str, Any] = {"method": "ak-mcs-subspace", "pop": pop, "center": None,
-                             "centers": None, "mix": None, "pof": math.nan, "cov": math.inf,
-                             "restarts": [], "flags": [], "u_stop": 2.0, "n_verify": n_ver}
-    onu = _OnU(krig, w)
-    wts = np.ones(pop.shape[0])  # importance weights phi / h of the candidates
-
-    def explore_draw(rng: np.random.Generator, n: int, s: float) -> NDArray[np.float64]:
-        # inflated along the subspace only: the rest keeps the noise the model assumes
-        xi = rng.standard_normal((n, n_dim))
-        return np.asarray(xi + (s * rng.standard_normal((n, d)) - xi @ w) @ w.T, dtype=float)
-
-    def new_population(n: int) -> None:
-        nonlocal pop, z, called, g_of, wts
-        # centres in the subspace (the design-point search leaves the rest at ~0)
-        _set_mixture(state, (state["centers"] @ w) @ w.T)
-        pop = _draw(rng, n, n_dim, state)
-        z = pop @ w
-        called = np.zeros(n, dtype=bool)
-        g_of = np.full(n, np.nan)
-        wts = _is_weights(pop, state)
-        state["pop"] = pop
-        cache.clear()
-
-    def start_is() -> None:
-        """Importance sampling in the subspace: the kriging's design points (a region
-        search as in the full space, on subspace-inflated explorations)."""
-        mu, _ = krig.predict(z)
-        start = pop[int(np.argmin(mu))]
-        c = _dp_from(onu, start)
-        c = (c @ w) @ w.T
-        if float(np.linalg.norm(c)) <= 1e-12:
-            c = start
-        state["centers"], state["mix"], state["center"] = c[None, :], np.ones(1), c
-        state["method"] = "ak-is-subspace"
-        state["explore_draw"] = explore_draw
-        state["accept_noise"] = 2.0 * krig.noise_sd
-        _explore(ls, onu, state, rng, n_candidates, first=True)
-        new_population(int(n_candidates))
-
-    def call(idx: NDArray[np.int64]) -> None:
-        idx = idx[~called[idx]]
-        if idx.size == 0:
-            return
-        g = ls(pop[idx])
-        idx = idx[: g.size]
-        g_of[idx] = g
-        called[idx] = True
-
-    cache: dict[str, Any] = {}
-
-    def estimate(full: bool = True) -> tuple[float, float, NDArray[np.float64]]:
-        # a full prediction of the population, or (cheap pass) only of the candidates
-        # that mattered at the last full one: those far on either side of the limit
-        # state (p below 1e-12 or above 1 - 1e-12 even at mu -+ 4 s_f) keep their
-        # values; every stopping decision is confirmed by a full pass
-        full = full or cache.get("n") != z.shape[0]
-        if full:
-            mu, sf = krig.predict(z)
-            cache.update(n=z.shape[0], mu=mu, sf=sf)
-        else:
-            mu, sf = cache["mu"], cache["sf"]
-            idx = cache["watch"]
-            if idx.size:  # (none watched: every candidate is far from the limit state)
-                mu[idx], sf[idx] = krig.predict(z[idx])
-        if full or "sn" not in cache or cache["sn"].shape[0] != z.shape[0]:
-            cache["sn"] = np.maximum(krig.noise_at(z), 1e-300)
-        elif krig.local and cache["watch"].size:
-            idx = cache["watch"]
-            cache["sn"][idx] = np.maximum(krig.noise_at(z[idx]), 1e-300)
-        sn = cache["sn"]
-        far = (special.ndtr(-(mu - 4 * sf) / sn) < 1e-12) | (special.ndtr(-(mu + 4 * sf) / sn)
-                                                             > 1 - 1e-12)
-        if full:
-            cache["watch"] = np.flatnonzero(~far)
-        p, lo, hi = _probabilities(mu, sf, sn)
-        known = called
-        p = np.where(known, (g_of <= 0).astype(float), p)
-        lo = np.where(known, p, lo)
-        hi = np.where(known, p, hi)
-        pf = float(np.mean(wts * p))
-        cache["p"] = p
-        state["mu_pop"] = mu
-        contrib = np.where(known, -1.0, wts * (hi - lo))
-        isw = None if state["centers"] is None else wts
-        return pf, krig.epistemic_sd(z, np.flatnonzero(contrib > 1e-9), rng,
-                                     weights=isw) / z.shape[0], contrib
-
-    try:
-        k0 = min(n_init, pop.shape[0])
-        # a fixed population may be ordered (e.g. sorted runs): a random initial design
-        call(np.sort(rng.choice(pop.shape[0], k0, replace=False)) if fixed else np.arange(k0))
-        verified = False
-        while True:
-            u_doe, g_doe = ls.doe()
-            krig.fit(u_doe @ w, g_doe)
-            pf, epi_sd, contrib = estimate(full=False)
-            n = pop.shape[0]
-            cov_e = epi_sd / pf if pf > 0 else math.inf
-            if cov_e <= 0.5 * target_cov and pf > 0:
-                pf, epi_sd, contrib = estimate(full=True)
-                cov_e = epi_sd / pf if pf > 0 else math.inf
-            cov_s = _weighted_cov(cache["p"], wts)
-            state["pof"], state["cov"] = pf, math.hypot(cov_s, cov_e)
-            history.append({"n_calls": ls.n_calls, "pof": pf, "cov_epistemic": cov_e,
-                            "cov_sampling": cov_s, "noise_sd": krig.noise_sd,
-                            "n_candidates": n})
-            if cov_e > 0.5 * target_cov or pf == 0.0:
-                if not np.any(contrib > 0):
-                    if pf == 0.0 and not fixed and state["centers"] is None:
-                        start_is()  # no failure anywhere near: importance sampling
-                        verified = False
-                        continue
-                    break  # every candidate evaluated
-                call(np.array([int(np.argmax(contrib))]))
-                verified = False
-                continue
-            if not verified:
-                far = _farthest_indices(z, u_doe @ w, n_ver, rng, exclude=called)
-                if far.size:
-                    m_far, s_far = krig.predict(z[far])
-                    call(far)
-                    tot = np.sqrt(s_far ** 2 + krig.noise_at(z[far]) ** 2)
-                    ok = np.abs(g_of[far] - m_far) <= 3.0 * tot
-                    verified = bool(np.all(ok))
-                    if not verified:
-                        continue
-                verified = True
-            # the sampling share of the target: total sqrt(s^2 + e^2) <= target_cov
-            s_target = math.sqrt(target_cov ** 2 - min(cov_e, 0.5 * target_cov) ** 2)
-            if cov_s > s_target and not fixed:
-                need = math.ceil(n * 1.05 * (cov_s / s_target) ** 2)
-                if need > max_candidates and state["centers"] is None:
-                    # too small for Monte Carlo candidates: importance sampling
-                    start_is()
-                    verified = False
-                    continue
-                if need > max_candidates:
-                    if n >= max_candidates:
-                        warnings.warn(f"estimate_pof: sampling c.o.v. {cov_s:.3g} above "
-                                      f"target_cov with the largest population "
-                                      f"({max_candidates}); raise max_candidates",
-                                      RuntimeWarning, stacklevel=3)
-                        return result(ls, state, True, history)
-                    need = max_candidates
-                new = _draw(rng, need - n, n_dim, state)
-                pop = np.vstack([pop, new])
-                z = pop @ w
-                called = np.concatenate([called, np.zeros(new.shape[0], dtype=bool)])
-                g_of = np.concatenate([g_of, np.full(new.shape[0], np.nan)])
-                wts = np.concatenate([wts, _is_weights(new, state)])
-                state["pop"] = pop
-                verified = False
-                continue
-            if cov_s > s_target:
-                warnings.warn(f"estimate_pof: sampling c.o.v. {cov_s:.3g} of the fixed "
-                              f"population of {n} candidates is above target_cov",
-                              RuntimeWarning, stacklevel=3)
-            restarts = state["restarts"]
-            if (state["centers"] is not None and len(restarts) < max_restarts
-                    and (not restarts or restarts[-1] > 0)):
-                found, changed = _explore(ls, onu, state, rng, n_candidates)
-                restarts.append(found)
-                if changed:
-                    new_population(n)
-                    verified = False
-                    continue
-            return result(ls, state, True, history)
-        return result(ls, state, True, history)
-    except budget_exhausted:
-        warnings.warn(f"estimate_pof: max_calls = {ls.max_calls} reached before the stopping "
-                      "rule held; the estimate is not converged", RuntimeWarning,
-                      stacklevel=3)
-        u_doe, g_doe = ls.doe()
-        krig.fit(u_doe @ w, g_doe)
-        pf, epi_sd, _ = estimate()
-        cov_s = _weighted_cov(cache["p"], wts)
-        state["pof"] = pf
-        state["cov"] = math.hypot(cov_s, epi_sd / pf) if pf > 0 else math.inf
-        return result(ls, state, False, history)
-
+    loop = _SubspaceLoop(ls, krig, w, rng, pop=pop, fixed=fixed, target_cov=target_cov,
+                         n_initial=n_init, n_candidates=int(n_candidates),
+                         max_candidates=int(max_candidates), n_verify=n_ver,
+                         max_restarts=int(max_restarts), budget_exhausted=budget_exhausted,
+                         make_result=result)
+    return loop.run()

@@ -32,7 +32,18 @@ _SQ2 = math.sqrt(2.0)
 
 
 def linear(beta: float) -> LimitState:
-    """``g = beta - sum(u) / sqrt(n_dim)``: ``P_f = Phi(-beta)`` in any dimension."""
+    """``g = beta - sum(u) / sqrt(n_dim)``: ``P_f = Phi(-beta)`` in any dimension.
+
+    Parameters
+    ----------
+    beta : float
+        Reliability index (distance of the plane from the origin, in ``u`` units).
+
+    Returns
+    -------
+    callable
+        ``g(u)``, rows of standard-normal inputs in, one value a row out.
+    """
     return lambda u: beta - u.sum(axis=1) / math.sqrt(u.shape[1])
 
 
@@ -40,7 +51,20 @@ def four_branch(k: float, b: float = 3.0) -> LimitState:
     """The two-dimensional four-branch series system (Waarts 2000; Echard, Gayton &
     Lemaire 2011, Struct. Safety 33:145, example 1, where ``b = 3``): four failure
     regions. Larger ``b`` and ``k`` move them out (smaller POFs); the exact POF is
-    :func:`four_branch_pof`."""
+    :func:`four_branch_pof`.
+
+    Parameters
+    ----------
+    k : float
+        Threshold of the two linear branches (their design points at ``|u| = k / 2``).
+    b : float
+        Threshold of the two curved branches (design points at ``|u| = b``).
+
+    Returns
+    -------
+    callable
+        ``g(u)`` of two standard-normal inputs (rows), one value a row.
+    """
 
     def g(u: NDArray[np.float64]) -> NDArray[np.float64]:
         u1, u2 = u[:, 0], u[:, 1]
@@ -61,6 +85,16 @@ def four_branch_pof(k: float, b: float = 3.0) -> float:
     dv`` (scipy.integrate.quad, relative tolerance 1e-12). For ``b = 3``: 4.4573e-3
     (``k = 6``) and 2.2228e-3 (``k = 7``), within 1.7 standard errors of a 4e7-point
     Monte Carlo (4.4633e-3 +- 0.24 %, 2.2355e-3 +- 0.33 %).
+
+    Parameters
+    ----------
+    k, b : float
+        As in :func:`four_branch`.
+
+    Returns
+    -------
+    float
+        ``P[g(U) <= 0]``.
     """
     from scipy import integrate, special
 
@@ -75,7 +109,25 @@ def four_branch_pof(k: float, b: float = 3.0) -> float:
 def series_linear(betas: Sequence[float], directions: NDArray[np.float64]) -> LimitState:
     """Series system of linear branches ``g = min_i (beta_i - a_i . u)`` (``a_i`` the
     columns of ``directions``, normalised): one failure region per branch, its design
-    point ``beta_i a_i``. Exact POF: :func:`series_linear_pof`."""
+    point ``beta_i a_i``. Exact POF: :func:`series_linear_pof`.
+
+    Parameters
+    ----------
+    betas : sequence of float
+        Reliability index of each branch.
+    directions : array (n_dim, len(betas))
+        Direction of each branch (columns; normalised here).
+
+    Returns
+    -------
+    callable
+        ``g(u)``, rows of ``n_dim`` standard-normal inputs in, one value a row out.
+
+    Raises
+    ------
+    ValueError
+        ``directions`` not of shape ``(n_dim, len(betas))``.
+    """
     a = np.asarray(directions, dtype=float)
     a = a / np.linalg.norm(a, axis=0, keepdims=True)
     bet = np.asarray(betas, dtype=float)
@@ -93,7 +145,18 @@ def series_linear_pof(betas: Sequence[float], directions: NDArray[np.float64]) -
     pairs (``sum Phi(-beta_i) - sum_{i<j} P[both]``, the pair probabilities from
     scipy.stats.multivariate_normal with abseps 1e-14), exact to the triple terms,
     which are below 1e-3 of the result for the systems used here (checked by the
-    caller's tolerance)."""
+    caller's tolerance).
+
+    Parameters
+    ----------
+    betas, directions
+        As in :func:`series_linear`.
+
+    Returns
+    -------
+    float
+        ``P[g(U) <= 0]``.
+    """
     from scipy import special, stats
 
     a = np.asarray(directions, dtype=float)
@@ -114,7 +177,20 @@ def series_linear_pof(betas: Sequence[float], directions: NDArray[np.float64]) -
 
 def parabolic(b: float = 4.0, kappa: float = 0.25) -> LimitState:
     """``g = b - u2 - kappa u1^2`` (strongly curved: FORM gives ``Phi(-b)``);
-    ``P_f = int phi(u1) Phi(kappa u1^2 - b) du1``."""
+    ``P_f = int phi(u1) Phi(kappa u1^2 - b) du1``.
+
+    Parameters
+    ----------
+    b : float
+        Distance of the vertex from the origin (along ``u2``).
+    kappa : float
+        Curvature.
+
+    Returns
+    -------
+    callable
+        ``g(u)``; inputs beyond the first two do not enter.
+    """
     return lambda u: b - u[:, 1] - kappa * u[:, 0] ** 2
 
 
