@@ -12,6 +12,8 @@ Limit states (standard-normal inputs, failure where g <= 0; references in
   (``four_branch_pof``);
 - ``parabolic b=4``: one-dimensional quadrature; ``parabolic 10-D``: ``b = 5``,
   ``kappa = 0.2`` in 10 inputs of which 8 do not enter (1.9127e-5, the same quadrature);
+  both have two design points (``_parabola_dp``: ``(0, b)`` is a saddle), so two
+  regions (they meet over the vertex);
 - ``2 regions`` (2-D, branches 127 degrees apart, beta 3.9/4.0 and 5.7/5.8) and
   ``3-branch 6-D`` (orthogonal, beta 4.5/4.6/4.8): series systems of linear branches,
   inclusion-exclusion / ``1 - prod(1 - Phi(-beta_i))`` (``series_linear_pof``).
@@ -71,6 +73,20 @@ def _four_dp(b: float, k: float) -> np.ndarray:
                      [k / 2 * _SQ, -k / 2 * _SQ], [-k / 2 * _SQ, k / 2 * _SQ]])
 
 
+def _parabola_dp(b: float, kappa: float, n_dim: int) -> np.ndarray:
+    """Design points of ``g = b - u2 - kappa u1^2``: ``min u1^2 + (b - kappa u1^2)^2``
+    is at ``u1 = 0`` only when ``b <= 1 / (2 kappa)``; beyond, ``(0, b)`` is a saddle and
+    the two design points are ``(+-sqrt((b - 1/(2 kappa)) / kappa), 1 / (2 kappa))``
+    (``b = 5, kappa = 0.2``: ``(+-3.54, 2.5)``, ``|u*| = 4.33``)."""
+    out = np.zeros((1 if b <= 0.5 / kappa else 2, n_dim))
+    if out.shape[0] == 1:
+        out[0, 1] = b
+    else:
+        out[:, 0] = [math.sqrt((b - 0.5 / kappa) / kappa), -math.sqrt((b - 0.5 / kappa) / kappa)]
+        out[:, 1] = 0.5 / kappa
+    return out
+
+
 def _series_dp(betas, dirs) -> np.ndarray:
     a = dirs / np.linalg.norm(dirs, axis=0, keepdims=True)
     return (a * np.asarray(betas)).T
@@ -82,7 +98,7 @@ CASES = [
     ("four-branch k=6", four_branch(6), 2, four_branch_pof(6), 0.05, _four_dp(3, 6)),
     ("four-branch k=7", four_branch(7), 2, four_branch_pof(7), 0.05, _four_dp(3, 7)),
     ("parabolic b=4", parabolic(4.0, 0.25), 2, 6.945047051628201e-4, 0.05,
-     np.array([[0.0, 4.0]])),
+     _parabola_dp(4.0, 0.25, 2)),
     ("linear beta=4.75", linear(4.75), 2, float(special.ndtr(-4.75)), 0.05, _diag(2, 4.75)),
     ("2 regions 8e-5", series_linear((3.9, 4.0), _D2), 2, series_linear_pof((3.9, 4.0), _D2),
      0.1, _series_dp((3.9, 4.0), _D2)),
@@ -94,7 +110,7 @@ CASES = [
     ("linear 20-D b=5", linear(5.0), 20, float(special.ndtr(-5.0)), 0.1, _diag(20, 5.0)),
     # g = 5 - u2 - 0.2 u1^2 with 8 more inputs that do not enter: quadrature as above
     ("parabolic 10-D", lambda u: parabolic(5.0, 0.2)(u), 10, 1.912741574341514e-05, 0.1,
-     np.eye(10)[[1]] * 5.0),
+     _parabola_dp(5.0, 0.2, 10)),
 ]
 
 

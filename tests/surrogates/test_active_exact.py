@@ -1,0 +1,126 @@
+"""AK-IS (surrogates.active) on series systems and high-dimensional limit states with
+exact POFs (issue 25 sec. 2): each result must be within 4 of its *reported*
+standard deviations of the reference, have found every failure region and be
+trusted; and a result whose region searches were still finding regions is not.
+
+References (closed form or scipy quadrature, none from a paper):
+
+- series systems of linear branches in 2-D ``g = min_i (beta_i - a_i . u)`` with the
+  branch directions 85 degrees or more apart: ``limit_states.series_linear_pof``
+  (inclusion-exclusion to pairs with scipy's bivariate normal; its pair formula is
+  checked against quadrature in test_active_regions.py). Here the pair terms come out
+  below 5e-16 and the triple ones are smaller still (three half-planes 120 degrees
+  apart do not intersect at all), so the references are ``sum_i Phi(-beta_i)`` to
+  1e-7 of themselves;
+- the 20-D linear ``g = 5 - sum(u) / sqrt(20)``: ``Phi(-5) = 2.8665e-7``.
+
+Each region is *found* when one of the result's design points lies within 10 degrees
+(cosine 0.985) of the branch's exact design point ``beta_i a_i`` and within 0.5 of its
+norm.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy import special
+
+from flutterrisk.surrogates.active import AKLoop, _Kriging, _LimitState, estimate_pof
+from flutterrisk.surrogates.limit_states import linear, series_linear, series_linear_pof
+
+COV = 0.1
+
+
+def _dirs(degrees: list[float]) -> np.ndarray:
+    t = np.radians(degrees)
+    return np.vstack([np.cos(t), np.sin(t)])
+
+
+def _run(g, n_dim: int, seed: int, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # no budget, c.o.v. or trust warning
+        return estimate_pof(g, n_dim, target_cov=COV, random_state=seed, **kw)
+
+
+def _check(r, ref: float, exact_dps: np.ndarray) -> None:
+    assert r.converged and r.method == "ak-is"
+    assert r.trusted, r.flags
+    assert r.cov <= COV * 1.0001
+    assert abs(r.pof - ref) <= 4 * r.cov * ref, (r.pof / ref, r.cov)
+    assert r.design_points is not None and len(r.design_points) == len(exact_dps), \
+        r.design_points
+    for e in exact_dps:
+        cos = r.design_points @ e / (np.linalg.norm(r.design_points, axis=1)
+                                     * np.linalg.norm(e))
+        j = int(np.argmax(cos))
+        assert cos[j] >= 0.985, (e, r.design_points)
+        assert abs(np.linalg.norm(r.design_points[j]) - np.linalg.norm(e)) <= 0.5
+    assert min(r.region_share) > 0.02
+
+
+# 24 s wall on the loaded 2-core machine (load 16), 10 s of CPU with the next test
+def test_three_separate_regions_2e_6() -> None:
+    betas, d = (4.7, 4.8, 4.9), _dirs([20, 140, 260])
+    ref = series_linear_pof(betas, d)  # 2.5733e-6
+    r = _run(series_linear(betas, d), 2, seed=0)
+    _check(r, ref, (d * np.asarray(betas)).T)
+
+
+# 84 s wall on the loaded machine (2026-12-24)
+@pytest.mark.slow
+def test_four_separate_regions_2e_8() -> None:
+    betas, d = (5.6, 5.7, 5.8, 5.9), _dirs([15, 105, 200, 290])
+    ref = series_linear_pof(betas, d)  # 2.1841e-8
+    r = _run(series_linear(betas, d), 2, seed=0)
+    _check(r, ref, (d * np.asarray(betas)).T)
+
+
+# ~30 s a seed (the regression of issue 25: seed 1 took 800 calls for 1.2 of the POF
+# at c.o.v. 0.2 before the kriging's fresh hyper-parameter searches)
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_linear_20d_full_space_3e_7(seed) -> None:
+    r = _run(linear(5.0), 20, seed=seed, max_calls=800)
+    _check(r, float(special.ndtr(-5.0)), np.full((1, 20), 5.0 / math.sqrt(20)))
+    assert r.n_calls <= 200  # 144 / 150 calls (2026-12-24)
+
+
+class _BlindFirstSearch(AKLoop):
+    """The first region search sees nothing (as one that missed a region would)."""
+
+    def region_search(self, first: bool = False) -> tuple[int, bool]:
+        if first:
+            return 0, False
+        return super().region_search(first)
+
+
+def _blind_run(g, max_restarts: int):
+    rng = np.random.default_rng(0)
+    loop = _BlindFirstSearch(_LimitState(g, 2, None), _Kriging(2, rng), rng,
+                             target_cov=COV, n_initial=12, n_candidates=10_000,
+                             max_candidates=1_000_000, n_verify=4, max_restarts=max_restarts)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return loop.run()
+
+
+def test_a_result_missing_a_region_is_not_trusted() -> None:
+    """Two regions 127 degrees apart (beta 3.9 / 4.0, 7.977e-5); the first search is
+    made blind, so the importance density starts on one region. With one restart, that
+    restart finds the other region: the result is then right but flagged (its last
+    search found something, so another could be missing). With restarts the next one
+    finds nothing new and the result is trusted."""
+    d = np.array([[1.0, -0.6], [0.0, 0.8]])
+    betas = (3.9, 4.0)
+    ref = series_linear_pof(betas, d)
+    one = _blind_run(series_linear(betas, d), max_restarts=1)
+    assert one.restarts_new_regions == [1]
+    assert not one.trusted and any("found a new region" in f for f in one.flags)
+    more = _blind_run(series_linear(betas, d), max_restarts=4)
+    assert more.restarts_new_regions[0] == 1 and more.restarts_new_regions[-1] == 0
+    assert more.trusted, more.flags
+    assert more.design_points is not None and len(more.design_points) == 2
+    assert abs(more.pof - ref) <= 4 * more.cov * ref
