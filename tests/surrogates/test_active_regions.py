@@ -32,7 +32,7 @@ import pytest
 from scipy import integrate, special, stats
 
 from flutterrisk.errors import InputError
-from flutterrisk.surrogates.active import AKLoop, estimate_pof
+from flutterrisk.surrogates.active import _mixture_weights, estimate_pof
 from flutterrisk.surrogates.limit_states import (
     four_branch,
     four_branch_pof,
@@ -89,9 +89,7 @@ def test_mixture_weights_are_the_density_ratio() -> None:
     u = rng.standard_normal((50, 3)) * 2
     h = sum(p * stats.multivariate_normal(c, np.eye(3)).pdf(u) for p, c in zip(mix, centers))
     ref = stats.multivariate_normal(np.zeros(3), np.eye(3)).pdf(u) / h
-    loop = AKLoop.__new__(AKLoop)  # only the mixture is needed
-    loop.centers, loop.mix = centers, mix
-    w = loop.is_weights(u)
+    w = _mixture_weights(u, centers, mix)  # AKLoop.is_weights
     np.testing.assert_allclose(w, ref, rtol=1e-10)
 
 
