@@ -514,7 +514,7 @@ _AGAIN, _DONE = "again", "done"
 
 def _warn(message: str) -> None:
     """A RuntimeWarning attributed to the caller of :func:`estimate_pof`."""
-    level, frame = 1, sys._getframe(1)
+    level, frame = 2, sys._getframe(1)  # stacklevel 2: the frame that called _warn
     while frame is not None and frame.f_globals.get("__name__") in _LOOP_MODULES:
         frame, level = frame.f_back, level + 1  # type: ignore[assignment]
     warnings.warn(message, RuntimeWarning, stacklevel=level)
