@@ -12,7 +12,10 @@ References (closed form or scipy quadrature, none from a paper):
   below 5e-16 and the triple ones are smaller still (three half-planes 120 degrees
   apart do not intersect at all), so the references are ``sum_i Phi(-beta_i)`` to
   1e-7 of themselves;
-- the 20-D linear ``g = 5 - sum(u) / sqrt(20)``: ``Phi(-5) = 2.8665e-7``.
+- the 20-D linear ``g = 5 - sum(u) / sqrt(20)``: ``Phi(-5) = 2.8665e-7``;
+- the parabola ``g = 5 - u2 - 0.2 u1^2``: ``int phi(x) Phi(0.2 x^2 - 5) dx`` by
+  scipy.integrate.quad (1.9127e-5); its design points are ``(+-sqrt(12.5), 2.5)``
+  (``min u1^2 + (5 - 0.2 u1^2)^2``; ``(0, 5)`` is a saddle), one curved region with two.
 
 Each region is *found* when one of the result's design points lies within 10 degrees
 (cosine 0.985) of the branch's exact design point ``beta_i a_i`` and within 0.5 of its
@@ -26,10 +29,15 @@ import warnings
 
 import numpy as np
 import pytest
-from scipy import special
+from scipy import integrate, special, stats
 
 from flutterrisk.surrogates.active import AKLoop, _Kriging, _LimitState, estimate_pof
-from flutterrisk.surrogates.limit_states import linear, series_linear, series_linear_pof
+from flutterrisk.surrogates.limit_states import (
+    linear,
+    parabolic,
+    series_linear,
+    series_linear_pof,
+)
 
 COV = 0.1
 
@@ -86,6 +94,15 @@ def test_linear_20d_full_space_3e_7(seed) -> None:
     r = _run(linear(5.0), 20, seed=seed, max_calls=800)
     _check(r, float(special.ndtr(-5.0)), np.full((1, 20), 5.0 / math.sqrt(20)))
     assert r.n_calls <= 200  # 144 / 150 calls (2026-12-24)
+
+
+def test_parabola_with_two_design_points_2e_5() -> None:
+    """Before the region search's anchors this was right but flagged (candidates over
+    the vertex joined to neither design point; 10 searches, then the flag)."""
+    ref = integrate.quad(lambda x: stats.norm.pdf(x) * special.ndtr(0.2 * x * x - 5.0),
+                         -12, 12, epsabs=0, epsrel=1e-12)[0]
+    r = _run(parabolic(5.0, 0.2), 2, seed=0)
+    _check(r, ref, np.array([[math.sqrt(12.5), 2.5], [-math.sqrt(12.5), 2.5]]))
 
 
 class _BlindFirstSearch(AKLoop):

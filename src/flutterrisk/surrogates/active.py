@@ -625,6 +625,7 @@ class AKLoop:
         self.watch: NDArray[np.bool_] | None = None  # candidates whose sign is in doubt
         self.pof_at: int | None = None
         self.u_doe = np.zeros((0, ls.n_dim))
+        self._landed = False  # the last region-search design point was a known region's
 
     @staticmethod
     def warn(message: str) -> None:
@@ -1032,7 +1033,11 @@ class AKLoop:
         (:meth:`_region_pick`): a predicted-failing one (``mu <= 0``, smallest norm
         first) starts a design-point search on the kriging, whose result is brought to
         the limit state (:func:`_refine_dp`) and is a new region if no known one has
-        its direction; an uncertain one (smallest ``U``) is evaluated. The search ends
+        its direction; if it is a known one's, the candidate joins the points others
+        may be connected to (an *anchor*: a curved region, whose candidates over the
+        vertex of a parabola are joined to neither design point by a straight segment,
+        was searched 10 times and flagged); an uncertain one (smallest ``U``) is
+        evaluated. The search ends
         when every candidate is explained or safe, or at a cap of ``60 + 30 n_dim``
         calls (the result is then flagged). After the first search, or one that found a
         region, every design point is refined on the final kriging and the mixture is
@@ -1063,12 +1068,13 @@ class AKLoop:
                                for a, b in zip(known, centers))
         n_new = n_dp = 0
         searched = np.zeros(pop.shape[0], dtype=bool)  # design-point search started there
+        anchors: list[NDArray[np.float64]] = []
         while True:
             if ls.n_calls >= cap:
                 self.flags.append(f"a region search stopped at its cap of {cap_calls} calls "
                                   "with candidates the kriging cannot call safe or explain")
                 break
-            pick = self._region_pick(pop, known, searched)
+            pick = self._region_pick(pop, known + anchors, searched)
             if pick is None:
                 break
             i, kind = pick
@@ -1081,9 +1087,12 @@ class AKLoop:
                 break
             n_dp += 1
             searched[i] = True
+            self._landed = False
             new, better = self._region_from(pop[i], known, cap)
             n_new += new
             changed = changed or better
+            if self._landed:
+                anchors.append(pop[i])  # its search led to a known region
         if not (n_new or changed):
             return 0, False
         return self._rebuild_mixture(known, n_new)
@@ -1133,6 +1142,7 @@ class AKLoop:
         if cn < float(np.linalg.norm(known[same[0]])) - 0.1:
             known[same[0]] = c  # a better design point of a known region
             return 0, True
+        self._landed = True
         return 0, False
 
     def _rebuild_mixture(self, known: list[NDArray[np.float64]], n_new: int
