@@ -90,6 +90,19 @@ def test_schema_text_is_the_defaults_as_toml(tmp_path: Path) -> None:
      "fleet.tests[0].aircraft = 20 is not an aircraft of the fleet: fleet.aircraft = 20 "
      "gives indices 0..19"),
     ({"model": "d.bdf"}, "[model] must be a table"),
+    # issue 25 sec. 4: resolved or marked, design margin for a target POF
+    ({**DECK, "margins": {"coverage_share": 1.0}},
+     "margins.coverage_share must be a number > 0 and < 1, got 1.0"),
+    ({**DECK, "margins": {"coverage_runs": 0}}, "margins.coverage_runs must be an integer >= 1"),
+    ({**DECK, "margins": {"target_pof": 1.5}}, "margins.target_pof must be a number >= 0 and < 1"),
+    ({**DECK, "margins": {"target_pof_of": "fleet"}},
+     "margins.target_pof_of must be one of ['life_damaged', 'life_undamaged', 'fleet_prior', "
+     "'e9_y1'], got 'fleet'"),
+    ({**DECK, "margins": {"active": "yes"}}, "margins.active must be true or false"),
+    ({**DECK, "margins": {"active": True, "active_budget": 40}},
+     "margins.active_min_solves = 50 is above margins.active_budget = 40"),
+    ({**DECK, "margins": {"active_target_cov": 0.0}},
+     "margins.active_target_cov must be a number > 0 and < 1"),
 ])
 def test_bad_config_names_the_key_and_value(raw: dict, message: str, tmp_path: Path) -> None:
     with pytest.raises(InputError) as exc:

@@ -167,3 +167,51 @@ def test_design_point_leads_and_the_decks_crossing_is_a_detail(tmp_path: Path) -
     html = render_html(s, [])
     assert "design point (nominal design)" in html and "1.9488" in html
     assert html.index("design point (nominal design)") < html.index("own lowest crossing")
+
+
+def test_report_marks_unresolved_margins_pofs(tmp_path: Path) -> None:
+    """Issue 25 sec. 4: a margins POF marked not resolved is printed as such, never as its
+    number; an active-learning value is labelled; the design margin for a target POF is
+    shown with its interval, or as not resolved."""
+    from flutterrisk.bayes.margins import POF_COLUMNS
+
+    res = _result(tmp_path)
+    m = res.summary["margins"]
+    rows = []
+    for margin, hidden in ((1.15, None), (1.4, "pof_life_damaged")):
+        r = {"margin": margin, "y_prior": [0.9, 0.09], "pof_life_damaged_se": 1e-5}
+        for k in POF_COLUMNS:
+            r[k] = 7.777e-9 if k == hidden else 2.5e-3
+            if k.startswith("pof_fleet_") and k != "pof_fleet_prior_quadrature":
+                r[k + "_band"] = [6.666e-9, 8.888e-9] if k == hidden else [1e-3, 4e-3]
+        r["resolution"] = {k: {"status": "covered", "u_share_below": 0.01} for k in POF_COLUMNS}
+        r["reported"] = {k: r[k] for k in POF_COLUMNS}
+        if hidden:
+            r["resolution"][hidden] = {"status": "not_resolved", "u_share_below": 0.4,
+                                       "reason": "0.4 of it from U the validation does not "
+                                                 "cover (more than 0.1)"}
+            r["reported"][hidden] = None
+        rows.append(r)
+    al = {"pof": 1.23e-6, "cov": 0.08, "n_calls": 140, "n_subspace_solves": 9,
+          "method": "ak-is-subspace", "resolved": True, "why": "", "quantity": "[E9] test"}
+    rows[0]["resolution"]["pof_e9_y1"] = {"status": "active_learning", "u_share_below": 1.0,
+                                          "active_learning": al}
+    rows[0]["reported"]["pof_e9_y1"] = 1.23e-6
+    m.update(rows=rows, x_population="surrogate",
+             coverage={"u_cut": 0.95, "k": 5, "n_runs": 300, "max_share": 0.1,
+                       "source": "the job's 300 runs", "criterion": "a POF is covered when"},
+             not_resolved=[{"margin": 1.4, "column": "pof_life_damaged"}],
+             active_learning={"enabled": True, "budget": 500, "solves": 140, "points": 1,
+                              "skipped_margins": []},
+             design_margin_for_target={"found": True, "margin": 2.3829,
+                                       "margin_ci": [2.3281, 2.4376], "target_pof": 1e-7,
+                                       "of": "life_damaged", "status": "not_resolved",
+                                       "reason": "Monte Carlo relative SE above 0.1",
+                                       "method": "bisection"})
+    html = render_html(res.summary, [])
+    sec = html[html.index('<h2 id="margins">'):html.index('<h2 id="provenance">')]
+    assert "7.777e-09" not in sec and "6.666e-09" not in sec  # neither value nor band
+    assert sec.count(">not resolved</span>") == 1
+    assert "1.230e-06<sup>AL</sup>" in sec and "140 flutter solves" in sec
+    assert "<b>2.3829</b>" in sec and "2.3281 .. 2.4376" in sec
+    assert "not resolved: Monte Carlo relative SE above 0.1" in sec

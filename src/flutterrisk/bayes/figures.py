@@ -267,6 +267,12 @@ def fleet_rank_figure(result: Any) -> tuple[Any, list[Any] | None, int]:
 def pof_versus_margin_figure(result: Any, design_margin: float) -> Any:
     """The margins stage's figure: POF versus the design margin factor (log scale).
 
+    Only resolved POFs are drawn as values (:func:`flutterrisk.bayes.margins.
+    reported_value`: covered by the validation runs, or resolved by active learning, the
+    latter as stars with their 2-c.o.v. bar); a POF marked not resolved is an open
+    circle on the lower edge of the axis in its line's colour (one legend entry says
+    so), and breaks its line.
+
     Parameters
     ----------
     result : MarginsPof
@@ -283,29 +289,64 @@ def pof_versus_margin_figure(result: Any, design_margin: float) -> Any:
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
+    from flutterrisk.bayes.margins import reported_value
+
     rows = result.rows
     fig, ax = plt.subplots(figsize=(7.5, 4.6))
-    ms = [r["margin"] for r in rows]
+    ms = np.array([r["margin"] for r in rows], dtype=float)
     tiny = 1e-300
 
-    def line(key: str, style: str, label: str) -> None:
-        ax.semilogy(ms, [max(r[key], tiny) for r in rows], style, label=label)
+    def vals(key: str) -> np.ndarray:
+        out = [reported_value(r, key) for r in rows]
+        return np.array([np.nan if v is None else max(v, tiny) for v in out])
 
-    line("pof_fleet_prior_quadrature", "b-o", "fleet, prior of Y ([E10] quadrature)")
-    line("pof_life_undamaged", "g--", "life, no damage, prior of Y (quadrature)")
-    p = np.array([r["pof_life_damaged"] for r in rows])
-    se = np.array([r["pof_life_damaged_se"] for r in rows])
-    ax.errorbar(ms, np.maximum(p, tiny), yerr=np.vstack([np.minimum(2 * se, 0.9 * p), 2 * se]),
-                fmt="r-s", capsize=3, label="life with damage, inspections, repair, prior of Y "
-                                            "(+-2 SE)")
-    line("pof_e9_y1", "k:", "comparison: [E9] at Y = 1 (no systemic error)")
+    unresolved: list[tuple[float, str]] = []
+
+    def note(key: str, color: str) -> None:
+        v = vals(key)
+        unresolved.extend((float(m), color) for m in ms[np.isnan(v)])
+
+    def line(key: str, style: str, label: str, color: str) -> None:
+        ax.semilogy(ms, vals(key), style, label=label, color=color)
+        note(key, color)
+
+    line("pof_fleet_prior_quadrature", "-o", "fleet, prior of Y ([E10] quadrature)", "b")
+    line("pof_life_undamaged", "--", "life, no damage, prior of Y (quadrature)", "g")
+    p = vals("pof_life_damaged")
+    se = np.array([r["pof_life_damaged_se"] for r in rows], dtype=float)
+    ax.errorbar(ms, p, yerr=np.vstack([np.minimum(2 * se, 0.9 * p), 2 * se]), fmt="-s",
+                color="r", capsize=3,
+                label="life with damage, inspections, repair, prior of Y (+-2 SE)")
+    note("pof_life_damaged", "r")
+    # [E9] at Y = 1: the covered quadrature as a line, active-learning values as stars
+    e9 = vals("pof_e9_y1")
+    al = np.array([(r.get("resolution") or {}).get("pof_e9_y1", {}).get("status")
+                   == "active_learning" for r in rows], dtype=bool)
+    ax.semilogy(ms, np.where(al, np.nan, e9), "k:",
+                label="comparison: [E9] at Y = 1 (no systemic error)")
+    if al.any():
+        cv = np.array([(r["resolution"]["pof_e9_y1"]["active_learning"] or {}).get("cov", 0.0)
+                       if a else 0.0 for r, a in zip(rows, al, strict=True)])
+        ax.errorbar(ms[al], e9[al], yerr=np.vstack([np.minimum(2 * cv[al], 0.9) * e9[al],
+                                                   2 * cv[al] * e9[al]]),
+                    fmt="k*", ms=9, capsize=3,
+                    label="[E9] at Y = 1, active learning on the direct chain (+-2 c.o.v.)")
+    note("pof_e9_y1", "k")
     for key, style, color, label in (
             ("pof_fleet_analysis_only", ":^", "c", "fleet MC (Normal X), analysis only"),
             ("pof_fleet_flight_tested", "-.v", "m", "fleet MC (Normal X), after flight tests")):
-        line(key, style, f"{label}: median, 5-95 % band")
-        ax.lines[-1].set_color(color)
+        line(key, style, f"{label}: median, 5-95 % band", color)
+        ok = ~np.isnan(vals(key))
         ax.fill_between(ms, [max(r[key + "_band"][0], tiny) for r in rows],
-                        [max(r[key + "_band"][1], tiny) for r in rows], color=color, alpha=0.12)
+                        [max(r[key + "_band"][1], tiny) for r in rows], where=ok,
+                        color=color, alpha=0.12)
+    if unresolved:
+        lo = ax.get_ylim()[0]
+        for i, (m, c) in enumerate(unresolved):
+            ax.semilogy([m], [lo], "o", mfc="none", mec=c, ms=7, clip_on=False,
+                        label="not resolved: not drawn as a value (open circle on the "
+                              "axis floor)" if i == 0 else None)
+        ax.set_ylim(bottom=lo)
     m_d = design_margin
     inside = ms[0] <= m_d <= ms[-1]
     if inside:  # else the line would stretch the axis over margins without a point

@@ -77,7 +77,17 @@ The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
     ``values`` (design margin factors ``V_f / V_D`` of the POF-versus-margin curve),
     ``lives`` (lives per damaged point), ``certification_margin`` and ``extra_margin``
     (the extra design margin at which the damaged life POF equals the undamaged one at
-    the certification margin, by bisection).
+    the certification margin, by bisection). Resolved or marked (issue 25 sec. 4,
+    :mod:`flutterrisk.bayes.margins`): a POF is covered when at most
+    ``coverage_share`` (default 0.1) of it comes from ``U`` below the
+    ``coverage_runs``-th (default 5) lowest validation run; ``active`` (default false)
+    resolves an uncovered [E9] at ``Y = 1`` by active learning on the direct chain, at
+    most ``active_budget`` flutter solves over the stage (default 500, gradient
+    subspaces included), a margin started only with ``active_min_solves`` left, to
+    ``active_target_cov``; the rest is marked not resolved. ``target_pof`` (default
+    1e-7; 0: off) and ``target_pof_of`` (``life_damaged``, ``life_undamaged``,
+    ``fleet_prior`` or ``e9_y1``): the design margin factor at which that POF equals
+    the target, with its interval.
 ``[tested_aircraft]``
     The tested fleet's aircraft through the surrogate inside the fleet model, with a
     ground-vibration test (GVT) made on the direct chain (issue 22 sec. 3):
@@ -349,6 +359,24 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
                                  "margin of the undamaged life POF the extra margin for "
                                  "damage keeps"),
         "extra_margin": (True, _bool, "compute the extra design margin for damage"),
+        "coverage_runs": (5, _int(1), "validation runs needed at or below a covered U "
+                          "(resolved or marked, issue 25)"),
+        "coverage_share": (0.1, _num(0.0, 1.0, strict=True),
+                           "largest share of a POF from U below the coverage_runs-th "
+                           "lowest validation run that still counts as covered"),
+        "active": (False, _bool, "resolve [E9] at Y = 1 by active learning on the direct "
+                                 "chain where the validation does not cover it"),
+        "active_budget": (500, _int(2), "flutter solves of the stage's active learning, "
+                                        "over all margins (gradient subspaces included)"),
+        "active_min_solves": (50, _int(2), "solves left needed to start active learning "
+                                           "at a margin"),
+        "active_target_cov": (0.1, _num(0.0, 1.0, strict=True),
+                              "target c.o.v. of the active-learning estimates"),
+        "target_pof": (1e-7, _num(0.0, 1.0), "target POF of the design margin for a "
+                                             "target POF (0: not computed)"),
+        "target_pof_of": ("life_damaged", _str(("life_damaged", "life_undamaged",
+                                                 "fleet_prior", "e9_y1")),
+                          "which POF the target is of"),
     },
     "tested_aircraft": {
         "enabled": (False, _bool, "run the tested-aircraft stage (surrogate fleet model "
@@ -559,6 +587,11 @@ def _check_across(cfg: dict[str, dict[str, Any]]) -> None:
                              f"{ta['variant_index']} of the store (virtual_tests.seed = "
                              f"{vt['seed']}), which the frequency GPs are trained on: "
                              "choose another seed or an index >= virtual_tests.n_runs")
+    mg = cfg["margins"]
+    if mg["active"] and mg["active_min_solves"] > mg["active_budget"]:
+        raise InputError(f"job config: margins.active_min_solves = {mg['active_min_solves']} "
+                         f"is above margins.active_budget = {mg['active_budget']}: active "
+                         "learning could never start")
     for what, (nbytes, how) in memory_needs(cfg).items():
         check_memory(f"job config: {what}", nbytes, how)
 

@@ -559,14 +559,95 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], gd: Any, popd: Any,
     return res.to_dict()
 
 
+def _margins_coverage(cfg: JobConfig, ds: Any, popd: Any, surrogate: dict[str, Any] | None
+                      ) -> tuple[Any, float]:
+    """The validation runs of the job's X population (``margins.coverage_runs``) and the
+    population's scale ``V_s`` (the flutter speed at ``U = 1``, deck units)."""
+    from flutterrisk.bayes.margins import validation_coverage
+
+    mg = cfg["margins"]
+    v = np.asarray(ds["flutter_speed"].values, dtype=float)
+    held = np.isfinite(v)
+    scale = float(popd.pop.scale) if popd.pop is not None else float(np.mean(v[held]))
+    if popd.name == "surrogate":
+        su = surrogate or {}
+        if su.get("trained_on_this_store") is False:
+            src = (f"the job's {int(held.sum())} runs, held out for the surrogate (trained "
+                   "on another store)")
+        elif su.get("holdout_split_recovered"):
+            from flutterrisk.surrogates import artifact
+
+            card = artifact.load_surrogate(cfg.path("surrogate", "artifact")).card
+            rows = np.zeros(v.size, dtype=bool)
+            rows[artifact.holdout_split(v.size, float(card.get("holdout", 0.2)),
+                                        card.get("seed"))[1]] = True
+            held &= rows
+            src = f"the card's {int(held.sum())} held-out runs of the job's store"
+        else:
+            held[:] = False
+            src = "none: the surrogate was trained on this store and its split not recovered"
+    else:
+        src = (f"the job's {int(held.sum())} runs (the data of the {popd.name} population; "
+               "its tail below them is the model's)")
+    cov = validation_coverage(v[held] / scale, k=mg["coverage_runs"],
+                              max_share=mg["coverage_share"], source=src)
+    return cov, scale
+
+
+def _margins_active(cfg: JobConfig, v_max: Any, scale: float, seed: int,
+                    prog: _Progress) -> tuple[Any, dict[str, Any]]:
+    """``margins.active``: [E9] at Y = 1 by active learning on the direct chain
+    (:func:`~flutterrisk.surrogates.active_chain.e9_active_learning`), within
+    ``margins.active_budget`` flutter solves over the stage (the gradient subspace's
+    included, computed once per margin)."""
+    mg = cfg["margins"]
+    spent: dict[str, Any] = {"enabled": bool(mg["active"]), "budget": mg["active_budget"],
+                             "solves": 0, "points": 0, "skipped": []}
+    if not mg["active"]:
+        return None, spent
+    from flutterrisk.reliability.airspeed import FLAPS_RETRACTED
+    from flutterrisk.surrogates.active_chain import e9_active_learning
+    from flutterrisk.virtual_tests.tail import TailEvaluator
+
+    holder: dict[str, Any] = {}
+
+    def run(m: float) -> dict[str, Any] | None:
+        left = int(mg["active_budget"]) - int(spent["solves"])
+        if left < mg["active_min_solves"]:
+            spent["skipped"].append(m)
+            return None
+        if "ev" not in holder:
+            holder["ev"] = TailEvaluator(cfg.path("model", "deck"), damage="none",
+                                         seed=seed, side_file=_side_file(cfg))
+        prog.say(f"  active learning of [E9] at margin {m:g} on the direct chain "
+                 f"({left} solves left)")
+        r = e9_active_learning(holder["ev"], margin=m, v_scale=scale,
+                               airspeed=FLAPS_RETRACTED, budget=left,
+                               target_cov=mg["active_target_cov"], seed=seed,
+                               v_max=None if v_max is None or not math.isfinite(
+                                   float(v_max)) else float(v_max))
+        spent["solves"] += int(r["n_calls"])
+        spent["points"] += 1
+        return r
+
+    return run, spent
+
+
 def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
                    popd: Any, out: Path, figs: list[Figure], seed: int,
-                   prog: _Progress) -> dict[str, Any]:
+                   prog: _Progress, ds: Any = None, surrogate: dict[str, Any] | None = None
+                   ) -> dict[str, Any]:
     from flutterrisk.bayes.figures import pof_versus_margin_figure
     from flutterrisk.bayes.margins import pof_versus_margin
     from flutterrisk.life.service_life import life_config
 
     mg, lc, f = cfg["margins"], cfg["life"], cfg["fleet"]
+    coverage, scale = (None, math.nan) if ds is None else _margins_coverage(cfg, ds, popd,
+                                                                           surrogate)
+    active, spent = _margins_active(cfg, None if ds is None else ds.attrs.get("v_max"),
+                                    scale, seed + 1, prog)
+    target = ({"pof": mg["target_pof"], "of": mg["target_pof_of"]} if mg["target_pof"] > 0
+              else None)
     zone = bool(model.get("damage_zone", True))
     base0 = life_config(lc["life_hours"], 1.0, damage_zone=zone)
     damage = None
@@ -579,7 +660,8 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
                             aircraft=f["aircraft"], measurement_error=f["measurement_error"],
                             replicates=f["replicates"], extra_margin=mg["extra_margin"],
                             certification_margin=mg["certification_margin"], seed=seed,
-                            bar=prog.bar)
+                            bar=prog.bar, coverage=coverage, active=active, target=target,
+                            case_of=lambda m: _fleet_case(cfg, model, vt, m))
     figs.append(Figure(_save(pof_versus_margin_figure(res, model["design_margin"]), out,
                              "pof_vs_margin.png"), "POF versus design margin",
                        "The design's POF as its margin factor changes (the grey line, when "
@@ -588,8 +670,15 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
                        f"the {popd.name} population of U: the untested fleet ([E10]), "
                        "service lives without and with damage; for comparison only, [E9] "
                        "at Y = 1 and the METHOD.md sec. 5 Monte Carlo of whole fleets "
-                       "(Normal X; median and 5-95 % band over the replicates).", "margins"))
-    return res.to_dict()
+                       "(Normal X; median and 5-95 % band over the replicates). Open "
+                       "markers on the axis floor: POFs not resolved (beyond what the "
+                       "validation runs cover and not resolved by active learning), not "
+                       "drawn as values.", "margins"))
+    d = res.to_dict()
+    if coverage is not None:
+        d["active_learning"] = {k: v for k, v in spent.items() if k != "skipped"} | {
+            "skipped_margins": list(spent["skipped"]), "v_scale": scale}
+    return d
 
 
 # ----------------------------------------------------------------------------- the job
@@ -671,7 +760,8 @@ def run_job(config: JobConfig | dict[str, Any] | str | Path, out_dir: str | Path
         ("life", lambda: _stage_life(cfg, summary["model"], grid(), popd(), out, figs,
                                      seeds["life"], prog)),
         ("margins", lambda: _stage_margins(cfg, summary["model"], summary["virtual_tests"],
-                                           popd(), out, figs, seeds["margins"], prog)),
+                                           popd(), out, figs, seeds["margins"], prog,
+                                           ds_holder["ds"], summary.get("surrogate"))),
     ]
     todo = [(n, fn) for n, fn in run_order if n in wanted]
     for name, fn in prog.bar(todo, "flutterrisk run", total=len(todo)):
@@ -854,9 +944,46 @@ def headline(res: JobResult) -> list[str]:
                          + f"; 150 mm hole: V ratio mean {h['mean_ratio']:.5f}, worst "
                          f"{h['worst_ratio']:.5f}")
     if "margins" in s:
+        from flutterrisk.bayes.margins import reported_value
+
         r = s["margins"]["rows"]
+
+        def rv(x: dict[str, Any], key: str) -> str:
+            v = reported_value(x, key)
+            return "NOT RESOLVED" if v is None else f"{v:.1e}"
         lines.append("POF vs margin (life with damage, prior of Y): " + ", ".join(
-            f"{x['margin']:g}: {x['pof_life_damaged']:.1e}" for x in r))
+            f"{x['margin']:g}: {rv(x, 'pof_life_damaged')}" for x in r))
+        cv = s["margins"].get("coverage")
+        if cv:
+            def e9(x: dict[str, Any]) -> str:
+                st = x["resolution"]["pof_e9_y1"]
+                if st["status"] == "active_learning":
+                    a = st["active_learning"]
+                    return (f"{a['pof']:.2e} (active learning, c.o.v. {a['cov']:.2f}, "
+                            f"{a['n_calls']} solves)")
+                return rv(x, "pof_e9_y1")
+            nr = len(s["margins"].get("not_resolved", []))
+            al = s["margins"].get("active_learning") or {}
+            lines.append("  [E9] at Y = 1: " + ", ".join(f"{x['margin']:g}: {e9(x)}"
+                                                         for x in r))
+            u_cut = "none" if cv["u_cut"] is None else f"{cv['u_cut']:.4f}"
+            lines.append(f"  {nr} of {len(r) * 6} POFs NOT RESOLVED (more than "
+                         f"{cv['max_share']:g} from U below {u_cut}, the {cv['k']}-th "
+                         f"lowest of {cv['n_runs']} validation runs); active learning "
+                         + (f"{al.get('solves', 0)} of {al.get('budget')} solves"
+                            if al.get("enabled") else "off (margins.active)"))
+        tg = s["margins"].get("design_margin_for_target")
+        if tg:
+            of = tg["of"].replace("_", " ")
+            if tg.get("found"):
+                lo, hi = tg["margin_ci"]
+                lines.append(f"design margin for POF {tg['target_pof']:.0e} ({of}): "
+                             f"{tg['margin']:.4f} [{lo:.4f}, {hi:.4f}]"
+                             + ("" if tg["status"] == "covered" else
+                                f" NOT RESOLVED ({tg.get('reason')})"))
+            else:
+                lines.append(f"design margin for POF {tg['target_pof']:.0e} ({of}): NOT "
+                             f"RESOLVED ({tg.get('reason')})")
         xm = s["margins"].get("extra_margin_for_damage")
         if xm:
             lines.append(f"extra margin for damage: {100 * xm['value']:.3f} % "

@@ -369,7 +369,10 @@ def run_active_learning(
     dict
         ``pof``, ``cov``, ``beta``, ``n_calls``, ``n_solved`` (this session),
         ``n_replayed`` (answered by the store), ``converged``, ``method``,
-        ``n_candidates``, ``margin``, ``n_dim``, ``v_dive``, ``runs``, ``history``.
+        ``n_candidates``, ``margin``, ``n_dim``, ``v_dive``, ``runs``, ``history``,
+        the importance-sampling diagnostics (``trusted``, ``flags``, ``n_regions``,
+        ``region_share``, ``restarts_new_regions``, ``pareto_k``) and ``design_points``
+        (each found region's design point in ``u``, ``n_dim`` values; None for AK-MCS).
     """
     from flutterrisk import __version__
 
@@ -493,9 +496,128 @@ def run_active_learning(
         "trusted": res.trusted, "flags": list(res.flags),
         "n_regions": 0 if res.design_points is None else len(res.design_points),
         "region_share": list(res.region_share),
+        "design_points": (None if res.design_points is None
+                          else np.asarray(res.design_points, dtype=float).tolist()),
         "restarts_new_regions": list(res.restarts_new_regions), "pareto_k": res.pareto_k,
         **extra,
     }
+
+
+def e9_active_learning(evaluator: Any, *, margin: float, v_scale: float, airspeed: Any,
+                       budget: int, target_cov: float = 0.1, seed: int = 0,
+                       v_max: float | None = None, residual: bool = True,
+                       n_candidates: int = 10_000, runs: str | Path | None = None,
+                       subspace: tuple[Any, dict[str, Any]] | None = None
+                       ) -> dict[str, Any]:
+    """[E9] at ``Y = 1`` on the direct chain by active learning: ``P[V_a > m V_f / V_s]``.
+
+    The margins stage's ``pof_e9_y1`` is ``E_U[P_F(m U)]`` with ``U = V_f / V_s`` (the
+    population's scale ``V_s``) and ``P_F(z) = P[V_a > z]`` the life-maximum airspeed's
+    exceedance (Gumbel, units of ``V_D``). Here it is the POF of the limit state of
+    ``n + 1`` standard-normal inputs ``(u, xi)``, ``u`` the field features, ``xi`` the
+    airspeed's (``V_a = mu - beta ln(-ln Phi(xi))``):
+
+        g(u, xi) = m V_f(u) / (V_s V_a(xi)) - 1          (failure where g <= 0)
+
+    with ``V_f(u)`` solved by the direct chain (:class:`ChainOracle`, the field residual
+    drawn with ``residual``), the airspeed in closed form. The kriging works in the
+    gradient subspace of :func:`gradient_subspace` (at the speed ``mu V_s / m`` where
+    ``m U`` meets the Gumbel's location) plus the ``xi`` axis.
+
+    Parameters
+    ----------
+    evaluator : TailEvaluator
+        Direct chain of a matched-point deck (its ``v_dive`` is ``V_D``).
+    margin : float
+        ``m``, the design margin factor.
+    v_scale : float
+        ``V_s`` [deck velocity units]: the flutter speed at ``U = 1``.
+    airspeed : Gumbel
+        The life-maximum airspeed (``mu``, ``beta``, units of ``V_D``).
+    budget : int
+        Most flutter solves, the subspace's included.
+    target_cov : float
+        Target c.o.v. of :func:`~flutterrisk.surrogates.active.estimate_pof`.
+    seed : int
+        Seed of the learning and of the field residuals.
+    v_max : float, optional
+        Top of the analysed speed range [deck units] (no-flutter runs).
+    residual : bool
+        Draw the field residual.
+    n_candidates : int
+        Initial candidates.
+    runs : path, optional
+        Run store of the solves.
+    subspace : (ndarray, dict), optional
+        A :func:`gradient_subspace` result to reuse (its solves are counted again).
+
+    Returns
+    -------
+    dict
+        ``pof``, ``cov``, ``n_calls`` (flutter solves, the subspace's included),
+        ``n_subspace_solves``, ``converged``, ``trusted``, ``flags``, ``method``,
+        ``n_regions``, ``resolved`` (converged, trusted and ``cov <= target_cov``) and
+        ``why`` when not, ``quantity`` (what was estimated).
+    """
+    from scipy import special
+
+    m, vs = float(margin), float(v_scale)
+    if not (math.isfinite(m) and m > 0 and math.isfinite(vs) and vs > 0):
+        raise InputError(f"margin and v_scale must be finite and > 0, got {margin!r}, "
+                         f"{v_scale!r}")
+    v_d = float(evaluator.v_dive)
+    n = _n_field_features(evaluator)
+    mu, beta = float(airspeed.mu), float(airspeed.beta)
+    if subspace is None:
+        w, info = gradient_subspace(evaluator, margin=mu * vs / (m * v_d), v_dive=v_d,
+                                    n_dim=n)
+    else:
+        w, info = subspace
+    n_sub = int(info["n_solves"])
+    if n_sub + 2 > budget:
+        raise InputError(f"the gradient subspace took {n_sub} solves: a budget of {budget} "
+                         "leaves too few for learning")
+    wa = np.zeros((n + 1, w.shape[1] + 1))
+    wa[:n, : w.shape[1]] = w
+    wa[n, -1] = 1.0
+    attrs = {**dict(evaluator.identity()), "sampler_version": ACTIVE_SAMPLER_VERSION,
+             "seed": int(seed), "damage": "none", "active_margin": m, "active_n_dim": n,
+             "active_subspace": "gradient+airspeed", "active_residual": int(residual),
+             "v_dive": v_d, "title": "flutterrisk active learning of [E9] at Y = 1"}
+    chain = ChainOracle(evaluator, runs, n_dim=n, n_features=n, margin=1.0, v_dive=v_d,
+                        v_max=v_max, attrs=attrs, feature_names=list(evaluator.feature_names),
+                        n_freq=int(evaluator.n_freq), residual=residual, seed=int(seed))
+
+    def g(ux: NDArray[np.float64]) -> NDArray[np.float64]:
+        ux = np.atleast_2d(ux)
+        v_f = (chain(ux[:, :n]) + 1.0) * v_d  # ChainOracle at margin 1: V_f / V_D - 1
+        va = mu - beta * np.log(-special.log_ndtr(ux[:, n]))
+        return np.asarray(m * v_f / (vs * va) - 1.0, dtype=float)
+
+    import warnings
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            res = estimate_pof(g, n + 1, target_cov=target_cov, max_calls=int(budget) - n_sub,
+                               random_state=int(seed), subspace=wa,
+                               n_candidates=int(n_candidates))
+    finally:
+        chain.close()
+    why = [w_ for w_, bad in (("not converged within the budget", not res.converged),
+                              ("not trusted: " + ", ".join(res.flags), not res.trusted),
+                              (f"c.o.v. {res.cov:.3g} above {target_cov:g}",
+                               not res.cov <= target_cov)) if bad]
+    return {"pof": res.pof, "cov": res.cov, "n_calls": res.n_calls + n_sub,
+            "n_subspace_solves": n_sub, "converged": res.converged, "trusted": res.trusted,
+            "flags": list(res.flags), "method": res.method,
+            "n_regions": 0 if res.design_points is None else len(res.design_points),
+            "target_cov": target_cov, "budget": int(budget), "seed": int(seed),
+            "resolved": not why, "why": "; ".join(why),
+            "quantity": "[E9] at Y = 1 on the direct chain: P[V_a > m V_f / V_s], V_f the "
+                        "chain's flutter speed of standard-normal field features (field "
+                        f"residual {'drawn' if residual else '0'}), V_s = {vs:.6g}, V_a the "
+                        f"Gumbel({mu:g}, {beta:g}) life-maximum airspeed"}
 
 
 def _population(path: str | Path, evaluator: Any, n_feat: int, n_dim: int, margin: float,
@@ -550,4 +672,4 @@ def _population(path: str | Path, evaluator: Any, n_feat: int, n_dim: int, margi
 
 
 __all__ = ["ACTIVE_SAMPLER_VERSION", "ChainOracle", "FeatureEvaluator",
-           "run_active_learning"]
+           "e9_active_learning", "run_active_learning"]

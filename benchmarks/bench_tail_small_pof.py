@@ -1,0 +1,152 @@
+"""Benchmark: the tail's POF near 1e-7 on the direct chain, by active learning in the
+gradient subspace, checked by importance sampling on the same chain (issue 25 sec. 4).
+
+The limit state is the direct chain's (``run_active_learning``, no surrogate):
+
+    g(u) = V_f(u) / (m V_D) - 1,   u the 157 standard-normal field features of
+    models/tail/tail2.bdf, the field residual drawn (the full random model of
+    ``flutterrisk sample``), V_D = 185.2 m/s EAS
+
+at a margin ``m`` (default 1.70) where the shipped surrogate's predictive draw puts the
+POF at 2.7e-7 (``limit_states.SurrogateOracle``, 1e8 direct rows, 27 failures,
+CHANGELOG step 16): active learning (``subspace="gradient"``, method ``ak-is-subspace``
+when the POF is below what Monte Carlo candidates resolve) within ``--budget`` flutter
+solves (default 500, the gradient subspace's included) at ``target_cov`` 0.1.
+
+Check (``--is-solves N``, default 300; 0: none): importance sampling on the chain
+itself, independent of the kriging: ``N`` points drawn from ``h = N(u*, I)`` (an equal
+mixture over every design point the learning found, ``u*`` in the 157 features; the
+residual is drawn from its own law, not importance sampled), each solved on the chain,
+``P = mean(1[g <= 0] phi(u) / h(u))`` with its standard error. The design points come
+from the learning, so the check is of the estimate of the POF given the regions found,
+not of the search for regions.
+
+The surrogate-oracle count at the same margin is printed beside it (read from
+``--oracle-json``, the JSON of ``bench_active_oracle.py --direct``, when given); it is a
+different function (the surrogate's model of the chain), so it is a plausibility check,
+not a reference.
+
+Usage::
+
+    python benchmarks/bench_tail_small_pof.py [--margin 1.70] [--seed 0] [--budget 500]
+        [--is-solves 300] [--out DIR] [--oracle-json direct.json]
+
+Writes ``DIR/result.json`` (and the solves, resumable, in ``DIR/al_runs`` and
+``DIR/is_runs``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+V_MAX = 481.52006765751406  # top of tail2.bdf's PKNL speed list [m/s EAS] (surrogates/tail2)
+
+
+def importance_check(ev, centres: np.ndarray, *, margin: float, n: int, seed: int,
+                     runs: Path | None) -> dict:
+    """Importance sampling of ``P[V_f <= m V_D]`` on the chain with the mixture density
+    of ``N(c_k, I)`` over the rows of ``centres`` (equal weights)."""
+    from scipy import special
+
+    from flutterrisk.surrogates.active_chain import ACTIVE_SAMPLER_VERSION, ChainOracle
+
+    n_feat = centres.shape[1]
+    rng = np.random.default_rng(seed)
+    k = rng.integers(centres.shape[0], size=n)
+    u = centres[k] + rng.standard_normal((n, n_feat))
+    attrs = {**dict(ev.identity()), "sampler_version": ACTIVE_SAMPLER_VERSION,
+             "seed": int(seed), "damage": "none", "active_margin": float(margin),
+             "active_n_dim": n_feat, "active_subspace": "importance_check",
+             "active_residual": 1, "v_dive": float(ev.v_dive),
+             "title": "importance-sampling check of active learning"}
+    oracle = ChainOracle(ev, runs, n_dim=n_feat, n_features=n_feat, margin=margin,
+                         v_dive=float(ev.v_dive), v_max=V_MAX, attrs=attrs,
+                         feature_names=list(ev.feature_names), n_freq=int(ev.n_freq),
+                         residual=True, seed=int(seed))
+    try:
+        g = np.concatenate([oracle(u[s:s + 10]) for s in range(0, n, 10)])
+    finally:
+        oracle.close()
+    # log phi(u) - log h(u), h the equal mixture of N(c_k, I)
+    lphi = -0.5 * np.einsum("ij,ij->i", u, u)
+    lh = special.logsumexp(np.stack([-0.5 * np.einsum("ij,ij->i", u - c, u - c)
+                                     for c in centres]), axis=0) - math.log(centres.shape[0])
+    w = np.exp(lphi - lh)
+    f = (g <= 0) * w
+    p = float(f.mean())
+    se = float(f.std(ddof=1) / math.sqrt(n))
+    return {"pof": p, "se": se, "cov": se / p if p > 0 else math.inf, "n": n,
+            "failures": int(np.sum(g <= 0)), "n_centres": int(centres.shape[0]),
+            "centre_norms": [float(np.linalg.norm(c)) for c in centres],
+            "n_solved": oracle.n_solved, "n_replayed": oracle.n_replayed}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--margin", type=float, default=1.70)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--budget", type=int, default=500)
+    ap.add_argument("--target-cov", type=float, default=0.1)
+    ap.add_argument("--is-solves", type=int, default=300)
+    ap.add_argument("--out", default="out/tail_small_pof")
+    ap.add_argument("--oracle-json", default=None)
+    args = ap.parse_args()
+    from flutterrisk.surrogates.active_chain import run_active_learning
+    from flutterrisk.virtual_tests.tail import TailEvaluator
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    deck = ROOT / "models" / "tail" / "tail2.bdf"
+    ev = TailEvaluator(deck, damage="none", seed=args.seed)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = run_active_learning(evaluator=ev, runs=out / "al_runs", budget=args.budget,
+                                margin=args.margin, target_cov=args.target_cov,
+                                seed=args.seed, v_max=V_MAX, subspace="gradient",
+                                residual=True)
+    t_al = time.perf_counter() - t0
+    rec = {"margin": args.margin, "seed": args.seed, "budget": args.budget,
+           "target_cov": args.target_cov, "al_seconds": t_al,
+           "warnings": sorted({str(w.message) for w in caught}),
+           "active_learning": {k: v for k, v in r.items() if k != "history"},
+           "history_tail": r["history"][-3:]}
+    print(f"active learning m {args.margin}: POF {r['pof']:.3e}, c.o.v. {r['cov']:.3f}, "
+          f"{r['n_calls']} solves ({r['n_subspace_solves']} for the subspace), method "
+          f"{r['method']}, converged {r['converged']}, trusted {r['trusted']} "
+          f"{r['flags']}, regions {r['n_regions']} {r['region_share']}, {t_al:.0f} s",
+          flush=True)
+    (out / "result.json").write_text(json.dumps(rec, indent=1, default=float))
+    if args.is_solves and r.get("design_points"):
+        t1 = time.perf_counter()
+        c = importance_check(ev, np.asarray(r["design_points"], dtype=float),
+                             margin=args.margin, n=args.is_solves, seed=args.seed + 1000,
+                             runs=out / "is_runs")
+        c["seconds"] = time.perf_counter() - t1
+        rec["importance_check"] = c
+        z = (r["pof"] - c["pof"]) / math.hypot(c["se"], r["pof"] * r["cov"])
+        rec["z_al_minus_is"] = z
+        print(f"importance sampling on the chain: POF {c['pof']:.3e} +- {c['se']:.1e} "
+              f"(c.o.v. {c['cov']:.3f}, {c['failures']} of {c['n']} fail, centres at "
+              f"|u| {', '.join(f'{x:.2f}' for x in c['centre_norms'])}, {c['seconds']:.0f} s);"
+              f" AL - IS = {z:+.2f} combined SD", flush=True)
+    if args.oracle_json:
+        d = json.loads(Path(args.oracle_json).read_text())
+        if args.margin in d["margins"]:
+            j = d["margins"].index(args.margin)
+            k, n = int(d["failures"][j]), int(d["n"])
+            rec["surrogate_oracle_direct"] = {"failures": k, "n": n, "pof": k / n}
+            print(f"surrogate oracle, direct: {k} of {n:.3g} rows = {k / n:.3e}")
+    (out / "result.json").write_text(json.dumps(rec, indent=1, default=float))
+
+
+if __name__ == "__main__":
+    main()
