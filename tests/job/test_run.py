@@ -237,6 +237,46 @@ def test_life_and_margin_stages(fast_job) -> None:  # type: ignore[no-untyped-de
     assert fast_job.summary["margins"]["x_population"] == "surrogate"
 
 
+def test_margins_resolved_or_marked(fast_job) -> None:  # type: ignore[no-untyped-def]
+    """Issue 25 sec. 4: each margins POF is covered by the validation runs or marked not
+    resolved (active learning is off in the tiny job), in summary.json and the headline;
+    the design margin for the target POF is computed with its interval."""
+    from flutterrisk.bayes.margins import POF_COLUMNS, reported_value
+
+    m = fast_job.summary["margins"]
+    cv = m["coverage"]
+    # the shipped surrogate was trained on another store: the job's 300 runs validate it
+    assert cv["n_runs"] == fast_job.summary["virtual_tests"]["n_runs"] == 300
+    assert "held out for the surrogate" in cv["source"]
+    v = np.sort(load_store(STORE)["flutter_speed"].values)
+    scale = m["active_learning"]["v_scale"]
+    assert cv["u_cut"] == pytest.approx(v[cv["k"] - 1] / scale, rel=1e-12)
+    assert m["active_learning"]["enabled"] is False
+    marked = {(x["margin"], x["column"]) for x in m["not_resolved"]}
+    for r in m["rows"]:
+        for k in POF_COLUMNS:
+            st = r["resolution"][k]
+            assert st["status"] in ("covered", "not_resolved"), (r["margin"], k)
+            assert (st["status"] == "covered") == (st["u_share_below"] <= cv["max_share"]
+                                                   and r["reported"][k] is not None)
+            assert ((r["margin"], k) in marked) == (reported_value(r, k) is None)
+        # [E9] at Y = 1 rests on U below the runs at these margins (3.6e-6 at 1.15)
+        assert r["resolution"]["pof_e9_y1"]["status"] == "not_resolved"
+        assert "active learning off" in r["resolution"]["pof_e9_y1"]["reason"]
+    text = "\n".join(headline(fast_job))
+    line = next(t for t in text.splitlines() if t.startswith("POF vs margin"))
+    for r in m["rows"]:
+        v_ = reported_value(r, "pof_life_damaged")
+        assert f"{r['margin']:g}: " + ("NOT RESOLVED" if v_ is None else f"{v_:.1e}") in line
+    assert "active learning off (margins.active)" in text
+    tg = m["design_margin_for_target"]
+    assert tg["target_pof"] == 1e-7 and tg["of"] == "life_damaged"
+    if tg["found"]:
+        assert tg["margin_ci"][0] <= tg["margin"] <= tg["margin_ci"][1]
+        assert tg["status"] in ("covered", "not_resolved")
+    assert "design margin for POF 1e-07 (life damaged)" in text
+
+
 def test_life_damage_model_is_the_decks_damage_surrogate(fast_job) -> None:  # type: ignore[no-untyped-def]
     # issue 23: tail-gen 2 has a shipped damage surrogate (surrogates/tail2_damage),
     # so the life stages use it, not the assumed rule of mixtures
