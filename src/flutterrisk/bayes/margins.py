@@ -171,7 +171,20 @@ def u_tail_share(log_pof_of_x: Callable[[np.ndarray], np.ndarray], u_law: Any,
 
 def reported_value(row: dict[str, Any], key: str) -> float | None:
     """The value a report shows for ``row[key]``: the covered number, the active-learning
-    estimate, or None (not resolved; a row without ``reported`` shows its number)."""
+    estimate, or None (not resolved; a row without ``reported`` shows its number).
+
+    Parameters
+    ----------
+    row : dict
+        A row of ``margins.rows``.
+    key : str
+        One of :data:`POF_COLUMNS`.
+
+    Returns
+    -------
+    float or None
+        The POF to show (dimensionless), None when it is not resolved.
+    """
     rep = row.get("reported")
     if rep is None:
         v = row.get(key)
@@ -462,7 +475,10 @@ def _mark(row: dict[str, Any], m: float, case: DesignCase, u: Any,
     res["pof_fleet_analysis_only"] = {"u_share_below": u_tail_share(fleet, nu, cut, yl),
                                       "basis": nbasis + ", prior of Y"}
     ys = np.linspace(max(case.y_mean - 4 * case.y_std, 1e-3), case.y_mean + 4 * case.y_std, 9)
-    ft = [u_tail_share(lambda x, y=y: fleet(y * x), nu, cut) for y in ys]
+    def at(y: float) -> Callable[[np.ndarray], np.ndarray]:
+        return lambda x: fleet(y * x)
+
+    ft = [u_tail_share(at(float(y)), nu, cut) for y in ys]
     res["pof_fleet_flight_tested"] = {
         "u_share_below": float(np.nanmax(ft)) if np.any(np.isfinite(ft)) else math.nan,
         "basis": nbasis + ", the largest share of any fleet's Y within 4 SD of the prior "
