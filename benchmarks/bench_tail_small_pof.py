@@ -29,7 +29,9 @@ not a reference.
 Usage::
 
     python benchmarks/bench_tail_small_pof.py [--margin 1.70] [--seed 0] [--budget 500]
-        [--is-solves 300] [--out DIR] [--oracle-json direct.json]
+        [--is-solves 300] [--out DIR] [--oracle-json direct.json] [--is-only]
+
+(``--is-only``: the check alone, on the learning's ``DIR/result.json``.)
 
 Writes ``DIR/result.json`` (and the solves, resumable, in ``DIR/al_runs`` and
 ``DIR/is_runs``).
@@ -98,33 +100,20 @@ def main() -> None:
     ap.add_argument("--is-solves", type=int, default=300)
     ap.add_argument("--out", default="out/tail_small_pof")
     ap.add_argument("--oracle-json", default=None)
+    ap.add_argument("--is-only", action="store_true",
+                    help="skip the learning: read its result from DIR/result.json")
     args = ap.parse_args()
-    from flutterrisk.surrogates.active_chain import run_active_learning
     from flutterrisk.virtual_tests.tail import TailEvaluator
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     deck = ROOT / "models" / "tail" / "tail2.bdf"
     ev = TailEvaluator(deck, damage="none", seed=args.seed)
-    t0 = time.perf_counter()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        r = run_active_learning(evaluator=ev, runs=out / "al_runs", budget=args.budget,
-                                margin=args.margin, target_cov=args.target_cov,
-                                seed=args.seed, v_max=V_MAX, subspace="gradient",
-                                residual=True)
-    t_al = time.perf_counter() - t0
-    rec = {"margin": args.margin, "seed": args.seed, "budget": args.budget,
-           "target_cov": args.target_cov, "al_seconds": t_al,
-           "warnings": sorted({str(w.message) for w in caught}),
-           "active_learning": {k: v for k, v in r.items() if k != "history"},
-           "history_tail": r["history"][-3:]}
-    print(f"active learning m {args.margin}: POF {r['pof']:.3e}, c.o.v. {r['cov']:.3f}, "
-          f"{r['n_calls']} solves ({r['n_subspace_solves']} for the subspace), method "
-          f"{r['method']}, converged {r['converged']}, trusted {r['trusted']} "
-          f"{r['flags']}, regions {r['n_regions']} {r['region_share']}, {t_al:.0f} s",
-          flush=True)
-    (out / "result.json").write_text(json.dumps(rec, indent=1, default=float))
+    if args.is_only:
+        rec = json.loads((out / "result.json").read_text())
+        r = rec["active_learning"]
+    else:
+        rec, r = _learn(ev, args, out)
     if args.is_solves and r.get("design_points"):
         t1 = time.perf_counter()
         c = importance_check(ev, np.asarray(r["design_points"], dtype=float),
@@ -146,6 +135,32 @@ def main() -> None:
             rec["surrogate_oracle_direct"] = {"failures": k, "n": n, "pof": k / n}
             print(f"surrogate oracle, direct: {k} of {n:.3g} rows = {k / n:.3e}")
     (out / "result.json").write_text(json.dumps(rec, indent=1, default=float))
+
+
+def _learn(ev, args, out: Path) -> tuple[dict, dict]:
+    """Active learning on the chain; its record (written to ``out/result.json``)."""
+    from flutterrisk.surrogates.active_chain import run_active_learning
+
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = run_active_learning(evaluator=ev, runs=out / "al_runs", budget=args.budget,
+                                margin=args.margin, target_cov=args.target_cov,
+                                seed=args.seed, v_max=V_MAX, subspace="gradient",
+                                residual=True)
+    t_al = time.perf_counter() - t0
+    rec = {"margin": args.margin, "seed": args.seed, "budget": args.budget,
+           "target_cov": args.target_cov, "al_seconds": t_al,
+           "warnings": sorted({str(w.message) for w in caught}),
+           "active_learning": {k: v for k, v in r.items() if k != "history"},
+           "history_tail": r["history"][-3:]}
+    print(f"active learning m {args.margin}: POF {r['pof']:.3e}, c.o.v. {r['cov']:.3f}, "
+          f"{r['n_calls']} solves ({r['n_subspace_solves']} for the subspace), method "
+          f"{r['method']}, converged {r['converged']}, trusted {r['trusted']} "
+          f"{r['flags']}, regions {r['n_regions']} {r['region_share']}, {t_al:.0f} s",
+          flush=True)
+    (out / "result.json").write_text(json.dumps(rec, indent=1, default=float))
+    return rec, r
 
 
 if __name__ == "__main__":
