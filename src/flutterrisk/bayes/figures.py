@@ -301,10 +301,13 @@ def pof_versus_margin_figure(result: Any, design_margin: float) -> Any:
         return np.array([np.nan if v is None else max(v, tiny) for v in out])
 
     unresolved: list[tuple[float, str]] = []
+    # the columns' open circles side by side around their margin
+    dx = 0.006 * (float(ms[-1] - ms[0]) or 1.0)
 
     def note(key: str, color: str) -> None:
         v = vals(key)
-        unresolved.extend((float(m), color) for m in ms[np.isnan(v)])
+        j = len({c for _, c in unresolved} | {color}) - 1
+        unresolved.extend((float(m) + (j - 2.5) * dx, color) for m in ms[np.isnan(v)])
 
     def line(key: str, style: str, label: str, color: str) -> None:
         ax.semilogy(ms, vals(key), style, label=label, color=color)
