@@ -585,7 +585,9 @@ def _margins_coverage(cfg: JobConfig, ds: Any, popd: Any, surrogate: dict[str, A
             src = f"the card's {int(held.sum())} held-out runs of the job's store"
         else:
             held[:] = False
-            src = "none: the surrogate was trained on this store and its split not recovered"
+            src = ("none: the surrogate stage did not run (which runs are held out is not "
+                   "known)" if surrogate is None else "none: the surrogate was trained on "
+                   "this store and its split was not recovered")
     else:
         src = (f"the job's {int(held.sum())} runs (the data of the {popd.name} population; "
                "its tail below them is the model's)")
