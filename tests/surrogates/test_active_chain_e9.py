@@ -62,7 +62,7 @@ def test_e9_at_y1_by_active_learning_matches_the_integral(m: float, seed: int) -
     r = e9_active_learning(ev, margin=m, v_scale=V_S, airspeed=FLAPS_RETRACTED, budget=200,
                            target_cov=0.1, seed=seed, residual=False,
                            subspace=(w, {"n_solves": 0}))
-    exact = _exact(m)  # m = 1.10: 3.7e-3; 1.15: 2.25e-6 (importance sampling)
+    exact = _exact(m)  # m = 1.10: 7.06e-4; 1.15: 2.25e-6 (importance sampling)
     assert r["n_calls"] == ev.calls <= 200
     # within 3 of its reported c.o.v.
     assert abs(r["pof"] / exact - 1.0) <= 3.0 * r["cov"], (r["pof"], exact, r["cov"])
