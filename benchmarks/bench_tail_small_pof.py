@@ -103,7 +103,7 @@ def main() -> None:
     ap.add_argument("--is-only", action="store_true",
                     help="skip the learning: read its result from DIR/result.json")
     args = ap.parse_args()
-    from flutterrisk.virtual_tests.tail import TailEvaluator
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

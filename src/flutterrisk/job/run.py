@@ -594,7 +594,7 @@ def _margins_active(cfg: JobConfig, v_max: Any, scale: float, seed: int,
         return None, spent
     from flutterrisk.reliability.airspeed import FLAPS_RETRACTED
     from flutterrisk.surrogates.active_chain import e9_active_learning
-    from flutterrisk.virtual_tests.tail import TailEvaluator
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     holder: dict[str, Any] = {}
 

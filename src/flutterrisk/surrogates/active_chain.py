@@ -329,7 +329,7 @@ def run_active_learning(
     Parameters
     ----------
     model : path, optional
-        Deck of the tail model (a :class:`~flutterrisk.virtual_tests.tail.TailEvaluator`
+        Deck of the tail model (a :class:`~flutterrisk.virtual_tests.deck_evaluator.TailEvaluator`
         is built on it, no damage); or give ``evaluator``; or neither, to replay
         ``runs``.
     runs : path, optional
