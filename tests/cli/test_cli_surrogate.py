@@ -311,3 +311,29 @@ def test_each_action_has_its_own_options_and_help(action: str, has: list[str],
     assert text.startswith(f"usage: flutterrisk surrogate {action} ")
     assert all(h in text for h in has), text
     assert not [x for x in lacks if x in text], text
+
+
+_SHIPPED = Path(__file__).resolve().parents[2] / "surrogates"
+
+
+@pytest.mark.parametrize(("name", "expect"), [
+    # the numbers are the shipped cards' metrics (surrogates/<name>/card.json), as _fmt
+    # prints them (4 significant digits)
+    ("tail2", ["class_accuracy 0.9575, ks_distance 0.05697, q2 0.9682, rmse 2.079 on 400 "
+               "runs (0 censored)", "bending_torsion: q2 0.918, rmse 1.292 (108 runs)",
+               "torsion_rudder: q2 0.9388, rmse 2.303 (292 runs)"]),
+    # a damage-ratio card: q2 is one number, rmse in percent, q2 per damage zone
+    ("tail2_damage", ["q2 0.6859, rmse 0.7072 %, noise sd 0.5087 %",
+                      "held out: 5-fold cross-validation", "fin_box_skins: q2 0.66",
+                      "fittings: q2 0.5699"]),
+])
+def test_info_on_the_shipped_artifacts(name: str, expect: list[str], tmp_path: Path,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    """``info`` prints the metrics of both shipped cards (tail2_damage's scalar q2 crashed
+    it, issue 26); ``--json`` writes the card unchanged."""
+    art, js = _SHIPPED / name, tmp_path / "info.json"
+    assert _run(["surrogate", "info", str(art), "--json", str(js)]) == 0
+    text = capsys.readouterr().out
+    for line in expect:
+        assert line in text, line
+    assert json.loads(js.read_text()) == json.loads((art / "card.json").read_text())

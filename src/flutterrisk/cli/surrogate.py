@@ -232,14 +232,37 @@ def _fmt(x: Any) -> str:
 
 
 def _print_metrics(m: dict[str, Any]) -> None:
+    """Print a card's metrics: per mechanism class (a speed surrogate: ``q2`` and
+    ``rmse`` are dicts by class) or one number (a damage-ratio surrogate: ``q2`` and
+    ``rmse_pct`` are scalars, ``q2_by_zone`` a dict by damage zone)."""
+    if isinstance(m.get("q2"), dict) or "q2_all" in m:
+        _print_class_metrics(m)
+    else:
+        _print_scalar_metrics(m)
+    if m.get("n_out_of_domain"):
+        print(f"  {m['n_out_of_domain']} runs lie outside the training box (extrapolated)")
+
+
+def _print_class_metrics(m: dict[str, Any]) -> None:
     print(f"  class_accuracy {_fmt(m.get('class_accuracy'))}, ks_distance "
           f"{_fmt(m.get('ks_distance'))}, q2 {_fmt(m.get('q2_all'))}, rmse "
           f"{_fmt(m.get('rmse_all'))} on {m.get('n')} runs ({m.get('n_censored')} censored)")
-    for c in m.get("q2", {}):
-        print(f"  {c}: q2 {_fmt(m['q2'][c])}, rmse {_fmt(m['rmse'][c])} "
+    for c in m.get("q2") or {}:
+        print(f"  {c}: q2 {_fmt(m['q2'][c])}, rmse {_fmt(m.get('rmse', {}).get(c))} "
               f"({m.get('n_per_mechanism', {}).get(c, '?')} runs)")
-    if m.get("n_out_of_domain"):
-        print(f"  {m['n_out_of_domain']} runs lie outside the training box (extrapolated)")
+
+
+def _print_scalar_metrics(m: dict[str, Any]) -> None:
+    rmse = (f"rmse {_fmt(m['rmse_pct'])} %" if "rmse_pct" in m
+            else f"rmse {_fmt(m.get('rmse'))}")
+    line = f"  q2 {_fmt(m.get('q2'))}, {rmse}"
+    if "noise_sd_pct" in m:
+        line += f", noise sd {_fmt(m['noise_sd_pct'])} %"
+    print(line)
+    if m.get("held_out"):
+        print(f"  held out: {m['held_out']}")
+    for zone, q2 in (m.get("q2_by_zone") or {}).items():
+        print(f"  {zone}: q2 {_fmt(q2)}")
 
 
 def _train(args: argparse.Namespace) -> int:
