@@ -710,351 +710,458 @@ class TailModel:
         return self.panels.setdefault(name, {"kind": kind, "elements": [], "centroids": []})
 
 
-def build_tail(design: TailDesign) -> TailModel:
-    """Build every card of the tail deck from a (scaled) design."""
-    d = design.scaled()
-    tm = TailModel(design=d)
-    tan_sweep = math.tan(math.radians(d.le_sweep_deg))
-    zs = np.linspace(0.0, d.span, d.n_span + 1)
+class _TailBuilder:
+    """One :func:`build_tail` call: the design's geometry, id counters and grid maps,
+    and one method per part of the tail (grids, skins, spars, ribs, rudder, fittings,
+    masses). The methods are called in deck order: element, grid and RBE ids are
+    handed out in that order, so the order is part of the deck."""
 
-    def x_le(z: float) -> float:
-        return z * tan_sweep
+    def __init__(self, design: TailDesign) -> None:
+        d = design.scaled()
+        self.d = d
+        self.tm = TailModel(design=d)
+        self.tan_sweep = math.tan(math.radians(d.le_sweep_deg))
+        self.zs = np.linspace(0.0, d.span, d.n_span + 1)
+        self.gid = _Ids(0)
+        self.eid = _Ids(0)
+        self.conm_ids = _Ids(900000)
+        self.rbe_ids = _Ids(800000)
+        self.gen2 = isinstance(d, TailDesign2)
+        self.j_r0 = round(d.rudder_z0 * d.n_span)
+        self.j_r1 = round(d.rudder_z1 * d.n_span)
+        self.box: dict[tuple[int, int, int], int] = {}  # (side, i, j) -> grid
+        self.le: dict[tuple[int, int, int], int] = {}  # (side, i, j); nose: (0, 0, j)
+        self.rud: dict[tuple[int, int, int], int] = {}  # (side, i, j); TE: (0, n, j)
+        self.n_le_inner = 0
+        self.used: set[int] = set()  # rudder stations that carry a fitting
+        self.hinge_js = np.unique(np.round(np.linspace(self.j_r0, self.j_r1, d.n_hinges))
+                                  .astype(int))
+        self.mjs = np.unique(np.round(np.linspace(1, d.n_span - 1, d.n_mass_stations))
+                             .astype(int))
+        self.te_js = np.unique(np.round(np.linspace(self.j_r0 + 1, self.j_r1 - 1,
+                                                    d.n_rudder_te_masses))).astype(int)
+        self._materials()
 
-    def chord(z: float) -> float:
+    # ---------------- geometry ----------------
+    def x_le(self, z: float) -> float:
+        return z * self.tan_sweep
+
+    def chord(self, z: float) -> float:
+        d = self.d
         return d.root_chord + (d.tip_chord - d.root_chord) * z / d.span
 
-    def point(frac: float, z: float, side: int) -> np.ndarray:
-        c = chord(z)
-        return np.array([x_le(z) + frac * c,
-                         side * c * float(half_thickness(frac, d.thickness_ratio)), z])
+    def point(self, frac: float, z: float, side: int) -> np.ndarray:
+        c = self.chord(z)
+        return np.array([self.x_le(z) + frac * c,
+                         side * c * float(half_thickness(frac, self.d.thickness_ratio)), z])
 
-    def taper(root: float, tip: float, z: float) -> float:
-        return root + (tip - root) * z / d.span
+    def taper(self, root: float, tip: float, z: float) -> float:
+        return root + (tip - root) * z / self.d.span
 
-    gid = _Ids(0)
+    def mid_z(self, j: int) -> float:
+        return 0.5 * (self.zs[j] + self.zs[j + 1])
 
-    def grid(xyz: np.ndarray) -> int:
-        g = gid()
-        tm.grids[g] = np.asarray(xyz, dtype=float)
+    def grid(self, xyz: np.ndarray) -> int:
+        g = self.gid()
+        self.tm.grids[g] = np.asarray(xyz, dtype=float)
         return g
 
     # ---------------- grids ----------------
-    box_fr = np.linspace(d.front_spar, d.rear_spar, d.n_box + 1)
-    le_fr = np.linspace(0.0, d.front_spar, d.n_le + 1)[1:-1][::-1]  # between nose and FS
-    rud_fr = np.linspace(d.hinge, 1.0, d.n_rudder + 1)
-    j_r0 = round(d.rudder_z0 * d.n_span)
-    j_r1 = round(d.rudder_z1 * d.n_span)
-    rud_stations = range(j_r0, j_r1 + 1)
+    def make_grids(self) -> None:
+        """Box, leading-edge and rudder grids (ids from 100001, 200001, 300001)."""
+        d, zs, point = self.d, self.zs, self.point
+        box_fr = np.linspace(d.front_spar, d.rear_spar, d.n_box + 1)
+        le_fr = np.linspace(0.0, d.front_spar, d.n_le + 1)[1:-1][::-1]  # between nose and FS
+        rud_fr = np.linspace(d.hinge, 1.0, d.n_rudder + 1)
+        self.n_le_inner = len(le_fr)
+        self.gid.n = 100000
+        for j, z in enumerate(zs):
+            for side in (1, -1):
+                for i, fr in enumerate(box_fr):
+                    self.box[(side, i, j)] = self.grid(point(fr, z, side))
+        self.gid.n = 200000
+        for j, z in enumerate(zs):
+            self.le[(0, 0, j)] = self.grid(point(0.0, z, 0))
+            for side in (1, -1):
+                for i, fr in enumerate(le_fr):
+                    self.le[(side, i, j)] = self.grid(point(fr, z, side))
+        self.gid.n = 300000
+        for j in range(self.j_r0, self.j_r1 + 1):
+            z = zs[j]
+            for side in (1, -1):
+                for i, fr in enumerate(rud_fr[:-1]):
+                    self.rud[(side, i, j)] = self.grid(point(fr, z, side))
+            self.rud[(0, d.n_rudder, j)] = self.grid(point(1.0, z, 0))
+        tm = self.tm
+        tm.rudder_grids = list(self.rud.values())
+        tm.root_grids = [g for (s, i, j), g in self.box.items() if j == 0]
+        tm.root_grids += [g for (s, i, j), g in self.le.items() if j == 0]
 
-    box = {}  # (side, i, j) -> grid
-    le = {}  # (side, i, j); nose: (0, 0, j)
-    rud = {}  # (side, i, j); TE: (0, n, j)
-    gid.n = 100000
-    for j, z in enumerate(zs):
-        for side in (1, -1):
-            for i, fr in enumerate(box_fr):
-                box[(side, i, j)] = grid(point(fr, z, side))
-    gid.n = 200000
-    for j, z in enumerate(zs):
-        le[(0, 0, j)] = grid(point(0.0, z, 0))
-        for side in (1, -1):
-            for i, fr in enumerate(le_fr):
-                le[(side, i, j)] = grid(point(fr, z, side))
-    gid.n = 300000
-    for j in rud_stations:
-        z = zs[j]
-        for side in (1, -1):
-            for i, fr in enumerate(rud_fr[:-1]):
-                rud[(side, i, j)] = grid(point(fr, z, side))
-        rud[(0, d.n_rudder, j)] = grid(point(1.0, z, 0))
-    tm.rudder_grids = list(rud.values())
-    tm.root_grids = [g for (s, i, j), g in box.items() if j == 0]
-    tm.root_grids += [g for (s, i, j), g in le.items() if j == 0]
+    def rg(self, side: int, i: int, j: int) -> int:
+        """Rudder grid (the trailing edge ``i = n_rudder`` is shared by both sides)."""
+        return self.rud[(0, i, j)] if i == self.d.n_rudder else self.rud[(side, i, j)]
 
-    def rg(side: int, i: int, j: int) -> int:
-        return rud[(0, i, j)] if i == d.n_rudder else rud[(side, i, j)]
-
-    def le_ring(side: int, j: int) -> list[int]:
+    def le_ring(self, side: int, j: int) -> list[int]:
         """LE grids from the front spar (+side skin) to the nose."""
-        return [box[(side, 0, j)], *[le[(side, i, j)] for i in range(len(le_fr))],
-                le[(0, 0, j)]]
+        return [self.box[(side, 0, j)], *[self.le[(side, i, j)]
+                                          for i in range(self.n_le_inner)],
+                self.le[(0, 0, j)]]
 
-    # ---------------- elements ----------------
-    eid = _Ids(0)
-    elem_cards: list[str] = []
-    prop_cards: list[str] = []
+    def fin_rs(self, j: int) -> list[int]:
+        """Fin rear-spar section (both cap grids) at station ``j``."""
+        return [self.box[(1, self.d.n_box, j)], self.box[(-1, self.d.n_box, j)]]
 
-    def centroid(gs: Sequence[int]) -> np.ndarray:
-        return np.mean([tm.grids[g] for g in gs], axis=0)
+    def rud_spar(self, j: int) -> list[int]:
+        """Rudder-spar section (both cap grids) at station ``j``."""
+        return [self.rg(1, 0, j), self.rg(-1, 0, j)]
 
-    gen2 = isinstance(d, TailDesign2)
-    if gen2:
+    # ---------------- element writers ----------------
+    def _materials(self) -> None:
+        """tail-gen 2's equivalent skin and web laminates (classical lamination theory)."""
+        if not self.gen2:
+            return
+        d = self.d
         assert isinstance(d, TailDesign2)
         skin = laminate_equivalent(d.skin_angles, d.skin_fractions, d.ply, "skin")
-        web = laminate_equivalent(d.web_angles, d.web_fractions, d.ply, "web")
-        tm.laminates = {"skin": skin, "web": web}
+        self.web = laminate_equivalent(d.web_angles, d.web_fractions, d.ply, "web")
+        self.tm.laminates = {"skin": skin, "web": self.web}
         # element x (G1 -> G2) runs chordwise; the laminate's 0 deg axis runs spanwise
-        skin_mat8 = (skin["e_y"], skin["e_x"], skin["nu_yx"], skin["g_xy"])
-        skin_rho = d.rho_cfrp * d.skin_mass_fraction
+        self.skin_mat8 = (skin["e_y"], skin["e_x"], skin["nu_yx"], skin["g_xy"])
+        self.skin_rho = d.rho_cfrp * d.skin_mass_fraction
 
-    def lump(part: str, xyz: np.ndarray, mass: float) -> None:
+    def centroid(self, gs: Sequence[int]) -> np.ndarray:
+        return np.mean([self.tm.grids[g] for g in gs], axis=0)
+
+    def lump(self, part: str, xyz: np.ndarray, mass: float) -> None:
         """Structural mass of an element, lumped into the CONM2s (tail-gen 2)."""
-        if gen2 and mass > 0:
-            tm.lumped.append((part, float(xyz[0]), float(xyz[2]), float(mass)))
+        if self.gen2 and mass > 0:
+            self.tm.lumped.append((part, float(xyz[0]), float(xyz[2]), float(mass)))
 
-    def area(gs: Sequence[int]) -> float:
-        p = np.array([tm.grids[g] for g in gs])
+    def area(self, gs: Sequence[int]) -> float:
+        p = np.array([self.tm.grids[g] for g in gs])
         if len(p) == 3:
             return 0.5 * float(np.linalg.norm(np.cross(p[1] - p[0], p[2] - p[0])))
         return 0.5 * float(np.linalg.norm(np.cross(p[2] - p[0], p[3] - p[1])))
 
+    def length(self, ga: int, gb: int) -> float:
+        return float(np.linalg.norm(self.tm.grids[ga] - self.tm.grids[gb]))
+
+    @staticmethod
     def part_of(panel: str) -> str:
         return "rudder" if panel.startswith("rudder") else "fin"
 
-    def shell(kind: str, gs: Sequence[int], t: float, panel: str, bend: float = 1.0) -> int:
-        e = eid()
+    def record(self, panel: str, kind: str, e: int, xyz: np.ndarray) -> None:
+        """Element ``e`` (centroid ``xyz``) into the side file's ``panel``."""
+        p = self.tm.panel(panel, kind)
+        p["elements"].append(e)
+        p["centroids"].append(np.asarray(xyz).round(6).tolist())
+
+    def mat1(self, mid: int, e_mod: float, nu: float, rho: float) -> None:
+        self.tm.add("MAT1", mid, e_mod, None, nu, 0.0 if self.gen2 else rho)
+
+    def shell(self, gs: Sequence[int], t: float, panel: str, bend: float = 1.0) -> int:
+        """CQUAD4/CTRIA3 + PSHELL + MAT8 (one property and material per element)."""
+        d, tm, e = self.d, self.tm, self.eid()
         name = "CQUAD4" if len(gs) == 4 else "CTRIA3"
         tm.add(name, e, e, *gs)
         tm.add("PSHELL", e, e, t, e, bend, None, None, None)
-        if gen2:
-            tm.add("MAT8", e, *skin_mat8, None, None, skin_rho)
-            lump(part_of(panel), centroid(gs), d.rho_cfrp * (1.0 - d.skin_mass_fraction)
-                 * t * area(gs))
+        if self.gen2:
+            tm.add("MAT8", e, *self.skin_mat8, None, None, self.skin_rho)
+            self.lump(self.part_of(panel), self.centroid(gs),
+                      d.rho_cfrp * (1.0 - d.skin_mass_fraction) * t * self.area(gs))
         else:
             tm.add("MAT8", e, d.e1, d.e2, d.nu12, d.g12, None, None, d.rho_cfrp)
-        p = tm.panel(panel, kind)
-        p["elements"].append(e)
-        p["centroids"].append(centroid(gs).round(6).tolist())
+        self.record(panel, "shell", e, self.centroid(gs))
         return e
 
-    def mat1(mid: int, e_mod: float, nu: float, rho: float) -> None:
-        tm.add("MAT1", mid, e_mod, None, nu, 0.0 if gen2 else rho)
-
-    def shear(gs: Sequence[int], t: float, panel: str) -> int:
-        e = eid()
-        if gen2:  # CSHEAR web of a +-45-dominated laminate: G from CLT
+    def shear(self, gs: Sequence[int], t: float, panel: str) -> int:
+        """Spar web: CSHEAR of the web laminate (tail-gen 2), else CSHEAR or CQUAD4 + MAT1."""
+        d, tm, e = self.d, self.tm, self.eid()
+        if self.gen2:  # CSHEAR web of a +-45-dominated laminate: G from CLT
             tm.add("CSHEAR", e, e, *gs)
             tm.add("PSHEAR", e, e, t)
-            tm.add("MAT1", e, web["e_x"], web["g_xy"], web["nu_xy"], 0.0)
-            lump(part_of(panel), centroid(gs), d.rho_cfrp * t * area(gs))
-            p = tm.panel(panel, "shear")
-            p["elements"].append(e)
-            p["centroids"].append(centroid(gs).round(6).tolist())
-            return e
-        if d.web_element == "CSHEAR":
-            tm.add("CSHEAR", e, e, *gs)
-            tm.add("PSHEAR", e, e, t)
-        else:  # membrane + bending web
-            tm.add("CQUAD4", e, e, *gs)
-            tm.add("PSHELL", e, e, t, e, 1.0)
-        mat1(e, d.e_web, d.nu_web, d.rho_cfrp)
-        p = tm.panel(panel, "shear")
-        p["elements"].append(e)
-        p["centroids"].append(centroid(gs).round(6).tolist())
+            tm.add("MAT1", e, self.web["e_x"], self.web["g_xy"], self.web["nu_xy"], 0.0)
+            self.lump(self.part_of(panel), self.centroid(gs), d.rho_cfrp * t * self.area(gs))
+        else:
+            if d.web_element == "CSHEAR":
+                tm.add("CSHEAR", e, e, *gs)
+                tm.add("PSHEAR", e, e, t)
+            else:  # membrane + bending web
+                tm.add("CQUAD4", e, e, *gs)
+                tm.add("PSHELL", e, e, t, e, 1.0)
+            self.mat1(e, d.e_web, d.nu_web, d.rho_cfrp)
+        self.record(panel, "shear", e, self.centroid(gs))
         return e
 
-    def length(ga: int, gb: int) -> float:
-        return float(np.linalg.norm(tm.grids[ga] - tm.grids[gb]))
-
-    def bar(ga: int, gb: int, area: float, orient: np.ndarray, panel: str) -> int:
-        e = eid()
+    def bar(self, ga: int, gb: int, area: float, orient: np.ndarray, panel: str) -> int:
+        """Spar cap: CBAR + PBAR + MAT1."""
+        d, tm, e = self.d, self.tm, self.eid()
         i1 = area**2 / 12.0 * 0.5
         i2 = area**2 / 12.0 * 2.0
         jj = area**2 / 12.0 * 0.2
         tm.add("CBAR", e, e, ga, gb, float(orient[0]), float(orient[1]), float(orient[2]))
         tm.add("PBAR", e, e, area, i1, i2, jj)
-        mat1(e, d.e_cap, d.nu_cap, d.rho_cap)
-        lump(part_of(panel), centroid([ga, gb]), d.rho_cap * area * length(ga, gb))
-        p = tm.panel(panel, "bar")
-        p["elements"].append(e)
-        p["centroids"].append(centroid([ga, gb]).round(6).tolist())
+        self.mat1(e, d.e_cap, d.nu_cap, d.rho_cap)
+        self._line_element_done(e, ga, gb, area, panel, "bar")
         return e
 
-    def rod(ga: int, gb: int, area: float, panel: str) -> int:
-        e = eid()
+    def rod(self, ga: int, gb: int, area: float, panel: str) -> int:
+        """Stringer or rib cap: CROD + PROD + MAT1."""
+        d, tm, e = self.d, self.tm, self.eid()
         tm.add("CROD", e, e, ga, gb)
         tm.add("PROD", e, e, area)
-        mat1(e, d.e_cap, d.nu_cap, d.rho_cap)
-        lump(part_of(panel), centroid([ga, gb]), d.rho_cap * area * length(ga, gb))
-        p = tm.panel(panel, "rod")
-        p["elements"].append(e)
-        p["centroids"].append(centroid([ga, gb]).round(6).tolist())
+        self.mat1(e, d.e_cap, d.nu_cap, d.rho_cap)
+        self._line_element_done(e, ga, gb, area, panel, "rod")
         return e
 
-    del elem_cards, prop_cards
-    y_axis = np.array([0.0, 1.0, 0.0])
-    tm.comment("---- fin torsion-box skins (damage zone) ----")
-    for side, pname in ((1, "fin_box_skin_left"), (-1, "fin_box_skin_right")):
-        for j in range(d.n_span):
-            z = 0.5 * (zs[j] + zs[j + 1])
-            t = taper(d.t_box_root, d.t_box_tip, z)
-            for i in range(d.n_box):
-                gs = [box[(side, i, j)], box[(side, i + 1, j)],
-                      box[(side, i + 1, j + 1)], box[(side, i, j + 1)]]
-                if side < 0:
-                    gs = gs[::-1]
-                e = shell("shell", gs, t, pname)
-                tm.damage_zone[e] = element_width_x(np.array([tm.grids[g] for g in gs]))
-    tm.comment("---- fin leading-edge skin ----")
-    for side in (1, -1):
-        for j in range(d.n_span):
-            ra, rb = le_ring(side, j), le_ring(side, j + 1)
-            for i in range(len(ra) - 1):
-                gs = [ra[i], ra[i + 1], rb[i + 1], rb[i]]
-                if side > 0:
-                    gs = gs[::-1]
-                shell("shell", gs, d.t_le, "fin_le_skin")
-    tm.comment("---- spar webs (CSHEAR) and caps (CBAR) ----")
-    for ib, pname, cname in ((0, "front_spar_web", "front_spar_caps"),
-                             (d.n_box, "rear_spar_web", "rear_spar_caps")):
-        for j in range(d.n_span):
-            z = 0.5 * (zs[j] + zs[j + 1])
-            gs = [box[(1, ib, j)], box[(1, ib, j + 1)], box[(-1, ib, j + 1)], box[(-1, ib, j)]]
-            shear(gs, taper(d.t_web_root, d.t_web_tip, z), pname)
-            for side in (1, -1):
-                bar(box[(side, ib, j)], box[(side, ib, j + 1)],
-                    taper(d.cap_area_root, d.cap_area_tip, z), y_axis * side, cname)
-    tm.comment("---- box stringers (CROD) ----")
-    st_idx = sorted({round(v) for v in np.linspace(0, d.n_box, d.stringers + 2)[1:-1]})
-    for side in (1, -1):
-        for i in st_idx:
+    def _line_element_done(self, e: int, ga: int, gb: int, area: float, panel: str,
+                           kind: str) -> None:
+        xyz = self.centroid([ga, gb])
+        self.lump(self.part_of(panel), xyz, self.d.rho_cap * area * self.length(ga, gb))
+        self.record(panel, kind, e, xyz)
+
+    # ---------------- fin ----------------
+    def box_skins(self) -> None:
+        """Torsion-box skins (both sides): the damage zone, with each element's width W."""
+        d, tm, box = self.d, self.tm, self.box
+        tm.comment("---- fin torsion-box skins (damage zone) ----")
+        for side, pname in ((1, "fin_box_skin_left"), (-1, "fin_box_skin_right")):
             for j in range(d.n_span):
-                rod(box[(side, i, j)], box[(side, i, j + 1)], d.stringer_area, "fin_stringers")
-    tm.comment("---- fin ribs: webs (CQUAD4/CTRIA3) and caps (CROD) ----")
-    rib_js = sorted(set(range(d.rib_every, d.n_span + 1, d.rib_every)) | {d.n_span})
-    for j in rib_js:
-        for i in range(d.n_box):
-            shell("shell", [box[(1, i, j)], box[(1, i + 1, j)], box[(-1, i + 1, j)],
-                            box[(-1, i, j)]], d.t_rib, "fin_ribs")
-            for side in (1, -1):
-                rod(box[(side, i, j)], box[(side, i + 1, j)], d.rib_cap_area, "fin_rib_caps")
-        up, lo = le_ring(1, j), le_ring(-1, j)
-        for i in range(len(up) - 2):
-            shell("shell", [up[i], up[i + 1], lo[i + 1], lo[i]], d.t_rib, "fin_ribs")
-        shell("shell", [up[-2], up[-1], lo[-2]], d.t_rib, "fin_ribs")
-    tm.comment("---- rudder skins, spar, ribs ----")
-    for side, pname in ((1, "rudder_skin_left"), (-1, "rudder_skin_right")):
-        for j in range(j_r0, j_r1):
-            for i in range(d.n_rudder):
-                gs = [rg(side, i, j), rg(side, i + 1, j),
-                      rg(side, i + 1, j + 1), rg(side, i, j + 1)]
-                if side < 0:
-                    gs = gs[::-1]
-                shell("shell", gs, d.t_rudder, pname, bend=d.rudder_bending_ratio)
-    for j in range(j_r0, j_r1):
-        shear([rg(1, 0, j), rg(1, 0, j + 1), rg(-1, 0, j + 1), rg(-1, 0, j)],
-              d.t_web_tip, "rudder_spar_web")
+                t = self.taper(d.t_box_root, d.t_box_tip, self.mid_z(j))
+                for i in range(d.n_box):
+                    gs = [box[(side, i, j)], box[(side, i + 1, j)],
+                          box[(side, i + 1, j + 1)], box[(side, i, j + 1)]]
+                    if side < 0:
+                        gs = gs[::-1]
+                    e = self.shell(gs, t, pname)
+                    tm.damage_zone[e] = element_width_x(np.array([tm.grids[g] for g in gs]))
+
+    def le_skin(self) -> None:
+        """Leading-edge skin, wrapped round the nose."""
+        self.tm.comment("---- fin leading-edge skin ----")
         for side in (1, -1):
-            bar(rg(side, 0, j), rg(side, 0, j + 1), d.rudder_cap_area, y_axis * side,
-                "rudder_spar_caps")
-    rr_js = sorted(set(range(j_r0, j_r1 + 1, d.rudder_rib_every)) | {j_r1})
-    for j in rr_js:
-        for i in range(d.n_rudder - 1):
-            shell("shell", [rg(1, i, j), rg(1, i + 1, j), rg(-1, i + 1, j), rg(-1, i, j)],
-                  d.t_rib, "rudder_ribs")
-        n = d.n_rudder
-        shell("shell", [rg(1, n - 1, j), rg(0, n, j), rg(-1, n - 1, j)], d.t_rib, "rudder_ribs")
+            for j in range(self.d.n_span):
+                ra, rb = self.le_ring(side, j), self.le_ring(side, j + 1)
+                for i in range(len(ra) - 1):
+                    gs = [ra[i], ra[i + 1], rb[i + 1], rb[i]]
+                    if side > 0:
+                        gs = gs[::-1]
+                    self.shell(gs, self.d.t_le, "fin_le_skin")
 
-    # ---------------- hinges, actuator, masses ----------------
-    tm.comment("---- hinges (CBUSH, translation only) and actuator ----")
-    pid_hinge = eid()
-    tm.add("PBUSH", pid_hinge, "K", d.k_hinge, d.k_hinge, d.k_hinge, 0.0, 0.0, 0.0)
-    pid_act = eid()
-    tm.add("PBUSH", pid_act, "K", 0.0, d.k_actuator, 0.0, 0.0, 0.0, 0.0)
-    for pname, pid in (("hinges", pid_hinge), ("actuator", pid_act)):
-        p = tm.panel(pname, "pbush")
-        p["elements"].append(pid)  # PBUSH ids: one stiffness card per group
-    gid.n = 400000
-    conm_ids = _Ids(900000)
-    rbe_ids = _Ids(800000)
-    hinge_js = np.unique(np.round(np.linspace(j_r0, j_r1, d.n_hinges)).astype(int))
+    def spars(self) -> None:
+        """Front and rear spar: webs and caps."""
+        d, box = self.d, self.box
+        y_axis = np.array([0.0, 1.0, 0.0])
+        self.tm.comment("---- spar webs (CSHEAR) and caps (CBAR) ----")
+        for ib, pname, cname in ((0, "front_spar_web", "front_spar_caps"),
+                                 (d.n_box, "rear_spar_web", "rear_spar_caps")):
+            for j in range(d.n_span):
+                z = self.mid_z(j)
+                gs = [box[(1, ib, j)], box[(1, ib, j + 1)], box[(-1, ib, j + 1)],
+                      box[(-1, ib, j)]]
+                self.shear(gs, self.taper(d.t_web_root, d.t_web_tip, z), pname)
+                for side in (1, -1):
+                    self.bar(box[(side, ib, j)], box[(side, ib, j + 1)],
+                             self.taper(d.cap_area_root, d.cap_area_tip, z), y_axis * side,
+                             cname)
 
-    def fitting(xyz: np.ndarray, deps: Sequence[int]) -> int:
+    def stringers(self) -> None:
+        """Spanwise box stringers, evenly spread between the spars."""
+        d, box = self.d, self.box
+        self.tm.comment("---- box stringers (CROD) ----")
+        st_idx = sorted({round(v) for v in np.linspace(0, d.n_box, d.stringers + 2)[1:-1]})
+        for side in (1, -1):
+            for i in st_idx:
+                for j in range(d.n_span):
+                    self.rod(box[(side, i, j)], box[(side, i, j + 1)], d.stringer_area,
+                             "fin_stringers")
+
+    def fin_ribs(self) -> None:
+        """Fin ribs every ``rib_every`` stations and at the tip: box and LE webs, caps."""
+        d, box = self.d, self.box
+        self.tm.comment("---- fin ribs: webs (CQUAD4/CTRIA3) and caps (CROD) ----")
+        rib_js = sorted(set(range(d.rib_every, d.n_span + 1, d.rib_every)) | {d.n_span})
+        for j in rib_js:
+            for i in range(d.n_box):
+                self.shell([box[(1, i, j)], box[(1, i + 1, j)], box[(-1, i + 1, j)],
+                            box[(-1, i, j)]], d.t_rib, "fin_ribs")
+                for side in (1, -1):
+                    self.rod(box[(side, i, j)], box[(side, i + 1, j)], d.rib_cap_area,
+                             "fin_rib_caps")
+            up, lo = self.le_ring(1, j), self.le_ring(-1, j)
+            for i in range(len(up) - 2):
+                self.shell([up[i], up[i + 1], lo[i + 1], lo[i]], d.t_rib, "fin_ribs")
+            self.shell([up[-2], up[-1], lo[-2]], d.t_rib, "fin_ribs")
+
+    # ---------------- rudder ----------------
+    def rudder_skins(self) -> None:
+        """Rudder skins (sandwich: bending ratio ``rudder_bending_ratio``)."""
+        d, rg = self.d, self.rg
+        self.tm.comment("---- rudder skins, spar, ribs ----")
+        for side, pname in ((1, "rudder_skin_left"), (-1, "rudder_skin_right")):
+            for j in range(self.j_r0, self.j_r1):
+                for i in range(d.n_rudder):
+                    gs = [rg(side, i, j), rg(side, i + 1, j),
+                          rg(side, i + 1, j + 1), rg(side, i, j + 1)]
+                    if side < 0:
+                        gs = gs[::-1]
+                    self.shell(gs, d.t_rudder, pname, bend=d.rudder_bending_ratio)
+
+    def rudder_spar(self) -> None:
+        """Rudder spar at the hinge line: web and caps."""
+        d, rg = self.d, self.rg
+        y_axis = np.array([0.0, 1.0, 0.0])
+        for j in range(self.j_r0, self.j_r1):
+            self.shear([rg(1, 0, j), rg(1, 0, j + 1), rg(-1, 0, j + 1), rg(-1, 0, j)],
+                       d.t_web_tip, "rudder_spar_web")
+            for side in (1, -1):
+                self.bar(rg(side, 0, j), rg(side, 0, j + 1), d.rudder_cap_area,
+                         y_axis * side, "rudder_spar_caps")
+
+    def rudder_ribs(self) -> None:
+        """Rudder ribs every ``rudder_rib_every`` stations and at the rudder tip."""
+        d, rg = self.d, self.rg
+        rr_js = sorted(set(range(self.j_r0, self.j_r1 + 1, d.rudder_rib_every)) | {self.j_r1})
+        for j in rr_js:
+            for i in range(d.n_rudder - 1):
+                self.shell([rg(1, i, j), rg(1, i + 1, j), rg(-1, i + 1, j), rg(-1, i, j)],
+                           d.t_rib, "rudder_ribs")
+            n = d.n_rudder
+            self.shell([rg(1, n - 1, j), rg(0, n, j), rg(-1, n - 1, j)], d.t_rib,
+                       "rudder_ribs")
+
+    # ---------------- fittings and masses ----------------
+    def fitting(self, xyz: np.ndarray, deps: Sequence[int]) -> int:
         """Fitting grid carrying the spar section ``deps`` rigidly (RBE2, GN = fitting)."""
-        g = grid(xyz)
-        tm.add("RBE2", rbe_ids(), g, 123456, *deps)
+        g = self.grid(xyz)
+        self.tm.add("RBE2", self.rbe_ids(), g, 123456, *deps)
         return g
 
-    def point_mass(g: int, xyz: np.ndarray, mass: float) -> None:
-        e = conm_ids()
-        tm.add("CONM2", e, g, 0, mass)
-        p = tm.panel("lumped_masses", "conm2")
-        p["elements"].append(e)
-        p["centroids"].append(np.asarray(xyz).round(6).tolist())
+    def point_mass(self, g: int, xyz: np.ndarray, mass: float) -> None:
+        e = self.conm_ids()
+        self.tm.add("CONM2", e, g, 0, mass)
+        self.record("lumped_masses", "conm2", e, xyz)
 
-    def conm(xyz: np.ndarray, mass: float, support: Sequence[int]) -> None:
-        g = grid(xyz)
-        tm.add("RBE3", rbe_ids(), None, g, 123456, 1.0, 123, *support)
-        point_mass(g, xyz, mass)
+    def conm(self, xyz: np.ndarray, mass: float, support: Sequence[int]) -> None:
+        """CONM2 on a new grid averaging ``support`` (RBE3)."""
+        g = self.grid(xyz)
+        self.tm.add("RBE3", self.rbe_ids(), None, g, 123456, 1.0, 123, *support)
+        self.point_mass(g, xyz, mass)
 
-    def fin_rs(j: int) -> list[int]:
-        return [box[(1, d.n_box, j)], box[(-1, d.n_box, j)]]
-
-    def rud_spar(j: int) -> list[int]:
-        return [rg(1, 0, j), rg(-1, 0, j)]
-
-    used: set[int] = set()
-    for j in hinge_js:
-        hxyz = point(d.hinge, zs[j], 0)
-        gf = fitting(hxyz, fin_rs(j))
-        gr = fitting(hxyz, rud_spar(j))
-        used.add(int(j))
-        tm.rudder_grids.append(gr)
-        tm.add("CBUSH", eid(), pid_hinge, gf, gr, None, None, None, 0)
-        point_mass(gf, hxyz, d.hinge_fitting_mass)
-
-    def free_station(j: int) -> int:
+    def free_station(self, j: int) -> int:
+        """Nearest rudder station to ``j`` without a fitting (then taken)."""
         for dj in (0, 1, -1, 2, -2, 3, -3):
-            if j_r0 < j + dj < j_r1 and j + dj not in used:
-                used.add(j + dj)
+            if self.j_r0 < j + dj < self.j_r1 and j + dj not in self.used:
+                self.used.add(j + dj)
                 return j + dj
         raise RuntimeError("no free rudder station for a fitting; refine the mesh")
 
-    for za in d.actuator_z:
-        ja = free_station(int(np.clip(round(za * d.n_span), j_r0 + 1, j_r1 - 1)))
-        axyz = point(d.hinge, zs[ja], 0) - np.array([d.actuator_arm, 0.0, 0.0])
-        gaf = fitting(axyz, fin_rs(ja))
-        gar = fitting(axyz, rud_spar(ja))
-        tm.rudder_grids.append(gar)
-        tm.add("CBUSH", eid(), pid_act, gaf, gar, None, None, None, 0)
-        point_mass(gaf, axyz, d.actuator_mass)
-    # rudder mass balance ahead of the hinge line, near the rudder tip
-    jb = free_station(j_r1 - 1)
-    bxyz = point(d.hinge, zs[jb], 0) - np.array([d.balance_arm, 0.0, 0.0])
-    g_bal = fitting(bxyz, rud_spar(jb))
-    tm.rudder_grids.append(g_bal)
-    point_mass(g_bal, bxyz, d.balance_mass)
-    mjs = np.unique(np.round(np.linspace(1, d.n_span - 1, d.n_mass_stations)).astype(int))
-    te_js = np.unique(np.round(np.linspace(j_r0 + 1, j_r1 - 1, d.n_rudder_te_masses))
-                      ).astype(int)
-    fin_add: dict[tuple[int, int], float] = {}
-    rud_add: dict[tuple[int, str], float] = {}
-    if gen2:
-        fin_add, rud_add = _lump_structural_mass(tm.lumped, d, zs, mjs, te_js, x_le, chord)
-    if d.rudder_te_mass > 0 or gen2:  # trailing-edge wedges / static dischargers
-        for j in te_js:
-            g = rg(0, d.n_rudder, int(j))
-            point_mass(g, tm.grids[g], d.rudder_te_mass + rud_add.get((int(j), "te"), 0.0))
-    if gen2:  # rudder structure: CONM2 on the rudder spar (RBE3)
-        tm.comment("---- rudder structural mass (CONM2 via RBE3) ----")
-        for j in te_js:
+    def hinges_and_actuators(self) -> None:
+        """PBUSHes, hinge CBUSHes and actuator CBUSHes on their fittings (with masses)."""
+        d, tm, eid = self.d, self.tm, self.eid
+        tm.comment("---- hinges (CBUSH, translation only) and actuator ----")
+        pid_hinge = eid()
+        tm.add("PBUSH", pid_hinge, "K", d.k_hinge, d.k_hinge, d.k_hinge, 0.0, 0.0, 0.0)
+        pid_act = eid()
+        tm.add("PBUSH", pid_act, "K", 0.0, d.k_actuator, 0.0, 0.0, 0.0, 0.0)
+        for pname, pid in (("hinges", pid_hinge), ("actuator", pid_act)):
+            p = tm.panel(pname, "pbush")
+            p["elements"].append(pid)  # PBUSH ids: one stiffness card per group
+        self.gid.n = 400000
+        for j in self.hinge_js:
+            hxyz = self.point(d.hinge, self.zs[j], 0)
+            gf = self.fitting(hxyz, self.fin_rs(j))
+            gr = self.fitting(hxyz, self.rud_spar(j))
+            self.used.add(int(j))
+            tm.rudder_grids.append(gr)
+            tm.add("CBUSH", eid(), pid_hinge, gf, gr, None, None, None, 0)
+            self.point_mass(gf, hxyz, d.hinge_fitting_mass)
+        for za in d.actuator_z:
+            ja = self.free_station(int(np.clip(round(za * d.n_span), self.j_r0 + 1,
+                                               self.j_r1 - 1)))
+            axyz = self.point(d.hinge, self.zs[ja], 0) - np.array([d.actuator_arm, 0.0, 0.0])
+            gaf = self.fitting(axyz, self.fin_rs(ja))
+            gar = self.fitting(axyz, self.rud_spar(ja))
+            tm.rudder_grids.append(gar)
+            tm.add("CBUSH", eid(), pid_act, gaf, gar, None, None, None, 0)
+            self.point_mass(gaf, axyz, d.actuator_mass)
+
+    def mass_balance(self) -> None:
+        """Rudder mass balance ahead of the hinge line, near the rudder tip."""
+        d = self.d
+        jb = self.free_station(self.j_r1 - 1)
+        bxyz = self.point(d.hinge, self.zs[jb], 0) - np.array([d.balance_arm, 0.0, 0.0])
+        g_bal = self.fitting(bxyz, self.rud_spar(jb))
+        self.tm.rudder_grids.append(g_bal)
+        self.point_mass(g_bal, bxyz, d.balance_mass)
+
+    def masses(self) -> None:
+        """Rudder trailing-edge masses, rudder structural mass (tail-gen 2) and the
+        systems masses on the spars (each tail-gen 2 station with its fin structure)."""
+        d, tm = self.d, self.tm
+        fin_add: dict[tuple[int, int], float] = {}
+        rud_add: dict[tuple[int, str], float] = {}
+        if self.gen2:
+            fin_add, rud_add = _lump_structural_mass(tm.lumped, d, self.zs, self.mjs,
+                                                     self.te_js, self.x_le, self.chord)
+        if d.rudder_te_mass > 0 or self.gen2:  # trailing-edge wedges / static dischargers
+            for j in self.te_js:
+                g = self.rg(0, d.n_rudder, int(j))
+                self.point_mass(g, tm.grids[g],
+                                d.rudder_te_mass + rud_add.get((int(j), "te"), 0.0))
+        if self.gen2:
+            self._rudder_structural_mass(rud_add)
+        self._systems_masses(fin_add)
+
+    def _rudder_structural_mass(self, rud_add: dict[tuple[int, str], float]) -> None:
+        """tail-gen 2: the rudder structure's CONM2s on the rudder spar (RBE3)."""
+        d, rg = self.d, self.rg
+        self.tm.comment("---- rudder structural mass (CONM2 via RBE3) ----")
+        for j in self.te_js:
             m_sp = rud_add.get((int(j), "spar"), 0.0)
             if m_sp > 0:
-                conm(point(d.hinge, zs[j], 0), m_sp, [rg(1, 0, int(j)), rg(-1, 0, int(j)),
-                                                      rg(1, 1, int(j)), rg(-1, 1, int(j))])
-                tm.rudder_grids.append(gid.n)
-    tm.comment("---- systems masses on the spars (CONM2 via RBE3) ----")
-    for j in mjs:
-        for k, (ib, mass, xc) in enumerate(((0, d.le_systems_mass, d.le_mass_x),
-                                            (d.n_box - 1, d.rear_systems_mass,
-                                             d.rear_mass_x))):
-            inner = ib + 1 if ib == 0 else ib - 1
-            conm(point(xc, zs[j], 0), mass + fin_add.get((int(j), k), 0.0),
-                 [box[(1, ib, j)], box[(-1, ib, j)], box[(1, inner, j)], box[(-1, inner, j)]])
-    tm.design = d
-    tm._aux = {"j_r0": j_r0, "j_r1": j_r1, "zs": zs, "box": box, "le": le, "rud": rud,
-               "x_le": x_le, "chord": chord, "hinge_grids": [int(j) for j in hinge_js]}
-    return tm
+                self.conm(self.point(d.hinge, self.zs[j], 0), m_sp,
+                          [rg(1, 0, int(j)), rg(-1, 0, int(j)), rg(1, 1, int(j)),
+                           rg(-1, 1, int(j))])
+                self.tm.rudder_grids.append(self.gid.n)
+
+    def _systems_masses(self, fin_add: dict[tuple[int, int], float]) -> None:
+        """Front (LE) and rear systems masses at every mass station (RBE3 on the spar)."""
+        d, box = self.d, self.box
+        self.tm.comment("---- systems masses on the spars (CONM2 via RBE3) ----")
+        for j in self.mjs:
+            for k, (ib, mass, xc) in enumerate(((0, d.le_systems_mass, d.le_mass_x),
+                                                (d.n_box - 1, d.rear_systems_mass,
+                                                 d.rear_mass_x))):
+                inner = ib + 1 if ib == 0 else ib - 1
+                self.conm(self.point(xc, self.zs[j], 0), mass + fin_add.get((int(j), k), 0.0),
+                          [box[(1, ib, j)], box[(-1, ib, j)], box[(1, inner, j)],
+                           box[(-1, inner, j)]])
+
+    def build(self) -> TailModel:
+        """Every structural card, in deck order; the geometry :func:`aero_cards` needs."""
+        self.make_grids()
+        self.box_skins()
+        self.le_skin()
+        self.spars()
+        self.stringers()
+        self.fin_ribs()
+        self.rudder_skins()
+        self.rudder_spar()
+        self.rudder_ribs()
+        self.hinges_and_actuators()
+        self.mass_balance()
+        self.masses()
+        tm = self.tm
+        tm._aux = {"j_r0": self.j_r0, "j_r1": self.j_r1, "zs": self.zs, "box": self.box,
+                   "le": self.le, "rud": self.rud, "x_le": self.x_le, "chord": self.chord,
+                   "hinge_grids": [int(j) for j in self.hinge_js]}
+        return tm
+
+
+def build_tail(design: TailDesign) -> TailModel:
+    """Build every card of the tail deck from a (scaled) design."""
+    return _TailBuilder(design).build()
 
 
 def aero_cards(tm: TailModel) -> list[str]:
@@ -1277,6 +1384,16 @@ def check_design(design: TailDesign) -> None:
         its range, a UD ply that is not 4 values, an unknown web element, speeds or
         reduced frequencies that are not increasing.
     """
+    _check_counts(design)
+    _check_finite(design)
+    _check_signs(design)
+    _check_layout(design)
+    _check_materials(design)
+    _check_tables(design)
+
+
+def _check_counts(design: TailDesign) -> None:
+    """Mesh and mode counts: integers, at least their minimum; flutter modes <= modes."""
     for f, lo in _INT_MIN.items():
         v = getattr(design, f, None)
         if v is None:
@@ -1286,12 +1403,20 @@ def check_design(design: TailDesign) -> None:
     if design.n_flutter_modes > design.n_modes:
         raise ValueError(f"n_flutter_modes ({design.n_flutter_modes}) must not exceed "
                          f"n_modes ({design.n_modes})")
+
+
+def _check_finite(design: TailDesign) -> None:
+    """Every float parameter (and every float in a tuple one) finite."""
     for f in design.__dataclass_fields__:
         v = getattr(design, f)
         vals = v if isinstance(v, tuple) else (v,)
         for x in vals:
             if isinstance(x, float) and not math.isfinite(x):
                 raise ValueError(f"{f} = {v!r} is not finite")
+
+
+def _check_signs(design: TailDesign) -> None:
+    """Thicknesses, areas, moduli, stiffnesses, lengths, speeds > 0; masses, damping >= 0."""
     positive = [f for f in design.__dataclass_fields__
                 if f.startswith(("t_", "e_", "cap_area", "k_"))
                 or f.endswith(("_area", "_chord"))]
@@ -1306,6 +1431,10 @@ def check_design(design: TailDesign) -> None:
         if (f.endswith("_mass") or f in ("structural_damping", "balance_arm")) \
                 and isinstance(v, (int, float)) and v < 0:
             raise ValueError(f"{f} = {v!r} must be >= 0")
+
+
+def _check_layout(design: TailDesign) -> None:
+    """Section thickness, spars and hinge inside the chord, span fractions, rudder span."""
     if not design.thickness_ratio < 0.5:
         raise ValueError(f"thickness_ratio = {design.thickness_ratio!r} must be < 0.5")
     if not (0.0 < design.front_spar < design.rear_spar < design.hinge < 1.0):
@@ -1321,6 +1450,10 @@ def check_design(design: TailDesign) -> None:
                          f"below rudder_z1 ({design.rudder_z1:g})")
     if not all(0.0 < z < 1.0 for z in design.actuator_z) or not design.actuator_z:
         raise ValueError(f"actuator_z = {design.actuator_z!r}: span fractions in (0, 1)")
+
+
+def _check_materials(design: TailDesign) -> None:
+    """Poisson ratios in range, a known web element, a UD ply of 4 values."""
     for f in ("nu_web", "nu_cap"):
         v = getattr(design, f)
         if not 0.0 <= v < 0.5:
@@ -1332,6 +1465,10 @@ def check_design(design: TailDesign) -> None:
     ply = getattr(design, "ply", None)
     if ply is not None and len(ply) != 4:
         raise ValueError(f"ply = {ply!r} must be the 4 values E1, E2, NU12, G12 [Pa]")
+
+
+def _check_tables(design: TailDesign) -> None:
+    """Flutter velocities (> 0) and reduced frequencies (>= 0) increasing."""
     for f, lo in (("velocities", 0.0), ("k_table", -1.0)):
         v = np.asarray(getattr(design, f), dtype=float)
         if v.size == 0 or v.min() < lo or (f == "velocities" and v.min() <= 0) \
