@@ -146,5 +146,6 @@ def test_plot_is_an_option_of_validate_only(capsys: pytest.CaptureFixture[str]) 
     with pytest.raises(SystemExit) as exc:
         main(["surrogate", "info", "s", "--plot", "d"])
     assert exc.value.code == 2
-    assert "--plot is an option of 'surrogate validate', not of 'info'" in \
-        capsys.readouterr().err
+    # the nested subparsers (issue 26): argparse refuses it with the usage of `info`
+    err = capsys.readouterr().err
+    assert "flutterrisk surrogate info" in err and "unrecognized arguments: --plot d" in err

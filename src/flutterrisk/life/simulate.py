@@ -482,6 +482,11 @@ def _combine(parts: Sequence[tuple[float, float, float]]) -> tuple[float, float,
     return n, m, m2
 
 
+def _same(task: _Task) -> _Task:
+    """The task itself (a Dask future the scheduler can recompute, see :func:`_map`)."""
+    return task
+
+
 def _map(task: _Task, seeds: list[list[np.random.SeedSequence]], sizes: list[list[int]],
          workers: int, scheduler: Any) -> list[list[dict[str, Any]]]:
     """Serial, joblib (loky) or Dask, the backend selection of
@@ -491,7 +496,11 @@ def _map(task: _Task, seeds: list[list[np.random.SeedSequence]], sizes: list[lis
         from flutterrisk.virtual_tests.runner import dask_client
 
         with dask_client(scheduler) as client:
-            fut_task = client.scatter(task, broadcast=True)
+            # the task as a computed future, not scattered data: a cluster that loses
+            # the workers holding scattered data cannot recover it ("lost scattered
+            # data", the future cancelled), while the scheduler recomputes this one
+            # (tests/life/test_life_dask_recovery.py kills a worker mid-run)
+            fut_task = client.submit(_same, task, pure=False)
             futs = client.map(_run_chunk, [fut_task] * len(seeds), seeds, sizes, pure=False)
             return list(client.gather(futs))
     if workers > 1 and len(seeds) > 1:
