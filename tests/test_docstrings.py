@@ -93,7 +93,6 @@ def test_all_names_exist(module: str) -> None:
 #: its ``__all__`` when the check below came in (issue 26), in modules other branches
 #: were editing then. It only shrinks: an entry that is fixed fails as stale.
 NOT_IN_ALL_YET: dict[str, tuple[str, ...]] = {
-    "flutterrisk.job.run": ("headline",),
     "flutterrisk.surrogates.active_chain": ("gradient_subspace",),
 }
 

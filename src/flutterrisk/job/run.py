@@ -69,7 +69,7 @@ from flutterrisk.errors import InputError
 from flutterrisk.job.config import JobConfig, load_config, validate_config
 from flutterrisk.provenance import library_versions
 
-__all__ = ["STAGES", "Figure", "JobResult", "run_job", "stage_seed"]
+__all__ = ["STAGES", "Figure", "JobResult", "headline", "run_job", "stage_seed"]
 
 #: stage names, in order
 STAGES = ("model", "virtual_tests", "surrogate", "fleet", "tested_aircraft", "life",
@@ -773,16 +773,48 @@ def run_job(config: JobConfig | dict[str, Any] | str | Path, out_dir: str | Path
 
 
 def headline(res: JobResult) -> list[str]:
-    """The job's result in a few lines (the CLI's printout)."""
+    """The job's result in a few lines (the CLI's printout).
+
+    Parameters
+    ----------
+    res : JobResult
+        A finished job (from :func:`run_job` or :meth:`JobResult.load`); its ``summary``
+        needs the ``model``, ``virtual_tests`` and ``elapsed_s`` sections, the other stages'
+        sections are printed when present.
+
+    Returns
+    -------
+    list of str
+        One line per result (velocities in the model's units, EAS; POFs are
+        probabilities, dimensionless), indented lines detailing the line above; the last
+        line gives the run time (s) and the ``summary.json`` path.
+    """
     s = res.summary
-    m = s["model"]
+    lines = _headline_model(s["model"], s["name"])
+    lines += _headline_virtual_tests(s["virtual_tests"])
+    if "surrogate" in s:
+        lines += _headline_surrogate(s["surrogate"])
+    if "fleet" in s:
+        lines += _headline_fleet(s["fleet"])
+    if "tested_aircraft" in s:
+        lines += _headline_tested_aircraft(s["tested_aircraft"])
+    if "life" in s:
+        lines += _headline_life(s["life"])
+    if "margins" in s:
+        lines += _headline_margins(s["margins"])
+    lines.append(f"({s['elapsed_s']['total']:.0f} s; {res.out_dir / 'summary.json'})")
+    return lines
+
+
+def _headline_model(m: dict[str, Any], name: str) -> list[str]:
+    """The model stage's lines: flutter point, V_D, design margin, the job's rules."""
     c = m["critical"]
     unit = m["units"].get("velocity", "")
     dp = m.get("design_point")
     src = (" (config model.design_margin)" if m.get("design_margin_source", "")
            .startswith("config") else "")
     if dp:
-        lines = [f"{s['name']}: {Path(m['deck']).name}, design point (matched, M "
+        lines = [f"{name}: {Path(m['deck']).name}, design point (matched, M "
                  f"{dp['mach']:g}): flutter {dp['velocity']:.5g} {unit} EAS at "
                  f"{dp['frequency_hz']:.4g} Hz"
                  + (f" ({dp['mechanism_class']})" if dp.get("mechanism_class") else "")
@@ -791,193 +823,230 @@ def headline(res: JobResult) -> list[str]:
                  f"  detail: the deck's own lowest crossing over its table "
                  f"{c['velocity']:.5g} {unit} at {c['frequency_hz']:.4g} Hz"]
     else:
-        lines = [f"{s['name']}: {Path(m['deck']).name}, flutter {c['velocity']:.5g} {unit} "
+        lines = [f"{name}: {Path(m['deck']).name}, flutter {c['velocity']:.5g} {unit} "
                  f"at {c['frequency_hz']:.4g} Hz, V_D {m['v_dive']:.4g}: design margin "
                  f"{m['design_margin']:.3f}{src}"]
     jr = m.get("job_rules")
     if jr:
         lines.append(f"  the job's rules over the side file ({Path(jr['side_file']).name}): "
                      + "; ".join(jr["applied"]))
-    vt = s["virtual_tests"]
-    fs = vt["flutter_speed"]
-    lines.append(f"virtual tests: {vt['n_runs']} runs, V_f/V_D mean {fs['mean_over_vd']:.4f}, "
-                 f"COV {100 * fs['cov']:.2f} %; " + ", ".join(
-                     f"{k} {v['n']}" for k, v in vt["by_mechanism"].items()))
-    if "surrogate" in s:
-        su = s["surrogate"]
-        cm = su["card_metrics"]
-        lines.append(f"surrogate: {str(su['estimator']).rsplit('.', 1)[-1]}, card's "
-                     f"held-out ({cm.get('n')} runs) q2 {_f(cm.get('q2_all'))}, KS "
-                     f"{_f(cm.get('ks_distance'))}, mechanism accuracy "
-                     f"{_f(cm.get('class_accuracy'))}")
-        if su.get("too_few_runs"):
-            lines.append(f"  surrogate {su['too_few_runs']}")
-        sm = su.get("store_metrics")
-        if sm:  # an artifact trained on another store: this store is a held-out set
-            per = ", ".join(f"{c} {_f(v)}" for c, v in sm.get("q2", {}).items())
-            lines.append(f"  held out on this store ({sm.get('n')} runs, not trained on): "
-                         f"q2 {_f(sm.get('q2_all'))} ({per}), KS {_f(sm.get('ks_distance'))}, "
-                         f"mechanism accuracy {_f(sm.get('class_accuracy'))}")
-    if "fleet" in s:
-        fl = s["fleet"]
-        mc = fl["monte_carlo"]
-        hd = fl["headline"]
-        pr, po = hd["prior_pof"], hd["posterior_pof"]
-        pe = hd.get("population_error") or {}
-
-        def perr(e: dict[str, Any] | None) -> str:
-            if not e:
-                return ""
-            k = "n/a" if e["pareto_k"] is None else f"{e['pareto_k']:.2f}"
-            return (f"; +- {e['mcse']:.1e} over its {e['n_structures']} structures, k-hat {k}"
-                    f"{'' if e['resolved'] else ', NOT RESOLVED'}")
-        lines.append(f"fleet POF ({hd['airspeed'].replace('_', ' ')}), analysis only: "
-                     f"{pr['value']:.3e} (quadrature, prior of Y x {hd['x_population']} X "
-                     f"population{perr(pe.get('prior'))})")
-        xp = fl.get("x_population", {})
-        if "mean_over_vd" in xp and "runs" in xp:
-            lines.append(f"  {hd['x_population']} population: mean {xp['mean_over_vd']:.4f} "
-                         f"V_D, COV {100 * xp['cov']:.2f} % (runs: "
-                         f"{xp['runs']['mean_over_vd']:.4f}, {100 * xp['runs']['cov']:.2f} %)")
-        cc = hd["monte_carlo_cross_check"]
-        b = mc["bands"]["flight_tested"]["pof_flaps_retracted"]
-
-        def flag(c: dict[str, Any]) -> str:
-            if c["resolved"]:
-                return "resolved"
-            k = "n/a" if c["pareto_k"] is None else f"{c['pareto_k']:.2f}"
-            return f"NOT RESOLVED, k-hat {k}"
-        lines.append(f"  cross-check, Monte Carlo {mc['fleets']} x {mc['aircraft']}: analysis "
-                     f"only {cc['analysis_only']['value']:.2e} "
-                     f"[{flag(cc['analysis_only'])}], flight tested "
-                     f"{cc['flight_tested']['value']:.2e} [{flag(cc['flight_tested'])}] "
-                     f"(5-95 % over {mc['replicates']} replicates {b['q05']:.2e} .. "
-                     f"{b['q95']:.2e})")
-        d = fl["bayes"]["diagnostics"]
-        pd = hd["posterior_pof_draws"]
-
-        def est(p: dict[str, Any]) -> str:
-            if p["mcse"] == 0.0 and p["pareto_k"] is None:
-                return "quadrature over the grid posterior of Y"
-            k = "n/a" if p["pareto_k"] is None else f"{p['pareto_k']:.2f}"
-            return (f"+- {p['mcse']:.1e}, k-hat {k}"
-                    f"{'' if p['reliable'] else ', NOT RELIABLE'}")
-        src = ("quadrature over the grid posterior of Y" + perr(pe.get("posterior"))
-               if pe.get("posterior") else est(po))
-        lines.append(f"tested fleet, Bayesian: posterior POF mean {po['mean']:.3e} "
-                     f"({src}), median {po['median']:.2e} (90 % {po['ci_low']:.2e} .. "
-                     f"{po['ci_high']:.2e})")
-        ft = hd.get("far_tail")
-        if ft:
-            lines.append(f"  far tail: {100 * ft['prior_fraction']:.1f} % of the prior POF and "
-                         f"{100 * ft['posterior_fraction']:.1f} % of the posterior POF come "
-                         "from U below the lowest run: the surrogate's noise model, not runs")
-        kd = fl.get("comparison", {}).get("runs_kde")
-        if kd and hd["x_population"] != "runs_kde":
-            lines.append(f"  comparison, runs' KDE as X: prior {kd['prior_pof']:.3e}, "
-                         f"posterior {kd['posterior_pof_mean']:.3e}")
-        z = "" if pd.get("z_mcse") is None else f", {pd['z_mcse']:+.1f} MCSE from its grid"
-        nx = "" if hd["x_population"] == "normal" else " (Normal-X model)"
-        lines.append(f"  cross-check{nx}, PyMC draws Rao-Blackwellised over X and Y: "
-                     f"{pd['mean']:.3e} ({est(pd)}){z}; r_hat {d['max_rhat']:.4f}, ESS bulk "
-                     f"{d['min_ess_bulk']:.0f}, divergences {d['divergences']}"
-                     f"{'' if d['passed'] else ' NOT CONVERGED'}")
-    if "tested_aircraft" in s:
-        ta = s["tested_aircraft"]
-        vd = ta["v_dive"]
-
-        def iv(st: dict[str, Any]) -> str:
-            return (f"{st['median'] / vd:.4f} ({st['ci_low'] / vd:.4f} .. "
-                    f"{st['ci_high'] / vd:.4f})")
-        fits = ta["fits"]
-        lines.append(f"tested aircraft {ta['aircraft']}, V / V_D median (90 %): prior "
-                     f"{iv(ta['prior'])}, " + ", ".join(f"{f['label']} {iv(f['flutter_speed'])}"
-                                                      for f in fits)
-                     + (f"; truth {ta['truth']['flutter_speed'] / vd:.4f} (direct chain)"
-                        if ta.get("truth") else ""))
-        worst = max(f["diagnostics"]["max_rhat"] for f in fits)
-        ess = min(f["diagnostics"]["min_ess_bulk"] for f in fits)
-        div = sum(f["diagnostics"]["divergences"] for f in fits)
-        ok = all(f["diagnostics"].get("passed", True) for f in fits)
-        lines.append(f"  surrogate fleet model: r_hat {worst:.4f}, ESS bulk {ess:.0f}, "
-                     f"divergences {div}{'' if ok else ' NOT CONVERGED'}; GVT narrows the "
-                     f"interval to {_f(ta.get('narrowing'))} of its width")
-    if "life" in s:
-        li = s["life"]
-        lh = li.get("headline")
-        if lh:
-            def lp(r: dict[str, Any]) -> str:
-                k = "n/a" if r["pareto_k"] is None else f"{r['pareto_k']:.2f}"
-                q = ("" if r.get("quadrature") is None else
-                     f", closed form {r['quadrature']:.3e} ({r['z_mcse']:+.1f} MCSE)")
-                # a median or band whose Monte Carlo runs at Y's quantiles are not
-                # resolved is not printed as a value (its runs need not even be ordered)
-                band = (f"median {r['median']:.1e} (90 % {r['ci_low']:.1e} .. "
-                        f"{r['ci_high']:.1e})" if r.get("quantiles_resolved") in (None, True)
-                        else "median and 90 % band NOT RESOLVED")
-                return (f"{r['mean']:.3e} +- {r['mcse']:.1e} (k-hat {k}"
-                        f"{'' if r['resolved'] else ', NOT RESOLVED'}{q}), {band}")
-            for dmg, lab in (("with_damage", "with damage"), ("without_damage", "without")):
-                h = lh[dmg]
-                lines.append(f"life POF {lab}, over Y: untested {lp(h['prior'])}; tested "
-                             f"fleet {lp(h['posterior'])}")
-            if not li.get("damage", "METHOD").startswith("METHOD"):
-                lines.append(f"  (damage {li['damage']})")
-        de = li.get("damage_effect")
-        if de:
-            h = de["hole_150mm"]
-            lines.append(f"damage model: {de['source']}"
-                         + (f" [{de['assumption']}]" if de.get("assumption") else "")
-                         + f"; 150 mm hole: V ratio mean {h['mean_ratio']:.5f}, worst "
-                         f"{h['worst_ratio']:.5f}")
-    if "margins" in s:
-        from flutterrisk.bayes.margins import reported_value
-
-        r = s["margins"]["rows"]
-
-        def rv(x: dict[str, Any], key: str) -> str:
-            v = reported_value(x, key)
-            return "NOT RESOLVED" if v is None else f"{v:.1e}"
-        lines.append("POF vs margin (life with damage, prior of Y): " + ", ".join(
-            f"{x['margin']:g}: {rv(x, 'pof_life_damaged')}" for x in r))
-        cv = s["margins"].get("coverage")
-        if cv:
-            def e9(x: dict[str, Any]) -> str:
-                st = x["resolution"]["pof_e9_y1"]
-                if st["status"] == "active_learning":
-                    a = st["active_learning"]
-                    return (f"{a['pof']:.2e} (active learning, c.o.v. {a['cov']:.2f}, "
-                            f"{a['n_calls']} solves)")
-                return rv(x, "pof_e9_y1")
-            nr = len(s["margins"].get("not_resolved", []))
-            al = s["margins"].get("active_learning") or {}
-            lines.append("  [E9] at Y = 1: " + ", ".join(f"{x['margin']:g}: {e9(x)}"
-                                                         for x in r))
-            u_cut = "none" if cv["u_cut"] is None else f"{cv['u_cut']:.4f}"
-            lines.append(f"  {nr} of {len(r) * 6} POFs NOT RESOLVED (more than "
-                         f"{cv['max_share']:g} from U below {u_cut}, the {cv['k']}-th "
-                         f"lowest of {cv['n_runs']} validation runs); active learning "
-                         + (f"{al.get('solves', 0)} of {al.get('budget')} solves"
-                            if al.get("enabled") else "off (margins.active)"))
-        tg = s["margins"].get("design_margin_for_target")
-        if tg:
-            of = tg["of"].replace("_", " ")
-            if tg.get("found"):
-                lo, hi = tg["margin_ci"]
-                lines.append(f"design margin for POF {tg['target_pof']:.0e} ({of}): "
-                             f"{tg['margin']:.4f} [{lo:.4f}, {hi:.4f}]"
-                             + ("" if tg["status"] == "covered" else
-                                f" NOT RESOLVED ({tg.get('reason')})"))
-            else:
-                lines.append(f"design margin for POF {tg['target_pof']:.0e} ({of}): NOT "
-                             f"RESOLVED ({tg.get('reason')})")
-        xm = s["margins"].get("extra_margin_for_damage")
-        if xm:
-            lines.append(f"extra margin for damage: {100 * xm['value']:.3f} % "
-                         f"[{100 * xm['ci_low']:.3f}, {100 * xm['ci_high']:.3f}] "
-                         f"(damage model {s['margins'].get('damage_model')})")
-    lines.append(f"({s['elapsed_s']['total']:.0f} s; {res.out_dir / 'summary.json'})")
     return lines
+
+
+def _headline_virtual_tests(vt: dict[str, Any]) -> list[str]:
+    """The virtual tests' line: runs, V_f / V_D mean and COV, runs by mechanism."""
+    fs = vt["flutter_speed"]
+    return [f"virtual tests: {vt['n_runs']} runs, V_f/V_D mean {fs['mean_over_vd']:.4f}, "
+            f"COV {100 * fs['cov']:.2f} %; " + ", ".join(
+                f"{k} {v['n']}" for k, v in vt["by_mechanism"].items())]
+
+
+def _headline_surrogate(su: dict[str, Any]) -> list[str]:
+    """The surrogate's lines: its card's held-out metrics, and this store's if held out."""
+    cm = su["card_metrics"]
+    lines = [f"surrogate: {str(su['estimator']).rsplit('.', 1)[-1]}, card's "
+             f"held-out ({cm.get('n')} runs) q2 {_f(cm.get('q2_all'))}, KS "
+             f"{_f(cm.get('ks_distance'))}, mechanism accuracy "
+             f"{_f(cm.get('class_accuracy'))}"]
+    if su.get("too_few_runs"):
+        lines.append(f"  surrogate {su['too_few_runs']}")
+    sm = su.get("store_metrics")
+    if sm:  # an artifact trained on another store: this store is a held-out set
+        per = ", ".join(f"{c} {_f(v)}" for c, v in sm.get("q2", {}).items())
+        lines.append(f"  held out on this store ({sm.get('n')} runs, not trained on): "
+                     f"q2 {_f(sm.get('q2_all'))} ({per}), KS {_f(sm.get('ks_distance'))}, "
+                     f"mechanism accuracy {_f(sm.get('class_accuracy'))}")
+    return lines
+
+
+def _k_hat(e: dict[str, Any]) -> str:
+    """A Pareto k-hat as printed (``n/a`` when there is none)."""
+    return "n/a" if e["pareto_k"] is None else f"{e['pareto_k']:.2f}"
+
+
+def _population_error(e: dict[str, Any] | None) -> str:
+    """The X population's Monte Carlo error appended to a quadrature POF ('' if none)."""
+    if not e:
+        return ""
+    return (f"; +- {e['mcse']:.1e} over its {e['n_structures']} structures, k-hat "
+            f"{_k_hat(e)}{'' if e['resolved'] else ', NOT RESOLVED'}")
+
+
+def _resolved_flag(c: dict[str, Any]) -> str:
+    """A Monte Carlo cross-check's status: ``resolved`` or ``NOT RESOLVED, k-hat ...``."""
+    if c["resolved"]:
+        return "resolved"
+    return f"NOT RESOLVED, k-hat {_k_hat(c)}"
+
+
+def _posterior_estimate(p: dict[str, Any]) -> str:
+    """How a posterior POF was estimated: quadrature, or its MCSE and k-hat."""
+    if p["mcse"] == 0.0 and p["pareto_k"] is None:
+        return "quadrature over the grid posterior of Y"
+    return f"+- {p['mcse']:.1e}, k-hat {_k_hat(p)}{'' if p['reliable'] else ', NOT RELIABLE'}"
+
+
+def _headline_fleet(fl: dict[str, Any]) -> list[str]:
+    """The fleet stage's lines: prior and posterior POF and their cross-checks."""
+    mc = fl["monte_carlo"]
+    hd = fl["headline"]
+    pr, po = hd["prior_pof"], hd["posterior_pof"]
+    pe = hd.get("population_error") or {}
+    lines = [f"fleet POF ({hd['airspeed'].replace('_', ' ')}), analysis only: "
+             f"{pr['value']:.3e} (quadrature, prior of Y x {hd['x_population']} X "
+             f"population{_population_error(pe.get('prior'))})"]
+    xp = fl.get("x_population", {})
+    if "mean_over_vd" in xp and "runs" in xp:
+        lines.append(f"  {hd['x_population']} population: mean {xp['mean_over_vd']:.4f} "
+                     f"V_D, COV {100 * xp['cov']:.2f} % (runs: "
+                     f"{xp['runs']['mean_over_vd']:.4f}, {100 * xp['runs']['cov']:.2f} %)")
+    cc = hd["monte_carlo_cross_check"]
+    b = mc["bands"]["flight_tested"]["pof_flaps_retracted"]
+    lines.append(f"  cross-check, Monte Carlo {mc['fleets']} x {mc['aircraft']}: analysis "
+                 f"only {cc['analysis_only']['value']:.2e} "
+                 f"[{_resolved_flag(cc['analysis_only'])}], flight tested "
+                 f"{cc['flight_tested']['value']:.2e} [{_resolved_flag(cc['flight_tested'])}] "
+                 f"(5-95 % over {mc['replicates']} replicates {b['q05']:.2e} .. "
+                 f"{b['q95']:.2e})")
+    d = fl["bayes"]["diagnostics"]
+    pd = hd["posterior_pof_draws"]
+    src = ("quadrature over the grid posterior of Y" + _population_error(pe.get("posterior"))
+           if pe.get("posterior") else _posterior_estimate(po))
+    lines.append(f"tested fleet, Bayesian: posterior POF mean {po['mean']:.3e} "
+                 f"({src}), median {po['median']:.2e} (90 % {po['ci_low']:.2e} .. "
+                 f"{po['ci_high']:.2e})")
+    ft = hd.get("far_tail")
+    if ft:
+        lines.append(f"  far tail: {100 * ft['prior_fraction']:.1f} % of the prior POF and "
+                     f"{100 * ft['posterior_fraction']:.1f} % of the posterior POF come "
+                     "from U below the lowest run: the surrogate's noise model, not runs")
+    kd = fl.get("comparison", {}).get("runs_kde")
+    if kd and hd["x_population"] != "runs_kde":
+        lines.append(f"  comparison, runs' KDE as X: prior {kd['prior_pof']:.3e}, "
+                     f"posterior {kd['posterior_pof_mean']:.3e}")
+    z = "" if pd.get("z_mcse") is None else f", {pd['z_mcse']:+.1f} MCSE from its grid"
+    nx = "" if hd["x_population"] == "normal" else " (Normal-X model)"
+    lines.append(f"  cross-check{nx}, PyMC draws Rao-Blackwellised over X and Y: "
+                 f"{pd['mean']:.3e} ({_posterior_estimate(pd)}){z}; r_hat "
+                 f"{d['max_rhat']:.4f}, ESS bulk {d['min_ess_bulk']:.0f}, divergences "
+                 f"{d['divergences']}{'' if d['passed'] else ' NOT CONVERGED'}")
+    return lines
+
+
+def _headline_tested_aircraft(ta: dict[str, Any]) -> list[str]:
+    """The tested aircraft's lines: V / V_D intervals per fit, and the fits' diagnostics."""
+    vd = ta["v_dive"]
+
+    def iv(st: dict[str, Any]) -> str:
+        return (f"{st['median'] / vd:.4f} ({st['ci_low'] / vd:.4f} .. "
+                f"{st['ci_high'] / vd:.4f})")
+    fits = ta["fits"]
+    lines = [f"tested aircraft {ta['aircraft']}, V / V_D median (90 %): prior "
+             f"{iv(ta['prior'])}, " + ", ".join(f"{f['label']} {iv(f['flutter_speed'])}"
+                                              for f in fits)
+             + (f"; truth {ta['truth']['flutter_speed'] / vd:.4f} (direct chain)"
+                if ta.get("truth") else "")]
+    worst = max(f["diagnostics"]["max_rhat"] for f in fits)
+    ess = min(f["diagnostics"]["min_ess_bulk"] for f in fits)
+    div = sum(f["diagnostics"]["divergences"] for f in fits)
+    ok = all(f["diagnostics"].get("passed", True) for f in fits)
+    lines.append(f"  surrogate fleet model: r_hat {worst:.4f}, ESS bulk {ess:.0f}, "
+                 f"divergences {div}{'' if ok else ' NOT CONVERGED'}; GVT narrows the "
+                 f"interval to {_f(ta.get('narrowing'))} of its width")
+    return lines
+
+
+def _life_pof(r: dict[str, Any]) -> str:
+    """A life POF over Y as printed: mean, MCSE, k-hat, closed form, median and band."""
+    q = ("" if r.get("quadrature") is None else
+         f", closed form {r['quadrature']:.3e} ({r['z_mcse']:+.1f} MCSE)")
+    # a median or band whose Monte Carlo runs at Y's quantiles are not
+    # resolved is not printed as a value (its runs need not even be ordered)
+    band = (f"median {r['median']:.1e} (90 % {r['ci_low']:.1e} .. "
+            f"{r['ci_high']:.1e})" if r.get("quantiles_resolved") in (None, True)
+            else "median and 90 % band NOT RESOLVED")
+    return (f"{r['mean']:.3e} +- {r['mcse']:.1e} (k-hat {_k_hat(r)}"
+            f"{'' if r['resolved'] else ', NOT RESOLVED'}{q}), {band}")
+
+
+def _headline_life(li: dict[str, Any]) -> list[str]:
+    """The life stage's lines: life POF with and without damage, the damage model."""
+    lines = []
+    lh = li.get("headline")
+    if lh:
+        for dmg, lab in (("with_damage", "with damage"), ("without_damage", "without")):
+            h = lh[dmg]
+            lines.append(f"life POF {lab}, over Y: untested {_life_pof(h['prior'])}; tested "
+                         f"fleet {_life_pof(h['posterior'])}")
+        if not li.get("damage", "METHOD").startswith("METHOD"):
+            lines.append(f"  (damage {li['damage']})")
+    de = li.get("damage_effect")
+    if de:
+        h = de["hole_150mm"]
+        lines.append(f"damage model: {de['source']}"
+                     + (f" [{de['assumption']}]" if de.get("assumption") else "")
+                     + f"; 150 mm hole: V ratio mean {h['mean_ratio']:.5f}, worst "
+                     f"{h['worst_ratio']:.5f}")
+    return lines
+
+
+def _margin_value(x: dict[str, Any], key: str) -> str:
+    """A margins row's POF ``key`` as printed, ``NOT RESOLVED`` when not reported."""
+    from flutterrisk.bayes.margins import reported_value
+
+    v = reported_value(x, key)
+    return "NOT RESOLVED" if v is None else f"{v:.1e}"
+
+
+def _margin_e9(x: dict[str, Any]) -> str:
+    """A margins row's [E9] POF at Y = 1, from active learning when it resolved it."""
+    st = x["resolution"]["pof_e9_y1"]
+    if st["status"] == "active_learning":
+        a = st["active_learning"]
+        return (f"{a['pof']:.2e} (active learning, c.o.v. {a['cov']:.2f}, "
+                f"{a['n_calls']} solves)")
+    return _margin_value(x, "pof_e9_y1")
+
+
+def _headline_margins(mg: dict[str, Any]) -> list[str]:
+    """The margins stage's lines: POF vs margin, coverage, target and damage margins."""
+    r = mg["rows"]
+    lines = ["POF vs margin (life with damage, prior of Y): " + ", ".join(
+        f"{x['margin']:g}: {_margin_value(x, 'pof_life_damaged')}" for x in r)]
+    cv = mg.get("coverage")
+    if cv:
+        nr = len(mg.get("not_resolved", []))
+        al = mg.get("active_learning") or {}
+        lines.append("  [E9] at Y = 1: " + ", ".join(f"{x['margin']:g}: {_margin_e9(x)}"
+                                                     for x in r))
+        u_cut = "none" if cv["u_cut"] is None else f"{cv['u_cut']:.4f}"
+        lines.append(f"  {nr} of {len(r) * 6} POFs NOT RESOLVED (more than "
+                     f"{cv['max_share']:g} from U below {u_cut}, the {cv['k']}-th "
+                     f"lowest of {cv['n_runs']} validation runs); active learning "
+                     + (f"{al.get('solves', 0)} of {al.get('budget')} solves"
+                        if al.get("enabled") else "off (margins.active)"))
+    tg = mg.get("design_margin_for_target")
+    if tg:
+        lines.append(_target_margin(tg))
+    xm = mg.get("extra_margin_for_damage")
+    if xm:
+        lines.append(f"extra margin for damage: {100 * xm['value']:.3f} % "
+                     f"[{100 * xm['ci_low']:.3f}, {100 * xm['ci_high']:.3f}] "
+                     f"(damage model {mg.get('damage_model')})")
+    return lines
+
+
+def _target_margin(tg: dict[str, Any]) -> str:
+    """The design margin for a target POF as printed, with its interval or why not."""
+    of = tg["of"].replace("_", " ")
+    if tg.get("found"):
+        lo, hi = tg["margin_ci"]
+        return (f"design margin for POF {tg['target_pof']:.0e} ({of}): "
+                f"{tg['margin']:.4f} [{lo:.4f}, {hi:.4f}]"
+                + ("" if tg["status"] == "covered" else
+                   f" NOT RESOLVED ({tg.get('reason')})"))
+    return (f"design margin for POF {tg['target_pof']:.0e} ({of}): NOT "
+            f"RESOLVED ({tg.get('reason')})")
 
 
 def _f(x: Any) -> str:
