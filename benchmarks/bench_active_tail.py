@@ -95,7 +95,7 @@ def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max:
     import numpy as np
 
     from flutterrisk.surrogates.active import estimate_pof
-    from flutterrisk.surrogates.active_chain import _n_field_features, gradient_subspace
+    from flutterrisk.surrogates.active_chain import gradient_subspace, n_field_features
     from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
     from flutterrisk.virtual_tests.store import load_store
 
@@ -109,7 +109,7 @@ def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max:
             w, info = f["w"], {"n_solves": int(f["n_solves"])}
     else:
         w, info = gradient_subspace(ev, margin=margin, v_dive=v_d,
-                                    n_dim=_n_field_features(ev))
+                                    n_dim=n_field_features(ev))
         if cache is not None:
             np.savez(cache, w=w, n_solves=info["n_solves"])
     print(f"gradient subspace: {w.shape[1]} directions, {info['n_solves']} solves, "
@@ -163,20 +163,18 @@ def _bias_near_limit_state(r, w, feats, g_runs, noise: str, mean: str) -> dict:
     probabilities and how many of them fail."""
     import numpy as np
 
-    from flutterrisk.surrogates.active_subspace import _NoisyKriging, _probabilities
+    from flutterrisk.surrogates.active_subspace import subspace_kriging_prediction
 
-    kr = _NoisyKriging(w.shape[1], np.random.default_rng(0), local=noise == "local",
-                       linear=mean == "linear")
     q = np.linalg.qr(w)[0]
-    kr.fit(r.doe @ q, r.doe_values)
     z = feats @ q
-    mu, sf = kr.predict(z)
-    sn = kr.noise_at(z)
+    pr = subspace_kriging_prediction(r.doe @ q, r.doe_values, z, noise=noise, mean=mean,
+                                     seed=0)
+    mu, sf, sn = pr["mean"], pr["sd_latent"], pr["sd_noise"]
     s = np.sqrt(sf * sf + sn * sn)
     called = {np.ascontiguousarray(x).tobytes() for x in r.doe}
     unc = np.array([np.ascontiguousarray(x).tobytes() not in called for x in feats])
     near = unc & (np.abs(mu) / s < 2)
-    p, _, _ = _probabilities(mu, sf, sn)
+    p = pr["p_fail"]
     zr = (g_runs[near] - mu[near]) / s[near]
     return {"z_mean": float(np.mean(zr)) if zr.size else float("nan"), "n": int(near.sum()),
             "sum_p": float(p[near].sum()), "n_fail": int(np.sum(g_runs[near] <= 0))}

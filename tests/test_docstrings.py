@@ -89,14 +89,6 @@ def test_all_names_exist(module: str) -> None:
     assert not absent, f"{module}.__all__ names what the module does not have: {absent}"
 
 
-#: ``module: (names,)`` of public functions/classes defined in a module and left out of
-#: its ``__all__`` when the check below came in (issue 26), in modules other branches
-#: were editing then. It only shrinks: an entry that is fixed fails as stale.
-NOT_IN_ALL_YET: dict[str, tuple[str, ...]] = {
-    "flutterrisk.surrogates.active_chain": ("gradient_subspace",),
-}
-
-
 def _defined_not_in_all(module: str) -> tuple[str, ...]:
     """Public top-level ``def``/``class`` names of the module's source not in its
     ``__all__`` (a module without a literal ``__all__`` list is not checked here)."""
@@ -121,10 +113,7 @@ def test_every_public_definition_is_in_all() -> None:
     """A public function or class defined in a public module is in its ``__all__``
     (``io.deck_cards`` had left out PComp, Conm1, Rbe1, Dmig and Nsm)."""
     found = {m: d for m in MODULES if (d := _defined_not_in_all(m))}
-    bad = {m: d for m, d in found.items() if NOT_IN_ALL_YET.get(m) != d}
-    assert not bad, f"public definitions missing from __all__: {bad}"
-    stale = sorted(set(NOT_IN_ALL_YET) - set(found))
-    assert not stale, f"NOT_IN_ALL_YET lists modules that are fixed (remove them): {stale}"
+    assert not found, f"public definitions missing from __all__: {found}"
 
 
 def test_every_public_module_is_on_an_api_page() -> None:

@@ -70,7 +70,20 @@ class FeatureEvaluator(Protocol):
     def evaluate_features(self, features: np.ndarray, rng: Any = None) -> Any: ...
 
 
-def _n_field_features(evaluator: Any) -> int:
+def n_field_features(evaluator: Any) -> int:
+    """Number of random-field features of a direct chain.
+
+    Parameters
+    ----------
+    evaluator : FeatureEvaluator
+        The direct chain; its ``field_model.n_features`` when it has one, else the
+        length of its ``feature_names``.
+
+    Returns
+    -------
+    int
+        The field features (the leading features active learning may vary).
+    """
     fm = getattr(evaluator, "field_model", None)
     if fm is not None and hasattr(fm, "n_features"):
         return int(fm.n_features)
@@ -374,68 +387,18 @@ def run_active_learning(
         ``region_share``, ``restarts_new_regions``, ``pareto_k``) and ``design_points``
         (each found region's design point in ``u``, ``n_dim`` values; None for AK-MCS).
     """
-    from flutterrisk import __version__
-
-    if int(budget) != budget or budget < 2:
-        raise InputError(f"budget must be an integer >= 2 (flutter solves), got {budget!r}")
-    if not (isinstance(margin, int | float) and math.isfinite(margin) and margin > 0):
-        raise InputError(f"margin must be a finite number > 0, got {margin!r}")
-    if subspace not in ("auto", "none", "gradient"):
-        raise InputError(f"subspace must be 'auto', 'none' or 'gradient', got {subspace!r}")
+    _check_arguments(budget, margin, subspace)
     if evaluator is None and model is not None:
         from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
         evaluator = TailEvaluator(model, damage="none", seed=int(seed))
     if evaluator is None:
-        if runs is None or not Path(runs).exists():
-            raise InputError("give the model (a deck: the direct chain) or an existing run "
-                             "store of an active-learning run (--runs) to replay")
-        from flutterrisk.virtual_tests.store import load_store
-
-        ds = load_store(runs)
-        if ds.attrs.get("sampler_version") != ACTIVE_SAMPLER_VERSION:
-            raise InputError(f"run store {str(runs)!r} was not written by active learning "
-                             f"(sampler_version {ds.attrs.get('sampler_version')!r})")
-        names = [str(f) for f in ds["feature"].values]
-        n_feat, n_freq = len(names), int(ds.sizes.get("mode", 0))
-        attrs = {k: ds.attrs[k] for k in ds.attrs}
-        v_d = float(ds.attrs.get("v_dive", float("nan")))
-        stored_dim = int(ds.attrs.get("active_n_dim", n_feat))
-        if n_dim is not None and int(n_dim) != stored_dim:
-            raise InputError(f"the store was written with n_dim = {stored_dim}, not {n_dim}")
-        n_dim = stored_dim
-        if float(ds.attrs.get("active_margin", margin)) != float(margin):
-            raise InputError(f"the store was written with margin "
-                             f"{ds.attrs.get('active_margin')}, not {margin}")
-        if subspace == "auto":
-            subspace = str(ds.attrs.get("active_subspace", "none"))
-        for key, val in (("active_subspace", subspace), ("active_residual", int(residual))):
-            if key in ds.attrs and ds.attrs[key] != val:
-                raise InputError(f"the store was written with {key} = {ds.attrs[key]!r}, "
-                                 f"not {val!r}")
-        if subspace == "gradient":
-            raise InputError("a gradient subspace needs the direct chain: give the model "
-                             "(--model) to resume this run")
-        if int(ds.attrs.get("seed", seed)) != int(seed):
-            raise InputError(f"the store was written with seed {ds.attrs.get('seed')}, "
-                             f"not {seed}")
+        setup = _replay_setup(runs, n_dim=n_dim, margin=margin, subspace=subspace,
+                              residual=residual, seed=seed)
     else:
-        names = list(evaluator.feature_names)
-        n_feat = _n_field_features(evaluator)
-        n_freq = int(evaluator.n_freq)
-        v_d = float(getattr(evaluator, "v_dive", float("nan")))
-        if n_dim is None:
-            n_dim = n_feat
-        if subspace == "auto":
-            matched = getattr(evaluator, "matched_settings", None)
-            subspace = ("gradient" if callable(matched) and matched() is not None
-                        and int(n_dim) >= 10 else "none")
-        attrs = {**dict(evaluator.identity()), "sampler_version": ACTIVE_SAMPLER_VERSION,
-                 "flutterrisk_version": __version__, "seed": int(seed), "damage": "none",
-                 "active_margin": float(margin), "active_n_dim": int(n_dim),
-                 "active_subspace": subspace, "active_residual": int(residual),
-                 "v_dive": v_d,
-                 "title": "flutterrisk active learning (AK-MCS) flutter solves"}
+        setup = _chain_setup(evaluator, n_dim=n_dim, margin=margin, subspace=subspace,
+                             residual=residual, seed=seed)
+    names, n_feat, n_freq, attrs, v_d, n_dim, subspace = setup
     if int(n_dim) != n_dim or not 1 <= n_dim <= n_feat:
         raise InputError(f"n_dim must be an integer in 1..{n_feat} (the field features), "
                          f"got {n_dim!r}")
@@ -454,32 +417,12 @@ def run_active_learning(
                          seed=int(seed), population=None if pop is None else pop["lut"],
                          run_evaluator=None if pop is None else pop["evaluator"],
                          population_speeds=None if pop is None else pop["speeds"])
-    try:  # the oracle holds the run store's writer lock until closed
-        w = None
-        sub_info: dict[str, Any] = {"n_solves": 0}
-        if subspace == "gradient":
-            w, sub_info = gradient_subspace(evaluator, margin=float(margin), v_dive=v_d,
-                                            n_dim=int(n_dim))
-            if sub_info["n_solves"] + 2 > budget:
-                raise InputError(f"the gradient subspace took {sub_info['n_solves']} "
-                                 f"flutter solves: a budget of {budget} leaves too few for "
-                                 "learning")
-        res: ActiveLearningResult = estimate_pof(
-            oracle, int(n_dim), target_cov=target_cov,
-            max_calls=int(budget) - int(sub_info["n_solves"]), random_state=int(seed),
-            method=method, n_candidates=int(n_candidates), subspace=w,
-            candidates=None if pop is None else pop["candidates"])
-    finally:
-        oracle.close()
-    extra: dict[str, Any] = {}
-    if pop is not None:
-        rep = np.array(oracle.reproduced, dtype=float).reshape(-1, 2)
-        fin = np.all(np.isfinite(rep), axis=1)
-        extra = {"population": str(population), "population_direct": pop["direct"],
-                 "population_reproduction": {
-                     "n": int(rep.shape[0]),
-                     "max_rel_diff": (float(np.max(np.abs(rep[fin, 1] / rep[fin, 0] - 1)))
-                                      if fin.any() else None)}}
+    res, w, sub_info = _learn(oracle, evaluator, subspace=subspace, margin=float(margin),
+                              v_dive=v_d, n_dim=int(n_dim), budget=budget,
+                              target_cov=target_cov, seed=int(seed), method=method,
+                              n_candidates=int(n_candidates),
+                              candidates=None if pop is None else pop["candidates"])
+    extra = {} if pop is None else _population_extra(pop, oracle, population)
     return {
         "pof": res.pof, "cov": res.cov, "beta": res.beta,
         "n_calls": res.n_calls + int(sub_info["n_solves"]),
@@ -491,15 +434,140 @@ def run_active_learning(
         "margin": float(margin), "n_dim": int(n_dim), "v_dive": v_d,
         "runs": None if runs is None else str(runs), "budget": int(budget),
         "target_cov": target_cov, "seed": int(seed), "history": res.history,
-        # importance sampling's region diagnostics (issue 25): a POF with trusted False is
-        # not reported at its c.o.v.
+        **_region_diagnostics(res),
+        **extra,
+    }
+
+
+def _check_arguments(budget: int, margin: float, subspace: str) -> None:
+    """:func:`run_active_learning`'s checks of its budget, margin and subspace."""
+    if int(budget) != budget or budget < 2:
+        raise InputError(f"budget must be an integer >= 2 (flutter solves), got {budget!r}")
+    if not (isinstance(margin, int | float) and math.isfinite(margin) and margin > 0):
+        raise InputError(f"margin must be a finite number > 0, got {margin!r}")
+    if subspace not in ("auto", "none", "gradient"):
+        raise InputError(f"subspace must be 'auto', 'none' or 'gradient', got {subspace!r}")
+
+
+#: what :func:`_replay_setup` and :func:`_chain_setup` give: feature names, number of
+#: field features, number of frequencies, the store's attributes, V_D [deck units],
+#: n_dim and the subspace resolved
+_Setup = tuple[list[str], int, int, dict[str, Any], float, int, str]
+
+
+def _replay_setup(runs: str | Path | None, *, n_dim: int | None, margin: float,
+                  subspace: str, residual: bool, seed: int) -> _Setup:
+    """Settings of a replay (no direct chain) read from an active-learning run store,
+    checked against the call's ``n_dim``, ``margin``, ``subspace``, ``residual`` and
+    ``seed``."""
+    if runs is None or not Path(runs).exists():
+        raise InputError("give the model (a deck: the direct chain) or an existing run "
+                         "store of an active-learning run (--runs) to replay")
+    from flutterrisk.virtual_tests.store import load_store
+
+    ds = load_store(runs)
+    if ds.attrs.get("sampler_version") != ACTIVE_SAMPLER_VERSION:
+        raise InputError(f"run store {str(runs)!r} was not written by active learning "
+                         f"(sampler_version {ds.attrs.get('sampler_version')!r})")
+    names = [str(f) for f in ds["feature"].values]
+    n_feat, n_freq = len(names), int(ds.sizes.get("mode", 0))
+    attrs = {k: ds.attrs[k] for k in ds.attrs}
+    v_d = float(ds.attrs.get("v_dive", float("nan")))
+    stored_dim = int(ds.attrs.get("active_n_dim", n_feat))
+    if n_dim is not None and int(n_dim) != stored_dim:
+        raise InputError(f"the store was written with n_dim = {stored_dim}, not {n_dim}")
+    if float(ds.attrs.get("active_margin", margin)) != float(margin):
+        raise InputError(f"the store was written with margin "
+                         f"{ds.attrs.get('active_margin')}, not {margin}")
+    if subspace == "auto":
+        subspace = str(ds.attrs.get("active_subspace", "none"))
+    for key, val in (("active_subspace", subspace), ("active_residual", int(residual))):
+        if key in ds.attrs and ds.attrs[key] != val:
+            raise InputError(f"the store was written with {key} = {ds.attrs[key]!r}, "
+                             f"not {val!r}")
+    if subspace == "gradient":
+        raise InputError("a gradient subspace needs the direct chain: give the model "
+                         "(--model) to resume this run")
+    if int(ds.attrs.get("seed", seed)) != int(seed):
+        raise InputError(f"the store was written with seed {ds.attrs.get('seed')}, "
+                         f"not {seed}")
+    return names, n_feat, n_freq, attrs, v_d, stored_dim, subspace
+
+
+def _chain_setup(evaluator: Any, *, n_dim: int | None, margin: float, subspace: str,
+                 residual: bool, seed: int) -> _Setup:
+    """Settings of a run on the direct chain, and the attributes its run store is
+    written with (``subspace="auto"`` resolved: gradient for a matched-point deck with
+    at least 10 features varied)."""
+    from flutterrisk import __version__
+
+    names = list(evaluator.feature_names)
+    n_feat = n_field_features(evaluator)
+    n_freq = int(evaluator.n_freq)
+    v_d = float(getattr(evaluator, "v_dive", float("nan")))
+    if n_dim is None:
+        n_dim = n_feat
+    if subspace == "auto":
+        matched = getattr(evaluator, "matched_settings", None)
+        subspace = ("gradient" if callable(matched) and matched() is not None
+                    and int(n_dim) >= 10 else "none")
+    attrs = {**dict(evaluator.identity()), "sampler_version": ACTIVE_SAMPLER_VERSION,
+             "flutterrisk_version": __version__, "seed": int(seed), "damage": "none",
+             "active_margin": float(margin), "active_n_dim": int(n_dim),
+             "active_subspace": subspace, "active_residual": int(residual),
+             "v_dive": v_d,
+             "title": "flutterrisk active learning (AK-MCS) flutter solves"}
+    return names, n_feat, n_freq, attrs, v_d, n_dim, subspace
+
+
+def _learn(oracle: ChainOracle, evaluator: Any, *, subspace: str, margin: float,
+           v_dive: float, n_dim: int, budget: int, target_cov: float, seed: int,
+           method: str, n_candidates: int, candidates: Any
+           ) -> tuple[ActiveLearningResult, NDArray[np.float64] | None, dict[str, Any]]:
+    """The gradient subspace (if asked for) and :func:`estimate_pof` on the oracle, whose
+    run store is closed after (its writer lock released, also on an error)."""
+    try:  # the oracle holds the run store's writer lock until closed
+        w = None
+        sub_info: dict[str, Any] = {"n_solves": 0}
+        if subspace == "gradient":
+            w, sub_info = gradient_subspace(evaluator, margin=margin, v_dive=v_dive,
+                                            n_dim=n_dim)
+            if sub_info["n_solves"] + 2 > budget:
+                raise InputError(f"the gradient subspace took {sub_info['n_solves']} "
+                                 f"flutter solves: a budget of {budget} leaves too few for "
+                                 "learning")
+        res: ActiveLearningResult = estimate_pof(
+            oracle, n_dim, target_cov=target_cov,
+            max_calls=int(budget) - int(sub_info["n_solves"]), random_state=seed,
+            method=method, n_candidates=n_candidates, subspace=w, candidates=candidates)
+    finally:
+        oracle.close()
+    return res, w, sub_info
+
+
+def _population_extra(pop: dict[str, Any], oracle: ChainOracle,
+                      population: str | Path | None) -> dict[str, Any]:
+    """The result's population entries: the store's own Monte Carlo POF and how well the
+    re-solved speeds reproduce the stored ones."""
+    rep = np.array(oracle.reproduced, dtype=float).reshape(-1, 2)
+    fin = np.all(np.isfinite(rep), axis=1)
+    return {"population": str(population), "population_direct": pop["direct"],
+            "population_reproduction": {
+                "n": int(rep.shape[0]),
+                "max_rel_diff": (float(np.max(np.abs(rep[fin, 1] / rep[fin, 0] - 1)))
+                                 if fin.any() else None)}}
+
+
+def _region_diagnostics(res: ActiveLearningResult) -> dict[str, Any]:
+    """Importance sampling's region diagnostics (issue 25): a POF with ``trusted`` False
+    is not reported at its c.o.v."""
+    return {
         "trusted": res.trusted, "flags": list(res.flags),
         "n_regions": 0 if res.design_points is None else len(res.design_points),
         "region_share": list(res.region_share),
         "design_points": (None if res.design_points is None
                           else np.asarray(res.design_points, dtype=float).tolist()),
         "restarts_new_regions": list(res.restarts_new_regions), "pareto_k": res.pareto_k,
-        **extra,
     }
 
 
@@ -566,7 +634,7 @@ def e9_active_learning(evaluator: Any, *, margin: float, v_scale: float, airspee
         raise InputError(f"margin and v_scale must be finite and > 0, got {margin!r}, "
                          f"{v_scale!r}")
     v_d = float(evaluator.v_dive)
-    n = _n_field_features(evaluator)
+    n = n_field_features(evaluator)
     mu, beta = float(airspeed.mu), float(airspeed.beta)
     if subspace is None:
         w, info = gradient_subspace(evaluator, margin=mu * vs / (m * v_d), v_dive=v_d,
@@ -672,4 +740,5 @@ def _population(path: str | Path, evaluator: Any, n_feat: int, n_dim: int, margi
 
 
 __all__ = ["ACTIVE_SAMPLER_VERSION", "ChainOracle", "FeatureEvaluator",
-           "e9_active_learning", "run_active_learning"]
+           "e9_active_learning", "gradient_subspace", "n_field_features",
+           "run_active_learning"]

@@ -65,7 +65,7 @@ from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 from flutterrisk.errors import InputError
 from flutterrisk.surrogates.active import AKLoop
 
-__all__ = ["estimate_pof_subspace"]
+__all__ = ["estimate_pof_subspace", "subspace_kriging_prediction"]
 
 
 def _as_subspace(subspace: Any, n_dim: int) -> NDArray[np.float64]:
@@ -657,3 +657,57 @@ def estimate_pof_subspace(
                          max_restarts=int(max_restarts), budget_exhausted=budget_exhausted,
                          make_result=result)
     return loop.run()
+
+
+def subspace_kriging_prediction(
+    z_design: NDArray[np.float64], g_design: NDArray[np.float64], z: NDArray[np.float64],
+    *, noise: str = "single", mean: str = "constant", seed: int = 0,
+) -> dict[str, NDArray[np.float64]]:
+    """The kriging model of :func:`estimate_pof_subspace` fitted on a design, at points.
+
+    For diagnostics of a finished run (e.g. refit on its ``doe`` projected on the
+    subspace and compare with known limit-state values elsewhere).
+
+    Parameters
+    ----------
+    z_design : ndarray (n, d)
+        Subspace coordinates of the design points (dimensionless, ``u W`` with ``W``
+        orthonormal).
+    g_design : ndarray (n,)
+        Limit-state values there (dimensionless).
+    z : ndarray (m, d)
+        Coordinates to predict at.
+    noise, mean : str
+        The model's noise and mean, as in :func:`estimate_pof_subspace`.
+    seed : int
+        Seed of the hyper-parameter search's restarts.
+
+    Returns
+    -------
+    dict
+        ``mean``, ``sd_latent`` (the kriging's, noise-free), ``sd_noise`` (``s_n(z)``)
+        and ``p_fail`` (``Phi(-mu / sqrt(s_f^2 + s_n^2))``), each ndarray (m,), in
+        limit-state units except ``p_fail`` (a probability).
+
+    Raises
+    ------
+    InputError
+        A bad ``noise`` or ``mean``, or design arrays of mismatched shapes.
+    """
+    if noise not in ("single", "local"):
+        raise InputError(f"noise must be 'single' or 'local', got {noise!r}")
+    if mean not in ("constant", "linear"):
+        raise InputError(f"mean must be 'constant' or 'linear', got {mean!r}")
+    zd = np.asarray(z_design, dtype=float)
+    gd = np.asarray(g_design, dtype=float)
+    zp = np.asarray(z, dtype=float)
+    if zd.ndim != 2 or gd.shape != (zd.shape[0],) or zp.ndim != 2 or zp.shape[1] != zd.shape[1]:
+        raise InputError(f"z_design (n, d), g_design (n,) and z (m, d) expected, got "
+                         f"{zd.shape}, {gd.shape} and {zp.shape}")
+    kr = _NoisyKriging(zd.shape[1], np.random.default_rng(seed), local=noise == "local",
+                       linear=mean == "linear")
+    kr.fit(zd, gd)
+    mu, sf = kr.predict(zp)
+    sn = kr.noise_at(zp)
+    p, _, _ = _probabilities(mu, sf, sn)
+    return {"mean": mu, "sd_latent": sf, "sd_noise": sn, "p_fail": p}
