@@ -37,6 +37,7 @@ import numpy as np
 
 from flutterrisk.bayes.fleet_pof import JobXPopulation, mc_band
 from flutterrisk.errors import InputError
+from flutterrisk.life.damage_effect import bisect_decreasing
 from flutterrisk.life.service_life import LifeDamageModel, life_run
 from flutterrisk.life.simulate import LifeConfig
 from flutterrisk.reliability.flight_tests import DesignCase
@@ -262,17 +263,8 @@ def margin_for_pof(pof: Callable[[float], tuple[float, float]], target: float,
     if lo is None or hi is None:
         return {"found": False, "target_pof": t, "evaluations": len(evals),
                 "reason": f"the POF stays above the target up to the margin {max_margin:g}"}
-    it = 0
-    while hi - lo > tol and it < max_iter:
-        mid = 0.5 * (lo + hi)
-        fm = f(mid)
-        if fm > 0.0:
-            lo, f_lo = mid, fm
-        else:
-            hi, f_hi = mid, fm
-        it += 1
-    m_star = lo + (hi - lo) * f_lo / (f_lo - f_hi) if f_lo != f_hi else 0.5 * (lo + hi)
-    slope = (f_hi - f_lo) / (hi - lo)
+    lo, hi, m_star, slope = bisect_decreasing(f, lo, hi, f_lo, f_hi, tol=tol,
+                                              max_iter=max_iter)
     near = min(evals, key=lambda m: abs(m - m_star))
     p_n, se_n = evals[near]
     s_rel = se_n / p_n if p_n > 0 else math.inf

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +50,7 @@ from flutterrisk.life.simulate import (
 __all__ = [
     "DAMAGE_SURROGATE_KIND",
     "all_damages_ratio",
+    "bisect_decreasing",
     "damage_residual_model",
     "damage_skin_area",
     "extra_margin_for_damage",
@@ -322,18 +323,8 @@ def extra_margin_for_damage(cfg: LifeConfig, model: Any, n_lives: int, seed: int
     if f_lo < 0.0 or f_hi > 0.0:
         raise InputError(f"extra margin for damage: no root between {lo:.4g} and "
                          f"{hi:.4g} (ln P_d - ln P_u = {f_lo:.3g}, {f_hi:.3g})")
-    it = 0
-    while hi - lo > tol and it < max_iter:
-        mid = 0.5 * (lo + hi)
-        fm = f(mid)
-        if fm > 0.0:
-            lo, f_lo = mid, fm
-        else:
-            hi, f_hi = mid, fm
-        it += 1
-    # linear interpolation of ln P_d between the final bracket ends
-    m_star = lo + (hi - lo) * f_lo / (f_lo - f_hi) if f_lo != f_hi else 0.5 * (lo + hi)
-    slope = (f_hi - f_lo) / (hi - lo) if hi > lo else float("nan")
+    lo, hi, m_star, slope = bisect_decreasing(f, lo, hi, f_lo, f_hi, tol=tol,
+                                              max_iter=max_iter)
     near = min(evals, key=lambda e: abs(e[0] - m_star))
     s_d = near[2] / near[1] if near[1] > 0 else float("inf")
     s_u = se_u / p_u
@@ -524,3 +515,51 @@ def resolve_on_chain(lives: Sequence[dict[str, Any]], evaluator: Any, frames: Se
         out.append({"ratio_direct": v / v_nom, "status": st,
                     "elements": [x.element for x in dmgs]})
     return out
+
+
+def bisect_decreasing(f: Callable[[float], float], lo: float, hi: float, f_lo: float,
+                      f_hi: float, *, tol: float, max_iter: int
+                      ) -> tuple[float, float, float, float]:
+    """Root of a decreasing ``f`` in a bracket, by bisection then linear interpolation.
+
+    The one bisection of the margin searches (the extra margin for damage here, the
+    margin for a target POF in :func:`flutterrisk.bayes.margins.margin_for_pof`): ``f``
+    is ``ln P(m) - ln target``, decreasing in the margin ``m``; ``scipy.optimize``'s
+    root finders return the root only, and these need the final bracket (the
+    interpolation and the slope of the interval come from its ends).
+
+    Parameters
+    ----------
+    f : callable
+        ``m -> f(m)``, decreasing (``f(lo) > 0 >= f(hi)``).
+    lo, hi : float
+        Bracket (``lo < hi``, margin factors).
+    f_lo, f_hi : float
+        ``f(lo)`` and ``f(hi)``, already evaluated.
+    tol : float
+        Bisection stops when the bracket is narrower (margin factors).
+    max_iter : int
+        Bisection steps at most.
+
+    Returns
+    -------
+    lo, hi : float
+        Final bracket.
+    root : float
+        Linear interpolation of ``f`` between the final bracket ends (the midpoint when
+        ``f_lo == f_hi``).
+    slope : float
+        ``(f_hi - f_lo) / (hi - lo)`` of the final bracket (NaN when ``hi == lo``).
+    """
+    it = 0
+    while hi - lo > tol and it < max_iter:
+        mid = 0.5 * (lo + hi)
+        fm = f(mid)
+        if fm > 0.0:
+            lo, f_lo = mid, fm
+        else:
+            hi, f_hi = mid, fm
+        it += 1
+    root = lo + (hi - lo) * f_lo / (f_lo - f_hi) if f_lo != f_hi else 0.5 * (lo + hi)
+    slope = (f_hi - f_lo) / (hi - lo) if hi > lo else float("nan")
+    return lo, hi, root, slope
