@@ -283,7 +283,17 @@ def margin_for_pof(pof: Callable[[float], tuple[float, float]], target: float,
 class MarginsPof:
     """The margins stage's result: ``to_dict()`` is ``margins`` of summary.json; ``rows``
     (one per margin factor) is what :func:`~flutterrisk.bayes.figures.pof_versus_margin_figure`
-    draws."""
+    draws.
+
+    Attributes
+    ----------
+    summary : dict
+        ``margins`` of summary.json (rows, coverage, marks, the design margin for the
+        target POF, the extra margin for damage).
+    rows : list of dict
+        One row per margin factor: each POF column, its ``resolution`` and ``reported``
+        value.
+    """
 
     summary: dict[str, Any]
     rows: list[dict[str, Any]] = field(repr=False)

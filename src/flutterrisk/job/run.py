@@ -82,7 +82,19 @@ _VERSIONED = ("numpy", "scipy", "numba", "pymc", "arviz", "scikit-learn", "skops
 
 @dataclass(frozen=True)
 class Figure:
-    """A figure of the job: PNG file (relative to the output folder), title, caption."""
+    """A figure of the job: PNG file (relative to the output folder), title, caption.
+
+    Attributes
+    ----------
+    file : str
+        PNG file name, relative to the job's output folder.
+    title : str
+        Title in the report.
+    caption : str
+        What the figure shows, in the report.
+    section : str
+        The report section (stage name) it belongs to.
+    """
 
     file: str
     title: str
@@ -126,7 +138,20 @@ class JobResult:
 
 
 def stage_seed(root: int, stage: str) -> int:
-    """Seed of a stage: ``SeedSequence([root, crc32(stage)])``'s first 32-bit word."""
+    """Seed of a stage: ``SeedSequence([root, crc32(stage)])``'s first 32-bit word.
+
+    Parameters
+    ----------
+    root : int
+        The job's seed (``seed`` of the config).
+    stage : str
+        Stage name (``"fleet"``, ``"life"``, ...).
+
+    Returns
+    -------
+    int
+        The stage's seed, in [0, 2**32).
+    """
     ss = np.random.SeedSequence([int(root), zlib.crc32(stage.encode())])
     return int(ss.generate_state(1)[0])
 
