@@ -44,6 +44,7 @@ def test_paired_effect_closed_form(script) -> None:
 
 
 @pytest.mark.e2e
+@pytest.mark.slow  # over 20 s on an idle 2-core machine (budget: docs/DESIGN.md 'Test budget')
 def test_script_end_to_end_on_a_coarse_tail(script, tmp_path) -> None:
     gen = load_tail_generator()
     deck, _ = gen.generate(tmp_path / "m", scale=0.4, name="tail_coarse")

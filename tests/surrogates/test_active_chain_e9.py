@@ -55,7 +55,8 @@ def _exact(m: float) -> float:
                                 epsrel=1e-10, limit=400)[0])
 
 
-@pytest.mark.parametrize(("m", "seed"), [(1.10, 0), (1.15, 0), (1.15, 1)])
+@pytest.mark.parametrize(("m", "seed"), [(1.10, 0), (1.15, 0),
+                                          pytest.param(1.15, 1, marks=pytest.mark.slow)])
 def test_e9_at_y1_by_active_learning_matches_the_integral(m: float, seed: int) -> None:
     ev = LinearChain()
     w = np.array([[1.0], [0.0], [0.0]])  # the chain's gradient direction

@@ -124,6 +124,7 @@ def _blind_run(g, max_restarts: int):
         return loop.run()
 
 
+@pytest.mark.slow  # over 20 s on an idle 2-core machine (budget: docs/DESIGN.md 'Test budget')
 def test_a_result_missing_a_region_is_not_trusted() -> None:
     """Two regions 127 degrees apart (beta 3.9 / 4.0, 7.977e-5); the first search is
     made blind, so the importance density starts on one region. With one restart, that

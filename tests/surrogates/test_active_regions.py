@@ -95,6 +95,7 @@ def test_mixture_weights_are_the_density_ratio() -> None:
 
 # --- several regions, found -----------------------------------------------------------
 
+@pytest.mark.slow  # over 20 s on an idle 2-core machine (budget: docs/DESIGN.md 'Test budget')
 def test_four_branch_moved_out_four_regions_1e_6() -> None:
     ref = four_branch_pof(10, 5)
     r = _run(four_branch(10, 5), 2, seed=0)
@@ -122,7 +123,7 @@ def test_four_branch_moved_out_more_seeds(seed) -> None:
 
 @pytest.mark.parametrize(("betas", "n_dim"), [
     pytest.param((3.9, 4.0), 2, id="two-regions-8e-5"),
-    pytest.param((5.7, 5.8), 2, id="two-regions-9e-9"),
+    pytest.param((5.7, 5.8), 2, id="two-regions-9e-9", marks=pytest.mark.slow),
 ])
 def test_two_separate_linear_regions(betas, n_dim) -> None:
     d = np.array([[1.0, -0.6], [0.0, 0.8]])  # 127 degrees apart
