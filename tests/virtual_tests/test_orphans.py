@@ -210,3 +210,37 @@ def test_cli_sample_leaves_no_process(coarse_deck, tmp_path, sig) -> None:
     else:
         assert rc == -signal.SIGKILL
     assert 0 < n_done < 400
+
+
+class _SigtermInFinaliser(ToyEvaluator):
+    """Sends itself SIGTERM from inside a ``__del__`` at run ``at``: the handler runs
+    there, and Python drops the exception it raises ("Exception ignored in ...")."""
+
+    def __init__(self, at: int, **kw) -> None:
+        super().__init__(**kw)
+        self.at = at
+
+    def __call__(self, index: int):
+        if index == self.at:
+            class _Raiser:
+                def __del__(self) -> None:
+                    signal.raise_signal(signal.SIGTERM)
+
+            obj = _Raiser()
+            del obj  # the finaliser runs here, the Terminated it causes is lost
+        return super().__call__(index)
+
+
+def test_sigterm_swallowed_by_a_finaliser_still_stops_the_batch(recwarn) -> None:
+    """The CI run of stop 30 saw the toy sampler exit 0 after SIGTERM (all 400 runs
+    done): the handler's exception can be lost where the main thread happens to be.
+    The flag it sets stops the batch at the next result, with the runs done kept."""
+    from flutterrisk.errors import Terminated
+
+    got: list[int] = []
+    with pytest.raises(Terminated) as info:
+        run_batch(_SigtermInFinaliser(4, seed=1), range(20), 3, chunk_size=3,
+                  progress=False, on_chunk=lambda c: got.extend(r.index for r in c))
+    assert info.value.code == 143
+    assert got == list(range(5))  # run 4 finished before the check, then the stop
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL

@@ -104,27 +104,57 @@ def _in_worker(func: Callable[..., Any], parent: int, *args: Any) -> Any:
     return func(*args)
 
 
+class _TermSignal:
+    """Whether SIGTERM came while :func:`terminate_as_interrupt` was active.
+
+    The handler raises :class:`~flutterrisk.errors.Terminated` where the main thread
+    is, and that exception can be lost: Python runs a signal handler at the next
+    bytecode, which may be inside a finaliser (``__del__``, a weakref or gc callback)
+    or a library's ``except BaseException`` that does not re-raise; there it is printed
+    as "Exception ignored" or dropped and the batch goes on. The flag stays set, so
+    :meth:`check` raises it again at the next result and at the end.
+    """
+
+    def __init__(self) -> None:
+        self.hit = False
+
+    def check(self) -> None:
+        """Raise :class:`~flutterrisk.errors.Terminated` if SIGTERM came."""
+        if self.hit:
+            raise Terminated("SIGTERM")
+
+
 @contextlib.contextmanager
-def terminate_as_interrupt() -> Iterator[None]:
+def terminate_as_interrupt() -> Iterator[_TermSignal]:
     """While inside: SIGTERM raises :class:`~flutterrisk.errors.Terminated` in the main
     thread (the default action would end the process at once and orphan its workers).
 
     Nothing changes outside the main thread, or when the caller installed a SIGTERM
     handler of its own.
+
+    Yields
+    ------
+    object
+        Its ``check()`` raises ``Terminated`` if SIGTERM came, for a loop to call
+        between results in case the handler's exception was swallowed; leaving the
+        block normally after a SIGTERM raises it too.
     """
+    state = _TermSignal()
     if (threading.current_thread() is not threading.main_thread()
             or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL):
-        yield
+        yield state
         return
 
     def handler(signum: int, frame: FrameType | None) -> None:
+        state.hit = True
         raise Terminated("SIGTERM")
 
     signal.signal(signal.SIGTERM, handler)
     try:
-        yield
+        yield state
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    state.check()  # reached only when the block ended without an exception
 
 
 def safe_evaluate(evaluate: Evaluate, index: int, n_features: int) -> RunResult:
@@ -338,9 +368,9 @@ def run_batch(
 
     out: list[RunResult] = []
     buf: list[RunResult] = []
-    with terminate_as_interrupt(), tqdm(total=len(idx), desc=desc, unit="run",
-                                        disable=not progress, smoothing=0.1,
-                                        dynamic_ncols=True) as bar:
+    with terminate_as_interrupt() as term, tqdm(total=len(idx), desc=desc, unit="run",
+                                                disable=not progress, smoothing=0.1,
+                                                dynamic_ncols=True) as bar:
         try:
             for r in it:
                 out.append(r)
@@ -352,6 +382,8 @@ def run_batch(
                     done, buf = buf, []
                     if on_chunk is not None:
                         on_chunk(done)
+                term.check()  # a SIGTERM whose exception was swallowed (see _TermSignal)
+            term.check()
         except BaseException:  # an interrupt, or a worker that died (SIGTERM to all)
             _close(it)  # stop the workers first: joblib's abort kills them
             if buf and on_chunk is not None:
