@@ -111,11 +111,11 @@ def main() -> None:
         dists[label] = dist
         lp = {str(m): float(dist.logcdf(m * vd)) for m in MARGINS}
         pof = {k: float(np.exp(v)) for k, v in lp.items()}
-        out["models"][label] = {"metrics": met, "pof": pof,
+        out["models"][label] = {"metrics": met.to_dict(), "pof": pof,
                                 "log10_pof": {k: v / math.log(10) for k, v in lp.items()}}
-        per = met.get("per_mechanism", {})
-        print(f"{label}: accuracy {met.get('class_accuracy')}, KS {met['ks_distance']:.4f}, "
-              + ", ".join(f"{c} Q2 {v['q2']:.4f}" for c, v in per.items()))
+        per = met.per_mechanism or {}
+        print(f"{label}: accuracy {met.class_accuracy}, KS {met.ks_distance:.4f}, "
+              + ", ".join(f"{c} Q2 {v.q2:.4f}" for c, v in per.items()))
     print("POF P[V_f <= m V_D]: direct (95 % CI) | " + " | ".join(models))
     for m in MARGINS:
         d = out["pof_direct"][str(m)]

@@ -69,14 +69,16 @@ def main() -> None:
                                             v_max=args.v_max, subspace="gradient",
                                             population=store)
                 wall = time.perf_counter() - t0
-                d = r["population_direct"]
-                rep = r["population_reproduction"]
-                assert rep["n"] == 0 or rep["max_rel_diff"] <= 1e-9, rep
-                print(f"{Path(store).name:>24} {m:5.2f} {seed:4d} | {r['pof']:8.4f} "
-                      f"{r['cov']:6.3f} {r['n_calls']:6d} | {d['pof']:10.4f} "
-                      f"[{d['wilson95'][0]:.4f}, {d['wilson95'][1]:.4f}] {d['n']:6d} | "
-                      f"{r['pof'] / d['pof']:6.3f} {d['n'] / r['n_calls']:11.1f}x "
-                      f"{wall:7.1f}" + ("" if r["converged"] else "  (not converged)"))
+                d = r.population_direct
+                rep = r.population_reproduction
+                assert d is not None and rep is not None
+                assert rep.n == 0 or (rep.max_rel_diff is not None
+                                      and rep.max_rel_diff <= 1e-9), rep
+                print(f"{Path(store).name:>24} {m:5.2f} {seed:4d} | {r.pof:8.4f} "
+                      f"{r.cov:6.3f} {r.n_calls:6d} | {d.pof:10.4f} "
+                      f"[{d.wilson95[0]:.4f}, {d.wilson95[1]:.4f}] {d.n:6d} | "
+                      f"{r.pof / d.pof:6.3f} {d.n / r.n_calls:11.1f}x "
+                      f"{wall:7.1f}" + ("" if r.converged else "  (not converged)"))
 
 
 
@@ -95,7 +97,11 @@ def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max:
     import numpy as np
 
     from flutterrisk.surrogates.active import estimate_pof
-    from flutterrisk.surrogates.active_chain import gradient_subspace, n_field_features
+    from flutterrisk.surrogates.active_chain import (
+        SubspaceInfo,
+        gradient_subspace,
+        n_field_features,
+    )
     from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
     from flutterrisk.virtual_tests.store import load_store
 
@@ -106,13 +112,13 @@ def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max:
     cache = None if cache_dir is None else Path(cache_dir) / f"subspace_m{margin:.4f}.npz"
     if cache is not None and cache.is_file():
         with np.load(cache) as f:
-            w, info = f["w"], {"n_solves": int(f["n_solves"])}
+            w, info = f["w"], SubspaceInfo(n_solves=int(f["n_solves"]))
     else:
         w, info = gradient_subspace(ev, margin=margin, v_dive=v_d,
                                     n_dim=n_field_features(ev))
         if cache is not None:
-            np.savez(cache, w=w, n_solves=info["n_solves"])
-    print(f"gradient subspace: {w.shape[1]} directions, {info['n_solves']} solves, "
+            np.savez(cache, w=w, n_solves=info.n_solves)
+    print(f"gradient subspace: {w.shape[1]} directions, {info.n_solves} solves, "
           f"{time.perf_counter() - t0:.0f} s", flush=True)
     ratios, biases = [], []
     print(f"{'store':>10} {'runs':>5} {'seed':>4} | {'AL POF':>8} {'c.o.v.':>6} {'calls':>5} | "
@@ -136,14 +142,14 @@ def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max:
                 warnings.simplefilter("ignore")
                 r = estimate_pof(g, feats.shape[1], target_cov=0.05, random_state=s,
                                  subspace=w, candidates=feats,
-                                 max_calls=budget - info["n_solves"],
+                                 max_calls=budget - info.n_solves,
                                  subspace_noise=noise, subspace_mean=mean)
             ratio = r.pof / (k / feats.shape[0])
             ratios.append(ratio)
             bias = _bias_near_limit_state(r, w, feats, g_runs, noise, mean)
             biases.append(bias)
             print(f"{Path(store).name:>10} {feats.shape[0]:5d} {s:4d} | {r.pof:8.4f} "
-                  f"{r.cov:6.3f} {r.n_calls + info['n_solves']:5d} | "
+                  f"{r.cov:6.3f} {r.n_calls + info.n_solves:5d} | "
                   f"{k / feats.shape[0]:8.4f} {k:5d} | {ratio:6.3f} {noise[:3]}/{mean[:3]} "
                   f"{bias['z_mean']:+6.2f} {bias['n']:4d} {bias['sum_p']:6.1f} "
                   f"{bias['n_fail']:4d}", flush=True)
@@ -169,12 +175,12 @@ def _bias_near_limit_state(r, w, feats, g_runs, noise: str, mean: str) -> dict:
     z = feats @ q
     pr = subspace_kriging_prediction(r.doe @ q, r.doe_values, z, noise=noise, mean=mean,
                                      seed=0)
-    mu, sf, sn = pr["mean"], pr["sd_latent"], pr["sd_noise"]
+    mu, sf, sn = pr.mean, pr.sd_latent, pr.sd_noise
     s = np.sqrt(sf * sf + sn * sn)
     called = {np.ascontiguousarray(x).tobytes() for x in r.doe}
     unc = np.array([np.ascontiguousarray(x).tobytes() not in called for x in feats])
     near = unc & (np.abs(mu) / s < 2)
-    p = pr["p_fail"]
+    p = pr.p_fail
     zr = (g_runs[near] - mu[near]) / s[near]
     return {"z_mean": float(np.mean(zr)) if zr.size else float("nan"), "n": int(near.sum()),
             "sum_p": float(p[near].sum()), "n_fail": int(np.sum(g_runs[near] <= 0))}

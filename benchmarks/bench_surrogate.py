@@ -98,12 +98,12 @@ def main() -> None:
             met = validation_metrics(m, te.X, te.y, te.mechanism, te.v_max)
         fitted[name] = m
         per = "  ".join(
-            f"{c}: n={v['n']} rmse={v['rmse']:.4g} Q2={v['q2']:.3f}"
-            + (f" (expert Q2={v['expert_q2']:.3f})" if "expert_q2" in v else "")
-            for c, v in met["per_mechanism"].items())
-        acc = met.get("class_accuracy")
-        print(f"{name:28s} fit {t_fit:6.1f} s  RMSE {met['rmse']:.4g}  Q2 {met['q2']:.3f}  "
-              f"KS {met['ks_distance']:.3f}  class acc "
+            f"{c}: n={v.n} rmse={v.rmse:.4g} Q2={v.q2:.3f}"
+            + (f" (expert Q2={v.expert_q2:.3f})" if v.expert_q2 is not None else "")
+            for c, v in (met.per_mechanism or {}).items())
+        acc = met.class_accuracy
+        print(f"{name:28s} fit {t_fit:6.1f} s  RMSE {met.rmse:.4g}  Q2 {met.q2:.3f}  "
+              f"KS {met.ks_distance:.3f}  class acc "
               f"{'-' if acc is None else f'{acc:.3f}'}\n{'':28s} {per}")
     # throughput
     gp = fitted["GP + PLS(3)"]

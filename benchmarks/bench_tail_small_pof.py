@@ -152,15 +152,15 @@ def _learn(ev, args, out: Path) -> tuple[dict, dict]:
     rec = {"margin": args.margin, "seed": args.seed, "budget": args.budget,
            "target_cov": args.target_cov, "al_seconds": t_al,
            "warnings": sorted({str(w.message) for w in caught}),
-           "active_learning": {k: v for k, v in r.items() if k != "history"},
-           "history_tail": r["history"][-3:]}
-    print(f"active learning m {args.margin}: POF {r['pof']:.3e}, c.o.v. {r['cov']:.3f}, "
-          f"{r['n_calls']} solves ({r['n_subspace_solves']} for the subspace), method "
-          f"{r['method']}, converged {r['converged']}, trusted {r['trusted']} "
-          f"{r['flags']}, regions {r['n_regions']} {r['region_share']}, {t_al:.0f} s",
+           "active_learning": {k: v for k, v in r.to_dict().items() if k != "history"},
+           "history_tail": r.history[-3:]}
+    print(f"active learning m {args.margin}: POF {r.pof:.3e}, c.o.v. {r.cov:.3f}, "
+          f"{r.n_calls} solves ({r.n_subspace_solves} for the subspace), method "
+          f"{r.method}, converged {r.converged}, trusted {r.trusted} "
+          f"{r.flags}, regions {r.n_regions} {r.region_share}, {t_al:.0f} s",
           flush=True)
     (out / "result.json").write_text(json.dumps(rec, indent=1, default=float))
-    return rec, r
+    return rec, r.to_dict()  # as the --is-only path reads it back from result.json
 
 
 if __name__ == "__main__":

@@ -165,8 +165,8 @@ def test_active_replays_a_store(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert _run(["surrogate", "active", "--runs", str(store), "--budget", "80", "--seed", "3",
                  "--json", str(js)]) == 0
     doc = json.loads(js.read_text())
-    assert doc["pof"] == ref["pof"] and doc["n_solved"] == 0
-    assert doc["n_replayed"] == ref["n_calls"]
+    assert doc["pof"] == ref.pof and doc["n_solved"] == 0
+    assert doc["n_replayed"] == ref.n_calls
     assert "POF P[V_f <= 1.15 V_D]" in capsys.readouterr().out
     # a budget below the replayed run's solves stops it unconverged: exit 3
     assert _run(["surrogate", "active", "--runs", str(store), "--budget", "5", "--seed",

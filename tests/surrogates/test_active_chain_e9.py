@@ -18,7 +18,7 @@ import pytest
 from scipy import integrate, special
 
 from flutterrisk.reliability.airspeed import FLAPS_RETRACTED
-from flutterrisk.surrogates.active_chain import e9_active_learning
+from flutterrisk.surrogates.active_chain import SubspaceInfo, e9_active_learning
 from flutterrisk.virtual_tests.store import RunResult
 
 C, V_S = 0.026, 362.88
@@ -62,17 +62,17 @@ def test_e9_at_y1_by_active_learning_matches_the_integral(m: float, seed: int) -
     w = np.array([[1.0], [0.0], [0.0]])  # the chain's gradient direction
     r = e9_active_learning(ev, margin=m, v_scale=V_S, airspeed=FLAPS_RETRACTED, budget=200,
                            target_cov=0.1, seed=seed, residual=False,
-                           subspace=(w, {"n_solves": 0}))
+                           subspace=(w, SubspaceInfo(n_solves=0)))
     exact = _exact(m)  # m = 1.10: 7.06e-4; 1.15: 2.25e-6 (importance sampling)
-    assert r["n_calls"] == ev.calls <= 200
+    assert r.n_calls == ev.calls <= 200
     # within 3 of its reported c.o.v.
-    assert abs(r["pof"] / exact - 1.0) <= 3.0 * r["cov"], (r["pof"], exact, r["cov"])
+    assert abs(r.pof / exact - 1.0) <= 3.0 * r.cov, (r.pof, exact, r.cov)
     # resolved = converged, trusted and within the target c.o.v. (seed 0 at 1.15 came
     # out right, 2.269e-6 at c.o.v. 0.036, but flagged untrusted by the region search on
     # 2026-12-24: the limit state is curved in the airspeed's input; the job would then
     # mark it not resolved, which errs on the safe side)
-    assert r["resolved"] == (r["converged"] and r["trusted"] and r["cov"] <= 0.1)
-    assert "P[V_a > m V_f / V_s]" in r["quantity"]
+    assert r.resolved == (r.converged and r.trusted and r.cov <= 0.1)
+    assert "P[V_a > m V_f / V_s]" in r.quantity
     # the quantity is not the chain's own P[V_f <= V_s / m] (the airspeed's spread
     # matters): with a fixed airspeed at its location it would be Phi((1/m - 1)/c)
     fixed = float(special.ndtr((FLAPS_RETRACTED.mu / m - 1.0) / C))

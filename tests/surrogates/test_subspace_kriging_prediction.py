@@ -25,7 +25,7 @@ def _design(n: int = 120) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def test_noise_level_mean_and_failure_probability(noise: str, mean: str) -> None:
     zd, gd, z = _design()
     pr = subspace_kriging_prediction(zd, gd, z, noise=noise, mean=mean, seed=0)
-    mu, sf, sn, p = pr["mean"], pr["sd_latent"], pr["sd_noise"], pr["p_fail"]
+    mu, sf, sn, p = pr.mean, pr.sd_latent, pr.sd_noise, pr.p_fail
     assert {a.shape for a in (mu, sf, sn, p)} == {(200,)}
     # the fitted noise level recovers the added SD: from 120 residuals its relative
     # standard error is about 1 / sqrt(2 * 120) = 6.5 %; 0.3 allows 4.6 of them and the
@@ -45,7 +45,9 @@ def test_seed_reproduces() -> None:
     zd, gd, z = _design(40)
     a = subspace_kriging_prediction(zd, gd, z, seed=5)
     b = subspace_kriging_prediction(zd, gd, z, seed=5)
-    assert all(np.array_equal(a[k], b[k]) for k in a)
+    da, db = a.to_dict(), b.to_dict()
+    assert list(da) == ["mean", "sd_latent", "sd_noise", "p_fail"]
+    assert all(np.array_equal(da[k], db[k]) for k in da)
 
 
 def test_bad_input_is_named() -> None:

@@ -67,12 +67,12 @@ def test_estimate_against_the_closed_form(first_run) -> None:
     """POF within 4 reported c.o.v. of Phi(-5/3) (the c.o.v. is the candidates' Monte
     Carlo c.o.v.; target 5 %), converged, every solve in the store."""
     store, chain, res = first_run
-    assert res["converged"] and res["method"] == "ak-mcs"
-    assert res["n_calls"] == chain.calls == res["n_solved"] <= 80
-    assert res["cov"] <= 0.05
-    assert abs(res["pof"] - REF_POF) <= 4 * res["cov"] * REF_POF, (res["pof"], REF_POF)
+    assert res.converged and res.method == "ak-mcs"
+    assert res.n_calls == chain.calls == res.n_solved <= 80
+    assert res.cov <= 0.05
+    assert abs(res.pof - REF_POF) <= 4 * res.cov * REF_POF, (res.pof, REF_POF)
     ds = load_store(store)
-    assert ds.sizes["run"] == res["n_calls"]
+    assert ds.sizes["run"] == res.n_calls
     assert ds.attrs["active_n_dim"] == 2 and ds.attrs["active_margin"] == 1.15
     np.testing.assert_array_equal(ds["features"].values[:, 2], 0.0)  # z3 at its mean
 
@@ -81,10 +81,10 @@ def test_resume_and_replay_give_the_same_estimate(first_run) -> None:
     store, _, res = first_run
     chain = ChainToy()
     again = run_active_learning(evaluator=chain, runs=store, budget=80, seed=3, n_dim=2)
-    assert chain.calls == 0 and again["n_replayed"] == res["n_calls"]
-    assert again["pof"] == res["pof"] and again["n_calls"] == res["n_calls"]
+    assert chain.calls == 0 and again.n_replayed == res.n_calls
+    assert again.pof == res.pof and again.n_calls == res.n_calls
     replay = run_active_learning(None, runs=store, budget=80, seed=3)
-    assert replay["pof"] == res["pof"] and replay["n_solved"] == 0
+    assert replay.pof == res.pof and replay.n_solved == 0
 
 
 def test_interrupted_run_resumes(first_run, tmp_path) -> None:
@@ -93,11 +93,11 @@ def test_interrupted_run_resumes(first_run, tmp_path) -> None:
     _, _, res = first_run
     store = tmp_path / "runs.nc"
     part = run_active_learning(evaluator=ChainToy(), runs=store, budget=15, seed=3, n_dim=2)
-    assert not part["converged"] and part["n_calls"] == 15
+    assert not part.converged and part.n_calls == 15
     chain = ChainToy()
     full = run_active_learning(evaluator=chain, runs=store, budget=80, seed=3, n_dim=2)
-    assert full["n_replayed"] == 15 and chain.calls == full["n_calls"] - 15
-    assert full["pof"] == res["pof"]
+    assert full.n_replayed == 15 and chain.calls == full.n_calls - 15
+    assert full.pof == res.pof
 
 
 def test_store_of_other_settings_is_refused(first_run) -> None:
@@ -130,9 +130,9 @@ def test_no_flutter_runs_count_as_censored(tmp_path) -> None:
     failure domain (V_f <= 270, all below v_max = 305) is unchanged."""
     res = run_active_learning(evaluator=ChainToy(no_flutter_above=305.0), runs=None,
                               budget=80, seed=3, n_dim=2, v_max=305.0)
-    assert res["converged"]
-    assert abs(res["pof"] - REF_POF) <= 4 * res["cov"] * REF_POF
-    assert math.isfinite(res["beta"])
+    assert res.converged
+    assert abs(res.pof - REF_POF) <= 4 * res.cov * REF_POF
+    assert math.isfinite(res.beta)
 
 
 class PopulationToy(ChainToy):
@@ -184,13 +184,13 @@ def test_population_store_estimate_against_its_own_direct_count(population, tmp_
     chain = PopulationToy(seed=0)  # the seed of the active learning, not of the store
     res = run_active_learning(evaluator=chain, runs=tmp_path / "al.nc", budget=150, seed=2,
                               population=population, subspace="none")
-    d = res["population_direct"]
-    assert d["n"] == 1000 and d["pof"] == pytest.approx(direct, abs=1e-15) and d["seed"] == 8
-    assert d["wilson95"][0] < direct < d["wilson95"][1]
-    assert res["n_candidates"] == 1000 and res["n_calls"] <= 150 < 1000
-    assert abs(res["pof"] / direct - 1) <= 0.05, (res["pof"], direct)
-    rep = res["population_reproduction"]
-    assert rep["n"] == res["n_solved"] > 0 and rep["max_rel_diff"] == 0.0
+    d = res.population_direct
+    assert d.n == 1000 and d.pof == pytest.approx(direct, abs=1e-15) and d.seed == 8
+    assert d.wilson95[0] < direct < d.wilson95[1]
+    assert res.n_candidates == 1000 and res.n_calls <= 150 < 1000
+    assert abs(res.pof / direct - 1) <= 0.05, (res.pof, direct)
+    rep = res.population_reproduction
+    assert rep.n == res.n_solved > 0 and rep.max_rel_diff == 0.0
     # every solve is a run of the population: its features are a row of the store
     al = load_store(tmp_path / "al.nc")
     rows = {f.tobytes() for f in ds["features"].values}
@@ -219,7 +219,7 @@ def test_residual_draws_are_a_deterministic_function_of_the_point(tmp_path) -> N
                             budget=30, seed=3, n_dim=2, residual=True)
     again = run_active_learning(evaluator=PopulationToy(noise=0.01), runs=tmp_path / "r2.nc",
                                 budget=30, seed=3, n_dim=2, residual=True)
-    assert again["pof"] == a["pof"]
+    assert again.pof == a.pof
     s1 = load_store(tmp_path / "r.nc")["flutter_speed"].values
     s2 = load_store(tmp_path / "r2.nc")["flutter_speed"].values
     np.testing.assert_array_equal(s1, s2)

@@ -93,8 +93,8 @@ def test_card_of_trained_surrogate(saved: Path, store: Path) -> None:
 def test_validate_on_another_store(saved: Path, tmp_path: Path) -> None:
     other = write_store(tmp_path / "other.nc", 40, seed=2)
     art, m = validate_surrogate(saved, other)
-    assert m["n"] == 40 and m["class_accuracy"] >= 0.9
-    assert all(v > 0.95 for v in m["q2"].values()), m["q2"]
+    assert m.n == 40 and m.class_accuracy is not None and m.class_accuracy >= 0.9
+    assert all(v > 0.95 for v in m.q2.values()), m.q2
     assert art.card["feature_names"] == list(FEATURES)
 
 

@@ -68,9 +68,10 @@ def test_pof_against_margin_counts_censored_runs() -> None:
 
     y = np.array([1.0, 1.2, 1.4, np.nan])
     rows = pof_against_margin(Normal(1.2, 0.1), y, [1.1, 1.5], v_ref=1.0)
-    assert [r["k"] for r in rows] == [1, 3] and all(r["n"] == 4 for r in rows)
-    assert rows[0]["direct"] == 0.25 and rows[0]["ci95"] == list(wilson_interval(1, 4))
-    assert rows[0]["surrogate"] == pytest.approx(0.15865525393, rel=1e-9)  # Phi(-1)
+    assert [r.k for r in rows] == [1, 3] and all(r.n == 4 for r in rows)
+    assert rows[0].direct == 0.25 and rows[0].ci95 == wilson_interval(1, 4)
+    assert rows[0].surrogate == pytest.approx(0.15865525393, rel=1e-9)  # Phi(-1)
+    assert rows[0].to_dict()["ci95"] == list(wilson_interval(1, 4))  # a list in the JSON
 
 
 def test_validate_plot_writes_the_figures(tmp_path: Path,
@@ -114,12 +115,12 @@ def test_model_without_experts_skips_that_figure(tmp_path: Path) -> None:
         warnings.simplefilter("ignore")
         train_surrogate(runs, tmp_path / "gp", model="gp", holdout=0.3, seed=0)
         rep = plot_validation(tmp_path / "gp", hold, tmp_path / "figs")
-    assert sorted(rep["figures"]) == ["parity", "pof", "population"]
-    assert "experts" in rep["skipped"] and "no per-mechanism experts" in rep["skipped"]["experts"]
+    assert sorted(rep.figures) == ["parity", "pof", "population"]
+    assert "experts" in rep.skipped and "no per-mechanism experts" in rep.skipped["experts"]
     assert not (tmp_path / "figs" / FIGURES["experts"]).exists()
-    assert rep["v_ref"] is None and "deck units" in rep["speed_label"]
-    assert any("no misclassification marks" in n for n in rep["notes"])
-    for f in rep["files"]:
+    assert rep.v_ref is None and "deck units" in rep.speed_label
+    assert any("no misclassification marks" in n for n in rep.notes)
+    for f in rep.files:
         _png_size(Path(f))
 
 

@@ -40,11 +40,12 @@ def test_retrain_adds_runs_and_bumps_the_version(trained) -> None:
     assert c["n_train"] + c["n_holdout"] == 70 and c["n_holdout"] == 21
     assert [s["path"] for s in c["training_stores"]] == [str(runs), str(more)]
     assert c["deck_sha256"] == old.card["deck_sha256"]
-    assert c["metric_changes"] == json.loads(json.dumps(changes))
+    assert c["metric_changes"] == json.loads(json.dumps(changes.to_dict()))
     for k in ("ks_distance", "q2_all", "rmse_all"):
-        v = changes[k]
-        assert v["change"] == pytest.approx(v["new"] - v["old"])
-    assert changes["n"]["old"] == 9 and changes["n"]["new"] == 21
+        v = changes.changes[k]
+        assert v.new is not None and v.old is not None
+        assert v.change == pytest.approx(v.new - v.old)
+    assert changes.changes["n"].old == 9 and changes.changes["n"].new == 21
     # a second retrain chains the versions; the model loads and predicts
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -44,7 +44,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from flutterrisk.cli.common import (
     UsageError,
@@ -53,6 +53,9 @@ from flutterrisk.cli.common import (
     out_is_a_folder,
     setup,
 )
+
+if TYPE_CHECKING:
+    from flutterrisk.surrogates.active_chain import ChainActiveLearning
 
 __all__ = [
     "ACTIONS",
@@ -291,23 +294,24 @@ def _validate(args: argparse.Namespace) -> int:
     runs = artifact.validation_data(art, Path(args.runs))  # read once
     art, m = artifact.validate_surrogate(art, runs)
     print(f"{art.path} on {args.runs}:")
-    _print_metrics(m)
+    _print_metrics(m.to_dict())
     doc = {"surrogate": str(art.path), "runs": str(args.runs),
-           "metrics": m, "card_metrics": art.card["metrics"]}
+           "metrics": m.to_dict(), "card_metrics": art.card["metrics"]}
     if args.plot_dir is not None:
         from flutterrisk.surrogates.plots import plot_validation
 
         rep = plot_validation(art, runs, Path(args.plot_dir))
-        print(f"  figures in {rep['dir']} (speeds as {rep['speed_label']}):")
-        for f in rep["files"]:
+        print(f"  figures in {rep.dir} (speeds as {rep.speed_label}):")
+        for f in rep.files:
             print(f"    {f}")
-        for k, why in rep["skipped"].items():
+        for k, why in rep.skipped.items():
             print(f"    skipped {k}: {why}")
-        for note in rep["notes"]:
+        for note in rep.notes:
             print(f"    note: {note}")
-        doc.update({"plots": rep["files"], "plots_skipped": rep["skipped"],
-                    "plot_notes": rep["notes"], "speed_label": rep["speed_label"],
-                    "v_ref": rep["v_ref"], "pof_vs_margin": rep["pof_vs_margin"]})
+        doc.update({"plots": rep.files, "plots_skipped": rep.skipped,
+                    "plot_notes": rep.notes, "speed_label": rep.speed_label,
+                    "v_ref": rep.v_ref,
+                    "pof_vs_margin": [r.to_dict() for r in rep.pof_vs_margin]})
     emit_json(args, doc)
     return 0
 
@@ -325,36 +329,36 @@ def _retrain(args: argparse.Namespace) -> int:
           f"{c['n_holdout']} held-out runs")
     _print_metrics(c["metrics"])
     print("  metric changes (new - old):")
-    for k, v in changes.items():
-        print(f"    {k}: {_fmt(v['old'])} -> {_fmt(v['new'])} "
-              f"({'n/a' if v['change'] is None else format(v['change'], '+.4g')})")
+    for k, v in changes.changes.items():
+        print(f"    {k}: {_fmt(v.old)} -> {_fmt(v.new)} "
+              f"({'n/a' if v.change is None else format(v.change, '+.4g')})")
     emit_json(args, c)
     return 0
 
 
-def _print_active(res: dict[str, Any], args: argparse.Namespace) -> None:
-    print(f"POF P[V_f <= {args.margin:g} V_D] = {res['pof']:.4g} (c.o.v. "
-          f"{res['cov']:.3g}, beta {res['beta']:.3f}) by {res['method']} with "
-          f"{res['n_calls']} flutter solves ({res['n_solved']} new, "
-          f"{res['n_replayed']} from the store), {res['n_dim']} features varied")
-    if res["n_regions"]:
-        print(f"  importance sampling over {res['n_regions']} failure region(s), shares "
-              + ", ".join(f"{x:.2f}" for x in res["region_share"]))
-    if not res["trusted"]:
-        print("  NOT TRUSTED (the c.o.v. is not an error bar): " + "; ".join(res["flags"]))
-    if res["subspace"] == "gradient":
-        print(f"  kriging in a {res['subspace_dim']}-dimensional gradient subspace "
-              f"({res['n_subspace_solves']} of the solves built it)")
-    if "population_direct" in res:
-        d, rp = res["population_direct"], res["population_reproduction"]
-        print(f"  population: {d['n']} runs of {res['population']}, direct Monte Carlo "
-              f"POF {d['pof']:.4g} ({d['failures']} failures, 95 % Wilson "
-              f"[{d['wilson95'][0]:.4g}, {d['wilson95'][1]:.4g}]); ratio "
-              f"{res['pof'] / d['pof'] if d['pof'] else float('nan'):.4f}")
-        if rp["n"]:
-            print(f"  {rp['n']} runs solved again: largest relative difference from "
-                  f"the store {rp['max_rel_diff']:.3g}")
-    if not res["converged"]:
+def _print_active(res: ChainActiveLearning, args: argparse.Namespace) -> None:
+    print(f"POF P[V_f <= {args.margin:g} V_D] = {res.pof:.4g} (c.o.v. "
+          f"{res.cov:.3g}, beta {res.beta:.3f}) by {res.method} with "
+          f"{res.n_calls} flutter solves ({res.n_solved} new, "
+          f"{res.n_replayed} from the store), {res.n_dim} features varied")
+    if res.n_regions:
+        print(f"  importance sampling over {res.n_regions} failure region(s), shares "
+              + ", ".join(f"{x:.2f}" for x in res.region_share))
+    if not res.trusted:
+        print("  NOT TRUSTED (the c.o.v. is not an error bar): " + "; ".join(res.flags))
+    if res.subspace == "gradient":
+        print(f"  kriging in a {res.subspace_dim}-dimensional gradient subspace "
+              f"({res.n_subspace_solves} of the solves built it)")
+    d, rp = res.population_direct, res.population_reproduction
+    if d is not None and rp is not None:
+        print(f"  population: {d.n} runs of {res.population}, direct Monte Carlo "
+              f"POF {d.pof:.4g} ({d.failures} failures, 95 % Wilson "
+              f"[{d.wilson95[0]:.4g}, {d.wilson95[1]:.4g}]); ratio "
+              f"{res.pof / d.pof if d.pof else float('nan'):.4f}")
+        if rp.n:
+            print(f"  {rp.n} runs solved again: largest relative difference from "
+                  f"the store {rp.max_rel_diff:.3g}")
+    if not res.converged:
         print(f"  not converged: the budget of {args.budget} solves stopped the learning")
 
 
@@ -370,8 +374,8 @@ def _active(args: argparse.Namespace) -> int:
         residual=not args.no_residual,
         population=None if args.population is None else Path(args.population))
     _print_active(res, args)
-    emit_json(args, res)
-    return 0 if res["converged"] else EXIT_FAILED
+    emit_json(args, res.to_dict())
+    return 0 if res.converged else EXIT_FAILED
 
 
 def _info(args: argparse.Namespace) -> int:

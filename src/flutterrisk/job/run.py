@@ -638,9 +638,9 @@ def _margins_active(cfg: JobConfig, v_max: Any, scale: float, seed: int,
                                target_cov=mg["active_target_cov"], seed=seed,
                                v_max=None if v_max is None or not math.isfinite(
                                    float(v_max)) else float(v_max))
-        spent["solves"] += int(r["n_calls"])
+        spent["solves"] += int(r.n_calls)
         spent["points"] += 1
-        return r
+        return r.to_dict()
 
     return run, spent
 

@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -236,9 +237,58 @@ class ChainOracle:
         return out
 
 
+@dataclass(frozen=True)
+class SubspacePoint:
+    """Where one mechanism class's flutter speed reaches the limit state along its
+    steepest-descent line (:func:`gradient_subspace`).
+
+    Attributes
+    ----------
+    mechanism_class : str
+        The class (``"class"`` of :meth:`to_dict`).
+    s : float or None
+        Distance along the line [standard deviations]; 0 when the nominal is already at
+        or below the target; None when not reached within ``s_max``.
+    eas : float or None
+        The class's matched EAS there [m/s] (None when not reached).
+    """
+
+    mechanism_class: str
+    s: float | None
+    eas: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"class", "s", "eas"}``."""
+        return {"class": self.mechanism_class, "s": self.s, "eas": self.eas}
+
+
+@dataclass(frozen=True)
+class SubspaceInfo:
+    """How a gradient subspace was found (:func:`gradient_subspace`).
+
+    Attributes
+    ----------
+    n_solves : int
+        Flutter solves spent (one matched search per gradient and per secant step).
+    points : list of SubspacePoint
+        Each class's design-point search.
+    classes : list of str
+        The mechanism classes at the nominal.
+    """
+
+    n_solves: int
+    points: list[SubspacePoint] = field(default_factory=list)
+    classes: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return {"n_solves": self.n_solves, "points": [p.to_dict() for p in self.points],
+                "classes": list(self.classes)}
+
+
 def gradient_subspace(evaluator: Any, *, margin: float, v_dive: float, n_dim: int,
                       s_max: float = 6.0, tol: float = 0.5, max_iter: int = 6
-                      ) -> tuple[NDArray[np.float64], dict[str, Any]]:
+                      ) -> tuple[NDArray[np.float64], SubspaceInfo]:
     """Active subspace of the flutter limit state from analytic class-speed gradients.
 
     Columns: the gradient of every mechanism class's flutter speed at the nominal, and,
@@ -262,7 +312,7 @@ def gradient_subspace(evaluator: Any, *, margin: float, v_dive: float, n_dim: in
     -------
     W : ndarray (n_dim, d)
         Directions (not orthonormalised).
-    info : dict
+    info : SubspaceInfo
         ``n_solves`` (flutter solves spent: one matched search per gradient and per
         secant step), ``points`` (class, s, EAS at each design point), ``classes``.
     """
@@ -273,7 +323,7 @@ def gradient_subspace(evaluator: Any, *, margin: float, v_dive: float, n_dim: in
     n_solves = 1
     cols = [g0.gradients[i, :n_dim] for i in range(len(g0.classes))]
     d0 = g0.directions()
-    points = []
+    points: list[SubspacePoint] = []
     for i, c in enumerate(g0.classes):
         d = np.zeros_like(d0[:, i])
         d[:n_dim] = d0[:n_dim, i]
@@ -286,7 +336,7 @@ def gradient_subspace(evaluator: Any, *, margin: float, v_dive: float, n_dim: in
 
         s_a, f_a = 0.0, float(g0.eas[i]) - target
         if f_a <= 0:
-            points.append({"class": c, "s": 0.0, "eas": float(g0.eas[i])})
+            points.append(SubspacePoint(c, 0.0, float(g0.eas[i])))
             continue
         s_b = min(2.0, s_max)
         f_b = speed(s_b) - target
@@ -309,15 +359,194 @@ def gradient_subspace(evaluator: Any, *, margin: float, v_dive: float, n_dim: in
         else:
             found = s_b if abs(f_b) <= 5 * tol else None
         if found is None:
-            points.append({"class": c, "s": None, "eas": None})
+            points.append(SubspacePoint(c, None, None))
             continue
         gs = class_speed_gradients(evaluator, -found * d)
         n_solves += 1
         if c in gs.classes:
             cols.append(gs.gradients[gs.classes.index(c), :n_dim])
-        points.append({"class": c, "s": float(found), "eas": float(f_b + target)})
-    return np.column_stack(cols), {"n_solves": n_solves, "points": points,
-                                   "classes": list(g0.classes)}
+        points.append(SubspacePoint(c, float(found), float(f_b + target)))
+    return np.column_stack(cols), SubspaceInfo(n_solves, points, list(g0.classes))
+
+
+@dataclass(frozen=True)
+class PopulationDirect:
+    """A population store's own Monte Carlo POF (:func:`run_active_learning`).
+
+    Attributes
+    ----------
+    n : int
+        Runs.
+    failures : int
+        Of them with ``V_f <= m V_D`` (no-flutter runs never fail).
+    pof : float
+        ``failures / n`` (NaN without runs).
+    wilson95 : list of float
+        Its 95 % Wilson interval.
+    seed : int
+        The store's seed.
+    """
+
+    n: int
+    failures: int
+    pof: float
+    wilson95: list[float]
+    seed: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return {"n": self.n, "failures": self.failures, "pof": self.pof,
+                "wilson95": list(self.wilson95), "seed": self.seed}
+
+
+@dataclass(frozen=True)
+class PopulationReproduction:
+    """How well re-solved population runs reproduce the stored speeds.
+
+    Attributes
+    ----------
+    n : int
+        Runs solved again.
+    max_rel_diff : float or None
+        Largest relative difference of their flutter speeds from the store's (None
+        without a finite pair).
+    """
+
+    n: int
+    max_rel_diff: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return {"n": self.n, "max_rel_diff": self.max_rel_diff}
+
+
+@dataclass(frozen=True)
+class ChainActiveLearning:
+    """Active learning of ``P[V_f <= m V_D]`` on the direct chain
+    (:func:`run_active_learning`; ``to_dict()``: ``flutterrisk surrogate active --json``).
+
+    Attributes
+    ----------
+    pof, cov, beta : float
+        The estimate, its c.o.v. and reliability index.
+    n_calls : int
+        Flutter solves (learning and subspace).
+    n_learning_calls, n_subspace_solves : int
+        Of them, the learning's and the gradient subspace's.
+    subspace : str
+        ``"none"`` or ``"gradient"``.
+    subspace_dim : int
+        Directions of the subspace (0 without one).
+    subspace_points : list of SubspacePoint
+        The subspace's design-point searches.
+    residual : bool
+        Whether the field residual was drawn.
+    n_solved, n_replayed : int
+        Solves of this session and those answered by the run store.
+    converged : bool
+        False when the budget stopped the learning.
+    method : str
+        The estimator (``"ak-mcs"``, ``"ak-is"``, ...).
+    n_candidates : int
+        Final candidate population.
+    margin : float
+        ``m``.
+    n_dim : int
+        Features varied.
+    v_dive : float
+        ``V_D`` [deck units].
+    runs : str or None
+        The run store.
+    budget : int
+        Most flutter solves.
+    target_cov : float
+        Target c.o.v.
+    seed : int
+        Seed.
+    history : list of dict
+        ``n_calls``, ``pof``, ``min_u`` after each refit.
+    trusted : bool
+        False when a region diagnostic flags the estimate (``flags``).
+    flags : list of str
+        Why not trusted.
+    n_regions : int
+        Failure regions of the importance sampling (0 for AK-MCS).
+    region_share : list of float
+        Share of the estimate per region.
+    design_points : list of list of float or None
+        Each region's design point in ``u`` (None for AK-MCS).
+    restarts_new_regions : list of int
+        New regions found by each restart of the region search.
+    pareto_k : float or None
+        k-hat of the importance-sampling contributions.
+    population : str or None
+        The population store (``population`` given); None otherwise, and the population
+        entries are then left out of :meth:`to_dict`.
+    population_direct : PopulationDirect or None
+        Its own Monte Carlo POF.
+    population_reproduction : PopulationReproduction or None
+        The re-solved speeds against the stored ones.
+    """
+
+    pof: float
+    cov: float
+    beta: float
+    n_calls: int
+    n_learning_calls: int
+    n_subspace_solves: int
+    subspace: str
+    subspace_dim: int
+    subspace_points: list[SubspacePoint]
+    residual: bool
+    n_solved: int
+    n_replayed: int
+    converged: bool
+    method: str
+    n_candidates: int
+    margin: float
+    n_dim: int
+    v_dive: float
+    runs: str | None
+    budget: int
+    target_cov: float
+    seed: int
+    history: list[dict[str, float]]
+    trusted: bool
+    flags: list[str]
+    n_regions: int
+    region_share: list[float]
+    design_points: list[list[float]] | None
+    restarts_new_regions: list[int]
+    pareto_k: float | None
+    population: str | None = None
+    population_direct: PopulationDirect | None = None
+    population_reproduction: PopulationReproduction | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (the population entries only with a population)."""
+        out: dict[str, Any] = {
+            "pof": self.pof, "cov": self.cov, "beta": self.beta, "n_calls": self.n_calls,
+            "n_learning_calls": self.n_learning_calls,
+            "n_subspace_solves": self.n_subspace_solves, "subspace": self.subspace,
+            "subspace_dim": self.subspace_dim,
+            "subspace_points": [p.to_dict() for p in self.subspace_points],
+            "residual": self.residual, "n_solved": self.n_solved,
+            "n_replayed": self.n_replayed, "converged": self.converged,
+            "method": self.method, "n_candidates": self.n_candidates, "margin": self.margin,
+            "n_dim": self.n_dim, "v_dive": self.v_dive, "runs": self.runs,
+            "budget": self.budget, "target_cov": self.target_cov, "seed": self.seed,
+            "history": self.history, "trusted": self.trusted, "flags": list(self.flags),
+            "n_regions": self.n_regions, "region_share": list(self.region_share),
+            "design_points": self.design_points,
+            "restarts_new_regions": list(self.restarts_new_regions),
+            "pareto_k": self.pareto_k}
+        if self.population is not None:
+            out["population"] = self.population
+            out["population_direct"] = (None if self.population_direct is None
+                                        else self.population_direct.to_dict())
+            out["population_reproduction"] = (None if self.population_reproduction is None
+                                              else self.population_reproduction.to_dict())
+        return out
 
 
 def run_active_learning(
@@ -336,7 +565,7 @@ def run_active_learning(
     subspace: str = "auto",
     residual: bool = True,
     population: str | Path | None = None,
-) -> dict[str, Any]:
+) -> ChainActiveLearning:
     """AK-MCS estimate of ``P[V_f <= m V_D]`` on the direct chain (see the module doc).
 
     Parameters
@@ -379,7 +608,7 @@ def run_active_learning(
 
     Returns
     -------
-    dict
+    ChainActiveLearning
         ``pof``, ``cov``, ``beta``, ``n_calls``, ``n_solved`` (this session),
         ``n_replayed`` (answered by the store), ``converged``, ``method``,
         ``n_candidates``, ``margin``, ``n_dim``, ``v_dive``, ``runs``, ``history``,
@@ -422,21 +651,24 @@ def run_active_learning(
                               target_cov=target_cov, seed=int(seed), method=method,
                               n_candidates=int(n_candidates),
                               candidates=None if pop is None else pop["candidates"])
-    extra = {} if pop is None else _population_extra(pop, oracle, population)
-    return {
-        "pof": res.pof, "cov": res.cov, "beta": res.beta,
-        "n_calls": res.n_calls + int(sub_info["n_solves"]),
-        "n_learning_calls": res.n_calls, "n_subspace_solves": int(sub_info["n_solves"]),
-        "subspace": subspace, "subspace_dim": 0 if w is None else int(w.shape[1]),
-        "subspace_points": sub_info.get("points", []), "residual": bool(residual),
-        "n_solved": oracle.n_solved, "n_replayed": oracle.n_replayed,
-        "converged": res.converged, "method": res.method, "n_candidates": res.n_candidates,
-        "margin": float(margin), "n_dim": int(n_dim), "v_dive": v_d,
-        "runs": None if runs is None else str(runs), "budget": int(budget),
-        "target_cov": target_cov, "seed": int(seed), "history": res.history,
-        **_region_diagnostics(res),
-        **extra,
-    }
+    return ChainActiveLearning(
+        pof=res.pof, cov=res.cov, beta=res.beta, n_calls=res.n_calls + int(sub_info.n_solves),
+        n_learning_calls=res.n_calls, n_subspace_solves=int(sub_info.n_solves),
+        subspace=subspace, subspace_dim=0 if w is None else int(w.shape[1]),
+        subspace_points=list(sub_info.points), residual=bool(residual),
+        n_solved=oracle.n_solved, n_replayed=oracle.n_replayed, converged=res.converged,
+        method=res.method, n_candidates=res.n_candidates, margin=float(margin),
+        n_dim=int(n_dim), v_dive=v_d, runs=None if runs is None else str(runs),
+        budget=int(budget), target_cov=target_cov, seed=int(seed), history=res.history,
+        trusted=res.trusted, flags=list(res.flags),
+        n_regions=0 if res.design_points is None else len(res.design_points),
+        region_share=list(res.region_share),
+        design_points=(None if res.design_points is None
+                       else np.asarray(res.design_points, dtype=float).tolist()),
+        restarts_new_regions=list(res.restarts_new_regions), pareto_k=res.pareto_k,
+        population=None if pop is None else str(population),
+        population_direct=None if pop is None else pop["direct"],
+        population_reproduction=None if pop is None else _reproduction(oracle))
 
 
 def _check_arguments(budget: int, margin: float, subspace: str) -> None:
@@ -523,60 +755,106 @@ def _chain_setup(evaluator: Any, *, n_dim: int | None, margin: float, subspace: 
 def _learn(oracle: ChainOracle, evaluator: Any, *, subspace: str, margin: float,
            v_dive: float, n_dim: int, budget: int, target_cov: float, seed: int,
            method: str, n_candidates: int, candidates: Any
-           ) -> tuple[ActiveLearningResult, NDArray[np.float64] | None, dict[str, Any]]:
+           ) -> tuple[ActiveLearningResult, NDArray[np.float64] | None, SubspaceInfo]:
     """The gradient subspace (if asked for) and :func:`estimate_pof` on the oracle, whose
     run store is closed after (its writer lock released, also on an error)."""
     try:  # the oracle holds the run store's writer lock until closed
         w = None
-        sub_info: dict[str, Any] = {"n_solves": 0}
+        sub_info = SubspaceInfo(n_solves=0)
         if subspace == "gradient":
             w, sub_info = gradient_subspace(evaluator, margin=margin, v_dive=v_dive,
                                             n_dim=n_dim)
-            if sub_info["n_solves"] + 2 > budget:
-                raise InputError(f"the gradient subspace took {sub_info['n_solves']} "
+            if sub_info.n_solves + 2 > budget:
+                raise InputError(f"the gradient subspace took {sub_info.n_solves} "
                                  f"flutter solves: a budget of {budget} leaves too few for "
                                  "learning")
         res: ActiveLearningResult = estimate_pof(
             oracle, n_dim, target_cov=target_cov,
-            max_calls=int(budget) - int(sub_info["n_solves"]), random_state=seed,
+            max_calls=int(budget) - int(sub_info.n_solves), random_state=seed,
             method=method, n_candidates=n_candidates, subspace=w, candidates=candidates)
     finally:
         oracle.close()
     return res, w, sub_info
 
 
-def _population_extra(pop: dict[str, Any], oracle: ChainOracle,
-                      population: str | Path | None) -> dict[str, Any]:
-    """The result's population entries: the store's own Monte Carlo POF and how well the
-    re-solved speeds reproduce the stored ones."""
+def _reproduction(oracle: ChainOracle) -> PopulationReproduction:
+    """How well the re-solved population runs reproduce the stored speeds."""
     rep = np.array(oracle.reproduced, dtype=float).reshape(-1, 2)
     fin = np.all(np.isfinite(rep), axis=1)
-    return {"population": str(population), "population_direct": pop["direct"],
-            "population_reproduction": {
-                "n": int(rep.shape[0]),
-                "max_rel_diff": (float(np.max(np.abs(rep[fin, 1] / rep[fin, 0] - 1)))
-                                 if fin.any() else None)}}
+    return PopulationReproduction(
+        n=int(rep.shape[0]),
+        max_rel_diff=(float(np.max(np.abs(rep[fin, 1] / rep[fin, 0] - 1)))
+                      if fin.any() else None))
 
 
-def _region_diagnostics(res: ActiveLearningResult) -> dict[str, Any]:
-    """Importance sampling's region diagnostics (issue 25): a POF with ``trusted`` False
-    is not reported at its c.o.v."""
-    return {
-        "trusted": res.trusted, "flags": list(res.flags),
-        "n_regions": 0 if res.design_points is None else len(res.design_points),
-        "region_share": list(res.region_share),
-        "design_points": (None if res.design_points is None
-                          else np.asarray(res.design_points, dtype=float).tolist()),
-        "restarts_new_regions": list(res.restarts_new_regions), "pareto_k": res.pareto_k,
-    }
+@dataclass(frozen=True)
+class E9ActiveLearning:
+    """[E9] at ``Y = 1`` by active learning on the direct chain (:func:`e9_active_learning`;
+    ``to_dict()``: a margins row's ``resolution.pof_e9_y1.active_learning``).
+
+    Attributes
+    ----------
+    pof, cov : float
+        The estimate and its c.o.v.
+    n_calls : int
+        Flutter solves, the subspace's included.
+    n_subspace_solves : int
+        Of them, the gradient subspace's.
+    converged, trusted : bool
+        Whether the learning converged within the budget and the region diagnostics
+        trust the estimate.
+    flags : list of str
+        Why not trusted.
+    method : str
+        The estimator.
+    n_regions : int
+        Failure regions of the importance sampling (0 for AK-MCS).
+    target_cov : float
+        Target c.o.v.
+    budget : int
+        Most flutter solves.
+    seed : int
+        Seed.
+    resolved : bool
+        Converged, trusted and ``cov <= target_cov``.
+    why : str
+        Why not resolved (empty when resolved).
+    quantity : str
+        What was estimated.
+    """
+
+    pof: float
+    cov: float
+    n_calls: int
+    n_subspace_solves: int
+    converged: bool
+    trusted: bool
+    flags: list[str]
+    method: str
+    n_regions: int
+    target_cov: float
+    budget: int
+    seed: int
+    resolved: bool
+    why: str
+    quantity: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return {"pof": self.pof, "cov": self.cov, "n_calls": self.n_calls,
+                "n_subspace_solves": self.n_subspace_solves, "converged": self.converged,
+                "trusted": self.trusted, "flags": list(self.flags), "method": self.method,
+                "n_regions": self.n_regions, "target_cov": self.target_cov,
+                "budget": self.budget, "seed": self.seed, "resolved": self.resolved,
+                "why": self.why, "quantity": self.quantity}
 
 
 def e9_active_learning(evaluator: Any, *, margin: float, v_scale: float, airspeed: Any,
                        budget: int, target_cov: float = 0.1, seed: int = 0,
                        v_max: float | None = None, residual: bool = True,
                        n_candidates: int = 10_000, runs: str | Path | None = None,
-                       subspace: tuple[Any, dict[str, Any]] | None = None
-                       ) -> dict[str, Any]:
+                       subspace: tuple[Any, SubspaceInfo] | None = None
+                       ) -> E9ActiveLearning:
     """[E9] at ``Y = 1`` on the direct chain by active learning: ``P[V_a > m V_f / V_s]``.
 
     The margins stage's ``pof_e9_y1`` is ``E_U[P_F(m U)]`` with ``U = V_f / V_s`` (the
@@ -616,12 +894,12 @@ def e9_active_learning(evaluator: Any, *, margin: float, v_scale: float, airspee
         Initial candidates.
     runs : path, optional
         Run store of the solves.
-    subspace : (ndarray, dict), optional
+    subspace : (ndarray, SubspaceInfo), optional
         A :func:`gradient_subspace` result to reuse (its solves are counted again).
 
     Returns
     -------
-    dict
+    E9ActiveLearning
         ``pof``, ``cov``, ``n_calls`` (flutter solves, the subspace's included),
         ``n_subspace_solves``, ``converged``, ``trusted``, ``flags``, ``method``,
         ``n_regions``, ``resolved`` (converged, trusted and ``cov <= target_cov``) and
@@ -641,7 +919,7 @@ def e9_active_learning(evaluator: Any, *, margin: float, v_scale: float, airspee
                                     n_dim=n)
     else:
         w, info = subspace
-    n_sub = int(info["n_solves"])
+    n_sub = int(info.n_solves)
     if n_sub + 2 > budget:
         raise InputError(f"the gradient subspace took {n_sub} solves: a budget of {budget} "
                          "leaves too few for learning")
@@ -676,16 +954,17 @@ def e9_active_learning(evaluator: Any, *, margin: float, v_scale: float, airspee
                               ("not trusted: " + ", ".join(res.flags), not res.trusted),
                               (f"c.o.v. {res.cov:.3g} above {target_cov:g}",
                                not res.cov <= target_cov)) if bad]
-    return {"pof": res.pof, "cov": res.cov, "n_calls": res.n_calls + n_sub,
-            "n_subspace_solves": n_sub, "converged": res.converged, "trusted": res.trusted,
-            "flags": list(res.flags), "method": res.method,
-            "n_regions": 0 if res.design_points is None else len(res.design_points),
-            "target_cov": target_cov, "budget": int(budget), "seed": int(seed),
-            "resolved": not why, "why": "; ".join(why),
-            "quantity": "[E9] at Y = 1 on the direct chain: P[V_a > m V_f / V_s], V_f the "
-                        "chain's flutter speed of standard-normal field features (field "
-                        f"residual {'drawn' if residual else '0'}), V_s = {vs:.6g}, V_a the "
-                        f"Gumbel({mu:g}, {beta:g}) life-maximum airspeed"}
+    return E9ActiveLearning(
+        pof=res.pof, cov=res.cov, n_calls=res.n_calls + n_sub, n_subspace_solves=n_sub,
+        converged=res.converged, trusted=res.trusted, flags=list(res.flags),
+        method=res.method,
+        n_regions=0 if res.design_points is None else len(res.design_points),
+        target_cov=target_cov, budget=int(budget), seed=int(seed), resolved=not why,
+        why="; ".join(why),
+        quantity="[E9] at Y = 1 on the direct chain: P[V_a > m V_f / V_s], V_f the "
+                 "chain's flutter speed of standard-normal field features (field "
+                 f"residual {'drawn' if residual else '0'}), V_s = {vs:.6g}, V_a the "
+                 f"Gumbel({mu:g}, {beta:g}) life-maximum airspeed")
 
 
 def _population(path: str | Path, evaluator: Any, n_feat: int, n_dim: int, margin: float,
@@ -735,10 +1014,12 @@ def _population(path: str | Path, evaluator: Any, n_feat: int, n_dim: int, margi
         "last_update", ""))
     return {"candidates": feats, "lut": lut, "evaluator": run_ev, "speeds": by_run,
             "sha256": sha,
-            "direct": {"n": n, "failures": k, "pof": k / n if n else float("nan"),
-                       "wilson95": [float(lo), float(hi)], "seed": int(ds.attrs["seed"])}}
+            "direct": PopulationDirect(n=n, failures=k, pof=k / n if n else float("nan"),
+                                       wilson95=[float(lo), float(hi)],
+                                       seed=int(ds.attrs["seed"]))}
 
 
-__all__ = ["ACTIVE_SAMPLER_VERSION", "ChainOracle", "FeatureEvaluator",
-           "e9_active_learning", "gradient_subspace", "n_field_features",
+__all__ = ["ACTIVE_SAMPLER_VERSION", "ChainActiveLearning", "ChainOracle", "E9ActiveLearning",
+           "FeatureEvaluator", "PopulationDirect", "PopulationReproduction", "SubspaceInfo",
+           "SubspacePoint", "e9_active_learning", "gradient_subspace", "n_field_features",
            "run_active_learning"]

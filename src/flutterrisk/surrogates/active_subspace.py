@@ -53,6 +53,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -65,7 +66,7 @@ from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 from flutterrisk.errors import InputError
 from flutterrisk.surrogates.active import AKLoop
 
-__all__ = ["estimate_pof_subspace", "subspace_kriging_prediction"]
+__all__ = ["SubspaceKrigingPrediction", "estimate_pof_subspace", "subspace_kriging_prediction"]
 
 
 def _as_subspace(subspace: Any, n_dim: int) -> NDArray[np.float64]:
@@ -659,10 +660,37 @@ def estimate_pof_subspace(
     return loop.run()
 
 
+@dataclass(frozen=True)
+class SubspaceKrigingPrediction:
+    """The subspace kriging at points (:func:`subspace_kriging_prediction`).
+
+    Attributes
+    ----------
+    mean : ndarray (m,)
+        Kriging mean of the limit state (limit-state units).
+    sd_latent : ndarray (m,)
+        The kriging's standard deviation, noise-free (limit-state units).
+    sd_noise : ndarray (m,)
+        The noise's, ``s_n(z)`` (limit-state units).
+    p_fail : ndarray (m,)
+        ``Phi(-mu / sqrt(s_f^2 + s_n^2))``: the probability the point fails.
+    """
+
+    mean: NDArray[np.float64]
+    sd_latent: NDArray[np.float64]
+    sd_noise: NDArray[np.float64]
+    p_fail: NDArray[np.float64]
+
+    def to_dict(self) -> dict[str, NDArray[np.float64]]:
+        """``{"mean", "sd_latent", "sd_noise", "p_fail"}`` (the arrays)."""
+        return {"mean": self.mean, "sd_latent": self.sd_latent, "sd_noise": self.sd_noise,
+                "p_fail": self.p_fail}
+
+
 def subspace_kriging_prediction(
     z_design: NDArray[np.float64], g_design: NDArray[np.float64], z: NDArray[np.float64],
     *, noise: str = "single", mean: str = "constant", seed: int = 0,
-) -> dict[str, NDArray[np.float64]]:
+) -> SubspaceKrigingPrediction:
     """The kriging model of :func:`estimate_pof_subspace` fitted on a design, at points.
 
     For diagnostics of a finished run (e.g. refit on its ``doe`` projected on the
@@ -684,7 +712,7 @@ def subspace_kriging_prediction(
 
     Returns
     -------
-    dict
+    SubspaceKrigingPrediction
         ``mean``, ``sd_latent`` (the kriging's, noise-free), ``sd_noise`` (``s_n(z)``)
         and ``p_fail`` (``Phi(-mu / sqrt(s_f^2 + s_n^2))``), each ndarray (m,), in
         limit-state units except ``p_fail`` (a probability).
@@ -710,4 +738,4 @@ def subspace_kriging_prediction(
     mu, sf = kr.predict(zp)
     sn = kr.noise_at(zp)
     p, _, _ = _probabilities(mu, sf, sn)
-    return {"mean": mu, "sd_latent": sf, "sd_noise": sn, "p_fail": p}
+    return SubspaceKrigingPrediction(mean=mu, sd_latent=sf, sd_noise=sn, p_fail=p)

@@ -141,7 +141,54 @@ def _params(est: Any) -> dict[str, Any]:
 
 
 # ----------------------------------------------------------------------------- metrics
-def card_metrics(model: Any, data: TrainingData) -> dict[str, Any]:
+@dataclass(frozen=True)
+class CardMetrics:
+    """A surrogate's metrics on runs of direct solves, as its card holds them
+    (:func:`card_metrics`; ``to_dict()`` is the card's ``metrics``).
+
+    Attributes
+    ----------
+    n : int
+        Runs.
+    n_censored : int
+        Of them without flutter below ``v_max``.
+    class_accuracy : float or None
+        Share of critical mechanisms predicted right; None for a model without
+        mechanism classes.
+    ks_distance : float
+        Kolmogorov-Smirnov distance of the predictive population to the runs' speeds.
+    q2, rmse : dict of float
+        Per direct critical mechanism (class -> value): ``Q^2`` and RMSE [deck units].
+    n_per_mechanism : dict of int
+        Runs per direct critical mechanism.
+    q2_all, rmse_all : float
+        Over all runs that flutter: ``Q^2`` and RMSE [deck units].
+    n_out_of_domain : int or None
+        Runs outside the model's training box (where it extrapolates); None for a model
+        without one.
+    """
+
+    n: int
+    n_censored: int
+    class_accuracy: float | None
+    ks_distance: float
+    q2: dict[str, float]
+    rmse: dict[str, float]
+    n_per_mechanism: dict[str, int]
+    q2_all: float
+    rmse_all: float
+    n_out_of_domain: int | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The card's ``metrics`` (JSON-ready)."""
+        return {"n": self.n, "n_censored": self.n_censored,
+                "class_accuracy": self.class_accuracy, "ks_distance": self.ks_distance,
+                "q2": dict(self.q2), "rmse": dict(self.rmse),
+                "n_per_mechanism": dict(self.n_per_mechanism), "q2_all": self.q2_all,
+                "rmse_all": self.rmse_all, "n_out_of_domain": self.n_out_of_domain}
+
+
+def card_metrics(model: Any, data: TrainingData) -> CardMetrics:
     """The card's metrics of ``model`` on the runs of ``data`` (direct solves).
 
     Parameters
@@ -153,7 +200,7 @@ def card_metrics(model: Any, data: TrainingData) -> dict[str, Any]:
 
     Returns
     -------
-    dict
+    CardMetrics
         ``n``, ``n_censored``, ``class_accuracy`` (``None`` for a model without
         mechanism classes), ``ks_distance``, overall ``q2_all``/``rmse_all`` [deck
         units], ``n_out_of_domain`` (runs outside the model's training box, where it
@@ -167,17 +214,14 @@ def card_metrics(model: Any, data: TrainingData) -> dict[str, Any]:
         # counted once in n_out_of_domain instead of a warning per predict call
         warnings.simplefilter("ignore", OutOfDomainWarning)
         m = validation_metrics(model, data.X, data.y, data.mechanism, data.v_max)
-    per = m.get("per_mechanism", {})
-    return {
-        "n": m["n"], "n_censored": m["n_censored"],
-        "class_accuracy": m.get("class_accuracy"),
-        "ks_distance": m["ks_distance"],
-        "q2": {c: v["q2"] for c, v in per.items()},
-        "rmse": {c: v["rmse"] for c, v in per.items()},
-        "n_per_mechanism": {c: v["n"] for c, v in per.items()},
-        "q2_all": m["q2"], "rmse_all": m["rmse"],
-        "n_out_of_domain": n_out,
-    }
+    per = m.per_mechanism or {}
+    return CardMetrics(
+        n=m.n, n_censored=m.n_censored, class_accuracy=m.class_accuracy,
+        ks_distance=m.ks_distance,
+        q2={c: v.q2 for c, v in per.items()},
+        rmse={c: v.rmse for c, v in per.items()},
+        n_per_mechanism={c: v.n for c, v in per.items()},
+        q2_all=m.q2, rmse_all=m.rmse, n_out_of_domain=n_out)
 
 
 # ----------------------------------------------------------------------------- save
@@ -820,7 +864,7 @@ def train_surrogate(runs: str | Path, out: str | Path, *, model: str = "min-of-e
         raise InputError(f"none of the {te.size} held-out runs flutters below v_max: no "
                          "metric can be computed (more runs or a larger holdout)")
     est = fit_model(model, train, seed, opts)
-    metrics = card_metrics(est, test)
+    metrics = card_metrics(est, test).to_dict()
     path = Path(runs)
     store_sha = store_sha256(path)
     deck = td.attrs.get("deck_sha256")
@@ -878,7 +922,7 @@ def validation_data(art: SurrogateArtifact, runs: str | Path | TrainingData) -> 
 
 
 def validate_surrogate(name: str | Path | SurrogateArtifact, runs: str | Path | TrainingData
-                       ) -> tuple[SurrogateArtifact, dict[str, Any]]:
+                       ) -> tuple[SurrogateArtifact, CardMetrics]:
     """The card's metrics of a saved (or loaded) surrogate on another run store.
 
     The store's features must be the card's (:func:`validation_data`). The figures of
@@ -895,7 +939,7 @@ def validate_surrogate(name: str | Path | SurrogateArtifact, runs: str | Path | 
     -------
     artifact : SurrogateArtifact
         The artifact validated.
-    metrics : dict
+    metrics : CardMetrics
         :func:`card_metrics` on the store's runs.
     """
     art = name if isinstance(name, SurrogateArtifact) else load_surrogate(name)
@@ -940,25 +984,63 @@ def _concat(tds: list[TrainingData], where: list[str]) -> TrainingData:
                         n_failed=sum(td.n_failed for td in tds), attrs=dict(first.attrs))
 
 
-def _metric_changes(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
-    """``{metric: {"old", "new", "change"}}`` for the scalar and per-mechanism metrics."""
-    out: dict[str, Any] = {}
+@dataclass(frozen=True)
+class MetricChange:
+    """One held-out metric before and after a retraining (:func:`retrain_surrogate`).
+
+    Attributes
+    ----------
+    old, new : float or None
+        The old card's value and the new one (None where a card has none).
+    change : float or None
+        ``new - old`` (None when either is None).
+    """
+
+    old: float | None
+    new: float | None
+    change: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return {"old": self.old, "new": self.new, "change": self.change}
+
+
+@dataclass(frozen=True)
+class MetricChanges:
+    """The held-out metrics' changes of a retraining (``to_dict()``: the new card's
+    ``metric_changes``).
+
+    Attributes
+    ----------
+    changes : dict of MetricChange
+        By metric: the scalar metrics (``class_accuracy``, ``ks_distance``, ``q2_all``,
+        ``rmse_all``, ``n``), then ``q2[CLASS]`` and ``rmse[CLASS]`` per mechanism class.
+    """
+
+    changes: dict[str, MetricChange]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{metric: {"old", "new", "change"}}`` (JSON-ready)."""
+        return {k: v.to_dict() for k, v in self.changes.items()}
+
+
+def _metric_changes(old: dict[str, Any], new: dict[str, Any]) -> MetricChanges:
+    """The changes of the scalar and per-mechanism metrics."""
+    out: dict[str, MetricChange] = {}
     for k in ("class_accuracy", "ks_distance", "q2_all", "rmse_all", "n"):
         a, b = old.get(k), new.get(k)
-        out[k] = {"old": a, "new": b,
-                  "change": None if a is None or b is None else float(b) - float(a)}
+        out[k] = MetricChange(a, b, None if a is None or b is None else float(b) - float(a))
     for k in ("q2", "rmse"):
         for c in sorted(set(old.get(k) or {}) | set(new.get(k) or {})):
             a, b = (old.get(k) or {}).get(c), (new.get(k) or {}).get(c)
-            out[f"{k}[{c}]"] = {"old": a, "new": b,
-                                "change": None if a is None or b is None
-                                else float(b) - float(a)}
-    return out
+            out[f"{k}[{c}]"] = MetricChange(a, b, None if a is None or b is None
+                                            else float(b) - float(a))
+    return MetricChanges(out)
 
 
 def retrain_surrogate(name: str | Path, runs: list[str | Path], *,
                       out: str | Path | None = None, include_original: bool = True
-                      ) -> tuple[SurrogateArtifact, dict[str, Any]]:
+                      ) -> tuple[SurrogateArtifact, MetricChanges]:
     """Refit an artifact's configuration on more (or new) run stores.
 
     The estimator kind, hold-out fraction and seed are the card's. The training runs
@@ -982,7 +1064,7 @@ def retrain_surrogate(name: str | Path, runs: list[str | Path], *,
 
     Returns
     -------
-    (SurrogateArtifact, dict)
+    (SurrogateArtifact, MetricChanges)
         The new artifact and its ``metric_changes``.
 
     Raises
@@ -1054,7 +1136,7 @@ def retrain_surrogate(name: str | Path, runs: list[str | Path], *,
     # cards written before the options existed: the estimator of that time
     opts = card.get("model_options") or {"expert": "gp", "reduction": "none"}
     est = fit_model(kind, train, seed, opts)
-    metrics = card_metrics(est, test)
+    metrics = card_metrics(est, test).to_dict()
     changes = _metric_changes(card["metrics"], metrics)
     combined = hashlib.sha256("".join(s["sha256"] for s in sources).encode()).hexdigest()
     version = int(card.get("version", 1)) + 1
@@ -1070,7 +1152,7 @@ def retrain_surrogate(name: str | Path, runs: list[str | Path], *,
                      "model_sha256": card["model_sha256"],
                      "training_store_sha256": card["training_store_sha256"],
                      "n_train": card.get("n_train"), "metrics": card["metrics"]},
-        "metric_changes": changes,
+        "metric_changes": changes.to_dict(),
     })
     deck_sha = card.get("deck_sha256")
     folder = save_surrogate(est, art.path if out is None else out,
@@ -1092,6 +1174,9 @@ __all__ = [
     "MODEL_FILE",
     "REDUCTIONS",
     "SCHEMA_VERSION",
+    "CardMetrics",
+    "MetricChange",
+    "MetricChanges",
     "SurrogateArtifact",
     "audit_model",
     "card_digest",

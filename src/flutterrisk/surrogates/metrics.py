@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -80,8 +81,43 @@ def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return min(lo, p), max(hi, p)
 
 
+@dataclass(frozen=True)
+class MarginPof:
+    """The POF at one margin by the surrogate and by direct Monte Carlo
+    (:func:`pof_against_margin`).
+
+    Attributes
+    ----------
+    margin : float
+        The margin ``m`` (dimensionless with ``v_ref = V_D``; a speed [deck units] with
+        ``v_ref = 1``).
+    k : int
+        Direct runs with ``V_f <= m v_ref``.
+    n : int
+        Direct runs (censored ones included).
+    direct : float
+        ``k / n``.
+    ci95 : tuple of float
+        Its 95 % Wilson interval (:func:`wilson_interval`).
+    surrogate : float
+        ``P[V_f <= m v_ref]`` of the surrogate's population.
+    """
+
+    margin: float
+    k: int
+    n: int
+    direct: float
+    ci95: tuple[float, float]
+    surrogate: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (``ci95`` a list)."""
+        return {"margin": self.margin, "k": self.k, "n": self.n, "direct": self.direct,
+                "ci95": list(self.ci95), "surrogate": self.surrogate}
+
+
 def pof_against_margin(dist: Any, y: ArrayLike, margins: ArrayLike, v_ref: float = 1.0
-                       ) -> list[dict[str, Any]]:
+                       ) -> list[MarginPof]:
     """``P[V_f <= m v_ref]`` by the surrogate's population and by direct Monte Carlo.
 
     Parameters
@@ -99,7 +135,7 @@ def pof_against_margin(dist: Any, y: ArrayLike, margins: ArrayLike, v_ref: float
 
     Returns
     -------
-    list of dict
+    list of MarginPof
         Per margin: ``margin``, ``k`` direct runs with ``V_f <= m v_ref`` of ``n``,
         ``direct`` = ``k / n``, ``ci95`` its Wilson interval and ``surrogate``.
     """
@@ -109,9 +145,9 @@ def pof_against_margin(dist: Any, y: ArrayLike, margins: ArrayLike, v_ref: float
     out = []
     for m in np.asarray(margins, float).ravel():
         k = int(np.sum(fin <= m * v_ref))
-        out.append({"margin": float(m), "k": k, "n": n, "direct": k / n,
-                    "ci95": list(wilson_interval(k, n)),
-                    "surrogate": float(np.exp(dist.logcdf(m * v_ref)))})
+        out.append(MarginPof(margin=float(m), k=k, n=n, direct=k / n,
+                             ci95=wilson_interval(k, n),
+                             surrogate=float(np.exp(dist.logcdf(m * v_ref)))))
     return out
 
 
@@ -150,8 +186,86 @@ def ks_distance(dist: Any, y: ArrayLike, v_max: float | None = None) -> float:
     return float(max(np.max(np.abs(F - hi)), np.max(np.abs(F - lo))))
 
 
+@dataclass(frozen=True)
+class MechanismMetrics:
+    """Held-out metrics of the runs of one critical mechanism (:func:`validation_metrics`).
+
+    Attributes
+    ----------
+    n : int
+        Held-out runs whose direct solve has this critical mechanism (and flutters).
+    rmse : float
+        RMSE of the model's prediction on them [speed unit].
+    q2 : float
+        ``Q^2`` of it (:func:`q2`).
+    expert_rmse, expert_q2 : float or None
+        The same of the mechanism's own expert (expert models only; None otherwise, and
+        then left out of :meth:`to_dict`).
+    """
+
+    n: int
+    rmse: float
+    q2: float
+    expert_rmse: float | None = None
+    expert_q2: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (the expert metrics only when there are)."""
+        out: dict[str, Any] = {"n": self.n, "rmse": self.rmse, "q2": self.q2}
+        if self.expert_rmse is not None:
+            out["expert_rmse"] = self.expert_rmse
+        if self.expert_q2 is not None:
+            out["expert_q2"] = self.expert_q2
+        return out
+
+
+@dataclass(frozen=True)
+class ValidationMetrics:
+    """Metrics of a surrogate on held-out direct solves (:func:`validation_metrics`).
+
+    Attributes
+    ----------
+    n : int
+        Held-out runs.
+    n_censored : int
+        Of them without flutter below ``v_max`` (non-finite speed).
+    rmse : float
+        RMSE of the prediction on the others [speed unit].
+    q2 : float
+        ``Q^2`` of it (:func:`q2`).
+    ks_distance : float
+        :func:`ks_distance` of the predictive population.
+    per_mechanism : dict of MechanismMetrics or None
+        Per direct critical mechanism (class name -> metrics); None without mechanism
+        labels (then left out of :meth:`to_dict`).
+    class_accuracy : float or None
+        Share of mechanisms predicted right (a model that predicts them, with labels);
+        None otherwise (then left out of :meth:`to_dict`).
+    """
+
+    n: int
+    n_censored: int
+    rmse: float
+    q2: float
+    ks_distance: float
+    per_mechanism: dict[str, MechanismMetrics] | None = None
+    class_accuracy: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (``per_mechanism`` and ``class_accuracy`` only when
+        there are)."""
+        out: dict[str, Any] = {"n": self.n, "n_censored": self.n_censored,
+                               "rmse": self.rmse, "q2": self.q2,
+                               "ks_distance": self.ks_distance}
+        if self.per_mechanism is not None:
+            out["per_mechanism"] = {c: m.to_dict() for c, m in self.per_mechanism.items()}
+        if self.class_accuracy is not None:
+            out["class_accuracy"] = self.class_accuracy
+        return out
+
+
 def validation_metrics(model: Any, X: ArrayLike, y: ArrayLike, mechanism: ArrayLike | None = None,
-                       v_max: float | None = None) -> dict[str, Any]:
+                       v_max: float | None = None) -> ValidationMetrics:
     """Metrics of ``model`` on held-out ``X, y`` (and the direct critical mechanisms).
 
     ``model`` needs ``predict`` and ``predictive_distribution``; ``predict_mechanism``
@@ -172,7 +286,7 @@ def validation_metrics(model: Any, X: ArrayLike, y: ArrayLike, mechanism: ArrayL
 
     Returns
     -------
-    dict
+    ValidationMetrics
         ``n``, ``n_censored``, ``rmse`` (speed unit), ``q2``, ``ks_distance``; with
         ``mechanism``, ``per_mechanism`` (``n``, ``rmse``, ``q2``, and the experts'
         ``expert_rmse``, ``expert_q2``) and, when the model predicts mechanisms,
@@ -182,33 +296,35 @@ def validation_metrics(model: Any, X: ArrayLike, y: ArrayLike, mechanism: ArrayL
     yy = np.asarray(y, float)
     fin = np.isfinite(yy)
     p = np.asarray(model.predict(Xv), float)
-    out: dict[str, Any] = {"n": int(yy.size), "n_censored": int((~fin).sum())}
-    out["rmse"] = float(np.sqrt(np.mean((p[fin] - yy[fin]) ** 2)))
-    out["q2"] = q2(yy[fin], p[fin])
-    out["ks_distance"] = ks_distance(model.predictive_distribution(Xv), yy, v_max)
+    rmse = float(np.sqrt(np.mean((p[fin] - yy[fin]) ** 2)))
+    ks = ks_distance(model.predictive_distribution(Xv), yy, v_max)
+    per: dict[str, MechanismMetrics] | None = None
+    accuracy = None
     if mechanism is not None:
         lab = np.asarray(mechanism, dtype=object)
-        per: dict[str, dict[str, float]] = {}
-        for c in sorted({str(s) for s in lab[fin]}):
-            sel = fin & (lab == c)
-            per[c] = {"n": int(sel.sum()),
-                      "rmse": float(np.sqrt(np.mean((p[sel] - yy[sel]) ** 2))),
-                      "q2": q2(yy[sel], p[sel])}
         experts = getattr(model, "experts_", None)
         classes = [str(c) for c in getattr(model, "classes_", [])]
-        if experts is not None and len(experts) == len(classes):
-            # each expert on the held-out runs of its own class (no classification error)
-            for c, e in zip(classes, experts):
-                if c in per:
-                    sel = fin & (lab == c)
-                    pe = np.asarray(e.predict(Xv[sel]), float)
-                    per[c]["expert_rmse"] = float(np.sqrt(np.mean((pe - yy[sel]) ** 2)))
-                    per[c]["expert_q2"] = q2(yy[sel], pe)
-        out["per_mechanism"] = per
+        by_class = (dict(zip(classes, experts))
+                    if experts is not None and len(experts) == len(classes) else {})
+        per = {}
+        for c in sorted({str(s) for s in lab[fin]}):
+            sel = fin & (lab == c)
+            e_rmse = e_q2 = None
+            if c in by_class:
+                # each expert on the held-out runs of its own class (no classification error)
+                pe = np.asarray(by_class[c].predict(Xv[sel]), float)
+                e_rmse = float(np.sqrt(np.mean((pe - yy[sel]) ** 2)))
+                e_q2 = q2(yy[sel], pe)
+            per[c] = MechanismMetrics(n=int(sel.sum()),
+                                      rmse=float(np.sqrt(np.mean((p[sel] - yy[sel]) ** 2))),
+                                      q2=q2(yy[sel], p[sel]), expert_rmse=e_rmse,
+                                      expert_q2=e_q2)
         if isinstance(model, MechanismClassifier):
             pm = np.asarray(model.predict_mechanism(Xv), dtype=object)
-            out["class_accuracy"] = float(np.mean(pm[fin] == lab[fin]))
-    return out
+            accuracy = float(np.mean(pm[fin] == lab[fin]))
+    return ValidationMetrics(n=int(yy.size), n_censored=int((~fin).sum()), rmse=rmse,
+                             q2=q2(yy[fin], p[fin]), ks_distance=ks, per_mechanism=per,
+                             class_accuracy=accuracy)
 
-
-__all__ = ["ks_distance", "pof_against_margin", "q2", "validation_metrics", "wilson_interval"]
+__all__ = ["MarginPof", "MechanismMetrics", "ValidationMetrics", "ks_distance",
+           "pof_against_margin", "q2", "validation_metrics", "wilson_interval"]

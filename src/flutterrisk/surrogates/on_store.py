@@ -12,12 +12,15 @@ from __future__ import annotations
 import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from flutterrisk.errors import InputError
+
+if TYPE_CHECKING:
+    from flutterrisk.surrogates.metrics import ValidationMetrics
 
 __all__ = [
     "RUNS_PER_FEATURE",
@@ -89,13 +92,13 @@ def _close(a: Any, b: Any) -> bool:
         return False
 
 
-def _metrics_on(model: Any, td: Any, rows: NDArray[np.bool_]) -> dict[str, Any]:
+def _metrics_on(model: Any, td: Any, rows: NDArray[np.bool_]) -> ValidationMetrics:
     from flutterrisk.surrogates.metrics import validation_metrics
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return dict(validation_metrics(model, td.X[rows], td.y[rows], td.mechanism[rows],
-                                       td.v_max))
+        return validation_metrics(model, td.X[rows], td.y[rows], td.mechanism[rows],
+                                  td.v_max)
 
 
 def check_on_store(folder: str | Path, store: str | Path, *, deck_sha256: str,
@@ -173,7 +176,7 @@ def check_on_store(folder: str | Path, store: str | Path, *, deck_sha256: str,
         # the split is train_surrogate's only if the card's metrics come out again
         m_held = _metrics_on(art.model, td, held)
         split_ok = (int(held.sum()) == int(card.get("n_holdout", -1))
-                    and _close(m_held.get("ks_distance"), card["metrics"].get("ks_distance")))
+                    and _close(m_held.ks_distance, card["metrics"].get("ks_distance")))
         rows = ("the card's held-out rows" if split_ok
                 else "none (the card's split was not recovered)")
     fin = np.isfinite(td.y)
@@ -189,7 +192,8 @@ def check_on_store(folder: str | Path, store: str | Path, *, deck_sha256: str,
         n_holdout=card.get("n_holdout"), card_metrics=card["metrics"],
         holdout_split_recovered=bool(split_ok), trained_on_this_store=same_store,
         held_out_rows=rows,
-        store_metrics=artifact.card_metrics(art.model, td) if same_store is False else None,
+        store_metrics=(artifact.card_metrics(art.model, td).to_dict() if same_store is False
+                       else None),
         model_sha256=card.get("model_sha256"),
         pof_at_design_margin={
             "margin": design_margin,

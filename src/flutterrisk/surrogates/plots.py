@@ -27,6 +27,7 @@ skipped and the reason returned, never an error.
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -37,11 +38,11 @@ from flutterrisk.errors import InputError
 from flutterrisk.flutter.plotting import pyplot, save_figure
 from flutterrisk.jsonio import check_writable
 from flutterrisk.reliability.distributions import predictive_mean_std
-from flutterrisk.surrogates.metrics import ks_distance, pof_against_margin, q2
+from flutterrisk.surrogates.metrics import MarginPof, ks_distance, pof_against_margin, q2
 from flutterrisk.surrogates.protocols import ExpertsModel, MechanismClassifier
 
-__all__ = ["FIGURES", "check_plot_dir", "plot_validation", "store_validation_figure",
-           "validation_plots"]
+__all__ = ["FIGURES", "ValidationPlots", "check_plot_dir", "plot_validation",
+           "store_validation_figure", "validation_plots"]
 
 #: figure key -> file name written into the plot directory
 FIGURES = {"parity": "validation_parity.png", "population": "validation_population.png",
@@ -93,8 +94,52 @@ def _colours(labels: list[str]) -> dict[str, Any]:
     return {c: cmap(i % 10) for i, c in enumerate(labels)}
 
 
+@dataclass
+class ValidationPlots:
+    """The validation figures written (:func:`validation_plots`).
+
+    Attributes
+    ----------
+    dir : str
+        The plot directory.
+    files : list of str
+        The files written, in order.
+    figures : dict of str
+        Figure key (:data:`FIGURES`) -> its file.
+    skipped : dict of str
+        Figure key -> why it was not drawn.
+    v_ref : float or None
+        Reference speed of the speed axes [deck units] (the store's ``v_dive``); None:
+        speeds in deck units.
+    speed_label : str
+        Label of the speed axes.
+    pof_vs_margin : list of MarginPof
+        The table behind ``validation_pof.png``
+        (:func:`~flutterrisk.surrogates.metrics.pof_against_margin`).
+    notes : list of str
+        What the figures leave out or how they read.
+    """
+
+    dir: str
+    files: list[str] = field(default_factory=list)
+    figures: dict[str, str] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
+    v_ref: float | None = None
+    speed_label: str = ""
+    pof_vs_margin: list[MarginPof] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return {"dir": self.dir, "files": list(self.files), "figures": dict(self.figures),
+                "skipped": dict(self.skipped), "v_ref": self.v_ref,
+                "speed_label": self.speed_label,
+                "pof_vs_margin": [r.to_dict() for r in self.pof_vs_margin],
+                "notes": list(self.notes)}
+
+
 def validation_plots(model: Any, data: Any, out_dir: str | Path, *,
-                     title: str | None = None, n_margins: int = 25) -> dict[str, Any]:
+                     title: str | None = None, n_margins: int = 25) -> ValidationPlots:
     """Write the validation figures of ``model`` on the runs of ``data`` to ``out_dir``.
 
     Parameters
@@ -116,7 +161,7 @@ def validation_plots(model: Any, data: Any, out_dir: str | Path, *,
 
     Returns
     -------
-    dict
+    ValidationPlots
         ``files`` (written paths, as str), ``figures`` (key -> path), ``skipped``
         (key -> reason), ``v_ref`` [deck units] and ``speed_label`` of the speed axes,
         ``pof_vs_margin`` (the table of :func:`~flutterrisk.surrogates.metrics.pof_against_margin`
@@ -157,12 +202,11 @@ def validation_plots(model: Any, data: Any, out_dir: str | Path, *,
     classes = sorted({str(c) for c in lab[fin]})
     col = _colours(sorted(set(classes) | {str(c) for c in getattr(model, "classes_", [])}))
     plt = pyplot()
-    report: dict[str, Any] = {"dir": str(out), "files": [], "figures": {}, "skipped": {},
-                              "v_ref": v_ref, "speed_label": unit}
+    report = ValidationPlots(dir=str(out), v_ref=v_ref, speed_label=unit, notes=notes)
 
     def wrote(key: str, path: Path) -> None:
-        report["figures"][key] = str(path)
-        report["files"].append(str(path))
+        report.figures[key] = str(path)
+        report.files.append(str(path))
 
     with warnings.catch_warnings():  # out-of-domain runs: counted by the metrics
         warnings.simplefilter("ignore")
@@ -238,15 +282,15 @@ def validation_plots(model: Any, data: Any, out_dir: str | Path, *,
     # bound ~3.8 / n is all a direct Monte Carlo of n runs can say) to the highest
     margins = np.linspace(lo - 0.2 * (hi - lo), hi, max(int(n_margins), 2))
     table = pof_against_margin(dist, y, margins, s)
-    report["pof_vs_margin"] = table
+    report.pof_vs_margin = table
     mg = np.linspace(max(lo - 0.5 * (hi - lo), lo * 0.5 if lo > 0 else lo - 1), hi + pad, 400)
     with np.errstate(all="ignore"):
         ps = np.exp(np.asarray(dist.logcdf(mg * s), float))
     fig, ax = plt.subplots(figsize=(7, 4.8))
     ax.semilogy(mg, ps, "r-", lw=1.4, label="surrogate predictive population")
-    d = np.array([r["direct"] for r in table])
-    cl = np.array([r["ci95"][0] for r in table])
-    cu = np.array([r["ci95"][1] for r in table])
+    d = np.array([r.direct for r in table])
+    cl = np.array([r.ci95[0] for r in table])
+    cu = np.array([r.ci95[1] for r in table])
     hit = d > 0
     # clipped at 0: at k = n the Wilson upper bound equals d only to rounding
     ax.errorbar(margins[hit], d[hit], yerr=[np.maximum(d[hit] - np.maximum(cl[hit], 1e-300), 0),
@@ -271,8 +315,7 @@ def validation_plots(model: Any, data: Any, out_dir: str | Path, *,
     if isinstance(why, Path):
         wrote("experts", why)
     else:
-        report["skipped"]["experts"] = why
-    report["notes"] = notes
+        report.skipped["experts"] = why
     return report
 
 
@@ -329,7 +372,7 @@ def _experts_figure(model: Any, data: Any, X: NDArray[np.float64], y: NDArray[np
 
 
 def plot_validation(name: Any, runs: Any, out_dir: str | Path, *,
-                    title: str | None = None) -> dict[str, Any]:
+                    title: str | None = None) -> ValidationPlots:
     """The validation figures of a saved surrogate on a run store (see the module).
 
     Parameters
@@ -346,7 +389,7 @@ def plot_validation(name: Any, runs: Any, out_dir: str | Path, *,
 
     Returns
     -------
-    dict
+    ValidationPlots
         As :func:`validation_plots`.
 
     Raises
