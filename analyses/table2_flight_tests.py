@@ -56,9 +56,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=Path("out/table2_flight_tests.json"))
     p.add_argument("--no-plots", action="store_true", help="skip the PNG files")
     a = p.parse_args(argv)
-    table = write_flight_test_table(a.out, a.fleets, a.aircraft, a.seed, plots=not a.no_plots,
-                                    replicates=a.replicates, y_spread=a.y_spread,
-                                    n_jobs=a.jobs)
+    written = write_flight_test_table(a.out, a.fleets, a.aircraft, a.seed,
+                                      plots=not a.no_plots, replicates=a.replicates,
+                                      y_spread=a.y_spread, n_jobs=a.jobs)
+    table = written.to_dict()  # the JSON written (the Bayesian bands are added to it)
     if a.bayes_replicates:
         import json
 
@@ -68,40 +69,42 @@ def main(argv: list[str] | None = None) -> int:
         for name, row in table.items():
             for stage in ("flight_tested", "bayes_flight_tested"):
                 row.setdefault("bayes_replicates", {})[stage] = {
-                    "bands": b[name][stage]["bands"], "replicates": a.bayes_replicates}
+                    "bands": b.cases[name].stages[stage].to_dict()["bands"],
+                    "replicates": a.bayes_replicates}
         tmp = a.out.with_name(a.out.name + ".tmp")
         tmp.write_text(json.dumps(table, indent=2) + "\n")
         tmp.replace(a.out)
     print(f"N = {a.fleets} fleets x M = {a.aircraft} aircraft, seed {a.seed}, Y scatter "
           f"convention {a.y_spread!r}")
     print(f"{'case':28s} {'':14s} {'mean':>7s} {'COV %':>6s} {'POF retr.':>10s} {'POF ext.':>10s}")
-    for name, row in table.items():
-        for part in ("analysis_only", "flight_tested"):
-            v = row[part]
-            print(f"{name:28s} {part:14s} {v['mean']:7.4f} {100 * v['cov']:6.2f} "
-                  f"{v['pof_flaps_retracted']:10.3e} {v['pof_flaps_extended']:10.3e}")
+    for name, case in written.cases.items():
+        for part, v in (("analysis_only", case.analysis_only),
+                        ("flight_tested", case.flight_tested)):
+            print(f"{name:28s} {part:14s} {v.mean:7.4f} {100 * v.cov:6.2f} "
+                  f"{v.pof_flaps_retracted:10.3e} {v.pof_flaps_extended:10.3e}")
     if a.replicates:
         print(f"\nMonte Carlo error: {a.replicates} replicates; each cell mean [5 %, median, "
               "95 %]")
-        for name, row in table.items():
+        for name, case in written.cases.items():
             for part in ("analysis_only", "flight_tested"):
                 cells = []
                 for q in QUANTITIES:
-                    bd = row[part]["bands"][q]
-                    cells.append(f"{q.replace('pof_flaps_', 'POF ')} {_fmt(q, bd['mean'])} "
-                                 f"[{_fmt(q, bd['q05'])}, {_fmt(q, bd['q50'])}, "
-                                 f"{_fmt(q, bd['q95'])}]")
+                    bd = case.bands[part][q]
+                    cells.append(f"{q.replace('pof_flaps_', 'POF ')} {_fmt(q, bd.mean)} "
+                                 f"[{_fmt(q, bd.q05)}, {_fmt(q, bd.q50)}, "
+                                 f"{_fmt(q, bd.q95)}]")
                 print(f"{name:26s} {part:14s} " + "; ".join(cells))
         print("\nprior of Y and the analysis-only population (mean of the replicates) under "
               "both conventions:")
-        for name, row in table.items():
+        for name, case in written.cases.items():
             parts = []
+            assert case.y_spread is not None  # written with replicates
             for conv in ("sd", "cov"):
-                y = row["y_spread"][conv]
-                parts.append(f"{conv}: Y ~ N({y['y_mean']:.4g}, {y['y_std']:.4g}) (COV "
-                             f"{100 * y['y_cov']:.1f} %), population mean "
-                             f"{y['population_mean']['mean']:.4f} COV "
-                             f"{100 * y['population_cov']['mean']:.2f} %")
+                y = case.y_spread.readings[conv]
+                parts.append(f"{conv}: Y ~ N({y.prior.y_mean:.4g}, {y.prior.y_std:.4g}) (COV "
+                             f"{100 * y.prior.y_cov:.1f} %), population mean "
+                             f"{y.population_mean.mean:.4f} COV "
+                             f"{100 * y.population_cov.mean:.2f} %")
             print(f"  {name:26s} " + " | ".join(parts))
     if a.bayes_replicates:
         print(f"\nBayesian counterpart ({a.bayes_replicates} replicates): flight-tested "

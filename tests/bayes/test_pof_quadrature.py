@@ -141,10 +141,10 @@ def test_pareto_khat_sees_heavy_tails() -> None:
     z = rng.standard_normal(400)
     # log-normal contributions: k = 0 asymptotically for any sd, but with S = 400
     # the largest values of a log sd of 3 behave as k ~ 1 (not resolved); of 0.3, tame
-    assert pareto_khat(0.3 * z) < 0.5 and mean_resolution(0.3 * z)["resolved"]
-    assert pareto_khat(3.0 * z) > 0.7 and not mean_resolution(3.0 * z)["resolved"]
-    assert mean_resolution(np.zeros(100))["resolved"]  # equal contributions: no tail
-    assert mean_resolution(np.zeros(10))["pareto_k"] is None  # too few to judge
+    assert pareto_khat(0.3 * z) < 0.5 and mean_resolution(0.3 * z).resolved
+    assert pareto_khat(3.0 * z) > 0.7 and not mean_resolution(3.0 * z).resolved
+    assert mean_resolution(np.zeros(100)).resolved  # equal contributions: no tail
+    assert mean_resolution(np.zeros(10)).pareto_k is None  # too few to judge
 
 
 def test_demo_monte_carlo_is_flagged_unresolved() -> None:
@@ -152,21 +152,21 @@ def test_demo_monte_carlo_is_flagged_unresolved() -> None:
     prior POF by 19 orders of magnitude; its output says it did not resolve it (k-hat
     > 1: the per-fleet contributions have no finite mean in their sample tail)."""
     pop = simulate_flight_tests(DEMO, 100, 100, rng=2026)
-    s = pop.summary()["analysis_only"]
-    assert s["pof_flaps_retracted"] < 1e-3 * DEMO_PRIOR_POF  # the estimate is wrong ...
-    r = s["resolution"]["pof_flaps_retracted"]
-    assert not r["resolved"] and r["pareto_k"] > 1.0  # ... and says so
+    s = pop.summary().analysis_only
+    assert s.pof_flaps_retracted < 1e-3 * DEMO_PRIOR_POF  # the estimate is wrong ...
+    r = s.resolution["pof_flaps_retracted"]
+    assert not r.resolved and r.pareto_k is not None and r.pareto_k > 1.0  # ... and says so
 
 
 def test_easy_monte_carlo_is_resolved() -> None:
     """A case the Monte Carlo does resolve (metal unconservative, 400 x 50: the fleets
     carrying the POF are common): resolved, and within 3 MCSE of the quadrature."""
     c = DESIGN_CASES["metal_unconservative"]
-    s = simulate_flight_tests(c, 400, 50, rng=0).summary()["analysis_only"]
-    r = s["resolution"]["pof_flaps_retracted"]
-    assert r["resolved"]
+    s = simulate_flight_tests(c, 400, 50, rng=0).summary().analysis_only
+    r = s.resolution["pof_flaps_retracted"]
+    assert r.resolved
     exact = prior_pof_quadrature(c.y_mean, c.y_std, NormalX(c.cov_x)).value
-    assert abs(s["pof_flaps_retracted"] - exact) < 3 * r["mcse"]
+    assert abs(s.pof_flaps_retracted - exact) < 3 * r.mcse
 
 
 # --------------------------------------------- 3. posterior expectation of a POF

@@ -25,7 +25,7 @@ def test_mc_case_from_toml_matches_library(tmp_path, capsys) -> None:
     assert rc == 0
     res = json.loads(out.read_text())
     pop = simulate_flight_tests("metal_unconservative", 100, 100, rng=4)
-    ref = pop.summary()
+    ref = pop.summary().to_dict()  # the JSON of an mc case holds these dicts
     for part in ("analysis_only", "flight_tested"):
         got, want = dict(res[part]), dict(ref[part])
         assert got.pop("resolution") == want.pop("resolution")

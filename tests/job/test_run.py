@@ -140,7 +140,7 @@ def test_surrogate_stage_on_an_independent_store(fast_job) -> None:  # type: ign
                                                         "torsion_rudder": 235}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        again = card_metrics(load_surrogate(SURROGATE).model, from_store(STORE))
+        again = card_metrics(load_surrogate(SURROGATE).model, from_store(STORE)).to_dict()
     assert sm == again  # the same card_metrics of the same model on the same runs
     # issue 11's targets on this independent held-out set (measured 2026-12-23: Q2
     # 0.954 / 0.946, accuracy 0.953, KS 0.063; the KS 95 % point at n = 300 is 0.078)

@@ -95,23 +95,22 @@ def test_table_schema_and_flight_tests_help(tmp_path) -> None:
     ]
     keys = {"mean", "cov", "pof_flaps_retracted", "pof_flaps_extended", "resolution"}
     for name, row in table.items():
-        assert set(row) == {"analysis_only", "flight_tested"}
-        for part in row.values():
-            assert set(part) == keys
-            assert 0 < part["cov"] < 1 and 0 <= part["pof_flaps_retracted"] <= 1
+        assert set(row.to_dict()) == {"analysis_only", "flight_tested"}
+        for part in (row.analysis_only, row.flight_tested):
+            assert set(part.to_dict()) == keys
+            assert 0 < part.cov < 1 and 0 <= part.pof_flaps_retracted <= 1
             # every Monte Carlo POF says whether its sample resolved it
-            assert set(part["resolution"]) == {"pof_flaps_retracted", "pof_flaps_extended"}
-            assert all(isinstance(r["resolved"], bool) for r in part["resolution"].values())
+            assert set(part.resolution) == {"pof_flaps_retracted", "pof_flaps_extended"}
+            assert all(isinstance(r.resolved, bool) for r in part.resolution.values())
         # flight testing removes the weak fleets: POF drops, mean rises
-        assert row["flight_tested"]["pof_flaps_retracted"] < row["analysis_only"][
-            "pof_flaps_retracted"]
-        assert row["flight_tested"]["mean"] > row["analysis_only"]["mean"]
+        assert row.flight_tested.pof_flaps_retracted < row.analysis_only.pof_flaps_retracted
+        assert row.flight_tested.mean > row.analysis_only.mean
         assert pops[name].prior.shape == (40, 30)
     again, _ = flight_test_table(40, 30, seed=5)
     assert again == table  # reproducible from the seed
     out = tmp_path / "t2.json"
     written = write_flight_test_table(out, 10, 10, seed=1)
-    assert json.loads(out.read_text()) == written
+    assert json.loads(out.read_text()) == written.to_dict()
     for name in DESIGN_CASES:
         png = tmp_path / f"t2_{name}.png"
         assert png.stat().st_size > 5000
@@ -168,14 +167,14 @@ def test_replicates_reproducible_and_independent_of_jobs() -> None:
     assert a == b
     c = flight_test_replicates(4, 20, 10, seed=8)
     assert a != c
-    row = a["metal_unconservative"]
+    row = a.cases["metal_unconservative"]
     for stage in ("analysis_only", "flight_tested"):
         for q in ("mean", "cov", "pof_flaps_retracted", "pof_flaps_extended"):
-            bd, vals = row[stage]["bands"][q], row[stage]["replicates"][q]
-            assert len(vals) == 4 and bd["mean"] == pytest.approx(np.mean(vals))
-            assert bd["q05"] <= bd["q50"] <= bd["q95"]
+            bd, vals = row.stages[stage].bands[q], row.stages[stage].replicates[q]
+            assert len(vals) == 4 and bd.mean == pytest.approx(np.mean(vals))
+            assert bd.q05 <= bd.q50 <= bd.q95
     # the replicates are independent draws: distinct values
-    assert len(set(row["flight_tested"]["replicates"]["pof_flaps_extended"])) == 4
+    assert len(set(row.stages["flight_tested"].replicates["pof_flaps_extended"])) == 4
 
 
 def test_y_spread_conventions() -> None:

@@ -76,9 +76,9 @@ def test_prior_pof_converges_within_its_error(parts) -> None:  # type: ignore[no
     below 10 %, and its mean is the quadrature's."""
     (p1, r1), (p2, r2) = _prior(_pop(parts, 400, 5)), _prior(_pop(parts, 800, 6))
     for p, r in ((p1, r1), (p2, r2)):
-        assert r["mean"] == pytest.approx(p, rel=1e-3)
-        assert r["resolved"] and r["rel_mcse"] < 0.1
-    assert abs(p1 - p2) < 3 * math.hypot(r1["mcse"], r2["mcse"])
+        assert r.mean == pytest.approx(p, rel=1e-3)
+        assert r.resolved and r.rel_mcse is not None and r.rel_mcse < 0.1
+    assert abs(p1 - p2) < 3 * math.hypot(r1.mcse, r2.mcse)
 
 
 def test_feature_order_is_checked(parts) -> None:  # type: ignore[no-untyped-def]

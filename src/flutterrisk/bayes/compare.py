@@ -153,7 +153,7 @@ def five_case_comparison(
     from flutterrisk.reliability.flight_tests import DESIGN_CASES, flight_test_replicates
 
     reps = flight_test_replicates(replicates, n_fleets, n_aircraft, seed, "sd",
-                                  bayes_population_summary, n_jobs)
+                                  bayes_population_summary, n_jobs).to_dict()
     out: dict[str, Any] = {"settings": {"fleets": n_fleets, "aircraft": n_aircraft,
                                         "replicates": replicates, "seed": seed,
                                         "pymc_fleets": pymc_fleets}, "cases": {}}

@@ -568,7 +568,7 @@ def run_fleet_case(
                                     measurement_error=fc.measurement_error)
         pop.airspeed = {"flaps_retracted": fc.flaps_retracted,
                         "flaps_extended": fc.flaps_extended}
-        summ = pop.summary()
+        summ = pop.summary().to_dict()
         result = replace(
             base, analysis_only=summ["analysis_only"], flight_tested=summ["flight_tested"],
             population={"fleets": int(fc.fleets), "aircraft": int(fc.aircraft)},

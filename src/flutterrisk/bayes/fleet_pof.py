@@ -245,8 +245,8 @@ def population_error(xpop: JobXPopulation, laws: Mapping[str, tuple[np.ndarray, 
         return out
     for name, ci in zip(laws, c, strict=True):
         r = mean_resolution(ci)
-        out[name] = {"mean": r["mean"], "mcse": r["mcse"], "rel_mcse": r["rel_mcse"],
-                     "pareto_k": r["pareto_k"], "resolved": r["resolved"],
+        out[name] = {"mean": r.mean, "mcse": r.mcse, "rel_mcse": r.rel_mcse,
+                     "pareto_k": r.pareto_k, "resolved": r.resolved,
                      "n_structures": pop.n,
                      "note": "mean and error of the POF over the population's structural "
                              "variants (independent draws of the random structure), Y's "
@@ -282,11 +282,11 @@ def mc_band(case: DesignCase, *, fleets: int, aircraft: int, measurement_error: 
     for ss in np.random.SeedSequence(seed).spawn(replicates):
         pop = simulate_flight_tests(case, fleets, aircraft, np.random.default_rng(ss),
                                     measurement_error=measurement_error)
-        for stage, row in pop.summary().items():
+        for stage, row in pop.summary().to_dict().items():
             for q, v in row.items():
                 if q != "resolution":  # the floats; resolution is per population
                     reps.setdefault(stage, {}).setdefault(q, []).append(float(v))
-    return {stage: {q: band(v) for q, v in row.items()} for stage, row in reps.items()}
+    return {stage: {q: band(v).to_dict() for q, v in row.items()} for stage, row in reps.items()}
 
 
 @dataclass(frozen=True)
@@ -411,7 +411,7 @@ def fleet_pof(grid: FleetGrid, xpop: JobXPopulation, *, tests: Sequence[Mapping[
     case, fc, res, gp = grid.case, grid.fleet_case, grid.result, grid.posterior
     pop = simulate_flight_tests(case, fleets, aircraft, rng=seed,
                                 measurement_error=measurement_error)
-    mc = pop.summary()
+    mc = pop.summary().to_dict()
     band = mc_band(case, fleets=fleets, aircraft=aircraft, measurement_error=measurement_error,
                    replicates=replicates, seed=seed + 1)
     # the population's error over its structural variants, prior and posterior

@@ -397,9 +397,9 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
     # NaN or -inf) and the contributions are bounded: the mean is resolved by its MCSE
     m_tail = math.ceil(min(0.2 * lv.size, 3 * math.sqrt(lv.size)))
     top = np.partition(lv, lv.size - m_tail)[lv.size - m_tail:] if lv.size > m_tail else lv
-    if res["pareto_k"] is None and np.isfinite(top).all() and np.ptp(top) <= 1e-3:
-        res = {**res, "resolved": bool(res["rel_mcse"] is not None
-                                       and res["rel_mcse"] <= REL_MCSE_MAX)}
+    if res.pareto_k is None and np.isfinite(top).all() and np.ptp(top) <= 1e-3:
+        res = replace(res, resolved=bool(res.rel_mcse is not None
+                                         and res.rel_mcse <= REL_MCSE_MAX))
     qs = [(1 - ci) / 2, 0.5, (1 + ci) / 2]
     yq = [float(v) for v in y_law.quantile(qs)]
     med = lo = hi = None
@@ -431,7 +431,7 @@ def life_pof_over_y(cfg: LifeConfig, y_law: YLaw, u: GridLaw, n_lives: int, rng:
     if med is not None:
         q_ok = all(e <= REL_MCSE_MAX * v for e, v in zip(q_se, (hi, med, lo), strict=True)
                    if v is not None)
-    return LifePof(mean, se, res["pareto_k"], bool(res["resolved"]), med, lo, hi, ci, yq, q_se,
+    return LifePof(mean, se, res.pareto_k, bool(res.resolved), med, lo, hi, ci, yq, q_se,
                    method, quad, z, stats, q_ok)
 
 

@@ -40,6 +40,7 @@ from flutterrisk.checks import (
 from flutterrisk.errors import InputError
 from flutterrisk.reliability.airspeed import FLAPS_EXTENDED, FLAPS_RETRACTED, Gumbel
 from flutterrisk.reliability.pof import DEFAULT_MARGIN, pof_population
+from flutterrisk.reliability.tails import MeanResolution
 
 __all__ = [
     "DESIGN_CASES",
@@ -49,8 +50,19 @@ __all__ = [
     "Y_COV",
     "Y_SCALINGS",
     "Y_SPREADS",
+    "Band",
+    "CasePrior",
+    "CaseReplicates",
     "DesignCase",
     "FlightTestPopulation",
+    "FlightTestReplicates",
+    "FlightTestSummary",
+    "FlightTestTable",
+    "FlightTestTableRow",
+    "PopulationStatistics",
+    "StageReplicates",
+    "YSpread",
+    "YSpreadReading",
     "band",
     "design_case",
     "design_cases",
@@ -184,12 +196,46 @@ def design_case(name_or_case: str | DesignCase) -> DesignCase:
         ) from None
 
 
+@dataclass(frozen=True)
+class PopulationStatistics:
+    """Mean, COV and fleet POFs of a population, and whether its sample resolves each POF
+    (:func:`population_summary`).
+
+    Attributes
+    ----------
+    mean : float
+        Mean of ``X`` (units of ``V_DFS``).
+    cov : float
+        Its coefficient of variation (fraction; 0 for one value).
+    pof_flaps_retracted, pof_flaps_extended : float
+        Fleet POF [E10] with the flaps-retracted [E7] and extended [E8] airspeeds.
+    resolution : dict of MeanResolution
+        Per POF (``pof_flaps_retracted``, ``pof_flaps_extended``): the resolution of the
+        per-fleet contributions (:func:`flutterrisk.reliability.tails.mean_resolution`;
+        its ``mean`` is left out of :meth:`to_dict`).
+    """
+
+    mean: float
+    cov: float
+    pof_flaps_retracted: float
+    pof_flaps_extended: float
+    resolution: dict[str, MeanResolution]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (a table-2 cell)."""
+        return {"mean": self.mean, "cov": self.cov,
+                "pof_flaps_retracted": self.pof_flaps_retracted,
+                "pof_flaps_extended": self.pof_flaps_extended,
+                "resolution": {k: {q: v for q, v in r.to_dict().items() if q != "mean"}
+                               for k, r in self.resolution.items()}}
+
+
 def population_summary(
     x: NDArray[np.float64],
     margin: float,
     flaps_retracted: Gumbel = FLAPS_RETRACTED,
     flaps_extended: Gumbel = FLAPS_EXTENDED,
-) -> dict[str, Any]:
+) -> PopulationStatistics:
     """Mean, COV (fraction) and fleet POF [E10] (flaps retracted [E7] and extended [E8]),
     and whether the sample resolves each POF.
 
@@ -204,7 +250,7 @@ def population_summary(
 
     Returns
     -------
-    dict
+    PopulationStatistics
         ``mean``, ``cov``, ``pof_flaps_retracted``, ``pof_flaps_extended`` and
         ``resolution``: per POF, :func:`flutterrisk.reliability.tails.mean_resolution`
         of the per-fleet contributions (each fleet's average [E10]; the fleets are the
@@ -221,20 +267,40 @@ def population_summary(
     arr = np.asarray(x, dtype=float)
     flat = np.ravel(arr)
     mean = float(np.mean(flat))
-    out: dict[str, Any] = {
-        "mean": mean,
-        "cov": float(np.std(flat, ddof=1) / mean) if flat.size > 1 else 0.0,
-    }
     groups = arr.reshape(arr.shape[0], -1) if arr.ndim >= 2 else flat[:, None]
-    res: dict[str, Any] = {}
+    pof: dict[str, float] = {}
+    res: dict[str, MeanResolution] = {}
     for key, g in (("pof_flaps_retracted", flaps_retracted),
                    ("pof_flaps_extended", flaps_extended)):
-        out[key] = pof_population(flat, g, margin)
+        pof[key] = pof_population(flat, g, margin)
         lp = np.asarray(log_pof_aircraft(groups, g, margin))
         res[key] = mean_resolution(special.logsumexp(lp, axis=1) - np.log(groups.shape[1]))
-        res[key].pop("mean")
-    out["resolution"] = res
-    return out
+    return PopulationStatistics(
+        mean=mean, cov=float(np.std(flat, ddof=1) / mean) if flat.size > 1 else 0.0,
+        pof_flaps_retracted=pof["pof_flaps_retracted"],
+        pof_flaps_extended=pof["pof_flaps_extended"], resolution=res)
+
+
+@dataclass(frozen=True)
+class FlightTestSummary:
+    """The analysis-only and flight-tested populations' statistics
+    (:meth:`FlightTestPopulation.summary`; ``to_dict()``: a table-2 row).
+
+    Attributes
+    ----------
+    analysis_only : PopulationStatistics
+        The prior population.
+    flight_tested : PopulationStatistics
+        The certified one.
+    """
+
+    analysis_only: PopulationStatistics
+    flight_tested: PopulationStatistics
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """``{"analysis_only": {...}, "flight_tested": {...}}``."""
+        return {"analysis_only": self.analysis_only.to_dict(),
+                "flight_tested": self.flight_tested.to_dict()}
 
 
 @dataclass
@@ -286,17 +352,23 @@ class FlightTestPopulation:
     )
     test_log: dict[str, NDArray[Any]] = field(default_factory=dict)
 
-    def summary(self) -> dict[str, dict[str, Any]]:
-        """``{"analysis_only": {...}, "flight_tested": {...}}`` (the table-2 row, with the
-        ``resolution`` of each POF, :func:`population_summary`)."""
+    def summary(self) -> FlightTestSummary:
+        """The analysis-only and flight-tested statistics (the table-2 row, with the
+        ``resolution`` of each POF, :func:`population_summary`).
+
+        Returns
+        -------
+        FlightTestSummary
+            ``to_dict()``: ``{"analysis_only": {...}, "flight_tested": {...}}``.
+        """
         kw = {
             "flaps_retracted": self.airspeed["flaps_retracted"],
             "flaps_extended": self.airspeed["flaps_extended"],
         }
-        return {
-            "analysis_only": population_summary(self.prior, self.case.margin, **kw),
-            "flight_tested": population_summary(self.posterior, self.case.margin, **kw),
-        }
+        return FlightTestSummary(
+            analysis_only=population_summary(self.prior, self.case.margin, **kw),
+            flight_tested=population_summary(self.posterior, self.case.margin, **kw),
+        )
 
 
 #: float64 arrays of N x M a flight-test simulation holds at its peak (the draws, the
@@ -492,7 +564,7 @@ def flight_test_table(
     n_aircraft: int = 100,
     seed: int = 0,
     cases: dict[str, DesignCase] | None = None,
-) -> tuple[dict[str, dict[str, dict[str, Any]]], dict[str, FlightTestPopulation]]:
+) -> tuple[dict[str, FlightTestSummary], dict[str, FlightTestPopulation]]:
     """The table of METHOD.md sec. 5 for every design case (the issue's JSON schema).
 
     Each case gets its own child of ``numpy.random.SeedSequence(seed)`` (in the
@@ -509,16 +581,17 @@ def flight_test_table(
 
     Returns
     -------
-    table : dict
-        ``{case: {"analysis_only": {"mean", "cov", "pof_flaps_retracted",
-        "pof_flaps_extended"}, "flight_tested": {...}}}`` (``cov`` a fraction).
+    table : dict of FlightTestSummary
+        By case: its ``analysis_only`` and ``flight_tested`` statistics (``to_dict()``:
+        ``{"analysis_only": {"mean", "cov", "pof_flaps_retracted", "pof_flaps_extended",
+        "resolution"}, "flight_tested": {...}}``, ``cov`` a fraction).
     populations : dict
         The :class:`FlightTestPopulation` of each case (for plots).
     """
     cases = DESIGN_CASES if cases is None else cases
     seed = int(finite_scalar("seed", seed))
     children = np.random.SeedSequence(seed).spawn(len(cases))
-    table: dict[str, dict[str, dict[str, Any]]] = {}
+    table: dict[str, FlightTestSummary] = {}
     pops: dict[str, FlightTestPopulation] = {}
     for (name, case), ss in zip(cases.items(), children):
         pop = simulate_flight_tests(case, n_fleets, n_aircraft, np.random.default_rng(ss))
@@ -563,7 +636,29 @@ def design_cases(y_spread: str = "sd") -> dict[str, DesignCase]:
             for k, c in DESIGN_CASES.items()}
 
 
-def band(values: Any) -> dict[str, float]:
+@dataclass(frozen=True)
+class Band:
+    """Mean and 5, 50, 95 % quantiles of replicate values (:func:`band`).
+
+    Attributes
+    ----------
+    mean : float
+        Mean of the values.
+    q05, q50, q95 : float
+        Their 5 %, 50 % and 95 % quantiles (numpy's default linear ones).
+    """
+
+    mean: float
+    q05: float
+    q50: float
+    q95: float
+
+    def to_dict(self) -> dict[str, float]:
+        """``{"mean", "q05", "q50", "q95"}``."""
+        return {"mean": self.mean, "q05": self.q05, "q50": self.q50, "q95": self.q95}
+
+
+def band(values: Any) -> Band:
     """Mean, 5 %, 50 % and 95 % quantiles of replicate values (the table's band).
 
     Parameters
@@ -573,13 +668,12 @@ def band(values: Any) -> dict[str, float]:
 
     Returns
     -------
-    dict
+    Band
         ``mean``, ``q05``, ``q50``, ``q95`` (numpy's default linear quantiles).
     """
     v = np.asarray(values, dtype=float)
     q05, q50, q95 = np.quantile(v, [0.05, 0.5, 0.95])
-    return {"mean": float(v.mean()), "q05": float(q05), "q50": float(q50),
-            "q95": float(q95)}
+    return Band(mean=float(v.mean()), q05=float(q05), q50=float(q50), q95=float(q95))
 
 
 #: extra stages of a replicate from its flight-tested population (e.g. the Bayesian
@@ -596,11 +690,115 @@ def _one_replicate(
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for (name, case), child in zip(cases.items(), ss.spawn(len(cases))):
         pop = simulate_flight_tests(case, n_fleets, n_aircraft, np.random.default_rng(child))
-        row = pop.summary()
+        row = pop.summary().to_dict()
         if extra is not None:
             row.update(extra(pop))
         out[name] = row
     return out
+
+
+@dataclass(frozen=True)
+class CasePrior:
+    """A design case's prior, as the replicate tables state it.
+
+    Attributes
+    ----------
+    y_mean, y_std : float
+        Prior of the systemic ratio ``Y``.
+    y_cov : float
+        ``y_std / y_mean``.
+    cov_x : float
+        Aircraft-to-aircraft COV of ``X | Y``.
+    margin : float
+        ``m`` of [E10].
+    """
+
+    y_mean: float
+    y_std: float
+    y_cov: float
+    cov_x: float
+    margin: float
+
+    @classmethod
+    def of(cls, case: DesignCase) -> CasePrior:
+        """The prior of ``case``.
+
+        Parameters
+        ----------
+        case : DesignCase
+            The design case.
+
+        Returns
+        -------
+        CasePrior
+            Its prior.
+        """
+        return cls(y_mean=case.y_mean, y_std=case.y_std, y_cov=case.y_std / case.y_mean,
+                   cov_x=case.cov_x, margin=case.margin)
+
+    def to_dict(self) -> dict[str, float]:
+        """``{"y_mean", "y_std", "y_cov", "cov_x", "margin"}``."""
+        return {"y_mean": self.y_mean, "y_std": self.y_std, "y_cov": self.y_cov,
+                "cov_x": self.cov_x, "margin": self.margin}
+
+
+@dataclass(frozen=True)
+class StageReplicates:
+    """One stage's quantities over the replicates (:func:`flight_test_replicates`).
+
+    Attributes
+    ----------
+    bands : dict of Band
+        By quantity (:data:`QUANTITIES`): the band over the replicates.
+    replicates : dict of list of float
+        By quantity: the ``R`` replicate values.
+    """
+
+    bands: dict[str, Band]
+    replicates: dict[str, list[float]]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"bands": {quantity: band}, "replicates": {quantity: [R values]}}``."""
+        return {"bands": {q: b.to_dict() for q, b in self.bands.items()},
+                "replicates": {q: list(v) for q, v in self.replicates.items()}}
+
+
+@dataclass(frozen=True)
+class CaseReplicates:
+    """A design case over the replicates (:func:`flight_test_replicates`).
+
+    Attributes
+    ----------
+    prior : CasePrior
+        The case's prior.
+    stages : dict of StageReplicates
+        By stage (``analysis_only``, ``flight_tested`` and those of ``extra``).
+    """
+
+    prior: CasePrior
+    stages: dict[str, StageReplicates]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"prior": {...}, stage: {"bands", "replicates"}, ...}``."""
+        return {"prior": self.prior.to_dict(),
+                **{st: v.to_dict() for st, v in self.stages.items()}}
+
+
+@dataclass(frozen=True)
+class FlightTestReplicates:
+    """The METHOD.md sec. 5 table over independent replicates (:func:`flight_test_replicates`).
+
+    Attributes
+    ----------
+    cases : dict of CaseReplicates
+        By design case.
+    """
+
+    cases: dict[str, CaseReplicates]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{case: {"prior": {...}, stage: {"bands", "replicates"}}}``."""
+        return {name: c.to_dict() for name, c in self.cases.items()}
 
 
 def flight_test_replicates(
@@ -611,7 +809,7 @@ def flight_test_replicates(
     y_spread: str = "sd",
     extra: PopulationSummary | None = None,
     n_jobs: int = 1,
-) -> dict[str, Any]:
+) -> FlightTestReplicates:
     """The METHOD.md sec. 5 table over ``replicates`` independent Monte Carlo replicates.
 
     Replicate ``r`` uses ``SeedSequence(seed).spawn(replicates)[r]`` (each case its own
@@ -639,9 +837,9 @@ def flight_test_replicates(
 
     Returns
     -------
-    dict
-        ``{case: {stage: {"bands": {quantity: {"mean", "q05", "q50", "q95"}},
-        "replicates": {quantity: [R values]}}, "prior": {...}}}`` with the case's
+    FlightTestReplicates
+        ``to_dict()``: ``{case: {"prior": {...}, stage: {"bands": {quantity: {"mean",
+        "q05", "q50", "q95"}}, "replicates": {quantity: [R values]}}}}`` with the case's
         prior ``y_mean``, ``y_std``, ``y_cov``, ``cov_x``, ``margin``.
     """
     replicates = positive_int("replicates", replicates)
@@ -658,17 +856,15 @@ def flight_test_replicates(
         reps = Parallel(n_jobs=n_jobs)(
             delayed(_one_replicate)(ss, cases, n_fleets, n_aircraft, extra)
             for ss in children)
-    out: dict[str, Any] = {}
+    out: dict[str, CaseReplicates] = {}
     for name, case in cases.items():
-        row: dict[str, Any] = {"prior": {"y_mean": case.y_mean, "y_std": case.y_std,
-                                         "y_cov": case.y_std / case.y_mean,
-                                         "cov_x": case.cov_x, "margin": case.margin}}
+        stages: dict[str, StageReplicates] = {}
         for stage in reps[0][name]:
             vals = {q: [r[name][stage][q] for r in reps] for q in QUANTITIES}
-            row[stage] = {"bands": {q: band(v) for q, v in vals.items()},
-                          "replicates": vals}
-        out[name] = row
-    return out
+            stages[stage] = StageReplicates(bands={q: band(v) for q, v in vals.items()},
+                                            replicates=vals)
+        out[name] = CaseReplicates(prior=CasePrior.of(case), stages=stages)
+    return FlightTestReplicates(out)
 
 
 def plot_population_cdfs(pop: FlightTestPopulation, path: str | Path) -> Path:
@@ -717,6 +913,98 @@ def plot_population_cdfs(pop: FlightTestPopulation, path: str | Path) -> Path:
     return path
 
 
+@dataclass(frozen=True)
+class YSpreadReading:
+    """A case under one systemic-scatter convention (:func:`write_flight_test_table`).
+
+    Attributes
+    ----------
+    prior : CasePrior
+        The case's prior under the convention.
+    population_mean, population_cov : Band
+        The analysis-only population's mean and COV over the replicates.
+    """
+
+    prior: CasePrior
+    population_mean: Band
+    population_cov: Band
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{prior entries, "population_mean": band, "population_cov": band}``."""
+        return {**self.prior.to_dict(), "population_mean": self.population_mean.to_dict(),
+                "population_cov": self.population_cov.to_dict()}
+
+
+@dataclass(frozen=True)
+class YSpread:
+    """A case's prior and analysis-only population under both conventions of ``Y``.
+
+    Attributes
+    ----------
+    readings : dict of YSpreadReading
+        By convention (:data:`Y_SPREADS`), the selected one first.
+    selected : str
+        The convention of the table.
+    """
+
+    readings: dict[str, YSpreadReading]
+    selected: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{convention: {...}, ..., "selected": convention}``."""
+        return {**{c: r.to_dict() for c, r in self.readings.items()},
+                "selected": self.selected}
+
+
+@dataclass(frozen=True)
+class FlightTestTableRow:
+    """A design case of the written table (:func:`write_flight_test_table`).
+
+    Attributes
+    ----------
+    analysis_only, flight_tested : PopulationStatistics
+        The single-seed values (``seed``).
+    bands : dict of dict of Band
+        By stage (``analysis_only``, ``flight_tested``, then those of ``extra``) and
+        quantity: the bands over the replicates; empty without replicates.
+    y_spread : YSpread or None
+        Both conventions of ``Y`` (with replicates; None otherwise).
+    """
+
+    analysis_only: PopulationStatistics
+    flight_tested: PopulationStatistics
+    bands: dict[str, dict[str, Band]] = field(default_factory=dict)
+    y_spread: YSpread | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The case's entry of the JSON (each stage's ``bands`` beside its values)."""
+        out: dict[str, Any] = {"analysis_only": self.analysis_only.to_dict(),
+                               "flight_tested": self.flight_tested.to_dict()}
+        for stage, bands in self.bands.items():
+            out.setdefault(stage, {})["bands"] = {q: b.to_dict() for q, b in bands.items()}
+        if self.y_spread is not None:
+            out["y_spread"] = self.y_spread.to_dict()
+        return out
+
+
+@dataclass(frozen=True)
+class FlightTestTable:
+    """The METHOD.md sec. 5 table as :func:`write_flight_test_table` writes it
+    (``to_dict()``: the JSON).
+
+    Attributes
+    ----------
+    cases : dict of FlightTestTableRow
+        By design case.
+    """
+
+    cases: dict[str, FlightTestTableRow]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON document: ``{case: row}``."""
+        return {name: row.to_dict() for name, row in self.cases.items()}
+
+
 def write_flight_test_table(
     out: str | Path,
     n_fleets: int = 100,
@@ -727,7 +1015,7 @@ def write_flight_test_table(
     y_spread: str = "sd",
     extra: PopulationSummary | None = None,
     n_jobs: int = 1,
-) -> dict[str, Any]:
+) -> FlightTestTable:
     """Run :func:`flight_test_table`, write the JSON to ``out`` and one PNG per case
     next to it (``<stem>_<case>.png``). Returns the table.
 
@@ -760,33 +1048,36 @@ def write_flight_test_table(
 
     Returns
     -------
-    dict
-        The table as written.
+    FlightTestTable
+        The table as written (``to_dict()``).
     """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    table: dict[str, Any]
-    table, pops = flight_test_table(n_fleets, n_aircraft, seed, cases=design_cases(y_spread))
+    summaries, pops = flight_test_table(n_fleets, n_aircraft, seed,
+                                        cases=design_cases(y_spread))
+    rows: dict[str, FlightTestTableRow] = {}
     if replicates:
         reps = flight_test_replicates(replicates, n_fleets, n_aircraft, seed, y_spread,
                                       extra, n_jobs)
         other = "cov" if y_spread == "sd" else "sd"
         alt = flight_test_replicates(replicates, n_fleets, n_aircraft, seed, other, None,
                                      n_jobs)
-        for name, row in table.items():
-            for stage, vals in reps[name].items():
-                if stage == "prior":
-                    continue
-                row.setdefault(stage, {}).update({"bands": vals["bands"]})
-            spread: dict[str, Any] = {
-                conv: {**src[name]["prior"],
-                       "population_mean": src[name]["analysis_only"]["bands"]["mean"],
-                       "population_cov": src[name]["analysis_only"]["bands"]["cov"]}
-                for conv, src in ((y_spread, reps), (other, alt))}
-            spread["selected"] = y_spread
-            row["y_spread"] = spread
+        for name, summ in summaries.items():
+            readings = {}
+            for conv, src in ((y_spread, reps), (other, alt)):
+                case = src.cases[name]
+                ao = case.stages["analysis_only"].bands
+                readings[conv] = YSpreadReading(case.prior, ao["mean"], ao["cov"])
+            rows[name] = FlightTestTableRow(
+                summ.analysis_only, summ.flight_tested,
+                bands={st: dict(v.bands) for st, v in reps.cases[name].stages.items()},
+                y_spread=YSpread(readings, y_spread))
+    else:
+        rows = {name: FlightTestTableRow(summ.analysis_only, summ.flight_tested)
+                for name, summ in summaries.items()}
+    table = FlightTestTable(rows)
     tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(json.dumps(table, indent=2) + "\n")
+    tmp.write_text(json.dumps(table.to_dict(), indent=2) + "\n")
     tmp.replace(out)
     if plots:
         for name, pop in pops.items():

@@ -20,6 +20,7 @@ contributions below the float range keep the shape of their tail.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -99,10 +100,50 @@ def pareto_khat(log_values: ArrayLike, r_eff: float = 1.0) -> float:
         raise
 
 
+@dataclass(frozen=True)
+class MeanResolution:
+    """Whether a Monte Carlo mean of positive contributions is resolved
+    (:func:`mean_resolution`).
+
+    Attributes
+    ----------
+    mean : float
+        The mean (the contributions' unit).
+    mcse : float
+        Its Monte Carlo standard error (absolute).
+    rel_mcse : float or None
+        ``mcse / mean``; None when not finite (a zero mean, or one value).
+    pareto_k : float or None
+        k-hat of the contributions' right tail; None when it cannot be fitted (fewer
+        than 25 values, or no tail).
+    k_threshold : float
+        The sample-size dependent threshold (:func:`khat_threshold`).
+    n : int
+        Contributions.
+    resolved : bool
+        k-hat at most the threshold (or no tail at all) and the relative MCSE at most
+        the limit.
+    """
+
+    mean: float
+    mcse: float
+    rel_mcse: float | None
+    pareto_k: float | None
+    k_threshold: float
+    n: int
+    resolved: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return {"mean": self.mean, "mcse": self.mcse, "rel_mcse": self.rel_mcse,
+                "pareto_k": self.pareto_k, "k_threshold": self.k_threshold, "n": self.n,
+                "resolved": self.resolved}
+
+
 def mean_resolution(
     log_values: ArrayLike, mcse: float | None = None, r_eff: float = 1.0,
     rel_mcse_max: float = REL_MCSE_MAX,
-) -> dict[str, Any]:
+) -> MeanResolution:
     """Whether the mean of ``exp(log_values)`` is resolved by its sample.
 
     Parameters
@@ -119,7 +160,7 @@ def mean_resolution(
 
     Returns
     -------
-    dict
+    MeanResolution
         ``mean``, ``mcse``, ``rel_mcse``, ``pareto_k`` (None when it cannot be fitted:
         fewer than 25 values, or no tail), ``k_threshold`` (for this sample size), ``n``
         and ``resolved``: k-hat at most the threshold (or no tail at all) and the
@@ -129,8 +170,8 @@ def mean_resolution(
     n = int(lv.size)
     top = float(np.max(lv)) if n else -math.inf
     if not np.isfinite(top):
-        return {"mean": 0.0, "mcse": 0.0, "rel_mcse": None, "pareto_k": None,
-                "k_threshold": khat_threshold(n), "n": n, "resolved": False}
+        return MeanResolution(mean=0.0, mcse=0.0, rel_mcse=None, pareto_k=None,
+                              k_threshold=khat_threshold(n), n=n, resolved=False)
     scaled = np.exp(lv.ravel() - top)
     mean = float(np.mean(scaled)) * math.exp(top)
     if mcse is None:
@@ -141,9 +182,11 @@ def mean_resolution(
     thr = khat_threshold(int(n * r_eff) if r_eff < 1 else n)
     # equal contributions (k = -inf) have no tail; NaN (too few values) cannot be judged
     tail_ok = k == -math.inf or (math.isfinite(k) and k <= thr)
-    return {"mean": mean, "mcse": float(mcse), "rel_mcse": float(rel) if
-            math.isfinite(rel) else None, "pareto_k": k if math.isfinite(k) else None,
-            "k_threshold": thr, "n": n, "resolved": bool(tail_ok and rel <= rel_mcse_max)}
+    return MeanResolution(mean=mean, mcse=float(mcse),
+                          rel_mcse=float(rel) if math.isfinite(rel) else None,
+                          pareto_k=k if math.isfinite(k) else None, k_threshold=thr, n=n,
+                          resolved=bool(tail_ok and rel <= rel_mcse_max))
 
 
-__all__ = ["KHAT_MAX", "REL_MCSE_MAX", "khat_threshold", "mean_resolution", "pareto_khat"]
+__all__ = ["KHAT_MAX", "REL_MCSE_MAX", "MeanResolution", "khat_threshold", "mean_resolution",
+           "pareto_khat"]
