@@ -87,12 +87,12 @@ def main(argv: list[str] | None = None) -> dict:
         u = simulate_lives(dataclasses.replace(cfg, margin=1.15, damage_types=no_damage()),
                            a.lives, rng=a.seed, estimator="conditional")
         xm = extra_margin_for_damage(cfg, model, a.lives, a.seed, imp,
-                                     certification_margin=1.15)
+                                     certification_margin=1.15).to_dict()
         out[name] = {"pof_damaged_1.15": float(d.pof[0]), "se_damaged": float(d.pof_se[0]),
                      "pof_undamaged_1.15": float(u.pof[0]), "se_undamaged": float(u.pof_se[0]),
                      "damages_per_life": float(d.damages.sum()),
                      "skin_area_m2": cfg.skin_area,
-                     "hole_150mm": placed_damage_effect(model, cfg, hx, hy),
+                     "hole_150mm": placed_damage_effect(model, cfg, hx, hy).to_dict(),
                      "extra_margin": xm}
     out["elapsed_s"] = time.perf_counter() - t0
     if a.out is not None:

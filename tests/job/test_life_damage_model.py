@@ -25,19 +25,19 @@ def _cfg(**life):  # type: ignore[no-untyped-def]
     return validate_config(raw, base=TINY.parent, source=TINY)
 
 
-def _model(cfg):  # type: ignore[no-untyped-def]
-    return {"deck_sha256": file_sha256(cfg.path("model", "deck"))}
+def _deck_sha256(cfg):  # type: ignore[no-untyped-def]
+    return file_sha256(cfg.path("model", "deck"))
 
 
 def test_default_is_the_decks_damage_surrogate() -> None:
     cfg = _cfg()
-    folder = jr._damage_surrogate_folder(cfg, _model(cfg))
+    folder = jr._damage_surrogate_folder(cfg, _deck_sha256(cfg))
     assert folder is not None and folder.name == "tail2_damage"
 
 
 def test_rule_of_mixtures_only_when_named_and_labelled() -> None:
     cfg = _cfg(damage_model="rule_of_mixtures")
-    dm = jr._life_damage_model(cfg, _model(cfg), LifeConfig(), jr._Progress(False))
+    dm = jr._life_damage_model(cfg, _deck_sha256(cfg), LifeConfig(), jr._Progress(False))
     res, info = dm.residual, dm.to_dict()
     assert isinstance(res, RuleOfMixturesModel) and info["source"] == "rule_of_mixtures"
     assert info["assumption"].startswith("ASSUMPTION")
@@ -48,7 +48,7 @@ def test_rule_of_mixtures_only_when_named_and_labelled() -> None:
 
 def test_no_surrogate_for_another_deck_falls_back_labelled() -> None:
     cfg = _cfg()
-    dm = jr._life_damage_model(cfg, {"deck_sha256": "0" * 64}, LifeConfig(),
+    dm = jr._life_damage_model(cfg, "0" * 64, LifeConfig(),
                                jr._Progress(False))
     res, info = dm.residual, dm.to_dict()
     assert isinstance(res, RuleOfMixturesModel)
@@ -58,13 +58,13 @@ def test_no_surrogate_for_another_deck_falls_back_labelled() -> None:
 def test_surrogate_path_of_another_kind_is_refused() -> None:
     cfg = _cfg(damage_model="../../surrogates/tail2")
     with pytest.raises(InputError, match="is not a damage surrogate"):
-        jr._damage_surrogate_folder(cfg, _model(cfg))
+        jr._damage_surrogate_folder(cfg, _deck_sha256(cfg))
 
 
 @pytest.mark.slow  # over 20 s on an idle 2-core machine (budget: docs/DESIGN.md 'Test budget')
 def test_named_surrogate_is_tabulated_for_the_life_config() -> None:
     cfg = _cfg(damage_model="../../surrogates/tail2_damage")
-    dm = jr._life_damage_model(cfg, _model(cfg), LifeConfig(), jr._Progress(False))
+    dm = jr._life_damage_model(cfg, _deck_sha256(cfg), LifeConfig(), jr._Progress(False))
     res, base, info = dm.residual, dm.config, dm.to_dict()
     assert isinstance(res, TabulatedResidual)
     res.check_config(base)

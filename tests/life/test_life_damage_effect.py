@@ -81,8 +81,12 @@ def test_placed_damage_rule_of_mixtures_closed_form() -> None:
     np.testing.assert_allclose(single_damage_ratios(rom, x, np.full(3, 0.5), 150.0, "hole",
                                                     cfg), want, rtol=1e-12)
     eff = placed_damage_effect(rom, cfg, x, np.full(3, 0.5))
-    assert eff["worst_ratio"] == pytest.approx(want.min(), rel=1e-12)
-    assert eff["mean_ratio"] == pytest.approx(want.mean(), rel=1e-12)
+    assert eff.worst_ratio == pytest.approx(want.min(), rel=1e-12)
+    assert eff.mean_ratio == pytest.approx(want.mean(), rel=1e-12)
+    # to_dict() is the dict of before issue 26 (damage_effect.py at 5cd4f8d)
+    assert eff.to_dict() == {"mean_ratio": eff.mean_ratio, "sd_ratio": eff.sd_ratio,
+                             "worst_ratio": eff.worst_ratio, "n_locations": 3,
+                             "size_mm": 150.0, "type": "hole"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,29 +108,43 @@ def test_extra_margin_closed_form() -> None:
     undamaged = RuleOfMixturesModel(damping_growth=1.0, damping_sensitivity=0.0)
     res = extra_margin_for_damage(cfg, _Constant(0.95), 500, 3, certification_margin=1.15,
                                   undamaged_model=undamaged, tol=1e-6)
-    assert res["value"] == pytest.approx(1 / 0.95 - 1, abs=2e-6)
+    assert res.value == pytest.approx(1 / 0.95 - 1, abs=2e-6)
     # every life has the same exact POF: no Monte Carlo error, interval = tolerance
-    assert res["ci_low"] <= res["value"] <= res["ci_high"]
-    assert res["ci_high"] - res["ci_low"] < 1e-5
+    assert res.ci_low <= res.value <= res.ci_high
+    assert res.ci_high - res.ci_low < 1e-5
+    # to_dict() has the keys of before issue 26 (damage_effect.py at 5cd4f8d), in order,
+    # the intervals as lists (as they were)
+    d = res.to_dict()
+    assert list(d) == ["value", "ci_low", "ci_high", "margin", "margin_ci",
+                       "certification_margin", "target_pof", "target_pof_se",
+                       "pof_damaged_at_certification", "dlnpof_dmargin", "evaluations",
+                       "bracket", "lives", "method"]
+    assert d["margin_ci"] == [res.margin_ci[0], res.margin_ci[1]] and d["lives"] == 500
+    assert isinstance(d["bracket"], list) and d["bracket"][0] < d["bracket"][1]
     # a model that raises V: negative extra margin, found below m_c
     up = extra_margin_for_damage(cfg, _Constant(1.02), 500, 3, certification_margin=1.15,
                                  undamaged_model=undamaged, tol=1e-6)
-    assert up["value"] == pytest.approx(1 / 1.02 - 1, abs=2e-6)
+    assert up.value == pytest.approx(1 / 1.02 - 1, abs=2e-6)
 
 
 def test_heaviest_lives_are_the_simulated_ones() -> None:
     cfg = LifeConfig(margin=1.1)
     rom = RuleOfMixturesModel()
     h = heaviest_lives(cfg, rom, 20_000, 5, top=5)
-    assert len(h["lives"]) == 5
-    shares = [x["share"] for x in h["lives"]]
+    assert len(h.lives) == 5
+    shares = [x.share for x in h.lives]
     assert shares == sorted(shares, reverse=True) and 0 < sum(shares) <= 1
     # the first life's damages reproduce its conditional POF through [E13] when they
     # are all present the whole life is an upper bound: the life with damages has at
     # least one
-    assert all(len(x["damages"]) >= 1 for x in h["lives"])
+    assert all(len(x.damages) >= 1 for x in h.lives)
+    # to_dict() is the nesting of before issue 26 (damage_effect.py at 5cd4f8d)
+    d = h.to_dict()
+    assert list(d) == ["pof", "lives"]
+    assert list(d["lives"][0]) == ["index", "share", "conditional_pof", "v0", "damages"]
+    assert list(d["lives"][0]["damages"][0]) == ["type", "size_mm", "x", "y", "width_mm"]
     # the same lives under no damage types carry no damages
     h0 = heaviest_lives(dataclasses.replace(cfg, damage_types=no_damage()), rom, 2000, 5,
                         top=2)
-    assert all(x["damages"] == [] for x in h0["lives"])
-    assert math.isfinite(h["pof"])
+    assert all(x.damages == [] for x in h0.lives)
+    assert math.isfinite(h.pof)

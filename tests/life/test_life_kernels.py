@@ -48,7 +48,12 @@ def test_kernel_matches_reference(name, plain) -> None:
     cfg, model = CASES[name]
     p = sample_primitives(cfg, 3000, np.random.default_rng(11), ImportanceSampling(2.0, 1.5),
                           plain, model.time_segments)
-    assert p["damage_life"].size > 1000  # enough damages to exercise the event logic
+    assert p.damage_life.size > 1000  # enough damages to exercise the event logic
+    # to_dict(): the keys of the dict sample_primitives returned before issue 26
+    assert sorted(p.to_dict()) == sorted(
+        ["n", "life", "v0", "counts", "dmg_off", "damage_life", "damage_type", "arrival",
+         "size", "x", "y", "width", "resid", "restored", "mass", "u_det", "pod", "insp_dt",
+         "insp_pin", "times", "times_off", "u_plain", "u_off", "logw"])
     k = run_kernel(p, model, cfg, plain)
     r = run_reference(p, model, cfg, plain)
     # rounding only: interval fractions (t1 - t0)/L vs t1/L - t0/L, summation order

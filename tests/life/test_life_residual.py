@@ -46,8 +46,8 @@ FMAP = {"mass_unit_kg": 1.0, "length_unit_m": 1e-3}
 
 def _state(cfg: LifeConfig, n: int, seed: int, n_seg: int):
     p = sample_primitives(cfg, n, np.random.default_rng(seed), None, False, n_seg)
-    t, prog = detection(p["arrival"], p["u_det"], p["pod"], p["insp_dt"], p["insp_pin"],
-                        p["times"], p["times_off"], float(p["life"]))
+    t, prog = detection(p.arrival, p.u_det, p.pod, p.insp_dt, p.insp_pin,
+                        p.times, p.times_off, float(p.life))
     return build_state(p, t, prog, n_seg, cfg.type_names)[0]
 
 

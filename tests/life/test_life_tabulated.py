@@ -60,8 +60,8 @@ def _model(**kw) -> FeatureResidualModel:
 
 def _state(cfg: LifeConfig, n: int, seed: int, n_seg: int = 1):
     p = sample_primitives(cfg, n, np.random.default_rng(seed), None, False, n_seg)
-    t, prog = detection(p["arrival"], p["u_det"], p["pod"], p["insp_dt"], p["insp_pin"],
-                        p["times"], p["times_off"], float(p["life"]))
+    t, prog = detection(p.arrival, p.u_det, p.pod, p.insp_dt, p.insp_pin,
+                        p.times, p.times_off, float(p.life))
     return build_state(p, t, prog, n_seg, cfg.type_names)[0]
 
 
@@ -94,8 +94,8 @@ def test_tabulated_kernel_matches_reference(name, plain) -> None:
     assert tab.ratio.shape == (2, 2, 9 + 4, 7, 5)  # every axis is seen by `speed`
     p = sample_primitives(cfg, 3000, np.random.default_rng(11), ImportanceSampling(2.0, 1.5),
                           plain, tab.time_segments)
-    assert p["damage_life"].size > 1000
-    assert np.any(p["size"] > 2.0 * p["width"])  # the clamped size range is exercised
+    assert p.damage_life.size > 1000
+    assert np.any(p.size > 2.0 * p.width)  # the clamped size range is exercised
     k = run_kernel(p, tab, cfg, plain)
     r = run_reference(p, tab, cfg, plain)
     np.testing.assert_allclose(k[0], r[0], rtol=1e-9, atol=0)          # log survival

@@ -37,6 +37,11 @@ def test_no_damage_zone_lives_match_the_quadrature() -> None:
     assert s["heaviest_lives"] is None
     assert s["headline"]["with_damage"] == s["headline"]["without_damage"]
     assert len(s["inspection"]) == 3 and s["inspection"][0]["programme"] == "visual only"
+    # a row: the programme, then LifeRun.to_dict(), the keys of before issue 26
+    # (life_run in service_life.py at 5cd4f8d)
+    assert list(s["inspection"][0]) == ["programme", "instrumental_interval_fh", "pof",
+                                        "pof_se", "damages_per_life", "repairs_per_life",
+                                        "time_below_margin", "p_below_margin"]
     exact = no_damage_quadrature(product_law(POSTERIOR, U), 1.15, FLAPS_RETRACTED)
     post = s["headline"]["without_damage"]["posterior"]
     assert res.no_damage_pof == post["mean"]  # the figure's no-damage line

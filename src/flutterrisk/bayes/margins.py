@@ -389,7 +389,7 @@ def pof_versus_margin(cases: Sequence[tuple[float, DesignCase]], xpop: JobXPopul
                                                           m))[0]),
                      "pof_life_undamaged": no_damage_quadrature(law, case.margin,
                                                                 FLAPS_RETRACTED),
-                     "pof_life_damaged": d["pof"], "pof_life_damaged_se": d["pof_se"],
+                     "pof_life_damaged": d.pof, "pof_life_damaged_se": d.pof_se,
                      "pof_fleet_analysis_only": ba["q50"],
                      "pof_fleet_analysis_only_band": [ba["q05"], ba["q95"]],
                      "pof_fleet_flight_tested": bf["q50"],
@@ -400,7 +400,7 @@ def pof_versus_margin(cases: Sequence[tuple[float, DesignCase]], xpop: JobXPopul
     # and the undamaged lives alike)
     extra = (None if damage is None or not extra_margin else extra_margin_for_damage(
         replace(base, flutter_speed=u), res, lives, seed + 500, imp,
-        certification_margin=certification_margin))
+        certification_margin=certification_margin).to_dict())
     tgt = None
     if target is not None:
         if case_of is None:
@@ -545,7 +545,7 @@ def _target_margin(target: dict[str, Any], rows: list[dict[str, Any]], u: Any,
         if of == "life_undamaged":
             return no_damage_quadrature(law, case.margin, FR), 0.0
         d = life_run(replace(base, margin=case.margin), law, lives, seed, imp, res)
-        return float(d["pof"]), float(d["pof_se"])
+        return float(d.pof), float(d.pof_se)
 
     start, step = [r["margin"] for r in rows], 0.1
     if of == "life_damaged":

@@ -61,13 +61,17 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from flutterrisk.errors import InputError
 from flutterrisk.job.config import JobConfig, load_config, validate_config
 from flutterrisk.provenance import library_versions
+
+if TYPE_CHECKING:
+    from flutterrisk.virtual_tests.campaign import CampaignSummary
+    from flutterrisk.virtual_tests.design_point import NominalDesign
 
 __all__ = ["STAGES", "Figure", "JobResult", "headline", "run_job", "stage_seed"]
 
@@ -191,7 +195,7 @@ def _save(fig: Any, out: Path, name: str) -> str:
 
 
 # ----------------------------------------------------------------------------- stages
-def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> dict[str, Any]:
+def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> NominalDesign:
     from flutterrisk.flutter.plotting import plot_vg
     from flutterrisk.virtual_tests.design_point import nominal_design
 
@@ -209,7 +213,7 @@ def _stage_model(cfg: JobConfig, out: Path, figs: list[Figure]) -> dict[str, Any
                        f"deck's own table, lowest crossing at {crit['velocity']:.4g} {unit}, "
                        f"{crit['frequency_hz']:.4g} Hz (mode {crit['mode']}, "
                        f"{crit['mechanism']}).", "model"))
-    return nom.to_dict()
+    return nom
 
 
 def _side_file(cfg: JobConfig) -> Path:
@@ -258,8 +262,8 @@ def _apply_job_rules(cfg: JobConfig, out: Path) -> tuple[JobConfig, dict[str, An
         "side_file": str(path), "over": str(src), "applied": lines}
 
 
-def _stage_virtual_tests(cfg: JobConfig, model: dict[str, Any], out: Path, figs: list[Figure],
-                         regenerate: bool, prog: _Progress) -> tuple[dict[str, Any], Any]:
+def _stage_virtual_tests(cfg: JobConfig, model: NominalDesign, out: Path, figs: list[Figure],
+                         regenerate: bool, prog: _Progress) -> tuple[CampaignSummary, Any]:
     from flutterrisk.virtual_tests.campaign import read_campaign, sample_store
     from flutterrisk.virtual_tests.figures import flutter_speed_by_mechanism
 
@@ -271,16 +275,16 @@ def _stage_virtual_tests(cfg: JobConfig, model: dict[str, Any], out: Path, figs:
         sample_store(cfg.path("model", "deck"), store, n_runs=vt["n_runs"],
                      damage=vt["damage"], workers=vt["workers"], seed=vt["seed"],
                      side_file=_side_file(cfg), progress=prog.enabled)
-    summ, ds = read_campaign(store, model["deck_sha256"], model["v_dive"], regenerated=made)
-    fig = flutter_speed_by_mechanism(ds, model["v_dive"], model["design_margin"])
+    summ, ds = read_campaign(store, model.deck_sha256, model.v_dive, regenerated=made)
+    fig = flutter_speed_by_mechanism(ds, model.v_dive, model.design_margin)
     figs.append(Figure(_save(fig, out, "virtual_tests.png"),
                        "Flutter-speed histogram and CDF by mechanism",
                        "Virtual tests of the run store: flutter speed over V_D per mechanism "
                        "class; the dashed line is the nominal design.", "virtual_tests"))
-    return summ.to_dict(), ds
+    return summ, ds
 
 
-def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: list[Figure],
+def _stage_surrogate(cfg: JobConfig, model: NominalDesign, out: Path, figs: list[Figure],
                      regenerate: bool, prog: _Progress) -> dict[str, Any]:
     from flutterrisk.surrogates.on_store import check_on_store
     from flutterrisk.surrogates.plots import store_validation_figure
@@ -295,8 +299,8 @@ def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: lis
     if train is None and regenerate:
         prog.say(f"  surrogate.regenerate = false: {folder} is read, not retrained")
     res, plot = check_on_store(folder, cfg.path("virtual_tests", "store"),
-                               deck_sha256=model["deck_sha256"], v_dive=model["v_dive"],
-                               design_margin=model["design_margin"], train=train,
+                               deck_sha256=model.deck_sha256, v_dive=model.v_dive,
+                               design_margin=model.design_margin, train=train,
                                holdout=sc["holdout"], say=prog.say)
     which = ("(training and held-out runs of the card's split). " if plot["split_ok"] else
              "(every run is held out: the artifact was trained on another store). "
@@ -313,7 +317,7 @@ def _stage_surrogate(cfg: JobConfig, model: dict[str, Any], out: Path, figs: lis
     return res.to_dict()
 
 
-def _fleet_case(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
+def _fleet_case(cfg: JobConfig, model: NominalDesign, vt: CampaignSummary,
                 margin_factor: float | None = None) -> Any:
     """The design case: prior of Y scaled by the design's extra margin (``fleet.y_scaling``,
     :func:`~flutterrisk.reliability.flight_tests.scale_systemic`), COV_X of the runs. The
@@ -322,23 +326,23 @@ def _fleet_case(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
 
     f = cfg["fleet"]
     m_c = f["certification_margin"]
-    m_d = model["design_margin"] if margin_factor is None else margin_factor
-    cov = vt["flutter_speed"]["cov"] if f["cov_x"] == "virtual_tests" else f["cov_x"]
+    m_d = model.design_margin if margin_factor is None else margin_factor
+    cov = vt.flutter_speed["cov"] if f["cov_x"] == "virtual_tests" else f["cov_x"]
     y_mean, y_std = scale_systemic(f["y_mean"], f["y_std"], m_d / m_c, f["y_scaling"])
     return DesignCase("design", y_mean, y_std, float(cov), m_c,
                       f"design margin {m_d:.3f} V_D, certified at {m_c:g} V_D; Y scaled by "
                       f"{m_d / m_c:.4f} ({f['y_scaling']})")
 
 
-def _x_population(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], ds: Any,
+def _x_population(cfg: JobConfig, model: NominalDesign, vt: CampaignSummary, ds: Any,
                   seed: int, prog: _Progress) -> Any:
     """``U`` of ``X = Y U`` for every stage (``fleet.x_population``):
     :func:`~flutterrisk.bayes.fleet_pof.x_population`."""
     from flutterrisk.bayes.fleet_pof import x_population
 
     f = cfg["fleet"]
-    cov = vt["flutter_speed"]["cov"] if f["cov_x"] == "virtual_tests" else f["cov_x"]
-    return x_population(f["x_population"], ds, v_dive=model["v_dive"], cov_x=float(cov),
+    cov = vt.flutter_speed["cov"] if f["cov_x"] == "virtual_tests" else f["cov_x"]
+    return x_population(f["x_population"], ds, v_dive=model.v_dive, cov_x=float(cov),
                         artifact=cfg.path("surrogate", "artifact"),
                         deck=cfg.path("model", "deck"), side_file=_side_file(cfg),
                         population_size=f["population_size"], seed=seed, say=prog.say)
@@ -358,7 +362,7 @@ def _fleet_case_input(cfg: JobConfig, case: Any, seed: int) -> Any:
                      bayes=BayesSettings.from_config(cfg["fleet.bayes"]))
 
 
-def _grid_of(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any], xpop: Any,
+def _grid_of(cfg: JobConfig, model: NominalDesign, vt: CampaignSummary, xpop: Any,
              seed: int, cache: dict[str, Any]) -> Any:
     """The fleet stage's quadrature (:func:`~flutterrisk.bayes.fleet_pof.fleet_grid`),
     once per job: the fleet and the life stage share it (``cache``)."""
@@ -404,7 +408,7 @@ def _stage_fleet(cfg: JobConfig, grid: Any, xpop: Any, out: Path, figs: list[Fig
     return res.to_dict()
 
 
-def _stage_tested_aircraft(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
+def _stage_tested_aircraft(cfg: JobConfig, model: NominalDesign, vt: CampaignSummary,
                            ds: Any, out: Path, figs: list[Figure], seed: int,
                            prog: _Progress) -> dict[str, Any]:
     """The tested aircraft without and with its GVT (library calls; issue 22 sec. 3)."""
@@ -452,8 +456,8 @@ def _stage_tested_aircraft(cfg: JobConfig, model: dict[str, Any], vt: dict[str, 
         seed=seed % (2**31), target_accept=ta["target_accept"],
         frequency_summary=fs.to_dict(), sample_without_gvt=ta["nuts_without_gvt"],
         say=prog.say)
-    v_d = model["v_dive"]
-    unit = str(model["units"].get("velocity", "deck units"))
+    v_d = model.v_dive
+    unit = str(model.units.get("velocity", "deck units"))
     fig = plot_tested_aircraft(res, v_unit=unit, v_d=v_d)
     fr = res.fits
     txt = "; ".join(f"{x.label}: median {x.flutter_speed['median'] / v_d:.4f} V_D, 90 % "
@@ -483,24 +487,24 @@ def _stage_tested_aircraft(cfg: JobConfig, model: dict[str, Any], vt: dict[str, 
     return doc
 
 
-def _damage_surrogate_folder(cfg: JobConfig, model: dict[str, Any]) -> Path | None:
+def _damage_surrogate_folder(cfg: JobConfig, deck_sha256: str) -> Path | None:
     """``life.damage_model``: :func:`~flutterrisk.life.service_life.find_damage_surrogate`
     next to ``surrogate.artifact`` or in the repository's ``surrogates/``."""
     from flutterrisk.life.service_life import REPOSITORY_SURROGATES, find_damage_surrogate
 
     return find_damage_surrogate(
-        cfg["life"]["damage_model"], deck_sha256=model["deck_sha256"],
+        cfg["life"]["damage_model"], deck_sha256=deck_sha256,
         roots=[cfg.path("surrogate", "artifact").parent, REPOSITORY_SURROGATES],
         relative_to=cfg.source.parent if cfg.source else Path.cwd())
 
 
-def _life_damage_model(cfg: JobConfig, model: dict[str, Any], base: Any,
+def _life_damage_model(cfg: JobConfig, deck_sha256: str, base: Any,
                        prog: _Progress) -> Any:
     """The life stages' residual model
     (:func:`~flutterrisk.life.service_life.life_damage_model`)."""
     from flutterrisk.life.service_life import life_damage_model
 
-    return life_damage_model(_damage_surrogate_folder(cfg, model), base,
+    return life_damage_model(_damage_surrogate_folder(cfg, deck_sha256), base,
                              deck=cfg.path("model", "deck"), side_file=_side_file(cfg),
                              combine=cfg["life"]["combine"],
                              rule_of_mixtures_chosen=cfg["life"]["damage_model"]
@@ -526,7 +530,7 @@ def _damage_effect_fig(damage: Any, out: Path, figs: list[Figure]) -> None:
                        "on its card and in docs/results/damage_campaign).", "life"))
 
 
-def _stage_life(cfg: JobConfig, model: dict[str, Any], gd: Any, popd: Any,
+def _stage_life(cfg: JobConfig, model: NominalDesign, gd: Any, popd: Any,
                 out: Path, figs: list[Figure], seed: int, prog: _Progress) -> dict[str, Any]:
     from flutterrisk.life.figures import life_inspection_figure
     from flutterrisk.life.model import INSTRUMENTAL_POD, Inspection, visual_inspection
@@ -540,13 +544,13 @@ def _stage_life(cfg: JobConfig, model: dict[str, Any], gd: Any, popd: Any,
     iv = lc["instrumental_interval"]
     insp = (visual,) if iv == 0 else (visual, Inspection("instrumental", INSTRUMENTAL_POD,
                                                          interval=iv))
-    zone = bool(model.get("damage_zone", True))
+    zone = bool(model.damage_zone)
     base = life_config(lc["life_hours"], m_c, insp, damage_zone=zone)
     damage = None
     if not zone:
         prog.say("  no damage zone in the side file: lives without damage")
     else:
-        damage = _life_damage_model(cfg, model, base, prog)
+        damage = _life_damage_model(cfg, model.deck_sha256, base, prog)
         base = damage.config
     res = service_life_pof(
         base, damage, YLaw.normal(case.y_mean, case.y_std),
@@ -645,7 +649,7 @@ def _margins_active(cfg: JobConfig, v_max: Any, scale: float, seed: int,
     return run, spent
 
 
-def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
+def _stage_margins(cfg: JobConfig, model: NominalDesign, vt: CampaignSummary,
                    popd: Any, out: Path, figs: list[Figure], seed: int,
                    prog: _Progress, ds: Any = None, surrogate: dict[str, Any] | None = None
                    ) -> dict[str, Any]:
@@ -660,11 +664,11 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
                                     scale, seed + 1, prog)
     target = ({"pof": mg["target_pof"], "of": mg["target_pof_of"]} if mg["target_pof"] > 0
               else None)
-    zone = bool(model.get("damage_zone", True))
+    zone = bool(model.damage_zone)
     base0 = life_config(lc["life_hours"], 1.0, damage_zone=zone)
     damage = None
     if zone:
-        damage = _life_damage_model(cfg, model, base0, prog)
+        damage = _life_damage_model(cfg, model.deck_sha256, base0, prog)
         base0 = damage.config
     res = pof_versus_margin([(m, _fleet_case(cfg, model, vt, m)) for m in mg["values"]], popd,
                             base0, damage, lives=mg["lives"], rate_factor=lc["rate_factor"],
@@ -674,7 +678,7 @@ def _stage_margins(cfg: JobConfig, model: dict[str, Any], vt: dict[str, Any],
                             certification_margin=mg["certification_margin"], seed=seed,
                             bar=prog.bar, coverage=coverage, active=active, target=target,
                             case_of=lambda m: _fleet_case(cfg, model, vt, m))
-    figs.append(Figure(_save(pof_versus_margin_figure(res, model["design_margin"]), out,
+    figs.append(Figure(_save(pof_versus_margin_figure(res, model.design_margin), out,
                              "pof_vs_margin.png"), "POF versus design margin",
                        "The design's POF as its margin factor changes (the grey line, when "
                        "in the range, is the nominal deck's), every line over the prior of "
@@ -740,16 +744,25 @@ def run_job(config: JobConfig | dict[str, Any] | str | Path, out_dir: str | Path
         wanted.discard("tested_aircraft")
     run_order: list[tuple[str, Callable[[], Any]]] = []
     ds_holder: dict[str, Any] = {}
+    # the model and virtual-test stages' typed results, which the later stages read
+    # (summary.json gets their to_dict())
+    typed: dict[str, Any] = {}
+
+    def model_stage() -> dict[str, Any]:
+        nom = _stage_model(cfg, out, figs)
+        typed["model"] = nom
+        return nom.to_dict()
 
     def vt_stage() -> dict[str, Any]:
-        s, ds = _stage_virtual_tests(cfg, summary["model"], out, figs, regenerate, prog)
+        s, ds = _stage_virtual_tests(cfg, typed["model"], out, figs, regenerate, prog)
         ds_holder["ds"] = ds
-        return s
+        typed["virtual_tests"] = s
+        return s.to_dict()
 
     def popd() -> Any:
         """The X population of the fleet, life and margins stages (once per job)."""
         if "pop" not in ds_holder:
-            ds_holder["pop"] = _x_population(cfg, summary["model"], summary["virtual_tests"],
+            ds_holder["pop"] = _x_population(cfg, typed["model"], typed["virtual_tests"],
                                              ds_holder["ds"], stage_seed(seed, "x_population"),
                                              prog)
         return ds_holder["pop"]
@@ -757,21 +770,21 @@ def run_job(config: JobConfig | dict[str, Any] | str | Path, out_dir: str | Path
     def grid() -> Any:
         """The fleet stage's quadrature of the tested fleet (once per job: the fleet and
         the life stage share it)."""
-        return _grid_of(cfg, summary["model"], summary["virtual_tests"], popd(),
+        return _grid_of(cfg, typed["model"], typed["virtual_tests"], popd(),
                         seeds["fleet"], ds_holder)
 
     run_order = [
-        ("model", lambda: _stage_model(cfg, out, figs)),
+        ("model", model_stage),
         ("virtual_tests", vt_stage),
-        ("surrogate", lambda: _stage_surrogate(cfg, summary["model"], out, figs, regenerate,
+        ("surrogate", lambda: _stage_surrogate(cfg, typed["model"], out, figs, regenerate,
                                                prog)),
         ("fleet", lambda: _stage_fleet(cfg, grid(), popd(), out, figs, seeds["fleet"], prog)),
         ("tested_aircraft", lambda: _stage_tested_aircraft(
-            cfg, summary["model"], summary["virtual_tests"], ds_holder["ds"], out, figs,
+            cfg, typed["model"], typed["virtual_tests"], ds_holder["ds"], out, figs,
             seeds["tested_aircraft"], prog)),
-        ("life", lambda: _stage_life(cfg, summary["model"], grid(), popd(), out, figs,
+        ("life", lambda: _stage_life(cfg, typed["model"], grid(), popd(), out, figs,
                                      seeds["life"], prog)),
-        ("margins", lambda: _stage_margins(cfg, summary["model"], summary["virtual_tests"],
+        ("margins", lambda: _stage_margins(cfg, typed["model"], typed["virtual_tests"],
                                            popd(), out, figs, seeds["margins"], prog,
                                            ds_holder["ds"], summary.get("surrogate"))),
     ]

@@ -11,12 +11,15 @@ must reproduce the numba kernel to rounding (tests/life/test_kernels.py).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from flutterrisk.life.model import DamageState
+
+if TYPE_CHECKING:
+    from flutterrisk.life.simulate import LifePrimitives
 
 
 def detection(arrival: NDArray[np.float64], u_det: NDArray[np.float64],
@@ -64,20 +67,20 @@ def _ranges(starts: NDArray[np.int64], stops: NDArray[np.int64]) -> NDArray[np.i
     return (np.repeat(starts - first, lens) + np.arange(total)).astype(np.int64)
 
 
-def build_state(p: dict[str, Any], det_time: NDArray[np.float64],
+def build_state(p: LifePrimitives, det_time: NDArray[np.float64],
                 det_prog: NDArray[np.int64], n_seg: int,
                 type_names: tuple[str, ...]) -> tuple[DamageState, NDArray[np.int64]]:
     """Intervals and damage-interval pairs of a chunk; also each interval's index in its life."""
-    n = p["v0"].size
-    life = float(p["life"])
-    dmg_life = p["damage_life"]
+    n = p.v0.size
+    life = float(p.life)
+    dmg_life = p.damage_life
     nd = dmg_life.size
     found = det_prog >= 0
     seg = life * np.arange(1, n_seg) / n_seg
     # events in the kernel's tie order: start, segments, arrivals, repairs
     ev_life = np.concatenate([np.arange(n), np.repeat(np.arange(n), n_seg - 1), dmg_life,
                               dmg_life[found]])
-    ev_t = np.concatenate([np.zeros(n), np.tile(seg, n), p["arrival"], det_time[found]])
+    ev_t = np.concatenate([np.zeros(n), np.tile(seg, n), p.arrival, det_time[found]])
     ev_kind = np.concatenate([np.zeros(n, np.int64), np.ones(n * (n_seg - 1), np.int64),
                               np.full(nd, 2), np.full(int(found.sum()), 3)])
     ev_j = np.concatenate([np.full(n * n_seg, -1), np.arange(nd), np.nonzero(found)[0]])
@@ -103,10 +106,10 @@ def build_state(p: dict[str, Any], det_time: NDArray[np.float64],
     rp_iv = _ranges(np.where(found, pos_r, stop), stop)
     rp_dm = np.repeat(np.arange(nd), np.where(found, stop - pos_r, 0))
     state = DamageState(
-        life=ev_life.astype(np.int64), start=ev_t / life, end=end_t / life, v0=p["v0"],
-        damage_life=dmg_life, damage_type=p["damage_type"], size=p["size"], x=p["x"],
-        y=p["y"], width=p["width"], residual_stiffness=p["resid"],
-        restored_fraction=p["restored"], added_mass=p["mass"],
+        life=ev_life.astype(np.int64), start=ev_t / life, end=end_t / life, v0=p.v0,
+        damage_life=dmg_life, damage_type=p.damage_type, size=p.size, x=p.x,
+        y=p.y, width=p.width, residual_stiffness=p.resid,
+        restored_fraction=p.restored, added_mass=p.mass,
         pair_interval=np.concatenate([un_iv, rp_iv]),
         pair_damage=np.concatenate([un_dm, rp_dm]),
         pair_repaired=np.concatenate([np.zeros(un_iv.size, bool), np.ones(rp_iv.size, bool)]),
@@ -115,28 +118,28 @@ def build_state(p: dict[str, Any], det_time: NDArray[np.float64],
     return state, np.arange(n_ev) - life_start[ev_life]
 
 
-def life_reference(p: dict[str, Any], model: Any, mu: float, beta: float, thr: float,
+def life_reference(p: LifePrimitives, model: Any, mu: float, beta: float, thr: float,
                    do_plain: bool, type_names: tuple[str, ...]) -> tuple[
                        NDArray[np.float64], NDArray[np.float64], NDArray[np.int8],
                        NDArray[np.float64], NDArray[np.int64]]:
     """Same outputs as :func:`flutterrisk.life._kernels.life_kernel`, any residual model."""
-    det_time, det_prog = detection(p["arrival"], p["u_det"], p["pod"], p["insp_dt"],
-                                   p["insp_pin"], p["times"], p["times_off"],
-                                   float(p["life"]))
+    det_time, det_prog = detection(p.arrival, p.u_det, p.pod, p.insp_dt,
+                                   p.insp_pin, p.times, p.times_off,
+                                   float(p.life))
     n_seg = int(model.time_segments)
     state, k_in_life = build_state(p, det_time, det_prog, n_seg, type_names)
     v = np.asarray(model(state), dtype=float)
     if v.shape != (state.n_intervals,):
         raise ValueError(f"residual model returned shape {v.shape}, expected "
                          f"({state.n_intervals},)")
-    n = p["v0"].size
+    n = p.v0.size
     dt = state.end - state.start
     lc = -np.exp(-(v - mu) / beta)
     log_surv = np.bincount(state.life, dt * lc, minlength=n)
     below = np.bincount(state.life, np.where(v < thr, dt, 0.0), minlength=n)
     fail = np.zeros(n, dtype=np.int8)
     if do_plain:
-        u = p["u_plain"][p["u_off"][state.life] + k_in_life]
+        u = p.u_plain[p.u_off[state.life] + k_in_life]
         pos = dt > 0
         with np.errstate(divide="ignore"):
             z = mu + beta * np.log(np.where(pos, dt, 1.0)) - beta * np.log(-np.log(u))

@@ -16,6 +16,10 @@
 - :func:`heaviest_lives`: the lives that carry the damaged life POF, with their damages
   (the primitives of their random-stream blocks drawn again), for a re-solve on the
   direct chain (:func:`resolve_on_chain`).
+
+Each returns a dataclass (:class:`PlacedDamageEffect`, :class:`ExtraMarginForDamage`,
+:class:`HeaviestLives`, :class:`ResolvedLife`) whose ``to_dict()`` is the dict these
+functions returned before issue 26 (the JSON of the job's summary and of the analyses).
 """
 
 from __future__ import annotations
@@ -23,8 +27,9 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,6 +47,7 @@ from flutterrisk.life.simulate import (
     STREAM_BLOCK,
     ImportanceSampling,
     LifeConfig,
+    LifePrimitives,
     _seed_sequence,
     sample_primitives,
     simulate_lives,
@@ -49,6 +55,12 @@ from flutterrisk.life.simulate import (
 
 __all__ = [
     "DAMAGE_SURROGATE_KIND",
+    "ExtraMarginForDamage",
+    "HeaviestLives",
+    "HeavyLife",
+    "LifeDamage",
+    "PlacedDamageEffect",
+    "ResolvedLife",
     "all_damages_ratio",
     "bisect_decreasing",
     "damage_residual_model",
@@ -193,9 +205,44 @@ def life_coordinates(frames: Sequence[Any], zone: str, centroids: NDArray[np.flo
     return s, e[i] + np.clip(ch, 1e-4, 1 - 1e-4) * w
 
 
+@dataclass(frozen=True)
+class PlacedDamageEffect:
+    """What :func:`placed_damage_effect` returns: one damage placed at every location.
+
+    Attributes
+    ----------
+    mean_ratio : float
+        Mean flutter-speed ratio ``V_damaged / V_undamaged`` over the locations [-].
+    sd_ratio : float
+        Its standard deviation over the locations (ddof 1) [-].
+    worst_ratio : float
+        The smallest ratio [-].
+    n_locations : int
+        Locations (one per element).
+    size_mm : float
+        The damage size [mm].
+    kind : str
+        The damage type (``type`` of :meth:`to_dict`).
+    """
+
+    mean_ratio: float
+    sd_ratio: float
+    worst_ratio: float
+    n_locations: int
+    size_mm: float
+    kind: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """``mean_ratio``, ``sd_ratio``, ``worst_ratio``, ``n_locations``, ``size_mm``,
+        ``type`` (the JSON keys, in this order)."""
+        return {"mean_ratio": self.mean_ratio, "sd_ratio": self.sd_ratio,
+                "worst_ratio": self.worst_ratio, "n_locations": self.n_locations,
+                "size_mm": self.size_mm, "type": self.kind}
+
+
 def placed_damage_effect(model: Any, cfg: LifeConfig, x: NDArray[np.float64],
                          y: NDArray[np.float64], size_mm: float = 150.0,
-                         kind: str = "hole") -> dict[str, Any]:
+                         kind: str = "hole") -> PlacedDamageEffect:
     """Mean, SD and worst flutter-speed ratio of one damage placed at each ``(x, y)``.
 
     Equal weights: one location per element, as the sampler draws elements.
@@ -215,14 +262,14 @@ def placed_damage_effect(model: Any, cfg: LifeConfig, x: NDArray[np.float64],
 
     Returns
     -------
-    dict
-        ``mean_ratio``, ``sd_ratio`` (ddof 1), ``worst_ratio`` (the smallest),
-        ``n_locations``, ``size_mm``, ``type``.
+    PlacedDamageEffect
+        Mean, SD (ddof 1) and worst (the smallest) ratio over the locations, their
+        number, the size and type.
     """
     r = single_damage_ratios(model, x, y, size_mm, kind, cfg)
-    return {"mean_ratio": float(np.mean(r)), "sd_ratio": float(np.std(r, ddof=1)),
-            "worst_ratio": float(np.min(r)), "n_locations": int(r.size),
-            "size_mm": float(size_mm), "type": kind}
+    return PlacedDamageEffect(mean_ratio=float(np.mean(r)), sd_ratio=float(np.std(r, ddof=1)),
+                              worst_ratio=float(np.min(r)), n_locations=int(r.size),
+                              size_mm=float(size_mm), kind=kind)
 
 
 def no_damage() -> tuple[DamageType, ...]:
@@ -243,11 +290,82 @@ def _pof(cfg: LifeConfig, model: Any, n: int, seed: int,
     return float(ds.pof[0]), float(ds.pof_se[0])
 
 
+#: how :func:`extra_margin_for_damage` finds the margin and its interval
+_EXTRA_MARGIN_METHOD = ("bisection on ln P_d(m) - ln P_u(m_c), common random numbers; "
+                        "interval: 2 standard errors of both POFs through the slope, "
+                        "plus the bisection tolerance")
+
+
+@dataclass(frozen=True)
+class ExtraMarginForDamage:
+    """What :func:`extra_margin_for_damage` returns; ``to_dict()`` is the job summary's
+    ``margins.extra_margin_for_damage``.
+
+    Attributes
+    ----------
+    value : float
+        The extra margin ``m*/m_c - 1`` [-].
+    ci_low, ci_high : float
+        Its interval [-].
+    margin : float
+        ``m*``, the design margin at which the damaged life POF equals the target
+        (units of ``V_D``).
+    margin_ci : tuple of float
+        ``m*``'s interval ``(low, high)`` (units of ``V_D``; a list in :meth:`to_dict`).
+    certification_margin : float
+        ``m_c`` (units of ``V_D``).
+    target_pof : float
+        ``P_u``, the undamaged life POF at ``m_c``.
+    target_pof_se : float
+        Its Monte Carlo standard error.
+    pof_damaged_at_certification : float
+        The damaged life POF at ``m_c``.
+    dlnpof_dmargin : float
+        ``d ln P_d / dm`` over the final bracket (per unit of margin; NaN for an empty
+        bracket).
+    evaluations : int
+        Life runs (the undamaged one included).
+    bracket : tuple of float
+        The final bisection bracket ``(low, high)`` (units of ``V_D``; a list in
+        :meth:`to_dict`).
+    lives : int
+        Lives per run.
+    method : str
+        How the margin and its interval were found.
+    """
+
+    value: float
+    ci_low: float
+    ci_high: float
+    margin: float
+    margin_ci: tuple[float, float]
+    certification_margin: float
+    target_pof: float
+    target_pof_se: float
+    pof_damaged_at_certification: float
+    dlnpof_dmargin: float
+    evaluations: int
+    bracket: tuple[float, float]
+    lives: int
+    method: str = _EXTRA_MARGIN_METHOD
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a dict (the JSON keys, in this order; ``margin_ci`` and
+        ``bracket`` as lists)."""
+        return {"value": self.value, "ci_low": self.ci_low, "ci_high": self.ci_high,
+                "margin": self.margin, "margin_ci": list(self.margin_ci),
+                "certification_margin": self.certification_margin,
+                "target_pof": self.target_pof, "target_pof_se": self.target_pof_se,
+                "pof_damaged_at_certification": self.pof_damaged_at_certification,
+                "dlnpof_dmargin": self.dlnpof_dmargin, "evaluations": self.evaluations,
+                "bracket": list(self.bracket), "lives": self.lives, "method": self.method}
+
+
 def extra_margin_for_damage(cfg: LifeConfig, model: Any, n_lives: int, seed: int,
                             importance: ImportanceSampling | None = None, *,
                             certification_margin: float = 1.15,
                             undamaged_model: Any = None, tol: float = 1e-4,
-                            max_iter: int = 40) -> dict[str, Any]:
+                            max_iter: int = 40) -> ExtraMarginForDamage:
     """Design margin at which the damaged life POF equals the undamaged POF at the
     certification margin; bisection, with an interval.
 
@@ -283,10 +401,10 @@ def extra_margin_for_damage(cfg: LifeConfig, model: Any, n_lives: int, seed: int
 
     Returns
     -------
-    dict
-        ``value``, ``ci_low``, ``ci_high``: the extra margin ``m*/m_c - 1`` and its
-        interval; ``margin``, ``margin_ci``; ``target_pof`` (``P_u``) and its SE;
-        ``pof_damaged_at_certification``; ``evaluations``; ``bracket``.
+    ExtraMarginForDamage
+        The extra margin ``m*/m_c - 1`` and its interval; ``m*`` and its interval;
+        ``P_u`` and its SE; the damaged POF at ``m_c``; the evaluations and the final
+        bracket.
     """
     m_c = float(certification_margin)
     if not (math.isfinite(m_c) and m_c > 0):
@@ -330,20 +448,98 @@ def extra_margin_for_damage(cfg: LifeConfig, model: Any, n_lives: int, seed: int
     s_u = se_u / p_u
     dm = (2.0 * math.hypot(s_d, s_u) / abs(slope) if slope and math.isfinite(slope)
           else float("inf")) + tol
-    return {"value": m_star / m_c - 1.0, "ci_low": (m_star - dm) / m_c - 1.0,
-            "ci_high": (m_star + dm) / m_c - 1.0, "margin": m_star,
-            "margin_ci": [m_star - dm, m_star + dm], "certification_margin": m_c,
-            "target_pof": p_u, "target_pof_se": se_u,
-            "pof_damaged_at_certification": p_dc, "dlnpof_dmargin": slope,
-            "evaluations": len(evals) + 1, "bracket": [lo, hi], "lives": int(n_lives),
-            "method": "bisection on ln P_d(m) - ln P_u(m_c), common random numbers; "
-                      "interval: 2 standard errors of both POFs through the slope, "
-                      "plus the bisection tolerance"}
+    return ExtraMarginForDamage(
+        value=m_star / m_c - 1.0, ci_low=(m_star - dm) / m_c - 1.0,
+        ci_high=(m_star + dm) / m_c - 1.0, margin=m_star, margin_ci=(m_star - dm, m_star + dm),
+        certification_margin=m_c, target_pof=p_u, target_pof_se=se_u,
+        pof_damaged_at_certification=p_dc, dlnpof_dmargin=slope,
+        evaluations=len(evals) + 1, bracket=(lo, hi), lives=int(n_lives))
+
+
+@dataclass(frozen=True)
+class LifeDamage:
+    """One damage of a simulated life, as the life drew it.
+
+    Attributes
+    ----------
+    type : str
+        The damage type's name (one of the life configuration's).
+    size_mm : float
+        Its size [mm], the size multiplier applied.
+    x : float
+        Spanwise position on the skin (0 root .. 1 tip) [-].
+    y : float
+        Chordwise life-model coordinate [-].
+    width_mm : float
+        The element width at ``x`` [mm].
+    """
+
+    type: str
+    size_mm: float
+    x: float
+    y: float
+    width_mm: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """``type``, ``size_mm``, ``x``, ``y``, ``width_mm``."""
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class HeavyLife:
+    """One of the lives that carry the damaged life POF (:func:`heaviest_lives`).
+
+    Attributes
+    ----------
+    index : int
+        The life's index in the simulation.
+    share : float
+        Its share of the fleet POF (``weight * conditional_pof`` over their sum) [-].
+    conditional_pof : float
+        Its POF given its history.
+    v0 : float
+        Its undamaged flutter speed (units of ``V_D``).
+    damages : list of LifeDamage
+        Its damages, in the simulation's order.
+    """
+
+    index: int
+    share: float
+    conditional_pof: float
+    v0: float
+    damages: list[LifeDamage]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``index``, ``share``, ``conditional_pof``, ``v0`` and ``damages`` (a list of
+        :meth:`LifeDamage.to_dict`)."""
+        return {"index": self.index, "share": self.share,
+                "conditional_pof": self.conditional_pof, "v0": self.v0,
+                "damages": [d.to_dict() for d in self.damages]}
+
+
+@dataclass(frozen=True)
+class HeaviestLives:
+    """What :func:`heaviest_lives` returns.
+
+    Attributes
+    ----------
+    pof : float
+        The simulation's fleet-average life POF.
+    lives : list of HeavyLife
+        The heaviest lives, largest share first.
+    """
+
+    pof: float
+    lives: list[HeavyLife]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``pof`` and ``lives`` (a list of :meth:`HeavyLife.to_dict`)."""
+        return {"pof": self.pof, "lives": [life.to_dict() for life in self.lives]}
 
 
 def heaviest_lives(cfg: LifeConfig, model: Any, n_lives: int, seed: int,
                    importance: ImportanceSampling | None = None, top: int = 20
-                   ) -> dict[str, Any]:
+                   ) -> HeaviestLives:
     """The ``top`` lives with the largest weighted conditional POF, with their damages.
 
     Runs :func:`simulate_lives` (conditional estimator, ``keep_lives``), ranks the
@@ -369,9 +565,9 @@ def heaviest_lives(cfg: LifeConfig, model: Any, n_lives: int, seed: int,
 
     Returns
     -------
-    dict
-        ``pof``, ``lives`` (list of dicts: ``index``, ``share``, ``conditional_pof``,
-        ``v0``, ``damages``: list of ``{type, size_mm, x, y}``).
+    HeaviestLives
+        The POF and the ``top`` lives (index, share of the POF, conditional POF,
+        ``v0``, damages).
     """
     ds = simulate_lives(cfg, n_lives, model=model, rng=seed, estimator="conditional",
                         importance=importance, keep_lives=True)
@@ -381,8 +577,8 @@ def heaviest_lives(cfg: LifeConfig, model: Any, n_lives: int, seed: int,
     n_blocks = -(-int(n_lives) // STREAM_BLOCK)
     seeds = _seed_sequence(seed).spawn(n_blocks)
     n_seg = int(model.time_segments) if model is not None else 1
-    cache: dict[int, dict[str, Any]] = {}
-    out = []
+    cache: dict[int, LifePrimitives] = {}
+    out: list[HeavyLife] = []
     for i in order:
         b = int(i) // STREAM_BLOCK
         if b not in cache:
@@ -391,19 +587,19 @@ def heaviest_lives(cfg: LifeConfig, model: Any, n_lives: int, seed: int,
                                          importance, False, n_seg)
         p = cache[b]
         j = int(i) - b * STREAM_BLOCK
-        sel = np.flatnonzero(p["damage_life"] == j)
-        out.append({"index": int(i), "share": float(w[i] / total) if total > 0 else 0.0,
-                    "conditional_pof": float(ds["conditional_pof"].values[i]),
-                    "v0": float(p["v0"][j]),
-                    "damages": [{"type": cfg.type_names[int(p["damage_type"][k])],
-                                 "size_mm": float(p["size"][k]), "x": float(p["x"][k]),
-                                 "y": float(p["y"][k]), "width_mm": float(p["width"][k])}
-                                for k in sel]})
-    return {"pof": float(ds.pof[0]), "lives": out}
+        sel = np.flatnonzero(p.damage_life == j)
+        out.append(HeavyLife(
+            index=int(i), share=float(w[i] / total) if total > 0 else 0.0,
+            conditional_pof=float(ds["conditional_pof"].values[i]), v0=float(p.v0[j]),
+            damages=[LifeDamage(type=cfg.type_names[int(p.damage_type[k])],
+                                size_mm=float(p.size[k]), x=float(p.x[k]),
+                                y=float(p.y[k]), width_mm=float(p.width[k]))
+                     for k in sel]))
+    return HeaviestLives(pof=float(ds.pof[0]), lives=out)
 
 
 def all_damages_ratio(model: TabulatedResidual, cfg: LifeConfig,
-                      damages: Sequence[dict[str, Any]]) -> float:
+                      damages: Sequence[LifeDamage]) -> float:
     """The table's ratio with every damage of a life present at once, unrepaired.
 
     Parameters
@@ -412,9 +608,8 @@ def all_damages_ratio(model: TabulatedResidual, cfg: LifeConfig,
         The table.
     cfg : LifeConfig
         The life configuration (damage types, repair).
-    damages : sequence of dict
-        The life's damages, ``{type, size_mm, x, y, width_mm}`` (as
-        :func:`heaviest_lives` lists them).
+    damages : sequence of LifeDamage
+        The life's damages (as :func:`heaviest_lives` lists them).
 
     Returns
     -------
@@ -428,14 +623,14 @@ def all_damages_ratio(model: TabulatedResidual, cfg: LifeConfig,
     if m == 0:
         return 1.0
     names = cfg.type_names
-    t = np.array([names.index(d["type"]) for d in damages], dtype=np.int64)
+    t = np.array([names.index(d.type) for d in damages], dtype=np.int64)
     k = np.array([cfg.damage_types[i].residual_stiffness for i in t])
     st = DamageState(
         life=np.zeros(1, np.int64), start=np.zeros(1), end=np.ones(1), v0=np.ones(1),
         damage_life=np.zeros(m, np.int64), damage_type=t,
-        size=np.array([d["size_mm"] for d in damages]), x=np.array([d["x"] for d in damages]),
-        y=np.array([d["y"] for d in damages]),
-        width=np.array([d["width_mm"] for d in damages]), residual_stiffness=k,
+        size=np.array([d.size_mm for d in damages]), x=np.array([d.x for d in damages]),
+        y=np.array([d.y for d in damages]),
+        width=np.array([d.width_mm for d in damages]), residual_stiffness=k,
         restored_fraction=np.full(m, cfg.repair.restored_fraction),
         added_mass=np.full(m, cfg.repair.added_mass), pair_interval=np.zeros(m, np.int64),
         pair_damage=np.arange(m, dtype=np.int64), pair_repaired=np.zeros(m, bool),
@@ -446,8 +641,32 @@ def all_damages_ratio(model: TabulatedResidual, cfg: LifeConfig,
     return float(_combine_intervals(st, r, model.combine, 1.0, 0.0)[0])
 
 
-def resolve_on_chain(lives: Sequence[dict[str, Any]], evaluator: Any, frames: Sequence[Any],
-                     zones: dict[str, Any], length_unit_m: float) -> list[dict[str, Any]]:
+@dataclass(frozen=True)
+class ResolvedLife:
+    """One life of :func:`resolve_on_chain`: its damages solved on the direct chain.
+
+    Attributes
+    ----------
+    ratio_direct : float
+        ``V_damaged / V_nominal`` of the direct solve [-].
+    status : str
+        The solve's status.
+    elements : list
+        The elements the damages went to (the deck's element ids), one per damage.
+    """
+
+    ratio_direct: float
+    status: str
+    elements: list[Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``ratio_direct``, ``status``, ``elements``."""
+        return {"ratio_direct": self.ratio_direct, "status": self.status,
+                "elements": list(self.elements)}
+
+
+def resolve_on_chain(lives: Sequence[HeavyLife], evaluator: Any, frames: Sequence[Any],
+                     zones: dict[str, Any], length_unit_m: float) -> list[ResolvedLife]:
     """Each life's damages applied together to the nominal structure, solved directly.
 
     A life-model damage at ``(x, y)`` goes to the element of its zone
@@ -458,7 +677,7 @@ def resolve_on_chain(lives: Sequence[dict[str, Any]], evaluator: Any, frames: Se
 
     Parameters
     ----------
-    lives : sequence of dict
+    lives : sequence of HeavyLife
         Lives with their ``damages`` (:func:`heaviest_lives`).
     evaluator : TailEvaluator
         The tail evaluator of the direct chain.
@@ -471,11 +690,10 @@ def resolve_on_chain(lives: Sequence[dict[str, Any]], evaluator: Any, frames: Se
 
     Returns
     -------
-    list of dict
-        Per life: ``ratio_direct`` (``V_damaged / V_nominal``), ``status``,
-        ``elements``.
+    list of ResolvedLife
+        Per life: ``V_damaged / V_nominal``, the solve's status, the damaged elements.
     """
-    from flutterrisk.uncertainty.damage import Damage
+    from flutterrisk.uncertainty.damage import Damage, DamageKind
     from flutterrisk.uncertainty.variants import build_variant
 
     ch = evaluator.chain()
@@ -503,17 +721,19 @@ def resolve_on_chain(lives: Sequence[dict[str, Any]], evaluator: Any, frames: Se
     out = []
     for life in lives:
         dmgs = []
-        for d in life["damages"]:
-            zi, c = zone_of(np.array([d["y"]]), edges)
+        for d in life.damages:
+            zi, c = zone_of(np.array([d.y]), edges)
             f = frames[int(zi[0])]
             pts, z = coords[f.name]
-            e = int(np.argmin(np.hypot(pts[:, 0] - d["x"], pts[:, 1] - c[0])))
+            e = int(np.argmin(np.hypot(pts[:, 0] - d.x, pts[:, 1] - c[0])))
             w = z.widths[e]
-            size = min(d["size_mm"] / 1000.0 / length_unit_m, w)
-            dmgs.append(Damage(z.elements[e], size, d["type"], w, zone=f.name))
+            size = min(d.size_mm / 1000.0 / length_unit_m, w)
+            # the life's type name, checked by Damage
+            dmgs.append(Damage(z.elements[e], size, cast("DamageKind", d.type), w,
+                               zone=f.name))
         v, st = solve(dmgs)
-        out.append({"ratio_direct": v / v_nom, "status": st,
-                    "elements": [x.element for x in dmgs]})
+        out.append(ResolvedLife(ratio_direct=v / v_nom, status=st,
+                                elements=[x.element for x in dmgs]))
     return out
 
 

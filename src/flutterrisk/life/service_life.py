@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -27,9 +27,10 @@ from flutterrisk.life.model import DamageType
 from flutterrisk.life.simulate import ImportanceSampling, LifeConfig
 from flutterrisk.life.systemic import YLaw
 
-__all__ = ["REPOSITORY_SURROGATES", "LifeDamageModel", "ServiceLifePof", "damage_types",
-           "find_damage_surrogate", "life_config", "life_damage_model", "life_run",
-           "resolve_heaviest", "service_life_pof"]
+__all__ = ["REPOSITORY_SURROGATES", "HeaviestLivesCheck", "HeavyLifeCheck", "LifeDamageModel",
+           "LifeRun", "ServiceLifePof", "damage_types", "find_damage_surrogate",
+           "life_config", "life_damage_model", "life_run", "resolve_heaviest",
+           "service_life_pof"]
 
 #: the repository's shipped surrogates (searched by :func:`find_damage_surrogate`)
 REPOSITORY_SURROGATES = Path(__file__).resolve().parents[3] / "surrogates"
@@ -94,8 +95,41 @@ def life_config(life_hours: float, margin: float, inspections: Any = None,
     return LifeConfig(**kw)
 
 
+@dataclass(frozen=True)
+class LifeRun:
+    """What :func:`life_run` returns: one life run's POF and what its lives went through.
+
+    Attributes
+    ----------
+    pof : float
+        The fleet-average life POF.
+    pof_se : float
+        Its Monte Carlo standard error.
+    damages_per_life : float
+        Mean number of damages per life.
+    repairs_per_life : float
+        Mean number of repairs per life.
+    time_below_margin : float
+        Mean fraction of the life spent below the threshold margin [-].
+    p_below_margin : float
+        Probability that a life goes below the threshold margin at some time.
+    """
+
+    pof: float
+    pof_se: float
+    damages_per_life: float
+    repairs_per_life: float
+    time_below_margin: float
+    p_below_margin: float
+
+    def to_dict(self) -> dict[str, float]:
+        """The fields as a dict (the JSON keys of a ``life.inspection`` row's run, in
+        this order)."""
+        return asdict(self)
+
+
 def life_run(cfg_life: LifeConfig, law: Any, n: int, seed: Any, imp: ImportanceSampling | None,
-             res_model: Any = None) -> dict[str, float]:
+             res_model: Any = None) -> LifeRun:
     """One life run with ``X`` of ``law``, drawn from its low-speed proposal.
 
     Parameters
@@ -115,17 +149,16 @@ def life_run(cfg_life: LifeConfig, law: Any, n: int, seed: Any, imp: ImportanceS
 
     Returns
     -------
-    dict
-        ``pof``, ``pof_se``, and the lives' ``damages_per_life``,
-        ``repairs_per_life``, ``time_below_margin`` (fraction of the life),
-        ``p_below_margin``.
+    LifeRun
+        The POF and its standard error, and the lives' damages and repairs per life,
+        time below the margin (fraction of the life) and probability of going below it.
     """
     from flutterrisk.life.systemic import simulate_folded
 
     p, se, ds = simulate_folded(cfg_life, law, n, seed, imp, residual=res_model)
-    return {"pof": p, "pof_se": se, "damages_per_life": float(ds.damages.sum()),
-            "repairs_per_life": float(ds.repairs.sum()),
-            "time_below_margin": float(ds.time_below), "p_below_margin": float(ds.p_below)}
+    return LifeRun(pof=p, pof_se=se, damages_per_life=float(ds.damages.sum()),
+                   repairs_per_life=float(ds.repairs.sum()),
+                   time_below_margin=float(ds.time_below), p_below_margin=float(ds.p_below))
 
 
 # ----------------------------------------------------------------- damage model (issue 23)
@@ -279,7 +312,8 @@ def life_damage_model(folder: Path | None, base: LifeConfig, *, deck: Path, side
                               f"(sensitivity {rom.sensitivity}), not the virtual tests"
                               + ("" if rule_of_mixtures_chosen
                                  else " (no damage surrogate of this deck)"),
-                "hole_150mm": placed_damage_effect(rom, base, x, np.full(x.size, 0.5)),
+                "hole_150mm": placed_damage_effect(rom, base, x,
+                                                   np.full(x.size, 0.5)).to_dict(),
                 "skin_area_m2": base.skin_area}
         return LifeDamageModel(rom, base, info)
     from flutterrisk.io.nastran import read_deck
@@ -298,7 +332,7 @@ def life_damage_model(folder: Path | None, base: LifeConfig, *, deck: Path, side
     say(f"  damage model: surrogate {folder.name} (table interpolation error "
         f"{tab.interpolation_error:.1e})")
     info = {"source": f"surrogate:{folder.name}", "assumption": None,
-            "hole_150mm": {**placed_damage_effect(tab, base, x, y), "zone": zone},
+            "hole_150mm": {**placed_damage_effect(tab, base, x, y).to_dict(), "zone": zone},
             "skin_area_m2": base.skin_area, "combine": tab.combine,
             "zones": [f.name for f in frames],
             "interpolation_error": tab.interpolation_error,
@@ -313,9 +347,84 @@ def life_damage_model(folder: Path | None, base: LifeConfig, *, deck: Path, side
     return LifeDamageModel(tab, base, info, art, frames, zones)
 
 
+@dataclass(frozen=True)
+class HeavyLifeCheck:
+    """One heavy life of :func:`resolve_heaviest`: the surrogate table against the
+    direct chain on the life's damages, all present and unrepaired.
+
+    Attributes
+    ----------
+    index : int
+        The life's index in the life run.
+    share_of_pof : float
+        Its share of the damaged life POF [-].
+    n_damages : int
+        Its damages.
+    v0 : float
+        Its undamaged flutter speed (units of ``V_D``).
+    ratio_surrogate : float
+        ``V_damaged / V_undamaged`` of the surrogate's table [-].
+    ratio_direct : float
+        ``V_damaged / V_nominal`` of the direct chain [-].
+    difference : float
+        ``ratio_direct - ratio_surrogate`` [-].
+    tolerance : float
+        ``2 sqrt(n_damages)`` times the surrogate's held-out RMSE plus its white-noise
+        SD [-].
+    within_error : bool
+        ``|difference| <= tolerance``.
+    status : str
+        The direct solve's status.
+    """
+
+    index: int
+    share_of_pof: float
+    n_damages: int
+    v0: float
+    ratio_surrogate: float
+    ratio_direct: float
+    difference: float
+    tolerance: float
+    within_error: bool
+    status: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a dict (a row of ``life.heaviest_lives.lives``, in this order)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class HeaviestLivesCheck:
+    """What :func:`resolve_heaviest` returns; ``to_dict()`` is ``life.heaviest_lives``
+    of summary.json.
+
+    Attributes
+    ----------
+    pof : float
+        The damaged life POF of the run the lives come from.
+    lives : list of HeavyLifeCheck
+        The heaviest lives, largest share first.
+    n_within_error : int
+        Lives whose direct ratio is within the tolerance of the surrogate's.
+    share_of_pof : float
+        The lives' share of the POF together [-].
+    """
+
+    pof: float
+    lives: list[HeavyLifeCheck]
+    n_within_error: int
+    share_of_pof: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """``pof``, ``lives`` (a list of :meth:`HeavyLifeCheck.to_dict`),
+        ``n_within_error``, ``share_of_pof``."""
+        return {"pof": self.pof, "lives": [r.to_dict() for r in self.lives],
+                "n_within_error": self.n_within_error, "share_of_pof": self.share_of_pof}
+
+
 def resolve_heaviest(base: LifeConfig, damage: LifeDamageModel, imp: ImportanceSampling,
                      seed: int, *, lives: int, top: int, deck: Path, side_file: Path,
-                     say: Callable[[str], None] = _quiet) -> dict[str, Any] | None:
+                     say: Callable[[str], None] = _quiet) -> HeaviestLivesCheck | None:
     """The top ``top`` lives of the damaged life POF re-solved directly (None when ``top``
     is 0 or the model is not a damage surrogate).
 
@@ -345,10 +454,9 @@ def resolve_heaviest(base: LifeConfig, damage: LifeDamageModel, imp: ImportanceS
 
     Returns
     -------
-    dict or None
-        ``pof``, ``lives`` (per life: ``index``, ``share_of_pof``, ``n_damages``,
-        ``v0``, ``ratio_surrogate``, ``ratio_direct``, ``difference``, ``tolerance``,
-        ``within_error``, ``status``), ``n_within_error``, ``share_of_pof``.
+    HeaviestLivesCheck or None
+        The run's POF, the lives (the surrogate's ratio against the direct chain's, each
+        within error or not), how many are within error and their share of the POF.
     """
     from flutterrisk.life.damage_effect import (
         all_damages_ratio,
@@ -362,25 +470,24 @@ def resolve_heaviest(base: LifeConfig, damage: LifeDamageModel, imp: ImportanceS
         return None
     art, frames, zones, res_model = damage.artifact, damage.frames, damage.zones, damage.residual
     h = heaviest_lives(base, res_model, lives, seed, imp, top=top)
-    say(f"  re-solving the {len(h['lives'])} heaviest lives on the direct chain")
+    say(f"  re-solving the {len(h.lives)} heaviest lives on the direct chain")
     ev = TailEvaluator(deck, damage="none", side_file=side_file)
-    direct = resolve_on_chain(h["lives"], ev, frames, zones,
+    direct = resolve_on_chain(h.lives, ev, frames, zones,
                               float(art.card.get("length_unit_m", 1.0)))
     rm = float(art.card["metrics"].get("rmse_pct", 0.0)) / 100.0
     ns = float(art.card.get("noise_sd", 0.0))
     rows = []
-    for life, d in zip(h["lives"], direct, strict=True):
-        r_s = all_damages_ratio(res_model, base, life["damages"])
-        tol = 2.0 * math.sqrt(max(len(life["damages"]), 1)) * (rm + ns)
-        rows.append({"index": life["index"], "share_of_pof": life["share"],
-                     "n_damages": len(life["damages"]), "v0": life["v0"],
-                     "ratio_surrogate": r_s, "ratio_direct": d["ratio_direct"],
-                     "difference": d["ratio_direct"] - r_s, "tolerance": tol,
-                     "within_error": bool(abs(d["ratio_direct"] - r_s) <= tol),
-                     "status": d["status"]})
-    return {"pof": h["pof"], "lives": rows,
-            "n_within_error": int(sum(r["within_error"] for r in rows)),
-            "share_of_pof": float(sum(r["share_of_pof"] for r in rows))}
+    for life, d in zip(h.lives, direct, strict=True):
+        r_s = all_damages_ratio(res_model, base, life.damages)
+        tol = 2.0 * math.sqrt(max(len(life.damages), 1)) * (rm + ns)
+        rows.append(HeavyLifeCheck(
+            index=life.index, share_of_pof=life.share, n_damages=len(life.damages),
+            v0=life.v0, ratio_surrogate=r_s, ratio_direct=d.ratio_direct,
+            difference=d.ratio_direct - r_s, tolerance=tol,
+            within_error=bool(abs(d.ratio_direct - r_s) <= tol), status=d.status))
+    return HeaviestLivesCheck(pof=h.pof, lives=rows,
+                              n_within_error=int(sum(r.within_error for r in rows)),
+                              share_of_pof=float(sum(r.share_of_pof for r in rows)))
 
 
 # ----------------------------------------------------------------------------- the stage
@@ -482,12 +589,13 @@ def service_life_pof(base: LifeConfig, damage: LifeDamageModel | None, prior: YL
         head["without_damage"][which] = nd.to_dict()
     post_law = product_law(laws["posterior"], u)
     rows = [{"programme": "visual only", "instrumental_interval_fh": None,
-             **life_run(replace(base, inspections=(visual,)), post_law, n, seed + 1, imp, res)}]
+             **life_run(replace(base, inspections=(visual,)), post_law, n, seed + 1, imp,
+                        res).to_dict()}]
     for k, t in enumerate(bar(inspection_intervals, "life: inspection intervals")):
         c = replace(base, inspections=(visual, Inspection("instrumental", INSTRUMENTAL_POD,
                                                           interval=t)))
         rows.append({"programme": "visual + instrumental", "instrumental_interval_fh": t,
-                     **life_run(c, post_law, n, seed + 2 + k, imp, res)})
+                     **life_run(c, post_law, n, seed + 2 + k, imp, res).to_dict()})
     dpost, upost = head["with_damage"]["posterior"], head["without_damage"]["posterior"]
 
     def pick(r: dict[str, Any]) -> dict[str, Any]:
@@ -495,6 +603,11 @@ def service_life_pof(base: LifeConfig, damage: LifeDamageModel | None, prior: YL
                                   "method", "resolved", "quadrature", "z_mcse", "y_quantiles",
                                   "quantile_mcse", "quantiles_resolved")}
 
+    # the heaviest lives of the tested fleet's damaged life POF (X = Y U, Y its
+    # posterior), re-solved on the direct chain
+    heaviest = None if damage is None else resolve_heaviest(
+        replace(base, flutter_speed=post_law), damage, imp, seed, lives=n, top=resolve_top,
+        deck=deck, side_file=side_file, say=say)
     summary = {
         "margin": m_c, "lives": n, "life_hours": base.life_hours, "seed": seed,
         "instrumental_interval_fh": iv or None,
@@ -516,9 +629,5 @@ def service_life_pof(base: LifeConfig, damage: LifeDamageModel | None, prior: YL
                       **(upost["stats"] or {})},
         "inspection": rows,
         "damage_effect": None if damage is None else damage.to_dict(),
-        # the heaviest lives of the tested fleet's damaged life POF (X = Y U, Y its
-        # posterior), re-solved on the direct chain
-        "heaviest_lives": (None if damage is None else resolve_heaviest(
-            replace(base, flutter_speed=post_law), damage, imp, seed, lives=n,
-            top=resolve_top, deck=deck, side_file=side_file, say=say))}
+        "heaviest_lives": None if heaviest is None else heaviest.to_dict()}
     return ServiceLifePof(summary, damage, rows, float(upost["mean"]))

@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -67,6 +67,7 @@ __all__ = [
     "STREAM_BLOCK",
     "ImportanceSampling",
     "LifeConfig",
+    "LifePrimitives",
     "memory_estimate",
     "run_kernel",
     "run_reference",
@@ -234,9 +235,92 @@ def _seed_sequence(rng: Any) -> np.random.SeedSequence:
     raise InputError(f"rng must be an int, a SeedSequence, a Generator or None, got {rng!r}")
 
 
+@dataclass(frozen=True)
+class LifePrimitives:
+    """The primitive random variables of a block of lives (:func:`sample_primitives`):
+    the arrays the kernel and the reference read.
+
+    Attributes
+    ----------
+    n : int
+        Lives.
+    life : float
+        The service life (FH).
+    v0 : ndarray, shape (n,)
+        Each life's undamaged flutter speed (units of ``V_D``).
+    counts : ndarray, shape (types, n)
+        Damages of each type per life.
+    dmg_off : ndarray, shape (n + 1,)
+        Offsets of each life's damages in the per-damage arrays.
+    damage_life, damage_type : ndarray, shape (damages,)
+        Each damage's life and type index (sorted by life).
+    arrival : ndarray, shape (damages,)
+        Arrival times (FH).
+    size : ndarray, shape (damages,)
+        Sizes (mm), the size multiplier applied.
+    x, y : ndarray, shape (damages,)
+        Spanwise (0 root .. 1 tip) and chordwise locations [-].
+    width : ndarray, shape (damages,)
+        Element width at ``x`` (mm).
+    resid : ndarray, shape (damages,)
+        Residual stiffness fraction of the damage's type [-].
+    restored : ndarray, shape (damages,)
+        Stiffness fraction a repair restores [-].
+    mass : ndarray, shape (damages,)
+        Mass a repair adds (kg).
+    u_det : ndarray, shape (damages, inspections)
+        Uniforms of the detection trials.
+    pod : ndarray, shape (damages, inspections)
+        Probability of detection of each damage per inspection programme.
+    insp_dt : ndarray, shape (inspections,)
+        Inspection intervals (FH; 0: scheduled times instead).
+    insp_pin : ndarray, shape (inspections,)
+        Per-inspection detection probability factor (0: none).
+    times : ndarray
+        The scheduled inspection times of all programmes (FH), concatenated.
+    times_off : ndarray, shape (inspections + 1,)
+        Offsets of each programme's times in ``times``.
+    u_plain : ndarray
+        Uniforms of the plain estimator (empty without it).
+    u_off : ndarray, shape (n + 1,)
+        Offsets of each life's uniforms in ``u_plain``.
+    logw : ndarray, shape (n,)
+        Log importance weight of each life.
+    """
+
+    n: int
+    life: float
+    v0: NDArray[np.float64]
+    counts: NDArray[np.int64]
+    dmg_off: NDArray[np.int64]
+    damage_life: NDArray[np.int64]
+    damage_type: NDArray[np.int64]
+    arrival: NDArray[np.float64]
+    size: NDArray[np.float64]
+    x: NDArray[np.float64]
+    y: NDArray[np.float64]
+    width: NDArray[np.float64]
+    resid: NDArray[np.float64]
+    restored: NDArray[np.float64]
+    mass: NDArray[np.float64]
+    u_det: NDArray[np.float64]
+    pod: NDArray[np.float64]
+    insp_dt: NDArray[np.float64]
+    insp_pin: NDArray[np.float64]
+    times: NDArray[np.float64]
+    times_off: NDArray[np.int64]
+    u_plain: NDArray[np.float64]
+    u_off: NDArray[np.int64]
+    logw: NDArray[np.float64]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields by name (the arrays themselves, not copies)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
 def sample_primitives(cfg: LifeConfig, n: int, rng: np.random.Generator,
                       importance: ImportanceSampling | None, do_plain: bool,
-                      n_seg: int) -> dict[str, Any]:
+                      n_seg: int) -> LifePrimitives:
     """Primitive random variables of ``n`` lives (shared by the kernel and the reference).
 
     Parameters
@@ -256,7 +340,7 @@ def sample_primitives(cfg: LifeConfig, n: int, rng: np.random.Generator,
 
     Returns
     -------
-    dict
+    LifePrimitives
         The arrays the kernels read: per life ``v0`` (units of ``V_D``), ``counts``,
         ``logw`` (log importance weight); per damage ``damage_life``, ``damage_type``,
         ``arrival`` (FH), ``size`` and ``width`` (mm), ``x``, ``y``, ``resid``,
@@ -333,23 +417,23 @@ def sample_primitives(cfg: LifeConfig, n: int, rng: np.random.Generator,
         u_plain = np.zeros(0)
     rep = cfg.repair
     resid = np.array([d.residual_stiffness for d in types])[dmg_type]
-    return {
-        "n": n, "life": L, "v0": v0, "counts": counts, "dmg_off": dmg_off,
-        "damage_life": dmg_life, "damage_type": dmg_type, "arrival": arrival, "size": size,
-        "x": x, "y": y, "width": width, "resid": resid,
-        "restored": np.full(nd, rep.restored_fraction), "mass": np.full(nd, rep.added_mass),
-        "u_det": u_det, "pod": pod, "insp_dt": insp_dt, "insp_pin": insp_pin, "times": times,
-        "times_off": times_off, "u_plain": u_plain, "u_off": u_off, "logw": logw,
-    }
+    return LifePrimitives(
+        n=n, life=L, v0=v0, counts=counts, dmg_off=dmg_off,
+        damage_life=dmg_life, damage_type=dmg_type, arrival=arrival, size=size,
+        x=x, y=y, width=width, resid=resid,
+        restored=np.full(nd, rep.restored_fraction), mass=np.full(nd, rep.added_mass),
+        u_det=u_det, pod=pod, insp_dt=insp_dt, insp_pin=insp_pin, times=times,
+        times_off=times_off, u_plain=u_plain, u_off=u_off, logw=logw,
+    )
 
 
-def run_kernel(p: dict[str, Any], model: RuleOfMixturesModel | TabulatedResidual,
+def run_kernel(p: LifePrimitives, model: RuleOfMixturesModel | TabulatedResidual,
                cfg: LifeConfig, do_plain: bool) -> tuple[Any, ...]:
     """The numba kernel on primitives ``p`` (rule-of-mixtures model or a residual table).
 
     Parameters
     ----------
-    p : dict
+    p : LifePrimitives
         The primitives (:func:`sample_primitives`).
     model : RuleOfMixturesModel or TabulatedResidual
         The residual flutter-speed model.
@@ -370,26 +454,26 @@ def run_kernel(p: dict[str, Any], model: RuleOfMixturesModel | TabulatedResidual
 
     a = cfg.airspeed
     if isinstance(model, TabulatedResidual):
-        return tabulated_kernel(p["dmg_off"], p["arrival"], p["damage_type"], p["size"],
-                                p["x"], p["y"], p["width"], p["u_det"], p["pod"], p["v0"],
-                                p["insp_dt"], p["insp_pin"], p["times"], p["times_off"],
+        return tabulated_kernel(p.dmg_off, p.arrival, p.damage_type, p.size,
+                                p.x, p.y, p.width, p.u_det, p.pod, p.v0,
+                                p.insp_dt, p.insp_pin, p.times, p.times_off,
                                 *model.kernel_args(), int(model.time_segments),
-                                float(p["life"]), a.mu, a.beta, cfg.threshold, p["u_plain"],
-                                p["u_off"], bool(do_plain))
-    return life_kernel(p["dmg_off"], p["arrival"], p["size"], p["x"], p["width"], p["resid"],
-                       p["restored"], p["mass"], p["u_det"], p["pod"], p["v0"], p["insp_dt"],
-                       p["insp_pin"], p["times"], p["times_off"], model.params(),
-                       int(model.time_segments), float(p["life"]), a.mu, a.beta,
-                       cfg.threshold, p["u_plain"], p["u_off"], bool(do_plain))
+                                float(p.life), a.mu, a.beta, cfg.threshold, p.u_plain,
+                                p.u_off, bool(do_plain))
+    return life_kernel(p.dmg_off, p.arrival, p.size, p.x, p.width, p.resid,
+                       p.restored, p.mass, p.u_det, p.pod, p.v0, p.insp_dt,
+                       p.insp_pin, p.times, p.times_off, model.params(),
+                       int(model.time_segments), float(p.life), a.mu, a.beta,
+                       cfg.threshold, p.u_plain, p.u_off, bool(do_plain))
 
 
-def run_reference(p: dict[str, Any], model: Any, cfg: LifeConfig,
+def run_reference(p: LifePrimitives, model: Any, cfg: LifeConfig,
                   do_plain: bool) -> tuple[Any, ...]:
     """The NumPy reference (any residual model) on primitives ``p``.
 
     Parameters
     ----------
-    p : dict
+    p : LifePrimitives
         The primitives (:func:`sample_primitives`).
     model : ResidualFlutterModel
         Any residual flutter-speed model.
@@ -444,17 +528,17 @@ def _run_block(task: _Task, seed: np.random.SeedSequence, n: int) -> dict[str, A
         log_surv, below, fail, _, det_prog = run_kernel(p, task.model, cfg, task.do_plain)
     else:
         log_surv, below, fail, _, det_prog = run_reference(p, task.model, cfg, task.do_plain)
-    w = np.exp(p["logw"])
+    w = np.exp(p.logw)
     cond = -np.expm1(log_surv)
     ni, nt = len(cfg.inspections), len(cfg.damage_types)
     found = det_prog >= 0
-    wd = w[p["damage_life"]]
+    wd = w[p.damage_life]
     det = np.zeros((ni, nt))
-    np.add.at(det, (det_prog[found], p["damage_type"][found]), wd[found])
+    np.add.at(det, (det_prog[found], p.damage_type[found]), wd[found])
     out: dict[str, Any] = {
         "cond": _moments(w * cond),
         "plain": _moments(w * fail) if task.do_plain else (0.0, 0.0, 0.0),
-        "damages": (p["counts"] * w).sum(axis=1),
+        "damages": (p.counts * w).sum(axis=1),
         "detections": det,
         "below": float(np.sum(w * below)),
         "any_below": float(np.sum(w * (below > 0))),
@@ -462,8 +546,8 @@ def _run_block(task: _Task, seed: np.random.SeedSequence, n: int) -> dict[str, A
     }
     if task.keep_lives:
         out["lives"] = {"conditional_pof": cond, "fail": fail, "weight": w,
-                        "life_time_below": below, "n_damages": p["counts"].sum(axis=0),
-                        "n_repairs": np.bincount(p["damage_life"], found.astype(float),
+                        "life_time_below": below, "n_damages": p.counts.sum(axis=0),
+                        "n_repairs": np.bincount(p.damage_life, found.astype(float),
                                                minlength=n).astype(np.int64)}
     return out
 
