@@ -33,12 +33,12 @@ def _five_cases(a: argparse.Namespace) -> int:
                                n_jobs=a.jobs)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = a.out.with_name(a.out.name + ".tmp")
-    tmp.write_text(json.dumps(res, indent=1) + "\n")
+    tmp.write_text(json.dumps(res.to_dict(), indent=1) + "\n")
     tmp.replace(a.out)
-    s = res["settings"]
+    s = res.settings
     print(f"{s['fleets']} fleets x {s['aircraft']} aircraft, {s['replicates']} replicates; "
           "mean [5 %, 95 %] over the replicates")
-    for name, row in res["cases"].items():
+    for name, row in res.cases.items():
         for stage, label in (("analysis_only", "analysis only"),
                              ("flight_tested", "MC flight-tested"),
                              ("bayes_flight_tested", "Bayes, same fleets")):
@@ -89,22 +89,22 @@ def main(argv: list[str] | None = None) -> int:
     res = one_test_comparison(a.case, a.fleets, a.aircraft, a.seed,
                               pymc_at=None if a.pymc_at < 0 else a.pymc_at)
     a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.write_text(json.dumps(res, indent=1) + "\n")
+    a.out.write_text(json.dumps(res.to_dict(), indent=1) + "\n")
     plot_one_test_comparison(res, a.out.with_suffix(".png"))
-    print(f"case {res['case']}: {100 * res['first_pass_fraction']:.1f} % of fleets pass "
+    print(f"case {res.case}: {100 * res.first_pass_fraction:.1f} % of fleets pass "
           "their first flight test")
     for key in ("flaps_retracted", "flaps_extended"):
-        mc = res["mc"][key]
-        print(f"  {key}: prior POF {res['prior_pof'][key]:.3e}; MC flight-tested "
+        mc = res.mc[key]
+        print(f"  {key}: prior POF {res.prior_pof[key]:.3e}; MC flight-tested "
               f"{mc['flight_tested']:.3e} (first-pass fleets {mc['first_pass_fleets']:.3e}, "
               f"redesigned {mc['redesigned_fleets']:.3e})")
     print(f"  {'X_m bin':13s} {'fleets':>6s} {'MC POF':>10s} {'+-se':>9s} {'Bayes POF':>10s}")
-    for b in res["bins"]:
+    for b in res.bins:
         r = b["flaps_retracted"]
         print(f"  {b['x_m_low']:.2f}-{b['x_m_high']:.2f}    {b['n_fleets']:6d} "
               f"{r['mc_mean']:10.3e} {r['mc_se']:9.1e} {r['bayes_mean']:10.3e}")
-    if "pymc_check" in res:
-        c = res["pymc_check"]
+    if res.pymc_check is not None:
+        c = res.pymc_check
         print(f"  PyMC at X_m = {c['x_m']}: Y {c['pymc']['y_mean']:.4f} +- "
               f"{c['pymc']['y_sd']:.4f} (grid {c['grid']['y_mean']:.4f} +- "
               f"{c['grid']['y_sd']:.4f}); POF retracted "

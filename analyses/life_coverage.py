@@ -87,9 +87,9 @@ def fit_one(k: int, args: argparse.Namespace) -> dict[str, Any]:
     a = (1.0 - args.level) / 2.0
     out: dict[str, Any] = {"dataset": k, "seed": seed, "findings": len(rec.findings),
                            "seconds": time.perf_counter() - t0,
-                           "max_rhat": float(diag["max_rhat"]),
-                           "min_ess_bulk": float(diag["min_ess_bulk"]),
-                           "divergences": int(diag["divergences"]), "params": {}}
+                           "max_rhat": float(diag.max_rhat),
+                           "min_ess_bulk": float(diag.min_ess_bulk),
+                           "divergences": int(diag.divergences), "params": {}}
     for var, true in PARAMS.items():
         x = np.asarray(idata.posterior[var].values, dtype=float).ravel()
         lo, hi = (float(v) for v in np.quantile(x, [a, 1.0 - a]))

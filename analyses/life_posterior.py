@@ -117,8 +117,8 @@ def main(argv: list[str] | None = None) -> int:
                           compute_convergence_checks=False, nuts_sampler="pymc")
     names = [v.name for v in m.free_RVs]
     diag = diagnose(idata, var_names=names)
-    print(f"NUTS: max r_hat {diag['max_rhat']:.4f}, min ESS bulk {diag['min_ess_bulk']:.0f}, "
-          f"tail {diag['min_ess_tail']:.0f}, divergences {diag['divergences']}", flush=True)
+    print(f"NUTS: max r_hat {diag.max_rhat:.4f}, min ESS bulk {diag.min_ess_bulk:.0f}, "
+          f"tail {diag.min_ess_tail:.0f}, divergences {diag.divergences}", flush=True)
     post = idata.posterior
     summary_params = {}
     truth_vals = {"rate_hole": TRUTH.rate["hole"], "rate_delamination":
@@ -145,14 +145,14 @@ def main(argv: list[str] | None = None) -> int:
         ds = simulate_lives(c, args.lives * 4, rng=args.seed + 7, estimator="conditional",
                             importance=imp, workers=args.workers)
         ref[label] = {"pof": float(ds.pof[0]), "pof_se": float(ds.pof_se[0])}
-    print(f"life POF: posterior predictive {res['mean']:.3e} (90 % credible "
-          f"[{res['interval'][0]:.3e}, {res['interval'][1]:.3e}], between-draw sd "
-          f"{res['between_draw_sd']:.2e}, mean MC se {res['mean_mc_se']:.2e}); at the truth "
+    print(f"life POF: posterior predictive {res.mean:.3e} (90 % credible "
+          f"[{res.interval[0]:.3e}, {res.interval[1]:.3e}], between-draw sd "
+          f"{res.between_draw_sd:.2e}, mean MC se {res.mean_mc_se:.2e}); at the truth "
           f"{ref['truth']['pof']:.3e}; at the assumed defaults "
           f"{ref['prior_centres']['pof']:.3e}", flush=True)
 
     rows = [{**d, "pof": p, "pof_se": s} for d, p, s in
-            zip(res["draws"], res["pof_draws"], res["pof_se_draws"], strict=True)]
+            zip(res.draws, res.pof_draws, res.pof_se_draws, strict=True)]
     with open(out / "life_posterior.csv", "w", newline="") as fh:
         wr = csv.DictWriter(fh, fieldnames=list(rows[0]))
         wr.writeheader()
@@ -163,26 +163,26 @@ def main(argv: list[str] | None = None) -> int:
                   "hit_miss_trials": len(hm.table), "schedule_fh": SCHEDULE},
         "truth": truth_vals, "parameters": summary_params,
         "nuts": {"draws": args.draws, "tune": args.tune, "chains": args.chains,
-                 "diagnostics": diag},
+                 "diagnostics": diag.to_dict()},
         "life": {"margin": args.margin, "life_hours": cfg.life_hours,
                  "instrumental_interval_fh": args.interval, "lives_per_draw": args.lives,
                  "importance": {"rate_factor": args.rate_factor,
                                 "size_factor": args.size_factor}},
-        "posterior_life_pof": {k: v for k, v in res.items() if k != "draws"},
+        "posterior_life_pof": {k: v for k, v in res.to_dict().items() if k != "draws"},
         "reference_pof": ref, "elapsed_s": time.perf_counter() - t0})
 
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    p = np.asarray(res["pof_draws"])
+    p = np.asarray(res.pof_draws)
     ax[0].hist(np.log10(p), bins=max(5, int(math.sqrt(p.size))), color="0.7",
                label="posterior draws")
     for label, c, ls in (("truth", "g", "-"), ("prior_centres", "r", "--")):
         ax[0].axvline(math.log10(ref[label]["pof"]), color=c, ls=ls,
                       label=label.replace("_", " "))
-    for q in res["interval"]:
+    for q in res.interval:
         ax[0].axvline(math.log10(q), color="b", ls=":")
-    ax[0].axvline(math.log10(res["mean"]), color="b", label="posterior predictive mean")
+    ax[0].axvline(math.log10(res.mean), color="b", label="posterior predictive mean")
     ax[0].set_xlabel("log10 life POF")
     ax[0].set_ylabel("draws")
     ax[0].legend(fontsize=7)

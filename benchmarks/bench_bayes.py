@@ -103,14 +103,14 @@ def main() -> None:
         d = r["post"].diagnostics
         st = r["post"].idata.sample_stats
         steps = float(st["n_steps"].mean())
-        ess = min(d["min_ess_bulk"], d["min_ess_tail"])
+        ess = min(d.min_ess_bulk, d.min_ess_tail)
         res[label] = (r, ess)
         print(f"{label:18s} {a.fleets} fleets, {a.chains} chains x {a.draws} draws, "
               f"{a.cores} cores: total with compilation {r['total']:6.1f} s (pm.sample "
-              f"{r['post'].seconds:6.1f} s); r_hat max {d['max_rhat']:.4f}, ESS bulk min "
-              f"{d['min_ess_bulk']:.0f}, tail min {d['min_ess_tail']:.0f} (worst "
-              f"{d['worst']['ess_bulk']}), divergences {d['divergences']} -> "
-              f"{'diagnostics met' if d['passed'] else 'diagnostics NOT met'}; "
+              f"{r['post'].seconds:6.1f} s); r_hat max {d.max_rhat:.4f}, ESS bulk min "
+              f"{d.min_ess_bulk:.0f}, tail min {d.min_ess_tail:.0f} (worst "
+              f"{d.worst['ess_bulk']}), divergences {d.divergences} -> "
+              f"{'diagnostics met' if d.passed else 'diagnostics NOT met'}; "
               f"min ESS/s {ess / r['total']:.1f}; target < 60 s: "
               f"{'met' if r['total'] < 60 else 'MISSED'}")
         print(f"{'':18s} CPU time (this process + sampler workers) {r['cpu']:.1f} s = "

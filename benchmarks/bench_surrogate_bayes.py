@@ -54,8 +54,8 @@ def timed_model(model, draws: int, tune: int, seed: int, sample) -> dict:
     post = sample(model, draws=draws, tune=tune, chains=2, cores=1, seed=seed)
     d = post.diagnostics
     return {"compile": t_compile, "grads_per_s": grads, "sample": post.seconds,
-            "rhat": d["max_rhat"], "ess": d["min_ess_bulk"],
-            "ess_per_s": d["min_ess_bulk"] / post.seconds, "div": d["divergences"]}
+            "rhat": d.max_rhat, "ess": d.min_ess_bulk,
+            "ess_per_s": d.min_ess_bulk / post.seconds, "div": d.divergences}
 
 
 def main() -> None:

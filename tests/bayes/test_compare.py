@@ -17,16 +17,16 @@ def test_bayes_matches_monte_carlo_conditional(tmp_path) -> None:
                               bins=np.array([1.0, 1.03, 1.06, 1.10]), pymc_at=None,
                               n_curve=23)
     checked = 0
-    for b in res["bins"]:
+    for b in res.bins:
         if b["n_fleets"] >= 100:
             r = b["flaps_extended"]
             assert abs(r["mc_mean"] - r["bayes_mean"]) < 4.5 * r["mc_se"]
             checked += 1
     assert checked >= 2
     # the test moves the POF from the prior far down
-    assert res["curve"]["flaps_retracted"]["mean"][0] < 0.1 * res["prior_pof"]["flaps_retracted"]
+    assert res.curve["flaps_retracted"]["mean"][0] < 0.1 * res.prior_pof["flaps_retracted"]
     # POF falls as the measured speed rises
-    m = np.asarray(res["curve"]["flaps_retracted"]["mean"])
+    m = np.asarray(res.curve["flaps_retracted"]["mean"])
     assert np.all(np.diff(m) < 0)
     png = plot_one_test_comparison(res, tmp_path / "c.png")
     assert png.stat().st_size > 5000
@@ -54,7 +54,7 @@ def test_five_case_comparison_schema() -> None:
     from flutterrisk.bayes.compare import five_case_comparison
 
     res = five_case_comparison(8, 10, replicates=2, seed=3, pymc_fleets=0)
-    assert len(res["cases"]) == 5
-    for row in res["cases"].values():
+    assert len(res.cases) == 5
+    for row in res.cases.values():
         for st in ("analysis_only", "flight_tested", "bayes_flight_tested"):
             assert set(row[st]["pof_flaps_extended"]) == {"mean", "q05", "q50", "q95"}

@@ -112,7 +112,7 @@ def test_pod_nuts_recovery() -> None:
     d = synthetic_hit_miss({"instrumental": TRUE_POD}, 400, rng=11)
     idata, diag = sample_life_model(build_pod_model(d), draws=600, tune=600, chains=2,
                                     seed=4)
-    assert diag["passed"], diag
+    assert diag.passed, diag
     post = idata.posterior
     for var, true in (("log_a50", math.log(14.0)), ("log_slope", math.log(2.2))):
         x = post[var].sel(programme="instrumental").values.ravel()
@@ -134,7 +134,7 @@ def test_pod_grid_coverage_over_repeated_data_sets() -> None:
         g = pod_grid_posterior(d, "ut", INSTRUMENTAL_POD)
         for ax, marg, true in (("log_a50", "a50_marginal", math.log(14.0)),
                                ("log_slope", "slope_marginal", math.log(2.2))):
-            lo, hi = credible_interval(g[ax], g[marg], 0.9)
+            lo, hi = credible_interval(getattr(g, ax), getattr(g, marg), 0.9)
             hit += lo < true < hi
     assert hit >= 98, hit
 
@@ -268,8 +268,8 @@ def test_joint_nuts_recovery() -> None:
     hm = synthetic_hit_miss({"instrumental": TRUE_POD}, 200, rng=22)
     m = build_joint_life_model(rec, TYPES, PODS, ["instrumental"], hit_miss=hm)
     idata, diag = sample_life_model(m, draws=500, tune=700, chains=2, seed=3)
-    assert diag["divergences"] == 0 and diag["max_rhat"] < 1.01, diag
-    assert diag["min_ess_bulk"] > 300, diag
+    assert diag.divergences == 0 and diag.max_rhat < 1.01, diag
+    assert diag.min_ess_bulk > 300, diag
     post = idata.posterior
     checks = [("log_a50", math.log(14.0)), ("log_slope", math.log(2.2))]
     for t in TYPES:

@@ -72,16 +72,17 @@ def test_margin_for_a_target_pof_closed_form() -> None:
     c, t = 0.05, 1e-7
     exact = 1.0 / (1.0 + c * special.ndtri(t))
     r = margin_for_pof(_normal_pof(c), t, [1.05, 1.1, 1.2], tol=1e-4)
-    assert r["found"]
+    assert r.found
     # exact POF: the interval is the bisection tolerance alone, and ln P is smooth, so
     # the interpolated root is well inside it
-    assert abs(r["margin"] - exact) <= 1e-4
-    lo, hi = r["margin_ci"]
+    assert r.margin is not None and abs(r.margin - exact) <= 1e-4
+    assert r.margin_ci is not None
+    lo, hi = r.margin_ci
     assert lo <= exact <= hi and hi - lo == pytest.approx(2e-4, rel=1e-9)
     # a target below the POF at every margin tried: not found, said why
     r = margin_for_pof(_normal_pof(c), 1e-300, [1.05, 1.1], max_margin=1.3)
-    assert not r["found"] and "stays above the target" in r["reason"]
-    assert not margin_for_pof(_normal_pof(c), 0.9, [1.05])["found"]
+    assert not r.found and "stays above the target" in str(r.reason)
+    assert not margin_for_pof(_normal_pof(c), 0.9, [1.05]).found
     with pytest.raises(InputError, match="target POF"):
         margin_for_pof(_normal_pof(c), 0.0, [1.05])
 
@@ -98,7 +99,8 @@ def test_margin_for_a_monte_carlo_pof_has_an_honest_interval() -> None:
 
     exact = 1.0 / (1.0 + c * special.ndtri(t))
     r = margin_for_pof(mc, t, [1.05, 1.1, 1.2])
-    lo, hi = r["margin_ci"]
+    assert r.margin_ci is not None
+    lo, hi = r.margin_ci
     assert lo <= exact <= hi
     # the half-width is 2 SE through the slope plus the tolerance: rel SE 3.2 %, slope
     # d ln P / dm = -phi(z)/Phi(z) / (c m^2) ~ -52 at m* ~ 1.18: ~1.3e-3 + 1e-3

@@ -238,13 +238,13 @@ def test_new_flight_test_updates_without_rebuilding() -> None:
 @pytest.mark.pymc
 def test_diagnostics_met_on_free_and_derived(fixed_posterior) -> None:
     d = fixed_posterior.diagnostics
-    assert d["passed"], d
-    assert d["max_rhat"] <= 1.01
-    assert d["min_ess_bulk"] >= 400 and d["min_ess_tail"] >= 400
-    assert d["divergences"] == 0
-    assert set(POF_VARS) <= set(d["var_names"]) <= set(DEFAULT_VARS)
+    assert d.passed, d
+    assert d.max_rhat <= 1.01
+    assert d.min_ess_bulk >= 400 and d.min_ess_tail >= 400
+    assert d.divergences == 0
+    assert set(POF_VARS) <= set(d.var_names) <= set(DEFAULT_VARS)
     for k in POF_VARS:
-        assert d["pof"][k]["max_rhat"] <= 1.01 and d["pof"][k]["min_ess_bulk"] >= 400
+        assert d.pof[k]["max_rhat"] <= 1.01 and d.pof[k]["min_ess_bulk"] >= 400
     assert fixed_posterior.sampler == SAMPLER
 
 
@@ -252,12 +252,12 @@ def test_diagnostics_met_on_free_and_derived(fixed_posterior) -> None:
 def test_posterior_matches_brute_force_grid(fixed_posterior) -> None:
     g = grid_posterior(SMALL, y_mean=0.9, y_std=0.09, cov_x=0.04)
     s = fixed_posterior.fleet_summary(0)
-    ess = fixed_posterior.diagnostics["min_ess_bulk"]
+    ess = fixed_posterior.diagnostics.min_ess_bulk
     # Monte Carlo standard errors from the effective sample size (4 sigma)
-    assert abs(s["y"]["mean"] - g.mean) < 4 * g.sd / math.sqrt(ess)
-    assert abs(s["y"]["sd"] / g.sd - 1) < 4 / math.sqrt(2 * ess)
+    assert abs(s.y["mean"] - g.mean) < 4 * g.sd / math.sqrt(ess)
+    assert abs(s.y["sd"] / g.sd - 1) < 4 / math.sqrt(2 * ess)
     for case in ("flaps_retracted", "flaps_extended"):
-        p = s[f"pof_{case}"]
+        p = getattr(s, f"pof_{case}")
         assert abs(p["mean"] - g.pof[case]["mean"]) < 4 * p["sd"] / math.sqrt(ess)
         # ArviZ's MCSE of the posterior mean: of the order sd / sqrt(ESS)
         assert 0 < p["mcse"] < 2 * p["sd"] / math.sqrt(p["ess"])
@@ -326,13 +326,13 @@ def test_pymc_redesign_matches_grid() -> None:
                      redesigns=[Redesign(0, 1, 1 / 0.97)])
     post = sample_fleet_model(build_fleet_model(data, HierarchicalPriors(learn=False)),
                               draws=1000, tune=700, chains=2, seed=5)
-    assert post.diagnostics["passed"], post.diagnostics
+    assert post.diagnostics.passed, post.diagnostics
     g = grid_posterior(data)
     s = post.fleet_summary(0)
-    ess = post.diagnostics["min_ess_bulk"]
-    assert abs(s["y"]["mean"] - g.mean) < 4 * g.sd / math.sqrt(ess)
-    assert s["y_certified"]["mean"] == pytest.approx(s["y"]["mean"] / 0.97, rel=1e-12)
-    p = s["pof_flaps_extended"]
+    ess = post.diagnostics.min_ess_bulk
+    assert abs(s.y["mean"] - g.mean) < 4 * g.sd / math.sqrt(ess)
+    assert s.y_certified["mean"] == pytest.approx(s.y["mean"] / 0.97, rel=1e-12)
+    p = s.pof_flaps_extended
     assert abs(p["mean"] - g.pof["flaps_extended"]["mean"]) < 4 * p["sd"] / math.sqrt(ess)
 
 
@@ -341,7 +341,7 @@ def test_pymc_redesign_matches_grid() -> None:
 def test_learned_hyperparameters_recover_truth() -> None:
     data, truth = simulate_fleet_data(8, 3, rng=4, record_fraction=0.75)
     post = sample_fleet_model(build_fleet_model(data), draws=1000, tune=1000, seed=2)
-    assert post.diagnostics["passed"], post.diagnostics
+    assert post.diagnostics.passed, post.diagnostics
     h = post.hyperparameters()
     assert abs(h["mu_y"]["mean"] - 0.9) < 3 * h["mu_y"]["sd"] + 0.01
     y_post = post.idata.posterior["y"].mean(("chain", "draw")).values
@@ -359,7 +359,7 @@ def test_benchmark_data_converges_from_default_start(seed: int) -> None:
     post = sample_fleet_model(build_fleet_model(data), draws=1000, tune=1000, chains=4,
                               cores=2, seed=seed)
     d = post.diagnostics
-    assert d["max_rhat"] <= 1.01 and d["divergences"] == 0, d
+    assert d.max_rhat <= 1.01 and d.divergences == 0, d
     assert 0.03 < float(post.idata.posterior["cov_x"].max()) < 0.1  # stays near its prior
 
 

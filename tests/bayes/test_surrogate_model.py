@@ -302,20 +302,20 @@ def test_nuts_only_diagnostics_recovery_netcdf(toy, tmp_path) -> None:
         warnings.simplefilter("ignore")
         post, truth = fit_replicate(toy, toy.gp, seed=7, draws=400, tune=400, n_tested=2)
     d = post.diagnostics
-    assert d["step_methods"] == ["NUTS"]
+    assert d.step_methods == ["NUTS"]
     assert "diverging" in post.idata.sample_stats and "tree_depth" in post.idata.sample_stats
-    assert d["divergences"] == 0, d
-    assert d["max_rhat"] <= 1.02, d
-    assert d["min_ess_bulk"] >= 200, d
+    assert d.divergences == 0, d
+    assert d.max_rhat <= 1.02, d
+    assert d.min_ess_bulk >= 200, d
     for k in POF_VARS:
-        assert d["pof"][k]["max_rhat"] <= 1.02 and d["pof"][k]["min_ess_bulk"] >= 200
+        assert d.pof[k]["max_rhat"] <= 1.02 and d.pof[k]["min_ess_bulk"] >= 200
     z = z_scores(post, truth)
     for k in truth:
         assert np.all(np.abs(z[k]) < 4.0), (k, z[k])
     assert np.all(z["features_reduced_sd"] < 0.5), z["features_reduced_sd"]
     text = post.report()
     assert "max r_hat" in text and "divergences 0" in text and "pof_flaps_retracted" in text
-    pof = post.fleet_summary(0)["pof_flaps_retracted"]
+    pof = post.fleet_summary(0).pof_flaps_retracted
     assert 0 < pof["ci_low"] < pof["median"] < pof["ci_high"] < 1
     path = post.to_netcdf(tmp_path / "post.nc")
     back = az.from_netcdf(path)
@@ -334,18 +334,18 @@ def test_nuts_recovery_min_of_experts(toy) -> None:
         warnings.simplefilter("ignore")
         post, truth = fit_replicate(toy, toy.min_of_experts, seed=11)
     d = post.diagnostics
-    assert d["step_methods"] == ["NUTS"]
-    assert d["divergences"] == 0, d
-    assert d["max_rhat"] <= 1.02, d
-    assert d["min_ess_bulk"] >= 200, d
+    assert d.step_methods == ["NUTS"]
+    assert d.divergences == 0, d
+    assert d.max_rhat <= 1.02, d
+    assert d.min_ess_bulk >= 200, d
     z = z_scores(post, truth)
     for k in truth:
         assert np.all(np.abs(z[k]) < 4.0), (k, z[k])
     assert np.all(z["features_reduced_sd"] < 0.5), z["features_reduced_sd"]
     tested = post.tested_summary()
-    assert [t["tested"] for t in tested] == ["fleet_0/0", "fleet_0/1", "fleet_0/2"]
-    assert all(abs(sum(t["p_mechanism"].values()) - 1) < 1e-9 for t in tested)
-    assert set(tested[0]["p_mechanism"]) == set(CLASSES)
+    assert [t.tested for t in tested] == ["fleet_0/0", "fleet_0/1", "fleet_0/2"]
+    assert all(abs(sum((t.p_mechanism or {}).values()) - 1) < 1e-9 for t in tested)
+    assert set(tested[0].p_mechanism or {}) == set(CLASSES)
 
 
 @pytest.mark.pymc
@@ -364,8 +364,8 @@ def test_recovery_over_replicates(toy) -> None:
         warnings.simplefilter("ignore")
         for rep in range(8):
             post, truth = fit_replicate(toy, toy.min_of_experts, seed=100 + rep)
-            assert post.diagnostics["divergences"] == 0, post.diagnostics
-            assert post.diagnostics["max_rhat"] <= 1.02, post.diagnostics
+            assert post.diagnostics.divergences == 0, post.diagnostics
+            assert post.diagnostics.max_rhat <= 1.02, post.diagnostics
             z = z_scores(post, truth)
             p = post.idata.posterior
             for k, t in truth.items():
@@ -450,7 +450,7 @@ def test_nuts_with_hump_and_hurdle_experts() -> None:
         post = sample_surrogate_fleet_model(model, draws=300, tune=300, chains=2, cores=1,
                                             seed=3)
     d = post.diagnostics
-    assert d["step_methods"] == ["NUTS"] and d["divergences"] == 0, d
-    assert d["max_rhat"] <= 1.05, d
+    assert d.step_methods == ["NUTS"] and d.divergences == 0, d
+    assert d.max_rhat <= 1.05, d
     p = post.idata.posterior["p_mechanism"].values
     assert np.allclose(p.sum(axis=-1), 1.0)

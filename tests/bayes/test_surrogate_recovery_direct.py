@@ -136,10 +136,10 @@ def test_recovery_from_direct_solver_measurement() -> None:
                                             seed=1)
     print(post.report())
     d = post.diagnostics
-    assert d["step_methods"] == ["NUTS"]
-    assert d["divergences"] == 0, d
-    assert d["max_rhat"] <= 1.05, d
-    assert d["min_ess_bulk"] >= 100, d
+    assert d.step_methods == ["NUTS"]
+    assert d.divergences == 0, d
+    assert d.max_rhat <= 1.05, d
+    assert d.min_ess_bulk >= 100, d
 
     # 4. recovery
     p = post.idata.posterior

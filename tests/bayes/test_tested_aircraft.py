@@ -97,7 +97,7 @@ def test_gvt_narrows_and_covers_the_truth(result) -> None:  # type: ignore[no-un
     for f in result.fits:
         assert f.flutter_speed["ci_low"] <= v <= f.flutter_speed["ci_high"], f.to_dict()
         d = f.diagnostics
-        assert d["divergences"] == 0 and d["max_rhat"] <= 1.05 and d["min_ess_bulk"] >= 100, d
+        assert d.divergences == 0 and d.max_rhat <= 1.05 and d.min_ess_bulk >= 100, d
     assert result.truth["inside"] == {"flight tests": True, "flight tests + GVT": True}
     assert result.narrowing == pytest.approx(gv.flutter_speed["width"]
                                              / ft.flutter_speed["width"])
@@ -114,7 +114,7 @@ def test_flight_test_only_agrees_with_exact_quadrature(result) -> None:  # type:
     its MCSE of the quadrature's mean (4: several quantities, two airspeed cases)."""
     ft = result.fits[0]
     ex = result.exact
-    ess = ft.diagnostics["min_ess_bulk"]
+    ess = ft.diagnostics.min_ess_bulk
     sd = ft.flutter_speed["sd"]
     se_med = sd * math.sqrt(math.pi / 2 / ess)
     im = ex["flutter_speed_importance"]

@@ -108,10 +108,10 @@ def test_grid_posterior_recovers_large_fleet() -> None:
     rec = synthetic_records(TRUTH, PODS, SCHED, n_aircraft=100, hours=30000.0, rng=123)
     for st, t in zip(sufficient_statistics(rec, PODS, TYPES), TYPES, strict=True):
         gp = life_grid_posterior(st, t)
-        lo, hi = credible_interval(gp["log_rate"], gp["rate_marginal"], 0.99)
+        lo, hi = credible_interval(gp.log_rate, gp.rate_marginal, 0.99)
         assert lo < math.log(TRUTH.rate[t.name]) < hi
         assert hi - lo < 1.5
-        lo, hi = credible_interval(gp["log_size_scale"], gp["scale_marginal"], 0.99)
+        lo, hi = credible_interval(gp.log_size_scale, gp.scale_marginal, 0.99)
         assert lo < math.log(TRUTH.size_scale[t.name]) < hi
 
 
@@ -127,7 +127,7 @@ def test_grid_coverage_over_repeated_data_sets() -> None:
             for ax, marg, true in (("log_rate", "rate_marginal", TRUTH.rate[t.name]),
                                    ("log_size_scale", "scale_marginal",
                                     TRUTH.size_scale[t.name])):
-                lo, hi = credible_interval(gp[ax], gp[marg], 0.9)
+                lo, hi = credible_interval(getattr(gp, ax), getattr(gp, marg), 0.9)
                 hit += lo < math.log(true) < hi
                 total += 1
     assert hit >= 130, (hit, total)
@@ -148,7 +148,7 @@ def test_pymc_matches_grid_and_covers() -> None:
         stats = sufficient_statistics(rec, PODS, TYPES)
         idata, diag = sample_life_model(build_life_model(stats, TYPES), draws=500,
                                         tune=500, chains=2, seed=rep)
-        assert diag["divergences"] == 0 and diag["max_rhat"] < 1.02
+        assert diag.divergences == 0 and diag.max_rhat < 1.02
         for st, t in zip(stats, TYPES, strict=True):
             for var, true in ((f"log_rate_{t.name}", TRUTH.rate[t.name]),
                               (f"log_size_scale_{t.name}", TRUTH.size_scale[t.name])):
@@ -156,8 +156,8 @@ def test_pymc_matches_grid_and_covers() -> None:
                 hit += hdi[0] < math.log(true) < hdi[1]
             if rep == 0:
                 gp = life_grid_posterior(st, t)
-                c = np.cumsum(gp["rate_marginal"])
-                med = float(np.interp(0.5, c / c[-1], gp["log_rate"]))
+                c = np.cumsum(gp.rate_marginal)
+                med = float(np.interp(0.5, c / c[-1], gp.log_rate))
                 assert float(idata.posterior[f"log_rate_{t.name}"].median()) == pytest.approx(
                     med, abs=0.1)
     assert hit >= 38, hit
@@ -193,11 +193,11 @@ def test_posterior_life_pof_uses_the_draws() -> None:
                              rng=3)
     ref = [float(simulate_lives(cfg, 5000, rng=np.random.SeedSequence([3, k]),
                                 estimator="conditional").pof[0]) for k in range(2)]
-    np.testing.assert_allclose(res["pof_draws"], ref, rtol=1e-12)
+    np.testing.assert_allclose(res.pof_draws, ref, rtol=1e-12)
     post["rate_delamination"] = post["rate_delamination"] * 10
     hi = posterior_life_pof(from_dict({"posterior": post}), cfg, n_draws=2, n_lives=5000,
                             rng=3)
-    assert hi["mean"] > res["mean"]
+    assert hi.mean > res.mean
 
 
 def test_posterior_life_pof_uses_pod_draws() -> None:
@@ -218,14 +218,14 @@ def test_posterior_life_pof_uses_pod_draws() -> None:
                              n_lives=4000, rng=5, level=0.8)
     ref = [float(simulate_lives(cfg, 4000, rng=np.random.SeedSequence([5, k]),
                                 estimator="conditional").pof[0]) for k in range(2)]
-    np.testing.assert_allclose(res["pof_draws"], ref, rtol=1e-12)
-    assert res["pod_programmes_updated"] == ["instrumental"]
-    assert res["level"] == 0.8 and res["interval"][0] <= res["mean"] <= res["interval"][1]
-    assert res["draws"][0]["a50_instrumental"] == pytest.approx(c.a50)
-    assert all(s > 0 for s in res["pof_se_draws"])
+    np.testing.assert_allclose(res.pof_draws, ref, rtol=1e-12)
+    assert res.pod_programmes_updated == ["instrumental"]
+    assert res.level == 0.8 and res.interval[0] <= res.mean <= res.interval[1]
+    assert res.draws[0]["a50_instrumental"] == pytest.approx(c.a50)
+    assert all(s > 0 for s in res.pof_se_draws)
     post["a50"] = np.full((1, 3, 1), 1e4)
     blind = posterior_life_pof(from_dict({"posterior": post}, **kw), cfg, n_draws=2,
                                n_lives=4000, rng=5)
-    assert blind["mean"] > res["mean"]
+    assert blind.mean > res.mean
     with pytest.raises(InputError, match="n_draws"):
         posterior_life_pof(from_dict({"posterior": post}, **kw), cfg, n_draws=9)

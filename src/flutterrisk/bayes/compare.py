@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,8 @@ from flutterrisk.reliability.pof import pof_aircraft
 
 __all__ = [
     "CASES",
+    "FiveCaseComparison",
+    "OneTestComparison",
     "bayes_population_summary",
     "five_case_comparison",
     "fleet_history",
@@ -109,6 +112,29 @@ def population_history(pop: FlightTestPopulation, fleets: int | None = None) -> 
                      measurement_error=pop.measurement_error, test_speed_range=(1e-3, 1e3))
 
 
+@dataclass(frozen=True)
+class FiveCaseComparison:
+    """What :func:`five_case_comparison` returns.
+
+    Attributes
+    ----------
+    settings : dict
+        ``fleets``, ``aircraft`` (per fleet), ``replicates``, ``seed``, ``pymc_fleets``.
+    cases : dict
+        Per design case: ``prior``, the replicate bands of ``analysis_only``,
+        ``flight_tested`` and ``bayes_flight_tested`` (``{quantity: band}``) and, with a
+        PyMC check, ``pymc_check`` (redesigned fleets, diagnostics, sampler, seconds and
+        per airspeed case the PyMC, grid and Monte Carlo mean POF).
+    """
+
+    settings: dict[str, int]
+    cases: dict[str, dict[str, Any]]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"settings", "cases"}`` (the former return value)."""
+        return {"settings": self.settings, "cases": self.cases}
+
+
 def five_case_comparison(
     n_fleets: int = 100,
     n_aircraft: int = 100,
@@ -117,7 +143,7 @@ def five_case_comparison(
     pymc_fleets: int = 20,
     pymc_draws: int = 1000,
     n_jobs: int = 1,
-) -> dict[str, Any]:
+) -> FiveCaseComparison:
     """Redesign Monte Carlo vs the Bayesian model of the same design histories, for the
     five METHOD.md design cases.
 
@@ -145,7 +171,7 @@ def five_case_comparison(
 
     Returns
     -------
-    dict
+    FiveCaseComparison
         ``cases``: per design case the Monte Carlo and Bayesian bands and
         ``pymc_check``; and the settings.
     """
@@ -154,9 +180,7 @@ def five_case_comparison(
 
     reps = flight_test_replicates(replicates, n_fleets, n_aircraft, seed, "sd",
                                   bayes_population_summary, n_jobs)
-    out: dict[str, Any] = {"settings": {"fleets": n_fleets, "aircraft": n_aircraft,
-                                        "replicates": replicates, "seed": seed,
-                                        "pymc_fleets": pymc_fleets}, "cases": {}}
+    cases: dict[str, dict[str, Any]] = {}
     for name, c in DESIGN_CASES.items():
         row: dict[str, Any] = {
             "prior": reps[name]["prior"],
@@ -172,20 +196,22 @@ def five_case_comparison(
             fp = sample_fleet_model(model, draws=pymc_draws, tune=1000, chains=2, seed=seed)
             post = fp.idata.posterior
             chk: dict[str, Any] = {"redesigned_fleets": int((pop.n_redesigns > 0).sum()),
-                                   "diagnostics": {k: v for k, v in fp.diagnostics.items()
+                                   "diagnostics": {k: v for k, v in fp.diagnostics.to_dict().items()
                                                    if k != "var_names"},
                                    "sampler": fp.sampler, "seconds": fp.seconds}
             for key in CASES:
                 draws = np.asarray(post[f"pof_{key}"].mean("fleet")).ravel()
                 chk[key] = {"pymc_mean": float(draws.mean()),
-                            "pymc_mcse": float(fp.diagnostics["pof"][f"pof_{key}"]
+                            "pymc_mcse": float(fp.diagnostics.pof[f"pof_{key}"]
                                                ["max_rel_mcse"] * draws.mean()),
                             "grid_mean": float(np.mean([g.pof[key]["mean"] for g in grid])),
                             "mc_mean": float(np.mean(pof_aircraft(pop.posterior, CASES[key],
                                                                   c.margin)))}
             row["pymc_check"] = chk
-        out["cases"][name] = row
-    return out
+        cases[name] = row
+    return FiveCaseComparison({"fleets": n_fleets, "aircraft": n_aircraft,
+                               "replicates": replicates, "seed": seed,
+                               "pymc_fleets": pymc_fleets}, cases)
 
 
 def bayes_population_summary(
@@ -237,6 +263,62 @@ def bayes_population_summary(
         "pof_flaps_extended": pof["flaps_extended"]}}
 
 
+@dataclass(frozen=True)
+class OneTestComparison:
+    """What :func:`one_test_comparison` returns (POFs dimensionless, ``X_m`` in units of
+    ``V_DFS``).
+
+    Attributes
+    ----------
+    case : str
+        The design case's name.
+    population : dict
+        The Monte Carlo population: ``fleets``, ``aircraft``, ``seed``.
+    first_pass_fraction : float
+        Share of the fleets certified by their first test.
+    prior_pof : dict
+        Per airspeed case: the analysis-only (prior) POF.
+    posterior_y : dict
+        ``x_m`` (the fine grid of measured values) and the posterior ``mean`` and ``sd``
+        of ``Y`` at each.
+    mc : dict
+        Per airspeed case: the Monte Carlo ``flight_tested`` POF and that of the
+        untested aircraft of ``first_pass_fleets`` and of ``redesigned_fleets``.
+    bins : list of dict
+        Per ``X_m`` bin: ``x_m_low``, ``x_m_high``, ``n_fleets`` and per airspeed case
+        the MC mean POF (``mc_mean``), its standard error (``mc_se``) and the Bayes mean
+        POF over the bin's measured values (``bayes_mean``).
+    curve : dict
+        ``x_m`` and per airspeed case the Bayes posterior ``mean``, ``ci_low``,
+        ``ci_high`` (90 %) of the POF on that grid.
+    pymc_check : dict or None
+        The PyMC model at one measured value against the grid (None: not run, and not
+        in :meth:`to_dict`).
+    """
+
+    case: str
+    population: dict[str, int]
+    first_pass_fraction: float
+    prior_pof: dict[str, float]
+    posterior_y: dict[str, list[float]]
+    mc: dict[str, dict[str, float]]
+    bins: list[dict[str, Any]]
+    curve: dict[str, Any]
+    pymc_check: dict[str, Any] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a dict (the former return value, in this order; ``pymc_check``
+        only when run)."""
+        out: dict[str, Any] = {
+            "case": self.case, "population": self.population,
+            "first_pass_fraction": self.first_pass_fraction, "prior_pof": self.prior_pof,
+            "posterior_y": self.posterior_y, "mc": self.mc, "bins": self.bins,
+            "curve": self.curve}
+        if self.pymc_check is not None:
+            out["pymc_check"] = self.pymc_check
+        return out
+
+
 def one_test_comparison(
     case: str = "metal_unconservative",
     n_fleets: int = 20_000,
@@ -246,7 +328,7 @@ def one_test_comparison(
     pymc_at: float | None = 1.02,
     pymc_draws: int = 1000,
     n_curve: int = 61,
-) -> dict[str, Any]:
+) -> OneTestComparison:
     """Bayesian posterior POF after one passing test vs the Monte Carlo redesign procedure.
 
     Parameters
@@ -268,7 +350,7 @@ def one_test_comparison(
 
     Returns
     -------
-    dict
+    OneTestComparison
         ``prior_pof``, ``mc`` (overall flight-tested POF, first-pass and redesigned
         fleets), ``bins`` (per bin: count, MC mean POF and standard error, Bayes mean
         POF averaged over the bin's measured values), ``curve`` (Bayes posterior
@@ -285,20 +367,12 @@ def one_test_comparison(
     prior = grid_posterior(FleetData(1, 1), 0, c.y_mean, c.y_std, c.cov_x, c.margin)
     posts = [grid_posterior(FleetData(1, 1, [FlightTest(0, 0, float(v))]), 0, c.y_mean,
                             c.y_std, c.cov_x, c.margin) for v in xm_grid]
-    out: dict[str, Any] = {
-        "case": c.name,
-        "population": {"fleets": n_fleets, "aircraft": n_aircraft, "seed": seed},
-        "first_pass_fraction": float(first_pass.mean()),
-        "prior_pof": {k: prior.pof[k]["prior_mean"] for k in CASES},
-        "posterior_y": {"x_m": xm_grid.tolist(), "mean": [p.mean for p in posts],
-                        "sd": [p.sd for p in posts]},
-        "mc": {},
-        "bins": [],
-    }
+    mc: dict[str, dict[str, float]] = {}
+    bins_out: list[dict[str, Any]] = []
     for key, g in CASES.items():
         pf = pof_aircraft(pop.posterior, g, c.margin)
         fleet_pof_untested = np.sum(pf * mask, axis=1) / mask.sum(axis=1)
-        out["mc"][key] = {
+        mc[key] = {
             "flight_tested": float(np.mean(pf)),
             "first_pass_fleets": float(np.mean(fleet_pof_untested[first_pass])),
             "redesigned_fleets": float(np.mean(fleet_pof_untested[~first_pass])),
@@ -308,7 +382,6 @@ def one_test_comparison(
             "ci_low": [p.pof[key]["ci_low"] for p in posts],
             "ci_high": [p.pof[key]["ci_high"] for p in posts],
         }
-    out["curve"] = curve
     xm = pop.first_measurement
     for lo, hi in itertools.pairwise(bins):
         sel = first_pass & (xm >= lo) & (xm < hi)
@@ -323,7 +396,8 @@ def one_test_comparison(
                 "mc_se": float(fp.std(ddof=1) / math.sqrt(fp.size)) if fp.size > 1 else math.nan,
                 "bayes_mean": float(bayes.mean()) if fp.size else math.nan,
             }
-        out["bins"].append(row)
+        bins_out.append(row)
+    pymc_check = None
     if pymc_at is not None:
         from flutterrisk.bayes.model import (
             HierarchicalPriors,
@@ -336,24 +410,31 @@ def one_test_comparison(
                                   c.margin)
         fp_ = sample_fleet_model(model, draws=pymc_draws, tune=1000, chains=2, seed=seed)
         gp = grid_posterior(data, 0, c.y_mean, c.y_std, c.cov_x, c.margin)
-        s = fp_.fleet_summary(0)
-        out["pymc_check"] = {
+        s = fp_.fleet_summary(0).to_dict()
+        pymc_check = {
             "x_m": pymc_at,
             "pymc": {"y_mean": s["y"]["mean"], "y_sd": s["y"]["sd"],
                      **{k: s[f"pof_{k}"] for k in CASES}},
             "grid": {"y_mean": gp.mean, "y_sd": gp.sd, **{k: gp.pof[k] for k in CASES}},
-            "diagnostics": {k: v for k, v in fp_.diagnostics.items() if k != "var_names"},
+            "diagnostics": {k: v for k, v in fp_.diagnostics.to_dict().items()
+                            if k != "var_names"},
             "sampler": fp_.sampler,
         }
-    return out
+    return OneTestComparison(
+        case=c.name, population={"fleets": n_fleets, "aircraft": n_aircraft, "seed": seed},
+        first_pass_fraction=float(first_pass.mean()),
+        prior_pof={k: prior.pof[k]["prior_mean"] for k in CASES},
+        posterior_y={"x_m": xm_grid.tolist(), "mean": [p.mean for p in posts],
+                     "sd": [p.sd for p in posts]},
+        mc=mc, bins=bins_out, curve=curve, pymc_check=pymc_check)
 
 
-def plot_one_test_comparison(res: dict[str, Any], path: str | Path) -> Path:
+def plot_one_test_comparison(res: OneTestComparison, path: str | Path) -> Path:
     """POF vs measured ``X_m``: Bayes curve with 90 % band, MC bins, prior and MC levels.
 
     Parameters
     ----------
-    res : dict
+    res : OneTestComparison
         :func:`one_test_comparison`'s result.
     path : str or Path
         The PNG to write.
@@ -370,21 +451,21 @@ def plot_one_test_comparison(res: dict[str, Any], path: str | Path) -> Path:
 
     path = Path(path)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.4))
-    x = np.asarray(res["curve"]["x_m"])
+    x = np.asarray(res.curve["x_m"])
     for ax, key in zip(axes, CASES):
-        cv = res["curve"][key]
+        cv = res.curve[key]
         ax.fill_between(x, cv["ci_low"], cv["ci_high"], alpha=0.2, label="Bayes 90 % interval")
         ax.plot(x, cv["mean"], lw=1.8, label="Bayes posterior mean (grid)")
-        mids = [(b["x_m_low"] + b["x_m_high"]) / 2 for b in res["bins"]]
-        ax.errorbar(mids, [b[key]["mc_mean"] for b in res["bins"]],
-                    yerr=[2 * b[key]["mc_se"] for b in res["bins"]], fmt="o", ms=4,
+        mids = [(b["x_m_low"] + b["x_m_high"]) / 2 for b in res.bins]
+        ax.errorbar(mids, [b[key]["mc_mean"] for b in res.bins],
+                    yerr=[2 * b[key]["mc_se"] for b in res.bins], fmt="o", ms=4,
                     label="MC fleets certified at this X_m (+-2 se)")
-        ax.axhline(res["prior_pof"][key], color="k", ls=":", label="analysis only (prior)")
-        ax.axhline(res["mc"][key]["flight_tested"], color="r", ls="--",
+        ax.axhline(res.prior_pof[key], color="k", ls=":", label="analysis only (prior)")
+        ax.axhline(res.mc[key]["flight_tested"], color="r", ls="--",
                    label="MC redesign, all flight-tested fleets")
-        if "pymc_check" in res:
-            p = res["pymc_check"]["pymc"][key]
-            ax.errorbar([res["pymc_check"]["x_m"]], [p["mean"]],
+        if res.pymc_check is not None:
+            p = res.pymc_check["pymc"][key]
+            ax.errorbar([res.pymc_check["x_m"]], [p["mean"]],
                         yerr=[[p["mean"] - p["ci_low"]], [p["ci_high"] - p["mean"]]],
                         fmt="s", color="g", label="PyMC NUTS (90 % interval)")
         ax.set_yscale("log")
@@ -392,7 +473,7 @@ def plot_one_test_comparison(res: dict[str, Any], path: str | Path) -> Path:
         ax.set_ylabel(f"fleet POF, {key.replace('_', ' ')}")
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=7, loc="lower left")
-    fig.suptitle(f"One flight test: Bayesian update vs redesign Monte Carlo ({res['case']})",
+    fig.suptitle(f"One flight test: Bayesian update vs redesign Monte Carlo ({res.case})",
                  fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

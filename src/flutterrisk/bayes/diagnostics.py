@@ -8,12 +8,14 @@ Dataset goes to ``az.rhat`` / ``az.ess`` / ``az.mcse``.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 __all__ = [
     "DEFAULT_VARS",
+    "Diagnostics",
     "diagnose",
     "mcse_ess",
 ]
@@ -25,6 +27,66 @@ __all__ = [
 DEFAULT_VARS = ("mu_y_raw", "sigma_y_raw", "cov_x_raw", "y_raw", "x_raw",
                 "mu_y", "sigma_y", "cov_x", "y", "x", "y_certified",
                 "pof_flaps_retracted", "pof_flaps_extended")
+
+
+@dataclass
+class Diagnostics:
+    """What :func:`diagnose` returns: convergence of a posterior's draws.
+
+    Attributes
+    ----------
+    max_rhat : float
+        Worst (largest) rank-normalised r_hat over the variables (NaN: none finite).
+    min_ess_bulk, min_ess_tail : float
+        Smallest bulk and tail effective sample size over the variables (draws).
+    divergences : int
+        Divergent transitions of the sampler.
+    worst : dict
+        The variable of each extreme: ``rhat``, ``ess_bulk``, ``ess_tail``.
+    pof : dict
+        Per POF variable: ``max_rhat``, ``min_ess_bulk`` and ``max_rel_mcse`` (the largest
+        MCSE of a fleet's posterior mean relative to that mean, dimensionless).
+    rhat_max : float
+        Largest r_hat that passes.
+    ess_min : float
+        Smallest bulk and tail ESS that pass (draws).
+    passed : bool
+        r_hat <= ``rhat_max``, both ESS >= ``ess_min``, no divergences.
+    chains, draws : int
+        Chains and draws per chain of the posterior.
+    var_names : list of str
+        The variables checked.
+    step_methods : list of str or None
+        The sampler's step methods (the surrogate fleet model's run sets them; None:
+        not recorded, and not in :meth:`to_dict`).
+    """
+
+    max_rhat: float
+    min_ess_bulk: float
+    min_ess_tail: float
+    divergences: int
+    worst: dict[str, str]
+    pof: dict[str, dict[str, float]]
+    rhat_max: float
+    ess_min: float
+    passed: bool
+    chains: int
+    draws: int
+    var_names: list[str]
+    step_methods: list[str] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a dict (the JSON keys, in this order; ``step_methods`` last and
+        only when recorded)."""
+        out: dict[str, Any] = {
+            "max_rhat": self.max_rhat, "min_ess_bulk": self.min_ess_bulk,
+            "min_ess_tail": self.min_ess_tail, "divergences": self.divergences,
+            "worst": self.worst, "pof": self.pof, "rhat_max": self.rhat_max,
+            "ess_min": self.ess_min, "passed": self.passed, "chains": self.chains,
+            "draws": self.draws, "var_names": self.var_names}
+        if self.step_methods is not None:
+            out["step_methods"] = self.step_methods
+        return out
 
 
 def _az_stat(fn: Any, ds: Any, **kw: Any) -> Any:
@@ -65,7 +127,7 @@ def diagnose(
     var_names: Sequence[str] | None = None,
     rhat_max: float = 1.01,
     ess_min: float = 400.0,
-) -> dict[str, Any]:
+) -> Diagnostics:
     """Worst-case rank-normalised r_hat, bulk and tail ESS over the variables (free and
     derived), and the number of divergent transitions.
 
@@ -82,12 +144,12 @@ def diagnose(
 
     Returns
     -------
-    dict
+    Diagnostics
         ``max_rhat``, ``min_ess_bulk``, ``min_ess_tail``, ``divergences``, ``passed``
         (r_hat <= rhat_max, both ESS >= ess_min, no divergences), ``worst`` (variable
         of each extreme), ``pof`` (per POF variable: worst r_hat, bulk ESS and the
         largest MCSE of a fleet's posterior mean relative to that mean), thresholds,
-        ``chains``, ``draws`` and ``var_names``.
+        ``chains``, ``draws`` and ``var_names``; ``to_dict()`` is the former dict.
     """
     import arviz as az
 
@@ -127,17 +189,8 @@ def diagnose(
     div = int(np.asarray(stats["diverging"].values).sum())
     passed = bool(max_rhat <= rhat_max and min_bulk >= ess_min and min_tail >= ess_min
                   and div == 0)
-    return {
-        "max_rhat": max_rhat,
-        "min_ess_bulk": min_bulk,
-        "min_ess_tail": min_tail,
-        "divergences": div,
-        "worst": {"rhat": w_rhat, "ess_bulk": w_bulk, "ess_tail": w_tail},
-        "pof": pof,
-        "rhat_max": rhat_max,
-        "ess_min": ess_min,
-        "passed": passed,
-        "chains": int(post.sizes["chain"]),
-        "draws": int(post.sizes["draw"]),
-        "var_names": names,
-    }
+    return Diagnostics(
+        max_rhat=max_rhat, min_ess_bulk=min_bulk, min_ess_tail=min_tail, divergences=div,
+        worst={"rhat": w_rhat, "ess_bulk": w_bulk, "ess_tail": w_tail}, pof=pof,
+        rhat_max=rhat_max, ess_min=ess_min, passed=passed,
+        chains=int(post.sizes["chain"]), draws=int(post.sizes["draw"]), var_names=names)

@@ -641,7 +641,7 @@ def _run_posterior(fc: FleetCase, data: FleetData, netcdf: str | Path | None,
     from flutterrisk.bayes.model import POF_VARS
     from flutterrisk.bayes.posterior_pof import posterior_pof
 
-    summ = fp.fleet_summary("tested")
+    summ = fp.fleet_summary("tested").to_dict()
     fixed = {} if learn else {"cov_x": case.cov_x, "y_mean": case.y_mean,
                               "y_std": case.y_std}
     for var, gum in zip(POF_VARS, (retr, ext)):
@@ -658,7 +658,8 @@ def _run_posterior(fc: FleetCase, data: FleetData, netcdf: str | Path | None,
         "posterior": summ,
         "hyperparameters": fp.hyperparameters(),
         "learn_hyperparameters": learn,
-        "diagnostics": {k: v for k, v in fp.diagnostics.items() if k != "var_names"},
+        "diagnostics": {k: v for k, v in fp.diagnostics.to_dict().items()
+                        if k != "var_names"},
         "sampler": fp.sampler,
         "sampling_seconds": fp.seconds,
     }

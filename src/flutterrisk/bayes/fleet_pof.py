@@ -29,8 +29,9 @@ from flutterrisk.reliability.gridlaw import GridLaw
 if TYPE_CHECKING:
     from flutterrisk.surrogates.population import SurrogatePopulation
 
-__all__ = ["HEADLINE_AIRSPEED", "FleetGrid", "FleetPof", "JobXPopulation", "fleet_grid",
-           "fleet_headline", "fleet_pof", "mc_band", "population_error", "x_population"]
+__all__ = ["HEADLINE_AIRSPEED", "FleetGrid", "FleetHeadline", "FleetPof", "JobXPopulation",
+           "McBand", "PopulationError", "fleet_grid", "fleet_headline", "fleet_pof",
+           "mc_band", "population_error", "x_population"]
 
 #: the airspeed case of the headline (the design's flaps-retracted life, [E7])
 HEADLINE_AIRSPEED = "flaps_retracted"
@@ -210,8 +211,52 @@ def fleet_grid(case: DesignCase, fleet_case: FleetCase, xpop: JobXPopulation
     return FleetGrid(case, fleet_case, res, keep["grid"])
 
 
+# what :func:`population_error` says besides the numbers
+_POPULATION_ERROR_NOTE = ("mean and error of the POF over the population's structural "
+                         "variants (independent draws of the random structure), Y's "
+                         "law held fixed")
+
+
+@dataclass(frozen=True)
+class PopulationError:
+    """One ``Y`` law's entry of :func:`population_error`: the POF's Monte Carlo error over
+    the population's structural variants.
+
+    Attributes
+    ----------
+    mean : float
+        The POF (mean over the structural variants, dimensionless).
+    mcse : float
+        Its Monte Carlo standard error.
+    rel_mcse : float
+        ``mcse / mean``.
+    pareto_k : float or None
+        Pareto k-hat of the variants' contributions (None: not finite).
+    resolved : bool
+        The mean is resolved (:func:`flutterrisk.reliability.tails.mean_resolution`).
+    n_structures : int
+        The population's structural variants.
+    note : str
+        What the numbers are.
+    """
+
+    mean: float
+    mcse: float
+    rel_mcse: float
+    pareto_k: float | None
+    resolved: bool
+    n_structures: int
+    note: str = _POPULATION_ERROR_NOTE
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a dict (the former entry, in this order)."""
+        return {"mean": self.mean, "mcse": self.mcse, "rel_mcse": self.rel_mcse,
+                "pareto_k": self.pareto_k, "resolved": self.resolved,
+                "n_structures": self.n_structures, "note": self.note}
+
+
 def population_error(xpop: JobXPopulation, laws: Mapping[str, tuple[np.ndarray, np.ndarray]],
-                     margin: float) -> dict[str, Any]:
+                     margin: float) -> dict[str, PopulationError | None]:
     """The population's Monte Carlo error over its structural variants, per ``Y`` law.
 
     Parameters
@@ -226,8 +271,9 @@ def population_error(xpop: JobXPopulation, laws: Mapping[str, tuple[np.ndarray, 
     Returns
     -------
     dict
-        Per law: the POF's ``mean``, ``mcse``, ``rel_mcse``, ``pareto_k``, ``resolved``,
-        ``n_structures``, ``note``; None per law without a surrogate population.
+        Per law (the names of ``laws``): its :class:`PopulationError` (the POF's
+        ``mean``, ``mcse``, ``rel_mcse``, ``pareto_k``, ``resolved``, ``n_structures``,
+        ``note``); None per law without a surrogate population.
     """
     from flutterrisk.bayes.grid import log_cell_pof
     from flutterrisk.reliability.airspeed import FLAPS_RETRACTED
@@ -235,7 +281,7 @@ def population_error(xpop: JobXPopulation, laws: Mapping[str, tuple[np.ndarray, 
     from flutterrisk.surrogates.population import member_log_contributions
 
     pop = xpop.pop
-    out: dict[str, Any] = dict.fromkeys(laws)
+    out: dict[str, PopulationError | None] = dict.fromkeys(laws)
     if pop is None:
         return out
     lh = np.stack([log_cell_pof(pop.law, y, lw, FLAPS_RETRACTED, margin)
@@ -245,17 +291,40 @@ def population_error(xpop: JobXPopulation, laws: Mapping[str, tuple[np.ndarray, 
         return out
     for name, ci in zip(laws, c, strict=True):
         r = mean_resolution(ci)
-        out[name] = {"mean": r["mean"], "mcse": r["mcse"], "rel_mcse": r["rel_mcse"],
-                     "pareto_k": r["pareto_k"], "resolved": r["resolved"],
-                     "n_structures": pop.n,
-                     "note": "mean and error of the POF over the population's structural "
-                             "variants (independent draws of the random structure), Y's "
-                             "law held fixed"}
+        out[name] = PopulationError(mean=r["mean"], mcse=r["mcse"], rel_mcse=r["rel_mcse"],
+                                    pareto_k=r["pareto_k"], resolved=r["resolved"],
+                                    n_structures=pop.n)
     return out
 
 
+@dataclass(frozen=True)
+class McBand:
+    """What :func:`mc_band` returns: the replicate band of each Monte Carlo quantity.
+
+    Each stage maps a quantity of
+    :meth:`~flutterrisk.reliability.flight_tests.FlightTestPopulation.summary` (``mean``,
+    ``cov``, ``pof_flaps_retracted``, ...) to its band
+    (:func:`flutterrisk.reliability.flight_tests.band`: ``mean``, ``q05``, ``q50``,
+    ``q95``).
+
+    Attributes
+    ----------
+    analysis_only : dict
+        Before the flight tests.
+    flight_tested : dict
+        After the flight tests and redesigns.
+    """
+
+    analysis_only: dict[str, dict[str, float]]
+    flight_tested: dict[str, dict[str, float]]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{stage: {quantity: band}}`` (the former return value)."""
+        return {"analysis_only": self.analysis_only, "flight_tested": self.flight_tested}
+
+
 def mc_band(case: DesignCase, *, fleets: int, aircraft: int, measurement_error: float,
-            replicates: int, seed: int) -> dict[str, Any]:
+            replicates: int, seed: int) -> McBand:
     """5-95 % band of METHOD.md sec. 5's Monte Carlo POFs over independent populations.
 
     Parameters
@@ -273,8 +342,8 @@ def mc_band(case: DesignCase, *, fleets: int, aircraft: int, measurement_error: 
 
     Returns
     -------
-    dict
-        ``{stage: {quantity: band}}`` (:func:`flutterrisk.reliability.flight_tests.band`).
+    McBand
+        Per stage ``{quantity: band}`` (:func:`flutterrisk.reliability.flight_tests.band`).
     """
     from flutterrisk.reliability.flight_tests import band, simulate_flight_tests
 
@@ -286,7 +355,8 @@ def mc_band(case: DesignCase, *, fleets: int, aircraft: int, measurement_error: 
             for q, v in row.items():
                 if q != "resolution":  # the floats; resolution is per population
                     reps.setdefault(stage, {}).setdefault(q, []).append(float(v))
-    return {stage: {q: band(v) for q, v in row.items()} for stage, row in reps.items()}
+    bands = {stage: {q: band(v) for q, v in row.items()} for stage, row in reps.items()}
+    return McBand(analysis_only=bands["analysis_only"], flight_tested=bands["flight_tested"])
 
 
 @dataclass(frozen=True)
@@ -297,8 +367,8 @@ class FleetPof:
 
     Attributes
     ----------
-    headline : dict
-        ``fleet.headline`` (:func:`fleet_headline`).
+    headline : FleetHeadline
+        ``fleet.headline`` (:func:`fleet_headline`; its ``to_dict()``).
     x_population : JobXPopulation
         The job's X population (``fleet.x_population``: its ``to_dict()``).
     comparison : dict
@@ -327,7 +397,7 @@ class FleetPof:
         The PyMC posterior.
     """
 
-    headline: dict[str, Any]
+    headline: FleetHeadline
     x_population: JobXPopulation
     comparison: dict[str, Any]
     case: DesignCase
@@ -346,7 +416,7 @@ class FleetPof:
         """``fleet`` of summary.json."""
         c, g, bd = self.case, self.grid, self.bayes.to_dict()
         return {
-            "headline": self.headline,
+            "headline": self.headline.to_dict(),
             "x_population": self.x_population.to_dict(),
             "comparison": self.comparison,
             "design_case": {"y_mean": c.y_mean, "y_std": c.y_std, "cov_x": c.cov_x,
@@ -448,7 +518,7 @@ def fleet_pof(grid: FleetGrid, xpop: JobXPopulation, *, tests: Sequence[Mapping[
         monte_carlo={"fleets": fleets, "aircraft": aircraft, "seed": seed,
                      **mc, "tests_per_fleet": float(pop.n_tests.mean()),
                      "redesigned_fraction": float((pop.n_redesigns > 0).mean()),
-                     "replicates": replicates, "bands": band},
+                     "replicates": replicates, "bands": band.to_dict()},
         grid=res, bayes=bayes, diagnostics_table=diag_rows, posterior_netcdf=str(netcdf),
         population=pop, idata=idata)
 
@@ -461,9 +531,66 @@ def _got(value: dict[str, Any] | None) -> dict[str, Any]:
     return value
 
 
+@dataclass(frozen=True)
+class FleetHeadline:
+    """What :func:`fleet_headline` returns: ``fleet.headline`` of summary.json.
+
+    POFs are dimensionless, for the airspeed case :data:`HEADLINE_AIRSPEED`.
+
+    Attributes
+    ----------
+    airspeed : str
+        The airspeed case.
+    x_population : str
+        The job's X population (``"surrogate"``, ``"runs_kde"``, ``"normal"``).
+    prior_pof : dict
+        The untested fleet's POF: ``value`` and ``method``.
+    posterior_pof : dict
+        The tested fleet's posterior mean POF: ``mean``, ``mcse``, ``pareto_k``,
+        ``median``, ``ci_low``, ``ci_high``, ``method``, ``reliable``, ``ci`` (and
+        ``mcse_source`` with a population error).
+    posterior_pof_draws : dict
+        The PyMC model's draws as a cross-check (their statistics, ``z_mcse``,
+        ``exact_grid`` and the ``model``).
+    monte_carlo_cross_check : dict
+        METHOD.md sec. 5 Monte Carlo per stage (``analysis_only``, ``flight_tested``):
+        ``value``, ``resolved``, ``pareto_k``, ``rel_mcse``, ``model``.
+    population_error : dict or None
+        :func:`population_error` of the prior and posterior (None: not given, and not
+        in :meth:`to_dict`).
+    far_tail : dict or None
+        ``u_lowest_run``, ``prior_fraction``, ``posterior_fraction`` (share of each POF
+        from ``U`` below the lowest run) and ``note`` (None: not available, and not in
+        :meth:`to_dict`).
+    """
+
+    airspeed: str
+    x_population: str
+    prior_pof: dict[str, Any]
+    posterior_pof: dict[str, Any]
+    posterior_pof_draws: dict[str, Any]
+    monte_carlo_cross_check: dict[str, dict[str, Any]]
+    population_error: Mapping[str, PopulationError | None] | None = None
+    far_tail: dict[str, Any] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """``fleet.headline`` of summary.json (the former return value, in this order)."""
+        out: dict[str, Any] = {
+            "airspeed": self.airspeed, "x_population": self.x_population,
+            "prior_pof": self.prior_pof, "posterior_pof": self.posterior_pof,
+            "posterior_pof_draws": self.posterior_pof_draws,
+            "monte_carlo_cross_check": self.monte_carlo_cross_check}
+        if self.population_error is not None:
+            out["population_error"] = {k: None if v is None else v.to_dict()
+                                       for k, v in self.population_error.items()}
+        if self.far_tail is not None:
+            out["far_tail"] = self.far_tail
+        return out
+
+
 def fleet_headline(grid: FleetCaseResult, bayes: FleetCaseResult, mc: Mapping[str, Any],
-                   err: Mapping[str, Any] | None = None, xpop: JobXPopulation | None = None
-                   ) -> dict[str, Any]:
+                   err: Mapping[str, PopulationError | None] | None = None,
+                   xpop: JobXPopulation | None = None) -> FleetHeadline:
     """``fleet.headline`` of summary.json (issue 22).
 
     ``prior_pof``: the untested fleet's POF by quadrature over the job's X population.
@@ -495,7 +622,7 @@ def fleet_headline(grid: FleetCaseResult, bayes: FleetCaseResult, mc: Mapping[st
 
     Returns
     -------
-    dict
+    FleetHeadline
         ``airspeed``, ``x_population``, ``prior_pof``, ``posterior_pof``,
         ``posterior_pof_draws``, ``monte_carlo_cross_check`` and, when given or
         available, ``population_error`` and ``far_tail``.
@@ -515,10 +642,10 @@ def fleet_headline(grid: FleetCaseResult, bayes: FleetCaseResult, mc: Mapping[st
                          "against its own exact grid"))
     perr = (err or {}).get("posterior")
     if xname != "normal" or p.get("exact_grid") is not None:
-        post = {"mean": g["mean"], "mcse": perr["mcse"] if perr else 0.0,
-                "pareto_k": perr["pareto_k"] if perr else None, "median": g["median"],
+        post = {"mean": g["mean"], "mcse": perr.mcse if perr else 0.0,
+                "pareto_k": perr.pareto_k if perr else None, "median": g["median"],
                 "ci_low": g["ci_low"], "ci_high": g["ci_high"], "method": g["method"],
-                "reliable": bool(perr["resolved"]) if perr else True, "ci": ci}
+                "reliable": bool(perr.resolved) if perr else True, "ci": ci}
         if perr:
             post["mcse_source"] = ("the population's structural variants (Monte Carlo "
                                    "over the random structure); the quadrature is exact")
@@ -531,21 +658,16 @@ def fleet_headline(grid: FleetCaseResult, bayes: FleetCaseResult, mc: Mapping[st
         cross[st] = {"value": mc[st][f"pof_{k}"], "resolved": r["resolved"],
                      "pareto_k": r["pareto_k"], "rel_mcse": r["rel_mcse"],
                      "model": "METHOD.md sec. 5 Monte Carlo, X | Y Normal"}
-    out: dict[str, Any] = {
-        "airspeed": k,
-        "x_population": xname,
-        "prior_pof": {"value": _got(grid.prior_pof)[k], "method": grid.prior_pof_method},
-        "posterior_pof": post,
-        "posterior_pof_draws": draws,
-        "monte_carlo_cross_check": cross,
-    }
-    if err is not None:
-        out["population_error"] = err
+    far_tail = None
     if "far_tail_fraction" in g:
         cut = xpop.summary.get("u_lowest_run") if xpop is not None else None
-        out["far_tail"] = {
+        far_tail = {
             "u_lowest_run": cut, "prior_fraction": g["prior_far_tail_fraction"],
             "posterior_fraction": g["far_tail_fraction"],
             "note": "share of the POF from U below the lowest run: it rests on the "
                     "surrogate's noise model (its predictive tails), not on runs"}
-    return out
+    return FleetHeadline(
+        airspeed=k, x_population=xname,
+        prior_pof={"value": _got(grid.prior_pof)[k], "method": grid.prior_pof_method},
+        posterior_pof=post, posterior_pof_draws=draws, monte_carlo_cross_check=cross,
+        population_error=err, far_tail=far_tail)

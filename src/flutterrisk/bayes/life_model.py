@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,8 +41,13 @@ from flutterrisk.bayes.life_records import MaintenanceRecords
 from flutterrisk.errors import InputError
 from flutterrisk.life.model import DamageType, PODCurve
 
+if TYPE_CHECKING:
+    from flutterrisk.bayes.diagnostics import Diagnostics
+
 __all__ = [
+    "LifeGridPosterior",
     "LifePriors",
+    "PosteriorLifePof",
     "TypeStats",
     "build_life_model",
     "credible_interval",
@@ -223,7 +228,7 @@ def build_life_model(stats: Sequence[TypeStats], types: Sequence[DamageType],
 
 
 def sample_life_model(model: Any, draws: int = 1000, tune: int = 1000, chains: int = 2,
-                      seed: int = 0) -> tuple[Any, dict[str, Any]]:
+                      seed: int = 0) -> tuple[Any, Diagnostics]:
     """NUTS with the fleet model's ArviZ diagnostics (r_hat, ESS, divergences).
 
     Parameters
@@ -239,7 +244,7 @@ def sample_life_model(model: Any, draws: int = 1000, tune: int = 1000, chains: i
     -------
     idata : xarray.DataTree
         The inference data.
-    diagnostics : dict
+    diagnostics : Diagnostics
         :func:`flutterrisk.bayes.diagnostics.diagnose` of the free variables.
     """
     import pymc as pm
@@ -254,8 +259,37 @@ def sample_life_model(model: Any, draws: int = 1000, tune: int = 1000, chains: i
     return idata, diagnose(idata, var_names=names)
 
 
+@dataclass(frozen=True)
+class LifeGridPosterior:
+    """What :func:`life_grid_posterior` returns: one damage type's posterior on a grid.
+
+    Attributes
+    ----------
+    log_rate : ndarray, shape (n,)
+        The ``ln lam`` axis (``lam`` per m^2 per FH).
+    log_size_scale : ndarray, shape (n,)
+        The ``ln theta`` axis (``theta`` in mm).
+    prob : ndarray, shape (n, n)
+        The normalised posterior mass per node (``[rate, size scale]``).
+    rate_marginal, scale_marginal : ndarray, shape (n,)
+        Its marginals on the two axes.
+    """
+
+    log_rate: NDArray[np.float64]
+    log_size_scale: NDArray[np.float64]
+    prob: NDArray[np.float64]
+    rate_marginal: NDArray[np.float64]
+    scale_marginal: NDArray[np.float64]
+
+    def to_dict(self) -> dict[str, NDArray[np.float64]]:
+        """The fields as a dict (the former return value, in this order)."""
+        return {"log_rate": self.log_rate, "log_size_scale": self.log_size_scale,
+                "prob": self.prob, "rate_marginal": self.rate_marginal,
+                "scale_marginal": self.scale_marginal}
+
+
 def life_grid_posterior(st: TypeStats, t: DamageType, priors: LifePriors | None = None,
-                        n: int = 121, width: float = 5.0) -> dict[str, NDArray[np.float64]]:
+                        n: int = 121, width: float = 5.0) -> LifeGridPosterior:
     """Exact posterior on a (log rate, log size-scale) grid centred on the likelihood mode.
 
     (``grid_posterior`` until issue 26, the name of the fleet model's
@@ -277,7 +311,7 @@ def life_grid_posterior(st: TypeStats, t: DamageType, priors: LifePriors | None 
 
     Returns
     -------
-    dict
+    LifeGridPosterior
         ``log_rate`` and ``log_size_scale`` (the axes, ``n`` each), ``prob`` (the
         normalised ``n x n`` table), ``rate_marginal`` and ``scale_marginal``.
     """
@@ -296,8 +330,8 @@ def life_grid_posterior(st: TypeStats, t: DamageType, priors: LifePriors | None 
             - 0.5 * ((T - math.log(t.size_scale)) / pr.scale_log_sd) ** 2)
     p = np.exp(logp - logp.max())
     p /= p.sum()
-    return {"log_rate": ll, "log_size_scale": lt, "prob": p,
-            "rate_marginal": p.sum(axis=1), "scale_marginal": p.sum(axis=0)}
+    return LifeGridPosterior(log_rate=ll, log_size_scale=lt, prob=p,
+                             rate_marginal=p.sum(axis=1), scale_marginal=p.sum(axis=0))
 
 
 def credible_interval(axis: NDArray[np.float64], marginal: NDArray[np.float64],
@@ -324,10 +358,67 @@ def credible_interval(axis: NDArray[np.float64], marginal: NDArray[np.float64],
     return float(np.interp(a, c, axis)), float(np.interp(1 - a, c, axis))
 
 
+@dataclass(frozen=True)
+class PosteriorLifePof:
+    """What :func:`posterior_life_pof` returns: the posterior predictive life POF.
+
+    Attributes
+    ----------
+    pof_draws : list of float
+        The life POF of each posterior draw used (dimensionless).
+    pof_se_draws : list of float
+        The Monte Carlo standard error of each.
+    mean : float
+        The posterior predictive life POF (mean over the draws).
+    mean_se : float
+        Its Monte Carlo standard error.
+    interval : list of float
+        The ``level`` equal-tailed credible interval of the life POF over the draws.
+    interval_90 : list of float
+        The 90 % one.
+    level : float
+        The credible level of ``interval``.
+    between_draw_sd : float
+        Standard deviation of the draws' POFs (0 for one draw).
+    mean_mc_se : float
+        Mean Monte Carlo standard error of a draw's POF (if it is not well below
+        ``between_draw_sd``, the interval is widened by Monte Carlo noise).
+    draws : list of dict
+        The parameters of each draw (``rate_<type>``, ``size_scale_<type>``,
+        ``a50_<programme>``, ``sigma_<programme>``).
+    n_lives : int
+        Lives simulated per draw.
+    pod_programmes_updated : list of str
+        Inspections of the configuration that got drawn POD curves.
+    """
+
+    pof_draws: list[float]
+    pof_se_draws: list[float]
+    mean: float
+    mean_se: float
+    interval: list[float]
+    interval_90: list[float]
+    level: float
+    between_draw_sd: float
+    mean_mc_se: float
+    draws: list[dict[str, float]]
+    n_lives: int
+    pod_programmes_updated: list[str]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a dict (the former return value, in this order)."""
+        return {"pof_draws": self.pof_draws, "pof_se_draws": self.pof_se_draws,
+                "mean": self.mean, "mean_se": self.mean_se, "interval": self.interval,
+                "interval_90": self.interval_90, "level": self.level,
+                "between_draw_sd": self.between_draw_sd, "mean_mc_se": self.mean_mc_se,
+                "draws": self.draws, "n_lives": self.n_lives,
+                "pod_programmes_updated": self.pod_programmes_updated}
+
+
 def posterior_life_pof(idata: Any, cfg: Any, n_draws: int = 20, n_lives: int = 100_000,
                        rng: Any = 0, importance: Any = None, *, pod_model: str = "loglogistic",
                        level: float = 0.9, model: Any = None, workers: int = 1
-                       ) -> dict[str, Any]:
+                       ) -> PosteriorLifePof:
     """Posterior predictive life POF: formulation 2 at posterior draws of the damage process.
 
     For ``n_draws`` posterior draws (picked without replacement with ``rng``), the
@@ -365,7 +456,7 @@ def posterior_life_pof(idata: Any, cfg: Any, n_draws: int = 20, n_lives: int = 1
 
     Returns
     -------
-    dict
+    PosteriorLifePof
         ``pof_draws``, ``pof_se_draws`` (Monte Carlo SE of each), ``mean`` (the
         posterior predictive life POF), ``mean_se`` (its Monte Carlo SE),
         ``interval`` (the ``level`` credible interval of the life POF),
@@ -424,11 +515,11 @@ def posterior_life_pof(idata: Any, cfg: Any, n_draws: int = 20, n_lives: int = 1
     arr = np.array(pofs)
     se = np.array(ses)
     a = (1.0 - level) / 2.0
-    return {"pof_draws": arr.tolist(), "pof_se_draws": se.tolist(), "mean": float(arr.mean()),
-            "mean_se": float(math.sqrt(np.sum(se**2)) / arr.size),
-            "interval": [float(np.quantile(arr, a)), float(np.quantile(arr, 1 - a))],
-            "interval_90": [float(np.quantile(arr, 0.05)), float(np.quantile(arr, 0.95))],
-            "level": level,
-            "between_draw_sd": float(arr.std(ddof=1)) if arr.size > 1 else 0.0,
-            "mean_mc_se": float(se.mean()), "draws": params, "n_lives": int(n_lives),
-            "pod_programmes_updated": used}
+    return PosteriorLifePof(
+        pof_draws=arr.tolist(), pof_se_draws=se.tolist(), mean=float(arr.mean()),
+        mean_se=float(math.sqrt(np.sum(se**2)) / arr.size),
+        interval=[float(np.quantile(arr, a)), float(np.quantile(arr, 1 - a))],
+        interval_90=[float(np.quantile(arr, 0.05)), float(np.quantile(arr, 0.95))],
+        level=level, between_draw_sd=float(arr.std(ddof=1)) if arr.size > 1 else 0.0,
+        mean_mc_se=float(se.mean()), draws=params, n_lives=int(n_lives),
+        pod_programmes_updated=used)

@@ -81,6 +81,7 @@ __all__ = [
     "POD_MODELS",
     "HitMissData",
     "JointTerms",
+    "PODGridPosterior",
     "PODPriors",
     "build_joint_life_model",
     "build_pod_model",
@@ -391,9 +392,37 @@ def build_pod_model(data: HitMissData, model: str = "loglogistic",
     return m
 
 
+@dataclass(frozen=True)
+class PODGridPosterior:
+    """What :func:`pod_grid_posterior` returns: one programme's POD posterior on a grid.
+
+    Attributes
+    ----------
+    log_a50 : ndarray, shape (n,)
+        The ``ln a50`` axis (``a50`` in mm).
+    log_slope : ndarray, shape (n,)
+        The ``ln slope`` axis (slope ``1 / sigma``, dimensionless).
+    prob : ndarray, shape (n, n)
+        The normalised posterior mass per node (``[a50, slope]``).
+    a50_marginal, slope_marginal : ndarray, shape (n,)
+        Its marginals on the two axes.
+    """
+
+    log_a50: NDArray[np.float64]
+    log_slope: NDArray[np.float64]
+    prob: NDArray[np.float64]
+    a50_marginal: NDArray[np.float64]
+    slope_marginal: NDArray[np.float64]
+
+    def to_dict(self) -> dict[str, NDArray[np.float64]]:
+        """The fields as a dict (the former return value, in this order)."""
+        return {"log_a50": self.log_a50, "log_slope": self.log_slope, "prob": self.prob,
+                "a50_marginal": self.a50_marginal, "slope_marginal": self.slope_marginal}
+
+
 def pod_grid_posterior(data: HitMissData, programme: str, prior_curve: PODCurve,
                        model: str = "loglogistic", priors: PODPriors | None = None,
-                       n: int = 161, width: float = 6.0) -> dict[str, NDArray[np.float64]]:
+                       n: int = 161, width: float = 6.0) -> PODGridPosterior:
     """Exact POD-only posterior of one programme on a (ln a50, ln slope) grid.
 
     The grid is centred on the prior-free maximum-likelihood point (Newton-free: a
@@ -418,7 +447,7 @@ def pod_grid_posterior(data: HitMissData, programme: str, prior_curve: PODCurve,
 
     Returns
     -------
-    dict
+    PODGridPosterior
         ``log_a50`` (n,), ``log_slope`` (n,): the grid axes; ``prob`` (n, n): the
         normalised posterior mass per node; ``a50_marginal``, ``slope_marginal``
         (n,): its marginals.
@@ -443,8 +472,8 @@ def pod_grid_posterior(data: HitMissData, programme: str, prior_curve: PODCurve,
             - 0.5 * ((B + math.log(prior_curve.sigma)) / pr.slope_log_sd) ** 2)
     p = np.exp(logp - logp.max())
     p /= p.sum()
-    return {"log_a50": ga, "log_slope": gb, "prob": p, "a50_marginal": p.sum(axis=1),
-            "slope_marginal": p.sum(axis=0)}
+    return PODGridPosterior(log_a50=ga, log_slope=gb, prob=p, a50_marginal=p.sum(axis=1),
+                            slope_marginal=p.sum(axis=0))
 
 
 # --------------------------------------------------------------------------- joint model

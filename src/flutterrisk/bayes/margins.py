@@ -42,9 +42,9 @@ from flutterrisk.life.service_life import LifeDamageModel, life_run
 from flutterrisk.life.simulate import LifeConfig
 from flutterrisk.reliability.flight_tests import DesignCase
 
-__all__ = ["POF_COLUMNS", "TARGET_COLUMNS", "MarginsPof", "ValidationCoverage",
-           "margin_for_pof", "pof_versus_margin", "reported_value", "u_tail_share",
-           "validation_coverage"]
+__all__ = ["MARGIN_FOR_POF_METHOD", "POF_COLUMNS", "TARGET_COLUMNS", "MarginForPof",
+           "MarginsPof", "ValidationCoverage", "margin_for_pof", "pof_versus_margin",
+           "reported_value", "u_tail_share", "validation_coverage"]
 
 #: the POF columns of a row, each with a ``resolution`` entry and a ``reported`` value
 POF_COLUMNS = ("pof_fleet_prior_quadrature", "pof_e9_y1", "pof_life_undamaged",
@@ -194,9 +194,82 @@ def reported_value(row: dict[str, Any], key: str) -> float | None:
     return None if v is None else float(v)
 
 
+#: how :func:`margin_for_pof` places its root and interval
+MARGIN_FOR_POF_METHOD = (
+    "bisection on ln P(m) - ln target (common random numbers for a Monte Carlo P), linear "
+    "in ln P between the final bracket ends; interval: 2 standard errors of P through the "
+    "slope, plus the bisection tolerance")
+
+
+@dataclass(frozen=True)
+class MarginForPof:
+    """What :func:`margin_for_pof` returns: the margin factor for a target POF.
+
+    Margins are factors on the design speed (dimensionless), POFs dimensionless.
+
+    Attributes
+    ----------
+    found : bool
+        A bracket of the root was found (else ``reason`` says why, and the root's fields
+        are None).
+    target_pof : float
+        The target POF.
+    evaluations : int
+        POF evaluations made.
+    reason : str or None
+        Why no bracket was found (None when found).
+    below_at_start : bool
+        Not found because the POF at the lowest start margin is already at or below the
+        target (not in :meth:`to_dict`; it fixes the order of its keys).
+    margin : float or None
+        The root ``m*``.
+    margin_ci : list of float or None
+        ``m* -+ (2 s / |d ln P / dm| + tol)``.
+    pof_at_margin, pof_at_margin_se : float or None
+        The POF and its standard error at the evaluation nearest ``m*``.
+    margin_of_that_pof : float or None
+        That evaluation's margin.
+    dlnpof_dmargin : float or None
+        ``d ln P / dm`` of the final bracket.
+    bracket : list of float or None
+        The final bracket ``[lo, hi]``.
+    method : str or None
+        How the root and its interval were computed.
+    """
+
+    found: bool
+    target_pof: float
+    evaluations: int
+    reason: str | None = None
+    below_at_start: bool = False
+    margin: float | None = None
+    margin_ci: list[float] | None = None
+    pof_at_margin: float | None = None
+    pof_at_margin_se: float | None = None
+    margin_of_that_pof: float | None = None
+    dlnpof_dmargin: float | None = None
+    bracket: list[float] | None = None
+    method: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The former return value (its keys in their former order)."""
+        if not self.found:
+            if self.below_at_start:
+                return {"found": False, "target_pof": self.target_pof, "reason": self.reason,
+                        "evaluations": self.evaluations}
+            return {"found": False, "target_pof": self.target_pof,
+                    "evaluations": self.evaluations, "reason": self.reason}
+        return {"found": True, "margin": self.margin, "margin_ci": self.margin_ci,
+                "target_pof": self.target_pof, "pof_at_margin": self.pof_at_margin,
+                "pof_at_margin_se": self.pof_at_margin_se,
+                "margin_of_that_pof": self.margin_of_that_pof,
+                "dlnpof_dmargin": self.dlnpof_dmargin, "bracket": self.bracket,
+                "evaluations": self.evaluations, "method": self.method}
+
+
 def margin_for_pof(pof: Callable[[float], tuple[float, float]], target: float,
                    start: Sequence[float], *, step: float = 0.1, max_margin: float = 4.0,
-                   tol: float = 1e-3, max_iter: int = 30) -> dict[str, Any]:
+                   tol: float = 1e-3, max_iter: int = 30) -> MarginForPof:
     """Margin factor ``m*`` at which a decreasing POF equals ``target``, with an interval.
 
     ``pof(m)`` returns ``(P(m), se)``; with Monte Carlo it should use common random
@@ -224,7 +297,7 @@ def margin_for_pof(pof: Callable[[float], tuple[float, float]], target: float,
 
     Returns
     -------
-    dict
+    MarginForPof
         ``margin``, ``margin_ci``, ``target_pof``, ``pof_at_margin`` and its ``se``,
         ``dlnpof_dmargin``, ``bracket``, ``evaluations``, ``method``; ``found`` False
         (with ``reason``) when no bracket was found.
@@ -245,9 +318,10 @@ def margin_for_pof(pof: Callable[[float], tuple[float, float]], target: float,
     lo = hi = None
     f_lo = f_hi = math.nan
     if f(ms[0]) <= 0.0:
-        return {"found": False, "target_pof": t, "reason": f"the POF at the lowest margin "
-                f"{ms[0]:g} ({evals[ms[0]][0]:.3g}) is already at or below the target",
-                "evaluations": len(evals)}
+        return MarginForPof(found=False, target_pof=t, evaluations=len(evals),
+                            reason=f"the POF at the lowest margin {ms[0]:g} "
+                                   f"({evals[ms[0]][0]:.3g}) is already at or below the "
+                                   "target", below_at_start=True)
     for a, b in itertools.pairwise(ms):
         if f(a) > 0.0 >= f(b):
             lo, hi, f_lo, f_hi = a, b, f(a), f(b)
@@ -261,22 +335,20 @@ def margin_for_pof(pof: Callable[[float], tuple[float, float]], target: float,
                 break
             a = b
     if lo is None or hi is None:
-        return {"found": False, "target_pof": t, "evaluations": len(evals),
-                "reason": f"the POF stays above the target up to the margin {max_margin:g}"}
+        return MarginForPof(found=False, target_pof=t, evaluations=len(evals),
+                            reason=f"the POF stays above the target up to the margin "
+                                   f"{max_margin:g}")
     lo, hi, m_star, slope = bisect_decreasing(f, lo, hi, f_lo, f_hi, tol=tol,
                                               max_iter=max_iter)
     near = min(evals, key=lambda m: abs(m - m_star))
     p_n, se_n = evals[near]
     s_rel = se_n / p_n if p_n > 0 else math.inf
     dm = (2.0 * s_rel / abs(slope) if slope < 0 and math.isfinite(slope) else math.inf) + tol
-    return {"found": True, "margin": m_star, "margin_ci": [m_star - dm, m_star + dm],
-            "target_pof": t, "pof_at_margin": p_n, "pof_at_margin_se": se_n,
-            "margin_of_that_pof": near, "dlnpof_dmargin": slope, "bracket": [lo, hi],
-            "evaluations": len(evals),
-            "method": "bisection on ln P(m) - ln target (common random numbers for a Monte "
-                      "Carlo P), linear in ln P between the final bracket ends; interval: "
-                      "2 standard errors of P through the slope, plus the bisection "
-                      "tolerance"}
+    return MarginForPof(found=True, target_pof=t, evaluations=len(evals), margin=m_star,
+                        margin_ci=[m_star - dm, m_star + dm], pof_at_margin=p_n,
+                        pof_at_margin_se=se_n, margin_of_that_pof=near,
+                        dlnpof_dmargin=slope, bracket=[lo, hi],
+                        method=MARGIN_FOR_POF_METHOD)
 
 
 @dataclass(frozen=True)
@@ -380,7 +452,7 @@ def pof_versus_margin(cases: Sequence[tuple[float, DesignCase]], xpop: JobXPopul
         b = mc_band(case, fleets=fleets, aircraft=aircraft,
                     measurement_error=measurement_error, replicates=replicates,
                     seed=seed + 1000 + k)
-        ba, bf = b["analysis_only"]["pof_flaps_retracted"], b["flight_tested"][
+        ba, bf = b.analysis_only["pof_flaps_retracted"], b.flight_tested[
             "pof_flaps_retracted"]
         rows.append({"margin": m, "y_prior": [case.y_mean, case.y_std],
                      "pof_fleet_prior_quadrature": prior_pof_quadrature(
@@ -557,12 +629,12 @@ def _target_margin(target: dict[str, Any], rows: list[dict[str, Any]], u: Any,
                                                     u), case.margin, FR), 0.0
 
         mu_ = margin_for_pof(undamaged, p_t, start)
-        if not mu_["found"]:
-            return {**mu_, "of": of, "column": TARGET_COLUMNS[of], "status": "not_resolved",
-                    "reason": "undamaged lives: " + mu_["reason"]}
-        m_u = float(mu_["margin"])
+        if not mu_.found:
+            return {**mu_.to_dict(), "of": of, "column": TARGET_COLUMNS[of],
+                    "status": "not_resolved", "reason": "undamaged lives: " + str(mu_.reason)}
+        m_u = float(mu_.margin)  # type: ignore[arg-type]  # found: set
         start, step = [0.995 * m_u, 1.01 * m_u, 1.03 * m_u], 0.03
-    out = margin_for_pof(pof, p_t, start, step=step)
+    out = margin_for_pof(pof, p_t, start, step=step).to_dict()
     out.update({"of": of, "column": TARGET_COLUMNS[of], "seed": seed,
                 "lives": lives if of == "life_damaged" else None})
     if not out["found"]:

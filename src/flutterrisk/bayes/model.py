@@ -79,6 +79,7 @@ from numba import njit, prange
 
 from flutterrisk.bayes import _blas
 from flutterrisk.bayes.data import FleetData
+from flutterrisk.bayes.diagnostics import Diagnostics
 from flutterrisk.bayes.pof_expr import LOG_WEIGHTS, T_NODES, log_fleet_pof_pt
 from flutterrisk.checks import non_negative, positive, positive_int
 from flutterrisk.errors import InputError
@@ -92,6 +93,7 @@ __all__ = [
     "SAMPLER",
     "SAMPLERS",
     "FleetPosterior",
+    "FleetSummary",
     "HierarchicalPriors",
     "add_pof_draws",
     "build_fleet_model",
@@ -572,6 +574,43 @@ def update_fleet_data(model: Any, data: FleetData) -> Any:
     return model
 
 
+@dataclass(frozen=True)
+class FleetSummary:
+    """What :meth:`FleetPosterior.fleet_summary` returns: one fleet's posterior.
+
+    Each variable's entry holds ``mean``, ``sd``, ``median``, ``ci_low``, ``ci_high`` of
+    its draws, ``mcse`` (Monte Carlo standard error of the posterior mean, ArviZ) and
+    ``ess`` (bulk effective sample size).
+
+    Attributes
+    ----------
+    fleet : str
+        The fleet's name.
+    ci : float
+        Level of the equal-tailed credible interval.
+    y : dict
+        The fleet's systemic ratio ``Y`` of design 0 (units of ``m V_D``).
+    y_certified : dict
+        ``Y`` of the certified design.
+    pof_flaps_retracted, pof_flaps_extended : dict
+        The certified design's POF per airspeed case (dimensionless).
+    """
+
+    fleet: str
+    ci: float
+    y: dict[str, float]
+    y_certified: dict[str, float]
+    pof_flaps_retracted: dict[str, float]
+    pof_flaps_extended: dict[str, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a dict (the former return value, in this order)."""
+        return {"fleet": self.fleet, "ci": self.ci, "y": self.y,
+                "y_certified": self.y_certified,
+                "pof_flaps_retracted": self.pof_flaps_retracted,
+                "pof_flaps_extended": self.pof_flaps_extended}
+
+
 @dataclass
 class FleetPosterior:
     """Sampling result: the inference data (DataTree), its diagnostics and summaries.
@@ -579,7 +618,7 @@ class FleetPosterior:
     Attributes
     ----------
     idata : xarray.DataTree
-    diagnostics : dict
+    diagnostics : Diagnostics
         ``max_rhat``, ``min_ess_bulk``, ``min_ess_tail``, ``divergences``, ``passed``,
         thresholds and the variables checked, free and derived (POF) alike (see
         :func:`flutterrisk.bayes.diagnostics.diagnose`).
@@ -590,14 +629,15 @@ class FleetPosterior:
     """
 
     idata: Any
-    diagnostics: dict[str, Any]
+    diagnostics: Diagnostics
     sampler: str
     seconds: float
 
-    def fleet_summary(self, fleet: str | int, ci: float = 0.90) -> dict[str, Any]:
+    def fleet_summary(self, fleet: str | int, ci: float = 0.90) -> FleetSummary:
         """Posterior of ``Y`` (design 0), of the certified design's ``Y`` and of its POF
         of one fleet: mean, sd, median, equal-tailed CI, and ``mcse`` (Monte Carlo
-        standard error of the posterior mean, ArviZ) and ``ess`` of each."""
+        standard error of the posterior mean, ArviZ) and ``ess`` of each
+        (a :class:`FleetSummary`)."""
         from flutterrisk.bayes.diagnostics import mcse_ess
 
         post = self.idata.posterior
@@ -606,7 +646,7 @@ class FleetPosterior:
         if name not in names:
             raise InputError(f"fleet {fleet!r} not in the model's fleets {names}")
         q = [(1 - ci) / 2, 0.5, (1 + ci) / 2]
-        out: dict[str, Any] = {"fleet": str(name), "ci": ci}
+        out: dict[str, Any] = {}
         for var in ("y", "y_certified", *POF_VARS):
             arr = np.asarray(post[var].sel(fleet=name).values)  # (chain, draw)
             v = arr.ravel()
@@ -615,7 +655,7 @@ class FleetPosterior:
             out[var] = {"mean": float(v.mean()), "sd": float(v.std(ddof=1)),
                         "median": float(med), "ci_low": float(lo), "ci_high": float(hi),
                         "mcse": se, "ess": ess}
-        return out
+        return FleetSummary(fleet=str(name), ci=ci, **out)
 
     def hyperparameters(self) -> dict[str, dict[str, float]]:
         """Posterior mean and sd of ``mu_y``, ``sigma_y``, ``cov_x`` (when learned)."""

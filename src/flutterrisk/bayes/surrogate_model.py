@@ -82,7 +82,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -300,6 +300,34 @@ def _clark_pt(mu: Any, sd: Any, K: int) -> tuple[Any, Any]:
     return mean, pt.sqrt(var)
 
 
+@dataclass(frozen=True)
+class _ExpertLatent:
+    """One expert's Gaussian at the mapped inputs (PyTensor graphs).
+
+    ``mu``, ``sd``: on its hump latent (a hump expert) or on the speed [deck units];
+    ``lpi``: ``ln pi`` of a hurdle expert's crossing probability (None: no hurdle).
+    """
+
+    mu: Any
+    sd: Any
+    lpi: Any = None
+
+
+@dataclass(frozen=True)
+class _SpeedExpr:
+    """The critical speed at ``s`` (PyTensor graphs): the experts' ``mu`` and ``sd``
+    (n, K), the moments ``mean`` and ``std`` the sampler is scaled by, ``logpdf_logsf``
+    (``v -> (ln f(v), ln sf(v))``) and, for linear / hump / hurdle experts,
+    ``per_expert`` (``v -> (ln f_k(v), ln sf_k(v))``, (n, K) each; None otherwise)."""
+
+    mu: Any
+    sd: Any
+    mean: Any
+    std: Any
+    logpdf_logsf: Callable[[Any], tuple[Any, Any]]
+    per_expert: Callable[[Any], tuple[Any, Any]] | None = None
+
+
 class _ExpertExpr:
     """One expert of a min of experts as PyTensor functions of its inputs.
 
@@ -354,7 +382,7 @@ class _ExpertExpr:
             out.append((self.logit[0], self.logit[1]))
         return out
 
-    def latent(self, ts: list[Any]) -> dict[str, Any]:
+    def latent(self, ts: list[Any]) -> _ExpertLatent:
         """Mean, sd (latent or speed) and ``ln pi`` at the mapped inputs ``ts``."""
         import pytensor.tensor as pt
 
@@ -362,35 +390,35 @@ class _ExpertExpr:
 
         if self.form == "gp":
             mean, var = gp_mean_var_reduced(self.base, ts[0])
-            return {"mu": mean, "sd": pt.sqrt(var), "lpi": None}
+            return _ExpertLatent(mean, pt.sqrt(var))
         b = self.base
         mean = pt.dot(ts[0], b.coef_) + b.intercept_
         var = b.noise_var_ + pt.sum(pt.dot(ts[0], b.sigma_factor_) ** 2, axis=1)
         lpi = -pt.softplus(-ts[1][:, 0]) if self.logit is not None else None
-        return {"mu": mean, "sd": pt.sqrt(var), "lpi": lpi}
+        return _ExpertLatent(mean, pt.sqrt(var), lpi)
 
-    def speed_moments(self, part: dict[str, Any]) -> tuple[Any, Any]:
+    def speed_moments(self, part: _ExpertLatent) -> tuple[Any, Any]:
         """Normal approximation of the expert's speed (for the sampler's scaling only)."""
         import pytensor.tensor as pt
 
         if self.form != "hump":
-            return part["mu"], part["sd"]
-        r = pt.sqrt(pt.maximum(-part["mu"], part["sd"]))
-        return self.peak - r, part["sd"] / (2.0 * r)
+            return part.mu, part.sd
+        r = pt.sqrt(pt.maximum(-part.mu, part.sd))
+        return self.peak - r, part.sd / (2.0 * r)
 
-    def logpdf_logsf(self, v: Any, part: dict[str, Any]) -> tuple[Any, Any]:
+    def logpdf_logsf(self, v: Any, part: _ExpertLatent) -> tuple[Any, Any]:
         import pytensor.tensor as pt
         from pymc.distributions.dist_math import normal_lccdf, normal_lcdf
 
-        mu, sd = part["mu"], part["sd"]
+        mu, sd = part.mu, part.sd
         if self.form == "hump":
             dv = pt.maximum(self.peak - v, 1e-300)
             g = -dv * dv
             return (_normal_logpdf(g, mu, sd) + pt.log(2.0 * dv), normal_lccdf(mu, sd, g))
         lpdf, lsf = _normal_logpdf(v, mu, sd), normal_lccdf(mu, sd, v)
-        if part["lpi"] is None:
+        if part.lpi is None:
             return lpdf, lsf
-        lpi = part["lpi"]
+        lpi = part.lpi
         return lpdf + lpi, pt.log1mexp(pt.minimum(lpi + normal_lcdf(mu, sd, v), 0.0))
 
 
@@ -478,7 +506,7 @@ class _SurrogateExpr:
         i = n_exp + list(self.freq).index(q)
         return self._gp(self.freq[q], self.lin[i], s)
 
-    def _generic_parts(self, s: Any) -> list[dict[str, Any]]:
+    def _generic_parts(self, s: Any) -> list[_ExpertLatent]:
         import pytensor.tensor as pt
 
         out, j = [], 0
@@ -488,7 +516,7 @@ class _SurrogateExpr:
             j += k
         return out
 
-    def _generic_speed(self, s: Any) -> dict[str, Any]:
+    def _generic_speed(self, s: Any) -> _SpeedExpr:
         """Min of linear / hump / hurdle experts: exact density, Clark-scaled sampler."""
         import pytensor.tensor as pt
 
@@ -508,8 +536,7 @@ class _SurrogateExpr:
             lsf = pt.sum(lsf_k, axis=1)
             return pt.logsumexp(lpdf_k - lsf_k, axis=1) + lsf, lsf
 
-        return {"mu": mu, "sd": sd, "mean": m, "std": sdev, "logpdf_logsf": fns,
-                "per_expert": per_expert}
+        return _SpeedExpr(mu, sd, m, sdev, fns, per_expert)
 
     def log_weights(self, s: Any) -> Any:
         """Mixture: log class probabilities (n, K)."""
@@ -532,7 +559,7 @@ class _SurrogateExpr:
         ninf = pt.full((s.shape[0],), -np.inf)
         return pt.stack([cols.get(k, ninf) for k in range(K)], axis=1)
 
-    def speed(self, s: Any) -> dict[str, Any]:
+    def speed(self, s: Any) -> _SpeedExpr:
         """Moments and the log density/survival functions of the critical speed at ``s``."""
         import pytensor.tensor as pt
 
@@ -559,18 +586,18 @@ class _SurrogateExpr:
 
             def fns(v: Any) -> tuple[Any, Any]:
                 return _mix_logpdf_logsf(v, mu, sd, logw)
-        return {"mu": mu, "sd": sd, "mean": m, "std": sdev, "logpdf_logsf": fns}
+        return _SpeedExpr(mu, sd, m, sdev, fns)
 
-    def mechanism_proba(self, v: Any, s: Any, parts: dict[str, Any]) -> Any:
+    def mechanism_proba(self, v: Any, s: Any, parts: _SpeedExpr) -> Any:
         """``P(mechanism k critical | V = v, s)``, (n, K)."""
         import pytensor.tensor as pt
         from pymc.distributions.dist_math import normal_lccdf
 
-        if "per_expert" in parts:
-            lpdf_k, lsf_k = parts["per_expert"](v)
+        if parts.per_expert is not None:
+            lpdf_k, lsf_k = parts.per_expert(v)
             a = lpdf_k - lsf_k + pt.sum(lsf_k, axis=1, keepdims=True)
             return pt.exp(a - pt.logsumexp(a, axis=1, keepdims=True))
-        mu, sd = parts["mu"], parts["sd"]
+        mu, sd = parts.mu, parts.sd
         vv = v[:, None]
         lpdf = _normal_logpdf(vv, mu, sd)
         if self.kind == "mixture":
@@ -787,10 +814,10 @@ def build_surrogate_fleet_model(
                              dims=("tested", "feature"))
             parts = expr.speed(s)
             v_std = pm.Flat("v_std", dims="tested")
-            v = pm.Deterministic("flutter_speed", parts["mean"] + parts["std"] * v_std,
+            v = pm.Deterministic("flutter_speed", parts.mean + parts.std * v_std,
                                  dims="tested")
-            lpdf, _ = parts["logpdf_logsf"](v)
-            pm.Potential("flutter_speed_density", pt.sum(lpdf + pt.log(parts["std"])))
+            lpdf, _ = parts.logpdf_logsf(v)
+            pm.Potential("flutter_speed_density", pt.sum(lpdf + pt.log(parts.std)))
             if len(expr.experts) > 1:
                 pm.Deterministic("p_mechanism", expr.mechanism_proba(v, s, parts),
                                  dims=("tested", "mechanism"))
@@ -862,6 +889,50 @@ def reduced_features(model: Any, features: ArrayLike) -> NDArray[np.float64]:
     return np.asarray(u @ info["Q"], dtype=float)
 
 
+@dataclass(frozen=True)
+class TestedSummary:
+    """One row of :meth:`SurrogatePosterior.tested_summary`: a tested aircraft's posterior.
+
+    Each variable's entry holds ``mean``, ``sd``, ``median``, ``ci_low``, ``ci_high`` of
+    its draws.
+
+    Attributes
+    ----------
+    tested : str
+        The aircraft's ``tested`` coordinate (``<fleet>/<slot>``).
+    ci : float
+        Level of the equal-tailed credible interval.
+    flutter_speed : dict
+        Its flutter speed ``V`` (deck velocity units).
+    x : dict
+        Its structural ratio ``X``.
+    pof_tested_flaps_retracted, pof_tested_flaps_extended : dict
+        Its own POF per airspeed case (dimensionless).
+    p_mechanism : dict or None
+        Posterior probability of each mechanism being its critical one (None: the
+        model has no mechanisms, and not in :meth:`to_dict`).
+    """
+
+    tested: str
+    ci: float
+    flutter_speed: dict[str, float]
+    x: dict[str, float]
+    pof_tested_flaps_retracted: dict[str, float]
+    pof_tested_flaps_extended: dict[str, float]
+    p_mechanism: dict[str, float] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a dict (the former row, in this order; ``p_mechanism`` only
+        when the model has it)."""
+        out: dict[str, Any] = {
+            "tested": self.tested, "ci": self.ci, "flutter_speed": self.flutter_speed,
+            "x": self.x, "pof_tested_flaps_retracted": self.pof_tested_flaps_retracted,
+            "pof_tested_flaps_extended": self.pof_tested_flaps_extended}
+        if self.p_mechanism is not None:
+            out["p_mechanism"] = self.p_mechanism
+        return out
+
+
 @dataclass
 class SurrogatePosterior(FleetPosterior):
     """Posterior of :func:`build_surrogate_fleet_model`.
@@ -872,23 +943,25 @@ class SurrogatePosterior(FleetPosterior):
     ----------
     idata : xarray.DataTree
         The inference data.
-    diagnostics : dict
-        The ArviZ diagnostics (:func:`flutterrisk.bayes.diagnostics.diagnose`).
+    diagnostics : Diagnostics
+        The ArviZ diagnostics (:func:`flutterrisk.bayes.diagnostics.diagnose`), with the
+        ``step_methods``.
     sampler : str
         The sampler that ran.
     seconds : float
         Wall time of the sampling and of the derived POFs [s].
     """
 
-    def tested_summary(self, ci: float = 0.90) -> list[dict[str, Any]]:
-        """Per tested aircraft: flutter speed, ``x``, own POF and mechanism probabilities."""
+    def tested_summary(self, ci: float = 0.90) -> list[TestedSummary]:
+        """Per tested aircraft: flutter speed, ``x``, own POF and mechanism probabilities
+        (one :class:`TestedSummary` each)."""
         post = self.idata.posterior
         if "tested" not in post.coords:
             return []
         q = [(1 - ci) / 2, 0.5, (1 + ci) / 2]
         out = []
         for t in post["tested"].values:
-            row: dict[str, Any] = {"tested": str(t), "ci": ci}
+            row: dict[str, Any] = {}
             for var in ("flutter_speed", "x", *POF_TESTED_VARS):
                 v = np.asarray(post[var].sel(tested=t).values).ravel()
                 lo, med, hi = np.quantile(v, q)
@@ -898,23 +971,23 @@ class SurrogatePosterior(FleetPosterior):
                 pmech = post["p_mechanism"].sel(tested=t).mean(("chain", "draw"))
                 row["p_mechanism"] = {str(k): float(pmech.sel(mechanism=k))
                                       for k in pmech["mechanism"].values}
-            out.append(row)
+            out.append(TestedSummary(tested=str(t), ci=ci, **row))
         return out
 
     def report(self) -> str:
         """The ArviZ diagnostics as text (free and derived variables, POF per variable)."""
         d = self.diagnostics
-        w = d.get("worst", {})
+        w = d.worst
         lines = [
-            f"{self.sampler}: {d['chains']} chains x {d['draws']} draws in "
-            f"{self.seconds:.1f} s, steps {', '.join(d.get('step_methods', []))}",
-            f"  max r_hat {d['max_rhat']:.4f} ({w.get('rhat')}), min bulk ESS "
-            f"{d['min_ess_bulk']:.0f} ({w.get('ess_bulk')}), min tail ESS "
-            f"{d['min_ess_tail']:.0f} ({w.get('ess_tail')}), divergences {d['divergences']}"
-            f" -> {'passed' if d['passed'] else 'NOT passed'} (r_hat <= {d['rhat_max']}, "
-            f"ESS >= {d['ess_min']:.0f})",
+            f"{self.sampler}: {d.chains} chains x {d.draws} draws in "
+            f"{self.seconds:.1f} s, steps {', '.join(d.step_methods or [])}",
+            f"  max r_hat {d.max_rhat:.4f} ({w.get('rhat')}), min bulk ESS "
+            f"{d.min_ess_bulk:.0f} ({w.get('ess_bulk')}), min tail ESS "
+            f"{d.min_ess_tail:.0f} ({w.get('ess_tail')}), divergences {d.divergences}"
+            f" -> {'passed' if d.passed else 'NOT passed'} (r_hat <= {d.rhat_max}, "
+            f"ESS >= {d.ess_min:.0f})",
         ]
-        for k, v in d.get("pof", {}).items():
+        for k, v in d.pof.items():
             lines.append(f"  {k}: r_hat {v['max_rhat']:.4f}, bulk ESS {v['min_ess_bulk']:.0f}"
                          f", MCSE/mean {v['max_rel_mcse']:.3g}")
         return "\n".join(lines)
@@ -924,7 +997,7 @@ class SurrogatePosterior(FleetPosterior):
         from flutterrisk.jsonio import to_jsonable
 
         self.idata.posterior.attrs["flutterrisk_diagnostics"] = json.dumps(
-            to_jsonable(self.diagnostics))
+            to_jsonable(self.diagnostics.to_dict()))
         self.idata.posterior.attrs["flutterrisk_sampler"] = self.sampler
         return super().to_netcdf(path)
 
@@ -986,10 +1059,10 @@ def sample_surrogate_fleet_model(
     seconds = time.perf_counter() - t0
     names = [v for v in DIAGNOSED_VARS if v in idata.posterior]
     diag = diagnose(idata, var_names=names, rhat_max=rhat_max, ess_min=ess_min)
-    diag["step_methods"] = sorted({type(m).__name__ for m in methods})
+    diag.step_methods = sorted({type(m).__name__ for m in methods})
     return SurrogatePosterior(idata, diag, SAMPLER, seconds)
 
 
 __all__ = ["DIAGNOSED_VARS", "KINDS", "POF_TESTED_VARS", "POF_VARS", "SAMPLER",
-           "FeaturePrior", "FrequencyTest", "SurrogatePosterior",
+           "FeaturePrior", "FrequencyTest", "SurrogatePosterior", "TestedSummary",
            "build_surrogate_fleet_model", "reduced_features", "sample_surrogate_fleet_model"]

@@ -48,6 +48,7 @@ from numpy.typing import NDArray
 from scipy import special
 
 from flutterrisk.bayes.data import FleetData, FlightTest
+from flutterrisk.bayes.diagnostics import Diagnostics
 from flutterrisk.bayes.model import HierarchicalPriors
 from flutterrisk.bayes.pof_expr import log_pof_aircraft_np
 from flutterrisk.checks import positive, positive_int
@@ -138,7 +139,7 @@ class TestedAircraftFit:
         the Y-Rao-Blackwellised terms (``mean``, ``mcse``, ``pareto_k``, ``reliable``,
         ``median``, ``ci_low``, ``ci_high`` of ``P(Y)``), ``draws_mean`` (the plain mean of
         the model's per-draw ``pof_*``) and ``method``.
-    diagnostics : dict
+    diagnostics : Diagnostics
         ArviZ r_hat, ESS, divergences (:func:`flutterrisk.bayes.diagnostics.diagnose`).
     seconds : float
         Build, compile and sampling time [s].
@@ -151,13 +152,13 @@ class TestedAircraftFit:
     y: dict[str, float]
     p_mechanism: dict[str, float]
     pof: dict[str, dict[str, Any]]
-    diagnostics: dict[str, Any]
+    diagnostics: Diagnostics
     seconds: float
     draws: NDArray[np.float64] = field(repr=False, default_factory=lambda: np.zeros(0))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (without the draws)."""
-        d = self.diagnostics
+        d = self.diagnostics.to_dict()
         keep = ("max_rhat", "min_ess_bulk", "min_ess_tail", "divergences", "passed",
                 "worst", "rhat_max", "ess_min", "chains", "draws", "step_methods")
         return {"label": self.label, "flutter_speed": self.flutter_speed, "y": self.y,
