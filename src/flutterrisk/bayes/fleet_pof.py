@@ -228,8 +228,8 @@ class PopulationError:
         The POF (mean over the structural variants, dimensionless).
     mcse : float
         Its Monte Carlo standard error.
-    rel_mcse : float
-        ``mcse / mean``.
+    rel_mcse : float or None
+        ``mcse / mean``; None when not finite (a zero mean).
     pareto_k : float or None
         Pareto k-hat of the variants' contributions (None: not finite).
     resolved : bool
@@ -242,7 +242,7 @@ class PopulationError:
 
     mean: float
     mcse: float
-    rel_mcse: float
+    rel_mcse: float | None
     pareto_k: float | None
     resolved: bool
     n_structures: int
