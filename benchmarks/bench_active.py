@@ -34,8 +34,9 @@ scaling; for AK-MCS/AK-IS the calls are not sampling-bound, so they are shown as
   calls) then ``ProbabilitySimulationAlgorithm`` with an ``ImportanceSamplingExperiment``
   ``N(u*, I)`` to the target c.o.v. (blocks of 100).
 
-Needs ``openturns`` (dev extra). Usage: python benchmarks/bench_active.py [--seeds N]
-[--cases name,name] [--subset-n N]
+Needs ``openturns`` (dev extra) for SS and FORM+IS. Usage: python
+benchmarks/bench_active.py [--seeds N] [--cases name,name] [--subset-n N]
+[--methods ak,ss,form-is]
 """
 
 from __future__ import annotations
@@ -202,7 +203,10 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--subset-n", type=int, default=12000, help="samples per subset level")
     ap.add_argument("--cases", default="", help="comma-separated case names (default all)")
+    ap.add_argument("--methods", default="ak,ss,form-is",
+                    help="comma-separated methods to run (ak, ss, form-is)")
     args = ap.parse_args()
+    methods = {m.strip() for m in args.methods.split(",") if m.strip()}
     try:
         import openturns as ot
 
@@ -220,7 +224,7 @@ def main() -> None:
         ak = []
         tic = time.perf_counter()
         trusted = []
-        for s in range(args.seeds):
+        for s in range(args.seeds if "ak" in methods else 0):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 r = estimate_pof(g, n_dim, target_cov=t, random_state=s, max_calls=800)
@@ -230,21 +234,24 @@ def main() -> None:
                     else len({int(np.argmin(((dps - c) ** 2).sum(axis=1))) for c in pts}))
             ak.append((r.pof, r.cov, r.n_calls, seen))
             trusted.append(r.trusted)
-        t_ak = (time.perf_counter() - tic) / args.seeds
-        print(_row(name, ref, t, dps.shape[0], "AK", ak)
-              + f"  trusted {sum(trusted)}/{len(trusted)}, {t_ak:.0f} s/run", flush=True)
+        if ak:
+            t_ak = (time.perf_counter() - tic) / args.seeds
+            print(_row(name, ref, t, dps.shape[0], "AK", ak)
+                  + f"  trusted {sum(trusted)}/{len(trusted)}, {t_ak:.0f} s/run", flush=True)
         if ot_version is None:
             continue
-        ss = []
-        for s in range(args.seeds):
-            p, c, n, last = subset(g, n_dim, args.subset_n, 100 + s)
-            ss.append((p, c, n, _regions_seen(last, dps)))
-        print(_row(name, ref, t, dps.shape[0], "SS", ss), flush=True)
-        fi = []
-        for s in range(args.seeds):
-            p, c, n, fail = form_is(g, n_dim, t, 200 + s)
-            fi.append((p, c, n, _regions_seen(fail, dps)))
-        print(_row(name, ref, t, dps.shape[0], "FORM+IS", fi), flush=True)
+        if "ss" in methods:
+            ss = []
+            for s in range(args.seeds):
+                p, c, n, last = subset(g, n_dim, args.subset_n, 100 + s)
+                ss.append((p, c, n, _regions_seen(last, dps)))
+            print(_row(name, ref, t, dps.shape[0], "SS", ss), flush=True)
+        if "form-is" in methods:
+            fi = []
+            for s in range(args.seeds):
+                p, c, n, fail = form_is(g, n_dim, t, 200 + s)
+                fi.append((p, c, n, _regions_seen(fail, dps)))
+            print(_row(name, ref, t, dps.shape[0], "FORM+IS", fi), flush=True)
     print("calls: limit-state evaluations (mean over seeds); calls@cov: scaled to the target "
           "c.o.v. (SS, FORM+IS); cov: mean reported c.o.v.; rmse: observed relative RMS "
           "error vs the reference; ratio: mean estimate / reference; regions: failure "

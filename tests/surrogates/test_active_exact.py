@@ -105,6 +105,75 @@ def test_parabola_with_two_design_points_2e_5() -> None:
     _check(r, ref, np.array([[math.sqrt(12.5), 2.5], [-math.sqrt(12.5), 2.5]]))
 
 
+# --- the parabola in a 100-D subspace ------------------------------------------------
+
+_Q100 = np.linalg.qr(np.random.default_rng(5).standard_normal((100, 2)))[0]
+
+
+def _parabola_100d(u: np.ndarray) -> np.ndarray:
+    z = u @ _Q100
+    return 5.0 - z[:, 1] - 0.2 * z[:, 0] ** 2
+
+
+def _check_subspace_parabola(seed: int) -> None:
+    """``g = 5 - z2 - 0.2 z1^2`` with ``z = u Q`` (``Q`` 100 x 2 orthonormal, the
+    subspace): ``z`` is standard normal in 2-D, so the POF and the design points are the
+    2-D parabola's, ``int phi(x) Phi(0.2 x^2 - 5) dx`` (1.9127e-5) at ``(+-sqrt(12.5),
+    2.5) Q^T``. Before the subspace design-point searches ran on ``z`` (issue 25),
+    seed 0 gave 32 calls, 0.5007 of the POF at c.o.v. 0.028, one design point, trusted:
+    the other region's searches in 100-D ended near their start, with 7.9-8.6 of norm
+    outside the subspace, and the mixture dropped that region as negligible."""
+    ref = integrate.quad(lambda x: stats.norm.pdf(x) * special.ndtr(0.2 * x * x - 5.0),
+                         -12, 12, epsabs=0, epsrel=1e-12)[0]
+    r = _run(_parabola_100d, 100, seed=seed, subspace=_Q100)
+    assert r.converged and r.method == "ak-is-subspace" and r.trusted, r.flags
+    assert r.cov <= COV * 1.0001
+    assert abs(r.pof - ref) <= 4 * r.cov * ref, (r.pof / ref, r.cov)
+    exact = np.array([[math.sqrt(12.5), 2.5], [-math.sqrt(12.5), 2.5]]) @ _Q100.T
+    assert r.design_points is not None and len(r.design_points) == 2, r.design_points @ _Q100
+    for e in exact:
+        cos = r.design_points @ e / (np.linalg.norm(r.design_points, axis=1)
+                                     * np.linalg.norm(e))
+        j = int(np.argmax(cos))
+        assert cos[j] >= 0.985, (e @ _Q100, r.design_points @ _Q100)
+        assert abs(np.linalg.norm(r.design_points[j]) - np.linalg.norm(e)) <= 0.5
+    # the design points lie in the subspace (nothing outside it makes them likelier)
+    rest = r.design_points - (r.design_points @ _Q100) @ _Q100.T
+    assert np.max(np.abs(rest)) <= 1e-9
+    assert min(r.region_share) > 0.02
+
+
+# seed 0: 25 calls, 0.993 of the POF, c.o.v. 0.026, 2 s of CPU (2026-12-24)
+def test_parabola_in_a_100d_subspace_finds_both_design_points() -> None:
+    _check_subspace_parabola(0)
+
+
+@pytest.mark.slow  # more seeds (docs/DESIGN.md 'Test budget'); 2-3 s of CPU each
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_parabola_in_a_100d_subspace_more_seeds(seed: int) -> None:
+    _check_subspace_parabola(seed)
+
+
+@pytest.mark.parametrize(("noise", "mean"), [("single", "constant"), ("local", "linear")])
+def test_subspace_kriging_mean_gradient_is_the_derivative(noise: str, mean: str) -> None:
+    """The closed-form gradient of the subspace kriging's mean (its design-point
+    searches' Jacobian) against central differences of its prediction."""
+    from flutterrisk.surrogates.active_subspace import _NoisyKriging
+
+    rng = np.random.default_rng(0)
+    z = rng.standard_normal((30, 2)) * 1.5
+    g = 5 - z[:, 1] - 0.2 * z[:, 0] ** 2 + 0.05 * rng.standard_normal(30)
+    k = _NoisyKriging(2, np.random.default_rng(1), local=noise == "local",
+                      linear=mean == "linear")
+    k.fit(z, g)
+    x, h = np.array([1.3, -0.7]), 1e-5
+    m, grad = k.mean_grad(x)
+    assert m == pytest.approx(float(k.predict(x[None])[0][0]), rel=1e-10, abs=1e-10)
+    fd = [(k.predict((x + h * e)[None])[0][0] - k.predict((x - h * e)[None])[0][0]) / (2 * h)
+          for e in np.eye(2)]
+    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-7)
+
+
 class _BlindFirstSearch(AKLoop):
     """The first region search sees nothing (as one that missed a region would)."""
 

@@ -1004,19 +1004,27 @@ class AKLoop:
         """
         return _farthest_indices(points, ref, k, self.rng, exclude=exclude)
 
-    def local_design_point(self, start: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The kriging's local design point from ``start`` (:func:`_dp_from`).
+    def local_design_point(self, start: NDArray[np.float64], krig: Any = None
+                           ) -> NDArray[np.float64]:
+        """The kriging's local design point from ``start`` (:func:`_dp_from`): every
+        design-point search of the loop (first centre, region search, refinement,
+        rebuilt mixture) goes through here.
 
         Parameters
         ----------
-        start : ndarray (n_dim,)
-            Start of the search.
+        start : ndarray
+            Start of the search (dimensionless, standard-normal space of ``krig``).
+        krig : object, optional
+            The model searched (``gp.predict``, optionally ``mean_grad``); default the
+            loop's kriging on ``u``. The subspace loop searches its kriging on the
+            subspace coordinates ``z`` and lifts the result back to ``u``.
 
         Returns
         -------
-        ndarray (n_dim,)
+        ndarray
+            The design point, same shape as ``start``.
         """
-        return _dp_from(self.ukrig, start)
+        return _dp_from(self.ukrig if krig is None else krig, start)
 
     # --- region search ----------------------------------------------------------------------
 
@@ -1052,7 +1060,7 @@ class AKLoop:
         -------
         tuple (int, bool)
         """
-        ls, krig = self.ls, self.ukrig
+        ls = self.ls
         assert self.centers is not None
         centers = self.centers
         s = max(1.0, float(np.linalg.norm(centers[0])) / _EXPLORE_SIGMAS)
@@ -1063,7 +1071,7 @@ class AKLoop:
         cap = ls.n_calls + cap_calls
         # the known design points, refined on the current kriging (a restart's kriging
         # has learned the limit state where the importance density sampled it)
-        known = list(centers) if first else [_dp_from(krig, k) for k in centers]
+        known = list(centers) if first else [self.local_design_point(k) for k in centers]
         changed = first or any(float(np.linalg.norm(a - b)) > 0.25
                                for a, b in zip(known, centers))
         n_new = n_dp = 0
@@ -1129,8 +1137,9 @@ class AKLoop:
         """A design-point search from a predicted-failing candidate, brought to the
         limit state; a new region is appended to ``known``, a better design point of a
         known one replaces it. Returns ``(new regions, a known one replaced)``."""
-        c, on_ls = _refine_dp(self.ls, self.ukrig, _dp_from(self.ukrig, start),
-                              accept_noise=self.accept_noise, cap=cap)
+        c, on_ls = _refine_dp(self.ls, self.ukrig, self.local_design_point(start),
+                              accept_noise=self.accept_noise, cap=cap,
+                              search=self.local_design_point)
         cn = float(np.linalg.norm(c))
         if cn <= 1e-12 or not on_ls:
             return 0, False
@@ -1152,7 +1161,7 @@ class AKLoop:
         assert self.centers is not None
         n_old = len(self.centers)
         refined: list[NDArray[np.float64]] = []
-        for c in (_dp_from(self.ukrig, k) for k in known):
+        for c in (self.local_design_point(k) for k in known):
             cn = float(np.linalg.norm(c))
             if cn > 1e-12 and all(float(c @ k) / (cn * float(np.linalg.norm(k))) < _COS_SAME
                                   for k in refined):
@@ -1340,12 +1349,15 @@ _REFINE_STEPS = 6
 
 
 def _refine_dp(ls: _LimitState, krig: Any, c: NDArray[np.float64], *,
-               accept_noise: float = 0.0, cap: int | None = None
+               accept_noise: float = 0.0, cap: int | None = None,
+               search: Callable[[NDArray[np.float64]], NDArray[np.float64]] | None = None
                ) -> tuple[NDArray[np.float64], bool]:
     """A design point of the kriging made one of the limit state, by a fixed point of
     "call ``g`` there, refit, search again": ``g`` is called at ``c``, the kriging
     refitted with it and the local design point searched again from ``c``
-    (:func:`_dp_from`); ``c`` is accepted when it is on the limit state within 0.1 in
+    (:func:`_dp_from`, or ``search(start)``: the loop's
+    :meth:`AKLoop.local_design_point`, which the subspace loop runs on ``z``); ``c`` is
+    accepted when it is on the limit state within 0.1 in
     ``u`` (``|g| / G``, ``G`` the smaller of ``|grad mu|`` and the spread of ``g`` over
     the initial design, ``_LimitState.g_scale``; plus ``accept_noise``: the centre of
     a density need not be exact) *and* the new point stays within 0.25 of it, otherwise the search
@@ -1363,7 +1375,7 @@ def _refine_dp(ls: _LimitState, krig: Any, c: NDArray[np.float64], *,
         u, g = ls.doe()
         krig.fit(u, g)
         start = _to_limit_state(krig, x) if gx < -tol else x
-        nx = _dp_from(krig, start)
+        nx = _dp_from(krig, start) if search is None else search(start)
         moved = float(np.linalg.norm(nx - x))
         if abs(gx) <= tol and moved <= 0.25:
             return x, True

@@ -42,7 +42,9 @@ both:
 The c.o.v. reported is ``sqrt(sampling^2 + epistemic^2)``. Small POFs (a population
 above ``max_candidates``): importance sampling, a mixture over the kriging's design
 points in the subspace (``"ak-is-subspace"``), found by the full-space region search
-on explorations inflated along the subspace only.
+on explorations inflated along the subspace only; its design-point searches run on the
+subspace coordinates ``z`` with the kriging's closed-form gradient
+(``_SubspaceLoop.local_design_point``).
 
 The loop is :class:`~flutterrisk.surrogates.active.AKLoop`; ``_SubspaceLoop`` here
 replaces its estimator, learning, guard and population steps.
@@ -236,6 +238,28 @@ class _NoisyKriging:
         sums = scale * pf.sum(axis=0)
         return float(np.std(sums, ddof=1))
 
+    def mean_grad(self, z: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """The kriging mean at one point ``z`` (d,) and its gradient in ``z``, in closed
+        form: ``ys k(z, Z) alpha + ym`` plus the trend, ``k`` the fitted constant times
+        the ARD RBF (the white kernel adds nothing away from the design; with ``local``,
+        the heteroscedastic refit's kernel). The subspace design-point searches' SLSQP
+        constraint and Jacobian; finite differences in ``u`` cost ``n_dim + 1``
+        predictions a step (most of a 100-D run's 350 s, issue 25)."""
+        assert self.gp is not None
+        gp = self._loc["gp"] if self._loc is not None else self.gp
+        kf = gp.kernel_ if self._loc is not None else gp.kernel_.k1  # constant * RBF
+        scale = np.atleast_1d(kf.k2.length_scale)
+        d = (z[None, :] - gp.X_train_) / scale
+        kv = float(kf.k1.constant_value) * np.exp(-0.5 * np.sum(d * d, axis=1))
+        a = np.ravel(gp.alpha_)
+        ys = float(np.atleast_1d(gp._y_train_std)[0])
+        ym = float(np.atleast_1d(gp._y_train_mean)[0])
+        mu = ys * float(kv @ a) + ym + float(self.trend(z[None, :])[0])
+        grad = -ys * ((kv * a) @ d) / scale
+        if self.linear:
+            grad = grad + self.beta[1:]
+        return mu, np.asarray(grad, dtype=float)
+
     def predict(self, z: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Mean and *latent* (noise-free) standard deviation."""
         assert self.gp is not None
@@ -288,7 +312,8 @@ class _UGP:
 
 class _OnU:
     """The subspace kriging seen from ``u``, for the region search of
-    :mod:`flutterrisk.surrogates.active` (``fit``, ``predict``, ``gp`` on ``u``)."""
+    :mod:`flutterrisk.surrogates.active` (``fit``, ``predict``, ``gp``, ``mean_grad``
+    on ``u``)."""
 
     def __init__(self, krig: _NoisyKriging, w: NDArray[np.float64]) -> None:
         self.krig, self.w = krig, w
@@ -299,9 +324,33 @@ class _OnU:
     def predict(self, u: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return self.krig.predict(u @ self.w)
 
+    def mean_grad(self, u: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        m, gz = self.krig.mean_grad(u @ self.w)
+        return m, np.asarray(self.w @ gz, dtype=float)
+
     @property
     def gp(self) -> _UGP:
         return _UGP(self.krig, self.w)
+
+
+class _OnZ:
+    """The subspace kriging on its own coordinates ``z``, for the design-point searches
+    (``gp.predict`` and the closed-form ``mean_grad``): a design point ``argmin |u|``
+    subject to ``mu(u W) <= 0`` has no part outside the subspace, so it is searched in
+    the ``d`` coordinates ``z`` and lifted back, ``u = z W^T``."""
+
+    def __init__(self, krig: _NoisyKriging) -> None:
+        self.krig = krig
+
+    @property
+    def gp(self) -> _OnZ:
+        return self
+
+    def predict(self, z: NDArray[np.float64], return_std: bool = False) -> Any:
+        return self.krig.predict_total(np.atleast_2d(z), return_std=return_std)
+
+    def mean_grad(self, z: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        return self.krig.mean_grad(z)
 
 
 class _SubspaceLoop(AKLoop):
@@ -318,6 +367,7 @@ class _SubspaceLoop(AKLoop):
         self.fixed = fixed
         self.nkrig, self.w = krig, w
         self.ukrig = _OnU(krig, w)
+        self.zkrig = _OnZ(krig)
         self.kind = "ak-mcs-subspace"
         self.u_stop = 2.0
         self.z = pop @ w
@@ -327,6 +377,37 @@ class _SubspaceLoop(AKLoop):
         self.cache: dict[str, Any] = {}
         self.cov_e = self.cov_s = math.inf
         self.contrib = np.zeros(0)
+
+    def local_design_point(self, start: NDArray[np.float64], krig: Any = None
+                           ) -> NDArray[np.float64]:
+        """The kriging's local design point from ``start``, searched in the subspace
+        coordinates ``z = start W`` and lifted back to ``u`` (its part outside the
+        subspace is zero).
+
+        Why: searched in ``u`` (100-D, finite differences, from exploration candidates
+        whose part outside the subspace has norm ~10) the search ended near its start,
+        and the refinement accepted that point (on the limit state, and the search from
+        it did not move): on the 100-D parabola of issue 25 the other design point's
+        region came out at ``|u|`` 9.1-9.9 (``|z|`` 4.4-5.0, 7.9-8.6 outside), and the
+        mixture dropped it as negligible (``Phi(-9.1)`` is far below ``_REGION_FLOOR``
+        of the first region's ``Phi(-4.6)``): one region, half the POF, and no new
+        region reported, so trusted.
+
+        Parameters
+        ----------
+        start : ndarray (n_dim,)
+            Start of the search (dimensionless, standard-normal space).
+        krig : object, optional
+            Not used (the search is always on the subspace kriging).
+
+        Returns
+        -------
+        ndarray (n_dim,)
+            The design point in ``u`` (in the span of the subspace).
+        """
+        w = self.w
+        z = super().local_design_point(np.asarray(start, dtype=float) @ w, self.zkrig)
+        return np.asarray(z @ w.T, dtype=float)
 
     def initial_design(self) -> None:
         """Call the limit state at ``n_initial`` candidates (a random choice of a fixed
