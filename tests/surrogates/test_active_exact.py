@@ -143,12 +143,12 @@ def _check_subspace_parabola(seed: int) -> None:
     assert min(r.region_share) > 0.02
 
 
-# seed 0: 25 calls, 0.993 of the POF, c.o.v. 0.026, 2 s of CPU (2026-12-24)
+# seed 0: 25 calls, 0.993 of the POF, c.o.v. 0.026; 0.8 s of CPU, 2-4 s wall at load 5 (2026-12-24)
 def test_parabola_in_a_100d_subspace_finds_both_design_points() -> None:
     _check_subspace_parabola(0)
 
 
-@pytest.mark.slow  # more seeds (docs/DESIGN.md 'Test budget'); 2-3 s of CPU each
+@pytest.mark.slow  # more seeds (docs/DESIGN.md "Test budget"): 1-3 s of CPU each
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_parabola_in_a_100d_subspace_more_seeds(seed: int) -> None:
     _check_subspace_parabola(seed)
