@@ -70,6 +70,43 @@ _WATCH_U = 6.0
 _FRESH_GROWTH = 1.25
 
 
+def rbf_gp_mean_gradient(gp: GaussianProcessRegressor, kernel: Any, x: NDArray[np.float64]
+                         ) -> tuple[float, NDArray[np.float64]]:
+    """Mean of a fitted scikit-learn GP at one point and its gradient, in closed form.
+
+    Written here because scikit-learn's ``GaussianProcessRegressor`` gives no gradient
+    of its predictive mean; finite differences cost ``n_dim + 1`` predictions a step of
+    a design-point search, most of a 20-D or 100-D run's time (issue 25). For the
+    product kernel ``c exp(-|(x - x_i) / l|^2 / 2)`` (ARD RBF times a constant; a white
+    kernel added to it changes nothing away from the training points):
+    ``mu(x) = ys k(x, X) alpha + ym``, ``grad mu = -ys ((k * alpha) @ d) / l`` with
+    ``d = (x - X) / l``.
+
+    Parameters
+    ----------
+    gp : sklearn.gaussian_process.GaussianProcessRegressor
+        Fitted (``normalize_y`` or not: its ``_y_train_mean``/``_y_train_std`` are used).
+    kernel : sklearn.gaussian_process.kernels.Product
+        Its fitted ``ConstantKernel * RBF`` part (``k1`` the constant, ``k2`` the RBF).
+    x : ndarray, shape (n_dim,)
+        The point, in the GP's input coordinates.
+
+    Returns
+    -------
+    mu : float
+        The predictive mean at ``x`` (the GP's target units).
+    grad : ndarray, shape (n_dim,)
+        Its gradient in ``x``.
+    """
+    scale = np.atleast_1d(kernel.k2.length_scale)
+    d = (x[None, :] - gp.X_train_) / scale
+    kv = float(kernel.k1.constant_value) * np.exp(-0.5 * np.sum(d * d, axis=1))
+    a = np.ravel(gp.alpha_)
+    ys = float(np.atleast_1d(gp._y_train_std)[0])
+    ym = float(np.atleast_1d(gp._y_train_mean)[0])
+    return ys * float(kv @ a) + ym, np.asarray(-ys * ((kv * a) @ d) / scale, dtype=float)
+
+
 @dataclass
 class ActiveLearningResult:
     """Outcome of :func:`estimate_pof`.
@@ -294,15 +331,7 @@ class _Kriging:
         searches' constraint and its Jacobian. Finite differences cost ``n_dim + 1``
         predictions a step, and in 20-D they were most of the run time (issue 25)."""
         assert self.gp is not None
-        gp = self.gp
-        kern = gp.kernel_
-        scale = np.atleast_1d(kern.k2.length_scale)
-        d = (x[None, :] - gp.X_train_) / scale
-        kv = float(kern.k1.constant_value) * np.exp(-0.5 * np.sum(d * d, axis=1))
-        a = np.ravel(gp.alpha_)
-        ys = float(np.atleast_1d(gp._y_train_std)[0])
-        ym = float(np.atleast_1d(gp._y_train_mean)[0])
-        return ys * float(kv @ a) + ym, np.asarray(-ys * ((kv * a) @ d) / scale, dtype=float)
+        return rbf_gp_mean_gradient(self.gp, self.gp.kernel_, x)
 
 
 def _mean_constraint(krig: Any) -> dict[str, Any]:
@@ -1494,4 +1523,5 @@ class RowLimitState:
         self.close()
 
 
-__all__ = ["AKLoop", "ActiveLearningResult", "Kriging", "RowLimitState", "estimate_pof"]
+__all__ = ["AKLoop", "ActiveLearningResult", "Kriging", "RowLimitState", "estimate_pof",
+           "rbf_gp_mean_gradient"]

@@ -66,7 +66,7 @@ from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
 from flutterrisk.errors import InputError
-from flutterrisk.surrogates.active import AKLoop
+from flutterrisk.surrogates.active import AKLoop, rbf_gp_mean_gradient
 
 __all__ = ["SubspaceKrigingPrediction", "estimate_pof_subspace", "subspace_kriging_prediction"]
 
@@ -249,14 +249,8 @@ class _NoisyKriging:
         assert self.gp is not None
         gp = self._loc["gp"] if self._loc is not None else self.gp
         kf = gp.kernel_ if self._loc is not None else gp.kernel_.k1  # constant * RBF
-        scale = np.atleast_1d(kf.k2.length_scale)
-        d = (z[None, :] - gp.X_train_) / scale
-        kv = float(kf.k1.constant_value) * np.exp(-0.5 * np.sum(d * d, axis=1))
-        a = np.ravel(gp.alpha_)
-        ys = float(np.atleast_1d(gp._y_train_std)[0])
-        ym = float(np.atleast_1d(gp._y_train_mean)[0])
-        mu = ys * float(kv @ a) + ym + float(self.trend(z[None, :])[0])
-        grad = -ys * ((kv * a) @ d) / scale
+        mu_gp, grad = rbf_gp_mean_gradient(gp, kf, z)
+        mu = mu_gp + float(self.trend(z[None, :])[0])
         if self.linear:
             grad = grad + self.beta[1:]
         return mu, np.asarray(grad, dtype=float)
