@@ -118,6 +118,11 @@ class ActiveLearningResult:
         c.o.v. cannot be believed (see ``flags``); the c.o.v. is then not an error bar.
     flags : list of str
         Why ``trusted`` is False (empty otherwise).
+    negligible_design_points : ndarray (M, n_dim) or None
+        Converged design points of regions found but left out of the mixture as
+        negligible (FORM probability ``Phi(-|c|)`` below ``1e-3`` of the first
+        region's; "found, negligible"); None if there are none. Not in :meth:`to_dict`
+        (the JSON keys stay as they were).
     """
 
     pof: float
@@ -137,6 +142,7 @@ class ActiveLearningResult:
     k_threshold: float | None = None
     trusted: bool = True
     flags: list[str] = field(default_factory=list)
+    negligible_design_points: NDArray[np.float64] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (the DOE and the history are left out: see the attributes)."""
@@ -625,7 +631,10 @@ class AKLoop:
         self.watch: NDArray[np.bool_] | None = None  # candidates whose sign is in doubt
         self.pof_at: int | None = None
         self.u_doe = np.zeros((0, ls.n_dim))
-        self._landed = False  # the last region-search design point was a known region's
+        #: design points the mixture dropped as negligible (:meth:`_rebuild_mixture`) and
+        #: centres that are not converged design points (a failing call)
+        self.negligible: list[NDArray[np.float64]] = []
+        self.unconverged: list[NDArray[np.float64]] = []
 
     @staticmethod
     def warn(message: str) -> None:
@@ -859,6 +868,7 @@ class AKLoop:
             # no design point of the limit state: the failing call of smallest norm
             f = u[g <= 0]
             ustar = f[int(np.argmin(np.linalg.norm(f, axis=1)))]
+            self.unconverged.append(ustar)
             self.flags.append("the first design point was not brought to the limit state: "
                               "the importance density starts from the failing call of "
                               "smallest norm")
@@ -882,7 +892,8 @@ class AKLoop:
         for _ in range(60):
             u, g = ls.doe()
             krig.fit(u, g)
-            ustar = _design_point(krig, u, g, self.rng) if closer is None else closer
+            ustar, dp_ok = (_design_point(krig, u, g, self.rng) if closer is None
+                            else (closer, True))
             closer = None
             if ustar is not None and n_refine < 8 and np.any(g <= 0):
                 # a failure is known: the design point must also be one of the limit
@@ -911,6 +922,8 @@ class AKLoop:
                 ustar = _lowest_on_sphere(krig, r, self.rng)
                 ls(ustar[None])
                 continue
+            if not dp_ok:
+                break  # the start of a failed search is no design point (issue 25)
             gs = ls(ustar[None])[0]
             if abs(gs) <= 1e-3 * max(float(np.std(g)), 1e-12):
                 return ustar, True
@@ -1006,9 +1019,29 @@ class AKLoop:
 
     def local_design_point(self, start: NDArray[np.float64], krig: Any = None
                            ) -> NDArray[np.float64]:
-        """The kriging's local design point from ``start`` (:func:`_dp_from`): every
-        design-point search of the loop (first centre, region search, refinement,
-        rebuilt mixture) goes through here.
+        """The point of :meth:`design_point_search` (converged or not).
+
+        Parameters
+        ----------
+        start : ndarray
+            Start of the search (dimensionless, standard-normal space of ``krig``).
+        krig : object, optional
+            The model searched; default the loop's kriging on ``u``.
+
+        Returns
+        -------
+        ndarray
+            The last point of the search, same shape as ``start``.
+        """
+        return self.design_point_search(start, krig)[0]
+
+    def design_point_search(self, start: NDArray[np.float64], krig: Any = None
+                            ) -> tuple[NDArray[np.float64], bool]:
+        """The kriging's local design point from ``start`` (:func:`_dp_search`, retried
+        when it fails) and whether the search converged: every design-point search of
+        the loop (first centre, region search, refinement, rebuilt mixture) goes
+        through here. A point of a failed search is no design point: the refinement
+        does not accept it (:func:`_refine_dp`).
 
         Parameters
         ----------
@@ -1021,10 +1054,11 @@ class AKLoop:
 
         Returns
         -------
-        ndarray
-            The design point, same shape as ``start``.
+        tuple (ndarray, bool)
+            The last point of the search (same shape as ``start``) and whether it is a
+            converged design point of the kriging.
         """
-        return _dp_from(self.ukrig if krig is None else krig, start)
+        return _dp_search(self.ukrig if krig is None else krig, start)
 
     # --- region search ----------------------------------------------------------------------
 
@@ -1047,9 +1081,13 @@ class AKLoop:
         was searched 10 times and flagged); an uncertain one (smallest ``U``) is
         evaluated. The search ends
         when every candidate is explained or safe, or at a cap of ``60 + 30 n_dim``
-        calls (the result is then flagged). After the first search, or one that found a
-        region, every design point is refined on the final kriging and the mixture is
-        rebuilt.
+        calls (the result is then flagged). A search that fails (no converged design
+        point after its retries, :meth:`design_point_search`) adds no region: its
+        candidate, if the final kriging still predicts it failing and joins it to no
+        design point or anchor, flags the result as unexplained. After the first
+        search, or one that found a region, every design point is refined on the final
+        kriging and the mixture is rebuilt (:meth:`_rebuild_mixture`: regions below its
+        floor are "found, negligible" or flagged).
 
         Parameters
         ----------
@@ -1071,12 +1109,13 @@ class AKLoop:
         cap = ls.n_calls + cap_calls
         # the known design points, refined on the current kriging (a restart's kriging
         # has learned the limit state where the importance density sampled it)
-        known = list(centers) if first else [self.local_design_point(k) for k in centers]
+        known = list(centers) if first else [self._research(k) for k in centers]
         changed = first or any(float(np.linalg.norm(a - b)) > 0.25
                                for a, b in zip(known, centers))
         n_new = n_dp = 0
         searched = np.zeros(pop.shape[0], dtype=bool)  # design-point search started there
         anchors: list[NDArray[np.float64]] = []
+        failed: list[int] = []  # candidates whose search gave no design point
         while True:
             if ls.n_calls >= cap:
                 self.flags.append(f"a region search stopped at its cap of {cap_calls} calls "
@@ -1095,12 +1134,18 @@ class AKLoop:
                 break
             n_dp += 1
             searched[i] = True
-            self._landed = False
-            new, better = self._region_from(pop[i], known, cap)
-            n_new += new
-            changed = changed or better
-            if self._landed:
+            out = self._region_from(pop[i], known, cap)
+            n_new += out == "new"
+            changed = changed or out == "better"
+            if out == "landed":
                 anchors.append(pop[i])  # its search led to a known region
+            elif out == "none":
+                failed.append(i)
+        left = self._unexplained(pop, failed, known + anchors)
+        if left:
+            self.flags.append(f"a region search left predicted-failing candidates "
+                              f"unexplained: {left} whose design-point search found no "
+                              "design point of the limit state")
         if not (n_new or changed):
             return 0, False
         return self._rebuild_mixture(known, n_new)
@@ -1133,40 +1178,87 @@ class AKLoop:
         return None
 
     def _region_from(self, start: NDArray[np.float64], known: list[NDArray[np.float64]],
-                     cap: int) -> tuple[int, bool]:
+                     cap: int) -> str:
         """A design-point search from a predicted-failing candidate, brought to the
         limit state; a new region is appended to ``known``, a better design point of a
-        known one replaces it. Returns ``(new regions, a known one replaced)``."""
-        c, on_ls = _refine_dp(self.ls, self.ukrig, self.local_design_point(start),
-                              accept_noise=self.accept_noise, cap=cap,
-                              search=self.local_design_point)
+        known one replaces it. Returns ``"new"``, ``"better"``, ``"landed"`` (a known
+        region's) or ``"none"`` (the search failed, or the refinement did not bring
+        its point to the limit state: no design point)."""
+        c, ok = self.design_point_search(start)
+        if not ok:
+            return "none"
+        c, on_ls = _refine_dp(self.ls, self.ukrig, c, accept_noise=self.accept_noise,
+                              cap=cap, search=self.design_point_search)
         cn = float(np.linalg.norm(c))
         if cn <= 1e-12 or not on_ls:
-            return 0, False
+            return "none"
         same = [j for j, k in enumerate(known)
                 if float(c @ k) / (cn * float(np.linalg.norm(k))) >= _COS_SAME]
         if not same:
             known.append(c)
-            return 1, False
+            return "new"
         if cn < float(np.linalg.norm(known[same[0]])) - 0.1:
             known[same[0]] = c  # a better design point of a known region
-            return 0, True
-        self._landed = True
-        return 0, False
+            return "better"
+        return "landed"
+
+    def _research(self, k: NDArray[np.float64]) -> NDArray[np.float64]:
+        """A known design point searched again on the current kriging; ``k`` itself
+        when that search fails (``k`` was a converged design point of the kriging that
+        found it, brought to the limit state)."""
+        c, ok = self.design_point_search(k)
+        return c if ok else k
+
+    def _unexplained(self, pop: NDArray[np.float64], idx: list[int],
+                     known: list[NDArray[np.float64]]) -> int:
+        """How many of the candidates ``pop[idx]`` (whose design-point searches gave no
+        design point) the current kriging still predicts failing (``mu <= 0``) and
+        joins to no known design point or anchor (:func:`_connected`)."""
+        if not idx:
+            return 0
+        pts = pop[np.asarray(idx)]
+        mu, _ = self.ukrig.predict(pts)
+        pts = pts[mu <= 0]
+        if pts.shape[0] == 0:
+            return 0
+        g = self.ls.doe()[1]
+        conn = _connected(self.ukrig, pts, np.asarray(known), self.u_stop,
+                          0.05 * float(np.std(g)))
+        return int(np.sum(~conn))
 
     def _rebuild_mixture(self, known: list[NDArray[np.float64]], n_new: int
                          ) -> tuple[int, bool]:
-        """Every design point refined on the final kriging, duplicates merged, the
-        mixture rebuilt; returns ``(new regions kept, True)``."""
+        """Every design point refined on the final kriging (kept as it was when that
+        search fails: it was a converged design point of the kriging that found it,
+        brought to the limit state), duplicates merged, the mixture rebuilt; returns
+        ``(new regions kept, True)``.
+
+        A region the mixture drops below ``_REGION_FLOOR`` is recorded in
+        ``negligible`` ("found, negligible": its FORM probability is below the floor
+        relative to the first one's) when its point is a converged design point; one
+        that is not (the first centre taken from a failing call) is flagged, not
+        dropped silently."""
         assert self.centers is not None
         n_old = len(self.centers)
         refined: list[NDArray[np.float64]] = []
-        for c in (self.local_design_point(k) for k in known):
+        for c in (self._research(k) for k in known):
             cn = float(np.linalg.norm(c))
-            if cn > 1e-12 and all(float(c @ k) / (cn * float(np.linalg.norm(k))) < _COS_SAME
-                                  for k in refined):
+            if cn > 1e-12 and all(float(c @ r) / (cn * float(np.linalg.norm(r))) < _COS_SAME
+                                  for r in refined):
                 refined.append(c)
-        self.set_mixture(np.vstack(refined))
+        pts = np.vstack(refined)
+        self.set_mixture(pts)
+        kept = self.centers
+        for c in pts:
+            if any(np.array_equal(c, k) for k in kept):
+                continue
+            if any(np.array_equal(c, k) for k in self.unconverged):
+                self.flags.append(f"a region whose centre (|u| = {np.linalg.norm(c):.2f}) "
+                                  "is not a converged design point was dropped below the "
+                                  "mixture floor: its region may be missed")
+            elif all(float(c @ r) / float(np.linalg.norm(c) * np.linalg.norm(r)) < _COS_SAME
+                     for r in self.negligible):
+                self.negligible.append(c)
         return (max(len(self.centers) - n_old, 0) if n_new else 0), True
 
     # --- the result ---------------------------------------------------------------------------
@@ -1209,6 +1301,7 @@ class AKLoop:
             history=self.history, design_points=self.centers, region_share=share,
             restarts_new_regions=list(self.restarts), pareto_k=khat, k_threshold=kthr,
             trusted=not flags, flags=flags,
+            negligible_design_points=np.array(self.negligible) if self.negligible else None,
         )
 
     def _is_diagnostics(self, flags: list[str]
@@ -1238,11 +1331,13 @@ class AKLoop:
 
 
 def _design_point(krig: _Kriging, u: NDArray[np.float64], g: NDArray[np.float64],
-                  rng: np.random.Generator) -> NDArray[np.float64] | None:
+                  rng: np.random.Generator) -> tuple[NDArray[np.float64] | None, bool]:
     """``argmin |u|`` subject to ``mu_GP(u) <= 0``, started from failing points (calls,
     or probes the kriging predicts failing); without any, started from the origin
     (SLSQP's first step is then the kriging's FORM step, ``-mu(0) grad mu(0) /
-    |grad mu(0)|^2``), None if that finds no point of ``mu <= 0``.
+    |grad mu(0)|^2``), None if that finds no point of ``mu <= 0``. Also returns
+    whether the point came from a search that converged (False: the start of a failed
+    one, for the refinement to start from, never to be accepted as it is).
 
     Why the origin start: without it the probing of :func:`_start_is` goes out on
     random directions of the kriging's lowest ``mu - 2 sd``, which carry no
@@ -1258,18 +1353,20 @@ def _design_point(krig: _Kriging, u: NDArray[np.float64], g: NDArray[np.float64]
     mp = gp.predict(probe)
     starts = np.vstack([fail, probe[mp <= 0]])
     if starts.shape[0] == 0:
-        return _origin_dp(krig)
+        o = _origin_dp(krig)
+        return o, o is not None
     starts = starts[np.argsort(np.linalg.norm(starts, axis=1))[:5]]
-    best = None
+    best, best_ok = None, False
     for s in starts:
         res = optimize.minimize(
             lambda x: float(x @ x), s, jac=lambda x: 2 * x, method="SLSQP",
             constraints=[_mean_constraint(krig)], options={"maxiter": 100},
         )
-        x = res.x if res.success and gp.predict(res.x[None])[0] <= 1e-6 else s
+        ok = bool(res.success and gp.predict(res.x[None])[0] <= 1e-6)
+        x = res.x if ok else s
         if best is None or x @ x < best @ best:
-            best = x
-    return None if best is None else np.asarray(best, dtype=float)
+            best, best_ok = x, ok
+    return (None if best is None else np.asarray(best, dtype=float)), best_ok
 
 
 def _origin_dp(krig: _Kriging) -> NDArray[np.float64] | None:
@@ -1322,26 +1419,57 @@ def _mixture_weights(pop: NDArray[np.float64], centers: NDArray[np.float64] | No
 
 def _dp_from(krig: Any, start: NDArray[np.float64], radius: float = 1.0
              ) -> NDArray[np.float64]:
-    """``argmin |u|`` subject to ``mu_GP(u) <= 0`` by SLSQP from ``start``, in boxes of
-    half-width ``radius`` (a *local* design point: unbounded, SLSQP jumps from a
-    separate failure region to the best known one), each box centred on the previous
-    result, until a step moves less than 0.02 (at most 8 boxes)."""
-    assert krig.gp is not None
+    """The point of :func:`_dp_search` (whether it converged or not)."""
+    return _dp_search(krig, start, radius)[0]
+
+
+def _dp_boxes(krig: Any, x: NDArray[np.float64], radius: float, maxiter: int,
+              method: str = "SLSQP") -> tuple[NDArray[np.float64], bool]:
+    """Up to 8 boxes of :func:`_dp_search` from ``x``: the last feasible point and
+    whether a step moved less than 0.02 (False: a box failed, or 8 boxes kept moving)."""
     gp = krig.gp
-    x = np.asarray(start, dtype=float)
     for _ in range(8):
         res = optimize.minimize(
-            lambda v: float(v @ v), x, jac=lambda v: 2 * v, method="SLSQP",
+            lambda v: float(v @ v), x, jac=lambda v: 2 * v, method=method,
             bounds=[(float(a) - radius, float(a) + radius) for a in x],
-            constraints=[_mean_constraint(krig)], options={"maxiter": 100},
+            constraints=[_mean_constraint(krig)], options={"maxiter": maxiter},
         )
         if not (res.success and gp.predict(res.x[None])[0] <= 1e-6):
-            break
+            return x, False
         step = float(np.linalg.norm(res.x - x))
         x = np.asarray(res.x, dtype=float)
         if step < 0.02:
-            break
-    return x
+            return x, True
+    return x, False
+
+
+def _dp_search(krig: Any, start: NDArray[np.float64], radius: float = 1.0
+               ) -> tuple[NDArray[np.float64], bool]:
+    """``argmin |u|`` subject to ``mu_GP(u) <= 0`` by SLSQP from ``start``, in boxes of
+    half-width ``radius`` (a *local* design point: unbounded, SLSQP jumps from a
+    separate failure region to the best known one), each box centred on the previous
+    result, until a step moves less than 0.02 (at most 8 boxes). Returns the point and
+    whether the search converged.
+
+    A failed search (SLSQP not successful or ending where ``mu > 0``, or 8 boxes
+    still moving) is retried from where it stopped, moved 2 % towards the origin (a
+    fixed perturbation, no random draw): by SLSQP with 500 iterations a box, then by
+    ``trust-constr``. Without the retries, and without the
+    status, a failed search returned its start, and the refinement accepted it when
+    it was on the limit state (issue 25: the 100-D subspace parabola's second region,
+    at ``|u|`` 9.1 for 4.6)."""
+    assert krig.gp is not None
+    x = np.asarray(start, dtype=float)
+    x, ok = _dp_boxes(krig, x, radius, 100)
+    if ok:
+        return x, True
+    for maxiter, method in ((500, "SLSQP"), (500, "trust-constr")):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # trust-constr's delta_grad
+            y, ok = _dp_boxes(krig, 0.98 * x, radius, maxiter, method)
+        if ok:
+            return y, True
+    return x, False
 
 
 #: most kriging-refit steps of a design-point refinement (:func:`_refine_dp`)
@@ -1350,14 +1478,14 @@ _REFINE_STEPS = 6
 
 def _refine_dp(ls: _LimitState, krig: Any, c: NDArray[np.float64], *,
                accept_noise: float = 0.0, cap: int | None = None,
-               search: Callable[[NDArray[np.float64]], NDArray[np.float64]] | None = None
-               ) -> tuple[NDArray[np.float64], bool]:
+               search: Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], bool]]
+               | None = None) -> tuple[NDArray[np.float64], bool]:
     """A design point of the kriging made one of the limit state, by a fixed point of
     "call ``g`` there, refit, search again": ``g`` is called at ``c``, the kriging
     refitted with it and the local design point searched again from ``c``
-    (:func:`_dp_from`, or ``search(start)``: the loop's
-    :meth:`AKLoop.local_design_point`, which the subspace loop runs on ``z``); ``c`` is
-    accepted when it is on the limit state within 0.1 in
+    (:func:`_dp_search`, or ``search(start)``: the loop's
+    :meth:`AKLoop.design_point_search`, which the subspace loop runs on ``z``); ``c`` is
+    accepted when that search converged, ``c`` is on the limit state within 0.1 in
     ``u`` (``|g| / G``, ``G`` the smaller of ``|grad mu|`` and the spread of ``g`` over
     the initial design, ``_LimitState.g_scale``; plus ``accept_noise``: the centre of
     a density need not be exact) *and* the new point stays within 0.25 of it, otherwise the search
@@ -1366,8 +1494,11 @@ def _refine_dp(ls: _LimitState, krig: Any, c: NDArray[np.float64], *,
     the failure domain does not meet: the kriging that proposed it may be badly off
     there, with a gradient so steep that ``|g| / |grad mu|`` looks small (on the 6-D
     three-branch system of issue 25 a point at ``|u| = 8.6``, ``g = -0.78``, was the
-    importance density's centre, the true design point at ``|u| = 4.5``). Returns the
-    last point called and whether it was accepted."""
+    importance density's centre, the true design point at ``|u| = 4.5``). A search
+    that fails (after its retries) ends the refinement unaccepted: its point is not a
+    design point even when the search "did not move" from a point on the limit state
+    (issue 25, the 100-D subspace parabola). Returns the last point called and whether
+    it was accepted."""
     x = np.asarray(c, dtype=float)
     for _ in range(_REFINE_STEPS):
         gx = float(ls(x[None])[0])
@@ -1375,7 +1506,9 @@ def _refine_dp(ls: _LimitState, krig: Any, c: NDArray[np.float64], *,
         u, g = ls.doe()
         krig.fit(u, g)
         start = _to_limit_state(krig, x) if gx < -tol else x
-        nx = _dp_from(krig, start) if search is None else search(start)
+        nx, ok = _dp_search(krig, start) if search is None else search(start)
+        if not ok:
+            break
         moved = float(np.linalg.norm(nx - x))
         if abs(gx) <= tol and moved <= 0.25:
             return x, True

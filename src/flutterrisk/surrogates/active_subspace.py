@@ -44,7 +44,7 @@ above ``max_candidates``): importance sampling, a mixture over the kriging's des
 points in the subspace (``"ak-is-subspace"``), found by the full-space region search
 on explorations inflated along the subspace only; its design-point searches run on the
 subspace coordinates ``z`` with the kriging's closed-form gradient
-(``_SubspaceLoop.local_design_point``).
+(``_SubspaceLoop.design_point_search``).
 
 The loop is :class:`~flutterrisk.surrogates.active.AKLoop`; ``_SubspaceLoop`` here
 replaces its estimator, learning, guard and population steps.
@@ -379,11 +379,11 @@ class _SubspaceLoop(AKLoop):
         self.cov_e = self.cov_s = math.inf
         self.contrib = np.zeros(0)
 
-    def local_design_point(self, start: NDArray[np.float64], krig: Any = None
-                           ) -> NDArray[np.float64]:
+    def design_point_search(self, start: NDArray[np.float64], krig: Any = None
+                            ) -> tuple[NDArray[np.float64], bool]:
         """The kriging's local design point from ``start``, searched in the subspace
         coordinates ``z = start W`` and lifted back to ``u`` (its part outside the
-        subspace is zero).
+        subspace is zero), and whether the search converged.
 
         Why: searched in ``u`` (100-D, finite differences, from exploration candidates
         whose part outside the subspace has norm ~10) the search ended near its start,
@@ -403,12 +403,13 @@ class _SubspaceLoop(AKLoop):
 
         Returns
         -------
-        ndarray (n_dim,)
-            The design point in ``u`` (in the span of the subspace).
+        tuple (ndarray (n_dim,), bool)
+            The design point in ``u`` (in the span of the subspace) and whether the
+            search converged.
         """
         w = self.w
-        z = super().local_design_point(np.asarray(start, dtype=float) @ w, self.zkrig)
-        return np.asarray(z @ w.T, dtype=float)
+        z, ok = super().design_point_search(np.asarray(start, dtype=float) @ w, self.zkrig)
+        return np.asarray(z @ w.T, dtype=float), ok
 
     def initial_design(self) -> None:
         """Call the limit state at ``n_initial`` candidates (a random choice of a fixed
@@ -471,10 +472,12 @@ class _SubspaceLoop(AKLoop):
         w = self.w
         mu, _ = self.nkrig.predict(self.z)
         start = self.pop[int(np.argmin(mu))]
-        c = self.local_design_point(start)
+        c, ok = self.design_point_search(start)
         c = (c @ w) @ w.T
         if float(np.linalg.norm(c)) <= 1e-12:
-            c = start
+            c, ok = start, False
+        if not ok:
+            self.unconverged.append(c)
         self.centers, self.mix, self.center = c[None, :], np.ones(1), c
         self.kind = "ak-is-subspace"
         self.explore_draw = self._explore_draw
