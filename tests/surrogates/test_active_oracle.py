@@ -80,7 +80,9 @@ def test_direct_count_is_chunked_and_seeded(art) -> None:
 DIRECT_173 = (914, 100_000_000)
 
 
-# 92 s under load (2026-12-24): the default suite keeps the exact oracle checks above
+# 2.0 s plus 0.9 s of fixture setup at load 1.7 (2026-12-24; 92 s under load before
+# commit 8650269): over the 2 s of a default test (docs/DESIGN.md 'Test budget'); the
+# default suite keeps the exact oracle checks above
 @pytest.mark.slow
 def test_active_learning_on_the_oracle_against_1e8_direct_rows(art) -> None:
     from flutterrisk.surrogates.active import estimate_pof

@@ -187,8 +187,9 @@ def _sub_basis(n_dim: int, k: int) -> np.ndarray:
     return np.linalg.qr(np.random.default_rng(5).standard_normal((n_dim, k)))[0]
 
 
-# 21 s on 2 cores (2026-12-24): the default suite keeps the 40-D subspace tests
-@pytest.mark.slow
+# 0.3 s in this file's run, 1.1-2.0 s alone (the first estimate_pof call of a process
+# pays the imports), 16 calls, at load 1.7-2 on the 2-core machine (2026-12-24; 21 s
+# before the subspace design-point searches ran on z, commit 8650269): default suite
 def test_subspace_importance_sampling_100d_linear_3e_7() -> None:
     """100-D ``g = 5 - a.u``, subspace ``a``: ``Phi(-5) = 2.867e-7`` (closed form);
     Monte Carlo candidates would need 3.5e8 of them for c.o.v. 0.1."""
