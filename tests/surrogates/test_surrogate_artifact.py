@@ -236,3 +236,19 @@ def test_allow_list_is_explicit() -> None:
     for node in ("FunctionNode", "MethodNode", "PartialNode", "OperatorFuncNode",
                  "ReduceNode"):
         assert node not in artifact.ALLOWED_NODES
+
+
+@pytest.mark.parametrize("action", ["validate", "retrain"])
+def test_damage_ratio_card_is_refused_on_one_store(action, tmp_path) -> None:
+    """The shipped damage surrogate models V_damaged / V_undamaged of paired stores: on
+    one run store (the demo's) validation and retraining refuse it by name, instead of a
+    feature-mismatch message (validate) or "no trainable configuration" (retrain)."""
+    root = Path(__file__).resolve().parents[2]
+    store = root / "models" / "tail" / "demo" / "runs2.nc"
+    with pytest.raises(InputError, match=r"damage-ratio surrogate .*paired damaged and "
+                                         r"undamaged run stores"):
+        if action == "validate":
+            validate_surrogate(root / "surrogates" / "tail2_damage", store)
+        else:
+            artifact.retrain_surrogate(root / "surrogates" / "tail2_damage", [store],
+                                       out=tmp_path / "x")

@@ -902,9 +902,11 @@ def validation_data(art: SurrogateArtifact, runs: str | Path | TrainingData) -> 
     Raises
     ------
     InputError
-        Other features; a store of another deck (``deck_sha256``, when both record it);
-        no run with flutter below ``v_max``.
+        A damage-ratio surrogate (validated on paired stores); other features; a store
+        of another deck (``deck_sha256``, when both record it); no run with flutter
+        below ``v_max``.
     """
+    _refuse_damage_ratio(art, "validated")
     td = runs if isinstance(runs, TrainingData) else from_store(runs)
     check_features(art.card, td.feature_names)
     deck, want = td.attrs.get("deck_sha256"), art.card.get("deck_sha256")
@@ -944,6 +946,18 @@ def validate_surrogate(name: str | Path | SurrogateArtifact, runs: str | Path | 
     """
     art = name if isinstance(name, SurrogateArtifact) else load_surrogate(name)
     return art, card_metrics(art.model, validation_data(art, runs))
+
+
+def _refuse_damage_ratio(art: SurrogateArtifact, what: str) -> None:
+    """A damage-ratio card (``kind = "damage_ratio"``) models ``V_damaged / V_undamaged``
+    of paired stores: neither validation nor retraining on one run store applies."""
+    if art.card.get("kind") == "damage_ratio":
+        raise InputError(
+            f"surrogate {str(art.path)!r} is a damage-ratio surrogate "
+            f"({art.card.get('target', 'V_damaged / V_undamaged')}): it is {what} on "
+            "paired damaged and undamaged run stores of one seed (analyses/"
+            "damage_campaign.py, whose 5-fold cross-validation gives the card's "
+            "metrics), not on one run store")
 
 
 # ----------------------------------------------------------------------------- retrain
@@ -1070,10 +1084,12 @@ def retrain_surrogate(name: str | Path, runs: list[str | Path], *,
     Raises
     ------
     InputError
-        Artifact unreadable; a store with other features or from another deck; the
-        original store missing or changed (with ``include_original``); too few runs.
+        Artifact unreadable; a damage-ratio surrogate (trained on paired stores); a
+        store with other features or from another deck; the original store missing or
+        changed (with ``include_original``); too few runs.
     """
     art = load_surrogate(name)
+    _refuse_damage_ratio(art, "trained")
     card = art.card
     kind = card.get("model")
     if kind not in MODELS:
