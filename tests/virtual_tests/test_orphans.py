@@ -225,22 +225,39 @@ class _SigtermInFinaliser(ToyEvaluator):
             class _Raiser:
                 def __del__(self) -> None:
                     signal.raise_signal(signal.SIGTERM)
+                    # the handler runs at the next check of the eval loop: in this loop,
+                    # so inside the finaliser (without it, it may run after the return)
+                    for _ in range(1000):
+                        pass
 
             obj = _Raiser()
             del obj  # the finaliser runs here, the Terminated it causes is lost
         return super().__call__(index)
 
 
-def test_sigterm_swallowed_by_a_finaliser_still_stops_the_batch(recwarn) -> None:
+def test_sigterm_swallowed_by_a_finaliser_still_stops_the_batch(recwarn, capfd) -> None:
     """The CI run of stop 30 saw the toy sampler exit 0 after SIGTERM (all 400 runs
     done): the handler's exception can be lost where the main thread happens to be.
-    The flag it sets stops the batch at the next result, with the runs done kept."""
+    The flag it sets stops the batch at the next result, with the runs done kept, and
+    the lost exception's "Exception ignored" traceback is not printed (the CI run of
+    session 13's fresh clone saw one from a weakref callback on stderr)."""
+    import sys
+
     from flutterrisk.errors import Terminated
 
+    # Python's own hook (it prints "Exception ignored ..." to stderr), not pytest's
+    hook, sys.unraisablehook = sys.unraisablehook, sys.__unraisablehook__
     got: list[int] = []
-    with pytest.raises(Terminated) as info:
-        run_batch(_SigtermInFinaliser(4, seed=1), range(20), 3, chunk_size=3,
-                  progress=False, on_chunk=lambda c: got.extend(r.index for r in c))
+    try:
+        with pytest.raises(Terminated) as info:
+            run_batch(_SigtermInFinaliser(4, seed=1), range(20), 3, chunk_size=3,
+                      progress=False, on_chunk=lambda c: got.extend(r.index for r in c))
+        restored = sys.unraisablehook is sys.__unraisablehook__
+    finally:
+        sys.unraisablehook = hook
     assert info.value.code == 143
     assert got == list(range(5))  # run 4 finished before the check, then the stop
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    assert restored
+    err = capfd.readouterr().err
+    assert "Exception ignored" not in err and "Traceback" not in err, err

@@ -30,6 +30,7 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import sys
 import threading
 import time
 import traceback
@@ -112,7 +113,10 @@ class _TermSignal:
     bytecode, which may be inside a finaliser (``__del__``, a weakref or gc callback)
     or a library's ``except BaseException`` that does not re-raise; there it is printed
     as "Exception ignored" or dropped and the batch goes on. The flag stays set, so
-    :meth:`check` raises it again at the next result and at the end.
+    :meth:`check` raises it again at the next result and at the end. (Inside the block
+    a ``sys.unraisablehook`` drops the "Exception ignored" report of a lost
+    ``Terminated``, with its traceback, since the flag carries it; other unraisable
+    exceptions go to the hook that was there.)
     """
 
     def __init__(self) -> None:
@@ -149,11 +153,20 @@ def terminate_as_interrupt() -> Iterator[_TermSignal]:
         state.hit = True
         raise Terminated("SIGTERM")
 
+    previous_hook = sys.unraisablehook
+
+    def unraisable(info: Any) -> None:
+        if isinstance(info.exc_value, Terminated) and state.hit:
+            return  # the flag re-raises it at the next check
+        previous_hook(info)
+
     signal.signal(signal.SIGTERM, handler)
+    sys.unraisablehook = unraisable
     try:
         yield state
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        sys.unraisablehook = previous_hook
     state.check()  # reached only when the block ended without an exception
 
 
