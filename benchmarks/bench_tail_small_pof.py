@@ -33,6 +33,15 @@ Usage::
 
 (``--is-only``: the check alone, on the learning's ``DIR/result.json``.)
 
+``--method form-is``: no kriging. The design point of each mechanism class from the
+chain's analytic gradients (ray iteration), then importance sampling on the chain at
+those points until the c.o.v. reaches ``--target-cov`` or ``--budget`` is spent
+(:func:`flutterrisk.surrogates.chain_importance.form_importance_sampling`); writes
+``DIR/form_is.json``, its samples in ``DIR/form_is_runs`` (resumable).
+``--method form-lines``: the same design points, then line sampling along each
+(:func:`flutterrisk.surrogates.chain_importance.form_line_sampling`); writes
+``DIR/form_lines.json`` (not resumable: its solves are not stored).
+
 Writes ``DIR/result.json`` (and the solves, resumable, in ``DIR/al_runs`` and
 ``DIR/is_runs``).
 """
@@ -100,6 +109,9 @@ def main() -> None:
     ap.add_argument("--is-solves", type=int, default=300)
     ap.add_argument("--out", default="out/tail_small_pof")
     ap.add_argument("--oracle-json", default=None)
+    ap.add_argument("--method", choices=("al", "form-is", "form-lines"), default="al",
+                    help="al: active learning + the IS check; form-is: FORM design "
+                         "points + importance sampling on the chain")
     ap.add_argument("--is-only", action="store_true",
                     help="skip the learning: read its result from DIR/result.json")
     args = ap.parse_args()
@@ -109,6 +121,9 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     deck = ROOT / "models" / "tail" / "tail2.bdf"
     ev = TailEvaluator(deck, damage="none", seed=args.seed)
+    if args.method in ("form-is", "form-lines"):
+        _form_is(ev, args, out)
+        return
     if args.is_only:
         rec = json.loads((out / "result.json").read_text())
         r = rec["active_learning"]
@@ -135,6 +150,44 @@ def main() -> None:
             rec["surrogate_oracle_direct"] = {"failures": k, "n": n, "pof": k / n}
             print(f"surrogate oracle, direct: {k} of {n:.3g} rows = {k / n:.3e}")
     (out / "result.json").write_text(json.dumps(rec, indent=1, default=float))
+
+
+def _form_is(ev, args, out: Path) -> None:
+    """FORM design points, then importance or line sampling on the chain;
+    ``out/form_is.json`` or ``out/form_lines.json``."""
+    from flutterrisk.surrogates.chain_importance import form_importance_sampling, form_line_sampling
+
+    t0 = time.perf_counter()
+    say = lambda s: print("  " + s, flush=True)  # noqa: E731
+    if args.method == "form-is":
+        r = form_importance_sampling(ev, margin=args.margin, budget=args.budget,
+                                     target_cov=args.target_cov, seed=args.seed,
+                                     runs=out / "form_is_runs", v_max=V_MAX, residual=True,
+                                     progress=say)
+        what = (f"{r.failures} of {r.n_samples} fail, shares {r.region_share}, k-hat "
+                f"{r.pareto_k}")
+    else:
+        r = form_line_sampling(ev, margin=args.margin, budget=args.budget,
+                               target_cov=args.target_cov, seed=args.seed, residual=True,
+                               progress=say)
+        what = ", ".join(f"{g.mechanism_class}: {g.pof:.3e} from {g.n_lines} lines "
+                         f"({g.n_solves} solves)" for g in r.regions)
+    t = time.perf_counter() - t0
+    key = "form_is" if args.method == "form-is" else "form_lines"
+    rec = {"margin": args.margin, "seed": args.seed, "budget": args.budget,
+           "target_cov": args.target_cov, "seconds": t, key: r.to_dict()}
+    print(f"{args.method} on the chain, m {args.margin}: POF {r.pof:.3e} +- {r.se:.1e} "
+          f"(c.o.v. {r.cov:.3f}; {what}), {r.n_solves} solves ({r.n_design_solves} for "
+          f"the design points: beta {[d.beta for d in r.design_points]}), converged "
+          f"{r.converged}, trusted {r.trusted} {r.flags}, {t:.0f} s", flush=True)
+    if args.oracle_json:
+        d = json.loads(Path(args.oracle_json).read_text())
+        if args.margin in d["margins"]:
+            j = d["margins"].index(args.margin)
+            k, n = int(d["failures"][j]), int(d["n"])
+            rec["surrogate_oracle_direct"] = {"failures": k, "n": n, "pof": k / n}
+            print(f"surrogate oracle, direct: {k} of {n:.3g} rows = {k / n:.3e}")
+    (out / f"{key}.json").write_text(json.dumps(rec, indent=1, default=float))
 
 
 def _learn(ev, args, out: Path) -> tuple[dict, dict]:

@@ -45,7 +45,7 @@ of its limit state (conservative). A failed solve is an error naming the point.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -338,26 +338,10 @@ def gradient_subspace(evaluator: Any, *, margin: float, v_dive: float, n_dim: in
         if f_a <= 0:
             points.append(SubspacePoint(c, 0.0, float(g0.eas[i])))
             continue
-        s_b = min(2.0, s_max)
-        f_b = speed(s_b) - target
-        n_solves += 1
-        found = None
-        for _ in range(max_iter):
-            if abs(f_b) <= tol:
-                found = s_b
-                break
-            if not math.isfinite(f_b) or f_b == f_a:
-                s_n = 0.5 * (s_a + s_b)
-            else:
-                s_n = s_b - f_b * (s_b - s_a) / (f_b - f_a)
-            s_n = float(min(max(s_n, 0.05), s_max))
-            if s_n == s_b == s_max and f_b > 0:
-                break
-            s_a, f_a, s_b = s_b, f_b, s_n
-            f_b = speed(s_b) - target
-            n_solves += 1
-        else:
-            found = s_b if abs(f_b) <= 5 * tol else None
+        found, v_found, k = ray_crossing(speed, target=target, s_a=s_a, f_a=f_a,
+                                         s_b=min(2.0, s_max), s_max=s_max, tol=tol,
+                                         max_iter=max_iter)
+        n_solves += k
         if found is None:
             points.append(SubspacePoint(c, None, None))
             continue
@@ -365,8 +349,58 @@ def gradient_subspace(evaluator: Any, *, margin: float, v_dive: float, n_dim: in
         n_solves += 1
         if c in gs.classes:
             cols.append(gs.gradients[gs.classes.index(c), :n_dim])
-        points.append(SubspacePoint(c, float(found), float(f_b + target)))
+        points.append(SubspacePoint(c, float(found), float(v_found)))
     return np.column_stack(cols), SubspaceInfo(n_solves, points, list(g0.classes))
+
+
+def ray_crossing(speed: Callable[[float], float], *, target: float, s_a: float, f_a: float,
+                 s_b: float, s_max: float, tol: float, max_iter: int
+                 ) -> tuple[float | None, float, int]:
+    """Secant search along a ray for the distance where a speed reaches a target.
+
+    Parameters
+    ----------
+    speed : callable
+        ``s -> V(s)`` [m/s]: one direct solve per call (``inf`` where it does not
+        cross).
+    target : float
+        The speed sought [m/s].
+    s_a, f_a : float
+        A known point of the ray and ``V(s_a) - target`` there (> 0: above target).
+    s_b : float
+        First point tried [standard deviations].
+    s_max : float
+        Largest distance searched.
+    tol : float
+        Tolerance on ``|V - target|`` [m/s].
+    max_iter : int
+        Secant steps after the first point.
+
+    Returns
+    -------
+    s : float or None
+        The distance (None: not found within ``s_max`` and the steps).
+    v : float
+        ``V(s)`` at the last point solved [m/s].
+    n_solves : int
+        Speeds evaluated.
+    """
+    f_b = speed(s_b) - target
+    n = 1
+    for _ in range(max_iter):
+        if abs(f_b) <= tol:
+            return s_b, f_b + target, n
+        if not math.isfinite(f_b) or f_b == f_a:
+            s_n = 0.5 * (s_a + s_b)
+        else:
+            s_n = s_b - f_b * (s_b - s_a) / (f_b - f_a)
+        s_n = float(min(max(s_n, 0.05), s_max))
+        if s_n == s_b == s_max and f_b > 0:
+            return None, f_b + target, n
+        s_a, f_a, s_b = s_b, f_b, s_n
+        f_b = speed(s_b) - target
+        n += 1
+    return (s_b if abs(f_b) <= 5 * tol else None), f_b + target, n
 
 
 @dataclass(frozen=True)
@@ -1022,4 +1056,4 @@ def _population(path: str | Path, evaluator: Any, n_feat: int, n_dim: int, margi
 __all__ = ["ACTIVE_SAMPLER_VERSION", "ChainActiveLearning", "ChainOracle", "E9ActiveLearning",
            "FeatureEvaluator", "PopulationDirect", "PopulationReproduction", "SubspaceInfo",
            "SubspacePoint", "e9_active_learning", "gradient_subspace", "n_field_features",
-           "run_active_learning"]
+           "ray_crossing", "run_active_learning"]
