@@ -1,5 +1,10 @@
-"""Benchmark: the tail's POF near 1e-7 on the direct chain, by active learning in the
-gradient subspace, checked by importance sampling on the same chain (issue 25 sec. 4).
+"""Benchmark: the tail's POF near 1e-7 on the direct chain (issue 25 sec. 4): FORM design
+points with line sampling against importance sampling at the same design points, or
+active learning in the gradient subspace checked by importance sampling.
+
+Default (``--method compare``, ``--margin 1.74``, where the chain's POF is ~1.7e-7):
+line sampling and importance sampling on the chain, each within ``--budget`` solves,
+side by side, with their ratio and its z (results: ``docs/results/tail_small_pof``).
 
 The limit state is the direct chain's (``run_active_learning``, no surrogate):
 
@@ -7,11 +12,12 @@ The limit state is the direct chain's (``run_active_learning``, no surrogate):
     models/tail/tail2.bdf, the field residual drawn (the full random model of
     ``flutterrisk sample``), V_D = 185.2 m/s EAS
 
-at a margin ``m`` (default 1.70) where the shipped surrogate's predictive draw puts the
-POF at 2.7e-7 (``limit_states.SurrogateOracle``, 1e8 direct rows, 27 failures,
-CHANGELOG step 16): active learning (``subspace="gradient"``, method ``ak-is-subspace``
-when the POF is below what Monte Carlo candidates resolve) within ``--budget`` flutter
-solves (default 500, the gradient subspace's included) at ``target_cov`` 0.1.
+``--method al``: at a margin ``m`` (1.70 in session 12, where the shipped surrogate's
+predictive draw puts the POF at 2.7e-7, ``limit_states.SurrogateOracle``, 1e8 direct
+rows, 27 failures; the chain is at ~2e-11 there): active learning
+(``subspace="gradient"``, method ``ak-is-subspace`` when the POF is below what Monte
+Carlo candidates resolve) within ``--budget`` flutter solves (default 500, the gradient
+subspace's included) at ``target_cov`` 0.1.
 
 Check (``--is-solves N``, default 300; 0: none): importance sampling on the chain
 itself, independent of the kriging: ``N`` points drawn from ``h = N(u*, I)`` (an equal
@@ -102,16 +108,18 @@ def importance_check(ev, centres: np.ndarray, *, margin: float, n: int, seed: in
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--margin", type=float, default=1.70)
+    ap.add_argument("--margin", type=float, default=1.74)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--budget", type=int, default=500)
     ap.add_argument("--target-cov", type=float, default=0.1)
     ap.add_argument("--is-solves", type=int, default=300)
     ap.add_argument("--out", default="out/tail_small_pof")
     ap.add_argument("--oracle-json", default=None)
-    ap.add_argument("--method", choices=("al", "form-is", "form-lines"), default="al",
-                    help="al: active learning + the IS check; form-is: FORM design "
-                         "points + importance sampling on the chain")
+    ap.add_argument("--method", choices=("compare", "al", "form-is", "form-lines"),
+                    default="compare",
+                    help="compare: form-lines and form-is side by side; al: active "
+                         "learning + the IS check; form-is / form-lines: FORM design "
+                         "points + importance / line sampling on the chain")
     ap.add_argument("--is-only", action="store_true",
                     help="skip the learning: read its result from DIR/result.json")
     args = ap.parse_args()
@@ -123,6 +131,13 @@ def main() -> None:
     ev = TailEvaluator(deck, damage="none", seed=args.seed)
     if args.method in ("form-is", "form-lines"):
         _form_is(ev, args, out)
+        return
+    if args.method == "compare":
+        a = _form_is(ev, argparse.Namespace(**{**vars(args), "method": "form-lines"}), out)
+        b = _form_is(ev, argparse.Namespace(**{**vars(args), "method": "form-is"}), out)
+        z = (a.pof - b.pof) / math.hypot(a.se, b.se)
+        print(f"lines / importance sampling = {a.pof / b.pof:.3f} (z {z:+.2f}); solves "
+              f"{a.n_solves} / {b.n_solves}, c.o.v. {a.cov:.3f} / {b.cov:.3f}", flush=True)
         return
     if args.is_only:
         rec = json.loads((out / "result.json").read_text())
@@ -152,7 +167,7 @@ def main() -> None:
     (out / "result.json").write_text(json.dumps(rec, indent=1, default=float))
 
 
-def _form_is(ev, args, out: Path) -> None:
+def _form_is(ev, args, out: Path):
     """FORM design points, then importance or line sampling on the chain;
     ``out/form_is.json`` or ``out/form_lines.json``."""
     from flutterrisk.surrogates.chain_importance import form_importance_sampling, form_line_sampling
@@ -188,6 +203,7 @@ def _form_is(ev, args, out: Path) -> None:
             rec["surrogate_oracle_direct"] = {"failures": k, "n": n, "pof": k / n}
             print(f"surrogate oracle, direct: {k} of {n:.3g} rows = {k / n:.3e}")
     (out / f"{key}.json").write_text(json.dumps(rec, indent=1, default=float))
+    return r
 
 
 def _learn(ev, args, out: Path) -> tuple[dict, dict]:
