@@ -157,6 +157,13 @@ def main() -> None:
               f"(c.o.v. {c['cov']:.3f}, {c['failures']} of {c['n']} fail, centres at "
               f"|u| {', '.join(f'{x:.2f}' for x in c['centre_norms'])}, {c['seconds']:.0f} s);"
               f" AL - IS = {z:+.2f} combined SD", flush=True)
+    _oracle_count(args, rec)
+    (out / "result.json").write_text(json.dumps(rec, indent=1, default=float))
+
+
+def _oracle_count(args, rec: dict) -> None:
+    """The surrogate oracle's direct count at the margin (``--oracle-json``), into
+    ``rec`` and printed."""
     if args.oracle_json:
         d = json.loads(Path(args.oracle_json).read_text())
         if args.margin in d["margins"]:
@@ -164,7 +171,6 @@ def main() -> None:
             k, n = int(d["failures"][j]), int(d["n"])
             rec["surrogate_oracle_direct"] = {"failures": k, "n": n, "pof": k / n}
             print(f"surrogate oracle, direct: {k} of {n:.3g} rows = {k / n:.3e}")
-    (out / "result.json").write_text(json.dumps(rec, indent=1, default=float))
 
 
 def _form_is(ev, args, out: Path):
@@ -195,13 +201,7 @@ def _form_is(ev, args, out: Path):
           f"(c.o.v. {r.cov:.3f}; {what}), {r.n_solves} solves ({r.n_design_solves} for "
           f"the design points: beta {[d.beta for d in r.design_points]}), converged "
           f"{r.converged}, trusted {r.trusted} {r.flags}, {t:.0f} s", flush=True)
-    if args.oracle_json:
-        d = json.loads(Path(args.oracle_json).read_text())
-        if args.margin in d["margins"]:
-            j = d["margins"].index(args.margin)
-            k, n = int(d["failures"][j]), int(d["n"])
-            rec["surrogate_oracle_direct"] = {"failures": k, "n": n, "pof": k / n}
-            print(f"surrogate oracle, direct: {k} of {n:.3g} rows = {k / n:.3e}")
+    _oracle_count(args, rec)
     (out / f"{key}.json").write_text(json.dumps(rec, indent=1, default=float))
     return r
 

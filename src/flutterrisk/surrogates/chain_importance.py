@@ -405,12 +405,6 @@ def form_importance_sampling(
                      n_restarts=n_restarts, restart_space=restart_space,
                      weight_floor=weight_floor)
     say = progress or (lambda s: None)
-    if gradient is None:
-        from flutterrisk.virtual_tests.gradients import class_speed_gradients
-
-        def gradient(u: NDArray[np.float64]) -> Any:
-            return class_speed_gradients(evaluator, u)
-
     v_dive = float(evaluator.v_dive)
     target = float(margin) * v_dive
     dps, new_regions, spent = _region_search(
@@ -539,13 +533,20 @@ def _search_flags(dps: list[ChainDesignPoint], new_regions: list[bool]) -> list[
     return flags
 
 
-def _region_search(evaluator: Any, gradient: Callable[[NDArray[np.float64]], Any], *,
+def _region_search(evaluator: Any, gradient: Callable[[NDArray[np.float64]], Any] | None, *,
                    target: float, n_restarts: int, space: str, new_region_tol: float,
                    seed: int, s_max: float, say: Callable[[str], None]
                    ) -> tuple[list[ChainDesignPoint], list[bool], int]:
     """The design point of every class crossing at the nominal, then ``n_restarts``
     ray iterations from random directions; the design points, whether each restart
-    found a new one, and the solves spent."""
+    found a new one, and the solves spent. ``gradient`` None: the chain's analytic
+    gradients."""
+    if gradient is None:
+        from flutterrisk.virtual_tests.gradients import class_speed_gradients
+
+        def gradient(u: NDArray[np.float64]) -> Any:
+            return class_speed_gradients(evaluator, u)
+
     g0 = gradient(np.zeros(len(evaluator.feature_names)))
     spent = 1
     dps: list[ChainDesignPoint] = []
@@ -870,12 +871,6 @@ def form_line_sampling(
     if not isinstance(min_lines, int) or min_lines < 2:
         raise InputError(f"min_lines must be an integer >= 2, got {min_lines!r}")
     say = progress or (lambda s: None)
-    if gradient is None:
-        from flutterrisk.virtual_tests.gradients import class_speed_gradients
-
-        def gradient(u: NDArray[np.float64]) -> Any:
-            return class_speed_gradients(evaluator, u)
-
     v_dive = float(evaluator.v_dive)
     target = float(margin) * v_dive
     dps, new_regions, spent = _region_search(
