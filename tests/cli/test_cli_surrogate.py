@@ -298,6 +298,8 @@ def test_other_versions_warn_in_one_line(trained: tuple[Path, Path, dict], tmp_p
     ("retrain", ["NAME", "RUNS", "--out DIR", "--no-original"], ["--expert", "--budget"]),
     ("active", ["--budget N", "--model DECK", "--subspace", "--population"],
      ["--out", "--holdout", "--plot"]),
+    ("chain-pof", ["--model DECK", "--margin M", "--method", "--restarts K", "--runs DIR"],
+     ["--subspace", "--population", "--holdout"]),
 ])
 def test_each_action_has_its_own_options_and_help(action: str, has: list[str],
                                                   lacks: list[str],
@@ -337,3 +339,64 @@ def test_info_on_the_shipped_artifacts(name: str, expect: list[str], tmp_path: P
     for line in expect:
         assert line in text, line
     assert json.loads(js.read_text()) == json.loads((art / "card.json").read_text())
+
+
+@pytest.fixture
+def toy_chain(monkeypatch: pytest.MonkeyPatch):  # type: ignore[no-untyped-def]
+    """``surrogate chain-pof`` on an analytic two-class chain (tests/surrogates/_chains.py:
+    linear classes along z0 / z1 failing at beta 3.5 / 3.9 at m 1.7) in place of the
+    deck's TailEvaluator and its analytic gradients."""
+    import flutterrisk.virtual_tests.deck_evaluator as de
+    import flutterrisk.virtual_tests.gradients as gr
+    from surrogates._chains import two_branch_chain
+
+    ch = two_branch_chain(6, 3.5, 3.9, 1.7)
+    monkeypatch.setattr(de, "TailEvaluator", lambda *a, **k: ch)
+    monkeypatch.setattr(gr, "class_speed_gradients", lambda ev, u=None: ch.gradient(u))
+    return ch
+
+
+def test_chain_pof_by_lines_prints_and_writes_json(toy_chain, tmp_path: Path,  # type: ignore[no-untyped-def]
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    from scipy import special
+
+    out = tmp_path / "pof.json"
+    code = _run(["surrogate", "chain-pof", "--model", "toy.bdf", "--margin", "1.7",
+                 "--budget", "200", "--json", str(out)])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    d = json.loads(out.read_text())
+    p1, p2 = special.ndtr(-3.5), special.ndtr(-3.9)
+    # half-spaces: every line crosses at its beta, so the estimate is exact
+    assert d["pof"] == pytest.approx(p1 + p2 - p1 * p2, rel=1e-6)
+    assert d["resolved"] and d["n_solves"] == toy_chain.calls <= 200
+    assert "by FORM design points and line sampling on the direct chain" in text
+    assert "fin: beta 3.5000" in text and "rudder: beta 3.9000" in text
+    assert "region search: 3 restarts" in text
+
+
+def test_chain_pof_importance_resumes_and_without_restarts_is_not_trusted(  # type: ignore[no-untyped-def]
+        toy_chain, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    runs = tmp_path / "is"
+    argv = ["surrogate", "chain-pof", "--model", "toy.bdf", "--margin", "1.7", "--budget",
+            "600", "--method", "importance", "--runs", str(runs), "--restarts", "0",
+            "--no-residual", "--json", "-"]
+    code = _run(argv)
+    first = capsys.readouterr()  # --json -: the JSON on stdout, the text on stderr
+    # no region search: reported with its flag, exit 3
+    assert code == 3
+    assert "NOT TRUSTED" in first.err and "no region search" in first.err
+    n_first = toy_chain.calls
+    assert _run(argv) == 3
+    again = capsys.readouterr()
+    # the second run solves only the design points (the samples come from the store)
+    d1, d2 = json.loads(first.out), json.loads(again.out)
+    assert d2["pof"] == d1["pof"] and d2["n_replayed"] == d1["n_samples"]
+    assert toy_chain.calls - n_first == d1["n_design_solves"]
+
+
+def test_chain_pof_store_options_need_importance(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["surrogate", "chain-pof", "--model", "t.bdf", "--margin", "1.7", "--runs", "r"])
+    assert exc.value.code == 2
+    assert "--runs and --v-max are options of --method importance" in capsys.readouterr().err

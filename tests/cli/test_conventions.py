@@ -6,6 +6,7 @@ The conventions are those of :mod:`flutterrisk.cli.common`.
 from __future__ import annotations
 
 import json
+import re
 import warnings
 from pathlib import Path
 
@@ -45,7 +46,8 @@ def test_every_command_is_covered() -> None:
 
 #: commands whose actions are argparse sub-commands (issue 26), with their actions
 ACTION_COMMANDS = {"store": ("compact",),
-                   "surrogate": ("active", "info", "retrain", "train", "validate")}
+                   "surrogate": ("active", "chain-pof", "info", "retrain", "train",
+                                 "validate")}
 #: every ``--help`` a user can ask for: each command, and each action of those above
 HELP_LINES = [[c] for c in sorted(COMMANDS)] + [
     [c, a] for c, actions in sorted(ACTION_COMMANDS.items()) for a in actions]
@@ -73,7 +75,9 @@ def test_help_documents_exit_codes(argv: list[str], capsys: pytest.CaptureFixtur
         assert code in text, (argv, code)
     if argv == [argv[0]] and argv[0] in ACTION_COMMANDS:
         assert f"actions (flutterrisk {argv[0]} ACTION --help)" in text
-        assert all(f"    {a} " in text for a in ACTION_COMMANDS[argv[0]]), text
+        # (argparse puts a name longer than its column on a line of its own)
+        assert all(re.search(rf"^    {re.escape(a)}(?: |$)", text, re.M)
+                   for a in ACTION_COMMANDS[argv[0]]), text
     else:
         assert "--json OUT" in flat and "'-': stdout" in flat
 
@@ -93,6 +97,7 @@ SURROGATE_ACTIONS = {
     "validate": ["surrogate", "validate", str(TAIL), str(TAIL)],
     "retrain": ["surrogate", "retrain", str(TAIL), str(TAIL)],
     "active": ["surrogate", "active", "--model", str(TAIL), "--budget", "10"],
+    "chain-pof": ["surrogate", "chain-pof", "--model", str(TAIL), "--margin", "1.7"],
 }
 
 

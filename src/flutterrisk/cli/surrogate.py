@@ -1,4 +1,5 @@
-"""``flutterrisk surrogate train|validate|info|retrain|active``: flutter-speed surrogates.
+"""``flutterrisk surrogate train|validate|info|retrain|active|chain-pof``: flutter-speed
+surrogates, and small POFs on the direct chain.
 
 - ``surrogate train RUNS --out surrogates/NAME [--model min-of-experts|mixture|gp]
   [--expert hump-linear|linear|gp|hump-gp] [--reduction none|pls|pca|active_subspace]
@@ -22,7 +23,16 @@
   [--target-cov C] [--seed S] [--v-max V]``: AK-MCS estimate of the POF
   ``P[V_f <= M V_D]`` with the direct chain as the oracle, every solve kept in the run
   store ``--runs`` (resumable; without ``--model`` the store is replayed)
-  (:func:`~flutterrisk.surrogates.active_chain.run_active_learning`).
+  (:func:`~flutterrisk.surrogates.active_chain.run_active_learning`);
+- ``surrogate chain-pof --model tail.bdf --margin M --budget N [--method lines|importance]
+  [--runs DIR] [--target-cov C] [--restarts K] [--no-residual] [--seed S] [--v-max V]``:
+  ``P[V_f <= M V_D]`` on the direct chain without a kriging model: the design point of
+  each mechanism class from the chain's analytic gradients, a region search by
+  restarts, then line sampling (default) or importance sampling at the design points
+  (:func:`~flutterrisk.surrogates.chain_importance.form_line_sampling`,
+  :func:`~flutterrisk.surrogates.chain_importance.form_importance_sampling`; the
+  importance samples are kept in ``--runs``, resumable). For POFs near 1e-7, where the
+  kriging's work dominates active learning.
 
 Each action is an argparse sub-command of ``surrogate`` with its own positionals,
 options and help (``flutterrisk surrogate ACTION --help``); an option of another action
@@ -36,7 +46,8 @@ Thin layer over :func:`~flutterrisk.surrogates.artifact.train_surrogate`,
 Exit status: 0 ok, 1 input error (store or artifact missing, unreadable, of another
 schema, edited, holding types outside the allow-list, other features or
 another deck; unwritable output, ``--plot`` an existing file), 2 usage,
-3 ``active`` stopped by the budget before its stopping rules held.
+3 ``active`` stopped by the budget before its stopping rules held, or ``chain-pof``
+not converged or not trusted.
 """
 
 from __future__ import annotations
@@ -56,6 +67,7 @@ from flutterrisk.cli.common import (
 
 if TYPE_CHECKING:
     from flutterrisk.surrogates.active_chain import ChainActiveLearning
+    from flutterrisk.surrogates.chain_importance import ChainImportanceSampling, ChainLineSampling
 
 __all__ = [
     "ACTIONS",
@@ -80,6 +92,8 @@ ACTIONS: dict[str, str] = {
     "info": "check an artifact (card and model hashes, allowed types) and print its card",
     "retrain": "refit an artifact's configuration on its training store plus others",
     "active": "AK-MCS estimate of the POF with the direct chain as the oracle",
+    "chain-pof": "small POF on the direct chain: FORM design points, then line or "
+                 "importance sampling",
 }
 
 #: the choices of artifact.MODELS / artifact.EXPERTS / artifact.REDUCTIONS, repeated here
@@ -90,6 +104,10 @@ REDUCTIONS = ("none", "pls", "pca", "active_subspace")
 
 _FAILED = ("surrogate active: the budget stopped the learning before its stopping rules "
            "held (the estimate is reported, not converged)")
+
+
+_FAILED_CHAIN = ("surrogate chain-pof: not converged within the budget, or not trusted "
+                 "(the estimate is reported with its flags)")
 
 
 def _name(p: argparse.ArgumentParser) -> None:
@@ -185,9 +203,37 @@ def _add_active(p: argparse.ArgumentParser) -> None:
     add_json_option(p, "the POF estimate")
 
 
+def _add_chain_pof(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--model", required=True, metavar="DECK",
+                   help="a matched-point deck (a PKNL FLUTTER card at one Mach number, as "
+                        "tail2.bdf): the direct chain and its analytic gradients")
+    p.add_argument("--margin", type=float, required=True, metavar="M",
+                   help="m of P[V_f <= m V_D]")
+    p.add_argument("--budget", type=int, default=500, metavar="N",
+                   help="most flutter solves, the design points' included (default 500)")
+    p.add_argument("--method", default="lines", choices=("lines", "importance"),
+                   help="line sampling along each design point (default) or importance "
+                        "sampling at them")
+    p.add_argument("--runs", default=None, metavar="DIR",
+                   help="run store of the importance samples (resumable; importance only)")
+    p.add_argument("--target-cov", type=float, default=0.1, metavar="C",
+                   help="stop at this c.o.v. (default 0.1)")
+    p.add_argument("--restarts", type=int, default=3, metavar="K",
+                   help="restarts of the region search (default 3; 0: none, and the "
+                        "result is not trusted)")
+    p.add_argument("--no-residual", action="store_true",
+                   help="field residual 0; default: drawn, the full random model")
+    p.add_argument("--v-max", type=float, default=None, metavar="V",
+                   help="top of the analysed speed range [deck units], for samples "
+                        "without flutter (importance only)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the restarts, lines or samples (default 0)")
+    add_json_option(p, "the POF estimate")
+
+
 _ADDERS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
     "train": _add_train, "validate": _add_validate, "info": _add_info,
-    "retrain": _add_retrain, "active": _add_active}
+    "retrain": _add_retrain, "active": _add_active, "chain-pof": _add_chain_pof}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -206,14 +252,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                 title="actions (flutterrisk surrogate ACTION --help)")
     for action, help_line in ACTIONS.items():
         p = sub.add_parser(action, help=help_line, description=help_line)
-        setup(p, failed=_FAILED if action == "active" else None)
+        setup(p, failed=_FAILED if action == "active" else
+              _FAILED_CHAIN if action == "chain-pof" else None)
         _ADDERS[action](p)
         p.set_defaults(_parser=p)
 
 
 def finalize(args: argparse.Namespace) -> None:
-    """The one check across options argparse does not make: ``active`` needs a deck or a
-    store to replay.
+    """The checks across options argparse does not make: ``active`` needs a deck or a
+    store to replay; ``chain-pof``'s store options go with importance sampling.
 
     Parameters
     ----------
@@ -223,11 +270,16 @@ def finalize(args: argparse.Namespace) -> None:
     Raises
     ------
     UsageError
-        ``surrogate active`` with neither ``--model`` nor ``--runs``.
+        ``surrogate active`` with neither ``--model`` nor ``--runs``; ``surrogate
+        chain-pof --method lines`` with ``--runs`` or ``--v-max``.
     """
     if args.action == "active" and args.model is None and args.runs is None:
         raise UsageError("surrogate active needs --model DECK (the direct chain) or "
                          "--runs DIR (an active-learning run store to replay)")
+    if (args.action == "chain-pof" and args.method == "lines"
+            and (args.runs is not None or args.v_max is not None)):
+        raise UsageError("surrogate chain-pof: --runs and --v-max are options of --method "
+                         "importance (line sampling keeps no run store)")
 
 
 def _fmt(x: Any) -> str:
@@ -378,6 +430,46 @@ def _active(args: argparse.Namespace) -> int:
     return 0 if res.converged else EXIT_FAILED
 
 
+def _print_chain_pof(res: ChainLineSampling | ChainImportanceSampling,
+                     args: argparse.Namespace) -> None:
+    method = "line sampling" if args.method == "lines" else "importance sampling"
+    print(f"POF P[V_f <= {args.margin:g} V_D] = {res.pof:.4g} (c.o.v. {res.cov:.3g}) by "
+          f"FORM design points and {method} on the direct chain, {res.n_solves} flutter "
+          f"solves ({res.n_design_solves} for the design points)")
+    for d in res.design_points:
+        where = (f"beta {d.beta:.4f} (FORM {d.form_pof:.3g})" if d.beta is not None
+                 else d.reason)
+        print(f"  {d.mechanism_class or 'restart'}: {where}")
+    print(f"  region search: {len(res.restarts_new_regions)} restarts, new regions "
+          f"{sum(res.restarts_new_regions)}")
+    if not res.trusted:
+        print("  NOT TRUSTED (the c.o.v. is not an error bar): " + "; ".join(res.flags))
+    if not res.converged:
+        print(f"  not converged: the budget of {args.budget} solves stopped it above "
+              f"c.o.v. {args.target_cov:g}")
+    print(f"  not seen: {res.limitations}")
+
+
+def _chain_pof(args: argparse.Namespace) -> int:
+    from flutterrisk.cli.common import EXIT_FAILED
+    from flutterrisk.surrogates import chain_importance
+    from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
+
+    ev = TailEvaluator(Path(args.model), damage="none", seed=int(args.seed))
+    kw: dict[str, Any] = {"margin": args.margin, "budget": args.budget,
+                          "target_cov": args.target_cov, "seed": args.seed,
+                          "residual": not args.no_residual, "n_restarts": args.restarts}
+    res: ChainLineSampling | ChainImportanceSampling
+    if args.method == "lines":
+        res = chain_importance.form_line_sampling(ev, **kw)
+    else:
+        res = chain_importance.form_importance_sampling(
+            ev, runs=None if args.runs is None else Path(args.runs), v_max=args.v_max, **kw)
+    _print_chain_pof(res, args)
+    emit_json(args, res.to_dict())
+    return 0 if res.resolved else EXIT_FAILED
+
+
 def _info(args: argparse.Namespace) -> int:
     from flutterrisk.surrogates import artifact
 
@@ -402,7 +494,7 @@ def _info(args: argparse.Namespace) -> int:
 
 _RUNNERS: dict[str, Callable[[argparse.Namespace], int]] = {
     "train": _train, "validate": _validate, "info": _info, "retrain": _retrain,
-    "active": _active}
+    "active": _active, "chain-pof": _chain_pof}
 
 
 def run(args: argparse.Namespace) -> int:
