@@ -205,10 +205,7 @@ def test_no_private_name_imported_from_another_unit() -> None:
 #: in (issue 26), all in modules other branches of issue 26 were editing then (the
 #: active-learning loops, one loop being written; the damage effect). Empty it as they
 #: go: the test fails on an entry that no longer occurs.
-PRIVATE_NAMES_ALLOWED = frozenset({
-    ("flutterrisk.life.damage_effect", "flutterrisk.life.residual", "_combine_intervals"),
-    ("flutterrisk.life.damage_effect", "flutterrisk.life.simulate", "_seed_sequence"),
-})
+PRIVATE_NAMES_ALLOWED: frozenset[tuple[str, str, str]] = frozenset()
 
 
 def private_names_across_modules(imports: list[Import]) -> dict[tuple[str, str, str], Import]:

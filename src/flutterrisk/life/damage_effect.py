@@ -48,8 +48,8 @@ from flutterrisk.life.simulate import (
     ImportanceSampling,
     LifeConfig,
     LifePrimitives,
-    _seed_sequence,
     sample_primitives,
+    seed_sequence,
     simulate_lives,
 )
 
@@ -575,7 +575,7 @@ def heaviest_lives(cfg: LifeConfig, model: Any, n_lives: int, seed: int,
     total = float(w.sum())
     order = np.argsort(-w)[: int(top)]
     n_blocks = -(-int(n_lives) // STREAM_BLOCK)
-    seeds = _seed_sequence(seed).spawn(n_blocks)
+    seeds = seed_sequence(seed).spawn(n_blocks)
     n_seg = int(model.time_segments) if model is not None else 1
     cache: dict[int, LifePrimitives] = {}
     out: list[HeavyLife] = []
@@ -636,9 +636,9 @@ def all_damages_ratio(model: TabulatedResidual, cfg: LifeConfig,
         pair_damage=np.arange(m, dtype=np.int64), pair_repaired=np.zeros(m, bool),
         type_names=names)
     r = np.asarray(model.damage_ratios(st))
-    from flutterrisk.life.residual import _combine_intervals
+    from flutterrisk.life.residual import combine_intervals
 
-    return float(_combine_intervals(st, r, model.combine, 1.0, 0.0)[0])
+    return float(combine_intervals(st, r, model.combine, 1.0, 0.0)[0])
 
 
 @dataclass(frozen=True)

@@ -88,6 +88,7 @@ __all__ = [
     "TabulatedResidual",
     "cached",
     "chain_residual_model",
+    "combine_intervals",
     "damage_surrogate_table",
     "single_damage_ratios",
     "surrogate_residual_model",
@@ -258,14 +259,34 @@ class FeatureResidualModel:
 
     def __call__(self, state: DamageState) -> NDArray[np.float64]:
         """Flutter speed of each interval of ``state`` (units of ``V_D``)."""
-        return _combine_intervals(state, self.damage_ratios(state), self.combine,
+        return combine_intervals(state, self.damage_ratios(state), self.combine,
                                   self.damping_growth, self.damping_sensitivity)
 
 
-def _combine_intervals(state: DamageState, r: NDArray[np.float64], combine: str,
-                       damping_growth: float, damping_sensitivity: float
-                       ) -> NDArray[np.float64]:
-    """Interval speeds from the pair ratios ``r`` (module docstring)."""
+def combine_intervals(state: DamageState, r: NDArray[np.float64], combine: str,
+                      damping_growth: float, damping_sensitivity: float
+                      ) -> NDArray[np.float64]:
+    """Flutter speed of each interval of ``state`` from its damages' speed ratios (the
+    module docstring's combination rules).
+
+    Parameters
+    ----------
+    state : DamageState
+        The damage state of a block of lives (pairs of interval and damage).
+    r : ndarray (n_pairs,)
+        ``V_damaged / V_undamaged`` of each pair's damage.
+    combine : {"loss_sum", "product", "min"}
+        How several damages of one interval combine: summed losses of ``r^2``, the
+        product of the ratios, or the smallest ratio.
+    damping_growth, damping_sensitivity : float
+        Structural-damping growth over the life and the speed's sensitivity to it
+        (1 and 0: none).
+
+    Returns
+    -------
+    ndarray (n_intervals,)
+        Interval speeds in units of the lives' undamaged speeds ``state.v0``.
+    """
     n = state.n_intervals
     if combine == "loss_sum":
         loss = np.bincount(state.pair_interval, 1.0 - r * r, minlength=n)
@@ -749,7 +770,7 @@ class TabulatedResidual:
 
     def __call__(self, state: DamageState) -> NDArray[np.float64]:
         """Flutter speed of each interval of ``state`` (units of ``V_D``): NumPy reference."""
-        return _combine_intervals(state, self.damage_ratios(state), self.combine,
+        return combine_intervals(state, self.damage_ratios(state), self.combine,
                                   self.damping_growth, self.damping_sensitivity)
 
     def kernel_args(self) -> tuple[NDArray[np.float64], NDArray[np.float64],

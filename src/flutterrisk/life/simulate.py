@@ -72,6 +72,7 @@ __all__ = [
     "run_kernel",
     "run_reference",
     "sample_primitives",
+    "seed_sequence",
     "simulate_lives",
 ]
 
@@ -225,7 +226,25 @@ class LifeConfig:
         return np.array([d.rate * self.skin_area * self.life_hours for d in self.damage_types])
 
 
-def _seed_sequence(rng: Any) -> np.random.SeedSequence:
+def seed_sequence(rng: Any) -> np.random.SeedSequence:
+    """The :class:`numpy.random.SeedSequence` of a random-state argument (its blocks'
+    seeds are spawned from it).
+
+    Parameters
+    ----------
+    rng : int, SeedSequence, Generator or None
+        A seed, a seed sequence (returned as is), a generator (one draw from it seeds
+        the sequence) or None (fresh entropy).
+
+    Returns
+    -------
+    numpy.random.SeedSequence
+
+    Raises
+    ------
+    InputError
+        Any other type.
+    """
     if isinstance(rng, np.random.SeedSequence):
         return rng
     if isinstance(rng, np.random.Generator):
@@ -706,7 +725,7 @@ def simulate_lives(
         raise InputError("importance must be an ImportanceSampling or None")
     do_plain = estimator in ("plain", "both")
     n_blocks = -(-n_lives // STREAM_BLOCK)
-    block_seeds = _seed_sequence(rng).spawn(n_blocks)
+    block_seeds = seed_sequence(rng).spawn(n_blocks)
     block_sizes = [min(STREAM_BLOCK, n_lives - b * STREAM_BLOCK) for b in range(n_blocks)]
     per = max(1, -(-chunk_size // STREAM_BLOCK))
     seeds = [block_seeds[i:i + per] for i in range(0, n_blocks, per)]
