@@ -251,3 +251,42 @@ def test_no_class_reaching_the_target_is_an_error() -> None:
     with pytest.raises(InputError, match="nothing to sample around"):
         form_importance_sampling(ch, margin=1.7, gradient=ch.gradient, residual=False)
     assert math.isfinite(ch.calls)
+
+
+def test_line_crossing_search() -> None:
+    """The per-line crossing of form_line_sampling on 1-D speeds with known roots."""
+    from flutterrisk.surrogates.chain_importance import _line_crossing
+
+    target, beta = 300.0, 5.0
+
+    def lin(t: float) -> float:  # crossing at t = 5.3, slope -8 m/s per SD
+        return target - 8.0 * (t - 5.3)
+
+    t, n, kind = _line_crossing(lin, target=target, beta=beta, slope=-8.0, tol=1e-6)
+    assert (t, n, kind) == (pytest.approx(5.3, abs=1e-9), 2, "")
+
+    def above_range_first(t: float) -> float:  # no crossing of the class below t = 5.2
+        return math.inf if t < 5.2 else lin(t)
+
+    t, n, kind = _line_crossing(above_range_first, target=target, beta=beta, slope=-8.0,
+                                tol=1e-6)
+    assert kind == "" and t == pytest.approx(5.3, abs=1e-6)
+
+    def never(t: float) -> float:  # stays 50 m/s above the target
+        return target + 50.0
+
+    t, _, kind = _line_crossing(never, target=target, beta=beta, slope=-8.0, tol=1e-6)
+    assert kind == "not_crossing" and t == beta + 4.0
+
+    def always(t: float) -> float:
+        return target - 50.0
+
+    t, _, kind = _line_crossing(always, target=target, beta=beta, slope=-8.0, tol=1e-6)
+    assert kind == "failing_throughout" and t == beta - 4.0
+
+    def wiggly(t: float) -> float:  # secant steps that leave the bracket: bisection
+        return target - 8.0 * (t - 5.3) - 30.0 * math.sin(3.0 * (t - 5.3))
+
+    t, n, kind = _line_crossing(wiggly, target=target, beta=beta, slope=-8.0, tol=1e-3,
+                                max_iter=30)
+    assert kind == "" and abs(wiggly(t) - target) <= 1e-3

@@ -613,6 +613,9 @@ class RegionLines:
     failing_throughout : int
         Lines already failing at ``beta - 4`` (counted as ``Phi(-(beta - 4))``, a lower
         bound; their line is not one-rooted).
+    unconverged : int
+        Lines whose crossing search did not meet the speed tolerance (their last point
+        is counted).
     crossings : list of float
         The ``t_i``.
     """
@@ -625,6 +628,7 @@ class RegionLines:
     n_solves: int
     not_crossing: int
     failing_throughout: int
+    unconverged: int
     crossings: list[float]
 
     def to_dict(self) -> dict[str, Any]:
@@ -633,7 +637,7 @@ class RegionLines:
                 "pof": self.pof, "se": self.se, "n_lines": self.n_lines,
                 "n_solves": self.n_solves, "not_crossing": self.not_crossing,
                 "failing_throughout": self.failing_throughout,
-                "crossings": self.crossings}
+                "unconverged": self.unconverged, "crossings": self.crossings}
 
 
 @dataclass(frozen=True)
@@ -751,32 +755,43 @@ def _pair_intersections(found: list[ChainDesignPoint]) -> float:
 def _line_crossing(speed: Callable[[float], float], *, target: float, beta: float,
                    slope: float, tol: float, max_iter: int = 8
                    ) -> tuple[float, int, str]:
-    """``t`` where the speed along a line reaches ``target``: secant from ``beta`` with
-    the design point's slope; the crossing, the solves, and ``""`` /
-    ``"not_crossing"`` / ``"failing_throughout"``."""
+    """``t`` where the speed along a line reaches ``target``; the crossing, the solves,
+    and ``""`` / ``"not_crossing"`` / ``"failing_throughout"`` / ``"unconverged"`` (the
+    last point after ``max_iter`` steps).
+
+    A secant from ``beta`` (first step by the design point's mean ``slope``, < 0)
+    inside ``[beta - 4, beta + 4]``; a point without a crossing of the class (``inf``:
+    above the analysed range) counts as safe. Once a safe and a failing point are known
+    the steps stay between them (bisection when the secant leaves the bracket or a
+    speed is not finite).
+    """
     lo, hi = beta - 4.0, beta + 4.0
-    t0 = beta
-    f0 = speed(t0) - target
-    n = 1
-    if not math.isfinite(f0):
-        f0 = math.inf
-    t1 = float(np.clip(t0 - (f0 / slope if math.isfinite(f0) else -1.0), lo, hi))
-    for _ in range(max_iter):
-        if math.isfinite(f0) and abs(f0) <= tol:
-            return t0, n, ""
-        f1 = speed(t1) - target
+    safe, fail = -math.inf, math.inf  # largest safe t, smallest failing t seen
+    t_prev, f_prev = math.nan, math.nan
+    t, n = beta, 0
+    for _ in range(max_iter + 1):
+        f = speed(t) - target
         n += 1
-        if abs(f1) <= tol:
-            return t1, n, ""
-        if math.isfinite(f1) and math.isfinite(f0) and f1 != f0:
-            t2 = t1 - f1 * (t1 - t0) / (f1 - f0)
-        else:  # no crossing at t1 (inf) or a flat step: go halfway back / on
-            t2 = 0.5 * (t0 + t1) if not math.isfinite(f1) else t1 + (1.0 if f1 > 0 else -1.0)
-        t2 = float(np.clip(t2, lo, hi))
-        if t2 == t1 and t1 in (lo, hi):
-            return t1, n, ("not_crossing" if t1 == hi else "failing_throughout")
-        t0, f0, t1 = t1, f1, t2
-    return t1, n, ""
+        if math.isfinite(f) and abs(f) <= tol:
+            return t, n, ""
+        if f > 0 or not math.isfinite(f):
+            safe = max(safe, t)
+        else:
+            fail = min(fail, t)
+        if math.isfinite(f) and math.isfinite(f_prev) and f != f_prev:
+            t_new = t - f * (t - t_prev) / (f - f_prev)
+        elif math.isfinite(f) and math.isnan(t_prev):
+            t_new = t - f / slope
+        else:
+            t_new = t + (1.0 if f > 0 or not math.isfinite(f) else -1.0)
+        if math.isfinite(safe) and math.isfinite(fail) and not min(safe, fail) < t_new \
+                < max(safe, fail):
+            t_new = 0.5 * (safe + fail)
+        t_new = float(np.clip(t_new, lo, hi))
+        if t_new == t and t in (lo, hi):
+            return t, n, ("not_crossing" if t == hi else "failing_throughout")
+        t_prev, f_prev, t = t, f, t_new
+    return t_prev, n, "unconverged"
 
 
 def _lines(evaluator: Any, dp: ChainDesignPoint, k: int, n: int, start: int, *,
@@ -934,9 +949,12 @@ def form_line_sampling(
             d.mechanism_class, float(d.beta or 0.0), float(pk.mean()),
             float(pk.std(ddof=1) / math.sqrt(pk.size)), int(pk.size), n_sol[k],
             kinds[k].count("not_crossing"), kinds[k].count("failing_throughout"),
-            [float(x) for x in ts[k]]))
+            kinds[k].count("unconverged"), [float(x) for x in ts[k]]))
     flags = _search_flags(dps, new_regions)
     for r in regions:
+        if r.unconverged:
+            flags.append(f"{r.unconverged} lines of {r.mechanism_class} whose crossing "
+                         "search did not converge")
         if r.failing_throughout:
             flags.append(f"{r.failing_throughout} lines of {r.mechanism_class} fail "
                          f"throughout (already at beta - 4): not one-rooted, the estimate "
