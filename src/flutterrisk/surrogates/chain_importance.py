@@ -47,6 +47,7 @@ chain's own solves.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -60,7 +61,8 @@ from scipy import special
 from flutterrisk.errors import InputError
 from flutterrisk.surrogates.active_chain import ChainOracle, ray_crossing
 
-__all__ = ["ChainDesignPoint", "ChainImportanceSampling", "ChainLineSampling", "RegionLines",
+__all__ = ["ChainDesignPoint", "ChainImportanceSampling", "ChainLineSampling", "ChainPofResult",
+           "RegionLines",
            "bivariate_tail", "chain_design_point", "form_importance_sampling",
            "form_line_sampling"]
 
@@ -238,8 +240,70 @@ def chain_design_point(evaluator: Any, mechanism_class: str | None,
                             "searches", a_new)
 
 
-@dataclass(frozen=True)
-class ChainImportanceSampling:
+@dataclass(frozen=True, kw_only=True)
+class ChainPofResult:
+    """What :func:`form_importance_sampling` and :func:`form_line_sampling` both report.
+
+    Attributes
+    ----------
+    quantity : str
+        What ``pof`` is, in words.
+    margin, v_dive : float
+        ``m`` and ``V_D`` [m/s EAS] of ``P[V_f <= m V_D]``.
+    pof, se, cov : float
+        The estimate, its standard error and c.o.v.
+    design_points : list of ChainDesignPoint
+        One per mechanism class crossing at the nominal, then the new ones the
+        restarts found.
+    restarts_new_regions : list of bool
+        Per restart of the region search, whether it found a new design point.
+    form_pof : float
+        Sum of the found regions' ``Phi(-beta)``.
+    n_solves, n_design_solves : int
+        Direct solves in all and for the design points.
+    converged, trusted, resolved : bool
+        c.o.v. at most ``target_cov`` within the budget; no flag; both.
+    flags : list of str
+        Why the estimate is not trusted.
+    limitations : str
+        What the c.o.v. cannot see.
+    history : list of tuple
+        ``(n, pof, cov)`` after each batch.
+    """
+
+    quantity: str
+    margin: float
+    v_dive: float
+    pof: float
+    se: float
+    cov: float
+    design_points: list[ChainDesignPoint]
+    restarts_new_regions: list[bool]
+    form_pof: float
+    n_solves: int
+    n_design_solves: int
+    converged: bool
+    trusted: bool
+    flags: list[str]
+    resolved: bool
+    limitations: str
+    history: list[tuple[int, float, float]] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (every field; design points and regions as dicts)."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name == "history":
+                v = [list(h) for h in v]
+            elif isinstance(v, list) and v and hasattr(v[0], "to_dict"):
+                v = [x.to_dict() for x in v]
+            out[f.name] = v
+        return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class ChainImportanceSampling(ChainPofResult):
     """Result of :func:`form_importance_sampling`.
 
     Attributes
@@ -286,45 +350,13 @@ class ChainImportanceSampling:
         ``(n_samples, pof, cov)`` after each batch.
     """
 
-    quantity: str
-    margin: float
-    v_dive: float
-    pof: float
-    se: float
-    cov: float
     n_samples: int
     failures: int
-    design_points: list[ChainDesignPoint]
-    restarts_new_regions: list[bool]
     mixture_weights: list[float]
     region_share: list[float]
-    form_pof: float
     pareto_k: float | None
     k_threshold: float
-    n_solves: int
-    n_design_solves: int
     n_replayed: int
-    converged: bool
-    trusted: bool
-    flags: list[str]
-    resolved: bool
-    limitations: str
-    history: list[tuple[int, float, float]] = field(default_factory=list)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary."""
-        return {"quantity": self.quantity, "margin": self.margin, "v_dive": self.v_dive,
-                "pof": self.pof, "se": self.se, "cov": self.cov,
-                "n_samples": self.n_samples, "failures": self.failures,
-                "design_points": [d.to_dict() for d in self.design_points],
-                "restarts_new_regions": self.restarts_new_regions,
-                "mixture_weights": self.mixture_weights, "region_share": self.region_share,
-                "form_pof": self.form_pof, "pareto_k": self.pareto_k,
-                "k_threshold": self.k_threshold, "n_solves": self.n_solves,
-                "n_design_solves": self.n_design_solves, "n_replayed": self.n_replayed,
-                "converged": self.converged, "trusted": self.trusted, "flags": self.flags,
-                "resolved": self.resolved, "limitations": self.limitations,
-                "history": [list(h) for h in self.history]}
 
 
 def form_importance_sampling(
@@ -640,8 +672,8 @@ class RegionLines:
                 "unconverged": self.unconverged, "crossings": self.crossings}
 
 
-@dataclass(frozen=True)
-class ChainLineSampling:
+@dataclass(frozen=True, kw_only=True)
+class ChainLineSampling(ChainPofResult):
     """Result of :func:`form_line_sampling`.
 
     Attributes
@@ -672,39 +704,8 @@ class ChainLineSampling:
         ``(n_solves, pof, cov)`` after each batch of lines.
     """
 
-    quantity: str
-    margin: float
-    v_dive: float
-    pof: float
-    se: float
-    cov: float
     regions: list[RegionLines]
     intersections: float
-    design_points: list[ChainDesignPoint]
-    restarts_new_regions: list[bool]
-    form_pof: float
-    n_solves: int
-    n_design_solves: int
-    converged: bool
-    trusted: bool
-    flags: list[str]
-    resolved: bool
-    limitations: str
-    history: list[tuple[int, float, float]] = field(default_factory=list)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary."""
-        return {"quantity": self.quantity, "margin": self.margin, "v_dive": self.v_dive,
-                "pof": self.pof, "se": self.se, "cov": self.cov,
-                "regions": [r.to_dict() for r in self.regions],
-                "intersections": self.intersections,
-                "design_points": [d.to_dict() for d in self.design_points],
-                "restarts_new_regions": self.restarts_new_regions,
-                "form_pof": self.form_pof, "n_solves": self.n_solves,
-                "n_design_solves": self.n_design_solves, "converged": self.converged,
-                "trusted": self.trusted, "flags": self.flags, "resolved": self.resolved,
-                "limitations": self.limitations,
-                "history": [list(h) for h in self.history]}
 
 
 def bivariate_tail(a: float, b: float, rho: float) -> float:
