@@ -466,6 +466,8 @@ def form_importance_sampling(
     logw = np.log(w)
     us: list[NDArray[np.float64]] = []
     gs: list[NDArray[np.float64]] = []
+    lcs: list[NDArray[np.float64]] = []  # log(phi / h) and responsibilities, per batch
+    lqs: list[NDArray[np.float64]] = []
     history: list[tuple[int, float, float]] = []
     n_max = budget - spent
     if n_max < min_samples:
@@ -482,8 +484,10 @@ def form_importance_sampling(
             u = centres[comp] + rng.standard_normal((k, n_feat))
             us.append(u)
             gs.append(oracle(u))
-            u_all, g_all = np.concatenate(us), np.concatenate(gs)
-            lc, lq = _log_terms(u_all, centres, logw)
+            lc_k, lq_k = _log_terms(u, centres, logw)
+            lcs.append(lc_k)
+            lqs.append(lq_k)
+            u_all, g_all, lc = np.concatenate(us), np.concatenate(gs), np.concatenate(lcs)
             lv = np.where(g_all <= 0, lc, -np.inf)
             res = mean_resolution(lv, rel_mcse_max=target_cov)
             cov = res.rel_mcse if res.rel_mcse is not None else math.inf
@@ -498,7 +502,7 @@ def form_importance_sampling(
         oracle.close()
     assert res is not None
     u_all, g_all = np.concatenate(us), np.concatenate(gs)
-    lc, lq = _log_terms(u_all, centres, logw)
+    lc, lq = np.concatenate(lcs), np.concatenate(lqs)
     fail = g_all <= 0
     n_fail = int(fail.sum())
     cov = res.rel_mcse if res.rel_mcse is not None else math.inf
