@@ -262,31 +262,48 @@ def test_line_crossing_search() -> None:
     def lin(t: float) -> float:  # crossing at t = 5.3, slope -8 m/s per SD
         return target - 8.0 * (t - 5.3)
 
-    t, n, kind = _line_crossing(lin, target=target, beta=beta, slope=-8.0, tol=1e-6)
+    t, n, kind, dvdt = _line_crossing(lin, target=target, beta=beta, slope=-8.0, tol=1e-6)
     assert (t, n, kind) == (pytest.approx(5.3, abs=1e-9), 2, "")
+    assert dvdt[0] == pytest.approx(-8.0) and math.isnan(dvdt[1])  # two points: a line
+
+    seen: list[float] = []
+
+    def curved(t: float) -> float:  # V = 300 at t = 5.3 exactly; dV/dt -8 there
+        seen.append(t)
+        return target - 8.0 * (t - 5.3) + 3.0 * (t - 5.3) ** 2
+
+    # a speed within tol = 0.5 m/s of the target is up to 0.06 off in t (0.3 relative in
+    # Phi(-t) at t ~ 5); the secant root through the last two points is closer than the
+    # last point (here 0.007 against 0.05, with a strong curvature of 3 m/s per SD^2)
+    t, n, kind, dvdt = _line_crossing(curved, target=target, beta=beta, slope=-4.0, tol=0.5)
+    assert kind == "" and abs(t - 5.3) < 0.2 * abs(seen[-1] - 5.3), (t, seen)
+    assert abs(t - 5.3) < 0.2 * 0.5 / 8.0
+    # three points: the parabola itself, dV/dt = -8 + 6 (t - 5.3) and d2V/dt2 / 2 = 3
+    assert dvdt[0] == pytest.approx(-8.0 + 6.0 * (t - 5.3), rel=1e-6)
+    assert dvdt[1] == pytest.approx(3.0, rel=1e-6)
 
     def above_range_first(t: float) -> float:  # no crossing of the class below t = 5.2
         return math.inf if t < 5.2 else lin(t)
 
-    t, n, kind = _line_crossing(above_range_first, target=target, beta=beta, slope=-8.0,
+    t, n, kind, _ = _line_crossing(above_range_first, target=target, beta=beta, slope=-8.0,
                                 tol=1e-6)
     assert kind == "" and t == pytest.approx(5.3, abs=1e-6)
 
     def never(t: float) -> float:  # stays 50 m/s above the target
         return target + 50.0
 
-    t, _, kind = _line_crossing(never, target=target, beta=beta, slope=-8.0, tol=1e-6)
-    assert kind == "not_crossing" and t == beta + 4.0
+    t, _, kind, dvdt = _line_crossing(never, target=target, beta=beta, slope=-8.0, tol=1e-6)
+    assert kind == "not_crossing" and t == beta + 4.0 and all(map(math.isnan, dvdt))
 
     def always(t: float) -> float:
         return target - 50.0
 
-    t, _, kind = _line_crossing(always, target=target, beta=beta, slope=-8.0, tol=1e-6)
+    t, _, kind, _ = _line_crossing(always, target=target, beta=beta, slope=-8.0, tol=1e-6)
     assert kind == "failing_throughout" and t == beta - 4.0
 
     def wiggly(t: float) -> float:  # secant steps that leave the bracket: bisection
         return target - 8.0 * (t - 5.3) - 30.0 * math.sin(3.0 * (t - 5.3))
 
-    t, n, kind = _line_crossing(wiggly, target=target, beta=beta, slope=-8.0, tol=1e-3,
+    t, n, kind, _ = _line_crossing(wiggly, target=target, beta=beta, slope=-8.0, tol=1e-3,
                                 max_iter=30)
     assert kind == "" and abs(wiggly(t) - target) <= 1e-3

@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -61,10 +61,10 @@ from scipy import special
 from flutterrisk.errors import InputError
 from flutterrisk.surrogates.active_chain import ChainOracle, ray_crossing
 
-__all__ = ["ChainDesignPoint", "ChainImportanceSampling", "ChainLineSampling", "ChainPofResult",
-           "RegionLines",
+__all__ = ["LINE_LIMITATIONS", "ChainDesignPoint", "ChainImportanceSampling",
+           "ChainLineSampling", "ChainPofResult", "LineSamples", "RegionLines", "RegionSearch",
            "bivariate_tail", "chain_design_point", "form_importance_sampling",
-           "form_line_sampling"]
+           "form_line_sampling", "pair_intersections", "region_search", "sample_lines"]
 
 #: ``sampler_version`` of the importance-sampling run stores
 IS_SAMPLER_VERSION = "flutterrisk chain importance sampling 1"
@@ -439,15 +439,16 @@ def form_importance_sampling(
     say = progress or (lambda s: None)
     v_dive = float(evaluator.v_dive)
     target = float(margin) * v_dive
-    dps, new_regions, spent = _region_search(
-        evaluator, gradient, target=target, n_restarts=n_restarts, space=restart_space,
-        new_region_tol=new_region_tol, seed=seed, s_max=s_max, say=say)
+    rs = region_search(evaluator, target=target, gradient=gradient, n_restarts=n_restarts,
+                       space=restart_space, new_region_tol=new_region_tol, seed=seed,
+                       s_max=s_max, progress=say)
+    dps, new_regions, spent = rs.design_points, rs.new_regions, rs.n_solves
     found = [d for d in dps if d.u is not None]
     if not found:
         raise InputError(f"no mechanism class reaches {target:.6g} m/s EAS within {s_max:g} "
                          "standard deviations of the nominal: the POF is below "
                          f"Phi(-{s_max:g}) per class and there is nothing to sample around")
-    flags = _search_flags(dps, new_regions)
+    flags = rs.flags()
     centres = np.stack([np.asarray(d.u, dtype=float) for d in found])
     fp = np.array([max(d.form_pof, 1e-300) for d in found])
     w = np.maximum(fp / fp.sum(), weight_floor / len(found))
@@ -556,27 +557,81 @@ def _check_arguments(*, margin: float, budget: int, target_cov: float, min_sampl
         raise InputError(f"weight_floor must be in [0, 1], got {weight_floor!r}")
 
 
-def _search_flags(dps: list[ChainDesignPoint], new_regions: list[bool]) -> list[str]:
-    """Why the region search's result is not trusted (empty: nothing)."""
-    flags = [f"design point of {d.mechanism_class} not converged: {d.reason}"
-             for d in dps if not d.converged and d.u is not None]
-    if not new_regions:
-        flags.append("no region search (n_restarts = 0): regions other than one per "
-                     "class are not looked for")
-    elif new_regions[-1]:
-        flags.append("the last restart of the region search found a new region: more may "
-                     "exist")
-    return flags
+@dataclass(frozen=True)
+class RegionSearch:
+    """What :func:`region_search` returns.
+
+    Attributes
+    ----------
+    design_points : list of ChainDesignPoint
+        One per mechanism class crossing at the nominal, then the new ones the restarts
+        found.
+    new_regions : list of bool
+        Per restart, whether it found a new design point.
+    n_solves : int
+        Direct solves spent (the nominal gradient's included).
+    """
+
+    design_points: list[ChainDesignPoint]
+    new_regions: list[bool]
+    n_solves: int
+
+    @property
+    def found(self) -> list[ChainDesignPoint]:
+        """The design points with a region to sample (a point and ``beta > 0``)."""
+        return [d for d in self.design_points if d.u is not None and d.beta]
+
+    def flags(self) -> list[str]:
+        """Why the search's result is not trusted (empty: nothing)."""
+        flags = [f"design point of {d.mechanism_class} not converged: {d.reason}"
+                 for d in self.design_points if not d.converged and d.u is not None]
+        if not self.new_regions:
+            flags.append("no region search (n_restarts = 0): regions other than one per "
+                         "class are not looked for")
+        elif self.new_regions[-1]:
+            flags.append("the last restart of the region search found a new region: more "
+                         "may exist")
+        return flags
 
 
-def _region_search(evaluator: Any, gradient: Callable[[NDArray[np.float64]], Any] | None, *,
-                   target: float, n_restarts: int, space: str, new_region_tol: float,
-                   seed: int, s_max: float, say: Callable[[str], None]
-                   ) -> tuple[list[ChainDesignPoint], list[bool], int]:
-    """The design point of every class crossing at the nominal, then ``n_restarts``
-    ray iterations from random directions; the design points, whether each restart
-    found a new one, and the solves spent. ``gradient`` None: the chain's analytic
-    gradients."""
+def region_search(evaluator: Any, *, target: float,
+                  gradient: Callable[[NDArray[np.float64]], Any] | None = None,
+                  n_restarts: int = 3, space: str = "gradient", new_region_tol: float = 1.0,
+                  seed: int = 0, s_max: float = 8.0,
+                  progress: Callable[[str], None] | None = None) -> RegionSearch:
+    """The failure regions of ``V_f <= target`` on the direct chain: the design point of
+    every class crossing at the nominal (:func:`chain_design_point` from its steepest
+    descent), then ``n_restarts`` ray iterations from random directions that follow
+    whichever class crosses first.
+
+    Parameters
+    ----------
+    evaluator : TailEvaluator
+        The direct chain (``evaluate_features``, ``feature_names``).
+    target : float
+        The limit speed [m/s EAS, or the evaluator's speed unit].
+    gradient : callable, optional
+        ``u -> ClassSpeedGradients`` (default: the chain's analytic gradients,
+        :func:`~flutterrisk.virtual_tests.gradients.class_speed_gradients`).
+    n_restarts : int
+        Restarts from random directions, seeded by ``seed``.
+    space : {"gradient", "full"}
+        Where the restart directions are drawn (see :func:`form_importance_sampling`).
+    new_region_tol : float
+        A restart's design point is new when farther than this from every found one
+        [standard deviations].
+    seed : int
+        Seed of the restart directions.
+    s_max : float
+        Largest reliability index searched per class.
+    progress : callable, optional
+        ``str -> None``, told after each design point.
+
+    Returns
+    -------
+    RegionSearch
+    """
+    say = progress or (lambda s: None)
     if gradient is None:
         from flutterrisk.virtual_tests.gradients import class_speed_gradients
 
@@ -615,7 +670,7 @@ def _region_search(evaluator: Any, gradient: Callable[[NDArray[np.float64]], Any
             f"({dp.reason})")
         if new:
             dps.append(dp)
-    return dps, new_regions, spent
+    return RegionSearch(dps, new_regions, spent)
 
 
 def _log_terms(u: NDArray[np.float64], centres: NDArray[np.float64],
@@ -654,6 +709,13 @@ class RegionLines:
         is counted).
     crossings : list of float
         The ``t_i``.
+    slopes, curvatures : list of float
+        The speed's ``dV/dt`` and ``d2V/dt2 / 2`` at each crossing, from a parabola
+        through three of its search's solves or a line through two [speed unit per
+        standard deviation, and per SD squared]; NaN where they give none.
+    line_pofs : list of float
+        Each line's POF (``Phi(-t_i)``, or what ``line_pof`` of :func:`sample_lines`
+        gave); ``pof`` is their mean.
     """
 
     mechanism_class: str
@@ -666,6 +728,9 @@ class RegionLines:
     failing_throughout: int
     unconverged: int
     crossings: list[float]
+    slopes: list[float] = field(default_factory=list)
+    curvatures: list[float] = field(default_factory=list)
+    line_pofs: list[float] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
@@ -673,7 +738,9 @@ class RegionLines:
                 "pof": self.pof, "se": self.se, "n_lines": self.n_lines,
                 "n_solves": self.n_solves, "not_crossing": self.not_crossing,
                 "failing_throughout": self.failing_throughout,
-                "unconverged": self.unconverged, "crossings": self.crossings}
+                "unconverged": self.unconverged, "crossings": self.crossings,
+                "slopes": self.slopes, "curvatures": self.curvatures,
+                "line_pofs": self.line_pofs}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -745,8 +812,19 @@ def bivariate_tail(a: float, b: float, rho: float) -> float:
     return float(max(val, 0.0))
 
 
-def _pair_intersections(found: list[ChainDesignPoint]) -> float:
-    """``sum_{i<j} P_ij`` of the found regions' FORM half-spaces."""
+def pair_intersections(found: list[ChainDesignPoint]) -> float:
+    """``sum_{i<j} P_ij`` of the found regions' FORM half-spaces.
+
+    Parameters
+    ----------
+    found : list of ChainDesignPoint
+        Design points, each with ``u`` and ``beta > 0``.
+
+    Returns
+    -------
+    float
+        The sum of :func:`bivariate_tail` over the pairs (0 for one point).
+    """
     inter = 0.0
     for i, di in enumerate(found):
         for dj in found[i + 1:]:
@@ -758,27 +836,39 @@ def _pair_intersections(found: list[ChainDesignPoint]) -> float:
 
 
 def _line_crossing(speed: Callable[[float], float], *, target: float, beta: float,
-                   slope: float, tol: float, max_iter: int = 8
-                   ) -> tuple[float, int, str]:
+                   slope: float, tol: float, max_iter: int = 8, min_points: int = 2,
+                   curvature: float = 0.0
+                   ) -> tuple[float, int, str, tuple[float, float]]:
     """``t`` where the speed along a line reaches ``target``; the crossing, the solves,
-    and ``""`` / ``"not_crossing"`` / ``"failing_throughout"`` / ``"unconverged"`` (the
-    last point after ``max_iter`` steps).
+    ``""`` / ``"not_crossing"`` / ``"failing_throughout"`` / ``"unconverged"`` (the
+    last point after ``max_iter`` steps), and the speed's local fit at the crossing,
+    ``(dV/dt, d2V/dt2 / 2)`` (:func:`_local_fit`; NaN what the points do not give).
 
-    A secant from ``beta`` (first step by the design point's mean ``slope``, < 0)
-    inside ``[beta - 4, beta + 4]``; a point without a crossing of the class (``inf``:
+    A secant from ``beta`` (first step by the model ``slope delta + curvature delta^2``
+    of the speed, ``slope`` < 0: the design point's mean slope, or the median fit of
+    the region's earlier lines) inside ``[beta - 4, beta + 4]``; a point without a crossing of the class (``inf``:
     above the analysed range) counts as safe. Once a safe and a failing point are known
     the steps stay between them (bisection when the secant leaves the bracket or a
-    speed is not finite).
+    speed is not finite). It stops once one of its last two speeds is within ``tol``
+    of ``target``, and returns the secant root through those two points, not the
+    last point: an error of ``tol / |slope|`` in ``t`` is ``beta tol / |slope|``
+    relative in ``Phi(-t)`` (0.3 at ``beta`` 5 with 0.5 m/s on the tail's 9 m/s a
+    standard deviation), the secant root's is of second order. When the first point is
+    already within ``tol`` the second is at least ``SLOPE_STEP`` away, so that the
+    slope (through the last point and the farthest other one within ``SLOPE_SPAN``)
+    is not that of two points a rounding error apart. With ``min_points`` 3 a line
+    converged on two solves gets a third, ``2 SLOPE_STEP`` beyond the crossing on the
+    side away from the others, for its curvature.
     """
     lo, hi = beta - 4.0, beta + 4.0
     safe, fail = -math.inf, math.inf  # largest safe t, smallest failing t seen
     t_prev, f_prev = math.nan, math.nan
     t, n = beta, 0
+    pts: list[tuple[float, float]] = []
     for _ in range(max_iter + 1):
         f = speed(t) - target
         n += 1
-        if math.isfinite(f) and abs(f) <= tol:
-            return t, n, ""
+        pts.append((t, f))
         if f > 0 or not math.isfinite(f):
             safe = max(safe, t)
         else:
@@ -786,28 +876,88 @@ def _line_crossing(speed: Callable[[float], float], *, target: float, beta: floa
         if math.isfinite(f) and math.isfinite(f_prev) and f != f_prev:
             t_new = t - f * (t - t_prev) / (f - f_prev)
         elif math.isfinite(f) and math.isnan(t_prev):
-            t_new = t - f / slope
+            disc = slope * slope - 4.0 * curvature * f
+            t_new = t + (-2.0 * f / (slope - math.sqrt(disc)) if curvature and disc >= 0
+                         else -f / slope)
+            if abs(f) <= tol:  # a second point far enough for the slope
+                t_new = t + math.copysign(max(abs(t_new - t), SLOPE_STEP), t_new - t)
         else:
             t_new = t + (1.0 if f > 0 or not math.isfinite(f) else -1.0)
-        if math.isfinite(safe) and math.isfinite(fail) and not min(safe, fail) < t_new \
-                < max(safe, fail):
+        bracketed = math.isfinite(safe) and math.isfinite(fail)
+        if n >= 2 and math.isfinite(f) and math.isfinite(f_prev) and \
+                min(abs(f), abs(f_prev)) <= tol:
+            inside = min(safe, fail) <= t_new <= max(safe, fail) if bracketed else \
+                abs(t_new - t) <= abs(t - t_prev)
+            t_root = float(t_new) if inside else t
+            if n < min_points:
+                side = 1.0 if np.mean([p[0] for p in pts]) < t_root else -1.0
+                t3 = t_root + side * 2.0 * SLOPE_STEP
+                pts.append((t3, speed(t3) - target))
+                n += 1
+            return t_root, n, "", _local_fit(pts, t_root)
+        if bracketed and not min(safe, fail) < t_new < max(safe, fail):
             t_new = 0.5 * (safe + fail)
         t_new = float(np.clip(t_new, lo, hi))
         if t_new == t and t in (lo, hi):
-            return t, n, ("not_crossing" if t == hi else "failing_throughout")
+            return t, n, ("not_crossing" if t == hi else "failing_throughout"), NO_FIT
         t_prev, f_prev, t = t, f, t_new
-    return t_prev, n, "unconverged"
+    return t_prev, n, "unconverged", NO_FIT
+
+
+#: the second point of a line search whose first is already within tolerance is at
+#: least this far from it, and a slope needs two points this far apart [SD]
+SLOPE_STEP = 0.25
+#: the slope at a crossing is through points at most this far from the last [SD]
+SLOPE_SPAN = 1.5
+
+
+#: no local fit
+NO_FIT = (math.nan, math.nan)
+
+
+def _median_fit(fits: list[tuple[float, float]]) -> tuple[float, float] | None:
+    """The median slope (< 0) and curvature of a region's lines so far (curvature 0
+    without any), None with fewer than 3 slopes: the first step of its next lines."""
+    a = [x for x, _ in fits if math.isfinite(x) and x < 0]
+    b = [y for _, y in fits if math.isfinite(y)]
+    if len(a) < 3:
+        return None
+    return float(np.median(a)), float(np.median(b)) if b else 0.0
+
+
+def _local_fit(pts: list[tuple[float, float]], t: float) -> tuple[float, float]:
+    """``(dV/dt, d2V/dt2 / 2)`` at ``t`` from the search's finite points within
+    ``SLOPE_SPAN`` of it: a parabola through the three nearest when there are three
+    ``0.2 SLOPE_STEP`` or more apart, else a line through the two farthest apart
+    (curvature NaN), else nothing."""
+    near = sorted({round(tj, 12): (tj, fj) for tj, fj in pts
+                   if math.isfinite(fj) and abs(tj - t) <= SLOPE_SPAN}.values(),
+                  key=lambda p: abs(p[0] - t))
+    gap = 0.2 * SLOPE_STEP
+    if len(near) >= 3:
+        (t1, f1), (t2, f2), (t3, f3) = near[:3]
+        if min(abs(t1 - t2), abs(t1 - t3), abs(t2 - t3)) >= gap:
+            c2, c1, _ = np.polyfit([t1, t2, t3], [f1, f2, f3], 2)
+            return float(2 * c2 * t + c1), float(c2)
+    if len(near) >= 2:
+        (ta, fa), (tb, fb) = min(near, key=lambda p: p[0]), max(near, key=lambda p: p[0])
+        if tb - ta >= gap:
+            return float((fb - fa) / (tb - ta)), math.nan
+    return NO_FIT
 
 
 def _lines(evaluator: Any, dp: ChainDesignPoint, k: int, n: int, start: int, *,
-           target: float, v_nominal: float, seed: int, residual: bool, tol: float
-           ) -> tuple[list[float], int, list[str]]:
-    """``n`` more lines of region ``k`` (lines ``start..start+n-1``)."""
+           target: float, v_nominal: float, seed: int, residual: bool, tol: float,
+           min_points: int = 2, model: tuple[float, float] | None = None) -> tuple[list[float], int, list[str], list[tuple[float, float]]]:
+    """``n`` more lines of region ``k`` (lines ``start..start+n-1``): their crossings,
+    the solves, their kinds and the speed's local fit at each crossing."""
     assert dp.u is not None and dp.beta
     alpha = np.asarray(dp.u, dtype=float) / dp.beta
-    slope = -(v_nominal - target) / dp.beta  # the speed's mean slope along alpha [m/s]
+    # the first step's model: the region's earlier lines, else the mean slope along
+    # alpha [speed unit per SD]
+    slope, curv = model if model is not None else (-(v_nominal - target) / dp.beta, 0.0)
     c = dp.mechanism_class
-    ts, kinds, spent = [], [], 0
+    ts, kinds, fits, spent = [], [], [], 0
     for i in range(start, start + n):
         z = np.random.default_rng([int(seed), 7, k, i]).standard_normal(alpha.size)
         u_perp = z - (z @ alpha) * alpha
@@ -820,12 +970,200 @@ def _lines(evaluator: Any, dp: ChainDesignPoint, k: int, n: int, start: int, *,
             v = float(getattr(r, "class_flutter_speed", {}).get(c, math.nan))
             return v if math.isfinite(v) else math.inf
 
-        t, m, kind = _line_crossing(speed, target=target, beta=float(dp.beta), slope=slope,
-                                    tol=tol)
+        t, m, kind, fit = _line_crossing(speed, target=target, beta=float(dp.beta),
+                                         slope=slope, tol=tol, min_points=min_points,
+                                         curvature=curv)
         ts.append(t)
         kinds.append(kind)
+        fits.append(fit)
         spent += m
-    return ts, spent, kinds
+    return ts, spent, kinds, fits
+
+
+@dataclass(frozen=True)
+class LineSamples:
+    """What :func:`sample_lines` returns.
+
+    Attributes
+    ----------
+    regions : list of RegionLines
+        One per design point sampled.
+    pof, se, cov : float
+        ``sum_k P_k - sum_{i<j} P_ij``, its standard error and c.o.v.
+    intersections : float
+        ``sum_{i<j} P_ij``, the FORM pair intersections subtracted.
+    n_solves : int
+        Direct solves in all (those spent before the lines included).
+    history : list of tuple
+        ``(n_solves, pof, cov)`` after each batch.
+    flags : list of str
+        Lines whose crossing search did not converge, or that fail throughout.
+    """
+
+    regions: list[RegionLines]
+    pof: float
+    se: float
+    cov: float
+    intersections: float
+    n_solves: int
+    history: list[tuple[int, float, float]]
+    flags: list[str]
+
+
+def sample_lines(evaluator: Any, found: list[ChainDesignPoint], *,
+                 target: float | Sequence[float], v_nominal: Sequence[float], budget: int,
+                 spent: int = 0, target_cov: float = 0.1, seed: int = 0,
+                 residual: bool = True, min_lines: int = 10, batch: int = 5,
+                 tol: float = 0.5,
+                 line_pof: Callable[[int, NDArray[np.float64], NDArray[np.float64],
+                                     NDArray[np.float64]], NDArray[np.float64]] | None = None,
+                 intersections: float | None = None, min_points: int = 2,
+                 progress: Callable[[str], None] | None = None) -> LineSamples:
+    """Line sampling of ``V_f <= target`` along given design points.
+
+    For a design point ``u*_k = beta_k alpha_k`` of class ``c_k``, each line is
+    ``u_perp + t alpha_k`` with ``u_perp`` a standard-normal draw projected orthogonal
+    to ``alpha_k`` and the field residual drawn once per line; a secant search in ``t``
+    (from ``beta_k``) finds where ``V_{c_k}`` reaches the target, and the line
+    contributes ``Phi(-t)``. ``P_k`` is the lines' mean: unbiased for any direction
+    when each line crosses once, exact on a half-space, so the direction decides only
+    the variance. The regions are joined by ``P = sum_k P_k - sum_{i<j} P_ij``, ``P_ij``
+    the FORM intersection of the two half-spaces (:func:`bivariate_tail`); lines go in
+    batches to the region with the largest variance until the c.o.v. reaches
+    ``target_cov`` or ``budget`` is spent.
+
+    Parameters
+    ----------
+    evaluator : TailEvaluator
+        The direct chain (``evaluate_features(u, rng)``, its ``class_flutter_speed``).
+    found : list of ChainDesignPoint
+        The design points (each with ``u`` and ``beta > 0``).
+    target : float or sequence of float
+        The limit speed [the evaluator's speed unit], or one per design point.
+    v_nominal : sequence of float
+        Each class's speed at the origin (the first secant step's mean slope).
+    budget : int
+        Direct solves at most, ``spent`` included.
+    spent : int
+        Solves already spent (the design points').
+    target_cov : float
+        Stop at this c.o.v.
+    seed : int
+        Seed of the lines and their residuals.
+    residual : bool
+        Draw the field residual (once per line).
+    min_lines, batch : int
+        Lines per region before any stop, and lines per batch.
+    tol : float
+        Speed tolerance of the crossings [the evaluator's speed unit].
+    line_pof : callable, optional
+        ``(k, t, dV/dt, d2V/dt2 / 2) -> POF`` of the lines of region ``k`` (arrays, one
+        entry a line: its crossing and local fit, NaN where unknown), recomputed over
+        all of them after each batch (default ``Phi(-t)``; e.g. with one more input
+        integrated along each line, :func:`flutterrisk.surrogates.chain_e9.
+        e9_line_sampling`).
+    intersections : float, optional
+        ``sum_{i<j} P_ij`` to subtract (default: the FORM intersections of ``found``).
+    min_points : int
+        Solves per converged line at least: 3 gives each line's curvature (for
+        ``line_pof``).
+    progress : callable, optional
+        ``str -> None``, told after each batch.
+
+    Returns
+    -------
+    LineSamples
+
+    Raises
+    ------
+    InputError
+        No design point, or a budget too small for two lines per region.
+    """
+    if not found or any(d.u is None or not d.beta for d in found):
+        raise InputError("sample_lines needs design points, each with a point and beta > 0")
+    targets = ([float(target)] * len(found) if isinstance(target, int | float)
+               else [float(x) for x in target])
+    if len(v_nominal) != len(found) or len(targets) != len(found):
+        raise InputError(f"{len(found)} design points need as many v_nominal and targets, "
+                         f"got {len(v_nominal)} and {len(targets)}")
+    if not isinstance(min_lines, int) or min_lines < 2:
+        raise InputError(f"min_lines must be an integer >= 2, got {min_lines!r}")
+    say = progress or (lambda s: None)
+    ts: list[list[float]] = [[] for _ in found]
+    fits: list[list[tuple[float, float]]] = [[] for _ in found]
+    kinds: list[list[str]] = [[] for _ in found]
+    n_sol = [0] * len(found)
+    history: list[tuple[int, float, float]] = []
+    inter = pair_intersections(found) if intersections is None else float(intersections)
+
+    def pofs(k: int) -> NDArray[np.float64]:
+        t = np.array(ts[k], dtype=float)
+        if line_pof is None:
+            return np.asarray(special.ndtr(-t), dtype=float)
+        f = np.array(fits[k], dtype=float).reshape(-1, 2)
+        return np.asarray(line_pof(k, t, f[:, 0], f[:, 1]), dtype=float)
+
+    def estimate() -> tuple[float, float, list[float]]:
+        ps = [pofs(k) for k in range(len(found))]
+        var = [float(np.var(p, ddof=1)) / len(p) if len(p) > 1 else math.inf for p in ps]
+        p = sum(float(np.mean(p)) for p in ps) - inter
+        return p, math.sqrt(sum(var)), var
+
+    cost = 3 * batch  # about three solves a line
+    while spent + cost <= budget:
+        short = [k for k in range(len(found)) if len(ts[k]) < min_lines]
+        if short:
+            k = short[0]
+        else:
+            p, se, var = estimate()
+            if p > 0 and se / p <= target_cov:
+                break
+            k = int(np.argmax(var))
+        new, m, kd, fk = _lines(evaluator, found[k], k, batch, len(ts[k]), target=targets[k],
+                                v_nominal=v_nominal[k], seed=seed, residual=residual,
+                                tol=tol, min_points=min_points, model=_median_fit(fits[k]))
+        ts[k] += new
+        fits[k] += fk
+        kinds[k] += kd
+        n_sol[k] += m
+        spent += m
+        if all(len(t) >= 2 for t in ts):
+            p, se, _ = estimate()
+            history.append((spent, p, se / p if p > 0 else math.inf))
+            say(f"{spent} solves: POF {p:.4g}, c.o.v. {history[-1][2]:.3f}, lines "
+                f"{[len(t) for t in ts]}")
+    if not all(len(t) >= 2 for t in ts):
+        raise InputError(f"the budget of {budget} solves left too few lines (the design "
+                         f"points took {spent - sum(n_sol)}): give a larger budget")
+    p, se, _ = estimate()
+    regions, flags = [], []
+    for k, d in enumerate(found):
+        pk = pofs(k)
+        r = RegionLines(
+            d.mechanism_class, float(d.beta or 0.0), float(pk.mean()),
+            float(pk.std(ddof=1) / math.sqrt(pk.size)), int(pk.size), n_sol[k],
+            kinds[k].count("not_crossing"), kinds[k].count("failing_throughout"),
+            kinds[k].count("unconverged"), [float(x) for x in ts[k]],
+            [float(a) for a, _ in fits[k]], [float(b) for _, b in fits[k]],
+            [float(x) for x in pk])
+        regions.append(r)
+        if r.unconverged:
+            flags.append(f"{r.unconverged} lines of {r.mechanism_class} whose crossing "
+                         "search did not converge")
+        if r.failing_throughout:
+            flags.append(f"{r.failing_throughout} lines of {r.mechanism_class} fail "
+                         f"throughout (already at beta - 4): not one-rooted, the estimate "
+                         "is a lower bound there")
+    return LineSamples(regions, p, se, se / p if p > 0 else math.inf, inter, spent,
+                       history, flags)
+
+
+#: what :func:`form_line_sampling`'s c.o.v. cannot see
+LINE_LIMITATIONS = (
+    "each line is taken as one-rooted (failing beyond its crossing, as a half-space); "
+    "regions are joined with first-order (FORM) pair intersections; regions other than "
+    "one per class and those the restarts found are not searched, and the restarts search "
+    "the span of the gradients met")
 
 
 def form_line_sampling(
@@ -836,18 +1174,8 @@ def form_line_sampling(
     s_max: float = 8.0, progress: Callable[[str], None] | None = None,
 ) -> ChainLineSampling:
     """``P[V_f <= m V_D]`` on the direct chain by FORM design points and line sampling
-    along each (see the module doc for the design points and region search).
-
-    For a found region ``k`` (design point ``u*_k = beta_k alpha_k`` of class ``c_k``)
-    each line is ``u_perp + t alpha_k`` with ``u_perp`` a standard-normal draw
-    projected orthogonal to ``alpha_k`` and the field residual drawn once per line;
-    a secant search in ``t`` (from ``beta_k``) finds where ``V_{c_k}`` reaches the
-    target, and the line contributes ``Phi(-t)``. ``P_k`` is the lines' mean, exact on
-    a half-space, so its variance is only that of the crossing over the lines (the
-    limit state's curvature and the residual). The regions are joined by
-    ``P = sum_k P_k - sum_{i<j} P_ij``, ``P_ij`` the FORM intersection of the two
-    half-spaces (:func:`bivariate_tail`); lines go in batches to the region with the
-    largest variance until the c.o.v. reaches ``target_cov`` or the budget is spent.
+    along each (see the module doc for the design points and region search, and
+    :func:`sample_lines` for the lines).
 
     Parameters
     ----------
@@ -893,89 +1221,34 @@ def form_line_sampling(
     say = progress or (lambda s: None)
     v_dive = float(evaluator.v_dive)
     target = float(margin) * v_dive
-    dps, new_regions, spent = _region_search(
-        evaluator, gradient, target=target, n_restarts=n_restarts, space=restart_space,
-        new_region_tol=new_region_tol, seed=seed, s_max=s_max, say=say)
-    found = [d for d in dps if d.u is not None and d.beta]
+    rs = region_search(evaluator, target=target, gradient=gradient, n_restarts=n_restarts,
+                       space=restart_space, new_region_tol=new_region_tol, seed=seed,
+                       s_max=s_max, progress=say)
+    found = rs.found
     if not found:
         raise InputError(f"no mechanism class reaches {target:.6g} m/s EAS within {s_max:g} "
                          "standard deviations of the nominal (or it fails at the nominal): "
                          "there is no design point to sample lines along")
-    n_design = spent
+    n_design = rs.n_solves
     nominal = evaluator.evaluate_features(np.zeros(np.asarray(found[0].u).size))
-    spent += 1
     v_nom = [float(getattr(nominal, "class_flutter_speed", {}).get(d.mechanism_class,
                                                                   math.nan)) for d in found]
     # the mean slope along alpha; a class without a crossing at the nominal: 1 m/s a SD
     v_nom = [v if math.isfinite(v) else target + float(d.beta or 1.0)
              for v, d in zip(v_nom, found, strict=True)]
-    ts: list[list[float]] = [[] for _ in found]
-    kinds: list[list[str]] = [[] for _ in found]
-    n_sol = [0] * len(found)
-    history: list[tuple[int, float, float]] = []
-    inter = _pair_intersections(found)
-
-    def estimate() -> tuple[float, float, list[float]]:
-        var = [float(np.var(special.ndtr(-np.array(t)), ddof=1)) / len(t) if len(t) > 1
-               else math.inf for t in ts]
-        p = sum(float(np.mean(special.ndtr(-np.array(t)))) for t in ts) - inter
-        return p, math.sqrt(sum(var)), var
-
-    cost = 3 * batch  # about three solves a line
-    while spent + cost <= budget:
-        short = [k for k in range(len(found)) if len(ts[k]) < min_lines]
-        if short:
-            k = short[0]
-        else:
-            p, se, var = estimate()
-            if p > 0 and se / p <= target_cov:
-                break
-            k = int(np.argmax(var))
-        new, m, kd = _lines(evaluator, found[k], k, batch, len(ts[k]), target=target,
-                            v_nominal=v_nom[k], seed=seed, residual=residual, tol=tol)
-        ts[k] += new
-        kinds[k] += kd
-        n_sol[k] += m
-        spent += m
-        if all(len(t) >= 2 for t in ts):
-            p, se, _ = estimate()
-            history.append((spent, p, se / p if p > 0 else math.inf))
-            say(f"{spent} solves: POF {p:.4g}, c.o.v. {history[-1][2]:.3f}, lines "
-                f"{[len(t) for t in ts]}")
-    if not all(len(t) >= 2 for t in ts):
-        raise InputError(f"the budget of {budget} solves left too few lines (the design "
-                         f"points took {n_design}): give a larger budget")
-    p, se, _ = estimate()
-    cov = se / p if p > 0 else math.inf
-    regions = []
-    for k, d in enumerate(found):
-        pk = special.ndtr(-np.array(ts[k]))
-        regions.append(RegionLines(
-            d.mechanism_class, float(d.beta or 0.0), float(pk.mean()),
-            float(pk.std(ddof=1) / math.sqrt(pk.size)), int(pk.size), n_sol[k],
-            kinds[k].count("not_crossing"), kinds[k].count("failing_throughout"),
-            kinds[k].count("unconverged"), [float(x) for x in ts[k]]))
-    flags = _search_flags(dps, new_regions)
-    for r in regions:
-        if r.unconverged:
-            flags.append(f"{r.unconverged} lines of {r.mechanism_class} whose crossing "
-                         "search did not converge")
-        if r.failing_throughout:
-            flags.append(f"{r.failing_throughout} lines of {r.mechanism_class} fail "
-                         f"throughout (already at beta - 4): not one-rooted, the estimate "
-                         "is a lower bound there")
-    converged = bool(cov <= target_cov)
+    ls = sample_lines(evaluator, found, target=target, v_nominal=v_nom, budget=budget,
+                      spent=n_design + 1, target_cov=target_cov, seed=seed,
+                      residual=residual, min_lines=min_lines, batch=batch, tol=tol,
+                      progress=say)
+    flags = rs.flags() + ls.flags
+    converged = bool(ls.cov <= target_cov)
     return ChainLineSampling(
         quantity=(f"P[V_f <= {margin:g} V_D] of the full random model (field features and "
                   "residual) on the direct chain"),
-        margin=float(margin), v_dive=v_dive, pof=p, se=se, cov=cov, regions=regions,
-        intersections=inter, design_points=dps, restarts_new_regions=new_regions,
-        form_pof=float(sum(d.form_pof for d in found)), n_solves=spent,
+        margin=float(margin), v_dive=v_dive, pof=ls.pof, se=ls.se, cov=ls.cov,
+        regions=ls.regions, intersections=ls.intersections, design_points=rs.design_points,
+        restarts_new_regions=rs.new_regions,
+        form_pof=float(sum(d.form_pof for d in found)), n_solves=ls.n_solves,
         n_design_solves=n_design, converged=converged, trusted=not flags, flags=flags,
-        resolved=converged and not flags,
-        limitations=("each line is taken as one-rooted (failing beyond its crossing, as a "
-                     "half-space); regions are joined with first-order (FORM) pair "
-                     "intersections; regions other than one per class and those the "
-                     "restarts found are not searched, and the restarts search the span "
-                     "of the gradients met"),
-        history=history)
+        resolved=converged and not flags, limitations=LINE_LIMITATIONS,
+        history=ls.history)
