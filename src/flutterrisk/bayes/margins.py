@@ -585,7 +585,7 @@ def _mark(row: dict[str, Any], m: float, case: DesignCase, u: Any,
                 r.pop("reason", None)
                 rep["pof_e9_y1"] = float(al["pof"])
             else:
-                r["reason"] += f"; active learning did not resolve it ({al.get('why', '')})"
+                r["reason"] += f"; the direct chain did not resolve it ({al.get('why', '')})"
     row["resolution"] = res
     row["reported"] = rep
 

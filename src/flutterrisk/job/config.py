@@ -81,10 +81,14 @@ The schema (:data:`SCHEMA`, also printed by ``flutterrisk run --schema``):
     :mod:`flutterrisk.bayes.margins`): a POF is covered when at most
     ``coverage_share`` (default 0.1) of it comes from ``U`` below the
     ``coverage_runs``-th (default 5) lowest validation run; ``active`` (default false)
-    resolves an uncovered [E9] at ``Y = 1`` by active learning on the direct chain, at
-    most ``active_budget`` flutter solves over the stage (default 500, gradient
-    subspaces included), a margin started only with ``active_min_solves`` left, to
-    ``active_target_cov``; the rest is marked not resolved. ``target_pof`` (default
+    resolves an uncovered [E9] at ``Y = 1`` on the direct chain, by ``active_method``
+    (``lines``, the default: design points and line sampling with the airspeed
+    integrated along each line, :func:`~flutterrisk.surrogates.chain_e9.e9_line_sampling`;
+    ``kriging``: active learning in the gradient subspace,
+    :func:`~flutterrisk.surrogates.active_chain.e9_active_learning`), at most
+    ``active_budget`` flutter solves over the stage (default 500, design points or
+    gradient subspaces included), a margin started only with ``active_min_solves``
+    left, to ``active_target_cov``; the rest is marked not resolved. ``target_pof`` (default
     1e-7; 0: off) and ``target_pof_of`` (``life_damaged``, ``life_undamaged``,
     ``fleet_prior`` or ``e9_y1``): the design margin factor at which that POF equals
     the target, with its interval.
@@ -364,8 +368,11 @@ SCHEMA: dict[str, dict[str, tuple[Any, Check, str]]] = {
         "coverage_share": (0.1, _num(0.0, 1.0, strict=True),
                            "largest share of a POF from U below the coverage_runs-th "
                            "lowest validation run that still counts as covered"),
-        "active": (False, _bool, "resolve [E9] at Y = 1 by active learning on the direct "
-                                 "chain where the validation does not cover it"),
+        "active": (False, _bool, "resolve [E9] at Y = 1 on the direct chain where the "
+                                 "validation does not cover it"),
+        "active_method": ("lines", _str(("lines", "kriging")),
+                          "how: design points and line sampling (lines) or active "
+                          "learning in the gradient subspace (kriging)"),
         "active_budget": (500, _int(2), "flutter solves of the stage's active learning, "
                                         "over all margins (gradient subspaces included)"),
         "active_min_solves": (50, _int(2), "solves left needed to start active learning "

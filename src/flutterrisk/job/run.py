@@ -612,20 +612,24 @@ def _margins_coverage(cfg: JobConfig, ds: Any, popd: Any, surrogate: dict[str, A
 
 def _margins_active(cfg: JobConfig, v_max: Any, scale: float, seed: int,
                     prog: _Progress) -> tuple[Any, dict[str, Any]]:
-    """``margins.active``: [E9] at Y = 1 by active learning on the direct chain
-    (:func:`~flutterrisk.surrogates.active_chain.e9_active_learning`), within
-    ``margins.active_budget`` flutter solves over the stage (the gradient subspace's
-    included, computed once per margin)."""
+    """``margins.active``: [E9] at Y = 1 on the direct chain, by ``margins.active_method``
+    (``lines``: :func:`~flutterrisk.surrogates.chain_e9.e9_line_sampling`; ``kriging``:
+    :func:`~flutterrisk.surrogates.active_chain.e9_active_learning`), within
+    ``margins.active_budget`` flutter solves over the stage (the design points' or the
+    gradient subspace's included, computed once per margin)."""
     mg = cfg["margins"]
-    spent: dict[str, Any] = {"enabled": bool(mg["active"]), "budget": mg["active_budget"],
-                             "solves": 0, "points": 0, "skipped": []}
+    spent: dict[str, Any] = {"enabled": bool(mg["active"]), "method": mg["active_method"],
+                             "budget": mg["active_budget"], "solves": 0, "points": 0,
+                             "skipped": []}
     if not mg["active"]:
         return None, spent
     from flutterrisk.reliability.airspeed import FLAPS_RETRACTED
     from flutterrisk.surrogates.active_chain import e9_active_learning
+    from flutterrisk.surrogates.chain_e9 import e9_line_sampling
     from flutterrisk.virtual_tests.deck_evaluator import TailEvaluator
 
     holder: dict[str, Any] = {}
+    lines = mg["active_method"] == "lines"
 
     def run(m: float) -> dict[str, Any] | None:
         left = int(mg["active_budget"]) - int(spent["solves"])
@@ -633,20 +637,61 @@ def _margins_active(cfg: JobConfig, v_max: Any, scale: float, seed: int,
             spent["skipped"].append(m)
             return None
         if "ev" not in holder:
-            holder["ev"] = TailEvaluator(cfg.path("model", "deck"), damage="none",
-                                         seed=seed, side_file=_side_file(cfg))
-        prog.say(f"  active learning of [E9] at margin {m:g} on the direct chain "
-                 f"({left} solves left)")
-        r = e9_active_learning(holder["ev"], margin=m, v_scale=scale,
-                               airspeed=FLAPS_RETRACTED, budget=left,
-                               target_cov=mg["active_target_cov"], seed=seed,
-                               v_max=None if v_max is None or not math.isfinite(
-                                   float(v_max)) else float(v_max))
-        spent["solves"] += int(r.n_calls)
+            holder["ev"] = _CountingChain(TailEvaluator(
+                cfg.path("model", "deck"), damage="none", seed=seed,
+                side_file=_side_file(cfg)))
+        ev = holder["ev"]
+        n0 = ev.calls
+        prog.say(f"  [E9] at margin {m:g} on the direct chain by "
+                 f"{'line sampling' if lines else 'active learning'} ({left} solves left)")
+        vm = None if v_max is None or not math.isfinite(float(v_max)) else float(v_max)
+        try:
+            if lines:
+                d = e9_line_sampling(ev, margin=m, v_scale=scale, airspeed=FLAPS_RETRACTED,
+                                     budget=left, target_cov=mg["active_target_cov"],
+                                     seed=seed, gradient=ev.gradient).to_dict()
+            else:
+                d = e9_active_learning(ev, margin=m, v_scale=scale,
+                                       airspeed=FLAPS_RETRACTED, budget=left,
+                                       target_cov=mg["active_target_cov"], seed=seed,
+                                       v_max=vm).to_dict()
+        except InputError as e:  # e.g. no design point within reach, a budget too small
+            spent["solves"] += ev.calls - n0
+            spent["points"] += 1
+            return {"pof": math.nan, "cov": math.inf, "n_calls": ev.calls - n0,
+                    "resolved": False, "why": str(e), "method": mg["active_method"],
+                    "quantity": "[E9] at Y = 1 on the direct chain"}
+        spent["solves"] += int(d["n_calls"])
         spent["points"] += 1
-        return r.to_dict()
+        return d
 
     return run, spent
+
+
+class _CountingChain:
+    """The direct chain, counting its solves: ``evaluate_features`` calls and analytic
+    gradients (:meth:`gradient`, one matched search each), so that a margin whose
+    estimator raises still charges the stage's budget for what it spent."""
+
+    def __init__(self, evaluator: Any) -> None:
+        self._ev = evaluator
+        self.calls = 0
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._ev, name)
+
+    def gradient(self, features: Any) -> Any:
+        """:func:`~flutterrisk.virtual_tests.gradients.class_speed_gradients` at
+        ``features``."""
+        from flutterrisk.virtual_tests import gradients
+
+        self.calls += 1
+        return gradients.class_speed_gradients(self, features)
+
+    def evaluate_features(self, features: Any, rng: Any = None) -> Any:
+        self.calls += 1
+        return (self._ev.evaluate_features(features) if rng is None
+                else self._ev.evaluate_features(features, rng))
 
 
 def _stage_margins(cfg: JobConfig, model: NominalDesign, vt: CampaignSummary,
@@ -1037,11 +1082,12 @@ def _margin_value(x: dict[str, Any], key: str) -> str:
 
 
 def _margin_e9(x: dict[str, Any]) -> str:
-    """A margins row's [E9] POF at Y = 1, from active learning when it resolved it."""
+    """A margins row's [E9] POF at Y = 1, from the direct chain when it resolved it."""
     st = x["resolution"]["pof_e9_y1"]
     if st["status"] == "active_learning":
         a = st["active_learning"]
-        return (f"{a['pof']:.2e} (active learning, c.o.v. {a['cov']:.2f}, "
+        how = "lines" if "line sampling" in str(a.get("method", "")) else "active learning"
+        return (f"{a['pof']:.2e} (chain, {how}, c.o.v. {a['cov']:.2f}, "
                 f"{a['n_calls']} solves)")
     return _margin_value(x, "pof_e9_y1")
 
