@@ -48,6 +48,14 @@ those points until the c.o.v. reaches ``--target-cov`` or ``--budget`` is spent
 (:func:`flutterrisk.surrogates.chain_importance.form_line_sampling`); writes
 ``DIR/form_lines.json`` (not resumable: its solves are not stored).
 
+``--method e9-lines`` / ``e9-kriging`` / ``e9-compare``: the margins stage's [E9] at
+``Y = 1``, ``P[V_a > m V_f / V_s]`` with the FLAPS_RETRACTED Gumbel airspeed and
+``V_s = --v-scale`` (default 362.88 m/s EAS, the demo runs' mean), on the chain: line
+sampling with the airspeed integrated along each line
+(:func:`flutterrisk.surrogates.chain_e9.e9_line_sampling`), active learning in the
+gradient subspace (:func:`flutterrisk.surrogates.active_chain.e9_active_learning`), or
+both side by side with their ratio; writes ``DIR/e9_lines.json`` / ``DIR/e9_kriging.json``.
+
 Writes ``DIR/result.json`` (and the solves, resumable, in ``DIR/al_runs`` and
 ``DIR/is_runs``).
 """
@@ -115,7 +123,10 @@ def main() -> None:
     ap.add_argument("--is-solves", type=int, default=300)
     ap.add_argument("--out", default="out/tail_small_pof")
     ap.add_argument("--oracle-json", default=None)
-    ap.add_argument("--method", choices=("compare", "al", "form-is", "form-lines"),
+    ap.add_argument("--v-scale", type=float, default=362.88,
+                    help="V_s of [E9] (--method e9-*) [m/s EAS]")
+    ap.add_argument("--method", choices=("compare", "al", "form-is", "form-lines",
+                                         "e9-lines", "e9-kriging", "e9-compare"),
                     default="compare",
                     help="compare: form-lines and form-is side by side; al: active "
                          "learning + the IS check; form-is / form-lines: FORM design "
@@ -131,6 +142,17 @@ def main() -> None:
     ev = TailEvaluator(deck, damage="none", seed=args.seed)
     if args.method in ("form-is", "form-lines"):
         _form_is(ev, args, out)
+        return
+    if args.method.startswith("e9-"):
+        runs = {m: _e9(ev, args, out, m) for m in (("lines", "kriging")
+                                                  if args.method == "e9-compare"
+                                                  else (args.method[3:],))}
+        if len(runs) == 2:
+            a, b = runs["lines"], runs["kriging"]
+            z = (a["pof"] - b["pof"]) / math.hypot(a["pof"] * a["cov"], b["pof"] * b["cov"])
+            print(f"[E9] lines / kriging = {a['pof'] / b['pof']:.3f} (z {z:+.2f}); solves "
+                  f"{a['n_calls']} / {b['n_calls']}, c.o.v. {a['cov']:.3f} / "
+                  f"{b['cov']:.3f}", flush=True)
         return
     if args.method == "compare":
         a = _form_is(ev, argparse.Namespace(**{**vars(args), "method": "form-lines"}), out)
@@ -204,6 +226,31 @@ def _form_is(ev, args, out: Path):
     _oracle_count(args, rec)
     (out / f"{key}.json").write_text(json.dumps(rec, indent=1, default=float))
     return r
+
+
+def _e9(ev, args, out: Path, method: str) -> dict:
+    """[E9] at Y = 1 on the chain by ``method`` (lines or kriging); ``out/e9_<method>.json``."""
+    from flutterrisk.reliability.airspeed import FLAPS_RETRACTED
+    from flutterrisk.surrogates.active_chain import e9_active_learning
+    from flutterrisk.surrogates.chain_e9 import e9_line_sampling
+
+    t0 = time.perf_counter()
+    kw = {"margin": args.margin, "v_scale": args.v_scale, "airspeed": FLAPS_RETRACTED,
+          "budget": args.budget, "target_cov": args.target_cov, "seed": args.seed}
+    if method == "lines":
+        r = e9_line_sampling(ev, **kw, progress=lambda s: print("  " + s, flush=True))
+    else:
+        r = e9_active_learning(ev, **kw, v_max=V_MAX)
+    d = r.to_dict()
+    t = time.perf_counter() - t0
+    print(f"[E9] at Y = 1, m {args.margin}, {method}: {d['pof']:.3e} (c.o.v. "
+          f"{d['cov']:.3f}), {d['n_calls']} solves, resolved {d['resolved']} {d['why']}, "
+          f"{t:.0f} s", flush=True)
+    rec = {"margin": args.margin, "seed": args.seed, "budget": args.budget,
+           "target_cov": args.target_cov, "v_scale": args.v_scale, "seconds": t,
+           f"e9_{method}": d}
+    (out / f"e9_{method}.json").write_text(json.dumps(rec, indent=1, default=float))
+    return d
 
 
 def _learn(ev, args, out: Path) -> tuple[dict, dict]:

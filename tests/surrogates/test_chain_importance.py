@@ -85,6 +85,16 @@ def test_design_point_of_a_curved_class_matches_slsqp() -> None:
     assert dp.beta == pytest.approx(float(np.linalg.norm(ref.x)), rel=1e-4)
     assert dp.u is not None and np.allclose(dp.u, ref.x, atol=1e-3)
     assert dp.n_iterations >= 2  # the direction turned
+    # a warm start (region_search's start_directions, the job's next margin) from the
+    # converged direction at a nearby target converges in fewer gradients
+    from flutterrisk.surrogates.chain_importance import region_search
+
+    cold = region_search(ch, target=target * 1.005, gradient=ch.gradient, n_restarts=0)
+    warm = region_search(ch, target=target * 1.005, gradient=ch.gradient, n_restarts=0,
+                         start_directions={"fin": dp.u / dp.beta})
+    dc, dw = cold.design_points[0], warm.design_points[0]
+    assert dw.converged and dw.beta == pytest.approx(dc.beta, rel=1e-3)
+    assert dw.n_iterations < dc.n_iterations, (dw.n_iterations, dc.n_iterations)
 
 
 @pytest.mark.parametrize(("beta1", "beta2"), [(4.8, 5.0), (5.2, 5.3)])

@@ -646,10 +646,14 @@ def _margins_active(cfg: JobConfig, v_max: Any, scale: float, seed: int,
                  f"{'line sampling' if lines else 'active learning'} ({left} solves left)")
         vm = None if v_max is None or not math.isfinite(float(v_max)) else float(v_max)
         try:
-            if lines:
+            if lines:  # each class's search starts where the last margin's ended
                 d = e9_line_sampling(ev, margin=m, v_scale=scale, airspeed=FLAPS_RETRACTED,
                                      budget=left, target_cov=mg["active_target_cov"],
-                                     seed=seed, gradient=ev.gradient).to_dict()
+                                     seed=seed, gradient=ev.gradient,
+                                     start_directions=holder.get("dirs")).to_dict()
+                holder["dirs"] = {p["mechanism_class"]: np.asarray(p["u"]) / p["beta"]
+                                  for p in d["design_points"] if p["u"] is not None
+                                  and p["beta"] and p["converged"]}
             else:
                 d = e9_active_learning(ev, margin=m, v_scale=scale,
                                        airspeed=FLAPS_RETRACTED, budget=left,
@@ -676,17 +680,24 @@ class _CountingChain:
     def __init__(self, evaluator: Any) -> None:
         self._ev = evaluator
         self.calls = 0
+        self._nominal_gradient: Any = None
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._ev, name)
 
     def gradient(self, features: Any) -> Any:
         """:func:`~flutterrisk.virtual_tests.gradients.class_speed_gradients` at
-        ``features``."""
+        ``features``; the nominal's (every margin's first) is computed once."""
         from flutterrisk.virtual_tests import gradients
 
+        nominal = not np.any(np.asarray(features, dtype=float))
+        if nominal and self._nominal_gradient is not None:
+            return self._nominal_gradient
         self.calls += 1
-        return gradients.class_speed_gradients(self, features)
+        g = gradients.class_speed_gradients(self, features)
+        if nominal:
+            self._nominal_gradient = g
+        return g
 
     def evaluate_features(self, features: Any, rng: Any = None) -> Any:
         self.calls += 1
@@ -1106,9 +1117,12 @@ def _headline_margins(mg: dict[str, Any]) -> list[str]:
         u_cut = "none" if cv["u_cut"] is None else f"{cv['u_cut']:.4f}"
         lines.append(f"  {nr} of {len(r) * 6} POFs NOT RESOLVED (more than "
                      f"{cv['max_share']:g} from U below {u_cut}, the {cv['k']}-th "
-                     f"lowest of {cv['n_runs']} validation runs); active learning "
-                     + (f"{al.get('solves', 0)} of {al.get('budget')} solves"
-                        if al.get("enabled") else "off (margins.active)"))
+                     f"lowest of {cv['n_runs']} validation runs); "
+                     + (f"the direct chain ({al.get('method', 'kriging')}) {al.get('solves', 0)} "
+                        f"of {al.get('budget')} solves" + (
+                            f", beyond its budget: {', '.join(f'{m:g}' for m in sk)}"
+                            if (sk := al.get("skipped_margins")) else "")
+                        if al.get("enabled") else "active learning off (margins.active)"))
     tg = mg.get("design_margin_for_target")
     if tg:
         lines.append(_target_margin(tg))

@@ -61,7 +61,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -261,8 +261,8 @@ def e9_line_sampling(evaluator: Any, *, margin: float, v_scale: float, airspeed:
                      n_restarts: int = 3, restart_space: str = "gradient",
                      new_region_tol: float = 1.0, tol: float = 0.5,
                      gradient: Callable[[NDArray[np.float64]], Any] | None = None,
-                     s_max: float = 8.0, progress: Callable[[str], None] | None = None
-                     ) -> E9LineSampling:
+                     s_max: float = 8.0, start_directions: Mapping[str, Any] | None = None,
+                     progress: Callable[[str], None] | None = None) -> E9LineSampling:
     """[E9] at ``Y = 1`` on the direct chain, ``P[V_a > m V_f / V_s]``, by design points
     and line sampling in the features and the airspeed's input (module doc).
 
@@ -298,6 +298,10 @@ def e9_line_sampling(evaluator: Any, *, margin: float, v_scale: float, airspeed:
         gradients).
     s_max : float
         Largest reliability index searched per class (in the features).
+    start_directions : mapping, optional
+        ``class -> direction`` in the features where each class's design-point search
+        starts (e.g. its design direction at another margin: the analytic gradients
+        cost ~20 s each on tail-gen 2, and a warm start saves most of them).
     progress : callable, optional
         ``str -> None``.
 
@@ -325,7 +329,7 @@ def e9_line_sampling(evaluator: Any, *, margin: float, v_scale: float, airspeed:
 
     rs = region_search(evaluator, target=t0, gradient=gradient, n_restarts=n_restarts,
                        space=restart_space, new_region_tol=new_region_tol, seed=seed,
-                       s_max=s_max, progress=say)
+                       s_max=s_max, start_directions=start_directions, progress=say)
     found = rs.found
     if not found:
         raise InputError(f"no mechanism class reaches T_0 = {t0:.6g} (V_s V_a(xi = "

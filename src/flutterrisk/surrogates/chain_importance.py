@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -598,6 +598,7 @@ def region_search(evaluator: Any, *, target: float,
                   gradient: Callable[[NDArray[np.float64]], Any] | None = None,
                   n_restarts: int = 3, space: str = "gradient", new_region_tol: float = 1.0,
                   seed: int = 0, s_max: float = 8.0,
+                  start_directions: Mapping[str, Any] | None = None,
                   progress: Callable[[str], None] | None = None) -> RegionSearch:
     """The failure regions of ``V_f <= target`` on the direct chain: the design point of
     every class crossing at the nominal (:func:`chain_design_point` from its steepest
@@ -624,6 +625,10 @@ def region_search(evaluator: Any, *, target: float,
         Seed of the restart directions.
     s_max : float
         Largest reliability index searched per class.
+    start_directions : mapping, optional
+        ``class -> direction``: where a class's ray iteration starts instead of its
+        steepest descent at the nominal (e.g. its design direction at a nearby
+        target, so that it converges in one or two gradients).
     progress : callable, optional
         ``str -> None``, told after each design point.
 
@@ -641,9 +646,11 @@ def region_search(evaluator: Any, *, target: float,
     g0 = gradient(np.zeros(len(evaluator.feature_names)))
     spent = 1
     dps: list[ChainDesignPoint] = []
+    starts = dict(start_directions or {})
     for i, c in enumerate(g0.classes):
-        dp = chain_design_point(evaluator, c, -g0.directions()[:, i], target=target,
-                                gradient=gradient, v_nominal=float(g0.eas[i]), s_max=s_max)
+        a0 = np.asarray(starts[c], dtype=float) if c in starts else -g0.directions()[:, i]
+        dp = chain_design_point(evaluator, c, a0, target=target, gradient=gradient,
+                                v_nominal=float(g0.eas[i]), s_max=s_max)
         spent += dp.n_solves
         dps.append(dp)
         say(f"design point of {c}: beta {dp.beta}, FORM {dp.form_pof:.3g}, "
@@ -846,17 +853,19 @@ def _line_crossing(speed: Callable[[float], float], *, target: float, beta: floa
 
     A secant from ``beta`` (first step by the model ``slope delta + curvature delta^2``
     of the speed, ``slope`` < 0: the design point's mean slope, or the median fit of
-    the region's earlier lines) inside ``[beta - 4, beta + 4]``; a point without a crossing of the class (``inf``:
-    above the analysed range) counts as safe. Once a safe and a failing point are known
-    the steps stay between them (bisection when the secant leaves the bracket or a
-    speed is not finite). It stops once one of its last two speeds is within ``tol``
-    of ``target``, and returns the secant root through those two points, not the
-    last point: an error of ``tol / |slope|`` in ``t`` is ``beta tol / |slope|``
-    relative in ``Phi(-t)`` (0.3 at ``beta`` 5 with 0.5 m/s on the tail's 9 m/s a
-    standard deviation), the secant root's is of second order. When the first point is
+    the region's earlier lines) inside ``[beta - 4, beta + 4]``; a point without a
+    crossing of the class (``inf``: above the analysed range) counts as safe. Once a
+    safe and a failing point are known the steps stay between them (bisection when the
+    secant leaves the bracket or a speed is not finite).
+
+    It stops once one of its last two speeds is within ``tol`` of ``target`` and
+    returns the secant root through those two points, not the last point: an error of
+    ``tol / |slope|`` in ``t`` is ``beta tol / |slope|`` relative in ``Phi(-t)`` (0.5 at
+    ``beta`` 5.2 with 0.5 m/s on the tail's 5.2 m/s a standard deviation along its
+    design direction), the secant root's is of second order. When the first point is
     already within ``tol`` the second is at least ``SLOPE_STEP`` away, so that the
-    slope (through the last point and the farthest other one within ``SLOPE_SPAN``)
-    is not that of two points a rounding error apart. With ``min_points`` 3 a line
+    slope (through the last point and the farthest other one within ``SLOPE_SPAN``) is
+    not that of two points a rounding error apart. With ``min_points`` 3 a line
     converged on two solves gets a third, ``2 SLOPE_STEP`` beyond the crossing on the
     side away from the others, for its curvature.
     """
@@ -948,7 +957,8 @@ def _local_fit(pts: list[tuple[float, float]], t: float) -> tuple[float, float]:
 
 def _lines(evaluator: Any, dp: ChainDesignPoint, k: int, n: int, start: int, *,
            target: float, v_nominal: float, seed: int, residual: bool, tol: float,
-           min_points: int = 2, model: tuple[float, float] | None = None) -> tuple[list[float], int, list[str], list[tuple[float, float]]]:
+           min_points: int = 2, model: tuple[float, float] | None = None
+           ) -> tuple[list[float], int, list[str], list[tuple[float, float]]]:
     """``n`` more lines of region ``k`` (lines ``start..start+n-1``): their crossings,
     the solves, their kinds and the speed's local fit at each crossing."""
     assert dp.u is not None and dp.beta
