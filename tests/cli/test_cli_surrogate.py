@@ -395,6 +395,43 @@ def test_chain_pof_importance_resumes_and_without_restarts_is_not_trusted(  # ty
     assert toy_chain.calls - n_first == d1["n_design_solves"]
 
 
+def test_chain_pof_e9_integrates_the_airspeed(toy_chain, tmp_path: Path,  # type: ignore[no-untyped-def]
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    """``--e9 V_S``: [E9] at Y = 1 on the toy chain, against the 1-D integral over the
+    airspeed of ``1 - prod_k (1 - P[V_k < V_S V_a / m])`` (tests/surrogates/
+    test_chain_e9.py's reference)."""
+    import math
+
+    from scipy import integrate, special
+
+    from flutterrisk.reliability.airspeed import FLAPS_RETRACTED as FR
+
+    vs, m = 362.88, 1.16
+    out = tmp_path / "e9.json"
+    code = _run(["surrogate", "chain-pof", "--model", "toy.bdf", "--margin", str(m),
+                 "--e9", str(vs), "--budget", "300", "--no-residual", "--json", str(out)])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    d = json.loads(out.read_text())
+
+    def f(xi: float) -> float:
+        t = vs * (FR.mu - FR.beta * math.log(-float(special.log_ndtr(xi)))) / m
+        log_safe = sum(float(special.log_ndtr((1 - t / v0) / cv)) for v0, cv, _, _ in
+                       toy_chain.classes.values())
+        return math.exp(-0.5 * xi * xi) / math.sqrt(2 * math.pi) * -math.expm1(log_safe)
+
+    exact = integrate.quad(f, -10, 12, points=[0, 2, 4, 6], epsrel=1e-9, limit=400)[0]
+    # linear classes: every line alike; the FORM intersection of the two regions
+    # through the shared airspeed is the only approximation (2.2e-3 here, 2026-12-25,
+    # both regions near 2e-4; 4e-4 in test_chain_e9 at 3e-6)
+    assert d["pof"] == pytest.approx(exact, rel=5e-3)
+    assert d["resolved"] and "[E9] at Y = 1, P[V_a > 1.16 V_f / 362.88]" in text
+    with pytest.raises(SystemExit):
+        main(["surrogate", "chain-pof", "--model", "t.bdf", "--margin", "1.2", "--e9", "360",
+              "--method", "importance"])
+    assert "--e9 goes with --method lines" in capsys.readouterr().err
+
+
 def test_chain_pof_store_options_need_importance(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exc:
         main(["surrogate", "chain-pof", "--model", "t.bdf", "--margin", "1.7", "--runs", "r"])

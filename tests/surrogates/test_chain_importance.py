@@ -317,3 +317,27 @@ def test_line_crossing_search() -> None:
     t, n, kind, _ = _line_crossing(wiggly, target=target, beta=beta, slope=-8.0, tol=1e-3,
                                 max_iter=30)
     assert kind == "" and abs(wiggly(t) - target) <= 1e-3
+
+
+def test_a_restart_that_reaches_a_known_region_stops_there() -> None:
+    """A restart whose ray crosses within ``new_region_tol`` of a found design point of
+    its class stops without iterating further (one gradient where the full iteration
+    took more), and counts as nothing new."""
+    from flutterrisk.surrogates.chain_importance import chain_design_point, region_search
+
+    ch = two_branch_chain(4, 4.5, 5.0, 1.7)
+    target = 1.7 * V_D
+    rs = region_search(ch, target=target, gradient=ch.gradient, n_restarts=6,
+                       space="full", seed=3)
+    assert [d.beta for d in rs.design_points] == pytest.approx([4.5, 5.0], abs=1e-6)
+    assert rs.new_regions == [False] * 6 and not rs.flags()
+    # the same restart direction without the known points iterates to the design point
+    a = np.array([1.0, 0.3, 0.4, -0.2])
+    full = chain_design_point(ch, None, a, target=target, gradient=ch.gradient,
+                              v_nominal=float(ch.gradient(np.zeros(4)).eas.min()))
+    cut = chain_design_point(ch, None, a, target=target, gradient=ch.gradient,
+                             v_nominal=float(ch.gradient(np.zeros(4)).eas.min()),
+                             known=rs.design_points, known_tol=1.0)
+    assert full.converged and full.beta == pytest.approx(4.5, abs=1e-6)
+    assert not cut.converged and "joins the known design point of fin" in cut.reason
+    assert cut.n_solves == full.n_solves - 1  # the last gradient is not taken

@@ -32,7 +32,9 @@ surrogates, and small POFs on the direct chain.
   (:func:`~flutterrisk.surrogates.chain_importance.form_line_sampling`,
   :func:`~flutterrisk.surrogates.chain_importance.form_importance_sampling`; the
   importance samples are kept in ``--runs``, resumable). For POFs near 1e-7, where the
-  kriging's work dominates active learning.
+  kriging's work dominates active learning. ``--e9 V_S``: the margins stage's [E9] at
+  ``Y = 1`` instead, ``P[V_a > M V_f / V_S]`` with the flaps-retracted Gumbel airspeed
+  integrated along each line (:func:`~flutterrisk.surrogates.chain_e9.e9_line_sampling`).
 
 Each action is an argparse sub-command of ``surrogate`` with its own positionals,
 options and help (``flutterrisk surrogate ACTION --help``); an option of another action
@@ -226,6 +228,10 @@ def _add_chain_pof(p: argparse.ArgumentParser) -> None:
     p.add_argument("--v-max", type=float, default=None, metavar="V",
                    help="top of the analysed speed range [deck units], for samples "
                         "without flutter (importance only)")
+    p.add_argument("--e9", type=float, default=None, metavar="V_S",
+                   help="[E9] at Y = 1 instead: P[V_a > M V_f / V_S], V_a the flaps-"
+                        "retracted Gumbel airspeed (units of V_D), V_S the flutter speed "
+                        "at U = 1 [deck units] (lines only)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the restarts, lines or samples (default 0)")
     add_json_option(p, "the POF estimate")
@@ -280,6 +286,9 @@ def finalize(args: argparse.Namespace) -> None:
             and (args.runs is not None or args.v_max is not None)):
         raise UsageError("surrogate chain-pof: --runs and --v-max are options of --method "
                          "importance (line sampling keeps no run store)")
+    if args.action == "chain-pof" and args.e9 is not None and args.method != "lines":
+        raise UsageError("surrogate chain-pof: --e9 goes with --method lines (the airspeed "
+                         "is integrated along each line)")
 
 
 def _fmt(x: Any) -> str:
@@ -433,7 +442,9 @@ def _active(args: argparse.Namespace) -> int:
 def _print_chain_pof(res: ChainLineSampling | ChainImportanceSampling,
                      args: argparse.Namespace) -> None:
     method = "line sampling" if args.method == "lines" else "importance sampling"
-    print(f"POF P[V_f <= {args.margin:g} V_D] = {res.pof:.4g} (c.o.v. {res.cov:.3g}) by "
+    what = (f"[E9] at Y = 1, P[V_a > {args.margin:g} V_f / {args.e9:g}]"
+            if getattr(args, "e9", None) is not None else f"P[V_f <= {args.margin:g} V_D]")
+    print(f"POF {what} = {res.pof:.4g} (c.o.v. {res.cov:.3g}) by "
           f"FORM design points and {method} on the direct chain, {res.n_solves} flutter "
           f"solves ({res.n_design_solves} for the design points)")
     for d in res.design_points:
@@ -460,7 +471,12 @@ def _chain_pof(args: argparse.Namespace) -> int:
                           "target_cov": args.target_cov, "seed": args.seed,
                           "residual": not args.no_residual, "n_restarts": args.restarts}
     res: ChainLineSampling | ChainImportanceSampling
-    if args.method == "lines":
+    if args.e9 is not None:
+        from flutterrisk.reliability.airspeed import FLAPS_RETRACTED
+        from flutterrisk.surrogates.chain_e9 import e9_line_sampling
+
+        res = e9_line_sampling(ev, v_scale=args.e9, airspeed=FLAPS_RETRACTED, **kw)
+    elif args.method == "lines":
         res = chain_importance.form_line_sampling(ev, **kw)
     else:
         res = chain_importance.form_importance_sampling(

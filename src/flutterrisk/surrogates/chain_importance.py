@@ -146,7 +146,8 @@ def chain_design_point(evaluator: Any, mechanism_class: str | None,
                        target: float, gradient: Callable[[NDArray[np.float64]], Any],
                        v_nominal: float | None = None, s_start: float = 2.0,
                        s_max: float = 8.0, tol: float = 0.5, turn_tol: float = 1e-3,
-                       max_iter: int = 8) -> ChainDesignPoint:
+                       max_iter: int = 8, known: Sequence[ChainDesignPoint] = (),
+                       known_tol: float = 1.0) -> ChainDesignPoint:
     """Design point of ``V_c(u) = target`` by ray iteration on the direct chain.
 
     Parameters
@@ -176,6 +177,12 @@ def chain_design_point(evaluator: Any, mechanism_class: str | None,
         Convergence: ``1 - cos`` between successive directions.
     max_iter : int
         Ray searches at most.
+    known : sequence of ChainDesignPoint
+        Design points already found: a ray that crosses within ``known_tol`` of one of
+        the same class stops there (not converged, "joins" it) without another
+        gradient (a restart of the region search that finds nothing new).
+    known_tol : float
+        That distance [standard deviations].
 
     Returns
     -------
@@ -220,6 +227,12 @@ def chain_design_point(evaluator: Any, mechanism_class: str | None,
                 if above else "the ray search did not converge")
         assert c is not None
         u, a_prev = s * a, a
+        near = [d for d in known if d.mechanism_class == c and d.u is not None
+                and float(np.linalg.norm(u - np.asarray(d.u))) <= known_tol]
+        if near:
+            return ChainDesignPoint(c, u, s, v, float(special.ndtr(-s)), False, turn, it,
+                                    n_solves, f"joins the known design point of {c} (within "
+                                    f"{known_tol:g} SD)")
         gr = gradient(u)
         n_solves += 1
         if c not in gr.classes:
@@ -667,7 +680,8 @@ def region_search(evaluator: Any, *, target: float,
             q, _ = np.linalg.qr(np.concatenate(span, axis=1))
             a = q @ rng.standard_normal(q.shape[1])
         dp = chain_design_point(evaluator, None, a, target=target, gradient=gradient,
-                                v_nominal=v_nom, s_max=s_max)
+                                v_nominal=v_nom, s_max=s_max, known=dps,
+                                known_tol=new_region_tol)
         spent += dp.n_solves
         new = bool(dp.u is not None and dp.converged and all(
             d.u is None or float(np.linalg.norm(dp.u - d.u)) > new_region_tol for d in dps))
