@@ -56,3 +56,16 @@ def test_demo_has_no_validation_flag(capsys: pytest.CaptureFixture[str]) -> None
         build_parser(["demo"]).parse_args(["demo", "--validation"])
     assert exc.value.code == 2
     assert "unrecognized arguments: --validation" in capsys.readouterr().err
+
+
+def test_set_overrides_reach_the_config(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                        ) -> None:
+    """``--set`` goes through the config's own checks (one-line error, exit 1)."""
+    f = tmp_path / "job.toml"
+    f.write_text('[model]\ndeck = "d.bdf"\n')
+    (tmp_path / "d.bdf").write_text("")
+    assert main(["run", str(f), "--set", "margins.active_budget=-4", "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "margins.active_budget" in err and "Traceback" not in err
+    assert main(["run", str(f), "--set", "margins.active", "--no-progress"]) == 1
+    assert "--set 'margins.active': expected TABLE.KEY=VALUE" in capsys.readouterr().err

@@ -202,3 +202,34 @@ def test_memory_estimate_of_the_lives_is_the_blocks(tmp_path: Path) -> None:
     nbytes, how = memory_needs(cfg.values)["life.lives = 40000"]
     assert nbytes == 5 * 400  # ceil(40000 / 8192) = 5 blocks
     assert how == "5 random-stream blocks of 8192 lives x 400 B"
+
+
+def test_overrides_set_keys_over_the_file(tmp_path: Path) -> None:
+    """``flutterrisk run --set TABLE.KEY=VALUE``: TOML values over the file, nested tables,
+    bare words as strings; the schema still checks them and names the key."""
+    f = tmp_path / "job.toml"
+    f.write_text('[model]\ndeck = "d.bdf"\n[margins]\nactive_budget = 450\n')
+    cfg = load_config(f, ["margins.active=true", "margins.active_budget=600",
+                          "margins.active_method=kriging", "fleet.bayes.draws = 2000",
+                          "margins.values=[1.1, 1.2]"])
+    mg = cfg["margins"]
+    assert mg["active"] is True and mg["active_budget"] == 600
+    assert mg["active_method"] == "kriging" and mg["values"] == [1.1, 1.2]
+    assert cfg["fleet.bayes"]["draws"] == 2000
+    assert load_config(f)["margins"]["active"] is False  # the file itself unchanged
+
+
+@pytest.mark.parametrize(("override", "msg"), [
+    ("margins.active", "expected TABLE.KEY=VALUE"),
+    ("active=true", "expected TABLE.KEY=VALUE"),
+    ("margins.active=", "expected TABLE.KEY=VALUE"),
+    ("margins.values=[1.1,", "is not a TOML value"),
+    ("model.deck.x=1", "'deck' is a key, not a table"),
+    ("margins.active_method=simplex", "margins.active_method"),
+    ("margins.nope=1", "nope"),
+])
+def test_bad_overrides_name_the_problem(tmp_path: Path, override: str, msg: str) -> None:
+    f = tmp_path / "job.toml"
+    f.write_text('[model]\ndeck = "d.bdf"\n')
+    with pytest.raises(InputError, match=msg.replace("[", r"\[")):
+        load_config(f, [override])

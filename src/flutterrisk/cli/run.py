@@ -1,4 +1,5 @@
-"""``flutterrisk run CONFIG.toml [--out DIR] [--json OUT|-] [--regenerate]``: the main job.
+"""``flutterrisk run CONFIG.toml [--out DIR] [--set TABLE.KEY=VALUE ...] [--json OUT|-]
+[--regenerate]``: the main job.
 
 Nominal flutter of the deck, virtual-test summary, surrogate validation, fleet POF with
 flight tests (Monte Carlo and Bayesian), service-life POF with damage and inspections,
@@ -56,6 +57,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="remake the config's run store and surrogate artifact")
     parser.add_argument("--no-report", action="store_true", help="no report.html")
     parser.add_argument("--no-progress", action="store_true", help="no progress output")
+    parser.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE",
+                        dest="overrides",
+                        help="a config setting over the file's (a TOML value; repeatable), "
+                             "e.g. --set margins.active=true")
     parser.add_argument("--schema", action="store_true",
                         help="print the config schema (tables, keys, defaults) and exit")
     add_json_option(parser, "the job summary (summary.json)")
@@ -98,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     from flutterrisk.job import headline, load_config, run_job
 
-    cfg = load_config(args.config)
+    cfg = load_config(args.config, args.overrides)
     res = run_job(cfg, args.out, regenerate=args.regenerate, progress=not args.no_progress)
     if not args.no_report:
         from flutterrisk.report import write_report

@@ -112,7 +112,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -639,18 +639,29 @@ def memory_needs(cfg: dict[str, dict[str, Any]]) -> dict[str, tuple[float, str]]
     return out
 
 
-def load_config(path: str | Path) -> JobConfig:
+def load_config(path: str | Path, overrides: Sequence[str] = ()) -> JobConfig:
     """Read and validate a TOML job config (relative paths: from its folder).
 
     Parameters
     ----------
     path : str or Path
         The TOML file.
+    overrides : sequence of str
+        ``TABLE.KEY=VALUE`` settings applied over the file before it is validated
+        (``flutterrisk run --set``), ``VALUE`` a TOML value (``true``, ``600``,
+        ``[1.1, 1.2]``, ``"lines"``; a bare word is taken as a string), e.g.
+        ``margins.active=true`` or ``fleet.bayes.draws=2000``.
 
     Returns
     -------
     JobConfig
         As :func:`validate_config`.
+
+    Raises
+    ------
+    InputError
+        No such file, not valid TOML, an override not of the form ``TABLE.KEY=VALUE``,
+        or a value the schema refuses (named by its key).
     """
     p = Path(path)
     if not p.is_file():
@@ -660,7 +671,32 @@ def load_config(path: str | Path) -> JobConfig:
             raw = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"job config {str(p)!r}: not valid TOML: {exc}") from None
+    for o in overrides:
+        _apply_override(raw, o)
     return validate_config(raw, p.resolve().parent, p.resolve())
+
+
+def _apply_override(raw: dict[str, Any], text: str) -> None:
+    """``TABLE.KEY=VALUE`` into ``raw`` (:func:`load_config`)."""
+    dotted, eq, value = text.partition("=")
+    parts = [x.strip() for x in dotted.split(".")]
+    if not eq or len(parts) < 2 or not all(parts) or not value.strip():
+        raise InputError(f"--set {text!r}: expected TABLE.KEY=VALUE, e.g. "
+                         "margins.active=true")
+    try:
+        v = tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        if not value.strip().replace("_", "").replace("-", "").isalnum():
+            raise InputError(f"--set {text!r}: {value.strip()!r} is not a TOML value") \
+                from None
+        v = value.strip()
+    node = raw
+    for t in parts[:-1]:
+        sub = node.setdefault(t, {})
+        if not isinstance(sub, dict):
+            raise InputError(f"--set {text!r}: {t!r} is a key, not a table")
+        node = sub
+    node[parts[-1]] = v
 
 
 def _toml(v: Any) -> str:
