@@ -213,5 +213,15 @@ def test_report_marks_unresolved_margins_pofs(tmp_path: Path) -> None:
     assert "7.777e-09" not in sec and "6.666e-09" not in sec  # neither value nor band
     assert sec.count(">not resolved</span>") == 1
     assert "1.230e-06<sup>AL</sup>" in sec and "140 flutter solves" in sec
+    assert "(9 for the subspace)" in sec and "active learning in the gradient subspace" in sec
     assert "<b>2.3829</b>" in sec and "2.3281 .. 2.4376" in sec
     assert "not resolved: Monte Carlo relative SE above 0.1" in sec
+    # the lines (margins.active_method = "lines", the default): their design points'
+    # solves, the method's name
+    al.update(method="line sampling on the direct chain along FORM design points",
+              n_design_solves=44)
+    del al["n_subspace_solves"]
+    m["active_learning"]["method"] = "lines"
+    html = render_html(res.summary, [])
+    sec = html[html.index('<h2 id="margins">'):html.index('<h2 id="provenance">')]
+    assert "(44 for the design points)" in sec and "design points and line sampling" in sec
