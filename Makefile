@@ -67,7 +67,7 @@ $(STAMP): pyproject.toml $(LOCK) | $(BIN)/python
 
 venv: $(STAMP)
 
-# the main job on the bundled tail model (~4 min); report in out/demo/report.html
+# the main job on the bundled tail model (~3-4 min); report in out/demo/report.html
 demo: $(STAMP)
 	$(BIN)/flutterrisk run models/tail/demo/tail_job.toml --out out/demo
 
