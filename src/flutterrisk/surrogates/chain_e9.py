@@ -51,10 +51,13 @@ its direction when each line crosses once (``V_c`` falls along it), so the
 approximate slope of step 2 costs variance, not bias; the parabola along each line is
 a model (exact for a quadratic speed; ``limitations`` says so).
 
-Why not :func:`~flutterrisk.surrogates.active_chain.e9_active_learning` (the kriging in
-the gradient subspace): below about 1e-5 its candidate population stops at
-``max_candidates``; the lines reach 1e-7 and below in a few hundred solves
-(docs/results/tail_small_pof). Both stay available to the job (``margins.active_method``).
+Against :func:`~flutterrisk.surrogates.active_chain.e9_active_learning` (the kriging in
+the gradient subspace, importance sampling below what its candidates resolve), on
+tail-gen 2 (docs/results/tail_small_pof): at m 1.10 1.01e-3 in 187 solves against
+9.27e-4 in 192; at m 1.15 8.94e-7 (c.o.v. 0.098) in 239 solves against 7.79e-7 (0.066)
+in 498, agreeing within their errors (z +0.66, +1.13). The lines need no kriging work
+and say what each region carries; both stay available to the job
+(``margins.active_method``).
 """
 
 from __future__ import annotations
