@@ -32,11 +32,18 @@ scaling; for AK-MCS/AK-IS the calls are not sampling-bound, so they are shown as
   samples per level);
 - FORM+IS: OpenTURNS ``FORM`` (Abdo-Rackwitz, finite-difference gradients counted as
   calls) then ``ProbabilitySimulationAlgorithm`` with an ``ImportanceSamplingExperiment``
-  ``N(u*, I)`` to the target c.o.v. (blocks of 100).
+  ``N(u*, I)`` to the target c.o.v. (blocks of 100);
+- lines: the direct chain's method (:mod:`flutterrisk.surrogates.chain_importance`,
+  what the tail's small POFs use) on the analytic limit state: design points by ray
+  iteration (forward-difference gradients, ``n + 1`` calls each, counted), a region
+  search of ``--restarts`` restarts from random directions of the full space, then
+  line sampling along every design point found, joined by FORM pair intersections;
+  the limit state is read as a speed ``100 (1 + g)`` against the target 100
+  (``--deflate``: restarts away from the regions found).
 
 Needs ``openturns`` (dev extra) for SS and FORM+IS. Usage: python
 benchmarks/bench_active.py [--seeds N] [--cases name,name] [--subset-n N]
-[--methods ak,ss,form-is]
+[--methods ak,ss,form-is,lines] [--restarts K]
 """
 
 from __future__ import annotations
@@ -188,6 +195,58 @@ def form_is(g, n_dim: int, target_cov: float, seed: int):
     return r.getProbabilityEstimate(), r.getCoefficientOfVariation(), f.calls, f.failing()
 
 
+class _GChain:
+    """An analytic limit state with the direct chain's interface (one class, ``g``):
+    speed ``100 (1 + g(u))``, failing at or below 100; every call counted, the
+    forward-difference gradients' included."""
+
+    v_dive = 100.0
+
+    def __init__(self, g, n_dim: int) -> None:
+        self.g, self.n = g, n_dim
+        self.feature_names = [f"u{i}" for i in range(n_dim)]
+        self.calls = 0
+
+    def _v(self, u: np.ndarray) -> float:
+        self.calls += 1
+        return 100.0 * (1.0 + float(np.asarray(self.g(np.asarray(u, dtype=float)[None, :]))[0]))
+
+    def evaluate_features(self, u, rng=None):
+        from flutterrisk.virtual_tests.store import RunResult
+
+        v = self._v(u)
+        return RunResult(-1, np.asarray(u, dtype=float), "ok", v, 1.0, "g", "g",
+                         class_flutter_speed={"g": v})
+
+    def gradient(self, u):
+        from types import SimpleNamespace
+
+        u = np.asarray(u, dtype=float)
+        v0, h = self._v(u), 1e-6
+        grad = np.array([(self._v(u + h * e) - v0) / h for e in np.eye(self.n)])
+        d = grad / max(float(np.linalg.norm(grad)), 1e-300)
+        return SimpleNamespace(classes=("g",), eas=np.array([v0]), gradients=grad[None, :],
+                               directions=lambda d=d: d[:, None])
+
+
+def lines(g, n_dim: int, target_cov: float, seed: int, restarts: int, deflate: bool):
+    """FORM design points with a region search, then line sampling (module doc)."""
+    from flutterrisk.surrogates.chain_importance import region_search, sample_lines
+
+    ch = _GChain(g, n_dim)
+    rs = region_search(ch, target=100.0, gradient=ch.gradient, n_restarts=restarts,
+                       space="full", seed=seed, deflate=deflate)
+    found = rs.found
+    if not found:
+        return 0.0, math.inf, ch.calls, np.zeros((0, n_dim)), False
+    v_nom = ch.evaluate_features(np.zeros(n_dim)).class_flutter_speed["g"]
+    ls = sample_lines(ch, found, target=100.0, v_nominal=[v_nom] * len(found),
+                      budget=100_000, spent=ch.calls, target_cov=target_cov, seed=seed,
+                      residual=False, tol=1e-3)
+    trusted = not (rs.flags() + ls.flags)
+    return ls.pof, ls.cov, ch.calls, np.stack([np.asarray(d.u) for d in found]), trusted
+
+
 def _row(name: str, ref: float, t: float, k: int, label: str, res: list) -> str:
     a = np.array([(p, c, n) for p, c, n, _ in res], dtype=float)
     rmse = math.sqrt(np.mean((a[:, 0] / ref - 1) ** 2))
@@ -204,7 +263,12 @@ def main() -> None:
     ap.add_argument("--subset-n", type=int, default=12000, help="samples per subset level")
     ap.add_argument("--cases", default="", help="comma-separated case names (default all)")
     ap.add_argument("--methods", default="ak,ss,form-is",
-                    help="comma-separated methods to run (ak, ss, form-is)")
+                    help="comma-separated methods to run (ak, ss, form-is, lines)")
+    ap.add_argument("--restarts", type=int, default=6,
+                    help="restarts of the lines' region search (default 6)")
+    ap.add_argument("--deflate", action="store_true",
+                    help="the lines' restarts away from the regions found (region_search "
+                         "deflate)")
     args = ap.parse_args()
     methods = {m.strip() for m in args.methods.split(",") if m.strip()}
     try:
@@ -238,6 +302,16 @@ def main() -> None:
             t_ak = (time.perf_counter() - tic) / args.seeds
             print(_row(name, ref, t, dps.shape[0], "AK", ak)
                   + f"  trusted {sum(trusted)}/{len(trusted)}, {t_ak:.0f} s/run", flush=True)
+        if "lines" in methods:
+            li, tr = [], []
+            for s in range(args.seeds):
+                p, c, n, dp_found, ok = lines(g, n_dim, t, 300 + s, args.restarts,
+                                              args.deflate)
+                li.append((p, c, n, len({int(np.argmin(((dps - x) ** 2).sum(axis=1)))
+                                         for x in dp_found})))
+                tr.append(ok)
+            print(_row(name, ref, t, dps.shape[0], "lines", li)
+                  + f"  trusted {sum(tr)}/{len(tr)}", flush=True)
         if ot_version is None:
             continue
         if "ss" in methods:

@@ -341,3 +341,45 @@ def test_a_restart_that_reaches_a_known_region_stops_there() -> None:
     assert full.converged and full.beta == pytest.approx(4.5, abs=1e-6)
     assert not cut.converged and "joins the known design point of fin" in cut.reason
     assert cut.n_solves == full.n_solves - 1  # the last gradient is not taken
+
+
+def test_deflated_restarts_find_more_of_three_orthogonal_branches() -> None:
+    """``region_search(deflate=True)``: restarts drawn away from the found regions' directions
+    find more of three orthogonal linear branches in 6-D (one class, ``g`` their minimum;
+    beta 4.5 / 4.6 / 4.8, bench_active.py's "3-branch 6-D"): 16 of 24 over seeds 0-7 with
+    6 restarts against 12 without (2026-12-25). Neither finds all: the search is a help,
+    and its trust rule (the last restart found nothing new) can pass with a region
+    missing."""
+    from types import SimpleNamespace
+
+    from flutterrisk.surrogates.chain_importance import region_search
+    from flutterrisk.virtual_tests.store import RunResult
+
+    q = np.linalg.qr(np.random.default_rng(5).standard_normal((6, 3)))[0]
+    betas = np.array([4.5, 4.6, 4.8])
+
+    class Branches:
+        v_dive = 100.0
+        feature_names = tuple(f"u{i}" for i in range(6))
+
+        def _g(self, u: np.ndarray) -> tuple[float, int]:
+            gs = betas - q.T @ np.asarray(u, dtype=float)
+            return float(gs.min()), int(np.argmin(gs))
+
+        def evaluate_features(self, u: np.ndarray, rng=None) -> RunResult:  # type: ignore[no-untyped-def]
+            v = 100.0 * (1.0 + self._g(u)[0] / 10.0)
+            return RunResult(-1, np.asarray(u), "ok", v, 1.0, "g", "g",
+                             class_flutter_speed={"g": v})
+
+        def gradient(self, u: np.ndarray) -> SimpleNamespace:
+            g, k = self._g(u)
+            d = -q[:, k]  # V rises against the branch's normal
+            return SimpleNamespace(classes=("g",), eas=np.array([100.0 * (1.0 + g / 10.0)]),
+                                   directions=lambda d=d: d[:, None])
+
+    ev = Branches()
+    found = {flag: [len(region_search(ev, target=100.0, gradient=ev.gradient, n_restarts=6,
+                                      space="full", seed=s, deflate=flag).found)
+                    for s in range(8)] for flag in (False, True)}
+    assert sum(found[True]) > sum(found[False]), found
+    assert max(found[True]) == 3  # all three, on some seeds

@@ -612,6 +612,7 @@ def region_search(evaluator: Any, *, target: float,
                   n_restarts: int = 3, space: str = "gradient", new_region_tol: float = 1.0,
                   seed: int = 0, s_max: float = 8.0,
                   start_directions: Mapping[str, Any] | None = None,
+                  deflate: bool = False,
                   progress: Callable[[str], None] | None = None) -> RegionSearch:
     """The failure regions of ``V_f <= target`` on the direct chain: the design point of
     every class crossing at the nominal (:func:`chain_design_point` from its steepest
@@ -642,6 +643,13 @@ def region_search(evaluator: Any, *, target: float,
         ``class -> direction``: where a class's ray iteration starts instead of its
         steepest descent at the nominal (e.g. its design direction at a nearby
         target, so that it converges in one or two gradients).
+    deflate : bool
+        Draw each restart's direction in the complement of the found design points'
+        directions (when that leaves a tenth of it), so that restarts look away from
+        the regions already found. Off by default: the tail's runs were made without
+        it. On three orthogonal branches in 6-D (8 seeds, 6 restarts) it found 16 of the
+        24 regions against 12 without (tests/surrogates/test_chain_importance.py): a
+        help, not a guarantee.
     progress : callable, optional
         ``str -> None``, told after each design point.
 
@@ -679,6 +687,13 @@ def region_search(evaluator: Any, *, target: float,
                                         if d.descent is not None]
             q, _ = np.linalg.qr(np.concatenate(span, axis=1))
             a = q @ rng.standard_normal(q.shape[1])
+        if deflate:  # away from the regions found: the complement of their directions
+            known_dirs = [np.asarray(d.u) / d.beta for d in dps if d.u is not None and d.beta]
+            if known_dirs:
+                qk, _ = np.linalg.qr(np.stack(known_dirs, axis=1))
+                a_d = a - qk @ (qk.T @ a)
+                if np.linalg.norm(a_d) > 0.1 * np.linalg.norm(a):
+                    a = a_d
         dp = chain_design_point(evaluator, None, a, target=target, gradient=gradient,
                                 v_nominal=v_nom, s_max=s_max, known=dps,
                                 known_tol=new_region_tol)
