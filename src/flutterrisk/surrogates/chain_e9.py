@@ -1,5 +1,6 @@
-"""[E9] at ``Y = 1`` on the direct chain by line sampling, with the airspeed as one more
-input (issue 25 sec. 4: the margins stage's POFs below what the validation runs cover).
+"""[E9] at ``Y = 1`` on the direct chain by line sampling in the features, the airspeed
+integrated along each line (issue 25 sec. 4: the margins stage's POFs below what the
+validation runs cover).
 
 The margins stage's ``pof_e9_y1`` at margin factor ``m`` is
 

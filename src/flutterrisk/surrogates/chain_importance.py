@@ -892,9 +892,9 @@ def _line_crossing(speed: Callable[[float], float], *, target: float, beta: floa
     ``tol / |slope|`` in ``t`` is ``beta tol / |slope|`` relative in ``Phi(-t)`` (0.5 at
     ``beta`` 5.2 with 0.5 m/s on the tail's 5.2 m/s a standard deviation along its
     design direction), the secant root's is of second order. When the first point is
-    already within ``tol`` the second is at least ``SLOPE_STEP`` away, so that the
-    slope (through the last point and the farthest other one within ``SLOPE_SPAN``) is
-    not that of two points a rounding error apart. With ``min_points`` 3 a line
+    already within ``tol`` the second is at least ``SLOPE_STEP`` away, so that the local
+    fit (:func:`_local_fit`, over the points within ``SLOPE_SPAN``) is not that of two
+    points a rounding error apart. With ``min_points`` 3 a line
     converged on two solves gets a third, ``2 SLOPE_STEP`` beyond the crossing on the
     side away from the others, for its curvature.
     """
