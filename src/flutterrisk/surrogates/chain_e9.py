@@ -399,8 +399,8 @@ def e9_line_sampling(evaluator: Any, *, margin: float, v_scale: float, airspeed:
         n_solves=ls.n_solves, n_design_solves=n_design, converged=converged,
         trusted=not flags, flags=flags, resolved=not why,
         limitations=LINE_LIMITATIONS + "; along each line the flutter speed is taken as "
-                    "linear over the airspeed's spread (its slope from the line's last two "
-                    "solves)",
+                    "the parabola through its solves over the airspeed's spread (a line "
+                    "with two usable solves takes the region's median curvature)",
         history=ls.history, v_scale=float(v_scale), airspeed=[mu, beta], threshold=t0,
         airspeed_points=moved, target_cov=float(target_cov), budget=int(budget),
         seed=int(seed), method="line sampling on the direct chain along FORM design points, "
