@@ -46,12 +46,15 @@ def main() -> None:
     ap.add_argument("--noise", default="single", choices=["local", "single"])
     ap.add_argument("--subspace-cache", default=None, metavar="DIR")
     ap.add_argument("--mean", default="constant", choices=["constant", "linear"])
+    ap.add_argument("--u-stop", type=float, default=2.0,
+                    help="--store-oracle: estimate_pof's u_stop (0: the candidates in doubt "
+                         "are left to the model, as before issue 25 sec. 3's fix)")
     args = ap.parse_args()
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if args.store_oracle:
         for m in args.margins:
             lean(args.population, m, args.seeds, args.budget, args.v_max, args.noise,
-                 args.subspace_cache, args.mean)
+                 args.subspace_cache, args.mean, args.u_stop)
         return
     from flutterrisk.surrogates.active_chain import run_active_learning
 
@@ -83,7 +86,8 @@ def main() -> None:
 
 
 def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max: float,
-         noise: str, cache_dir: str | None = None, mean: str = "constant") -> None:
+         noise: str, cache_dir: str | None = None, mean: str = "constant",
+         u_stop: float = 2.0) -> None:
     """``--store-oracle``: the lean of the subspace AK-MCS (issue 25, sec. 3) on several
     stores at low cost. The limit state is answered from each store's own flutter speeds
     (the re-solve of a run reproduces its stored speed exactly, checked by the default
@@ -91,7 +95,8 @@ def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max:
     once for the deck and margin (its solves are counted in each run's calls, as the
     chain's are; ``--subspace-cache DIR`` keeps it between invocations). ``--noise``:
     the subspace kriging's noise model (``"local"`` or ``"single"``); ``--mean``: its
-    mean model (``"constant"`` or ``"linear"``). Beside each ratio: the mean
+    mean model (``"constant"`` or ``"linear"``); ``--u-stop``: below it, a candidate in
+    doubt is evaluated (0: left to the model). Beside each ratio: the mean
     standardised residual of the uncalled runs near the limit state on the final
     design (:func:`_bias_near_limit_state`)."""
     import numpy as np
@@ -120,7 +125,7 @@ def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max:
             np.savez(cache, w=w, n_solves=info.n_solves)
     print(f"gradient subspace: {w.shape[1]} directions, {info.n_solves} solves, "
           f"{time.perf_counter() - t0:.0f} s", flush=True)
-    ratios, biases = [], []
+    ratios, biases, per_store = [], [], {}
     print(f"{'store':>10} {'runs':>5} {'seed':>4} | {'AL POF':>8} {'c.o.v.':>6} {'calls':>5} | "
           f"{'direct':>8} {'fails':>5} | {'ratio':>6} {'noise':>6} {'z_mean':>6} {'n':>4} "
           f"{'sum_p':>6} {'fail':>4}  (uncalled runs with |mu|/s < 2)")
@@ -143,9 +148,10 @@ def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max:
                 r = estimate_pof(g, feats.shape[1], target_cov=0.05, random_state=s,
                                  subspace=w, candidates=feats,
                                  max_calls=budget - info.n_solves,
-                                 subspace_noise=noise, subspace_mean=mean)
+                                 subspace_noise=noise, subspace_mean=mean, u_stop=u_stop)
             ratio = r.pof / (k / feats.shape[0])
             ratios.append(ratio)
+            per_store.setdefault(Path(store).name, []).append((ratio, r.n_calls + info.n_solves))
             bias = _bias_near_limit_state(r, w, feats, g_runs, noise, mean)
             biases.append(bias)
             print(f"{Path(store).name:>10} {feats.shape[0]:5d} {s:4d} | {r.pof:8.4f} "
@@ -156,7 +162,13 @@ def lean(stores: list[str], margin: float, seeds: list[int], budget: int, v_max:
     zb = np.array([b["z_mean"] for b in biases])
     print(f"standardised residual (g - mu) / s of the uncalled runs near the limit state: "
           f"mean over runs {np.nanmean(zb):+.2f}")
+    for name, rc in per_store.items():
+        ra, ca = np.array([x[0] for x in rc]), np.array([x[1] for x in rc])
+        print(f"{name:>12}: ratio mean {ra.mean():.3f}, range {ra.min():.3f}-{ra.max():.3f}, "
+              f"calls {ca.mean():.0f}")
     a = np.asarray(ratios)
+    print(f"rms error of the ratio {math.sqrt(float(np.mean((a - 1) ** 2))):.4f}; "
+          f"u_stop {u_stop}")
     print(f"ratio over {a.size} runs: mean {a.mean():.3f}, sd {a.std(ddof=1):.3f}, "
           f"standard error of the mean {a.std(ddof=1) / math.sqrt(a.size):.3f}")
 

@@ -8,7 +8,8 @@ Reference POFs (closed form or one-dimensional quadrature):
   ``g = min(3 - a1.u, 3.5 - a2.u) - 0.1 a3.u`` (``a1, a2, a3`` orthonormal; subspace
   ``[a1, a2]``, so ``-0.1 a3.u`` is exactly the Gaussian noise the method assumes):
   ``P_f = 1 - int phi(x) Phi(3 - 0.1 x) Phi(3.5 - 0.1 x) dx`` by scipy.integrate.quad;
-- a fixed population: the estimate against the population's own count.
+- a fixed population: the estimate against the population's own count (exact, a
+  count of the population's ``g <= 0``).
 
 Tolerance as in test_surrogate_active.py: ``|P_f - ref| <= 4 target_cov ref``.
 """
@@ -84,6 +85,47 @@ def test_fixed_population_is_estimated_not_resampled() -> None:
     assert any("fixed population" in str(w.message) for w in caught)
     # every point asked for is a candidate
     assert all(np.any(np.all(pop == d, axis=1)) for d in r.doe)
+
+
+def _noisy_population(u: np.ndarray) -> np.ndarray:
+    """``g = 2 - u0 - 0.1 u0^2 + 0.3 u1`` on 4 inputs, subspace ``e0``: ``0.3 u1`` is
+    the Gaussian noise the model assumes, and the curvature along ``u0`` is what the
+    kriging has to learn."""
+    return 2.0 - u[:, 0] - 0.1 * u[:, 0] ** 2 + 0.3 * u[:, 1]
+
+
+def test_fixed_population_resolves_the_candidates_in_doubt() -> None:
+    """Issue 25, sec. 3: with a fixed population every candidate whose sign the model
+    doubts (``|mu| / s < u_stop``, noise included) is evaluated, so the estimate
+    differs from the population's count only by candidates at ``U >= 2``. Bound: the
+    count's sd under the model over the candidates left, ``sqrt(sum p (1 - p))``, from
+    the kriging refitted on the run's design (4 of them, plus half a candidate for the
+    refit's own difference). Without the step (``u_stop = 0``) candidates at ``U``
+    0.3-0.5 are left to the model, and runs of seeds 0-2 missed the count by 2.4-7.2
+    candidates (with it: 0.2-0.3)."""
+    from flutterrisk.surrogates.active_subspace import subspace_kriging_prediction
+
+    w = np.eye(4)[:, :1]
+    pop = np.random.default_rng(5).standard_normal((1000, 4))
+    k = int(np.sum(_noisy_population(pop) <= 0))  # 62 candidates fail
+    runs = {}
+    for u_stop in (0.0, 2.0):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            runs[u_stop] = estimate_pof(_noisy_population, 4, subspace=w, candidates=pop,
+                                        random_state=1, target_cov=0.1, u_stop=u_stop,
+                                        max_calls=400)
+    r = runs[2.0]
+    assert r.converged and r.n_calls > runs[0.0].n_calls  # the step made calls
+    pr = subspace_kriging_prediction(r.doe @ w, r.doe_values, pop @ w)
+    called = {x.tobytes() for x in r.doe}
+    left = np.array([x.tobytes() not in called for x in pop])
+    p = pr.p_fail[left]
+    sd = float(np.sqrt(np.sum(p * (1 - p))))
+    assert abs(r.pof * 1000 - k) <= 4 * sd + 0.5, (r.pof * 1000, k, sd)
+    # the candidates left are those the model is sure of (refit: up to 0.1 off in U)
+    s = np.sqrt(pr.sd_latent ** 2 + pr.sd_noise ** 2)
+    assert float(np.min(np.abs(pr.mean[left]) / s[left])) >= 1.9
 
 
 def test_reproducible_from_the_seed() -> None:

@@ -455,7 +455,11 @@ def estimate_pof(
     max_candidates : int
         Largest candidate population (memory/time bound of the GP predictions).
     u_stop : float
-        Stopping threshold of the learning function ``min U``.
+        Stopping threshold of the learning function ``min U``. In the subspace
+        variant with a fixed ``candidates`` population, every candidate with
+        ``|mu| / sqrt(s_f^2 + s_n^2) < u_stop`` (the noise included) is evaluated
+        after the error-based rule holds: the population's own count is the target,
+        and a candidate's noise goes when it is called (issue 25, sec. 3).
     n_verify : int, optional
         Points of each verification batch of the stopping guard; default
         ``max(4, 2 n_dim)`` (``max(4, 2 d)`` with a subspace).
@@ -477,7 +481,8 @@ def estimate_pof(
         Mean model of the subspace kriging: a constant, or a least-squares linear trend
         in the subspace coordinates with the GP on what it leaves (removes the high
         mean near the tail's limit state; the POF's lean did not move beyond its
-        standard error, see docs/DESIGN.md).
+        standard error: in a fixed population ``u_stop`` is what removes it, see
+        docs/DESIGN.md).
     max_restarts : int
         Most independent region-search restarts of the importance-sampling variant
         (one runs after each convergence while the previous one found a new region;
@@ -513,7 +518,8 @@ def estimate_pof(
             n_initial=n_initial, n_candidates=int(n_candidates),
             max_candidates=int(max_candidates), n_verify=n_verify,
             candidates=candidates, result=AKLoop.result, budget_exhausted=_BudgetExhausted,
-            max_restarts=int(max_restarts), noise=subspace_noise, mean=subspace_mean)
+            max_restarts=int(max_restarts), noise=subspace_noise, mean=subspace_mean,
+            u_stop=float(u_stop))
     loop = AKLoop(ls, _Kriging(n_dim, rng), rng, target_cov=float(target_cov), method=method,
                   n_initial=n_init, n_candidates=int(n_candidates),
                   max_candidates=int(max_candidates), u_stop=float(u_stop), n_verify=n_ver,

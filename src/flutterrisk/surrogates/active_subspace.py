@@ -35,6 +35,11 @@ both:
   standard-normal candidates) while the latter is too large, unless it is fixed
   (``candidates``: e.g. the inputs of an existing Monte Carlo sample, so the estimate
   can be compared with that sample's without sampling noise);
+* a fixed population is the object whose POF is wanted, and there the noise of a
+  candidate is resolved by calling it: after the rules above hold, every candidate
+  with ``U = |mu| / sqrt(s_f^2 + s_n^2) < u_stop`` (2 by default) is evaluated too
+  (``_SubspaceLoop.resolve_step``), so that the estimate rests on the model only where
+  the model is sure of the sign;
 * guard: when the rules hold, ``n_verify`` candidates farthest (in ``z``) from the
   design are evaluated; if any lies more than 3 predictive standard deviations from
   the kriging mean, they join the design and learning goes on.
@@ -364,7 +369,6 @@ class _SubspaceLoop(AKLoop):
         self.ukrig = _OnU(krig, w)
         self.zkrig = _OnZ(krig)
         self.kind = "ak-mcs-subspace"
-        self.u_stop = 2.0
         self.z = pop @ w
         self.called = np.zeros(pop.shape[0], dtype=bool)
         self.g_of = np.full(pop.shape[0], np.nan)
@@ -567,7 +571,42 @@ class _SubspaceLoop(AKLoop):
             self.call(np.array([int(np.argmax(contrib))]))
             self.verified = False
             return self.AGAIN
+        if self.fixed:
+            return self.resolve_step()
         return None
+
+    def resolve_step(self) -> str | None:
+        """A fixed population: call the unevaluated candidate of smallest
+        ``U = |mu| / sqrt(s_f^2 + s_n^2)`` while ``U < u_stop``.
+
+        Why: a fixed population (e.g. the runs of a store) is the object whose POF is
+        wanted, and each of its candidates has one definite ``g``, so the model's noise
+        is not irreducible there: calling a candidate resolves it. Left to the model,
+        the candidates in doubt carry the kriging mean's error near the limit state,
+        which differs from store to store. On seven tail-gen 2 stores (six of 1000
+        runs, one of 300; m 1.85, 6 seeds each, ``bench_active_tail.py
+        --store-oracle``) the ratio to the store's own count was 0.967-1.056 per store
+        without this step (over the 42 runs mean 1.030, sd 0.038, rms error 0.048) and
+        0.985-1.015 with it (mean 1.005, sd 0.012, rms error 0.013), for 98 calls a run
+        instead of 77; ``u_stop = 3`` gave 1.000-1.001 with 128 (issue 25, sec. 3;
+        docs/DESIGN.md).
+
+        Returns
+        -------
+        str or None
+            "again" after a call, None when every unevaluated candidate has
+            ``U >= u_stop``.
+        """
+        cache = self.cache
+        mu, sf, sn = cache["mu"], cache["sf"], cache["sn"]
+        u = np.abs(mu) / np.sqrt(sf * sf + sn * sn)
+        u = np.where(self.called, np.inf, u)
+        j = int(np.argmin(u))
+        if u[j] >= self.u_stop:
+            return None
+        self.call(np.array([j]))
+        self.verified = False
+        return self.AGAIN
 
     def verify_step(self) -> str | None:
         """The guard: ``g`` at ``n_verify`` candidates farthest (in ``z``) from the
@@ -670,6 +709,7 @@ def estimate_pof_subspace(
     max_restarts: int = 4,
     noise: str = "single",
     mean: str = "constant",
+    u_stop: float = 2.0,
 ) -> Any:
     """The subspace variant behind :func:`flutterrisk.surrogates.active.estimate_pof`.
 
@@ -706,6 +746,10 @@ def estimate_pof_subspace(
         Noise model of the kriging (:class:`_NoisyKriging`).
     mean : {"constant", "linear"}
         Mean model of the kriging.
+    u_stop : float
+        A fixed population: every candidate with ``|mu| / sqrt(s_f^2 + s_n^2)`` below
+        it is evaluated (:meth:`_SubspaceLoop.resolve_step`; 0 turns that off). The
+        region searches' threshold too.
 
     Returns
     -------
@@ -734,7 +778,7 @@ def estimate_pof_subspace(
                          n_initial=n_init, n_candidates=int(n_candidates),
                          max_candidates=int(max_candidates), n_verify=n_ver,
                          max_restarts=int(max_restarts), budget_exhausted=budget_exhausted,
-                         make_result=result)
+                         make_result=result, u_stop=float(u_stop))
     return loop.run()
 
 
