@@ -100,29 +100,27 @@ def test_fixed_population_resolves_the_candidates_in_doubt() -> None:
     differs from the population's count only by candidates at ``U >= 2``. Bound: the
     count's sd under the model over the candidates left, ``sqrt(sum p (1 - p))``, from
     the kriging refitted on the run's design (4 of them, plus half a candidate for the
-    refit's own difference). Without the step (``u_stop = 0``) candidates at ``U``
-    0.3-0.5 are left to the model, and runs of seeds 0-2 missed the count by 2.4-7.2
-    candidates (with it: 0.2-0.3)."""
+    refit's own difference). Seeds 0-2 without the step (``u_stop = 0``): candidates
+    at ``U`` 0.3-0.7 left to the model, the count missed by 0.3-0.9 (sd 1.5-1.9), 32-34
+    calls; with it: smallest ``U`` left 2.04-2.41, missed by 0.15-0.2 (sd 0.3-0.5),
+    64-67 calls. (On 1000 candidates, 2.4-7.2 missed without it; kept small here for
+    time.)"""
     from flutterrisk.surrogates.active_subspace import subspace_kriging_prediction
 
     w = np.eye(4)[:, :1]
-    pop = np.random.default_rng(5).standard_normal((1000, 4))
-    k = int(np.sum(_noisy_population(pop) <= 0))  # 62 candidates fail
-    runs = {}
-    for u_stop in (0.0, 2.0):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            runs[u_stop] = estimate_pof(_noisy_population, 4, subspace=w, candidates=pop,
-                                        random_state=1, target_cov=0.1, u_stop=u_stop,
-                                        max_calls=400)
-    r = runs[2.0]
-    assert r.converged and r.n_calls > runs[0.0].n_calls  # the step made calls
+    pop = np.random.default_rng(5).standard_normal((500, 4))
+    k = int(np.sum(_noisy_population(pop) <= 0))  # 29 candidates fail
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = estimate_pof(_noisy_population, 4, subspace=w, candidates=pop, random_state=1,
+                         target_cov=0.1, max_calls=400)  # u_stop: its default, 2
+    assert r.converged
     pr = subspace_kriging_prediction(r.doe @ w, r.doe_values, pop @ w)
     called = {x.tobytes() for x in r.doe}
     left = np.array([x.tobytes() not in called for x in pop])
     p = pr.p_fail[left]
     sd = float(np.sqrt(np.sum(p * (1 - p))))
-    assert abs(r.pof * 1000 - k) <= 4 * sd + 0.5, (r.pof * 1000, k, sd)
+    assert abs(r.pof * 500 - k) <= 4 * sd + 0.5, (r.pof * 500, k, sd)
     # the candidates left are those the model is sure of (refit: up to 0.1 off in U)
     s = np.sqrt(pr.sd_latent ** 2 + pr.sd_noise ** 2)
     assert float(np.min(np.abs(pr.mean[left]) / s[left])) >= 1.9
@@ -143,6 +141,8 @@ def test_reproducible_from_the_seed() -> None:
     ({"candidates": np.ones((10, 3))}, r"candidates must have shape \(N, 40\)"),
     ({"candidates": np.full((10, N_DIM), np.inf)}, "non-finite"),
     ({"candidates": np.zeros((10, N_DIM)), "method": "is"}, "draws its own candidates"),
+    ({"subspace": A[:, :1], "u_stop": -1.0}, "u_stop must be a finite number >= 0"),
+    ({"subspace": A[:, :1], "u_stop": float("nan")}, "u_stop must be a finite number >= 0"),
 ])
 def test_bad_input(kwargs, match) -> None:
     with pytest.raises(InputError, match=match):

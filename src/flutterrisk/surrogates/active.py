@@ -373,7 +373,7 @@ def _farthest_indices(points: NDArray[np.float64], ref: NDArray[np.float64], k: 
 
 
 def _check_args(n_dim: Any, target_cov: Any, method: str, max_calls: Any, limit_state: Any,
-                max_restarts: Any) -> None:
+                max_restarts: Any, u_stop: Any = 2.0) -> None:
     """The scalar arguments of :func:`estimate_pof` (an :class:`InputError` naming the
     bad one)."""
     if int(n_dim) != n_dim or n_dim < 1:
@@ -389,6 +389,8 @@ def _check_args(n_dim: Any, target_cov: Any, method: str, max_calls: Any, limit_
         raise InputError("limit_state must be callable")
     if int(max_restarts) != max_restarts or max_restarts < 0:
         raise InputError(f"max_restarts must be an integer >= 0, got {max_restarts!r}")
+    if not (isinstance(u_stop, (int, float)) and math.isfinite(u_stop) and u_stop >= 0):
+        raise InputError(f"u_stop must be a finite number >= 0, got {u_stop!r}")
 
 
 def _check_candidates(candidates: Any, n_dim: int, method: str) -> NDArray[np.float64] | None:
@@ -495,10 +497,10 @@ def estimate_pof(
     Raises
     ------
     InputError
-        ``target_cov <= 0``, bad sizes, a ``limit_state`` returning the wrong shape or
-        non-finite values.
+        ``target_cov <= 0``, a negative or non-finite ``u_stop``, bad sizes, a
+        ``limit_state`` returning the wrong shape or non-finite values.
     """
-    _check_args(n_dim, target_cov, method, max_calls, limit_state, max_restarts)
+    _check_args(n_dim, target_cov, method, max_calls, limit_state, max_restarts, u_stop)
     n_dim = int(n_dim)
     n_init = max(12, 2 * n_dim + 2) if n_initial is None else int(n_initial)
     n_ver = max(4, 2 * n_dim) if n_verify is None else int(n_verify)
