@@ -571,3 +571,36 @@ def test_fleet_stage_with_45_tested_aircraft(tmp_path: Path) -> None:
     assert (tmp_path / "bayes_rank.png").stat().st_size > 10_000
     assert "X is drawn for the 8 of the tested fleet's 45 aircraft with the highest r_hat" \
         in rank.caption
+
+
+def test_life_and_margins_stages_share_one_damage_table(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """The margins stage takes the life stage's damage table (17 s of tabulation on the
+    tiny job) with its own margin and inspections, which the table does not read;
+    another damage config gets its own table. The tabulation is replaced by a counting
+    stand-in: what is tested is which configs share one."""
+    from dataclasses import replace
+
+    import flutterrisk.life.service_life as sl
+    from flutterrisk.job.run import _life_damage_model, _Progress
+
+    made: list = []
+
+    def tabulate(folder, base, **kw):  # type: ignore[no-untyped-def]
+        made.append(base)
+        return sl.LifeDamageModel(object(), replace(base, skin_area=3.25), {"n": len(made)})
+
+    monkeypatch.setattr(sl, "life_damage_model", tabulate)
+    cfg = load_config(TINY)
+    cache: list = []
+    prog = _Progress(False)
+    life = _life_damage_model(cfg, "sha", sl.life_config(60_000.0, 1.96), prog, cache)
+    margins = _life_damage_model(cfg, "sha", sl.life_config(60_000.0, 1.0, ()), prog, cache)
+    assert len(made) == 1 and margins.residual is life.residual
+    assert margins.config.margin == 1.0 and margins.config.inspections == ()
+    assert margins.config.skin_area == life.config.skin_area == 3.25  # the zones' total
+    other = _life_damage_model(cfg, "sha", replace(sl.life_config(60_000.0, 1.0),
+                                                   size_multiplier=1.0), prog, cache)
+    assert len(made) == 2 and other.residual is not life.residual
+    # without a cache (a stage run alone) every call tabulates
+    _life_damage_model(cfg, "sha", sl.life_config(60_000.0, 1.0), prog)
+    assert len(made) == 3

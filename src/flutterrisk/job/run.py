@@ -499,16 +499,32 @@ def _damage_surrogate_folder(cfg: JobConfig, deck_sha256: str) -> Path | None:
 
 
 def _life_damage_model(cfg: JobConfig, deck_sha256: str, base: Any,
-                       prog: _Progress) -> Any:
+                       prog: _Progress, cache: list[Any] | None = None) -> Any:
     """The life stages' residual model
-    (:func:`~flutterrisk.life.service_life.life_damage_model`)."""
+    (:func:`~flutterrisk.life.service_life.life_damage_model`).
+
+    ``cache``: the job's list of models made so far. The life and margins stages differ
+    in margin and inspections only, which the table does not read (it reads the damage
+    types, repair, size multiplier and element widths), so the second stage takes the
+    first one's table with its own config: the tabulation is 17 s of the tiny test
+    job's 60 s of life and margins."""
+    from dataclasses import replace
+
     from flutterrisk.life.service_life import life_damage_model
 
-    return life_damage_model(_damage_surrogate_folder(cfg, deck_sha256), base,
+    key = (base.damage_types, base.repair, base.size_multiplier, base.element_width,
+           base.skin_area)
+    for k, made in cache or ():
+        if k == key:
+            return replace(made, config=replace(base, skin_area=made.config.skin_area))
+    made = life_damage_model(_damage_surrogate_folder(cfg, deck_sha256), base,
                              deck=cfg.path("model", "deck"), side_file=_side_file(cfg),
                              combine=cfg["life"]["combine"],
                              rule_of_mixtures_chosen=cfg["life"]["damage_model"]
                              == "rule_of_mixtures", say=prog.say)
+    if cache is not None:
+        cache.append((key, made))
+    return made
 
 
 def _damage_effect_fig(damage: Any, out: Path, figs: list[Figure]) -> None:
@@ -531,7 +547,8 @@ def _damage_effect_fig(damage: Any, out: Path, figs: list[Figure]) -> None:
 
 
 def _stage_life(cfg: JobConfig, model: NominalDesign, gd: Any, popd: Any,
-                out: Path, figs: list[Figure], seed: int, prog: _Progress) -> dict[str, Any]:
+                out: Path, figs: list[Figure], seed: int, prog: _Progress,
+                damage_cache: list[Any] | None = None) -> dict[str, Any]:
     from flutterrisk.life.figures import life_inspection_figure
     from flutterrisk.life.model import INSTRUMENTAL_POD, Inspection, visual_inspection
     from flutterrisk.life.service_life import life_config, service_life_pof
@@ -550,7 +567,7 @@ def _stage_life(cfg: JobConfig, model: NominalDesign, gd: Any, popd: Any,
     if not zone:
         prog.say("  no damage zone in the side file: lives without damage")
     else:
-        damage = _life_damage_model(cfg, model.deck_sha256, base, prog)
+        damage = _life_damage_model(cfg, model.deck_sha256, base, prog, damage_cache)
         base = damage.config
     res = service_life_pof(
         base, damage, YLaw.normal(case.y_mean, case.y_std),
@@ -707,8 +724,8 @@ class _CountingChain:
 
 def _stage_margins(cfg: JobConfig, model: NominalDesign, vt: CampaignSummary,
                    popd: Any, out: Path, figs: list[Figure], seed: int,
-                   prog: _Progress, ds: Any = None, surrogate: dict[str, Any] | None = None
-                   ) -> dict[str, Any]:
+                   prog: _Progress, ds: Any = None, surrogate: dict[str, Any] | None = None,
+                   damage_cache: list[Any] | None = None) -> dict[str, Any]:
     from flutterrisk.bayes.figures import pof_versus_margin_figure
     from flutterrisk.bayes.margins import pof_versus_margin
     from flutterrisk.life.service_life import life_config
@@ -724,7 +741,7 @@ def _stage_margins(cfg: JobConfig, model: NominalDesign, vt: CampaignSummary,
     base0 = life_config(lc["life_hours"], 1.0, damage_zone=zone)
     damage = None
     if zone:
-        damage = _life_damage_model(cfg, model.deck_sha256, base0, prog)
+        damage = _life_damage_model(cfg, model.deck_sha256, base0, prog, damage_cache)
         base0 = damage.config
     res = pof_versus_margin([(m, _fleet_case(cfg, model, vt, m)) for m in mg["values"]], popd,
                             base0, damage, lives=mg["lives"], rate_factor=lc["rate_factor"],
@@ -829,6 +846,7 @@ def run_job(config: JobConfig | dict[str, Any] | str | Path, out_dir: str | Path
         return _grid_of(cfg, typed["model"], typed["virtual_tests"], popd(),
                         seeds["fleet"], ds_holder)
 
+    damage_cache: list[Any] = []  # the damage table, shared by the life and margins stages
     run_order = [
         ("model", model_stage),
         ("virtual_tests", vt_stage),
@@ -839,10 +857,11 @@ def run_job(config: JobConfig | dict[str, Any] | str | Path, out_dir: str | Path
             cfg, typed["model"], typed["virtual_tests"], ds_holder["ds"], out, figs,
             seeds["tested_aircraft"], prog)),
         ("life", lambda: _stage_life(cfg, typed["model"], grid(), popd(), out, figs,
-                                     seeds["life"], prog)),
+                                     seeds["life"], prog, damage_cache)),
         ("margins", lambda: _stage_margins(cfg, typed["model"], typed["virtual_tests"],
                                            popd(), out, figs, seeds["margins"], prog,
-                                           ds_holder["ds"], summary.get("surrogate"))),
+                                           ds_holder["ds"], summary.get("surrogate"),
+                                           damage_cache)),
     ]
     todo = [(n, fn) for n, fn in run_order if n in wanted]
     for name, fn in prog.bar(todo, "flutterrisk run", total=len(todo)):
