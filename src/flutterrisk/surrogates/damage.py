@@ -118,13 +118,23 @@ class DamageRatioGP(RegressorMixin, BaseEstimator):
         self.inputs = inputs
         self.mean = mean
 
-    def _offset(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The prior mean [%] at ``X``."""
+    def _offset(self, X: NDArray[np.float64], w: NDArray[np.float64] | None = None
+                ) -> NDArray[np.float64]:
+        """The prior mean [%] at ``X`` (``w``: the elements' weights at ``X``,
+        :meth:`ElementSensitivities.lookup`, if already made)."""
         if self.mean == "zero":
             return np.zeros(X.shape[0])
         es = self._sensitivities()
-        w = es.lookup(X[:, 0], X[:, 1], X[:, 2])
+        w = es.lookup(X[:, 0], X[:, 1], X[:, 2]) if w is None else w
         return np.asarray(100.0 * (es.predicted_ratio(w, X[:, 3], X[:, 4]) - 1.0))
+
+    def _weights(self, X: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """The elements' weights at ``X`` when the design or the mean needs them (None
+        otherwise), made once for both: the lookup is most of a life table's time."""
+        if self.mean == "zero" and not any(i in DERIVED for i in self._check_inputs()):
+            return None
+        self._zones(X)
+        return self._sensitivities().lookup(X[:, 0], X[:, 1], X[:, 2])
 
     def _check_inputs(self) -> tuple[str, ...]:
         ins = tuple(str(i) for i in self.inputs)
@@ -142,14 +152,19 @@ class DamageRatioGP(RegressorMixin, BaseEstimator):
             self.sens_loss_, self.sens_mass_, self.sens_energy_,
             np.ones(len(self.sens_classes_)))
 
-    def _design(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
+    def _zones(self, X: NDArray[np.float64]) -> NDArray[np.int64]:
+        """The zone indices of ``X`` (1..n_zones, else an InputError naming the bad one)."""
         z = np.rint(X[:, 0]).astype(int)
         if np.any((z < 1) | (z > int(self.n_zones))):
             bad = z[(z < 1) | (z > int(self.n_zones))][0]
             raise InputError(f"zone index {bad} outside 1..{self.n_zones}")
+        return z
+
+    def _design(self, X: NDArray[np.float64], w: NDArray[np.float64] | None = None
+                ) -> NDArray[np.float64]:
+        z = self._zones(X)
         cols = []
         ins = self._check_inputs()
-        w = None
         for name in ins:
             if name == "zone":
                 cols.append((z[:, None] == np.arange(1, int(self.n_zones) + 1)[None, :]
@@ -205,7 +220,8 @@ class DamageRatioGP(RegressorMixin, BaseEstimator):
             self.sens_energy_ = np.asarray(es.strain_energy, dtype=float)
             self.sens_eas_ = np.asarray(es.eas, dtype=float)
             self.sens_classes_ = [str(c) for c in es.classes]
-        D = self._design(Xa)
+        w = self._weights(Xa)
+        D = self._design(Xa, w)
         kern = (ConstantKernel(1.0, (1e-4, 1e4))
                 * RBF(np.ones(D.shape[1]), (1e-2, 1e3))
                 + WhiteKernel(0.1, (1e-6, 1e2)))
@@ -217,7 +233,7 @@ class DamageRatioGP(RegressorMixin, BaseEstimator):
             # a length scale at its upper bound means "this input does not matter"
             # (e.g. the mass column of unrepaired runs): expected, not a failure
             warnings.simplefilter("ignore", ConvergenceWarning)
-            self.gp_.fit(D, 100.0 * (ya - 1.0) - self._offset(Xa))
+            self.gp_.fit(D, 100.0 * (ya - 1.0) - self._offset(Xa, w))
         k = self.gp_.named_steps["gp"].kernel_
         self.noise_sd_ = float(np.sqrt(k.k2.noise_level)) * float(
             self.gp_.named_steps["gp"]._y_train_std) / 100.0
@@ -235,8 +251,9 @@ class DamageRatioGP(RegressorMixin, BaseEstimator):
         mu_l, sd_l = [], []
         for i in range(0, max(Xa.shape[0], 1), PREDICT_CHUNK):
             Xc = Xa[i:i + PREDICT_CHUNK]
-            D = self._design(Xc)
-            off = self._offset(Xc)
+            w = self._weights(Xc)
+            D = self._design(Xc, w)
+            off = self._offset(Xc, w)
             if return_std:
                 m_, s_ = self.gp_.predict(D, return_std=True)
                 mu_l.append(np.asarray(m_) + off)
