@@ -118,14 +118,14 @@ class DamageRatioGP(RegressorMixin, BaseEstimator):
         self.inputs = inputs
         self.mean = mean
 
-    def _offset(self, X: NDArray[np.float64], w: NDArray[np.float64] | None = None
+    def _offset(self, X: NDArray[np.float64], w: NDArray[np.float64] | None
                 ) -> NDArray[np.float64]:
         """The prior mean [%] at ``X`` (``w``: the elements' weights at ``X``,
-        :meth:`ElementSensitivities.lookup`, if already made)."""
+        :meth:`_weights`)."""
         if self.mean == "zero":
             return np.zeros(X.shape[0])
+        assert w is not None
         es = self._sensitivities()
-        w = es.lookup(X[:, 0], X[:, 1], X[:, 2]) if w is None else w
         return np.asarray(100.0 * (es.predicted_ratio(w, X[:, 3], X[:, 4]) - 1.0))
 
     def _weights(self, X: NDArray[np.float64]) -> NDArray[np.float64] | None:
@@ -160,7 +160,7 @@ class DamageRatioGP(RegressorMixin, BaseEstimator):
             raise InputError(f"zone index {bad} outside 1..{self.n_zones}")
         return z
 
-    def _design(self, X: NDArray[np.float64], w: NDArray[np.float64] | None = None
+    def _design(self, X: NDArray[np.float64], w: NDArray[np.float64] | None
                 ) -> NDArray[np.float64]:
         z = self._zones(X)
         cols = []
@@ -173,7 +173,7 @@ class DamageRatioGP(RegressorMixin, BaseEstimator):
                 cols.append(X[:, [FEATURES.index(name)]])
             else:
                 es = self._sensitivities()
-                w = es.lookup(X[:, 0], X[:, 1], X[:, 2]) if w is None else w
+                assert w is not None  # _weights makes it whenever a derived input is asked
                 if name == "first_order":
                     cols.append(100.0 * es.first_order(w, X[:, 3], X[:, 4]))
                 else:
